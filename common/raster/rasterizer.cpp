@@ -8,6 +8,7 @@
 #include <utility>
 
 #include <emmintrin.h>
+#include <xmmintrin.h>
 
 #include <glm/geometric.hpp>
 #include <glm/vec4.hpp>
@@ -238,9 +239,11 @@ glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y) {
     }
   }
   if (!t.clipBary) {
-    glm::vec3 b;
-    for (int i = 0; i < 3; ++i) b[t.order[i]] = static_cast<float>(w[i] / sum);
-    return b;
+    // order is {0, 1, 2} or {0, 2, 1} (setupTriangle), so b[order[i]] = w_i / sum is a select, not an indexed
+    // store (which a following vec3 load could not forward from).
+    const float f0 = static_cast<float>(w[0] / sum), f1 = static_cast<float>(w[1] / sum),
+                f2 = static_cast<float>(w[2] / sum);
+    return t.order[1] == 1 ? glm::vec3(f0, f1, f2) : glm::vec3(f0, f2, f1);
   }
   glm::dvec3 b(0.0);
   for (int i = 0; i < 3; ++i) b += (w[i] / sum) * glm::dvec3(t.clipBary[i]);
@@ -432,8 +435,14 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
     depth.fill(std::numeric_limits<float>::infinity());
     winner.fill(nullptr);
     for (const Chunk& chunk : chunks) {
-      for (uint32_t e = chunk.binStart[tile.index]; e < chunk.binStart[tile.index + 1]; ++e) {
+      const uint32_t binEnd = chunk.binStart[tile.index + 1];
+      for (uint32_t e = chunk.binStart[tile.index]; e < binEnd; ++e) {
         const SetupTri& t = chunk.tris[chunk.binEntries[e]];
+        if (e + 4 < binEnd) {  // the edge loop's fields of a triangle a few entries ahead
+          const char* ahead = reinterpret_cast<const char*>(&chunk.tris[chunk.binEntries[e + 4]]);
+          _mm_prefetch(ahead, _MM_HINT_T0);
+          _mm_prefetch(ahead + 64, _MM_HINT_T0);
+        }
         const int xs = std::max<int>(t.px0, tile.x0), xe = std::min<int>(t.px1, tile.x1 - 1);
         const int ys = std::max<int>(t.py0, tile.y0), ye = std::min<int>(t.py1, tile.y1 - 1);
         const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel;
@@ -462,6 +471,34 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
             }
           }
         }
+      }
+    }
+    // The resolve reads each winner's cold fields (unsnapped positions, 1/w, order) and its scene vertices, which
+    // the edge loop did not touch: fetch them for all of the tile's winners first, so that the misses overlap
+    // instead of stalling one pixel at a time (prefetches only: the results are the same).
+    const int tilePixels = tw * (tile.y1 - tile.y0);
+    const SetupTri* last = nullptr;
+    for (int k = 0; k < tilePixels; ++k) {
+      const SetupTri* t = winner[k];
+      if (t == last || !t) continue;
+      last = t;
+      const char* line = reinterpret_cast<const char*>(t);
+      _mm_prefetch(line + 64, _MM_HINT_T0);
+      _mm_prefetch(line + sizeof(SetupTri) - 1, _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(&scene.indices[static_cast<size_t>(t->triangle) * 3]), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(&scene.triangleMaterial[t->triangle]), _MM_HINT_T0);
+    }
+    last = nullptr;
+    for (int k = 0; k < tilePixels; ++k) {
+      const SetupTri* t = winner[k];
+      if (t == last || !t) continue;
+      last = t;
+      const uint32_t* idx = &scene.indices[static_cast<size_t>(t->triangle) * 3];
+      for (int i = 0; i < 3; ++i) {
+        _mm_prefetch(reinterpret_cast<const char*>(&scene.positions[idx[i]]), _MM_HINT_T0);
+        if (!scene.normals.empty()) _mm_prefetch(reinterpret_cast<const char*>(&scene.normals[idx[i]]), _MM_HINT_T0);
+        if (!scene.texcoords.empty())
+          _mm_prefetch(reinterpret_cast<const char*>(&scene.texcoords[idx[i]]), _MM_HINT_T0);
       }
     }
     for (int y = tile.y0; y < tile.y1; ++y)
