@@ -53,34 +53,38 @@ inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, c
   return (d2 > 0.0f) & (cosVplTimesD > 0.0f) & (cosShadeTimesD > 0.0f) ? g : 0.0f;
 }
 
-// vplGeometryTerm for four pixel lights at once (SSE, one pixel light per lane), for the estimators' inner loop.
-// Not a second formula: lane by lane it performs the same IEEE operations in the same order as the scalar
-// function above (glm::dot is ((x·x + y·y) + z·z); the negation is exact; std::max(d2, m) is maxps(m, d2),
-// NaN and signed zeros included; the final select is an AND with the comparison mask, giving +0), so every lane
-// is bit-identical to it (test CoreKernel.FourWideIsBitIdenticalToTheScalarKernel).
+// vplGeometryTerm over the lanes of a GCC vector of floats (__m128, or the estimators' 8-lane vectors), one pair
+// of shading point and pixel light per lane. Not a second formula: lane by lane it performs the same IEEE
+// operations in the same order as the scalar function above (glm::dot is ((x·x + y·y) + z·z); the negation is
+// exact; std::max(d2, m) is (d2 < m ? m : d2), NaN and signed zeros included; the final select gives +0), so every
+// lane is bit-identical to it (tests CoreKernel.FourWideIsBitIdenticalToTheScalarKernel, …EightWide…).
+template <class VF>
+inline __attribute__((always_inline)) VF vplGeometryTermLanes(const VplKernel& kernel, VF sx, VF sy, VF sz,
+                                                              VF snx, VF sny, VF snz, VF px, VF py, VF pz, VF nx,
+                                                              VF ny, VF nz, VF areaVpl) {
+  const VF zero = VF{};
+  const VF tx = sx - px, ty = sy - py, tz = sz - pz;
+  const VF d2 = (tx * tx + ty * ty) + tz * tz;
+  const VF cosVplTimesD = (nx * tx + ny * ty) + nz * tz;
+  const VF cosShadeTimesD = -((snx * tx + sny * ty) + snz * tz);
+  VF g;
+  if (kernel.kind == KernelKind::Thesis) {
+    const VF m = zero + kernel.minDistance * kernel.minDistance;
+    const VF dd = d2 < m ? m : d2;
+    g = (cosVplTimesD * cosShadeTimesD) / (dd * dd);
+  } else {
+    const VF denom = d2 + (kernel.discTerm ? areaVpl * kInvPi : zero);
+    g = (kInvPi * ((cosVplTimesD * cosShadeTimesD) / d2)) / denom;
+  }
+  return (d2 > zero) & (cosVplTimesD > zero) & (cosShadeTimesD > zero) ? g : zero;
+}
+
+// Four pixel lights for one shading point (SSE).
 inline __m128 vplGeometryTerm4(const VplKernel& kernel, const glm::vec3& pShade, const glm::vec3& nShade, __m128 px,
                                __m128 py, __m128 pz, __m128 nx, __m128 ny, __m128 nz, __m128 areaVpl) {
-  const __m128 tx = _mm_sub_ps(_mm_set1_ps(pShade.x), px);
-  const __m128 ty = _mm_sub_ps(_mm_set1_ps(pShade.y), py);
-  const __m128 tz = _mm_sub_ps(_mm_set1_ps(pShade.z), pz);
-  const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(tx, tx), _mm_mul_ps(ty, ty)), _mm_mul_ps(tz, tz));
-  const __m128 cosVplTimesD = _mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, tx), _mm_mul_ps(ny, ty)), _mm_mul_ps(nz, tz));
-  const __m128 dotShade = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(nShade.x), tx), _mm_mul_ps(_mm_set1_ps(nShade.y), ty)),
-                                     _mm_mul_ps(_mm_set1_ps(nShade.z), tz));
-  const __m128 cosShadeTimesD = _mm_xor_ps(dotShade, _mm_set1_ps(-0.0f));
-  __m128 g;
-  if (kernel.kind == KernelKind::Thesis) {
-    const __m128 dd = _mm_max_ps(_mm_set1_ps(kernel.minDistance * kernel.minDistance), d2);
-    g = _mm_div_ps(_mm_mul_ps(cosVplTimesD, cosShadeTimesD), _mm_mul_ps(dd, dd));
-  } else {
-    const __m128 denom =
-        _mm_add_ps(d2, kernel.discTerm ? _mm_mul_ps(areaVpl, _mm_set1_ps(kInvPi)) : _mm_set1_ps(0.0f));
-    g = _mm_div_ps(_mm_mul_ps(_mm_set1_ps(kInvPi), _mm_div_ps(_mm_mul_ps(cosVplTimesD, cosShadeTimesD), d2)), denom);
-  }
-  const __m128 zero = _mm_setzero_ps();
-  const __m128 contributes = _mm_and_ps(_mm_and_ps(_mm_cmpgt_ps(d2, zero), _mm_cmpgt_ps(cosVplTimesD, zero)),
-                                        _mm_cmpgt_ps(cosShadeTimesD, zero));
-  return _mm_and_ps(g, contributes);
+  return vplGeometryTermLanes<__m128>(kernel, _mm_set1_ps(pShade.x), _mm_set1_ps(pShade.y), _mm_set1_ps(pShade.z),
+                                      _mm_set1_ps(nShade.x), _mm_set1_ps(nShade.y), _mm_set1_ps(nShade.z), px, py,
+                                      pz, nx, ny, nz, areaVpl);
 }
 
 // True when the pair can contribute at all (both cosines positive): the gather culls on this before casting.

@@ -12,6 +12,7 @@
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/parallel.h"
+#include "common/estimate/radial_lanes.h"
 
 namespace rsmref {
 
@@ -249,19 +250,26 @@ void Estimator::radialPixel(const RadialContext& ctx, uint32_t px, uint32_t py, 
   sums.Enovis = Enovis;
 }
 
+bool projectToRsm(const PreparedRsm& rsm, const glm::vec3& pWorld, RsmProjection& out) {
+  const glm::vec4 clip = rsm.lightClipFromWorld * glm::vec4(pWorld, 1.0f);
+  if (!(clip.w > 0.0f)) return false;
+  // Texel coordinates of the projection: NDC ((2x+1)/W − 1, 1 − (2y+1)/H) is the centre of texel (x, y).
+  out.s = (clip.x / clip.w + 1.0f) * 0.5f * static_cast<float>(rsm.width);
+  out.t = (1.0f - clip.y / clip.w) * 0.5f * static_cast<float>(rsm.height);
+  out.pLightView = glm::vec3(rsm.lightFromWorld * glm::vec4(pWorld, 1.0f));
+  return true;
+}
+
 bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld, const glm::vec3& nWorld,
                               Result& out, EstimatorStats& stats, MicroLinearBuffer* mlb,
                               std::vector<SampleRecord>* trace) const {
   out = Result{};
-  const glm::vec4 clip = rsm_.lightClipFromWorld * glm::vec4(pWorld, 1.0f);
-  if (!(clip.w > 0.0f)) {
+  RsmProjection proj;
+  if (!projectToRsm(rsm_, pWorld, proj)) {
     ++stats.pixelsBehindLight;
     return false;
   }
-  // Texel coordinates of the projection: NDC ((2x+1)/W − 1, 1 − (2y+1)/H) is the centre of texel (x, y).
-  const float s = (clip.x / clip.w + 1.0f) * 0.5f * static_cast<float>(rsm_.width);
-  const float t = (1.0f - clip.y / clip.w) * 0.5f * static_cast<float>(rsm_.height);
-  const glm::vec4 lv = rsm_.lightFromWorld * glm::vec4(pWorld, 1.0f);
+  const float s = proj.s, t = proj.t;
   const VplKernel& kernel = options_.kernel;
   const PackedTexel* texels = rsm_.texels.data();
   const int W = rsm_.width, H = rsm_.height;
@@ -294,7 +302,7 @@ bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld,
   }
 
   const bool useMlb = options_.method == EstimateMethod::Mlb && mlb != nullptr;
-  RadialContext ctx{s, t, glm::vec3(lv), pWorld, nWorld, texels, W, H};
+  RadialContext ctx{s, t, proj.pLightView, pWorld, nWorld, texels, W, H};
   PixelSums sums;
   if (!useMlb) {
     radialPixel<Visibility::None>(ctx, px, py, sums, stats, nullptr, trace);
@@ -312,7 +320,65 @@ bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld,
   return true;
 }
 
-IndirectBuffer Estimator::estimate(const GBuffer& g) const {
+// A tile's pixels eight at a time along each row (radial_lanes.h): the bits estimatePixel gives each of them.
+void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2, IndirectBuffer& out,
+                                  EstimatorStats& st) const {
+  RadialLanesSetup setup;
+  setup.pattern = &radial_;
+  setup.kernel = options_.kernel;
+  setup.slotMap = options_.method == EstimateMethod::Mlb ? &slotMap_ : nullptr;
+  setup.variant = options_.variant;
+  setup.texels = rsm_.texels.data();
+  setup.width = rsm_.width;
+  setup.height = rsm_.height;
+  setup.rmaxTexels = rmaxTexels_;
+  for (int y = tile.y0; y < tile.y1; ++y) {
+    const int gy = gbufferCoordinate(y, g.height, out.height);
+    for (int x0 = tile.x0; x0 < tile.x1; x0 += kRadialLanes) {
+      RadialLanesInput in;
+      size_t outIndex[kRadialLanes];
+      bool any = false;
+      for (int l = 0; l < kRadialLanes; ++l) {
+        const int x = x0 + l;
+        in.px[l] = static_cast<uint32_t>(x);
+        in.py[l] = static_cast<uint32_t>(y);
+        if (x >= tile.x1) continue;
+        const size_t gi = g.index(gbufferCoordinate(x, g.width, out.width), gy);
+        const size_t oi = static_cast<size_t>(y) * out.width + x;
+        outIndex[l] = oi;
+        out.gbufferIndex[oi] = static_cast<int32_t>(gi);
+        if (!g.valid[gi]) continue;
+        out.valid[oi] = 1;
+        out.depth[oi] = g.depth[gi];
+        ++st.pixels;
+        RsmProjection proj;
+        if (!projectToRsm(rsm_, g.pWorld[gi], proj)) {
+          ++st.pixelsBehindLight;
+          continue;
+        }
+        in.s[l] = proj.s;
+        in.t[l] = proj.t;
+        for (int c = 0; c < 3; ++c) {
+          in.pWorld[c][l] = g.pWorld[gi][c];
+          in.nWorld[c][l] = g.nWorld[gi][c];
+          in.pLightView[c][l] = proj.pLightView[c];
+        }
+        in.active[l] = true;
+        any = true;
+      }
+      if (!any) continue;
+      RadialLanesOutput res;
+      radialPixelsLanes(setup, in, res, st, avx2 ? LanesIsa::Best : LanesIsa::Baseline);
+      for (int l = 0; l < kRadialLanes; ++l) {
+        if (!in.active[l]) continue;
+        out.irradiance[outIndex[l]] = glm::vec3(res.E[0][l], res.E[1][l], res.E[2][l]);
+        out.irradianceNoVis[outIndex[l]] = glm::vec3(res.Enovis[0][l], res.Enovis[1][l], res.Enovis[2][l]);
+      }
+    }
+  }
+}
+
+IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   if (g.width < 1 || g.height < 1) throw Error("the G-buffer is empty");
   IndirectBuffer out;
   out.width = indirectDimension(g.width, options_.indirectScale);
@@ -324,10 +390,16 @@ IndirectBuffer Estimator::estimate(const GBuffer& g) const {
   out.valid.assign(n, 0);
   out.gbufferIndex.assign(n, 0);
   constexpr int kTile = 16;
+  const bool lanes = schedule != Schedule::PerPixel && options_.method != EstimateMethod::Rsm &&
+                     radialLanesSupported(radial_, options_.slots);
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
   parallelForTiles(out.width, out.height, kTile, [&](const Tile& tile) {
     EstimatorStats& st = tileStats[tile.index];
     MicroLinearBuffer mlb(options_.slots, options_.variant);
+    if (lanes) {
+      estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
+      return;
+    }
     for (int y = tile.y0; y < tile.y1; ++y) {
       const int gy = gbufferCoordinate(y, g.height, out.height);
       for (int x = tile.x0; x < tile.x1; ++x) {

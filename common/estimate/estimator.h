@@ -29,6 +29,7 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
+#include "common/core/parallel.h"
 #include "common/core/vpl_kernel.h"
 #include "common/estimate/micro_linear_buffer.h"
 #include "common/estimate/radial_pattern.h"
@@ -92,8 +93,9 @@ inline int gbufferCoordinate(int i, int gbufferDim, int indirectDim) {
 }
 
 // The RSM as the sampler reads it: one 64-byte record per texel (position, area, normal, flux, light-view
-// position), so a retrieval touches one cache line. fp16 quantizes as an RGBA16F RSM would.
-struct PackedTexel {
+// position), so a retrieval touches one cache line (the records are 64-byte aligned). fp16 quantizes as an
+// RGBA16F RSM would.
+struct alignas(64) PackedTexel {
   float px, py, pz, area;
   float nx, ny, nz, valid;
   float fr, fg, fb, pad0;
@@ -107,6 +109,14 @@ struct PreparedRsm {
   std::vector<PackedTexel> texels;
 };
 PreparedRsm prepareRsm(const Rsm& rsm, bool fp16);
+
+// The shading point x projected into the RSM: continuous texel coordinates (s, t) (texel (i, j) covers
+// [i, i+1) × [j, j+1)) and x in the light's eye space. False when x is behind the light (clip w ≤ 0).
+struct RsmProjection {
+  float s = 0.0f, t = 0.0f;
+  glm::vec3 pLightView{0.0f};
+};
+bool projectToRsm(const PreparedRsm& rsm, const glm::vec3& pWorld, RsmProjection& out);
 
 // One retrieved sample, for tests and port debugging.
 struct SampleRecord {
@@ -138,7 +148,12 @@ class Estimator {
                      EstimatorStats& stats, MicroLinearBuffer* mlb, std::vector<SampleRecord>* trace) const;
 
   // Every indirect pixel of the G-buffer at options().indirectScale, in parallel (deterministic tiles).
-  IndirectBuffer estimate(const GBuffer& gbuffer) const;
+  // Schedule::Lanes samples eight pixels of a row at once (radial_lanes.h; radial and mlb, up to 256 samples
+  // per path and 32 slots, else pixel by pixel), with AVX2 where the CPU has it; LanesBaseline is the same with
+  // the SSE2 build; PerPixel calls estimatePixel for every pixel. All give the same bits (test
+  // EstimateLanes.*); PerPixel is the baseline for tests and benchmarks.
+  enum class Schedule { Lanes, LanesBaseline, PerPixel };
+  IndirectBuffer estimate(const GBuffer& gbuffer, Schedule schedule = Schedule::Lanes) const;
 
  private:
   enum class Visibility { None, Basic, Improved, Branchless };
@@ -151,6 +166,8 @@ class Estimator {
   struct PixelSums {
     glm::vec3 E{0.0f}, Enovis{0.0f};
   };
+  void estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2, IndirectBuffer& out,
+                         EstimatorStats& stats) const;
   template <Visibility V>
   void radialPixel(const RadialContext& ctx, uint32_t px, uint32_t py, PixelSums& sums, EstimatorStats& stats,
                    MicroLinearBuffer* mlb, std::vector<SampleRecord>* trace) const;

@@ -68,18 +68,19 @@ class MlbSlotMap {
     return lo;
   }
 
-  // slot() for four displacements at once (SSE), for slots() ≤ 17: the same operations lane by lane (h2 =
-  // dx·dx + dy·dy, s = dz·|dz|, one product and comparison per boundary), hence the same counts
-  // (test EstimateSlotMap.FourWideEqualsScalar).
-  static constexpr int kMaxFourWideSlots = 17;
-  __m128i slot4(__m128 dx, __m128 dy, __m128 dz) const {
-    const __m128 h2 = _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy));
-    const __m128 s = _mm_mul_ps(dz, _mm_andnot_ps(_mm_set1_ps(-0.0f), dz));
-    __m128i idx = _mm_setzero_si128();
-    for (int k = 0; k < slots_ - 1; ++k)  // each true comparison is −1 in its lane
-      idx = _mm_sub_epi32(idx, _mm_castps_si128(_mm_cmpge_ps(s, _mm_mul_ps(h2, _mm_set1_ps(thresholds_[k])))));
+  // slot() over the lanes of a GCC vector of floats (__m128, or the estimators' 8-lane vectors): the same
+  // operations lane by lane (h2 = dx·dx + dy·dy, s = dz·|dz|, one product and comparison per boundary, M − 1 of
+  // them, so meant for small M), hence the same counts (tests EstimateSlotMap.FourWideEqualsScalar, …EightWide…).
+  static constexpr int kMaxFourWideSlots = 17;  // the per-pixel sampler uses slot4 up to here
+  template <class VF, class VI = decltype(VF{} < VF{})>
+  inline __attribute__((always_inline)) VI slotLanes(VF dx, VF dy, VF dz) const {
+    const VF h2 = dx * dx + dy * dy;
+    const VF s = dz * (VF)((VI)dz & 0x7fffffff);  // dz·|dz|
+    VI idx = VI{};
+    for (int k = 0; k < slots_ - 1; ++k) idx -= (VI)(s >= h2 * thresholds_[k]);  // a true comparison is −1
     return idx;
   }
+  __m128i slot4(__m128 dx, __m128 dy, __m128 dz) const { return (__m128i)slotLanes<__m128>(dx, dy, dz); }
 
  private:
   int slots_;

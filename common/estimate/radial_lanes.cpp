@@ -1,0 +1,266 @@
+// The 8-lane vectors are passed between always_inline helpers of this file only: no ABI is involved.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+#include "common/estimate/radial_lanes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "common/estimate/hash.h"
+
+namespace rsmref {
+
+namespace {
+
+// GCC vectors: with AVX2 one register per value, on the SSE2 baseline two. Their operators are IEEE lane by lane
+// (and -ffp-contract=off keeps a*b + c from becoming an FMA), comparisons give −1 / 0 per lane, and `m ? a : b`
+// selects per lane.
+typedef float LaneF __attribute__((vector_size(4 * kRadialLanes)));
+typedef int32_t LaneI __attribute__((vector_size(4 * kRadialLanes)));
+typedef uint32_t LaneU __attribute__((vector_size(4 * kRadialLanes)));
+typedef float Quad __attribute__((vector_size(16)));
+static_assert(kRadialLanes == 8, "the record transpose below is written for eight lanes");
+
+#define RSMREF_LANES_INLINE inline __attribute__((always_inline))
+
+RSMREF_LANES_INLINE LaneF splat(float v) { return LaneF{v, v, v, v, v, v, v, v}; }
+RSMREF_LANES_INLINE LaneF load(const float* p) {
+  LaneF v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+RSMREF_LANES_INLINE LaneU load(const uint32_t* p) {
+  LaneU v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+RSMREF_LANES_INLINE void store(float* p, LaneF v) { std::memcpy(p, &v, sizeof v); }
+RSMREF_LANES_INLINE LaneF masked(LaneF v, LaneI mask) { return (LaneF)((LaneI)v & mask); }  // +0 where not set
+RSMREF_LANES_INLINE uint64_t laneSum(LaneI counts) {
+  uint64_t n = 0;
+  for (int l = 0; l < kRadialLanes; ++l) n += static_cast<uint32_t>(counts[l]);
+  return n;
+}
+
+// hash.h's pcgHash and unitFloat, lane by lane (uint32 arithmetic wraps in both).
+RSMREF_LANES_INLINE LaneU pcgLanes(LaneU v) {
+  const LaneU state = v * 747796405u + 2891336453u;
+  const LaneU word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+  return (word >> 22u) ^ word;
+}
+RSMREF_LANES_INLINE LaneF unitFloatLanes(LaneU h) {
+  return __builtin_convertvector((LaneI)(h >> 8u), LaneF) * (1.0f / 16777216.0f);  // exact, as unitFloat
+}
+
+// Four consecutive floats at `offset` of eight records, transposed: a = lane l's float 0, b = float 1, …
+RSMREF_LANES_INLINE void loadTransposed(const PackedTexel* const* T, int offset, LaneF& a, LaneF& b, LaneF& c,
+                                        LaneF& d) {
+  Quad q[kRadialLanes];
+  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&q[l], reinterpret_cast<const float*>(T[l]) + offset, 16);
+  const LaneF A0 = __builtin_shufflevector(q[0], q[4], 0, 1, 2, 3, 4, 5, 6, 7);
+  const LaneF A1 = __builtin_shufflevector(q[1], q[5], 0, 1, 2, 3, 4, 5, 6, 7);
+  const LaneF A2 = __builtin_shufflevector(q[2], q[6], 0, 1, 2, 3, 4, 5, 6, 7);
+  const LaneF A3 = __builtin_shufflevector(q[3], q[7], 0, 1, 2, 3, 4, 5, 6, 7);
+  const LaneF t0 = __builtin_shufflevector(A0, A1, 0, 8, 1, 9, 4, 12, 5, 13);
+  const LaneF t1 = __builtin_shufflevector(A0, A1, 2, 10, 3, 11, 6, 14, 7, 15);
+  const LaneF t2 = __builtin_shufflevector(A2, A3, 0, 8, 1, 9, 4, 12, 5, 13);
+  const LaneF t3 = __builtin_shufflevector(A2, A3, 2, 10, 3, 11, 6, 14, 7, 15);
+  a = __builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13);
+  b = __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15);
+  c = __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13);
+  d = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
+}
+
+enum class LaneVisibility { None, Basic, Improved, Branchless };
+
+template <LaneVisibility V>
+RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
+                                     EstimatorStats& stats) {
+  const RadialPatternParams& pattern = *su.pattern;
+  const int P = pattern.paths, S = pattern.samplesPerPath;
+  constexpr int kGroup = 256;  // samples per lane whose records are requested before the first is used
+  const int pathsPerGroup = std::max(1, kGroup / S);
+  const float invS = radialInvS(pattern);
+  const float R = su.rmaxTexels;
+  const int W = su.width;
+  const LaneF widthF = splat(static_cast<float>(su.width)), heightF = splat(static_cast<float>(su.height));
+  const PackedTexel* __restrict texels = su.texels;
+
+  LaneI active;
+  for (int l = 0; l < kRadialLanes; ++l) active[l] = in.active[l] ? -1 : 0;
+  const LaneF s = load(in.s), t = load(in.t);
+  const LaneF sx = load(in.pWorld[0]), sy = load(in.pWorld[1]), sz = load(in.pWorld[2]);
+  const LaneF snx = load(in.nWorld[0]), sny = load(in.nWorld[1]), snz = load(in.nWorld[2]);
+  const LaneF lvx = load(in.pLightView[0]), lvy = load(in.pLightView[1]), lvz = load(in.pLightView[2]);
+  // hash4(x, y, seed, i) = pcg(i + base), base = pcg(seed + pcg(y + pcg(x))) (hash.h)
+  const LaneU base = pcgLanes(pattern.seed + pcgLanes(load(in.py) + pcgLanes(load(in.px))));
+  const LaneF rotation = unitFloatLanes(pcgLanes(0u + base));                                        // radialRotation
+  const LaneF rScaled = pattern.rmaxTexels * (1.0f + pattern.scaleJitter * unitFloatLanes(pcgLanes(1u + base)));
+  const float sector = kTwoPi / static_cast<float>(P);                 // radialPath
+  const float weightSector = 2.0f * (kTwoPi / static_cast<float>(P));  // radialWeightScale
+  const LaneF weightScale = weightSector * (rScaled * rScaled);
+
+  alignas(32) LaneI texelOf[kGroup];
+  alignas(32) LaneI retrievable[kGroup];
+  alignas(32) LaneF weightOf[kGroup];
+  LaneI nBeyond{}, nOutside{}, nInvalid{}, nRetrieved{}, nOccluded{};
+  LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
+  LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
+
+  for (int j0 = 0; j0 < P; j0 += pathsPerGroup) {
+    const int j1 = std::min(P, j0 + pathsPerGroup);
+    // Every sample's texel (radialPath, radialSample, texelOf of estimator.cpp) and a prefetch of its record.
+    for (int j = j0; j < j1; ++j) {
+      const LaneF xiTheta = unitFloatLanes(pcgLanes((2u + 2u * static_cast<uint32_t>(j)) + base));
+      const LaneF u = unitFloatLanes(pcgLanes((3u + 2u * static_cast<uint32_t>(j)) + base));
+      const LaneF theta = sector * ((static_cast<float>(j) + rotation) + pattern.angleJitter * (xiTheta - 0.5f));
+      LaneF cosTheta{}, sinTheta{};
+      for (int l = 0; l < kRadialLanes; ++l) {
+        cosTheta[l] = std::cos(theta[l]);
+        sinTheta[l] = std::sin(theta[l]);
+      }
+      for (int k = 0; k < S; ++k) {
+        const int c = (j - j0) * S + k;
+        const LaneF tn = (static_cast<float>(k) + u) * invS;
+        const LaneF tn2 = tn * tn;
+        const LaneF r = rScaled * tn2;
+        weightOf[c] = (weightScale * (tn2 * tn)) * invS;
+        const LaneI within = r <= R;
+        const LaneF su_ = s + r * cosTheta, tv = t + r * sinTheta;
+        const LaneI inside = (su_ >= 0.0f) & (tv >= 0.0f) & (su_ < widthF) & (tv < heightF);
+        const LaneU texel = (LaneU)__builtin_convertvector(tv, LaneI) * static_cast<uint32_t>(W) +
+                            (LaneU)__builtin_convertvector(su_, LaneI);
+        const LaneI ok = active & within & inside;
+        texelOf[c] = (LaneI)texel & ok;  // texel 0 where not retrievable: a harmless read, masked out below
+        retrievable[c] = ok;
+        nBeyond -= active & ~within;
+        nOutside -= active & within & ~inside;
+        const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
+        for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(&texels[ti[l]]);
+      }
+    }
+    // The retrievals, path by path, near to far (Algorithm 1 / 5).
+    for (int j = j0; j < j1; ++j) {
+      if constexpr (V != LaneVisibility::None) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
+        used = LaneI{};
+        idxPrev = LaneI{} - 1;
+        visiblePrev = LaneI{} - 1;
+      }
+      for (int k = 0; k < S; ++k) {
+        const int c = (j - j0) * S + k;
+        const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
+        const PackedTexel* T[kRadialLanes];
+        for (int l = 0; l < kRadialLanes; ++l) T[l] = &texels[ti[l]];
+        LaneF px, py, pz, area, nx, ny, nz, valid, fr, fg, fb, pad;
+        loadTransposed(T, 0, px, py, pz, area);
+        loadTransposed(T, 4, nx, ny, nz, valid);
+        loadTransposed(T, 8, fr, fg, fb, pad);
+        const LaneI hasSurface = valid != 0.0f;
+        const LaneI act = retrievable[c] & hasSurface;
+        nInvalid -= retrievable[c] & ~hasSurface;
+        nRetrieved -= act;
+        const LaneF g = vplGeometryTermLanes<LaneF>(su.kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
+        const LaneF wg = weightOf[c] * g;
+        const LaneF c0 = masked(wg * fr, act), c1 = masked(wg * fg, act), c2 = masked(wg * fb, act);
+        N0 += c0;
+        N1 += c1;
+        N2 += c2;
+        if constexpr (V != LaneVisibility::None) {
+          LaneF lx, ly, lz, pad1;
+          loadTransposed(T, 12, lx, ly, lz, pad1);
+          const LaneI slot = su.slotMap->slotLanes<LaneF>(lx - lvx, ly - lvy, lz - lvz);
+          // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
+          // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after it
+          // (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
+          const LaneI bit = (LaneI{} + 1) << slot;
+          const LaneI fresh = (used & bit) == 0;
+          LaneI visible;
+          if constexpr (V == LaneVisibility::Basic) {
+            visible = fresh;
+            used |= bit & act;
+          } else {
+            const LaneI same = slot == idxPrev;
+            visible = same ? visiblePrev : fresh;
+            used |= bit & act & ~same;  // a propagated sample leaves its slot as it is
+            idxPrev = act ? slot : idxPrev;
+            visiblePrev = act ? visible : visiblePrev;
+          }
+          nOccluded -= act & ~visible;
+          if constexpr (V == LaneVisibility::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
+            const LaneF clamped = masked(splat(1.0f), visible);
+            E0 += clamped * c0;
+            E1 += clamped * c1;
+            E2 += clamped * c2;
+          } else {
+            E0 += masked(c0, visible);
+            E1 += masked(c1, visible);
+            E2 += masked(c2, visible);
+          }
+        }
+      }
+    }
+  }
+  if constexpr (V == LaneVisibility::None) {
+    E0 = N0;
+    E1 = N1;
+    E2 = N2;
+  }
+  store(out.E[0], E0);
+  store(out.E[1], E1);
+  store(out.E[2], E2);
+  store(out.Enovis[0], N0);
+  store(out.Enovis[1], N1);
+  store(out.Enovis[2], N2);
+  stats.samplesRetrieved += laneSum(nRetrieved);
+  stats.samplesOutside += laneSum(nOutside);
+  stats.samplesInvalid += laneSum(nInvalid);
+  stats.samplesBeyondRmax += laneSum(nBeyond);
+  stats.samplesOccluded += laneSum(nOccluded);
+}
+
+}  // namespace
+
+bool radialLanesSupported(const RadialPatternParams& pattern, int slots) {
+  return pattern.samplesPerPath >= 1 && pattern.samplesPerPath <= 256 && slots >= 1 && slots <= kMaxRadialLaneSlots;
+}
+
+namespace {
+
+RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, const RadialLanesInput& in,
+                                               RadialLanesOutput& out, EstimatorStats& stats) {
+  if (!setup.slotMap) {
+    sampleLanes<LaneVisibility::None>(setup, in, out, stats);
+    return;
+  }
+  switch (setup.variant) {
+    case MlbVariant::Basic: sampleLanes<LaneVisibility::Basic>(setup, in, out, stats); break;
+    case MlbVariant::Improved: sampleLanes<LaneVisibility::Improved>(setup, in, out, stats); break;
+    case MlbVariant::Branchless: sampleLanes<LaneVisibility::Branchless>(setup, in, out, stats); break;
+  }
+}
+
+// The same body compiled twice: the same operations either way, so the same bits (test EstimateLanes.*).
+__attribute__((target("avx2"))) void sampleLanesAvx2(const RadialLanesSetup& setup, const RadialLanesInput& in,
+                                                     RadialLanesOutput& out, EstimatorStats& stats) {
+  sampleLanesAnyVariant(setup, in, out, stats);
+}
+void sampleLanesBaseline(const RadialLanesSetup& setup, const RadialLanesInput& in, RadialLanesOutput& out,
+                         EstimatorStats& stats) {
+  sampleLanesAnyVariant(setup, in, out, stats);
+}
+
+}  // namespace
+
+bool radialLanesHaveAvx2() {
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  return avx2;
+}
+
+void radialPixelsLanes(const RadialLanesSetup& setup, const RadialLanesInput& in, RadialLanesOutput& out,
+                       EstimatorStats& stats, LanesIsa isa) {
+  if (isa == LanesIsa::Best && radialLanesHaveAvx2()) sampleLanesAvx2(setup, in, out, stats);
+  else sampleLanesBaseline(setup, in, out, stats);
+}
+
+}  // namespace rsmref

@@ -1,0 +1,59 @@
+#pragma once
+// Algorithm 1 (the radial pattern) with the micro linear buffer of Algorithms 2, 3 or 5 + 6, for eight shading
+// points at once, one per SIMD lane, as a GPU runs them: lane l follows exactly the scalar sampler's sequence for
+// its own pixel (Estimator::estimatePixel), near to far along each path, with a sample that is not retrieved
+// (r > r_max, outside the RSM, texel without a surface) masked out instead of skipped. Every lane performs the
+// scalar sampler's IEEE operations in its order (the kernel and the slot through the same lane templates,
+// vplGeometryTermLanes and MlbSlotMap::slotLanes), and a masked sample adds +0 to sums that are never −0, so each
+// lane's sums are bit-identical to the scalar sampler's (test EstimateLanes.*). The micro linear buffer is held
+// as a bit mask of used slots, which is what its values encode: every variant's ν is 1 exactly while the slot's
+// value is still the initial 1. The RSM reads are issued for a
+// whole group of paths before any is used, so the cache misses of the eight pixels overlap.
+#include <cstdint>
+
+#include "common/core/vpl_kernel.h"
+#include "common/estimate/estimator.h"
+#include "common/estimate/micro_linear_buffer.h"
+#include "common/estimate/radial_pattern.h"
+
+namespace rsmref {
+
+constexpr int kRadialLanes = 8;
+constexpr int kMaxRadialLaneSlots = 32;  // the micro linear buffer is a 32-bit mask per lane
+
+struct RadialLanesSetup {
+  const RadialPatternParams* pattern = nullptr;
+  VplKernel kernel;
+  const MlbSlotMap* slotMap = nullptr;  // null: no visibility (radial)
+  MlbVariant variant = MlbVariant::Improved;
+  const PackedTexel* texels = nullptr;
+  int width = 0, height = 0;  // RSM texels
+  float rmaxTexels = 0.0f;    // R
+};
+
+// Eight shading points; a lane with active = false (no surface, behind the light, past the row's end) gives 0.
+struct RadialLanesInput {
+  uint32_t px[kRadialLanes] = {}, py[kRadialLanes] = {};  // indirect-buffer pixel (the hash's input)
+  float s[kRadialLanes] = {}, t[kRadialLanes] = {};        // the projection, continuous RSM texel coordinates
+  float pWorld[3][kRadialLanes] = {}, nWorld[3][kRadialLanes] = {}, pLightView[3][kRadialLanes] = {};
+  bool active[kRadialLanes] = {};
+};
+
+struct RadialLanesOutput {
+  float E[3][kRadialLanes] = {};       // with visibility (= Enovis without)
+  float Enovis[3][kRadialLanes] = {};  // the same samples without visibility
+};
+
+// Whether radialPixelsLanes handles this configuration (paths up to 256 samples, at most 32 slots);
+// otherwise the caller samples pixel by pixel.
+bool radialLanesSupported(const RadialPatternParams& pattern, int slots);
+
+// Best: the AVX2 build where the CPU has AVX2, else the baseline (SSE2) build of the same code.
+enum class LanesIsa { Best, Baseline };
+bool radialLanesHaveAvx2();
+
+// Adds the lanes' sample counts to stats (samples only; the caller counts pixels).
+void radialPixelsLanes(const RadialLanesSetup& setup, const RadialLanesInput& in, RadialLanesOutput& out,
+                       EstimatorStats& stats, LanesIsa isa = LanesIsa::Best);
+
+}  // namespace rsmref

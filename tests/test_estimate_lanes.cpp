@@ -1,0 +1,277 @@
+// The eight-lane sampler (common/estimate/radial_lanes.h) against the pixel-by-pixel one (Estimator::estimatePixel):
+// the same bits for every pixel and the same sample counts, over a grid of configurations (methods, the three
+// micro-linear-buffer variants, slot counts up to the lane limit, path shapes, kernels, fp16, r_max, odd buffer
+// sizes, pixels without a surface, behind the light, samples outside the RSM and on texels without a surface),
+// and on the bundled scenes in the thesis's configuration. Also the lane templates of the kernel and the slot
+// mapping at eight lanes against their scalar definitions.
+// Eight-float GCC vectors are passed to always_inline templates only: no ABI is involved.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <iomanip>
+#include <sstream>
+#include <random>
+#include <string>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "common/core/vpl_kernel.h"
+#include "common/estimate/estimator.h"
+#include "common/estimate/micro_linear_buffer.h"
+#include "common/estimate/radial_lanes.h"
+#include "common/raster/gbuffer_render.h"
+#include "common/raster/rsm_render.h"
+#include "common/scene/gltf_loader.h"
+#include "common/scene/setup.h"
+#include "tests/support.h"
+
+using namespace rsmref;
+
+namespace {
+
+typedef float Lanes8 __attribute__((vector_size(32)));
+typedef int32_t Lanes8i __attribute__((vector_size(32)));
+
+uint32_t bitsOf(float v) {
+  uint32_t b;
+  std::memcpy(&b, &v, 4);
+  return b;
+}
+
+// An RSM of random records (the sampler only reads them, so they need not come from a rasterization): positions
+// in a slab below a perspective spot light, random normals, some facing away, about 10 % of texels empty.
+Rsm randomRsm(int size, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
+  Rsm r;
+  r.width = r.height = size;
+  r.view.type = LightType::Spot;
+  r.view.width = r.view.height = size;
+  r.view.lightFromWorld = glm::lookAt(glm::vec3(0, 3, 0), glm::vec3(0), glm::vec3(0, 0, -1));
+  r.view.clipFromLight = glm::perspective(glm::radians(90.0f), 1.0f, 0.1f, 20.0f);
+  const size_t n = r.texelCount();
+  r.pWorld.resize(n); r.depth.resize(n); r.nWorld.resize(n); r.flux.resize(n); r.albedo.resize(n);
+  r.area.resize(n); r.solidAngle.assign(n, 0.0f); r.valid.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    r.pWorld[i] = glm::vec3(3.0f * u(rng), 0.5f * u(rng), 3.0f * u(rng));
+    glm::vec3 nv(0.4f * u(rng), 1.0f, 0.4f * u(rng));
+    if (pos(rng) < 0.1f) nv = -nv;
+    r.nWorld[i] = glm::normalize(nv);
+    r.depth[i] = 3.0f - r.pWorld[i].y;
+    r.flux[i] = glm::vec3(pos(rng), pos(rng), pos(rng)) * 1e-3f;
+    r.albedo[i] = glm::vec3(0.5f);
+    r.area[i] = 1e-4f * (1.0f + pos(rng));
+    r.valid[i] = pos(rng) < 0.9f ? 1 : 0;
+  }
+  return r;
+}
+
+// Shading points around the lit slab; some above the light (behind it: clip w ≤ 0), some without a surface.
+GBuffer randomGBuffer(int width, int height, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
+  GBuffer g;
+  g.width = width;
+  g.height = height;
+  const size_t n = g.pixelCount();
+  g.pWorld.resize(n); g.depth.resize(n); g.albedo.assign(n, glm::vec3(0.5f)); g.nWorld.resize(n);
+  g.shadowDensity.assign(n, 0.0f); g.valid.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    g.pWorld[i] = glm::vec3(3.5f * u(rng), pos(rng) < 0.05f ? 4.0f : 0.6f * u(rng), 3.5f * u(rng));
+    g.nWorld[i] = glm::normalize(glm::vec3(0.5f * u(rng), pos(rng) < 0.8f ? 1.0f : -1.0f, 0.5f * u(rng)));
+    g.depth[i] = 2.0f + pos(rng);
+    g.valid[i] = pos(rng) < 0.93f ? 1 : 0;
+  }
+  return g;
+}
+
+std::string exact(float v) {
+  std::ostringstream s;
+  s << std::setprecision(9) << v;
+  return s.str();
+}
+
+// Every pixel's irradiance with and without visibility, bit for bit, and the counts.
+void expectSameEstimate(const IndirectBuffer& lanes, const IndirectBuffer& pixels, const std::string& what) {
+  EXPECT_EQ(lanes.width, pixels.width);
+  EXPECT_EQ(lanes.height, pixels.height);
+  int64_t differing = 0;
+  std::string first;
+  for (size_t i = 0; i < pixels.irradiance.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const bool same = bitsOf(lanes.irradiance[i][c]) == bitsOf(pixels.irradiance[i][c]) &&
+                        bitsOf(lanes.irradianceNoVis[i][c]) == bitsOf(pixels.irradianceNoVis[i][c]);
+      if (!same && differing++ == 0)
+        first = "pixel " + std::to_string(i) + " channel " + std::to_string(c) + ": lanes " +
+                exact(lanes.irradiance[i][c]) + ", per pixel " + exact(pixels.irradiance[i][c]);
+    }
+  EXPECT_EQ(differing, 0) << what << ": first difference " << first;
+  EXPECT_EQ(lanes.valid, pixels.valid) << what;
+  EXPECT_EQ(lanes.gbufferIndex, pixels.gbufferIndex) << what;
+  const EstimatorStats &a = lanes.stats, &b = pixels.stats;
+  EXPECT_EQ(a.pixels, b.pixels) << what;
+  EXPECT_EQ(a.pixelsBehindLight, b.pixelsBehindLight) << what;
+  EXPECT_EQ(a.samplesRetrieved, b.samplesRetrieved) << what;
+  EXPECT_EQ(a.samplesOutside, b.samplesOutside) << what;
+  EXPECT_EQ(a.samplesInvalid, b.samplesInvalid) << what;
+  EXPECT_EQ(a.samplesBeyondRmax, b.samplesBeyondRmax) << what;
+  EXPECT_EQ(a.samplesOccluded, b.samplesOccluded) << what;
+}
+
+// The lane schedules (AVX2 where available, and the baseline build) against pixel by pixel. Returns the number
+// of retrieved samples (to show the comparison is not vacuous).
+uint64_t expectSchedulesAgree(const Estimator& est, const GBuffer& g, const std::string& what) {
+  const IndirectBuffer pixels = est.estimate(g, Estimator::Schedule::PerPixel);
+  for (Estimator::Schedule schedule : {Estimator::Schedule::Lanes, Estimator::Schedule::LanesBaseline})
+    expectSameEstimate(est.estimate(g, schedule), pixels,
+                       what + (schedule == Estimator::Schedule::Lanes ? " (lanes)" : " (baseline lanes)"));
+  return pixels.stats.samplesRetrieved;
+}
+
+
+}  // namespace
+
+TEST(EstimateLanes, EqualsPixelByPixelOverAGridOfConfigurations) {
+  const Rsm rsm = randomRsm(96, 1);
+  const GBuffer g = randomGBuffer(75, 42, 2);  // 38 × 21 indirect pixels at 1/2: rows end mid-group
+  struct Shape {
+    int paths, samples;
+  };
+  const Shape shapes[] = {{15, 10}, {1, 1}, {7, 37}, {2, 256}, {40, 3}};
+  const int slotCounts[] = {1, 2, 5, 17, kMaxRadialLaneSlots};
+  const MlbVariant variants[] = {MlbVariant::Basic, MlbVariant::Improved, MlbVariant::Branchless};
+  VplKernel kernels[4];
+  kernels[1].discTerm = false;
+  kernels[2].kind = KernelKind::Thesis;
+  kernels[3].kind = KernelKind::Thesis;
+  kernels[3].minDistance = 0.3f;
+  const float rmaxes[] = {0.25f, 0.04f, 1.5f};
+  int configurations = 0;
+  uint64_t occluded = 0, behind = 0, outside = 0, invalid = 0, beyond = 0;
+  for (int i = 0; i < 60; ++i) {
+    EstimateOptions o;
+    o.method = i % 4 == 0 ? EstimateMethod::Radial : EstimateMethod::Mlb;
+    o.variant = variants[i % 3];
+    o.slots = slotCounts[(i / 3) % 5];
+    o.paths = shapes[i % 5].paths;
+    o.samplesPerPath = shapes[i % 5].samples;
+    o.kernel = kernels[(i / 2) % 4];
+    o.rmax = rmaxes[(i / 7) % 3];
+    o.fp16 = i % 6 == 5;
+    o.seed = static_cast<uint32_t>(i * 7919);
+    o.indirectScale = i % 10 == 9 ? 1.0f : 0.5f;
+    const Estimator est(rsm, o);
+    const std::string what = "configuration " + std::to_string(i);
+    EXPECT_GT(expectSchedulesAgree(est, g, what), 0u) << what;
+    const IndirectBuffer b = est.estimate(g);
+    occluded += b.stats.samplesOccluded;
+    behind += b.stats.pixelsBehindLight;
+    outside += b.stats.samplesOutside;
+    invalid += b.stats.samplesInvalid;
+    beyond += b.stats.samplesBeyondRmax;
+    ++configurations;
+  }
+  EXPECT_EQ(configurations, 60);
+  // Every masked-out case occurred somewhere in the grid.
+  EXPECT_GT(occluded, 0u);
+  EXPECT_GT(behind, 0u);
+  EXPECT_GT(outside, 0u);
+  EXPECT_GT(invalid, 0u);
+  EXPECT_GT(beyond, 0u);
+}
+
+TEST(EstimateLanes, EqualsPixelByPixelOnTheBundledScenesInTheThesisConfiguration) {
+  for (const std::string folder : {"cornell-box", "leak-wall"}) {
+    const Scene scene = loadGltf(test::dataDir() + "/" + folder + "/" + folder + ".gltf");
+    ResolvedSetup setup = resolveSetup(scene, SetupOverrides{});
+    setup.camera.width = setup.camera.height = 128;
+    RsmOptions ro;
+    ro.size = 128;
+    const Rsm rsm = renderRsm(scene, setup.light, ro);
+    const GBuffer g = renderGBuffer(scene, setup.camera, rsm, GBufferOptions{});
+    for (MlbVariant v : {MlbVariant::Basic, MlbVariant::Improved, MlbVariant::Branchless}) {
+      EstimateOptions o;  // the thesis's 15 × 10 samples, 5 slots, indirect 1/2
+      o.variant = v;
+      const Estimator est(rsm, o);
+      expectSchedulesAgree(est, g, folder + " variant " + std::to_string(static_cast<int>(v)));
+    }
+    EstimateOptions o;
+    o.method = EstimateMethod::Radial;
+    expectSchedulesAgree(Estimator(rsm, o), g, folder + " radial");
+  }
+}
+
+// Configurations outside the lanes' limits (paths over 256 samples, more than 32 slots) and the rsm
+// method go pixel by pixel: still the same bits.
+TEST(EstimateLanes, ConfigurationsBeyondTheLaneLimitsFallBackToPixelByPixel) {
+  const Rsm rsm = randomRsm(64, 3);
+  const GBuffer g = randomGBuffer(30, 30, 4);
+  EstimateOptions o;
+  o.samplesPerPath = 300;
+  o.paths = 2;
+  EXPECT_FALSE(radialLanesSupported(Estimator(rsm, o).radialParams(), o.slots));
+  expectSchedulesAgree(Estimator(rsm, o), g, "300 samples per path");
+  o = EstimateOptions{};
+  o.slots = kMaxRadialLaneSlots + 1;
+  expectSchedulesAgree(Estimator(rsm, o), g, "33 slots");
+  o = EstimateOptions{};
+  o.method = EstimateMethod::Rsm;
+  expectSchedulesAgree(Estimator(rsm, o), g, "rsm");
+}
+
+TEST(CoreKernel, EightWideIsBitIdenticalToTheScalarKernel) {
+  std::mt19937 rng(999);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f), a(0.0f, 0.05f);
+  auto unit = [&] { return glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) + glm::vec3(1e-3f)); };
+  VplKernel kernels[4];
+  kernels[1].discTerm = false;
+  kernels[2].kind = KernelKind::Thesis;
+  kernels[3].kind = KernelKind::Thesis;
+  kernels[3].minDistance = 0.3f;
+  int nonzero = 0;
+  for (const VplKernel& k : kernels)
+    for (int trial = 0; trial < 5000; ++trial) {
+      Lanes8 sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area;
+      for (int l = 0; l < 8; ++l) {  // a different shading point in every lane
+        const glm::vec3 x(u(rng), u(rng), u(rng)), n = unit();
+        glm::vec3 p(u(rng), u(rng), u(rng)), m = unit();
+        if (l == 0 && trial % 5 == 0) p = x;  // coincident
+        if (l == 1 && trial % 3 == 0) m = -n;  // facing away
+        sx[l] = x.x; sy[l] = x.y; sz[l] = x.z; snx[l] = n.x; sny[l] = n.y; snz[l] = n.z;
+        px[l] = p.x; py[l] = p.y; pz[l] = p.z; nx[l] = m.x; ny[l] = m.y; nz[l] = m.z;
+        area[l] = trial % 7 == 0 ? 0.0f : a(rng);
+      }
+      const Lanes8 g8 = vplGeometryTermLanes<Lanes8>(k, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
+      for (int l = 0; l < 8; ++l) {
+        const float g = vplGeometryTerm(k, {sx[l], sy[l], sz[l]}, {snx[l], sny[l], snz[l]}, {px[l], py[l], pz[l]},
+                                        {nx[l], ny[l], nz[l]}, area[l]);
+        ASSERT_EQ(bitsOf(g), bitsOf(g8[l])) << "lane " << l << ": " << g << " vs " << g8[l];
+        nonzero += g != 0.0f;
+      }
+    }
+  EXPECT_GT(nonzero, 4 * 5000 * 8 / 8);
+}
+
+TEST(EstimateSlotMap, EightWideEqualsScalar) {
+  std::mt19937 rng(4242);
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  for (int M = 1; M <= kMaxRadialLaneSlots; ++M) {
+    const MlbSlotMap map(M);
+    for (int trial = 0; trial < 2000; ++trial) {
+      Lanes8 dx, dy, dz;
+      for (int l = 0; l < 8; ++l) {
+        dx[l] = u(rng);
+        dy[l] = u(rng);
+        dz[l] = u(rng);
+      }
+      if (trial % 5 == 0) dz[0] = 0.0f;
+      if (trial % 7 == 0) dx[1] = dy[1] = 0.0f;
+      if (trial % 9 == 0) dx[2] = dy[2] = dz[2] = 0.0f;
+      const Lanes8i idx = map.slotLanes<Lanes8>(dx, dy, dz);
+      for (int l = 0; l < 8; ++l) ASSERT_EQ(idx[l], map.slot(dx[l], dy[l], dz[l])) << "M " << M << " lane " << l;
+    }
+  }
+}
