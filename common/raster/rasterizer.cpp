@@ -250,6 +250,115 @@ glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y) {
   return glm::vec3(b);
 }
 
+// Four consecutive triangles (per-triangle vertices) through transformVertex, the trivial tests, snapVertex and
+// setupTriangle's bounding-box rejection, one triangle per SSE lane with the same IEEE operations in the same
+// order (glm's mat4 × vec4 is (m0·x + m1·y) + (m2·z + m3·1); cvtpd2dq rounds as cvtsd2si does, and the snapped
+// coordinates of vertices inside the guard band fit in 32 bits). Lanes with a vertex outside a clip plane,
+// non-finite or with w ≤ 0 are left to the scalar path (slow); of the others, those beyond one viewport side or
+// with no pixel centre in their snapped bounding box are dropped, as the scalar path drops them.
+struct Batch4 {
+  Snapped s[4][3];
+  int slow = 0;   // lanes for the scalar path
+  int setup = 0;  // lanes to set up (the others cover no pixel centre)
+};
+
+inline __m128i min32(__m128i a, __m128i b) {
+  const __m128i gt = _mm_cmpgt_epi32(a, b);
+  return _mm_or_si128(_mm_and_si128(gt, b), _mm_andnot_si128(gt, a));
+}
+inline __m128i max32(__m128i a, __m128i b) {
+  const __m128i gt = _mm_cmpgt_epi32(a, b);
+  return _mm_or_si128(_mm_and_si128(gt, a), _mm_andnot_si128(gt, b));
+}
+
+void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Context& ctx, Batch4& out) {
+  const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
+  const __m128 allOnes = _mm_castsi128_ps(_mm_set1_epi32(-1));
+  const __m128 gx = _mm_set1_ps(ctx.guardX), gy = _mm_set1_ps(ctx.guardY);
+  const __m128d oneD = _mm_set1_pd(1.0), signD = _mm_set1_pd(-0.0);
+  const __m128d hw = _mm_set1_pd(ctx.halfWidthFixed), hh = _mm_set1_pd(ctx.halfHeightFixed);
+  __m128 inside = allOnes, left = allOnes, right = allOnes, bottom = allOnes, top = allOnes;
+  alignas(16) int32_t fx[3][4], fy[3][4];
+  alignas(16) double ux[3][4], uy[3][4];
+  alignas(16) float invW[3][4], key[3][4];
+  for (int k = 0; k < 3; ++k) {
+    const glm::vec3& p0 = scene.positions[idx[k]];
+    const glm::vec3& p1 = scene.positions[idx[3 + k]];
+    const glm::vec3& p2 = scene.positions[idx[6 + k]];
+    const glm::vec3& p3 = scene.positions[idx[9 + k]];
+    const __m128 px = _mm_setr_ps(p0.x, p1.x, p2.x, p3.x);
+    const __m128 py = _mm_setr_ps(p0.y, p1.y, p2.y, p3.y);
+    const __m128 pz = _mm_setr_ps(p0.z, p1.z, p2.z, p3.z);
+    auto row = [&](int r) {
+      return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[0][r]), px), _mm_mul_ps(_mm_set1_ps(m[1][r]), py)),
+                        _mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[2][r]), pz), _mm_mul_ps(_mm_set1_ps(m[3][r]), one)));
+    };
+    const __m128 x = row(0), y = row(1), z = row(2), w = row(3);
+    // outcodeOf: finite (x + y + z + w, left to right), then the six planes.
+    const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_add_ps(x, y), z), w);
+    const __m128 finite = _mm_cmpeq_ps(_mm_sub_ps(sum, sum), zero);
+    const __m128 gxw = _mm_mul_ps(gx, w), gyw = _mm_mul_ps(gy, w);
+    const __m128 outside = _mm_or_ps(
+        _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(_mm_add_ps(z, w), zero), _mm_cmplt_ps(_mm_sub_ps(w, z), zero)),
+                  _mm_or_ps(_mm_cmplt_ps(_mm_add_ps(x, gxw), zero), _mm_cmplt_ps(_mm_sub_ps(gxw, x), zero))),
+        _mm_or_ps(_mm_cmplt_ps(_mm_add_ps(y, gyw), zero), _mm_cmplt_ps(_mm_sub_ps(gyw, y), zero)));
+    inside = _mm_and_ps(inside, _mm_andnot_ps(outside, _mm_and_ps(finite, _mm_cmpgt_ps(w, zero))));
+    // viewCodeOf
+    const __m128 negW = _mm_xor_ps(w, sign);
+    left = _mm_and_ps(left, _mm_cmplt_ps(x, negW));
+    right = _mm_and_ps(right, _mm_cmpgt_ps(x, w));
+    bottom = _mm_and_ps(bottom, _mm_cmplt_ps(y, negW));
+    top = _mm_and_ps(top, _mm_cmpgt_ps(y, w));
+    // snapVertex, two lanes at a time in double precision.
+    for (int h = 0; h < 2; ++h) {
+      const __m128d xd = _mm_cvtps_pd(h ? _mm_movehl_ps(x, x) : x), yd = _mm_cvtps_pd(h ? _mm_movehl_ps(y, y) : y);
+      const __m128d zd = _mm_cvtps_pd(h ? _mm_movehl_ps(z, z) : z), wd = _mm_cvtps_pd(h ? _mm_movehl_ps(w, w) : w);
+      const __m128d iw = _mm_div_pd(oneD, wd);
+      const __m128d u = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(xd, iw), oneD), hw);
+      const __m128d v = _mm_mul_pd(_mm_sub_pd(oneD, _mm_mul_pd(yd, iw)), hh);
+      _mm_store_pd(&ux[k][2 * h], u);
+      _mm_store_pd(&uy[k][2 * h], v);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(&fx[k][2 * h]), _mm_cvtpd_epi32(u));
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(&fy[k][2 * h]), _mm_cvtpd_epi32(v));
+      _mm_storel_pi(reinterpret_cast<__m64*>(&invW[k][2 * h]), _mm_cvtpd_ps(iw));
+      _mm_storel_pi(reinterpret_cast<__m64*>(&key[k][2 * h]),
+                    _mm_cvtpd_ps(ctx.perspective ? _mm_xor_pd(iw, signD) : _mm_mul_pd(zd, iw)));
+    }
+  }
+  const __m128 viewSide = _mm_or_ps(_mm_or_ps(left, right), _mm_or_ps(bottom, top));
+  // setupTriangle's bounding-box test: pixel centres k·256 + 128 inside [min, max].
+  const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
+  const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
+  const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
+  const __m128i fy0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[0]));
+  const __m128i fy1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[1]));
+  const __m128i fy2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[2]));
+  const __m128i half = _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)), zeroI = _mm_setzero_si128();
+  const __m128i minX = min32(min32(fx0, fx1), fx2), maxX = max32(max32(fx0, fx1), fx2);
+  const __m128i minY = min32(min32(fy0, fy1), fy2), maxY = max32(max32(fy0, fy1), fy2);
+  // ceilDiv(a, 256) = −floor(−a / 256) = −((−a) >> 8); floorDiv(a, 256) = a >> 8.
+  const __m128i bx0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minX), kSubPixelBits)));
+  const __m128i bx1 = min32(_mm_set1_epi32(ctx.width - 1), _mm_srai_epi32(_mm_sub_epi32(maxX, half), kSubPixelBits));
+  const __m128i by0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minY), kSubPixelBits)));
+  const __m128i by1 = min32(_mm_set1_epi32(ctx.height - 1), _mm_srai_epi32(_mm_sub_epi32(maxY, half), kSubPixelBits));
+  const __m128 empty = _mm_castsi128_ps(_mm_or_si128(_mm_cmpgt_epi32(bx0, bx1), _mm_cmpgt_epi32(by0, by1)));
+  out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
+  out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
+  for (int lane = 0; lane < 4; ++lane) {
+    if (!(out.setup & (1 << lane))) continue;
+    for (int k = 0; k < 3; ++k) {
+      Snapped& sv = out.s[lane][k];
+      sv.fx = fx[k][lane];
+      sv.fy = fy[k][lane];
+      sv.ux = ux[k][lane];
+      sv.uy = uy[k][lane];
+      sv.invW = invW[k][lane];
+      sv.key = key[k][lane];
+    }
+  }
+}
+
 struct PolyVertex {
   glm::vec4 clip;
   glm::vec3 bary;
@@ -365,7 +474,7 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
     const int64_t begin = chunkIndex * kTriangleGrain, end = std::min(triangleCount, begin + kTriangleGrain);
     chunk.tris.clear();
     chunk.clipBary.clear();
-    for (int64_t tri = begin; tri < end; ++tri) {
+    auto processTriangle = [&](int64_t tri) {
       const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
       ClipVertex local[3];
       const ClipVertex* v[3];
@@ -379,36 +488,57 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
       }
       const uint8_t all = v[0]->outcode & v[1]->outcode & v[2]->outcode;
       uint8_t any = v[0]->outcode | v[1]->outcode | v[2]->outcode;
-      if (all != 0 || (any & kInvalidBit)) continue;
-      if (any == 0 && (v[0]->viewCode & v[1]->viewCode & v[2]->viewCode) != 0) continue;
+      if (all != 0 || (any & kInvalidBit)) return;
+      if (any == 0 && (v[0]->viewCode & v[1]->viewCode & v[2]->viewCode) != 0) return;
       if (perTriangleVertices) {
         // The snapping transformVertex deferred (the same function of the same clip coordinates, so the same
         // vertices end up invalid as in the shared-vertex path).
         for (int k = 0; k < 3; ++k)
           if (local[k].outcode == 0 && !snapVertex(local[k].clip, ctx, local[k].snapped)) local[k].outcode = kInvalidBit;
         any = local[0].outcode | local[1].outcode | local[2].outcode;
-        if (any & kInvalidBit) continue;
+        if (any & kInvalidBit) return;
       }
       const Material& material = scene.materials[scene.triangleMaterial[tri]];
       const bool mask = view.alphaTest && material.alphaMode == AlphaMode::Mask;
       if (any == 0) {
         const Snapped s[3] = {v[0]->snapped, v[1]->snapped, v[2]->snapped};
         setupTriangle(s, nullptr, static_cast<uint32_t>(tri), material.doubleSided, mask, ctx, chunk.tris, chunk.clipBary);
-        continue;
+        return;
       }
       PolyVertex poly[16];
       const int n = clipPolygon(v, any, ctx, poly);
-      if (n < 3) continue;
+      if (n < 3) return;
       Snapped snapped[16];
       bool ok = true;
       for (int i = 0; i < n && ok; ++i) ok = snapVertex(poly[i].clip, ctx, snapped[i]);
-      if (!ok) continue;
+      if (!ok) return;
       for (int i = 1; i + 1 < n; ++i) {
         const Snapped s[3] = {snapped[0], snapped[i], snapped[i + 1]};
         const glm::vec3 b[3] = {poly[0].bary, poly[i].bary, poly[i + 1].bary};
         setupTriangle(s, b, static_cast<uint32_t>(tri), material.doubleSided, mask, ctx, chunk.tris, chunk.clipBary);
       }
+    };
+    int64_t tri = begin;
+    if (perTriangleVertices) {
+      // Four triangles at a time through the common case (all vertices inside the clip planes): transform, view-side
+      // and bounding-box rejection in SSE, the same operations as transformVertex/snapVertex/setupTriangle per lane.
+      // Every other triangle takes the scalar path, in triangle order.
+      for (; tri + 4 <= end; tri += 4) {
+        Batch4 batch;
+        prefilter4(scene, tri, view.clipFromWorld, ctx, batch);
+        for (int lane = 0; lane < 4; ++lane) {
+          if (batch.slow & (1 << lane)) {
+            processTriangle(tri + lane);
+          } else if (batch.setup & (1 << lane)) {
+            const Material& material = scene.materials[scene.triangleMaterial[tri + lane]];
+            const bool mask = view.alphaTest && material.alphaMode == AlphaMode::Mask;
+            setupTriangle(batch.s[lane], nullptr, static_cast<uint32_t>(tri + lane), material.doubleSided, mask, ctx,
+                          chunk.tris, chunk.clipBary);
+          }
+        }
+      }
     }
+    for (; tri < end; ++tri) processTriangle(tri);
     for (SetupTri& t : chunk.tris)
       if (t.clipBaryIndex != kNotClipped) t.clipBary = &chunk.clipBary[t.clipBaryIndex];
     // Bin in triangle order: counts, offsets, fill.
