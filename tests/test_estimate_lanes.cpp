@@ -9,10 +9,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <iomanip>
-#include <sstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <glm/geometric.hpp>
@@ -21,6 +23,7 @@
 #include "common/core/vpl_kernel.h"
 #include "common/estimate/estimator.h"
 #include "common/estimate/micro_linear_buffer.h"
+#include "common/estimate/post_process.h"
 #include "common/estimate/radial_lanes.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
@@ -273,5 +276,93 @@ TEST(EstimateSlotMap, EightWideEqualsScalar) {
       const Lanes8i idx = map.slotLanes<Lanes8>(dx, dy, dz);
       for (int l = 0; l < 8; ++l) ASSERT_EQ(idx[l], map.slot(dx[l], dy[l], dz[l])) << "M " << M << " lane " << l;
     }
+  }
+}
+
+namespace {
+
+// The separable edge-aware blur written as the formula in post_process.h reads, one pixel and one tap at a time:
+// w = exp(−k²/(2σ²)) · max(0, 1 − |d_q − d_p| / (τ d_p)) · max(0, n_p·n_q)^e · valid_q, taps −r … r in order.
+std::vector<glm::vec3> scalarSeparableBlur(const GBuffer& g, const BlurOptions& o, const std::vector<glm::vec3>& in) {
+  const int r = o.size / 2, W = g.width, H = g.height;
+  const float sigma = std::max(0.5f, static_cast<float>(o.size - 1) / 4.0f);
+  const bool integral = std::floor(o.normalExponent) == o.normalExponent;
+  auto weight = [&](size_t p, size_t q, int k) {
+    const float sw = std::exp(-static_cast<float>(k * k) / (2.0f * sigma * sigma));
+    const float invTol = 1.0f / (o.depthTolerance * g.depth[p]);
+    const float dd = g.depth[q] - g.depth[p];
+    const float wd = sw * std::max(0.0f, 1.0f - std::fabs(dd) * invTol);
+    float c = g.nWorld[p].x * g.nWorld[q].x + g.nWorld[p].y * g.nWorld[q].y + g.nWorld[p].z * g.nWorld[q].z;
+    c = c > 0.0f ? c : 0.0f;
+    float wn = 1.0f;
+    if (integral) {
+      for (int e = static_cast<int>(o.normalExponent); e > 0; e >>= 1) {
+        if (e & 1) wn = wn * c;
+        if (e > 1) c = c * c;
+      }
+    } else {
+      wn = std::pow(c, o.normalExponent);
+    }
+    return (wd * wn) * (g.valid[q] ? 1.0f : 0.0f);
+  };
+  auto pass = [&](const std::vector<glm::vec3>& src, bool vertical) {
+    std::vector<glm::vec3> dst(src.size(), glm::vec3(0.0f));
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const size_t p = g.index(x, y);
+        if (!g.valid[p]) continue;
+        float ws = 0.0f;
+        glm::vec3 acc(0.0f);
+        for (int k = -r; k <= r; ++k) {
+          const int qx = vertical ? x : x + k, qy = vertical ? y + k : y;
+          if (qx < 0 || qx >= W || qy < 0 || qy >= H) continue;
+          const size_t q = g.index(qx, qy);
+          const float w = weight(p, q, k);
+          ws = ws + w;
+          for (int c = 0; c < 3; ++c) acc[c] = acc[c] + w * src[q][c];
+        }
+        if (ws > 0.0f)
+          for (int c = 0; c < 3; ++c) dst[p][c] = acc[c] / ws;
+      }
+    return dst;
+  };
+  return pass(pass(in, false), true);
+}
+
+}  // namespace
+
+// The blur's vectorized rows (eight pixels per step, AVX2 where available) give every pixel the bits of the
+// formula evaluated pixel by pixel, on a G-buffer with random depths, normals and holes, a width that is not a
+// multiple of eight, two signals, and integral and non-integral normal exponents.
+TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
+  GBuffer g;
+  g.width = 45;
+  g.height = 23;
+  const size_t n = g.pixelCount();
+  g.pWorld.assign(n, glm::vec3(0.0f)); g.albedo.assign(n, glm::vec3(0.5f)); g.shadowDensity.assign(n, 0.0f);
+  g.depth.resize(n); g.nWorld.resize(n); g.valid.resize(n);
+  std::vector<glm::vec3> a(n), b(n);
+  for (size_t i = 0; i < n; ++i) {
+    g.depth[i] = 2.0f + (pos(rng) < 0.2f ? 1.0f : 0.0f) + 0.05f * pos(rng);
+    g.nWorld[i] = glm::normalize(glm::vec3(0.6f * u(rng), 1.0f, 0.6f * u(rng)));
+    g.valid[i] = pos(rng) < 0.9f ? 1 : 0;
+    a[i] = glm::vec3(pos(rng), pos(rng), pos(rng));
+    b[i] = glm::vec3(pos(rng), 0.0f, 10.0f * pos(rng));
+  }
+  for (const BlurOptions& o : {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true}}) {
+    std::vector<glm::vec3> fa = a, fb = b;
+    edgeAwareBlur(g, o, {&fa, &fb});
+    const std::vector<glm::vec3> ra = scalarSeparableBlur(g, o, a), rb = scalarSeparableBlur(g, o, b);
+    int differing = 0, smoothed = 0;
+    for (size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) {
+        differing += bitsOf(fa[i][c]) != bitsOf(ra[i][c]);
+        differing += bitsOf(fb[i][c]) != bitsOf(rb[i][c]);
+        smoothed += g.valid[i] && fa[i][c] != a[i][c];
+      }
+    EXPECT_EQ(differing, 0) << "blur size " << o.size << ", exponent " << o.normalExponent;
+    EXPECT_GT(smoothed, static_cast<int>(n));  // the blur changed the image: the comparison is not vacuous
   }
 }

@@ -1,7 +1,11 @@
+// The blur's 8-lane vectors are passed between always_inline helpers of this file only: no ABI is involved.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 #include "common/estimate/post_process.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <glm/geometric.hpp>
 
@@ -53,6 +57,88 @@ std::vector<glm::vec3> upsampleIndirect(const IndirectBuffer& ind, const std::ve
 namespace {
 // max(0, v) by value (std::max returns a reference, which keeps GCC from vectorizing the loops); NaN → 0.
 inline float positivePart(float v) { return v > 0.0f ? v : 0.0f; }
+
+// The separable blur's rows, kBlurLanes pixels at a time: per pixel the taps in order and per tap the same IEEE
+// operations as the formula in post_process.h, so every lane's result is that of a scalar loop over the taps.
+constexpr int kBlurLanes = 8;
+typedef float BlurF __attribute__((vector_size(4 * kBlurLanes)));
+typedef int32_t BlurI __attribute__((vector_size(4 * kBlurLanes)));
+
+struct BlurPlanes {
+  const float *depth, *invTol, *nx, *ny, *nz, *valid;  // padded rows: pixel (x, y) at y·stride + radius + x
+  int W, H, stride, radius;
+  const float* spatial;  // 2·radius + 1 Gaussian weights
+  bool integral;
+  int iexp;
+  float exponent;
+};
+
+constexpr int kMaxBlurChannels = 6;  // two signals of three channels
+
+#define RSMREF_BLUR_INLINE inline __attribute__((always_inline))
+RSMREF_BLUR_INLINE BlurF blurLoad(const float* p) {
+  BlurF v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+RSMREF_BLUR_INLINE BlurF positivePartLanes(BlurF v) { return v > 0.0f ? v : BlurF{}; }  // NaN → 0
+
+RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* src, float* const* dst, int nch,
+                                     bool vertical, int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
+    const size_t row = static_cast<size_t>(y) * b.stride + b.radius;
+    for (int x = 0; x < b.W; x += kBlurLanes) {
+      const size_t p = row + x;
+      const BlurF dP = blurLoad(b.depth + p), rP = blurLoad(b.invTol + p);
+      const BlurF nxP = blurLoad(b.nx + p), nyP = blurLoad(b.ny + p), nzP = blurLoad(b.nz + p);
+      BlurF ws{};
+      BlurF acc[kMaxBlurChannels] = {};
+      for (int k = -b.radius; k <= b.radius; ++k) {
+        if (vertical && (y + k < 0 || y + k >= b.H)) continue;
+        const size_t q = p + (vertical ? static_cast<ptrdiff_t>(k) * b.stride : k);
+        const BlurF dd = blurLoad(b.depth + q) - dP;
+        BlurF wk = b.spatial[k + b.radius] * positivePartLanes(1.0f - (dd < 0.0f ? -dd : dd) * rP);  // spatial · depth
+        BlurF cosine = positivePartLanes(nxP * blurLoad(b.nx + q) + nyP * blurLoad(b.ny + q) + nzP * blurLoad(b.nz + q));
+        BlurF base;
+        if (b.integral) {  // cosine^e by repeated squaring
+          base = BlurF{} + 1.0f;
+          for (int e = b.iexp; e > 0; e >>= 1) {
+            if (e & 1) base = base * cosine;
+            if (e > 1) cosine = cosine * cosine;
+          }
+        } else {
+          for (int l = 0; l < kBlurLanes; ++l) base[l] = std::pow(cosine[l], b.exponent);
+        }
+        wk = (wk * base) * blurLoad(b.valid + q);
+        ws = ws + wk;
+        for (int ch = 0; ch < nch; ++ch) acc[ch] = acc[ch] + wk * blurLoad(src[ch] + q);
+      }
+      const BlurI keep = (blurLoad(b.valid + p) > 0.0f) & (ws > 0.0f);
+      const int lanes = std::min(kBlurLanes, b.W - x);  // the row's last vector stores only its own pixels
+      for (int ch = 0; ch < nch; ++ch) {
+        const BlurF out = keep ? acc[ch] / ws : BlurF{};
+        if (lanes == kBlurLanes) std::memcpy(dst[ch] + p, &out, sizeof out);
+        else for (int l = 0; l < lanes; ++l) dst[ch][p + l] = out[l];
+      }
+    }
+  }
+}
+
+__attribute__((target("avx2"))) void blurRowsAvx2(const BlurPlanes& b, const float* const* src, float* const* dst,
+                                                  int nch, bool vertical, int y0, int y1) {
+  blurRowsBody(b, src, dst, nch, vertical, y0, y1);
+}
+void blurRowsBaseline(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0,
+                      int y1) {
+  blurRowsBody(b, src, dst, nch, vertical, y0, y1);
+}
+void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0,
+              int y1) {
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) blurRowsAvx2(b, src, dst, nch, vertical, y0, y1);
+  else blurRowsBaseline(b, src, dst, nch, vertical, y0, y1);
+}
+
 }  // namespace
 
 void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vector<glm::vec3>*> signals) {
@@ -74,7 +160,8 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
   // Structure of arrays with `radius` invalid pixels of padding on each side of every row, so the tap loops
   // run over x without bounds tests (and vectorize): the row stride is W + 2·radius.
   const int stride = W + 2 * radius;
-  const size_t padded = static_cast<size_t>(stride) * H;
+  // kBlurLanes floats of slack after the last row: the last vector of a row may read past it (never written).
+  const size_t padded = static_cast<size_t>(stride) * H + kBlurLanes;
   std::vector<float> depth(padded, 1.0f), nx(padded, 0.0f), ny(padded, 0.0f), nz(padded, 0.0f),
       valid(padded, 0.0f), invTol(padded, 0.0f);
   std::vector<std::vector<float>> planeA(nch, std::vector<float>(padded, 0.0f)), planeB = planeA;
@@ -93,65 +180,20 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
   });
 
   // One separable pass: dst(p) = Σ_k w(p, p + k·step) src(p + k·step) / Σ_k w, taps k = −r … r in order.
+  BlurPlanes planes{depth.data(), invTol.data(), nx.data(), ny.data(), nz.data(), valid.data(), W, H, stride, radius,
+                    spatial.data(), integral, iexp, o.normalExponent};
   auto pass = [&](const std::vector<std::vector<float>>& src, std::vector<std::vector<float>>& dst, bool vertical) {
+    std::vector<const float*> srcPlanes(nch);
+    std::vector<float*> dstPlanes(nch);
+    for (size_t ch = 0; ch < nch; ++ch) {
+      srcPlanes[ch] = src[ch].data();
+      dstPlanes[ch] = dst[ch].data();
+    }
     parallelForChunks(H, 4, [&](int64_t y0, int64_t y1) {
-      std::vector<float> wsum(W), wrow(W), cosRow(W), baseRow(W);
-      std::vector<std::vector<float>> acc(nch, std::vector<float>(W));
-      for (int y = static_cast<int>(y0); y < y1; ++y) {
-        const size_t row = static_cast<size_t>(y) * stride + radius;
-        std::fill(wsum.begin(), wsum.end(), 0.0f);
-        for (auto& a : acc) std::fill(a.begin(), a.end(), 0.0f);
-        for (int k = -radius; k <= radius; ++k) {
-          if (vertical && (y + k < 0 || y + k >= H)) continue;
-          const ptrdiff_t off = vertical ? static_cast<ptrdiff_t>(k) * stride : k;
-          const float sw = spatial[k + radius];
-          const float* __restrict dP = &depth[row];
-          const float* __restrict dQ = &depth[row + off];
-          const float* __restrict rP = &invTol[row];
-          const float* __restrict nxP = &nx[row];
-          const float* __restrict nyP = &ny[row];
-          const float* __restrict nzP = &nz[row];
-          const float* __restrict nxQ = &nx[row + off];
-          const float* __restrict nyQ = &ny[row + off];
-          const float* __restrict nzQ = &nz[row + off];
-          const float* __restrict vQ = &valid[row + off];
-          float* __restrict ws = wsum.data();
-          float* __restrict wk = wrow.data();
-          float* __restrict cosine = cosRow.data();
-          float* __restrict base = baseRow.data();
-          for (int x = 0; x < W; ++x) {
-            const float dd = dQ[x] - dP[x];
-            wk[x] = sw * positivePart(1.0f - (dd < 0.0f ? -dd : dd) * rP[x]);  // spatial · depth
-          }
-          for (int x = 0; x < W; ++x)
-            cosine[x] = positivePart(nxP[x] * nxQ[x] + nyP[x] * nyQ[x] + nzP[x] * nzQ[x]);
-          if (integral) {  // cosine^e by repeated squaring, one vector loop per bit of e
-            std::fill(baseRow.begin(), baseRow.end(), 1.0f);
-            for (int e = iexp; e > 0; e >>= 1) {
-              if (e & 1)
-                for (int x = 0; x < W; ++x) base[x] = base[x] * cosine[x];
-              if (e > 1)
-                for (int x = 0; x < W; ++x) cosine[x] = cosine[x] * cosine[x];
-            }
-          } else {
-            for (int x = 0; x < W; ++x) base[x] = std::pow(cosine[x], o.normalExponent);
-          }
-          for (int x = 0; x < W; ++x) {
-            wk[x] = (wk[x] * base[x]) * vQ[x];
-            ws[x] = ws[x] + wk[x];
-          }
-          for (size_t ch = 0; ch < nch; ++ch) {
-            const float* __restrict sQ = &src[ch][row + off];
-            float* __restrict ac = acc[ch].data();
-            for (int x = 0; x < W; ++x) ac[x] = ac[x] + wk[x] * sQ[x];
-          }
-        }
-        const float* vP = &valid[row];
-        for (size_t ch = 0; ch < nch; ++ch) {
-          float* out = &dst[ch][row];
-          for (int x = 0; x < W; ++x) out[x] = (vP[x] > 0.0f && wsum[x] > 0.0f) ? acc[ch][x] / wsum[x] : 0.0f;
-        }
-      }
+      for (size_t ch0 = 0; ch0 < nch; ch0 += kMaxBlurChannels)  // more signals: the same weights again per group
+        blurRows(planes, srcPlanes.data() + ch0, dstPlanes.data() + ch0,
+                 static_cast<int>(std::min<size_t>(kMaxBlurChannels, nch - ch0)), vertical, static_cast<int>(y0),
+                 static_cast<int>(y1));
     });
   };
 
