@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <string>
 
 #include <glm/geometric.hpp>
@@ -89,11 +88,7 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
   auto q = [fp16](float v) { return fp16 ? quantizeHalf(v) : v; };
   auto q3 = [&](const glm::vec3& v) { return fp16 ? glm::vec3(quantizeHalf(v.x), quantizeHalf(v.y), quantizeHalf(v.z)) : v; };
 
-  struct Pixels : PixelSink {
-    std::function<void(int, int, uint32_t, const glm::vec3&, bool)> f;
-    void pixel(int x, int y, uint32_t triangle, const glm::vec3& b, bool back) override { f(x, y, triangle, b, back); }
-  } sink;
-  sink.f = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
+  auto resolve = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
     const size_t i = g.index(x, y);
     if (tri == kNoTriangle) {
       g.pWorld[i] = g.albedo[i] = g.nWorld[i] = glm::vec3(0.0f);
@@ -118,6 +113,7 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
   rv.height = g.height;
   rv.projection = Projection::Perspective;
   rv.cullBackFaces = options.cullBackFaces;
+  LambdaSink<decltype(resolve)> sink(resolve);
   rasterize(scene, rv, sink);
 }
 

@@ -67,6 +67,19 @@ class PixelSink {
 };
 void rasterize(const Scene& scene, const RasterView& view, PixelSink& sink);  // countCoverage is ignored
 
+// A PixelSink calling f(x, y, triangle, barycentric, backFacing) directly (one indirect call per pixel).
+template <class F>
+class LambdaSink final : public PixelSink {
+ public:
+  explicit LambdaSink(F& f) : f_(f) {}
+  void pixel(int x, int y, uint32_t triangle, const glm::vec3& b, bool backFacing) override {
+    f_(x, y, triangle, b, backFacing);
+  }
+
+ private:
+  F& f_;
+};
+
 // Attributes of a scene triangle at barycentrics b for its vertices (i0, i1, i2).
 struct SurfacePoint {
   glm::vec3 pWorld{0.0f};

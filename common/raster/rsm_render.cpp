@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <string>
 
 #include <glm/geometric.hpp>
@@ -149,11 +148,7 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   auto q3 = [&](const glm::vec3& v) { return fp16 ? glm::vec3(quantizeHalf(v.x), quantizeHalf(v.y), quantizeHalf(v.z)) : v; };
 
   // The texel's attributes, resolved in the tile task that rasterized it.
-  struct Texels : PixelSink {
-    std::function<void(int, int, uint32_t, const glm::vec3&, bool)> f;
-    void pixel(int x, int y, uint32_t triangle, const glm::vec3& b, bool back) override { f(x, y, triangle, b, back); }
-  } sink;
-  sink.f = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
+  auto resolve = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
     const size_t i = rsm.index(x, y);
     double dOmega = 0.0;
     if (spot) dOmega = cornerF(x + 1, y + 1) - cornerF(x, y + 1) - cornerF(x + 1, y) + cornerF(x, y);
@@ -195,6 +190,7 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   rv.height = h;
   rv.projection = spot ? Projection::Perspective : Projection::Orthographic;
   rv.cullBackFaces = options.cullBackFaces;
+  LambdaSink<decltype(resolve)> sink(resolve);
   rasterize(scene, rv, sink);
 }
 

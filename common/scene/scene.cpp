@@ -41,13 +41,26 @@ glm::vec4 sampleBilinear(const Texture& texture, glm::vec2 uv) {
   const float fx = std::floor(x), fy = std::floor(y);
   const float tx = x - fx, ty = y - fy;
   const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-  auto texel = [&](int i, int j) {
-    const int xi = wrapCoordinate(i, texture.width, texture.wrapS);
-    const int yj = wrapCoordinate(j, texture.height, texture.wrapT);
-    return texture.texels[static_cast<size_t>(yj) * texture.width + xi];
-  };
-  const glm::vec4 top = texel(x0, y0) * (1.0f - tx) + texel(x0 + 1, y0) * tx;
-  const glm::vec4 bottom = texel(x0, y0 + 1) * (1.0f - tx) + texel(x0 + 1, y0 + 1) * tx;
+  // Wrapped coordinates of the two columns and rows; every wrap mode maps 0 ≤ i < n to i, so the common case
+  // of a footprint inside the texture needs no wrapping (no integer divisions).
+  int xs[2], ys[2];
+  if (x0 >= 0 && x0 + 1 < texture.width) {
+    xs[0] = x0;
+    xs[1] = x0 + 1;
+  } else {
+    xs[0] = wrapCoordinate(x0, texture.width, texture.wrapS);
+    xs[1] = wrapCoordinate(x0 + 1, texture.width, texture.wrapS);
+  }
+  if (y0 >= 0 && y0 + 1 < texture.height) {
+    ys[0] = y0;
+    ys[1] = y0 + 1;
+  } else {
+    ys[0] = wrapCoordinate(y0, texture.height, texture.wrapT);
+    ys[1] = wrapCoordinate(y0 + 1, texture.height, texture.wrapT);
+  }
+  auto texel = [&](int i, int j) { return texture.texels[static_cast<size_t>(ys[j]) * texture.width + xs[i]]; };
+  const glm::vec4 top = texel(0, 0) * (1.0f - tx) + texel(1, 0) * tx;
+  const glm::vec4 bottom = texel(0, 1) * (1.0f - tx) + texel(1, 1) * tx;
   return top * (1.0f - ty) + bottom * ty;
 }
 
