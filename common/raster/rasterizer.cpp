@@ -359,6 +359,50 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
   }
 }
 
+inline bool fitsInt32(int64_t v) {
+  return v >= std::numeric_limits<int32_t>::min() && v <= std::numeric_limits<int32_t>::max();
+}
+
+// One row of a triangle's edge loop, four pixels at a time: coverage (E_i ≥ 0 for all three edges), the depth key
+// keyRow + keyDx · (x − px0) in float and the strict '<' depth test, as in the scalar loop; pixels are distinct
+// within a row, so the lanes are independent. depth and winner are indexed by x; lanes past xe are rewritten
+// with their own values.
+inline void rasterizeRowFourWide(const SetupTri& t, int64_t e0, int64_t e1, int64_t e2, int64_t step0, int64_t step1,
+                                 int64_t step2, int xs, int xe, float keyRow, float* depth, const SetupTri** winner) {
+  auto lanes = [](int64_t e, int64_t step) {  // e + k·step modulo 2^32
+    const uint32_t e32 = static_cast<uint32_t>(e), s32 = static_cast<uint32_t>(step);
+    return _mm_setr_epi32(static_cast<int32_t>(e32), static_cast<int32_t>(e32 + s32),
+                          static_cast<int32_t>(e32 + 2u * s32), static_cast<int32_t>(e32 + 3u * s32));
+  };
+  auto step4 = [](int64_t step) { return _mm_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(step) * 4u)); };
+  __m128i E0 = lanes(e0, step0), E1 = lanes(e1, step1), E2 = lanes(e2, step2);
+  const __m128i S0 = step4(step0), S1 = step4(step1), S2 = step4(step2);
+  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3), four = _mm_set1_epi32(4);
+  __m128i dx = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), laneIndex);
+  const __m128 kRow = _mm_set1_ps(keyRow), kDx = _mm_set1_ps(t.keyDx);
+  const __m128i self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
+  for (int x = xs; x <= xe; x += 4) {
+    const __m128i inside = _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(E0, E1), E2), 31),
+                                            _mm_cmpgt_epi32(_mm_set1_epi32(xe - x + 1), laneIndex));
+    const __m128 key = _mm_add_ps(kRow, _mm_mul_ps(kDx, _mm_cvtepi32_ps(dx)));
+    const __m128 old = _mm_loadu_ps(depth + x);
+    const __m128 update = _mm_and_ps(_mm_cmplt_ps(key, old), _mm_castsi128_ps(inside));
+    if (_mm_movemask_ps(update)) {
+      _mm_storeu_ps(depth + x, _mm_or_ps(_mm_and_ps(update, key), _mm_andnot_ps(update, old)));
+      const __m128i u = _mm_castps_si128(update);
+      const __m128i lo = _mm_unpacklo_epi32(u, u), hi = _mm_unpackhi_epi32(u, u);
+      __m128i* w = reinterpret_cast<__m128i*>(winner + x);
+      const __m128i w0 = _mm_loadu_si128(w), w1 = _mm_loadu_si128(w + 1);
+      _mm_storeu_si128(w, _mm_or_si128(_mm_and_si128(lo, self), _mm_andnot_si128(lo, w0)));
+      _mm_storeu_si128(w + 1, _mm_or_si128(_mm_and_si128(hi, self), _mm_andnot_si128(hi, w1)));
+    }
+    E0 = _mm_add_epi32(E0, S0);
+    E1 = _mm_add_epi32(E1, S1);
+    E2 = _mm_add_epi32(E2, S2);
+    dx = _mm_add_epi32(dx, four);
+  }
+}
+
 struct PolyVertex {
   glm::vec4 clip;
   glm::vec3 bary;
@@ -560,8 +604,9 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
   // 3 + 4. Rasterize each tile in triangle order, then resolve its pixels.
   parallelForTiles(view.width, view.height, kTileSize, [&](const Tile& tile) {
     const int tw = tile.x1 - tile.x0;
-    std::array<float, kTileSize * kTileSize> depth;
-    std::array<const SetupTri*, kTileSize * kTileSize> winner;
+    // Padded: the four-wide row loop reads and writes back (unchanged) up to three entries past a row's end.
+    std::array<float, kTileSize * kTileSize + 4> depth;
+    std::array<const SetupTri*, kTileSize * kTileSize + 4> winner;
     depth.fill(std::numeric_limits<float>::infinity());
     winner.fill(nullptr);
     for (const Chunk& chunk : chunks) {
@@ -578,6 +623,7 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
         const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel;
         const int64_t step0 = int64_t(t.a[0]) * kSubPixel, step1 = int64_t(t.a[1]) * kSubPixel,
                       step2 = int64_t(t.a[2]) * kSubPixel;
+        const bool fourWide = !t.alphaMask && !coverage;
         for (int y = ys; y <= ye; ++y) {
           const int64_t sy = int64_t(y) * kSubPixel + kHalfPixel;
           int64_t e0 = int64_t(t.a[0]) * sx + int64_t(t.b[0]) * sy + t.c[0];
@@ -585,6 +631,16 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
           int64_t e2 = int64_t(t.a[2]) * sx + int64_t(t.b[2]) * sy + t.c[2];
           const float keyRow = t.key0 + t.keyDy * static_cast<float>(y - t.py0);
           const int row = (y - tile.y0) * tw - tile.x0;
+          if (fourWide) {
+            // The edge functions are affine along the row: if they fit in 32 bits at both ends they do at every
+            // pixel of it, and 32-bit lanes give the same signs (lanes past the end may wrap: they are masked).
+            const int64_t n = xe - xs;
+            if (fitsInt32(e0) && fitsInt32(e1) && fitsInt32(e2) && fitsInt32(e0 + step0 * n) &&
+                fitsInt32(e1 + step1 * n) && fitsInt32(e2 + step2 * n)) {
+              rasterizeRowFourWide(t, e0, e1, e2, step0, step1, step2, xs, xe, keyRow, &depth[row], &winner[row]);
+              continue;
+            }
+          }
           for (int x = xs; x <= xe; ++x, e0 += step0, e1 += step1, e2 += step2) {
             if ((e0 | e1 | e2) < 0) continue;
             if (t.alphaMask) {
