@@ -567,8 +567,8 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
       // Four triangles at a time through the common case (all vertices inside the clip planes): transform, view-side
       // and bounding-box rejection in SSE, the same operations as transformVertex/snapVertex/setupTriangle per lane.
       // Every other triangle takes the scalar path, in triangle order.
+      Batch4 batch;  // once per chunk: its Snapped members are value-initialized
       for (; tri + 4 <= end; tri += 4) {
-        Batch4 batch;
         prefilter4(scene, tri, view.clipFromWorld, ctx, batch);
         for (int lane = 0; lane < 4; ++lane) {
           if (batch.slow & (1 << lane)) {
