@@ -79,8 +79,10 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
                                      EstimatorStats& stats) {
   const RadialPatternParams& pattern = *su.pattern;
   const int P = pattern.paths, S = pattern.samplesPerPath;
-  constexpr int kGroup = 256;  // samples per lane whose records are requested before the first is used
-  const int pathsPerGroup = std::max(1, kGroup / S);
+  constexpr int kGroup = 256;     // samples per lane and group of paths
+  constexpr int kGroupPaths = 32;
+  constexpr int kLead = 16;        // samples placed (and their records requested) ahead of the retrieval
+  const int pathsPerGroup = std::max(1, std::min(kGroupPaths, kGroup / S));
   const float invS = radialInvS(pattern);
   const float R = su.rmaxTexels;
   const int W = su.width;
@@ -104,42 +106,51 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   alignas(32) LaneI texelOf[kGroup];
   alignas(32) LaneI retrievable[kGroup];
   alignas(32) LaneF weightOf[kGroup];
+  alignas(32) LaneF pathCos[kGroupPaths], pathSin[kGroupPaths], pathU[kGroupPaths];
   LaneI nBeyond{}, nOutside{}, nInvalid{}, nRetrieved{}, nOccluded{};
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
 
   for (int j0 = 0; j0 < P; j0 += pathsPerGroup) {
     const int j1 = std::min(P, j0 + pathsPerGroup);
-    // Every sample's texel (radialPath, radialSample, texelOf of estimator.cpp) and a prefetch of its record.
+    // The group's paths (radialPath of radial_pattern.h).
     for (int j = j0; j < j1; ++j) {
       const LaneF xiTheta = unitFloatLanes(pcgLanes((2u + 2u * static_cast<uint32_t>(j)) + base));
-      const LaneF u = unitFloatLanes(pcgLanes((3u + 2u * static_cast<uint32_t>(j)) + base));
+      pathU[j - j0] = unitFloatLanes(pcgLanes((3u + 2u * static_cast<uint32_t>(j)) + base));
       const LaneF theta = sector * ((static_cast<float>(j) + rotation) + pattern.angleJitter * (xiTheta - 0.5f));
-      LaneF cosTheta{}, sinTheta{};
       for (int l = 0; l < kRadialLanes; ++l) {
-        cosTheta[l] = std::cos(theta[l]);
-        sinTheta[l] = std::sin(theta[l]);
-      }
-      for (int k = 0; k < S; ++k) {
-        const int c = (j - j0) * S + k;
-        const LaneF tn = (static_cast<float>(k) + u) * invS;
-        const LaneF tn2 = tn * tn;
-        const LaneF r = rScaled * tn2;
-        weightOf[c] = (weightScale * (tn2 * tn)) * invS;
-        const LaneI within = r <= R;
-        const LaneF su_ = s + r * cosTheta, tv = t + r * sinTheta;
-        const LaneI inside = (su_ >= 0.0f) & (tv >= 0.0f) & (su_ < widthF) & (tv < heightF);
-        const LaneU texel = (LaneU)__builtin_convertvector(tv, LaneI) * static_cast<uint32_t>(W) +
-                            (LaneU)__builtin_convertvector(su_, LaneI);
-        const LaneI ok = active & within & inside;
-        texelOf[c] = (LaneI)texel & ok;  // texel 0 where not retrievable: a harmless read, masked out below
-        retrievable[c] = ok;
-        nBeyond -= active & ~within;
-        nOutside -= active & within & ~inside;
-        const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
-        for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(&texels[ti[l]]);
+        pathCos[j - j0][l] = std::cos(theta[l]);
+        pathSin[j - j0][l] = std::sin(theta[l]);
       }
     }
+    // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of estimator.cpp) and a prefetch of
+    // its record. Samples are placed kLead ahead of their retrieval, so the reads overlap the arithmetic.
+    int placePath = 0, placeK = 0;
+    auto placeNext = [&]() __attribute__((always_inline)) {
+      const int c = placePath * S + placeK;
+      const LaneF tn = (static_cast<float>(placeK) + pathU[placePath]) * invS;
+      const LaneF tn2 = tn * tn;
+      const LaneF r = rScaled * tn2;
+      weightOf[c] = (weightScale * (tn2 * tn)) * invS;
+      const LaneI within = r <= R;
+      const LaneF su_ = s + r * pathCos[placePath], tv = t + r * pathSin[placePath];
+      const LaneI inside = (su_ >= 0.0f) & (tv >= 0.0f) & (su_ < widthF) & (tv < heightF);
+      const LaneU texel = (LaneU)__builtin_convertvector(tv, LaneI) * static_cast<uint32_t>(W) +
+                          (LaneU)__builtin_convertvector(su_, LaneI);
+      const LaneI ok = active & within & inside;
+      texelOf[c] = (LaneI)texel & ok;  // texel 0 where not retrievable: a harmless read, masked out below
+      retrievable[c] = ok;
+      nBeyond -= active & ~within;
+      nOutside -= active & within & ~inside;
+      const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
+      for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(&texels[ti[l]]);
+      if (++placeK == S) {
+        placeK = 0;
+        ++placePath;
+      }
+    };
+    const int groupSamples = (j1 - j0) * S;
+    for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
     // The retrievals, path by path, near to far (Algorithm 1 / 5).
     for (int j = j0; j < j1; ++j) {
       if constexpr (V != LaneVisibility::None) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
@@ -149,6 +160,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       }
       for (int k = 0; k < S; ++k) {
         const int c = (j - j0) * S + k;
+        if (c + kLead < groupSamples) placeNext();
         const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
         const PackedTexel* T[kRadialLanes];
         for (int l = 0; l < kRadialLanes; ++l) T[l] = &texels[ti[l]];
