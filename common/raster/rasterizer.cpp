@@ -363,44 +363,70 @@ inline bool fitsInt32(int64_t v) {
   return v >= std::numeric_limits<int32_t>::min() && v <= std::numeric_limits<int32_t>::max();
 }
 
-// One row of a triangle's edge loop, four pixels at a time: coverage (E_i ≥ 0 for all three edges), the depth key
-// keyRow + keyDx · (x − px0) in float and the strict '<' depth test, as in the scalar loop; pixels are distinct
-// within a row, so the lanes are independent. depth and winner are indexed by x; lanes past xe are rewritten
-// with their own values.
-inline void rasterizeRowFourWide(const SetupTri& t, int64_t e0, int64_t e1, int64_t e2, int64_t step0, int64_t step1,
-                                 int64_t step2, int xs, int xe, float keyRow, float* depth, const SetupTri** winner) {
-  auto lanes = [](int64_t e, int64_t step) {  // e + k·step modulo 2^32
-    const uint32_t e32 = static_cast<uint32_t>(e), s32 = static_cast<uint32_t>(step);
-    return _mm_setr_epi32(static_cast<int32_t>(e32), static_cast<int32_t>(e32 + s32),
-                          static_cast<int32_t>(e32 + 2u * s32), static_cast<int32_t>(e32 + 3u * s32));
-  };
-  auto step4 = [](int64_t step) { return _mm_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(step) * 4u)); };
-  __m128i E0 = lanes(e0, step0), E1 = lanes(e1, step1), E2 = lanes(e2, step2);
-  const __m128i S0 = step4(step0), S1 = step4(step1), S2 = step4(step2);
-  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3), four = _mm_set1_epi32(4);
-  __m128i dx = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), laneIndex);
-  const __m128 kRow = _mm_set1_ps(keyRow), kDx = _mm_set1_ps(t.keyDx);
-  const __m128i self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
-  for (int x = xs; x <= xe; x += 4) {
-    const __m128i inside = _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(E0, E1), E2), 31),
-                                            _mm_cmpgt_epi32(_mm_set1_epi32(xe - x + 1), laneIndex));
-    const __m128 key = _mm_add_ps(kRow, _mm_mul_ps(kDx, _mm_cvtepi32_ps(dx)));
-    const __m128 old = _mm_loadu_ps(depth + x);
-    const __m128 update = _mm_and_ps(_mm_cmplt_ps(key, old), _mm_castsi128_ps(inside));
-    if (_mm_movemask_ps(update)) {
-      _mm_storeu_ps(depth + x, _mm_or_ps(_mm_and_ps(update, key), _mm_andnot_ps(update, old)));
-      const __m128i u = _mm_castps_si128(update);
-      const __m128i lo = _mm_unpacklo_epi32(u, u), hi = _mm_unpackhi_epi32(u, u);
-      __m128i* w = reinterpret_cast<__m128i*>(winner + x);
-      const __m128i w0 = _mm_loadu_si128(w), w1 = _mm_loadu_si128(w + 1);
-      _mm_storeu_si128(w, _mm_or_si128(_mm_and_si128(lo, self), _mm_andnot_si128(lo, w0)));
-      _mm_storeu_si128(w + 1, _mm_or_si128(_mm_and_si128(hi, self), _mm_andnot_si128(hi, w1)));
-    }
-    E0 = _mm_add_epi32(E0, S0);
-    E1 = _mm_add_epi32(E1, S1);
-    E2 = _mm_add_epi32(E2, S2);
-    dx = _mm_add_epi32(dx, four);
+// A triangle's edge loop over its box [xs, xe] × [ys, ye] inside one tile, four pixels at a time: coverage
+// (E_i ≥ 0 for all three edges), the depth key keyRow + keyDx · (x − px0) in float and the strict '<' depth
+// test, as in the scalar loop (pixels of one triangle are distinct, so the lanes are independent). The edge
+// functions are affine, so if they fit in 32 bits at the box's corners they do at every pixel of it, and 32-bit
+// lanes (stepped modulo 2^32) give the same signs; lanes past a row's end are masked and their depth and winner
+// entries rewritten with their own values. Returns false, doing nothing, where the corners do not fit.
+// depth and winner are indexed by y · rowStride + x.
+inline bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth,
+                                 const SetupTri** winner, int rowStride) {
+  const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+  const int64_t nx = xe - xs, ny = ye - ys;
+  int64_t e[3], stepX[3], stepY[3];
+  for (int i = 0; i < 3; ++i) {
+    e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
+    stepX[i] = int64_t(t.a[i]) * kSubPixel;
+    stepY[i] = int64_t(t.b[i]) * kSubPixel;
+    const int64_t right = e[i] + stepX[i] * nx;
+    if (!fitsInt32(e[i]) || !fitsInt32(right) || !fitsInt32(e[i] + stepY[i] * ny) ||
+        !fitsInt32(right + stepY[i] * ny))
+      return false;
   }
+  auto lanes = [](int64_t v, int64_t step) {  // v + k·step modulo 2^32
+    const uint32_t v32 = static_cast<uint32_t>(v), s32 = static_cast<uint32_t>(step);
+    return _mm_setr_epi32(static_cast<int32_t>(v32), static_cast<int32_t>(v32 + s32),
+                          static_cast<int32_t>(v32 + 2u * s32), static_cast<int32_t>(v32 + 3u * s32));
+  };
+  auto splat = [](int64_t v) { return _mm_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(v))); };
+  __m128i R0 = lanes(e[0], stepX[0]), R1 = lanes(e[1], stepX[1]), R2 = lanes(e[2], stepX[2]);
+  const __m128i S0 = splat(stepX[0] * 4), S1 = splat(stepX[1] * 4), S2 = splat(stepX[2] * 4);
+  const __m128i B0 = splat(stepY[0]), B1 = splat(stepY[1]), B2 = splat(stepY[2]);
+  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3), four = _mm_set1_epi32(4);
+  const __m128i dx0 = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), laneIndex);
+  const __m128 kDx = _mm_set1_ps(t.keyDx);
+  const __m128i self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
+  for (int y = ys; y <= ye; ++y) {
+    const __m128 kRow = _mm_set1_ps(t.key0 + t.keyDy * static_cast<float>(y - t.py0));
+    float* d = depth + static_cast<ptrdiff_t>(y) * rowStride;
+    const SetupTri** wn = winner + static_cast<ptrdiff_t>(y) * rowStride;
+    __m128i E0 = R0, E1 = R1, E2 = R2, dx = dx0;
+    for (int x = xs; x <= xe; x += 4) {
+      const __m128i inside = _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(E0, E1), E2), 31),
+                                              _mm_cmpgt_epi32(_mm_set1_epi32(xe - x + 1), laneIndex));
+      const __m128 key = _mm_add_ps(kRow, _mm_mul_ps(kDx, _mm_cvtepi32_ps(dx)));
+      const __m128 old = _mm_loadu_ps(d + x);
+      const __m128 update = _mm_and_ps(_mm_cmplt_ps(key, old), _mm_castsi128_ps(inside));
+      if (_mm_movemask_ps(update)) {
+        _mm_storeu_ps(d + x, _mm_or_ps(_mm_and_ps(update, key), _mm_andnot_ps(update, old)));
+        const __m128i u = _mm_castps_si128(update);
+        const __m128i lo = _mm_unpacklo_epi32(u, u), hi = _mm_unpackhi_epi32(u, u);
+        __m128i* w = reinterpret_cast<__m128i*>(wn + x);
+        const __m128i w0 = _mm_loadu_si128(w), w1 = _mm_loadu_si128(w + 1);
+        _mm_storeu_si128(w, _mm_or_si128(_mm_and_si128(lo, self), _mm_andnot_si128(lo, w0)));
+        _mm_storeu_si128(w + 1, _mm_or_si128(_mm_and_si128(hi, self), _mm_andnot_si128(hi, w1)));
+      }
+      E0 = _mm_add_epi32(E0, S0);
+      E1 = _mm_add_epi32(E1, S1);
+      E2 = _mm_add_epi32(E2, S2);
+      dx = _mm_add_epi32(dx, four);
+    }
+    R0 = _mm_add_epi32(R0, B0);
+    R1 = _mm_add_epi32(R1, B1);
+    R2 = _mm_add_epi32(R2, B2);
+  }
+  return true;
 }
 
 struct PolyVertex {
@@ -623,7 +649,11 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
         const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel;
         const int64_t step0 = int64_t(t.a[0]) * kSubPixel, step1 = int64_t(t.a[1]) * kSubPixel,
                       step2 = int64_t(t.a[2]) * kSubPixel;
-        const bool fourWide = !t.alphaMask && !coverage;
+        // depth/winner index of pixel (x, y): (y − y0) · tw + x − x0.
+        if (!t.alphaMask && !coverage &&
+            rasterizeBoxFourWide(t, xs, xe, ys, ye, &depth[0] - (tile.y0 * tw + tile.x0),
+                                 &winner[0] - (tile.y0 * tw + tile.x0), tw))
+          continue;
         for (int y = ys; y <= ye; ++y) {
           const int64_t sy = int64_t(y) * kSubPixel + kHalfPixel;
           int64_t e0 = int64_t(t.a[0]) * sx + int64_t(t.b[0]) * sy + t.c[0];
@@ -631,16 +661,6 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
           int64_t e2 = int64_t(t.a[2]) * sx + int64_t(t.b[2]) * sy + t.c[2];
           const float keyRow = t.key0 + t.keyDy * static_cast<float>(y - t.py0);
           const int row = (y - tile.y0) * tw - tile.x0;
-          if (fourWide) {
-            // The edge functions are affine along the row: if they fit in 32 bits at both ends they do at every
-            // pixel of it, and 32-bit lanes give the same signs (lanes past the end may wrap: they are masked).
-            const int64_t n = xe - xs;
-            if (fitsInt32(e0) && fitsInt32(e1) && fitsInt32(e2) && fitsInt32(e0 + step0 * n) &&
-                fitsInt32(e1 + step1 * n) && fitsInt32(e2 + step2 * n)) {
-              rasterizeRowFourWide(t, e0, e1, e2, step0, step1, step2, xs, xe, keyRow, &depth[row], &winner[row]);
-              continue;
-            }
-          }
           for (int x = xs; x <= xe; ++x, e0 += step0, e1 += step1, e2 += step2) {
             if ((e0 | e1 | e2) < 0) continue;
             if (t.alphaMask) {
