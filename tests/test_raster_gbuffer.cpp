@@ -204,6 +204,38 @@ TEST(ShadowDensity, LookupEqualsAlgorithm4ForEveryKernel) {
   }
 }
 
+// The k = 4 lookup computes its floors and bounds in SSE2 lanes: the same bits as the reference on scattered
+// points of a directional RSM (texel-boundary fractions, both sides of every RSM edge) and far outside it (the
+// scalar fallback beyond 2^22 texels).
+TEST(ShadowDensity, Kernel4LanesEqualAlgorithm4) {
+  Scene s = bigFloor();
+  test::addBlock(s, {-0.3f, 0.8f, -0.3f}, {0.3f, 1.0f, 0.3f});
+  test::finishScene(s);
+  Light sun;
+  sun.type = LightType::Directional;
+  sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
+  RsmOptions ro;
+  ro.size = 37;
+  const Rsm rsm = renderRsm(s, sun, ro);
+  const ShadowMapLookup lookup(rsm, 4, 0.01f);
+  uint32_t state = 12345u;
+  auto next = [&] {  // xorshift32, in [0, 1)
+    state ^= state << 13;
+    state ^= state >> 17;
+    state ^= state << 5;
+    return static_cast<float>(state >> 8) / 16777216.0f;
+  };
+  int partial = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const float scale = i % 100 == 0 ? 1e7f : 3.0f;
+    const glm::vec3 p(scale * (2.0f * next() - 1.0f), 1.2f * next(), scale * (2.0f * next() - 1.0f));
+    const float expected = shadowDensity(rsm, p, 4, 0.01f);
+    ASSERT_EQ(lookup.density(p), expected) << "point " << i;
+    partial += expected > 0.0f && expected < 1.0f;
+  }
+  EXPECT_GT(partial, 100);
+}
+
 TEST(GBuffer, Fp16IsQuantizedFp32AndThreadsAgree) {
   Scene s = test::emptyScene();
   test::addRoom(s, {-1, 0, -1}, {1, 2, 1}, 4);

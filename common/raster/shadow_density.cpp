@@ -6,6 +6,8 @@
 
 #include <glm/vec4.hpp>
 
+#include <emmintrin.h>
+
 #include "common/core/error.h"
 #include "common/core/parallel.h"
 
@@ -72,7 +74,45 @@ float ShadowMapLookup::density(const glm::vec3& pWorld) const {
   // The default kernel (4) and the other even ones a port is likely to use, specialised.
   switch (kernelSize_) {
     case 2: return algorithm4<2>(rsm_, pWorld, kernelSize_, litAt);
-    case 4: return algorithm4<4>(rsm_, pWorld, kernelSize_, litAt);
+    case 4: {
+      // algorithm4<4> with the kernel's four columns and rows in SSE2 lanes: the same float sums u + i, floors
+      // (exact through truncation for |x| < 2^22, where every float with a fraction converts exactly) and
+      // bounds tests, and the same per-sample test; samples outside the RSM are masked out of the count.
+      const Rsm& rsm = rsm_;
+      const glm::vec4 pLight = rsm.view.lightFromWorld * glm::vec4(pWorld, 1.0f);
+      const glm::vec4 clip = rsm.view.clipFromLight * pLight;
+      if (!(clip.w > 0.0f)) return 1.0f;
+      const float pointDepth = -pLight.z;
+      const float u = (clip.x / clip.w * 0.5f + 0.5f) * static_cast<float>(rsm.width);
+      const float v = (0.5f - clip.y / clip.w * 0.5f) * static_cast<float>(rsm.height);
+      if (!std::isfinite(u) || !std::isfinite(v)) return 1.0f;
+      if (!(std::fabs(u) < 4194304.0f && std::fabs(v) < 4194304.0f)) return algorithm4<4>(rsm_, pWorld, 4, litAt);
+      const __m128 offsets = _mm_setr_ps(-2.0f, -1.0f, 0.0f, 1.0f);
+      auto floorLanes = [](__m128 x) {  // floor, as an integer, for |x| < 2^23
+        const __m128i t = _mm_cvttps_epi32(x);
+        return _mm_add_epi32(t, _mm_castps_si128(_mm_cmpgt_ps(_mm_cvtepi32_ps(t), x)));
+      };
+      const __m128i col = floorLanes(_mm_add_ps(_mm_set1_ps(u), offsets));
+      const __m128i row = floorLanes(_mm_add_ps(_mm_set1_ps(v), offsets));
+      const __m128i zero = _mm_setzero_si128();
+      const __m128i colInside = _mm_andnot_si128(_mm_cmpgt_epi32(zero, col), _mm_cmpgt_epi32(_mm_set1_epi32(rsm.width), col));
+      const __m128i rowInside = _mm_andnot_si128(_mm_cmpgt_epi32(zero, row), _mm_cmpgt_epi32(_mm_set1_epi32(rsm.height), row));
+      alignas(16) int32_t c[4], r[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(c), _mm_and_si128(col, colInside));
+      _mm_store_si128(reinterpret_cast<__m128i*>(r), row);
+      const int colMask = _mm_movemask_ps(_mm_castsi128_ps(colInside));
+      const int rowMask = _mm_movemask_ps(_mm_castsi128_ps(rowInside));
+      static constexpr int kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+      const __m128 bias = _mm_set1_ps(zBias_), depth = _mm_set1_ps(pointDepth);
+      int lit = 0;
+      for (int j = 0; j < 4; ++j) {
+        if (!(rowMask & (1 << j))) continue;
+        const float* texels = &depthOrInfinity_[static_cast<size_t>(r[j]) * rsm.width];
+        const __m128 d = _mm_setr_ps(texels[c[0]], texels[c[1]], texels[c[2]], texels[c[3]]);
+        lit += kBits[_mm_movemask_ps(_mm_cmpge_ps(_mm_add_ps(d, bias), depth)) & colMask];
+      }
+      return 1.0f - static_cast<float>(lit) / static_cast<float>(16);
+    }
     case 8: return algorithm4<8>(rsm_, pWorld, kernelSize_, litAt);
     default: return algorithm4<0>(rsm_, pWorld, kernelSize_, litAt);
   }
