@@ -550,3 +550,32 @@ TEST(EstimatePrecision, Fp16StaysCloseToFp32AndLandsOnHalfValues) {
   EXPECT_GT(num, 0.0);
   EXPECT_LT(num / den, 0.02);
 }
+
+// The path direction's exact float recipe (radial_pattern.h, contract §5) is a cos/sin good to about an ulp over
+// the angles the pattern produces, agrees with the C library to the last bit for most angles, and is exact at 0.
+TEST(EstimatePathDirection, RecipeIsAccurateOverThePatternsAngles) {
+  float c0, s0;
+  pathCosSin(0.0f, c0, s0);
+  EXPECT_EQ(c0, 1.0f);
+  EXPECT_EQ(s0, 0.0f);
+  std::mt19937 rng(2468);
+  std::uniform_real_distribution<float> u(-3.2f, 12.6f);  // θ_j ∈ [−π, 4π] for any angle jitter ≤ 1
+  double worst = 0.0;
+  int sameAsLibm = 0;
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    const float theta = u(rng);
+    float c, s;
+    pathCosSin(theta, c, s);
+    const double ec = std::fabs(c - std::cos(static_cast<double>(theta)));
+    const double es = std::fabs(s - std::sin(static_cast<double>(theta)));
+    worst = std::max({worst, ec, es});
+    ASSERT_LE(ec, 1.2e-7) << "cos at θ = " << theta;
+    ASSERT_LE(es, 1.2e-7) << "sin at θ = " << theta;
+    sameAsLibm += (c == std::cos(theta)) && (s == std::sin(theta));
+  }
+  EXPECT_GT(worst, 0.0);
+  EXPECT_GT(sameAsLibm, n / 2);
+  std::printf("path direction: worst absolute error %.3g over %d angles; %d identical to the C library\n", worst, n,
+              sameAsLibm);
+}

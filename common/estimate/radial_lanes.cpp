@@ -72,6 +72,24 @@ RSMREF_LANES_INLINE void loadTransposed(const PackedTexel* const* T, int offset,
   d = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
 }
 
+// pathCosSin of radial_pattern.h, lane by lane (floor as truncation corrected by one where it rounded up).
+RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& sinTheta) {
+  using namespace path_direction;
+  const LaneF x = theta * kTwoOverPi + 0.5f;
+  LaneF q = __builtin_convertvector(__builtin_convertvector(x, LaneI), LaneF);
+  q = q > x ? q - 1.0f : q;
+  const LaneF r = ((theta - q * kA) - q * kB) - q * kC;
+  const LaneF z = r * r;
+  const LaneF sinR = ((((kS3 * z + kS2) * z + kS1) * z) * r) + r;
+  const LaneF cosR = ((((kC3 * z + kC2) * z + kC1) * z) * z - 0.5f * z) + 1.0f;
+  const LaneI quadrant = __builtin_convertvector(q, LaneI) & 3;
+  const LaneI swap = (quadrant & 1) != 0;                         // quadrants 1, 3: cos ↔ sin
+  const LaneI negateCos = (quadrant == 1) | (quadrant == 2), negateSin = quadrant >= 2;
+  const LaneF c = swap ? sinR : cosR, s = swap ? cosR : sinR;
+  cosTheta = negateCos ? -c : c;
+  sinTheta = negateSin ? -s : s;
+}
+
 enum class LaneVisibility { None, Basic, Improved, Branchless };
 
 template <LaneVisibility V>
@@ -118,10 +136,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       const LaneF xiTheta = unitFloatLanes(pcgLanes((2u + 2u * static_cast<uint32_t>(j)) + base));
       pathU[j - j0] = unitFloatLanes(pcgLanes((3u + 2u * static_cast<uint32_t>(j)) + base));
       const LaneF theta = sector * ((static_cast<float>(j) + rotation) + pattern.angleJitter * (xiTheta - 0.5f));
-      for (int l = 0; l < kRadialLanes; ++l) {
-        pathCos[j - j0][l] = std::cos(theta[l]);
-        pathSin[j - j0][l] = std::sin(theta[l]);
-      }
+      pathCosSinLanes(theta, pathCos[j - j0], pathSin[j - j0]);
     }
     // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of estimator.cpp) and a prefetch of
     // its record. Samples are placed kLead ahead of their retrieval, so the reads overlap the arithmetic.

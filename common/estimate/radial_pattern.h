@@ -49,6 +49,39 @@ inline float radialPixelScale(const RadialPatternParams& p, uint32_t x, uint32_t
   return p.rmaxTexels * (1.0f + p.scaleJitter * unitFloat(hash4(x, y, p.seed, 1u)));
 }
 
+// cos θ and sin θ of a path by an exact float recipe instead of the C library's (docs/port-contract.md §5, "Path
+// direction"), so that a port reproduces every sample position bit for bit: Cody–Waite reduction by π/2 in three
+// parts (the first two have few enough bits that q·A and q·B are exact for |q| < 2^12), then the minimax
+// polynomials of Cephes' sinf/cosf on [−π/4, π/4] (Moshier, "Methods and Programs for Mathematical Functions",
+// 1989), about 1 ulp from the true values. Only IEEE multiplications, additions and floor, in the order written:
+//   q = floor(θ · (2/π) + 0.5),  r = ((θ − q·A) − q·B) − q·C,  z = r·r
+//   sin r = ((((S3·z + S2)·z + S1)·z)·r) + r,   cos r = (((C3·z + C2)·z + C1)·z)·z − 0.5·z + 1
+//   quadrant int(q) & 3: 0 → (cos r, sin r), 1 → (−sin r, cos r), 2 → (−cos r, −sin r), 3 → (sin r, −cos r)
+// Valid for |θ| < 2^12 (θ_j stays within [−π, 4π] for any angle jitter ≤ 1).
+namespace path_direction {
+constexpr float kTwoOverPi = 0.636619772367581343076f;
+constexpr float kA = 1.5703125f;                      // π/2 = A + B + C, A and B with short mantissas
+constexpr float kB = 4.837512969970703125e-4f;
+constexpr float kC = 7.54978995489188216e-8f;
+constexpr float kS1 = -1.6666654611e-1f, kS2 = 8.3321608736e-3f, kS3 = -1.9515295891e-4f;
+constexpr float kC1 = 4.166664568298827e-2f, kC2 = -1.388731625493765e-3f, kC3 = 2.443315711809948e-5f;
+}  // namespace path_direction
+
+inline void pathCosSin(float theta, float& cosTheta, float& sinTheta) {
+  using namespace path_direction;
+  const float q = std::floor(theta * kTwoOverPi + 0.5f);
+  const float r = ((theta - q * kA) - q * kB) - q * kC;
+  const float z = r * r;
+  const float sinR = ((((kS3 * z + kS2) * z + kS1) * z) * r) + r;
+  const float cosR = ((((kC3 * z + kC2) * z + kC1) * z) * z - 0.5f * z) + 1.0f;
+  switch (static_cast<int>(q) & 3) {
+    case 0: cosTheta = cosR; sinTheta = sinR; break;
+    case 1: cosTheta = -sinR; sinTheta = cosR; break;
+    case 2: cosTheta = -cosR; sinTheta = -sinR; break;
+    default: cosTheta = sinR; sinTheta = -cosR; break;
+  }
+}
+
 inline RadialPath radialPath(const RadialPatternParams& p, uint32_t x, uint32_t y, int j, float rotation,
                              float rScaled) {
   const float xiTheta = unitFloat(hash4(x, y, p.seed, 2u + 2u * static_cast<uint32_t>(j)));
@@ -56,8 +89,7 @@ inline RadialPath radialPath(const RadialPatternParams& p, uint32_t x, uint32_t 
   const float theta =
       (kTwoPi / static_cast<float>(p.paths)) * (static_cast<float>(j) + rotation + p.angleJitter * (xiTheta - 0.5f));
   RadialPath path;
-  path.cosTheta = std::cos(theta);
-  path.sinTheta = std::sin(theta);
+  pathCosSin(theta, path.cosTheta, path.sinTheta);
   path.u = u;
   path.rScaled = rScaled;
   return path;

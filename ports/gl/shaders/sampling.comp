@@ -1,6 +1,6 @@
 // Pass 3: RSM sampling with the micro linear buffer in its branch-minimal form (thesis 4.4, Algorithms 5 + 6),
 // one invocation per indirect-buffer pixel. docs/port-contract.md §2–8 is the recipe, followed line by line;
-// the only transcendental operations are cos and sin of θ_j (§5).
+// there is no transcendental operation: cos and sin of θ_j follow the exact recipe of §5 ("Path direction").
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(binding = 0) uniform sampler2D gPositionDepth;
@@ -53,6 +53,26 @@ int slotOf(vec3 delta) {
   return idx;
 }
 
+// §5 "Path direction" (radial_pattern.h, pathCosSin): Cody–Waite reduction by π/2 and Cephes' polynomials, in
+// float, in the recipe's order, without contraction (`precise`); the constants as bit patterns, so that no
+// decimal-to-float conversion is involved.
+void pathCosSin(float theta, out float cosTheta, out float sinTheta) {
+  const float kTwoOverPi = uintBitsToFloat(0x3F22F983u), kA = uintBitsToFloat(0x3FC90000u),
+              kB = uintBitsToFloat(0x39FDA000u), kC = uintBitsToFloat(0x33A22169u);
+  const float kS1 = uintBitsToFloat(0xBE2AAAA3u), kS2 = uintBitsToFloat(0x3C08839Eu), kS3 = uintBitsToFloat(0xB94CA1F9u);
+  const float kC1 = uintBitsToFloat(0x3D2AAAA5u), kC2 = uintBitsToFloat(0xBAB6061Au), kC3 = uintBitsToFloat(0x37CCF5CEu);
+  precise float q = floor(theta * kTwoOverPi + 0.5);
+  precise float r = ((theta - q * kA) - q * kB) - q * kC;
+  precise float z = r * r;
+  precise float sinR = ((((kS3 * z + kS2) * z + kS1) * z) * r) + r;
+  precise float cosR = ((((kC3 * z + kC2) * z + kC1) * z) * z - 0.5 * z) + 1.0;
+  int quadrant = int(q) & 3;
+  if (quadrant == 0) { cosTheta = cosR; sinTheta = sinR; }
+  else if (quadrant == 1) { cosTheta = -sinR; sinTheta = cosR; }
+  else if (quadrant == 2) { cosTheta = -cosR; sinTheta = -sinR; }
+  else { cosTheta = sinR; sinTheta = -cosR; }
+}
+
 void main() {
   ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   if (pixel.x >= indirectSize.x || pixel.y >= indirectSize.y) return;
@@ -84,7 +104,8 @@ void main() {
       float xiTheta = unitFloat(hash4(px, py, seed, 2u + 2u * uint(j)));
       float u = unitFloat(hash4(px, py, seed, 3u + 2u * uint(j)));
       float theta = sector * (float(j) + rotation + angleJitter * (xiTheta - 0.5));
-      float cosTheta = cos(theta), sinTheta = sin(theta);
+      float cosTheta, sinTheta;
+      pathCosSin(theta, cosTheta, sinTheta);
       float weightScale = (2.0 * sector) * (rScaled * rScaled);
       // Algorithm 5 line 3: one buffer per path, slots at 1, no predecessor.
       for (int m = 0; m < slots; ++m) buffers[m] = 1.0;
