@@ -138,6 +138,21 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
     const double f = octant[static_cast<size_t>(std::abs(a) >> 1) * half + (std::abs(b) >> 1)];
     return (a < 0) != (b < 0) ? -f : f;
   };
+  // texelCentreCosAxis(x, y) = 1 / sqrt((1 + uu_x²) + vv_y²) with uu_x and vv_y depending on one coordinate
+  // each: the two terms per column and per row, with the same operations (light_geometry.h).
+  std::vector<double> cosAxisColumn, cosAxisRow;
+  if (spot) {
+    cosAxisColumn.resize(static_cast<size_t>(w));
+    cosAxisRow.resize(static_cast<size_t>(h));
+    for (int x = 0; x < w; ++x) {
+      const double uu = ((2.0 * x + 1.0) / w - 1.0) * tanHalf;
+      cosAxisColumn[x] = 1.0 + uu * uu;
+    }
+    for (int y = 0; y < h; ++y) {
+      const double vv = (1.0 - (2.0 * y + 1.0) / h) * tanHalf;
+      cosAxisRow[y] = vv * vv;
+    }
+  }
   const float texelSide = 2.0f * rsm.view.orthoHalfExtent / static_cast<float>(w);
   const float texelCrossSection = texelSide * (2.0f * rsm.view.orthoHalfExtent / static_cast<float>(h));
   const glm::vec3 lightDir = glm::normalize(light.direction);
@@ -165,7 +180,7 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
     glm::vec3 flux;
     float area;
     if (spot) {
-      const float f = cone.falloff(texelCentreCosAxis(x, y, w, h, tanHalf));
+      const float f = cone.falloff(static_cast<float>(1.0 / std::sqrt(cosAxisColumn[x] + cosAxisRow[y])));
       flux = rho * radiant * (f * static_cast<float>(dOmega));
       const glm::vec3 toLight = light.position - sp.pWorld;
       const float d2 = glm::dot(toLight, toLight);
