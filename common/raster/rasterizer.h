@@ -12,8 +12,10 @@
 //     Material::doubleSided; edge functions with the top-left fill rule; binning into 32×32 tiles in triangle
 //     order.
 //  3. Per tile (parallel): for every binned triangle in triangle order, an incremental 64-bit edge-function
-//     loop over its bounding box; the depth key is tested with '<' so ties keep the earlier triangle; alpha
-//     masks (Material::alphaMode == Mask) discard fragments whose base-colour alpha < alphaCutoff.
+//     loop over its bounding box (four pixels per SSE2 step in 32-bit lanes where the edge functions fit in
+//     32 bits over the box, which gives the same signs); the depth key is tested with '<' so ties keep the
+//     earlier triangle; alpha masks (Material::alphaMode == Mask) discard fragments whose base-colour
+//     alpha < alphaCutoff.
 //  4. Per pixel: the winning triangle's barycentrics, perspective-correct (λ_i/w_i normalised).
 //
 // Depth key: −1/w for perspective views (w = −z_eye; 1/w is affine in screen space and has relative float
