@@ -369,9 +369,9 @@ inline bool fitsInt32(int64_t v) {
 // functions are affine, so if they fit in 32 bits at the box's corners they do at every pixel of it, and 32-bit
 // lanes (stepped modulo 2^32) give the same signs; lanes past a row's end are masked and their depth and winner
 // entries rewritten with their own values. Returns false, doing nothing, where the corners do not fit.
-// depth and winner are indexed by y · rowStride + x.
+// depth and winner are the tile's, indexed by (y − y0) · rowStride + (x − x0).
 inline bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth,
-                                 const SetupTri** winner, int rowStride) {
+                                 const SetupTri** winner, int rowStride, int x0, int y0) {
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
   const int64_t nx = xe - xs, ny = ye - ys;
   int64_t e[3], stepX[3], stepY[3];
@@ -399,20 +399,20 @@ inline bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int 
   const __m128i self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
   for (int y = ys; y <= ye; ++y) {
     const __m128 kRow = _mm_set1_ps(t.key0 + t.keyDy * static_cast<float>(y - t.py0));
-    float* d = depth + static_cast<ptrdiff_t>(y) * rowStride;
-    const SetupTri** wn = winner + static_cast<ptrdiff_t>(y) * rowStride;
+    float* d = depth + static_cast<ptrdiff_t>(y - y0) * rowStride;
+    const SetupTri** wn = winner + static_cast<ptrdiff_t>(y - y0) * rowStride;
     __m128i E0 = R0, E1 = R1, E2 = R2, dx = dx0;
     for (int x = xs; x <= xe; x += 4) {
       const __m128i inside = _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(E0, E1), E2), 31),
                                               _mm_cmpgt_epi32(_mm_set1_epi32(xe - x + 1), laneIndex));
       const __m128 key = _mm_add_ps(kRow, _mm_mul_ps(kDx, _mm_cvtepi32_ps(dx)));
-      const __m128 old = _mm_loadu_ps(d + x);
+      const __m128 old = _mm_loadu_ps(d + (x - x0));
       const __m128 update = _mm_and_ps(_mm_cmplt_ps(key, old), _mm_castsi128_ps(inside));
       if (_mm_movemask_ps(update)) {
-        _mm_storeu_ps(d + x, _mm_or_ps(_mm_and_ps(update, key), _mm_andnot_ps(update, old)));
+        _mm_storeu_ps(d + (x - x0), _mm_or_ps(_mm_and_ps(update, key), _mm_andnot_ps(update, old)));
         const __m128i u = _mm_castps_si128(update);
         const __m128i lo = _mm_unpacklo_epi32(u, u), hi = _mm_unpackhi_epi32(u, u);
-        __m128i* w = reinterpret_cast<__m128i*>(wn + x);
+        __m128i* w = reinterpret_cast<__m128i*>(wn + (x - x0));
         const __m128i w0 = _mm_loadu_si128(w), w1 = _mm_loadu_si128(w + 1);
         _mm_storeu_si128(w, _mm_or_si128(_mm_and_si128(lo, self), _mm_andnot_si128(lo, w0)));
         _mm_storeu_si128(w + 1, _mm_or_si128(_mm_and_si128(hi, self), _mm_andnot_si128(hi, w1)));
@@ -649,10 +649,8 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
         const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel;
         const int64_t step0 = int64_t(t.a[0]) * kSubPixel, step1 = int64_t(t.a[1]) * kSubPixel,
                       step2 = int64_t(t.a[2]) * kSubPixel;
-        // depth/winner index of pixel (x, y): (y − y0) · tw + x − x0.
         if (!t.alphaMask && !coverage &&
-            rasterizeBoxFourWide(t, xs, xe, ys, ye, &depth[0] - (tile.y0 * tw + tile.x0),
-                                 &winner[0] - (tile.y0 * tw + tile.x0), tw))
+            rasterizeBoxFourWide(t, xs, xe, ys, ye, depth.data(), winner.data(), tw, tile.x0, tile.y0))
           continue;
         for (int y = ys; y <= ye; ++y) {
           const int64_t sy = int64_t(y) * kSubPixel + kHalfPixel;
