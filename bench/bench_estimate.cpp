@@ -84,7 +84,7 @@ EstimateOptions thesisOptions(EstimateMethod m) {
   return o;
 }
 
-// Arg schedule: 0 = eight pixels per step (the default), 1 = the same with the SSE2 build, 2 = pixel by pixel
+// Arg schedule: 0 = eight pixels per step (the default, with AVX2), 1 = the same with the SSE2 build, 2 = pixel by pixel
 // (the sampler before the lanes, and the reference the lanes are tested against): the baseline of the ratio.
 void BM_Sampling(benchmark::State& state, EstimateMethod m) {
   EstimateOptions o = thesisOptions(m);

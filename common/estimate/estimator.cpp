@@ -390,8 +390,10 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   out.valid.assign(n, 0);
   out.gbufferIndex.assign(n, 0);
   constexpr int kTile = 16;
-  const bool lanes = schedule != Schedule::PerPixel && options_.method != EstimateMethod::Rsm &&
-                     radialLanesSupported(radial_, options_.slots);
+  // Without AVX2 the lanes (then two SSE2 registers per value, variable shifts and selects emulated) are slower
+  // than pixel by pixel (246 vs 177 ms for mlb in bench_estimate): Lanes samples pixel by pixel there.
+  const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && radialLanesHaveAvx2())) &&
+                     options_.method != EstimateMethod::Rsm && radialLanesSupported(radial_, options_.slots);
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
   parallelForTiles(out.width, out.height, kTile, [&](const Tile& tile) {
     EstimatorStats& st = tileStats[tile.index];

@@ -149,8 +149,9 @@ class Estimator {
 
   // Every indirect pixel of the G-buffer at options().indirectScale, in parallel (deterministic tiles).
   // Schedule::Lanes samples eight pixels of a row at once (radial_lanes.h; radial and mlb, up to 256 samples
-  // per path and 32 slots, else pixel by pixel), with AVX2 where the CPU has it; LanesBaseline is the same with
-  // the SSE2 build; PerPixel calls estimatePixel for every pixel. All give the same bits (test
+  // per path and 32 slots, else pixel by pixel) where the CPU has AVX2, and pixel by pixel where it has not
+  // (faster there); LanesBaseline is the lanes' SSE2 build (for tests); PerPixel calls estimatePixel for every
+  // pixel. All give the same bits (test
   // EstimateLanes.*); PerPixel is the baseline for tests and benchmarks.
   enum class Schedule { Lanes, LanesBaseline, PerPixel };
   IndirectBuffer estimate(const GBuffer& gbuffer, Schedule schedule = Schedule::Lanes) const;
