@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <cstring>
 
 #include <gtest/gtest.h>
@@ -64,6 +65,37 @@ TEST(CliEstimate, EveryMethodWritesTheReferenceChannelsAndItsParameters) {
     // Energy is there: the Cornell box's lit floor lights the walls.
     EXPECT_GT(maskedMean(img, "E_ind.R"), 0.0) << method;
   }
+}
+
+// The estimator's flags are registered once (reference/cli/estimator_options.h) for estimate, golden and the
+// ports: --no-blur is --blur off in both commands, and golden's folder is -o / --output as elsewhere (--out kept).
+TEST(CliEstimate, BlurSwitchesAndOutputNamesAreTheSameInEstimateAndGolden) {
+  const std::string dir = test::makeTempDir("cliest");
+  for (const std::string flag : {"--blur off", "--no-blur", ""}) {
+    const std::string name = flag.empty() ? "blurred" : flag.substr(2, 2) == "no" ? "noblur" : "bluroff";
+    const auto r = test::runCommand(estimate(flag + " -o " + dir + "/" + name + ".exr"));
+    ASSERT_EQ(r.exitCode, 0) << flag << ": " << r.err;
+  }
+  const Image off = readImage(dir + "/bluroff.exr"), no = readImage(dir + "/noblur.exr"),
+              blurred = readImage(dir + "/blurred.exr");
+  EXPECT_TRUE(samePixels(off, no));
+  EXPECT_TRUE(samePlane(off, "E_ind.R", off, "E_ind_raw.R"));        // not blurred: E_ind is the raw estimate
+  EXPECT_FALSE(samePlane(blurred, "E_ind.R", off, "E_ind.R"));       // and the default blurs
+  EXPECT_EQ(nlohmann::json::parse(no.strings.at(channels::kAttrParams)).at("blur"), "off");
+
+  const std::string golden = test::rsmrefBinary() + " golden" + kSmall;
+  for (const std::string args : {" --blur off --output " + dir + "/g1", " --no-blur --out " + dir + "/g2",
+                                 " -o " + dir + "/g3"}) {
+    const auto r = test::runCommand(golden + args);
+    ASSERT_EQ(r.exitCode, 0) << args << ": " << r.err;
+  }
+  auto blurOf = [&](const std::string& folder) {
+    std::ifstream f(dir + "/" + folder + "/manifest.json");
+    return nlohmann::json::parse(f).at("params").at("blur").get<bool>();
+  };
+  EXPECT_FALSE(blurOf("g1"));
+  EXPECT_FALSE(blurOf("g2"));
+  EXPECT_TRUE(blurOf("g3"));
 }
 
 TEST(CliEstimate, ImprovedAndBranchlessMlbAreBitIdenticalAndTheNoVisibilityHalfIsRadial) {

@@ -19,6 +19,7 @@
 #include "common/estimate/golden.h"
 #include "ports/gl/egl_context.h"
 #include "ports/gl/gl_pipeline.h"
+#include "reference/cli/estimator_options.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
@@ -54,17 +55,9 @@ int run(int argc, char** argv) {
   cli::addKernelOptions(app, kernel);
   GoldenParams p;
   const std::string g = "Estimator (rsmref estimate's flags; --method mlb, Algorithms 5 + 6)";
-  app.add_option("--paths", p.estimate.paths, "Sampling paths P")->default_val(15)->group(g);
-  app.add_option("--samples-per-path", p.estimate.samplesPerPath, "Samples per path S")->default_val(10)->group(g);
-  app.add_option("--slots", p.estimate.slots, "Micro linear buffer slots M (at most 32)")->default_val(5)->group(g);
-  app.add_option("--rmax", p.estimate.rmax, "Sampling radius, fraction of the RSM width")->default_val(0.25)->group(g);
-  app.add_option("--seed", p.estimate.seed, "Seed of the per-pixel hash")->default_val(0)->group(g);
-  app.add_option("--indirect-scale", p.estimate.indirectScale, "Indirect buffer size relative to the G-buffer")
-      ->default_val(0.5)
-      ->group(g);
-  app.add_option("--blur-size", p.blur.size, "Edge-aware blur taps per axis (odd)")->default_val(17)->group(g);
-  bool noBlur = false;
-  app.add_flag("--no-blur", noBlur, "Skip the edge-aware blur")->group(g);
+  cli::addSamplingOptions(app, p.estimate, g);
+  cli::BlurSwitch blurSwitch;
+  cli::addBlurOptions(app, p.blur, blurSwitch, g, false);
   std::string dumpDir;
   int frames = 1;
   std::string timesJson;
@@ -88,7 +81,7 @@ int run(int argc, char** argv) {
   p.estimate.variant = MlbVariant::Branchless;
   p.estimate.kernel = cli::vplKernelFrom(kernel);
   p.estimate.fp16 = p.fp16;
-  p.blur.enabled = !noBlur;
+  p.blur.enabled = blurSwitch.enabled();
   {
     // Host memory as `rsmref golden` (the read-back stages) plus the GL textures (RSM: 4 RGBA32F targets, depth,
     // the Δω table; G-buffer: 3 targets and depth; indirect: 2; post: 10 RGBA32F images), refused before any

@@ -22,6 +22,7 @@
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/raster_options.h"
@@ -33,10 +34,11 @@ struct EstimateArgs {
   SceneOptions scene;
   std::string output;
   RasterOptions raster;
-  std::string method = "mlb", variant = "improved", weights = "paper", blur = "on";
+  MethodOptions methods;
   KernelOptions kernel;
   EstimateOptions est;
   BlurOptions blurOptions;
+  BlurSwitch blurSwitch;
 };
 
 double secondsSince(std::chrono::steady_clock::time_point t0) {
@@ -46,15 +48,11 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 void run(EstimateArgs& a) {
   namespace fs = std::filesystem;
   EstimateOptions o = a.est;
-  o.method = a.method == "rsm" ? EstimateMethod::Rsm : a.method == "radial" ? EstimateMethod::Radial : EstimateMethod::Mlb;
-  o.variant = a.variant == "basic" ? MlbVariant::Basic
-              : a.variant == "branchless" ? MlbVariant::Branchless
-                                          : MlbVariant::Improved;
-  o.weights = a.weights == "unbiased" ? RsmWeights::Unbiased : RsmWeights::Paper;
+  applyMethodOptions(a.methods, o);
   o.kernel = vplKernelFrom(a.kernel);
   o.fp16 = a.raster.precision == "fp16";
   BlurOptions blur = a.blurOptions;
-  blur.enabled = a.blur == "on";
+  blur.enabled = a.blurSwitch.enabled();
 
   LoadedScene loaded = loadScene(a.scene);
   {
@@ -85,13 +83,13 @@ void run(EstimateArgs& a) {
   Image img = composeEstimateImage(gbuffer, frame, direct);
 
   nlohmann::json params = {
-      {"method", a.method},
+      {"method", a.methods.method},
       {"paths", o.paths},
       {"samplesPerPath", o.samplesPerPath},
       {"slots", o.slots},
-      {"mlbVariant", a.variant},
+      {"mlbVariant", a.methods.variant},
       {"rsmSamples", o.rsmSamples},
-      {"weights", a.weights},
+      {"weights", a.methods.weights},
       {"rmax", o.rmax},
       {"rmaxTexels", estimator.rmaxTexels()},
       {"angleJitter", o.angleJitter},
@@ -100,7 +98,7 @@ void run(EstimateArgs& a) {
       {"indirectScale", o.indirectScale},
       {"indirectWidth", indirect.width},
       {"indirectHeight", indirect.height},
-      {"blur", a.blur},
+      {"blur", blur.enabled ? "on" : "off"},
       {"blurSize", blur.size},
       {"blurDepthTolerance", blur.depthTolerance},
       {"blurNormalExponent", blur.normalExponent},
@@ -140,7 +138,7 @@ void run(EstimateArgs& a) {
   writeExr(a.output, img);
   std::printf("%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
               "%llu samples retrieved, %llu occluded\n",
-              a.output.c_str(), a.method.c_str(), loaded.scenePath.c_str(), gbuffer.width, gbuffer.height,
+              a.output.c_str(), a.methods.method.c_str(), loaded.scenePath.c_str(), gbuffer.width, gbuffer.height,
               indirect.width, indirect.height, tSampling * 1e3, tPost * 1e3,
               static_cast<unsigned long long>(st.samplesRetrieved),
               static_cast<unsigned long long>(st.samplesOccluded));
@@ -156,37 +154,10 @@ void registerEstimate(CLI::App& app, int& /*exitCode*/) {
   addRasterOptions(*cmd, a->raster);
   const std::string g = "Estimator";
   EstimateOptions& e = a->est;
-  cmd->add_option("--method", a->method, "rsm (Dachsbacher & Stamminger), radial (Algorithm 1) or mlb "
-                                         "(radial + micro linear buffer)")
-      ->check(CLI::IsMember({"rsm", "radial", "mlb"}))->default_val("mlb")->group(g);
+  addMethodOptions(*cmd, a->methods, e, g);
   addKernelOptions(*cmd, a->kernel, g);
-  cmd->add_option("--paths", e.paths, "Sampling paths P (thesis 4.4: 15)")->default_val(15)->group(g);
-  cmd->add_option("--samples-per-path", e.samplesPerPath, "Samples per path S (thesis 4.4: 10)")->default_val(10)
-      ->group(g);
-  cmd->add_option("--slots", e.slots, "Micro linear buffer slots M (thesis 4.4: 5)")->default_val(5)->group(g);
-  cmd->add_option("--mlb-variant", a->variant, "basic (Algorithm 2), improved (Algorithm 3) or branchless "
-                                               "(Algorithms 5+6; identical to improved)")
-      ->check(CLI::IsMember({"basic", "improved", "branchless"}))->default_val("improved")->group(g);
-  cmd->add_option("--rsm-samples", e.rsmSamples, "--method rsm: samples N (the paper's 400)")->default_val(400)
-      ->group(g);
-  cmd->add_option("--weights", a->weights, "--method rsm: paper (ξ1², normalised to the disc area) or unbiased "
-                                           "(inverse pattern density)")
-      ->check(CLI::IsMember({"paper", "unbiased"}))->default_val("paper")->group(g);
-  cmd->add_option("--rmax", e.rmax, "Sampling radius r_max as a fraction of the RSM width (0.25 = 128 texels of "
-                                    "512; ≥ 1.42 covers the whole RSM)")->default_val(0.25f)->group(g);
-  cmd->add_option("--seed", e.seed, "Seed of the per-pixel hash (docs/port-contract.md §1)")->default_val(0u)
-      ->group(g);
-  cmd->add_option("--indirect-scale", e.indirectScale, "Indirect buffer size per axis relative to the G-buffer "
-                                                       "(thesis: 256² for 512²)")->default_val(0.5f)->group(g);
-  const std::string gp = "Post processing";
-  cmd->add_option("--blur", a->blur, "Edge-aware blur (thesis 4.5): on or off")
-      ->check(CLI::IsMember({"on", "off"}))->default_val("on")->group(gp);
-  cmd->add_option("--blur-size", a->blurOptions.size, "Blur taps per axis, odd (thesis 4.5: 17)")->default_val(17)
-      ->group(gp);
-  cmd->add_option("--blur-depth-tolerance", a->blurOptions.depthTolerance,
-                  "Blur depth tolerance τ_d, a fraction of the centre's depth")->default_val(0.05f)->group(gp);
-  cmd->add_option("--blur-normal-exponent", a->blurOptions.normalExponent, "Blur normal weight exponent e")
-      ->default_val(8.0f)->group(gp);
+  addSamplingOptions(*cmd, e, g);
+  addBlurOptions(*cmd, a->blurOptions, a->blurSwitch, "Post processing", true);
   cmd->callback([a]() { run(*a); });
 }
 

@@ -11,6 +11,7 @@
 #include "common/estimate/golden.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
 
@@ -23,9 +24,9 @@ struct GoldenArgs {
   SceneOptions scene;
   std::string outDir;
   RasterOptions raster;  // --rsm-size (default 64 here), --precision, --shadow-kernel, --shadow-bias
-  std::string method = "mlb", variant = "improved", weights = "paper";
+  MethodOptions methods;
   KernelOptions kernel;
-  bool noBlur = false;
+  BlurSwitch blurSwitch;
   GoldenParams params;
 };
 
@@ -35,11 +36,11 @@ void run(GoldenArgs& a) {
   pj["precision"] = a.raster.precision;
   pj["shadowKernel"] = a.raster.shadowKernel;
   pj["shadowBias"] = a.raster.shadowBias;
-  pj["method"] = a.method;
+  pj["method"] = a.methods.method;
   recordKernel(pj, vplKernelFrom(a.kernel));
-  pj["mlbVariant"] = a.variant;
-  pj["rsmWeights"] = a.weights;
-  pj["blur"] = !a.noBlur;
+  pj["mlbVariant"] = a.methods.variant;
+  pj["rsmWeights"] = a.methods.weights;
+  pj["blur"] = a.blurSwitch.enabled();
   const GoldenParams params = goldenParamsFromJson(pj, "command line");
   LoadedScene loaded = loadScene(a.scene);
   if (a.scene.resolution.empty()) loaded.camera.width = loaded.camera.height = 64;
@@ -70,28 +71,15 @@ void registerGolden(CLI::App& app, int& /*exitCode*/) {
       "golden", "Write every stage of the CPU pipeline as golden files for validating a GPU port "
                 "(docs/port-contract.md); G-buffer size = --resolution, default 64x64");
   addSceneOptions(*cmd, a->scene);
-  cmd->add_option("-o,--out", a->outDir, "Output folder (created)")->required();
+  cmd->add_option("-o,--output,--out", a->outDir, "Output folder (created)")->required();
   GoldenParams& p = a->params;
   const std::string g = "Pipeline";
   a->raster.rsmSize = 64;  // golden sets are small
   addRasterOptions(*cmd, a->raster);
-  cmd->add_option("--method", a->method, "rsm, radial or mlb")->check(CLI::IsMember({"rsm", "radial", "mlb"}))
-      ->default_val("mlb")->group(g);
+  addMethodOptions(*cmd, a->methods, p.estimate, g);
   addKernelOptions(*cmd, a->kernel, g);
-  cmd->add_option("--paths", p.estimate.paths, "Sampling paths P")->default_val(15)->group(g);
-  cmd->add_option("--samples-per-path", p.estimate.samplesPerPath, "Samples per path S")->default_val(10)->group(g);
-  cmd->add_option("--slots", p.estimate.slots, "Micro linear buffer slots M")->default_val(5)->group(g);
-  cmd->add_option("--mlb-variant", a->variant, "basic (Algorithm 2), improved (3) or branchless (5+6)")
-      ->check(CLI::IsMember({"basic", "improved", "branchless"}))->default_val("improved")->group(g);
-  cmd->add_option("--rsm-samples", p.estimate.rsmSamples, "Samples of --method rsm")->default_val(400)->group(g);
-  cmd->add_option("--weights", a->weights, "--method rsm weights: paper or unbiased")
-      ->check(CLI::IsMember({"paper", "unbiased"}))->default_val("paper")->group(g);
-  cmd->add_option("--rmax", p.estimate.rmax, "Sampling radius, fraction of the RSM width")->default_val(0.25)->group(g);
-  cmd->add_option("--seed", p.estimate.seed, "Seed of the per-pixel hash")->default_val(0)->group(g);
-  cmd->add_option("--indirect-scale", p.estimate.indirectScale, "Indirect buffer size relative to the G-buffer")
-      ->default_val(0.5)->group(g);
-  cmd->add_option("--blur-size", p.blur.size, "Edge-aware blur taps per axis (odd)")->default_val(17)->group(g);
-  cmd->add_flag("--no-blur", a->noBlur, "Skip the edge-aware blur")->group(g);
+  addSamplingOptions(*cmd, p.estimate, g);
+  addBlurOptions(*cmd, p.blur, a->blurSwitch, g, false);  // the golden manifest records the blur's size only
   cmd->callback([a]() { run(*a); });
 }
 
