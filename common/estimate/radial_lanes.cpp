@@ -148,10 +148,10 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       const LaneF r = rScaled * tn2;
       weightOf[c] = (weightScale * (tn2 * tn)) * invS;
       const LaneI within = r <= R;
-      const LaneF su_ = s + r * pathCos[placePath], tv = t + r * pathSin[placePath];
-      const LaneI inside = (su_ >= 0.0f) & (tv >= 0.0f) & (su_ < widthF) & (tv < heightF);
-      const LaneU texel = (LaneU)__builtin_convertvector(tv, LaneI) * static_cast<uint32_t>(W) +
-                          (LaneU)__builtin_convertvector(su_, LaneI);
+      const LaneF sampleS = s + r * pathCos[placePath], sampleT = t + r * pathSin[placePath];
+      const LaneI inside = (sampleS >= 0.0f) & (sampleT >= 0.0f) & (sampleS < widthF) & (sampleT < heightF);
+      const LaneU texel = (LaneU)__builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
+                          (LaneU)__builtin_convertvector(sampleS, LaneI);
       const LaneI ok = active & within & inside;
       texelOf[c] = (LaneI)texel & ok;  // texel 0 where not retrievable: a harmless read, masked out below
       retrievable[c] = ok;
