@@ -1,9 +1,10 @@
-// The eight-lane sampler (common/estimate/radial_lanes.h) against the pixel-by-pixel one (Estimator::estimatePixel):
-// the same bits for every pixel and the same sample counts, over a grid of configurations (methods, the three
-// micro-linear-buffer variants, slot counts up to the lane limit, path shapes, kernels, fp16, r_max, odd buffer
-// sizes, pixels without a surface, behind the light, samples outside the RSM and on texels without a surface),
-// and on the bundled scenes in the thesis's configuration. Also the lane templates of the kernel and the slot
-// mapping at eight lanes against their scalar definitions.
+// The eight-lane sampler (common/estimate/radial_lanes.h) against the pixel-by-pixel one
+// (Estimator::estimatePixel): the same bits for every pixel and the same sample counts, over a grid of
+// configurations (the three methods, both rsm weightings, the three micro-linear-buffer variants, slot counts up
+// to the lane limit, path shapes, kernels, fp16, r_max, odd buffer sizes, pixels without a surface, behind the
+// light, samples outside the RSM and on texels without a surface), and on the bundled scenes in the thesis's
+// configuration. Also the lane templates of the kernel and the slot mapping at eight lanes against their scalar
+// definitions, and the vectorized blur against the blur's formula evaluated pixel by pixel.
 // Eight-float GCC vectors are passed to always_inline templates only: no ABI is involved.
 #pragma GCC diagnostic ignored "-Wpsabi"
 
@@ -156,7 +157,9 @@ TEST(EstimateLanes, EqualsPixelByPixelOverAGridOfConfigurations) {
   uint64_t occluded = 0, behind = 0, outside = 0, invalid = 0, beyond = 0;
   for (int i = 0; i < 60; ++i) {
     EstimateOptions o;
-    o.method = i % 4 == 0 ? EstimateMethod::Radial : EstimateMethod::Mlb;
+    o.method = i % 4 == 0 ? EstimateMethod::Radial : i % 8 == 3 ? EstimateMethod::Rsm : EstimateMethod::Mlb;
+    o.rsmSamples = (i / 8) % 3 == 0 ? 400 : (i / 8) % 3 == 1 ? 37 : 600;  // rsm: one group, a partial one, two
+    o.weights = (i / 8) % 2 ? RsmWeights::Unbiased : RsmWeights::Paper;
     o.variant = variants[i % 3];
     o.slots = slotCounts[(i / 3) % 5];
     o.paths = shapes[i % 5].paths;
@@ -201,14 +204,16 @@ TEST(EstimateLanes, EqualsPixelByPixelOnTheBundledScenesInTheThesisConfiguration
       const Estimator est(rsm, o);
       expectSchedulesAgree(est, g, folder + " variant " + std::to_string(static_cast<int>(v)));
     }
-    EstimateOptions o;
-    o.method = EstimateMethod::Radial;
-    expectSchedulesAgree(Estimator(rsm, o), g, folder + " radial");
+    for (EstimateMethod m : {EstimateMethod::Radial, EstimateMethod::Rsm}) {
+      EstimateOptions o;
+      o.method = m;
+      expectSchedulesAgree(Estimator(rsm, o), g, folder + (m == EstimateMethod::Rsm ? " rsm" : " radial"));
+    }
   }
 }
 
-// Configurations outside the lanes' limits (paths over 256 samples, more than 32 slots) and the rsm
-// method go pixel by pixel: still the same bits.
+// Configurations outside the lanes' limits (paths over 256 samples, more than 32 slots) go pixel by pixel:
+// still the same bits.
 TEST(EstimateLanes, ConfigurationsBeyondTheLaneLimitsFallBackToPixelByPixel) {
   const Rsm rsm = randomRsm(64, 3);
   const GBuffer g = randomGBuffer(30, 30, 4);
@@ -220,9 +225,6 @@ TEST(EstimateLanes, ConfigurationsBeyondTheLaneLimitsFallBackToPixelByPixel) {
   o = EstimateOptions{};
   o.slots = kMaxRadialLaneSlots + 1;
   expectSchedulesAgree(Estimator(rsm, o), g, "33 slots");
-  o = EstimateOptions{};
-  o.method = EstimateMethod::Rsm;
-  expectSchedulesAgree(Estimator(rsm, o), g, "rsm");
 }
 
 TEST(CoreKernel, EightWideIsBitIdenticalToTheScalarKernel) {

@@ -327,6 +327,7 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
   setup.pattern = &radial_;
   setup.kernel = options_.kernel;
   setup.slotMap = options_.method == EstimateMethod::Mlb ? &slotMap_ : nullptr;
+  setup.rsmPattern = options_.method == EstimateMethod::Rsm ? &pattern_ : nullptr;
   setup.variant = options_.variant;
   setup.texels = rsm_.texels.data();
   setup.width = rsm_.width;
@@ -393,7 +394,7 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   // Without AVX2 the lanes (then two SSE2 registers per value, variable shifts and selects emulated) are slower
   // than pixel by pixel (246 vs 177 ms for mlb in bench_estimate): Lanes samples pixel by pixel there.
   const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && radialLanesHaveAvx2())) &&
-                     options_.method != EstimateMethod::Rsm && radialLanesSupported(radial_, options_.slots);
+                     (options_.method == EstimateMethod::Rsm || radialLanesSupported(radial_, options_.slots));
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
   parallelForTiles(out.width, out.height, kTile, [&](const Tile& tile) {
     EstimatorStats& st = tileStats[tile.index];

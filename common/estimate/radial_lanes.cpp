@@ -92,7 +92,9 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
 
 enum class LaneVisibility { None, Basic, Improved, Branchless };
 
-template <LaneVisibility V>
+// kRsmPattern: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels,
+// no paths and no visibility) in place of the radial pattern.
+template <LaneVisibility V, bool kRsmPattern = false>
 RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
                                      EstimatorStats& stats) {
   const RadialPatternParams& pattern = *su.pattern;
@@ -129,10 +131,15 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
 
-  for (int j0 = 0; j0 < P; j0 += pathsPerGroup) {
-    const int j1 = std::min(P, j0 + pathsPerGroup);
+  static_assert(!kRsmPattern || V == LaneVisibility::None, "the original RSM has no visibility");
+  const int rsmSamples = kRsmPattern ? static_cast<int>(su.rsmPattern->du.size()) : 0;
+  // Groups of whole paths (radial, mlb) or of kGroup pattern samples (rsm).
+  const int groupCount = kRsmPattern ? (rsmSamples + kGroup - 1) / kGroup : (P + pathsPerGroup - 1) / pathsPerGroup;
+  for (int group = 0; group < groupCount; ++group) {
+    const int j0 = group * pathsPerGroup, j1 = std::min(P, j0 + pathsPerGroup);
+    const int i0 = group * kGroup;  // rsm: the group's first pattern sample
     // The group's paths (radialPath of radial_pattern.h).
-    for (int j = j0; j < j1; ++j) {
+    for (int j = j0; j < j1 && !kRsmPattern; ++j) {
       const LaneF xiTheta = unitFloatLanes(pcgLanes((2u + 2u * static_cast<uint32_t>(j)) + base));
       pathU[j - j0] = unitFloatLanes(pcgLanes((3u + 2u * static_cast<uint32_t>(j)) + base));
       const LaneF theta = sector * ((static_cast<float>(j) + rotation) + pattern.angleJitter * (xiTheta - 0.5f));
@@ -143,12 +150,23 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     int placePath = 0, placeK = 0;
     auto placeNext = [&]() __attribute__((always_inline)) {
       const int c = placePath * S + placeK;
-      const LaneF tn = (static_cast<float>(placeK) + pathU[placePath]) * invS;
-      const LaneF tn2 = tn * tn;
-      const LaneF r = rScaled * tn2;
-      weightOf[c] = (weightScale * (tn2 * tn)) * invS;
-      const LaneI within = r <= R;
-      const LaneF sampleS = s + r * pathCos[placePath], sampleT = t + r * pathSin[placePath];
+      LaneI within;
+      LaneF sampleS, sampleT;
+      if constexpr (kRsmPattern) {  // estimatePixel's rsm branch: (s + du_i, t + dv_i), weight w_i
+        const int i = i0 + placeK;
+        weightOf[c] = splat(su.rsmPattern->weight[i]);
+        within = LaneI{} - 1;
+        sampleS = s + su.rsmPattern->du[i];
+        sampleT = t + su.rsmPattern->dv[i];
+      } else {
+        const LaneF tn = (static_cast<float>(placeK) + pathU[placePath]) * invS;
+        const LaneF tn2 = tn * tn;
+        const LaneF r = rScaled * tn2;
+        weightOf[c] = (weightScale * (tn2 * tn)) * invS;
+        within = r <= R;
+        sampleS = s + r * pathCos[placePath];
+        sampleT = t + r * pathSin[placePath];
+      }
       const LaneI inside = (sampleS >= 0.0f) & (sampleT >= 0.0f) & (sampleS < widthF) & (sampleT < heightF);
       const LaneU texel = (LaneU)__builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
                           (LaneU)__builtin_convertvector(sampleS, LaneI);
@@ -159,22 +177,24 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       nOutside -= active & within & ~inside;
       const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
       for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(&texels[ti[l]]);
-      if (++placeK == S) {
+      if (++placeK == S && !kRsmPattern) {  // rsm: one run of the group's samples
         placeK = 0;
         ++placePath;
       }
     };
-    const int groupSamples = (j1 - j0) * S;
+    // rsm: the group is one "path" of its pattern samples (placeK counts them; no visibility, no resets)
+    const int groupSamples = kRsmPattern ? std::min(kGroup, rsmSamples - i0) : (j1 - j0) * S;
+    const int pathLength = kRsmPattern ? groupSamples : S, groupPaths = kRsmPattern ? 1 : j1 - j0;
     for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
     // The retrievals, path by path, near to far (Algorithm 1 / 5).
-    for (int j = j0; j < j1; ++j) {
+    for (int j = 0; j < groupPaths; ++j) {
       if constexpr (V != LaneVisibility::None) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
         used = LaneI{};
         idxPrev = LaneI{} - 1;
         visiblePrev = LaneI{} - 1;
       }
-      for (int k = 0; k < S; ++k) {
-        const int c = (j - j0) * S + k;
+      for (int k = 0; k < pathLength; ++k) {
+        const int c = j * pathLength + k;
         if (c + kLead < groupSamples) placeNext();
         const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
         const PackedTexel* T[kRadialLanes];
@@ -256,6 +276,10 @@ namespace {
 
 RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, const RadialLanesInput& in,
                                                RadialLanesOutput& out, EstimatorStats& stats) {
+  if (setup.rsmPattern) {
+    sampleLanes<LaneVisibility::None, true>(setup, in, out, stats);
+    return;
+  }
   if (!setup.slotMap) {
     sampleLanes<LaneVisibility::None>(setup, in, out, stats);
     return;

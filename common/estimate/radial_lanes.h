@@ -15,6 +15,7 @@
 #include "common/estimate/estimator.h"
 #include "common/estimate/micro_linear_buffer.h"
 #include "common/estimate/radial_pattern.h"
+#include "common/estimate/rsm_pattern.h"
 
 namespace rsmref {
 
@@ -25,6 +26,7 @@ struct RadialLanesSetup {
   const RadialPatternParams* pattern = nullptr;
   VplKernel kernel;
   const MlbSlotMap* slotMap = nullptr;  // null: no visibility (radial)
+  const RsmPattern* rsmPattern = nullptr;  // set: the original RSM's pattern instead of the radial one (rsm)
   MlbVariant variant = MlbVariant::Improved;
   const PackedTexel* texels = nullptr;
   int width = 0, height = 0;  // RSM texels
@@ -44,7 +46,8 @@ struct RadialLanesOutput {
   float Enovis[3][kRadialLanes] = {};  // the same samples without visibility
 };
 
-// Whether radialPixelsLanes handles this configuration (paths up to 256 samples, at most 32 slots);
+// Whether radialPixelsLanes handles this radial / mlb configuration (paths up to 256 samples, at most 32 slots;
+// the rsm pattern always);
 // otherwise the caller samples pixel by pixel.
 bool radialLanesSupported(const RadialPatternParams& pattern, int slots);
 
