@@ -15,11 +15,15 @@
 
 namespace rsmref {
 
-constexpr uint32_t pcgHash(uint32_t v) {
-  const uint32_t state = v * 747796405u + 2891336453u;
-  const uint32_t word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+// pcgHash over uint32_t or a GCC vector of uint32_t (the eight-lane sampler, radial_lanes.cpp), lane by lane the
+// same wrapping arithmetic.
+template <class U>
+constexpr U pcgHashOf(U v) {
+  const U state = v * 747796405u + 2891336453u;
+  const U word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
   return (word >> 22u) ^ word;
 }
+constexpr uint32_t pcgHash(uint32_t v) { return pcgHashOf(v); }
 
 constexpr uint32_t hash4(uint32_t x, uint32_t y, uint32_t seed, uint32_t index) {
   return pcgHash(index + pcgHash(seed + pcgHash(y + pcgHash(x))));

@@ -43,12 +43,7 @@ RSMREF_LANES_INLINE uint64_t laneSum(LaneI counts) {
   return n;
 }
 
-// hash.h's pcgHash and unitFloat, lane by lane (uint32 arithmetic wraps in both).
-RSMREF_LANES_INLINE LaneU pcgLanes(LaneU v) {
-  const LaneU state = v * 747796405u + 2891336453u;
-  const LaneU word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-  return (word >> 22u) ^ word;
-}
+// hash.h's unitFloat, lane by lane.
 RSMREF_LANES_INLINE LaneF unitFloatLanes(LaneU h) {
   return __builtin_convertvector((LaneI)(h >> 8u), LaneF) * (1.0f / 16777216.0f);  // exact, as unitFloat
 }
@@ -74,14 +69,11 @@ RSMREF_LANES_INLINE void loadTransposed(const PackedTexel* const* T, int offset,
 
 // pathCosSin of radial_pattern.h, lane by lane (floor as truncation corrected by one where it rounded up).
 RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& sinTheta) {
-  using namespace path_direction;
-  const LaneF x = theta * kTwoOverPi + 0.5f;
+  const LaneF x = theta * path_direction::kTwoOverPi + 0.5f;
   LaneF q = __builtin_convertvector(__builtin_convertvector(x, LaneI), LaneF);
   q = q > x ? q - 1.0f : q;
-  const LaneF r = ((theta - q * kA) - q * kB) - q * kC;
-  const LaneF z = r * r;
-  const LaneF sinR = ((((kS3 * z + kS2) * z + kS1) * z) * r) + r;
-  const LaneF cosR = ((((kC3 * z + kC2) * z + kC1) * z) * z - 0.5f * z) + 1.0f;
+  LaneF cosR, sinR;
+  pathCosSinReduced(theta, q, cosR, sinR);
   const LaneI quadrant = __builtin_convertvector(q, LaneI) & 3;
   const LaneI swap = (quadrant & 1) != 0;                         // quadrants 1, 3: cos ↔ sin
   const LaneI negateCos = (quadrant == 1) | (quadrant == 2), negateSin = quadrant >= 2;
@@ -116,12 +108,10 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const LaneF snx = load(in.nWorld[0]), sny = load(in.nWorld[1]), snz = load(in.nWorld[2]);
   const LaneF lvx = load(in.pLightView[0]), lvy = load(in.pLightView[1]), lvz = load(in.pLightView[2]);
   // hash4(x, y, seed, i) = pcg(i + base), base = pcg(seed + pcg(y + pcg(x))) (hash.h)
-  const LaneU base = pcgLanes(pattern.seed + pcgLanes(load(in.py) + pcgLanes(load(in.px))));
-  const LaneF rotation = unitFloatLanes(pcgLanes(0u + base));                                        // radialRotation
-  const LaneF rScaled = pattern.rmaxTexels * (1.0f + pattern.scaleJitter * unitFloatLanes(pcgLanes(1u + base)));
-  const float sector = kTwoPi / static_cast<float>(P);                 // radialPath
-  const float weightSector = 2.0f * (kTwoPi / static_cast<float>(P));  // radialWeightScale
-  const LaneF weightScale = weightSector * (rScaled * rScaled);
+  const LaneU base = pcgHashOf(pattern.seed + pcgHashOf(load(in.py) + pcgHashOf(load(in.px))));
+  const LaneF rotation = unitFloatLanes(pcgHashOf(0u + base));                                        // radialRotation
+  const LaneF rScaled = radialPixelScaleOf(pattern, unitFloatLanes(pcgHashOf(1u + base)));
+  const LaneF weightScale = radialWeightScaleOf(pattern, rScaled);
 
   alignas(32) LaneI texelOf[kGroup];
   alignas(32) LaneI retrievable[kGroup];
@@ -140,10 +130,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     const int i0 = group * kGroup;  // rsm: the group's first pattern sample
     // The group's paths (radialPath of radial_pattern.h).
     for (int j = j0; j < j1 && !kRsmPattern; ++j) {
-      const LaneF xiTheta = unitFloatLanes(pcgLanes((2u + 2u * static_cast<uint32_t>(j)) + base));
-      pathU[j - j0] = unitFloatLanes(pcgLanes((3u + 2u * static_cast<uint32_t>(j)) + base));
-      const LaneF theta = sector * ((static_cast<float>(j) + rotation) + pattern.angleJitter * (xiTheta - 0.5f));
-      pathCosSinLanes(theta, pathCos[j - j0], pathSin[j - j0]);
+      const LaneF xiTheta = unitFloatLanes(pcgHashOf((2u + 2u * static_cast<uint32_t>(j)) + base));
+      pathU[j - j0] = unitFloatLanes(pcgHashOf((3u + 2u * static_cast<uint32_t>(j)) + base));
+      pathCosSinLanes(radialPathAngle(pattern, j, rotation, xiTheta), pathCos[j - j0], pathSin[j - j0]);
     }
     // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of estimator.cpp) and a prefetch of
     // its record. Samples are placed kLead ahead of their retrieval, so the reads overlap the arithmetic.
@@ -159,10 +148,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         sampleS = s + su.rsmPattern->du[i];
         sampleT = t + su.rsmPattern->dv[i];
       } else {
-        const LaneF tn = (static_cast<float>(placeK) + pathU[placePath]) * invS;
-        const LaneF tn2 = tn * tn;
-        const LaneF r = rScaled * tn2;
-        weightOf[c] = (weightScale * (tn2 * tn)) * invS;
+        LaneF r;
+        radialSampleOf(pathU[placePath], rScaled, weightScale, placeK, invS, r, weightOf[c]);
         within = r <= R;
         sampleS = s + r * pathCos[placePath];
         sampleT = t + r * pathSin[placePath];

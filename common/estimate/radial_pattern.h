@@ -45,8 +45,34 @@ struct RadialPath {
 
 constexpr float kTwoPi = 6.28318530717958647692f;
 
+// The pattern's formulas over float or a GCC vector of floats (the eight-lane sampler, radial_lanes.cpp): one
+// definition, the same IEEE operations lane by lane.
+//   R_s = R · (1 + σ · ξ_scale)
+template <class F>
+inline F radialPixelScaleOf(const RadialPatternParams& p, F xiScale) {
+  return p.rmaxTexels * (1.0f + p.scaleJitter * xiScale);
+}
+//   θ_j = (2π/P) · ((j + ξ_rot) + a · (ξ_θ − 1/2))
+template <class F>
+inline F radialPathAngle(const RadialPatternParams& p, int j, F rotation, F xiTheta) {
+  return (kTwoPi / static_cast<float>(p.paths)) * ((static_cast<float>(j) + rotation) + p.angleJitter * (xiTheta - 0.5f));
+}
+//   wScale = (2 · (2π/P)) · R_s²
+template <class F>
+inline F radialWeightScaleOf(const RadialPatternParams& p, F rScaled) {
+  return (2.0f * (kTwoPi / static_cast<float>(p.paths))) * (rScaled * rScaled);
+}
+//   τ = (k + u_j) · invS,  r = R_s · τ²,  w = (wScale · (τ² · τ)) · invS
+template <class F>
+inline void radialSampleOf(F u, F rScaled, F weightScale, int k, float invS, F& r, F& w) {
+  const F tn = (static_cast<float>(k) + u) * invS;
+  const F tn2 = tn * tn;
+  r = rScaled * tn2;
+  w = (weightScale * (tn2 * tn)) * invS;
+}
+
 inline float radialPixelScale(const RadialPatternParams& p, uint32_t x, uint32_t y) {
-  return p.rmaxTexels * (1.0f + p.scaleJitter * unitFloat(hash4(x, y, p.seed, 1u)));
+  return radialPixelScaleOf(p, unitFloat(hash4(x, y, p.seed, 1u)));
 }
 
 // cos θ and sin θ of a path by an exact float recipe instead of the C library's (docs/port-contract.md §5, "Path
@@ -67,13 +93,20 @@ constexpr float kS1 = -1.6666654611e-1f, kS2 = 8.3321608736e-3f, kS3 = -1.951529
 constexpr float kC1 = 4.166664568298827e-2f, kC2 = -1.388731625493765e-3f, kC3 = 2.443315711809948e-5f;
 }  // namespace path_direction
 
-inline void pathCosSin(float theta, float& cosTheta, float& sinTheta) {
+// The recipe after the quadrant q = floor(θ · K + 0.5): cos r and sin r, over float or a GCC vector of floats.
+template <class F>
+inline void pathCosSinReduced(F theta, F q, F& cosR, F& sinR) {
   using namespace path_direction;
-  const float q = std::floor(theta * kTwoOverPi + 0.5f);
-  const float r = ((theta - q * kA) - q * kB) - q * kC;
-  const float z = r * r;
-  const float sinR = ((((kS3 * z + kS2) * z + kS1) * z) * r) + r;
-  const float cosR = ((((kC3 * z + kC2) * z + kC1) * z) * z - 0.5f * z) + 1.0f;
+  const F r = ((theta - q * kA) - q * kB) - q * kC;
+  const F z = r * r;
+  sinR = ((((kS3 * z + kS2) * z + kS1) * z) * r) + r;
+  cosR = ((((kC3 * z + kC2) * z + kC1) * z) * z - 0.5f * z) + 1.0f;
+}
+
+inline void pathCosSin(float theta, float& cosTheta, float& sinTheta) {
+  const float q = std::floor(theta * path_direction::kTwoOverPi + 0.5f);
+  float cosR, sinR;
+  pathCosSinReduced(theta, q, cosR, sinR);
   switch (static_cast<int>(q) & 3) {
     case 0: cosTheta = cosR; sinTheta = sinR; break;
     case 1: cosTheta = -sinR; sinTheta = cosR; break;
@@ -86,8 +119,7 @@ inline RadialPath radialPath(const RadialPatternParams& p, uint32_t x, uint32_t 
                              float rScaled) {
   const float xiTheta = unitFloat(hash4(x, y, p.seed, 2u + 2u * static_cast<uint32_t>(j)));
   const float u = unitFloat(hash4(x, y, p.seed, 3u + 2u * static_cast<uint32_t>(j)));
-  const float theta =
-      (kTwoPi / static_cast<float>(p.paths)) * (static_cast<float>(j) + rotation + p.angleJitter * (xiTheta - 0.5f));
+  const float theta = radialPathAngle(p, j, rotation, xiTheta);
   RadialPath path;
   pathCosSin(theta, path.cosTheta, path.sinTheta);
   path.u = u;
@@ -108,13 +140,11 @@ struct RadialSample {
 };
 inline float radialInvS(const RadialPatternParams& p) { return 1.0f / static_cast<float>(p.samplesPerPath); }
 inline float radialWeightScale(const RadialPatternParams& p, const RadialPath& path) {
-  return (2.0f * (kTwoPi / static_cast<float>(p.paths))) * (path.rScaled * path.rScaled);
+  return radialWeightScaleOf(p, path.rScaled);
 }
 inline RadialSample radialSample(const RadialPath& path, int k, float invS, float weightScale) {
-  const float tn = (static_cast<float>(k) + path.u) * invS;
   RadialSample s;
-  s.r = path.rScaled * (tn * tn);
-  s.w = weightScale * (tn * tn * tn) * invS;
+  radialSampleOf(path.u, path.rScaled, weightScale, k, invS, s.r, s.w);
   return s;
 }
 inline RadialSample radialSample(const RadialPatternParams& p, const RadialPath& path, int k) {
