@@ -283,14 +283,15 @@ TEST(EstimateSlotMap, EightWideEqualsScalar) {
 
 namespace {
 
-// The separable edge-aware blur written as the formula in post_process.h reads, one pixel and one tap at a time:
-// w = exp(−k²/(2σ²)) · max(0, 1 − |d_q − d_p| / (τ d_p)) · max(0, n_p·n_q)^e · valid_q, taps −r … r in order.
-std::vector<glm::vec3> scalarSeparableBlur(const GBuffer& g, const BlurOptions& o, const std::vector<glm::vec3>& in) {
+// The edge-aware blur (separable, or the 2-D form) written as the formula in post_process.h reads, one pixel and
+// one tap at a time: w = exp(−k²/(2σ²)) · max(0, 1 − |d_q − d_p| / (τ d_p)) · max(0, n_p·n_q)^e · valid_q, taps
+// −r … r in order (2-D: the product of the two Gaussians, rows then columns).
+std::vector<glm::vec3> scalarBlur(const GBuffer& g, const BlurOptions& o, const std::vector<glm::vec3>& in) {
   const int r = o.size / 2, W = g.width, H = g.height;
   const float sigma = std::max(0.5f, static_cast<float>(o.size - 1) / 4.0f);
   const bool integral = std::floor(o.normalExponent) == o.normalExponent;
-  auto weight = [&](size_t p, size_t q, int k) {
-    const float sw = std::exp(-static_cast<float>(k * k) / (2.0f * sigma * sigma));
+  auto gauss = [&](int k) { return std::exp(-static_cast<float>(k * k) / (2.0f * sigma * sigma)); };
+  auto weight = [&](size_t p, size_t q, float sw) {
     const float invTol = 1.0f / (o.depthTolerance * g.depth[p]);
     const float dd = g.depth[q] - g.depth[p];
     const float wd = sw * std::max(0.0f, 1.0f - std::fabs(dd) * invTol);
@@ -319,7 +320,7 @@ std::vector<glm::vec3> scalarSeparableBlur(const GBuffer& g, const BlurOptions& 
           const int qx = vertical ? x : x + k, qy = vertical ? y + k : y;
           if (qx < 0 || qx >= W || qy < 0 || qy >= H) continue;
           const size_t q = g.index(qx, qy);
-          const float w = weight(p, q, k);
+          const float w = weight(p, q, gauss(k));
           ws = ws + w;
           for (int c = 0; c < 3; ++c) acc[c] = acc[c] + w * src[q][c];
         }
@@ -328,14 +329,33 @@ std::vector<glm::vec3> scalarSeparableBlur(const GBuffer& g, const BlurOptions& 
       }
     return dst;
   };
-  return pass(pass(in, false), true);
+  if (o.separable) return pass(pass(in, false), true);
+  std::vector<glm::vec3> out(in.size(), glm::vec3(0.0f));  // the 2-D filter: spatial weight gauss(a)·gauss(b)
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t p = g.index(x, y);
+      if (!g.valid[p]) continue;
+      float ws = 0.0f;
+      glm::vec3 acc(0.0f);
+      for (int b = -r; b <= r; ++b)
+        for (int a = -r; a <= r; ++a) {
+          if (x + a < 0 || x + a >= W || y + b < 0 || y + b >= H) continue;
+          const size_t q = g.index(x + a, y + b);
+          const float w = weight(p, q, gauss(a) * gauss(b));
+          ws += w;
+          for (int c = 0; c < 3; ++c) acc[c] += w * in[q][c];
+        }
+      if (ws > 0.0f)
+        for (int c = 0; c < 3; ++c) out[p][c] = acc[c] / ws;
+    }
+  return out;
 }
 
 }  // namespace
 
-// The blur's vectorized rows (eight pixels per step, AVX2 where available) give every pixel the bits of the
-// formula evaluated pixel by pixel, on a G-buffer with random depths, normals and holes, a width that is not a
-// multiple of eight, two signals, and integral and non-integral normal exponents.
+// The blur's vectorized rows (eight pixels per step, AVX2 where available) and its 2-D form give every pixel the
+// bits of the formula evaluated pixel by pixel, on a G-buffer with random depths, normals and holes, a width that
+// is not a multiple of eight, two signals, and integral and non-integral normal exponents.
 TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
   std::mt19937 rng(77);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
@@ -353,10 +373,11 @@ TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
     a[i] = glm::vec3(pos(rng), pos(rng), pos(rng));
     b[i] = glm::vec3(pos(rng), 0.0f, 10.0f * pos(rng));
   }
-  for (const BlurOptions& o : {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true}}) {
+  for (const BlurOptions& o : {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true},
+                               BlurOptions{true, 9, 0.05f, 8.0f, false}, BlurOptions{true, 5, 0.05f, 1.5f, false}}) {
     std::vector<glm::vec3> fa = a, fb = b;
     edgeAwareBlur(g, o, {&fa, &fb});
-    const std::vector<glm::vec3> ra = scalarSeparableBlur(g, o, a), rb = scalarSeparableBlur(g, o, b);
+    const std::vector<glm::vec3> ra = scalarBlur(g, o, a), rb = scalarBlur(g, o, b);
     int differing = 0, smoothed = 0;
     for (size_t i = 0; i < n; ++i)
       for (int c = 0; c < 3; ++c) {
@@ -364,7 +385,8 @@ TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
         differing += bitsOf(fb[i][c]) != bitsOf(rb[i][c]);
         smoothed += g.valid[i] && fa[i][c] != a[i][c];
       }
-    EXPECT_EQ(differing, 0) << "blur size " << o.size << ", exponent " << o.normalExponent;
+    EXPECT_EQ(differing, 0) << "blur size " << o.size << ", exponent " << o.normalExponent
+                            << (o.separable ? ", separable" : ", 2-D");
     EXPECT_GT(smoothed, static_cast<int>(n));  // the blur changed the image: the comparison is not vacuous
   }
 }

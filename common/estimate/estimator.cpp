@@ -9,6 +9,7 @@
 
 #include <glm/vec4.hpp>
 
+#include "common/core/cpu.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/parallel.h"
@@ -393,7 +394,7 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   constexpr int kTile = 16;
   // Without AVX2 the lanes (then two SSE2 registers per value, variable shifts and selects emulated) are slower
   // than pixel by pixel (246 vs 177 ms for mlb in bench_estimate): Lanes samples pixel by pixel there.
-  const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && radialLanesHaveAvx2())) &&
+  const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && cpuHasAvx2())) &&
                      (options_.method == EstimateMethod::Rsm || radialLanesSupported(radial_, options_.slots));
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
   parallelForTiles(out.width, out.height, kTile, [&](const Tile& tile) {

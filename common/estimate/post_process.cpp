@@ -6,10 +6,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 #include <glm/geometric.hpp>
 
 #include "common/core/channels.h"
+#include "common/core/cpu.h"
 #include "common/core/error.h"
 #include "common/core/parallel.h"
 #include "common/core/vpl_kernel.h"
@@ -55,8 +57,34 @@ std::vector<glm::vec3> upsampleIndirect(const IndirectBuffer& ind, const std::ve
 }
 
 namespace {
-// max(0, v) by value (std::max returns a reference, which keeps GCC from vectorizing the loops); NaN → 0.
-inline float positivePart(float v) { return v > 0.0f ? v : 0.0f; }
+
+// The blur's tap weight (post_process.h), over float or a GCC vector of floats, one definition for the separable
+// rows and the 2-D filter:
+//   w = ((spatial · max(0, 1 − |d_q − d_p| · invTol_p)) · max(0, n_p·n_q)^e) · valid_q
+// max(0, v) as a select (NaN → 0); ^e by repeated squaring when e is an integer, else pow per lane.
+template <class F>
+inline __attribute__((always_inline)) F blurTapWeight(F spatial, F dP, F dQ, F invTolP, F nxP, F nyP, F nzP, F nxQ,
+                                                      F nyQ, F nzQ, F validQ, bool integral, int iexp,
+                                                      float exponent) {
+  const F zero{};
+  const F dd = dQ - dP;
+  const F depthFactor = 1.0f - (dd < 0.0f ? -dd : dd) * invTolP;
+  const F wd = spatial * (depthFactor > 0.0f ? depthFactor : zero);
+  const F dot = nxP * nxQ + nyP * nyQ + nzP * nzQ;
+  F cosine = dot > 0.0f ? dot : zero;
+  F wn = zero + 1.0f;
+  if (integral) {
+    for (int e = iexp; e > 0; e >>= 1) {
+      if (e & 1) wn = wn * cosine;
+      if (e > 1) cosine = cosine * cosine;
+    }
+  } else if constexpr (std::is_same_v<F, float>) {
+    wn = std::pow(cosine, exponent);
+  } else {
+    for (size_t l = 0; l < sizeof(F) / sizeof(float); ++l) wn[l] = std::pow(cosine[l], exponent);
+  }
+  return (wd * wn) * validQ;
+}
 
 // The separable blur's rows, kBlurLanes pixels at a time: per pixel the taps in order and per tap the same IEEE
 // operations as the formula in post_process.h, so every lane's result is that of a scalar loop over the taps.
@@ -81,7 +109,6 @@ RSMREF_BLUR_INLINE BlurF blurLoad(const float* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-RSMREF_BLUR_INLINE BlurF positivePartLanes(BlurF v) { return v > 0.0f ? v : BlurF{}; }  // NaN → 0
 
 RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* src, float* const* dst, int nch,
                                      bool vertical, int y0, int y1) {
@@ -96,20 +123,9 @@ RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* sr
       for (int k = -b.radius; k <= b.radius; ++k) {
         if (vertical && (y + k < 0 || y + k >= b.H)) continue;
         const size_t q = p + (vertical ? static_cast<ptrdiff_t>(k) * b.stride : k);
-        const BlurF dd = blurLoad(b.depth + q) - dP;
-        BlurF wk = b.spatial[k + b.radius] * positivePartLanes(1.0f - (dd < 0.0f ? -dd : dd) * rP);  // spatial · depth
-        BlurF cosine = positivePartLanes(nxP * blurLoad(b.nx + q) + nyP * blurLoad(b.ny + q) + nzP * blurLoad(b.nz + q));
-        BlurF base;
-        if (b.integral) {  // cosine^e by repeated squaring
-          base = BlurF{} + 1.0f;
-          for (int e = b.iexp; e > 0; e >>= 1) {
-            if (e & 1) base = base * cosine;
-            if (e > 1) cosine = cosine * cosine;
-          }
-        } else {
-          for (int l = 0; l < kBlurLanes; ++l) base[l] = std::pow(cosine[l], b.exponent);
-        }
-        wk = (wk * base) * blurLoad(b.valid + q);
+        const BlurF wk = blurTapWeight<BlurF>(BlurF{} + b.spatial[k + b.radius], dP, blurLoad(b.depth + q), rP, nxP,
+                                              nyP, nzP, blurLoad(b.nx + q), blurLoad(b.ny + q), blurLoad(b.nz + q),
+                                              blurLoad(b.valid + q), b.integral, b.iexp, b.exponent);
         ws = ws + wk;
         for (int ch = 0; ch < nch; ++ch) acc[ch] = acc[ch] + wk * blurLoad(src[ch] + q);
       }
@@ -134,8 +150,7 @@ void blurRowsBaseline(const BlurPlanes& b, const float* const* src, float* const
 }
 void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0,
               int y1) {
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) blurRowsAvx2(b, src, dst, nch, vertical, y0, y1);
+  if (cpuHasAvx2()) blurRowsAvx2(b, src, dst, nch, vertical, y0, y1);
   else blurRowsBaseline(b, src, dst, nch, vertical, y0, y1);
 }
 
@@ -214,19 +229,9 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
             if (y + b < 0 || y + b >= H) continue;
             for (int a = -radius; a <= radius; ++a) {
               const size_t qi = pi + static_cast<ptrdiff_t>(b) * stride + a;
-              const float wd = std::max(0.0f, 1.0f - std::fabs(depth[qi] - depth[pi]) * invTol[pi]);
-              const float c = std::max(0.0f, nx[pi] * nx[qi] + ny[pi] * ny[qi] + nz[pi] * nz[qi]);
-              float wn = 1.0f;
-              if (integral) {
-                float bb = c;
-                for (int e = iexp; e > 0; e >>= 1) {
-                  if (e & 1) wn *= bb;
-                  bb *= bb;
-                }
-              } else {
-                wn = std::pow(c, o.normalExponent);
-              }
-              const float w = ((spatial[a + radius] * spatial[b + radius] * wd) * wn) * valid[qi];
+              const float w = blurTapWeight(spatial[a + radius] * spatial[b + radius], depth[pi], depth[qi],
+                                            invTol[pi], nx[pi], ny[pi], nz[pi], nx[qi], ny[qi], nz[qi], valid[qi],
+                                            integral, iexp, o.normalExponent);
               wsum += w;
               for (size_t ch = 0; ch < nch; ++ch) acc[ch] += w * planeA[ch][qi];
             }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "common/core/cpu.h"
 #include "common/estimate/hash.h"
 
 namespace rsmref {
@@ -290,14 +291,9 @@ void sampleLanesBaseline(const RadialLanesSetup& setup, const RadialLanesInput& 
 
 }  // namespace
 
-bool radialLanesHaveAvx2() {
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  return avx2;
-}
-
 void radialPixelsLanes(const RadialLanesSetup& setup, const RadialLanesInput& in, RadialLanesOutput& out,
                        EstimatorStats& stats, LanesIsa isa) {
-  if (isa == LanesIsa::Best && radialLanesHaveAvx2()) sampleLanesAvx2(setup, in, out, stats);
+  if (isa == LanesIsa::Best && cpuHasAvx2()) sampleLanesAvx2(setup, in, out, stats);
   else sampleLanesBaseline(setup, in, out, stats);
 }
 

@@ -51,9 +51,8 @@ struct RadialLanesOutput {
 // otherwise the caller samples pixel by pixel.
 bool radialLanesSupported(const RadialPatternParams& pattern, int slots);
 
-// Best: the AVX2 build where the CPU has AVX2, else the baseline (SSE2) build of the same code.
+// Best: the AVX2 build where the CPU has AVX2 (cpuHasAvx2), else the baseline (SSE2) build of the same code.
 enum class LanesIsa { Best, Baseline };
-bool radialLanesHaveAvx2();
 
 // Adds the lanes' sample counts to stats (samples only; the caller counts pixels).
 void radialPixelsLanes(const RadialLanesSetup& setup, const RadialLanesInput& in, RadialLanesOutput& out,
