@@ -321,6 +321,22 @@ bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld,
   return true;
 }
 
+namespace {
+
+// The G-buffer pixel that indirect pixel (x, row gy of the G-buffer) at out index oi shades, recorded in `out`
+// (its index, validity and depth) and counted in st.pixels; −1 when it shows no surface.
+int64_t shadedGBufferPixel(const GBuffer& g, int x, int gy, size_t oi, IndirectBuffer& out, EstimatorStats& st) {
+  const size_t gi = g.index(gbufferCoordinate(x, g.width, out.width), gy);
+  out.gbufferIndex[oi] = static_cast<int32_t>(gi);
+  if (!g.valid[gi]) return -1;
+  out.valid[oi] = 1;
+  out.depth[oi] = g.depth[gi];
+  ++st.pixels;
+  return static_cast<int64_t>(gi);
+}
+
+}  // namespace
+
 // A tile's pixels eight at a time along each row (radial_lanes.h): the bits estimatePixel gives each of them.
 void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2, IndirectBuffer& out,
                                   EstimatorStats& st) const {
@@ -345,14 +361,10 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
         in.px[l] = static_cast<uint32_t>(x);
         in.py[l] = static_cast<uint32_t>(y);
         if (x >= tile.x1) continue;
-        const size_t gi = g.index(gbufferCoordinate(x, g.width, out.width), gy);
-        const size_t oi = static_cast<size_t>(y) * out.width + x;
-        outIndex[l] = oi;
-        out.gbufferIndex[oi] = static_cast<int32_t>(gi);
-        if (!g.valid[gi]) continue;
-        out.valid[oi] = 1;
-        out.depth[oi] = g.depth[gi];
-        ++st.pixels;
+        outIndex[l] = static_cast<size_t>(y) * out.width + x;
+        const int64_t shaded = shadedGBufferPixel(g, x, gy, outIndex[l], out, st);
+        if (shaded < 0) continue;
+        const size_t gi = static_cast<size_t>(shaded);
         RsmProjection proj;
         if (!projectToRsm(rsm_, g.pWorld[gi], proj)) {
           ++st.pixelsBehindLight;
@@ -399,22 +411,18 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
   parallelForTiles(out.width, out.height, kTile, [&](const Tile& tile) {
     EstimatorStats& st = tileStats[tile.index];
-    MicroLinearBuffer mlb(options_.slots, options_.variant);
     if (lanes) {
       estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
       return;
     }
+    MicroLinearBuffer mlb(options_.slots, options_.variant);
     for (int y = tile.y0; y < tile.y1; ++y) {
       const int gy = gbufferCoordinate(y, g.height, out.height);
       for (int x = tile.x0; x < tile.x1; ++x) {
-        const int gx = gbufferCoordinate(x, g.width, out.width);
-        const size_t gi = g.index(gx, gy);
         const size_t oi = static_cast<size_t>(y) * out.width + x;
-        out.gbufferIndex[oi] = static_cast<int32_t>(gi);
-        if (!g.valid[gi]) continue;
-        out.valid[oi] = 1;
-        out.depth[oi] = g.depth[gi];
-        ++st.pixels;
+        const int64_t shaded = shadedGBufferPixel(g, x, gy, oi, out, st);
+        if (shaded < 0) continue;
+        const size_t gi = static_cast<size_t>(shaded);
         Result r;
         estimatePixel(static_cast<uint32_t>(x), static_cast<uint32_t>(y), g.pWorld[gi], g.nWorld[gi], r, st, &mlb,
                       nullptr);
