@@ -43,21 +43,14 @@ glm::vec4 sampleBilinear(const Texture& texture, glm::vec2 uv) {
   const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
   // Wrapped coordinates of the two columns and rows; every wrap mode maps 0 ≤ i < n to i, so the common case
   // of a footprint inside the texture needs no wrapping (no integer divisions).
+  auto wrapPair = [](int i0, int n, WrapMode mode, int (&out)[2]) {
+    const bool inside = i0 >= 0 && i0 + 1 < n;
+    out[0] = inside ? i0 : wrapCoordinate(i0, n, mode);
+    out[1] = inside ? i0 + 1 : wrapCoordinate(i0 + 1, n, mode);
+  };
   int xs[2], ys[2];
-  if (x0 >= 0 && x0 + 1 < texture.width) {
-    xs[0] = x0;
-    xs[1] = x0 + 1;
-  } else {
-    xs[0] = wrapCoordinate(x0, texture.width, texture.wrapS);
-    xs[1] = wrapCoordinate(x0 + 1, texture.width, texture.wrapS);
-  }
-  if (y0 >= 0 && y0 + 1 < texture.height) {
-    ys[0] = y0;
-    ys[1] = y0 + 1;
-  } else {
-    ys[0] = wrapCoordinate(y0, texture.height, texture.wrapT);
-    ys[1] = wrapCoordinate(y0 + 1, texture.height, texture.wrapT);
-  }
+  wrapPair(x0, texture.width, texture.wrapS, xs);
+  wrapPair(y0, texture.height, texture.wrapT, ys);
   auto texel = [&](int i, int j) { return texture.texels[static_cast<size_t>(ys[j]) * texture.width + xs[i]]; };
   const glm::vec4 top = texel(0, 0) * (1.0f - tx) + texel(1, 0) * tx;
   const glm::vec4 bottom = texel(0, 1) * (1.0f - tx) + texel(1, 1) * tx;
