@@ -71,4 +71,10 @@ CommandResult runCommand(const std::string& commandLine) {
   return r;
 }
 
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 }  // namespace rsmref::test

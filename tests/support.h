@@ -20,6 +20,8 @@ struct CommandResult {
 };
 // Runs a shell command line, capturing stdout and stderr.
 CommandResult runCommand(const std::string& commandLine);
+// s as one single-quoted POSIX shell word (a ' inside becomes '\'').
+std::string shellQuote(const std::string& s);
 
 }  // namespace rsmref::test
 

@@ -28,14 +28,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+constexpr auto quote = &test::shellQuote;
+
 constexpr double kPiD = 3.14159265358979323846;
 constexpr int kSize = 64;
-
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
 
 std::string cornellDir() { return test::dataDir() + "/cornell-box"; }
 

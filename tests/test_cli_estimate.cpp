@@ -84,7 +84,7 @@ TEST(CliEstimate, BlurSwitchesAndOutputNamesAreTheSameInEstimateAndGolden) {
   EXPECT_EQ(nlohmann::json::parse(no.strings.at(channels::kAttrParams)).at("blur"), "off");
 
   const std::string golden = test::rsmrefBinary() + " golden" + kSmall;
-  for (const std::string args : {" --blur off --output " + dir + "/g1", " --no-blur --out " + dir + "/g2",
+  for (const std::string& args : {" --blur off --output " + dir + "/g1", " --no-blur --out " + dir + "/g2",
                                  " -o " + dir + "/g3"}) {
     const auto r = test::runCommand(golden + args);
     ASSERT_EQ(r.exitCode, 0) << args << ": " << r.err;

@@ -23,11 +23,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string q(const std::string& s) {
-  std::string r = "'";
-  for (char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return r + "'";
-}
+constexpr auto q = &test::shellQuote;
+
 std::string rsmref() { return q(test::rsmrefBinary()); }
 std::string slurp(const std::string& path) {
   std::ifstream f(path, std::ios::binary);

@@ -14,11 +14,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+constexpr auto quote = &test::shellQuote;
 
 json infoJson(const std::string& args, test::CommandResult* raw = nullptr) {
   const test::CommandResult r = test::runCommand(quote(test::rsmrefBinary()) + " info --json " + args);
