@@ -544,6 +544,11 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
     const int64_t begin = chunkIndex * kTriangleGrain, end = std::min(triangleCount, begin + kTriangleGrain);
     chunk.tris.clear();
     chunk.clipBary.clear();
+    auto setupUnclipped = [&](const Snapped* s, int64_t tri) {  // a triangle inside every clip plane
+      const Material& material = scene.materials[scene.triangleMaterial[tri]];
+      const bool mask = view.alphaTest && material.alphaMode == AlphaMode::Mask;
+      setupTriangle(s, nullptr, static_cast<uint32_t>(tri), material.doubleSided, mask, ctx, chunk.tris, chunk.clipBary);
+    };
     auto processTriangle = [&](int64_t tri) {
       const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
       ClipVertex local[3];
@@ -568,13 +573,13 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
         any = local[0].outcode | local[1].outcode | local[2].outcode;
         if (any & kInvalidBit) return;
       }
-      const Material& material = scene.materials[scene.triangleMaterial[tri]];
-      const bool mask = view.alphaTest && material.alphaMode == AlphaMode::Mask;
       if (any == 0) {
         const Snapped s[3] = {v[0]->snapped, v[1]->snapped, v[2]->snapped};
-        setupTriangle(s, nullptr, static_cast<uint32_t>(tri), material.doubleSided, mask, ctx, chunk.tris, chunk.clipBary);
+        setupUnclipped(s, tri);
         return;
       }
+      const Material& material = scene.materials[scene.triangleMaterial[tri]];
+      const bool mask = view.alphaTest && material.alphaMode == AlphaMode::Mask;
       PolyVertex poly[16];
       const int n = clipPolygon(v, any, ctx, poly);
       if (n < 3) return;
@@ -600,10 +605,7 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
           if (batch.slow & (1 << lane)) {
             processTriangle(tri + lane);
           } else if (batch.setup & (1 << lane)) {
-            const Material& material = scene.materials[scene.triangleMaterial[tri + lane]];
-            const bool mask = view.alphaTest && material.alphaMode == AlphaMode::Mask;
-            setupTriangle(batch.s[lane], nullptr, static_cast<uint32_t>(tri + lane), material.doubleSided, mask, ctx,
-                          chunk.tris, chunk.clipBary);
+            setupUnclipped(batch.s[lane], tri + lane);
           }
         }
       }
