@@ -19,18 +19,29 @@ void checkKernel(int kernelSize) {
     throw Error("shadow kernel " + std::to_string(kernelSize) + " is outside 1.." + std::to_string(kMaxShadowKernel));
 }
 
+// Algorithm 4's projection of the shading point: its RSM position (u, v) in continuous texel coordinates and its
+// linear light depth. False where the point has no projection (behind a spot light, or not finite): density 1.
+struct ShadowProjection {
+  float u, v, pointDepth;
+};
+bool projectForShadow(const Rsm& rsm, const glm::vec3& pWorld, ShadowProjection& p) {
+  const glm::vec4 pLight = rsm.view.lightFromWorld * glm::vec4(pWorld, 1.0f);
+  const glm::vec4 clip = rsm.view.clipFromLight * pLight;
+  if (!(clip.w > 0.0f)) return false;  // behind a spot light: outside the RSM
+  p.pointDepth = -pLight.z;
+  p.u = (clip.x / clip.w * 0.5f + 0.5f) * static_cast<float>(rsm.width);
+  p.v = (0.5f - clip.y / clip.w * 0.5f) * static_cast<float>(rsm.height);
+  return std::isfinite(p.u) && std::isfinite(p.v);
+}
+
 // Algorithm 4 (shadow_density.h). litAt(texel index, pointDepth) decides one sample inside the RSM.
 // kFixedKernel > 0 compiles the loops for that kernel size (fully unrolled); the operations are the same.
 template <int kFixedKernel, class LitAt>
 float algorithm4(const Rsm& rsm, const glm::vec3& pWorld, int kernelSizeArg, const LitAt& litAt) {
   const int kernelSize = kFixedKernel > 0 ? kFixedKernel : kernelSizeArg;
-  const glm::vec4 pLight = rsm.view.lightFromWorld * glm::vec4(pWorld, 1.0f);
-  const glm::vec4 clip = rsm.view.clipFromLight * pLight;
-  if (!(clip.w > 0.0f)) return 1.0f;  // behind a spot light: outside the RSM
-  const float pointDepth = -pLight.z;
-  const float u = (clip.x / clip.w * 0.5f + 0.5f) * static_cast<float>(rsm.width);
-  const float v = (0.5f - clip.y / clip.w * 0.5f) * static_cast<float>(rsm.height);
-  if (!std::isfinite(u) || !std::isfinite(v)) return 1.0f;
+  ShadowProjection p;
+  if (!projectForShadow(rsm, pWorld, p)) return 1.0f;
+  const float u = p.u, v = p.v, pointDepth = p.pointDepth;
   const int lo = -(kernelSize / 2);
   // samplePosition = p.position + (i, j), as printed, in float; the texel is its floor.
   int columns[kMaxShadowKernel], rows[kMaxShadowKernel];
@@ -79,13 +90,9 @@ float ShadowMapLookup::density(const glm::vec3& pWorld) const {
       // (exact through truncation for |x| < 2^22, where every float with a fraction converts exactly) and
       // bounds tests, and the same per-sample test; samples outside the RSM are masked out of the count.
       const Rsm& rsm = rsm_;
-      const glm::vec4 pLight = rsm.view.lightFromWorld * glm::vec4(pWorld, 1.0f);
-      const glm::vec4 clip = rsm.view.clipFromLight * pLight;
-      if (!(clip.w > 0.0f)) return 1.0f;
-      const float pointDepth = -pLight.z;
-      const float u = (clip.x / clip.w * 0.5f + 0.5f) * static_cast<float>(rsm.width);
-      const float v = (0.5f - clip.y / clip.w * 0.5f) * static_cast<float>(rsm.height);
-      if (!std::isfinite(u) || !std::isfinite(v)) return 1.0f;
+      ShadowProjection p;
+      if (!projectForShadow(rsm, pWorld, p)) return 1.0f;
+      const float u = p.u, v = p.v, pointDepth = p.pointDepth;
       if (!(std::fabs(u) < 4194304.0f && std::fabs(v) < 4194304.0f)) return algorithm4<4>(rsm_, pWorld, 4, litAt);
       const __m128 offsets = _mm_setr_ps(-2.0f, -1.0f, 0.0f, 1.0f);
       auto floorLanes = [](__m128 x) {  // floor, as an integer, for |x| < 2^23
