@@ -308,7 +308,12 @@ std::vector<glm::vec3> scalarBlur(const GBuffer& g, const BlurOptions& o, const 
     }
     return (wd * wn) * (g.valid[q] ? 1.0f : 0.0f);
   };
-  auto pass = [&](const std::vector<glm::vec3>& src, bool vertical) {
+  // One filter over a list of taps (offset and spatial weight), in the list's order.
+  struct Tap {
+    int dx, dy;
+    float spatial;
+  };
+  auto filter = [&](const std::vector<glm::vec3>& src, const std::vector<Tap>& taps) {
     std::vector<glm::vec3> dst(src.size(), glm::vec3(0.0f));
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
@@ -316,11 +321,11 @@ std::vector<glm::vec3> scalarBlur(const GBuffer& g, const BlurOptions& o, const 
         if (!g.valid[p]) continue;
         float ws = 0.0f;
         glm::vec3 acc(0.0f);
-        for (int k = -r; k <= r; ++k) {
-          const int qx = vertical ? x : x + k, qy = vertical ? y + k : y;
+        for (const Tap& t : taps) {
+          const int qx = x + t.dx, qy = y + t.dy;
           if (qx < 0 || qx >= W || qy < 0 || qy >= H) continue;
           const size_t q = g.index(qx, qy);
-          const float w = weight(p, q, gauss(k));
+          const float w = weight(p, q, t.spatial);
           ws = ws + w;
           for (int c = 0; c < 3; ++c) acc[c] = acc[c] + w * src[q][c];
         }
@@ -329,26 +334,13 @@ std::vector<glm::vec3> scalarBlur(const GBuffer& g, const BlurOptions& o, const 
       }
     return dst;
   };
-  if (o.separable) return pass(pass(in, false), true);
-  std::vector<glm::vec3> out(in.size(), glm::vec3(0.0f));  // the 2-D filter: spatial weight gauss(a)·gauss(b)
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const size_t p = g.index(x, y);
-      if (!g.valid[p]) continue;
-      float ws = 0.0f;
-      glm::vec3 acc(0.0f);
-      for (int b = -r; b <= r; ++b)
-        for (int a = -r; a <= r; ++a) {
-          if (x + a < 0 || x + a >= W || y + b < 0 || y + b >= H) continue;
-          const size_t q = g.index(x + a, y + b);
-          const float w = weight(p, q, gauss(a) * gauss(b));
-          ws += w;
-          for (int c = 0; c < 3; ++c) acc[c] += w * in[q][c];
-        }
-      if (ws > 0.0f)
-        for (int c = 0; c < 3; ++c) out[p][c] = acc[c] / ws;
-    }
-  return out;
+  std::vector<Tap> horizontal, vertical, square;  // square: the 2-D filter, rows then columns
+  for (int k = -r; k <= r; ++k) {
+    horizontal.push_back({k, 0, gauss(k)});
+    vertical.push_back({0, k, gauss(k)});
+    for (int a = -r; a <= r; ++a) square.push_back({a, k, gauss(a) * gauss(k)});
+  }
+  return o.separable ? filter(filter(in, horizontal), vertical) : filter(in, square);
 }
 
 }  // namespace
