@@ -276,6 +276,52 @@ TEST(SceneGltf, BaseColorTextureIsDecodedFromSrgbWithAlphaAndWrapModes) {
   EXPECT_FLOAT_EQ(c.a, t.texels[2].a);
 }
 
+// 8-bit textures keep their code values for sampling (a quarter of the bytes); the filtered colour must be the
+// one the float texels give, bit for bit, for RGB, RGBA and grey-alpha images and every wrap mode.
+TEST(SceneGltf, EightBitTexturesSampleTheirCodeValuesToTheSameBitsAsTheirFloats) {
+  const std::string dir = test::makeTempDir("gltf");
+  fs::create_directories(dir + "/tex");
+  const int w = 7, h = 5;
+  uint32_t state = 12345u;
+  auto next = [&] { return static_cast<uint8_t>((state = state * 1664525u + 1013904223u) >> 24); };
+  const int channels[3] = {3, 4, 2};
+  for (int k = 0; k < 3; ++k) {
+    std::vector<uint8_t> px(static_cast<size_t>(w) * h * channels[k]);
+    for (uint8_t& v : px) v = next();
+    writePng(dir + "/tex/t" + std::to_string(k) + ".png", w, h, channels[k], px);
+  }
+  GltfBuilder b;
+  const int pos = b.vec3(kTriangle), uv = b.vec2({0, 0, 1, 0, 0, 1});
+  b.doc["images"] = {{{"uri", "tex/t0.png"}}, {{"uri", "tex/t1.png"}}, {{"uri", "tex/t2.png"}}};
+  b.doc["textures"] = {{{"source", 0}}, {{"source", 1}}, {{"source", 2}}};
+  nlohmann::json materials = nlohmann::json::array();
+  for (int k = 0; k < 3; ++k)
+    materials.push_back({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", k}}}}}});
+  b.doc["materials"] = materials;
+  for (int k = 0; k < 3; ++k) b.node({{"mesh", b.mesh({{"POSITION", pos}, {"TEXCOORD_0", uv}}, -1, k)}});
+  const Scene scene = loadGltf(b.write(dir));
+  ASSERT_EQ(scene.textures.size(), 3u);
+  for (int k = 0; k < 3; ++k) {
+    const Texture& t = scene.textures[k];
+    ASSERT_EQ(t.codes.size(), t.texels.size()) << "texture " << k << " has no code values";
+    for (size_t i = 0; i < t.texels.size(); ++i)
+      for (int c = 0; c < 4; ++c)
+        ASSERT_EQ(t.fromCode[c][(t.codes[i] >> (8 * c)) & 255u], t.texels[i][c]) << k << " " << i << " " << c;
+    if (channels[k] == 3) EXPECT_EQ(t.codes[3] >> 24, 255u);  // opaque
+    Texture floats = t;
+    floats.codes.clear();
+    for (WrapMode mode : {WrapMode::Repeat, WrapMode::ClampToEdge, WrapMode::MirroredRepeat}) {
+      Texture a = t, f = floats;
+      a.wrapS = a.wrapT = f.wrapS = f.wrapT = mode;
+      for (int s = 0; s < 2000; ++s) {
+        const glm::vec2 at((next() * 256 + next()) / 16384.0f - 1.5f, (next() * 256 + next()) / 16384.0f - 1.5f);
+        const glm::vec4 fromCodes = sampleBilinear(a, at), fromFloats = sampleBilinear(f, at);
+        for (int c = 0; c < 4; ++c) ASSERT_EQ(fromCodes[c], fromFloats[c]) << k << " (" << at.x << ", " << at.y << ")";
+      }
+    }
+  }
+}
+
 TEST(SceneGltf, BilinearFilteringAndWrapModes) {
   Texture t;
   t.width = 2;

@@ -584,6 +584,43 @@ std::string pngContainerProblem(const std::vector<unsigned char>& bytes) {
   }
 }
 
+// Texture::codes and fromCode for an 8-bit image: each channel's code is the one its float came from (the colour
+// table is the EOTF table decode used; alpha keeps the float OpenImageIO gave for that code). Every texel is then
+// checked to decode to exactly its float; if one does not, the texture keeps only its floats.
+void packCodes(Texture& t, const std::vector<float>& raw, int nc) {
+  const size_t pixels = t.texels.size();
+  std::array<bool, 256> alphaSeen{};
+  t.codes.resize(pixels);
+  auto code = [](float v) { return static_cast<uint32_t>(std::clamp(static_cast<int>(std::lround(v * 255.0f)), 0, 255)); };
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 256; ++k) t.fromCode[c][k] = static_cast<float>(srgbToLinear(k / 255.0));
+  t.fromCode[3][255] = 1.0f;  // images without alpha
+  alphaSeen[255] = nc == 1 || nc == 3;
+  for (size_t i = 0; i < pixels; ++i) {
+    const float* p = &raw[i * nc];
+    const uint32_t r = code(p[0]), g = nc >= 3 ? code(p[1]) : r, b = nc >= 3 ? code(p[2]) : r;
+    uint32_t a = 255;
+    if (nc == 2 || nc == 4) {
+      const float alpha = p[nc - 1];
+      a = code(alpha);
+      if (!alphaSeen[a]) {
+        alphaSeen[a] = true;
+        t.fromCode[3][a] = alpha;
+      }
+    }
+    t.codes[i] = r | g << 8 | b << 16 | a << 24;
+  }
+  for (size_t i = 0; i < pixels; ++i) {
+    const uint32_t c = t.codes[i];
+    const glm::vec4 decoded(t.fromCode[0][c & 255u], t.fromCode[1][(c >> 8) & 255u], t.fromCode[2][(c >> 16) & 255u],
+                            t.fromCode[3][c >> 24]);
+    if (std::memcmp(&decoded, &t.texels[i], sizeof decoded) != 0) {
+      t.codes = {};
+      return;
+    }
+  }
+}
+
 // Decodes an encoded image to linear RGBA; colour channels through the sRGB EOTF, alpha kept linear.
 Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, const tinygltf::Image& image,
                       int imageIndex, int64_t& pixelBudgetLeft, int64_t pixelBudget) {
@@ -608,6 +645,7 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
   {
     MemoryEstimate m;
     m.add(what + " decoded", double(pixels) * std::min(spec.nchannels, 4), 8);
+    m.add(what + " code values", double(pixels), sizeof(uint32_t));
     m.add("OpenImageIO's conversion buffer", 1, imageReadBufferBytes(spec.width, std::min(spec.nchannels, 4)));
     try {
       m.require("decoding " + what);
@@ -643,6 +681,7 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
     }
     t.texels[static_cast<size_t>(i)] = c;
   }
+  if (eightBit) packCodes(t, raw, nc);
   return t;
 }
 

@@ -24,7 +24,8 @@ namespace rsmref {
 struct LoadLimits {
   // Triangles after instancing (a mesh used by n nodes counts n times). ~110 bytes each once loaded.
   int64_t maxTriangles = 50'000'000;
-  // Decoded base-colour texels over all textures (16 bytes each as linear RGBA float): 2^26 = 1 GiB.
+  // Decoded base-colour texels over all textures (16 bytes each as linear RGBA float, and 4 more as 8-bit code
+  // values for 8-bit images): 2^26 = 1.25 GiB.
   int64_t maxTexturePixels = int64_t(1) << 26;
 };
 

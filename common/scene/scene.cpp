@@ -51,10 +51,19 @@ glm::vec4 sampleBilinear(const Texture& texture, glm::vec2 uv) {
   int xs[2], ys[2];
   wrapPair(x0, texture.width, texture.wrapS, xs);
   wrapPair(y0, texture.height, texture.wrapT, ys);
-  auto texel = [&](int i, int j) { return texture.texels[static_cast<size_t>(ys[j]) * texture.width + xs[i]]; };
-  const glm::vec4 top = texel(0, 0) * (1.0f - tx) + texel(1, 0) * tx;
-  const glm::vec4 bottom = texel(0, 1) * (1.0f - tx) + texel(1, 1) * tx;
-  return top * (1.0f - ty) + bottom * ty;
+  auto filter = [&](const auto& texel) {
+    const glm::vec4 top = texel(0, 0) * (1.0f - tx) + texel(1, 0) * tx;
+    const glm::vec4 bottom = texel(0, 1) * (1.0f - tx) + texel(1, 1) * tx;
+    return top * (1.0f - ty) + bottom * ty;
+  };
+  if (!texture.codes.empty()) {
+    const auto& f = texture.fromCode;
+    return filter([&](int i, int j) {
+      const uint32_t c = texture.codes[static_cast<size_t>(ys[j]) * texture.width + xs[i]];
+      return glm::vec4(f[0][c & 255u], f[1][(c >> 8) & 255u], f[2][(c >> 16) & 255u], f[3][c >> 24]);
+    });
+  }
+  return filter([&](int i, int j) { return texture.texels[static_cast<size_t>(ys[j]) * texture.width + xs[i]]; });
 }
 
 glm::vec4 Scene::baseColor(uint32_t triangle, glm::vec2 uv) const {

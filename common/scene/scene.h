@@ -1,6 +1,7 @@
 #pragma once
 // One flat, world-space triangle scene shared by the rasterizer and Embree. Loaders (glTF) and generators
 // produce it; nothing downstream sees glTF.
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -18,6 +19,12 @@ enum class WrapMode { Repeat, ClampToEdge, MirroredRepeat };
 struct Texture {
   int width = 0, height = 0;
   std::vector<glm::vec4> texels;  // row 0 = top row of the image (glTF UV (0,0) is the top-left corner)
+  // The same texels as 8-bit code values (R, G, B, A in bytes 0..3), with each channel's float for every code
+  // (fromCode[channel][code]): texels[i][c] == fromCode[c][code c of codes[i]] exactly. sampleBilinear reads these
+  // where present, a quarter of the bytes (texture reads miss the cache: there are no mipmaps) for the same
+  // floats. The loader fills them for 8-bit images; empty otherwise.
+  std::vector<uint32_t> codes;
+  std::array<std::array<float, 256>, 4> fromCode{};
   WrapMode wrapS = WrapMode::Repeat, wrapT = WrapMode::Repeat;
   std::string name;
 };
