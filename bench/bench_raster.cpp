@@ -25,6 +25,7 @@
 #include "common/core/parallel.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
+#include "common/raster/shadow_density.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 
@@ -95,6 +96,35 @@ void runPass(benchmark::State& state, const std::string& name, int pass) {
   state.counters["triangles"] = static_cast<double>(b->scene.triangleCount());
 }
 
+// Algorithm 4 alone (the default 4 × 4 kernel) at every valid pixel of the scene's 512² G-buffer, one thread;
+// batched = 1: ShadowMapLookup::densities over all of them (projections in SSE lanes), 0: density() per point.
+void BM_ShadowDensity(benchmark::State& state, const std::string& name) {
+  const BenchScene* b = loadBenchScene(name);
+  if (!b) {
+    state.SkipWithError((name + " is absent").c_str());
+    return;
+  }
+  ThreadLimit limit(1);
+  GBufferOptions go;
+  const GBuffer g = renderGBuffer(b->scene, b->camera, b->rsm, go);
+  const ShadowMapLookup lookup(b->rsm, go.shadowKernel, resolveShadowBias(b->scene, go));
+  std::vector<glm::vec3> points;
+  for (size_t i = 0; i < g.pixelCount(); ++i)
+    if (g.valid[i]) points.push_back(g.pWorld[i]);
+  std::vector<float> out(points.size());
+  const bool batched = state.range(0) != 0;
+  for (auto _ : state) {
+    if (batched) {
+      lookup.densities(points.data(), static_cast<int>(points.size()), out.data());
+    } else {
+      for (size_t i = 0; i < points.size(); ++i) out[i] = lookup.density(points[i]);
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["points"] = static_cast<double>(points.size());
+}
+void BM_ShadowDensity_DiningRoom(benchmark::State& s) { BM_ShadowDensity(s, "dining-room"); }
+
 void BM_Rsm_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 1); }
 void BM_GBuffer_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 2); }
 void BM_RsmAndGBuffer_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 3); }
@@ -110,5 +140,7 @@ BENCHMARK(BM_RsmAndGBuffer_CornellBox)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames(
 BENCHMARK(BM_Rsm_DiningRoom)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_GBuffer_DiningRoom)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RsmAndGBuffer_DiningRoom)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+BENCHMARK(BM_ShadowDensity_DiningRoom)->Arg(0)->Arg(1)->ArgName("batched")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -1,4 +1,5 @@
 // G-buffer, Algorithm 4 shadow density, direct light, and the buffer EXR layouts.
+#include <limits>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -234,6 +235,77 @@ TEST(ShadowDensity, Kernel4LanesEqualAlgorithm4) {
     partial += expected > 0.0f && expected < 1.0f;
   }
   EXPECT_GT(partial, 100);
+}
+
+// The batched form the G-buffer pass uses (projections four at a time) against Algorithm 4 point by point: a
+// directional and a spot RSM, points inside, outside and behind the light, far away and not finite, counts that
+// are not multiples of four, and kernels 4 (the lanes) and 3 (point by point).
+TEST(ShadowDensity, BatchedDensitiesEqualAlgorithm4) {
+  Scene s = bigFloor();
+  test::addBlock(s, {-0.3f, 0.8f, -0.3f}, {0.3f, 1.0f, 0.3f});
+  test::finishScene(s);
+  Light sun;
+  sun.type = LightType::Directional;
+  sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
+  RsmOptions ro;
+  ro.size = 37;
+  const Rsm rsms[2] = {renderRsm(s, sun, ro), renderRsm(s, downSpot(1.9f, 60.0f, 10.0f), ro)};
+  uint32_t state = 987u;
+  auto next = [&] {  // xorshift32, in [0, 1)
+    state ^= state << 13;
+    state ^= state >> 17;
+    state ^= state << 5;
+    return static_cast<float>(state >> 8) / 16777216.0f;
+  };
+  std::vector<glm::vec3> points;
+  for (int i = 0; i < 4003; ++i) {
+    const float scale = i % 100 == 0 ? 1e7f : 3.0f;
+    points.emplace_back(scale * (2.0f * next() - 1.0f), 2.5f * next(), scale * (2.0f * next() - 1.0f));
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  points[5] = glm::vec3(nan, 0.0f, 0.0f);
+  points[6] = glm::vec3(0.0f, inf, 0.0f);
+  points[7] = glm::vec3(0.1f, 1.9f, 0.1f);  // at the spot light
+  // The four-lane projection bit for bit: densities are insensitive to an ulp, the projection is not.
+  for (const Rsm& rsm : rsms) {
+    int projected = 0;
+    for (size_t i = 0; i + 4 <= points.size(); i += 4) {
+      ShadowProjection lanes[4];
+      const int ok = projectForShadow4(rsm, &points[i], lanes);
+      for (int k = 0; k < 4; ++k) {
+        ShadowProjection one;
+        const bool expected = projectForShadow(rsm, points[i + k], one);
+        ASSERT_EQ((ok >> k) & 1, expected ? 1 : 0) << "point " << i + k;
+        if (!expected) continue;
+        ++projected;
+        ASSERT_EQ(std::memcmp(&lanes[k], &one, sizeof one), 0)
+            << "point " << i + k << ": " << lanes[k].u << " " << lanes[k].v << " " << lanes[k].pointDepth << " vs "
+            << one.u << " " << one.v << " " << one.pointDepth;
+      }
+    }
+    EXPECT_GT(projected, 2000);
+  }
+  for (const Rsm& rsm : rsms)
+    for (int kernel : {4, 3}) {
+      const ShadowMapLookup lookup(rsm, kernel, 0.01f);
+      for (int count : {4003, 4000, 3, 0}) {
+        std::vector<float> batched(static_cast<size_t>(count) + 1, -7.0f);
+        lookup.densities(points.data(), count, batched.data());
+        int partial = 0, behind = 0;
+        for (int i = 0; i < count; ++i) {
+          const float expected = shadowDensity(rsm, points[i], kernel, 0.01f);
+          ASSERT_EQ(std::memcmp(&batched[i], &expected, sizeof expected), 0)
+              << "kernel " << kernel << " point " << i << ": " << batched[i] << " vs " << expected;
+          partial += expected > 0.0f && expected < 1.0f;
+          behind += points[i].y > 1.9f;
+        }
+        EXPECT_EQ(batched[count], -7.0f) << "wrote past the end";
+        if (count > 1000) {
+          EXPECT_GT(partial, 100);
+          EXPECT_GT(behind, 100);  // above the spot light: behind it
+        }
+      }
+    }
 }
 
 TEST(GBuffer, Fp16IsQuantizedFp32AndThreadsAgree) {

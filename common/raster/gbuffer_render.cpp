@@ -88,23 +88,41 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
   auto q = [fp16](float v) { return fp16 ? quantizeHalf(v) : v; };
   auto q3 = [&](const glm::vec3& v) { return fp16 ? glm::vec3(quantizeHalf(v.x), quantizeHalf(v.y), quantizeHalf(v.z)) : v; };
 
-  auto resolve = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
-    const size_t i = g.index(x, y);
-    if (tri == kNoTriangle) {
-      g.pWorld[i] = g.albedo[i] = g.nWorld[i] = glm::vec3(0.0f);
-      g.depth[i] = g.shadowDensity[i] = 0.0f;
-      g.valid[i] = 0;
-      return;
+  auto resolve = [&](const PixelRow& r) {
+    // Algorithm 4 for the row's surface pixels at once (ShadowMapLookup::densities), from the full-precision
+    // positions, as the GPU fragment shader computes it before the RGBA16F store; only stored channels are
+    // quantized.
+    constexpr int kBatch = 32;
+    glm::vec3 points[kBatch];
+    size_t pixels[kBatch];
+    int surfaces = 0;
+    auto flush = [&] {
+      if (surfaces == 0) return;
+      float density[kBatch];
+      shadowMap.densities(points, surfaces, density);
+      for (int j = 0; j < surfaces; ++j) g.shadowDensity[pixels[j]] = q(density[j]);
+      surfaces = 0;
+    };
+    for (int k = 0; k < r.count; ++k) {
+      const size_t i = g.index(r.x0 + k, r.y);
+      const uint32_t tri = r.triangle[k];
+      if (tri == kNoTriangle) {
+        g.pWorld[i] = g.albedo[i] = g.nWorld[i] = glm::vec3(0.0f);
+        g.depth[i] = g.shadowDensity[i] = 0.0f;
+        g.valid[i] = 0;
+        continue;
+      }
+      const SurfacePoint sp = interpolateSurface(scene, tri, r.barycentric[k]);
+      g.pWorld[i] = q3(sp.pWorld);
+      g.nWorld[i] = q3(r.backFacing[k] ? -sp.nWorld : sp.nWorld);
+      g.albedo[i] = q3(glm::vec3(scene.baseColor(tri, sp.uv)));
+      g.depth[i] = q(-(cv.cameraFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
+      g.valid[i] = 1;
+      points[surfaces] = sp.pWorld;
+      pixels[surfaces] = i;
+      if (++surfaces == kBatch) flush();
     }
-    const SurfacePoint sp = interpolateSurface(scene, tri, bary);
-    g.pWorld[i] = q3(sp.pWorld);
-    g.nWorld[i] = q3(backFacing ? -sp.nWorld : sp.nWorld);
-    g.albedo[i] = q3(glm::vec3(scene.baseColor(tri, sp.uv)));
-    g.depth[i] = q(-(cv.cameraFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
-    // Algorithm 4 from the full-precision position, as the GPU fragment shader computes it before the
-    // RGBA16F store; only the stored channels are quantized.
-    g.shadowDensity[i] = q(shadowMap.density(sp.pWorld));
-    g.valid[i] = 1;
+    flush();
   };
 
   RasterView rv;
@@ -113,7 +131,7 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
   rv.height = g.height;
   rv.projection = Projection::Perspective;
   rv.cullBackFaces = options.cullBackFaces;
-  LambdaSink<decltype(resolve)> sink(resolve);
+  RowLambdaSink<decltype(resolve)> sink(resolve);
   rasterize(scene, rv, sink);
 }
 

@@ -707,12 +707,19 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
           _mm_prefetch(reinterpret_cast<const char*>(&scene.texcoords[idx[i]]), _MM_HINT_T0);
       }
     }
-    for (int y = tile.y0; y < tile.y1; ++y)
+    uint32_t rowTriangle[kTileSize];
+    glm::vec3 rowBarycentric[kTileSize];
+    uint8_t rowBackFacing[kTileSize];
+    for (int y = tile.y0; y < tile.y1; ++y) {
       for (int x = tile.x0; x < tile.x1; ++x) {
         const SetupTri* t = winner[(y - tile.y0) * tw + (x - tile.x0)];
-        if (t) sink.pixel(x, y, t->triangle, perspectiveBarycentric(*t, x, y), t->backFacing != 0);
-        else sink.pixel(x, y, kNoTriangle, glm::vec3(0.0f), false);
+        const int k = x - tile.x0;
+        rowTriangle[k] = t ? t->triangle : kNoTriangle;
+        rowBarycentric[k] = t ? perspectiveBarycentric(*t, x, y) : glm::vec3(0.0f);
+        rowBackFacing[k] = t ? t->backFacing : 0;
       }
+      sink.row(PixelRow{y, tile.x0, tw, rowTriangle, rowBarycentric, rowBackFacing});
+    }
   });
   releaseScratch(std::move(scratchOwner));
 }

@@ -62,10 +62,23 @@ VisibilityBuffer rasterize(const Scene& scene, const RasterView& view);
 // Receives every pixel exactly once, from the parallel task that owns its tile (pixels of different tiles
 // arrive concurrently, so pixel() must only write that pixel's outputs); triangle == kNoTriangle where empty.
 // The RSM and G-buffer passes resolve their attributes this way, with no intermediate visibility buffer.
+// One row of a tile: pixels (x0 + k, y) for k < count (count ≤ the tile size, 32).
+struct PixelRow {
+  int y, x0, count;
+  const uint32_t* triangle;
+  const glm::vec3* barycentric;
+  const uint8_t* backFacing;
+};
+
 class PixelSink {
  public:
   virtual ~PixelSink() = default;
   virtual void pixel(int x, int y, uint32_t triangle, const glm::vec3& barycentric, bool backFacing) = 0;
+  // The rasterizer delivers a tile's pixels a row at a time through this; by default pixel() for each, in order.
+  // A sink overrides it to batch work across the row's pixels.
+  virtual void row(const PixelRow& r) {
+    for (int k = 0; k < r.count; ++k) pixel(r.x0 + k, r.y, r.triangle[k], r.barycentric[k], r.backFacing[k] != 0);
+  }
 };
 void rasterize(const Scene& scene, const RasterView& view, PixelSink& sink);  // countCoverage is ignored
 
@@ -77,6 +90,21 @@ class LambdaSink final : public PixelSink {
   void pixel(int x, int y, uint32_t triangle, const glm::vec3& b, bool backFacing) override {
     f_(x, y, triangle, b, backFacing);
   }
+
+ private:
+  F& f_;
+};
+
+// A PixelSink calling f(const PixelRow&) once per tile row.
+template <class F>
+class RowLambdaSink final : public PixelSink {
+ public:
+  explicit RowLambdaSink(F& f) : f_(f) {}
+  void pixel(int x, int y, uint32_t triangle, const glm::vec3& b, bool backFacing) override {
+    const uint8_t back = backFacing ? 1 : 0;
+    f_(PixelRow{y, x, 1, &triangle, &b, &back});
+  }
+  void row(const PixelRow& r) override { f_(r); }
 
  private:
   F& f_;

@@ -29,6 +29,16 @@ constexpr int kMaxShadowKernel = 64;
 // (12% of the Cornell box's lit pixels wrong), 2% leaves 0.03%; larger biases detach shadows from their casters.
 constexpr float kDefaultShadowBiasFraction = 0.02f;
 
+// Algorithm 4's projection of a shading point: its RSM position (u, v) in continuous texel coordinates and its
+// linear light depth. False where the point has none (behind a spot light, or not finite): density 1.
+struct ShadowProjection {
+  float u, v, pointDepth;
+};
+bool projectForShadow(const Rsm& rsm, const glm::vec3& pWorld, ShadowProjection& p);
+// The same for four points, one per SSE lane, with the same operations: bit k of the result is projectForShadow's
+// answer for point k, and p[k] its projection where that is true.
+int projectForShadow4(const Rsm& rsm, const glm::vec3* pWorld, ShadowProjection p[4]);
+
 // 0 fully lit … 1 fully shadowed (throws Error for kernelSize outside 1..kMaxShadowKernel).
 float shadowDensity(const Rsm& rsm, const glm::vec3& pWorld, int kernelSize, float zBias);
 
@@ -38,8 +48,12 @@ class ShadowMapLookup {
  public:
   ShadowMapLookup(const Rsm& rsm, int kernelSize, float zBias);
   float density(const glm::vec3& pWorld) const;
+  // density() of count points into out, the same bits; with the default kernel the projections are computed
+  // four points at a time, one per SSE lane (the G-buffer pass calls this once per tile row).
+  void densities(const glm::vec3* pWorld, int count, float* out) const;
 
  private:
+  float kernel4(float u, float v, float pointDepth) const;
   const Rsm& rsm_;
   int kernelSize_;
   float zBias_;
