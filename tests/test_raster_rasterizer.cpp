@@ -10,7 +10,11 @@
 #include <glm/mat4x4.hpp>
 
 #include "common/core/parallel.h"
+#include "common/raster/gbuffer_render.h"
 #include "common/raster/rasterizer.h"
+#include "common/raster/rsm_render.h"
+#include "common/scene/gltf_loader.h"
+#include "common/scene/setup.h"
 #include "tests/raster_test_scenes.h"
 
 using namespace rsmref;
@@ -57,6 +61,43 @@ RasterView orthoView(int w, int h) {
 
 // Grid vertices exactly on pixel centres: every shared edge (horizontal, vertical, both diagonals) passes
 // through pixel centres, so only the top-left rule decides who owns them.
+// The loader welds corners with identical attributes (gltf_loader.cpp, weldVertices), which sends such scenes
+// down the rasterizer's shared-vertex path instead of its per-triangle one: the RSM and the G-buffer must be the
+// same bits as for the same scene with a vertex per corner.
+TEST(RasterVertexSharing, WeldedAndPerCornerVerticesGiveTheSameBuffers) {
+  const Scene welded = loadGltf(std::string(RSMREF_SOURCE_DIR) + "/data/cornell-box/cornell-box.gltf");
+  ASSERT_LT(welded.positions.size(), welded.indices.size() / 2) << "expected the loader to weld the box's corners";
+  Scene corners = welded;
+  corners.positions.clear();
+  corners.normals.clear();
+  corners.texcoords.clear();
+  for (size_t i = 0; i < welded.indices.size(); ++i) {
+    const uint32_t v = welded.indices[i];
+    corners.positions.push_back(welded.positions[v]);
+    corners.normals.push_back(welded.normals[v]);
+    corners.texcoords.push_back(welded.texcoords[v]);
+    corners.indices[i] = static_cast<uint32_t>(i);
+  }
+  Camera camera = resolveCamera(welded, CameraOverrides{});
+  camera.width = 96;
+  camera.height = 80;
+  RsmOptions ro;
+  ro.size = 64;
+  const Light& light = welded.lights.at(0);
+  const Rsm a = renderRsm(welded, light, ro), b = renderRsm(corners, light, ro);
+  auto same = [](const auto& x, const auto& y) {
+    return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) == 0;
+  };
+  EXPECT_TRUE(same(a.pWorld, b.pWorld) && same(a.nWorld, b.nWorld) && same(a.flux, b.flux) && same(a.depth, b.depth) &&
+              same(a.area, b.area) && same(a.valid, b.valid));
+  const GBuffer ga = renderGBuffer(welded, camera, a, GBufferOptions{}), gb = renderGBuffer(corners, camera, b, GBufferOptions{});
+  EXPECT_TRUE(same(ga.pWorld, gb.pWorld) && same(ga.nWorld, gb.nWorld) && same(ga.albedo, gb.albedo) &&
+              same(ga.depth, gb.depth) && same(ga.shadowDensity, gb.shadowDensity) && same(ga.valid, gb.valid));
+  size_t validTexels = 0;
+  for (uint8_t v : a.valid) validTexels += v;
+  EXPECT_GT(validTexels, a.texelCount() / 2);
+}
+
 TEST(RasterWatertight, GridThroughPixelCentresCoversEveryPixelOnce) {
   const int w = 64, h = 64;
   Scene s = doubleSidedScene();

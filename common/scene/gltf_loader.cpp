@@ -584,6 +584,59 @@ std::string pngContainerProblem(const std::vector<unsigned char>& bytes) {
   }
 }
 
+// Merges the vertices from `base` on whose position, normal and uv are the same bits into one (the first), and
+// renumbers the indices from firstIndex on. Files often store a vertex per triangle corner (the dining room:
+// 808,612 vertices, 143,692 distinct); every attribute read through an index is unchanged, so every output is
+// the same bits, while the rasterizer transforms each distinct vertex once and the vertex arrays shrink.
+void weldVertices(Scene& scene, uint32_t base, size_t firstIndex) {
+  const size_t n = scene.positions.size() - base;
+  if (n < 2) return;
+  struct Key {
+    glm::vec3 p, nrm;
+    glm::vec2 uv;
+  };
+  auto keyOf = [&](size_t v) { return Key{scene.positions[v], scene.normals[v], scene.texcoords[v]}; };
+  auto hashOf = [](const Key& k) {
+    uint32_t w[8];
+    std::memcpy(w, &k, sizeof w);
+    uint64_t h = 0x9e3779b97f4a7c15ull;
+    for (uint32_t x : w) h = (h ^ x) * 0xff51afd7ed558ccdull;
+    return h ^ (h >> 29);
+  };
+  static_assert(sizeof(Key) == 32, "Key is compared as bytes");
+  size_t capacity = 16;
+  while (capacity < 2 * n) capacity *= 2;
+  std::vector<uint32_t> table(capacity, UINT32_MAX);  // new vertex numbers (relative to base)
+  std::vector<uint32_t> remap(n);
+  uint32_t kept = 0;
+  for (size_t v = 0; v < n; ++v) {
+    const Key k = keyOf(base + v);
+    size_t slot = hashOf(k) & (capacity - 1);
+    while (true) {
+      const uint32_t e = table[slot];
+      if (e == UINT32_MAX) {
+        // A new vertex: moved down to its new number (never above v, so nothing unread is overwritten).
+        table[slot] = kept;
+        scene.positions[base + kept] = k.p;
+        scene.normals[base + kept] = k.nrm;
+        scene.texcoords[base + kept] = k.uv;
+        remap[v] = kept++;
+        break;
+      }
+      const Key other = keyOf(base + e);
+      if (std::memcmp(&other, &k, sizeof k) == 0) {
+        remap[v] = e;
+        break;
+      }
+      slot = (slot + 1) & (capacity - 1);
+    }
+  }
+  scene.positions.resize(base + kept);
+  scene.normals.resize(base + kept);
+  scene.texcoords.resize(base + kept);
+  for (size_t i = firstIndex; i < scene.indices.size(); ++i) scene.indices[i] = base + remap[scene.indices[i] - base];
+}
+
 // Texture::codes and fromCode for an 8-bit image: each channel's code is the one its float came from (the colour
 // table is the EOTF table decode used; alpha keeps the float OpenImageIO gave for that code). Every texel is then
 // checked to decode to exactly its float; if one does not, the texture keeps only its floats.
@@ -970,6 +1023,7 @@ Scene buildScene(const std::string& file, const tinygltf::Model& model, const Lo
         const size_t triangles = idx.size() / 3;
         if (!nrm.empty()) {
           const uint32_t base = static_cast<uint32_t>(scene.positions.size());
+          const size_t firstIndex = scene.indices.size();
           for (uint32_t v = 0; v < vertexCount; ++v) {
             const glm::vec3 p = worldPos(v);
             glm::dvec3 n = normalFromLocal * glm::dvec3(nrm[3 * v], nrm[3 * v + 1], nrm[3 * v + 2]);
@@ -989,6 +1043,7 @@ Scene buildScene(const std::string& file, const tinygltf::Model& model, const Lo
             for (uint32_t v : {a, b, c})
               if (scene.normals[v] == glm::vec3(0.0f)) scene.normals[v] = fl > 0 ? face / fl : glm::vec3(0, 0, 1);
           }
+          weldVertices(scene, base, firstIndex);
         } else {
           // No NORMAL: the glTF spec asks for flat normals, so every triangle gets its own three vertices.
           for (size_t t = 0; t < triangles; ++t) {
