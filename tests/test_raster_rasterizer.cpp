@@ -78,9 +78,6 @@ TEST(RasterVertexSharing, WeldedAndPerCornerVerticesGiveTheSameBuffers) {
     corners.texcoords.push_back(welded.texcoords[v]);
     corners.indices[i] = static_cast<uint32_t>(i);
   }
-  Camera camera = resolveCamera(welded, CameraOverrides{});
-  camera.width = 96;
-  camera.height = 80;
   RsmOptions ro;
   ro.size = 64;
   const Light& light = welded.lights.at(0);
@@ -90,9 +87,23 @@ TEST(RasterVertexSharing, WeldedAndPerCornerVerticesGiveTheSameBuffers) {
   };
   EXPECT_TRUE(same(a.pWorld, b.pWorld) && same(a.nWorld, b.nWorld) && same(a.flux, b.flux) && same(a.depth, b.depth) &&
               same(a.area, b.area) && same(a.valid, b.valid));
-  const GBuffer ga = renderGBuffer(welded, camera, a, GBufferOptions{}), gb = renderGBuffer(corners, camera, b, GBufferOptions{});
-  EXPECT_TRUE(same(ga.pWorld, gb.pWorld) && same(ga.nWorld, gb.nWorld) && same(ga.albedo, gb.albedo) &&
-              same(ga.depth, gb.depth) && same(ga.shadowDensity, gb.shadowDensity) && same(ga.valid, gb.valid));
+  // The glTF camera, and one close to a wall with a wide field of view: triangles crossing the near plane and
+  // vertices behind the camera (clipped, through processTriangle), and many outside the view.
+  Camera cameras[2] = {resolveCamera(welded, CameraOverrides{}), resolveCamera(welded, CameraOverrides{})};
+  cameras[1].eye = welded.bounds.lower + glm::vec3(0.02f, 0.5f, 0.5f) * welded.bounds.diagonal();
+  cameras[1].target = cameras[1].eye + glm::vec3(0.3f, 0.1f, 1.0f);
+  cameras[1].yfov = 2.6f;
+  cameras[1].znear = 1e-3f;
+  for (Camera& camera : cameras) {
+    camera.width = 96;
+    camera.height = 80;
+    const GBuffer ga = renderGBuffer(welded, camera, a, GBufferOptions{}), gb = renderGBuffer(corners, camera, b, GBufferOptions{});
+    EXPECT_TRUE(same(ga.pWorld, gb.pWorld) && same(ga.nWorld, gb.nWorld) && same(ga.albedo, gb.albedo) &&
+                same(ga.depth, gb.depth) && same(ga.shadowDensity, gb.shadowDensity) && same(ga.valid, gb.valid));
+    size_t validPixels = 0;
+    for (uint8_t v : ga.valid) validPixels += v;
+    EXPECT_GT(validPixels, ga.pixelCount() / 2);
+  }
   size_t validTexels = 0;
   for (uint8_t v : a.valid) validTexels += v;
   EXPECT_GT(validTexels, a.texelCount() / 2);

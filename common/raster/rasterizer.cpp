@@ -271,6 +271,26 @@ inline __m128i max32(__m128i a, __m128i b) {
   return _mm_or_si128(_mm_and_si128(gt, a), _mm_andnot_si128(gt, b));
 }
 
+// setupTriangle's bounding-box test for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l]): all
+// ones in the lanes whose box holds no pixel centre (centres k·256 + 128 inside [min, max]).
+inline __m128i emptyBoxes4(const int32_t (&fx)[3][4], const int32_t (&fy)[3][4], const Context& ctx) {
+  const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
+  const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
+  const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
+  const __m128i fy0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[0]));
+  const __m128i fy1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[1]));
+  const __m128i fy2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[2]));
+  const __m128i half = _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)), zeroI = _mm_setzero_si128();
+  const __m128i minX = min32(min32(fx0, fx1), fx2), maxX = max32(max32(fx0, fx1), fx2);
+  const __m128i minY = min32(min32(fy0, fy1), fy2), maxY = max32(max32(fy0, fy1), fy2);
+  // ceilDiv(a, 256) = −floor(−a / 256) = −((−a) >> 8); floorDiv(a, 256) = a >> 8.
+  const __m128i bx0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minX), kSubPixelBits)));
+  const __m128i bx1 = min32(_mm_set1_epi32(ctx.width - 1), _mm_srai_epi32(_mm_sub_epi32(maxX, half), kSubPixelBits));
+  const __m128i by0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minY), kSubPixelBits)));
+  const __m128i by1 = min32(_mm_set1_epi32(ctx.height - 1), _mm_srai_epi32(_mm_sub_epi32(maxY, half), kSubPixelBits));
+  return _mm_or_si128(_mm_cmpgt_epi32(bx0, bx1), _mm_cmpgt_epi32(by0, by1));
+}
+
 void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Context& ctx, Batch4& out) {
   const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
   const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
@@ -327,22 +347,7 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
     }
   }
   const __m128 viewSide = _mm_or_ps(_mm_or_ps(left, right), _mm_or_ps(bottom, top));
-  // setupTriangle's bounding-box test: pixel centres k·256 + 128 inside [min, max].
-  const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
-  const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
-  const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
-  const __m128i fy0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[0]));
-  const __m128i fy1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[1]));
-  const __m128i fy2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[2]));
-  const __m128i half = _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)), zeroI = _mm_setzero_si128();
-  const __m128i minX = min32(min32(fx0, fx1), fx2), maxX = max32(max32(fx0, fx1), fx2);
-  const __m128i minY = min32(min32(fy0, fy1), fy2), maxY = max32(max32(fy0, fy1), fy2);
-  // ceilDiv(a, 256) = −floor(−a / 256) = −((−a) >> 8); floorDiv(a, 256) = a >> 8.
-  const __m128i bx0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minX), kSubPixelBits)));
-  const __m128i bx1 = min32(_mm_set1_epi32(ctx.width - 1), _mm_srai_epi32(_mm_sub_epi32(maxX, half), kSubPixelBits));
-  const __m128i by0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minY), kSubPixelBits)));
-  const __m128i by1 = min32(_mm_set1_epi32(ctx.height - 1), _mm_srai_epi32(_mm_sub_epi32(maxY, half), kSubPixelBits));
-  const __m128 empty = _mm_castsi128_ps(_mm_or_si128(_mm_cmpgt_epi32(bx0, bx1), _mm_cmpgt_epi32(by0, by1)));
+  const __m128 empty = _mm_castsi128_ps(emptyBoxes4(fx, fy, ctx));
   out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
   out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
   for (int lane = 0; lane < 4; ++lane) {
@@ -356,6 +361,82 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
       sv.invW = invW[k][lane];
       sv.key = key[k][lane];
     }
+  }
+}
+
+// transformVertex (snap = true) for four consecutive vertices, one per SSE lane, with the same IEEE operations
+// (as in prefilter4): the same clip coordinates, outcodes, view codes and snapped positions.
+void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& ctx, ClipVertex* out) {
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
+  const __m128 gx = _mm_set1_ps(ctx.guardX), gy = _mm_set1_ps(ctx.guardY);
+  const __m128d oneD = _mm_set1_pd(1.0), signD = _mm_set1_pd(-0.0);
+  const __m128d hw = _mm_set1_pd(ctx.halfWidthFixed), hh = _mm_set1_pd(ctx.halfHeightFixed);
+  const __m128 px = _mm_setr_ps(p[0].x, p[1].x, p[2].x, p[3].x);
+  const __m128 py = _mm_setr_ps(p[0].y, p[1].y, p[2].y, p[3].y);
+  const __m128 pz = _mm_setr_ps(p[0].z, p[1].z, p[2].z, p[3].z);
+  auto row = [&](int r) {
+    return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[0][r]), px), _mm_mul_ps(_mm_set1_ps(m[1][r]), py)),
+                      _mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[2][r]), pz), _mm_mul_ps(_mm_set1_ps(m[3][r]), one)));
+  };
+  const __m128 x = row(0), y = row(1), z = row(2), w = row(3);
+  const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_add_ps(x, y), z), w);
+  const int finite = _mm_movemask_ps(_mm_cmpeq_ps(_mm_sub_ps(sum, sum), zero));
+  const __m128 gxw = _mm_mul_ps(gx, w), gyw = _mm_mul_ps(gy, w);
+  const int plane[6] = {_mm_movemask_ps(_mm_cmplt_ps(_mm_add_ps(z, w), zero)),
+                        _mm_movemask_ps(_mm_cmplt_ps(_mm_sub_ps(w, z), zero)),
+                        _mm_movemask_ps(_mm_cmplt_ps(_mm_add_ps(x, gxw), zero)),
+                        _mm_movemask_ps(_mm_cmplt_ps(_mm_sub_ps(gxw, x), zero)),
+                        _mm_movemask_ps(_mm_cmplt_ps(_mm_add_ps(y, gyw), zero)),
+                        _mm_movemask_ps(_mm_cmplt_ps(_mm_sub_ps(gyw, y), zero))};
+  const __m128 negW = _mm_xor_ps(w, sign);
+  const int view[4] = {_mm_movemask_ps(_mm_cmplt_ps(x, negW)), _mm_movemask_ps(_mm_cmpgt_ps(x, w)),
+                       _mm_movemask_ps(_mm_cmplt_ps(y, negW)), _mm_movemask_ps(_mm_cmpgt_ps(y, w))};
+  const int positiveW = _mm_movemask_ps(_mm_cmpgt_ps(w, zero));
+  alignas(16) float clip[4][4];
+  _mm_store_ps(clip[0], x);
+  _mm_store_ps(clip[1], y);
+  _mm_store_ps(clip[2], z);
+  _mm_store_ps(clip[3], w);
+  alignas(16) int32_t fx[4], fy[4];
+  alignas(16) double ux[4], uy[4];
+  alignas(16) float invW[4], key[4];
+  for (int h = 0; h < 2; ++h) {  // snapVertex, two lanes at a time in double precision
+    const __m128d xd = _mm_cvtps_pd(h ? _mm_movehl_ps(x, x) : x), yd = _mm_cvtps_pd(h ? _mm_movehl_ps(y, y) : y);
+    const __m128d zd = _mm_cvtps_pd(h ? _mm_movehl_ps(z, z) : z), wd = _mm_cvtps_pd(h ? _mm_movehl_ps(w, w) : w);
+    const __m128d iw = _mm_div_pd(oneD, wd);
+    const __m128d u = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(xd, iw), oneD), hw);
+    const __m128d v = _mm_mul_pd(_mm_sub_pd(oneD, _mm_mul_pd(yd, iw)), hh);
+    _mm_store_pd(&ux[2 * h], u);
+    _mm_store_pd(&uy[2 * h], v);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(&fx[2 * h]), _mm_cvtpd_epi32(u));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(&fy[2 * h]), _mm_cvtpd_epi32(v));
+    _mm_storel_pi(reinterpret_cast<__m64*>(&invW[2 * h]), _mm_cvtpd_ps(iw));
+    _mm_storel_pi(reinterpret_cast<__m64*>(&key[2 * h]), _mm_cvtpd_ps(ctx.perspective ? _mm_xor_pd(iw, signD) : _mm_mul_pd(zd, iw)));
+  }
+  for (int l = 0; l < 4; ++l) {
+    ClipVertex& cv = out[l];
+    cv.clip = glm::vec4(clip[0][l], clip[1][l], clip[2][l], clip[3][l]);
+    uint8_t code = kInvalidBit;
+    if (finite & (1 << l)) {
+      code = 0;
+      for (int q = 0; q < 6; ++q) code |= static_cast<uint8_t>(((plane[q] >> l) & 1) << q);
+    }
+    uint8_t viewCode = 0;
+    for (int q = 0; q < 4; ++q) viewCode |= static_cast<uint8_t>(((view[q] >> l) & 1) << q);
+    cv.viewCode = viewCode;
+    if (code == 0) {
+      if (!(positiveW & (1 << l))) {
+        code = kInvalidBit;  // snapVertex refuses w ≤ 0
+      } else {
+        cv.snapped.fx = fx[l];
+        cv.snapped.fy = fy[l];
+        cv.snapped.ux = ux[l];
+        cv.snapped.uy = uy[l];
+        cv.snapped.invW = invW[l];
+        cv.snapped.key = key[l];
+      }
+    }
+    cv.outcode = code;
   }
 }
 
@@ -527,7 +608,9 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
   if (!perTriangleVertices) {
     vertices.resize(static_cast<size_t>(vertexCount));
     parallelForChunks(vertexCount, kVertexGrain, [&](int64_t begin, int64_t end) {
-      for (int64_t i = begin; i < end; ++i) transformVertex(scene.positions[i], view.clipFromWorld, ctx, vertices[i]);
+      int64_t i = begin;
+      for (; i + 4 <= end; i += 4) transformVertices4(&scene.positions[i], view.clipFromWorld, ctx, &vertices[i]);
+      for (; i < end; ++i) transformVertex(scene.positions[i], view.clipFromWorld, ctx, vertices[i]);
     });
   }
 
@@ -606,6 +689,36 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
             processTriangle(tri + lane);
           } else if (batch.setup & (1 << lane)) {
             setupUnclipped(batch.s[lane], tri + lane);
+          }
+        }
+      }
+    }
+    if (!perTriangleVertices) {
+      // Shared vertices, four triangles at a time: processTriangle's trivial tests on the transformed vertices, and
+      // setupTriangle's bounding-box rejection in SSE for the triangles inside every clip plane; triangles to clip
+      // take processTriangle itself, in triangle order.
+      for (; tri + 4 <= end; tri += 4) {
+        const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
+        const ClipVertex* v[4][3];
+        alignas(16) int32_t fx[3][4], fy[3][4];
+        int inside = 0, slow = 0;
+        for (int l = 0; l < 4; ++l) {
+          for (int k = 0; k < 3; ++k) v[l][k] = &vertices[idx[3 * l + k]];
+          const uint8_t any = v[l][0]->outcode | v[l][1]->outcode | v[l][2]->outcode;
+          for (int k = 0; k < 3; ++k) {  // snapped only where the outcode is 0; the box test ignores other lanes
+            fx[k][l] = any == 0 ? v[l][k]->snapped.fx : 0;
+            fy[k][l] = any == 0 ? v[l][k]->snapped.fy : 0;
+          }
+          if (any != 0) slow |= 1 << l;
+          else if ((v[l][0]->viewCode & v[l][1]->viewCode & v[l][2]->viewCode) == 0) inside |= 1 << l;
+        }
+        const int setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(emptyBoxes4(fx, fy, ctx)));
+        for (int l = 0; l < 4; ++l) {
+          if (slow & (1 << l)) {
+            processTriangle(tri + l);
+          } else if (setup & (1 << l)) {
+            const Snapped sv[3] = {v[l][0]->snapped, v[l][1]->snapped, v[l][2]->snapped};
+            setupUnclipped(sv, tri + l);
           }
         }
       }

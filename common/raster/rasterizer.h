@@ -3,7 +3,9 @@
 // barycentrics per pixel), the first half of both the RSM and the G-buffer pass (thesis 4.2, 4.3).
 //
 // Pipeline (docs/conventions.md, "Rasterizer"):
-//  1. Vertices → clip space (clipFromWorld), with an outcode against the near and far planes and a guard band.
+//  1. Vertices → clip space (clipFromWorld), with an outcode against the near and far planes and a guard band:
+//     each shared vertex once (four per SSE2 step), or per triangle corner for meshes that share none (the loader
+//     welds identical corners, so those are meshes without normals).
 //  2. Per triangle (parallel over fixed chunks of triangles): trivial reject (also against single viewport
 //     sides, before snapping: such triangles cover no pixel centre); homogeneous clipping against the
 //     near plane, the far plane and the guard-band planes (the viewport edges themselves are never clipped
