@@ -3,10 +3,10 @@
 //
 //   build/bench/bench_raster --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
 //
-// Measured 2026-12-15 (reuse:1, medians of 5, alternating with the previous build b33da3b on the shared 2-core
-// machine): dining room, 1 thread: RSM 24–25 ms, G-buffer 43–47 ms, both 68–74 ms (was 111–115 ms);
-// 2 threads with the other core free: RSM 10–11 ms, G-buffer 22 ms, both 32–37 ms (was 54–58 ms).
-// Cornell box, both passes: 39–45 ms on 1 thread, 14–16 ms on 2 (was 49–60 and 27–29 ms).
+// Measured 2026-12-16 (reuse:1, medians of 5, alternating with the previous build b0ea148 on the shared 2-core
+// machine): dining room, both passes, 2 threads 29.0 ms on a quiet machine (b0ea148 about 34), 34.9 under load
+// (b0ea148 37.8); 1 thread 58–61 ms (b0ea148 70–73). Cornell box both passes 26.8 / 14.3 ms on 1 / 2 threads
+// (b0ea148 43.1 / 19.4). BM_ShadowDensity: 5.65 ms a G-buffer point by point, 3.45 ms batched.
 //
 // Scenes: the bundled data/cornell-box (its glTF light and camera) and ../shared/scenes/bitterli-dining-room
 // (269,538 triangles; the original sun, direction (0.88698, 0.288862, 0.360313) towards the sun, as a
