@@ -271,9 +271,77 @@ inline __m128i max32(__m128i a, __m128i b) {
   return _mm_or_si128(_mm_and_si128(gt, a), _mm_andnot_si128(gt, b));
 }
 
-// setupTriangle's bounding-box test for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l]): all
+// transformVertex's operations for four vertices, one per SSE lane (glm's mat4 × vec4 is (m0·x + m1·y) +
+// (m2·z + m3·1); cvtpd2dq rounds as cvtsd2si does): the clip coordinates, outcodeOf's finiteness test and six
+// plane tests, viewCodeOf's four sides, and snapVertex's results (meaningful in lanes with w > 0).
+struct VertexLanes {
+  __m128 x, y, z, w;
+  __m128 finite;
+  __m128 outside[kPlaneCount];  // outcode bit q: near, far, then the guard band's left, right, bottom, top
+  __m128 side[4];               // view-code bit q: kViewLeft, kViewRight, kViewBottom, kViewTop
+  alignas(16) int32_t fx[4], fy[4];
+  alignas(16) double ux[4], uy[4];
+  alignas(16) float invW[4], key[4];
+};
+
+inline void transformLanes(const glm::vec3* const p[4], const glm::mat4& m, const Context& ctx, VertexLanes& v) {
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
+  const __m128d oneD = _mm_set1_pd(1.0), signD = _mm_set1_pd(-0.0);
+  const __m128d hw = _mm_set1_pd(ctx.halfWidthFixed), hh = _mm_set1_pd(ctx.halfHeightFixed);
+  const __m128 px = _mm_setr_ps(p[0]->x, p[1]->x, p[2]->x, p[3]->x);
+  const __m128 py = _mm_setr_ps(p[0]->y, p[1]->y, p[2]->y, p[3]->y);
+  const __m128 pz = _mm_setr_ps(p[0]->z, p[1]->z, p[2]->z, p[3]->z);
+  auto row = [&](int r) {
+    return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[0][r]), px), _mm_mul_ps(_mm_set1_ps(m[1][r]), py)),
+                      _mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[2][r]), pz), _mm_mul_ps(_mm_set1_ps(m[3][r]), one)));
+  };
+  const __m128 x = v.x = row(0), y = v.y = row(1), z = v.z = row(2), w = v.w = row(3);
+  // outcodeOf: finite (x + y + z + w, left to right), then the six planes.
+  const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_add_ps(x, y), z), w);
+  v.finite = _mm_cmpeq_ps(_mm_sub_ps(sum, sum), zero);
+  const __m128 gxw = _mm_mul_ps(_mm_set1_ps(ctx.guardX), w), gyw = _mm_mul_ps(_mm_set1_ps(ctx.guardY), w);
+  v.outside[0] = _mm_cmplt_ps(_mm_add_ps(z, w), zero);
+  v.outside[1] = _mm_cmplt_ps(_mm_sub_ps(w, z), zero);
+  v.outside[2] = _mm_cmplt_ps(_mm_add_ps(x, gxw), zero);
+  v.outside[3] = _mm_cmplt_ps(_mm_sub_ps(gxw, x), zero);
+  v.outside[4] = _mm_cmplt_ps(_mm_add_ps(y, gyw), zero);
+  v.outside[5] = _mm_cmplt_ps(_mm_sub_ps(gyw, y), zero);
+  // viewCodeOf
+  const __m128 negW = _mm_xor_ps(w, sign);
+  v.side[0] = _mm_cmplt_ps(x, negW);
+  v.side[1] = _mm_cmpgt_ps(x, w);
+  v.side[2] = _mm_cmplt_ps(y, negW);
+  v.side[3] = _mm_cmpgt_ps(y, w);
+  // snapVertex, two lanes at a time in double precision.
+  for (int h = 0; h < 2; ++h) {
+    const __m128d xd = _mm_cvtps_pd(h ? _mm_movehl_ps(x, x) : x), yd = _mm_cvtps_pd(h ? _mm_movehl_ps(y, y) : y);
+    const __m128d zd = _mm_cvtps_pd(h ? _mm_movehl_ps(z, z) : z), wd = _mm_cvtps_pd(h ? _mm_movehl_ps(w, w) : w);
+    const __m128d iw = _mm_div_pd(oneD, wd);
+    const __m128d u = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(xd, iw), oneD), hw);
+    const __m128d vv = _mm_mul_pd(_mm_sub_pd(oneD, _mm_mul_pd(yd, iw)), hh);
+    _mm_store_pd(&v.ux[2 * h], u);
+    _mm_store_pd(&v.uy[2 * h], vv);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(&v.fx[2 * h]), _mm_cvtpd_epi32(u));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(&v.fy[2 * h]), _mm_cvtpd_epi32(vv));
+    _mm_storel_pi(reinterpret_cast<__m64*>(&v.invW[2 * h]), _mm_cvtpd_ps(iw));
+    _mm_storel_pi(reinterpret_cast<__m64*>(&v.key[2 * h]),
+                  _mm_cvtpd_ps(ctx.perspective ? _mm_xor_pd(iw, signD) : _mm_mul_pd(zd, iw)));
+  }
+}
+
+inline void snappedLane(const VertexLanes& v, int lane, Snapped& s) {
+  s.fx = v.fx[lane];
+  s.fy = v.fy[lane];
+  s.ux = v.ux[lane];
+  s.uy = v.uy[lane];
+  s.invW = v.invW[lane];
+  s.key = v.key[lane];
+}
+
+// setupTriangle's bounding-box test for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l], each
+// fx[k] and fy[k] 16-byte aligned): all
 // ones in the lanes whose box holds no pixel centre (centres k·256 + 128 inside [min, max]).
-inline __m128i emptyBoxes4(const int32_t (&fx)[3][4], const int32_t (&fy)[3][4], const Context& ctx) {
+inline __m128i emptyBoxes4(const int32_t* const fx[3], const int32_t* const fy[3], const Context& ctx) {
   const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
   const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
   const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
@@ -293,148 +361,61 @@ inline __m128i emptyBoxes4(const int32_t (&fx)[3][4], const int32_t (&fy)[3][4],
 
 void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Context& ctx, Batch4& out) {
   const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
-  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
-  const __m128 allOnes = _mm_castsi128_ps(_mm_set1_epi32(-1));
-  const __m128 gx = _mm_set1_ps(ctx.guardX), gy = _mm_set1_ps(ctx.guardY);
-  const __m128d oneD = _mm_set1_pd(1.0), signD = _mm_set1_pd(-0.0);
-  const __m128d hw = _mm_set1_pd(ctx.halfWidthFixed), hh = _mm_set1_pd(ctx.halfHeightFixed);
+  const __m128 zero = _mm_setzero_ps(), allOnes = _mm_castsi128_ps(_mm_set1_epi32(-1));
   __m128 inside = allOnes, left = allOnes, right = allOnes, bottom = allOnes, top = allOnes;
-  alignas(16) int32_t fx[3][4], fy[3][4];
-  alignas(16) double ux[3][4], uy[3][4];
-  alignas(16) float invW[3][4], key[3][4];
+  VertexLanes v[3];
   for (int k = 0; k < 3; ++k) {
-    const glm::vec3& p0 = scene.positions[idx[k]];
-    const glm::vec3& p1 = scene.positions[idx[3 + k]];
-    const glm::vec3& p2 = scene.positions[idx[6 + k]];
-    const glm::vec3& p3 = scene.positions[idx[9 + k]];
-    const __m128 px = _mm_setr_ps(p0.x, p1.x, p2.x, p3.x);
-    const __m128 py = _mm_setr_ps(p0.y, p1.y, p2.y, p3.y);
-    const __m128 pz = _mm_setr_ps(p0.z, p1.z, p2.z, p3.z);
-    auto row = [&](int r) {
-      return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[0][r]), px), _mm_mul_ps(_mm_set1_ps(m[1][r]), py)),
-                        _mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[2][r]), pz), _mm_mul_ps(_mm_set1_ps(m[3][r]), one)));
-    };
-    const __m128 x = row(0), y = row(1), z = row(2), w = row(3);
-    // outcodeOf: finite (x + y + z + w, left to right), then the six planes.
-    const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_add_ps(x, y), z), w);
-    const __m128 finite = _mm_cmpeq_ps(_mm_sub_ps(sum, sum), zero);
-    const __m128 gxw = _mm_mul_ps(gx, w), gyw = _mm_mul_ps(gy, w);
-    const __m128 outside = _mm_or_ps(
-        _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(_mm_add_ps(z, w), zero), _mm_cmplt_ps(_mm_sub_ps(w, z), zero)),
-                  _mm_or_ps(_mm_cmplt_ps(_mm_add_ps(x, gxw), zero), _mm_cmplt_ps(_mm_sub_ps(gxw, x), zero))),
-        _mm_or_ps(_mm_cmplt_ps(_mm_add_ps(y, gyw), zero), _mm_cmplt_ps(_mm_sub_ps(gyw, y), zero)));
-    inside = _mm_and_ps(inside, _mm_andnot_ps(outside, _mm_and_ps(finite, _mm_cmpgt_ps(w, zero))));
-    // viewCodeOf
-    const __m128 negW = _mm_xor_ps(w, sign);
-    left = _mm_and_ps(left, _mm_cmplt_ps(x, negW));
-    right = _mm_and_ps(right, _mm_cmpgt_ps(x, w));
-    bottom = _mm_and_ps(bottom, _mm_cmplt_ps(y, negW));
-    top = _mm_and_ps(top, _mm_cmpgt_ps(y, w));
-    // snapVertex, two lanes at a time in double precision.
-    for (int h = 0; h < 2; ++h) {
-      const __m128d xd = _mm_cvtps_pd(h ? _mm_movehl_ps(x, x) : x), yd = _mm_cvtps_pd(h ? _mm_movehl_ps(y, y) : y);
-      const __m128d zd = _mm_cvtps_pd(h ? _mm_movehl_ps(z, z) : z), wd = _mm_cvtps_pd(h ? _mm_movehl_ps(w, w) : w);
-      const __m128d iw = _mm_div_pd(oneD, wd);
-      const __m128d u = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(xd, iw), oneD), hw);
-      const __m128d v = _mm_mul_pd(_mm_sub_pd(oneD, _mm_mul_pd(yd, iw)), hh);
-      _mm_store_pd(&ux[k][2 * h], u);
-      _mm_store_pd(&uy[k][2 * h], v);
-      _mm_storel_epi64(reinterpret_cast<__m128i*>(&fx[k][2 * h]), _mm_cvtpd_epi32(u));
-      _mm_storel_epi64(reinterpret_cast<__m128i*>(&fy[k][2 * h]), _mm_cvtpd_epi32(v));
-      _mm_storel_pi(reinterpret_cast<__m64*>(&invW[k][2 * h]), _mm_cvtpd_ps(iw));
-      _mm_storel_pi(reinterpret_cast<__m64*>(&key[k][2 * h]),
-                    _mm_cvtpd_ps(ctx.perspective ? _mm_xor_pd(iw, signD) : _mm_mul_pd(zd, iw)));
-    }
+    const glm::vec3* p[4] = {&scene.positions[idx[k]], &scene.positions[idx[3 + k]], &scene.positions[idx[6 + k]],
+                             &scene.positions[idx[9 + k]]};
+    transformLanes(p, m, ctx, v[k]);
+    const __m128* o = v[k].outside;
+    const __m128 outside = _mm_or_ps(_mm_or_ps(_mm_or_ps(o[0], o[1]), _mm_or_ps(o[2], o[3])), _mm_or_ps(o[4], o[5]));
+    inside = _mm_and_ps(inside, _mm_andnot_ps(outside, _mm_and_ps(v[k].finite, _mm_cmpgt_ps(v[k].w, zero))));
+    left = _mm_and_ps(left, v[k].side[0]);
+    right = _mm_and_ps(right, v[k].side[1]);
+    bottom = _mm_and_ps(bottom, v[k].side[2]);
+    top = _mm_and_ps(top, v[k].side[3]);
   }
   const __m128 viewSide = _mm_or_ps(_mm_or_ps(left, right), _mm_or_ps(bottom, top));
+  const int32_t* fx[3] = {v[0].fx, v[1].fx, v[2].fx};
+  const int32_t* fy[3] = {v[0].fy, v[1].fy, v[2].fy};
   const __m128 empty = _mm_castsi128_ps(emptyBoxes4(fx, fy, ctx));
   out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
   out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
-  for (int lane = 0; lane < 4; ++lane) {
-    if (!(out.setup & (1 << lane))) continue;
-    for (int k = 0; k < 3; ++k) {
-      Snapped& sv = out.s[lane][k];
-      sv.fx = fx[k][lane];
-      sv.fy = fy[k][lane];
-      sv.ux = ux[k][lane];
-      sv.uy = uy[k][lane];
-      sv.invW = invW[k][lane];
-      sv.key = key[k][lane];
-    }
-  }
+  for (int lane = 0; lane < 4; ++lane)
+    if (out.setup & (1 << lane))
+      for (int k = 0; k < 3; ++k) snappedLane(v[k], lane, out.s[lane][k]);
 }
 
-// transformVertex (snap = true) for four consecutive vertices, one per SSE lane, with the same IEEE operations
-// (as in prefilter4): the same clip coordinates, outcodes, view codes and snapped positions.
+// transformVertex (snap = true) for four consecutive vertices: the same clip coordinates, outcodes, view codes
+// and snapped positions.
 void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& ctx, ClipVertex* out) {
-  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
-  const __m128 gx = _mm_set1_ps(ctx.guardX), gy = _mm_set1_ps(ctx.guardY);
-  const __m128d oneD = _mm_set1_pd(1.0), signD = _mm_set1_pd(-0.0);
-  const __m128d hw = _mm_set1_pd(ctx.halfWidthFixed), hh = _mm_set1_pd(ctx.halfHeightFixed);
-  const __m128 px = _mm_setr_ps(p[0].x, p[1].x, p[2].x, p[3].x);
-  const __m128 py = _mm_setr_ps(p[0].y, p[1].y, p[2].y, p[3].y);
-  const __m128 pz = _mm_setr_ps(p[0].z, p[1].z, p[2].z, p[3].z);
-  auto row = [&](int r) {
-    return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[0][r]), px), _mm_mul_ps(_mm_set1_ps(m[1][r]), py)),
-                      _mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[2][r]), pz), _mm_mul_ps(_mm_set1_ps(m[3][r]), one)));
-  };
-  const __m128 x = row(0), y = row(1), z = row(2), w = row(3);
-  const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_add_ps(x, y), z), w);
-  const int finite = _mm_movemask_ps(_mm_cmpeq_ps(_mm_sub_ps(sum, sum), zero));
-  const __m128 gxw = _mm_mul_ps(gx, w), gyw = _mm_mul_ps(gy, w);
-  const int plane[6] = {_mm_movemask_ps(_mm_cmplt_ps(_mm_add_ps(z, w), zero)),
-                        _mm_movemask_ps(_mm_cmplt_ps(_mm_sub_ps(w, z), zero)),
-                        _mm_movemask_ps(_mm_cmplt_ps(_mm_add_ps(x, gxw), zero)),
-                        _mm_movemask_ps(_mm_cmplt_ps(_mm_sub_ps(gxw, x), zero)),
-                        _mm_movemask_ps(_mm_cmplt_ps(_mm_add_ps(y, gyw), zero)),
-                        _mm_movemask_ps(_mm_cmplt_ps(_mm_sub_ps(gyw, y), zero))};
-  const __m128 negW = _mm_xor_ps(w, sign);
-  const int view[4] = {_mm_movemask_ps(_mm_cmplt_ps(x, negW)), _mm_movemask_ps(_mm_cmpgt_ps(x, w)),
-                       _mm_movemask_ps(_mm_cmplt_ps(y, negW)), _mm_movemask_ps(_mm_cmpgt_ps(y, w))};
-  const int positiveW = _mm_movemask_ps(_mm_cmpgt_ps(w, zero));
+  const glm::vec3* lanes[4] = {&p[0], &p[1], &p[2], &p[3]};
+  VertexLanes v;
+  transformLanes(lanes, m, ctx, v);
+  const int finite = _mm_movemask_ps(v.finite), positiveW = _mm_movemask_ps(_mm_cmpgt_ps(v.w, _mm_setzero_ps()));
+  int outside[kPlaneCount], side[4];
+  for (int q = 0; q < kPlaneCount; ++q) outside[q] = _mm_movemask_ps(v.outside[q]);
+  for (int q = 0; q < 4; ++q) side[q] = _mm_movemask_ps(v.side[q]);
   alignas(16) float clip[4][4];
-  _mm_store_ps(clip[0], x);
-  _mm_store_ps(clip[1], y);
-  _mm_store_ps(clip[2], z);
-  _mm_store_ps(clip[3], w);
-  alignas(16) int32_t fx[4], fy[4];
-  alignas(16) double ux[4], uy[4];
-  alignas(16) float invW[4], key[4];
-  for (int h = 0; h < 2; ++h) {  // snapVertex, two lanes at a time in double precision
-    const __m128d xd = _mm_cvtps_pd(h ? _mm_movehl_ps(x, x) : x), yd = _mm_cvtps_pd(h ? _mm_movehl_ps(y, y) : y);
-    const __m128d zd = _mm_cvtps_pd(h ? _mm_movehl_ps(z, z) : z), wd = _mm_cvtps_pd(h ? _mm_movehl_ps(w, w) : w);
-    const __m128d iw = _mm_div_pd(oneD, wd);
-    const __m128d u = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(xd, iw), oneD), hw);
-    const __m128d v = _mm_mul_pd(_mm_sub_pd(oneD, _mm_mul_pd(yd, iw)), hh);
-    _mm_store_pd(&ux[2 * h], u);
-    _mm_store_pd(&uy[2 * h], v);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(&fx[2 * h]), _mm_cvtpd_epi32(u));
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(&fy[2 * h]), _mm_cvtpd_epi32(v));
-    _mm_storel_pi(reinterpret_cast<__m64*>(&invW[2 * h]), _mm_cvtpd_ps(iw));
-    _mm_storel_pi(reinterpret_cast<__m64*>(&key[2 * h]), _mm_cvtpd_ps(ctx.perspective ? _mm_xor_pd(iw, signD) : _mm_mul_pd(zd, iw)));
-  }
+  _mm_store_ps(clip[0], v.x);
+  _mm_store_ps(clip[1], v.y);
+  _mm_store_ps(clip[2], v.z);
+  _mm_store_ps(clip[3], v.w);
   for (int l = 0; l < 4; ++l) {
     ClipVertex& cv = out[l];
     cv.clip = glm::vec4(clip[0][l], clip[1][l], clip[2][l], clip[3][l]);
     uint8_t code = kInvalidBit;
     if (finite & (1 << l)) {
       code = 0;
-      for (int q = 0; q < 6; ++q) code |= static_cast<uint8_t>(((plane[q] >> l) & 1) << q);
+      for (int q = 0; q < kPlaneCount; ++q) code |= static_cast<uint8_t>(((outside[q] >> l) & 1) << q);
     }
     uint8_t viewCode = 0;
-    for (int q = 0; q < 4; ++q) viewCode |= static_cast<uint8_t>(((view[q] >> l) & 1) << q);
+    for (int q = 0; q < 4; ++q) viewCode |= static_cast<uint8_t>(((side[q] >> l) & 1) << q);
     cv.viewCode = viewCode;
     if (code == 0) {
-      if (!(positiveW & (1 << l))) {
-        code = kInvalidBit;  // snapVertex refuses w ≤ 0
-      } else {
-        cv.snapped.fx = fx[l];
-        cv.snapped.fy = fy[l];
-        cv.snapped.ux = ux[l];
-        cv.snapped.uy = uy[l];
-        cv.snapped.invW = invW[l];
-        cv.snapped.key = key[l];
-      }
+      if (!(positiveW & (1 << l))) code = kInvalidBit;  // snapVertex refuses w ≤ 0
+      else snappedLane(v, l, cv.snapped);
     }
     cv.outcode = code;
   }
@@ -712,7 +693,9 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
           if (any != 0) slow |= 1 << l;
           else if ((v[l][0]->viewCode & v[l][1]->viewCode & v[l][2]->viewCode) == 0) inside |= 1 << l;
         }
-        const int setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(emptyBoxes4(fx, fy, ctx)));
+        const int32_t* fxs[3] = {fx[0], fx[1], fx[2]};
+        const int32_t* fys[3] = {fy[0], fy[1], fy[2]};
+        const int setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(emptyBoxes4(fxs, fys, ctx)));
         for (int l = 0; l < 4; ++l) {
           if (slow & (1 << l)) {
             processTriangle(tri + l);
