@@ -637,16 +637,18 @@ void weldVertices(Scene& scene, uint32_t base, size_t firstIndex) {
   for (size_t i = firstIndex; i < scene.indices.size(); ++i) scene.indices[i] = base + remap[scene.indices[i] - base];
 }
 
+// The 8-bit code value an 8-bit image's channel came from, given the float OpenImageIO converted it to.
+int codeValueOf(float v) { return std::clamp(static_cast<int>(std::lround(v * 255.0f)), 0, 255); }
+
 // Texture::codes and fromCode for an 8-bit image: each channel's code is the one its float came from (the colour
-// table is the EOTF table decode used; alpha keeps the float OpenImageIO gave for that code). Every texel is then
+// table is decode's EOTF table; alpha keeps the float OpenImageIO gave for that code). Every texel is then
 // checked to decode to exactly its float; if one does not, the texture keeps only its floats.
-void packCodes(Texture& t, const std::vector<float>& raw, int nc) {
+void packCodes(Texture& t, const std::vector<float>& raw, int nc, const std::array<float, 256>& colourFromCode) {
   const size_t pixels = t.texels.size();
   std::array<bool, 256> alphaSeen{};
   t.codes.resize(pixels);
-  auto code = [](float v) { return static_cast<uint32_t>(std::clamp(static_cast<int>(std::lround(v * 255.0f)), 0, 255)); };
-  for (int c = 0; c < 3; ++c)
-    for (int k = 0; k < 256; ++k) t.fromCode[c][k] = static_cast<float>(srgbToLinear(k / 255.0));
+  auto code = [](float v) { return static_cast<uint32_t>(codeValueOf(v)); };
+  for (int c = 0; c < 3; ++c) t.fromCode[c] = colourFromCode;
   t.fromCode[3][255] = 1.0f;  // images without alpha
   alphaSeen[255] = nc == 1 || nc == 3;
   for (size_t i = 0; i < pixels; ++i) {
@@ -716,7 +718,7 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
   std::array<float, 256> lut{};
   for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(srgbToLinear(i / 255.0));
   auto decode = [&](float v) {
-    if (eightBit) return lut[std::clamp(static_cast<int>(std::lround(v * 255.0f)), 0, 255)];
+    if (eightBit) return lut[codeValueOf(v)];
     return static_cast<float>(srgbToLinear(std::clamp(static_cast<double>(v), 0.0, 1.0)));
   };
   Texture t;
@@ -734,7 +736,7 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
     }
     t.texels[static_cast<size_t>(i)] = c;
   }
-  if (eightBit) packCodes(t, raw, nc);
+  if (eightBit) packCodes(t, raw, nc, lut);
   return t;
 }
 
