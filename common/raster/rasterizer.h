@@ -61,9 +61,6 @@ struct VisibilityBuffer {
 
 VisibilityBuffer rasterize(const Scene& scene, const RasterView& view);
 
-// Receives every pixel exactly once, from the parallel task that owns its tile (pixels of different tiles
-// arrive concurrently, so pixel() must only write that pixel's outputs); triangle == kNoTriangle where empty.
-// The RSM and G-buffer passes resolve their attributes this way, with no intermediate visibility buffer.
 // One row of a tile: pixels (x0 + k, y) for k < count (count ≤ the tile size, 32).
 struct PixelRow {
   int y, x0, count;
@@ -72,6 +69,9 @@ struct PixelRow {
   const uint8_t* backFacing;
 };
 
+// Receives every pixel exactly once, from the parallel task that owns its tile (pixels of different tiles
+// arrive concurrently, so pixel() must only write that pixel's outputs); triangle == kNoTriangle where empty.
+// The RSM and G-buffer passes resolve their attributes this way, with no intermediate visibility buffer.
 class PixelSink {
  public:
   virtual ~PixelSink() = default;

@@ -122,8 +122,8 @@ ShadowMapLookup::ShadowMapLookup(const Rsm& rsm, int kernelSize, float zBias)
 float ShadowMapLookup::kernel4(float u, float v, float pointDepth) const {
   const Rsm& rsm = rsm_;
   if (!(std::fabs(u) < 4194304.0f && std::fabs(v) < 4194304.0f)) {
-    const auto litAt = [&](size_t t, float d) { return depthOrInfinity_[t] + zBias_ >= d; };
-    return algorithm4From<4>(rsm, ShadowProjection{u, v, pointDepth}, 4, litAt);
+    const auto lit = [this](size_t t, float d) { return litAt(t, d); };
+    return algorithm4From<4>(rsm, ShadowProjection{u, v, pointDepth}, 4, lit);
   }
   const __m128 offsets = _mm_setr_ps(-2.0f, -1.0f, 0.0f, 1.0f);
   auto floorLanes = [](__m128 x) {  // floor, as an integer, for |x| < 2^23
@@ -166,18 +166,17 @@ void ShadowMapLookup::densities(const glm::vec3* pWorld, int count, float* out) 
 }
 
 float ShadowMapLookup::density(const glm::vec3& pWorld) const {
-  // ∞ + bias ≥ d holds for every finite d: an empty texel is lit, as in shadowDensity.
-  const auto litAt = [&](size_t t, float pointDepth) { return depthOrInfinity_[t] + zBias_ >= pointDepth; };
+  const auto lit = [this](size_t t, float d) { return litAt(t, d); };
   // The default kernel (4) and the other even ones a port is likely to use, specialised.
   switch (kernelSize_) {
-    case 2: return algorithm4<2>(rsm_, pWorld, kernelSize_, litAt);
+    case 2: return algorithm4<2>(rsm_, pWorld, kernelSize_, lit);
     case 4: {
       ShadowProjection p;
       if (!projectForShadow(rsm_, pWorld, p)) return 1.0f;
       return kernel4(p.u, p.v, p.pointDepth);
     }
-    case 8: return algorithm4<8>(rsm_, pWorld, kernelSize_, litAt);
-    default: return algorithm4<0>(rsm_, pWorld, kernelSize_, litAt);
+    case 8: return algorithm4<8>(rsm_, pWorld, kernelSize_, lit);
+    default: return algorithm4<0>(rsm_, pWorld, kernelSize_, lit);
   }
 }
 

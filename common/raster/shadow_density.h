@@ -54,6 +54,9 @@ class ShadowMapLookup {
 
  private:
   float kernel4(float u, float v, float pointDepth) const;
+  // Algorithm 4's per-sample test. ∞ + bias ≥ d holds for every finite d: an empty texel is lit, as in
+  // shadowDensity.
+  bool litAt(size_t texel, float pointDepth) const { return depthOrInfinity_[texel] + zBias_ >= pointDepth; }
   const Rsm& rsm_;
   int kernelSize_;
   float zBias_;
