@@ -208,24 +208,40 @@ TEST(ShadowDensity, LookupEqualsAlgorithm4ForEveryKernel) {
 // The k = 4 lookup computes its floors and bounds in SSE2 lanes: the same bits as the reference on scattered
 // points of a directional RSM (texel-boundary fractions, both sides of every RSM edge) and far outside it (the
 // scalar fallback beyond 2^22 texels).
-TEST(ShadowDensity, Kernel4LanesEqualAlgorithm4) {
+// The shadow-lookup tests' scene: a block floating over a big floor, and a 37² RSM of it.
+Scene blockOverFloor() {
   Scene s = bigFloor();
   test::addBlock(s, {-0.3f, 0.8f, -0.3f}, {0.3f, 1.0f, 0.3f});
   test::finishScene(s);
+  return s;
+}
+Rsm rsmOf(const Scene& s, const Light& light) {
+  RsmOptions ro;
+  ro.size = 37;
+  return renderRsm(s, light, ro);
+}
+Light obliqueSun() {
   Light sun;
   sun.type = LightType::Directional;
   sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
-  RsmOptions ro;
-  ro.size = 37;
-  const Rsm rsm = renderRsm(s, sun, ro);
-  const ShadowMapLookup lookup(rsm, 4, 0.01f);
-  uint32_t state = 12345u;
-  auto next = [&] {  // xorshift32, in [0, 1)
+  return sun;
+}
+// xorshift32, in [0, 1).
+struct UnitRandom {
+  uint32_t state;
+  float operator()() {
     state ^= state << 13;
     state ^= state >> 17;
     state ^= state << 5;
     return static_cast<float>(state >> 8) / 16777216.0f;
-  };
+  }
+};
+
+TEST(ShadowDensity, Kernel4LanesEqualAlgorithm4) {
+  const Scene s = blockOverFloor();
+  const Rsm rsm = rsmOf(s, obliqueSun());
+  const ShadowMapLookup lookup(rsm, 4, 0.01f);
+  UnitRandom next{12345u};
   int partial = 0;
   for (int i = 0; i < 20000; ++i) {
     const float scale = i % 100 == 0 ? 1e7f : 3.0f;
@@ -241,22 +257,9 @@ TEST(ShadowDensity, Kernel4LanesEqualAlgorithm4) {
 // directional and a spot RSM, points inside, outside and behind the light, far away and not finite, counts that
 // are not multiples of four, and kernels 4 (the lanes) and 3 (point by point).
 TEST(ShadowDensity, BatchedDensitiesEqualAlgorithm4) {
-  Scene s = bigFloor();
-  test::addBlock(s, {-0.3f, 0.8f, -0.3f}, {0.3f, 1.0f, 0.3f});
-  test::finishScene(s);
-  Light sun;
-  sun.type = LightType::Directional;
-  sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
-  RsmOptions ro;
-  ro.size = 37;
-  const Rsm rsms[2] = {renderRsm(s, sun, ro), renderRsm(s, downSpot(1.9f, 60.0f, 10.0f), ro)};
-  uint32_t state = 987u;
-  auto next = [&] {  // xorshift32, in [0, 1)
-    state ^= state << 13;
-    state ^= state >> 17;
-    state ^= state << 5;
-    return static_cast<float>(state >> 8) / 16777216.0f;
-  };
+  const Scene s = blockOverFloor();
+  const Rsm rsms[2] = {rsmOf(s, obliqueSun()), rsmOf(s, downSpot(1.9f, 60.0f, 10.0f))};
+  UnitRandom next{987u};
   std::vector<glm::vec3> points;
   for (int i = 0; i < 4003; ++i) {
     const float scale = i % 100 == 0 ? 1e7f : 3.0f;

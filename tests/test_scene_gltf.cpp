@@ -108,20 +108,18 @@ TEST(SceneGltf, CornersWithTheSameBitsAreWeldedAndOnlyThose) {
   // Two triangles sharing an edge, non-indexed (six corners); corner 5 copies corner 2 except for a normal tilted
   // by 1e-6 in x, and corner 4 copies corner 1 but its uv differs in the last bit.
   const float u1 = 1.0f, u1next = std::nextafter(1.0f, 2.0f);
-  GltfBuilder b;
-  const int pos = b.vec3({0, 0, 0, 1, 0, 0, 0, 1, 0, /**/ 1, 1, 0, 1, 0, 0, 0, 1, 0});
-  const int nrm = b.vec3({0, 0, 1, 0, 0, 1, 0, 0, 1, /**/ 0, 0, 1, 0, 0, 1, 1e-6f, 0, 1});
-  const int uv = b.vec2({0, 0, u1, 0, 0, 1, /**/ 1, 1, u1next, 0, 0, 1});
-  b.node({{"mesh", b.mesh({{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}})}});
-  const Scene scene = loadGltf(b.write(test::makeTempDir("gltf")));
+  auto twoTriangles = [](float corner4U) {
+    GltfBuilder b;
+    const int pos = b.vec3({0, 0, 0, 1, 0, 0, 0, 1, 0, /**/ 1, 1, 0, 1, 0, 0, 0, 1, 0});
+    const int nrm = b.vec3({0, 0, 1, 0, 0, 1, 0, 0, 1, /**/ 0, 0, 1, 0, 0, 1, 1e-6f, 0, 1});
+    const int uv = b.vec2({0, 0, 1, 0, 0, 1, /**/ 1, 1, corner4U, 0, 0, 1});
+    b.node({{"mesh", b.mesh({{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}})}});
+    return loadGltf(b.write(test::makeTempDir("gltf")));
+  };
+  const Scene scene = twoTriangles(u1next);
   ASSERT_EQ(scene.triangleCount(), 2u);
   EXPECT_EQ(scene.positions.size(), 6u) << "near-duplicates must stay apart";
-  GltfBuilder b2;  // the same with corner 4 an exact copy of corner 1: welded
-  const int pos2 = b2.vec3({0, 0, 0, 1, 0, 0, 0, 1, 0, /**/ 1, 1, 0, 1, 0, 0, 0, 1, 0});
-  const int nrm2 = b2.vec3({0, 0, 1, 0, 0, 1, 0, 0, 1, /**/ 0, 0, 1, 0, 0, 1, 1e-6f, 0, 1});
-  const int uv2 = b2.vec2({0, 0, u1, 0, 0, 1, /**/ 1, 1, u1, 0, 0, 1});
-  b2.node({{"mesh", b2.mesh({{"POSITION", pos2}, {"NORMAL", nrm2}, {"TEXCOORD_0", uv2}})}});
-  const Scene welded = loadGltf(b2.write(test::makeTempDir("gltf")));
+  const Scene welded = twoTriangles(u1);  // corner 4 an exact copy of corner 1: welded
   ASSERT_EQ(welded.triangleCount(), 2u);
   EXPECT_EQ(welded.positions.size(), 5u);
   EXPECT_EQ(welded.indices[4], welded.indices[1]);
