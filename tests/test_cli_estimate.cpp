@@ -121,7 +121,9 @@ TEST(CliEstimate, SameBitsForOneAndTwoThreads) {
 }
 
 // With visibility off, a radius covering the whole RSM, no blur, full indirect resolution and many samples, the
-// radial estimate converges to the reference's all-texel sum — for either kernel, given the same flags.
+// radial estimate converges to the reference's all-texel sum — for either kernel, given the same flags. The
+// reference's near field (texels as patches, split at creases) is what an estimator's point sum leaves out:
+// --near-field 0 gives the point sum the estimator samples.
 TEST(CliEstimate, ConvergesToTheReferenceWithoutVisibilityForTheSameKernelFlags) {
   const std::string dir = test::makeTempDir("cliest");
   const std::string converge =
@@ -130,7 +132,7 @@ TEST(CliEstimate, ConvergesToTheReferenceWithoutVisibilityForTheSameKernelFlags)
                                    "--kernel physical --no-disc-term"}) {
     const auto e = test::runCommand(estimate(kernel + converge + " -o " + dir + "/e.exr"));
     ASSERT_EQ(e.exitCode, 0) << e.err;
-    const auto r = test::runCommand(test::rsmrefBinary() + " reference" + kSmall + " --quiet --visibility off " +
+    const auto r = test::runCommand(test::rsmrefBinary() + " reference" + kSmall + " --quiet --visibility off --near-field 0 " +
                                     kernel + " -o " + dir + "/r.exr");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     const Image est = readImage(dir + "/e.exr"), ref = readImage(dir + "/r.exr");

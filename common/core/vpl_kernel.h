@@ -14,6 +14,7 @@
 //   G = max(0, <n_p | x − x_p>) · max(0, <n | x_p − x>) / ||x − x_p||⁴
 // (no 1/π, no disc term). Optionally ||x − x_p|| is clamped below by minDistance, a common guard.
 #include <algorithm>
+#include <cmath>
 
 #include <xmmintrin.h>
 
@@ -85,6 +86,46 @@ inline __m128 vplGeometryTerm4(const VplKernel& kernel, const glm::vec3& pShade,
   return vplGeometryTermLanes<__m128>(kernel, _mm_set1_ps(pShade.x), _mm_set1_ps(pShade.y), _mm_set1_ps(pShade.z),
                                       _mm_set1_ps(nShade.x), _mm_set1_ps(nShade.y), _mm_set1_ps(nShade.z), px, py,
                                       pz, nx, ny, nz, areaVpl);
+}
+
+// The near field of the physical kernel (the reference gather only; estimators use the point form above): a
+// pixel light p is the surface patch its texel covers (common/raster/texel_footprint.h), a uniform Lambertian
+// emitter of radiance Φ_p / (π A). Its irradiance at x is L · Ω⊥, Ω⊥ the patch's projected solid angle after
+// clipping it to x's upper hemisphere, by Lambert's contour formula (Lambert 1760; Baum, Rushmeier & Winget,
+// "Improving Radiosity Solutions Through the Use of Analytically Determined Form-Factors", SIGGRAPH 1989):
+//   Ω⊥ = ½ Σ_i γ_i · n·(u_i × u_{i+1}) / |u_i × u_{i+1}|,  u_i = v_i − x,  γ_i = angle(u_i, u_{i+1}),
+// so G = Ω⊥ / (π A), in the same units as vplGeometryTerm, to which it tends as d²/A → ∞ (the point form's
+// relative error is O(A/d²): it misses most of a patch that is closer than its own size, which is what
+// happens along every edge where two lit surfaces meet). Zero when x is not in front of the patch.
+// corners: a convex polygon of 3 to 8 vertices (either orientation) in the plane with normal nVpl.
+inline double texelPatchGeometryTerm(const glm::dvec3& pShade, const glm::dvec3& nShade, const glm::dvec3& nVpl,
+                                     const glm::dvec3* corners, int count, double area) {
+  if (!(glm::dot(nVpl, pShade - corners[0]) > 0.0) || !(area > 0.0)) return 0.0;
+  // A patch parallel to x's surface and facing the same way lies below x's horizon: its term is 0 but for
+  // the sliver a rounding tilt lifts above it, where the contour (x then in the patch's plane) is
+  // ill-conditioned; 0 is exact to within that sliver (cos θ < 0.014).
+  if (glm::dot(nShade, nVpl) > 0.9999) return 0.0;
+  // Sutherland–Hodgman against the plane n·(v − x) ≥ 0: a convex polygon gains at most one vertex.
+  if (count < 3 || count > 8) return 0.0;
+  glm::dvec3 clipped[9];
+  int kept = 0;
+  for (int i = 0; i < count; ++i) {
+    const glm::dvec3 &a = corners[i], &b = corners[(i + 1) % count];
+    const double ha = glm::dot(nShade, a - pShade), hb = glm::dot(nShade, b - pShade);
+    if (ha >= 0.0) clipped[kept++] = a;
+    if ((ha >= 0.0) != (hb >= 0.0)) clipped[kept++] = a + (ha / (ha - hb)) * (b - a);
+  }
+  if (kept < 3) return 0.0;
+  double sum = 0.0;
+  for (int i = 0; i < kept; ++i) {
+    const glm::dvec3 ua = glm::normalize(clipped[i] - pShade), ub = glm::normalize(clipped[(i + 1) % kept] - pShade);
+    const glm::dvec3 c = glm::cross(ua, ub);
+    const double len = glm::length(c);
+    if (!(len > 0.0)) continue;  // an edge through x's direction adds nothing
+    sum += std::atan2(len, glm::dot(ua, ub)) * glm::dot(nShade, c) / len;
+  }
+  // x is in front of the (convex) patch, so every term has the sign of the contour's orientation.
+  return std::abs(0.5 * sum) / (kPi * area);
 }
 
 // True when the pair can contribute at all (both cosines positive): the gather culls on this before casting.

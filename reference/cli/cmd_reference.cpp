@@ -46,6 +46,7 @@ struct ReferenceOptions {
   KernelOptions kernel;
   std::string visibility = "on";
   float rayEpsilon = -1.0f;
+  float nearField = kDefaultNearFieldTexels;
   int tileSize = 16;
   std::string checkpoint;
   std::string tile;
@@ -59,6 +60,7 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   g.kernel = vplKernelFrom(o.kernel);
   g.visibility = o.visibility == "on";
   g.rayEpsilon = o.rayEpsilon;
+  g.nearFieldTexels = o.nearField;
   g.tileSize = o.tileSize;
   return g;
 }
@@ -283,6 +285,10 @@ void registerReference(CLI::App& app, int& exitCode) {
   cmd->add_option("--ray-epsilon", o->rayEpsilon,
                   "Offset of both ray ends along their normals, scene units (default: 1e-4 x the scene's bounding-box diagonal)")
       ->check(CLI::NonNegativeNumber)->group(g);
+  cmd->add_option("--near-field", o->nearField,
+                  "Physical kernel: pixel lights closer than K texel sizes are the patches their texels cover, "
+                  "with exact polygon irradiance (default 8; 0 = point lights everywhere)")
+      ->check(CLI::Range(0.0, 1000.0))->group(g);
   cmd->add_option("--tile-size", o->tileSize, "Tile edge in pixels: the unit of scheduling, checkpoints and --tile slices")
       ->check(CLI::Range(1, 4096))->group(g);
   cmd->add_option("--checkpoint", o->checkpoint,

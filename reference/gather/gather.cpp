@@ -13,6 +13,8 @@
 #include <tbb/task_arena.h>
 
 #include "common/core/error.h"
+#include "common/raster/texel_footprint.h"
+#include "reference/gather/ray_ends.h"
 
 #include <glm/common.hpp>
 
@@ -68,17 +70,54 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
   rayEpsilon_ = options_.rayEpsilon >= 0.0f ? options_.rayEpsilon : kAutoRayEpsilonScale * scene.sceneScale();
   if (!std::isfinite(rayEpsilon_)) throw Error("gather: the ray epsilon is not finite");
 
+  std::vector<int> vplOfTexel(texels, -1);
   for (size_t i = 0; i < texels; ++i) {
     if (!rsm.valid[i]) continue;
     const glm::vec3 flux = rsm.flux[i];
     // A texel reflecting nothing adds nothing (and needs no rays).
     if (!(flux.x > 0.0f || flux.y > 0.0f || flux.z > 0.0f)) continue;
+    vplOfTexel[i] = static_cast<int>(vplP_.size());
     vplP_.push_back(rsm.pWorld[i]);
     vplN_.push_back(rsm.nWorld[i]);
     vplFlux_.push_back(flux);
     vplArea_.push_back(rsm.area[i]);
-    vplRayOrigin_.push_back(rsm.pWorld[i] + rayEpsilon_ * rsm.nWorld[i]);
+    addNearField(rsm, i);
   }
+  // Texels are seen from the light, pixels from the camera: each end leaves its surfaces to that side.
+  vplRayOrigin_.resize(vplP_.size());
+  liftRayEnds(scene, vplP_.data(), vplN_.data(), vplP_.size(), rayEpsilon_,
+              ViewerSide::ofView(rsm.view.lightFromWorld, rsm.view.clipFromLight), vplRayOrigin_.data());
+  cameraSide_ = ViewerSide::ofView(gbuffer.cameraFromWorld, gbuffer.clipFromCamera);
+  refinedOfVpl_.assign(vplP_.size(), -1);
+  if (options_.kernel.kind == KernelKind::Physical)
+    refinement_ = refineDiscontinuities(scene, rsm, vplOfTexel, options_.nearFieldTexels, rayEpsilon_);
+  for (size_t r = 0; r < refinement_.texels.size(); ++r) {
+    const int v = refinement_.texels[r].vpl;
+    if (v >= 0)
+      refinedOfVpl_[static_cast<size_t>(v)] = static_cast<int>(r);
+    else
+      refinedWithoutVpl_.push_back(static_cast<int>(r));
+  }
+}
+
+void Gather::addNearField(const Rsm& rsm, size_t texel) {
+  TexelPatch patch;
+  float nearD2 = 0.0f;
+  const bool wanted = options_.kernel.kind == KernelKind::Physical && options_.nearFieldTexels > 0.0f;
+  if (wanted && rsm.view.width == rsm.width && rsm.view.height == rsm.height) {
+    if (worldFromClip_ == glm::dmat4(0.0))
+      worldFromClip_ = glm::inverse(glm::dmat4(rsm.view.clipFromLight) * glm::dmat4(rsm.view.lightFromWorld));
+    const int x = static_cast<int>(texel % rsm.width), y = static_cast<int>(texel / rsm.width);
+    // A footprint that disagrees with the texel's A_p (grazing texels, whose A_p is clamped) stays a point.
+    if (texelFootprint(worldFromClip_, x, y, rsm.width, rsm.height, glm::dvec3(rsm.pWorld[texel]),
+                       glm::dvec3(rsm.nWorld[texel]), patch) &&
+        std::abs(patch.area / rsm.area[texel] - 1.0) < 0.25)
+      nearD2 = options_.nearFieldTexels * options_.nearFieldTexels * rsm.area[texel];
+  }
+  vplNearD2_.push_back(nearD2);
+  vplPatch_.push_back({glm::vec3(patch.corner[0]), glm::vec3(patch.corner[1]), glm::vec3(patch.corner[2]),
+                       glm::vec3(patch.corner[3])});
+  vplPatchArea_.push_back(static_cast<float>(patch.area));
 }
 
 uint64_t Gather::tilePairs(int index) const {
@@ -143,10 +182,62 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   std::vector<float> geometry(count);
   std::vector<uint32_t> survivorIndex(count);
 
+  // A term c of point i from a pixel light whose ray leaves from origin: summed without visibility at once,
+  // with visibility when its ray passes.
+  auto addTerm = [&](size_t i, const glm::vec3& origin, const glm::vec3& c) {
+    accNoVis[i] += glm::dvec3(c);
+    if (!visibility) {  // the original RSM's assumption: V = 1
+      acc[i] += glm::dvec3(c);
+      return;
+    }
+    const int k = packet.count;
+    const glm::vec3 dir = rayEnd[i] - origin;
+    packet.rays.org_x[k] = origin.x;
+    packet.rays.org_y[k] = origin.y;
+    packet.rays.org_z[k] = origin.z;
+    packet.rays.dir_x[k] = dir.x;
+    packet.rays.dir_y[k] = dir.y;
+    packet.rays.dir_z[k] = dir.z;
+    packet.rays.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
+    packet.valid[k] = -1;
+    packet.slot[k] = static_cast<uint32_t>(i);
+    packet.contribution[k] = c;
+    if (++packet.count == kPacket) flush();
+  };
+  auto boxWithin = [&](const glm::vec3& p, float d2) {
+    const glm::vec3 gap = glm::max(glm::abs(p - centre) - halfExtent, glm::vec3(0.0f));
+    return glm::dot(gap, gap) < d2;
+  };
+  // The near field of a refined texel: its sub-texel pixel lights, for the points within its radius.
+  auto gatherRefined = [&](const RefinedTexel& rt) {
+    for (size_t i = 0; i < count; ++i) {
+      const glm::vec3 toCentre = pShade[i] - rt.centre;
+      if (!(glm::dot(toCentre, toCentre) < rt.nearD2)) continue;
+      for (uint32_t s = rt.first; s < rt.first + rt.count; ++s) {
+        const SubTexelLight& l = refinement_.lights[s];
+        float g;
+        if (l.patchArea > 0.0f) {
+          glm::dvec3 corners[kMaxPatchVertices];
+          for (int k = 0; k < l.patchVertices; ++k) corners[k] = glm::dvec3(l.patch[k]);
+          g = static_cast<float>(texelPatchGeometryTerm(glm::dvec3(pShade[i]), glm::dvec3(nShade[i]), glm::dvec3(l.n),
+                                                        corners, l.patchVertices, l.patchArea));
+        } else {
+          g = vplGeometryTerm(kernel, pShade[i], nShade[i], l.p, l.n, l.pointArea);
+        }
+        if (g > 0.0f) addTerm(i, l.rayOrigin, l.flux * g);
+      }
+    }
+  };
+
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {
     const glm::vec3 pVpl = vplP_[v], nVpl = vplN_[v], flux = vplFlux_[v], origin = vplRayOrigin_[v];
     const float area = vplArea_[v];
+    // A refined texel's near field is its sub-texels (before any culling by the texel's own plane).
+    const int refined = refinedOfVpl_[v];
+    const RefinedTexel* rt = refined >= 0 ? &refinement_.texels[static_cast<size_t>(refined)] : nullptr;
+    if (rt && !boxWithin(rt->centre, rt->nearD2)) rt = nullptr;
+    if (rt) gatherRefined(*rt);
     if (count > 1) {
       // The largest n_p·(x − x_p) over the box. When it is negative by more than any rounding of the per-pair
       // dot product could reach, every pair of the set fails vplGeometryTerm's cos θ_p test: skipping them
@@ -183,35 +274,39 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       survivors += geometry[i] > 0.0f;
     }
     culled += count - survivors;
+    // The near field: only for sets whose box comes within the VPL's near-field distance.
+    const float nearD2 = vplNearD2_[v];
+    const bool nearSet = nearD2 > 0.0f && boxWithin(pVpl, nearD2);
     for (size_t s = 0; s < survivors; ++s) {
       const size_t i = survivorIndex[s];
-      const float g = geometry[i];
-      const glm::vec3 c = flux * g;
-      accNoVis[i] += glm::dvec3(c);
-      if (!visibility) {  // the original RSM's assumption: V = 1
-        acc[i] += glm::dvec3(c);
-        continue;
+      if (rt) {
+        const glm::vec3 toCentre = pShade[i] - rt->centre;
+        if (glm::dot(toCentre, toCentre) < rt->nearD2) continue;  // gathered from the sub-texels
       }
-      const int k = packet.count;
-      const glm::vec3 dir = rayEnd[i] - origin;
-      packet.rays.org_x[k] = origin.x;
-      packet.rays.org_y[k] = origin.y;
-      packet.rays.org_z[k] = origin.z;
-      packet.rays.dir_x[k] = dir.x;
-      packet.rays.dir_y[k] = dir.y;
-      packet.rays.dir_z[k] = dir.z;
-      packet.rays.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
-      packet.valid[k] = -1;
-      packet.slot[k] = static_cast<uint32_t>(i);
-      packet.contribution[k] = c;
-      if (++packet.count == kPacket) flush();
+      float g = geometry[i];
+      if (nearSet) g = nearFieldTerm(v, pShade[i], nShade[i], g);
+      addTerm(i, origin, flux * g);
     }
+  }
+  // Refined texels whose centre missed every surface: pixel lights only in the near field.
+  for (int r : refinedWithoutVpl_) {
+    const RefinedTexel& t = refinement_.texels[static_cast<size_t>(r)];
+    if (boxWithin(t.centre, t.nearD2)) gatherRefined(t);
   }
   if (packet.count > 0) flush();
   counters.pairs += static_cast<uint64_t>(count) * vpls;
   counters.culled += culled;
   counters.raysCast += cast;
   counters.raysOccluded += occluded;
+}
+
+float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {
+  const glm::vec3 toShade = pShade - vplP_[v];
+  if (!(glm::dot(toShade, toShade) < vplNearD2_[v])) return pointTerm;
+  const std::array<glm::vec3, 4>& c = vplPatch_[v];
+  const glm::dvec3 corners[4] = {glm::dvec3(c[0]), glm::dvec3(c[1]), glm::dvec3(c[2]), glm::dvec3(c[3])};
+  return static_cast<float>(texelPatchGeometryTerm(glm::dvec3(pShade), glm::dvec3(nShade), glm::dvec3(vplN_[v]),
+                                                   corners, 4, vplPatchArea_[v]));
 }
 
 TileResult Gather::renderTile(int index) const {
@@ -231,9 +326,10 @@ TileResult Gather::renderTile(int index) const {
   for (size_t i = 0; i < n; ++i) {
     const uint32_t local = order[i].second;
     const size_t pix = gbuffer_.index(t.x0 + static_cast<int>(local % tw), t.y0 + static_cast<int>(local / tw));
-    p[i] = gbuffer_.pWorld[pix];
     nrm[i] = gbuffer_.nWorld[pix];
-    end[i] = p[i] + rayEpsilon_ * nrm[i];
+    const RayEnd e = liftedRayEndAndShadingPoint(scene_, gbuffer_.pWorld[pix], nrm[i], rayEpsilon_, cameraSide_);
+    p[i] = e.shading;
+    end[i] = e.end;
   }
   std::vector<glm::dvec3> acc(n, glm::dvec3(0.0)), accNoVis(n, glm::dvec3(0.0));
   TileResult result;
@@ -253,8 +349,15 @@ void Gather::gatherPoints(const std::vector<glm::vec3>& pShade, const std::vecto
                           GatherCounters& counters) const {
   if (pShade.size() != nShade.size()) throw Error("gather: positions and normals differ in count");
   const size_t n = pShade.size();
-  std::vector<glm::vec3> end(n);
-  for (size_t i = 0; i < n; ++i) end[i] = pShade[i] + rayEpsilon_ * nShade[i];
+  // The meter's points have no viewer: they leave adjacent surfaces to their front (winding) side.
+  std::vector<glm::vec3> end(n), shading(n);
+  parallelForChunks(static_cast<int64_t>(n), 256, [&](int64_t b, int64_t e) {
+    for (int64_t i = b; i < e; ++i) {
+      const RayEnd r = liftedRayEndAndShadingPoint(scene_, pShade[i], nShade[i], rayEpsilon_, ViewerSide::winding());
+      end[i] = r.end;
+      shading[i] = r.shading;
+    }
+  });
   eInd.assign(n, glm::dvec3(0.0));
   eIndNoVis.assign(n, glm::dvec3(0.0));
   const int64_t grain = 64;
@@ -263,7 +366,7 @@ void Gather::gatherPoints(const std::vector<glm::vec3>& pShade, const std::vecto
   parallelForChunks(chunks, 1, [&](int64_t begin, int64_t endChunk) {
     for (int64_t c = begin; c < endChunk; ++c) {
       const size_t i0 = static_cast<size_t>(c * grain), i1 = std::min(n, i0 + static_cast<size_t>(grain));
-      gatherSet(&pShade[i0], &nShade[i0], &end[i0], i1 - i0, &eInd[i0], &eIndNoVis[i0], perChunk[c]);
+      gatherSet(&shading[i0], &nShade[i0], &end[i0], i1 - i0, &eInd[i0], &eIndNoVis[i0], perChunk[c]);
     }
   });
   for (const auto& c : perChunk) counters.add(c);
@@ -303,6 +406,8 @@ GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBu
   result.tileSize = options.tileSize;
   result.vplCount = gather.vplCount();
   result.rayEpsilon = gather.rayEpsilon();
+  result.splitTexels = gather.refinement().splitTexels;
+  result.subsampledTexels = gather.refinement().subsampledTexels;
   // global_control (ThreadLimit, --threads) caps the arena without changing its reported concurrency.
   result.threads = static_cast<int>(std::min<size_t>(
       static_cast<size_t>(tbb::this_task_arena::max_concurrency()),

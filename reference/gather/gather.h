@@ -9,20 +9,26 @@
 // occlusion ray. Both sums come from one pass: the no-visibility sum costs no rays.
 //
 // Rays. A pair whose cosine terms are not both positive (G = 0) is culled before any ray is cast. The segment
-// runs from x_p + ε·n_p to x + ε·n (both ends lifted off their surfaces along their normals, so neither end
-// hits its own surface); ε = rayEpsilon, by default kAutoRayEpsilonScale × the scene bounds' diagonal. Rays
-// are cast in coherent packets of 16 (rtcOccluded16): for each VPL in turn, every pixel of a tile, pixels
-// in Morton order (../shared/NOTES.md: per-VPL grouping of Morton-ordered pixels is Embree's fastest case).
+// runs between the ray ends of ray_ends.h: each end lifted by ε along its normal and moved off any other
+// surface it lies on (a crease, a contact) to the side its viewer sees it from; ε = rayEpsilon, by default
+// kAutoRayEpsilonScale × the scene bounds' diagonal. Rays are cast in coherent packets of 16 (rtcOccluded16):
+// for each VPL in turn, every pixel of a tile, pixels in Morton order (../shared/NOTES.md: per-VPL grouping
+// of Morton-ordered pixels is Embree's fastest case).
+//
+// Near field. Within nearFieldTexels texel sizes of a shading point a VPL (physical kernel) is the patch its
+// texel covers, with the exact polygon irradiance (texelPatchGeometryTerm) instead of the point form.
 //
 // Determinism. Each pixel accumulates its terms in double precision in one fixed order (VPLs in RSM
 // row-major order), whatever tile size, thread count or packet boundaries, so the result is bit-identical
 // for any number of threads and for any split of the tile list (checkpoint/resume, --tile i/N + merge).
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <vector>
 
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include "common/core/parallel.h"
@@ -30,6 +36,8 @@
 #include "common/raster/gbuffer.h"
 #include "common/raster/rsm.h"
 #include "reference/gather/embree_scene.h"
+#include "reference/gather/ray_ends.h"
+#include "reference/gather/texel_refinement.h"
 
 namespace rsmref {
 
@@ -38,11 +46,18 @@ namespace rsmref {
 // rays slip under occluders that touch the receiving surface (a wall standing on a floor).
 constexpr float kAutoRayEpsilonScale = 1e-4f;
 
+// Within 8 texel sizes the point form's error (O(A_p/d²)) is below about 1 % of the pair's term; past it the
+// patch and the point agree to that, so the switch leaves no visible seam.
+constexpr float kDefaultNearFieldTexels = 8.0f;
+
 struct GatherOptions {
   VplKernel kernel;
   bool visibility = true;    // false: V = 1 (the original RSM's assumption), E_ind = E_ind_novis, no rays
   float rayEpsilon = -1.0f;  // world units; < 0: kAutoRayEpsilonScale × scene diagonal
   int tileSize = 16;         // pixels; the unit of scheduling, checkpointing and --tile slicing
+  // Physical kernel: a pixel light closer to a shading point than this many texel sizes (√A_p) is the patch its
+  // texel covers (texelPatchGeometryTerm), not a point; 0 = the point form everywhere. Not for the thesis kernel.
+  float nearFieldTexels = kDefaultNearFieldTexels;
 };
 
 // Integer counters, summed exactly (they do not depend on the thread count either).
@@ -97,6 +112,7 @@ struct GatherResult {
   int threads = 0;                         // TBB concurrency of this run
   size_t vplCount = 0;                     // valid RSM texels
   float rayEpsilon = 0.0f;                 // the ε used
+  int splitTexels = 0, subsampledTexels = 0;  // near field: texels on a discontinuity (texel_refinement.h)
 };
 
 // The gather over one (scene, RSM, G-buffer) triple; thread-safe, keeps references to its inputs.
@@ -107,6 +123,7 @@ class Gather {
   int tileCount() const { return rsmref::tileCount(gbuffer_.width, gbuffer_.height, options_.tileSize); }
   Tile tile(int index) const { return tileAt(gbuffer_.width, gbuffer_.height, options_.tileSize, index); }
   size_t vplCount() const { return vplP_.size(); }
+  const TexelRefinement& refinement() const { return refinement_; }
   float rayEpsilon() const { return rayEpsilon_; }
   const GatherOptions& options() const { return options_; }
   // Number of (pixel, VPL) pairs in a tile: its valid pixels × vplCount().
@@ -125,6 +142,11 @@ class Gather {
   void gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const glm::vec3* rayEnd, size_t count,
                  glm::dvec3* acc, glm::dvec3* accNoVis, GatherCounters& counters) const;
 
+  // Appends texel's near-field patch (or none) for the VPL just added.
+  void addNearField(const Rsm& rsm, size_t texel);
+  // The term of VPL v at a survivor: the patch's where it is within the near field, else pointTerm.
+  float nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const;
+
   const EmbreeScene& scene_;
   const GBuffer& gbuffer_;
   GatherOptions options_;
@@ -132,6 +154,17 @@ class Gather {
   // Valid RSM texels, compacted, in RSM row-major order (the fixed summation order).
   std::vector<glm::vec3> vplP_, vplN_, vplFlux_, vplRayOrigin_;
   std::vector<float> vplArea_;
+  // Near field: per VPL the squared distance within which it is a patch (0: never), and the patch's corners.
+  std::vector<float> vplNearD2_;
+  std::vector<std::array<glm::vec3, 4>> vplPatch_;
+  std::vector<float> vplPatchArea_;
+  glm::dmat4 worldFromClip_{0.0};  // of the RSM's light, for the patches
+  // Texels on a discontinuity of the RSM, resolved into sub-texels for the near field (texel_refinement.h):
+  // per VPL the index of its refined texel or -1, and the refined texels that have no VPL of their own.
+  TexelRefinement refinement_;
+  std::vector<int> refinedOfVpl_;
+  std::vector<int> refinedWithoutVpl_;
+  ViewerSide cameraSide_;  // which side of a surface the G-buffer's pixels are seen from
 };
 
 // The tiles of slice i of n (0 ≤ i < n): tiles t with t mod n = i, so every slice gets a fair share of

@@ -21,12 +21,17 @@ nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayE
   j["rayEpsilon"] = resolvedRayEpsilon;
   j["rayEpsilonAuto"] = options.rayEpsilon < 0.0f;
   j["tileSize"] = options.tileSize;
+  j["nearFieldTexels"] = options.kernel.kind == KernelKind::Physical ? options.nearFieldTexels : 0.0f;
+  // How segment ends leave their surfaces (reference/gather/ray_ends.h); older renders lifted along n only.
+  j["rayEnds"] = "viewer-side";
   return j;
 }
 
 nlohmann::json gatherStatsJson(const GatherResult& r) {
   nlohmann::json j;
   j["vpls"] = r.vplCount;
+  j["splitTexels"] = r.splitTexels;
+  j["subsampledTexels"] = r.subsampledTexels;
   j["pairs"] = r.counters.pairs;
   j["culled"] = r.counters.culled;
   j["raysCast"] = r.counters.raysCast;
