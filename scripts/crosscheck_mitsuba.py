@@ -1,0 +1,388 @@
+#!/usr/bin/env python3
+"""Cross-checks `rsmref reference` against Mitsuba 3 over a whole image (one-bounce irradiance at the first hit).
+
+Mitsuba renders, for every pixel, E_ind(x) = ∫ L_1(x, ω) cos θ dω at the first hit x of the camera ray, where
+L_1 is the radiance that the surface hit in direction ω reflects of the spot light's direct light (Lambertian,
+two-sided, shadowed by ray casting): exactly the quantity rsmref's reference converges to as the RSM grows
+(docs/reference.md). Its scene is read from the same glTF file as rsmref's (triangles, baseColorFactor, the
+KHR_lights_punctual spot light, the camera), by the small independent reader below, not by rsmref.
+
+A path tracer's pixel is an average over the pixel's area (box filter here); rsmref's is a pixel-centre sample.
+So the comparison is made (a) pixel by pixel against the range the Mitsuba image takes in the pixel's 3×3
+neighbourhood (a crease or a gradient inside a pixel lies within that range), (b) on 8×8 block means, (c) on
+the image's energy, with silhouettes (depth jumps in the 3×3 neighbourhood) counted separately.
+
+    scripts/crosscheck-mitsuba [--scene data/cornell-box/cornell-box.gltf] [--resolution 128] [--rsm-size 256]
+                               [--spp 16384] [--out out/crosscheck-mitsuba] [--rsmref build/reference/rsmref]
+                               [--reference-args "..."] [--eye X,Y,Z --target X,Y,Z --yfov DEG]
+                               [--rsmref-exr FILE] [--json FILE]
+
+Needs the project venv (scripts/venv: mitsuba, drjit, numpy; libllvm19 for the llvm_ad_rgb variant).
+"""
+import argparse
+import json
+import math
+import os
+import shlex
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+# ---------------------------------------------------------------------------------------------------------
+# A minimal glTF 2.0 reader (the subset the project's generated scenes use: TRS or matrix nodes, indexed
+# triangle primitives, baseColorFactor, one spot light, one perspective camera).
+# ---------------------------------------------------------------------------------------------------------
+COMPONENTS = {5121: ("B", 1), 5123: ("H", 2), 5125: ("I", 4), 5126: ("f", 4)}
+WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+def read_accessor(doc, buffers, index):
+    acc = doc["accessors"][index]
+    view = doc["bufferViews"][acc["bufferView"]]
+    fmt, size = COMPONENTS[acc["componentType"]]
+    n = WIDTH[acc["type"]]
+    stride = view.get("byteStride", size * n)
+    base = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    data = buffers[view["buffer"]]
+    out = np.empty((acc["count"], n), dtype=np.float64 if fmt == "f" else np.int64)
+    for i in range(acc["count"]):
+        out[i] = struct.unpack_from("<%d%s" % (n, fmt), data, base + i * stride)
+    return out
+
+
+def quat_matrix(q):
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), 0],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w), 0],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y), 0],
+        [0, 0, 0, 1]])
+
+
+def node_matrix(node):
+    if "matrix" in node:
+        return np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T  # glTF is column-major
+    t = np.eye(4)
+    t[:3, 3] = node.get("translation", [0, 0, 0])
+    r = quat_matrix(node.get("rotation", [0, 0, 0, 1]))
+    s = np.diag(list(node.get("scale", [1, 1, 1])) + [1])
+    return t @ r @ s
+
+
+def load_gltf(path):
+    doc = json.load(open(path))
+    folder = os.path.dirname(os.path.abspath(path))
+    buffers = [open(os.path.join(folder, b["uri"]), "rb").read() for b in doc["buffers"]]
+    meshes, light, camera = [], None, None
+    lights = doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
+
+    def visit(index, parent):
+        nonlocal light, camera
+        node = doc["nodes"][index]
+        world = parent @ node_matrix(node)
+        if "mesh" in node:
+            for prim in doc["meshes"][node["mesh"]]["primitives"]:
+                if prim.get("mode", 4) != 4:
+                    continue
+                p = read_accessor(doc, buffers, prim["attributes"]["POSITION"])
+                idx = read_accessor(doc, buffers, prim["indices"]).reshape(-1, 3)
+                pw = (world @ np.c_[p, np.ones(len(p))].T).T[:, :3]
+                mat = doc["materials"][prim["material"]] if "material" in prim else {}
+                rho = mat.get("pbrMetallicRoughness", {}).get("baseColorFactor", [1, 1, 1, 1])[:3]
+                meshes.append({"positions": pw, "indices": idx, "albedo": rho, "name": mat.get("name", "")})
+        ext = node.get("extensions", {}).get("KHR_lights_punctual")
+        if ext is not None and light is None:
+            spec = lights[ext["light"]]
+            if spec["type"] != "spot":
+                sys.exit("crosscheck: only spot lights are supported (found %s)" % spec["type"])
+            light = {"position": world[:3, 3], "direction": -world[:3, 2] / np.linalg.norm(world[:3, 2]),
+                     "intensity": spec.get("intensity", 1.0), "color": spec.get("color", [1, 1, 1]),
+                     "inner": spec["spot"].get("innerConeAngle", 0.0),
+                     "outer": spec["spot"].get("outerConeAngle", math.pi / 4)}
+        if "camera" in node and camera is None:
+            cam = doc["cameras"][node["camera"]]["perspective"]
+            camera = {"eye": world[:3, 3], "forward": -world[:3, 2] / np.linalg.norm(world[:3, 2]),
+                      "up": world[:3, 1] / np.linalg.norm(world[:3, 1]), "yfov": cam["yfov"]}
+        for child in node.get("children", []):
+            visit(child, world)
+
+    for root in doc["scenes"][doc.get("scene", 0)]["nodes"]:
+        visit(root, np.eye(4))
+    if light is None or camera is None:
+        sys.exit("crosscheck: %s needs a spot light and a camera" % path)
+    return meshes, light, camera
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Mitsuba: one-bounce irradiance at the first hit
+# ---------------------------------------------------------------------------------------------------------
+def render_mitsuba(meshes, light, camera, resolution, spp, seed):
+    import drjit as dr
+    import mitsuba as mi
+    mi.set_variant("llvm_ad_rgb")
+
+    class OneBounceIrradiance(mi.SamplingIntegrator):
+        """E(x) = ∫ L_1 cos θ dω by cosine-weighted sampling (estimate π·L_1); L_1 = ρ/π · E_dir (shadowed)."""
+
+        def __init__(self, props):
+            mi.SamplingIntegrator.__init__(self, props)
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(ray, active)
+            valid = active & si.is_valid()
+            n = dr.select(dr.dot(si.n, ray.d) > 0, -si.n, si.n)  # two-sided: the side the camera sees
+            frame = mi.Frame3f(n)
+            d = frame.to_world(mi.warp.square_to_cosine_hemisphere(sampler.next_2d()))
+            si2 = scene.ray_intersect(si.spawn_ray(d), valid)
+            hit = valid & si2.is_valid()
+            ds, spec = scene.sample_emitter_direction(si2, sampler.next_2d(), True, hit)
+            n2 = dr.select(dr.dot(si2.n, d) > 0, -si2.n, si2.n)
+            cos_light = dr.maximum(dr.dot(n2, ds.d), 0.0)
+            rho = si2.bsdf().eval_diffuse_reflectance(si2, hit)
+            e = dr.select(hit, rho * spec * cos_light, 0.0)  # π · (ρ/π · E_dir)
+            depth = dr.select(valid, si.t, 0.0)
+            return e, valid, [depth]
+
+        def aov_names(self):
+            return ["depth"]
+
+    mi.register_integrator("one_bounce_irradiance", lambda props: OneBounceIrradiance(props))
+    scene = {"type": "scene", "integrator": {"type": "one_bounce_irradiance"}}
+    for i, m in enumerate(meshes):
+        mesh = mi.Mesh(m["name"] or "mesh%d" % i, vertex_count=len(m["positions"]), face_count=len(m["indices"]),
+                       has_vertex_normals=False, has_vertex_texcoords=False)
+        params = mi.traverse(mesh)
+        params["vertex_positions"] = dr.ravel(mi.Point3f(*[m["positions"][:, k].astype(np.float32) for k in range(3)]))
+        params["faces"] = dr.ravel(mi.Vector3u(*[m["indices"][:, k].astype(np.uint32) for k in range(3)]))
+        params.update()
+        mesh.set_bsdf(mi.load_dict({"type": "twosided", "bsdf": {
+            "type": "diffuse", "reflectance": {"type": "rgb", "value": list(map(float, m["albedo"]))}}}))
+        scene["mesh%d" % i] = mesh
+    p, dvec = light["position"], light["direction"]
+    up = [0, 1, 0] if abs(dvec[1]) < 0.99 else [1, 0, 0]
+    scene["spot"] = {
+        "type": "spot",
+        "to_world": mi.ScalarTransform4f().look_at(origin=list(p), target=list(p + dvec), up=up),
+        "intensity": {"type": "rgb", "value": [light["intensity"] * c for c in light["color"]]},
+        "cutoff_angle": math.degrees(light["outer"]),
+        "beam_width": math.degrees(light["inner"]),
+    }
+    eye, fwd = camera["eye"], camera["forward"]
+    scene["sensor"] = {
+        "type": "perspective", "fov_axis": "y", "fov": math.degrees(camera["yfov"]),
+        "near_clip": 1e-3, "far_clip": 1e4,
+        "to_world": mi.ScalarTransform4f().look_at(origin=list(eye), target=list(eye + fwd), up=list(camera["up"])),
+        "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+        "film": {"type": "hdrfilm", "width": resolution, "height": resolution, "rfilter": {"type": "box"},
+                 "pixel_format": "rgb"},
+    }
+    loaded = mi.load_dict(scene)
+    # Render in passes of at most 1024 samples per pixel (memory), averaged with equal weights.
+    passes = max(1, spp // 1024)
+    per = spp // passes
+    acc = None
+    for k in range(passes):
+        img = mi.render(loaded, spp=per, seed=seed + k)
+        arr = np.array(img, dtype=np.float64)
+        acc = arr if acc is None else acc + arr
+    acc /= passes
+    return acc[:, :, :3], acc[:, :, 3] if acc.shape[2] > 3 else None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# rsmref
+# ---------------------------------------------------------------------------------------------------------
+def read_exr_channels(path, names):
+    import mitsuba as mi
+    bmp = mi.Bitmap(path)
+    layers = dict(bmp.split())
+    out = {}
+    for name in names:
+        if name not in layers and "<root>" in layers:  # single channels (mask) sit in the root layer
+            root = np.array(layers["<root>"], dtype=np.float64)
+            root_names = list(layers["<root>"].struct_())
+            names_in_root = [f.name for f in root_names]
+            if name in names_in_root:
+                out[name] = root.reshape(root.shape[0], root.shape[1], -1)[:, :, names_in_root.index(name)]
+                continue
+        if name not in layers:
+            sys.exit("crosscheck: %s has no layer %s (has %s)" % (path, name, sorted(layers)))
+        out[name] = np.array(layers[name], dtype=np.float64)
+    return out
+
+
+def gbuffer_depth(args):
+    """rsmref's G-buffer linear depth at pixel centres (rsmref buffers, then oiiotool for the one channel)."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([args.rsmref, "buffers", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
+                        "--rsm-size", "64", "-q", "-o", tmp] + args.camera_args, check=True)
+        one = os.path.join(tmp, "depth.exr")
+        subprocess.run(["oiiotool", os.path.join(tmp, "gbuffer.exr"), "--ch", "depth", "-o", one], check=True)
+        import mitsuba as mi
+        return np.array(mi.Bitmap(one), dtype=np.float64).reshape(args.resolution, args.resolution)
+
+
+def run_rsmref(args, exr):
+    cmd = [args.rsmref, "reference", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
+           "--rsm-size", str(args.rsm_size), "-q", "-o", exr] + args.camera_args + shlex.split(args.reference_args)
+    start = time.time()
+    subprocess.run(cmd, check=True)
+    return cmd, time.time() - start
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Comparison
+# ---------------------------------------------------------------------------------------------------------
+def luminance(rgb):
+    return rgb @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def neighbourhood(a, fn):
+    h, w = a.shape
+    pad = np.pad(a, 1, mode="edge")
+    stack = np.stack([pad[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)])
+    return fn(stack, axis=0)
+
+
+def silhouettes(depth, ratio=4.0, rel=1e-3):
+    """Pixels next to a depth discontinuity, dilated by one pixel.
+
+    Depth is continuous across a crease (only its slope changes) and jumps at a silhouette: a step between two
+    adjacent pixels that is `ratio` times larger than the steps on either side of it (and more than `rel` of the
+    depth) is a discontinuity. Both pixels of the step, and their 3×3 neighbourhoods, are silhouette pixels.
+    """
+    h, w = depth.shape
+    edge = np.zeros((h, w), dtype=bool)
+    for axis in (0, 1):
+        d = np.moveaxis(depth, axis, 0)
+        e = np.moveaxis(edge, axis, 0)
+        step = np.abs(np.diff(d, axis=0))  # step[i] between rows i and i+1
+        zero = np.zeros_like(step[:1])  # at the image's border only the inner neighbour step counts
+        before = np.vstack([zero, step[:-1]])
+        after = np.vstack([step[1:], zero])
+        jump = step > np.maximum(ratio * np.maximum(before, after), rel * np.minimum(d[:-1], d[1:]))
+        e[:-1] |= jump
+        e[1:] |= jump
+    return neighbourhood(edge.astype(np.float64), np.max) > 0
+
+
+def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
+    """ours, theirs: luminance images; depth: Mitsuba's first-hit distance (a pixel-area average); mask: rsmref's
+    valid pixels; centre_depth: rsmref's G-buffer depth at pixel centres (sharp where Mitsuba's is spread)."""
+    lo, hi = neighbourhood(theirs, np.min), neighbourhood(theirs, np.max)
+    silhouette = silhouettes(depth)
+    if centre_depth is not None:
+        silhouette |= silhouettes(centre_depth)
+    valid = mask & (depth > 0)
+    interior = valid & ~silhouette
+    # Outside 0.75–1.25 × the neighbourhood range, and (for reference) more than 25 % off pixel by pixel.
+    outside = interior & ((ours < 0.75 * lo) | (ours > 1.25 * hi))
+    off25 = interior & (np.abs(ours - theirs) > 0.25 * np.maximum(theirs, 1e-12))
+    h, w = ours.shape
+    ratios = []
+    for by in range(0, h - block + 1, block):
+        for bx in range(0, w - block + 1, block):
+            sel = interior[by:by + block, bx:bx + block]
+            if sel.sum() < block * block // 2:
+                continue
+            a = ours[by:by + block, bx:bx + block][sel].mean()
+            b = theirs[by:by + block, bx:bx + block][sel].mean()
+            if b > 0:
+                ratios.append(a / b - 1.0)
+    ratios = np.abs(np.array(ratios))
+    worst = []
+    ys, xs = np.nonzero(outside)
+    for y, x in list(zip(ys, xs))[:20]:
+        worst.append({"x": int(x), "y": int(y), "rsmref": float(ours[y, x]), "mitsuba": float(theirs[y, x]),
+                      "range": [float(lo[y, x]), float(hi[y, x])]})
+    return {
+        "pixels": int(valid.sum()),
+        "silhouettePixels": int((valid & silhouette).sum()),
+        "interiorPixels": int(interior.sum()),
+        "outsideNeighbourhoodRange": int(outside.sum()),
+        "offBy25PercentPixelwise": int(off25.sum()),
+        "blockCount": int(len(ratios)),
+        "blockMeanAbsRelDiffMedian": float(np.median(ratios)) if len(ratios) else None,
+        "blockMeanAbsRelDiffP95": float(np.percentile(ratios, 95)) if len(ratios) else None,
+        "blockMeanAbsRelDiffMax": float(ratios.max()) if len(ratios) else None,
+        "energyRatio": float(ours[interior].sum() / theirs[interior].sum()),
+        "energyRatioAllPixels": float(ours[valid].sum() / theirs[valid].sum()),
+        "firstOutside": worst,
+    }
+
+
+def main():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", default=os.path.join(root, "data/cornell-box/cornell-box.gltf"))
+    ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--rsm-size", type=int, default=256)
+    ap.add_argument("--spp", type=int, default=16384)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=os.path.join(root, "out/crosscheck-mitsuba"))
+    ap.add_argument("--rsmref", default=os.path.join(root, "build/reference/rsmref"))
+    ap.add_argument("--reference-args", default="", help="extra arguments for rsmref reference")
+    ap.add_argument("--eye", help="camera position X,Y,Z instead of the glTF camera (with --target, --yfov)")
+    ap.add_argument("--target", help="point the camera looks at, X,Y,Z")
+    ap.add_argument("--yfov", type=float, help="vertical field of view, degrees")
+    ap.add_argument("--rsmref-exr", help="compare this rsmref reference EXR instead of rendering one")
+    ap.add_argument("--mitsuba-cache", help="reuse a Mitsuba render saved by an earlier run (.npz)")
+    ap.add_argument("--json", help="write the numbers here (default OUT/crosscheck.json)")
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+
+    meshes, light, camera = load_gltf(args.scene)
+    camera_args = []
+    if args.eye or args.target or args.yfov:
+        if not (args.eye and args.target and args.yfov):
+            sys.exit("crosscheck: --eye, --target and --yfov go together")
+        eye, target = np.array(args.eye.split(","), float), np.array(args.target.split(","), float)
+        camera = {"eye": eye, "forward": (target - eye) / np.linalg.norm(target - eye), "up": np.array([0.0, 1.0, 0.0]),
+                  "yfov": math.radians(args.yfov)}
+        camera_args = ["--eye", args.eye, "--target", args.target, "--up", "0,1,0", "--yfov", str(args.yfov)]
+    args.camera_args = camera_args
+    tag = "" if not camera_args else "-" + "_".join(camera_args[1::2]).replace(",", "_")
+    cache = args.mitsuba_cache or os.path.join(args.out, "mitsuba-%d-%d-%d%s.npz" % (args.resolution, args.spp,
+                                                                                     args.seed, tag))
+    if os.path.exists(cache):
+        z = np.load(cache)
+        mts, depth, mts_seconds = z["e"], z["depth"], float(z["seconds"])
+    else:
+        start = time.time()
+        mts, depth = render_mitsuba(meshes, light, camera, args.resolution, args.spp, args.seed)
+        mts_seconds = time.time() - start
+        np.savez(cache, e=mts, depth=depth, seconds=mts_seconds)
+    if args.rsmref_exr:
+        exr, cmd, rsm_seconds = args.rsmref_exr, ["(given)", args.rsmref_exr], None
+    else:
+        exr = os.path.join(args.out, "rsmref-reference-%d%s.exr" % (args.rsm_size, tag))
+        cmd, rsm_seconds = run_rsmref(args, exr)
+    ch = read_exr_channels(exr, ["E_ind", "mask"])
+    ours_rgb = ch["E_ind"]
+    mask = ch["mask"].reshape(ours_rgb.shape[:2]) > 0.5
+    result = compare(luminance(ours_rgb), luminance(mts), depth, mask, gbuffer_depth(args))
+    result.update({
+        "scene": os.path.relpath(args.scene, root), "resolution": args.resolution, "rsmSize": args.rsm_size,
+        "spp": args.spp, "seed": args.seed, "rsmrefCommand": " ".join(shlex.quote(c) for c in cmd),
+        "rsmrefSeconds": rsm_seconds, "mitsubaSeconds": mts_seconds,
+        "mitsuba": __import__("mitsuba").__version__,
+        "date": time.strftime("%Y-%m-%d"),
+    })
+    out_json = args.json or os.path.join(args.out, "crosscheck.json")
+    with open(out_json + ".tmp", "w") as f:
+        json.dump(result, f, indent=2)
+    os.replace(out_json + ".tmp", out_json)
+    np.save(os.path.join(args.out, "mitsuba-E_ind.npy"), mts)
+    summary = {k: v for k, v in result.items() if k != "firstOutside"}
+    print(json.dumps(summary, indent=2))
+    if result["firstOutside"]:
+        print("first pixels outside 0.75-1.25 x the 3x3 range:", json.dumps(result["firstOutside"][:8]))
+
+
+if __name__ == "__main__":
+    main()
