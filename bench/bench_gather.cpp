@@ -99,11 +99,13 @@ Fixture& fixture() {
   return f;
 }
 
-std::map<std::string, std::vector<double>> g_rates;  // rays/s per iteration
+std::map<std::string, std::vector<double>> g_rates;    // rays/s per iteration
+std::map<std::string, std::vector<double>> g_seconds;  // wall seconds per iteration
 
 void record(benchmark::State& state, const std::string& name, double seconds, uint64_t rays) {
   state.SetIterationTime(seconds);
   g_rates[name].push_back(rays / seconds);
+  g_seconds[name].push_back(seconds);
 }
 
 void BM_RawOccluded1(benchmark::State& state) {
@@ -163,18 +165,25 @@ void BM_RawOccluded16(benchmark::State& state) {
   state.counters["rays/s"] = benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// state.range(0): the near field on (the default: texels as patches, crease texels split, whose sub-texel
+// lights cast rays of their own) or off (the point sum, which casts exactly the raw loops' rays).
 void BM_Gather(benchmark::State& state) {
   Fixture& f = fixture();
+  GatherOptions options = f.options;
+  const bool nearField = state.range(0) != 0;
+  if (!nearField) options.nearFieldTexels = 0.0f;
   uint64_t cast = 0, occluded = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, f.options);
+    const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, options);
     cast = r.counters.raysCast;
     occluded = r.counters.raysOccluded;
-    record(state, "gather", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cast);
+    record(state, nearField ? "gather" : "gather_points_only",
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cast);
     benchmark::DoNotOptimize(r.eInd.data());
   }
-  if (cast != f.rayCount) state.SkipWithError("the gather cast other rays than the raw loops");
+  if (nearField ? cast < f.rayCount : cast != f.rayCount)
+    state.SkipWithError("the gather cast other rays than the raw loops");
   state.counters["rays"] = static_cast<double>(cast);
   state.counters["occluded"] = static_cast<double>(occluded);
   state.counters["rays/s"] = benchmark::Counter(static_cast<double>(cast), benchmark::Counter::kIsIterationInvariantRate);
@@ -196,9 +205,31 @@ void BM_GatherNoVisibility(benchmark::State& state) {
   state.counters["pairs/s"] = benchmark::Counter(static_cast<double>(pairs), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The ray ends of every valid G-buffer pixel (reference/gather/ray_ends.h: one Embree point query each): the
+// part of the gather's set-up that the ray-end policy adds.
+void BM_RayEnds(benchmark::State& state) {
+  Fixture& f = fixture();
+  std::vector<glm::vec3> p, n;
+  for (size_t i = 0; i < f.gbuffer.pixelCount(); ++i)
+    if (f.gbuffer.valid[i]) {
+      p.push_back(f.gbuffer.pWorld[i]);
+      n.push_back(f.gbuffer.nWorld[i]);
+    }
+  std::vector<glm::vec3> ends(p.size());
+  const ViewerSide camera = ViewerSide::ofView(f.gbuffer.cameraFromWorld, f.gbuffer.clipFromCamera);
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    liftRayEnds(*f.embree, p.data(), n.data(), p.size(), f.epsilon, camera, ends.data());
+    record(state, "ray_ends", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), p.size());
+    benchmark::DoNotOptimize(ends.data());
+  }
+  state.counters["points/s"] = benchmark::Counter(static_cast<double>(p.size()), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+BENCHMARK(BM_RayEnds)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded1)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded16)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
-BENCHMARK(BM_Gather)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
+BENCHMARK(BM_Gather)->ArgName("nearField")->Arg(1)->Arg(0)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_GatherNoVisibility)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 
 double median(std::vector<double> v) {
@@ -228,5 +259,10 @@ int main(int argc, char** argv) {
     std::printf("gather / best raw = %.3f (goal >= 0.8); gather / raw rtcOccluded1 = %.3f\n", gather / std::max(raw1, raw16),
                 gather / raw1);
   }
+  const double withNear = rsmref::median(rsmref::g_seconds["gather"]),
+               pointsOnly = rsmref::median(rsmref::g_seconds["gather_points_only"]);
+  if (withNear > 0 && pointsOnly > 0)
+    std::printf("gather time, near field on / off: %.1f / %.1f ms = %.3f\n", withNear * 1e3, pointsOnly * 1e3,
+                withNear / pointsOnly);
   return 0;
 }

@@ -287,7 +287,7 @@ void registerReference(CLI::App& app, int& exitCode) {
       ->check(CLI::NonNegativeNumber)->group(g);
   cmd->add_option("--near-field", o->nearField,
                   "Physical kernel: pixel lights closer than K texel sizes are the patches their texels cover, "
-                  "with exact polygon irradiance (default 8; 0 = point lights everywhere)")
+                  "with exact polygon irradiance (default 4; 0 = point lights everywhere)")
       ->check(CLI::Range(0.0, 1000.0))->group(g);
   cmd->add_option("--tile-size", o->tileSize, "Tile edge in pixels: the unit of scheduling, checkpoints and --tile slices")
       ->check(CLI::Range(1, 4096))->group(g);

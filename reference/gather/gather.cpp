@@ -277,6 +277,10 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     // The near field: only for sets whose box comes within the VPL's near-field distance.
     const float nearD2 = vplNearD2_[v];
     const bool nearSet = nearD2 > 0.0f && boxWithin(pVpl, nearD2);
+    if (!rt && !nearSet) {  // the far field: the point form for every survivor (most VPLs of most sets)
+      for (size_t s = 0; s < survivors; ++s) addTerm(survivorIndex[s], origin, flux * geometry[survivorIndex[s]]);
+      continue;
+    }
     for (size_t s = 0; s < survivors; ++s) {
       const size_t i = survivorIndex[s];
       if (rt) {

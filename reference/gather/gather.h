@@ -46,9 +46,10 @@ namespace rsmref {
 // rays slip under occluders that touch the receiving surface (a wall standing on a floor).
 constexpr float kAutoRayEpsilonScale = 1e-4f;
 
-// Within 8 texel sizes the point form's error (O(A_p/d²)) is below about 1 % of the pair's term; past it the
-// patch and the point agree to that, so the switch leaves no visible seam.
-constexpr float kDefaultNearFieldTexels = 8.0f;
+// At 4 texel sizes the point form (with its disc term) and the patch differ by 2.8 % of that pair's term on
+// average (10 % at worst, grazing); the few pairs on that ring make a seam of about 0.1 % of E, and against
+// Mitsuba 3 the image is as close as with 8 (docs/results.md) at a quarter of the patches' cost.
+constexpr float kDefaultNearFieldTexels = 4.0f;
 
 struct GatherOptions {
   VplKernel kernel;
