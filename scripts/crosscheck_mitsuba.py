@@ -281,7 +281,8 @@ def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
     valid = mask & (depth > 0)
     interior = valid & ~silhouette
     # Outside 0.75–1.25 × the neighbourhood range, and (for reference) more than 25 % off pixel by pixel.
-    outside = interior & ((ours < 0.75 * lo) | (ours > 1.25 * hi))
+    outside_any = valid & ((ours < 0.75 * lo) | (ours > 1.25 * hi))
+    outside = interior & outside_any
     off25 = interior & (np.abs(ours - theirs) > 0.25 * np.maximum(theirs, 1e-12))
     h, w = ours.shape
     ratios = []
@@ -305,6 +306,7 @@ def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
         "silhouettePixels": int((valid & silhouette).sum()),
         "interiorPixels": int(interior.sum()),
         "outsideNeighbourhoodRange": int(outside.sum()),
+        "silhouetteOutsideNeighbourhoodRange": int((outside_any & silhouette).sum()),
         "offBy25PercentPixelwise": int(off25.sum()),
         "blockCount": int(len(ratios)),
         "blockMeanAbsRelDiffMedian": float(np.median(ratios)) if len(ratios) else None,
