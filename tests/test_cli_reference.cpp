@@ -4,6 +4,7 @@
 #include <sys/types.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -130,6 +131,19 @@ TEST(CliReference, KilledCheckpointedRenderResumesToTheSameBits) {
   const auto resumed2 = test::runCommand(rsmref() + args + " --checkpoint " + ck2 + " -o " + dir + "/int.exr");
   ASSERT_EQ(resumed2.exitCode, 0) << resumed2.err;
   EXPECT_TRUE(samePixels(reference, readImage(dir + "/int.exr")));
+}
+
+// A ray offset that is not a number, or one past a hundredth of the scene (every triangle would be adjacent to
+// every point, and Embree asserts on rays from 1e18 away), is a one-line error before any work.
+TEST(CliReference, RayEpsilonOutOfRangeIsAOneLineError) {
+  const std::string dir = test::makeTempDir("cliref");
+  for (const std::string eps : {"1e18", "0.5", "nan"}) {
+    const auto r = test::runCommand(rsmref() + " reference" + kSmall + " --ray-epsilon " + eps + " -o " + dir + "/x.exr");
+    EXPECT_NE(r.exitCode, 0) << eps;
+    EXPECT_NE(r.err.find("epsilon"), std::string::npos) << eps << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << eps << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/x.exr")) << eps;
+  }
 }
 
 TEST(CliReference, TileSlicesMergeToTheSameBits) {

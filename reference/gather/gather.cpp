@@ -5,6 +5,7 @@
 #include <chrono>
 #include <ctime>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <mutex>
 #include <string>
@@ -46,6 +47,12 @@ struct alignas(64) RayPacket {
   int count = 0;
 };
 
+std::string shortNumber(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", double(v));
+  return buf;
+}
+
 double processCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -67,8 +74,17 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
     throw Error("gather: the G-buffer's arrays do not match its " + std::to_string(gbuffer.width) + "x" +
                 std::to_string(gbuffer.height) + " size");
   if (options_.tileSize < 1 || options_.tileSize > 4096) throw Error("gather: tile size must be in [1, 4096]");
+  if (std::isnan(options_.rayEpsilon) || std::isinf(options_.rayEpsilon))
+    throw Error("gather: the ray epsilon " + shortNumber(options_.rayEpsilon) + " is not a finite number");
   rayEpsilon_ = options_.rayEpsilon >= 0.0f ? options_.rayEpsilon : kAutoRayEpsilonScale * scene.sceneScale();
   if (!std::isfinite(rayEpsilon_)) throw Error("gather: the ray epsilon is not finite");
+  // An offset of more than a hundredth of the scene lifts ray ends off what they should see, and would make every
+  // triangle an adjacent surface of every point (ray_ends.h).
+  if (rayEpsilon_ > kMaxRayEpsilonScale * scene.sceneScale())
+    throw Error("gather: the ray epsilon " + shortNumber(rayEpsilon_) + " exceeds 1/100 of the scene's diagonal (" +
+                shortNumber(scene.sceneScale()) + ")");
+  if (!(options_.nearFieldTexels >= 0.0f && options_.nearFieldTexels <= 1000.0f))
+    throw Error("gather: the near field must be 0 to 1000 texel sizes");
 
   std::vector<int> vplOfTexel(texels, -1);
   for (size_t i = 0; i < texels; ++i) {

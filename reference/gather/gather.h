@@ -45,6 +45,8 @@ namespace rsmref {
 // in a 30 m hall). Large enough to clear float error in G-buffer and RSM positions, small enough not to let
 // rays slip under occluders that touch the receiving surface (a wall standing on a floor).
 constexpr float kAutoRayEpsilonScale = 1e-4f;
+// The largest ε accepted, as a fraction of the same diagonal.
+constexpr float kMaxRayEpsilonScale = 1e-2f;
 
 // At 4 texel sizes the point form (with its disc term) and the patch differ by 2.8 % of that pair's term on
 // average (10 % at worst, grazing); the few pairs on that ring make a seam of about 0.1 % of E, and against

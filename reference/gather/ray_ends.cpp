@@ -16,6 +16,7 @@ namespace {
 // A triangle this close to parallel with the point's own surface is that surface (or one coplanar with it):
 // the lift along n clears it, and moving along its normal could only undo the lift.
 constexpr double kParallelCos = 0.99985;  // cos 1°
+constexpr size_t kMaxAdjacentTriangles = 256;
 
 // Squared distance from p to the triangle (a, b, c): Ericson, Real-Time Collision Detection, 5.1.5.
 double distanceSquaredToTriangle(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b,
@@ -109,6 +110,9 @@ RayEnd liftedRayEndAndShadingPoint(const EmbreeScene& embree, const glm::vec3& p
   rtcPointQuery(embree.handle(), &query, &context, collectNearby, &q);
   if (nearby.empty()) return {lifted, p};
   std::sort(nearby.begin(), nearby.end());  // the order of the BVH's leaves must not reach the bits
+  // A point among more triangles than this within ε (a degenerate fan, a mesh far finer than ε) keeps the lowest
+  // indices: the work per point stays bounded.
+  if (nearby.size() > kMaxAdjacentTriangles) nearby.resize(kMaxAdjacentTriangles);
 
   const glm::dvec3 pd(p), nd(n);
   glm::dvec3 end(lifted);
