@@ -146,6 +146,18 @@ TEST(CliReference, RayEpsilonOutOfRangeIsAOneLineError) {
   }
 }
 
+// Slice numbers are read whole: a count past 32 bits is refused, never wrapped (0/4294967297 once rendered
+// everything, labelled "0/1"); so are signs, spaces and empty parts.
+TEST(CliReference, TileSlicesThatWrapOrAreMalformedAreRefused) {
+  const std::string dir = test::makeTempDir("cliref");
+  for (const std::string tile : {"0/4294967297", "4294967296/4294967297", "-1/4", "0/-4", " 0/4", "0/", "/4", "1/1"}) {
+    const auto r = test::runCommand(rsmref() + " reference" + kSmall + " --tile '" + tile + "' -o " + dir + "/x.exr");
+    EXPECT_EQ(r.exitCode, 1) << tile << ": " << r.err;
+    EXPECT_NE(r.err.find("--tile"), std::string::npos) << tile << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/x.exr")) << tile;
+  }
+}
+
 TEST(CliReference, TileSlicesMergeToTheSameBits) {
   const std::string dir = test::makeTempDir("cliref");
   ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/full.exr").exitCode, 0);

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -66,10 +67,16 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
 }
 
 // Parses "i/N".
+// Parses "i/N" as 64-bit decimal integers (so 0/4294967297 is not read as 0/1), then bounds N by the int range.
 void parseSlice(const std::string& s, int& slice, int& count) {
+  long long i = -1, n = 0;
   char extra = 0;
-  if (std::sscanf(s.c_str(), "%d/%d%c", &slice, &count, &extra) != 2 || count < 1 || slice < 0 || slice >= count)
+  const bool digitsOnly = !s.empty() && s.find_first_not_of("0123456789/") == std::string::npos;
+  if (!digitsOnly || std::sscanf(s.c_str(), "%lld/%lld%c", &i, &n, &extra) != 2 || n < 1 || i < 0 || i >= n)
     throw Error("--tile " + s + ": expected i/N with 0 <= i < N (e.g. 0/4)");
+  if (n > std::numeric_limits<int>::max()) throw Error("--tile " + s + ": N is larger than 2147483647");
+  slice = static_cast<int>(i);
+  count = static_cast<int>(n);
 }
 
 // Reads (position, normal) pairs: JSON ([{"position": [x,y,z], "normal": [x,y,z]}, ...] or {"points": [...]})
