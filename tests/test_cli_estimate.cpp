@@ -144,6 +144,18 @@ TEST(CliEstimate, ConvergesToTheReferenceWithoutVisibilityForTheSameKernelFlags)
   }
 }
 
+// A negative, infinite or NaN blur exponent or tolerance made the blur's weights non-finite (NaN pixels, exit 0).
+TEST(CliEstimate, BlurWeightsMustBeFiniteAndNonNegative) {
+  const std::string dir = test::makeTempDir("cliest");
+  for (const std::string flag : {"--blur-normal-exponent", "--blur-depth-tolerance"})
+    for (const std::string v : {"-1", "inf", "nan", "1e400"}) {
+      const auto r = test::runCommand(estimate(flag + " " + v + " -o " + dir + "/e.exr"));
+      EXPECT_NE(r.exitCode, 0) << flag << " " << v;
+      EXPECT_NE(r.err.find("must be a finite number >= 0"), std::string::npos) << flag << " " << v << ": " << r.err;
+      EXPECT_FALSE(std::filesystem::exists(dir + "/e.exr")) << flag << " " << v;
+    }
+}
+
 TEST(CliEstimate, BadInputsAreOneLineErrors) {
   const std::string dir = test::makeTempDir("cliest");
   const auto missing = test::runCommand(estimate(dir + "/nothing.gltf -o " + dir + "/o.exr"));

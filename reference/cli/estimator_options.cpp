@@ -1,5 +1,8 @@
 #include "reference/cli/estimator_options.h"
 
+#include <cmath>
+#include <cstdlib>
+
 namespace rsmref::cli {
 
 void addSamplingOptions(CLI::App& cmd, EstimateOptions& e, const std::string& g) {
@@ -37,6 +40,17 @@ void applyMethodOptions(const MethodOptions& m, EstimateOptions& e) {
   e.weights = m.weights == "unbiased" ? RsmWeights::Unbiased : RsmWeights::Paper;
 }
 
+// A finite number ≥ 0 (NaN and ±inf pass CLI11's ranges; a negative or infinite exponent makes the blur's
+// weights non-finite).
+const CLI::Validator kFiniteNonNegative(
+    [](std::string& s) -> std::string {
+      char* end = nullptr;
+      const double v = std::strtod(s.c_str(), &end);
+      if (end == s.c_str() || *end != '\0' || !std::isfinite(v) || v < 0.0) return "must be a finite number >= 0, not " + s;
+      return {};
+    },
+    "FINITE>=0");
+
 void addBlurOptions(CLI::App& cmd, BlurOptions& blur, BlurSwitch& sw, const std::string& g, bool edgeWeights) {
   cmd.add_option("--blur", sw.blur, "Edge-aware blur (thesis 4.5): on or off")
       ->check(CLI::IsMember({"on", "off"}))->default_val("on")->group(g);
@@ -44,9 +58,10 @@ void addBlurOptions(CLI::App& cmd, BlurOptions& blur, BlurSwitch& sw, const std:
   cmd.add_option("--blur-size", blur.size, "Blur taps per axis, odd (thesis 4.5: 17)")->default_val(17)->group(g);
   if (!edgeWeights) return;
   cmd.add_option("--blur-depth-tolerance", blur.depthTolerance,
-                 "Blur depth tolerance τ_d, a fraction of the centre's depth")->default_val(0.05f)->group(g);
+                 "Blur depth tolerance τ_d, a fraction of the centre's depth")
+      ->check(kFiniteNonNegative)->default_val(0.05f)->group(g);
   cmd.add_option("--blur-normal-exponent", blur.normalExponent, "Blur normal weight exponent e")
-      ->default_val(8.0f)->group(g);
+      ->check(kFiniteNonNegative)->default_val(8.0f)->group(g);
 }
 
 }  // namespace rsmref::cli
