@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
 
+#include "common/core/color.h"
 #include "common/core/error.h"
 #include "common/scene/gltf_loader.h"
 #include "tests/support.h"

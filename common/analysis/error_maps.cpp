@@ -6,6 +6,7 @@
 
 #include "common/analysis/colormap.h"
 #include "common/analysis/font.h"
+#include "common/core/color.h"
 #include "common/core/error.h"
 
 namespace rsmref::analysis {
@@ -26,11 +27,6 @@ std::string formatNumber(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3g", v);
   return buf;
-}
-
-double srgbEncode(double v) {
-  v = std::clamp(v, 0.0, 1.0);
-  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
 }
 
 void fill(Rgb8Image& img, int x0, int y0, int x1, int y1, const std::array<uint8_t, 3>& c) {
@@ -161,7 +157,7 @@ Rgb8Image toneMapForDisplay(const Image& image, const ChannelSet& set, double sc
       std::array<uint8_t, 3> c;
       for (int k = 0; k < 3; ++k) {
         const double v = set.rgbTriplet ? image.pixels[p * nc + idx[k]] : grey[p];
-        c[k] = toByte(srgbEncode(v * scale));
+        c[k] = toByte(linearToSrgb(v * scale));
       }
       putPixel(img, x, y, mag, c);
     }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "common/core/color.h"
 #include "common/core/parallel.h"
 
 namespace rsmref::analysis {
@@ -73,8 +74,6 @@ double hyab(V3 a, V3 b) {
   const double dl = a.x - b.x, da = a.y - b.y, db = a.z - b.z;
   return std::fabs(dl) + std::sqrt(da * da + db * db);
 }
-
-double srgbToLinear(double v) { return v > 0.04045 ? std::pow((v + 0.055) / 1.055, 2.4) : v / 12.92; }
 
 // Separable correlation with clamp-to-edge borders: out(x, y) = Σ_j Σ_i kx[i] ky[j] in(x + i − r, y + j − r).
 std::vector<double> filterSeparable(const std::vector<double>& in, int width, int height,

@@ -22,18 +22,15 @@
 #include <OpenImageIO/imageio.h>
 #include <tiny_gltf.h>
 
+#include "common/core/color.h"
 #include "common/core/error.h"
+#include "common/core/image.h"
 #include "common/core/resources.h"
 
 namespace rsmref {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-double srgbToLinear(double encoded) {
-  // IEC 61966-2-1: the piecewise curve, not the 2.2 power approximation.
-  return encoded <= 0.04045 ? encoded / 12.92 : std::pow((encoded + 0.055) / 1.055, 2.4);
-}
 
 namespace {
 

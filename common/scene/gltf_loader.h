@@ -32,7 +32,4 @@ struct LoadLimits {
 // Throws InputError(path, problem) for every kind of bad input; never crashes on a malformed file.
 Scene loadGltf(const std::string& path, const LoadLimits& limits = {});
 
-// The sRGB EOTF (IEC 61966-2-1), encoded value in [0, 1] -> linear. The one definition used for textures.
-double srgbToLinear(double encoded);
-
 }  // namespace rsmref
