@@ -4,11 +4,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include <OpenImageIO/half.h>
 #include <OpenImageIO/imageio.h>
@@ -138,37 +140,122 @@ void writeExr(const std::string& path, const Image& image, PixelType type) {
   commitTemporary(tmp, path);
 }
 
-Image readImage(const std::string& path, int64_t maxPixels) {
+namespace {
+
+// libpng's default error handler, which OpenImageIO 2.4.7's PNG reader keeps, prints "libpng error: ..." on
+// stderr before OpenImageIO reports the same problem; while a PNG is read, stderr goes to /dev/null so that a
+// refusal stays one line (ours). Nothing else writes to stderr while compare reads its inputs.
+class QuietStderr {
+ public:
+  explicit QuietStderr(bool on) {
+    if (!on) return;
+    std::fflush(stderr);
+    saved_ = ::dup(2);
+    const int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (saved_ >= 0 && null >= 0) ::dup2(null, 2);
+    if (null >= 0) ::close(null);
+  }
+  ~QuietStderr() {
+    if (saved_ < 0) return;
+    std::fflush(stderr);
+    ::dup2(saved_, 2);
+    ::close(saved_);
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
+
+// OpenImageIO's name of a pixel type ("half", "uint8").
+std::string typeName(OIIO::TypeDesc t) { return t.c_str(); }
+
+// Reads the file with OpenImageIO: with its plugin for format, or the one it picks itself when format is "".
+Image readWithOpenImageIO(const std::string& path, const std::string& format, int64_t maxPixels) {
   using namespace OIIO;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
-  auto in = ImageInput::open(path);
-  if (!in) {
-    std::string why = OIIO::geterror();
-    if (why.empty()) why = "not a readable image";
-    throw InputError(path, why);
+  const QuietStderr quiet(format == "png");
+  std::unique_ptr<ImageInput> in;
+  if (format.empty()) {
+    in = ImageInput::open(path);
+    if (!in) {
+      std::string why = OIIO::geterror();
+      throw InputError(path, why.empty() ? "not a readable image" : why);
+    }
+  } else {
+    ImageSpec config;
+    // PNG and TIFF alpha must not be premultiplied into the colour (../shared/NOTES.md); OpenEXR stores
+    // associated alpha and ignores the hint.
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    in = ImageInput::create(format, false, &config);
+    if (!in) throw InputError(path, "no OpenImageIO reader for " + format + " (" + OIIO::geterror() + ")");
+    ImageSpec opened;
+    if (!in->open(path, opened, config)) {
+      std::string why = in->geterror();
+      if (why.empty()) why = "not a readable " + format + " image";
+      throw InputError(path, why.substr(0, why.find('\n')));
+    }
   }
-  const ImageSpec& spec = in->spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.depth != 1)
+  const ImageSpec spec0 = in->spec();
+  if (spec0.width <= 0 || spec0.height <= 0 || spec0.nchannels <= 0 || spec0.depth != 1)
     throw InputError(path, "image has no pixels or is not 2-D");
-  if (static_cast<int64_t>(spec.width) * spec.height > maxPixels)
-    throw InputError(path, "image is " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+  if (static_cast<int64_t>(spec0.width) * spec0.height > maxPixels)
+    throw InputError(path, "image is " + std::to_string(spec0.width) + "x" + std::to_string(spec0.height) +
                                ", over the limit of " + std::to_string(maxPixels) + " pixels");
+  const std::string formatName = in->format_name();
+  // Parts with part 0's data window (a multi-part OpenEXR file); readExr's header check allows at most 64.
+  std::vector<std::pair<int, ImageSpec>> parts = {{0, spec0}};
+  if (formatName == "openexr") {
+    for (int s = 1; s < 64 && in->seek_subimage(s, 0); ++s) {
+      const ImageSpec& sp = in->spec();
+      if (sp.x == spec0.x && sp.y == spec0.y && sp.width == spec0.width && sp.height == spec0.height &&
+          sp.depth == 1 && sp.nchannels > 0)
+        parts.emplace_back(s, sp);
+    }
+  }
+  int64_t totalChannels = 0, widestPart = 0;
+  for (const auto& [index, sp] : parts) {
+    totalChannels += sp.nchannels;
+    widestPart = std::max<int64_t>(widestPart, sp.nchannels);
+  }
   {
     MemoryEstimate m;
     // The float pixels, and OpenImageIO's own copy of the file's (at most float) pixels while it converts.
-    m.add(std::to_string(spec.width) + "x" + std::to_string(spec.height) + "x" + std::to_string(spec.nchannels) +
+    m.add(std::to_string(spec0.width) + "x" + std::to_string(spec0.height) + "x" + std::to_string(totalChannels) +
               " pixels",
-          double(spec.width) * spec.height * spec.nchannels, 8);
-    m.add("OpenImageIO's conversion buffer", 1, imageReadBufferBytes(spec.width, spec.nchannels));
+          double(spec0.width) * spec0.height * double(totalChannels), 8);
+    m.add("OpenImageIO's conversion buffer", 1, imageReadBufferBytes(spec0.width, static_cast<int>(widestPart)));
     m.require(path);
   }
-  Image image(spec.width, spec.height, spec.channelnames);
-  for (int c = 0; c < spec.nchannels; ++c)
-    if (image.channels[c].empty()) image.channels[c] = "channel" + std::to_string(c);
-  if (!in->read_image(0, 0, 0, spec.nchannels, TypeDesc::FLOAT, image.pixels.data()))
-    throw InputError(path, "cannot read pixels (" + in->geterror() + ")");
-  for (const ParamValue& p : spec.extra_attribs) {
+  std::vector<std::string> names;
+  std::vector<std::string> types;
+  for (const auto& [index, sp] : parts) {
+    for (int c = 0; c < sp.nchannels; ++c) {
+      std::string name = c < static_cast<int>(sp.channelnames.size()) ? sp.channelnames[c] : std::string();
+      if (name.empty()) name = "channel" + std::to_string(c);
+      if (index > 0 && std::find(names.begin(), names.end(), name) != names.end()) {
+        const std::string part = sp.get_string_attribute("oiio:subimagename");
+        name = (part.empty() ? "part" + std::to_string(index) : part) + "." + name;
+        while (std::find(names.begin(), names.end(), name) != names.end()) name = "part" + std::to_string(index) + "." + name;
+      }
+      names.push_back(name);
+    }
+    const std::string t = sp.channelformats.empty() ? typeName(sp.format) : "";
+    for (const TypeDesc& f : sp.channelformats)
+      if (std::find(types.begin(), types.end(), typeName(f)) == types.end()) types.push_back(typeName(f));
+    if (!t.empty() && std::find(types.begin(), types.end(), t) == types.end()) types.push_back(t);
+  }
+  Image image(spec0.width, spec0.height, names);
+  const stride_t xstride = static_cast<stride_t>(totalChannels * sizeof(float));
+  int64_t first = 0;
+  for (const auto& [index, sp] : parts) {
+    if (!in->read_image(index, 0, 0, sp.nchannels, TypeDesc::FLOAT, image.pixels.data() + first, xstride))
+      throw InputError(path, "cannot read pixels (" + in->geterror() + ")");
+    first += sp.nchannels;
+  }
+  for (const ParamValue& p : spec0.extra_attribs) {
     if (p.type() == TypeString) {
       image.strings[p.name().string()] = p.get_string();
     } else if (p.type() == TypeMatrix44) {
@@ -178,7 +265,103 @@ Image readImage(const std::string& path, int64_t maxPixels) {
     }
   }
   in->close();
+  image.encoding.format = formatName;
+  for (const auto& t : types) image.encoding.dataType += (image.encoding.dataType.empty() ? "" : ",") + t;
+  bool integer = true;
+  for (const auto& [index, sp] : parts) {
+    if (sp.channelformats.empty()) integer = integer && !sp.format.is_floating_point();
+    for (const TypeDesc& f : sp.channelformats) integer = integer && !f.is_floating_point();
+  }
+  // OpenEXR integer channels are IDs, not colour; Radiance HDR is linear whatever its type.
+  image.encoding.displayReferred = integer && formatName != "openexr" && formatName != "hdr";
+  image.encoding.parts = static_cast<int>(parts.size());
   return image;
+}
+
+// Walks a PNG's chunks through read(offset, 8 bytes), the file or buffer being size bytes long.
+template <typename Read8>
+std::string walkPngChunks(uint64_t size, Read8 read) {
+  unsigned char b[8];
+  if (size < 8 || !read(0, b) || std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) != 0) return "is not a PNG (no PNG signature)";
+  uint64_t at = 8;
+  for (;;) {
+    if (size - at < 12) return "is a truncated PNG (it ends before its IEND chunk)";
+    if (!read(at, b)) return "cannot be read";
+    const uint32_t length = uint32_t(b[0]) << 24 | uint32_t(b[1]) << 16 | uint32_t(b[2]) << 8 | b[3];
+    std::string type(reinterpret_cast<const char*>(b + 4), 4);
+    for (char& c : type)
+      if (!std::isalpha(static_cast<unsigned char>(c))) c = '?';
+    if (length > 0x7fffffffu || size - at - 12 < length)
+      return "is a truncated or malformed PNG (its chunk '" + type + "' runs past the end of the data)";
+    at += 12 + uint64_t(length);
+    if (type == "IEND") return "";
+  }
+}
+
+}  // namespace
+
+Image readImage(const std::string& path, int64_t maxPixels) { return readWithOpenImageIO(path, "", maxPixels); }
+
+std::string pngContainerProblem(const unsigned char* data, size_t size) {
+  return walkPngChunks(size, [&](uint64_t at, unsigned char* out) {
+    std::memcpy(out, data + at, 8);
+    return true;
+  });
+}
+
+std::string sniffImageFormat(const unsigned char* d, size_t n) {
+  auto starts = [&](const char* magic, size_t len) { return n >= len && std::memcmp(d, magic, len) == 0; };
+  if (starts("\x76\x2f\x31\x01", 4)) return "openexr";
+  if (starts("\x89PNG\r\n\x1a\n", 8)) return "png";
+  if (starts("\xff\xd8\xff", 3)) return "jpeg";
+  if (starts("II*\0", 4) || starts("MM\0*", 4) || starts("II+\0", 4) || starts("MM\0+", 4)) return "tiff";
+  if (starts("#?", 2)) return "hdr";
+  return "";
+}
+
+Image readAnyImage(const std::string& path, int64_t maxPixels) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
+  const uint64_t fileSize = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "cannot read the file size (" + ec.message() + ")");
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path, "cannot be opened for reading");
+  unsigned char head[16] = {};
+  f.read(reinterpret_cast<char*>(head), sizeof head);
+  const std::string format = sniffImageFormat(head, static_cast<size_t>(f.gcount()));
+  if (format.empty())
+    throw InputError(path, "not an image compare reads (OpenEXR, PNG, JPEG, TIFF or Radiance HDR, told by the "
+                           "file's first bytes)");
+  if (format == "openexr") return readExr(path, maxPixels);
+  if (format == "png") {
+    // OpenImageIO 2.4.7's PNG reader leaks when libpng reads past the end (docs/hardening.md, finding 1).
+    f.clear();
+    const std::string problem = walkPngChunks(fileSize, [&](uint64_t at, unsigned char* out) {
+      f.seekg(static_cast<std::streamoff>(at));
+      return static_cast<bool>(f.read(reinterpret_cast<char*>(out), 8));
+    });
+    if (!problem.empty()) throw InputError(path, problem.substr(problem.rfind("is ", 0) == 0 ? 3 : 0));
+  } else if (format == "jpeg") {
+    // libjpeg pads a truncated JPEG with grey and reads it without an error. Entropy-coded data never holds the
+    // bytes FF D9 (an FF there is followed by 00 or a restart marker), so the end-of-image marker after the last
+    // start-of-scan marker tells a whole file from a cut one.
+    f.clear();
+    const uint64_t tailSize = std::min<uint64_t>(fileSize, uint64_t(1) << 16);
+    std::vector<unsigned char> tail(static_cast<size_t>(tailSize));
+    f.seekg(static_cast<std::streamoff>(fileSize - tailSize));
+    if (!f.read(reinterpret_cast<char*>(tail.data()), static_cast<std::streamsize>(tail.size())))
+      throw InputError(path, "read error");
+    size_t lastScan = 0, lastEnd = 0;
+    bool scan = false, end = false;
+    for (size_t i = 0; i + 1 < tail.size(); ++i) {
+      if (tail[i] != 0xff) continue;
+      if (tail[i + 1] == 0xda) lastScan = i, scan = true;
+      if (tail[i + 1] == 0xd9) lastEnd = i, end = true;
+    }
+    if (!end || (scan && lastEnd < lastScan))
+      throw InputError(path, "a truncated JPEG (its image data ends without the end-of-image marker)");
+  }
+  return readWithOpenImageIO(path, format, maxPixels);
 }
 
 namespace {
@@ -412,7 +595,7 @@ Image readExr(const std::string& path, int64_t maxPixels) {
       throw InputError(path, "the OpenEXR header is larger than 16 MiB or malformed");
     throw;
   }
-  return readImage(path, maxPixels);
+  return readWithOpenImageIO(path, "openexr", maxPixels);
 }
 
 void writePng8(const std::string& path, int width, int height, int channels, const std::vector<uint8_t>& pixels) {

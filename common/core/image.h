@@ -12,6 +12,16 @@ namespace rsmref {
 
 enum class PixelType { Float, Half };
 
+// How a reader found a file's pixels (readImage, readAnyImage); an image made in memory keeps the defaults (linear
+// floats). docs/compare.md says how compare uses it.
+struct ImageEncoding {
+  std::string format;            // OpenImageIO's format name ("openexr", "png", "jpeg", "tiff", "hdr"); "" in memory
+  std::string dataType;          // the stored type(s) ("half", "float", "uint8", "uint16", "half,float")
+  bool displayReferred = false;  // integer code values of a display format (PNG, JPEG, TIFF), read as [0, 1]
+  int parts = 1;                 // parts (subimages) of a multi-part OpenEXR file merged into the image
+  std::string transfer = "linear";  // the transfer function the values are in: "linear", or "srgb" once decoded
+};
+
 struct Image {
   int width = 0;
   int height = 0;
@@ -19,6 +29,7 @@ struct Image {
   std::vector<float> pixels;  // interleaved: pixels[(y * width + x) * channels.size() + c]; row 0 is the top row
   std::map<std::string, std::string> strings;   // header string attributes ("rsmref:kernel" → "physical")
   std::map<std::string, glm::mat4> matrices;    // header matrix attributes ("rsmref:lightFromWorld")
+  ImageEncoding encoding;
 
   Image() = default;
   Image(int w, int h, std::vector<std::string> channelNames);
@@ -46,13 +57,27 @@ float quantizeHalf(float v);
 // Throws Error naming the path on failure; the destination is untouched then.
 void writeExr(const std::string& path, const Image& image, PixelType type = PixelType::Float);
 // Reads an OpenEXR (or any OpenImageIO-readable) file, every channel as float. Throws InputError naming the
-// file and the problem. Refuses images larger than maxPixels before allocating.
+// file and the problem. Refuses images larger than maxPixels before allocating. The parts of a multi-part file
+// that have part 0's data window are merged (a channel name that another part already has is prefixed with its
+// part's name, "part.R"); other parts are left out.
 Image readImage(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
 // Reads an OpenEXR file only (compare, merge, validate): checks the magic and every part's header itself, and
 // refuses deep or absurd files (a data window or tile over maxPixels, more than kMaxExrChannels channels, a
 // truncated or malformed header) before OpenEXR allocates anything; then as readImage.
 inline constexpr int kMaxExrChannels = 1024;
 Image readExr(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
+// Reads an image for comparison, its format told by its first bytes, not by its name: OpenEXR (through readExr),
+// PNG (its chunks walked first: pngContainerProblem), JPEG, TIFF, Radiance HDR. Other content is refused
+// (InputError naming the formats read), so that no other OpenImageIO plugin ever parses an input. PNG and TIFF
+// alpha is read unassociated (not premultiplied into the colour). Integer files (8-/16-bit) come back as
+// OpenImageIO's [0, 1] floats with encoding.displayReferred set; no transfer function is applied here.
+Image readAnyImage(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
+// The format readAnyImage reads from a file's first bytes ("openexr", "png", "jpeg", "tiff", "hdr"), or "".
+std::string sniffImageFormat(const unsigned char* data, size_t size);
+// Walks a PNG's chunks (PNG spec, 5.3): the signature, then each chunk must fit in the data and the last must be
+// IEND. Returns "" when the container is sound, else the problem ("is a truncated PNG (...)").
+std::string pngContainerProblem(const unsigned char* data, size_t size);
+
 // The header check of readExr on the file's first bytes (a header cut off by the end of the buffer is refused as
 // truncated); fileSize is the whole file's, against which the chunk offset tables are checked. Throws
 // InputError(file, ...).

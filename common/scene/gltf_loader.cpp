@@ -564,23 +564,6 @@ std::string formatHint(const std::vector<unsigned char>& bytes, const std::strin
   return ext.empty() ? "image.png" : "image" + ext;
 }
 
-// Walks a PNG's chunks (PNG spec, 5.3): each must fit in the data and the last must be IEND. OpenImageIO 2.4.7's
-// PNG reader leaks its error string when libpng asks it for bytes past the end (PngReadCallback calls png_error,
-// whose longjmp skips the string's destructor; found by fuzz_gltf, docs/hardening.md), so a truncated PNG is
-// refused here before libpng reads it. Returns "" when the container is sound, else the problem.
-std::string pngContainerProblem(const std::vector<unsigned char>& bytes) {
-  size_t at = 8;
-  for (;;) {
-    if (bytes.size() - at < 12) return "is a truncated PNG (it ends before its IEND chunk)";
-    const uint32_t length = uint32_t(bytes[at]) << 24 | uint32_t(bytes[at + 1]) << 16 | uint32_t(bytes[at + 2]) << 8 | bytes[at + 3];
-    const std::string type(reinterpret_cast<const char*>(&bytes[at + 4]), 4);
-    if (length > 0x7fffffffu || bytes.size() - at - 12 < length)
-      return "is a truncated or malformed PNG (its chunk '" + type + "' runs past the end of the data)";
-    at += 12 + size_t(length);
-    if (type == "IEND") return "";
-  }
-}
-
 // Merges the vertices from `base` on whose position, normal and uv are the same bits into one (the first), and
 // renumbers the indices from firstIndex on. Files often store a vertex per triangle corner (the dining room:
 // 808,612 vertices, 143,692 distinct); every attribute read through an index is unchanged, so every output is
@@ -678,7 +661,7 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
                       int imageIndex, int64_t& pixelBudgetLeft, int64_t pixelBudget) {
   const std::string what = "image " + std::to_string(imageIndex) + (image.uri.empty() ? "" : " ('" + image.uri + "')");
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0)
-    if (const std::string problem = pngContainerProblem(bytes); !problem.empty()) L.fail(what + " " + problem);
+    if (const std::string problem = pngContainerProblem(bytes.data(), bytes.size()); !problem.empty()) L.fail(what + " " + problem);
   OIIO::Filesystem::IOMemReader reader(const_cast<unsigned char*>(bytes.data()), bytes.size());
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // PNG alpha must not be premultiplied into the colour
