@@ -124,9 +124,16 @@ TEST(CliCompare, MismatchesAndUnreadableInputsHaveTheirExitCodes) {
   EXPECT_NE(r.err.find("ref.exr (8x8)"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 
-  r = test::runCommand(bin + q(dir + "/noE.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/o2"));
+  r = test::runCommand(bin + q(dir + "/noE.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/o2") +
+                       " --channels E_ind");
   EXPECT_EQ(r.exitCode, 3);
   EXPECT_NE(r.err.find("noE.exr has no channel 'E_ind.R'"), std::string::npos) << r.err;
+  // With the default --channels auto each image gives its own RGB set, and the summary names both.
+  r = test::runCommand(bin + q(dir + "/noE.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/o2a") +
+                       " --json-only --flip off");
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("channels E_ind.R,E_ind.G,E_ind.B (test: L_ind.R,L_ind.G,L_ind.B)"), std::string::npos)
+      << r.out;
 
   r = test::runCommand(bin + q(dir + "/missing.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/o3"));
   EXPECT_EQ(r.exitCode, 4);

@@ -3,9 +3,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 #include "common/core/channels.h"
+#include "common/core/color.h"
 #include "common/core/version.h"
 
 namespace rsmref::analysis {
@@ -22,6 +24,12 @@ double msSince(Clock::time_point t0) {
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 std::string sizeText(const Image& img) { return std::to_string(img.width) + "x" + std::to_string(img.height); }
+
+std::string joinNames(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ",") + n;
+  return s;
+}
 
 bool hasRgb(const Image& img, const std::string& base) {
   for (const auto& n : channels::rgb(base))
@@ -100,36 +108,178 @@ std::string base64Encode(const std::string& bytes) {
   return out;
 }
 
-ChannelSet checkComparable(const Image& test, const std::string& testPath, const Image& ref,
-                           const std::string& refPath, const std::string& channelSpec) {
+FlipMode parseFlipMode(const std::string& v) {
+  if (v == "auto") return FlipMode::Auto;
+  if (v == "hdr") return FlipMode::Hdr;
+  if (v == "ldr") return FlipMode::Ldr;
+  if (v == "off") return FlipMode::Off;
+  throw Error("--flip must be auto, hdr, ldr or off, not '" + v + "'");
+}
+
+const char* flipModeName(FlipMode m) {
+  switch (m) {
+    case FlipMode::Auto: return "auto";
+    case FlipMode::Hdr: return "hdr";
+    case FlipMode::Ldr: return "ldr";
+    case FlipMode::Off: break;
+  }
+  return "off";
+}
+
+InputTransfer parseInputTransfer(const std::string& v) {
+  if (v == "auto") return InputTransfer::Auto;
+  if (v == "srgb") return InputTransfer::Srgb;
+  if (v == "linear") return InputTransfer::Linear;
+  throw Error("--input-transfer must be auto, srgb or linear, not '" + v + "'");
+}
+
+void parseScale(const std::string& v, CompareOptions& o) {
+  if (v == "auto") {
+    o.fitScale = true;
+    o.scale = 1;
+    return;
+  }
+  char* end = nullptr;
+  const double k = std::strtod(v.c_str(), &end);
+  if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(k) || !(k > 0))
+    throw Error("--scale must be auto or a positive number, not '" + v + "'");
+  o.fitScale = false;
+  o.scale = k;
+}
+
+FlipMode resolveFlipMode(FlipMode mode, const Image& test, const Image& ref) {
+  if (mode != FlipMode::Auto) return mode;
+  return test.encoding.displayReferred && ref.encoding.displayReferred ? FlipMode::Ldr : FlipMode::Hdr;
+}
+
+void decodeInputTransfer(Image& image, InputTransfer transfer, const std::string& maskChannel) {
+  const bool srgb = transfer == InputTransfer::Srgb || (transfer == InputTransfer::Auto && image.encoding.displayReferred);
+  if (!srgb || image.encoding.transfer == "srgb") return;
+  // OpenImageIO gives code / (2^bits − 1) as a float; the exact code value is decoded, as a lookup table would.
+  const double codes = image.encoding.dataType == "uint8" ? 255.0 : image.encoding.dataType == "uint16" ? 65535.0 : 0.0;
+  const size_t nc = image.channels.size(), n = static_cast<size_t>(image.width) * image.height;
+  for (size_t c = 0; c < nc; ++c) {
+    if (isAlphaChannel(image.channels[c]) || image.channels[c] == maskChannel) continue;
+    for (size_t p = 0; p < n; ++p) {
+      float& v = image.pixels[p * nc + c];
+      const double encoded = codes > 0 ? std::round(static_cast<double>(v) * codes) / codes : static_cast<double>(v);
+      v = static_cast<float>(srgbToLinear(encoded));
+    }
+  }
+  image.encoding.transfer = "srgb";
+}
+
+Image readComparisonInput(const std::string& path, InputTransfer transfer, const std::string& maskChannel,
+                          int64_t maxPixels) {
+  Image image = readAnyImage(path, maxPixels);
+  decodeInputTransfer(image, transfer, maskChannel);
+  return image;
+}
+
+double fitTestScale(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
+                    const std::vector<uint8_t>& valid) {
+  std::vector<int> ti, ri;
+  for (size_t c = 0; c < refSet.names.size(); ++c) {
+    ti.push_back(test.requireChannel(testSet.names[c]));
+    ri.push_back(ref.requireChannel(refSet.names[c]));
+  }
+  const size_t n = static_cast<size_t>(ref.width) * ref.height, ntc = test.channels.size(), nrc = ref.channels.size();
+  double tr = 0, tt = 0;
+  for (size_t p = 0; p < n; ++p) {
+    if (!valid[p]) continue;
+    for (size_t c = 0; c < ti.size(); ++c) {
+      const double t = test.pixels[p * ntc + ti[c]], r = ref.pixels[p * nrc + ri[c]];
+      if (!std::isfinite(t) || !std::isfinite(r)) continue;
+      tr += t * r;
+      tt += t * t;
+    }
+  }
+  if (!(tt > 0)) throw Error("--scale auto: the test is 0 over the valid pixels, so no scale fits");
+  const double k = tr / tt;
+  if (!std::isfinite(k) || !(k > 0)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "--scale auto: the least-squares scale is %g, not positive (the test and the "
+                  "reference are not alike up to a scale)", k);
+    throw Error(buf);
+  }
+  return k;
+}
+
+Image scaledImage(const Image& image, double k, const std::string& maskChannel) {
+  Image out = image;
+  const size_t nc = out.channels.size(), n = static_cast<size_t>(out.width) * out.height;
+  for (size_t c = 0; c < nc; ++c) {
+    if (isAlphaChannel(out.channels[c]) || out.channels[c] == maskChannel) continue;
+    for (size_t p = 0; p < n; ++p) out.pixels[p * nc + c] = static_cast<float>(k * out.pixels[p * nc + c]);
+  }
+  return out;
+}
+
+ComparedChannels checkComparable(const Image& test, const std::string& testPath, const Image& ref,
+                                 const std::string& refPath, const std::string& channelSpec) {
   if (test.width != ref.width || test.height != ref.height)
     throw MismatchError(testPath + " (" + sizeText(test) + ") and " + refPath + " (" + sizeText(ref) +
                         ") differ in size");
-  ChannelSet set;
+  ComparedChannels sets;
+  if (channelSpec == kAutoChannels) {
+    try {
+      sets.ref = resolveChannels(ref, channelSpec);
+    } catch (const Error& e) {
+      throw MismatchError(refPath + " " + e.what());
+    }
+    try {
+      sets.test = resolveChannels(test, channelSpec);
+    } catch (const Error& e) {
+      throw MismatchError(testPath + " " + e.what());
+    }
+    if (sets.test.rgbTriplet != sets.ref.rgbTriplet || sets.test.names.size() != sets.ref.names.size())
+      throw MismatchError(testPath + "'s channels " + joinNames(sets.test.names) + " and " + refPath +
+                          "'s channels " + joinNames(sets.ref.names) + " are not the same kind of set (name them "
+                          "with --channels)");
+    return sets;
+  }
   try {
-    set = resolveChannels(ref, channelSpec);
+    sets.ref = resolveChannels(ref, channelSpec);
   } catch (const Error&) {
     throw MismatchError(refPath + " has no channel set '" + channelSpec + "' (compared with " + testPath + ")");
   }
-  for (const auto& n : set.names)
+  for (const auto& n : sets.ref.names)
     if (!test.hasChannel(n))
       throw MismatchError(testPath + " has no channel '" + n + "' that " + refPath + " has");
-  return set;
+  sets.test = sets.ref;
+  return sets;
 }
 
 CompareResult runComparison(const Image& test, const std::string& testPath, const Image& ref,
                             const std::string& refPath, const Image* testNoVis, const CompareOptions& options) {
   CompareResult r;
   auto t0 = Clock::now();
-  r.set = checkComparable(test, testPath, ref, refPath, options.channels);
+  const ComparedChannels sets = checkComparable(test, testPath, ref, refPath, options.channels);
+  r.set = sets.ref;
+  r.testSet = sets.test;
   r.valid = validityMask(test, ref, options.maskChannel);
-  r.metrics = computeMetrics(test, ref, r.set, r.valid);
+  r.scaleFitted = options.fitScale;
+  r.scale = options.fitScale ? fitTestScale(test, r.testSet, ref, r.set, r.valid) : options.scale;
+  // Everything below measures K · test (and K · its without-visibility estimate): one units factor for the image.
+  Image scaledTest, scaledNoVis;
+  const Image* t = &test;
+  if (r.scale != 1.0) {
+    r.metricsBeforeScale = computeMetrics(test, r.testSet, ref, r.set, r.valid);
+    scaledTest = scaledImage(test, r.scale, options.maskChannel);
+    t = &scaledTest;
+    if (testNoVis) {
+      scaledNoVis = scaledImage(*testNoVis, r.scale, options.maskChannel);
+      testNoVis = &scaledNoVis;
+    }
+  }
+  r.metrics = computeMetrics(*t, r.testSet, ref, r.set, r.valid);
   r.timingsMs["metrics"] = msSince(t0);
 
-  if (options.flip != FlipMode::Off) {
+  r.flipMode = resolveFlipMode(options.flip, test, ref);
+  if (r.flipMode != FlipMode::Off) {
     t0 = Clock::now();
-    const bool ldr = options.flip == FlipMode::Ldr;
-    const auto refRgb = flipInput(ref, r.set, ldr), testRgb = flipInput(test, r.set, ldr);
+    const bool ldr = r.flipMode == FlipMode::Ldr;
+    const auto refRgb = flipInput(ref, r.set, ldr), testRgb = flipInput(*t, r.testSet, ldr);
     if (ldr) {
       r.flipMap = ldrFlipLinear(refRgb, testRgb, ref.width, ref.height, options.pixelsPerDegree);
     } else {
@@ -144,24 +294,24 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
   t0 = Clock::now();
   if (!hasRgb(ref, channels::kIndirect) || !hasRgb(ref, channels::kIndirectNoVis)) {
     r.leakUnavailable = refPath + " lacks E_ind or E_ind_novis";
-  } else if (!hasRgb(test, channels::kIndirect)) {
+  } else if (!hasRgb(*t, channels::kIndirect)) {
     r.leakUnavailable = testPath + " lacks E_ind";
   } else {
     const Image* noVis = testNoVis;
-    if (!noVis && hasRgb(test, channels::kIndirectNoVis)) noVis = &test;
+    if (!noVis && hasRgb(*t, channels::kIndirectNoVis)) noVis = t;
     if (noVis && !hasRgb(*noVis, channels::kIndirectNoVis) && !hasRgb(*noVis, channels::kIndirect))
       throw MismatchError("the without-visibility test image has neither E_ind_novis nor E_ind");
     if (noVis && (noVis->width != ref.width || noVis->height != ref.height))
       throw MismatchError("the without-visibility test image (" + sizeText(*noVis) + ") and " + refPath + " (" +
                           sizeText(ref) + ") differ in size");
-    r.leak = computeLeakMeasures(test, ref, noVis, r.valid, options.shadowThreshold);
+    r.leak = computeLeakMeasures(*t, ref, noVis, r.valid, options.shadowThreshold);
   }
   r.timingsMs["leak"] = msSince(t0);
 
   if (options.maps) {
     t0 = Clock::now();
     const int W = ref.width, H = ref.height;
-    const ErrorFields f = errorFields(test, ref, r.set);
+    const ErrorFields f = errorFields(*t, r.testSet, ref, r.set);
     double maxSigned = 0, maxAbs = 0, maxRel = 0;
     for (size_t p = 0; p < r.valid.size(); ++p) {
       if (!r.valid[p]) continue;
@@ -170,11 +320,12 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
       maxRel = std::max(maxRel, f.relError[p]);
     }
     const std::string what = r.set.rgbTriplet ? "lum. " : "";
+    const std::string testName = r.scale != 1.0 ? "K test" : "test";
     r.pictures["diff_signed.png"] = renderErrorMap(f.signedDiff, W, H, r.valid, MapKind::Diverging,
-                                                   {what + "test - ref", -maxSigned, maxSigned,
+                                                   {what + testName + " - ref", -maxSigned, maxSigned,
                                                     "red: test brighter, blue: test darker"});
     r.pictures["error_abs.png"] = renderErrorMap(f.absError, W, H, r.valid, MapKind::Magma,
-                                                 {what + "|test - ref|", 0.0, maxAbs, "magma, range 0..max"});
+                                                 {what + "|" + testName + " - ref|", 0.0, maxAbs, "magma, range 0..max"});
     r.pictures["error_rel.png"] = renderErrorMap(
         f.relError, W, H, r.valid, MapKind::Magma,
         {"relative error sqrt(d2/(r2+0.01))", 0.0, maxRel, "magma, range 0..max"});
@@ -183,13 +334,15 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
       char note[96];
       std::snprintf(note, sizeof note, "mean %.4f, weighted median %.4f", r.flip.mean, r.flip.weightedMedian);
       r.pictures["flip.png"] = renderErrorMap(fm, W, H, r.valid, MapKind::Magma,
-                                              {options.flip == FlipMode::Hdr ? "HDR-FLIP" : "LDR-FLIP", 0.0, 1.0,
+                                              {r.flipMode == FlipMode::Hdr ? "HDR-FLIP" : "LDR-FLIP", 0.0, 1.0,
                                                note});
     }
     r.displayScale = displayScale(ref, r.set, r.valid);
     char cap[96];
     std::snprintf(cap, sizeof cap, "x %.3g, sRGB", r.displayScale);
-    r.pictures["test.png"] = toneMapForDisplay(test, r.set, r.displayScale, std::string("test ") + cap);
+    char scaleCap[64] = "";
+    if (r.scale != 1.0) std::snprintf(scaleCap, sizeof scaleCap, " (K = %.4g)", r.scale);
+    r.pictures["test.png"] = toneMapForDisplay(*t, r.testSet, r.displayScale, testName + " " + cap + scaleCap);
     r.pictures["reference.png"] = toneMapForDisplay(ref, r.set, r.displayScale, std::string("reference ") + cap);
     r.timingsMs["maps"] = msSince(t0);
   }
@@ -198,7 +351,6 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
 
 nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
   using nlohmann::json;
-  const ErrorMetrics& m = r.metrics;
   json j;
   j["tool"] = versionString();
   j["commit"] = gitCommit();
@@ -208,6 +360,11 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
     o["width"] = img.width;
     o["height"] = img.height;
     o["channels"] = img.channels;
+    o["encoding"] = {{"format", img.encoding.format},
+                     {"dataType", img.encoding.dataType},
+                     {"displayReferred", img.encoding.displayReferred},
+                     {"parts", img.encoding.parts},
+                     {"transfer", img.encoding.transfer}};
     for (const auto* key : {&channels::kAttrVersion, &channels::kAttrCommand, &channels::kAttrScene}) {
       auto it = img.strings.find(*key);
       if (it != img.strings.end()) o[*key] = it->second;
@@ -229,43 +386,54 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
   if (!in.testNoVisPath.empty()) j["testNoVis"] = in.testNoVisPath;
   const CompareOptions& o = *in.options;
   j["parameters"] = {{"channels", r.set.names},
+                     {"testChannels", r.testSet.names},
                      {"channelSpec", o.channels},
                      {"maskChannel", o.maskChannel},
                      {"shadowThreshold", o.shadowThreshold},
                      {"pixelsPerDegree", o.pixelsPerDegree},
-                     {"flip", o.flip == FlipMode::Hdr ? "hdr" : o.flip == FlipMode::Ldr ? "ldr" : "off"},
+                     {"flip", flipModeName(r.flipMode)},
+                     {"flipRequested", flipModeName(o.flip)},
+                     {"scale", o.fitScale ? json("auto") : json(o.scale)},
                      {"relMseEpsilon", kRelMseEpsilon},
                      {"ssim", {{"window", 2 * kSsimRadius + 1}, {"sigma", kSsimSigma}, {"K1", kSsimK1},
                                {"K2", kSsimK2}, {"dynamicRange", "max of the reference's luminance"}}},
                      {"pixelScalar", r.set.rgbTriplet ? "luminance 0.2126 R + 0.7152 G + 0.0722 B"
                                                       : "mean of the channels"}};
-  json pct = json::object();
-  for (size_t i = 0; i < kErrorPercentiles.size(); ++i) {
-    char key[16];
-    std::snprintf(key, sizeof key, "p%g", kErrorPercentiles[i]);
-    pct[key] = num(m.percentiles[i]);
-  }
-  j["metrics"] = {{"validPixels", m.validPixels},
-                  {"totalPixels", static_cast<int64_t>(r.valid.size())},
-                  {"mae", num(m.mae)},
-                  {"mse", num(m.mse)},
-                  {"rmse", num(m.rmse)},
-                  {"relMse", num(m.relMse)},
-                  {"psnr", num(m.psnr)},
-                  {"psnrPeak", num(m.peak)},
-                  {"ssim", num(m.ssim)},
-                  {"ssimDynamicRange", num(m.ssimDynamicRange)},
-                  {"meanSignedError", num(m.meanSignedError)},
-                  {"maxAbsError", {{"value", num(m.maxAbsError)}, {"x", m.maxX}, {"y", m.maxY},
-                                   {"channel", m.maxChannel}}},
-                  {"errorPercentiles", pct},
-                  {"sumTest", num(m.sumTest)},
-                  {"sumRef", num(m.sumRef)},
-                  {"energyRatio", num(m.sumRef != 0 ? m.sumTest / m.sumRef : NAN)},
-                  {"nonFiniteTest", m.nonFiniteTest},
-                  {"nonFiniteRef", m.nonFiniteRef}};
+  auto metricsJson = [&](const ErrorMetrics& m) {
+    json pct = json::object();
+    for (size_t i = 0; i < kErrorPercentiles.size(); ++i) {
+      char key[16];
+      std::snprintf(key, sizeof key, "p%g", kErrorPercentiles[i]);
+      pct[key] = num(m.percentiles[i]);
+    }
+    return json{{"validPixels", m.validPixels},
+                {"totalPixels", static_cast<int64_t>(r.valid.size())},
+                {"mae", num(m.mae)},
+                {"mse", num(m.mse)},
+                {"rmse", num(m.rmse)},
+                {"relMse", num(m.relMse)},
+                {"psnr", num(m.psnr)},
+                {"psnrPeak", num(m.peak)},
+                {"ssim", num(m.ssim)},
+                {"ssimDynamicRange", num(m.ssimDynamicRange)},
+                {"meanSignedError", num(m.meanSignedError)},
+                {"maxAbsError", {{"value", num(m.maxAbsError)}, {"x", m.maxX}, {"y", m.maxY},
+                                 {"channel", m.maxChannel}}},
+                {"errorPercentiles", pct},
+                {"sumTest", num(m.sumTest)},
+                {"sumRef", num(m.sumRef)},
+                {"energyRatio", num(m.sumRef != 0 ? m.sumTest / m.sumRef : NAN)},
+                {"nonFiniteTest", m.nonFiniteTest},
+                {"nonFiniteRef", m.nonFiniteRef}};
+  };
+  j["metrics"] = metricsJson(r.metrics);
+  j["scale"] = {{"k", num(r.scale)},
+                {"fitted", r.scaleFitted},
+                {"how", r.scaleFitted ? "least squares over the valid pixels and compared channels: K = sum(t r) / sum(t^2)"
+                                      : "given (--scale)"},
+                {"metricsBeforeScale", r.metricsBeforeScale ? metricsJson(*r.metricsBeforeScale) : json(nullptr)}};
   if (r.hasFlip) {
-    j["flip"] = {{"mode", o.flip == FlipMode::Hdr ? "hdr" : "ldr"},
+    j["flip"] = {{"mode", flipModeName(r.flipMode)},
                  {"mean", num(r.flip.mean)},
                  {"weightedMedian", num(r.flip.weightedMedian)},
                  {"weightedQuartile1", num(r.flip.weightedQuartile1)},
@@ -273,7 +441,7 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
                  {"min", num(r.flip.min)},
                  {"max", num(r.flip.max)},
                  {"pixelsPerDegree", o.pixelsPerDegree}};
-    if (o.flip == FlipMode::Hdr)
+    if (r.flipMode == FlipMode::Hdr)
       j["flip"]["exposures"] = {{"start", num(r.flipExposures.start)}, {"stop", num(r.flipExposures.stop)},
                                 {"count", r.flipExposures.count}, {"toneMapper", "ACES (Narkowicz fit)"}};
   }
@@ -344,15 +512,34 @@ std::string reportHtml(const nlohmann::json& j, const std::map<std::string, std:
     h << "<figure><img class=\"map\" alt=\"" << name << "\" src=\"" << uri(name) << "\"><figcaption>" << caption
       << " (" << name << ")</figcaption></figure>\n";
   }
-  h << "</div>\n<h2>Metrics</h2>\n<table><tr><th>metric</th><th>value</th></tr>\n";
-  auto row = [&](const std::string& k, const nlohmann::json& v) {
-    h << "<tr><td>" << htmlEscape(k) << "</td><td class=\"n\">" << htmlEscape(fmt(v)) << "</td></tr>\n";
+  h << "</div>\n";
+  const bool scaled = j.contains("scale") && j["scale"]["k"].is_number() && j["scale"]["k"].get<double>() != 1.0;
+  const nlohmann::json before = scaled ? j["scale"]["metricsBeforeScale"] : nlohmann::json();
+  if (j.contains("scale")) {
+    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(j["scale"]["k"])) << "</b> ("
+      << (j["scale"]["fitted"].get<bool>() ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
+                                           : "given with --scale")
+      << ")." << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
+                           "numbers before scaling."
+                         : "")
+      << "</p>\n";
+  }
+  h << "<h2>Metrics</h2>\n<table><tr><th>metric</th><th>value</th>" << (scaled ? "<th>before scaling</th>" : "")
+    << "</tr>\n";
+  auto row = [&](const std::string& k, const nlohmann::json& v, const nlohmann::json* b = nullptr) {
+    h << "<tr><td>" << htmlEscape(k) << "</td><td class=\"n\">" << htmlEscape(fmt(v)) << "</td>";
+    if (scaled) h << "<td class=\"n\">" << (b ? htmlEscape(fmt(*b)) : "") << "</td>";
+    h << "</tr>\n";
   };
   for (const auto& [k, v] : j["metrics"].items()) {
     if (v.is_object()) {
-      for (const auto& [k2, v2] : v.items()) row(k + "." + k2, v2);
+      for (const auto& [k2, v2] : v.items()) {
+        const nlohmann::json* b = scaled ? &before[k][k2] : nullptr;
+        row(k + "." + k2, v2, b);
+      }
     } else {
-      row(k, v);
+      const nlohmann::json* b = scaled ? &before[k] : nullptr;
+      row(k, v, b);
     }
   }
   for (const char* section : {"flip", "leak"}) {
@@ -384,9 +571,18 @@ std::string summaryText(const CompareResult& r) {
     std::snprintf(buf, sizeof buf, "  %-26s %14.6g\n", k, v);
     s << buf;
   };
-  std::string names;
-  for (const auto& n : r.set.names) names += (names.empty() ? "" : ",") + n;
-  s << "channels " << names << ", " << m.validPixels << " valid pixels of " << r.valid.size() << "\n";
+  s << "channels " << joinNames(r.set.names);
+  if (r.testSet.names != r.set.names) s << " (test: " << joinNames(r.testSet.names) << ")";
+  s << ", " << m.validPixels << " valid pixels of " << r.valid.size() << "\n";
+  if (r.scale != 1.0 || r.scaleFitted) {
+    std::snprintf(buf, sizeof buf, "  %-26s %14.6g  (%s; numbers below are of K * test)\n", "scale K", r.scale,
+                  r.scaleFitted ? "least squares" : "--scale");
+    s << buf;
+    if (r.metricsBeforeScale) {
+      line("RMSE before scaling", r.metricsBeforeScale->rmse);
+      line("relMSE before scaling", r.metricsBeforeScale->relMse);
+    }
+  }
   if (m.nonFiniteTest || m.nonFiniteRef)
     s << "  warning: " << m.nonFiniteTest << " non-finite test values, " << m.nonFiniteRef
       << " non-finite reference values among the compared ones\n";
@@ -401,7 +597,7 @@ std::string summaryText(const CompareResult& r) {
   line("p99 error", m.percentiles[3]);
   line("energy test/ref", m.sumRef != 0 ? m.sumTest / m.sumRef : NAN);
   if (r.hasFlip) {
-    line("FLIP mean", r.flip.mean);
+    line(r.flipMode == FlipMode::Ldr ? "LDR-FLIP mean" : "HDR-FLIP mean", r.flip.mean);
     line("FLIP weighted median", r.flip.weightedMedian);
   }
   if (r.leak) {

@@ -28,21 +28,69 @@ class MismatchError : public Error {
 inline constexpr const char* kPictureNames[] = {"test.png",      "reference.png", "diff_signed.png",
                                                 "error_abs.png", "error_rel.png", "flip.png"};
 
-enum class FlipMode { Hdr, Ldr, Off };
+// Auto: LDR-FLIP when both inputs are display-referred (integer files: PNG, JPEG, TIFF), else HDR-FLIP.
+// Hdr: linear inputs. Ldr: values are display-linear in [0, 1] (clamped).
+enum class FlipMode { Auto, Hdr, Ldr, Off };
+// --input-transfer. Auto: sRGB-decode display-referred (integer) inputs, take float inputs as linear.
+enum class InputTransfer { Auto, Srgb, Linear };
 
 struct CompareOptions {
-  std::string channels = "E_ind";   // --channels: a base name or a comma-separated list (resolveChannels)
+  std::string channels = kAutoChannels;  // --channels: auto, a base name or a comma-separated list (resolveChannels)
   std::string maskChannel = "mask"; // "" = every pixel valid
   double shadowThreshold = kDefaultShadowThreshold;
   double pixelsPerDegree = defaultPixelsPerDegree();
-  FlipMode flip = FlipMode::Hdr;    // Hdr: linear inputs (the default); Ldr: values are display-linear in [0,1]
+  FlipMode flip = FlipMode::Auto;
   bool maps = true;                 // compute the error-map pictures
+  // --scale: compare K · test with the reference; fitScale: K is the least-squares fit (fitTestScale).
+  bool fitScale = false;
+  double scale = 1.0;
 };
 
+// Parses --flip (auto, hdr, ldr, off), --input-transfer (auto, srgb, linear) and --scale (auto or a positive
+// number, into options.fitScale / options.scale); throws Error naming the option and the value.
+FlipMode parseFlipMode(const std::string& value);
+InputTransfer parseInputTransfer(const std::string& value);
+void parseScale(const std::string& value, CompareOptions& options);
+const char* flipModeName(FlipMode mode);
+
+// The FLIP variant a comparison of these two images runs: Auto becomes Ldr when both are display-referred
+// (Image::encoding), else Hdr; other modes are kept.
+FlipMode resolveFlipMode(FlipMode mode, const Image& test, const Image& ref);
+
+// Applies the input transfer function: Srgb (or Auto on a display-referred image) replaces every value v of
+// every channel but alpha and maskChannel by the sRGB EOTF of v (8- and 16-bit values by their exact code
+// value), and sets encoding.transfer = "srgb". Linear leaves the image as it is.
+void decodeInputTransfer(Image& image, InputTransfer transfer, const std::string& maskChannel);
+
+// A comparison input: readAnyImage (every format compare reads, the hardened readers), then decodeInputTransfer.
+// Throws InputError naming the file.
+Image readComparisonInput(const std::string& path, InputTransfer transfer, const std::string& maskChannel,
+                          int64_t maxPixels = int64_t(1) << 28);
+
+// The channels compared in each image: the same names in both for a named set, each image's own for "auto"
+// (a capture's R,G,B against a reference's E_ind).
+struct ComparedChannels {
+  ChannelSet test, ref;
+};
+
+// The least-squares scale K = Σ t·r / Σ t² over the valid pixels and the compared channels (the K that
+// minimises Σ (K t − r)²; pairs with a non-finite value are skipped). Throws Error when the test is 0 there or K
+// is not positive.
+double fitTestScale(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
+                    const std::vector<uint8_t>& valid);
+
+// A copy of image with every channel multiplied by k except maskChannel and alpha.
+Image scaledImage(const Image& image, double k, const std::string& maskChannel);
+
 struct CompareResult {
-  ChannelSet set;
+  ChannelSet set;      // the reference's compared channels
+  ChannelSet testSet;  // the test's (the same names unless options.channels is auto)
   std::vector<uint8_t> valid;
+  double scale = 1;    // K; the metrics, FLIP, leak measures and maps are of K · test
+  bool scaleFitted = false;
+  std::optional<ErrorMetrics> metricsBeforeScale;  // of the test itself, when K ≠ 1
   ErrorMetrics metrics;
+  FlipMode flipMode = FlipMode::Off;  // the variant run (never Auto)
   bool hasFlip = false;
   FlipStats flip;
   FlipExposures flipExposures;
@@ -56,9 +104,10 @@ struct CompareResult {
 };
 
 // Checks that the images can be compared over options.channels: the same size, and every channel of the set
-// present in both. Throws MismatchError naming both files and the mismatch.
-ChannelSet checkComparable(const Image& test, const std::string& testPath, const Image& ref,
-                           const std::string& refPath, const std::string& channelSpec);
+// present in both (for auto: each image's set found, of the same kind and size). Throws MismatchError naming
+// both files and the mismatch.
+ComparedChannels checkComparable(const Image& test, const std::string& testPath, const Image& ref,
+                                 const std::string& refPath, const std::string& channelSpec);
 
 // Runs every measure. testNoVis: an image holding the test's without-visibility estimate (E_ind_novis, or
 // E_ind of a run without visibility), or nullptr (then the test's own E_ind_novis is used when present).

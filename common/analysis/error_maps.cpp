@@ -68,11 +68,15 @@ int mapMagnification(int width, int height) {
 }
 
 ErrorFields errorFields(const Image& test, const Image& ref, const ChannelSet& set) {
+  return errorFields(test, set, ref, set);
+}
+
+ErrorFields errorFields(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& set) {
   const auto w = pixelWeights(set);
   std::vector<int> ti, ri;
-  for (const auto& n : set.names) {
-    ti.push_back(test.requireChannel(n));
-    ri.push_back(ref.requireChannel(n));
+  for (size_t c = 0; c < set.names.size() && c < testSet.names.size(); ++c) {
+    ti.push_back(test.requireChannel(testSet.names[c]));
+    ri.push_back(ref.requireChannel(set.names[c]));
   }
   const size_t n = static_cast<size_t>(ref.width) * ref.height, ntc = test.channels.size(),
                nrc = ref.channels.size();

@@ -23,7 +23,8 @@ struct Rgb8Image {
 struct ErrorFields {
   std::vector<double> signedDiff, absError, relError;
 };
-ErrorFields errorFields(const Image& test, const Image& ref, const ChannelSet& set);
+ErrorFields errorFields(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet);
+ErrorFields errorFields(const Image& test, const Image& ref, const ChannelSet& set);  // the same names in both
 
 enum class MapKind { Magma, Diverging };
 

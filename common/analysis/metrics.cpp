@@ -1,6 +1,7 @@
 #include "common/analysis/metrics.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -10,29 +11,101 @@
 
 namespace rsmref::analysis {
 
+namespace {
+
+std::string lastComponent(const std::string& name) {
+  const size_t dot = name.rfind('.');
+  return dot == std::string::npos ? name : name.substr(dot + 1);
+}
+
+// The part before the last '.', "" for a name without one.
+std::string baseOf(const std::string& name) {
+  const size_t dot = name.rfind('.');
+  return dot == std::string::npos ? std::string() : name.substr(0, dot);
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// The red, green, blue channels of base ("" = the plain R, G, B) in the image, or an empty set.
+ChannelSet triplet(const Image& image, const std::string& base) {
+  std::array<std::string, 3> found;
+  for (const auto& n : image.channels) {
+    if (baseOf(n) != base) continue;
+    const int c = colourComponent(n);
+    if (c >= 0 && found[c].empty()) found[c] = n;
+  }
+  if (found[0].empty() || found[1].empty() || found[2].empty()) return {};
+  return {{found[0], found[1], found[2]}, true};
+}
+
+std::string channelList(const Image& image) {
+  std::string s;
+  const size_t shown = std::min<size_t>(image.channels.size(), 12);
+  for (size_t i = 0; i < shown; ++i) s += (i ? ", " : "") + image.channels[i];
+  if (image.channels.size() > shown) s += ", ... (" + std::to_string(image.channels.size()) + " in all)";
+  return s.empty() ? "none" : s;
+}
+
+ChannelSet resolveAuto(const Image& image) {
+  if (ChannelSet s = triplet(image, channels::kIndirect); s.rgbTriplet) return s;
+  if (ChannelSet s = triplet(image, ""); s.rgbTriplet) return s;
+  std::vector<std::string> bases;
+  for (const auto& n : image.channels)
+    if (colourComponent(n) >= 0 && !baseOf(n).empty()) bases.push_back(baseOf(n));
+  std::sort(bases.begin(), bases.end());
+  for (const auto& b : bases)
+    if (ChannelSet s = triplet(image, b); s.rgbTriplet) return s;
+  std::vector<std::string> colour;
+  for (const auto& n : image.channels)
+    if (!isAlphaChannel(n)) colour.push_back(n);
+  if (colour.size() == 1 && image.channels.size() <= 2) return {colour, false};
+  throw Error("has neither E_ind nor an R,G,B layer nor a single grey channel (channels: " + channelList(image) +
+              "); name the channels with --channels");
+}
+
+}  // namespace
+
+int colourComponent(const std::string& name) {
+  const std::string c = lower(lastComponent(name));
+  if (c == "r" || c == "red") return 0;
+  if (c == "g" || c == "green") return 1;
+  if (c == "b" || c == "blue") return 2;
+  return -1;
+}
+
+bool isAlphaChannel(const std::string& name) {
+  const std::string c = lower(lastComponent(name));
+  return c == "a" || c == "alpha";
+}
+
 ChannelSet resolveChannels(const Image& image, const std::string& spec) {
+  if (spec == kAutoChannels) return resolveAuto(image);
   ChannelSet set;
   if (spec.find(',') != std::string::npos) {
     std::stringstream ss(spec);
     std::string name;
     while (std::getline(ss, name, ','))
       if (!name.empty()) set.names.push_back(name);
-  } else {
-    const auto rgb = channels::rgb(spec);
-    if (image.hasChannel(rgb[0]) && image.hasChannel(rgb[1]) && image.hasChannel(rgb[2])) {
-      set.names.assign(rgb.begin(), rgb.end());
-      set.rgbTriplet = true;
-    } else {
-      set.names.push_back(spec);
+    if (set.names.size() == 3) {
+      std::array<std::string, 3> ordered;
+      const std::string base = baseOf(set.names[0]);
+      bool colour = true;
+      for (const auto& n : set.names) {
+        const int c = colourComponent(n);
+        colour = colour && c >= 0 && baseOf(n) == base && ordered[c].empty();
+        if (colour) ordered[c] = n;
+      }
+      if (colour) set = {{ordered[0], ordered[1], ordered[2]}, true};
     }
+  } else if (ChannelSet s = triplet(image, spec); s.rgbTriplet) {
+    set = s;
+  } else {
+    set.names.push_back(spec);
   }
   if (set.names.empty()) throw Error("empty channel set '" + spec + "'");
-  if (set.names.size() == 3 && !set.rgbTriplet) {
-    const auto& n = set.names;
-    auto base = [](const std::string& s) { return s.size() > 2 ? s.substr(0, s.size() - 2) : std::string(); };
-    set.rgbTriplet = base(n[0]) == base(n[1]) && base(n[1]) == base(n[2]) && !base(n[0]).empty() &&
-                     n[0].ends_with(".R") && n[1].ends_with(".G") && n[2].ends_with(".B");
-  }
   for (const auto& n : set.names)
     if (!image.hasChannel(n)) throw Error("image has no channel '" + n + "'");
   return set;
@@ -127,14 +200,20 @@ double meanSsim(const std::vector<double>& x, const std::vector<double>& y, int 
 
 ErrorMetrics computeMetrics(const Image& test, const Image& ref, const ChannelSet& set,
                             const std::vector<uint8_t>& valid) {
+  return computeMetrics(test, set, ref, set, valid);
+}
+
+ErrorMetrics computeMetrics(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& set,
+                            const std::vector<uint8_t>& valid) {
   if (test.width != ref.width || test.height != ref.height) throw Error("images differ in size");
+  if (testSet.names.size() != set.names.size()) throw Error("the channel sets differ in size");
   ErrorMetrics m;
   m.channelCount = static_cast<int>(set.names.size());
   const auto w = pixelWeights(set);
   std::vector<int> ti, ri;
-  for (const auto& n : set.names) {
-    ti.push_back(test.requireChannel(n));
-    ri.push_back(ref.requireChannel(n));
+  for (size_t c = 0; c < set.names.size(); ++c) {
+    ti.push_back(test.requireChannel(testSet.names[c]));
+    ri.push_back(ref.requireChannel(set.names[c]));
   }
   const size_t ntc = test.channels.size(), nrc = ref.channels.size();
   const int W = ref.width, H = ref.height;
@@ -184,7 +263,7 @@ ErrorMetrics computeMetrics(const Image& test, const Image& ref, const ChannelSe
   }
   for (size_t i = 0; i < kErrorPercentiles.size(); ++i) m.percentiles[i] = percentile(pixelErrors, kErrorPercentiles[i]);
 
-  const auto ly = pixelScalar(ref, set), lx = pixelScalar(test, set);
+  const auto ly = pixelScalar(ref, set), lx = pixelScalar(test, testSet);
   double lmax = 0;
   for (size_t p = 0; p < ly.size(); ++p)
     if (valid[p]) lmax = std::max(lmax, ly[p]);

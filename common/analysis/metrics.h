@@ -22,16 +22,29 @@ inline constexpr double kSsimK1 = 0.01, kSsimK2 = 0.03;
 // The error percentiles reported (of the per-pixel error e, see PixelError).
 inline constexpr std::array<double, 5> kErrorPercentiles = {50.0, 90.0, 95.0, 99.0, 99.9};
 
-// The channels compared, by name, in the same order in both images. When they are one RGB triplet
-// (<base>.R, .G, .B) the per-pixel scalar is luminance-weighted; otherwise it is the channel mean.
+// The channels compared in one image, by name. When they are one RGB triplet (names in the order red, green,
+// blue) the per-pixel scalar is luminance-weighted; otherwise it is the channel mean.
 struct ChannelSet {
   std::vector<std::string> names;
   bool rgbTriplet = false;
 };
 
-// Resolves a --channels spec against an image: a base name ("E_ind", "final", "L_ind") becomes its .R/.G/.B
-// triplet when the image has it, else the channel of that exact name; a comma-separated list names channels
-// exactly ("E_ind.R,depth"). Throws Error naming the missing channel.
+// The colour a channel name stands for: 0, 1, 2 for red, green, blue, -1 otherwise. The name's last component
+// (after the last '.') is R, G, B or red, green, blue, in any case ("R", "diffuse.g", "beauty.Blue").
+int colourComponent(const std::string& name);
+// An alpha channel: last component A or alpha, any case ("A", "diffuse.a", "Alpha").
+bool isAlphaChannel(const std::string& name);
+
+// Resolves a --channels spec against an image (docs/compare.md, "Channel set"):
+//  - "auto": E_ind's triplet when the image has it, else its plain R, G, B, else the RGB layer whose base comes
+//    first in byte order ("albedo.R/G/B" before "diffuse.R/G/B"), else the one channel of a grey image (one
+//    channel, or one and alpha); otherwise throws Error listing the channels found. Alpha is never taken.
+//  - a base name ("E_ind", "final", "L_ind") becomes its red, green, blue triplet when the image has it, else the
+//    channel of that exact name;
+//  - a comma-separated list names channels exactly ("E_ind.R,depth"); three whose names are red, green and blue
+//    after one common base ("R,G,B", "r,g,b", "X.R,X.G,X.B") are a colour triplet, put in red-green-blue order.
+// Throws Error naming the missing channel.
+inline const std::string kAutoChannels = "auto";
 ChannelSet resolveChannels(const Image& image, const std::string& spec);
 
 // Per-pixel validity: 1 where both images' mask channel is 1 (≥ 0.5), or where an image has no mask channel
@@ -62,7 +75,11 @@ struct ErrorMetrics {
   int64_t nonFiniteTest = 0, nonFiniteRef = 0;
 };
 
-// Computes every metric. Both images must have the channels of set (throws Error otherwise) and the same size.
+// Computes every metric, the test's channels testSet against the reference's refSet (the same count; the c-th of
+// one against the c-th of the other). The images must have the same size; throws Error otherwise.
+ErrorMetrics computeMetrics(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
+                            const std::vector<uint8_t>& valid);
+// The same channel names in both images.
 ErrorMetrics computeMetrics(const Image& test, const Image& ref, const ChannelSet& set,
                             const std::vector<uint8_t>& valid);
 

@@ -1,5 +1,5 @@
-// rsmref compare TEST.exr REF.exr -o DIR: metrics, FLIP, error maps, light-leak measures, report.json and a
-// self-contained report.html (docs/compare.md). Exit codes: 0 compared, 3 the images differ in size or lack a
+// rsmref compare TEST REF -o DIR: metrics, FLIP, error maps, light-leak measures, report.json and a
+// self-contained report.html (docs/compare.md). Inputs: OpenEXR, PNG, JPEG, TIFF, Radiance HDR. Exit codes: 0 compared, 3 the images differ in size or lack a
 // compared channel (like idiff), 4 an input cannot be read, 1 any other failure (e.g. an output over an input).
 #include <chrono>
 #include <cstdio>
@@ -25,7 +25,7 @@ constexpr int kExitUnreadable = 4;
 
 struct CompareArgs {
   std::string test, ref, outDir, testNoVis;
-  std::string flip = "hdr";
+  std::string flip = "auto", inputTransfer = "auto", scale = "1";
   bool jsonOnly = false;
   analysis::CompareOptions options;
   std::string maxMemory;
@@ -39,9 +39,9 @@ std::string readBytes(const std::string& path) {
   return s.str();
 }
 
-Image readInput(const std::string& path, int& exitCode) {
+Image readInput(const std::string& path, const CompareArgs& a, int& exitCode) {
   try {
-    return readExr(path);
+    return analysis::readComparisonInput(path, analysis::parseInputTransfer(a.inputTransfer), a.options.maskChannel);
   } catch (const InputError&) {
     exitCode = kExitUnreadable;
     throw;
@@ -51,10 +51,9 @@ Image readInput(const std::string& path, int& exitCode) {
 void run(CompareArgs& a, int& exitCode) {
   setMemoryLimit(a.maxMemory);
   const auto t0 = std::chrono::steady_clock::now();
-  if (a.flip == "hdr") a.options.flip = analysis::FlipMode::Hdr;
-  else if (a.flip == "ldr") a.options.flip = analysis::FlipMode::Ldr;
-  else if (a.flip == "off") a.options.flip = analysis::FlipMode::Off;
-  else throw Error("--flip must be hdr, ldr or off, not '" + a.flip + "'");
+  a.options.flip = analysis::parseFlipMode(a.flip);
+  analysis::parseInputTransfer(a.inputTransfer);  // refused before anything is read
+  analysis::parseScale(a.scale, a.options);
   a.options.maps = !a.jsonOnly;
   if (!(a.options.pixelsPerDegree > 0)) throw Error("--ppd must be positive");
 
@@ -67,10 +66,10 @@ void run(CompareArgs& a, int& exitCode) {
   for (const char* name : analysis::kPictureNames) outputs.push_back((fs::path(a.outDir) / name).string());
   refuseOverwritingInputs("compare", outputs, inputs);
 
-  const Image test = readInput(a.test, exitCode);
-  const Image ref = readInput(a.ref, exitCode);
+  const Image test = readInput(a.test, a, exitCode);
+  const Image ref = readInput(a.ref, a, exitCode);
   std::unique_ptr<Image> testNoVis;
-  if (!a.testNoVis.empty()) testNoVis = std::make_unique<Image>(readInput(a.testNoVis, exitCode));
+  if (!a.testNoVis.empty()) testNoVis = std::make_unique<Image>(readInput(a.testNoVis, a, exitCode));
 
   analysis::CompareResult result;
   try {
@@ -108,13 +107,14 @@ void registerCompare(CLI::App& app, int& exitCode) {
       "Compare a test image with a reference: MAE/MSE/RMSE/relMSE/PSNR/SSIM, FLIP, error maps, light-leak "
       "measures; writes DIR/report.json, DIR/report.html and DIR/*.png. Exit 3: size/channel mismatch, "
       "4: unreadable input.");
-  cmd->add_option("TEST", args->test, "test image (EXR)")->required();
-  cmd->add_option("REF", args->ref, "reference image (EXR)")->required();
+  cmd->add_option("TEST", args->test, "test image (OpenEXR, PNG, JPEG, TIFF or Radiance HDR)")->required();
+  cmd->add_option("REF", args->ref, "reference image (the same formats)")->required();
   cmd->add_option("-o,--output", args->outDir, "output folder (created)")->required();
   addMemoryOption(*cmd, args->maxMemory);
   cmd->add_option("--channels", args->options.channels,
-                  "channels compared: a base name (E_ind, E_ind_novis, L_ind, final: its .R/.G/.B) or a "
-                  "comma-separated list of channel names")
+                  "channels compared: auto (E_ind, else the image's R,G,B or first RGB layer, else its one grey "
+                  "channel; each image its own), a base name (E_ind, L_ind, final: its .R/.G/.B) or a "
+                  "comma-separated list of channel names (R,G,B or X.R,X.G,X.B is a colour triplet)")
       ->capture_default_str();
   cmd->add_option("--mask-channel", args->options.maskChannel,
                   "validity mask channel (a pixel counts where both images' masks are 1 or a mask is absent; "
@@ -128,7 +128,17 @@ void registerCompare(CLI::App& app, int& exitCode) {
                   "and the sampling/visibility split");
   cmd->add_option("--ppd", args->options.pixelsPerDegree, "FLIP pixels per degree of visual angle")
       ->capture_default_str();
-  cmd->add_option("--flip", args->flip, "FLIP variant: hdr (linear inputs), ldr (values in [0,1]) or off")
+  cmd->add_option("--flip", args->flip,
+                  "FLIP variant: auto (ldr when both inputs are 8/16-bit integer images, else hdr), hdr (linear "
+                  "inputs), ldr (values in [0,1]) or off")
+      ->capture_default_str();
+  cmd->add_option("--input-transfer", args->inputTransfer,
+                  "transfer function of the inputs' values: auto (sRGB-decode 8/16-bit integer images, float "
+                  "images are linear), srgb (decode every input), linear (decode none)")
+      ->capture_default_str();
+  cmd->add_option("--scale", args->scale,
+                  "compare K * test: auto (K = the least-squares fit over valid pixels, reported with the metrics "
+                  "before scaling) or a positive number")
       ->capture_default_str();
   cmd->add_flag("--json-only", args->jsonOnly, "write report.json only (no maps, no HTML)");
   cmd->callback([args, &exitCode]() { run(*args, exitCode); });

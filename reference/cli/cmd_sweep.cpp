@@ -65,7 +65,7 @@ struct SweepParam {
 struct SweepArgs {
   std::string scene, reference, outDir, estimateArgs;
   std::vector<std::string> params;
-  std::string flip = "hdr";
+  std::string flip = "auto";
   analysis::CompareOptions options;
 };
 
@@ -135,10 +135,7 @@ struct RunResult {
 };
 
 void run(SweepArgs& a, int& exitCode) {
-  if (a.flip == "hdr") a.options.flip = analysis::FlipMode::Hdr;
-  else if (a.flip == "ldr") a.options.flip = analysis::FlipMode::Ldr;
-  else if (a.flip == "off") a.options.flip = analysis::FlipMode::Off;
-  else throw Error("--flip must be hdr, ldr or off, not '" + a.flip + "'");
+  a.options.flip = analysis::parseFlipMode(a.flip);
   a.options.maps = false;
   std::vector<SweepParam> params;
   for (const auto& s : a.params) params.push_back(parseParam(s));
@@ -163,7 +160,7 @@ void run(SweepArgs& a, int& exitCode) {
   }
   Image ref;
   try {
-    ref = readExr(a.reference);
+    ref = analysis::readComparisonInput(a.reference, analysis::InputTransfer::Auto, a.options.maskChannel);
   } catch (const InputError&) {
     exitCode = 4;
     throw;
@@ -210,7 +207,7 @@ void run(SweepArgs& a, int& exitCode) {
     r.secondsWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
       throw Error("estimate failed for " + label + " (its output: " + log + ")");
-    const Image test = readExr(r.file);
+    const Image test = analysis::readComparisonInput(r.file, analysis::InputTransfer::Auto, a.options.maskChannel);
     analysis::CompareResult c;
     try {
       c = analysis::runComparison(test, r.file, ref, a.reference, nullptr, a.options);
@@ -396,7 +393,7 @@ void registerSweep(CLI::App& app, int& exitCode) {
   cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
   cmd->add_option("--threshold", a->options.shadowThreshold, "indirect-shadow threshold on V_ind")
       ->capture_default_str();
-  cmd->add_option("--flip", a->flip, "FLIP variant: hdr, ldr or off")->capture_default_str();
+  cmd->add_option("--flip", a->flip, "FLIP variant: auto, hdr, ldr or off (as `rsmref compare`)")->capture_default_str();
   cmd->add_option("--ppd", a->options.pixelsPerDegree, "FLIP pixels per degree")->capture_default_str();
   cmd->callback([a, &exitCode]() { run(*a, exitCode); });
 }
