@@ -61,7 +61,10 @@ TEST(CliCompareFormats, FlipMeansMatchNvidiasFlipEvaluator) {
   for (const auto& pair : table["pairs"]) {
     const std::string name = pair["name"].get<std::string>();
     std::string args = "--json-only";
-    for (const auto& a : pair["args"]) args += " " + q(a.get<std::string>());
+    for (const auto& a : pair["args"]) {
+      args += ' ';  // appended, not " " + …: GCC 12 gives a false -Wrestrict for that chain
+      args += q(a.get<std::string>());
+    }
     const auto r = compare(source(pair["test"].get<std::string>()), source(pair["reference"].get<std::string>()),
                            dir + "/" + name, args);
     ASSERT_EQ(r.exitCode, 0) << name << ": " << r.err;
