@@ -10,7 +10,7 @@ endif()
 add_library(rsmref_fuzz_tinygltf OBJECT tinygltf_impl.cpp)
 target_link_libraries(rsmref_fuzz_tinygltf PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(target gltf setup exr)
+foreach(target gltf setup exr image)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_link_libraries(fuzz_${target} PRIVATE rsmref_scene rsmref_analysis)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <string>
 
+#include "common/analysis/compare.h"
 #include "common/analysis/validate.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
@@ -105,6 +106,31 @@ inline Outcome readDumpBytes(const uint8_t* data, size_t size) {
           continue;
         }
         analysis::compareStage(image, image, spec, table);
+      }
+    }
+    return Outcome::Accepted;
+  } catch (const Error&) {
+    return Outcome::Refused;
+  }
+}
+
+// compare's input reader (readComparisonInput: every format compare reads, told by the first bytes; the sRGB
+// decoding of integer files), then, for images of up to 256 pixels, the whole comparison of the image with itself
+// (auto channels, auto FLIP, the least-squares scale, the pictures). A comparison that refuses the image (no
+// channel set it can take, a black image under --scale auto) is a clean refusal of the comparison, not of the file.
+inline Outcome readComparisonBytes(const uint8_t* data, size_t size) {
+  holdToFuzzMemoryLimit();
+  const std::string path = scratchFile("input.image", data, size);
+  try {
+    const Image image = analysis::readComparisonInput(path, analysis::InputTransfer::Auto, "mask", kMaxDumpPixels);
+    if (static_cast<int64_t>(image.width) * image.height <= 256) {
+      analysis::CompareOptions options;
+      options.fitScale = true;
+      try {
+        const analysis::CompareResult r = analysis::runComparison(image, path, image, path, nullptr, options);
+        analysis::ReportInputs in{path, path, "", &image, &image, &options};
+        analysis::reportHtml(analysis::reportJson(r, in), {});
+      } catch (const Error&) {
       }
     }
     return Outcome::Accepted;

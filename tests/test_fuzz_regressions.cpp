@@ -51,3 +51,4 @@ void replay(const std::string& target, Outcome (*entry)(const uint8_t*, size_t))
 TEST(FuzzRegressions, GltfInputsAreRefusedCleanly) { replay("gltf", &rsmref::fuzz::loadGltfBytes); }
 TEST(FuzzRegressions, SetupInputsAreRefusedCleanly) { replay("setup", &rsmref::fuzz::parseSetupBytes); }
 TEST(FuzzRegressions, ExrDumpInputsAreRefusedCleanly) { replay("exr", &rsmref::fuzz::readDumpBytes); }
+TEST(FuzzRegressions, CompareImageInputsAreRefusedCleanly) { replay("image", &rsmref::fuzz::readComparisonBytes); }
