@@ -46,6 +46,16 @@ a = made(fill + ['--attrib', 'oiio:subimagename', 'beauty'], 'p0.exr')
 b = made(['--create', '4x3', '1', '--chnames', 'Z', '--fill:color=2', '4x3'], 'p1.exr')
 write('ok-two-parts-4x3.exr', made([os.path.join(tmp, 'p0.exr'), os.path.join(tmp, 'p1.exr'), '--siappend'],
                                    'mp.exr'))
+# Three parts: "beauty" and "other" both R,G,B (float, half) and "small", a 2x2 data window in the same 4x3
+# display window (OpenEXR requires one display window for all parts), left out when read.
+a = made(['--create', '4x3', '3', '--fill:color=0.25,0.25,0.25', '4x3', '--attrib', 'oiio:subimagename', 'beauty'],
+         'q0.exr')
+b = made(['--create', '4x3', '3', '--fill:color=0.5,0.5,0.5', '4x3', '-d', 'half', '--attrib', 'oiio:subimagename',
+          'other'], 'q1.exr')
+c = made(['--create', '2x2', '1', '--chnames', 'Z', '--fill:color=1', '2x2', '--fullsize', '4x3+0+0', '--attrib', 'oiio:subimagename',
+          'small'], 'q2.exr')
+write('ok-three-parts-colliding-names.exr',
+      made([os.path.join(tmp, f) for f in ('q0.exr', 'q1.exr', 'q2.exr')] + ['--siappend', '--siappend'], 'mp3.exr'))
 
 # PNG: cut inside IDAT (the OpenImageIO leak of docs/hardening.md finding 1), no IEND, a chunk length past the
 # end, IHDR of 2^30 x 2^30 (valid CRC; libpng refuses sides over 10^6) and 10^5 x 10^5 (refused by the pixel

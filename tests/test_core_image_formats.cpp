@@ -101,6 +101,19 @@ TEST(ImageFormats, MultiPartExrPartsAreMergedAndLayersKept) {
   for (const char* n : {"diffuse.R", "diffuse.G", "diffuse.B", "specular.R", "Z"}) EXPECT_TRUE(layers.hasChannel(n)) << n;
 }
 
+// Parts "beauty" and "other" both R,G,B (the second gets its part's name as prefix), and a 2x2 part that is
+// left out (fuzz/make_image_regressions.py, oiiotool).
+TEST(ImageFormats, MultiPartNamesThatCollideGetTheirPartsName) {
+  const std::string path = source("tests/fuzz-regressions/image/ok-three-parts-colliding-names.exr");
+  const Image img = readAnyImage(path);
+  EXPECT_EQ(img.encoding.parts, 2);
+  EXPECT_EQ(img.encoding.dataType, "float,half");
+  ASSERT_EQ(img.channelCount(), 6);
+  EXPECT_EQ(img.at(3, 2, img.requireChannel("G")), 0.25f);
+  EXPECT_EQ(img.at(3, 2, img.requireChannel("other.G")), 0.5f);
+  EXPECT_FALSE(img.hasChannel("Z"));
+}
+
 TEST(ImageFormats, OtherContentIsRefusedInOneLine) {
   const std::string dir = source("tests/fuzz-regressions/image/");
   for (const char* f : {"bmp-not-read.bmp", "ppm-not-read.ppm", "text.txt", "empty.png"}) {
