@@ -513,11 +513,20 @@ std::string reportHtml(const nlohmann::json& j, const std::map<std::string, std:
       << " (" << name << ")</figcaption></figure>\n";
   }
   h << "</div>\n";
-  const bool scaled = j.contains("scale") && j["scale"]["k"].is_number() && j["scale"]["k"].get<double>() != 1.0;
-  const nlohmann::json before = scaled ? j["scale"]["metricsBeforeScale"] : nlohmann::json();
-  if (j.contains("scale")) {
-    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(j["scale"]["k"])) << "</b> ("
-      << (j["scale"]["fitted"].get<bool>() ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
+  const nlohmann::json scale = j.contains("scale") && j["scale"].is_object() ? j["scale"] : nlohmann::json::object();
+  const bool scaled = scale.contains("k") && scale["k"].is_number() && scale["k"].get<double>() != 1.0 &&
+                      scale.contains("metricsBeforeScale") &&
+                      scale["metricsBeforeScale"].is_object();
+  const nlohmann::json before = scaled ? scale["metricsBeforeScale"] : nlohmann::json();
+  // The number before scaling under the same keys, or nullptr.
+  auto beforeOf = [&](const std::string& k, const std::string& k2) -> const nlohmann::json* {
+    if (!scaled || !before.contains(k)) return nullptr;
+    if (k2.empty()) return &before[k];
+    return before[k].is_object() && before[k].contains(k2) ? &before[k][k2] : nullptr;
+  };
+  if (scale.contains("k")) {
+    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"])) << "</b> ("
+      << (scale.value("fitted", false) ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
                                            : "given with --scale")
       << ")." << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
                            "numbers before scaling."
@@ -533,13 +542,9 @@ std::string reportHtml(const nlohmann::json& j, const std::map<std::string, std:
   };
   for (const auto& [k, v] : j["metrics"].items()) {
     if (v.is_object()) {
-      for (const auto& [k2, v2] : v.items()) {
-        const nlohmann::json* b = scaled ? &before[k][k2] : nullptr;
-        row(k + "." + k2, v2, b);
-      }
+      for (const auto& [k2, v2] : v.items()) row(k + "." + k2, v2, beforeOf(k, k2));
     } else {
-      const nlohmann::json* b = scaled ? &before[k] : nullptr;
-      row(k, v, b);
+      row(k, v, beforeOf(k, ""));
     }
   }
   for (const char* section : {"flip", "leak"}) {
