@@ -139,6 +139,7 @@ TEST(CliCompareFormats, HalfRgbaCaptureAgainstAnRsmrefReferenceWithNoFlags) {
   EXPECT_EQ(j["metrics"]["validPixels"].get<int>(), W * (H - 2));
   EXPECT_NEAR(j["metrics"]["energyRatio"].get<double>(), 2.0, 1e-9);  // a unit mismatch: the test is twice as bright
   EXPECT_EQ(j["scale"]["k"].get<double>(), 1.0);
+  EXPECT_EQ(slurp(dir + "/plain/report.html").find("id=\"scale\""), std::string::npos);  // no section for K = 1
 
   r = compare(dir + "/capture.exr", dir + "/reference.exr", dir + "/scaled", "--scale auto");
   ASSERT_EQ(r.exitCode, 0) << r.err;

@@ -524,7 +524,7 @@ std::string reportHtml(const nlohmann::json& j, const std::map<std::string, std:
     if (k2.empty()) return &before[k];
     return before[k].is_object() && before[k].contains(k2) ? &before[k][k2] : nullptr;
   };
-  if (scale.contains("k")) {
+  if (scaled || scale.value("fitted", false)) {  // the default K = 1 needs no section
     h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"])) << "</b> ("
       << (scale.value("fitted", false) ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
                                            : "given with --scale")
