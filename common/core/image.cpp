@@ -4,13 +4,14 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <atomic>
+#include <cctype>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
 
 #include <OpenImageIO/half.h>
 #include <OpenImageIO/imageio.h>
@@ -230,16 +231,18 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
     m.require(path);
   }
   std::vector<std::string> names;
+  std::set<std::string> taken;  // up to 64 parts of 1024 channels: no linear search per name
   std::vector<std::string> types;
   for (const auto& [index, sp] : parts) {
     for (int c = 0; c < sp.nchannels; ++c) {
       std::string name = c < static_cast<int>(sp.channelnames.size()) ? sp.channelnames[c] : std::string();
       if (name.empty()) name = "channel" + std::to_string(c);
-      if (index > 0 && std::find(names.begin(), names.end(), name) != names.end()) {
+      if (index > 0 && taken.count(name)) {
         const std::string part = sp.get_string_attribute("oiio:subimagename");
         name = (part.empty() ? "part" + std::to_string(index) : part) + "." + name;
-        while (std::find(names.begin(), names.end(), name) != names.end()) name = "part" + std::to_string(index) + "." + name;
+        while (taken.count(name)) name = "part" + std::to_string(index) + "." + name;
       }
+      taken.insert(name);
       names.push_back(name);
     }
     const std::string t = sp.channelformats.empty() ? typeName(sp.format) : "";
