@@ -225,3 +225,18 @@ TEST(CliCompareFormats, BadInputsAndOptionsAreRefusedInOneLine) {
     EXPECT_TRUE(oneLine(r)) << r.err;
   }
 }
+
+// fuzz_image's finding (docs/hardening.md, 6): an EXR channel name that is not UTF-8 made the JSON writer throw;
+// the report now shows U+FFFD for the bad byte.
+TEST(CliCompareFormats, ChannelNamesThatAreNotUtf8StillGiveAReport) {
+  const std::string dir = test::makeTempDir("cli-compare-utf8");
+  const std::string f = source("tests/fuzz-regressions/image/ok-exr-string-not-utf8.exr");
+  const auto r = compare(f, f, dir + "/o", "--flip off");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = report(dir + "/o");
+  bool replaced = false;
+  for (const auto& c : j["test"]["channels"]) replaced = replaced || c.get<std::string>().find("\xEF\xBF\xBD") != std::string::npos;
+  EXPECT_TRUE(replaced);
+  EXPECT_EQ(j["parameters"]["channels"], (nlohmann::json{"diffuse.R", "diffuse.G", "diffuse.B"}));
+  EXPECT_TRUE(fs::exists(dir + "/o/report.html"));
+}

@@ -76,10 +76,14 @@ std::string fmt(const nlohmann::json& v) {
     return buf;
   }
   if (v.is_string()) return v.get<std::string>();
-  return v.dump();
+  return dumpJson(v, -1);
 }
 
 }  // namespace
+
+std::string dumpJson(const nlohmann::json& j, int indent) {
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
 
 std::string base64Encode(const std::string& bytes) {
   static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -557,9 +561,9 @@ std::string reportHtml(const nlohmann::json& j, const std::map<std::string, std:
       }
     }
   }
-  h << "</table>\n<h2>Parameters</h2>\n<pre>" << htmlEscape(j["parameters"].dump(2)) << "</pre>\n";
-  h << "<h3>Test image</h3>\n<pre>" << htmlEscape(j["test"].dump(2)) << "</pre>\n";
-  h << "<h3>Reference image</h3>\n<pre>" << htmlEscape(j["reference"].dump(2)) << "</pre>\n";
+  h << "</table>\n<h2>Parameters</h2>\n<pre>" << htmlEscape(dumpJson(j["parameters"])) << "</pre>\n";
+  h << "<h3>Test image</h3>\n<pre>" << htmlEscape(dumpJson(j["test"])) << "</pre>\n";
+  h << "<h3>Reference image</h3>\n<pre>" << htmlEscape(dumpJson(j["reference"])) << "</pre>\n";
   // Records in the DOM how many images decoded, so a headless browser's --dump-dom shows whether they render.
   h << "<script>window.addEventListener('load',function(){var n=0,a=document.images;for(var i=0;i<a.length;i++)"
        "if(a[i].complete&&a[i].naturalWidth>0)n++;document.body.setAttribute('data-images-loaded',n+'/'+a.length);"

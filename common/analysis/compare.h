@@ -124,6 +124,10 @@ struct ReportInputs {
 // report.json's content (docs/compare.md lists every key). Non-finite numbers are written as null.
 nlohmann::json reportJson(const CompareResult& result, const ReportInputs& inputs);
 
+// JSON text of a report: strings that are not UTF-8 (a channel name, a header string or a path taken from a
+// stranger's file) are written with U+FFFD in place of each bad byte instead of throwing (found by fuzz_image).
+std::string dumpJson(const nlohmann::json& j, int indent = 2);
+
 // A self-contained HTML page: pngFiles maps picture names to their PNG bytes (embedded as data: URIs).
 std::string reportHtml(const nlohmann::json& report, const std::map<std::string, std::string>& pngFiles);
 

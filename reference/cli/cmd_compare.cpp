@@ -93,7 +93,7 @@ void run(CompareArgs& a, int& exitCode) {
   nlohmann::json report = analysis::reportJson(result, in);
   report["timingMs"]["total"] =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  writeTextFileAtomic(jsonPath, report.dump(2) + "\n");
+  writeTextFileAtomic(jsonPath, analysis::dumpJson(report) + "\n");
   if (!a.jsonOnly) writeTextFileAtomic(htmlPath, analysis::reportHtml(report, pngBytes));
 
   std::fputs(analysis::summaryText(result).c_str(), stdout);

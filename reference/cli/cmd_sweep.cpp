@@ -276,7 +276,7 @@ void run(SweepArgs& a, int& exitCode) {
     js["runs"].push_back(jr);
   }
   writeTextFileAtomic((fs::path(a.outDir) / "sweep.csv").string(), csv.str());
-  writeTextFileAtomic((fs::path(a.outDir) / "sweep.json").string(), js.dump(2) + "\n");
+  writeTextFileAtomic((fs::path(a.outDir) / "sweep.json").string(), analysis::dumpJson(js) + "\n");
 
   // Plots: error vs estimate time (sampling + post-processing), and error vs each parameter with one series
   // per combination of the other parameters.
