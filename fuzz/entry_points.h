@@ -5,6 +5,8 @@
 // a leak or an allocation over libFuzzer's -malloc_limit_mb is a finding.
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
@@ -126,6 +128,14 @@ inline Outcome readComparisonBytes(const uint8_t* data, size_t size) {
     if (static_cast<int64_t>(image.width) * image.height <= 256) {
       analysis::CompareOptions options;
       options.fitScale = true;
+      // HDR-FLIP runs one LDR-FLIP per exposure stop between the reference's maximum and median luminance: up to
+      // about 280 for float values (2^-149 .. 2^128). fuzz_image found a 6x9 HDR with 217 exposures that takes
+      // 0.45 s in Release and over 10 s here (docs/hardening.md, 7); FLIP is skipped when the values span more
+      // than 16 stops, so that the fuzzer's time goes to the readers.
+      double lo = HUGE_VAL, hi = 0;
+      for (float v : image.pixels)
+        if (std::isfinite(v) && v > 0) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+      if (hi > 0 && std::log2(hi / lo) > 16) options.flip = analysis::FlipMode::Off;
       try {
         const analysis::CompareResult r = analysis::runComparison(image, path, image, path, nullptr, options);
         analysis::ReportInputs in{path, path, "", &image, &image, &options};
