@@ -5,11 +5,14 @@
 // a leak or an allocation over libFuzzer's -malloc_limit_mb is a finding.
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <string>
 
+#include "common/analysis/compare.h"
 #include "common/analysis/validate.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
@@ -105,6 +108,39 @@ inline Outcome readDumpBytes(const uint8_t* data, size_t size) {
           continue;
         }
         analysis::compareStage(image, image, spec, table);
+      }
+    }
+    return Outcome::Accepted;
+  } catch (const Error&) {
+    return Outcome::Refused;
+  }
+}
+
+// compare's input reader (readComparisonInput: every format compare reads, told by the first bytes; the sRGB
+// decoding of integer files), then, for images of up to 256 pixels, the whole comparison of the image with itself
+// (auto channels, auto FLIP, the least-squares scale, the pictures). A comparison that refuses the image (no
+// channel set it can take, a black image under --scale auto) is a clean refusal of the comparison, not of the file.
+inline Outcome readComparisonBytes(const uint8_t* data, size_t size) {
+  holdToFuzzMemoryLimit();
+  const std::string path = scratchFile("input.image", data, size);
+  try {
+    const Image image = analysis::readComparisonInput(path, analysis::InputTransfer::Auto, "mask", kMaxDumpPixels);
+    if (static_cast<int64_t>(image.width) * image.height <= 256) {
+      analysis::CompareOptions options;
+      options.fitScale = true;
+      // HDR-FLIP runs one LDR-FLIP per exposure stop between the reference's maximum and median luminance: up to
+      // about 280 for float values (2^-149 .. 2^128). fuzz_image found a 6x9 HDR with 217 exposures that takes
+      // 0.45 s in Release and over 10 s here (docs/hardening.md, 7); FLIP is skipped when the values span more
+      // than 16 stops, so that the fuzzer's time goes to the readers.
+      double lo = HUGE_VAL, hi = 0;
+      for (float v : image.pixels)
+        if (std::isfinite(v) && v > 0) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+      if (hi > 0 && std::log2(hi / lo) > 16) options.flip = analysis::FlipMode::Off;
+      try {
+        const analysis::CompareResult r = analysis::runComparison(image, path, image, path, nullptr, options);
+        analysis::ReportInputs in{path, path, "", &image, &image, &options};
+        analysis::reportHtml(analysis::reportJson(r, in), {});
+      } catch (const Error&) {
       }
     }
     return Outcome::Accepted;
