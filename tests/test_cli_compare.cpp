@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -107,6 +108,30 @@ TEST(CliCompare, JsonOnlyWritesNoPictures) {
   EXPECT_TRUE(fs::exists(dir + "/out/report.json"));
   EXPECT_FALSE(fs::exists(dir + "/out/report.html"));
   EXPECT_FALSE(fs::exists(dir + "/out/flip.png"));
+}
+
+// A test image with nothing valid in it (mask 0 everywhere, or NaN masks) once scored MAE 0, SSIM 1, FLIP 0 and
+// exit 0: now it is an error naming both files, and no report is written.
+TEST(CliCompare, NoValidPixelsIsAnErrorNotAPerfectScore) {
+  const std::string dir = test::makeTempDir("cli-compare");
+  Pair p = makePair(8, 8);
+  writeExr(dir + "/ref.exr", p.ref);
+  for (const float maskValue : {0.0f, std::nanf("")}) {
+    Image blank = p.test;
+    for (int y = 0; y < 8; ++y)
+      for (int x = 0; x < 8; ++x) {
+        blank.at(x, y, 6) = maskValue;
+        for (int c = 0; c < 6; ++c) blank.at(x, y, c) = std::nanf("");
+      }
+    writeExr(dir + "/blank.exr", blank);
+    const auto r = test::runCommand(test::rsmrefBinary() + " compare " + q(dir + "/blank.exr") + " " +
+                                    q(dir + "/ref.exr") + " -o " + q(dir + "/out"));
+    EXPECT_EQ(r.exitCode, 4) << r.err;
+    EXPECT_NE(r.err.find("no pixel is valid"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("blank.exr"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(dir + "/out/report.json"));
+  }
 }
 
 TEST(CliCompare, MismatchesAndUnreadableInputsHaveTheirExitCodes) {

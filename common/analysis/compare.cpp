@@ -1,5 +1,6 @@
 #include "common/analysis/compare.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -262,6 +263,9 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
   r.set = sets.ref;
   r.testSet = sets.test;
   r.valid = validityMask(test, ref, options.maskChannel);
+  if (std::none_of(r.valid.begin(), r.valid.end(), [](uint8_t v) { return v != 0; }))
+    throw NoValidPixelsError(testPath + " and " + refPath + ": no pixel is valid in both (mask channel '" +
+                             options.maskChannel + "'), so there is nothing to compare");
   r.scaleFitted = options.fitScale;
   r.scale = options.fitScale ? fitTestScale(test, r.testSet, ref, r.set, r.valid) : options.scale;
   // Everything below measures K · test (and K · its without-visibility estimate): one units factor for the image.

@@ -24,6 +24,13 @@ class MismatchError : public Error {
   using Error::Error;
 };
 
+// No pixel is valid in both images (a mask of 0 everywhere, every value non-finite): nothing to measure, and no
+// score (a blank image must not read as a perfect one).
+class NoValidPixelsError : public Error {
+ public:
+  using Error::Error;
+};
+
 // The pictures runComparison renders (file names under the output folder).
 inline constexpr const char* kPictureNames[] = {"test.png",      "reference.png", "diff_signed.png",
                                                 "error_abs.png", "error_rel.png", "flip.png"};

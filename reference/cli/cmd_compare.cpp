@@ -77,6 +77,9 @@ void run(CompareArgs& a, int& exitCode) {
   } catch (const analysis::MismatchError&) {
     exitCode = kExitMismatch;
     throw;
+  } catch (const analysis::NoValidPixelsError&) {
+    exitCode = kExitUnreadable;
+    throw;
   }
 
   std::error_code ec;

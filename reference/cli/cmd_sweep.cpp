@@ -214,6 +214,9 @@ void run(SweepArgs& a, int& exitCode) {
     } catch (const analysis::MismatchError&) {
       exitCode = 3;
       throw;
+    } catch (const analysis::NoValidPixelsError&) {
+      exitCode = 4;
+      throw;
     }
     r.secondsSampling = headerNumber(test, "secondsSampling");
     r.secondsPost = headerNumber(test, "secondsPostProcess");
