@@ -60,15 +60,16 @@ CommandResult runCommand(const std::string& commandLine) {
   if (status == -1) r.exitCode = -1;
   else if (WIFEXITED(status)) r.exitCode = WEXITSTATUS(status);
   else if (WIFSIGNALED(status)) r.exitCode = 128 + WTERMSIG(status);
-  auto slurp = [](const std::string& p) {
-    std::ifstream f(p);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-  };
-  r.out = slurp(outPath);
-  r.err = slurp(errPath);
+  r.out = readFileBytes(outPath);
+  r.err = readFileBytes(errPath);
   return r;
+}
+
+std::string readFileBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
 }
 
 std::string shellQuote(const std::string& s) {

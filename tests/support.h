@@ -20,6 +20,8 @@ struct CommandResult {
 };
 // Runs a shell command line, capturing stdout and stderr.
 CommandResult runCommand(const std::string& commandLine);
+// The whole content of a file, bytes as they are ("" when it cannot be read).
+std::string readFileBytes(const std::string& path);
 // s as one single-quoted POSIX shell word (a ' inside becomes '\'').
 std::string shellQuote(const std::string& s);
 

@@ -17,13 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 // A W × H "reference" with E_ind (visibility), E_ind_novis and mask, and a "test" that leaks light into the
 // reference's shadow (left half) and is otherwise equal.
 struct Pair {
@@ -68,7 +61,7 @@ TEST(CliCompare, WritesReportWithTheMetricsAndMaps) {
                                   q(dir + "/ref.exr") + " -o " + q(dir + "/out"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("RMSE"), std::string::npos);
-  const auto j = nlohmann::json::parse(slurp(dir + "/out/report.json"));
+  const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/out/report.json"));
   // Half the pixels differ by 0.1 in every channel: MAE = 0.05, MSE = 0.005.
   EXPECT_NEAR(j["metrics"]["mae"].get<double>(), 0.05, 1e-6);
   EXPECT_NEAR(j["metrics"]["mse"].get<double>(), 0.005, 1e-7);
@@ -91,7 +84,7 @@ TEST(CliCompare, WritesReportWithTheMetricsAndMaps) {
   for (const char* f : {"report.html", "test.png", "reference.png", "diff_signed.png", "error_abs.png",
                         "error_rel.png", "flip.png"})
     EXPECT_TRUE(fs::exists(dir + "/out/" + f)) << f;
-  const std::string html = slurp(dir + "/out/report.html");
+  const std::string html = test::readFileBytes(dir + "/out/report.html");
   EXPECT_NE(html.find("data:image/png;base64,iVBORw0KGgo"), std::string::npos);  // PNG signature
   EXPECT_EQ(html.find("src=\"http"), std::string::npos);                         // nothing external
   EXPECT_NE(html.find("addEventListener('click'"), std::string::npos);           // the A/B toggle
@@ -178,12 +171,12 @@ TEST(CliCompare, RefusesToWriteOverAnInput) {
   fs::create_directories(dir + "/out");
   writeExr(dir + "/out/flip.png.exr", p.test);
   fs::rename(dir + "/out/flip.png.exr", dir + "/out/flip.png");  // an input named like an output
-  const std::string before = slurp(dir + "/out/flip.png");
+  const std::string before = test::readFileBytes(dir + "/out/flip.png");
   const auto r = test::runCommand(test::rsmrefBinary() + " compare " + q(dir + "/out/flip.png") + " " +
                                   q(dir + "/ref.exr") + " -o " + q(dir + "/out"));
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_NE(r.err.find("refusing to overwrite an input"), std::string::npos) << r.err;
-  EXPECT_EQ(slurp(dir + "/out/flip.png"), before);
+  EXPECT_EQ(test::readFileBytes(dir + "/out/flip.png"), before);
 }
 
 // Opens report.html in headless Chromium and checks that every embedded image decoded: the page records
@@ -227,7 +220,7 @@ TEST(CliSweep, GridRunsAreComparedWithTheReference) {
   r = test::runCommand(bin + " sweep --reference " + q(dir + "/ref.exr") + " --param slots=1,5 --param paths=4" +
                        " --estimate-args " + q(size) + " -o " + q(dir + "/sweep"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  std::istringstream csv(slurp(dir + "/sweep/sweep.csv"));
+  std::istringstream csv(test::readFileBytes(dir + "/sweep/sweep.csv"));
   std::string header, line;
   std::getline(csv, header);
   EXPECT_EQ(header.rfind("run,slots,paths,seconds_sampling", 0), 0u) << header;
@@ -242,17 +235,17 @@ TEST(CliSweep, GridRunsAreComparedWithTheReference) {
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0][1], "1");
   EXPECT_EQ(rows[1][1], "5");
-  const auto j = nlohmann::json::parse(slurp(dir + "/sweep/sweep.json"));
+  const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
   for (size_t i = 0; i < rows.size(); ++i) {
     const std::string exr = j["runs"][i]["file"].get<std::string>();
     const auto c = test::runCommand(bin + " compare " + q(exr) + " " + q(dir + "/ref.exr") + " -o " +
                                     q(dir + "/cmp" + std::to_string(i)) + " --json-only");
     ASSERT_EQ(c.exitCode, 0) << c.err;
-    const auto rep = nlohmann::json::parse(slurp(dir + "/cmp" + std::to_string(i) + "/report.json"));
+    const auto rep = nlohmann::json::parse(test::readFileBytes(dir + "/cmp" + std::to_string(i) + "/report.json"));
     EXPECT_NEAR(j["runs"][i]["metrics"]["rmse"].get<double>(), rep["metrics"]["rmse"].get<double>(), 1e-12);
     EXPECT_EQ(j["runs"][i]["params"]["slots"].get<std::string>(), rows[i][1]);
   }
-  const std::string html = slurp(dir + "/sweep/sweep.html");
+  const std::string html = test::readFileBytes(dir + "/sweep/sweep.html");
   EXPECT_GE(std::count(html.begin(), html.end(), '<') , 10);
   EXPECT_NE(html.find("<svg"), std::string::npos);
 
@@ -287,8 +280,8 @@ TEST(CliCompare, SeparateWithoutVisibilityEstimate) {
   r = test::runCommand(bin + q(dir + "/both.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/b") +
                        " --json-only --flip off");
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  const auto a = nlohmann::json::parse(slurp(dir + "/a/report.json"));
-  const auto b = nlohmann::json::parse(slurp(dir + "/b/report.json"));
+  const auto a = nlohmann::json::parse(test::readFileBytes(dir + "/a/report.json"));
+  const auto b = nlohmann::json::parse(test::readFileBytes(dir + "/b/report.json"));
   EXPECT_TRUE(a["leak"]["hasTestNoVis"].get<bool>());
   EXPECT_EQ(a["leak"]["shadowRecovery"], b["leak"]["shadowRecovery"]);
   EXPECT_EQ(a["leak"]["split"], b["leak"]["split"]);
@@ -297,5 +290,5 @@ TEST(CliCompare, SeparateWithoutVisibilityEstimate) {
   r = test::runCommand(bin + q(dir + "/t.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/c") +
                        " --json-only --flip off");
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  EXPECT_FALSE(nlohmann::json::parse(slurp(dir + "/c/report.json"))["leak"]["hasTestNoVis"].get<bool>());
+  EXPECT_FALSE(nlohmann::json::parse(test::readFileBytes(dir + "/c/report.json"))["leak"]["hasTestNoVis"].get<bool>());
 }

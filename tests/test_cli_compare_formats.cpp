@@ -21,13 +21,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 std::string q(const std::string& s) { return test::shellQuote(s); }
 std::string source(const std::string& rel) { return std::string(RSMREF_SOURCE_DIR) + "/" + rel; }
 
@@ -36,7 +29,7 @@ test::CommandResult compare(const std::string& test, const std::string& ref, con
   return test::runCommand(test::rsmrefBinary() + " compare " + q(test) + " " + q(ref) + " -o " + q(out) + " " + extra);
 }
 
-nlohmann::json report(const std::string& dir) { return nlohmann::json::parse(slurp(dir + "/report.json")); }
+nlohmann::json report(const std::string& dir) { return nlohmann::json::parse(test::readFileBytes(dir + "/report.json")); }
 
 // A half-float RGBA EXR written by OpenImageIO directly: channels R, G, B, A as an engine's capture has them.
 void writeCapture(const std::string& path, int w, int h, const std::vector<float>& rgba) {
@@ -52,7 +45,7 @@ void writeCapture(const std::string& path, int w, int h, const std::vector<float
 // JPEG, TIFF and EXR inputs): the FLIP mean within 1e-3 of NVIDIA's, the variant auto picks, and for HDR-FLIP the
 // exposure range NVIDIA used.
 TEST(CliCompareFormats, FlipMeansMatchNvidiasFlipEvaluator) {
-  const auto table = nlohmann::json::parse(slurp(source("tests/data/flip-nvidia.json")));
+  const auto table = nlohmann::json::parse(test::readFileBytes(source("tests/data/flip-nvidia.json")));
   const double tolerance = table["tolerance"].get<double>();
   ASSERT_EQ(tolerance, 1e-3);
   ASSERT_GE(table["pairs"].size(), 6u);
@@ -93,7 +86,7 @@ TEST(CliCompareFormats, FlipMeansMatchNvidiasFlipEvaluator) {
 // The uniform pair with plain R,G,B names is a colour triplet, not grey: LDR-FLIP of the linear values
 // 0.2823 (NVIDIA, inputsRGB=False; rsmref gave 0.0715 when it took the names as grey).
 TEST(CliCompareFormats, PlainRgbNamesAreComparedAsColour) {
-  const auto table = nlohmann::json::parse(slurp(source("tests/data/flip-nvidia.json")));
+  const auto table = nlohmann::json::parse(test::readFileBytes(source("tests/data/flip-nvidia.json")));
   const std::string dir = test::makeTempDir("cli-compare-nvidia");
   for (const auto& pair : table["pairs"]) {
     if (pair["name"] != "uniform-rgb-exr-ldr") continue;
@@ -139,7 +132,7 @@ TEST(CliCompareFormats, HalfRgbaCaptureAgainstAnRsmrefReferenceWithNoFlags) {
   EXPECT_EQ(j["metrics"]["validPixels"].get<int>(), W * (H - 2));
   EXPECT_NEAR(j["metrics"]["energyRatio"].get<double>(), 2.0, 1e-9);  // a unit mismatch: the test is twice as bright
   EXPECT_EQ(j["scale"]["k"].get<double>(), 1.0);
-  EXPECT_EQ(slurp(dir + "/plain/report.html").find("id=\"scale\""), std::string::npos);  // no section for K = 1
+  EXPECT_EQ(test::readFileBytes(dir + "/plain/report.html").find("id=\"scale\""), std::string::npos);  // no section for K = 1
 
   r = compare(dir + "/capture.exr", dir + "/reference.exr", dir + "/scaled", "--scale auto");
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -156,7 +149,7 @@ TEST(CliCompareFormats, HalfRgbaCaptureAgainstAnRsmrefReferenceWithNoFlags) {
   meanRef /= 3.0 * W * (H - 2);
   EXPECT_NEAR(j["scale"]["metricsBeforeScale"]["mae"].get<double>(), meanRef, 1e-6);
   EXPECT_NE(r.out.find("scale K"), std::string::npos) << r.out;
-  const std::string html = slurp(dir + "/scaled/report.html");
+  const std::string html = test::readFileBytes(dir + "/scaled/report.html");
   EXPECT_NE(html.find("id=\"scale\">test &times; K, K = <b>0.5</b>"), std::string::npos);
   EXPECT_NE(html.find("<th>before scaling</th>"), std::string::npos);
 

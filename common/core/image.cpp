@@ -301,6 +301,18 @@ std::string walkPngChunks(uint64_t size, Read8 read) {
   }
 }
 
+// A regular file opened for binary reading, with its size; an InputError naming path otherwise (a folder, a
+// device or a FIFO is "no such file").
+std::ifstream openRegularFile(const std::string& path, uint64_t& fileSize) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
+  fileSize = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "cannot read the file size (" + ec.message() + ")");
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path, "cannot be opened for reading");
+  return f;
+}
+
 }  // namespace
 
 Image readImage(const std::string& path, int64_t maxPixels) { return readWithOpenImageIO(path, "", maxPixels); }
@@ -323,12 +335,8 @@ std::string sniffImageFormat(const unsigned char* d, size_t n) {
 }
 
 Image readAnyImage(const std::string& path, int64_t maxPixels) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
-  const uint64_t fileSize = fs::file_size(path, ec);
-  if (ec) throw InputError(path, "cannot read the file size (" + ec.message() + ")");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, "cannot be opened for reading");
+  uint64_t fileSize = 0;
+  std::ifstream f = openRegularFile(path, fileSize);
   unsigned char head[16] = {};
   f.read(reinterpret_cast<char*>(head), sizeof head);
   const std::string format = sniffImageFormat(head, static_cast<size_t>(f.gcount()));
@@ -582,12 +590,8 @@ void checkExrHeader(const std::string& file, const unsigned char* data, size_t s
 
 Image readExr(const std::string& path, int64_t maxPixels) {
   constexpr size_t kMaxHeaderBytes = size_t(16) << 20;
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
-  const uint64_t fileSize = fs::file_size(path, ec);
-  if (ec) throw InputError(path, "cannot read the file size (" + ec.message() + ")");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, "cannot be opened for reading");
+  uint64_t fileSize = 0;
+  std::ifstream f = openRegularFile(path, fileSize);
   std::vector<unsigned char> head(static_cast<size_t>(std::min<uint64_t>(fileSize, kMaxHeaderBytes)));
   if (!head.empty() && !f.read(reinterpret_cast<char*>(head.data()), static_cast<std::streamsize>(head.size())))
     throw InputError(path, "read error");
