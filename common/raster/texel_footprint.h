@@ -27,6 +27,27 @@ inline glm::dvec3 polygonVectorArea(const glm::dvec3* v, int count) {
   return 0.5 * sum;
 }
 
+// The light's ray through NDC point (u, v): from its point on the near plane toward its point on the far plane.
+struct LightRay {
+  glm::dvec3 origin, toFar;
+};
+inline LightRay lightRayThroughNdc(const glm::dmat4& worldFromClip, double u, double v) {
+  const glm::dvec4 nearH = worldFromClip * glm::dvec4(u, v, -1.0, 1.0), farH = worldFromClip * glm::dvec4(u, v, 1.0, 1.0);
+  const glm::dvec3 origin = glm::dvec3(nearH) / nearH.w;
+  return {origin, glm::dvec3(farH) / farH.w - origin};
+}
+
+// Where the ray meets the plane through p with unit normal n; false when it runs (nearly) parallel to the plane
+// or the plane is behind its origin.
+inline bool lightRayOnPlane(const LightRay& ray, const glm::dvec3& p, const glm::dvec3& n, glm::dvec3& out) {
+  const double along = glm::dot(n, ray.toFar);
+  if (!(std::abs(along) > 1e-12 * glm::length(ray.toFar))) return false;
+  const double t = glm::dot(n, p - ray.origin) / along;
+  if (!(t > 0.0) || !std::isfinite(t)) return false;
+  out = ray.origin + t * ray.toFar;
+  return true;
+}
+
 // The footprint of texel (x, y) of a width × height RSM whose light has worldFromClip =
 // (clipFromLight · lightFromWorld)⁻¹, on the plane through p with unit normal n. False when a corner ray
 // misses the plane (parallel, or the plane behind the light): the texel then has no finite footprint.
@@ -35,13 +56,7 @@ inline bool texelFootprint(const glm::dmat4& worldFromClip, int x, int y, int wi
   const int cornerX[4] = {x, x + 1, x + 1, x}, cornerY[4] = {y + 1, y + 1, y, y};  // bottom-left first
   for (int k = 0; k < 4; ++k) {
     const double u = 2.0 * cornerX[k] / width - 1.0, v = 1.0 - 2.0 * cornerY[k] / height;
-    const glm::dvec4 nearH = worldFromClip * glm::dvec4(u, v, -1.0, 1.0), farH = worldFromClip * glm::dvec4(u, v, 1.0, 1.0);
-    const glm::dvec3 origin = glm::dvec3(nearH) / nearH.w, toFar = glm::dvec3(farH) / farH.w - origin;
-    const double along = glm::dot(n, toFar);
-    if (!(std::abs(along) > 1e-12 * glm::length(toFar))) return false;
-    const double t = glm::dot(n, p - origin) / along;
-    if (!(t > 0.0) || !std::isfinite(t)) return false;
-    out.corner[k] = origin + t * toFar;
+    if (!lightRayOnPlane(lightRayThroughNdc(worldFromClip, u, v), p, n, out.corner[k])) return false;
   }
   const glm::dvec3 vectorArea = polygonVectorArea(out.corner, 4);
   out.area = glm::length(vectorArea);

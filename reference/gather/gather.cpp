@@ -47,6 +47,15 @@ struct alignas(64) RayPacket {
   int count = 0;
 };
 
+// texelPatchGeometryTerm for a patch stored in floats (the VPLs' and the refined texels' lights).
+float patchTerm(const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& nLight, const glm::vec3* corners,
+                int count, float area) {
+  glm::dvec3 c[kMaxPatchVertices];
+  for (int k = 0; k < count; ++k) c[k] = glm::dvec3(corners[k]);
+  return static_cast<float>(
+      texelPatchGeometryTerm(glm::dvec3(pShade), glm::dvec3(nShade), glm::dvec3(nLight), c, count, area));
+}
+
 std::string shortNumber(float v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", double(v));
@@ -233,10 +242,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         const SubTexelLight& l = refinement_.lights[s];
         float g;
         if (l.patchArea > 0.0f) {
-          glm::dvec3 corners[kMaxPatchVertices];
-          for (int k = 0; k < l.patchVertices; ++k) corners[k] = glm::dvec3(l.patch[k]);
-          g = static_cast<float>(texelPatchGeometryTerm(glm::dvec3(pShade[i]), glm::dvec3(nShade[i]), glm::dvec3(l.n),
-                                                        corners, l.patchVertices, l.patchArea));
+          g = patchTerm(pShade[i], nShade[i], l.n, l.patch.data(), l.patchVertices, l.patchArea);
         } else {
           g = vplGeometryTerm(kernel, pShade[i], nShade[i], l.p, l.n, l.pointArea);
         }
@@ -323,10 +329,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
 float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {
   const glm::vec3 toShade = pShade - vplP_[v];
   if (!(glm::dot(toShade, toShade) < vplNearD2_[v])) return pointTerm;
-  const std::array<glm::vec3, 4>& c = vplPatch_[v];
-  const glm::dvec3 corners[4] = {glm::dvec3(c[0]), glm::dvec3(c[1]), glm::dvec3(c[2]), glm::dvec3(c[3])};
-  return static_cast<float>(texelPatchGeometryTerm(glm::dvec3(pShade), glm::dvec3(nShade), glm::dvec3(vplN_[v]),
-                                                   corners, 4, vplPatchArea_[v]));
+  return patchTerm(pShade, nShade, vplN_[v], vplPatch_[v].data(), 4, vplPatchArea_[v]);
 }
 
 TileResult Gather::renderTile(int index) const {

@@ -314,11 +314,9 @@ TexelRefinement refineDiscontinuities(const EmbreeScene& embree, const Rsm& rsm,
           for (int attempt = 0; attempt < 3 && !hit; ++attempt) {
             u = (2.0 * gx + 1.0 + 2e-3 * attempt) / wm - 1.0;
             v = 1.0 - (2.0 * gy + 1.0 + 1e-3 * attempt) / hm;
-            const glm::dvec4 nearH = worldFromClip * glm::dvec4(u, v, -1.0, 1.0);
-            const glm::dvec4 farH = worldFromClip * glm::dvec4(u, v, 1.0, 1.0);
-            const glm::vec3 origin(glm::dvec3(nearH) / nearH.w);
-            dir = glm::vec3(glm::dvec3(farH) / farH.w - glm::dvec3(nearH) / nearH.w);
-            hit = firstLitHit(embree, origin, dir, tri, bary, back);
+            const LightRay ray = lightRayThroughNdc(worldFromClip, u, v);
+            dir = glm::vec3(ray.toFar);
+            hit = firstLitHit(embree, glm::vec3(ray.origin), dir, tri, bary, back);
           }
           if (!hit) {
             anyMiss = true;
@@ -374,13 +372,8 @@ TexelRefinement refineDiscontinuities(const EmbreeScene& embree, const Rsm& rsm,
           glm::dvec3 world[kMaxPatchVertices], dirs[kMaxPatchVertices];
           bool ok = true;
           for (size_t k = 0; k < region.size() && ok; ++k) {
-            const glm::dvec4 nearH = worldFromClip * glm::dvec4(region[k], -1.0, 1.0);
-            const glm::dvec4 farH = worldFromClip * glm::dvec4(region[k], 1.0, 1.0);
-            const glm::dvec3 o = glm::dvec3(nearH) / nearH.w, dv = glm::dvec3(farH) / farH.w - o;
-            const double along = glm::dot(groups[g].n, dv);
-            const double t = along != 0.0 ? glm::dot(groups[g].n, groups[g].p - o) / along : -1.0;
-            ok = t > 0.0 && std::isfinite(t);
-            world[k] = o + t * dv;
+            ok = lightRayOnPlane(lightRayThroughNdc(worldFromClip, region[k].x, region[k].y), groups[g].p, groups[g].n,
+                                 world[k]);
             dirs[k] = glm::dvec3(region[k].x * rsm.view.tanHalfFov, region[k].y * rsm.view.tanHalfFov, -1.0);
           }
           if (!ok) continue;
