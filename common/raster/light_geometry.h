@@ -74,4 +74,13 @@ inline float texelCentreCosAxis(int x, int y, int width, int height, double tanH
 // incidence; the cosine is clamped below by this (A_p ≤ 20× the footprint facing the light, θ_p ≈ 87.1°).
 constexpr float kMinTexelCosine = 0.05f;
 
+// A_p of a spot-light texel of solid angle dOmega whose surface point is d2 away (squared) at cosine cosP.
+inline float spotTexelArea(double dOmega, float d2, float cosP) {
+  return static_cast<float>(dOmega) * d2 / std::max(cosP, kMinTexelCosine);
+}
+// A_p of a directional-light texel of the given cross-section at cosine cosP.
+inline float directionalTexelArea(float crossSection, float cosP) {
+  return crossSection / std::max(cosP, kMinTexelCosine);
+}
+
 }  // namespace rsmref

@@ -185,10 +185,10 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
       const glm::vec3 toLight = light.position - sp.pWorld;
       const float d2 = glm::dot(toLight, toLight);
       const float cosP = d2 > 0.0f ? glm::dot(nrm, toLight) / std::sqrt(d2) : 1.0f;
-      area = static_cast<float>(dOmega) * d2 / std::max(cosP, kMinTexelCosine);
+      area = spotTexelArea(dOmega, d2, cosP);
     } else {
       flux = rho * radiant * texelCrossSection;
-      area = texelCrossSection / std::max(glm::dot(nrm, -lightDir), kMinTexelCosine);
+      area = directionalTexelArea(texelCrossSection, glm::dot(nrm, -lightDir));
     }
     rsm.pWorld[i] = q3(sp.pWorld);
     rsm.nWorld[i] = q3(nrm);

@@ -339,11 +339,11 @@ TexelRefinement refineDiscontinuities(const EmbreeScene& embree, const Rsm& rsm,
             cosLight = d2 > 0.0f ? glm::dot(s.n, toLight) / std::sqrt(d2) : 1.0f;
             const double dOmega = texelSolidAngle(gx, gy, wm, hm, rsm.view.tanHalfFov);
             s.flux = rho * perMeasure * static_cast<float>(dOmega);
-            s.pointArea = static_cast<float>(dOmega) * d2 / std::max(cosLight, kMinTexelCosine);
+            s.pointArea = spotTexelArea(dOmega, d2, cosLight);
           } else {
             cosLight = glm::dot(s.n, -glm::normalize(dir));
             s.flux = rho * perMeasure / static_cast<float>(m * m);
-            s.pointArea = subCrossSection / std::max(cosLight, kMinTexelCosine);
+            s.pointArea = directionalTexelArea(subCrossSection, cosLight);
           }
           TexelPatch patch;
           if (texelFootprint(worldFromClip, gx, gy, wm, hm, glm::dvec3(s.p), glm::dvec3(s.n), patch) &&
