@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstring>
+#include <limits>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -127,6 +128,40 @@ TEST(GatherDeterminism, CheckpointResumeIsBitIdentical) {
   EXPECT_THROW(Checkpoint(junk, hash, gather), InputError);
 }
 
+// Issue 17 item 6: two renders on one checkpoint interleaved their records; a forged record injected NaN.
+TEST(GatherDeterminism, OneWriterPerCheckpointAndNoForgedValues) {
+  ShadowSetup s;
+  EmbreeScene embree(s.scene);
+  Gather gather(embree, s.rsm, s.gbuffer, s.options);
+  const uint64_t hash = hashGatherInputs("{\"test\":1}", s.scene, s.rsm, s.gbuffer);
+  const std::string path = test::makeTempDir("ckpt-lock") + "/run.ckpt";
+  auto refusal = [&]() -> std::string {
+    try {
+      Checkpoint second(path, hash, gather);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(opened)";
+  };
+  {
+    Checkpoint first(path, hash, gather);
+    // A second open while the first is held is refused (flock conflicts across open file descriptions, so
+    // this holds within one process as it does between two).
+    EXPECT_NE(refusal().find("in use by another running render"), std::string::npos) << refusal();
+  }
+  EXPECT_EQ(refusal(), "(opened)");  // released with the first
+  {
+    Checkpoint ck(path, hash, gather);
+    const Tile t = gather.tile(0);
+    TileResult forged;
+    forged.index = 0;
+    forged.eInd.assign(size_t(t.x1 - t.x0) * (t.y1 - t.y0), glm::vec3(std::numeric_limits<float>::quiet_NaN()));
+    forged.eIndNoVis.assign(forged.eInd.size(), glm::vec3(1.0f));
+    ck.append(forged);  // a whole record with a valid checksum
+  }
+  EXPECT_NE(refusal().find("non-finite values for tile 0"), std::string::npos) << refusal();
+}
+
 TEST(GatherDeterminism, TileSlicesMergeBitIdentically) {
   ShadowSetup s;
   EmbreeScene embree(s.scene);
@@ -134,6 +169,7 @@ TEST(GatherDeterminism, TileSlicesMergeBitIdentically) {
   ReferenceHeader header;
   header.paramsJson = gatherParamsJson(s.options, 1e-4f).dump();
   header.inputsHash = 42;
+  header.tileSize = s.options.tileSize;
   const GatherResult full = gatherReference(embree, s.rsm, s.gbuffer, s.options);
   const Image fullImage = makeReferenceImage(full, s.gbuffer, s.rsm, eDir, header);
   const int n = 3;
@@ -169,6 +205,52 @@ TEST(GatherDeterminism, TileSlicesMergeBitIdentically) {
   otherInputs.strings[kAttrInputsHash] = "0000000000000001";
   EXPECT_THROW(mergeReferenceParts({parts[0], parts[1], otherInputs}, {}), InputError);
   EXPECT_THROW(mergeReferenceParts({fullImage}, {}), InputError);
+
+  // Owned pixels are verified (issue 17 item 7): each refusal names the part.
+  auto refusal = [&](const Image& bad) -> std::string {
+    try {
+      mergeReferenceParts({parts[0], parts[1], bad}, {"a", "b", "bad.exr"});
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(merged)";
+  };
+  const int eR = parts[2].requireChannel("E_ind.R");
+  const Tile owned = tileAt(parts[2].width, parts[2].height, s.options.tileSize, 0);  // parts[2] is slice 0
+  ASSERT_EQ(parts[2].strings.at(kAttrTile), "0/3");
+  Image edited = parts[2];
+  edited.at(owned.x0, owned.y0, eR) = std::nextafter(edited.at(owned.x0, owned.y0, eR), 1e30f);
+  EXPECT_NE(refusal(edited).find("bad.exr: its pixels do not match"), std::string::npos) << refusal(edited);
+  Image halved = parts[2];
+  for (float& v : halved.pixels) v = quantizeHalf(v);
+  EXPECT_NE(refusal(halved).find("do not match"), std::string::npos) << refusal(halved);
+  Image forged = parts[2];  // a NaN with a recomputed, valid checksum
+  forged.at(owned.x0, owned.y0, eR) = std::numeric_limits<float>::quiet_NaN();
+  forged.strings[kAttrSliceChecksum] = sliceChecksum(forged, s.options.tileSize, 0, 3);
+  EXPECT_NE(refusal(forged).find("non-finite value at pixel"), std::string::npos) << refusal(forged);
+  Image unchecked = parts[2];
+  unchecked.strings.erase(kAttrSliceChecksum);
+  EXPECT_NE(refusal(unchecked).find("no rsmref:sliceChecksum"), std::string::npos) << refusal(unchecked);
+  for (const char* label : {"0/3x", "4294967296/3", "-0/3", "0 /3"}) {
+    Image relabelled = parts[2];
+    relabelled.strings[kAttrTile] = label;
+    EXPECT_NE(refusal(relabelled).find("malformed rsmref:tile"), std::string::npos) << label << ": " << refusal(relabelled);
+  }
+  // Two parts' labels swapped (a complete set of claims): the checksum covers the slice each claims.
+  Image claimsOne = parts[2], claimsZero = parts[1];
+  claimsOne.strings[kAttrTile] = "1/3";
+  claimsZero.strings[kAttrTile] = "0/3";
+  EXPECT_THROW(mergeReferenceParts({parts[0], claimsOne, claimsZero}, {}), InputError);
+}
+
+TEST(GatherDeterminism, SliceLabelsParseAs64BitDigits) {
+  int i = -1, n = -1;
+  EXPECT_TRUE(parseSliceLabel("2/5", i, n));
+  EXPECT_EQ(i, 2);
+  EXPECT_EQ(n, 5);
+  EXPECT_TRUE(parseSliceLabel("2147483646/2147483647", i, n));
+  for (const char* bad : {"", "5/5", "0/0", "0/4294967297", "1/2/3", "+1/2", "1/2 ", "a/b", "/2", "1/"})
+    EXPECT_FALSE(parseSliceLabel(bad, i, n)) << bad;
 }
 
 TEST(GatherDeterminism, ReferenceImageChannels) {

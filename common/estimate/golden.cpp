@@ -1,4 +1,5 @@
 #include "common/estimate/golden.h"
+#include "common/core/json_text.h"
 #include "common/scene/scene_json.h"
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 
 #include "common/core/channels.h"
 #include "common/core/error.h"
+#include "common/core/hash.h"
 #include "common/core/parallel.h"
 #include "common/core/version.h"
 #include "common/raster/buffers_io.h"
@@ -82,14 +84,6 @@ void stamp(Image& image, const std::string& paramsText) {
   image.strings[channels::kAttrVersion] = versionString();
   image.strings[channels::kAttrCommand] = "golden";
   image.strings[channels::kAttrParams] = paramsText;
-}
-
-std::string readAll(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, "cannot open");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (f.bad()) throw InputError(path, "cannot read");
-  return s;
 }
 
 }  // namespace
@@ -241,7 +235,7 @@ void collectDifferences(const json& va, const json& vb, const std::string& name,
       std::vector<std::string> sub;
       collectDifferences(va[i], vb[i], name, sub);
       if (!sub.empty()) {
-        out.push_back(name + " (" + va.dump() + " vs " + vb.dump() + ")");
+        out.push_back(name + " (" + jsonText(va) + " vs " + jsonText(vb) + ")");
         break;
       }
     }
@@ -252,7 +246,7 @@ void collectDifferences(const json& va, const json& vb, const std::string& name,
   const bool same = (va.is_number() && vb.is_number())
                         ? static_cast<float>(va.get<double>()) == static_cast<float>(vb.get<double>())
                         : va == vb;
-  if (!same) out.push_back(name + " (" + va.dump() + " vs " + vb.dump() + ")");
+  if (!same) out.push_back(name + " (" + jsonText(va) + " vs " + jsonText(vb) + ")");
 }
 }  // namespace
 
@@ -428,37 +422,22 @@ GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const 
   out.final = finalImage(composeEstimateImage(g, frame, direct));
   json pj = goldenParamsToJson(params);
   pj["shadowBias"] = out.shadowBias;
-  const std::string paramsText = pj.dump();
+  const std::string paramsText = jsonText(pj);
   for (int i = 0; i < kGoldenStageCount; ++i) stamp(out.stage(i), paramsText);
   return out;
 }
 
-namespace {
-uint64_t fnvUpdate(uint64_t h, const void* data, size_t size) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < size; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-std::string hex64(uint64_t h) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
-}  // namespace
 
-std::string fnv1a64Hex(const void* data, size_t size, uint64_t seed) { return hex64(fnvUpdate(seed, data, size)); }
+std::string fnv1a64Hex(const void* data, size_t size, uint64_t seed) { return hex64(fnv1a64Update(seed, data, size)); }
 
 std::string pixelChecksum(const Image& image) {
   std::vector<std::string> names = image.channels;
   std::sort(names.begin(), names.end());
-  uint64_t h = 0xcbf29ce484222325ull;
+  uint64_t h = kFnv1a64Offset;
   const int32_t dims[2] = {image.width, image.height};
-  h = fnvUpdate(h, dims, sizeof dims);
+  h = fnv1a64Update(h, dims, sizeof dims);
   for (const std::string& name : names) {
-    h = fnvUpdate(h, name.data(), name.size() + 1);
+    h = fnv1a64Update(h, name.data(), name.size() + 1);
     const int c = image.channelIndex(name);
     for (int y = 0; y < image.height; ++y)
       for (int x = 0; x < image.width; ++x) {
@@ -467,34 +446,8 @@ std::string pixelChecksum(const Image& image) {
         std::memcpy(&bits, &v, 4);
         const unsigned char le[4] = {static_cast<unsigned char>(bits), static_cast<unsigned char>(bits >> 8),
                                      static_cast<unsigned char>(bits >> 16), static_cast<unsigned char>(bits >> 24)};
-        h = fnvUpdate(h, le, 4);
+        h = fnv1a64Update(h, le, 4);
       }
-  }
-  return "fnv1a64:" + hex64(h);
-}
-
-std::string sceneHash(const std::string& gltfPath) {
-  const std::string bytes = readAll(gltfPath);
-  uint64_t h = fnvUpdate(0xcbf29ce484222325ull, bytes.data(), bytes.size());
-  const std::string ext = fs::path(gltfPath).extension().string();
-  if (ext == ".gltf") {
-    json j;
-    try {
-      j = json::parse(bytes);
-    } catch (const json::exception& e) {
-      throw InputError(gltfPath, std::string("is not valid JSON: ") + e.what());
-    }
-    const fs::path dir = fs::path(gltfPath).parent_path();
-    for (const char* list : {"buffers", "images"}) {
-      if (!j.contains(list) || !j[list].is_array()) continue;
-      for (const json& entry : j[list]) {
-        if (!entry.is_object() || !entry.contains("uri") || !entry["uri"].is_string()) continue;
-        const std::string uri = entry["uri"].get<std::string>();
-        if (uri.rfind("data:", 0) == 0) continue;  // embedded: already in the JSON bytes
-        const std::string data = readAll((dir / uri).string());
-        h = fnvUpdate(h, data.data(), data.size());
-      }
-    }
   }
   return "fnv1a64:" + hex64(h);
 }
@@ -533,7 +486,7 @@ json writeGoldenSet(const std::string& dir, const GoldenStages& stages, const Go
     const std::string name = std::string(kGoldenStageNames[i]) + ".exr";
     writeExr((fs::path(dir) / name).string(), img, allHalf(img) ? PixelType::Half : PixelType::Float);
   }
-  writeTextFileAtomic((fs::path(dir) / kGoldenManifestName).string(), manifest.dump(2) + "\n");
+  writeTextFileAtomic((fs::path(dir) / kGoldenManifestName).string(), jsonText(manifest, 2) + "\n");
   return manifest;
 }
 

@@ -24,6 +24,7 @@
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
 #include "common/scene/scene.h"
+#include "common/scene/scene_hash.h"
 
 namespace rsmref {
 
@@ -95,9 +96,6 @@ IndirectBuffer estimateWithSlotMapping(const Estimator& estimator, const GBuffer
 // FNV-1a 64 over the pixel data as little-endian float32 bits, channels in name order, pixels row-major:
 // independent of the channel order in the file and of half/float storage (a half widens exactly to float).
 std::string pixelChecksum(const Image& image);
-// FNV-1a 64 of a glTF file's bytes followed by every external buffer and image it references (in the order
-// the JSON lists them), "fnv1a64:<16 hex digits>". Throws InputError when a file cannot be read.
-std::string sceneHash(const std::string& gltfPath);
 // FNV-1a 64 of bytes, as 16 hex digits.
 std::string fnv1a64Hex(const void* data, size_t size, uint64_t seed = 0xcbf29ce484222325ull);
 

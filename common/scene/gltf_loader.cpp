@@ -1,8 +1,10 @@
 #include "common/scene/gltf_loader.h"
+#include "common/scene/scene_hash.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -998,6 +1000,13 @@ Scene buildScene(const std::string& file, const tinygltf::Model& model, const Lo
 
         auto worldPos = [&](uint32_t v) {
           const glm::dvec4 p = M * glm::dvec4(pos[3 * v], pos[3 * v + 1], pos[3 * v + 2], 1.0);
+          for (int c = 0; c < 3; ++c)
+            if (!(std::fabs(p[c]) <= kMaxWorldCoordinate)) {
+              char at[96];
+              std::snprintf(at, sizeof at, "(%g, %g, %g)", p.x, p.y, p.z);
+              L.fail(what + ": a vertex lies at " + at + " after its node transforms, beyond the +-1e16 rsmref "
+                            "can trace (the scene's units or a node's scale are wrong)");
+            }
           return glm::vec3(p);
         };
         auto worldUv = [&](uint32_t v) { return uv.empty() ? glm::vec2(0.0f) : glm::vec2(uv[2 * v], uv[2 * v + 1]); };
@@ -1264,6 +1273,7 @@ Scene loadGltf(const std::string& path, const LoadLimits& limits) {
   bytes.shrink_to_fit();
   try {
     Scene scene = buildScene(path, model, ctx, limits, std::move(warnings));
+    scene.contentHash = sceneContentHash(inputFiles);
     scene.inputFiles = std::move(inputFiles);
     return scene;
   } catch (const std::bad_alloc&) {

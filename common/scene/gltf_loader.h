@@ -21,6 +21,12 @@
 
 namespace rsmref {
 
+// The largest |world coordinate| a vertex may have once its node transforms are applied. Embree refuses (with an
+// assertion, not an error) rays whose origin or direction components exceed FLT_LARGE = 1.844e18 (RayK::valid),
+// and a segment's direction spans the scene; 1e16 leaves a factor of 100 for both. A scene beyond it is in the
+// wrong units (or scaled by mistake): the loader refuses it with the coordinate it found.
+inline constexpr double kMaxWorldCoordinate = 1e16;
+
 struct LoadLimits {
   // Triangles after instancing (a mesh used by n nodes counts n times). ~110 bytes each once loaded.
   int64_t maxTriangles = 50'000'000;

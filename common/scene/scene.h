@@ -82,6 +82,8 @@ struct Scene {
   std::string sourcePath;
   // Every file the scene was read from: the glTF and its external buffers and images (outputs must not be these).
   std::vector<std::string> inputFiles;
+  // The scene's identity: sceneContentHash(inputFiles) (common/scene/scene_hash.h), not the path's spelling.
+  std::string contentHash;
   // Vertices, world space. normals are unit length; texcoords are (0,0) where the mesh had none.
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;

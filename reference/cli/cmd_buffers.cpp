@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/channels.h"
+#include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/raster/buffers_io.h"
@@ -81,7 +82,7 @@ void runBuffers(const BuffersOptions& o) {
   const std::vector<glm::vec3> lDir = directRadiance(gbuffer, eDir);
 
   nlohmann::json params;
-  params["scene"] = loaded.scenePath;
+  params["scene"] = {{"hash", loaded.scene.contentHash}};  // identity by content, not by the path's spelling
   params["camera"] = cameraParams(loaded.camera);
   params["light"] = lightParams(loaded.light);
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
@@ -89,7 +90,7 @@ void runBuffers(const BuffersOptions& o) {
                        {"zfar", rsm.view.zfar},
                        {"tanHalfFov", rsm.view.tanHalfFov},
                        {"orthoHalfExtent", rsm.view.orthoHalfExtent}};
-  const std::string paramsText = params.dump();
+  const std::string paramsText = jsonText(params);
   const PixelType type = ro.fp16 ? PixelType::Half : PixelType::Float;
   auto stamp = [&](Image& image) {
     image.strings[channels::kAttrCommand] = "buffers";

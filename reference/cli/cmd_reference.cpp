@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/error.h"
+#include "common/core/json_text.h"
 #include "common/core/image.h"
 #include "common/core/version.h"
 #include "common/raster/direct.h"
@@ -31,6 +32,7 @@
 #include "reference/gather/embree_scene.h"
 #include "reference/gather/gather.h"
 #include "reference/gather/progress.h"
+#include "reference/gather/points_json.h"
 #include "reference/gather/reference_image.h"
 
 namespace rsmref::cli {
@@ -66,17 +68,18 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   return g;
 }
 
-// Parses "i/N".
-// Parses "i/N" as 64-bit decimal integers (so 0/4294967297 is not read as 0/1), then bounds N by the int range.
 void parseSlice(const std::string& s, int& slice, int& count) {
-  long long i = -1, n = 0;
-  char extra = 0;
-  const bool digitsOnly = !s.empty() && s.find_first_not_of("0123456789/") == std::string::npos;
-  if (!digitsOnly || std::sscanf(s.c_str(), "%lld/%lld%c", &i, &n, &extra) != 2 || n < 1 || i < 0 || i >= n)
-    throw Error("--tile " + s + ": expected i/N with 0 <= i < N (e.g. 0/4)");
-  if (n > std::numeric_limits<int>::max()) throw Error("--tile " + s + ": N is larger than 2147483647");
-  slice = static_cast<int>(i);
-  count = static_cast<int>(n);
+  if (!parseSliceLabel(s, slice, count))
+    throw Error("--tile " + s + ": expected i/N with 0 <= i < N <= 2147483647, decimal digits only (e.g. 0/4)");
+}
+
+// Whether a points file is JSON (its first non-blank byte is [ or {), as readPoints decides.
+bool startsLikeJson(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  char c = 0;
+  while (f.get(c) && std::isspace(static_cast<unsigned char>(c))) {
+  }
+  return f && (c == '[' || c == '{');
 }
 
 // Reads (position, normal) pairs: JSON ([{"position": [x,y,z], "normal": [x,y,z]}, ...] or {"points": [...]})
@@ -162,15 +165,22 @@ void run(const ReferenceOptions& o) {
     // The checkpoint is read and written, but must be none of the other inputs.
     refuseOverwritingInputs("reference", {o.output, o.checkpoint}, inputs);
   }
-  {
+  auto memory = [&] {
     MemoryEstimate m = pipelineMemory(loaded, o.raster.rsmSize, kBytesPerCameraPixelBuffers);
     // Each worker holds one tile's double-precision sums with and without visibility.
     const int workers = std::max(1, o.scene.threads > 0 ? o.scene.threads : static_cast<int>(std::thread::hardware_concurrency()));
     m.add("tiles in flight", double(o.tileSize) * o.tileSize * workers, 64);
+    return m;
+  };
+  {
+    MemoryEstimate m = memory();
     if (!o.points.empty()) {
+      // Reading: the file's text and, for JSON, its tree (about 8 bytes per byte of text, measured with
+      // /usr/bin/time on 600k points: 608 MB peak against 423 MB for the same points as CSV). The output is
+      // counted once the points are known (below).
       std::error_code ec;
       const auto size = std::filesystem::file_size(o.points, ec);
-      m.add("points", ec ? 0.0 : double(size), 2);  // the text and its parsed (position, normal) pairs
+      m.add("points file", ec ? 0.0 : double(size), startsLikeJson(o.points) ? 10 : 2);
     }
     m.require("reference");
   }
@@ -181,7 +191,7 @@ void run(const ReferenceOptions& o) {
   const EmbreeScene embree(loaded.scene);
 
   nlohmann::json params;
-  params["scene"] = loaded.scenePath;
+  params["scene"] = {{"hash", loaded.scene.contentHash}};  // identity by content, not by the path's spelling
   params["camera"] = cameraToJson(loaded.camera);
   params["light"] = lightToJson(loaded.light);
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
@@ -192,6 +202,12 @@ void run(const ReferenceOptions& o) {
   if (!o.points.empty()) {
     std::vector<glm::vec3> p, n;
     readPoints(o.points, p, n);
+    {
+      MemoryEstimate m = memory();
+      // Per point: position and normal (floats), the two sums (doubles), and its share of the output text.
+      m.add(std::to_string(p.size()) + " points", double(p.size()), 2 * 12 + 2 * 24 + kPointsJsonBytesPerPoint);
+      m.require("reference");
+    }
     const GBuffer none = [] {
       GBuffer g;
       g.width = g.height = 1;
@@ -204,28 +220,20 @@ void run(const ReferenceOptions& o) {
     std::vector<glm::dvec3> e, eNoVis;
     GatherCounters counters;
     gather.gatherPoints(p, n, e, eNoVis, counters);
-    nlohmann::json out;
-    out["version"] = versionString();
-    out["params"] = params;
-    out["stats"] = {{"vpls", gather.vplCount()}, {"pairs", counters.pairs}, {"culled", counters.culled},
-                    {"raysCast", counters.raysCast}, {"raysOccluded", counters.raysOccluded}};
-    nlohmann::json list = nlohmann::json::array();
-    for (size_t i = 0; i < p.size(); ++i) {
-      nlohmann::json v = {{"position", vec3ToJson(p[i])}, {"normal", vec3ToJson(n[i])},
-                          {"E_ind", {e[i].x, e[i].y, e[i].z}}, {"E_ind_novis", {eNoVis[i].x, eNoVis[i].y, eNoVis[i].z}}};
-      v["V_ind"] = nlohmann::json::array();
-      for (int c = 0; c < 3; ++c) v["V_ind"].push_back(eNoVis[i][c] > 0.0 ? e[i][c] / eNoVis[i][c] : 1.0);
-      list.push_back(v);
-    }
-    out["points"] = list;
-    if (o.output.empty()) std::cout << out.dump(2) << "\n";
-    else writeTextFileAtomic(o.output, out.dump(2) + "\n");
+    nlohmann::json head;
+    head["version"] = versionString();
+    head["params"] = params;
+    head["stats"] = {{"vpls", gather.vplCount()}, {"pairs", counters.pairs}, {"culled", counters.culled},
+                     {"raysCast", counters.raysCast}, {"raysOccluded", counters.raysOccluded}};
+    const std::string text = pointsJsonText(head, p, n, e, eNoVis);
+    if (o.output.empty()) std::cout << text;
+    else writeTextFileAtomic(o.output, text);
     return;
   }
 
   const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, gbufferOptions);
   const std::vector<glm::vec3> eDir = directIrradiance(gbuffer, loaded.light);
-  const std::string paramsJson = params.dump();
+  const std::string paramsJson = jsonText(params);
   const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsm, gbuffer);
 
   Gather gather(embree, rsm, gbuffer, gatherOptions);
@@ -267,6 +275,7 @@ void run(const ReferenceOptions& o) {
   header.inputsHash = inputsHash;
   header.slice = slice;
   header.sliceCount = sliceCount;
+  header.tileSize = gatherOptions.tileSize;
   const Image image = makeReferenceImage(result, gbuffer, rsm, eDir, header);
   writeExr(o.output, image);
   if (!o.quiet)
@@ -291,7 +300,7 @@ void registerReference(CLI::App& app, int& exitCode) {
       ->check(CLI::IsMember({"on", "off"}))->group(g);
   cmd->add_option("--ray-epsilon", o->rayEpsilon,
                   "Offset of both ray ends along their normals, scene units (default: 1e-4 x the scene's bounding-box diagonal)")
-      ->check(CLI::NonNegativeNumber)->group(g);
+      ->check(kFiniteNonNegative)->group(g);
   cmd->add_option("--near-field", o->nearField,
                   "Physical kernel: pixel lights closer than K texel sizes are the patches their texels cover, "
                   "with exact polygon irradiance (default 4; 0 = point lights everywhere)")

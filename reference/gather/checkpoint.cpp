@@ -1,11 +1,13 @@
 #include "reference/gather/checkpoint.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <vector>
@@ -34,6 +36,12 @@ T get(const uint8_t* p) {
   std::memcpy(&v, p, sizeof(T));
   return v;
 }
+bool allFinite(const std::vector<glm::vec3>& values) {
+  for (const glm::vec3& v : values)
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return false;
+  return true;
+}
+
 uint64_t fnv(const uint8_t* p, size_t n) { return Hasher().bytes(p, n).value(); }
 
 std::vector<uint8_t> makeHeader(uint64_t inputsHash, const Gather& gather, int width, int height) {
@@ -64,17 +72,6 @@ void writeAll(int fd, const uint8_t* data, size_t size, const std::string& path)
 
 }  // namespace
 
-Hasher& Hasher::bytes(const void* data, size_t size) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  uint64_t h = h_;
-  for (size_t i = 0; i < size; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ull;
-  }
-  h_ = h;
-  return *this;
-}
-
 uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, const Rsm& rsm, const GBuffer& gbuffer) {
   Hasher h;
   h.string(paramsJson);
@@ -92,11 +89,7 @@ uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, con
   return h.value();
 }
 
-std::string hashHex(uint64_t h) {
-  char buf[17];
-  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
+std::string hashHex(uint64_t h) { return hex64(h); }
 
 Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gather& gather) : path_(path) {
   // The G-buffer size is implied by the tile grid; recover it from the last tile's corner.
@@ -119,10 +112,13 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
       throw;
     }
     ::close(fd);
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-      ::unlink(tmp.c_str());
-      throw Error(path + ": cannot create the checkpoint: " + std::strerror(errno));
-    }
+    // link(), unlike rename(), never replaces: of two renders starting together one creates the file and the
+    // other opens it (and then waits for nothing: the lock below refuses it).
+    const int linked = ::link(tmp.c_str(), path.c_str());
+    const int linkErrno = errno;
+    ::unlink(tmp.c_str());
+    if (linked != 0 && linkErrno != EEXIST)
+      throw Error(path + ": cannot create the checkpoint: " + std::strerror(linkErrno));
   }
   fd_ = ::open(path.c_str(), O_RDWR);
   if (fd_ < 0) throw InputError(path, std::string("cannot open the checkpoint: ") + std::strerror(errno));
@@ -130,6 +126,16 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
   if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd_);
     throw InputError(path, "the checkpoint is not a regular file");
+  }
+  // One writer per checkpoint: a second render of the same file would interleave its records with ours.
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    ::close(fd_);
+    fd_ = -1;
+    if (e == EWOULDBLOCK)
+      throw InputError(path, "is in use by another running render (one render per checkpoint file; wait for it, "
+                             "or pass another --checkpoint file)");
+    throw Error(path + ": cannot lock the checkpoint: " + std::strerror(e));
   }
   // The largest file these inputs can produce (every tile once); anything longer is not ours.
   const uint64_t pixels = static_cast<uint64_t>(width) * height;
@@ -179,6 +185,10 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
     tile.eIndNoVis.resize(count);
     std::memcpy(tile.eInd.data(), r + kRecordFixed, size_t(count) * 12);
     std::memcpy(tile.eIndNoVis.data(), r + kRecordFixed + size_t(count) * 12, size_t(count) * 12);
+    // A record with a valid checksum that our writer cannot have produced: refuse the file, never its values.
+    if (!allFinite(tile.eInd) || !allFinite(tile.eIndNoVis))
+      refuse("holds non-finite values for tile " + std::to_string(index) + " (forged or damaged)");
+    if (completed_.count(tile.index)) refuse("holds tile " + std::to_string(index) + " twice");
     completed_[tile.index] = std::move(tile);
     offset += size;
   }

@@ -17,33 +17,13 @@
 #include <map>
 #include <string>
 
+#include "common/core/hash.h"
 #include "common/raster/gbuffer.h"
 #include "common/raster/rsm.h"
 #include "common/scene/scene.h"
 #include "reference/gather/gather.h"
 
 namespace rsmref {
-
-// 64-bit FNV-1a, incrementally.
-class Hasher {
- public:
-  Hasher& bytes(const void* data, size_t size);
-  template <class T>
-  Hasher& vector(const std::vector<T>& v) {
-    const uint64_t n = v.size();
-    bytes(&n, sizeof(n));
-    return bytes(v.data(), v.size() * sizeof(T));
-  }
-  Hasher& string(const std::string& s) {
-    const uint64_t n = s.size();
-    bytes(&n, sizeof(n));
-    return bytes(s.data(), s.size());
-  }
-  uint64_t value() const { return h_; }
-
- private:
-  uint64_t h_ = 0xcbf29ce484222325ull;
-};
 
 // Hash of everything a gather's result depends on: the parameters (as the JSON string the output header
 // records), the scene's triangles and materials (alpha masks change visibility), the RSM and the G-buffer.

@@ -1,9 +1,17 @@
 #include "reference/gather/reference_image.h"
+#include "common/core/json_text.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numeric>
 #include <set>
 
 #include "common/core/channels.h"
 #include "common/core/error.h"
+#include "common/core/hash.h"
+#include "common/core/parallel.h"
 #include "common/core/version.h"
 #include "reference/gather/checkpoint.h"
 
@@ -60,6 +68,44 @@ std::vector<std::string> referenceChannels() {
 
 }  // namespace
 
+bool parseSliceLabel(const std::string& label, int& slice, int& count) {
+  if (label.empty() || label.find_first_not_of("0123456789/") != std::string::npos) return false;
+  long long i = -1, n = 0;
+  char extra = 0;
+  if (std::sscanf(label.c_str(), "%lld/%lld%c", &i, &n, &extra) != 2) return false;
+  if (n < 1 || i < 0 || i >= n || n > std::numeric_limits<int>::max()) return false;
+  slice = static_cast<int>(i);
+  count = static_cast<int>(n);
+  return true;
+}
+
+std::string sliceChecksum(const Image& image, int tileSize, int slice, int count) {
+  std::vector<int> order(image.channels.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return image.channels[a] < image.channels[b]; });
+  Hasher h;
+  const int32_t header[5] = {slice, count, tileSize, image.width, image.height};
+  h.bytes(header, sizeof header);
+  for (const int c : order) h.string(image.channels[c]);
+  const int tiles = tileCount(image.width, image.height, tileSize);
+  for (int t = slice; t < tiles; t += count) {
+    const int32_t index = t;
+    h.bytes(&index, sizeof index);
+    const Tile tile = tileAt(image.width, image.height, tileSize, t);
+    for (int y = tile.y0; y < tile.y1; ++y)
+      for (int x = tile.x0; x < tile.x1; ++x)
+        for (const int c : order) {
+          uint32_t bits;
+          const float v = image.at(x, y, c);
+          std::memcpy(&bits, &v, 4);
+          const unsigned char le[4] = {static_cast<unsigned char>(bits), static_cast<unsigned char>(bits >> 8),
+                                       static_cast<unsigned char>(bits >> 16), static_cast<unsigned char>(bits >> 24)};
+          h.bytes(le, 4);
+        }
+  }
+  return "fnv1a64:" + hex64(h.value());
+}
+
 Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm& rsm,
                          const std::vector<glm::vec3>& eDir, const ReferenceHeader& header) {
   if (result.width != gbuffer.width || result.height != gbuffer.height)
@@ -96,15 +142,44 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
   image.strings[ch::kAttrCommand] = "reference";
   image.strings[ch::kAttrScene] = header.scenePath;
   image.strings[ch::kAttrParams] = header.paramsJson;
-  image.strings[ch::kAttrStats] = gatherStatsJson(result).dump();
+  image.strings[ch::kAttrStats] = jsonText(gatherStatsJson(result));
   image.strings[kAttrInputsHash] = hashHex(header.inputsHash);
-  if (header.slice >= 0) image.strings[kAttrTile] = std::to_string(header.slice) + "/" + std::to_string(header.sliceCount);
+  if (header.slice >= 0) {
+    image.strings[kAttrTile] = std::to_string(header.slice) + "/" + std::to_string(header.sliceCount);
+    image.strings[kAttrSliceChecksum] = sliceChecksum(image, header.tileSize, header.slice, header.sliceCount);
+  }
   image.matrices[ch::kAttrLightFromWorld] = rsm.view.lightFromWorld;
   image.matrices[ch::kAttrClipFromLight] = rsm.view.clipFromLight;
   image.matrices[ch::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;
   image.matrices[ch::kAttrClipFromCamera] = gbuffer.clipFromCamera;
   return image;
 }
+
+namespace {
+
+// A part's owned pixels are what its renderer wrote: they match the checksum it stored and are finite.
+void verifyOwnedPixels(const Image& part, const std::string& name, int tileSize) {
+  int slice = 0, count = 0;
+  parseSliceLabel(part.strings.at(kAttrTile), slice, count);
+  auto stored = part.strings.find(kAttrSliceChecksum);
+  if (stored == part.strings.end())
+    throw InputError(name, "has no rsmref:sliceChecksum (written by an older rsmref? render the slice again)");
+  if (stored->second != sliceChecksum(part, tileSize, slice, count))
+    throw InputError(name, "its pixels do not match its rsmref:sliceChecksum (edited, converted to half or "
+                           "integers, or relabelled?)");
+  const int tiles = tileCount(part.width, part.height, tileSize);
+  for (int t = slice; t < tiles; t += count) {
+    const Tile tile = tileAt(part.width, part.height, tileSize, t);
+    for (int y = tile.y0; y < tile.y1; ++y)
+      for (int x = tile.x0; x < tile.x1; ++x)
+        for (int c = 0; c < part.channelCount(); ++c)
+          if (!std::isfinite(part.at(x, y, c)))
+            throw InputError(name, "holds a non-finite value at pixel (" + std::to_string(x) + ", " +
+                                       std::to_string(y) + ") of channel " + part.channels[c]);
+  }
+}
+
+}  // namespace
 
 Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std::string>& names) {
   if (parts.empty()) throw Error("merge: no parts given");
@@ -120,8 +195,8 @@ Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std
     const Image& p = parts[i];
     const std::string tile = str(p, kAttrTile);
     int s = -1, n = -1;
-    if (tile.empty() || std::sscanf(tile.c_str(), "%d/%d", &s, &n) != 2 || n < 1 || s < 0 || s >= n)
-      throw InputError(nameOf(i), "is not a partial reference (no rsmref:tile = \"i/N\" in its header)");
+    if (tile.empty()) throw InputError(nameOf(i), "is not a partial reference (no rsmref:tile = \"i/N\" in its header)");
+    if (!parseSliceLabel(tile, s, n)) throw InputError(nameOf(i), "has a malformed rsmref:tile \"" + tile + "\"");
     nlohmann::json params = nlohmann::json::parse(str(p, ch::kAttrParams), nullptr, false);
     if (params.is_discarded() || !params.is_object())
       throw InputError(nameOf(i), "has no readable rsmref:params header");
@@ -150,12 +225,14 @@ Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std
     throw InputError(nameOf(0), "has no tileSize in rsmref:params");
   const int tileSize = gatherParams["tileSize"].get<int>();
   if (tileSize < 1) throw InputError(nameOf(0), "has an invalid tileSize");
+  for (size_t i = 0; i < parts.size(); ++i) verifyOwnedPixels(parts[i], nameOf(i), tileSize);
 
   const Image& first = parts[0];
   Image merged(first.width, first.height, first.channels);
   merged.strings = first.strings;
   merged.matrices = first.matrices;
   merged.strings.erase(kAttrTile);
+  merged.strings.erase(kAttrSliceChecksum);
   // Channels are looked up by name in every part (a reader may reorder them).
   std::vector<std::vector<int>> map(parts.size());
   for (size_t i = 0; i < parts.size(); ++i)
@@ -184,7 +261,7 @@ Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std
     if (s.contains("vpls")) stats["vpls"] = s["vpls"];
   }
   stats["mergedParts"] = parts.size();
-  merged.strings[ch::kAttrStats] = stats.dump();
+  merged.strings[ch::kAttrStats] = jsonText(stats);
   return merged;
 }
 

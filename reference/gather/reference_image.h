@@ -22,6 +22,8 @@ namespace rsmref {
 
 inline const std::string kAttrInputsHash = "rsmref:inputsHash";
 inline const std::string kAttrTile = "rsmref:tile";
+// A partial render's checksum of the pixels it owns (sliceChecksum), verified by merge.
+inline const std::string kAttrSliceChecksum = "rsmref:sliceChecksum";
 
 // The gather's parameters as they go into rsmref:params (and so into the checkpoint hash).
 nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayEpsilon);
@@ -33,6 +35,7 @@ struct ReferenceHeader {
   std::string scenePath;
   uint64_t inputsHash = 0;
   int slice = -1, sliceCount = 0;  // a partial render (--tile slice/sliceCount), or -1
+  int tileSize = 0;                // the gather's tile edge (a partial render's slice checksum)
 };
 
 // Assembles the reference image. eDir: direct irradiance per G-buffer pixel (W/m²), empty for none (E_dir,
@@ -40,9 +43,19 @@ struct ReferenceHeader {
 Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm& rsm,
                          const std::vector<glm::vec3>& eDir, const ReferenceHeader& header);
 
+// Parses a slice label "i/N": decimal digits only, read as 64-bit integers (so 0/4294967297 is not 0/1),
+// 0 <= i < N <= 2^31 - 1. False when malformed.
+bool parseSliceLabel(const std::string& label, int& slice, int& count);
+
+// FNV-1a 64 (common/core/hash.h) over the tiles slice i of N owns (tile t with t mod N = i, in order): for each,
+// its index, then its pixels row-major, each pixel's channels in name order as little-endian float32 bits.
+// Preceded by i, N, the tile size and the image size, so a relabelled, edited, re-typed (half, uint) or
+// re-tiled part does not match. "fnv1a64:<16 hex digits>".
+std::string sliceChecksum(const Image& image, int tileSize, int slice, int count);
+
 // Joins partial reference images (each with rsmref:tile = "i/N") into the full one, bit-identical to an
 // unsliced render's pixels. Refuses (InputError naming the part) parts of different parameters or inputs,
-// duplicate or missing slices. names: the parts' file names, for messages.
+// duplicate or missing slices, and parts whose owned pixels fail their rsmref:sliceChecksum or are not finite. names: the parts' file names, for messages.
 Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std::string>& names);
 
 }  // namespace rsmref
