@@ -255,6 +255,26 @@ TEST(CliSweep, GridRunsAreComparedWithTheReference) {
   EXPECT_NE(r.err.find("not a sweepable parameter"), std::string::npos) << r.err;
 }
 
+// Issue 17 item 9: a file named in --estimate-args (a setup file) that lies where the sweep writes its own
+// tables or logs is an input: refused before anything runs, and left as it was.
+TEST(CliSweep, FilesNamedInEstimateArgsAreNeverOverwritten) {
+  const std::string dir = test::makeTempDir("cli-sweep-inputs");
+  std::filesystem::create_directories(dir + "/out/runs");
+  const std::string setupText = "{\"camera\": {\"resolution\": [8, 8]}}\n";
+  for (const char* name : {"/out/sweep.json", "/out/runs/run_0001.log"}) {
+    std::ofstream(dir + name) << setupText;
+  }
+  std::ofstream(dir + "/ref.exr") << "not read: the refusal comes first";
+  for (const std::string& args : {"--setup " + dir + "/out/sweep.json", "--setup=" + dir + "/out/runs/run_0001.log"}) {
+    const auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + q(dir + "/ref.exr") +
+                                    " --param slots=1,5 --estimate-args " + q(args) + " -o " + q(dir + "/out"));
+    EXPECT_EQ(r.exitCode, 1) << args << ": " << r.err;
+    EXPECT_NE(r.err.find("refusing to overwrite an input"), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(test::readFileBytes(dir + "/out/sweep.json"), setupText);
+  EXPECT_EQ(test::readFileBytes(dir + "/out/runs/run_0001.log"), setupText);
+}
+
 // --test-novis FILE: the without-visibility estimate from a separate run (its E_ind) gives the same shadow
 // recovery and split as the test's own E_ind_novis.
 TEST(CliCompare, SeparateWithoutVisibilityEstimate) {

@@ -102,6 +102,9 @@ TEST(ExrHeader, OpenImageIOsConversionBufferCountsAgainstTheMemoryLimit) {
                                             "RSMREF_MAX_MEMORY");
   }
   setMemoryLimit("4G");
-  EXPECT_EQ(problemOf(wide), "") << "under 4 GiB it reads (the 2 GiB are reserved, scarcely touched)";
+  // Under 4 GiB the memory is granted (the 2 GiB are reserved, scarcely touched); what stops the file then is
+  // its data window, which is not its 64x64 display window (issue 17: such a window once read as if at (0, 0)).
+  EXPECT_EQ(problemOf(wide).rfind("its data window (0,0)-(262149,0) is not its display window (0,0)-(63,63)", 0), 0u)
+      << problemOf(wide);
   setMemoryLimit("");
 }

@@ -140,3 +140,28 @@ TEST(ImageFormats, OtherContentIsRefusedInOneLine) {
     EXPECT_EQ(p.find('\n'), std::string::npos) << f << ": " << p;
   }
 }
+
+// Issue 17: an EXR whose data window is shifted inside its display window was read as if at (0, 0), so an image
+// moved by (+10, +10) compared as identical. Refused, naming both windows; a matching pair still reads.
+TEST(ImageFormats, DataWindowsOtherThanTheDisplayWindowAreRefused) {
+  const std::string dir = test::makeTempDir("image-formats");
+  auto writeExrWindow = [](const std::string& path, int x, int y, int w, int h, int fullW, int fullH) {
+    OIIO::ImageSpec spec(w, h, 3, OIIO::TypeDesc::FLOAT);
+    spec.x = x;
+    spec.y = y;
+    spec.full_x = spec.full_y = 0;
+    spec.full_width = fullW;
+    spec.full_height = fullH;
+    const std::vector<float> pixels(size_t(w) * h * 3, 0.25f);
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out && out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, pixels.data()) && out->close());
+  };
+  writeExrWindow(dir + "/shifted.exr", 10, 10, 54, 54, 64, 64);
+  EXPECT_NE(problemOf(dir + "/shifted.exr").find("data window (10,10)-(63,63) is not its display window (0,0)-(63,63)"),
+            std::string::npos)
+      << problemOf(dir + "/shifted.exr");
+  writeExrWindow(dir + "/whole.exr", 0, 0, 64, 64, 64, 64);
+  const Image whole = readAnyImage(dir + "/whole.exr");
+  EXPECT_EQ(whole.width, 64);
+  EXPECT_EQ(whole.at(63, 63, 0), 0.25f);
+}

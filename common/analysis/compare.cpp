@@ -1,3 +1,4 @@
+#include "common/core/json_text.h"
 #include "common/analysis/compare.h"
 
 #include <algorithm>
@@ -82,9 +83,7 @@ std::string fmt(const nlohmann::json& v) {
 
 }  // namespace
 
-std::string dumpJson(const nlohmann::json& j, int indent) {
-  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
-}
+std::string dumpJson(const nlohmann::json& j, int indent) { return jsonText(j, indent); }
 
 std::string base64Encode(const std::string& bytes) {
   static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -262,6 +261,10 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
   const ComparedChannels sets = checkComparable(test, testPath, ref, refPath, options.channels);
   r.set = sets.ref;
   r.testSet = sets.test;
+  if (options.maskChannelRequired && !options.maskChannel.empty() && !test.hasChannel(options.maskChannel) &&
+      !ref.hasChannel(options.maskChannel))
+    throw MismatchError(testPath + " and " + refPath + ": neither has the mask channel '" + options.maskChannel +
+                        "' (--mask-channel)");
   r.valid = validityMask(test, ref, options.maskChannel);
   if (std::none_of(r.valid.begin(), r.valid.end(), [](uint8_t v) { return v != 0; }))
     throw NoValidPixelsError(testPath + " and " + refPath + ": no pixel is valid in both (mask channel '" +

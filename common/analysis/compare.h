@@ -44,6 +44,9 @@ enum class InputTransfer { Auto, Srgb, Linear };
 struct CompareOptions {
   std::string channels = kAutoChannels;  // --channels: auto, a base name or a comma-separated list (resolveChannels)
   std::string maskChannel = "mask"; // "" = every pixel valid
+  // The mask channel was named by the user: one of the images must have it (else MismatchError), where the
+  // default "mask" absent from both means every pixel (images rsmref did not write).
+  bool maskChannelRequired = false;
   double shadowThreshold = kDefaultShadowThreshold;
   double pixelsPerDegree = defaultPixelsPerDegree();
   FlipMode flip = FlipMode::Auto;

@@ -1,7 +1,10 @@
 #include "common/analysis/flip.h"
 
+#include "common/core/error.h"
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "common/core/color.h"
@@ -181,8 +184,17 @@ double acesToneMap(double value, double exposure) {
   return std::clamp(y, 0.0, 1.0);
 }
 
+void requireValidPixelsPerDegree(double ppd) {
+  if (!(ppd > 0.0 && ppd <= kMaxPixelsPerDegree)) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%g", ppd);
+    throw Error(std::string("--ppd ") + text + ": FLIP's pixels per degree must be in (0, 1000]");
+  }
+}
+
 std::vector<float> ldrFlipLinear(const std::vector<float>& refLin, const std::vector<float>& testLin, int width,
                                  int height, double ppd) {
+  requireValidPixelsPerDegree(ppd);
   const size_t n = static_cast<size_t>(width) * height;
   const double cmax = cmaxValue(), pccmax = kPc * cmax;
   // Opponent planes (Y', Cx, Cz) and normalised luminance for both images.

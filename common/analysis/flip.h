@@ -25,6 +25,13 @@ namespace rsmref::analysis {
 // implementation's default): 0.7 · 3840 / 0.7 · π / 180 ≈ 67.02.
 double defaultPixelsPerDegree();
 
+// The pixels-per-degree range FLIP accepts: its filters' radii grow linearly with ppd (3 √(b_max / 2π²) ppd =
+// 0.135 ppd pixels for the CSF), so 1000 ppd, a display far finer than the eye resolves (about 60 ppd), is
+// already a 271-tap kernel; beyond it the work grows without meaning, and past 1.6e10 the radius overflows.
+inline constexpr double kMaxPixelsPerDegree = 1000.0;
+// Throws Error("--ppd ...") unless 0 < ppd <= kMaxPixelsPerDegree (NaN refused).
+void requireValidPixelsPerDegree(double ppd);
+
 struct FlipExposures {
   double start = 0, stop = 0;
   int count = 1;

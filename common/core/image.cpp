@@ -230,6 +230,16 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
     m.add("OpenImageIO's conversion buffer", 1, imageReadBufferBytes(spec0.width, static_cast<int>(widestPart)));
     m.require(path);
   }
+  // A data window other than the display window places the pixels elsewhere in the frame; reading them as if
+  // at (0, 0) would compare an image shifted by (x, y) as identical (issue 17).
+  if (spec0.x != spec0.full_x || spec0.y != spec0.full_y || spec0.width != spec0.full_width ||
+      spec0.height != spec0.full_height)
+    throw InputError(path, "its data window (" + std::to_string(spec0.x) + "," + std::to_string(spec0.y) + ")-(" +
+                               std::to_string(spec0.x + spec0.width - 1) + "," + std::to_string(spec0.y + spec0.height - 1) +
+                               ") is not its display window (" + std::to_string(spec0.full_x) + "," +
+                               std::to_string(spec0.full_y) + ")-(" + std::to_string(spec0.full_x + spec0.full_width - 1) +
+                               "," + std::to_string(spec0.full_y + spec0.full_height - 1) +
+                               "); make them one first (oiiotool IN --croptofull -o OUT)");
   std::vector<std::string> names;
   std::set<std::string> taken;  // up to 64 parts of 1024 channels: no linear search per name
   std::vector<std::string> types;

@@ -1,4 +1,5 @@
 #include "common/scene/setup.h"
+#include "common/core/json_text.h"
 
 #include <algorithm>
 #include <cmath>
@@ -37,7 +38,7 @@ void rejectUnknownKeys(const std::string& file, const json& obj, const std::stri
 }
 
 float number(const std::string& file, const json& v, const std::string& field) {
-  if (!v.is_number()) throw InputError(file, "'" + field + "' must be a number, got " + v.dump());
+  if (!v.is_number()) throw InputError(file, "'" + field + "' must be a number, got " + jsonText(v));
   const double d = v.get<double>();
   const float f = static_cast<float>(d);
   if (!std::isfinite(d) || !std::isfinite(f)) throw InputError(file, "'" + field + "' is not a finite number");
@@ -45,13 +46,13 @@ float number(const std::string& file, const json& v, const std::string& field) {
 }
 
 glm::vec3 vec3(const std::string& file, const json& v, const std::string& field) {
-  if (!v.is_array() || v.size() != 3) throw InputError(file, "'" + field + "' must be an array of 3 numbers, got " + v.dump());
+  if (!v.is_array() || v.size() != 3) throw InputError(file, "'" + field + "' must be an array of 3 numbers, got " + jsonText(v));
   return {number(file, v[0], field + "[0]"), number(file, v[1], field + "[1]"), number(file, v[2], field + "[2]")};
 }
 
 int positiveInt(const std::string& file, const json& v, const std::string& field) {
   if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > 16384)
-    throw InputError(file, "'" + field + "' must be an integer in [1, 16384], got " + v.dump());
+    throw InputError(file, "'" + field + "' must be an integer in [1, 16384], got " + jsonText(v));
   return static_cast<int>(v.get<int64_t>());
 }
 

@@ -55,7 +55,7 @@ void run(CompareArgs& a, int& exitCode) {
   analysis::parseInputTransfer(a.inputTransfer);  // refused before anything is read
   analysis::parseScale(a.scale, a.options);
   a.options.maps = !a.jsonOnly;
-  if (!(a.options.pixelsPerDegree > 0)) throw Error("--ppd must be positive");
+  analysis::requireValidPixelsPerDegree(a.options.pixelsPerDegree);
 
   // Every file this command may write, checked against the inputs before anything is read.
   const std::string jsonPath = (fs::path(a.outDir) / "report.json").string();
@@ -119,7 +119,7 @@ void registerCompare(CLI::App& app, int& exitCode) {
                   "channel; each image its own), a base name (E_ind, L_ind, final: its .R/.G/.B) or a "
                   "comma-separated list of channel names (R,G,B or X.R,X.G,X.B is a colour triplet)")
       ->capture_default_str();
-  cmd->add_option("--mask-channel", args->options.maskChannel,
+  CLI::Option* maskOption = cmd->add_option("--mask-channel", args->options.maskChannel,
                   "validity mask channel (a pixel counts where both images' masks are 1 or a mask is absent; "
                   "\"\" = all pixels)")
       ->capture_default_str();
@@ -144,7 +144,10 @@ void registerCompare(CLI::App& app, int& exitCode) {
                   "before scaling) or a positive number")
       ->capture_default_str();
   cmd->add_flag("--json-only", args->jsonOnly, "write report.json only (no maps, no HTML)");
-  cmd->callback([args, &exitCode]() { run(*args, exitCode); });
+  cmd->callback([args, maskOption, &exitCode]() {
+    args->options.maskChannelRequired = maskOption->count() > 0;
+    run(*args, exitCode);
+  });
 }
 
 CommandRegistrar reg(50, &registerCompare);

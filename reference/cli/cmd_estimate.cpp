@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/channels.h"
+#include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/version.h"
@@ -129,8 +130,8 @@ void run(EstimateArgs& a) {
   const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
   for (const auto& [key, value] : rasterParams.items()) params[key] = value;
   recordKernel(params, o.kernel);
-  img.strings[channels::kAttrParams] = params.dump();
-  img.strings[channels::kAttrStats] = stats.dump();
+  img.strings[channels::kAttrParams] = jsonText(params);
+  img.strings[channels::kAttrStats] = jsonText(stats);
   img.matrices[channels::kAttrLightFromWorld] = rsm.view.lightFromWorld;
   img.matrices[channels::kAttrClipFromLight] = rsm.view.clipFromLight;
   img.matrices[channels::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/error.h"
+#include "common/core/json_text.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
 
@@ -133,7 +134,7 @@ void runInfo(const InfoOptions& o) {
       j["light"] = nullptr;
       j["lightProblem"] = noLight;
     }
-    std::cout << j.dump(2) << "\n";
+    std::cout << jsonText(j, 2) << "\n";
     return;
   }
 

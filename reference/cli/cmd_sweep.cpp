@@ -136,6 +136,7 @@ struct RunResult {
 
 void run(SweepArgs& a, int& exitCode) {
   a.options.flip = analysis::parseFlipMode(a.flip);
+  analysis::requireValidPixelsPerDegree(a.options.pixelsPerDegree);
   a.options.maps = false;
   std::vector<SweepParam> params;
   for (const auto& s : a.params) params.push_back(parseParam(s));
@@ -155,8 +156,17 @@ void run(SweepArgs& a, int& exitCode) {
       for (const char* ext : {".exr", ".log"})
         outputs.push_back((fs::path(a.outDir) / "runs" / (std::string(name) + ext)).string());
     }
-    // Each `rsmref estimate` run checks its own output against the scene.
-    refuseOverwritingInputs("sweep", outputs, {a.reference, a.scene});
+    // Each `rsmref estimate` run checks its own output against its inputs, but the sweep's own files (logs,
+    // tables) are written here: every existing file named in --estimate-args (a setup file, say) is an input too.
+    std::vector<std::string> inputs = {a.reference, a.scene};
+    for (const std::string& word : splitWords(a.estimateArgs)) {
+      const size_t eq = word.rfind("--", 0) == 0 ? word.find('=') : std::string::npos;
+      for (const std::string& candidate : {word, eq == std::string::npos ? std::string() : word.substr(eq + 1)}) {
+        std::error_code ec;
+        if (!candidate.empty() && fs::exists(candidate, ec)) inputs.push_back(candidate);
+      }
+    }
+    refuseOverwritingInputs("sweep", outputs, inputs);
   }
   Image ref;
   try {
@@ -393,12 +403,15 @@ void registerSweep(CLI::App& app, int& exitCode) {
                   "256x256 --setup s.json\")");
   cmd->add_option("--channels", a->options.channels, "channels compared (as `rsmref compare`)")
       ->capture_default_str();
-  cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
+  CLI::Option* maskOption = cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
   cmd->add_option("--threshold", a->options.shadowThreshold, "indirect-shadow threshold on V_ind")
       ->capture_default_str();
   cmd->add_option("--flip", a->flip, "FLIP variant: auto, hdr, ldr or off (as `rsmref compare`)")->capture_default_str();
   cmd->add_option("--ppd", a->options.pixelsPerDegree, "FLIP pixels per degree")->capture_default_str();
-  cmd->callback([a, &exitCode]() { run(*a, exitCode); });
+  cmd->callback([a, maskOption, &exitCode]() {
+    a->options.maskChannelRequired = maskOption->count() > 0;
+    run(*a, exitCode);
+  });
 }
 
 CommandRegistrar reg(60, &registerSweep);

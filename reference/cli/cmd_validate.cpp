@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "common/analysis/compare.h"
+#include "common/core/json_text.h"
 #include "common/analysis/error_maps.h"
 #include "common/analysis/validate.h"
 #include "common/core/channels.h"
@@ -366,7 +367,7 @@ void run(ValidateArgs& a, int& exitCode) {
   j["errorMaps"] = maps;
   j["verdict"] = code == 0 ? "PASS" : code == 1 ? "WARN" : "FAIL";
   j["exitCode"] = code;
-  writeTextFileAtomic((fs::path(outDir) / "validate.json").string(), j.dump(2) + "\n");
+  writeTextFileAtomic((fs::path(outDir) / "validate.json").string(), jsonText(j, 2) + "\n");
   exitCode = code;
 }
 

@@ -1,4 +1,5 @@
 #include "reference/cli/estimator_options.h"
+#include "reference/cli/options.h"
 
 #include <cmath>
 #include <cstdlib>
@@ -39,17 +40,6 @@ void applyMethodOptions(const MethodOptions& m, EstimateOptions& e) {
                                           : MlbVariant::Improved;
   e.weights = m.weights == "unbiased" ? RsmWeights::Unbiased : RsmWeights::Paper;
 }
-
-// A finite number ≥ 0 (NaN and ±inf pass CLI11's ranges; a negative or infinite exponent makes the blur's
-// weights non-finite).
-const CLI::Validator kFiniteNonNegative(
-    [](std::string& s) -> std::string {
-      char* end = nullptr;
-      const double v = std::strtod(s.c_str(), &end);
-      if (end == s.c_str() || *end != '\0' || !std::isfinite(v) || v < 0.0) return "must be a finite number >= 0, not " + s;
-      return {};
-    },
-    "FINITE>=0");
 
 void addBlurOptions(CLI::App& cmd, BlurOptions& blur, BlurSwitch& sw, const std::string& g, bool edgeWeights) {
   cmd.add_option("--blur", sw.blur, "Edge-aware blur (thesis 4.5): on or off")

@@ -1,4 +1,5 @@
 #include "reference/cli/kernel_options.h"
+#include "reference/cli/options.h"
 
 namespace rsmref::cli {
 
@@ -11,7 +12,7 @@ void addKernelOptions(CLI::App& cmd, KernelOptions& o, const std::string& group)
       ->group(group);
   cmd.add_option("--thesis-min-distance", o.thesisMinDistance,
                  "thesis kernel: clamp the distance below at this (scene units; 0 = no clamp)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(kFiniteNonNegative)
       ->default_val(0.0f)
       ->group(group);
   cmd.add_flag("--no-disc-term", o.noDiscTerm, "physical kernel: drop the +A_p/pi term (a pure point-light sum)")

@@ -8,6 +8,7 @@
 #include "common/core/error.h"
 #include "common/core/version.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/options.h"
 
 namespace rsmref::cli {
 std::vector<std::pair<int, CommandFactory>>& commandRegistry() {
@@ -27,10 +28,15 @@ int main(int argc, char** argv) {
   std::stable_sort(registry.begin(), registry.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& entry : registry) entry.second(app, exitCode);
+  cli::hardenOptions(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version print as CLI11 prints them; an argument error is one line, like every other error.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::fprintf(stderr, "rsmref: %s (rsmref --help lists the commands, rsmref COMMAND --help their options)\n",
+                 e.what());
+    return e.get_exit_code();
   } catch (const Error& e) {
     std::fprintf(stderr, "rsmref: %s\n", e.what());
     return exitCode != 0 ? exitCode : 1;

@@ -46,6 +46,46 @@ glm::vec3 parseVec3(const std::string& flag, const std::string& text) {
 
 }  // namespace
 
+namespace {
+
+// The value as a number, or NaN when the text is not one (so every rule below refuses it).
+double numberOf(const std::string& text) {
+  const char* begin = text.c_str();
+  char* end = nullptr;
+  const double v = std::strtod(begin, &end);
+  return end == begin || *end != '\0' ? std::nan("") : v;
+}
+
+CLI::Validator numberRule(bool (*accept)(double), const std::string& rule, const std::string& name) {
+  return CLI::Validator(
+      [accept, rule](std::string& text) -> std::string {
+        return accept(numberOf(text)) ? std::string() : "must be " + rule + ", got '" + text + "'";
+      },
+      "", name);
+}
+
+const CLI::Validator kNonEmptyValue(
+    [](std::string& text) -> std::string { return text.empty() ? "an empty value: give one, or leave the option out" : ""; },
+    "", "NONEMPTY");
+
+}  // namespace
+
+const CLI::Validator kFiniteNumber = numberRule([](double v) { return std::isfinite(v); }, "a finite number", "FINITE");
+const CLI::Validator kFiniteNonNegative =
+    numberRule([](double v) { return std::isfinite(v) && v >= 0.0; }, "a finite number >= 0", "FINITE>=0");
+const CLI::Validator kFinitePositive =
+    numberRule([](double v) { return std::isfinite(v) && v > 0.0; }, "a finite number > 0", "FINITE>0");
+
+void hardenOptions(CLI::App& app) {
+  for (CLI::Option* option : app.get_options()) {
+    if (option->get_type_size() == 0) continue;  // a flag
+    const std::string name = option->get_name();
+    if (name != "--mask-channel" && name != "--estimate-args") option->check(kNonEmptyValue);
+    if (option->get_type_name().find("FLOAT") != std::string::npos) option->check(kFiniteNumber);
+  }
+  for (CLI::App* sub : app.get_subcommands({})) hardenOptions(*sub);
+}
+
 void addSceneOptions(CLI::App& cmd, SceneOptions& o) {
   cmd.add_option("SCENE", o.scene,
                  "glTF 2.0 scene (.gltf/.glb), or a folder holding one (or a gltf/ subfolder holding one) "
@@ -67,10 +107,10 @@ void addSceneOptions(CLI::App& cmd, SceneOptions& o) {
   cmd.add_option("--light-intensity", o.lightIntensity, "Spot: radiant intensity on the axis, W/sr; directional: irradiance, W/m²")->group(light);
   cmd.add_option("--light-color", o.lightColor, "Light colour R,G,B (linear, multiplies the intensity)")->group(light);
   cmd.add_option("--light-ortho-extent", o.lightOrthoExtent, "Directional light: half-extent of the orthographic RSM frustum, scene units (0 = fit the scene)")->group(light);
-  cmd.add_option("--threads", o.threads, "Worker threads (0 = all cores); results do not depend on it")->check(CLI::NonNegativeNumber);
-  cmd.add_option("--max-triangles", o.maxTriangles, "Refuse scenes with more triangles than this")->check(CLI::PositiveNumber);
+  cmd.add_option("--threads", o.threads, "Worker threads (0 = all cores); results do not depend on it")->check(kFiniteNonNegative);
+  cmd.add_option("--max-triangles", o.maxTriangles, "Refuse scenes with more triangles than this")->check(kFinitePositive);
   addMemoryOption(cmd, o.maxMemory);
-  cmd.add_option("--max-texture-pixels", o.maxTexturePixels, "Refuse scenes whose base-colour textures decode to more pixels than this in all")->check(CLI::PositiveNumber);
+  cmd.add_option("--max-texture-pixels", o.maxTexturePixels, "Refuse scenes whose base-colour textures decode to more pixels than this in all")->check(kFinitePositive);
 }
 
 std::vector<std::string> sceneInputs(const LoadedScene& loaded, const SceneOptions& o) {

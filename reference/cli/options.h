@@ -30,6 +30,16 @@ struct SceneOptions {
   std::string maxMemory;  // --max-memory ("" = $RSMREF_MAX_MEMORY or the default, common/core/resources.h)
 };
 
+// Parse-time checks of option values (issue 17), one definition for every command. CLI11's own ranges let NaN and
+// infinities through and print their bounds with 309 digits; these name the rule and the value.
+extern const CLI::Validator kFiniteNumber;       // a finite number
+extern const CLI::Validator kFiniteNonNegative;  // a finite number >= 0
+extern const CLI::Validator kFinitePositive;     // a finite number > 0
+// Applies the rules every option follows to app and all its subcommands: a value-taking option refuses an empty
+// value (it would read as "not given"; --mask-channel and --estimate-args, where "" means none, excepted), and a
+// floating-point option refuses NaN and infinities. Called once, after every command is registered.
+void hardenOptions(CLI::App& app);
+
 // Adds the positional SCENE and the scene/setup/camera/light/thread options to a subcommand.
 void addSceneOptions(CLI::App& cmd, SceneOptions& o);
 
