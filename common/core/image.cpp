@@ -13,6 +13,8 @@
 #include <memory>
 #include <set>
 
+#include <xmmintrin.h>
+
 #include <OpenImageIO/half.h>
 #include <OpenImageIO/imageio.h>
 
@@ -20,6 +22,20 @@
 #include "common/core/resources.h"
 
 namespace rsmref {
+
+namespace {
+// OpenImageIO converts between half and float with SIMD arithmetic, which flush-to-zero / denormals-are-zero
+// (set on every pipeline thread for Embree, parallel.cpp) turns into zeros for half subnormals (|v| < 6.1e-5):
+// an fp16 golden read back after the pipeline ran on the same thread lost them. The conversions run with the
+// default MXCSR, restored afterwards.
+struct KeepDenormals {
+  unsigned saved = _mm_getcsr();
+  KeepDenormals() { _mm_setcsr(saved & ~0x8040u); }  // clear FTZ (bit 15) and DAZ (bit 6)
+  ~KeepDenormals() { _mm_setcsr(saved); }
+  KeepDenormals(const KeepDenormals&) = delete;
+  KeepDenormals& operator=(const KeepDenormals&) = delete;
+};
+}  // namespace
 
 namespace fs = std::filesystem;
 
@@ -130,7 +146,10 @@ void writeExr(const std::string& path, const Image& image, PixelType type) {
   auto out = ImageOutput::create(path);
   if (!out) throw Error(path + ": cannot create an EXR writer (" + OIIO::geterror() + ")");
   bool ok = out->open(tmp, spec);
-  if (ok) ok = out->write_image(TypeDesc::FLOAT, image.pixels.data());
+  {
+    const KeepDenormals keep;  // float → half of a half subnormal
+    if (ok) ok = out->write_image(TypeDesc::FLOAT, image.pixels.data());
+  }
   if (ok) ok = out->close();
   if (!ok) {
     const std::string why = out->geterror();
@@ -254,6 +273,7 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
   const stride_t xstride = static_cast<stride_t>(totalChannels * sizeof(float));
   int64_t first = 0;
   for (const auto& [index, sp] : parts) {
+    const KeepDenormals keep;  // half → float of a half subnormal
     if (!in->read_image(index, 0, 0, sp.nchannels, TypeDesc::FLOAT, image.pixels.data() + first, xstride))
       throw InputError(path, "cannot read pixels (" + in->geterror() + ")");
     first += sp.nchannels;
