@@ -29,11 +29,10 @@ foreach(src ${test_sources})
   # Ports' tests run the port binaries; without the port (no OpenGL/EGL at build time) they skip and say why.
   if(stage STREQUAL "port")
     if(RSMREF_HAVE_GL_PORT)
-      target_compile_definitions(${name} PRIVATE RSMREF_GL_BINARY="$<TARGET_FILE:rsmref-gl>"
-        RSMREF_GL_FAULT_BINARY="$<TARGET_FILE:rsmref-gl-fault-elevation>")
-      add_dependencies(${name} rsmref-gl rsmref-gl-fault-elevation)
+      target_compile_definitions(${name} PRIVATE RSMREF_GL_BINARY="$<TARGET_FILE:rsmref-gl>")
+      add_dependencies(${name} rsmref-gl)
     else()
-      target_compile_definitions(${name} PRIVATE RSMREF_GL_BINARY="" RSMREF_GL_FAULT_BINARY="")
+      target_compile_definitions(${name} PRIVATE RSMREF_GL_BINARY="")
     endif()
   endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60

@@ -19,7 +19,6 @@ using nlohmann::json;
 // stay on. The variable is ignored by a build without sanitizers.
 const std::string kGlEnv = "ASAN_OPTIONS=detect_leaks=0 ";
 const std::string kGl = std::string(RSMREF_GL_BINARY).empty() ? "" : kGlEnv + RSMREF_GL_BINARY;
-const std::string kGlFault = std::string(RSMREF_GL_FAULT_BINARY).empty() ? "" : kGlEnv + RSMREF_GL_FAULT_BINARY;
 
 // rsmref-gl's message when no context can be made (EglContext); its normal stderr names the EGL platform too.
 bool noGlContext(const std::string& err) { return err.find("rsmref-gl: EGL: ") != std::string::npos; }
@@ -99,10 +98,11 @@ INSTANTIATE_TEST_SUITE_P(BundledScenes, GlPortScenes, ::testing::Values("cornell
                            return n;
                          });
 
+// The whole catalogue against the shipped goldens is tests/test_port_gl_faults.cpp; this one regenerates.
 TEST(GlPort, PlantedWorldSpaceElevationFaultFailsAndIsBlamedOnTheSamplingStage) {
   RSMREF_REQUIRE_GL();
   const std::string dir = makeTempDir("gl-port-fault");
-  renderWithPort(kGlFault, "cornell-box", dir);
+  renderWithPort(kGl, "cornell-box", dir, "--fault light-eye-skipped");
   if (HasFatalFailure() || IsSkipped()) return;
   int exitCode = -1;
   const json report = validate(dir, "cornell-box", exitCode);

@@ -32,8 +32,3 @@ target_link_libraries(rsmref_gl PUBLIC rsmref_estimate OpenGL::OpenGL OpenGL::EG
 add_executable(rsmref-gl main.cpp)
 target_link_libraries(rsmref-gl PRIVATE rsmref_gl rsmref_cli_options)
 
-# The same port with one planted fault (the elevation angle of the micro linear buffer from world coordinates
-# instead of the light's eye space), for the test that `rsmref validate` blames the sampling stage.
-add_executable(rsmref-gl-fault-elevation main.cpp)
-target_link_libraries(rsmref-gl-fault-elevation PRIVATE rsmref_gl rsmref_cli_options)
-target_compile_definitions(rsmref-gl-fault-elevation PRIVATE RSMREF_GL_FAULT_WORLD_ELEVATION)

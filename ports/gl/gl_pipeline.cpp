@@ -99,6 +99,7 @@ struct GlPipeline::State {
   LightView lightView;
   CameraView cameraView;
   float shadowBias = 0.0f;
+  bool rsmRowsBottomUp = false;  // the planted rsm-rows-flipped fault (faults.h)
   int indirectWidth = 0, indirectHeight = 0;
   std::vector<float> solidAngles;  // Δω_p per texel (spot), float of the double value
 
@@ -123,11 +124,12 @@ struct GlPipeline::State {
     if (vao) glDeleteVertexArrays(1, &vao);
   }
 
-  void drawScene(const Program& program, bool cullBackFaces) {
+  void drawScene(const Program& program, bool cullBackFaces, bool yFlipped = true) {
     glBindVertexArray(vao);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
-    glFrontFace(GL_CW);  // clip y is flipped (common.glsl): CW on screen is CCW in the unflipped NDC
+    // Clip y is flipped (common.glsl): CW on screen is CCW in the unflipped NDC.
+    glFrontFace(yFlipped ? GL_CW : GL_CCW);
     glCullFace(GL_BACK);
     for (const DrawRange& d : draws) {
       const Material& m = scene.materials[d.material];
@@ -157,6 +159,7 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
   s.camera = camera;
   s.light = light;
   s.params = params;
+  s.rsmRowsBottomUp = defines.find("RSMREF_FAULT_RSM_ROWS_FLIPPED") != std::string::npos;
   const EstimateOptions& eo = params.estimate;
   if (eo.method != EstimateMethod::Mlb || eo.variant != MlbVariant::Branchless)
     throw Error("rsmref-gl implements --method mlb with Algorithms 5 + 6 (branchless) only");
@@ -296,6 +299,7 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
   }
   const glm::mat4 lightClipFromWorld = s.lightView.clipFromLight * s.lightView.lightFromWorld;
   setMat4(s.rsmProgram, "clipFromWorld", lightClipFromWorld);
+  if (s.rsmRowsBottomUp) setFloat(s.rsmProgram, "clipYSign", 1.0f);
   setMat4(s.rsmProgram, "lightFromWorld", s.lightView.lightFromWorld);
   setFloat(s.rsmProgram, "tanHalfFov", s.lightView.tanHalfFov);
   setFloat(s.rsmProgram, "texelCrossSection", texelCrossSection);
@@ -365,7 +369,7 @@ PassTimes GlPipeline::renderFrame() {
   glClearBufferfv(GL_DEPTH, 0, &farDepth);
   s.rsmProgram.use();
   bindTexture(6, s.solidAngleTable);
-  s.drawScene(s.rsmProgram, true);
+  s.drawScene(s.rsmProgram, true, !s.rsmRowsBottomUp);
   s.stamps[1].record();
 
   // Pass 2: G-buffer (reads the RSM depth and mask for Algorithm 4).

@@ -18,18 +18,13 @@
 #include "common/core/version.h"
 #include "common/estimate/golden.h"
 #include "ports/gl/egl_context.h"
+#include "ports/gl/faults.h"
 #include "ports/gl/gl_pipeline.h"
 #include "reference/cli/estimator_options.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
 
-// The planted-fault build (CMakeLists.txt) compiles the shaders with the fault's macro.
-#ifdef RSMREF_GL_FAULT_WORLD_ELEVATION
-#define RSMREF_GL_FAULT_DEFINES "#define RSMREF_FAULT_WORLD_ELEVATION 1"
-#else
-#define RSMREF_GL_FAULT_DEFINES ""
-#endif
 
 namespace {
 
@@ -66,12 +61,26 @@ int run(int argc, char** argv) {
       ->default_val(1)
       ->check(CLI::Range(1, 100000));
   app.add_option("--times-json", timesJson, "Write the per-pass times (every frame and the medians) as JSON");
+  std::string faultName;
+  bool listFaults = false;
+  app.add_option("--fault", faultName,
+                 "Test only: plant one catalogued port bug (--list-faults; docs/port-contract.md §20)")
+      ->group("Testing");
+  app.add_flag("--list-faults", listFaults, "Print the plantable faults (name, what) and exit")->group("Testing");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
 
+  if (listFaults) {
+    for (const gl::PortFault& f : gl::portFaults()) std::printf("%-26s %s\n", f.name, f.what);
+    return 0;
+  }
+  const gl::PortFault* fault = nullptr;
+  if (!faultName.empty() && !(fault = gl::findPortFault(faultName)))
+    throw Error("--fault " + faultName + ": no such fault (rsmref-gl --list-faults)");
+  const std::string faultDefines = fault ? std::string("#define ") + fault->define + " 1" : "";
   const cli::LoadedScene ls = cli::loadScene(sceneOptions);
   p.rsmSize = raster.rsmSize;
   p.fp16 = raster.precision == "fp16";
@@ -105,7 +114,8 @@ int run(int argc, char** argv) {
   gl::EglContext context;
   std::fprintf(stderr, "rsmref-gl: %s, OpenGL %s (EGL %s)\n", context.renderer().c_str(), context.version().c_str(),
                context.platform().c_str());
-  gl::GlPipeline pipeline(ls.scene, ls.camera, ls.light, p, RSMREF_GL_FAULT_DEFINES);
+  if (fault) std::fprintf(stderr, "rsmref-gl: planted fault %s: %s\n", fault->name, fault->what);
+  gl::GlPipeline pipeline(ls.scene, ls.camera, ls.light, p, faultDefines);
   std::vector<gl::PassTimes> times;
   for (int f = 0; f < frames; ++f) times.push_back(pipeline.renderFrame());
 
@@ -113,7 +123,7 @@ int run(int argc, char** argv) {
     const GoldenStages stages = pipeline.readStages();
     nlohmann::json manifest = writeGoldenSet(dumpDir, stages, p, ls.scenePath, ls.camera, ls.light);
     manifest["port"] = {{"name", "rsmref-gl"}, {"renderer", context.renderer()}, {"glVersion", context.version()},
-                        {"eglPlatform", context.platform()}, {"fault", RSMREF_GL_FAULT_DEFINES}};
+                        {"eglPlatform", context.platform()}, {"fault", fault ? fault->name : ""}};
     writeTextFileAtomic((fs::path(dumpDir) / kGoldenManifestName).string(), manifest.dump(2) + "\n");
   }
 

@@ -57,8 +57,12 @@ void main() {
     accE += wk * texelFetch(srcIrradiance, q, 0).rgb;
     accN += wk * texelFetch(srcNoVis, q, 0).rgb;
   }
+#ifdef RSMREF_FAULT_BLUR_UNNORMALIZED
+  vec3 outE = accE, outN = accN;  // planted fault: the taps' weights not normalised
+#else
   vec3 outE = wsum > 0.0 ? accE / wsum : vec3(0.0);
   vec3 outN = wsum > 0.0 ? accN / wsum : vec3(0.0);
+#endif
   imageStore(dstIrradiance, p, vec4(outE, 0.0));
   imageStore(dstNoVis, p, vec4(outN, 0.0));
 }

@@ -38,7 +38,11 @@ float vplGeometryTerm(int kernelKind, bool discTerm, float minDistance, vec3 pSh
     g = cosVplTimesD * cosShadeTimesD / (dd * dd);
   } else {
     float denom = d2 + (discTerm ? areaVpl * kInvPi : 0.0);
+#ifdef RSMREF_FAULT_MISSING_INV_PI
+    g = (cosVplTimesD * cosShadeTimesD / d2) / denom;  // planted fault: no 1/π
+#else
     g = kInvPi * (cosVplTimesD * cosShadeTimesD / d2) / denom;
+#endif
   }
   return (d2 > 0.0 && cosVplTimesD > 0.0 && cosShadeTimesD > 0.0) ? g : 0.0;
 }
@@ -58,11 +62,17 @@ float roundToHalf(float v) {
   if (magnitude >= 0x477ff000u) return uintBitsToFloat(sign | 0x7f800000u);  // rounds above 65504: inf
   if (magnitude < 0x38800000u) {                                           // half subnormal: multiples of 2⁻²⁴
     float scaled = abs(v) * 16777216.0;                                    // exact (power of two)
+#ifdef RSMREF_FAULT_FP16_TRUNCATION
+    float r = trunc(scaled) / 16777216.0;
+#else
     float r = roundEven(scaled) / 16777216.0;
+#endif
     return sign != 0u ? -r : r;
   }
   // Normal: keep 10 of the 23 mantissa bits, round to nearest even.
+#ifndef RSMREF_FAULT_FP16_TRUNCATION
   magnitude += 0x00000fffu + ((magnitude >> 13u) & 1u);
+#endif  // planted fault: without the increment the store truncates toward zero
   magnitude &= 0xffffe000u;
   return uintBitsToFloat(sign | magnitude);
 }

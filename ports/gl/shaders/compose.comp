@@ -42,7 +42,11 @@ void main() {
   vec3 rho = valid ? as.rgb * kInvPi : vec3(0.0);
   vec3 Lind = rho * texelFetch(indirectIrradiance, p, 0).rgb;
   vec3 Ldir = rho * Edir;
+#ifdef RSMREF_FAULT_DIRECT_TWICE
+  imageStore(outFinalMask, p, vec4(Lind + Ldir + Ldir, valid ? 1.0 : 0.0));  // planted fault
+#else
   imageStore(outFinalMask, p, vec4(Lind + Ldir, valid ? 1.0 : 0.0));
+#endif
   imageStore(outDirectRadiance, p, vec4(Ldir, 0.0));
   imageStore(outIndirectRadiance, p, vec4(Lind, 0.0));
   imageStore(outDirectIrradiance, p, vec4(Edir, 0.0));

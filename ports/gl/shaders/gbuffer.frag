@@ -35,7 +35,11 @@ float shadowDensity(vec3 pWorld) {
       if (!(sx >= 0.0 && sx < float(size.x))) continue;
       ivec2 t = ivec2(int(sx), int(sy));
       bool empty = texelFetch(rsmAlbedoMask, t, 0).w == 0.0;
+#ifdef RSMREF_FAULT_SHADOW_BIAS_IGNORED
+      if (empty || texelFetch(rsmPositionDepth, t, 0).w >= pointDepth) ++lit;  // planted fault: no bias
+#else
       if (empty || texelFetch(rsmPositionDepth, t, 0).w + shadowBias >= pointDepth) ++lit;
+#endif
     }
   }
   return 1.0 - float(lit) / float(shadowKernel * shadowKernel);

@@ -5,6 +5,7 @@ layout(location = 2) in vec2 inTexcoord;
 layout(location = 3) in vec3 inFaceNormal;  // geometric normal (CCW front), for meshes without shading normals
 
 uniform mat4 clipFromWorld;
+uniform float clipYSign = -1.0;  // −1: row 0 = top (common.glsl); +1 only for the planted rsm-rows-flipped fault
 
 out vec3 vPosition;
 out vec3 vNormal;
@@ -17,5 +18,5 @@ void main() {
   vTexcoord = inTexcoord;
   vFaceNormal = inFaceNormal;
   gl_Position = clipFromWorld * vec4(inPosition, 1.0);
-  gl_Position.y = -gl_Position.y;  // row 0 = top (common.glsl)
+  gl_Position.y = clipYSign * gl_Position.y;  // row 0 = top (common.glsl)
 }

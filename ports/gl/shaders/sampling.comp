@@ -77,9 +77,16 @@ void main() {
   ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   if (pixel.x >= indirectSize.x || pixel.y >= indirectSize.y) return;
   // §2: the top-left G-buffer pixel of the block, integer arithmetic, texelFetch.
+#ifdef RSMREF_FAULT_NORMALIZED_GBUFFER_LOOKUP
+  // Planted fault: a normalised lookup at the indirect pixel's centre (nearest filtering picks a neighbour).
+  vec2 uv = (vec2(pixel) + 0.5) / vec2(indirectSize);
+  vec4 pd = textureLod(gPositionDepth, uv, 0.0);
+  vec4 nm = textureLod(gNormalMask, uv, 0.0);
+#else
   ivec2 g = ivec2((pixel.x * gbufferSize.x) / indirectSize.x, (pixel.y * gbufferSize.y) / indirectSize.y);
   vec4 pd = texelFetch(gPositionDepth, g, 0);
   vec4 nm = texelFetch(gNormalMask, g, 0);
+#endif
   if (nm.w == 0.0) {
     imageStore(outIrradianceDepth, pixel, vec4(0.0));
     imageStore(outNoVisMask, pixel, vec4(0.0));
@@ -92,14 +99,25 @@ void main() {
     ivec2 rsmSize = textureSize(rsmPositionDepth, 0);
     float s = (clip.x / clip.w + 1.0) * 0.5 * float(rsmSize.x);
     float t = (1.0 - clip.y / clip.w) * 0.5 * float(rsmSize.y);
+#ifdef RSMREF_FAULT_HALF_TEXEL_OFFSET
+    s -= 0.5;  // planted fault: texel centres taken at integer coordinates
+    t -= 0.5;
+#endif
     vec3 xLight = lightViewOf(x);
+#ifdef RSMREF_FAULT_HASH_SWAPPED
+    uint px = uint(pixel.y), py = uint(pixel.x);  // planted fault: the hash's arguments swapped
+#else
     uint px = uint(pixel.x), py = uint(pixel.y);
+#endif
     // §5, radial_pattern.h.
     float rotation = unitFloat(hash4(px, py, seed, 0u));
     float rScaled = rmaxTexels * (1.0 + scaleJitter * unitFloat(hash4(px, py, seed, 1u)));
     float invS = 1.0 / float(samplesPerPath);
     float sector = kTwoPi / float(paths);
     float buffers[kMaxSlots];
+#ifdef RSMREF_FAULT_BUFFER_PER_PIXEL
+    for (int m = 0; m < slots; ++m) buffers[m] = 1.0;  // planted fault: one buffer for all the pixel's paths
+#endif
     for (int j = 0; j < paths; ++j) {
       float xiTheta = unitFloat(hash4(px, py, seed, 2u + 2u * uint(j)));
       float u = unitFloat(hash4(px, py, seed, 3u + 2u * uint(j)));
@@ -108,7 +126,9 @@ void main() {
       pathCosSin(theta, cosTheta, sinTheta);
       float weightScale = (2.0 * sector) * (rScaled * rScaled);
       // Algorithm 5 line 3: one buffer per path, slots at 1, no predecessor.
+#ifndef RSMREF_FAULT_BUFFER_PER_PIXEL
       for (int m = 0; m < slots; ++m) buffers[m] = 1.0;
+#endif
       int idxPrev = -1;
       float nuPrev = 1.0;
       for (int k = 0; k < samplesPerPath; ++k) {
@@ -128,14 +148,24 @@ void main() {
         vec3 contribution = (w * geometry) * flux;
         Enovis += contribution;
         // Algorithm 6: look up, propagate on the same slot as the predecessor, decrement after the lookup.
-#ifdef RSMREF_FAULT_WORLD_ELEVATION
-        // Planted fault (the validate test's): the elevation angle from world coordinates, not light eye space.
-        int idx = slotOf(pVpl - x);
+#if defined(RSMREF_FAULT_WORLD_ELEVATION)
+        // Planted fault: the elevation above the world's y-up horizon, not the light's eye-space xy-plane.
+        vec3 dWorld = pVpl - x;
+        int idx = slotOf(vec3(dWorld.x, dWorld.z, dWorld.y));
+#elif defined(RSMREF_FAULT_LIGHT_EYE_SKIPPED)
+        int idx = slotOf(pVpl - x);  // planted fault: world xyz taken as light-eye xyz
 #else
         precise vec3 delta = lightViewOf(pVpl) - xLight;
         int idx = slotOf(delta);
 #endif
+#ifdef RSMREF_FAULT_SLOT_OFF_BY_ONE
+        idx = min(idx + 1, slots - 1);  // planted fault
+#endif
+#ifdef RSMREF_FAULT_ALGORITHM_2
+        bool same = false;  // planted fault: Algorithm 2, no propagation to the predecessor's slot
+#else
         bool same = idx == idxPrev;
+#endif
         float lookup = buffers[idx];
         float nu = same ? nuPrev : lookup;
         buffers[idx] = same ? lookup : lookup - 1.0;

@@ -23,7 +23,11 @@ void main() {
     int ix1 = min(ix0 + 1, I.x - 1), iy1 = min(iy0 + 1, I.y - 1);
     float tx = fx - float(ix0), ty = fy - float(iy0);
     int xs[2] = int[2](ix0, ix1), ys[2] = int[2](iy0, iy1);
+#ifdef RSMREF_FAULT_UPSAMPLE_WEIGHTS_SWAPPED
+    float wx[2] = float[2](tx, 1.0 - tx), wy[2] = float[2](ty, 1.0 - ty);  // planted fault
+#else
     float wx[2] = float[2](1.0 - tx, tx), wy[2] = float[2](1.0 - ty, ty);
+#endif
     float wsum = 0.0;
     for (int b = 0; b < 2; ++b)
       for (int a = 0; a < 2; ++a) {
