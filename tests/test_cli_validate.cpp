@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@
 #include "common/core/channels.h"
 #include "common/core/image.h"
 #include "common/estimate/golden.h"
+#include "common/estimate/micro_linear_buffer.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 #include "tests/support.h"
@@ -304,28 +306,113 @@ TEST(Validate, StatisticalModePassesAnotherSeedAndFailsABiasedPort) {
   EXPECT_EQ(o.report.at("errorMaps").at(0), "indirect_raw_tiles.png");
 }
 
-// The command lines of data/golden/README.md (scripts/bless-golden) reproduce the committed sets, on one thread
-// and on all: the README is true and the output does not depend on the thread count.
+// The command lines of data/golden/sets.txt (scripts/bless-golden) reproduce the committed sets, on one thread
+// and on all: the list is true and the output does not depend on the thread count.
 TEST(Golden, CommandLinesReproduceTheCommittedSets) {
   const std::string bin = test::rsmrefBinary(), data = test::dataDir();
-  const std::vector<std::pair<std::string, std::string>> sets = {
-      {"cornell-box", ""}, {"leak-wall", "--eye -1.9,1,0 --target -0.01,1,0 --yfov 70"}};
-  for (const auto& [scene, flags] : sets) {
+  std::istringstream in(test::readFileBytes(data + "/golden/sets.txt"));
+  std::string line;
+  int sets = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream words(line);
+    std::string name, scene, flags;
+    words >> name >> scene;
+    std::getline(words, flags);
+    ++sets;
     for (const char* threads : {"--threads 1", ""}) {
       const std::string out = test::makeTempDir("golden-cli");
       const test::CommandResult r =
-          test::runCommand(bin + " golden " + data + "/" + scene + " " + flags + " " + threads + " -o " + out);
+          test::runCommand(bin + " golden " + data + "/../" + scene + " " + flags + " " + threads + " -o " + out);
       ASSERT_EQ(r.exitCode, 0) << r.err;
       const json now = json::parse(std::ifstream(out + "/manifest.json"));
-      const json committed = json::parse(std::ifstream(data + "/golden/" + scene + "/manifest.json"));
-      EXPECT_EQ(now["params"], committed["params"]) << scene;
-      EXPECT_EQ(now["setup"], committed["setup"]) << scene;
-      EXPECT_EQ(now["scene"], committed["scene"]) << scene;
-      for (const auto& [name, file] : committed["files"].items())
-        EXPECT_EQ(now["files"][name]["checksum"], file["checksum"])
-            << scene << "/" << name << " " << threads << ": re-bless with scripts/bless-golden if intended";
+      const json committed = json::parse(std::ifstream(data + "/golden/" + name + "/manifest.json"));
+      EXPECT_EQ(now["params"], committed["params"]) << name;
+      EXPECT_EQ(now["setup"], committed["setup"]) << name;
+      EXPECT_EQ(now["scene"], committed["scene"]) << name;
+      for (const auto& [file, entry] : committed["files"].items())
+        EXPECT_EQ(now["files"][file]["checksum"], entry["checksum"])
+            << name << "/" << file << " " << threads << ": re-bless with scripts/bless-golden if intended";
     }
   }
+  EXPECT_GE(sets, 6);
+}
+
+// Issue 17 item 14: a golden file whose pixels no longer match its manifest's checksum is refused, one line
+// naming the file (exit 4), before anything is compared.
+TEST(Validate, TamperedGoldenFileIsRefusedNamingIt) {
+  const std::string golden = test::makeTempDir("golden-tampered");
+  for (const auto& e : fs::directory_iterator(fixture().goldenDir))
+    fs::copy(e.path(), golden + "/" + e.path().filename().string());
+  Image g = readImage(golden + "/gbuffer.exr");
+  g.at(10, 20, g.requireChannel("albedo.R")) += 0.25f;  // one value of one pixel
+  writeExr(golden + "/gbuffer.exr", g);
+  const test::CommandResult r = test::runCommand(test::rsmrefBinary() + " validate --port " + fixture().goldenDir +
+                                                 " --golden " + golden + " -o " + test::makeTempDir("v-tamper"));
+  EXPECT_EQ(r.exitCode, 4) << r.out << r.err;
+  EXPECT_NE(r.err.find(golden + "/gbuffer.exr"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("checksum"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  // The untouched copy passes, and a golden without its manifest is refused too.
+  Image restored = readImage(fixture().goldenDir + "/gbuffer.exr");
+  writeExr(golden + "/gbuffer.exr", restored);
+  EXPECT_EQ(validate(fixture().goldenDir, "--golden " + golden).exitCode, 0);
+  fs::remove(golden + "/manifest.json");
+  const test::CommandResult noManifest = test::runCommand(test::rsmrefBinary() + " validate --port " +
+                                                          fixture().goldenDir + " --golden " + golden + " -o " +
+                                                          test::makeTempDir("v-nomanifest"));
+  EXPECT_EQ(noManifest.exitCode, 4) << noManifest.err;
+  EXPECT_NE(noManifest.err.find("manifest.json"), std::string::npos) << noManifest.err;
+}
+
+// §16: keys a port leaves out take the defaults in both modes, and one line names them.
+TEST(Validate, MissingParameterKeysTakeTheDefaultsInBothModes) {
+  const std::string port = test::makeTempDir("port-sparse");
+  for (const auto& e : fs::directory_iterator(fixture().goldenDir))
+    fs::copy(e.path(), port + "/" + e.path().filename().string());
+  json m = json::parse(std::ifstream(port + "/manifest.json"));
+  m["params"] = {{"method", "mlb"}};
+  std::ofstream(port + "/manifest.json") << m.dump(2);
+  for (const std::string& mode : {"--golden " + fixture().goldenDir, fixture().scenePath}) {
+    const Outcome o = validate(port, mode);
+    EXPECT_EQ(o.exitCode, 0) << mode << "\n" << o.out << o.err;
+    EXPECT_NE(o.out.find("leave out 23 keys, which take the contract's defaults: angleJitter,"), std::string::npos)
+        << o.out;
+  }
+  // An unknown key is still a mismatch.
+  m["params"]["slotz"] = 5;
+  std::ofstream(port + "/manifest.json") << m.dump(2);
+  const Outcome bad = validate(port, "--golden " + fixture().goldenDir);
+  EXPECT_EQ(bad.exitCode, 3) << bad.out << bad.err;
+  EXPECT_NE(bad.err.find("slotz"), std::string::npos) << bad.err;
+}
+
+// §17: with the contract's random numbers indirect_raw is judged by its decisions, and the output says so; a slot
+// mapping one too high (the issue's 4.98 % case, under the 5 % allowance) fails there.
+TEST(Validate, DeterministicIndirectIsJudgedByDecisions) {
+  const Outcome self = validateAgainstGolden(fixture().goldenDir);
+  ASSERT_EQ(self.exitCode, 0) << self.out;
+  EXPECT_NE(self.out.find("indirect_raw judged by decisions"), std::string::npos) << self.out;
+  EXPECT_EQ(self.report["stages"][2]["judgement"], "decisions");
+  EXPECT_EQ(self.metricVerdict("indirect_raw", "decisions"), "PASS");
+  EXPECT_EQ(self.metricVerdict("indirect_raw", "irradiance"), "?");  // the allowance metric is not used
+
+  const int M = fixture().params.estimate.slots;
+  GoldenHooks h;
+  const MlbSlotMap map(M);
+  h.slotMapping = [M, &map](float dx, float dy, float dz) { return std::min(M - 1, map.slot(dx, dy, dz) + 1); };
+  const Outcome o = validateAgainstGolden(writePort("port-slot1", faulty(fixture().params, h), fixture().params));
+  EXPECT_EQ(o.exitCode, 2) << o.out;
+  EXPECT_EQ(o.blamed(), "indirect_raw") << o.out;
+  EXPECT_EQ(o.metricVerdict("indirect_raw", "decisions"), "FAIL") << o.out;
+  EXPECT_EQ(o.metricVerdict("indirect_raw", "samples"), "PASS") << o.out;  // same texels, other decisions
+
+  // An fp16 port against this fp32 golden is judged with the allowances, and the output says so.
+  GoldenParams half = fixture().params;
+  half.fp16 = true;
+  const Outcome h16 = validateAgainstGolden(writePort("port-fp16-judge", faulty(half), half));
+  EXPECT_NE(h16.out.find("indirect_raw judged with allowances"), std::string::npos) << h16.out;
+  EXPECT_EQ(h16.report["stages"][2]["judgement"], "allowance");
 }
 
 }  // namespace

@@ -61,9 +61,20 @@ std::vector<StageSpec> makeContractStages() {
   s.push_back({"gbuffer",
                {coverage, position(1e-4, 5e-3, 1.0), depth(1e-4, 5e-3, 1.0), normal, normalLength, albedo,
                 {"shadow", MetricKind::Abs, {channels::kShadowDensity}, "abs", th(1e-3, 0.1, 2.0)}}});
+  // indirect_raw: with the contract's random numbers every sample position, texel and visibility decision is
+  // exact (§8), so the sums E_ind_novis (which texels, which kernel values) and E_ind (which decisions) match to
+  // float rounding; a pixel differs beyond kDecisionRounding only where a sample sits within rounding of a texel
+  // edge or slot boundary, which the small allowance covers (§17 gives the measured rates).
+  auto decision = [](const char* name, const std::string& base) {
+    Thresholds t = th(kDecisionRounding, kDecisionRounding, kDecisionFailPercent);
+    t.allowFailures = kDecisionAllowFailures;
+    return MetricSpec{name, MetricKind::Relative, rgb(base), "rel", t, Judgement::Decisions};
+  };
   s.push_back({"indirect_raw",
                {coverage,
-                {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.05, 5.0)},
+                {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.05, 5.0),
+                 Judgement::Allowance},
+                decision("samples", channels::kIndirectNoVis), decision("decisions", channels::kIndirect),
                 depth(1e-4, 5e-3, 1.0)}});
   s.push_back({"indirect",
                {coverage,
@@ -76,7 +87,36 @@ std::vector<StageSpec> makeContractStages() {
   return s;
 }
 
+// A decision metric counts the pixels that gathered light on either side: where both sums are exactly zero
+// there was nothing to decide, and counting them would let a golden with little indirect light (most pixels
+// reaching no pixel light) dilute a bug in the few that do below the allowance.
+void excludeUnlitPixels(const Image& port, const Image& golden, const std::vector<int>& cp, const std::vector<int>& cg,
+                        std::vector<uint8_t>& compared) {
+  const size_t pc = port.channels.size(), gc = golden.channels.size();
+  for (size_t p = 0; p < compared.size(); ++p) {
+    if (!compared[p]) continue;
+    bool lit = false;
+    for (size_t c = 0; c < cp.size() && !lit; ++c)
+      lit = port.pixels[p * pc + cp[c]] != 0.0f || golden.pixels[p * gc + cg[c]] != 0.0f;
+    compared[p] = lit ? 1 : 0;
+  }
+}
+
 }  // namespace
+
+const char* judgementName(Judgement j) {
+  switch (j) {
+    case Judgement::Decisions: return "decisions";
+    case Judgement::Allowance: return "allowance";
+    default: return "always";
+  }
+}
+
+bool hasDecisionMetrics(const StageSpec& spec) {
+  for (const MetricSpec& m : spec.metrics)
+    if (m.judgement == Judgement::Decisions) return true;
+  return false;
+}
 
 const char* verdictName(Verdict v) {
   switch (v) {
@@ -205,6 +245,7 @@ MetricResult evaluateMetric(const Image& port, const Image& golden, const Metric
       cg.push_back(golden.requireChannel(c));
     }
     const size_t nc = spec.channels.size();
+    if (spec.judgement == Judgement::Decisions) excludeUnlitPixels(port, golden, cp, cg, r.compared);
     if (spec.kind == MetricKind::Flip) {
       std::vector<float> ref(n * 3), test(n * 3);
       for (size_t p = 0; p < n; ++p)
@@ -279,13 +320,16 @@ MetricResult evaluateMetric(const Image& port, const Image& golden, const Metric
   return r;
 }
 
-StageResult compareStage(const Image& port, const Image& golden, const StageSpec& spec, const ThresholdTable& table) {
+StageResult compareStage(const Image& port, const Image& golden, const StageSpec& spec, const ThresholdTable& table,
+                         Judgement judgement) {
   StageResult s;
   s.name = spec.name;
   s.width = golden.width;
   s.height = golden.height;
   s.verdict = Verdict::Pass;
+  s.judgement = judgement;
   for (const MetricSpec& m : spec.metrics) {
+    if (m.judgement != Judgement::Always && m.judgement != judgement) continue;
     Thresholds t = m.defaults;
     auto st = table.find(spec.name);
     if (st != table.end()) {
@@ -435,6 +479,7 @@ nlohmann::json stageJson(const StageResult& s) {
   nlohmann::json j;
   j["stage"] = s.name;
   j["verdict"] = verdictName(s.verdict);
+  if (!s.metrics.empty()) j["judgement"] = judgementName(s.judgement);
   if (!s.downstreamOf.empty()) j["downstreamOf"] = s.downstreamOf;
   if (!s.note.empty()) j["note"] = s.note;
   if (s.verdict == Verdict::Absent) return j;

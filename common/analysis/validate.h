@@ -29,6 +29,14 @@
 namespace rsmref::analysis {
 
 inline constexpr double kRelativeFloorFraction = 1e-3;
+// Decision-level judgement of indirect_raw (Judgement::Decisions, docs/port-contract.md §17): a pixel's sum
+// "differs" when its relative error exceeds kDecisionRounding (float rounding of ~150 summed kernel values is
+// ~1e-6; one half-float ulp, for ports and goldens stored as fp16, is 4.9e-4…9.8e-4); only pixels that gathered
+// light on either side count; the stage fails when more than kDecisionAllowFailures of them and more than
+// kDecisionFailPercent % of them differ.
+inline constexpr double kDecisionRounding = 1e-3;
+inline constexpr double kDecisionFailPercent = 0.5;
+inline constexpr int64_t kDecisionAllowFailures = 1;
 
 enum class Verdict { Pass = 0, Warn = 1, Fail = 2, Absent = 3 };
 const char* verdictName(Verdict v);
@@ -43,12 +51,21 @@ struct Thresholds {
   int64_t allowFailures = 0;  // failing pixels allowed whatever the percentage
 };
 
+// Which judgement a metric belongs to (docs/port-contract.md §17). A deterministic stage of a port that claims the
+// contract's random numbers and stores at the golden's precision is judged by its decisions: indirect_raw's sums
+// must match beyond float rounding in all but a few pixels (a sample on a texel edge or slot boundary within
+// rounding). Otherwise (an fp16 port against an fp32 golden) the stage is judged with the allowances meant for
+// noisy differences. --statistical replaces both with the tile test.
+enum class Judgement { Always, Allowance, Decisions };
+const char* judgementName(Judgement j);
+
 struct MetricSpec {
   std::string name;           // "position", "normal", "flux", ...
   MetricKind kind;
   std::vector<std::string> channels;  // e.g. {"P.X","P.Y","P.Z"} or {"depth"}
   std::string unit;           // for the table ("m", "deg", "rel", "FLIP")
   Thresholds defaults;        // docs/port-contract.md, "Tolerances"
+  Judgement judgement = Judgement::Always;
 };
 
 struct StageSpec {
@@ -85,6 +102,7 @@ struct StageResult {
   Verdict verdict = Verdict::Absent;
   std::string downstreamOf;    // the first failing stage before this one, if any
   std::string note;
+  Judgement judgement = Judgement::Allowance;  // which metrics were compared (Decisions for a decision-level stage)
   int width = 0, height = 0;
   std::vector<MetricResult> metrics;
 };
@@ -105,7 +123,12 @@ void checkStageComparable(const Image& port, const std::string& portFile, const 
 MetricResult evaluateMetric(const Image& port, const Image& golden, const MetricSpec& spec, const Thresholds& th);
 Verdict judge(MetricResult& m);
 
-StageResult compareStage(const Image& port, const Image& golden, const StageSpec& spec, const ThresholdTable& table);
+// Compares the metrics of spec that apply under `judgement` (Always metrics and those of that judgement);
+// judgement is Allowance or Decisions.
+StageResult compareStage(const Image& port, const Image& golden, const StageSpec& spec, const ThresholdTable& table,
+                         Judgement judgement = Judgement::Allowance);
+// Whether a stage has metrics of the decision judgement (indirect_raw).
+bool hasDecisionMetrics(const StageSpec& spec);
 
 // Marks every stage after the first failing one as downstream of it; returns that stage's name ("" if none).
 std::string assignBlame(std::vector<StageResult>& stages);

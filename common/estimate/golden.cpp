@@ -224,6 +224,17 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
   return p;
 }
 
+json completeGoldenParams(const json& params, const std::string& file, std::vector<std::string>& defaulted) {
+  json full = goldenParamsToJson(goldenParamsFromJson(params, file));
+  const json defaults = goldenParamsToJson(GoldenParams{});
+  for (const auto& [key, v] : defaults.items())
+    if (!params.contains(key)) {
+      defaulted.push_back(key);
+      if (key == "shadowBias") full.erase(key);  // the scene's default: resolved by the pipeline only
+    }
+  return full;
+}
+
 namespace {
 void collectDifferences(const json& va, const json& vb, const std::string& name, std::vector<std::string>& out) {
   if (va.is_object() && vb.is_object()) {
@@ -497,6 +508,20 @@ std::string sceneHash(const std::string& gltfPath) {
     }
   }
   return "fnv1a64:" + hex64(h);
+}
+
+std::string goldenChecksumProblem(const json& manifest, const std::string& fileName, const Image& image) {
+  if (!manifest.is_object() || !manifest.contains("files") || !manifest["files"].is_object())
+    return "manifest.json lists no files and their checksums";
+  const json& files = manifest["files"];
+  if (!files.contains(fileName) || !files[fileName].is_object() || !files[fileName].contains("checksum") ||
+      !files[fileName]["checksum"].is_string())
+    return "not listed with a checksum in manifest.json";
+  const std::string listed = files[fileName]["checksum"].get<std::string>();
+  const std::string actual = pixelChecksum(image);
+  if (listed == actual) return "";
+  return "pixel checksum " + actual + " differs from manifest.json's " + listed +
+         ": the golden file was changed after `rsmref golden` wrote it (re-bless with scripts/bless-golden)";
 }
 
 json goldenManifest(const GoldenStages& stages, const GoldenParams& params, const std::string& scenePath,

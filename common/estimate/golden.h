@@ -48,6 +48,12 @@ nlohmann::json goldenParamsToJson(const GoldenParams& p);
 // The inverse; keys absent from the JSON keep their defaults; unknown keys and bad values throw
 // InputError(file, ...).
 GoldenParams goldenParamsFromJson(const nlohmann::json& j, const std::string& file);
+// A port's or golden's stated parameters with every key it leaves out set to the contract's default
+// (docs/port-contract.md §16), in goldenParamsToJson's form; the keys that were defaulted are appended to
+// `defaulted`. shadowBias's default is the scene's (resolveShadowBias), which only the pipeline resolves: an
+// absent shadowBias stays absent here (and is listed). Unknown keys and bad values throw InputError(file, ...).
+nlohmann::json completeGoldenParams(const nlohmann::json& params, const std::string& file,
+                                    std::vector<std::string>& defaulted);
 // Values that differ between two JSON objects (parameters or setups; keys of either, nested keys as "a.b",
 // top-level keys in `ignore` skipped; numbers compared at float precision), as "name (a vs b)", in key order.
 std::vector<std::string> differingParams(const nlohmann::json& a, const nlohmann::json& b,
@@ -100,6 +106,11 @@ std::string pixelChecksum(const Image& image);
 std::string sceneHash(const std::string& gltfPath);
 // FNV-1a 64 of bytes, as 16 hex digits.
 std::string fnv1a64Hex(const void* data, size_t size, uint64_t seed = 0xcbf29ce484222325ull);
+
+// "" when image matches the checksum manifest.json lists for fileName (e.g. "rsm.exr"), else the problem, for a
+// one-line error naming the file: not listed, or listed with another checksum (a golden file edited, replaced
+// or damaged after `rsmref golden` wrote it).
+std::string goldenChecksumProblem(const nlohmann::json& manifest, const std::string& fileName, const Image& image);
 
 // Writes the five stage files and manifest.json into dir (created). Files whose every value is a half are stored
 // as half (exactly), the others as float. Returns the manifest.

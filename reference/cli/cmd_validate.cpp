@@ -101,6 +101,40 @@ StageSet readStageSet(const std::string& dir, const std::vector<int>& wanted, bo
   return s;
 }
 
+// Every golden file read must carry the pixels its manifest lists (docs/port-contract.md §16): a golden edited,
+// replaced or damaged after `rsmref golden` wrote it is refused, naming the file.
+void verifyGoldenChecksums(const StageSet& golden, int& exitCode) {
+  if (golden.manifest.is_null())
+    fail(exitCode, kExitUnreadable,
+         (fs::path(golden.dir) / kGoldenManifestName).string() + ": missing (a golden set lists its files' checksums)");
+  for (const auto& [i, img] : golden.images) {
+    const std::string problem = goldenChecksumProblem(golden.manifest, std::string(kGoldenStageNames[i]) + ".exr", img);
+    if (!problem.empty()) fail(exitCode, kExitUnreadable, golden.file(i) + ": " + problem);
+  }
+}
+
+// The parameters of a set with the defaults filled in (§16: keys a port leaves out take the defaults, in both
+// modes); the defaulted keys are appended to `defaulted`. Unknown keys or bad values: exit 3.
+json completedParams(const json& params, const std::string& file, std::vector<std::string>& defaulted, int& exitCode) {
+  try {
+    return completeGoldenParams(params, file, defaulted);
+  } catch (const InputError& e) {
+    fail(exitCode, kExitMismatch, e.what());
+  }
+}
+
+// Algorithms 3 and 5 + 6 give identical bits (§7): a branchless port is compared with an improved golden.
+json comparableParams(json p) {
+  if (p.is_object() && p.value("mlbVariant", "") == "branchless") p["mlbVariant"] = "improved";
+  return p;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
 // "V" applies to every metric; "STAGE=V" to every metric of a stage; "STAGE.METRIC=V" to one.
 void applyFlag(ThresholdTable& table, const std::vector<std::string>& specs, const std::string& flag,
                void (*set)(Thresholds&, double)) {
@@ -206,7 +240,11 @@ void run(ValidateArgs& a, int& exitCode) {
          a.port + ": holds none of rsm.exr, gbuffer.exr, indirect_raw.exr, indirect.exr, final.exr");
   std::vector<int> present;
   for (const auto& [i, img] : port.images) present.push_back(i);
-  const json portParams = port.params(exitCode);
+  const json portStated = port.params(exitCode);
+  std::vector<std::string> portDefaulted;
+  const json portParams = portStated.is_null()
+                              ? json(nullptr)
+                              : completedParams(portStated, a.port + "/" + kGoldenManifestName, portDefaulted, exitCode);
   if (a.statistical && !port.images.count(2))
     fail(exitCode, kExitMismatch,
          a.port + ": --statistical compares indirect_raw.exr (unblurred, independent noise per pixel), which is missing");
@@ -218,15 +256,32 @@ void run(ValidateArgs& a, int& exitCode) {
   // against the fp32 golden within the tolerances, never refused. --statistical ignores the seed.
   std::vector<std::string> ignore = {"precision"};
   if (a.statistical) ignore.push_back("seed");
-  if (portParams.is_object() && portParams.contains("precision") && portParams["precision"] == "fp16")
-    notes.push_back("the port stores fp16: judged against the golden within the contract's fp16 tolerances");
+  if (!portDefaulted.empty())
+    notes.push_back("the port's parameters leave out " + std::to_string(portDefaulted.size()) +
+                    " keys, which take the contract's defaults: " + joined(portDefaulted));
+  const std::string portPrecision = portParams.is_object() ? portParams.value("precision", "fp32") : "fp32";
+  std::string goldenPrecision = "fp32";
   if (!a.golden.empty()) {
     StageSet g = readStageSet(a.golden, present, true, exitCode);
-    const json goldenParams = g.params(exitCode);
+    verifyGoldenChecksums(g, exitCode);
+    const json goldenStated = g.params(exitCode);
+    std::vector<std::string> goldenDefaulted;
+    const json goldenParams = goldenStated.is_null() ? json(nullptr)
+                                                     : completedParams(goldenStated, g.dir + "/" + kGoldenManifestName,
+                                                                       goldenDefaulted, exitCode);
+    if (goldenParams.is_object()) goldenPrecision = goldenParams.value("precision", "fp32");
     if (portParams.is_null()) {
       notes.push_back("the port states no parameters; assumed the golden set's");
+      goldenPrecision = portPrecision;
     } else if (!goldenParams.is_null()) {
-      const auto diffs = differingParams(portParams, goldenParams, ignore);
+      json portCompared = comparableParams(portParams), goldenCompared = comparableParams(goldenParams);
+      // An absent shadowBias is the scene's default, which the golden recorded resolved.
+      if (!portCompared.contains("shadowBias") && goldenCompared.contains("shadowBias"))
+        portCompared["shadowBias"] = goldenCompared["shadowBias"];
+      if (portParams.value("mlbVariant", "") != goldenParams.value("mlbVariant", ""))
+        notes.push_back("mlbVariant " + portParams.value("mlbVariant", "") + " vs " +
+                        goldenParams.value("mlbVariant", "") + ": identical bits by the contract (§7)");
+      const auto diffs = differingParams(portCompared, goldenCompared, ignore);
       if (!diffs.empty())
         fail(exitCode, kExitMismatch, "parameter mismatch, port vs golden: " + diffs.front() +
                                           (diffs.size() > 1 ? " (and " + std::to_string(diffs.size() - 1) + " more)" : ""));
@@ -242,6 +297,7 @@ void run(ValidateArgs& a, int& exitCode) {
     GoldenParams params;
     if (portParams.is_null()) {
       notes.push_back("the port states no parameters; regenerated with the defaults");
+      goldenPrecision = portPrecision;
     } else {
       try {
         params = goldenParamsFromJson(portParams, a.port + "/" + kGoldenManifestName);
@@ -274,6 +330,17 @@ void run(ValidateArgs& a, int& exitCode) {
     goldenSource = loaded.scenePath + " (regenerated)";
   }
 
+  // Decision-level judgement (§17) needs the contract's random numbers and the same storage precision on both
+  // sides; an fp16 port against an fp32 golden rounds positions into other texels and slots by design.
+  const bool decisions = !a.statistical && portPrecision == goldenPrecision;
+  if (a.statistical)
+    notes.push_back("indirect_raw judged by per-tile means (--statistical); indirect and final not compared");
+  else if (decisions)
+    notes.push_back("indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
+                    "match beyond float rounding in all but a few pixels; indirect and final with allowances");
+  else
+    notes.push_back("indirect_raw judged with allowances: the port stores " + portPrecision + ", the golden " +
+                    goldenPrecision + " (the contract's fp16 tolerances); indirect and final with allowances");
   const auto& specs = contractStages();
   std::vector<StageResult> results;
   std::optional<StatisticalResult> stat;
@@ -307,7 +374,9 @@ void run(ValidateArgs& a, int& exitCode) {
       results.push_back(s);
       continue;
     }
-    results.push_back(compareStage(it->second, golden.at(i), specs[i], table));
+    results.push_back(compareStage(it->second, golden.at(i), specs[i], table,
+                                   decisions && hasDecisionMetrics(specs[i]) ? Judgement::Decisions
+                                                                              : Judgement::Allowance));
   }
   const std::string blamed = assignBlame(results);
 
