@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -31,13 +32,28 @@ bool sameBits(float a, float b) {
   return x == y;
 }
 
-void checkGoldenSet(const std::string& sceneName) {
+// data/golden/sets.txt: NAME SCENE-FOLDER ARGUMENTS per line (scripts/bless-golden).
+std::vector<std::pair<std::string, std::string>> goldenSets() {
+  std::vector<std::pair<std::string, std::string>> sets;
+  std::istringstream in(test::readFileBytes(test::dataDir() + "/golden/sets.txt"));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream words(line);
+    std::string name, scene;
+    words >> name >> scene;
+    sets.emplace_back(name, scene);
+  }
+  return sets;
+}
+
+void checkGoldenSet(const std::string& sceneName, const std::string& sceneDir) {
   const std::string dir = test::dataDir() + "/golden/" + sceneName;
   const std::string manifestPath = dir + "/manifest.json";
   std::ifstream f(manifestPath);
   ASSERT_TRUE(f) << manifestPath << " is missing";
   const json committed = json::parse(f);
-  const std::string scenePath = test::dataDir() + "/" + sceneName + "/" + committed["scene"]["file"].get<std::string>();
+  const std::string scenePath = test::dataDir() + "/../" + sceneDir + "/" + committed["scene"]["file"].get<std::string>();
   ASSERT_EQ(sceneHash(scenePath), committed["scene"]["hash"]) << "the scene files changed; " << kRebless;
 
   const GoldenParams params = goldenParamsFromJson(committed["params"], manifestPath);
@@ -76,8 +92,11 @@ void checkGoldenSet(const std::string& sceneName) {
   }
 }
 
-TEST(GoldenSet, CornellBoxRegeneratesBitExact) { checkGoldenSet("cornell-box"); }
-TEST(GoldenSet, LeakWallRegeneratesBitExact) { checkGoldenSet("leak-wall"); }
+TEST(GoldenSet, EveryShippedSetRegeneratesBitExact) {
+  const auto sets = goldenSets();
+  ASSERT_GE(sets.size(), 6u) << "data/golden/sets.txt";
+  for (const auto& [name, scene] : sets) checkGoldenSet(name, scene);
+}
 
 TEST(GoldenSet, ContractSlotMappingThroughTheHookReproducesTheEstimator) {
   // estimateWithSlotMapping (the fault-injection path of the validator's tests) must equal Estimator::estimate
