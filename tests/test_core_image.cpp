@@ -2,8 +2,11 @@
 
 #include <filesystem>
 
+#include <xmmintrin.h>
+
 #include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/core/parallel.h"
 #include "tests/support.h"
 
 using namespace rsmref;
@@ -40,6 +43,25 @@ TEST(Image, HalfQuantizationMatchesIeeeHalf) {
   // 1 + 2^-11 lies halfway between two halves and rounds to even (1.0); 1 + 3·2^-11 rounds up.
   EXPECT_EQ(quantizeHalf(1.0f + 1.0f / 2048.0f), 1.0f);
   EXPECT_EQ(quantizeHalf(1.0f + 3.0f / 2048.0f), 1.0f + 2.0f / 1024.0f);
+}
+
+// Half subnormals (|v| < 2^-14) survive a half EXR round trip even on a thread in flush-to-zero /
+// denormals-are-zero mode, which every pipeline thread is in (enableFlushDenormals, for Embree): the fp16 golden
+// set holds such values, and a process that had run the pipeline read them back as 0.
+TEST(Image, HalfSubnormalsSurviveTheRoundTripUnderFlushToZero) {
+  const std::string dir = test::makeTempDir("image-subnormal");
+  Image img(2, 1, {"v"});
+  img.at(0, 0, 0) = quantizeHalf(-3.0e-5f);  // a half subnormal, a normal float
+  img.at(1, 0, 0) = quantizeHalf(6.0e-8f);   // the smallest half subnormal
+  ASSERT_NE(img.at(0, 0, 0), 0.0f);
+  ASSERT_NE(img.at(1, 0, 0), 0.0f);
+  const unsigned saved = _mm_getcsr();
+  enableFlushDenormals();
+  writeExr(dir + "/s.exr", img, PixelType::Half);
+  const Image back = readExr(dir + "/s.exr");
+  _mm_setcsr(saved);
+  EXPECT_EQ(back.at(0, 0, 0), img.at(0, 0, 0));
+  EXPECT_EQ(back.at(1, 0, 0), img.at(1, 0, 0));
 }
 
 TEST(Image, UnreadableFileNamesTheFile) {
