@@ -11,6 +11,12 @@ set(stage_analysis rsmref_analysis)
 set(stage_cli rsmref_gather rsmref_estimate rsmref_analysis)
 set(stage_port rsmref_core nlohmann_json::nlohmann_json)
 set(stage_fuzz rsmref_scene rsmref_analysis)
+# The helpers every test links (compiled once, not once per test executable).
+add_library(rsmref_test_support STATIC support.cpp)
+target_include_directories(rsmref_test_support PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_definitions(rsmref_test_support PRIVATE
+  RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  RSMREF_BINARY="$<TARGET_FILE:rsmref>")
 foreach(src ${test_sources})
   get_filename_component(name ${src} NAME_WE)
   string(REGEX MATCH "^test_([a-z]+)_" _ ${name})
@@ -18,8 +24,8 @@ foreach(src ${test_sources})
   if(NOT DEFINED stage_${stage})
     message(FATAL_ERROR "${src}: test files are named test_<stage>_*.cpp with stage one of core, scene, raster, gather, estimate, analysis, cli, fuzz")
   endif()
-  add_executable(${name} ${src} support.cpp)
-  target_link_libraries(${name} PRIVATE ${stage_${stage}} GTest::gtest_main)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE ${stage_${stage}} rsmref_test_support GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     RSMREF_BINARY="$<TARGET_FILE:rsmref>")
