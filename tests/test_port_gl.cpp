@@ -108,7 +108,8 @@ TEST(GlPort, PlantedWorldSpaceElevationFaultFailsAndIsBlamedOnTheSamplingStage) 
   const json report = validate(dir, "cornell-box", exitCode);
   EXPECT_EQ(exitCode, 2);
   EXPECT_EQ(report.at("firstFailingStage"), "indirect_raw");
-  EXPECT_EQ(metricOf(report, "indirect_raw", "irradiance").at("verdict"), "FAIL");
+  // The port claims the contract's random numbers at the golden's precision: judged by its decisions (§17).
+  EXPECT_EQ(metricOf(report, "indirect_raw", "decisions").at("verdict"), "FAIL");
   // The stages before it are untouched by the fault.
   for (const json& s : report.at("stages"))
     if (s.at("stage") == "rsm" || s.at("stage") == "gbuffer") {

@@ -8,6 +8,7 @@
 // scripts/fault-table rewrites the table from a run (RSMREF_FAULT_ROWS=DIR makes each test write its row).
 #include <cstdlib>
 #include <fstream>
+#include <ostream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -50,6 +51,8 @@ struct Expected {
   const char* fault;
   const char* stage;
 };
+// gtest prints a parameter in the test's listing: the fault's name, not its bytes.
+void PrintTo(const Expected& e, std::ostream* os) { *os << e.fault << " -> " << e.stage; }
 const std::vector<Expected>& catalogue() {
   static const std::vector<Expected> c = {
       {"rsm-rows-flipped", "rsm"},
