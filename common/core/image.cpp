@@ -13,10 +13,12 @@
 #include <memory>
 #include <set>
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/half.h>
 #include <OpenImageIO/imageio.h>
 
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/resources.h"
 
 namespace rsmref {
@@ -69,46 +71,54 @@ void Image::setPlane(const std::string& name, const std::vector<float>& values) 
 
 float quantizeHalf(float v) { return static_cast<float>(half(v)); }
 
-std::string temporarySibling(const std::string& path) {
-  static std::atomic<unsigned> counter{0};
-  const fs::path p(path);
-  // Built by appending: GCC 12 gives a false -Wrestrict for `"." + std::string` chains.
-  std::string name = ".";
-  name += p.stem().string();
-  name += ".tmp";
-  name += std::to_string(::getpid());
-  name += "_";
-  name += std::to_string(counter++);
-  name += p.extension().string();
-  return (p.parent_path() / name).string();
-}
-
 namespace {
 
-// Flushes a file's (or a folder's) data to the disk; false when it cannot.
-bool syncPath(const std::string& path, int flags) {
-  const int fd = ::open(path.c_str(), flags | O_CLOEXEC);
-  if (fd < 0) return false;
-  const bool ok = ::fsync(fd) == 0;
-  ::close(fd);
-  return ok;
-}
+// OpenImageIO writes an image through this proxy into a CheckedWriter, so that every write of its plugins (libpng
+// ignores fwrite's result; OpenEXR seeks back to fill its offset table) is checked, and a failed one fails the
+// whole file (writeFileAtomic then keeps the old one).
+class CheckedProxy final : public OIIO::Filesystem::IOProxy {
+ public:
+  explicit CheckedProxy(CheckedWriter& out, const std::string& name) : IOProxy(name, Write), out_(out) {}
+  const char* proxytype() const override { return "rsmref-checked"; }
+  size_t write(const void* buf, size_t size) override {
+    if (!out_.writeAt(buf, size, static_cast<uint64_t>(m_pos))) return 0;
+    m_pos += static_cast<int64_t>(size);
+    return size;
+  }
+  size_t pwrite(const void* buf, size_t size, int64_t offset) override {
+    return offset >= 0 && out_.writeAt(buf, size, static_cast<uint64_t>(offset)) ? size : 0;
+  }
+  bool seek(int64_t offset) override {
+    if (offset < 0) return false;
+    m_pos = offset;
+    return true;
+  }
+  size_t size() const override { return static_cast<size_t>(out_.size()); }
 
-// Renames tmp over path, or removes tmp and throws. The data reach the disk before the rename, so that after a
-// crash of the machine (not only of the process) the name holds either the old file or the whole new one.
-void commitTemporary(const std::string& tmp, const std::string& path) {
-  std::error_code ec;
-  if (!syncPath(tmp, O_RDONLY)) {
-    fs::remove(tmp, ec);
-    throw Error(path + ": cannot write (fsync of the temporary file failed)");
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(path + ": cannot write (" + ec.message() + ")");
-  }
-  const fs::path dir = fs::path(path).parent_path();
-  syncPath(dir.empty() ? "." : dir.string(), O_RDONLY | O_DIRECTORY);  // the rename itself; best effort
+ private:
+  CheckedWriter& out_;
+};
+
+// Writes spec's image through OpenImageIO's plugin for `format` into path, atomically and with every write checked.
+void writeWithOpenImageIO(const std::string& path, const char* format, const char* label, OIIO::ImageSpec spec,
+                          OIIO::TypeDesc type, const void* pixels) {
+  using namespace OIIO;
+  writeFileAtomic(path, [&](CheckedWriter& file) {
+    auto out = ImageOutput::create(format);
+    if (!out || !out->supports("ioproxy"))
+      throw Error(path + ": cannot create " + label + " writer (" + OIIO::geterror() + ")");
+    CheckedProxy proxy(file, path);
+    Filesystem::IOProxy* p = &proxy;
+    spec.attribute("oiio:ioproxy", TypeDesc::PTR, &p);
+    bool ok = out->open(path, spec);
+    if (ok) ok = out->write_image(type, pixels);
+    if (ok) ok = out->close();
+    if (!ok || file.failed()) {
+      std::string why = file.failed() ? file.error() : out->geterror();
+      throw Error(path + ": cannot write " + label + " (" + why.substr(0, why.find('\n')) +
+                  "); the old file, if any, is untouched");
+    }
+  });
 }
 
 }  // namespace
@@ -126,19 +136,7 @@ void writeExr(const std::string& path, const Image& image, PixelType type) {
   for (const auto& [k, v] : image.strings) spec.attribute(k, v);
   for (const auto& [k, m] : image.matrices) spec.attribute(k, TypeMatrix44, &m[0][0]);
 
-  const std::string tmp = temporarySibling(path);
-  auto out = ImageOutput::create(path);
-  if (!out) throw Error(path + ": cannot create an EXR writer (" + OIIO::geterror() + ")");
-  bool ok = out->open(tmp, spec);
-  if (ok) ok = out->write_image(TypeDesc::FLOAT, image.pixels.data());
-  if (ok) ok = out->close();
-  if (!ok) {
-    const std::string why = out->geterror();
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw Error(path + ": cannot write EXR (" + why + ")");
-  }
-  commitTemporary(tmp, path);
+  writeWithOpenImageIO(path, "openexr", "an EXR", spec, TypeDesc::FLOAT, image.pixels.data());
 }
 
 namespace {
@@ -175,8 +173,7 @@ std::string typeName(OIIO::TypeDesc t) { return t.c_str(); }
 // Reads the file with OpenImageIO: with its plugin for format, or the one it picks itself when format is "".
 Image readWithOpenImageIO(const std::string& path, const std::string& format, int64_t maxPixels) {
   using namespace OIIO;
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
+  if (const std::string kind = notRegularFileProblem(path); !kind.empty()) throw InputError(path, kind);
   const QuietStderr quiet(format == "png");
   std::unique_ptr<ImageInput> in;
   if (format.empty()) {
@@ -301,11 +298,11 @@ std::string walkPngChunks(uint64_t size, Read8 read) {
   }
 }
 
-// A regular file opened for binary reading, with its size; an InputError naming path otherwise (a folder, a
-// device or a FIFO is "no such file").
+// A regular file opened for binary reading, with its size; an InputError naming path and what it is otherwise
+// ("is a folder", "is a FIFO (named pipe)", "no such file").
 std::ifstream openRegularFile(const std::string& path, uint64_t& fileSize) {
+  if (const std::string kind = notRegularFileProblem(path); !kind.empty()) throw InputError(path, kind);
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(path, "no such file");
   fileSize = fs::file_size(path, ec);
   if (ec) throw InputError(path, "cannot read the file size (" + ec.message() + ")");
   std::ifstream f(path, std::ios::binary);
@@ -609,34 +606,9 @@ void writePng8(const std::string& path, int width, int height, int channels, con
   using namespace OIIO;
   ImageSpec spec(width, height, channels, TypeDesc::UINT8);
   if (channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
-  const std::string tmp = temporarySibling(path);
-  auto out = ImageOutput::create(path);
-  if (!out) throw Error(path + ": cannot create a PNG writer");
-  bool ok = out->open(tmp, spec);
-  if (ok) ok = out->write_image(TypeDesc::UINT8, pixels.data());
-  if (ok) ok = out->close();
-  if (!ok) {
-    const std::string why = out->geterror();
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw Error(path + ": cannot write PNG (" + why + ")");
-  }
-  commitTemporary(tmp, path);
+  writeWithOpenImageIO(path, "png", "a PNG", spec, TypeDesc::UINT8, pixels.data());
 }
 
-void writeTextFileAtomic(const std::string& path, const std::string& text) {
-  const std::string tmp = temporarySibling(path);
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.flush();
-    if (!f) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw Error(path + ": cannot write");
-    }
-  }
-  commitTemporary(tmp, path);
-}
+void writeTextFileAtomic(const std::string& path, const std::string& text) { writeFileAtomic(path, text); }
 
 }  // namespace rsmref

@@ -8,6 +8,8 @@
 
 #include <glm/mat4x4.hpp>
 
+#include "common/core/files.h"  // temporarySibling, writeFileAtomic
+
 namespace rsmref {
 
 enum class PixelType { Float, Half };
@@ -87,10 +89,7 @@ void checkExrHeader(const std::string& file, const unsigned char* data, size_t s
 // Writes an 8-bit sRGB-encoded PNG atomically from linear values in [0, 1] (clamped). channels: 1, 3 or 4.
 void writePng8(const std::string& path, int width, int height, int channels, const std::vector<uint8_t>& pixels);
 
-// Writes text to path atomically.
+// Writes text to path atomically (writeFileAtomic, common/core/files.h: every write checked, renamed only whole).
 void writeTextFileAtomic(const std::string& path, const std::string& text);
-
-// A temporary path next to path with the same extension, unique to this process ("dir/.name.tmp1234.exr").
-std::string temporarySibling(const std::string& path);
 
 }  // namespace rsmref
