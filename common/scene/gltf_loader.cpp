@@ -24,6 +24,7 @@
 
 #include "common/core/color.h"
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/image.h"
 #include "common/core/resources.h"
 
@@ -52,30 +53,61 @@ std::vector<std::string> lines(const std::string& s) {
   return out;
 }
 
-bool readWholeFile(const std::string& path, std::vector<unsigned char>& out, std::string& problem) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    problem = "is a folder, not a glTF file";
+// Files a glTF may name, and the glTF itself: regular files (never a device or a FIFO) of at most 4 GiB, which is
+// what tinygltf can read.
+constexpr uint64_t kMaxGltfFileBytes = 0xFFFFFFF0ull;
+
+bool readWholeFile(const std::string& path, std::vector<unsigned char>& out, std::string& problem,
+                   const char* what = "file") {
+  try {
+    readRegularFile(path, kMaxGltfFileBytes, what, out);
+    return true;
+  } catch (const InputError& e) {
+    problem = e.problem();
     return false;
   }
-  std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    problem = fs::exists(path, ec) ? "cannot be opened for reading" : "no such file";
-    return false;
+}
+
+// A data: URI shortened for a message ("data:application/octet-stream;base64,AAAA… (83886120 characters)"):
+// the whole of one may be many megabytes.
+std::string shownUri(const std::string& uri) {
+  constexpr size_t kShown = 48;
+  if (uri.size() <= kShown + 16) return uri;
+  return uri.substr(0, kShown) + "... (" + std::to_string(uri.size()) + " characters)";
+}
+
+// A message of tinygltf's with every data: URI in it shortened (it quotes a URI it failed to decode whole).
+std::string shortenDataUris(const std::string& message) {
+  std::string out;
+  size_t at = 0;
+  for (size_t d; (d = message.find("data:", at)) != std::string::npos;) {
+    const size_t end = std::min(message.find_first_of(" \t\r\n\"'", d), message.size());
+    out += message.substr(at, d - at) + shownUri(message.substr(d, end - d));
+    at = end;
   }
-  f.seekg(0, std::ios::end);
-  const std::streamoff size = f.tellg();
-  if (size < 0) {
-    problem = "cannot be read";
-    return false;
-  }
-  f.seekg(0, std::ios::beg);
-  out.resize(static_cast<size_t>(size));
-  if (size > 0 && !f.read(reinterpret_cast<char*>(out.data()), size)) {
-    problem = "read error";
-    return false;
+  return out + message.substr(std::min(at, message.size()));
+}
+
+// True when path (resolved, symbolic links followed) lies inside folder (resolved).
+bool isInsideFolder(const fs::path& path, const fs::path& folder) {
+  auto p = path.begin();
+  for (auto f = folder.begin(); f != folder.end(); ++f, ++p) {
+    if (f->empty()) continue;  // a trailing separator
+    if (p == path.end() || *p != *f) return false;
   }
   return true;
+}
+
+// Refuses a file named by the glTF that resolves outside the scene's folder (a symbolic link inside the folder to
+// a file or folder outside it). A missing file passes here; the caller reports it.
+void requireInsideSceneFolder(const std::string& file, const std::string& what, const std::string& uri,
+                              const fs::path& target, const fs::path& sceneDir) {
+  std::error_code ec;
+  const fs::path real = fs::canonical(target, ec);
+  if (ec || isInsideFolder(real, sceneDir)) return;
+  throw InputError(file, what + " URI '" + shownUri(uri) + "' resolves to " + real.string() +
+                             ", outside the scene's folder " + sceneDir.string() +
+                             " (through a symbolic link): only files inside it may be referenced");
 }
 
 // "3 accessors", "no accessors"
@@ -113,7 +145,8 @@ bool percentDecode(const std::string& uri, std::string& out) {
   return true;
 }
 
-// Checks a buffer or image URI. Returns the decoded relative path ("" for a data: URI), or throws.
+// Checks a buffer or image URI. Returns the decoded relative path ("" for a data: URI), or throws. baseDir is the
+// scene's folder, resolved (fs::canonical): an existing file must resolve inside it.
 std::string checkUri(const std::string& file, const std::string& what, const std::string& uri,
                      const fs::path& baseDir) {
   if (uri.rfind("data:", 0) == 0) return "";
@@ -126,30 +159,30 @@ std::string checkUri(const std::string& file, const std::string& what, const std
       return std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '-' || c == '.';
     });
     if (isScheme && scheme.size() == 1)
-      throw InputError(file, what + " URI '" + uri + "' is an absolute path: only paths relative to the scene's folder are allowed");
+      throw InputError(file, what + " URI '" + shownUri(uri) + "' is an absolute path: only paths relative to the scene's folder are allowed");
     if (isScheme) {
       std::string lower = scheme;
       std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
       if (lower == "http" || lower == "https" || lower == "ftp")
-        throw InputError(file, what + " URI '" + uri + "' is remote: rsmref never downloads; fetch the file and refer to it by a relative path");
-      throw InputError(file, what + " URI '" + uri + "' uses the scheme '" + scheme +
+        throw InputError(file, what + " URI '" + shownUri(uri) + "' is remote: rsmref never downloads; fetch the file and refer to it by a relative path");
+      throw InputError(file, what + " URI '" + shownUri(uri) + "' uses the scheme '" + scheme +
                                  ":': only relative paths and data: URIs are allowed");
     }
   }
   if (!uri.empty() && (uri[0] == '/' || uri[0] == '\\'))
-    throw InputError(file, what + " URI '" + uri + "' is an absolute path: only paths relative to the scene's folder are allowed");
+    throw InputError(file, what + " URI '" + shownUri(uri) + "' is an absolute path: only paths relative to the scene's folder are allowed");
   std::string decoded;
   if (!percentDecode(uri, decoded))
-    throw InputError(file, what + " URI '" + uri + "' has a malformed percent-escape");
+    throw InputError(file, what + " URI '" + shownUri(uri) + "' has a malformed percent-escape");
   if (decoded.empty()) throw InputError(file, what + " has an empty URI");
   if (decoded.find('\0') != std::string::npos)
-    throw InputError(file, what + " URI '" + uri + "' contains a NUL character");
+    throw InputError(file, what + " URI '" + shownUri(uri) + "' contains a NUL character");
   if (decoded[0] == '/' || decoded[0] == '\\')
-    throw InputError(file, what + " URI '" + uri + "' is an absolute path: only paths relative to the scene's folder are allowed");
+    throw InputError(file, what + " URI '" + shownUri(uri) + "' is an absolute path: only paths relative to the scene's folder are allowed");
   const fs::path rel = fs::path(decoded).lexically_normal();
   if (rel.is_absolute() || (!rel.empty() && *rel.begin() == ".."))
-    throw InputError(file, what + " URI '" + uri + "' escapes the scene's folder: only files inside it may be referenced");
-  (void)baseDir;
+    throw InputError(file, what + " URI '" + shownUri(uri) + "' escapes the scene's folder: only files inside it may be referenced");
+  requireInsideSceneFolder(file, what, uri, baseDir / rel, baseDir);
   return decoded;
 }
 
@@ -180,8 +213,8 @@ std::string extensionAdvice(const std::string& name) {
 
 // Validates the glTF JSON before tinygltf sees it: sizes, index ranges and URIs. binChunkSize: the GLB BIN chunk's
 // length, or -1 for a .gltf.
-void prevalidateJson(const std::string& file, const json& root, const fs::path& baseDir, int64_t binChunkSize,
-                     std::vector<std::string>& warnings, std::vector<std::string>& inputFiles) {
+void prevalidateJson(const std::string& file, const json& root, const fs::path& baseDir, const fs::path& sceneDir,
+                     int64_t binChunkSize, std::vector<std::string>& warnings, std::vector<std::string>& inputFiles) {
   if (!root.is_object()) throw InputError(file, "the glTF JSON is not an object");
   static const std::set<std::string> supported = {"KHR_lights_punctual", "KHR_materials_emissive_strength"};
   if (auto it = root.find("extensionsRequired"); it != root.end()) {
@@ -228,7 +261,7 @@ void prevalidateJson(const std::string& file, const json& root, const fs::path& 
         continue;
       }
       if (!uri->is_string()) throw InputError(file, what + " 'uri' is not a string");
-      const std::string rel = checkUri(file, what, uri->get<std::string>(), baseDir);
+      const std::string rel = checkUri(file, what, uri->get<std::string>(), sceneDir);
       if (rel.empty()) continue;
       std::error_code ec;
       const fs::path p = baseDir / rel;
@@ -274,7 +307,7 @@ void prevalidateJson(const std::string& file, const json& root, const fs::path& 
       auto uri = im.find("uri");
       if (uri == im.end()) continue;
       if (!uri->is_string()) throw InputError(file, what + " 'uri' is not a string");
-      const std::string rel = checkUri(file, what, uri->get<std::string>(), baseDir);
+      const std::string rel = checkUri(file, what, uri->get<std::string>(), sceneDir);
       std::error_code ec;
       if (!rel.empty() && !fs::is_regular_file(baseDir / rel, ec))
         warnings.push_back(what + ": file '" + rel + "' is missing");
@@ -292,13 +325,20 @@ struct LoadContext {
   std::map<int, std::vector<unsigned char>> encodedImages;
 };
 
+// user: the resolved scene folder (a const fs::path*), which every file tinygltf opens must resolve inside.
 bool fsFileExists(const std::string& path, void*) {
   std::error_code ec;
   return fs::is_regular_file(path, ec);
 }
 std::string fsExpandFilePath(const std::string& path, void*) { return path; }
-bool fsReadWholeFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+bool fsReadWholeFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
   std::string problem;
+  std::error_code ec;
+  const fs::path real = fs::canonical(path, ec);
+  if (user && !ec && !isInsideFolder(real, *static_cast<const fs::path*>(user))) {
+    if (err) *err += path + ": resolves to " + real.string() + ", outside the scene's folder";
+    return false;
+  }
   if (!readWholeFile(path, *out, problem)) {
     if (err) *err += path + ": " + problem;
     return false;
@@ -659,7 +699,7 @@ void packCodes(Texture& t, const std::vector<float>& raw, int nc, const std::arr
 // Decodes an encoded image to linear RGBA; colour channels through the sRGB EOTF, alpha kept linear.
 Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, const tinygltf::Image& image,
                       int imageIndex, int64_t& pixelBudgetLeft, int64_t pixelBudget) {
-  const std::string what = "image " + std::to_string(imageIndex) + (image.uri.empty() ? "" : " ('" + image.uri + "')");
+  const std::string what = "image " + std::to_string(imageIndex) + (image.uri.empty() ? "" : " ('" + shownUri(image.uri) + "')");
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0)
     if (const std::string problem = pngContainerProblem(bytes.data(), bytes.size()); !problem.empty()) L.fail(what + " " + problem);
   OIIO::Filesystem::IOMemReader reader(const_cast<unsigned char*>(bytes.data()), bytes.size());
@@ -704,7 +744,7 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
   Texture t;
   t.width = spec.width;
   t.height = spec.height;
-  t.name = image.name.empty() ? image.uri : image.name;
+  t.name = image.name.empty() ? shownUri(image.uri) : image.name;
   t.texels.resize(static_cast<size_t>(pixels));
   for (int64_t i = 0; i < pixels; ++i) {
     const float* p = &raw[static_cast<size_t>(i) * nc];
@@ -881,7 +921,7 @@ Scene buildScene(const std::string& file, const tinygltf::Model& model, const Lo
           const tinygltf::Image& image = model.images[gt.source];
           auto enc = ctx.encodedImages.find(gt.source);
           if (enc == ctx.encodedImages.end() || enc->second.empty())
-            L.fail("image " + std::to_string(gt.source) + (image.uri.empty() ? "" : " ('" + image.uri + "')") +
+            L.fail("image " + std::to_string(gt.source) + (image.uri.empty() ? "" : " ('" + shownUri(image.uri) + "')") +
                    " used by " + what + " could not be read (missing or empty file)");
           // The same image under another sampler reuses the decoded texels.
           int sameImage = -1;
@@ -1182,11 +1222,17 @@ Scene buildScene(const std::string& file, const tinygltf::Model& model, const Lo
 Scene loadGltf(const std::string& path, const LoadLimits& limits) {
   std::vector<unsigned char> bytes;
   std::string problem;
-  if (!readWholeFile(path, bytes, problem)) throw InputError(path, problem);
+  if (!readWholeFile(path, bytes, problem, "glTF file")) throw InputError(path, problem);
   if (bytes.empty()) throw InputError(path, "empty file");
-  if (bytes.size() > 0xFFFFFFF0ull) throw InputError(path, "larger than 4 GiB, which tinygltf cannot read");
 
-  const fs::path baseDir = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
+  // The scene's folder is the glTF's own, resolved: the files it names must resolve inside it (a symbolic link in
+  // the folder may point to a file in it, not outside it). A glTF that is itself a link has its files beside its
+  // target.
+  std::error_code ec;
+  const fs::path spelledDir = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
+  const fs::path sceneDir = fs::canonical(path, ec).parent_path();
+  if (ec) throw InputError(path, "cannot resolve the file's path (" + ec.message() + ")");
+  const fs::path baseDir = fs::canonical(spelledDir, ec) == sceneDir ? spelledDir : sceneDir;
   const bool isGlb = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
   std::string ext = fs::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -1232,7 +1278,7 @@ Scene loadGltf(const std::string& path, const LoadLimits& limits) {
       if (what.rfind("[json.exception.", 0) == 0 && what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);
       throw InputError(path, "not valid glTF JSON: " + firstLine(what));
     }
-    prevalidateJson(path, root, baseDir, isGlb ? binChunkSize : -1, warnings, inputFiles);
+    prevalidateJson(path, root, baseDir, sceneDir, isGlb ? binChunkSize : -1, warnings, inputFiles);
   }
 
   tinygltf::Model model;
@@ -1241,7 +1287,8 @@ Scene loadGltf(const std::string& path, const LoadLimits& limits) {
   bool ok = false;
   try {
     tinygltf::TinyGLTF gltf;
-    tinygltf::FsCallbacks callbacks{&fsFileExists, &fsExpandFilePath, &fsReadWholeFile, &fsWriteWholeFile, nullptr};
+    tinygltf::FsCallbacks callbacks{&fsFileExists, &fsExpandFilePath, &fsReadWholeFile, &fsWriteWholeFile,
+                                    const_cast<fs::path*>(&sceneDir)};
     gltf.SetFsCallbacks(callbacks);
     gltf.SetImageLoader(&keepEncodedImage, &ctx);
     const std::string base = baseDir.string();
@@ -1254,9 +1301,10 @@ Scene loadGltf(const std::string& path, const LoadLimits& limits) {
   } catch (const std::exception& e) {
     throw InputError(path, "tinygltf failed: " + firstLine(e.what()));
   }
-  if (!ok) throw InputError(path, firstLine(err.empty() ? std::string("tinygltf could not parse the file") : err));
-  for (const std::string& w : lines(warn)) warnings.push_back("tinygltf: " + w);
-  for (const std::string& e : lines(err)) warnings.push_back("tinygltf: " + e);
+  if (!ok)
+    throw InputError(path, shortenDataUris(firstLine(err.empty() ? std::string("tinygltf could not parse the file") : err)));
+  for (const std::string& w : lines(warn)) warnings.push_back("tinygltf: " + shortenDataUris(w));
+  for (const std::string& e : lines(err)) warnings.push_back("tinygltf: " + shortenDataUris(e));
   for (const std::string& used : model.extensionsUsed)
     if (used != "KHR_lights_punctual" && used != "KHR_materials_emissive_strength")
       warnings.push_back("extension " + used + " is used by the file but ignored");
