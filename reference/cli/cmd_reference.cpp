@@ -79,18 +79,24 @@ void parseSlice(const std::string& s, int& slice, int& count) {
   count = static_cast<int>(n);
 }
 
+// "; a damaged or torn record at byte 9480 dropped with the 2.3 MB after it, which held 47 whole tiles: they are
+// rendered again", or "" when nothing was dropped.
+std::string droppedText(const Checkpoint& c) {
+  if (c.droppedBytes() == 0) return "";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "; a damaged or torn record at byte %llu dropped with the %llu bytes from there on",
+                static_cast<unsigned long long>(c.droppedOffset()), static_cast<unsigned long long>(c.droppedBytes()));
+  std::string s = buf;
+  if (c.droppedTiles() > 0)
+    s += ", which held " + std::to_string(c.droppedTiles()) + " more whole tile" + (c.droppedTiles() == 1 ? "" : "s") +
+         " after it: rendered again";
+  return s;
+}
+
 // Reads (position, normal) pairs: JSON ([{"position": [x,y,z], "normal": [x,y,z]}, ...] or {"points": [...]})
 // or CSV (x,y,z,nx,ny,nz per line; '#' comments and a non-numeric header line are skipped).
 void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<glm::vec3>& n) {
-  constexpr size_t kMaxBytes = size_t(1) << 30;
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) throw InputError(path, "cannot read the points file");
-  if (size > kMaxBytes) throw InputError(path, "is larger than 1 GiB; split it");
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  const std::string text = ss.str();
+  const std::string text = readRegularFile(path, uint64_t(1) << 30, "points file");
   auto addPoint = [&](glm::vec3 pos, glm::vec3 nrm, const std::string& where) {
     for (int c = 0; c < 3; ++c)
       if (!std::isfinite(pos[c]) || !std::isfinite(nrm[c])) throw InputError(path, where + ": a value is not finite");
@@ -154,6 +160,8 @@ void run(const ReferenceOptions& o) {
   if (!o.tile.empty()) parseSlice(o.tile, slice, sliceCount);
   if (!o.checkpoint.empty() && !o.output.empty() && sameFile(o.checkpoint, o.output))
     throw Error("reference: --checkpoint and -o name the same file");
+  requireWritableOutputFile("reference", o.output);
+  requireWritableOutputFile("reference --checkpoint", o.checkpoint);
 
   LoadedScene loaded = loadScene(o.scene);
   {
@@ -174,6 +182,9 @@ void run(const ReferenceOptions& o) {
     }
     m.require("reference");
   }
+  // The points are read before any work, so that a bad file is refused at once.
+  std::vector<glm::vec3> p, n;
+  if (!o.points.empty()) readPoints(o.points, p, n);
   const GatherOptions gatherOptions = gatherOptionsFrom(o);
   const RsmOptions rsmOptions = rsmOptionsFrom(o.raster);
   const GBufferOptions gbufferOptions = gbufferOptionsFrom(o.raster);
@@ -190,8 +201,6 @@ void run(const ReferenceOptions& o) {
   params["gather"] = gatherParamsJson(gatherOptions, epsilon);
 
   if (!o.points.empty()) {
-    std::vector<glm::vec3> p, n;
-    readPoints(o.points, p, n);
     const GBuffer none = [] {
       GBuffer g;
       g.width = g.height = 1;
@@ -236,9 +245,9 @@ void run(const ReferenceOptions& o) {
     checkpoint = std::make_unique<Checkpoint>(o.checkpoint, inputsHash, gather);
     runSpec.completed = &checkpoint->completed();
     runSpec.onTileDone = [&](const TileResult& t) { checkpoint->append(t); };
-    if (!o.quiet && !checkpoint->completed().empty())
+    if (!o.quiet && (!checkpoint->completed().empty() || checkpoint->droppedBytes() > 0))
       std::fprintf(stderr, "reference: resuming from %s (%zu tiles done%s)\n", o.checkpoint.c_str(),
-                   checkpoint->completed().size(), checkpoint->droppedBytes() ? ", a torn record dropped" : "");
+                   checkpoint->completed().size(), droppedText(*checkpoint).c_str());
   }
   ProgressLine progress(o.quiet);
   runSpec.onProgress = [&](const GatherProgress& p) { progress.update(p); };

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/image.h"
 
 namespace rsmref {
@@ -48,6 +49,32 @@ std::vector<uint8_t> makeHeader(uint64_t inputsHash, const Gather& gather, int w
   put<uint64_t>(h, inputsHash);
   put<uint64_t>(h, fnv(h.data(), h.size()));
   return h;
+}
+
+// The size of the whole, valid tile record at data[offset], or 0 when there is none there (a wrong magic, tile index
+// or pixel count, a record cut short, a checksum that does not match).
+size_t validRecordSize(const std::vector<uint8_t>& data, size_t offset, const Gather& gather) {
+  if (offset + kRecordFixed > data.size()) return 0;
+  const uint8_t* r = &data[offset];
+  const uint32_t magic = get<uint32_t>(r), index = get<uint32_t>(r + 4), count = get<uint32_t>(r + 8);
+  if (magic != kTileMagic || index >= static_cast<uint32_t>(gather.tileCount())) return 0;
+  const Tile t = gather.tile(static_cast<int>(index));
+  if (count != static_cast<uint32_t>((t.x1 - t.x0) * (t.y1 - t.y0))) return 0;
+  const size_t size = kRecordFixed + size_t(count) * 24 + 8;
+  if (offset + size > data.size()) return 0;
+  return fnv(r, size - 8) == get<uint64_t>(r + size - 8) ? size : 0;
+}
+
+// Whole, valid records after a damaged one at offset (found by their magic and checksum): the tiles that dropping
+// everything from offset on throws away, so that the resume message can say so.
+int wholeRecordsAfter(const std::vector<uint8_t>& data, size_t offset, const Gather& gather) {
+  int records = 0;
+  for (size_t at = offset + 1; at + kRecordFixed <= data.size();) {
+    const size_t size = get<uint32_t>(&data[at]) == kTileMagic ? validRecordSize(data, at, gather) : 0;
+    if (size > 0) ++records;
+    at += size > 0 ? size : 1;
+  }
+  return records;
 }
 
 void writeAll(int fd, const uint8_t* data, size_t size, const std::string& path) {
@@ -118,12 +145,16 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
       ::unlink(tmp.c_str());
       throw;
     }
-    ::close(fd);
+    if (::close(fd) != 0) {
+      ::unlink(tmp.c_str());
+      throw Error(path + ": cannot create the checkpoint: " + std::strerror(errno));
+    }
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
       ::unlink(tmp.c_str());
       throw Error(path + ": cannot create the checkpoint: " + std::strerror(errno));
     }
   }
+  removeStaleTemporaries(path);  // headers of killed runs (temporarySibling's names only)
   fd_ = ::open(path.c_str(), O_RDWR);
   if (fd_ < 0) throw InputError(path, std::string("cannot open the checkpoint: ") + std::strerror(errno));
   struct stat st;
@@ -161,14 +192,10 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
 
   size_t offset = kHeaderSize;
   while (offset + kRecordFixed <= data.size()) {
+    const size_t size = validRecordSize(data, offset, gather);
+    if (size == 0) break;
     const uint8_t* r = &data[offset];
-    const uint32_t magic = get<uint32_t>(r), index = get<uint32_t>(r + 4), count = get<uint32_t>(r + 8);
-    if (magic != kTileMagic || index >= static_cast<uint32_t>(gather.tileCount())) break;
-    const Tile t = gather.tile(static_cast<int>(index));
-    if (count != static_cast<uint32_t>((t.x1 - t.x0) * (t.y1 - t.y0))) break;
-    const size_t size = kRecordFixed + size_t(count) * 24 + 8;
-    if (offset + size > data.size()) break;
-    if (fnv(r, size - 8) != get<uint64_t>(r + size - 8)) break;
+    const uint32_t index = get<uint32_t>(r + 4), count = get<uint32_t>(r + 8);
     TileResult tile;
     tile.index = static_cast<int>(index);
     tile.counters.pairs = get<uint64_t>(r + 16);
@@ -185,6 +212,8 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
   if (offset < data.size()) {
     // A record cut short (or damaged): drop it and everything after, so appends start on a record boundary.
     droppedBytes_ = data.size() - offset;
+    droppedOffset_ = offset;
+    droppedTiles_ = wholeRecordsAfter(data, offset, gather);
     if (::ftruncate(fd_, static_cast<off_t>(offset)) != 0 || ::fsync(fd_) != 0) {
       ::close(fd_);
       throw Error(path + ": cannot repair the checkpoint: " + std::strerror(errno));

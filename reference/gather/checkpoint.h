@@ -68,12 +68,18 @@ class Checkpoint {
   const std::string& path() const { return path_; }
   // Bytes dropped from the end of the file on open (a record cut short by an interrupt); 0 normally.
   uint64_t droppedBytes() const { return droppedBytes_; }
+  // Where the dropped part began, and how many whole, valid tile records it still held after the damaged one
+  // (they are rendered again: records are trusted only up to the first damaged one).
+  uint64_t droppedOffset() const { return droppedOffset_; }
+  int droppedTiles() const { return droppedTiles_; }
 
  private:
   std::string path_;
   int fd_ = -1;
   std::map<int, TileResult> completed_;
   uint64_t droppedBytes_ = 0;
+  uint64_t droppedOffset_ = 0;
+  int droppedTiles_ = 0;
 };
 
 }  // namespace rsmref
