@@ -27,7 +27,10 @@ CameraView makeCameraView(const Scene& scene, const Camera& camera) {
   if (camera.width < 1 || camera.height < 1 || camera.width > kMaxRasterSize || camera.height > kMaxRasterSize)
     throw Error("camera resolution " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
                 " is outside 1.." + std::to_string(kMaxRasterSize));
-  if (!(camera.yfov > 0.0f && camera.yfov < 3.13f)) throw Error("camera vertical field of view must be in (0, π)");
+  const double yfovDegrees = camera.yfov * (180.0 / 3.14159265358979323846);
+  if (!(yfovDegrees > 0.0 && yfovDegrees <= kMaxCameraYfovDegrees + 1e-4))
+    throw Error("camera vertical field of view " + std::to_string(yfovDegrees) + " degrees is not in (0, " +
+                std::to_string(static_cast<int>(kMaxCameraYfovDegrees)) + "] degrees");
   glm::vec3 forward = camera.target - camera.eye;
   if (!(glm::length(forward) > 0.0f)) throw Error("camera eye and target coincide");
   forward = glm::normalize(forward);

@@ -60,12 +60,16 @@ struct Light {
   float orthoHalfExtent = 0.0f;
 };
 
+// The widest vertical field of view the rasterizer takes (tan(yfov/2) stays below about 630), in degrees as the
+// setup file and --yfov give it.
+inline constexpr double kMaxCameraYfovDegrees = 179.0;
+
 struct Camera {
   std::string name;
   glm::vec3 eye{0.0f, 0.0f, 1.0f};
   glm::vec3 target{0.0f};
   glm::vec3 up{0.0f, 1.0f, 0.0f};
-  float yfov = 0.8f;  // vertical field of view, radians
+  float yfov = 0.8f;  // vertical field of view, radians, in (0, kMaxCameraYfovDegrees]
   int width = 512, height = 512;
   float znear = 0.0f, zfar = 0.0f;  // 0 = derived from the scene bounds
 };

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/error.h"
+#include "common/core/files.h"
 
 namespace rsmref {
 
@@ -135,15 +136,7 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
 }
 
 SetupOverrides parseSetupFile(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw InputError(path, "is a folder, not a setup file");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path, fs::exists(path, ec) ? "cannot open the setup file" : "no such setup file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  const std::string text = ss.str();
-  if (text.size() > (size_t(1) << 24)) throw InputError(path, "setup file is larger than 16 MiB");
-  return parseSetupJson(text, path);
+  return parseSetupJson(readRegularFile(path, kMaxTextInputBytes, "setup file"), path);
 }
 
 SetupOverrides mergeOverrides(const SetupOverrides& base, const SetupOverrides& top) {
@@ -211,8 +204,9 @@ Camera resolveCamera(const Scene& scene, const CameraOverrides& o, std::string* 
   if (o.target) c.target = *o.target;
   if (o.up) c.up = *o.up;
   if (o.yfovDegrees) {
-    if (!(*o.yfovDegrees > 0 && *o.yfovDegrees < 180))
-      throw Error("camera yfov " + fmt(*o.yfovDegrees) + " degrees is not in (0, 180)");
+    if (!(*o.yfovDegrees > 0 && *o.yfovDegrees <= kMaxCameraYfovDegrees))
+      throw Error("camera yfov " + fmt(*o.yfovDegrees) + " degrees is not in (0, " + fmt(kMaxCameraYfovDegrees) +
+                  "] degrees");
     c.yfov = static_cast<float>(*o.yfovDegrees * kDegrees);
   }
   if (o.width) c.width = *o.width;

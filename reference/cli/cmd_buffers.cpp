@@ -60,6 +60,7 @@ double msSince(std::chrono::steady_clock::time_point t) {
 }
 
 void runBuffers(const BuffersOptions& o) {
+  requireWritableOutputFolder("buffers", o.outDir);
   LoadedScene loaded = loadScene(o.scene);
   pipelineMemory(loaded, o.raster.rsmSize, kBytesPerCameraPixelBuffers).require("buffers");
   std::error_code ec;

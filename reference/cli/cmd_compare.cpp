@@ -65,6 +65,7 @@ void run(CompareArgs& a, int& exitCode) {
   std::vector<std::string> outputs = {jsonPath, htmlPath};
   for (const char* name : analysis::kPictureNames) outputs.push_back((fs::path(a.outDir) / name).string());
   refuseOverwritingInputs("compare", outputs, inputs);
+  requireWritableOutputFolder("compare", a.outDir);
 
   const Image test = readInput(a.test, a, exitCode);
   const Image ref = readInput(a.ref, a, exitCode);

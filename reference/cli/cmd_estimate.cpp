@@ -54,6 +54,7 @@ void run(EstimateArgs& a) {
   BlurOptions blur = a.blurOptions;
   blur.enabled = a.blurSwitch.enabled();
 
+  requireWritableOutputFile("estimate", a.output);
   LoadedScene loaded = loadScene(a.scene);
   {
     MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);

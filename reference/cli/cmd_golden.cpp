@@ -42,6 +42,7 @@ void run(GoldenArgs& a) {
   pj["rsmWeights"] = a.methods.weights;
   pj["blur"] = a.blurSwitch.enabled();
   const GoldenParams params = goldenParamsFromJson(pj, "command line");
+  requireWritableOutputFolder("golden", a.outDir);
   LoadedScene loaded = loadScene(a.scene);
   if (a.scene.resolution.empty()) loaded.camera.width = loaded.camera.height = 64;
   {

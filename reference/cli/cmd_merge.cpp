@@ -24,6 +24,7 @@ struct MergeOptions {
 void run(const MergeOptions& o) {
   setMemoryLimit(o.maxMemory);
   refuseOverwritingInputs("merge", {o.output}, o.parts);
+  requireWritableOutputFile("merge", o.output);
   std::vector<Image> parts;
   for (const auto& p : o.parts) parts.push_back(readExr(p));
   const Image merged = mergeReferenceParts(parts, o.parts);

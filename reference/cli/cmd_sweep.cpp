@@ -158,6 +158,7 @@ void run(SweepArgs& a, int& exitCode) {
     // Each `rsmref estimate` run checks its own output against the scene.
     refuseOverwritingInputs("sweep", outputs, {a.reference, a.scene});
   }
+  requireWritableOutputFolder("sweep", a.outDir);
   Image ref;
   try {
     ref = analysis::readComparisonInput(a.reference, analysis::InputTransfer::Auto, a.options.maskChannel);

@@ -47,10 +47,18 @@ struct ValidateArgs {
   throw Error(message);
 }
 
-json readJsonFile(const std::string& path, int& exitCode) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) fail(exitCode, kExitUnreadable, path + ": cannot open");
-  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+// A manifest or thresholds file: a few kilobytes; 1 MiB bounds the parser's memory (a JSON value costs tens of
+// bytes per input byte).
+constexpr uint64_t kMaxSmallJsonBytes = uint64_t(1) << 20;
+
+json readJsonFile(const std::string& path, const std::string& what, int& exitCode) {
+  std::string text;
+  try {
+    text = readRegularFile(path, kMaxSmallJsonBytes, what);
+  } catch (const InputError&) {
+    exitCode = kExitUnreadable;
+    throw;
+  }
   try {
     return json::parse(text);
   } catch (const json::exception& e) {
@@ -85,7 +93,7 @@ StageSet readStageSet(const std::string& dir, const std::vector<int>& wanted, bo
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) fail(exitCode, kExitUnreadable, dir + ": is not a readable folder");
   const std::string manifestPath = (fs::path(dir) / kGoldenManifestName).string();
-  if (fs::exists(manifestPath, ec)) s.manifest = readJsonFile(manifestPath, exitCode);
+  if (fs::exists(manifestPath, ec)) s.manifest = readJsonFile(manifestPath, "manifest", exitCode);
   for (int i : wanted) {
     const std::string path = s.file(i);
     if (!fs::exists(path, ec)) {
@@ -161,7 +169,7 @@ void run(ValidateArgs& a, int& exitCode) {
   // Thresholds first: a bad flag or file is reported before anything heavy runs.
   ThresholdTable table = thresholdTable();
   if (!a.thresholdsFile.empty()) {
-    const json tj = readJsonFile(a.thresholdsFile, exitCode);
+    const json tj = readJsonFile(a.thresholdsFile, "thresholds file", exitCode);
     try {
       applyThresholdOverrides(table, tj, a.thresholdsFile);
     } catch (const InputError& e) {
@@ -197,6 +205,7 @@ void run(ValidateArgs& a, int& exitCode) {
       inputs.push_back((fs::path(dir) / (std::string(kGoldenStageNames[i]) + ".exr")).string());
   }
   refuseOverwritingInputs("validate", outputs, inputs);
+  requireWritableOutputFolder("validate", outDir);
 
   std::vector<int> all;
   for (int i = 0; i < kGoldenStageCount; ++i) all.push_back(i);

@@ -15,7 +15,8 @@ void addSamplingOptions(CLI::App& cmd, EstimateOptions& e, const std::string& g)
   cmd.add_option("--seed", e.seed, "Seed of the per-pixel hash (docs/port-contract.md §1)")->default_val(0u)
       ->group(g);
   cmd.add_option("--indirect-scale", e.indirectScale, "Indirect buffer size per axis relative to the G-buffer "
-                                                      "(thesis: 256² for 512²)")->default_val(0.5f)->group(g);
+                                                      "(thesis: 256² for 512²), in (0, 1]")
+      ->default_val(0.5f)->check(CLI::Range(0.0f, 1.0f))->group(g);
 }
 
 void addMethodOptions(CLI::App& cmd, MethodOptions& m, EstimateOptions& e, const std::string& g) {
