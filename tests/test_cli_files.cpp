@@ -199,5 +199,12 @@ TEST(CliFiles, StaleTemporariesOfKilledRunsAreRemovedByTheNextWrite) {
   EXPECT_TRUE(fs::exists(other)) << "another output's temporary is not ours to remove";
 }
 
+// Output on standard output is checked as well: info into a full device was exit 0 with nothing written.
+TEST(CliFiles, AFullStandardOutputIsAnError) {
+  const auto r = test::runCommand("(" + rsmref() + " info > /dev/full)");  // the harness redirects stdout after
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_EQ(r.err, "rsmref: cannot write to standard output\n");
+}
+
 }  // namespace
 }  // namespace rsmref

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <iostream>
 
 #include <CLI/CLI.hpp>
 
@@ -40,6 +41,12 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rsmref: internal error: %s\n", e.what());
     return 1;
+  }
+  // Output on stdout (info, reference --points without -o) must not be lost silently either (`> /dev/full`).
+  std::cout.flush();
+  if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    std::fprintf(stderr, "rsmref: cannot write to standard output\n");
+    return exitCode != 0 ? exitCode : 1;
   }
   return exitCode;
 }
