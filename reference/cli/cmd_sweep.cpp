@@ -168,6 +168,7 @@ void run(SweepArgs& a, int& exitCode) {
     }
     refuseOverwritingInputs("sweep", outputs, inputs);
   }
+  requireWritableOutputFolder("sweep", a.outDir);
   Image ref;
   try {
     ref = analysis::readComparisonInput(a.reference, analysis::InputTransfer::Auto, a.options.maskChannel);
