@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <OpenImageIO/imageio.h>
 
@@ -164,4 +165,15 @@ TEST(ImageFormats, DataWindowsOtherThanTheDisplayWindowAreRefused) {
   const Image whole = readAnyImage(dir + "/whole.exr");
   EXPECT_EQ(whole.width, 64);
   EXPECT_EQ(whole.at(63, 63, 0), 0.25f);
+}
+
+// Issue 17: estimates that produce non-finite pixels are errors, never outputs (rsmref estimate checks its image
+// with nonFiniteProblem before writing; validate its port dumps).
+TEST(ImageFormats, NonFiniteProblemNamesTheFirstBadValue) {
+  Image img(4, 3, {"E_ind.R", "E_ind.G", "E_ind.B"});
+  for (float& v : img.pixels) v = 0.5f;
+  EXPECT_EQ(nonFiniteProblem(img), "");
+  img.at(2, 1, 1) = std::numeric_limits<float>::infinity();
+  img.at(3, 2, 0) = std::nanf("");
+  EXPECT_EQ(nonFiniteProblem(img), "pixel (2, 1) channel 'E_ind.G' is +Inf (and 1 more non-finite values)");
 }

@@ -176,20 +176,8 @@ void applyThresholdOverrides(ThresholdTable& table, const nlohmann::json& j, con
 }
 
 void requireFinitePixels(const Image& image, const std::string& file) {
-  const size_t nc = image.channels.size();
-  size_t first = image.pixels.size(), count = 0;
-  for (size_t i = 0; i < image.pixels.size(); ++i)
-    if (!std::isfinite(image.pixels[i])) {
-      if (count++ == 0) first = i;
-    }
-  if (count == 0) return;
-  const size_t pixel = first / nc;
-  const float v = image.pixels[first];
-  const std::string what = std::isnan(v) ? "NaN" : v > 0 ? "+Inf" : "-Inf";
-  throw InputError(file, "pixel (" + std::to_string(pixel % image.width) + ", " + std::to_string(pixel / image.width) +
-                             ") channel '" + image.channels[first % nc] + "' is " + what +
-                             (count > 1 ? " (and " + std::to_string(count - 1) + " more non-finite values)" : "") +
-                             ": a dump must hold finite values only");
+  const std::string problem = nonFiniteProblem(image);
+  if (!problem.empty()) throw InputError(file, problem + ": a dump must hold finite values only");
 }
 
 Image readStageDump(const std::string& path, int64_t maxPixels) {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <cctype>
 #include <cstdio>
@@ -141,6 +142,22 @@ void writeWithOpenImageIO(const std::string& path, const char* format, const cha
 }
 
 }  // namespace
+
+std::string nonFiniteProblem(const Image& image) {
+  const size_t nc = image.channels.size();
+  size_t first = image.pixels.size(), count = 0;
+  for (size_t i = 0; i < image.pixels.size(); ++i)
+    if (!std::isfinite(image.pixels[i])) {
+      if (count++ == 0) first = i;
+    }
+  if (count == 0) return "";
+  const size_t pixel = first / nc;
+  const float v = image.pixels[first];
+  const std::string what = std::isnan(v) ? "NaN" : v > 0 ? "+Inf" : "-Inf";
+  return "pixel (" + std::to_string(pixel % image.width) + ", " + std::to_string(pixel / image.width) + ") channel '" +
+         image.channels[first % nc] + "' is " + what +
+         (count > 1 ? " (and " + std::to_string(count - 1) + " more non-finite values)" : "");
+}
 
 void writeExr(const std::string& path, const Image& image, PixelType type) {
   using namespace OIIO;

@@ -58,6 +58,9 @@ float quantizeHalf(float v);
 // Writes an OpenEXR file atomically (a temporary file in the same folder, then rename), ZIP compressed.
 // Throws Error naming the path on failure; the destination is untouched then.
 void writeExr(const std::string& path, const Image& image, PixelType type = PixelType::Float);
+// "" when every value is finite, else "pixel (x, y) channel 'C' is NaN" (or +Inf, -Inf) for the first one, with
+// "(and N more non-finite values)": the one description of a non-finite image, for inputs and outputs alike.
+std::string nonFiniteProblem(const Image& image);
 // Reads an OpenEXR (or any OpenImageIO-readable) file, every channel as float. Throws InputError naming the
 // file and the problem. Refuses images larger than maxPixels before allocating. The parts of a multi-part file
 // that have part 0's data window are merged (a channel name that another part already has is prefixed with its

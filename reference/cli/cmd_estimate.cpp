@@ -137,6 +137,9 @@ void run(EstimateArgs& a) {
   img.matrices[channels::kAttrClipFromLight] = rsm.view.clipFromLight;
   img.matrices[channels::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;
   img.matrices[channels::kAttrClipFromCamera] = gbuffer.clipFromCamera;
+  // A non-finite estimate is a bug or an option out of range, never an output (issue 17).
+  if (const std::string problem = nonFiniteProblem(img); !problem.empty())
+    throw Error("estimate: the estimate's " + problem + "; nothing written");
   writeExr(a.output, img);
   std::printf("%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
               "%llu samples retrieved, %llu occluded\n",
