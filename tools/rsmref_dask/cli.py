@@ -1,0 +1,149 @@
+"""rsmref-dask: `rsmref reference` jobs as --tile slices on a Dask cluster (docs/distributed.md)."""
+import argparse
+import logging
+import os
+import sys
+import time
+
+from . import joblist
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _positive(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got '{text}'")
+    return value
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="rsmref-dask", description=__doc__,
+                                epilog="Exit status: 0 every job merged (or was already), 1 a job failed, "
+                                       "2 bad arguments or job list.")
+    p.add_argument("jobs", help="job list, JSON or YAML (docs/distributed.md)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--local", type=_positive, metavar="N",
+                       help="a LocalCluster of N worker processes on this machine (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    where.add_argument("--slurm", action="store_true", help="Slurm jobs as workers (dask-jobqueue SLURMCluster)")
+    where.add_argument("--sbatch-array", metavar="DIR",
+                       help="do not run: write a plain `sbatch --array` script per job, a dependent merge job "
+                            "and DIR/submit.sh")
+    p.add_argument("--work-dir", metavar="DIR",
+                   help="shared folder for slices, checkpoints and logs; every worker must see it at the same "
+                        "path (default: beside the job list, JOBS minus its extension + '.work')")
+    p.add_argument("--slices", type=_positive, default=8, help="slices per job when the job gives none (default 8)")
+    p.add_argument("--slice-threads", type=int, metavar="T",
+                   help="rsmref --threads of each slice (default: cores / N for --local, --slurm-cores for "
+                        "--slurm, 0 = all cores of the worker's machine otherwise)")
+    p.add_argument("--rsmref", metavar="PATH", help="the rsmref binary, same path on every worker "
+                                                   "(default: $RSMREF_BINARY, else build/reference/rsmref)")
+    p.add_argument("--summary", metavar="FILE", help="JSON summary (default: WORK/summary.json)")
+    p.add_argument("--keep-slices", action="store_true", help="keep slice EXRs and checkpoints after a merge")
+    bars = p.add_mutually_exclusive_group()
+    bars.add_argument("--progress", dest="progress", action="store_true", default=None,
+                      help="one progress bar per job on stderr (default: when stderr is a terminal)")
+    bars.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("-v", "--verbose", action="store_true", help="Dask's own log messages too")
+    s = p.add_argument_group("Slurm (--slurm; dask-jobqueue SLURMCluster, one worker process per Slurm job)")
+    s.add_argument("--slurm-jobs", type=_positive, default=4, help="Slurm jobs to keep running (default 4)")
+    s.add_argument("--slurm-cores", type=_positive, default=8, help="cores per Slurm job (default 8)")
+    s.add_argument("--slurm-memory", default="16GB", help="memory per Slurm job (default 16GB)")
+    s.add_argument("--slurm-walltime", default="02:00:00", help="time limit per Slurm job (default 02:00:00)")
+    s.add_argument("--slurm-queue", help="partition (sbatch -p)")
+    s.add_argument("--slurm-account", help="account (sbatch -A)")
+    s.add_argument("--slurm-directive", action="append", default=[], metavar="LINE",
+                   help="an extra sbatch option, e.g. --slurm-directive=--constraint=avx512 (repeatable)")
+    s.add_argument("--slurm-prologue", action="append", default=[], metavar="CMD",
+                   help="a shell line the job script runs before the worker, e.g. 'module load embree' (repeatable)")
+    s.add_argument("--print-job-script", action="store_true",
+                   help="print the Slurm job script dask-jobqueue would submit, and exit")
+    return p.parse_args(argv)
+
+
+def _rsmref_binary(args):
+    path = args.rsmref or os.environ.get("RSMREF_BINARY") or os.path.join(_ROOT, "build", "reference", "rsmref")
+    path = os.path.abspath(path)
+    if not (os.path.isfile(path) and os.access(path, os.X_OK)):
+        raise SystemExit(f"rsmref-dask: {path}: no rsmref binary there (build it with scripts/build, or give --rsmref)")
+    return path
+
+
+def _slurm_cluster(args, work_dir):
+    from dask_jobqueue import SLURMCluster
+    return SLURMCluster(cores=args.slurm_cores, processes=1, memory=args.slurm_memory, walltime=args.slurm_walltime,
+                        queue=args.slurm_queue, account=args.slurm_account,
+                        job_extra_directives=args.slurm_directive, job_script_prologue=args.slurm_prologue,
+                        log_directory=os.path.join(work_dir, "slurm-logs"), python=sys.executable)
+
+
+def _cluster(args, work_dir):
+    """(client, cluster or None, description, default slice threads)."""
+    import dask
+    from distributed import Client, LocalCluster
+    # A lost worker fails its slice at once (no silent rescheduling), so the driver counts every attempt itself;
+    # a worker holds only the slice it runs, so a killed worker takes no queued slice with it.
+    dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0})
+    if args.scheduler:
+        return Client(args.scheduler), None, f"scheduler {args.scheduler}", 0
+    if args.slurm:
+        cluster = _slurm_cluster(args, work_dir)
+        cluster.scale(jobs=args.slurm_jobs)
+        return Client(cluster), cluster, f"Slurm, {args.slurm_jobs} jobs of {args.slurm_cores} cores", args.slurm_cores
+    n = args.local or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, memory_limit=0, dashboard_address=None)
+    return Client(cluster), cluster, f"LocalCluster, {n} workers", max(1, (os.cpu_count() or 1) // n)
+
+
+def _log(message):
+    print(f"rsmref-dask: {message}", file=sys.stderr, flush=True)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    try:
+        jobs = joblist.load_jobs(args.jobs, args.slices)
+    except joblist.JobListError as e:
+        print(f"rsmref-dask: {e}", file=sys.stderr)
+        return 2
+    work_dir = os.path.abspath(args.work_dir or os.path.splitext(os.path.abspath(args.jobs))[0] + ".work")
+    if args.slurm and args.print_job_script:
+        print(_slurm_cluster(args, work_dir).job_script())
+        return 0
+    rsmref = _rsmref_binary(args)
+    os.makedirs(work_dir, exist_ok=True)
+    if args.sbatch_array:
+        from . import sbatch
+        sbatch.write_scripts(jobs, rsmref, work_dir, os.path.abspath(args.sbatch_array), args)
+        _log(f"wrote {args.sbatch_array}/submit.sh ({len(jobs)} jobs)")
+        return 0
+    if not args.verbose:  # a failed slice is reported by the driver; the workers' tracebacks say nothing more
+        os.environ["DASK_LOGGING__DISTRIBUTED"] = "critical"
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    import cloudpickle
+    from . import driver, slice_task
+    cloudpickle.register_pickle_by_value(slice_task)  # workers need rsmref and the shared folder, not this package
+    cloudpickle.register_pickle_by_value(driver)
+    start = time.monotonic()
+    client, cluster, where, default_threads = _cluster(args, work_dir)
+    try:
+        threads = args.slice_threads if args.slice_threads is not None else default_threads
+        progress = sys.stderr.isatty() if args.progress is None else args.progress
+        d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices, _log)
+        summaries = d.run()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    summary = {"cluster": where, "sliceThreads": threads, "workDir": work_dir,
+               "wallSeconds": round(time.monotonic() - start, 3), "jobs": summaries}
+    summary_path = os.path.abspath(args.summary or os.path.join(work_dir, "summary.json"))
+    driver.write_json_atomic(summary_path, summary)
+    failed = [s["name"] for s in summaries if s["status"] not in ("merged", "skipped")]
+    _log(f"{len(summaries) - len(failed)} of {len(summaries)} jobs done"
+         + (f"; failed: {', '.join(failed)}" if failed else "") + f"; summary in {summary_path}")
+    return 1 if failed else 0

@@ -1,0 +1,255 @@
+"""Schedules the slices of every job on a Dask cluster, retries failed slices, merges each job when its last
+slice lands, and writes the summary. State lives in the work folder (shared with the workers):
+
+    WORK/JOB/job.json                      the job's identity (flags, slice count, scene and setup by content)
+    WORK/JOB/slice-00003-of-00008.exr      a finished slice (rsmref writes it atomically)
+    WORK/JOB/slice-00003-of-00008.ck       its checkpoint: a retry resumes from it
+    WORK/JOB/slice-00003-of-00008.log      one JSON line per attempt's start and end
+    WORK/JOB/merged.json                   the merged output's SHA-256 and the job's summary
+
+so a driver run after a crash reuses every finished slice and merged output of an unchanged job.
+"""
+import hashlib
+import json
+import os
+import subprocess
+import time
+import uuid
+
+from . import exr, slice_task
+from .slice_task import slice_paths
+
+MAX_ATTEMPTS = 3
+
+
+def write_json_atomic(path, data):
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(data, f, indent=2)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _read_json(path):
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def sha256_file(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def run_merge(rsmref, parts, output):
+    """`rsmref merge` of a job's slices (runs on a worker; standard library only)."""
+    os.makedirs(os.path.dirname(output) or ".", exist_ok=True)
+    done = subprocess.run([rsmref, "merge"] + parts + ["-o", output], stdin=subprocess.DEVNULL,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"rsmref merge exited with status {done.returncode}: {done.stderr.strip()}")
+    return output
+
+
+def _last_attempt_stderr(job_dir, index, count):
+    text = slice_task.stderr_tail(job_dir, index, count)
+    return text.rsplit("--- attempt", 1)[-1].split("\n", 1)[-1].strip() if "--- attempt" in text else text
+
+
+class JobState:
+    def __init__(self, job, work_dir):
+        self.job = job
+        self.dir = os.path.join(work_dir, job.name)
+        self.identity = job.identity()
+        self.finished = {}      # slice index -> rsmref:stats of its EXR
+        self.failures = {}      # slice index -> failed attempts that started
+        self.status = "pending"
+        self.error = None
+        self.started = time.monotonic()
+        self.bar = None
+
+    def parts(self):
+        return [slice_paths(self.dir, i, self.job.slices)["exr"] for i in range(self.job.slices)]
+
+    def merged_marker(self):
+        return os.path.join(self.dir, "merged.json")
+
+    def already_merged(self):
+        marker = _read_json(self.merged_marker())
+        return (marker is not None and marker.get("identity") == self.identity and os.path.isfile(self.job.output)
+                and marker.get("sha256") == sha256_file(self.job.output)), marker
+
+    def prepare(self, log):
+        """Reads what earlier runs left: finished slices of the same job are kept, those of a changed one go."""
+        os.makedirs(self.dir, exist_ok=True)
+        manifest = os.path.join(self.dir, "job.json")
+        old = _read_json(manifest)
+        if old is not None and old.get("identity") != self.identity:
+            stale = [n for n in os.listdir(self.dir) if n.startswith("slice-") or n == "merged.json"]
+            log(f"{self.job.name}: the job changed since the last run; discarding {len(stale)} files of the old one")
+            for n in stale:
+                os.remove(os.path.join(self.dir, n))
+        write_json_atomic(manifest, {"identity": self.identity, "argv": self.job.reference_argv(),
+                                     "output": self.job.output})
+        for i, part in enumerate(self.parts()):
+            if os.path.isfile(part):
+                self.finished[i] = self.slice_stats(i)
+
+    def slice_stats(self, index):
+        try:
+            return exr.read_stats(slice_paths(self.dir, index, self.job.slices)["exr"])
+        except (OSError, ValueError, exr.ExrError):
+            return {}
+
+    def slice_summary(self, index):
+        events = slice_task.read_log(slice_paths(self.dir, index, self.job.slices)["log"])
+        starts = [e for e in events if e.get("event") == "start"]
+        ends = [e for e in events if e.get("event") == "end"]
+        stats = self.finished.get(index, {})
+        return {"index": index, "done": index in self.finished, "attempts": len(starts),
+                "retries": max(0, len(starts) - 1),
+                "resumedTiles": [e.get("checkpointTiles", 0) for e in starts[1:]],
+                "hosts": sorted({e.get("host", "?") for e in starts}),
+                "cpuSeconds": round(sum(e.get("cpuSeconds", 0.0) for e in ends), 3),
+                "wallSeconds": round(sum(e.get("wallSeconds", 0.0) for e in ends), 3),
+                "raysCast": stats.get("raysCast"), "pairs": stats.get("pairs"), "culled": stats.get("culled"),
+                "gatherCpuSeconds": stats.get("cpuSeconds")}
+
+    def summary(self):
+        slices = [self.slice_summary(i) for i in range(self.job.slices)]
+        total = lambda key: sum(s[key] or 0 for s in slices)
+        out = {"name": self.job.name, "output": self.job.output, "status": self.status,
+               "command": ["rsmref"] + self.job.reference_argv() + ["-o", self.job.output],
+               "slices": slices, "raysCast": total("raysCast"), "cpuSeconds": round(total("cpuSeconds"), 3),
+               "retries": total("retries"), "wallSeconds": round(time.monotonic() - self.started, 3)}
+        if self.error:
+            out["error"] = self.error
+        return out
+
+
+class Driver:
+    def __init__(self, client, jobs, work_dir, rsmref, slice_threads, progress, keep_slices, log):
+        self.client, self.work_dir, self.rsmref = client, work_dir, rsmref
+        self.slice_threads, self.progress, self.keep_slices, self.log = slice_threads, progress, keep_slices, log
+        self.states = [JobState(j, work_dir) for j in jobs]
+        self.pending = {}   # future key -> (kind, state, slice index, attempt)
+
+    def _submit_slice(self, futures, state, index, attempt):
+        key = f"rsmref-slice-{state.job.name}-{index}-{attempt}-{uuid.uuid4().hex[:8]}"
+        f = self.client.submit(slice_task.run_slice, self.rsmref, state.job.reference_argv(), state.dir, index,
+                               state.job.slices, self.slice_threads, key, key=key, pure=False, retries=0)
+        self.pending[f.key] = ("slice", state, index, attempt)
+        futures.add(f)
+
+    def _submit_merge(self, futures, state):
+        key = f"rsmref-merge-{state.job.name}-{uuid.uuid4().hex[:8]}"
+        f = self.client.submit(run_merge, self.rsmref, state.parts(), state.job.output, key=key, pure=False)
+        self.pending[f.key] = ("merge", state, None, 0)
+        state.status = "merging"
+        futures.add(f)
+
+    def _started(self, state, index, attempt_key):
+        events = slice_task.read_log(slice_paths(state.dir, index, state.job.slices)["log"])
+        return any(e.get("event") == "start" and e.get("attempt") == attempt_key for e in events)
+
+    def _fail_job(self, state, message, index=None):
+        state.status, state.error = "failed", {"message": message}
+        if index is not None:
+            state.error.update(slice=index, stderr=_last_attempt_stderr(state.dir, index, state.job.slices))
+        for key, (kind, other, _, _) in list(self.pending.items()):
+            if other is state:
+                self.client.cancel(key)
+                del self.pending[key]
+        self.log(f"{state.job.name}: failed: {message}")
+
+    def _slice_done(self, futures, state, index):
+        state.finished[index] = state.slice_stats(index)
+        if state.bar:
+            state.bar.update(1)
+        if len(state.finished) == state.job.slices:
+            self._submit_merge(futures, state)
+
+    def _slice_error(self, futures, state, index, attempt, future):
+        exc = future.exception()
+        name = type(exc).__name__
+        if name == "KilledWorker" and not self._started(state, index, future.key):
+            self._submit_slice(futures, state, index, attempt + 1)  # lost before it began: costs no attempt
+            return
+        state.failures[index] = state.failures.get(index, 0) + 1
+        reason = "its worker was lost" if name == "KilledWorker" else str(exc)
+        if state.failures[index] >= MAX_ATTEMPTS:
+            self._fail_job(state, f"slice {index}/{state.job.slices} failed {MAX_ATTEMPTS} times; last: {reason}",
+                           index)
+        else:
+            self.log(f"{state.job.name}: slice {index}/{state.job.slices} failed ({reason}); retrying")
+            self._submit_slice(futures, state, index, attempt + 1)
+
+    def _merged(self, state):
+        state.status = "merged"
+        summary = state.summary()
+        write_json_atomic(state.merged_marker(), {"identity": state.identity, "sha256": sha256_file(state.job.output),
+                                                  "summary": summary})
+        if not self.keep_slices:
+            for i in range(state.job.slices):
+                for k in ("exr", "ck"):
+                    p = slice_paths(state.dir, i, state.job.slices)[k]
+                    if os.path.exists(p):
+                        os.remove(p)
+        if state.bar:
+            state.bar.set_postfix_str("merged")
+        self.log(f"{state.job.name}: merged -> {state.job.output}")
+
+    def run(self):
+        from distributed import as_completed
+        futures = as_completed([], with_results=False)
+        for position, state in enumerate(self.states):
+            merged, marker = state.already_merged()
+            if merged:
+                state.status = "skipped"
+                self.log(f"{state.job.name}: {state.job.output} is already merged; skipped")
+                continue
+            state.prepare(self.log)
+            if self.progress:
+                from tqdm import tqdm
+                state.bar = tqdm(total=state.job.slices, initial=len(state.finished), desc=state.job.name,
+                                 unit="slice", position=position, leave=True, dynamic_ncols=True)
+            if len(state.finished) == state.job.slices:
+                self._submit_merge(futures, state)
+            for i in range(state.job.slices):
+                if i not in state.finished:
+                    self._submit_slice(futures, state, i, 1)
+        for future in futures:
+            entry = self.pending.pop(future.key, None)
+            if entry is None:
+                continue  # cancelled with its failed job
+            kind, state, index, attempt = entry
+            if future.status == "finished":
+                if kind == "slice":
+                    self._slice_done(futures, state, index)
+                else:
+                    self._merged(state)
+            elif kind == "slice":
+                self._slice_error(futures, state, index, attempt, future)
+            else:
+                self._fail_job(state, str(future.exception()))
+        for state in self.states:
+            if state.bar:
+                state.bar.close()
+        return self.summaries()
+
+    def summaries(self):
+        out = []
+        for state in self.states:
+            if state.status == "skipped":
+                marker = _read_json(state.merged_marker()) or {}
+                out.append(dict(marker.get("summary", {}), status="skipped"))
+            else:
+                out.append(state.summary())
+        return out

@@ -1,0 +1,166 @@
+"""The driver on a LocalCluster of 2 workers (issue 18's tests): a job list of three references (two scenes, one at
+two RSM sizes) merges to the bits of unsliced renders and a broken job fails alone with its error; a worker
+SIGKILLed mid-slice is retried and resumes from its checkpoint; a driver killed and rerun redoes no finished slice."""
+import os
+import signal
+import unittest
+
+from rsmref_dask import exr
+from rsmref_dask.slice_task import checkpoint_tiles, read_log, slice_paths
+import support
+from support import CORNELL, LEAK_WALL
+
+
+def starts(work_dir, job, count):
+    """Per slice, how many attempts have started (from the slices' logs)."""
+    return [sum(e.get("event") == "start" for e in read_log(slice_paths(os.path.join(work_dir, job), i, count)["log"]))
+            for i in range(count)]
+
+
+@unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
+class ThreeJobsAndABrokenOne(unittest.TestCase):
+    JOBS = {"cornell-rsm32": (CORNELL, ["--rsm-size", "32", "--resolution", "64x48"]),
+            "cornell-rsm64": (CORNELL, ["--rsm-size", "64", "--resolution", "64x48"]),
+            "leak-wall": (LEAK_WALL, ["--rsm-size", "32", "--resolution", "48x48", "--tile-size", "8"])}
+
+    @classmethod
+    def setUpClass(cls):
+        import tempfile
+        cls.tmp = tempfile.TemporaryDirectory(prefix="rsmref-dask-")
+        d = cls.tmp.name
+        cls.unsliced = {name: support.render_unsliced([scene] + flags, os.path.join(d, f"{name}-unsliced.exr"))
+                        for name, (scene, flags) in cls.JOBS.items()}
+        jobs = [{"name": name, "scene": scene, "args": flags, "output": f"out/{name}.exr", "slices": 3}
+                for name, (scene, flags) in cls.JOBS.items()]
+        jobs.insert(1, {"name": "broken", "scene": "no-such-scene", "output": "out/broken.exr", "slices": 2})
+        cls.work = os.path.join(d, "work")
+        cls.result = support.run_driver(support.write_jobs(d, jobs), "--local", "2", "--work-dir", cls.work)
+        assert os.path.exists(os.path.join(cls.work, "summary.json")), cls.result.stderr
+        cls.summary = support.read_summary(cls.work)
+        cls.dir = d
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_exit_status_names_the_failed_job(self):
+        self.assertEqual(self.result.returncode, 1, self.result.stderr)
+        self.assertIn("3 of 4 jobs done; failed: broken", self.result.stderr)
+
+    def test_every_good_job_merges_to_the_unsliced_bits(self):
+        for name in self.JOBS:
+            with self.subTest(job=name):
+                self.assertEqual(self.summary[name]["status"], "merged")
+                merged = os.path.join(self.dir, "out", f"{name}.exr")
+                self.assertTrue(exr.same_pixels(merged, self.unsliced[name]))
+                self.assertEqual(exr.read_string_attributes(merged)["rsmref:params"],
+                                 exr.read_string_attributes(self.unsliced[name])["rsmref:params"])
+
+    def test_the_slices_rays_add_up_to_the_unsliced_render(self):
+        for name in self.JOBS:
+            with self.subTest(job=name):
+                unsliced = exr.read_stats(self.unsliced[name])
+                job = self.summary[name]
+                self.assertGreater(unsliced["raysCast"], 0)
+                self.assertEqual(job["raysCast"], unsliced["raysCast"])
+                self.assertEqual(sum(s["pairs"] for s in job["slices"]), unsliced["pairs"])
+                self.assertEqual(sum(s["culled"] for s in job["slices"]), unsliced["culled"])
+                self.assertTrue(all(s["cpuSeconds"] > 0 and s["attempts"] == 1 for s in job["slices"]))
+                self.assertEqual(job["retries"], 0)
+
+    def test_the_broken_job_fails_alone_with_rsmrefs_error(self):
+        broken = self.summary["broken"]
+        self.assertEqual(broken["status"], "failed")
+        self.assertIn("failed 3 times", broken["error"]["message"])
+        self.assertIn("no-such-scene: no such file or folder", broken["error"]["stderr"])
+        self.assertEqual(broken["slices"][broken["error"]["slice"]]["attempts"], 3)
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "out", "broken.exr")))
+
+    def test_merged_jobs_leave_no_slice_images(self):
+        for name in self.JOBS:
+            left = [n for n in os.listdir(os.path.join(self.work, name)) if n.endswith((".exr", ".ck"))]
+            self.assertEqual(left, [], name)
+
+
+@unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
+class KilledWorker(unittest.TestCase):
+    def test_a_worker_killed_mid_slice_is_retried_and_resumes_from_its_checkpoint(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "128", "--resolution", "192x192", "--tile-size", "8"]
+        unsliced = support.render_unsliced([CORNELL] + flags, os.path.join(d, "unsliced.exr"))
+        work = os.path.join(d, "work")
+        driver = support.start_driver(support.write_jobs(d, [{"name": "c", "scene": CORNELL, "args": flags,
+                                                             "output": "c.exr", "slices": 2}]),
+                                      "--local", "2", "--work-dir", work)
+        self.addCleanup(lambda: driver.poll() is None and os.killpg(driver.pid, signal.SIGKILL))
+        job_dir = os.path.join(work, "c")
+
+        def running_slice():
+            for i in range(2):
+                p = slice_paths(job_dir, i, 2)
+                events = read_log(p["log"])
+                if any(e["event"] == "end" for e in events):
+                    continue
+                spawned = [e for e in events if e["event"] == "spawn"]
+                if spawned and checkpoint_tiles(p["ck"]) >= 8:
+                    start = [e for e in events if e["event"] == "start"][-1]
+                    return i, start["workerPid"], spawned[-1]["pid"]
+            return None
+        index, worker_pid, rsmref_pid = support.wait_for(running_slice, 120, "a slice with 8 tiles done")
+        tiles_at_kill = checkpoint_tiles(slice_paths(job_dir, index, 2)["ck"])
+        os.kill(worker_pid, signal.SIGKILL)
+        support.wait_for(lambda: support.process_gone(rsmref_pid), 10, "the killed worker's rsmref to exit with it")
+        out, _ = driver.communicate(timeout=300)
+        self.assertEqual(driver.returncode, 0, out)
+        self.assertTrue(exr.same_pixels(os.path.join(d, "c.exr"), unsliced))
+        job = support.read_summary(work)["c"]
+        killed = job["slices"][index]
+        self.assertEqual((killed["attempts"], killed["retries"], job["retries"]), (2, 1, 1))
+        self.assertGreaterEqual(killed["resumedTiles"][0], tiles_at_kill)
+        self.assertLess(killed["resumedTiles"][0], 192 * 192 // 64 // 2)
+        self.assertEqual(job["raysCast"], exr.read_stats(unsliced)["raysCast"])
+
+
+@unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
+class KilledDriver(unittest.TestCase):
+    def test_a_rerun_after_the_driver_was_killed_redoes_no_finished_slice(self):
+        d = support.temp_dir(self)
+        flags = {"a": ["--rsm-size", "64", "--resolution", "96x96", "--tile-size", "8"],
+                 "b": ["--rsm-size", "48", "--resolution", "96x96", "--tile-size", "8"]}
+        unsliced = {k: support.render_unsliced([CORNELL] + f, os.path.join(d, f"{k}-unsliced.exr"))
+                    for k, f in flags.items()}
+        jobs = support.write_jobs(d, [{"name": k, "scene": CORNELL, "args": f, "output": f"{k}.exr", "slices": 4}
+                                      for k, f in flags.items()])
+        work = os.path.join(d, "work")
+        driver = support.start_driver(jobs, "--local", "2", "--work-dir", work)
+        self.addCleanup(lambda: driver.poll() is None and os.killpg(driver.pid, signal.SIGKILL))
+        part = lambda job, i: slice_paths(os.path.join(work, job), i, 4)["exr"]
+        support.wait_for(lambda: any(os.path.exists(part("a", i)) for i in range(4)), 120, "a finished slice")
+        os.killpg(driver.pid, signal.SIGKILL)  # the driver and its LocalCluster, as when its machine goes down
+        driver.communicate(timeout=60)
+        finished = {k: [os.path.exists(part(k, i)) for i in range(4)] for k in flags}
+        self.assertFalse(os.path.exists(os.path.join(d, "a.exr")), "killed before job a could merge")
+        before = {k: starts(work, k, 4) for k in flags}
+
+        rerun = support.run_driver(jobs, "--local", "2", "--work-dir", work)
+        self.assertEqual(rerun.returncode, 0, rerun.stderr)
+        after = {k: starts(work, k, 4) for k in flags}
+        for k in flags:
+            self.assertTrue(exr.same_pixels(os.path.join(d, f"{k}.exr"), unsliced[k]), k)
+            for i in range(4):
+                if finished[k][i]:
+                    self.assertEqual(after[k][i], before[k][i], f"finished slice {k}/{i} was rendered again")
+                else:
+                    self.assertEqual(after[k][i], before[k][i] + 1, f"slice {k}/{i}")
+        self.assertGreater(sum(map(sum, finished.values())), 0)
+
+        mtime = {k: os.stat(os.path.join(d, f"{k}.exr")).st_mtime_ns for k in flags}
+        third = support.run_driver(jobs, "--local", "2", "--work-dir", work)
+        self.assertEqual(third.returncode, 0, third.stderr)
+        self.assertEqual({k: starts(work, k, 4) for k in flags}, after)
+        self.assertEqual({k: s["status"] for k, s in support.read_summary(work).items()}, {"a": "skipped", "b": "skipped"})
+        self.assertEqual({k: os.stat(os.path.join(d, f"{k}.exr")).st_mtime_ns for k in flags}, mtime)
+
+
+if __name__ == "__main__":
+    unittest.main()
