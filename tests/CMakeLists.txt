@@ -39,3 +39,27 @@ foreach(src ${test_sources})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The Dask driver (tools/rsmref_dask): Python unittest modules, run with the project venv's python by
+# tools/rsmref_dask/tests/run, which skips (exit 77) and says why when the venv or its packages are missing
+# (`./scripts/venv distributed`; scripts/test creates it). NAME:MODULE[:none when the venv is not needed].
+set(dask_tests
+  joblist:test_joblist:none
+  three_jobs:test_local_cluster.ThreeJobsAndABrokenOne
+  killed_worker:test_local_cluster.KilledWorker
+  killed_driver:test_local_cluster.KilledDriver
+  sbatch:test_sbatch)
+foreach(entry ${dask_tests})
+  string(REPLACE ":" ";" parts ${entry})
+  list(GET parts 0 name)
+  list(GET parts 1 module)
+  list(LENGTH parts n)
+  set(needs distributed)
+  if(n GREATER 2)
+    list(GET parts 2 needs)
+  endif()
+  add_test(NAME dask.${name}
+    COMMAND ${CMAKE_COMMAND} -E env RSMREF_BINARY=$<TARGET_FILE:rsmref>
+            ${CMAKE_SOURCE_DIR}/tools/rsmref_dask/tests/run ${module} ${needs})
+  set_tests_properties(dask.${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endforeach()

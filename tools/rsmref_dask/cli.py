@@ -7,6 +7,7 @@ import time
 
 from . import joblist
 
+SLICE_RESOURCE = "rsmref_slice"
 _ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
@@ -78,25 +79,28 @@ def _slurm_cluster(args, work_dir):
     return SLURMCluster(cores=args.slurm_cores, processes=1, memory=args.slurm_memory, walltime=args.slurm_walltime,
                         queue=args.slurm_queue, account=args.slurm_account,
                         job_extra_directives=args.slurm_directive, job_script_prologue=args.slurm_prologue,
+                        # One slice at a time per Slurm job (the slice uses its cores through rsmref --threads).
+                        worker_extra_args=["--resources", f"{SLICE_RESOURCE}=1"],
                         log_directory=os.path.join(work_dir, "slurm-logs"), python=sys.executable)
 
 
 def _cluster(args, work_dir):
-    """(client, cluster or None, description, default slice threads)."""
+    """(client, cluster or None, description, default slice threads, Dask resources a slice holds)."""
     import dask
     from distributed import Client, LocalCluster
     # A lost worker fails its slice at once (no silent rescheduling), so the driver counts every attempt itself;
     # a worker holds only the slice it runs, so a killed worker takes no queued slice with it.
     dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0})
     if args.scheduler:
-        return Client(args.scheduler), None, f"scheduler {args.scheduler}", 0
+        return Client(args.scheduler), None, f"scheduler {args.scheduler}", 0, None
     if args.slurm:
         cluster = _slurm_cluster(args, work_dir)
         cluster.scale(jobs=args.slurm_jobs)
-        return Client(cluster), cluster, f"Slurm, {args.slurm_jobs} jobs of {args.slurm_cores} cores", args.slurm_cores
+        return (Client(cluster), cluster, f"Slurm, {args.slurm_jobs} jobs of {args.slurm_cores} cores",
+                args.slurm_cores, {SLICE_RESOURCE: 1})
     n = args.local or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, memory_limit=0, dashboard_address=None)
-    return Client(cluster), cluster, f"LocalCluster, {n} workers", max(1, (os.cpu_count() or 1) // n)
+    return Client(cluster), cluster, f"LocalCluster, {n} workers", max(1, (os.cpu_count() or 1) // n), None
 
 
 def _log(message):
@@ -112,7 +116,8 @@ def main(argv=None):
         return 2
     work_dir = os.path.abspath(args.work_dir or os.path.splitext(os.path.abspath(args.jobs))[0] + ".work")
     if args.slurm and args.print_job_script:
-        print(_slurm_cluster(args, work_dir).job_script())
+        with _slurm_cluster(args, work_dir) as cluster:
+            print(cluster.job_script())
         return 0
     rsmref = _rsmref_binary(args)
     os.makedirs(work_dir, exist_ok=True)
@@ -129,11 +134,11 @@ def main(argv=None):
     cloudpickle.register_pickle_by_value(slice_task)  # workers need rsmref and the shared folder, not this package
     cloudpickle.register_pickle_by_value(driver)
     start = time.monotonic()
-    client, cluster, where, default_threads = _cluster(args, work_dir)
+    client, cluster, where, default_threads, resources = _cluster(args, work_dir)
     try:
         threads = args.slice_threads if args.slice_threads is not None else default_threads
         progress = sys.stderr.isatty() if args.progress is None else args.progress
-        d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices, _log)
+        d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices, _log, resources)
         summaries = d.run()
     finally:
         client.close()

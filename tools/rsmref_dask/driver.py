@@ -135,8 +135,8 @@ class JobState:
 
 
 class Driver:
-    def __init__(self, client, jobs, work_dir, rsmref, slice_threads, progress, keep_slices, log):
-        self.client, self.work_dir, self.rsmref = client, work_dir, rsmref
+    def __init__(self, client, jobs, work_dir, rsmref, slice_threads, progress, keep_slices, log, resources=None):
+        self.client, self.work_dir, self.rsmref, self.resources = client, work_dir, rsmref, resources
         self.slice_threads, self.progress, self.keep_slices, self.log = slice_threads, progress, keep_slices, log
         self.states = [JobState(j, work_dir) for j in jobs]
         self.pending = {}   # future key -> (kind, state, slice index, attempt)
@@ -144,7 +144,8 @@ class Driver:
     def _submit_slice(self, futures, state, index, attempt):
         key = f"rsmref-slice-{state.job.name}-{index}-{attempt}-{uuid.uuid4().hex[:8]}"
         f = self.client.submit(slice_task.run_slice, self.rsmref, state.job.reference_argv(), state.dir, index,
-                               state.job.slices, self.slice_threads, key, key=key, pure=False, retries=0)
+                               state.job.slices, self.slice_threads, key, key=key, pure=False, retries=0,
+                               resources=self.resources)
         self.pending[f.key] = ("slice", state, index, attempt)
         futures.add(f)
 
