@@ -103,8 +103,12 @@ def _cluster(args, work_dir):
     return Client(cluster), cluster, f"LocalCluster, {n} workers", max(1, (os.cpu_count() or 1) // n), None
 
 
-def _log(message):
-    print(f"rsmref-dask: {message}", file=sys.stderr, flush=True)
+def _log(message, bars=False):
+    if bars:  # above the progress bars, not through them
+        from tqdm import tqdm
+        tqdm.write(f"rsmref-dask: {message}", file=sys.stderr)
+    else:
+        print(f"rsmref-dask: {message}", file=sys.stderr, flush=True)
 
 
 def main(argv=None):
@@ -138,7 +142,8 @@ def main(argv=None):
     try:
         threads = args.slice_threads if args.slice_threads is not None else default_threads
         progress = sys.stderr.isatty() if args.progress is None else args.progress
-        d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices, _log, resources)
+        d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices,
+                          lambda m: _log(m, progress), resources)
         summaries = d.run()
     finally:
         client.close()
