@@ -117,6 +117,7 @@ class JobState:
                 "retries": max(0, len(starts) - 1),
                 "resumedTiles": [e.get("checkpointTiles", 0) for e in starts[1:]],
                 "hosts": sorted({e.get("host", "?") for e in starts}),
+                "workers": [e.get("worker") for e in starts],
                 "cpuSeconds": round(sum(e.get("cpuSeconds", 0.0) for e in ends), 3),
                 "wallSeconds": round(sum(e.get("wallSeconds", 0.0) for e in ends), 3),
                 "raysCast": stats.get("raysCast"), "pairs": stats.get("pairs"), "culled": stats.get("culled"),

@@ -55,6 +55,14 @@ def _die_with_parent():
     ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
+def _worker_address():
+    try:
+        from distributed import get_worker
+        return get_worker().address
+    except (ImportError, ValueError):
+        return None
+
+
 def _lock(path, wait_seconds):
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     deadline = time.monotonic() + wait_seconds
@@ -97,7 +105,8 @@ def run_slice(rsmref, argv, job_dir, index, count, threads, attempt, lock_wait_s
         command = [rsmref] + argv + ["--tile", f"{index}/{count}", "--checkpoint", paths["ck"], "--quiet",
                                      "-o", paths["exr"]] + (["--threads", str(threads)] if threads else [])
         _log(paths["log"], {"event": "start", "attempt": attempt, "host": socket.gethostname(),
-                            "workerPid": os.getpid(), "time": time.time(), "checkpointTiles": resumed})
+                            "worker": _worker_address(), "workerPid": os.getpid(), "time": time.time(),
+                            "checkpointTiles": resumed})
         start = time.monotonic()
         with open(paths["stderr"], "ab") as err:
             err.write(f"--- attempt {attempt} on {socket.gethostname()}\n".encode())

@@ -116,6 +116,7 @@ class KilledWorker(unittest.TestCase):
         job = support.read_summary(work)["c"]
         killed = job["slices"][index]
         self.assertEqual((killed["attempts"], killed["retries"], job["retries"]), (2, 1, 1))
+        self.assertNotEqual(killed["workers"][0], killed["workers"][1])  # the dead worker's address is gone
         self.assertGreaterEqual(killed["resumedTiles"][0], tiles_at_kill)
         self.assertLess(killed["resumedTiles"][0], 192 * 192 // 64 // 2)
         self.assertEqual(job["raysCast"], exr.read_stats(unsliced)["raysCast"])
