@@ -45,6 +45,7 @@ endforeach()
 # (`./scripts/venv distributed`; scripts/test creates it). NAME:MODULE[:none when the venv is not needed].
 set(dask_tests
   joblist:test_joblist:none
+  exr:test_exr:none
   three_jobs:test_local_cluster.ThreeJobsAndABrokenOne
   killed_worker:test_local_cluster.KilledWorker
   killed_driver:test_local_cluster.KilledDriver
