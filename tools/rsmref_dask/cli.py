@@ -92,7 +92,7 @@ def _cluster(args, work_dir):
     # a worker holds only the slice it runs, so a killed worker takes no queued slice with it.
     dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0})
     if args.scheduler:
-        return Client(args.scheduler), None, f"scheduler {args.scheduler}", 0, None
+        return Client(args.scheduler, timeout=30), None, f"scheduler {args.scheduler}", 0, None
     if args.slurm:
         cluster = _slurm_cluster(args, work_dir)
         cluster.scale(jobs=args.slurm_jobs)
@@ -138,7 +138,11 @@ def main(argv=None):
     cloudpickle.register_pickle_by_value(slice_task)  # workers need rsmref and the shared folder, not this package
     cloudpickle.register_pickle_by_value(driver)
     start = time.monotonic()
-    client, cluster, where, default_threads, resources = _cluster(args, work_dir)
+    try:
+        client, cluster, where, default_threads, resources = _cluster(args, work_dir)
+    except (OSError, TimeoutError) as e:
+        print(f"rsmref-dask: cannot start or reach the cluster ({args.scheduler or 'local'}): {e}", file=sys.stderr)
+        return 2
     try:
         threads = args.slice_threads if args.slice_threads is not None else default_threads
         progress = sys.stderr.isatty() if args.progress is None else args.progress
