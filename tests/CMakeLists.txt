@@ -54,7 +54,8 @@ set(dask_tests
   three_jobs:test_local_cluster.ThreeJobsAndABrokenOne
   killed_worker:test_local_cluster.KilledWorker
   killed_driver:test_local_cluster.KilledDriver
-  sbatch:test_sbatch)
+  sbatch:test_sbatch
+  paths:test_paths)
 foreach(entry ${dask_tests})
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 name)
