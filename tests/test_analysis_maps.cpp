@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "common/analysis/colormap.h"
@@ -99,4 +101,80 @@ TEST(Report, Base64MatchesRfc4648Vectors) {
   EXPECT_EQ(base64Encode("fo"), "Zm8=");
   EXPECT_EQ(base64Encode("foo"), "Zm9v");
   EXPECT_EQ(base64Encode("foobar"), "Zm9vYmFy");
+}
+
+TEST(MapRange, ParsesMaxPercentilesAndValues) {
+  EXPECT_EQ(parseMapRange("max").kind, MapRangeSpec::Kind::Max);
+  const MapRangeSpec p = parseMapRange("p99.9");
+  EXPECT_EQ(p.kind, MapRangeSpec::Kind::Percentile);
+  EXPECT_EQ(p.value, 99.9);
+  EXPECT_EQ(mapRangeName(p), "p99.9");
+  const MapRangeSpec v = parseMapRange("0.25");
+  EXPECT_EQ(v.kind, MapRangeSpec::Kind::Value);
+  EXPECT_EQ(v.value, 0.25);
+  for (const char* bad : {"p100", "p0", "p", "x", "-2", "0", "inf", "nan", "1e999", "p99x"})
+    EXPECT_THROW(parseMapRange(bad), Error) << bad;
+}
+
+// 100 valid values 0.01 .. 1.00 and an invalid 50: p90 interpolates at rank 89.1, ten values lie above it,
+// the invalid pixel counts nowhere; a field that is 0 at over 99 % of its pixels falls back to its max.
+TEST(MapRange, PercentileTopMaxAndClippedCount) {
+  std::vector<double> v;
+  std::vector<uint8_t> valid;
+  for (int i = 1; i <= 100; ++i) v.push_back(i / 100.0), valid.push_back(1);
+  v.push_back(50.0), valid.push_back(0);
+  const MapRange r = mapRange(v, valid, parseMapRange("p90"));
+  EXPECT_NEAR(r.hi, 0.90 + 0.1 * 0.01, 1e-12);
+  EXPECT_EQ(r.max, 1.0);
+  EXPECT_EQ(r.clipped, 10);
+  EXPECT_EQ(r.validPixels, 100);
+  EXPECT_EQ(mapRange(v, valid, parseMapRange("max")).clipped, 0);
+  EXPECT_EQ(mapRange(v, valid, parseMapRange("0.5")).clipped, 50);
+  std::vector<double> sparse(1000, 0.0);
+  sparse[3] = 2.0;
+  const MapRange s = mapRange(sparse, std::vector<uint8_t>(1000, 1), MapRangeSpec{});
+  EXPECT_EQ(s.hi, 2.0);
+  EXPECT_EQ(s.how, "max (p99 is 0)");
+  EXPECT_EQ(s.clipped, 0);
+}
+
+TEST(MapRange, ClippedValuesGetTheClipColoursAndTheBarShowsThem) {
+  const MapLegend magmaLegend{"t", 0.0, 1.0, "", true};
+  EXPECT_EQ(mapColour(1.5, MapKind::Magma, magmaLegend), kClipMagma);
+  EXPECT_NE(mapColour(1.0, MapKind::Magma, magmaLegend), kClipMagma);
+  MapLegend noClip = magmaLegend;
+  noClip.clip = false;
+  EXPECT_NE(mapColour(1.5, MapKind::Magma, noClip), kClipMagma);
+  const MapLegend div{"t", -2.0, 2.0, "", true};
+  EXPECT_EQ(mapColour(2.5, MapKind::Diverging, div), kClipDivergingHigh);
+  EXPECT_EQ(mapColour(-2.5, MapKind::Diverging, div), kClipDivergingLow);
+  // The clip colours are none of the bar's colours.
+  for (int i = 0; i < 256; ++i)
+    EXPECT_NE(mapColour(i / 255.0, MapKind::Magma, magmaLegend), kClipMagma);
+  for (int i = -100; i <= 100; ++i) {
+    const auto c = mapColour(i / 50.0, MapKind::Diverging, div);
+    EXPECT_NE(c, kClipDivergingHigh);
+    EXPECT_NE(c, kClipDivergingLow);
+  }
+  // The legend strip holds a swatch of each clip colour.
+  const Rgb8Image img = renderErrorMap(std::vector<double>(4, 0.0), 2, 2, std::vector<uint8_t>(4, 1), MapKind::Diverging, div);
+  int high = 0, low = 0;
+  for (size_t i = 0; i + 2 < img.rgb.size(); i += 3) {
+    const std::array<uint8_t, 3> c = {img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]};
+    high += c == kClipDivergingHigh;
+    low += c == kClipDivergingLow;
+  }
+  EXPECT_GT(high, 100);
+  EXPECT_GT(low, 100);
+}
+
+TEST(Histogram, CountsValidValuesInEqualBins) {
+  const std::vector<double> v = {0.0, 0.1, 0.26, 0.5, 0.99, 1.0, 7.0, NAN, 0.3};
+  const std::vector<uint8_t> valid = {1, 1, 1, 1, 1, 1, 1, 1, 0};
+  const Histogram h = histogram(v, valid, 0.0, 1.0, 4);
+  EXPECT_EQ(h.counts, (std::vector<int64_t>{2, 1, 1, 2}));  // 7 is outside, NaN and the invalid 0.3 skipped
+  const std::string svg = svgHistogram(h, "t", "x", {{0.5, "median"}});
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_EQ(std::count(svg.begin(), svg.end(), '\n'), 0);
+  EXPECT_NE(svg.find(">median<"), std::string::npos);
 }

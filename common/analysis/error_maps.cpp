@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "common/analysis/colormap.h"
 #include "common/analysis/font.h"
@@ -16,7 +17,7 @@ namespace {
 constexpr int kMinWidth = 320;
 constexpr int kPad = 6, kBarHeight = 12;
 constexpr std::array<uint8_t, 3> kBackground = {24, 24, 24};
-constexpr std::array<uint8_t, 3> kInvalid = {48, 48, 48};
+constexpr std::array<uint8_t, 3> kInvalid = kInvalidPixel;
 constexpr std::array<uint8_t, 3> kText = {235, 235, 235};
 
 int lineHeight(int scale) { return (kGlyphHeight + 4) * scale; }
@@ -40,10 +41,10 @@ void fill(Rgb8Image& img, int x0, int y0, int x1, int y1, const std::array<uint8
 }
 
 // Canvas of the magnified image plus `strip` rows below, background-filled.
-Rgb8Image canvas(int width, int height, int strip, int& scale) {
+Rgb8Image canvas(int width, int height, int strip, int& scale, int minWidth = kMinWidth) {
   scale = mapMagnification(width, height);
   Rgb8Image img;
-  img.width = std::max(width * scale, kMinWidth);
+  img.width = std::max(width * scale, minWidth);
   img.height = height * scale + strip;
   img.rgb.assign(static_cast<size_t>(img.width) * img.height * 3, 0);
   fill(img, 0, 0, img.width, img.height, kBackground);
@@ -99,41 +100,124 @@ ErrorFields errorFields(const Image& test, const ChannelSet& testSet, const Imag
   return f;
 }
 
-Rgb8Image renderErrorMap(const std::vector<double>& values, int width, int height, const std::vector<uint8_t>& valid,
-                         MapKind kind, const MapLegend& legend) {
-  int scale = 1;
-  const int canvasWidth = std::max(width * mapMagnification(width, height), kMinWidth);
-  Rgb8Image img = canvas(width, height, legendHeight(canvasWidth), scale);
-  const int ts = legendTextScale(img.width), lh = lineHeight(ts);
-  auto colourOf = [&](double t) {
-    const std::array<float, 3> c = kind == MapKind::Magma ? magma(t) : diverging(t);
-    return std::array<uint8_t, 3>{toByte(c[0]), toByte(c[1]), toByte(c[2])};
-  };
+MapRangeSpec parseMapRange(const std::string& text) {
+  const std::string bad = "--map-range must be max, pNN (0 < NN < 100, e.g. p99) or a positive number, not '" +
+                          text + "'";
+  MapRangeSpec spec;
+  if (text == "max") {
+    spec.kind = MapRangeSpec::Kind::Max;
+    return spec;
+  }
+  const bool percentile = !text.empty() && text[0] == 'p';
+  const std::string number = percentile ? text.substr(1) : text;
+  char* end = nullptr;
+  const double v = std::strtod(number.c_str(), &end);
+  if (number.empty() || end != number.c_str() + number.size() || !std::isfinite(v) || !(v > 0)) throw Error(bad);
+  if (percentile && !(v < 100)) throw Error(bad);
+  spec.kind = percentile ? MapRangeSpec::Kind::Percentile : MapRangeSpec::Kind::Value;
+  spec.value = v;
+  return spec;
+}
+
+std::string mapRangeName(const MapRangeSpec& spec) {
+  if (spec.kind == MapRangeSpec::Kind::Max) return "max";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, spec.kind == MapRangeSpec::Kind::Percentile ? "p%g" : "%g", spec.value);
+  return buf;
+}
+
+MapRange mapRange(const std::vector<double>& magnitudes, const std::vector<uint8_t>& valid, const MapRangeSpec& spec) {
+  MapRange r;
+  std::vector<double> v;
+  for (size_t p = 0; p < magnitudes.size(); ++p)
+    if (valid[p] && std::isfinite(magnitudes[p])) v.push_back(magnitudes[p]);
+  r.validPixels = static_cast<int64_t>(v.size());
+  for (double m : v) r.max = std::max(r.max, m);
+  switch (spec.kind) {
+    case MapRangeSpec::Kind::Max:
+      r.hi = r.max;
+      r.how = "max";
+      break;
+    case MapRangeSpec::Kind::Value:
+      r.hi = spec.value;
+      r.how = "value";
+      break;
+    case MapRangeSpec::Kind::Percentile:
+      r.hi = percentile(v, spec.value);
+      r.how = mapRangeName(spec);
+      if (!(r.hi > 0) && r.max > 0) {
+        r.hi = r.max;
+        r.how = "max (" + mapRangeName(spec) + " is 0)";
+      }
+      break;
+  }
+  for (double m : v) r.clipped += m > r.hi ? 1 : 0;
+  return r;
+}
+
+std::array<uint8_t, 3> mapColour(double v, MapKind kind, const MapLegend& legend) {
+  if (kind == MapKind::Diverging) {
+    if (legend.clip && v > legend.hi) return kClipDivergingHigh;
+    if (legend.clip && v < -legend.hi) return kClipDivergingLow;
+    const std::array<float, 3> c = diverging(legend.hi > 0 ? v / legend.hi : 0.0);
+    return {toByte(c[0]), toByte(c[1]), toByte(c[2])};
+  }
+  if (legend.clip && v > legend.hi) return kClipMagma;
   const double span = legend.hi - legend.lo;
-  auto normalised = [&](double v) {
-    if (kind == MapKind::Diverging) return legend.hi > 0 ? v / legend.hi : 0.0;
-    return span > 0 ? (v - legend.lo) / span : 0.0;
-  };
+  const std::array<float, 3> c = magma(span > 0 ? (v - legend.lo) / span : 0.0);
+  return {toByte(c[0]), toByte(c[1]), toByte(c[2])};
+}
+
+namespace {
+
+// Colours the map's pixels into img, each pixel a scale × scale block.
+void paintMap(Rgb8Image& img, const std::vector<double>& values, int width, int height,
+              const std::vector<uint8_t>& valid, int scale, MapKind kind, const MapLegend& legend) {
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
       const size_t p = static_cast<size_t>(y) * width + x;
-      putPixel(img, x, y, scale, valid[p] ? colourOf(normalised(values[p])) : kInvalid);
+      putPixel(img, x, y, scale, valid[p] ? mapColour(values[p], kind, legend) : kInvalid);
     }
-  // Colour bar across the strip, then the numbers at its ends (and 0 in the middle of a diverging bar).
-  const int top = height * scale + kPad, x0 = 8, x1 = img.width - 8;
-  for (int x = x0; x < x1; ++x) {
-    const double u = (x - x0 + 0.5) / static_cast<double>(x1 - x0);
+}
+
+// The colour bar (with clip swatches at its ends when legend.clip) and its numbers, from row top of img.
+void paintLegend(Rgb8Image& img, int top, MapKind kind, const MapLegend& legend) {
+  const int ts = legendTextScale(img.width), lh = lineHeight(ts);
+  constexpr int kSwatch = 12, kGap = 3;
+  const int x0 = 8, x1 = img.width - 8;
+  const int barTop = top + kPad;
+  const int b0 = legend.clip && kind == MapKind::Diverging ? x0 + kSwatch + kGap : x0;
+  const int b1 = legend.clip ? x1 - kSwatch - kGap : x1;
+  for (int x = b0; x < b1; ++x) {
+    const double u = (x - b0 + 0.5) / static_cast<double>(b1 - b0);
     const double t = kind == MapKind::Diverging ? 2.0 * u - 1.0 : u;
-    fill(img, x, top, x + 1, top + kBarHeight, colourOf(t));
+    const std::array<float, 3> c = kind == MapKind::Magma ? magma(t) : diverging(t);
+    fill(img, x, barTop, x + 1, barTop + kBarHeight, {toByte(c[0]), toByte(c[1]), toByte(c[2])});
   }
-  const int textY = top + kBarHeight + 4;
+  if (legend.clip) {
+    fill(img, x1 - kSwatch, barTop, x1, barTop + kBarHeight,
+         kind == MapKind::Diverging ? kClipDivergingHigh : kClipMagma);
+    if (kind == MapKind::Diverging) fill(img, x0, barTop, x0 + kSwatch, barTop + kBarHeight, kClipDivergingLow);
+  }
+  const int textY = barTop + kBarHeight + 4;
   const std::string lo = formatNumber(legend.lo), hi = formatNumber(legend.hi);
-  drawText(img.rgb, img.width, img.height, x0, textY, lo, ts, kText);
-  drawText(img.rgb, img.width, img.height, x1 - textWidth(hi, ts), textY, hi, ts, kText);
+  drawText(img.rgb, img.width, img.height, b0, textY, lo, ts, kText);
+  drawText(img.rgb, img.width, img.height, b1 - textWidth(hi, ts), textY, hi, ts, kText);
   if (kind == MapKind::Diverging)
-    drawText(img.rgb, img.width, img.height, (x0 + x1 - textWidth("0", ts)) / 2, textY, "0", ts, kText);
+    drawText(img.rgb, img.width, img.height, (b0 + b1 - textWidth("0", ts)) / 2, textY, "0", ts, kText);
   drawText(img.rgb, img.width, img.height, x0, textY + lh, legend.title, ts, kText);
   drawText(img.rgb, img.width, img.height, x0, textY + 2 * lh, legend.note, ts, kText);
+}
+
+}  // namespace
+
+Rgb8Image renderErrorMap(const std::vector<double>& values, int width, int height, const std::vector<uint8_t>& valid,
+                         MapKind kind, const MapLegend& legend) {
+  int scale = 1;
+  const int canvasWidth = std::max(width * mapMagnification(width, height), legend.minWidth);
+  Rgb8Image img = canvas(width, height, legendHeight(canvasWidth), scale, legend.minWidth);
+  paintMap(img, values, width, height, valid, scale, kind, legend);
+  paintLegend(img, height * scale, kind, legend);
   return img;
 }
 

@@ -157,3 +157,69 @@ std::string svgPlot(const PlotSpec& spec) {
 }
 
 }  // namespace rsmref::analysis
+
+namespace rsmref::analysis {
+
+Histogram histogram(const std::vector<double>& values, const std::vector<uint8_t>& valid, double lo, double hi,
+                    int bins) {
+  Histogram h;
+  h.lo = lo;
+  h.hi = hi > lo ? hi : lo + 1.0;  // an all-equal field still gets a bar
+  h.counts.assign(static_cast<size_t>(std::max(bins, 1)), 0);
+  const double width = (h.hi - h.lo) / static_cast<double>(h.counts.size());
+  for (size_t p = 0; p < values.size(); ++p) {
+    const double v = values[p];
+    if (!valid[p] || !std::isfinite(v) || v < h.lo || v > h.hi) continue;
+    const size_t b = std::min(static_cast<size_t>((v - h.lo) / width), h.counts.size() - 1);
+    ++h.counts[b];
+  }
+  return h;
+}
+
+std::string svgHistogram(const Histogram& h, const std::string& title, const std::string& xLabel,
+                         const std::vector<HistogramMarker>& markers, int width, int height) {
+  const int left = 48, right = 12, top = 24, bottom = 40;
+  const double plotW = width - left - right, plotH = height - top - bottom;
+  int64_t maxCount = 1;
+  for (int64_t c : h.counts) maxCount = std::max(maxCount, c);
+  const double decades = std::max(1.0, std::ceil(std::log10(static_cast<double>(maxCount)) + 1e-12));
+  auto yOf = [&](double count) { return top + plotH * (1.0 - std::log10(count) / decades); };
+  auto xOf = [&](double v) { return left + plotW * (v - h.lo) / (h.hi - h.lo); };
+  std::ostringstream s;
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"hist\" width=\"" << width << "\" height=\"" << height
+    << "\" viewBox=\"0 0 " << width << " " << height << "\" font-family=\"sans-serif\" font-size=\"11\">"
+    << "<rect width=\"100%\" height=\"100%\" fill=\"#222\"/>"
+    << "<text x=\"" << left << "\" y=\"15\" fill=\"#ddd\" font-size=\"12\">" << esc(title) << "</text>";
+  // Bars: a bin of count c rises from count 1 (the axis) to c on the log axis; a count of 1 shows as a sliver.
+  const double bw = plotW / static_cast<double>(h.counts.size());
+  for (size_t b = 0; b < h.counts.size(); ++b) {
+    if (h.counts[b] == 0) continue;
+    const double y = std::min(yOf(static_cast<double>(h.counts[b])), top + plotH - 1.5);
+    s << "<rect x=\"" << num(left + b * bw) << "\" y=\"" << num(y) << "\" width=\"" << num(std::max(bw - 0.5, 0.5))
+      << "\" height=\"" << num(top + plotH - y) << "\" fill=\"#c0588a\"><title>"
+      << num(h.lo + b * (h.hi - h.lo) / h.counts.size()) << " .. "
+      << num(h.lo + (b + 1) * (h.hi - h.lo) / h.counts.size()) << ": " << h.counts[b] << "</title></rect>";
+  }
+  for (int d = 0; d <= static_cast<int>(decades); ++d) {
+    const double y = yOf(std::pow(10.0, d));
+    s << "<line x1=\"" << left << "\" x2=\"" << left + plotW << "\" y1=\"" << num(y) << "\" y2=\"" << num(y)
+      << "\" stroke=\"#444\"/><text x=\"" << left - 4 << "\" y=\"" << num(y + 4)
+      << "\" fill=\"#bbb\" text-anchor=\"end\">1e" << d << "</text>";
+  }
+  for (double v : linearTicks(h.lo, h.hi))
+    s << "<text x=\"" << num(xOf(v)) << "\" y=\"" << num(top + plotH + 14) << "\" fill=\"#bbb\" text-anchor=\"middle\">"
+      << num(v) << "</text>";
+  s << "<text x=\"" << num(left + plotW / 2) << "\" y=\"" << height - 6 << "\" fill=\"#ddd\" text-anchor=\"middle\">"
+    << esc(xLabel) << "; count, log scale</text>";
+  for (size_t i = 0; i < markers.size(); ++i) {
+    const double x = xOf(std::clamp(markers[i].value, h.lo, h.hi));
+    s << "<line x1=\"" << num(x) << "\" x2=\"" << num(x) << "\" y1=\"" << top << "\" y2=\"" << num(top + plotH)
+      << "\" stroke=\"" << kColours[(i + 2) % 8] << "\" stroke-dasharray=\"3,2\"/><text x=\"" << num(x + 2)
+      << "\" y=\"" << top + 10 + 11 * static_cast<int>(i) << "\" fill=\"" << kColours[(i + 2) % 8] << "\">"
+      << esc(markers[i].label) << "</text>";
+  }
+  s << "</svg>";
+  return s.str();
+}
+
+}  // namespace rsmref::analysis
