@@ -13,6 +13,7 @@
 #include <string>
 
 #include "common/analysis/compare.h"
+#include "common/analysis/report.h"
 #include "common/analysis/validate.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
@@ -139,7 +140,7 @@ inline Outcome readComparisonBytes(const uint8_t* data, size_t size) {
       try {
         const analysis::CompareResult r = analysis::runComparison(image, path, image, path, nullptr, options);
         analysis::ReportInputs in{path, path, "", &image, &image, &options};
-        analysis::reportHtml(analysis::reportJson(r, in), {});
+        analysis::reportHtml(analysis::reportJson(r, in), {}, analysis::reportPlanes(r, image, image));
       } catch (const Error&) {
       }
     }

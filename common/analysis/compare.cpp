@@ -55,32 +55,30 @@ std::vector<float> flipInput(const Image& img, const ChannelSet& set, bool clamp
   return out;
 }
 
-std::string htmlEscape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
-
-std::string fmt(const nlohmann::json& v) {
-  if (v.is_null()) return "n/a";
-  if (v.is_number_float()) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.6g", v.get<double>());
-    return buf;
-  }
-  if (v.is_string()) return v.get<std::string>();
-  return dumpJson(v, -1);
-}
-
 }  // namespace
+
+MapRangeSpec relativeMapRange(const MapRangeSpec& spec) {
+  return spec.kind == MapRangeSpec::Kind::Value ? MapRangeSpec{} : spec;
+}
+
+std::string rangeNote(const MapRange& range) {
+  char buf[160];
+  const double pct = range.validPixels > 0 ? 100.0 * static_cast<double>(range.clipped) / range.validPixels : 0.0;
+  if (range.clipped > 0)
+    std::snprintf(buf, sizeof buf, "top = %s, max %.3g, %lld px (%.2g%%) above", range.how.c_str(), range.max,
+                  static_cast<long long>(range.clipped), pct);
+  else
+    std::snprintf(buf, sizeof buf, "top = %s, max %.3g, none above", range.how.c_str(), range.max);
+  return buf;
+}
+
+nlohmann::json mapRangeJson(const MapRange& range) {
+  return {{"top", range.hi},
+          {"max", range.max},
+          {"how", range.how},
+          {"clippedPixels", range.clipped},
+          {"clippedFraction", range.validPixels > 0 ? static_cast<double>(range.clipped) / range.validPixels : 0.0}};
+}
 
 std::string dumpJson(const nlohmann::json& j, int indent) {
   return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
@@ -319,24 +317,26 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
   if (options.maps) {
     t0 = Clock::now();
     const int W = ref.width, H = ref.height;
-    const ErrorFields f = errorFields(*t, r.testSet, ref, r.set);
-    double maxSigned = 0, maxAbs = 0, maxRel = 0;
-    for (size_t p = 0; p < r.valid.size(); ++p) {
-      if (!r.valid[p]) continue;
-      maxSigned = std::max(maxSigned, std::fabs(f.signedDiff[p]));
-      maxAbs = std::max(maxAbs, f.absError[p]);
-      maxRel = std::max(maxRel, f.relError[p]);
-    }
+    r.fields = errorFields(*t, r.testSet, ref, r.set);
+    const ErrorFields& f = r.fields;
+    std::vector<double> absSigned(f.signedDiff.size());
+    for (size_t p = 0; p < absSigned.size(); ++p) absSigned[p] = std::fabs(f.signedDiff[p]);
+    const MapRange rs = mapRange(absSigned, r.valid, options.mapRange),
+                   ra = mapRange(f.absError, r.valid, options.mapRange),
+                   rr = mapRange(f.relError, r.valid, relativeMapRange(options.mapRange));
+    r.mapRanges["diff_signed.png"] = rs;
+    r.mapRanges["error_abs.png"] = ra;
+    r.mapRanges["error_rel.png"] = rr;
     const std::string what = r.set.rgbTriplet ? "lum. " : "";
     const std::string testName = r.scale != 1.0 ? "K test" : "test";
-    r.pictures["diff_signed.png"] = renderErrorMap(f.signedDiff, W, H, r.valid, MapKind::Diverging,
-                                                   {what + testName + " - ref", -maxSigned, maxSigned,
-                                                    "red: test brighter, blue: test darker"});
+    r.pictures["diff_signed.png"] =
+        renderErrorMap(f.signedDiff, W, H, r.valid, MapKind::Diverging,
+                       {what + testName + " - ref, red: brighter", -rs.hi, rs.hi, rangeNote(rs), true});
     r.pictures["error_abs.png"] = renderErrorMap(f.absError, W, H, r.valid, MapKind::Magma,
-                                                 {what + "|" + testName + " - ref|", 0.0, maxAbs, "magma, range 0..max"});
-    r.pictures["error_rel.png"] = renderErrorMap(
-        f.relError, W, H, r.valid, MapKind::Magma,
-        {"relative error sqrt(d2/(r2+0.01))", 0.0, maxRel, "magma, range 0..max"});
+                                                 {what + "|" + testName + " - ref|", 0.0, ra.hi, rangeNote(ra), true});
+    r.pictures["error_rel.png"] = renderErrorMap(f.relError, W, H, r.valid, MapKind::Magma,
+                                                 {"relative error sqrt(d2/(r2+0.01))", 0.0, rr.hi, rangeNote(rr), true});
+    r.errorHistogram = histogram(f.absError, r.valid, 0.0, ra.max, kHistogramBins);
     if (r.hasFlip) {
       std::vector<double> fm(r.flipMap.begin(), r.flipMap.end());
       char note[96];
@@ -344,6 +344,7 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
       r.pictures["flip.png"] = renderErrorMap(fm, W, H, r.valid, MapKind::Magma,
                                               {r.flipMode == FlipMode::Hdr ? "HDR-FLIP" : "LDR-FLIP", 0.0, 1.0,
                                                note});
+      r.flipHistogram = histogram(fm, r.valid, 0.0, 1.0, kHistogramBins);
     }
     r.displayScale = displayScale(ref, r.set, r.valid);
     char cap[96];
@@ -402,6 +403,7 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
                      {"flip", flipModeName(r.flipMode)},
                      {"flipRequested", flipModeName(o.flip)},
                      {"scale", o.fitScale ? json("auto") : json(o.scale)},
+                     {"mapRange", mapRangeName(o.mapRange)},
                      {"relMseEpsilon", kRelMseEpsilon},
                      {"ssim", {{"window", 2 * kSsimRadius + 1}, {"sigma", kSsimSigma}, {"K1", kSsimK1},
                                {"K2", kSsimK2}, {"dynamicRange", "max of the reference's luminance"}}},
@@ -477,103 +479,19 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
   }
   if (!r.pictures.empty()) {
     j["maps"] = json::object();
-    for (const auto& [name, img] : r.pictures) j["maps"][name] = {{"width", img.width}, {"height", img.height}};
+    const int mag = mapMagnification(in.ref->width, in.ref->height);
+    for (const auto& [name, img] : r.pictures) {
+      j["maps"][name] = {{"width", img.width}, {"height", img.height}, {"magnification", mag}};
+      auto range = r.mapRanges.find(name);
+      if (range != r.mapRanges.end()) j["maps"][name]["range"] = mapRangeJson(range->second);
+    }
     j["displayScale"] = r.displayScale;
+    auto histogramJson = [](const Histogram& h) { return json{{"lo", h.lo}, {"hi", h.hi}, {"counts", h.counts}}; };
+    j["histograms"] = {{"absError", histogramJson(r.errorHistogram)}};
+    if (r.hasFlip) j["histograms"]["flip"] = histogramJson(r.flipHistogram);
   }
   j["timingMs"] = r.timingsMs;
   return j;
-}
-
-std::string reportHtml(const nlohmann::json& j, const std::map<std::string, std::string>& png) {
-  std::ostringstream h;
-  auto uri = [&](const std::string& name) {
-    auto it = png.find(name);
-    return it == png.end() ? std::string() : "data:image/png;base64," + base64Encode(it->second);
-  };
-  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>rsmref compare: "
-    << htmlEscape(j["test"]["path"].get<std::string>()) << " vs " << htmlEscape(j["reference"]["path"].get<std::string>())
-    << "</title>\n<style>body{font-family:sans-serif;background:#181818;color:#ddd;margin:16px}"
-       "table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #444;padding:2px 8px;text-align:left}"
-       "td.n{text-align:right;font-family:monospace}.grid{display:flex;flex-wrap:wrap;gap:12px}"
-       "figure{margin:0}figcaption{font-size:13px}img{image-rendering:pixelated;display:block}"
-       "#ab{cursor:pointer}pre{background:#222;padding:8px;overflow:auto;font-size:12px}</style></head><body>\n";
-  h << "<h1>rsmref compare</h1>\n<p>test <code>" << htmlEscape(j["test"]["path"].get<std::string>())
-    << "</code> vs reference <code>" << htmlEscape(j["reference"]["path"].get<std::string>()) << "</code>; "
-    << htmlEscape(j["tool"].get<std::string>()) << "</p>\n";
-  if (png.count("test.png") && png.count("reference.png")) {
-    h << "<h2>A/B</h2>\n<p>Click the image or press space to flip between test and reference. Showing: <b "
-         "id=\"abname\">test</b></p>\n<img id=\"ab\" alt=\"A/B\" src=\""
-      << uri("test.png") << "\">\n";
-    h << "<script>(function(){var a='" << uri("test.png") << "',b='" << uri("reference.png")
-      << "',t=true,img=document.getElementById('ab'),nm=document.getElementById('abname');"
-         "function flip(){t=!t;img.src=t?a:b;nm.textContent=t?'test':'reference';}"
-         "img.addEventListener('click',flip);document.addEventListener('keydown',function(e){"
-         "if(e.key===' '||e.key==='a'||e.key==='b'){e.preventDefault();flip();}});})();</script>\n";
-  }
-  h << "<h2>Images and error maps</h2>\n<div class=\"grid\">\n";
-  const std::pair<const char*, const char*> order[] = {
-      {"test.png", "test (tone-mapped)"},       {"reference.png", "reference (tone-mapped)"},
-      {"diff_signed.png", "signed difference"}, {"error_abs.png", "absolute error"},
-      {"error_rel.png", "relative error"},      {"flip.png", "FLIP"}};
-  for (const auto& [name, caption] : order) {
-    if (!png.count(name)) continue;
-    h << "<figure><img class=\"map\" alt=\"" << name << "\" src=\"" << uri(name) << "\"><figcaption>" << caption
-      << " (" << name << ")</figcaption></figure>\n";
-  }
-  h << "</div>\n";
-  const nlohmann::json scale = j.contains("scale") && j["scale"].is_object() ? j["scale"] : nlohmann::json::object();
-  const bool scaled = scale.contains("k") && scale["k"].is_number() && scale["k"].get<double>() != 1.0 &&
-                      scale.contains("metricsBeforeScale") &&
-                      scale["metricsBeforeScale"].is_object();
-  const nlohmann::json before = scaled ? scale["metricsBeforeScale"] : nlohmann::json();
-  // The number before scaling under the same keys, or nullptr.
-  auto beforeOf = [&](const std::string& k, const std::string& k2) -> const nlohmann::json* {
-    if (!scaled || !before.contains(k)) return nullptr;
-    if (k2.empty()) return &before[k];
-    return before[k].is_object() && before[k].contains(k2) ? &before[k][k2] : nullptr;
-  };
-  if (scaled || scale.value("fitted", false)) {  // the default K = 1 needs no section
-    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"])) << "</b> ("
-      << (scale.value("fitted", false) ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
-                                           : "given with --scale")
-      << ")." << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
-                           "numbers before scaling."
-                         : "")
-      << "</p>\n";
-  }
-  h << "<h2>Metrics</h2>\n<table><tr><th>metric</th><th>value</th>" << (scaled ? "<th>before scaling</th>" : "")
-    << "</tr>\n";
-  auto row = [&](const std::string& k, const nlohmann::json& v, const nlohmann::json* b = nullptr) {
-    h << "<tr><td>" << htmlEscape(k) << "</td><td class=\"n\">" << htmlEscape(fmt(v)) << "</td>";
-    if (scaled) h << "<td class=\"n\">" << (b ? htmlEscape(fmt(*b)) : "") << "</td>";
-    h << "</tr>\n";
-  };
-  for (const auto& [k, v] : j["metrics"].items()) {
-    if (v.is_object()) {
-      for (const auto& [k2, v2] : v.items()) row(k + "." + k2, v2, beforeOf(k, k2));
-    } else {
-      row(k, v, beforeOf(k, ""));
-    }
-  }
-  for (const char* section : {"flip", "leak"}) {
-    if (!j.contains(section)) continue;
-    for (const auto& [k, v] : j[section].items()) {
-      if (v.is_object()) {
-        for (const auto& [k2, v2] : v.items()) row(std::string(section) + "." + k + "." + k2, v2);
-      } else {
-        row(std::string(section) + "." + k, v);
-      }
-    }
-  }
-  h << "</table>\n<h2>Parameters</h2>\n<pre>" << htmlEscape(dumpJson(j["parameters"])) << "</pre>\n";
-  h << "<h3>Test image</h3>\n<pre>" << htmlEscape(dumpJson(j["test"])) << "</pre>\n";
-  h << "<h3>Reference image</h3>\n<pre>" << htmlEscape(dumpJson(j["reference"])) << "</pre>\n";
-  // Records in the DOM how many images decoded, so a headless browser's --dump-dom shows whether they render.
-  h << "<script>window.addEventListener('load',function(){var n=0,a=document.images;for(var i=0;i<a.length;i++)"
-       "if(a[i].complete&&a[i].naturalWidth>0)n++;document.body.setAttribute('data-images-loaded',n+'/'+a.length);"
-       "});</script>\n";
-  h << "</body></html>\n";
-  return h.str();
 }
 
 std::string summaryText(const CompareResult& r) {

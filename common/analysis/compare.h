@@ -13,6 +13,7 @@
 #include "common/analysis/flip.h"
 #include "common/analysis/leak.h"
 #include "common/analysis/metrics.h"
+#include "common/analysis/plot.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 
@@ -48,6 +49,7 @@ struct CompareOptions {
   double pixelsPerDegree = defaultPixelsPerDegree();
   FlipMode flip = FlipMode::Auto;
   bool maps = true;                 // compute the error-map pictures
+  MapRangeSpec mapRange;            // --map-range: the top of the signed, absolute and relative maps' bars
   // --scale: compare K · test with the reference; fitScale: K is the least-squares fit (fitTestScale).
   bool fitScale = false;
   double scale = 1.0;
@@ -104,8 +106,12 @@ struct CompareResult {
   std::vector<float> flipMap;
   std::optional<LeakMeasures> leak;
   std::string leakUnavailable;  // why leak is absent
-  // The pictures, by file name ("diff_signed.png"), when options.maps.
+  // The pictures, by file name ("diff_signed.png"), when options.maps, with the range of each error map, the
+  // per-pixel fields they show, and the histograms of |error| (0 .. its max) and of FLIP (0 .. 1).
   std::map<std::string, Rgb8Image> pictures;
+  std::map<std::string, MapRange> mapRanges;
+  ErrorFields fields;
+  Histogram errorHistogram, flipHistogram;
   double displayScale = 1;
   std::map<std::string, double> timingsMs;
 };
@@ -121,6 +127,16 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
 CompareResult runComparison(const Image& test, const std::string& testPath, const Image& ref,
                             const std::string& refPath, const Image* testNoVis, const CompareOptions& options);
 
+// Bins of the report's histograms.
+inline constexpr int kHistogramBins = 64;
+
+// The range of the relative-error map for a --map-range: a fixed value is in the image's units, which mean
+// nothing for a ratio, so the relative map then keeps the default (p99).
+MapRangeSpec relativeMapRange(const MapRangeSpec& spec);
+// The legend line of a map's range ("top = p99, max 2.69, 655 px (1%) above") and its report.json object.
+std::string rangeNote(const MapRange& range);
+nlohmann::json mapRangeJson(const MapRange& range);
+
 struct ReportInputs {
   std::string testPath, refPath, testNoVisPath;
   const Image* test = nullptr;
@@ -134,9 +150,6 @@ nlohmann::json reportJson(const CompareResult& result, const ReportInputs& input
 // JSON text of a report: strings that are not UTF-8 (a channel name, a header string or a path taken from a
 // stranger's file) are written with U+FFFD in place of each bad byte instead of throwing (found by fuzz_image).
 std::string dumpJson(const nlohmann::json& j, int indent = 2);
-
-// A self-contained HTML page: pngFiles maps picture names to their PNG bytes (embedded as data: URIs).
-std::string reportHtml(const nlohmann::json& report, const std::map<std::string, std::string>& pngFiles);
 
 // A short plain-text summary table for stdout.
 std::string summaryText(const CompareResult& result);

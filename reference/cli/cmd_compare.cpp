@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "common/analysis/compare.h"
+#include "common/analysis/report.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "reference/cli/commands.h"
@@ -25,19 +26,11 @@ constexpr int kExitUnreadable = 4;
 
 struct CompareArgs {
   std::string test, ref, outDir, testNoVis;
-  std::string flip = "auto", inputTransfer = "auto", scale = "1";
+  std::string flip = "auto", inputTransfer = "auto", scale = "1", mapRange = "p99";
   bool jsonOnly = false;
   analysis::CompareOptions options;
   std::string maxMemory;
 };
-
-std::string readBytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::ostringstream s;
-  s << f.rdbuf();
-  if (!f) throw Error(path + ": cannot read back");
-  return s.str();
-}
 
 Image readInput(const std::string& path, const CompareArgs& a, int& exitCode) {
   try {
@@ -55,6 +48,7 @@ void run(CompareArgs& a, int& exitCode) {
   analysis::parseInputTransfer(a.inputTransfer);  // refused before anything is read
   analysis::parseScale(a.scale, a.options);
   a.options.maps = !a.jsonOnly;
+  a.options.mapRange = analysis::parseMapRange(a.mapRange);
   if (!(a.options.pixelsPerDegree > 0)) throw Error("--ppd must be positive");
 
   // Every file this command may write, checked against the inputs before anything is read.
@@ -86,18 +80,11 @@ void run(CompareArgs& a, int& exitCode) {
   fs::create_directories(a.outDir, ec);
   if (ec || !fs::is_directory(a.outDir)) throw Error(a.outDir + ": cannot create the output folder");
 
-  std::map<std::string, std::string> pngBytes;
-  for (const auto& [name, img] : result.pictures) {
-    const std::string path = (fs::path(a.outDir) / name).string();
-    analysis::writeRgbPng(path, img);
-    pngBytes[name] = readBytes(path);
-  }
   analysis::ReportInputs in{a.test, a.ref, a.testNoVis, &test, &ref, &a.options};
   nlohmann::json report = analysis::reportJson(result, in);
   report["timingMs"]["total"] =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  writeTextFileAtomic(jsonPath, analysis::dumpJson(report) + "\n");
-  if (!a.jsonOnly) writeTextFileAtomic(htmlPath, analysis::reportHtml(report, pngBytes));
+  analysis::writeReportFiles(a.outDir, result, test, ref, report, a.jsonOnly);
 
   std::fputs(analysis::summaryText(result).c_str(), stdout);
   std::printf("wrote %s%s\n", jsonPath.c_str(), a.jsonOnly ? "" : (" and " + htmlPath).c_str());
@@ -142,6 +129,11 @@ void registerCompare(CLI::App& app, int& exitCode) {
   cmd->add_option("--scale", args->scale,
                   "compare K * test: auto (K = the least-squares fit over valid pixels, reported with the metrics "
                   "before scaling) or a positive number")
+      ->capture_default_str();
+  cmd->add_option("--map-range", args->mapRange,
+                  "top of the signed, absolute and relative error maps' colour bars: pNN (the NN-th percentile "
+                  "of the valid pixels' magnitudes; larger values are drawn in the clip colour), max, or a "
+                  "number in the image's units (the relative map then keeps p99)")
       ->capture_default_str();
   cmd->add_flag("--json-only", args->jsonOnly, "write report.json only (no maps, no HTML)");
   cmd->callback([args, &exitCode]() { run(*args, exitCode); });

@@ -1,0 +1,531 @@
+#include <bit>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/analysis/report.h"
+#include "common/analysis/report_viewer.h"
+#include "common/core/error.h"
+#include "common/core/image.h"
+
+namespace rsmref::analysis {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string fmt(const json& v) {
+  if (v.is_null()) return "n/a";
+  if (v.is_number_float()) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.6g", v.get<double>());
+    return buf;
+  }
+  if (v.is_string()) return v.get<std::string>();
+  return dumpJson(v, -1);
+}
+
+// The value at a path of keys, or null.
+json dig(const json& j, const std::vector<std::string>& path) {
+  const json* at = &j;
+  for (const auto& k : path) {
+    if (!at->is_object() || !at->contains(k)) return nullptr;
+    at = &(*at)[k];
+  }
+  return *at;
+}
+
+// JSON text safe inside <script>: "</" cannot end the element.
+std::string scriptJson(const json& j) {
+  std::string s = dumpJson(j, -1), o;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '<' && i + 1 < s.size() && s[i + 1] == '/') {
+      o += "<\\/";
+      ++i;
+    } else {
+      o += s[i];
+    }
+  }
+  return o;
+}
+
+std::string pngUri(const std::string& bytes) { return "data:image/png;base64," + base64Encode(bytes); }
+
+// The planes as little-endian float32, plane after plane.
+std::string planeBytes(const std::vector<PixelPlane>& planes) {
+  std::string bytes;
+  size_t n = 0;
+  for (const auto& p : planes) n += p.values.size();
+  bytes.reserve(4 * n);
+  for (const auto& p : planes)
+    for (float v : p.values) {
+      const uint32_t u = std::bit_cast<uint32_t>(v);
+      for (int k = 0; k < 4; ++k) bytes += static_cast<char>((u >> (8 * k)) & 0xff);
+    }
+  return bytes;
+}
+
+const char* kStyle =
+    "body{font-family:sans-serif;background:#181818;color:#ddd;margin:16px;max-width:1248px}"
+    "a{color:#8cf}table{border-collapse:collapse;margin:8px 0}"
+    "td,th{border:1px solid #444;padding:2px 8px;text-align:left}td.n{text-align:right;font-family:monospace}"
+    "td.best{background:#23402a;font-weight:bold}"
+    ".views{display:flex;flex-wrap:wrap;gap:10px 12px}"
+    "figure.view{margin:0}figure.view canvas{display:block;cursor:crosshair;image-rendering:pixelated}"
+    "canvas.legend{display:block;margin-top:2px}figcaption{font-size:13px;margin-top:2px}"
+    ".toolbar{margin:6px 0;font-size:13px}.toolbar button{margin-right:4px}"
+    ".viewer-row{display:flex;gap:16px;align-items:flex-start}.viewer-row.wrap{flex-wrap:wrap}"
+    "#viewer{flex:1 1 auto;min-width:0}"
+    "#readout{flex:0 0 220px;width:220px;font-size:12px;position:sticky;top:4px}"
+    "#readout th{font-weight:normal;overflow-wrap:anywhere}"
+    "#readout td{font-family:monospace;text-align:right;min-width:80px}code{overflow-wrap:anywhere}"
+    ".hists{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}.scroll{overflow-x:auto;max-width:100%}"
+    "pre{background:#222;padding:8px;overflow:auto;font-size:12px;max-width:100%}";
+
+const char* kToolbar =
+    "<div class=\"toolbar\">zoom <b id=\"zoom-text\">1&times;</b> <button id=\"zoom-in\">+</button>"
+    "<button id=\"zoom-out\">&minus;</button><button id=\"zoom-reset\">1:1</button>"
+    "<button id=\"zoom-fit\">fit</button> <label><input type=\"checkbox\" id=\"grid-toggle\" checked> pixel "
+    "grid</label> &nbsp; Click: zoom in at the point; shift-click or right-click: zoom out; wheel: zoom; drag: "
+    "pan. Every view follows.</div>\n";
+
+struct ViewSpec {
+  std::string id, captionHtml, image, alt;
+  bool legend = true;
+};
+
+// The viewer: its toolbar, the views and the readout table, the hidden pictures, the config, the pixel data.
+// maxBox: the largest view (CSS pixels); legendMax: the widest legend (0: max(view, 320)); readoutBelow: the
+// readout table under the views instead of beside them.
+std::string viewerHtml(int width, int height, int base, int columns, const std::vector<ViewSpec>& views,
+                       const std::map<std::string, std::string>& images, const std::vector<PixelPlane>& planes,
+                       int validPlane, const std::string& extraToolbar, int maxBox, int legendMax, bool readoutBelow) {
+  std::ostringstream h;
+  const int boxW = std::min(width * base, maxBox), boxH = std::min(height * base, maxBox);
+  h << kToolbar;
+  if (!extraToolbar.empty()) h << "<div class=\"toolbar\">" << extraToolbar << "</div>\n";
+  h << "<div class=\"viewer-row" << (readoutBelow ? " wrap" : "") << "\"><div id=\"viewer\"></div>\n";
+  if (!planes.empty()) {
+    h << "<table id=\"readout\"><tr><th colspan=\"2\" id=\"readout-pixel\">move the cursor over an image</th></tr>\n";
+    for (size_t i = 0; i < planes.size(); ++i)
+      h << "<tr><th>" << htmlEscape(planes[i].label) << "</th><td data-plane=\"" << i << "\" data-label=\""
+        << htmlEscape(planes[i].label) << "\"></td></tr>\n";
+    h << "</table>\n";
+  } else {
+    h << "<p id=\"readout-none\">No pixel values embedded (the image has more than " << kMaxReadoutPixels
+      << " pixels, or none were given).</p>\n";
+  }
+  h << "</div>\n<div hidden>\n";
+  for (const auto& [id, bytes] : images) h << "<img id=\"" << htmlEscape(id) << "\" alt=\"\" src=\"" << pngUri(bytes) << "\">\n";
+  h << "</div>\n";
+  json cfg = {{"width", width}, {"height", height}, {"base", base}, {"box", {boxW, boxH}}, {"columns", columns}, {"legendMax", legendMax},
+              {"views", json::array()}, {"planes", json::array()}, {"validPlane", validPlane}};
+  for (const auto& v : views)
+    cfg["views"].push_back({{"id", v.id}, {"captionHtml", v.captionHtml}, {"image", v.image}, {"legend", v.legend},
+                            {"alt", v.alt}});
+  for (const auto& p : planes) cfg["planes"].push_back({{"label", p.label}});
+  if (!planes.empty()) cfg["data"] = "pixel-data";
+  h << "<script type=\"application/json\" id=\"viewer-config\">" << scriptJson(cfg) << "</script>\n";
+  if (!planes.empty())
+    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">" << base64Encode(planeBytes(planes))
+      << "</script>\n";
+  h << "<script>" << kReportViewerJs << "</script>\n";
+  return h.str();
+}
+
+// Records in the DOM how many images decoded, so a headless browser's --dump-dom shows whether they render.
+const char* kLoadCheck =
+    "<script>window.addEventListener('load',function(){var n=0,a=document.images;for(var i=0;i<a.length;i++)"
+    "if(a[i].complete&&a[i].naturalWidth>0)n++;document.body.setAttribute('data-images-loaded',n+'/'+a.length);"
+    "});</script>\n";
+
+Histogram histogramFromJson(const json& j) {
+  Histogram h;
+  h.lo = j.value("lo", 0.0);
+  h.hi = j.value("hi", 1.0);
+  if (j.contains("counts") && j["counts"].is_array())
+    for (const auto& c : j["counts"]) h.counts.push_back(c.is_number() ? c.get<int64_t>() : 0);
+  return h;
+}
+
+double numberAt(const json& j, const std::vector<std::string>& path) {
+  const json v = dig(j, path);
+  return v.is_number() ? v.get<double>() : NAN;
+}
+
+// The error histogram and the FLIP histogram with FLIP's pooled values beside it.
+std::string histogramsHtml(const json& j) {
+  if (!j.contains("histograms")) return "";
+  std::ostringstream h;
+  h << "<h2>Error distribution</h2>\n<div class=\"hists\">\n";
+  const json& hs = j["histograms"];
+  if (hs.contains("absError")) {
+    std::vector<HistogramMarker> m;
+    for (const char* p : {"p50", "p99"}) {
+      const double v = numberAt(j, {"metrics", "errorPercentiles", p});
+      if (std::isfinite(v)) m.push_back({v, p});
+    }
+    const double top = numberAt(j, {"maps", "error_abs.png", "range", "top"});
+    if (std::isfinite(top)) m.push_back({top, "map top"});
+    h << svgHistogram(histogramFromJson(hs["absError"]), "per-pixel |error| (luminance-weighted), all valid pixels",
+                      "|error|", m);
+  }
+  if (hs.contains("flip") && j.contains("flip")) {
+    std::vector<HistogramMarker> m;
+    for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{
+             {"weightedQuartile1", "Q1w"}, {"weightedMedian", "medianw"}, {"weightedQuartile3", "Q3w"}, {"mean", "mean"}}) {
+      const double v = numberAt(j, {"flip", key});
+      if (std::isfinite(v)) m.push_back({v, label});
+    }
+    h << svgHistogram(histogramFromJson(hs["flip"]), std::string(fmt(j["flip"]["mode"])) + "-FLIP per pixel", "FLIP", m);
+    h << "<table id=\"flip-pooled\"><tr><th colspan=\"2\">FLIP (pooled, weighted as the FLIP tool)</th></tr>\n";
+    for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{
+             {"mean", "mean"}, {"weightedQuartile1", "weighted 1st quartile"}, {"weightedMedian", "weighted median"},
+             {"weightedQuartile3", "weighted 3rd quartile"}, {"min", "min"}, {"max", "max"}})
+      h << "<tr><td>" << label << "</td><td class=\"n\">" << htmlEscape(fmt(dig(j, {"flip", key}))) << "</td></tr>\n";
+    h << "</table>\n";
+  }
+  h << "</div>\n";
+  return h.str();
+}
+
+// The metric table, with the numbers before scaling when K ≠ 1.
+std::string metricTableHtml(const json& j) {
+  std::ostringstream h;
+  const json scale = j.contains("scale") && j["scale"].is_object() ? j["scale"] : json::object();
+  const bool scaled = scale.contains("k") && scale["k"].is_number() && scale["k"].get<double>() != 1.0 &&
+                      scale.contains("metricsBeforeScale") && scale["metricsBeforeScale"].is_object();
+  const json before = scaled ? scale["metricsBeforeScale"] : json();
+  auto beforeOf = [&](const std::string& k, const std::string& k2) -> const json* {
+    if (!scaled || !before.contains(k)) return nullptr;
+    if (k2.empty()) return &before[k];
+    return before[k].is_object() && before[k].contains(k2) ? &before[k][k2] : nullptr;
+  };
+  if (scaled || scale.value("fitted", false)) {  // the default K = 1 needs no section
+    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"])) << "</b> ("
+      << (scale.value("fitted", false) ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
+                                       : "given with --scale")
+      << ")." << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
+                           "numbers before scaling."
+                         : "")
+      << "</p>\n";
+  }
+  h << "<h2>Metrics</h2>\n<table><tr><th>metric</th><th>value</th>" << (scaled ? "<th>before scaling</th>" : "")
+    << "</tr>\n";
+  auto row = [&](const std::string& k, const json& v, const json* b = nullptr) {
+    h << "<tr><td>" << htmlEscape(k) << "</td><td class=\"n\">" << htmlEscape(fmt(v)) << "</td>";
+    if (scaled) h << "<td class=\"n\">" << (b ? htmlEscape(fmt(*b)) : "") << "</td>";
+    h << "</tr>\n";
+  };
+  for (const auto& [k, v] : j["metrics"].items()) {
+    if (v.is_object()) {
+      for (const auto& [k2, v2] : v.items()) row(k + "." + k2, v2, beforeOf(k, k2));
+    } else {
+      row(k, v, beforeOf(k, ""));
+    }
+  }
+  for (const char* section : {"flip", "leak"}) {
+    if (!j.contains(section)) continue;
+    for (const auto& [k, v] : j[section].items()) {
+      if (v.is_object()) {
+        for (const auto& [k2, v2] : v.items()) row(std::string(section) + "." + k + "." + k2, v2);
+      } else {
+        row(std::string(section) + "." + k, v);
+      }
+    }
+  }
+  h << "</table>\n";
+  return h.str();
+}
+
+std::string pageHead(const std::string& title) {
+  return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<meta name=\"viewport\" "
+         "content=\"width=device-width\">\n<title>" + htmlEscape(title) + "</title>\n<style>" + kStyle +
+         "</style></head><body>\n";
+}
+
+std::string readBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  if (!f) throw Error(path + ": cannot read back");
+  return s.str();
+}
+
+// PNG bytes of a picture, through a scratch file in the system's temporary folder.
+std::string encodePng(const Rgb8Image& img) {
+  const std::string path = temporarySibling((fs::temp_directory_path() / "rsmref-summary.png").string());
+  writeRgbPng(path, img);
+  std::string bytes = readBytes(path);
+  std::error_code ec;
+  fs::remove(path, ec);
+  return bytes;
+}
+
+int magnificationOf(const json& j) {
+  const json m = dig(j, {"maps", "error_abs.png", "magnification"});
+  return m.is_number_integer() ? m.get<int>() : 1;
+}
+
+}  // namespace
+
+std::string htmlEscape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+std::vector<PixelPlane> reportPlanes(const CompareResult& r, const Image& test, const Image& ref) {
+  std::vector<PixelPlane> planes;
+  const size_t n = static_cast<size_t>(ref.width) * ref.height;
+  if (r.fields.absError.size() != n || static_cast<int64_t>(n) > kMaxReadoutPixels) return planes;
+  auto channelPlane = [&](const std::string& label, const Image& img, const std::string& name, double k) {
+    PixelPlane p{label, std::vector<float>(n)};
+    const int c = img.requireChannel(name);
+    const size_t nc = img.channels.size();
+    for (size_t i = 0; i < n; ++i) p.values[i] = static_cast<float>(k * img.pixels[i * nc + c]);
+    planes.push_back(std::move(p));
+  };
+  for (const auto& name : r.testSet.names) channelPlane("test " + name, test, name, 1.0);
+  if (r.scale != 1.0)
+    for (const auto& name : r.testSet.names) channelPlane("K test " + name, test, name, r.scale);
+  for (const auto& name : r.set.names) channelPlane("reference " + name, ref, name, 1.0);
+  auto fieldPlane = [&](const std::string& label, const auto& values) {
+    PixelPlane p{label, std::vector<float>(n)};
+    for (size_t i = 0; i < n; ++i) p.values[i] = static_cast<float>(values[i]);
+    planes.push_back(std::move(p));
+  };
+  const std::string w = r.set.rgbTriplet ? " (lum.)" : "";
+  fieldPlane("signed difference" + w, r.fields.signedDiff);
+  fieldPlane("|error|" + w, r.fields.absError);
+  fieldPlane("relative error", r.fields.relError);
+  if (r.hasFlip) fieldPlane("FLIP", r.flipMap);
+  fieldPlane("valid", r.valid);
+  return planes;
+}
+
+std::string reportHtml(const json& j, const std::map<std::string, std::string>& png,
+                       const std::vector<PixelPlane>& planes) {
+  std::ostringstream h;
+  const std::string testPath = j["test"]["path"].get<std::string>(), refPath = j["reference"]["path"].get<std::string>();
+  h << pageHead("rsmref compare: " + testPath + " vs " + refPath);
+  h << "<h1>rsmref compare</h1>\n<p>test <code>" << htmlEscape(testPath) << "</code> vs reference <code>"
+    << htmlEscape(refPath) << "</code>; " << htmlEscape(j["tool"].get<std::string>()) << "</p>\n";
+  if (!png.empty() && j.contains("maps")) {
+    const int W = j["reference"]["width"].get<int>(), H = j["reference"]["height"].get<int>();
+    h << "<h2>Images and error maps</h2>\n";
+    const std::pair<const char*, const char*> order[] = {
+        {"test.png", "test (tone-mapped)"},       {"reference.png", "reference (tone-mapped)"},
+        {"diff_signed.png", "signed difference"}, {"error_abs.png", "absolute error"},
+        {"error_rel.png", "relative error"},      {"flip.png", "FLIP"}};
+    std::vector<ViewSpec> views;
+    std::map<std::string, std::string> images;
+    for (const auto& [name, caption] : order) {
+      auto it = png.find(name);
+      if (it == png.end()) continue;
+      images["png-" + std::string(name)] = it->second;
+      ViewSpec v{name, std::string(caption) + " <small>(" + name + ")</small>", "png-" + std::string(name), "", true};
+      if (std::string(name) == "test.png" && png.count("reference.png")) {
+        v.alt = "png-reference.png";
+        v.captionHtml = "A/B: <b id=\"ab-text\">test</b> <small>(space or the A/B button flips to the reference)</small>";
+      }
+      views.push_back(v);
+    }
+    const std::string ab = png.count("reference.png") ? "<button id=\"ab-flip\">A/B</button> flips the first view "
+                                                        "between test and reference (or space, a, b)."
+                                                      : "";
+    const int validPlane = planes.empty() ? -1 : static_cast<int>(planes.size()) - 1;
+    h << viewerHtml(W, H, magnificationOf(j), 0, views, images, planes, validPlane, ab, 512, 0, false);
+  }
+  h << histogramsHtml(j);
+  h << metricTableHtml(j);
+  h << "<h2>Parameters</h2>\n<pre>" << htmlEscape(dumpJson(j["parameters"])) << "</pre>\n";
+  h << "<h3>Test image</h3>\n<pre>" << htmlEscape(dumpJson(j["test"])) << "</pre>\n";
+  h << "<h3>Reference image</h3>\n<pre>" << htmlEscape(dumpJson(j["reference"])) << "</pre>\n";
+  h << kLoadCheck << "</body></html>\n";
+  return h.str();
+}
+
+void writeReportFiles(const std::string& dir, const CompareResult& result, const Image& test, const Image& ref,
+                      const json& report, bool jsonOnly) {
+  std::map<std::string, std::string> pngBytes;
+  for (const auto& [name, img] : result.pictures) {
+    const std::string path = (fs::path(dir) / name).string();
+    writeRgbPng(path, img);
+    pngBytes[name] = readBytes(path);
+  }
+  writeTextFileAtomic((fs::path(dir) / "report.json").string(), dumpJson(report) + "\n");
+  if (!jsonOnly)
+    writeTextFileAtomic((fs::path(dir) / "report.html").string(),
+                        reportHtml(report, pngBytes, reportPlanes(result, test, ref)));
+}
+
+const std::vector<SummaryColumn>& summaryColumns() {
+  static const std::vector<SummaryColumn> columns = {
+      {"RMSE", {"metrics", "rmse"}, Best::Lowest},
+      {"MAE", {"metrics", "mae"}, Best::Lowest},
+      {"relMSE", {"metrics", "relMse"}, Best::Lowest},
+      {"PSNR dB", {"metrics", "psnr"}, Best::Highest},
+      {"SSIM", {"metrics", "ssim"}, Best::Highest},
+      {"FLIP mean", {"flip", "mean"}, Best::Lowest},
+      {"|error| p99", {"metrics", "errorPercentiles", "p99"}, Best::Lowest},
+      {"max |error|", {"metrics", "maxAbsError", "value"}, Best::Lowest},
+      {"energy test/ref", {"metrics", "energyRatio"}, Best::ClosestToOne},
+      {"leak (of darkening)", {"leak", "leakFractionOfDarkening"}, Best::Lowest},
+      {"over-occlusion", {"leak", "overOcclusionFraction"}, Best::Lowest},
+      {"shadow recovery", {"leak", "shadowRecovery"}, Best::ClosestToOne},
+      {"RMSE sampling", {"leak", "split", "rmseSampling"}, Best::Lowest},
+      {"RMSE visibility", {"leak", "split", "rmseVisibility"}, Best::Lowest},
+      {"time s", {"run", "seconds"}, Best::Lowest},
+  };
+  return columns;
+}
+
+int bestEntry(const std::vector<SummaryEntry>& entries, const SummaryColumn& column) {
+  int best = -1;
+  double bestScore = 0;
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const double v = numberAt(entries[i].report, column.path);
+    if (!std::isfinite(v) || column.best == Best::None) continue;
+    const double score = column.best == Best::Lowest ? v : column.best == Best::Highest ? -v : std::fabs(v - 1.0);
+    if (best < 0 || score < bestScore) {
+      best = static_cast<int>(i);
+      bestScore = score;
+    }
+  }
+  return best;
+}
+
+namespace {
+
+// The views of the summary's grid: four columns of at most this many CSS pixels fit a 1280-pixel window.
+constexpr int kSummaryBox = 288;
+
+std::string summaryTableHtml(const std::vector<SummaryEntry>& entries) {
+  std::vector<const SummaryColumn*> shown;  // columns that some entry has a number in
+  for (const auto& c : summaryColumns())
+    for (const auto& e : entries)
+      if (std::isfinite(numberAt(e.report, c.path))) {
+        shown.push_back(&c);
+        break;
+      }
+  std::ostringstream h;
+  h << "<div class=\"scroll\"><table id=\"summary\"><tr><th>run</th>";
+  for (const auto* c : shown) h << "<th>" << htmlEscape(c->label) << "</th>";
+  h << "</tr>\n";
+  std::vector<int> best;
+  for (const auto* c : shown) best.push_back(bestEntry(entries, *c));
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const auto& e = entries[i];
+    h << "<tr><th>" << (e.link.empty() ? htmlEscape(e.name)
+                                       : "<a href=\"" + htmlEscape(e.link) + "\">" + htmlEscape(e.name) + "</a>")
+      << "</th>";
+    for (size_t k = 0; k < shown.size(); ++k) {
+      const bool isBest = best[k] == static_cast<int>(i) && entries.size() > 1;
+      h << "<td class=\"n" << (isBest ? " best" : "") << "\"" << (isBest ? " title=\"best\"" : "") << ">"
+        << htmlEscape(fmt(dig(e.report, shown[k]->path))) << (isBest ? " &#9733;" : "") << "</td>";
+    }
+    h << "</tr>\n";
+  }
+  h << "</table></div>\n<p><small>&#9733; best of the column (lowest; highest for PSNR and SSIM; closest to 1 for "
+       "the energy ratio and shadow recovery). Each run's name links to its full report.</small></p>\n";
+  return h.str();
+}
+
+// Concatenates a field of every result (|v| when magnitude) and their masks, for one range over all of them.
+MapRange sharedRange(const std::vector<const CompareResult*>& results, bool signedField, const MapRangeSpec& spec) {
+  std::vector<double> values;
+  std::vector<uint8_t> valid;
+  for (const auto* r : results) {
+    const auto& f = signedField ? r->fields.signedDiff : r->fields.absError;
+    for (double v : f) values.push_back(std::fabs(v));
+    valid.insert(valid.end(), r->valid.begin(), r->valid.end());
+  }
+  return mapRange(values, valid, spec);
+}
+
+}  // namespace
+
+std::string summaryHtml(const std::string& title, const std::string& introHtml, const std::vector<SummaryEntry>& entries,
+                        const MapRangeSpec& spec, const std::string& extraHtml) {
+  std::ostringstream h;
+  h << pageHead(title) << "<h1>" << htmlEscape(title) << "</h1>\n" << introHtml << "\n<h2>Metrics</h2>\n"
+    << summaryTableHtml(entries);
+  std::vector<const SummaryEntry*> grid;
+  for (const auto& e : entries)
+    if (e.result && !e.result->fields.absError.empty() && grid.size() < static_cast<size_t>(kSummaryGridRows))
+      grid.push_back(&e);
+  if (!grid.empty()) {
+    std::vector<const CompareResult*> results;
+    for (const auto* e : grid) results.push_back(e->result);
+    const json& rep0 = grid[0]->report;
+    const int W = rep0["reference"]["width"].get<int>(), H = rep0["reference"]["height"].get<int>();
+    for (const auto* r : results)
+      if (r->fields.absError.size() != static_cast<size_t>(W) * H)
+        throw Error("summary: the comparisons differ in size");
+    const MapRange rs = sharedRange(results, true, spec), ra = sharedRange(results, false, spec);
+    const std::string what = results[0]->set.rgbTriplet ? "lum. " : "";
+    const MapLegend ls{what + "test - ref, all runs, red: brighter", -rs.hi, rs.hi, rangeNote(rs), true, kSummaryBox},
+        la{what + "|test - ref|, all runs", 0.0, ra.hi, rangeNote(ra), true, kSummaryBox},
+        lf{"FLIP", 0.0, 1.0, "", false, kSummaryBox};
+    h << "<h2>Maps of every run at one scale</h2>\n<p>Signed difference and absolute error at one range over the "
+         "valid pixels of all " << grid.size() << " runs shown (top = " << htmlEscape(ra.how) << "; clipped pixels "
+         "in the clip colour at the bar's end), FLIP at 0 .. 1; the colour bars are under the last row."
+      << (grid.size() < entries.size() ? " Only the first " + std::to_string(grid.size()) + " of " +
+                                             std::to_string(entries.size()) + " runs are shown."
+                                       : "")
+      << "</p>\n";
+    std::vector<ViewSpec> views;
+    std::map<std::string, std::string> images;
+    std::vector<PixelPlane> planes;
+    const size_t n = static_cast<size_t>(W) * H;
+    const bool readout = static_cast<int64_t>(n * grid.size()) <= kMaxReadoutPixels * 2;
+    auto refPicture = results[0]->pictures.find("reference.png");
+    if (refPicture != results[0]->pictures.end()) images["png-reference"] = encodePng(refPicture->second);
+    for (size_t i = 0; i < grid.size(); ++i) {
+      const CompareResult& r = *results[i];
+      const bool last = i + 1 == grid.size();
+      const std::string id = "r" + std::to_string(i);
+      const std::string name = htmlEscape(grid[i]->name);
+      const std::string link = grid[i]->link.empty() ? name : "<a href=\"" + htmlEscape(grid[i]->link) + "\">" + name + "</a>";
+      auto testPicture = r.pictures.find("test.png");
+      if (testPicture != r.pictures.end()) {
+        images["png-" + id + "-test"] = encodePng(testPicture->second);
+        views.push_back({id + "-test", link + ": test <small>(A/B: reference)</small>", "png-" + id + "-test",
+                         images.count("png-reference") ? "png-reference" : "", last});
+      }
+      images["png-" + id + "-signed"] = encodePng(renderErrorMap(r.fields.signedDiff, W, H, r.valid, MapKind::Diverging, ls));
+      views.push_back({id + "-signed", link + ": signed difference", "png-" + id + "-signed", "", last});
+      images["png-" + id + "-abs"] = encodePng(renderErrorMap(r.fields.absError, W, H, r.valid, MapKind::Magma, la));
+      views.push_back({id + "-abs", link + ": absolute error", "png-" + id + "-abs", "", last});
+      if (r.hasFlip) {
+        const std::vector<double> fm(r.flipMap.begin(), r.flipMap.end());
+        images["png-" + id + "-flip"] = encodePng(renderErrorMap(fm, W, H, r.valid, MapKind::Magma, lf));
+        views.push_back({id + "-flip", link + ": FLIP", "png-" + id + "-flip", "", last});
+      }
+      if (readout) {
+        planes.push_back({grid[i]->name + " |error|", std::vector<float>(r.fields.absError.begin(), r.fields.absError.end())});
+        if (r.hasFlip) planes.push_back({grid[i]->name + " FLIP", r.flipMap});
+      }
+    }
+    const int columns = results[0]->hasFlip ? 4 : 3;
+    h << viewerHtml(W, H, mapMagnification(W, H), columns, views, images, planes, -1,
+                    "<button id=\"ab-flip\">A/B</button> flips the test column to the reference (or space, a, b).",
+                    kSummaryBox, kSummaryBox, true);
+  }
+  h << extraHtml << kLoadCheck << "</body></html>\n";
+  return h.str();
+}
+
+}  // namespace rsmref::analysis
