@@ -19,6 +19,7 @@
 
 #include "common/analysis/compare.h"
 #include "common/analysis/plot.h"
+#include "common/analysis/report.h"
 #include "common/core/error.h"
 #include "common/core/files.h"
 #include "common/core/image.h"
@@ -65,7 +66,7 @@ struct SweepParam {
 struct SweepArgs {
   std::string scene, reference, outDir, estimateArgs;
   std::vector<std::string> params;
-  std::string flip = "auto";
+  std::string flip = "auto", mapRange = "p99";
   analysis::CompareOptions options;
 };
 
@@ -136,7 +137,7 @@ struct RunResult {
 
 void run(SweepArgs& a, int& exitCode) {
   a.options.flip = analysis::parseFlipMode(a.flip);
-  a.options.maps = false;
+  a.options.mapRange = analysis::parseMapRange(a.mapRange);
   std::vector<SweepParam> params;
   for (const auto& s : a.params) params.push_back(parseParam(s));
   for (size_t i = 0; i < params.size(); ++i)
@@ -154,6 +155,10 @@ void run(SweepArgs& a, int& exitCode) {
       std::snprintf(name, sizeof name, "run_%04zu", index);
       for (const char* ext : {".exr", ".log"})
         outputs.push_back((fs::path(a.outDir) / "runs" / (std::string(name) + ext)).string());
+      for (const char* file : {"report.json", "report.html"})
+        outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
+      for (const char* file : analysis::kPictureNames)
+        outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
     }
     // Each `rsmref estimate` run checks its own output against the scene.
     refuseOverwritingInputs("sweep", outputs, {a.reference, a.scene});
@@ -174,6 +179,10 @@ void run(SweepArgs& a, int& exitCode) {
   if (ec) throw Error("cannot find the rsmref executable (/proc/self/exe)");
 
   std::vector<RunResult> results;
+  // Each run's full report (runs/run_NNNN/report.html) and, for the summary page, its comparison (the first
+  // kSummaryGridRows keep their maps for the grid).
+  std::vector<analysis::SummaryEntry> entries;
+  std::vector<std::unique_ptr<analysis::CompareResult>> kept;
   for (size_t index = 0; index < total; ++index) {
     RunResult r;
     size_t rest = index;
@@ -237,6 +246,24 @@ void run(SweepArgs& a, int& exitCode) {
         r.rmseSampling = c.leak->rmseSampling;
         r.rmseVisibility = c.leak->rmseVisibility;
       }
+    }
+    {
+      const fs::path reportDir = runs / name;
+      fs::create_directories(reportDir, ec);
+      if (ec) throw Error(reportDir.string() + ": cannot create the report folder");
+      analysis::ReportInputs in{r.file, a.reference, "", &test, &ref, &a.options};
+      nlohmann::json report = analysis::reportJson(c, in);
+      report["run"] = {{"label", label}, {"command", r.command},
+                       {"seconds", std::isfinite(r.secondsSampling)
+                                       ? r.secondsSampling + (std::isfinite(r.secondsPost) ? r.secondsPost : 0.0)
+                                       : r.secondsWall}};
+      analysis::writeReportFiles(reportDir.string(), c, test, ref, report, false);
+      analysis::SummaryEntry e{label, "runs/" + std::string(name) + "/report.html", report, nullptr};
+      if (kept.size() < static_cast<size_t>(analysis::kSummaryGridRows)) {
+        kept.push_back(std::make_unique<analysis::CompareResult>(std::move(c)));
+        e.result = kept.back().get();
+      }
+      entries.push_back(std::move(e));
     }
     results.push_back(r);
   }
@@ -348,26 +375,12 @@ void run(SweepArgs& a, int& exitCode) {
       svgs << analysis::svgPlot(spec);
     }
   }
-  std::ostringstream html;
-  html << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rsmref sweep</title>"
-          "<style>body{font-family:sans-serif;margin:16px}svg{margin:4px;border:1px solid #ccc}"
-          "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-family:monospace}"
-          "</style></head><body>\n<h1>rsmref sweep</h1>\n<p>reference <code>"
-       << a.reference << "</code>; " << total << " runs; " << versionString() << "</p>\n"
-       << svgs.str() << "<h2>Runs</h2>\n<table><tr>";
-  std::istringstream lines(csv.str());
-  std::string line;
-  bool header = true;
-  while (std::getline(lines, line)) {
-    html << (header ? "" : "<tr>");
-    std::stringstream cells(line);
-    std::string cell;
-    while (std::getline(cells, cell, ',')) html << (header ? "<th>" : "<td>") << cell << (header ? "</th>" : "</td>");
-    html << "</tr>\n";
-    header = false;
-  }
-  html << "</table>\n</body></html>\n";
-  writeTextFileAtomic((fs::path(a.outDir) / "sweep.html").string(), html.str());
+  std::ostringstream intro;
+  intro << "<p>reference <code>" << analysis::htmlEscape(a.reference) << "</code>; " << total
+        << " runs of <code>rsmref estimate " << analysis::htmlEscape(a.estimateArgs) << "</code>; " << versionString() << ". sweep.csv and sweep.json hold every number.</p>";
+  const std::string html =
+      analysis::summaryHtml("rsmref sweep", intro.str(), entries, a.options.mapRange, svgs.str());
+  writeTextFileAtomic((fs::path(a.outDir) / "sweep.html").string(), html);
   std::printf("%zu runs; wrote %s, %s and %s\n", total, (fs::path(a.outDir) / "sweep.csv").c_str(),
               (fs::path(a.outDir) / "sweep.json").c_str(), (fs::path(a.outDir) / "sweep.html").c_str());
 }
@@ -398,6 +411,10 @@ void registerSweep(CLI::App& app, int& exitCode) {
       ->capture_default_str();
   cmd->add_option("--flip", a->flip, "FLIP variant: auto, hdr, ldr or off (as `rsmref compare`)")->capture_default_str();
   cmd->add_option("--ppd", a->options.pixelsPerDegree, "FLIP pixels per degree")->capture_default_str();
+  cmd->add_option("--map-range", a->mapRange,
+                  "top of the error maps' colour bars (each run's report, and the summary's shared scale over "
+                  "every run): pNN, max or a number (as `rsmref compare`)")
+      ->capture_default_str();
   cmd->callback([a, &exitCode]() { run(*a, exitCode); });
 }
 
