@@ -184,7 +184,7 @@ TEST(CliCompare, RefusesToWriteOverAnInput) {
 TEST(CliCompare, ReportRendersInHeadlessChromium) {
   const std::string chromium = "/usr/bin/chromium";
   if (!fs::exists(chromium))
-    GTEST_SKIP() << "/usr/bin/chromium is absent (Debian package 'chromium', ~150 MB, not in scripts/setup): "
+    GTEST_SKIP() << "/usr/bin/chromium is absent (Debian package 'chromium', ~150 MB; scripts/test installs it when apt can): "
                     "skipping the headless rendering check of report.html";
   const std::string dir = test::makeTempDir("cli-compare");
   Pair p = makePair(16, 12);
@@ -205,7 +205,7 @@ TEST(CliCompare, ReportRendersInHeadlessChromium) {
   const size_t slash = value.find('/');
   ASSERT_NE(slash, std::string::npos) << value;
   const int loaded = std::stoi(value.substr(0, slash)), total = std::stoi(value.substr(slash + 1));
-  EXPECT_EQ(total, 7);  // the A/B image and the six figures
+  EXPECT_EQ(total, 6);  // the six pictures the viewer draws
   EXPECT_EQ(loaded, total);
 }
 
