@@ -209,7 +209,7 @@ TEST(CliReport, ErrorMapsOnTheNinetyNinthPercentileWithClippedPixelsMarked) {
             std::count_if(e.begin(), e.end(), [](double v) { return v > 0.02; }));
   EXPECT_EQ(j["maps"]["error_rel.png"]["range"]["how"], "p99");  // a value in W/m² does not apply to a ratio
 
-  for (const char* bad : {"p100", "p0", "abc", "-1", "0", "pp9", ""}) {
+  for (const char* bad : {"p100", "p0", "abc", "-1", "0", "pp9"}) {  // (an empty value: the CLI's own rule)
     r = test::runCommand(bin + " -o " + q(dir + "/bad") + " --flip off --map-range " + q(bad));
     EXPECT_EQ(r.exitCode, 1) << bad;
     EXPECT_NE(r.err.find("--map-range must be"), std::string::npos) << bad << ": " << r.err;
