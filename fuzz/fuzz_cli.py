@@ -104,6 +104,12 @@ class Fixture:
         with open(os.path.join(fx, "points.csv"), "w") as f:
             f.write("0,1,0,0,1,0\n0.5,0.01,0.5,0,1,0\n")
         os.mkfifo(os.path.join(fx, "fifo"))
+        # A character device of our own as an output target (never /dev/null itself: a writer that renames over a
+        # device would replace it); a regular file where mknod is not allowed.
+        try:
+            os.mknod(os.path.join(fx, "null"), 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+        except OSError:
+            open(os.path.join(fx, "null"), "w").close()
         os.makedirs(os.path.join(fx, "readonly"))
         os.chmod(os.path.join(fx, "readonly"), 0o555)
         ref = os.path.join(fx, "ref.exr")
@@ -119,12 +125,12 @@ class Fixture:
                       os.path.join(fx, "part0.exr"), os.path.join(fx, "part1.exr"), os.path.join(fx, "garbage.exr"),
                       os.path.join(fx, "setup.json"), os.path.join(fx, "setup-dup.json"),
                       os.path.join(fx, "setup-nan.json"), os.path.join(fx, "points.csv"),
-                      os.path.join(fx, "fifo"), os.path.join(fx, "readonly"), "/dev/zero", "/dev/null",
+                      os.path.join(fx, "fifo"), os.path.join(fx, "readonly"), "/dev/zero", os.path.join(fx, "null"),
                       "/dev/urandom", "/nonexistent/x", "", fx]
         self.snapshot = self.hashes()
         self.pristine = os.path.join(work, "pristine")
         shutil.copytree(fx.encode(), self.pristine.encode(), symlinks=True,
-                        ignore=lambda d, names: [n for n in names if n in ("fifo", b"fifo")])
+                        ignore=lambda d, names: [n for n in names if n in ("fifo", b"fifo", "null", b"null")])
 
     def restore(self, path):
         """Puts a fixture file back after a command was allowed to write it (it was only its output)."""
@@ -144,7 +150,8 @@ class Fixture:
         return [os.path.join(out, "o.exr"), os.path.join(out, "o.json"), os.path.join(out, "dir"),
                 os.path.join(self.fx, "ref.exr"), os.path.join(self.fx, "setup.json"),
                 os.path.join(self.fx, "scene", "cornell-box.bin"), os.path.join(self.fx, "readonly", "o.exr"),
-                "/nonexistent/o.exr", out, os.path.join(out, "ck.ckpt"), "/dev/null", os.path.join(self.fx, "fifo")]
+                "/nonexistent/o.exr", out, os.path.join(out, "ck.ckpt"), os.path.join(self.fx, "fifo"),
+                os.path.join(self.fx, "null")]
 
 
 def value_for(rng, name, kind, fx, out):
@@ -229,6 +236,10 @@ def check(args, rc, err, timed_out, fx, out, before_out):
     for p in changed:
         if p in now:
             fx.restore(p)
+    for node, kind in (("fifo", stat.S_ISFIFO), ("null", stat.S_ISCHR)):
+        p = os.path.join(fx.fx, node)
+        if os.path.exists(p) and not kind(os.stat(p).st_mode) and not (node == "null" and os.getuid() != 0):
+            problems.append("the %s output target was replaced by a file" % node)
     for root in (out, fx.fx):
         for r, dirs, files in os.walk(root):
             for name in files:

@@ -7,10 +7,13 @@
 #include <sys/mount.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -210,6 +213,34 @@ std::string readOnlyFolder(const std::string& base, bool& mounted) {
   if (mounted) return dir;
   if (::geteuid() != 0 && ::chmod(dir.c_str(), 0555) == 0) return dir;
   return "";
+}
+
+// `-o /dev/null` once replaced /dev/null with a regular file (as root: the atomic writer renamed its temporary
+// over the device); found by fuzz/fuzz_cli.py. Devices, FIFOs and links to them are refused by every writer and by
+// the output check before work, and stay what they were. Tried on nodes made in a temporary folder, never on
+// /dev itself.
+TEST(CoreFiles, DevicesAndFifosAreNeverReplacedByAnOutput) {
+  const std::string dir = test::makeTempDir("files-devices");
+  std::vector<std::pair<std::string, mode_t>> nodes = {{dir + "/fifo", S_IFIFO}};
+  ASSERT_EQ(::mkfifo(nodes[0].first.c_str(), 0600), 0);
+  if (::mknod((dir + "/null").c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0) nodes.push_back({dir + "/null", S_IFCHR});
+  else std::printf("not root: the character-device case is skipped (mknod: %s)\n", std::strerror(errno));
+  fs::create_symlink(nodes[0].first, dir + "/link-to-fifo");
+  nodes.push_back({dir + "/link-to-fifo", S_IFIFO});
+  for (const auto& [path, type] : nodes) {
+    try {
+      writeTextFileAtomic(path, "text\n");
+      ADD_FAILURE() << path << ": written";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("rsmref writes regular files only"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(requireWritableOutputFile("reference", path), Error) << path;
+    struct stat st {};
+    ASSERT_EQ(::stat(path.c_str(), &st), 0) << path;
+    EXPECT_EQ(st.st_mode & S_IFMT, type) << path << " is no longer what it was";
+  }
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << "left " << entry.path();
 }
 
 TEST(CoreFiles, OutputLocationsAreCheckedBeforeWork) {

@@ -194,6 +194,16 @@ bool syncPath(const std::string& path, int flags) {
 
 }  // namespace
 
+namespace {
+// What an existing path (or the target of a link: /dev/stdout) is when it is not a regular file ("is a character
+// device"), else "".
+std::string existingNonRegularKind(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return "";
+  return kindOf(st.st_mode);
+}
+}  // namespace
+
 void writeFileAtomic(const std::string& path, const std::function<void(CheckedWriter&)>& write) {
   const std::string tmp = temporarySibling(path);
   std::string why;
@@ -213,6 +223,13 @@ void writeFileAtomic(const std::string& path, const std::function<void(CheckedWr
     std::error_code ec;
     fs::remove(tmp, ec);
     throw Error(path + ": cannot write (" + why + "); the old file, if any, is untouched");
+  }
+  // Only a regular file (or a link) is renamed over: a rename over -o /dev/null, a FIFO or a socket would
+  // replace the device with a file (as root, /dev/null itself).
+  if (const std::string kind = existingNonRegularKind(path); !kind.empty()) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw Error(path + ": " + kind + "; rsmref writes regular files only (nothing written)");
   }
   // Renamed over path with the data already synced; the folder's fsync makes the rename itself durable.
   std::error_code ec;
@@ -283,6 +300,8 @@ void requireWritableOutputFile(const std::string& command, const std::string& pa
   std::error_code ec;
   if (fs::is_directory(path, ec))
     throw Error(command + ": the output '" + path + "' is a folder; give a file name");
+  if (const std::string kind = existingNonRegularKind(path); !kind.empty())
+    throw Error(command + ": the output '" + path + "' " + kind + "; rsmref writes regular files only");
   const fs::path parent = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
   const std::string kind = notRegularFileProblem(parent.string());
   if (kind == "no such file")
