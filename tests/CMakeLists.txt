@@ -14,6 +14,7 @@ set(stage_fuzz rsmref_scene rsmref_analysis)
 # The helpers every test links (compiled once, not once per test executable).
 add_library(rsmref_test_support STATIC support.cpp)
 target_include_directories(rsmref_test_support PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rsmref_test_support PUBLIC rsmref_core GTest::gtest)
 target_compile_definitions(rsmref_test_support PRIVATE
   RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   RSMREF_BINARY="$<TARGET_FILE:rsmref>")

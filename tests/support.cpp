@@ -1,8 +1,11 @@
 #include "tests/support.h"
 
+#include <gtest/gtest.h>
+
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +13,8 @@
 #include <mutex>
 #include <sstream>
 #include <vector>
+
+#include "common/core/error.h"
 
 namespace rsmref::test {
 
@@ -76,6 +81,33 @@ std::string shellQuote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
+}
+
+TimedResult runTimed(const std::string& commandLine, int timeoutSeconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  TimedResult t{runCommand("timeout " + std::to_string(timeoutSeconds) + " " + commandLine), 0};
+  t.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return t;
+}
+
+void expectQuickRefusal(const std::string& commandLine, const std::string& needle, double maxMs, int timeoutSeconds) {
+  SCOPED_TRACE(commandLine);
+  const TimedResult t = runTimed(commandLine, timeoutSeconds);
+  EXPECT_NE(t.r.exitCode, 0);
+  EXPECT_LT(t.r.exitCode, 124) << "crashed, hung or killed: " << t.r.err;
+  EXPECT_NE(t.r.err.find(needle), std::string::npos) << t.r.err;
+  EXPECT_EQ(t.r.err.find('\n'), t.r.err.size() - 1) << "one line: " << t.r.err;
+  EXPECT_LT(t.ms, maxMs) << t.r.err;
+  std::printf("  refused in %.0f ms: %s", t.ms, t.r.err.c_str());
+}
+
+std::string errorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace rsmref::test

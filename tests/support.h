@@ -1,5 +1,6 @@
 #pragma once
 // Helpers shared by the tests: where the bundled data and ../shared live, temporary folders, running rsmref.
+#include <functional>
 #include <string>
 
 namespace rsmref::test {
@@ -22,6 +23,17 @@ struct CommandResult {
 CommandResult runCommand(const std::string& commandLine);
 // The whole content of a file, bytes as they are ("" when it cannot be read).
 std::string readFileBytes(const std::string& path);
+// A command line run under `timeout timeoutSeconds`, with its wall time.
+struct TimedResult {
+  CommandResult r;
+  double ms = 0;
+};
+TimedResult runTimed(const std::string& commandLine, int timeoutSeconds);
+// A refusal: non-zero exit (not a crash, hang or kill), one line on stderr holding needle, within maxMs (the time
+// of starting the process and reading the scene; doing what was asked would take minutes). Prints the time.
+void expectQuickRefusal(const std::string& commandLine, const std::string& needle, double maxMs, int timeoutSeconds);
+// What f throws as rsmref::Error, or "" when it returns.
+std::string errorOf(const std::function<void()>& f);
 // s as one single-quoted POSIX shell word (a ' inside becomes '\'').
 std::string shellQuote(const std::string& s);
 

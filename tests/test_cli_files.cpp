@@ -24,27 +24,10 @@ namespace fs = std::filesystem;
 constexpr auto q = &test::shellQuote;
 std::string rsmref() { return q(test::rsmrefBinary()); }
 
-struct Timed {
-  test::CommandResult r;
-  double ms = 0;
-};
-Timed timed(const std::string& cmd) {
-  const auto t0 = std::chrono::steady_clock::now();
-  Timed t{test::runCommand("timeout 120 " + cmd), 0};
-  t.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  return t;
-}
-
-// Non-zero exit, one line holding needle, within the time of starting the process and reading the scene.
+// This file's commands run under a 120 s kill timeout (tests/support.h: runTimed, expectQuickRefusal).
+test::TimedResult timed(const std::string& cmd) { return test::runTimed(cmd, 120); }
 void expectQuickRefusal(const std::string& cmd, const std::string& needle, double maxMs = 3000) {
-  SCOPED_TRACE(cmd);
-  const Timed t = timed(cmd);
-  EXPECT_NE(t.r.exitCode, 0);
-  EXPECT_LT(t.r.exitCode, 124) << "crashed, hung or killed: " << t.r.err;
-  EXPECT_NE(t.r.err.find(needle), std::string::npos) << t.r.err;
-  EXPECT_EQ(t.r.err.find('\n'), t.r.err.size() - 1) << "one line: " << t.r.err;
-  EXPECT_LT(t.ms, maxMs) << t.r.err;
-  std::printf("  refused in %.0f ms: %s", t.ms, t.r.err.c_str());
+  test::expectQuickRefusal(cmd, needle, maxMs, 120);
 }
 
 std::map<std::string, std::string> folderBytes(const std::string& dir) {
@@ -148,7 +131,7 @@ TEST(CliFiles, MessagesSayWhatAPathIsAndWhichUnitAnOptionTakes) {
   EXPECT_NE(c.err.find(dir + "/folder: is a folder"), std::string::npos) << c.err;
   expectQuickRefusal(rsmref() + " estimate --yfov 179.9 -o " + q(dir + "/e.exr"), "camera yfov 179.9 degrees is not in (0, 179] degrees");
   for (const char* v : {"inf", "2", "-1"}) {
-    const Timed t = timed(rsmref() + " estimate --indirect-scale " + v + " -o " + q(dir + "/e.exr"));
+    const test::TimedResult t = timed(rsmref() + " estimate --indirect-scale " + v + " -o " + q(dir + "/e.exr"));
     EXPECT_NE(t.r.exitCode, 0);
     EXPECT_NE(t.r.err.find("--indirect-scale"), std::string::npos) << t.r.err;
     EXPECT_EQ(t.r.err.find("EiB"), std::string::npos) << t.r.err;

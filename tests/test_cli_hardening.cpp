@@ -31,28 +31,11 @@ std::string slurp(const std::string& path) {
   return {(std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>()};
 }
 
-struct Timed {
-  test::CommandResult r;
-  double ms = 0;
-};
-Timed timed(const std::string& cmd) {
-  const auto t0 = std::chrono::steady_clock::now();
-  Timed t{test::runCommand("timeout 60 " + cmd), 0};
-  t.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  return t;
-}
-
-// A refusal: non-zero exit, one line on stderr holding `needle`, well within the time of starting the process
-// (allocating and touching what was asked for would take minutes, or end in the OOM killer).
+// This file's commands run under a 60 s kill timeout; a refusal comes within 3 s, well within the time of
+// starting the process (allocating and touching what was asked for would take minutes, or end in the OOM killer).
+test::TimedResult timed(const std::string& cmd) { return test::runTimed(cmd, 60); }
 void expectQuickRefusal(const std::string& cmd, const std::string& needle) {
-  SCOPED_TRACE(cmd);
-  const Timed t = timed(cmd);
-  EXPECT_NE(t.r.exitCode, 0);
-  EXPECT_LT(t.r.exitCode, 124) << "crashed, hung or killed: " << t.r.err;
-  EXPECT_NE(t.r.err.find(needle), std::string::npos) << t.r.err;
-  EXPECT_EQ(t.r.err.find('\n'), t.r.err.size() - 1) << "one line: " << t.r.err;
-  EXPECT_LT(t.ms, 3000) << t.r.err;
-  std::printf("  refused in %.0f ms: %s", t.ms, t.r.err.c_str());
+  test::expectQuickRefusal(cmd, needle, 3000, 60);
 }
 
 TEST(CliHardening, HugeResolutionsAreRefusedInMilliseconds) {
@@ -118,7 +101,7 @@ void expectInputKept(const std::string& cmd, const std::string& input, const std
   SCOPED_TRACE(cmd);
   const std::string before = slurp(input);
   ASSERT_FALSE(before.empty());
-  const Timed t = timed(cmd);
+  const test::TimedResult t = timed(cmd);
   EXPECT_EQ(t.r.exitCode, 1) << t.r.err;
   EXPECT_NE(t.r.err.find("rsmref: " + command + ": "), std::string::npos) << t.r.err;
   EXPECT_NE(t.r.err.find("refusing to overwrite an input"), std::string::npos) << t.r.err;

@@ -35,14 +35,7 @@ void writeBytes(const std::string& path, const std::string& bytes) {
   f << bytes;
 }
 
-std::string errorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::errorOf;
 
 // Files in dir whose names start with '.' (our temporaries).
 int hiddenFiles(const std::string& dir) {

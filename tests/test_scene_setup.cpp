@@ -43,14 +43,7 @@ Scene sceneWithLightAndCamera() {
   return s;
 }
 
-std::string errorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::errorOf;
 
 TEST(SceneSetup, ParsesEveryField) {
   const SetupOverrides o = parseSetupJson(R"({
