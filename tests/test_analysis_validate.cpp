@@ -8,6 +8,7 @@
 
 #include "common/analysis/compare.h"
 #include "common/analysis/validate.h"
+#include "common/core/image.h"
 
 namespace rsmref::analysis {
 namespace {
@@ -90,6 +91,75 @@ TEST(ValidateMetrics, JudgeFollowsIdiff) {
   EXPECT_EQ(judge(m), Verdict::Warn);
   m.thresholds.warnPercent = 1;
   EXPECT_EQ(judge(m), Verdict::Pass);
+}
+
+// §17, fp16 storage: a float that lies on the midpoint of two halves stores as either, so two correct fp16 stores
+// differ by one half ulp; the metric reduces each channel's difference by halfUlp of the larger magnitude.
+TEST(ValidateMetrics, HalfStorageForgivesOneHalfUlpPerChannel) {
+  EXPECT_EQ(halfUlp(1.0), std::ldexp(1.0, -10));
+  EXPECT_EQ(halfUlp(1.999), std::ldexp(1.0, -10));
+  EXPECT_EQ(halfUlp(-0.75), std::ldexp(1.0, -11));
+  EXPECT_EQ(halfUlp(2.0), std::ldexp(1.0, -9));
+  EXPECT_EQ(halfUlp(1e-6), std::ldexp(1.0, -24));  // subnormal halves: fixed spacing 2^-24
+  EXPECT_EQ(halfUlp(65504.0), 32.0);
+  EXPECT_EQ(halfUlp(1e9), 32.0);                   // beyond the largest half (stored as inf): its spacing
+  // Two neighbouring halves are one ulp apart, by the definition of the spacing.
+  for (float v : {0.3f, 1.0f, 1.7f, 3.1f, 700.0f}) {
+    const float h = quantizeHalf(v);
+    EXPECT_EQ(quantizeHalf(h + float(halfUlp(h))) - h, float(halfUlp(h))) << v;
+  }
+  Image a = image(3, 1, {"P.X", "P.Y", "P.Z", "depth", "mask"}, 1.0f), b = a;
+  const float u = float(halfUlp(1.5));
+  a.at(0, 0, 0) = 1.5f;
+  b.at(0, 0, 0) = 1.5f + u;        // one ulp: forgiven
+  a.at(1, 0, 0) = 1.5f;
+  b.at(1, 0, 0) = 1.5f + 3 * u;    // three: two remain
+  a.at(2, 0, 3) = 1.5f;
+  b.at(2, 0, 3) = 1.5f + 2 * u;    // depth (Abs): one remains
+  const auto pos = spec("position", MetricKind::Euclid, {"P.X", "P.Y", "P.Z"}, 1e-4, 1e-2);
+  const auto depth = spec("depth", MetricKind::Abs, {"depth"}, 1e-4, 1e-2);
+  MetricResult r = evaluateMetric(a, b, pos, pos.defaults, true);
+  EXPECT_EQ(r.error[0], 0.0);
+  EXPECT_NEAR(r.error[1], 2 * u, 1e-12);
+  EXPECT_GT(evaluateMetric(a, b, pos, pos.defaults, false).error[0], 0.0);
+  EXPECT_NEAR(evaluateMetric(a, b, depth, depth.defaults, true).error[2], u, 1e-12);
+}
+
+// §17, the replay: pixels where the port matches its replay but not the golden are upstream. They count toward
+// the failure allowance and never toward a warning; pixels where the port differs from its replay do both.
+TEST(ValidateMetrics, UpstreamPixelsCountTowardFailureNotWarning) {
+  Image port = image(10, 10, {"E.R", "mask"}, 1.0f), golden = port, replay = port;
+  const auto m = spec("decisions", MetricKind::Relative, {"E.R"}, 1e-3, 1e-3);
+  auto withAllowance = [&] {
+    Thresholds t = m.defaults;
+    t.failPercent = 5.0;  // 5 of 100 pixels
+    return t;
+  }();
+  for (int x = 0; x < 4; ++x) {  // 4 pixels inherited: port and replay agree, the golden not
+    port.at(x, 0, 0) = replay.at(x, 0, 0) = 1.1f;
+  }
+  MetricResult g = evaluateMetric(port, golden, m, withAllowance);
+  const MetricResult r = evaluateMetric(port, replay, m, withAllowance);
+  EXPECT_EQ(g.verdict, Verdict::Warn);  // without the replay: 4 failing pixels warn
+  attributeUpstream(g, r);
+  EXPECT_EQ(g.upstreamWarnPixels, 4);
+  EXPECT_EQ(g.upstreamFailPixels, 4);
+  EXPECT_EQ(g.verdict, Verdict::Pass);
+  EXPECT_EQ(r.verdict, Verdict::Pass);
+  // One pixel of the port's own: the port warns against the golden and its replay.
+  port.at(5, 5, 0) = 1.2f;
+  g = evaluateMetric(port, golden, m, withAllowance);
+  attributeUpstream(g, evaluateMetric(port, replay, m, withAllowance));
+  EXPECT_EQ(g.upstreamFailPixels, 4);
+  EXPECT_EQ(g.verdict, Verdict::Warn);
+  // Upstream beyond the allowance fails: a bias that every earlier stage kept within its tolerance still adds up.
+  for (int x = 0; x < 10; ++x) port.at(x, 1, 0) = replay.at(x, 1, 0) = 1.1f;
+  port.at(5, 5, 0) = 1.0f;
+  g = evaluateMetric(port, golden, m, withAllowance);
+  attributeUpstream(g, evaluateMetric(port, replay, m, withAllowance));
+  EXPECT_EQ(g.upstreamFailPixels, 14);
+  EXPECT_EQ(g.failPixels, 14);
+  EXPECT_EQ(g.verdict, Verdict::Fail);
 }
 
 TEST(ValidateMetrics, BlameMarksEveryLaterStage) {

@@ -415,5 +415,57 @@ TEST(Validate, DeterministicIndirectIsJudgedByDecisions) {
   EXPECT_EQ(h16.report["stages"][2]["judgement"], "allowance");
 }
 
+int64_t metricField(const Outcome& o, const std::string& stage, const std::string& metric, const std::string& against,
+                    const std::string& field) {
+  for (const json& s : o.report["stages"])
+    if (s["stage"] == stage && s.contains("metrics"))
+      for (const json& m : s["metrics"])
+        if (m["metric"] == metric && m["against"] == against) return m[field].get<int64_t>();
+  ADD_FAILURE() << "no metric " << stage << " " << metric << " vs " << against << ": " << o.out;
+  return -1;
+}
+
+// §17, the replay: a port whose G-buffer positions differ from the golden's within the position tolerance has
+// the consequences downstream (samples near texel edges read the neighbouring texel); a correct port computes
+// its later stages from its own G-buffer, so it matches its replay and every difference from the golden is
+// upstream. A few such pixels pass; many (a bias every stage kept within its tolerance) fail; a bug of the stage
+// itself fails against the replay.
+TEST(Validate, DifferencesInheritedFromTheGBufferAreUpstream) {
+  const Fixture& f = fixture();
+  auto movedBy = [&](float dx) {
+    GoldenHooks h;
+    h.editGBuffer = [dx](GBuffer& g) {
+      for (glm::vec3& p : g.pWorld) p.x += dx;
+    };
+    return faulty(f.params, h);
+  };
+  struct Case {
+    float dx;
+    int exitCode;
+  };
+  for (const Case c : {Case{3e-6f, 0}, Case{6e-5f, 2}}) {
+    SCOPED_TRACE(c.dx);
+    const Outcome o = validateAgainstGolden(writePort("port-moved", movedBy(c.dx), f.params));
+    ASSERT_EQ(o.exitCode, c.exitCode) << o.out << o.err;
+    EXPECT_EQ(o.verdict("gbuffer"), "PASS") << o.out;  // within the position tolerance
+    const int64_t warn = metricField(o, "indirect_raw", "samples", "golden", "warnPixels");
+    EXPECT_GT(warn, 0) << o.out;
+    EXPECT_EQ(metricField(o, "indirect_raw", "samples", "golden", "upstreamWarnPixels"), warn) << o.out;
+    for (const char* m : {"samples", "decisions"})
+      EXPECT_EQ(metricField(o, "indirect_raw", m, "replay", "warnPixels"), 0) << o.out;
+    EXPECT_EQ(o.blamed(), c.exitCode == 2 ? "indirect_raw" : "") << o.out;
+    std::printf("  G-buffer moved by %g m: %lld indirect_raw pixels differ from the golden, all upstream, exit %d\n",
+                c.dx, static_cast<long long>(warn), o.exitCode);
+  }
+  // The same small move plus a bug of the stage: 12 pixels' E_ind off by 5 %.
+  GoldenStages bugged = movedBy(3e-6f);
+  const int e = bugged.indirectRaw.requireChannel("E_ind.R");
+  for (int i = 0; i < 12; ++i) bugged.indirectRaw.at(2 * i + 4, 16, e) *= 1.05f;
+  const Outcome o = validateAgainstGolden(writePort("port-moved-bug", bugged, f.params));
+  EXPECT_EQ(o.exitCode, 2) << o.out;
+  EXPECT_EQ(o.blamed(), "indirect_raw") << o.out;
+  EXPECT_GE(metricField(o, "indirect_raw", "decisions", "replay", "failPixels"), 10) << o.out;
+}
+
 }  // namespace
 }  // namespace rsmref

@@ -13,6 +13,7 @@
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/estimate/golden.h"
+#include "common/estimate/replay.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 #include "tests/support.h"
@@ -120,6 +121,36 @@ TEST(GoldenSet, ContractSlotMappingThroughTheHookReproducesTheEstimator) {
     hooks.slotMapping = [](float, float, float) { return 0; };
     const GoldenStages allOne = renderGoldenStages(scene, camera, setup.light, params, hooks);
     EXPECT_NE(pixelChecksum(plain.indirectRaw), pixelChecksum(allOne.indirectRaw));
+  }
+}
+
+// The replay (estimate/replay.h) fed a golden's own RSM, G-buffer and earlier stages must give the golden's later
+// stages bit for bit: the buffers read back from the files (fp16 ones widened) are the pipeline's, and the
+// replay runs the pipeline's stage functions. Else validate would attribute differences to a port that only
+// its own replay has.
+TEST(GoldenSet, TheReplayOfEveryShippedSetIsTheSet) {
+  for (const auto& [name, scene] : goldenSets()) {
+    SCOPED_TRACE(name);
+    const std::string dir = test::dataDir() + "/golden/" + name;
+    const json manifest = json::parse(test::readFileBytes(dir + "/manifest.json"));
+    Camera camera;
+    Light light;
+    setupFromJson(manifest["setup"], dir, camera, light);
+    const GoldenParams params = goldenParamsFromJson(manifest["params"], dir);
+    std::vector<Image> stages;
+    for (const char* stage : kGoldenStageNames) stages.push_back(readImage(dir + "/" + stage + ".exr"));
+    ReplaySources s;
+    s.rsm = s.lightView = &stages[0];
+    s.gbuffer = &stages[1];
+    s.indirectRaw = &stages[2];
+    s.indirect = &stages[3];
+    const std::map<int, Image> replay = replayStages(s, light, params);
+    ASSERT_EQ(replay.size(), 3u);
+    for (const auto& [i, image] : replay)
+      EXPECT_EQ(pixelChecksum(image), manifest["files"][std::string(kGoldenStageNames[i]) + ".exr"]["checksum"])
+          << kGoldenStageNames[i];
+    // Without the earlier stages there is nothing to replay from.
+    EXPECT_TRUE(replayStages(ReplaySources{}, light, params).empty());
   }
 }
 

@@ -117,16 +117,18 @@ TEST(GlPort, PlantedWorldSpaceElevationFaultFailsAndIsBlamedOnTheSamplingStage) 
     }
 }
 
-TEST(GlPort, HalfFloatTargetsWarnButDoNotFail) {
+// §17: validate regenerates the golden with the port's parameters, its precision included, so RGBA16F targets
+// are checked against rsmref's fp16 pipeline decision by decision (one half ulp of a store forgiven).
+TEST(GlPort, HalfFloatTargetsPassAgainstTheFp16Pipeline) {
   RSMREF_REQUIRE_GL();
   const std::string dir = makeTempDir("gl-port-fp16");
   renderWithPort(kGl, "cornell-box", dir, "--precision fp16");
   if (HasFatalFailure() || IsSkipped()) return;
   int exitCode = -1;
   const json report = validate(dir, "cornell-box", exitCode);
-  // RGBA16F targets round positions by up to 2⁻⁹ m in this room: far above the fp32 warn threshold.
-  EXPECT_EQ(exitCode, 1) << report.dump(1);
-  EXPECT_GT(metricOf(report, "rsm", "position").at("warnPixels").get<int>(), 100);
+  EXPECT_EQ(exitCode, 0) << report.dump(1);
+  EXPECT_EQ(report.at("stages").at(2).at("judgement"), "decisions");
+  EXPECT_EQ(metricOf(report, "rsm", "position").at("warnPixels").get<int>(), 0);
   EXPECT_TRUE(report.at("firstFailingStage").is_null());
 }
 

@@ -2,8 +2,8 @@
 // GL port (`rsmref-gl --fault NAME`), rendered with every shipped golden set's arguments (data/golden/sets.txt)
 // and validated against that committed golden (`rsmref validate --golden`). Each fault must FAIL (exit 2) on at
 // least one golden, and wherever it fails the first failing stage must be the stage where the bug lives; the
-// faithful port must have no failing stage on any golden (exit 0, or 1 where single pixels differ within the
-// allowances; the table shows which). The contract's table is this test's measurement: each row is compared
+// faithful port must PASS every golden (exit 0: its few pixels that differ from a golden through its own
+// rasterization are upstream, §17's replay). The contract's table is this test's measurement: each row is compared
 // with the line of docs/port-contract.md for that fault (on llvmpipe, where the counts are reproducible), and
 // scripts/fault-table rewrites the table from a run (RSMREF_FAULT_ROWS=DIR makes each test write its row).
 #include <cstdlib>
@@ -114,7 +114,7 @@ Outcome runOne(const GoldenSet& set, const std::string& fault) {
     if (s.at("stage") == o.blamed && s.contains("metrics"))
       for (const json& m : s.at("metrics"))
         if (m.at("verdict") == "FAIL" && m.at("failPixels").get<int64_t>() > o.failPixels) {
-          o.metric = m.at("metric").get<std::string>();
+          o.metric = m.at("metric").get<std::string>() + (m.value("against", "golden") == "replay" ? " vs replay" : "");
           o.failPixels = m.at("failPixels").get<int64_t>();
           o.pixels = m.at("pixels").get<int64_t>();
         }
@@ -180,9 +180,7 @@ TEST(PortFaults, FaithfulPortPassesEveryGolden) {
   std::vector<Outcome> outcomes;
   for (const GoldenSet& set : goldenSets()) {
     outcomes.push_back(runOne(set, ""));
-    // PASS, or WARN where single pixels differ within the stage's allowance (a sample on a texel edge, a half
-    // ulp of an fp16 position): never a failing stage.
-    EXPECT_LE(outcomes.back().exitCode, 1) << set.name << ": " << outcomes.back().cell();
+    EXPECT_EQ(outcomes.back().exitCode, 0) << set.name << ": " << outcomes.back().cell();
     EXPECT_EQ(outcomes.back().blamed, "") << set.name;
   }
   recordRow("00-none", rowFor("", "", outcomes), outcomes);

@@ -205,12 +205,24 @@ Verdict judge(MetricResult& m) {
   if (m.worst > t.hardFail) return m.verdict = Verdict::Fail;
   if (m.failPixels > t.allowFailures && static_cast<double>(m.failPixels) > t.failPercent / 100.0 * n)
     return m.verdict = Verdict::Fail;
-  if (m.failPixels > 0 || static_cast<double>(m.warnPixels) > t.warnPercent / 100.0 * n)
-    return m.verdict = Verdict::Warn;
+  const int64_t ownFail = m.failPixels - m.upstreamFailPixels, ownWarn = m.warnPixels - m.upstreamWarnPixels;
+  if (ownFail > 0 || static_cast<double>(ownWarn) > t.warnPercent / 100.0 * n) return m.verdict = Verdict::Warn;
   return m.verdict = Verdict::Pass;
 }
 
-MetricResult evaluateMetric(const Image& port, const Image& golden, const MetricSpec& spec, const Thresholds& t) {
+void attributeUpstream(MetricResult& g, const MetricResult& r) {
+  g.upstreamWarnPixels = g.upstreamFailPixels = 0;
+  for (size_t p = 0; p < g.error.size() && p < r.error.size(); ++p) {
+    if (!g.compared[p] || !(g.error[p] > g.thresholds.warn)) continue;
+    if (!r.compared[p] || !(r.error[p] <= r.thresholds.warn)) continue;
+    ++g.upstreamWarnPixels;
+    if (g.error[p] > g.thresholds.fail) ++g.upstreamFailPixels;
+  }
+  judge(g);
+}
+
+MetricResult evaluateMetric(const Image& port, const Image& golden, const MetricSpec& spec, const Thresholds& t,
+                            bool halfStorage) {
   MetricResult r;
   r.name = spec.name;
   r.unit = spec.unit;
@@ -257,23 +269,26 @@ MetricResult evaluateMetric(const Image& port, const Image& golden, const Metric
       }
       for (size_t p = 0; p < n; ++p) {
         if (!r.compared[p]) continue;
-        double a[3] = {0, 0, 0}, b[3] = {0, 0, 0};
+        double a[3] = {0, 0, 0}, b[3] = {0, 0, 0}, diff[3] = {0, 0, 0};
         double e = 0;
         for (size_t c = 0; c < nc; ++c) {
           const double vp = port.pixels[p * port.channels.size() + cp[c]];
           const double vg = golden.pixels[p * golden.channels.size() + cg[c]];
+          double dv = std::fabs(vp - vg);
+          if (halfStorage) dv = std::max(0.0, dv - halfUlp(std::max(std::fabs(vp), std::fabs(vg))));
           if (c < 3) {
             a[c] = vp;
             b[c] = vg;
+            diff[c] = dv;
           }
-          if (spec.kind == MetricKind::Abs) e = std::max(e, std::fabs(vp - vg));
+          if (spec.kind == MetricKind::Abs) e = std::max(e, dv);
           if (spec.kind == MetricKind::Relative) {
             const double d = std::max(std::fabs(vg), floor[c]);
-            e = std::max(e, d > 0 ? std::fabs(vp - vg) / d : (vp == vg ? 0.0 : kInf));
+            e = std::max(e, d > 0 ? dv / d : (dv == 0 ? 0.0 : kInf));
           }
         }
         if (spec.kind == MetricKind::Euclid) {
-          e = std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+          e = std::sqrt(diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2]);
         } else if (spec.kind == MetricKind::Angle) {
           const double cx = a[1] * b[2] - a[2] * b[1], cy = a[2] * b[0] - a[0] * b[2], cz = a[0] * b[1] - a[1] * b[0];
           const double dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
@@ -308,8 +323,20 @@ MetricResult evaluateMetric(const Image& port, const Image& golden, const Metric
   return r;
 }
 
+namespace {
+Thresholds thresholdsOf(const ThresholdTable& table, const StageSpec& spec, const MetricSpec& m) {
+  auto st = table.find(spec.name);
+  if (st != table.end()) {
+    auto mt = st->second.find(m.name);
+    if (mt != st->second.end()) return mt->second;
+  }
+  return m.defaults;
+}
+bool applies(const MetricSpec& m, Judgement j) { return m.judgement == Judgement::Always || m.judgement == j; }
+}  // namespace
+
 StageResult compareStage(const Image& port, const Image& golden, const StageSpec& spec, const ThresholdTable& table,
-                         Judgement judgement) {
+                         Judgement judgement, bool halfStorage) {
   StageResult s;
   s.name = spec.name;
   s.width = golden.width;
@@ -317,16 +344,36 @@ StageResult compareStage(const Image& port, const Image& golden, const StageSpec
   s.verdict = Verdict::Pass;
   s.judgement = judgement;
   for (const MetricSpec& m : spec.metrics) {
-    if (m.judgement != Judgement::Always && m.judgement != judgement) continue;
-    Thresholds t = m.defaults;
-    auto st = table.find(spec.name);
-    if (st != table.end()) {
-      auto mt = st->second.find(m.name);
-      if (mt != st->second.end()) t = mt->second;
-    }
-    s.metrics.push_back(evaluateMetric(port, golden, m, t));
+    if (!applies(m, judgement)) continue;
+    s.metrics.push_back(evaluateMetric(port, golden, m, thresholdsOf(table, spec, m), halfStorage));
     s.verdict = std::max(s.verdict, s.metrics.back().verdict);
   }
+  return s;
+}
+
+StageResult compareStageWithReplay(const Image& port, const Image& golden, const Image& replay, const StageSpec& spec,
+                                   const ThresholdTable& table, Judgement judgement, Judgement replayJudgement,
+                                   bool halfStorage) {
+  StageResult s = compareStage(port, golden, spec, table, judgement, halfStorage);
+  std::vector<MetricResult> vsReplay;
+  for (const MetricSpec& m : spec.metrics)
+    if (applies(m, replayJudgement)) {
+      vsReplay.push_back(evaluateMetric(port, replay, m, thresholdsOf(table, spec, m), halfStorage));
+      vsReplay.back().against = "replay";
+    }
+  for (MetricResult& g : s.metrics) {
+    auto twin = std::find_if(vsReplay.begin(), vsReplay.end(), [&](const MetricResult& r) { return r.name == g.name; });
+    if (twin != vsReplay.end()) {
+      attributeUpstream(g, *twin);
+    } else {
+      const MetricSpec& m = *std::find_if(spec.metrics.begin(), spec.metrics.end(),
+                                          [&](const MetricSpec& x) { return x.name == g.name; });
+      attributeUpstream(g, evaluateMetric(port, replay, m, g.thresholds, halfStorage));
+    }
+  }
+  s.verdict = Verdict::Pass;
+  for (MetricResult& r : vsReplay) s.metrics.push_back(std::move(r));
+  for (const MetricResult& m : s.metrics) s.verdict = std::max(s.verdict, m.verdict);
   return s;
 }
 
@@ -477,6 +524,9 @@ nlohmann::json stageJson(const StageResult& s) {
   for (const MetricResult& m : s.metrics) {
     const Thresholds& t = m.thresholds;
     ms.push_back({{"metric", m.name},
+                  {"against", m.against},
+                  {"upstreamWarnPixels", m.upstreamWarnPixels},
+                  {"upstreamFailPixels", m.upstreamFailPixels},
                   {"unit", m.unit},
                   {"verdict", verdictName(m.verdict)},
                   {"pixels", m.pixels},
@@ -524,8 +574,8 @@ nlohmann::json statisticalJson(const StatisticalResult& s) {
 std::string validateTable(const std::vector<StageResult>& stages) {
   std::ostringstream o;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%-13s %-14s %12s %-5s %-12s %9s %9s  %s\n", "stage", "metric", "worst", "unit",
-                "at pixel", "warn px", "fail px", "verdict");
+  std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s\n", "stage", "metric", "vs",
+                "worst", "unit", "at pixel", "warn px", "fail px", "upstream", "verdict");
   o << buf;
   for (const StageResult& s : stages) {
     const std::string down = s.downstreamOf.empty() ? "" : "  (downstream of " + s.downstreamOf + ")";
@@ -533,17 +583,19 @@ std::string validateTable(const std::vector<StageResult>& stages) {
       // Absent, not compared, or judged by the tile test (its note says how).
       const std::string what = s.verdict == Verdict::Absent ? (s.note.empty() ? "absent" : s.note)
                                                              : std::string(verdictName(s.verdict)) + " (" + s.note + ")";
-      std::snprintf(buf, sizeof buf, "%-13s %-14s %12s %-5s %-12s %9s %9s  %s%s\n", s.name.c_str(), "-", "-", "", "",
-                    "", "", what.c_str(), down.c_str());
+      std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s%s\n", s.name.c_str(), "-", "",
+                    "-", "", "", "", "", "", what.c_str(), down.c_str());
       o << buf;
       continue;
     }
     for (const MetricResult& m : s.metrics) {
       char at[40] = "-";
       if (m.worstX >= 0) std::snprintf(at, sizeof at, "(%d,%d)", m.worstX, m.worstY);
-      std::snprintf(buf, sizeof buf, "%-13s %-14s %12.4g %-5s %-12s %9lld %9lld  %s%s\n", s.name.c_str(), m.name.c_str(),
-                    m.worst, m.unit.c_str(), at, static_cast<long long>(m.warnPixels),
-                    static_cast<long long>(m.failPixels), verdictName(m.verdict), down.c_str());
+      char upstream[24] = "-";
+      if (m.upstreamWarnPixels > 0) std::snprintf(upstream, sizeof upstream, "%lld", static_cast<long long>(m.upstreamWarnPixels));
+      std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12.4g %-5s %-12s %9lld %9lld %9s  %s%s\n", s.name.c_str(),
+                    m.name.c_str(), m.against.c_str(), m.worst, m.unit.c_str(), at, static_cast<long long>(m.warnPixels),
+                    static_cast<long long>(m.failPixels), upstream, verdictName(m.verdict), down.c_str());
       o << buf;
     }
   }

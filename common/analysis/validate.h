@@ -87,6 +87,13 @@ void applyThresholdOverrides(ThresholdTable& table, const nlohmann::json& j, con
 
 struct MetricResult {
   std::string name, unit;
+  // What the port was compared with: "golden", or "replay" (rsmref's stage recomputed from the port's own
+  // earlier stages, estimate/replay.h).
+  std::string against = "golden";
+  // Of warnPixels and failPixels, those where the port matches its replay (error ≤ warn there): the difference
+  // came from the port's earlier stages, within their tolerances (attributeUpstream). They count toward the
+  // failure allowance, not toward a warning.
+  int64_t upstreamWarnPixels = 0, upstreamFailPixels = 0;
   Thresholds thresholds;
   int64_t pixels = 0;          // compared
   int64_t warnPixels = 0, failPixels = 0;
@@ -119,14 +126,29 @@ void requireFinitePixels(const Image& image, const std::string& file);
 void checkStageComparable(const Image& port, const std::string& portFile, const Image& golden,
                           const std::string& goldenFile, const StageSpec& spec);
 
-// Per-pixel error of one metric (the definitions above), and its verdict under th.
-MetricResult evaluateMetric(const Image& port, const Image& golden, const MetricSpec& spec, const Thresholds& th);
+// Per-pixel error of one metric (the definitions above), and its verdict under th. halfStorage (either side
+// stores fp16): each channel's difference is first reduced by one half ulp of the larger magnitude (halfUlp),
+// the rounding two correct fp16 stores of nearly equal floats may differ by; Angle, Length, Flip and Coverage
+// are not reduced.
+MetricResult evaluateMetric(const Image& port, const Image& golden, const MetricSpec& spec, const Thresholds& th,
+                            bool halfStorage = false);
+// FAIL when the worst error is over hardfail or the failing pixels (upstream ones included) exceed the
+// allowance; WARN when a pixel that is not upstream fails or too many warn; else PASS.
 Verdict judge(MetricResult& m);
+// Marks the pixels of vsGolden that warn but where the port matches its replay (vsReplay's error ≤ its warn
+// threshold) as upstream, and judges again.
+void attributeUpstream(MetricResult& vsGolden, const MetricResult& vsReplay);
 
 // Compares the metrics of spec that apply under `judgement` (Always metrics and those of that judgement);
 // judgement is Allowance or Decisions.
 StageResult compareStage(const Image& port, const Image& golden, const StageSpec& spec, const ThresholdTable& table,
-                         Judgement judgement = Judgement::Allowance);
+                         Judgement judgement = Judgement::Allowance, bool halfStorage = false);
+// The same with the replay (docs/port-contract.md §17): the metrics of `judgement` against the golden, with
+// upstream pixels attributed, then the metrics of `replayJudgement` against the replay (against = "replay"),
+// which only a bug in this stage makes differ.
+StageResult compareStageWithReplay(const Image& port, const Image& golden, const Image& replay, const StageSpec& spec,
+                                   const ThresholdTable& table, Judgement judgement, Judgement replayJudgement,
+                                   bool halfStorage = false);
 // Whether a stage has metrics of the decision judgement (indirect_raw).
 bool hasDecisionMetrics(const StageSpec& spec);
 

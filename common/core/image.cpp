@@ -88,6 +88,12 @@ void Image::setPlane(const std::string& name, const std::vector<float>& values) 
 
 float quantizeHalf(float v) { return static_cast<float>(half(v)); }
 
+double halfUlp(double v) {
+  const double a = std::fabs(v);
+  if (!(a >= std::ldexp(1.0, -14))) return std::ldexp(1.0, -24);
+  return std::ldexp(1.0, std::ilogb(std::min(a, 65504.0)) - 10);
+}
+
 namespace {
 
 // OpenImageIO writes an image through this proxy into a CheckedWriter, so that every write of its plugins (libpng

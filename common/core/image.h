@@ -54,6 +54,10 @@ struct Image {
 
 // Rounds every value to the nearest IEEE half (as an RGBA16F render target stores it).
 float quantizeHalf(float v);
+// The spacing of IEEE halves at magnitude |v|: 2^(e − 10) for a normal half of exponent e, 2^−24 below 2^−14
+// (subnormals). A float that lies within rounding of the midpoint of two halves stores as either: two correct
+// fp16 buffers differ by up to this much per value.
+double halfUlp(double v);
 
 // Writes an OpenEXR file atomically (a temporary file in the same folder, then rename), ZIP compressed.
 // Throws Error naming the path on failure; the destination is untouched then.

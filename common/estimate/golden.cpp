@@ -135,6 +135,55 @@ Image finalImage(const Image& composed) {
   return img;
 }
 
+namespace {
+std::vector<float> requiredPlane(const Image& image, const std::string& channel, const std::string& file) {
+  if (!image.hasChannel(channel)) throw InputError(file, "has no channel '" + channel + "'");
+  return image.plane(channel);
+}
+std::vector<glm::vec3> requiredRgb(const Image& image, const std::string& base, const std::string& file) {
+  const auto names = channels::rgb(base);
+  const std::vector<float> r = requiredPlane(image, names[0], file), g = requiredPlane(image, names[1], file),
+                           b = requiredPlane(image, names[2], file);
+  std::vector<glm::vec3> out(r.size());
+  for (size_t i = 0; i < r.size(); ++i) out[i] = glm::vec3(r[i], g[i], b[i]);
+  return out;
+}
+}  // namespace
+
+IndirectBuffer imageToIndirectBuffer(const Image& image, const GBuffer& g, const std::string& file) {
+  IndirectBuffer ind;
+  ind.width = image.width;
+  ind.height = image.height;
+  if (ind.width < 1 || ind.height < 1 || ind.width > 4 * g.width || ind.height > 4 * g.height)
+    throw InputError(file, "is " + std::to_string(ind.width) + "x" + std::to_string(ind.height) +
+                               ", not an indirect buffer of the " + std::to_string(g.width) + "x" +
+                               std::to_string(g.height) + " G-buffer");
+  ind.irradiance = requiredRgb(image, channels::kIndirect, file);
+  ind.irradianceNoVis = requiredRgb(image, channels::kIndirectNoVis, file);
+  ind.depth = requiredPlane(image, channels::kDepth, file);
+  const std::vector<float> mask = requiredPlane(image, channels::kMask, file);
+  ind.valid.resize(mask.size());
+  ind.gbufferIndex.resize(mask.size());
+  for (int y = 0; y < ind.height; ++y)
+    for (int x = 0; x < ind.width; ++x) {
+      const size_t i = static_cast<size_t>(y) * ind.width + x;
+      ind.valid[i] = mask[i] >= 0.5f ? 1 : 0;
+      ind.gbufferIndex[i] = static_cast<int32_t>(
+          g.index(gbufferCoordinate(x, g.width, ind.width), gbufferCoordinate(y, g.height, ind.height)));
+    }
+  return ind;
+}
+
+EstimateFrame imageToEstimateFrame(const Image& image, const GBuffer& g, const std::string& file) {
+  if (image.width != g.width || image.height != g.height)
+    throw InputError(file, "is " + std::to_string(image.width) + "x" + std::to_string(image.height) + ", the G-buffer " +
+                               std::to_string(g.width) + "x" + std::to_string(g.height));
+  EstimateFrame f;
+  f.indirect = requiredRgb(image, channels::kIndirect, file);
+  f.indirectNoVis = requiredRgb(image, channels::kIndirectNoVis, file);
+  f.indirectRaw.assign(f.indirect.size(), glm::vec3(0.0f));
+  return f;
+}
 
 json goldenParamsToJson(const GoldenParams& p) {
   const EstimateOptions& e = p.estimate;
@@ -399,6 +448,30 @@ IndirectBuffer estimateWithSlotMapping(const Estimator& est, const GBuffer& g,
   return out;
 }
 
+Image indirectRawStage(const Rsm& rsm, const GBuffer& g, const GoldenParams& params, const GoldenHooks& hooks,
+                       IndirectBuffer* buffer) {
+  EstimateOptions eo = params.estimate;
+  eo.fp16 = params.fp16;
+  const Estimator estimator(rsm, eo);
+  IndirectBuffer ind = (hooks.slotMapping && eo.method == EstimateMethod::Mlb)
+                           ? estimateWithSlotMapping(estimator, g, hooks.slotMapping)
+                           : estimator.estimate(g);
+  Image image = indirectRawImage(ind);
+  if (buffer) *buffer = std::move(ind);
+  return image;
+}
+
+Image indirectStage(const IndirectBuffer& ind, const GBuffer& g, const GoldenParams& params, EstimateFrame* frame) {
+  EstimateFrame f = postProcess(ind, g, params.blur);
+  Image image = indirectImage(g, f);
+  if (frame) *frame = std::move(f);
+  return image;
+}
+
+Image finalStage(const EstimateFrame& frame, const GBuffer& g, const Light& light) {
+  return finalImage(composeEstimateImage(g, frame, directIrradiance(g, light)));
+}
+
 GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light, const GoldenParams& params,
                                 const GoldenHooks& hooks) {
   GoldenStages out;
@@ -417,20 +490,13 @@ GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const 
   GBuffer g = renderGBuffer(scene, camera, rsm, go);
   if (hooks.editGBuffer) hooks.editGBuffer(g);
 
-  EstimateOptions eo = params.estimate;
-  eo.fp16 = params.fp16;
-  const Estimator estimator(rsm, eo);
-  const IndirectBuffer ind = (hooks.slotMapping && eo.method == EstimateMethod::Mlb)
-                                 ? estimateWithSlotMapping(estimator, g, hooks.slotMapping)
-                                 : estimator.estimate(g);
-  const EstimateFrame frame = postProcess(ind, g, params.blur);
-  const std::vector<glm::vec3> direct = directIrradiance(g, light);
-
+  IndirectBuffer ind;
+  EstimateFrame frame;
   out.rsm = rsmToImage(rsm);
   out.gbuffer = gbufferToImage(g);
-  out.indirectRaw = indirectRawImage(ind);
-  out.indirect = indirectImage(g, frame);
-  out.final = finalImage(composeEstimateImage(g, frame, direct));
+  out.indirectRaw = indirectRawStage(rsm, g, params, hooks, &ind);
+  out.indirect = indirectStage(ind, g, params, &frame);
+  out.final = finalStage(frame, g, light);
   json pj = goldenParamsToJson(params);
   pj["shadowBias"] = out.shadowBias;
   const std::string paramsText = jsonText(pj);

@@ -91,6 +91,20 @@ Image indirectRawImage(const IndirectBuffer& ind);
 Image indirectImage(const GBuffer& g, const EstimateFrame& frame);
 // final.exr's channels (final, L_dir, L_ind, E_dir, mask) taken from composeEstimateImage's output.
 Image finalImage(const Image& composed);
+// The inverses, for replaying a port's later stages from its earlier ones (estimate/replay.h): the indirect
+// buffer of an indirect_raw image (gbufferIndex by the contract's rule, §2) and the frame of an indirect image
+// (indirectRaw left zero: no later stage reads it). Missing channels or sizes that do not fit the G-buffer
+// throw InputError(file, ...).
+IndirectBuffer imageToIndirectBuffer(const Image& image, const GBuffer& g, const std::string& file);
+EstimateFrame imageToEstimateFrame(const Image& image, const GBuffer& g, const std::string& file);
+
+// The three estimator stages, one definition each (renderGoldenStages and the replay of a port's stages,
+// estimate/replay.h, both run them). buffer/frame, when given, receive the stage's buffers for the next stage.
+Image indirectRawStage(const Rsm& rsm, const GBuffer& g, const GoldenParams& params, const GoldenHooks& hooks = {},
+                       IndirectBuffer* buffer = nullptr);
+Image indirectStage(const IndirectBuffer& ind, const GBuffer& g, const GoldenParams& params,
+                    EstimateFrame* frame = nullptr);
+Image finalStage(const EstimateFrame& frame, const GBuffer& g, const Light& light);
 
 // Runs the pipeline. camera.width/height give the G-buffer size.
 GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light, const GoldenParams& params,

@@ -18,6 +18,7 @@
 #include "common/core/error.h"
 #include "common/core/version.h"
 #include "common/estimate/golden.h"
+#include "common/estimate/replay.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
 
@@ -188,6 +189,48 @@ int resolutionFromPort(const StageSet& port, int which) {
   return 64;
 }
 
+// The parameters the replay runs with: the port's (or, when it states none, the golden's), completed.
+GoldenParams replayParamsFrom(const json& params, const std::string& dir, int& exitCode) {
+  if (params.is_null()) return GoldenParams{};
+  try {
+    return goldenParamsFromJson(params, dir + "/" + kGoldenManifestName);
+  } catch (const InputError& e) {
+    fail(exitCode, kExitMismatch, e.what());
+  }
+}
+
+// The replay (estimate/replay.h) of the port's estimator stages: each from the port's earlier stages where it
+// dumped them, else the golden's, with the golden's light-view matrices.
+std::map<int, Image> replayed(const StageSet& port, const std::map<int, Image>& golden, const std::string& goldenDir,
+                              const Light& light, const GoldenParams& params, int& exitCode) {
+  auto source = [&](int i, std::string& file) -> const Image* {
+    auto it = port.images.find(i);
+    if (it != port.images.end()) {
+      file = port.file(i);
+      return &it->second;
+    }
+    auto g = golden.find(i);
+    file = (goldenDir.empty() ? std::string("the regenerated golden ") : goldenDir + "/") + kGoldenStageNames[i] + ".exr";
+    return g == golden.end() ? nullptr : &g->second;
+  };
+  ReplaySources s;
+  s.rsm = source(0, s.rsmFile);
+  s.gbuffer = source(1, s.gbufferFile);
+  s.indirectRaw = source(2, s.indirectRawFile);
+  s.indirect = source(3, s.indirectFile);
+  auto g = golden.find(0);
+  s.lightView = g == golden.end() ? nullptr : &g->second;
+  try {
+    return replayStages(s, light, params);
+  } catch (const InputError& e) {
+    fail(exitCode, kExitMismatch, e.what());
+  }
+}
+
+std::string mapName(const StageResult& s, const MetricResult& m) {
+  return s.name + "_" + m.name + (m.against == "replay" ? "_replay" : "") + ".png";
+}
+
 void writeMap(const std::string& dir, const StageResult& s, const MetricResult& m) {
   const double hi = std::isfinite(m.thresholds.fail) && m.thresholds.fail > 0 ? m.thresholds.fail
                                                                                 : std::max(m.worst, 1e-30);
@@ -197,7 +240,7 @@ void writeMap(const std::string& dir, const StageResult& s, const MetricResult& 
   legend.hi = hi;
   legend.note = "bright = at or over the fail threshold";
   const Rgb8Image img = renderErrorMap(m.error, s.width, s.height, m.compared, MapKind::Magma, legend);
-  writeRgbPng((fs::path(dir) / (s.name + "_" + m.name + ".png")).string(), img);
+  writeRgbPng((fs::path(dir) / mapName(s, m)).string(), img);
 }
 
 void run(ValidateArgs& a, int& exitCode) {
@@ -231,7 +274,9 @@ void run(ValidateArgs& a, int& exitCode) {
   std::vector<std::string> outputs = {(fs::path(outDir) / "validate.json").string(),
                                       (fs::path(outDir) / "indirect_raw_tiles.png").string()};
   for (const StageSpec& s : contractStages())
-    for (const MetricSpec& m : s.metrics) outputs.push_back((fs::path(outDir) / (s.name + "_" + m.name + ".png")).string());
+    for (const MetricSpec& m : s.metrics)
+      for (const char* suffix : {"", "_replay"})
+        outputs.push_back((fs::path(outDir) / (s.name + "_" + m.name + suffix + ".png")).string());
   std::vector<std::string> inputs = {a.thresholdsFile, a.scene.setup, a.scene.scene};
   for (const std::string& dir : {a.port, a.golden}) {
     if (dir.empty()) continue;
@@ -261,6 +306,8 @@ void run(ValidateArgs& a, int& exitCode) {
 
   std::vector<std::string> notes;
   std::map<int, Image> golden;
+  std::optional<GoldenParams> replayParams;
+  std::optional<Light> replayLight;
   std::string goldenSource;
   // Storage precision is an expected difference (docs/port-contract.md, "Tolerances"): an fp16 port is checked
   // against the fp32 golden within the tolerances, never refused. --statistical ignores the seed.
@@ -272,7 +319,7 @@ void run(ValidateArgs& a, int& exitCode) {
   const std::string portPrecision = portParams.is_object() ? portParams.value("precision", "fp32") : "fp32";
   std::string goldenPrecision = "fp32";
   if (!a.golden.empty()) {
-    StageSet g = readStageSet(a.golden, present, true, exitCode);
+    StageSet g = readStageSet(a.golden, all, true, exitCode);  // every stage: the replay reads its rsm and gbuffer
     verifyGoldenChecksums(g, exitCode);
     const json goldenStated = g.params(exitCode);
     std::vector<std::string> goldenDefaulted;
@@ -280,6 +327,15 @@ void run(ValidateArgs& a, int& exitCode) {
                                                      : completedParams(goldenStated, g.dir + "/" + kGoldenManifestName,
                                                                        goldenDefaulted, exitCode);
     if (goldenParams.is_object()) goldenPrecision = goldenParams.value("precision", "fp32");
+    replayParams = replayParamsFrom(portParams.is_null() ? goldenParams : portParams, g.dir, exitCode);
+    if (g.manifest.is_object() && g.manifest.contains("setup")) {
+      Camera camera;
+      try {
+        setupFromJson(g.manifest["setup"], g.dir + "/" + kGoldenManifestName, camera, replayLight.emplace());
+      } catch (const InputError& e) {
+        fail(exitCode, kExitUnreadable, e.what());
+      }
+    }
     if (portParams.is_null()) {
       notes.push_back("the port states no parameters; assumed the golden set's");
       goldenPrecision = portPrecision;
@@ -305,9 +361,11 @@ void run(ValidateArgs& a, int& exitCode) {
     goldenSource = a.golden;
   } else {
     GoldenParams params;
+    // Regenerated with the port's parameters, its precision included (§17): an fp16 port is checked against
+    // rsmref's fp16 pipeline, decision by decision.
+    goldenPrecision = portPrecision;
     if (portParams.is_null()) {
       notes.push_back("the port states no parameters; regenerated with the defaults");
-      goldenPrecision = portPrecision;
     } else {
       try {
         params = goldenParamsFromJson(portParams, a.port + "/" + kGoldenManifestName);
@@ -316,8 +374,6 @@ void run(ValidateArgs& a, int& exitCode) {
       }
     }
     if (a.statistical) params.estimate.seed ^= kStatisticalSeedXor;
-    params.fp16 = false;  // the golden is the fp32 pipeline
-    params.estimate.fp16 = false;
     LoadedScene loaded = loadScene(a.scene);
     refuseOverwritingInputs("validate", outputs, sceneInputs(loaded, a.scene));
     if (a.scene.resolution.empty()) {
@@ -336,7 +392,9 @@ void run(ValidateArgs& a, int& exitCode) {
       m.require("validate");
     }
     GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, params);
-    for (int i : present) golden[i] = std::move(stages.stage(i));
+    for (int i : all) golden[i] = std::move(stages.stage(i));
+    replayParams = params;
+    replayLight = loaded.light;
     goldenSource = loaded.scenePath + " (regenerated)";
   }
 
@@ -351,6 +409,17 @@ void run(ValidateArgs& a, int& exitCode) {
   else
     notes.push_back("indirect_raw judged with allowances: the port stores " + portPrecision + ", the golden " +
                     goldenPrecision + " (the contract's fp16 tolerances); indirect and final with allowances");
+  const bool halfStorage = portPrecision == "fp16" || goldenPrecision == "fp16";
+  if (halfStorage)
+    notes.push_back("fp16 storage: each value's difference is reduced by one half ulp before it is judged (§17)");
+  std::map<int, Image> replay;
+  if (!a.statistical && replayParams && replayLight) {
+    replay = replayed(port, golden, a.golden, *replayLight, *replayParams, exitCode);
+    if (!replay.empty())
+      notes.push_back("indirect_raw, indirect and final also compared with the replay (vs replay): rsmref's stage "
+                      "computed from the port's own earlier stages; a pixel that differs from the golden but matches "
+                      "the replay is upstream (counts toward the failure allowance, not toward a warning)");
+  }
   const auto& specs = contractStages();
   std::vector<StageResult> results;
   std::optional<StatisticalResult> stat;
@@ -384,9 +453,22 @@ void run(ValidateArgs& a, int& exitCode) {
       results.push_back(s);
       continue;
     }
-    results.push_back(compareStage(it->second, golden.at(i), specs[i], table,
-                                   decisions && hasDecisionMetrics(specs[i]) ? Judgement::Decisions
-                                                                              : Judgement::Allowance));
+    const Judgement judgement =
+        decisions && hasDecisionMetrics(specs[i]) ? Judgement::Decisions : Judgement::Allowance;
+    auto rp = replay.find(i);
+    if (rp == replay.end()) {
+      results.push_back(compareStage(it->second, golden.at(i), specs[i], table, judgement, halfStorage));
+      continue;
+    }
+    try {
+      checkStageComparable(it->second, port.file(i), rp->second, "the replay", specs[i]);
+    } catch (const MismatchError& e) {
+      fail(exitCode, kExitMismatch, e.what());
+    }
+    // The replay has the port's precision and random numbers: its deterministic stage is judged by decisions.
+    const Judgement replayJudgement = hasDecisionMetrics(specs[i]) ? Judgement::Decisions : Judgement::Allowance;
+    results.push_back(compareStageWithReplay(it->second, golden.at(i), rp->second, specs[i], table, judgement,
+                                             replayJudgement, halfStorage));
   }
   const std::string blamed = assignBlame(results);
 
@@ -399,7 +481,7 @@ void run(ValidateArgs& a, int& exitCode) {
       for (const MetricResult& m : s.metrics)
         if (m.verdict == Verdict::Fail) {
           writeMap(outDir, s, m);
-          maps.push_back(s.name + "_" + m.name + ".png");
+          maps.push_back(mapName(s, m));
         }
 
   if (!a.noMaps && stat && stat->rejected > 0) {

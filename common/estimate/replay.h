@@ -1,0 +1,37 @@
+#pragma once
+// The replay of a port's estimator stages (docs/port-contract.md §17, "Replay"): rsmref's own indirect_raw,
+// indirect and final computed from the port's RSM, G-buffer and earlier stages instead of from rsmref's.
+//
+// Why: the two rasterization stages of a correct port differ from the golden by rounding (a GPU interpolates
+// attributes in its own order; an fp16 store rounds a value that lies on a rounding boundary either way). A
+// sample whose RSM coordinate lies within that rounding of a texel edge then reads the neighbouring texel, and a
+// pixel of indirect_raw differs from the golden although the port's sampling is exact. The replay sees the same
+// inputs, so it differs from the golden in that pixel too: a port that matches its replay but not the golden
+// inherited the difference from upstream; a port that differs from its replay has a bug in the stage itself.
+#include <map>
+#include <string>
+
+#include "common/core/image.h"
+#include "common/estimate/golden.h"
+#include "common/scene/scene.h"
+
+namespace rsmref {
+
+// Each the port's stage image when it dumped one, else the golden's (nullptr when neither has it). The light
+// view's matrices are taken from `lightView` (the golden's rsm.exr: the host's matrices, §3), so that the replay
+// projects with the contract's transform even where a port's header rounds it differently.
+struct ReplaySources {
+  const Image* rsm = nullptr;
+  const Image* gbuffer = nullptr;
+  const Image* indirectRaw = nullptr;
+  const Image* indirect = nullptr;
+  const Image* lightView = nullptr;
+  std::string rsmFile, gbufferFile, indirectRawFile, indirectFile;  // for errors
+};
+
+// The replayed stages by index into kGoldenStageNames (2 indirect_raw, 3 indirect, 4 final), each when its inputs
+// exist. params: the port's (completed) parameters, its precision included. Throws InputError naming the file
+// whose buffer cannot be read back.
+std::map<int, Image> replayStages(const ReplaySources& sources, const Light& light, const GoldenParams& params);
+
+}  // namespace rsmref
