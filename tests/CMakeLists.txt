@@ -71,3 +71,9 @@ foreach(entry ${dask_tests})
             ${CMAKE_SOURCE_DIR}/tools/rsmref_dask/tests/run ${module} ${needs})
   set_tests_properties(dask.${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endforeach()
+
+# The outside port (tools/outside_port/port.py, written from docs/port-contract.md without reading the source):
+# every shipped golden set must PASS. Skips (exit 77) and says why without the venv's numpy/OpenEXR.
+add_test(NAME outside_port.golden_sets
+  COMMAND ${CMAKE_COMMAND} -E env RSMREF_BINARY=$<TARGET_FILE:rsmref> ${CMAKE_SOURCE_DIR}/tools/outside_port/check)
+set_tests_properties(outside_port.golden_sets PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
