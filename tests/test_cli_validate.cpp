@@ -376,9 +376,20 @@ TEST(Validate, MissingParameterKeysTakeTheDefaultsInBothModes) {
   for (const std::string& mode : {"--golden " + fixture().goldenDir, fixture().scenePath}) {
     const Outcome o = validate(port, mode);
     EXPECT_EQ(o.exitCode, 0) << mode << "\n" << o.out << o.err;
-    EXPECT_NE(o.out.find("leave out 23 keys, which take the contract's defaults: angleJitter,"), std::string::npos)
+    EXPECT_NE(o.out.find("leave out 22 keys, which take the contract's defaults: angleJitter,"), std::string::npos)
         << o.out;
+    EXPECT_NE(o.out.find("rsmSize 64 taken from the port's rsm.exr"), std::string::npos) << o.out;
   }
+  // The RSM size a port's rsm.exr shows is the one it used: a 48² port without rsmSize is not checked as 64².
+  GoldenParams p48 = fixture().params;
+  p48.rsmSize = 48;
+  const std::string port48 = writePort("port-sparse-48", faulty(p48), p48);
+  json m48 = json::parse(std::ifstream(port48 + "/manifest.json"));
+  m48["params"] = {{"method", "mlb"}};
+  std::ofstream(port48 + "/manifest.json") << m48.dump(2);
+  const Outcome o48 = validate(port48, fixture().scenePath);
+  EXPECT_EQ(o48.exitCode, 0) << o48.out << o48.err;
+  EXPECT_NE(o48.out.find("rsmSize 48 taken from the port's rsm.exr"), std::string::npos) << o48.out;
   // An unknown key is still a mismatch.
   m["params"]["slotz"] = 5;
   std::ofstream(port + "/manifest.json") << m.dump(2);

@@ -295,7 +295,14 @@ void run(ValidateArgs& a, int& exitCode) {
          a.port + ": holds none of rsm.exr, gbuffer.exr, indirect_raw.exr, indirect.exr, final.exr");
   std::vector<int> present;
   for (const auto& [i, img] : port.images) present.push_back(i);
-  const json portStated = port.params(exitCode);
+  json portStated = port.params(exitCode);
+  std::vector<std::string> notes;
+  // A size the port's own rsm.exr shows is what it used, not the default (§16).
+  if (portStated.is_object() && !portStated.contains("rsmSize") && port.images.count(0) &&
+      port.images.at(0).width == port.images.at(0).height) {
+    portStated["rsmSize"] = port.images.at(0).width;
+    notes.push_back("rsmSize " + std::to_string(port.images.at(0).width) + " taken from the port's rsm.exr");
+  }
   std::vector<std::string> portDefaulted;
   const json portParams = portStated.is_null()
                               ? json(nullptr)
@@ -304,7 +311,6 @@ void run(ValidateArgs& a, int& exitCode) {
     fail(exitCode, kExitMismatch,
          a.port + ": --statistical compares indirect_raw.exr (unblurred, independent noise per pixel), which is missing");
 
-  std::vector<std::string> notes;
   std::map<int, Image> golden;
   std::optional<GoldenParams> replayParams;
   std::optional<Light> replayLight;
