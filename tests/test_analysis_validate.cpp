@@ -162,6 +162,47 @@ TEST(ValidateMetrics, UpstreamPixelsCountTowardFailureNotWarning) {
   EXPECT_EQ(g.verdict, Verdict::Fail);
 }
 
+// §17, rasterization edges: a pixel on a geometric edge of the golden may show the other surface in a correct
+// port (subpixel snapping); such pixels count toward the failure allowance, not toward a warning.
+TEST(ValidateMetrics, RasterEdgesAreWhereTheGoldenChangesSurface) {
+  // 8 × 4: left half a floor (normal +y, depth 2), right half a wall (normal +x, depth 2.5); row 3 has no surface
+  // in columns 0–1; one penumbra pixel at (7, 0) (it and its neighbours are edge pixels).
+  Image g = image(8, 4, {"N.X", "N.Y", "N.Z", "depth", "shadow", "mask"}, 0.0f);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 8; ++x) {
+      const bool wall = x >= 4;
+      g.at(x, y, wall ? 0 : 1) = 1.0f;
+      g.at(x, y, 3) = wall ? 2.5f : 2.0f;
+      g.at(x, y, 5) = (y == 3 && x < 2) ? 0.0f : 1.0f;
+    }
+  g.at(7, 0, 4) = 0.5f;
+  const std::vector<uint8_t> e = rasterEdgePixels(g);
+  auto at = [&](int x, int y) { return e[static_cast<size_t>(y) * 8 + x] != 0; };
+  EXPECT_TRUE(at(3, 1) && at(4, 1));     // the crease: normal and depth change
+  EXPECT_FALSE(at(2, 1) || at(5, 1) || at(6, 2));
+  EXPECT_TRUE(at(0, 2) && at(2, 2) && at(1, 3));  // next to the hole
+  EXPECT_TRUE(at(7, 0) && at(6, 0) && at(6, 1) && at(7, 1));  // around the penumbra pixel
+  EXPECT_FALSE(at(5, 0) || at(7, 3) || at(0, 0));
+  // A port that shows the floor at one crease pixel: a warning without the edge rule, a pass with it; ten
+  // off-edge pixels wrong still fail.
+  Image port = g;
+  port.at(4, 1, 0) = 0.0f;
+  port.at(4, 1, 1) = 1.0f;
+  StageSpec stage{"gbuffer", {spec("normal", MetricKind::Angle, {"N.X", "N.Y", "N.Z"}, 0.05, 0.5)}};
+  stage.metrics[0].defaults.failPercent = 10.0;
+  StageResult r = compareStage(port, g, stage, ThresholdTable{});
+  EXPECT_EQ(r.verdict, Verdict::Warn);
+  excuseEdgePixels(r, e);
+  EXPECT_EQ(r.metrics[0].edgeFailPixels, 1);
+  EXPECT_EQ(r.verdict, Verdict::Pass);
+  for (int x = 5; x < 8; ++x)
+    for (int y = 0; y < 3; ++y) port.at(x, y, 2) = 0.5f;  // nine wall pixels tilted, five of them on no edge
+  r = compareStage(port, g, stage, ThresholdTable{});
+  excuseEdgePixels(r, e);
+  EXPECT_EQ(r.metrics[0].failPixels, 10);
+  EXPECT_EQ(r.verdict, Verdict::Fail);
+}
+
 TEST(ValidateMetrics, BlameMarksEveryLaterStage) {
   std::vector<StageResult> s(4);
   s[0].name = "rsm";

@@ -98,6 +98,9 @@ Outcome validateAgainstGolden(const std::string& port, const std::string& extra 
   return validate(port, "--golden " + fixture().goldenDir + " " + extra);
 }
 
+int64_t metricField(const Outcome& o, const std::string& stage, const std::string& metric, const std::string& against,
+                    const std::string& field);
+
 GoldenStages faulty(const GoldenParams& p, const GoldenHooks& hooks = {}) {
   Fixture& f = fixture();
   return renderGoldenStages(f.scene, f.camera, f.light, p, hooks);
@@ -210,8 +213,14 @@ TEST(Validate, Fp16StorageIsWithinTolerance) {
   GoldenParams half = fixture().params;
   half.fp16 = true;
   const Outcome o = validateAgainstGolden(writePort("port-fp16", faulty(half), half));
-  EXPECT_TRUE(o.exitCode == 0 || o.exitCode == 1) << o.out << o.err;
+  // rsmref's own fp16 pipeline against the fp32 golden: every estimator-stage difference is upstream (the replay
+  // runs at fp16 and matches), the G-buffer's one differing shadow pixel lies on a shadow edge.
+  EXPECT_EQ(o.exitCode, 0) << o.out << o.err;
   EXPECT_EQ(o.blamed(), "") << o.out;
+  const int64_t warn = metricField(o, "indirect", "irradiance", "golden", "warnPixels");
+  EXPECT_GT(warn, 100) << o.out;
+  EXPECT_EQ(metricField(o, "indirect", "irradiance", "golden", "upstreamWarnPixels"), warn) << o.out;
+  EXPECT_EQ(metricField(o, "indirect_raw", "decisions", "replay", "warnPixels"), 0) << o.out;
 }
 
 TEST(Validate, MismatchedParameterExitsThreeNamingIt) {

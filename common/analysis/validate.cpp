@@ -6,6 +6,9 @@
 #include <numeric>
 #include <sstream>
 
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
 #include "common/analysis/compare.h"
 #include "common/analysis/flip.h"
 #include "common/analysis/metrics.h"
@@ -205,7 +208,8 @@ Verdict judge(MetricResult& m) {
   if (m.worst > t.hardFail) return m.verdict = Verdict::Fail;
   if (m.failPixels > t.allowFailures && static_cast<double>(m.failPixels) > t.failPercent / 100.0 * n)
     return m.verdict = Verdict::Fail;
-  const int64_t ownFail = m.failPixels - m.upstreamFailPixels, ownWarn = m.warnPixels - m.upstreamWarnPixels;
+  const int64_t ownFail = m.failPixels - m.upstreamFailPixels - m.edgeFailPixels,
+                ownWarn = m.warnPixels - m.upstreamWarnPixels - m.edgeWarnPixels;
   if (ownFail > 0 || static_cast<double>(ownWarn) > t.warnPercent / 100.0 * n) return m.verdict = Verdict::Warn;
   return m.verdict = Verdict::Pass;
 }
@@ -321,6 +325,59 @@ MetricResult evaluateMetric(const Image& port, const Image& golden, const Metric
   r.mean = r.pixels > 0 ? sum / static_cast<double>(r.pixels) : 0.0;
   judge(r);
   return r;
+}
+
+std::vector<uint8_t> rasterEdgePixels(const Image& g) {
+  const int W = g.width, H = g.height;
+  std::vector<uint8_t> edge(static_cast<size_t>(W) * H, 0);
+  const int mask = g.channelIndex(channels::kMask), depth = g.channelIndex(channels::kDepth),
+            shadow = g.channelIndex(channels::kShadowDensity);
+  const auto n = channels::xyz(channels::kNormal);
+  const int nx = g.channelIndex(n[0]), ny = g.channelIndex(n[1]), nz = g.channelIndex(n[2]);
+  const bool normals = nx >= 0 && ny >= 0 && nz >= 0;
+  const double cosLimit = std::cos(kEdgeNormalDegrees * 3.14159265358979323846 / 180.0);
+  auto covered = [&](int x, int y) { return mask < 0 || g.at(x, y, mask) >= 0.5f; };
+  auto differ = [&](int x, int y, int qx, int qy) {
+    if (covered(x, y) != covered(qx, qy)) return true;
+    if (!covered(x, y)) return false;
+    if (depth >= 0) {
+      const double d = g.at(x, y, depth), dq = g.at(qx, qy, depth);
+      if (std::fabs(d - dq) > kEdgeDepthRelative * std::fabs(d)) return true;
+    }
+    if (shadow >= 0 && g.at(x, y, shadow) != g.at(qx, qy, shadow)) return true;
+    if (normals) {
+      const glm::dvec3 a(g.at(x, y, nx), g.at(x, y, ny), g.at(x, y, nz)), b(g.at(qx, qy, nx), g.at(qx, qy, ny), g.at(qx, qy, nz));
+      const double la = glm::length(a), lb = glm::length(b);
+      if (la > 0 && lb > 0 && glm::dot(a, b) < cosLimit * la * lb) return true;
+    }
+    return false;
+  };
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      for (int dy = -1; dy <= 1 && !edge[static_cast<size_t>(y) * W + x]; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int qx = x + dx, qy = y + dy;
+          if ((dx == 0 && dy == 0) || qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
+          if (differ(x, y, qx, qy)) {
+            edge[static_cast<size_t>(y) * W + x] = 1;
+            break;
+          }
+        }
+  return edge;
+}
+
+void excuseEdgePixels(StageResult& s, const std::vector<uint8_t>& edge) {
+  s.verdict = Verdict::Pass;
+  for (MetricResult& m : s.metrics) {
+    m.edgeWarnPixels = m.edgeFailPixels = 0;
+    for (size_t p = 0; p < m.error.size() && p < edge.size(); ++p) {
+      if (!edge[p] || !m.compared[p] || !(m.error[p] > m.thresholds.warn)) continue;
+      ++m.edgeWarnPixels;
+      if (m.error[p] > m.thresholds.fail) ++m.edgeFailPixels;
+    }
+    judge(m);
+    s.verdict = std::max(s.verdict, m.verdict);
+  }
 }
 
 namespace {
@@ -527,6 +584,8 @@ nlohmann::json stageJson(const StageResult& s) {
                   {"against", m.against},
                   {"upstreamWarnPixels", m.upstreamWarnPixels},
                   {"upstreamFailPixels", m.upstreamFailPixels},
+                  {"edgeWarnPixels", m.edgeWarnPixels},
+                  {"edgeFailPixels", m.edgeFailPixels},
                   {"unit", m.unit},
                   {"verdict", verdictName(m.verdict)},
                   {"pixels", m.pixels},
@@ -575,7 +634,7 @@ std::string validateTable(const std::vector<StageResult>& stages) {
   std::ostringstream o;
   char buf[256];
   std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s\n", "stage", "metric", "vs",
-                "worst", "unit", "at pixel", "warn px", "fail px", "upstream", "verdict");
+                "worst", "unit", "at pixel", "warn px", "fail px", "excused", "verdict");
   o << buf;
   for (const StageResult& s : stages) {
     const std::string down = s.downstreamOf.empty() ? "" : "  (downstream of " + s.downstreamOf + ")";
@@ -591,8 +650,9 @@ std::string validateTable(const std::vector<StageResult>& stages) {
     for (const MetricResult& m : s.metrics) {
       char at[40] = "-";
       if (m.worstX >= 0) std::snprintf(at, sizeof at, "(%d,%d)", m.worstX, m.worstY);
-      char upstream[24] = "-";
+      char upstream[32] = "-";
       if (m.upstreamWarnPixels > 0) std::snprintf(upstream, sizeof upstream, "%lld", static_cast<long long>(m.upstreamWarnPixels));
+      else if (m.edgeWarnPixels > 0) std::snprintf(upstream, sizeof upstream, "%lld edge", static_cast<long long>(m.edgeWarnPixels));
       std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12.4g %-5s %-12s %9lld %9lld %9s  %s%s\n", s.name.c_str(),
                     m.name.c_str(), m.against.c_str(), m.worst, m.unit.c_str(), at, static_cast<long long>(m.warnPixels),
                     static_cast<long long>(m.failPixels), upstream, verdictName(m.verdict), down.c_str());

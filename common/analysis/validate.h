@@ -94,6 +94,10 @@ struct MetricResult {
   // came from the port's earlier stages, within their tolerances (attributeUpstream). They count toward the
   // failure allowance, not toward a warning.
   int64_t upstreamWarnPixels = 0, upstreamFailPixels = 0;
+  // Of warnPixels and failPixels of a rasterization stage, those on a geometric edge of the golden
+  // (rasterEdgePixels), where which surface covers the pixel centre is up to the rasterizer (excuseEdgePixels).
+  // Like upstream pixels they count toward the failure allowance, not toward a warning.
+  int64_t edgeWarnPixels = 0, edgeFailPixels = 0;
   Thresholds thresholds;
   int64_t pixels = 0;          // compared
   int64_t warnPixels = 0, failPixels = 0;
@@ -138,6 +142,19 @@ Verdict judge(MetricResult& m);
 // Marks the pixels of vsGolden that warn but where the port matches its replay (vsReplay's error ≤ its warn
 // threshold) as upstream, and judges again.
 void attributeUpstream(MetricResult& vsGolden, const MetricResult& vsReplay);
+
+// The pixels of a rasterization stage's golden (rsm, gbuffer) that lie on a geometric edge: the pixel or one of
+// its 8 neighbours shows no surface while another does, or two of them (the pixel and a neighbour) differ in
+// normal by more than kEdgeNormalDegrees, in linear depth by more than kEdgeDepthRelative of the pixel's, or in
+// shadow density at all. Which triangle covers a pixel centre within the rasterizer's subpixel precision of an
+// edge is implementation-defined (OpenGL 4.6 §14.6.1: a GPU snaps vertices to 4–8 subpixel bits, rsmref's
+// rasterizer evaluates its edge functions in float), and a PCF tap on the shadow's edge flips with the
+// position's rounding; a correct port shows the other surface, or the other tap, at some of these pixels.
+inline constexpr double kEdgeNormalDegrees = 1.0;
+inline constexpr double kEdgeDepthRelative = 0.01;
+std::vector<uint8_t> rasterEdgePixels(const Image& golden);
+// Marks the warning and failing pixels of every metric of s that lie on an edge as edge pixels, and judges again.
+void excuseEdgePixels(StageResult& s, const std::vector<uint8_t>& edge);
 
 // Compares the metrics of spec that apply under `judgement` (Always metrics and those of that judgement);
 // judgement is Allowance or Decisions.

@@ -464,6 +464,9 @@ void run(ValidateArgs& a, int& exitCode) {
     auto rp = replay.find(i);
     if (rp == replay.end()) {
       results.push_back(compareStage(it->second, golden.at(i), specs[i], table, judgement, halfStorage));
+      // The rasterization stages (§17): a differing pixel on a geometric edge of the golden may show the other
+      // surface (subpixel snapping); it counts toward the failure allowance, not toward a warning.
+      if (i < 2) excuseEdgePixels(results.back(), rasterEdgePixels(golden.at(i)));
       continue;
     }
     try {
