@@ -219,5 +219,30 @@ TEST(CliHardeningRound2, PointsCountInTheMemoryEstimate) {
   }
 }
 
+// Item 14: a JSON object naming a key twice (nlohmann keeps the last silently) is refused in every JSON file a
+// user writes: setup files, validate's thresholds and manifests, --points.
+TEST(CliHardeningRound2, DuplicateKeysInJsonInputsAreRefused) {
+  const std::string dir = test::makeTempDir("cli-hard-dup");
+  std::ofstream(dir + "/s.json") << R"({"camera": {"yfov": 40, "eye": [0, 1, 3], "yfov": 50}})";
+  std::ofstream(dir + "/t.json") << R"({"rsm": {"flux": {"warn": 1, "warn": 2}}})";
+  std::ofstream(dir + "/p.json") << R"({"points": [{"position": [0, 0.1, 0], "normal": [0, 1, 0], "normal": [1, 0, 0]}]})";
+  std::ofstream(dir + "/ok.json") << R"({"camera": {"yfov": 40}, "light": {"intensity": 2}})";
+  const std::string in = "cd " + shellQuote(dir) + " && " + rsmref();
+  struct Case {
+    std::string args, needle;
+  };
+  for (const Case& c : {Case{" reference --setup s.json" + kSmall + " -o r.exr", "s.json: the key 'yfov' appears twice"},
+                        Case{" validate --port . --golden . --thresholds t.json", "t.json: the key 'warn' appears twice"},
+                        Case{" reference --points p.json" + kSmall + " -o r.json", "p.json: the key 'normal' appears twice"}}) {
+    const auto r = test::runCommand(in + c.args);
+    EXPECT_NE(r.exitCode, 0) << c.args;
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  }
+  // The same keys once each, and one key in two objects, are fine.
+  const auto ok = test::runCommand(in + " reference --setup ok.json" + kSmall + " -o r.exr");
+  EXPECT_EQ(ok.exitCode, 0) << ok.err;
+}
+
 }  // namespace
 }  // namespace rsmref

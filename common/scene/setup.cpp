@@ -74,7 +74,9 @@ std::string describeVec(const glm::vec3& v) {
 SetupOverrides parseSetupJson(const std::string& text, const std::string& file) {
   json root;
   try {
-    root = json::parse(text);
+    root = parseJsonUniqueKeys(text);
+  } catch (const DuplicateJsonKey& e) {
+    throw InputError(file, e.what());
   } catch (const json::exception& e) {
     std::string what = e.what();
     if (what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);

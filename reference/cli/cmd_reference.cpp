@@ -110,8 +110,14 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
   };
   size_t first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && (text[first] == '[' || text[first] == '{')) {
-    const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-    if (j.is_discarded()) throw InputError(path, "is not valid JSON");
+    nlohmann::json j;
+    try {
+      j = parseJsonUniqueKeys(text);
+    } catch (const DuplicateJsonKey& e) {
+      throw InputError(path, e.what());
+    } catch (const nlohmann::json::exception&) {
+      throw InputError(path, "is not valid JSON");
+    }
     const nlohmann::json& list = j.is_object() && j.contains("points") ? j["points"] : j;
     if (!list.is_array()) throw InputError(path, "expected an array of points or {\"points\": [...]}");
     auto vec3 = [&](const nlohmann::json& e, const char* a, const char* b, const std::string& where) {

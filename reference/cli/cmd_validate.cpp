@@ -62,7 +62,9 @@ json readJsonFile(const std::string& path, const std::string& what, int& exitCod
     throw;
   }
   try {
-    return json::parse(text);
+    return parseJsonUniqueKeys(text);
+  } catch (const DuplicateJsonKey& e) {
+    fail(exitCode, kExitUnreadable, path + ": " + e.what());
   } catch (const json::exception& e) {
     fail(exitCode, kExitUnreadable, path + ": is not valid JSON (" + std::string(e.what()) + ")");
   }
