@@ -52,6 +52,8 @@ TEST(CliHardeningRound2, NonFiniteAndEmptyOptionValuesAreRefusedAtParseTime) {
       {"compare a.exr b.exr --ppd inf", "--ppd"},
       {"reference --threads -1", "--threads"},
       {"reference --max-triangles 0", "--max-triangles"},
+      {"estimate --blur-normal-exponent 1e39", "--blur-normal-exponent"},  // finite as a double, inf as a float
+      {"estimate --blur-depth-tolerance -1e39", "--blur-depth-tolerance"},
   };
   for (const Case& c : cases) {
     const auto r = test::runCommand("cd " + shellQuote(dir) + " && " + rsmref() + " " + c.args + " -o x.exr");

@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <limits>
 #include <cstdlib>
 #include <filesystem>
 
@@ -70,11 +71,14 @@ const CLI::Validator kNonEmptyValue(
 
 }  // namespace
 
-const CLI::Validator kFiniteNumber = numberRule([](double v) { return std::isfinite(v); }, "a finite number", "FINITE");
+// Finite as the float most options are stored in: 1e39 is a finite double but an infinite float (an
+// exponent of 1e39 made every blur weight NaN after the work).
+bool finiteFloat(double v) { return std::isfinite(v) && std::fabs(v) <= double(std::numeric_limits<float>::max()); }
+const CLI::Validator kFiniteNumber = numberRule([](double v) { return finiteFloat(v); }, "a finite number", "FINITE");
 const CLI::Validator kFiniteNonNegative =
-    numberRule([](double v) { return std::isfinite(v) && v >= 0.0; }, "a finite number >= 0", "FINITE>=0");
+    numberRule([](double v) { return finiteFloat(v) && v >= 0.0; }, "a finite number >= 0", "FINITE>=0");
 const CLI::Validator kFinitePositive =
-    numberRule([](double v) { return std::isfinite(v) && v > 0.0; }, "a finite number > 0", "FINITE>0");
+    numberRule([](double v) { return finiteFloat(v) && v > 0.0; }, "a finite number > 0", "FINITE>0");
 
 void hardenOptions(CLI::App& app) {
   for (CLI::Option* option : app.get_options()) {
