@@ -127,10 +127,13 @@ void writeWithOpenImageIO(const std::string& path, const char* format, const cha
                           OIIO::TypeDesc type, const void* pixels) {
   using namespace OIIO;
   writeFileAtomic(path, [&](CheckedWriter& file) {
+    // The proxy is declared before the writer so that it outlives it: a writer that was not closed closes in its
+    // destructor and still writes through the proxy (OpenEXR's offset table); the other order was a
+    // use-after-scope after a failed write (ASan, CoreFiles.AFailedWriteLeavesTheOldFileOfEveryWriter).
+    CheckedProxy proxy(file, path);
     auto out = ImageOutput::create(format);
     if (!out || !out->supports("ioproxy"))
       throw Error(path + ": cannot create " + label + " writer (" + OIIO::geterror() + ")");
-    CheckedProxy proxy(file, path);
     Filesystem::IOProxy* p = &proxy;
     spec.attribute("oiio:ioproxy", TypeDesc::PTR, &p);
     bool ok = out->open(path, spec);
