@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/analysis/compare.h"
+#include "common/analysis/statistical.h"
 #include "common/analysis/validate.h"
 
 namespace rsmref::analysis {

@@ -13,6 +13,7 @@
 #include "common/analysis/compare.h"
 #include "common/core/json_text.h"
 #include "common/analysis/error_maps.h"
+#include "common/analysis/statistical.h"
 #include "common/analysis/validate.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
