@@ -151,11 +151,11 @@ TEST(ValidateStatistics, FalseAlarmRateIsControlledOverAllTiles) {
   int falseAlarms = 0, detections = 0;
   for (int t = 0; t < kTrials; ++t) {
     const Image golden = noisy(0.0f);
-    if (statisticalCompare(noisy(0.0f), golden, "E_ind", 8, 0.01).rejected > 0) ++falseAlarms;
-    if (t < 100 && statisticalCompare(noisy(0.5f), golden, "E_ind", 8, 0.01).rejected > 0) ++detections;
+    if (statisticalValidate(noisy(0.0f), golden, nullptr, {}, {}).rejected > 0) ++falseAlarms;
+    if (t < 100 && statisticalValidate(noisy(0.5f), golden, nullptr, {}, {}).rejected > 0) ++detections;
   }
   // Binomial(1000, ≤ 0.01): mean ≤ 10; P(X > 22) < 1e-3. And the test does reject sometimes (it is not vacuous).
-  std::printf("false alarms %d / %d trials (alpha 0.01 over 64 tiles), detections %d / 100\n", falseAlarms, kTrials, detections);
+  std::printf("false alarms %d / %d trials (alpha 0.01 over the image and 64 tiles), detections %d / 100\n", falseAlarms, kTrials, detections);
   EXPECT_LE(falseAlarms, 22);
   EXPECT_GE(falseAlarms, 1);
   EXPECT_GE(detections, 95);

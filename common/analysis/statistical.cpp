@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <limits>
+#include <map>
 
 #include "common/analysis/metrics.h"
 #include "common/core/channels.h"
+#include "common/core/error.h"
 
 namespace rsmref::analysis {
 
@@ -25,7 +29,7 @@ double regularizedIncompleteBeta(double x, double a, double b) {
     if (std::fabs(d) < kTiny) d = kTiny;
     d = 1 / d;
     double h = d;
-    for (int m = 1; m <= 300; ++m) {
+    for (int m = 1; m <= 100000; ++m) {  // O(√max(a, b)) terms: ν = 1e9 needs ~2e4
       const int m2 = 2 * m;
       double aa = m * (b - m) * x / ((a + m2 - 1) * (a + m2));
       d = 1 + aa * d;
@@ -56,99 +60,459 @@ double studentTwoSidedP(double t, double nu) {
   return regularizedIncompleteBeta(nu / (nu + t * t), nu / 2, 0.5);
 }
 
-StatisticalResult statisticalCompare(const Image& port, const Image& golden, const std::string& base, int tileSize,
-                                     double alpha) {
-  StatisticalResult r;
-  r.tileSize = tileSize;
-  r.alpha = alpha;
-  const ChannelSet set{rgb(base), true};
-  const std::vector<double> yp = pixelScalar(port, set), yg = pixelScalar(golden, set);
-  const std::vector<uint8_t> valid = validityMask(port, golden, channels::kMask);
-  const int W = golden.width, H = golden.height;
-  for (int ty = 0; ty < H; ty += tileSize)
-    for (int tx = 0; tx < W; tx += tileSize) {
-      TileTest tt;
-      tt.x0 = tx;
-      tt.y0 = ty;
-      tt.x1 = std::min(W, tx + tileSize);
-      tt.y1 = std::min(H, ty + tileSize);
-      double sp = 0, sg = 0;
-      for (int y = tt.y0; y < tt.y1; ++y)
-        for (int x = tt.x0; x < tt.x1; ++x) {
-          const size_t p = static_cast<size_t>(y) * W + x;
-          if (!valid[p]) continue;
-          ++tt.n;
-          sp += yp[p];
-          sg += yg[p];
-        }
-      if (tt.n < 2) {
-        r.tiles.push_back(tt);
-        continue;
-      }
-      const double nn = static_cast<double>(tt.n);
-      tt.meanPort = sp / nn;
-      tt.meanGolden = sg / nn;
-      tt.meanDiff = tt.meanPort - tt.meanGolden;
-      double ss = 0;
-      for (int y = tt.y0; y < tt.y1; ++y)
-        for (int x = tt.x0; x < tt.x1; ++x) {
-          const size_t p = static_cast<size_t>(y) * W + x;
-          if (!valid[p]) continue;
-          const double d = (yp[p] - yg[p]) - tt.meanDiff;
-          ss += d * d;
-        }
-      tt.sd = std::sqrt(ss / (nn - 1));
-      const double se = tt.sd / std::sqrt(nn);
-      if (se > 0) {
-        tt.t = tt.meanDiff / se;
-        tt.p = studentTwoSidedP(tt.t, nn - 1);
-      } else {
-        tt.t = tt.meanDiff == 0 ? 0 : (tt.meanDiff > 0 ? kInf : -kInf);
-        tt.p = tt.meanDiff == 0 ? 1 : 0;
-      }
-      ++r.tested;
-      r.minP = std::min(r.minP, tt.p);
-      r.tiles.push_back(tt);
-    }
-  // Holm (1979): sort the m p-values ascending, reject while p_(k) ≤ α/(m − k) (k = 0-based rank).
-  std::vector<size_t> order;
-  for (size_t i = 0; i < r.tiles.size(); ++i)
-    if (r.tiles[i].n >= 2) order.push_back(i);
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return r.tiles[a].p < r.tiles[b].p; });
-  const size_t m = order.size();
+double normalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
+
+double normalQuantile(double p) {
+  if (!(p > 0 && p < 1)) throw Error("normalQuantile: p = " + std::to_string(p) + " is not in (0, 1)");
+  // Acklam (2003): rational approximations in the centre and the tails (relative error 1.15e-9).
+  static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                                 1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
+  static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                                 6.680131188771972e+01,  -1.328068155288572e+01};
+  static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                                 -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
+  static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                                 3.754408661907416e+00};
+  constexpr double pLow = 0.02425;
+  double x;
+  if (p < pLow || p > 1 - pLow) {
+    const double q = std::sqrt(-2 * std::log(p < pLow ? p : 1 - p));
+    x = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+    if (p > 1 - pLow) x = -x;
+  } else {
+    const double q = p - 0.5, r = q * q;
+    x = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+        (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+  }
+  // One Halley step on Φ(x) − p (Acklam's refinement) brings it to full double precision.
+  const double e = normalCdf(x) - p;
+  const double u = e * std::sqrt(2 * M_PI) * std::exp(x * x / 2);
+  return x - u / (1 + x * u / 2);
+}
+
+double studentQuantile(double p, double nu) {
+  if (!(p > 0 && p < 1) || !(nu > 0)) throw Error("studentQuantile: needs p in (0, 1) and nu > 0");
+  if (p == 0.5) return 0;
+  const double upper = p > 0.5 ? p : 1 - p;
+  const double twoSided = 2 * (1 - upper);  // P(|T| > t) of the wanted t
+  double lo = 0, hi = 1;
+  while (studentTwoSidedP(hi, nu) > twoSided && hi < 1e300) hi *= 2;
+  for (int i = 0; i < 400 && hi - lo > 1e-15 * hi; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (studentTwoSidedP(mid, nu) > twoSided ? lo : hi) = mid;
+  }
+  const double t = 0.5 * (lo + hi);
+  return p > 0.5 ? t : -t;
+}
+
+double zTestPower(double shift, double a) {
+  const double z = normalQuantile(1 - a / 2);
+  return normalCdf(shift - z) + normalCdf(-shift - z);
+}
+
+double detectableShift(double a, double power) {
+  if (!(power > a && power < 1)) throw Error("detectableShift: needs alpha < power < 1");
+  double lo = 0, hi = normalQuantile(1 - a / 2) + normalQuantile(power) + 1;
+  for (int i = 0; i < 200 && hi - lo > 1e-13; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (zTestPower(mid, a) < power ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+HolmDecision holm(const std::vector<double>& p, double alpha) {
+  HolmDecision h;
+  h.rejected.assign(p.size(), 0);
+  h.threshold.assign(p.size(), 0.0);
+  std::vector<size_t> order(p.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return p[a] < p[b]; });
+  const size_t m = p.size();
   for (size_t k = 0; k < m; ++k) {
-    TileTest& tt = r.tiles[order[k]];
-    tt.holmThreshold = alpha / static_cast<double>(m - k);
-    if (!(tt.p <= tt.holmThreshold)) break;
-    tt.rejected = true;
-    ++r.rejected;
+    const size_t i = order[k];
+    h.threshold[i] = alpha / static_cast<double>(m - k);
+    if (!(p[i] <= h.threshold[i])) break;
+    h.rejected[i] = 1;
+    ++h.rejectedCount;
+  }
+  return h;
+}
+
+namespace {
+
+std::vector<double> luminanceOf(const Image& image) {
+  const auto names = channels::rgb(channels::kIndirect);
+  return pixelScalar(image, ChannelSet{{names[0], names[1], names[2]}, true});
+}
+
+}  // namespace
+
+Image seedStatisticsImage(const std::vector<Image>& indirectRawSeeds, const std::vector<uint32_t>& seeds) {
+  if (indirectRawSeeds.size() < 2 || seeds.size() != indirectRawSeeds.size())
+    throw Error("seed statistics need at least 2 seeds, one image each");
+  const Image& first = indirectRawSeeds.front();
+  const size_t n = static_cast<size_t>(first.width) * first.height;
+  std::vector<double> sum(n, 0.0), sum2(n, 0.0);
+  std::vector<float> mask(n, 1.0f);
+  std::vector<std::vector<double>> ys;
+  for (const Image& img : indirectRawSeeds) {
+    if (img.width != first.width || img.height != first.height) throw Error("seed images differ in size");
+    ys.push_back(luminanceOf(img));
+    const std::vector<float> m = img.plane(channels::kMask);
+    for (size_t p = 0; p < n; ++p)
+      if (!(m[p] >= 0.5f)) mask[p] = 0.0f;
+  }
+  const double k = static_cast<double>(ys.size());
+  Image out(first.width, first.height, {kSeedMeanChannel, kSeedVarianceChannel, channels::kMask});
+  for (size_t p = 0; p < n; ++p) {
+    double mean = 0;
+    for (const auto& y : ys) mean += y[p];
+    mean /= k;
+    double ss = 0;
+    for (const auto& y : ys) ss += (y[p] - mean) * (y[p] - mean);
+    out.pixels[p * 3 + 0] = static_cast<float>(mean);
+    out.pixels[p * 3 + 1] = static_cast<float>(ss / (k - 1));
+    out.pixels[p * 3 + 2] = mask[p];
+  }
+  out.strings[kAttrSeeds] = nlohmann::json(seeds).dump();
+  return out;
+}
+
+int seedCount(const Image& seedStatistics) {
+  auto it = seedStatistics.strings.find(kAttrSeeds);
+  if (it == seedStatistics.strings.end()) return 0;
+  const nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
+  if (!j.is_array() || j.size() < 2) return 0;
+  for (const auto& v : j)
+    if (!v.is_number_unsigned()) return 0;
+  return static_cast<int>(j.size());
+}
+
+const RegionTest* StatisticalReport::find(const std::string& family, const std::string& name) const {
+  for (const RegionTest& t : tests)
+    if (t.family == family && t.name == name) return &t;
+  return nullptr;
+}
+
+MaterialLabels materialLabelsFromAlbedo(const std::vector<std::array<float, 3>>& gbufferAlbedo,
+                                        const std::vector<uint8_t>& valid, const StatisticalOptions& o) {
+  MaterialLabels m;
+  std::map<std::array<int, 3>, int64_t> count;
+  auto key = [](const std::array<float, 3>& a) {
+    return std::array<int, 3>{static_cast<int>(std::lround(a[0] * 256)), static_cast<int>(std::lround(a[1] * 256)),
+                              static_cast<int>(std::lround(a[2] * 256))};
+  };
+  for (size_t p = 0; p < gbufferAlbedo.size(); ++p)
+    if (valid[p]) ++count[key(gbufferAlbedo[p])];
+  std::vector<std::pair<std::array<int, 3>, int64_t>> byCount(count.begin(), count.end());
+  std::stable_sort(byCount.begin(), byCount.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::map<std::array<int, 3>, int> labelOf;
+  for (const auto& [k, c] : byCount) {
+    if (c < o.minRegionPixels || static_cast<int>(m.names.size()) >= o.maxMaterials - 1) break;
+    labelOf[k] = static_cast<int>(m.names.size());
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "albedo %.3f,%.3f,%.3f", k[0] / 256.0, k[1] / 256.0, k[2] / 256.0);
+    m.names.push_back(buf);
+  }
+  const int other = static_cast<int>(m.names.size());
+  int64_t others = 0;
+  m.label.assign(gbufferAlbedo.size(), -1);
+  for (size_t p = 0; p < gbufferAlbedo.size(); ++p) {
+    if (!valid[p]) continue;
+    auto it = labelOf.find(key(gbufferAlbedo[p]));
+    m.label[p] = it != labelOf.end() ? it->second : other;
+    if (it == labelOf.end()) ++others;
+  }
+  if (others >= o.minRegionPixels) {
+    m.names.push_back("other albedos");
+  } else {
+    for (int& l : m.label)
+      if (l == other) l = -1;
+  }
+  if (m.names.size() < 2) return {};  // one material is the image test again
+  return m;
+}
+
+namespace {
+
+// The mean test of d over the pixels where in(p) holds (RegionTest's definitions).
+RegionTest regionTest(const std::vector<double>& yPort, const std::vector<double>& yGolden,
+                      const std::vector<double>* varD, int seeds, const std::function<bool(size_t)>& in) {
+  RegionTest r;
+  double sp = 0, sg = 0, sv = 0, sv2 = 0;
+  for (size_t p = 0; p < yPort.size(); ++p) {
+    if (!in(p)) continue;
+    ++r.n;
+    sp += yPort[p];
+    sg += yGolden[p];
+    if (varD) {
+      sv += (*varD)[p];
+      sv2 += (*varD)[p] * (*varD)[p];
+    }
+  }
+  if (r.n < 2) return r;
+  const double n = static_cast<double>(r.n);
+  r.meanPort = sp / n;
+  r.meanGolden = sg / n;
+  r.meanDiff = r.meanPort - r.meanGolden;
+  if (varD) {
+    r.se = std::sqrt(sv) / n;
+    r.dof = sv2 > 0 ? sv * sv / (sv2 / (seeds - 1)) : n;
+  } else {
+    double ss = 0;
+    for (size_t p = 0; p < yPort.size(); ++p)
+      if (in(p)) {
+        const double d = (yPort[p] - yGolden[p]) - r.meanDiff;
+        ss += d * d;
+      }
+    r.se = std::sqrt(ss / (n - 1)) / std::sqrt(n);
+    r.dof = n - 1;
+  }
+  if (r.se > 0) {
+    r.t = r.meanDiff / r.se;
+    r.p = studentTwoSidedP(r.t, r.dof);
+  } else {
+    r.t = r.meanDiff == 0 ? 0 : (r.meanDiff > 0 ? kInf : -kInf);
+    r.p = r.meanDiff == 0 ? 1 : 0;
+  }
+  return r;
+}
+
+// Depth bands of equal pixel count (by the golden's depth, ties by pixel order): band of each valid pixel.
+std::vector<int> depthBands(const std::vector<float>& depth, const std::vector<uint8_t>& valid, int bands,
+                            std::vector<std::string>& names) {
+  std::vector<size_t> order;
+  for (size_t p = 0; p < depth.size(); ++p)
+    if (valid[p]) order.push_back(p);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return depth[a] < depth[b]; });
+  std::vector<int> band(depth.size(), -1);
+  const size_t n = order.size();
+  for (int b = 0; b < bands && n > 0; ++b) {
+    const size_t lo = n * b / bands, hi = n * (b + 1) / bands;
+    if (hi <= lo) continue;
+    for (size_t k = lo; k < hi; ++k) band[order[k]] = b;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "depth %.3g-%.3g", depth[order[lo]], depth[order[hi - 1]]);
+    names.push_back(buf);
+  }
+  return band;
+}
+
+void addPowerStatement(RegionTest& t, double level, double power) {
+  const double shift = detectableShift(level, power);
+  t.detectable = shift * t.se;
+  t.detectableRelative = t.meanGolden > 0 ? t.detectable / t.meanGolden : kInf;
+  t.powerAtOnePercent = t.se > 0 ? zTestPower(0.01 * std::fabs(t.meanGolden) / t.se, level) : 1.0;
+}
+
+}  // namespace
+
+StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenRaw, const Image* seedStats,
+                                      const MaterialLabels& materials, const StatisticalOptions& o) {
+  if (portRaw.width != goldenRaw.width || portRaw.height != goldenRaw.height ||
+      (seedStats && (seedStats->width != goldenRaw.width || seedStats->height != goldenRaw.height)))
+    throw Error("statistical validation: the port's, the golden's and the seeds' indirect_raw differ in size");
+  StatisticalReport r;
+  r.options = o;
+  r.seeds = seedStats ? seedCount(*seedStats) : 0;
+  if (seedStats && r.seeds < 2) throw Error("statistical validation: the seed statistics name fewer than 2 seeds");
+  const std::vector<double> yPort = luminanceOf(portRaw);
+  std::vector<double> yGolden;
+  std::vector<uint8_t> valid = validityMask(portRaw, goldenRaw, channels::kMask);
+  std::vector<double> varD;
+  if (seedStats) {
+    const std::vector<float> mean = seedStats->plane(kSeedMeanChannel), var = seedStats->plane(kSeedVarianceChannel),
+                             mask = seedStats->plane(channels::kMask);
+    const double inflation = 1.0 + 1.0 / r.seeds;  // the port's noise plus that of the mean of K golden seeds
+    for (size_t p = 0; p < mean.size(); ++p) {
+      yGolden.push_back(mean[p]);
+      varD.push_back(inflation * var[p]);
+      if (!(mask[p] >= 0.5f)) valid[p] = 0;
+    }
+  } else {
+    yGolden = luminanceOf(goldenRaw);
+  }
+  const std::vector<double>* v = seedStats ? &varD : nullptr;
+  auto add = [&](const std::string& family, const std::string& name, const std::function<bool(size_t)>& in) {
+    RegionTest t = regionTest(yPort, yGolden, v, r.seeds, [&](size_t p) { return valid[p] && in(p); });
+    t.family = family;
+    t.name = name;
+    if (t.n >= 2) r.tests.push_back(t);
+    return t.n >= 2;
+  };
+  add("image", "all valid pixels", [](size_t) { return true; });
+  for (size_t m = 0; m < materials.names.size(); ++m)
+    add("material", materials.names[m], [&](size_t p) { return materials.label[p] == static_cast<int>(m); });
+  std::vector<std::string> bandNames;
+  const std::vector<int> band = goldenRaw.hasChannel(channels::kDepth)
+                                    ? depthBands(goldenRaw.plane(channels::kDepth), valid, o.depthBands, bandNames)
+                                    : std::vector<int>(valid.size(), -1);
+  for (size_t b = 0; b < bandNames.size() && bandNames.size() > 1; ++b)
+    add("depth", bandNames[b], [&](size_t p) { return band[p] == static_cast<int>(b); });
+  const int W = goldenRaw.width, H = goldenRaw.height;
+  for (int ty = 0; ty < H; ty += o.tileSize)
+    for (int tx = 0; tx < W; tx += o.tileSize) {
+      const int x1 = std::min(W, tx + o.tileSize), y1 = std::min(H, ty + o.tileSize);
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "tile (%d,%d)-(%d,%d)", tx, ty, x1, y1);
+      if (add("tile", buf, [&](size_t p) {
+            const int x = static_cast<int>(p % W), y = static_cast<int>(p / W);
+            return x >= tx && x < x1 && y >= ty && y < y1;
+          })) {
+        RegionTest& t = r.tests.back();
+        t.x0 = tx;
+        t.y0 = ty;
+        t.x1 = x1;
+        t.y1 = y1;
+      }
+    }
+  std::vector<double> ps;
+  for (const RegionTest& t : r.tests) ps.push_back(t.p);
+  const HolmDecision h = holm(ps, o.alpha);
+  r.rejected = h.rejectedCount;
+  r.bonferroniLevel = o.alpha / static_cast<double>(std::max<size_t>(1, r.tests.size()));
+  std::vector<double> tileDetectable;
+  r.detectableGlobal = r.detectableLocalWorst = r.detectableTileMedian = kInf;
+  double worst = -1;
+  for (size_t i = 0; i < r.tests.size(); ++i) {
+    RegionTest& t = r.tests[i];
+    t.rejected = h.rejected[i];
+    t.holmThreshold = h.threshold[i];
+    addPowerStatement(t, r.bonferroniLevel, o.power);
+    if (t.family == "image") r.detectableGlobal = t.detectableRelative;
+    if ((t.family == "material" || t.family == "depth") && t.detectableRelative > worst) {
+      worst = t.detectableRelative;
+      r.detectableLocalWorst = worst;
+      r.localWorstRegion = t.family + " " + t.name;
+    }
+    if (t.family == "tile") tileDetectable.push_back(t.detectableRelative);
+  }
+  if (!tileDetectable.empty()) {
+    std::sort(tileDetectable.begin(), tileDetectable.end());
+    r.detectableTileMedian = tileDetectable[tileDetectable.size() / 2];
   }
   r.verdict = r.rejected > 0 ? Verdict::Fail : Verdict::Pass;
   return r;
 }
 
-nlohmann::json statisticalJson(const StatisticalResult& s) {
-  nlohmann::json tiles = nlohmann::json::array();
-  for (const TileTest& t : s.tiles) {
-    if (t.n < 2) continue;
-    tiles.push_back({{"rect", {t.x0, t.y0, t.x1, t.y1}},
-                     {"n", t.n},
-                     {"meanPort", t.meanPort},
-                     {"meanGolden", t.meanGolden},
-                     {"meanDiff", t.meanDiff},
-                     {"sd", t.sd},
-                     {"t", num(t.t)},
-                     {"p", t.p},
-                     {"rejected", t.rejected}});
+nlohmann::json statisticalReportJson(const StatisticalReport& r) {
+  nlohmann::json tests = nlohmann::json::array();
+  for (const RegionTest& t : r.tests) {
+    nlohmann::json j = {{"family", t.family},
+                        {"name", t.name},
+                        {"n", t.n},
+                        {"meanPort", t.meanPort},
+                        {"meanGolden", t.meanGolden},
+                        {"meanDiff", t.meanDiff},
+                        {"se", t.se},
+                        {"t", num(t.t)},
+                        {"dof", t.dof},
+                        {"p", t.p},
+                        {"holmThreshold", t.holmThreshold},
+                        {"rejected", t.rejected},
+                        {"detectableBias", t.detectable},
+                        {"detectableRelativeBias", num(t.detectableRelative)},
+                        {"powerAtOnePercentBias", t.powerAtOnePercent}};
+    if (t.family == "tile") j["rect"] = {t.x0, t.y0, t.x1, t.y1};
+    tests.push_back(j);
   }
-  return {{"test", "paired per-tile t-test of luminance differences, Holm-corrected"},
-          {"tileSize", s.tileSize},
-          {"alpha", s.alpha},
-          {"tested", s.tested},
-          {"rejected", s.rejected},
-          {"minP", s.minP},
-          {"verdict", verdictName(s.verdict)},
-          {"tiles", tiles}};
+  int tiles = 0, tilesRejected = 0;
+  double minP = 1;
+  for (const RegionTest& t : r.tests) {
+    minP = std::min(minP, t.p);
+    if (t.family != "tile") continue;
+    ++tiles;
+    tilesRejected += t.rejected;
+  }
+  const RegionTest* global = r.find("image", "all valid pixels");
+  return {{"test", "two-sided mean tests of Y(port) - Y(golden) over the image, materials, depth bands and tiles, "
+                   "Holm over the whole family"},
+          {"variance", r.seeds > 0 ? "golden seeds" : "paired differences"},
+          {"seeds", r.seeds},
+          {"alpha", r.options.alpha},
+          {"tileSize", r.options.tileSize},
+          {"family", r.tests.size()},
+          {"tested", r.tests.size()},
+          {"rejected", r.rejected},
+          {"tilesTested", tiles},
+          {"tilesRejected", tilesRejected},
+          {"minP", minP},
+          {"verdict", verdictName(r.verdict)},
+          {"detectable",
+           {{"power", r.options.power},
+            {"level", r.bonferroniLevel},
+            {"method", "normal-approximation power of a two-sided z test at alpha/m (Bonferroni; Holm rejects at "
+                       "least as much)"},
+            {"globalRelativeBias", num(r.detectableGlobal)},
+            {"globalBias", global ? global->detectable : 0.0},
+            {"localRelativeBiasWorst", num(r.detectableLocalWorst)},
+            {"localWorstRegion", r.localWorstRegion},
+            {"tileRelativeBiasMedian", num(r.detectableTileMedian)},
+            {"globalPowerAtOnePercentBias", global ? global->powerAtOnePercent : 0.0}}},
+          {"tests", tests}};
+}
+
+namespace {
+std::string percent(double rel) {
+  if (!std::isfinite(rel)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f %%", 100 * rel);
+  return buf;
+}
+}  // namespace
+
+std::string statisticalReportText(const StatisticalReport& r) {
+  std::string o;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "statistical tests of indirect_raw (luminance of E_ind; variance from %s; Holm over %zu tests, "
+                "family-wise alpha %g):\n",
+                r.seeds > 0 ? (std::to_string(r.seeds) + " golden seeds").c_str() : "the paired differences",
+                r.tests.size(), r.options.alpha);
+  o += buf;
+  std::snprintf(buf, sizeof buf, "  %-9s %-28s %7s %12s %12s %9s %10s %10s  %s\n", "family", "region", "pixels",
+                "golden mean", "port-golden", "relative", "p", "90%-bias", "verdict");
+  o += buf;
+  // Every pooled test, and the rejected tiles with the smallest p (validate.json lists them all).
+  constexpr int kTilesShown = 5;
+  std::vector<double> rejectedTileP;
+  for (const RegionTest& t : r.tests)
+    if (t.family == "tile" && t.rejected) rejectedTileP.push_back(t.p);
+  std::sort(rejectedTileP.begin(), rejectedTileP.end());
+  const double shownUpTo = rejectedTileP.empty() ? -1 : rejectedTileP[std::min<size_t>(kTilesShown, rejectedTileP.size()) - 1];
+  int tiles = 0, tilesRejected = 0, tilesShown = 0;
+  double tileMinP = 1;
+  for (const RegionTest& t : r.tests) {
+    if (t.family == "tile") {
+      ++tiles;
+      tilesRejected += t.rejected;
+      tileMinP = std::min(tileMinP, t.p);
+      if (!t.rejected || t.p > shownUpTo || tilesShown >= kTilesShown) continue;
+      ++tilesShown;
+    }
+    const double rel = t.meanGolden != 0 ? t.meanDiff / t.meanGolden : kInf;
+    std::snprintf(buf, sizeof buf, "  %-9s %-28s %7lld %12.5g %12.4g %9s %10.3g %10s  %s\n", t.family.c_str(),
+                  t.name.c_str(), static_cast<long long>(t.n), t.meanGolden, t.meanDiff, percent(rel).c_str(), t.p,
+                  percent(t.detectableRelative).c_str(), t.rejected ? "FAIL" : "pass");
+    o += buf;
+  }
+  std::snprintf(buf, sizeof buf, "  tiles: %d of %d (%dx%d) rejected%s, min p %.3g\n", tilesRejected, tiles,
+                r.options.tileSize, r.options.tileSize,
+                tilesRejected > tilesShown ? (" (" + std::to_string(tilesShown) + " shown; all in validate.json)").c_str()
+                                           : "",
+                tileMinP);
+  o += buf;
+  const RegionTest* global = r.find("image", "all valid pixels");
+  std::snprintf(buf, sizeof buf,
+                "could have missed (%.0f %% power, two-sided z test at alpha/m = %.3g): a global bias below %s of "
+                "the mean; a bias confined to one material or depth band below %s (worst: %s); one confined to "
+                "one tile below %s (median tile). Power against a 1 %% global bias: %.3f\n",
+                100 * r.options.power, r.bonferroniLevel, percent(r.detectableGlobal).c_str(),
+                percent(r.detectableLocalWorst).c_str(), r.localWorstRegion.empty() ? "-" : r.localWorstRegion.c_str(),
+                percent(r.detectableTileMedian).c_str(), global ? global->powerAtOnePercent : 0.0);
+  o += buf;
+  return o;
 }
 
 }  // namespace rsmref::analysis

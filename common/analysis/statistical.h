@@ -1,6 +1,7 @@
 #pragma once
 // Statistical validation of a port whose random numbers differ from the golden's (`rsmref validate
 // --statistical`, docs/port-contract.md §18).
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -12,36 +13,114 @@
 
 namespace rsmref::analysis {
 
-// --statistical: per-tile means of a port whose random numbers differ from the golden's.
-// For each tile of tileSize² pixels valid in both, the paired differences d = Y(port) − Y(golden) of the
-// luminance of channel triplet `base` have mean 0 under H0 (same expectation per pixel, independent noise), so
-// t = mean(d) / (sd(d)/√n) follows Student's t with n − 1 degrees of freedom; the two-sided p-values of all tiles
-// are corrected with Holm's step-down method, which keeps the probability of any false alarm over all tiles
-// (the family-wise error rate) at most alpha. Tiles with fewer than 2 pixels are not tested; a tile with
-// sd = 0 has p = 1 when mean(d) = 0, else p = 0.
-struct TileTest {
-  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-  int64_t n = 0;
-  double meanPort = 0, meanGolden = 0, meanDiff = 0, sd = 0, t = 0, p = 1;
-  double holmThreshold = 0;  // the α/(m − rank) this tile's p was held against (0 when not reached)
-  bool rejected = false;
-};
-struct StatisticalResult {
-  int tileSize = 8;
-  double alpha = 0.01;
-  int tested = 0, rejected = 0;
-  double minP = 1;
-  std::vector<TileTest> tiles;
-  Verdict verdict = Verdict::Pass;
-};
-StatisticalResult statisticalCompare(const Image& port, const Image& golden, const std::string& base, int tileSize,
-                                     double alpha);
-
 // Two-sided p-value of Student's t with nu degrees of freedom: I_{ν/(ν+t²)}(ν/2, 1/2).
 double studentTwoSidedP(double t, double nu);
 // Regularized incomplete beta I_x(a, b) (continued fraction, Numerical Recipes 6.4).
 double regularizedIncompleteBeta(double x, double a, double b);
 
-nlohmann::json statisticalJson(const StatisticalResult& s);
+// ---- Pooled tests with power (issue 22, docs/port-contract.md §18) -------------------------------------------
+
+// Standard normal distribution: Φ(z) = ½ erfc(−z/√2), and its quantile Φ⁻¹(p) for p in (0, 1) (Acklam's rational
+// approximation, refined by one Halley step on erfc: relative error below 1e-14).
+double normalCdf(double z);
+double normalQuantile(double p);
+// Quantile of Student's t with nu degrees of freedom: the t with P(T ≤ t) = p (inverts studentTwoSidedP by
+// bisection; p in (0, 1), nu > 0).
+double studentQuantile(double p, double nu);
+
+// Power of the two-sided level-a z test against a true mean shift of `shift` standard errors, the normal
+// approximation P = Φ(shift − z_{1−a/2}) + Φ(−shift − z_{1−a/2}) (Chow, Shao & Wang, "Sample Size
+// Calculations in Clinical Research", 2nd ed. 2008, §3.1, one-sample test of a mean; Cohen 1988 §2.3).
+double zTestPower(double shift, double a);
+// The smallest shift, in standard errors, that the two-sided level-a z test detects with probability `power`:
+// the root of zTestPower(x, a) = power, ≈ z_{1−a/2} + z_{power} (the second term of the power is < 1e-3 there).
+double detectableShift(double a, double power);
+
+// Holm (1979) over a family of p-values: sort ascending, reject p_(k) while p_(k) ≤ α/(m − k) (k = 0-based rank);
+// the family-wise error rate is at most α whatever the dependence between the tests.
+struct HolmDecision {
+  std::vector<uint8_t> rejected;   // per input p-value
+  std::vector<double> threshold;   // the α/(m − k) each p was held against (0 when the step-down stopped before)
+  int rejectedCount = 0;
+};
+HolmDecision holm(const std::vector<double>& p, double alpha);
+
+// The golden side's estimator noise: K seeds of rsmref's own indirect_raw (`rsmref golden --seeds K`, file
+// kGoldenSeedsFile) reduced to, per indirect pixel, the mean and the unbiased sample variance over the seeds of the
+// luminance Y of E_ind: channels Y_mean, Y_var and mask (1 where every seed's mask is 1); header
+// kAttrSeeds = the seeds, JSON array. Throws Error when fewer than 2 images or their sizes differ.
+inline const std::string kGoldenSeedsFile = "indirect_raw_seeds.exr";
+inline const std::string kSeedMeanChannel = "Y_mean";
+inline const std::string kSeedVarianceChannel = "Y_var";
+inline const std::string kAttrSeeds = "rsmref:seeds";
+Image seedStatisticsImage(const std::vector<Image>& indirectRawSeeds, const std::vector<uint32_t>& seeds);
+// The number of seeds of such an image (its kAttrSeeds), 0 when absent or not a JSON array of ≥ 2 numbers.
+int seedCount(const Image& seedStatistics);
+
+// One test of the family: is the mean of d = Y(port) − Y(golden) over a region's pixels 0?
+//   with seeds (K ≥ 2): Y(golden) = Y_mean, and Var d(p) = σ²(p)(1 + 1/K), σ²(p) estimated by Y_var (the port's
+//     noise is taken to be the estimator's: the same distribution with other random numbers); the pixels' noise
+//     is independent (each pixel draws its own pattern, §1, §5), so SE = √(Σ Var d)/n, t = mean(d)/SE with
+//     Satterthwaite's ν = (Σ v)² / Σ (v²/(K − 1)) degrees of freedom;
+//   without seeds: the paired t-test, SE = sd(d)/√n, ν = n − 1.
+// Two-sided p from Student's t. SE = 0: p = 1 when mean(d) = 0, else 0.
+struct RegionTest {
+  std::string family;  // "image", "material", "depth", "tile"
+  std::string name;
+  int64_t n = 0;
+  double meanPort = 0, meanGolden = 0, meanDiff = 0, se = 0, t = 0, dof = 0, p = 1;
+  // The smallest |bias| of this region's mean (luminance units, and relative to meanGolden) that its test detects
+  // with the report's power at the Bonferroni level α/m (Holm rejects at least what Bonferroni rejects, so this is
+  // what the family is sure to find), and its power against a bias of 1 % of meanGolden at that level.
+  double detectable = 0, detectableRelative = 0, powerAtOnePercent = 0;
+  double holmThreshold = 0;
+  bool rejected = false;
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // tiles only
+};
+
+struct StatisticalOptions {
+  double alpha = 0.01;      // family-wise, over every test below
+  int tileSize = 8;
+  int depthBands = 4;       // equal-count bands of the golden's depth
+  int maxMaterials = 8;     // the most frequent albedos; the rest pooled as "other albedos"
+  int minRegionPixels = 16; // smaller material or depth regions are not tested on their own
+  double power = 0.9;       // of the detectable-bias statement
+};
+
+struct StatisticalReport {
+  StatisticalOptions options;
+  int seeds = 0;                   // K of the golden side (0: paired tests)
+  std::vector<RegionTest> tests;   // image, then materials, depth bands, tiles
+  int rejected = 0;
+  double bonferroniLevel = 0;      // α/m of the detectable-bias statement
+  Verdict verdict = Verdict::Pass;
+  // The statement of what the family can detect (relative to the region's golden mean; +inf when undefined):
+  // global = the image test; local = the worst (largest) over the material and depth regions; tile = the median tile.
+  double detectableGlobal = 0, detectableLocalWorst = 0, detectableTileMedian = 0;
+  std::string localWorstRegion;
+  const RegionTest* find(const std::string& family, const std::string& name) const;
+};
+
+// Per indirect pixel, a material label (≥ 0, < names.size()) or −1: which region of the "material" family the
+// pixel belongs to. Empty: no material family.
+struct MaterialLabels {
+  std::vector<int> label;
+  std::vector<std::string> names;
+};
+// Labels from the albedo the G-buffer stores at each indirect pixel's shading point (gbufferAlbedo[p] for indirect
+// pixel p, -1 components where there is none): albedos equal to 1/256 are one material; the maxMaterials − 1
+// most frequent with ≥ minRegionPixels pixels are regions of their own, the rest one region "other albedos".
+MaterialLabels materialLabelsFromAlbedo(const std::vector<std::array<float, 3>>& gbufferAlbedo,
+                                        const std::vector<uint8_t>& valid, const StatisticalOptions& o);
+
+// The whole family on indirect_raw: portRaw and goldenRaw are indirect_raw images (E_ind triplet, depth, mask);
+// seedStats is seedStatisticsImage's output for the golden, or nullptr; materials may be empty. Holm over every
+// test at options.alpha. Throws Error when the sizes differ.
+StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenRaw, const Image* seedStats,
+                                      const MaterialLabels& materials, const StatisticalOptions& o);
+
+nlohmann::json statisticalReportJson(const StatisticalReport& r);
+// The lines validate prints: the region tests (tiles summarised) and the detectable-bias statement.
+std::string statisticalReportText(const StatisticalReport& r);
 
 }  // namespace rsmref::analysis

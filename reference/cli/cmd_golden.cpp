@@ -7,8 +7,11 @@
 #include <filesystem>
 #include <string>
 
+#include "common/analysis/statistical.h"
 #include "common/core/error.h"
+#include "common/core/json_text.h"
 #include "common/estimate/golden.h"
+#include "common/estimate/golden_seeds.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/estimator_options.h"
@@ -28,7 +31,21 @@ struct GoldenArgs {
   KernelOptions kernel;
   BlurSwitch blurSwitch;
   GoldenParams params;
+  int seeds = 0;  // --seeds K: also indirect_raw_seeds.exr (docs/port-contract.md §18)
 };
+
+// indirect_raw_seeds.exr: per-pixel mean and variance of K seeds of the pipeline's indirect_raw, listed in the
+// manifest with its checksum and the seeds (docs/port-contract.md §18).
+void writeSeeds(const std::string& dir, const LoadedScene& loaded, const GoldenParams& params, int count,
+                nlohmann::json& manifest) {
+  const std::vector<uint32_t> seeds = goldenSeeds(params.estimate.seed, count);
+  const Image stats = analysis::seedStatisticsImage(
+      renderIndirectRawSeeds(loaded.scene, loaded.camera, loaded.light, params, seeds), seeds);
+  writeExr((fs::path(dir) / analysis::kGoldenSeedsFile).string(), stats, PixelType::Float);
+  manifest["files"][analysis::kGoldenSeedsFile] = goldenFileEntry(stats, PixelType::Float);
+  manifest["seeds"] = {{"count", count}, {"seeds", seeds}, {"rule", "(seed XOR 0x9E3779B9) + k, k = 0 .. count-1"}};
+  writeTextFileAtomic((fs::path(dir) / kGoldenManifestName).string(), jsonText(manifest, 2) + "\n");
+}
 
 void run(GoldenArgs& a) {
   nlohmann::json pj = goldenParamsToJson(a.params);
@@ -42,6 +59,7 @@ void run(GoldenArgs& a) {
   pj["rsmWeights"] = a.methods.weights;
   pj["blur"] = a.blurSwitch.enabled();
   const GoldenParams params = goldenParamsFromJson(pj, "command line");
+  if (a.seeds == 1) throw Error("--seeds 1: a variance needs at least 2 seeds (or 0 for none)");
   requireWritableOutputFolder("golden", a.outDir);
   LoadedScene loaded = loadScene(a.scene);
   if (a.scene.resolution.empty()) loaded.camera.width = loaded.camera.height = 64;
@@ -54,11 +72,12 @@ void run(GoldenArgs& a) {
   {
     std::vector<std::string> outputs = {(fs::path(a.outDir) / kGoldenManifestName).string()};
     for (const char* name : kGoldenStageNames) outputs.push_back((fs::path(a.outDir) / (std::string(name) + ".exr")).string());
+    if (a.seeds > 0) outputs.push_back((fs::path(a.outDir) / analysis::kGoldenSeedsFile).string());
     refuseOverwritingInputs("golden", outputs, sceneInputs(loaded, a.scene));
   }
   const GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, params);
-  const nlohmann::json manifest =
-      writeGoldenSet(a.outDir, stages, params, loaded.scenePath, loaded.camera, loaded.light);
+  nlohmann::json manifest = writeGoldenSet(a.outDir, stages, params, loaded.scenePath, loaded.camera, loaded.light);
+  if (a.seeds > 0) writeSeeds(a.outDir, loaded, params, a.seeds, manifest);
   std::printf("golden set of %s (%s) in %s\n", loaded.scenePath.c_str(), manifest["scene"]["hash"].get<std::string>().c_str(),
               a.outDir.c_str());
   for (const auto& [name, f] : manifest["files"].items())
@@ -81,6 +100,11 @@ void registerGolden(CLI::App& app, int& /*exitCode*/) {
   addKernelOptions(*cmd, a->kernel, g);
   addSamplingOptions(*cmd, p.estimate, g);
   addBlurOptions(*cmd, p.blur, a->blurSwitch, g, false);  // the golden manifest records the blur's size only
+  cmd->add_option("--seeds", a->seeds,
+                  "Also write indirect_raw_seeds.exr: per-pixel mean and variance of K more seeds of indirect_raw, "
+                  "for validate --statistical (docs/port-contract.md §18); 0 = none")
+      ->default_val(0)
+      ->check(CLI::Range(0, 1024));
   cmd->callback([a]() { run(*a); });
 }
 

@@ -19,6 +19,7 @@
 #include "common/core/error.h"
 #include "common/core/version.h"
 #include "common/estimate/golden.h"
+#include "common/estimate/golden_seeds.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
 
@@ -31,9 +32,6 @@ using namespace rsmref::analysis;
 
 constexpr int kExitMismatch = 3;
 constexpr int kExitUnreadable = 4;
-// An independent seed for the regenerated golden of --statistical (a golden with the port's own seed would be
-// the same numbers when the port is rsmref's pipeline, and the paired test needs independent noise).
-constexpr uint32_t kStatisticalSeedXor = 0x9E3779B9u;
 
 struct ValidateArgs {
   std::string port, golden, outDir, thresholdsFile;
@@ -41,6 +39,7 @@ struct ValidateArgs {
   bool statistical = false, noMaps = false;
   int tileSize = 8;
   double alpha = 0.01;
+  int seeds = 8;  // golden seeds regenerated with SCENE (--statistical)
   std::vector<std::string> warn, fail, hardfail, failpercent, warnpercent, allowfailures;
 };
 
@@ -201,6 +200,46 @@ void writeMap(const std::string& dir, const StageResult& s, const MetricResult& 
   writeRgbPng((fs::path(dir) / (s.name + "_" + m.name + ".png")).string(), img);
 }
 
+// A golden file beside the stages (--statistical: indirect_raw_seeds.exr, gbuffer.exr), checked against the
+// manifest's checksum; nullopt when the set has no such file.
+std::optional<Image> readGoldenExtra(const std::string& dir, const std::string& name, const json& manifest,
+                                     int& exitCode) {
+  const std::string path = (fs::path(dir) / name).string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::nullopt;
+  Image img;
+  try {
+    img = readStageDump(path);
+  } catch (const InputError& e) {
+    fail(exitCode, kExitUnreadable, e.what());
+  }
+  const std::string problem = goldenChecksumProblem(manifest, name, img);
+  if (!problem.empty()) fail(exitCode, kExitUnreadable, path + ": " + problem);
+  return img;
+}
+
+// The golden side of --statistical: K seeds' per-pixel mean and variance, and the G-buffer (materials).
+struct StatisticalGolden {
+  std::optional<Image> seedStats, gbuffer;
+};
+
+// --statistical's judgement of indirect_raw (docs/port-contract.md §18). Seeds of another size: exit 3.
+StatisticalReport statisticalJudgement(const Image& portRaw, const Image& goldenRaw, const StatisticalGolden& g,
+                                       const ValidateArgs& a, int& exitCode) {
+  StatisticalOptions o;
+  o.alpha = a.alpha;
+  o.tileSize = a.tileSize;
+  MaterialLabels materials;
+  if (g.gbuffer && g.gbuffer->hasChannel(channels::rgb(channels::kAlbedo)[0]))
+    materials = materialLabelsFromAlbedo(albedoAtIndirectPixels(*g.gbuffer, goldenRaw.width, goldenRaw.height),
+                                         validityMask(portRaw, goldenRaw, channels::kMask), o);
+  try {
+    return statisticalValidate(portRaw, goldenRaw, g.seedStats ? &*g.seedStats : nullptr, materials, o);
+  } catch (const Error& e) {
+    fail(exitCode, kExitMismatch, e.what());
+  }
+}
+
 void run(ValidateArgs& a, int& exitCode) {
   // Thresholds first: a bad flag or file is reported before anything heavy runs.
   ThresholdTable table = thresholdTable();
@@ -226,6 +265,7 @@ void run(ValidateArgs& a, int& exitCode) {
             [](Thresholds& t, double v) { t.allowFailures = static_cast<int64_t>(std::min(v, 9e18)); });
   if (!(a.alpha > 0 && a.alpha < 1)) throw Error("--alpha must be in (0, 1)");
   if (a.tileSize < 2 || a.tileSize > 4096) throw Error("--tile-size must be in [2, 4096]");
+  if (a.seeds != 0 && (a.seeds < 2 || a.seeds > 1024)) throw Error("--seeds must be 0 or in [2, 1024]");
 
   // Every file this command may write, against every file it may read, before anything is read.
   const std::string outDir = a.outDir.empty() ? (fs::path(a.port) / "validate").string() : a.outDir;
@@ -239,6 +279,7 @@ void run(ValidateArgs& a, int& exitCode) {
     inputs.push_back((fs::path(dir) / kGoldenManifestName).string());
     for (int i = 0; i < kGoldenStageCount; ++i)
       inputs.push_back((fs::path(dir) / (std::string(kGoldenStageNames[i]) + ".exr")).string());
+    inputs.push_back((fs::path(dir) / kGoldenSeedsFile).string());
   }
   refuseOverwritingInputs("validate", outputs, inputs);
   requireWritableOutputFolder("validate", outDir);
@@ -262,6 +303,7 @@ void run(ValidateArgs& a, int& exitCode) {
 
   std::vector<std::string> notes;
   std::map<int, Image> golden;
+  StatisticalGolden statGolden;
   std::string goldenSource;
   // Storage precision is an expected difference (docs/port-contract.md, "Tolerances"): an fp16 port is checked
   // against the fp32 golden within the tolerances, never refused. --statistical ignores the seed.
@@ -302,6 +344,13 @@ void run(ValidateArgs& a, int& exitCode) {
       const auto diffs = differingParams(port.manifest["setup"], g.manifest["setup"]);
       if (!diffs.empty()) fail(exitCode, kExitMismatch, "setup mismatch, port vs golden: setup." + diffs.front());
     }
+    if (a.statistical) {
+      statGolden.seedStats = readGoldenExtra(a.golden, kGoldenSeedsFile, g.manifest, exitCode);
+      statGolden.gbuffer = readGoldenExtra(a.golden, "gbuffer.exr", g.manifest, exitCode);
+      if (!statGolden.seedStats)
+        notes.push_back("the golden set has no " + kGoldenSeedsFile +
+                        ": variances from the paired differences (`rsmref golden --seeds K` writes it)");
+    }
     golden = std::move(g.images);
     goldenSource = a.golden;
   } else {
@@ -316,7 +365,8 @@ void run(ValidateArgs& a, int& exitCode) {
         fail(exitCode, kExitMismatch, e.what());
       }
     }
-    if (a.statistical) params.estimate.seed ^= kStatisticalSeedXor;
+    const uint32_t portSeed = params.estimate.seed;
+    if (a.statistical) params.estimate.seed = goldenSeed(portSeed, 0);
     params.fp16 = false;  // the golden is the fp32 pipeline
     params.estimate.fp16 = false;
     LoadedScene loaded = loadScene(a.scene);
@@ -337,6 +387,14 @@ void run(ValidateArgs& a, int& exitCode) {
       m.require("validate");
     }
     GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, params);
+    if (a.statistical) {
+      statGolden.gbuffer = stages.gbuffer;
+      if (a.seeds >= 2) {
+        const std::vector<uint32_t> seeds = goldenSeeds(portSeed, a.seeds);
+        statGolden.seedStats = seedStatisticsImage(
+            renderIndirectRawSeeds(loaded.scene, loaded.camera, loaded.light, params, seeds), seeds);
+      }
+    }
     for (int i : present) golden[i] = std::move(stages.stage(i));
     goldenSource = loaded.scenePath + " (regenerated)";
   }
@@ -345,7 +403,8 @@ void run(ValidateArgs& a, int& exitCode) {
   // sides; an fp16 port against an fp32 golden rounds positions into other texels and slots by design.
   const bool decisions = !a.statistical && portPrecision == goldenPrecision;
   if (a.statistical)
-    notes.push_back("indirect_raw judged by per-tile means (--statistical); indirect and final not compared");
+    notes.push_back("indirect_raw judged by mean tests over the image, materials, depth bands and tiles "
+                    "(--statistical, Holm over the family); indirect and final not compared");
   else if (decisions)
     notes.push_back("indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
                     "match beyond float rounding in all but a few pixels; indirect and final with allowances");
@@ -354,7 +413,7 @@ void run(ValidateArgs& a, int& exitCode) {
                     goldenPrecision + " (the contract's fp16 tolerances); indirect and final with allowances");
   const auto& specs = contractStages();
   std::vector<StageResult> results;
-  std::optional<StatisticalResult> stat;
+  std::optional<StatisticalReport> stat;
   for (int i = 0; i < kGoldenStageCount; ++i) {
     StageResult s;
     s.name = specs[i].name;
@@ -371,13 +430,15 @@ void run(ValidateArgs& a, int& exitCode) {
     }
     if (a.statistical && i >= 2) {
       if (i == 2) {
-        stat = statisticalCompare(it->second, golden.at(i), channels::kIndirect, a.tileSize, a.alpha);
+        stat = statisticalJudgement(it->second, golden.at(i), statGolden, a, exitCode);
         s.verdict = stat->verdict;
         s.width = golden.at(i).width;
         s.height = golden.at(i).height;
+        double minP = 1;
+        for (const RegionTest& t : stat->tests) minP = std::min(minP, t.p);
         char buf[160];
-        std::snprintf(buf, sizeof buf, "tile test: %d of %d tiles rejected (Holm, alpha %g), min p %.3g",
-                      stat->rejected, stat->tested, stat->alpha, stat->minP);
+        std::snprintf(buf, sizeof buf, "mean tests: %d of %zu rejected (Holm, alpha %g), min p %.3g", stat->rejected,
+                      stat->tests.size(), stat->options.alpha, minP);
         s.note = buf;
       } else {
         s.note = "not compared texel by texel (--statistical)";
@@ -408,16 +469,17 @@ void run(ValidateArgs& a, int& exitCode) {
     const StageResult& s = results[2];
     std::vector<double> v(static_cast<size_t>(s.width) * s.height, 0.0);
     std::vector<uint8_t> shown(v.size(), 0);
-    for (const TileTest& t : stat->tiles)
-      for (int y = t.y0; y < t.y1; ++y)
-        for (int x = t.x0; x < t.x1; ++x) {
-          const size_t p = static_cast<size_t>(y) * s.width + x;
-          shown[p] = t.n >= 2;
-          v[p] = -std::log10(std::max(t.p, 1e-300));
-        }
+    for (const RegionTest& t : stat->tests)
+      if (t.family == "tile")
+        for (int y = t.y0; y < t.y1; ++y)
+          for (int x = t.x0; x < t.x1; ++x) {
+            const size_t p = static_cast<size_t>(y) * s.width + x;
+            shown[p] = 1;
+            v[p] = -std::log10(std::max(t.p, 1e-300));
+          }
     MapLegend legend;
     legend.title = "indirect_raw tile test, -log10 p";
-    legend.hi = -std::log10(stat->alpha / std::max(1, stat->tested));
+    legend.hi = -std::log10(stat->bonferroniLevel);
     legend.note = "bright = below alpha/m (rejected at any Holm rank)";
     writeRgbPng((fs::path(outDir) / "indirect_raw_tiles.png").string(),
                 renderErrorMap(v, s.width, s.height, shown, MapKind::Magma, legend));
@@ -427,6 +489,7 @@ void run(ValidateArgs& a, int& exitCode) {
   std::printf("validate %s against %s%s\n", a.port.c_str(), goldenSource.c_str(), a.statistical ? " (statistical)" : "");
   for (const std::string& n : notes) std::printf("note: %s\n", n.c_str());
   std::fputs(validateTable(results).c_str(), stdout);
+  if (stat) std::fputs(statisticalReportText(*stat).c_str(), stdout);
   const int code = exitCodeFor(results);
   if (!blamed.empty()) std::printf("first failing stage: %s (later stages are downstream of it)\n", blamed.c_str());
   std::printf("verdict: %s\n", code == 0 ? "PASS" : code == 1 ? "WARN" : "FAIL");
@@ -441,7 +504,7 @@ void run(ValidateArgs& a, int& exitCode) {
   json stages = json::array();
   for (const StageResult& s : results) stages.push_back(stageJson(s));
   j["stages"] = stages;
-  if (stat) j["statisticalTest"] = statisticalJson(*stat);
+  if (stat) j["statisticalTest"] = statisticalReportJson(*stat);
   j["firstFailingStage"] = blamed.empty() ? json(nullptr) : json(blamed);
   j["errorMaps"] = maps;
   j["verdict"] = code == 0 ? "PASS" : code == 1 ? "WARN" : "FAIL";
@@ -474,11 +537,15 @@ void registerValidate(CLI::App& app, int& exitCode) {
   cmd->add_option("--warnpercent", a->warnpercent, "Allow this percentage of warning pixels")->group(g);
   cmd->add_option("--allowfailures", a->allowfailures, "Allow this number of failing pixels")->group(g);
   cmd->add_flag("--statistical", a->statistical,
-                "The port uses other random numbers: compare rsm/gbuffer texel by texel and indirect_raw by per-tile "
-                "means (paired t-tests, Holm-corrected)");
+                "The port uses other random numbers: compare rsm/gbuffer texel by texel and indirect_raw by mean tests "
+                "over the image, materials, depth bands and tiles (Holm over the family; docs/port-contract.md §18)");
   cmd->add_option("--tile-size", a->tileSize, "Tile size of --statistical, pixels")->default_val(8);
-  cmd->add_option("--alpha", a->alpha, "Family-wise false-alarm rate of --statistical over all tiles")
+  cmd->add_option("--alpha", a->alpha, "Family-wise false-alarm rate of --statistical over all its tests")
       ->default_val(0.01);
+  cmd->add_option("--seeds", a->seeds,
+                  "--statistical with SCENE: seeds of the regenerated golden that estimate the per-pixel variance "
+                  "(0: paired differences); with --golden the set's indirect_raw_seeds.exr is used")
+      ->default_val(8);
   cmd->add_flag("--no-maps", a->noMaps, "Do not write error maps of failing stages");
   cmd->callback([a, &exitCode]() { run(*a, exitCode); });
 }
