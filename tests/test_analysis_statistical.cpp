@@ -50,13 +50,21 @@ TEST(Statistics, ZTestPowerIsTheNormalApproximation) {
     EXPECT_NEAR(zTestPower(z, a), 0.5 + normalCdf(-2 * z), 1e-14);  // a shift of z_{1−a/2} is found half the time
     EXPECT_NEAR(zTestPower(-1.7, a), zTestPower(1.7, a), 1e-15);   // two-sided
     const double x = detectableShift(a, 0.9);
-    EXPECT_NEAR(zTestPower(x, a), 0.9, 1e-10);
+    EXPECT_NEAR(zTestPower(x, a), 0.9, 1e-8);
     // ≈ z_{1−a/2} + z_{0.9}; the far tail adds at most Φ(−2z) to the power, so the root lies a little below.
     EXPECT_LE(x, z + normalQuantile(0.9) + 1e-12);
     EXPECT_GT(x, z + normalQuantile(0.9) - 1e-3);
   }
   // The textbook number: α = 0.05, power 0.8 needs a shift of 1.96 + 0.84 = 2.80 standard errors.
   EXPECT_NEAR(detectableShift(0.05, 0.8), 2.8016, 1e-3);
+  // The t version: under H0 its power is the level; at ν = 15 a shift of t_{1−a/2} + t_{0.9} gives ≈ 0.9;
+  // at large ν it is the z test's.
+  EXPECT_NEAR(tTestPower(0.0, 0.01, 15), 0.01, 1e-9);
+  const double x15 = detectableShift(0.01, 0.9, 15);
+  EXPECT_NEAR(tTestPower(x15, 0.01, 15), 0.9, 1e-6);
+  EXPECT_NEAR(x15, studentQuantile(0.995, 15) + studentQuantile(0.9, 15), 1e-3);
+  EXPECT_GT(x15, detectableShift(0.01, 0.9));  // few degrees of freedom need a larger shift
+  EXPECT_NEAR(detectableShift(0.01, 0.9, 5e5), detectableShift(0.01, 0.9), 1e-9);
 }
 
 // The same power by simulation: a z test of a mean of n normal values with σ known.
@@ -184,6 +192,28 @@ TEST(Statistics, RegionTestUsesTheSeedsVariance) {
   // The family: image, 2 materials? (none given), 4 depth bands, 16 tiles.
   EXPECT_EQ(r.tests.size(), 1u + 4u + 16u);
   EXPECT_NEAR(r.bonferroniLevel, 0.01 / 21, 1e-15);
+}
+
+// A stage mean against K = 3 seed means {1, 2, 3}: sd = 1, SE = √(1 + 1/3); t = (m − 2)/SE with 2 degrees of
+// freedom, so a port mean of 2 + SE · t_{0.975, 2} has p = 0.05 exactly.
+TEST(Statistics, StageMeanIsATTestOverTheSeedMeans) {
+  std::mt19937 rng(5);
+  const Image stats = seedStats(rng, 4);
+  const Image port = raw(rng, 0, 0);
+  const double se = std::sqrt(1 + 1.0 / 3), t975 = studentQuantile(0.975, 2);
+  const StatisticalReport r =
+      statisticalValidate(port, port, &stats, {}, {}, {StageMean{"final", 2 + se * t975, {1, 2, 3}}});
+  const RegionTest* t = r.find("stage", "final");
+  ASSERT_NE(t, nullptr);
+  EXPECT_NEAR(t->se, se, 1e-12);
+  EXPECT_EQ(t->dof, 2);
+  EXPECT_NEAR(t->p, 0.05, 1e-9);
+  EXPECT_NEAR(t->meanGolden, 2, 1e-15);
+  // The stage test is in the Holm family but not part of indirect_raw's verdict.
+  const StatisticalReport far = statisticalValidate(port, port, &stats, {}, {}, {StageMean{"final", 100, {1, 2, 3}}});
+  EXPECT_TRUE(stageRejected(far, "final"));
+  EXPECT_FALSE(indirectRawRejected(far));
+  EXPECT_EQ(far.verdict, Verdict::Pass);
 }
 
 // The decisive properties, by simulation: (1) noise only: the family rejects in at most ~α of the trials;

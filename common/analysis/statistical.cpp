@@ -111,12 +111,33 @@ double zTestPower(double shift, double a) {
   return normalCdf(shift - z) + normalCdf(-shift - z);
 }
 
-double detectableShift(double a, double power) {
+namespace {
+// Beyond this, Student's t is taken as the normal: t_{p,ν} − z_p ≈ (z³ + z)/(4ν) < 1e-4 relative for the levels
+// used here (A&S 26.7.5), and the incomplete beta would cost O(√ν) terms per evaluation.
+constexpr double kNormalDof = 1e5;
+double studentCdf(double t, double nu) {
+  const double tail = 0.5 * studentTwoSidedP(std::fabs(t), nu);
+  return t >= 0 ? 1 - tail : tail;
+}
+double criticalValue(double a, double nu) {
+  return nu < kNormalDof ? studentQuantile(1 - a / 2, nu) : normalQuantile(1 - a / 2);
+}
+double powerAt(double shift, double critical, double nu) {
+  if (!(nu < kNormalDof)) return normalCdf(shift - critical) + normalCdf(-shift - critical);
+  return studentCdf(shift - critical, nu) + studentCdf(-shift - critical, nu);
+}
+}  // namespace
+
+double tTestPower(double shift, double a, double nu) { return powerAt(shift, criticalValue(a, nu), nu); }
+
+double detectableShift(double a, double power, double nu) {
   if (!(power > a && power < 1)) throw Error("detectableShift: needs alpha < power < 1");
-  double lo = 0, hi = normalQuantile(1 - a / 2) + normalQuantile(power) + 1;
-  for (int i = 0; i < 200 && hi - lo > 1e-13; ++i) {
+  const double critical = criticalValue(a, nu);
+  const double upper = nu < kNormalDof ? studentQuantile(power, nu) : normalQuantile(power);
+  double lo = 0, hi = critical + upper + 1;
+  for (int i = 0; i < 200 && hi - lo > 1e-9 * hi; ++i) {
     const double mid = 0.5 * (lo + hi);
-    (zTestPower(mid, a) < power ? lo : hi) = mid;
+    (powerAt(mid, critical, nu) < power ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -293,23 +314,74 @@ std::vector<int> depthBands(const std::vector<float>& depth, const std::vector<u
     if (hi <= lo) continue;
     for (size_t k = lo; k < hi; ++k) band[order[k]] = b;
     char buf[64];
-    std::snprintf(buf, sizeof buf, "depth %.3g-%.3g", depth[order[lo]], depth[order[hi - 1]]);
+    std::snprintf(buf, sizeof buf, "%.3g-%.3g", depth[order[lo]], depth[order[hi - 1]]);
     names.push_back(buf);
   }
   return band;
 }
 
 void addPowerStatement(RegionTest& t, double level, double power) {
-  const double shift = detectableShift(level, power);
+  const double shift = detectableShift(level, power, t.dof);
   t.detectable = shift * t.se;
   t.detectableRelative = t.meanGolden > 0 ? t.detectable / t.meanGolden : kInf;
-  t.powerAtOnePercent = t.se > 0 ? zTestPower(0.01 * std::fabs(t.meanGolden) / t.se, level) : 1.0;
+  t.powerAtOnePercent = t.se > 0 ? tTestPower(0.01 * std::fabs(t.meanGolden) / t.se, level, t.dof) : 1.0;
+}
+
+RegionTest stageMeanTest(const StageMean& s) {
+  RegionTest r;
+  r.family = "stage";
+  r.name = s.stage;
+  r.n = static_cast<int64_t>(s.seeds.size());
+  if (r.n < 2) throw Error("statistical validation: the stage mean of " + s.stage + " needs at least 2 seeds");
+  const double k = static_cast<double>(r.n);
+  for (double m : s.seeds) r.meanGolden += m / k;
+  double ss = 0;
+  for (double m : s.seeds) ss += (m - r.meanGolden) * (m - r.meanGolden);
+  r.meanPort = s.port;
+  r.meanDiff = r.meanPort - r.meanGolden;
+  r.se = std::sqrt(ss / (k - 1)) * std::sqrt(1 + 1 / k);
+  r.dof = k - 1;
+  if (r.se > 0) {
+    r.t = r.meanDiff / r.se;
+    r.p = studentTwoSidedP(r.t, r.dof);
+  } else {
+    r.t = r.meanDiff == 0 ? 0 : (r.meanDiff > 0 ? kInf : -kInf);
+    r.p = r.meanDiff == 0 ? 1 : 0;
+  }
+  return r;
 }
 
 }  // namespace
 
+double meanLuminance(const Image& image, const std::string& base) {
+  const auto names = channels::rgb(base);
+  const std::vector<double> y = pixelScalar(image, ChannelSet{{names[0], names[1], names[2]}, true});
+  const std::vector<uint8_t> valid = validityMask(image, image, channels::kMask);
+  double s = 0;
+  int64_t n = 0;
+  for (size_t p = 0; p < y.size(); ++p)
+    if (valid[p]) {
+      s += y[p];
+      ++n;
+    }
+  return n > 0 ? s / static_cast<double>(n) : 0.0;
+}
+
+bool stageRejected(const StatisticalReport& r, const std::string& stage) {
+  for (const RegionTest& t : r.tests)
+    if (t.family == "stage" && t.name == stage && t.rejected) return true;
+  return false;
+}
+
+bool indirectRawRejected(const StatisticalReport& r) {
+  for (const RegionTest& t : r.tests)
+    if (t.family != "stage" && t.rejected) return true;
+  return false;
+}
+
 StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenRaw, const Image* seedStats,
-                                      const MaterialLabels& materials, const StatisticalOptions& o) {
+                                      const MaterialLabels& materials, const StatisticalOptions& o,
+                                      const std::vector<StageMean>& stageMeans) {
   if (portRaw.width != goldenRaw.width || portRaw.height != goldenRaw.height ||
       (seedStats && (seedStats->width != goldenRaw.width || seedStats->height != goldenRaw.height)))
     throw Error("statistical validation: the port's, the golden's and the seeds' indirect_raw differ in size");
@@ -367,6 +439,7 @@ StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenR
         t.y1 = y1;
       }
     }
+  for (const StageMean& m : stageMeans) r.tests.push_back(stageMeanTest(m));
   std::vector<double> ps;
   for (const RegionTest& t : r.tests) ps.push_back(t.p);
   const HolmDecision h = holm(ps, o.alpha);
@@ -392,7 +465,7 @@ StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenR
     std::sort(tileDetectable.begin(), tileDetectable.end());
     r.detectableTileMedian = tileDetectable[tileDetectable.size() / 2];
   }
-  r.verdict = r.rejected > 0 ? Verdict::Fail : Verdict::Pass;
+  r.verdict = indirectRawRejected(r) ? Verdict::Fail : Verdict::Pass;
   return r;
 }
 
@@ -512,6 +585,13 @@ std::string statisticalReportText(const StatisticalReport& r) {
                 percent(r.detectableLocalWorst).c_str(), r.localWorstRegion.empty() ? "-" : r.localWorstRegion.c_str(),
                 percent(r.detectableTileMedian).c_str(), global ? global->powerAtOnePercent : 0.0);
   o += buf;
+  for (const RegionTest& t : r.tests)
+    if (t.family == "stage") {
+      std::snprintf(buf, sizeof buf,
+                    "  and in the image mean of %s (%lld golden seeds' means, t test): a bias below %s of its mean\n",
+                    t.name.c_str(), static_cast<long long>(t.n), percent(t.detectableRelative).c_str());
+      o += buf;
+    }
   return o;
 }
 

@@ -3,6 +3,7 @@
 // --statistical`, docs/port-contract.md §18).
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -32,9 +33,13 @@ double studentQuantile(double p, double nu);
 // approximation P = Φ(shift − z_{1−a/2}) + Φ(−shift − z_{1−a/2}) (Chow, Shao & Wang, "Sample Size
 // Calculations in Clinical Research", 2nd ed. 2008, §3.1, one-sample test of a mean; Cohen 1988 §2.3).
 double zTestPower(double shift, double a);
-// The smallest shift, in standard errors, that the two-sided level-a z test detects with probability `power`:
-// the root of zTestPower(x, a) = power, ≈ z_{1−a/2} + z_{power} (the second term of the power is < 1e-3 there).
-double detectableShift(double a, double power);
+// The same for a t test with nu degrees of freedom, approximated as the z test's with Student's t in place of
+// the normal (Chow, Shao & Wang 2008, §3.2): P = F_ν(shift − t_{1−a/2,ν}) + F_ν(−shift − t_{1−a/2,ν}); nu ≥ 1e5
+// is zTestPower.
+double tTestPower(double shift, double a, double nu);
+// The smallest shift, in standard errors, that the two-sided level-a test detects with probability `power`: the
+// root of tTestPower(x, a, nu) = power, ≈ t_{1−a/2,ν} + t_{power,ν} (the second term of the power is < 1e-3 there).
+double detectableShift(double a, double power, double nu = std::numeric_limits<double>::infinity());
 
 // Holm (1979) over a family of p-values: sort ascending, reject p_(k) while p_(k) ≤ α/(m − k) (k = 0-based rank);
 // the family-wise error rate is at most α whatever the dependence between the tests.
@@ -65,7 +70,7 @@ int seedCount(const Image& seedStatistics);
 //   without seeds: the paired t-test, SE = sd(d)/√n, ν = n − 1.
 // Two-sided p from Student's t. SE = 0: p = 1 when mean(d) = 0, else 0.
 struct RegionTest {
-  std::string family;  // "image", "material", "depth", "tile"
+  std::string family;  // "image", "material", "depth", "tile"; "stage" for StageMean tests
   std::string name;
   int64_t n = 0;
   double meanPort = 0, meanGolden = 0, meanDiff = 0, se = 0, t = 0, dof = 0, p = 1;
@@ -113,11 +118,27 @@ struct MaterialLabels {
 MaterialLabels materialLabelsFromAlbedo(const std::vector<std::array<float, 3>>& gbufferAlbedo,
                                         const std::vector<uint8_t>& valid, const StatisticalOptions& o);
 
-// The whole family on indirect_raw: portRaw and goldenRaw are indirect_raw images (E_ind triplet, depth, mask);
+// The blurred and composed stages (indirect, final): their noise is correlated over the blur's footprint, so the
+// per-pixel variance says nothing about their mean's. The golden side's K seeds give K image means m_k (mean
+// luminance over the valid pixels, meanLuminance); under H0 the port's image mean has their distribution, so
+// t = (m_port − mean m_k) / (sd(m_k) √(1 + 1/K)) has Student's t with K − 1 degrees of freedom.
+struct StageMean {
+  std::string stage;            // "indirect", "final"
+  double port = 0;              // the port's image mean
+  std::vector<double> seeds;    // the golden seeds' image means (≥ 2)
+};
+// Mean over the pixels whose mask is 1 of the luminance of triplet `base` (E_ind, final).
+double meanLuminance(const Image& image, const std::string& base);
+
+// The whole family on indirect_raw (and the stage means, tests of family "stage", which judge those stages): portRaw and goldenRaw are indirect_raw images (E_ind triplet, depth, mask);
 // seedStats is seedStatisticsImage's output for the golden, or nullptr; materials may be empty. Holm over every
 // test at options.alpha. Throws Error when the sizes differ.
 StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenRaw, const Image* seedStats,
-                                      const MaterialLabels& materials, const StatisticalOptions& o);
+                                      const MaterialLabels& materials, const StatisticalOptions& o,
+                                      const std::vector<StageMean>& stageMeans = {});
+// Whether the report rejected a "stage" test of that stage; and whether it rejected any test of indirect_raw.
+bool stageRejected(const StatisticalReport& r, const std::string& stage);
+bool indirectRawRejected(const StatisticalReport& r);
 
 nlohmann::json statisticalReportJson(const StatisticalReport& r);
 // The lines validate prints: the region tests (tiles summarised) and the detectable-bias statement.

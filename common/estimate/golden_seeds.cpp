@@ -11,17 +11,6 @@ std::vector<uint32_t> goldenSeeds(uint32_t seed, int count) {
   return s;
 }
 
-std::vector<Image> renderIndirectRawSeeds(const Scene& scene, const Camera& camera, const Light& light,
-                                          const GoldenParams& params, const std::vector<uint32_t>& seeds) {
-  std::vector<Image> out;
-  for (uint32_t s : seeds) {
-    GoldenParams p = params;
-    p.estimate.seed = s;
-    out.push_back(std::move(renderGoldenStages(scene, camera, light, p).indirectRaw));
-  }
-  return out;
-}
-
 std::vector<std::array<float, 3>> albedoAtIndirectPixels(const Image& gbufferImage, int indirectWidth,
                                                          int indirectHeight) {
   const auto names = channels::rgb(channels::kAlbedo);

@@ -21,11 +21,6 @@ inline constexpr uint32_t kGoldenSeedXor = 0x9E3779B9u;
 inline uint32_t goldenSeed(uint32_t seed, int k) { return (seed ^ kGoldenSeedXor) + static_cast<uint32_t>(k); }
 std::vector<uint32_t> goldenSeeds(uint32_t seed, int count);
 
-// indirect_raw (indirectRawImage's layout) of the pipeline for each seed of `seeds` (params.estimate.seed
-// replaced), in order. Each is renderGoldenStages' indirectRaw: the same RSM and G-buffer, other random numbers.
-std::vector<Image> renderIndirectRawSeeds(const Scene& scene, const Camera& camera, const Light& light,
-                                          const GoldenParams& params, const std::vector<uint32_t>& seeds);
-
 // The albedo (albedo.R/G/B of a gbuffer.exr image) at the G-buffer pixel each indirect pixel of a
 // indirectWidth × indirectHeight buffer shades (§2, gbufferCoordinate), row-major over the indirect pixels.
 std::vector<std::array<float, 3>> albedoAtIndirectPixels(const Image& gbufferImage, int indirectWidth,

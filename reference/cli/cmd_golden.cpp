@@ -14,6 +14,7 @@
 #include "common/estimate/golden_seeds.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/golden_seed_set.h"
 #include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
@@ -35,15 +36,14 @@ struct GoldenArgs {
 };
 
 // indirect_raw_seeds.exr: per-pixel mean and variance of K seeds of the pipeline's indirect_raw, listed in the
-// manifest with its checksum and the seeds (docs/port-contract.md §18).
+// manifest with its checksum; the manifest's "seeds" has the seeds and their image means of indirect and final
+// (docs/port-contract.md §18).
 void writeSeeds(const std::string& dir, const LoadedScene& loaded, const GoldenParams& params, int count,
                 nlohmann::json& manifest) {
-  const std::vector<uint32_t> seeds = goldenSeeds(params.estimate.seed, count);
-  const Image stats = analysis::seedStatisticsImage(
-      renderIndirectRawSeeds(loaded.scene, loaded.camera, loaded.light, params, seeds), seeds);
-  writeExr((fs::path(dir) / analysis::kGoldenSeedsFile).string(), stats, PixelType::Float);
-  manifest["files"][analysis::kGoldenSeedsFile] = goldenFileEntry(stats, PixelType::Float);
-  manifest["seeds"] = {{"count", count}, {"seeds", seeds}, {"rule", "(seed XOR 0x9E3779B9) + k, k = 0 .. count-1"}};
+  const GoldenSeedSet set = renderGoldenSeedSet(loaded, params, params.estimate.seed, count);
+  writeExr((fs::path(dir) / analysis::kGoldenSeedsFile).string(), set.stats, PixelType::Float);
+  manifest["files"][analysis::kGoldenSeedsFile] = goldenFileEntry(set.stats, PixelType::Float);
+  manifest["seeds"] = seedSetJson(set);
   writeTextFileAtomic((fs::path(dir) / kGoldenManifestName).string(), jsonText(manifest, 2) + "\n");
 }
 

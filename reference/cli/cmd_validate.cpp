@@ -21,6 +21,7 @@
 #include "common/estimate/golden.h"
 #include "common/estimate/golden_seeds.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/golden_seed_set.h"
 #include "reference/cli/options.h"
 
 namespace rsmref::cli {
@@ -221,11 +222,12 @@ std::optional<Image> readGoldenExtra(const std::string& dir, const std::string& 
 // The golden side of --statistical: K seeds' per-pixel mean and variance, and the G-buffer (materials).
 struct StatisticalGolden {
   std::optional<Image> seedStats, gbuffer;
+  json seeds;  // the manifest's "seeds" (image means of indirect and final); null when none
 };
 
 // --statistical's judgement of indirect_raw (docs/port-contract.md §18). Seeds of another size: exit 3.
 StatisticalReport statisticalJudgement(const Image& portRaw, const Image& goldenRaw, const StatisticalGolden& g,
-                                       const ValidateArgs& a, int& exitCode) {
+                                       const std::map<int, Image>& port, const ValidateArgs& a, int& exitCode) {
   StatisticalOptions o;
   o.alpha = a.alpha;
   o.tileSize = a.tileSize;
@@ -234,7 +236,8 @@ StatisticalReport statisticalJudgement(const Image& portRaw, const Image& golden
     materials = materialLabelsFromAlbedo(albedoAtIndirectPixels(*g.gbuffer, goldenRaw.width, goldenRaw.height),
                                          validityMask(portRaw, goldenRaw, channels::kMask), o);
   try {
-    return statisticalValidate(portRaw, goldenRaw, g.seedStats ? &*g.seedStats : nullptr, materials, o);
+    return statisticalValidate(portRaw, goldenRaw, g.seedStats ? &*g.seedStats : nullptr, materials, o,
+                               stageMeans(g.seeds, port));
   } catch (const Error& e) {
     fail(exitCode, kExitMismatch, e.what());
   }
@@ -347,6 +350,7 @@ void run(ValidateArgs& a, int& exitCode) {
     if (a.statistical) {
       statGolden.seedStats = readGoldenExtra(a.golden, kGoldenSeedsFile, g.manifest, exitCode);
       statGolden.gbuffer = readGoldenExtra(a.golden, "gbuffer.exr", g.manifest, exitCode);
+      if (statGolden.seedStats && g.manifest.contains("seeds")) statGolden.seeds = g.manifest["seeds"];
       if (!statGolden.seedStats)
         notes.push_back("the golden set has no " + kGoldenSeedsFile +
                         ": variances from the paired differences (`rsmref golden --seeds K` writes it)");
@@ -390,9 +394,9 @@ void run(ValidateArgs& a, int& exitCode) {
     if (a.statistical) {
       statGolden.gbuffer = stages.gbuffer;
       if (a.seeds >= 2) {
-        const std::vector<uint32_t> seeds = goldenSeeds(portSeed, a.seeds);
-        statGolden.seedStats = seedStatisticsImage(
-            renderIndirectRawSeeds(loaded.scene, loaded.camera, loaded.light, params, seeds), seeds);
+        const GoldenSeedSet set = renderGoldenSeedSet(loaded, params, portSeed, a.seeds);
+        statGolden.seedStats = set.stats;
+        statGolden.seeds = seedSetJson(set);
       }
     }
     for (int i : present) golden[i] = std::move(stages.stage(i));
@@ -403,8 +407,8 @@ void run(ValidateArgs& a, int& exitCode) {
   // sides; an fp16 port against an fp32 golden rounds positions into other texels and slots by design.
   const bool decisions = !a.statistical && portPrecision == goldenPrecision;
   if (a.statistical)
-    notes.push_back("indirect_raw judged by mean tests over the image, materials, depth bands and tiles "
-                    "(--statistical, Holm over the family); indirect and final not compared");
+    notes.push_back("indirect_raw judged by mean tests over the image, materials, depth bands and tiles, indirect "
+                    "and final by their image means against the golden seeds' (--statistical, Holm over the family)");
   else if (decisions)
     notes.push_back("indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
                     "match beyond float rounding in all but a few pixels; indirect and final with allowances");
@@ -430,7 +434,7 @@ void run(ValidateArgs& a, int& exitCode) {
     }
     if (a.statistical && i >= 2) {
       if (i == 2) {
-        stat = statisticalJudgement(it->second, golden.at(i), statGolden, a, exitCode);
+        stat = statisticalJudgement(it->second, golden.at(i), statGolden, port.images, a, exitCode);
         s.verdict = stat->verdict;
         s.width = golden.at(i).width;
         s.height = golden.at(i).height;
@@ -440,8 +444,16 @@ void run(ValidateArgs& a, int& exitCode) {
         std::snprintf(buf, sizeof buf, "mean tests: %d of %zu rejected (Holm, alpha %g), min p %.3g", stat->rejected,
                       stat->tests.size(), stat->options.alpha, minP);
         s.note = buf;
+      } else if (const RegionTest* t = stat ? stat->find("stage", s.name) : nullptr) {
+        s.verdict = t->rejected ? Verdict::Fail : Verdict::Pass;
+        s.width = golden.at(i).width;
+        s.height = golden.at(i).height;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "image mean %+.2f %% vs %lld golden seeds, p %.3g", 100 * t->meanDiff / t->meanGolden,
+                      static_cast<long long>(t->n), t->p);
+        s.note = buf;
       } else {
-        s.note = "not compared texel by texel (--statistical)";
+        s.note = "not compared texel by texel (--statistical; the golden has no seed means)";
       }
       results.push_back(s);
       continue;

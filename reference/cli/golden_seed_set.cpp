@@ -1,0 +1,51 @@
+#include "reference/cli/golden_seed_set.h"
+
+#include "common/core/channels.h"
+#include "common/estimate/golden_seeds.h"
+
+namespace rsmref::cli {
+
+GoldenSeedSet renderGoldenSeedSet(const LoadedScene& loaded, const GoldenParams& params, uint32_t seed, int count) {
+  GoldenSeedSet s;
+  s.seeds = goldenSeeds(seed, count);
+  std::vector<Image> raws;
+  for (uint32_t k : s.seeds) {
+    GoldenParams p = params;
+    p.estimate.seed = k;
+    GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, p);
+    s.indirectMeans.push_back(analysis::meanLuminance(stages.indirect, channels::kIndirect));
+    s.finalMeans.push_back(analysis::meanLuminance(stages.final, channels::kFinal));
+    raws.push_back(std::move(stages.indirectRaw));
+  }
+  s.stats = analysis::seedStatisticsImage(raws, s.seeds);
+  return s;
+}
+
+nlohmann::json seedSetJson(const GoldenSeedSet& s) {
+  return {{"count", s.seeds.size()},
+          {"seeds", s.seeds},
+          {"rule", "(seed XOR 0x9E3779B9) + k, k = 0 .. count-1"},
+          {"imageMeans", {{"indirect", s.indirectMeans}, {"final", s.finalMeans}}}};
+}
+
+std::vector<analysis::StageMean> stageMeans(const nlohmann::json& seedsJson, const std::map<int, Image>& port) {
+  std::vector<analysis::StageMean> out;
+  if (!seedsJson.is_object() || !seedsJson.contains("imageMeans") || !seedsJson["imageMeans"].is_object()) return out;
+  const nlohmann::json& means = seedsJson["imageMeans"];
+  const std::pair<int, const std::string*> stages[] = {{3, &channels::kIndirect}, {4, &channels::kFinal}};
+  for (const auto& [index, base] : stages) {
+    const std::string name = kGoldenStageNames[index];
+    auto it = port.find(index);
+    if (it == port.end() || !means.contains(name) || !means[name].is_array() || means[name].size() < 2) continue;
+    analysis::StageMean m;
+    m.stage = name;
+    for (const auto& v : means[name])
+      if (v.is_number()) m.seeds.push_back(v.get<double>());
+    if (m.seeds.size() < 2 || !it->second.hasChannel(channels::rgb(*base)[0])) continue;
+    m.port = analysis::meanLuminance(it->second, *base);
+    out.push_back(m);
+  }
+  return out;
+}
+
+}  // namespace rsmref::cli
