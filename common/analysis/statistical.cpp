@@ -515,8 +515,8 @@ nlohmann::json statisticalReportJson(const StatisticalReport& r) {
           {"detectable",
            {{"power", r.options.power},
             {"level", r.bonferroniLevel},
-            {"method", "normal-approximation power of a two-sided z test at alpha/m (Bonferroni; Holm rejects at "
-                       "least as much)"},
+            {"method", "normal approximation of the power of a two-sided test at alpha/m (Student's t below 1e5 "
+                       "degrees of freedom); Holm rejects at least what Bonferroni at alpha/m does"},
             {"globalRelativeBias", num(r.detectableGlobal)},
             {"globalBias", global ? global->detectable : 0.0},
             {"localRelativeBiasWorst", num(r.detectableLocalWorst)},
@@ -578,7 +578,7 @@ std::string statisticalReportText(const StatisticalReport& r) {
   o += buf;
   const RegionTest* global = r.find("image", "all valid pixels");
   std::snprintf(buf, sizeof buf,
-                "could have missed (%.0f %% power, two-sided z test at alpha/m = %.3g): a global bias below %s of "
+                "could have missed (%.0f %% power of a two-sided test at alpha/m = %.3g, normal approximation): a global bias below %s of "
                 "the mean; a bias confined to one material or depth band below %s (worst: %s); one confined to "
                 "one tile below %s (median tile). Power against a 1 %% global bias: %.3f\n",
                 100 * r.options.power, r.bonferroniLevel, percent(r.detectableGlobal).c_str(),
