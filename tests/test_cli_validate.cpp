@@ -376,9 +376,20 @@ TEST(Validate, MissingParameterKeysTakeTheDefaultsInBothModes) {
   for (const std::string& mode : {"--golden " + fixture().goldenDir, fixture().scenePath}) {
     const Outcome o = validate(port, mode);
     EXPECT_EQ(o.exitCode, 0) << mode << "\n" << o.out << o.err;
-    EXPECT_NE(o.out.find("leave out 23 keys, which take the contract's defaults: angleJitter,"), std::string::npos)
+    EXPECT_NE(o.out.find("leave out 22 keys, which take the contract's defaults: angleJitter,"), std::string::npos)
         << o.out;
+    EXPECT_NE(o.out.find("rsmSize 64 taken from the port's rsm.exr"), std::string::npos) << o.out;
   }
+  // The RSM size a port's rsm.exr shows is the one it used: a 48² port without rsmSize is not checked as 64².
+  GoldenParams p48 = fixture().params;
+  p48.rsmSize = 48;
+  const std::string port48 = writePort("port-sparse-48", faulty(p48), p48);
+  json m48 = json::parse(std::ifstream(port48 + "/manifest.json"));
+  m48["params"] = {{"method", "mlb"}};
+  std::ofstream(port48 + "/manifest.json") << m48.dump(2);
+  const Outcome o48 = validate(port48, fixture().scenePath);
+  EXPECT_EQ(o48.exitCode, 0) << o48.out << o48.err;
+  EXPECT_NE(o48.out.find("rsmSize 48 taken from the port's rsm.exr"), std::string::npos) << o48.out;
   // An unknown key is still a mismatch.
   m["params"]["slotz"] = 5;
   std::ofstream(port + "/manifest.json") << m.dump(2);
@@ -413,6 +424,58 @@ TEST(Validate, DeterministicIndirectIsJudgedByDecisions) {
   const Outcome h16 = validateAgainstGolden(writePort("port-fp16-judge", faulty(half), half));
   EXPECT_NE(h16.out.find("indirect_raw judged with allowances"), std::string::npos) << h16.out;
   EXPECT_EQ(h16.report["stages"][2]["judgement"], "allowance");
+}
+
+int64_t metricField(const Outcome& o, const std::string& stage, const std::string& metric, const std::string& against,
+                    const std::string& field) {
+  for (const json& s : o.report["stages"])
+    if (s["stage"] == stage && s.contains("metrics"))
+      for (const json& m : s["metrics"])
+        if (m["metric"] == metric && m["against"] == against) return m[field].get<int64_t>();
+  ADD_FAILURE() << "no metric " << stage << " " << metric << " vs " << against << ": " << o.out;
+  return -1;
+}
+
+// §17, the replay: a port whose G-buffer positions differ from the golden's within the position tolerance has
+// the consequences downstream (samples near texel edges read the neighbouring texel); a correct port computes
+// its later stages from its own G-buffer, so it matches its replay and every difference from the golden is
+// upstream. A few such pixels pass; many (a bias every stage kept within its tolerance) fail; a bug of the stage
+// itself fails against the replay.
+TEST(Validate, DifferencesInheritedFromTheGBufferAreUpstream) {
+  const Fixture& f = fixture();
+  auto movedBy = [&](float dx) {
+    GoldenHooks h;
+    h.editGBuffer = [dx](GBuffer& g) {
+      for (glm::vec3& p : g.pWorld) p.x += dx;
+    };
+    return faulty(f.params, h);
+  };
+  struct Case {
+    float dx;
+    int exitCode;
+  };
+  for (const Case c : {Case{3e-6f, 0}, Case{6e-5f, 2}}) {
+    SCOPED_TRACE(c.dx);
+    const Outcome o = validateAgainstGolden(writePort("port-moved", movedBy(c.dx), f.params));
+    ASSERT_EQ(o.exitCode, c.exitCode) << o.out << o.err;
+    EXPECT_EQ(o.verdict("gbuffer"), "PASS") << o.out;  // within the position tolerance
+    const int64_t warn = metricField(o, "indirect_raw", "samples", "golden", "warnPixels");
+    EXPECT_GT(warn, 0) << o.out;
+    EXPECT_EQ(metricField(o, "indirect_raw", "samples", "golden", "upstreamWarnPixels"), warn) << o.out;
+    for (const char* m : {"samples", "decisions"})
+      EXPECT_EQ(metricField(o, "indirect_raw", m, "replay", "warnPixels"), 0) << o.out;
+    EXPECT_EQ(o.blamed(), c.exitCode == 2 ? "indirect_raw" : "") << o.out;
+    std::printf("  G-buffer moved by %g m: %lld indirect_raw pixels differ from the golden, all upstream, exit %d\n",
+                c.dx, static_cast<long long>(warn), o.exitCode);
+  }
+  // The same small move plus a bug of the stage: 12 pixels' E_ind off by 5 %.
+  GoldenStages bugged = movedBy(3e-6f);
+  const int e = bugged.indirectRaw.requireChannel("E_ind.R");
+  for (int i = 0; i < 12; ++i) bugged.indirectRaw.at(2 * i + 4, 16, e) *= 1.05f;
+  const Outcome o = validateAgainstGolden(writePort("port-moved-bug", bugged, f.params));
+  EXPECT_EQ(o.exitCode, 2) << o.out;
+  EXPECT_EQ(o.blamed(), "indirect_raw") << o.out;
+  EXPECT_GE(metricField(o, "indirect_raw", "decisions", "replay", "failPixels"), 10) << o.out;
 }
 
 }  // namespace
