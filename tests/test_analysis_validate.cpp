@@ -1,5 +1,5 @@
 // The validator's building blocks on hand-made images: each per-pixel error definition, idiff-style judging,
-// blame, Student's t p-values against tabulated values, and the false-alarm rate of the --statistical tile test.
+// blame, Student's t p-values against tabulated values, and the false-alarm rate of the --statistical tests.
 #include <cmath>
 #include <cstdio>
 #include <random>

@@ -443,7 +443,7 @@ std::string validateTable(const std::vector<StageResult>& stages) {
   for (const StageResult& s : stages) {
     const std::string down = s.downstreamOf.empty() ? "" : "  (downstream of " + s.downstreamOf + ")";
     if (s.verdict == Verdict::Absent || s.metrics.empty()) {
-      // Absent, not compared, or judged by the tile test (its note says how).
+      // Absent, not compared, or judged by the statistical tests (its note says how).
       const std::string what = s.verdict == Verdict::Absent ? (s.note.empty() ? "absent" : s.note)
                                                              : std::string(verdictName(s.verdict)) + " (" + s.note + ")";
       std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s%s\n", s.name.c_str(), "-", "",

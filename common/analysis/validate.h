@@ -55,7 +55,7 @@ struct Thresholds {
 // contract's random numbers and stores at the golden's precision is judged by its decisions: indirect_raw's sums
 // must match beyond float rounding in all but a few pixels (a sample on a texel edge or slot boundary within
 // rounding). Otherwise (an fp16 port against an fp32 golden) the stage is judged with the allowances meant for
-// noisy differences. --statistical replaces both with the tile test.
+// noisy differences. --statistical replaces both with the mean tests of statistical.h.
 enum class Judgement { Always, Allowance, Decisions };
 const char* judgementName(Judgement j);
 
