@@ -22,7 +22,7 @@ double regularizedIncompleteBeta(double x, double a, double b);
 // ---- Pooled tests with power (issue 22, docs/port-contract.md §18) -------------------------------------------
 
 // Standard normal distribution: Φ(z) = ½ erfc(−z/√2), and its quantile Φ⁻¹(p) for p in (0, 1) (Acklam's rational
-// approximation, refined by one Halley step on erfc: relative error below 1e-14).
+// approximation, refined by one Halley step on erfc: within 1e-13 of the tables, 1e-12 relative in the tails).
 double normalCdf(double z);
 double normalQuantile(double p);
 // Quantile of Student's t with nu degrees of freedom: the t with P(T ≤ t) = p (inverts studentTwoSidedP by
@@ -31,10 +31,10 @@ double studentQuantile(double p, double nu);
 
 // Power of the two-sided level-a z test against a true mean shift of `shift` standard errors, the normal
 // approximation P = Φ(shift − z_{1−a/2}) + Φ(−shift − z_{1−a/2}) (Chow, Shao & Wang, "Sample Size
-// Calculations in Clinical Research", 2nd ed. 2008, §3.1, one-sample test of a mean; Cohen 1988 §2.3).
+// Calculations in Clinical Research", 2nd ed. 2008, §3.1, one-sample test of a mean; Cohen 1988, ch. 2).
 double zTestPower(double shift, double a);
 // The same for a t test with nu degrees of freedom, approximated as the z test's with Student's t in place of
-// the normal (Chow, Shao & Wang 2008, §3.2): P = F_ν(shift − t_{1−a/2,ν}) + F_ν(−shift − t_{1−a/2,ν}); nu ≥ 1e5
+// the normal (Chow, Shao & Wang 2008, §3.1, where σ is estimated): P = F_ν(shift − t_{1−a/2,ν}) + F_ν(−shift − t_{1−a/2,ν}); nu ≥ 1e5
 // is zTestPower.
 double tTestPower(double shift, double a, double nu);
 // The smallest shift, in standard errors, that the two-sided level-a test detects with probability `power`: the
