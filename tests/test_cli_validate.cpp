@@ -320,16 +320,20 @@ TEST(Golden, CommandLinesReproduceTheCommittedSets) {
     words >> name >> scene;
     std::getline(words, flags);
     ++sets;
+    const json committed = json::parse(std::ifstream(data + "/golden/" + name + "/manifest.json"));
+    // scripts/bless-golden adds --seeds K (indirect_raw_seeds.exr, docs/port-contract.md §18).
+    const std::string seeds =
+        committed.contains("seeds") ? " --seeds " + std::to_string(committed["seeds"]["count"].get<int>()) : "";
     for (const char* threads : {"--threads 1", ""}) {
       const std::string out = test::makeTempDir("golden-cli");
-      const test::CommandResult r =
-          test::runCommand(bin + " golden " + data + "/../" + scene + " " + flags + " " + threads + " -o " + out);
+      const test::CommandResult r = test::runCommand(bin + " golden " + data + "/../" + scene + " " + flags + seeds +
+                                                     " " + threads + " -o " + out);
       ASSERT_EQ(r.exitCode, 0) << r.err;
       const json now = json::parse(std::ifstream(out + "/manifest.json"));
-      const json committed = json::parse(std::ifstream(data + "/golden/" + name + "/manifest.json"));
       EXPECT_EQ(now["params"], committed["params"]) << name;
       EXPECT_EQ(now["setup"], committed["setup"]) << name;
       EXPECT_EQ(now["scene"], committed["scene"]) << name;
+      EXPECT_EQ(now["seeds"], committed["seeds"]) << name;  // the seeds and their image means, bit for bit
       for (const auto& [file, entry] : committed["files"].items())
         EXPECT_EQ(now["files"][file]["checksum"], entry["checksum"])
             << name << "/" << file << " " << threads << ": re-bless with scripts/bless-golden if intended";
