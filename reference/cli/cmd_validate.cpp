@@ -63,7 +63,9 @@ json readJsonFile(const std::string& path, const std::string& what, int& exitCod
     throw;
   }
   try {
-    return json::parse(text);
+    return parseJsonUniqueKeys(text);
+  } catch (const DuplicateJsonKey& e) {
+    fail(exitCode, kExitUnreadable, path + ": " + e.what());
   } catch (const json::exception& e) {
     fail(exitCode, kExitUnreadable, path + ": is not valid JSON (" + std::string(e.what()) + ")");
   }
@@ -538,6 +540,9 @@ void run(ValidateArgs& a, int& exitCode) {
     auto rp = replay.find(i);
     if (rp == replay.end()) {
       results.push_back(compareStage(it->second, golden.at(i), specs[i], table, judgement, halfStorage));
+      // The rasterization stages (§17): a differing pixel on a geometric edge of the golden may show the other
+      // surface (subpixel snapping); it counts toward the failure allowance, not toward a warning.
+      if (i < 2) excuseEdgePixels(results.back(), rasterEdgePixels(golden.at(i)));
       continue;
     }
     try {
