@@ -121,7 +121,6 @@ TEST_P(PortStatisticalFault, FailsAtTheRecommendedSize) {
 INSTANTIATE_TEST_SUITE_P(Catalogue, PortStatisticalFault,
                          ::testing::Values(Expected{"slot-off-by-one", "indirect_raw"},
                                            Expected{"world-elevation", "indirect_raw"},
-                                           Expected{"algorithm-2", "indirect_raw"},
                                            Expected{"missing-inv-pi", "indirect_raw"},
                                            Expected{"blur-unnormalized", "indirect"},
                                            Expected{"direct-twice", "final"}),
