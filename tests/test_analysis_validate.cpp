@@ -1,5 +1,5 @@
 // The validator's building blocks on hand-made images: each per-pixel error definition, idiff-style judging,
-// blame, Student's t p-values against tabulated values, and the false-alarm rate of the --statistical tile test.
+// blame, Student's t p-values against tabulated values, and the false-alarm rate of the --statistical tests.
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/analysis/compare.h"
+#include "common/analysis/statistical.h"
 #include "common/analysis/validate.h"
 #include "common/core/image.h"
 
@@ -261,11 +262,11 @@ TEST(ValidateStatistics, FalseAlarmRateIsControlledOverAllTiles) {
   int falseAlarms = 0, detections = 0;
   for (int t = 0; t < kTrials; ++t) {
     const Image golden = noisy(0.0f);
-    if (statisticalCompare(noisy(0.0f), golden, "E_ind", 8, 0.01).rejected > 0) ++falseAlarms;
-    if (t < 100 && statisticalCompare(noisy(0.5f), golden, "E_ind", 8, 0.01).rejected > 0) ++detections;
+    if (statisticalValidate(noisy(0.0f), golden, nullptr, {}, {}).rejected > 0) ++falseAlarms;
+    if (t < 100 && statisticalValidate(noisy(0.5f), golden, nullptr, {}, {}).rejected > 0) ++detections;
   }
   // Binomial(1000, ≤ 0.01): mean ≤ 10; P(X > 22) < 1e-3. And the test does reject sometimes (it is not vacuous).
-  std::printf("false alarms %d / %d trials (alpha 0.01 over 64 tiles), detections %d / 100\n", falseAlarms, kTrials, detections);
+  std::printf("false alarms %d / %d trials (alpha 0.01 over the image and 64 tiles), detections %d / 100\n", falseAlarms, kTrials, detections);
   EXPECT_LE(falseAlarms, 22);
   EXPECT_GE(falseAlarms, 1);
   EXPECT_GE(detections, 95);

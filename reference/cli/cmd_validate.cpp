@@ -13,13 +13,16 @@
 #include "common/analysis/compare.h"
 #include "common/core/json_text.h"
 #include "common/analysis/error_maps.h"
+#include "common/analysis/statistical.h"
 #include "common/analysis/validate.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/version.h"
 #include "common/estimate/golden.h"
+#include "common/estimate/golden_seeds.h"
 #include "common/estimate/replay.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/golden_seed_set.h"
 #include "reference/cli/options.h"
 
 namespace rsmref::cli {
@@ -31,9 +34,6 @@ using namespace rsmref::analysis;
 
 constexpr int kExitMismatch = 3;
 constexpr int kExitUnreadable = 4;
-// An independent seed for the regenerated golden of --statistical (a golden with the port's own seed would be
-// the same numbers when the port is rsmref's pipeline, and the paired test needs independent noise).
-constexpr uint32_t kStatisticalSeedXor = 0x9E3779B9u;
 
 struct ValidateArgs {
   std::string port, golden, outDir, thresholdsFile;
@@ -41,6 +41,7 @@ struct ValidateArgs {
   bool statistical = false, noMaps = false;
   int tileSize = 8;
   double alpha = 0.01;
+  int seeds = 8;  // golden seeds regenerated with SCENE (--statistical)
   std::vector<std::string> warn, fail, hardfail, failpercent, warnpercent, allowfailures;
 };
 
@@ -245,6 +246,48 @@ void writeMap(const std::string& dir, const StageResult& s, const MetricResult& 
   writeRgbPng((fs::path(dir) / mapName(s, m)).string(), img);
 }
 
+// A golden file beside the stages (--statistical: indirect_raw_seeds.exr, gbuffer.exr), checked against the
+// manifest's checksum; nullopt when the set has no such file.
+std::optional<Image> readGoldenExtra(const std::string& dir, const std::string& name, const json& manifest,
+                                     int& exitCode) {
+  const std::string path = (fs::path(dir) / name).string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::nullopt;
+  Image img;
+  try {
+    img = readStageDump(path);
+  } catch (const InputError& e) {
+    fail(exitCode, kExitUnreadable, e.what());
+  }
+  const std::string problem = goldenChecksumProblem(manifest, name, img);
+  if (!problem.empty()) fail(exitCode, kExitUnreadable, path + ": " + problem);
+  return img;
+}
+
+// The golden side of --statistical: K seeds' per-pixel mean and variance, and the G-buffer (materials).
+struct StatisticalGolden {
+  std::optional<Image> seedStats, gbuffer;
+  json seeds;  // the manifest's "seeds" (image means of indirect and final); null when none
+};
+
+// --statistical's judgement of indirect_raw (docs/port-contract.md §18). Seeds of another size: exit 3.
+StatisticalReport statisticalJudgement(const Image& portRaw, const Image& goldenRaw, const StatisticalGolden& g,
+                                       const std::map<int, Image>& port, const ValidateArgs& a, int& exitCode) {
+  StatisticalOptions o;
+  o.alpha = a.alpha;
+  o.tileSize = a.tileSize;
+  MaterialLabels materials;
+  if (g.gbuffer && g.gbuffer->hasChannel(channels::rgb(channels::kAlbedo)[0]))
+    materials = materialLabelsFromAlbedo(albedoAtIndirectPixels(*g.gbuffer, goldenRaw.width, goldenRaw.height),
+                                         validityMask(portRaw, goldenRaw, channels::kMask), o);
+  try {
+    return statisticalValidate(portRaw, goldenRaw, g.seedStats ? &*g.seedStats : nullptr, materials, o,
+                               stageMeans(g.seeds, port));
+  } catch (const Error& e) {
+    fail(exitCode, kExitMismatch, e.what());
+  }
+}
+
 void run(ValidateArgs& a, int& exitCode) {
   // Thresholds first: a bad flag or file is reported before anything heavy runs.
   ThresholdTable table = thresholdTable();
@@ -270,6 +313,7 @@ void run(ValidateArgs& a, int& exitCode) {
             [](Thresholds& t, double v) { t.allowFailures = static_cast<int64_t>(std::min(v, 9e18)); });
   if (!(a.alpha > 0 && a.alpha < 1)) throw Error("--alpha must be in (0, 1)");
   if (a.tileSize < 2 || a.tileSize > 4096) throw Error("--tile-size must be in [2, 4096]");
+  if (a.seeds != 0 && (a.seeds < 2 || a.seeds > 1024)) throw Error("--seeds must be 0 or in [2, 1024]");
 
   // Every file this command may write, against every file it may read, before anything is read.
   const std::string outDir = a.outDir.empty() ? (fs::path(a.port) / "validate").string() : a.outDir;
@@ -285,6 +329,7 @@ void run(ValidateArgs& a, int& exitCode) {
     inputs.push_back((fs::path(dir) / kGoldenManifestName).string());
     for (int i = 0; i < kGoldenStageCount; ++i)
       inputs.push_back((fs::path(dir) / (std::string(kGoldenStageNames[i]) + ".exr")).string());
+    inputs.push_back((fs::path(dir) / kGoldenSeedsFile).string());
   }
   refuseOverwritingInputs("validate", outputs, inputs);
   requireWritableOutputFolder("validate", outDir);
@@ -314,6 +359,7 @@ void run(ValidateArgs& a, int& exitCode) {
          a.port + ": --statistical compares indirect_raw.exr (unblurred, independent noise per pixel), which is missing");
 
   std::map<int, Image> golden;
+  StatisticalGolden statGolden;
   std::optional<GoldenParams> replayParams;
   std::optional<Light> replayLight;
   std::string goldenSource;
@@ -365,6 +411,14 @@ void run(ValidateArgs& a, int& exitCode) {
       const auto diffs = differingParams(port.manifest["setup"], g.manifest["setup"]);
       if (!diffs.empty()) fail(exitCode, kExitMismatch, "setup mismatch, port vs golden: setup." + diffs.front());
     }
+    if (a.statistical) {
+      statGolden.seedStats = readGoldenExtra(a.golden, kGoldenSeedsFile, g.manifest, exitCode);
+      statGolden.gbuffer = readGoldenExtra(a.golden, "gbuffer.exr", g.manifest, exitCode);
+      if (statGolden.seedStats && g.manifest.contains("seeds")) statGolden.seeds = g.manifest["seeds"];
+      if (!statGolden.seedStats)
+        notes.push_back("the golden set has no " + kGoldenSeedsFile +
+                        ": variances from the paired differences (`rsmref golden --seeds K` writes it)");
+    }
     golden = std::move(g.images);
     goldenSource = a.golden;
   } else {
@@ -381,7 +435,8 @@ void run(ValidateArgs& a, int& exitCode) {
         fail(exitCode, kExitMismatch, e.what());
       }
     }
-    if (a.statistical) params.estimate.seed ^= kStatisticalSeedXor;
+    const uint32_t portSeed = params.estimate.seed;
+    if (a.statistical) params.estimate.seed = goldenSeed(portSeed, 0);
     LoadedScene loaded = loadScene(a.scene);
     refuseOverwritingInputs("validate", outputs, sceneInputs(loaded, a.scene));
     if (a.scene.resolution.empty()) {
@@ -400,6 +455,14 @@ void run(ValidateArgs& a, int& exitCode) {
       m.require("validate");
     }
     GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, params);
+    if (a.statistical) {
+      statGolden.gbuffer = stages.gbuffer;
+      if (a.seeds >= 2) {
+        const GoldenSeedSet set = renderGoldenSeedSet(loaded, params, portSeed, a.seeds);
+        statGolden.seedStats = set.stats;
+        statGolden.seeds = seedSetJson(set);
+      }
+    }
     for (int i : all) golden[i] = std::move(stages.stage(i));
     replayParams = params;
     replayLight = loaded.light;
@@ -410,7 +473,8 @@ void run(ValidateArgs& a, int& exitCode) {
   // sides; an fp16 port against an fp32 golden rounds positions into other texels and slots by design.
   const bool decisions = !a.statistical && portPrecision == goldenPrecision;
   if (a.statistical)
-    notes.push_back("indirect_raw judged by per-tile means (--statistical); indirect and final not compared");
+    notes.push_back("indirect_raw judged by mean tests over the image, materials, depth bands and tiles, indirect "
+                    "and final by their image means against the golden seeds' (--statistical, Holm over the family)");
   else if (decisions)
     notes.push_back("indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
                     "match beyond float rounding in all but a few pixels; indirect and final with allowances");
@@ -430,7 +494,7 @@ void run(ValidateArgs& a, int& exitCode) {
   }
   const auto& specs = contractStages();
   std::vector<StageResult> results;
-  std::optional<StatisticalResult> stat;
+  std::optional<StatisticalReport> stat;
   for (int i = 0; i < kGoldenStageCount; ++i) {
     StageResult s;
     s.name = specs[i].name;
@@ -447,16 +511,26 @@ void run(ValidateArgs& a, int& exitCode) {
     }
     if (a.statistical && i >= 2) {
       if (i == 2) {
-        stat = statisticalCompare(it->second, golden.at(i), channels::kIndirect, a.tileSize, a.alpha);
+        stat = statisticalJudgement(it->second, golden.at(i), statGolden, port.images, a, exitCode);
         s.verdict = stat->verdict;
         s.width = golden.at(i).width;
         s.height = golden.at(i).height;
+        double minP = 1;
+        for (const RegionTest& t : stat->tests) minP = std::min(minP, t.p);
         char buf[160];
-        std::snprintf(buf, sizeof buf, "tile test: %d of %d tiles rejected (Holm, alpha %g), min p %.3g",
-                      stat->rejected, stat->tested, stat->alpha, stat->minP);
+        std::snprintf(buf, sizeof buf, "mean tests: %d of %zu rejected (Holm, alpha %g), min p %.3g", stat->rejected,
+                      stat->tests.size(), stat->options.alpha, minP);
+        s.note = buf;
+      } else if (const RegionTest* t = stat ? stat->find("stage", s.name) : nullptr) {
+        s.verdict = t->rejected ? Verdict::Fail : Verdict::Pass;
+        s.width = golden.at(i).width;
+        s.height = golden.at(i).height;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "image mean %+.2f %% vs %lld golden seeds, p %.3g", 100 * t->meanDiff / t->meanGolden,
+                      static_cast<long long>(t->n), t->p);
         s.note = buf;
       } else {
-        s.note = "not compared texel by texel (--statistical)";
+        s.note = "not compared texel by texel (--statistical; the golden has no seed means)";
       }
       results.push_back(s);
       continue;
@@ -500,16 +574,17 @@ void run(ValidateArgs& a, int& exitCode) {
     const StageResult& s = results[2];
     std::vector<double> v(static_cast<size_t>(s.width) * s.height, 0.0);
     std::vector<uint8_t> shown(v.size(), 0);
-    for (const TileTest& t : stat->tiles)
-      for (int y = t.y0; y < t.y1; ++y)
-        for (int x = t.x0; x < t.x1; ++x) {
-          const size_t p = static_cast<size_t>(y) * s.width + x;
-          shown[p] = t.n >= 2;
-          v[p] = -std::log10(std::max(t.p, 1e-300));
-        }
+    for (const RegionTest& t : stat->tests)
+      if (t.family == "tile")
+        for (int y = t.y0; y < t.y1; ++y)
+          for (int x = t.x0; x < t.x1; ++x) {
+            const size_t p = static_cast<size_t>(y) * s.width + x;
+            shown[p] = 1;
+            v[p] = -std::log10(std::max(t.p, 1e-300));
+          }
     MapLegend legend;
     legend.title = "indirect_raw tile test, -log10 p";
-    legend.hi = -std::log10(stat->alpha / std::max(1, stat->tested));
+    legend.hi = -std::log10(stat->bonferroniLevel);
     legend.note = "bright = below alpha/m (rejected at any Holm rank)";
     writeRgbPng((fs::path(outDir) / "indirect_raw_tiles.png").string(),
                 renderErrorMap(v, s.width, s.height, shown, MapKind::Magma, legend));
@@ -519,6 +594,7 @@ void run(ValidateArgs& a, int& exitCode) {
   std::printf("validate %s against %s%s\n", a.port.c_str(), goldenSource.c_str(), a.statistical ? " (statistical)" : "");
   for (const std::string& n : notes) std::printf("note: %s\n", n.c_str());
   std::fputs(validateTable(results).c_str(), stdout);
+  if (stat) std::fputs(statisticalReportText(*stat).c_str(), stdout);
   const int code = exitCodeFor(results);
   if (!blamed.empty()) std::printf("first failing stage: %s (later stages are downstream of it)\n", blamed.c_str());
   std::printf("verdict: %s\n", code == 0 ? "PASS" : code == 1 ? "WARN" : "FAIL");
@@ -533,7 +609,7 @@ void run(ValidateArgs& a, int& exitCode) {
   json stages = json::array();
   for (const StageResult& s : results) stages.push_back(stageJson(s));
   j["stages"] = stages;
-  if (stat) j["statisticalTest"] = statisticalJson(*stat);
+  if (stat) j["statisticalTest"] = statisticalReportJson(*stat);
   j["firstFailingStage"] = blamed.empty() ? json(nullptr) : json(blamed);
   j["errorMaps"] = maps;
   j["verdict"] = code == 0 ? "PASS" : code == 1 ? "WARN" : "FAIL";
@@ -566,11 +642,15 @@ void registerValidate(CLI::App& app, int& exitCode) {
   cmd->add_option("--warnpercent", a->warnpercent, "Allow this percentage of warning pixels")->group(g);
   cmd->add_option("--allowfailures", a->allowfailures, "Allow this number of failing pixels")->group(g);
   cmd->add_flag("--statistical", a->statistical,
-                "The port uses other random numbers: compare rsm/gbuffer texel by texel and indirect_raw by per-tile "
-                "means (paired t-tests, Holm-corrected)");
+                "The port uses other random numbers: compare rsm/gbuffer texel by texel and indirect_raw by mean tests "
+                "over the image, materials, depth bands and tiles (Holm over the family; docs/port-contract.md §18)");
   cmd->add_option("--tile-size", a->tileSize, "Tile size of --statistical, pixels")->default_val(8);
-  cmd->add_option("--alpha", a->alpha, "Family-wise false-alarm rate of --statistical over all tiles")
+  cmd->add_option("--alpha", a->alpha, "Family-wise false-alarm rate of --statistical over all its tests")
       ->default_val(0.01);
+  cmd->add_option("--seeds", a->seeds,
+                  "--statistical with SCENE: seeds of the regenerated golden that estimate the per-pixel variance "
+                  "(0: paired differences); with --golden the set's indirect_raw_seeds.exr is used")
+      ->default_val(8);
   cmd->add_flag("--no-maps", a->noMaps, "Do not write error maps of failing stages");
   cmd->callback([a, &exitCode]() { run(*a, exitCode); });
 }
