@@ -449,6 +449,21 @@ int64_t metricField(const Outcome& o, const std::string& stage, const std::strin
   return -1;
 }
 
+// §14: a port need not write the header matrices; the replay takes the golden's (the host's).
+TEST(Validate, APortWithoutHeaderMatricesIsReplayedWithTheGoldens) {
+  const std::string port = writePort("port-no-matrices", faulty(fixture().params), fixture().params);
+  for (const char* stage : kGoldenStageNames) {
+    const std::string path = port + "/" + stage + ".exr";
+    Image image = readImage(path);
+    image.matrices.clear();
+    writeExr(path, image);
+  }
+  fs::remove(port + "/manifest.json");
+  const Outcome o = validateAgainstGolden(port);
+  EXPECT_EQ(o.exitCode, 0) << o.out << o.err;
+  EXPECT_EQ(metricField(o, "indirect_raw", "decisions", "replay", "warnPixels"), 0) << o.out;
+}
+
 // §17, the replay: a port whose G-buffer positions differ from the golden's within the position tolerance has
 // the consequences downstream (samples near texel edges read the neighbouring texel); a correct port computes
 // its later stages from its own G-buffer, so it matches its replay and every difference from the golden is

@@ -141,7 +141,7 @@ TEST(GoldenSet, TheReplayOfEveryShippedSetIsTheSet) {
     for (const char* stage : kGoldenStageNames) stages.push_back(readImage(dir + "/" + stage + ".exr"));
     ReplaySources s;
     s.rsm = s.lightView = &stages[0];
-    s.gbuffer = &stages[1];
+    s.gbuffer = s.cameraView = &stages[1];
     s.indirectRaw = &stages[2];
     s.indirect = &stages[3];
     const std::map<int, Image> replay = replayStages(s, light, params);

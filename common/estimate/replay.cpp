@@ -4,19 +4,21 @@
 
 namespace rsmref {
 
+namespace {
+// The image with the header matrices of `host` (when given) in place of its own.
+Image withMatricesOf(const Image& image, const Image* host) {
+  Image copy = image;
+  if (host)
+    for (const auto& [name, m] : host->matrices) copy.matrices[name] = m;
+  return copy;
+}
+}  // namespace
+
 std::map<int, Image> replayStages(const ReplaySources& s, const Light& light, const GoldenParams& params) {
   std::map<int, Image> out;
   if (!s.gbuffer) return out;
-  const GBuffer g = imageToGBuffer(*s.gbuffer, s.gbufferFile);
-  if (s.rsm) {
-    Rsm rsm = imageToRsm(*s.rsm, s.rsmFile);
-    if (s.lightView) {
-      const LightView host = imageToRsm(*s.lightView, s.rsmFile).view;
-      rsm.view.lightFromWorld = host.lightFromWorld;
-      rsm.view.clipFromLight = host.clipFromLight;
-    }
-    out[2] = indirectRawStage(rsm, g, params);
-  }
+  const GBuffer g = imageToGBuffer(withMatricesOf(*s.gbuffer, s.cameraView), s.gbufferFile);
+  if (s.rsm) out[2] = indirectRawStage(imageToRsm(withMatricesOf(*s.rsm, s.lightView), s.rsmFile), g, params);
   if (s.indirectRaw) {
     const IndirectBuffer ind = imageToIndirectBuffer(*s.indirectRaw, g, s.indirectRawFile);
     out[3] = indirectStage(ind, g, params);

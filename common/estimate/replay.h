@@ -17,15 +17,17 @@
 
 namespace rsmref {
 
-// Each the port's stage image when it dumped one, else the golden's (nullptr when neither has it). The light
-// view's matrices are taken from `lightView` (the golden's rsm.exr: the host's matrices, §3), so that the replay
-// projects with the contract's transform even where a port's header rounds it differently.
+// Each the port's stage image when it dumped one, else the golden's (nullptr when neither has it). The header
+// matrices are taken from `lightView` and `cameraView` (the golden's rsm.exr and gbuffer.exr: the host's
+// matrices, §3, §14) when given, so that the replay projects with the contract's transform even where a port's
+// header rounds it differently or has none (a port need not write them).
 struct ReplaySources {
   const Image* rsm = nullptr;
   const Image* gbuffer = nullptr;
   const Image* indirectRaw = nullptr;
   const Image* indirect = nullptr;
   const Image* lightView = nullptr;
+  const Image* cameraView = nullptr;
   std::string rsmFile, gbufferFile, indirectRawFile, indirectFile;  // for errors
 };
 

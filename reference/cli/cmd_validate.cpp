@@ -223,6 +223,8 @@ std::map<int, Image> replayed(const StageSet& port, const std::map<int, Image>& 
   s.indirect = source(3, s.indirectFile);
   auto g = golden.find(0);
   s.lightView = g == golden.end() ? nullptr : &g->second;
+  auto gb = golden.find(1);
+  s.cameraView = gb == golden.end() ? nullptr : &gb->second;
   try {
     return replayStages(s, light, params);
   } catch (const InputError& e) {
