@@ -9,6 +9,7 @@
 // inputs, so it differs from the golden in that pixel too: a port that matches its replay but not the golden
 // inherited the difference from upstream; a port that differs from its replay has a bug in the stage itself.
 #include <map>
+#include <set>
 #include <string>
 
 #include "common/core/image.h"
@@ -31,9 +32,10 @@ struct ReplaySources {
   std::string rsmFile, gbufferFile, indirectRawFile, indirectFile;  // for errors
 };
 
-// The replayed stages by index into kGoldenStageNames (2 indirect_raw, 3 indirect, 4 final), each when its inputs
-// exist. params: the port's (completed) parameters, its precision included. Throws InputError naming the file
-// whose buffer cannot be read back.
-std::map<int, Image> replayStages(const ReplaySources& sources, const Light& light, const GoldenParams& params);
+// The replayed stages by index into kGoldenStageNames (2 indirect_raw, 3 indirect, 4 final), each of `wanted`
+// whose inputs exist. params: the port's (completed) parameters, its precision included. Throws InputError naming
+// the file whose buffer cannot be read back.
+std::map<int, Image> replayStages(const ReplaySources& sources, const Light& light, const GoldenParams& params,
+                                  const std::set<int>& wanted = {2, 3, 4});
 
 }  // namespace rsmref

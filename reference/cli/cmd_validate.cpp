@@ -8,6 +8,7 @@
 #include <iterator>
 #include <map>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "common/analysis/compare.h"
@@ -225,8 +226,11 @@ std::map<int, Image> replayed(const StageSet& port, const std::map<int, Image>& 
   s.lightView = g == golden.end() ? nullptr : &g->second;
   auto gb = golden.find(1);
   s.cameraView = gb == golden.end() ? nullptr : &gb->second;
+  std::set<int> wanted;  // only the stages the port dumped are compared with a replay
+  for (int i : {2, 3, 4})
+    if (port.images.count(i)) wanted.insert(i);
   try {
-    return replayStages(s, light, params);
+    return replayStages(s, light, params, wanted);
   } catch (const InputError& e) {
     fail(exitCode, kExitMismatch, e.what());
   }
