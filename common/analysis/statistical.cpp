@@ -257,6 +257,18 @@ MaterialLabels materialLabelsFromAlbedo(const std::vector<std::array<float, 3>>&
 
 namespace {
 
+// t = meanDiff / se and its two-sided p with r.dof degrees of freedom; with se = 0 the difference is exact:
+// p = 1 when it is 0, else 0.
+void setTestStatistic(RegionTest& r) {
+  if (r.se > 0) {
+    r.t = r.meanDiff / r.se;
+    r.p = studentTwoSidedP(r.t, r.dof);
+  } else {
+    r.t = r.meanDiff == 0 ? 0 : (r.meanDiff > 0 ? kInf : -kInf);
+    r.p = r.meanDiff == 0 ? 1 : 0;
+  }
+}
+
 // The mean test of d over the pixels where in(p) holds (RegionTest's definitions).
 RegionTest regionTest(const std::vector<double>& yPort, const std::vector<double>& yGolden,
                       const std::vector<double>* varD, int seeds, const std::function<bool(size_t)>& in) {
@@ -290,13 +302,7 @@ RegionTest regionTest(const std::vector<double>& yPort, const std::vector<double
     r.se = std::sqrt(ss / (n - 1)) / std::sqrt(n);
     r.dof = n - 1;
   }
-  if (r.se > 0) {
-    r.t = r.meanDiff / r.se;
-    r.p = studentTwoSidedP(r.t, r.dof);
-  } else {
-    r.t = r.meanDiff == 0 ? 0 : (r.meanDiff > 0 ? kInf : -kInf);
-    r.p = r.meanDiff == 0 ? 1 : 0;
-  }
+  setTestStatistic(r);
   return r;
 }
 
@@ -341,13 +347,7 @@ RegionTest stageMeanTest(const StageMean& s) {
   r.meanDiff = r.meanPort - r.meanGolden;
   r.se = std::sqrt(ss / (k - 1)) * std::sqrt(1 + 1 / k);
   r.dof = k - 1;
-  if (r.se > 0) {
-    r.t = r.meanDiff / r.se;
-    r.p = studentTwoSidedP(r.t, r.dof);
-  } else {
-    r.t = r.meanDiff == 0 ? 0 : (r.meanDiff > 0 ? kInf : -kInf);
-    r.p = r.meanDiff == 0 ? 1 : 0;
-  }
+  setTestStatistic(r);
   return r;
 }
 
