@@ -16,16 +16,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/gl_port_support.h"
 #include "tests/support.h"
 
 namespace rsmref::test {
 namespace {
 
 using nlohmann::json;
-
-const std::string kGl = std::string(RSMREF_GL_BINARY).empty()
-                            ? ""
-                            : std::string("ASAN_OPTIONS=detect_leaks=0 ") + RSMREF_GL_BINARY;  // test_port_gl.cpp
 
 struct GoldenSet {
   std::string name, scene, args;
@@ -154,13 +151,6 @@ void recordRow(const std::string& key, const std::string& row, const std::vector
       << "docs/port-contract.md §20 does not hold what this run measured; if the change is intended, run "
          "scripts/fault-table";
 }
-
-#define RSMREF_REQUIRE_GL_PORT()                                                                              \
-  do {                                                                                                        \
-    if (kGl.empty()) GTEST_SKIP() << "the GL port was not built (CMake found no OpenGL/EGL): skipping";      \
-    const CommandResult probe = runCommand(kGl + " " + dataDir() + "/cornell-box --rsm-size 8 --resolution 8x8"); \
-    if (probe.exitCode != 0) GTEST_SKIP() << "rsmref-gl cannot render here (no OpenGL context): " << probe.err; \
-  } while (0)
 
 TEST(PortFaults, TheCatalogueIsThePortsList) {
   RSMREF_REQUIRE_GL_PORT();

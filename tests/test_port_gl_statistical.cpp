@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/gl_port_support.h"
 #include "tests/support.h"
 
 namespace rsmref::test {
@@ -19,21 +20,10 @@ namespace {
 
 using nlohmann::json;
 
-const std::string kGl = std::string(RSMREF_GL_BINARY).empty()
-                            ? ""
-                            : std::string("ASAN_OPTIONS=detect_leaks=0 ") + RSMREF_GL_BINARY;  // test_port_gl.cpp
-
 // data/golden/sets.txt's spot-tilted line, without its size.
 const std::string kSpotTilted = "--rsm-size 64 --light-position 0.3,1.8,0.25 --light-direction -0.35,-1,-0.45 "
                                 "--eye 0.55,1.25,0.9 --target -0.3,0.7,-0.7 --rmax 0.5";
 constexpr int kRecommendedSize = 256;
-
-#define RSMREF_REQUIRE_GL_PORT()                                                                              \
-  do {                                                                                                        \
-    if (kGl.empty()) GTEST_SKIP() << "the GL port was not built (CMake found no OpenGL/EGL): skipping";      \
-    const CommandResult probe = runCommand(kGl + " " + dataDir() + "/cornell-box --rsm-size 8 --resolution 8x8"); \
-    if (probe.exitCode != 0) GTEST_SKIP() << "rsmref-gl cannot render here (no OpenGL context): " << probe.err; \
-  } while (0)
 
 struct Outcome {
   int exitCode = -1;
