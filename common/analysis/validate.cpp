@@ -214,15 +214,25 @@ Verdict judge(MetricResult& m) {
   return m.verdict = Verdict::Pass;
 }
 
-void attributeUpstream(MetricResult& g, const MetricResult& r) {
-  g.upstreamWarnPixels = g.upstreamFailPixels = 0;
-  for (size_t p = 0; p < g.error.size() && p < r.error.size(); ++p) {
-    if (!g.compared[p] || !(g.error[p] > g.thresholds.warn)) continue;
-    if (!r.compared[p] || !(r.error[p] <= r.thresholds.warn)) continue;
-    ++g.upstreamWarnPixels;
-    if (g.error[p] > g.thresholds.fail) ++g.upstreamFailPixels;
+namespace {
+// The warning and failing pixels of m where excused(p) holds, counted into warn and fail (the upstream and the edge
+// rule share this count); then m is judged again.
+template <class Excused>
+void countExcused(MetricResult& m, Excused excused, int64_t& warn, int64_t& fail) {
+  warn = fail = 0;
+  for (size_t p = 0; p < m.error.size(); ++p) {
+    if (!m.compared[p] || !(m.error[p] > m.thresholds.warn) || !excused(p)) continue;
+    ++warn;
+    if (m.error[p] > m.thresholds.fail) ++fail;
   }
-  judge(g);
+  judge(m);
+}
+}  // namespace
+
+void attributeUpstream(MetricResult& g, const MetricResult& r) {
+  countExcused(
+      g, [&](size_t p) { return p < r.error.size() && r.compared[p] && r.error[p] <= r.thresholds.warn; },
+      g.upstreamWarnPixels, g.upstreamFailPixels);
 }
 
 MetricResult evaluateMetric(const Image& port, const Image& golden, const MetricSpec& spec, const Thresholds& t,
@@ -369,13 +379,7 @@ std::vector<uint8_t> rasterEdgePixels(const Image& g) {
 void excuseEdgePixels(StageResult& s, const std::vector<uint8_t>& edge) {
   s.verdict = Verdict::Pass;
   for (MetricResult& m : s.metrics) {
-    m.edgeWarnPixels = m.edgeFailPixels = 0;
-    for (size_t p = 0; p < m.error.size() && p < edge.size(); ++p) {
-      if (!edge[p] || !m.compared[p] || !(m.error[p] > m.thresholds.warn)) continue;
-      ++m.edgeWarnPixels;
-      if (m.error[p] > m.thresholds.fail) ++m.edgeFailPixels;
-    }
-    judge(m);
+    countExcused(m, [&](size_t p) { return p < edge.size() && edge[p]; }, m.edgeWarnPixels, m.edgeFailPixels);
     s.verdict = std::max(s.verdict, m.verdict);
   }
 }
