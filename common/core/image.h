@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
 
 #include "common/core/files.h"  // temporarySibling, writeFileAtomic
 
@@ -54,6 +55,12 @@ struct Image {
 
 // Rounds every value to the nearest IEEE half (as an RGBA16F render target stores it).
 float quantizeHalf(float v);
+// quantizeHalf where fp16 is set (the RGBA16F buffers of thesis Figs. 4.2-4.4), else v as it is: the one rule by
+// which every stage stores a value in a half-float pipeline.
+inline float quantizeHalfIf(bool fp16, float v) { return fp16 ? quantizeHalf(v) : v; }
+inline glm::vec3 quantizeHalfIf(bool fp16, const glm::vec3& v) {
+  return glm::vec3(quantizeHalfIf(fp16, v.x), quantizeHalfIf(fp16, v.y), quantizeHalfIf(fp16, v.z));
+}
 // The spacing of IEEE halves at magnitude |v|: 2^(e − 10) for a normal half of exponent e, 2^−24 below 2^−14
 // (subnormals). A float that lies within rounding of the midpoint of two halves stores as either: two correct
 // fp16 buffers differ by up to this much per value.

@@ -88,8 +88,6 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
                          g.valid.resize(n);
                        });
   const bool fp16 = options.fp16;
-  auto q = [fp16](float v) { return fp16 ? quantizeHalf(v) : v; };
-  auto q3 = [&](const glm::vec3& v) { return fp16 ? glm::vec3(quantizeHalf(v.x), quantizeHalf(v.y), quantizeHalf(v.z)) : v; };
 
   auto resolve = [&](const PixelRow& r) {
     // Algorithm 4 for the row's surface pixels at once (ShadowMapLookup::densities), from the full-precision
@@ -103,7 +101,7 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
       if (surfaces == 0) return;
       float density[kBatch];
       shadowMap.densities(points, surfaces, density);
-      for (int j = 0; j < surfaces; ++j) g.shadowDensity[pixels[j]] = q(density[j]);
+      for (int j = 0; j < surfaces; ++j) g.shadowDensity[pixels[j]] = quantizeHalfIf(fp16, density[j]);
       surfaces = 0;
     };
     for (int k = 0; k < r.count; ++k) {
@@ -116,10 +114,10 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
         continue;
       }
       const SurfacePoint sp = interpolateSurface(scene, tri, r.barycentric[k]);
-      g.pWorld[i] = q3(sp.pWorld);
-      g.nWorld[i] = q3(r.backFacing[k] ? -sp.nWorld : sp.nWorld);
-      g.albedo[i] = q3(glm::vec3(scene.baseColor(tri, sp.uv)));
-      g.depth[i] = q(-(cv.cameraFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
+      g.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
+      g.nWorld[i] = quantizeHalfIf(fp16, r.backFacing[k] ? -sp.nWorld : sp.nWorld);
+      g.albedo[i] = quantizeHalfIf(fp16, glm::vec3(scene.baseColor(tri, sp.uv)));
+      g.depth[i] = quantizeHalfIf(fp16, -(cv.cameraFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
       g.valid[i] = 1;
       points[surfaces] = sp.pWorld;
       pixels[surfaces] = i;

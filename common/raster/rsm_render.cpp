@@ -159,15 +159,13 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   const glm::vec3 radiant = light.intensity * light.color;  // I·color (W/sr) or E·color (W/m²)
   const SpotCone cone(light);
   const bool fp16 = options.fp16;
-  auto q = [fp16](float v) { return fp16 ? quantizeHalf(v) : v; };
-  auto q3 = [&](const glm::vec3& v) { return fp16 ? glm::vec3(quantizeHalf(v.x), quantizeHalf(v.y), quantizeHalf(v.z)) : v; };
 
   // The texel's attributes, resolved in the tile task that rasterized it.
   auto resolve = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
     const size_t i = rsm.index(x, y);
     double dOmega = 0.0;
     if (spot) dOmega = cornerF(x + 1, y + 1) - cornerF(x, y + 1) - cornerF(x + 1, y) + cornerF(x, y);
-    rsm.solidAngle[i] = q(static_cast<float>(dOmega));
+    rsm.solidAngle[i] = quantizeHalfIf(fp16, static_cast<float>(dOmega));
     if (tri == kNoTriangle) {
       rsm.pWorld[i] = rsm.nWorld[i] = rsm.flux[i] = rsm.albedo[i] = glm::vec3(0.0f);
       rsm.depth[i] = rsm.area[i] = 0.0f;
@@ -190,12 +188,12 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
       flux = rho * radiant * texelCrossSection;
       area = directionalTexelArea(texelCrossSection, glm::dot(nrm, -lightDir));
     }
-    rsm.pWorld[i] = q3(sp.pWorld);
-    rsm.nWorld[i] = q3(nrm);
-    rsm.albedo[i] = q3(rho);
-    rsm.flux[i] = q3(flux);
-    rsm.depth[i] = q(-(rsm.view.lightFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
-    rsm.area[i] = q(area);
+    rsm.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
+    rsm.nWorld[i] = quantizeHalfIf(fp16, nrm);
+    rsm.albedo[i] = quantizeHalfIf(fp16, rho);
+    rsm.flux[i] = quantizeHalfIf(fp16, flux);
+    rsm.depth[i] = quantizeHalfIf(fp16, -(rsm.view.lightFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
+    rsm.area[i] = quantizeHalfIf(fp16, area);
     rsm.valid[i] = 1;
   };
 
