@@ -19,9 +19,11 @@
 
 #include "common/core/parallel.h"
 #include "common/core/vpl_kernel.h"
+#include "common/core/vpl_kernel_lanes.h"
 #include "common/estimate/estimator.h"
 #include "common/estimate/hash.h"
 #include "common/estimate/micro_linear_buffer.h"
+#include "common/estimate/micro_linear_buffer_lanes.h"
 #include "common/estimate/post_process.h"
 
 using namespace rsmref;
@@ -206,7 +208,7 @@ TEST(CoreKernel, FourWideIsBitIdenticalToTheScalarKernel) {
 TEST(EstimateSlotMap, FourWideEqualsScalar) {
   std::mt19937 rng(777);
   std::uniform_real_distribution<float> u(-3.0f, 3.0f);
-  for (int M = 1; M <= MlbSlotMap::kMaxFourWideSlots; ++M) {
+  for (int M = 1; M <= kMaxFourWideSlots; ++M) {
     const MlbSlotMap map(M);
     for (int trial = 0; trial < 5000; ++trial) {
       float dx[4], dy[4], dz[4];
@@ -219,7 +221,7 @@ TEST(EstimateSlotMap, FourWideEqualsScalar) {
       if (trial % 7 == 0) dx[1] = dy[1] = 0.0f;              // straight up or down
       if (trial % 9 == 0) dx[2] = dy[2] = dz[2] = 0.0f;      // the shading point itself
       int idx[4];
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(idx), map.slot4(_mm_loadu_ps(dx), _mm_loadu_ps(dy), _mm_loadu_ps(dz)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(idx), mlbSlot4(map, _mm_loadu_ps(dx), _mm_loadu_ps(dy), _mm_loadu_ps(dz)));
       for (int l = 0; l < 4; ++l) ASSERT_EQ(idx[l], map.slot(dx[l], dy[l], dz[l])) << "M " << M << " lane " << l;
     }
   }

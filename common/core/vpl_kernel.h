@@ -16,8 +16,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <xmmintrin.h>
-
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
@@ -52,40 +50,6 @@ inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, c
   // A select rather than early returns, so that a loop over many pairs (the reference gather) vectorizes;
   // the value is the same either way (a 0/0 of a rejected pair is discarded here, never returned).
   return (d2 > 0.0f) & (cosVplTimesD > 0.0f) & (cosShadeTimesD > 0.0f) ? g : 0.0f;
-}
-
-// vplGeometryTerm over the lanes of a GCC vector of floats (__m128, or the estimators' 8-lane vectors), one pair
-// of shading point and pixel light per lane. Not a second formula: lane by lane it performs the same IEEE
-// operations in the same order as the scalar function above (glm::dot is ((x·x + y·y) + z·z); the negation is
-// exact; std::max(d2, m) is (d2 < m ? m : d2), NaN and signed zeros included; the final select gives +0), so every
-// lane is bit-identical to it (tests CoreKernel.FourWideIsBitIdenticalToTheScalarKernel, …EightWide…).
-template <class VF>
-inline __attribute__((always_inline)) VF vplGeometryTermLanes(const VplKernel& kernel, VF sx, VF sy, VF sz,
-                                                              VF snx, VF sny, VF snz, VF px, VF py, VF pz, VF nx,
-                                                              VF ny, VF nz, VF areaVpl) {
-  const VF zero = VF{};
-  const VF tx = sx - px, ty = sy - py, tz = sz - pz;
-  const VF d2 = (tx * tx + ty * ty) + tz * tz;
-  const VF cosVplTimesD = (nx * tx + ny * ty) + nz * tz;
-  const VF cosShadeTimesD = -((snx * tx + sny * ty) + snz * tz);
-  VF g;
-  if (kernel.kind == KernelKind::Thesis) {
-    const VF m = zero + kernel.minDistance * kernel.minDistance;
-    const VF dd = d2 < m ? m : d2;
-    g = (cosVplTimesD * cosShadeTimesD) / (dd * dd);
-  } else {
-    const VF denom = d2 + (kernel.discTerm ? areaVpl * kInvPi : zero);
-    g = (kInvPi * ((cosVplTimesD * cosShadeTimesD) / d2)) / denom;
-  }
-  return (d2 > zero) & (cosVplTimesD > zero) & (cosShadeTimesD > zero) ? g : zero;
-}
-
-// Four pixel lights for one shading point (SSE).
-inline __m128 vplGeometryTerm4(const VplKernel& kernel, const glm::vec3& pShade, const glm::vec3& nShade, __m128 px,
-                               __m128 py, __m128 pz, __m128 nx, __m128 ny, __m128 nz, __m128 areaVpl) {
-  return vplGeometryTermLanes<__m128>(kernel, _mm_set1_ps(pShade.x), _mm_set1_ps(pShade.y), _mm_set1_ps(pShade.z),
-                                      _mm_set1_ps(nShade.x), _mm_set1_ps(nShade.y), _mm_set1_ps(nShade.z), px, py,
-                                      pz, nx, ny, nz, areaVpl);
 }
 
 // The near field of the physical kernel (the reference gather only; estimators use the point form above): a

@@ -1,7 +1,8 @@
 #pragma once
-// The micro linear buffer (thesis 3.3, Fig. 3.3): per sampling path, M slots that record in which ranges of
-// elevation angle a pixel light has already been sampled; a later (farther) pixel light whose angle falls in an
-// occupied range is taken as occluded.
+// Thesis 3.3 and 4.4, Algorithms 2, 3 and 6: the micro linear buffer (Fig. 3.3), the plain definition (its
+// lane forms: micro_linear_buffer_lanes.h). Per sampling path, M slots that record in which ranges of elevation
+// angle a pixel light has already been sampled; a later (farther) pixel light whose angle falls in an occupied
+// range is taken as occluded.
 //
 // Elevation angle (thesis 3.3): in the light's EYE space, with its xy-plane as the horizontal plane,
 //   Δ = pLightView_p − pLightView_x,   φ = atan2(Δz, sqrt(Δx² + Δy²)) ∈ [−π/2, π/2],
@@ -23,8 +24,6 @@
 #include <cmath>
 #include <cstdint>
 #include <vector>
-
-#include <emmintrin.h>
 
 namespace rsmref {
 
@@ -67,20 +66,6 @@ class MlbSlotMap {
     }
     return lo;
   }
-
-  // slot() over the lanes of a GCC vector of floats (__m128, or the estimators' 8-lane vectors): the same
-  // operations lane by lane (h2 = dx·dx + dy·dy, s = dz·|dz|, one product and comparison per boundary, M − 1 of
-  // them, so meant for small M), hence the same counts (tests EstimateSlotMap.FourWideEqualsScalar, …EightWide…).
-  static constexpr int kMaxFourWideSlots = 17;  // the per-pixel sampler uses slot4 up to here
-  template <class VF, class VI = decltype(VF{} < VF{})>
-  inline __attribute__((always_inline)) VI slotLanes(VF dx, VF dy, VF dz) const {
-    const VF h2 = dx * dx + dy * dy;
-    const VF s = dz * (VF)((VI)dz & 0x7fffffff);  // dz·|dz|
-    VI idx = VI{};
-    for (int k = 0; k < slots_ - 1; ++k) idx -= (VI)(s >= h2 * thresholds_[k]);  // a true comparison is −1
-    return idx;
-  }
-  __m128i slot4(__m128 dx, __m128 dy, __m128 dz) const { return (__m128i)slotLanes<__m128>(dx, dy, dz); }
 
  private:
   int slots_;

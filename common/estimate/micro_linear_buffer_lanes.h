@@ -1,0 +1,31 @@
+#pragma once
+// MlbSlotMap::slot (micro_linear_buffer.h) over SIMD lanes, for the estimators' accelerators
+// (radial_sampling_fast.cpp, radial_lanes.cpp): the same operations lane by lane (h2 = dx·dx + dy·dy,
+// s = dz·|dz|, one product and comparison per boundary, M − 1 of them, so meant for small M), hence the same
+// counts (tests EstimateSlotMap.FourWideEqualsScalar, …EightWide…).
+#include <cstdint>
+
+#include <emmintrin.h>
+
+#include "common/estimate/micro_linear_buffer.h"
+
+namespace rsmref {
+
+// The per-pixel accelerator uses the four-wide form up to this many slots.
+constexpr int kMaxFourWideSlots = 17;
+
+// VF: a GCC vector of floats (__m128, or the estimators' 8-lane vectors); the result has one slot per lane.
+template <class VF, class VI = decltype(VF{} < VF{})>
+inline __attribute__((always_inline)) VI mlbSlotLanes(const MlbSlotMap& map, VF dx, VF dy, VF dz) {
+  const VF h2 = dx * dx + dy * dy;
+  const VF s = dz * (VF)((VI)dz & 0x7fffffff);  // dz·|dz|
+  const float* c = map.signedSquaredTangents().data();
+  VI idx = VI{};
+  for (int k = 0; k < map.slots() - 1; ++k) idx -= (VI)(s >= h2 * c[k]);  // a true comparison is −1
+  return idx;
+}
+inline __m128i mlbSlot4(const MlbSlotMap& map, __m128 dx, __m128 dy, __m128 dz) {
+  return (__m128i)mlbSlotLanes<__m128>(map, dx, dy, dz);
+}
+
+}  // namespace rsmref
