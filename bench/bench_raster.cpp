@@ -25,7 +25,7 @@
 #include "common/core/parallel.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
-#include "common/raster/shadow_density.h"
+#include "common/raster/shadow_density_fast.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 

@@ -17,7 +17,7 @@
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
-#include "common/raster/shadow_density.h"
+#include "common/raster/shadow_density_fast.h"
 #include "tests/raster_test_scenes.h"
 #include "tests/support.h"
 
@@ -179,7 +179,7 @@ TEST(ShadowDensity, OccluderCastsTheProjectedSquare) {
   EXPECT_GT(lit, 500);
 }
 
-// ShadowMapLookup (specialised loops for k = 2, 4, 8, a generic one otherwise) returns the same bits as the
+// ShadowMapLookup (SSE2 lanes for k = 4, the plain loop from its depth array otherwise) returns the same bits as the
 // reference shadowDensity for every kernel size, on points around a shadow edge and outside the RSM.
 TEST(ShadowDensity, LookupEqualsAlgorithm4ForEveryKernel) {
   Scene s = bigFloor();

@@ -13,7 +13,7 @@
 
 #include <tbb/parallel_invoke.h>
 #include "common/raster/rasterizer.h"
-#include "common/raster/shadow_density.h"
+#include "common/raster/shadow_density_fast.h"
 
 namespace rsmref {
 

@@ -1,6 +1,7 @@
 #pragma once
-// Shadow density from the RSM depths (thesis 4.3, Algorithm 4: percentage-closer filtering with a constant
-// z-bias).
+// Thesis 4.3, Algorithm 4 ("Calculate shadow density for pixel p"): shadow density from the RSM depths,
+// percentage-closer filtering with a constant z-bias. The plain definition; the accelerated lookup the G-buffer
+// pass uses (shadow_density_fast.h) is tested bit for bit against it (tests ShadowDensity.*).
 //
 // Algorithm 4 as printed, for the projection (u, v) of x into the RSM in continuous texel units (row 0 at the
 // top) and x's linear light depth d_x:
@@ -14,7 +15,8 @@
 //    those points are outside the cone (f = 0) anyway; directional RSM boxes are padded (rsm_render.cpp).
 //  * for odd k the offsets run −(k−1)/2 … (k−1)/2 (the printed bounds only make sense for even k).
 // Algorithm 4 returns the lit fraction; the density stored in the G-buffer is 1 − lit fraction.
-#include <vector>
+#include <cmath>
+#include <cstddef>
 
 #include <glm/vec3.hpp>
 
@@ -23,6 +25,8 @@
 namespace rsmref {
 
 constexpr int kMaxShadowKernel = 64;
+// Throws Error for kernelSize outside 1..kMaxShadowKernel.
+void checkShadowKernel(int kernelSize);
 
 // Default z-bias: this fraction of the scene bounds' diagonal. Chosen against Embree shadow rays
 // (tests/test_gather_direct_shadow.cpp): at 512² and a 60° cone, 1% leaves acne on walls lit at ~60° incidence
@@ -35,32 +39,26 @@ struct ShadowProjection {
   float u, v, pointDepth;
 };
 bool projectForShadow(const Rsm& rsm, const glm::vec3& pWorld, ShadowProjection& p);
-// The same for four points, one per SSE lane, with the same operations: bit k of the result is projectForShadow's
-// answer for point k, and p[k] its projection where that is true.
-int projectForShadow4(const Rsm& rsm, const glm::vec3* pWorld, ShadowProjection p[4]);
-
 // 0 fully lit … 1 fully shadowed (throws Error for kernelSize outside 1..kMaxShadowKernel).
 float shadowDensity(const Rsm& rsm, const glm::vec3& pWorld, int kernelSize, float zBias);
 
-// The same for many points: keeps one array of RSM depths with +∞ where no surface was rasterized, so each
-// sample is one load. Results are bit-identical to shadowDensity.
-class ShadowMapLookup {
- public:
-  ShadowMapLookup(const Rsm& rsm, int kernelSize, float zBias);
-  float density(const glm::vec3& pWorld) const;
-  // density() of count points into out, the same bits; with the default kernel the projections are computed
-  // four points at a time, one per SSE lane (the G-buffer pass calls this once per tile row).
-  void densities(const glm::vec3* pWorld, int count, float* out) const;
-
- private:
-  float kernel4(float u, float v, float pointDepth) const;
-  // Algorithm 4's per-sample test. ∞ + bias ≥ d holds for every finite d: an empty texel is lit, as in
-  // shadowDensity.
-  bool litAt(size_t texel, float pointDepth) const { return depthOrInfinity_[texel] + zBias_ >= pointDepth; }
-  const Rsm& rsm_;
-  int kernelSize_;
-  float zBias_;
-  std::vector<float> depthOrInfinity_;
-};
+// Algorithm 4 from the projection, line by line, with the per-sample test of line 6 as litAt(texel index, d_x)
+// (shadowDensity: lit when the texel is empty or RSM.depth + zBias ≥ d_x). Returns 1 − lit fraction.
+template <class LitAt>
+float shadowDensityFrom(const Rsm& rsm, const ShadowProjection& p, int kernelSize, const LitAt& litAt) {
+  const int lo = -(kernelSize / 2);
+  int lit = 0;                                         // line 1
+  for (int i = lo; i < lo + kernelSize; ++i) {         // line 2
+    for (int j = lo; j < lo + kernelSize; ++j) {       // line 3
+      const float sx = std::floor(p.u + static_cast<float>(i));  // line 4: samplePosition = p + (i, j), its texel
+      const float sy = std::floor(p.v + static_cast<float>(j));
+      if (!(sx >= 0.0f && sx < static_cast<float>(rsm.width) && sy >= 0.0f && sy < static_cast<float>(rsm.height)))
+        continue;                                      // line 5
+      const size_t texel = static_cast<size_t>(sy) * rsm.width + static_cast<size_t>(sx);
+      if (litAt(texel, p.pointDepth)) ++lit;           // lines 6-7
+    }
+  }
+  return 1.0f - static_cast<float>(lit) / static_cast<float>(kernelSize * kernelSize);  // line 12
+}
 
 }  // namespace rsmref
