@@ -4,50 +4,18 @@
 #include <cmath>
 #include <string>
 
-#include <emmintrin.h>
-#include <xmmintrin.h>
-
-#include <glm/vec4.hpp>
-
 #include "common/core/cpu.h"
 #include "common/core/error.h"
-#include "common/core/image.h"
 #include "common/core/parallel.h"
 #include "common/estimate/radial_lanes.h"
+#include "common/estimate/radial_sampling_fast.h"
+#include "common/estimate/rsm_gather.h"
 
 namespace rsmref {
 
 int indirectDimension(int gbufferDimension, float scale) {
   const double d = std::floor(static_cast<double>(gbufferDimension) * scale + 0.5);
   return static_cast<int>(std::max(1.0, std::min(d, static_cast<double>(gbufferDimension) * 4.0)));
-}
-
-PreparedRsm prepareRsm(const Rsm& rsm, bool fp16) {
-  PreparedRsm out;
-  out.width = rsm.width;
-  out.height = rsm.height;
-  out.lightFromWorld = rsm.view.lightFromWorld;
-  out.lightClipFromWorld = rsm.view.clipFromLight * rsm.view.lightFromWorld;
-  const size_t n = rsm.texelCount();
-  if (rsm.pWorld.size() != n || rsm.nWorld.size() != n || rsm.flux.size() != n || rsm.valid.size() != n)
-    throw Error("RSM buffers do not match its size " + std::to_string(rsm.width) + "x" + std::to_string(rsm.height));
-  const bool hasArea = rsm.area.size() == n;
-  out.texels.resize(n);
-  auto q = [fp16](float v) { return fp16 ? quantizeHalf(v) : v; };
-  for (size_t i = 0; i < n; ++i) {
-    PackedTexel& t = out.texels[i];
-    const glm::vec3 p(q(rsm.pWorld[i].x), q(rsm.pWorld[i].y), q(rsm.pWorld[i].z));
-    t.px = p.x; t.py = p.y; t.pz = p.z;
-    t.area = hasArea ? q(rsm.area[i]) : 0.0f;
-    t.nx = q(rsm.nWorld[i].x); t.ny = q(rsm.nWorld[i].y); t.nz = q(rsm.nWorld[i].z);
-    t.valid = rsm.valid[i] ? 1.0f : 0.0f;
-    t.fr = q(rsm.flux[i].x); t.fg = q(rsm.flux[i].y); t.fb = q(rsm.flux[i].z);
-    t.pad0 = 0.0f;
-    const glm::vec4 l = out.lightFromWorld * glm::vec4(p, 1.0f);
-    t.lx = l.x; t.ly = l.y; t.lz = l.z;
-    t.pad1 = 0.0f;
-  }
-  return out;
 }
 
 Estimator::Estimator(const Rsm& rsm, const EstimateOptions& options)
@@ -70,254 +38,27 @@ Estimator::Estimator(const Rsm& rsm, const EstimateOptions& options)
   if (options.method == EstimateMethod::Rsm) pattern_ = makeRsmPattern(options.rsmSamples, rmaxTexels_, options.weights);
 }
 
-namespace {
-
-// Texel of a sample position (continuous texel coordinates, texel (i, j) covers [i, i+1) × [j, j+1)); false
-// outside the RSM.
-// For u ≥ 0, ⌊u⌋ is the truncation, and 0 ≤ ⌊u⌋ < W ⇔ 0 ≤ u < W for integer W: the same texels as floor.
-inline bool texelOf(float u, float v, int width, int height, int& tx, int& ty) {
-  if (!(u >= 0.0f && v >= 0.0f && u < static_cast<float>(width) && v < static_cast<float>(height))) return false;
-  tx = static_cast<int>(u);
-  ty = static_cast<int>(v);
-  return true;
-}
-
-}  // namespace
-
-// Algorithm 1 (V = None), Algorithm 1 + 2 / 3 (Basic, Improved) and Algorithm 5 + 6 (Branchless) for one
-// shading point. Samples are processed in groups of whole paths: first every sample's texel and a prefetch of
-// its record (the RSM reads are the cost: a 512² RSM is 16 MiB of records, and issuing them together lets the
-// memory system overlap the misses), then the retrievals in path order, near to far. The order of evaluation
-// and of the sums is that of Algorithm 1 whatever the grouping.
-template <Estimator::Visibility V>
-void Estimator::radialPixel(const RadialContext& ctx, uint32_t px, uint32_t py, PixelSums& sums,
-                            EstimatorStats& stats, MicroLinearBuffer* mlb, std::vector<SampleRecord>* trace) const {
-  constexpr int kGroup = 256;
-  int32_t texelIndexLocal[kGroup];
-  float weightLocal[kGroup];
-  const int S = radial_.samplesPerPath;
-  // Paths longer than kGroup samples (tests, sweeps) use heap scratch, one path per group.
-  std::vector<int32_t> texelIndexHeap;
-  std::vector<float> weightHeap;
-  int32_t* texelIndex = texelIndexLocal;
-  float* weight = weightLocal;
-  // Per retrieved sample of a group: its index in the group, kernel value and slot (+3 lanes of padding).
-  alignas(16) int32_t orderLocal[kGroup + 4], slotLocal[kGroup + 4];
-  alignas(16) float geometryLocal[kGroup + 4];
-  std::vector<int32_t> orderHeap, slotHeap;
-  std::vector<float> geometryHeap;
-  int32_t* order = orderLocal;
-  int32_t* slotOf = slotLocal;
-  float* geometry = geometryLocal;
-  if (S > kGroup) {
-    texelIndexHeap.resize(S);
-    weightHeap.resize(S);
-    texelIndex = texelIndexHeap.data();
-    weight = weightHeap.data();
-    orderHeap.resize(S + 4);
-    slotHeap.resize(S + 4);
-    geometryHeap.resize(S + 4);
-    order = orderHeap.data();
-    slotOf = slotHeap.data();
-    geometry = geometryHeap.data();
+Estimator::Result Estimator::gatherPlain(const ShadingPoint& x, EstimatorStats& stats, MicroLinearBuffer* mlb,
+                                         const SlotMapping* slotMapping, std::vector<SampleRecord>* trace) const {
+  if (options_.method == EstimateMethod::Rsm) {
+    const glm::vec3 E = rsmGather(rsm_, pattern_, options_.kernel, x, stats, trace);
+    return Result{E, E};
   }
-  const int pathsPerGroup = std::max(1, kGroup / S);
-  const float invS = radialInvS(radial_);
-  constexpr int kSmallSlots = 16;
-  const int slots = slotMap_.slots();
-  const bool smallMlb = slots <= kSmallSlots;
-  const bool fourWideSlots = slots <= MlbSlotMap::kMaxFourWideSlots;
-  float localSlots[kSmallSlots];
-  int idxPrev = -1;
-  float nuPrev = 1.0f;
-  const float rotation = radialRotation(radial_, px, py);
-  const float rScaled = radialPixelScale(radial_, px, py);
-  const float R = rmaxTexels_;
-  const VplKernel kernel = options_.kernel;
-  const PackedTexel* __restrict texels = ctx.texels;
-  uint64_t retrieved = 0, outside = 0, invalid = 0, beyond = 0, occluded = 0;
-  glm::vec3 E(0.0f), Enovis(0.0f);
-  for (int j0 = 0; j0 < radial_.paths; j0 += pathsPerGroup) {
-    const int j1 = std::min(radial_.paths, j0 + pathsPerGroup);
-    for (int j = j0; j < j1; ++j) {
-      const RadialPath path = radialPath(radial_, px, py, j, rotation, rScaled);
-      const float weightScale = radialWeightScale(radial_, path);
-      for (int k = 0; k < S; ++k) {
-        const int c = (j - j0) * S + k;
-        const RadialSample smp = radialSample(path, k, invS, weightScale);
-        weight[c] = smp.w;
-        int tx, ty;
-        if (!(smp.r <= R)) {
-          texelIndex[c] = -1;
-        } else if (!texelOf(ctx.s + smp.r * path.cosTheta, ctx.t + smp.r * path.sinTheta, ctx.W, ctx.H, tx, ty)) {
-          texelIndex[c] = -2;
-        } else {
-          texelIndex[c] = ty * ctx.W + tx;
-          __builtin_prefetch(&texels[texelIndex[c]]);
-        }
-      }
-    }
-    // The retrieved samples of the group, in path order (near to far within a path).
-    const int groupSamples = (j1 - j0) * S;
-    int m = 0;
-    for (int c = 0; c < groupSamples; ++c) {
-      const int32_t ti = texelIndex[c];
-      if (ti < 0) {
-        if (ti == -1) ++beyond;
-        else ++outside;
-        continue;
-      }
-      if (texels[ti].valid == 0.0f) {
-        ++invalid;
-        continue;
-      }
-      order[m++] = c;
-    }
-    // The kernel (and the slot) of four pixel lights at a time: vplGeometryTerm4 and MlbSlotMap::slot4 are
-    // lane by lane the scalar definitions, so this changes no bit; the sums below stay in Algorithm 1's order.
-    for (int q = 0; q < m; q += 4) {
-      const PackedTexel* t4[4];
-      for (int l = 0; l < 4; ++l) t4[l] = &texels[texelIndex[order[std::min(q + l, m - 1)]]];
-      __m128 p0 = _mm_loadu_ps(&t4[0]->px), p1 = _mm_loadu_ps(&t4[1]->px), p2 = _mm_loadu_ps(&t4[2]->px),
-             p3 = _mm_loadu_ps(&t4[3]->px);
-      _MM_TRANSPOSE4_PS(p0, p1, p2, p3);  // px, py, pz, area
-      __m128 n0 = _mm_loadu_ps(&t4[0]->nx), n1 = _mm_loadu_ps(&t4[1]->nx), n2 = _mm_loadu_ps(&t4[2]->nx),
-             n3 = _mm_loadu_ps(&t4[3]->nx);
-      _MM_TRANSPOSE4_PS(n0, n1, n2, n3);  // nx, ny, nz, valid
-      _mm_storeu_ps(&geometry[q], vplGeometryTerm4(kernel, ctx.pWorld, ctx.nWorld, p0, p1, p2, n0, n1, n2, p3));
-      if constexpr (V != Visibility::None) {
-        if (fourWideSlots) {
-          __m128 l0 = _mm_loadu_ps(&t4[0]->lx), l1 = _mm_loadu_ps(&t4[1]->lx), l2 = _mm_loadu_ps(&t4[2]->lx),
-                 l3 = _mm_loadu_ps(&t4[3]->lx);
-          _MM_TRANSPOSE4_PS(l0, l1, l2, l3);  // lx, ly, lz, pad
-          const __m128i idx = slotMap_.slot4(_mm_sub_ps(l0, _mm_set1_ps(ctx.pLightView.x)),
-                                             _mm_sub_ps(l1, _mm_set1_ps(ctx.pLightView.y)),
-                                             _mm_sub_ps(l2, _mm_set1_ps(ctx.pLightView.z)));
-          _mm_storeu_si128(reinterpret_cast<__m128i*>(&slotOf[q]), idx);
-        } else {
-          for (int l = 0; l < 4 && q + l < m; ++l)
-            slotOf[q + l] = slotMap_.slot(t4[l]->lx - ctx.pLightView.x, t4[l]->ly - ctx.pLightView.y,
-                                          t4[l]->lz - ctx.pLightView.z);
-        }
-      }
-    }
-    int currentPath = -1;
-    for (int q = 0; q < m; ++q) {
-      const int c = order[q];
-      const int j = j0 + c / S, k = c % S;
-      const int32_t ti = texelIndex[c];
-      const PackedTexel& T = texels[ti];
-      if constexpr (V != Visibility::None) {
-        if (j != currentPath) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
-          currentPath = j;
-          if (smallMlb) {
-            for (int s2 = 0; s2 < slots; ++s2) localSlots[s2] = 1.0f;
-            idxPrev = -1;
-            nuPrev = 1.0f;
-          } else {
-            mlb->beginPath();
-          }
-        }
-      }
-      ++retrieved;
-      const float g = geometry[q];
-      const glm::vec3 contribution = (weight[c] * g) * glm::vec3(T.fr, T.fg, T.fb);
-      Enovis += contribution;
-      float nu = 1.0f;
-      int slot = -1;
-      if constexpr (V != Visibility::None) {
-        slot = slotOf[q];
-        constexpr MlbVariant kVariant = V == Visibility::Basic      ? MlbVariant::Basic
-                                        : V == Visibility::Improved ? MlbVariant::Improved
-                                                                    : MlbVariant::Branchless;
-        nu = smallMlb ? mlbLookup<kVariant>(localSlots, slot, idxPrev, nuPrev) : mlb->visibilityAs<kVariant>(slot);
-        occluded += (nu == 0.0f) ? 1 : 0;
-        if constexpr (V == Visibility::Branchless) {
-          E += nu * contribution;  // Algorithm 5: always evaluated, multiplied by clamp(ν, 0, 1) ∈ {0, 1}
-        } else {
-          // Algorithms 1 + 2/3: accumulated only when visible (a select: adding +0 leaves E's bits as they are)
-          E += (nu != 0.0f) ? contribution : glm::vec3(0.0f);
-        }
-      }
-      if (trace) trace->push_back({j, k, ti % ctx.W, ti / ctx.W, weight[c], g, slot, nu});
-    }
-  }
-  stats.samplesRetrieved += retrieved;
-  stats.samplesOutside += outside;
-  stats.samplesInvalid += invalid;
-  stats.samplesBeyondRmax += beyond;
-  stats.samplesOccluded += occluded;
-  sums.E = (V == Visibility::None) ? Enovis : E;
-  sums.Enovis = Enovis;
-}
-
-bool projectToRsm(const PreparedRsm& rsm, const glm::vec3& pWorld, RsmProjection& out) {
-  const glm::vec4 clip = rsm.lightClipFromWorld * glm::vec4(pWorld, 1.0f);
-  if (!(clip.w > 0.0f)) return false;
-  // Texel coordinates of the projection: NDC ((2x+1)/W − 1, 1 − (2y+1)/H) is the centre of texel (x, y).
-  out.s = (clip.x / clip.w + 1.0f) * 0.5f * static_cast<float>(rsm.width);
-  out.t = (1.0f - clip.y / clip.w) * 0.5f * static_cast<float>(rsm.height);
-  out.pLightView = glm::vec3(rsm.lightFromWorld * glm::vec4(pWorld, 1.0f));
-  return true;
+  if (options_.method == EstimateMethod::Radial || !mlb) return radialSampling(radialSetup(), x, stats, trace);
+  if (slotMapping) return radialSampling(radialSetup(), x, *slotMapping, options_.slots, *mlb, stats, trace);
+  return radialSampling(radialSetup(), x, slotMap_, *mlb, stats, trace);
 }
 
 bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld, const glm::vec3& nWorld,
                               Result& out, EstimatorStats& stats, MicroLinearBuffer* mlb,
                               std::vector<SampleRecord>* trace) const {
   out = Result{};
-  RsmProjection proj;
-  if (!projectToRsm(rsm_, pWorld, proj)) {
+  ShadingPoint x{px, py, pWorld, nWorld, RsmProjection{}};
+  if (!projectToRsm(rsm_, pWorld, x.projection)) {
     ++stats.pixelsBehindLight;
     return false;
   }
-  const float s = proj.s, t = proj.t;
-  const VplKernel& kernel = options_.kernel;
-  const PackedTexel* texels = rsm_.texels.data();
-  const int W = rsm_.width, H = rsm_.height;
-
-  glm::vec3 E(0.0f), Enovis(0.0f);
-
-  if (options_.method == EstimateMethod::Rsm) {
-    const int n = static_cast<int>(pattern_.du.size());
-    for (int i = 0; i < n; ++i) {
-      int tx, ty;
-      if (!texelOf(s + pattern_.du[i], t + pattern_.dv[i], W, H, tx, ty)) {
-        ++stats.samplesOutside;
-        continue;
-      }
-      const PackedTexel& T = texels[static_cast<size_t>(ty) * W + tx];
-      if (T.valid == 0.0f) {
-        ++stats.samplesInvalid;
-        continue;
-      }
-      ++stats.samplesRetrieved;
-      const float g = vplGeometryTerm(kernel, pWorld, nWorld, glm::vec3(T.px, T.py, T.pz),
-                                      glm::vec3(T.nx, T.ny, T.nz), T.area);
-      const float wg = pattern_.weight[i] * g;
-      E += wg * glm::vec3(T.fr, T.fg, T.fb);
-      if (trace) trace->push_back({0, i, tx, ty, pattern_.weight[i], g, -1, 1.0f});
-    }
-    out.irradiance = E;
-    out.irradianceNoVis = E;
-    return true;
-  }
-
-  const bool useMlb = options_.method == EstimateMethod::Mlb && mlb != nullptr;
-  RadialContext ctx{s, t, proj.pLightView, pWorld, nWorld, texels, W, H};
-  PixelSums sums;
-  if (!useMlb) {
-    radialPixel<Visibility::None>(ctx, px, py, sums, stats, nullptr, trace);
-  } else {
-    switch (mlb->variant()) {
-      case MlbVariant::Basic: radialPixel<Visibility::Basic>(ctx, px, py, sums, stats, mlb, trace); break;
-      case MlbVariant::Improved: radialPixel<Visibility::Improved>(ctx, px, py, sums, stats, mlb, trace); break;
-      case MlbVariant::Branchless: radialPixel<Visibility::Branchless>(ctx, px, py, sums, stats, mlb, trace); break;
-    }
-  }
-  E = sums.E;
-  Enovis = sums.Enovis;
-  out.irradiance = useMlb ? E : Enovis;
-  out.irradianceNoVis = Enovis;
+  out = gatherPlain(x, stats, mlb, nullptr, trace);
   return true;
 }
 
@@ -337,15 +78,39 @@ int64_t shadedGBufferPixel(const GBuffer& g, int x, int gy, size_t oi, IndirectB
 
 }  // namespace
 
+// A tile's pixels one at a time, each by `gather`.
+void Estimator::estimateTilePixels(const GBuffer& g, const Tile& tile, const PixelGather& gather, IndirectBuffer& out,
+                                   EstimatorStats& st) const {
+  MicroLinearBuffer mlb(options_.slots, options_.variant);
+  for (int y = tile.y0; y < tile.y1; ++y) {
+    const int gy = gbufferCoordinate(y, g.height, out.height);
+    for (int x = tile.x0; x < tile.x1; ++x) {
+      const size_t oi = static_cast<size_t>(y) * out.width + x;
+      const int64_t shaded = shadedGBufferPixel(g, x, gy, oi, out, st);
+      if (shaded < 0) continue;
+      const size_t gi = static_cast<size_t>(shaded);
+      ShadingPoint point{static_cast<uint32_t>(x), static_cast<uint32_t>(y), g.pWorld[gi], g.nWorld[gi], {}};
+      if (!projectToRsm(rsm_, point.pWorld, point.projection)) {
+        ++st.pixelsBehindLight;
+        continue;
+      }
+      const Result r = gather(point, st, mlb);
+      out.irradiance[oi] = r.irradiance;
+      out.irradianceNoVis[oi] = r.irradianceNoVis;
+    }
+  }
+}
+
 // A tile's pixels eight at a time along each row (radial_lanes.h): the bits estimatePixel gives each of them.
 void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2, IndirectBuffer& out,
                                   EstimatorStats& st) const {
   RadialLanesSetup setup;
+  setup.method = options_.method;
+  setup.variant = options_.variant;
   setup.pattern = &radial_;
   setup.kernel = options_.kernel;
-  setup.slotMap = options_.method == EstimateMethod::Mlb ? &slotMap_ : nullptr;
-  setup.rsmPattern = options_.method == EstimateMethod::Rsm ? &pattern_ : nullptr;
-  setup.variant = options_.variant;
+  setup.slotMap = &slotMap_;
+  setup.rsmPattern = &pattern_;
   setup.texels = rsm_.texels.data();
   setup.width = rsm_.width;
   setup.height = rsm_.height;
@@ -392,64 +157,45 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
   }
 }
 
-IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
+IndirectBuffer Estimator::estimateTiles(const GBuffer& g, const TileGather& gatherTile) const {
   if (g.width < 1 || g.height < 1) throw Error("the G-buffer is empty");
-  IndirectBuffer out;
-  out.width = indirectDimension(g.width, options_.indirectScale);
-  out.height = indirectDimension(g.height, options_.indirectScale);
-  const size_t n = static_cast<size_t>(out.width) * out.height;
-  out.irradiance.assign(n, glm::vec3(0.0f));
-  out.irradianceNoVis.assign(n, glm::vec3(0.0f));
-  out.depth.assign(n, 0.0f);
-  out.valid.assign(n, 0);
-  out.gbufferIndex.assign(n, 0);
+  IndirectBuffer out = makeIndirectBuffer(indirectDimension(g.width, options_.indirectScale),
+                                          indirectDimension(g.height, options_.indirectScale));
   constexpr int kTile = 16;
+  std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
+  parallelForTiles(out.width, out.height, kTile,
+                   [&](const Tile& tile) { gatherTile(tile, out, tileStats[tile.index]); });
+  for (const EstimatorStats& s : tileStats) out.stats += s;
+  storeIndirectBufferAs(options_.fp16, out);
+  return out;
+}
+
+IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   // Without AVX2 the lanes (then two SSE2 registers per value, variable shifts and selects emulated) are slower
   // than pixel by pixel (246 vs 177 ms for mlb in bench_estimate): Lanes samples pixel by pixel there.
   const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && cpuHasAvx2())) &&
                      (options_.method == EstimateMethod::Rsm || radialLanesSupported(radial_, options_.slots));
-  std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
-  parallelForTiles(out.width, out.height, kTile, [&](const Tile& tile) {
-    EstimatorStats& st = tileStats[tile.index];
-    if (lanes) {
-      estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
-      return;
-    }
-    MicroLinearBuffer mlb(options_.slots, options_.variant);
-    for (int y = tile.y0; y < tile.y1; ++y) {
-      const int gy = gbufferCoordinate(y, g.height, out.height);
-      for (int x = tile.x0; x < tile.x1; ++x) {
-        const size_t oi = static_cast<size_t>(y) * out.width + x;
-        const int64_t shaded = shadedGBufferPixel(g, x, gy, oi, out, st);
-        if (shaded < 0) continue;
-        const size_t gi = static_cast<size_t>(shaded);
-        Result r;
-        estimatePixel(static_cast<uint32_t>(x), static_cast<uint32_t>(y), g.pWorld[gi], g.nWorld[gi], r, st, &mlb,
-                      nullptr);
-        out.irradiance[oi] = r.irradiance;
-        out.irradianceNoVis[oi] = r.irradianceNoVis;
-      }
-    }
+  const PixelGather plain = [this](const ShadingPoint& x, EstimatorStats& st, MicroLinearBuffer& mlb) {
+    return gatherPlain(x, st, &mlb, nullptr, nullptr);
+  };
+  const PixelGather fast = [this](const ShadingPoint& x, EstimatorStats& st, MicroLinearBuffer& mlb) {
+    if (options_.method == EstimateMethod::Rsm) return gatherPlain(x, st, &mlb, nullptr, nullptr);
+    return radialSamplingFast(radialSetup(), x, options_.method, slotMap_, options_.variant, mlb, st);
+  };
+  return estimateTiles(g, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
+    if (lanes) estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
+    else estimateTilePixels(g, tile, schedule == Schedule::Plain ? plain : fast, out, st);
   });
-  for (const EstimatorStats& s : tileStats) {
-    out.stats.pixels += s.pixels;
-    out.stats.pixelsBehindLight += s.pixelsBehindLight;
-    out.stats.samplesRetrieved += s.samplesRetrieved;
-    out.stats.samplesOutside += s.samplesOutside;
-    out.stats.samplesInvalid += s.samplesInvalid;
-    out.stats.samplesBeyondRmax += s.samplesBeyondRmax;
-    out.stats.samplesOccluded += s.samplesOccluded;
-  }
-  if (options_.fp16) {
-    for (size_t i = 0; i < n; ++i) {
-      for (int c = 0; c < 3; ++c) {
-        out.irradiance[i][c] = quantizeHalf(out.irradiance[i][c]);
-        out.irradianceNoVis[i][c] = quantizeHalf(out.irradianceNoVis[i][c]);
-      }
-      out.depth[i] = quantizeHalf(out.depth[i]);
-    }
-  }
-  return out;
+}
+
+IndirectBuffer Estimator::estimate(const GBuffer& g, const SlotMapping& slotMapping) const {
+  if (options_.method != EstimateMethod::Mlb) return estimate(g);
+  const PixelGather plain = [&](const ShadingPoint& x, EstimatorStats& st, MicroLinearBuffer& mlb) {
+    return gatherPlain(x, st, &mlb, &slotMapping, nullptr);
+  };
+  return estimateTiles(g, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
+    estimateTilePixels(g, tile, plain, out, st);
+  });
 }
 
 }  // namespace rsmref

@@ -380,81 +380,13 @@ Image& GoldenStages::stage(int i) {
 }
 const Image& GoldenStages::stage(int i) const { return const_cast<GoldenStages*>(this)->stage(i); }
 
-IndirectBuffer estimateWithSlotMapping(const Estimator& est, const GBuffer& g,
-                                       const std::function<int(float, float, float)>& slotMapping) {
-  const EstimateOptions& o = est.options();
-  if (o.method != EstimateMethod::Mlb) return est.estimate(g);
-  IndirectBuffer out;
-  out.width = indirectDimension(g.width, o.indirectScale);
-  out.height = indirectDimension(g.height, o.indirectScale);
-  const size_t n = static_cast<size_t>(out.width) * out.height;
-  out.irradiance.assign(n, glm::vec3(0.0f));
-  out.irradianceNoVis.assign(n, glm::vec3(0.0f));
-  out.depth.assign(n, 0.0f);
-  out.valid.assign(n, 0);
-  out.gbufferIndex.assign(n, 0);
-  const PreparedRsm& prsm = est.preparedRsm();
-  const int M = std::max(1, o.slots);
-  parallelForTiles(out.width, out.height, 16, [&](const Tile& tile) {
-    EstimatorStats st;
-    std::vector<SampleRecord> trace;
-    MicroLinearBuffer mlb(o.slots, o.variant);
-    for (int y = tile.y0; y < tile.y1; ++y) {
-      const int gy = gbufferCoordinate(y, g.height, out.height);
-      for (int x = tile.x0; x < tile.x1; ++x) {
-        const int gx = gbufferCoordinate(x, g.width, out.width);
-        const size_t gi = g.index(gx, gy);
-        const size_t oi = static_cast<size_t>(y) * out.width + x;
-        out.gbufferIndex[oi] = static_cast<int32_t>(gi);
-        if (!g.valid[gi]) continue;
-        out.valid[oi] = 1;
-        out.depth[oi] = g.depth[gi];
-        trace.clear();
-        Estimator::Result r;
-        // mlb = nullptr: the radial samples without visibility, each recorded in path order.
-        if (!est.estimatePixel(static_cast<uint32_t>(x), static_cast<uint32_t>(y), g.pWorld[gi], g.nWorld[gi], r, st,
-                               nullptr, &trace))
-          continue;
-        const glm::vec4 lv = prsm.lightFromWorld * glm::vec4(g.pWorld[gi], 1.0f);
-        glm::vec3 E(0.0f), Enovis(0.0f);
-        int path = -1;
-        for (const SampleRecord& s : trace) {
-          if (s.path != path) {
-            mlb.beginPath();
-            path = s.path;
-          }
-          const PackedTexel& T = prsm.texels[static_cast<size_t>(s.texelY) * prsm.width + s.texelX];
-          const glm::vec3 contribution = (s.weight * s.geometry) * glm::vec3(T.fr, T.fg, T.fb);
-          Enovis += contribution;
-          const int slot = std::clamp(slotMapping(T.lx - lv.x, T.ly - lv.y, T.lz - lv.z), 0, M - 1);
-          const float nu = mlb.visibility(slot);
-          if (o.variant == MlbVariant::Branchless) E += nu * contribution;
-          else if (nu != 0.0f) E += contribution;
-        }
-        out.irradiance[oi] = E;
-        out.irradianceNoVis[oi] = Enovis;
-      }
-    }
-  });
-  if (o.fp16) {
-    for (size_t i = 0; i < n; ++i) {
-      for (int c = 0; c < 3; ++c) {
-        out.irradiance[i][c] = quantizeHalf(out.irradiance[i][c]);
-        out.irradianceNoVis[i][c] = quantizeHalf(out.irradianceNoVis[i][c]);
-      }
-      out.depth[i] = quantizeHalf(out.depth[i]);
-    }
-  }
-  return out;
-}
-
 Image indirectRawStage(const Rsm& rsm, const GBuffer& g, const GoldenParams& params, const GoldenHooks& hooks,
                        IndirectBuffer* buffer) {
   EstimateOptions eo = params.estimate;
   eo.fp16 = params.fp16;
   const Estimator estimator(rsm, eo);
   IndirectBuffer ind = (hooks.slotMapping && eo.method == EstimateMethod::Mlb)
-                           ? estimateWithSlotMapping(estimator, g, hooks.slotMapping)
+                           ? estimator.estimate(g, hooks.slotMapping)
                            : estimator.estimate(g);
   Image image = indirectRawImage(ind);
   if (buffer) *buffer = std::move(ind);

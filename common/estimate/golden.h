@@ -73,8 +73,8 @@ struct GoldenHooks {
   std::function<void(GBuffer&)> editGBuffer;  // after renderGBuffer
   // A different elevation-angle → slot mapping for the micro linear buffer (method mlb only), taking the
   // light-eye-space displacement Δ = pLightView_p − pLightView_x and returning a slot in [0, M). The estimate
-  // then reruns the estimator's own samples (Estimator::estimatePixel's trace) through a MicroLinearBuffer of
-  // the configured variant with this mapping; with the contract's mapping it reproduces the estimator bit for bit.
+  // then runs the plain gather (radial_sampling.h) of the configured variant with this mapping (clamped to
+  // [0, M)); with the contract's mapping it reproduces the estimator bit for bit.
   std::function<int(float dx, float dy, float dz)> slotMapping;
 };
 
@@ -109,10 +109,6 @@ Image finalStage(const EstimateFrame& frame, const GBuffer& g, const Light& ligh
 // Runs the pipeline. camera.width/height give the G-buffer size.
 GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light, const GoldenParams& params,
                                 const GoldenHooks& hooks = {});
-
-// The indirect buffer with an alternative slot mapping (see GoldenHooks::slotMapping).
-IndirectBuffer estimateWithSlotMapping(const Estimator& estimator, const GBuffer& gbuffer,
-                                       const std::function<int(float, float, float)>& slotMapping);
 
 // FNV-1a 64 over the pixel data as little-endian float32 bits, channels in name order, pixels row-major:
 // independent of the channel order in the file and of half/float storage (a half widens exactly to float).

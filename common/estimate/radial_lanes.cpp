@@ -8,7 +8,9 @@
 #include <cstring>
 
 #include "common/core/cpu.h"
+#include "common/core/vpl_kernel_lanes.h"
 #include "common/estimate/hash.h"
+#include "common/estimate/micro_linear_buffer_lanes.h"
 
 namespace rsmref {
 
@@ -83,13 +85,12 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
   sinTheta = negateSin ? -s : s;
 }
 
-enum class LaneVisibility { None, Basic, Improved, Branchless };
-
-// kRsmPattern: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels,
-// no paths and no visibility) in place of the radial pattern.
-template <LaneVisibility V, bool kRsmPattern = false>
+// M = Rsm: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels, no
+// paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V.
+template <EstimateMethod M, MlbVariant V>
 RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
                                      EstimatorStats& stats) {
+  constexpr bool kRsmPattern = M == EstimateMethod::Rsm, kVisibility = M == EstimateMethod::Mlb;
   const RadialPatternParams& pattern = *su.pattern;
   const int P = pattern.paths, S = pattern.samplesPerPath;
   constexpr int kGroup = 256;     // samples per lane and group of paths
@@ -122,7 +123,6 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
 
-  static_assert(!kRsmPattern || V == LaneVisibility::None, "the original RSM has no visibility");
   const int rsmSamples = kRsmPattern ? static_cast<int>(su.rsmPattern->du.size()) : 0;
   // Groups of whole paths (radial, mlb) or of kGroup pattern samples (rsm).
   const int groupCount = kRsmPattern ? (rsmSamples + kGroup - 1) / kGroup : (P + pathsPerGroup - 1) / pathsPerGroup;
@@ -135,14 +135,14 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       pathU[j - j0] = unitFloatLanes(pcgHashOf((3u + 2u * static_cast<uint32_t>(j)) + base));
       pathCosSinLanes(radialPathAngle(pattern, j, rotation, xiTheta), pathCos[j - j0], pathSin[j - j0]);
     }
-    // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of estimator.cpp) and a prefetch of
+    // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of prepared_rsm.h) and a prefetch of
     // its record. Samples are placed kLead ahead of their retrieval, so the reads overlap the arithmetic.
     int placePath = 0, placeK = 0;
     auto placeNext = [&]() __attribute__((always_inline)) {
       const int c = placePath * S + placeK;
       LaneI within;
       LaneF sampleS, sampleT;
-      if constexpr (kRsmPattern) {  // estimatePixel's rsm branch: (s + du_i, t + dv_i), weight w_i
+      if constexpr (kRsmPattern) {  // rsmGather: (s + du_i, t + dv_i), weight w_i
         const int i = i0 + placeK;
         weightOf[c] = splat(su.rsmPattern->weight[i]);
         within = LaneI{} - 1;
@@ -176,7 +176,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
     // The retrievals, path by path, near to far (Algorithm 1 / 5).
     for (int j = 0; j < groupPaths; ++j) {
-      if constexpr (V != LaneVisibility::None) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
+      if constexpr (kVisibility) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
         used = LaneI{};
         idxPrev = LaneI{} - 1;
         visiblePrev = LaneI{} - 1;
@@ -201,17 +201,17 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         N0 += c0;
         N1 += c1;
         N2 += c2;
-        if constexpr (V != LaneVisibility::None) {
+        if constexpr (kVisibility) {
           LaneF lx, ly, lz, pad1;
           loadTransposed(T, 12, lx, ly, lz, pad1);
-          const LaneI slot = su.slotMap->slotLanes<LaneF>(lx - lvx, ly - lvy, lz - lvz);
+          const LaneI slot = mlbSlotLanes<LaneF>(*su.slotMap, lx - lvx, ly - lvy, lz - lvz);
           // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
           // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after it
           // (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
           const LaneI bit = (LaneI{} + 1) << slot;
           const LaneI fresh = (used & bit) == 0;
           LaneI visible;
-          if constexpr (V == LaneVisibility::Basic) {
+          if constexpr (V == MlbVariant::Basic) {
             visible = fresh;
             used |= bit & act;
           } else {
@@ -222,7 +222,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
             visiblePrev = act ? visible : visiblePrev;
           }
           nOccluded -= act & ~visible;
-          if constexpr (V == LaneVisibility::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
+          if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
             const LaneF clamped = masked(splat(1.0f), visible);
             E0 += clamped * c0;
             E1 += clamped * c1;
@@ -236,7 +236,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       }
     }
   }
-  if constexpr (V == LaneVisibility::None) {
+  if constexpr (!kVisibility) {
     E0 = N0;
     E1 = N1;
     E2 = N2;
@@ -264,19 +264,9 @@ namespace {
 
 RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, const RadialLanesInput& in,
                                                RadialLanesOutput& out, EstimatorStats& stats) {
-  if (setup.rsmPattern) {
-    sampleLanes<LaneVisibility::None, true>(setup, in, out, stats);
-    return;
-  }
-  if (!setup.slotMap) {
-    sampleLanes<LaneVisibility::None>(setup, in, out, stats);
-    return;
-  }
-  switch (setup.variant) {
-    case MlbVariant::Basic: sampleLanes<LaneVisibility::Basic>(setup, in, out, stats); break;
-    case MlbVariant::Improved: sampleLanes<LaneVisibility::Improved>(setup, in, out, stats); break;
-    case MlbVariant::Branchless: sampleLanes<LaneVisibility::Branchless>(setup, in, out, stats); break;
-  }
+  withEstimator(setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
+    sampleLanes<decltype(m)::value, decltype(v)::value>(setup, in, out, stats);
+  });
 }
 
 // The same body compiled twice: the same operations either way, so the same bits (test EstimateLanes.*).

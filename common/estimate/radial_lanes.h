@@ -1,10 +1,11 @@
 #pragma once
-// Algorithm 1 (the radial pattern) with the micro linear buffer of Algorithms 2, 3 or 5 + 6, for eight shading
-// points at once, one per SIMD lane, as a GPU runs them: lane l follows exactly the scalar sampler's sequence for
-// its own pixel (Estimator::estimatePixel), near to far along each path, with a sample that is not retrieved
+// An accelerator of the plain gathers: Algorithm 1 (the radial pattern) with the micro linear buffer of
+// Algorithms 2, 3 or 5 + 6 (radial_sampling.h), and the original RSM (rsm_gather.h), for eight shading points at
+// once, one per SIMD lane, as a GPU runs them: lane l follows exactly the plain gather's sequence for its own
+// pixel, near to far along each path, with a sample that is not retrieved
 // (r > r_max, outside the RSM, texel without a surface) masked out instead of skipped. Every lane performs the
 // scalar sampler's IEEE operations in its order (the kernel and the slot through the same lane templates,
-// vplGeometryTermLanes and MlbSlotMap::slotLanes), and a masked sample adds +0 to sums that are never −0, so each
+// vplGeometryTermLanes and mlbSlotLanes), and a masked sample adds +0 to sums that are never −0, so each
 // lane's sums are bit-identical to the scalar sampler's (test EstimateLanes.*). The micro linear buffer is held
 // as a bit mask of used slots, which is what its values encode: every variant's ν is 1 exactly while the slot's
 // value is still the initial 1. The RSM reads are issued for a
@@ -12,8 +13,10 @@
 #include <cstdint>
 
 #include "common/core/vpl_kernel.h"
-#include "common/estimate/estimator.h"
+#include "common/estimate/estimate_method.h"
+#include "common/estimate/indirect_buffer.h"
 #include "common/estimate/micro_linear_buffer.h"
+#include "common/estimate/prepared_rsm.h"
 #include "common/estimate/radial_pattern.h"
 #include "common/estimate/rsm_pattern.h"
 
@@ -23,11 +26,12 @@ constexpr int kRadialLanes = 8;
 constexpr int kMaxRadialLaneSlots = 32;  // the micro linear buffer is a 32-bit mask per lane
 
 struct RadialLanesSetup {
+  EstimateMethod method = EstimateMethod::Mlb;
+  MlbVariant variant = MlbVariant::Improved;  // mlb
   const RadialPatternParams* pattern = nullptr;
   VplKernel kernel;
-  const MlbSlotMap* slotMap = nullptr;  // null: no visibility (radial)
-  const RsmPattern* rsmPattern = nullptr;  // set: the original RSM's pattern instead of the radial one (rsm)
-  MlbVariant variant = MlbVariant::Improved;
+  const MlbSlotMap* slotMap = nullptr;     // mlb
+  const RsmPattern* rsmPattern = nullptr;  // rsm: the original RSM's pattern instead of the radial one
   const PackedTexel* texels = nullptr;
   int width = 0, height = 0;  // RSM texels
   float rmaxTexels = 0.0f;    // R
