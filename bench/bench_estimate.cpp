@@ -84,8 +84,9 @@ EstimateOptions thesisOptions(EstimateMethod m) {
   return o;
 }
 
-// Arg schedule: 0 = eight pixels per step (the default, with AVX2), 1 = the same with the SSE2 build, 2 = pixel by pixel
-// (the sampler before the lanes, and the reference the lanes are tested against): the baseline of the ratio.
+// Arg schedule (Estimator::Schedule): 0 = eight pixels per step (the default, with AVX2), 1 = the same with the SSE2
+// build, 2 = the per-pixel accelerator (the sampler before the lanes), 3 = the plain definition every schedule is
+// tested against: the baseline of the ratio.
 void BM_Sampling(benchmark::State& state, EstimateMethod m) {
   EstimateOptions o = thesisOptions(m);
   o.rmax = static_cast<float>(state.range(0)) / 100.0f;  // r_max as a percentage of the RSM width
@@ -122,8 +123,8 @@ void BM_Frame(benchmark::State& state) {
   }
 }
 
-BENCHMARK_CAPTURE(BM_Sampling, radial, EstimateMethod::Radial)->ArgNames({"rmaxPercent", "threads", "schedule"})->ArgsProduct({{1, 25}, {1}, {0, 1, 2}})->Args({10, 2, 0})->Args({25, 2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Sampling, mlb, EstimateMethod::Mlb)->ArgNames({"rmaxPercent", "threads", "schedule"})->ArgsProduct({{1, 25}, {1}, {0, 1, 2}})->Args({10, 2, 0})->Args({25, 2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Sampling, radial, EstimateMethod::Radial)->ArgNames({"rmaxPercent", "threads", "schedule"})->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})->Args({10, 2, 0})->Args({25, 2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Sampling, mlb, EstimateMethod::Mlb)->ArgNames({"rmaxPercent", "threads", "schedule"})->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})->Args({10, 2, 0})->Args({25, 2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PostProcess)->ArgNames({"separable", "threads", "noVisToo"})->Args({1, 1, 0})->Args({1, 2, 0})->Args({1, 2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Frame)->ArgName("mlb")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -100,9 +100,9 @@ TEST(GoldenSet, EveryShippedSetRegeneratesBitExact) {
 }
 
 TEST(GoldenSet, ContractSlotMappingThroughTheHookReproducesTheEstimator) {
-  // estimateWithSlotMapping (the fault-injection path of the validator's tests) must equal Estimator::estimate
-  // bit for bit when given the contract's own mapping, or a planted fault would be measured against a shifted
-  // baseline.
+  // The hook's path (Estimator::estimate with a slot mapping: the plain gather, the fault-injection path of the
+  // validator's tests) must equal Estimator::estimate bit for bit when given the contract's own mapping, or a
+  // planted fault would be measured against a shifted baseline.
   const std::string scenePath = test::dataDir() + "/cornell-box/cornell-box.gltf";
   const Scene scene = loadGltf(scenePath);
   const ResolvedSetup setup = resolveSetup(scene, SetupOverrides{});

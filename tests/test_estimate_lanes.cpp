@@ -1,8 +1,10 @@
-// The eight-lane sampler (common/estimate/radial_lanes.h) against the pixel-by-pixel one
-// (Estimator::estimatePixel): the same bits for every pixel and the same sample counts, over a grid of
+// Every accelerator of the RSM sampling pass (the eight-lane sampler of common/estimate/radial_lanes.h in its AVX2
+// and SSE2 builds, the per-pixel one of radial_sampling_fast.h) against the plain definitions (Schedule::Plain:
+// radial_sampling.h, rsm_gather.h): the same bits for every pixel and the same sample counts, over a grid of
 // configurations (the three methods, both rsm weightings, the three micro-linear-buffer variants, slot counts up
-// to the lane limit, path shapes, kernels, fp16, r_max, odd buffer sizes, pixels without a surface, behind the
-// light, samples outside the RSM and on texels without a surface), and on the bundled scenes in the thesis's
+// to the lane limit, path shapes, kernels, fp16, r_max, odd buffer sizes, a light straight down and one off every
+// axis, pixels without a surface, behind the light, samples outside the RSM and on texels without a surface),
+// beyond the lanes' limits (over 256 samples per path, over 32 slots), and on the bundled scenes in the thesis's
 // configuration. Also the lane templates of the kernel and the slot mapping at eight lanes against their scalar
 // definitions, and the vectorized blur against the blur's formula evaluated pixel by pixel.
 // Eight-float GCC vectors are passed to always_inline templates only: no ABI is involved.
@@ -22,8 +24,10 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "common/core/vpl_kernel.h"
+#include "common/core/vpl_kernel_lanes.h"
 #include "common/estimate/estimator.h"
 #include "common/estimate/micro_linear_buffer.h"
+#include "common/estimate/micro_linear_buffer_lanes.h"
 #include "common/estimate/post_process.h"
 #include "common/estimate/radial_lanes.h"
 #include "common/raster/gbuffer_render.h"
@@ -46,15 +50,19 @@ uint32_t bitsOf(float v) {
 }
 
 // An RSM of random records (the sampler only reads them, so they need not come from a rasterization): positions
-// in a slab below a perspective spot light, random normals, some facing away, about 10 % of texels empty.
-Rsm randomRsm(int size, uint32_t seed) {
+// in a slab below a perspective spot light, random normals, some facing away, about 10 % of texels empty. oblique:
+// the light looks down at the slab off every axis (its eye space shares no axis with world space), else straight
+// down the world's −y.
+Rsm randomRsm(int size, uint32_t seed, bool oblique = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
   Rsm r;
   r.width = r.height = size;
   r.view.type = LightType::Spot;
   r.view.width = r.view.height = size;
-  r.view.lightFromWorld = glm::lookAt(glm::vec3(0, 3, 0), glm::vec3(0), glm::vec3(0, 0, -1));
+  r.view.lightFromWorld = oblique ? glm::lookAt(glm::vec3(0.9f, 2.8f, -0.7f), glm::vec3(0.1f, 0.0f, 0.2f),
+                                               glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)))
+                                  : glm::lookAt(glm::vec3(0, 3, 0), glm::vec3(0), glm::vec3(0, 0, -1));
   r.view.clipFromLight = glm::perspective(glm::radians(90.0f), 1.0f, 0.1f, 20.0f);
   const size_t n = r.texelCount();
   r.pWorld.resize(n); r.depth.resize(n); r.nWorld.resize(n); r.flux.resize(n); r.albedo.resize(n);
@@ -125,21 +133,22 @@ void expectSameEstimate(const IndirectBuffer& lanes, const IndirectBuffer& pixel
   EXPECT_EQ(a.samplesOccluded, b.samplesOccluded) << what;
 }
 
-// The lane schedules (AVX2 where available, and the baseline build) against pixel by pixel. Returns the number
-// of retrieved samples (to show the comparison is not vacuous).
+// Every accelerated schedule (the eight lanes with AVX2 where available and their baseline build, the per-pixel
+// accelerator) against the plain definitions (Schedule::Plain: radial_sampling.h, rsm_gather.h). Returns the
+// number of retrieved samples (to show the comparison is not vacuous).
 uint64_t expectSchedulesAgree(const Estimator& est, const GBuffer& g, const std::string& what) {
-  const IndirectBuffer pixels = est.estimate(g, Estimator::Schedule::PerPixel);
-  for (Estimator::Schedule schedule : {Estimator::Schedule::Lanes, Estimator::Schedule::LanesBaseline})
-    expectSameEstimate(est.estimate(g, schedule), pixels,
-                       what + (schedule == Estimator::Schedule::Lanes ? " (lanes)" : " (baseline lanes)"));
-  return pixels.stats.samplesRetrieved;
+  const IndirectBuffer plain = est.estimate(g, Estimator::Schedule::Plain);
+  const std::pair<Estimator::Schedule, const char*> schedules[] = {{Estimator::Schedule::Lanes, " (lanes)"},
+                                                                   {Estimator::Schedule::LanesBaseline, " (baseline lanes)"},
+                                                                   {Estimator::Schedule::PerPixel, " (per pixel)"}};
+  for (const auto& [schedule, name] : schedules) expectSameEstimate(est.estimate(g, schedule), plain, what + name);
+  return plain.stats.samplesRetrieved;
 }
-
 
 }  // namespace
 
 TEST(EstimateLanes, EqualsPixelByPixelOverAGridOfConfigurations) {
-  const Rsm rsm = randomRsm(96, 1);
+  const Rsm rsms[2] = {randomRsm(96, 1), randomRsm(96, 1, true)};
   const GBuffer g = randomGBuffer(75, 42, 2);  // 38 × 21 indirect pixels at 1/2: rows end mid-group
   struct Shape {
     int paths, samples;
@@ -169,7 +178,7 @@ TEST(EstimateLanes, EqualsPixelByPixelOverAGridOfConfigurations) {
     o.fp16 = i % 6 == 5;
     o.seed = static_cast<uint32_t>(i * 7919);
     o.indirectScale = i % 10 == 9 ? 1.0f : 0.5f;
-    const Estimator est(rsm, o);
+    const Estimator est(rsms[(i / 5) % 2], o);  // the light straight down, or off every axis
     const std::string what = "configuration " + std::to_string(i);
     EXPECT_GT(expectSchedulesAgree(est, g, what), 0u) << what;
     const IndirectBuffer b = est.estimate(g);
@@ -275,7 +284,7 @@ TEST(EstimateSlotMap, EightWideEqualsScalar) {
       if (trial % 5 == 0) dz[0] = 0.0f;
       if (trial % 7 == 0) dx[1] = dy[1] = 0.0f;
       if (trial % 9 == 0) dx[2] = dy[2] = dz[2] = 0.0f;
-      const Lanes8i idx = map.slotLanes<Lanes8>(dx, dy, dz);
+      const Lanes8i idx = mlbSlotLanes<Lanes8>(map, dx, dy, dz);
       for (int l = 0; l < 8; ++l) ASSERT_EQ(idx[l], map.slot(dx[l], dy[l], dz[l])) << "M " << M << " lane " << l;
     }
   }
