@@ -1,0 +1,217 @@
+#!/usr/bin/env python3
+"""Runs a fixed list of rsmref commands with two builds and checks that every output has the same bits.
+
+  scripts/same-bits BASE_RSMREF NEW_RSMREF [--work DIR] [--only SUBSTRING]
+
+For a refactoring that must change no output (issue 19): each case runs with both binaries into its own
+folder; then every file the base run wrote must exist in the new run with
+  - EXR / PNG: the same pixels (oiiotool's SHA-1 of the pixel data) and the same header attributes, except
+    the ones that record when, with what build or how fast (DateTime, rsmref:version, timings);
+  - JSON: the same document once keys naming timings, versions and paths of the run folder are dropped;
+  - CSV: the same cells but for timing columns; HTML: the same text with every number masked (its values are
+    those of the JSON and CSV it is made from, which are compared);
+  - anything else (text): the same bytes once the run folder's path, the version and the numbers of lines
+    that report speed or progress are masked.
+Standard output of the command (info, validate's table) is compared the same way. Exit 0 when every case
+agrees, 1 otherwise (each difference printed). Needs oiiotool (Debian openimageio-tools).
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SHARED = os.path.join(os.path.dirname(ROOT), "shared", "scenes")
+
+SMALL = ["--rsm-size", "64", "--resolution", "64x48"]
+
+# (name, arguments after the binary; "{out}" is the case's output folder). Kept small: the whole list runs in
+# a few minutes on two cores with both builds.
+CASES = [
+    ("info", ["info"]),
+    ("buffers", ["buffers", *SMALL, "-o", "{out}"]),
+    ("buffers-fp16", ["buffers", *SMALL, "--precision", "fp16", "-o", "{out}"]),
+    ("reference", ["reference", "--rsm-size", "32", "--resolution", "48x32", "-o", "{out}/ref.exr"]),
+    ("reference-leak-wall", ["reference", "data/leak-wall", "--rsm-size", "32", "--resolution", "32x32",
+                             "-o", "{out}/ref.exr"]),
+]
+for method in ["rsm", "radial", "mlb"]:
+    CASES.append((f"estimate-{method}", ["estimate", *SMALL, "--method", method, "-o", "{out}/e.exr"]))
+for variant in ["basic", "branchless"]:
+    CASES.append((f"estimate-mlb-{variant}", ["estimate", *SMALL, "--mlb-variant", variant, "-o", "{out}/e.exr"]))
+CASES += [
+    ("estimate-fp16", ["estimate", *SMALL, "--precision", "fp16", "-o", "{out}/e.exr"]),
+    ("estimate-thesis-kernel", ["estimate", *SMALL, "--kernel", "thesis", "--thesis-min-distance", "0.01",
+                                "-o", "{out}/e.exr"]),
+    ("estimate-unbiased", ["estimate", *SMALL, "--method", "rsm", "--weights", "unbiased", "--rmax", "1.42",
+                           "-o", "{out}/e.exr"]),
+    ("estimate-long-paths", ["estimate", *SMALL, "--paths", "7", "--samples-per-path", "300", "--slots", "40",
+                             "--rmax", "1", "-o", "{out}/e.exr"]),
+    ("estimate-seed", ["estimate", *SMALL, "--seed", "1234", "--indirect-scale", "0.37", "--blur-size", "9",
+                       "-o", "{out}/e.exr"]),
+    ("estimate-directional", ["estimate", *SMALL, "--light-type", "directional", "--light-direction",
+                              "0.3,-1,0.2", "-o", "{out}/e.exr"]),
+    ("estimate-spot-off-axis", ["estimate", *SMALL, "--light-position", "0.4,1.7,0.3", "--light-target",
+                                "-0.3,0,-0.2", "-o", "{out}/e.exr"]),
+    ("estimate-leak-wall", ["estimate", "data/leak-wall", *SMALL, "-o", "{out}/e.exr"]),
+    ("estimate-open-plane", ["estimate", "data/open-plane", *SMALL, "-o", "{out}/e.exr"]),
+    ("golden", ["golden", "--rsm-size", "32", "-o", "{out}/golden"]),
+    ("golden-seeds", ["golden", "--rsm-size", "32", "--seeds", "3", "-o", "{out}/golden"]),
+    ("validate-mismatch", ["validate", "--golden", "data/golden/cornell-box", "--port", "data/golden/spot-tilted",
+                           "-o", "{out}/validate"]),
+    ("validate-statistical", ["validate", "--golden", "data/golden/open-plane", "--port", "data/golden/open-plane",
+                              "--statistical", "-o", "{out}/validate"]),
+    ("sweep", [["reference", "--rsm-size", "32", "--resolution", "32x32", "-o", "{out}/ref.exr"],
+               ["sweep", "--reference", "{out}/ref.exr", "--param", "method=rsm,mlb", "--estimate-args",
+                "--rsm-size 32 --resolution 32x32", "-o", "{out}/sweep"]]),
+    ("compare", [["reference", "--rsm-size", "32", "--resolution", "32x32", "-o", "{out}/ref.exr"],
+                 ["estimate", "--rsm-size", "32", "--resolution", "32x32", "-o", "{out}/e.exr"],
+                 ["compare", "{out}/e.exr", "{out}/ref.exr", "-o", "{out}/cmp"]]),
+]
+for golden in sorted(os.listdir(os.path.join(ROOT, "data", "golden"))):
+    if os.path.isdir(os.path.join(ROOT, "data", "golden", golden)):
+        CASES.append((f"validate-{golden}", ["validate", "--golden", f"data/golden/{golden}", "--port",
+                                             f"data/golden/{golden}", "-o", "{out}/validate"]))
+if os.path.isdir(SHARED):
+    for scene, res in [("dabrovic-sponza", "64x40"), ("bitterli-dining-room", "48x32"),
+                       ("cornell-box-measured", "48x48")]:
+        setup = os.path.join(ROOT, "data", "setups", scene + ".json")
+        CASES.append((f"estimate-{scene}", ["estimate", os.path.join(SHARED, scene), "--setup", setup,
+                                            "--rsm-size", "64", "--resolution", res, "-o", "{out}/e.exr"]))
+        CASES.append((f"buffers-{scene}", ["buffers", os.path.join(SHARED, scene), "--setup", setup,
+                                           "--rsm-size", "64", "--resolution", res, "-o", "{out}"]))
+
+VOLATILE_ATTRIBUTES = {"DateTime", "rsmref:version", "rsmref:stats", "Software"}
+VOLATILE_KEY = re.compile(r"second|time|timing|version|elapsed|duration|date|path|command", re.I)
+NUMBER = re.compile(r"[-+]?\d+(\.\d*)?([eE][-+]?\d+)?")
+
+
+def run(binary, args, out):
+    """Runs the case's command (or commands, in order); the exit codes and outputs joined."""
+    commands = args if isinstance(args[0], list) else [args]
+    codes, stdout = [], ""
+    for command in commands:
+        argv = [binary] + [a.replace("{out}", out) for a in command]
+        p = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+        codes.append(str(p.returncode))
+        stdout += p.stdout + p.stderr
+    return ",".join(codes), stdout
+
+
+def mask(text, out):
+    """The run folder, the version and, in lines that report speed or progress, every number masked."""
+    text = text.replace(out, "{out}")
+    text = re.sub(r"rsmref \S+ \([0-9a-f]+\)", "rsmref VERSION", text)
+    lines = [NUMBER.sub("N", line) if re.search(r"Mrays/s|elapsed|ETA|seconds|\d ?m?s\b", line) else line
+             for line in text.splitlines()]
+    return "\n".join(lines)
+
+
+def csv_signature(text, out):
+    """CSV without its timing columns (a header naming seconds or time)."""
+    rows = [line.split(",") for line in mask(text, out).splitlines()]
+    if not rows:
+        return ""
+    keep = [i for i, name in enumerate(rows[0]) if not VOLATILE_KEY.search(name) or name == "file"]
+    return "\n".join(",".join(r[i] for i in keep if i < len(r)) for r in rows)
+
+
+def image_signature(path):
+    p = subprocess.run(["oiiotool", "--info", "-v", "--hash", path], capture_output=True, text=True)
+    lines = []
+    for line in p.stdout.splitlines()[1:]:
+        key = line.strip().split(":", 1)[0]
+        if key in VOLATILE_ATTRIBUTES or line.strip().startswith(tuple(a + ":" for a in VOLATILE_ATTRIBUTES)):
+            continue
+        lines.append(line.replace(path, "FILE").strip())
+    return "\n".join(lines)
+
+
+def strip_json(value):
+    if isinstance(value, dict):
+        return {k: strip_json(v) for k, v in value.items() if not VOLATILE_KEY.search(k)}
+    if isinstance(value, list):
+        return [strip_json(v) for v in value]
+    return value
+
+
+def signature(path, out):
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".exr", ".png"):
+        return image_signature(path)
+    if ext == ".json":
+        with open(path) as f:
+            return json.dumps(strip_json(json.load(f)), sort_keys=True)
+    with open(path, "rb") as f:
+        data = f.read()
+    try:
+        text = data.decode()
+        if ext == ".csv":
+            return csv_signature(text, out)
+        if ext == ".html":
+            # Every number masked: the values are compared in the JSON and CSV the page is made from, and the
+            # page embeds timings; what is left is the page's structure and text.
+            return NUMBER.sub("N", mask(text, out))
+        return mask(text, out)
+    except UnicodeDecodeError:
+        return data
+
+
+def files_under(folder):
+    found = []
+    for base, _, names in os.walk(folder):
+        found += [os.path.relpath(os.path.join(base, n), folder) for n in names]
+    return sorted(found)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("base")
+    ap.add_argument("new")
+    ap.add_argument("--work", help="folder for the outputs (default: a temporary one, removed)")
+    ap.add_argument("--only", default="", help="run only the cases whose name contains this")
+    a = ap.parse_args()
+    work = a.work or tempfile.mkdtemp(prefix="same-bits-")
+    failures = 0
+    compared = 0
+    for name, args in CASES:
+        if a.only not in name:
+            continue
+        outs = {}
+        results = {}
+        for side, binary in (("base", a.base), ("new", a.new)):
+            out = os.path.join(work, side, name)
+            os.makedirs(out, exist_ok=True)
+            rc, stdout = run(os.path.abspath(binary), args, out)
+            outs[side] = out
+            results[side] = (rc, mask(stdout, out))
+        problems = []
+        if results["base"][0] != results["new"][0]:
+            problems.append(f"exit code {results['base'][0]} vs {results['new'][0]}")
+        if results["base"][1] != results["new"][1]:
+            problems.append("standard output differs")
+        base_files, new_files = files_under(outs["base"]), files_under(outs["new"])
+        if base_files != new_files:
+            problems.append(f"files differ: only base {sorted(set(base_files) - set(new_files))}, "
+                            f"only new {sorted(set(new_files) - set(base_files))}")
+        for rel in base_files:
+            if rel not in new_files:
+                continue
+            compared += 1
+            if signature(os.path.join(outs["base"], rel), outs["base"]) != \
+                    signature(os.path.join(outs["new"], rel), outs["new"]):
+                problems.append(f"{rel} differs")
+        status = "same" if not problems else "DIFFERENT: " + "; ".join(problems)
+        print(f"{name:32s} {len(base_files):3d} files, exit {results['base'][0]}: {status}", flush=True)
+        failures += bool(problems)
+    print(f"same-bits: {compared} files compared, {failures} case(s) differ")
+    if not a.work:
+        subprocess.run(["rm", "-rf", work])
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
