@@ -8,8 +8,8 @@ folder; then every file the base run wrote must exist in the new run with
   - EXR / PNG: the same pixels (oiiotool's SHA-1 of the pixel data) and the same header attributes, except
     the ones that record when, with what build or how fast (DateTime, rsmref:version, timings);
   - JSON: the same document once keys naming timings, versions and paths of the run folder are dropped;
-  - CSV: the same cells but for timing columns; HTML: the same text with every number masked (its values are
-    those of the JSON and CSV it is made from, which are compared);
+  - CSV: the same cells but for timing columns; HTML: the same text with every number masked and without its plots
+    (its values are those of the JSON and CSV it is made from, which are compared; plots have time axes);
   - anything else (text): the same bytes once the run folder's path, the version and the numbers of lines
     that report speed or progress are masked.
 Standard output of the command (info, validate's table) is compared the same way. Exit 0 when every case
@@ -85,7 +85,7 @@ if os.path.isdir(SHARED):
                                            "--rsm-size", "64", "--resolution", res, "-o", "{out}"]))
 
 VOLATILE_ATTRIBUTES = {"DateTime", "rsmref:version", "rsmref:stats", "Software"}
-VOLATILE_KEY = re.compile(r"second|time|timing|version|elapsed|duration|date|path|command", re.I)
+VOLATILE_KEY = re.compile(r"second|time|timing|version|commit|elapsed|duration|date|path|command", re.I)
 NUMBER = re.compile(r"[-+]?\d+(\.\d*)?([eE][-+]?\d+)?")
 
 
@@ -101,10 +101,21 @@ def run(binary, args, out):
     return ",".join(codes), stdout
 
 
+SOURCE_ROOTS = {}  # run folder -> the source tree of the binary that wrote it (its default scene lives there)
+
+
+def source_root(binary):
+    """A build's source tree: rsmref resolves its default scene there (BUILD/reference/rsmref)."""
+    return os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(binary))))
+
+
 def mask(text, out):
-    """The run folder, the version and, in lines that report speed or progress, every number masked."""
+    """The run folder, the source tree, the version and, in lines that report speed or progress, every number
+    masked."""
     text = text.replace(out, "{out}")
-    text = re.sub(r"rsmref \S+ \([0-9a-f]+\)", "rsmref VERSION", text)
+    if out in SOURCE_ROOTS:
+        text = text.replace(SOURCE_ROOTS[out] + "/", "{root}/")
+    text = re.sub(r"rsmref \S+ \([0-9a-f]+(-dirty)?\)", "rsmref VERSION", text)
     lines = [NUMBER.sub("N", line) if re.search(r"Mrays/s|elapsed|ETA|seconds|\d ?m?s\b", line) else line
              for line in text.splitlines()]
     return "\n".join(lines)
@@ -119,7 +130,7 @@ def csv_signature(text, out):
     return "\n".join(",".join(r[i] for i in keep if i < len(r)) for r in rows)
 
 
-def image_signature(path):
+def image_signature(path, out):
     p = subprocess.run(["oiiotool", "--info", "-v", "--hash", path], capture_output=True, text=True)
     lines = []
     for line in p.stdout.splitlines()[1:]:
@@ -127,7 +138,7 @@ def image_signature(path):
         if key in VOLATILE_ATTRIBUTES or line.strip().startswith(tuple(a + ":" for a in VOLATILE_ATTRIBUTES)):
             continue
         lines.append(line.replace(path, "FILE").strip())
-    return "\n".join(lines)
+    return mask("\n".join(lines), out)
 
 
 def strip_json(value):
@@ -141,10 +152,10 @@ def strip_json(value):
 def signature(path, out):
     ext = os.path.splitext(path)[1].lower()
     if ext in (".exr", ".png"):
-        return image_signature(path)
+        return image_signature(path, out)
     if ext == ".json":
         with open(path) as f:
-            return json.dumps(strip_json(json.load(f)), sort_keys=True)
+            return mask(json.dumps(strip_json(json.load(f)), sort_keys=True), out)
     with open(path, "rb") as f:
         data = f.read()
     try:
@@ -154,6 +165,8 @@ def signature(path, out):
         if ext == ".html":
             # Every number masked: the values are compared in the JSON and CSV the page is made from, and the
             # page embeds timings; what is left is the page's structure and text.
+            # Plots are dropped: their time axes get as many ticks as the timings ask for.
+            text = re.sub(r"<svg.*?</svg>", "<svg/>", text, flags=re.S)
             return NUMBER.sub("N", mask(text, out))
         return mask(text, out)
     except UnicodeDecodeError:
@@ -185,6 +198,7 @@ def main():
         for side, binary in (("base", a.base), ("new", a.new)):
             out = os.path.join(work, side, name)
             os.makedirs(out, exist_ok=True)
+            SOURCE_ROOTS[out] = source_root(binary)
             rc, stdout = run(os.path.abspath(binary), args, out)
             outs[side] = out
             results[side] = (rc, mask(stdout, out))
