@@ -179,8 +179,8 @@ TEST(ShadowDensity, OccluderCastsTheProjectedSquare) {
   EXPECT_GT(lit, 500);
 }
 
-// ShadowMapLookup (SSE2 lanes for k = 4, the plain loop from its depth array otherwise) returns the same bits as the
-// reference shadowDensity for every kernel size, on points around a shadow edge and outside the RSM.
+// ShadowMapLookup (SSE2 lanes for k = 4, the plain loop over its depth array otherwise) returns the same bits as
+// the plain shadowDensity for every kernel size, on points around a shadow edge and outside the RSM.
 TEST(ShadowDensity, LookupEqualsAlgorithm4ForEveryKernel) {
   Scene s = bigFloor();
   test::addBlock(s, {-0.3f, 0.8f, -0.3f}, {0.3f, 1.0f, 0.3f});
