@@ -11,7 +11,7 @@ nlohmann::json cameraToJson(const Camera& c) {
 }
 
 nlohmann::json lightToJson(const Light& l) {
-  return {{"type", l.type == LightType::Directional ? "directional" : "spot"},
+  return {{"type", enumName(kLightTypeNames, l.type)},
           {"position", vec3ToJson(l.position)},
           {"direction", vec3ToJson(l.direction)},
           {"color", vec3ToJson(l.color)},

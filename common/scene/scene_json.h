@@ -4,9 +4,13 @@
 // setup file, which uses degrees.
 #include <nlohmann/json.hpp>
 
+#include "common/core/enum_names.h"
 #include "common/scene/scene.h"
 
 namespace rsmref {
+
+// The one name table of the light type (setup files, manifests, --light-type, info and buffers output).
+inline const EnumTable<LightType> kLightTypeNames = {{"spot", LightType::Spot}, {"directional", LightType::Directional}};
 
 nlohmann::json vec3ToJson(const glm::vec3& v);
 // {eye, target, up, yfov, width, height, znear, zfar}

@@ -12,6 +12,8 @@
 
 #include "common/core/error.h"
 #include "common/core/files.h"
+#include "common/core/json_reader.h"
+#include "common/scene/scene_json.h"
 
 namespace rsmref {
 
@@ -38,22 +40,10 @@ void rejectUnknownKeys(const std::string& file, const json& obj, const std::stri
                                  joinKeys(known) + ")");
 }
 
-float number(const std::string& file, const json& v, const std::string& field) {
-  if (!v.is_number()) throw InputError(file, "'" + field + "' must be a number, got " + jsonText(v));
-  const double d = v.get<double>();
-  const float f = static_cast<float>(d);
-  if (!std::isfinite(d) || !std::isfinite(f)) throw InputError(file, "'" + field + "' is not a finite number");
-  return f;
-}
-
-glm::vec3 vec3(const std::string& file, const json& v, const std::string& field) {
-  if (!v.is_array() || v.size() != 3) throw InputError(file, "'" + field + "' must be an array of 3 numbers, got " + jsonText(v));
-  return {number(file, v[0], field + "[0]"), number(file, v[1], field + "[1]"), number(file, v[2], field + "[2]")};
-}
-
-int positiveInt(const std::string& file, const json& v, const std::string& field) {
+// 'camera.resolution' entries: integers in [1, 16384].
+int positiveInt(const JsonReader& r, const json& v, const std::string& field) {
   if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > 16384)
-    throw InputError(file, "'" + field + "' must be an integer in [1, 16384], got " + jsonText(v));
+    r.fail(field, "must be an integer in [1, 16384]", v);
   return static_cast<int>(v.get<int64_t>());
 }
 
@@ -86,52 +76,45 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
   rejectUnknownKeys(file, root, "", {"description", "camera", "light"});
   SetupOverrides o;
   o.source = file;
-  if (auto d = root.find("description"); d != root.end() && !d->is_string())
-    throw InputError(file, "'description' must be a string");
+  const JsonReader r(file);
+  if (auto d = root.find("description"); d != root.end()) r.string(*d, "description");
   if (auto c = root.find("camera"); c != root.end()) {
-    if (!c->is_object()) throw InputError(file, "'camera' must be an object");
+    r.object(*c, "camera");
     rejectUnknownKeys(file, *c, "camera.", {"eye", "target", "up", "yfov", "resolution", "znear", "zfar"});
     CameraOverrides& co = o.camera;
     for (auto it = c->begin(); it != c->end(); ++it) {
       const std::string k = it.key(), field = "camera." + k;
-      if (k == "eye") co.eye = vec3(file, *it, field);
-      else if (k == "target") co.target = vec3(file, *it, field);
-      else if (k == "up") co.up = vec3(file, *it, field);
-      else if (k == "yfov") co.yfovDegrees = number(file, *it, field);
-      else if (k == "znear") co.znear = number(file, *it, field);
-      else if (k == "zfar") co.zfar = number(file, *it, field);
+      if (k == "eye") co.eye = r.vec3(*it, field);
+      else if (k == "target") co.target = r.vec3(*it, field);
+      else if (k == "up") co.up = r.vec3(*it, field);
+      else if (k == "yfov") co.yfovDegrees = r.finiteFloat(*it, field);
+      else if (k == "znear") co.znear = r.finiteFloat(*it, field);
+      else if (k == "zfar") co.zfar = r.finiteFloat(*it, field);
       else if (k == "resolution") {
-        if (!it->is_array() || it->size() != 2)
-          throw InputError(file, "'camera.resolution' must be [width, height], got " + it->dump());
-        co.width = positiveInt(file, (*it)[0], "camera.resolution[0]");
-        co.height = positiveInt(file, (*it)[1], "camera.resolution[1]");
+        if (!it->is_array() || it->size() != 2) r.fail(field, "must be [width, height]", *it);
+        co.width = positiveInt(r, (*it)[0], "camera.resolution[0]");
+        co.height = positiveInt(r, (*it)[1], "camera.resolution[1]");
       }
     }
   }
   if (auto l = root.find("light"); l != root.end()) {
-    if (!l->is_object()) throw InputError(file, "'light' must be an object");
+    r.object(*l, "light");
     rejectUnknownKeys(file, *l, "light.",
                       {"name", "type", "position", "direction", "target", "innerCone", "outerCone", "intensity", "color",
                        "orthoHalfExtent"});
     LightOverrides& lo = o.light;
     for (auto it = l->begin(); it != l->end(); ++it) {
       const std::string k = it.key(), field = "light." + k;
-      if (k == "name") {
-        if (!it->is_string()) throw InputError(file, "'light.name' must be a string");
-        lo.name = it->get<std::string>();
-      } else if (k == "type") {
-        const std::string t = it->is_string() ? it->get<std::string>() : "";
-        if (t == "spot") lo.type = LightType::Spot;
-        else if (t == "directional") lo.type = LightType::Directional;
-        else throw InputError(file, "'light.type' must be \"spot\" or \"directional\", got " + it->dump());
-      } else if (k == "position") lo.position = vec3(file, *it, field);
-      else if (k == "direction") lo.direction = vec3(file, *it, field);
-      else if (k == "target") lo.target = vec3(file, *it, field);
-      else if (k == "color") lo.color = vec3(file, *it, field);
-      else if (k == "innerCone") lo.innerConeDegrees = number(file, *it, field);
-      else if (k == "outerCone") lo.outerConeDegrees = number(file, *it, field);
-      else if (k == "intensity") lo.intensity = number(file, *it, field);
-      else if (k == "orthoHalfExtent") lo.orthoHalfExtent = number(file, *it, field);
+      if (k == "name") lo.name = r.string(*it, field);
+      else if (k == "type") lo.type = r.enumeration(*it, field, kLightTypeNames);
+      else if (k == "position") lo.position = r.vec3(*it, field);
+      else if (k == "direction") lo.direction = r.vec3(*it, field);
+      else if (k == "target") lo.target = r.vec3(*it, field);
+      else if (k == "color") lo.color = r.vec3(*it, field);
+      else if (k == "innerCone") lo.innerConeDegrees = r.finiteFloat(*it, field);
+      else if (k == "outerCone") lo.outerConeDegrees = r.finiteFloat(*it, field);
+      else if (k == "intensity") lo.intensity = r.finiteFloat(*it, field);
+      else if (k == "orthoHalfExtent") lo.orthoHalfExtent = r.finiteFloat(*it, field);
     }
     if (lo.direction && lo.target) throw InputError(file, "'light' gives both 'direction' and 'target': give one");
   }
