@@ -12,7 +12,7 @@ target_link_libraries(rsmref_fuzz_tinygltf PRIVATE nlohmann_json::nlohmann_json)
 
 foreach(target gltf setup exr image)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
-  target_link_libraries(fuzz_${target} PRIVATE rsmref_scene rsmref_analysis)
+  target_link_libraries(fuzz_${target} PRIVATE rsmref_scene rsmref_contract)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
 endforeach()
 target_sources(fuzz_gltf PRIVATE $<TARGET_OBJECTS:rsmref_fuzz_tinygltf>)

@@ -15,6 +15,8 @@
 #include "common/analysis/compare.h"
 #include "common/analysis/report.h"
 #include "common/analysis/validate.h"
+#include "common/contract/stages.h"
+#include "common/contract/thresholds.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/resources.h"
@@ -101,8 +103,8 @@ inline Outcome readDumpBytes(const uint8_t* data, size_t size) {
     // only: FLIP under the fuzzer's instrumentation takes about 9 s for one 64x64 golden final.exr on a loaded
     // machine (0.3 s for the whole Release `rsmref compare`), which ran into the 10 s timeout.
     if (static_cast<int64_t>(image.width) * image.height <= 256) {
-      const analysis::ThresholdTable table = analysis::thresholdTable();
-      for (const analysis::StageSpec& spec : analysis::contractStages()) {
+      const analysis::ThresholdTable table = thresholdTable();
+      for (const analysis::StageSpec& spec : contractStages()) {
         try {
           analysis::checkStageComparable(image, path, image, path, spec);
         } catch (const Error&) {

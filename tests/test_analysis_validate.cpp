@@ -9,6 +9,8 @@
 #include "common/analysis/compare.h"
 #include "common/analysis/statistical.h"
 #include "common/analysis/validate.h"
+#include "common/contract/stages.h"
+#include "common/contract/thresholds.h"
 #include "common/core/image.h"
 
 namespace rsmref::analysis {
@@ -226,7 +228,7 @@ TEST(ValidateMetrics, SizeAndChannelMismatchesThrow) {
   const Image a = image(4, 4, {"E_ind.R", "E_ind.G", "E_ind.B", "mask"}, 1.0f);
   const Image b = image(4, 2, {"E_ind.R", "E_ind.G", "E_ind.B", "mask"}, 1.0f);
   const Image c = image(4, 4, {"E_ind.R", "mask"}, 1.0f);
-  const StageSpec& indirect = contractStages()[stageIndex("indirect")];
+  const StageSpec& indirect = *findStage("indirect");
   EXPECT_THROW(checkStageComparable(a, "a", b, "b", indirect), MismatchError);
   EXPECT_THROW(checkStageComparable(c, "c", a, "a", indirect), MismatchError);
   EXPECT_NO_THROW(checkStageComparable(a, "a", a, "a", indirect));

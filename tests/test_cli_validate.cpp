@@ -12,6 +12,8 @@
 
 #include "common/core/channels.h"
 #include "common/core/image.h"
+#include "common/contract/golden_set.h"
+#include "common/contract/manifest.h"
 #include "common/estimate/golden.h"
 #include "common/estimate/micro_linear_buffer.h"
 #include "common/scene/gltf_loader.h"
@@ -109,14 +111,14 @@ GoldenStages faulty(const GoldenParams& p, const GoldenHooks& hooks = {}) {
 TEST(Validate, GoldenAgainstItselfPasses) {
   const Outcome o = validateAgainstGolden(fixture().goldenDir);
   ASSERT_EQ(o.exitCode, 0) << o.out << o.err;
-  for (const char* s : kGoldenStageNames) EXPECT_EQ(o.verdict(s), "PASS") << s;
+  for (const ContractStage& s : contractStages()) EXPECT_EQ(o.verdict(s.name), "PASS") << s.name;
   EXPECT_EQ(o.blamed(), "");
 }
 
 TEST(Validate, RegeneratesFromTheSceneWithThePortsParameters) {
   const Outcome o = validate(fixture().goldenDir, fixture().scenePath);
   ASSERT_EQ(o.exitCode, 0) << o.out << o.err;
-  for (const char* s : kGoldenStageNames) EXPECT_EQ(o.verdict(s), "PASS") << s;
+  for (const ContractStage& s : contractStages()) EXPECT_EQ(o.verdict(s.name), "PASS") << s.name;
 }
 
 TEST(Validate, RsmShiftedByOneTexelIsBlamedOnTheRsm) {
@@ -452,8 +454,8 @@ int64_t metricField(const Outcome& o, const std::string& stage, const std::strin
 // §14: a port need not write the header matrices; the replay takes the golden's (the host's).
 TEST(Validate, APortWithoutHeaderMatricesIsReplayedWithTheGoldens) {
   const std::string port = writePort("port-no-matrices", faulty(fixture().params), fixture().params);
-  for (const char* stage : kGoldenStageNames) {
-    const std::string path = port + "/" + stage + ".exr";
+  for (const ContractStage& stage : contractStages()) {
+    const std::string path = port + "/" + stage.file();
     Image image = readImage(path);
     image.matrices.clear();
     writeExr(path, image);

@@ -12,9 +12,12 @@
 
 #include "common/core/error.h"
 #include "common/core/image.h"
-#include "common/estimate/golden.h"
-#include "common/estimate/replay.h"
+#include "common/contract/checksum.h"
+#include "common/contract/golden_set.h"
+#include "common/contract/manifest.h"
+#include "common/contract/replay.h"
 #include "common/scene/gltf_loader.h"
+#include "common/scene/scene_hash.h"
 #include "common/scene/setup.h"
 #include "tests/support.h"
 
@@ -67,11 +70,11 @@ void checkGoldenSet(const std::string& sceneName, const std::string& sceneDir) {
   EXPECT_EQ(now["params"], committed["params"]) << kRebless;
   EXPECT_EQ(now["setup"], committed["setup"]) << kRebless;
 
-  for (int i = 0; i < kGoldenStageCount; ++i) {
-    const std::string name = std::string(kGoldenStageNames[i]) + ".exr";
+  for (const ContractStage& stage : contractStages()) {
+    const std::string name = stage.file();
     SCOPED_TRACE(sceneName + "/" + name);
     const Image stored = readImage(dir + "/" + name);
-    const Image& regenerated = stages.stage(i);
+    const Image& regenerated = stages.stage(stage.id);
     ASSERT_EQ(stored.width, regenerated.width);
     ASSERT_EQ(stored.height, regenerated.height);
     ASSERT_EQ(stored.channelCount(), regenerated.channelCount());
@@ -124,7 +127,7 @@ TEST(GoldenSet, ContractSlotMappingThroughTheHookReproducesTheEstimator) {
   }
 }
 
-// The replay (estimate/replay.h) fed a golden's own RSM, G-buffer and earlier stages must give the golden's later
+// The replay (contract/replay.h) fed a golden's own RSM, G-buffer and earlier stages must give the golden's later
 // stages bit for bit: the buffers read back from the files (fp16 ones widened) are the pipeline's, and the
 // replay runs the pipeline's stage functions. Else validate would attribute differences to a port that only
 // its own replay has.
@@ -137,18 +140,17 @@ TEST(GoldenSet, TheReplayOfEveryShippedSetIsTheSet) {
     Light light;
     setupFromJson(manifest["setup"], dir, camera, light);
     const GoldenParams params = goldenParamsFromJson(manifest["params"], dir);
-    std::vector<Image> stages;
-    for (const char* stage : kGoldenStageNames) stages.push_back(readImage(dir + "/" + stage + ".exr"));
+    std::map<StageId, Image> stages;
+    for (const ContractStage& stage : contractStages()) stages[stage.id] = readImage(dir + "/" + stage.file());
     ReplaySources s;
-    s.rsm = s.lightView = &stages[0];
-    s.gbuffer = s.cameraView = &stages[1];
-    s.indirectRaw = &stages[2];
-    s.indirect = &stages[3];
-    const std::map<int, Image> replay = replayStages(s, light, params);
+    s.rsm = s.lightView = &stages[StageId::Rsm];
+    s.gbuffer = s.cameraView = &stages[StageId::GBuffer];
+    s.indirectRaw = &stages[StageId::IndirectRaw];
+    s.indirect = &stages[StageId::Indirect];
+    const std::map<StageId, Image> replay = replayStages(s, light, params);
     ASSERT_EQ(replay.size(), 3u);
-    for (const auto& [i, image] : replay)
-      EXPECT_EQ(pixelChecksum(image), manifest["files"][std::string(kGoldenStageNames[i]) + ".exr"]["checksum"])
-          << kGoldenStageNames[i];
+    for (const auto& [id, image] : replay)
+      EXPECT_EQ(pixelChecksum(image), manifest["files"][contractStage(id).file()]["checksum"]) << contractStage(id).name;
     // Without the earlier stages there is nothing to replay from.
     EXPECT_TRUE(replayStages(ReplaySources{}, light, params).empty());
   }

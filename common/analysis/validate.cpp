@@ -21,75 +21,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::vector<std::string> xyz(const std::string& b) {
-  const auto a = channels::xyz(b);
-  return {a[0], a[1], a[2]};
-}
-std::vector<std::string> rgb(const std::string& b) {
-  const auto a = channels::rgb(b);
-  return {a[0], a[1], a[2]};
-}
-
-Thresholds th(double warn, double fail, double failPercent, double hardFail = kInf) {
-  Thresholds t;
-  t.warn = warn;
-  t.fail = fail;
-  t.failPercent = failPercent;
-  t.hardFail = hardFail;
-  return t;
-}
-
-// The defaults of docs/port-contract.md, "Tolerances": each is the expected difference of a correct port
-// (fp16 storage, another operation order, fast math) with a margin; the reasons are given there.
-std::vector<StageSpec> makeContractStages() {
-  const std::string m = channels::kMask;
-  const MetricSpec coverage{"coverage", MetricKind::Coverage, {m}, "mask", th(0.5, 0.5, 1.0)};
-  auto position = [](double w, double f, double pct) {
-    return MetricSpec{"position", MetricKind::Euclid, xyz(channels::kPosition), "m", th(w, f, pct)};
-  };
-  auto depth = [](double w, double f, double pct) {
-    return MetricSpec{"depth", MetricKind::Abs, {channels::kDepth}, "m", th(w, f, pct)};
-  };
-  const MetricSpec normal{"normal", MetricKind::Angle, xyz(channels::kNormal), "deg", th(0.05, 0.5, 1.0)};
-  const MetricSpec normalLength{"normal_length", MetricKind::Length, xyz(channels::kNormal), "abs",
-                                th(2e-3, 1e-2, 1.0)};
-  const MetricSpec albedo{"albedo", MetricKind::Abs, rgb(channels::kAlbedo), "abs", th(1e-3, 1e-2, 1.0)};
-  std::vector<StageSpec> s;
-  s.push_back({"rsm",
-               {coverage, position(1e-4, 5e-3, 1.0), depth(1e-4, 5e-3, 1.0), normal, normalLength,
-                {"flux", MetricKind::Relative, rgb(channels::kFlux), "rel", th(1e-4, 1e-2, 1.0)},
-                albedo,
-                {"area", MetricKind::Relative, {channels::kArea}, "rel", th(1e-4, 1e-2, 1.0)},
-                {"solid_angle", MetricKind::Relative, {channels::kSolidAngle}, "rel", th(1e-4, 1e-2, 1.0)}}});
-  s.push_back({"gbuffer",
-               {coverage, position(1e-4, 5e-3, 1.0), depth(1e-4, 5e-3, 1.0), normal, normalLength, albedo,
-                {"shadow", MetricKind::Abs, {channels::kShadowDensity}, "abs", th(1e-3, 0.1, 2.0)}}});
-  // indirect_raw: with the contract's random numbers every sample position, texel and visibility decision is
-  // exact (§8), so the sums E_ind_novis (which texels, which kernel values) and E_ind (which decisions) match to
-  // float rounding; a pixel differs beyond kDecisionRounding only where a sample sits within rounding of a texel
-  // edge or slot boundary, which the small allowance covers (§17 gives the measured rates).
-  auto decision = [](const char* name, const std::string& base) {
-    Thresholds t = th(kDecisionRounding, kDecisionRounding, kDecisionFailPercent);
-    t.allowFailures = kDecisionAllowFailures;
-    return MetricSpec{name, MetricKind::Relative, rgb(base), "rel", t, Judgement::Decisions};
-  };
-  s.push_back({"indirect_raw",
-               {coverage,
-                {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.05, 5.0),
-                 Judgement::Allowance},
-                decision("samples", channels::kIndirectNoVis), decision("decisions", channels::kIndirect),
-                depth(1e-4, 5e-3, 1.0)}});
-  s.push_back({"indirect",
-               {coverage,
-                {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.02, 5.0)},
-                {"flip", MetricKind::Flip, rgb(channels::kIndirect), "FLIP", th(0.01, 0.1, 1.0)}}});
-  s.push_back({"final",
-               {coverage,
-                {"radiance", MetricKind::Relative, rgb(channels::kFinal), "rel", th(1e-3, 0.02, 5.0)},
-                {"flip", MetricKind::Flip, rgb(channels::kFinal), "FLIP", th(0.01, 0.1, 1.0)}}});
-  return s;
-}
-
 // A decision metric counts the pixels that gathered light on either side: where both sums are exactly zero
 // there was nothing to decide, and counting them would let a golden with little indirect light (most pixels
 // reaching no pixel light) dilute a bug in the few that do below the allowance.
@@ -130,53 +61,6 @@ const char* verdictName(Verdict v) {
   }
 }
 
-const std::vector<StageSpec>& contractStages() {
-  static const std::vector<StageSpec> stages = makeContractStages();
-  return stages;
-}
-
-int stageIndex(const std::string& name) {
-  const auto& s = contractStages();
-  for (size_t i = 0; i < s.size(); ++i)
-    if (s[i].name == name) return static_cast<int>(i);
-  return -1;
-}
-
-ThresholdTable thresholdTable() {
-  ThresholdTable t;
-  for (const StageSpec& s : contractStages())
-    for (const MetricSpec& m : s.metrics) t[s.name][m.name] = m.defaults;
-  return t;
-}
-
-void applyThresholdOverrides(ThresholdTable& table, const nlohmann::json& j, const std::string& file) {
-  if (!j.is_object()) throw InputError(file, "thresholds must be a JSON object {stage: {metric: {key: value}}}");
-  for (const auto& [stage, metrics] : j.items()) {
-    if (stage == "statistical") continue;  // read by the caller
-    if (!table.count(stage)) throw InputError(file, "unknown stage '" + stage + "'");
-    if (!metrics.is_object()) throw InputError(file, "'" + stage + "' must be an object {metric: {...}}");
-    for (const auto& [metric, values] : metrics.items()) {
-      auto it = table[stage].find(metric);
-      if (it == table[stage].end()) throw InputError(file, "stage '" + stage + "' has no metric '" + metric + "'");
-      if (!values.is_object()) throw InputError(file, "'" + stage + "." + metric + "' must be an object");
-      for (const auto& [key, v] : values.items()) {
-        const std::string where = stage + "." + metric + "." + key;
-        if (!v.is_number() && !(v.is_string() && v.get<std::string>() == "inf"))
-          throw InputError(file, "'" + where + "' must be a number (or \"inf\")");
-        const double d = v.is_number() ? v.get<double>() : kInf;
-        if (std::isnan(d) || d < 0) throw InputError(file, "'" + where + "' must be >= 0");
-        Thresholds& t = it->second;
-        if (key == "warn") t.warn = d;
-        else if (key == "fail") t.fail = d;
-        else if (key == "failpercent") t.failPercent = d;
-        else if (key == "warnpercent") t.warnPercent = d;
-        else if (key == "hardfail") t.hardFail = d;
-        else if (key == "allowfailures") t.allowFailures = static_cast<int64_t>(std::min(d, 9e18));
-        else throw InputError(file, "unknown key '" + where + "' (warn, fail, failpercent, warnpercent, hardfail, allowfailures)");
-      }
-    }
-  }
-}
 
 void requireFinitePixels(const Image& image, const std::string& file) {
   const std::string problem = nonFiniteProblem(image);

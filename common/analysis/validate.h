@@ -73,22 +73,14 @@ struct StageSpec {
   std::vector<MetricSpec> metrics;
 };
 
-// The contract's stages and metrics with their default thresholds, in pipeline order.
-const std::vector<StageSpec>& contractStages();
-// Index in contractStages() by name, -1 when unknown.
-int stageIndex(const std::string& name);
-
-// Per-stage, per-metric threshold overrides: {"rsm": {"flux": {"warn": 1e-4, "fail": 0.01, "failpercent": 0,
-// "warnpercent": 0, "hardfail": 1, "allowfailures": 3}}}. Keys as in idiff's flags. Unknown stage, metric or key,
-// or a non-number: throws InputError(file, ...).
+// Per-stage, per-metric thresholds, keyed by stage and metric name. The contract's stages, their metrics and
+// default thresholds are contract/stages.h's; the overrides are read by contract/thresholds.h.
 using ThresholdTable = std::map<std::string, std::map<std::string, Thresholds>>;
-ThresholdTable thresholdTable();  // the defaults, keyed by stage and metric
-void applyThresholdOverrides(ThresholdTable& table, const nlohmann::json& j, const std::string& file);
 
 struct MetricResult {
   std::string name, unit;
   // What the port was compared with: "golden", or "replay" (rsmref's stage recomputed from the port's own
-  // earlier stages, estimate/replay.h).
+  // earlier stages, contract/replay.h).
   std::string against = "golden";
   // Of warnPixels and failPixels, those where the port matches its replay (error ≤ warn there): the difference
   // came from the port's earlier stages, within their tolerances (attributeUpstream). They count toward the

@@ -27,12 +27,4 @@ std::vector<std::array<float, 3>> albedoAtIndirectPixels(const Image& gbufferIma
   return out;
 }
 
-nlohmann::json goldenFileEntry(const Image& image, PixelType type) {
-  return {{"width", image.width},
-          {"height", image.height},
-          {"channels", image.channels},
-          {"pixelType", type == PixelType::Half ? "half" : "float"},
-          {"checksum", pixelChecksum(image)}};
-}
-
 }  // namespace rsmref

@@ -26,8 +26,4 @@ std::vector<uint32_t> goldenSeeds(uint32_t seed, int count);
 std::vector<std::array<float, 3>> albedoAtIndirectPixels(const Image& gbufferImage, int indirectWidth,
                                                          int indirectHeight);
 
-// The manifest entry of an extra golden file (as goldenManifest lists the stage files: size, channels, pixel type,
-// checksum).
-nlohmann::json goldenFileEntry(const Image& image, PixelType type);
-
 }  // namespace rsmref

@@ -27,7 +27,7 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/shader_sources.cpp CONTENT "${
 add_library(rsmref_gl STATIC egl_context.cpp gl_util.cpp gl_pipeline.cpp shaders.cpp
             ${CMAKE_CURRENT_BINARY_DIR}/shader_sources.cpp)
 target_include_directories(rsmref_gl PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(rsmref_gl PUBLIC rsmref_estimate OpenGL::OpenGL OpenGL::EGL)
+target_link_libraries(rsmref_gl PUBLIC rsmref_contract OpenGL::OpenGL OpenGL::EGL)
 
 add_executable(rsmref-gl main.cpp)
 target_link_libraries(rsmref-gl PRIVATE rsmref_gl rsmref_cli_options)

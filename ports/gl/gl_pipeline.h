@@ -13,6 +13,7 @@
 #include <memory>
 #include <string>
 
+#include "common/contract/golden_set.h"
 #include "common/estimate/golden.h"
 #include "common/scene/scene.h"
 

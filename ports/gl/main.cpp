@@ -16,7 +16,8 @@
 #include "common/core/resources.h"
 #include "common/core/image.h"
 #include "common/core/version.h"
-#include "common/estimate/golden.h"
+#include "common/contract/golden_set.h"
+#include "common/contract/manifest.h"
 #include "ports/gl/egl_context.h"
 #include "ports/gl/faults.h"
 #include "ports/gl/gl_pipeline.h"
@@ -83,7 +84,7 @@ int run(int argc, char** argv) {
   const std::string faultDefines = fault ? std::string("#define ") + fault->define + " 1" : "";
   const cli::LoadedScene ls = cli::loadScene(sceneOptions);
   p.rsmSize = raster.rsmSize;
-  p.fp16 = raster.precision == "fp16";
+  p.fp16 = raster.fp16();
   p.shadowKernel = raster.shadowKernel;
   p.shadowBias = raster.shadowBias;
   p.estimate.method = EstimateMethod::Mlb;
@@ -106,7 +107,7 @@ int run(int argc, char** argv) {
   }
   if (!dumpDir.empty()) {
     std::vector<std::string> outputs = {(fs::path(dumpDir) / kGoldenManifestName).string()};
-    for (const char* name : kGoldenStageNames) outputs.push_back((fs::path(dumpDir) / (std::string(name) + ".exr")).string());
+    for (const ContractStage& s : contractStages()) outputs.push_back((fs::path(dumpDir) / s.file()).string());
     refuseOverwritingInputs("rsmref-gl", outputs, cli::sceneInputs(ls, sceneOptions));
   }
   if (!timesJson.empty()) refuseOverwritingInputs("rsmref-gl", {timesJson}, cli::sceneInputs(ls, sceneOptions));

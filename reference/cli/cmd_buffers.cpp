@@ -13,6 +13,7 @@
 #include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/scene/scene_json.h"
 #include "common/raster/buffers_io.h"
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
@@ -37,7 +38,7 @@ nlohmann::json jvec(const glm::vec3& v) { return {v.x, v.y, v.z}; }
 
 nlohmann::json lightParams(const Light& l) {
   nlohmann::json j = {{"name", l.name},
-                      {"type", l.type == LightType::Spot ? "spot" : "directional"},
+                      {"type", enumName(kLightTypeNames, l.type)},
                       {"direction", jvec(l.direction)},
                       {"color", jvec(l.color)},
                       {"intensity", l.intensity}};

@@ -51,7 +51,7 @@ void run(EstimateArgs& a) {
   EstimateOptions o = a.est;
   applyMethodOptions(a.methods, o);
   o.kernel = vplKernelFrom(a.kernel);
-  o.fp16 = a.raster.precision == "fp16";
+  o.fp16 = a.raster.fp16();
   BlurOptions blur = a.blurOptions;
   blur.enabled = a.blurSwitch.enabled();
 

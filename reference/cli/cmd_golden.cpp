@@ -10,11 +10,11 @@
 #include "common/analysis/statistical.h"
 #include "common/core/error.h"
 #include "common/core/json_text.h"
-#include "common/estimate/golden.h"
-#include "common/estimate/golden_seeds.h"
+#include "common/contract/golden_set.h"
+#include "common/contract/manifest.h"
+#include "common/contract/seed_set.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/golden_seed_set.h"
 #include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
@@ -40,7 +40,7 @@ struct GoldenArgs {
 // (docs/port-contract.md §18).
 void writeSeeds(const std::string& dir, const LoadedScene& loaded, const GoldenParams& params, int count,
                 nlohmann::json& manifest) {
-  const GoldenSeedSet set = renderGoldenSeedSet(loaded, params, params.estimate.seed, count);
+  const GoldenSeedSet set = renderGoldenSeedSet(loaded.scene, loaded.camera, loaded.light, params, params.estimate.seed, count);
   writeExr((fs::path(dir) / analysis::kGoldenSeedsFile).string(), set.stats, PixelType::Float);
   manifest["files"][analysis::kGoldenSeedsFile] = goldenFileEntry(set.stats, PixelType::Float);
   manifest["seeds"] = seedSetJson(set);
@@ -71,7 +71,7 @@ void run(GoldenArgs& a) {
   }
   {
     std::vector<std::string> outputs = {(fs::path(a.outDir) / kGoldenManifestName).string()};
-    for (const char* name : kGoldenStageNames) outputs.push_back((fs::path(a.outDir) / (std::string(name) + ".exr")).string());
+    for (const ContractStage& s : contractStages()) outputs.push_back((fs::path(a.outDir) / s.file()).string());
     if (a.seeds > 0) outputs.push_back((fs::path(a.outDir) / analysis::kGoldenSeedsFile).string());
     refuseOverwritingInputs("golden", outputs, sceneInputs(loaded, a.scene));
   }

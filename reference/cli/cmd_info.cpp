@@ -10,6 +10,7 @@
 
 #include "common/core/error.h"
 #include "common/core/json_text.h"
+#include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
 
@@ -62,7 +63,7 @@ std::string describeCamera(const Camera& c) {
 
 nlohmann::json lightJson(const Light& l) {
   nlohmann::json j = {{"name", l.name},
-                      {"type", l.type == LightType::Spot ? "spot" : "directional"},
+                      {"type", enumName(kLightTypeNames, l.type)},
                       {"direction", jvec(l.direction)},
                       {"intensity", l.intensity},
                       {"color", jvec(l.color)}};

@@ -1,6 +1,8 @@
 #include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 
+#include "common/contract/names.h"
+
 #include <cmath>
 #include <cstdlib>
 
@@ -23,23 +25,22 @@ void addSamplingOptions(CLI::App& cmd, EstimateOptions& e, const std::string& g)
 void addMethodOptions(CLI::App& cmd, MethodOptions& m, EstimateOptions& e, const std::string& g) {
   cmd.add_option("--method", m.method, "rsm (Dachsbacher & Stamminger), radial (Algorithm 1) or mlb "
                                        "(radial + micro linear buffer)")
-      ->check(CLI::IsMember({"rsm", "radial", "mlb"}))->default_val("mlb")->group(g);
+      ->check(CLI::IsMember(enumNames(kEstimateMethodNames)))->default_val(m.method)->group(g);
   cmd.add_option("--mlb-variant", m.variant, "basic (Algorithm 2), improved (Algorithm 3) or branchless "
                                              "(Algorithms 5+6; identical to improved)")
-      ->check(CLI::IsMember({"basic", "improved", "branchless"}))->default_val("improved")->group(g);
+      ->check(CLI::IsMember(enumNames(kMlbVariantNames)))->default_val(m.variant)->group(g);
   cmd.add_option("--rsm-samples", e.rsmSamples, "--method rsm: samples N (the paper's 400)")->default_val(400)
       ->group(g);
   cmd.add_option("--weights", m.weights, "--method rsm: paper (ξ1², normalised to the disc area) or unbiased "
                                          "(inverse pattern density)")
-      ->check(CLI::IsMember({"paper", "unbiased"}))->default_val("paper")->group(g);
+      ->check(CLI::IsMember(enumNames(kRsmWeightsNames)))->default_val(m.weights)->group(g);
 }
 
 void applyMethodOptions(const MethodOptions& m, EstimateOptions& e) {
-  e.method = m.method == "rsm" ? EstimateMethod::Rsm : m.method == "radial" ? EstimateMethod::Radial : EstimateMethod::Mlb;
-  e.variant = m.variant == "basic"        ? MlbVariant::Basic
-              : m.variant == "branchless" ? MlbVariant::Branchless
-                                          : MlbVariant::Improved;
-  e.weights = m.weights == "unbiased" ? RsmWeights::Unbiased : RsmWeights::Paper;
+  const EstimateOptions defaults;
+  e.method = enumFromName(kEstimateMethodNames, m.method).value_or(defaults.method);
+  e.variant = enumFromName(kMlbVariantNames, m.variant).value_or(defaults.variant);
+  e.weights = enumFromName(kRsmWeightsNames, m.weights).value_or(defaults.weights);
 }
 
 void addBlurOptions(CLI::App& cmd, BlurOptions& blur, BlurSwitch& sw, const std::string& g, bool edgeWeights) {

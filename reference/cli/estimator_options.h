@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/contract/names.h"
 #include "common/estimate/estimator.h"
 #include "common/estimate/post_process.h"
 
@@ -17,7 +18,10 @@ void addSamplingOptions(CLI::App& cmd, EstimateOptions& estimate, const std::str
 
 // --method rsm|radial|mlb, --mlb-variant, --rsm-samples, --weights (the methods a CPU command can run).
 struct MethodOptions {
-  std::string method = "mlb", variant = "improved", weights = "paper";
+  // The defaults of EstimateOptions, spelled by the contract's name tables.
+  std::string method = enumName(kEstimateMethodNames, EstimateOptions{}.method);
+  std::string variant = enumName(kMlbVariantNames, EstimateOptions{}.variant);
+  std::string weights = enumName(kRsmWeightsNames, EstimateOptions{}.weights);
 };
 void addMethodOptions(CLI::App& cmd, MethodOptions& methods, EstimateOptions& estimate, const std::string& group);
 // The parsed names into `estimate` (method, variant, weights).

@@ -7,12 +7,13 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/contract/names.h"
 #include "common/core/vpl_kernel.h"
 
 namespace rsmref::cli {
 
 struct KernelOptions {
-  std::string kind = "physical";  // physical | thesis
+  std::string kind = enumName(kKernelKindNames, KernelKind::Physical);  // kKernelKindNames
   float thesisMinDistance = 0.0f;
   bool noDiscTerm = false;
 };

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "common/core/error.h"
+#include "common/scene/scene_json.h"
 
 namespace rsmref::cli {
 
@@ -197,9 +198,9 @@ SetupOverrides overridesFrom(const SceneOptions& o) {
     flags.camera.height = h;
   }
   if (!o.lightType.empty()) {
-    if (o.lightType == "spot") flags.light.type = LightType::Spot;
-    else if (o.lightType == "directional") flags.light.type = LightType::Directional;
-    else throw Error("--light-type: expected spot or directional, got '" + o.lightType + "'");
+    flags.light.type = enumFromName(kLightTypeNames, o.lightType);
+    if (!flags.light.type)
+      throw Error("--light-type: expected " + enumNameList(kLightTypeNames, " or ") + ", got '" + o.lightType + "'");
   }
   if (!o.lightPosition.empty()) flags.light.position = parseVec3("--light-position", o.lightPosition);
   if (!o.lightDirection.empty() && !o.lightTarget.empty())

@@ -1,5 +1,6 @@
 #include "reference/cli/raster_options.h"
 
+#include "common/contract/names.h"
 #include "common/raster/rasterizer.h"
 #include "common/raster/shadow_density.h"
 
@@ -12,7 +13,7 @@ void addRasterOptions(CLI::App& cmd, RasterOptions& o) {
       ->capture_default_str()
       ->group(group);
   cmd.add_option("--precision", o.precision, "fp32, or fp16 (every buffer channel quantized to half, the thesis's RGBA16F)")
-      ->check(CLI::IsMember({"fp32", "fp16"}))
+      ->check(CLI::IsMember(enumNames(kPrecisionNames)))
       ->capture_default_str()
       ->group(group);
   cmd.add_option("--shadow-kernel", o.shadowKernel, "Algorithm 4 kernel size k (k × k RSM depth samples)")
@@ -29,7 +30,7 @@ void addRasterOptions(CLI::App& cmd, RasterOptions& o) {
 RsmOptions rsmOptionsFrom(const RasterOptions& o) {
   RsmOptions r;
   r.size = o.rsmSize;
-  r.fp16 = o.precision == "fp16";
+  r.fp16 = o.fp16();
   return r;
 }
 
@@ -37,7 +38,7 @@ GBufferOptions gbufferOptionsFrom(const RasterOptions& o) {
   GBufferOptions g;
   g.shadowKernel = o.shadowKernel;
   g.shadowBias = o.shadowBias;
-  g.fp16 = o.precision == "fp16";
+  g.fp16 = o.fp16();
   return g;
 }
 

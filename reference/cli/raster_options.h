@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/contract/names.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
 #include "common/scene/scene.h"
@@ -14,7 +15,8 @@ namespace rsmref::cli {
 
 struct RasterOptions {
   int rsmSize = 512;
-  std::string precision = "fp32";  // fp32 | fp16
+  std::string precision = enumName(kPrecisionNames, false);  // kPrecisionNames
+  bool fp16() const { return enumFromName(kPrecisionNames, precision).value_or(false); }
   int shadowKernel = 4;
   float shadowBias = -1.0f;  // < 0: kDefaultShadowBiasFraction × the scene's bounds diagonal
 };

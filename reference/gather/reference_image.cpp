@@ -11,8 +11,10 @@
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/hash.h"
+#include "common/core/json_reader.h"
 #include "common/core/parallel.h"
 #include "common/core/version.h"
+#include "common/contract/names.h"
 #include "reference/gather/checkpoint.h"
 
 namespace rsmref {
@@ -22,7 +24,7 @@ namespace ch = channels;
 nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayEpsilon) {
   nlohmann::json j;
   // Same keys as every other command's params (reference/cli/kernel_options.h: recordKernel).
-  j["kernel"] = options.kernel.kind == KernelKind::Thesis ? "thesis" : "physical";
+  j["kernel"] = enumName(kKernelKindNames, options.kernel.kind);
   j["kernelDiscTerm"] = options.kernel.discTerm;
   j["kernelMinDistance"] = options.kernel.minDistance;
   j["visibility"] = options.visibility;
@@ -221,9 +223,9 @@ Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std
       throw Error("merge: slice " + std::to_string(s) + "/" + std::to_string(sliceCount) + " is missing");
   // The gather's parameters sit under "gather" in a full command's params (or at the top level).
   const nlohmann::json& gatherParams = params0.contains("gather") ? params0["gather"] : params0;
-  if (!gatherParams.is_object() || !gatherParams.contains("tileSize") || !gatherParams["tileSize"].is_number_integer())
+  if (!gatherParams.is_object() || !gatherParams.contains("tileSize"))
     throw InputError(nameOf(0), "has no tileSize in rsmref:params");
-  const int tileSize = gatherParams["tileSize"].get<int>();
+  const int tileSize = JsonReader(nameOf(0), JsonReader::Wording::Parameter).integer(gatherParams["tileSize"], "tileSize");
   if (tileSize < 1) throw InputError(nameOf(0), "has an invalid tileSize");
   for (size_t i = 0; i < parts.size(); ++i) verifyOwnedPixels(parts[i], nameOf(i), tileSize);
 

@@ -1,18 +1,21 @@
-#include "reference/cli/golden_seed_set.h"
+#include "common/contract/seed_set.h"
+
+#include "common/contract/golden_set.h"
 
 #include "common/core/channels.h"
 #include "common/estimate/golden_seeds.h"
 
-namespace rsmref::cli {
+namespace rsmref {
 
-GoldenSeedSet renderGoldenSeedSet(const LoadedScene& loaded, const GoldenParams& params, uint32_t seed, int count) {
+GoldenSeedSet renderGoldenSeedSet(const Scene& scene, const Camera& camera, const Light& light,
+                                  const GoldenParams& params, uint32_t seed, int count) {
   GoldenSeedSet s;
   s.seeds = goldenSeeds(seed, count);
   std::vector<Image> raws;
   for (uint32_t k : s.seeds) {
     GoldenParams p = params;
     p.estimate.seed = k;
-    GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, p);
+    GoldenStages stages = renderGoldenStages(scene, camera, light, p);
     s.indirectMeans.push_back(analysis::meanLuminance(stages.indirect, channels::kIndirect));
     s.finalMeans.push_back(analysis::meanLuminance(stages.final, channels::kFinal));
     raws.push_back(std::move(stages.indirectRaw));
@@ -28,14 +31,15 @@ nlohmann::json seedSetJson(const GoldenSeedSet& s) {
           {"imageMeans", {{"indirect", s.indirectMeans}, {"final", s.finalMeans}}}};
 }
 
-std::vector<analysis::StageMean> stageMeans(const nlohmann::json& seedsJson, const std::map<int, Image>& port) {
+std::vector<analysis::StageMean> stageMeans(const nlohmann::json& seedsJson, const std::map<StageId, Image>& port) {
   std::vector<analysis::StageMean> out;
   if (!seedsJson.is_object() || !seedsJson.contains("imageMeans") || !seedsJson["imageMeans"].is_object()) return out;
   const nlohmann::json& means = seedsJson["imageMeans"];
-  const std::pair<int, const std::string*> stages[] = {{3, &channels::kIndirect}, {4, &channels::kFinal}};
-  for (const auto& [index, base] : stages) {
-    const std::string name = kGoldenStageNames[index];
-    auto it = port.find(index);
+  const std::pair<StageId, const std::string*> stages[] = {{StageId::Indirect, &channels::kIndirect},
+                                                           {StageId::Final, &channels::kFinal}};
+  for (const auto& [id, base] : stages) {
+    const std::string& name = contractStage(id).name;
+    auto it = port.find(id);
     if (it == port.end() || !means.contains(name) || !means[name].is_array() || means[name].size() < 2) continue;
     analysis::StageMean m;
     m.stage = name;
@@ -48,4 +52,4 @@ std::vector<analysis::StageMean> stageMeans(const nlohmann::json& seedsJson, con
   return out;
 }
 
-}  // namespace rsmref::cli
+}  // namespace rsmref

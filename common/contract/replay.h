@@ -13,7 +13,11 @@
 #include <string>
 
 #include "common/core/image.h"
-#include "common/estimate/golden.h"
+#include <map>
+#include <set>
+
+#include "common/contract/params.h"
+#include "common/contract/stages.h"
 #include "common/scene/scene.h"
 
 namespace rsmref {
@@ -32,10 +36,11 @@ struct ReplaySources {
   std::string rsmFile, gbufferFile, indirectRawFile, indirectFile;  // for errors
 };
 
-// The replayed stages by index into kGoldenStageNames (2 indirect_raw, 3 indirect, 4 final), each of `wanted`
-// whose inputs exist. params: the port's (completed) parameters, its precision included. Throws InputError naming
+// The replayed estimator stages (indirect_raw, indirect, final), each of `wanted` whose inputs exist. params:
+// the port's (completed) parameters, its precision included. Throws InputError naming
 // the file whose buffer cannot be read back.
-std::map<int, Image> replayStages(const ReplaySources& sources, const Light& light, const GoldenParams& params,
-                                  const std::set<int>& wanted = {2, 3, 4});
+std::map<StageId, Image> replayStages(const ReplaySources& sources, const Light& light, const GoldenParams& params,
+                                      const std::set<StageId>& wanted = {StageId::IndirectRaw, StageId::Indirect,
+                                                                         StageId::Final});
 
 }  // namespace rsmref

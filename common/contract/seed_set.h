@@ -9,10 +9,11 @@
 #include <nlohmann/json.hpp>
 
 #include "common/analysis/statistical.h"
-#include "common/estimate/golden.h"
-#include "reference/cli/options.h"
+#include "common/contract/params.h"
+#include "common/contract/stages.h"
+#include "common/scene/scene.h"
 
-namespace rsmref::cli {
+namespace rsmref {
 
 struct GoldenSeedSet {
   std::vector<uint32_t> seeds;
@@ -22,12 +23,13 @@ struct GoldenSeedSet {
 };
 
 // Runs the pipeline (renderGoldenStages) once per seed goldenSeeds(seed, count).
-GoldenSeedSet renderGoldenSeedSet(const LoadedScene& loaded, const GoldenParams& params, uint32_t seed, int count);
+GoldenSeedSet renderGoldenSeedSet(const Scene& scene, const Camera& camera, const Light& light,
+                                  const GoldenParams& params, uint32_t seed, int count);
 
 // The manifest's "seeds" object: count, seeds, rule, imageMeans {indirect, final}.
 nlohmann::json seedSetJson(const GoldenSeedSet& s);
 // The stage means of a port against the seed set's (those of the stages the port dumped; none when the manifest's
-// "seeds" has no imageMeans). port: the stage images by index of kGoldenStageNames.
-std::vector<analysis::StageMean> stageMeans(const nlohmann::json& seedsJson, const std::map<int, Image>& port);
+// "seeds" has no imageMeans). port: the port's stage images.
+std::vector<analysis::StageMean> stageMeans(const nlohmann::json& seedsJson, const std::map<StageId, Image>& port);
 
-}  // namespace rsmref::cli
+}  // namespace rsmref
