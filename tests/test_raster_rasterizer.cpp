@@ -61,7 +61,7 @@ RasterView orthoView(int w, int h) {
 
 // Grid vertices exactly on pixel centres: every shared edge (horizontal, vertical, both diagonals) passes
 // through pixel centres, so only the top-left rule decides who owns them.
-// The loader welds corners with identical attributes (gltf_loader.cpp, weldVertices), which sends such scenes
+// The loader welds corners with identical attributes (mesh_weld.cpp, weldVertices), which sends such scenes
 // down the rasterizer's shared-vertex path instead of its per-triangle one: the RSM and the G-buffer must be the
 // same bits as for the same scene with a vertex per corner.
 TEST(RasterVertexSharing, WeldedAndPerCornerVerticesGiveTheSameBuffers) {
