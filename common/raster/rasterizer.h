@@ -20,6 +20,9 @@
 //     alpha < alphaCutoff.
 //  4. Per pixel: the winning triangle's barycentrics, perspective-correct (λ_i/w_i normalised).
 //
+// Files: raster_setup.{h,cpp} (steps 1 and 2), raster_tile.{h,cpp} (steps 3 and 4), each with its four-wide
+// accelerator beside it in *_lanes.{h,cpp}; this file's rasterize() runs the steps over the scene.
+//
 // Depth key: −1/w for perspective views (w = −z_eye; 1/w is affine in screen space and has relative float
 // precision at every distance), z_ndc for orthographic views; smaller is nearer. Results are bit-identical
 // for any thread count.
@@ -43,6 +46,9 @@ struct RasterView {
   bool cullBackFaces = true;   // cull back faces of single-sided materials (glTF: front = CCW in NDC)
   bool alphaTest = true;       // honour AlphaMode::Mask
   bool countCoverage = false;  // tests: count the fragments that cover each pixel centre (before the depth test)
+  // The SSE accelerators (raster_setup_lanes.h, raster_tile_lanes.h); false runs the plain scalar path, which
+  // gives the same bits (tests/test_raster_lanes.cpp), only slower.
+  bool lanes = true;
 };
 
 constexpr uint32_t kNoTriangle = 0xffffffffu;

@@ -1,0 +1,190 @@
+#pragma once
+// The rasterizer's first half (rasterizer.h, steps 1 and 2): vertices to clip space and fixed point, trivial
+// rejection, homogeneous clipping, triangle set-up (edge functions, depth plane) and binning into tiles. This
+// file is the plain scalar definition; raster_setup_lanes.h computes the same values four at a time, and
+// RasterView::lanes = false turns that accelerator off (tests/test_raster_lanes.cpp checks both give the same
+// bits). Internal to common/raster: the tests include it to compare the two.
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include <emmintrin.h>
+
+#include "common/raster/rasterizer.h"
+#include "common/scene/scene.h"
+
+namespace rsmref::raster {
+
+constexpr int kSubPixelBits = 8;
+constexpr int64_t kSubPixel = int64_t(1) << kSubPixelBits;
+constexpr int64_t kHalfPixel = kSubPixel / 2;
+constexpr int kTileSize = 32;
+// Pixels beyond each viewport edge that a triangle may reach before it is clipped: with kMaxRasterSize this
+// keeps fixed-point coordinates within ±2^23 and edge-function products within ±2^48.
+constexpr int kGuardPixels = 8192;
+constexpr int64_t kTriangleGrain = 4096;
+
+enum : uint8_t { kNearBit = 1, kFarBit = 2, kInvalidBit = 64 };
+constexpr int kPlaneCount = 6;  // near, far, left, right, bottom, top (the last four: guard band)
+
+struct Context {
+  int width, height;
+  bool perspective;
+  bool cull;
+  bool lanes;            // RasterView::lanes: use the four-wide accelerators
+  float guardX, guardY;  // guard-band half-extent in NDC units
+  double halfWidthFixed, halfHeightFixed;  // W/2 and H/2 in fixed-point units
+};
+// Throws Error where the view's size is outside 1..kMaxRasterSize.
+Context makeContext(const RasterView& view);
+
+// Signed distance-like value of a clip-space point to clip plane p (inside where ≥ 0).
+inline float planeDistance(const glm::vec4& c, int p, const Context& ctx) {
+  switch (p) {
+    case 0: return c.z + c.w;
+    case 1: return c.w - c.z;
+    case 2: return c.x + ctx.guardX * c.w;
+    case 3: return ctx.guardX * c.w - c.x;
+    case 4: return c.y + ctx.guardY * c.w;
+    default: return ctx.guardY * c.w - c.y;
+  }
+}
+
+inline uint8_t outcodeOf(const glm::vec4& c, const Context& ctx) {
+  // One test catches NaN and ±inf in any component (inf − inf and NaN propagate).
+  if (!std::isfinite(c.x + c.y + c.z + c.w)) return kInvalidBit;
+  // planeDistance for p = 0..5, spelled out (the same operations) so that it compiles to straight-line code.
+  const float gxw = ctx.guardX * c.w, gyw = ctx.guardY * c.w;
+  return static_cast<uint8_t>((c.z + c.w < 0.0f ? 1u : 0u) | (c.w - c.z < 0.0f ? 2u : 0u) |
+                              (c.x + gxw < 0.0f ? 4u : 0u) | (gxw - c.x < 0.0f ? 8u : 0u) |
+                              (c.y + gyw < 0.0f ? 16u : 0u) | (gyw - c.y < 0.0f ? 32u : 0u));
+}
+
+struct Snapped {
+  int32_t fx = 0, fy = 0;  // fixed-point pixel coordinates (8 sub-pixel bits), y down
+  double ux = 0.0, uy = 0.0;  // the same before rounding (attribute interpolation, perspectiveBarycentric)
+  float invW = 1.0f;
+  float key = 0.0f;        // depth key: −1/w (perspective) or z_ndc (orthographic)
+};
+
+// Round to nearest (ties to even: SSE2 cvtsd2si under the default MXCSR rounding), without a libm call.
+inline int32_t roundToInt(double v) { return static_cast<int32_t>(_mm_cvtsd_si64(_mm_set_sd(v))); }
+
+// The one place clip coordinates become fixed-point pixel coordinates, so shared vertices snap identically.
+inline bool snapVertex(const glm::vec4& c, const Context& ctx, Snapped& s) {
+  if (!(c.w > 0.0f)) return false;
+  const double invW = 1.0 / static_cast<double>(c.w);
+  s.ux = (static_cast<double>(c.x) * invW + 1.0) * ctx.halfWidthFixed;
+  s.uy = (1.0 - static_cast<double>(c.y) * invW) * ctx.halfHeightFixed;
+  s.fx = roundToInt(s.ux);
+  s.fy = roundToInt(s.uy);
+  s.invW = static_cast<float>(invW);
+  s.key = ctx.perspective ? static_cast<float>(-invW) : static_cast<float>(static_cast<double>(c.z) * invW);
+  return true;
+}
+
+// Sides of the viewport itself (not clip planes: nothing is clipped against them). A triangle whose vertices are
+// all inside the near/far/guard planes and all beyond one viewport side covers no pixel centre: with w > 0,
+// x > w snaps every vertex to fx ≥ W·256, beyond the last centre (W − ½ pixels), and likewise for the other
+// sides, so setupTriangle would reject it on its bounding box. Rejecting it before snapping and setup gives
+// the same result for less work (most triangles of a large scene lie outside the camera's view).
+enum : uint8_t { kViewLeft = 1, kViewRight = 2, kViewBottom = 4, kViewTop = 8 };
+
+inline uint8_t viewCodeOf(const glm::vec4& c) {
+  return static_cast<uint8_t>((c.x < -c.w ? kViewLeft : 0) | (c.x > c.w ? kViewRight : 0) |
+                              (c.y < -c.w ? kViewBottom : 0) | (c.y > c.w ? kViewTop : 0));
+}
+
+struct ClipVertex {
+  glm::vec4 clip;
+  Snapped snapped;  // meaningful where outcode == 0
+  uint8_t outcode;
+  uint8_t viewCode;
+};
+
+// Vertex processing: a pure function of the world position, so a vertex shared by index and a duplicate at the
+// same position give the same bits (watertightness does not depend on how the mesh is indexed). A vertex inside
+// every clip plane is snapped; one with w ≤ 0 there gets kInvalidBit.
+inline void transformVertex(const glm::vec3& pWorld, const glm::mat4& clipFromWorld, const Context& ctx,
+                            ClipVertex& cv) {
+  cv.clip = clipFromWorld * glm::vec4(pWorld, 1.0f);
+  cv.outcode = outcodeOf(cv.clip, ctx);
+  cv.viewCode = viewCodeOf(cv.clip);
+  if (cv.outcode == 0 && !snapVertex(cv.clip, ctx, cv.snapped)) cv.outcode = kInvalidBit;
+}
+
+inline int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+inline int64_t ceilDiv(int64_t a, int64_t b) { return -floorDiv(-a, b); }
+
+// The pixels whose centres (k·256 + 128) lie inside the snapped vertices' bounding box, clipped to the viewport;
+// empty where x0 > x1 or y0 > y1.
+struct PixelBox {
+  int64_t x0, x1, y0, y1;
+  bool empty() const { return x0 > x1 || y0 > y1; }
+};
+PixelBox pixelBox(const Snapped v[3], const Context& ctx);
+
+// What the pre-filter decides for a triangle: Slow where a vertex lies outside a clip plane, is not finite or has
+// w ≤ 0 (processTriangle clips or rejects it); Drop where it lies beyond one viewport side or its box holds no
+// pixel centre; Setup where it goes to setupTriangle unclipped.
+enum class Prefilter : uint8_t { Drop, Setup, Slow };
+
+// The plain definition of the pre-filter (raster_setup_lanes.h: four triangles at a time). v: the triangle's
+// vertices through transformVertex; s receives their snapped positions where the answer is Setup.
+Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3]);
+
+// A triangle ready to rasterize: edge functions E_i(p) = A_i·p.x + B_i·p.y + C_i in fixed point (E_i is the
+// edge opposite vertex i, positive inside), with the top-left bias folded into C_i.
+struct SetupTri {
+  int32_t a[3], b[3];
+  int64_t c[3];
+  int16_t px0, py0, px1, py1;  // pixel bounding box, inclusive, clipped to the viewport
+  float invW[3];
+  double ux[3], uy[3];       // unsnapped vertex positions, fixed-point units (Snapped::ux, uy)
+  float key0, keyDx, keyDy;  // depth key at the centre of pixel (px0, py0) and per-pixel steps
+  // Setup vertex i is scene vertex order[i]; a clipped triangle's vertices are instead points of the scene
+  // triangle with barycentrics clipBary[0..2] (in Chunk::clipBary; index during setup, pointer after it).
+  const glm::vec3* clipBary;
+  uint32_t clipBaryIndex;
+  uint32_t triangle;
+  uint8_t order[3];
+  uint8_t backFacing;
+  uint8_t alphaMask;
+};
+constexpr uint32_t kNotClipped = 0xffffffffu;
+
+// Top-left rule: an edge with A > 0 (dy < 0 in y-down pixels: a left edge) or A == 0 and B > 0 (horizontal,
+// interior below: a top edge) owns the pixel centres on it; the others do not (bias −1 on integer E).
+inline int64_t topLeftBias(int32_t a, int32_t b) { return (a > 0 || (a == 0 && b > 0)) ? 0 : -1; }
+
+// The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order.
+struct Chunk {
+  std::vector<SetupTri> tris;
+  std::vector<glm::vec3> clipBary;
+  std::vector<uint32_t> binStart;  // per tile, into binEntries (size tiles + 1)
+  std::vector<uint32_t> binEntries;
+};
+
+// One triangle, set up (appended to chunk.tris) unless it covers no pixel centre or is culled. bary: the three
+// vertices' barycentrics in the scene triangle when clipped (appended to chunk.clipBary), or null.
+void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
+                   const Context& ctx, Chunk& chunk);
+
+// What a chunk's set-up reads: the scene, the view, and the transformed vertices (null where the scene's
+// vertices are transformed per triangle corner instead: meshes that share none).
+struct SetupInputs {
+  const Scene& scene;
+  const RasterView& view;
+  const Context& ctx;
+  const ClipVertex* vertices;
+};
+
+// Sets up scene triangles [begin, end) into chunk in triangle order (the four-wide pre-filters where
+// ctx.lanes), then bins them into the view's tiles.
+void setupChunk(const SetupInputs& in, int64_t begin, int64_t end, Chunk& chunk);
+
+}  // namespace rsmref::raster

@@ -1,0 +1,194 @@
+#include "common/raster/raster_setup_lanes.h"
+
+#include <emmintrin.h>
+#include <xmmintrin.h>
+
+namespace rsmref::raster {
+namespace {
+
+inline __m128i min32(__m128i a, __m128i b) {
+  const __m128i gt = _mm_cmpgt_epi32(a, b);
+  return _mm_or_si128(_mm_and_si128(gt, b), _mm_andnot_si128(gt, a));
+}
+inline __m128i max32(__m128i a, __m128i b) {
+  const __m128i gt = _mm_cmpgt_epi32(a, b);
+  return _mm_or_si128(_mm_and_si128(gt, a), _mm_andnot_si128(gt, b));
+}
+
+// transformVertex's operations for four vertices, one per SSE lane: the clip coordinates, outcodeOf's finiteness
+// test and six plane tests, viewCodeOf's four sides, and snapVertex's results (meaningful in lanes with w > 0).
+struct VertexLanes {
+  __m128 x, y, z, w;
+  __m128 finite;
+  __m128 outside[kPlaneCount];  // outcode bit q: near, far, then the guard band's left, right, bottom, top
+  __m128 side[4];               // view-code bit q: kViewLeft, kViewRight, kViewBottom, kViewTop
+  alignas(16) int32_t fx[4], fy[4];
+  alignas(16) double ux[4], uy[4];
+  alignas(16) float invW[4], key[4];
+};
+
+// snapVertex for lanes 2h and 2h + 1, in double precision.
+inline void snapLanePair(VertexLanes& v, int h, const Context& ctx) {
+  const __m128d oneD = _mm_set1_pd(1.0), signD = _mm_set1_pd(-0.0);
+  const __m128d hw = _mm_set1_pd(ctx.halfWidthFixed), hh = _mm_set1_pd(ctx.halfHeightFixed);
+  const __m128 x = v.x, y = v.y, z = v.z, w = v.w;
+  const __m128d xd = _mm_cvtps_pd(h ? _mm_movehl_ps(x, x) : x), yd = _mm_cvtps_pd(h ? _mm_movehl_ps(y, y) : y);
+  const __m128d zd = _mm_cvtps_pd(h ? _mm_movehl_ps(z, z) : z), wd = _mm_cvtps_pd(h ? _mm_movehl_ps(w, w) : w);
+  const __m128d iw = _mm_div_pd(oneD, wd);
+  const __m128d u = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(xd, iw), oneD), hw);
+  const __m128d vv = _mm_mul_pd(_mm_sub_pd(oneD, _mm_mul_pd(yd, iw)), hh);
+  _mm_store_pd(&v.ux[2 * h], u);
+  _mm_store_pd(&v.uy[2 * h], vv);
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(&v.fx[2 * h]), _mm_cvtpd_epi32(u));
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(&v.fy[2 * h]), _mm_cvtpd_epi32(vv));
+  _mm_storel_pi(reinterpret_cast<__m64*>(&v.invW[2 * h]), _mm_cvtpd_ps(iw));
+  _mm_storel_pi(reinterpret_cast<__m64*>(&v.key[2 * h]),
+                _mm_cvtpd_ps(ctx.perspective ? _mm_xor_pd(iw, signD) : _mm_mul_pd(zd, iw)));
+}
+
+inline void transformLanes(const glm::vec3* const p[4], const glm::mat4& m, const Context& ctx, VertexLanes& v) {
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), sign = _mm_set1_ps(-0.0f);
+  const __m128 px = _mm_setr_ps(p[0]->x, p[1]->x, p[2]->x, p[3]->x);
+  const __m128 py = _mm_setr_ps(p[0]->y, p[1]->y, p[2]->y, p[3]->y);
+  const __m128 pz = _mm_setr_ps(p[0]->z, p[1]->z, p[2]->z, p[3]->z);
+  auto row = [&](int r) {
+    return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[0][r]), px), _mm_mul_ps(_mm_set1_ps(m[1][r]), py)),
+                      _mm_add_ps(_mm_mul_ps(_mm_set1_ps(m[2][r]), pz), _mm_mul_ps(_mm_set1_ps(m[3][r]), one)));
+  };
+  const __m128 x = v.x = row(0), y = v.y = row(1), z = v.z = row(2), w = v.w = row(3);
+  // outcodeOf: finite (x + y + z + w, left to right), then the six planes.
+  const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_add_ps(x, y), z), w);
+  v.finite = _mm_cmpeq_ps(_mm_sub_ps(sum, sum), zero);
+  const __m128 gxw = _mm_mul_ps(_mm_set1_ps(ctx.guardX), w), gyw = _mm_mul_ps(_mm_set1_ps(ctx.guardY), w);
+  v.outside[0] = _mm_cmplt_ps(_mm_add_ps(z, w), zero);
+  v.outside[1] = _mm_cmplt_ps(_mm_sub_ps(w, z), zero);
+  v.outside[2] = _mm_cmplt_ps(_mm_add_ps(x, gxw), zero);
+  v.outside[3] = _mm_cmplt_ps(_mm_sub_ps(gxw, x), zero);
+  v.outside[4] = _mm_cmplt_ps(_mm_add_ps(y, gyw), zero);
+  v.outside[5] = _mm_cmplt_ps(_mm_sub_ps(gyw, y), zero);
+  // viewCodeOf
+  const __m128 negW = _mm_xor_ps(w, sign);
+  v.side[0] = _mm_cmplt_ps(x, negW);
+  v.side[1] = _mm_cmpgt_ps(x, w);
+  v.side[2] = _mm_cmplt_ps(y, negW);
+  v.side[3] = _mm_cmpgt_ps(y, w);
+  snapLanePair(v, 0, ctx);
+  snapLanePair(v, 1, ctx);
+}
+
+inline void snappedLane(const VertexLanes& v, int lane, Snapped& s) {
+  s.fx = v.fx[lane];
+  s.fy = v.fy[lane];
+  s.ux = v.ux[lane];
+  s.uy = v.uy[lane];
+  s.invW = v.invW[lane];
+  s.key = v.key[lane];
+}
+
+// pixelBox(...).empty() for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l], each fx[k] and fy[k]
+// 16-byte aligned): all ones in the lanes whose box holds no pixel centre.
+inline __m128i emptyBoxes4(const int32_t* const fx[3], const int32_t* const fy[3], const Context& ctx) {
+  const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
+  const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
+  const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
+  const __m128i fy0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[0]));
+  const __m128i fy1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[1]));
+  const __m128i fy2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[2]));
+  const __m128i half = _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)), zeroI = _mm_setzero_si128();
+  const __m128i minX = min32(min32(fx0, fx1), fx2), maxX = max32(max32(fx0, fx1), fx2);
+  const __m128i minY = min32(min32(fy0, fy1), fy2), maxY = max32(max32(fy0, fy1), fy2);
+  // ceilDiv(a, 256) = −floor(−a / 256) = −((−a) >> 8); floorDiv(a, 256) = a >> 8.
+  const __m128i bx0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minX), kSubPixelBits)));
+  const __m128i bx1 = min32(_mm_set1_epi32(ctx.width - 1), _mm_srai_epi32(_mm_sub_epi32(maxX, half), kSubPixelBits));
+  const __m128i by0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minY), kSubPixelBits)));
+  const __m128i by1 = min32(_mm_set1_epi32(ctx.height - 1), _mm_srai_epi32(_mm_sub_epi32(maxY, half), kSubPixelBits));
+  return _mm_or_si128(_mm_cmpgt_epi32(bx0, bx1), _mm_cmpgt_epi32(by0, by1));
+}
+
+}  // namespace
+
+void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Context& ctx, Batch4& out) {
+  const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
+  const __m128 zero = _mm_setzero_ps(), allOnes = _mm_castsi128_ps(_mm_set1_epi32(-1));
+  __m128 inside = allOnes, left = allOnes, right = allOnes, bottom = allOnes, top = allOnes;
+  VertexLanes v[3];
+  for (int k = 0; k < 3; ++k) {
+    const glm::vec3* p[4] = {&scene.positions[idx[k]], &scene.positions[idx[3 + k]], &scene.positions[idx[6 + k]],
+                             &scene.positions[idx[9 + k]]};
+    transformLanes(p, m, ctx, v[k]);
+    const __m128* o = v[k].outside;
+    const __m128 outside = _mm_or_ps(_mm_or_ps(_mm_or_ps(o[0], o[1]), _mm_or_ps(o[2], o[3])), _mm_or_ps(o[4], o[5]));
+    inside = _mm_and_ps(inside, _mm_andnot_ps(outside, _mm_and_ps(v[k].finite, _mm_cmpgt_ps(v[k].w, zero))));
+    left = _mm_and_ps(left, v[k].side[0]);
+    right = _mm_and_ps(right, v[k].side[1]);
+    bottom = _mm_and_ps(bottom, v[k].side[2]);
+    top = _mm_and_ps(top, v[k].side[3]);
+  }
+  const __m128 viewSide = _mm_or_ps(_mm_or_ps(left, right), _mm_or_ps(bottom, top));
+  const int32_t* fx[3] = {v[0].fx, v[1].fx, v[2].fx};
+  const int32_t* fy[3] = {v[0].fy, v[1].fy, v[2].fy};
+  const __m128 empty = _mm_castsi128_ps(emptyBoxes4(fx, fy, ctx));
+  out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
+  out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
+  for (int lane = 0; lane < 4; ++lane)
+    if (out.setup & (1 << lane))
+      for (int k = 0; k < 3; ++k) snappedLane(v[k], lane, out.s[lane][k]);
+}
+
+void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, Batch4& out) {
+  const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
+  const ClipVertex* v[4][3];
+  alignas(16) int32_t fx[3][4], fy[3][4];
+  int inside = 0, slow = 0;
+  for (int l = 0; l < 4; ++l) {
+    for (int k = 0; k < 3; ++k) v[l][k] = &vertices[idx[3 * l + k]];
+    const uint8_t any = v[l][0]->outcode | v[l][1]->outcode | v[l][2]->outcode;
+    for (int k = 0; k < 3; ++k) {  // snapped only where the outcode is 0; the box test ignores other lanes
+      fx[k][l] = any == 0 ? v[l][k]->snapped.fx : 0;
+      fy[k][l] = any == 0 ? v[l][k]->snapped.fy : 0;
+    }
+    if (any != 0) slow |= 1 << l;
+    else if ((v[l][0]->viewCode & v[l][1]->viewCode & v[l][2]->viewCode) == 0) inside |= 1 << l;
+  }
+  const int32_t* fxs[3] = {fx[0], fx[1], fx[2]};
+  const int32_t* fys[3] = {fy[0], fy[1], fy[2]};
+  out.slow = slow;
+  out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(emptyBoxes4(fxs, fys, ctx)));
+  for (int l = 0; l < 4; ++l)
+    if (out.setup & (1 << l))
+      for (int k = 0; k < 3; ++k) out.s[l][k] = v[l][k]->snapped;
+}
+
+void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& ctx, ClipVertex* out) {
+  const glm::vec3* lanes[4] = {&p[0], &p[1], &p[2], &p[3]};
+  VertexLanes v;
+  transformLanes(lanes, m, ctx, v);
+  const int finite = _mm_movemask_ps(v.finite), positiveW = _mm_movemask_ps(_mm_cmpgt_ps(v.w, _mm_setzero_ps()));
+  int outside[kPlaneCount], side[4];
+  for (int q = 0; q < kPlaneCount; ++q) outside[q] = _mm_movemask_ps(v.outside[q]);
+  for (int q = 0; q < 4; ++q) side[q] = _mm_movemask_ps(v.side[q]);
+  alignas(16) float clip[4][4];
+  _mm_store_ps(clip[0], v.x);
+  _mm_store_ps(clip[1], v.y);
+  _mm_store_ps(clip[2], v.z);
+  _mm_store_ps(clip[3], v.w);
+  for (int l = 0; l < 4; ++l) {
+    ClipVertex& cv = out[l];
+    cv.clip = glm::vec4(clip[0][l], clip[1][l], clip[2][l], clip[3][l]);
+    uint8_t code = kInvalidBit;
+    if (finite & (1 << l)) {
+      code = 0;
+      for (int q = 0; q < kPlaneCount; ++q) code |= static_cast<uint8_t>(((outside[q] >> l) & 1) << q);
+    }
+    uint8_t viewCode = 0;
+    for (int q = 0; q < 4; ++q) viewCode |= static_cast<uint8_t>(((side[q] >> l) & 1) << q);
+    cv.viewCode = viewCode;
+    if (code == 0) {
+      if (!(positiveW & (1 << l))) code = kInvalidBit;  // snapVertex refuses w ≤ 0
+      else snappedLane(v, l, cv.snapped);
+    }
+    cv.outcode = code;
+  }
+}
+
+}  // namespace rsmref::raster

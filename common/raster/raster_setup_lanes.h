@@ -1,0 +1,35 @@
+#pragma once
+// The four-wide accelerators of the rasterizer's set-up (raster_setup.h): transformVertex for four vertices and
+// prefilterTriangle for four triangles, one per SSE lane, with the same IEEE operations in the same order (glm's
+// mat4 × vec4 is (m0·x + m1·y) + (m2·z + m3·1); cvtpd2dq rounds as cvtsd2si does, and the snapped coordinates of
+// vertices inside the guard band fit in 32 bits). Optional: Context::lanes = false takes the scalar functions
+// instead, and tests/test_raster_lanes.cpp checks that both give the same bits.
+#include <cstdint>
+
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+
+#include "common/raster/raster_setup.h"
+#include "common/scene/scene.h"
+
+namespace rsmref::raster {
+
+// prefilterTriangle for four consecutive triangles: bit l of slow / setup is lane l's answer Slow / Setup (the
+// others are Drop); s[l] holds lane l's snapped vertices where it is Setup.
+struct Batch4 {
+  Snapped s[4][3];
+  int slow = 0;
+  int setup = 0;
+};
+
+// Triangles tri .. tri + 3 with their vertices transformed here, per triangle corner (meshes that share none).
+void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& clipFromWorld, const Context& ctx, Batch4& out);
+
+// Triangles tri .. tri + 3 whose vertices are already transformed (vertices, indexed by the scene's indices).
+void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, Batch4& out);
+
+// transformVertex for the four vertices p[0..3]: the same clip coordinates, outcodes, view codes and snapped
+// positions.
+void transformVertices4(const glm::vec3* p, const glm::mat4& clipFromWorld, const Context& ctx, ClipVertex* out);
+
+}  // namespace rsmref::raster
