@@ -23,6 +23,7 @@
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/estimate_command.h"
 #include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/kernel_options.h"
@@ -31,59 +32,22 @@
 namespace rsmref::cli {
 namespace {
 
-struct EstimateArgs {
-  SceneOptions scene;
-  std::string output;
-  RasterOptions raster;
-  MethodOptions methods;
-  KernelOptions kernel;
-  EstimateOptions est;
-  BlurOptions blurOptions;
-  BlurSwitch blurSwitch;
-};
-
 double secondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void run(EstimateArgs& a) {
-  namespace fs = std::filesystem;
-  EstimateOptions o = a.est;
-  applyMethodOptions(a.methods, o);
-  o.kernel = vplKernelFrom(a.kernel);
-  o.fp16 = a.raster.precision == "fp16";
-  BlurOptions blur = a.blurOptions;
-  blur.enabled = a.blurSwitch.enabled();
+// The buffers and timings of one run, for the EXR's header and the summary line.
+struct EstimateRun {
+  EstimateOptions options;
+  BlurOptions blur;
+  double tRsm = 0, tGBuffer = 0, tSampling = 0, tPost = 0;
+  float rmaxTexels = 0.0f;
+};
 
-  requireWritableOutputFile("estimate", a.output);
-  LoadedScene loaded = loadScene(a.scene);
-  {
-    MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);
-    const double s = std::max(0.0f, o.indirectScale);
-    m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s), kBytesPerIndirectPixel);
-    m.require("estimate");
-  }
-  refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
-
-  const auto t0 = std::chrono::steady_clock::now();
-  const RsmOptions ro = rsmOptionsFrom(a.raster);
-  const Rsm rsm = renderRsm(loaded.scene, loaded.light, ro);
-  const double tRsm = secondsSince(t0);
-  const GBufferOptions go = gbufferOptionsFrom(a.raster);
-  const auto t1 = std::chrono::steady_clock::now();
-  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, go);
-  const double tGBuffer = secondsSince(t1);
-
-  const Estimator estimator(rsm, o);
-  const auto t2 = std::chrono::steady_clock::now();
-  const IndirectBuffer indirect = estimator.estimate(gbuffer);
-  const double tSampling = secondsSince(t2);
-  const auto t3 = std::chrono::steady_clock::now();
-  const EstimateFrame frame = postProcess(indirect, gbuffer, blur);
-  const double tPost = secondsSince(t3);
-  const std::vector<glm::vec3> direct = directIrradiance(gbuffer, loaded.light);
-  Image img = composeEstimateImage(gbuffer, frame, direct);
-
+nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const LoadedScene& loaded,
+                              const IndirectBuffer& indirect, const GBuffer& gbuffer) {
+  const EstimateOptions& o = r.options;
+  const BlurOptions& blur = r.blur;
   nlohmann::json params = {
       {"method", a.methods.method},
       {"paths", o.paths},
@@ -93,7 +57,7 @@ void run(EstimateArgs& a) {
       {"rsmSamples", o.rsmSamples},
       {"weights", a.methods.weights},
       {"rmax", o.rmax},
-      {"rmaxTexels", estimator.rmaxTexels()},
+      {"rmaxTexels", r.rmaxTexels},
       {"angleJitter", o.angleJitter},
       {"scaleJitter", o.scaleJitter},
       {"seed", o.seed},
@@ -111,8 +75,14 @@ void run(EstimateArgs& a) {
       {"cameraSource", loaded.cameraSource},
       {"lightSource", loaded.lightSource},
   };
-  const EstimatorStats& st = indirect.stats;
-  nlohmann::json stats = {
+  const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
+  for (const auto& [key, value] : rasterParams.items()) params[key] = value;
+  recordKernel(params, o.kernel);
+  return params;
+}
+
+nlohmann::json estimateStats(const EstimatorStats& st, const EstimateRun& r) {
+  return {
       {"pixels", st.pixels},
       {"pixelsBehindLight", st.pixelsBehindLight},
       {"samplesRetrieved", st.samplesRetrieved},
@@ -120,19 +90,79 @@ void run(EstimateArgs& a) {
       {"samplesInvalid", st.samplesInvalid},
       {"samplesBeyondRmax", st.samplesBeyondRmax},
       {"samplesOccluded", st.samplesOccluded},
-      {"secondsRsm", tRsm},
-      {"secondsGBuffer", tGBuffer},
-      {"secondsSampling", tSampling},
-      {"secondsPostProcess", tPost},
+      {"secondsRsm", r.tRsm},
+      {"secondsGBuffer", r.tGBuffer},
+      {"secondsSampling", r.tSampling},
+      {"secondsPostProcess", r.tPost},
   };
+}
+
+EstimateRun optionsOf(const EstimateArgs& a) {
+  EstimateRun r;
+  r.options = a.est;
+  applyMethodOptions(a.methods, r.options);
+  r.options.kernel = vplKernelFrom(a.kernel);
+  r.options.fp16 = a.raster.precision == "fp16";
+  r.blur = a.blurOptions;
+  r.blur.enabled = a.blurSwitch.enabled();
+  return r;
+}
+
+void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
+  MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);
+  const double s = std::max(0.0f, o.indirectScale);
+  m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s), kBytesPerIndirectPixel);
+  m.require("estimate");
+}
+
+// "OUT: mlb estimate of SCENE, 64x64 (indirect 32x32), sampling 1.2 ms, ...": what the command prints.
+std::string summaryLine(const EstimateArgs& a, const EstimateRun& r, const LoadedScene& loaded, const GBuffer& gbuffer,
+                        const IndirectBuffer& indirect) {
+  const char* format = "%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
+                       "%llu samples retrieved, %llu occluded";
+  auto print = [&](char* out, size_t size) {
+    return std::snprintf(out, size, format, a.output.c_str(), a.methods.method.c_str(), loaded.scenePath.c_str(),
+                         gbuffer.width, gbuffer.height, indirect.width, indirect.height, r.tSampling * 1e3,
+                         r.tPost * 1e3, static_cast<unsigned long long>(indirect.stats.samplesRetrieved),
+                         static_cast<unsigned long long>(indirect.stats.samplesOccluded));
+  };
+  std::string line(static_cast<size_t>(std::max(0, print(nullptr, 0))), '\0');
+  print(line.data(), line.size() + 1);
+  return line;
+}
+
+}  // namespace
+
+std::string runEstimate(const EstimateArgs& a) {
+  EstimateRun r = optionsOf(a);
+  requireWritableOutputFile("estimate", a.output);
+  LoadedScene loaded = loadScene(a.scene);
+  requireEstimateMemory(loaded, a, r.options);
+  refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const Rsm rsm = renderRsm(loaded.scene, loaded.light, rsmOptionsFrom(a.raster));
+  r.tRsm = secondsSince(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, gbufferOptionsFrom(a.raster));
+  r.tGBuffer = secondsSince(t1);
+
+  const Estimator estimator(rsm, r.options);
+  r.rmaxTexels = estimator.rmaxTexels();
+  const auto t2 = std::chrono::steady_clock::now();
+  const IndirectBuffer indirect = estimator.estimate(gbuffer);
+  r.tSampling = secondsSince(t2);
+  const auto t3 = std::chrono::steady_clock::now();
+  const EstimateFrame frame = postProcess(indirect, gbuffer, r.blur);
+  r.tPost = secondsSince(t3);
+  const std::vector<glm::vec3> direct = directIrradiance(gbuffer, loaded.light);
+  Image img = composeEstimateImage(gbuffer, frame, direct);
+
   img.strings[channels::kAttrVersion] = versionString();
   img.strings[channels::kAttrCommand] = "estimate";
   img.strings[channels::kAttrScene] = loaded.scenePath;
-  const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
-  for (const auto& [key, value] : rasterParams.items()) params[key] = value;
-  recordKernel(params, o.kernel);
-  img.strings[channels::kAttrParams] = jsonText(params);
-  img.strings[channels::kAttrStats] = jsonText(stats);
+  img.strings[channels::kAttrParams] = jsonText(estimateParams(a, r, loaded, indirect, gbuffer));
+  img.strings[channels::kAttrStats] = jsonText(estimateStats(indirect.stats, r));
   img.matrices[channels::kAttrLightFromWorld] = rsm.view.lightFromWorld;
   img.matrices[channels::kAttrClipFromLight] = rsm.view.clipFromLight;
   img.matrices[channels::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;
@@ -141,29 +171,30 @@ void run(EstimateArgs& a) {
   if (const std::string problem = nonFiniteProblem(img); !problem.empty())
     throw Error("estimate: the estimate's " + problem + "; nothing written");
   writeExr(a.output, img);
-  std::printf("%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
-              "%llu samples retrieved, %llu occluded\n",
-              a.output.c_str(), a.methods.method.c_str(), loaded.scenePath.c_str(), gbuffer.width, gbuffer.height,
-              indirect.width, indirect.height, tSampling * 1e3, tPost * 1e3,
-              static_cast<unsigned long long>(st.samplesRetrieved),
-              static_cast<unsigned long long>(st.samplesOccluded));
+  return summaryLine(a, r, loaded, gbuffer, indirect);
 }
 
-void registerEstimate(CLI::App& app, int& /*exitCode*/) {
-  auto a = std::make_shared<EstimateArgs>();
+CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
   CLI::App* cmd = app.add_subcommand(
       "estimate", "The thesis's estimators on the CPU: original RSM, the radial pattern (Algorithm 1) and the "
                   "micro linear buffer (Algorithms 2, 3, 5+6), with upsampling, edge-aware blur and composition");
-  addSceneOptions(*cmd, a->scene);
-  cmd->add_option("-o,--output", a->output, "Output OpenEXR file")->required();
-  addRasterOptions(*cmd, a->raster);
+  addSceneOptions(*cmd, a.scene);
+  cmd->add_option("-o,--output", a.output, "Output OpenEXR file")->required();
+  addRasterOptions(*cmd, a.raster);
   const std::string g = "Estimator";
-  EstimateOptions& e = a->est;
-  addMethodOptions(*cmd, a->methods, e, g);
-  addKernelOptions(*cmd, a->kernel, g);
+  EstimateOptions& e = a.est;
+  addMethodOptions(*cmd, a.methods, e, g);
+  addKernelOptions(*cmd, a.kernel, g);
   addSamplingOptions(*cmd, e, g);
-  addBlurOptions(*cmd, a->blurOptions, a->blurSwitch, "Post processing", true);
-  cmd->callback([a]() { run(*a); });
+  addBlurOptions(*cmd, a.blurOptions, a.blurSwitch, "Post processing", true);
+  return cmd;
+}
+
+namespace {
+
+void registerEstimate(CLI::App& app, int& /*exitCode*/) {
+  auto a = std::make_shared<EstimateArgs>();
+  addEstimateCommand(app, *a)->callback([a]() { std::printf("%s\n", runEstimate(*a).c_str()); });
 }
 
 CommandRegistrar reg(40, &registerEstimate);

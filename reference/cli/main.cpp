@@ -16,6 +16,23 @@ std::vector<std::pair<int, CommandFactory>>& commandRegistry() {
   static std::vector<std::pair<int, CommandFactory>> registry;
   return registry;
 }
+
+Failure describeFailure(std::exception_ptr error, int commandExitCode) {
+  const int status = commandExitCode != 0 ? commandExitCode : 1;
+  try {
+    std::rethrow_exception(error);
+  } catch (const CLI::ParseError& e) {
+    return {std::string("rsmref: ") + e.what() +
+                " (rsmref --help lists the commands, rsmref COMMAND --help their options)",
+            e.get_exit_code()};
+  } catch (const Error& e) {
+    return {std::string("rsmref: ") + e.what(), status};
+  } catch (const std::bad_alloc&) {
+    return {"rsmref: out of memory", 1};
+  } catch (const std::exception& e) {
+    return {std::string("rsmref: internal error: ") + e.what(), 1};
+  }
+}
 }  // namespace rsmref::cli
 
 int main(int argc, char** argv) {
@@ -30,23 +47,18 @@ int main(int argc, char** argv) {
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& entry : registry) entry.second(app, exitCode);
   cli::hardenOptions(app);
+  auto fail = [&exitCode]() {  // inside a handler: the exception being handled
+    const cli::Failure f = cli::describeFailure(std::current_exception(), exitCode);
+    std::fprintf(stderr, "%s\n", f.message.c_str());
+    return f.status;
+  };
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     // --help and --version print as CLI11 prints them; an argument error is one line, like every other error.
-    if (e.get_exit_code() == 0) return app.exit(e);
-    std::fprintf(stderr, "rsmref: %s (rsmref --help lists the commands, rsmref COMMAND --help their options)\n",
-                 e.what());
-    return e.get_exit_code();
-  } catch (const Error& e) {
-    std::fprintf(stderr, "rsmref: %s\n", e.what());
-    return exitCode != 0 ? exitCode : 1;
-  } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "rsmref: out of memory\n");
-    return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "rsmref: internal error: %s\n", e.what());
-    return 1;
+    return e.get_exit_code() == 0 ? app.exit(e) : fail();
+  } catch (const std::exception&) {
+    return fail();
   }
   // Output on stdout (info, reference --points without -o) must not be lost silently either (`> /dev/full`).
   std::cout.flush();
