@@ -2,9 +2,12 @@
 // of parameter values (the Cartesian product, first --param slowest), compares every result with the one
 // reference (common/analysis/compare.h, the same code as `rsmref compare`), and writes DIR/sweep.csv,
 // DIR/sweep.json and DIR/sweep.html (SVG plots of error vs time and error vs each parameter, embedded).
-// Each run is a child `rsmref estimate` process, so a sweep point is exactly the command a user would type
-// (its command line is in the CSV and the log next to its EXR). docs/compare.md describes the outputs.
+// Each run is `rsmref estimate` in process (estimate_command.h: the command's own parser and pipeline, no child
+// process), so a sweep point is exactly the command a user would type (its command line is in the CSV, and what
+// the command prints is in the log next to its EXR). docs/compare.md describes the outputs.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -12,8 +15,6 @@
 #include <map>
 #include <memory>
 #include <sstream>
-
-#include <sys/wait.h>
 
 #include <nlohmann/json.hpp>
 
@@ -25,6 +26,8 @@
 #include "common/core/image.h"
 #include "common/core/version.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/estimate_command.h"
+#include "reference/cli/options.h"
 
 namespace rsmref::cli {
 
@@ -135,44 +138,359 @@ struct RunResult {
   double leak = NAN, overOcclusion = NAN, recovery = NAN, rmseSampling = NAN, rmseVisibility = NAN;
 };
 
+// The grid: the parsed --param lists (no name twice) and the number of points.
+struct Grid {
+  std::vector<SweepParam> params;
+  size_t total = 1;
+};
+
+Grid parseGrid(const SweepArgs& a) {
+  Grid g;
+  for (const auto& s : a.params) g.params.push_back(parseParam(s));
+  for (size_t i = 0; i < g.params.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (g.params[i].name == g.params[j].name) throw Error("--param " + g.params[i].name + " is given twice");
+  for (const auto& p : g.params) g.total *= p.values.size();
+  if (g.total > 10000) throw Error("the grid has " + std::to_string(g.total) + " points (over 10000)");
+  return g;
+}
+
+std::string runName(size_t index) {
+  char name[32];
+  std::snprintf(name, sizeof name, "run_%04zu", index);
+  return name;
+}
+
+// Every file the sweep writes may not be one of its inputs: the reference, the scene, and every existing file named
+// in --estimate-args (a setup file, say; also as --opt=FILE), since the sweep writes its logs and tables itself.
+void refuseOverwritingSweepInputs(const SweepArgs& a, size_t total) {
+  std::vector<std::string> outputs;
+  for (const char* name : {"sweep.csv", "sweep.json", "sweep.html"}) outputs.push_back((fs::path(a.outDir) / name).string());
+  for (size_t index = 0; index < total; ++index) {
+    const std::string name = runName(index);
+    for (const char* ext : {".exr", ".log"}) outputs.push_back((fs::path(a.outDir) / "runs" / (name + ext)).string());
+    for (const char* file : {"report.json", "report.html"})
+      outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
+    for (const char* file : analysis::kPictureNames) outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
+  }
+  std::vector<std::string> inputs = {a.reference, a.scene};
+  for (const std::string& word : splitWords(a.estimateArgs)) {
+    const size_t eq = word.rfind("--", 0) == 0 ? word.find('=') : std::string::npos;
+    for (const std::string& candidate : {word, eq == std::string::npos ? std::string() : word.substr(eq + 1)}) {
+      std::error_code ec;
+      if (!candidate.empty() && fs::exists(candidate, ec)) inputs.push_back(candidate);
+    }
+  }
+  refuseOverwritingInputs("sweep", outputs, inputs);
+}
+
+// The rsmref executable's path, for the command lines the CSV and JSON record ("rsmref" where it is unknown).
+std::string selfPath() {
+  std::error_code ec;
+  const std::string self = fs::read_symlink("/proc/self/exe", ec).string();
+  return ec ? std::string("rsmref") : self;
+}
+
+// One grid point: its values, label, the `rsmref estimate` arguments and the command line a user would type.
+struct GridPoint {
+  std::vector<std::string> values, args;
+  std::string label, command;
+};
+
+GridPoint gridPoint(const SweepArgs& a, const Grid& g, size_t index, const std::string& exr) {
+  GridPoint p;
+  std::vector<size_t> pick(g.params.size());
+  for (size_t k = g.params.size(), rest = index; k-- > 0;) {
+    pick[k] = rest % g.params[k].values.size();
+    rest /= g.params[k].values.size();
+  }
+  p.command = shellQuote(selfPath());
+  auto plain = [&p](const std::string& w) {
+    p.args.push_back(w);
+    p.command += " " + w;
+  };
+  auto quoted = [&p](const std::string& w) {
+    p.args.push_back(w);
+    p.command += " " + shellQuote(w);
+  };
+  plain("estimate");
+  if (!a.scene.empty()) quoted(a.scene);
+  for (const auto& w : splitWords(a.estimateArgs)) quoted(w);
+  for (size_t k = 0; k < g.params.size(); ++k) {
+    p.values.push_back(g.params[k].values[pick[k]]);
+    plain("--" + g.params[k].name);
+    quoted(p.values.back());
+    p.label += (p.label.empty() ? "" : " ") + g.params[k].name + "=" + p.values.back();
+  }
+  plain("-o");
+  quoted(exr);
+  return p;
+}
+
+// `rsmref estimate ARGS` in process: the estimate command's own parser (the same options, checks and messages)
+// and pipeline (runEstimate). Its output, the summary line or the one-line failure, is written to logPath as the
+// command would print it. Returns its exit status. The run's --max-memory is its own, as in a separate process.
+int runEstimateInProcess(const std::vector<std::string>& args, const std::string& logPath) {
+  CLI::App app{"rsmref"};
+  app.require_subcommand(1);
+  EstimateArgs e;
+  addEstimateCommand(app, e);
+  hardenOptions(app);
+  std::string log;
+  int status = 0;
+  auto failed = [&]() {  // inside a handler: the exception being handled
+    const Failure f = describeFailure(std::current_exception(), 0);
+    log = f.message + "\n";
+    status = f.status;
+  };
+  try {
+    std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them last first
+    app.parse(reversed);
+    log = runEstimate(e) + "\n";
+  } catch (const CLI::ParseError& pe) {
+    if (pe.get_exit_code() != 0) {
+      failed();
+    } else {  // --help: printed, exit 0, as the command does
+      std::ostringstream help;
+      app.exit(pe, help, help);
+      log = help.str();
+    }
+  } catch (const std::exception&) {
+    failed();
+  }
+  setMemoryLimit("");
+  writeTextFileAtomic(logPath, log);
+  return status;
+}
+
+// The comparison's numbers into the run's row.
+void recordMetrics(const analysis::CompareResult& c, const Image& test, RunResult& r) {
+  r.secondsSampling = headerNumber(test, "secondsSampling");
+  r.secondsPost = headerNumber(test, "secondsPostProcess");
+  r.rmse = c.metrics.rmse;
+  r.mae = c.metrics.mae;
+  r.relMse = c.metrics.relMse;
+  r.psnr = c.metrics.psnr;
+  r.ssim = c.metrics.ssim;
+  if (c.hasFlip) {
+    r.flipMean = c.flip.mean;
+    r.flipMedian = c.flip.weightedMedian;
+  }
+  if (c.leak) {
+    r.leak = c.leak->leakFractionOfDarkening;
+    r.overOcclusion = c.leak->overOcclusionFraction;
+    if (c.leak->hasTestNoVis) {
+      r.recovery = c.leak->shadowRecovery;
+      r.rmseSampling = c.leak->rmseSampling;
+      r.rmseVisibility = c.leak->rmseVisibility;
+    }
+  }
+}
+
+// Sampling + post-processing time from the run's header, else its wall time.
+double timeOf(const RunResult& r) {
+  return std::isfinite(r.secondsSampling) ? (r.secondsSampling + (std::isfinite(r.secondsPost) ? r.secondsPost : 0))
+                                          : r.secondsWall;
+}
+
+// What the sweep keeps of its runs: the rows, and for the summary page each run's entry (the first
+// kSummaryGridRows keep their comparisons, with the maps, for the grid).
+struct SweepRuns {
+  std::vector<RunResult> results;
+  std::vector<analysis::SummaryEntry> entries;
+  std::vector<std::unique_ptr<analysis::CompareResult>> kept;
+};
+
+// The run's full report (runs/run_NNNN/report.html and .json) and its summary entry.
+void writeRunReport(const SweepArgs& a, const fs::path& runs, const std::string& name, const GridPoint& point,
+                    analysis::CompareResult c, const Image& test, const Image& ref, const RunResult& r,
+                    SweepRuns& out) {
+  std::error_code ec;
+  const fs::path reportDir = runs / name;
+  fs::create_directories(reportDir, ec);
+  if (ec) throw Error(reportDir.string() + ": cannot create the report folder");
+  analysis::ReportInputs in{r.file, a.reference, "", &test, &ref, &a.options};
+  nlohmann::json report = analysis::reportJson(c, in);
+  report["run"] = {{"label", point.label}, {"command", r.command}, {"seconds", timeOf(r)}};
+  analysis::writeReportFiles(reportDir.string(), c, test, ref, report, false);
+  analysis::SummaryEntry e{point.label, "runs/" + name + "/report.html", report, nullptr};
+  if (out.kept.size() < static_cast<size_t>(analysis::kSummaryGridRows)) {
+    out.kept.push_back(std::make_unique<analysis::CompareResult>(std::move(c)));
+    e.result = out.kept.back().get();
+  }
+  out.entries.push_back(std::move(e));
+}
+
+// Grid point `index`: the estimate, in process, then its comparison with the reference and its report.
+void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& runs, const Image& ref, int& exitCode,
+              SweepRuns& out) {
+  const std::string name = runName(index);
+  RunResult r;
+  r.file = (runs / (name + ".exr")).string();
+  const std::string log = (runs / (name + ".log")).string();
+  const GridPoint point = gridPoint(a, g, index, r.file);
+  r.values = point.values;
+  r.command = point.command;
+  std::fprintf(stderr, "sweep %zu/%zu: %s\n", index + 1, g.total, point.label.c_str());
+  const auto t0 = std::chrono::steady_clock::now();
+  const int status = runEstimateInProcess(point.args, log);
+  r.secondsWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (status != 0) throw Error("estimate failed for " + point.label + " (its output: " + log + ")");
+  const Image test = analysis::readComparisonInput(r.file, analysis::InputTransfer::Auto, a.options.maskChannel);
+  analysis::CompareResult c;
+  try {
+    c = analysis::runComparison(test, r.file, ref, a.reference, nullptr, a.options);
+  } catch (const analysis::MismatchError&) {
+    exitCode = 3;
+    throw;
+  } catch (const analysis::NoValidPixelsError&) {
+    exitCode = 4;
+    throw;
+  }
+  recordMetrics(c, test, r);
+  writeRunReport(a, runs, name, point, std::move(c), test, ref, r, out);
+  out.results.push_back(r);
+}
+
+const std::vector<std::string>& metricNames() {
+  static const std::vector<std::string> names = {
+      "seconds_sampling", "seconds_post",     "seconds_wall", "rmse",  "mae", "rel_mse", "psnr", "ssim",
+      "flip_mean",        "flip_weighted_median", "leak_fraction_of_darkening", "over_occlusion_fraction",
+      "shadow_recovery",  "rmse_sampling",    "rmse_visibility"};
+  return names;
+}
+
+std::vector<double> metricValues(const RunResult& r) {
+  return {r.secondsSampling, r.secondsPost, r.secondsWall, r.rmse,     r.mae,
+          r.relMse,          r.psnr,        r.ssim,        r.flipMean, r.flipMedian,
+          r.leak,            r.overOcclusion, r.recovery,  r.rmseSampling, r.rmseVisibility};
+}
+
+// sweep.csv and sweep.json: a row per run, its parameters and metrics.
+void writeTables(const SweepArgs& a, const Grid& g, const std::vector<RunResult>& results) {
+  const std::vector<std::string>& names = metricNames();
+  std::ostringstream csv;
+  csv << "run";
+  for (const auto& p : g.params) csv << "," << p.name;
+  for (const auto& m : names) csv << "," << m;
+  csv << ",file\n";
+  nlohmann::json js = {{"tool", versionString()},
+                       {"reference", a.reference},
+                       {"scene", a.scene},
+                       {"estimateArgs", a.estimateArgs},
+                       {"channels", a.options.channels},
+                       {"runs", nlohmann::json::array()}};
+  for (size_t i = 0; i < results.size(); ++i) {
+    const auto& r = results[i];
+    csv << i;
+    nlohmann::json jr = {{"run", i}, {"file", r.file}, {"command", r.command}};
+    for (size_t k = 0; k < g.params.size(); ++k) {
+      csv << "," << r.values[k];
+      jr["params"][g.params[k].name] = r.values[k];
+    }
+    const auto mv = metricValues(r);
+    for (size_t k = 0; k < mv.size(); ++k) {
+      csv << "," << csvNumber(mv[k]);
+      jr["metrics"][names[k]] = std::isfinite(mv[k]) ? nlohmann::json(mv[k]) : nlohmann::json(nullptr);
+    }
+    csv << "," << r.file << "\n";
+    js["runs"].push_back(jr);
+  }
+  writeTextFileAtomic((fs::path(a.outDir) / "sweep.csv").string(), csv.str());
+  writeTextFileAtomic((fs::path(a.outDir) / "sweep.json").string(), analysis::dumpJson(js) + "\n");
+}
+
+// "slots=5, paths=4": the run's parameters but the one at index skip (-1: none); "runs" where none is left.
+std::string labelOf(const Grid& g, const RunResult& r, int skip) {
+  std::string s;
+  for (size_t k = 0; k < g.params.size(); ++k)
+    if (static_cast<int>(k) != skip) s += (s.empty() ? "" : ", ") + g.params[k].name + "=" + r.values[k];
+  return s.empty() ? std::string("runs") : s;
+}
+
+struct Metric {
+  const char* title;
+  double RunResult::*field;
+};
+
+std::string errorVsTimePlot(const SweepArgs& a, const Grid& g, const std::vector<RunResult>& results) {
+  analysis::PlotSpec spec;
+  spec.title = "RMSE vs estimate time";
+  spec.xLabel = "sampling + post-processing time, s";
+  spec.yLabel = "RMSE (" + a.options.channels + ")";
+  spec.lines = false;
+  analysis::PlotSeries s;
+  s.label = "one point per run";
+  for (const auto& r : results) {
+    s.x.push_back(timeOf(r));
+    s.y.push_back(r.rmse);
+    s.pointLabels.push_back(labelOf(g, r, -1));
+  }
+  spec.series.push_back(s);
+  return "<h2>Error vs time</h2>\n" + analysis::svgPlot(spec);
+}
+
+// Metric m vs parameter k, one series per combination of the other parameters.
+std::string errorVsParamPlot(const Grid& g, size_t k, const Metric& m, const std::vector<RunResult>& results) {
+  const SweepParam& param = g.params[k];
+  analysis::PlotSpec spec;
+  spec.title = std::string(m.title) + " vs " + param.name;
+  spec.xLabel = param.name;
+  spec.yLabel = m.title;
+  if (!param.numeric) spec.xCategories = param.values;
+  std::map<std::string, analysis::PlotSeries> series;
+  std::vector<std::string> order;
+  for (const auto& r : results) {
+    const std::string key = labelOf(g, r, static_cast<int>(k));
+    if (!series.count(key)) {
+      order.push_back(key);
+      series[key].label = key;
+    }
+    auto& s = series[key];
+    if (param.numeric) {
+      s.x.push_back(std::strtod(r.values[k].c_str(), nullptr));
+    } else {
+      const auto& vals = param.values;
+      s.x.push_back(static_cast<double>(std::find(vals.begin(), vals.end(), r.values[k]) - vals.begin()));
+    }
+    s.y.push_back(r.*(m.field));
+    s.pointLabels.push_back(labelOf(g, r, -1));
+  }
+  for (const auto& key : order) spec.series.push_back(series[key]);
+  return analysis::svgPlot(spec);
+}
+
+// The plots: error vs estimate time, and error vs each parameter (RMSE, FLIP mean where FLIP ran, the leak fraction
+// where the runs have one).
+std::string plots(const SweepArgs& a, const Grid& g, const std::vector<RunResult>& results) {
+  std::vector<Metric> metrics = {{"RMSE", &RunResult::rmse}};
+  if (a.options.flip != analysis::FlipMode::Off) metrics.push_back({"FLIP mean", &RunResult::flipMean});
+  if (!results.empty() && std::isfinite(results[0].leak))
+    metrics.push_back({"leak (fraction of the shadow's darkening)", &RunResult::leak});
+  std::ostringstream svgs;
+  svgs << errorVsTimePlot(a, g, results);
+  for (size_t k = 0; k < g.params.size(); ++k) {
+    svgs << "<h2>Error vs " << g.params[k].name << "</h2>\n";
+    for (const auto& m : metrics) svgs << errorVsParamPlot(g, k, m, results);
+  }
+  return svgs.str();
+}
+
+void writeSummaryPage(const SweepArgs& a, const Grid& g, const SweepRuns& runs) {
+  std::ostringstream intro;
+  intro << "<p>reference <code>" << analysis::htmlEscape(a.reference) << "</code>; " << g.total
+        << " runs of <code>rsmref estimate " << analysis::htmlEscape(a.estimateArgs) << "</code>; " << versionString() << ". sweep.csv and sweep.json hold every number.</p>";
+  const std::string html =
+      analysis::summaryHtml("rsmref sweep", intro.str(), runs.entries, a.options.mapRange, plots(a, g, runs.results));
+  writeTextFileAtomic((fs::path(a.outDir) / "sweep.html").string(), html);
+}
+
 void run(SweepArgs& a, int& exitCode) {
   a.options.flip = analysis::parseFlipMode(a.flip);
   a.options.mapRange = analysis::parseMapRange(a.mapRange);
   analysis::requireValidPixelsPerDegree(a.options.pixelsPerDegree);
-  std::vector<SweepParam> params;
-  for (const auto& s : a.params) params.push_back(parseParam(s));
-  for (size_t i = 0; i < params.size(); ++i)
-    for (size_t j = 0; j < i; ++j)
-      if (params[i].name == params[j].name) throw Error("--param " + params[i].name + " is given twice");
-  size_t total = 1;
-  for (const auto& p : params) total *= p.values.size();
-  if (total > 10000) throw Error("the grid has " + std::to_string(total) + " points (over 10000)");
-
-  {
-    std::vector<std::string> outputs;
-    for (const char* name : {"sweep.csv", "sweep.json", "sweep.html"}) outputs.push_back((fs::path(a.outDir) / name).string());
-    for (size_t index = 0; index < total; ++index) {
-      char name[32];
-      std::snprintf(name, sizeof name, "run_%04zu", index);
-      for (const char* ext : {".exr", ".log"})
-        outputs.push_back((fs::path(a.outDir) / "runs" / (std::string(name) + ext)).string());
-      for (const char* file : {"report.json", "report.html"})
-        outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
-      for (const char* file : analysis::kPictureNames)
-        outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
-    }
-    // Each `rsmref estimate` run checks its own output against its inputs, but the sweep's own files (logs,
-    // tables) are written here: every existing file named in --estimate-args (a setup file, say) is an input too.
-    std::vector<std::string> inputs = {a.reference, a.scene};
-    for (const std::string& word : splitWords(a.estimateArgs)) {
-      const size_t eq = word.rfind("--", 0) == 0 ? word.find('=') : std::string::npos;
-      for (const std::string& candidate : {word, eq == std::string::npos ? std::string() : word.substr(eq + 1)}) {
-        std::error_code ec;
-        if (!candidate.empty() && fs::exists(candidate, ec)) inputs.push_back(candidate);
-      }
-    }
-    refuseOverwritingInputs("sweep", outputs, inputs);
-  }
+  const Grid grid = parseGrid(a);
+  refuseOverwritingSweepInputs(a, grid.total);
   requireWritableOutputFolder("sweep", a.outDir);
   Image ref;
   try {
@@ -186,213 +504,11 @@ void run(SweepArgs& a, int& exitCode) {
   fs::create_directories(runs, ec);
   if (ec) throw Error(a.outDir + ": cannot create the output folder");
 
-  const std::string self = fs::read_symlink("/proc/self/exe", ec).string();
-  if (ec) throw Error("cannot find the rsmref executable (/proc/self/exe)");
-
-  std::vector<RunResult> results;
-  // Each run's full report (runs/run_NNNN/report.html) and, for the summary page, its comparison (the first
-  // kSummaryGridRows keep their maps for the grid).
-  std::vector<analysis::SummaryEntry> entries;
-  std::vector<std::unique_ptr<analysis::CompareResult>> kept;
-  for (size_t index = 0; index < total; ++index) {
-    RunResult r;
-    size_t rest = index;
-    std::vector<size_t> pick(params.size());
-    for (size_t k = params.size(); k-- > 0;) {
-      pick[k] = rest % params[k].values.size();
-      rest /= params[k].values.size();
-    }
-    char name[32];
-    std::snprintf(name, sizeof name, "run_%04zu", index);
-    r.file = (runs / (std::string(name) + ".exr")).string();
-    const std::string log = (runs / (std::string(name) + ".log")).string();
-    std::string cmd = shellQuote(self) + " estimate";
-    if (!a.scene.empty()) cmd += " " + shellQuote(a.scene);
-    for (const auto& w : splitWords(a.estimateArgs)) cmd += " " + shellQuote(w);
-    std::string label;
-    for (size_t k = 0; k < params.size(); ++k) {
-      r.values.push_back(params[k].values[pick[k]]);
-      cmd += " --" + params[k].name + " " + shellQuote(r.values.back());
-      label += (label.empty() ? "" : " ") + params[k].name + "=" + r.values.back();
-    }
-    cmd += " -o " + shellQuote(r.file);
-    r.command = cmd;
-    std::fprintf(stderr, "sweep %zu/%zu: %s\n", index + 1, total, label.c_str());
-    const auto t0 = std::chrono::steady_clock::now();
-    // The log is written beside and renamed, like every other output, so that an interrupted sweep never leaves
-    // a torn log under the final name.
-    const std::string tmpLog = temporarySibling(log);
-    const int status = std::system((cmd + " >" + shellQuote(tmpLog) + " 2>&1 </dev/null").c_str());
-    fs::rename(tmpLog, log, ec);
-    r.secondsWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
-      throw Error("estimate failed for " + label + " (its output: " + log + ")");
-    const Image test = analysis::readComparisonInput(r.file, analysis::InputTransfer::Auto, a.options.maskChannel);
-    analysis::CompareResult c;
-    try {
-      c = analysis::runComparison(test, r.file, ref, a.reference, nullptr, a.options);
-    } catch (const analysis::MismatchError&) {
-      exitCode = 3;
-      throw;
-    } catch (const analysis::NoValidPixelsError&) {
-      exitCode = 4;
-      throw;
-    }
-    r.secondsSampling = headerNumber(test, "secondsSampling");
-    r.secondsPost = headerNumber(test, "secondsPostProcess");
-    r.rmse = c.metrics.rmse;
-    r.mae = c.metrics.mae;
-    r.relMse = c.metrics.relMse;
-    r.psnr = c.metrics.psnr;
-    r.ssim = c.metrics.ssim;
-    if (c.hasFlip) {
-      r.flipMean = c.flip.mean;
-      r.flipMedian = c.flip.weightedMedian;
-    }
-    if (c.leak) {
-      r.leak = c.leak->leakFractionOfDarkening;
-      r.overOcclusion = c.leak->overOcclusionFraction;
-      if (c.leak->hasTestNoVis) {
-        r.recovery = c.leak->shadowRecovery;
-        r.rmseSampling = c.leak->rmseSampling;
-        r.rmseVisibility = c.leak->rmseVisibility;
-      }
-    }
-    {
-      const fs::path reportDir = runs / name;
-      fs::create_directories(reportDir, ec);
-      if (ec) throw Error(reportDir.string() + ": cannot create the report folder");
-      analysis::ReportInputs in{r.file, a.reference, "", &test, &ref, &a.options};
-      nlohmann::json report = analysis::reportJson(c, in);
-      report["run"] = {{"label", label}, {"command", r.command},
-                       {"seconds", std::isfinite(r.secondsSampling)
-                                       ? r.secondsSampling + (std::isfinite(r.secondsPost) ? r.secondsPost : 0.0)
-                                       : r.secondsWall}};
-      analysis::writeReportFiles(reportDir.string(), c, test, ref, report, false);
-      analysis::SummaryEntry e{label, "runs/" + std::string(name) + "/report.html", report, nullptr};
-      if (kept.size() < static_cast<size_t>(analysis::kSummaryGridRows)) {
-        kept.push_back(std::make_unique<analysis::CompareResult>(std::move(c)));
-        e.result = kept.back().get();
-      }
-      entries.push_back(std::move(e));
-    }
-    results.push_back(r);
-  }
-
-  // sweep.csv and sweep.json
-  const std::vector<std::string> metricNames = {
-      "seconds_sampling", "seconds_post",     "seconds_wall", "rmse",  "mae", "rel_mse", "psnr", "ssim",
-      "flip_mean",        "flip_weighted_median", "leak_fraction_of_darkening", "over_occlusion_fraction",
-      "shadow_recovery",  "rmse_sampling",    "rmse_visibility"};
-  auto metricValues = [](const RunResult& r) {
-    return std::vector<double>{r.secondsSampling, r.secondsPost, r.secondsWall, r.rmse,     r.mae,
-                               r.relMse,          r.psnr,        r.ssim,        r.flipMean, r.flipMedian,
-                               r.leak,            r.overOcclusion, r.recovery,  r.rmseSampling, r.rmseVisibility};
-  };
-  std::ostringstream csv;
-  csv << "run";
-  for (const auto& p : params) csv << "," << p.name;
-  for (const auto& m : metricNames) csv << "," << m;
-  csv << ",file\n";
-  nlohmann::json js = {{"tool", versionString()},
-                       {"reference", a.reference},
-                       {"scene", a.scene},
-                       {"estimateArgs", a.estimateArgs},
-                       {"channels", a.options.channels},
-                       {"runs", nlohmann::json::array()}};
-  for (size_t i = 0; i < results.size(); ++i) {
-    const auto& r = results[i];
-    csv << i;
-    nlohmann::json jr = {{"run", i}, {"file", r.file}, {"command", r.command}};
-    for (size_t k = 0; k < params.size(); ++k) {
-      csv << "," << r.values[k];
-      jr["params"][params[k].name] = r.values[k];
-    }
-    const auto mv = metricValues(r);
-    for (size_t k = 0; k < mv.size(); ++k) {
-      csv << "," << csvNumber(mv[k]);
-      jr["metrics"][metricNames[k]] = std::isfinite(mv[k]) ? nlohmann::json(mv[k]) : nlohmann::json(nullptr);
-    }
-    csv << "," << r.file << "\n";
-    js["runs"].push_back(jr);
-  }
-  writeTextFileAtomic((fs::path(a.outDir) / "sweep.csv").string(), csv.str());
-  writeTextFileAtomic((fs::path(a.outDir) / "sweep.json").string(), analysis::dumpJson(js) + "\n");
-
-  // Plots: error vs estimate time (sampling + post-processing), and error vs each parameter with one series
-  // per combination of the other parameters.
-  auto timeOf = [](const RunResult& r) {
-    return std::isfinite(r.secondsSampling) ? (r.secondsSampling + (std::isfinite(r.secondsPost) ? r.secondsPost : 0))
-                                            : r.secondsWall;
-  };
-  auto labelOf = [&](const RunResult& r, int skip) {
-    std::string s;
-    for (size_t k = 0; k < params.size(); ++k)
-      if (static_cast<int>(k) != skip) s += (s.empty() ? "" : ", ") + params[k].name + "=" + r.values[k];
-    return s.empty() ? std::string("runs") : s;
-  };
-  std::ostringstream svgs;
-  struct Metric {
-    const char* title;
-    double RunResult::*field;
-  };
-  std::vector<Metric> metrics = {{"RMSE", &RunResult::rmse}};
-  if (a.options.flip != analysis::FlipMode::Off) metrics.push_back({"FLIP mean", &RunResult::flipMean});
-  if (!results.empty() && std::isfinite(results[0].leak))
-    metrics.push_back({"leak (fraction of the shadow's darkening)", &RunResult::leak});
-  {
-    analysis::PlotSpec spec;
-    spec.title = "RMSE vs estimate time";
-    spec.xLabel = "sampling + post-processing time, s";
-    spec.yLabel = "RMSE (" + a.options.channels + ")";
-    spec.lines = false;
-    analysis::PlotSeries s;
-    s.label = "one point per run";
-    for (const auto& r : results) {
-      s.x.push_back(timeOf(r));
-      s.y.push_back(r.rmse);
-      s.pointLabels.push_back(labelOf(r, -1));
-    }
-    spec.series.push_back(s);
-    svgs << "<h2>Error vs time</h2>\n" << analysis::svgPlot(spec);
-  }
-  for (size_t k = 0; k < params.size(); ++k) {
-    svgs << "<h2>Error vs " << params[k].name << "</h2>\n";
-    for (const auto& m : metrics) {
-      analysis::PlotSpec spec;
-      spec.title = std::string(m.title) + " vs " + params[k].name;
-      spec.xLabel = params[k].name;
-      spec.yLabel = m.title;
-      if (!params[k].numeric) spec.xCategories = params[k].values;
-      std::map<std::string, analysis::PlotSeries> series;
-      std::vector<std::string> order;
-      for (const auto& r : results) {
-        const std::string key = labelOf(r, static_cast<int>(k));
-        if (!series.count(key)) {
-          order.push_back(key);
-          series[key].label = key;
-        }
-        auto& s = series[key];
-        if (params[k].numeric) {
-          s.x.push_back(std::strtod(r.values[k].c_str(), nullptr));
-        } else {
-          const auto& vals = params[k].values;
-          s.x.push_back(static_cast<double>(std::find(vals.begin(), vals.end(), r.values[k]) - vals.begin()));
-        }
-        s.y.push_back(r.*(m.field));
-        s.pointLabels.push_back(labelOf(r, -1));
-      }
-      for (const auto& key : order) spec.series.push_back(series[key]);
-      svgs << analysis::svgPlot(spec);
-    }
-  }
-  std::ostringstream intro;
-  intro << "<p>reference <code>" << analysis::htmlEscape(a.reference) << "</code>; " << total
-        << " runs of <code>rsmref estimate " << analysis::htmlEscape(a.estimateArgs) << "</code>; " << versionString() << ". sweep.csv and sweep.json hold every number.</p>";
-  const std::string html =
-      analysis::summaryHtml("rsmref sweep", intro.str(), entries, a.options.mapRange, svgs.str());
-  writeTextFileAtomic((fs::path(a.outDir) / "sweep.html").string(), html);
-  std::printf("%zu runs; wrote %s, %s and %s\n", total, (fs::path(a.outDir) / "sweep.csv").c_str(),
+  SweepRuns done;
+  for (size_t index = 0; index < grid.total; ++index) runPoint(a, grid, index, runs, ref, exitCode, done);
+  writeTables(a, grid, done.results);
+  writeSummaryPage(a, grid, done);
+  std::printf("%zu runs; wrote %s, %s and %s\n", grid.total, (fs::path(a.outDir) / "sweep.csv").c_str(),
               (fs::path(a.outDir) / "sweep.json").c_str(), (fs::path(a.outDir) / "sweep.html").c_str());
 }
 

@@ -1,0 +1,138 @@
+// rsmref sweep runs each grid point in process, through `rsmref estimate`'s own parser and pipeline (issue 19):
+// it works with PATH empty and its executable deleted while it runs (a sweep that started child rsmref
+// processes, through std::system or otherwise, would fail there), each run's EXR holds the same pixels as the
+// `rsmref estimate` command recorded for it, and a run the estimate command refuses fails the sweep with the
+// command's own message in the run's log.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/core/image.h"
+#include "tests/support.h"
+
+extern char** environ;
+
+using namespace rsmref;
+using test::shellQuote;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kSize = " --resolution 24x24 --rsm-size 32";
+
+std::string makeReference(const std::string& dir) {
+  const auto r = test::runCommand(test::rsmrefBinary() + " reference" + kSize + " -q -o " + shellQuote(dir + "/ref.exr"));
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  return dir + "/ref.exr";
+}
+
+// Runs argv with PATH empty and stdout/stderr to files in dir; once the process runs the executable, the
+// executable is deleted. Returns the exit status (-1 where it could not be started).
+int runThenDeleteExecutable(const std::vector<std::string>& argv, const std::string& dir) {
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, 1, (dir + "/out.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&files, 2, (dir + "/err.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<char*> args;
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  char path[] = "PATH=";
+  char* env[] = {path, nullptr};
+  pid_t pid = 0;
+  const int spawned = posix_spawn(&pid, argv[0].c_str(), &files, nullptr, args.data(), env);
+  posix_spawn_file_actions_destroy(&files);
+  if (spawned != 0) return -1;
+  // posix_spawn may return before the child has executed the file: wait until /proc shows it running it.
+  const std::string exe = "/proc/" + std::to_string(pid) + "/exe";
+  for (int i = 0; i < 2000; ++i) {
+    std::error_code ec;
+    if (fs::read_symlink(exe, ec) == fs::path(argv[0])) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  fs::remove(argv[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+}  // namespace
+
+TEST(CliSweep, RunsInProcessWithPathEmptyAndItsExecutableDeleted) {
+  const std::string dir = test::makeTempDir("cli-sweep-inproc");
+  const std::string ref = makeReference(dir);
+  const std::string copy = dir + "/rsmref-copy";
+  fs::copy_file(test::rsmrefBinary(), copy);
+  fs::permissions(copy, fs::perms::owner_all);
+  const int status = runThenDeleteExecutable({copy, "sweep", "--reference", ref, "--param", "slots=1,5",
+                                              "--estimate-args", kSize, "-o", dir + "/sweep"},
+                                             dir);
+  EXPECT_FALSE(fs::exists(copy));
+  ASSERT_EQ(status, 0) << test::readFileBytes(dir + "/err.txt");
+  const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
+  ASSERT_EQ(j["runs"].size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const std::string log = test::readFileBytes(dir + "/sweep/runs/run_000" + std::to_string(i) + ".log");
+    EXPECT_NE(log.find(": mlb estimate of "), std::string::npos) << log;
+    EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;
+    EXPECT_TRUE(j["runs"][i]["metrics"]["rmse"].is_number());
+  }
+}
+
+// Each run's EXR has exactly the pixels (every channel, every bit) of the estimate command the sweep records for
+// it, run as its own process.
+TEST(CliSweep, EachRunIsTheEstimateCommandItRecords) {
+  const std::string dir = test::makeTempDir("cli-sweep-same");
+  const std::string ref = makeReference(dir);
+  auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                            " --param method=radial,mlb --param slots=3" + " --estimate-args " +
+                            shellQuote(kSize + " --seed 7") + " -o " + shellQuote(dir + "/sweep"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
+  ASSERT_EQ(j["runs"].size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const std::string swept = j["runs"][i]["file"].get<std::string>();
+    const std::string direct = dir + "/direct" + std::to_string(i) + ".exr";
+    std::string command = j["runs"][i]["command"].get<std::string>();
+    command = command.substr(0, command.rfind(" -o ")) + " -o " + shellQuote(direct);
+    r = test::runCommand(command);
+    ASSERT_EQ(r.exitCode, 0) << command << ": " << r.err;
+    const Image a = readImage(swept), b = readImage(direct);
+    ASSERT_EQ(a.channels, b.channels);
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << command;
+    EXPECT_EQ(a.strings.at("rsmref:params"), b.strings.at("rsmref:params"));
+  }
+}
+
+// A run that `rsmref estimate` refuses stops the sweep naming the run's log, which holds the one line the
+// command prints for it.
+TEST(CliSweep, ARefusedRunFailsWithTheCommandsMessageInItsLog) {
+  const std::string dir = test::makeTempDir("cli-sweep-refused");
+  const std::string ref = makeReference(dir);
+  const std::string args = kSize + " --no-such-flag";
+  const auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                                  " --param slots=2 --estimate-args " + shellQuote(args) + " -o " +
+                                  shellQuote(dir + "/sweep"));
+  EXPECT_EQ(r.exitCode, 1);
+  const std::string log = dir + "/sweep/runs/run_0000.log";
+  EXPECT_NE(r.err.find("estimate failed for slots=2 (its output: " + log + ")"), std::string::npos) << r.err;
+  const auto direct = test::runCommand(test::rsmrefBinary() + " estimate" + args + " --slots 2 -o " +
+                                       shellQuote(dir + "/direct.exr"));
+  EXPECT_NE(direct.exitCode, 0);
+  EXPECT_NE(direct.err.find("--no-such-flag"), std::string::npos) << direct.err;
+  EXPECT_EQ(test::readFileBytes(log), direct.err);
+}
