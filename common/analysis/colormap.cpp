@@ -8,6 +8,11 @@ namespace rsmref::analysis {
 // matplotlib's "magma" (S. van der Walt and N. Smith, 2015), the 256 sRGB entries of _magma_data in
 // lib/matplotlib/_cm_listed.py (from github.com/BIDS/colormap, released under CC0). The FLIP tool's error map
 // uses the same table (NVlabs/flip, python/data.py get_magma_map).
+// OpenImageIO's ImageBufAlgo::color_map(src, channel, "magma") is not a replacement: 2.4.7 holds its magma as knots
+// in linear light, interpolated linearly between them. Evaluated at this table's 256 entry centres (i / 255), no
+// entry is bit-identical, the largest difference is 0.288 (entry 72, linear against sRGB), and even with its values
+// sRGB-encoded it is 0.023 (entry 6): 519 of the 768 8-bit channel values would differ, by up to 6 levels. The
+// error maps must match FLIP's, so the table stays (measured 2026-12-18, issue 19).
 const std::array<std::array<float, 3>, 256>& magmaTable() {
   static const std::array<std::array<float, 3>, 256> table = {{
     {0.001462, 0.000466, 0.013866}, {0.002258, 0.001295, 0.018331}, {0.003279, 0.002305, 0.023708}, {0.004512, 0.003490, 0.029965},
