@@ -4,6 +4,8 @@
 #include <cmath>
 #include <set>
 
+#include <OpenImageIO/strutil.h>
+
 #include "common/analysis/colormap.h"
 #include "common/analysis/compare.h"
 #include "common/analysis/error_maps.h"
@@ -95,12 +97,22 @@ TEST(ErrorMaps, LegendIsDrawnUnderTheImage) {
   EXPECT_NEAR(back.pixels[0] * 255.0f, 0.0f, 0.5f);
 }
 
+// The report page embeds its PNGs and float planes with OpenImageIO's encoder: it must stay RFC 4648 base64
+// (standard alphabet, '=' padding, no line breaks), binary bytes included.
 TEST(Report, Base64MatchesRfc4648Vectors) {
-  EXPECT_EQ(base64Encode(""), "");
-  EXPECT_EQ(base64Encode("f"), "Zg==");
-  EXPECT_EQ(base64Encode("fo"), "Zm8=");
-  EXPECT_EQ(base64Encode("foo"), "Zm9v");
-  EXPECT_EQ(base64Encode("foobar"), "Zm9vYmFy");
+  using OIIO::Strutil::base64_encode;
+  EXPECT_EQ(base64_encode(""), "");
+  EXPECT_EQ(base64_encode("f"), "Zg==");
+  EXPECT_EQ(base64_encode("fo"), "Zm8=");
+  EXPECT_EQ(base64_encode("foo"), "Zm9v");
+  EXPECT_EQ(base64_encode("foob"), "Zm9vYg==");
+  EXPECT_EQ(base64_encode("fooba"), "Zm9vYmE=");
+  EXPECT_EQ(base64_encode("foobar"), "Zm9vYmFy");
+  EXPECT_EQ(base64_encode(std::string("\0\xff\xfe\x80", 4)), "AP/+gA==");  // the last two sextets of the alphabet
+  // 3000 bytes 0xfb are 1000 groups "+/v7" in one line, with no line break every 76 characters (RFC 2045).
+  std::string groups;
+  for (int i = 0; i < 1000; ++i) groups += "+/v7";
+  EXPECT_EQ(base64_encode(std::string(3000, '\xfb')), groups);
 }
 
 TEST(MapRange, ParsesMaxPercentilesAndValues) {

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
+#include <OpenImageIO/strutil.h>
 
 #include "common/core/color.h"
 #include "common/core/error.h"
@@ -22,17 +23,7 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 std::string base64(const std::vector<unsigned char>& data) {
-  static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (size_t i = 0; i < data.size(); i += 3) {
-    const uint32_t b0 = data[i], b1 = i + 1 < data.size() ? data[i + 1] : 0, b2 = i + 2 < data.size() ? data[i + 2] : 0;
-    const uint32_t v = (b0 << 16) | (b1 << 8) | b2;
-    out += table[(v >> 18) & 63];
-    out += table[(v >> 12) & 63];
-    out += i + 1 < data.size() ? table[(v >> 6) & 63] : '=';
-    out += i + 2 < data.size() ? table[v & 63] : '=';
-  }
-  return out;
+  return OIIO::Strutil::base64_encode(OIIO::string_view(reinterpret_cast<const char*>(data.data()), data.size()));
 }
 
 // Builds a glTF document with one binary buffer; accessors are appended tightly packed.

@@ -157,7 +157,4 @@ std::string dumpJson(const nlohmann::json& j, int indent = 2);
 // A short plain-text summary table for stdout.
 std::string summaryText(const CompareResult& result);
 
-// RFC 4648 base64.
-std::string base64Encode(const std::string& bytes);
-
 }  // namespace rsmref::analysis

@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <OpenImageIO/strutil.h>  // base64_encode (RFC 4648)
+
 #include "common/analysis/report.h"
 #include "common/analysis/report_viewer.h"
 #include "common/core/error.h"
@@ -52,7 +54,7 @@ std::string scriptJson(const json& j) {
   return o;
 }
 
-std::string pngUri(const std::string& bytes) { return "data:image/png;base64," + base64Encode(bytes); }
+std::string pngUri(const std::string& bytes) { return "data:image/png;base64," + OIIO::Strutil::base64_encode(bytes); }
 
 // The planes as little-endian float32, plane after plane.
 std::string planeBytes(const std::vector<PixelPlane>& planes) {
@@ -130,7 +132,7 @@ std::string viewerHtml(int width, int height, int base, int columns, const std::
   if (!planes.empty()) cfg["data"] = "pixel-data";
   h << "<script type=\"application/json\" id=\"viewer-config\">" << scriptJson(cfg) << "</script>\n";
   if (!planes.empty())
-    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">" << base64Encode(planeBytes(planes))
+    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">" << OIIO::Strutil::base64_encode(planeBytes(planes))
       << "</script>\n";
   h << "<script>" << kReportViewerJs << "</script>\n";
   return h.str();
