@@ -10,6 +10,7 @@
 #include "common/analysis/report.h"
 #include "common/analysis/report_viewer.h"
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/image.h"
 
 namespace rsmref::analysis {

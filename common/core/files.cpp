@@ -247,6 +247,8 @@ void writeFileAtomic(const std::string& path, const std::string& bytes) {
   writeFileAtomic(path, [&](CheckedWriter& out) { out.append(bytes.data(), bytes.size()); });
 }
 
+void writeTextFileAtomic(const std::string& path, const std::string& text) { writeFileAtomic(path, text); }
+
 int removeStaleTemporaries(const std::string& path, double minAgeSeconds) {
   const fs::path p(path);
   const std::string prefix = "." + p.stem().string() + ".tmp", ext = p.extension().string();

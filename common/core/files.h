@@ -74,6 +74,8 @@ class CheckedWriter {
 // way). Stale temporaries of path left by killed processes are removed afterwards (removeStaleTemporaries).
 void writeFileAtomic(const std::string& path, const std::function<void(CheckedWriter&)>& write);
 void writeFileAtomic(const std::string& path, const std::string& bytes);
+// Writes text to path atomically (writeFileAtomic: every write checked, renamed only whole).
+void writeTextFileAtomic(const std::string& path, const std::string& text);
 
 // Removes the temporaries of path ("dir/.name.tmp<pid>_<n>.ext", temporarySibling's pattern, nothing else) whose
 // writer is gone: the pid is not this process's, no process of that pid exists here (kill(pid, 0) fails with

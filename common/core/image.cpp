@@ -665,6 +665,4 @@ void writePng8(const std::string& path, int width, int height, int channels, con
   writeWithOpenImageIO(path, "png", "a PNG", spec, TypeDesc::UINT8, pixels.data());
 }
 
-void writeTextFileAtomic(const std::string& path, const std::string& text) { writeFileAtomic(path, text); }
-
 }  // namespace rsmref

@@ -96,7 +96,4 @@ void checkExrHeader(const std::string& file, const unsigned char* data, size_t s
 // Writes an 8-bit sRGB-encoded PNG atomically from linear values in [0, 1] (clamped). channels: 1, 3 or 4.
 void writePng8(const std::string& path, int width, int height, int channels, const std::vector<uint8_t>& pixels);
 
-// Writes text to path atomically (writeFileAtomic, common/core/files.h: every write checked, renamed only whole).
-void writeTextFileAtomic(const std::string& path, const std::string& text);
-
 }  // namespace rsmref

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/json_text.h"
 #include "common/core/image.h"
 #include "common/core/version.h"
