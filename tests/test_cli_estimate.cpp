@@ -12,7 +12,10 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/channels.h"
+#include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/estimate/golden.h"
+#include "common/estimate/post_process.h"
 #include "tests/support.h"
 
 namespace rsmref {
@@ -154,6 +157,29 @@ TEST(CliEstimate, BlurWeightsMustBeFiniteAndNonNegative) {
       EXPECT_NE(r.err.find("must be a finite number >= 0"), std::string::npos) << flag << " " << v << ": " << r.err;
       EXPECT_FALSE(std::filesystem::exists(dir + "/e.exr")) << flag << " " << v;
     }
+}
+
+// One limit, one message: 129 taps per axis (radius 64, what the GL port's blur.comp holds) for estimate's
+// --blur-size and a golden set's blurSize alike (the golden reader once allowed 255, which the blur then refused).
+TEST(CliEstimate, BlurSizeHasOneLimitForEstimateAndGoldenParameters) {
+  for (int size : {1, 17, 129}) EXPECT_EQ(blurSizeProblem(size), "") << size;
+  for (int size : {-1, 0, 2, 128, 131, 255}) EXPECT_EQ(blurSizeProblem(size), "must be odd and in [1, 129]") << size;
+  const std::string dir = test::makeTempDir("cliest");
+  const auto over = test::runCommand(estimate("--blur-size 131 -o " + dir + "/e.exr"));
+  EXPECT_EQ(over.exitCode, 1) << over.err;
+  EXPECT_NE(over.err.find("--blur-size must be odd and in [1, 129]"), std::string::npos) << over.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/e.exr"));
+  const auto largest = test::runCommand(estimate("--blur-size 129 -o " + dir + "/e.exr"));
+  EXPECT_EQ(largest.exitCode, 0) << largest.err;
+  for (int size : {131, 255}) {
+    try {
+      goldenParamsFromJson(nlohmann::json{{"blurSize", size}}, "params.json");
+      ADD_FAILURE() << "blurSize " << size << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.problem(), "parameter 'blurSize' must be odd and in [1, 129]") << size;
+    }
+  }
+  EXPECT_EQ(goldenParamsFromJson(nlohmann::json{{"blurSize", 129}}, "params.json").blur.size, 129);
 }
 
 TEST(CliEstimate, BadInputsAreOneLineErrors) {

@@ -261,8 +261,8 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
     else throw InputError(file, "unknown parameter '" + key + "'");
   }
   if (p.rsmSize < 1 || p.rsmSize > 8192) throw InputError(file, "parameter 'rsmSize' must be in [1, 8192]");
-  if (p.blur.size < 1 || p.blur.size % 2 == 0 || p.blur.size > 255)
-    throw InputError(file, "parameter 'blurSize' must be odd, in [1, 255]");
+  if (const std::string problem = blurSizeProblem(p.blur.size); !problem.empty())
+    throw InputError(file, "parameter 'blurSize' " + problem);
   p.estimate.fp16 = p.fp16;
   return p;
 }

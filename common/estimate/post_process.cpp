@@ -156,9 +156,14 @@ void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, i
 
 }  // namespace
 
+std::string blurSizeProblem(int size) {
+  if (size >= 1 && size <= kMaxBlurSize && size % 2 == 1) return "";
+  return "must be odd and in [1, " + std::to_string(kMaxBlurSize) + "]";
+}
+
 void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vector<glm::vec3>*> signals) {
   if (!o.enabled) return;
-  if (o.size < 1 || o.size > 129 || o.size % 2 == 0) throw Error("--blur-size must be odd and in [1, 129]");
+  if (const std::string problem = blurSizeProblem(o.size); !problem.empty()) throw Error("--blur-size " + problem);
   if (!(o.depthTolerance > 0.0f)) throw Error("--blur-depth-tolerance must be > 0");
   const int radius = o.size / 2;
   const float sigma = std::max(0.5f, static_cast<float>(o.size - 1) / 4.0f);

@@ -14,6 +14,7 @@
 //   linear depth), e = 8; d and n from the G-buffer; taps outside the image or without a surface get 0, and the
 //   result is Σ w E / Σ w (the centre tap always counts). A 17×17 2-D filter is 8.5× the work for the same
 //   support; the separable form is exact for the Gaussian factor and an approximation for the edge factors.
+#include <string>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -31,6 +32,13 @@ struct BlurOptions {
   float normalExponent = 8.0f; // applied as an integer power when integral
   bool separable = true;       // false: the full size × size 2-D filter (for comparing)
 };
+
+// The largest blur size, 129 taps per axis (radius 64): what the GL port's blur.comp holds (kMaxRadius), so that
+// every parameter set the CPU estimator accepts, a port can run too.
+inline constexpr int kMaxBlurSize = 129;
+// "" for a valid blur size (odd, in [1, kMaxBlurSize]), else the one message of every reader of a size (the CLI,
+// golden parameters, the GL port): "must be odd and in [1, 129]".
+std::string blurSizeProblem(int size);
 
 // Bilinear upsampling of an indirect-resolution signal to the G-buffer (pixels without a surface get 0).
 std::vector<glm::vec3> upsampleIndirect(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,

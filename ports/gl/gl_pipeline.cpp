@@ -26,6 +26,7 @@ namespace {
 
 constexpr int kMaxSlots = 32;       // sampling.comp
 constexpr int kMaxBlurRadius = 64;  // blur.comp
+static_assert(2 * kMaxBlurRadius + 1 == kMaxBlurSize, "the CPU's blur-size limit is what blur.comp holds");
 
 // One vertex of the expanded (non-indexed) triangle list: per-triangle data (the face normal) needs no
 // provoking-vertex convention that way.
@@ -169,8 +170,8 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
     throw Error("rsmref-gl: --paths and --samples-per-path must be in [1, 4096]");
   if (!(eo.rmax > 0.0f && eo.rmax <= 4.0f)) throw Error("rsmref-gl: --rmax must be in (0, 4]");
   if (!(eo.indirectScale > 0.0f && eo.indirectScale <= 1.0f)) throw Error("rsmref-gl: --indirect-scale must be in (0, 1]");
-  if (params.blur.size < 1 || params.blur.size % 2 == 0 || params.blur.size / 2 > kMaxBlurRadius)
-    throw Error("rsmref-gl: --blur-size must be odd and in [1, " + std::to_string(2 * kMaxBlurRadius + 1) + "]");
+  if (const std::string problem = blurSizeProblem(params.blur.size); !problem.empty())
+    throw Error("rsmref-gl: --blur-size " + problem);
   if (params.shadowKernel < 1 || params.shadowKernel > kMaxShadowKernel)
     throw Error("rsmref-gl: --shadow-kernel must be in [1, " + std::to_string(kMaxShadowKernel) + "]");
   if (!params.blur.separable) throw Error("rsmref-gl implements the separable blur only");
