@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 #include "common/core/color.h"
 #include "common/core/parallel.h"
@@ -14,7 +13,7 @@ namespace rsmref::analysis {
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+constexpr double kPi = 3.14159265358979323846;  // std::numbers::pi, which is C++20
 // flip_api.py compute_ldrflip: colour and feature exponents.
 constexpr double kQc = 0.7, kQf = 0.5;
 // flip_api.py redistribute_errors.

@@ -1,6 +1,6 @@
-#include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -65,7 +65,8 @@ std::string planeBytes(const std::vector<PixelPlane>& planes) {
   bytes.reserve(4 * n);
   for (const auto& p : planes)
     for (float v : p.values) {
-      const uint32_t u = std::bit_cast<uint32_t>(v);
+      uint32_t u;
+      std::memcpy(&u, &v, sizeof u);
       for (int k = 0; k < 4; ++k) bytes += static_cast<char>((u >> (8 * k)) & 0xff);
     }
   return bytes;
