@@ -1,6 +1,7 @@
-// readExr's own header check (docs/hardening.md): absurd, deep, truncated or malformed headers are refused with
-// a message naming the file and the problem before OpenEXR sees the file. The inputs are the hand-made ones of
-// tests/fuzz-regressions/exr (fuzz/make_exr_regressions.py), byte-patched copies of a valid 4x3 dump.
+// readExr's own header check (docs/hardening.md, "The EXR header check"): what OpenEXR 3.1 misses itself (huge
+// allocations, headers it reads out of step, misleading messages) is refused with a message naming the file and
+// the problem before OpenEXR sees the file; the rest is left to OpenEXR, whose refusals are one line naming the
+// file too. The inputs are the hand-made ones of tests/fuzz-regressions/exr (fuzz/make_exr_regressions.py).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -48,22 +49,21 @@ TEST(ExrHeader, AbsurdDataWindowsAreRefusedBeforeOpening) {
   EXPECT_EQ(problemOf(input("data-window-1x2e9.exr")), "the data window is 1x2000000001, over the limit of 268435456 pixels");
   EXPECT_EQ(problemOf(input("data-window-int-overflow.exr")),
             "the data window is 4294967295x3, over the limit of 268435456 pixels");
-  EXPECT_EQ(problemOf(input("data-window-inverted.exr")), "the data window is empty or inverted");
+  // OpenEXR allocates its scan line buffers from the window when it opens the file: over 1 GiB for this 1-line file.
+  EXPECT_EQ(problemOf(input("oom-window-268435457x1-scanline-buffer.exr")),
+            "the data window is 268435457x1, over the limit of 268435456 pixels");
+  // An inverted window is OpenEXR's to refuse.
+  EXPECT_NE(problemOf(input("data-window-inverted.exr")).find("Invalid data window in image header"), std::string::npos);
   // The limit is the caller's: the valid 4x3 file is refused under 11 pixels.
   EXPECT_EQ(problemOf(input("ok-4x3-flux.exr"), 11), "the data window is 4x3, over the limit of 11 pixels");
   EXPECT_EQ(problemOf(input("ok-4x3-flux.exr"), 12), "");
 }
 
-TEST(ExrHeader, ChunkTableLargerThanTheFileIsRefused) {
-  // A 1 x 2^27 window passes the pixel limit but needs 2^27 offset-table entries (1 GiB) in a 903-byte file.
-  const std::string dir = test::makeTempDir("exrheader");
-  std::ifstream in(input("data-window-1x2e9.exr"), std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const size_t at = bytes.find(std::string("dataWindow\0box2i\0", 17)) + 17 + 4 + 12;
-  const int32_t yMax = (1 << 27) - 1;
-  bytes.replace(at, 4, reinterpret_cast<const char*>(&yMax), 4);
-  std::ofstream(dir + "/tall.exr", std::ios::binary) << bytes;
-  EXPECT_EQ(problemOf(dir + "/tall.exr"), "truncated: the header needs 134217728 chunks but the file has only 903 bytes");
+TEST(ExrHeader, ChunkTablesLargerThanTheFileAreOpenEXRsToRefuse) {
+  // A 1 x 2^27 window passes the pixel limit but needs 2^27 offset-table entries (1 GiB) in a 1-line file: OpenEXR
+  // 3.1.5 checks the table against the file before it allocates (measured under ASan, issue 19).
+  EXPECT_NE(problemOf(input("window-1x134217728-chunk-table-past-end.exr")).find("Unexpected end of file"),
+            std::string::npos);
 }
 
 TEST(ExrHeader, MalformedHeadersAreRefused) {
@@ -73,6 +73,13 @@ TEST(ExrHeader, MalformedHeadersAreRefused) {
   EXPECT_EQ(problemOf(input("attribute-size-past-end.exr")), "truncated or malformed OpenEXR header");
   EXPECT_EQ(problemOf(input("empty.exr")), "not an OpenEXR file (no EXR magic number)");
   EXPECT_EQ(problemOf(input("not-exr.exr")), "not an OpenEXR file (no EXR magic number)");
+  // A real deep file (OpenImageIO's write_deep_image): OpenImageIO would say "called OpenEXRInput::
+  // read_native_scanlines without an open file".
+  EXPECT_EQ(problemOf(input("deep-scanline-4x3.exr")), "deep OpenEXR parts are not supported (a dump is a flat image)");
+  // OpenEXR's "Unexpected end of file" would be about a whole file.
+  EXPECT_EQ(problemOf(input("no-data-window.exr")), "the header has no dataWindow");
+  // A string value that runs past the end: OpenEXR allocates the declared 1 GiB before it finds the end.
+  EXPECT_EQ(problemOf(input("oom-string-size-1GiB-past-end.exr")), "truncated or malformed OpenEXR header");
   // The header is fine, the pixels are cut off: OpenEXR's own error, still one line naming the file.
   EXPECT_NE(problemOf(input("truncated-pixels.exr")).find("cannot read pixels"), std::string::npos);
 }
@@ -83,8 +90,40 @@ TEST(ExrHeader, FixedSizeAttributesMustDeclareTheirSize) {
   EXPECT_EQ(problemOf(input("oom-m44f-declared-0-bytes.exr")),
             "attribute 'rsmref:cameraFromWorld' of type m44f declares 0 bytes, not 64");
   // fuzz_exr: the same with a channel list under another name, which OpenEXR reads up to its terminator.
-  EXPECT_EQ(problemOf(input("oom-chlist-attribute-shorter-than-declared.exr")),
-            "channel list 's': channel 'E_ind.B' is subsampled, which is not supported");
+  EXPECT_EQ(problemOf(input("oom-chlist-attribute-shorter-than-declared.exr")), "truncated or malformed OpenEXR header");
+  // A float vector of 6 bytes: OpenEXR reads one float, takes the 2 bytes left and the next attribute's name and
+  // type as an attribute of 1.3 GB, and allocated it.
+  EXPECT_EQ(problemOf(input("oom-floatvector-6-bytes.exr")),
+            "attribute 'fv' is a floatvector of 6 bytes, not a multiple of 4");
+  // An ID manifest: OpenEXR misreads the header after it and reports "Unexpected end of file" for whole pixels.
+  EXPECT_EQ(problemOf(input("idmanifest-pixels-whole.exr")),
+            "attribute 'idm' is an ID manifest, which is not supported in a dump");
+}
+
+TEST(ExrHeader, TilesOverThePixelLimitAreRefusedBeforeOpenEXRAllocatesATileBuffer) {
+  // 4000 x 4000 tiles of 8 float channels for a 4x3 image: OpenEXR reserved 512 MB a tile buffer when it opened it
+  // (peak RSS 627 MB). Under the fuzz targets' limit of 2^20 pixels it is refused first.
+  EXPECT_EQ(problemOf(input("tile-4000-square-8-channels.exr"), int64_t(1) << 20),
+            "tile size 4000x4000 is over the limit of 1048576 pixels");
+}
+
+// Malformations OpenEXR (or OpenImageIO) refuses itself: the header check leaves them alone, and the refusal is
+// still one line naming the file (problemOf checks both), with OpenEXR's reason.
+TEST(ExrHeader, WhatOpenEXRRefusesItselfIsLeftToIt) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"version-3.exr", "Cannot read version 3 image files"},
+      {"version-flag-unknown.exr", "unrecognized flags"},
+      {"preview-1e5-square-in-8-bytes.exr", "Mismatch between Preview Image Attribute size and dimensions"},
+      {"stringvector-negative-length.exr", "Invalid size field reading stringvector attribute"},
+      {"chlist-pixel-type-7.exr", "Pixel type of \"B\" image channel is invalid"},
+      {"chlist-subsampled.exr", "subsampling factor"},
+      {"chlist-empty.exr", "Missing or empty channel list in header"},
+      {"compression-42.exr", "Unknown compression type in image header"},
+      {"tiled-without-tiles.exr", "Tiled image has no tile description attribute"},
+      {"tile-2e30-square.exr", "Tile size too large for OpenEXR format"},
+  };
+  for (const auto& [file, reason] : cases)
+    EXPECT_NE(problemOf(input(file)).find(reason), std::string::npos) << file << ": " << problemOf(input(file));
 }
 
 TEST(ExrHeader, OpenImageIOsConversionBufferCountsAgainstTheMemoryLimit) {

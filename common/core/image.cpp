@@ -248,9 +248,10 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
     throw InputError(path, "image is " + std::to_string(spec0.width) + "x" + std::to_string(spec0.height) +
                                ", over the limit of " + std::to_string(maxPixels) + " pixels");
   const std::string formatName = in->format_name();
-  // Parts with part 0's data window (a multi-part OpenEXR file); readExr's header check allows at most 64.
+  // Parts with part 0's data window (a multi-part OpenEXR file), of at most 64 parts.
   std::vector<std::pair<int, ImageSpec>> parts = {{0, spec0}};
   if (formatName == "openexr") {
+    if (in->seek_subimage(64, 0)) throw InputError(path, "more than 64 parts in a multi-part OpenEXR file");
     for (int s = 1; s < 64 && in->seek_subimage(s, 0); ++s) {
       const ImageSpec& sp = in->spec();
       if (sp.x == spec0.x && sp.y == spec0.y && sp.width == spec0.width && sp.height == spec0.height &&
@@ -433,6 +434,8 @@ namespace {
 // OpenEXR file layout (openexr.com, "OpenEXR File Layout"): magic, version word, then per part a list of
 // attributes (name\0 type\0 int32 size, value) closed by an empty name; a multi-part file closes the list of
 // headers with one more empty name. Then the chunk offset tables, 8 bytes per chunk, then the chunks.
+// The walk exists for the checks OpenEXR 3.1 (through OpenImageIO 2.4) misses; every other malformation is OpenEXR's
+// to refuse (docs/hardening.md, "What the OpenEXR header check keeps").
 class ExrHeaderReader {
  public:
   ExrHeaderReader(const std::string& file, const unsigned char* data, size_t size)
@@ -503,36 +506,86 @@ int32_t readI32(const unsigned char* p) {
   return v;
 }
 
-// Scan lines per chunk of each compression (OpenEXR's ImfCompression.h order), for the offset-table size.
-int linesPerChunk(int compression) {
-  static const int lines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
-  return compression >= 0 && compression < 10 ? lines[compression] : 0;
+// What one part's header declares that the checks below need.
+struct ExrPartHeader {
+  bool haveWindow = false, haveTiles = false;
+  int64_t width = 0, height = 0, tileW = 0, tileH = 0;
+  std::string type;
+};
+
+// A channel list, of any name: OpenEXR parses every chlist-typed attribute up to its terminator, not up to its
+// declared size, so the two must agree (fuzz_exr: an attribute 's' of type chlist, shorter than its declared size,
+// put OpenEXR out of step and made it allocate 1.6 GB). Pixel types and sampling are OpenEXR's and OpenImageIO's
+// to refuse ("Pixel type of "B" image channel is invalid", "Subsampled channels are not supported").
+void checkChannelList(const ExrHeaderReader& r, const std::string& file, const std::string& in,
+                      const unsigned char* v, int32_t size, size_t maxName) {
+  ExrHeaderReader c(file, v, static_cast<size_t>(size));
+  while (!c.name(maxName).empty()) c.bytes(16);  // pixel type, pLinear and 3 reserved bytes, x and y sampling
+  if (!c.atEnd()) r.fail(in + "ends before its declared size");
+}
+
+// Checks one attribute's value where OpenEXR reads it by its type rather than by its declared size, and keeps
+// what the part's checks need.
+void checkAttribute(const ExrHeaderReader& r, const std::string& file, const std::string& where,
+                    const std::string& name, const std::string& typeName, const unsigned char* v, int32_t size,
+                    size_t maxName, ExrPartHeader& part) {
+  if (const int fixed = fixedAttributeSize(typeName); fixed >= 0 && size != fixed)
+    r.fail(where + "attribute '" + name + "' of type " + typeName + " declares " + std::to_string(size) +
+           " bytes, not " + std::to_string(fixed));
+  if (typeName == "floatvector" && size % 4 != 0)
+    r.fail(where + "attribute '" + name + "' is a floatvector of " + std::to_string(size) + " bytes, not a multiple of 4");
+  if (typeName == "idmanifest") r.fail(where + "attribute '" + name + "' is an ID manifest, which is not supported in a dump");
+  if (typeName == "chlist")
+    checkChannelList(r, file, name == "channels" ? where + "the channel list " : where + "channel list '" + name + "' ",
+                     v, size, maxName);
+  if (name == "dataWindow" && typeName == "box2i") {
+    part.width = int64_t(readI32(v + 8)) - readI32(v) + 1;
+    part.height = int64_t(readI32(v + 12)) - readI32(v + 4) + 1;
+    part.haveWindow = true;
+  } else if (name == "tiles" && typeName == "tiledesc") {
+    uint32_t tx, ty;
+    std::memcpy(&tx, v, 4);
+    std::memcpy(&ty, v + 4, 4);
+    part.tileW = tx;
+    part.tileH = ty;
+    part.haveTiles = true;
+  } else if (name == "type" && typeName == "string") {
+    part.type.assign(reinterpret_cast<const char*>(v), static_cast<size_t>(size));
+  }
+}
+
+// The part's own limits: OpenEXR allocates its scan line or tile buffers from these numbers when it opens the file.
+void checkPartLimits(const ExrHeaderReader& r, const std::string& where, const ExrPartHeader& part, int64_t maxPixels) {
+  if (part.type.rfind("deep", 0) == 0) r.fail(where + "deep OpenEXR parts are not supported (a dump is a flat image)");
+  // Without one, OpenEXR says "Unexpected end of file" about a whole file.
+  if (!part.haveWindow) r.fail(where + "the header has no dataWindow");
+  // An empty or inverted window is OpenEXR's to refuse ("Invalid data window in image header").
+  if (part.width > maxPixels || part.height > maxPixels || (part.width > 0 && part.height > 0 && part.width * part.height > maxPixels))
+    r.fail(where + "the data window is " + std::to_string(part.width) + "x" + std::to_string(part.height) +
+           ", over the limit of " + std::to_string(maxPixels) + " pixels");
+  if (part.haveTiles && (part.tileW > maxPixels || part.tileH > maxPixels || part.tileW * part.tileH > maxPixels))
+    r.fail(where + "tile size " + std::to_string(part.tileW) + "x" + std::to_string(part.tileH) + " is over the limit of " +
+           std::to_string(maxPixels) + " pixels");
 }
 
 }  // namespace
 
-void checkExrHeader(const std::string& file, const unsigned char* data, size_t size, uint64_t fileSize,
-                    int64_t maxPixels) {
+void checkExrHeader(const std::string& file, const unsigned char* data, size_t size, int64_t maxPixels) {
   ExrHeaderReader r(file, data, size);
   if (size < 8 || !(data[0] == 0x76 && data[1] == 0x2f && data[2] == 0x31 && data[3] == 0x01))
     r.fail("not an OpenEXR file (no EXR magic number)");
   const int32_t versionField = readI32(data + 4);
   r.bytes(8);
-  if ((versionField & 0xff) != 2) r.fail("OpenEXR version " + std::to_string(versionField & 0xff) + " is not supported (only 2)");
-  const bool tiledFlag = versionField & 0x200, longNames = versionField & 0x400, deep = versionField & 0x800,
-             multipart = versionField & 0x1000;
-  if (versionField & ~0x1eff) r.fail("OpenEXR version field has unknown flags");
-  if (deep) r.fail("deep OpenEXR files are not supported (a dump is a flat image)");
-  const size_t maxName = longNames ? 255 : 31;
-  uint64_t chunkTableBytes = 0;
+  // Other versions and unknown flags are OpenEXR's to refuse ("Cannot read version 3 image files", "... contains
+  // unrecognized flags"); the walk below would not know their layout.
+  if ((versionField & 0xff) != 2 || (versionField & ~0x1eff)) return;
+  if (versionField & 0x800) r.fail("deep OpenEXR files are not supported (a dump is a flat image)");
+  const bool multipart = versionField & 0x1000;
+  const size_t maxName = 255;  // OpenEXR 3.1 reads names of up to 255 bytes, long-name flag or not
   for (int part = 0;; ++part) {
     if (multipart && part > 0 && r.peek() == 0) break;  // the empty header closing a multi-part file
-    if (part >= 64) r.fail("more than 64 parts in a multi-part OpenEXR file");
     const std::string where = multipart ? "part " + std::to_string(part) + ": " : "";
-    bool haveChannels = false, haveWindow = false, haveTiles = false;
-    int64_t width = 0, height = 0, tileW = 0, tileH = 0, chunkCount = -1;
-    int compression = 0, channels = 0;
-    std::string type = tiledFlag ? "tiledimage" : "scanlineimage";
+    ExrPartHeader header;
     for (;;) {
       const std::string name = r.name(maxName);
       if (name.empty()) break;
@@ -540,105 +593,11 @@ void checkExrHeader(const std::string& file, const unsigned char* data, size_t s
       const int32_t attrSize = r.i32();
       if (attrSize < 0) r.fail(where + "attribute '" + name + "' has a negative size");
       const unsigned char* v = r.bytes(static_cast<size_t>(attrSize));
-      auto need = [&](int32_t bytes) {
-        if (attrSize < bytes) r.fail(where + "attribute '" + name + "' is too short for a " + typeName);
-      };
-      if (const int fixed = fixedAttributeSize(typeName); fixed >= 0 && attrSize != fixed)
-        r.fail(where + "attribute '" + name + "' of type " + typeName + " declares " + std::to_string(attrSize) +
-               " bytes, not " + std::to_string(fixed));
-      if (typeName == "preview") {
-        // OpenEXR allocates width x height RGBA8 texels from the two numbers inside.
-        need(8);
-        const uint64_t w = static_cast<uint32_t>(readI32(v)), h = static_cast<uint32_t>(readI32(v + 4));
-        if (8 + 4 * w * h != static_cast<uint64_t>(attrSize))
-          r.fail(where + "preview attribute '" + name + "' does not hold the " + std::to_string(w) + "x" +
-                 std::to_string(h) + " texels it declares");
-      } else if (typeName == "stringvector") {
-        // Each element's length, as OpenEXR reads it, must fit in what is left of the value.
-        ExrHeaderReader sv(file, v, static_cast<size_t>(attrSize));
-        while (!sv.atEnd()) {
-          const int32_t n = sv.i32();
-          if (n < 0) r.fail(where + "attribute '" + name + "' holds a string of negative length");
-          sv.bytes(static_cast<size_t>(n));
-        }
-      } else if (typeName == "floatvector" && attrSize % 4 != 0) {
-        r.fail(where + "attribute '" + name + "' is a floatvector of " + std::to_string(attrSize) + " bytes, not a multiple of 4");
-      } else if (typeName == "idmanifest") {
-        r.fail(where + "attribute '" + name + "' is an ID manifest, which is not supported in a dump");
-      }
-      if (name == "dataWindow" && typeName == "box2i") {
-        need(16);
-        const int64_t xMin = readI32(v), yMin = readI32(v + 4), xMax = readI32(v + 8), yMax = readI32(v + 12);
-        width = xMax - xMin + 1;
-        height = yMax - yMin + 1;
-        haveWindow = true;
-      } else if (typeName == "chlist") {
-        // Any attribute of this type, whatever its name: OpenEXR parses them all as channel lists (fuzz_exr: an
-        // attribute 's' of type chlist, shorter than its declared size, put it out of step).
-        const bool isChannels = name == "channels";
-        const std::string in = isChannels ? where : where + "channel list '" + name + "': ";
-        ExrHeaderReader c(file, v, static_cast<size_t>(attrSize));
-        for (;;) {
-          const std::string ch = c.name(maxName);
-          if (ch.empty()) break;
-          const int32_t pixelType = c.i32();
-          c.bytes(4);  // pLinear, reserved
-          const int32_t xs = c.i32(), ys = c.i32();
-          if (pixelType < 0 || pixelType > 2) r.fail(in + "channel '" + ch + "' has an unknown pixel type " + std::to_string(pixelType));
-          if (xs != 1 || ys != 1) r.fail(in + "channel '" + ch + "' is subsampled, which is not supported");
-          if (isChannels && ++channels > kMaxExrChannels)
-            r.fail(where + "more than " + std::to_string(kMaxExrChannels) + " channels");
-        }
-        // OpenEXR reads the list up to its terminator, not up to the declared size: both must agree.
-        if (!c.atEnd()) r.fail(where + "the channel list '" + name + "' ends before its declared size");
-        haveChannels = haveChannels || isChannels;
-      } else if (name == "compression" && typeName == "compression") {
-        need(1);
-        compression = v[0];
-        if (linesPerChunk(compression) == 0) r.fail(where + "unknown compression " + std::to_string(compression));
-      } else if (name == "tiles" && typeName == "tiledesc") {
-        need(9);
-        uint32_t tx, ty;
-        std::memcpy(&tx, v, 4);
-        std::memcpy(&ty, v + 4, 4);
-        tileW = tx;
-        tileH = ty;
-        haveTiles = true;
-      } else if (name == "type" && typeName == "string") {
-        type.assign(reinterpret_cast<const char*>(v), static_cast<size_t>(attrSize));
-      } else if (name == "chunkCount" && typeName == "int") {
-        need(4);
-        chunkCount = readI32(v);
-      }
+      checkAttribute(r, file, where, name, typeName, v, attrSize, maxName, header);
     }
-    if (type.rfind("deep", 0) == 0) r.fail(where + "deep OpenEXR parts are not supported (a dump is a flat image)");
-    if (type != "scanlineimage" && type != "tiledimage") r.fail(where + "unknown part type '" + type + "'");
-    if (!haveWindow) r.fail(where + "the header has no dataWindow");
-    if (!haveChannels || channels == 0) r.fail(where + "the header has no channels");
-    if (width < 1 || height < 1) r.fail(where + "the data window is empty or inverted");
-    if (width > maxPixels || height > maxPixels || width * height > maxPixels)
-      r.fail(where + "the data window is " + std::to_string(width) + "x" + std::to_string(height) +
-             ", over the limit of " + std::to_string(maxPixels) + " pixels");
-    int64_t chunks;
-    if (type == "tiledimage") {
-      if (!haveTiles) r.fail(where + "a tiled image without a tiles attribute");
-      if (tileW < 1 || tileH < 1 || tileW > maxPixels || tileH > maxPixels || tileW * tileH > maxPixels)
-        r.fail(where + "tile size " + std::to_string(tileW) + "x" + std::to_string(tileH) + " is invalid or over the limit");
-      chunks = ((width + tileW - 1) / tileW) * ((height + tileH - 1) / tileH);  // the level-0 tiles: a lower bound
-    } else {
-      chunks = (height + linesPerChunk(compression) - 1) / linesPerChunk(compression);
-    }
-    if (multipart) {
-      if (chunkCount < 1) r.fail(where + "a multi-part file without a positive chunkCount");
-      chunks = std::max(chunks, chunkCount);
-    }
-    chunkTableBytes += 8 * static_cast<uint64_t>(chunks);
+    checkPartLimits(r, where, header, maxPixels);
     if (!multipart) break;
   }
-  // Every chunk has an 8-byte entry in the offset table, which OpenEXR allocates from the header's numbers.
-  if (r.offset() + chunkTableBytes > fileSize)
-    r.fail("truncated: the header needs " + std::to_string(chunkTableBytes / 8) + " chunks but the file has only " +
-           std::to_string(fileSize) + " bytes");
 }
 
 Image readExr(const std::string& path, int64_t maxPixels) {
@@ -649,7 +608,7 @@ Image readExr(const std::string& path, int64_t maxPixels) {
   if (!head.empty() && !f.read(reinterpret_cast<char*>(head.data()), static_cast<std::streamsize>(head.size())))
     throw InputError(path, "read error");
   try {
-    checkExrHeader(path, head.data(), head.size(), fileSize, maxPixels);
+    checkExrHeader(path, head.data(), head.size(), maxPixels);
   } catch (const InputError& e) {
     if (head.size() == kMaxHeaderBytes && e.problem().rfind("truncated or malformed", 0) == 0)
       throw InputError(path, "the OpenEXR header is larger than 16 MiB or malformed");

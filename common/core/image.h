@@ -70,10 +70,7 @@ std::string nonFiniteProblem(const Image& image);
 // that have part 0's data window are merged (a channel name that another part already has is prefixed with its
 // part's name, "part.R"); other parts are left out.
 Image readImage(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
-// Reads an OpenEXR file only (compare, merge, validate): checks the magic and every part's header itself, and
-// refuses deep or absurd files (a data window or tile over maxPixels, more than kMaxExrChannels channels, a
-// truncated or malformed header) before OpenEXR allocates anything; then as readImage.
-inline constexpr int kMaxExrChannels = 1024;
+// Reads an OpenEXR file only (compare, merge, validate): checkExrHeader first, then as readImage (at most 64 parts).
 Image readExr(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
 // Reads an image for comparison, its format told by its first bytes, not by its name: OpenEXR (through readExr),
 // PNG (its chunks walked first: pngContainerProblem), JPEG, TIFF, Radiance HDR. Other content is refused
@@ -88,10 +85,12 @@ std::string sniffImageFormat(const unsigned char* data, size_t size);
 std::string pngContainerProblem(const unsigned char* data, size_t size);
 
 // The header check of readExr on the file's first bytes (a header cut off by the end of the buffer is refused as
-// truncated); fileSize is the whole file's, against which the chunk offset tables are checked. Throws
-// InputError(file, ...).
-void checkExrHeader(const std::string& file, const unsigned char* data, size_t size, uint64_t fileSize,
-                    int64_t maxPixels);
+// truncated): only what OpenEXR 3.1 misses itself (docs/hardening.md): the magic number; deep files and parts; an
+// attribute value that runs past the data (OpenEXR allocates the declared size first); attributes OpenEXR reads by
+// their type rather than their declared size (fixed-size types, channel lists of any name, float vectors, ID
+// manifests), where the two must agree; a part without a dataWindow; a data window or tile over maxPixels (OpenEXR
+// allocates its scan line and tile buffers from them when it opens the file). Throws InputError(file, ...).
+void checkExrHeader(const std::string& file, const unsigned char* data, size_t size, int64_t maxPixels);
 
 // Writes an 8-bit sRGB-encoded PNG atomically from linear values in [0, 1] (clamped). channels: 1, 3 or 4.
 void writePng8(const std::string& path, int width, int height, int channels, const std::vector<uint8_t>& pixels);
