@@ -1,13 +1,16 @@
-#include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include <OpenImageIO/strutil.h>  // base64_encode (RFC 4648)
+
 #include "common/analysis/report.h"
 #include "common/analysis/report_viewer.h"
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/image.h"
 
 namespace rsmref::analysis {
@@ -52,7 +55,7 @@ std::string scriptJson(const json& j) {
   return o;
 }
 
-std::string pngUri(const std::string& bytes) { return "data:image/png;base64," + base64Encode(bytes); }
+std::string pngUri(const std::string& bytes) { return "data:image/png;base64," + OIIO::Strutil::base64_encode(bytes); }
 
 // The planes as little-endian float32, plane after plane.
 std::string planeBytes(const std::vector<PixelPlane>& planes) {
@@ -62,7 +65,8 @@ std::string planeBytes(const std::vector<PixelPlane>& planes) {
   bytes.reserve(4 * n);
   for (const auto& p : planes)
     for (float v : p.values) {
-      const uint32_t u = std::bit_cast<uint32_t>(v);
+      uint32_t u;
+      std::memcpy(&u, &v, sizeof u);
       for (int k = 0; k < 4; ++k) bytes += static_cast<char>((u >> (8 * k)) & 0xff);
     }
   return bytes;
@@ -130,7 +134,7 @@ std::string viewerHtml(int width, int height, int base, int columns, const std::
   if (!planes.empty()) cfg["data"] = "pixel-data";
   h << "<script type=\"application/json\" id=\"viewer-config\">" << scriptJson(cfg) << "</script>\n";
   if (!planes.empty())
-    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">" << base64Encode(planeBytes(planes))
+    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">" << OIIO::Strutil::base64_encode(planeBytes(planes))
       << "</script>\n";
   h << "<script>" << kReportViewerJs << "</script>\n";
   return h.str();

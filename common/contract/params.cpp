@@ -92,7 +92,7 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
     if (!known) throw InputError(file, "unknown parameter '" + key + "'");
   }
   if (p.rsmSize < 1 || p.rsmSize > 8192) reader.fail("rsmSize", "must be in [1, 8192]");
-  if (p.blur.size < 1 || p.blur.size % 2 == 0 || p.blur.size > 255) reader.fail("blurSize", "must be odd, in [1, 255]");
+  if (const std::string problem = blurSizeProblem(p.blur.size); !problem.empty()) reader.fail("blurSize", problem);
   p.estimate.fp16 = p.fp16;
   return p;
 }
