@@ -115,6 +115,7 @@ def mask(text, out):
     text = text.replace(out, "{out}")
     if out in SOURCE_ROOTS:
         text = text.replace(SOURCE_ROOTS[out] + "/", "{root}/")
+    text = text.replace(ROOT + "/", "{root}/")  # the cases' own inputs (setup files) are read from this tree
     text = re.sub(r"rsmref \S+ \([0-9a-f]+(-dirty)?\)", "rsmref VERSION", text)
     lines = [NUMBER.sub("N", line) if re.search(r"Mrays/s|elapsed|ETA|seconds|\d ?m?s\b", line) else line
              for line in text.splitlines()]
@@ -167,6 +168,8 @@ def signature(path, out):
             # page embeds timings; what is left is the page's structure and text.
             # Plots are dropped: their time axes get as many ticks as the timings ask for.
             text = re.sub(r"<svg.*?</svg>", "<svg/>", text, flags=re.S)
+            # The best-of marks: the time columns' go to whichever run was faster.
+            text = text.replace(' best" title="best"', '"').replace(" &#9733;", "")
             return NUMBER.sub("N", mask(text, out))
         return mask(text, out)
     except UnicodeDecodeError:
