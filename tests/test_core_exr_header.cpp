@@ -75,7 +75,7 @@ TEST(ExrHeader, MalformedHeadersAreRefused) {
   EXPECT_EQ(problemOf(input("not-exr.exr")), "not an OpenEXR file (no EXR magic number)");
   // A real deep file (OpenImageIO's write_deep_image): OpenImageIO would say "called OpenEXRInput::
   // read_native_scanlines without an open file".
-  EXPECT_EQ(problemOf(input("deep-scanline-4x3.exr")), "deep OpenEXR parts are not supported (a dump is a flat image)");
+  EXPECT_EQ(problemOf(input("deep-scanline-4x3.exr")), "deep OpenEXR files are not supported (a dump is a flat image)");
   // OpenEXR's "Unexpected end of file" would be about a whole file.
   EXPECT_EQ(problemOf(input("no-data-window.exr")), "the header has no dataWindow");
   // A string value that runs past the end: OpenEXR allocates the declared 1 GiB before it finds the end.
@@ -105,6 +105,7 @@ TEST(ExrHeader, TilesOverThePixelLimitAreRefusedBeforeOpenEXRAllocatesATileBuffe
   // (peak RSS 627 MB). Under the fuzz targets' limit of 2^20 pixels it is refused first.
   EXPECT_EQ(problemOf(input("tile-4000-square-8-channels.exr"), int64_t(1) << 20),
             "tile size 4000x4000 is over the limit of 1048576 pixels");
+  EXPECT_EQ(problemOf(input("tile-2e30-square.exr")), "tile size 1073741824x1073741824 is over the limit of 268435456 pixels");
 }
 
 // Malformations OpenEXR (or OpenImageIO) refuses itself: the header check leaves them alone, and the refusal is
@@ -120,7 +121,6 @@ TEST(ExrHeader, WhatOpenEXRRefusesItselfIsLeftToIt) {
       {"chlist-empty.exr", "Missing or empty channel list in header"},
       {"compression-42.exr", "Unknown compression type in image header"},
       {"tiled-without-tiles.exr", "Tiled image has no tile description attribute"},
-      {"tile-2e30-square.exr", "Tile size too large for OpenEXR format"},
   };
   for (const auto& [file, reason] : cases)
     EXPECT_NE(problemOf(input(file)).find(reason), std::string::npos) << file << ": " << problemOf(input(file));
