@@ -194,7 +194,7 @@ TEST_P(PortFault, FailsAtItsStageOnTheShippedGoldens) {
     }
   }
   EXPECT_GE(caught, 1) << e.fault << " passes every shipped golden: " << rowFor(e.fault, e.stage, outcomes);
-  char key[8];
+  char key[16];  // "%02d-" of any int
   int index = 1;
   for (const Expected& c : catalogue()) {
     if (std::string(c.fault) == e.fault) break;

@@ -330,7 +330,9 @@ TEST(SceneGltf, EightBitTexturesSampleTheirCodeValuesToTheSameBitsAsTheirFloats)
     for (size_t i = 0; i < t.texels.size(); ++i)
       for (int c = 0; c < 4; ++c)
         ASSERT_EQ(t.fromCode[c][(t.codes[i] >> (8 * c)) & 255u], t.texels[i][c]) << k << " " << i << " " << c;
-    if (channels[k] == 3) EXPECT_EQ(t.codes[3] >> 24, 255u);  // opaque
+    if (channels[k] == 3) {
+      EXPECT_EQ(t.codes[3] >> 24, 255u);  // opaque
+    }
     Texture floats = t;
     floats.codes.clear();
     for (WrapMode mode : {WrapMode::Repeat, WrapMode::ClampToEdge, WrapMode::MirroredRepeat}) {
