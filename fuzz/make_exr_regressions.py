@@ -75,6 +75,7 @@ write('oom-window-268435457x1-scanline-buffer.exr',
       scanlines(header(chs=[('R', 2, 1, 1)], window=(0, 0, 268435456, 0)), channels=1, lines=1))
 write('tile-4000-square-8-channels.exr', scanlines(header(chs=EIGHT, extra=tiles(4000, 4000)), version=2 | 0x200, channels=8))
 write('no-data-window.exr', scanlines(header(skip=('dataWindow',))))
+write('chlist-1025-channels.exr', scanlines(header(chs=[('c%04d' % i, 2, 1, 1) for i in range(1025)]), channels=1025))
 # Dropped checks: OpenEXR (or OpenImageIO) refuses each itself, with a message of its own.
 write('version-3.exr', scanlines(header(), version=3))
 write('version-flag-unknown.exr', scanlines(header(), version=2 | 0x4000))

@@ -76,6 +76,8 @@ TEST(ExrHeader, MalformedHeadersAreRefused) {
   // A real deep file (OpenImageIO's write_deep_image): OpenImageIO would say "called OpenEXRInput::
   // read_native_scanlines without an open file".
   EXPECT_EQ(problemOf(input("deep-scanline-4x3.exr")), "deep OpenEXR files are not supported (a dump is a flat image)");
+  // OpenEXR reads them, but compare then took over 30 s on 20,000 channels of 4x3 pixels.
+  EXPECT_EQ(problemOf(input("chlist-1025-channels.exr")), "the channel list has more than 1024 channels");
   // OpenEXR's "Unexpected end of file" would be about a whole file.
   EXPECT_EQ(problemOf(input("no-data-window.exr")), "the header has no dataWindow");
   // A string value that runs past the end: OpenEXR allocates the declared 1 GiB before it finds the end.

@@ -520,7 +520,12 @@ struct ExrPartHeader {
 void checkChannelList(const ExrHeaderReader& r, const std::string& file, const std::string& in,
                       const unsigned char* v, int32_t size, size_t maxName) {
   ExrHeaderReader c(file, v, static_cast<size_t>(size));
-  while (!c.name(maxName).empty()) c.bytes(16);  // pixel type, pLinear and 3 reserved bytes, x and y sampling
+  int channels = 0;
+  while (!c.name(maxName).empty()) {
+    c.bytes(16);  // pixel type, pLinear and 3 reserved bytes, x and y sampling
+    // OpenEXR reads any number, but compare then took over 30 s on a 4x3 file of 20,000 channels (issue 19).
+    if (++channels > kMaxExrChannels) r.fail(in + "has more than " + std::to_string(kMaxExrChannels) + " channels");
+  }
   if (!c.atEnd()) r.fail(in + "ends before its declared size");
 }
 

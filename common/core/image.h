@@ -71,6 +71,7 @@ std::string nonFiniteProblem(const Image& image);
 // part's name, "part.R"); other parts are left out.
 Image readImage(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
 // Reads an OpenEXR file only (compare, merge, validate): checkExrHeader first, then as readImage (at most 64 parts).
+inline constexpr int kMaxExrChannels = 1024;  // channels in one channel list
 Image readExr(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
 // Reads an image for comparison, its format told by its first bytes, not by its name: OpenEXR (through readExr),
 // PNG (its chunks walked first: pngContainerProblem), JPEG, TIFF, Radiance HDR. Other content is refused
@@ -88,8 +89,9 @@ std::string pngContainerProblem(const unsigned char* data, size_t size);
 // truncated): only what OpenEXR 3.1 misses itself (docs/hardening.md): the magic number; deep files and parts; an
 // attribute value that runs past the data (OpenEXR allocates the declared size first); attributes OpenEXR reads by
 // their type rather than their declared size (fixed-size types, channel lists of any name, float vectors, ID
-// manifests), where the two must agree; a part without a dataWindow; a data window or tile over maxPixels (OpenEXR
-// allocates its scan line and tile buffers from them when it opens the file). Throws InputError(file, ...).
+// manifests), where the two must agree; over kMaxExrChannels channels; a part without a dataWindow; a data window
+// or tile over maxPixels (OpenEXR allocates its scan line and tile buffers from them when it opens the file).
+// Throws InputError(file, ...).
 void checkExrHeader(const std::string& file, const unsigned char* data, size_t size, int64_t maxPixels);
 
 // Writes an 8-bit sRGB-encoded PNG atomically from linear values in [0, 1] (clamped). channels: 1, 3 or 4.
