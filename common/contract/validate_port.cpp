@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <set>
+#include <utility>
 
 #include "common/analysis/compare.h"
 #include "common/analysis/error_maps.h"
@@ -320,6 +321,8 @@ std::vector<std::string> inputFiles(const ValidateRequest& r) {
 
 // The state of one validation between its steps.
 struct Validation {
+  Validation(const ValidateRequest& r, ValidateReport& rep, StageSet p)
+      : request(r), report(rep), port(std::move(p)) {}
   const ValidateRequest& request;
   ValidateReport& report;
   StageSet port;
