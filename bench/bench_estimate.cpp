@@ -37,8 +37,14 @@ const Rsm& benchRsm() {
     r.view.lightFromWorld = glm::lookAt(glm::vec3(0, 10, 0), glm::vec3(0), glm::vec3(0, 0, -1));
     r.view.clipFromLight = glm::ortho(-kHalfExtent, kHalfExtent, -kHalfExtent, kHalfExtent, 0.1f, 40.0f);
     const size_t n = r.texelCount();
-    r.pWorld.resize(n); r.depth.resize(n); r.nWorld.resize(n); r.flux.resize(n); r.albedo.resize(n);
-    r.area.resize(n); r.solidAngle.assign(n, 0.0f); r.valid.assign(n, 1);
+    r.pWorld.resize(n);
+    r.depth.resize(n);
+    r.nWorld.resize(n);
+    r.flux.resize(n);
+    r.albedo.resize(n);
+    r.area.resize(n);
+    r.solidAngle.assign(n, 0.0f);
+    r.valid.assign(n, 1);
     const float side = 2 * kHalfExtent / size;
     for (int y = 0; y < size; ++y)
       for (int x = 0; x < size; ++x) {
@@ -62,8 +68,12 @@ const GBuffer& benchGBuffer() {
     const int size = 512;
     g.width = g.height = size;
     const size_t n = g.pixelCount();
-    g.pWorld.resize(n); g.depth.resize(n); g.albedo.assign(n, glm::vec3(0.5f)); g.nWorld.resize(n);
-    g.shadowDensity.assign(n, 0.0f); g.valid.assign(n, 1);
+    g.pWorld.resize(n);
+    g.depth.resize(n);
+    g.albedo.assign(n, glm::vec3(0.5f));
+    g.nWorld.resize(n);
+    g.shadowDensity.assign(n, 0.0f);
+    g.valid.assign(n, 1);
     for (int y = 0; y < size; ++y)
       for (int x = 0; x < size; ++x) {
         const size_t i = g.index(x, y);
@@ -97,7 +107,8 @@ void BM_Sampling(benchmark::State& state, EstimateMethod m) {
     IndirectBuffer b = est.estimate(benchGBuffer(), schedule);
     benchmark::DoNotOptimize(b.irradiance.data());
   }
-  state.counters["samples/s"] = benchmark::Counter(double(150) * 256 * 256, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["samples/s"] =
+      benchmark::Counter(double(150) * 256 * 256, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_PostProcess(benchmark::State& state) {
@@ -123,9 +134,27 @@ void BM_Frame(benchmark::State& state) {
   }
 }
 
-BENCHMARK_CAPTURE(BM_Sampling, radial, EstimateMethod::Radial)->ArgNames({"rmaxPercent", "threads", "schedule"})->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})->Args({10, 2, 0})->Args({25, 2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Sampling, mlb, EstimateMethod::Mlb)->ArgNames({"rmaxPercent", "threads", "schedule"})->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})->Args({10, 2, 0})->Args({25, 2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_PostProcess)->ArgNames({"separable", "threads", "noVisToo"})->Args({1, 1, 0})->Args({1, 2, 0})->Args({1, 2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Sampling, radial, EstimateMethod::Radial)
+    ->ArgNames({"rmaxPercent", "threads", "schedule"})
+    ->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})
+    ->Args({10, 2, 0})
+    ->Args({25, 2, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_Sampling, mlb, EstimateMethod::Mlb)
+    ->ArgNames({"rmaxPercent", "threads", "schedule"})
+    ->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})
+    ->Args({10, 2, 0})
+    ->Args({25, 2, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_PostProcess)
+    ->ArgNames({"separable", "threads", "noVisToo"})
+    ->Args({1, 1, 0})
+    ->Args({1, 2, 0})
+    ->Args({1, 2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Frame)->ArgName("mlb")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -4,7 +4,8 @@
 //   raw_occluded1:  one rtcOccluded1 per ray, parallel over tiles
 //   raw_occluded16: the same rays in packets of 16 consecutive rays (rtcOccluded16), parallel over tiles
 //   gather:         gatherReference (pair evaluation, culling, accumulation and the rays)
-// Sizes: BENCH_RSM (32), BENCH_CAM (192); another scene: BENCH_SCENE (path) and BENCH_SETUP (setup file). After the runs it prints the medians and gather / max(raw) (the goal: ≥ 0.8).
+// Sizes: BENCH_RSM (32), BENCH_CAM (192); another scene: BENCH_SCENE (path) and BENCH_SETUP (setup file). After the
+// runs it prints the medians and gather / max(raw) (the goal: ≥ 0.8).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -69,7 +70,8 @@ struct Fixture {
         for (int x = tt.x0; x < tt.x1; ++x) {
           if (!gbuffer.valid[gbuffer.index(x, y)]) continue;
           uint32_t m = 0;
-          for (int b = 0; b < 16; ++b) m |= (((x - tt.x0) >> b) & 1u) << (2 * b) | (((y - tt.y0) >> b) & 1u) << (2 * b + 1);
+          for (int b = 0; b < 16; ++b)
+            m |= (((x - tt.x0) >> b) & 1u) << (2 * b) | (((y - tt.y0) >> b) & 1u) << (2 * b + 1);
           pixels.emplace_back(m, static_cast<uint32_t>(gbuffer.index(x, y)));
         }
       std::sort(pixels.begin(), pixels.end());
@@ -126,11 +128,13 @@ void BM_RawOccluded1(benchmark::State& state) {
     });
     occluded = 0;
     for (auto o : occ) occluded += o;
-    record(state, "raw_occluded1", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), f.rayCount);
+    record(state, "raw_occluded1", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+           f.rayCount);
   }
   state.counters["rays"] = static_cast<double>(f.rayCount);
   state.counters["occluded"] = static_cast<double>(occluded);
-  state.counters["rays/s"] = benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_RawOccluded16(benchmark::State& state) {
@@ -160,9 +164,11 @@ void BM_RawOccluded16(benchmark::State& state) {
         }
       }
     });
-    record(state, "raw_occluded16", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), f.rayCount);
+    record(state, "raw_occluded16", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+           f.rayCount);
   }
-  state.counters["rays/s"] = benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // state.range(0): the near field on (the default: texels as patches, crease texels split, whose sub-texel
@@ -186,7 +192,8 @@ void BM_Gather(benchmark::State& state) {
     state.SkipWithError("the gather cast other rays than the raw loops");
   state.counters["rays"] = static_cast<double>(cast);
   state.counters["occluded"] = static_cast<double>(occluded);
-  state.counters["rays/s"] = benchmark::Counter(static_cast<double>(cast), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(cast), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // The same gather without rays: what the pair evaluation, culling and accumulation cost alone.
@@ -199,10 +206,12 @@ void BM_GatherNoVisibility(benchmark::State& state) {
     const auto t0 = std::chrono::steady_clock::now();
     const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, off);
     pairs = r.counters.pairs;
-    record(state, "gather_novis_pairs", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), pairs);
+    record(state, "gather_novis_pairs", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+           pairs);
     benchmark::DoNotOptimize(r.eInd.data());
   }
-  state.counters["pairs/s"] = benchmark::Counter(static_cast<double>(pairs), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["pairs/s"] =
+      benchmark::Counter(static_cast<double>(pairs), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // The ray ends of every valid G-buffer pixel (reference/gather/ray_ends.h: one Embree point query each): the
@@ -223,13 +232,21 @@ void BM_RayEnds(benchmark::State& state) {
     record(state, "ray_ends", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), p.size());
     benchmark::DoNotOptimize(ends.data());
   }
-  state.counters["points/s"] = benchmark::Counter(static_cast<double>(p.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["points/s"] =
+      benchmark::Counter(static_cast<double>(p.size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 BENCHMARK(BM_RayEnds)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded1)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded16)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
-BENCHMARK(BM_Gather)->ArgName("nearField")->Arg(1)->Arg(0)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
+BENCHMARK(BM_Gather)
+    ->ArgName("nearField")
+    ->Arg(1)
+    ->Arg(0)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(5);
 BENCHMARK(BM_GatherNoVisibility)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 
 double median(std::vector<double> v) {
@@ -253,11 +270,11 @@ int main(int argc, char** argv) {
   const double raw1 = rsmref::median(g_rates["raw_occluded1"]), raw16 = rsmref::median(g_rates["raw_occluded16"]),
                gather = rsmref::median(g_rates["gather"]);
   if (gather > 0 && (raw1 > 0 || raw16 > 0)) {
-    std::printf("\nmedian Mrays/s: raw rtcOccluded1 %.2f, raw rtcOccluded16 %.2f, gather %.2f (%llu rays)\n", raw1 * 1e-6,
-                raw16 * 1e-6, gather * 1e-6, static_cast<unsigned long long>(rsmref::fixture().rayCount));
+    std::printf("\nmedian Mrays/s: raw rtcOccluded1 %.2f, raw rtcOccluded16 %.2f, gather %.2f (%llu rays)\n",
+                raw1 * 1e-6, raw16 * 1e-6, gather * 1e-6, static_cast<unsigned long long>(rsmref::fixture().rayCount));
     std::printf("gather without visibility: %.1f Mpairs/s\n", rsmref::median(g_rates["gather_novis_pairs"]) * 1e-6);
-    std::printf("gather / best raw = %.3f (goal >= 0.8); gather / raw rtcOccluded1 = %.3f\n", gather / std::max(raw1, raw16),
-                gather / raw1);
+    std::printf("gather / best raw = %.3f (goal >= 0.8); gather / raw rtcOccluded1 = %.3f\n",
+                gather / std::max(raw1, raw16), gather / raw1);
   }
   const double withNear = rsmref::median(rsmref::g_seconds["gather"]),
                pointsOnly = rsmref::median(rsmref::g_seconds["gather_points_only"]);

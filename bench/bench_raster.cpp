@@ -46,8 +46,10 @@ const BenchScene* loadBenchScene(const std::string& name) {
   if (it != cache.end()) return it->second.get();
   const std::string root = RSMREF_SOURCE_DIR;
   std::string path;
-  if (name == "cornell-box") path = root + "/data/cornell-box/cornell-box.gltf";
-  else path = root + "/../shared/scenes/bitterli-dining-room/gltf/dining-room.gltf";
+  if (name == "cornell-box")
+    path = root + "/data/cornell-box/cornell-box.gltf";
+  else
+    path = root + "/../shared/scenes/bitterli-dining-room/gltf/dining-room.gltf";
   if (!std::filesystem::exists(path)) {
     cache[name] = nullptr;
     return nullptr;
@@ -134,13 +136,42 @@ void BM_RsmAndGBuffer_DiningRoom(benchmark::State& s) { runPass(s, "dining-room"
 
 }  // namespace
 
-BENCHMARK(BM_Rsm_CornellBox)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_GBuffer_CornellBox)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_RsmAndGBuffer_CornellBox)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Rsm_DiningRoom)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_GBuffer_DiningRoom)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_RsmAndGBuffer_DiningRoom)->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "reuse"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Rsm_CornellBox)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_GBuffer_CornellBox)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_RsmAndGBuffer_CornellBox)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Rsm_DiningRoom)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_GBuffer_DiningRoom)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_RsmAndGBuffer_DiningRoom)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
-BENCHMARK(BM_ShadowDensity_DiningRoom)->Arg(0)->Arg(1)->ArgName("batched")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ShadowDensity_DiningRoom)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("batched")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 BENCHMARK_MAIN();

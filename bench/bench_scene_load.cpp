@@ -13,7 +13,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string diningRoom() {
-  const fs::path p = fs::path(RSMREF_SOURCE_DIR).parent_path() / "shared/scenes/bitterli-dining-room/gltf/dining-room.gltf";
+  const fs::path p =
+      fs::path(RSMREF_SOURCE_DIR).parent_path() / "shared/scenes/bitterli-dining-room/gltf/dining-room.gltf";
   return fs::exists(p) ? p.string() : "";
 }
 

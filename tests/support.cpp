@@ -62,9 +62,12 @@ CommandResult runCommand(const std::string& commandLine) {
   const std::string full = commandLine + " >" + outPath + " 2>" + errPath + " </dev/null";
   const int status = std::system(full.c_str());
   CommandResult r;
-  if (status == -1) r.exitCode = -1;
-  else if (WIFEXITED(status)) r.exitCode = WEXITSTATUS(status);
-  else if (WIFSIGNALED(status)) r.exitCode = 128 + WTERMSIG(status);
+  if (status == -1)
+    r.exitCode = -1;
+  else if (WIFEXITED(status))
+    r.exitCode = WEXITSTATUS(status);
+  else if (WIFSIGNALED(status))
+    r.exitCode = 128 + WTERMSIG(status);
   r.out = readFileBytes(outPath);
   r.err = readFileBytes(errPath);
   return r;

@@ -27,8 +27,10 @@ std::string problemOf(const std::string& path) {
 TEST(DumpFinite, NanAndInfAreRefusedWithThePixelAndChannel) {
   const std::string dir = std::string(RSMREF_SOURCE_DIR) + "/tests/fuzz-regressions/exr/";
   EXPECT_EQ(problemOf(dir + "ok-4x3-flux.exr"), "");
-  EXPECT_EQ(problemOf(dir + "nan-pixel-3-2.exr"), "pixel (3, 2) channel 'flux.R' is NaN: a dump must hold finite values only");
-  EXPECT_EQ(problemOf(dir + "inf-pixel-3-2.exr"), "pixel (3, 2) channel 'flux.R' is +Inf: a dump must hold finite values only");
+  EXPECT_EQ(problemOf(dir + "nan-pixel-3-2.exr"),
+            "pixel (3, 2) channel 'flux.R' is NaN: a dump must hold finite values only");
+  EXPECT_EQ(problemOf(dir + "inf-pixel-3-2.exr"),
+            "pixel (3, 2) channel 'flux.R' is +Inf: a dump must hold finite values only");
 }
 
 TEST(DumpFinite, FirstNonFiniteValueIsNamedAndTheOthersCounted) {

@@ -69,7 +69,8 @@ TEST(Flip, IdenticalImagesGiveZeroEverywhere) {
 
 TEST(Flip, UniformPairEqualsTheHandComputedColourTerm) {
   const std::array<std::array<double, 3>, 4> refs = {{{0.5, 0.5, 0.5}, {0.2, 0.6, 0.3}, {0.9, 0.1, 0.1}, {0, 0, 0}}};
-  const std::array<std::array<double, 3>, 4> tests = {{{0.55, 0.5, 0.45}, {0.25, 0.5, 0.4}, {0.1, 0.1, 0.9}, {1, 1, 1}}};
+  const std::array<std::array<double, 3>, 4> tests = {
+      {{0.55, 0.5, 0.45}, {0.25, 0.5, 0.4}, {0.1, 0.1, 0.9}, {1, 1, 1}}};
   for (size_t i = 0; i < refs.size(); ++i) {
     const auto map = ldrFlip(uniform(9, 7, refs[i]), uniform(9, 7, tests[i]), 9, 7, defaultPixelsPerDegree());
     const double expected = handColourTerm(refs[i], tests[i]);

@@ -48,9 +48,9 @@ TEST(InputChannels, AutoTakesEIndThenRgbThenTheFirstLayerThenGrey) {
   ChannelSet s = resolveChannels(withChannels({"A", "B", "G", "R"}), "auto");
   EXPECT_TRUE(s.rgbTriplet);
   EXPECT_EQ(names(s), (std::vector<std::string>{"R", "G", "B"}));  // never alpha
-  s = resolveChannels(withChannels({"Z", "specular.B", "specular.G", "specular.R", "diffuse.B", "diffuse.G",
-                                    "diffuse.R", "diffuse.A"}),
-                      "auto");
+  s = resolveChannels(
+      withChannels({"Z", "specular.B", "specular.G", "specular.R", "diffuse.B", "diffuse.G", "diffuse.R", "diffuse.A"}),
+      "auto");
   EXPECT_EQ(names(s), (std::vector<std::string>{"diffuse.R", "diffuse.G", "diffuse.B"}));
   s = resolveChannels(withChannels({"Y"}), "auto");
   EXPECT_FALSE(s.rgbTriplet);

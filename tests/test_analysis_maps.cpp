@@ -84,7 +84,7 @@ TEST(ErrorMaps, LegendIsDrawnUnderTheImage) {
     const size_t o = (static_cast<size_t>(y * mag + mag / 2) * img.width + x * mag + mag / 2) * 3;
     return std::array<int, 3>{img.rgb[o], img.rgb[o + 1], img.rgb[o + 2]};
   };
-  EXPECT_EQ(at(0, 0), (std::array<int, 3>{0, 0, 4}));      // round(255 · magma[0])
+  EXPECT_EQ(at(0, 0), (std::array<int, 3>{0, 0, 4}));        // round(255 · magma[0])
   EXPECT_EQ(at(3, 2), (std::array<int, 3>{252, 253, 191}));  // round(255 · magma[255])
   EXPECT_EQ(at(1, 1), (std::array<int, 3>{48, 48, 48}));
 
@@ -161,15 +161,15 @@ TEST(MapRange, ClippedValuesGetTheClipColoursAndTheBarShowsThem) {
   EXPECT_EQ(mapColour(2.5, MapKind::Diverging, div), kClipDivergingHigh);
   EXPECT_EQ(mapColour(-2.5, MapKind::Diverging, div), kClipDivergingLow);
   // The clip colours are none of the bar's colours.
-  for (int i = 0; i < 256; ++i)
-    EXPECT_NE(mapColour(i / 255.0, MapKind::Magma, magmaLegend), kClipMagma);
+  for (int i = 0; i < 256; ++i) EXPECT_NE(mapColour(i / 255.0, MapKind::Magma, magmaLegend), kClipMagma);
   for (int i = -100; i <= 100; ++i) {
     const auto c = mapColour(i / 50.0, MapKind::Diverging, div);
     EXPECT_NE(c, kClipDivergingHigh);
     EXPECT_NE(c, kClipDivergingLow);
   }
   // The legend strip holds a swatch of each clip colour.
-  const Rgb8Image img = renderErrorMap(std::vector<double>(4, 0.0), 2, 2, std::vector<uint8_t>(4, 1), MapKind::Diverging, div);
+  const Rgb8Image img =
+      renderErrorMap(std::vector<double>(4, 0.0), 2, 2, std::vector<uint8_t>(4, 1), MapKind::Diverging, div);
   int high = 0, low = 0;
   for (size_t i = 0; i + 2 < img.rgb.size(); i += 3) {
     const std::array<uint8_t, 3> c = {img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]};

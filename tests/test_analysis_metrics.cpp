@@ -85,8 +85,8 @@ TEST(Metrics, RgbTripletUsesLuminanceWeightsForPixelErrors) {
   ASSERT_TRUE(set.rgbTriplet);
   ASSERT_EQ(set.names, (std::vector<std::string>{"E_ind.R", "E_ind.G", "E_ind.B"}));
   const ErrorMetrics m = computeMetrics(test, ref, set, validityMask(test, ref, "mask"));
-  EXPECT_DOUBLE_EQ(m.mae, 1.0 / 3.0);          // per channel
-  EXPECT_DOUBLE_EQ(m.percentiles[0], kLumR);   // per pixel: 0.2126 · |ΔR|
+  EXPECT_DOUBLE_EQ(m.mae, 1.0 / 3.0);         // per channel
+  EXPECT_DOUBLE_EQ(m.percentiles[0], kLumR);  // per pixel: 0.2126 · |ΔR|
   EXPECT_EQ(m.maxChannel, "E_ind.R");
   EXPECT_THROW(resolveChannels(ref, "L_ind"), Error);
   const ChannelSet listed = resolveChannels(ref, "E_ind.G,E_ind.B");

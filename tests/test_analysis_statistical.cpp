@@ -48,7 +48,7 @@ TEST(Statistics, ZTestPowerIsTheNormalApproximation) {
     EXPECT_NEAR(zTestPower(0.0, a), a, 1e-14);  // under H0 the power is the level
     const double z = normalQuantile(1 - a / 2);
     EXPECT_NEAR(zTestPower(z, a), 0.5 + normalCdf(-2 * z), 1e-14);  // a shift of z_{1−a/2} is found half the time
-    EXPECT_NEAR(zTestPower(-1.7, a), zTestPower(1.7, a), 1e-15);   // two-sided
+    EXPECT_NEAR(zTestPower(-1.7, a), zTestPower(1.7, a), 1e-15);    // two-sided
     const double x = detectableShift(a, 0.9);
     EXPECT_NEAR(zTestPower(x, a), 0.9, 1e-8);
     // ≈ z_{1−a/2} + z_{0.9}; the far tail adds at most Φ(−2z) to the power, so the root lies a little below.
@@ -131,8 +131,8 @@ Image seedStats(std::mt19937& rng, int k) {
 MaterialLabels halves() {
   std::vector<std::array<float, 3>> albedo;
   for (int y = 0; y < kH; ++y)
-    for (int x = 0; x < kW; ++x) albedo.push_back(x < kW / 2 ? std::array<float, 3>{0.6f, 0.1f, 0.1f}
-                                                             : std::array<float, 3>{0.7f, 0.7f, 0.7f});
+    for (int x = 0; x < kW; ++x)
+      albedo.push_back(x < kW / 2 ? std::array<float, 3>{0.6f, 0.1f, 0.1f} : std::array<float, 3>{0.7f, 0.7f, 0.7f});
   return materialLabelsFromAlbedo(albedo, std::vector<uint8_t>(albedo.size(), 1), StatisticalOptions{});
 }
 
@@ -239,8 +239,8 @@ TEST(Statistics, FamilyHasItsLevelAndItsStatedPower) {
                   100 * h0.detectableTileMedian);
     }
     // The stated relative biases are of the region's golden mean; a relative bias of the whole image.
-    globalFound += statisticalValidate(raw(rng, statedGlobal, statedGlobal), raw(rng, 0, 0), &stats, materials, {})
-                       .rejected > 0;
+    globalFound +=
+        statisticalValidate(raw(rng, statedGlobal, statedGlobal), raw(rng, 0, 0), &stats, materials, {}).rejected > 0;
     localFound += statisticalValidate(raw(rng, statedLeft, 0), raw(rng, 0, 0), &stats, materials, {}).rejected > 0;
   }
   std::printf("false alarms %d / %d, global bias found %d / %d, left-only bias found %d / %d\n", falseAlarms, kTrials,

@@ -32,10 +32,10 @@ MetricSpec spec(const std::string& name, MetricKind kind, std::vector<std::strin
 TEST(ValidateMetrics, EachErrorDefinition) {
   Image a = image(2, 1, {"N.X", "N.Y", "N.Z", "mask"}, 0.0f), b = a;
   for (Image* im : {&a, &b}) im->at(0, 0, 3) = im->at(1, 0, 3) = 1.0f;
-  a.at(0, 0, 2) = 1.0f;            // +z
-  b.at(0, 0, 0) = 1.0f;            // +x: 90°
-  a.at(1, 0, 2) = 2.0f;            // +z, length 2
-  b.at(1, 0, 2) = 1.0f;            // +z, length 1
+  a.at(0, 0, 2) = 1.0f;  // +z
+  b.at(0, 0, 0) = 1.0f;  // +x: 90°
+  a.at(1, 0, 2) = 2.0f;  // +z, length 2
+  b.at(1, 0, 2) = 1.0f;  // +z, length 1
   const auto angle = spec("normal", MetricKind::Angle, {"N.X", "N.Y", "N.Z"}, 1, 10);
   MetricResult r = evaluateMetric(a, b, angle, angle.defaults);
   EXPECT_NEAR(r.error[0], 90.0, 1e-9);
@@ -105,7 +105,7 @@ TEST(ValidateMetrics, HalfStorageForgivesOneHalfUlpPerChannel) {
   EXPECT_EQ(halfUlp(2.0), std::ldexp(1.0, -9));
   EXPECT_EQ(halfUlp(1e-6), std::ldexp(1.0, -24));  // subnormal halves: fixed spacing 2^-24
   EXPECT_EQ(halfUlp(65504.0), 32.0);
-  EXPECT_EQ(halfUlp(1e9), 32.0);                   // beyond the largest half (stored as inf): its spacing
+  EXPECT_EQ(halfUlp(1e9), 32.0);  // beyond the largest half (stored as inf): its spacing
   // Two neighbouring halves are one ulp apart, by the definition of the spacing.
   for (float v : {0.3f, 1.0f, 1.7f, 3.1f, 700.0f}) {
     const float h = quantizeHalf(v);
@@ -114,11 +114,11 @@ TEST(ValidateMetrics, HalfStorageForgivesOneHalfUlpPerChannel) {
   Image a = image(3, 1, {"P.X", "P.Y", "P.Z", "depth", "mask"}, 1.0f), b = a;
   const float u = float(halfUlp(1.5));
   a.at(0, 0, 0) = 1.5f;
-  b.at(0, 0, 0) = 1.5f + u;        // one ulp: forgiven
+  b.at(0, 0, 0) = 1.5f + u;  // one ulp: forgiven
   a.at(1, 0, 0) = 1.5f;
-  b.at(1, 0, 0) = 1.5f + 3 * u;    // three: two remain
+  b.at(1, 0, 0) = 1.5f + 3 * u;  // three: two remain
   a.at(2, 0, 3) = 1.5f;
-  b.at(2, 0, 3) = 1.5f + 2 * u;    // depth (Abs): one remains
+  b.at(2, 0, 3) = 1.5f + 2 * u;  // depth (Abs): one remains
   const auto pos = spec("position", MetricKind::Euclid, {"P.X", "P.Y", "P.Z"}, 1e-4, 1e-2);
   const auto depth = spec("depth", MetricKind::Abs, {"depth"}, 1e-4, 1e-2);
   MetricResult r = evaluateMetric(a, b, pos, pos.defaults, true);
@@ -181,9 +181,9 @@ TEST(ValidateMetrics, RasterEdgesAreWhereTheGoldenChangesSurface) {
   g.at(7, 0, 4) = 0.5f;
   const std::vector<uint8_t> e = rasterEdgePixels(g);
   auto at = [&](int x, int y) { return e[static_cast<size_t>(y) * 8 + x] != 0; };
-  EXPECT_TRUE(at(3, 1) && at(4, 1));     // the crease: normal and depth change
+  EXPECT_TRUE(at(3, 1) && at(4, 1));  // the crease: normal and depth change
   EXPECT_FALSE(at(2, 1) || at(5, 1) || at(6, 2));
-  EXPECT_TRUE(at(0, 2) && at(2, 2) && at(1, 3));  // next to the hole
+  EXPECT_TRUE(at(0, 2) && at(2, 2) && at(1, 3));              // next to the hole
   EXPECT_TRUE(at(7, 0) && at(6, 0) && at(6, 1) && at(7, 1));  // around the penumbra pixel
   EXPECT_FALSE(at(5, 0) || at(7, 3) || at(0, 0));
   // A port that shows the floor at one crease pixel: a warning without the edge rule, a pass with it; ten
@@ -235,8 +235,8 @@ TEST(ValidateMetrics, SizeAndChannelMismatchesThrow) {
 }
 
 TEST(ValidateStatistics, StudentTMatchesTables) {
-  // Two-sided p-values: t_{0.975, 10} = 2.228139 (p = 0.05), t_{0.995, 20} = 2.845340 (p = 0.01), t_{0.975, 30} = 2.042272,
-  // t = 1.959964 with ν → ∞ is the normal's 0.05.
+  // Two-sided p-values: t_{0.975, 10} = 2.228139 (p = 0.05), t_{0.995, 20} = 2.845340 (p = 0.01), t_{0.975, 30}
+  // = 2.042272, t = 1.959964 with ν → ∞ is the normal's 0.05.
   EXPECT_NEAR(studentTwoSidedP(2.228139, 10), 0.05, 1e-6);
   EXPECT_NEAR(studentTwoSidedP(2.845340, 20), 0.01, 1e-6);
   EXPECT_NEAR(studentTwoSidedP(2.042272, 30), 0.05, 1e-6);
@@ -268,7 +268,8 @@ TEST(ValidateStatistics, FalseAlarmRateIsControlledOverAllTiles) {
     if (t < 100 && statisticalValidate(noisy(0.5f), golden, nullptr, {}, {}).rejected > 0) ++detections;
   }
   // Binomial(1000, ≤ 0.01): mean ≤ 10; P(X > 22) < 1e-3. And the test does reject sometimes (it is not vacuous).
-  std::printf("false alarms %d / %d trials (alpha 0.01 over the image and 64 tiles), detections %d / 100\n", falseAlarms, kTrials, detections);
+  std::printf("false alarms %d / %d trials (alpha 0.01 over the image and 64 tiles), detections %d / 100\n",
+              falseAlarms, kTrials, detections);
   EXPECT_LE(falseAlarms, 22);
   EXPECT_GE(falseAlarms, 1);
   EXPECT_GE(detections, 95);

@@ -66,7 +66,8 @@ std::set<std::string> expand(const std::vector<std::pair<std::string, std::strin
 class CliBuffers : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!fs::is_directory(cornellDir())) GTEST_SKIP() << cornellDir() << " is absent (scripts/make_scenes.py writes it)";
+    if (!fs::is_directory(cornellDir()))
+      GTEST_SKIP() << cornellDir() << " is absent (scripts/make_scenes.py writes it)";
   }
   static Image read(const std::string& precision, const std::string& file) {
     const Outputs& o = buffersRun(precision);
@@ -77,10 +78,16 @@ class CliBuffers : public ::testing::Test {
 
 TEST_F(CliBuffers, WritesTheDocumentedChannelsAndHeaders) {
   const Image rsm = read("fp32", "rsm.exr"), gb = read("fp32", "gbuffer.exr"), direct = read("fp32", "direct.exr");
-  EXPECT_EQ(channelSet(rsm), expand({{"P", "XYZ"}, {"depth", ""}, {"N", "XYZ"}, {"flux", "RGB"}, {"albedo", "RGB"},
-                                     {"area", ""}, {"solidAngle", ""}, {"mask", ""}}));
-  EXPECT_EQ(channelSet(gb), expand({{"P", "XYZ"}, {"depth", ""}, {"albedo", "RGB"}, {"N", "XYZ"}, {"shadow", ""},
-                                    {"mask", ""}}));
+  EXPECT_EQ(channelSet(rsm), expand({{"P", "XYZ"},
+                                     {"depth", ""},
+                                     {"N", "XYZ"},
+                                     {"flux", "RGB"},
+                                     {"albedo", "RGB"},
+                                     {"area", ""},
+                                     {"solidAngle", ""},
+                                     {"mask", ""}}));
+  EXPECT_EQ(channelSet(gb),
+            expand({{"P", "XYZ"}, {"depth", ""}, {"albedo", "RGB"}, {"N", "XYZ"}, {"shadow", ""}, {"mask", ""}}));
   EXPECT_EQ(channelSet(direct), expand({{"E_dir", "RGB"}, {"L_dir", "RGB"}, {"mask", ""}}));
   EXPECT_EQ(rsm.width, kSize);
   EXPECT_EQ(rsm.height, kSize);
@@ -121,7 +128,8 @@ void expectMatricesReproject(const Image& image, const glm::mat4& eyeFromWorld, 
       const double u = (c.x / c.w * 0.5 + 0.5) * image.width, v = (0.5 - c.y / c.w * 0.5) * image.height;
       // Half a texel of slack beyond the texel for float rounding of the interpolated position.
       if (std::abs(u - (x + 0.5)) > 0.51 || std::abs(v - (y + 0.5)) > 0.51) ++wrongTexel;
-      maxDepthError = std::max(maxDepthError, static_cast<double>(std::abs(-e.z - image.at(x, y, depth)) / std::max(1e-3f, -e.z)));
+      maxDepthError =
+          std::max(maxDepthError, static_cast<double>(std::abs(-e.z - image.at(x, y, depth)) / std::max(1e-3f, -e.z)));
     }
   EXPECT_GT(valid, image.width * image.height / 2) << what;
   EXPECT_EQ(wrongTexel, 0) << what;
@@ -211,8 +219,10 @@ TEST_F(CliBuffers, HalfPrecisionFilesAreTheQuantizedFloatOnes) {
       const size_t i = static_cast<size_t>(y) * kSize + x;
       if (quantizeHalf(s32[i]) != s16[i]) continue;
       const double a = direct32.at(x, y, e32), b = direct16.at(x, y, e16);
-      if (a > 0.0) maxRel = std::max(maxRel, std::abs(a - b) / a);
-      else EXPECT_EQ(b, 0.0) << x << "," << y;
+      if (a > 0.0)
+        maxRel = std::max(maxRel, std::abs(a - b) / a);
+      else
+        EXPECT_EQ(b, 0.0) << x << "," << y;
     }
   EXPECT_LT(maxRel, 1e-2);
 }

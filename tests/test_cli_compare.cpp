@@ -25,8 +25,8 @@ struct Pair {
 
 Pair makePair(int W, int H) {
   Pair p;
-  const std::vector<std::string> names = {"E_ind.R", "E_ind.G", "E_ind.B", "E_ind_novis.R", "E_ind_novis.G",
-                                          "E_ind_novis.B", "mask"};
+  const std::vector<std::string> names = {"E_ind.R",       "E_ind.G",       "E_ind.B", "E_ind_novis.R",
+                                          "E_ind_novis.G", "E_ind_novis.B", "mask"};
   p.ref = Image(W, H, names);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -81,8 +81,8 @@ TEST(CliCompare, WritesReportWithTheMetricsAndMaps) {
   EXPECT_NEAR(j["leak"]["shadowRecovery"].get<double>(), 1.0 - 0.3 * (W / 2) * H / darkening, 1e-5);
   EXPECT_GT(j["flip"]["mean"].get<double>(), 0.0);
   EXPECT_TRUE(j["metrics"]["ssim"].get<double>() < 1.0);
-  for (const char* f : {"report.html", "test.png", "reference.png", "diff_signed.png", "error_abs.png",
-                        "error_rel.png", "flip.png"})
+  for (const char* f :
+       {"report.html", "test.png", "reference.png", "diff_signed.png", "error_abs.png", "error_rel.png", "flip.png"})
     EXPECT_TRUE(fs::exists(dir + "/out/" + f)) << f;
   const std::string html = test::readFileBytes(dir + "/out/report.html");
   EXPECT_NE(html.find("data:image/png;base64,iVBORw0KGgo"), std::string::npos);  // PNG signature
@@ -150,8 +150,7 @@ TEST(CliCompare, MismatchesAndUnreadableInputsHaveTheirExitCodes) {
   r = test::runCommand(bin + q(dir + "/noE.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/o2a") +
                        " --json-only --flip off");
   EXPECT_EQ(r.exitCode, 0) << r.err;
-  EXPECT_NE(r.out.find("channels E_ind.R,E_ind.G,E_ind.B (test: L_ind.R,L_ind.G,L_ind.B)"), std::string::npos)
-      << r.out;
+  EXPECT_NE(r.out.find("channels E_ind.R,E_ind.G,E_ind.B (test: L_ind.R,L_ind.G,L_ind.B)"), std::string::npos) << r.out;
 
   r = test::runCommand(bin + q(dir + "/missing.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/o3"));
   EXPECT_EQ(r.exitCode, 4);
@@ -184,8 +183,9 @@ TEST(CliCompare, RefusesToWriteOverAnInput) {
 TEST(CliCompare, ReportRendersInHeadlessChromium) {
   const std::string chromium = "/usr/bin/chromium";
   if (!fs::exists(chromium))
-    GTEST_SKIP() << "/usr/bin/chromium is absent (Debian package 'chromium', ~150 MB; scripts/test installs it when apt can): "
-                    "skipping the headless rendering check of report.html";
+    GTEST_SKIP()
+        << "/usr/bin/chromium is absent (Debian package 'chromium', ~150 MB; scripts/test installs it when apt can): "
+           "skipping the headless rendering check of report.html";
   const std::string dir = test::makeTempDir("cli-compare");
   Pair p = makePair(16, 12);
   writeExr(dir + "/test.exr", p.test);
@@ -195,7 +195,8 @@ TEST(CliCompare, ReportRendersInHeadlessChromium) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   r = test::runCommand("timeout 120 " + chromium +
                        " --headless --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run"
-                       " --user-data-dir=" + q(dir + "/profile") + " --virtual-time-budget=5000 --dump-dom " +
+                       " --user-data-dir=" +
+                       q(dir + "/profile") + " --virtual-time-budget=5000 --dump-dom " +
                        q("file://" + dir + "/out/report.html"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const std::string key = "data-images-loaded=\"";
@@ -246,11 +247,10 @@ TEST(CliSweep, GridRunsAreComparedWithTheReference) {
     EXPECT_EQ(j["runs"][i]["params"]["slots"].get<std::string>(), rows[i][1]);
   }
   const std::string html = test::readFileBytes(dir + "/sweep/sweep.html");
-  EXPECT_GE(std::count(html.begin(), html.end(), '<') , 10);
+  EXPECT_GE(std::count(html.begin(), html.end(), '<'), 10);
   EXPECT_NE(html.find("<svg"), std::string::npos);
 
-  r = test::runCommand(bin + " sweep --reference " + q(dir + "/ref.exr") + " --param colour=1,2 -o " +
-                       q(dir + "/bad"));
+  r = test::runCommand(bin + " sweep --reference " + q(dir + "/ref.exr") + " --param colour=1,2 -o " + q(dir + "/bad"));
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_NE(r.err.find("not a sweepable parameter"), std::string::npos) << r.err;
 }
@@ -294,8 +294,8 @@ TEST(CliCompare, SeparateWithoutVisibilityEstimate) {
   writeExr(dir + "/both.exr", p.test);
   writeExr(dir + "/ref.exr", p.ref);
   const std::string bin = test::rsmrefBinary() + " compare ";
-  auto r = test::runCommand(bin + q(dir + "/t.exr") + " " + q(dir + "/ref.exr") + " --test-novis " +
-                            q(dir + "/n.exr") + " -o " + q(dir + "/a") + " --json-only --flip off");
+  auto r = test::runCommand(bin + q(dir + "/t.exr") + " " + q(dir + "/ref.exr") + " --test-novis " + q(dir + "/n.exr") +
+                            " -o " + q(dir + "/a") + " --json-only --flip off");
   ASSERT_EQ(r.exitCode, 0) << r.err;
   r = test::runCommand(bin + q(dir + "/both.exr") + " " + q(dir + "/ref.exr") + " -o " + q(dir + "/b") +
                        " --json-only --flip off");

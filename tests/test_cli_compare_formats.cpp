@@ -29,7 +29,9 @@ test::CommandResult compare(const std::string& test, const std::string& ref, con
   return test::runCommand(test::rsmrefBinary() + " compare " + q(test) + " " + q(ref) + " -o " + q(out) + " " + extra);
 }
 
-nlohmann::json report(const std::string& dir) { return nlohmann::json::parse(test::readFileBytes(dir + "/report.json")); }
+nlohmann::json report(const std::string& dir) {
+  return nlohmann::json::parse(test::readFileBytes(dir + "/report.json"));
+}
 
 // A half-float RGBA EXR written by OpenImageIO directly: channels R, G, B, A as an engine's capture has them.
 void writeCapture(const std::string& path, int w, int h, const std::vector<float>& rgba) {
@@ -132,7 +134,8 @@ TEST(CliCompareFormats, HalfRgbaCaptureAgainstAnRsmrefReferenceWithNoFlags) {
   EXPECT_EQ(j["metrics"]["validPixels"].get<int>(), W * (H - 2));
   EXPECT_NEAR(j["metrics"]["energyRatio"].get<double>(), 2.0, 1e-9);  // a unit mismatch: the test is twice as bright
   EXPECT_EQ(j["scale"]["k"].get<double>(), 1.0);
-  EXPECT_EQ(test::readFileBytes(dir + "/plain/report.html").find("id=\"scale\""), std::string::npos);  // no section for K = 1
+  EXPECT_EQ(test::readFileBytes(dir + "/plain/report.html").find("id=\"scale\""),
+            std::string::npos);  // no section for K = 1
 
   r = compare(dir + "/capture.exr", dir + "/reference.exr", dir + "/scaled", "--scale auto");
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -228,7 +231,8 @@ TEST(CliCompareFormats, ChannelNamesThatAreNotUtf8StillGiveAReport) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = report(dir + "/o");
   bool replaced = false;
-  for (const auto& c : j["test"]["channels"]) replaced = replaced || c.get<std::string>().find("\xEF\xBF\xBD") != std::string::npos;
+  for (const auto& c : j["test"]["channels"])
+    replaced = replaced || c.get<std::string>().find("\xEF\xBF\xBD") != std::string::npos;
   EXPECT_TRUE(replaced);
   EXPECT_EQ(j["parameters"]["channels"], (nlohmann::json{"diffuse.R", "diffuse.G", "diffuse.B"}));
   EXPECT_TRUE(fs::exists(dir + "/o/report.html"));

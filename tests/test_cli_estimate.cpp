@@ -82,13 +82,13 @@ TEST(CliEstimate, BlurSwitchesAndOutputNamesAreTheSameInEstimateAndGolden) {
   const Image off = readImage(dir + "/bluroff.exr"), no = readImage(dir + "/noblur.exr"),
               blurred = readImage(dir + "/blurred.exr");
   EXPECT_TRUE(samePixels(off, no));
-  EXPECT_TRUE(samePlane(off, "E_ind.R", off, "E_ind_raw.R"));        // not blurred: E_ind is the raw estimate
-  EXPECT_FALSE(samePlane(blurred, "E_ind.R", off, "E_ind.R"));       // and the default blurs
+  EXPECT_TRUE(samePlane(off, "E_ind.R", off, "E_ind_raw.R"));   // not blurred: E_ind is the raw estimate
+  EXPECT_FALSE(samePlane(blurred, "E_ind.R", off, "E_ind.R"));  // and the default blurs
   EXPECT_EQ(nlohmann::json::parse(no.strings.at(channels::kAttrParams)).at("blur"), "off");
 
   const std::string golden = test::rsmrefBinary() + " golden" + kSmall;
-  for (const std::string& args : {" --blur off --output " + dir + "/g1", " --no-blur --out " + dir + "/g2",
-                                 " -o " + dir + "/g3"}) {
+  for (const std::string& args :
+       {" --blur off --output " + dir + "/g1", " --no-blur --out " + dir + "/g2", " -o " + dir + "/g3"}) {
     const auto r = test::runCommand(golden + args);
     ASSERT_EQ(r.exitCode, 0) << args << ": " << r.err;
   }
@@ -110,8 +110,8 @@ TEST(CliEstimate, ImprovedAndBranchlessMlbAreBitIdenticalAndTheNoVisibilityHalfI
   const Image radial = readImage(dir + "/r.exr");
   for (const auto& c : improved.channels) EXPECT_TRUE(samePlane(improved, c, branchless, c)) << c;
   for (int i = 0; i < 3; ++i)
-    EXPECT_TRUE(samePlane(improved, channels::rgb(channels::kIndirectNoVis)[i], radial,
-                          channels::rgb(channels::kIndirect)[i]));
+    EXPECT_TRUE(
+        samePlane(improved, channels::rgb(channels::kIndirectNoVis)[i], radial, channels::rgb(channels::kIndirect)[i]));
   // The buffer does occlude something on the Cornell box (the boxes and the walls are in the RSM).
   EXPECT_LT(maskedMean(improved, "E_ind.R"), maskedMean(radial, "E_ind.R"));
 }
@@ -131,12 +131,12 @@ TEST(CliEstimate, ConvergesToTheReferenceWithoutVisibilityForTheSameKernelFlags)
   const std::string dir = test::makeTempDir("cliest");
   const std::string converge =
       " --method radial --paths 96 --samples-per-path 48 --rmax 1.5 --blur off --indirect-scale 1";
-  for (const std::string kernel : {"--kernel physical", "--kernel thesis --thesis-min-distance 0.05",
-                                   "--kernel physical --no-disc-term"}) {
+  for (const std::string kernel :
+       {"--kernel physical", "--kernel thesis --thesis-min-distance 0.05", "--kernel physical --no-disc-term"}) {
     const auto e = test::runCommand(estimate(kernel + converge + " -o " + dir + "/e.exr"));
     ASSERT_EQ(e.exitCode, 0) << e.err;
-    const auto r = test::runCommand(test::rsmrefBinary() + " reference" + kSmall + " --quiet --visibility off --near-field 0 " +
-                                    kernel + " -o " + dir + "/r.exr");
+    const auto r = test::runCommand(test::rsmrefBinary() + " reference" + kSmall +
+                                    " --quiet --visibility off --near-field 0 " + kernel + " -o " + dir + "/r.exr");
     ASSERT_EQ(r.exitCode, 0) << r.err;
     const Image est = readImage(dir + "/e.exr"), ref = readImage(dir + "/r.exr");
     for (const auto& c : channels::rgb(channels::kIndirect)) {

@@ -32,7 +32,8 @@ void expectQuickRefusal(const std::string& cmd, const std::string& needle, doubl
 
 std::map<std::string, std::string> folderBytes(const std::string& dir) {
   std::map<std::string, std::string> m;
-  for (const auto& e : fs::directory_iterator(dir)) m[e.path().filename().string()] = test::readFileBytes(e.path().string());
+  for (const auto& e : fs::directory_iterator(dir))
+    m[e.path().filename().string()] = test::readFileBytes(e.path().string());
   return m;
 }
 
@@ -51,8 +52,8 @@ TEST(CliFiles, CompareOnAFullDiskKeepsTheOldOutputs) {
   writeNoiseExr(dir + "/a.exr", 1);
   writeNoiseExr(dir + "/b.exr", 2);
   writeNoiseExr(dir + "/c.exr", 3);
-  const auto first = test::runCommand(rsmref() + " compare " + q(dir + "/a.exr") + " " + q(dir + "/b.exr") + " -o " +
-                                      q(dir + "/out"));
+  const auto first =
+      test::runCommand(rsmref() + " compare " + q(dir + "/a.exr") + " " + q(dir + "/b.exr") + " -o " + q(dir + "/out"));
   ASSERT_EQ(first.exitCode, 0) << first.err;
   const auto before = folderBytes(dir + "/out");
   ASSERT_GE(before.count("diff_signed.png"), 1u);
@@ -85,12 +86,14 @@ TEST(CliFiles, OutputsInMissingOrUnusableFoldersAreRefusedBeforeWork) {
   expectQuickRefusal(rsmref() + " estimate -o " + q(missing + "/e.exr"), "estimate: the folder '" + missing + "'");
   expectQuickRefusal(rsmref() + " estimate -o " + q(dir + "/folder"),
                      "estimate: the output '" + dir + "/folder' is a folder; give a file name");
-  expectQuickRefusal(rsmref() + " buffers -o " + q(file + "/b"), "buffers: the output folder '" + file + "/b' cannot be made: '" + file + "' is a file");
+  expectQuickRefusal(rsmref() + " buffers -o " + q(file + "/b"),
+                     "buffers: the output folder '" + file + "/b' cannot be made: '" + file + "' is a file");
   expectQuickRefusal(rsmref() + " golden -o " + q(file + "/g"), "golden: the output folder");
   writeNoiseExr(dir + "/a.exr", 1);
   expectQuickRefusal(rsmref() + " compare " + q(dir + "/a.exr") + " " + q(dir + "/a.exr") + " -o " + q(file),
                      "compare: the output folder '" + file + "' cannot be made: '" + file + "' is a file");
-  expectQuickRefusal(rsmref() + " merge " + q(dir + "/a.exr") + " -o " + q(missing + "/m.exr"), "merge: the folder '" + missing + "'");
+  expectQuickRefusal(rsmref() + " merge " + q(dir + "/a.exr") + " -o " + q(missing + "/m.exr"),
+                     "merge: the folder '" + missing + "'");
   expectQuickRefusal(rsmref() + " sweep --reference " + q(dir + "/a.exr") + " --param seed=1,2 -o " + q(file + "/s"),
                      "sweep: the output folder");
   expectQuickRefusal(rsmref() + " validate --port " + q(dir) + " --golden " + q(dir) + " -o " + q(file + "/v"),
@@ -104,9 +107,11 @@ TEST(CliFiles, DevicesFifosAndHugeTextInputsFailAtOnce) {
                        std::string(dev) + ": is a character device, not a setup file");
   const std::string fifo = dir + "/fifo";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  expectQuickRefusal(rsmref() + " estimate --setup " + q(fifo) + " -o " + q(dir + "/e.exr"), "is a FIFO (named pipe), not a setup file");
+  expectQuickRefusal(rsmref() + " estimate --setup " + q(fifo) + " -o " + q(dir + "/e.exr"),
+                     "is a FIFO (named pipe), not a setup file");
   expectQuickRefusal(rsmref() + " reference --points /dev/zero", "/dev/zero: is a character device, not a points file");
-  expectQuickRefusal(rsmref() + " estimate --setup " + q(dir) + " -o " + q(dir + "/e.exr"), "is a folder, not a setup file");
+  expectQuickRefusal(rsmref() + " estimate --setup " + q(dir) + " -o " + q(dir + "/e.exr"),
+                     "is a folder, not a setup file");
 
   const auto g = test::runCommand(rsmref() + " golden --rsm-size 16 --resolution 16x16 -o " + q(dir + "/golden"));
   ASSERT_EQ(g.exitCode, 0) << g.err;
@@ -126,10 +131,12 @@ TEST(CliFiles, MessagesSayWhatAPathIsAndWhichUnitAnOptionTakes) {
   const std::string dir = test::makeTempDir("clifiles");
   writeNoiseExr(dir + "/a.exr", 1);
   fs::create_directories(dir + "/folder");
-  const auto c = test::runCommand(rsmref() + " compare " + q(dir + "/folder") + " " + q(dir + "/a.exr") + " -o " + q(dir + "/c"));
+  const auto c =
+      test::runCommand(rsmref() + " compare " + q(dir + "/folder") + " " + q(dir + "/a.exr") + " -o " + q(dir + "/c"));
   EXPECT_EQ(c.exitCode, 4);
   EXPECT_NE(c.err.find(dir + "/folder: is a folder"), std::string::npos) << c.err;
-  expectQuickRefusal(rsmref() + " estimate --yfov 179.9 -o " + q(dir + "/e.exr"), "camera yfov 179.9 degrees is not in (0, 179] degrees");
+  expectQuickRefusal(rsmref() + " estimate --yfov 179.9 -o " + q(dir + "/e.exr"),
+                     "camera yfov 179.9 degrees is not in (0, 179] degrees");
   for (const char* v : {"inf", "2", "-1"}) {
     const test::TimedResult t = timed(rsmref() + " estimate --indirect-scale " + v + " -o " + q(dir + "/e.exr"));
     EXPECT_NE(t.r.exitCode, 0);
@@ -143,7 +150,8 @@ TEST(CliFiles, AResumeSaysWhatADamagedRecordCost) {
   const std::string dir = test::makeTempDir("clifiles");
   const std::string args = " reference --rsm-size 16 --resolution 32x32 --tile-size 8 --threads 1";
   const std::string ck = dir + "/r.ckpt";
-  const auto full = test::runCommand(rsmref() + args + " --quiet --checkpoint " + q(ck) + " -o " + q(dir + "/full.exr"));
+  const auto full =
+      test::runCommand(rsmref() + args + " --quiet --checkpoint " + q(ck) + " -o " + q(dir + "/full.exr"));
   ASSERT_EQ(full.exitCode, 0) << full.err;
   ASSERT_TRUE(fs::exists(ck));
   const uint64_t size = fs::file_size(ck);

@@ -49,14 +49,17 @@ TEST(CliHardening, HugeResolutionsAreRefusedInMilliseconds) {
   expectQuickRefusal(rsmref() + " buffers --setup " + q(dir + "/setup.json") + " -o " + q(dir + "/o"),
                      "setup.json: 'camera.resolution[0]' must be an integer in [1, 16384], got 100000");
   // Within the per-axis caps, the memory estimate decides: 16384² camera pixels and RSM texels ≈ 110 GiB.
-  expectQuickRefusal(rsmref() + " buffers --resolution 16384x16384 --rsm-size 16384 --max-memory 64G -o " + q(dir + "/o"),
-                     "buffers: needs about 110 GiB (camera 16384x16384 60 GiB, RSM 16384x16384 50 GiB, base 160 MiB), "
-                     "over the memory limit of 64 GiB (--max-memory 64G)");
+  expectQuickRefusal(
+      rsmref() + " buffers --resolution 16384x16384 --rsm-size 16384 --max-memory 64G -o " + q(dir + "/o"),
+      "buffers: needs about 110 GiB (camera 16384x16384 60 GiB, RSM 16384x16384 50 GiB, base 160 MiB), "
+      "over the memory limit of 64 GiB (--max-memory 64G)");
   expectQuickRefusal(rsmref() + " reference --resolution 16384x16384 --max-memory 16G -o " + q(dir + "/o.exr"),
                      "reference: needs about 60.2 GiB");
-  expectQuickRefusal(rsmref() + " estimate --resolution 16384x16384 --indirect-scale 1 --max-memory 16G -o " + q(dir + "/o.exr"),
-                     "estimate: needs about 80.2 GiB (camera 16384x16384 70 GiB, indirect buffer 10 GiB, base 160 MiB)");
-  expectQuickRefusal(rsmref() + " golden --resolution 8192x8192 --max-memory 16G -o " + q(dir + "/g"), "golden: needs about 27 GiB (camera 8192x8192 26.2 GiB, indirect buffer 640 MiB, base 160 MiB)");
+  expectQuickRefusal(
+      rsmref() + " estimate --resolution 16384x16384 --indirect-scale 1 --max-memory 16G -o " + q(dir + "/o.exr"),
+      "estimate: needs about 80.2 GiB (camera 16384x16384 70 GiB, indirect buffer 10 GiB, base 160 MiB)");
+  expectQuickRefusal(rsmref() + " golden --resolution 8192x8192 --max-memory 16G -o " + q(dir + "/g"),
+                     "golden: needs about 27 GiB (camera 8192x8192 26.2 GiB, indirect buffer 640 MiB, base 160 MiB)");
   EXPECT_FALSE(fs::exists(dir + "/o")) << "nothing is written when refused";
 }
 
@@ -68,7 +71,8 @@ TEST(CliHardening, MemoryLimitComesFromTheFlagTheEnvironmentOrTheRam) {
   EXPECT_EQ(ok.exitCode, 0) << ok.err;
   EXPECT_TRUE(fs::exists(dir + "/b/gbuffer.exr"));
   expectQuickRefusal(rsmref() + small + " --max-memory 100M", "over the memory limit of 100 MiB (--max-memory 100M)");
-  expectQuickRefusal("env RSMREF_MAX_MEMORY=100MiB " + rsmref() + small, "over the memory limit of 100 MiB (RSMREF_MAX_MEMORY=100MiB)");
+  expectQuickRefusal("env RSMREF_MAX_MEMORY=100MiB " + rsmref() + small,
+                     "over the memory limit of 100 MiB (RSMREF_MAX_MEMORY=100MiB)");
   // The flag wins over the environment.
   const auto flagWins = test::runCommand("env RSMREF_MAX_MEMORY=100M " + rsmref() + small + " --max-memory 2G");
   EXPECT_EQ(flagWins.exitCode, 0) << flagWins.err;
@@ -117,7 +121,8 @@ TEST(CliHardening, NoSubcommandWritesOverItsInputs) {
   fs::create_hard_link(s.bin, s.dir + "/b/gbuffer.exr");
   expectInputKept(rsmref() + " buffers " + scene + " -o " + q(s.dir + "/b"), s.bin, "buffers");
   // estimate: the glTF itself, spelt another way.
-  expectInputKept(rsmref() + " estimate " + scene + " -o " + q(s.dir + "/scene/../scene/./cornell-box.gltf"), s.gltf, "estimate");
+  expectInputKept(rsmref() + " estimate " + scene + " -o " + q(s.dir + "/scene/../scene/./cornell-box.gltf"), s.gltf,
+                  "estimate");
   // reference: -o is a symbolic link to the setup file; --checkpoint is the scene's buffer.
   fs::create_symlink(s.setup, s.dir + "/ref.exr");
   expectInputKept(rsmref() + " reference " + scene + " -o " + q(s.dir + "/ref.exr"), s.setup, "reference");
@@ -143,15 +148,15 @@ TEST(CliHardening, NoSubcommandWritesOverItsInputs) {
                       " --thresholds " + q(s.dir + "/v/validate.json") + " -o " + q(s.dir + "/v"),
                   s.dir + "/v/validate.json", "validate");
   fs::create_hard_link(rsm, s.dir + "/v/rsm_flux.png");
-  expectInputKept(rsmref() + " validate --port " + q(s.dir + "/set") + " --golden " + q(s.dir + "/set") + " -o " +
-                      q(s.dir + "/v"),
-                  rsm, "validate");
+  expectInputKept(
+      rsmref() + " validate --port " + q(s.dir + "/set") + " --golden " + q(s.dir + "/set") + " -o " + q(s.dir + "/v"),
+      rsm, "validate");
   // sweep: the reference sits where a run's EXR would go.
   fs::create_directories(s.dir + "/s/runs");
   fs::copy_file(s.dir + "/set/final.exr", s.dir + "/s/runs/run_0001.exr");
-  expectInputKept(rsmref() + " sweep --reference " + q(s.dir + "/s/runs/run_0001.exr") + " --param seed=1,2 -o " +
-                      q(s.dir + "/s"),
-                  s.dir + "/s/runs/run_0001.exr", "sweep");
+  expectInputKept(
+      rsmref() + " sweep --reference " + q(s.dir + "/s/runs/run_0001.exr") + " --param seed=1,2 -o " + q(s.dir + "/s"),
+      s.dir + "/s/runs/run_0001.exr", "sweep");
 }
 
 TEST(CliHardening, ValidateRefusesANanInAPortDumpNamingThePixel) {
@@ -162,10 +167,12 @@ TEST(CliHardening, ValidateRefusesANanInAPortDumpNamingThePixel) {
   Image gbuffer = readExr(dir + "/port/gbuffer.exr");
   gbuffer.at(5, 7, gbuffer.requireChannel("N.Y")) = std::numeric_limits<float>::quiet_NaN();
   writeExr(dir + "/port/gbuffer.exr", gbuffer);
-  const auto v = test::runCommand(rsmref() + " validate --port " + q(dir + "/port") + " --golden " + q(dir + "/golden"));
+  const auto v =
+      test::runCommand(rsmref() + " validate --port " + q(dir + "/port") + " --golden " + q(dir + "/golden"));
   EXPECT_EQ(v.exitCode, 4) << v.out << v.err;
-  EXPECT_EQ(v.err, "rsmref: " + dir + "/port/gbuffer.exr: pixel (5, 7) channel 'N.Y' is NaN: a dump must hold finite "
-                   "values only\n");
+  EXPECT_EQ(v.err, "rsmref: " + dir +
+                       "/port/gbuffer.exr: pixel (5, 7) channel 'N.Y' is NaN: a dump must hold finite "
+                       "values only\n");
 }
 
 TEST(CliHardening, SigkillDuringTheOutputWriteLeavesTheOldOutputIntact) {

@@ -77,7 +77,7 @@ TEST(CliHardeningRound2, PixelsPerDegreeOutsideItsRangeIsAOneLineError) {
   writeExr(dir + "/a.exr", img);
   for (const char* ppd : {"1e30", "1e10", "1001", "0", "-3"}) {
     for (const std::string& cmd : {"compare " + dir + "/a.exr " + dir + "/a.exr -o " + dir + "/out",
-                                  "sweep --reference " + dir + "/a.exr --param slots=1 -o " + dir + "/sw"}) {
+                                   "sweep --reference " + dir + "/a.exr --param slots=1 -o " + dir + "/sw"}) {
       const auto r = test::runCommand(rsmref() + " " + cmd + " --ppd " + ppd);
       EXPECT_EQ(r.exitCode, 1) << cmd << " --ppd " << ppd << ": " << r.err;
       EXPECT_NE(r.err.find("must be in (0, 1000]"), std::string::npos) << r.err;
@@ -118,7 +118,8 @@ TEST(CliHardeningRound2, SlicesAndCheckpointsOfOneSceneSpeltDifferentlyMerge) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   r = test::runCommand(cd + rsmref() + " reference a/cornell-box.gltf" + kSmall + " --tile 0/3 -o p0.exr");
   ASSERT_EQ(r.exitCode, 0) << r.err;
-  r = test::runCommand(rsmref() + " reference " + shellQuote(a) + kSmall + " --tile 1/3 -o " + shellQuote(dir + "/p1.exr"));
+  r = test::runCommand(rsmref() + " reference " + shellQuote(a) + kSmall + " --tile 1/3 -o " +
+                       shellQuote(dir + "/p1.exr"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   r = test::runCommand(cd + rsmref() + " reference elsewhere/b" + kSmall + " --tile 2/3 -o p2.exr");
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -181,8 +182,8 @@ TEST(CliHardeningRound2, HugeSceneScalesAreRefusedOrRendered) {
     d["nodes"].push_back({{"name", "root"}, {"children", d["scenes"][0]["nodes"]}, {"scale", {scale, scale, scale}}});
     d["scenes"][0]["nodes"] = nlohmann::json::array({root});
     std::ofstream(scene + "/cornell-box.gltf", std::ios::trunc) << d.dump();
-    const auto r = test::runCommand(rsmref() + " reference " + shellQuote(scene) + kSmall + " -o " +
-                                    shellQuote(dir + "/out.exr"));
+    const auto r =
+        test::runCommand(rsmref() + " reference " + shellQuote(scene) + kSmall + " -o " + shellQuote(dir + "/out.exr"));
     if (scale == 1e6) {
       EXPECT_EQ(r.exitCode, 0) << scale << ": " << r.err;
     } else {
@@ -200,7 +201,8 @@ TEST(CliHardeningRound2, PointsCountInTheMemoryEstimate) {
   const std::string dir = test::makeTempDir("cli-hard-points");
   {
     std::ofstream f(dir + "/p.csv");
-    for (int i = 0; i < 100000; ++i) f << (i % 541) / 600.0 - 0.45 << ",0.01," << (i % 617) / 700.0 - 0.44 << ",0,1,0\n";
+    for (int i = 0; i < 100000; ++i)
+      f << (i % 541) / 600.0 - 0.45 << ",0.01," << (i % 617) / 700.0 - 0.44 << ",0,1,0\n";
   }
   const std::string cmd = rsmref() + " reference --rsm-size 16 --resolution 16x16 --quiet --points " +
                           shellQuote(dir + "/p.csv") + " -o " + shellQuote(dir + "/p.json");
@@ -227,15 +229,17 @@ TEST(CliHardeningRound2, DuplicateKeysInJsonInputsAreRefused) {
   const std::string dir = test::makeTempDir("cli-hard-dup");
   std::ofstream(dir + "/s.json") << R"({"camera": {"yfov": 40, "eye": [0, 1, 3], "yfov": 50}})";
   std::ofstream(dir + "/t.json") << R"({"rsm": {"flux": {"warn": 1, "warn": 2}}})";
-  std::ofstream(dir + "/p.json") << R"({"points": [{"position": [0, 0.1, 0], "normal": [0, 1, 0], "normal": [1, 0, 0]}]})";
+  std::ofstream(dir + "/p.json")
+      << R"({"points": [{"position": [0, 0.1, 0], "normal": [0, 1, 0], "normal": [1, 0, 0]}]})";
   std::ofstream(dir + "/ok.json") << R"({"camera": {"yfov": 40}, "light": {"intensity": 2}})";
   const std::string in = "cd " + shellQuote(dir) + " && " + rsmref();
   struct Case {
     std::string args, needle;
   };
-  for (const Case& c : {Case{" reference --setup s.json" + kSmall + " -o r.exr", "s.json: the key 'yfov' appears twice"},
-                        Case{" validate --port . --golden . --thresholds t.json", "t.json: the key 'warn' appears twice"},
-                        Case{" reference --points p.json" + kSmall + " -o r.json", "p.json: the key 'normal' appears twice"}}) {
+  for (const Case& c :
+       {Case{" reference --setup s.json" + kSmall + " -o r.exr", "s.json: the key 'yfov' appears twice"},
+        Case{" validate --port . --golden . --thresholds t.json", "t.json: the key 'warn' appears twice"},
+        Case{" reference --points p.json" + kSmall + " -o r.json", "p.json: the key 'normal' appears twice"}}) {
     const auto r = test::runCommand(in + c.args);
     EXPECT_NE(r.exitCode, 0) << c.args;
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.args << ": " << r.err;

@@ -54,7 +54,8 @@ TEST(CliInfo, FlagsOverrideTheSetupFileWhichOverridesTheGltf) {
   const json base = infoJson(scene);
   const std::string dir = test::makeTempDir("cli-info");
   const std::string setup = dir + "/setup.json";
-  std::ofstream(setup) << R"({"camera": {"yfov": 30, "resolution": [320, 240]}, "light": {"intensity": 4, "outerCone": 70}})";
+  std::ofstream(setup)
+      << R"({"camera": {"yfov": 30, "resolution": [320, 240]}, "light": {"intensity": 4, "outerCone": 70}})";
   const json fromFile = infoJson(scene + " --setup " + quote(setup));
   EXPECT_NEAR(fromFile["camera"]["yfovDegrees"].get<double>(), 30.0, 1e-4);
   EXPECT_EQ(fromFile["camera"]["resolution"], json({320, 240}));
@@ -62,8 +63,9 @@ TEST(CliInfo, FlagsOverrideTheSetupFileWhichOverridesTheGltf) {
   EXPECT_NEAR(fromFile["light"]["outerConeDegrees"].get<double>(), 70.0, 1e-4);
   EXPECT_EQ(fromFile["light"]["position"], base["light"]["position"]);  // kept from the glTF
   EXPECT_EQ(fromFile["camera"]["eye"], base["camera"]["eye"]);
-  const json flags = infoJson(scene + " --setup " + quote(setup) +
-                              " --light-intensity 9 --yfov 45 --resolution 64x32 --eye 0,1,0.5 --light-color 1,0.5,0.25");
+  const json flags =
+      infoJson(scene + " --setup " + quote(setup) +
+               " --light-intensity 9 --yfov 45 --resolution 64x32 --eye 0,1,0.5 --light-color 1,0.5,0.25");
   EXPECT_NEAR(flags["light"]["intensity"].get<double>(), 9.0, 1e-6);
   EXPECT_NEAR(flags["light"]["outerConeDegrees"].get<double>(), 70.0, 1e-4);  // from the file still
   EXPECT_NEAR(flags["camera"]["yfovDegrees"].get<double>(), 45.0, 1e-4);
@@ -100,8 +102,8 @@ TEST(CliInfo, BadFlagsAndSetupFilesAreOneLineErrorsNamingTheCulprit) {
 TEST(CliInfo, SharedScenesGetALightFromTheirSetupFiles) {
   RSMREF_REQUIRE_SHARED();
   const std::string setups = std::string(RSMREF_SOURCE_DIR) + "/data/setups";
-  const std::pair<const char*, int> scenes[] = {{"cornell-box-mcguire", 36},   {"cornell-box-measured", 38},
-                                                {"cornell-box-blender", 1040}, {"dabrovic-sponza", 66445},
+  const std::pair<const char*, int> scenes[] = {{"cornell-box-mcguire", 36},      {"cornell-box-measured", 38},
+                                                {"cornell-box-blender", 1040},    {"dabrovic-sponza", 66445},
                                                 {"bitterli-dining-room", 269538}, {"bitterli-classroom", 103832}};
   for (const auto& [name, triangles] : scenes) {
     const std::string setup = setups + "/" + name + ".json";
@@ -129,7 +131,8 @@ TEST(CliInfo, SharedScenesGetALightFromTheirSetupFiles) {
 
 TEST(CliInfo, TextOutputListsEverySection) {
   if (!fs::is_directory(test::dataDir() + "/cornell-box")) GTEST_SKIP() << "data/cornell-box is absent";
-  const test::CommandResult r = test::runCommand(quote(test::rsmrefBinary()) + " info " + quote(test::dataDir() + "/cornell-box"));
+  const test::CommandResult r =
+      test::runCommand(quote(test::rsmrefBinary()) + " info " + quote(test::dataDir() + "/cornell-box"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
   for (const char* section : {"triangles", "vertices", "bounds", "materials", "textures", "lights", "cameras",

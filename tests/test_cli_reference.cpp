@@ -42,7 +42,8 @@ TEST(CliReference, WritesTheReferenceAndIsThreadCountIndependent) {
   ASSERT_EQ(b.exitCode, 0) << b.err;
   const Image i1 = readImage(dir + "/t1.exr"), i2 = readImage(dir + "/t2.exr");
   EXPECT_TRUE(samePixels(i1, i2));
-  for (const char* c : {"E_ind.R", "E_ind_novis.G", "V_ind.B", "L_ind.R", "L_dir.R", "final.G", "E_dir.R", "mask", "albedo.R"})
+  for (const char* c :
+       {"E_ind.R", "E_ind_novis.G", "V_ind.B", "L_ind.R", "L_dir.R", "final.G", "E_dir.R", "mask", "albedo.R"})
     EXPECT_TRUE(i1.hasChannel(c)) << c;
   const auto params = nlohmann::json::parse(i1.strings.at("rsmref:params"));
   EXPECT_EQ(params["gather"]["kernel"], "physical");
@@ -113,7 +114,8 @@ TEST(CliReference, KilledCheckpointedRenderResumesToTheSameBits) {
   ASSERT_EQ(resumed.exitCode, 0) << resumed.err;
   EXPECT_TRUE(samePixels(reference, readImage(dir + "/resumed.exr")));
   // Other parameters with the same checkpoint: refused, naming the file.
-  const auto other = test::runCommand(rsmref() + args + " --ray-epsilon 0.001 --checkpoint " + ck + " -o " + dir + "/x.exr");
+  const auto other =
+      test::runCommand(rsmref() + args + " --ray-epsilon 0.001 --checkpoint " + ck + " -o " + dir + "/x.exr");
   EXPECT_EQ(other.exitCode, 1);
   EXPECT_NE(other.err.find(ck), std::string::npos) << other.err;
   EXPECT_NE(other.err.find("another render"), std::string::npos) << other.err;
@@ -138,7 +140,8 @@ TEST(CliReference, KilledCheckpointedRenderResumesToTheSameBits) {
 TEST(CliReference, RayEpsilonOutOfRangeIsAOneLineError) {
   const std::string dir = test::makeTempDir("cliref");
   for (const std::string eps : {"1e18", "0.5", "nan"}) {
-    const auto r = test::runCommand(rsmref() + " reference" + kSmall + " --ray-epsilon " + eps + " -o " + dir + "/x.exr");
+    const auto r =
+        test::runCommand(rsmref() + " reference" + kSmall + " --ray-epsilon " + eps + " -o " + dir + "/x.exr");
     EXPECT_NE(r.exitCode, 0) << eps;
     EXPECT_NE(r.err.find("epsilon"), std::string::npos) << eps << ": " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << eps << ": " << r.err;
@@ -164,7 +167,8 @@ TEST(CliReference, TileSlicesMergeToTheSameBits) {
   std::string parts;
   for (int i = 0; i < 3; ++i) {
     const std::string part = dir + "/part" + std::to_string(i) + ".exr";
-    const auto r = test::runCommand(rsmref() + " reference" + kSmall + " --tile " + std::to_string(i) + "/3 -o " + part);
+    const auto r =
+        test::runCommand(rsmref() + " reference" + kSmall + " --tile " + std::to_string(i) + "/3 -o " + part);
     ASSERT_EQ(r.exitCode, 0) << r.err;
     parts += " " + part;
   }
@@ -172,10 +176,13 @@ TEST(CliReference, TileSlicesMergeToTheSameBits) {
   ASSERT_EQ(m.exitCode, 0) << m.err;
   EXPECT_TRUE(samePixels(readImage(dir + "/full.exr"), readImage(dir + "/merged.exr")));
   // A missing slice, a part of other parameters: refused.
-  const auto missing = test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/part1.exr -o " + dir + "/m2.exr");
+  const auto missing =
+      test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/part1.exr -o " + dir + "/m2.exr");
   EXPECT_EQ(missing.exitCode, 1);
   EXPECT_NE(missing.err.find("slice 2/3 is missing"), std::string::npos) << missing.err;
-  ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " --kernel thesis --tile 2/3 -o " + dir + "/other.exr").exitCode, 0);
+  ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " --kernel thesis --tile 2/3 -o " + dir + "/other.exr")
+                .exitCode,
+            0);
   const auto mixed = test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/part1.exr " + dir +
                                       "/other.exr -o " + dir + "/m3.exr");
   EXPECT_EQ(mixed.exitCode, 1);
@@ -190,8 +197,8 @@ TEST(CliReference, PointsMeterMatchesThePixels) {
   ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/full.exr").exitCode, 0);
   // Feed some G-buffer pixels back as points: the meter gives the same sums (the same fixed order, in double,
   // rounded to float for the image).
-  const auto g = test::runCommand(rsmref() + " reference --rsm-size 24 --resolution 40x40 --quiet --points " +
-                                  dir + "/none.json");
+  const auto g =
+      test::runCommand(rsmref() + " reference --rsm-size 24 --resolution 40x40 --quiet --points " + dir + "/none.json");
   EXPECT_EQ(g.exitCode, 1);  // no such file: a one-line error
   EXPECT_NE(g.err.find("none.json"), std::string::npos);
   std::ofstream(dir + "/pts.csv") << "# x,y,z,nx,ny,nz\n0,1.9,0,0,-1,0\n-0.99,1,0,1,0,0\n";

@@ -82,12 +82,15 @@ std::string writePair(const std::string& dir, const Pair& p) {
 }
 
 // Runs headless Chromium on a page (with a fragment) and returns the self-test's JSON, or fails.
-json runSelfTest(const std::string& dir, const std::string& page, const std::string& fragment, std::string& stderrText) {
+json runSelfTest(const std::string& dir, const std::string& page, const std::string& fragment,
+                 std::string& stderrText) {
   const auto r = test::runCommand("timeout 120 " + kChromium +
                                   " --headless=new --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run"
-                                  " --user-data-dir=" + q(dir + "/profile") +
+                                  " --user-data-dir=" +
+                                  q(dir + "/profile") +
                                   " --window-size=1280,900 --enable-logging=stderr --v=0"
-                                  " --virtual-time-budget=10000 --dump-dom " + q("file://" + page + fragment));
+                                  " --virtual-time-budget=10000 --dump-dom " +
+                                  q("file://" + page + fragment));
   stderrText = r.err;
   EXPECT_EQ(r.exitCode, 0) << r.err;
   const std::string open = "<pre id=\"selftest-result\">";
@@ -99,11 +102,16 @@ json runSelfTest(const std::string& dir, const std::string& page, const std::str
   const size_t end = r.out.find("</pre>", at);
   std::string text = r.out.substr(at + open.size(), end - at - open.size()), plain;
   for (size_t i = 0; i < text.size(); ++i) {  // the text node's escapes
-    if (text.compare(i, 4, "&lt;") == 0) plain += '<', i += 3;
-    else if (text.compare(i, 4, "&gt;") == 0) plain += '>', i += 3;
-    else if (text.compare(i, 5, "&amp;") == 0) plain += '&', i += 4;
-    else if (text.compare(i, 6, "&nbsp;") == 0) plain += ' ', i += 5;
-    else plain += text[i];
+    if (text.compare(i, 4, "&lt;") == 0)
+      plain += '<', i += 3;
+    else if (text.compare(i, 4, "&gt;") == 0)
+      plain += '>', i += 3;
+    else if (text.compare(i, 5, "&amp;") == 0)
+      plain += '&', i += 4;
+    else if (text.compare(i, 6, "&nbsp;") == 0)
+      plain += ' ', i += 5;
+    else
+      plain += text[i];
   }
   return json::parse(plain);
 }
@@ -230,7 +238,8 @@ TEST(CliReport, ViewerZoomPanAndReadoutInHeadlessChromium) {
   auto r = test::runCommand(test::rsmrefBinary() + " compare " + writePair(dir, p) + " -o " + q(dir + "/out"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   std::string err;
-  const json st = runSelfTest(dir, dir + "/out/report.html", "#selftest=" + std::to_string(X) + "," + std::to_string(Y), err);
+  const json st =
+      runSelfTest(dir, dir + "/out/report.html", "#selftest=" + std::to_string(X) + "," + std::to_string(Y), err);
   ASSERT_TRUE(st.is_object());
   EXPECT_TRUE(st["errors"].empty()) << st["errors"];
   EXPECT_TRUE(consoleLines(err).empty()) << consoleLines(err)[0];
@@ -238,7 +247,8 @@ TEST(CliReport, ViewerZoomPanAndReadoutInHeadlessChromium) {
   const int mag = st["base"].get<int>();
   EXPECT_EQ(mag, 4);  // 256 / 64
   std::map<std::string, Image> pngs;
-  for (const char* name : {"test.png", "reference.png", "diff_signed.png", "error_abs.png", "error_rel.png", "flip.png"})
+  for (const char* name :
+       {"test.png", "reference.png", "diff_signed.png", "error_abs.png", "error_rel.png", "flip.png"})
     pngs[name] = readAnyImage(dir + "/out/" + name);
 
   // Zoom: one click doubles the zoom of every view and keeps the clicked pixel under the cursor.
@@ -300,7 +310,8 @@ TEST(CliReport, SweepSummaryIsOnePageWithAGridAtOneScale) {
   const std::string html = test::readFileBytes(dir + "/sweep/sweep.html");
   EXPECT_EQ(html.find("<iframe"), std::string::npos);
   const auto sj = json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
-  const int best = sj["runs"][0]["metrics"]["rmse"].get<double>() <= sj["runs"][1]["metrics"]["rmse"].get<double>() ? 0 : 1;
+  const int best =
+      sj["runs"][0]["metrics"]["rmse"].get<double>() <= sj["runs"][1]["metrics"]["rmse"].get<double>() ? 0 : 1;
   for (int i = 0; i < 2; ++i) {
     const std::string rep = "runs/run_000" + std::to_string(i) + "/report.html";
     EXPECT_TRUE(fs::exists(dir + "/sweep/" + rep)) << rep;

@@ -23,8 +23,8 @@ const std::string kSetup = " --resolution 64x64 --light-position 0.3,1.8,0.25 --
 const std::string kArgs = kSetup + " --rsm-size 32 --rmax 0.5";
 
 std::string golden(const std::string& dir, const std::string& extra) {
-  const CommandResult r = runCommand(rsmrefBinary() + " golden " + dataDir() + "/cornell-box" + kArgs + " " + extra +
-                                     " -o " + dir);
+  const CommandResult r =
+      runCommand(rsmrefBinary() + " golden " + dataDir() + "/cornell-box" + kArgs + " " + extra + " -o " + dir);
   EXPECT_EQ(r.exitCode, 0) << r.err;
   return dir;
 }
@@ -131,8 +131,7 @@ TEST(CliStatistical, RefusesChangedSeedsAndOneSeed) {
   EXPECT_NE(r.err.find(analysis::kGoldenSeedsFile), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("checksum"), std::string::npos) << r.err;
 
-  r = runCommand(rsmrefBinary() + " golden " + dataDir() + "/cornell-box" + kArgs + " --seeds 1 -o " + f.root +
-                 "/one");
+  r = runCommand(rsmrefBinary() + " golden " + dataDir() + "/cornell-box" + kArgs + " --seeds 1 -o " + f.root + "/one");
   EXPECT_NE(r.exitCode, 0);
   EXPECT_NE(r.err.find("--seeds 1"), std::string::npos) << r.err;
 }

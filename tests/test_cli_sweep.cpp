@@ -35,7 +35,8 @@ namespace fs = std::filesystem;
 const std::string kSize = " --resolution 24x24 --rsm-size 32";
 
 std::string makeReference(const std::string& dir) {
-  const auto r = test::runCommand(test::rsmrefBinary() + " reference" + kSize + " -q -o " + shellQuote(dir + "/ref.exr"));
+  const auto r =
+      test::runCommand(test::rsmrefBinary() + " reference" + kSize + " -q -o " + shellQuote(dir + "/ref.exr"));
   EXPECT_EQ(r.exitCode, 0) << r.err;
   return dir + "/ref.exr";
 }
@@ -77,9 +78,8 @@ TEST(CliSweep, RunsInProcessWithPathEmptyAndItsExecutableDeleted) {
   const std::string copy = dir + "/rsmref-copy";
   fs::copy_file(test::rsmrefBinary(), copy);
   fs::permissions(copy, fs::perms::owner_all);
-  const int status = runThenDeleteExecutable({copy, "sweep", "--reference", ref, "--param", "slots=1,5",
-                                              "--estimate-args", kSize, "-o", dir + "/sweep"},
-                                             dir);
+  const int status = runThenDeleteExecutable(
+      {copy, "sweep", "--reference", ref, "--param", "slots=1,5", "--estimate-args", kSize, "-o", dir + "/sweep"}, dir);
   EXPECT_FALSE(fs::exists(copy));
   ASSERT_EQ(status, 0) << test::readFileBytes(dir + "/err.txt");
   const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
@@ -124,14 +124,14 @@ TEST(CliSweep, ARefusedRunFailsWithTheCommandsMessageInItsLog) {
   const std::string dir = test::makeTempDir("cli-sweep-refused");
   const std::string ref = makeReference(dir);
   const std::string args = kSize + " --no-such-flag";
-  const auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
-                                  " --param slots=2 --estimate-args " + shellQuote(args) + " -o " +
-                                  shellQuote(dir + "/sweep"));
+  const auto r =
+      test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                       " --param slots=2 --estimate-args " + shellQuote(args) + " -o " + shellQuote(dir + "/sweep"));
   EXPECT_EQ(r.exitCode, 1);
   const std::string log = dir + "/sweep/runs/run_0000.log";
   EXPECT_NE(r.err.find("estimate failed for slots=2 (its output: " + log + ")"), std::string::npos) << r.err;
-  const auto direct = test::runCommand(test::rsmrefBinary() + " estimate" + args + " --slots 2 -o " +
-                                       shellQuote(dir + "/direct.exr"));
+  const auto direct =
+      test::runCommand(test::rsmrefBinary() + " estimate" + args + " --slots 2 -o " + shellQuote(dir + "/direct.exr"));
   EXPECT_NE(direct.exitCode, 0);
   EXPECT_NE(direct.err.find("--no-such-flag"), std::string::npos) << direct.err;
   EXPECT_EQ(test::readFileBytes(log), direct.err);

@@ -124,7 +124,8 @@ TEST(Validate, RegeneratesFromTheSceneWithThePortsParameters) {
 TEST(Validate, RsmShiftedByOneTexelIsBlamedOnTheRsm) {
   const Fixture& f = fixture();
   const std::string port = test::makeTempDir("port-shift");
-  for (const auto& e : fs::directory_iterator(f.goldenDir)) fs::copy(e.path(), port + "/" + e.path().filename().string());
+  for (const auto& e : fs::directory_iterator(f.goldenDir))
+    fs::copy(e.path(), port + "/" + e.path().filename().string());
   const Image golden = readImage(f.goldenDir + "/rsm.exr");
   Image shifted = golden;
   for (int y = 0; y < golden.height; ++y)
@@ -373,9 +374,9 @@ TEST(Validate, TamperedGoldenFileIsRefusedNamingIt) {
   writeExr(golden + "/gbuffer.exr", restored);
   EXPECT_EQ(validate(fixture().goldenDir, "--golden " + golden).exitCode, 0);
   fs::remove(golden + "/manifest.json");
-  const test::CommandResult noManifest = test::runCommand(test::rsmrefBinary() + " validate --port " +
-                                                          fixture().goldenDir + " --golden " + golden + " -o " +
-                                                          test::makeTempDir("v-nomanifest"));
+  const test::CommandResult noManifest =
+      test::runCommand(test::rsmrefBinary() + " validate --port " + fixture().goldenDir + " --golden " + golden +
+                       " -o " + test::makeTempDir("v-nomanifest"));
   EXPECT_EQ(noManifest.exitCode, 4) << noManifest.err;
   EXPECT_NE(noManifest.err.find("manifest.json"), std::string::npos) << noManifest.err;
 }

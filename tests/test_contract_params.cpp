@@ -28,9 +28,13 @@ void expectRoundTrips(const std::string& key, const EnumTable<T>& table, Get get
     EXPECT_EQ(goldenParamsToJson(read)[key], name);
     EXPECT_EQ(enumFromName(table, name), value);
   }
-  EXPECT_EQ(test::errorOf([&] { goldenParamsFromJson(json{{key, "bogus"}}, "p.json"); }),
+  EXPECT_EQ(test::errorOf([&] {
+              goldenParamsFromJson(json{{key, "bogus"}}, "p.json");
+            }),
             "p.json: parameter '" + key + "' must be " + enumNameList(table) + ", not 'bogus'");
-  EXPECT_EQ(test::errorOf([&] { goldenParamsFromJson(json{{key, 3}}, "p.json"); }),
+  EXPECT_EQ(test::errorOf([&] {
+              goldenParamsFromJson(json{{key, 3}}, "p.json");
+            }),
             "p.json: parameter '" + key + "' must be a string");
 }
 

@@ -46,14 +46,16 @@ TEST(ExrHeader, ValidDumpReads) {
 TEST(ExrHeader, AbsurdDataWindowsAreRefusedBeforeOpening) {
   EXPECT_EQ(problemOf(input("data-window-2e9-square.exr")),
             "the data window is 2000000001x2000000001, over the limit of 268435456 pixels");
-  EXPECT_EQ(problemOf(input("data-window-1x2e9.exr")), "the data window is 1x2000000001, over the limit of 268435456 pixels");
+  EXPECT_EQ(problemOf(input("data-window-1x2e9.exr")),
+            "the data window is 1x2000000001, over the limit of 268435456 pixels");
   EXPECT_EQ(problemOf(input("data-window-int-overflow.exr")),
             "the data window is 4294967295x3, over the limit of 268435456 pixels");
   // OpenEXR allocates its scan line buffers from the window when it opens the file: over 1 GiB for this 1-line file.
   EXPECT_EQ(problemOf(input("oom-window-268435457x1-scanline-buffer.exr")),
             "the data window is 268435457x1, over the limit of 268435456 pixels");
   // An inverted window is OpenEXR's to refuse.
-  EXPECT_NE(problemOf(input("data-window-inverted.exr")).find("Invalid data window in image header"), std::string::npos);
+  EXPECT_NE(problemOf(input("data-window-inverted.exr")).find("Invalid data window in image header"),
+            std::string::npos);
   // The limit is the caller's: the valid 4x3 file is refused under 11 pixels.
   EXPECT_EQ(problemOf(input("ok-4x3-flux.exr"), 11), "the data window is 4x3, over the limit of 11 pixels");
   EXPECT_EQ(problemOf(input("ok-4x3-flux.exr"), 12), "");
@@ -92,7 +94,8 @@ TEST(ExrHeader, FixedSizeAttributesMustDeclareTheirSize) {
   EXPECT_EQ(problemOf(input("oom-m44f-declared-0-bytes.exr")),
             "attribute 'rsmref:cameraFromWorld' of type m44f declares 0 bytes, not 64");
   // fuzz_exr: the same with a channel list under another name, which OpenEXR reads up to its terminator.
-  EXPECT_EQ(problemOf(input("oom-chlist-attribute-shorter-than-declared.exr")), "truncated or malformed OpenEXR header");
+  EXPECT_EQ(problemOf(input("oom-chlist-attribute-shorter-than-declared.exr")),
+            "truncated or malformed OpenEXR header");
   // A float vector of 6 bytes: OpenEXR reads one float, takes the 2 bytes left and the next attribute's name and
   // type as an attribute of 1.3 GB, and allocated it.
   EXPECT_EQ(problemOf(input("oom-floatvector-6-bytes.exr")),
@@ -107,7 +110,8 @@ TEST(ExrHeader, TilesOverThePixelLimitAreRefusedBeforeOpenEXRAllocatesATileBuffe
   // (peak RSS 627 MB). Under the fuzz targets' limit of 2^20 pixels it is refused first.
   EXPECT_EQ(problemOf(input("tile-4000-square-8-channels.exr"), int64_t(1) << 20),
             "tile size 4000x4000 is over the limit of 1048576 pixels");
-  EXPECT_EQ(problemOf(input("tile-2e30-square.exr")), "tile size 1073741824x1073741824 is over the limit of 268435456 pixels");
+  EXPECT_EQ(problemOf(input("tile-2e30-square.exr")),
+            "tile size 1073741824x1073741824 is over the limit of 268435456 pixels");
 }
 
 // Malformations OpenEXR (or OpenImageIO) refuses itself: the header check leaves them alone, and the refusal is
@@ -137,10 +141,11 @@ TEST(ExrHeader, OpenImageIOsConversionBufferCountsAgainstTheMemoryLimit) {
     readExr(wide);
     ADD_FAILURE() << "expected the memory limit to refuse " << wide;
   } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()), wide + ": needs about 2.02 GiB (OpenImageIO's conversion buffer 2 GiB, "
-                                            "262150x1x8 pixels 16 MiB), over the memory limit of 768 MiB (--max-memory "
-                                            "768M); use smaller sizes, or raise the limit with --max-memory SIZE or "
-                                            "RSMREF_MAX_MEMORY");
+    EXPECT_EQ(std::string(e.what()), wide +
+                                         ": needs about 2.02 GiB (OpenImageIO's conversion buffer 2 GiB, "
+                                         "262150x1x8 pixels 16 MiB), over the memory limit of 768 MiB (--max-memory "
+                                         "768M); use smaller sizes, or raise the limit with --max-memory SIZE or "
+                                         "RSMREF_MAX_MEMORY");
   }
   setMemoryLimit("4G");
   // Under 4 GiB the memory is granted (the 2 GiB are reserved, scarcely touched); what stops the file then is

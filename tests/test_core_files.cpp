@@ -95,7 +95,8 @@ TEST(CoreFiles, AFailedWriteLeavesTheOldFileOfEveryWriter) {
   for (float& v : img.pixels) v = std::uniform_real_distribution<float>(0, 1)(rng);
   writeExr(exr, img);
   writeTextFileAtomic(txt, std::string(20000, 'a'));
-  const std::string oldPng = test::readFileBytes(png), oldExr = test::readFileBytes(exr), oldTxt = test::readFileBytes(txt);
+  const std::string oldPng = test::readFileBytes(png), oldExr = test::readFileBytes(exr),
+                    oldTxt = test::readFileBytes(txt);
   ASSERT_GT(oldPng.size(), 40000u);
   ASSERT_GT(oldExr.size(), 40000u);
   {
@@ -129,8 +130,9 @@ TEST(CoreFiles, TextInputsAreRegularFilesOfABoundedSize) {
   EXPECT_NE(zero.find("/dev/zero: is a character device, not a setup file"), std::string::npos) << zero;
   const std::string urandom = errorOf([] { readRegularFile("/dev/urandom", 1 << 20, "setup file"); });
   EXPECT_NE(urandom.find("is a character device"), std::string::npos) << urandom;
-  EXPECT_NE(errorOf([&] { readRegularFile(dir, 1 << 20, "thresholds file"); }).find("is a folder, not a thresholds file"),
-            std::string::npos);
+  EXPECT_NE(
+      errorOf([&] { readRegularFile(dir, 1 << 20, "thresholds file"); }).find("is a folder, not a thresholds file"),
+      std::string::npos);
   const std::string fifo = dir + "/fifo";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   EXPECT_NE(errorOf([&] { readRegularFile(fifo, 1 << 20, "setup file"); }).find("is a FIFO"), std::string::npos)
@@ -173,13 +175,13 @@ TEST(CoreFiles, StaleTemporariesOfGoneWritersAreRemovedAndNothingElse) {
   const std::string dead = std::to_string(deadPid()), alive = std::to_string(::getppid());
   const std::string stale = dir + "/.out.tmp" + dead + "_3.exr";
   const std::vector<std::string> kept = {
-      dir + "/.out.tmp" + alive + "_0.exr",     // its writer is running
-      dir + "/.out.tmp" + dead + "_4.exr",      // too recent (aged below)
-      dir + "/.out.tmp" + dead + "_5.png",      // another output's
-      dir + "/.other.tmp" + dead + "_0.exr",    // another output's
-      dir + "/.out.tmp" + dead + "x_0.exr",     // not our pattern
-      dir + "/.out.tmp_0.exr",                  // not our pattern
-      dir + "/out.tmp" + dead + "_0.exr",       // not hidden: not ours
+      dir + "/.out.tmp" + alive + "_0.exr",   // its writer is running
+      dir + "/.out.tmp" + dead + "_4.exr",    // too recent (aged below)
+      dir + "/.out.tmp" + dead + "_5.png",    // another output's
+      dir + "/.other.tmp" + dead + "_0.exr",  // another output's
+      dir + "/.out.tmp" + dead + "x_0.exr",   // not our pattern
+      dir + "/.out.tmp_0.exr",                // not our pattern
+      dir + "/out.tmp" + dead + "_0.exr",     // not hidden: not ours
   };
   writeBytes(stale, "torn");
   for (const auto& k : kept) writeBytes(k, "keep");
@@ -216,8 +218,10 @@ TEST(CoreFiles, DevicesAndFifosAreNeverReplacedByAnOutput) {
   const std::string dir = test::makeTempDir("files-devices");
   std::vector<std::pair<std::string, mode_t>> nodes = {{dir + "/fifo", S_IFIFO}};
   ASSERT_EQ(::mkfifo(nodes[0].first.c_str(), 0600), 0);
-  if (::mknod((dir + "/null").c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0) nodes.push_back({dir + "/null", S_IFCHR});
-  else std::printf("not root: the character-device case is skipped (mknod: %s)\n", std::strerror(errno));
+  if (::mknod((dir + "/null").c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0)
+    nodes.push_back({dir + "/null", S_IFCHR});
+  else
+    std::printf("not root: the character-device case is skipped (mknod: %s)\n", std::strerror(errno));
   fs::create_symlink(nodes[0].first, dir + "/link-to-fifo");
   nodes.push_back({dir + "/link-to-fifo", S_IFIFO});
   for (const auto& [path, type] : nodes) {
@@ -249,7 +253,8 @@ TEST(CoreFiles, OutputLocationsAreCheckedBeforeWork) {
   EXPECT_EQ(folder, "reference: the output '" + dir + "' is a folder; give a file name");
   const std::string underFile = errorOf([&] { requireWritableOutputFolder("compare", dir + "/file/sub"); });
   EXPECT_NE(underFile.find("'" + dir + "/file' is a file"), std::string::npos) << underFile;
-  EXPECT_NE(errorOf([&] { requireWritableOutputFolder("golden", dir + "/file"); }).find("is a file"), std::string::npos);
+  EXPECT_NE(errorOf([&] { requireWritableOutputFolder("golden", dir + "/file"); }).find("is a file"),
+            std::string::npos);
 
   bool mounted = false;
   const std::string ro = readOnlyFolder(dir, mounted);
@@ -260,7 +265,8 @@ TEST(CoreFiles, OutputLocationsAreCheckedBeforeWork) {
   const std::string e1 = errorOf([&] { requireWritableOutputFile("merge", ro + "/m.exr"); });
   EXPECT_NE(e1.find("merge: cannot write into the folder '" + ro + "'"), std::string::npos) << e1;
   const std::string e2 = errorOf([&] { requireWritableOutputFolder("validate", ro + "/v"); });
-  EXPECT_NE(e2.find("validate: cannot create the output folder '" + ro + "/v' in '" + ro + "'"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("validate: cannot create the output folder '" + ro + "/v' in '" + ro + "'"), std::string::npos)
+      << e2;
   if (mounted) ::umount(ro.c_str());
 }
 

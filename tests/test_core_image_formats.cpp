@@ -99,7 +99,8 @@ TEST(ImageFormats, MultiPartExrPartsAreMergedAndLayersKept) {
   const Image layers = readAnyImage(source("tests/data/flip-nvidia/layers-ref.exr"));
   EXPECT_EQ(layers.encoding.dataType, "half");
   EXPECT_FALSE(layers.encoding.displayReferred);
-  for (const char* n : {"diffuse.R", "diffuse.G", "diffuse.B", "specular.R", "Z"}) EXPECT_TRUE(layers.hasChannel(n)) << n;
+  for (const char* n : {"diffuse.R", "diffuse.G", "diffuse.B", "specular.R", "Z"})
+    EXPECT_TRUE(layers.hasChannel(n)) << n;
 }
 
 // Parts "beauty" and "other" both R,G,B (the second gets its part's name as prefix), and a 2x2 part that is

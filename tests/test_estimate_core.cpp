@@ -85,8 +85,14 @@ Rsm makeRsm(const Heightfield& hf, int size) {
   r.view.clipFromLight = glm::ortho(-kHalfExtent, kHalfExtent, -kHalfExtent, kHalfExtent, 0.1f, 40.0f);
   r.view.orthoHalfExtent = kHalfExtent;
   const size_t n = r.texelCount();
-  r.pWorld.resize(n); r.depth.resize(n); r.nWorld.resize(n); r.flux.resize(n); r.albedo.resize(n);
-  r.area.resize(n); r.solidAngle.assign(n, 0.0f); r.valid.assign(n, 1);
+  r.pWorld.resize(n);
+  r.depth.resize(n);
+  r.nWorld.resize(n);
+  r.flux.resize(n);
+  r.albedo.resize(n);
+  r.area.resize(n);
+  r.solidAngle.assign(n, 0.0f);
+  r.valid.assign(n, 1);
   const float texelSide = 2.0f * kHalfExtent / size;
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
@@ -112,8 +118,12 @@ GBuffer makeGBuffer(const Heightfield& hf, int size, float inset = 0.9f) {
   GBuffer g;
   g.width = g.height = size;
   const size_t n = g.pixelCount();
-  g.pWorld.resize(n); g.depth.resize(n); g.albedo.assign(n, glm::vec3(0.5f)); g.nWorld.resize(n);
-  g.shadowDensity.assign(n, 0.0f); g.valid.assign(n, 1);
+  g.pWorld.resize(n);
+  g.depth.resize(n);
+  g.albedo.assign(n, glm::vec3(0.5f));
+  g.nWorld.resize(n);
+  g.shadowDensity.assign(n, 0.0f);
+  g.valid.assign(n, 1);
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
       const size_t i = g.index(x, y);
@@ -156,7 +166,6 @@ glm::vec3 allTexelSum(const Rsm& rsm, const glm::vec3& p, const glm::vec3& n, fl
   return glm::vec3(sum);
 }
 
-
 // The estimators evaluate the kernel four pixel lights at a time (vplGeometryTerm4); lane by lane it must give the
 // scalar definition's bits, for every kernel variant and for the degenerate cases (coincident points, back
 // faces, grazing pairs, zero areas).
@@ -181,11 +190,15 @@ TEST(CoreKernel, FourWideIsBitIdenticalToTheScalarKernel) {
       float px[4], py[4], pz[4], nx[4], ny[4], nz[4], area[4];
       for (int l = 0; l < 4; ++l) {
         glm::vec3 p(u(rng), u(rng), u(rng)), m = unit();
-        if (trial % 17 == 0 && l == 0) p = x;                          // coincident: d2 = 0
-        if (trial % 13 == 0 && l == 1) m = -n;                         // facing away
+        if (trial % 17 == 0 && l == 0) p = x;                                // coincident: d2 = 0
+        if (trial % 13 == 0 && l == 1) m = -n;                               // facing away
         if (trial % 11 == 0 && l == 2) p = x + 1e-20f * glm::vec3(1, 0, 0);  // d2 underflows
-        px[l] = p.x; py[l] = p.y; pz[l] = p.z;
-        nx[l] = m.x; ny[l] = m.y; nz[l] = m.z;
+        px[l] = p.x;
+        py[l] = p.y;
+        pz[l] = p.z;
+        nx[l] = m.x;
+        ny[l] = m.y;
+        nz[l] = m.z;
         area[l] = (trial % 7 == 0) ? 0.0f : a(rng);
       }
       float g4[4];
@@ -217,11 +230,12 @@ TEST(EstimateSlotMap, FourWideEqualsScalar) {
         dy[l] = u(rng);
         dz[l] = u(rng);
       }
-      if (trial % 5 == 0) dz[0] = 0.0f;                      // on the horizon
-      if (trial % 7 == 0) dx[1] = dy[1] = 0.0f;              // straight up or down
-      if (trial % 9 == 0) dx[2] = dy[2] = dz[2] = 0.0f;      // the shading point itself
+      if (trial % 5 == 0) dz[0] = 0.0f;                  // on the horizon
+      if (trial % 7 == 0) dx[1] = dy[1] = 0.0f;          // straight up or down
+      if (trial % 9 == 0) dx[2] = dy[2] = dz[2] = 0.0f;  // the shading point itself
       int idx[4];
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(idx), mlbSlot4(map, _mm_loadu_ps(dx), _mm_loadu_ps(dy), _mm_loadu_ps(dz)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(idx),
+                       mlbSlot4(map, _mm_loadu_ps(dx), _mm_loadu_ps(dy), _mm_loadu_ps(dz)));
       for (int l = 0; l < 4; ++l) ASSERT_EQ(idx[l], map.slot(dx[l], dy[l], dz[l])) << "M " << M << " lane " << l;
     }
   }
@@ -251,9 +265,9 @@ TEST(EstimateHash, MatchesIndependentImplementation) {
 TEST(EstimateSlotMap, BoundaryAnglesAndAtan2Agreement) {
   for (int M : {1, 2, 3, 4, 5, 8, 17, 64, 1 << 20}) {
     const MlbSlotMap map(M);
-    EXPECT_EQ(map.slot(0.0f, 0.0f, -1.0f), 0) << M;              // φ = −π/2
-    EXPECT_EQ(map.slot(0.3f, -0.4f, 0.0f), M / 2) << M;          // φ = 0 → floor(M/2)
-    EXPECT_EQ(map.slot(0.0f, 0.0f, 1.0f), M - 1) << M;           // φ = +π/2
+    EXPECT_EQ(map.slot(0.0f, 0.0f, -1.0f), 0) << M;      // φ = −π/2
+    EXPECT_EQ(map.slot(0.3f, -0.4f, 0.0f), M / 2) << M;  // φ = 0 → floor(M/2)
+    EXPECT_EQ(map.slot(0.0f, 0.0f, 1.0f), M - 1) << M;   // φ = +π/2
     EXPECT_EQ(map.slot(1e-20f, 0.0f, -1.0f), 0) << M;
     std::mt19937 rng(M);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
@@ -482,8 +496,7 @@ TEST(EstimatePostProcess, UpsampleKeepsShadedPixelsAndBlurKeepsConstantsAndEdges
   ASSERT_EQ(ind.width, 32);
   const std::vector<glm::vec3> up = upsampleIndirect(ind, ind.irradiance, g);
   for (int y = 0; y < ind.height; ++y)
-    for (int x = 0; x < ind.width; ++x)
-      EXPECT_EQ(up[g.index(2 * x, 2 * y)], ind.irradiance[size_t(y) * ind.width + x]);
+    for (int x = 0; x < ind.width; ++x) EXPECT_EQ(up[g.index(2 * x, 2 * y)], ind.irradiance[size_t(y) * ind.width + x]);
   // A constant signal stays constant (weights are normalised).
   std::vector<glm::vec3> constant(g.pixelCount(), glm::vec3(2.0f, 3.0f, 4.0f));
   edgeAwareBlur(g, BlurOptions{}, {&constant});
@@ -522,7 +535,8 @@ TEST(EstimateKernel, EverySampleUsesTheSelectedKernel) {
     glm::vec3 sumNoVis(0.0f), sum(0.0f);
     for (const SampleRecord& s : trace) {
       const size_t t = rsm.index(s.texelX, s.texelY);
-      const float gExpected = vplGeometryTerm(o.kernel, g.pWorld[i], g.nWorld[i], rsm.pWorld[t], rsm.nWorld[t], rsm.area[t]);
+      const float gExpected =
+          vplGeometryTerm(o.kernel, g.pWorld[i], g.nWorld[i], rsm.pWorld[t], rsm.nWorld[t], rsm.area[t]);
       ASSERT_EQ(s.geometry, gExpected);
       const glm::vec3 c = (s.weight * s.geometry) * rsm.flux[t];
       sumNoVis += c;

@@ -57,7 +57,8 @@ void checkGoldenSet(const std::string& sceneName, const std::string& sceneDir) {
   std::ifstream f(manifestPath);
   ASSERT_TRUE(f) << manifestPath << " is missing";
   const json committed = json::parse(f);
-  const std::string scenePath = test::dataDir() + "/../" + sceneDir + "/" + committed["scene"]["file"].get<std::string>();
+  const std::string scenePath =
+      test::dataDir() + "/../" + sceneDir + "/" + committed["scene"]["file"].get<std::string>();
   ASSERT_EQ(sceneHash(scenePath), committed["scene"]["hash"]) << "the scene files changed; " << kRebless;
 
   const GoldenParams params = goldenParamsFromJson(committed["params"], manifestPath);
@@ -78,7 +79,8 @@ void checkGoldenSet(const std::string& sceneName, const std::string& sceneDir) {
     ASSERT_EQ(stored.width, regenerated.width);
     ASSERT_EQ(stored.height, regenerated.height);
     ASSERT_EQ(stored.channelCount(), regenerated.channelCount());
-    EXPECT_EQ(pixelChecksum(stored), committed["files"][name]["checksum"]) << "the stored file does not match its manifest";
+    EXPECT_EQ(pixelChecksum(stored), committed["files"][name]["checksum"])
+        << "the stored file does not match its manifest";
     EXPECT_EQ(pixelChecksum(regenerated), committed["files"][name]["checksum"]) << kRebless;
     int64_t differing = 0;
     std::string first;
@@ -150,7 +152,8 @@ TEST(GoldenSet, TheReplayOfEveryShippedSetIsTheSet) {
     const std::map<StageId, Image> replay = replayStages(s, light, params);
     ASSERT_EQ(replay.size(), 3u);
     for (const auto& [id, image] : replay)
-      EXPECT_EQ(pixelChecksum(image), manifest["files"][contractStage(id).file()]["checksum"]) << contractStage(id).name;
+      EXPECT_EQ(pixelChecksum(image), manifest["files"][contractStage(id).file()]["checksum"])
+          << contractStage(id).name;
     // Without the earlier stages there is nothing to replay from.
     EXPECT_TRUE(replayStages(ReplaySources{}, light, params).empty());
   }

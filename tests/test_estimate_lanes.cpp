@@ -61,12 +61,18 @@ Rsm randomRsm(int size, uint32_t seed, bool oblique = false) {
   r.view.type = LightType::Spot;
   r.view.width = r.view.height = size;
   r.view.lightFromWorld = oblique ? glm::lookAt(glm::vec3(0.9f, 2.8f, -0.7f), glm::vec3(0.1f, 0.0f, 0.2f),
-                                               glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)))
+                                                glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)))
                                   : glm::lookAt(glm::vec3(0, 3, 0), glm::vec3(0), glm::vec3(0, 0, -1));
   r.view.clipFromLight = glm::perspective(glm::radians(90.0f), 1.0f, 0.1f, 20.0f);
   const size_t n = r.texelCount();
-  r.pWorld.resize(n); r.depth.resize(n); r.nWorld.resize(n); r.flux.resize(n); r.albedo.resize(n);
-  r.area.resize(n); r.solidAngle.assign(n, 0.0f); r.valid.resize(n);
+  r.pWorld.resize(n);
+  r.depth.resize(n);
+  r.nWorld.resize(n);
+  r.flux.resize(n);
+  r.albedo.resize(n);
+  r.area.resize(n);
+  r.solidAngle.assign(n, 0.0f);
+  r.valid.resize(n);
   for (size_t i = 0; i < n; ++i) {
     r.pWorld[i] = glm::vec3(3.0f * u(rng), 0.5f * u(rng), 3.0f * u(rng));
     glm::vec3 nv(0.4f * u(rng), 1.0f, 0.4f * u(rng));
@@ -89,8 +95,12 @@ GBuffer randomGBuffer(int width, int height, uint32_t seed) {
   g.width = width;
   g.height = height;
   const size_t n = g.pixelCount();
-  g.pWorld.resize(n); g.depth.resize(n); g.albedo.assign(n, glm::vec3(0.5f)); g.nWorld.resize(n);
-  g.shadowDensity.assign(n, 0.0f); g.valid.resize(n);
+  g.pWorld.resize(n);
+  g.depth.resize(n);
+  g.albedo.assign(n, glm::vec3(0.5f));
+  g.nWorld.resize(n);
+  g.shadowDensity.assign(n, 0.0f);
+  g.valid.resize(n);
   for (size_t i = 0; i < n; ++i) {
     g.pWorld[i] = glm::vec3(3.5f * u(rng), pos(rng) < 0.05f ? 4.0f : 0.6f * u(rng), 3.5f * u(rng));
     g.nWorld[i] = glm::normalize(glm::vec3(0.5f * u(rng), pos(rng) < 0.8f ? 1.0f : -1.0f, 0.5f * u(rng)));
@@ -138,9 +148,10 @@ void expectSameEstimate(const IndirectBuffer& lanes, const IndirectBuffer& pixel
 // number of retrieved samples (to show the comparison is not vacuous).
 uint64_t expectSchedulesAgree(const Estimator& est, const GBuffer& g, const std::string& what) {
   const IndirectBuffer plain = est.estimate(g, Estimator::Schedule::Plain);
-  const std::pair<Estimator::Schedule, const char*> schedules[] = {{Estimator::Schedule::Lanes, " (lanes)"},
-                                                                   {Estimator::Schedule::LanesBaseline, " (baseline lanes)"},
-                                                                   {Estimator::Schedule::PerPixel, " (per pixel)"}};
+  const std::pair<Estimator::Schedule, const char*> schedules[] = {
+      {Estimator::Schedule::Lanes, " (lanes)"},
+      {Estimator::Schedule::LanesBaseline, " (baseline lanes)"},
+      {Estimator::Schedule::PerPixel, " (per pixel)"}};
   for (const auto& [schedule, name] : schedules) expectSameEstimate(est.estimate(g, schedule), plain, what + name);
   return plain.stats.samplesRetrieved;
 }
@@ -252,10 +263,20 @@ TEST(CoreKernel, EightWideIsBitIdenticalToTheScalarKernel) {
       for (int l = 0; l < 8; ++l) {  // a different shading point in every lane
         const glm::vec3 x(u(rng), u(rng), u(rng)), n = unit();
         glm::vec3 p(u(rng), u(rng), u(rng)), m = unit();
-        if (l == 0 && trial % 5 == 0) p = x;  // coincident
+        if (l == 0 && trial % 5 == 0) p = x;   // coincident
         if (l == 1 && trial % 3 == 0) m = -n;  // facing away
-        sx[l] = x.x; sy[l] = x.y; sz[l] = x.z; snx[l] = n.x; sny[l] = n.y; snz[l] = n.z;
-        px[l] = p.x; py[l] = p.y; pz[l] = p.z; nx[l] = m.x; ny[l] = m.y; nz[l] = m.z;
+        sx[l] = x.x;
+        sy[l] = x.y;
+        sz[l] = x.z;
+        snx[l] = n.x;
+        sny[l] = n.y;
+        snz[l] = n.z;
+        px[l] = p.x;
+        py[l] = p.y;
+        pz[l] = p.z;
+        nx[l] = m.x;
+        ny[l] = m.y;
+        nz[l] = m.z;
         area[l] = trial % 7 == 0 ? 0.0f : a(rng);
       }
       const Lanes8 g8 = vplGeometryTermLanes<Lanes8>(k, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
@@ -364,8 +385,12 @@ TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
   g.width = 45;
   g.height = 23;
   const size_t n = g.pixelCount();
-  g.pWorld.assign(n, glm::vec3(0.0f)); g.albedo.assign(n, glm::vec3(0.5f)); g.shadowDensity.assign(n, 0.0f);
-  g.depth.resize(n); g.nWorld.resize(n); g.valid.resize(n);
+  g.pWorld.assign(n, glm::vec3(0.0f));
+  g.albedo.assign(n, glm::vec3(0.5f));
+  g.shadowDensity.assign(n, 0.0f);
+  g.depth.resize(n);
+  g.nWorld.resize(n);
+  g.valid.resize(n);
   std::vector<glm::vec3> a(n), b(n);
   for (size_t i = 0; i < n; ++i) {
     g.depth[i] = 2.0f + (pos(rng) < 0.2f ? 1.0f : 0.0f) + 0.05f * pos(rng);
@@ -374,8 +399,9 @@ TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
     a[i] = glm::vec3(pos(rng), pos(rng), pos(rng));
     b[i] = glm::vec3(pos(rng), 0.0f, 10.0f * pos(rng));
   }
-  for (const BlurOptions& o : {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true},
-                               BlurOptions{true, 9, 0.05f, 8.0f, false}, BlurOptions{true, 5, 0.05f, 1.5f, false}}) {
+  for (const BlurOptions& o :
+       {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true},
+        BlurOptions{true, 9, 0.05f, 8.0f, false}, BlurOptions{true, 5, 0.05f, 1.5f, false}}) {
     std::vector<glm::vec3> fa = a, fb = b;
     edgeAwareBlur(g, o, {&fa, &fb});
     const std::vector<glm::vec3> ra = scalarBlur(g, o, a), rb = scalarBlur(g, o, b);

@@ -71,9 +71,10 @@ TEST(EstimateScenes, LeakWallMlbPutsLessLightIntoTheSecondRoom) {
     o.variant = v;
     e[int(v)] = room2(Estimator(r.rsm, o).estimate(r.gbuffer), n);
   }
-  std::printf("leak-wall room 2 (%d pixels), summed E_ind.R: radial %.6g; mlb basic %.6g (%.3f), improved %.6g "
-              "(%.3f), branchless %.6g (%.3f)\n",
-              n, eRadial, e[0], e[0] / eRadial, e[1], e[1] / eRadial, e[2], e[2] / eRadial);
+  std::printf(
+      "leak-wall room 2 (%d pixels), summed E_ind.R: radial %.6g; mlb basic %.6g (%.3f), improved %.6g "
+      "(%.3f), branchless %.6g (%.3f)\n",
+      n, eRadial, e[0], e[0] / eRadial, e[1], e[1] / eRadial, e[2], e[2] / eRadial);
   ASSERT_GT(n, 1000);
   ASSERT_GT(eRadial, 0.0);  // the leak exists without visibility
   EXPECT_LT(e[0], 0.7 * eRadial);

@@ -89,8 +89,7 @@ double parallelRectanglesFormFactor(double a, double b, double c) {
   const double X = a / c, Y = b / c;
   const double s = std::log(std::sqrt((1 + X * X) * (1 + Y * Y) / (1 + X * X + Y * Y))) +
                    X * std::sqrt(1 + Y * Y) * std::atan(X / std::sqrt(1 + Y * Y)) +
-                   Y * std::sqrt(1 + X * X) * std::atan(Y / std::sqrt(1 + X * X)) - X * std::atan(X) -
-                   Y * std::atan(Y);
+                   Y * std::sqrt(1 + X * X) * std::atan(Y / std::sqrt(1 + X * X)) - X * std::atan(X) - Y * std::atan(Y);
   return 2.0 / (M_PI * X * Y) * s;
 }
 

@@ -27,10 +27,11 @@ struct ShadowSetup {
   GBuffer gbuffer;
   GatherOptions options;
   ShadowSetup() {
-    test::addQuad(scene, {0, 0, 1}, {1, 0, 0}, {0, 0, -1});             // receiver, +y
-    test::addQuad(scene, {0, 1, 0}, {1, 0, 0}, {0, 0, 1});              // emitter, −y
+    test::addQuad(scene, {0, 0, 1}, {1, 0, 0}, {0, 0, -1});                // receiver, +y
+    test::addQuad(scene, {0, 1, 0}, {1, 0, 0}, {0, 0, 1});                 // emitter, −y
     test::addQuad(scene, {0.3f, 0.5f, 0.3f}, {0.3f, 0, 0}, {0, 0, 0.3f});  // blocker
-    rsm = test::makeRsm(test::squareEmitter({0, 1, 0}, {1, 0, 0}, {0, 0, 1}, 1.0f, 20, {0, -1, 0}, {1.0f, 0.5f, 0.25f}));
+    rsm =
+        test::makeRsm(test::squareEmitter({0, 1, 0}, {1, 0, 0}, {0, 0, 1}, 1.0f, 20, {0, -1, 0}, {1.0f, 0.5f, 0.25f}));
     gbuffer = test::squareReceiver({0, 0, 0}, {1, 0, 0}, {0, 0, 1}, 1.0f, 37, {0, 1, 0});
     gbuffer.valid[5] = 0;  // an invalid pixel (background) on the way
     options.tileSize = 8;  // 5 × 5 tiles, the last row and column partial
@@ -124,7 +125,11 @@ TEST(GatherDeterminism, CheckpointResumeIsBitIdentical) {
   }
   // Garbage is refused too.
   const std::string junk = test::makeTempDir("ckpt") + "/junk.ckpt";
-  { FILE* f = std::fopen(junk.c_str(), "wb"); std::fputs("hello", f); std::fclose(f); }
+  {
+    FILE* f = std::fopen(junk.c_str(), "wb");
+    std::fputs("hello", f);
+    std::fclose(f);
+  }
   EXPECT_THROW(Checkpoint(junk, hash, gather), InputError);
 }
 
@@ -234,7 +239,8 @@ TEST(GatherDeterminism, TileSlicesMergeBitIdentically) {
   for (const char* label : {"0/3x", "4294967296/3", "-0/3", "0 /3"}) {
     Image relabelled = parts[2];
     relabelled.strings[kAttrTile] = label;
-    EXPECT_NE(refusal(relabelled).find("malformed rsmref:tile"), std::string::npos) << label << ": " << refusal(relabelled);
+    EXPECT_NE(refusal(relabelled).find("malformed rsmref:tile"), std::string::npos)
+        << label << ": " << refusal(relabelled);
   }
   // Two parts' labels swapped (a complete set of claims): the checksum covers the slice each claims.
   Image claimsOne = parts[2], claimsZero = parts[1];
@@ -260,8 +266,8 @@ TEST(GatherDeterminism, ReferenceImageChannels) {
   const std::vector<glm::vec3> eDir(s.gbuffer.pixelCount(), glm::vec3(2.0f, 1.0f, 0.5f));
   const Image im = makeReferenceImage(r, s.gbuffer, s.rsm, eDir, ReferenceHeader{});
   const int cE = im.requireChannel("E_ind.R"), cN = im.requireChannel("E_ind_novis.R"),
-            cV = im.requireChannel("V_ind.R"), cL = im.requireChannel("L_ind.R"),
-            cF = im.requireChannel("final.R"), cM = im.requireChannel("mask"), cD = im.requireChannel("L_dir.R");
+            cV = im.requireChannel("V_ind.R"), cL = im.requireChannel("L_ind.R"), cF = im.requireChannel("final.R"),
+            cM = im.requireChannel("mask"), cD = im.requireChannel("L_dir.R");
   int shadowed = 0;
   for (int y = 0; y < im.height; ++y)
     for (int x = 0; x < im.width; ++x) {

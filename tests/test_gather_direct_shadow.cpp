@@ -97,7 +97,10 @@ Agreement compareWithShadowRays(const Scene& scene, const Camera& camera, const 
     if (!g.valid[i]) continue;
     unshadowed[i] = unshadowedDirectIrradiance(light, g.pWorld[i], g.nWorld[i]).y;
     if (unshadowed[i] <= 0.0f) continue;
-    if (glm::dot(g.nWorld[i], glm::normalize(light.position - g.pWorld[i])) < kGrazingCosine) { v[i] = -2; continue; }
+    if (glm::dot(g.nWorld[i], glm::normalize(light.position - g.pWorld[i])) < kGrazingCosine) {
+      v[i] = -2;
+      continue;
+    }
     v[i] = occlusion.visible(g.pWorld[i] + eps * g.nWorld[i], light.position);
   }
   Agreement a;
@@ -131,10 +134,11 @@ Agreement compareWithShadowRays(const Scene& scene, const Camera& camera, const 
 }
 
 void report(const char* name, const Agreement& a) {
-  std::printf("%s: %d lit-facing pixels; equal %.3f%%, differing within the edge radius %.3f%%, elsewhere %.3f%% "
-              "(worst relative error there %.3f); %d grazing pixels not compared\n",
-              name, a.compared, 100.0 * a.equal / a.compared, 100.0 * a.nearEdge / a.compared,
-              100.0 * a.farFromEdge / a.compared, a.maxFarError, a.grazing);
+  std::printf(
+      "%s: %d lit-facing pixels; equal %.3f%%, differing within the edge radius %.3f%%, elsewhere %.3f%% "
+      "(worst relative error there %.3f); %d grazing pixels not compared\n",
+      name, a.compared, 100.0 * a.equal / a.compared, 100.0 * a.nearEdge / a.compared,
+      100.0 * a.farFromEdge / a.compared, a.maxFarError, a.grazing);
 }
 
 }  // namespace

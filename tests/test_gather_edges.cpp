@@ -88,8 +88,8 @@ void expectExact(const ConcaveEdge& s, const std::vector<EdgePoint>& points, con
                  const std::vector<glm::vec3>& eIndNoVis, const char* what) {
   for (size_t i = 0; i < points.size(); ++i) {
     const double exact = s.radiance * projectedSolidAngle(glm::dvec3(points[i].p), glm::dvec3(points[i].n), s.emitter);
-    EXPECT_NEAR(eInd[i].x / exact, 1.0, 2e-3) << what << ": point (" << points[i].p.x << ", " << points[i].p.y
-                                              << ", " << points[i].p.z << ") normal y = " << points[i].n.y;
+    EXPECT_NEAR(eInd[i].x / exact, 1.0, 2e-3) << what << ": point (" << points[i].p.x << ", " << points[i].p.y << ", "
+                                              << points[i].p.z << ") normal y = " << points[i].n.y;
     // Nothing occludes: every ray passes, so visibility changes no bit.
     EXPECT_EQ(eInd[i], eIndNoVis[i]) << what << ": point " << i;
   }
@@ -207,12 +207,12 @@ TEST(GatherEdges, BoxOnAFloorLetsThroughOnlyWhatItDoesNotBlock) {
   const glm::vec3 lo(0.5f, 0.0f, 0.0f), hi(1.0f, 0.5f, 1.5f);
   const glm::vec3 d = hi - lo;
   // The cube's outward faces (the opposite winding of a room's).
-  addQuad(scene, {lo.x, lo.y, lo.z}, {d.x, 0, 0}, {0, 0, d.z});         // bottom, normal −y (on the floor)
-  addQuad(scene, {lo.x, hi.y, hi.z}, {d.x, 0, 0}, {0, 0, -d.z});        // top, +y
-  addQuad(scene, lo, {0, 0, d.z}, {0, d.y, 0});                         // −x
-  addQuad(scene, {hi.x, lo.y, lo.z}, {0, d.y, 0}, {0, 0, d.z});         // +x
-  addQuad(scene, lo, {0, d.y, 0}, {d.x, 0, 0});                         // −z
-  addQuad(scene, {lo.x, lo.y, hi.z}, {d.x, 0, 0}, {0, d.y, 0});         // +z
+  addQuad(scene, {lo.x, lo.y, lo.z}, {d.x, 0, 0}, {0, 0, d.z});   // bottom, normal −y (on the floor)
+  addQuad(scene, {lo.x, hi.y, hi.z}, {d.x, 0, 0}, {0, 0, -d.z});  // top, +y
+  addQuad(scene, lo, {0, 0, d.z}, {0, d.y, 0});                   // −x
+  addQuad(scene, {hi.x, lo.y, lo.z}, {0, d.y, 0}, {0, 0, d.z});   // +x
+  addQuad(scene, lo, {0, d.y, 0}, {d.x, 0, 0});                   // −z
+  addQuad(scene, {lo.x, lo.y, hi.z}, {d.x, 0, 0}, {0, d.y, 0});   // +z
   const glm::vec3 c(-0.3f, 1.0f, 0.75f), m = glm::normalize(glm::vec3(0.6f, -1.0f, 0.0f));
   const glm::vec3 u(0, 0, 1), v = glm::normalize(glm::cross(m, u));
   const float side = 0.6f;
@@ -267,8 +267,8 @@ TEST(GatherEdges, AWallTenTimesThinnerThanTheRayOffsetStillBlocks) {
     lit += r.eIndNoVis[i].x > 0.0f;
     EXPECT_EQ(r.eInd[i], glm::vec3(0.0f)) << "room-2 pixel " << i << " at x = " << g.pWorld[i].x;
   }
-  std::printf("wall %.3g m thick (ε = %.3g m): %d room-2 pixels, %d lit without visibility, none with\n",
-              thickness, eps, room2, lit);
+  std::printf("wall %.3g m thick (ε = %.3g m): %d room-2 pixels, %d lit without visibility, none with\n", thickness,
+              eps, room2, lit);
   EXPECT_GT(lit, room2 / 4);
   // Closer to the wall than ε (where skipping hits within ε of a segment's ends would let rays through it):
   // room 2's ceiling, where it meets the wall and up to 2ε from it (room 1's lit floor is above its horizon).
@@ -294,9 +294,13 @@ TEST(GatherNearField, PatchTermIsThePolygonsIrradianceAndTendsToThePointForm) {
   const glm::dvec3 corners[4] = {{-s / 2, 0, -s / 2}, {s / 2, 0, -s / 2}, {s / 2, 0, s / 2}, {-s / 2, 0, s / 2}};
   const std::vector<glm::dvec3> polygon(corners, corners + 4);
   // Receivers above the patch facing it, beside it facing it obliquely, and on a wall through its edge.
-  struct Case { glm::dvec3 x, n; } cases[] = {
-      {{0.01, 0.002, 0.0}, {0, -1, 0}}, {{0.0, 0.03, 0.0}, {0, -1, 0}}, {{0.2, 0.1, 0.05}, glm::normalize(glm::dvec3(-1, -1, 0))},
-      {{0.01, 1e-4, -s / 2}, {0, 0, 1}}, {{0.0, 0.01, -s / 2}, {0, 0, 1}}};
+  struct Case {
+    glm::dvec3 x, n;
+  } cases[] = {{{0.01, 0.002, 0.0}, {0, -1, 0}},
+               {{0.0, 0.03, 0.0}, {0, -1, 0}},
+               {{0.2, 0.1, 0.05}, glm::normalize(glm::dvec3(-1, -1, 0))},
+               {{0.01, 1e-4, -s / 2}, {0, 0, 1}},
+               {{0.0, 0.01, -s / 2}, {0, 0, 1}}};
   for (const Case& c : cases) {
     const double g = texelPatchGeometryTerm(c.x, c.n, np, corners, 4, s * s);
     EXPECT_NEAR(g * M_PI * s * s / projectedSolidAngle(c.x, c.n, polygon), 1.0, 1e-6)  // kPi is a float
@@ -306,7 +310,8 @@ TEST(GatherNearField, PatchTermIsThePolygonsIrradianceAndTendsToThePointForm) {
   const glm::dvec3 onWall(0.0, 0.01, 0.0), wallN(0, 0, 1);
   const std::vector<glm::dvec3> frontHalf = {{-s / 2, 0, 0}, {s / 2, 0, 0}, {s / 2, 0, s / 2}, {-s / 2, 0, s / 2}};
   EXPECT_NEAR(texelPatchGeometryTerm(onWall, wallN, np, corners, 4, s * s) * M_PI * s * s /
-                  projectedSolidAngle(onWall, wallN, frontHalf), 1.0, 1e-6);
+                  projectedSolidAngle(onWall, wallN, frontHalf),
+              1.0, 1e-6);
   // Far away it is the point form without the disc term (relative error O(A/d²)).
   const glm::vec3 far(0.3f, 2.0f, 0.1f), farN = glm::normalize(glm::vec3(-0.1f, -1.0f, 0.0f));
   const float point = vplGeometryTerm(VplKernel{KernelKind::Physical, false, 0.0f}, far, farN, glm::vec3(0.0f),
@@ -320,8 +325,8 @@ TEST(GatherNearField, PatchTermIsThePolygonsIrradianceAndTendsToThePointForm) {
 TEST(GatherNearField, TexelFootprintsHaveTheTexelsArea) {
   Scene scene;
   scene.materials.push_back(Material{});
-  addQuad(scene, {-2, 0, 2}, {4, 0, 0}, {0, 0, -4});                       // floor
-  addQuad(scene, {-2, 0, -1}, {4, 0, 0}, {0, 2, 0});                       // back wall
+  addQuad(scene, {-2, 0, 2}, {4, 0, 0}, {0, 0, -4});  // floor
+  addQuad(scene, {-2, 0, -1}, {4, 0, 0}, {0, 2, 0});  // back wall
   for (const bool directional : {false, true}) {
     Light light = spotDown({0.3f, 1.5f, 0.2f}, 50.0f);
     light.direction = glm::normalize(glm::vec3(0.2f, -1.0f, -0.5f));  // off every axis

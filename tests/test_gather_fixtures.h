@@ -63,8 +63,8 @@ inline std::vector<Vpl> squareEmitter(glm::vec3 corner, glm::vec3 u, glm::vec3 v
   const float cell = side / n;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i)
-      vpls.push_back({corner + (i + 0.5f) * cell * u + (j + 0.5f) * cell * v, nrm,
-                      totalFlux / float(n * n), cell * cell});
+      vpls.push_back(
+          {corner + (i + 0.5f) * cell * u + (j + 0.5f) * cell * v, nrm, totalFlux / float(n * n), cell * cell});
   return vpls;
 }
 

@@ -80,8 +80,8 @@ TEST(GatherScenes, OpenPlaneConvergesToTheOneBounceIntegral) {
       EXPECT_EQ(e[i], eNoVis[i]) << "nothing occludes in open-plane";
       EXPECT_EQ(e[i].x, e[i].y);  // grey
     }
-    std::printf("open-plane, RSM %d²: worst relative error %.3e (E at the centre %.6f, quadrature %.6f)\n", size,
-                worst, e[0].x, exact[0]);
+    std::printf("open-plane, RSM %d²: worst relative error %.3e (E at the centre %.6f, quadrature %.6f)\n", size, worst,
+                e[0].x, exact[0]);
     EXPECT_LT(worst, previous);
     previous = worst;
     if (size == 256) {
@@ -132,8 +132,9 @@ TEST(GatherScenes, LeakWallSecondRoomGetsNothingWithVisibility) {
     leaking += r.eIndNoVis[i].x > 0.0f;
     EXPECT_EQ(r.eInd[i], glm::vec3(0.0f)) << "pixel " << i << " at x = " << gbuffer.pWorld[i].x;
   }
-  std::printf("leak-wall room 2 (%d pixels): mean E_ind.R %.3e with visibility, %.3e without (max %.3e, %d pixels lit)\n",
-              room2, withVis / room2, withoutVis / room2, maxWithout, leaking);
+  std::printf(
+      "leak-wall room 2 (%d pixels): mean E_ind.R %.3e with visibility, %.3e without (max %.3e, %d pixels lit)\n",
+      room2, withVis / room2, withoutVis / room2, maxWithout, leaking);
   EXPECT_GT(room2, int(gbuffer.pixelCount() / 2));
   EXPECT_EQ(withVis, 0.0);
   EXPECT_GT(leaking, room2 / 4);

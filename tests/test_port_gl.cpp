@@ -24,11 +24,11 @@ const std::string kGl = std::string(RSMREF_GL_BINARY).empty() ? "" : kGlEnv + RS
 bool noGlContext(const std::string& err) { return err.find("rsmref-gl: EGL: ") != std::string::npos; }
 
 // Skips (with the reason) when the port was not built or no GL context can be made here.
-#define RSMREF_REQUIRE_GL()                                                                                  \
-  do {                                                                                                       \
-    if (kGl.empty()) GTEST_SKIP() << "the GL port was not built (CMake found no OpenGL/EGL): skipping";     \
-    const CommandResult probe = runCommand(kGl + " --version");                                            \
-    if (probe.exitCode != 0) GTEST_SKIP() << "rsmref-gl does not start: " << probe.err;                   \
+#define RSMREF_REQUIRE_GL()                                                                             \
+  do {                                                                                                  \
+    if (kGl.empty()) GTEST_SKIP() << "the GL port was not built (CMake found no OpenGL/EGL): skipping"; \
+    const CommandResult probe = runCommand(kGl + " --version");                                         \
+    if (probe.exitCode != 0) GTEST_SKIP() << "rsmref-gl does not start: " << probe.err;                 \
   } while (0)
 
 std::string sceneArg(const std::string& scene) { return dataDir() + "/" + scene; }
@@ -37,8 +37,8 @@ std::string sceneArg(const std::string& scene) { return dataDir() + "/" + scene;
 // machine without any EGL display skips.
 void renderWithPort(const std::string& binary, const std::string& scene, const std::string& dir,
                     const std::string& extra = "") {
-  const CommandResult r = runCommand(binary + " " + sceneArg(scene) + " --rsm-size 64 --resolution 64x64 --dump " +
-                                     dir + " " + extra);
+  const CommandResult r =
+      runCommand(binary + " " + sceneArg(scene) + " --rsm-size 64 --resolution 64x64 --dump " + dir + " " + extra);
   if (r.exitCode != 0 && noGlContext(r.err))
     GTEST_SKIP() << "no OpenGL context on this machine (install libegl-mesa0 libgl1-mesa-dri): " << r.err;
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -156,14 +156,15 @@ TEST(GlPort, ReportsPerPassTimesAsTable53) {
 TEST(GlPort, HugeRequestsAndOverwritingTheSceneAreRefusedBeforeAnyWork) {
   if (kGl.empty()) GTEST_SKIP() << "the GL port was not built (CMake found no OpenGL/EGL): skipping";
   const std::string dir = makeTempDir("gl-port-limits");
-  const CommandResult big = runCommand(kGl + " " + sceneArg("cornell-box") + " --rsm-size 16384 --resolution 16384x16384 --dump " + dir + "/out");
+  const CommandResult big = runCommand(kGl + " " + sceneArg("cornell-box") +
+                                       " --rsm-size 16384 --resolution 16384x16384 --dump " + dir + "/out");
   EXPECT_EQ(big.exitCode, 1);
   EXPECT_NE(big.err.find("memory"), std::string::npos) << big.err;
   EXPECT_EQ(big.err.find('\n'), big.err.size() - 1) << "not one line: " << big.err;
   // --times-json naming the scene's own glTF.
-  const CommandResult clobber = runCommand("cp -r " + sceneArg("cornell-box") + " " + dir + "/scene && " + kGl + " " +
-                                           dir + "/scene --rsm-size 16 --resolution 16x16 --times-json " + dir +
-                                           "/scene/cornell-box.gltf");
+  const CommandResult clobber =
+      runCommand("cp -r " + sceneArg("cornell-box") + " " + dir + "/scene && " + kGl + " " + dir +
+                 "/scene --rsm-size 16 --resolution 16x16 --times-json " + dir + "/scene/cornell-box.gltf");
   EXPECT_EQ(clobber.exitCode, 1);
   EXPECT_NE(clobber.err.find("refusing to overwrite"), std::string::npos) << clobber.err;
   std::ifstream f(dir + "/scene/cornell-box.gltf");

@@ -73,8 +73,8 @@ const std::vector<Expected>& catalogue() {
 
 struct Outcome {
   int exitCode = -1;
-  std::string blamed;   // first failing stage, "" when none
-  std::string metric;   // the blamed stage's metric with the most failing pixels
+  std::string blamed;  // first failing stage, "" when none
+  std::string metric;  // the blamed stage's metric with the most failing pixels
   int64_t failPixels = 0, pixels = 0;
   std::string renderer;
   std::string cell() const {
@@ -89,8 +89,8 @@ struct Outcome {
 Outcome runOne(const GoldenSet& set, const std::string& fault) {
   Outcome o;
   const std::string dir = makeTempDir("fault-" + (fault.empty() ? std::string("none") : fault) + "-" + set.name);
-  const CommandResult port = runCommand(kGl + " " + dataDir() + "/../" + set.scene + " " + set.args + " --dump " +
-                                        dir + (fault.empty() ? "" : " --fault " + fault));
+  const CommandResult port = runCommand(kGl + " " + dataDir() + "/../" + set.scene + " " + set.args + " --dump " + dir +
+                                        (fault.empty() ? "" : " --fault " + fault));
   if (port.exitCode != 0) {
     ADD_FAILURE() << set.name << " " << fault << ": rsmref-gl failed: " << port.err;
     return o;

@@ -21,8 +21,9 @@ namespace {
 using nlohmann::json;
 
 // data/golden/sets.txt's spot-tilted line, without its size.
-const std::string kSpotTilted = "--rsm-size 64 --light-position 0.3,1.8,0.25 --light-direction -0.35,-1,-0.45 "
-                                "--eye 0.55,1.25,0.9 --target -0.3,0.7,-0.7 --rmax 0.5";
+const std::string kSpotTilted =
+    "--rsm-size 64 --light-position 0.3,1.8,0.25 --light-direction -0.35,-1,-0.45 "
+    "--eye 0.55,1.25,0.9 --target -0.3,0.7,-0.7 --rmax 0.5";
 constexpr int kRecommendedSize = 256;
 
 struct Outcome {
@@ -35,9 +36,9 @@ struct Outcome {
 const std::string& recommendedGolden() {
   static const std::string dir = [] {
     const std::string d = makeTempDir("statistical-golden") + "/g";
-    const CommandResult r = runCommand(rsmrefBinary() + " golden " + dataDir() + "/cornell-box " + kSpotTilted +
-                                       " --resolution " + std::to_string(kRecommendedSize) + "x" +
-                                       std::to_string(kRecommendedSize) + " --seeds 16 -o " + d);
+    const CommandResult r =
+        runCommand(rsmrefBinary() + " golden " + dataDir() + "/cornell-box " + kSpotTilted + " --resolution " +
+                   std::to_string(kRecommendedSize) + "x" + std::to_string(kRecommendedSize) + " --seeds 16 -o " + d);
     EXPECT_EQ(r.exitCode, 0) << r.err;
     return d;
   }();
@@ -55,8 +56,8 @@ Outcome runPort(const std::string& golden, int size, const std::string& fault, i
     ADD_FAILURE() << fault << ": rsmref-gl failed: " << port.err;
     return o;
   }
-  const CommandResult v = runCommand(rsmrefBinary() + " validate --statistical --no-maps --port " + dir +
-                                     " --golden " + golden + " -o " + dir + "/v");
+  const CommandResult v = runCommand(rsmrefBinary() + " validate --statistical --no-maps --port " + dir + " --golden " +
+                                     golden + " -o " + dir + "/v");
   o.exitCode = v.exitCode;
   o.out = v.out;
   std::ifstream f(dir + "/v/validate.json");

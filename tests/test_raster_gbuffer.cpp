@@ -83,7 +83,8 @@ TEST(ShadowDensity, Algorithm4BiasDirectionKernelAndBorders) {
   // Texels where nothing was rasterized are lit.
   for (int y = 0; y < 8; ++y) rsm.valid[rsm.index(2, y)] = 0, rsm.depth[rsm.index(2, y)] = 0.0f;
   EXPECT_EQ(shadowDensity(rsm, atTexel(3.5f, 3.5f, 2.0f), 4, 0.01f), 0.0f);
-  // At the corner texel (0, 0): columns and rows −2..1, 2 × 2 inside; the 12 outside count as shadowed (k² denominator).
+  // At the corner texel (0, 0): columns and rows −2..1, 2 × 2 inside; the 12 outside count as shadowed (k²
+  // denominator).
   rsm = syntheticRsm();
   EXPECT_EQ(shadowDensity(rsm, atTexel(0.5f, 0.5f, 2.0f), 4, 0.01f), 0.75f);
   // k = 1: a plain shadow-map lookup.
@@ -380,8 +381,10 @@ TEST(BuffersIo, RsmAndGBufferRoundTripThroughExr) {
     EXPECT_EQ(back.view.lightFromWorld, rsm.view.lightFromWorld);
     EXPECT_NEAR(back.view.znear, rsm.view.znear, 1e-3f * rsm.view.znear);
     EXPECT_NEAR(back.view.zfar, rsm.view.zfar, 1e-4f * rsm.view.zfar);
-    if (type == LightType::Spot) EXPECT_NEAR(back.view.tanHalfFov, rsm.view.tanHalfFov, 1e-6f);
-    else EXPECT_NEAR(back.view.orthoHalfExtent, rsm.view.orthoHalfExtent, 1e-5f);
+    if (type == LightType::Spot)
+      EXPECT_NEAR(back.view.tanHalfFov, rsm.view.tanHalfFov, 1e-6f);
+    else
+      EXPECT_NEAR(back.view.orthoHalfExtent, rsm.view.orthoHalfExtent, 1e-5f);
   }
   const Light light = downSpot(1.9f, 50.0f, 10.0f);
   const Rsm rsm = renderRsm(s, light, RsmOptions{});

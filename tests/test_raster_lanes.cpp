@@ -50,12 +50,24 @@ Scene variedScene(uint32_t seed) {
     const glm::vec3 c(u(rng), u(rng), u(rng));
     const glm::vec3 d1(small(rng), small(rng), small(rng)), d2(small(rng), small(rng), small(rng));
     switch (i % 10) {
-      case 0: addRaw(s, c, c, c + d1); break;                          // two equal vertices
-      case 1: addRaw(s, c, c + d1, c + 2.0f * d1); break;              // collinear
-      case 2: addRaw(s, c, c * 1.5f, c + d1); break;                   // edge-on from the origin's side
-      case 3: addRaw(s, c, c + 40.0f * d1, c + 40.0f * d2); break;     // large: near plane, behind the eye
-      case 4: addRaw(s, c * 1e4f, c * 1e4f + 1e4f * d1, c + d2); break;  // beyond the guard band
-      default: addRaw(s, c, c + d1, c + d2); break;
+      case 0:
+        addRaw(s, c, c, c + d1);
+        break;  // two equal vertices
+      case 1:
+        addRaw(s, c, c + d1, c + 2.0f * d1);
+        break;  // collinear
+      case 2:
+        addRaw(s, c, c * 1.5f, c + d1);
+        break;  // edge-on from the origin's side
+      case 3:
+        addRaw(s, c, c + 40.0f * d1, c + 40.0f * d2);
+        break;  // large: near plane, behind the eye
+      case 4:
+        addRaw(s, c * 1e4f, c * 1e4f + 1e4f * d1, c + d2);
+        break;  // beyond the guard band
+      default:
+        addRaw(s, c, c + d1, c + d2);
+        break;
     }
   }
   const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
@@ -133,8 +145,10 @@ void compareBatch(const Batch4& b, const ClipVertex* const v[4][3], const Contex
     Snapped s[3];
     const Prefilter scalar = prefilterTriangle(v[lane], ctx, s);
     t.add(scalar);
-    if (laneAnswer(b, lane) != scalar) ++t.mismatches;
-    else if (scalar == Prefilter::Setup && !sameBytes(s, b.s[lane], sizeof s)) ++t.mismatches;
+    if (laneAnswer(b, lane) != scalar)
+      ++t.mismatches;
+    else if (scalar == Prefilter::Setup && !sameBytes(s, b.s[lane], sizeof s))
+      ++t.mismatches;
   }
 }
 
@@ -189,7 +203,8 @@ Tally compareShared(const Scene& s, const RasterView& view) {
   if (!sameBytes(fast.barycentric.data(), plain.barycentric.data(), plain.barycentric.size() * sizeof(glm::vec3)))
     return ::testing::AssertionFailure() << "barycentrics differ";
   if (fast.backFacing != plain.backFacing) return ::testing::AssertionFailure() << "back-facing flags differ";
-  if (covered < plain.pixelCount() / 20) return ::testing::AssertionFailure() << "only " << covered << " pixels covered";
+  if (covered < plain.pixelCount() / 20)
+    return ::testing::AssertionFailure() << "only " << covered << " pixels covered";
   return ::testing::AssertionSuccess();
 }
 
@@ -222,8 +237,8 @@ TEST(RasterLanes, RendersWithAndWithoutLanesAreTheSameBits) {
   const Scene box = loadGltf(std::string(RSMREF_SOURCE_DIR) + "/data/cornell-box/cornell-box.gltf");
   Camera camera = resolveCamera(box, CameraOverrides{});
   RasterView view;
-  view.clipFromWorld = glm::perspective(camera.yfov, 1.0f, 0.05f, 50.0f) *
-                       glm::lookAt(camera.eye, camera.target, camera.up);
+  view.clipFromWorld =
+      glm::perspective(camera.yfov, 1.0f, 0.05f, 50.0f) * glm::lookAt(camera.eye, camera.target, camera.up);
   view.width = view.height = 130;
   EXPECT_TRUE(sameRender(box, view)) << "the Cornell box from its camera";
   const Light& light = box.lights.at(0);

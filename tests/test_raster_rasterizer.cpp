@@ -97,7 +97,8 @@ TEST(RasterVertexSharing, WeldedAndPerCornerVerticesGiveTheSameBuffers) {
   for (Camera& camera : cameras) {
     camera.width = 96;
     camera.height = 80;
-    const GBuffer ga = renderGBuffer(welded, camera, a, GBufferOptions{}), gb = renderGBuffer(corners, camera, b, GBufferOptions{});
+    const GBuffer ga = renderGBuffer(welded, camera, a, GBufferOptions{}),
+                  gb = renderGBuffer(corners, camera, b, GBufferOptions{});
     EXPECT_TRUE(same(ga.pWorld, gb.pWorld) && same(ga.nWorld, gb.nWorld) && same(ga.albedo, gb.albedo) &&
                 same(ga.depth, gb.depth) && same(ga.shadowDensity, gb.shadowDensity) && same(ga.valid, gb.valid));
     size_t validPixels = 0;
@@ -123,8 +124,10 @@ TEST(RasterWatertight, GridThroughPixelCentresCoversEveryPixelOnce) {
   for (int j = 0; j + 1 < n; ++j)
     for (int i = 0; i + 1 < n; ++i) {
       const uint32_t a = j * n + i, b = a + 1, c = a + n + 1, d = a + n;
-      if ((i + j) % 2) s.indices.insert(s.indices.end(), {a, b, c, a, c, d});
-      else s.indices.insert(s.indices.end(), {a, b, d, b, c, d});
+      if ((i + j) % 2)
+        s.indices.insert(s.indices.end(), {a, b, c, a, c, d});
+      else
+        s.indices.insert(s.indices.end(), {a, b, d, b, c, d});
       s.triangleMaterial.insert(s.triangleMaterial.end(), {0, 0});
     }
   test::finishScene(s);
@@ -157,8 +160,10 @@ TEST(RasterWatertight, JitteredGridCoversEveryPixelOnce) {
   for (int j = 0; j + 1 < n; ++j)
     for (int i = 0; i + 1 < n; ++i) {
       const uint32_t a = j * n + i, b = a + 1, c = a + n + 1, d = a + n;
-      if (rng() & 1) s.indices.insert(s.indices.end(), {a, b, c, a, c, d});
-      else s.indices.insert(s.indices.end(), {a, b, d, b, c, d});
+      if (rng() & 1)
+        s.indices.insert(s.indices.end(), {a, b, c, a, c, d});
+      else
+        s.indices.insert(s.indices.end(), {a, b, d, b, c, d});
       s.triangleMaterial.insert(s.triangleMaterial.end(), {0, 0});
     }
   test::finishScene(s);
@@ -372,7 +377,8 @@ TEST(RasterDepth, NearerSurfaceWinsInEitherOrder) {
         const float tMine = glm::length(sp.pWorld);
         // is the other triangle there at all (inside its edges)?
         const glm::vec3 p = dir * tOther;
-        const bool inside = glm::dot(glm::cross(q1 - q0, p - q0), n) >= 0 && glm::dot(glm::cross(q2 - q1, p - q1), n) >= 0 &&
+        const bool inside = glm::dot(glm::cross(q1 - q0, p - q0), n) >= 0 &&
+                            glm::dot(glm::cross(q2 - q1, p - q1), n) >= 0 &&
                             glm::dot(glm::cross(q0 - q2, p - q2), n) >= 0;
         if (!inside || std::abs(tOther - tMine) < 1e-3f) continue;
         ++checked;
@@ -435,7 +441,8 @@ TEST(RasterAlphaMask, MaskedTexelsDiscardFragments) {
   test::addQuadGrid(s, {-1, -1, -0.5f}, {1, -1, -0.5f}, {-1, 1, -0.5f}, 1, 1);
   test::finishScene(s);
   // uv = (u from x, v from y) on the front quad.
-  for (size_t v = 4; v < 8; ++v) s.texcoords[v] = glm::vec2((s.positions[v].x + 1) * 0.5f, (1 - s.positions[v].y) * 0.5f);
+  for (size_t v = 4; v < 8; ++v)
+    s.texcoords[v] = glm::vec2((s.positions[v].x + 1) * 0.5f, (1 - s.positions[v].y) * 0.5f);
   const VisibilityBuffer vb = rasterize(s, orthoView(w, h));
   // Bilinear alpha = clamp((u − 0.25)/0.5): ≥ 0.5 exactly for u ≥ 0.5, i.e. the right half of the screen.
   int wrong = 0;

@@ -67,8 +67,9 @@ TEST(RsmSolidAngle, RectangleFormulaMatchesNumericalIntegration) {
                         rectangleSolidAngleCorner(x1, y0) + rectangleSolidAngleCorner(x0, y0);
   EXPECT_NEAR(closed, integral, 1e-7 * integral);
   // The square pyramid: 4·F(t, t) = 4·asin(t²/(1 + t²)); the half-space limit is 2π.
-  for (double t : {0.1, 0.7, 1.0, 1.7320508}) EXPECT_NEAR(4.0 * rectangleSolidAngleCorner(t, t), squareFrustumSolidAngle(t), 1e-14);
-  EXPECT_NEAR(squareFrustumSolidAngle(1e6), 2.0 * kPiD, 1e-5);  // 2π − Ω ≈ 4·sqrt(2)/t
+  for (double t : {0.1, 0.7, 1.0, 1.7320508})
+    EXPECT_NEAR(4.0 * rectangleSolidAngleCorner(t, t), squareFrustumSolidAngle(t), 1e-14);
+  EXPECT_NEAR(squareFrustumSolidAngle(1e6), 2.0 * kPiD, 1e-5);             // 2π − Ω ≈ 4·sqrt(2)/t
   EXPECT_NEAR(squareFrustumSolidAngle(1.0), 4.0 * std::asin(0.5), 1e-15);  // the 90° frustum: 2π/3
   EXPECT_NEAR(squareFrustumSolidAngle(1.0), 2.0 * kPiD / 3.0, 1e-14);
 }
@@ -107,7 +108,8 @@ TEST(RsmFlux, ClosedBoxHardSpotConservesPower) {
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(sum[k], power, 0.005 * power) << "outer " << outer << " channel " << k;
     // Each texel: Φ_p = ρ · I · f · Δω_p.
     const size_t centre = rsm.index(256, 256), corner = rsm.index(0, 0);
-    EXPECT_NEAR(rsm.flux[centre].y, rsm.albedo[centre].y * light.intensity * rsm.solidAngle[centre], 1e-6 * rsm.flux[centre].y);
+    EXPECT_NEAR(rsm.flux[centre].y, rsm.albedo[centre].y * light.intensity * rsm.solidAngle[centre],
+                1e-6 * rsm.flux[centre].y);
     EXPECT_EQ(rsm.flux[corner].y, 0.0f) << "outside the cone";
   }
 }
@@ -235,7 +237,8 @@ TEST(SpotFalloff, GltfSmoothRampAndHardCone) {
   Light l;
   l.innerConeAngle = glm::radians(20.0f);
   l.outerConeAngle = glm::radians(40.0f);
-  const float c20 = std::cos(glm::radians(20.0f)), c40 = std::cos(glm::radians(40.0f)), c30 = std::cos(glm::radians(30.0f));
+  const float c20 = std::cos(glm::radians(20.0f)), c40 = std::cos(glm::radians(40.0f)),
+              c30 = std::cos(glm::radians(30.0f));
   EXPECT_EQ(spotFalloff(l, 1.0f), 1.0f);
   EXPECT_EQ(spotFalloff(l, c20 + 1e-6f), 1.0f);
   EXPECT_EQ(spotFalloff(l, std::cos(glm::radians(41.0f))), 0.0f);

@@ -47,7 +47,10 @@ struct GltfBuilder {
     const unsigned char* p = reinterpret_cast<const unsigned char*>(values.data());
     bin.insert(bin.end(), p, p + values.size() * sizeof(T));
     doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", values.size() * sizeof(T)}});
-    json a = {{"bufferView", doc["bufferViews"].size() - 1}, {"componentType", componentType}, {"count", count}, {"type", type}};
+    json a = {{"bufferView", doc["bufferViews"].size() - 1},
+              {"componentType", componentType},
+              {"count", count},
+              {"type", type}};
     if (normalized) a["normalized"] = true;
     doc["accessors"].push_back(a);
     return static_cast<int>(doc["accessors"].size() - 1);
@@ -71,8 +74,8 @@ struct GltfBuilder {
   }
   std::string write(const std::string& dir, const std::string& name = "scene.gltf") {
     json d = doc;
-    d["buffers"] = json::array({{{"byteLength", bin.size()},
-                                 {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
+    d["buffers"] =
+        json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
     const std::string path = dir + "/" + name;
     std::ofstream(path) << d.dump(1);
     return path;
@@ -135,8 +138,8 @@ TEST(SceneGltf, TrsTransformAppliesScaleThenRotationThenTranslation) {
   ASSERT_EQ(scene.triangleCount(), 1u);
   // R_y(90°) maps x -> -z and z -> x.
   expectVec(scene.positions[0], {1, 2, 3});
-  expectVec(scene.positions[1], {1, 2, 1});   // (1,0,0) * 2 -> (0,0,-2) + t
-  expectVec(scene.positions[2], {1, 4, 3});   // (0,1,0) * 2 -> (0,2,0) + t
+  expectVec(scene.positions[1], {1, 2, 1});  // (1,0,0) * 2 -> (0,0,-2) + t
+  expectVec(scene.positions[2], {1, 4, 3});  // (0,1,0) * 2 -> (0,2,0) + t
   for (int v = 0; v < 3; ++v) expectVec(scene.normals[v], {1, 0, 0});
   expectVec(scene.bounds.lower, {1, 2, 1});
   expectVec(scene.bounds.upper, {1, 4, 3});
@@ -265,8 +268,11 @@ TEST(SceneGltf, BaseColorTextureIsDecodedFromSrgbWithAlphaAndWrapModes) {
   b.doc["samplers"] = {{{"wrapS", 33071}, {"wrapT", 33648}}};
   b.doc["textures"] = {{{"source", 0}, {"sampler", 0}}};
   b.doc["materials"] = {{{"name", "masked"},
-                         {"pbrMetallicRoughness", {{"baseColorFactor", {0.5, 1, 1, 1}}, {"baseColorTexture", {{"index", 0}}},
-                                                   {"metallicFactor", 0.3}, {"roughnessFactor", 0.7}}},
+                         {"pbrMetallicRoughness",
+                          {{"baseColorFactor", {0.5, 1, 1, 1}},
+                           {"baseColorTexture", {{"index", 0}}},
+                           {"metallicFactor", 0.3},
+                           {"roughnessFactor", 0.7}}},
                          {"alphaMode", "MASK"},
                          {"alphaCutoff", 0.3},
                          {"doubleSided", true}}};
@@ -318,8 +324,7 @@ TEST(SceneGltf, EightBitTexturesSampleTheirCodeValuesToTheSameBitsAsTheirFloats)
   b.doc["images"] = {{{"uri", "tex/t0.png"}}, {{"uri", "tex/t1.png"}}, {{"uri", "tex/t2.png"}}};
   b.doc["textures"] = {{{"source", 0}}, {{"source", 1}}, {{"source", 2}}};
   nlohmann::json materials = nlohmann::json::array();
-  for (int k = 0; k < 3; ++k)
-    materials.push_back({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", k}}}}}});
+  for (int k = 0; k < 3; ++k) materials.push_back({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", k}}}}}});
   b.doc["materials"] = materials;
   for (int k = 0; k < 3; ++k) b.node({{"mesh", b.mesh({{"POSITION", pos}, {"TEXCOORD_0", uv}}, -1, k)}});
   const Scene scene = loadGltf(b.write(dir));
@@ -355,12 +360,12 @@ TEST(SceneGltf, BilinearFilteringAndWrapModes) {
   auto at = [&](float u, float v) { return sampleBilinear(t, {u, v}).x; };
   EXPECT_FLOAT_EQ(at(0.25f, 0.25f), 0.0f);  // texel centres
   EXPECT_FLOAT_EQ(at(0.75f, 0.75f), 3.0f);
-  EXPECT_FLOAT_EQ(at(0.5f, 0.25f), 0.5f);   // halfway between 0 and 1
-  EXPECT_FLOAT_EQ(at(0.5f, 0.5f), 1.5f);    // the mean of all four
+  EXPECT_FLOAT_EQ(at(0.5f, 0.25f), 0.5f);  // halfway between 0 and 1
+  EXPECT_FLOAT_EQ(at(0.5f, 0.5f), 1.5f);   // the mean of all four
   EXPECT_FLOAT_EQ(at(0.375f, 0.25f), 0.25f);
   // u = 0 lies halfway between texel 0 and its left neighbour.
   t.wrapS = t.wrapT = WrapMode::Repeat;
-  EXPECT_FLOAT_EQ(at(0.0f, 0.25f), 0.5f);   // neighbour wraps to texel 1
+  EXPECT_FLOAT_EQ(at(0.0f, 0.25f), 0.5f);  // neighbour wraps to texel 1
   EXPECT_FLOAT_EQ(at(1.25f, 0.25f), at(0.25f, 0.25f));
   EXPECT_FLOAT_EQ(at(-0.75f, 0.75f), at(0.25f, 0.75f));
   t.wrapS = t.wrapT = WrapMode::ClampToEdge;
@@ -379,13 +384,18 @@ TEST(SceneGltf, SpotAndDirectionalLightsFromNodes) {
   b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
   b.doc["extensions"] = {{"KHR_lights_punctual",
                           {{"lights",
-                            {{{"name", "spot"}, {"type", "spot"}, {"intensity", 5.0}, {"color", {1, 0.5, 0.25}},
+                            {{{"name", "spot"},
+                              {"type", "spot"},
+                              {"intensity", 5.0},
+                              {"color", {1, 0.5, 0.25}},
                               {"spot", {{"innerConeAngle", 0.1}, {"outerConeAngle", 0.5}}}},
                              {{"name", "sun"}, {"type", "directional"}, {"intensity", 3.0}},
                              {{"name", "defaults"}, {"type", "spot"}, {"spot", json::object()}}}}}}};
   const double s = std::sqrt(0.5);
   // Rotation -90° about +X turns the local -Z axis into -Y: the spot points straight down.
-  b.node({{"translation", {0, 2, 0}}, {"rotation", {-s, 0, 0, s}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+  b.node({{"translation", {0, 2, 0}},
+          {"rotation", {-s, 0, 0, s}},
+          {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
   // The sun under a parent rotated +90° about +Y: local -Z turns into -X.
   const int sun = b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}}, false);
   b.node({{"rotation", {0, s, 0, s}}, {"children", {sun}}});
@@ -415,7 +425,8 @@ TEST(SceneGltf, SpotAndDirectionalLightsFromNodes) {
 TEST(SceneGltf, PerspectiveCameraFromNode) {
   GltfBuilder b;
   b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});
-  b.doc["cameras"] = {{{"name", "cam"}, {"type", "perspective"},
+  b.doc["cameras"] = {{{"name", "cam"},
+                       {"type", "perspective"},
                        {"perspective", {{"yfov", 0.6}, {"aspectRatio", 2.0}, {"znear", 0.1}, {"zfar", 50.0}}}}};
   const double s = std::sqrt(0.5);
   b.node({{"camera", 0}, {"translation", {3, 4, 5}}, {"rotation", {0, s, 0, s}}});  // looks down -X
@@ -441,7 +452,8 @@ TEST(SceneGltf, GlbAndExternalBufferLoadTheSameGeometry) {
   json ext = b.doc;
   ext["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "geometry.bin"}}};
   std::ofstream(dir + "/ext.gltf") << ext.dump();
-  std::ofstream(dir + "/geometry.bin", std::ios::binary).write(reinterpret_cast<const char*>(b.bin.data()), b.bin.size());
+  std::ofstream(dir + "/geometry.bin", std::ios::binary)
+      .write(reinterpret_cast<const char*>(b.bin.data()), b.bin.size());
   // The same as a .glb.
   json g = b.doc;
   g["buffers"] = {{{"byteLength", b.bin.size()}}};
@@ -523,9 +535,11 @@ TEST(SceneGltf, NormalizedTexcoordsSparseAccessorsAndPercentEncodedUris) {
   const size_t sparseOffset = b.bin.size();
   const uint16_t sparseIndex = 2;
   const float sparseValue[3] = {0, 4, 0};
-  b.bin.insert(b.bin.end(), reinterpret_cast<const unsigned char*>(&sparseIndex), reinterpret_cast<const unsigned char*>(&sparseIndex) + 2);
+  b.bin.insert(b.bin.end(), reinterpret_cast<const unsigned char*>(&sparseIndex),
+               reinterpret_cast<const unsigned char*>(&sparseIndex) + 2);
   b.bin.resize(b.bin.size() + 2);
-  b.bin.insert(b.bin.end(), reinterpret_cast<const unsigned char*>(sparseValue), reinterpret_cast<const unsigned char*>(sparseValue) + 12);
+  b.bin.insert(b.bin.end(), reinterpret_cast<const unsigned char*>(sparseValue),
+               reinterpret_cast<const unsigned char*>(sparseValue) + 12);
   b.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", sparseOffset}, {"byteLength", 2}});
   b.doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", sparseOffset + 4}, {"byteLength", 12}});
   const size_t nViews = b.doc["bufferViews"].size();
@@ -581,10 +595,12 @@ TEST(SceneGltf, MalformedFilesThrowOneLineInputErrorsNamingTheFile) {
 
 TEST(SceneGltf, SharedScenesHaveTheirPublishedTriangleCounts) {
   RSMREF_REQUIRE_SHARED();
-  const std::pair<const char*, size_t> scenes[] = {
-      {"cornell-box-mcguire/gltf/CornellBox-Original.gltf", 36}, {"cornell-box-measured/gltf/cbox_rgb.gltf", 38},
-      {"cornell-box-blender/cornell-box.glb", 1040},            {"dabrovic-sponza/gltf/sponza.gltf", 66445},
-      {"bitterli-dining-room/gltf/dining-room.gltf", 269538},   {"bitterli-classroom/gltf/classroom.gltf", 103832}};
+  const std::pair<const char*, size_t> scenes[] = {{"cornell-box-mcguire/gltf/CornellBox-Original.gltf", 36},
+                                                   {"cornell-box-measured/gltf/cbox_rgb.gltf", 38},
+                                                   {"cornell-box-blender/cornell-box.glb", 1040},
+                                                   {"dabrovic-sponza/gltf/sponza.gltf", 66445},
+                                                   {"bitterli-dining-room/gltf/dining-room.gltf", 269538},
+                                                   {"bitterli-classroom/gltf/classroom.gltf", 103832}};
   for (const auto& [rel, triangles] : scenes) {
     const Scene s = loadGltf(test::sharedDir() + "/scenes/" + rel);
     EXPECT_EQ(s.triangleCount(), triangles) << rel;

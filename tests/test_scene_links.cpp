@@ -85,7 +85,8 @@ TEST(SceneLinks, AnImageLinkedOutsideIsRefused) {
   writeJson(s.gltf, j);
   const std::string e = loadError(s.gltf);
   EXPECT_NE(e.find("image 0 URI 'tex.png' resolves to " + fs::canonical(s.outside).string() + "/secret.png"),
-            std::string::npos) << e;
+            std::string::npos)
+      << e;
 }
 
 TEST(SceneLinks, AGltfThatIsALinkHasItsFilesBesideItsTarget) {

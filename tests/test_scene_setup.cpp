@@ -52,7 +52,8 @@ TEST(SceneSetup, ParsesEveryField) {
                "znear": 0.5, "zfar": 100},
     "light": {"name": "key", "type": "spot", "position": [0, 4, 0], "target": [0, 0, 0], "innerCone": 10,
               "outerCone": 20, "intensity": 7.5, "color": [1, 0.9, 0.8], "orthoHalfExtent": 3}
-  })", "setup.json");
+  })",
+                                          "setup.json");
   EXPECT_EQ(*o.camera.eye, glm::vec3(1, 2, 3));
   EXPECT_EQ(*o.camera.up, glm::vec3(0, 0, 1));
   EXPECT_FLOAT_EQ(*o.camera.yfovDegrees, 30.0f);
@@ -100,15 +101,16 @@ TEST(SceneSetup, FlagsOverrideTheSetupFileWhichOverridesTheGltf) {
   EXPECT_FLOAT_EQ(r.light.intensity, 10.0f);
 
   const SetupOverrides file = parseSetupJson(
-      R"({"camera": {"yfov": 30, "resolution": [100, 50]}, "light": {"intensity": 20, "outerCone": 45}})", "setup.json");
+      R"({"camera": {"yfov": 30, "resolution": [100, 50]}, "light": {"intensity": 20, "outerCone": 45}})",
+      "setup.json");
   SetupOverrides flags;
   flags.source = "command line";
   flags.light.intensity = 30.0f;
   flags.camera.eye = glm::vec3(0, 1, 9);
   r = resolveSetup(scene, mergeOverrides(file, flags));
-  EXPECT_FLOAT_EQ(r.light.intensity, 30.0f);                         // flag beats file
-  EXPECT_NEAR(r.light.outerConeAngle, 45 * kDeg, 1e-6);              // file beats glTF
-  EXPECT_FLOAT_EQ(r.light.innerConeAngle, 0.2f);                     // glTF kept
+  EXPECT_FLOAT_EQ(r.light.intensity, 30.0f);             // flag beats file
+  EXPECT_NEAR(r.light.outerConeAngle, 45 * kDeg, 1e-6);  // file beats glTF
+  EXPECT_FLOAT_EQ(r.light.innerConeAngle, 0.2f);         // glTF kept
   EXPECT_EQ(r.light.position, glm::vec3(0, 5, 0));
   EXPECT_EQ(r.light.color, glm::vec3(1, 0.5f, 0.5f));
   EXPECT_NEAR(r.camera.yfov, 30 * kDeg, 1e-6);
@@ -174,7 +176,8 @@ TEST(SceneSetup, FittedCameraSeesTheWholeBoundsAndOverridesAreChecked) {
     const glm::vec3 up = glm::cross(right, forward);
     const double tanY = std::tan(0.5 * c.yfov), tanX = tanY * w / h;
     for (int i = 0; i < 8; ++i) {
-      const glm::vec3 corner(i & 1 ? b.upper.x : b.lower.x, i & 2 ? b.upper.y : b.lower.y, i & 4 ? b.upper.z : b.lower.z);
+      const glm::vec3 corner(i & 1 ? b.upper.x : b.lower.x, i & 2 ? b.upper.y : b.lower.y,
+                             i & 4 ? b.upper.z : b.lower.z);
       const glm::vec3 d = corner - c.eye;
       const double z = glm::dot(d, forward);
       ASSERT_GT(z, 0);

@@ -18,9 +18,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 // JSON number, or null where it is not finite (JSON has no inf/NaN).
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -93,10 +91,14 @@ FlipMode parseFlipMode(const std::string& v) {
 
 const char* flipModeName(FlipMode m) {
   switch (m) {
-    case FlipMode::Auto: return "auto";
-    case FlipMode::Hdr: return "hdr";
-    case FlipMode::Ldr: return "ldr";
-    case FlipMode::Off: break;
+    case FlipMode::Auto:
+      return "auto";
+    case FlipMode::Hdr:
+      return "hdr";
+    case FlipMode::Ldr:
+      return "ldr";
+    case FlipMode::Off:
+      break;
   }
   return "off";
 }
@@ -128,7 +130,8 @@ FlipMode resolveFlipMode(FlipMode mode, const Image& test, const Image& ref) {
 }
 
 void decodeInputTransfer(Image& image, InputTransfer transfer, const std::string& maskChannel) {
-  const bool srgb = transfer == InputTransfer::Srgb || (transfer == InputTransfer::Auto && image.encoding.displayReferred);
+  const bool srgb =
+      transfer == InputTransfer::Srgb || (transfer == InputTransfer::Auto && image.encoding.displayReferred);
   if (!srgb || image.encoding.transfer == "srgb") return;
   // OpenImageIO gives code / (2^bits − 1) as a float; the exact code value is decoded, as a lookup table would.
   const double codes = image.encoding.dataType == "uint8" ? 255.0 : image.encoding.dataType == "uint16" ? 65535.0 : 0.0;
@@ -173,8 +176,10 @@ double fitTestScale(const Image& test, const ChannelSet& testSet, const Image& r
   const double k = tr / tt;
   if (!std::isfinite(k) || !(k > 0)) {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "--scale auto: the least-squares scale is %g, not positive (the test and the "
-                  "reference are not alike up to a scale)", k);
+    std::snprintf(buf, sizeof buf,
+                  "--scale auto: the least-squares scale is %g, not positive (the test and the "
+                  "reference are not alike up to a scale)",
+                  k);
     throw Error(buf);
   }
   return k;
@@ -208,8 +213,9 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
       throw MismatchError(testPath + " " + e.what());
     }
     if (sets.test.rgbTriplet != sets.ref.rgbTriplet || sets.test.names.size() != sets.ref.names.size())
-      throw MismatchError(testPath + "'s channels " + joinNames(sets.test.names) + " and " + refPath +
-                          "'s channels " + joinNames(sets.ref.names) + " are not the same kind of set (name them "
+      throw MismatchError(testPath + "'s channels " + joinNames(sets.test.names) + " and " + refPath + "'s channels " +
+                          joinNames(sets.ref.names) +
+                          " are not the same kind of set (name them "
                           "with --channels)");
     return sets;
   }
@@ -219,8 +225,7 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
     throw MismatchError(refPath + " has no channel set '" + channelSpec + "' (compared with " + testPath + ")");
   }
   for (const auto& n : sets.ref.names)
-    if (!test.hasChannel(n))
-      throw MismatchError(testPath + " has no channel '" + n + "' that " + refPath + " has");
+    if (!test.hasChannel(n)) throw MismatchError(testPath + " has no channel '" + n + "' that " + refPath + " has");
   sets.test = sets.ref;
   return sets;
 }
@@ -310,16 +315,16 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
                        {what + testName + " - ref, red: brighter", -rs.hi, rs.hi, rangeNote(rs), true});
     r.pictures["error_abs.png"] = renderErrorMap(f.absError, W, H, r.valid, MapKind::Magma,
                                                  {what + "|" + testName + " - ref|", 0.0, ra.hi, rangeNote(ra), true});
-    r.pictures["error_rel.png"] = renderErrorMap(f.relError, W, H, r.valid, MapKind::Magma,
-                                                 {"relative error sqrt(d2/(r2+0.01))", 0.0, rr.hi, rangeNote(rr), true});
+    r.pictures["error_rel.png"] =
+        renderErrorMap(f.relError, W, H, r.valid, MapKind::Magma,
+                       {"relative error sqrt(d2/(r2+0.01))", 0.0, rr.hi, rangeNote(rr), true});
     r.errorHistogram = histogram(f.absError, r.valid, 0.0, ra.max, kHistogramBins);
     if (r.hasFlip) {
       std::vector<double> fm(r.flipMap.begin(), r.flipMap.end());
       char note[96];
       std::snprintf(note, sizeof note, "mean %.4f, weighted median %.4f", r.flip.mean, r.flip.weightedMedian);
       r.pictures["flip.png"] = renderErrorMap(fm, W, H, r.valid, MapKind::Magma,
-                                              {r.flipMode == FlipMode::Hdr ? "HDR-FLIP" : "LDR-FLIP", 0.0, 1.0,
-                                               note});
+                                              {r.flipMode == FlipMode::Hdr ? "HDR-FLIP" : "LDR-FLIP", 0.0, 1.0, note});
       r.flipHistogram = histogram(fm, r.valid, 0.0, 1.0, kHistogramBins);
     }
     r.displayScale = displayScale(ref, r.set, r.valid);
@@ -370,21 +375,25 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
   j["reference"] = imageInfo(in.refPath, *in.ref);
   if (!in.testNoVisPath.empty()) j["testNoVis"] = in.testNoVisPath;
   const CompareOptions& o = *in.options;
-  j["parameters"] = {{"channels", r.set.names},
-                     {"testChannels", r.testSet.names},
-                     {"channelSpec", o.channels},
-                     {"maskChannel", o.maskChannel},
-                     {"shadowThreshold", o.shadowThreshold},
-                     {"pixelsPerDegree", o.pixelsPerDegree},
-                     {"flip", flipModeName(r.flipMode)},
-                     {"flipRequested", flipModeName(o.flip)},
-                     {"scale", o.fitScale ? json("auto") : json(o.scale)},
-                     {"mapRange", mapRangeName(o.mapRange)},
-                     {"relMseEpsilon", kRelMseEpsilon},
-                     {"ssim", {{"window", 2 * kSsimRadius + 1}, {"sigma", kSsimSigma}, {"K1", kSsimK1},
-                               {"K2", kSsimK2}, {"dynamicRange", "max of the reference's luminance"}}},
-                     {"pixelScalar", r.set.rgbTriplet ? "luminance 0.2126 R + 0.7152 G + 0.0722 B"
-                                                      : "mean of the channels"}};
+  j["parameters"] = {
+      {"channels", r.set.names},
+      {"testChannels", r.testSet.names},
+      {"channelSpec", o.channels},
+      {"maskChannel", o.maskChannel},
+      {"shadowThreshold", o.shadowThreshold},
+      {"pixelsPerDegree", o.pixelsPerDegree},
+      {"flip", flipModeName(r.flipMode)},
+      {"flipRequested", flipModeName(o.flip)},
+      {"scale", o.fitScale ? json("auto") : json(o.scale)},
+      {"mapRange", mapRangeName(o.mapRange)},
+      {"relMseEpsilon", kRelMseEpsilon},
+      {"ssim",
+       {{"window", 2 * kSsimRadius + 1},
+        {"sigma", kSsimSigma},
+        {"K1", kSsimK1},
+        {"K2", kSsimK2},
+        {"dynamicRange", "max of the reference's luminance"}}},
+      {"pixelScalar", r.set.rgbTriplet ? "luminance 0.2126 R + 0.7152 G + 0.0722 B" : "mean of the channels"}};
   auto metricsJson = [&](const ErrorMetrics& m) {
     json pct = json::object();
     for (size_t i = 0; i < kErrorPercentiles.size(); ++i) {
@@ -392,32 +401,33 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
       std::snprintf(key, sizeof key, "p%g", kErrorPercentiles[i]);
       pct[key] = num(m.percentiles[i]);
     }
-    return json{{"validPixels", m.validPixels},
-                {"totalPixels", static_cast<int64_t>(r.valid.size())},
-                {"mae", num(m.mae)},
-                {"mse", num(m.mse)},
-                {"rmse", num(m.rmse)},
-                {"relMse", num(m.relMse)},
-                {"psnr", num(m.psnr)},
-                {"psnrPeak", num(m.peak)},
-                {"ssim", num(m.ssim)},
-                {"ssimDynamicRange", num(m.ssimDynamicRange)},
-                {"meanSignedError", num(m.meanSignedError)},
-                {"maxAbsError", {{"value", num(m.maxAbsError)}, {"x", m.maxX}, {"y", m.maxY},
-                                 {"channel", m.maxChannel}}},
-                {"errorPercentiles", pct},
-                {"sumTest", num(m.sumTest)},
-                {"sumRef", num(m.sumRef)},
-                {"energyRatio", num(m.sumRef != 0 ? m.sumTest / m.sumRef : NAN)},
-                {"nonFiniteTest", m.nonFiniteTest},
-                {"nonFiniteRef", m.nonFiniteRef}};
+    return json{
+        {"validPixels", m.validPixels},
+        {"totalPixels", static_cast<int64_t>(r.valid.size())},
+        {"mae", num(m.mae)},
+        {"mse", num(m.mse)},
+        {"rmse", num(m.rmse)},
+        {"relMse", num(m.relMse)},
+        {"psnr", num(m.psnr)},
+        {"psnrPeak", num(m.peak)},
+        {"ssim", num(m.ssim)},
+        {"ssimDynamicRange", num(m.ssimDynamicRange)},
+        {"meanSignedError", num(m.meanSignedError)},
+        {"maxAbsError", {{"value", num(m.maxAbsError)}, {"x", m.maxX}, {"y", m.maxY}, {"channel", m.maxChannel}}},
+        {"errorPercentiles", pct},
+        {"sumTest", num(m.sumTest)},
+        {"sumRef", num(m.sumRef)},
+        {"energyRatio", num(m.sumRef != 0 ? m.sumTest / m.sumRef : NAN)},
+        {"nonFiniteTest", m.nonFiniteTest},
+        {"nonFiniteRef", m.nonFiniteRef}};
   };
   j["metrics"] = metricsJson(r.metrics);
-  j["scale"] = {{"k", num(r.scale)},
-                {"fitted", r.scaleFitted},
-                {"how", r.scaleFitted ? "least squares over the valid pixels and compared channels: K = sum(t r) / sum(t^2)"
-                                      : "given (--scale)"},
-                {"metricsBeforeScale", r.metricsBeforeScale ? metricsJson(*r.metricsBeforeScale) : json(nullptr)}};
+  j["scale"] = {
+      {"k", num(r.scale)},
+      {"fitted", r.scaleFitted},
+      {"how", r.scaleFitted ? "least squares over the valid pixels and compared channels: K = sum(t r) / sum(t^2)"
+                            : "given (--scale)"},
+      {"metricsBeforeScale", r.metricsBeforeScale ? metricsJson(*r.metricsBeforeScale) : json(nullptr)}};
   if (r.hasFlip) {
     j["flip"] = {{"mode", flipModeName(r.flipMode)},
                  {"mean", num(r.flip.mean)},
@@ -428,8 +438,10 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
                  {"max", num(r.flip.max)},
                  {"pixelsPerDegree", o.pixelsPerDegree}};
     if (r.flipMode == FlipMode::Hdr)
-      j["flip"]["exposures"] = {{"start", num(r.flipExposures.start)}, {"stop", num(r.flipExposures.stop)},
-                                {"count", r.flipExposures.count}, {"toneMapper", "ACES (Narkowicz fit)"}};
+      j["flip"]["exposures"] = {{"start", num(r.flipExposures.start)},
+                                {"stop", num(r.flipExposures.stop)},
+                                {"count", r.flipExposures.count},
+                                {"toneMapper", "ACES (Narkowicz fit)"}};
   }
   if (r.leak) {
     const LeakMeasures& l = *r.leak;
@@ -444,10 +456,11 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
                {"hasTestNoVis", l.hasTestNoVis}};
     if (l.hasTestNoVis) {
       lj["shadowRecovery"] = num(l.shadowRecovery);
-      lj["split"] = {{"rmseTotal", num(l.rmseTotal)},         {"rmseSampling", num(l.rmseSampling)},
-                     {"rmseVisibility", num(l.rmseVisibility)}, {"meanTotal", num(l.meanTotal)},
-                     {"meanSampling", num(l.meanSampling)},     {"meanVisibility", num(l.meanVisibility)},
-                     {"crossTerm", num(l.crossTerm)},           {"decompositionResidual", num(l.decompositionResidual)}};
+      lj["split"] = {
+          {"rmseTotal", num(l.rmseTotal)},           {"rmseSampling", num(l.rmseSampling)},
+          {"rmseVisibility", num(l.rmseVisibility)}, {"meanTotal", num(l.meanTotal)},
+          {"meanSampling", num(l.meanSampling)},     {"meanVisibility", num(l.meanVisibility)},
+          {"crossTerm", num(l.crossTerm)},           {"decompositionResidual", num(l.decompositionResidual)}};
     }
     j["leak"] = lj;
   } else {

@@ -44,15 +44,15 @@ enum class InputTransfer { Auto, Srgb, Linear };
 
 struct CompareOptions {
   std::string channels = kAutoChannels;  // --channels: auto, a base name or a comma-separated list (resolveChannels)
-  std::string maskChannel = "mask"; // "" = every pixel valid
+  std::string maskChannel = "mask";      // "" = every pixel valid
   // The mask channel was named by the user: one of the images must have it (else MismatchError), where the
   // default "mask" absent from both means every pixel (images rsmref did not write).
   bool maskChannelRequired = false;
   double shadowThreshold = kDefaultShadowThreshold;
   double pixelsPerDegree = defaultPixelsPerDegree();
   FlipMode flip = FlipMode::Auto;
-  bool maps = true;                 // compute the error-map pictures
-  MapRangeSpec mapRange;            // --map-range: the top of the signed, absolute and relative maps' bars
+  bool maps = true;       // compute the error-map pictures
+  MapRangeSpec mapRange;  // --map-range: the top of the signed, absolute and relative maps' bars
   // --scale: compare K · test with the reference; fitScale: K is the least-squares fit (fitTestScale).
   bool fitScale = false;
   double scale = 1.0;
@@ -98,7 +98,7 @@ struct CompareResult {
   ChannelSet set;      // the reference's compared channels
   ChannelSet testSet;  // the test's (the same names unless options.channels is auto)
   std::vector<uint8_t> valid;
-  double scale = 1;    // K; the metrics, FLIP, leak measures and maps are of K · test
+  double scale = 1;  // K; the metrics, FLIP, leak measures and maps are of K · test
   bool scaleFitted = false;
   std::optional<ErrorMetrics> metricsBeforeScale;  // of the test itself, when K ≠ 1
   ErrorMetrics metrics;

@@ -79,8 +79,7 @@ ErrorFields errorFields(const Image& test, const ChannelSet& testSet, const Imag
     ti.push_back(test.requireChannel(testSet.names[c]));
     ri.push_back(ref.requireChannel(set.names[c]));
   }
-  const size_t n = static_cast<size_t>(ref.width) * ref.height, ntc = test.channels.size(),
-               nrc = ref.channels.size();
+  const size_t n = static_cast<size_t>(ref.width) * ref.height, ntc = test.channels.size(), nrc = ref.channels.size();
   ErrorFields f;
   f.signedDiff.resize(n);
   f.absError.resize(n);
@@ -101,8 +100,8 @@ ErrorFields errorFields(const Image& test, const ChannelSet& testSet, const Imag
 }
 
 MapRangeSpec parseMapRange(const std::string& text) {
-  const std::string bad = "--map-range must be max, pNN (0 < NN < 100, e.g. p99) or a positive number, not '" +
-                          text + "'";
+  const std::string bad =
+      "--map-range must be max, pNN (0 < NN < 100, e.g. p99) or a positive number, not '" + text + "'";
   MapRangeSpec spec;
   if (text == "max") {
     spec.kind = MapRangeSpec::Kind::Max;

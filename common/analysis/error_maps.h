@@ -43,11 +43,11 @@ std::string mapRangeName(const MapRangeSpec& spec);
 
 // The range a map is drawn with: values of magnitude above hi are clipped (drawn in the clip colour).
 struct MapRange {
-  double hi = 0;          // top of the colour bar (a signed map runs −hi .. hi)
-  double max = 0;         // the largest magnitude over the valid pixels
-  int64_t clipped = 0;    // valid pixels with magnitude > hi
+  double hi = 0;        // top of the colour bar (a signed map runs −hi .. hi)
+  double max = 0;       // the largest magnitude over the valid pixels
+  int64_t clipped = 0;  // valid pixels with magnitude > hi
   int64_t validPixels = 0;
-  std::string how;        // "p99", "max", "value", or "max (p99 is 0)"
+  std::string how;  // "p99", "max", "value", or "max (p99 is 0)"
 };
 // The range of magnitudes (non-negative; pass |v| for a signed map) over the valid pixels. A percentile that is
 // 0 while the max is positive (more than q % of the pixels exact) gives the max instead, with how saying so.
@@ -61,11 +61,11 @@ inline constexpr std::array<uint8_t, 3> kClipDivergingLow = {0, 220, 255};
 inline constexpr std::array<uint8_t, 3> kInvalidPixel = {48, 48, 48};
 
 struct MapLegend {
-  std::string title;  // what the colours show ("|test - ref|, W/m2")
+  std::string title;      // what the colours show ("|test - ref|, W/m2")
   double lo = 0, hi = 1;  // value at the left and right end of the colour bar
-  std::string note;   // a second line (e.g. which colour means what)
-  bool clip = false;  // values beyond [lo, hi] are drawn in the clip colours (swatches at the bar's ends)
-  int minWidth = 320; // narrowest picture: the legend's lines need about 40 characters of 6 pixels
+  std::string note;       // a second line (e.g. which colour means what)
+  bool clip = false;      // values beyond [lo, hi] are drawn in the clip colours (swatches at the bar's ends)
+  int minWidth = 320;     // narrowest picture: the legend's lines need about 40 characters of 6 pixels
 };
 
 // The 8-bit colour of value v on a map (kind, legend): the colour bar's, or a clip colour beyond its ends when

@@ -62,9 +62,7 @@ V3 ycxczToXyz(V3 c) {
 
 V3 xyzToLab(V3 c) {
   constexpr double delta = 6.0 / 29.0;
-  auto f = [](double t) {
-    return t > delta * delta * delta ? std::cbrt(t) : t / (3.0 * delta * delta) + 4.0 / 29.0;
-  };
+  auto f = [](double t) { return t > delta * delta * delta ? std::cbrt(t) : t / (3.0 * delta * delta) + 4.0 / 29.0; };
   const double fx = f(c.x * kInvWhite[0]), fy = f(c.y * kInvWhite[1]), fz = f(c.z * kInvWhite[2]);
   return {116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)};
 }
@@ -78,8 +76,8 @@ double hyab(V3 a, V3 b) {
 }
 
 // Separable correlation with clamp-to-edge borders: out(x, y) = Σ_j Σ_i kx[i] ky[j] in(x + i − r, y + j − r).
-std::vector<double> filterSeparable(const std::vector<double>& in, int width, int height,
-                                    const std::vector<double>& kx, const std::vector<double>& ky) {
+std::vector<double> filterSeparable(const std::vector<double>& in, int width, int height, const std::vector<double>& kx,
+                                    const std::vector<double>& ky) {
   const int rx = static_cast<int>(kx.size() / 2), ry = static_cast<int>(ky.size() / 2);
   std::vector<double> tmp(in.size()), out(in.size());
   parallelForChunks(height, 16, [&](int64_t y0, int64_t y1) {
@@ -106,8 +104,8 @@ std::vector<double> filterSeparable(const std::vector<double>& in, int width, in
 // CSF filter of one channel as a sum of separable Gaussian terms, normalised to unit sum over the
 // (2r+1)² support (generate_spatial_filter: r = ⌈3 √(b_max / (2π²)) · ppd⌉ over all channels' b).
 std::vector<double> csfFilter(const std::vector<double>& in, int width, int height, const CsfParams& p, double ppd) {
-  const double bMax = std::max({kCsfAchromatic.b1, kCsfAchromatic.b2, kCsfRedGreen.b1, kCsfRedGreen.b2,
-                                kCsfBlueYellow.b1, kCsfBlueYellow.b2});
+  const double bMax = std::max(
+      {kCsfAchromatic.b1, kCsfAchromatic.b2, kCsfRedGreen.b1, kCsfRedGreen.b2, kCsfBlueYellow.b1, kCsfBlueYellow.b2});
   const int r = static_cast<int>(std::ceil(3.0 * std::sqrt(bMax / (2.0 * kPi * kPi)) * ppd));
   const double dx = 1.0 / ppd;
   const double amp[2] = {p.a1 * std::sqrt(kPi / p.b1), p.a2 * std::sqrt(kPi / p.b2)};
@@ -165,8 +163,8 @@ FeatureKernels featureKernels(double ppd) {
 }
 
 double cmaxValue() {
-  static const double value = std::pow(
-      hyab(hunt(xyzToLab(linearRgbToXyz({0, 1, 0}))), hunt(xyzToLab(linearRgbToXyz({0, 0, 1})))), kQc);
+  static const double value =
+      std::pow(hyab(hunt(xyzToLab(linearRgbToXyz({0, 1, 0}))), hunt(xyzToLab(linearRgbToXyz({0, 0, 1})))), kQc);
   return value;
 }
 
@@ -204,8 +202,7 @@ std::vector<float> ldrFlipLinear(const std::vector<float>& refLin, const std::ve
     lum[img].resize(n);
     parallelForChunks(static_cast<int64_t>(n), 4096, [&](int64_t p0, int64_t p1) {
       for (int64_t p = p0; p < p1; ++p) {
-        const V3 ycc = xyzToYcxcz(linearRgbToXyz(
-            {(*src[img])[3 * p], (*src[img])[3 * p + 1], (*src[img])[3 * p + 2]}));
+        const V3 ycc = xyzToYcxcz(linearRgbToXyz({(*src[img])[3 * p], (*src[img])[3 * p + 1], (*src[img])[3 * p + 2]}));
         opp[img][0][p] = ycc.x;
         opp[img][1][p] = ycc.y;
         opp[img][2][p] = ycc.z;
@@ -237,8 +234,7 @@ std::vector<float> ldrFlipLinear(const std::vector<float>& refLin, const std::ve
       const double deltaC =
           powered < pccmax ? (kPt / pccmax) * powered : kPt + ((powered - pccmax) / (cmax - pccmax)) * (1.0 - kPt);
       const double edge = std::fabs(std::hypot(edgeX[0][p], edgeY[0][p]) - std::hypot(edgeX[1][p], edgeY[1][p]));
-      const double point =
-          std::fabs(std::hypot(pointX[0][p], pointY[0][p]) - std::hypot(pointX[1][p], pointY[1][p]));
+      const double point = std::fabs(std::hypot(pointX[0][p], pointY[0][p]) - std::hypot(pointX[1][p], pointY[1][p]));
       const double deltaF = std::pow(std::max(edge, point) / std::sqrt(2.0), kQf);
       out[p] = static_cast<float>(std::pow(deltaC, 1.0 - deltaF));
     }
@@ -246,8 +242,8 @@ std::vector<float> ldrFlipLinear(const std::vector<float>& refLin, const std::ve
   return out;
 }
 
-std::vector<float> ldrFlip(const std::vector<float>& refSrgb, const std::vector<float>& testSrgb, int width,
-                           int height, double ppd) {
+std::vector<float> ldrFlip(const std::vector<float>& refSrgb, const std::vector<float>& testSrgb, int width, int height,
+                           double ppd) {
   std::vector<float> r(refSrgb.size()), t(testSrgb.size());
   for (size_t i = 0; i < r.size(); ++i) r[i] = static_cast<float>(srgbToLinear(refSrgb[i]));
   for (size_t i = 0; i < t.size(); ++i) t[i] = static_cast<float>(srgbToLinear(testSrgb[i]));
@@ -257,8 +253,8 @@ std::vector<float> ldrFlip(const std::vector<float>& refSrgb, const std::vector<
 FlipExposures hdrExposureRange(const std::vector<float>& refLin, int width, int height,
                                const std::vector<uint8_t>& valid) {
   // compute_exposure_params, "aces", t_max = t_min = 0.85: the positive root of T(x) = t.
-  constexpr double k0 = 0.6 * 0.6 * 2.51, k1 = 0.6 * 0.03, k2 = 0.0, k3 = 0.6 * 0.6 * 2.43, k4 = 0.6 * 0.59,
-                   k5 = 0.14, t = 0.85;
+  constexpr double k0 = 0.6 * 0.6 * 2.51, k1 = 0.6 * 0.03, k2 = 0.0, k3 = 0.6 * 0.6 * 2.43, k4 = 0.6 * 0.59, k5 = 0.14,
+                   t = 0.85;
   const double c0 = (k1 - k4 * t) / (k0 - k3 * t), c1 = (k2 - k5 * t) / (k0 - k3 * t);
   const double xT = -0.5 * c0 + std::sqrt(0.25 * c0 * c0 - c1);
   std::vector<double> y, positive;

@@ -26,7 +26,7 @@ struct LeakMeasures {
   double leakFractionOfDarkening = 0;  // leak / Σ_shadow Σ_c (r_novis,c − r_c): 1 = the shadow is fully lit
   // overOcclusion = Σ_lit Σ_c max(0, r_c − t_c): energy the test removes where the reference is lit.
   double overOcclusionEnergy = 0;
-  double overOcclusionFraction = 0;    // overOcclusion / Σ_lit Σ_c r_c
+  double overOcclusionFraction = 0;  // overOcclusion / Σ_lit Σ_c r_c
   // With a without-visibility estimate of the test:
   bool hasTestNoVis = false;
   // shadowRecovery = Σ (t_novis − t) / Σ (r_novis − r) over valid pixels and channels (NaN when the reference

@@ -261,7 +261,8 @@ ErrorMetrics computeMetrics(const Image& test, const ChannelSet& testSet, const 
     m.meanSignedError = sumSigned / n;
     m.psnr = m.mse > 0 ? 10.0 * std::log10(m.peak * m.peak / m.mse) : std::numeric_limits<double>::infinity();
   }
-  for (size_t i = 0; i < kErrorPercentiles.size(); ++i) m.percentiles[i] = percentile(pixelErrors, kErrorPercentiles[i]);
+  for (size_t i = 0; i < kErrorPercentiles.size(); ++i)
+    m.percentiles[i] = percentile(pixelErrors, kErrorPercentiles[i]);
 
   const auto ly = pixelScalar(ref, set), lx = pixelScalar(test, testSet);
   double lmax = 0;

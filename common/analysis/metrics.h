@@ -16,8 +16,8 @@ inline constexpr double kLumR = 0.2126, kLumG = 0.7152, kLumB = 0.0722;
 // Relative MSE: mean of (t − r)² / (r² + ε) with ε = 0.01 (as pbrt-v4's `imgtool diff --metric MRSE`).
 inline constexpr double kRelMseEpsilon = 0.01;
 // SSIM constants (Wang et al. 2004, "Image Quality Assessment: From Error Visibility to Structural Similarity").
-inline constexpr int kSsimRadius = 5;          // 11 × 11 window
-inline constexpr double kSsimSigma = 1.5;      // circular-symmetric Gaussian weights
+inline constexpr int kSsimRadius = 5;      // 11 × 11 window
+inline constexpr double kSsimSigma = 1.5;  // circular-symmetric Gaussian weights
 inline constexpr double kSsimK1 = 0.01, kSsimK2 = 0.03;
 // The error percentiles reported (of the per-pixel error e, see PixelError).
 inline constexpr std::array<double, 5> kErrorPercentiles = {50.0, 90.0, 95.0, 99.0, 99.9};
@@ -59,14 +59,14 @@ struct ErrorMetrics {
   int64_t validPixels = 0;
   int channelCount = 0;
   double mae = 0, mse = 0, rmse = 0;
-  double relMse = 0;          // mean over valid pixels and channels of (t − r)² / (r² + kRelMseEpsilon)
-  double psnr = 0;            // 10 log10(peak² / mse) dB; +inf when mse = 0
-  double peak = 0;            // max of the reference over valid pixels and the channel set
-  double ssim = 1;            // mean SSIM of the luminance (or channel-mean) images over valid pixels
+  double relMse = 0;            // mean over valid pixels and channels of (t − r)² / (r² + kRelMseEpsilon)
+  double psnr = 0;              // 10 log10(peak² / mse) dB; +inf when mse = 0
+  double peak = 0;              // max of the reference over valid pixels and the channel set
+  double ssim = 1;              // mean SSIM of the luminance (or channel-mean) images over valid pixels
   double ssimDynamicRange = 0;  // L: max of the reference's luminance over valid pixels
-  double maxAbsError = 0;     // max |t − r| over valid pixels and channels
-  int maxX = -1, maxY = -1;   // its pixel (first in row-major order on ties)
-  std::string maxChannel;     // and channel
+  double maxAbsError = 0;       // max |t − r| over valid pixels and channels
+  int maxX = -1, maxY = -1;     // its pixel (first in row-major order on ties)
+  std::string maxChannel;       // and channel
   std::array<double, kErrorPercentiles.size()> percentiles{};  // of the per-pixel error e = Σ_c w_c |t_c − r_c|
   double sumTest = 0, sumRef = 0;  // Σ over valid pixels and channels (total "energy" of each image)
   double meanSignedError = 0;      // mean of t − r (bias)

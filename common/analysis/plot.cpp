@@ -15,11 +15,16 @@ const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '&') o += "&amp;";
-    else if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
+    if (c == '&')
+      o += "&amp;";
+    else if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '"')
+      o += "&quot;";
+    else
+      o += c;
   }
   return o;
 }
@@ -74,7 +79,8 @@ std::string svgPlot(const PlotSpec& spec) {
   if (!(x0 <= x1)) x0 = 0, x1 = 1;
   if (!(y0 <= y1)) y0 = 0, y1 = 1;
   if (x1 - x0 < 1e-12 * std::max(1.0, std::fabs(x0))) x0 -= 0.5, x1 += 0.5;
-  if (y1 - y0 < 1e-12 * std::max(1.0, std::fabs(y0))) y0 -= 0.5 * std::max(std::fabs(y0), 1e-6), y1 += 0.5 * std::max(std::fabs(y1), 1e-6);
+  if (y1 - y0 < 1e-12 * std::max(1.0, std::fabs(y0)))
+    y0 -= 0.5 * std::max(std::fabs(y0), 1e-6), y1 += 0.5 * std::max(std::fabs(y1), 1e-6);
   const double padY = 0.05 * (y1 - y0);
   y0 -= padY;
   y1 += padY;
@@ -214,9 +220,9 @@ std::string svgHistogram(const Histogram& h, const std::string& title, const std
   for (size_t i = 0; i < markers.size(); ++i) {
     const double x = xOf(std::clamp(markers[i].value, h.lo, h.hi));
     s << "<line x1=\"" << num(x) << "\" x2=\"" << num(x) << "\" y1=\"" << top << "\" y2=\"" << num(top + plotH)
-      << "\" stroke=\"" << kColours[(i + 2) % 8] << "\" stroke-dasharray=\"3,2\"/><text x=\"" << num(x + 2)
-      << "\" y=\"" << top + 10 + 11 * static_cast<int>(i) << "\" fill=\"" << kColours[(i + 2) % 8] << "\">"
-      << esc(markers[i].label) << "</text>";
+      << "\" stroke=\"" << kColours[(i + 2) % 8] << "\" stroke-dasharray=\"3,2\"/><text x=\"" << num(x + 2) << "\" y=\""
+      << top + 10 + 11 * static_cast<int>(i) << "\" fill=\"" << kColours[(i + 2) % 8] << "\">" << esc(markers[i].label)
+      << "</text>";
   }
   s << "</svg>";
   return s.str();

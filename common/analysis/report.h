@@ -45,8 +45,8 @@ void writeReportFiles(const std::string& dir, const CompareResult& result, const
 
 // One comparison on the summary page.
 struct SummaryEntry {
-  std::string name;    // "method=mlb"
-  std::string link;    // the full report, relative to the page ("runs/run_0002/report.html"); may be empty
+  std::string name;       // "method=mlb"
+  std::string link;       // the full report, relative to the page ("runs/run_0002/report.html"); may be empty
   nlohmann::json report;  // its report.json (reportJson)
   const CompareResult* result = nullptr;  // with maps (fields, pictures), or without: then no map row
 };
@@ -69,7 +69,8 @@ int bestEntry(const std::vector<SummaryEntry>& entries, const SummaryColumn& col
 // all of them together (spec, as --map-range; one colour bar under each column), and FLIP (0 .. 1); then
 // extraHtml (plots). Each row links to its full report.
 inline constexpr int kSummaryGridRows = 12;
-std::string summaryHtml(const std::string& title, const std::string& introHtml, const std::vector<SummaryEntry>& entries,
-                        const MapRangeSpec& spec, const std::string& extraHtml);
+std::string summaryHtml(const std::string& title, const std::string& introHtml,
+                        const std::vector<SummaryEntry>& entries, const MapRangeSpec& spec,
+                        const std::string& extraHtml);
 
 }  // namespace rsmref::analysis

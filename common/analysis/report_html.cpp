@@ -123,19 +123,21 @@ std::string viewerHtml(int width, int height, int base, int columns, const std::
       << " pixels, or none were given).</p>\n";
   }
   h << "</div>\n<div hidden>\n";
-  for (const auto& [id, bytes] : images) h << "<img id=\"" << htmlEscape(id) << "\" alt=\"\" src=\"" << pngUri(bytes) << "\">\n";
+  for (const auto& [id, bytes] : images)
+    h << "<img id=\"" << htmlEscape(id) << "\" alt=\"\" src=\"" << pngUri(bytes) << "\">\n";
   h << "</div>\n";
-  json cfg = {{"width", width}, {"height", height}, {"base", base}, {"box", {boxW, boxH}}, {"columns", columns}, {"legendMax", legendMax},
+  json cfg = {{"width", width},         {"height", height},        {"base", base},
+              {"box", {boxW, boxH}},    {"columns", columns},      {"legendMax", legendMax},
               {"views", json::array()}, {"planes", json::array()}, {"validPlane", validPlane}};
   for (const auto& v : views)
-    cfg["views"].push_back({{"id", v.id}, {"captionHtml", v.captionHtml}, {"image", v.image}, {"legend", v.legend},
-                            {"alt", v.alt}});
+    cfg["views"].push_back(
+        {{"id", v.id}, {"captionHtml", v.captionHtml}, {"image", v.image}, {"legend", v.legend}, {"alt", v.alt}});
   for (const auto& p : planes) cfg["planes"].push_back({{"label", p.label}});
   if (!planes.empty()) cfg["data"] = "pixel-data";
   h << "<script type=\"application/json\" id=\"viewer-config\">" << scriptJson(cfg) << "</script>\n";
   if (!planes.empty())
-    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">" << OIIO::Strutil::base64_encode(planeBytes(planes))
-      << "</script>\n";
+    h << "<script type=\"application/octet-stream\" id=\"pixel-data\">"
+      << OIIO::Strutil::base64_encode(planeBytes(planes)) << "</script>\n";
   h << "<script>" << kReportViewerJs << "</script>\n";
   return h.str();
 }
@@ -179,16 +181,23 @@ std::string histogramsHtml(const json& j) {
   }
   if (hs.contains("flip") && j.contains("flip")) {
     std::vector<HistogramMarker> m;
-    for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{
-             {"weightedQuartile1", "Q1w"}, {"weightedMedian", "medianw"}, {"weightedQuartile3", "Q3w"}, {"mean", "mean"}}) {
+    for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{{"weightedQuartile1", "Q1w"},
+                                                                                     {"weightedMedian", "medianw"},
+                                                                                     {"weightedQuartile3", "Q3w"},
+                                                                                     {"mean", "mean"}}) {
       const double v = numberAt(j, {"flip", key});
       if (std::isfinite(v)) m.push_back({v, label});
     }
-    h << svgHistogram(histogramFromJson(hs["flip"]), std::string(fmt(j["flip"]["mode"])) + "-FLIP per pixel", "FLIP", m);
+    h << svgHistogram(histogramFromJson(hs["flip"]), std::string(fmt(j["flip"]["mode"])) + "-FLIP per pixel", "FLIP",
+                      m);
     h << "<table id=\"flip-pooled\"><tr><th colspan=\"2\">FLIP (pooled, weighted as the FLIP tool)</th></tr>\n";
-    for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{
-             {"mean", "mean"}, {"weightedQuartile1", "weighted 1st quartile"}, {"weightedMedian", "weighted median"},
-             {"weightedQuartile3", "weighted 3rd quartile"}, {"min", "min"}, {"max", "max"}})
+    for (const auto& [key, label] :
+         std::vector<std::pair<std::string, std::string>>{{"mean", "mean"},
+                                                          {"weightedQuartile1", "weighted 1st quartile"},
+                                                          {"weightedMedian", "weighted median"},
+                                                          {"weightedQuartile3", "weighted 3rd quartile"},
+                                                          {"min", "min"},
+                                                          {"max", "max"}})
       h << "<tr><td>" << label << "</td><td class=\"n\">" << htmlEscape(fmt(dig(j, {"flip", key}))) << "</td></tr>\n";
     h << "</table>\n";
   }
@@ -212,9 +221,10 @@ std::string metricTableHtml(const json& j) {
     h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"])) << "</b> ("
       << (scale.value("fitted", false) ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
                                        : "given with --scale")
-      << ")." << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
-                           "numbers before scaling."
-                         : "")
+      << ")."
+      << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
+                   "numbers before scaling."
+                 : "")
       << "</p>\n";
   }
   h << "<h2>Metrics</h2>\n<table><tr><th>metric</th><th>value</th>" << (scaled ? "<th>before scaling</th>" : "")
@@ -247,8 +257,8 @@ std::string metricTableHtml(const json& j) {
 
 std::string pageHead(const std::string& title) {
   return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<meta name=\"viewport\" "
-         "content=\"width=device-width\">\n<title>" + htmlEscape(title) + "</title>\n<style>" + kStyle +
-         "</style></head><body>\n";
+         "content=\"width=device-width\">\n<title>" +
+         htmlEscape(title) + "</title>\n<style>" + kStyle + "</style></head><body>\n";
 }
 
 std::string readBytes(const std::string& path) {
@@ -280,11 +290,20 @@ std::string htmlEscape(const std::string& s) {
   std::string o;
   for (char c : s) {
     switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -322,7 +341,8 @@ std::vector<PixelPlane> reportPlanes(const CompareResult& r, const Image& test, 
 std::string reportHtml(const json& j, const std::map<std::string, std::string>& png,
                        const std::vector<PixelPlane>& planes) {
   std::ostringstream h;
-  const std::string testPath = j["test"]["path"].get<std::string>(), refPath = j["reference"]["path"].get<std::string>();
+  const std::string testPath = j["test"]["path"].get<std::string>(),
+                    refPath = j["reference"]["path"].get<std::string>();
   h << pageHead("rsmref compare: " + testPath + " vs " + refPath);
   h << "<h1>rsmref compare</h1>\n<p>test <code>" << htmlEscape(testPath) << "</code> vs reference <code>"
     << htmlEscape(refPath) << "</code>; " << htmlEscape(j["tool"].get<std::string>()) << "</p>\n";
@@ -342,7 +362,8 @@ std::string reportHtml(const json& j, const std::map<std::string, std::string>& 
       ViewSpec v{name, std::string(caption) + " <small>(" + name + ")</small>", "png-" + std::string(name), "", true};
       if (std::string(name) == "test.png" && png.count("reference.png")) {
         v.alt = "png-reference.png";
-        v.captionHtml = "A/B: <b id=\"ab-text\">test</b> <small>(space or the A/B button flips to the reference)</small>";
+        v.captionHtml =
+            "A/B: <b id=\"ab-text\">test</b> <small>(space or the A/B button flips to the reference)</small>";
       }
       views.push_back(v);
     }
@@ -432,8 +453,8 @@ std::string summaryTableHtml(const std::vector<SummaryEntry>& entries) {
   for (const auto* c : shown) best.push_back(bestEntry(entries, *c));
   for (size_t i = 0; i < entries.size(); ++i) {
     const auto& e = entries[i];
-    h << "<tr><th>" << (e.link.empty() ? htmlEscape(e.name)
-                                       : "<a href=\"" + htmlEscape(e.link) + "\">" + htmlEscape(e.name) + "</a>")
+    h << "<tr><th>"
+      << (e.link.empty() ? htmlEscape(e.name) : "<a href=\"" + htmlEscape(e.link) + "\">" + htmlEscape(e.name) + "</a>")
       << "</th>";
     for (size_t k = 0; k < shown.size(); ++k) {
       const bool isBest = best[k] == static_cast<int>(i) && entries.size() > 1;
@@ -461,10 +482,12 @@ MapRange sharedRange(const std::vector<const CompareResult*>& results, bool sign
 
 }  // namespace
 
-std::string summaryHtml(const std::string& title, const std::string& introHtml, const std::vector<SummaryEntry>& entries,
-                        const MapRangeSpec& spec, const std::string& extraHtml) {
+std::string summaryHtml(const std::string& title, const std::string& introHtml,
+                        const std::vector<SummaryEntry>& entries, const MapRangeSpec& spec,
+                        const std::string& extraHtml) {
   std::ostringstream h;
-  h << pageHead(title) << "<h1>" << htmlEscape(title) << "</h1>\n" << introHtml << "\n<h2>Metrics</h2>\n"
+  h << pageHead(title) << "<h1>" << htmlEscape(title) << "</h1>\n"
+    << introHtml << "\n<h2>Metrics</h2>\n"
     << summaryTableHtml(entries);
   std::vector<const SummaryEntry*> grid;
   for (const auto& e : entries)
@@ -484,7 +507,9 @@ std::string summaryHtml(const std::string& title, const std::string& introHtml, 
         la{what + "|test - ref|, all runs", 0.0, ra.hi, rangeNote(ra), true, kSummaryBox},
         lf{"FLIP", 0.0, 1.0, "", false, kSummaryBox};
     h << "<h2>Maps of every run at one scale</h2>\n<p>Signed difference and absolute error at one range over the "
-         "valid pixels of all " << grid.size() << " runs shown (top = " << htmlEscape(ra.how) << "; clipped pixels "
+         "valid pixels of all "
+      << grid.size() << " runs shown (top = " << htmlEscape(ra.how)
+      << "; clipped pixels "
          "in the clip colour at the bar's end), FLIP at 0 .. 1; the colour bars are under the last row."
       << (grid.size() < entries.size() ? " Only the first " + std::to_string(grid.size()) + " of " +
                                              std::to_string(entries.size()) + " runs are shown."
@@ -502,14 +527,16 @@ std::string summaryHtml(const std::string& title, const std::string& introHtml, 
       const bool last = i + 1 == grid.size();
       const std::string id = "r" + std::to_string(i);
       const std::string name = htmlEscape(grid[i]->name);
-      const std::string link = grid[i]->link.empty() ? name : "<a href=\"" + htmlEscape(grid[i]->link) + "\">" + name + "</a>";
+      const std::string link =
+          grid[i]->link.empty() ? name : "<a href=\"" + htmlEscape(grid[i]->link) + "\">" + name + "</a>";
       auto testPicture = r.pictures.find("test.png");
       if (testPicture != r.pictures.end()) {
         images["png-" + id + "-test"] = encodePng(testPicture->second);
         views.push_back({id + "-test", link + ": test <small>(A/B: reference)</small>", "png-" + id + "-test",
                          images.count("png-reference") ? "png-reference" : "", last});
       }
-      images["png-" + id + "-signed"] = encodePng(renderErrorMap(r.fields.signedDiff, W, H, r.valid, MapKind::Diverging, ls));
+      images["png-" + id + "-signed"] =
+          encodePng(renderErrorMap(r.fields.signedDiff, W, H, r.valid, MapKind::Diverging, ls));
       views.push_back({id + "-signed", link + ": signed difference", "png-" + id + "-signed", "", last});
       images["png-" + id + "-abs"] = encodePng(renderErrorMap(r.fields.absError, W, H, r.valid, MapKind::Magma, la));
       views.push_back({id + "-abs", link + ": absolute error", "png-" + id + "-abs", "", last});
@@ -519,7 +546,8 @@ std::string summaryHtml(const std::string& title, const std::string& introHtml, 
         views.push_back({id + "-flip", link + ": FLIP", "png-" + id + "-flip", "", last});
       }
       if (readout) {
-        planes.push_back({grid[i]->name + " |error|", std::vector<float>(r.fields.absError.begin(), r.fields.absError.end())});
+        planes.push_back(
+            {grid[i]->name + " |error|", std::vector<float>(r.fields.absError.begin(), r.fields.absError.end())});
         if (r.hasFlip) planes.push_back({grid[i]->name + " FLIP", r.flipMap});
       }
     }

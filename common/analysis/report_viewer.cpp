@@ -6,12 +6,12 @@ namespace rsmref::analysis {
 // The page holds <script type="application/json" id="viewer-config"> with
 //   width, height: the image's pixels; base: the pictures' magnification (their image part is width·base ×
 //   height·base PNG pixels; a legend strip may follow below); box: [w, h] CSS pixels of every view;
-//   columns: views per grid row (0: as many as fit); legendMax: the widest a legend is shown (0: max(box, 320)); views: [{id, captionHtml, image, legend (bool), alt}]:
-//   image the id of a hidden <img> holding the view's picture, legend whether its strip below the image part is
-//   shown under the view, alt a second picture that space, "a", "b" or the A/B button show instead (the A/B
-//   flip between test and reference); planes: [{label}] and data: the id of a
-//   <script type="application/octet-stream"> holding the planes as base64 little-endian float32, plane after
-//   plane, row 0 on top; validPlane: the index of the validity plane or -1.
+//   columns: views per grid row (0: as many as fit); legendMax: the widest a legend is shown (0: max(box, 320)); views:
+//   [{id, captionHtml, image, legend (bool), alt}]: image the id of a hidden <img> holding the view's picture, legend
+//   whether its strip below the image part is shown under the view, alt a second picture that space, "a", "b" or the
+//   A/B button show instead (the A/B flip between test and reference); planes: [{label}] and data: the id of a <script
+//   type="application/octet-stream"> holding the planes as base64 little-endian float32, plane after plane, row 0 on
+//   top; validPlane: the index of the validity plane or -1.
 // Every view shows the same pixels: one state (zoom z = CSS pixels per image pixel, centre cx, cy in image
 // pixels) drawn into every canvas with nearest-neighbour sampling, a pixel grid from z >= 8, and the pixel under
 // the cursor outlined in all views and read out in the table.

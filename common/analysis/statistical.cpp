@@ -65,10 +65,10 @@ double normalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
 double normalQuantile(double p) {
   if (!(p > 0 && p < 1)) throw Error("normalQuantile: p = " + std::to_string(p) + " is not in (0, 1)");
   // Acklam (2003): rational approximations in the centre and the tails (relative error 1.15e-9).
-  static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+  static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
                                  1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
   static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
-                                 6.680131188771972e+01,  -1.328068155288572e+01};
+                                 6.680131188771972e+01, -1.328068155288572e+01};
   static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
                                  -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
   static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
@@ -499,8 +499,9 @@ nlohmann::json statisticalReportJson(const StatisticalReport& r) {
     tilesRejected += t.rejected;
   }
   const RegionTest* global = r.find("image", "all valid pixels");
-  return {{"test", "two-sided mean tests of Y(port) - Y(golden) over the image, materials, depth bands and tiles, "
-                   "Holm over the whole family"},
+  return {{"test",
+           "two-sided mean tests of Y(port) - Y(golden) over the image, materials, depth bands and tiles, "
+           "Holm over the whole family"},
           {"variance", r.seeds > 0 ? "golden seeds" : "paired differences"},
           {"seeds", r.seeds},
           {"alpha", r.options.alpha},
@@ -515,8 +516,9 @@ nlohmann::json statisticalReportJson(const StatisticalReport& r) {
           {"detectable",
            {{"power", r.options.power},
             {"level", r.bonferroniLevel},
-            {"method", "normal approximation of the power of a two-sided test at alpha/m (Student's t below 1e5 "
-                       "degrees of freedom); Holm rejects at least what Bonferroni at alpha/m does"},
+            {"method",
+             "normal approximation of the power of a two-sided test at alpha/m (Student's t below 1e5 "
+             "degrees of freedom); Holm rejects at least what Bonferroni at alpha/m does"},
             {"globalRelativeBias", num(r.detectableGlobal)},
             {"globalBias", global ? global->detectable : 0.0},
             {"localRelativeBiasWorst", num(r.detectableLocalWorst)},
@@ -553,7 +555,8 @@ std::string statisticalReportText(const StatisticalReport& r) {
   for (const RegionTest& t : r.tests)
     if (t.family == "tile" && t.rejected) rejectedTileP.push_back(t.p);
   std::sort(rejectedTileP.begin(), rejectedTileP.end());
-  const double shownUpTo = rejectedTileP.empty() ? -1 : rejectedTileP[std::min<size_t>(kTilesShown, rejectedTileP.size()) - 1];
+  const double shownUpTo =
+      rejectedTileP.empty() ? -1 : rejectedTileP[std::min<size_t>(kTilesShown, rejectedTileP.size()) - 1];
   int tiles = 0, tilesRejected = 0, tilesShown = 0;
   double tileMinP = 1;
   for (const RegionTest& t : r.tests) {
@@ -570,15 +573,16 @@ std::string statisticalReportText(const StatisticalReport& r) {
                   percent(t.detectableRelative).c_str(), t.rejected ? "FAIL" : "pass");
     o += buf;
   }
-  std::snprintf(buf, sizeof buf, "  tiles: %d of %d (%dx%d) rejected%s, min p %.3g\n", tilesRejected, tiles,
-                r.options.tileSize, r.options.tileSize,
-                tilesRejected > tilesShown ? (" (" + std::to_string(tilesShown) + " shown; all in validate.json)").c_str()
-                                           : "",
-                tileMinP);
+  std::snprintf(
+      buf, sizeof buf, "  tiles: %d of %d (%dx%d) rejected%s, min p %.3g\n", tilesRejected, tiles, r.options.tileSize,
+      r.options.tileSize,
+      tilesRejected > tilesShown ? (" (" + std::to_string(tilesShown) + " shown; all in validate.json)").c_str() : "",
+      tileMinP);
   o += buf;
   const RegionTest* global = r.find("image", "all valid pixels");
   std::snprintf(buf, sizeof buf,
-                "could have missed (%.0f %% power of a two-sided test at alpha/m = %.3g, normal approximation): a global bias below %s of "
+                "could have missed (%.0f %% power of a two-sided test at alpha/m = %.3g, normal approximation): a "
+                "global bias below %s of "
                 "the mean; a bias confined to one material or depth band below %s (worst: %s); one confined to "
                 "one tile below %s (median tile). Power against a 1 %% global bias: %.3f\n",
                 100 * r.options.power, r.bonferroniLevel, percent(r.detectableGlobal).c_str(),

@@ -34,8 +34,8 @@ double studentQuantile(double p, double nu);
 // Calculations in Clinical Research", 2nd ed. 2008, §3.1, one-sample test of a mean; Cohen 1988, ch. 2).
 double zTestPower(double shift, double a);
 // The same for a t test with nu degrees of freedom, approximated as the z test's with Student's t in place of
-// the normal (Chow, Shao & Wang 2008, §3.1, where σ is estimated): P = F_ν(shift − t_{1−a/2,ν}) + F_ν(−shift − t_{1−a/2,ν}); nu ≥ 1e5
-// is zTestPower.
+// the normal (Chow, Shao & Wang 2008, §3.1, where σ is estimated): P = F_ν(shift − t_{1−a/2,ν}) + F_ν(−shift −
+// t_{1−a/2,ν}); nu ≥ 1e5 is zTestPower.
 double tTestPower(double shift, double a, double nu);
 // The smallest shift, in standard errors, that the two-sided level-a test detects with probability `power`: the
 // root of tTestPower(x, a, nu) = power, ≈ t_{1−a/2,ν} + t_{power,ν} (the second term of the power is < 1e-3 there).
@@ -44,8 +44,8 @@ double detectableShift(double a, double power, double nu = std::numeric_limits<d
 // Holm (1979) over a family of p-values: sort ascending, reject p_(k) while p_(k) ≤ α/(m − k) (k = 0-based rank);
 // the family-wise error rate is at most α whatever the dependence between the tests.
 struct HolmDecision {
-  std::vector<uint8_t> rejected;   // per input p-value
-  std::vector<double> threshold;   // the α/(m − k) each p was held against (0 when the step-down stopped before)
+  std::vector<uint8_t> rejected;  // per input p-value
+  std::vector<double> threshold;  // the α/(m − k) each p was held against (0 when the step-down stopped before)
   int rejectedCount = 0;
 };
 HolmDecision holm(const std::vector<double>& p, double alpha);
@@ -84,20 +84,20 @@ struct RegionTest {
 };
 
 struct StatisticalOptions {
-  double alpha = 0.01;      // family-wise, over every test below
+  double alpha = 0.01;  // family-wise, over every test below
   int tileSize = 8;
-  int depthBands = 4;       // equal-count bands of the golden's depth
-  int maxMaterials = 8;     // the most frequent albedos; the rest pooled as "other albedos"
-  int minRegionPixels = 16; // smaller material or depth regions are not tested on their own
-  double power = 0.9;       // of the detectable-bias statement
+  int depthBands = 4;        // equal-count bands of the golden's depth
+  int maxMaterials = 8;      // the most frequent albedos; the rest pooled as "other albedos"
+  int minRegionPixels = 16;  // smaller material or depth regions are not tested on their own
+  double power = 0.9;        // of the detectable-bias statement
 };
 
 struct StatisticalReport {
   StatisticalOptions options;
-  int seeds = 0;                   // K of the golden side (0: paired tests)
-  std::vector<RegionTest> tests;   // image, then materials, depth bands, tiles
+  int seeds = 0;                  // K of the golden side (0: paired tests)
+  std::vector<RegionTest> tests;  // image, then materials, depth bands, tiles
   int rejected = 0;
-  double bonferroniLevel = 0;      // α/m of the detectable-bias statement
+  double bonferroniLevel = 0;  // α/m of the detectable-bias statement
   Verdict verdict = Verdict::Pass;
   // The statement of what the family can detect (relative to the region's golden mean; +inf when undefined):
   // global = the image test; local = the worst (largest) over the material and depth regions; tile = the median tile.
@@ -123,16 +123,17 @@ MaterialLabels materialLabelsFromAlbedo(const std::vector<std::array<float, 3>>&
 // luminance over the valid pixels, meanLuminance); under H0 the port's image mean has their distribution, so
 // t = (m_port − mean m_k) / (sd(m_k) √(1 + 1/K)) has Student's t with K − 1 degrees of freedom.
 struct StageMean {
-  std::string stage;            // "indirect", "final"
-  double port = 0;              // the port's image mean
-  std::vector<double> seeds;    // the golden seeds' image means (≥ 2)
+  std::string stage;          // "indirect", "final"
+  double port = 0;            // the port's image mean
+  std::vector<double> seeds;  // the golden seeds' image means (≥ 2)
 };
 // Mean over the pixels whose mask is 1 of the luminance of triplet `base` (E_ind, final).
 double meanLuminance(const Image& image, const std::string& base);
 
-// The whole family on indirect_raw (and the stage means, tests of family "stage", which judge those stages): portRaw and goldenRaw are indirect_raw images (E_ind triplet, depth, mask);
-// seedStats is seedStatisticsImage's output for the golden, or nullptr; materials may be empty. Holm over every
-// test at options.alpha. Throws Error when the sizes differ.
+// The whole family on indirect_raw (and the stage means, tests of family "stage", which judge those stages): portRaw
+// and goldenRaw are indirect_raw images (E_ind triplet, depth, mask); seedStats is seedStatisticsImage's output for the
+// golden, or nullptr; materials may be empty. Holm over every test at options.alpha. Throws Error when the sizes
+// differ.
 StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenRaw, const Image* seedStats,
                                       const MaterialLabels& materials, const StatisticalOptions& o,
                                       const std::vector<StageMean>& stageMeans = {});

@@ -40,9 +40,12 @@ void excludeUnlitPixels(const Image& port, const Image& golden, const std::vecto
 
 const char* judgementName(Judgement j) {
   switch (j) {
-    case Judgement::Decisions: return "decisions";
-    case Judgement::Allowance: return "allowance";
-    default: return "always";
+    case Judgement::Decisions:
+      return "decisions";
+    case Judgement::Allowance:
+      return "allowance";
+    default:
+      return "always";
   }
 }
 
@@ -54,13 +57,16 @@ bool hasDecisionMetrics(const StageSpec& spec) {
 
 const char* verdictName(Verdict v) {
   switch (v) {
-    case Verdict::Pass: return "PASS";
-    case Verdict::Warn: return "WARN";
-    case Verdict::Fail: return "FAIL";
-    default: return "absent";
+    case Verdict::Pass:
+      return "PASS";
+    case Verdict::Warn:
+      return "WARN";
+    case Verdict::Fail:
+      return "FAIL";
+    default:
+      return "absent";
   }
 }
-
 
 void requireFinitePixels(const Image& image, const std::string& file) {
   const std::string problem = nonFiniteProblem(image);
@@ -240,7 +246,8 @@ std::vector<uint8_t> rasterEdgePixels(const Image& g) {
     }
     if (shadow >= 0 && g.at(x, y, shadow) != g.at(qx, qy, shadow)) return true;
     if (normals) {
-      const glm::dvec3 a(g.at(x, y, nx), g.at(x, y, ny), g.at(x, y, nz)), b(g.at(qx, qy, nx), g.at(qx, qy, ny), g.at(qx, qy, nz));
+      const glm::dvec3 a(g.at(x, y, nx), g.at(x, y, ny), g.at(x, y, nz)),
+          b(g.at(qx, qy, nx), g.at(qx, qy, ny), g.at(qx, qy, nz));
       const double la = glm::length(a), lb = glm::length(b);
       if (la > 0 && lb > 0 && glm::dot(a, b) < cosLimit * la * lb) return true;
     }
@@ -263,7 +270,8 @@ std::vector<uint8_t> rasterEdgePixels(const Image& g) {
 void excuseEdgePixels(StageResult& s, const std::vector<uint8_t>& edge) {
   s.verdict = Verdict::Pass;
   for (MetricResult& m : s.metrics) {
-    countExcused(m, [&](size_t p) { return p < edge.size() && edge[p]; }, m.edgeWarnPixels, m.edgeFailPixels);
+    countExcused(
+        m, [&](size_t p) { return p < edge.size() && edge[p]; }, m.edgeWarnPixels, m.edgeFailPixels);
     s.verdict = std::max(s.verdict, m.verdict);
   }
 }
@@ -325,8 +333,10 @@ StageResult compareStageWithReplay(const Image& port, const Image& golden, const
 std::string assignBlame(std::vector<StageResult>& stages) {
   std::string first;
   for (StageResult& s : stages) {
-    if (!first.empty()) s.downstreamOf = first;
-    else if (s.verdict == Verdict::Fail) first = s.name;
+    if (!first.empty())
+      s.downstreamOf = first;
+    else if (s.verdict == Verdict::Fail)
+      first = s.name;
   }
   return first;
 }
@@ -384,15 +394,15 @@ nlohmann::json stageJson(const StageResult& s) {
 std::string validateTable(const std::vector<StageResult>& stages) {
   std::ostringstream o;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s\n", "stage", "metric", "vs",
-                "worst", "unit", "at pixel", "warn px", "fail px", "excused", "verdict");
+  std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s\n", "stage", "metric", "vs", "worst",
+                "unit", "at pixel", "warn px", "fail px", "excused", "verdict");
   o << buf;
   for (const StageResult& s : stages) {
     const std::string down = s.downstreamOf.empty() ? "" : "  (downstream of " + s.downstreamOf + ")";
     if (s.verdict == Verdict::Absent || s.metrics.empty()) {
       // Absent, not compared, or judged by the statistical tests (its note says how).
       const std::string what = s.verdict == Verdict::Absent ? (s.note.empty() ? "absent" : s.note)
-                                                             : std::string(verdictName(s.verdict)) + " (" + s.note + ")";
+                                                            : std::string(verdictName(s.verdict)) + " (" + s.note + ")";
       std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s%s\n", s.name.c_str(), "-", "",
                     "-", "", "", "", "", "", what.c_str(), down.c_str());
       o << buf;
@@ -402,11 +412,14 @@ std::string validateTable(const std::vector<StageResult>& stages) {
       char at[40] = "-";
       if (m.worstX >= 0) std::snprintf(at, sizeof at, "(%d,%d)", m.worstX, m.worstY);
       char upstream[32] = "-";
-      if (m.upstreamWarnPixels > 0) std::snprintf(upstream, sizeof upstream, "%lld", static_cast<long long>(m.upstreamWarnPixels));
-      else if (m.edgeWarnPixels > 0) std::snprintf(upstream, sizeof upstream, "%lld edge", static_cast<long long>(m.edgeWarnPixels));
+      if (m.upstreamWarnPixels > 0)
+        std::snprintf(upstream, sizeof upstream, "%lld", static_cast<long long>(m.upstreamWarnPixels));
+      else if (m.edgeWarnPixels > 0)
+        std::snprintf(upstream, sizeof upstream, "%lld edge", static_cast<long long>(m.edgeWarnPixels));
       std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12.4g %-5s %-12s %9lld %9lld %9s  %s%s\n", s.name.c_str(),
-                    m.name.c_str(), m.against.c_str(), m.worst, m.unit.c_str(), at, static_cast<long long>(m.warnPixels),
-                    static_cast<long long>(m.failPixels), upstream, verdictName(m.verdict), down.c_str());
+                    m.name.c_str(), m.against.c_str(), m.worst, m.unit.c_str(), at,
+                    static_cast<long long>(m.warnPixels), static_cast<long long>(m.failPixels), upstream,
+                    verdictName(m.verdict), down.c_str());
       o << buf;
     }
   }

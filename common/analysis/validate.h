@@ -45,8 +45,8 @@ enum class MetricKind { Euclid, Abs, Angle, Length, Relative, Flip, Coverage };
 
 struct Thresholds {
   double warn = 0, fail = 0;
-  double failPercent = 0;     // % of the compared pixels allowed to fail
-  double warnPercent = 0;     // % allowed to warn before the metric warns
+  double failPercent = 0;  // % of the compared pixels allowed to fail
+  double warnPercent = 0;  // % allowed to warn before the metric warns
   double hardFail = std::numeric_limits<double>::infinity();
   int64_t allowFailures = 0;  // failing pixels allowed whatever the percentage
 };
@@ -60,16 +60,16 @@ enum class Judgement { Always, Allowance, Decisions };
 const char* judgementName(Judgement j);
 
 struct MetricSpec {
-  std::string name;           // "position", "normal", "flux", ...
+  std::string name;  // "position", "normal", "flux", ...
   MetricKind kind;
   std::vector<std::string> channels;  // e.g. {"P.X","P.Y","P.Z"} or {"depth"}
-  std::string unit;           // for the table ("m", "deg", "rel", "FLIP")
-  Thresholds defaults;        // docs/port-contract.md, "Tolerances"
+  std::string unit;                   // for the table ("m", "deg", "rel", "FLIP")
+  Thresholds defaults;                // docs/port-contract.md, "Tolerances"
   Judgement judgement = Judgement::Always;
 };
 
 struct StageSpec {
-  std::string name;           // "rsm" (file rsm.exr)
+  std::string name;  // "rsm" (file rsm.exr)
   std::vector<MetricSpec> metrics;
 };
 
@@ -91,19 +91,19 @@ struct MetricResult {
   // Like upstream pixels they count toward the failure allowance, not toward a warning.
   int64_t edgeWarnPixels = 0, edgeFailPixels = 0;
   Thresholds thresholds;
-  int64_t pixels = 0;          // compared
+  int64_t pixels = 0;  // compared
   int64_t warnPixels = 0, failPixels = 0;
   double worst = 0, mean = 0;
   int worstX = -1, worstY = -1;
   Verdict verdict = Verdict::Pass;
-  std::vector<double> error;   // per pixel (0 where not compared)
+  std::vector<double> error;  // per pixel (0 where not compared)
   std::vector<uint8_t> compared;
 };
 
 struct StageResult {
   std::string name;
   Verdict verdict = Verdict::Absent;
-  std::string downstreamOf;    // the first failing stage before this one, if any
+  std::string downstreamOf;  // the first failing stage before this one, if any
   std::string note;
   Judgement judgement = Judgement::Allowance;  // which metrics were compared (Decisions for a decision-level stage)
   int width = 0, height = 0;

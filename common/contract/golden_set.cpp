@@ -26,17 +26,22 @@ void stamp(Image& image, const std::string& paramsText) {
 
 Image& GoldenStages::stage(StageId id) {
   switch (id) {
-    case StageId::Rsm: return rsm;
-    case StageId::GBuffer: return gbuffer;
-    case StageId::IndirectRaw: return indirectRaw;
-    case StageId::Indirect: return indirect;
-    default: return final;
+    case StageId::Rsm:
+      return rsm;
+    case StageId::GBuffer:
+      return gbuffer;
+    case StageId::IndirectRaw:
+      return indirectRaw;
+    case StageId::Indirect:
+      return indirect;
+    default:
+      return final;
   }
 }
 const Image& GoldenStages::stage(StageId id) const { return const_cast<GoldenStages*>(this)->stage(id); }
 
-GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light, const GoldenParams& params,
-                                const GoldenHooks& hooks) {
+GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light,
+                                const GoldenParams& params, const GoldenHooks& hooks) {
   GoldenStages out;
   RsmOptions ro;
   ro.size = params.rsmSize;

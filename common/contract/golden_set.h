@@ -28,8 +28,8 @@ struct GoldenStages {
 };
 
 // Runs the pipeline. camera.width/height give the G-buffer size.
-GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light, const GoldenParams& params,
-                                const GoldenHooks& hooks = {});
+GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light,
+                                const GoldenParams& params, const GoldenHooks& hooks = {});
 
 // Writes the five stage files and manifest.json into dir (created). Files whose every value is a half are stored
 // as half (exactly), the others as float. Returns the manifest.

@@ -197,9 +197,10 @@ void setupFromJson(const json& setup, const std::string& file, Camera& c, Light&
   for (const auto& [key, field] :
        {std::pair{"position", &Light::position}, {"direction", &Light::direction}, {"color", &Light::color}})
     l.*field = r.vec3(lj, key, "light.");
-  for (const auto& [key, field] :
-       {std::pair{"intensity", &Light::intensity}, {"innerConeAngle", &Light::innerConeAngle},
-        {"outerConeAngle", &Light::outerConeAngle}, {"orthoHalfExtent", &Light::orthoHalfExtent}})
+  for (const auto& [key, field] : {std::pair{"intensity", &Light::intensity},
+                                   {"innerConeAngle", &Light::innerConeAngle},
+                                   {"outerConeAngle", &Light::outerConeAngle},
+                                   {"orthoHalfExtent", &Light::orthoHalfExtent}})
     l.*field = r.number(lj, key, "light.");
 }
 

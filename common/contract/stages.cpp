@@ -56,14 +56,23 @@ std::vector<ContractStage> makeContractStages() {
   const MetricSpec albedo{"albedo", MetricKind::Abs, rgb(channels::kAlbedo), "abs", th(1e-3, 1e-2, 1.0)};
   std::vector<ContractStage> s;
   s.push_back(stage(StageId::Rsm, "rsm",
-               {coverage, position(1e-4, 5e-3, 1.0), depth(1e-4, 5e-3, 1.0), normal, normalLength,
-                {"flux", MetricKind::Relative, rgb(channels::kFlux), "rel", th(1e-4, 1e-2, 1.0)},
-                albedo,
-                {"area", MetricKind::Relative, {channels::kArea}, "rel", th(1e-4, 1e-2, 1.0)},
-                {"solid_angle", MetricKind::Relative, {channels::kSolidAngle}, "rel", th(1e-4, 1e-2, 1.0)}}));
+                    {coverage,
+                     position(1e-4, 5e-3, 1.0),
+                     depth(1e-4, 5e-3, 1.0),
+                     normal,
+                     normalLength,
+                     {"flux", MetricKind::Relative, rgb(channels::kFlux), "rel", th(1e-4, 1e-2, 1.0)},
+                     albedo,
+                     {"area", MetricKind::Relative, {channels::kArea}, "rel", th(1e-4, 1e-2, 1.0)},
+                     {"solid_angle", MetricKind::Relative, {channels::kSolidAngle}, "rel", th(1e-4, 1e-2, 1.0)}}));
   s.push_back(stage(StageId::GBuffer, "gbuffer",
-               {coverage, position(1e-4, 5e-3, 1.0), depth(1e-4, 5e-3, 1.0), normal, normalLength, albedo,
-                {"shadow", MetricKind::Abs, {channels::kShadowDensity}, "abs", th(1e-3, 0.1, 2.0)}}));
+                    {coverage,
+                     position(1e-4, 5e-3, 1.0),
+                     depth(1e-4, 5e-3, 1.0),
+                     normal,
+                     normalLength,
+                     albedo,
+                     {"shadow", MetricKind::Abs, {channels::kShadowDensity}, "abs", th(1e-3, 0.1, 2.0)}}));
   // indirect_raw: with the contract's random numbers every sample position, texel and visibility decision is
   // exact (§8), so the sums E_ind_novis (which texels, which kernel values) and E_ind (which decisions) match to
   // float rounding; a pixel differs beyond kDecisionRounding only where a sample sits within rounding of a texel
@@ -73,20 +82,21 @@ std::vector<ContractStage> makeContractStages() {
     t.allowFailures = kDecisionAllowFailures;
     return MetricSpec{name, MetricKind::Relative, rgb(base), "rel", t, Judgement::Decisions};
   };
-  s.push_back(stage(StageId::IndirectRaw, "indirect_raw",
-               {coverage,
-                {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.05, 5.0),
-                 Judgement::Allowance},
-                decision("samples", channels::kIndirectNoVis), decision("decisions", channels::kIndirect),
-                depth(1e-4, 5e-3, 1.0)}));
+  s.push_back(stage(
+      StageId::IndirectRaw, "indirect_raw",
+      {coverage,
+       {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.05, 5.0), Judgement::Allowance},
+       decision("samples", channels::kIndirectNoVis),
+       decision("decisions", channels::kIndirect),
+       depth(1e-4, 5e-3, 1.0)}));
   s.push_back(stage(StageId::Indirect, "indirect",
-               {coverage,
-                {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.02, 5.0)},
-                {"flip", MetricKind::Flip, rgb(channels::kIndirect), "FLIP", th(0.01, 0.1, 1.0)}}));
+                    {coverage,
+                     {"irradiance", MetricKind::Relative, rgb(channels::kIndirect), "rel", th(1e-3, 0.02, 5.0)},
+                     {"flip", MetricKind::Flip, rgb(channels::kIndirect), "FLIP", th(0.01, 0.1, 1.0)}}));
   s.push_back(stage(StageId::Final, "final",
-               {coverage,
-                {"radiance", MetricKind::Relative, rgb(channels::kFinal), "rel", th(1e-3, 0.02, 5.0)},
-                {"flip", MetricKind::Flip, rgb(channels::kFinal), "FLIP", th(0.01, 0.1, 1.0)}}));
+                    {coverage,
+                     {"radiance", MetricKind::Relative, rgb(channels::kFinal), "rel", th(1e-3, 0.02, 5.0)},
+                     {"flip", MetricKind::Flip, rgb(channels::kFinal), "FLIP", th(0.01, 0.1, 1.0)}}));
   return s;
 }
 

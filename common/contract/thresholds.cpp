@@ -74,8 +74,8 @@ void applyThresholdOverrides(ThresholdTable& table, const json& j, const std::st
         if (std::isnan(d) || d < 0) reader.fail(where, "must be >= 0");
         const ThresholdKey* k = findKey(key);
         if (!k)
-          throw InputError(file, "unknown key '" + where +
-                                     "' (warn, fail, failpercent, warnpercent, hardfail, allowfailures)");
+          throw InputError(
+              file, "unknown key '" + where + "' (warn, fail, failpercent, warnpercent, hardfail, allowfailures)");
         k->set(it->second, d);
       }
     }

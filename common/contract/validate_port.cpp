@@ -202,8 +202,8 @@ std::string mapName(const StageResult& s, const MetricResult& m) {
 }
 
 void writeMap(const std::string& dir, const StageResult& s, const MetricResult& m) {
-  const double hi = std::isfinite(m.thresholds.fail) && m.thresholds.fail > 0 ? m.thresholds.fail
-                                                                                : std::max(m.worst, 1e-30);
+  const double hi =
+      std::isfinite(m.thresholds.fail) && m.thresholds.fail > 0 ? m.thresholds.fail : std::max(m.worst, 1e-30);
   MapLegend legend;
   legend.title = s.name + " " + m.name + " error, " + m.unit;
   legend.lo = 0;
@@ -321,8 +321,7 @@ std::vector<std::string> inputFiles(const ValidateRequest& r) {
 
 // The state of one validation between its steps.
 struct Validation {
-  Validation(const ValidateRequest& r, ValidateReport& rep, StageSet p)
-      : request(r), report(rep), port(std::move(p)) {}
+  Validation(const ValidateRequest& r, ValidateReport& rep, StageSet p) : request(r), report(rep), port(std::move(p)) {}
   const ValidateRequest& request;
   ValidateReport& report;
   StageSet port;
@@ -436,8 +435,7 @@ void regenerateGolden(Validation& v, const std::vector<std::string>& outputs) {
   }
   if (v.port.manifest.is_object() && v.port.manifest.contains("setup")) {
     const auto diffs = differingParams(v.port.manifest["setup"], setupToJson(scene.camera, scene.light));
-    if (!diffs.empty())
-      fail(kExitMismatch, "setup mismatch, port vs " + scene.scenePath + ": setup." + diffs.front());
+    if (!diffs.empty()) fail(kExitMismatch, "setup mismatch, port vs " + scene.scenePath + ": setup." + diffs.front());
   }
   if (r.beforeRender) r.beforeRender(scene, params);
   GoldenStages stages = renderGoldenStages(*scene.scene, scene.camera, scene.light, params);
@@ -502,11 +500,13 @@ bool judgementNotes(Validation& v) {
   // sides; an fp16 port against an fp32 golden rounds positions into other texels and slots by design.
   const bool decisions = !v.request.statistical && v.portPrecision == v.goldenPrecision;
   if (v.request.statistical)
-    notes.push_back("indirect_raw judged by mean tests over the image, materials, depth bands and tiles, indirect "
-                    "and final by their image means against the golden seeds' (--statistical, Holm over the family)");
+    notes.push_back(
+        "indirect_raw judged by mean tests over the image, materials, depth bands and tiles, indirect "
+        "and final by their image means against the golden seeds' (--statistical, Holm over the family)");
   else if (decisions)
-    notes.push_back("indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
-                    "match beyond float rounding in all but a few pixels; indirect and final with allowances");
+    notes.push_back(
+        "indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
+        "match beyond float rounding in all but a few pixels; indirect and final with allowances");
   else
     notes.push_back("indirect_raw judged with allowances: the port stores " + v.portPrecision + ", the golden " +
                     v.goldenPrecision + " (the contract's fp16 tolerances); indirect and final with allowances");
@@ -525,9 +525,10 @@ void compareStages(Validation& v, const ThresholdTable& table) {
   if (!r.statistical && v.replayParams && v.replayLight) {
     replay = replayed(v.port, v.golden, r.golden, *v.replayLight, *v.replayParams);
     if (!replay.empty())
-      rep.notes.push_back("indirect_raw, indirect and final also compared with the replay (vs replay): rsmref's stage "
-                          "computed from the port's own earlier stages; a pixel that differs from the golden but "
-                          "matches the replay is upstream (counts toward the failure allowance, not toward a warning)");
+      rep.notes.push_back(
+          "indirect_raw, indirect and final also compared with the replay (vs replay): rsmref's stage "
+          "computed from the port's own earlier stages; a pixel that differs from the golden but "
+          "matches the replay is upstream (counts toward the failure allowance, not toward a warning)");
   }
   for (const ContractStage& spec : contractStages()) {
     auto it = v.port.images.find(spec.id);
@@ -596,8 +597,10 @@ ValidateReport validatePort(ValidateRequest r) {
   if (v.port.images.empty())
     fail(kExitUnreadable, r.port + ": holds none of rsm.exr, gbuffer.exr, indirect_raw.exr, indirect.exr, final.exr");
   readPortParams(v);
-  if (!r.golden.empty()) readGolden(v);
-  else regenerateGolden(v, outputs);
+  if (!r.golden.empty())
+    readGolden(v);
+  else
+    regenerateGolden(v, outputs);
   compareStages(v, table);
   rep.firstFailingStage = assignBlame(rep.stages);
   writeMaps(r, rep);

@@ -71,7 +71,7 @@ struct ValidateReport {
   std::vector<std::string> notes;
   std::vector<analysis::StageResult> stages;
   std::optional<analysis::StatisticalReport> statisticalTest;
-  std::string firstFailingStage;  // "" when none fails
+  std::string firstFailingStage;       // "" when none fails
   std::vector<std::string> errorMaps;  // file names in outDir
   int exitCode = 0;                    // 0 pass, 1 warn, 2 fail
 };

@@ -22,21 +22,21 @@ inline const std::string kFinal = "final";                // L_dir + L_ind
 inline const std::string kMask = "mask";                  // 1 where the pixel shows a surface, else 0
 
 // Geometry buffers (thesis Figs. 4.2-4.4).
-inline const std::string kPosition = "P";        // world-space position (P.X, P.Y, P.Z)
-inline const std::string kNormal = "N";          // world-space unit normal (N.X, N.Y, N.Z)
-inline const std::string kDepth = "depth";       // linear eye-space depth of the buffer's own view
-inline const std::string kAlbedo = "albedo";     // albedo.R, .G, .B
-inline const std::string kFlux = "flux";         // RSM reflected flux Φ_p (flux.R, .G, .B), W
-inline const std::string kArea = "area";         // RSM texel world-space area A_p, m²
+inline const std::string kPosition = "P";             // world-space position (P.X, P.Y, P.Z)
+inline const std::string kNormal = "N";               // world-space unit normal (N.X, N.Y, N.Z)
+inline const std::string kDepth = "depth";            // linear eye-space depth of the buffer's own view
+inline const std::string kAlbedo = "albedo";          // albedo.R, .G, .B
+inline const std::string kFlux = "flux";              // RSM reflected flux Φ_p (flux.R, .G, .B), W
+inline const std::string kArea = "area";              // RSM texel world-space area A_p, m²
 inline const std::string kSolidAngle = "solidAngle";  // RSM texel solid angle Δω_p, sr
 inline const std::string kShadowDensity = "shadow";   // G-buffer shadow density (Algorithm 4), 0 lit .. 1 shadowed
 
 // Header attributes.
 inline const std::string kAttrVersion = "rsmref:version";
-inline const std::string kAttrCommand = "rsmref:command";      // the subcommand that wrote the file
-inline const std::string kAttrScene = "rsmref:scene";          // scene path
-inline const std::string kAttrParams = "rsmref:params";        // JSON object of every parameter of the run
-inline const std::string kAttrStats = "rsmref:stats";          // JSON object: ray counts, timings
+inline const std::string kAttrCommand = "rsmref:command";  // the subcommand that wrote the file
+inline const std::string kAttrScene = "rsmref:scene";      // scene path
+inline const std::string kAttrParams = "rsmref:params";    // JSON object of every parameter of the run
+inline const std::string kAttrStats = "rsmref:stats";      // JSON object: ray counts, timings
 inline const std::string kAttrLightFromWorld = "rsmref:lightFromWorld";
 inline const std::string kAttrClipFromLight = "rsmref:clipFromLight";
 inline const std::string kAttrCameraFromWorld = "rsmref:cameraFromWorld";

@@ -22,8 +22,10 @@ namespace fs = std::filesystem;
 
 bool sameFile(const std::string& a, const std::string& b) {
   if (a.empty() || b.empty()) return false;
-  struct stat sa {}, sb {};
-  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  struct stat sa {
+  }, sb{};
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   std::error_code ea, eb;
   const fs::path ca = fs::weakly_canonical(a, ea), cb = fs::weakly_canonical(b, eb);
   return !ea && !eb && ca == cb;
@@ -34,8 +36,8 @@ void refuseOverwritingInputs(const std::string& command, const std::vector<std::
   for (const std::string& out : outputs)
     for (const std::string& in : inputs)
       if (sameFile(out, in))
-        throw Error(command + ": " + out + " is the input " + in +
-                    (out == in ? "" : " (the same file)") + ": refusing to overwrite an input");
+        throw Error(command + ": " + out + " is the input " + in + (out == in ? "" : " (the same file)") +
+                    ": refusing to overwrite an input");
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -70,7 +72,8 @@ std::string capText(uint64_t bytes) {
 
 std::string notRegularFileProblem(const std::string& path) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) return errno == ENOENT || errno == ENOTDIR ? "no such file" : std::strerror(errno);
+  if (::stat(path.c_str(), &st) != 0)
+    return errno == ENOENT || errno == ENOTDIR ? "no such file" : std::strerror(errno);
   return kindOf(st.st_mode);
 }
 
@@ -265,7 +268,8 @@ int removeStaleTemporaries(const std::string& path, double minAgeSeconds) {
     const std::string middle = name.substr(prefix.size(), name.size() - prefix.size() - ext.size());
     const size_t underscore = middle.find('_');
     if (underscore == 0 || underscore == std::string::npos || underscore + 1 == middle.size() || underscore > 9 ||
-        middle.find_first_not_of("0123456789_") != std::string::npos || middle.find('_', underscore + 1) != std::string::npos)
+        middle.find_first_not_of("0123456789_") != std::string::npos ||
+        middle.find('_', underscore + 1) != std::string::npos)
       continue;
     const long pid = std::stol(middle.substr(0, underscore));
     if (pid <= 0 || pid == ::getpid()) continue;
@@ -294,14 +298,12 @@ std::string probeFolder(const fs::path& dir) {
   return "";
 }
 
-
 }  // namespace
 
 void requireWritableOutputFile(const std::string& command, const std::string& path) {
   if (path.empty()) return;
   std::error_code ec;
-  if (fs::is_directory(path, ec))
-    throw Error(command + ": the output '" + path + "' is a folder; give a file name");
+  if (fs::is_directory(path, ec)) throw Error(command + ": the output '" + path + "' is a folder; give a file name");
   if (const std::string kind = existingNonRegularKind(path); !kind.empty())
     throw Error(command + ": the output '" + path + "' " + kind + "; rsmref writes regular files only");
   const fs::path parent = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
@@ -311,7 +313,8 @@ void requireWritableOutputFile(const std::string& command, const std::string& pa
   if (kind != "is a folder")
     throw Error(command + ": the output '" + path + "' is not in a folder ('" + parent.string() + "' " + kind + ")");
   if (const std::string why = probeFolder(parent); !why.empty())
-    throw Error(command + ": cannot write into the folder '" + parent.string() + "' of the output '" + path + "' (" + why + ")");
+    throw Error(command + ": cannot write into the folder '" + parent.string() + "' of the output '" + path + "' (" +
+                why + ")");
 }
 
 void requireWritableOutputFolder(const std::string& command, const std::string& dir) {
@@ -332,8 +335,9 @@ void requireWritableOutputFolder(const std::string& command, const std::string& 
     at = up;
   }
   if (const std::string why = probeFolder(at); !why.empty())
-    throw Error(command + ": cannot " + (at == fs::path(dir) ? "write into the output folder '" + dir + "'"
-                                                              : "create the output folder '" + dir + "' in '" + at.string() + "'") +
+    throw Error(command + ": cannot " +
+                (at == fs::path(dir) ? "write into the output folder '" + dir + "'"
+                                     : "create the output folder '" + dir + "' in '" + at.string() + "'") +
                 " (" + why + ")");
 }
 

@@ -32,7 +32,8 @@ std::string notRegularFileProblem(const std::string& path);
 // (named pipe), not a setup file (...)", "is 52.4 MB, over the 16 MiB limit for a setup file". Throws
 // InputError(path, ...).
 std::string readRegularFile(const std::string& path, uint64_t maxBytes, const std::string& what);
-void readRegularFile(const std::string& path, uint64_t maxBytes, const std::string& what, std::vector<unsigned char>& bytes);
+void readRegularFile(const std::string& path, uint64_t maxBytes, const std::string& what,
+                     std::vector<unsigned char>& bytes);
 // The cap on text inputs read whole (setup files, validate's thresholds, golden manifests).
 inline constexpr uint64_t kMaxTextInputBytes = uint64_t(16) << 20;
 

@@ -254,8 +254,8 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
     if (in->seek_subimage(64, 0)) throw InputError(path, "more than 64 parts in a multi-part OpenEXR file");
     for (int s = 1; s < 64 && in->seek_subimage(s, 0); ++s) {
       const ImageSpec& sp = in->spec();
-      if (sp.x == spec0.x && sp.y == spec0.y && sp.width == spec0.width && sp.height == spec0.height &&
-          sp.depth == 1 && sp.nchannels > 0)
+      if (sp.x == spec0.x && sp.y == spec0.y && sp.width == spec0.width && sp.height == spec0.height && sp.depth == 1 &&
+          sp.nchannels > 0)
         parts.emplace_back(s, sp);
     }
   }
@@ -278,10 +278,11 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
   if (spec0.x != spec0.full_x || spec0.y != spec0.full_y || spec0.width != spec0.full_width ||
       spec0.height != spec0.full_height)
     throw InputError(path, "its data window (" + std::to_string(spec0.x) + "," + std::to_string(spec0.y) + ")-(" +
-                               std::to_string(spec0.x + spec0.width - 1) + "," + std::to_string(spec0.y + spec0.height - 1) +
-                               ") is not its display window (" + std::to_string(spec0.full_x) + "," +
-                               std::to_string(spec0.full_y) + ")-(" + std::to_string(spec0.full_x + spec0.full_width - 1) +
-                               "," + std::to_string(spec0.full_y + spec0.full_height - 1) +
+                               std::to_string(spec0.x + spec0.width - 1) + "," +
+                               std::to_string(spec0.y + spec0.height - 1) + ") is not its display window (" +
+                               std::to_string(spec0.full_x) + "," + std::to_string(spec0.full_y) + ")-(" +
+                               std::to_string(spec0.full_x + spec0.full_width - 1) + "," +
+                               std::to_string(spec0.full_y + spec0.full_height - 1) +
                                "); make them one first (oiiotool IN --croptofull -o OUT)");
   std::vector<std::string> names;
   std::set<std::string> taken;  // up to 64 parts of 1024 channels: no linear search per name
@@ -395,8 +396,9 @@ Image readAnyImage(const std::string& path, int64_t maxPixels) {
   f.read(reinterpret_cast<char*>(head), sizeof head);
   const std::string format = sniffImageFormat(head, static_cast<size_t>(f.gcount()));
   if (format.empty())
-    throw InputError(path, "not an image compare reads (OpenEXR, PNG, JPEG, TIFF or Radiance HDR, told by the "
-                           "file's first bytes)");
+    throw InputError(path,
+                     "not an image compare reads (OpenEXR, PNG, JPEG, TIFF or Radiance HDR, told by the "
+                     "file's first bytes)");
   if (format == "openexr") return readExr(path, maxPixels);
   if (format == "png") {
     // OpenImageIO 2.4.7's PNG reader leaks when libpng reads past the end (docs/hardening.md, finding 1).
@@ -467,7 +469,8 @@ class ExrHeaderReader {
     for (;;) {
       const char c = static_cast<char>(u8());
       if (c == '\0') return s;
-      if (s.size() >= maxLength) fail("malformed OpenEXR header (a name longer than " + std::to_string(maxLength) + " bytes)");
+      if (s.size() >= maxLength)
+        fail("malformed OpenEXR header (a name longer than " + std::to_string(maxLength) + " bytes)");
       s += c;
     }
   }
@@ -490,11 +493,10 @@ class ExrHeaderReader {
 // check (found by fuzz_exr: an m44f declared as 0 bytes let OpenEXR read a 1.9 GB "size" from the next bytes).
 int fixedAttributeSize(const std::string& type) {
   static const std::pair<const char*, int> sizes[] = {
-      {"box2i", 16},  {"box2f", 16},      {"compression", 1}, {"lineOrder", 1}, {"envmap", 1},
-      {"deepImageState", 1}, {"float", 4}, {"double", 8},      {"int", 4},       {"rational", 8},
-      {"timecode", 8}, {"keycode", 28},   {"v2i", 8},         {"v2f", 8},       {"v2d", 16},
-      {"v3i", 12},     {"v3f", 12},       {"v3d", 24},        {"m33f", 36},     {"m33d", 72},
-      {"m44f", 64},    {"m44d", 128},     {"tiledesc", 9},    {"chromaticities", 32}};
+      {"box2i", 16}, {"box2f", 16}, {"compression", 1}, {"lineOrder", 1}, {"envmap", 1},   {"deepImageState", 1},
+      {"float", 4},  {"double", 8}, {"int", 4},         {"rational", 8},  {"timecode", 8}, {"keycode", 28},
+      {"v2i", 8},    {"v2f", 8},    {"v2d", 16},        {"v3i", 12},      {"v3f", 12},     {"v3d", 24},
+      {"m33f", 36},  {"m33d", 72},  {"m44f", 64},       {"m44d", 128},    {"tiledesc", 9}, {"chromaticities", 32}};
   for (const auto& [name, size] : sizes)
     if (type == name) return size;
   return -1;
@@ -517,8 +519,8 @@ struct ExrPartHeader {
 // declared size, so the two must agree (fuzz_exr: an attribute 's' of type chlist, shorter than its declared size,
 // put OpenEXR out of step and made it allocate 1.6 GB). Pixel types and sampling are OpenEXR's and OpenImageIO's
 // to refuse ("Pixel type of "B" image channel is invalid", "Subsampled channels are not supported").
-void checkChannelList(const ExrHeaderReader& r, const std::string& file, const std::string& in,
-                      const unsigned char* v, int32_t size, size_t maxName) {
+void checkChannelList(const ExrHeaderReader& r, const std::string& file, const std::string& in, const unsigned char* v,
+                      int32_t size, size_t maxName) {
   ExrHeaderReader c(file, v, static_cast<size_t>(size));
   int channels = 0;
   while (!c.name(maxName).empty()) {
@@ -538,8 +540,10 @@ void checkAttribute(const ExrHeaderReader& r, const std::string& file, const std
     r.fail(where + "attribute '" + name + "' of type " + typeName + " declares " + std::to_string(size) +
            " bytes, not " + std::to_string(fixed));
   if (typeName == "floatvector" && size % 4 != 0)
-    r.fail(where + "attribute '" + name + "' is a floatvector of " + std::to_string(size) + " bytes, not a multiple of 4");
-  if (typeName == "idmanifest") r.fail(where + "attribute '" + name + "' is an ID manifest, which is not supported in a dump");
+    r.fail(where + "attribute '" + name + "' is a floatvector of " + std::to_string(size) +
+           " bytes, not a multiple of 4");
+  if (typeName == "idmanifest")
+    r.fail(where + "attribute '" + name + "' is an ID manifest, which is not supported in a dump");
   if (typeName == "chlist")
     checkChannelList(r, file, name == "channels" ? where + "the channel list " : where + "channel list '" + name + "' ",
                      v, size, maxName);
@@ -565,12 +569,13 @@ void checkPartLimits(const ExrHeaderReader& r, const std::string& where, const E
   // Without one, OpenEXR says "Unexpected end of file" about a whole file.
   if (!part.haveWindow) r.fail(where + "the header has no dataWindow");
   // An empty or inverted window is OpenEXR's to refuse ("Invalid data window in image header").
-  if (part.width > maxPixels || part.height > maxPixels || (part.width > 0 && part.height > 0 && part.width * part.height > maxPixels))
+  if (part.width > maxPixels || part.height > maxPixels ||
+      (part.width > 0 && part.height > 0 && part.width * part.height > maxPixels))
     r.fail(where + "the data window is " + std::to_string(part.width) + "x" + std::to_string(part.height) +
            ", over the limit of " + std::to_string(maxPixels) + " pixels");
   if (part.haveTiles && (part.tileW > maxPixels || part.tileH > maxPixels || part.tileW * part.tileH > maxPixels))
-    r.fail(where + "tile size " + std::to_string(part.tileW) + "x" + std::to_string(part.tileH) + " is over the limit of " +
-           std::to_string(maxPixels) + " pixels");
+    r.fail(where + "tile size " + std::to_string(part.tileW) + "x" + std::to_string(part.tileH) +
+           " is over the limit of " + std::to_string(maxPixels) + " pixels");
 }
 
 }  // namespace

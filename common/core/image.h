@@ -18,10 +18,10 @@ enum class PixelType { Float, Half };
 // How a reader found a file's pixels (readImage, readAnyImage); an image made in memory keeps the defaults (linear
 // floats). docs/compare.md says how compare uses it.
 struct ImageEncoding {
-  std::string format;            // OpenImageIO's format name ("openexr", "png", "jpeg", "tiff", "hdr"); "" in memory
-  std::string dataType;          // the stored type(s) ("half", "float", "uint8", "uint16", "half,float")
-  bool displayReferred = false;  // integer code values of a display format (PNG, JPEG, TIFF), read as [0, 1]
-  int parts = 1;                 // parts (subimages) of a multi-part OpenEXR file merged into the image
+  std::string format;               // OpenImageIO's format name ("openexr", "png", "jpeg", "tiff", "hdr"); "" in memory
+  std::string dataType;             // the stored type(s) ("half", "float", "uint8", "uint16", "half,float")
+  bool displayReferred = false;     // integer code values of a display format (PNG, JPEG, TIFF), read as [0, 1]
+  int parts = 1;                    // parts (subimages) of a multi-part OpenEXR file merged into the image
   std::string transfer = "linear";  // the transfer function the values are in: "linear", or "srgb" once decoded
 };
 
@@ -30,8 +30,8 @@ struct Image {
   int height = 0;
   std::vector<std::string> channels;
   std::vector<float> pixels;  // interleaved: pixels[(y * width + x) * channels.size() + c]; row 0 is the top row
-  std::map<std::string, std::string> strings;   // header string attributes ("rsmref:kernel" → "physical")
-  std::map<std::string, glm::mat4> matrices;    // header matrix attributes ("rsmref:lightFromWorld")
+  std::map<std::string, std::string> strings;  // header string attributes ("rsmref:kernel" → "physical")
+  std::map<std::string, glm::mat4> matrices;   // header matrix attributes ("rsmref:lightFromWorld")
   ImageEncoding encoding;
 
   Image() = default;

@@ -29,8 +29,10 @@ inline nlohmann::json parseJsonUniqueKeys(const std::string& text) {
   std::vector<std::set<std::string>> open;  // the keys seen in each object being parsed, innermost last
   return nlohmann::json::parse(text, [&open](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
     using E = nlohmann::json::parse_event_t;
-    if (event == E::object_start) open.emplace_back();
-    else if (event == E::object_end && !open.empty()) open.pop_back();
+    if (event == E::object_start)
+      open.emplace_back();
+    else if (event == E::object_end && !open.empty())
+      open.pop_back();
     else if (event == E::key && !open.empty() && !open.back().insert(parsed.get<std::string>()).second)
       throw DuplicateJsonKey("the key '" + parsed.get<std::string>() + "' appears twice in one object");
     return true;

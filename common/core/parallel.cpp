@@ -13,8 +13,7 @@ void enableFlushDenormals() {
 }
 
 ThreadLimit::ThreadLimit(int n) {
-  if (n > 0)
-    control_ = new tbb::global_control(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(n));
+  if (n > 0) control_ = new tbb::global_control(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(n));
 }
 
 ThreadLimit::~ThreadLimit() { delete static_cast<tbb::global_control*>(control_); }

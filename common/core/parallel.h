@@ -38,21 +38,25 @@ inline Tile tileAt(int width, int height, int tileSize, int index) {
 template <class Body>
 void parallelForTiles(int width, int height, int tileSize, const Body& body) {
   const int n = tileCount(width, height, tileSize);
-  tbb::parallel_for(tbb::blocked_range<int>(0, n, 1), [&](const tbb::blocked_range<int>& r) {
-    enableFlushDenormals();
-    for (int i = r.begin(); i != r.end(); ++i) body(tileAt(width, height, tileSize, i));
-  }, tbb::simple_partitioner());
+  tbb::parallel_for(
+      tbb::blocked_range<int>(0, n, 1),
+      [&](const tbb::blocked_range<int>& r) {
+        enableFlushDenormals();
+        for (int i = r.begin(); i != r.end(); ++i) body(tileAt(width, height, tileSize, i));
+      },
+      tbb::simple_partitioner());
 }
 
 // Calls body(begin, end) over [0, count) in chunks of a fixed grain, in parallel.
 template <class Body>
 void parallelForChunks(int64_t count, int64_t grain, const Body& body) {
-  tbb::parallel_for(tbb::blocked_range<int64_t>(0, count, std::max<int64_t>(1, grain)),
-                    [&](const tbb::blocked_range<int64_t>& r) {
-                      enableFlushDenormals();
-                      body(r.begin(), r.end());
-                    },
-                    tbb::simple_partitioner());
+  tbb::parallel_for(
+      tbb::blocked_range<int64_t>(0, count, std::max<int64_t>(1, grain)),
+      [&](const tbb::blocked_range<int64_t>& r) {
+        enableFlushDenormals();
+        body(r.begin(), r.end());
+      },
+      tbb::simple_partitioner());
 }
 
 // Limits TBB to n worker threads for the lifetime of the object (n <= 0: no limit).

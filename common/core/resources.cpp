@@ -25,13 +25,16 @@ std::optional<MemoryLimit>& explicitLimit() {
 double parseByteSize(const std::string& text, const std::string& what) {
   std::string s;
   for (char c : text)
-    if (!std::isspace(static_cast<unsigned char>(c))) s += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    if (!std::isspace(static_cast<unsigned char>(c)))
+      s += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   auto bad = [&]() -> double {
     throw Error(what + ": expected a size such as 512M, 8G or 1.5T (binary units), got '" + text + "'");
   };
   if (s.empty()) bad();
-  if (s.size() >= 3 && s.compare(s.size() - 2, 2, "IB") == 0) s.resize(s.size() - 2);
-  else if (s.size() >= 2 && s.back() == 'B') s.pop_back();
+  if (s.size() >= 3 && s.compare(s.size() - 2, 2, "IB") == 0)
+    s.resize(s.size() - 2);
+  else if (s.size() >= 2 && s.back() == 'B')
+    s.pop_back();
   double scale = 1;
   if (!s.empty()) {
     const char unit = s.back();
@@ -97,7 +100,8 @@ void MemoryEstimate::require(const std::string& command, const MemoryLimit& limi
   std::stable_sort(largest.begin(), largest.end(), [](const Part& a, const Part& b) { return a.bytes > b.bytes; });
   std::string detail;
   for (size_t i = 0; i < largest.size() && i < 3; ++i)
-    if (largest[i].bytes > 0) detail += (detail.empty() ? "" : ", ") + largest[i].what + " " + formatBytes(largest[i].bytes);
+    if (largest[i].bytes > 0)
+      detail += (detail.empty() ? "" : ", ") + largest[i].what + " " + formatBytes(largest[i].bytes);
   throw Error(command + ": needs about " + formatBytes(total_) + " (" + detail + "), over the memory limit of " +
               formatBytes(limit.bytes) + " (" + limit.source +
               "); use smaller sizes, or raise the limit with --max-memory SIZE or RSMREF_MAX_MEMORY");

@@ -37,7 +37,7 @@ inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, c
                              const glm::vec3& pVpl, const glm::vec3& nVpl, float areaVpl) {
   const glm::vec3 toShade = pShade - pVpl;
   const float d2 = glm::dot(toShade, toShade);
-  const float cosVplTimesD = glm::dot(nVpl, toShade);     // = d · cos θ_p
+  const float cosVplTimesD = glm::dot(nVpl, toShade);       // = d · cos θ_p
   const float cosShadeTimesD = -glm::dot(nShade, toShade);  // = d · cos θ_x
   float g;
   if (kernel.kind == KernelKind::Thesis) {

@@ -15,9 +15,9 @@ namespace rsmref {
 // exact; std::max(d2, m) is (d2 < m ? m : d2), NaN and signed zeros included; the final select gives +0), so every
 // lane is bit-identical to it (tests CoreKernel.FourWideIsBitIdenticalToTheScalarKernel, …EightWide…).
 template <class VF>
-inline __attribute__((always_inline)) VF vplGeometryTermLanes(const VplKernel& kernel, VF sx, VF sy, VF sz,
-                                                              VF snx, VF sny, VF snz, VF px, VF py, VF pz, VF nx,
-                                                              VF ny, VF nz, VF areaVpl) {
+inline __attribute__((always_inline)) VF vplGeometryTermLanes(const VplKernel& kernel, VF sx, VF sy, VF sz, VF snx,
+                                                              VF sny, VF snz, VF px, VF py, VF pz, VF nx, VF ny, VF nz,
+                                                              VF areaVpl) {
   const VF zero = VF{};
   const VF tx = sx - px, ty = sy - py, tz = sz - pz;
   const VF d2 = (tx * tx + ty * ty) + tz * tz;
@@ -39,8 +39,8 @@ inline __attribute__((always_inline)) VF vplGeometryTermLanes(const VplKernel& k
 inline __m128 vplGeometryTerm4(const VplKernel& kernel, const glm::vec3& pShade, const glm::vec3& nShade, __m128 px,
                                __m128 py, __m128 pz, __m128 nx, __m128 ny, __m128 nz, __m128 areaVpl) {
   return vplGeometryTermLanes<__m128>(kernel, _mm_set1_ps(pShade.x), _mm_set1_ps(pShade.y), _mm_set1_ps(pShade.z),
-                                      _mm_set1_ps(nShade.x), _mm_set1_ps(nShade.y), _mm_set1_ps(nShade.z), px, py,
-                                      pz, nx, ny, nz, areaVpl);
+                                      _mm_set1_ps(nShade.x), _mm_set1_ps(nShade.y), _mm_set1_ps(nShade.z), px, py, pz,
+                                      nx, ny, nz, areaVpl);
 }
 
 }  // namespace rsmref

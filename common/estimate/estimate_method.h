@@ -25,9 +25,12 @@ inline __attribute__((always_inline)) decltype(auto) withEstimator(EstimateMetho
   if (method == EstimateMethod::Rsm) return f(Rsm{}, Unused{});
   if (method == EstimateMethod::Radial) return f(Radial{}, Unused{});
   switch (variant) {
-    case MlbVariant::Basic: return f(Mlb{}, std::integral_constant<MlbVariant, MlbVariant::Basic>{});
-    case MlbVariant::Improved: return f(Mlb{}, std::integral_constant<MlbVariant, MlbVariant::Improved>{});
-    default: return f(Mlb{}, std::integral_constant<MlbVariant, MlbVariant::Branchless>{});
+    case MlbVariant::Basic:
+      return f(Mlb{}, std::integral_constant<MlbVariant, MlbVariant::Basic>{});
+    case MlbVariant::Improved:
+      return f(Mlb{}, std::integral_constant<MlbVariant, MlbVariant::Improved>{});
+    default:
+      return f(Mlb{}, std::integral_constant<MlbVariant, MlbVariant::Branchless>{});
   }
 }
 

@@ -25,7 +25,8 @@ Estimator::Estimator(const Rsm& rsm, const EstimateOptions& options)
   if (options.samplesPerPath < 1 || options.samplesPerPath > 4096)
     throw Error("--samples-per-path must be in [1, 4096]");
   if (options.slots < 1 || options.slots > (1 << 22)) throw Error("--slots must be in [1, 4194304]");
-  if (!(options.rmax > 0.0f) || !(options.rmax <= 4.0f)) throw Error("--rmax must be in (0, 4] (a fraction of the RSM width)");
+  if (!(options.rmax > 0.0f) || !(options.rmax <= 4.0f))
+    throw Error("--rmax must be in (0, 4] (a fraction of the RSM width)");
   if (!(options.indirectScale > 0.0f) || !(options.indirectScale <= 1.0f))
     throw Error("--indirect-scale must be in (0, 1]");
   rmaxTexels_ = options.rmax * static_cast<float>(rsm.width);
@@ -35,7 +36,8 @@ Estimator::Estimator(const Rsm& rsm, const EstimateOptions& options)
   radial_.angleJitter = options.angleJitter;
   radial_.scaleJitter = options.scaleJitter;
   radial_.seed = options.seed;
-  if (options.method == EstimateMethod::Rsm) pattern_ = makeRsmPattern(options.rsmSamples, rmaxTexels_, options.weights);
+  if (options.method == EstimateMethod::Rsm)
+    pattern_ = makeRsmPattern(options.rsmSamples, rmaxTexels_, options.weights);
 }
 
 Estimator::Result Estimator::gatherPlain(const ShadingPoint& x, EstimatorStats& stats, MicroLinearBuffer* mlb,
@@ -49,9 +51,8 @@ Estimator::Result Estimator::gatherPlain(const ShadingPoint& x, EstimatorStats& 
   return radialSampling(radialSetup(), x, slotMap_, *mlb, stats, trace);
 }
 
-bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld, const glm::vec3& nWorld,
-                              Result& out, EstimatorStats& stats, MicroLinearBuffer* mlb,
-                              std::vector<SampleRecord>* trace) const {
+bool Estimator::estimatePixel(uint32_t px, uint32_t py, const glm::vec3& pWorld, const glm::vec3& nWorld, Result& out,
+                              EstimatorStats& stats, MicroLinearBuffer* mlb, std::vector<SampleRecord>* trace) const {
   out = Result{};
   ShadingPoint x{px, py, pWorld, nWorld, RsmProjection{}};
   if (!projectToRsm(rsm_, pWorld, x.projection)) {
@@ -183,8 +184,10 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
     return radialSamplingFast(radialSetup(), x, options_.method, slotMap_, options_.variant, mlb, st);
   };
   return estimateTiles(g, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
-    if (lanes) estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
-    else estimateTilePixels(g, tile, schedule == Schedule::Plain ? plain : fast, out, st);
+    if (lanes)
+      estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
+    else
+      estimateTilePixels(g, tile, schedule == Schedule::Plain ? plain : fast, out, st);
   });
 }
 

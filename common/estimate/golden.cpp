@@ -14,8 +14,7 @@ namespace rsmref {
 
 Image indirectRawImage(const IndirectBuffer& ind) {
   const auto e = channels::rgb(channels::kIndirect), en = channels::rgb(channels::kIndirectNoVis);
-  Image img(ind.width, ind.height,
-            {e[0], e[1], e[2], en[0], en[1], en[2], channels::kDepth, channels::kMask});
+  Image img(ind.width, ind.height, {e[0], e[1], e[2], en[0], en[1], en[2], channels::kDepth, channels::kMask});
   for (int y = 0; y < ind.height; ++y)
     for (int x = 0; x < ind.width; ++x) {
       const size_t i = static_cast<size_t>(y) * ind.width + x;
@@ -49,7 +48,8 @@ Image indirectImage(const GBuffer& g, const EstimateFrame& frame) {
 // final.exr keeps what a port's last pass writes: the composed radiance, its two parts, E_dir and the mask.
 Image finalImage(const Image& composed) {
   std::vector<std::string> names;
-  for (const std::string& base : {channels::kFinal, channels::kRadianceDirect, channels::kRadianceIndirect, channels::kDirect})
+  for (const std::string& base :
+       {channels::kFinal, channels::kRadianceDirect, channels::kRadianceIndirect, channels::kDirect})
     for (const std::string& c : channels::rgb(base)) names.push_back(c);
   names.push_back(channels::kMask);
   Image img(composed.width, composed.height, names);
@@ -100,8 +100,8 @@ IndirectBuffer imageToIndirectBuffer(const Image& image, const GBuffer& g, const
 
 EstimateFrame imageToEstimateFrame(const Image& image, const GBuffer& g, const std::string& file) {
   if (image.width != g.width || image.height != g.height)
-    throw InputError(file, "is " + std::to_string(image.width) + "x" + std::to_string(image.height) + ", the G-buffer " +
-                               std::to_string(g.width) + "x" + std::to_string(g.height));
+    throw InputError(file, "is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                               ", the G-buffer " + std::to_string(g.width) + "x" + std::to_string(g.height));
   EstimateFrame f;
   f.indirect = requiredRgb(image, channels::kIndirect, file);
   f.indirectNoVis = requiredRgb(image, channels::kIndirectNoVis, file);

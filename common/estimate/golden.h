@@ -46,5 +46,4 @@ Image indirectStage(const IndirectBuffer& ind, const GBuffer& g, const GoldenPar
                     EstimateFrame* frame = nullptr);
 Image finalStage(const EstimateFrame& frame, const GBuffer& g, const Light& light);
 
-
 }  // namespace rsmref

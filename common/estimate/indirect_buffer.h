@@ -9,13 +9,13 @@
 namespace rsmref {
 
 struct EstimatorStats {
-  uint64_t pixels = 0;            // indirect-buffer pixels showing a surface
-  uint64_t pixelsBehindLight = 0; // shading points with light-clip w ≤ 0 (no projection: E = 0)
-  uint64_t samplesRetrieved = 0;  // pixel lights retrieved (inside the RSM, valid texel, r ≤ r_max)
-  uint64_t samplesOutside = 0;    // positions outside the RSM
-  uint64_t samplesInvalid = 0;    // texels without a surface
-  uint64_t samplesBeyondRmax = 0; // radial: r_k > r_max after the scale jitter
-  uint64_t samplesOccluded = 0;   // mlb: visibility 0
+  uint64_t pixels = 0;             // indirect-buffer pixels showing a surface
+  uint64_t pixelsBehindLight = 0;  // shading points with light-clip w ≤ 0 (no projection: E = 0)
+  uint64_t samplesRetrieved = 0;   // pixel lights retrieved (inside the RSM, valid texel, r ≤ r_max)
+  uint64_t samplesOutside = 0;     // positions outside the RSM
+  uint64_t samplesInvalid = 0;     // texels without a surface
+  uint64_t samplesBeyondRmax = 0;  // radial: r_k > r_max after the scale jitter
+  uint64_t samplesOccluded = 0;    // mlb: visibility 0
 
   EstimatorStats& operator+=(const EstimatorStats& o) {
     pixels += o.pixels;
@@ -35,7 +35,7 @@ struct IndirectBuffer {
   std::vector<glm::vec3> irradianceNoVis;  // the same samples without visibility
   std::vector<float> depth;                // the G-buffer's linear depth (thesis Fig. 4.4 packs it here)
   std::vector<uint8_t> valid;
-  std::vector<int32_t> gbufferIndex;       // the G-buffer pixel each indirect pixel shades
+  std::vector<int32_t> gbufferIndex;  // the G-buffer pixel each indirect pixel shades
   EstimatorStats stats;
 };
 

@@ -61,8 +61,10 @@ class MlbSlotMap {
     int lo = 0, hi = n;  // answer in [lo, hi]
     while (lo < hi) {
       const int mid = (lo + hi) / 2;
-      if (s >= h2 * c[mid]) lo = mid + 1;
-      else hi = mid;
+      if (s >= h2 * c[mid])
+        lo = mid + 1;
+      else
+        hi = mid;
     }
     return lo;
   }
@@ -132,10 +134,13 @@ class MicroLinearBuffer {
   float visibility(int idx) {
     if (value_.size() > kTouchedResetSlots) touched_.push_back(idx);
     switch (variant_) {
-      case MlbVariant::Basic: return mlbLookup<MlbVariant::Basic>(value_.data(), idx, idxPrev_, nuPrev_);
-      case MlbVariant::Improved: return mlbLookup<MlbVariant::Improved>(value_.data(), idx, idxPrev_, nuPrev_);
+      case MlbVariant::Basic:
+        return mlbLookup<MlbVariant::Basic>(value_.data(), idx, idxPrev_, nuPrev_);
+      case MlbVariant::Improved:
+        return mlbLookup<MlbVariant::Improved>(value_.data(), idx, idxPrev_, nuPrev_);
       case MlbVariant::Branchless:
-      default: return mlbLookup<MlbVariant::Branchless>(value_.data(), idx, idxPrev_, nuPrev_);
+      default:
+        return mlbLookup<MlbVariant::Branchless>(value_.data(), idx, idxPrev_, nuPrev_);
     }
   }
 

@@ -64,8 +64,7 @@ namespace {
 // max(0, v) as a select (NaN → 0); ^e by repeated squaring when e is an integer, else pow per lane.
 template <class F>
 inline __attribute__((always_inline)) F blurTapWeight(F spatial, F dP, F dQ, F invTolP, F nxP, F nyP, F nzP, F nxQ,
-                                                      F nyQ, F nzQ, F validQ, bool integral, int iexp,
-                                                      float exponent) {
+                                                      F nyQ, F nzQ, F validQ, bool integral, int iexp, float exponent) {
   const F zero{};
   const F dd = dQ - dP;
   const F depthFactor = 1.0f - (dd < 0.0f ? -dd : dd) * invTolP;
@@ -133,8 +132,10 @@ RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* sr
       const int lanes = std::min(kBlurLanes, b.W - x);  // the row's last vector stores only its own pixels
       for (int ch = 0; ch < nch; ++ch) {
         const BlurF out = keep ? acc[ch] / ws : BlurF{};
-        if (lanes == kBlurLanes) std::memcpy(dst[ch] + p, &out, sizeof out);
-        else for (int l = 0; l < lanes; ++l) dst[ch][p + l] = out[l];
+        if (lanes == kBlurLanes)
+          std::memcpy(dst[ch] + p, &out, sizeof out);
+        else
+          for (int l = 0; l < lanes; ++l) dst[ch][p + l] = out[l];
       }
     }
   }
@@ -148,10 +149,11 @@ void blurRowsBaseline(const BlurPlanes& b, const float* const* src, float* const
                       int y1) {
   blurRowsBody(b, src, dst, nch, vertical, y0, y1);
 }
-void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0,
-              int y1) {
-  if (cpuHasAvx2()) blurRowsAvx2(b, src, dst, nch, vertical, y0, y1);
-  else blurRowsBaseline(b, src, dst, nch, vertical, y0, y1);
+void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0, int y1) {
+  if (cpuHasAvx2())
+    blurRowsAvx2(b, src, dst, nch, vertical, y0, y1);
+  else
+    blurRowsBaseline(b, src, dst, nch, vertical, y0, y1);
 }
 
 }  // namespace
@@ -170,8 +172,8 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
   std::vector<float> spatial(2 * radius + 1);
   for (int k = -radius; k <= radius; ++k)
     spatial[k + radius] = std::exp(-static_cast<float>(k * k) / (2.0f * sigma * sigma));
-  const bool integral = std::floor(o.normalExponent) == o.normalExponent && o.normalExponent >= 0.0f &&
-                        o.normalExponent <= 64.0f;
+  const bool integral =
+      std::floor(o.normalExponent) == o.normalExponent && o.normalExponent >= 0.0f && o.normalExponent <= 64.0f;
   const int iexp = integral ? static_cast<int>(o.normalExponent) : 0;
   const int W = g.width, H = g.height;
   const size_t nsig = signals.size();
@@ -182,26 +184,28 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
   const int stride = W + 2 * radius;
   // kBlurLanes floats of slack after the last row: the last vector of a row may read past it (never written).
   const size_t padded = static_cast<size_t>(stride) * H + kBlurLanes;
-  std::vector<float> depth(padded, 1.0f), nx(padded, 0.0f), ny(padded, 0.0f), nz(padded, 0.0f),
-      valid(padded, 0.0f), invTol(padded, 0.0f);
+  std::vector<float> depth(padded, 1.0f), nx(padded, 0.0f), ny(padded, 0.0f), nz(padded, 0.0f), valid(padded, 0.0f),
+      invTol(padded, 0.0f);
   std::vector<std::vector<float>> planeA(nch, std::vector<float>(padded, 0.0f)), planeB = planeA;
   parallelForChunks(H, 16, [&](int64_t y0, int64_t y1) {
-  for (int y = static_cast<int>(y0); y < y1; ++y)
-    for (int x = 0; x < W; ++x) {
-      const size_t gi = g.index(x, y), pi = static_cast<size_t>(y) * stride + x + radius;
-      if (!g.valid[gi]) continue;
-      valid[pi] = 1.0f;
-      depth[pi] = g.depth[gi];
-      invTol[pi] = 1.0f / (o.depthTolerance * g.depth[gi]);
-      nx[pi] = g.nWorld[gi].x; ny[pi] = g.nWorld[gi].y; nz[pi] = g.nWorld[gi].z;
-      for (size_t s = 0; s < nsig; ++s)
-        for (int c = 0; c < 3; ++c) planeA[s * 3 + c][pi] = (*signals[s])[gi][c];
-    }
+    for (int y = static_cast<int>(y0); y < y1; ++y)
+      for (int x = 0; x < W; ++x) {
+        const size_t gi = g.index(x, y), pi = static_cast<size_t>(y) * stride + x + radius;
+        if (!g.valid[gi]) continue;
+        valid[pi] = 1.0f;
+        depth[pi] = g.depth[gi];
+        invTol[pi] = 1.0f / (o.depthTolerance * g.depth[gi]);
+        nx[pi] = g.nWorld[gi].x;
+        ny[pi] = g.nWorld[gi].y;
+        nz[pi] = g.nWorld[gi].z;
+        for (size_t s = 0; s < nsig; ++s)
+          for (int c = 0; c < 3; ++c) planeA[s * 3 + c][pi] = (*signals[s])[gi][c];
+      }
   });
 
   // One separable pass: dst(p) = Σ_k w(p, p + k·step) src(p + k·step) / Σ_k w, taps k = −r … r in order.
-  BlurPlanes planes{depth.data(), invTol.data(), nx.data(), ny.data(), nz.data(), valid.data(), W, H, stride, radius,
-                    spatial.data(), integral, iexp, o.normalExponent};
+  BlurPlanes planes{depth.data(), invTol.data(), nx.data(),      ny.data(), nz.data(), valid.data(),    W, H,
+                    stride,       radius,        spatial.data(), integral,  iexp,      o.normalExponent};
   auto pass = [&](const std::vector<std::vector<float>>& src, std::vector<std::vector<float>>& dst, bool vertical) {
     std::vector<const float*> srcPlanes(nch);
     std::vector<float*> dstPlanes(nch);
@@ -234,9 +238,9 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
             if (y + b < 0 || y + b >= H) continue;
             for (int a = -radius; a <= radius; ++a) {
               const size_t qi = pi + static_cast<ptrdiff_t>(b) * stride + a;
-              const float w = blurTapWeight(spatial[a + radius] * spatial[b + radius], depth[pi], depth[qi],
-                                            invTol[pi], nx[pi], ny[pi], nz[pi], nx[qi], ny[qi], nz[qi], valid[qi],
-                                            integral, iexp, o.normalExponent);
+              const float w =
+                  blurTapWeight(spatial[a + radius] * spatial[b + radius], depth[pi], depth[qi], invTol[pi], nx[pi],
+                                ny[pi], nz[pi], nx[qi], ny[qi], nz[qi], valid[qi], integral, iexp, o.normalExponent);
               wsum += w;
               for (size_t ch = 0; ch < nch; ++ch) acc[ch] += w * planeA[ch][qi];
             }

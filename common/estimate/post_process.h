@@ -27,10 +27,10 @@ namespace rsmref {
 
 struct BlurOptions {
   bool enabled = true;
-  int size = 17;               // taps per axis (odd)
+  int size = 17;  // taps per axis (odd)
   float depthTolerance = 0.05f;
-  float normalExponent = 8.0f; // applied as an integer power when integral
-  bool separable = true;       // false: the full size × size 2-D filter (for comparing)
+  float normalExponent = 8.0f;  // applied as an integer power when integral
+  bool separable = true;        // false: the full size × size 2-D filter (for comparing)
 };
 
 // The largest blur size, 129 taps per axis (radius 64): what the GL port's blur.comp holds (kMaxRadius), so that
@@ -58,6 +58,7 @@ EstimateFrame postProcess(const IndirectBuffer& ind, const GBuffer& g, const Blu
 
 // The output image with the reference's channels (E_ind, E_ind_novis, V_ind, L_ind, E_dir, L_dir, final, mask)
 // plus E_ind_raw. directIrradiance may be empty (E_dir = 0 then).
-Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame, const std::vector<glm::vec3>& directIrradiance);
+Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame,
+                           const std::vector<glm::vec3>& directIrradiance);
 
 }  // namespace rsmref

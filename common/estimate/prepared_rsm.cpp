@@ -23,16 +23,24 @@ PreparedRsm prepareRsm(const Rsm& rsm, bool fp16) {
   for (size_t i = 0; i < n; ++i) {
     PackedTexel& t = out.texels[i];
     const glm::vec3 p = quantizeHalfIf(fp16, rsm.pWorld[i]);
-    t.px = p.x; t.py = p.y; t.pz = p.z;
+    t.px = p.x;
+    t.py = p.y;
+    t.pz = p.z;
     t.area = hasArea ? quantizeHalfIf(fp16, rsm.area[i]) : 0.0f;
     const glm::vec3 nrm = quantizeHalfIf(fp16, rsm.nWorld[i]);
-    t.nx = nrm.x; t.ny = nrm.y; t.nz = nrm.z;
+    t.nx = nrm.x;
+    t.ny = nrm.y;
+    t.nz = nrm.z;
     t.valid = rsm.valid[i] ? 1.0f : 0.0f;
     const glm::vec3 flux = quantizeHalfIf(fp16, rsm.flux[i]);
-    t.fr = flux.x; t.fg = flux.y; t.fb = flux.z;
+    t.fr = flux.x;
+    t.fg = flux.y;
+    t.fb = flux.z;
     t.pad0 = 0.0f;
     const glm::vec4 l = out.lightFromWorld * glm::vec4(p, 1.0f);
-    t.lx = l.x; t.ly = l.y; t.lz = l.z;
+    t.lx = l.x;
+    t.ly = l.y;
+    t.lz = l.z;
     t.pad1 = 0.0f;
   }
   return out;

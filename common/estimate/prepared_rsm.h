@@ -56,11 +56,11 @@ inline bool texelOf(float u, float v, int width, int height, int& tx, int& ty) {
 
 // One retrieved sample, for tests and port debugging.
 struct SampleRecord {
-  int path = 0, k = 0;     // path j and index along it (rsm: path 0, k = pattern index)
+  int path = 0, k = 0;  // path j and index along it (rsm: path 0, k = pattern index)
   int texelX = 0, texelY = 0;
-  float weight = 0.0f;     // texel²
-  float geometry = 0.0f;   // vplGeometryTerm
-  int slot = -1;           // mlb only
+  float weight = 0.0f;    // texel²
+  float geometry = 0.0f;  // vplGeometryTerm
+  int slot = -1;          // mlb only
   float visibility = 1.0f;
 };
 

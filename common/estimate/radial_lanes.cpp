@@ -78,7 +78,7 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
   LaneF cosR, sinR;
   pathCosSinReduced(theta, q, cosR, sinR);
   const LaneI quadrant = __builtin_convertvector(q, LaneI) & 3;
-  const LaneI swap = (quadrant & 1) != 0;                         // quadrants 1, 3: cos ↔ sin
+  const LaneI swap = (quadrant & 1) != 0;  // quadrants 1, 3: cos ↔ sin
   const LaneI negateCos = (quadrant == 1) | (quadrant == 2), negateSin = quadrant >= 2;
   const LaneF c = swap ? sinR : cosR, s = swap ? cosR : sinR;
   cosTheta = negateCos ? -c : c;
@@ -93,9 +93,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   constexpr bool kRsmPattern = M == EstimateMethod::Rsm, kVisibility = M == EstimateMethod::Mlb;
   const RadialPatternParams& pattern = *su.pattern;
   const int P = pattern.paths, S = pattern.samplesPerPath;
-  constexpr int kGroup = 256;     // samples per lane and group of paths
+  constexpr int kGroup = 256;  // samples per lane and group of paths
   constexpr int kGroupPaths = 32;
-  constexpr int kLead = 16;        // samples placed (and their records requested) ahead of the retrieval
+  constexpr int kLead = 16;  // samples placed (and their records requested) ahead of the retrieval
   const int pathsPerGroup = std::max(1, std::min(kGroupPaths, kGroup / S));
   const float invS = radialInvS(pattern);
   const float R = su.rmaxTexels;
@@ -111,7 +111,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const LaneF lvx = load(in.pLightView[0]), lvy = load(in.pLightView[1]), lvz = load(in.pLightView[2]);
   // hash4(x, y, seed, i) = pcg(i + base), base = pcg(seed + pcg(y + pcg(x))) (hash.h)
   const LaneU base = pcgHashOf(pattern.seed + pcgHashOf(load(in.py) + pcgHashOf(load(in.px))));
-  const LaneF rotation = unitFloatLanes(pcgHashOf(0u + base));                                        // radialRotation
+  const LaneF rotation = unitFloatLanes(pcgHashOf(0u + base));  // radialRotation
   const LaneF rScaled = radialPixelScaleOf(pattern, unitFloatLanes(pcgHashOf(1u + base)));
   const LaneF weightScale = radialWeightScaleOf(pattern, rScaled);
 
@@ -156,8 +156,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         sampleT = t + r * pathSin[placePath];
       }
       const LaneI inside = (sampleS >= 0.0f) & (sampleT >= 0.0f) & (sampleS < widthF) & (sampleT < heightF);
-      const LaneU texel = (LaneU)__builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
-                          (LaneU)__builtin_convertvector(sampleS, LaneI);
+      const LaneU texel = (LaneU) __builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
+                          (LaneU) __builtin_convertvector(sampleS, LaneI);
       const LaneI ok = active & within & inside;
       texelOf[c] = (LaneI)texel & ok;  // texel 0 where not retrievable: a harmless read, masked out below
       retrievable[c] = ok;
@@ -264,9 +264,10 @@ namespace {
 
 RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, const RadialLanesInput& in,
                                                RadialLanesOutput& out, EstimatorStats& stats) {
-  withEstimator(setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
-    sampleLanes<decltype(m)::value, decltype(v)::value>(setup, in, out, stats);
-  });
+  withEstimator(
+      setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
+        sampleLanes<decltype(m)::value, decltype(v)::value>(setup, in, out, stats);
+      });
 }
 
 // The same body compiled twice: the same operations either way, so the same bits (test EstimateLanes.*).
@@ -283,8 +284,10 @@ void sampleLanesBaseline(const RadialLanesSetup& setup, const RadialLanesInput& 
 
 void radialPixelsLanes(const RadialLanesSetup& setup, const RadialLanesInput& in, RadialLanesOutput& out,
                        EstimatorStats& stats, LanesIsa isa) {
-  if (isa == LanesIsa::Best && cpuHasAvx2()) sampleLanesAvx2(setup, in, out, stats);
-  else sampleLanesBaseline(setup, in, out, stats);
+  if (isa == LanesIsa::Best && cpuHasAvx2())
+    sampleLanesAvx2(setup, in, out, stats);
+  else
+    sampleLanesBaseline(setup, in, out, stats);
 }
 
 }  // namespace rsmref

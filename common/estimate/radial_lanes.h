@@ -40,7 +40,7 @@ struct RadialLanesSetup {
 // Eight shading points; a lane with active = false (no surface, behind the light, past the row's end) gives 0.
 struct RadialLanesInput {
   uint32_t px[kRadialLanes] = {}, py[kRadialLanes] = {};  // indirect-buffer pixel (the hash's input)
-  float s[kRadialLanes] = {}, t[kRadialLanes] = {};        // the projection, continuous RSM texel coordinates
+  float s[kRadialLanes] = {}, t[kRadialLanes] = {};       // the projection, continuous RSM texel coordinates
   float pWorld[3][kRadialLanes] = {}, nWorld[3][kRadialLanes] = {}, pLightView[3][kRadialLanes] = {};
   bool active[kRadialLanes] = {};
 };

@@ -29,11 +29,11 @@
 namespace rsmref {
 
 struct RadialPatternParams {
-  int paths = 15;            // P (thesis 4.4)
-  int samplesPerPath = 10;   // S (thesis 4.4)
-  float rmaxTexels = 128.0f; // R
-  float angleJitter = 0.5f;  // a: per-path angle jitter, in units of the sector 2π/P
-  float scaleJitter = 0.2f;  // σ: per-pixel radius scale in [1, 1 + σ)
+  int paths = 15;             // P (thesis 4.4)
+  int samplesPerPath = 10;    // S (thesis 4.4)
+  float rmaxTexels = 128.0f;  // R
+  float angleJitter = 0.5f;   // a: per-path angle jitter, in units of the sector 2π/P
+  float scaleJitter = 0.2f;   // σ: per-pixel radius scale in [1, 1 + σ)
   uint32_t seed = 0;
 };
 
@@ -55,7 +55,8 @@ inline F radialPixelScaleOf(const RadialPatternParams& p, F xiScale) {
 //   θ_j = (2π/P) · ((j + ξ_rot) + a · (ξ_θ − 1/2))
 template <class F>
 inline F radialPathAngle(const RadialPatternParams& p, int j, F rotation, F xiTheta) {
-  return (kTwoPi / static_cast<float>(p.paths)) * ((static_cast<float>(j) + rotation) + p.angleJitter * (xiTheta - 0.5f));
+  return (kTwoPi / static_cast<float>(p.paths)) *
+         ((static_cast<float>(j) + rotation) + p.angleJitter * (xiTheta - 0.5f));
 }
 //   wScale = (2 · (2π/P)) · R_s²
 template <class F>
@@ -86,7 +87,7 @@ inline float radialPixelScale(const RadialPatternParams& p, uint32_t x, uint32_t
 // Valid for |θ| < 2^12 (θ_j stays within [−π, 4π] for any angle jitter ≤ 1).
 namespace path_direction {
 constexpr float kTwoOverPi = 0.636619772367581343076f;
-constexpr float kA = 1.5703125f;                      // π/2 = A + B + C, A and B with short mantissas
+constexpr float kA = 1.5703125f;  // π/2 = A + B + C, A and B with short mantissas
 constexpr float kB = 4.837512969970703125e-4f;
 constexpr float kC = 7.54978995489188216e-8f;
 constexpr float kS1 = -1.6666654611e-1f, kS2 = 8.3321608736e-3f, kS3 = -1.9515295891e-4f;
@@ -108,10 +109,22 @@ inline void pathCosSin(float theta, float& cosTheta, float& sinTheta) {
   float cosR, sinR;
   pathCosSinReduced(theta, q, cosR, sinR);
   switch (static_cast<int>(q) & 3) {
-    case 0: cosTheta = cosR; sinTheta = sinR; break;
-    case 1: cosTheta = -sinR; sinTheta = cosR; break;
-    case 2: cosTheta = -cosR; sinTheta = -sinR; break;
-    default: cosTheta = sinR; sinTheta = -cosR; break;
+    case 0:
+      cosTheta = cosR;
+      sinTheta = sinR;
+      break;
+    case 1:
+      cosTheta = -sinR;
+      sinTheta = cosR;
+      break;
+    case 2:
+      cosTheta = -cosR;
+      sinTheta = -sinR;
+      break;
+    default:
+      cosTheta = sinR;
+      sinTheta = -cosR;
+      break;
   }
 }
 

@@ -28,11 +28,11 @@ RadialSums gather(const RadialSampling& su, const ShadingPoint& x, const SlotOf*
   const PreparedRsm& rsm = *su.rsm;
   const float rotation = radialRotation(pattern, x.px, x.py);
   const float rScaled = radialPixelScale(pattern, x.px, x.py);
-  RadialSums sums;  // line 1
-  for (int j = 0; j < pattern.paths; ++j) {  // line 2
+  RadialSums sums;                                                                  // line 1
+  for (int j = 0; j < pattern.paths; ++j) {                                         // line 2
     const RadialPath path = radialPath(pattern, x.px, x.py, j, rotation, rScaled);  // line 4
     if (mlb) mlb->beginPath();
-    for (int k = 0; k < pattern.samplesPerPath; ++k) {  // line 3
+    for (int k = 0; k < pattern.samplesPerPath; ++k) {             // line 3
       const RadialSample sample = radialSample(pattern, path, k);  // line 5
       if (!(sample.r <= pattern.rmaxTexels)) {
         ++stats.samplesBeyondRmax;
@@ -60,8 +60,10 @@ RadialSums gather(const RadialSampling& su, const ShadingPoint& x, const SlotOf*
         slot = (*slotOf)(T, x.projection.pLightView);
         nu = mlb->visibility(slot);  // line 11: exactly 1 or 0 (Algorithm 6: clamp(ν, 0, 1))
         if (nu == 0.0f) ++stats.samplesOccluded;
-        if (mlb->variant() == MlbVariant::Branchless) sums.irradiance += nu * contribution;  // Algorithm 5 line 12
-        else if (nu != 0.0f) sums.irradiance += contribution;                                // Algorithm 1 lines 12-15
+        if (mlb->variant() == MlbVariant::Branchless)
+          sums.irradiance += nu * contribution;  // Algorithm 5 line 12
+        else if (nu != 0.0f)
+          sums.irradiance += contribution;  // Algorithm 1 lines 12-15
       }
       if (trace) trace->push_back({j, k, tx, ty, sample.w, g, slot, nu});
     }
@@ -83,8 +85,8 @@ RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, co
   return gather(setup, x, &slots, &mlb, stats, trace);
 }
 
-RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, const SlotMapping& slotMapping,
-                          int slots, MicroLinearBuffer& mlb, EstimatorStats& stats, std::vector<SampleRecord>* trace) {
+RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, const SlotMapping& slotMapping, int slots,
+                          MicroLinearBuffer& mlb, EstimatorStats& stats, std::vector<SampleRecord>* trace) {
   const OtherSlots other{slotMapping, std::max(1, slots)};
   return gather(setup, x, &other, &mlb, stats, trace);
 }

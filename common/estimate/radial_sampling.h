@@ -62,8 +62,7 @@ RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, Es
 RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, const MlbSlotMap& slotMap,
                           MicroLinearBuffer& mlb, EstimatorStats& stats, std::vector<SampleRecord>* trace = nullptr);
 // The same with another slot mapping, for an mlb of `slots` slots.
-RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, const SlotMapping& slotMapping,
-                          int slots, MicroLinearBuffer& mlb, EstimatorStats& stats,
-                          std::vector<SampleRecord>* trace = nullptr);
+RadialSums radialSampling(const RadialSampling& setup, const ShadingPoint& x, const SlotMapping& slotMapping, int slots,
+                          MicroLinearBuffer& mlb, EstimatorStats& stats, std::vector<SampleRecord>* trace = nullptr);
 
 }  // namespace rsmref

@@ -81,8 +81,8 @@ RadialSums sampleFast(const RadialSampling& su, const ShadingPoint& x, const Mlb
         int tx, ty;
         if (!(smp.r <= R)) {
           texelIndex[c] = -1;
-        } else if (!texelOf(x.projection.s + smp.r * path.cosTheta, x.projection.t + smp.r * path.sinTheta, W, H,
-                            tx, ty)) {
+        } else if (!texelOf(x.projection.s + smp.r * path.cosTheta, x.projection.t + smp.r * path.sinTheta, W, H, tx,
+                            ty)) {
           texelIndex[c] = -2;
         } else {
           texelIndex[c] = ty * W + tx;
@@ -96,8 +96,10 @@ RadialSums sampleFast(const RadialSampling& su, const ShadingPoint& x, const Mlb
     for (int c = 0; c < groupSamples; ++c) {
       const int32_t ti = texelIndex[c];
       if (ti < 0) {
-        if (ti == -1) ++beyond;
-        else ++outside;
+        if (ti == -1)
+          ++beyond;
+        else
+          ++outside;
         continue;
       }
       if (texels[ti].valid == 0.0f) {
@@ -122,9 +124,9 @@ RadialSums sampleFast(const RadialSampling& su, const ShadingPoint& x, const Mlb
           __m128 l0 = _mm_loadu_ps(&t4[0]->lx), l1 = _mm_loadu_ps(&t4[1]->lx), l2 = _mm_loadu_ps(&t4[2]->lx),
                  l3 = _mm_loadu_ps(&t4[3]->lx);
           _MM_TRANSPOSE4_PS(l0, l1, l2, l3);  // lx, ly, lz, pad
-          const __m128i idx = mlbSlot4(slotMap, _mm_sub_ps(l0, _mm_set1_ps(pLightView.x)),
-                                       _mm_sub_ps(l1, _mm_set1_ps(pLightView.y)),
-                                       _mm_sub_ps(l2, _mm_set1_ps(pLightView.z)));
+          const __m128i idx =
+              mlbSlot4(slotMap, _mm_sub_ps(l0, _mm_set1_ps(pLightView.x)), _mm_sub_ps(l1, _mm_set1_ps(pLightView.y)),
+                       _mm_sub_ps(l2, _mm_set1_ps(pLightView.z)));
           _mm_storeu_si128(reinterpret_cast<__m128i*>(&slotOf[q]), idx);
         } else {
           for (int l = 0; l < 4 && q + l < m; ++l)
@@ -181,8 +183,10 @@ RadialSums radialSamplingFast(const RadialSampling& setup, const ShadingPoint& x
                               const MlbSlotMap& slotMap, MlbVariant variant, MicroLinearBuffer& mlb,
                               EstimatorStats& stats) {
   return withEstimator(method, variant, [&](auto m, auto v) {
-    if constexpr (decltype(m)::value == EstimateMethod::Rsm) return RadialSums{};  // rsm is rsmGather's
-    else return sampleFast<decltype(m)::value, decltype(v)::value>(setup, x, slotMap, mlb, stats);
+    if constexpr (decltype(m)::value == EstimateMethod::Rsm)
+      return RadialSums{};  // rsm is rsmGather's
+    else
+      return sampleFast<decltype(m)::value, decltype(v)::value>(setup, x, slotMap, mlb, stats);
   });
 }
 

@@ -17,8 +17,8 @@ glm::vec3 rsmGather(const PreparedRsm& rsm, const RsmPattern& pattern, const Vpl
       continue;
     }
     ++stats.samplesRetrieved;
-    const float g = vplGeometryTerm(kernel, x.pWorld, x.nWorld, glm::vec3(T.px, T.py, T.pz),
-                                    glm::vec3(T.nx, T.ny, T.nz), T.area);
+    const float g =
+        vplGeometryTerm(kernel, x.pWorld, x.nWorld, glm::vec3(T.px, T.py, T.pz), glm::vec3(T.nx, T.ny, T.nz), T.area);
     E += (pattern.weight[i] * g) * glm::vec3(T.fr, T.fg, T.fb);
     if (trace) trace->push_back({0, static_cast<int>(i), tx, ty, pattern.weight[i], g, -1, 1.0f});
   }

@@ -78,8 +78,12 @@ struct Reader {
 
 Image rsmToImage(const Rsm& rsm) {
   Image image(rsm.width, rsm.height,
-              names({v3(ch::xyz(ch::kPosition)), {ch::kDepth}, v3(ch::xyz(ch::kNormal)), v3(ch::rgb(ch::kFlux)),
-                     v3(ch::rgb(ch::kAlbedo)), {ch::kArea, ch::kSolidAngle, ch::kMask}}));
+              names({v3(ch::xyz(ch::kPosition)),
+                     {ch::kDepth},
+                     v3(ch::xyz(ch::kNormal)),
+                     v3(ch::rgb(ch::kFlux)),
+                     v3(ch::rgb(ch::kAlbedo)),
+                     {ch::kArea, ch::kSolidAngle, ch::kMask}}));
   Writer w{image};
   w.set3(ch::xyz(ch::kPosition), rsm.pWorld);
   w.set(ch::kDepth, rsm.depth);
@@ -97,7 +101,10 @@ Image rsmToImage(const Rsm& rsm) {
 
 Image gbufferToImage(const GBuffer& g) {
   Image image(g.width, g.height,
-              names({v3(ch::xyz(ch::kPosition)), {ch::kDepth}, v3(ch::rgb(ch::kAlbedo)), v3(ch::xyz(ch::kNormal)),
+              names({v3(ch::xyz(ch::kPosition)),
+                     {ch::kDepth},
+                     v3(ch::rgb(ch::kAlbedo)),
+                     v3(ch::xyz(ch::kNormal)),
                      {ch::kShadowDensity, ch::kMask}}));
   Writer w{image};
   w.set3(ch::xyz(ch::kPosition), g.pWorld);
@@ -112,7 +119,8 @@ Image gbufferToImage(const GBuffer& g) {
   return image;
 }
 
-Image directToImage(const GBuffer& g, const std::vector<glm::vec3>& irradiance, const std::vector<glm::vec3>& radiance) {
+Image directToImage(const GBuffer& g, const std::vector<glm::vec3>& irradiance,
+                    const std::vector<glm::vec3>& radiance) {
   Image image(g.width, g.height, names({v3(ch::rgb(ch::kDirect)), v3(ch::rgb(ch::kRadianceDirect)), {ch::kMask}}));
   Writer w{image};
   w.set3(ch::rgb(ch::kDirect), irradiance);
@@ -142,7 +150,7 @@ Rsm imageToRsm(const Image& image, const std::string& file) {
   v.height = image.height;
   v.lightFromWorld = r.matrix(ch::kAttrLightFromWorld);
   v.clipFromLight = r.matrix(ch::kAttrClipFromLight);
-  const glm::mat4& p = v.clipFromLight;  // glm: p[column][row]
+  const glm::mat4& p = v.clipFromLight;       // glm: p[column][row]
   if (p[2][3] == -1.0f && p[3][3] == 0.0f) {  // glm::perspective(fovy, 1, n, f)
     v.type = LightType::Spot;
     v.tanHalfFov = 1.0f / p[1][1];

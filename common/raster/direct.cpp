@@ -29,8 +29,8 @@ std::vector<glm::vec3> directIrradiance(const GBuffer& gbuffer, const Light& lig
   parallelForChunks(static_cast<int64_t>(e.size()), 4096, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       if (!gbuffer.valid[i]) continue;
-      e[i] = unshadowedDirectIrradiance(light, gbuffer.pWorld[i], gbuffer.nWorld[i]) *
-             (1.0f - gbuffer.shadowDensity[i]);
+      e[i] =
+          unshadowedDirectIrradiance(light, gbuffer.pWorld[i], gbuffer.nWorld[i]) * (1.0f - gbuffer.shadowDensity[i]);
     }
   });
   return e;

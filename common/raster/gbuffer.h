@@ -14,12 +14,12 @@ struct GBuffer {
   glm::mat4 clipFromCamera{1.0f};   // projection (OpenGL)
   float znear = 0.0f, zfar = 0.0f;
   // Per pixel, row-major, index y * width + x.
-  std::vector<glm::vec3> pWorld;        // world-space position x
-  std::vector<float> depth;             // linear depth: −z of x in camera eye space
-  std::vector<glm::vec3> albedo;        // ρ(x), linear RGB
-  std::vector<glm::vec3> nWorld;        // world-space unit shading normal n (facing the camera)
-  std::vector<float> shadowDensity;     // Algorithm 4 as a density: 0 fully lit, 1 fully shadowed
-  std::vector<uint8_t> valid;           // 1 where a surface was rasterized
+  std::vector<glm::vec3> pWorld;     // world-space position x
+  std::vector<float> depth;          // linear depth: −z of x in camera eye space
+  std::vector<glm::vec3> albedo;     // ρ(x), linear RGB
+  std::vector<glm::vec3> nWorld;     // world-space unit shading normal n (facing the camera)
+  std::vector<float> shadowDensity;  // Algorithm 4 as a density: 0 fully lit, 1 fully shadowed
+  std::vector<uint8_t> valid;        // 1 where a surface was rasterized
 
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width + x; }
   size_t pixelCount() const { return static_cast<size_t>(width) * height; }

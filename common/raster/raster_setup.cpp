@@ -12,8 +12,8 @@ namespace rsmref::raster {
 
 Context makeContext(const RasterView& view) {
   if (view.width < 1 || view.height < 1 || view.width > kMaxRasterSize || view.height > kMaxRasterSize)
-    throw Error("raster size " + std::to_string(view.width) + "x" + std::to_string(view.height) +
-                " is outside 1.." + std::to_string(kMaxRasterSize));
+    throw Error("raster size " + std::to_string(view.width) + "x" + std::to_string(view.height) + " is outside 1.." +
+                std::to_string(kMaxRasterSize));
   Context ctx;
   ctx.width = view.width;
   ctx.height = view.height;
@@ -206,9 +206,14 @@ struct ChunkSetup {
     }
     Snapped s[3];
     switch (prefilterTriangle(v, in.ctx, s)) {
-      case Prefilter::Drop: return;
-      case Prefilter::Setup: setupUnclipped(s, tri); return;
-      case Prefilter::Slow: clipAndSetup(v, tri); return;
+      case Prefilter::Drop:
+        return;
+      case Prefilter::Setup:
+        setupUnclipped(s, tri);
+        return;
+      case Prefilter::Slow:
+        clipAndSetup(v, tri);
+        return;
     }
   }
 
@@ -218,11 +223,15 @@ struct ChunkSetup {
   int64_t processBatches(int64_t tri, int64_t end) const {
     Batch4 batch;  // once per chunk: its Snapped members are value-initialized
     for (; tri + 4 <= end; tri += 4) {
-      if (in.vertices) prefilterShared4(in.scene, tri, in.vertices, in.ctx, batch);
-      else prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, batch);
+      if (in.vertices)
+        prefilterShared4(in.scene, tri, in.vertices, in.ctx, batch);
+      else
+        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, batch);
       for (int lane = 0; lane < 4; ++lane) {
-        if (batch.slow & (1 << lane)) processTriangle(tri + lane);
-        else if (batch.setup & (1 << lane)) setupUnclipped(batch.s[lane], tri + lane);
+        if (batch.slow & (1 << lane))
+          processTriangle(tri + lane);
+        else if (batch.setup & (1 << lane))
+          setupUnclipped(batch.s[lane], tri + lane);
       }
     }
     return tri;

@@ -35,8 +35,8 @@ struct Context {
   int width, height;
   bool perspective;
   bool cull;
-  bool lanes;            // RasterView::lanes: use the four-wide accelerators
-  float guardX, guardY;  // guard-band half-extent in NDC units
+  bool lanes;                              // RasterView::lanes: use the four-wide accelerators
+  float guardX, guardY;                    // guard-band half-extent in NDC units
   double halfWidthFixed, halfHeightFixed;  // W/2 and H/2 in fixed-point units
 };
 // Throws Error where the view's size is outside 1..kMaxRasterSize.
@@ -45,12 +45,18 @@ Context makeContext(const RasterView& view);
 // Signed distance-like value of a clip-space point to clip plane p (inside where ≥ 0).
 inline float planeDistance(const glm::vec4& c, int p, const Context& ctx) {
   switch (p) {
-    case 0: return c.z + c.w;
-    case 1: return c.w - c.z;
-    case 2: return c.x + ctx.guardX * c.w;
-    case 3: return ctx.guardX * c.w - c.x;
-    case 4: return c.y + ctx.guardY * c.w;
-    default: return ctx.guardY * c.w - c.y;
+    case 0:
+      return c.z + c.w;
+    case 1:
+      return c.w - c.z;
+    case 2:
+      return c.x + ctx.guardX * c.w;
+    case 3:
+      return ctx.guardX * c.w - c.x;
+    case 4:
+      return c.y + ctx.guardY * c.w;
+    default:
+      return ctx.guardY * c.w - c.y;
   }
 }
 
@@ -65,10 +71,10 @@ inline uint8_t outcodeOf(const glm::vec4& c, const Context& ctx) {
 }
 
 struct Snapped {
-  int32_t fx = 0, fy = 0;  // fixed-point pixel coordinates (8 sub-pixel bits), y down
+  int32_t fx = 0, fy = 0;     // fixed-point pixel coordinates (8 sub-pixel bits), y down
   double ux = 0.0, uy = 0.0;  // the same before rounding (attribute interpolation, perspectiveBarycentric)
   float invW = 1.0f;
-  float key = 0.0f;        // depth key: −1/w (perspective) or z_ndc (orthographic)
+  float key = 0.0f;  // depth key: −1/w (perspective) or z_ndc (orthographic)
 };
 
 // Round to nearest (ties to even: SSE2 cvtsd2si under the default MXCSR rounding), without a libm call.

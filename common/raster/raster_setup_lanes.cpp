@@ -147,8 +147,10 @@ void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertice
       fx[k][l] = any == 0 ? v[l][k]->snapped.fx : 0;
       fy[k][l] = any == 0 ? v[l][k]->snapped.fy : 0;
     }
-    if (any != 0) slow |= 1 << l;
-    else if ((v[l][0]->viewCode & v[l][1]->viewCode & v[l][2]->viewCode) == 0) inside |= 1 << l;
+    if (any != 0)
+      slow |= 1 << l;
+    else if ((v[l][0]->viewCode & v[l][1]->viewCode & v[l][2]->viewCode) == 0)
+      inside |= 1 << l;
   }
   const int32_t* fxs[3] = {fx[0], fx[1], fx[2]};
   const int32_t* fys[3] = {fy[0], fy[1], fy[2]};
@@ -184,8 +186,10 @@ void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& c
     for (int q = 0; q < 4; ++q) viewCode |= static_cast<uint8_t>(((side[q] >> l) & 1) << q);
     cv.viewCode = viewCode;
     if (code == 0) {
-      if (!(positiveW & (1 << l))) code = kInvalidBit;  // snapVertex refuses w ≤ 0
-      else snappedLane(v, l, cv.snapped);
+      if (!(positiveW & (1 << l)))
+        code = kInvalidBit;  // snapVertex refuses w ≤ 0
+      else
+        snappedLane(v, l, cv.snapped);
     }
     cv.outcode = code;
   }

@@ -149,8 +149,7 @@ void prefetchWinners(const Scene& scene, const SetupTri* const* winner, int tile
     for (int i = 0; i < 3; ++i) {
       _mm_prefetch(reinterpret_cast<const char*>(&scene.positions[idx[i]]), _MM_HINT_T0);
       if (!scene.normals.empty()) _mm_prefetch(reinterpret_cast<const char*>(&scene.normals[idx[i]]), _MM_HINT_T0);
-      if (!scene.texcoords.empty())
-        _mm_prefetch(reinterpret_cast<const char*>(&scene.texcoords[idx[i]]), _MM_HINT_T0);
+      if (!scene.texcoords.empty()) _mm_prefetch(reinterpret_cast<const char*>(&scene.texcoords[idx[i]]), _MM_HINT_T0);
     }
   }
 }

@@ -46,8 +46,7 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
     stepX[i] = int64_t(t.a[i]) * kSubPixel;
     stepY[i] = int64_t(t.b[i]) * kSubPixel;
     const int64_t right = e[i] + stepX[i] * nx;
-    if (!fitsInt32(e[i]) || !fitsInt32(right) || !fitsInt32(e[i] + stepY[i] * ny) ||
-        !fitsInt32(right + stepY[i] * ny))
+    if (!fitsInt32(e[i]) || !fitsInt32(right) || !fitsInt32(e[i] + stepY[i] * ny) || !fitsInt32(right + stepY[i] * ny))
       return false;
   }
   __m128i R0 = lanesOf(e[0], stepX[0]), R1 = lanesOf(e[1], stepX[1]), R2 = lanesOf(e[2], stepX[2]);

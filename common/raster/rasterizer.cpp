@@ -88,7 +88,9 @@ void rasterizeImpl(const Scene& scene, const RasterView& view, PixelSink& sink, 
 
 }  // namespace
 
-void rasterize(const Scene& scene, const RasterView& view, PixelSink& sink) { rasterizeImpl(scene, view, sink, nullptr); }
+void rasterize(const Scene& scene, const RasterView& view, PixelSink& sink) {
+  rasterizeImpl(scene, view, sink, nullptr);
+}
 
 VisibilityBuffer rasterize(const Scene& scene, const RasterView& view) {
   VisibilityBuffer vb;

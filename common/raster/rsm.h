@@ -20,7 +20,7 @@ struct LightView {
   glm::mat4 clipFromLight{1.0f};   // projection: light eye space → clip (OpenGL, z_ndc in [−1, 1])
   int width = 0, height = 0;
   float znear = 0.0f, zfar = 0.0f;
-  float tanHalfFov = 0.0f;    // spot: tan of half the (square) field of view
+  float tanHalfFov = 0.0f;       // spot: tan of half the (square) field of view
   float orthoHalfExtent = 0.0f;  // directional: half-width of the square box
 };
 
@@ -28,14 +28,14 @@ struct Rsm {
   LightView view;
   int width = 0, height = 0;
   // Per texel, row-major, index y * width + x.
-  std::vector<glm::vec3> pWorld;      // world-space position x_p
-  std::vector<float> depth;           // linear depth: −z of x_p in light eye space (thesis 4.2), > 0 in front
-  std::vector<glm::vec3> nWorld;      // world-space unit normal n_p, facing the light
-  std::vector<glm::vec3> flux;        // reflected flux Φ_p per RGB channel, W
-  std::vector<glm::vec3> albedo;      // ρ(x_p), linear RGB
-  std::vector<float> area;            // A_p: world-space area the texel covers on the surface, m²
-  std::vector<float> solidAngle;      // Δω_p: the texel's exact solid angle seen from a spot light, sr (0 for directional)
-  std::vector<uint8_t> valid;         // 1 where a surface was rasterized
+  std::vector<glm::vec3> pWorld;  // world-space position x_p
+  std::vector<float> depth;       // linear depth: −z of x_p in light eye space (thesis 4.2), > 0 in front
+  std::vector<glm::vec3> nWorld;  // world-space unit normal n_p, facing the light
+  std::vector<glm::vec3> flux;    // reflected flux Φ_p per RGB channel, W
+  std::vector<glm::vec3> albedo;  // ρ(x_p), linear RGB
+  std::vector<float> area;        // A_p: world-space area the texel covers on the surface, m²
+  std::vector<float> solidAngle;  // Δω_p: the texel's exact solid angle seen from a spot light, sr (0 for directional)
+  std::vector<uint8_t> valid;     // 1 where a surface was rasterized
 
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width + x; }
   size_t texelCount() const { return static_cast<size_t>(width) * height; }

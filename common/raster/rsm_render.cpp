@@ -125,8 +125,8 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
       for (int64_t ka = k0; ka < k1; ++ka)
         for (int kb = static_cast<int>(ka); kb < half; ++kb) {
           const int a = 2 * static_cast<int>(ka) + (w & 1), b = 2 * kb + (w & 1);
-          const double f = rectangleSolidAngleCorner(static_cast<double>(a) / w * tanHalf,
-                                                     static_cast<double>(b) / w * tanHalf);
+          const double f =
+              rectangleSolidAngleCorner(static_cast<double>(a) / w * tanHalf, static_cast<double>(b) / w * tanHalf);
           octant[ka * half + kb] = f;
         }
     });

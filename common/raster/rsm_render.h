@@ -13,8 +13,8 @@
 namespace rsmref {
 
 struct RsmOptions {
-  int size = 512;         // width = height
-  bool fp16 = false;      // quantize every stored channel to IEEE half (the thesis's RGBA16F targets)
+  int size = 512;     // width = height
+  bool fp16 = false;  // quantize every stored channel to IEEE half (the thesis's RGBA16F targets)
   bool cullBackFaces = true;
 };
 

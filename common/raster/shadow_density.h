@@ -47,15 +47,15 @@ float shadowDensity(const Rsm& rsm, const glm::vec3& pWorld, int kernelSize, flo
 template <class LitAt>
 float shadowDensityFrom(const Rsm& rsm, const ShadowProjection& p, int kernelSize, const LitAt& litAt) {
   const int lo = -(kernelSize / 2);
-  int lit = 0;                                         // line 1
-  for (int i = lo; i < lo + kernelSize; ++i) {         // line 2
-    for (int j = lo; j < lo + kernelSize; ++j) {       // line 3
+  int lit = 0;                                                   // line 1
+  for (int i = lo; i < lo + kernelSize; ++i) {                   // line 2
+    for (int j = lo; j < lo + kernelSize; ++j) {                 // line 3
       const float sx = std::floor(p.u + static_cast<float>(i));  // line 4: samplePosition = p + (i, j), its texel
       const float sy = std::floor(p.v + static_cast<float>(j));
       if (!(sx >= 0.0f && sx < static_cast<float>(rsm.width) && sy >= 0.0f && sy < static_cast<float>(rsm.height)))
-        continue;                                      // line 5
+        continue;  // line 5
       const size_t texel = static_cast<size_t>(sy) * rsm.width + static_cast<size_t>(sx);
-      if (litAt(texel, p.pointDepth)) ++lit;           // lines 6-7
+      if (litAt(texel, p.pointDepth)) ++lit;  // lines 6-7
     }
   }
   return 1.0f - static_cast<float>(lit) / static_cast<float>(kernelSize * kernelSize);  // line 12

@@ -29,8 +29,10 @@ int projectForShadow4(const Rsm& rsm, const glm::vec3* pWorld, ShadowProjection 
                       _mm_add_ps(_mm_mul_ps(_mm_set1_ps(b[2][r]), lz), _mm_mul_ps(_mm_set1_ps(b[3][r]), lw)));
   };
   const __m128 cx = rowB(0), cy = rowB(1), cw = rowB(3);
-  const __m128 u = _mm_mul_ps(_mm_add_ps(_mm_mul_ps(_mm_div_ps(cx, cw), half), half), _mm_set1_ps(static_cast<float>(rsm.width)));
-  const __m128 v = _mm_mul_ps(_mm_sub_ps(half, _mm_mul_ps(_mm_div_ps(cy, cw), half)), _mm_set1_ps(static_cast<float>(rsm.height)));
+  const __m128 u =
+      _mm_mul_ps(_mm_add_ps(_mm_mul_ps(_mm_div_ps(cx, cw), half), half), _mm_set1_ps(static_cast<float>(rsm.width)));
+  const __m128 v =
+      _mm_mul_ps(_mm_sub_ps(half, _mm_mul_ps(_mm_div_ps(cy, cw), half)), _mm_set1_ps(static_cast<float>(rsm.height)));
   // clip.w > 0, and u and v finite (|u| < ∞ is false for NaN and ±∞).
   const __m128 ok = _mm_and_ps(_mm_cmpgt_ps(cw, zero), _mm_and_ps(_mm_cmplt_ps(_mm_andnot_ps(sign, u), infinity),
                                                                   _mm_cmplt_ps(_mm_andnot_ps(sign, v), infinity)));
@@ -69,8 +71,10 @@ float ShadowMapLookup::kernel4(float u, float v, float pointDepth) const {
   const __m128i col = floorLanes(_mm_add_ps(_mm_set1_ps(u), offsets));
   const __m128i row = floorLanes(_mm_add_ps(_mm_set1_ps(v), offsets));
   const __m128i zero = _mm_setzero_si128();
-  const __m128i colInside = _mm_andnot_si128(_mm_cmpgt_epi32(zero, col), _mm_cmpgt_epi32(_mm_set1_epi32(rsm.width), col));
-  const __m128i rowInside = _mm_andnot_si128(_mm_cmpgt_epi32(zero, row), _mm_cmpgt_epi32(_mm_set1_epi32(rsm.height), row));
+  const __m128i colInside =
+      _mm_andnot_si128(_mm_cmpgt_epi32(zero, col), _mm_cmpgt_epi32(_mm_set1_epi32(rsm.width), col));
+  const __m128i rowInside =
+      _mm_andnot_si128(_mm_cmpgt_epi32(zero, row), _mm_cmpgt_epi32(_mm_set1_epi32(rsm.height), row));
   alignas(16) int32_t c[4], r[4];
   _mm_store_si128(reinterpret_cast<__m128i*>(c), _mm_and_si128(col, colInside));
   _mm_store_si128(reinterpret_cast<__m128i*>(r), row);
@@ -84,7 +88,8 @@ float ShadowMapLookup::kernel4(float u, float v, float pointDepth) const {
   for (int j = 0; j < 4; ++j) {
     if (!(rowMask & (1 << j))) continue;
     const float* texels = &depthOrInfinity_[static_cast<size_t>(r[j]) * rsm.width];
-    const __m128 d = consecutive ? _mm_loadu_ps(texels + c[0]) : _mm_setr_ps(texels[c[0]], texels[c[1]], texels[c[2]], texels[c[3]]);
+    const __m128 d =
+        consecutive ? _mm_loadu_ps(texels + c[0]) : _mm_setr_ps(texels[c[0]], texels[c[1]], texels[c[2]], texels[c[3]]);
     lit += kBits[_mm_movemask_ps(_mm_cmpge_ps(_mm_add_ps(d, bias), depth)) & colMask];
   }
   return 1.0f - static_cast<float>(lit) / static_cast<float>(16);

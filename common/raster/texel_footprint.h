@@ -32,7 +32,8 @@ struct LightRay {
   glm::dvec3 origin, toFar;
 };
 inline LightRay lightRayThroughNdc(const glm::dmat4& worldFromClip, double u, double v) {
-  const glm::dvec4 nearH = worldFromClip * glm::dvec4(u, v, -1.0, 1.0), farH = worldFromClip * glm::dvec4(u, v, 1.0, 1.0);
+  const glm::dvec4 nearH = worldFromClip * glm::dvec4(u, v, -1.0, 1.0),
+                   farH = worldFromClip * glm::dvec4(u, v, 1.0, 1.0);
   const glm::dvec3 origin = glm::dvec3(nearH) / nearH.w;
   return {origin, glm::dvec3(farH) / farH.w - origin};
 }

@@ -12,26 +12,38 @@ namespace {
 int componentSize(int componentType) {
   switch (componentType) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_INT:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      return 0;
   }
 }
 
 int componentCount(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT2: return 4;
-    case TINYGLTF_TYPE_MAT3: return 9;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT2:
+      return 4;
+    case TINYGLTF_TYPE_MAT3:
+      return 9;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
@@ -42,7 +54,8 @@ double readComponent(const unsigned char* p, int componentType, bool normalized)
       std::memcpy(&v, p, 4);
       return v;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return normalized ? p[0] / 255.0 : p[0];
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return normalized ? p[0] / 255.0 : p[0];
     case TINYGLTF_COMPONENT_TYPE_BYTE: {
       const int8_t v = static_cast<int8_t>(p[0]);
       return normalized ? std::max(v / 127.0, -1.0) : v;
@@ -67,7 +80,8 @@ double readComponent(const unsigned char* p, int componentType, bool normalized)
       std::memcpy(&v, p, 4);
       return v;
     }
-    default: return 0.0;
+    default:
+      return 0.0;
   }
 }
 
@@ -130,7 +144,8 @@ std::vector<float> Loader::readFloats(int accessorIndex, int components, bool al
     const unsigned char* base = viewData(a.bufferView, a.byteOffset, a.count, es, stride, aw);
     for (size_t i = 0; i < a.count; ++i)
       for (int c = 0; c < components; ++c)
-        out[i * components + c] = static_cast<float>(readComponent(base + i * stride + c * cs, a.componentType, a.normalized));
+        out[i * components + c] =
+            static_cast<float>(readComponent(base + i * stride + c * cs, a.componentType, a.normalized));
   } else if (!a.sparse.isSparse) {
     warnings.push_back(aw + " has no bufferView: all zeros");
   }
@@ -148,13 +163,14 @@ void Loader::applySparse(const tinygltf::Accessor& a, std::vector<float>& out, i
       ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
     fail(what + ": sparse indices have an invalid component type");
   size_t istride = is, vstride = cs * components;
-  const unsigned char* ip = viewData(a.sparse.indices.bufferView, a.sparse.indices.byteOffset, n, is, istride,
-                                     what + " sparse indices");
-  const unsigned char* vp = viewData(a.sparse.values.bufferView, a.sparse.values.byteOffset, n, vstride, vstride,
-                                     what + " sparse values");
+  const unsigned char* ip =
+      viewData(a.sparse.indices.bufferView, a.sparse.indices.byteOffset, n, is, istride, what + " sparse indices");
+  const unsigned char* vp =
+      viewData(a.sparse.values.bufferView, a.sparse.values.byteOffset, n, vstride, vstride, what + " sparse values");
   for (size_t k = 0; k < n; ++k) {
     const uint64_t target = static_cast<uint64_t>(readComponent(ip + k * istride, ict, false));
-    if (target >= a.count) fail(what + ": sparse index " + std::to_string(target) + " >= count " + std::to_string(a.count));
+    if (target >= a.count)
+      fail(what + ": sparse index " + std::to_string(target) + " >= count " + std::to_string(a.count));
     for (int c = 0; c < components; ++c)
       out[target * components + c] =
           static_cast<float>(readComponent(vp + k * vstride + c * cs, a.componentType, a.normalized));
@@ -177,7 +193,8 @@ std::vector<uint32_t> Loader::readIndices(int accessorIndex, const std::string& 
   std::vector<uint32_t> out(a.count);
   for (size_t i = 0; i < a.count; ++i) {
     const unsigned char* p = base + i * stride;
-    if (cs == 1) out[i] = p[0];
+    if (cs == 1)
+      out[i] = p[0];
     else if (cs == 2) {
       uint16_t v;
       std::memcpy(&v, p, 2);

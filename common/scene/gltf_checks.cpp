@@ -35,7 +35,9 @@ std::string shortenDataUris(const std::string& message) {
   return out + message.substr(std::min(at, message.size()));
 }
 
-std::string countOf(size_t n, const char* noun) { return n == 0 ? std::string("no ") + noun : std::to_string(n) + " " + noun; }
+std::string countOf(size_t n, const char* noun) {
+  return n == 0 ? std::string("no ") + noun : std::to_string(n) + " " + noun;
+}
 
 bool isInsideFolder(const fs::path& path, const fs::path& folder) {
   auto p = path.begin();
@@ -57,7 +59,8 @@ uint32_t readU32(const unsigned char* p) {
 }  // namespace
 
 GlbChunks readGlbChunks(const std::string& path, const std::vector<unsigned char>& bytes) {
-  if (bytes.size() < 20) throw InputError(path, "truncated GLB: " + std::to_string(bytes.size()) + " bytes, the header alone needs 20");
+  if (bytes.size() < 20)
+    throw InputError(path, "truncated GLB: " + std::to_string(bytes.size()) + " bytes, the header alone needs 20");
   const uint32_t version = readU32(&bytes[4]), length = readU32(&bytes[8]);
   if (version != 2) throw InputError(path, "GLB version " + std::to_string(version) + " is not supported (only 2)");
   if (length > bytes.size())
@@ -67,7 +70,8 @@ GlbChunks readGlbChunks(const std::string& path, const std::vector<unsigned char
   const uint32_t jsonLength = readU32(&bytes[12]), jsonType = readU32(&bytes[16]);
   if (jsonType != 0x4E4F534Au) throw InputError(path, "GLB: the first chunk is not JSON");
   if (uint64_t(20) + jsonLength > length)
-    throw InputError(path, "truncated GLB: the JSON chunk (" + std::to_string(jsonLength) + " bytes) runs past the end");
+    throw InputError(path,
+                     "truncated GLB: the JSON chunk (" + std::to_string(jsonLength) + " bytes) runs past the end");
   GlbChunks out;
   out.json.assign(reinterpret_cast<const char*>(&bytes[20]), jsonLength);
   const uint64_t next = (uint64_t(20) + jsonLength + 3) & ~uint64_t(3);
@@ -75,7 +79,8 @@ GlbChunks readGlbChunks(const std::string& path, const std::vector<unsigned char
     const uint32_t binLength = readU32(&bytes[next]), binType = readU32(&bytes[next + 4]);
     if (binType == 0x004E4942u) {
       if (next + 8 + binLength > length)
-        throw InputError(path, "truncated GLB: the BIN chunk (" + std::to_string(binLength) + " bytes) runs past the end");
+        throw InputError(path,
+                         "truncated GLB: the BIN chunk (" + std::to_string(binLength) + " bytes) runs past the end");
       out.binChunkSize = binLength;
     }
   }
@@ -123,7 +128,8 @@ bool percentDecode(const std::string& uri, std::string& out) {
 }
 
 std::string absolutePathProblem(const std::string& what, const std::string& uri) {
-  return what + " URI '" + shownUri(uri) + "' is an absolute path: only paths relative to the scene's folder are allowed";
+  return what + " URI '" + shownUri(uri) +
+         "' is an absolute path: only paths relative to the scene's folder are allowed";
 }
 
 // Refuses a URI with a scheme (letters/digits/+/-/. followed by ':' before any '/'): a drive letter, a remote
@@ -141,7 +147,9 @@ void refuseScheme(const std::string& file, const std::string& what, const std::s
   std::string lower = scheme;
   std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
   if (lower == "http" || lower == "https" || lower == "ftp")
-    throw InputError(file, what + " URI '" + shownUri(uri) + "' is remote: rsmref never downloads; fetch the file and refer to it by a relative path");
+    throw InputError(file,
+                     what + " URI '" + shownUri(uri) +
+                         "' is remote: rsmref never downloads; fetch the file and refer to it by a relative path");
   throw InputError(file, what + " URI '" + shownUri(uri) + "' uses the scheme '" + scheme +
                              ":': only relative paths and data: URIs are allowed");
 }
@@ -162,7 +170,8 @@ std::string checkUri(const std::string& file, const std::string& what, const std
   if (decoded[0] == '/' || decoded[0] == '\\') throw InputError(file, absolutePathProblem(what, uri));
   const fs::path rel = fs::path(decoded).lexically_normal();
   if (rel.is_absolute() || (!rel.empty() && *rel.begin() == ".."))
-    throw InputError(file, what + " URI '" + shownUri(uri) + "' escapes the scene's folder: only files inside it may be referenced");
+    throw InputError(
+        file, what + " URI '" + shownUri(uri) + "' escapes the scene's folder: only files inside it may be referenced");
   requireInsideSceneFolder(file, what, uri, baseDir / rel, baseDir);
   return decoded;
 }
@@ -174,8 +183,8 @@ bool isNonNegativeInteger(const json& v) {
   return v.is_number_unsigned() || (v.is_number_integer() && v.get<int64_t>() >= 0);
 }
 
-uint64_t sizeField(const std::string& file, const json& obj, const char* key, const std::string& what,
-                   bool required, uint64_t fallback = 0) {
+uint64_t sizeField(const std::string& file, const json& obj, const char* key, const std::string& what, bool required,
+                   uint64_t fallback = 0) {
   auto it = obj.find(key);
   if (it == obj.end()) {
     if (required) throw InputError(file, what + " has no '" + key + "'");
@@ -204,13 +213,15 @@ const json* objectArray(const std::string& file, const json& root, const char* k
   if (it == root.end()) return nullptr;
   if (!it->is_array()) throw InputError(file, std::string("'") + key + "' is not an array");
   for (size_t i = 0; i < it->size(); ++i)
-    if (!(*it)[i].is_object()) throw InputError(file, std::string(key) + "[" + std::to_string(i) + "] is not an object");
+    if (!(*it)[i].is_object())
+      throw InputError(file, std::string(key) + "[" + std::to_string(i) + "] is not an object");
   return &*it;
 }
 
 std::string extensionAdvice(const std::string& name) {
   if (name == "KHR_draco_mesh_compression" || name == "EXT_meshopt_compression" || name == "KHR_meshopt_compression")
-    return "requires " + name + " (compressed geometry), which rsmref does not decode: decompress the file first, "
+    return "requires " + name +
+           " (compressed geometry), which rsmref does not decode: decompress the file first, "
            "e.g. with `gltf-transform copy in.glb out.glb` (glTF-Transform writes uncompressed meshes)";
   if (name == "KHR_texture_basisu" || name == "EXT_texture_webp" || name == "EXT_texture_avif")
     return "requires " + name + " (a texture format rsmref does not decode): convert the textures to PNG/JPEG first";
@@ -243,8 +254,8 @@ void checkBufferFile(const std::string& file, const std::string& what, const jso
   std::error_code ec;
   const fs::path p = dirs.baseDir / rel;
   if (!fs::is_regular_file(p, ec))
-    throw InputError(file, what + ": its file '" + rel + "' is missing (expected next to the glTF, at " + p.string() +
-                               ")");
+    throw InputError(file,
+                     what + ": its file '" + rel + "' is missing (expected next to the glTF, at " + p.string() + ")");
   inputFiles.push_back(p.string());
   const uint64_t onDisk = fs::file_size(p, ec);
   if (!ec && onDisk < length)
@@ -253,8 +264,8 @@ void checkBufferFile(const std::string& file, const std::string& what, const jso
 }
 
 // The buffers' declared lengths, after checking each one's source.
-std::vector<uint64_t> checkBuffers(const std::string& file, const json& root, const Folders& dirs,
-                                   int64_t binChunkSize, std::vector<std::string>& inputFiles) {
+std::vector<uint64_t> checkBuffers(const std::string& file, const json& root, const Folders& dirs, int64_t binChunkSize,
+                                   std::vector<std::string>& inputFiles) {
   std::vector<uint64_t> bufferLengths;
   const json* buffers = objectArray(file, root, "buffers");
   if (!buffers) return bufferLengths;

@@ -28,9 +28,9 @@
 namespace rsmref {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using gltf::firstLine;
 using gltf::shortenDataUris;
+using nlohmann::json;
 
 namespace {
 
@@ -96,8 +96,8 @@ bool keepEncodedImage(tinygltf::Image* image, const int imageIndex, std::string*
 
 // ---------------------------------------------------------------------------------------------------------------
 
-Scene buildScene(const std::string& file, const tinygltf::Model& model, const LoadContext& ctx, const LoadLimits& limits,
-                 std::vector<std::string> warnings) {
+Scene buildScene(const std::string& file, const tinygltf::Model& model, const LoadContext& ctx,
+                 const LoadLimits& limits, std::vector<std::string> warnings) {
   const gltf::Loader L{file, model, warnings};
   Scene scene;
   scene.sourcePath = file;
@@ -151,7 +151,8 @@ void prevalidate(const std::string& path, const std::string& jsonText, const Sce
     root = json::parse(jsonText);
   } catch (const json::exception& e) {
     std::string what = e.what();
-    if (what.rfind("[json.exception.", 0) == 0 && what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);
+    if (what.rfind("[json.exception.", 0) == 0 && what.find("] ") != std::string::npos)
+      what = what.substr(what.find("] ") + 2);
     throw InputError(path, "not valid glTF JSON: " + firstLine(what));
   }
   gltf::prevalidateJson(path, root, dirs.baseDir, dirs.sceneDir, binChunkSize, warnings, inputFiles);
@@ -173,14 +174,16 @@ void parseWithTinygltf(const std::string& path, const std::vector<unsigned char>
     if (isGlb)
       ok = gltf.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()), base);
     else
-      ok = gltf.LoadASCIIFromString(&model, &err, &warn, jsonText.data(), static_cast<unsigned int>(jsonText.size()), base);
+      ok = gltf.LoadASCIIFromString(&model, &err, &warn, jsonText.data(), static_cast<unsigned int>(jsonText.size()),
+                                    base);
   } catch (const std::bad_alloc&) {
     throw InputError(path, "tinygltf ran out of memory parsing the file (malformed?)");
   } catch (const std::exception& e) {
     throw InputError(path, "tinygltf failed: " + firstLine(e.what()));
   }
   if (!ok)
-    throw InputError(path, shortenDataUris(firstLine(err.empty() ? std::string("tinygltf could not parse the file") : err)));
+    throw InputError(path,
+                     shortenDataUris(firstLine(err.empty() ? std::string("tinygltf could not parse the file") : err)));
   for (const std::string& w : lines(warn)) warnings.push_back("tinygltf: " + shortenDataUris(w));
   for (const std::string& e : lines(err)) warnings.push_back("tinygltf: " + shortenDataUris(e));
   for (const std::string& used : model.extensionsUsed)
@@ -202,8 +205,10 @@ Scene loadGltf(const std::string& path, const LoadLimits& limits) {
   if (ext == ".glb" && !isGlb) throw InputError(path, "not a GLB file (it does not start with the 'glTF' magic)");
 
   gltf::GlbChunks chunks;
-  if (isGlb) chunks = gltf::readGlbChunks(path, bytes);
-  else chunks.json.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  if (isGlb)
+    chunks = gltf::readGlbChunks(path, bytes);
+  else
+    chunks.json.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   std::vector<std::string> warnings, inputFiles{path};
   prevalidate(path, chunks.json, dirs, isGlb ? chunks.binChunkSize : -1, warnings, inputFiles);
 

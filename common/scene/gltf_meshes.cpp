@@ -25,7 +25,8 @@ void checkTriangleBudget(const Loader& L, const std::vector<Instance>& instances
     for (const auto& prim : model.meshes[m].primitives) {
       if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) continue;
       uint64_t n = 0;
-      if (prim.indices >= 0) n = L.accessor(prim.indices, "mesh " + std::to_string(m) + " indices").count;
+      if (prim.indices >= 0)
+        n = L.accessor(prim.indices, "mesh " + std::to_string(m) + " indices").count;
       else if (auto it = prim.attributes.find("POSITION"); it != prim.attributes.end())
         n = L.accessor(it->second, "mesh " + std::to_string(m) + " POSITION").count;
       triangles += n / 3;
@@ -73,7 +74,8 @@ void MeshReader::appendMesh(const Instance& inst) {
     L_.warnings.push_back(nodeName(L_, inst.node) + ": skinning is ignored (the bind pose is drawn)");
     warnedSkin_ = true;
   }
-  if (std::abs(det) == 0.0) L_.warnings.push_back(nodeName(L_, inst.node) + ": its transform is singular (the mesh collapses)");
+  if (std::abs(det) == 0.0)
+    L_.warnings.push_back(nodeName(L_, inst.node) + ": its transform is singular (the mesh collapses)");
   const tinygltf::Mesh& mesh = L_.model.meshes[node.mesh];
   for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) appendPrimitive(mesh.primitives[pi], node.mesh, pi, at);
 }
@@ -87,7 +89,8 @@ bool MeshReader::usable(const tinygltf::Primitive& prim, int mesh, const std::st
   const int mode = prim.mode == -1 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
   if (mode != TINYGLTF_MODE_TRIANGLES) {
     if (warnedModes_.insert({mesh, mode}).second) {
-      static const char* names[] = {"POINTS", "LINES", "LINE_LOOP", "LINE_STRIP", "TRIANGLES", "TRIANGLE_STRIP", "TRIANGLE_FAN"};
+      static const char* names[] = {"POINTS",    "LINES",          "LINE_LOOP",   "LINE_STRIP",
+                                    "TRIANGLES", "TRIANGLE_STRIP", "TRIANGLE_FAN"};
       L_.warnings.push_back(what + ": mode " + (mode >= 0 && mode <= 6 ? names[mode] : std::to_string(mode)) +
                             " is not supported (only TRIANGLES): skipped");
     }
@@ -109,8 +112,8 @@ void MeshReader::readAttributes(const tinygltf::Primitive& prim, const std::stri
   const int position = prim.attributes.at("POSITION");
   const size_t declared = L_.accessor(position, what + " POSITION").count;
   for (const char* name : {"NORMAL", "TEXCOORD_0"})
-    if (auto it = prim.attributes.find(name); it != prim.attributes.end() &&
-                                              L_.accessor(it->second, what + " " + name).count != declared)
+    if (auto it = prim.attributes.find(name);
+        it != prim.attributes.end() && L_.accessor(it->second, what + " " + name).count != declared)
       L_.fail(what + ": " + name + " has " + std::to_string(L_.accessor(it->second, what).count) +
               " elements but POSITION has " + std::to_string(declared));
   p.pos = L_.readFloats(position, 3, false, what + " POSITION");
@@ -133,7 +136,8 @@ void MeshReader::readAttributes(const tinygltf::Primitive& prim, const std::stri
 void MeshReader::readTriangleIndices(const tinygltf::Primitive& prim, const std::string& what, Primitive& p) const {
   if (prim.indices < 0) {
     if (p.vertexCount % 3 != 0)
-      L_.fail(what + ": " + std::to_string(p.vertexCount) + " vertices (non-indexed) is not a multiple of 3 (TRIANGLES)");
+      L_.fail(what + ": " + std::to_string(p.vertexCount) +
+              " vertices (non-indexed) is not a multiple of 3 (TRIANGLES)");
     p.idx.resize(p.vertexCount);
     for (size_t k = 0; k < p.vertexCount; ++k) p.idx[k] = static_cast<uint32_t>(k);
     return;
@@ -172,8 +176,10 @@ void MeshReader::appendPrimitive(const tinygltf::Primitive& prim, int mesh, size
   p.material = materialIndex(prim.material, p.what);
   if (scene_.positions.size() + (p.nrm.empty() ? p.idx.size() : p.vertexCount) > UINT32_MAX)
     L_.fail("the scene has more than 2^32 vertices");
-  if (!p.nrm.empty()) appendSmooth(p, at);
-  else appendFlat(p, at);
+  if (!p.nrm.empty())
+    appendSmooth(p, at);
+  else
+    appendFlat(p, at);
 }
 
 glm::vec3 MeshReader::worldPosition(const Primitive& p, const Placement& at, uint32_t v) const {
@@ -182,8 +188,9 @@ glm::vec3 MeshReader::worldPosition(const Primitive& p, const Placement& at, uin
     if (!(std::fabs(pw[c]) <= kMaxWorldCoordinate)) {
       char where[96];
       std::snprintf(where, sizeof where, "(%g, %g, %g)", pw.x, pw.y, pw.z);
-      L_.fail(p.what + ": a vertex lies at " + where + " after its node transforms, beyond the +-1e16 rsmref "
-                       "can trace (the scene's units or a node's scale are wrong)");
+      L_.fail(p.what + ": a vertex lies at " + where +
+              " after its node transforms, beyond the +-1e16 rsmref "
+              "can trace (the scene's units or a node's scale are wrong)");
     }
   return glm::vec3(pw);
 }

@@ -24,7 +24,8 @@ SceneRoots sceneRoots(const Loader& L) {
   if (!model.scenes.empty()) {
     r.sceneIndex = model.defaultScene >= 0 ? model.defaultScene : 0;
     if (static_cast<size_t>(r.sceneIndex) >= model.scenes.size())
-      L.fail("'scene' = " + std::to_string(r.sceneIndex) + " but the file has " + countOf(model.scenes.size(), "scenes"));
+      L.fail("'scene' = " + std::to_string(r.sceneIndex) + " but the file has " +
+             countOf(model.scenes.size(), "scenes"));
     r.roots = model.scenes[r.sceneIndex].nodes;
   } else if (!model.nodes.empty()) {
     std::vector<bool> isChild(model.nodes.size(), false);
@@ -76,7 +77,8 @@ void checkNodeGraph(const Loader& L, const SceneRoots& r) {
       L.fail("scene " + std::to_string(r.sceneIndex) + " refers to node " + std::to_string(root) +
              ", but the file has " + countOf(nodeCount, "nodes"));
     if (parent[root] >= 0)
-      L.fail("node " + std::to_string(root) + " is a scene root and also a child of node " + std::to_string(parent[root]));
+      L.fail("node " + std::to_string(root) + " is a scene root and also a child of node " +
+             std::to_string(parent[root]));
     if (!seen.insert(root).second)
       L.fail("node " + std::to_string(root) + " is listed twice in scene " + std::to_string(r.sceneIndex));
   }
@@ -107,7 +109,8 @@ glm::dmat4 localTransform(const Loader& L, const tinygltf::Node& node, int index
     glm::dquat q(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);  // glTF stores x,y,z,w
     const double len = glm::length(q);
     if (len < 1e-12) L.fail(what + " 'rotation' is a zero quaternion");
-    if (std::abs(len - 1.0) > 1e-3) L.warnings.push_back(what + ": rotation quaternion is not unit length (normalised)");
+    if (std::abs(len - 1.0) > 1e-3)
+      L.warnings.push_back(what + ": rotation quaternion is not unit length (normalised)");
     m = m * glm::mat4_cast(q / len);
   }
   if (!node.scale.empty()) {
@@ -158,7 +161,8 @@ void readCamera(const Loader& L, const Instance& inst, Scene& scene) {
            countOf(model.cameras.size(), "cameras"));
   const tinygltf::Camera& gc = model.cameras[index];
   if (gc.type != "perspective") {
-    L.warnings.push_back("camera " + std::to_string(index) + ": type '" + gc.type + "' is not supported (only perspective): skipped");
+    L.warnings.push_back("camera " + std::to_string(index) + ": type '" + gc.type +
+                         "' is not supported (only perspective): skipped");
     return;
   }
   const auto& pc = gc.perspective;
@@ -230,7 +234,8 @@ void readLight(const Loader& L, const Instance& inst, Scene& scene) {
   const tinygltf::Light& gl = L.model.lights[li];
   const std::string what = "light " + std::to_string(li) + (gl.name.empty() ? "" : " '" + gl.name + "'");
   if (gl.type != "spot" && gl.type != "directional") {
-    L.warnings.push_back(what + ": type '" + gl.type + "' is not supported (an RSM needs a spot or directional light): skipped");
+    L.warnings.push_back(what + ": type '" + gl.type +
+                         "' is not supported (an RSM needs a spot or directional light): skipped");
     return;
   }
   Light l;
@@ -281,7 +286,8 @@ void readMitsubaSun(const Loader& L, int sceneIndex, Scene& scene) {
     l.intensity = 1.0f;
     scene.lights.push_back(l);
     L.warnings.push_back("no KHR_lights_punctual light: using the Mitsuba sun direction from scenes[" +
-                         std::to_string(sceneIndex) + "].extras as a directional light of 1 W/m² (set the intensity in a setup file)");
+                         std::to_string(sceneIndex) +
+                         "].extras as a directional light of 1 W/m² (set the intensity in a setup file)");
     return;
   }
 }

@@ -23,9 +23,12 @@ namespace fs = std::filesystem;
 
 WrapMode wrapMode(int gl) {
   switch (gl) {
-    case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return WrapMode::ClampToEdge;
-    case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return WrapMode::MirroredRepeat;
-    default: return WrapMode::Repeat;
+    case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE:
+      return WrapMode::ClampToEdge;
+    case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT:
+      return WrapMode::MirroredRepeat;
+    default:
+      return WrapMode::Repeat;
   }
 }
 
@@ -125,9 +128,11 @@ void fillTexels(Texture& t, const std::vector<float>& raw, int nc, bool eightBit
 // Decodes an encoded image to linear RGBA; colour channels through the sRGB EOTF, alpha kept linear.
 Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, const tinygltf::Image& image,
                       int imageIndex, int64_t& pixelBudgetLeft, int64_t pixelBudget) {
-  const std::string what = "image " + std::to_string(imageIndex) + (image.uri.empty() ? "" : " ('" + shownUri(image.uri) + "')");
+  const std::string what =
+      "image " + std::to_string(imageIndex) + (image.uri.empty() ? "" : " ('" + shownUri(image.uri) + "')");
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0)
-    if (const std::string problem = pngContainerProblem(bytes.data(), bytes.size()); !problem.empty()) L.fail(what + " " + problem);
+    if (const std::string problem = pngContainerProblem(bytes.data(), bytes.size()); !problem.empty())
+      L.fail(what + " " + problem);
   OIIO::Filesystem::IOMemReader reader(const_cast<unsigned char*>(bytes.data()), bytes.size());
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // PNG alpha must not be premultiplied into the colour
@@ -209,7 +214,8 @@ Material readMaterialFactors(const Loader& L, const tinygltf::Material& gm, size
   }
   if (f[0] < 0 || f[1] < 0 || f[2] < 0 || f[0] > 1 || f[1] > 1 || f[2] > 1)
     L.warnings.push_back(what + ": baseColorFactor outside [0, 1] (albedo > 1 does not conserve energy)");
-  if (gm.alphaMode == "MASK") m.alphaMode = AlphaMode::Mask;
+  if (gm.alphaMode == "MASK")
+    m.alphaMode = AlphaMode::Mask;
   else if (gm.alphaMode == "BLEND") {
     m.alphaMode = AlphaMode::Blend;
     L.warnings.push_back(what + ": alphaMode BLEND is treated as opaque");
@@ -235,8 +241,11 @@ void readMaterials(const Loader& L, const EncodedImages& images, int64_t maxText
       if (static_cast<size_t>(bct.index) >= model.textures.size())
         L.fail(what + " refers to texture " + std::to_string(bct.index) + ", but the file has " +
                countOf(model.textures.size(), "textures"));
-      if (bct.texCoord != 0) L.warnings.push_back(what + ": baseColorTexture uses TEXCOORD_" + std::to_string(bct.texCoord) + "; TEXCOORD_0 is used instead");
-      if (bct.extensions.count("KHR_texture_transform")) L.warnings.push_back(what + ": KHR_texture_transform is ignored");
+      if (bct.texCoord != 0)
+        L.warnings.push_back(what + ": baseColorTexture uses TEXCOORD_" + std::to_string(bct.texCoord) +
+                             "; TEXCOORD_0 is used instead");
+      if (bct.extensions.count("KHR_texture_transform"))
+        L.warnings.push_back(what + ": KHR_texture_transform is ignored");
       if (const int slot = textureSlot(L, images, bct.index, what, ts, scene); slot >= 0) m.baseColorTexture = slot;
     }
     scene.materials.push_back(std::move(m));

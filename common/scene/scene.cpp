@@ -43,7 +43,7 @@ glm::vec4 sampleBilinear(const Texture& texture, glm::vec2 uv) {
   const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
   // Wrapped coordinates of the two columns and rows; every wrap mode maps 0 ≤ i < n to i, so the common case
   // of a footprint inside the texture needs no wrapping (no integer divisions).
-  auto wrapPair = [](int i0, int n, WrapMode mode, int (&out)[2]) {
+  auto wrapPair = [](int i0, int n, WrapMode mode, int(&out)[2]) {
     const bool inside = i0 >= 0 && i0 + 1 < n;
     out[0] = inside ? i0 : wrapCoordinate(i0, n, mode);
     out[1] = inside ? i0 + 1 : wrapCoordinate(i0 + 1, n, mode);

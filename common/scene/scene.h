@@ -49,13 +49,13 @@ enum class LightType { Spot, Directional };
 struct Light {
   std::string name;
   LightType type = LightType::Spot;
-  glm::vec3 position{0.0f};          // world, spot only
+  glm::vec3 position{0.0f};                // world, spot only
   glm::vec3 direction{0.0f, -1.0f, 0.0f};  // world, unit: the direction the light travels
   glm::vec3 color{1.0f};
   // Spot: radiant intensity on the axis, W/sr. Directional: irradiance on a surface facing the light, W/m².
   float intensity = 1.0f;
-  float innerConeAngle = 0.0f;              // radians, spot only (glTF default 0)
-  float outerConeAngle = 0.78539816339f;    // radians, spot only (glTF default π/4)
+  float innerConeAngle = 0.0f;            // radians, spot only (glTF default 0)
+  float outerConeAngle = 0.78539816339f;  // radians, spot only (glTF default π/4)
   // Directional only: half-extent of the orthographic RSM frustum in world units (0 = fit the scene bounds).
   float orthoHalfExtent = 0.0f;
 };
@@ -92,9 +92,9 @@ struct Scene {
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;
   std::vector<glm::vec2> texcoords;
-  std::vector<uint32_t> indices;            // 3 per triangle, into the vertex arrays
-  std::vector<uint32_t> triangleMaterial;   // one per triangle, into materials
-  std::vector<Material> materials;          // never empty once loaded (a default white material is added)
+  std::vector<uint32_t> indices;           // 3 per triangle, into the vertex arrays
+  std::vector<uint32_t> triangleMaterial;  // one per triangle, into materials
+  std::vector<Material> materials;         // never empty once loaded (a default white material is added)
   std::vector<Texture> textures;
   std::vector<Light> lights;
   std::vector<Camera> cameras;

@@ -5,8 +5,9 @@ namespace rsmref {
 nlohmann::json vec3ToJson(const glm::vec3& v) { return nlohmann::json::array({v.x, v.y, v.z}); }
 
 nlohmann::json cameraToJson(const Camera& c) {
-  return {{"eye", vec3ToJson(c.eye)}, {"target", vec3ToJson(c.target)}, {"up", vec3ToJson(c.up)},
-          {"yfov", c.yfov},           {"width", c.width},               {"height", c.height},
+  return {{"eye", vec3ToJson(c.eye)}, {"target", vec3ToJson(c.target)},
+          {"up", vec3ToJson(c.up)},   {"yfov", c.yfov},
+          {"width", c.width},         {"height", c.height},
           {"znear", c.znear},         {"zfar", c.zfar}};
 }
 

@@ -72,7 +72,8 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
     if (what.find("] ") != std::string::npos) what = what.substr(what.find("] ") + 2);
     throw InputError(file, "not valid JSON: " + what.substr(0, what.find('\n')));
   }
-  if (!root.is_object()) throw InputError(file, "a setup file is a JSON object ({\"camera\": {...}, \"light\": {...}})");
+  if (!root.is_object())
+    throw InputError(file, "a setup file is a JSON object ({\"camera\": {...}, \"light\": {...}})");
   rejectUnknownKeys(file, root, "", {"description", "camera", "light"});
   SetupOverrides o;
   o.source = file;
@@ -84,12 +85,18 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
     CameraOverrides& co = o.camera;
     for (auto it = c->begin(); it != c->end(); ++it) {
       const std::string k = it.key(), field = "camera." + k;
-      if (k == "eye") co.eye = r.vec3(*it, field);
-      else if (k == "target") co.target = r.vec3(*it, field);
-      else if (k == "up") co.up = r.vec3(*it, field);
-      else if (k == "yfov") co.yfovDegrees = r.finiteFloat(*it, field);
-      else if (k == "znear") co.znear = r.finiteFloat(*it, field);
-      else if (k == "zfar") co.zfar = r.finiteFloat(*it, field);
+      if (k == "eye")
+        co.eye = r.vec3(*it, field);
+      else if (k == "target")
+        co.target = r.vec3(*it, field);
+      else if (k == "up")
+        co.up = r.vec3(*it, field);
+      else if (k == "yfov")
+        co.yfovDegrees = r.finiteFloat(*it, field);
+      else if (k == "znear")
+        co.znear = r.finiteFloat(*it, field);
+      else if (k == "zfar")
+        co.zfar = r.finiteFloat(*it, field);
       else if (k == "resolution") {
         if (!it->is_array() || it->size() != 2) r.fail(field, "must be [width, height]", *it);
         co.width = positiveInt(r, (*it)[0], "camera.resolution[0]");
@@ -100,21 +107,31 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
   if (auto l = root.find("light"); l != root.end()) {
     r.object(*l, "light");
     rejectUnknownKeys(file, *l, "light.",
-                      {"name", "type", "position", "direction", "target", "innerCone", "outerCone", "intensity", "color",
-                       "orthoHalfExtent"});
+                      {"name", "type", "position", "direction", "target", "innerCone", "outerCone", "intensity",
+                       "color", "orthoHalfExtent"});
     LightOverrides& lo = o.light;
     for (auto it = l->begin(); it != l->end(); ++it) {
       const std::string k = it.key(), field = "light." + k;
-      if (k == "name") lo.name = r.string(*it, field);
-      else if (k == "type") lo.type = r.enumeration(*it, field, kLightTypeNames);
-      else if (k == "position") lo.position = r.vec3(*it, field);
-      else if (k == "direction") lo.direction = r.vec3(*it, field);
-      else if (k == "target") lo.target = r.vec3(*it, field);
-      else if (k == "color") lo.color = r.vec3(*it, field);
-      else if (k == "innerCone") lo.innerConeDegrees = r.finiteFloat(*it, field);
-      else if (k == "outerCone") lo.outerConeDegrees = r.finiteFloat(*it, field);
-      else if (k == "intensity") lo.intensity = r.finiteFloat(*it, field);
-      else if (k == "orthoHalfExtent") lo.orthoHalfExtent = r.finiteFloat(*it, field);
+      if (k == "name")
+        lo.name = r.string(*it, field);
+      else if (k == "type")
+        lo.type = r.enumeration(*it, field, kLightTypeNames);
+      else if (k == "position")
+        lo.position = r.vec3(*it, field);
+      else if (k == "direction")
+        lo.direction = r.vec3(*it, field);
+      else if (k == "target")
+        lo.target = r.vec3(*it, field);
+      else if (k == "color")
+        lo.color = r.vec3(*it, field);
+      else if (k == "innerCone")
+        lo.innerConeDegrees = r.finiteFloat(*it, field);
+      else if (k == "outerCone")
+        lo.outerConeDegrees = r.finiteFloat(*it, field);
+      else if (k == "intensity")
+        lo.intensity = r.finiteFloat(*it, field);
+      else if (k == "orthoHalfExtent")
+        lo.orthoHalfExtent = r.finiteFloat(*it, field);
     }
     if (lo.direction && lo.target) throw InputError(file, "'light' gives both 'direction' and 'target': give one");
   }
@@ -205,7 +222,8 @@ Camera resolveCamera(const Scene& scene, const CameraOverrides& o, std::string* 
   if (!(glm::length(view) > 0)) throw Error("camera eye and target coincide " + describeVec(c.eye));
   if (!(glm::length(c.up) > 0)) throw Error("camera up is the zero vector");
   const glm::vec3 side = glm::cross(glm::normalize(view), glm::normalize(c.up));
-  if (!(glm::length(side) > 1e-6f)) throw Error("camera up " + describeVec(c.up) + " is parallel to the view direction");
+  if (!(glm::length(side) > 1e-6f))
+    throw Error("camera up " + describeVec(c.up) + " is parallel to the view direction");
   c.up = glm::normalize(c.up);
   if (source) *source = src;
   return c;
@@ -230,12 +248,15 @@ Light resolveLight(const Scene& scene, const LightOverrides& o, std::string* sou
     src = "setup";
     if (!o.type) throw Error("light: 'type' (spot or directional) is required when the glTF has no light");
     if (!o.intensity)
-      throw Error("light: 'intensity' (W/sr for a spot light, W/m² for a directional one) is required when the glTF has no light");
+      throw Error(
+          "light: 'intensity' (W/sr for a spot light, W/m² for a directional one) is required when the glTF has no "
+          "light");
   }
   const LightType baseType = l.type;
   if (o.name) l.name = *o.name;
   if (o.type) l.type = *o.type;
-  if (o.position) l.position = *o.position;
+  if (o.position)
+    l.position = *o.position;
   else if (l.type == LightType::Spot && (!haveBase || baseType != LightType::Spot))
     throw Error("light: a spot light needs a 'position'");
   if (o.direction) {
@@ -297,7 +318,8 @@ std::string resolveScenePath(const std::string& pathOrFolder) {
   std::vector<std::string> found = candidates(p);
   if (found.empty() && fs::is_directory(p / "gltf", ec)) found = candidates(p / "gltf");
   if (found.size() == 1) return found[0];
-  if (found.empty()) throw InputError(pathOrFolder, "the folder holds no .gltf or .glb file (nor does a gltf/ subfolder)");
+  if (found.empty())
+    throw InputError(pathOrFolder, "the folder holds no .gltf or .glb file (nor does a gltf/ subfolder)");
   std::string names;
   for (const auto& f : found) names += (names.empty() ? "" : ", ") + fs::path(f).filename().string();
   throw InputError(pathOrFolder, "the folder holds " + std::to_string(found.size()) + " scene files (" + names +

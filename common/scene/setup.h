@@ -26,7 +26,7 @@ struct LightOverrides {
   std::optional<glm::vec3> direction;  // the direction the light travels (world)
   std::optional<glm::vec3> target;     // alternative to direction: direction = normalize(target - position)
   std::optional<float> innerConeDegrees, outerConeDegrees;
-  std::optional<float> intensity;      // W/sr (spot) or W/m² (directional)
+  std::optional<float> intensity;  // W/sr (spot) or W/m² (directional)
   std::optional<glm::vec3> color;
   std::optional<float> orthoHalfExtent;
   std::optional<std::string> name;

@@ -45,9 +45,12 @@ struct DrawRange {
 // surface.glsl's wrap codes (the shader filters itself).
 int wrapIndex(WrapMode m) {
   switch (m) {
-    case WrapMode::ClampToEdge: return 1;
-    case WrapMode::MirroredRepeat: return 2;
-    default: return 0;
+    case WrapMode::ClampToEdge:
+      return 1;
+    case WrapMode::MirroredRepeat:
+      return 2;
+    default:
+      return 0;
   }
 }
 
@@ -134,8 +137,10 @@ struct GlPipeline::State {
     glCullFace(GL_BACK);
     for (const DrawRange& d : draws) {
       const Material& m = scene.materials[d.material];
-      if (cullBackFaces && !m.doubleSided) glEnable(GL_CULL_FACE);
-      else glDisable(GL_CULL_FACE);
+      if (cullBackFaces && !m.doubleSided)
+        glEnable(GL_CULL_FACE);
+      else
+        glDisable(GL_CULL_FACE);
       glProgramUniform4fv(program.id(), program.uniform("baseColorFactor"), 1, glm::value_ptr(m.baseColorFactor));
       const bool textured = m.baseColorTexture >= 0 && m.baseColorTexture < static_cast<int>(materialTextures.size());
       glProgramUniform1i(program.id(), program.uniform("hasBaseColorTexture"), textured ? 1 : 0);
@@ -169,7 +174,8 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
   if (eo.paths < 1 || eo.paths > 4096 || eo.samplesPerPath < 1 || eo.samplesPerPath > 4096)
     throw Error("rsmref-gl: --paths and --samples-per-path must be in [1, 4096]");
   if (!(eo.rmax > 0.0f && eo.rmax <= 4.0f)) throw Error("rsmref-gl: --rmax must be in (0, 4]");
-  if (!(eo.indirectScale > 0.0f && eo.indirectScale <= 1.0f)) throw Error("rsmref-gl: --indirect-scale must be in (0, 1]");
+  if (!(eo.indirectScale > 0.0f && eo.indirectScale <= 1.0f))
+    throw Error("rsmref-gl: --indirect-scale must be in (0, 1]");
   if (const std::string problem = blurSizeProblem(params.blur.size); !problem.empty())
     throw Error("rsmref-gl: --blur-size " + problem);
   if (params.shadowKernel < 1 || params.shadowKernel > kMaxShadowKernel)
@@ -241,7 +247,8 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
   const std::string allDefines = defines + (params.fp16 ? "\n#define RSMREF_FP16 1\n" : "\n");
   const ShaderSource header = shaderSource("common.glsl");
   const ShaderSource vert = shaderSource("geometry.vert");
-  s.rsmProgram = Program({{GL_VERTEX_SHADER, vert}, {GL_FRAGMENT_SHADER, shaderSource("rsm.frag")}}, allDefines, header);
+  s.rsmProgram =
+      Program({{GL_VERTEX_SHADER, vert}, {GL_FRAGMENT_SHADER, shaderSource("rsm.frag")}}, allDefines, header);
   s.gbufferProgram =
       Program({{GL_VERTEX_SHADER, vert}, {GL_FRAGMENT_SHADER, shaderSource("gbuffer.frag")}}, allDefines, header);
   s.samplingProgram = Program({{GL_COMPUTE_SHADER, shaderSource("sampling.comp")}}, allDefines, header);
@@ -348,8 +355,8 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
   setInt(bp, "radius", radius);
   glProgramUniform1fv(bp.id(), bp.uniform("spatialWeights"), static_cast<GLsizei>(spatial.size()), spatial.data());
   setFloat(bp, "depthTolerance", bo.depthTolerance);
-  const bool integral = std::floor(bo.normalExponent) == bo.normalExponent && bo.normalExponent >= 0.0f &&
-                        bo.normalExponent <= 64.0f;
+  const bool integral =
+      std::floor(bo.normalExponent) == bo.normalExponent && bo.normalExponent >= 0.0f && bo.normalExponent <= 64.0f;
   setInt(bp, "normalExponent", integral ? static_cast<int>(bo.normalExponent) : -1);
   setFloat(bp, "normalExponentReal", bo.normalExponent);
   checkGlError("pipeline set-up");

@@ -9,10 +9,14 @@ namespace {
 
 const char* stageName(GLenum type) {
   switch (type) {
-    case GL_VERTEX_SHADER: return "vertex";
-    case GL_FRAGMENT_SHADER: return "fragment";
-    case GL_COMPUTE_SHADER: return "compute";
-    default: return "shader";
+    case GL_VERTEX_SHADER:
+      return "vertex";
+    case GL_FRAGMENT_SHADER:
+      return "fragment";
+    case GL_COMPUTE_SHADER:
+      return "compute";
+    default:
+      return "shader";
   }
 }
 
@@ -77,7 +81,8 @@ Program& Program::operator=(Program&& o) noexcept {
   return *this;
 }
 
-Texture::Texture(int width, int height, GLenum internalFormat) : width_(width), height_(height), format_(internalFormat) {
+Texture::Texture(int width, int height, GLenum internalFormat)
+    : width_(width), height_(height), format_(internalFormat) {
   glCreateTextures(GL_TEXTURE_2D, 1, &id_);
   glTextureStorage2D(id_, 1, internalFormat, width, height);
   glTextureParameteri(id_, GL_TEXTURE_MIN_FILTER, GL_NEAREST);

@@ -26,7 +26,6 @@
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
 
-
 namespace {
 
 using namespace rsmref;
@@ -40,8 +39,9 @@ double median(std::vector<double> v) {
 }
 
 int run(int argc, char** argv) {
-  CLI::App app{"rsmref-gl: the thesis's RSM pipeline with the micro linear buffer in OpenGL 4.3/GLSL, headless\n"
-               "(EGL). Dumps every stage for `rsmref validate` and times the passes (thesis Table 5.3)."};
+  CLI::App app{
+      "rsmref-gl: the thesis's RSM pipeline with the micro linear buffer in OpenGL 4.3/GLSL, headless\n"
+      "(EGL). Dumps every stage for `rsmref validate` and times the passes (thesis Table 5.3)."};
   app.set_version_flag("--version", versionString());
   cli::SceneOptions sceneOptions;
   cli::RasterOptions raster;
@@ -123,8 +123,11 @@ int run(int argc, char** argv) {
   if (!dumpDir.empty()) {
     const GoldenStages stages = pipeline.readStages();
     nlohmann::json manifest = writeGoldenSet(dumpDir, stages, p, ls.scenePath, ls.camera, ls.light);
-    manifest["port"] = {{"name", "rsmref-gl"}, {"renderer", context.renderer()}, {"glVersion", context.version()},
-                        {"eglPlatform", context.platform()}, {"fault", fault ? fault->name : ""}};
+    manifest["port"] = {{"name", "rsmref-gl"},
+                        {"renderer", context.renderer()},
+                        {"glVersion", context.version()},
+                        {"eglPlatform", context.platform()},
+                        {"fault", fault ? fault->name : ""}};
     writeTextFileAtomic((fs::path(dumpDir) / kGoldenManifestName).string(), manifest.dump(2) + "\n");
   }
 
@@ -154,8 +157,11 @@ int run(int argc, char** argv) {
     j["renderer"] = context.renderer();
     j["glVersion"] = context.version();
     j["frames"] = frames;
-    j["medianMs"] = {{"rsm", median(rsm)}, {"gbuffer", median(gbuf)}, {"sampling", median(samp)},
-                     {"post", median(post)}, {"total", mt}};
+    j["medianMs"] = {{"rsm", median(rsm)},
+                     {"gbuffer", median(gbuf)},
+                     {"sampling", median(samp)},
+                     {"post", median(post)},
+                     {"total", mt}};
     j["perFrameMs"] = {{"rsm", rsm}, {"gbuffer", gbuf}, {"sampling", samp}, {"post", post}};
     j["rsmSize"] = p.rsmSize;
     j["width"] = ls.camera.width;

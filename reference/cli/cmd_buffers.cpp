@@ -99,7 +99,8 @@ void runBuffers(const BuffersOptions& o) {
     image.strings[channels::kAttrScene] = loaded.scenePath;
     image.strings[channels::kAttrParams] = paramsText;
   };
-  Image rsmImage = rsmToImage(rsm), gbufferImage = gbufferToImage(gbuffer), directImage = directToImage(gbuffer, eDir, lDir);
+  Image rsmImage = rsmToImage(rsm), gbufferImage = gbufferToImage(gbuffer),
+        directImage = directToImage(gbuffer, eDir, lDir);
   // The light's matrices in every file, so a port's dump of any one buffer can be reprojected.
   for (Image* image : {&gbufferImage, &directImage}) {
     image->matrices[channels::kAttrLightFromWorld] = rsm.view.lightFromWorld;

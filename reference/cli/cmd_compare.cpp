@@ -1,6 +1,7 @@
 // rsmref compare TEST REF -o DIR: metrics, FLIP, error maps, light-leak measures, report.json and a
-// self-contained report.html (docs/compare.md). Inputs: OpenEXR, PNG, JPEG, TIFF, Radiance HDR. Exit codes: 0 compared, 3 the images differ in size or lack a
-// compared channel (like idiff), 4 an input cannot be read, 1 any other failure (e.g. an output over an input).
+// self-contained report.html (docs/compare.md). Inputs: OpenEXR, PNG, JPEG, TIFF, Radiance HDR. Exit codes: 0 compared,
+// 3 the images differ in size or lack a compared channel (like idiff), 4 an input cannot be read, 1 any other failure
+// (e.g. an output over an input).
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -107,10 +108,11 @@ void registerCompare(CLI::App& app, int& exitCode) {
                   "channel; each image its own), a base name (E_ind, L_ind, final: its .R/.G/.B) or a "
                   "comma-separated list of channel names (R,G,B or X.R,X.G,X.B is a colour triplet)")
       ->capture_default_str();
-  CLI::Option* maskOption = cmd->add_option("--mask-channel", args->options.maskChannel,
-                  "validity mask channel (a pixel counts where both images' masks are 1 or a mask is absent; "
-                  "\"\" = all pixels)")
-      ->capture_default_str();
+  CLI::Option* maskOption =
+      cmd->add_option("--mask-channel", args->options.maskChannel,
+                      "validity mask channel (a pixel counts where both images' masks are 1 or a mask is absent; "
+                      "\"\" = all pixels)")
+          ->capture_default_str();
   cmd->add_option("--threshold", args->options.shadowThreshold,
                   "indirect-shadow threshold on the reference's V_ind = E_ind / E_ind_novis (luminance)")
       ->capture_default_str();

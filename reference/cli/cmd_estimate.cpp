@@ -111,15 +111,17 @@ EstimateRun optionsOf(const EstimateArgs& a) {
 void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
   MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);
   const double s = std::max(0.0f, o.indirectScale);
-  m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s), kBytesPerIndirectPixel);
+  m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s),
+        kBytesPerIndirectPixel);
   m.require("estimate");
 }
 
 // "OUT: mlb estimate of SCENE, 64x64 (indirect 32x32), sampling 1.2 ms, ...": what the command prints.
 std::string summaryLine(const EstimateArgs& a, const EstimateRun& r, const LoadedScene& loaded, const GBuffer& gbuffer,
                         const IndirectBuffer& indirect) {
-  const char* format = "%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
-                       "%llu samples retrieved, %llu occluded";
+  const char* format =
+      "%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
+      "%llu samples retrieved, %llu occluded";
   auto print = [&](char* out, size_t size) {
     return std::snprintf(out, size, format, a.output.c_str(), a.methods.method.c_str(), loaded.scenePath.c_str(),
                          gbuffer.width, gbuffer.height, indirect.width, indirect.height, r.tSampling * 1e3,
@@ -176,8 +178,9 @@ std::string runEstimate(const EstimateArgs& a) {
 
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
   CLI::App* cmd = app.add_subcommand(
-      "estimate", "The thesis's estimators on the CPU: original RSM, the radial pattern (Algorithm 1) and the "
-                  "micro linear buffer (Algorithms 2, 3, 5+6), with upsampling, edge-aware blur and composition");
+      "estimate",
+      "The thesis's estimators on the CPU: original RSM, the radial pattern (Algorithm 1) and the "
+      "micro linear buffer (Algorithms 2, 3, 5+6), with upsampling, edge-aware blur and composition");
   addSceneOptions(*cmd, a.scene);
   cmd->add_option("-o,--output", a.output, "Output OpenEXR file")->required();
   addRasterOptions(*cmd, a.raster);

@@ -40,7 +40,8 @@ struct GoldenArgs {
 // (docs/port-contract.md §18).
 void writeSeeds(const std::string& dir, const LoadedScene& loaded, const GoldenParams& params, int count,
                 nlohmann::json& manifest) {
-  const GoldenSeedSet set = renderGoldenSeedSet(loaded.scene, loaded.camera, loaded.light, params, params.estimate.seed, count);
+  const GoldenSeedSet set =
+      renderGoldenSeedSet(loaded.scene, loaded.camera, loaded.light, params, params.estimate.seed, count);
   writeExr((fs::path(dir) / analysis::kGoldenSeedsFile).string(), set.stats, PixelType::Float);
   manifest["files"][analysis::kGoldenSeedsFile] = goldenFileEntry(set.stats, PixelType::Float);
   manifest["seeds"] = seedSetJson(set);
@@ -66,7 +67,8 @@ void run(GoldenArgs& a) {
   {
     MemoryEstimate m = pipelineMemory(loaded, params.rsmSize, kBytesPerCameraPixelGolden);
     const double s = std::max(0.0f, params.estimate.indirectScale);
-    m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s), kBytesPerIndirectPixel);
+    m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s),
+          kBytesPerIndirectPixel);
     m.require("golden");
   }
   {
@@ -78,8 +80,8 @@ void run(GoldenArgs& a) {
   const GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, params);
   nlohmann::json manifest = writeGoldenSet(a.outDir, stages, params, loaded.scenePath, loaded.camera, loaded.light);
   if (a.seeds > 0) writeSeeds(a.outDir, loaded, params, a.seeds, manifest);
-  std::printf("golden set of %s (%s) in %s\n", loaded.scenePath.c_str(), manifest["scene"]["hash"].get<std::string>().c_str(),
-              a.outDir.c_str());
+  std::printf("golden set of %s (%s) in %s\n", loaded.scenePath.c_str(),
+              manifest["scene"]["hash"].get<std::string>().c_str(), a.outDir.c_str());
   for (const auto& [name, f] : manifest["files"].items())
     std::printf("  %-17s %4dx%-4d %-5s %s\n", name.c_str(), f["width"].get<int>(), f["height"].get<int>(),
                 f["pixelType"].get<std::string>().c_str(), f["checksum"].get<std::string>().c_str());
@@ -87,9 +89,9 @@ void run(GoldenArgs& a) {
 
 void registerGolden(CLI::App& app, int& /*exitCode*/) {
   auto a = std::make_shared<GoldenArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "golden", "Write every stage of the CPU pipeline as golden files for validating a GPU port "
-                "(docs/port-contract.md); G-buffer size = --resolution, default 64x64");
+  CLI::App* cmd = app.add_subcommand("golden",
+                                     "Write every stage of the CPU pipeline as golden files for validating a GPU port "
+                                     "(docs/port-contract.md); G-buffer size = --resolution, default 64x64");
   addSceneOptions(*cmd, a->scene);
   cmd->add_option("-o,--output,--out", a->outDir, "Output folder (created)")->required();
   GoldenParams& p = a->params;

@@ -36,7 +36,9 @@ std::string vec4(const glm::vec4& v) {
 }
 nlohmann::json jvec(const glm::vec3& v) { return {v.x, v.y, v.z}; }
 
-const char* alphaName(AlphaMode m) { return m == AlphaMode::Mask ? "MASK" : m == AlphaMode::Blend ? "BLEND" : "OPAQUE"; }
+const char* alphaName(AlphaMode m) {
+  return m == AlphaMode::Mask ? "MASK" : m == AlphaMode::Blend ? "BLEND" : "OPAQUE";
+}
 const char* wrapName(WrapMode m) {
   return m == WrapMode::ClampToEdge ? "clamp" : m == WrapMode::MirroredRepeat ? "mirror" : "repeat";
 }
@@ -78,8 +80,14 @@ nlohmann::json lightJson(const Light& l) {
 }
 
 nlohmann::json cameraJson(const Camera& c) {
-  return {{"name", c.name},   {"eye", jvec(c.eye)},         {"target", jvec(c.target)}, {"up", jvec(c.up)},
-          {"yfovDegrees", c.yfov * kDeg}, {"resolution", {c.width, c.height}}, {"znear", c.znear}, {"zfar", c.zfar}};
+  return {{"name", c.name},
+          {"eye", jvec(c.eye)},
+          {"target", jvec(c.target)},
+          {"up", jvec(c.up)},
+          {"yfovDegrees", c.yfov * kDeg},
+          {"resolution", {c.width, c.height}},
+          {"znear", c.znear},
+          {"zfar", c.zfar}};
 }
 
 void runInfo(const InfoOptions& o) {
@@ -107,20 +115,25 @@ void runInfo(const InfoOptions& o) {
     j["scene"] = path;
     j["triangles"] = scene.triangleCount();
     j["vertices"] = scene.positions.size();
-    j["bounds"] = scene.bounds.empty() ? nlohmann::json(nullptr)
-                                       : nlohmann::json{{"lower", jvec(scene.bounds.lower)}, {"upper", jvec(scene.bounds.upper)}};
+    j["bounds"] = scene.bounds.empty()
+                      ? nlohmann::json(nullptr)
+                      : nlohmann::json{{"lower", jvec(scene.bounds.lower)}, {"upper", jvec(scene.bounds.upper)}};
     j["materials"] = nlohmann::json::array();
     for (const Material& m : scene.materials)
-      j["materials"].push_back({{"name", m.name},
-                                {"baseColorFactor", {m.baseColorFactor.x, m.baseColorFactor.y, m.baseColorFactor.z, m.baseColorFactor.w}},
-                                {"baseColorTexture", m.baseColorTexture},
-                                {"alphaMode", alphaName(m.alphaMode)},
-                                {"alphaCutoff", m.alphaCutoff},
-                                {"doubleSided", m.doubleSided}});
+      j["materials"].push_back(
+          {{"name", m.name},
+           {"baseColorFactor", {m.baseColorFactor.x, m.baseColorFactor.y, m.baseColorFactor.z, m.baseColorFactor.w}},
+           {"baseColorTexture", m.baseColorTexture},
+           {"alphaMode", alphaName(m.alphaMode)},
+           {"alphaCutoff", m.alphaCutoff},
+           {"doubleSided", m.doubleSided}});
     j["textures"] = nlohmann::json::array();
     for (const Texture& t : scene.textures)
-      j["textures"].push_back({{"name", t.name}, {"width", t.width}, {"height", t.height},
-                               {"wrapS", wrapName(t.wrapS)}, {"wrapT", wrapName(t.wrapT)}});
+      j["textures"].push_back({{"name", t.name},
+                               {"width", t.width},
+                               {"height", t.height},
+                               {"wrapS", wrapName(t.wrapS)},
+                               {"wrapT", wrapName(t.wrapT)}});
     j["lights"] = nlohmann::json::array();
     for (const Light& l : scene.lights) j["lights"].push_back(lightJson(l));
     j["cameras"] = nlohmann::json::array();
@@ -143,9 +156,11 @@ void runInfo(const InfoOptions& o) {
   s << "scene      " << path << "\n";
   s << "triangles  " << scene.triangleCount() << "\n";
   s << "vertices   " << scene.positions.size() << "\n";
-  if (scene.bounds.empty()) s << "bounds     (empty)\n";
-  else s << "bounds     " << vec(scene.bounds.lower) << " .. " << vec(scene.bounds.upper) << ", diagonal "
-         << vec(scene.bounds.diagonal()) << "\n";
+  if (scene.bounds.empty())
+    s << "bounds     (empty)\n";
+  else
+    s << "bounds     " << vec(scene.bounds.lower) << " .. " << vec(scene.bounds.upper) << ", diagonal "
+      << vec(scene.bounds.diagonal()) << "\n";
   s << "materials  " << scene.materials.size() << "\n";
   for (size_t i = 0; i < scene.materials.size(); ++i) {
     const Material& m = scene.materials[i];
@@ -168,14 +183,17 @@ void runInfo(const InfoOptions& o) {
   s << "warnings   " << scene.warnings.size() << "\n";
   for (const std::string& w : scene.warnings) s << "  - " << w << "\n";
   s << "uses camera " << describeCamera(camera) << "\n             from " << cameraSource << "\n";
-  if (light) s << "uses light  " << describeLight(*light) << "\n             from " << lightSource << "\n";
-  else s << "uses light  none: " << noLight << "\n";
+  if (light)
+    s << "uses light  " << describeLight(*light) << "\n             from " << lightSource << "\n";
+  else
+    s << "uses light  none: " << noLight << "\n";
   std::cout << s.str();
 }
 
 void registerInfo(CLI::App& app, int& /*exitCode*/) {
   auto opts = std::make_shared<InfoOptions>();
-  CLI::App* cmd = app.add_subcommand("info", "Load a scene and print what it holds and the camera/light commands would use");
+  CLI::App* cmd =
+      app.add_subcommand("info", "Load a scene and print what it holds and the camera/light commands would use");
   addSceneOptions(*cmd, opts->scene);
   cmd->add_flag("--json", opts->json, "Print machine-readable JSON instead of text");
   cmd->callback([opts]() { runInfo(*opts); });

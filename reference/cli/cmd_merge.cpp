@@ -36,7 +36,9 @@ void registerMerge(CLI::App& app, int& exitCode) {
   auto o = std::make_shared<MergeOptions>();
   CLI::App* cmd = app.add_subcommand(
       "merge", "Join the partial EXRs of `rsmref reference --tile i/N` (all N slices) into one reference image");
-  cmd->add_option("PARTS", o->parts, "The partial EXRs, one per slice, in any order")->required()->check(CLI::ExistingFile);
+  cmd->add_option("PARTS", o->parts, "The partial EXRs, one per slice, in any order")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", o->output, "Output EXR")->required();
   addMemoryOption(*cmd, o->maxMemory);
   cmd->callback([o, &exitCode]() {

@@ -58,7 +58,6 @@ struct ReferenceOptions {
   bool quiet = false;
 };
 
-
 GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   GatherOptions g;
   g.kernel = vplKernelFrom(o.kernel);
@@ -183,7 +182,8 @@ void run(const ReferenceOptions& o) {
   auto memory = [&] {
     MemoryEstimate m = pipelineMemory(loaded, o.raster.rsmSize, kBytesPerCameraPixelBuffers);
     // Each worker holds one tile's double-precision sums with and without visibility.
-    const int workers = std::max(1, o.scene.threads > 0 ? o.scene.threads : static_cast<int>(std::thread::hardware_concurrency()));
+    const int workers =
+        std::max(1, o.scene.threads > 0 ? o.scene.threads : static_cast<int>(std::thread::hardware_concurrency()));
     m.add("tiles in flight", double(o.tileSize) * o.tileSize * workers, 64);
     return m;
   };
@@ -219,8 +219,8 @@ void run(const ReferenceOptions& o) {
   params["camera"] = cameraToJson(loaded.camera);
   params["light"] = lightToJson(loaded.light);
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
-  const float epsilon = gatherOptions.rayEpsilon >= 0.0f ? gatherOptions.rayEpsilon
-                                                         : kAutoRayEpsilonScale * embree.sceneScale();
+  const float epsilon =
+      gatherOptions.rayEpsilon >= 0.0f ? gatherOptions.rayEpsilon : kAutoRayEpsilonScale * embree.sceneScale();
   params["gather"] = gatherParamsJson(gatherOptions, epsilon);
 
   if (!o.points.empty()) {
@@ -239,11 +239,16 @@ void run(const ReferenceOptions& o) {
     nlohmann::json head;
     head["version"] = versionString();
     head["params"] = params;
-    head["stats"] = {{"vpls", gather.vplCount()}, {"pairs", counters.pairs}, {"culled", counters.culled},
-                     {"raysCast", counters.raysCast}, {"raysOccluded", counters.raysOccluded}};
+    head["stats"] = {{"vpls", gather.vplCount()},
+                     {"pairs", counters.pairs},
+                     {"culled", counters.culled},
+                     {"raysCast", counters.raysCast},
+                     {"raysOccluded", counters.raysOccluded}};
     const std::string text = pointsJsonText(head, p, n, e, eNoVis);
-    if (o.output.empty()) std::cout << text;
-    else writeTextFileAtomic(o.output, text);
+    if (o.output.empty())
+      std::cout << text;
+    else
+      writeTextFileAtomic(o.output, text);
     return;
   }
 
@@ -267,7 +272,8 @@ void run(const ReferenceOptions& o) {
   ProgressLine progress(o.quiet);
   runSpec.onProgress = [&](const GatherProgress& p) { progress.update(p); };
   runSpec.cancel = &g_interrupted;
-  struct sigaction action {}, oldInt{}, oldTerm{};
+  struct sigaction action {
+  }, oldInt{}, oldTerm{};
   action.sa_handler = onInterrupt;
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, &oldInt);
@@ -279,8 +285,8 @@ void run(const ReferenceOptions& o) {
   if (!result.complete) {
     size_t done = 0;
     for (uint8_t d : result.tileDone) done += d;
-    throw Error("reference: interrupted with " + std::to_string(done) + " of " + std::to_string(result.tileDone.size()) +
-                " tiles done" +
+    throw Error("reference: interrupted with " + std::to_string(done) + " of " +
+                std::to_string(result.tileDone.size()) + " tiles done" +
                 (checkpoint ? "; they are saved in " + o.checkpoint + ": rerun the same command to resume"
                             : " (nothing saved: use --checkpoint FILE to make a render resumable)"));
   }
@@ -295,7 +301,9 @@ void run(const ReferenceOptions& o) {
   const Image image = makeReferenceImage(result, gbuffer, rsm, eDir, header);
   writeExr(o.output, image);
   if (!o.quiet)
-    std::fprintf(stderr, "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f Mrays/s, %d threads\n",
+    std::fprintf(stderr,
+                 "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f "
+                 "Mrays/s, %d threads\n",
                  o.output.c_str(), result.vplCount, gbuffer.width, gbuffer.height,
                  static_cast<unsigned long long>(result.counters.raysCast),
                  static_cast<unsigned long long>(result.counters.culled), result.seconds, result.cpuSeconds,
@@ -312,22 +320,33 @@ void registerReference(CLI::App& app, int& exitCode) {
   cmd->add_option("-o,--output", o->output, "Output EXR (with --points: JSON file instead of stdout)");
   const std::string g = "Reference";
   addKernelOptions(*cmd, o->kernel, g);
-  cmd->add_option("--visibility", o->visibility, "on: Embree occlusion rays (default); off: V = 1, the original RSM's assumption")
-      ->check(CLI::IsMember({"on", "off"}))->group(g);
-  cmd->add_option("--ray-epsilon", o->rayEpsilon,
-                  "Offset of both ray ends along their normals, scene units (default: 1e-4 x the scene's bounding-box diagonal)")
-      ->check(kFiniteNonNegative)->group(g);
+  cmd->add_option("--visibility", o->visibility,
+                  "on: Embree occlusion rays (default); off: V = 1, the original RSM's assumption")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->group(g);
+  cmd->add_option(
+         "--ray-epsilon", o->rayEpsilon,
+         "Offset of both ray ends along their normals, scene units (default: 1e-4 x the scene's bounding-box diagonal)")
+      ->check(kFiniteNonNegative)
+      ->group(g);
   cmd->add_option("--near-field", o->nearField,
                   "Physical kernel: pixel lights closer than K texel sizes are the patches their texels cover, "
                   "with exact polygon irradiance (default 4; 0 = point lights everywhere)")
-      ->check(CLI::Range(0.0, 1000.0))->group(g);
-  cmd->add_option("--tile-size", o->tileSize, "Tile edge in pixels: the unit of scheduling, checkpoints and --tile slices")
-      ->check(CLI::Range(1, 4096))->group(g);
+      ->check(CLI::Range(0.0, 1000.0))
+      ->group(g);
+  cmd->add_option("--tile-size", o->tileSize,
+                  "Tile edge in pixels: the unit of scheduling, checkpoints and --tile slices")
+      ->check(CLI::Range(1, 4096))
+      ->group(g);
   cmd->add_option("--checkpoint", o->checkpoint,
-                  "Save finished tiles to FILE as they complete; rerunning the same command resumes from it")->group(g);
-  cmd->add_option("--tile", o->tile, "Render only slice i of N (i/N) into a partial EXR; join the parts with `rsmref merge`")->group(g);
+                  "Save finished tiles to FILE as they complete; rerunning the same command resumes from it")
+      ->group(g);
+  cmd->add_option("--tile", o->tile,
+                  "Render only slice i of N (i/N) into a partial EXR; join the parts with `rsmref merge`")
+      ->group(g);
   cmd->add_option("--points", o->points,
-                  "Evaluate the sum at (position, normal) pairs from a JSON or CSV file and print JSON (no image)")->group(g);
+                  "Evaluate the sum at (position, normal) pairs from a JSON or CSV file and print JSON (no image)")
+      ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->callback([o, &exitCode]() {
     run(*o);

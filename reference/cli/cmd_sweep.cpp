@@ -165,13 +165,15 @@ std::string runName(size_t index) {
 // in --estimate-args (a setup file, say; also as --opt=FILE), since the sweep writes its logs and tables itself.
 void refuseOverwritingSweepInputs(const SweepArgs& a, size_t total) {
   std::vector<std::string> outputs;
-  for (const char* name : {"sweep.csv", "sweep.json", "sweep.html"}) outputs.push_back((fs::path(a.outDir) / name).string());
+  for (const char* name : {"sweep.csv", "sweep.json", "sweep.html"})
+    outputs.push_back((fs::path(a.outDir) / name).string());
   for (size_t index = 0; index < total; ++index) {
     const std::string name = runName(index);
     for (const char* ext : {".exr", ".log"}) outputs.push_back((fs::path(a.outDir) / "runs" / (name + ext)).string());
     for (const char* file : {"report.json", "report.html"})
       outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
-    for (const char* file : analysis::kPictureNames) outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
+    for (const char* file : analysis::kPictureNames)
+      outputs.push_back((fs::path(a.outDir) / "runs" / name / file).string());
   }
   std::vector<std::string> inputs = {a.reference, a.scene};
   for (const std::string& word : splitWords(a.estimateArgs)) {
@@ -353,17 +355,40 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
 }
 
 const std::vector<std::string>& metricNames() {
-  static const std::vector<std::string> names = {
-      "seconds_sampling", "seconds_post",     "seconds_wall", "rmse",  "mae", "rel_mse", "psnr", "ssim",
-      "flip_mean",        "flip_weighted_median", "leak_fraction_of_darkening", "over_occlusion_fraction",
-      "shadow_recovery",  "rmse_sampling",    "rmse_visibility"};
+  static const std::vector<std::string> names = {"seconds_sampling",
+                                                 "seconds_post",
+                                                 "seconds_wall",
+                                                 "rmse",
+                                                 "mae",
+                                                 "rel_mse",
+                                                 "psnr",
+                                                 "ssim",
+                                                 "flip_mean",
+                                                 "flip_weighted_median",
+                                                 "leak_fraction_of_darkening",
+                                                 "over_occlusion_fraction",
+                                                 "shadow_recovery",
+                                                 "rmse_sampling",
+                                                 "rmse_visibility"};
   return names;
 }
 
 std::vector<double> metricValues(const RunResult& r) {
-  return {r.secondsSampling, r.secondsPost, r.secondsWall, r.rmse,     r.mae,
-          r.relMse,          r.psnr,        r.ssim,        r.flipMean, r.flipMedian,
-          r.leak,            r.overOcclusion, r.recovery,  r.rmseSampling, r.rmseVisibility};
+  return {r.secondsSampling,
+          r.secondsPost,
+          r.secondsWall,
+          r.rmse,
+          r.mae,
+          r.relMse,
+          r.psnr,
+          r.ssim,
+          r.flipMean,
+          r.flipMedian,
+          r.leak,
+          r.overOcclusion,
+          r.recovery,
+          r.rmseSampling,
+          r.rmseVisibility};
 }
 
 // sweep.csv and sweep.json: a row per run, its parameters and metrics.
@@ -374,12 +399,9 @@ void writeTables(const SweepArgs& a, const Grid& g, const std::vector<RunResult>
   for (const auto& p : g.params) csv << "," << p.name;
   for (const auto& m : names) csv << "," << m;
   csv << ",file\n";
-  nlohmann::json js = {{"tool", versionString()},
-                       {"reference", a.reference},
-                       {"scene", a.scene},
-                       {"estimateArgs", a.estimateArgs},
-                       {"channels", a.options.channels},
-                       {"runs", nlohmann::json::array()}};
+  nlohmann::json js = {
+      {"tool", versionString()},        {"reference", a.reference},       {"scene", a.scene},
+      {"estimateArgs", a.estimateArgs}, {"channels", a.options.channels}, {"runs", nlohmann::json::array()}};
   for (size_t i = 0; i < results.size(); ++i) {
     const auto& r = results[i];
     csv << i;
@@ -479,7 +501,8 @@ std::string plots(const SweepArgs& a, const Grid& g, const std::vector<RunResult
 void writeSummaryPage(const SweepArgs& a, const Grid& g, const SweepRuns& runs) {
   std::ostringstream intro;
   intro << "<p>reference <code>" << analysis::htmlEscape(a.reference) << "</code>; " << g.total
-        << " runs of <code>rsmref estimate " << analysis::htmlEscape(a.estimateArgs) << "</code>; " << versionString() << ". sweep.csv and sweep.json hold every number.</p>";
+        << " runs of <code>rsmref estimate " << analysis::htmlEscape(a.estimateArgs) << "</code>; " << versionString()
+        << ". sweep.csv and sweep.json hold every number.</p>";
   const std::string html =
       analysis::summaryHtml("rsmref sweep", intro.str(), runs.entries, a.options.mapRange, plots(a, g, runs.results));
   writeTextFileAtomic((fs::path(a.outDir) / "sweep.html").string(), html);
@@ -531,12 +554,13 @@ void registerSweep(CLI::App& app, int& exitCode) {
   cmd->add_option("--estimate-args", a->estimateArgs,
                   "further `rsmref estimate` arguments for every run, as one string (e.g. \"--resolution "
                   "256x256 --setup s.json\")");
-  cmd->add_option("--channels", a->options.channels, "channels compared (as `rsmref compare`)")
-      ->capture_default_str();
-  CLI::Option* maskOption = cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
+  cmd->add_option("--channels", a->options.channels, "channels compared (as `rsmref compare`)")->capture_default_str();
+  CLI::Option* maskOption =
+      cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
   cmd->add_option("--threshold", a->options.shadowThreshold, "indirect-shadow threshold on V_ind")
       ->capture_default_str();
-  cmd->add_option("--flip", a->flip, "FLIP variant: auto, hdr, ldr or off (as `rsmref compare`)")->capture_default_str();
+  cmd->add_option("--flip", a->flip, "FLIP variant: auto, hdr, ldr or off (as `rsmref compare`)")
+      ->capture_default_str();
   cmd->add_option("--ppd", a->options.pixelsPerDegree, "FLIP pixels per degree")->capture_default_str();
   cmd->add_option("--map-range", a->mapRange,
                   "top of the error maps' colour bars (each run's report, and the summary's shared scale over "

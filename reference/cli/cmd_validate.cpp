@@ -23,7 +23,7 @@ struct ValidateArgs {
   bool statistical = false, noMaps = false;
   int tileSize = 8;
   double alpha = 0.01;
-  int seeds = 8;  // golden seeds regenerated with SCENE (--statistical)
+  int seeds = 8;                                               // golden seeds regenerated with SCENE (--statistical)
   std::map<std::string, std::vector<std::string>> thresholds;  // --warn, --fail, ... by key
 };
 
@@ -90,11 +90,13 @@ void registerValidate(CLI::App& app, int& exitCode) {
       "validate",
       "Check a GPU port's stage dumps (docs/port-contract.md) against the golden stages, stage by stage; "
       "exit 0 pass, 1 warn, 2 fail, 3 size/channel/parameter mismatch, 4 unreadable input");
-  cmd->add_option("--port", a->port, "Folder with the port's dumps (any of rsm.exr, gbuffer.exr, indirect_raw.exr, "
-                                      "indirect.exr, final.exr) and its manifest.json")
+  cmd->add_option("--port", a->port,
+                  "Folder with the port's dumps (any of rsm.exr, gbuffer.exr, indirect_raw.exr, "
+                  "indirect.exr, final.exr) and its manifest.json")
       ->required();
-  cmd->add_option("--golden", a->golden, "Golden folder written by `rsmref golden` (else the golden stages are "
-                                          "regenerated from SCENE with the port's parameters)");
+  cmd->add_option("--golden", a->golden,
+                  "Golden folder written by `rsmref golden` (else the golden stages are "
+                  "regenerated from SCENE with the port's parameters)");
   addSceneOptions(*cmd, a->scene);
   cmd->add_option("-o,--out", a->outDir, "Output folder for validate.json and error maps (default PORT/validate)");
   cmd->add_option("--thresholds", a->thresholdsFile,

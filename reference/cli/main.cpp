@@ -22,9 +22,9 @@ Failure describeFailure(std::exception_ptr error, int commandExitCode) {
   try {
     std::rethrow_exception(error);
   } catch (const CLI::ParseError& e) {
-    return {std::string("rsmref: ") + e.what() +
-                " (rsmref --help lists the commands, rsmref COMMAND --help their options)",
-            e.get_exit_code()};
+    return {
+        std::string("rsmref: ") + e.what() + " (rsmref --help lists the commands, rsmref COMMAND --help their options)",
+        e.get_exit_code()};
   } catch (const Error& e) {
     return {std::string("rsmref: ") + e.what(), status};
   } catch (const std::bad_alloc&) {
@@ -37,14 +37,14 @@ Failure describeFailure(std::exception_ptr error, int commandExitCode) {
 
 int main(int argc, char** argv) {
   using namespace rsmref;
-  CLI::App app{"rsmref: reference renderer and ground-truth validator for Reflective Shadow Maps\n"
-               "with visibility approximation (one-bounce indirect light)."};
+  CLI::App app{
+      "rsmref: reference renderer and ground-truth validator for Reflective Shadow Maps\n"
+      "with visibility approximation (one-bounce indirect light)."};
   app.set_version_flag("--version", versionString());
   app.require_subcommand(1);
   int exitCode = 0;
   auto registry = cli::commandRegistry();
-  std::stable_sort(registry.begin(), registry.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& entry : registry) entry.second(app, exitCode);
   cli::hardenOptions(app);
   auto fail = [&exitCode]() {  // inside a handler: the exception being handled

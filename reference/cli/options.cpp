@@ -23,10 +23,10 @@ float parseNumber(const std::string& flag, const std::string& text) {
   errno = 0;
   const double v = std::strtod(begin, &end);
   while (end && *end == ' ') ++end;
-  if (text.empty() || end == begin || *end != '\0')
-    throw Error(flag + ": expected a number, got '" + text + "'");
+  if (text.empty() || end == begin || *end != '\0') throw Error(flag + ": expected a number, got '" + text + "'");
   const float f = static_cast<float>(v);
-  if (!std::isfinite(v) || !std::isfinite(f) || errno == ERANGE) throw Error(flag + ": '" + text + "' is not a finite number");
+  if (!std::isfinite(v) || !std::isfinite(f) || errno == ERANGE)
+    throw Error(flag + ": '" + text + "' is not a finite number");
   return f;
 }
 
@@ -67,7 +67,9 @@ CLI::Validator numberRule(bool (*accept)(double), const std::string& rule, const
 }
 
 const CLI::Validator kNonEmptyValue(
-    [](std::string& text) -> std::string { return text.empty() ? "an empty value: give one, or leave the option out" : ""; },
+    [](std::string& text) -> std::string {
+      return text.empty() ? "an empty value: give one, or leave the option out" : "";
+    },
     "", "NONEMPTY");
 
 }  // namespace
@@ -95,7 +97,8 @@ void addSceneOptions(CLI::App& cmd, SceneOptions& o) {
   cmd.add_option("SCENE", o.scene,
                  "glTF 2.0 scene (.gltf/.glb), or a folder holding one (or a gltf/ subfolder holding one) "
                  "[default: data/cornell-box]");
-  cmd.add_option("--setup", o.setup, "Setup file (JSON) giving or overriding the camera and light (docs/setup-file.md)");
+  cmd.add_option("--setup", o.setup,
+                 "Setup file (JSON) giving or overriding the camera and light (docs/setup-file.md)");
   const std::string camera = "Camera (override the setup file and the glTF)";
   const std::string light = "Light (override the setup file and the glTF)";
   cmd.add_option("--eye", o.eye, "Camera position X,Y,Z (world)")->group(camera);
@@ -106,16 +109,25 @@ void addSceneOptions(CLI::App& cmd, SceneOptions& o) {
   cmd.add_option("--light-type", o.lightType, "spot or directional")->group(light);
   cmd.add_option("--light-position", o.lightPosition, "Spot light position X,Y,Z (world)")->group(light);
   cmd.add_option("--light-direction", o.lightDirection, "Direction the light travels X,Y,Z (world)")->group(light);
-  cmd.add_option("--light-target", o.lightTarget, "Point the light aims at X,Y,Z (instead of --light-direction)")->group(light);
+  cmd.add_option("--light-target", o.lightTarget, "Point the light aims at X,Y,Z (instead of --light-direction)")
+      ->group(light);
   cmd.add_option("--light-inner", o.lightInner, "Spot inner cone angle, degrees (full intensity inside)")->group(light);
   cmd.add_option("--light-outer", o.lightOuter, "Spot outer cone angle, degrees (zero outside)")->group(light);
-  cmd.add_option("--light-intensity", o.lightIntensity, "Spot: radiant intensity on the axis, W/sr; directional: irradiance, W/m²")->group(light);
+  cmd.add_option("--light-intensity", o.lightIntensity,
+                 "Spot: radiant intensity on the axis, W/sr; directional: irradiance, W/m²")
+      ->group(light);
   cmd.add_option("--light-color", o.lightColor, "Light colour R,G,B (linear, multiplies the intensity)")->group(light);
-  cmd.add_option("--light-ortho-extent", o.lightOrthoExtent, "Directional light: half-extent of the orthographic RSM frustum, scene units (0 = fit the scene)")->group(light);
-  cmd.add_option("--threads", o.threads, "Worker threads (0 = all cores); results do not depend on it")->check(kFiniteNonNegative);
-  cmd.add_option("--max-triangles", o.maxTriangles, "Refuse scenes with more triangles than this")->check(kFinitePositive);
+  cmd.add_option("--light-ortho-extent", o.lightOrthoExtent,
+                 "Directional light: half-extent of the orthographic RSM frustum, scene units (0 = fit the scene)")
+      ->group(light);
+  cmd.add_option("--threads", o.threads, "Worker threads (0 = all cores); results do not depend on it")
+      ->check(kFiniteNonNegative);
+  cmd.add_option("--max-triangles", o.maxTriangles, "Refuse scenes with more triangles than this")
+      ->check(kFinitePositive);
   addMemoryOption(cmd, o.maxMemory);
-  cmd.add_option("--max-texture-pixels", o.maxTexturePixels, "Refuse scenes whose base-colour textures decode to more pixels than this in all")->check(kFinitePositive);
+  cmd.add_option("--max-texture-pixels", o.maxTexturePixels,
+                 "Refuse scenes whose base-colour textures decode to more pixels than this in all")
+      ->check(kFinitePositive);
 }
 
 std::vector<std::string> sceneInputs(const LoadedScene& loaded, const SceneOptions& o) {
@@ -160,7 +172,9 @@ std::string defaultScenePath() {
   return fromSource.string();
 }
 
-std::string scenePathFrom(const SceneOptions& o) { return resolveScenePath(o.scene.empty() ? defaultScenePath() : o.scene); }
+std::string scenePathFrom(const SceneOptions& o) {
+  return resolveScenePath(o.scene.empty() ? defaultScenePath() : o.scene);
+}
 
 LoadLimits loadLimitsFrom(const SceneOptions& o) {
   LoadLimits l;
@@ -211,7 +225,8 @@ SetupOverrides overridesFrom(const SceneOptions& o) {
   if (!o.lightOuter.empty()) flags.light.outerConeDegrees = parseNumber("--light-outer", o.lightOuter);
   if (!o.lightIntensity.empty()) flags.light.intensity = parseNumber("--light-intensity", o.lightIntensity);
   if (!o.lightColor.empty()) flags.light.color = parseVec3("--light-color", o.lightColor);
-  if (!o.lightOrthoExtent.empty()) flags.light.orthoHalfExtent = parseNumber("--light-ortho-extent", o.lightOrthoExtent);
+  if (!o.lightOrthoExtent.empty())
+    flags.light.orthoHalfExtent = parseNumber("--light-ortho-extent", o.lightOrthoExtent);
   return mergeOverrides(fromFile, flags);
 }
 

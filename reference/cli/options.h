@@ -22,8 +22,8 @@ struct SceneOptions {
   std::string setup;  // setup file (docs/setup-file.md)
   // Overrides as typed (parsed and checked in loadScene so that a message can name the flag).
   std::string eye, target, up, yfov, resolution;
-  std::string lightType, lightPosition, lightDirection, lightTarget, lightInner, lightOuter, lightIntensity,
-      lightColor, lightOrthoExtent;
+  std::string lightType, lightPosition, lightDirection, lightTarget, lightInner, lightOuter, lightIntensity, lightColor,
+      lightOrthoExtent;
   int threads = 0;  // 0 = all cores
   int64_t maxTriangles = LoadLimits{}.maxTriangles;
   int64_t maxTexturePixels = LoadLimits{}.maxTexturePixels;
@@ -72,7 +72,7 @@ inline constexpr double kBytesPerCameraPixelBuffers = 240;
 inline constexpr double kBytesPerCameraPixelEstimate = 280;
 inline constexpr double kBytesPerCameraPixelGolden = 420;
 inline constexpr double kBytesPerIndirectPixel = 40;
-inline constexpr double kBytesPerTriangle = 260;  // the flat scene (~110) and Embree's BVH
+inline constexpr double kBytesPerTriangle = 260;         // the flat scene (~110) and Embree's BVH
 inline constexpr double kBaseBytes = 160.0 * (1 << 20);  // the process, its libraries and thread stacks
 // The common part of such a command's estimate; the command adds its own buffers and calls require().
 MemoryEstimate pipelineMemory(const LoadedScene& loaded, int rsmSize, double bytesPerCameraPixel);

@@ -12,7 +12,8 @@ void addRasterOptions(CLI::App& cmd, RasterOptions& o) {
       ->check(CLI::Range(1, kMaxRasterSize))
       ->capture_default_str()
       ->group(group);
-  cmd.add_option("--precision", o.precision, "fp32, or fp16 (every buffer channel quantized to half, the thesis's RGBA16F)")
+  cmd.add_option("--precision", o.precision,
+                 "fp32, or fp16 (every buffer channel quantized to half, the thesis's RGBA16F)")
       ->check(CLI::IsMember(enumNames(kPrecisionNames)))
       ->capture_default_str()
       ->group(group);

@@ -105,7 +105,9 @@ uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, con
   h.vector(scene.positions).vector(scene.indices).vector(scene.texcoords).vector(scene.triangleMaterial);
   for (const Material& m : scene.materials) {
     const int mode = static_cast<int>(m.alphaMode);
-    h.bytes(&mode, sizeof(mode)).bytes(&m.alphaCutoff, sizeof(float)).bytes(&m.baseColorFactor, sizeof(m.baseColorFactor));
+    h.bytes(&mode, sizeof(mode))
+        .bytes(&m.alphaCutoff, sizeof(float))
+        .bytes(&m.baseColorFactor, sizeof(m.baseColorFactor));
     h.bytes(&m.baseColorTexture, sizeof(int));
   }
   for (const Texture& t : scene.textures) h.vector(t.texels);
@@ -164,8 +166,9 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
     ::close(fd_);
     fd_ = -1;
     if (e == EWOULDBLOCK)
-      throw InputError(path, "is in use by another running render (one render per checkpoint file; wait for it, "
-                             "or pass another --checkpoint file)");
+      throw InputError(path,
+                       "is in use by another running render (one render per checkpoint file; wait for it, "
+                       "or pass another --checkpoint file)");
     throw Error(path + ": cannot lock the checkpoint: " + std::strerror(e));
   }
   // The largest file these inputs can produce (every tile once); anything longer is not ours.

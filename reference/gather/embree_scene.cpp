@@ -35,8 +35,8 @@ void alphaMaskFilter(const RTCFilterFunctionNArguments* args) {
     const float u = RTCHitN_u(args->hit, args->N, i), v = RTCHitN_v(args->hit, args->N, i);
     const uint32_t* tri = &scene.indices[3 * static_cast<size_t>(primID)];
     // Embree's barycentrics: p = (1 − u − v)·v0 + u·v1 + v·v2.
-    const glm::vec2 uv = (1.0f - u - v) * scene.texcoords[tri[0]] + u * scene.texcoords[tri[1]] +
-                         v * scene.texcoords[tri[2]];
+    const glm::vec2 uv =
+        (1.0f - u - v) * scene.texcoords[tri[0]] + u * scene.texcoords[tri[1]] + v * scene.texcoords[tri[2]];
     if (scene.baseColor(primID, uv).a < m.alphaCutoff) args->valid[i] = 0;
   }
 }
@@ -70,10 +70,10 @@ EmbreeScene::EmbreeScene(const Scene& scene, RTCBuildQuality quality) : scene_(s
     rtcSetGeometryBuildQuality(geom, quality);
     // Embree-allocated buffers rather than shared ones: Embree may read 16 bytes at the last vertex with SSE
     // loads, and its own buffers carry that padding, which a std::vector<glm::vec3> does not promise.
-    float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, sizeof(float) * 3, scene.positions.size()));
-    unsigned* tris = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, sizeof(unsigned) * 3, scene.triangleCount()));
+    float* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                                  sizeof(float) * 3, scene.positions.size()));
+    unsigned* tris = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                    sizeof(unsigned) * 3, scene.triangleCount()));
     checkDevice(device_, "allocating geometry buffers");
     for (size_t i = 0; i < scene.positions.size(); ++i) {
       vertices[3 * i + 0] = scene.positions[i].x;

@@ -42,7 +42,7 @@ uint32_t mortonIndex(uint32_t x, uint32_t y) {
 struct alignas(64) RayPacket {
   RTCRay16 rays;
   int valid[kPacket];
-  uint32_t slot[kPacket];      // index of the receiving point in the set
+  uint32_t slot[kPacket];  // index of the receiving point in the set
   glm::vec3 contribution[kPacket];
   int count = 0;
 };
@@ -78,8 +78,8 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
     throw Error("gather: the RSM's arrays do not match its " + std::to_string(rsm.width) + "x" +
                 std::to_string(rsm.height) + " size");
   const size_t pixels = gbuffer.pixelCount();
-  if (gbuffer.width <= 0 || gbuffer.height <= 0 || gbuffer.pWorld.size() != pixels ||
-      gbuffer.nWorld.size() != pixels || gbuffer.valid.size() != pixels)
+  if (gbuffer.width <= 0 || gbuffer.height <= 0 || gbuffer.pWorld.size() != pixels || gbuffer.nWorld.size() != pixels ||
+      gbuffer.valid.size() != pixels)
     throw Error("gather: the G-buffer's arrays do not match its " + std::to_string(gbuffer.width) + "x" +
                 std::to_string(gbuffer.height) + " size");
   if (options_.tileSize < 1 || options_.tileSize > 4096) throw Error("gather: tile size must be in [1, 4096]");
@@ -140,8 +140,8 @@ void Gather::addNearField(const Rsm& rsm, size_t texel) {
       nearD2 = options_.nearFieldTexels * options_.nearFieldTexels * rsm.area[texel];
   }
   vplNearD2_.push_back(nearD2);
-  vplPatch_.push_back({glm::vec3(patch.corner[0]), glm::vec3(patch.corner[1]), glm::vec3(patch.corner[2]),
-                       glm::vec3(patch.corner[3])});
+  vplPatch_.push_back(
+      {glm::vec3(patch.corner[0]), glm::vec3(patch.corner[1]), glm::vec3(patch.corner[2]), glm::vec3(patch.corner[3])});
   vplPatchArea_.push_back(static_cast<float>(patch.area));
 }
 
@@ -281,8 +281,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     // One loop per kernel kind with the kind a constant, so that the kernel's own branch folds away.
     auto evaluate = [&](const VplKernel& k) {
       for (size_t i = 0; i < count; ++i)
-        geometry[i] = vplGeometryTerm(k, glm::vec3(px[i], py[i], pz[i]), glm::vec3(nx[i], ny[i], nz[i]), pVpl, nVpl,
-                                      area);
+        geometry[i] =
+            vplGeometryTerm(k, glm::vec3(px[i], py[i], pz[i]), glm::vec3(nx[i], ny[i], nz[i]), pVpl, nVpl, area);
     };
     if (kernel.kind == KernelKind::Thesis)
       evaluate(VplKernel{KernelKind::Thesis, kernel.discTerm, kernel.minDistance});
@@ -432,9 +432,9 @@ GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBu
   result.splitTexels = gather.refinement().splitTexels;
   result.subsampledTexels = gather.refinement().subsampledTexels;
   // global_control (ThreadLimit, --threads) caps the arena without changing its reported concurrency.
-  result.threads = static_cast<int>(std::min<size_t>(
-      static_cast<size_t>(tbb::this_task_arena::max_concurrency()),
-      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+  result.threads = static_cast<int>(
+      std::min<size_t>(static_cast<size_t>(tbb::this_task_arena::max_concurrency()),
+                       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
   const int tiles = gather.tileCount();
   result.eInd.assign(gbuffer.pixelCount(), glm::vec3(0.0f));
   result.eIndNoVis.assign(gbuffer.pixelCount(), glm::vec3(0.0f));

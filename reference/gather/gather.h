@@ -86,7 +86,7 @@ struct TileResult {
 };
 
 struct GatherProgress {
-  int tilesDone = 0, tilesTotal = 0;  // of this run's tile list (tiles loaded from a checkpoint count as done)
+  int tilesDone = 0, tilesTotal = 0;       // of this run's tile list (tiles loaded from a checkpoint count as done)
   uint64_t pairsDone = 0, pairsTotal = 0;  // pairs rendered / to render in this run (excludes loaded tiles)
   uint64_t raysCast = 0;                   // rays cast in this run so far
   double seconds = 0.0;                    // since the run started
@@ -137,8 +137,7 @@ class Gather {
   // The same sums at arbitrary points (an irradiance meter): pShade[i] with unit normal nShade[i]. Points
   // are evaluated in parallel chunks; each point's sum has the same fixed order as a pixel's.
   void gatherPoints(const std::vector<glm::vec3>& pShade, const std::vector<glm::vec3>& nShade,
-                    std::vector<glm::dvec3>& eInd, std::vector<glm::dvec3>& eIndNoVis,
-                    GatherCounters& counters) const;
+                    std::vector<glm::dvec3>& eInd, std::vector<glm::dvec3>& eIndNoVis, GatherCounters& counters) const;
 
  private:
   // Accumulates the sums for count points (positions, normals, ray end points) into acc / accNoVis.

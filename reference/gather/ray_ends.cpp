@@ -19,8 +19,7 @@ constexpr double kParallelCos = 0.99985;  // cos 1°
 constexpr size_t kMaxAdjacentTriangles = 256;
 
 // Squared distance from p to the triangle (a, b, c): Ericson, Real-Time Collision Detection, 5.1.5.
-double distanceSquaredToTriangle(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b,
-                                 const glm::dvec3& c) {
+double distanceSquaredToTriangle(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
   const glm::dvec3 ab = b - a, ac = c - a, ap = p - a;
   const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
   auto dist2 = [&](const glm::dvec3& q) { return glm::dot(p - q, p - q); };
@@ -66,8 +65,7 @@ bool collectNearby(RTCPointQueryFunctionArguments* args) {
 // (nearly) in the plane, which then gives no side.
 double viewerSideOf(const ViewerSide& viewer, const glm::dvec3& m, const glm::dvec3& p) {
   if (viewer.kind == ViewerSide::Kind::Winding) return 1.0;
-  const glm::dvec3 toward =
-      viewer.kind == ViewerSide::Kind::Point ? glm::dvec3(viewer.v) - p : glm::dvec3(viewer.v);
+  const glm::dvec3 toward = viewer.kind == ViewerSide::Kind::Point ? glm::dvec3(viewer.v) - p : glm::dvec3(viewer.v);
   const double along = glm::dot(m, toward);
   if (std::abs(along) <= 1e-6 * glm::length(toward)) return 0.0;
   return along > 0.0 ? 1.0 : -1.0;
@@ -92,8 +90,8 @@ RayEnd liftedRayEndAndShadingPoint(const EmbreeScene& embree, const glm::vec3& p
   const glm::vec3 lifted = p + epsilon * n;
   const Scene& scene = embree.scene();
   if (scene.triangleCount() == 0) return {lifted, p};
-  const float largest = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), std::abs(lifted.x),
-                                  std::abs(lifted.y), std::abs(lifted.z)});
+  const float largest = std::max(
+      {std::abs(p.x), std::abs(p.y), std::abs(p.z), std::abs(lifted.x), std::abs(lifted.y), std::abs(lifted.z)});
   const double clearance = double(kRayEndClearance) * std::max(largest, 1e-3f * embree.sceneScale());
   const double radius = double(epsilon) + 2.0 * clearance;
 

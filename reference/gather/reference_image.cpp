@@ -57,8 +57,8 @@ nlohmann::json gatherStatsJson(const GatherResult& r) {
 
 namespace {
 
-const std::vector<std::string> kRgbBases = {ch::kIndirect, ch::kIndirectNoVis, ch::kVisibility, ch::kDirect,
-                                            ch::kRadianceIndirect, ch::kRadianceDirect, ch::kFinal, ch::kAlbedo};
+const std::vector<std::string> kRgbBases = {ch::kIndirect,         ch::kIndirectNoVis,  ch::kVisibility, ch::kDirect,
+                                            ch::kRadianceIndirect, ch::kRadianceDirect, ch::kFinal,      ch::kAlbedo};
 
 std::vector<std::string> referenceChannels() {
   std::vector<std::string> names;
@@ -167,8 +167,9 @@ void verifyOwnedPixels(const Image& part, const std::string& name, int tileSize)
   if (stored == part.strings.end())
     throw InputError(name, "has no rsmref:sliceChecksum (written by an older rsmref? render the slice again)");
   if (stored->second != sliceChecksum(part, tileSize, slice, count))
-    throw InputError(name, "its pixels do not match its rsmref:sliceChecksum (edited, converted to half or "
-                           "integers, or relabelled?)");
+    throw InputError(name,
+                     "its pixels do not match its rsmref:sliceChecksum (edited, converted to half or "
+                     "integers, or relabelled?)");
   const int tiles = tileCount(part.width, part.height, tileSize);
   for (int t = slice; t < tiles; t += count) {
     const Tile tile = tileAt(part.width, part.height, tileSize, t);
@@ -197,7 +198,8 @@ Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std
     const Image& p = parts[i];
     const std::string tile = str(p, kAttrTile);
     int s = -1, n = -1;
-    if (tile.empty()) throw InputError(nameOf(i), "is not a partial reference (no rsmref:tile = \"i/N\" in its header)");
+    if (tile.empty())
+      throw InputError(nameOf(i), "is not a partial reference (no rsmref:tile = \"i/N\" in its header)");
     if (!parseSliceLabel(tile, s, n)) throw InputError(nameOf(i), "has a malformed rsmref:tile \"" + tile + "\"");
     nlohmann::json params = nlohmann::json::parse(str(p, ch::kAttrParams), nullptr, false);
     if (params.is_discarded() || !params.is_object())
@@ -225,7 +227,8 @@ Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std
   const nlohmann::json& gatherParams = params0.contains("gather") ? params0["gather"] : params0;
   if (!gatherParams.is_object() || !gatherParams.contains("tileSize"))
     throw InputError(nameOf(0), "has no tileSize in rsmref:params");
-  const int tileSize = JsonReader(nameOf(0), JsonReader::Wording::Parameter).integer(gatherParams["tileSize"], "tileSize");
+  const int tileSize =
+      JsonReader(nameOf(0), JsonReader::Wording::Parameter).integer(gatherParams["tileSize"], "tileSize");
   if (tileSize < 1) throw InputError(nameOf(0), "has an invalid tileSize");
   for (size_t i = 0; i < parts.size(); ++i) verifyOwnedPixels(parts[i], nameOf(i), tileSize);
 

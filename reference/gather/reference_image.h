@@ -55,7 +55,8 @@ std::string sliceChecksum(const Image& image, int tileSize, int slice, int count
 
 // Joins partial reference images (each with rsmref:tile = "i/N") into the full one, bit-identical to an
 // unsliced render's pixels. Refuses (InputError naming the part) parts of different parameters or inputs,
-// duplicate or missing slices, and parts whose owned pixels fail their rsmref:sliceChecksum or are not finite. names: the parts' file names, for messages.
+// duplicate or missing slices, and parts whose owned pixels fail their rsmref:sliceChecksum or are not finite. names:
+// the parts' file names, for messages.
 Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std::string>& names);
 
 }  // namespace rsmref

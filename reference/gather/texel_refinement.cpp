@@ -92,8 +92,8 @@ bool firstLitHit(const EmbreeScene& embree, const glm::vec3& origin, const glm::
     const Material& m = scene.materials[scene.triangleMaterial[triangle]];
     bool pass = backFacing && !m.doubleSided;
     if (!pass && m.alphaMode == AlphaMode::Mask) {
-      const glm::vec2 uv = bary.x * scene.texcoords[tri[0]] + bary.y * scene.texcoords[tri[1]] +
-                           bary.z * scene.texcoords[tri[2]];
+      const glm::vec2 uv =
+          bary.x * scene.texcoords[tri[0]] + bary.y * scene.texcoords[tri[1]] + bary.z * scene.texcoords[tri[2]];
       pass = scene.baseColor(triangle, uv).a < m.alphaCutoff;
     }
     if (!pass) return true;
@@ -109,8 +109,8 @@ struct Sample {
 };
 
 struct PlaneGroup {
-  glm::dvec3 n, p;       // the plane
-  glm::vec3 rho, nShade;  // its albedo and shading normal
+  glm::dvec3 n, p;               // the plane
+  glm::vec3 rho, nShade;         // its albedo and shading normal
   std::vector<glm::dvec2> refs;  // NDC points known to be on it (texel centres): the side of a crease they lie on
   std::vector<int> members;      // the samples on it
 };
@@ -156,8 +156,12 @@ Split splitTexel(const Rsm& rsm, const glm::dmat4& clipFromWorld, int x, int y, 
   };
   const size_t i = rsm.index(x, y);
   if (rsm.valid[i])
-    groups.push_back({glm::dvec3(rsm.nWorld[i]), glm::dvec3(rsm.pWorld[i]), rsm.albedo[i], rsm.nWorld[i],
-                      {texelCentreNdc(rsm, x, y)}, {}});
+    groups.push_back({glm::dvec3(rsm.nWorld[i]),
+                      glm::dvec3(rsm.pWorld[i]),
+                      rsm.albedo[i],
+                      rsm.nWorld[i],
+                      {texelCentreNdc(rsm, x, y)},
+                      {}});
   for (int k = 0; k < static_cast<int>(samples.size()); ++k) {
     const Sample& s = samples[k];
     const int g = find(s.nGeometric, glm::dvec3(s.p));
@@ -177,8 +181,12 @@ Split splitTexel(const Rsm& rsm, const glm::dmat4& clipFromWorld, int x, int y, 
         groups[static_cast<size_t>(g)].refs.push_back(texelCentreNdc(rsm, nx, ny));
         continue;
       }
-      groups.push_back({glm::dvec3(rsm.nWorld[j]), glm::dvec3(rsm.pWorld[j]), rsm.albedo[j], rsm.nWorld[j],
-                        {texelCentreNdc(rsm, nx, ny)}, {}});
+      groups.push_back({glm::dvec3(rsm.nWorld[j]),
+                        glm::dvec3(rsm.pWorld[j]),
+                        rsm.albedo[j],
+                        rsm.nWorld[j],
+                        {texelCentreNdc(rsm, nx, ny)},
+                        {}});
     }
   if (groups.size() == 1) return Split::Uniform;
   if (groups.size() > 4) return Split::Fallback;
@@ -203,7 +211,8 @@ Split splitTexel(const Rsm& rsm, const glm::dmat4& clipFromWorld, int x, int y, 
         continue;
       }
       // The crease point nearest the texel, and a second one a texel along the crease.
-      const double c = glm::dot(ga.n, gb.n), ha = glm::dot(ga.n, ga.p - reference), hb = glm::dot(gb.n, gb.p - reference);
+      const double c = glm::dot(ga.n, gb.n), ha = glm::dot(ga.n, ga.p - reference),
+                   hb = glm::dot(gb.n, gb.p - reference);
       const double det = 1.0 - c * c, alpha = (ha - c * hb) / det, beta = (hb - c * ha) / det;
       const glm::dvec3 p0 = reference + alpha * ga.n + beta * gb.n, p1 = p0 + texelSide * glm::normalize(d);
       const glm::dvec4 c0 = clipFromWorld * glm::dvec4(p0, 1.0), c1 = clipFromWorld * glm::dvec4(p1, 1.0);
@@ -357,10 +366,9 @@ TexelRefinement refineDiscontinuities(const EmbreeScene& embree, const Rsm& rsm,
       std::vector<PlaneGroup> groups;
       std::vector<std::vector<glm::dvec2>> regions;
       const double texelSide = rsm.valid[i] ? std::sqrt(double(rsm.area[i])) : std::sqrt(double(subArea) + 1e-30);
-      const Split split = anyMiss || samples.empty()
-                              ? Split::Fallback
-                              : splitTexel(rsm, clipFromWorld, x, y, samples,
-                                           texelSide > 0.0 ? texelSide : 1e-3, groups, regions);
+      const Split split = anyMiss || samples.empty() ? Split::Fallback
+                                                     : splitTexel(rsm, clipFromWorld, x, y, samples,
+                                                                  texelSide > 0.0 ? texelSide : 1e-3, groups, regions);
       if (split == Split::Uniform) continue;  // one plane throughout: the texel's own pixel light is exact
       if (split == Split::Exact) {
         for (size_t g = 0; g < groups.size(); ++g) {

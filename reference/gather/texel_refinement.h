@@ -35,22 +35,22 @@ constexpr int kMaxPatchVertices = 8;
 
 struct SubTexelLight {
   glm::vec3 p, n, flux;
-  glm::vec3 rayOrigin;                                // the lifted ray end (ray_ends.h, seen from the light)
-  std::array<glm::vec3, kMaxPatchVertices> patch;     // its footprint: a convex polygon on its plane
+  glm::vec3 rayOrigin;                             // the lifted ray end (ray_ends.h, seen from the light)
+  std::array<glm::vec3, kMaxPatchVertices> patch;  // its footprint: a convex polygon on its plane
   int patchVertices = 0;
-  float patchArea = 0.0f;            // 0: no finite footprint (grazing): a point with area pointArea
+  float patchArea = 0.0f;  // 0: no finite footprint (grazing): a point with area pointArea
   float pointArea = 0.0f;
 };
 
 struct RefinedTexel {
-  glm::vec3 centre{0.0f};  // where the near-field distance is measured from (the texel's centre hit)
-  float nearD2 = 0.0f;     // squared near-field radius
+  glm::vec3 centre{0.0f};         // where the near-field distance is measured from (the texel's centre hit)
+  float nearD2 = 0.0f;            // squared near-field radius
   uint32_t first = 0, count = 0;  // its sub-texel lights
-  int vpl = -1;            // the texel's own pixel light in the gather's list, or -1 (the centre missed)
+  int vpl = -1;                   // the texel's own pixel light in the gather's list, or -1 (the centre missed)
 };
 
 struct TexelRefinement {
-  std::vector<RefinedTexel> texels;    // in RSM row-major order
+  std::vector<RefinedTexel> texels;  // in RSM row-major order
   std::vector<SubTexelLight> lights;
   int splitTexels = 0;       // split exactly between the planes they straddle
   int subsampledTexels = 0;  // resolved into sub-texel pixel lights
