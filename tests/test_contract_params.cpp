@@ -130,7 +130,7 @@ TEST(ContractParams, EveryParameterRoundTripsWithItsValue) {
 TEST(ContractParams, RefusalsNameTheFileAndTheKey) {
   auto err = [](const json& j) { return test::errorOf([&] { goldenParamsFromJson(j, "p.json"); }); };
   EXPECT_EQ(err(json{{"rsmSize", 0}}), "p.json: parameter 'rsmSize' must be in [1, 8192]");
-  EXPECT_EQ(err(json{{"blurSize", 4}}), "p.json: parameter 'blurSize' must be odd, in [1, 255]");
+  EXPECT_EQ(err(json{{"blurSize", 4}}), "p.json: parameter 'blurSize' must be odd and in [1, 129]");
   EXPECT_EQ(err(json{{"seed", -1}}), "p.json: parameter 'seed' must be an integer in [0, 2^32)");
   EXPECT_EQ(err(json{{"paths", "15"}}), "p.json: parameter 'paths' must be a number");
   EXPECT_EQ(err(json{{"blur", 1}}), "p.json: parameter 'blur' must be true or false");
