@@ -45,7 +45,7 @@ struct Fixture {
     ResolvedSetup setup = resolveSetup(scene, setupPath ? parseSetupFile(setupPath) : SetupOverrides{});
     RsmOptions ro;
     ro.size = rsmSize;
-    rsm = renderRsm(scene, setup.light, ro);
+    rsm = renderRsm(scene, setup.onlyLight(), ro);
     setup.camera.width = setup.camera.height = camSize;
     gbuffer = renderGBuffer(scene, setup.camera, rsm, GBufferOptions{});
     embree = std::make_unique<EmbreeScene>(scene);

@@ -67,7 +67,7 @@ inline Outcome loadGltfBytes(const uint8_t* data, size_t size) {
     const Scene scene = loadGltf(path, limits);
     // What the commands do next with a loaded scene: resolve a camera (and a light when there is one).
     resolveCamera(scene, {});
-    if (!scene.lights.empty()) resolveLight(scene, {});
+    if (!scene.lights.empty()) resolveLights(scene, {});
     return Outcome::Accepted;
   } catch (const Error&) {
     return Outcome::Refused;

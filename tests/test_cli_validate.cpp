@@ -44,7 +44,7 @@ Fixture& fixture() {
     const ResolvedSetup setup = resolveSetup(f->scene, SetupOverrides{});
     f->camera = setup.camera;
     f->camera.width = f->camera.height = 64;
-    f->light = setup.light;
+    f->light = setup.onlyLight();
     f->goldenDir = test::makeTempDir("validate-golden");
     writeGoldenSet(f->goldenDir, renderGoldenStages(f->scene, f->camera, f->light, f->params), f->params, f->scenePath,
                    f->camera, f->light);

@@ -116,15 +116,15 @@ TEST(GoldenSet, ContractSlotMappingThroughTheHookReproducesTheEstimator) {
   GoldenParams params;
   for (MlbVariant variant : {MlbVariant::Basic, MlbVariant::Improved, MlbVariant::Branchless}) {
     params.estimate.variant = variant;
-    const GoldenStages plain = renderGoldenStages(scene, camera, setup.light, params);
+    const GoldenStages plain = renderGoldenStages(scene, camera, setup.onlyLight(), params);
     const MlbSlotMap map(params.estimate.slots);
     GoldenHooks hooks;
     hooks.slotMapping = [&map](float dx, float dy, float dz) { return map.slot(dx, dy, dz); };
-    const GoldenStages hooked = renderGoldenStages(scene, camera, setup.light, params, hooks);
+    const GoldenStages hooked = renderGoldenStages(scene, camera, setup.onlyLight(), params, hooks);
     EXPECT_EQ(pixelChecksum(plain.indirectRaw), pixelChecksum(hooked.indirectRaw)) << static_cast<int>(variant);
     // And a wrong mapping changes it (the hook is not a no-op).
     hooks.slotMapping = [](float, float, float) { return 0; };
-    const GoldenStages allOne = renderGoldenStages(scene, camera, setup.light, params, hooks);
+    const GoldenStages allOne = renderGoldenStages(scene, camera, setup.onlyLight(), params, hooks);
     EXPECT_NE(pixelChecksum(plain.indirectRaw), pixelChecksum(allOne.indirectRaw));
   }
 }

@@ -216,7 +216,7 @@ TEST(EstimateLanes, EqualsPixelByPixelOnTheBundledScenesInTheThesisConfiguration
     setup.camera.width = setup.camera.height = 128;
     RsmOptions ro;
     ro.size = 128;
-    const Rsm rsm = renderRsm(scene, setup.light, ro);
+    const Rsm rsm = renderRsm(scene, setup.onlyLight(), ro);
     const GBuffer g = renderGBuffer(scene, setup.camera, rsm, GBufferOptions{});
     for (MlbVariant v : {MlbVariant::Basic, MlbVariant::Improved, MlbVariant::Branchless}) {
       EstimateOptions o;  // the thesis's 15 × 10 samples, 5 slots, indirect 1/2

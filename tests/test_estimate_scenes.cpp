@@ -33,7 +33,7 @@ Rendered render(const std::string& folder, int rsmSize, int gbufferSize) {
   setup.camera.width = setup.camera.height = gbufferSize;
   RsmOptions ro;
   ro.size = rsmSize;
-  r.rsm = renderRsm(r.scene, setup.light, ro);
+  r.rsm = renderRsm(r.scene, setup.onlyLight(), ro);
   r.gbuffer = renderGBuffer(r.scene, setup.camera, r.rsm, GBufferOptions{});
   return r;
 }

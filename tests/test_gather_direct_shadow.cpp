@@ -176,7 +176,7 @@ TEST(DirectShadow, ShadowMapMatchesShadowRaysInBundledCornellBox) {
   const ResolvedSetup setup = resolveSetup(s, SetupOverrides{});
   Camera cam = setup.camera;
   cam.width = cam.height = 256;
-  const Agreement a = compareWithShadowRays(s, cam, setup.light, 3);
+  const Agreement a = compareWithShadowRays(s, cam, setup.onlyLight(), 3);
   report("data/cornell-box", a);
   ASSERT_GT(a.compared, 256 * 256 / 4);
   EXPECT_GT(a.equal, 0.95 * a.compared);

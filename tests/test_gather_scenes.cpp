@@ -49,9 +49,9 @@ double openPlaneQuadrature(glm::dvec3 x, double I, double h, double R, double rh
 
 TEST(GatherScenes, OpenPlaneConvergesToTheOneBounceIntegral) {
   Loaded s("open-plane");
-  ASSERT_EQ(s.setup.light.type, LightType::Spot);
-  const double I = s.setup.light.intensity, h = s.setup.light.position.y;
-  const double R = h * std::tan(double(s.setup.light.outerConeAngle));
+  ASSERT_EQ(s.setup.onlyLight().type, LightType::Spot);
+  const double I = s.setup.onlyLight().intensity, h = s.setup.onlyLight().position.y;
+  const double R = h * std::tan(double(s.setup.onlyLight().outerConeAngle));
   EXPECT_NEAR(I, 10.0, 1e-6);
   const std::vector<glm::vec3> points = {{1, 0.5f, 0}, {1, 0.2f, 0.4f}, {1, 0.8f, -0.6f}, {1, 0.05f, 0}};
   const std::vector<glm::vec3> normals(points.size(), glm::vec3(-1, 0, 0));
@@ -63,7 +63,7 @@ TEST(GatherScenes, OpenPlaneConvergesToTheOneBounceIntegral) {
   for (int size : {64, 128, 256}) {
     RsmOptions ro;
     ro.size = size;
-    const Rsm rsm = renderRsm(s.scene, s.setup.light, ro);
+    const Rsm rsm = renderRsm(s.scene, s.setup.onlyLight(), ro);
     GBuffer none;
     none.width = none.height = 1;
     none.pWorld = {glm::vec3(0)};
@@ -95,7 +95,7 @@ TEST(GatherScenes, OpenPlaneVisibilityOnEqualsOff) {
   Loaded s("open-plane");
   RsmOptions ro;
   ro.size = 48;
-  const Rsm rsm = renderRsm(s.scene, s.setup.light, ro);
+  const Rsm rsm = renderRsm(s.scene, s.setup.onlyLight(), ro);
   Camera cam = s.setup.camera;
   cam.width = cam.height = 48;
   const GBuffer gbuffer = renderGBuffer(s.scene, cam, rsm, GBufferOptions{});
@@ -115,7 +115,7 @@ TEST(GatherScenes, LeakWallSecondRoomGetsNothingWithVisibility) {
   Loaded s("leak-wall");
   RsmOptions ro;
   ro.size = 64;
-  const Rsm rsm = renderRsm(s.scene, s.setup.light, ro);
+  const Rsm rsm = renderRsm(s.scene, s.setup.onlyLight(), ro);
   Camera cam = s.setup.camera;  // camera_room2: room 2 seen from its far wall
   cam.width = cam.height = 48;
   const GBuffer gbuffer = renderGBuffer(s.scene, cam, rsm, GBufferOptions{});

@@ -97,8 +97,8 @@ TEST(SceneSetup, FlagsOverrideTheSetupFileWhichOverridesTheGltf) {
   // Nothing given: the glTF's own camera and light.
   ResolvedSetup r = resolveSetup(scene, {});
   EXPECT_EQ(r.camera.name, "gltf-cam");
-  EXPECT_EQ(r.light.name, "gltf-spot");
-  EXPECT_FLOAT_EQ(r.light.intensity, 10.0f);
+  EXPECT_EQ(r.onlyLight().name, "gltf-spot");
+  EXPECT_FLOAT_EQ(r.onlyLight().intensity, 10.0f);
 
   const SetupOverrides file = parseSetupJson(
       R"({"camera": {"yfov": 30, "resolution": [100, 50]}, "light": {"intensity": 20, "outerCone": 45}})",
@@ -108,11 +108,11 @@ TEST(SceneSetup, FlagsOverrideTheSetupFileWhichOverridesTheGltf) {
   flags.light.intensity = 30.0f;
   flags.camera.eye = glm::vec3(0, 1, 9);
   r = resolveSetup(scene, mergeOverrides(file, flags));
-  EXPECT_FLOAT_EQ(r.light.intensity, 30.0f);             // flag beats file
-  EXPECT_NEAR(r.light.outerConeAngle, 45 * kDeg, 1e-6);  // file beats glTF
-  EXPECT_FLOAT_EQ(r.light.innerConeAngle, 0.2f);         // glTF kept
-  EXPECT_EQ(r.light.position, glm::vec3(0, 5, 0));
-  EXPECT_EQ(r.light.color, glm::vec3(1, 0.5f, 0.5f));
+  EXPECT_FLOAT_EQ(r.onlyLight().intensity, 30.0f);             // flag beats file
+  EXPECT_NEAR(r.onlyLight().outerConeAngle, 45 * kDeg, 1e-6);  // file beats glTF
+  EXPECT_FLOAT_EQ(r.onlyLight().innerConeAngle, 0.2f);         // glTF kept
+  EXPECT_EQ(r.onlyLight().position, glm::vec3(0, 5, 0));
+  EXPECT_EQ(r.onlyLight().color, glm::vec3(1, 0.5f, 0.5f));
   EXPECT_NEAR(r.camera.yfov, 30 * kDeg, 1e-6);
   EXPECT_EQ(r.camera.width, 100);
   EXPECT_EQ(r.camera.height, 50);
@@ -125,7 +125,7 @@ TEST(SceneSetup, FlagsOverrideTheSetupFileWhichOverridesTheGltf) {
   SetupOverrides targetFlag;
   targetFlag.light.target = glm::vec3(0, 0, 0);
   r = resolveSetup(scene, mergeOverrides(dirFile, targetFlag));
-  EXPECT_EQ(r.light.direction, glm::vec3(0, -1, 0));  // from (0,5,0) to the origin
+  EXPECT_EQ(r.onlyLight().direction, glm::vec3(0, -1, 0));  // from (0,5,0) to the origin
 }
 
 TEST(SceneSetup, ALightFromTheSetupAloneAndItsRequiredFields) {
@@ -142,9 +142,9 @@ TEST(SceneSetup, ALightFromTheSetupAloneAndItsRequiredFields) {
   EXPECT_NE(errorOf([&] { resolveSetup(scene, o); }).find("direction"), std::string::npos);
   o.light.direction = glm::vec3(0, -2, 0);
   ResolvedSetup r = resolveSetup(scene, o);
-  EXPECT_EQ(r.light.type, LightType::Directional);
-  EXPECT_EQ(r.light.direction, glm::vec3(0, -1, 0));  // normalised
-  EXPECT_EQ(r.light.color, glm::vec3(1.0f));
+  EXPECT_EQ(r.onlyLight().type, LightType::Directional);
+  EXPECT_EQ(r.onlyLight().direction, glm::vec3(0, -1, 0));  // normalised
+  EXPECT_EQ(r.onlyLight().color, glm::vec3(1.0f));
 
   SetupOverrides spot;
   spot.light.type = LightType::Spot;
@@ -153,9 +153,9 @@ TEST(SceneSetup, ALightFromTheSetupAloneAndItsRequiredFields) {
   EXPECT_NE(errorOf([&] { resolveSetup(scene, spot); }).find("position"), std::string::npos);
   spot.light.position = glm::vec3(0, 0, 3);
   r = resolveSetup(scene, spot);
-  EXPECT_EQ(r.light.direction, glm::vec3(0, 0, -1));
-  EXPECT_FLOAT_EQ(r.light.innerConeAngle, 0.0f);  // glTF defaults
-  EXPECT_NEAR(r.light.outerConeAngle, M_PI / 4, 1e-6);
+  EXPECT_EQ(r.onlyLight().direction, glm::vec3(0, 0, -1));
+  EXPECT_FLOAT_EQ(r.onlyLight().innerConeAngle, 0.0f);  // glTF defaults
+  EXPECT_NEAR(r.onlyLight().outerConeAngle, M_PI / 4, 1e-6);
   spot.light.innerConeDegrees = 50.0f;
   spot.light.outerConeDegrees = 40.0f;
   EXPECT_NE(errorOf([&] { resolveSetup(scene, spot); }).find("cone"), std::string::npos);

@@ -1,5 +1,7 @@
 #include "common/raster/gbuffer_render.h"
 
+#include <optional>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -13,6 +15,8 @@
 
 #include <tbb/parallel_invoke.h>
 #include "common/raster/rasterizer.h"
+#include "common/raster/light_rsms.h"
+#include "common/raster/shadow_density.h"
 #include "common/raster/shadow_density_fast.h"
 
 namespace rsmref {
@@ -64,8 +68,12 @@ CameraView makeCameraView(const Scene& scene, const Camera& camera) {
   return cv;
 }
 
-void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, const GBufferOptions& options,
-                   GBuffer& g) {
+namespace {
+
+// The G-buffer pass with Algorithm 4 from one RSM (rsm) or from a point light's cube (cube: the face each point
+// falls in, by the plain definition, which alone has the cube-face edge rule).
+void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm, const LightRsms* cube,
+                       const GBufferOptions& options, GBuffer& g) {
   if (options.shadowKernel < 1 || options.shadowKernel > kMaxShadowKernel)
     throw Error("shadow kernel " + std::to_string(options.shadowKernel) + " is outside 1.." +
                 std::to_string(kMaxShadowKernel));
@@ -78,7 +86,8 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
   g.znear = cv.znear;
   g.zfar = cv.zfar;
 
-  const ShadowMapLookup shadowMap(rsm, options.shadowKernel, bias);
+  std::optional<ShadowMapLookup> shadowMap;
+  if (!cube) shadowMap.emplace(rsm, options.shadowKernel, bias);
   // Every pixel is written below, so existing storage of the right size is reused as is.
   const size_t n = g.pixelCount();
   tbb::parallel_invoke([&] { g.pWorld.resize(n); }, [&] { g.albedo.resize(n); }, [&] { g.nWorld.resize(n); },
@@ -100,7 +109,11 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
     auto flush = [&] {
       if (surfaces == 0) return;
       float density[kBatch];
-      shadowMap.densities(points, surfaces, density);
+      if (shadowMap)
+        shadowMap->densities(points, surfaces, density);
+      else
+        for (int j = 0; j < surfaces; ++j)
+          density[j] = shadowDensity(rsmFor(*cube, points[j]), points[j], options.shadowKernel, bias);
       for (int j = 0; j < surfaces; ++j) g.shadowDensity[pixels[j]] = quantizeHalfIf(fp16, density[j]);
       surfaces = 0;
     };
@@ -134,6 +147,20 @@ void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, con
   rv.cullBackFaces = options.cullBackFaces;
   RowLambdaSink<decltype(resolve)> sink(resolve);
   rasterize(scene, rv, sink);
+}
+
+}  // namespace
+
+void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, const GBufferOptions& options,
+                   GBuffer& g) {
+  renderGBufferWith(scene, camera, rsm, nullptr, options, g);
+}
+
+GBuffer renderGBuffer(const Scene& scene, const Camera& camera, const LightRsms& light, const GBufferOptions& options) {
+  if (light.rsms.empty()) throw Error("light '" + light.light.name + "' has no RSM");
+  GBuffer g;
+  renderGBufferWith(scene, camera, light.rsms[0], light.rsms.size() > 1 ? &light : nullptr, options, g);
+  return g;
 }
 
 GBuffer renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, const GBufferOptions& options) {

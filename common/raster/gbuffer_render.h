@@ -3,6 +3,7 @@
 // per pixel world position, linear depth, albedo, world normal (facing the camera) and the shadow density of
 // Algorithm 4 (shadow_density.h) looked up in the RSM.
 #include "common/raster/gbuffer.h"
+#include "common/raster/light_rsms.h"
 #include "common/raster/rsm.h"
 #include "common/scene/scene.h"
 
@@ -26,6 +27,9 @@ struct CameraView {
 CameraView makeCameraView(const Scene& scene, const Camera& camera);
 
 GBuffer renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, const GBufferOptions& options);
+// The same with the first light's RSMs: a point light's cube is looked up face by face (light_rsms.h).
+GBuffer renderGBuffer(const Scene& scene, const Camera& camera, const LightRsms& firstLight,
+                      const GBufferOptions& options);
 // The same into existing storage (reused as is when the size matches); every field of out is overwritten.
 void renderGBuffer(const Scene& scene, const Camera& camera, const Rsm& rsm, const GBufferOptions& options,
                    GBuffer& out);

@@ -13,13 +13,14 @@ namespace rsmref {
 //   t = clamp((cosAxis − cos θ_outer) / (cos θ_inner − cos θ_outer), 0, 1),  f = t².
 // A hard cone (inner ≥ outer) is an exact step: f = 1 for cosAxis ≥ cos θ_outer, else 0 (the spec's sample
 // code would instead ramp over cos-differences of 0.001, which breaks the power law Φ = I·2π(1 − cos θ_outer)).
+// A point light is the cone of every direction: f = 1 (cosOuter below any cosine).
 struct SpotCone {
   float cosInner = 1.0f, cosOuter = 0.0f;
   bool hard = true;
   explicit SpotCone(const Light& light)
       : cosInner(std::cos(light.innerConeAngle)),
-        cosOuter(std::cos(light.outerConeAngle)),
-        hard(light.innerConeAngle >= light.outerConeAngle) {}
+        cosOuter(light.type == LightType::Point ? -2.0f : std::cos(light.outerConeAngle)),
+        hard(light.type == LightType::Point || light.innerConeAngle >= light.outerConeAngle) {}
   float falloff(float cosAxis) const {
     if (hard) return cosAxis >= cosOuter ? 1.0f : 0.0f;
     const float t = std::clamp((cosAxis - cosOuter) / (cosInner - cosOuter), 0.0f, 1.0f);

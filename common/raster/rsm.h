@@ -13,15 +13,18 @@
 
 namespace rsmref {
 
-// The light's camera: a perspective frustum for a spot light, an orthographic box for a directional one.
+// The light's camera: a perspective frustum for a spot light or one face of a point light's cube
+// (cube_faces.h), an orthographic box for a directional one.
 struct LightView {
   LightType type = LightType::Spot;
+  int cubeFace = -1;  // point light: the face 0..5 (cubeFaceAxes); -1 otherwise
   glm::mat4 lightFromWorld{1.0f};  // view matrix: world → light eye space
   glm::mat4 clipFromLight{1.0f};   // projection: light eye space → clip (OpenGL, z_ndc in [−1, 1])
   int width = 0, height = 0;
   float znear = 0.0f, zfar = 0.0f;
-  float tanHalfFov = 0.0f;       // spot: tan of half the (square) field of view
+  float tanHalfFov = 0.0f;       // spot and cube face (exactly 1): tan of half the (square) field of view
   float orthoHalfExtent = 0.0f;  // directional: half-width of the square box
+  bool perspective() const { return type != LightType::Directional; }
 };
 
 struct Rsm {
@@ -34,7 +37,7 @@ struct Rsm {
   std::vector<glm::vec3> flux;    // reflected flux Φ_p per RGB channel, W
   std::vector<glm::vec3> albedo;  // ρ(x_p), linear RGB
   std::vector<float> area;        // A_p: world-space area the texel covers on the surface, m²
-  std::vector<float> solidAngle;  // Δω_p: the texel's exact solid angle seen from a spot light, sr (0 for directional)
+  std::vector<float> solidAngle;  // Δω_p: the texel's exact solid angle seen from the light, sr (0 for directional)
   std::vector<uint8_t> valid;     // 1 where a surface was rasterized
 
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width + x; }

@@ -12,6 +12,7 @@
 #include "common/core/parallel.h"
 
 #include <tbb/parallel_invoke.h>
+#include "common/raster/cube_faces.h"
 #include "common/raster/light_geometry.h"
 #include "common/raster/rasterizer.h"
 
@@ -50,28 +51,49 @@ void cornerDepthRange(const Bounds3& bounds, const glm::mat4& eyeFromWorld, floa
 
 }  // namespace
 
-LightView makeLightView(const Scene& scene, const Light& light, int size) {
+namespace {
+
+// The bounds' corners bracket every surface; a near plane of 1e-4 × far loses nothing that matters and the
+// rasterizer's depth key (1/w) keeps full precision whatever the near plane.
+void fitPerspectiveDepthRange(const Bounds3& bounds, float radius, LightView& view) {
+  float minDepth, maxDepth;
+  cornerDepthRange(bounds, view.lightFromWorld, minDepth, maxDepth);
+  view.zfar = maxDepth > 0.0f ? maxDepth * 1.01f : 2.0f * radius;
+  view.znear = std::max(1e-4f * view.zfar, minDepth > 0.0f ? 0.99f * minDepth : 0.0f);
+}
+
+}  // namespace
+
+LightView makeLightView(const Scene& scene, const Light& light, int size, int cubeFace) {
   if (size < 1 || size > kMaxRasterSize)
     throw Error("RSM size " + std::to_string(size) + " is outside 1.." + std::to_string(kMaxRasterSize));
+  const bool point = light.type == LightType::Point;
+  if (point != (cubeFace >= 0) || cubeFace >= kCubeFaceCount)
+    throw Error("light '" + light.name + "': cube face " + std::to_string(cubeFace) +
+                (point ? " is not one of 0..5" : " given for a light that is not a point light"));
   const float dirLength = glm::length(light.direction);
-  if (!(dirLength > 0.0f) || !std::isfinite(dirLength)) throw Error("light '" + light.name + "' has no direction");
-  const glm::vec3 dir = light.direction / dirLength;
+  if (!point && (!(dirLength > 0.0f) || !std::isfinite(dirLength)))
+    throw Error("light '" + light.name + "' has no direction");
+  const glm::vec3 dir = point ? glm::vec3(0.0f) : light.direction / dirLength;
   const Bounds3 bounds = scene.bounds.empty() ? Bounds3{glm::vec3(-1.0f), glm::vec3(1.0f)} : scene.bounds;
   const float radius = std::max(0.5f * glm::length(bounds.diagonal()), 1e-6f);
 
   LightView view;
   view.type = light.type;
+  view.cubeFace = cubeFace;
   view.width = view.height = size;
-  if (light.type == LightType::Spot) {
+  if (point) {
+    const CubeFaceAxes axes = cubeFaceAxes(cubeFace);
+    view.lightFromWorld = glm::lookAt(light.position, light.position + axes.forward, axes.up);
+    view.tanHalfFov = 1.0f;
+    fitPerspectiveDepthRange(bounds, radius, view);
+    // glm::frustum with ±near: tan(half fov) is exactly 1, so the six faces meet without a gap or an overlap.
+    view.clipFromLight = glm::frustum(-view.znear, view.znear, -view.znear, view.znear, view.znear, view.zfar);
+  } else if (light.type == LightType::Spot) {
     view.lightFromWorld = glm::lookAt(light.position, light.position + dir, robustUp(dir));
     const float outer = std::clamp(light.outerConeAngle, 1e-4f, kMaxSpotOuterAngle);
     view.tanHalfFov = std::tan(outer);
-    float minDepth, maxDepth;
-    cornerDepthRange(bounds, view.lightFromWorld, minDepth, maxDepth);
-    // The bounds' corners bracket every surface; a near plane of 1e-4 × far loses nothing that matters and the
-    // rasterizer's depth key (1/w) keeps full precision whatever the near plane.
-    view.zfar = maxDepth > 0.0f ? maxDepth * 1.01f : 2.0f * radius;
-    view.znear = std::max(1e-4f * view.zfar, minDepth > 0.0f ? 0.99f * minDepth : 0.0f);
+    fitPerspectiveDepthRange(bounds, radius, view);
     view.clipFromLight = glm::perspective(2.0f * outer, 1.0f, view.znear, view.zfar);
   } else {
     const glm::vec3 centre = bounds.center();
@@ -95,12 +117,12 @@ LightView makeLightView(const Scene& scene, const Light& light, int size) {
   return view;
 }
 
-void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options, Rsm& rsm) {
-  rsm.view = makeLightView(scene, light, options.size);
+void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options, Rsm& rsm, int cubeFace) {
+  rsm.view = makeLightView(scene, light, options.size, cubeFace);
   const int w = rsm.view.width, h = rsm.view.height;
   rsm.width = w;
   rsm.height = h;
-  const bool spot = light.type == LightType::Spot;
+  const bool spot = rsm.view.perspective();  // spot or cube face: Δω_p and the falloff f (1 for a point light)
 
   // Every texel is written below, so existing storage of the right size is reused as is (no fill, no faults).
   const size_t n = rsm.texelCount();
@@ -207,10 +229,18 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   rasterize(scene, rv, sink);
 }
 
-Rsm renderRsm(const Scene& scene, const Light& light, const RsmOptions& options) {
+Rsm renderRsm(const Scene& scene, const Light& light, const RsmOptions& options, int cubeFace) {
   Rsm rsm;
-  renderRsm(scene, light, options, rsm);
+  renderRsm(scene, light, options, rsm, cubeFace);
   return rsm;
+}
+
+std::vector<Rsm> renderLightRsms(const Scene& scene, const Light& light, const RsmOptions& options) {
+  const int count = rsmCountOf(light);
+  std::vector<Rsm> rsms(static_cast<size_t>(count));
+  for (int face = 0; face < count; ++face)
+    renderRsm(scene, light, options, rsms[face], light.type == LightType::Point ? face : -1);
+  return rsms;
 }
 
 }  // namespace rsmref

@@ -13,8 +13,12 @@
 //  * a sample inside the RSM where no surface was rasterized (mask 0) counts as lit: nothing blocks the light.
 //  * samples outside the RSM count as not lit and the denominator stays k² (as printed). For a spot light
 //    those points are outside the cone (f = 0) anyway; directional RSM boxes are padded (rsm_render.cpp).
+//  * on a point light's cube face (cube_faces.h) a sample past the face's edge takes the edge texel (as a
+//    GL_CLAMP_TO_EDGE face of a texture array would): the point is looked up in the face its direction falls in,
+//    and near the face's edge half its kernel would otherwise count as shadowed.
 //  * for odd k the offsets run −(k−1)/2 … (k−1)/2 (the printed bounds only make sense for even k).
 // Algorithm 4 returns the lit fraction; the density stored in the G-buffer is 1 − lit fraction.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 
@@ -52,9 +56,13 @@ float shadowDensityFrom(const Rsm& rsm, const ShadowProjection& p, int kernelSiz
     for (int j = lo; j < lo + kernelSize; ++j) {                 // line 3
       const float sx = std::floor(p.u + static_cast<float>(i));  // line 4: samplePosition = p + (i, j), its texel
       const float sy = std::floor(p.v + static_cast<float>(j));
-      if (!(sx >= 0.0f && sx < static_cast<float>(rsm.width) && sy >= 0.0f && sy < static_cast<float>(rsm.height)))
-        continue;  // line 5
-      const size_t texel = static_cast<size_t>(sy) * rsm.width + static_cast<size_t>(sx);
+      float tx = sx, ty = sy;
+      if (!(sx >= 0.0f && sx < static_cast<float>(rsm.width) && sy >= 0.0f && sy < static_cast<float>(rsm.height))) {
+        if (rsm.view.cubeFace < 0) continue;  // line 5
+        tx = std::clamp(sx, 0.0f, static_cast<float>(rsm.width - 1));  // a cube face: clamped to its edge
+        ty = std::clamp(sy, 0.0f, static_cast<float>(rsm.height - 1));
+      }
+      const size_t texel = static_cast<size_t>(ty) * rsm.width + static_cast<size_t>(tx);
       if (litAt(texel, p.pointDepth)) ++lit;  // lines 6-7
     }
   }

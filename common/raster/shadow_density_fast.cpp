@@ -1,5 +1,7 @@
 #include "common/raster/shadow_density_fast.h"
 
+#include "common/core/error.h"
+
 #include <cmath>
 #include <limits>
 
@@ -47,6 +49,8 @@ int projectForShadow4(const Rsm& rsm, const glm::vec3* pWorld, ShadowProjection 
 ShadowMapLookup::ShadowMapLookup(const Rsm& rsm, int kernelSize, float zBias)
     : rsm_(rsm), kernelSize_(kernelSize), zBias_(zBias) {
   checkShadowKernel(kernelSize);
+  if (rsm.view.cubeFace >= 0)  // the edge rule of cube faces is the plain definition's only
+    throw Error("the accelerated Algorithm 4 has no cube-face edge rule: use shadowDensity (shadow_density.h)");
   depthOrInfinity_.resize(rsm.texelCount());
   parallelForChunks(static_cast<int64_t>(depthOrInfinity_.size()), 16384, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i)

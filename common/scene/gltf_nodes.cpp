@@ -10,6 +10,7 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include "common/scene/gltf_checks.h"
+#include "common/scene/scene_json.h"
 
 namespace rsmref::gltf {
 
@@ -233,14 +234,15 @@ void readLight(const Loader& L, const Instance& inst, Scene& scene) {
            countOf(L.model.lights.size(), "lights"));
   const tinygltf::Light& gl = L.model.lights[li];
   const std::string what = "light " + std::to_string(li) + (gl.name.empty() ? "" : " '" + gl.name + "'");
-  if (gl.type != "spot" && gl.type != "directional") {
-    L.warnings.push_back(what + ": type '" + gl.type +
-                         "' is not supported (an RSM needs a spot or directional light): skipped");
+  const std::optional<LightType> type = enumFromName(kLightTypeNames, gl.type);
+  if (!type) {
+    L.warnings.push_back(what + ": type '" + gl.type + "' is not a KHR_lights_punctual type (" +
+                         enumNameList(kLightTypeNames, ", ") + "): skipped");
     return;
   }
   Light l;
   l.name = gl.name.empty() ? "light" + std::to_string(li) : gl.name;
-  l.type = gl.type == "spot" ? LightType::Spot : LightType::Directional;
+  l.type = *type;
   readLightValues(L, gl, what, l);
   const glm::dmat4& M = inst.worldFromNode;
   const glm::dvec3 dir = glm::dvec3(M * glm::dvec4(0, 0, -1, 0));  // lights shine down their local -Z

@@ -44,15 +44,17 @@ struct Material {
   bool doubleSided = false;
 };
 
-enum class LightType { Spot, Directional };
+// KHR_lights_punctual's three types. A point light's RSM is a cube of six 90° faces (common/raster/cube_faces.h).
+enum class LightType { Spot, Directional, Point };
 
 struct Light {
   std::string name;
   LightType type = LightType::Spot;
-  glm::vec3 position{0.0f};                // world, spot only
-  glm::vec3 direction{0.0f, -1.0f, 0.0f};  // world, unit: the direction the light travels
+  glm::vec3 position{0.0f};                // world, spot and point
+  glm::vec3 direction{0.0f, -1.0f, 0.0f};  // world, unit: the direction the light travels (not for point)
   glm::vec3 color{1.0f};
-  // Spot: radiant intensity on the axis, W/sr. Directional: irradiance on a surface facing the light, W/m².
+  // Spot: radiant intensity on the axis, W/sr. Point: radiant intensity in every direction, W/sr. Directional:
+  // irradiance on a surface facing the light, W/m².
   float intensity = 1.0f;
   float innerConeAngle = 0.0f;            // radians, spot only (glTF default 0)
   float outerConeAngle = 0.78539816339f;  // radians, spot only (glTF default π/4)

@@ -10,8 +10,8 @@
 namespace rsmref {
 
 // The one name table of the light type (setup files, manifests, --light-type, info and buffers output).
-inline const EnumTable<LightType> kLightTypeNames = {{"spot", LightType::Spot},
-                                                     {"directional", LightType::Directional}};
+inline const EnumTable<LightType> kLightTypeNames = {
+    {"spot", LightType::Spot}, {"directional", LightType::Directional}, {"point", LightType::Point}};
 
 nlohmann::json vec3ToJson(const glm::vec3& v);
 // {eye, target, up, yfov, width, height, znear, zfar}

@@ -59,6 +59,40 @@ std::string describeVec(const glm::vec3& v) {
   return s.str();
 }
 
+// One light object of a setup file ('light' or an entry of 'lights'); where names it in messages.
+LightOverrides parseLightObject(const JsonReader& r, const std::string& file, const json& l, const std::string& where) {
+  r.object(l, where);
+  rejectUnknownKeys(file, l, where + ".",
+                    {"name", "type", "position", "direction", "target", "innerCone", "outerCone", "intensity", "color",
+                     "orthoHalfExtent"});
+  LightOverrides lo;
+  for (auto it = l.begin(); it != l.end(); ++it) {
+    const std::string k = it.key(), field = where + "." + k;
+    if (k == "name")
+      lo.name = r.string(*it, field);
+    else if (k == "type")
+      lo.type = r.enumeration(*it, field, kLightTypeNames);
+    else if (k == "position")
+      lo.position = r.vec3(*it, field);
+    else if (k == "direction")
+      lo.direction = r.vec3(*it, field);
+    else if (k == "target")
+      lo.target = r.vec3(*it, field);
+    else if (k == "color")
+      lo.color = r.vec3(*it, field);
+    else if (k == "innerCone")
+      lo.innerConeDegrees = r.finiteFloat(*it, field);
+    else if (k == "outerCone")
+      lo.outerConeDegrees = r.finiteFloat(*it, field);
+    else if (k == "intensity")
+      lo.intensity = r.finiteFloat(*it, field);
+    else if (k == "orthoHalfExtent")
+      lo.orthoHalfExtent = r.finiteFloat(*it, field);
+  }
+  if (lo.direction && lo.target) throw InputError(file, "'" + where + "' gives both 'direction' and 'target': give one");
+  return lo;
+}
+
 }  // namespace
 
 SetupOverrides parseSetupJson(const std::string& text, const std::string& file) {
@@ -74,7 +108,7 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
   }
   if (!root.is_object())
     throw InputError(file, "a setup file is a JSON object ({\"camera\": {...}, \"light\": {...}})");
-  rejectUnknownKeys(file, root, "", {"description", "camera", "light"});
+  rejectUnknownKeys(file, root, "", {"description", "camera", "light", "lights"});
   SetupOverrides o;
   o.source = file;
   const JsonReader r(file);
@@ -104,36 +138,14 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
       }
     }
   }
-  if (auto l = root.find("light"); l != root.end()) {
-    r.object(*l, "light");
-    rejectUnknownKeys(file, *l, "light.",
-                      {"name", "type", "position", "direction", "target", "innerCone", "outerCone", "intensity",
-                       "color", "orthoHalfExtent"});
-    LightOverrides& lo = o.light;
-    for (auto it = l->begin(); it != l->end(); ++it) {
-      const std::string k = it.key(), field = "light." + k;
-      if (k == "name")
-        lo.name = r.string(*it, field);
-      else if (k == "type")
-        lo.type = r.enumeration(*it, field, kLightTypeNames);
-      else if (k == "position")
-        lo.position = r.vec3(*it, field);
-      else if (k == "direction")
-        lo.direction = r.vec3(*it, field);
-      else if (k == "target")
-        lo.target = r.vec3(*it, field);
-      else if (k == "color")
-        lo.color = r.vec3(*it, field);
-      else if (k == "innerCone")
-        lo.innerConeDegrees = r.finiteFloat(*it, field);
-      else if (k == "outerCone")
-        lo.outerConeDegrees = r.finiteFloat(*it, field);
-      else if (k == "intensity")
-        lo.intensity = r.finiteFloat(*it, field);
-      else if (k == "orthoHalfExtent")
-        lo.orthoHalfExtent = r.finiteFloat(*it, field);
+  if (auto l = root.find("light"); l != root.end()) o.light = parseLightObject(r, file, *l, "light");
+  if (auto l = root.find("lights"); l != root.end()) {
+    if (!l->is_array()) r.fail("lights", "must be an array of light objects", *l);
+    for (size_t i = 0; i < l->size(); ++i) {
+      LightOverrides added = parseLightObject(r, file, (*l)[i], "lights[" + std::to_string(i) + "]");
+      if (!added.name) added.name = "setup light " + std::to_string(i);
+      o.lights.push_back(added);
     }
-    if (lo.direction && lo.target) throw InputError(file, "'light' gives both 'direction' and 'target': give one");
   }
   return o;
 }
@@ -168,7 +180,9 @@ SetupOverrides mergeOverrides(const SetupOverrides& base, const SetupOverrides& 
   take(r.light.color, top.light.color);
   take(r.light.orthoHalfExtent, top.light.orthoHalfExtent);
   take(r.light.name, top.light.name);
-  if (top.camera.any() || top.light.any() || r.source.empty())
+  r.lights.insert(r.lights.end(), top.lights.begin(), top.lights.end());
+  if (!top.select.empty()) r.select = top.select;
+  if (top.camera.any() || top.light.any() || !top.lights.empty() || r.source.empty())
     r.source = r.source.empty() ? top.source : top.source.empty() ? r.source : r.source + " + " + top.source;
   return r;
 }
@@ -229,48 +243,41 @@ Camera resolveCamera(const Scene& scene, const CameraOverrides& o, std::string* 
   return c;
 }
 
-Light resolveLight(const Scene& scene, const LightOverrides& o, std::string* source) {
-  const bool haveBase = !scene.lights.empty();
-  if (!haveBase && !o.any())
-    throw Error("no light: " + (scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath) +
-                " has no KHR_lights_punctual spot or directional light; give one in a setup file (--setup FILE, see "
-                "docs/setup-file.md) or with flags, e.g. --light-type spot --light-position X,Y,Z --light-target X,Y,Z "
-                "--light-intensity I");
+Light applyLightOverrides(const Light* base, const LightOverrides& o) {
+  const bool haveBase = base != nullptr;
   Light l;
-  std::string src;
   if (haveBase) {
-    l = scene.lights[0];
-    src = "glTF light '" + l.name + "'";
-    if (o.any()) src += " with overrides";
+    l = *base;
   } else {
-    l = Light{};
     l.name = "setup";
-    src = "setup";
-    if (!o.type) throw Error("light: 'type' (spot or directional) is required when the glTF has no light");
+    if (!o.type) throw Error("light: 'type' (" + enumNameList(kLightTypeNames, ", ") + ") is required for a new light");
     if (!o.intensity)
       throw Error(
-          "light: 'intensity' (W/sr for a spot light, W/m² for a directional one) is required when the glTF has no "
+          "light: 'intensity' (W/sr for a spot or point light, W/m² for a directional one) is required for a new "
           "light");
   }
   const LightType baseType = l.type;
   if (o.name) l.name = *o.name;
   if (o.type) l.type = *o.type;
+  const bool positioned = l.type != LightType::Directional;
+  const bool basePositioned = haveBase && baseType != LightType::Directional;
   if (o.position)
     l.position = *o.position;
-  else if (l.type == LightType::Spot && (!haveBase || baseType != LightType::Spot))
-    throw Error("light: a spot light needs a 'position'");
+  else if (positioned && !basePositioned)
+    throw Error(std::string("light: a ") + enumName(kLightTypeNames, l.type) + " light needs a 'position'");
   if (o.direction) {
     l.direction = *o.direction;
   } else if (o.target) {
-    if (!o.position && !(haveBase && baseType == LightType::Spot))
-      throw Error("light: 'target' needs a 'position' (or give 'direction')");
+    if (!o.position && !basePositioned) throw Error("light: 'target' needs a 'position' (or give 'direction')");
     l.direction = *o.target - l.position;
-  } else if (!haveBase) {
+  } else if (!haveBase && l.type != LightType::Point) {
     throw Error("light: a 'direction' or a 'target' is required");
   }
-  const float len = glm::length(l.direction);
-  if (!(len > 0) || !std::isfinite(len)) throw Error("light: the direction is the zero vector (target == position?)");
-  l.direction /= len;
+  if (l.type != LightType::Point || o.direction || o.target) {
+    const float len = glm::length(l.direction);
+    if (!(len > 0) || !std::isfinite(len)) throw Error("light: the direction is the zero vector (target == position?)");
+    l.direction /= len;
+  }
   if (o.innerConeDegrees) l.innerConeAngle = static_cast<float>(*o.innerConeDegrees * kDegrees);
   if (o.outerConeDegrees) l.outerConeAngle = static_cast<float>(*o.outerConeDegrees * kDegrees);
   if (l.type == LightType::Spot) {
@@ -285,18 +292,103 @@ Light resolveLight(const Scene& scene, const LightOverrides& o, std::string* sou
   if (!(l.color.x >= 0 && l.color.y >= 0 && l.color.z >= 0)) throw Error("light: color must be >= 0");
   if (o.orthoHalfExtent) l.orthoHalfExtent = *o.orthoHalfExtent;
   if (!(l.orthoHalfExtent >= 0)) throw Error("light: orthoHalfExtent must be >= 0 (0 = fit the scene)");
-  if (source) *source = src;
   return l;
+}
+
+namespace {
+
+std::string noLightMessage(const Scene& scene) {
+  return "no light: " + (scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath) +
+         " has no KHR_lights_punctual light; give one in a setup file (--setup FILE, see docs/setup-file.md) or with "
+         "flags, e.g. --light-type spot --light-position X,Y,Z --light-target X,Y,Z --light-intensity I";
+}
+
+// "0 'key', 1 'fill'": the candidates as --light names them.
+std::string candidateList(const std::vector<LightCandidate>& c) {
+  std::string s;
+  for (size_t i = 0; i < c.size(); ++i) s += (i ? ", " : "") + std::to_string(i) + " '" + c[i].light.name + "'";
+  return s;
+}
+
+// The candidates one --light value names: every light of that name, else the light of that index.
+std::vector<size_t> lightsNamed(const std::vector<LightCandidate>& c, const std::string& key) {
+  std::vector<size_t> hits;
+  for (size_t i = 0; i < c.size(); ++i)
+    if (c[i].light.name == key) hits.push_back(i);
+  if (!hits.empty()) return hits;
+  if (!key.empty() && key.size() <= 9 && key.find_first_not_of("0123456789") == std::string::npos &&
+      std::stoul(key) < c.size())
+    hits.push_back(std::stoul(key));
+  return hits;
+}
+
+void applySelection(std::vector<LightCandidate>& c, const std::vector<std::string>& select) {
+  if (select.empty()) return;
+  std::vector<uint8_t> chosen(c.size(), 0);
+  for (const std::string& key : select) {
+    const std::vector<size_t> hits = lightsNamed(c, key);
+    if (hits.empty())
+      throw Error("--light " + key + ": no light of that name or index (the lights: " + candidateList(c) + ")");
+    if (hits.size() > 1)
+      throw Error("--light " + key + ": " + std::to_string(hits.size()) +
+                  " lights have that name; give the index (the lights: " + candidateList(c) + ")");
+    chosen[hits[0]] = 1;
+  }
+  for (size_t i = 0; i < c.size(); ++i)
+    if (!chosen[i]) {
+      c[i].used = false;
+      c[i].whyNot = "not selected by --light";
+    }
+}
+
+}  // namespace
+
+std::vector<LightCandidate> resolveLights(const Scene& scene, const SetupOverrides& overrides) {
+  std::vector<LightCandidate> c;
+  for (const Light& l : scene.lights) c.push_back({l, "glTF light '" + l.name + "'", true, ""});
+  const std::string from = overrides.source.empty() ? "" : " (" + overrides.source + ")";
+  // Without a glTF light the single-light overrides ('light', --light-*) make light 0, as they always did.
+  const bool overridesMakeLight = c.empty() && overrides.light.any();
+  if (overridesMakeLight) c.push_back({applyLightOverrides(nullptr, overrides.light), "setup" + from, true, ""});
+  for (size_t i = 0; i < overrides.lights.size(); ++i)
+    c.push_back({applyLightOverrides(nullptr, overrides.lights[i]), "setup file lights[" + std::to_string(i) + "]",
+                 true, ""});
+  if (c.empty()) throw Error(noLightMessage(scene));
+  applySelection(c, overrides.select);
+  if (overrides.light.any() && !overridesMakeLight) {
+    std::vector<size_t> used;
+    for (size_t i = 0; i < c.size(); ++i)
+      if (c[i].used) used.push_back(i);
+    if (used.size() != 1)
+      throw Error("the light overrides (the setup file's 'light', --light-* flags) change one light, but " +
+                  std::to_string(used.size()) + " are in use (" + candidateList(c) +
+                  "): pick the one with --light NAME|INDEX, or add lights with the setup file's 'lights'");
+    LightCandidate& t = c[used[0]];
+    t.light = applyLightOverrides(&t.light, overrides.light);
+    t.source += " with overrides" + from;
+  }
+  return c;
+}
+
+std::vector<Light> usedLights(const std::vector<LightCandidate>& candidates) {
+  std::vector<Light> used;
+  for (const LightCandidate& c : candidates)
+    if (c.used) used.push_back(c.light);
+  return used;
+}
+
+const Light& ResolvedSetup::onlyLight() const {
+  if (lights.size() != 1)
+    throw Error("this caller takes one light, the setup has " + std::to_string(lights.size()));
+  return lights[0];
 }
 
 ResolvedSetup resolveSetup(const Scene& scene, const SetupOverrides& overrides) {
   ResolvedSetup r;
   r.camera = resolveCamera(scene, overrides.camera, &r.cameraSource);
-  r.light = resolveLight(scene, overrides.light, &r.lightSource);
-  if (!overrides.source.empty()) {
-    if (overrides.camera.any()) r.cameraSource += " (" + overrides.source + ")";
-    if (overrides.light.any()) r.lightSource += " (" + overrides.source + ")";
-  }
+  r.lightCandidates = resolveLights(scene, overrides);
+  r.lights = usedLights(r.lightCandidates);
+  if (!overrides.source.empty() && overrides.camera.any()) r.cameraSource += " (" + overrides.source + ")";
   return r;
 }
 

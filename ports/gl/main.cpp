@@ -83,6 +83,7 @@ int run(int argc, char** argv) {
     throw Error("--fault " + faultName + ": no such fault (rsmref-gl --list-faults)");
   const std::string faultDefines = fault ? std::string("#define ") + fault->define + " 1" : "";
   const cli::LoadedScene ls = cli::loadScene(sceneOptions);
+  cli::requireGoldenLights(ls, "rsmref-gl");  // the port is one light's pipeline
   p.rsmSize = raster.rsmSize;
   p.fp16 = raster.fp16();
   p.shadowKernel = raster.shadowKernel;
@@ -116,13 +117,13 @@ int run(int argc, char** argv) {
   std::fprintf(stderr, "rsmref-gl: %s, OpenGL %s (EGL %s)\n", context.renderer().c_str(), context.version().c_str(),
                context.platform().c_str());
   if (fault) std::fprintf(stderr, "rsmref-gl: planted fault %s: %s\n", fault->name, fault->what);
-  gl::GlPipeline pipeline(ls.scene, ls.camera, ls.light, p, faultDefines);
+  gl::GlPipeline pipeline(ls.scene, ls.camera, ls.lights[0], p, faultDefines);
   std::vector<gl::PassTimes> times;
   for (int f = 0; f < frames; ++f) times.push_back(pipeline.renderFrame());
 
   if (!dumpDir.empty()) {
     const GoldenStages stages = pipeline.readStages();
-    nlohmann::json manifest = writeGoldenSet(dumpDir, stages, p, ls.scenePath, ls.camera, ls.light);
+    nlohmann::json manifest = writeGoldenSet(dumpDir, stages, p, ls.scenePath, ls.camera, ls.lights[0]);
     manifest["port"] = {{"name", "rsmref-gl"},
                         {"renderer", context.renderer()},
                         {"glVersion", context.version()},

@@ -75,18 +75,18 @@ void runBuffers(const BuffersOptions& o) {
   const RsmOptions ro = rsmOptionsFrom(o.raster);
   const GBufferOptions go = gbufferOptionsFrom(o.raster);
   const auto t0 = std::chrono::steady_clock::now();
-  const Rsm rsm = renderRsm(loaded.scene, loaded.light, ro);
+  const Rsm rsm = renderRsm(loaded.scene, loaded.onlyLight("stopgap", "stopgap"), ro);
   const double msRsm = msSince(t0);
   const auto t1 = std::chrono::steady_clock::now();
   const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, go);
   const double msGBuffer = msSince(t1);
-  const std::vector<glm::vec3> eDir = directIrradiance(gbuffer, loaded.light);
+  const std::vector<glm::vec3> eDir = directIrradiance(gbuffer, loaded.onlyLight("stopgap", "stopgap"));
   const std::vector<glm::vec3> lDir = directRadiance(gbuffer, eDir);
 
   nlohmann::json params;
   params["scene"] = {{"hash", loaded.scene.contentHash}};  // identity by content, not by the path's spelling
   params["camera"] = cameraParams(loaded.camera);
-  params["light"] = lightParams(loaded.light);
+  params["light"] = lightParams(loaded.onlyLight("stopgap", "stopgap"));
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
   params["rsmView"] = {{"znear", rsm.view.znear},
                        {"zfar", rsm.view.zfar},
@@ -115,7 +115,7 @@ void runBuffers(const BuffersOptions& o) {
     for (size_t i = 0; i < rsm.texelCount(); ++i) valid += rsm.valid[i];
     for (size_t i = 0; i < gbuffer.pixelCount(); ++i) lit += gbuffer.valid[i] && gbuffer.shadowDensity[i] < 1.0f;
     std::printf("buffers: %s (%zu triangles), light: %s, camera: %s\n", loaded.scenePath.c_str(),
-                loaded.scene.triangleCount(), loaded.lightSource.c_str(), loaded.cameraSource.c_str());
+                loaded.scene.triangleCount(), loaded.lightSource().c_str(), loaded.cameraSource.c_str());
     std::printf("  %s  %dx%d, %zu of %zu texels hold a surface, %.1f ms\n", rsmPath.c_str(), rsm.width, rsm.height,
                 valid, rsm.texelCount(), msRsm);
     std::printf("  %s  %dx%d, %zu pixels not fully shadowed, %.1f ms\n", gbufferPath.c_str(), gbuffer.width,

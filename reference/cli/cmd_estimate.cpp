@@ -73,7 +73,7 @@ nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const
       {"width", gbuffer.width},
       {"height", gbuffer.height},
       {"cameraSource", loaded.cameraSource},
-      {"lightSource", loaded.lightSource},
+      {"lightSource", loaded.lightSource()},
   };
   const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
   for (const auto& [key, value] : rasterParams.items()) params[key] = value;
@@ -143,7 +143,7 @@ std::string runEstimate(const EstimateArgs& a) {
   refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Rsm rsm = renderRsm(loaded.scene, loaded.light, rsmOptionsFrom(a.raster));
+  const Rsm rsm = renderRsm(loaded.scene, loaded.onlyLight("stopgap", "stopgap"), rsmOptionsFrom(a.raster));
   r.tRsm = secondsSince(t0);
   const auto t1 = std::chrono::steady_clock::now();
   const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, gbufferOptionsFrom(a.raster));
@@ -157,7 +157,7 @@ std::string runEstimate(const EstimateArgs& a) {
   const auto t3 = std::chrono::steady_clock::now();
   const EstimateFrame frame = postProcess(indirect, gbuffer, r.blur);
   r.tPost = secondsSince(t3);
-  const std::vector<glm::vec3> direct = directIrradiance(gbuffer, loaded.light);
+  const std::vector<glm::vec3> direct = directIrradiance(gbuffer, loaded.onlyLight("stopgap", "stopgap"));
   Image img = composeEstimateImage(gbuffer, frame, direct);
 
   img.strings[channels::kAttrVersion] = versionString();

@@ -41,7 +41,7 @@ struct GoldenArgs {
 void writeSeeds(const std::string& dir, const LoadedScene& loaded, const GoldenParams& params, int count,
                 nlohmann::json& manifest) {
   const GoldenSeedSet set =
-      renderGoldenSeedSet(loaded.scene, loaded.camera, loaded.light, params, params.estimate.seed, count);
+      renderGoldenSeedSet(loaded.scene, loaded.camera, loaded.lights[0], params, params.estimate.seed, count);
   writeExr((fs::path(dir) / analysis::kGoldenSeedsFile).string(), set.stats, PixelType::Float);
   manifest["files"][analysis::kGoldenSeedsFile] = goldenFileEntry(set.stats, PixelType::Float);
   manifest["seeds"] = seedSetJson(set);
@@ -63,6 +63,7 @@ void run(GoldenArgs& a) {
   if (a.seeds == 1) throw Error("--seeds 1: a variance needs at least 2 seeds (or 0 for none)");
   requireWritableOutputFolder("golden", a.outDir);
   LoadedScene loaded = loadScene(a.scene);
+  requireGoldenLights(loaded, "golden");
   if (a.scene.resolution.empty()) loaded.camera.width = loaded.camera.height = 64;
   {
     MemoryEstimate m = pipelineMemory(loaded, params.rsmSize, kBytesPerCameraPixelGolden);
@@ -77,8 +78,8 @@ void run(GoldenArgs& a) {
     if (a.seeds > 0) outputs.push_back((fs::path(a.outDir) / analysis::kGoldenSeedsFile).string());
     refuseOverwritingInputs("golden", outputs, sceneInputs(loaded, a.scene));
   }
-  const GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.light, params);
-  nlohmann::json manifest = writeGoldenSet(a.outDir, stages, params, loaded.scenePath, loaded.camera, loaded.light);
+  const GoldenStages stages = renderGoldenStages(loaded.scene, loaded.camera, loaded.lights[0], params);
+  nlohmann::json manifest = writeGoldenSet(a.outDir, stages, params, loaded.scenePath, loaded.camera, loaded.lights[0]);
   if (a.seeds > 0) writeSeeds(a.outDir, loaded, params, a.seeds, manifest);
   std::printf("golden set of %s (%s) in %s\n", loaded.scenePath.c_str(),
               manifest["scene"]["hash"].get<std::string>().c_str(), a.outDir.c_str());

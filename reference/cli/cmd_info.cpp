@@ -49,11 +49,21 @@ std::string describeLight(const Light& l) {
     s << "spot '" << l.name << "' at " << vec(l.position) << " towards " << vec(l.direction) << ", " << l.intensity
       << " W/sr, colour " << vec(l.color) << ", cone " << l.innerConeAngle * kDeg << ".." << l.outerConeAngle * kDeg
       << " deg";
+  } else if (l.type == LightType::Point) {
+    s << "point '" << l.name << "' at " << vec(l.position) << ", " << l.intensity << " W/sr, colour " << vec(l.color)
+      << ", cube RSM (6 faces)";
   } else {
     s << "directional '" << l.name << "' travelling " << vec(l.direction) << ", " << l.intensity << " W/m², colour "
       << vec(l.color) << ", ortho half-extent " << (l.orthoHalfExtent > 0 ? std::to_string(l.orthoHalfExtent) : "fit");
   }
   return s.str();
+}
+
+// Which commands can use a light of this type: a point light's cube RSM has no radial-pattern version.
+const char* lightSupport(LightType type) {
+  return type == LightType::Point ? "reference, buffers, estimate --method rsm (radial, mlb, golden, validate: the "
+                                    "radial pattern has no cube version, docs/port-contract.md)"
+                                  : "every command";
 }
 
 std::string describeCamera(const Camera& c) {
@@ -73,6 +83,9 @@ nlohmann::json lightJson(const Light& l) {
     j["position"] = jvec(l.position);
     j["innerConeDegrees"] = l.innerConeAngle * kDeg;
     j["outerConeDegrees"] = l.outerConeAngle * kDeg;
+  } else if (l.type == LightType::Point) {
+    j["position"] = jvec(l.position);
+    j.erase("direction");
   } else {
     j["orthoHalfExtent"] = l.orthoHalfExtent;
   }
@@ -95,20 +108,18 @@ void runInfo(const InfoOptions& o) {
   const SetupOverrides overrides = overridesFrom(o.scene);
   const std::string path = scenePathFrom(o.scene);
   const Scene scene = loadGltf(path, loadLimitsFrom(o.scene));
-  std::string cameraSource, lightSource, noLight;
+  std::string cameraSource, noLight;
   const Camera camera = resolveCamera(scene, overrides.camera, &cameraSource);
-  std::optional<Light> light;
-  if (scene.lights.empty() && !overrides.light.any()) {
-    try {
-      resolveLight(scene, overrides.light);
-    } catch (const Error& e) {
-      noLight = e.what();
-    }
-  } else {
-    light = resolveLight(scene, overrides.light, &lightSource);
+  std::vector<LightCandidate> lights;
+  try {
+    lights = resolveLights(scene, overrides);
+  } catch (const Error& e) {
+    noLight = e.what();
   }
   if (!overrides.source.empty() && overrides.camera.any()) cameraSource += " (" + overrides.source + ")";
-  if (!overrides.source.empty() && overrides.light.any()) lightSource += " (" + overrides.source + ")";
+  std::vector<size_t> used;
+  for (size_t i = 0; i < lights.size(); ++i)
+    if (lights[i].used) used.push_back(i);
 
   if (o.json) {
     nlohmann::json j;
@@ -135,19 +146,27 @@ void runInfo(const InfoOptions& o) {
                                {"wrapS", wrapName(t.wrapS)},
                                {"wrapT", wrapName(t.wrapT)}});
     j["lights"] = nlohmann::json::array();
-    for (const Light& l : scene.lights) j["lights"].push_back(lightJson(l));
+    for (const LightCandidate& c : lights) {
+      nlohmann::json l = lightJson(c.light);
+      l["source"] = c.source;
+      l["used"] = c.used;
+      if (!c.used) l["whyNot"] = c.whyNot;
+      l["usableBy"] = lightSupport(c.light.type);
+      j["lights"].push_back(l);
+    }
+    j["usedLights"] = used;
     j["cameras"] = nlohmann::json::array();
     for (const Camera& c : scene.cameras) j["cameras"].push_back(cameraJson(c));
     j["warnings"] = scene.warnings;
     j["camera"] = cameraJson(camera);
     j["camera"]["source"] = cameraSource;
-    if (light) {
-      j["light"] = lightJson(*light);
-      j["light"]["source"] = lightSource;
+    if (used.size() == 1) {  // the one light in use, as before several lights were read
+      j["light"] = lightJson(lights[used[0]].light);
+      j["light"]["source"] = lights[used[0]].source;
     } else {
       j["light"] = nullptr;
-      j["lightProblem"] = noLight;
     }
+    if (!noLight.empty()) j["lightProblem"] = noLight;
     std::cout << jsonText(j, 2) << "\n";
     return;
   }
@@ -176,17 +195,26 @@ void runInfo(const InfoOptions& o) {
     s << "  [" << i << "] '" << t.name << "' " << t.width << "x" << t.height << ", wrap " << wrapName(t.wrapS) << "/"
       << wrapName(t.wrapT) << "\n";
   }
-  s << "lights     " << scene.lights.size() << "\n";
-  for (size_t i = 0; i < scene.lights.size(); ++i) s << "  [" << i << "] " << describeLight(scene.lights[i]) << "\n";
+  s << "lights     " << lights.size() << " (" << scene.lights.size() << " in the glTF)\n";
+  for (size_t i = 0; i < lights.size(); ++i)
+    s << "  [" << i << "] " << describeLight(lights[i].light) << "\n       from " << lights[i].source << "; "
+      << (lights[i].used ? "used" : "not used: " + lights[i].whyNot) << "; usable by "
+      << lightSupport(lights[i].light.type) << "\n";
   s << "cameras    " << scene.cameras.size() << "\n";
   for (size_t i = 0; i < scene.cameras.size(); ++i) s << "  [" << i << "] " << describeCamera(scene.cameras[i]) << "\n";
   s << "warnings   " << scene.warnings.size() << "\n";
   for (const std::string& w : scene.warnings) s << "  - " << w << "\n";
   s << "uses camera " << describeCamera(camera) << "\n             from " << cameraSource << "\n";
-  if (light)
-    s << "uses light  " << describeLight(*light) << "\n             from " << lightSource << "\n";
-  else
+  if (!noLight.empty())
     s << "uses light  none: " << noLight << "\n";
+  else if (used.size() == 1)
+    s << "uses light  " << describeLight(lights[used[0]].light) << "\n             from " << lights[used[0]].source
+      << "\n";
+  else {
+    s << "uses lights";
+    for (size_t i : used) s << " [" << i << "]";
+    s << ", " << used.size() << " of " << lights.size() << ": each its own RSM, the results summed\n";
+  }
   std::cout << s.str();
 }
 

@@ -211,13 +211,13 @@ void run(const ReferenceOptions& o) {
   const GatherOptions gatherOptions = gatherOptionsFrom(o);
   const RsmOptions rsmOptions = rsmOptionsFrom(o.raster);
   const GBufferOptions gbufferOptions = gbufferOptionsFrom(o.raster);
-  const Rsm rsm = renderRsm(loaded.scene, loaded.light, rsmOptions);
+  const Rsm rsm = renderRsm(loaded.scene, loaded.onlyLight("stopgap", "stopgap"), rsmOptions);
   const EmbreeScene embree(loaded.scene);
 
   nlohmann::json params;
   params["scene"] = {{"hash", loaded.scene.contentHash}};  // identity by content, not by the path's spelling
   params["camera"] = cameraToJson(loaded.camera);
-  params["light"] = lightToJson(loaded.light);
+  params["light"] = lightToJson(loaded.onlyLight("stopgap", "stopgap"));
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
   const float epsilon =
       gatherOptions.rayEpsilon >= 0.0f ? gatherOptions.rayEpsilon : kAutoRayEpsilonScale * embree.sceneScale();
@@ -253,7 +253,7 @@ void run(const ReferenceOptions& o) {
   }
 
   const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, gbufferOptions);
-  const std::vector<glm::vec3> eDir = directIrradiance(gbuffer, loaded.light);
+  const std::vector<glm::vec3> eDir = directIrradiance(gbuffer, loaded.onlyLight("stopgap", "stopgap"));
   const std::string paramsJson = jsonText(params);
   const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsm, gbuffer);
 

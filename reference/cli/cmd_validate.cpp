@@ -45,7 +45,8 @@ ValidateRequest requestFrom(const ValidateArgs& a, const std::shared_ptr<LoadedS
   const SceneOptions sceneOptions = a.scene;
   r.loadScene = [sceneOptions, loaded]() {
     *loaded = loadScene(sceneOptions);
-    return ValidateScene{&loaded->scene, loaded->camera, loaded->light, loaded->scenePath,
+    requireGoldenLights(*loaded, "validate");
+    return ValidateScene{&loaded->scene, loaded->camera, loaded->lights[0], loaded->scenePath,
                          sceneInputs(*loaded, sceneOptions)};
   };
   r.beforeRender = [loaded](const ValidateScene& scene, const GoldenParams& params) {

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <limits>
@@ -9,6 +10,7 @@
 #include <filesystem>
 
 #include "common/core/error.h"
+#include "common/raster/light_rsms.h"
 #include "common/scene/scene_json.h"
 
 namespace rsmref::cli {
@@ -100,21 +102,25 @@ void addSceneOptions(CLI::App& cmd, SceneOptions& o) {
   cmd.add_option("--setup", o.setup,
                  "Setup file (JSON) giving or overriding the camera and light (docs/setup-file.md)");
   const std::string camera = "Camera (override the setup file and the glTF)";
-  const std::string light = "Light (override the setup file and the glTF)";
+  const std::string light = "Light (change the one light in use, or make one where the glTF has none)";
   cmd.add_option("--eye", o.eye, "Camera position X,Y,Z (world)")->group(camera);
   cmd.add_option("--target", o.target, "Point the camera looks at X,Y,Z (world)")->group(camera);
   cmd.add_option("--up", o.up, "Camera up vector X,Y,Z")->group(camera);
   cmd.add_option("--yfov", o.yfov, "Vertical field of view, degrees")->group(camera);
   cmd.add_option("--resolution", o.resolution, "Camera image size WxH, pixels (e.g. 512x512)")->group(camera);
-  cmd.add_option("--light-type", o.lightType, "spot or directional")->group(light);
-  cmd.add_option("--light-position", o.lightPosition, "Spot light position X,Y,Z (world)")->group(light);
+  cmd.add_option("--light", o.lightSelect,
+                 "Use only this light (name or index, as `rsmref info` lists them; repeatable). Default: every light")
+      ->group("Lights");
+  cmd.add_option("--light-type", o.lightType, "spot, directional or point")->group(light);
+  cmd.add_option("--light-position", o.lightPosition, "Spot or point light position X,Y,Z (world)")->group(light);
   cmd.add_option("--light-direction", o.lightDirection, "Direction the light travels X,Y,Z (world)")->group(light);
   cmd.add_option("--light-target", o.lightTarget, "Point the light aims at X,Y,Z (instead of --light-direction)")
       ->group(light);
   cmd.add_option("--light-inner", o.lightInner, "Spot inner cone angle, degrees (full intensity inside)")->group(light);
   cmd.add_option("--light-outer", o.lightOuter, "Spot outer cone angle, degrees (zero outside)")->group(light);
   cmd.add_option("--light-intensity", o.lightIntensity,
-                 "Spot: radiant intensity on the axis, W/sr; directional: irradiance, W/m²")
+                 "Spot: radiant intensity on the axis, W/sr; point: radiant intensity, W/sr; directional: irradiance, "
+                 "W/m²")
       ->group(light);
   cmd.add_option("--light-color", o.lightColor, "Light colour R,G,B (linear, multiplies the intensity)")->group(light);
   cmd.add_option("--light-ortho-extent", o.lightOrthoExtent,
@@ -148,7 +154,10 @@ MemoryEstimate pipelineMemory(const LoadedScene& loaded, int rsmSize, double byt
   m.add("base", 1, kBaseBytes);
   m.add("scene " + std::to_string(loaded.scene.triangleCount()) + " triangles",
         static_cast<double>(loaded.scene.triangleCount()), kBytesPerTriangle);
-  m.add("RSM " + std::to_string(rsmSize) + "x" + std::to_string(rsmSize), double(rsmSize) * rsmSize, kBytesPerRsmTexel);
+  const size_t rsms = rsmCountOf(loaded.lights);  // every light's, a point light's six faces each
+  m.add((rsms == 1 ? "RSM " : std::to_string(rsms) + " RSMs ") + std::to_string(rsmSize) + "x" +
+            std::to_string(rsmSize),
+        double(rsms) * rsmSize * rsmSize, kBytesPerRsmTexel);
   m.add("camera " + std::to_string(loaded.camera.width) + "x" + std::to_string(loaded.camera.height),
         double(loaded.camera.width) * loaded.camera.height, bytesPerCameraPixel);
   return m;
@@ -227,6 +236,7 @@ SetupOverrides overridesFrom(const SceneOptions& o) {
   if (!o.lightColor.empty()) flags.light.color = parseVec3("--light-color", o.lightColor);
   if (!o.lightOrthoExtent.empty())
     flags.light.orthoHalfExtent = parseNumber("--light-ortho-extent", o.lightOrthoExtent);
+  flags.select = o.lightSelect;
   return mergeOverrides(fromFile, flags);
 }
 
@@ -245,10 +255,44 @@ LoadedScene loadScene(const SceneOptions& o) {
   if (r.scene.triangleCount() == 0) throw InputError(r.scenePath, "the scene has no triangles to render");
   ResolvedSetup s = resolveSetup(r.scene, overrides);
   r.camera = s.camera;
-  r.light = s.light;
+  r.lightCandidates = s.lightCandidates;
+  r.lights = s.lights;
   r.cameraSource = s.cameraSource;
-  r.lightSource = s.lightSource;
   return r;
+}
+
+const Light& LoadedScene::onlyLight(const std::string& command, const std::string& why) const {
+  if (lights.size() == 1) return lights[0];
+  std::string names;
+  for (size_t i = 0; i < lightCandidates.size(); ++i)
+    if (lightCandidates[i].used)
+      names += (names.empty() ? "" : ", ") + std::to_string(i) + " '" + lightCandidates[i].light.name + "'";
+  throw Error(command + " takes one light (" + why + "), the scene has " + std::to_string(lights.size()) + " (" +
+              names + "): pick one with --light NAME|INDEX");
+}
+
+std::string LoadedScene::lightSource() const {
+  std::string s;
+  for (const LightCandidate& c : lightCandidates)
+    if (c.used) s += (s.empty() ? "" : "; ") + c.source;
+  return s;
+}
+
+void requireGoldenLights(const LoadedScene& loaded, const std::string& command) {
+  loaded.onlyLight(command, "a golden set holds one light's stages; docs/port-contract.md, \"Lights\"");
+  requireLightTypes(loaded, command, {LightType::Spot, LightType::Directional},
+                    "the radial pattern (and so the port contract) has no cube version of");
+}
+
+void requireLightTypes(const LoadedScene& loaded, const std::string& command, const std::vector<LightType>& accepted,
+                       const std::string& why) {
+  for (size_t i = 0; i < loaded.lightCandidates.size(); ++i) {
+    const LightCandidate& c = loaded.lightCandidates[i];
+    if (!c.used || std::find(accepted.begin(), accepted.end(), c.light.type) != accepted.end()) continue;
+    throw Error(command + ": light " + std::to_string(i) + " '" + c.light.name + "' is a " +
+                enumName(kLightTypeNames, c.light.type) + " light, which " + why +
+                "; leave it out with --light (use the others by name or index)");
+  }
 }
 
 }  // namespace rsmref::cli

@@ -24,6 +24,7 @@ struct SceneOptions {
   std::string eye, target, up, yfov, resolution;
   std::string lightType, lightPosition, lightDirection, lightTarget, lightInner, lightOuter, lightIntensity, lightColor,
       lightOrthoExtent;
+  std::vector<std::string> lightSelect;  // --light NAME|INDEX, repeatable
   int threads = 0;  // 0 = all cores
   int64_t maxTriangles = LoadLimits{}.maxTriangles;
   int64_t maxTexturePixels = LoadLimits{}.maxTexturePixels;
@@ -46,12 +47,28 @@ void addSceneOptions(CLI::App& cmd, SceneOptions& o);
 struct LoadedScene {
   Scene scene;
   Camera camera;
-  Light light;
-  std::string scenePath;  // the resolved .gltf/.glb
-  std::string cameraSource, lightSource;
+  std::vector<LightCandidate> lightCandidates;  // every light given, used or not (resolveLights)
+  std::vector<Light> lights;                    // the used ones, in index order; never empty
+  std::string scenePath;                        // the resolved .gltf/.glb
+  std::string cameraSource;
   // Holds the --threads limit for as long as the command keeps the scene.
   std::shared_ptr<ThreadLimit> threadLimit;
+
+  // The one light of a command that takes one (why: the reason, for the message); an Error naming the lights
+  // and --light when there are several.
+  const Light& onlyLight(const std::string& command, const std::string& why) const;
+  // Where the used lights came from, "; " between lights (one light: its LightCandidate::source).
+  std::string lightSource() const;
 };
+
+// An Error for the first used light whose type is not accepted, naming it, the reason (why: "the radial pattern
+// has no cube version of") and --light: a light the command cannot use is never dropped in silence.
+void requireLightTypes(const LoadedScene& loaded, const std::string& command, const std::vector<LightType>& accepted,
+                       const std::string& why);
+
+// golden and validate: the port contract's stages are one spot or directional light's (docs/port-contract.md,
+// "Lights"); an Error otherwise.
+void requireGoldenLights(const LoadedScene& loaded, const std::string& command);
 
 // Resolves, loads and sets up the scene (flags > setup file > glTF > fitted camera). Throws Error/InputError.
 LoadedScene loadScene(const SceneOptions& o);

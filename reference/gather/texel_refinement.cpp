@@ -279,7 +279,7 @@ TexelRefinement refineDiscontinuities(const EmbreeScene& embree, const Rsm& rsm,
       embree.scene().triangleCount() == 0)
     return out;
   const Scene& scene = embree.scene();
-  const bool spot = rsm.view.type == LightType::Spot;
+  const bool spot = rsm.view.perspective();
   const int m = kRefinementSubdivisions, wm = rsm.width * m, hm = rsm.height * m;
   const glm::dmat4 worldFromClip =
       glm::inverse(glm::dmat4(rsm.view.clipFromLight) * glm::dmat4(rsm.view.lightFromWorld));
