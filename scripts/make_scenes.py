@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Writes the bundled test scenes data/cornell-box, data/leak-wall and data/open-plane.
+"""Writes the bundled test scenes data/cornell-box, data/leak-wall, data/open-plane, data/several-lights and
+data/white-room.
 
 Each scene is a glTF 2.0 file with one external .bin buffer, a KHR_lights_punctual spot light (listed in
 extensionsUsed only, so any glTF viewer opens the file), one or two perspective cameras and Lambertian
@@ -71,6 +72,45 @@ SCENES = {
             # cameras[1]: room 1, near its far wall, looking at the shared wall over the lit floor.
             {"name": "camera_room1", "eye": (-1.9, 1.0, 0.0), "target": (-0.01, 1.0, 0.0),
              "up": (0.0, 1.0, 0.0), "yfov": 70.0, "aspect": 1.0, "znear": 0.01, "zfar": 10.0},
+        ],
+    },
+    "several-lights": {
+        "description": "the Cornell room and boxes lit by two tilted spots (one soft-edged, coloured) and a point light",
+        "room": {"lower": (-1.0, 0.0, -1.0), "upper": (1.0, 2.0, 1.0), "segments": (4, 4, 4)},
+        "room_albedo": {"floor": WHITE, "ceiling": WHITE, "back": WHITE, "front": WHITE,
+                        "left": RED, "right": GREEN},
+        "boxes": [
+            {"name": "short_box", "center_xz": (0.333, 0.395), "size": (0.6, 0.6, 0.6), "yaw": -17.0,
+             "albedo": WHITE},
+            {"name": "tall_box", "center_xz": (-0.326, -0.257), "size": (0.6, 1.2, 0.6), "yaw": 17.0,
+             "albedo": WHITE},
+        ],
+        # Off every axis on purpose: tilted spots and a point light off the room's centre.
+        "lights": [
+            {"name": "key", "position": (0.55, 1.9, 0.35), "direction": (-0.35, -1.0, -0.2),
+             "intensity": 8.0, "color": (1.0, 0.95, 0.9), "inner_cone": 40.0, "outer_cone": 40.0},
+            {"name": "fill", "position": (-0.6, 1.7, 0.7), "direction": (0.45, -1.0, -0.55),
+             "intensity": 5.0, "color": (0.6, 0.7, 1.0), "inner_cone": 25.0, "outer_cone": 50.0},
+            {"name": "bulb", "type": "point", "position": (0.21, 1.55, -0.33), "intensity": 1.5,
+             "color": (1.0, 0.8, 0.6)},
+        ],
+        "cameras": [
+            {"name": "camera", "eye": (0.0, 1.45, 0.95), "target": (0.0, 0.7, -1.0), "up": (0.0, 1.0, 0.0),
+             "yfov": 55.0, "aspect": 1.0, "znear": 0.01, "zfar": 10.0},
+        ],
+    },
+    "white-room": {
+        "description": "a closed white room with a point light at its centre (flux conservation over the cube RSM)",
+        "room": {"lower": (-1.0, 0.0, -1.0), "upper": (1.0, 2.0, 1.0), "segments": (4, 4, 4)},
+        "room_albedo": {"floor": (0.5, 0.5, 0.5), "ceiling": (0.5, 0.5, 0.5), "back": (0.5, 0.5, 0.5),
+                        "front": (0.5, 0.5, 0.5), "left": (0.5, 0.5, 0.5), "right": (0.5, 0.5, 0.5)},
+        "lights": [
+            {"name": "bulb", "type": "point", "position": (0.0, 1.0, 0.0), "intensity": 1.0,
+             "color": (1.0, 1.0, 1.0)},
+        ],
+        "cameras": [
+            {"name": "camera", "eye": (0.0, 1.0, 0.95), "target": (0.0, 0.8, -1.0), "up": (0.0, 1.0, 0.0),
+             "yfov": 80.0, "aspect": 1.0, "znear": 0.01, "zfar": 10.0},
         ],
     },
     "open-plane": {
@@ -300,19 +340,20 @@ class GltfBuilder:
 
     def light(self, light):
         lights = self.doc["extensions"]["KHR_lights_punctual"]["lights"]
-        lights.append({
-            "name": light["name"],
-            "type": "spot",
-            "color": vec(light["color"]),
-            "intensity": f32(light["intensity"]),
+        kind = light.get("type", "spot")
+        entry = {"name": light["name"], "type": kind, "color": vec(light["color"]),
+                 "intensity": f32(light["intensity"])}
+        if kind == "spot":
             # inner == outer is our hard cone; the KHR_lights_punctual schema asks inner < outer, which
             # glTF validators report, but viewers and our loader accept it (data/README.md).
-            "spot": {"innerConeAngle": f32(math.radians(light["inner_cone"])),
-                     "outerConeAngle": f32(math.radians(light["outer_cone"]))},
-        })
-        self.node({"name": light["name"], "translation": vec(light["position"]),
-                   "rotation": vec(quat_look(light["direction"], (0.0, 0.0, -1.0))),
-                   "extensions": {"KHR_lights_punctual": {"light": len(lights) - 1}}})
+            entry["spot"] = {"innerConeAngle": f32(math.radians(light["inner_cone"])),
+                             "outerConeAngle": f32(math.radians(light["outer_cone"]))}
+        lights.append(entry)
+        node = {"name": light["name"], "translation": vec(light["position"])}
+        if kind != "point":  # a point light shines every way: its node needs no rotation
+            node["rotation"] = vec(quat_look(light["direction"], (0.0, 0.0, -1.0)))
+        node["extensions"] = {"KHR_lights_punctual": {"light": len(lights) - 1}}
+        self.node(node)
 
     def camera(self, cam):
         self.doc["cameras"].append({
@@ -439,7 +480,41 @@ def make_open_plane(p):
     return g
 
 
-MAKERS = {"cornell-box": make_cornell_box, "leak-wall": make_leak_wall, "open-plane": make_open_plane}
+def make_several_lights(p):
+    g = GltfBuilder("several-lights")
+    room = p["room"]
+    g.node({"name": "room", "mesh": room_mesh(g, "room", room["lower"], room["upper"], room["segments"],
+                                              p["room_albedo"])})
+    cube = Primitive(g.material("box", p["boxes"][0]["albedo"]))
+    for face in BOX_FACES:
+        box_face(cube, (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), (1, 1, 1), face, inward=False)
+    cube_mesh = g.mesh("unit_cube", [cube])
+    for box in p["boxes"]:
+        x, z = box["center_xz"]
+        g.node({"name": box["name"], "mesh": cube_mesh,
+                "translation": vec((x, room["lower"][1] + 0.5 * box["size"][1], z)),
+                "rotation": vec(quat_yaw(box["yaw"])), "scale": vec(box["size"])})
+    for light in p["lights"]:
+        g.light(light)
+    for cam in p["cameras"]:
+        g.camera(cam)
+    return g
+
+
+def make_white_room(p):
+    g = GltfBuilder("white-room")
+    room = p["room"]
+    g.node({"name": "room", "mesh": room_mesh(g, "room", room["lower"], room["upper"], room["segments"],
+                                              p["room_albedo"])})
+    for light in p["lights"]:
+        g.light(light)
+    for cam in p["cameras"]:
+        g.camera(cam)
+    return g
+
+
+MAKERS = {"cornell-box": make_cornell_box, "leak-wall": make_leak_wall, "open-plane": make_open_plane,
+          "several-lights": make_several_lights, "white-room": make_white_room}
 
 
 def main():
