@@ -31,6 +31,12 @@ inline const std::string kArea = "area";              // RSM texel world-space a
 inline const std::string kSolidAngle = "solidAngle";  // RSM texel solid angle Δω_p, sr
 inline const std::string kShadowDensity = "shadow";   // G-buffer shadow density (Algorithm 4), 0 lit .. 1 shadowed
 
+// Per-light layers (--per-light-layers, several lights): the summed channel's name under "light<i>.", i the
+// light's index as `rsmref info` and --light give it (light0.E_ind.R, light2.E_dir.G, ...).
+inline std::string perLight(size_t lightIndex, const std::string& base) {
+  return "light" + std::to_string(lightIndex) + "." + base;
+}
+
 // Header attributes.
 inline const std::string kAttrVersion = "rsmref:version";
 inline const std::string kAttrCommand = "rsmref:command";  // the subcommand that wrote the file

@@ -1,5 +1,7 @@
 #include "common/scene/scene_json.h"
 
+#include "common/scene/setup.h"
+
 namespace rsmref {
 
 nlohmann::json vec3ToJson(const glm::vec3& v) { return nlohmann::json::array({v.x, v.y, v.z}); }
@@ -20,6 +22,23 @@ nlohmann::json lightToJson(const Light& l) {
           {"innerConeAngle", l.innerConeAngle},
           {"outerConeAngle", l.outerConeAngle},
           {"orthoHalfExtent", l.orthoHalfExtent}};
+}
+
+void addLightParams(nlohmann::json& params, const std::vector<LightCandidate>& candidates) {
+  std::vector<size_t> used;
+  for (size_t i = 0; i < candidates.size(); ++i)
+    if (candidates[i].used) used.push_back(i);
+  if (used.size() == 1) {
+    params["light"] = lightToJson(candidates[used[0]].light);
+    return;
+  }
+  nlohmann::json list = nlohmann::json::array();
+  for (size_t i : used) {
+    nlohmann::json l = {{"index", i}, {"name", candidates[i].light.name}};
+    l.update(lightToJson(candidates[i].light));
+    list.push_back(l);
+  }
+  params["lights"] = list;
 }
 
 }  // namespace rsmref
