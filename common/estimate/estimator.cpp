@@ -29,7 +29,7 @@ Estimator::Estimator(const Rsm& rsm, const EstimateOptions& options)
     throw Error("--rmax must be in (0, 4] (a fraction of the RSM width)");
   if (!(options.indirectScale > 0.0f) || !(options.indirectScale <= 1.0f))
     throw Error("--indirect-scale must be in (0, 1]");
-  rmaxTexels_ = options.rmax * static_cast<float>(rsm.width);
+  rmaxTexels_ = rmaxTexelsOf(options, rsm.width);
   radial_.paths = options.paths;
   radial_.samplesPerPath = options.samplesPerPath;
   radial_.rmaxTexels = rmaxTexels_;

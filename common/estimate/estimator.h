@@ -55,6 +55,11 @@ inline int gbufferCoordinate(int i, int gbufferDim, int indirectDim) {
   return static_cast<int>((static_cast<int64_t>(i) * gbufferDim) / indirectDim);
 }
 
+// r_max in texels of an RSM of this width: options.rmax · width (each cube face of a point light: its own width).
+inline float rmaxTexelsOf(const EstimateOptions& options, int rsmWidth) {
+  return options.rmax * static_cast<float>(rsmWidth);
+}
+
 class Estimator {
  public:
   Estimator(const Rsm& rsm, const EstimateOptions& options);

@@ -1,0 +1,44 @@
+#include "common/estimate/light_estimate.h"
+
+#include "common/core/error.h"
+#include "common/core/image.h"
+
+namespace rsmref {
+
+std::string lightEstimateProblem(const LightRsms& light, EstimateMethod method) {
+  if (light.rsms.empty()) return "light '" + light.light.name + "' has no RSM";
+  if (light.rsms.size() > 1 && method != EstimateMethod::Rsm)
+    return "light '" + light.light.name +
+           "' has a cube RSM, and the radial pattern (radial, mlb) has no cube version; only the original RSM "
+           "estimator samples a cube";
+  return "";
+}
+
+void accumulateIndirect(IndirectBuffer& sum, const IndirectBuffer& add, bool fp16) {
+  if (sum.width != add.width || sum.height != add.height || sum.valid != add.valid)
+    throw Error("indirect buffers of different G-buffers cannot be summed");
+  for (size_t i = 0; i < sum.irradiance.size(); ++i) {
+    sum.irradiance[i] = quantizeHalfIf(fp16, sum.irradiance[i] + add.irradiance[i]);
+    sum.irradianceNoVis[i] = quantizeHalfIf(fp16, sum.irradianceNoVis[i] + add.irradianceNoVis[i]);
+  }
+  const uint64_t pixels = sum.stats.pixels;  // the same pixels: every other count is per (pixel, RSM)
+  sum.stats += add.stats;
+  sum.stats.pixels = pixels;
+}
+
+IndirectBuffer estimateLight(const LightRsms& light, const GBuffer& gbuffer, const EstimateOptions& options) {
+  if (const std::string problem = lightEstimateProblem(light, options.method); !problem.empty()) throw Error(problem);
+  IndirectBuffer sum = Estimator(light.rsms[0], options).estimate(gbuffer);
+  for (size_t face = 1; face < light.rsms.size(); ++face)
+    accumulateIndirect(sum, Estimator(light.rsms[face], options).estimate(gbuffer), options.fp16);
+  return sum;
+}
+
+IndirectBuffer sumIndirect(const std::vector<IndirectBuffer>& perLight, bool fp16) {
+  if (perLight.empty()) throw Error("no light to sum");
+  IndirectBuffer sum = perLight[0];
+  for (size_t l = 1; l < perLight.size(); ++l) accumulateIndirect(sum, perLight[l], fp16);
+  return sum;
+}
+
+}  // namespace rsmref
