@@ -302,4 +302,54 @@ Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame, const s
   return img;
 }
 
+void appendLayers(Image& img, const std::vector<ImageLayer>& layers) {
+  std::vector<std::string> names = img.channels;
+  for (const ImageLayer& l : layers) {
+    if (!l.rgb == !l.scalar) throw Error("layer " + l.name + ": give exactly one of rgb and scalar");
+    if (l.rgb)
+      for (const std::string& c : channels::rgb(l.name)) names.push_back(c);
+    else
+      names.push_back(l.name);
+  }
+  Image out(img.width, img.height, names);
+  out.strings = img.strings;
+  out.matrices = img.matrices;
+  out.encoding = img.encoding;
+  const size_t n = static_cast<size_t>(img.width) * img.height, oldC = img.channels.size(), nc = names.size();
+  for (size_t p = 0; p < n; ++p) {
+    float* px = &out.pixels[p * nc];
+    std::memcpy(px, &img.pixels[p * oldC], oldC * sizeof(float));
+    size_t c = oldC;
+    for (const ImageLayer& l : layers) {
+      if (l.scalar) {
+        px[c++] = p < l.scalar->size() ? (*l.scalar)[p] : 0.0f;
+        continue;
+      }
+      const glm::vec3 v = p < l.rgb->size() ? (*l.rgb)[p] : glm::vec3(0.0f);
+      for (int k = 0; k < 3; ++k) px[c++] = v[k];
+    }
+  }
+  img = std::move(out);
+}
+
+void appendLightLayers(Image& img, const GBuffer& g, size_t lightIndex, const EstimateFrame& frame,
+                       const std::vector<glm::vec3>& direct) {
+  namespace ch = channels;
+  const size_t n = g.pixelCount();
+  std::vector<glm::vec3> ed(n, glm::vec3(0.0f)), li(n), ld(n), fin(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (direct.size() == n) ed[i] = direct[i];
+    const glm::vec3 rho = g.valid[i] ? g.albedo[i] * kInvPi : glm::vec3(0.0f);
+    li[i] = rho * frame.indirect[i];
+    ld[i] = rho * ed[i];
+    fin[i] = li[i] + ld[i];
+  }
+  auto layer = [&](const std::string& base, const std::vector<glm::vec3>& v) {
+    return ImageLayer{ch::perLight(lightIndex, base), &v, nullptr};
+  };
+  appendLayers(img, {layer(ch::kIndirect, frame.indirect), layer(ch::kIndirectNoVis, frame.indirectNoVis),
+                     layer(ch::kDirect, ed), layer(ch::kRadianceIndirect, li), layer(ch::kRadianceDirect, ld),
+                     layer(ch::kFinal, fin)});
+}
+
 }  // namespace rsmref

@@ -61,4 +61,19 @@ EstimateFrame postProcess(const IndirectBuffer& ind, const GBuffer& g, const Blu
 Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame,
                            const std::vector<glm::vec3>& directIrradiance);
 
+// A layer to append to an image: an RGB triplet <name>.R/G/B or one channel <name>, one value per pixel.
+struct ImageLayer {
+  std::string name;
+  const std::vector<glm::vec3>* rgb = nullptr;  // exactly one of rgb and scalar
+  const std::vector<float>* scalar = nullptr;
+};
+// Appends the layers' channels after img's own, in the order given (one re-interleave for all of them).
+void appendLayers(Image& img, const std::vector<ImageLayer>& layers);
+
+// --per-light-layers (docs/port-contract.md, "Lights"): one light's E_ind, E_ind_novis, E_dir, L_ind, L_dir and
+// final, from that light's own post-processed frame and direct irradiance and by the formulas of
+// composeEstimateImage, appended to img as channels::perLight(lightIndex, ...).
+void appendLightLayers(Image& img, const GBuffer& g, size_t lightIndex, const EstimateFrame& frame,
+                       const std::vector<glm::vec3>& directIrradiance);
+
 }  // namespace rsmref
