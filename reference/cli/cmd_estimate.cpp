@@ -1,7 +1,9 @@
 // rsmref estimate [SCENE] --method rsm|radial|mlb -o FILE.exr: the thesis's pipeline on the CPU (chapter 4):
 // RSM and G-buffer (the raster stage), RSM sampling at the indirect resolution (common/estimate/estimator.h),
 // upsampling + edge-aware blur (post_process.h), composition with the direct light. Writes the reference's
-// channels plus E_ind_raw (docs/port-contract.md §11).
+// channels plus E_ind_raw (docs/port-contract.md §11). Several lights: every RSM sampled, the indirect buffers
+// summed before the post-processing (light_estimate.h), E_dir summed, per-light layers on request
+// (docs/port-contract.md, "Lights").
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,15 +20,19 @@
 #include "common/core/image.h"
 #include "common/core/version.h"
 #include "common/estimate/estimator.h"
+#include "common/estimate/light_estimate.h"
 #include "common/estimate/post_process.h"
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
+#include "common/raster/light_rsms.h"
 #include "common/raster/rsm_render.h"
+#include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/estimate_command.h"
 #include "reference/cli/estimator_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/kernel_options.h"
+#include "reference/cli/light_layers.h"
 #include "reference/cli/raster_options.h"
 
 namespace rsmref::cli {
@@ -41,6 +47,7 @@ struct EstimateRun {
   EstimateOptions options;
   BlurOptions blur;
   double tRsm = 0, tGBuffer = 0, tSampling = 0, tPost = 0;
+  std::vector<double> tSamplingPerLight;  // several lights: each light's sampling, in light order
   float rmaxTexels = 0.0f;
 };
 
@@ -78,11 +85,14 @@ nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const
   const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
   for (const auto& [key, value] : rasterParams.items()) params[key] = value;
   recordKernel(params, o.kernel);
+  // One spot or directional light: the parameters of a one-light build (the light is in the header's matrices).
+  if (!oneSingleRsmLight(loaded)) addLightParams(params, loaded.lightCandidates);
+  if (a.perLightLayers) params["perLightLayers"] = true;
   return params;
 }
 
 nlohmann::json estimateStats(const EstimatorStats& st, const EstimateRun& r) {
-  return {
+  nlohmann::json stats = {
       {"pixels", st.pixels},
       {"pixelsBehindLight", st.pixelsBehindLight},
       {"samplesRetrieved", st.samplesRetrieved},
@@ -95,6 +105,8 @@ nlohmann::json estimateStats(const EstimatorStats& st, const EstimateRun& r) {
       {"secondsSampling", r.tSampling},
       {"secondsPostProcess", r.tPost},
   };
+  if (r.tSamplingPerLight.size() > 1) stats["secondsSamplingPerLight"] = r.tSamplingPerLight;
+  return stats;
 }
 
 EstimateRun optionsOf(const EstimateArgs& a) {
@@ -108,12 +120,30 @@ EstimateRun optionsOf(const EstimateArgs& a) {
   return r;
 }
 
+// --per-light-layers, per light and camera pixel: its post-processed frame (3 RGB), E_dir, and six RGB layers in
+// the image, which appendLayers copies once more.
+constexpr double kBytesPerCameraPixelLightLayers = 3 * 12 + 12 + 2 * 6 * 12;
+
 void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
   MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);
   const double s = std::max(0.0f, o.indirectScale);
-  m.add("indirect buffer", std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s),
-        kBytesPerIndirectPixel);
+  const double indirectPixels = std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s);
+  const double lights = static_cast<double>(loaded.lights.size());
+  m.add("indirect buffer", indirectPixels, kBytesPerIndirectPixel);
+  // Several lights: each light's own buffer besides the sum, and E_dir per light.
+  if (lights > 1) m.add("indirect buffer per light", lights * indirectPixels, kBytesPerIndirectPixel);
+  if (lights > 1) m.add("direct light per light", lights * loaded.camera.width * loaded.camera.height, 12);
+  if (a.perLightLayers)
+    m.add("per-light layers", lights * loaded.camera.width * loaded.camera.height, kBytesPerCameraPixelLightLayers);
   m.require("estimate");
+}
+
+// radial and mlb sample one RSM's texel grid: a point light (a cube of six) is refused, naming it and --light.
+void requireEstimateLights(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
+  if (o.method == EstimateMethod::Rsm) return;
+  requireLightTypes(loaded, "estimate", {LightType::Spot, LightType::Directional},
+                    "the radial pattern of --method " + a.methods.method +
+                        " has no cube version of (--method rsm samples cube faces)");
 }
 
 // "OUT: mlb estimate of SCENE, 64x64 (indirect 32x32), sampling 1.2 ms, ...": what the command prints.
@@ -130,7 +160,32 @@ std::string summaryLine(const EstimateArgs& a, const EstimateRun& r, const Loade
   };
   std::string line(static_cast<size_t>(std::max(0, print(nullptr, 0))), '\0');
   print(line.data(), line.size() + 1);
+  if (!oneSingleRsmLight(loaded))
+    line += ", " + std::to_string(loaded.lights.size()) + " light" + (loaded.lights.size() == 1 ? "" : "s") + " (" +
+            std::to_string(rsmCountOf(loaded.lights)) + " RSMs)";
   return line;
+}
+
+// Every light's indirect buffer (light_estimate.h), in light order, each light's sampling time in r.
+std::vector<IndirectBuffer> estimateEveryLight(const std::vector<LightRsms>& lights, const GBuffer& gbuffer,
+                                               EstimateRun& r) {
+  std::vector<IndirectBuffer> perLight;
+  perLight.reserve(lights.size());
+  for (const LightRsms& light : lights) {
+    const auto t = std::chrono::steady_clock::now();
+    perLight.push_back(estimateLight(light, gbuffer, r.options));
+    r.tSamplingPerLight.push_back(secondsSince(t));
+  }
+  return perLight;
+}
+
+// --per-light-layers: each light's own indirect buffer post-processed and composed with its own E_dir.
+void appendEveryLightsLayers(Image& img, const LoadedScene& loaded, const GBuffer& gbuffer, const EstimateRun& r,
+                             const std::vector<IndirectBuffer>& perLight,
+                             const std::vector<std::vector<glm::vec3>>& directPerLight) {
+  const std::vector<size_t> indices = usedLightIndices(loaded);
+  for (size_t l = 0; l < perLight.size(); ++l)
+    appendLightLayers(img, gbuffer, indices.at(l), postProcess(perLight[l], gbuffer, r.blur), directPerLight[l]);
 }
 
 }  // namespace
@@ -139,34 +194,41 @@ std::string runEstimate(const EstimateArgs& a) {
   EstimateRun r = optionsOf(a);
   requireWritableOutputFile("estimate", a.output);
   LoadedScene loaded = loadScene(a.scene);
+  requireEstimateLights(loaded, a, r.options);
   requireEstimateMemory(loaded, a, r.options);
   refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Rsm rsm = renderRsm(loaded.scene, loaded.onlyLight("stopgap", "stopgap"), rsmOptionsFrom(a.raster));
+  const std::vector<LightRsms> lights = renderLightRsms(loaded.scene, loaded.lights, rsmOptionsFrom(a.raster));
   r.tRsm = secondsSince(t0);
   const auto t1 = std::chrono::steady_clock::now();
-  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, gbufferOptionsFrom(a.raster));
+  const GBufferOptions go = gbufferOptionsFrom(a.raster);
+  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], go);
   r.tGBuffer = secondsSince(t1);
 
-  const Estimator estimator(rsm, r.options);
-  r.rmaxTexels = estimator.rmaxTexels();
+  r.rmaxTexels = rmaxTexelsOf(r.options, lights[0].rsms[0].width);  // every RSM has --rsm-size texels a side
   const auto t2 = std::chrono::steady_clock::now();
-  const IndirectBuffer indirect = estimator.estimate(gbuffer);
+  const std::vector<IndirectBuffer> perLight = estimateEveryLight(lights, gbuffer, r);
+  const IndirectBuffer indirect = sumIndirect(perLight, r.options.fp16);
   r.tSampling = secondsSince(t2);
   const auto t3 = std::chrono::steady_clock::now();
   const EstimateFrame frame = postProcess(indirect, gbuffer, r.blur);
   r.tPost = secondsSince(t3);
-  const std::vector<glm::vec3> direct = directIrradiance(gbuffer, loaded.onlyLight("stopgap", "stopgap"));
-  Image img = composeEstimateImage(gbuffer, frame, direct);
+  const std::vector<std::vector<glm::vec3>> directPerLight =
+      directIrradiancePerLight(gbuffer, lights, go.shadowKernel, resolveShadowBias(loaded.scene, go), go.fp16);
+  Image img = composeEstimateImage(gbuffer, frame, sumLayers(directPerLight));
+  if (a.perLightLayers) appendEveryLightsLayers(img, loaded, gbuffer, r, perLight, directPerLight);
 
   img.strings[channels::kAttrVersion] = versionString();
   img.strings[channels::kAttrCommand] = "estimate";
   img.strings[channels::kAttrScene] = loaded.scenePath;
   img.strings[channels::kAttrParams] = jsonText(estimateParams(a, r, loaded, indirect, gbuffer));
   img.strings[channels::kAttrStats] = jsonText(estimateStats(indirect.stats, r));
-  img.matrices[channels::kAttrLightFromWorld] = rsm.view.lightFromWorld;
-  img.matrices[channels::kAttrClipFromLight] = rsm.view.clipFromLight;
+  // The light's matrices where there is one RSM; several RSMs have theirs in `rsmref buffers`' rsm-*.exr.
+  if (oneSingleRsmLight(loaded)) {
+    img.matrices[channels::kAttrLightFromWorld] = lights[0].rsms[0].view.lightFromWorld;
+    img.matrices[channels::kAttrClipFromLight] = lights[0].rsms[0].view.clipFromLight;
+  }
   img.matrices[channels::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;
   img.matrices[channels::kAttrClipFromCamera] = gbuffer.clipFromCamera;
   // A non-finite estimate is a bug or an option out of range, never an output (issue 17).
@@ -190,6 +252,7 @@ CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
   addKernelOptions(*cmd, a.kernel, g);
   addSamplingOptions(*cmd, e, g);
   addBlurOptions(*cmd, a.blurOptions, a.blurSwitch, "Post processing", true);
+  addPerLightLayersOption(*cmd, a.perLightLayers, "Post processing");
   return cmd;
 }
 

@@ -23,6 +23,7 @@ struct EstimateArgs {
   EstimateOptions est;
   BlurOptions blurOptions;
   BlurSwitch blurSwitch;
+  bool perLightLayers = false;  // --per-light-layers
 };
 
 // Adds the `estimate` subcommand with every option into a (no callback: the caller runs runEstimate).
