@@ -136,3 +136,48 @@ TEST(CliSweep, ARefusedRunFailsWithTheCommandsMessageInItsLog) {
   EXPECT_NE(direct.err.find("--no-such-flag"), std::string::npos) << direct.err;
   EXPECT_EQ(test::readFileBytes(log), direct.err);
 }
+
+// Several lights (issue 20): the sweep's in-process estimate sums every light of data/several-lights (two spots and
+// the point light 'bulb') as `rsmref estimate` does, bit for bit, with the light set in each run's parameters; a
+// method that cannot sample the point light fails the run with the command's message naming it and --light. The
+// reference is a many-sample rsm estimate of the same lights: the comparison needs an image of the same scene and
+// camera, and this keeps the test on the estimate command alone.
+TEST(CliSweep, RunsWithSeveralLightsAsTheEstimateCommandDoes) {
+  const std::string dir = test::makeTempDir("cli-sweep-lights");
+  const std::string scene = shellQuote(test::dataDir() + "/several-lights");
+  const std::string ref = dir + "/ref.exr";
+  auto r = test::runCommand(test::rsmrefBinary() + " estimate " + scene + kSize +
+                            " --method rsm --rsm-samples 2000 -o " + shellQuote(ref));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  r = test::runCommand(test::rsmrefBinary() + " sweep " + scene + " --reference " + shellQuote(ref) +
+                       " --param rsm-samples=50,200 --estimate-args " + shellQuote(kSize + " --method rsm") + " -o " +
+                       shellQuote(dir + "/sweep"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
+  ASSERT_EQ(j["runs"].size(), 2u);
+  std::vector<double> rmse;
+  for (size_t i = 0; i < 2; ++i) {
+    const std::string swept = j["runs"][i]["file"].get<std::string>();
+    const std::string direct = dir + "/direct" + std::to_string(i) + ".exr";
+    std::string command = j["runs"][i]["command"].get<std::string>();
+    command = command.substr(0, command.rfind(" -o ")) + " -o " + shellQuote(direct);
+    r = test::runCommand(command);
+    ASSERT_EQ(r.exitCode, 0) << command << ": " << r.err;
+    const Image a = readImage(swept), b = readImage(direct);
+    ASSERT_EQ(a.channels, b.channels);
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << command;
+    const auto params = nlohmann::json::parse(a.strings.at("rsmref:params"));
+    ASSERT_EQ(params.at("lights").size(), 3u);
+    EXPECT_EQ(params["lights"][2]["name"], "bulb");
+    rmse.push_back(j["runs"][i]["metrics"]["rmse"].get<double>());
+  }
+  EXPECT_GT(rmse[0], rmse[1]) << "more samples, closer to the many-sample estimate";
+  r = test::runCommand(test::rsmrefBinary() + " sweep " + scene + " --reference " + shellQuote(ref) +
+                       " --param method=mlb --estimate-args " + shellQuote(kSize) + " -o " +
+                       shellQuote(dir + "/sweep-mlb"));
+  EXPECT_EQ(r.exitCode, 1);
+  const std::string log = test::readFileBytes(dir + "/sweep-mlb/runs/run_0000.log");
+  EXPECT_NE(log.find("'bulb'"), std::string::npos) << log;
+  EXPECT_NE(log.find("--light"), std::string::npos) << log;
+}
