@@ -170,6 +170,21 @@ TEST(CliLightsEstimate, PointLightEstimateHasTheAnalyticDirectLight) {
   }
   EXPECT_EQ(bad, 0);
   EXPECT_GT(lit, 32 * 32 / 2) << "the room is lit from its centre: most pixels see the light";
+  // The six faces' files hold the whole sphere of the closed room: Σ Φ_p / ρ_p = 4π · I · color.
+  for (int c = 0; c < 3; ++c) {
+    double incident = 0.0;
+    for (const std::string face : {"+x", "-x", "+y", "-y", "+z", "-z"}) {
+      const Image rsm = readImage(dir + "/buffers/rsm-0-" + face + ".exr");
+      const auto flux = rsm.plane(channels::rgb(channels::kFlux)[c]),
+                 albedo = rsm.plane(channels::rgb(channels::kAlbedo)[c]), valid = rsm.plane(channels::kMask);
+      for (size_t i = 0; i < flux.size(); ++i) {
+        EXPECT_EQ(valid[i], 1.0f) << face << " texel " << i << ": the room is closed";
+        if (albedo[i] > 0.0f) incident += flux[i] / albedo[i];
+      }
+    }
+    const double expected = 4.0 * kPiD * intensity * double(light["color"][c]);
+    EXPECT_NEAR(incident, expected, 1e-4 * expected) << "channel " << c;
+  }
 }
 
 // (d) --per-light-layers: the layers of every light (key, fill and the point light bulb) sum to the summed
@@ -193,6 +208,17 @@ TEST(CliLightsEstimate, PerLightLayersSumToTheSummedChannels) {
       EXPECT_GT(channelSum(img, layers[2]), 0.0) << "the point light's own " << c;
     }
   EXPECT_TRUE(json::parse(img.strings.at(channels::kAttrParams)).value("perLightLayers", false));
+}
+
+// Several lights give the same bits whatever the thread count: each RSM's pass is deterministic and the sums run
+// in light and face order.
+TEST(CliLightsEstimate, SeveralLightsAreTheSameBitsOnOneThreadAndOnTwo) {
+  const std::string dir = test::makeTempDir("cli-lights-threads");
+  const Image one = estimate("several-lights", "--method rsm --threads 1 --per-light-layers", dir + "/one.exr");
+  const Image two = estimate("several-lights", "--method rsm --threads 2 --per-light-layers", dir + "/two.exr");
+  ASSERT_FALSE(one.channels.empty());
+  ASSERT_EQ(one.channels, two.channels);
+  for (const std::string& c : one.channels) EXPECT_TRUE(samePlane(one, two, c)) << c;
 }
 
 // (e) One light: --light 0 selects the light every command used before, and the estimate's pixels and
