@@ -85,7 +85,10 @@ TEST(EstimateLights, PointLightIsTheSumOfItsSixFaces) {
   const LightRsms& bulb = r.lights[2];
   ASSERT_EQ(bulb.rsms.size(), 6u);
   const EstimateOptions o = rsmOptions();
-  const IndirectBuffer sum = estimateLight(bulb, r.gbuffer, o);
+  LightEstimateTimes times;
+  const IndirectBuffer sum = estimateLight(bulb, r.gbuffer, o, &times);
+  EXPECT_GT(times.secondsPrepare, 0.0);
+  EXPECT_GT(times.secondsSampling, 0.0);
   std::vector<glm::vec3> expected(sum.irradiance.size(), glm::vec3(0.0f));
   uint64_t retrieved = 0, behind = 0;
   int facesContributing = 0;

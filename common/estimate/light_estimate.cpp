@@ -1,5 +1,7 @@
 #include "common/estimate/light_estimate.h"
 
+#include <chrono>
+
 #include "common/core/error.h"
 #include "common/core/image.h"
 
@@ -26,11 +28,38 @@ void accumulateIndirect(IndirectBuffer& sum, const IndirectBuffer& add, bool fp1
   sum.stats.pixels = pixels;
 }
 
-IndirectBuffer estimateLight(const LightRsms& light, const GBuffer& gbuffer, const EstimateOptions& options) {
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// One RSM's indirect buffer, its preparation and sampling timed into times.
+IndirectBuffer estimateRsm(const Rsm& rsm, const GBuffer& gbuffer, const EstimateOptions& options,
+                           LightEstimateTimes& times) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Estimator estimator(rsm, options);
+  times.secondsPrepare += secondsSince(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  IndirectBuffer out = estimator.estimate(gbuffer);
+  times.secondsSampling += secondsSince(t1);
+  return out;
+}
+
+}  // namespace
+
+IndirectBuffer estimateLight(const LightRsms& light, const GBuffer& gbuffer, const EstimateOptions& options,
+                             LightEstimateTimes* times) {
   if (const std::string problem = lightEstimateProblem(light, options.method); !problem.empty()) throw Error(problem);
-  IndirectBuffer sum = Estimator(light.rsms[0], options).estimate(gbuffer);
-  for (size_t face = 1; face < light.rsms.size(); ++face)
-    accumulateIndirect(sum, Estimator(light.rsms[face], options).estimate(gbuffer), options.fp16);
+  LightEstimateTimes t;
+  IndirectBuffer sum = estimateRsm(light.rsms[0], gbuffer, options, t);
+  for (size_t face = 1; face < light.rsms.size(); ++face) {
+    const IndirectBuffer faceBuffer = estimateRsm(light.rsms[face], gbuffer, options, t);
+    const auto t0 = std::chrono::steady_clock::now();
+    accumulateIndirect(sum, faceBuffer, options.fp16);
+    t.secondsSampling += secondsSince(t0);
+  }
+  if (times) *times = t;
   return sum;
 }
 

@@ -33,9 +33,16 @@ std::string lightEstimateProblem(const LightRsms& light, EstimateMethod method);
 // (same size and valid pixels); throws Error otherwise.
 void accumulateIndirect(IndirectBuffer& sum, const IndirectBuffer& add, bool fp16);
 
+// Where estimateLight spends its time: preparing the RSMs (the Estimator's constructor) and sampling
+// (Estimator::estimate and the sums), in seconds.
+struct LightEstimateTimes {
+  double secondsPrepare = 0.0, secondsSampling = 0.0;
+};
+
 // The indirect buffer of one light: an Estimator per RSM, in face order, summed with accumulateIndirect (one RSM:
 // exactly Estimator(rsm, options).estimate(gbuffer)). Throws Error where lightEstimateProblem says why.
-IndirectBuffer estimateLight(const LightRsms& light, const GBuffer& gbuffer, const EstimateOptions& options);
+IndirectBuffer estimateLight(const LightRsms& light, const GBuffer& gbuffer, const EstimateOptions& options,
+                             LightEstimateTimes* times = nullptr);
 
 // Σ of the lights' indirect buffers in the order given (one buffer: a copy of it). Throws Error when empty.
 IndirectBuffer sumIndirect(const std::vector<IndirectBuffer>& perLight, bool fp16);

@@ -47,6 +47,7 @@ struct EstimateRun {
   EstimateOptions options;
   BlurOptions blur;
   double tRsm = 0, tGBuffer = 0, tSampling = 0, tPost = 0;
+  double tPrepare = 0;                    // the Estimators' RSM preparation (not in tSampling, as before)
   std::vector<double> tSamplingPerLight;  // several lights: each light's sampling, in light order
   float rmaxTexels = 0.0f;
 };
@@ -105,7 +106,10 @@ nlohmann::json estimateStats(const EstimatorStats& st, const EstimateRun& r) {
       {"secondsSampling", r.tSampling},
       {"secondsPostProcess", r.tPost},
   };
-  if (r.tSamplingPerLight.size() > 1) stats["secondsSamplingPerLight"] = r.tSamplingPerLight;
+  if (r.tSamplingPerLight.size() > 1) {
+    stats["secondsSamplingPerLight"] = r.tSamplingPerLight;
+    stats["secondsPrepareRsms"] = r.tPrepare;
+  }
   return stats;
 }
 
@@ -166,15 +170,18 @@ std::string summaryLine(const EstimateArgs& a, const EstimateRun& r, const Loade
   return line;
 }
 
-// Every light's indirect buffer (light_estimate.h), in light order, each light's sampling time in r.
+// Every light's indirect buffer (light_estimate.h), in light order; the sampling time (each light's and the sum's)
+// in r.tSampling, as one light's always was, the RSM preparation in r.tPrepare.
 std::vector<IndirectBuffer> estimateEveryLight(const std::vector<LightRsms>& lights, const GBuffer& gbuffer,
                                                EstimateRun& r) {
   std::vector<IndirectBuffer> perLight;
   perLight.reserve(lights.size());
   for (const LightRsms& light : lights) {
-    const auto t = std::chrono::steady_clock::now();
-    perLight.push_back(estimateLight(light, gbuffer, r.options));
-    r.tSamplingPerLight.push_back(secondsSince(t));
+    LightEstimateTimes t;
+    perLight.push_back(estimateLight(light, gbuffer, r.options, &t));
+    r.tSamplingPerLight.push_back(t.secondsSampling);
+    r.tSampling += t.secondsSampling;
+    r.tPrepare += t.secondsPrepare;
   }
   return perLight;
 }
@@ -207,10 +214,10 @@ std::string runEstimate(const EstimateArgs& a) {
   r.tGBuffer = secondsSince(t1);
 
   r.rmaxTexels = rmaxTexelsOf(r.options, lights[0].rsms[0].width);  // every RSM has --rsm-size texels a side
-  const auto t2 = std::chrono::steady_clock::now();
   const std::vector<IndirectBuffer> perLight = estimateEveryLight(lights, gbuffer, r);
+  const auto t2 = std::chrono::steady_clock::now();
   const IndirectBuffer indirect = sumIndirect(perLight, r.options.fp16);
-  r.tSampling = secondsSince(t2);
+  if (perLight.size() > 1) r.tSampling += secondsSince(t2);
   const auto t3 = std::chrono::steady_clock::now();
   const EstimateFrame frame = postProcess(indirect, gbuffer, r.blur);
   r.tPost = secondsSince(t3);
