@@ -72,7 +72,7 @@ TEST(GatherDeterminism, CheckpointResumeIsBitIdentical) {
   ShadowSetup s;
   EmbreeScene embree(s.scene);
   const GatherResult full = gatherReference(embree, s.rsm, s.gbuffer, s.options);
-  Gather gather(embree, s.rsm, s.gbuffer, s.options);
+  GatherSet gather(embree, s.rsm, s.gbuffer, s.options);
   const uint64_t hash = hashGatherInputs("{\"test\":1}", s.scene, s.rsm, s.gbuffer);
   const std::string path = test::makeTempDir("ckpt") + "/run.ckpt";
   {
@@ -137,7 +137,7 @@ TEST(GatherDeterminism, CheckpointResumeIsBitIdentical) {
 TEST(GatherDeterminism, OneWriterPerCheckpointAndNoForgedValues) {
   ShadowSetup s;
   EmbreeScene embree(s.scene);
-  Gather gather(embree, s.rsm, s.gbuffer, s.options);
+  GatherSet gather(embree, s.rsm, s.gbuffer, s.options);
   const uint64_t hash = hashGatherInputs("{\"test\":1}", s.scene, s.rsm, s.gbuffer);
   const std::string path = test::makeTempDir("ckpt-lock") + "/run.ckpt";
   auto refusal = [&]() -> std::string {
@@ -178,7 +178,7 @@ TEST(GatherDeterminism, TileSlicesMergeBitIdentically) {
   const GatherResult full = gatherReference(embree, s.rsm, s.gbuffer, s.options);
   const Image fullImage = makeReferenceImage(full, s.gbuffer, s.rsm, eDir, header);
   const int n = 3;
-  Gather gather(embree, s.rsm, s.gbuffer, s.options);
+  GatherSet gather(embree, s.rsm, s.gbuffer, s.options);
   std::vector<Image> parts;
   uint64_t rays = 0;
   for (int i = n - 1; i >= 0; --i) {  // any order

@@ -23,6 +23,7 @@
 #include "common/core/version.h"
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
+#include "common/raster/light_rsms.h"
 #include "common/raster/rsm_render.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
@@ -32,6 +33,7 @@
 #include "reference/gather/checkpoint.h"
 #include "reference/gather/embree_scene.h"
 #include "reference/gather/gather.h"
+#include "reference/gather/gather_set.h"
 #include "reference/gather/progress.h"
 #include "reference/gather/points_json.h"
 #include "reference/gather/reference_image.h"
@@ -55,6 +57,7 @@ struct ReferenceOptions {
   std::string checkpoint;
   std::string tile;
   std::string points;
+  bool perLightLayers = false;
   bool quiet = false;
 };
 
@@ -185,6 +188,10 @@ void run(const ReferenceOptions& o) {
     const int workers =
         std::max(1, o.scene.threads > 0 ? o.scene.threads : static_cast<int>(std::thread::hardware_concurrency()));
     m.add("tiles in flight", double(o.tileSize) * o.tileSize * workers, 64);
+    if (loaded.lights.size() > 1)  // each light's sums (GatherResult::lightInd) and, when asked, its layers
+      m.add(std::to_string(loaded.lights.size()) + " lights' images",
+            double(loaded.camera.width) * loaded.camera.height * loaded.lights.size(),
+            o.perLightLayers ? 24 + 21 * 4 : 24);
     return m;
   };
   {
@@ -211,13 +218,17 @@ void run(const ReferenceOptions& o) {
   const GatherOptions gatherOptions = gatherOptionsFrom(o);
   const RsmOptions rsmOptions = rsmOptionsFrom(o.raster);
   const GBufferOptions gbufferOptions = gbufferOptionsFrom(o.raster);
-  const Rsm rsm = renderRsm(loaded.scene, loaded.onlyLight("stopgap", "stopgap"), rsmOptions);
+  const std::vector<LightRsms> lights = renderLightRsms(loaded.scene, loaded.lights, rsmOptions);
+  std::vector<const Rsm*> rsms;
+  for (const LightRsms& l : lights)
+    for (const Rsm& r : l.rsms) rsms.push_back(&r);
   const EmbreeScene embree(loaded.scene);
 
   nlohmann::json params;
   params["scene"] = {{"hash", loaded.scene.contentHash}};  // identity by content, not by the path's spelling
   params["camera"] = cameraToJson(loaded.camera);
-  params["light"] = lightToJson(loaded.onlyLight("stopgap", "stopgap"));
+  addLightParams(params, loaded.lightCandidates);
+  if (o.perLightLayers) params["perLightLayers"] = true;  // absent unless asked: one-light params stay as they were
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
   const float epsilon =
       gatherOptions.rayEpsilon >= 0.0f ? gatherOptions.rayEpsilon : kAutoRayEpsilonScale * embree.sceneScale();
@@ -232,7 +243,7 @@ void run(const ReferenceOptions& o) {
       g.valid.assign(1, 0);
       return g;
     }();
-    Gather gather(embree, rsm, none, gatherOptions);
+    const GatherSet gather(embree, lights, none, gatherOptions);
     std::vector<glm::dvec3> e, eNoVis;
     GatherCounters counters;
     gather.gatherPoints(p, n, e, eNoVis, counters);
@@ -252,12 +263,14 @@ void run(const ReferenceOptions& o) {
     return;
   }
 
-  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, rsm, gbufferOptions);
-  const std::vector<glm::vec3> eDir = directIrradiance(gbuffer, loaded.onlyLight("stopgap", "stopgap"));
+  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], gbufferOptions);
+  const std::vector<std::vector<glm::vec3>> eDirPerLight =
+      directIrradiancePerLight(gbuffer, lights, gbufferOptions.shadowKernel,
+                               resolveShadowBias(loaded.scene, gbufferOptions), gbufferOptions.fp16);
   const std::string paramsJson = jsonText(params);
-  const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsm, gbuffer);
+  const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsms, gbuffer);
 
-  Gather gather(embree, rsm, gbuffer, gatherOptions);
+  const GatherSet gather(embree, lights, gbuffer, gatherOptions);
   GatherRun runSpec;
   if (slice >= 0) runSpec.tiles = sliceTiles(gather.tileCount(), slice, sliceCount);
   std::unique_ptr<Checkpoint> checkpoint;
@@ -278,7 +291,7 @@ void run(const ReferenceOptions& o) {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, &oldInt);
   sigaction(SIGTERM, &action, &oldTerm);
-  const GatherResult result = gatherReference(embree, rsm, gbuffer, gatherOptions, runSpec);
+  const GatherResult result = gatherReference(gather, runSpec);
   sigaction(SIGINT, &oldInt, nullptr);
   sigaction(SIGTERM, &oldTerm, nullptr);
   progress.finish();
@@ -298,7 +311,15 @@ void run(const ReferenceOptions& o) {
   header.slice = slice;
   header.sliceCount = sliceCount;
   header.tileSize = gatherOptions.tileSize;
-  const Image image = makeReferenceImage(result, gbuffer, rsm, eDir, header);
+  ReferenceLightLayers layers;
+  if (o.perLightLayers && lights.size() > 1) {
+    for (size_t i = 0; i < loaded.lightCandidates.size(); ++i)
+      if (loaded.lightCandidates[i].used) layers.lightIndex.push_back(i);
+    layers.eDir = eDirPerLight;
+  }
+  const Image image = makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr,
+                                         sumLayers(eDirPerLight), header,
+                                         layers.lightIndex.empty() ? nullptr : &layers);
   writeExr(o.output, image);
   if (!o.quiet)
     std::fprintf(stderr,
@@ -346,6 +367,10 @@ void registerReference(CLI::App& app, int& exitCode) {
       ->group(g);
   cmd->add_option("--points", o->points,
                   "Evaluate the sum at (position, normal) pairs from a JSON or CSV file and print JSON (no image)")
+      ->group(g);
+  cmd->add_flag("--per-light-layers", o->perLightLayers,
+                "Several lights: also write each light's channels as light<i>.E_ind etc. (i as --light numbers "
+                "lights); the summed channels are written either way")
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->callback([o, &exitCode]() {

@@ -45,7 +45,12 @@ bool allFinite(const std::vector<glm::vec3>& values) {
 
 uint64_t fnv(const uint8_t* p, size_t n) { return Hasher().bytes(p, n).value(); }
 
-std::vector<uint8_t> makeHeader(uint64_t inputsHash, const Gather& gather, int width, int height) {
+// Per-light layers a record holds after the sums: the light count when there are several, else 0.
+size_t layersOf(const GatherSet& gather) { return gather.lightCount() > 1 ? gather.lightCount() : 0; }
+// Bytes of a record's values: the sums, then each light's (E_ind then E_ind_novis, packed float triples).
+size_t valueBytes(uint32_t count, size_t layers) { return (1 + layers) * size_t(count) * 24; }
+
+std::vector<uint8_t> makeHeader(uint64_t inputsHash, const GatherSet& gather, int width, int height) {
   std::vector<uint8_t> h;
   h.insert(h.end(), kMagic, kMagic + 8);
   put<uint32_t>(h, kFormatVersion);
@@ -53,7 +58,7 @@ std::vector<uint8_t> makeHeader(uint64_t inputsHash, const Gather& gather, int w
   put<uint32_t>(h, static_cast<uint32_t>(width));
   put<uint32_t>(h, static_cast<uint32_t>(height));
   put<uint32_t>(h, static_cast<uint32_t>(gather.tileCount()));
-  put<uint32_t>(h, 0);
+  put<uint32_t>(h, static_cast<uint32_t>(layersOf(gather)));  // 0 for one light: the format of one light is unchanged
   put<uint64_t>(h, inputsHash);
   put<uint64_t>(h, fnv(h.data(), h.size()));
   return h;
@@ -61,21 +66,22 @@ std::vector<uint8_t> makeHeader(uint64_t inputsHash, const Gather& gather, int w
 
 // The size of the whole, valid tile record at data[offset], or 0 when there is none there (a wrong magic, tile index
 // or pixel count, a record cut short, a checksum that does not match).
-size_t validRecordSize(const std::vector<uint8_t>& data, size_t offset, const Gather& gather) {
+size_t validRecordSize(const std::vector<uint8_t>& data, size_t offset, const GatherSet& gather) {
   if (offset + kRecordFixed > data.size()) return 0;
   const uint8_t* r = &data[offset];
   const uint32_t magic = get<uint32_t>(r), index = get<uint32_t>(r + 4), count = get<uint32_t>(r + 8);
   if (magic != kTileMagic || index >= static_cast<uint32_t>(gather.tileCount())) return 0;
   const Tile t = gather.tile(static_cast<int>(index));
   if (count != static_cast<uint32_t>((t.x1 - t.x0) * (t.y1 - t.y0))) return 0;
-  const size_t size = kRecordFixed + size_t(count) * 24 + 8;
+  if (get<uint32_t>(r + 12) != layersOf(gather)) return 0;
+  const size_t size = kRecordFixed + valueBytes(count, layersOf(gather)) + 8;
   if (offset + size > data.size()) return 0;
   return fnv(r, size - 8) == get<uint64_t>(r + size - 8) ? size : 0;
 }
 
 // Whole, valid records after a damaged one at offset (found by their magic and checksum): the tiles that dropping
 // everything from offset on throws away, so that the resume message can say so.
-int wholeRecordsAfter(const std::vector<uint8_t>& data, size_t offset, const Gather& gather) {
+int wholeRecordsAfter(const std::vector<uint8_t>& data, size_t offset, const GatherSet& gather) {
   int records = 0;
   for (size_t at = offset + 1; at + kRecordFixed <= data.size();) {
     const size_t size = get<uint32_t>(&data[at]) == kTileMagic ? validRecordSize(data, at, gather) : 0;
@@ -100,6 +106,11 @@ void writeAll(int fd, const uint8_t* data, size_t size, const std::string& path)
 }  // namespace
 
 uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, const Rsm& rsm, const GBuffer& gbuffer) {
+  return hashGatherInputs(paramsJson, scene, std::vector<const Rsm*>{&rsm}, gbuffer);
+}
+
+uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, const std::vector<const Rsm*>& rsms,
+                          const GBuffer& gbuffer) {
   Hasher h;
   h.string(paramsJson);
   h.vector(scene.positions).vector(scene.indices).vector(scene.texcoords).vector(scene.triangleMaterial);
@@ -111,8 +122,10 @@ uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, con
     h.bytes(&m.baseColorTexture, sizeof(int));
   }
   for (const Texture& t : scene.textures) h.vector(t.texels);
-  h.bytes(&rsm.width, sizeof(int)).bytes(&rsm.height, sizeof(int));
-  h.vector(rsm.pWorld).vector(rsm.nWorld).vector(rsm.flux).vector(rsm.area).vector(rsm.valid);
+  for (const Rsm* rsm : rsms) {  // in light order, a point light's faces in face order
+    h.bytes(&rsm->width, sizeof(int)).bytes(&rsm->height, sizeof(int));
+    h.vector(rsm->pWorld).vector(rsm->nWorld).vector(rsm->flux).vector(rsm->area).vector(rsm->valid);
+  }
   h.bytes(&gbuffer.width, sizeof(int)).bytes(&gbuffer.height, sizeof(int));
   h.vector(gbuffer.pWorld).vector(gbuffer.nWorld).vector(gbuffer.valid);
   return h.value();
@@ -120,7 +133,8 @@ uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, con
 
 std::string hashHex(uint64_t h) { return hex64(h); }
 
-Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gather& gather) : path_(path) {
+Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const GatherSet& gather)
+    : path_(path), layers_(layersOf(gather)) {
   // The G-buffer size is implied by the tile grid; recover it from the last tile's corner.
   const Tile last = gather.tile(gather.tileCount() - 1);
   const int width = last.x1, height = last.y1;
@@ -173,7 +187,8 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
   }
   // The largest file these inputs can produce (every tile once); anything longer is not ours.
   const uint64_t pixels = static_cast<uint64_t>(width) * height;
-  const uint64_t maxSize = kHeaderSize + static_cast<uint64_t>(gather.tileCount()) * (kRecordFixed + 8) + pixels * 24;
+  const uint64_t maxSize = kHeaderSize + static_cast<uint64_t>(gather.tileCount()) * (kRecordFixed + 8) +
+                           pixels * 24 * (1 + layersOf(gather));
   if (static_cast<uint64_t>(st.st_size) > maxSize) {
     ::close(fd_);
     throw InputError(path, "is too large to be a checkpoint of this render (refusing to read it)");
@@ -215,8 +230,14 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
     tile.eIndNoVis.resize(count);
     std::memcpy(tile.eInd.data(), r + kRecordFixed, size_t(count) * 12);
     std::memcpy(tile.eIndNoVis.data(), r + kRecordFixed + size_t(count) * 12, size_t(count) * 12);
+    const size_t layerValues = layersOf(gather) * count;
+    tile.lightInd.resize(layerValues);
+    tile.lightIndNoVis.resize(layerValues);
+    std::memcpy(tile.lightInd.data(), r + kRecordFixed + size_t(count) * 24, layerValues * 12);
+    std::memcpy(tile.lightIndNoVis.data(), r + kRecordFixed + size_t(count) * 24 + layerValues * 12, layerValues * 12);
     // A record with a valid checksum that our writer cannot have produced: refuse the file, never its values.
-    if (!allFinite(tile.eInd) || !allFinite(tile.eIndNoVis))
+    if (!allFinite(tile.eInd) || !allFinite(tile.eIndNoVis) || !allFinite(tile.lightInd) ||
+        !allFinite(tile.lightIndNoVis))
       refuse("holds non-finite values for tile " + std::to_string(index) + " (forged or damaged)");
     if (completed_.count(tile.index)) refuse("holds tile " + std::to_string(index) + " twice");
     completed_[tile.index] = std::move(tile);
@@ -245,12 +266,14 @@ Checkpoint::~Checkpoint() {
 void Checkpoint::append(const TileResult& tile) {
   static_assert(sizeof(glm::vec3) == 12, "tiles are stored as packed float triples");
   const uint32_t count = static_cast<uint32_t>(tile.eInd.size());
+  if (tile.lightInd.size() != layers_ * count || tile.lightIndNoVis.size() != layers_ * count)
+    throw Error(path_ + ": a tile without its per-light values cannot go into this checkpoint");
   std::vector<uint8_t> record;
-  record.reserve(kRecordFixed + size_t(count) * 24 + 8);
+  record.reserve(kRecordFixed + valueBytes(count, layers_) + 8);
   put<uint32_t>(record, kTileMagic);
   put<uint32_t>(record, static_cast<uint32_t>(tile.index));
   put<uint32_t>(record, count);
-  put<uint32_t>(record, 0);
+  put<uint32_t>(record, static_cast<uint32_t>(layers_));
   put<uint64_t>(record, tile.counters.pairs);
   put<uint64_t>(record, tile.counters.culled);
   put<uint64_t>(record, tile.counters.raysCast);
@@ -259,6 +282,10 @@ void Checkpoint::append(const TileResult& tile) {
   record.insert(record.end(), e, e + size_t(count) * 12);
   const auto* en = reinterpret_cast<const uint8_t*>(tile.eIndNoVis.data());
   record.insert(record.end(), en, en + size_t(count) * 12);
+  const auto* l = reinterpret_cast<const uint8_t*>(tile.lightInd.data());
+  record.insert(record.end(), l, l + tile.lightInd.size() * 12);
+  const auto* ln = reinterpret_cast<const uint8_t*>(tile.lightIndNoVis.data());
+  record.insert(record.end(), ln, ln + tile.lightIndNoVis.size() * 12);
   put<uint64_t>(record, fnv(record.data(), record.size()));
   writeAll(fd_, record.data(), record.size(), path_);
   if (::fdatasync(fd_) != 0) throw Error(path_ + ": cannot sync the checkpoint: " + std::strerror(errno));

@@ -21,13 +21,16 @@
 #include "common/raster/gbuffer.h"
 #include "common/raster/rsm.h"
 #include "common/scene/scene.h"
-#include "reference/gather/gather.h"
+#include "reference/gather/gather_set.h"
 
 namespace rsmref {
 
 // Hash of everything a gather's result depends on: the parameters (as the JSON string the output header
 // records), the scene's triangles and materials (alpha masks change visibility), the RSM and the G-buffer.
 uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, const Rsm& rsm, const GBuffer& gbuffer);
+// The same over several RSMs (every light's, in order); for one RSM the same value as above.
+uint64_t hashGatherInputs(const std::string& paramsJson, const Scene& scene, const std::vector<const Rsm*>& rsms,
+                          const GBuffer& gbuffer);
 
 std::string hashHex(uint64_t h);
 
@@ -35,7 +38,7 @@ class Checkpoint {
  public:
   // Opens path, creating it when absent. An existing file must have been written for the same inputs
   // (inputsHash and the tile grid); otherwise throws InputError naming the file and what differs.
-  Checkpoint(const std::string& path, uint64_t inputsHash, const Gather& gather);
+  Checkpoint(const std::string& path, uint64_t inputsHash, const GatherSet& gather);
   ~Checkpoint();
   Checkpoint(const Checkpoint&) = delete;
   Checkpoint& operator=(const Checkpoint&) = delete;
@@ -55,6 +58,7 @@ class Checkpoint {
 
  private:
   std::string path_;
+  size_t layers_ = 0;  // per-light layers per record: the light count when there are several, else 0
   int fd_ = -1;
   std::map<int, TileResult> completed_;
   uint64_t droppedBytes_ = 0;

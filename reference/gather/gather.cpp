@@ -1,5 +1,7 @@
 #include "reference/gather/gather.h"
 
+#include "reference/gather/gather_set.h"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -62,11 +64,6 @@ std::string shortNumber(float v) {
   return buf;
 }
 
-double processCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
-}
 
 }  // namespace
 
@@ -405,103 +402,24 @@ std::vector<int> sliceTiles(int tileCount, int slice, int sliceCount) {
 }
 
 void storeTile(const Tile& tile, const TileResult& result, int imageWidth, std::vector<glm::vec3>& eInd,
-               std::vector<glm::vec3>& eIndNoVis) {
+               std::vector<glm::vec3>& eIndNoVis, int light) {
   const int tw = tile.x1 - tile.x0;
+  const size_t offset = light < 0 ? 0 : static_cast<size_t>(light) * tw * (tile.y1 - tile.y0);
+  const std::vector<glm::vec3>& srcInd = light < 0 ? result.eInd : result.lightInd;
+  const std::vector<glm::vec3>& srcNoVis = light < 0 ? result.eIndNoVis : result.lightIndNoVis;
   for (int y = tile.y0; y < tile.y1; ++y)
     for (int x = tile.x0; x < tile.x1; ++x) {
       const size_t local = static_cast<size_t>(y - tile.y0) * tw + (x - tile.x0);
       const size_t pix = static_cast<size_t>(y) * imageWidth + x;
-      eInd[pix] = result.eInd[local];
-      eIndNoVis[pix] = result.eIndNoVis[local];
+      eInd[pix] = srcInd[offset + local];
+      eIndNoVis[pix] = srcNoVis[offset + local];
     }
 }
 
 GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
                              const GatherOptions& options, const GatherRun& run) {
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  const double cpuStart = processCpuSeconds();
   enableFlushDenormals();
-  Gather gather(scene, rsm, gbuffer, options);
-  GatherResult result;
-  result.width = gbuffer.width;
-  result.height = gbuffer.height;
-  result.tileSize = options.tileSize;
-  result.vplCount = gather.vplCount();
-  result.rayEpsilon = gather.rayEpsilon();
-  result.splitTexels = gather.refinement().splitTexels;
-  result.subsampledTexels = gather.refinement().subsampledTexels;
-  // global_control (ThreadLimit, --threads) caps the arena without changing its reported concurrency.
-  result.threads = static_cast<int>(
-      std::min<size_t>(static_cast<size_t>(tbb::this_task_arena::max_concurrency()),
-                       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
-  const int tiles = gather.tileCount();
-  result.eInd.assign(gbuffer.pixelCount(), glm::vec3(0.0f));
-  result.eIndNoVis.assign(gbuffer.pixelCount(), glm::vec3(0.0f));
-  result.tileDone.assign(static_cast<size_t>(tiles), 0);
-
-  std::vector<int> requested = run.tiles;
-  if (requested.empty())
-    for (int t = 0; t < tiles; ++t) requested.push_back(t);
-  std::vector<int> todo;
-  for (int t : requested) {
-    if (t < 0 || t >= tiles) throw Error("gather: tile index " + std::to_string(t) + " out of range");
-    if (run.completed) {
-      auto it = run.completed->find(t);
-      if (it != run.completed->end()) {
-        const Tile tt = gather.tile(t);
-        if (it->second.eInd.size() != static_cast<size_t>(tt.x1 - tt.x0) * (tt.y1 - tt.y0))
-          throw Error("gather: a stored tile " + std::to_string(t) + " has the wrong size");
-        storeTile(tt, it->second, gbuffer.width, result.eInd, result.eIndNoVis);
-        result.tileDone[t] = 1;
-        result.counters.add(it->second.counters);
-        result.tilesLoaded += 1;
-        continue;
-      }
-    }
-    todo.push_back(t);
-  }
-
-  GatherProgress progress;
-  progress.tilesTotal = static_cast<int>(requested.size());
-  progress.tilesDone = progress.tilesTotal - static_cast<int>(todo.size());
-  for (int t : todo) progress.pairsTotal += gather.tilePairs(t);
-  std::mutex mutex;  // serializes callbacks and the result's bookkeeping (not the rendering)
-  std::atomic<int> started{0};
-  std::atomic<bool> stop{false};
-  if (run.onProgress) run.onProgress(progress);
-  parallelForChunks(static_cast<int64_t>(todo.size()), 1, [&](int64_t begin, int64_t end) {
-    for (int64_t j = begin; j < end; ++j) {
-      if (stop.load(std::memory_order_relaxed)) return;
-      if (run.cancel && run.cancel->load(std::memory_order_relaxed)) {
-        stop = true;
-        return;
-      }
-      if (run.stopAfterTiles >= 0 && started.fetch_add(1) >= run.stopAfterTiles) {
-        stop = true;
-        return;
-      }
-      const int t = todo[static_cast<size_t>(j)];
-      TileResult tr = gather.renderTile(t);
-      const Tile tt = gather.tile(t);
-      std::lock_guard<std::mutex> lock(mutex);
-      storeTile(tt, tr, gbuffer.width, result.eInd, result.eIndNoVis);
-      result.tileDone[t] = 1;
-      result.counters.add(tr.counters);
-      result.renderedCounters.add(tr.counters);
-      if (run.onTileDone) run.onTileDone(tr);
-      progress.tilesDone += 1;
-      progress.pairsDone += tr.counters.pairs;
-      progress.raysCast += tr.counters.raysCast;
-      progress.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-      if (run.onProgress) run.onProgress(progress);
-    }
-  });
-  result.complete = true;
-  for (int t : requested) result.complete = result.complete && result.tileDone[t];
-  result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  result.cpuSeconds = processCpuSeconds() - cpuStart;
-  return result;
+  return gatherReference(GatherSet(scene, rsm, gbuffer, options), run);
 }
 
 }  // namespace rsmref

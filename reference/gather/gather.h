@@ -83,6 +83,9 @@ struct TileResult {
   int index = -1;
   std::vector<glm::vec3> eInd, eIndNoVis;
   GatherCounters counters;
+  // Several lights (gather_set.h): each light's values, light-major (light l, local pixel i at l · pixels + i);
+  // empty for one light.
+  std::vector<glm::vec3> lightInd, lightIndNoVis;
 };
 
 struct GatherProgress {
@@ -105,7 +108,9 @@ struct GatherRun {
 struct GatherResult {
   int width = 0, height = 0, tileSize = 0;
   std::vector<glm::vec3> eInd, eIndNoVis;  // per G-buffer pixel, row-major
-  std::vector<uint8_t> tileDone;           // per tile: 1 when its values are present
+  // Several lights: per light the same images (empty for one light).
+  std::vector<std::vector<glm::vec3>> lightInd, lightIndNoVis;
+  std::vector<uint8_t> tileDone;  // per tile: 1 when its values are present
   bool complete = false;                   // every requested tile is done
   GatherCounters counters;                 // of every done tile (tiles loaded from a checkpoint included)
   GatherCounters renderedCounters;         // of the tiles rendered in this run only (what seconds measured)
@@ -126,6 +131,7 @@ class Gather {
   int tileCount() const { return rsmref::tileCount(gbuffer_.width, gbuffer_.height, options_.tileSize); }
   Tile tile(int index) const { return tileAt(gbuffer_.width, gbuffer_.height, options_.tileSize, index); }
   size_t vplCount() const { return vplP_.size(); }
+  const GBuffer& gbuffer() const { return gbuffer_; }
   const TexelRefinement& refinement() const { return refinement_; }
   float rayEpsilon() const { return rayEpsilon_; }
   const GatherOptions& options() const { return options_; }
@@ -177,8 +183,9 @@ std::vector<int> sliceTiles(int tileCount, int slice, int sliceCount);
 GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
                              const GatherOptions& options, const GatherRun& run = {});
 
-// Copies a finished tile's values into full-image arrays.
+// Copies a finished tile's values into full-image arrays (result.eInd, or light's values of result.lightInd where
+// light >= 0).
 void storeTile(const Tile& tile, const TileResult& result, int imageWidth, std::vector<glm::vec3>& eInd,
-               std::vector<glm::vec3>& eIndNoVis);
+               std::vector<glm::vec3>& eIndNoVis, int light = -1);
 
 }  // namespace rsmref

@@ -108,13 +108,55 @@ std::string sliceChecksum(const Image& image, int tileSize, int slice, int count
   return "fnv1a64:" + hex64(h.value());
 }
 
+namespace {
+
+// A per-light layer's lighting channels: those of the summed image but albedo and mask.
+const std::vector<std::string> kLayerRgbBases = {ch::kIndirect,         ch::kIndirectNoVis,  ch::kVisibility,
+                                                 ch::kDirect,           ch::kRadianceIndirect, ch::kRadianceDirect,
+                                                 ch::kFinal};
+
+// Writes light layer's channels (E_ind, E_ind_novis, V_ind, E_dir, L_ind, L_dir, final under light<index>.).
+void fillLightLayer(Image& image, const GBuffer& g, size_t index, const std::vector<glm::vec3>& eInd,
+                    const std::vector<glm::vec3>& eIndNoVis, const std::vector<glm::vec3>& eDir) {
+  std::vector<int> at;
+  for (const auto& base : kLayerRgbBases) at.push_back(image.requireChannel(ch::perLight(index, base) + ".R"));
+  for (size_t i = 0; i < g.pixelCount(); ++i) {
+    const int x = static_cast<int>(i % g.width), y = static_cast<int>(i / g.width);
+    const bool surface = g.valid[i] != 0;
+    const glm::vec3 albedo = surface && !g.albedo.empty() ? g.albedo[i] : glm::vec3(0.0f);
+    const glm::vec3 e = surface ? eInd[i] : glm::vec3(0.0f), eNoVis = surface ? eIndNoVis[i] : glm::vec3(0.0f);
+    const glm::vec3 ed = surface && !eDir.empty() ? eDir[i] : glm::vec3(0.0f);
+    const glm::vec3 lInd = albedo * kInvPi * e, lDir = albedo * kInvPi * ed;
+    const glm::vec3 values[7] = {e, eNoVis, glm::vec3(0.0f), ed, lInd, lDir, lDir + lInd};
+    for (int k = 0; k < 7; ++k)
+      for (int c = 0; c < 3; ++c)
+        image.at(x, y, at[k] + c) = k == 2 ? (eNoVis[c] > 0.0f ? e[c] / eNoVis[c] : 1.0f) : values[k][c];
+  }
+}
+
+}  // namespace
+
 Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm& rsm,
                          const std::vector<glm::vec3>& eDir, const ReferenceHeader& header) {
+  return makeReferenceImage(result, gbuffer, &rsm, eDir, header);
+}
+
+Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm* singleRsm,
+                         const std::vector<glm::vec3>& eDir, const ReferenceHeader& header,
+                         const ReferenceLightLayers* layers) {
   if (result.width != gbuffer.width || result.height != gbuffer.height)
     throw Error("reference image: the gather result does not match the G-buffer");
   if (!eDir.empty() && eDir.size() != gbuffer.pixelCount())
     throw Error("reference image: direct irradiance does not match the G-buffer");
-  Image image(gbuffer.width, gbuffer.height, referenceChannels());
+  std::vector<std::string> channelNames = referenceChannels();
+  if (layers) {
+    if (layers->lightIndex.size() != result.lightInd.size() || layers->eDir.size() != result.lightInd.size())
+      throw Error("reference image: the per-light layers do not match the gather's lights");
+    for (size_t index : layers->lightIndex)
+      for (const auto& base : kLayerRgbBases)
+        for (const auto& c : ch::rgb(ch::perLight(index, base))) channelNames.push_back(c);
+  }
+  Image image(gbuffer.width, gbuffer.height, channelNames);
   const int nc = image.channelCount();
   for (int y = 0; y < gbuffer.height; ++y)
     for (int x = 0; x < gbuffer.width; ++x) {
@@ -140,6 +182,10 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
       }
       px[24] = 1.0f;
     }
+  if (layers)
+    for (size_t l = 0; l < layers->lightIndex.size(); ++l)
+      fillLightLayer(image, gbuffer, layers->lightIndex[l], result.lightInd[l], result.lightIndNoVis[l],
+                     layers->eDir[l]);
   image.strings[ch::kAttrVersion] = versionString();
   image.strings[ch::kAttrCommand] = "reference";
   image.strings[ch::kAttrScene] = header.scenePath;
@@ -150,8 +196,10 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
     image.strings[kAttrTile] = std::to_string(header.slice) + "/" + std::to_string(header.sliceCount);
     image.strings[kAttrSliceChecksum] = sliceChecksum(image, header.tileSize, header.slice, header.sliceCount);
   }
-  image.matrices[ch::kAttrLightFromWorld] = rsm.view.lightFromWorld;
-  image.matrices[ch::kAttrClipFromLight] = rsm.view.clipFromLight;
+  if (singleRsm) {
+    image.matrices[ch::kAttrLightFromWorld] = singleRsm->view.lightFromWorld;
+    image.matrices[ch::kAttrClipFromLight] = singleRsm->view.clipFromLight;
+  }
   image.matrices[ch::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;
   image.matrices[ch::kAttrClipFromCamera] = gbuffer.clipFromCamera;
   return image;

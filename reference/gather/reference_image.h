@@ -6,7 +6,8 @@
 // where E_ind_novis = 0), E_dir, L_ind = ρ/π · E_ind, L_dir = ρ/π · E_dir, final = L_dir + L_ind, albedo ρ;
 // and mask (1 on surfaces). Header: rsmref:params (JSON of every parameter), rsmref:stats (JSON: rays,
 // time, rate, threads), rsmref:version, rsmref:command, rsmref:scene, rsmref:inputsHash, the light and camera
-// matrices; a partial render also has rsmref:tile = "i/N".
+// matrices (one RSM only); a partial render also has rsmref:tile = "i/N". Several lights: the same summed
+// channels, and with --per-light-layers each light's under light<i>. (channels::perLight).
 #include <string>
 #include <vector>
 
@@ -42,6 +43,19 @@ struct ReferenceHeader {
 // L_dir = 0). Pixels of tiles not done stay 0 (a partial render).
 Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm& rsm,
                          const std::vector<glm::vec3>& eDir, const ReferenceHeader& header);
+
+// --per-light-layers: per light of the gather (GatherResult::lightInd) its index as --light takes it and its
+// direct irradiance; the image gets channels::perLight(index, ·) for E_ind, E_ind_novis, V_ind, E_dir, L_ind,
+// L_dir and final.
+struct ReferenceLightLayers {
+  std::vector<size_t> lightIndex;
+  std::vector<std::vector<glm::vec3>> eDir;
+};
+// The same for several RSMs: singleRsm (the light matrices in the header) only where there is one RSM, else null
+// (no rsmref:lightFromWorld / clipFromLight: a light set has no one light view); layers where asked.
+Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm* singleRsm,
+                         const std::vector<glm::vec3>& eDir, const ReferenceHeader& header,
+                         const ReferenceLightLayers* layers = nullptr);
 
 // Parses a slice label "i/N": decimal digits only, read as 64-bit integers (so 0/4294967297 is not 0/1),
 // 0 <= i < N <= 2^31 - 1. False when malformed.
