@@ -24,6 +24,7 @@
 
 #include "common/core/parallel.h"
 #include "common/raster/gbuffer_render.h"
+#include "common/raster/light_rsms.h"
 #include "common/raster/rsm_render.h"
 #include "common/raster/shadow_density_fast.h"
 #include "common/scene/gltf_loader.h"
@@ -37,7 +38,8 @@ struct BenchScene {
   Scene scene;
   Camera camera;
   Light light;
-  Rsm rsm;  // for the G-buffer pass
+  std::vector<Light> lights;  // every light of the scene (several-lights: three); {light} otherwise
+  Rsm rsm;                    // for the G-buffer pass
 };
 
 const BenchScene* loadBenchScene(const std::string& name) {
@@ -48,6 +50,8 @@ const BenchScene* loadBenchScene(const std::string& name) {
   std::string path;
   if (name == "cornell-box")
     path = root + "/data/cornell-box/cornell-box.gltf";
+  else if (name == "several-lights")
+    path = root + "/data/several-lights/several-lights.gltf";
   else
     path = root + "/../shared/scenes/bitterli-dining-room/gltf/dining-room.gltf";
   if (!std::filesystem::exists(path)) {
@@ -57,13 +61,14 @@ const BenchScene* loadBenchScene(const std::string& name) {
   auto b = std::make_unique<BenchScene>();
   b->scene = loadGltf(path);
   b->camera = resolveCamera(b->scene, CameraOverrides{});
-  if (name == "cornell-box") {
+  if (name != "dining-room") {
     b->light = b->scene.lights.at(0);
   } else {
     b->light.type = LightType::Directional;
     b->light.direction = -glm::normalize(glm::vec3(0.88698f, 0.288862f, 0.360313f));
     b->light.intensity = 10.0f;
   }
+  b->lights = name == "several-lights" ? b->scene.lights : std::vector<Light>{b->light};
   b->camera.width = b->camera.height = 512;
   RsmOptions o;
   b->rsm = renderRsm(b->scene, b->light, o);
@@ -127,6 +132,30 @@ void BM_ShadowDensity(benchmark::State& state, const std::string& name) {
 }
 void BM_ShadowDensity_DiningRoom(benchmark::State& s) { BM_ShadowDensity(s, "dining-room"); }
 
+// The commands' path for a light set (light_rsms.h): every light's RSMs, the G-buffer with the first light's
+// Algorithm 4, and E_dir summed over the lights with theirs. lights = 1: the scene's one light, the path of every
+// one-light command (compare with BM_RsmAndGBuffer reuse:0 in the same run); 3: data/several-lights' two spots
+// and point light (8 RSMs).
+void BM_LightSet(benchmark::State& state, const std::string& name) {
+  const BenchScene* b = loadBenchScene(name);
+  if (!b) {
+    state.SkipWithError((name + " is absent").c_str());
+    return;
+  }
+  ThreadLimit limit(static_cast<int>(state.range(0)));
+  const RsmOptions ro;
+  const GBufferOptions go;
+  const float bias = resolveShadowBias(b->scene, go);
+  for (auto _ : state) {
+    const std::vector<LightRsms> lights = renderLightRsms(b->scene, b->lights, ro);
+    const GBuffer g = renderGBuffer(b->scene, b->camera, lights[0], go);
+    benchmark::DoNotOptimize(sumLayers(directIrradiancePerLight(g, lights, go.shadowKernel, bias, go.fp16)).data());
+  }
+  state.counters["rsms"] = static_cast<double>(rsmCountOf(b->lights));
+}
+void BM_LightSet_DiningRoom(benchmark::State& s) { BM_LightSet(s, "dining-room"); }
+void BM_LightSet_SeveralLights(benchmark::State& s) { BM_LightSet(s, "several-lights"); }
+
 void BM_Rsm_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 1); }
 void BM_GBuffer_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 2); }
 void BM_RsmAndGBuffer_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 3); }
@@ -164,6 +193,14 @@ BENCHMARK(BM_GBuffer_DiningRoom)
 BENCHMARK(BM_RsmAndGBuffer_DiningRoom)
     ->ArgsProduct({{1, 2}, {0, 1}})
     ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+BENCHMARK(BM_LightSet_DiningRoom)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LightSet_SeveralLights)
+    ->Arg(1)
+    ->Arg(2)
+    ->ArgName("threads")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
