@@ -2,10 +2,11 @@
 """Cross-checks `rsmref reference` against Mitsuba 3 over a whole image (one-bounce irradiance at the first hit).
 
 Mitsuba renders, for every pixel, E_ind(x) = ∫ L_1(x, ω) cos θ dω at the first hit x of the camera ray, where
-L_1 is the radiance that the surface hit in direction ω reflects of the spot light's direct light (Lambertian,
+L_1 is the radiance that the surface hit in direction ω reflects of the lights' direct light (Lambertian,
 two-sided, shadowed by ray casting): exactly the quantity rsmref's reference converges to as the RSM grows
 (docs/reference.md). Its scene is read from the same glTF file as rsmref's (triangles, baseColorFactor, the
-KHR_lights_punctual spot light, the camera), by the small independent reader below, not by rsmref.
+KHR_lights_punctual lights — hard-cone spots and point lights — and the camera), by the small independent reader
+below, not by rsmref. --light NAME (repeatable) keeps only those lights, here and in rsmref's command.
 
 A path tracer's pixel is an average over the pixel's area (box filter here); rsmref's is a pixel-centre sample.
 So the comparison is made (a) pixel by pixel against the range the Mitsuba image takes in the pixel's 3×3
@@ -15,7 +16,7 @@ the image's energy, with silhouettes (depth jumps in the 3×3 neighbourhood) cou
     scripts/crosscheck-mitsuba [--scene data/cornell-box/cornell-box.gltf] [--resolution 128] [--rsm-size 256]
                                [--spp 16384] [--out out/crosscheck-mitsuba] [--rsmref build/reference/rsmref]
                                [--reference-args "..."] [--eye X,Y,Z --target X,Y,Z --yfov DEG]
-                               [--rsmref-exr FILE] [--json FILE]
+                               [--rsmref-exr FILE] [--json FILE] [--light NAME ...]
 
 Needs the project venv (scripts/venv: mitsuba, drjit, numpy; libllvm19 for the llvm_ad_rgb variant).
 """
@@ -34,7 +35,7 @@ import numpy as np
 
 # ---------------------------------------------------------------------------------------------------------
 # A minimal glTF 2.0 reader (the subset the project's generated scenes use: TRS or matrix nodes, indexed
-# triangle primitives, baseColorFactor, one spot light, one perspective camera).
+# triangle primitives, baseColorFactor, spot and point lights, one perspective camera).
 # ---------------------------------------------------------------------------------------------------------
 COMPONENTS = {5121: ("B", 1), 5123: ("H", 2), 5125: ("I", 4), 5126: ("f", 4)}
 WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -73,15 +74,15 @@ def node_matrix(node):
     return t @ r @ s
 
 
-def load_gltf(path):
+def load_gltf(path, names=None):
     doc = json.load(open(path))
     folder = os.path.dirname(os.path.abspath(path))
     buffers = [open(os.path.join(folder, b["uri"]), "rb").read() for b in doc["buffers"]]
-    meshes, light, camera = [], None, None
+    meshes, used, camera = [], [], None
     lights = doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
 
     def visit(index, parent):
-        nonlocal light, camera
+        nonlocal camera
         node = doc["nodes"][index]
         world = parent @ node_matrix(node)
         if "mesh" in node:
@@ -95,14 +96,27 @@ def load_gltf(path):
                 rho = mat.get("pbrMetallicRoughness", {}).get("baseColorFactor", [1, 1, 1, 1])[:3]
                 meshes.append({"positions": pw, "indices": idx, "albedo": rho, "name": mat.get("name", "")})
         ext = node.get("extensions", {}).get("KHR_lights_punctual")
-        if ext is not None and light is None:
+        if ext is not None:
             spec = lights[ext["light"]]
-            if spec["type"] != "spot":
-                sys.exit("crosscheck: only spot lights are supported (found %s)" % spec["type"])
-            light = {"position": world[:3, 3], "direction": -world[:3, 2] / np.linalg.norm(world[:3, 2]),
-                     "intensity": spec.get("intensity", 1.0), "color": spec.get("color", [1, 1, 1]),
-                     "inner": spec["spot"].get("innerConeAngle", 0.0),
-                     "outer": spec["spot"].get("outerConeAngle", math.pi / 4)}
+            name = spec.get("name", "light%d" % ext["light"])
+            if names and name not in names:
+                pass
+            elif spec["type"] not in ("spot", "point"):
+                sys.exit("crosscheck: light '%s': only spot and point lights are supported (found %s)"
+                         % (name, spec["type"]))
+            else:
+                light = {"type": spec["type"], "name": name, "position": world[:3, 3],
+                         "direction": -world[:3, 2] / np.linalg.norm(world[:3, 2]),
+                         "intensity": spec.get("intensity", 1.0), "color": spec.get("color", [1, 1, 1])}
+                if spec["type"] == "spot":
+                    light["inner"] = spec["spot"].get("innerConeAngle", 0.0)
+                    light["outer"] = spec["spot"].get("outerConeAngle", math.pi / 4)
+                    # Mitsuba's spot fades linearly in angle from beam_width to cutoff_angle, glTF's as the square
+                    # of a ramp in cosine: only a hard cone is the same light in both.
+                    if light["inner"] < light["outer"]:
+                        sys.exit("crosscheck: spot '%s' has a soft cone (inner < outer), whose falloff Mitsuba "
+                                 "models differently; leave it out with --light" % name)
+                used.append(light)
         if "camera" in node and camera is None:
             cam = doc["cameras"][node["camera"]]["perspective"]
             camera = {"eye": world[:3, 3], "forward": -world[:3, 2] / np.linalg.norm(world[:3, 2]),
@@ -112,15 +126,17 @@ def load_gltf(path):
 
     for root in doc["scenes"][doc.get("scene", 0)]["nodes"]:
         visit(root, np.eye(4))
-    if light is None or camera is None:
-        sys.exit("crosscheck: %s needs a spot light and a camera" % path)
-    return meshes, light, camera
+    if names and sorted(set(names)) != sorted(l["name"] for l in used):
+        sys.exit("crosscheck: --light names lights %s has not" % sorted(set(names) - {l["name"] for l in used}))
+    if not used or camera is None:
+        sys.exit("crosscheck: %s needs a spot or point light and a camera" % path)
+    return meshes, used, camera
 
 
 # ---------------------------------------------------------------------------------------------------------
 # Mitsuba: one-bounce irradiance at the first hit
 # ---------------------------------------------------------------------------------------------------------
-def render_mitsuba(meshes, light, camera, resolution, spp, seed):
+def render_mitsuba(meshes, lights, camera, resolution, spp, seed):
     import drjit as dr
     import mitsuba as mi
     mi.set_variant("llvm_ad_rgb")
@@ -162,15 +178,20 @@ def render_mitsuba(meshes, light, camera, resolution, spp, seed):
         mesh.set_bsdf(mi.load_dict({"type": "twosided", "bsdf": {
             "type": "diffuse", "reflectance": {"type": "rgb", "value": list(map(float, m["albedo"]))}}}))
         scene["mesh%d" % i] = mesh
-    p, dvec = light["position"], light["direction"]
-    up = [0, 1, 0] if abs(dvec[1]) < 0.99 else [1, 0, 0]
-    scene["spot"] = {
-        "type": "spot",
-        "to_world": mi.ScalarTransform4f().look_at(origin=list(p), target=list(p + dvec), up=up),
-        "intensity": {"type": "rgb", "value": [light["intensity"] * c for c in light["color"]]},
-        "cutoff_angle": math.degrees(light["outer"]),
-        "beam_width": math.degrees(light["inner"]),
-    }
+    for k, light in enumerate(lights):
+        p, dvec = light["position"], light["direction"]
+        intensity = {"type": "rgb", "value": [light["intensity"] * c for c in light["color"]]}
+        if light["type"] == "point":
+            scene["light%d" % k] = {"type": "point", "position": list(map(float, p)), "intensity": intensity}
+            continue
+        up = [0, 1, 0] if abs(dvec[1]) < 0.99 else [1, 0, 0]
+        scene["light%d" % k] = {
+            "type": "spot",
+            "to_world": mi.ScalarTransform4f().look_at(origin=list(p), target=list(p + dvec), up=up),
+            "intensity": intensity,
+            "cutoff_angle": math.degrees(light["outer"]),
+            "beam_width": math.degrees(light["inner"]),
+        }
     eye, fwd = camera["eye"], camera["forward"]
     scene["sensor"] = {
         "type": "perspective", "fov_axis": "y", "fov": math.degrees(camera["yfov"]),
@@ -216,11 +237,12 @@ def read_exr_channels(path, names):
 
 
 def gbuffer_depth(args):
-    """rsmref's G-buffer linear depth at pixel centres (rsmref buffers, then oiiotool for the one channel)."""
+    """rsmref's G-buffer linear depth at pixel centres (rsmref buffers, then oiiotool for the one channel; the depth
+    is the camera's, so one light of the set does)."""
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run([args.rsmref, "buffers", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
-                        "--rsm-size", "64", "-q", "-o", tmp] + args.camera_args, check=True)
+                        "--rsm-size", "64", "-q", "-o", tmp] + args.camera_args + args.light_args[:2], check=True)
         one = os.path.join(tmp, "depth.exr")
         subprocess.run(["oiiotool", os.path.join(tmp, "gbuffer.exr"), "--ch", "depth", "-o", one], check=True)
         import mitsuba as mi
@@ -229,7 +251,8 @@ def gbuffer_depth(args):
 
 def run_rsmref(args, exr):
     cmd = [args.rsmref, "reference", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
-           "--rsm-size", str(args.rsm_size), "-q", "-o", exr] + args.camera_args + shlex.split(args.reference_args)
+           "--rsm-size", str(args.rsm_size), "-q", "-o", exr] + args.camera_args + args.light_args + \
+        shlex.split(args.reference_args)
     start = time.time()
     subprocess.run(cmd, check=True)
     return cmd, time.time() - start
@@ -335,10 +358,12 @@ def main():
     ap.add_argument("--rsmref-exr", help="compare this rsmref reference EXR instead of rendering one")
     ap.add_argument("--mitsuba-cache", help="reuse a Mitsuba render saved by an earlier run (.npz)")
     ap.add_argument("--json", help="write the numbers here (default OUT/crosscheck.json)")
+    ap.add_argument("--light", action="append", default=[], help="use only this glTF light (repeatable)")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
 
-    meshes, light, camera = load_gltf(args.scene)
+    meshes, lights, camera = load_gltf(args.scene, args.light)
+    args.light_args = [a for name in args.light for a in ("--light", name)]
     camera_args = []
     if args.eye or args.target or args.yfov:
         if not (args.eye and args.target and args.yfov):
@@ -349,6 +374,8 @@ def main():
         camera_args = ["--eye", args.eye, "--target", args.target, "--up", "0,1,0", "--yfov", str(args.yfov)]
     args.camera_args = camera_args
     tag = "" if not camera_args else "-" + "_".join(camera_args[1::2]).replace(",", "_")
+    tag += "".join("-" + name for name in args.light)
+    tag = "-" + os.path.basename(args.scene).split(".")[0] + tag
     cache = args.mitsuba_cache or os.path.join(args.out, "mitsuba-%d-%d-%d%s.npz" % (args.resolution, args.spp,
                                                                                      args.seed, tag))
     if os.path.exists(cache):
@@ -356,7 +383,7 @@ def main():
         mts, depth, mts_seconds = z["e"], z["depth"], float(z["seconds"])
     else:
         start = time.time()
-        mts, depth = render_mitsuba(meshes, light, camera, args.resolution, args.spp, args.seed)
+        mts, depth = render_mitsuba(meshes, lights, camera, args.resolution, args.spp, args.seed)
         mts_seconds = time.time() - start
         np.savez(cache, e=mts, depth=depth, seconds=mts_seconds)
     if args.rsmref_exr:
@@ -370,7 +397,7 @@ def main():
     result = compare(luminance(ours_rgb), luminance(mts), depth, mask, gbuffer_depth(args))
     result.update({
         "scene": os.path.relpath(args.scene, root), "resolution": args.resolution, "rsmSize": args.rsm_size,
-        "spp": args.spp, "seed": args.seed, "rsmrefCommand": " ".join(shlex.quote(c) for c in cmd),
+        "spp": args.spp, "seed": args.seed, "lights": [l["name"] for l in lights], "rsmrefCommand": " ".join(shlex.quote(c) for c in cmd),
         "rsmrefSeconds": rsm_seconds, "mitsubaSeconds": mts_seconds,
         "mitsuba": __import__("mitsuba").__version__,
         "date": time.strftime("%Y-%m-%d"),
