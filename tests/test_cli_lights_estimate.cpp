@@ -207,7 +207,29 @@ TEST(CliLightsEstimate, PerLightLayersSumToTheSummedChannels) {
       expectChannelIsSum(img, {&img, &img, &img}, c, layers, base == channels::kDirect ? 0.0 : 1e-5);
       EXPECT_GT(channelSum(img, layers[2]), 0.0) << "the point light's own " << c;
     }
+  // V_ind per light, as the reference's layers have it: E_ind / E_ind_novis of that light (rsm: 1 everywhere).
+  for (size_t light = 0; light < 3; ++light)
+    for (const std::string& c : channels::rgb(channels::perLight(light, channels::kVisibility))) {
+      ASSERT_TRUE(img.hasChannel(c)) << c;
+      for (float v : img.plane(c)) EXPECT_EQ(v, 1.0f) << c;
+    }
   EXPECT_TRUE(json::parse(img.strings.at(channels::kAttrParams)).value("perLightLayers", false));
+  // mlb (visibility) of the two spots: each light's V_ind is its own E_ind / E_ind_novis, some of it occluded.
+  const Image mlb =
+      estimate("several-lights", "--method mlb --light key --light fill --per-light-layers", dir + "/mlb.exr");
+  ASSERT_FALSE(mlb.channels.empty());
+  int occluded = 0;
+  for (size_t light : {0u, 1u})
+    for (size_t k = 0; k < 3; ++k) {
+      const auto e = mlb.plane(channels::rgb(channels::perLight(light, channels::kIndirect))[k]);
+      const auto en = mlb.plane(channels::rgb(channels::perLight(light, channels::kIndirectNoVis))[k]);
+      const auto v = mlb.plane(channels::rgb(channels::perLight(light, channels::kVisibility))[k]);
+      for (size_t i = 0; i < v.size(); ++i) {
+        EXPECT_EQ(v[i], en[i] > 0.0f ? e[i] / en[i] : 1.0f) << "light " << light << " pixel " << i;
+        occluded += v[i] < 0.999f;
+      }
+    }
+  EXPECT_GT(occluded, 0);
 }
 
 // Several lights give the same bits whatever the thread count: each RSM's pass is deterministic and the sums run

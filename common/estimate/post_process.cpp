@@ -275,6 +275,17 @@ EstimateFrame postProcess(const IndirectBuffer& ind, const GBuffer& g, const Blu
   return f;
 }
 
+namespace {
+
+// V_ind = E_ind / E_ind_novis per channel, 1 where E_ind_novis = 0 (§11 of docs/port-contract.md).
+glm::vec3 indirectVisibility(const glm::vec3& e, const glm::vec3& en) {
+  glm::vec3 v;
+  for (int c = 0; c < 3; ++c) v[c] = en[c] > 0.0f ? e[c] / en[c] : 1.0f;
+  return v;
+}
+
+}  // namespace
+
 Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame, const std::vector<glm::vec3>& direct) {
   namespace ch = channels;
   std::vector<std::string> names;
@@ -291,8 +302,7 @@ Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame, const s
     const glm::vec3 e = frame.indirect[i], en = frame.indirectNoVis[i], er = frame.indirectRaw[i];
     const glm::vec3 ed = hasDirect ? direct[i] : glm::vec3(0.0f);
     const glm::vec3 rho = g.valid[i] ? g.albedo[i] * kInvPi : glm::vec3(0.0f);
-    glm::vec3 v;
-    for (int c = 0; c < 3; ++c) v[c] = en[c] > 0.0f ? e[c] / en[c] : 1.0f;
+    const glm::vec3 v = indirectVisibility(e, en);
     const glm::vec3 li = rho * e, ld = rho * ed;
     const glm::vec3 vals[8] = {e, en, er, v, li, ed, ld, li + ld};
     for (int k = 0; k < 8; ++k)
@@ -336,9 +346,10 @@ void appendLightLayers(Image& img, const GBuffer& g, size_t lightIndex, const Es
                        const std::vector<glm::vec3>& direct) {
   namespace ch = channels;
   const size_t n = g.pixelCount();
-  std::vector<glm::vec3> ed(n, glm::vec3(0.0f)), li(n), ld(n), fin(n);
+  std::vector<glm::vec3> ed(n, glm::vec3(0.0f)), v(n), li(n), ld(n), fin(n);
   for (size_t i = 0; i < n; ++i) {
     if (direct.size() == n) ed[i] = direct[i];
+    v[i] = indirectVisibility(frame.indirect[i], frame.indirectNoVis[i]);
     const glm::vec3 rho = g.valid[i] ? g.albedo[i] * kInvPi : glm::vec3(0.0f);
     li[i] = rho * frame.indirect[i];
     ld[i] = rho * ed[i];
@@ -348,8 +359,8 @@ void appendLightLayers(Image& img, const GBuffer& g, size_t lightIndex, const Es
     return ImageLayer{ch::perLight(lightIndex, base), &v, nullptr};
   };
   appendLayers(img, {layer(ch::kIndirect, frame.indirect), layer(ch::kIndirectNoVis, frame.indirectNoVis),
-                     layer(ch::kDirect, ed), layer(ch::kRadianceIndirect, li), layer(ch::kRadianceDirect, ld),
-                     layer(ch::kFinal, fin)});
+                     layer(ch::kVisibility, v), layer(ch::kDirect, ed), layer(ch::kRadianceIndirect, li),
+                     layer(ch::kRadianceDirect, ld), layer(ch::kFinal, fin)});
 }
 
 }  // namespace rsmref

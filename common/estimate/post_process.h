@@ -70,9 +70,9 @@ struct ImageLayer {
 // Appends the layers' channels after img's own, in the order given (one re-interleave for all of them).
 void appendLayers(Image& img, const std::vector<ImageLayer>& layers);
 
-// --per-light-layers (docs/port-contract.md, "Lights"): one light's E_ind, E_ind_novis, E_dir, L_ind, L_dir and
-// final, from that light's own post-processed frame and direct irradiance and by the formulas of
-// composeEstimateImage, appended to img as channels::perLight(lightIndex, ...).
+// --per-light-layers (docs/port-contract.md, "Lights"): one light's E_ind, E_ind_novis, V_ind, E_dir, L_ind, L_dir
+// and final (the reference's layer set), from that light's own post-processed frame and direct irradiance and by the
+// formulas of composeEstimateImage, appended to img as channels::perLight(lightIndex, ...).
 void appendLightLayers(Image& img, const GBuffer& g, size_t lightIndex, const EstimateFrame& frame,
                        const std::vector<glm::vec3>& directIrradiance);
 
