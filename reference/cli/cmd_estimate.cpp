@@ -124,9 +124,9 @@ EstimateRun optionsOf(const EstimateArgs& a) {
   return r;
 }
 
-// --per-light-layers, per light and camera pixel: its post-processed frame (3 RGB), E_dir, and six RGB layers in
-// the image, which appendLayers copies once more.
-constexpr double kBytesPerCameraPixelLightLayers = 3 * 12 + 12 + 2 * 6 * 12;
+// --per-light-layers, per light and camera pixel: its post-processed frame (3 RGB), E_dir, and seven RGB layers
+// in the image, which appendLayers copies once more.
+constexpr double kBytesPerCameraPixelLightLayers = 3 * 12 + 12 + 2 * 7 * 12;
 
 void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
   MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);
