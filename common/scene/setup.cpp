@@ -142,8 +142,17 @@ SetupOverrides parseSetupJson(const std::string& text, const std::string& file) 
   if (auto l = root.find("lights"); l != root.end()) {
     if (!l->is_array()) r.fail("lights", "must be an array of light objects", *l);
     for (size_t i = 0; i < l->size(); ++i) {
-      LightOverrides added = parseLightObject(r, file, (*l)[i], "lights[" + std::to_string(i) + "]");
+      const std::string where = "lights[" + std::to_string(i) + "]";
+      LightOverrides added = parseLightObject(r, file, (*l)[i], where);
       if (!added.name) added.name = "setup light " + std::to_string(i);
+      // Each entry is a whole light: checked here, so that the message names the file and the entry.
+      try {
+        applyLightOverrides(nullptr, added);
+      } catch (const Error& e) {
+        std::string problem = e.what();
+        if (problem.rfind("light: ", 0) == 0) problem.erase(0, 7);
+        throw InputError(file, "'" + where + "': " + problem);
+      }
       o.lights.push_back(added);
     }
   }
