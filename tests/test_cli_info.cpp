@@ -86,7 +86,8 @@ TEST(CliInfo, BadFlagsAndSetupFilesAreOneLineErrorsNamingTheCulprit) {
       {"--light-intensity nan", "--light-intensity"},
       {"--yfov inf", "--yfov"},
       {"--resolution 512", "--resolution"},
-      {"--light-type point", "--light-type"},
+      {"--light-type area", "--light-type"},
+      {"--light nosuch", "--light nosuch: no light of that name or index (the lights: 0 'spot')"},
       {"--light-direction 0,-1,0 --light-target 0,0,0", "--light-target"},
       {"--light-outer 120", "cone"},
   };

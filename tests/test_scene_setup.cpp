@@ -80,7 +80,8 @@ TEST(SceneSetup, UnknownKeysWrongTypesAndNonFiniteNumbersNameTheField) {
   // float is caught per field.
   EXPECT_NE(err(R"({"camera": {"yfov": 1e999}})").find("1e999"), std::string::npos);
   EXPECT_NE(err(R"({"light": {"intensity": 1e300}})").find("light.intensity"), std::string::npos);  // inf as float
-  EXPECT_NE(err(R"({"light": {"type": "point"}})").find("light.type"), std::string::npos);
+  EXPECT_NE(err(R"({"light": {"type": "area"}})").find("light.type"), std::string::npos);
+  EXPECT_EQ(*parseSetupJson(R"({"light": {"type": "point"}})", "s.json").light.type, LightType::Point);
   EXPECT_NE(err(R"({"camera": {"resolution": [0, 10]}})").find("camera.resolution[0]"), std::string::npos);
   EXPECT_NE(err(R"({"light": {"direction": [0,-1,0], "target": [0,0,0]}})").find("both"), std::string::npos);
   EXPECT_NE(err("[1]").find("JSON object"), std::string::npos);

@@ -61,8 +61,9 @@ std::string describeLight(const Light& l) {
 
 // Which commands can use a light of this type: a point light's cube RSM has no radial-pattern version.
 const char* lightSupport(LightType type) {
-  return type == LightType::Point ? "reference, buffers, estimate --method rsm (radial, mlb, golden, validate: the "
-                                    "radial pattern has no cube version, docs/port-contract.md)"
+  return type == LightType::Point ? "reference, buffers, estimate --method rsm; not by estimate --method radial|mlb, "
+                                    "golden, validate, rsmref-gl (the radial pattern has no cube version, "
+                                    "docs/port-contract.md)"
                                   : "every command";
 }
 
@@ -111,10 +112,16 @@ void runInfo(const InfoOptions& o) {
   std::string cameraSource, noLight;
   const Camera camera = resolveCamera(scene, overrides.camera, &cameraSource);
   std::vector<LightCandidate> lights;
-  try {
+  // info works without a light (it says so); any other light problem (a bad --light, an override that needs one
+  // light in use) is an error, as in every command.
+  if (!scene.lights.empty() || overrides.light.any() || !overrides.lights.empty()) {
     lights = resolveLights(scene, overrides);
-  } catch (const Error& e) {
-    noLight = e.what();
+  } else {
+    try {
+      lights = resolveLights(scene, overrides);
+    } catch (const Error& e) {
+      noLight = e.what();
+    }
   }
   if (!overrides.source.empty() && overrides.camera.any()) cameraSource += " (" + overrides.source + ")";
   std::vector<size_t> used;
