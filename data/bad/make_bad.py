@@ -202,6 +202,26 @@ g["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "directional", "i
 g["nodes"].append({"extensions": {"KHR_lights_punctual": {"light": 4}}})
 g["scenes"][0]["nodes"].append(1)
 write_json("light-missing.gltf", g, "light")
+
+
+def with_light(light):
+    g, _ = triangle_gltf()
+    g["extensionsUsed"] = ["KHR_lights_punctual"]
+    g["extensions"] = {"KHR_lights_punctual": {"lights": [light]}}
+    g["nodes"].append({"translation": [0, 1, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    g["scenes"][0]["nodes"].append(1)
+    return g
+
+
+write_json("light-point-negative-intensity.gltf", with_light({"name": "bulb", "type": "point", "intensity": -1}),
+           "light 0 'bulb': intensity must be finite and >= 0")
+write_json("light-point-color-two-numbers.gltf", with_light({"name": "bulb", "type": "point", "color": [1, 1]}),
+           "light 0 'bulb': color does not have 3 numbers")
+write_json("light-point-color-negative.gltf", with_light({"name": "bulb", "type": "point", "color": [1, -1, 1]}),
+           "light 0 'bulb': color must be finite and >= 0")
+# Loads: the unknown type is skipped with a warning (info then reports no light), the range is ignored.
+write_json("ok-light-unknown-type.gltf", with_light({"name": "panel", "type": "area", "intensity": 1}), "ok")
+write_json("ok-light-point-range.gltf", with_light({"name": "bulb", "type": "point", "range": 2}), "ok")
 g, _ = triangle_gltf()
 g["cameras"] = [{"type": "perspective", "perspective": {"yfov": 0, "znear": 0.1}}]
 g["nodes"].append({"camera": 0})
