@@ -422,6 +422,77 @@ TEST(SceneGltf, SpotAndDirectionalLightsFromNodes) {
   expectVec(def.direction, {0, 0, -1});
 }
 
+// The warnings that mention needle.
+std::vector<std::string> warningsWith(const Scene& s, const std::string& needle) {
+  std::vector<std::string> hits;
+  for (const std::string& w : s.warnings)
+    if (w.find(needle) != std::string::npos) hits.push_back(w);
+  return hits;
+}
+
+TEST(SceneGltf, PointLightsFromNodesAndUnknownTypesSkippedWithAWarning) {
+  GltfBuilder b;
+  b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});
+  b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.doc["extensions"] = {{"KHR_lights_punctual",
+                          {{"lights",
+                            {{{"name", "bulb"}, {"type", "point"}, {"intensity", 2.5}, {"color", {1, 0.8, 0.6}}},
+                             {{"name", "panel"}, {"type", "area"}, {"intensity", 9.0}},
+                             {{"name", "lamp"}, {"type", "point"}, {"range", 4.0}},
+                             {{"type", "point"}, {"intensity", 0.0}}}}}}};
+  // The bulb under a parent translated by (1, 2, 3), rotated +90° about +Y and scaled by 2: its local offset
+  // (1, 0, 0) lands at (1, 2, 3) + R(2, 0, 0) = (1, 2, 1).
+  const double s = std::sqrt(0.5);
+  const int bulb = b.node({{"translation", {1, 0, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}},
+                          false);
+  b.node({{"translation", {1, 2, 3}}, {"rotation", {0, s, 0, s}}, {"scale", {2, 2, 2}}, {"children", {bulb}}});
+  b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
+  b.node({{"translation", {0, 1.5, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 2}}}}}});
+  b.node({{"translation", {-1, 0.5, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 3}}}}}});
+  const Scene scene = loadGltf(b.write(test::makeTempDir("gltf")));
+  ASSERT_EQ(scene.lights.size(), 3u);  // the area light is skipped
+  const Light& p = scene.lights[0];
+  EXPECT_EQ(p.type, LightType::Point);
+  EXPECT_EQ(p.name, "bulb");
+  expectVec(p.position, {1, 2, 1});
+  EXPECT_FLOAT_EQ(p.intensity, 2.5f);  // W/sr, read as for a spot (glTF's candela)
+  expectVec(p.color, {1, 0.8f, 0.6f});
+  const Light& lamp = scene.lights[1];
+  EXPECT_EQ(lamp.name, "lamp");
+  EXPECT_EQ(lamp.type, LightType::Point);
+  expectVec(lamp.position, {0, 1.5f, 0});
+  EXPECT_FLOAT_EQ(lamp.intensity, 1.0f);  // KHR_lights_punctual default
+  expectVec(lamp.color, {1, 1, 1});
+  EXPECT_EQ(scene.lights[2].name, "light3");  // unnamed: named after its index in the file
+  EXPECT_FLOAT_EQ(scene.lights[2].intensity, 0.0f);
+  expectVec(scene.lights[2].position, {-1, 0.5f, 0});
+  // One warning each, naming the light: the unknown type and the ignored range.
+  const std::vector<std::string> area = warningsWith(scene, "'area'");
+  ASSERT_EQ(area.size(), 1u) << testing::PrintToString(scene.warnings);
+  EXPECT_EQ(area[0], "light 1 'panel': type 'area' is not a KHR_lights_punctual type (spot, directional, point): skipped");
+  const std::vector<std::string> range = warningsWith(scene, "range");
+  ASSERT_EQ(range.size(), 1u) << testing::PrintToString(scene.warnings);
+  EXPECT_EQ(range[0].rfind("light 2 'lamp': range is ignored", 0), 0u) << range[0];
+  EXPECT_EQ(scene.warnings.size(), 2u) << testing::PrintToString(scene.warnings);
+}
+
+TEST(SceneGltf, APointLightWithBadValuesIsAnErrorNamingTheLight) {
+  auto loadWith = [](const json& light) {
+    GltfBuilder b;
+    b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});
+    b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
+    b.doc["extensions"] = {{"KHR_lights_punctual", {{"lights", {light}}}}};
+    b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+    const std::string path = b.write(test::makeTempDir("gltf"));
+    return test::errorOf([&] { loadGltf(path); });
+  };
+  const std::string negative = loadWith({{"name", "bulb"}, {"type", "point"}, {"intensity", -1.0}});
+  EXPECT_NE(negative.find("light 0 'bulb': intensity must be finite and >= 0"), std::string::npos) << negative;
+  const std::string colour = loadWith({{"name", "bulb"}, {"type", "point"}, {"color", {1, -0.5, 1}}});
+  EXPECT_NE(colour.find("light 0 'bulb': color must be finite and >= 0"), std::string::npos) << colour;
+  EXPECT_EQ(loadWith({{"name", "bulb"}, {"type", "point"}}), "");
+}
+
 TEST(SceneGltf, PerspectiveCameraFromNode) {
   GltfBuilder b;
   b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});
