@@ -190,9 +190,9 @@ TEST(CliLights, GoldenRefusesSeveralLightsAndPointLightsAndWritesNothing) {
   expectRefusal(rsmref() + " golden " + quote(severalLights()) + " --light bulb" + small + quote(dir + "/bulb"),
                 {"light 2 'bulb' is a point light"});
   EXPECT_FALSE(fs::exists(dir + "/bulb"));
-  expectRefusal(rsmref() + " golden " + quote(severalLights()) + " --light key --light fill" + small +
-                    quote(dir + "/two"),
-                {"the scene has 2 (0 'key', 1 'fill')"});
+  expectRefusal(
+      rsmref() + " golden " + quote(severalLights()) + " --light key --light fill" + small + quote(dir + "/two"),
+      {"the scene has 2 (0 'key', 1 'fill')"});
   EXPECT_FALSE(fs::exists(dir + "/two"));
 
   // --light key: a golden set of the key light alone.
@@ -215,8 +215,9 @@ TEST(CliLights, ValidateRefusesSeveralLightsAndPointLightsAndWritesNothing) {
   const std::string dir = test::makeTempDir("cli-lights-validate");
   // A port dump: the golden set of the key light (validate passes it against itself).
   const std::string port = dir + "/port";
-  const test::CommandResult golden = test::runCommand(rsmref() + " golden " + quote(severalLights()) +
-                                                      " --light key --resolution 16x16 --rsm-size 32 -o " + quote(port));
+  const test::CommandResult golden =
+      test::runCommand(rsmref() + " golden " + quote(severalLights()) +
+                       " --light key --resolution 16x16 --rsm-size 32 -o " + quote(port));
   ASSERT_EQ(golden.exitCode, 0) << golden.err;
   const auto portFiles = [&] {
     std::vector<std::string> names;
@@ -247,8 +248,9 @@ TEST(CliLights, MaxMemoryCountsThePointLightsSixRsms) {
   const std::string dir = test::makeTempDir("cli-lights-memory");
   // 512² texels at 200 bytes (kBytesPerRsmTexel) are 50 MiB per RSM: 160 MiB base + 50 fits in 300M, + 300 not.
   const std::string args = " --rsm-size 512 --resolution 16x16 --max-memory 300M -o ";
-  const test::CommandResult spot = test::runCommand(rsmref() + " buffers " + quote(whiteRoom()) +
-                                                    " --light-type spot --light-target 0,0,0" + args + quote(dir + "/spot"));
+  const test::CommandResult spot =
+      test::runCommand(rsmref() + " buffers " + quote(whiteRoom()) + " --light-type spot --light-target 0,0,0" + args +
+                       quote(dir + "/spot"));
   EXPECT_EQ(spot.exitCode, 0) << spot.err;
   EXPECT_TRUE(fs::exists(dir + "/spot/rsm.exr"));
   expectRefusal(rsmref() + " buffers " + quote(whiteRoom()) + args + quote(dir + "/point"),

@@ -443,8 +443,8 @@ TEST(SceneGltf, PointLightsFromNodesAndUnknownTypesSkippedWithAWarning) {
   // The bulb under a parent translated by (1, 2, 3), rotated +90° about +Y and scaled by 2: its local offset
   // (1, 0, 0) lands at (1, 2, 3) + R(2, 0, 0) = (1, 2, 1).
   const double s = std::sqrt(0.5);
-  const int bulb = b.node({{"translation", {1, 0, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}},
-                          false);
+  const int bulb =
+      b.node({{"translation", {1, 0, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}}, false);
   b.node({{"translation", {1, 2, 3}}, {"rotation", {0, s, 0, s}}, {"scale", {2, 2, 2}}, {"children", {bulb}}});
   b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
   b.node({{"translation", {0, 1.5, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 2}}}}}});
@@ -469,7 +469,8 @@ TEST(SceneGltf, PointLightsFromNodesAndUnknownTypesSkippedWithAWarning) {
   // One warning each, naming the light: the unknown type and the ignored range.
   const std::vector<std::string> area = warningsWith(scene, "'area'");
   ASSERT_EQ(area.size(), 1u) << testing::PrintToString(scene.warnings);
-  EXPECT_EQ(area[0], "light 1 'panel': type 'area' is not a KHR_lights_punctual type (spot, directional, point): skipped");
+  EXPECT_EQ(area[0],
+            "light 1 'panel': type 'area' is not a KHR_lights_punctual type (spot, directional, point): skipped");
   const std::vector<std::string> range = warningsWith(scene, "range");
   ASSERT_EQ(range.size(), 1u) << testing::PrintToString(scene.warnings);
   EXPECT_EQ(range[0].rfind("light 2 'lamp': range is ignored", 0), 0u) << range[0];

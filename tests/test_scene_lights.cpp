@@ -123,9 +123,10 @@ TEST(SceneLights, TheSetupFilesLightsAreAppendedAsCompleteLights) {
 
 TEST(SceneLights, ASetupFileLightMissingAFieldIsAnErrorNamingTheFileAndTheEntry) {
   auto err = [](const std::string& entry) {
-    return errorOf([&] { parseSetupJson(R"({"lights": [{"type": "point", "position": [0, 1, 0], "intensity": 1}, )" +
-                                            entry + "]}",
-                                        "lights.json"); });
+    return errorOf([&] {
+      parseSetupJson(R"({"lights": [{"type": "point", "position": [0, 1, 0], "intensity": 1}, )" + entry + "]}",
+                     "lights.json");
+    });
   };
   const std::pair<std::string, std::string> cases[] = {
       {R"({"position": [0, 1, 0], "intensity": 1})", "'type'"},
@@ -149,8 +150,9 @@ TEST(SceneLights, ASetupFileLightMissingAFieldIsAnErrorNamingTheFileAndTheEntry)
   // Shape errors name the entry too.
   EXPECT_NE(errorOf([] { parseSetupJson(R"({"lights": {"type": "point"}})", "l.json"); }).find("lights"),
             std::string::npos);
-  EXPECT_NE(errorOf([] { parseSetupJson(R"({"lights": [{"type": "point", "intensty": 1}]})", "l.json"); })
-                .find("'lights[0].intensty'"),
+  EXPECT_NE(errorOf([] {
+              parseSetupJson(R"({"lights": [{"type": "point", "intensty": 1}]})", "l.json");
+            }).find("'lights[0].intensty'"),
             std::string::npos);
   EXPECT_NE(errorOf([] { parseSetupJson(R"({"lights": [{"type": "area"}]})", "l.json"); }).find("lights[0].type"),
             std::string::npos);
@@ -262,8 +264,7 @@ TEST(SceneLights, WithoutAGltfLightTheSingleLightMakesLightZero) {
   EXPECT_EQ(usedNames(resolveLights(scene, pick)), (Names{"main"}));
   // 'light' without a glTF light is a new light, so it needs the fields a new light needs, even beside 'lights'.
   const SetupOverrides partial = parseSetupJson(
-      R"({"light": {"intensity": 3}, "lights": [{"type": "point", "position": [0, 1, 0], "intensity": 1}]})",
-      "s.json");
+      R"({"light": {"intensity": 3}, "lights": [{"type": "point", "position": [0, 1, 0], "intensity": 1}]})", "s.json");
   EXPECT_NE(errorOf([&] { resolveLights(scene, partial); }).find("'type'"), std::string::npos);
   // No light anywhere: the message says how to give one.
   const std::string none = errorOf([&] { resolveLights(scene, {}); });
