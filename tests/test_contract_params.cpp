@@ -82,13 +82,13 @@ TEST(ContractParams, TheLightTypeTableServesSetupFilesAndManifests) {
     EXPECT_EQ(l2.type, type);
   }
   EXPECT_EQ(test::errorOf([] { parseSetupJson(R"({"light": {"type": "area"}})", "s.json"); }),
-            "s.json: 'light.type' must be \"spot\" or \"directional\", got \"area\"");
+            "s.json: 'light.type' must be \"spot\" or \"directional\" or \"point\", got \"area\"");
   json setup = setupToJson(Camera{}, Light{});
   setup["light"]["type"] = "area";
   Camera c;
   Light l;
   EXPECT_EQ(test::errorOf([&] { setupFromJson(setup, "m.json", c, l); }),
-            "m.json: parameter 'light.type' must be spot|directional, not 'area'");
+            "m.json: parameter 'light.type' must be spot|directional|point, not 'area'");
 }
 
 TEST(ContractParams, EveryParameterRoundTripsWithItsValue) {
