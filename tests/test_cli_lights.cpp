@@ -174,6 +174,36 @@ TEST(CliLights, APointLightAloneAndMadeFromFlags) {
   EXPECT_EQ(pointBox["light"]["position"], json({0.0, 1.95f, 0.0}));
 }
 
+// A glTF whose only light is of an unknown type has none: info says so (exit 0), the flags make light 0 as they did
+// before light sets, and a setup file's 'light' and 'lights' give lights 0 and 1.
+TEST(CliLights, WithoutAGltfLightTheFlagsMakeLightZero) {
+  const std::string scene = test::dataDir() + "/bad/ok-light-unknown-type.gltf";
+  if (!fs::exists(scene)) GTEST_SKIP() << scene << " is absent (data/bad/make_bad.py writes it)";
+  const json none = infoJson(quote(scene));
+  EXPECT_TRUE(none["lights"].empty());
+  EXPECT_TRUE(none["light"].is_null());
+  EXPECT_NE(none["lightProblem"].get<std::string>().find("no light"), std::string::npos) << none.dump();
+  ASSERT_EQ(none["warnings"].size(), 1u);
+  EXPECT_NE(none["warnings"][0].get<std::string>().find("type 'area'"), std::string::npos);
+  const json made = infoJson(quote(scene) + " --light-type point --light-position 0,1,0 --light-intensity 2");
+  EXPECT_EQ(made["usedLights"], json({0}));
+  EXPECT_EQ(made["light"]["type"], "point");
+  EXPECT_EQ(made["light"]["source"], "setup (command line)");
+  EXPECT_FLOAT_EQ(made["light"]["intensity"].get<float>(), 2.0f);
+  expectRefusal(rsmref() + " info " + quote(scene) + " --light-type point --light-intensity 2",
+                {"a point light needs a 'position'"});
+  const std::string dir = test::makeTempDir("cli-lights");
+  std::ofstream(dir + "/both.json") << R"({
+      "light": {"name": "main", "type": "spot", "position": [0, 3, 0], "target": [0, 0, 0], "intensity": 4},
+      "lights": [{"name": "bulb", "type": "point", "position": [0, 1, 0], "intensity": 1}]})";
+  const json both = infoJson(quote(scene) + " --setup " + quote(dir + "/both.json"));
+  ASSERT_EQ(both["lights"].size(), 2u);
+  EXPECT_EQ(both["lights"][0]["name"], "main");
+  EXPECT_EQ(both["lights"][0]["source"], "setup (" + dir + "/both.json)");
+  EXPECT_EQ(both["lights"][1]["name"], "bulb");
+  EXPECT_EQ(both["usedLights"], json({0, 1}));
+}
+
 // golden (and validate, and rsmref-gl through requireGoldenLights) take one spot or directional light: several
 // lights or a point light are refused before anything is written, naming the lights and --light.
 TEST(CliLights, GoldenRefusesSeveralLightsAndPointLightsAndWritesNothing) {
