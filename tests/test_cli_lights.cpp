@@ -215,10 +215,11 @@ TEST(CliLights, GoldenRefusesSeveralLightsAndPointLightsAndWritesNothing) {
                 {"golden takes one light", "the scene has 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
   EXPECT_FALSE(fs::exists(dir + "/several"));
   expectRefusal(rsmref() + " golden " + quote(whiteRoom()) + small + quote(dir + "/room"),
-                {"golden: light 0 'bulb' is a point light", "no cube version", "--light"});
+                {"golden: light 0 'bulb' is a point light", "no cube version",
+                 "the scene has no other light: add one with the setup file's 'lights' and pick it with --light"});
   EXPECT_FALSE(fs::exists(dir + "/room"));
   expectRefusal(rsmref() + " golden " + quote(severalLights()) + " --light bulb" + small + quote(dir + "/bulb"),
-                {"light 2 'bulb' is a point light"});
+                {"light 2 'bulb' is a point light", "leave it out with --light (use the others by name or index)"});
   EXPECT_FALSE(fs::exists(dir + "/bulb"));
   expectRefusal(
       rsmref() + " golden " + quote(severalLights()) + " --light key --light fill" + small + quote(dir + "/two"),

@@ -35,7 +35,7 @@ TEST(PortGlLights, SeveralLightsAndPointLightsAreRefusedAndLightPicksOne) {
   expectRefusal(kGl + " " + shellQuote(several) + small + shellQuote(dir + "/several"),
                 {"rsmref-gl takes one light", "the scene has 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
   expectRefusal(kGl + " " + shellQuote(room) + small + shellQuote(dir + "/room"),
-                {"light 0 'bulb' is a point light", "no cube version", "--light"});
+                {"light 0 'bulb' is a point light", "no cube version", "the scene has no other light"});
   expectRefusal(kGl + " " + shellQuote(several) + " --light bulb" + small + shellQuote(dir + "/bulb"),
                 {"light 2 'bulb' is a point light"});
   EXPECT_FALSE(fs::exists(dir + "/several"));

@@ -286,12 +286,20 @@ void requireGoldenLights(const LoadedScene& loaded, const std::string& command) 
 
 void requireLightTypes(const LoadedScene& loaded, const std::string& command, const std::vector<LightType>& accepted,
                        const std::string& why) {
+  auto isAccepted = [&](const Light& l) {
+    return std::find(accepted.begin(), accepted.end(), l.type) != accepted.end();
+  };
+  const bool anyAccepted = std::any_of(loaded.lightCandidates.begin(), loaded.lightCandidates.end(),
+                                       [&](const LightCandidate& c) { return isAccepted(c.light); });
   for (size_t i = 0; i < loaded.lightCandidates.size(); ++i) {
     const LightCandidate& c = loaded.lightCandidates[i];
-    if (!c.used || std::find(accepted.begin(), accepted.end(), c.light.type) != accepted.end()) continue;
+    if (!c.used || isAccepted(c.light)) continue;
+    // Where no light of the scene would do, --light alone cannot help: say how to add one.
     throw Error(command + ": light " + std::to_string(i) + " '" + c.light.name + "' is a " +
                 enumName(kLightTypeNames, c.light.type) + " light, which " + why +
-                "; leave it out with --light (use the others by name or index)");
+                (anyAccepted ? "; leave it out with --light (use the others by name or index)"
+                             : "; the scene has no other light: add one with the setup file's 'lights' and pick it "
+                               "with --light"));
   }
 }
 
