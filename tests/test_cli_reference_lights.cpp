@@ -55,7 +55,7 @@ TEST(CliReferenceLights, LightSetIsTheSumOfItsLightsAndLayersAreTheirRenders) {
   const nlohmann::json keyParams = nlohmann::json::parse(key.strings.at(ch::kAttrParams));
   EXPECT_TRUE(keyParams.contains("light") && !keyParams.contains("lights")) << "one light: recorded as before";
   const Image* singles[3] = {&key, &fill, &bulb};
-  for (const std::string base : {ch::kIndirect, ch::kIndirectNoVis, ch::kDirect, ch::kFinal}) {
+  for (const std::string& base : {ch::kIndirect, ch::kIndirectNoVis, ch::kDirect, ch::kFinal}) {
     for (const std::string& c : ch::rgb(base)) {
       const std::string suffix = c.substr(base.size());
       for (size_t l = 0; l < 3; ++l)

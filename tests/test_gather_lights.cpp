@@ -236,7 +236,9 @@ TEST(GatherLights, PointLightOverAPlaneConvergesToTheOneBounceIntegral) {
                 e[0].x, exact[0]);
     EXPECT_LT(worst, previous);
     previous = worst;
-    if (size == 256) EXPECT_LT(worst, 0.01);
+    if (size == 256) {
+      EXPECT_LT(worst, 0.01);
+    }
   }
 }
 
