@@ -212,7 +212,7 @@ TEST(CliLights, GoldenRefusesSeveralLightsAndPointLightsAndWritesNothing) {
   const std::string dir = test::makeTempDir("cli-lights-golden");
   const std::string small = " --resolution 16x16 --rsm-size 32 -o ";
   expectRefusal(rsmref() + " golden " + quote(severalLights()) + small + quote(dir + "/several"),
-                {"golden takes one light", "the scene has 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
+                {"golden takes one light", "the scene uses 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
   EXPECT_FALSE(fs::exists(dir + "/several"));
   expectRefusal(rsmref() + " golden " + quote(whiteRoom()) + small + quote(dir + "/room"),
                 {"golden: light 0 'bulb' is a point light", "no cube version",
@@ -223,7 +223,7 @@ TEST(CliLights, GoldenRefusesSeveralLightsAndPointLightsAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir + "/bulb"));
   expectRefusal(
       rsmref() + " golden " + quote(severalLights()) + " --light key --light fill" + small + quote(dir + "/two"),
-      {"the scene has 2 (0 'key', 1 'fill')"});
+      {"the scene uses 2 (0 'key', 1 'fill')"});
   EXPECT_FALSE(fs::exists(dir + "/two"));
 
   // --light key: a golden set of the key light alone.
@@ -259,7 +259,7 @@ TEST(CliLights, ValidateRefusesSeveralLightsAndPointLightsAndWritesNothing) {
   const std::vector<std::string> before = portFiles();
   const std::string validate = rsmref() + " validate --port " + quote(port) + " --resolution 16x16 ";
   expectRefusal(validate + quote(severalLights()),
-                {"validate takes one light", "the scene has 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
+                {"validate takes one light", "the scene uses 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
   expectRefusal(validate + quote(whiteRoom()) + " -o " + quote(dir + "/room"),
                 {"validate: light 0 'bulb' is a point light", "no cube version"});
   expectRefusal(validate + quote(severalLights()) + " --light bulb -o " + quote(dir + "/bulb"),

@@ -33,7 +33,7 @@ TEST(PortGlLights, SeveralLightsAndPointLightsAreRefusedAndLightPicksOne) {
   const std::string dir = test::makeTempDir("gl-lights");
   const std::string small = " --rsm-size 16 --resolution 16x16 --dump ";
   expectRefusal(kGl + " " + shellQuote(several) + small + shellQuote(dir + "/several"),
-                {"rsmref-gl takes one light", "the scene has 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
+                {"rsmref-gl takes one light", "the scene uses 3 (0 'key', 1 'fill', 2 'bulb')", "--light NAME|INDEX"});
   expectRefusal(kGl + " " + shellQuote(room) + small + shellQuote(dir + "/room"),
                 {"light 0 'bulb' is a point light", "no cube version", "the scene has no other light"});
   expectRefusal(kGl + " " + shellQuote(several) + " --light bulb" + small + shellQuote(dir + "/bulb"),

@@ -494,6 +494,30 @@ TEST(SceneGltf, APointLightWithBadValuesIsAnErrorNamingTheLight) {
   EXPECT_EQ(loadWith({{"name", "bulb"}, {"type", "point"}}), "");
 }
 
+// A zero scale loses a node's −Z: a spot has no direction then (an error), a point light needs none and keeps its
+// position.
+TEST(SceneGltf, APointLightNeedsNoDirectionButASpotDoes) {
+  auto load = [](const std::string& type, Scene* out) {
+    GltfBuilder b;
+    b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});
+    b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
+    json light = {{"name", "l"}, {"type", type}};
+    if (type == "spot") light["spot"] = json::object();
+    b.doc["extensions"] = {{"KHR_lights_punctual", {{"lights", {light}}}}};
+    b.node({{"translation", {0.5, 2, -1}},
+            {"scale", {0, 0, 0}},
+            {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+    const std::string path = b.write(test::makeTempDir("gltf"));
+    return test::errorOf([&] { *out = loadGltf(path); });
+  };
+  Scene scene;
+  EXPECT_EQ(load("point", &scene), "");
+  ASSERT_EQ(scene.lights.size(), 1u);
+  expectVec(scene.lights[0].position, {0.5f, 2, -1});
+  const std::string spot = load("spot", &scene);
+  EXPECT_NE(spot.find("the light's transform is singular"), std::string::npos) << spot;
+}
+
 TEST(SceneGltf, PerspectiveCameraFromNode) {
   GltfBuilder b;
   b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});

@@ -246,9 +246,11 @@ void readLight(const Loader& L, const Instance& inst, Scene& scene) {
   readLightValues(L, gl, what, l);
   const glm::dmat4& M = inst.worldFromNode;
   const glm::dvec3 dir = glm::dvec3(M * glm::dvec4(0, 0, -1, 0));  // lights shine down their local -Z
-  if (!(glm::length(dir) > 0) || !std::isfinite(glm::length(dir)))
+  const bool hasDirection = glm::length(dir) > 0 && std::isfinite(glm::length(dir));
+  // A point light shines every way: a transform that loses its -Z (a zero scale) still places it.
+  if (!hasDirection && l.type != LightType::Point)
     L.fail(nodeName(L, inst.node) + ": the light's transform is singular");
-  l.direction = glm::vec3(glm::normalize(dir));
+  if (hasDirection) l.direction = glm::vec3(glm::normalize(dir));
   l.position = glm::vec3(M * glm::dvec4(0, 0, 0, 1));
   if (l.type == LightType::Spot) readSpotCone(L, gl, what, l);
   if (gl.range > 0) L.warnings.push_back(what + ": range is ignored (physical inverse-square falloff)");

@@ -267,7 +267,7 @@ const Light& LoadedScene::onlyLight(const std::string& command, const std::strin
   for (size_t i = 0; i < lightCandidates.size(); ++i)
     if (lightCandidates[i].used)
       names += (names.empty() ? "" : ", ") + std::to_string(i) + " '" + lightCandidates[i].light.name + "'";
-  throw Error(command + " takes one light (" + why + "), the scene has " + std::to_string(lights.size()) + " (" +
+  throw Error(command + " takes one light (" + why + "), the scene uses " + std::to_string(lights.size()) + " (" +
               names + "): pick one with --light NAME|INDEX");
 }
 
