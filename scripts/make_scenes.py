@@ -29,27 +29,28 @@ WHITE = (0.73, 0.73, 0.73)
 RED = (0.63, 0.065, 0.05)
 GREEN = (0.14, 0.45, 0.091)
 
+# The Cornell room and its boxes, shared by cornell-box and several-lights.
+CORNELL_ROOM = {"lower": (-1.0, 0.0, -1.0), "upper": (1.0, 2.0, 1.0), "segments": (4, 4, 4)}
+# Per face of the room (which face: the wall's outward axis as seen from outside the room).
+CORNELL_ALBEDO = {"floor": WHITE, "ceiling": WHITE, "back": WHITE, "front": WHITE, "left": RED, "right": GREEN}
+# The classic boxes (Cornell data, rescaled by 1/278 and turned 180° about y): a unit cube mesh placed by node TRS.
+# yaw is the rotation about +y, right-handed.
+CORNELL_BOXES = [
+    {"name": "short_box", "center_xz": (0.333, 0.395), "size": (0.6, 0.6, 0.6), "yaw": -17.0, "albedo": WHITE},
+    {"name": "tall_box", "center_xz": (-0.326, -0.257), "size": (0.6, 1.2, 0.6), "yaw": 17.0, "albedo": WHITE},
+]
+CORNELL_CAMERA = {"name": "camera", "eye": (0.0, 1.45, 0.95), "target": (0.0, 0.7, -1.0), "up": (0.0, 1.0, 0.0),
+                  "yfov": 55.0, "aspect": 1.0, "znear": 0.01, "zfar": 10.0}
+
 SCENES = {
     "cornell-box": {
         "description": "closed Cornell-style room with a tall and a short box, spot light below the ceiling",
-        "room": {"lower": (-1.0, 0.0, -1.0), "upper": (1.0, 2.0, 1.0), "segments": (4, 4, 4)},
-        # Per face of the room (which face: the wall's outward axis as seen from outside the room).
-        "room_albedo": {"floor": WHITE, "ceiling": WHITE, "back": WHITE, "front": WHITE,
-                        "left": RED, "right": GREEN},
-        # The classic boxes (Cornell data, rescaled by 1/278 and turned 180° about y): a unit cube mesh placed
-        # by node TRS. yaw is the rotation about +y, right-handed.
-        "boxes": [
-            {"name": "short_box", "center_xz": (0.333, 0.395), "size": (0.6, 0.6, 0.6), "yaw": -17.0,
-             "albedo": WHITE},
-            {"name": "tall_box", "center_xz": (-0.326, -0.257), "size": (0.6, 1.2, 0.6), "yaw": 17.0,
-             "albedo": WHITE},
-        ],
+        "room": CORNELL_ROOM,
+        "room_albedo": CORNELL_ALBEDO,
+        "boxes": CORNELL_BOXES,
         "light": {"name": "spot", "position": (0.0, 1.95, 0.0), "direction": (0.0, -1.0, 0.0),
                   "intensity": 10.0, "color": (1.0, 1.0, 1.0), "inner_cone": 60.0, "outer_cone": 60.0},
-        "cameras": [
-            {"name": "camera", "eye": (0.0, 1.45, 0.95), "target": (0.0, 0.7, -1.0), "up": (0.0, 1.0, 0.0),
-             "yfov": 55.0, "aspect": 1.0, "znear": 0.01, "zfar": 10.0},
-        ],
+        "cameras": [CORNELL_CAMERA],
     },
     "leak-wall": {
         "description": "two closed rooms 2 cm apart; the spot light falls only on room 1's red floor",
@@ -76,15 +77,9 @@ SCENES = {
     },
     "several-lights": {
         "description": "the Cornell room and boxes lit by two tilted spots (one soft-edged, coloured) and a point light",
-        "room": {"lower": (-1.0, 0.0, -1.0), "upper": (1.0, 2.0, 1.0), "segments": (4, 4, 4)},
-        "room_albedo": {"floor": WHITE, "ceiling": WHITE, "back": WHITE, "front": WHITE,
-                        "left": RED, "right": GREEN},
-        "boxes": [
-            {"name": "short_box", "center_xz": (0.333, 0.395), "size": (0.6, 0.6, 0.6), "yaw": -17.0,
-             "albedo": WHITE},
-            {"name": "tall_box", "center_xz": (-0.326, -0.257), "size": (0.6, 1.2, 0.6), "yaw": 17.0,
-             "albedo": WHITE},
-        ],
+        "room": CORNELL_ROOM,
+        "room_albedo": CORNELL_ALBEDO,
+        "boxes": CORNELL_BOXES,
         # Off every axis on purpose: tilted spots and a point light off the room's centre.
         "lights": [
             {"name": "key", "position": (0.55, 1.9, 0.35), "direction": (-0.35, -1.0, -0.2),
@@ -94,10 +89,7 @@ SCENES = {
             {"name": "bulb", "type": "point", "position": (0.21, 1.55, -0.33), "intensity": 1.5,
              "color": (1.0, 0.8, 0.6)},
         ],
-        "cameras": [
-            {"name": "camera", "eye": (0.0, 1.45, 0.95), "target": (0.0, 0.7, -1.0), "up": (0.0, 1.0, 0.0),
-             "yfov": 55.0, "aspect": 1.0, "znear": 0.01, "zfar": 10.0},
-        ],
+        "cameras": [CORNELL_CAMERA],
     },
     "white-room": {
         "description": "a closed white room with a point light at its centre (flux conservation over the cube RSM)",
@@ -428,12 +420,11 @@ def room_mesh(g, name, lower, upper, segments, albedo):
     return g.mesh(name, prims)
 
 
-def make_cornell_box(p):
-    g = GltfBuilder("cornell-box")
+def add_room_and_boxes(g, p):
+    """The room of p and its boxes: one unit cube, outward faces, instanced by every box (node TRS, mesh reuse)."""
     room = p["room"]
     g.node({"name": "room", "mesh": room_mesh(g, "room", room["lower"], room["upper"], room["segments"],
                                               p["room_albedo"])})
-    # One unit cube, outward faces, instanced by both boxes (exercises node TRS and mesh reuse).
     cube = Primitive(g.material("box", p["boxes"][0]["albedo"]))
     for face in BOX_FACES:
         box_face(cube, (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), (1, 1, 1), face, inward=False)
@@ -444,6 +435,11 @@ def make_cornell_box(p):
         g.node({"name": box["name"], "mesh": cube_mesh,
                 "translation": vec((x, room["lower"][1] + 0.5 * box["size"][1], z)),
                 "rotation": vec(quat_yaw(box["yaw"])), "scale": vec(box["size"])})
+
+
+def make_cornell_box(p):
+    g = GltfBuilder("cornell-box")
+    add_room_and_boxes(g, p)
     g.light(p["light"])
     for cam in p["cameras"]:
         g.camera(cam)
@@ -482,18 +478,7 @@ def make_open_plane(p):
 
 def make_several_lights(p):
     g = GltfBuilder("several-lights")
-    room = p["room"]
-    g.node({"name": "room", "mesh": room_mesh(g, "room", room["lower"], room["upper"], room["segments"],
-                                              p["room_albedo"])})
-    cube = Primitive(g.material("box", p["boxes"][0]["albedo"]))
-    for face in BOX_FACES:
-        box_face(cube, (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), (1, 1, 1), face, inward=False)
-    cube_mesh = g.mesh("unit_cube", [cube])
-    for box in p["boxes"]:
-        x, z = box["center_xz"]
-        g.node({"name": box["name"], "mesh": cube_mesh,
-                "translation": vec((x, room["lower"][1] + 0.5 * box["size"][1], z)),
-                "rotation": vec(quat_yaw(box["yaw"])), "scale": vec(box["size"])})
+    add_room_and_boxes(g, p)
     for light in p["lights"]:
         g.light(light)
     for cam in p["cameras"]:
