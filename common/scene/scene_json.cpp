@@ -25,9 +25,7 @@ nlohmann::json lightToJson(const Light& l) {
 }
 
 void addLightParams(nlohmann::json& params, const std::vector<LightCandidate>& candidates) {
-  std::vector<size_t> used;
-  for (size_t i = 0; i < candidates.size(); ++i)
-    if (candidates[i].used) used.push_back(i);
+  const std::vector<size_t> used = usedLightIndices(candidates);
   if (used.size() == 1) {
     params["light"] = lightToJson(candidates[used[0]].light);
     return;

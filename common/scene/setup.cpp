@@ -312,11 +312,11 @@ std::string noLightMessage(const Scene& scene) {
          "flags, e.g. --light-type spot --light-position X,Y,Z --light-target X,Y,Z --light-intensity I";
 }
 
-// "0 'key', 1 'fill'": the candidates as --light names them.
+// Every candidate as --light names them.
 std::string candidateList(const std::vector<LightCandidate>& c) {
-  std::string s;
-  for (size_t i = 0; i < c.size(); ++i) s += (i ? ", " : "") + std::to_string(i) + " '" + c[i].light.name + "'";
-  return s;
+  std::vector<size_t> all(c.size());
+  for (size_t i = 0; i < c.size(); ++i) all[i] = i;
+  return lightList(c, all);
 }
 
 // The candidates one --light value names: every light of that name, else the light of that index.
@@ -365,9 +365,7 @@ std::vector<LightCandidate> resolveLights(const Scene& scene, const SetupOverrid
   if (c.empty()) throw Error(noLightMessage(scene));
   applySelection(c, overrides.select);
   if (overrides.light.any() && !overridesMakeLight) {
-    std::vector<size_t> used;
-    for (size_t i = 0; i < c.size(); ++i)
-      if (c[i].used) used.push_back(i);
+    const std::vector<size_t> used = usedLightIndices(c);
     if (used.size() != 1)
       throw Error("the light overrides (the setup file's 'light', --light-* flags) change one light, but " +
                   std::to_string(used.size()) + " are in use (" + candidateList(c) +
@@ -384,6 +382,19 @@ std::vector<Light> usedLights(const std::vector<LightCandidate>& candidates) {
   for (const LightCandidate& c : candidates)
     if (c.used) used.push_back(c.light);
   return used;
+}
+
+std::vector<size_t> usedLightIndices(const std::vector<LightCandidate>& candidates) {
+  std::vector<size_t> used;
+  for (size_t i = 0; i < candidates.size(); ++i)
+    if (candidates[i].used) used.push_back(i);
+  return used;
+}
+
+std::string lightList(const std::vector<LightCandidate>& candidates, const std::vector<size_t>& indices) {
+  std::string s;
+  for (size_t i : indices) s += (s.empty() ? "" : ", ") + std::to_string(i) + " '" + candidates[i].light.name + "'";
+  return s;
 }
 
 const Light& ResolvedSetup::onlyLight() const {

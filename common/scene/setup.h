@@ -68,6 +68,10 @@ struct LightCandidate {
 // --light names none or several lights, or when a light's values are inconsistent.
 std::vector<LightCandidate> resolveLights(const Scene& scene, const SetupOverrides& overrides);
 std::vector<Light> usedLights(const std::vector<LightCandidate>& candidates);
+// The indices (as --light and `rsmref info` give them, channels::perLight's i) of the candidates in use, in order.
+std::vector<size_t> usedLightIndices(const std::vector<LightCandidate>& candidates);
+// "0 'key', 1 'fill'": those candidates as --light names them, for messages.
+std::string lightList(const std::vector<LightCandidate>& candidates, const std::vector<size_t>& indices);
 
 struct ResolvedSetup {
   Camera camera;

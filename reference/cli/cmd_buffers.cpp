@@ -82,7 +82,7 @@ std::string rsmFileName(const LoadedScene& loaded, size_t lightIndex, const Ligh
 // Every RSM file's path, in light order, then face order.
 std::vector<std::string> rsmPaths(const LoadedScene& loaded, const std::string& outDir) {
   std::vector<std::string> paths;
-  const std::vector<size_t> indices = usedLightIndices(loaded);
+  const std::vector<size_t> indices = usedLightIndices(loaded.lightCandidates);
   for (size_t l = 0; l < loaded.lights.size(); ++l)
     for (int face = 0; face < rsmCountOf(loaded.lights[l]); ++face)
       paths.push_back(outDir + "/" + rsmFileName(loaded, indices.at(l), loaded.lights[l], face));
@@ -99,7 +99,7 @@ void addBuffersLightParams(nlohmann::json& params, const LoadedScene& loaded, co
   }
   addLightParams(params, loaded.lightCandidates);
   nlohmann::json views = nlohmann::json::array();
-  const std::vector<size_t> indices = usedLightIndices(loaded);
+  const std::vector<size_t> indices = usedLightIndices(loaded.lightCandidates);
   for (size_t l = 0; l < lights.size(); ++l)
     for (const Rsm& rsm : lights[l].rsms) {
       nlohmann::json v = rsmViewParams(rsm.view);
@@ -115,7 +115,7 @@ void addBuffersLightParams(nlohmann::json& params, const LoadedScene& loaded, co
 void appendBuffersLightLayers(Image& gbufferImage, Image& directImage, const LoadedScene& loaded,
                               const GBuffer& gbuffer, const std::vector<LightRsms>& lights,
                               const std::vector<std::vector<glm::vec3>>& eDirPerLight, const GBufferOptions& go) {
-  const std::vector<size_t> indices = usedLightIndices(loaded);
+  const std::vector<size_t> indices = usedLightIndices(loaded.lightCandidates);
   std::vector<std::vector<glm::vec3>> lDir(lights.size());
   std::vector<std::vector<float>> shadow(lights.size());
   std::vector<ImageLayer> directLayers, shadowLayers;

@@ -190,7 +190,7 @@ std::vector<IndirectBuffer> estimateEveryLight(const std::vector<LightRsms>& lig
 void appendEveryLightsLayers(Image& img, const LoadedScene& loaded, const GBuffer& gbuffer, const EstimateRun& r,
                              const std::vector<IndirectBuffer>& perLight,
                              const std::vector<std::vector<glm::vec3>>& directPerLight) {
-  const std::vector<size_t> indices = usedLightIndices(loaded);
+  const std::vector<size_t> indices = usedLightIndices(loaded.lightCandidates);
   for (size_t l = 0; l < perLight.size(); ++l)
     appendLightLayers(img, gbuffer, indices.at(l), postProcess(perLight[l], gbuffer, r.blur), directPerLight[l]);
 }

@@ -124,9 +124,7 @@ void runInfo(const InfoOptions& o) {
     }
   }
   if (!overrides.source.empty() && overrides.camera.any()) cameraSource += " (" + overrides.source + ")";
-  std::vector<size_t> used;
-  for (size_t i = 0; i < lights.size(); ++i)
-    if (lights[i].used) used.push_back(i);
+  const std::vector<size_t> used = usedLightIndices(lights);
 
   if (o.json) {
     nlohmann::json j;

@@ -313,8 +313,7 @@ void run(const ReferenceOptions& o) {
   header.tileSize = gatherOptions.tileSize;
   ReferenceLightLayers layers;
   if (o.perLightLayers && lights.size() > 1) {
-    for (size_t i = 0; i < loaded.lightCandidates.size(); ++i)
-      if (loaded.lightCandidates[i].used) layers.lightIndex.push_back(i);
+    layers.lightIndex = usedLightIndices(loaded.lightCandidates);
     layers.eDir = eDirPerLight;
   }
   const Image image = makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr,

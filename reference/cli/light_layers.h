@@ -1,7 +1,7 @@
 #pragma once
 // What estimate and buffers share for several lights (issue 20, docs/port-contract.md "Lights"): the
-// --per-light-layers flag, the --light index of each light in use, and whether the run has one light with one RSM
-// (then every output is the one it was before several lights existed).
+// --per-light-layers flag and whether the run has one light with one RSM (then every output is the one it was before
+// several lights existed). The --light index of each light in use is usedLightIndices (common/scene/setup.h).
 #include <string>
 #include <vector>
 
@@ -17,14 +17,6 @@ inline void addPerLightLayersOption(CLI::App& cmd, bool& perLightLayers, const s
                "Also write every light's own channels as layers light<i>.<channel> (i: the light's index in "
                "`rsmref info` and --light); the summed channels are written either way")
       ->group(group);
-}
-
-// The candidate index (channels::perLight, --light INDEX) of each light in loaded.lights, in that order.
-inline std::vector<size_t> usedLightIndices(const LoadedScene& loaded) {
-  std::vector<size_t> indices;
-  for (size_t i = 0; i < loaded.lightCandidates.size(); ++i)
-    if (loaded.lightCandidates[i].used) indices.push_back(i);
-  return indices;
 }
 
 // One spot or directional light: its outputs (channels, parameters, matrices) are those of a one-light build.

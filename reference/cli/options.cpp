@@ -263,12 +263,8 @@ LoadedScene loadScene(const SceneOptions& o) {
 
 const Light& LoadedScene::onlyLight(const std::string& command, const std::string& why) const {
   if (lights.size() == 1) return lights[0];
-  std::string names;
-  for (size_t i = 0; i < lightCandidates.size(); ++i)
-    if (lightCandidates[i].used)
-      names += (names.empty() ? "" : ", ") + std::to_string(i) + " '" + lightCandidates[i].light.name + "'";
   throw Error(command + " takes one light (" + why + "), the scene uses " + std::to_string(lights.size()) + " (" +
-              names + "): pick one with --light NAME|INDEX");
+              lightList(lightCandidates, usedLightIndices(lightCandidates)) + "): pick one with --light NAME|INDEX");
 }
 
 std::string LoadedScene::lightSource() const {
