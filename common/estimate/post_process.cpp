@@ -3,6 +3,8 @@
 
 #include "common/estimate/post_process.h"
 
+#include "common/core/lighting_channels.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -275,17 +277,6 @@ EstimateFrame postProcess(const IndirectBuffer& ind, const GBuffer& g, const Blu
   return f;
 }
 
-namespace {
-
-// V_ind = E_ind / E_ind_novis per channel, 1 where E_ind_novis = 0 (§11 of docs/port-contract.md).
-glm::vec3 indirectVisibility(const glm::vec3& e, const glm::vec3& en) {
-  glm::vec3 v;
-  for (int c = 0; c < 3; ++c) v[c] = en[c] > 0.0f ? e[c] / en[c] : 1.0f;
-  return v;
-}
-
-}  // namespace
-
 Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame, const std::vector<glm::vec3>& direct) {
   namespace ch = channels;
   std::vector<std::string> names;
@@ -301,10 +292,8 @@ Image composeEstimateImage(const GBuffer& g, const EstimateFrame& frame, const s
     float* px = &img.pixels[i * nc];
     const glm::vec3 e = frame.indirect[i], en = frame.indirectNoVis[i], er = frame.indirectRaw[i];
     const glm::vec3 ed = hasDirect ? direct[i] : glm::vec3(0.0f);
-    const glm::vec3 rho = g.valid[i] ? g.albedo[i] * kInvPi : glm::vec3(0.0f);
-    const glm::vec3 v = indirectVisibility(e, en);
-    const glm::vec3 li = rho * e, ld = rho * ed;
-    const glm::vec3 vals[8] = {e, en, er, v, li, ed, ld, li + ld};
+    const LightingChannels l = lightingChannels(g.valid[i] ? g.albedo[i] : glm::vec3(0.0f), e, en, ed);
+    const glm::vec3 vals[8] = {e, en, er, l.visibility, l.radianceIndirect, ed, l.radianceDirect, l.final};
     for (int k = 0; k < 8; ++k)
       for (int c = 0; c < 3; ++c) px[k * 3 + c] = vals[k][c];
     px[24] = g.valid[i] ? 1.0f : 0.0f;
@@ -349,11 +338,12 @@ void appendLightLayers(Image& img, const GBuffer& g, size_t lightIndex, const Es
   std::vector<glm::vec3> ed(n, glm::vec3(0.0f)), v(n), li(n), ld(n), fin(n);
   for (size_t i = 0; i < n; ++i) {
     if (direct.size() == n) ed[i] = direct[i];
-    v[i] = indirectVisibility(frame.indirect[i], frame.indirectNoVis[i]);
-    const glm::vec3 rho = g.valid[i] ? g.albedo[i] * kInvPi : glm::vec3(0.0f);
-    li[i] = rho * frame.indirect[i];
-    ld[i] = rho * ed[i];
-    fin[i] = li[i] + ld[i];
+    const LightingChannels l =
+        lightingChannels(g.valid[i] ? g.albedo[i] : glm::vec3(0.0f), frame.indirect[i], frame.indirectNoVis[i], ed[i]);
+    v[i] = l.visibility;
+    li[i] = l.radianceIndirect;
+    ld[i] = l.radianceDirect;
+    fin[i] = l.final;
   }
   auto layer = [&](const std::string& base, const std::vector<glm::vec3>& v) {
     return ImageLayer{ch::perLight(lightIndex, base), &v, nullptr};

@@ -12,6 +12,7 @@
 #include "common/core/error.h"
 #include "common/core/hash.h"
 #include "common/core/json_reader.h"
+#include "common/core/lighting_channels.h"
 #include "common/core/parallel.h"
 #include "common/core/version.h"
 #include "common/contract/names.h"
@@ -126,11 +127,10 @@ void fillLightLayer(Image& image, const GBuffer& g, size_t index, const std::vec
     const glm::vec3 albedo = surface && !g.albedo.empty() ? g.albedo[i] : glm::vec3(0.0f);
     const glm::vec3 e = surface ? eInd[i] : glm::vec3(0.0f), eNoVis = surface ? eIndNoVis[i] : glm::vec3(0.0f);
     const glm::vec3 ed = surface && !eDir.empty() ? eDir[i] : glm::vec3(0.0f);
-    const glm::vec3 lInd = albedo * kInvPi * e, lDir = albedo * kInvPi * ed;
-    const glm::vec3 values[7] = {e, eNoVis, glm::vec3(0.0f), ed, lInd, lDir, lDir + lInd};
+    const LightingChannels l = lightingChannels(albedo, e, eNoVis, ed);
+    const glm::vec3 values[7] = {e, eNoVis, l.visibility, ed, l.radianceIndirect, l.radianceDirect, l.final};
     for (int k = 0; k < 7; ++k)
-      for (int c = 0; c < 3; ++c)
-        image.at(x, y, at[k] + c) = k == 2 ? (eNoVis[c] > 0.0f ? e[c] / eNoVis[c] : 1.0f) : values[k][c];
+      for (int c = 0; c < 3; ++c) image.at(x, y, at[k] + c) = values[k][c];
   }
 }
 
@@ -169,17 +169,10 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
       const glm::vec3 albedo = gbuffer.albedo.empty() ? glm::vec3(0.0f) : gbuffer.albedo[i];
       const glm::vec3 e = result.eInd[i], eNoVis = result.eIndNoVis[i];
       const glm::vec3 ed = eDir.empty() ? glm::vec3(0.0f) : eDir[i];
-      const glm::vec3 lInd = albedo * kInvPi * e, lDir = albedo * kInvPi * ed;
-      for (int c = 0; c < 3; ++c) {
-        px[0 + c] = e[c];
-        px[3 + c] = eNoVis[c];
-        px[6 + c] = eNoVis[c] > 0.0f ? e[c] / eNoVis[c] : 1.0f;
-        px[9 + c] = ed[c];
-        px[12 + c] = lInd[c];
-        px[15 + c] = lDir[c];
-        px[18 + c] = lDir[c] + lInd[c];
-        px[21 + c] = albedo[c];
-      }
+      const LightingChannels l = lightingChannels(albedo, e, eNoVis, ed);
+      const glm::vec3 values[8] = {e, eNoVis, l.visibility, ed, l.radianceIndirect, l.radianceDirect, l.final, albedo};
+      for (int k = 0; k < 8; ++k)
+        for (int c = 0; c < 3; ++c) px[3 * k + c] = values[k][c];
       px[24] = 1.0f;
     }
   if (layers)
