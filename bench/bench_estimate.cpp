@@ -6,6 +6,7 @@
 // Run: build/bench/bench_estimate --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <glm/geometric.hpp>
@@ -31,20 +32,12 @@ const Rsm& benchRsm() {
   static const Rsm rsm = [] {
     Rsm r;
     const int size = 512;
-    r.width = r.height = size;
     r.view.type = LightType::Directional;
     r.view.width = r.view.height = size;
     r.view.lightFromWorld = glm::lookAt(glm::vec3(0, 10, 0), glm::vec3(0), glm::vec3(0, 0, -1));
     r.view.clipFromLight = glm::ortho(-kHalfExtent, kHalfExtent, -kHalfExtent, kHalfExtent, 0.1f, 40.0f);
-    const size_t n = r.texelCount();
-    r.pWorld.resize(n);
-    r.depth.resize(n);
-    r.nWorld.resize(n);
-    r.flux.resize(n);
-    r.albedo.resize(n);
-    r.area.resize(n);
-    r.solidAngle.assign(n, 0.0f);
-    r.valid.assign(n, 1);
+    r.resize(size, size);
+    std::fill(r.valid.begin(), r.valid.end(), uint8_t(1));
     const float side = 2 * kHalfExtent / size;
     for (int y = 0; y < size; ++y)
       for (int x = 0; x < size; ++x) {
@@ -134,20 +127,17 @@ void BM_Frame(benchmark::State& state) {
   }
 }
 
-BENCHMARK_CAPTURE(BM_Sampling, radial, EstimateMethod::Radial)
-    ->ArgNames({"rmaxPercent", "threads", "schedule"})
-    ->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})
-    ->Args({10, 2, 0})
-    ->Args({25, 2, 0})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(BM_Sampling, mlb, EstimateMethod::Mlb)
-    ->ArgNames({"rmaxPercent", "threads", "schedule"})
-    ->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})
-    ->Args({10, 2, 0})
-    ->Args({25, 2, 0})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+// The sampling benchmarks' arguments, the same for every method.
+void samplingArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"rmaxPercent", "threads", "schedule"})
+      ->ArgsProduct({{1, 25}, {1}, {0, 1, 2, 3}})
+      ->Args({10, 2, 0})
+      ->Args({25, 2, 0})
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
+}
+BENCHMARK_CAPTURE(BM_Sampling, radial, EstimateMethod::Radial)->Apply(samplingArgs);
+BENCHMARK_CAPTURE(BM_Sampling, mlb, EstimateMethod::Mlb)->Apply(samplingArgs);
 BENCHMARK(BM_PostProcess)
     ->ArgNames({"separable", "threads", "noVisToo"})
     ->Args({1, 1, 0})

@@ -4,6 +4,7 @@
 // counts, and the post-processing's invariants.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -78,21 +79,13 @@ constexpr float kLightHeight = 10.0f;
 
 Rsm makeRsm(const Heightfield& hf, int size) {
   Rsm r;
-  r.width = r.height = size;
   r.view.type = LightType::Directional;
   r.view.width = r.view.height = size;
   r.view.lightFromWorld = glm::lookAt(glm::vec3(0, kLightHeight, 0), glm::vec3(0, 0, 0), glm::vec3(0, 0, -1));
   r.view.clipFromLight = glm::ortho(-kHalfExtent, kHalfExtent, -kHalfExtent, kHalfExtent, 0.1f, 40.0f);
   r.view.orthoHalfExtent = kHalfExtent;
-  const size_t n = r.texelCount();
-  r.pWorld.resize(n);
-  r.depth.resize(n);
-  r.nWorld.resize(n);
-  r.flux.resize(n);
-  r.albedo.resize(n);
-  r.area.resize(n);
-  r.solidAngle.assign(n, 0.0f);
-  r.valid.assign(n, 1);
+  r.resize(size, size);
+  std::fill(r.valid.begin(), r.valid.end(), uint8_t(1));
   const float texelSide = 2.0f * kHalfExtent / size;
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {

@@ -57,22 +57,14 @@ Rsm randomRsm(int size, uint32_t seed, bool oblique = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
   Rsm r;
-  r.width = r.height = size;
   r.view.type = LightType::Spot;
   r.view.width = r.view.height = size;
   r.view.lightFromWorld = oblique ? glm::lookAt(glm::vec3(0.9f, 2.8f, -0.7f), glm::vec3(0.1f, 0.0f, 0.2f),
                                                 glm::normalize(glm::vec3(0.3f, 0.2f, -1.0f)))
                                   : glm::lookAt(glm::vec3(0, 3, 0), glm::vec3(0), glm::vec3(0, 0, -1));
   r.view.clipFromLight = glm::perspective(glm::radians(90.0f), 1.0f, 0.1f, 20.0f);
+  r.resize(size, size);
   const size_t n = r.texelCount();
-  r.pWorld.resize(n);
-  r.depth.resize(n);
-  r.nWorld.resize(n);
-  r.flux.resize(n);
-  r.albedo.resize(n);
-  r.area.resize(n);
-  r.solidAngle.assign(n, 0.0f);
-  r.valid.resize(n);
   for (size_t i = 0; i < n; ++i) {
     r.pWorld[i] = glm::vec3(3.0f * u(rng), 0.5f * u(rng), 3.0f * u(rng));
     glm::vec3 nv(0.4f * u(rng), 1.0f, 0.4f * u(rng));

@@ -42,6 +42,21 @@ struct Rsm {
 
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width + x; }
   size_t texelCount() const { return static_cast<size_t>(width) * height; }
+  // Sets the size and sizes every per-texel array to it; texels it adds are zero (no surface). (renderRsm sizes
+  // its arrays itself, in parallel, and overwrites every texel.)
+  void resize(int w, int h) {
+    width = w;
+    height = h;
+    const size_t n = texelCount();
+    pWorld.resize(n);
+    depth.resize(n);
+    nWorld.resize(n);
+    flux.resize(n);
+    albedo.resize(n);
+    area.resize(n);
+    solidAngle.resize(n);
+    valid.resize(n);
+  }
 };
 
 }  // namespace rsmref
