@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -102,6 +103,16 @@ void expectQuickRefusal(const std::string& commandLine, const std::string& needl
   EXPECT_EQ(t.r.err.find('\n'), t.r.err.size() - 1) << "one line: " << t.r.err;
   EXPECT_LT(t.ms, maxMs) << t.r.err;
   std::printf("  refused in %.0f ms: %s", t.ms, t.r.err.c_str());
+}
+
+void expectRefusal(const std::string& commandLine, const std::vector<std::string>& needles) {
+  SCOPED_TRACE(commandLine);
+  const CommandResult r = runCommand(commandLine);
+  EXPECT_NE(r.exitCode, 0);
+  EXPECT_LT(r.exitCode, 128);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  for (const std::string& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << n << " in: " << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
 }
 
 std::string errorOf(const std::function<void()>& f) {

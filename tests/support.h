@@ -2,6 +2,7 @@
 // Helpers shared by the tests: where the bundled data and ../shared live, temporary folders, running rsmref.
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace rsmref::test {
 
@@ -32,6 +33,9 @@ TimedResult runTimed(const std::string& commandLine, int timeoutSeconds);
 // A refusal: non-zero exit (not a crash, hang or kill), one line on stderr holding needle, within maxMs (the time
 // of starting the process and reading the scene; doing what was asked would take minutes). Prints the time.
 void expectQuickRefusal(const std::string& commandLine, const std::string& needle, double maxMs, int timeoutSeconds);
+// A refusal without a time bound: non-zero exit below 128 (no crash), exactly one line on stderr holding every
+// needle, nothing on stdout.
+void expectRefusal(const std::string& commandLine, const std::vector<std::string>& needles);
 // What f throws as rsmref::Error, or "" when it returns.
 std::string errorOf(const std::function<void()>& f);
 // s as one single-quoted POSIX shell word (a ' inside becomes '\'').

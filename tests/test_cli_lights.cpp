@@ -33,16 +33,7 @@ json infoJson(const std::string& args) {
   return json::parse(r.out);
 }
 
-// A refusal: non-zero exit below 128 (no crash), exactly one line on stderr holding every needle, nothing on stdout.
-void expectRefusal(const std::string& command, const std::vector<std::string>& needles) {
-  SCOPED_TRACE(command);
-  const test::CommandResult r = test::runCommand(command);
-  EXPECT_NE(r.exitCode, 0);
-  EXPECT_LT(r.exitCode, 128);
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  for (const std::string& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << n << " in: " << r.err;
-  EXPECT_TRUE(r.out.empty()) << r.out;
-}
+using test::expectRefusal;
 
 TEST(CliLights, InfoListsEveryLightOfTheSceneAndUsesThemAll) {
   REQUIRE_SCENE(severalLights());

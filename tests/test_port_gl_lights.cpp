@@ -16,14 +16,7 @@ namespace fs = std::filesystem;
 using test::kGl;
 using test::shellQuote;
 
-void expectRefusal(const std::string& command, const std::vector<std::string>& needles) {
-  SCOPED_TRACE(command);
-  const test::CommandResult r = test::runCommand(command);
-  EXPECT_NE(r.exitCode, 0);
-  EXPECT_LT(r.exitCode, 128);
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  for (const std::string& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << n << " in: " << r.err;
-}
+using test::expectRefusal;
 
 TEST(PortGlLights, SeveralLightsAndPointLightsAreRefusedAndLightPicksOne) {
   if (kGl.empty()) GTEST_SKIP() << "the GL port was not built (CMake found no OpenGL/EGL): skipping";
