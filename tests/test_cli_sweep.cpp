@@ -92,6 +92,26 @@ TEST(CliSweep, RunsInProcessWithPathEmptyAndItsExecutableDeleted) {
   }
 }
 
+// Reruns a sweep run's recorded command as its own process into dir/direct<i>.exr and checks that its image has
+// exactly the pixels (every channel, every bit) and the parameters of the run's; returns the run's image.
+Image expectRunIsItsCommand(const nlohmann::json& run, const std::string& dir, size_t i) {
+  const std::string direct = dir + "/direct" + std::to_string(i) + ".exr";
+  std::string command = run["command"].get<std::string>();
+  command = command.substr(0, command.rfind(" -o ")) + " -o " + shellQuote(direct);
+  const auto r = test::runCommand(command);
+  EXPECT_EQ(r.exitCode, 0) << command << ": " << r.err;
+  const Image a = readImage(run["file"].get<std::string>());
+  if (r.exitCode != 0) return a;
+  const Image b = readImage(direct);
+  EXPECT_EQ(a.channels, b.channels);
+  EXPECT_EQ(a.pixels.size(), b.pixels.size());
+  if (a.pixels.size() == b.pixels.size()) {
+    EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << command;
+  }
+  EXPECT_EQ(a.strings.at("rsmref:params"), b.strings.at("rsmref:params"));
+  return a;
+}
+
 // Each run's EXR has exactly the pixels (every channel, every bit) of the estimate command the sweep records for
 // it, run as its own process.
 TEST(CliSweep, EachRunIsTheEstimateCommandItRecords) {
@@ -104,17 +124,8 @@ TEST(CliSweep, EachRunIsTheEstimateCommandItRecords) {
   const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
   ASSERT_EQ(j["runs"].size(), 2u);
   for (size_t i = 0; i < 2; ++i) {
-    const std::string swept = j["runs"][i]["file"].get<std::string>();
-    const std::string direct = dir + "/direct" + std::to_string(i) + ".exr";
-    std::string command = j["runs"][i]["command"].get<std::string>();
-    command = command.substr(0, command.rfind(" -o ")) + " -o " + shellQuote(direct);
-    r = test::runCommand(command);
-    ASSERT_EQ(r.exitCode, 0) << command << ": " << r.err;
-    const Image a = readImage(swept), b = readImage(direct);
-    ASSERT_EQ(a.channels, b.channels);
-    ASSERT_EQ(a.pixels.size(), b.pixels.size());
-    EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << command;
-    EXPECT_EQ(a.strings.at("rsmref:params"), b.strings.at("rsmref:params"));
+    const Image a = expectRunIsItsCommand(j["runs"][i], dir, i);
+    if (::testing::Test::HasFailure()) return;
   }
 }
 
@@ -157,16 +168,8 @@ TEST(CliSweep, RunsWithSeveralLightsAsTheEstimateCommandDoes) {
   ASSERT_EQ(j["runs"].size(), 2u);
   std::vector<double> rmse;
   for (size_t i = 0; i < 2; ++i) {
-    const std::string swept = j["runs"][i]["file"].get<std::string>();
-    const std::string direct = dir + "/direct" + std::to_string(i) + ".exr";
-    std::string command = j["runs"][i]["command"].get<std::string>();
-    command = command.substr(0, command.rfind(" -o ")) + " -o " + shellQuote(direct);
-    r = test::runCommand(command);
-    ASSERT_EQ(r.exitCode, 0) << command << ": " << r.err;
-    const Image a = readImage(swept), b = readImage(direct);
-    ASSERT_EQ(a.channels, b.channels);
-    ASSERT_EQ(a.pixels.size(), b.pixels.size());
-    EXPECT_EQ(0, std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float))) << command;
+    const Image a = expectRunIsItsCommand(j["runs"][i], dir, i);
+    if (::testing::Test::HasFailure()) return;
     const auto params = nlohmann::json::parse(a.strings.at("rsmref:params"));
     ASSERT_EQ(params.at("lights").size(), 3u);
     EXPECT_EQ(params["lights"][2]["name"], "bulb");
