@@ -213,11 +213,7 @@ TEST(GatherLights, PointLightOverAPlaneConvergesToTheOneBounceIntegral) {
   std::vector<double> exact;
   for (const auto& p : points) exact.push_back(pointOverSquareQuadrature(glm::dvec3(p), I, h, 0.5, 1000));
   const EmbreeScene embree(s.scene);
-  GBuffer none;
-  none.width = none.height = 1;
-  none.pWorld = {glm::vec3(0)};
-  none.nWorld = {glm::vec3(0, 1, 0)};
-  none.valid = {0};
+  const GBuffer none = pointsOnlyGBuffer();
   double previous = 1e9;
   for (int size : {64, 128, 256}) {
     RsmOptions ro;

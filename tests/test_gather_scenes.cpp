@@ -64,11 +64,7 @@ TEST(GatherScenes, OpenPlaneConvergesToTheOneBounceIntegral) {
     RsmOptions ro;
     ro.size = size;
     const Rsm rsm = renderRsm(s.scene, s.setup.onlyLight(), ro);
-    GBuffer none;
-    none.width = none.height = 1;
-    none.pWorld = {glm::vec3(0)};
-    none.nWorld = {glm::vec3(0, 1, 0)};
-    none.valid = {0};
+    const GBuffer none = pointsOnlyGBuffer();
     Gather gather(embree, rsm, none, GatherOptions{});
     std::vector<glm::dvec3> e, eNoVis;
     GatherCounters counters;

@@ -235,14 +235,7 @@ void run(const ReferenceOptions& o) {
   params["gather"] = gatherParamsJson(gatherOptions, epsilon);
 
   if (!o.points.empty()) {
-    const GBuffer none = [] {
-      GBuffer g;
-      g.width = g.height = 1;
-      g.pWorld.assign(1, glm::vec3(0));
-      g.nWorld.assign(1, glm::vec3(0, 1, 0));
-      g.valid.assign(1, 0);
-      return g;
-    }();
+    const GBuffer none = pointsOnlyGBuffer();
     const GatherSet gather(embree, lights, none, gatherOptions);
     std::vector<glm::dvec3> e, eNoVis;
     GatherCounters counters;

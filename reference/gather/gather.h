@@ -175,6 +175,16 @@ class Gather {
   ViewerSide cameraSide_;  // which side of a surface the G-buffer's pixels are seen from
 };
 
+// A 1×1 G-buffer without a surface: what a gather that only evaluates points (gatherPoints) is built over.
+inline GBuffer pointsOnlyGBuffer() {
+  GBuffer g;
+  g.width = g.height = 1;
+  g.pWorld.assign(1, glm::vec3(0));
+  g.nWorld.assign(1, glm::vec3(0, 1, 0));
+  g.valid.assign(1, 0);
+  return g;
+}
+
 // The tiles of slice i of n (0 ≤ i < n): tiles t with t mod n = i, so every slice gets a fair share of
 // every region of the image.
 std::vector<int> sliceTiles(int tileCount, int slice, int sliceCount);
