@@ -154,15 +154,75 @@ Image readComparisonInput(const std::string& path, InputTransfer transfer, const
   return image;
 }
 
-double fitTestScale(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
-                    const std::vector<uint8_t>& valid) {
+const std::vector<CommonFactor>& commonFactors() {
+  static const std::vector<CommonFactor> factors = [] {
+    const double pi = 3.14159265358979323846;
+    const std::string piCause =
+        "radiance against irradiance (L = rho/pi E), or a kernel with or without the "
+        "Lambertian 1/pi (thesis Eq. 3.2 drops it)";
+    std::vector<CommonFactor> f = {
+        {"1", 1.0, "the same units"},
+        {"1/pi", 1.0 / pi, "the test is pi times the reference: " + piCause},
+        {"pi", pi, "the test is 1/pi of the reference: " + piCause},
+        {"1/(2pi)", 1.0 / (2.0 * pi), "the test is 2pi times the reference: a hemisphere's solid angle"},
+        {"2pi", 2.0 * pi, "the test is 1/(2pi) of the reference: a hemisphere's solid angle"},
+        {"1/(4pi)", 1.0 / (4.0 * pi),
+         "the test is 4pi times the reference: a point light's power against its "
+         "intensity (Phi = 4pi I)"},
+        {"4pi", 4.0 * pi,
+         "the test is 1/(4pi) of the reference: a point light's intensity against its power "
+         "(I = Phi / 4pi)"},
+        {"1/2", 0.5, "the test is twice the reference: counted twice (two-sided, two lights)"},
+        {"2", 2.0, "the test is half the reference: half of it missing (one side, one of two lights)"},
+        {"1/4", 0.25, "the test is 4 times the reference: a sum over 2x2 pixels, not their mean"},
+        {"4", 4.0, "the test is a quarter of the reference: a mean over 2x2 pixels where a sum was meant"},
+    };
+    for (int e = -6; e <= 6; ++e) {
+      if (e == 0) continue;
+      f.push_back(
+          {"1e" + std::to_string(e), std::pow(10.0, e), "a unit prefix or an exposure of 10^" + std::to_string(-e)});
+    }
+    return f;
+  }();
+  return factors;
+}
+
+FactorMatch nearestCommonFactor(double k) {
+  FactorMatch m;
+  double best = INFINITY;
+  for (const CommonFactor& f : commonFactors()) {
+    const double d = std::fabs(std::log(k / f.value));
+    if (d < best) {
+      best = d;
+      m.factor = &f;
+    }
+  }
+  if (m.factor) m.off = std::fabs(k / m.factor->value - 1.0);
+  return m;
+}
+
+std::string scaleAdvice(double k) {
+  char buf[320];
+  const FactorMatch m = nearestCommonFactor(k);
+  if (m.within())
+    std::snprintf(buf, sizeof buf, "K = %.5g (1/K = %.5g) is %s within %.2g %%: %s", k, 1.0 / k, m.factor->name.c_str(),
+                  100.0 * m.off, m.factor->cause.c_str());
+  else
+    std::snprintf(buf, sizeof buf, "K = %.5g (1/K = %.5g) is no common factor within %.0f %% (nearest %s, %.2g %% off)",
+                  k, 1.0 / k, 100.0 * kCommonFactorTolerance, m.factor ? m.factor->name.c_str() : "none",
+                  100.0 * m.off);
+  return buf;
+}
+
+ScaleFit fitTestScale(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
+                      const std::vector<uint8_t>& valid) {
   std::vector<int> ti, ri;
   for (size_t c = 0; c < refSet.names.size(); ++c) {
     ti.push_back(test.requireChannel(testSet.names[c]));
     ri.push_back(ref.requireChannel(refSet.names[c]));
   }
   const size_t n = static_cast<size_t>(ref.width) * ref.height, ntc = test.channels.size(), nrc = ref.channels.size();
-  double tr = 0, tt = 0;
+  double tr = 0, tt = 0, sumT = 0, sumR = 0;
   for (size_t p = 0; p < n; ++p) {
     if (!valid[p]) continue;
     for (size_t c = 0; c < ti.size(); ++c) {
@@ -170,19 +230,83 @@ double fitTestScale(const Image& test, const ChannelSet& testSet, const Image& r
       if (!std::isfinite(t) || !std::isfinite(r)) continue;
       tr += t * r;
       tt += t * t;
+      sumT += t;
+      sumR += r;
     }
   }
   if (!(tt > 0)) throw Error("--scale auto: the test is 0 over the valid pixels, so no scale fits");
-  const double k = tr / tt;
-  if (!std::isfinite(k) || !(k > 0)) {
-    char buf[160];
+  ScaleFit fit;
+  fit.k = sumR / sumT;
+  fit.leastSquares = tr / tt;
+  if (!std::isfinite(fit.k) || !(fit.k > 0)) {
+    char buf[200];
     std::snprintf(buf, sizeof buf,
-                  "--scale auto: the least-squares scale is %g, not positive (the test and the "
+                  "--scale auto: the ratio of sums is %g (least squares %g), not positive (the test and the "
                   "reference are not alike up to a scale)",
-                  k);
+                  fit.k, fit.leastSquares);
     throw Error(buf);
   }
-  return k;
+  fit.nearest = nearestCommonFactor(fit.k);
+  return fit;
+}
+
+Image flippedImage(const Image& image, bool rows, bool cols) {
+  Image out = image;
+  const size_t nc = image.channels.size();
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x) {
+      const int sx = cols ? image.width - 1 - x : x, sy = rows ? image.height - 1 - y : y;
+      const size_t src = (static_cast<size_t>(sy) * image.width + sx) * nc,
+                   dst = (static_cast<size_t>(y) * image.width + x) * nc;
+      std::copy_n(&image.pixels[src], nc, &out.pixels[dst]);
+    }
+  return out;
+}
+
+namespace {
+
+// RMSE of the test read mirrored (rows, cols) against the reference, over the pixels valid in both as read.
+double mirroredRmse(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
+                    const std::vector<uint8_t>& refValid, int testMask, bool rows, bool cols) {
+  const int W = ref.width, H = ref.height;
+  const size_t nt = test.channels.size(), nr = ref.channels.size();
+  std::vector<int> ti, ri;
+  for (size_t c = 0; c < refSet.names.size(); ++c) {
+    ti.push_back(test.requireChannel(testSet.names[c]));
+    ri.push_back(ref.requireChannel(refSet.names[c]));
+  }
+  double sq = 0;
+  int64_t count = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t p = static_cast<size_t>(y) * W + x;
+      const size_t q = static_cast<size_t>(rows ? H - 1 - y : y) * W + (cols ? W - 1 - x : x);
+      if (!refValid[p] || (testMask >= 0 && !(test.pixels[q * nt + testMask] >= 0.5f))) continue;
+      for (size_t c = 0; c < ti.size(); ++c) {
+        const double d = double(test.pixels[q * nt + ti[c]]) - ref.pixels[p * nr + ri[c]];
+        if (!std::isfinite(d)) continue;
+        sq += d * d;
+        ++count;
+      }
+    }
+  return count > 0 ? std::sqrt(sq / static_cast<double>(count)) : NAN;
+}
+
+}  // namespace
+
+OrientationCheck checkOrientation(const Image& test, const ChannelSet& testSet, const Image& ref,
+                                  const ChannelSet& refSet, const std::string& maskChannel) {
+  OrientationCheck o;
+  // The reference's own mask; the test's is read where the mirrored pixel comes from.
+  std::vector<uint8_t> refValid = validityMask(ref, ref, maskChannel);
+  const int testMask = maskChannel.empty() ? -1 : test.channelIndex(maskChannel);
+  o.rmseAsGiven = mirroredRmse(test, testSet, ref, refSet, refValid, testMask, false, false);
+  o.rmseFlipRows = mirroredRmse(test, testSet, ref, refSet, refValid, testMask, true, false);
+  o.rmseFlipCols = mirroredRmse(test, testSet, ref, refSet, refValid, testMask, false, true);
+  const double best = std::min(o.rmseFlipRows, o.rmseFlipCols);
+  if (std::isfinite(best) && std::isfinite(o.rmseAsGiven) && best < 0.5 * o.rmseAsGiven)
+    o.better = o.rmseFlipRows <= o.rmseFlipCols ? "--flip-rows" : "--flip-cols";
+  return o;
 }
 
 Image scaledImage(const Image& image, double k, const std::string& maskChannel) {
@@ -230,13 +354,108 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
   return sets;
 }
 
+namespace {
+
+// The layers that go with a compared layer: E_ind → E_ind_novis, E_ind_window, E_ind_window_novis (a light's
+// layer likewise: light1.E_ind → light1.E_ind_novis, ...). Only the E_ind family has them.
+bool isIndirectLayer(const std::string& base) {
+  const std::string& e = channels::kIndirect;
+  return base == e ||
+         (base.size() > e.size() + 1 && base.compare(base.size() - e.size() - 1, std::string::npos, "." + e) == 0);
+}
+std::string noVisLayer(const std::string& base) { return base + "_novis"; }
+std::string windowLayer(const std::string& base) { return base + "_window"; }
+std::string windowNoVisLayer(const std::string& base) { return base + "_window_novis"; }
+
+RgbNames rgbNames(const std::string& base) { return channels::rgb(base); }
+RgbNames namesOf(const ChannelSet& set) { return {set.names[0], set.names[1], set.names[2]}; }
+
+// The test's estimate without visibility: the --test-novis image's twin of the compared layer, else its copy of
+// the compared channels (a run with visibility off); or the test's own twin. Null image where there is none.
+struct NoVisSource {
+  const Image* image = nullptr;
+  RgbNames names;
+};
+NoVisSource findTestNoVis(const Image& test, const ChannelSet& testSet, const Image* testNoVis,
+                          const std::string& refNoVisBase) {
+  const std::string base = channelSetBase(testSet);
+  if (testNoVis) {
+    std::vector<std::string> candidates;
+    if (isIndirectLayer(base)) candidates.push_back(noVisLayer(base));
+    candidates.push_back(refNoVisBase);
+    for (const auto& c : candidates)
+      if (hasRgb(*testNoVis, c)) return {testNoVis, rgbNames(c)};
+    bool all = true;
+    for (const auto& n : testSet.names) all = all && testNoVis->hasChannel(n);
+    if (all) return {testNoVis, namesOf(testSet)};
+    throw MismatchError("the without-visibility test image has neither " + refNoVisBase + " nor " +
+                        joinNames(testSet.names));
+  }
+  if (isIndirectLayer(base) && hasRgb(test, noVisLayer(base))) return {&test, rgbNames(noVisLayer(base))};
+  return {};
+}
+
+// The rmax of a header's params (an estimate's "rmax", a window reference's "window.rmax"), NaN where absent.
+double headerRmax(const Image& img, bool window) {
+  auto it = img.strings.find(channels::kAttrParams);
+  if (it == img.strings.end()) return NAN;
+  const auto j = nlohmann::json::parse(it->second, nullptr, false);
+  if (!j.is_object()) return NAN;
+  const auto& holder = window ? j.value("window", nlohmann::json::object()) : j;
+  return holder.is_object() && holder.contains("rmax") && holder["rmax"].is_number() ? holder["rmax"].get<double>()
+                                                                                     : NAN;
+}
+
+// A window of r_max ≥ √2 RSM widths reaches every texel from any projection inside the RSM.
+constexpr double kWholeRsmRmax = 1.41421356;
+
+std::string energyWarning(double ratio, const Image& test) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "energy test/ref = %.4g is outside [%.2g, %.3g]: ", ratio, kEnergyRatioLow,
+                kEnergyRatioHigh);
+  std::string s = buf;
+  const double rmax = headerRmax(test, false);
+  if (std::isfinite(rmax) && rmax < kWholeRsmRmax && ratio < kEnergyRatioLow) {
+    std::snprintf(buf, sizeof buf,
+                  "the test's --rmax %.3g window reaches only part of the RSM (truncation: compare with a "
+                  "`rsmref reference --window-of` for the error split); or ",
+                  rmax);
+    s += buf;
+  }
+  return s + "other units or another quantity? try --scale auto (" + scaleAdvice(1.0 / ratio) + ")";
+}
+
+}  // namespace
+
 CompareResult runComparison(const Image& test, const std::string& testPath, const Image& ref,
-                            const std::string& refPath, const Image* testNoVis, const CompareOptions& options) {
+                            const std::string& refPath, const Image* testNoVis, const CompareOptions& options,
+                            const Image* window, const std::string& windowPath) {
   CompareResult r;
   auto t0 = Clock::now();
   const ComparedChannels sets = checkComparable(test, testPath, ref, refPath, options.channels);
   r.set = sets.ref;
   r.testSet = sets.test;
+  r.sameness = checkSameInputs(test, r.testSet, ref, r.set);
+  if (window) {
+    for (const auto& d : checkSameInputs(*window, r.set, ref, r.set).mismatches)
+      r.sameness.mismatches.push_back(
+          {"window " + d.what, d.test + " (the window reference " + windowPath + ")", d.ref});
+  }
+  const Image& windowImage = window ? *window : ref;
+  r.windowRmax = headerRmax(windowImage, true);
+  const double testRmax = headerRmax(test, false);
+  if (std::isfinite(r.windowRmax) && std::isfinite(testRmax) && std::fabs(r.windowRmax - testRmax) > 1e-6) {
+    char a[64], b[64];
+    std::snprintf(a, sizeof a, "r_max %.4g", testRmax);
+    std::snprintf(b, sizeof b, "a window of r_max %.4g", r.windowRmax);
+    r.sameness.mismatches.push_back({"window", a, b});
+  }
+  if (options.strict && !r.sameness.mismatches.empty()) {
+    std::string lines;
+    for (const auto& d : r.sameness.mismatches) lines += "; " + differenceLine(d, testPath, refPath);
+    throw MismatchError(testPath + " and " + refPath + " are not of the same inputs (--strict)" + lines);
+  }
+  for (const auto& d : r.sameness.mismatches) r.warnings.push_back(differenceLine(d, testPath, refPath));
   if (options.maskChannelRequired && !options.maskChannel.empty() && !test.hasChannel(options.maskChannel) &&
       !ref.hasChannel(options.maskChannel))
     throw MismatchError(testPath + " and " + refPath + ": neither has the mask channel '" + options.maskChannel +
@@ -246,7 +465,12 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
     throw NoValidPixelsError(testPath + " and " + refPath + ": no pixel is valid in both (mask channel '" +
                              options.maskChannel + "'), so there is nothing to compare");
   r.scaleFitted = options.fitScale;
-  r.scale = options.fitScale ? fitTestScale(test, r.testSet, ref, r.set, r.valid) : options.scale;
+  if (options.fitScale) {
+    r.scaleFit = fitTestScale(test, r.testSet, ref, r.set, r.valid);
+    r.scale = r.scaleFit.k;
+  } else {
+    r.scale = options.scale;
+  }
   // Everything below measures K · test (and K · its without-visibility estimate): one units factor for the image.
   Image scaledTest, scaledNoVis;
   const Image* t = &test;
@@ -260,6 +484,25 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
     }
   }
   r.metrics = computeMetrics(*t, r.testSet, ref, r.set, r.valid);
+  const double energy = r.metrics.sumRef != 0 ? r.metrics.sumTest / r.metrics.sumRef : NAN;
+  if (r.scale == 1.0 && !r.scaleFitted && std::isfinite(energy) && energy > 0 &&
+      (energy < kEnergyRatioLow || energy > kEnergyRatioHigh))
+    r.warnings.push_back(energyWarning(energy, test));
+  if (r.scaleFitted) r.warnings.push_back("scale: " + scaleAdvice(r.scale));
+  r.orientation = checkOrientation(*t, r.testSet, ref, r.set, options.maskChannel);
+  if (!r.orientation.better.empty()) {
+    const bool rows = r.orientation.better == "--flip-rows";
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "orientation: the test mirrored %s matches the reference much better (RMSE %.4g against %.4g as "
+                  "compared): %s; compare with %s",
+                  rows ? "top-bottom" : "left-right", rows ? r.orientation.rmseFlipRows : r.orientation.rmseFlipCols,
+                  r.orientation.rmseAsGiven,
+                  rows ? "its rows are probably stored bottom-up (OpenGL's glReadPixels order)"
+                       : "its columns are probably stored right to left",
+                  r.orientation.better.c_str());
+    r.warnings.push_back(buf);
+  }
   r.timingsMs["metrics"] = msSince(t0);
 
   r.flipMode = resolveFlipMode(options.flip, test, ref);
@@ -279,19 +522,43 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
   }
 
   t0 = Clock::now();
-  if (!hasRgb(ref, channels::kIndirect) || !hasRgb(ref, channels::kIndirectNoVis)) {
-    r.leakUnavailable = refPath + " lacks E_ind or E_ind_novis";
-  } else if (!hasRgb(*t, channels::kIndirect)) {
-    r.leakUnavailable = testPath + " lacks E_ind";
+  // The leak measures and the error split follow the compared layer (E_ind, or a light's E_ind) and its twins.
+  const std::string refBase = channelSetBase(r.set);
+  NoVisSource noVis;
+  if (!r.set.rgbTriplet) {
+    r.leakUnavailable = "the compared channels are not a colour triplet";
+  } else if (!isIndirectLayer(refBase)) {
+    r.leakUnavailable = "they are defined on indirect irradiance with and without visibility, and " + refPath + "'s " +
+                        (refBase.empty() ? std::string("R,G,B") : refBase) +
+                        " has no without-visibility twin (compare E_ind or a light's E_ind: --channels E_ind)";
+  } else if (!hasRgb(ref, noVisLayer(refBase))) {
+    r.leakUnavailable = refPath + " lacks " + noVisLayer(refBase);
   } else {
-    const Image* noVis = testNoVis;
-    if (!noVis && hasRgb(*t, channels::kIndirectNoVis)) noVis = t;
-    if (noVis && !hasRgb(*noVis, channels::kIndirectNoVis) && !hasRgb(*noVis, channels::kIndirect))
-      throw MismatchError("the without-visibility test image has neither E_ind_novis nor E_ind");
-    if (noVis && (noVis->width != ref.width || noVis->height != ref.height))
-      throw MismatchError("the without-visibility test image (" + sizeText(*noVis) + ") and " + refPath + " (" +
+    noVis = findTestNoVis(*t, r.testSet, testNoVis, noVisLayer(refBase));
+    if (noVis.image && (noVis.image->width != ref.width || noVis.image->height != ref.height))
+      throw MismatchError("the without-visibility test image (" + sizeText(*noVis.image) + ") and " + refPath + " (" +
                           sizeText(ref) + ") differ in size");
-    r.leak = computeLeakMeasures(*t, ref, noVis, r.valid, options.shadowThreshold);
+    const LeakChannels names{namesOf(r.testSet), namesOf(r.set), rgbNames(noVisLayer(refBase)), noVis.names};
+    r.leak = computeLeakMeasures(*t, ref, noVis.image, names, r.valid, options.shadowThreshold);
+    r.leakChannels = refBase + ", " + noVisLayer(refBase) + " (test: " + joinNames(r.testSet.names) +
+                     (noVis.image ? ", " + joinNames(std::vector<std::string>(noVis.names.begin(), noVis.names.end()))
+                                  : std::string()) +
+                     ")";
+  }
+  if (!r.leak) {
+    r.truncationSplitUnavailable = "no leak measures: " + r.leakUnavailable;
+  } else if (!noVis.image) {
+    r.truncationSplitUnavailable =
+        "no estimate of the test without visibility (its " + noVisLayer(refBase) + ", or --test-novis FILE)";
+  } else if (!hasRgb(windowImage, windowLayer(refBase)) || !hasRgb(windowImage, windowNoVisLayer(refBase))) {
+    r.truncationSplitUnavailable = "no reference over the estimator's window: " + (window ? windowPath : refPath) +
+                                   " lacks " + windowLayer(refBase) + " and " + windowNoVisLayer(refBase) +
+                                   " (render them with `rsmref reference --window-of TEST.exr` and pass that file "
+                                   "with --window)";
+  } else {
+    const SplitChannels names{namesOf(r.testSet), noVis.names, namesOf(r.set), rgbNames(windowLayer(refBase)),
+                              rgbNames(windowNoVisLayer(refBase))};
+    r.truncationSplit = computeTruncationSplit(*t, *noVis.image, ref, windowImage, names, r.valid);
   }
   r.timingsMs["leak"] = msSince(t0);
 
@@ -422,12 +689,31 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
         {"nonFiniteRef", m.nonFiniteRef}};
   };
   j["metrics"] = metricsJson(r.metrics);
-  j["scale"] = {
-      {"k", num(r.scale)},
-      {"fitted", r.scaleFitted},
-      {"how", r.scaleFitted ? "least squares over the valid pixels and compared channels: K = sum(t r) / sum(t^2)"
-                            : "given (--scale)"},
-      {"metricsBeforeScale", r.metricsBeforeScale ? metricsJson(*r.metricsBeforeScale) : json(nullptr)}};
+  j["scale"] = {{"k", num(r.scale)},
+                {"inverse", num(1.0 / r.scale)},
+                {"fitted", r.scaleFitted},
+                {"how", r.scaleFitted ? "ratio of sums over the valid pixels and compared channels: K = sum(r) / sum(t)"
+                                      : "given (--scale)"},
+                {"metricsBeforeScale", r.metricsBeforeScale ? metricsJson(*r.metricsBeforeScale) : json(nullptr)}};
+  if (r.scaleFitted) {
+    j["scale"]["leastSquares"] = num(r.scaleFit.leastSquares);
+    const FactorMatch& m = r.scaleFit.nearest;
+    j["scale"]["nearestCommonFactor"] = {{"name", m.factor ? m.factor->name : ""},
+                                         {"value", m.factor ? m.factor->value : NAN},
+                                         {"off", num(m.off)},
+                                         {"within", m.within()},
+                                         {"tolerance", kCommonFactorTolerance},
+                                         {"cause", m.factor && m.within() ? m.factor->cause : ""}};
+    j["scale"]["advice"] = scaleAdvice(r.scale);
+  }
+  j["sameness"] = samenessJson(r.sameness, in.testPath, in.refPath);
+  j["warnings"] = r.warnings;
+  j["orientation"] = {{"rmseAsCompared", num(r.orientation.rmseAsGiven)},
+                      {"rmseFlipRows", num(r.orientation.rmseFlipRows)},
+                      {"rmseFlipCols", num(r.orientation.rmseFlipCols)},
+                      {"flipRows", o.flipRows},
+                      {"flipCols", o.flipCols},
+                      {"suggestion", r.orientation.better}};
   if (r.hasFlip) {
     j["flip"] = {{"mode", flipModeName(r.flipMode)},
                  {"mean", num(r.flip.mean)},
@@ -462,9 +748,34 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
           {"meanSampling", num(l.meanSampling)},     {"meanVisibility", num(l.meanVisibility)},
           {"crossTerm", num(l.crossTerm)},           {"decompositionResidual", num(l.decompositionResidual)}};
     }
+    lj["channels"] = r.leakChannels;
     j["leak"] = lj;
   } else {
     j["leak"] = {{"unavailable", r.leakUnavailable}};
+  }
+  if (r.truncationSplit) {
+    const TruncationSplit& t = *r.truncationSplit;
+    auto part = [&](const SplitPart& p) {
+      return json{{"sum", num(p.sum)},
+                  {"mean", num(p.mean)},
+                  {"rmse", num(p.rmse)},
+                  {"fractionOfReference", num(t.sumRef != 0 ? p.sum / t.sumRef : NAN)}};
+    };
+    j["errorSplit"] = {{"total", part(t.total)},
+                       {"truncation", part(t.truncation)},
+                       {"sampling", part(t.sampling)},
+                       {"visibility", part(t.visibility)},
+                       {"sumRef", num(t.sumRef)},
+                       {"crossTerms", num(t.crossTerms)},
+                       {"residual", num(t.residual)},
+                       {"values", t.count},
+                       {"windowRmax", num(r.windowRmax)},
+                       {"window", in.windowPath.empty() ? in.refPath : in.windowPath},
+                       {"definition",
+                        "total = t - r, truncation = w - r, sampling = t_novis - w_novis, visibility = (t - t_novis) - "
+                        "(w - w_novis); sums and means add up, mse(total) = sum of rmse^2 + crossTerms"}};
+  } else {
+    j["errorSplit"] = {{"unavailable", r.truncationSplitUnavailable}};
   }
   if (!r.pictures.empty()) {
     j["maps"] = json::object();
@@ -496,8 +807,10 @@ std::string summaryText(const CompareResult& r) {
   s << ", " << m.validPixels << " valid pixels of " << r.valid.size() << "\n";
   if (r.scale != 1.0 || r.scaleFitted) {
     std::snprintf(buf, sizeof buf, "  %-26s %14.6g  (%s; numbers below are of K * test)\n", "scale K", r.scale,
-                  r.scaleFitted ? "least squares" : "--scale");
+                  r.scaleFitted ? "ratio of sums" : "--scale");
     s << buf;
+    line("1/K", 1.0 / r.scale);
+    if (r.scaleFitted) line("K least squares", r.scaleFit.leastSquares);
     if (r.metricsBeforeScale) {
       line("RMSE before scaling", r.metricsBeforeScale->rmse);
       line("relMSE before scaling", r.metricsBeforeScale->relMse);
@@ -506,6 +819,8 @@ std::string summaryText(const CompareResult& r) {
   if (m.nonFiniteTest || m.nonFiniteRef)
     s << "  warning: " << m.nonFiniteTest << " non-finite test values, " << m.nonFiniteRef
       << " non-finite reference values among the compared ones\n";
+  for (const auto& w : r.warnings) s << "  warning: " << w << "\n";
+  for (const auto& n : r.sameness.notes) s << "  note: " << n << "\n";
   line("MAE", m.mae);
   line("RMSE", m.rmse);
   line("relMSE", m.relMse);
@@ -529,7 +844,21 @@ std::string summaryText(const CompareResult& r) {
       line("RMSE visibility", r.leak->rmseVisibility);
     }
   } else {
-    s << "  leak measures: " << r.leakUnavailable << "\n";
+    s << "  leak measures: unavailable: " << r.leakUnavailable << "\n";
+  }
+  if (r.truncationSplit) {
+    const TruncationSplit& t = *r.truncationSplit;
+    s << "  error split (share of the reference's energy; parts add to the total):\n";
+    for (const auto& [name, p] : {std::pair<const char*, const SplitPart*>{"total", &t.total},
+                                  {"truncation", &t.truncation},
+                                  {"sampling", &t.sampling},
+                                  {"visibility", &t.visibility}}) {
+      std::snprintf(buf, sizeof buf, "    %-24s %+14.4f  RMSE %.6g\n", name, t.sumRef != 0 ? p->sum / t.sumRef : NAN,
+                    p->rmse);
+      s << buf;
+    }
+  } else {
+    s << "  error split: unavailable: " << r.truncationSplitUnavailable << "\n";
   }
   return s.str();
 }

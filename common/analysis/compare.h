@@ -2,6 +2,7 @@
 // One comparison of a test image against a reference: every metric, FLIP, the light-leak measures, the error
 // maps, and the report (report.json, report.html). `rsmref compare` is a thin layer over this; tests and
 // `rsmref sweep` call it directly.
+#include <cmath>
 #include <map>
 #include <optional>
 #include <string>
@@ -10,10 +11,12 @@
 #include <nlohmann/json.hpp>
 
 #include "common/analysis/error_maps.h"
+#include "common/analysis/error_split.h"
 #include "common/analysis/flip.h"
 #include "common/analysis/leak.h"
 #include "common/analysis/metrics.h"
 #include "common/analysis/plot.h"
+#include "common/analysis/sameness.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 
@@ -53,9 +56,14 @@ struct CompareOptions {
   FlipMode flip = FlipMode::Auto;
   bool maps = true;       // compute the error-map pictures
   MapRangeSpec mapRange;  // --map-range: the top of the signed, absolute and relative maps' bars
-  // --scale: compare K · test with the reference; fitScale: K is the least-squares fit (fitTestScale).
+  // --scale: compare K · test with the reference; fitScale: K is fitted (fitTestScale).
   bool fitScale = false;
   double scale = 1.0;
+  // --strict: a difference between the inputs' headers (checkSameInputs) is a MismatchError, not a warning.
+  bool strict = false;
+  // --flip-rows / --flip-cols: the caller compares the test (and its without-visibility twin) mirrored
+  // top-bottom / left-right (flippedImage; a capture read bottom-up, as glReadPixels gives it). For the report.
+  bool flipRows = false, flipCols = false;
 };
 
 // Parses --flip (auto, hdr, ldr, off), --input-transfer (auto, srgb, linear) and --scale (auto or a positive
@@ -85,11 +93,52 @@ struct ComparedChannels {
   ChannelSet test, ref;
 };
 
-// The least-squares scale K = Σ t·r / Σ t² over the valid pixels and the compared channels (the K that
-// minimises Σ (K t − r)²; pairs with a non-finite value are skipped). Throws Error when the test is 0 there or K
-// is not positive.
-double fitTestScale(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
-                    const std::vector<uint8_t>& valid);
+// A factor by which images of the same light commonly differ, and why.
+struct CommonFactor {
+  std::string name;  // "1/π"
+  double value;
+  std::string cause;  // of a test that needs K = value
+};
+// 1, π, 1/π, 2π, 1/(2π), 4π, 1/(4π), 2, 1/2, 4, 1/4 and 10^k (k = ±1 .. ±6).
+const std::vector<CommonFactor>& commonFactors();
+// Suggested only within this relative distance: 1/3 and 1/π are 4.5 % apart, so a capture three times too bright
+// is not mistaken for one π times too bright.
+inline constexpr double kCommonFactorTolerance = 0.02;
+struct FactorMatch {
+  const CommonFactor* factor = nullptr;  // the nearest in log scale
+  double off = 0;                        // |K / value − 1|
+  bool within() const { return factor && off <= kCommonFactorTolerance; }
+};
+FactorMatch nearestCommonFactor(double k);
+
+// The fitted scale of the test. k (the one applied) is the ratio of sums Σ r / Σ t over the valid pixels and the
+// compared channels (pairs with a non-finite value skipped): the K that makes the energies equal, which bright
+// outliers do not pull as they pull the least-squares K = Σ t·r / Σ t² (reported beside it). Throws Error when the
+// test is 0 there or K is not positive.
+struct ScaleFit {
+  double k = 1, leastSquares = 1;
+  FactorMatch nearest;
+};
+ScaleFit fitTestScale(const Image& test, const ChannelSet& testSet, const Image& ref, const ChannelSet& refSet,
+                      const std::vector<uint8_t>& valid);
+// One line: "K = 0.3183 (1/K = 3.142): 1/π within 0.01 %: <cause>", or "... no common factor within 2 % (nearest
+// 1/π, 4.7 % off)".
+std::string scaleAdvice(double k);
+// A default run's energy ratio outside this range gets a warning that suggests --scale auto.
+inline constexpr double kEnergyRatioLow = 0.8, kEnergyRatioHigh = 1.25;
+
+// The image mirrored top-bottom (rows) and/or left-right (cols), headers kept.
+Image flippedImage(const Image& image, bool rows, bool cols);
+
+// How well the test matches the reference as given and mirrored (RMSE over the compared channels and the pixels
+// valid in both), and the option that would compare it the better way round ("" when none is much better: an
+// RMSE under half of the one as given).
+struct OrientationCheck {
+  double rmseAsGiven = 0, rmseFlipRows = 0, rmseFlipCols = 0;
+  std::string better;  // "--flip-rows", "--flip-cols" or ""
+};
+OrientationCheck checkOrientation(const Image& test, const ChannelSet& testSet, const Image& ref,
+                                  const ChannelSet& refSet, const std::string& maskChannel);
 
 // A copy of image with every channel multiplied by k except maskChannel and alpha.
 Image scaledImage(const Image& image, double k, const std::string& maskChannel);
@@ -100,6 +149,12 @@ struct CompareResult {
   std::vector<uint8_t> valid;
   double scale = 1;  // K; the metrics, FLIP, leak measures and maps are of K · test
   bool scaleFitted = false;
+  ScaleFit scaleFit;  // when scaleFitted
+  SamenessCheck sameness;
+  OrientationCheck orientation;
+  // One line each: what makes a number here untrustworthy and what to do (differences between the inputs, an
+  // energy ratio far from 1, a mirrored test, non-finite values).
+  std::vector<std::string> warnings;
   std::optional<ErrorMetrics> metricsBeforeScale;  // of the test itself, when K ≠ 1
   ErrorMetrics metrics;
   FlipMode flipMode = FlipMode::Off;  // the variant run (never Auto)
@@ -109,6 +164,10 @@ struct CompareResult {
   std::vector<float> flipMap;
   std::optional<LeakMeasures> leak;
   std::string leakUnavailable;  // why leak is absent
+  std::string leakChannels;     // the reference's channels the measures read ("E_ind, E_ind_novis")
+  std::optional<TruncationSplit> truncationSplit;
+  std::string truncationSplitUnavailable;  // why it is absent
+  double windowRmax = NAN;                 // the window's r_max (its header), when known
   // The pictures, by file name ("diff_signed.png"), when options.maps, with the range of each error map, the
   // per-pixel fields they show, and the histograms of |error| (0 .. its max) and of FLIP (0 .. 1).
   std::map<std::string, Rgb8Image> pictures;
@@ -127,8 +186,11 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
 
 // Runs every measure. testNoVis: an image holding the test's without-visibility estimate (E_ind_novis, or
 // E_ind of a run without visibility), or nullptr (then the test's own E_ind_novis is used when present).
+// window: the reference over the estimator's window (E_ind_window, E_ind_window_novis; `rsmref reference
+// --window-of`), or nullptr (then the reference's own window channels are used when present).
 CompareResult runComparison(const Image& test, const std::string& testPath, const Image& ref,
-                            const std::string& refPath, const Image* testNoVis, const CompareOptions& options);
+                            const std::string& refPath, const Image* testNoVis, const CompareOptions& options,
+                            const Image* window = nullptr, const std::string& windowPath = "");
 
 // Bins of the report's histograms.
 inline constexpr int kHistogramBins = 64;
@@ -145,6 +207,7 @@ struct ReportInputs {
   const Image* test = nullptr;
   const Image* ref = nullptr;
   const CompareOptions* options = nullptr;
+  std::string windowPath;
 };
 
 // report.json's content (docs/compare.md lists every key). Non-finite numbers are written as null.

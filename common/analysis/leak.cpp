@@ -11,26 +11,37 @@
 namespace rsmref::analysis {
 
 namespace {
-std::array<int, 3> rgbIndices(const Image& img, const std::string& base) {
-  const auto names = channels::rgb(base);
+std::array<int, 3> rgbIndices(const Image& img, const RgbNames& names) {
   return {img.requireChannel(names[0]), img.requireChannel(names[1]), img.requireChannel(names[2])};
 }
 }  // namespace
 
 LeakMeasures computeLeakMeasures(const Image& test, const Image& ref, const Image* testNoVis,
                                  const std::vector<uint8_t>& valid, double threshold) {
+  LeakChannels names{channels::rgb(channels::kIndirect),
+                     channels::rgb(channels::kIndirect),
+                     channels::rgb(channels::kIndirectNoVis),
+                     {}};
+  if (testNoVis) {
+    const bool hasNoVis = testNoVis->hasChannel(channels::rgb(channels::kIndirectNoVis)[0]);
+    names.testNoVis = channels::rgb(hasNoVis ? channels::kIndirectNoVis : channels::kIndirect);
+  }
+  return computeLeakMeasures(test, ref, testNoVis, names, valid, threshold);
+}
+
+LeakMeasures computeLeakMeasures(const Image& test, const Image& ref, const Image* testNoVis, const LeakChannels& names,
+                                 const std::vector<uint8_t>& valid, double threshold) {
   LeakMeasures m;
   m.threshold = threshold;
   if (test.width != ref.width || test.height != ref.height) throw Error("images differ in size");
-  const auto ti = rgbIndices(test, channels::kIndirect);
-  const auto ri = rgbIndices(ref, channels::kIndirect);
-  const auto rni = rgbIndices(ref, channels::kIndirectNoVis);
+  const auto ti = rgbIndices(test, names.test);
+  const auto ri = rgbIndices(ref, names.ref);
+  const auto rni = rgbIndices(ref, names.refNoVis);
   std::array<int, 3> tni{};
   if (testNoVis) {
     if (testNoVis->width != ref.width || testNoVis->height != ref.height)
       throw Error("without-visibility test image differs in size");
-    const bool hasNoVis = testNoVis->hasChannel(channels::rgb(channels::kIndirectNoVis)[0]);
-    tni = rgbIndices(*testNoVis, hasNoVis ? channels::kIndirectNoVis : channels::kIndirect);
+    tni = rgbIndices(*testNoVis, names.testNoVis);
     m.hasTestNoVis = true;
   }
   const size_t n = static_cast<size_t>(ref.width) * ref.height;

@@ -5,7 +5,9 @@
 // test's E_ind (and, for recovery and the error split, a without-visibility estimate of the test).
 // docs/compare.md defines every quantity; sums run over valid pixels and the three channels, in row-major
 // order with double accumulators.
+#include <array>
 #include <cstdint>
+#include <string>
 #include <optional>
 #include <vector>
 
@@ -43,9 +45,20 @@ struct LeakMeasures {
   double decompositionResidual = 0;
 };
 
-// test: image with E_ind; ref: image with E_ind and E_ind_novis; testNoVis: an image whose E_ind_novis (if it
-// has one) or else E_ind is the test's estimate without visibility (may be the test itself), or nullptr.
-// Throws Error naming the missing channel.
+// The colour triplets the measures read (red, green, blue names): the test's compared channels, the reference's
+// with and without visibility, and the test's without visibility (in testNoVis' image; empty names: none).
+using RgbNames = std::array<std::string, 3>;
+struct LeakChannels {
+  RgbNames test, ref, refNoVis, testNoVis;
+};
+
+// The measures over the given channels: test's `test` triplet against ref's `ref` and `refNoVis`; testNoVis (may
+// be the test itself, or nullptr) holds the `testNoVis` triplet. Throws Error naming a missing channel.
+LeakMeasures computeLeakMeasures(const Image& test, const Image& ref, const Image* testNoVis, const LeakChannels& names,
+                                 const std::vector<uint8_t>& valid, double threshold = kDefaultShadowThreshold);
+
+// The same over E_ind: test: image with E_ind; ref: image with E_ind and E_ind_novis; testNoVis: an image whose
+// E_ind_novis (if it has one) or else E_ind is the test's estimate without visibility, or nullptr.
 LeakMeasures computeLeakMeasures(const Image& test, const Image& ref, const Image* testNoVis,
                                  const std::vector<uint8_t>& valid, double threshold = kDefaultShadowThreshold);
 

@@ -76,6 +76,8 @@ int colourComponent(const std::string& name) {
   return -1;
 }
 
+std::string channelSetBase(const ChannelSet& set) { return set.rgbTriplet ? baseOf(set.names[0]) : std::string(); }
+
 bool isAlphaChannel(const std::string& name) {
   const std::string c = lower(lastComponent(name));
   return c == "a" || c == "alpha";

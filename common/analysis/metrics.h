@@ -47,6 +47,10 @@ bool isAlphaChannel(const std::string& name);
 inline const std::string kAutoChannels = "auto";
 ChannelSet resolveChannels(const Image& image, const std::string& spec);
 
+// The layer a colour triplet belongs to: the part of its names before the last '.' ("E_ind", "light1.E_ind"),
+// "" for the plain R, G, B and for a set that is not one triplet.
+std::string channelSetBase(const ChannelSet& set);
+
 // Per-pixel validity: 1 where both images' mask channel is 1 (≥ 0.5), or where an image has no mask channel
 // (an absent mask counts as all valid). maskChannel "" disables masking.
 std::vector<uint8_t> validityMask(const Image& test, const Image& ref, const std::string& maskChannel);

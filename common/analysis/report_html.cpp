@@ -87,7 +87,9 @@ const char* kStyle =
     "#readout th{font-weight:normal;overflow-wrap:anywhere}"
     "#readout td{font-family:monospace;text-align:right;min-width:80px}code{overflow-wrap:anywhere}"
     ".hists{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}.scroll{overflow-x:auto;max-width:100%}"
-    "pre{background:#222;padding:8px;overflow:auto;font-size:12px;max-width:100%}";
+    "pre{background:#222;padding:8px;overflow:auto;font-size:12px;max-width:100%}"
+    ".warnings{background:#402a10;border:1px solid #a60;padding:4px 10px;margin:8px 0;overflow-wrap:anywhere}"
+    "#notes{font-size:13px;color:#aaa;overflow-wrap:anywhere}";
 
 const char* kToolbar =
     "<div class=\"toolbar\">zoom <b id=\"zoom-text\">1&times;</b> <button id=\"zoom-in\">+</button>"
@@ -205,6 +207,38 @@ std::string histogramsHtml(const json& j) {
   return h.str();
 }
 
+// What makes the numbers below untrustworthy (report.json's warnings), what was not checked (sameness notes), and
+// the error split into truncation, sampling and visibility, or why it is unavailable.
+std::string trustHtml(const json& j) {
+  std::ostringstream h;
+  const json warnings = dig(j, {"warnings"}), notes = dig(j, {"sameness", "notes"});
+  if (warnings.is_array() && !warnings.empty()) {
+    h << "<div class=\"warnings\" id=\"warnings\"><b>Warnings</b><ul>\n";
+    for (const auto& w : warnings) h << "<li>" << htmlEscape(fmt(w)) << "</li>\n";
+    h << "</ul></div>\n";
+  }
+  if (notes.is_array() && !notes.empty()) {
+    h << "<div id=\"notes\"><b>Not checked</b><ul>\n";
+    for (const auto& n : notes) h << "<li>" << htmlEscape(fmt(n)) << "</li>\n";
+    h << "</ul></div>\n";
+  }
+  const json split = dig(j, {"errorSplit"});
+  h << "<h2>Error split</h2>\n";
+  if (!split.is_object() || split.contains("unavailable")) {
+    h << "<p id=\"error-split\">Unavailable: " << htmlEscape(fmt(dig(split, {"unavailable"}))) << "</p>\n";
+    return h.str();
+  }
+  h << "<table id=\"error-split\"><tr><th>part</th><th>share of the reference's energy</th><th>mean</th>"
+       "<th>RMSE</th></tr>\n";
+  for (const char* part : {"truncation", "sampling", "visibility", "total"})
+    h << "<tr><td>" << part << "</td><td class=\"n\">" << htmlEscape(fmt(dig(split, {part, "fractionOfReference"})))
+      << "</td><td class=\"n\">" << htmlEscape(fmt(dig(split, {part, "mean"}))) << "</td><td class=\"n\">"
+      << htmlEscape(fmt(dig(split, {part, "rmse"}))) << "</td></tr>\n";
+  h << "</table>\n<p>" << htmlEscape(fmt(dig(split, {"definition"}))) << "; window r_max "
+    << htmlEscape(fmt(dig(split, {"windowRmax"}))) << " from " << htmlEscape(fmt(dig(split, {"window"}))) << ".</p>\n";
+  return h.str();
+}
+
 // The metric table, with the numbers before scaling when K ≠ 1.
 std::string metricTableHtml(const json& j) {
   std::ostringstream h;
@@ -218,10 +252,14 @@ std::string metricTableHtml(const json& j) {
     return before[k].is_object() && before[k].contains(k2) ? &before[k][k2] : nullptr;
   };
   if (scaled || scale.value("fitted", false)) {  // the default K = 1 needs no section
-    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"])) << "</b> ("
-      << (scale.value("fitted", false) ? "least-squares fit over the valid pixels: K = &Sigma; t r / &Sigma; t&sup2;"
-                                       : "given with --scale")
-      << ")."
+    h << "<h2>Scale</h2>\n<p id=\"scale\">test &times; K, K = <b>" << htmlEscape(fmt(scale["k"]))
+      << "</b>, 1/K = " << htmlEscape(fmt(scale.value("inverse", json()))) << " ("
+      << (scale.value("fitted", false)
+              ? "ratio of sums over the valid pixels: K = &Sigma; r / &Sigma; t; least squares &Sigma; t r / &Sigma; "
+                "t&sup2; = " +
+                    htmlEscape(fmt(scale.value("leastSquares", json())))
+              : std::string("given with --scale"))
+      << ")." << (scale.contains("advice") ? " " + htmlEscape(fmt(scale["advice"])) + "." : std::string())
       << (scaled ? " Every number and map below is of K &middot; test; the metric table also shows the "
                    "numbers before scaling."
                  : "")
@@ -346,6 +384,7 @@ std::string reportHtml(const json& j, const std::map<std::string, std::string>& 
   h << pageHead("rsmref compare: " + testPath + " vs " + refPath);
   h << "<h1>rsmref compare</h1>\n<p>test <code>" << htmlEscape(testPath) << "</code> vs reference <code>"
     << htmlEscape(refPath) << "</code>; " << htmlEscape(j["tool"].get<std::string>()) << "</p>\n";
+  h << trustHtml(j);
   if (!png.empty() && j.contains("maps")) {
     const int W = j["reference"]["width"].get<int>(), H = j["reference"]["height"].get<int>();
     h << "<h2>Images and error maps</h2>\n";

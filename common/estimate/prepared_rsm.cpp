@@ -6,6 +6,7 @@
 
 #include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/estimate/estimator_window.h"
 
 namespace rsmref {
 
@@ -47,11 +48,7 @@ PreparedRsm prepareRsm(const Rsm& rsm, bool fp16) {
 }
 
 bool projectToRsm(const PreparedRsm& rsm, const glm::vec3& pWorld, RsmProjection& out) {
-  const glm::vec4 clip = rsm.lightClipFromWorld * glm::vec4(pWorld, 1.0f);
-  if (!(clip.w > 0.0f)) return false;
-  // Texel coordinates of the projection: NDC ((2x+1)/W − 1, 1 − (2y+1)/H) is the centre of texel (x, y).
-  out.s = (clip.x / clip.w + 1.0f) * 0.5f * static_cast<float>(rsm.width);
-  out.t = (1.0f - clip.y / clip.w) * 0.5f * static_cast<float>(rsm.height);
+  if (!rsmTexelCoordinates(rsm.lightClipFromWorld, rsm.width, rsm.height, pWorld, out.s, out.t)) return false;
   out.pLightView = glm::vec3(rsm.lightFromWorld * glm::vec4(pWorld, 1.0f));
   return true;
 }

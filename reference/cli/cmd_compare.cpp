@@ -26,7 +26,7 @@ constexpr int kExitMismatch = 3;
 constexpr int kExitUnreadable = 4;
 
 struct CompareArgs {
-  std::string test, ref, outDir, testNoVis;
+  std::string test, ref, outDir, testNoVis, window;
   std::string flip = "auto", inputTransfer = "auto", scale = "1", mapRange = "p99";
   bool jsonOnly = false;
   analysis::CompareOptions options;
@@ -57,19 +57,35 @@ void run(CompareArgs& a, int& exitCode) {
   const std::string htmlPath = (fs::path(a.outDir) / "report.html").string();
   std::vector<std::string> inputs = {a.test, a.ref};
   if (!a.testNoVis.empty()) inputs.push_back(a.testNoVis);
+  if (!a.window.empty()) inputs.push_back(a.window);
   std::vector<std::string> outputs = {jsonPath, htmlPath};
   for (const char* name : analysis::kPictureNames) outputs.push_back((fs::path(a.outDir) / name).string());
   refuseOverwritingInputs("compare", outputs, inputs);
   requireWritableOutputFolder("compare", a.outDir);
 
-  const Image test = readInput(a.test, a, exitCode);
+  // --flip-rows / --flip-cols: everything, the report's readout too, sees the test the way round it is compared.
+  auto oriented = [&](Image image) {
+    return a.options.flipRows || a.options.flipCols
+               ? analysis::flippedImage(image, a.options.flipRows, a.options.flipCols)
+               : image;
+  };
+  const Image test = oriented(readInput(a.test, a, exitCode));
   const Image ref = readInput(a.ref, a, exitCode);
   std::unique_ptr<Image> testNoVis;
-  if (!a.testNoVis.empty()) testNoVis = std::make_unique<Image>(readInput(a.testNoVis, a, exitCode));
+  if (!a.testNoVis.empty()) testNoVis = std::make_unique<Image>(oriented(readInput(a.testNoVis, a, exitCode)));
+  std::unique_ptr<Image> window;
+  if (!a.window.empty()) {
+    window = std::make_unique<Image>(readInput(a.window, a, exitCode));
+    if (window->width != ref.width || window->height != ref.height) {
+      exitCode = kExitMismatch;
+      throw analysis::MismatchError(a.window + " (" + std::to_string(window->width) + "x" +
+                                    std::to_string(window->height) + ") and " + a.ref + " differ in size");
+    }
+  }
 
   analysis::CompareResult result;
   try {
-    result = analysis::runComparison(test, a.test, ref, a.ref, testNoVis.get(), a.options);
+    result = analysis::runComparison(test, a.test, ref, a.ref, testNoVis.get(), a.options, window.get(), a.window);
   } catch (const analysis::MismatchError&) {
     exitCode = kExitMismatch;
     throw;
@@ -82,7 +98,7 @@ void run(CompareArgs& a, int& exitCode) {
   fs::create_directories(a.outDir, ec);
   if (ec || !fs::is_directory(a.outDir)) throw Error(a.outDir + ": cannot create the output folder");
 
-  analysis::ReportInputs in{a.test, a.ref, a.testNoVis, &test, &ref, &a.options};
+  analysis::ReportInputs in{a.test, a.ref, a.testNoVis, &test, &ref, &a.options, a.window};
   nlohmann::json report = analysis::reportJson(result, in);
   report["timingMs"]["total"] =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -130,14 +146,24 @@ void registerCompare(CLI::App& app, int& exitCode) {
                   "images are linear), srgb (decode every input), linear (decode none)")
       ->capture_default_str();
   cmd->add_option("--scale", args->scale,
-                  "compare K * test: auto (K = the least-squares fit over valid pixels, reported with the metrics "
-                  "before scaling) or a positive number")
+                  "compare K * test: auto (K = sum(ref) / sum(test) over valid pixels, printed with 1/K, the "
+                  "least-squares K and the nearest common factor such as pi or 1/pi; the metrics before scaling "
+                  "are kept) or a positive number")
       ->capture_default_str();
   cmd->add_option("--map-range", args->mapRange,
                   "top of the signed, absolute and relative error maps' colour bars: pNN (the NN-th percentile "
                   "of the valid pixels' magnitudes; larger values are drawn in the clip colour), max, or a "
                   "number in the image's units (the relative map then keeps p99)")
       ->capture_default_str();
+  cmd->add_option("--window", args->window,
+                  "the reference over the estimator's window (`rsmref reference --window-of TEST.exr`: "
+                  "E_ind_window, E_ind_window_novis), for the error split into truncation, sampling and visibility");
+  cmd->add_flag("--strict", args->options.strict,
+                "a difference between the inputs' rsmref headers (scene, lights, camera, kernel, quantity, window) "
+                "is an error (exit 3), not a warning");
+  cmd->add_flag("--flip-rows", args->options.flipRows,
+                "compare the test mirrored top-bottom (a capture stored bottom-up, as glReadPixels reads it)");
+  cmd->add_flag("--flip-cols", args->options.flipCols, "compare the test mirrored left-right");
   cmd->add_flag("--json-only", args->jsonOnly, "write report.json only (no maps, no HTML)");
   cmd->callback([args, maskOption, &exitCode]() {
     args->options.maskChannelRequired = maskOption->count() > 0;

@@ -86,8 +86,11 @@ nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const
   const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
   for (const auto& [key, value] : rasterParams.items()) params[key] = value;
   recordKernel(params, o.kernel);
-  // One spot or directional light: the parameters of a one-light build (the light is in the header's matrices).
-  if (!oneSingleRsmLight(loaded)) addLightParams(params, loaded.lightCandidates);
+  // What compare's sameness check reads (common/analysis/sameness.h), under the reference's keys: the scene by
+  // content, the camera and the light set.
+  params["scene"] = {{"hash", loaded.scene.contentHash}};
+  params["camera"] = cameraToJson(loaded.camera);
+  addLightParams(params, loaded.lightCandidates);
   if (a.perLightLayers) params["perLightLayers"] = true;
   return params;
 }

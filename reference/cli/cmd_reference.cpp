@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/files.h"
 #include "common/core/json_text.h"
@@ -59,6 +60,8 @@ struct ReferenceOptions {
   std::string points;
   bool perLightLayers = false;
   bool quiet = false;
+  float windowRmax = 0.0f;  // --window-rmax, or the rmax of --window-of's estimate
+  std::string windowOf;
 };
 
 GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
@@ -68,7 +71,55 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   g.rayEpsilon = o.rayEpsilon;
   g.nearFieldTexels = o.nearField;
   g.tileSize = o.tileSize;
+  g.windowRmax = o.windowRmax;
   return g;
+}
+
+// --window-of FILE: the r_max of the estimate in FILE (its rsmref:params "rmax", as `rsmref estimate` writes it).
+float rmaxOfEstimate(const std::string& path) {
+  const Image img = readExr(path);
+  auto it = img.strings.find(channels::kAttrParams);
+  const nlohmann::json p =
+      it == img.strings.end() ? nlohmann::json() : nlohmann::json::parse(it->second, nullptr, false);
+  if (!p.is_object() || !p.contains("rmax") || !p["rmax"].is_number())
+    throw InputError(path,
+                     "has no rmax in its rsmref:params header (is it an `rsmref estimate` output? else give "
+                     "--window-rmax R)");
+  const float rmax = p["rmax"].get<float>();
+  if (!(rmax > 0.0f) || !std::isfinite(rmax)) throw InputError(path, "has an rmax that is not a positive number");
+  return rmax;
+}
+
+// The reference over the estimator's window under the window's names (E_ind → E_ind_window, E_ind_novis →
+// E_ind_window_novis, a light's layers likewise) with the mask: nothing in it may pass for the full reference.
+Image windowImage(const Image& full) {
+  std::vector<std::string> names;
+  std::vector<int> from;
+  for (size_t c = 0; c < full.channels.size(); ++c) {
+    const std::string& n = full.channels[c];
+    const size_t dot = n.rfind('.');
+    const std::string base = dot == std::string::npos ? n : n.substr(0, dot);
+    const std::string leaf = base.substr(base.rfind('.') == std::string::npos ? 0 : base.rfind('.') + 1);
+    std::string renamed;
+    if (n == channels::kMask)
+      renamed = n;
+    else if (leaf == channels::kIndirect)
+      renamed = base + "_window" + n.substr(dot);
+    else if (leaf == channels::kIndirectNoVis)
+      renamed = base.substr(0, base.size() - channels::kIndirectNoVis.size()) + channels::kIndirect + "_window_novis" +
+                n.substr(dot);
+    if (renamed.empty()) continue;
+    names.push_back(renamed);
+    from.push_back(static_cast<int>(c));
+  }
+  Image out(full.width, full.height, names);
+  out.strings = full.strings;
+  out.matrices = full.matrices;
+  const size_t pixels = static_cast<size_t>(full.width) * full.height;
+  for (size_t p = 0; p < pixels; ++p)
+    for (size_t c = 0; c < from.size(); ++c)
+      out.pixels[p * names.size() + c] = full.pixels[p * full.channels.size() + from[c]];
+  return out;
 }
 
 void parseSlice(const std::string& s, int& slice, int& count) {
@@ -166,6 +217,8 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
   if (p.empty()) throw InputError(path, "holds no points");
 }
 
+void runResolved(const ReferenceOptions& o, int slice, int sliceCount);
+
 void run(const ReferenceOptions& o) {
   if (o.output.empty() && o.points.empty()) throw Error("reference: -o FILE.exr is required (or --points FILE)");
   int slice = -1, sliceCount = 0;
@@ -175,10 +228,20 @@ void run(const ReferenceOptions& o) {
   requireWritableOutputFile("reference", o.output);
   requireWritableOutputFile("reference --checkpoint", o.checkpoint);
 
+  if (!o.windowOf.empty() && o.windowRmax > 0.0f) throw Error("reference: give --window-of or --window-rmax, not both");
+  if ((!o.windowOf.empty() || o.windowRmax > 0.0f) && slice >= 0)
+    throw Error("reference: --window-of / --window-rmax cannot be sliced with --tile (render the window whole)");
+  ReferenceOptions resolved = o;
+  if (!o.windowOf.empty()) resolved.windowRmax = rmaxOfEstimate(o.windowOf);
+  runResolved(resolved, slice, sliceCount);
+}
+
+void runResolved(const ReferenceOptions& o, int slice, int sliceCount) {
   LoadedScene loaded = loadScene(o.scene);
   {
     std::vector<std::string> inputs = sceneInputs(loaded, o.scene);
     if (!o.points.empty()) inputs.push_back(o.points);
+    if (!o.windowOf.empty()) inputs.push_back(o.windowOf);
     // The checkpoint is read and written, but must be none of the other inputs.
     refuseOverwritingInputs("reference", {o.output, o.checkpoint}, inputs);
   }
@@ -233,6 +296,12 @@ void run(const ReferenceOptions& o) {
   const float epsilon =
       gatherOptions.rayEpsilon >= 0.0f ? gatherOptions.rayEpsilon : kAutoRayEpsilonScale * embree.sceneScale();
   params["gather"] = gatherParamsJson(gatherOptions, epsilon);
+  if (o.windowRmax > 0.0f)  // absent otherwise: a full reference's params stay as they were
+    params["window"] = {{"rmax", o.windowRmax},
+                        {"rule",
+                         "texels whose centre is within rmax * RSM width of the shading point's RSM "
+                         "projection (common/estimate/estimator_window.h)"},
+                        {"of", o.windowOf}};
 
   if (!o.points.empty()) {
     const GBuffer none = pointsOnlyGBuffer();
@@ -309,10 +378,9 @@ void run(const ReferenceOptions& o) {
     layers.lightIndex = usedLightIndices(loaded.lightCandidates);
     layers.eDir = eDirPerLight;
   }
-  const Image image = makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr,
-                                         sumLayers(eDirPerLight), header,
-                                         layers.lightIndex.empty() ? nullptr : &layers);
-  writeExr(o.output, image);
+  const Image image = makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr, sumLayers(eDirPerLight),
+                                         header, layers.lightIndex.empty() ? nullptr : &layers);
+  writeExr(o.output, o.windowRmax > 0.0f ? windowImage(image) : image);
   if (!o.quiet)
     std::fprintf(stderr,
                  "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f "
@@ -363,6 +431,15 @@ void registerReference(CLI::App& app, int& exitCode) {
   cmd->add_flag("--per-light-layers", o->perLightLayers,
                 "Several lights: also write each light's channels as light<i>.E_ind etc. (i as --light numbers "
                 "lights); the summed channels are written either way")
+      ->group(g);
+  cmd->add_option("--window-of", o->windowOf,
+                  "Gather only the pixel lights within the r_max of this `rsmref estimate` output (its header's rmax) "
+                  "around each shading point's RSM projection, as the estimator does; writes E_ind_window and "
+                  "E_ind_window_novis (and mask) for `rsmref compare --window`'s error split")
+      ->group(g);
+  cmd->add_option("--window-rmax", o->windowRmax,
+                  "The same window with r_max given (a fraction of the RSM width, as estimate's --rmax)")
+      ->check(CLI::PositiveNumber)
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->callback([o, &exitCode]() {

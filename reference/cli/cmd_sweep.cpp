@@ -136,6 +136,7 @@ struct RunResult {
   double secondsSampling = NAN, secondsPost = NAN, secondsWall = NAN;
   double rmse = NAN, mae = NAN, relMse = NAN, psnr = NAN, ssim = NAN, flipMean = NAN, flipMedian = NAN;
   double leak = NAN, overOcclusion = NAN, recovery = NAN, rmseSampling = NAN, rmseVisibility = NAN;
+  std::vector<std::string> warnings;  // the comparison's (differences between the run and the reference, ...)
 };
 
 // The grid: the parsed --param lists (no name twice) and the number of points.
@@ -274,6 +275,7 @@ void recordMetrics(const analysis::CompareResult& c, const Image& test, RunResul
   r.relMse = c.metrics.relMse;
   r.psnr = c.metrics.psnr;
   r.ssim = c.metrics.ssim;
+  r.warnings = c.warnings;
   if (c.hasFlip) {
     r.flipMean = c.flip.mean;
     r.flipMedian = c.flip.weightedMedian;
@@ -311,7 +313,7 @@ void writeRunReport(const SweepArgs& a, const fs::path& runs, const std::string&
   const fs::path reportDir = runs / name;
   fs::create_directories(reportDir, ec);
   if (ec) throw Error(reportDir.string() + ": cannot create the report folder");
-  analysis::ReportInputs in{r.file, a.reference, "", &test, &ref, &a.options};
+  analysis::ReportInputs in{r.file, a.reference, "", &test, &ref, &a.options, ""};
   nlohmann::json report = analysis::reportJson(c, in);
   report["run"] = {{"label", point.label}, {"command", r.command}, {"seconds", timeOf(r)}};
   analysis::writeReportFiles(reportDir.string(), c, test, ref, report, false);
@@ -350,6 +352,7 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
     throw;
   }
   recordMetrics(c, test, r);
+  for (const auto& w : c.warnings) std::fprintf(stderr, "sweep %zu/%zu: warning: %s\n", index + 1, g.total, w.c_str());
   writeRunReport(a, runs, name, point, std::move(c), test, ref, r, out);
   out.results.push_back(r);
 }
@@ -405,7 +408,7 @@ void writeTables(const SweepArgs& a, const Grid& g, const std::vector<RunResult>
   for (size_t i = 0; i < results.size(); ++i) {
     const auto& r = results[i];
     csv << i;
-    nlohmann::json jr = {{"run", i}, {"file", r.file}, {"command", r.command}};
+    nlohmann::json jr = {{"run", i}, {"file", r.file}, {"command", r.command}, {"warnings", r.warnings}};
     for (size_t k = 0; k < g.params.size(); ++k) {
       csv << "," << r.values[k];
       jr["params"][g.params[k].name] = r.values[k];
@@ -503,6 +506,23 @@ void writeSummaryPage(const SweepArgs& a, const Grid& g, const SweepRuns& runs) 
   intro << "<p>reference <code>" << analysis::htmlEscape(a.reference) << "</code>; " << g.total
         << " runs of <code>rsmref estimate " << analysis::htmlEscape(a.estimateArgs) << "</code>; " << versionString()
         << ". sweep.csv and sweep.json hold every number.</p>";
+  // Each warning once, with the runs it concerns: a reference of another scene or light set concerns them all.
+  std::vector<std::pair<std::string, std::vector<size_t>>> warnings;
+  for (size_t i = 0; i < runs.results.size(); ++i)
+    for (const auto& w : runs.results[i].warnings) {
+      auto it = std::find_if(warnings.begin(), warnings.end(), [&](const auto& e) { return e.first == w; });
+      if (it == warnings.end())
+        warnings.push_back({w, {i}});
+      else
+        it->second.push_back(i);
+    }
+  if (!warnings.empty()) {
+    intro << "<div class=\"warnings\"><b>Warnings</b><ul>";
+    for (const auto& [w, list] : warnings)
+      intro << "<li>" << analysis::htmlEscape(w) << " (" << list.size() << " of " << runs.results.size()
+            << " runs)</li>";
+    intro << "</ul></div>";
+  }
   const std::string html =
       analysis::summaryHtml("rsmref sweep", intro.str(), runs.entries, a.options.mapRange, plots(a, g, runs.results));
   writeTextFileAtomic((fs::path(a.outDir) / "sweep.html").string(), html);
@@ -555,6 +575,9 @@ void registerSweep(CLI::App& app, int& exitCode) {
                   "further `rsmref estimate` arguments for every run, as one string (e.g. \"--resolution "
                   "256x256 --setup s.json\")");
   cmd->add_option("--channels", a->options.channels, "channels compared (as `rsmref compare`)")->capture_default_str();
+  cmd->add_flag("--strict", a->options.strict,
+                "a difference between a run's and the reference's headers (scene, lights, camera, kernel, quantity) "
+                "stops the sweep (exit 3), as `rsmref compare --strict`");
   CLI::Option* maskOption =
       cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
   cmd->add_option("--threshold", a->options.shadowThreshold, "indirect-shadow threshold on V_ind")

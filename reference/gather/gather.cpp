@@ -16,6 +16,7 @@
 #include <tbb/task_arena.h>
 
 #include "common/core/error.h"
+#include "common/estimate/estimator_window.h"
 #include "common/raster/texel_footprint.h"
 #include "reference/gather/ray_ends.h"
 
@@ -64,7 +65,6 @@ std::string shortNumber(float v) {
   return buf;
 }
 
-
 }  // namespace
 
 Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer, const GatherOptions& options)
@@ -91,6 +91,12 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
                 shortNumber(scene.sceneScale()) + ")");
   if (!(options_.nearFieldTexels >= 0.0f && options_.nearFieldTexels <= 1000.0f))
     throw Error("gather: the near field must be 0 to 1000 texel sizes");
+  if (!(options_.windowRmax >= 0.0f && std::isfinite(options_.windowRmax)))
+    throw Error("gather: the window's r_max must be a finite number >= 0");
+  lightClipFromWorld_ = rsm.view.clipFromLight * rsm.view.lightFromWorld;  // as the estimator's (prepareRsm)
+  rsmWidth_ = rsm.width;
+  rsmHeight_ = rsm.height;
+  windowTexels_ = options_.windowRmax * static_cast<float>(rsm.width);  // rmaxTexelsOf (estimator.h)
 
   std::vector<int> vplOfTexel(texels, -1);
   for (size_t i = 0; i < texels; ++i) {
@@ -103,6 +109,7 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
     vplN_.push_back(rsm.nWorld[i]);
     vplFlux_.push_back(flux);
     vplArea_.push_back(rsm.area[i]);
+    vplTexel_.push_back(glm::ivec2(static_cast<int>(i % rsm.width), static_cast<int>(i / rsm.width)));
     addNearField(rsm, i);
   }
   // Texels are seen from the light, pixels from the camera: each end leaves its surfaces to that side.
@@ -150,8 +157,20 @@ uint64_t Gather::tilePairs(int index) const {
   return validPixels * vplP_.size();
 }
 
+std::vector<glm::vec2> Gather::windowCoordinates(const glm::vec3* pWorld, size_t count) const {
+  std::vector<glm::vec2> uv(count, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
+  for (size_t i = 0; i < count; ++i)
+    rsmTexelCoordinates(lightClipFromWorld_, rsmWidth_, rsmHeight_, pWorld[i], uv[i].x, uv[i].y);
+  return uv;
+}
+
 void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const glm::vec3* rayEnd, size_t count,
-                       glm::dvec3* acc, glm::dvec3* accNoVis, GatherCounters& counters) const {
+                       glm::dvec3* acc, glm::dvec3* accNoVis, GatherCounters& counters,
+                       const glm::vec2* windowUv) const {
+  // Outside the window (NaN coordinates: behind the light) a pair adds nothing, like a culled one.
+  auto outsideWindow = [&](size_t i, int tx, int ty) {
+    return windowUv && !estimatorWindowContains(windowUv[i].x, windowUv[i].y, tx, ty, windowTexels_);
+  };
   const VplKernel kernel = options_.kernel;
   const bool visibility = options_.visibility;
   RTCScene rtcScene = scene_.handle();
@@ -234,7 +253,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   auto gatherRefined = [&](const RefinedTexel& rt) {
     for (size_t i = 0; i < count; ++i) {
       const glm::vec3 toCentre = pShade[i] - rt.centre;
-      if (!(glm::dot(toCentre, toCentre) < rt.nearD2)) continue;
+      if (!(glm::dot(toCentre, toCentre) < rt.nearD2) || outsideWindow(i, rt.texelX, rt.texelY)) continue;
       for (uint32_t s = rt.first; s < rt.first + rt.count; ++s) {
         const SubTexelLight& l = refinement_.lights[s];
         float g;
@@ -287,6 +306,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       evaluate(VplKernel{KernelKind::Physical, true, kernel.minDistance});
     else
       evaluate(VplKernel{KernelKind::Physical, false, kernel.minDistance});
+    if (windowUv)
+      for (size_t i = 0; i < count; ++i)
+        if (outsideWindow(i, vplTexel_[v].x, vplTexel_[v].y)) geometry[i] = 0.0f;
     size_t survivors = 0;
     for (size_t i = 0; i < count; ++i) {
       survivorIndex[survivors] = static_cast<uint32_t>(i);
@@ -354,7 +376,19 @@ TileResult Gather::renderTile(int index) const {
   std::vector<glm::dvec3> acc(n, glm::dvec3(0.0)), accNoVis(n, glm::dvec3(0.0));
   TileResult result;
   result.index = index;
-  gatherSet(p.data(), nrm.data(), end.data(), n, acc.data(), accNoVis.data(), result.counters);
+  // The window is around the projection of the G-buffer's point, as the estimator's (not the lifted one).
+  std::vector<glm::vec2> uv;
+  if (options_.windowRmax > 0.0f) {
+    std::vector<glm::vec3> surface(n);
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t local = order[i].second;
+      surface[i] =
+          gbuffer_.pWorld[gbuffer_.index(t.x0 + static_cast<int>(local % tw), t.y0 + static_cast<int>(local / tw))];
+    }
+    uv = windowCoordinates(surface.data(), n);
+  }
+  gatherSet(p.data(), nrm.data(), end.data(), n, acc.data(), accNoVis.data(), result.counters,
+            uv.empty() ? nullptr : uv.data());
   result.eInd.assign(static_cast<size_t>(tw) * th, glm::vec3(0.0f));
   result.eIndNoVis.assign(static_cast<size_t>(tw) * th, glm::vec3(0.0f));
   for (size_t i = 0; i < n; ++i) {
@@ -386,7 +420,10 @@ void Gather::gatherPoints(const std::vector<glm::vec3>& pShade, const std::vecto
   parallelForChunks(chunks, 1, [&](int64_t begin, int64_t endChunk) {
     for (int64_t c = begin; c < endChunk; ++c) {
       const size_t i0 = static_cast<size_t>(c * grain), i1 = std::min(n, i0 + static_cast<size_t>(grain));
-      gatherSet(&shading[i0], &nShade[i0], &end[i0], i1 - i0, &eInd[i0], &eIndNoVis[i0], perChunk[c]);
+      const std::vector<glm::vec2> uv =
+          options_.windowRmax > 0.0f ? windowCoordinates(&pShade[i0], i1 - i0) : std::vector<glm::vec2>();
+      gatherSet(&shading[i0], &nShade[i0], &end[i0], i1 - i0, &eInd[i0], &eIndNoVis[i0], perChunk[c],
+                uv.empty() ? nullptr : uv.data());
     }
   });
   for (const auto& c : perChunk) counters.add(c);

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include <glm/mat4x4.hpp>
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
 #include "common/core/parallel.h"
@@ -61,6 +62,9 @@ struct GatherOptions {
   // Physical kernel: a pixel light closer to a shading point than this many texel sizes (√A_p) is the patch its
   // texel covers (texelPatchGeometryTerm), not a point; 0 = the point form everywhere. Not for the thesis kernel.
   float nearFieldTexels = kDefaultNearFieldTexels;
+  // > 0: only the pixel lights inside the estimator's window of r_max = windowRmax RSM widths around each
+  // shading point's projection (common/estimate/estimator_window.h; `rsmref reference --window-of`). 0: all.
+  float windowRmax = 0.0f;
 };
 
 // Integer counters, summed exactly (they do not depend on the thread count either).
@@ -146,9 +150,13 @@ class Gather {
                     std::vector<glm::dvec3>& eInd, std::vector<glm::dvec3>& eIndNoVis, GatherCounters& counters) const;
 
  private:
-  // Accumulates the sums for count points (positions, normals, ray end points) into acc / accNoVis.
+  // Accumulates the sums for count points (positions, normals, ray end points) into acc / accNoVis. windowUv:
+  // with a window (options().windowRmax > 0), each point's RSM texel coordinates (NaN behind the light).
   void gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const glm::vec3* rayEnd, size_t count,
-                 glm::dvec3* acc, glm::dvec3* accNoVis, GatherCounters& counters) const;
+                 glm::dvec3* acc, glm::dvec3* accNoVis, GatherCounters& counters,
+                 const glm::vec2* windowUv = nullptr) const;
+  // The RSM texel coordinates of each point for the window (estimator_window.h), NaN where it has none.
+  std::vector<glm::vec2> windowCoordinates(const glm::vec3* pWorld, size_t count) const;
 
   // Appends texel's near-field patch (or none) for the VPL just added.
   void addNearField(const Rsm& rsm, size_t texel);
@@ -173,6 +181,11 @@ class Gather {
   std::vector<int> refinedOfVpl_;
   std::vector<int> refinedWithoutVpl_;
   ViewerSide cameraSide_;  // which side of a surface the G-buffer's pixels are seen from
+  // The estimator's window (options_.windowRmax > 0): the RSM's projection, R in texels, each VPL's texel.
+  glm::mat4 lightClipFromWorld_{1.0f};
+  int rsmWidth_ = 0, rsmHeight_ = 0;
+  float windowTexels_ = 0.0f;
+  std::vector<glm::ivec2> vplTexel_;
 };
 
 // A 1×1 G-buffer without a surface: what a gather that only evaluates points (gatherPoints) is built over.

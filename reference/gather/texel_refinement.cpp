@@ -298,6 +298,8 @@ TexelRefinement refineDiscontinuities(const EmbreeScene& embree, const Rsm& rsm,
       rt.first = static_cast<uint32_t>(out.lights.size());
       const size_t i = rsm.index(x, y);
       rt.vpl = vplOfTexel[i];
+      rt.texelX = x;
+      rt.texelY = y;
       glm::vec3 centroid(0.0f);
       float subArea = 0.0f;
       auto addLight = [&](SubTexelLight l) {

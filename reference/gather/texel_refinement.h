@@ -47,6 +47,7 @@ struct RefinedTexel {
   float nearD2 = 0.0f;            // squared near-field radius
   uint32_t first = 0, count = 0;  // its sub-texel lights
   int vpl = -1;                   // the texel's own pixel light in the gather's list, or -1 (the centre missed)
+  int texelX = 0, texelY = 0;     // the texel (for the estimator's window)
 };
 
 struct TexelRefinement {
