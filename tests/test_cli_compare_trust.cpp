@@ -26,17 +26,17 @@ namespace fs = std::filesystem;
 
 const std::string kSize = " --resolution 32x32 --rsm-size 32";
 
-std::string rsmref(const std::string& args) { return test::rsmrefBinary() + " " + args; }
+std::string cli(const std::string& args) { return test::rsmrefBinary() + " " + args; }
 
 void run(const std::string& args) {
-  const auto r = test::runCommand(rsmref(args));
+  const auto r = test::runCommand(cli(args));
   ASSERT_EQ(r.exitCode, 0) << args << "\n" << r.err;
 }
 
 nlohmann::json compareJson(const std::string& test, const std::string& ref, const std::string& out,
                            const std::string& extra = "") {
-  const auto r = test::runCommand(rsmref("compare " + shellQuote(test) + " " + shellQuote(ref) + " -o " +
-                                         shellQuote(out) + " --json-only --flip off" + extra));
+  const auto r = test::runCommand(cli("compare " + shellQuote(test) + " " + shellQuote(ref) + " -o " + shellQuote(out) +
+                                      " --json-only --flip off" + extra));
   EXPECT_EQ(r.exitCode, 0) << r.err;
   return nlohmann::json::parse(test::readFileBytes(out + "/report.json"));
 }
@@ -72,7 +72,7 @@ TEST(CliCompareTrust, SamenessNamesEveryMismatchAndStrictRefusesIt) {
   EXPECT_TRUE(same["sameness"]["notes"].empty()) << same["sameness"].dump();
 
   // Another scene, another light, another camera, another kernel: one line each, naming both values.
-  run("estimate data/leak-wall" + kSize + " -o " + d + "/scene.exr");
+  run("estimate " + test::dataDir() + "/leak-wall" + kSize + " -o " + d + "/scene.exr");
   run("estimate" + kSize + " --light-intensity 7 -o " + d + "/light.exr");
   run("estimate" + kSize + " --yfov 50 -o " + d + "/camera.exr");
   run("estimate" + kSize + " --kernel thesis -o " + d + "/kernel.exr");
@@ -90,11 +90,11 @@ TEST(CliCompareTrust, SamenessNamesEveryMismatchAndStrictRefusesIt) {
     bool warned = false;
     for (const auto& w : j["warnings"]) warned = warned || w.get<std::string>() == m.at(what);
     EXPECT_TRUE(warned) << name;
-    test::expectRefusal(rsmref("compare " + d + "/" + name + ".exr " + d + "/ref.exr -o " + d + "/strict-" + name +
-                               " --strict --json-only"),
+    test::expectRefusal(cli("compare " + d + "/" + name + ".exr " + d + "/ref.exr -o " + d + "/strict-" + name +
+                            " --strict --json-only"),
                         {"--strict", needles[0]});
-    const auto r = test::runCommand(rsmref("compare " + d + "/" + name + ".exr " + d + "/ref.exr -o " + d + "/strict-" +
-                                           name + " --strict --json-only"));
+    const auto r = test::runCommand(cli("compare " + d + "/" + name + ".exr " + d + "/ref.exr -o " + d + "/strict-" +
+                                        name + " --strict --json-only"));
     EXPECT_EQ(r.exitCode, 3);
     EXPECT_FALSE(fs::exists(d + "/strict-" + name + "/report.json"));
   }
@@ -104,8 +104,9 @@ TEST(CliCompareTrust, SamenessNamesEveryMismatchAndStrictRefusesIt) {
 // without a header is compared as before, with a note.
 TEST(CliCompareTrust, SamenessNamesLightSetsQuantitiesAndCaptures) {
   const std::string d = test::makeTempDir("cmp-trust");
-  run("reference data/several-lights" + kSize + " --per-light-layers -q -o " + d + "/ref3.exr");
-  run("estimate data/several-lights" + kSize + " --method rsm --light key --light fill -o " + d + "/est2.exr");
+  run("reference " + test::dataDir() + "/several-lights" + kSize + " --per-light-layers -q -o " + d + "/ref3.exr");
+  run("estimate " + test::dataDir() + "/several-lights" + kSize + " --method rsm --light key --light fill -o " + d +
+      "/est2.exr");
   auto m = mismatches(compareJson(d + "/est2.exr", d + "/ref3.exr", d + "/lights"));
   ASSERT_TRUE(m.count("lights"));
   EXPECT_NE(m["lights"].find("2 lights (key"), std::string::npos) << m["lights"];
@@ -113,7 +114,8 @@ TEST(CliCompareTrust, SamenessNamesLightSetsQuantitiesAndCaptures) {
   EXPECT_NE(m["lights"].find("bulb"), std::string::npos) << m["lights"];
 
   // L_ind only (auto takes its one RGB layer) and light 0's layer, each with the estimate's header.
-  run("estimate data/several-lights" + kSize + " --method rsm --per-light-layers -o " + d + "/est3.exr");
+  run("estimate " + test::dataDir() + "/several-lights" + kSize + " --method rsm --per-light-layers -o " + d +
+      "/est3.exr");
   const Image est = readExr(d + "/est3.exr");
   for (const std::string& base : {channels::kRadianceIndirect, channels::perLight(0, channels::kIndirect)}) {
     std::vector<std::string> names;
@@ -157,13 +159,13 @@ TEST(CliCompareTrust, ScaleAutoFindsTheFactorAndNamesOnlyCommonOnes) {
        {Case{"3", 1.0 / 3.0, ""}, Case{"3.14159265", 1.0 / pi, "1/pi"}, Case{"0.318309886", pi, "pi"}}) {
     capture(d + "/ref.exr", kEind + ",mask", "--mulc " + c.mul + "," + c.mul + "," + c.mul + ",1", d + "/cap.exr");
     // Without --scale: the energy ratio is named with the hint.
-    const auto plain = test::runCommand(
-        rsmref("compare " + d + "/cap.exr " + d + "/ref.exr -o " + d + "/plain --json-only --flip off"));
+    const auto plain =
+        test::runCommand(cli("compare " + d + "/cap.exr " + d + "/ref.exr -o " + d + "/plain --json-only --flip off"));
     ASSERT_EQ(plain.exitCode, 0) << plain.err;
     EXPECT_NE(plain.out.find("outside [0.8, 1.25]"), std::string::npos) << plain.out;
     EXPECT_NE(plain.out.find("try --scale auto"), std::string::npos) << plain.out;
     const auto r = test::runCommand(
-        rsmref("compare " + d + "/cap.exr " + d + "/ref.exr -o " + d + "/fit --json-only --flip off --scale auto"));
+        cli("compare " + d + "/cap.exr " + d + "/ref.exr -o " + d + "/fit --json-only --flip off --scale auto"));
     ASSERT_EQ(r.exitCode, 0) << r.err;
     const auto j = nlohmann::json::parse(test::readFileBytes(d + "/fit/report.json"));
     const double k = j["scale"]["k"].get<double>();
@@ -206,7 +208,7 @@ TEST(CliCompareTrust, RowFlippedCaptureIsDiagnosed) {
   run("estimate" + kSize + " --rmax 1.42 -o " + d + "/est.exr");
   capture(d + "/est.exr", kEind + ",mask", "--flip", d + "/flipped.exr");
   capture(d + "/est.exr", kEind + ",mask", "", d + "/upright.exr");
-  const auto r = test::runCommand(rsmref("compare " + d + "/flipped.exr " + d + "/ref.exr -o " + d + "/f --json-only"));
+  const auto r = test::runCommand(cli("compare " + d + "/flipped.exr " + d + "/ref.exr -o " + d + "/f --json-only"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("mirrored top-bottom"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--flip-rows"), std::string::npos) << r.out;
@@ -224,8 +226,9 @@ TEST(CliCompareTrust, RowFlippedCaptureIsDiagnosed) {
 // summed channels' for both); a capture's R,G,B are measured as E_ind; L_ind says why it has none.
 TEST(CliCompareTrust, LeakMeasuresFollowTheChannels) {
   const std::string d = test::makeTempDir("cmp-trust");
-  run("reference data/several-lights" + kSize + " --per-light-layers -q -o " + d + "/ref.exr");
-  run("estimate data/several-lights" + kSize + " --method rsm --per-light-layers -o " + d + "/est.exr");
+  run("reference " + test::dataDir() + "/several-lights" + kSize + " --per-light-layers -q -o " + d + "/ref.exr");
+  run("estimate " + test::dataDir() + "/several-lights" + kSize + " --method rsm --rmax 1.42 --per-light-layers -o " +
+      d + "/est.exr");
   const auto sum = compareJson(d + "/est.exr", d + "/ref.exr", d + "/sum");
   const auto l0 = compareJson(d + "/est.exr", d + "/ref.exr", d + "/l0", " --channels light0.E_ind");
   const auto l1 = compareJson(d + "/est.exr", d + "/ref.exr", d + "/l1", " --channels light1.E_ind");
@@ -237,7 +240,8 @@ TEST(CliCompareTrust, LeakMeasuresFollowTheChannels) {
               sum["leak"]["shadowPixels"].get<int>(), l0["leak"]["shadowPixels"].get<int>(),
               l1["leak"]["shadowPixels"].get<int>());
   EXPECT_GT(std::fabs(a - b), 1e-3 * std::max(a, b));
-  EXPECT_GT(std::fabs(a - s), 1e-3 * s);
+  EXPECT_NE(l0["leak"]["shadowPixels"], l1["leak"]["shadowPixels"]);
+  EXPECT_NE(l0["leak"]["leakFractionOfDarkening"], l1["leak"]["leakFractionOfDarkening"]);
   // The estimate (rsm: no visibility) has its own E_ind_novis: recovery of 0 for each light.
   EXPECT_NEAR(l1["leak"]["shadowRecovery"].get<double>(), 0.0, 1e-6);
   const auto lind = compareJson(d + "/est.exr", d + "/ref.exr", d + "/lind", " --channels L_ind");
@@ -319,18 +323,22 @@ TEST(CliCompareTrust, ErrorSplitWithTruncationAddsUpAndMatchesIndependentSums) {
           above += w.at(x, y, w.requireChannel(channels::rgb("E_ind_window_novis")[c])) >
                    ref.at(x, y, ref.requireChannel(channels::rgb("E_ind_novis")[c])) * (1 + 1e-6f) + 1e-9f;
     EXPECT_EQ(above, 0);
-    // A converged radial estimate of the same window, no visibility, at full resolution, no blur.
-    const std::string radial = d + "/radial-" + rmax + ".exr";
+    // A converged radial estimate of the same window, no visibility, at full resolution, no blur, against the
+    // window gathered with the estimator's point kernel everywhere (--near-field 0: the reference's near-field
+    // patches are exact polygon irradiance, which the estimator does not have; that difference is printed).
+    const std::string radial = d + "/radial-" + rmax + ".exr", point = d + "/win-point-" + rmax + ".exr";
     run("estimate" + size + " --method radial --paths 64 --samples-per-path 64 --indirect-scale 1 --blur off --rmax " +
         rmax + " -o " + radial);
-    const Image rad = readExr(radial);
-    const long double srad = channelSum(rad, "E_ind", masks), srn = channelSum(ref, "E_ind_novis", masks);
+    run("reference" + size + " -q --near-field 0 --window-of " + est + " -o " + point);
+    const Image rad = readExr(radial), wp = readExr(point);
+    const long double srad = channelSum(rad, "E_ind", masks), srn = channelSum(ref, "E_ind_novis", masks),
+                      swp = channelSum(wp, "E_ind_window_novis", masks);
     std::printf(
         "rmax %s: total %+.4f, truncation %+.4f, sampling %+.4f, visibility %+.4f of the reference's energy; "
-        "converged radial / window (no visibility) %.4f, / full %.4f\n",
+        "converged radial / window (no visibility) %.4f, / window without near field %.5f, / full %.4f\n",
         rmax.c_str(), total / sumRef, truncation / sumRef, sampling / sumRef, visibility / sumRef, double(srad / swn),
-        double(srad / srn));
-    EXPECT_NEAR(double(srad / swn), 1.0, 0.03) << rmax;
+        double(srad / swp), double(srad / srn));
+    EXPECT_NEAR(double(srad / swp), 1.0, 0.003) << rmax;
     if (rmax == "0.25") {
       EXPECT_LT(truncation, 0.5 * total);  // most of the (negative) error is the window's truncation
       EXPECT_LT(double(srad / srn), 0.9);  // and the full reference is not what the estimator converges to

@@ -101,7 +101,8 @@ std::string lightsText(const json& list) {
 
 std::string cameraText(const json& c) {
   std::string s = "eye " + vecText(c.value("eye", json())) + ", target " + vecText(c.value("target", json()));
-  if (c.contains("yfov")) s += ", yfov " + numberText(c["yfov"]);
+  if (c.contains("yfov") && c["yfov"].is_number())
+    s += ", yfov " + numberText(c["yfov"].get<double>() * 180.0 / 3.14159265358979323846) + " deg";
   if (c.contains("width") && c.contains("height")) s += ", " + numberText(c["width"]) + "x" + numberText(c["height"]);
   return s;
 }
@@ -184,11 +185,9 @@ SamenessCheck checkSameInputs(const Image& test, const ChannelSet& testSet, cons
     out.notes.push_back("quantity: the test's channels do not name one; its colour is taken as the reference's " + qr);
   const bool th = hasRsmrefHeader(test), rh = hasRsmrefHeader(ref);
   if (!th || !rh) {
-    out.notes.push_back(std::string(!th && !rh ? "neither image has"
-                                    : !th      ? "the test has"
-                                               : "the reference has") +
-                        (!th && !rh ? "" : " no") +
-                        " an rsmref header (a capture?): the scene, lights, camera and kernel are not checked");
+    const char* who = !th && !rh ? "neither image has an" : !th ? "the test has no" : "the reference has no";
+    out.notes.push_back(std::string(who) +
+                        " rsmref header (a capture?): the scene, lights, camera and kernel are not checked");
     return out;
   }
   const json pt = paramsOf(test), pr = paramsOf(ref);
