@@ -351,3 +351,13 @@ TEST(CliCompareTrust, ErrorSplitWithTruncationAddsUpAndMatchesIndependentSums) {
   const auto other = compareJson(d + "/est-0.25.exr", d + "/ref.exr", d + "/other", " --window " + d + "/win-1.42.exr");
   EXPECT_TRUE(mismatches(other).count("window")) << other["sameness"].dump();
 }
+
+// A window leaves many tiles with one partly filled packet of rays; Embree (Debian's, with its assertions) once
+// aborted on the garbage in its unused lanes (the 128² Cornell box at the default rmax).
+TEST(CliCompareTrust, WindowReferenceWithPartlyFilledPackets) {
+  const std::string d = test::makeTempDir("cmp-trust");
+  run("reference --resolution 128x128 --rsm-size 128 --window-rmax 0.25 -q -o " + d + "/win.exr");
+  const Image w = readExr(d + "/win.exr");
+  EXPECT_GE(w.channelIndex("E_ind_window.R"), 0);
+  EXPECT_LT(w.channelIndex("E_ind.R"), 0);  // nothing in it passes for the full reference
+}

@@ -179,7 +179,12 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
 
   RayPacket packet;
+  // Lanes a packet never fills are invalid but must still hold numbers: Debian's Embree asserts on garbage there
+  // (seen when a tile's only packet is partly filled, which the estimator's window makes common).
   for (int k = 0; k < kPacket; ++k) {
+    packet.rays.org_x[k] = packet.rays.org_y[k] = packet.rays.org_z[k] = 0.0f;
+    packet.rays.dir_x[k] = packet.rays.dir_y[k] = packet.rays.dir_z[k] = 0.0f;
+    packet.rays.tfar[k] = 0.0f;
     packet.rays.tnear[k] = 0.0f;
     packet.rays.time[k] = 0.0f;
     packet.rays.mask[k] = 0xFFFFFFFFu;
