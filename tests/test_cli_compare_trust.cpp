@@ -361,3 +361,25 @@ TEST(CliCompareTrust, WindowReferenceWithPartlyFilledPackets) {
   EXPECT_GE(w.channelIndex("E_ind_window.R"), 0);
   EXPECT_LT(w.channelIndex("E_ind.R"), 0);  // nothing in it passes for the full reference
 }
+
+// sweep checks every run against the reference as compare does: the warning in sweep.json, once on sweep.html
+// with the runs it concerns, and --strict stops the sweep (exit 3).
+TEST(CliCompareTrust, SweepNamesRunsOfOtherInputsAndStrictStopsIt) {
+  const std::string d = test::makeTempDir("cmp-trust");
+  run("reference " + test::dataDir() + "/leak-wall" + kSize + " -q -o " + d + "/ref.exr");
+  const std::string sweep = "sweep --reference " + d + "/ref.exr --param method=rsm,mlb --estimate-args '" + kSize +
+                            "' --flip off -o " + d + "/sweep";
+  run(sweep);
+  const auto j = nlohmann::json::parse(test::readFileBytes(d + "/sweep/sweep.json"));
+  for (const auto& r : j["runs"]) {
+    bool scene = false;
+    for (const auto& w : r["warnings"]) scene = scene || w.get<std::string>().rfind("scene: ", 0) == 0;
+    EXPECT_TRUE(scene) << r["warnings"].dump();
+  }
+  const std::string html = test::readFileBytes(d + "/sweep/sweep.html");
+  EXPECT_NE(html.find("class=\"warnings\""), std::string::npos);
+  EXPECT_NE(html.find("(2 of 2 runs)"), std::string::npos);
+  const auto r = test::runCommand(cli(sweep + "-strict --strict"));
+  EXPECT_EQ(r.exitCode, 3) << r.err;
+  EXPECT_NE(r.err.find("scene: "), std::string::npos) << r.err;
+}

@@ -275,7 +275,11 @@ void recordMetrics(const analysis::CompareResult& c, const Image& test, RunResul
   r.relMse = c.metrics.relMse;
   r.psnr = c.metrics.psnr;
   r.ssim = c.metrics.ssim;
-  r.warnings = c.warnings;
+  // The run's file as "the run", so that a warning every run shares (a reference of another scene) reads the same.
+  for (std::string w : c.warnings) {
+    for (size_t at; (at = w.find(r.file)) != std::string::npos;) w.replace(at, r.file.size(), "the run");
+    r.warnings.push_back(w);
+  }
   if (c.hasFlip) {
     r.flipMean = c.flip.mean;
     r.flipMedian = c.flip.weightedMedian;
