@@ -202,11 +202,13 @@ FactorMatch nearestCommonFactor(double k) {
 }
 
 std::string scaleAdvice(double k) {
-  char buf[320];
+  char buf[512];
   const FactorMatch m = nearestCommonFactor(k);
   if (m.within())
-    std::snprintf(buf, sizeof buf, "K = %.5g (1/K = %.5g) is %s within %.2g %%: %s", k, 1.0 / k, m.factor->name.c_str(),
-                  100.0 * m.off, m.factor->cause.c_str());
+    std::snprintf(buf, sizeof buf,
+                  "K = %.5g (1/K = %.5g) is %s within %.2g %%: %s (K also holds the test's own "
+                  "energy error)",
+                  k, 1.0 / k, m.factor->name.c_str(), 100.0 * m.off, m.factor->cause.c_str());
   else
     std::snprintf(buf, sizeof buf, "K = %.5g (1/K = %.5g) is no common factor within %.0f %% (nearest %s, %.2g %% off)",
                   k, 1.0 / k, 100.0 * kCommonFactorTolerance, m.factor ? m.factor->name.c_str() : "none",

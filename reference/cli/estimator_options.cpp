@@ -16,7 +16,10 @@ void addSamplingOptions(CLI::App& cmd, EstimateOptions& e, const std::string& g)
   cmd.add_option("--slots", e.slots, "Micro linear buffer slots M (thesis 4.4: 5)")->default_val(5)->group(g);
   cmd.add_option("--rmax", e.rmax,
                  "Sampling radius r_max as a fraction of the RSM width (0.25 = 128 texels of "
-                 "512; ≥ 1.42 covers the whole RSM)")
+                 "512; ≥ 1.42 covers the whole RSM). Light from beyond it is lost: on the bundled Cornell box "
+                 "(128², RSM 128²) 0.25 gathers 37 % of the reference's indirect energy, 60 points of the 63 "
+                 "missing being this truncation; 1.42 gathers 104 %. `rsmref reference --window-of` and "
+                 "`compare --window` measure it (docs/compare.md)")
       ->default_val(0.25f)
       ->group(g);
   cmd.add_option("--seed", e.seed, "Seed of the per-pixel hash (docs/port-contract.md §1)")->default_val(0u)->group(g);
