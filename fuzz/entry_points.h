@@ -141,7 +141,7 @@ inline Outcome readComparisonBytes(const uint8_t* data, size_t size) {
       if (hi > 0 && std::log2(hi / lo) > 16) options.flip = analysis::FlipMode::Off;
       try {
         const analysis::CompareResult r = analysis::runComparison(image, path, image, path, nullptr, options);
-        analysis::ReportInputs in{path, path, "", &image, &image, &options};
+        analysis::ReportInputs in{path, path, "", &image, &image, &options, ""};
         analysis::reportHtml(analysis::reportJson(r, in), {}, analysis::reportPlanes(r, image, image));
       } catch (const Error&) {
       }

@@ -1,8 +1,9 @@
 // compare's handling of images rsmref did not write (docs/compare.md): channel sets (auto, colour triplets from
-// plain R,G,B names), the input transfer function, the least-squares scale.
+// plain R,G,B names), the input transfer function, the fitted scale and the common factors.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "common/analysis/compare.h"
 #include "common/core/color.h"
@@ -118,8 +119,9 @@ TEST(InputTransfer, AutoFlipIsLdrOnlyWhenBothInputsAreDisplayReferred) {
   EXPECT_THROW(parseInputTransfer("gamma"), Error);
 }
 
-// The fitted K minimises Σ (K t − r)²: the derivative Σ t (K t − r) vanishes at K and the sum grows on either side.
-TEST(InputScale, LeastSquaresScaleMinimisesTheSquaredError) {
+// The fitted K = Σ r / Σ t makes the energies equal; the least-squares K beside it minimises Σ (K t − r)²: the
+// derivative Σ t (K t − r) vanishes there and the sum grows on either side.
+TEST(InputScale, RatioOfSumsAndLeastSquaresScale) {
   const int W = 8, H = 6;
   Image ref(W, H, {"R", "G", "B"}), test(W, H, {"R", "G", "B"});
   for (int y = 0; y < H; ++y)
@@ -131,22 +133,27 @@ TEST(InputScale, LeastSquaresScaleMinimisesTheSquaredError) {
   std::vector<uint8_t> valid(W * H, 1);
   valid[5] = 0;
   const ChannelSet set = resolveChannels(ref, "R,G,B");
-  const double k = fitTestScale(test, set, ref, set, valid);
+  const ScaleFit fit = fitTestScale(test, set, ref, set, valid);
+  const double k = fit.leastSquares;
   auto sse = [&](double kk) {
-    double s = 0, d = 0;
+    double s = 0, d = 0, energy = 0;
     for (int p = 0; p < W * H; ++p)
       for (int c = 0; c < 3; ++c) {
         if (!valid[p]) continue;
         const double t = test.pixels[3 * p + c], r = ref.pixels[3 * p + c];
         s += (kk * t - r) * (kk * t - r);
         d += t * (kk * t - r);
+        energy += kk * t - r;
       }
-    return std::pair{s, d};
+    return std::tuple{s, d, energy};
   };
+  EXPECT_NEAR(std::get<2>(sse(fit.k)), 0.0, 1e-9);  // Σ K t = Σ r
+  EXPECT_NEAR(fit.k, 1.0 / 3.0, 2e-3);
+  EXPECT_NE(fit.k, fit.leastSquares);
   EXPECT_NEAR(k, 1.0 / 3.0, 2e-3);
-  EXPECT_NEAR(sse(k).second, 0.0, 1e-9);
-  EXPECT_LT(sse(k).first, sse(k * 1.001).first);
-  EXPECT_LT(sse(k).first, sse(k * 0.999).first);
+  EXPECT_NEAR(std::get<1>(sse(k)), 0.0, 1e-9);
+  EXPECT_LT(std::get<0>(sse(k)), std::get<0>(sse(k * 1.001)));
+  EXPECT_LT(std::get<0>(sse(k)), std::get<0>(sse(k * 0.999)));
 
   // An exact multiple: K = 1/2, every error 0 after scaling, and the metrics before scaling are the test's own.
   Image twice = ref;
@@ -167,6 +174,15 @@ TEST(InputScale, LeastSquaresScaleMinimisesTheSquaredError) {
   // A black test has no scale.
   Image black(W, H, {"R", "G", "B"});
   EXPECT_THROW(fitTestScale(black, set, ref, set, valid), Error);
+  // The common factors: the nearest in log scale, named within 2 % only.
+  const double pi = 3.14159265358979323846;
+  EXPECT_EQ(nearestCommonFactor(1.0 / pi * 1.01).factor->name, "1/pi");
+  EXPECT_TRUE(nearestCommonFactor(1.0 / pi * 1.01).within());
+  EXPECT_NEAR(nearestCommonFactor(1.0 / pi * 1.01).off, 0.01, 1e-12);
+  EXPECT_FALSE(nearestCommonFactor(1.0 / 3.0).within());  // 4.7 % from 1/π
+  EXPECT_EQ(nearestCommonFactor(4.0 * pi).factor->name, "4pi");
+  EXPECT_EQ(nearestCommonFactor(1e-3 * 1.015).factor->name, "1e-3");
+  EXPECT_EQ(nearestCommonFactor(0.99).factor->name, "1");
   CompareOptions bad;
   EXPECT_THROW(parseScale("-2", bad), Error);
   EXPECT_THROW(parseScale("x", bad), Error);
