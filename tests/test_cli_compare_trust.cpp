@@ -100,6 +100,23 @@ TEST(CliCompareTrust, SamenessNamesEveryMismatchAndStrictRefusesIt) {
   }
 }
 
+// The page shows the mismatches at its top and the error split (or why it is unavailable).
+TEST(CliCompareTrust, ReportPageShowsWarningsAndTheSplit) {
+  const std::string d = test::makeTempDir("cmp-trust");
+  run("reference" + kSize + " -q -o " + d + "/ref.exr");
+  run("estimate" + kSize + " --kernel thesis -o " + d + "/kernel.exr");
+  run("compare " + d + "/kernel.exr " + d + "/ref.exr -o " + d + "/page");
+  const std::string html = test::readFileBytes(d + "/page/report.html");
+  const size_t warnings = html.find("id=\"warnings\""), viewer = html.find("Images and error maps");
+  ASSERT_NE(warnings, std::string::npos);
+  EXPECT_LT(warnings, viewer);  // above the pictures
+  EXPECT_NE(html.find("kernel: ", warnings), std::string::npos);
+  EXPECT_NE(html.find("id=\"error-split\">Unavailable: no reference over the estimator's window"), std::string::npos);
+  run("reference" + kSize + " -q --window-of " + d + "/kernel.exr --kernel thesis -o " + d + "/win.exr");
+  run("compare " + d + "/kernel.exr " + d + "/ref.exr --window " + d + "/win.exr -o " + d + "/page2");
+  EXPECT_NE(test::readFileBytes(d + "/page2/report.html").find("<table id=\"error-split\">"), std::string::npos);
+}
+
 // A 2-light estimate against a 3-light reference; an L_ind file and a light's layer against E_ind; a capture
 // without a header is compared as before, with a note.
 TEST(CliCompareTrust, SamenessNamesLightSetsQuantitiesAndCaptures) {
