@@ -107,7 +107,11 @@ TEST(CliLightsEstimate, TwoSpotsAreTheSumOfTheSingleLightEstimates) {
   EXPECT_EQ(params["lights"][1]["name"], "fill");
   EXPECT_FALSE(both.matrices.count(channels::kAttrLightFromWorld)) << "several RSMs: no single light matrix";
   EXPECT_TRUE(key.matrices.count(channels::kAttrLightFromWorld));
-  EXPECT_FALSE(json::parse(key.strings.at(channels::kAttrParams)).contains("light")) << "one light: as before";
+  // One light: "light" as the reference writes it (issue 29: compare's sameness check reads it), no "lights".
+  const json one = json::parse(key.strings.at(channels::kAttrParams));
+  ASSERT_TRUE(one.contains("light"));
+  EXPECT_FALSE(one.contains("lights"));
+  EXPECT_EQ(one["light"]["type"], "spot");
 }
 
 // (b) The radial pattern has no cube version: radial and mlb refuse the point light 'bulb' in one line naming it

@@ -90,6 +90,13 @@ float rmaxOfEstimate(const std::string& path) {
   return rmax;
 }
 
+// --window-of FILE: its estimate's rmax becomes the window's (before anything is rendered).
+void resolveWindow(ReferenceOptions& o) {
+  if (o.windowOf.empty()) return;
+  if (o.windowRmax > 0.0f) throw Error("reference: give --window-of or --window-rmax, not both");
+  o.windowRmax = rmaxOfEstimate(o.windowOf);
+}
+
 // The reference over the estimator's window under the window's names (E_ind → E_ind_window, E_ind_novis →
 // E_ind_window_novis, a light's layers likewise) with the mask: nothing in it may pass for the full reference.
 Image windowImage(const Image& full) {
@@ -217,8 +224,6 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
   if (p.empty()) throw InputError(path, "holds no points");
 }
 
-void runResolved(const ReferenceOptions& o, int slice, int sliceCount);
-
 void run(const ReferenceOptions& o) {
   if (o.output.empty() && o.points.empty()) throw Error("reference: -o FILE.exr is required (or --points FILE)");
   int slice = -1, sliceCount = 0;
@@ -227,16 +232,9 @@ void run(const ReferenceOptions& o) {
     throw Error("reference: --checkpoint and -o name the same file");
   requireWritableOutputFile("reference", o.output);
   requireWritableOutputFile("reference --checkpoint", o.checkpoint);
-
-  if (!o.windowOf.empty() && o.windowRmax > 0.0f) throw Error("reference: give --window-of or --window-rmax, not both");
-  if ((!o.windowOf.empty() || o.windowRmax > 0.0f) && slice >= 0)
+  if (o.windowRmax > 0.0f && slice >= 0)
     throw Error("reference: --window-of / --window-rmax cannot be sliced with --tile (render the window whole)");
-  ReferenceOptions resolved = o;
-  if (!o.windowOf.empty()) resolved.windowRmax = rmaxOfEstimate(o.windowOf);
-  runResolved(resolved, slice, sliceCount);
-}
 
-void runResolved(const ReferenceOptions& o, int slice, int sliceCount) {
   LoadedScene loaded = loadScene(o.scene);
   {
     std::vector<std::string> inputs = sceneInputs(loaded, o.scene);
@@ -443,6 +441,7 @@ void registerReference(CLI::App& app, int& exitCode) {
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->callback([o, &exitCode]() {
+    resolveWindow(*o);
     run(*o);
     exitCode = 0;
   });
