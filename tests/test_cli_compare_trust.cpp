@@ -400,3 +400,23 @@ TEST(CliCompareTrust, SweepNamesRunsOfOtherInputsAndStrictStopsIt) {
   EXPECT_EQ(r.exitCode, 3) << r.err;
   EXPECT_NE(r.err.find("scene: "), std::string::npos) << r.err;
 }
+
+// The window's options refuse what they cannot do, in one line each, before any rendering.
+TEST(CliCompareTrust, WindowOptionsRefuseWhatTheyCannotDo) {
+  const std::string d = test::makeTempDir("cmp-trust");
+  run("reference" + kSize + " -q -o " + d + "/ref.exr");
+  run("estimate" + kSize + " -o " + d + "/est.exr");
+  test::expectRefusal(cli("reference" + kSize + " --window-of " + d + "/est.exr --window-rmax 0.3 -o " + d + "/w.exr"),
+                      {"not both"});
+  test::expectRefusal(cli("reference" + kSize + " --window-rmax 0.3 --tile 0/2 -o " + d + "/w.exr"), {"--tile"});
+  test::expectRefusal(cli("reference" + kSize + " --window-of " + d + "/ref.exr -o " + d + "/w.exr"),
+                      {"ref.exr", "no rmax", "--window-rmax"});
+  test::expectRefusal(cli("reference" + kSize + " --window-of " + d + "/est.exr -o " + d + "/est.exr"), {"est.exr"});
+  EXPECT_FALSE(fs::exists(d + "/w.exr"));
+  // A window of another size than the reference is a mismatch (exit 3).
+  run("reference --resolution 16x16 --rsm-size 32 -q --window-rmax 0.25 -o " + d + "/small.exr");
+  const auto r = test::runCommand(
+      cli("compare " + d + "/est.exr " + d + "/ref.exr --window " + d + "/small.exr -o " + d + "/c --json-only"));
+  EXPECT_EQ(r.exitCode, 3) << r.err;
+  EXPECT_NE(r.err.find("differ in size"), std::string::npos) << r.err;
+}
