@@ -61,6 +61,42 @@ bool collectNearby(RTCPointQueryFunctionArguments* args) {
   return false;  // the radius stays: every triangle within it is wanted
 }
 
+// Whether the triangle (a, b, c) lies wholly behind x's tangent plane (normal n), to within clearance: the
+// other face of a convex edge (a box's top seen from its front face). Every segment the gather casts from x
+// runs in front of that plane (its end is lifted by ε along n, and a pixel light behind it has cos θ_x ≤ 0
+// and is culled), so no segment can reach the triangle and nothing it emits reaches x: the viewer's side of
+// it means nothing. Moving x to it carried x across the edge, next to the other face's near-field patches,
+// whose footprints overhang the edge (issue 30: E_ind 6.6 W/m² where its neighbours had 1); x is moved to
+// its own face's side instead (ownFaceSideOf).
+bool behindTangentPlane(const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& a, const glm::dvec3& b,
+                        const glm::dvec3& c, double clearance) {
+  return std::max({glm::dot(n, a - x), glm::dot(n, b - x), glm::dot(n, c - x)}) <= clearance;
+}
+
+// The other face T (plane normal m through a) of a convex edge at x: +1 or −1, the side of T's plane that x's own
+// face lies on (its triangles among nearby: parallel to x's surface, through x), 0 where that is not clear. x
+// belongs there: a point rounded a few µm past the edge (a pixel centre on the edge) would otherwise see T's
+// near-field patches, whose footprints overhang the edge, from a hair's breadth (issue 30). Each triangle of
+// x's face gives the corner farthest from T's plane; they must agree.
+double ownFaceSideOf(const Scene& scene, const std::vector<uint32_t>& nearby, const glm::dvec3& x, const glm::dvec3& n,
+                     const glm::dvec3& m, const glm::dvec3& a, double clearance) {
+  double lowest = 0.0, highest = 0.0;
+  for (uint32_t t : nearby) {
+    const glm::dvec3 ta = vertexOf(scene, t, 0), tb = vertexOf(scene, t, 1), tc = vertexOf(scene, t, 2);
+    const glm::dvec3 cr = glm::cross(tb - ta, tc - ta);
+    const double len = glm::length(cr);
+    if (!(len > 0.0) || std::abs(glm::dot(cr / len, n)) < kParallelCos) continue;
+    if (std::abs(glm::dot(cr / len, x - ta)) > clearance) continue;  // parallel, but not x's plane
+    for (const glm::dvec3& v : {ta, tb, tc}) {
+      const double h = glm::dot(m, v - a);
+      lowest = std::min(lowest, h);
+      highest = std::max(highest, h);
+    }
+  }
+  if (lowest < -clearance && highest > clearance) return 0.0;  // x's face runs on across T's plane: no edge
+  return lowest < -clearance ? -1.0 : highest > clearance ? 1.0 : 0.0;
+}
+
 // +1 or −1: the side of the plane (unit normal m through p) that the viewer is on; 0 when the viewer is
 // (nearly) in the plane, which then gives no side.
 double viewerSideOf(const ViewerSide& viewer, const glm::dvec3& m, const glm::dvec3& p) {
@@ -125,7 +161,8 @@ RayEnd liftedRayEndAndShadingPoint(const EmbreeScene& embree, const glm::vec3& p
       if (!(len > 0.0)) continue;  // degenerate: no plane
       const glm::dvec3 m = cr / len;
       if (std::abs(glm::dot(m, nd)) >= kParallelCos) continue;
-      const double side = viewerSideOf(viewer, m, pd);
+      const bool convex = behindTangentPlane(pd, nd, a, b, c, clearance);
+      const double side = convex ? ownFaceSideOf(scene, nearby, pd, nd, m, a, clearance) : viewerSideOf(viewer, m, pd);
       if (side == 0.0) continue;
       const double height = side * glm::dot(m, end - a);  // signed distance toward the viewer's side
       if (height < clearance) {

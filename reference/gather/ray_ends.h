@@ -8,12 +8,15 @@
 // every concave edge). The quantity wanted there is the limit from the part of the surface that is seen: the
 // side of each adjacent surface that the viewer (camera for G-buffer pixels, light for RSM texels) is on.
 //
-// So, for every triangle T within ε of x (Embree point query) that is not parallel to x's own surface, the
-// lifted end is moved along T's plane normal until it lies at least η in front of T's plane on the viewer's
-// side: η = kRayEndClearance × the point's largest coordinate (a few dozen ulps: past Embree's rounding, far
-// below any real occluder's thickness). Nothing is moved through an occluder that the viewer does not see
-// through, so no leak opens: the thinnest occluder still guaranteed to block is about η thick (7.6 µm at 1 m
-// from the origin), where plain ε offsets along the segment would leak through anything thinner than ε.
+// So, for every triangle T within ε of x (Embree point query) that is not parallel to x's own surface, the lifted
+// end is moved along T's plane normal until it lies at least η in front of T's plane on the viewer's side — or,
+// where T lies wholly behind x's tangent plane (the other face of a convex edge, which no segment from x can
+// reach), on the side of T's plane that x's own face lies on, so that a point rounded past a convex edge is
+// taken back onto its face and never onto the other face's side (issue 30): η = kRayEndClearance × the point's
+// largest coordinate (a few dozen ulps: past Embree's rounding, far below any real occluder's thickness). Nothing is
+// moved through an occluder that the viewer does not see through, so no leak opens: the thinnest occluder still
+// guaranteed to block is about η thick (7.6 µm at 1 m from the origin), where plain ε offsets along the segment would
+// leak through anything thinner than ε.
 #include <vector>
 
 #include <glm/mat4x4.hpp>
