@@ -20,6 +20,10 @@ inline const std::string kRadianceIndirect = "L_ind";     // ρ/π · E_ind
 inline const std::string kRadianceDirect = "L_dir";       // ρ/π · E_dir
 inline const std::string kFinal = "final";                // L_dir + L_ind
 inline const std::string kMask = "mask";                  // 1 where the pixel shows a surface, else 0
+// The reference's exact frame (issue 30): the direct light with ray-traced visibility, what a path tracer shows.
+inline const std::string kDirectTraced = "E_dir_traced";          // direct irradiance, one shadow ray per light
+inline const std::string kRadianceDirectTraced = "L_dir_traced";  // ρ/π · E_dir_traced
+inline const std::string kFinalTraced = "final_traced";           // L_dir_traced + L_ind
 
 // Geometry buffers (thesis Figs. 4.2-4.4).
 inline const std::string kPosition = "P";             // world-space position (P.X, P.Y, P.Z)

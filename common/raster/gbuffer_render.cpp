@@ -141,6 +141,13 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
 
   RasterView rv;
   rv.clipFromWorld = cv.clipFromCamera * cv.cameraFromWorld;
+  if (options.pixelOffset != glm::vec2(0.0f)) {
+    // The image moved by −offset, so that pixel centres see the offset positions (NDC y runs up, pixel y down).
+    glm::mat4 shift(1.0f);
+    shift[3][0] = -2.0f * options.pixelOffset.x / static_cast<float>(g.width);
+    shift[3][1] = 2.0f * options.pixelOffset.y / static_cast<float>(g.height);
+    rv.clipFromWorld = shift * rv.clipFromWorld;
+  }
   rv.width = g.width;
   rv.height = g.height;
   rv.projection = Projection::Perspective;

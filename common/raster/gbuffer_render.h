@@ -2,6 +2,8 @@
 // G-buffer generation (thesis 4.3, Fig. 4.3; the second render pass): the scene rasterized from the camera,
 // per pixel world position, linear depth, albedo, world normal (facing the camera) and the shadow density of
 // Algorithm 4 (shadow_density.h) looked up in the RSM.
+#include <glm/vec2.hpp>
+
 #include "common/raster/gbuffer.h"
 #include "common/raster/light_rsms.h"
 #include "common/raster/rsm.h"
@@ -14,6 +16,9 @@ struct GBufferOptions {
   float shadowBias = -1.0f;  // Algorithm 4 zBias in scene units; < 0: kDefaultShadowBiasFraction × scene diagonal
   bool fp16 = false;         // quantize every stored channel to IEEE half
   bool cullBackFaces = true;
+  // Where in its pixel each pixel is sampled, in pixels from the centre (x right, y down; within ±0.5): the
+  // reference's stratified sub-pixel samples (--pixel-samples). 0: the centre, as every port samples.
+  glm::vec2 pixelOffset{0.0f};
 };
 
 // The z-bias the options resolve to for this scene.

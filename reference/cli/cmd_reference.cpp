@@ -9,6 +9,7 @@
 #include <limits>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -16,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/files.h"
 #include "common/core/json_text.h"
@@ -23,6 +25,7 @@
 #include "common/core/version.h"
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
+#include "common/raster/light_power.h"
 #include "common/raster/light_rsms.h"
 #include "common/raster/rsm_render.h"
 #include "reference/cli/commands.h"
@@ -37,6 +40,7 @@
 #include "reference/gather/progress.h"
 #include "reference/gather/points_json.h"
 #include "reference/gather/reference_image.h"
+#include "reference/gather/traced_direct.h"
 
 namespace rsmref::cli {
 namespace {
@@ -59,6 +63,7 @@ struct ReferenceOptions {
   std::string points;
   bool perLightLayers = false;
   bool quiet = false;
+  int pixelSamples = 1;
 };
 
 GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
@@ -166,16 +171,94 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
   if (p.empty()) throw InputError(path, "holds no points");
 }
 
+// --pixel-samples N (N = s², issue 30): the frame averaged over s × s strata of the pixel, one jittered sample in
+// each, so that a pixel is an area average as a path tracer's (box filter) is. Each stratum is one whole frame whose
+// G-buffer is sampled at the same offset in every pixel; the jitter is a fixed hash of the stratum, and the means
+// are taken in double precision in stratum order, so the result has the same bits for any thread count. Every
+// channel is the mean of its frames' values (L and final: the mean of ρ/π · E, not ρ̄/π · Ē), but V_ind, which is
+// the ratio of the means, and mask, which is the pixel's covered fraction.
+Image averageFrames(int samples, const std::function<Image(const glm::vec2&)>& renderFrame) {
+  const int side = static_cast<int>(std::lround(std::sqrt(double(samples))));
+  Image mean;
+  std::vector<double> sum;
+  for (int j = 0; j < side; ++j)
+    for (int i = 0; i < side; ++i) {
+      // A fixed jitter per stratum (splitmix64 of its index): deterministic, and unrelated between strata.
+      uint64_t z = static_cast<uint64_t>(j * side + i) * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+      auto next = [&z] {
+        z += 0x9E3779B97F4A7C15ull;
+        uint64_t r = z;
+        r = (r ^ (r >> 30)) * 0xBF58476D1CE4E5B9ull;
+        r = (r ^ (r >> 27)) * 0x94D049BB133111EBull;
+        return double((r ^ (r >> 31)) >> 11) * 0x1p-53;
+      };
+      const double ju = next(), jv = next();
+      const glm::vec2 offset(static_cast<float>((i + ju) / side - 0.5), static_cast<float>((j + jv) / side - 0.5));
+      Image frame = renderFrame(offset);
+      if (sum.empty()) {
+        mean = frame;
+        sum.assign(frame.pixels.size(), 0.0);
+      }
+      for (size_t k = 0; k < sum.size(); ++k) sum[k] += frame.pixels[k];
+    }
+  const int nc = mean.channelCount();
+  for (size_t k = 0; k < sum.size(); ++k) mean.pixels[k] = static_cast<float>(sum[k] / (double(side) * side));
+  const std::string bases[2] = {channels::kIndirect, channels::kIndirectNoVis};
+  for (int c = 0; c < 3; ++c) {
+    const int e = mean.requireChannel(channels::rgb(bases[0])[c]), en = mean.requireChannel(channels::rgb(bases[1])[c]);
+    const int v = mean.requireChannel(channels::rgb(channels::kVisibility)[c]);
+    for (size_t px = 0; px < mean.pixels.size() / nc; ++px) {
+      const double ind = sum[px * nc + e], noVis = sum[px * nc + en];
+      mean.pixels[px * nc + v] = noVis > 0.0 ? static_cast<float>(ind / noVis) : 1.0f;
+    }
+  }
+  return mean;
+}
+
+// The lights' power within a float's range before any work (issue 30: 3e38 W/sr, or 1e38 x 1e38, wrote inf).
+void requireFiniteLightPower(const LoadedScene& loaded) {
+  const std::vector<size_t> index = usedLightIndices(loaded.lightCandidates);
+  std::vector<std::string> names;
+  for (size_t i = 0; i < loaded.lights.size(); ++i)
+    names.push_back("light " + std::to_string(i < index.size() ? index[i] : i) +
+                    (loaded.lights[i].name.empty() ? "" : " ('" + loaded.lights[i].name + "')"));
+  if (const std::string problem = lightPowerOverflow(loaded.lights, names, loaded.scene.bounds); !problem.empty())
+    throw Error("reference: " + problem);
+}
+
+// A non-finite value is a bug or an input out of range, never an output: nothing is written (as estimate).
+void requireFinite(const Image& image) {
+  if (const std::string problem = nonFiniteProblem(image); !problem.empty())
+    throw Error("reference: the reference's " + problem + "; nothing written");
+}
+void requireFinite(const std::vector<glm::dvec3>& e, const std::vector<glm::dvec3>& eNoVis) {
+  for (size_t i = 0; i < e.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (!std::isfinite(float(e[i][c])) || !std::isfinite(float(eNoVis[i][c])))
+        throw Error("reference: point " + std::to_string(i) + "'s irradiance is not finite; nothing written");
+}
+
 void run(const ReferenceOptions& o) {
   if (o.output.empty() && o.points.empty()) throw Error("reference: -o FILE.exr is required (or --points FILE)");
   int slice = -1, sliceCount = 0;
   if (!o.tile.empty()) parseSlice(o.tile, slice, sliceCount);
   if (!o.checkpoint.empty() && !o.output.empty() && sameFile(o.checkpoint, o.output))
     throw Error("reference: --checkpoint and -o name the same file");
+  if (o.pixelSamples > 1) {
+    const long side = std::lround(std::sqrt(double(o.pixelSamples)));
+    if (side * side != o.pixelSamples)
+      throw Error("reference: --pixel-samples " + std::to_string(o.pixelSamples) +
+                  " is not a square (1, 4, 9, 16, ...): the samples are s x s strata of the pixel");
+    if (!o.points.empty() || !o.checkpoint.empty() || !o.tile.empty())
+      throw Error(
+          "reference: --pixel-samples averages whole frames: it does not combine with --points, "
+          "--checkpoint or --tile");
+  }
   requireWritableOutputFile("reference", o.output);
   requireWritableOutputFile("reference --checkpoint", o.checkpoint);
 
   LoadedScene loaded = loadScene(o.scene);
+  requireFiniteLightPower(loaded);
   {
     std::vector<std::string> inputs = sceneInputs(loaded, o.scene);
     if (!o.points.empty()) inputs.push_back(o.points);
@@ -240,6 +323,7 @@ void run(const ReferenceOptions& o) {
     std::vector<glm::dvec3> e, eNoVis;
     GatherCounters counters;
     gather.gatherPoints(p, n, e, eNoVis, counters);
+    requireFinite(e, eNoVis);
     nlohmann::json head;
     head["version"] = versionString();
     head["params"] = params;
@@ -256,68 +340,79 @@ void run(const ReferenceOptions& o) {
     return;
   }
 
-  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], gbufferOptions);
-  const std::vector<std::vector<glm::vec3>> eDirPerLight =
-      directIrradiancePerLight(gbuffer, lights, gbufferOptions.shadowKernel,
-                               resolveShadowBias(loaded.scene, gbufferOptions), gbufferOptions.fp16);
+  if (o.pixelSamples > 1) params["pixelSamples"] = o.pixelSamples;  // absent for one: params stay as they were
   const std::string paramsJson = jsonText(params);
-  const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsms, gbuffer);
-
-  const GatherSet gather(embree, lights, gbuffer, gatherOptions);
-  GatherRun runSpec;
-  if (slice >= 0) runSpec.tiles = sliceTiles(gather.tileCount(), slice, sliceCount);
   std::unique_ptr<Checkpoint> checkpoint;
-  if (!o.checkpoint.empty()) {
-    checkpoint = std::make_unique<Checkpoint>(o.checkpoint, inputsHash, gather);
-    runSpec.completed = &checkpoint->completed();
-    runSpec.onTileDone = [&](const TileResult& t) { checkpoint->append(t); };
-    if (!o.quiet && (!checkpoint->completed().empty() || checkpoint->droppedBytes() > 0))
-      std::fprintf(stderr, "reference: resuming from %s (%zu tiles done%s)\n", o.checkpoint.c_str(),
-                   checkpoint->completed().size(), droppedText(*checkpoint).c_str());
-  }
-  ProgressLine progress(o.quiet);
-  runSpec.onProgress = [&](const GatherProgress& p) { progress.update(p); };
-  runSpec.cancel = &g_interrupted;
-  struct sigaction action {
-  }, oldInt{}, oldTerm{};
-  action.sa_handler = onInterrupt;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, &oldInt);
-  sigaction(SIGTERM, &action, &oldTerm);
-  const GatherResult result = gatherReference(gather, runSpec);
-  sigaction(SIGINT, &oldInt, nullptr);
-  sigaction(SIGTERM, &oldTerm, nullptr);
-  progress.finish();
-  if (!result.complete) {
-    size_t done = 0;
-    for (uint8_t d : result.tileDone) done += d;
-    throw Error("reference: interrupted with " + std::to_string(done) + " of " +
-                std::to_string(result.tileDone.size()) + " tiles done" +
-                (checkpoint ? "; they are saved in " + o.checkpoint + ": rerun the same command to resume"
-                            : " (nothing saved: use --checkpoint FILE to make a render resumable)"));
-  }
+  GatherResult result;
+  // One frame: the G-buffer sampled at offset (pixels from the centres; --pixel-samples), its gather and image.
+  auto renderFrame = [&](const glm::vec2& offset) {
+    GBufferOptions frameOptions = gbufferOptions;
+    frameOptions.pixelOffset = offset;
+    const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], frameOptions);
+    const std::vector<std::vector<glm::vec3>> eDirPerLight =
+        directIrradiancePerLight(gbuffer, lights, gbufferOptions.shadowKernel,
+                                 resolveShadowBias(loaded.scene, gbufferOptions), gbufferOptions.fp16);
+    const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsms, gbuffer);
 
-  ReferenceHeader header;
-  header.paramsJson = paramsJson;
-  header.scenePath = loaded.scenePath;
-  header.inputsHash = inputsHash;
-  header.slice = slice;
-  header.sliceCount = sliceCount;
-  header.tileSize = gatherOptions.tileSize;
-  ReferenceLightLayers layers;
-  if (o.perLightLayers && lights.size() > 1) {
-    layers.lightIndex = usedLightIndices(loaded.lightCandidates);
-    layers.eDir = eDirPerLight;
-  }
-  const Image image = makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr,
-                                         sumLayers(eDirPerLight), header,
-                                         layers.lightIndex.empty() ? nullptr : &layers);
+    const GatherSet gather(embree, lights, gbuffer, gatherOptions);
+    GatherRun runSpec;
+    if (slice >= 0) runSpec.tiles = sliceTiles(gather.tileCount(), slice, sliceCount);
+    if (!o.checkpoint.empty()) {
+      checkpoint = std::make_unique<Checkpoint>(o.checkpoint, inputsHash, gather);
+      runSpec.completed = &checkpoint->completed();
+      runSpec.onTileDone = [&](const TileResult& t) { checkpoint->append(t); };
+      if (!o.quiet && (!checkpoint->completed().empty() || checkpoint->droppedBytes() > 0))
+        std::fprintf(stderr, "reference: resuming from %s (%zu tiles done%s)\n", o.checkpoint.c_str(),
+                     checkpoint->completed().size(), droppedText(*checkpoint).c_str());
+    }
+    ProgressLine progress(o.quiet);
+    runSpec.onProgress = [&](const GatherProgress& p) { progress.update(p); };
+    runSpec.cancel = &g_interrupted;
+    struct sigaction action {
+    }, oldInt{}, oldTerm{};
+    action.sa_handler = onInterrupt;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, &oldInt);
+    sigaction(SIGTERM, &action, &oldTerm);
+    result = gatherReference(gather, runSpec);
+    sigaction(SIGINT, &oldInt, nullptr);
+    sigaction(SIGTERM, &oldTerm, nullptr);
+    progress.finish();
+    if (!result.complete) {
+      size_t done = 0;
+      for (uint8_t d : result.tileDone) done += d;
+      throw Error("reference: interrupted with " + std::to_string(done) + " of " +
+                  std::to_string(result.tileDone.size()) + " tiles done" +
+                  (checkpoint ? "; they are saved in " + o.checkpoint + ": rerun the same command to resume"
+                              : " (nothing saved: use --checkpoint FILE to make a render resumable)"));
+    }
+
+    ReferenceHeader header;
+    header.paramsJson = paramsJson;
+    header.scenePath = loaded.scenePath;
+    header.inputsHash = inputsHash;
+    header.slice = slice;
+    header.sliceCount = sliceCount;
+    header.tileSize = gatherOptions.tileSize;
+    ReferenceLightLayers layers;
+    if (o.perLightLayers && lights.size() > 1) {
+      layers.lightIndex = usedLightIndices(loaded.lightCandidates);
+      layers.eDir = eDirPerLight;
+    }
+    std::vector<std::vector<glm::vec3>> eDirTracedPerLight;
+    for (const LightRsms& l : lights)
+      eDirTracedPerLight.push_back(tracedDirectIrradiance(embree, gbuffer, l.light, epsilon));
+    return makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr, sumLayers(eDirPerLight), header,
+                              layers.lightIndex.empty() ? nullptr : &layers, sumLayers(eDirTracedPerLight));
+  };
+  const Image image = o.pixelSamples > 1 ? averageFrames(o.pixelSamples, renderFrame) : renderFrame(glm::vec2(0.0f));
+  requireFinite(image);
   writeExr(o.output, image);
   if (!o.quiet)
     std::fprintf(stderr,
                  "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f "
                  "Mrays/s, %d threads\n",
-                 o.output.c_str(), result.vplCount, gbuffer.width, gbuffer.height,
+                 o.output.c_str(), result.vplCount, loaded.camera.width, loaded.camera.height,
                  static_cast<unsigned long long>(result.counters.raysCast),
                  static_cast<unsigned long long>(result.counters.culled), result.seconds, result.cpuSeconds,
                  result.seconds > 0 ? result.renderedCounters.raysCast / result.seconds * 1e-6 : 0.0, result.threads);
@@ -363,6 +458,11 @@ void registerReference(CLI::App& app, int& exitCode) {
   cmd->add_flag("--per-light-layers", o->perLightLayers,
                 "Several lights: also write each light's channels as light<i>.E_ind etc. (i as --light numbers "
                 "lights); the summed channels are written either way")
+      ->group(g);
+  cmd->add_option("--pixel-samples", o->pixelSamples,
+                  "Average N = s*s stratified, jittered sub-pixel samples per pixel (1, 4, 9, ...; default 1: the "
+                  "pixel centre), so that pixels are area averages as a path tracer's are; costs N frames")
+      ->check(CLI::Range(1, 1024))
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->callback([o, &exitCode]() {

@@ -33,8 +33,9 @@ nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayE
   j["rayEpsilonAuto"] = options.rayEpsilon < 0.0f;
   j["tileSize"] = options.tileSize;
   j["nearFieldTexels"] = options.kernel.kind == KernelKind::Physical ? options.nearFieldTexels : 0.0f;
-  // How segment ends leave their surfaces (reference/gather/ray_ends.h); older renders lifted along n only.
-  j["rayEnds"] = "viewer-side";
+  // How segment ends leave their surfaces (reference/gather/ray_ends.h): "viewer-side-concave" since issue 30 (ends
+  // no longer cross convex edges), "viewer-side" before, older renders lifted along n only.
+  j["rayEnds"] = "viewer-side-concave";
   return j;
 }
 
@@ -66,6 +67,8 @@ std::vector<std::string> referenceChannels() {
   for (const auto& base : kRgbBases)
     for (const auto& c : ch::rgb(base)) names.push_back(c);
   names.push_back(ch::kMask);
+  for (const auto& base : {ch::kDirectTraced, ch::kRadianceDirectTraced, ch::kFinalTraced})
+    for (const auto& c : ch::rgb(base)) names.push_back(c);
   return names;
 }
 
@@ -112,8 +115,8 @@ std::string sliceChecksum(const Image& image, int tileSize, int slice, int count
 namespace {
 
 // A per-light layer's lighting channels: those of the summed image but albedo and mask.
-const std::vector<std::string> kLayerRgbBases = {ch::kIndirect,         ch::kIndirectNoVis,  ch::kVisibility,
-                                                 ch::kDirect,           ch::kRadianceIndirect, ch::kRadianceDirect,
+const std::vector<std::string> kLayerRgbBases = {ch::kIndirect, ch::kIndirectNoVis,    ch::kVisibility,
+                                                 ch::kDirect,   ch::kRadianceIndirect, ch::kRadianceDirect,
                                                  ch::kFinal};
 
 // Writes light layer's channels (E_ind, E_ind_novis, V_ind, E_dir, L_ind, L_dir, final under light<index>.).
@@ -143,7 +146,9 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
 
 Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm* singleRsm,
                          const std::vector<glm::vec3>& eDir, const ReferenceHeader& header,
-                         const ReferenceLightLayers* layers) {
+                         const ReferenceLightLayers* layers, const std::vector<glm::vec3>& eDirTraced) {
+  if (!eDirTraced.empty() && eDirTraced.size() != gbuffer.pixelCount())
+    throw Error("reference image: traced direct irradiance does not match the G-buffer");
   if (result.width != gbuffer.width || result.height != gbuffer.height)
     throw Error("reference image: the gather result does not match the G-buffer");
   if (!eDir.empty() && eDir.size() != gbuffer.pixelCount())
@@ -174,6 +179,12 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
       for (int k = 0; k < 8; ++k)
         for (int c = 0; c < 3; ++c) px[3 * k + c] = values[k][c];
       px[24] = 1.0f;
+      // The exact frame: the same E_ind with the ray-traced direct light (lightingChannels, E_dir_traced for E_dir).
+      const glm::vec3 edt = eDirTraced.empty() ? glm::vec3(0.0f) : eDirTraced[i];
+      const LightingChannels t = lightingChannels(albedo, e, eNoVis, edt);
+      const glm::vec3 traced[3] = {edt, t.radianceDirect, t.final};
+      for (int k = 0; k < 3; ++k)
+        for (int c = 0; c < 3; ++c) px[25 + 3 * k + c] = traced[k][c];
     }
   if (layers)
     for (size_t l = 0; l < layers->lightIndex.size(); ++l)

@@ -4,10 +4,11 @@
 //
 // Channels (RGB triplets): E_ind (with visibility), E_ind_novis, V_ind = E_ind / E_ind_novis per channel (1
 // where E_ind_novis = 0), E_dir, L_ind = ρ/π · E_ind, L_dir = ρ/π · E_dir, final = L_dir + L_ind, albedo ρ;
-// and mask (1 on surfaces). Header: rsmref:params (JSON of every parameter), rsmref:stats (JSON: rays,
-// time, rate, threads), rsmref:version, rsmref:command, rsmref:scene, rsmref:inputsHash, the light and camera
-// matrices (one RSM only); a partial render also has rsmref:tile = "i/N". Several lights: the same summed
-// channels, and with --per-light-layers each light's under light<i>. (channels::perLight).
+// and mask (1 on surfaces); the exact frame E_dir_traced, L_dir_traced, final_traced. Header: rsmref:params (JSON of
+// every parameter), rsmref:stats (JSON: rays, time, rate, threads), rsmref:version, rsmref:command, rsmref:scene,
+// rsmref:inputsHash, the light and camera matrices (one RSM only); a partial render also has rsmref:tile = "i/N".
+// Several lights: the same summed channels, and with --per-light-layers each light's under light<i>.
+// (channels::perLight).
 #include <string>
 #include <vector>
 
@@ -53,9 +54,11 @@ struct ReferenceLightLayers {
 };
 // The same for several RSMs: singleRsm (the light matrices in the header) only where there is one RSM, else null
 // (no rsmref:lightFromWorld / clipFromLight: a light set has no one light view); layers where asked.
+// eDirTraced: the direct irradiance with ray-traced visibility (traced_direct.h) for E_dir_traced, L_dir_traced
+// and final_traced = L_dir_traced + L_ind (zero where empty).
 Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, const Rsm* singleRsm,
                          const std::vector<glm::vec3>& eDir, const ReferenceHeader& header,
-                         const ReferenceLightLayers* layers = nullptr);
+                         const ReferenceLightLayers* layers = nullptr, const std::vector<glm::vec3>& eDirTraced = {});
 
 // Parses a slice label "i/N": decimal digits only, read as 64-bit integers (so 0/4294967297 is not 0/1),
 // 0 <= i < N <= 2^31 - 1. False when malformed.
