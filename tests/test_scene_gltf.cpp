@@ -430,6 +430,66 @@ std::vector<std::string> warningsWith(const Scene& s, const std::string& needle)
   return hits;
 }
 
+// An 8 x 8 checker (code 0 / 255: linear 0 / 1) on the unit square, under a sampler with the given filters.
+Scene checkerScene(const std::string& dir, int magFilter, int minFilter = -1) {
+  std::vector<uint8_t> px;
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) px.push_back((x + y) % 2 ? 255 : 0);
+  writePng(dir + "/checker.png", 8, 8, 1, px);
+  GltfBuilder b;
+  const int pos = b.vec3({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0});
+  const int uv = b.vec2({0, 1, 1, 1, 1, 0, 0, 1, 1, 0, 0, 0});
+  b.doc["images"] = {{{"uri", "checker.png"}}};
+  json sampler = {{"wrapS", 10497}, {"wrapT", 10497}};
+  if (magFilter >= 0) sampler["magFilter"] = magFilter;
+  if (minFilter >= 0) sampler["minFilter"] = minFilter;
+  b.doc["samplers"] = {sampler};
+  b.doc["textures"] = {{{"source", 0}, {"sampler", 0}}};
+  b.doc["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+  b.node({{"mesh", b.mesh({{"POSITION", pos}, {"TEXCOORD_0", uv}}, -1, 0)}});
+  return loadGltf(b.write(dir));
+}
+
+// Issue 30: a NEAREST sampler was sampled bilinearly, so every cell edge of a checker took another albedo.
+TEST(SceneGltf, NearestSamplersGiveTheTexelUvFallsIn) {
+  const std::string dir = test::makeTempDir("gltf-nearest");
+  const Scene nearest = checkerScene(dir, 9728);
+  ASSERT_EQ(nearest.textures.size(), 1u);
+  EXPECT_EQ(nearest.textures[0].filter, TextureFilter::Nearest);
+  const Scene linear = checkerScene(dir, 9729);
+  EXPECT_EQ(linear.textures[0].filter, TextureFilter::Linear);
+  EXPECT_EQ(checkerScene(dir, -1).textures[0].filter, TextureFilter::Linear);         // glTF leaves it to us: LINEAR
+  EXPECT_EQ(checkerScene(dir, -1, 9984).textures[0].filter, TextureFilter::Nearest);  // NEAREST_MIPMAP_NEAREST
+  const Scene mixed = checkerScene(dir, 9728, 9987);
+  EXPECT_EQ(mixed.textures[0].filter, TextureFilter::Nearest);
+  EXPECT_EQ(warningsWith(mixed, "samples every lookup with the magFilter").size(), 1u);
+  auto cell = [](int i, int j) { return (i + j) % 2 ? 1.0f : 0.0f; };
+  for (int j = 0; j < 8; ++j)
+    for (int i = 0; i < 8; ++i)
+      for (float fu : {0.02f, 0.5f, 0.98f})
+        for (float fv : {0.02f, 0.5f, 0.98f}) {
+          const glm::vec2 uv((i + fu) / 8.0f, (j + fv) / 8.0f);
+          EXPECT_EQ(nearest.baseColor(0, uv).x, cell(i, j)) << "cell " << i << ", " << j << " at " << fu << ", " << fv;
+          // Bilinear: the centre is the texel, the edges blend in the neighbour (0.02 of a cell from the edge:
+          // 0.48 of it).
+          if (fu == 0.5f && fv == 0.5f) {
+            EXPECT_EQ(linear.baseColor(0, uv).x, cell(i, j));
+          }
+          if (fu == 0.02f && fv == 0.5f) {
+            EXPECT_NEAR(linear.baseColor(0, uv).x, std::abs(cell(i, j) - 0.48f), 1e-5f);
+          }
+        }
+  // The wrap modes apply (REPEAT): u just below 0 is column 7, just above 1 column 0.
+  EXPECT_EQ(nearest.baseColor(0, {-0.01f, 0.5f / 8}).x, cell(7, 0));
+  EXPECT_EQ(nearest.baseColor(0, {1.01f, 0.5f / 8}).x, cell(0, 0));
+  Texture t = nearest.textures[0];
+  t.wrapS = WrapMode::ClampToEdge;
+  EXPECT_EQ(sampleTexture(t, {-0.5f, 0.5f / 8}).x, cell(0, 0));
+  t.wrapS = WrapMode::MirroredRepeat;
+  EXPECT_EQ(sampleTexture(t, {-0.01f, 0.5f / 8}).x, cell(0, 0));
+  EXPECT_EQ(sampleTexture(t, {1.01f, 0.5f / 8}).x, cell(7, 0));
+}
+
 TEST(SceneGltf, PointLightsFromNodesAndUnknownTypesSkippedWithAWarning) {
   GltfBuilder b;
   b.node({{"mesh", b.mesh({{"POSITION", b.vec3(kTriangle)}})}});

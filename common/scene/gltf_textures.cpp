@@ -32,6 +32,24 @@ WrapMode wrapMode(int gl) {
   }
 }
 
+bool nearestBase(int glFilter) {
+  return glFilter == TINYGLTF_TEXTURE_FILTER_NEAREST || glFilter == TINYGLTF_TEXTURE_FILTER_NEAREST_MIPMAP_NEAREST ||
+         glFilter == TINYGLTF_TEXTURE_FILTER_NEAREST_MIPMAP_LINEAR;
+}
+
+// The one filter of a sampler (scene.h, TextureFilter): its magFilter, or without one its minFilter's base
+// filter (mipmaps aside). A minFilter of the other kind cannot be honoured without mipmaps: a warning says so.
+TextureFilter samplerFilter(const Loader& L, const tinygltf::Sampler& s, int index) {
+  if (s.magFilter < 0) return nearestBase(s.minFilter) ? TextureFilter::Nearest : TextureFilter::Linear;
+  const TextureFilter f =
+      s.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST ? TextureFilter::Nearest : TextureFilter::Linear;
+  if (s.minFilter >= 0 && nearestBase(s.minFilter) != (f == TextureFilter::Nearest))
+    L.warnings.push_back("sampler " + std::to_string(index) + ": minFilter " + std::to_string(s.minFilter) +
+                         " differs from magFilter " + std::to_string(s.magFilter) +
+                         ": rsmref has no mipmaps and samples every lookup with the magFilter");
+  return f;
+}
+
 std::string formatHint(const std::vector<unsigned char>& bytes, const std::string& mime, const std::string& uri) {
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG", 4) == 0) return "image.png";
   if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8) return "image.jpg";
@@ -155,15 +173,15 @@ Texture decodeTexture(const Loader& L, const std::vector<unsigned char>& bytes, 
   return t;
 }
 
-// The textures decoded so far: (image, wrapS, wrapT) -> Scene::textures index, and the pixel budget left.
+// The textures decoded so far: (image, wrapS, wrapT, filter) -> Scene::textures index, and the pixel budget left.
 struct TextureSlots {
-  std::map<std::array<int, 3>, int> slots;
+  std::map<std::array<int, 4>, int> slots;
   int64_t pixelBudgetLeft;
   int64_t pixelBudget;
 };
 
 // The Scene::textures index of glTF texture `index` (image and sampler checked), decoding its image once per
-// (image, wrap modes); -1 (with a warning) for a texture without an image.
+// (image, wrap modes, filter); -1 (with a warning) for a texture without an image.
 int textureSlot(const Loader& L, const EncodedImages& images, int index, const std::string& what, TextureSlots& ts,
                 Scene& scene) {
   const tinygltf::Model& model = L.model;
@@ -176,14 +194,16 @@ int textureSlot(const Loader& L, const EncodedImages& images, int index, const s
     L.fail("texture " + std::to_string(index) + " refers to image " + std::to_string(gt.source) +
            ", but the file has " + countOf(model.images.size(), "images"));
   int ws = TINYGLTF_TEXTURE_WRAP_REPEAT, wt = TINYGLTF_TEXTURE_WRAP_REPEAT;
+  TextureFilter filter = TextureFilter::Linear;
   if (gt.sampler >= 0) {
     if (static_cast<size_t>(gt.sampler) >= model.samplers.size())
       L.fail("texture " + std::to_string(index) + " refers to sampler " + std::to_string(gt.sampler) +
              ", but the file has " + countOf(model.samplers.size(), "samplers"));
     ws = model.samplers[gt.sampler].wrapS;
     wt = model.samplers[gt.sampler].wrapT;
+    filter = samplerFilter(L, model.samplers[gt.sampler], gt.sampler);
   }
-  const std::array<int, 3> key{gt.source, ws, wt};
+  const std::array<int, 4> key{gt.source, ws, wt, static_cast<int>(filter)};
   if (auto slot = ts.slots.find(key); slot != ts.slots.end()) return slot->second;
   const tinygltf::Image& image = model.images[gt.source];
   auto enc = images.find(gt.source);
@@ -198,6 +218,7 @@ int textureSlot(const Loader& L, const EncodedImages& images, int index, const s
                              : decodeTexture(L, enc->second, image, gt.source, ts.pixelBudgetLeft, ts.pixelBudget);
   t.wrapS = wrapMode(ws);
   t.wrapT = wrapMode(wt);
+  t.filter = filter;
   scene.textures.push_back(std::move(t));
   return ts.slots.emplace(key, static_cast<int>(scene.textures.size() - 1)).first->second;
 }

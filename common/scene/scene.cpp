@@ -66,10 +66,27 @@ glm::vec4 sampleBilinear(const Texture& texture, glm::vec2 uv) {
   return filter([&](int i, int j) { return texture.texels[static_cast<size_t>(ys[j]) * texture.width + xs[i]]; });
 }
 
+glm::vec4 sampleNearest(const Texture& texture, glm::vec2 uv) {
+  if (texture.width <= 0 || texture.height <= 0) return glm::vec4(1.0f);
+  const int x = wrapCoordinate(static_cast<int>(std::floor(uv.x * texture.width)), texture.width, texture.wrapS);
+  const int y = wrapCoordinate(static_cast<int>(std::floor(uv.y * texture.height)), texture.height, texture.wrapT);
+  const size_t i = static_cast<size_t>(y) * texture.width + x;
+  if (!texture.codes.empty()) {
+    const auto& f = texture.fromCode;
+    const uint32_t c = texture.codes[i];
+    return glm::vec4(f[0][c & 255u], f[1][(c >> 8) & 255u], f[2][(c >> 16) & 255u], f[3][c >> 24]);
+  }
+  return texture.texels[i];
+}
+
+glm::vec4 sampleTexture(const Texture& texture, glm::vec2 uv) {
+  return texture.filter == TextureFilter::Nearest ? sampleNearest(texture, uv) : sampleBilinear(texture, uv);
+}
+
 glm::vec4 Scene::baseColor(uint32_t triangle, glm::vec2 uv) const {
   const Material& m = materials[triangleMaterial[triangle]];
   glm::vec4 c = m.baseColorFactor;
-  if (m.baseColorTexture >= 0) c *= sampleBilinear(textures[m.baseColorTexture], uv);
+  if (m.baseColorTexture >= 0) c *= sampleTexture(textures[m.baseColorTexture], uv);
   return c;
 }
 

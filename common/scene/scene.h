@@ -14,6 +14,9 @@
 namespace rsmref {
 
 enum class WrapMode { Repeat, ClampToEdge, MirroredRepeat };
+// The glTF sampler's magnification filter (NEAREST 9728, LINEAR 9729; LINEAR when the sampler gives none). There
+// are no mipmaps, so it is the filter of every lookup (docs/conventions.md §3).
+enum class TextureFilter { Linear, Nearest };
 
 // A texture decoded to linear RGBA float (sRGB base colour textures are decoded on load).
 struct Texture {
@@ -26,11 +29,17 @@ struct Texture {
   std::vector<uint32_t> codes;
   std::array<std::array<float, 256>, 4> fromCode{};
   WrapMode wrapS = WrapMode::Repeat, wrapT = WrapMode::Repeat;
+  TextureFilter filter = TextureFilter::Linear;
   std::string name;
 };
 
 // Bilinear lookup with the texture's wrap modes; uv in glTF convention.
 glm::vec4 sampleBilinear(const Texture& texture, glm::vec2 uv);
+// The texel uv falls in (texel i covers [i, i + 1) / size, OpenGL's GL_NEAREST), with the wrap modes.
+glm::vec4 sampleNearest(const Texture& texture, glm::vec2 uv);
+// The lookup every renderer of rsmref makes (rasterizer, Embree's alpha test, the reference): the texture's own
+// filter.
+glm::vec4 sampleTexture(const Texture& texture, glm::vec2 uv);
 
 enum class AlphaMode { Opaque, Mask, Blend };
 

@@ -148,6 +148,8 @@ struct GlPipeline::State {
         bindTexture(7, materialTextures[m.baseColorTexture]);
         const rsmref::Texture& t = scene.textures[m.baseColorTexture];
         glProgramUniform2i(program.id(), program.uniform("baseColorWrap"), wrapIndex(t.wrapS), wrapIndex(t.wrapT));
+        glProgramUniform1i(program.id(), program.uniform("baseColorNearest"),
+                           t.filter == TextureFilter::Nearest ? 1 : 0);
       }
       glProgramUniform1i(program.id(), program.uniform("alphaMask"), m.alphaMode == AlphaMode::Mask ? 1 : 0);
       glProgramUniform1f(program.id(), program.uniform("alphaCutoff"), m.alphaCutoff);

@@ -10,6 +10,7 @@ uniform vec4 baseColorFactor;
 uniform bool hasBaseColorTexture;
 uniform sampler2D baseColorTexture;
 uniform ivec2 baseColorWrap;  // S, T: 0 repeat, 1 clamp to edge, 2 mirrored repeat
+uniform bool baseColorNearest;  // the sampler's filter (common/scene/scene.h TextureFilter): NEAREST, else LINEAR
 uniform bool alphaMask;
 uniform float alphaCutoff;
 
@@ -43,6 +44,14 @@ vec4 sampleBilinear(vec2 uv) {
   return top * (1.0 - ty) + bottom * ty;
 }
 
+// The texel uv falls in, as common/scene/scene.cpp sampleNearest (GL_NEAREST with the wrap modes).
+vec4 sampleNearest(vec2 uv) {
+  ivec2 size = textureSize(baseColorTexture, 0);
+  int x = wrapCoordinate(int(floor(uv.x * float(size.x))), size.x, baseColorWrap.x);
+  int y = wrapCoordinate(int(floor(uv.y * float(size.y))), size.y, baseColorWrap.y);
+  return texelFetch(baseColorTexture, ivec2(x, y), 0);
+}
+
 struct Surface {
   vec3 pWorld;
   vec3 nWorld;
@@ -51,7 +60,7 @@ struct Surface {
 
 Surface surfaceOrDiscard() {
   vec4 base = baseColorFactor;
-  if (hasBaseColorTexture) base *= sampleBilinear(vTexcoord);
+  if (hasBaseColorTexture) base *= baseColorNearest ? sampleNearest(vTexcoord) : sampleBilinear(vTexcoord);
   if (alphaMask && base.a < alphaCutoff) discard;
   Surface s;
   s.pWorld = vPosition;
