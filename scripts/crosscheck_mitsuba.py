@@ -10,8 +10,13 @@ below, not by rsmref. --light NAME (repeatable) keeps only those lights, here an
 
 A path tracer's pixel is an average over the pixel's area (box filter here); rsmref's is a pixel-centre sample.
 So the comparison is made (a) pixel by pixel against the range the Mitsuba image takes in the pixel's 3×3
-neighbourhood (a crease or a gradient inside a pixel lies within that range), (b) on 8×8 block means, (c) on
-the image's energy, with silhouettes (depth jumps in the 3×3 neighbourhood) counted separately.
+neighbourhood (a crease or a gradient inside a pixel lies within that range), (b) on 8×8 block means
+(median, p95 and max of |block mean ratio − 1|, and where the worst block is), (c) per region (the surfaces facing
+each axis direction: a smooth bias of a few percent over one wall passes (a)), (d) on the image's energy, with
+silhouettes (depth jumps in the 3×3 neighbourhood) counted separately. E_ind is compared, and the exact frame:
+E_dir_traced against Mitsuba's shadowed direct irradiance at the first hit, and final_traced against Mitsuba's
+direct + one bounce, ρ/π (E_dir + E_ind). For pixel-area averages on the rsmref side, pass
+--reference-args "--pixel-samples 16".
 
     scripts/crosscheck-mitsuba [--scene data/cornell-box/cornell-box.gltf] [--resolution 128] [--rsm-size 256]
                                [--spp 16384] [--out out/crosscheck-mitsuba] [--rsmref build/reference/rsmref]
@@ -161,10 +166,15 @@ def render_mitsuba(meshes, lights, camera, resolution, spp, seed):
             rho = si2.bsdf().eval_diffuse_reflectance(si2, hit)
             e = dr.select(hit, rho * spec * cos_light, 0.0)  # π · (ρ/π · E_dir)
             depth = dr.select(valid, si.t, 0.0)
-            return e, valid, [depth]
+            # The first hit's own direct irradiance (shadowed: one emitter sample) and albedo, for the exact frame
+            # L = ρ/π · (E_dir + E_ind) that rsmref's final_traced is.
+            ds1, spec1 = scene.sample_emitter_direction(si, sampler.next_2d(), True, valid)
+            e_dir = dr.select(valid, spec1 * dr.maximum(dr.dot(n, ds1.d), 0.0), 0.0)
+            rho1 = dr.select(valid, si.bsdf().eval_diffuse_reflectance(si, valid), 0.0)
+            return e, valid, [depth, e_dir[0], e_dir[1], e_dir[2], rho1[0], rho1[1], rho1[2]]
 
         def aov_names(self):
-            return ["depth"]
+            return ["depth", "edir.R", "edir.G", "edir.B", "rho.R", "rho.G", "rho.B"]
 
     mi.register_integrator("one_bounce_irradiance", lambda props: OneBounceIrradiance(props))
     scene = {"type": "scene", "integrator": {"type": "one_bounce_irradiance"}}
@@ -211,7 +221,9 @@ def render_mitsuba(meshes, lights, camera, resolution, spp, seed):
         arr = np.array(img, dtype=np.float64)
         acc = arr if acc is None else acc + arr
     acc /= passes
-    return acc[:, :, :3], acc[:, :, 3] if acc.shape[2] > 3 else None
+    # Channels (pixel_format rgb): R, G, B, then the AOVs in aov_names' order.
+    assert acc.shape[2] == 10, acc.shape
+    return acc[:, :, :3], acc[:, :, 3], acc[:, :, 4:7], acc[:, :, 7:10]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -236,17 +248,32 @@ def read_exr_channels(path, names):
     return out
 
 
-def gbuffer_depth(args):
-    """rsmref's G-buffer linear depth at pixel centres (rsmref buffers, then oiiotool for the one channel; the depth
-    is the camera's, so one light of the set does)."""
+def gbuffer_depth_and_normal(args):
+    """rsmref's G-buffer linear depth and normal at pixel centres (rsmref buffers, then oiiotool for the channels;
+    they are the camera's, so one light of the set does)."""
     import tempfile
+    import mitsuba as mi
+    r = args.resolution
     with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run([args.rsmref, "buffers", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
+        subprocess.run([args.rsmref, "buffers", args.scene, "--resolution", "%dx%d" % (r, r),
                         "--rsm-size", "64", "-q", "-o", tmp] + args.camera_args + args.light_args[:2], check=True)
-        one = os.path.join(tmp, "depth.exr")
-        subprocess.run(["oiiotool", os.path.join(tmp, "gbuffer.exr"), "--ch", "depth", "-o", one], check=True)
-        import mitsuba as mi
-        return np.array(mi.Bitmap(one), dtype=np.float64).reshape(args.resolution, args.resolution)
+        out = []
+        for name, chans in (("depth", "depth"), ("normal", "N.X,N.Y,N.Z")):
+            one = os.path.join(tmp, name + ".exr")
+            subprocess.run(["oiiotool", os.path.join(tmp, "gbuffer.exr"), "--ch", chans, "-o", one], check=True)
+            out.append(np.array(mi.Bitmap(one), dtype=np.float64).reshape(r, r, -1))
+        return out[0][:, :, 0], out[1]
+
+
+# The regions of the per-region figures: the surfaces facing each axis direction (rsmref's G-buffer normal at the
+# pixel centre, its largest component), so that a smooth bias over one wall or the floor shows as such.
+REGIONS = ["+x", "-x", "+y", "-y", "+z", "-z"]
+
+
+def region_labels(normal):
+    axis = np.argmax(np.abs(normal), axis=2)
+    sign = np.take_along_axis(normal, axis[:, :, None], axis=2)[:, :, 0] < 0
+    return axis * 2 + sign  # index into REGIONS
 
 
 def run_rsmref(args, exr):
@@ -294,7 +321,7 @@ def silhouettes(depth, ratio=4.0, rel=1e-3):
     return neighbourhood(edge.astype(np.float64), np.max) > 0
 
 
-def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
+def compare(ours, theirs, depth, mask, centre_depth=None, block=8, regions=None):
     """ours, theirs: luminance images; depth: Mitsuba's first-hit distance (a pixel-area average); mask: rsmref's
     valid pixels; centre_depth: rsmref's G-buffer depth at pixel centres (sharp where Mitsuba's is spread)."""
     lo, hi = neighbourhood(theirs, np.min), neighbourhood(theirs, np.max)
@@ -308,7 +335,7 @@ def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
     outside = interior & outside_any
     off25 = interior & (np.abs(ours - theirs) > 0.25 * np.maximum(theirs, 1e-12))
     h, w = ours.shape
-    ratios = []
+    ratios, where = [], []
     for by in range(0, h - block + 1, block):
         for bx in range(0, w - block + 1, block):
             sel = interior[by:by + block, bx:bx + block]
@@ -318,7 +345,16 @@ def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
             b = theirs[by:by + block, bx:bx + block][sel].mean()
             if b > 0:
                 ratios.append(a / b - 1.0)
-    ratios = np.abs(np.array(ratios))
+                where.append((bx, by))
+    signed = np.array(ratios)
+    ratios = np.abs(signed)
+    worst_block = int(np.argmax(ratios)) if len(ratios) else None
+    region_figures = {}
+    if regions is not None:
+        for k, name in enumerate(REGIONS):
+            sel = interior & (regions == k)
+            if sel.sum() >= 64 and theirs[sel].sum() > 0:
+                region_figures[name] = {"pixels": int(sel.sum()), "meanRelDiff": float(ours[sel].sum() / theirs[sel].sum() - 1.0)}
     worst = []
     ys, xs = np.nonzero(outside)
     for y, x in list(zip(ys, xs))[:20]:
@@ -335,6 +371,10 @@ def compare(ours, theirs, depth, mask, centre_depth=None, block=8):
         "blockMeanAbsRelDiffMedian": float(np.median(ratios)) if len(ratios) else None,
         "blockMeanAbsRelDiffP95": float(np.percentile(ratios, 95)) if len(ratios) else None,
         "blockMeanAbsRelDiffMax": float(ratios.max()) if len(ratios) else None,
+        "blockWorst": None if worst_block is None else {
+            "x0": where[worst_block][0], "y0": where[worst_block][1], "relDiff": float(signed[worst_block])},
+        "blockMeanRelDiffMedianSigned": float(np.median(signed)) if len(signed) else None,
+        "regions": region_figures,
         "energyRatio": float(ours[interior].sum() / theirs[interior].sum()),
         "energyRatioAllPixels": float(ours[valid].sum() / theirs[valid].sum()),
         "firstOutside": worst,
@@ -378,23 +418,34 @@ def main():
     tag = "-" + os.path.basename(args.scene).split(".")[0] + tag
     cache = args.mitsuba_cache or os.path.join(args.out, "mitsuba-%d-%d-%d%s.npz" % (args.resolution, args.spp,
                                                                                      args.seed, tag))
-    if os.path.exists(cache):
+    if os.path.exists(cache) and "edir" in np.load(cache):
         z = np.load(cache)
-        mts, depth, mts_seconds = z["e"], z["depth"], float(z["seconds"])
+        mts, depth, mts_dir, mts_rho, mts_seconds = z["e"], z["depth"], z["edir"], z["rho"], float(z["seconds"])
     else:
         start = time.time()
-        mts, depth = render_mitsuba(meshes, lights, camera, args.resolution, args.spp, args.seed)
+        mts, depth, mts_dir, mts_rho = render_mitsuba(meshes, lights, camera, args.resolution, args.spp, args.seed)
         mts_seconds = time.time() - start
-        np.savez(cache, e=mts, depth=depth, seconds=mts_seconds)
+        np.savez(cache, e=mts, depth=depth, edir=mts_dir, rho=mts_rho, seconds=mts_seconds)
     if args.rsmref_exr:
         exr, cmd, rsm_seconds = args.rsmref_exr, ["(given)", args.rsmref_exr], None
     else:
         exr = os.path.join(args.out, "rsmref-reference-%d%s.exr" % (args.rsm_size, tag))
         cmd, rsm_seconds = run_rsmref(args, exr)
-    ch = read_exr_channels(exr, ["E_ind", "mask"])
+    ch = read_exr_channels(exr, ["E_ind", "E_dir_traced", "final_traced", "mask"])
     ours_rgb = ch["E_ind"]
     mask = ch["mask"].reshape(ours_rgb.shape[:2]) > 0.5
-    result = compare(luminance(ours_rgb), luminance(mts), depth, mask, gbuffer_depth(args))
+    centre_depth, centre_normal = gbuffer_depth_and_normal(args)
+    regions = region_labels(centre_normal)
+    result = compare(luminance(ours_rgb), luminance(mts), depth, mask, centre_depth, regions=regions)
+    # The exact frame: rsmref's traced direct light against Mitsuba's, and final_traced = ρ/π (E_dir_traced + E_ind)
+    # against Mitsuba's direct + one bounce, ρ/π (E_dir + E_ind) with Mitsuba's own first-hit albedo.
+    result["E_dir_traced"] = compare(luminance(ch["E_dir_traced"]), luminance(mts_dir), depth, mask, centre_depth,
+                                     regions=regions)
+    mts_final = mts_rho / math.pi * (mts_dir + mts)
+    result["final_traced"] = compare(luminance(ch["final_traced"]), luminance(mts_final), depth, mask, centre_depth,
+                                     regions=regions)
+    for key in ("E_dir_traced", "final_traced"):
+        result[key].pop("firstOutside")
     result.update({
         "scene": os.path.relpath(args.scene, root), "resolution": args.resolution, "rsmSize": args.rsm_size,
         "spp": args.spp, "seed": args.seed, "lights": [l["name"] for l in lights], "rsmrefCommand": " ".join(shlex.quote(c) for c in cmd),
