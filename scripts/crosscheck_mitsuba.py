@@ -258,7 +258,8 @@ def gbuffer_depth_and_normal(args):
         subprocess.run([args.rsmref, "buffers", args.scene, "--resolution", "%dx%d" % (r, r),
                         "--rsm-size", "64", "-q", "-o", tmp] + args.camera_args + args.light_args[:2], check=True)
         out = []
-        for name, chans in (("depth", "depth"), ("normal", "N.X,N.Y,N.Z")):
+        # The normal as R, G, B: Mitsuba's Bitmap would take channels named X, Y, Z for CIE XYZ colour.
+        for name, chans in (("depth", "depth"), ("normal", "R=N.X,G=N.Y,B=N.Z")):
             one = os.path.join(tmp, name + ".exr")
             subprocess.run(["oiiotool", os.path.join(tmp, "gbuffer.exr"), "--ch", chans, "-o", one], check=True)
             out.append(np.array(mi.Bitmap(one), dtype=np.float64).reshape(r, r, -1))
