@@ -164,7 +164,7 @@ RayEnd liftedRayEndAndShadingPoint(const EmbreeScene& embree, const glm::vec3& p
       const bool convex = behindTangentPlane(pd, nd, a, b, c, clearance);
       const double side = convex ? ownFaceSideOf(scene, nearby, pd, nd, m, a, clearance) : viewerSideOf(viewer, m, pd);
       if (side == 0.0) continue;
-      const double height = side * glm::dot(m, end - a);  // signed distance toward the viewer's side
+      const double height = side * glm::dot(m, end - a);  // signed distance toward the chosen side
       if (height < clearance) {
         end += (2.0 * clearance - height) * side * m;  // to 2η: rounding to float keeps it past η
         movedThisPass = true;
