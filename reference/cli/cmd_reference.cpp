@@ -59,6 +59,7 @@ struct ReferenceOptions {
   std::string points;
   bool perLightLayers = false;
   bool quiet = false;
+  bool dryRun = false;
 };
 
 GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
@@ -166,8 +167,25 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
   if (p.empty()) throw InputError(path, "holds no points");
 }
 
+// --dry-run: what the render would gather, without gathering. pairs (G-buffer pixels on a surface x pixel lights,
+// before the cosine culling) is the gather's cost in kernel evaluations and an upper bound on its rays; inputs are
+// the files the render reads, so that a driver can check them before it submits anything.
+std::string dryRunJson(const GatherSet& gather, const std::vector<std::string>& inputs, int slice, int sliceCount) {
+  const std::vector<int> tiles = sliceTiles(gather.tileCount(), std::max(slice, 0), slice >= 0 ? sliceCount : 1);
+  uint64_t pairs = 0;
+  for (int t : tiles) pairs += gather.tilePairs(t);
+  nlohmann::json j = {{"vpls", gather.vplCount()},
+                      {"tiles", gather.tileCount()},
+                      {"renderedTiles", tiles.size()},
+                      {"pairs", pairs},
+                      {"inputs", inputs}};
+  return j.dump() + "\n";
+}
+
 void run(const ReferenceOptions& o) {
-  if (o.output.empty() && o.points.empty()) throw Error("reference: -o FILE.exr is required (or --points FILE)");
+  if (o.dryRun && !o.points.empty()) throw Error("reference: --dry-run estimates an image render, not --points");
+  if (o.output.empty() && o.points.empty() && !o.dryRun)
+    throw Error("reference: -o FILE.exr is required (or --points FILE)");
   int slice = -1, sliceCount = 0;
   if (!o.tile.empty()) parseSlice(o.tile, slice, sliceCount);
   if (!o.checkpoint.empty() && !o.output.empty() && sameFile(o.checkpoint, o.output))
@@ -257,6 +275,11 @@ void run(const ReferenceOptions& o) {
   }
 
   const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], gbufferOptions);
+  if (o.dryRun) {
+    std::cout << dryRunJson(GatherSet(embree, lights, gbuffer, gatherOptions), sceneInputs(loaded, o.scene), slice,
+                            sliceCount);
+    return;
+  }
   const std::vector<std::vector<glm::vec3>> eDirPerLight =
       directIrradiancePerLight(gbuffer, lights, gbufferOptions.shadowKernel,
                                resolveShadowBias(loaded.scene, gbufferOptions), gbufferOptions.fp16);
@@ -365,6 +388,10 @@ void registerReference(CLI::App& app, int& exitCode) {
                 "lights); the summed channels are written either way")
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
+  cmd->add_flag("--dry-run", o->dryRun,
+                "Check the inputs and print, as one JSON line, the pixel lights, tiles and (pixel, light) pairs the "
+                "render (or its --tile slice) would gather, and the files it reads; renders nothing")
+      ->group(g);
   cmd->callback([o, &exitCode]() {
     run(*o);
     exitCode = 0;

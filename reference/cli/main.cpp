@@ -9,6 +9,7 @@
 #include "common/core/error.h"
 #include "common/core/version.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/help_json.h"
 #include "reference/cli/options.h"
 
 namespace rsmref::cli {
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   std::stable_sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& entry : registry) entry.second(app, exitCode);
   cli::hardenOptions(app);
+  cli::addHelpJson(app);
   auto fail = [&exitCode]() {  // inside a handler: the exception being handled
     const cli::Failure f = cli::describeFailure(std::current_exception(), exitCode);
     std::fprintf(stderr, "%s\n", f.message.c_str());
