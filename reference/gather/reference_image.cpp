@@ -112,8 +112,8 @@ std::string sliceChecksum(const Image& image, int tileSize, int slice, int count
 namespace {
 
 // A per-light layer's lighting channels: those of the summed image but albedo and mask.
-const std::vector<std::string> kLayerRgbBases = {ch::kIndirect,         ch::kIndirectNoVis,  ch::kVisibility,
-                                                 ch::kDirect,           ch::kRadianceIndirect, ch::kRadianceDirect,
+const std::vector<std::string> kLayerRgbBases = {ch::kIndirect, ch::kIndirectNoVis,    ch::kVisibility,
+                                                 ch::kDirect,   ch::kRadianceIndirect, ch::kRadianceDirect,
                                                  ch::kFinal};
 
 // Writes light layer's channels (E_ind, E_ind_novis, V_ind, E_dir, L_ind, L_dir, final under light<index>.).
@@ -225,90 +225,104 @@ void verifyOwnedPixels(const Image& part, const std::string& name, int tileSize)
 
 }  // namespace
 
-Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std::string>& names) {
-  if (parts.empty()) throw Error("merge: no parts given");
-  auto nameOf = [&](size_t i) { return i < names.size() ? names[i] : "part " + std::to_string(i); };
-  auto str = [](const Image& im, const std::string& key) {
-    auto it = im.strings.find(key);
-    return it == im.strings.end() ? std::string() : it->second;
-  };
-  int sliceCount = -1;
-  std::vector<int> owner;  // slice → part
-  nlohmann::json params0;
-  for (size_t i = 0; i < parts.size(); ++i) {
-    const Image& p = parts[i];
-    const std::string tile = str(p, kAttrTile);
-    int s = -1, n = -1;
-    if (tile.empty())
-      throw InputError(nameOf(i), "is not a partial reference (no rsmref:tile = \"i/N\" in its header)");
-    if (!parseSliceLabel(tile, s, n)) throw InputError(nameOf(i), "has a malformed rsmref:tile \"" + tile + "\"");
-    nlohmann::json params = nlohmann::json::parse(str(p, ch::kAttrParams), nullptr, false);
-    if (params.is_discarded() || !params.is_object())
-      throw InputError(nameOf(i), "has no readable rsmref:params header");
-    if (i == 0) {
-      sliceCount = n;
-      owner.assign(static_cast<size_t>(n), -1);
-      params0 = params;
-    } else {
-      if (n != sliceCount)
-        throw InputError(nameOf(i), "is slice " + tile + " but " + nameOf(0) + " is of " + std::to_string(sliceCount));
-      if (params != params0) throw InputError(nameOf(i), "was rendered with other parameters than " + nameOf(0));
-      if (str(p, kAttrInputsHash) != str(parts[0], kAttrInputsHash))
-        throw InputError(nameOf(i), "was rendered from other inputs (scene, RSM or G-buffer) than " + nameOf(0));
-      if (p.width != parts[0].width || p.height != parts[0].height || p.channels.size() != parts[0].channels.size())
-        throw InputError(nameOf(i), "differs in size or channels from " + nameOf(0));
-    }
-    if (owner[s] >= 0) throw InputError(nameOf(i), "repeats slice " + tile + " (also in " + nameOf(owner[s]) + ")");
-    owner[s] = static_cast<int>(i);
-  }
-  for (int s = 0; s < sliceCount; ++s)
-    if (owner[s] < 0)
-      throw Error("merge: slice " + std::to_string(s) + "/" + std::to_string(sliceCount) + " is missing");
-  // The gather's parameters sit under "gather" in a full command's params (or at the top level).
-  const nlohmann::json& gatherParams = params0.contains("gather") ? params0["gather"] : params0;
-  if (!gatherParams.is_object() || !gatherParams.contains("tileSize"))
-    throw InputError(nameOf(0), "has no tileSize in rsmref:params");
-  const int tileSize =
-      JsonReader(nameOf(0), JsonReader::Wording::Parameter).integer(gatherParams["tileSize"], "tileSize");
-  if (tileSize < 1) throw InputError(nameOf(0), "has an invalid tileSize");
-  for (size_t i = 0; i < parts.size(); ++i) verifyOwnedPixels(parts[i], nameOf(i), tileSize);
+namespace {
 
-  const Image& first = parts[0];
-  Image merged(first.width, first.height, first.channels);
-  merged.strings = first.strings;
-  merged.matrices = first.matrices;
-  merged.strings.erase(kAttrTile);
-  merged.strings.erase(kAttrSliceChecksum);
+std::string stringAttribute(const Image& im, const std::string& key) {
+  auto it = im.strings.find(key);
+  return it == im.strings.end() ? std::string() : it->second;
+}
+
+}  // namespace
+
+void ReferenceMerger::add(const Image& p, const std::string& name) {
+  const std::string tile = stringAttribute(p, kAttrTile);
+  int s = -1, n = -1;
+  if (tile.empty()) throw InputError(name, "is not a partial reference (no rsmref:tile = \"i/N\" in its header)");
+  if (!parseSliceLabel(tile, s, n)) throw InputError(name, "has a malformed rsmref:tile \"" + tile + "\"");
+  nlohmann::json params = nlohmann::json::parse(stringAttribute(p, ch::kAttrParams), nullptr, false);
+  if (params.is_discarded() || !params.is_object()) throw InputError(name, "has no readable rsmref:params header");
+  if (owner_.empty()) {
+    first(p, name, n, params);
+  } else {
+    if (n != sliceCount_)
+      throw InputError(name, "is slice " + tile + " but " + firstName_ + " is of " + std::to_string(sliceCount_));
+    if (params != params_) throw InputError(name, "was rendered with other parameters than " + firstName_);
+    if (stringAttribute(p, kAttrInputsHash) != inputsHash_)
+      throw InputError(name, "was rendered from other inputs (scene, RSM or G-buffer) than " + firstName_);
+    if (p.width != merged_.width || p.height != merged_.height || p.channels.size() != merged_.channels.size())
+      throw InputError(name, "differs in size or channels from " + firstName_);
+  }
+  if (const auto seen = owner_.find(s); seen != owner_.end())
+    throw InputError(name, "repeats slice " + tile + " (also in " + seen->second + ")");
+  verifyOwnedPixels(p, name, tileSize_);
+  owner_.emplace(s, name);
   // Channels are looked up by name in every part (a reader may reorder them).
-  std::vector<std::vector<int>> map(parts.size());
-  for (size_t i = 0; i < parts.size(); ++i)
-    for (const auto& c : first.channels) map[i].push_back(parts[i].requireChannel(c));
-  const int tiles = tileCount(first.width, first.height, tileSize);
-  const int nc = merged.channelCount();
-  for (int t = 0; t < tiles; ++t) {
-    const Image& src = parts[owner[t % sliceCount]];
-    const std::vector<int>& m = map[owner[t % sliceCount]];
-    const Tile tt = tileAt(first.width, first.height, tileSize, t);
+  std::vector<int> map;
+  for (const auto& c : merged_.channels) map.push_back(p.requireChannel(c));
+  const int tiles = tileCount(merged_.width, merged_.height, tileSize_);
+  const int nc = merged_.channelCount();
+  for (int t = s; t < tiles; t += sliceCount_) {
+    const Tile tt = tileAt(merged_.width, merged_.height, tileSize_, t);
     for (int y = tt.y0; y < tt.y1; ++y)
       for (int x = tt.x0; x < tt.x1; ++x)
-        for (int c = 0; c < nc; ++c) merged.at(x, y, c) = src.at(x, y, m[c]);
+        for (int c = 0; c < nc; ++c) merged_.at(x, y, c) = p.at(x, y, map[c]);
   }
-  // Statistics: counts add up; seconds add up to the total machine time spent.
-  nlohmann::json stats = nlohmann::json::object();
-  for (size_t i = 0; i < parts.size(); ++i) {
-    nlohmann::json s = nlohmann::json::parse(str(parts[i], ch::kAttrStats), nullptr, false);
-    if (!s.is_object()) continue;
-    for (const char* key : {"pairs", "culled", "raysCast", "raysOccluded"})
-      if (s.contains(key) && s[key].is_number()) stats[key] = stats.value(key, uint64_t(0)) + s[key].get<uint64_t>();
-    if (s.contains("seconds") && s["seconds"].is_number())
-      stats["secondsSum"] = stats.value("secondsSum", 0.0) + s["seconds"].get<double>();
-    if (s.contains("cpuSeconds") && s["cpuSeconds"].is_number())
-      stats["cpuSecondsSum"] = stats.value("cpuSecondsSum", 0.0) + s["cpuSeconds"].get<double>();
-    if (s.contains("vpls")) stats["vpls"] = s["vpls"];
+  addStats(p);
+}
+
+void ReferenceMerger::first(const Image& p, const std::string& name, int sliceCount, const nlohmann::json& params) {
+  // The gather's parameters sit under "gather" in a full command's params (or at the top level).
+  const nlohmann::json& gatherParams = params.contains("gather") ? params["gather"] : params;
+  if (!gatherParams.is_object() || !gatherParams.contains("tileSize"))
+    throw InputError(name, "has no tileSize in rsmref:params");
+  tileSize_ = JsonReader(name, JsonReader::Wording::Parameter).integer(gatherParams["tileSize"], "tileSize");
+  if (tileSize_ < 1) throw InputError(name, "has an invalid tileSize");
+  sliceCount_ = sliceCount;
+  params_ = params;
+  firstName_ = name;
+  inputsHash_ = stringAttribute(p, kAttrInputsHash);
+  merged_ = Image(p.width, p.height, p.channels);
+  merged_.strings = p.strings;
+  merged_.matrices = p.matrices;
+  merged_.strings.erase(kAttrTile);
+  merged_.strings.erase(kAttrSliceChecksum);
+}
+
+// Statistics: counts add up; seconds add up to the total machine time spent.
+void ReferenceMerger::addStats(const Image& p) {
+  nlohmann::json s = nlohmann::json::parse(stringAttribute(p, ch::kAttrStats), nullptr, false);
+  if (!s.is_object()) return;
+  for (const char* key : {"pairs", "culled", "raysCast", "raysOccluded"})
+    if (s.contains(key) && s[key].is_number()) stats_[key] = stats_.value(key, uint64_t(0)) + s[key].get<uint64_t>();
+  if (s.contains("seconds") && s["seconds"].is_number())
+    stats_["secondsSum"] = stats_.value("secondsSum", 0.0) + s["seconds"].get<double>();
+  if (s.contains("cpuSeconds") && s["cpuSeconds"].is_number())
+    stats_["cpuSecondsSum"] = stats_.value("cpuSecondsSum", 0.0) + s["cpuSeconds"].get<double>();
+  if (s.contains("vpls")) stats_["vpls"] = s["vpls"];
+}
+
+Image ReferenceMerger::finish() {
+  if (owner_.empty()) throw Error("merge: no parts given");
+  // owner_ is ordered by slice: the first gap is the first missing slice (no table of N entries for a part that
+  // claims to be of 2^31 - 1).
+  int expected = 0;
+  for (const auto& entry : owner_) {
+    if (entry.first != expected) break;
+    ++expected;
   }
-  stats["mergedParts"] = parts.size();
-  merged.strings[ch::kAttrStats] = jsonText(stats);
-  return merged;
+  if (expected < sliceCount_)
+    throw Error("merge: slice " + std::to_string(expected) + "/" + std::to_string(sliceCount_) + " is missing");
+  nlohmann::json stats = stats_.is_object() ? stats_ : nlohmann::json::object();
+  stats["mergedParts"] = owner_.size();
+  merged_.strings[ch::kAttrStats] = jsonText(stats);
+  return std::move(merged_);
+}
+
+Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std::string>& names) {
+  ReferenceMerger merger;
+  for (size_t i = 0; i < parts.size(); ++i)
+    merger.add(parts[i], i < names.size() ? names[i] : "part " + std::to_string(i));
+  return merger.finish();
 }
 
 }  // namespace rsmref

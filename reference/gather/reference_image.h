@@ -8,6 +8,7 @@
 // time, rate, threads), rsmref:version, rsmref:command, rsmref:scene, rsmref:inputsHash, the light and camera
 // matrices (one RSM only); a partial render also has rsmref:tile = "i/N". Several lights: the same summed
 // channels, and with --per-light-layers each light's under light<i>. (channels::perLight).
+#include <map>
 #include <string>
 #include <vector>
 
@@ -72,5 +73,24 @@ std::string sliceChecksum(const Image& image, int tileSize, int slice, int count
 // duplicate or missing slices, and parts whose owned pixels fail their rsmref:sliceChecksum or are not finite. names:
 // the parts' file names, for messages.
 Image mergeReferenceParts(const std::vector<Image>& parts, const std::vector<std::string>& names);
+
+// The same, one part at a time (`rsmref merge --parts-from`): memory is the merged image and the part being
+// added, whatever the number of slices. add() refuses a part at once (InputError naming it); finish() refuses
+// missing slices and returns the image.
+class ReferenceMerger {
+ public:
+  void add(const Image& part, const std::string& name);
+  Image finish();
+
+ private:
+  void first(const Image& part, const std::string& name, int sliceCount, const nlohmann::json& params);
+  void addStats(const Image& part);
+
+  std::map<int, std::string> owner_;  // slice -> the part's name
+  int sliceCount_ = 0, tileSize_ = 0;
+  nlohmann::json params_, stats_;
+  std::string firstName_, inputsHash_;
+  Image merged_;
+};
 
 }  // namespace rsmref
