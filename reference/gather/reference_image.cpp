@@ -312,9 +312,8 @@ Image ReferenceMerger::finish() {
   }
   if (expected < sliceCount_)
     throw Error("merge: slice " + std::to_string(expected) + "/" + std::to_string(sliceCount_) + " is missing");
-  nlohmann::json stats = stats_.is_object() ? stats_ : nlohmann::json::object();
-  stats["mergedParts"] = owner_.size();
-  merged_.strings[ch::kAttrStats] = jsonText(stats);
+  stats_["mergedParts"] = owner_.size();
+  merged_.strings[ch::kAttrStats] = jsonText(stats_);
   return std::move(merged_);
 }
 

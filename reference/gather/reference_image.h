@@ -88,7 +88,7 @@ class ReferenceMerger {
 
   std::map<int, std::string> owner_;  // slice -> the part's name
   int sliceCount_ = 0, tileSize_ = 0;
-  nlohmann::json params_, stats_;
+  nlohmann::json params_, stats_ = nlohmann::json::object();
   std::string firstName_, inputsHash_;
   Image merged_;
 };
