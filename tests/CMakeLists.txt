@@ -53,11 +53,13 @@ endforeach()
 set(dask_tests
   joblist:test_joblist:none
   exr:test_exr:none
+  cli:test_cli:none
   three_jobs:test_local_cluster.ThreeJobsAndABrokenOne
   killed_worker:test_local_cluster.KilledWorker
   killed_driver:test_local_cluster.KilledDriver
   sbatch:test_sbatch
-  paths:test_paths)
+  paths:test_paths
+  slurm:test_slurm)
 foreach(entry ${dask_tests})
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 name)

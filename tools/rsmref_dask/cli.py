@@ -2,6 +2,7 @@
 import argparse
 import logging
 import os
+import shlex
 import sys
 import time
 
@@ -23,8 +24,9 @@ def _positive(text):
 
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="rsmref-dask", description=__doc__,
-                                epilog="Exit status: 0 every job merged (or was already), 1 a job failed, "
-                                       "2 bad arguments or job list.")
+                                epilog="Exit status: 0 every job merged (or was already), 1 a job failed (its "
+                                       "pre-flight, a slice three times, or its merge), 2 bad arguments, a bad job "
+                                       "list, no rsmref, or a cluster that cannot be started or reached.")
     p.add_argument("jobs", help="job list, JSON or YAML (docs/distributed.md)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--local", type=_positive, metavar="N",
@@ -66,22 +68,65 @@ def parse_args(argv):
     return p.parse_args(argv)
 
 
+class Refused(Exception):
+    """Bad arguments, a bad job list or a missing rsmref: exit status 2 (the message is one line)."""
+
+
 def _rsmref_binary(args):
     path = args.rsmref or os.environ.get("RSMREF_BINARY") or os.path.join(_ROOT, "build", "reference", "rsmref")
     path = os.path.abspath(path)
     if not (os.path.isfile(path) and os.access(path, os.X_OK)):
-        raise SystemExit(f"rsmref-dask: {path}: no rsmref binary there (build it with scripts/build, or give --rsmref)")
+        raise Refused(f"{path}: no rsmref binary there (build it with scripts/build, or give --rsmref)")
     return path
+
+
+def _check_sbatch_values(args, work_dir):
+    """Values that go into #SBATCH lines: sbatch reads each line itself (no shell), so a newline would start a
+    new line of the script and a double quote would end a quoted value: both are refused."""
+    values = [("--work-dir", work_dir), ("--slurm-memory", args.slurm_memory),
+              ("--slurm-walltime", args.slurm_walltime), ("--slurm-queue", args.slurm_queue),
+              ("--slurm-account", args.slurm_account)] + [("--slurm-directive", d) for d in args.slurm_directive]
+    for option, value in values:
+        if value is not None and any(c in value for c in '"\n\r\0'):
+            raise Refused(f"{option} {value!r}: a value for an #SBATCH line cannot hold a newline or a double quote")
+    for line in args.slurm_prologue:
+        if "\0" in line:
+            raise Refused(f"--slurm-prologue {line!r}: holds a NUL byte")
+
+
+def worker_python_path():
+    """The job script's line that lets a worker import rsmref_dask (Dask sends the slice and merge functions by
+    reference, module and name): this checkout's tools/ first on PYTHONPATH. It comes after --slurm-prologue, so a
+    `module purge` there cannot undo it."""
+    tools = os.path.join(_ROOT, "tools")
+    return f"export PYTHONPATH={shlex.quote(tools)}${{PYTHONPATH:+:$PYTHONPATH}}"
 
 
 def _slurm_cluster(args, work_dir):
     from dask_jobqueue import SLURMCluster
     return SLURMCluster(cores=args.slurm_cores, processes=1, memory=args.slurm_memory, walltime=args.slurm_walltime,
                         queue=args.slurm_queue, account=args.slurm_account,
-                        job_extra_directives=args.slurm_directive, job_script_prologue=args.slurm_prologue,
+                        job_extra_directives=args.slurm_directive,
+                        job_script_prologue=args.slurm_prologue + [worker_python_path()],
                         # One slice at a time per Slurm job (the slice uses its cores through rsmref --threads).
                         worker_extra_args=["--resources", f"{SLICE_RESOURCE}=1"],
                         log_directory=os.path.join(work_dir, "slurm-logs"), python=sys.executable)
+
+
+def _check_slurm_reachable():
+    """squeue answers, or Refused: dask-jobqueue would otherwise fail to submit in the background and the driver
+    wait for workers that never come."""
+    import subprocess
+    try:
+        done = subprocess.run(["squeue", "--noheader", "--user", str(os.getuid()), "--format", "%i"],
+                              stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60)
+    except FileNotFoundError:
+        raise Refused("--slurm: no squeue on PATH (run the driver where Slurm's commands are)") from None
+    except subprocess.TimeoutExpired:
+        raise Refused("--slurm: cannot reach Slurm: squeue did not answer in 60 s") from None
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines()
+        raise Refused(f"--slurm: cannot reach Slurm: {lines[-1] if lines else f'squeue exited {done.returncode}'}")
 
 
 def _cluster(args, work_dir):
@@ -111,21 +156,67 @@ def _log(message, bars=False):
         print(f"rsmref-dask: {message}", file=sys.stderr, flush=True)
 
 
+def summary_table(summaries):
+    """The run as a table for people: one row per job (the JSON summary has everything)."""
+    rows = [("job", "status", "slices", "retries", "pairs", "rays", "CPU s", "wall s", "output")]
+    for s in summaries:
+        slices = s.get("slices", [])
+        pairs = s.get("preflight", {}).get("pairs")
+        rows.append((s.get("name", "?"), s.get("status", "?"), f"{sum(x.get('done', False) for x in slices)}/"
+                     f"{len(slices)}", str(s.get("retries", 0)), "-" if pairs is None else f"{pairs:,}",
+                     f"{s.get('raysCast', 0):,}", f"{s.get('cpuSeconds', 0):.1f}", f"{s.get('wallSeconds', 0):.1f}",
+                     s.get("output", "")))
+    widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
+    right = {2, 3, 4, 5, 6, 7}
+    lines = ["  ".join(cell.rjust(w) if c in right else cell.ljust(w) for c, (cell, w) in
+                       enumerate(zip(r, widths))).rstrip() for r in rows]
+    failed = [f"{s['name']}: {s['error']['message']}" for s in summaries if s.get("error")]
+    return "\n".join(lines + failed) + "\n"
+
+
+def _prepare(args):
+    """(rsmref, jobs, work dir, pre-flight per job) or Refused."""
+    rsmref = _rsmref_binary(args)
+    try:
+        jobs = joblist.load_jobs(args.jobs, args.slices, joblist.reference_flags(rsmref))
+    except joblist.JobListError as e:
+        raise Refused(str(e)) from None
+    work_dir = os.path.abspath(args.work_dir or os.path.splitext(os.path.abspath(args.jobs))[0] + ".work")
+    if args.sbatch_array:
+        _check_sbatch_values(args, work_dir)
+    if args.slurm and args.print_job_script:
+        return rsmref, jobs, work_dir, None
+    if args.slurm:
+        _check_slurm_reachable()
+    from . import preflight
+    checked = preflight.check_jobs(rsmref, jobs)
+    try:
+        joblist.check_paths(jobs, args.jobs, work_dir,
+                            {k: c.info.get("inputs", []) for k, c in enumerate(checked) if c.info})
+    except joblist.JobListError as e:
+        raise Refused(str(e)) from None
+    return rsmref, jobs, work_dir, checked
+
+
 def main(argv=None):
     args = parse_args(argv)
     try:
-        jobs = joblist.load_jobs(args.jobs, args.slices)
-    except joblist.JobListError as e:
+        rsmref, jobs, work_dir, checked = _prepare(args)
+    except Refused as e:
         print(f"rsmref-dask: {e}", file=sys.stderr)
         return 2
-    work_dir = os.path.abspath(args.work_dir or os.path.splitext(os.path.abspath(args.jobs))[0] + ".work")
     if args.slurm and args.print_job_script:
         with _slurm_cluster(args, work_dir) as cluster:
             print(cluster.job_script())
         return 0
-    rsmref = _rsmref_binary(args)
+    bad = [(job, c.error) for job, c in zip(jobs, checked) if c.error]
+    for job, error in bad:
+        _log(f"{job.name}: pre-flight failed: {error}")
     os.makedirs(work_dir, exist_ok=True)
     if args.sbatch_array:
+        if bad:
+            _log("no scripts written: fix the jobs that failed their pre-flight")
+            return 1
         from . import sbatch
         sbatch.write_scripts(jobs, rsmref, work_dir, os.path.abspath(args.sbatch_array), args)
         _log(f"wrote {args.sbatch_array}/submit.sh ({len(jobs)} jobs)")
@@ -133,10 +224,7 @@ def main(argv=None):
     if not args.verbose:  # a failed slice is reported by the driver; the workers' tracebacks say nothing more
         os.environ["DASK_LOGGING__DISTRIBUTED"] = "critical"
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
-    import cloudpickle
-    from . import driver, slice_task
-    cloudpickle.register_pickle_by_value(slice_task)  # workers need rsmref and the shared folder, not this package
-    cloudpickle.register_pickle_by_value(driver)
+    from . import driver
     start = time.monotonic()
     try:
         client, cluster, where, default_threads, resources = _cluster(args, work_dir)
@@ -147,7 +235,7 @@ def main(argv=None):
         threads = args.slice_threads if args.slice_threads is not None else default_threads
         progress = sys.stderr.isatty() if args.progress is None else args.progress
         d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices,
-                          lambda m: _log(m, progress), resources)
+                          lambda m: _log(m, progress), resources, [c.info or {"error": c.error} for c in checked])
         summaries = d.run()
     finally:
         client.close()
@@ -157,6 +245,8 @@ def main(argv=None):
                "wallSeconds": round(time.monotonic() - start, 3), "jobs": summaries}
     summary_path = os.path.abspath(args.summary or os.path.join(work_dir, "summary.json"))
     driver.write_json_atomic(summary_path, summary)
+    sys.stdout.write(summary_table(summaries))
+    sys.stdout.flush()
     failed = [s["name"] for s in summaries if s["status"] not in ("merged", "skipped")]
     _log(f"{len(summaries) - len(failed)} of {len(summaries)} jobs done"
          + (f"; failed: {', '.join(failed)}" if failed else "") + f"; summary in {summary_path}")

@@ -5,7 +5,12 @@ slice lands, and writes the summary. State lives in the work folder (shared with
     WORK/JOB/slice-00003-of-00008.exr      a finished slice (rsmref writes it atomically)
     WORK/JOB/slice-00003-of-00008.ck       its checkpoint: a retry resumes from it
     WORK/JOB/slice-00003-of-00008.log      one JSON line per attempt's start and end
+    WORK/JOB/slice-00003-of-00008.stderr   rsmref's stderr of every attempt
+    WORK/JOB/slice-00003-of-00008.lock     held by rsmref while an attempt runs
+    WORK/JOB/parts.txt                     the slices, one per line, for `rsmref merge --parts-from`
     WORK/JOB/merged.json                   the merged output's SHA-256 and the job's summary
+
+(after a merge only job.json and merged.json stay, unless --keep-slices)
 
 so a driver run after a crash reuses every finished slice and merged output of an unchanged job.
 """
@@ -48,14 +53,22 @@ def sha256_file(path):
     return h.hexdigest()
 
 
-def run_merge(rsmref, parts, output):
-    """`rsmref merge` of a job's slices (runs on a worker; standard library only)."""
+def run_merge(rsmref, parts_file, output):
+    """`rsmref merge --parts-from` of a job's slices (runs on a worker; standard library only). The parts come
+    from a file, so the command line stays short whatever the number of slices."""
     os.makedirs(os.path.dirname(output) or ".", exist_ok=True)
-    done = subprocess.run([rsmref, "merge"] + parts + ["-o", output], stdin=subprocess.DEVNULL,
+    done = subprocess.run([rsmref, "merge", "--parts-from", parts_file, "-o", output], stdin=subprocess.DEVNULL,
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"rsmref merge exited with status {done.returncode}: {done.stderr.strip()}")
     return output
+
+
+def write_parts_file(path, parts):
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write("".join(p + "\n" for p in parts))
+    os.replace(tmp, path)
 
 
 def _last_attempt_stderr(job_dir, index, count):
@@ -64,8 +77,9 @@ def _last_attempt_stderr(job_dir, index, count):
 
 
 class JobState:
-    def __init__(self, job, work_dir):
+    def __init__(self, job, work_dir, preflight=None):
         self.job = job
+        self.preflight = preflight or {}
         self.dir = os.path.join(work_dir, job.name)
         self.identity = job.identity()
         self.finished = {}      # slice index -> rsmref:stats of its EXR
@@ -74,9 +88,13 @@ class JobState:
         self.error = None
         self.started = time.monotonic()
         self.bar = None
+        self.merged_summary = None
 
     def parts(self):
         return [slice_paths(self.dir, i, self.job.slices)["exr"] for i in range(self.job.slices)]
+
+    def parts_file(self):
+        return os.path.join(self.dir, "parts.txt")
 
     def merged_marker(self):
         return os.path.join(self.dir, "merged.json")
@@ -118,6 +136,7 @@ class JobState:
                 "resumedTiles": [e.get("checkpointTiles", 0) for e in starts[1:]],
                 "hosts": sorted({e.get("host", "?") for e in starts}),
                 "workers": [e.get("worker") for e in starts],
+                "slurmJobs": [e.get("slurmJob") for e in starts],
                 "cpuSeconds": round(sum(e.get("cpuSeconds", 0.0) for e in ends), 3),
                 "wallSeconds": round(sum(e.get("wallSeconds", 0.0) for e in ends), 3),
                 "raysCast": stats.get("raysCast"), "pairs": stats.get("pairs"), "culled": stats.get("culled"),
@@ -130,16 +149,22 @@ class JobState:
                "command": ["rsmref"] + self.job.reference_argv() + ["-o", self.job.output],
                "slices": slices, "raysCast": total("raysCast"), "cpuSeconds": round(total("cpuSeconds"), 3),
                "retries": total("retries"), "wallSeconds": round(time.monotonic() - self.started, 3)}
+        if self.preflight:
+            out["preflight"] = {k: v for k, v in self.preflight.items() if k != "inputs"}
         if self.error:
             out["error"] = self.error
         return out
 
 
 class Driver:
-    def __init__(self, client, jobs, work_dir, rsmref, slice_threads, progress, keep_slices, log, resources=None):
+    def __init__(self, client, jobs, work_dir, rsmref, slice_threads, progress, keep_slices, log, resources=None,
+                 preflight=None):
+        """preflight: per job, what its dry run printed, or {"error": rsmref's message} (the job then fails at
+        once, running nothing)."""
         self.client, self.work_dir, self.rsmref, self.resources = client, work_dir, rsmref, resources
         self.slice_threads, self.progress, self.keep_slices, self.log = slice_threads, progress, keep_slices, log
-        self.states = [JobState(j, work_dir) for j in jobs]
+        preflight = preflight or [None] * len(jobs)
+        self.states = [JobState(j, work_dir, p) for j, p in zip(jobs, preflight)]
         self.pending = {}   # future key -> (kind, state, slice index, attempt)
 
     def _submit_slice(self, futures, state, index, attempt):
@@ -152,7 +177,8 @@ class Driver:
 
     def _submit_merge(self, futures, state):
         key = f"rsmref-merge-{state.job.name}-{uuid.uuid4().hex[:8]}"
-        f = self.client.submit(run_merge, self.rsmref, state.parts(), state.job.output, key=key, pure=False)
+        write_parts_file(state.parts_file(), state.parts())
+        f = self.client.submit(run_merge, self.rsmref, state.parts_file(), state.job.output, key=key, pure=False)
         self.pending[f.key] = ("merge", state, None, 0)
         state.status = "merging"
         futures.add(f)
@@ -195,15 +221,15 @@ class Driver:
 
     def _merged(self, state):
         state.status = "merged"
-        summary = state.summary()
+        summary = state.merged_summary = state.summary()  # before the slices' logs go
         write_json_atomic(state.merged_marker(), {"identity": state.identity, "sha256": sha256_file(state.job.output),
                                                   "summary": summary})
-        if not self.keep_slices:
-            for i in range(state.job.slices):
-                for k in ("exr", "ck"):
-                    p = slice_paths(state.dir, i, state.job.slices)[k]
-                    if os.path.exists(p):
-                        os.remove(p)
+        if not self.keep_slices:  # the summary above has read the logs; job.json and merged.json stay
+            leftovers = [state.parts_file()] + [p for i in range(state.job.slices)
+                                                for p in slice_paths(state.dir, i, state.job.slices).values()]
+            for p in leftovers:
+                if os.path.exists(p):
+                    os.remove(p)
         if state.bar:
             state.bar.set_postfix_str("merged")
         self.log(f"{state.job.name}: merged -> {state.job.output}")
@@ -212,6 +238,10 @@ class Driver:
         from distributed import as_completed
         futures = as_completed([], with_results=False)
         for position, state in enumerate(self.states):
+            if "error" in state.preflight:
+                state.status, state.error = "failed", {"message": f"pre-flight: {state.preflight['error']}",
+                                                       "stage": "pre-flight"}
+                continue
             merged, marker = state.already_merged()
             if merged:
                 state.status = "skipped"
@@ -252,6 +282,8 @@ class Driver:
             if state.status == "skipped":
                 marker = _read_json(state.merged_marker()) or {}
                 out.append(dict(marker.get("summary", {}), status="skipped"))
+            elif state.merged_summary is not None:
+                out.append(state.merged_summary)
             else:
                 out.append(state.summary())
         return out

@@ -9,28 +9,45 @@
         slices: 16                         # optional (the driver's --slices otherwise)
       - command: rsmref reference ../data/leak-wall --rsm-size 64 -o out/leak.exr
 
-Relative paths are taken from the job list's folder. The driver owns --tile, --checkpoint and --threads;
---points renders no image and cannot be sliced: all four are refused.
+Relative paths are taken from the job list's folder. Which flags take a value comes from rsmref itself
+(`rsmref reference --help-json`, reference_flags), so the parser follows rsmref's options as they change. The driver
+owns --tile, --checkpoint, --threads and --dry-run; --points renders no image and cannot be sliced: all are refused.
+Outputs that are (after symlinks) an input of any job, the job list, inside the work folder, or another job's
+output are refused by check_paths before anything runs.
 """
 import hashlib
 import json
 import os
 import re
 import shlex
+import subprocess
 import urllib.parse
 
-# `rsmref reference` flags that take no value; every other flag takes one (`--flag V` or `--flag=V`).
-_VALUELESS = {"--no-disc-term", "-q", "--quiet"}
 _OWNED = {"--tile": "the driver slices every job itself",
           "--checkpoint": "the driver gives every slice its own checkpoint",
           "--threads": "set the driver's --slice-threads",
           "--points": "an irradiance-meter run renders no image to slice",
-          "-h": "not a render", "--help": "not a render"}
+          "--dry-run": "the driver runs it itself, as the pre-flight check",
+          "-h": "not a render", "--help": "not a render", "--help-json": "not a render"}
 _NAME = re.compile(r"^[A-Za-z0-9._-]{1,100}$")
 
 
 class JobListError(Exception):
     pass
+
+
+def reference_flags(rsmref):
+    """{flag name: takes a value} of `rsmref reference`, from `rsmref reference --help-json`."""
+    try:
+        done = subprocess.run([rsmref, "reference", "--help-json"], stdin=subprocess.DEVNULL, capture_output=True,
+                              text=True, timeout=60)
+        table = json.loads(done.stdout) if done.returncode == 0 else None
+    except (OSError, ValueError, subprocess.TimeoutExpired):
+        table = None
+    if not isinstance(table, dict) or not isinstance(table.get("options"), list):
+        raise JobListError(f"{rsmref}: does not print its option table (`rsmref reference --help-json`); "
+                           "an older build? rebuild it with scripts/build")
+    return {name: bool(o.get("takesValue")) for o in table["options"] for name in o.get("names", [])}
 
 
 class Job:
@@ -84,35 +101,39 @@ def _split_command(where, command):
     return tokens[1:]
 
 
-def _parse_tokens(where, tokens):
-    """Splits `rsmref reference` arguments into (scene, setup, output, other flags)."""
+def _parse_tokens(where, tokens, flags_table):
+    """Splits `rsmref reference` arguments into (scene, setup, output, other flags), as rsmref's parser would:
+    flags_table (reference_flags) says which flags take a value."""
     scene = setup = output = None
     flags, i = [], 0
     while i < len(tokens):
         t = tokens[i]
-        name, has_eq, value = t.partition("=") if t.startswith("--") else (t, False, None)
-        if t.startswith("-o") and not t.startswith("--") and len(t) > 2:
-            name, has_eq, value = "-o", True, t[2:]
+        i += 1
         if not t.startswith("-") or t == "-":
             if scene is not None:
                 raise JobListError(f"{where}: two scenes given ('{scene}' and '{t}')")
             scene = t
-            i += 1
             continue
+        if t.startswith("--"):
+            name, has_eq, value = t.partition("=")
+        elif len(t) > 2 and flags_table.get(t[:2]):  # -oFILE
+            name, has_eq, value = t[:2], True, t[2:]
+        else:
+            name, has_eq, value = t, False, None
         if name in _OWNED:
             raise JobListError(f"{where}: {name} is not allowed in a job ({_OWNED[name]})")
-        if name in _VALUELESS:
+        if name not in flags_table:
+            raise JobListError(f"{where}: {name} is not an option of `rsmref reference` (its --help lists them)")
+        if not flags_table[name]:
             if has_eq:
                 raise JobListError(f"{where}: {name} takes no value")
             flags.append(name)
-            i += 1
             continue
         if not has_eq:
-            if i + 1 >= len(tokens):
+            if i >= len(tokens):
                 raise JobListError(f"{where}: {name} needs a value")
-            value = tokens[i + 1]
+            value = tokens[i]
             i += 1
-        i += 1
         if name in ("-o", "--output"):
             output = value
         elif name == "--setup":
@@ -122,7 +143,7 @@ def _parse_tokens(where, tokens):
     return scene, setup, output, flags
 
 
-def _job_from_entry(where, entry, base, default_slices):
+def _job_from_entry(where, entry, base, default_slices, flags_table):
     if not isinstance(entry, dict):
         raise JobListError(f"{where}: a job is a mapping (scene, setup, args, output, slices, name) or has 'command'")
     known = {"name", "scene", "setup", "args", "output", "slices", "command"}
@@ -133,11 +154,11 @@ def _job_from_entry(where, entry, base, default_slices):
         clash = sorted({"scene", "setup", "args", "output"} & set(entry))
         if clash:
             raise JobListError(f"{where}: give either 'command' or '{clash[0]}', not both")
-        scene, setup, output, flags = _parse_tokens(where, _split_command(where, entry["command"]))
+        scene, setup, output, flags = _parse_tokens(where, _split_command(where, entry["command"]), flags_table)
     else:
         args = entry.get("args", [])
         tokens = shlex.split(args) if isinstance(args, str) else [str(a) for a in args]
-        scene, setup, output, flags = _parse_tokens(where, tokens)
+        scene, setup, output, flags = _parse_tokens(where, tokens, flags_table)
         for key, value in (("scene", scene), ("setup", setup), ("output", output)):
             if value is not None:
                 raise JobListError(f"{where}: give the {key} as '{key}', not inside 'args'")
@@ -147,16 +168,18 @@ def _job_from_entry(where, entry, base, default_slices):
     resolve = lambda p: os.path.abspath(os.path.join(base, os.path.expanduser(str(p))))
     output = resolve(output)
     name = entry.get("name", os.path.splitext(os.path.basename(output))[0])
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise JobListError(f"{where}: name '{name}' must be 1-100 letters, digits, '.', '_' or '-'")
+    if not isinstance(name, str) or not _NAME.match(name) or not name.strip("."):
+        raise JobListError(f"{where}: name '{name}' must be a plain file name: 1-100 letters, digits, '.', '_' "
+                           "or '-', not '.' or '..'")
     slices = entry.get("slices", default_slices)
     if not isinstance(slices, int) or isinstance(slices, bool) or not 1 <= slices <= 100000:
         raise JobListError(f"{where}: slices must be an integer from 1 to 100000, got {slices!r}")
     return Job(name, resolve(scene) if scene else None, resolve(setup) if setup else None, flags, output, slices)
 
 
-def load_jobs(path, default_slices):
-    """The jobs of a job list file, with every path absolute; JobListError names the file and the problem."""
+def load_jobs(path, default_slices, flags_table):
+    """The jobs of a job list file, with every path absolute; JobListError names the file and the problem.
+    flags_table: reference_flags() of the rsmref that will render them."""
     data = _load(path)
     entries = data.get("jobs") if isinstance(data, dict) else data
     if isinstance(data, dict) and set(data) - {"jobs"}:
@@ -164,7 +187,8 @@ def load_jobs(path, default_slices):
     if not isinstance(entries, list) or not entries:
         raise JobListError(f"{path}: expected a non-empty list of jobs (or {{\"jobs\": [...]}})")
     base = os.path.dirname(os.path.abspath(path))
-    jobs = [_job_from_entry(f"{path}: job {k + 1}", e, base, default_slices) for k, e in enumerate(entries)]
+    jobs = [_job_from_entry(f"{path}: job {k + 1}", e, base, default_slices, flags_table)
+            for k, e in enumerate(entries)]
     for kind, key in (("name", lambda j: j.name), ("output", lambda j: j.output)):
         seen = {}
         for k, job in enumerate(jobs):
@@ -196,20 +220,74 @@ def _scene_file(path):
     return None
 
 
-def scene_digest(path):
-    """SHA-256 over the scene file and the buffers and images a .gltf names: the scene by content."""
+def scene_files(path):
+    """The files rsmref reads for a scene path: the .gltf/.glb and the buffers and images a .gltf names (data: URIs
+    are none), or [] when the path does not resolve to one scene file."""
     scene = _scene_file(path)
     if scene is None:
-        return f"unresolved: {path}"
-    h = hashlib.sha256(file_digest(scene).encode())
+        return []
+    files = [scene]
     if scene.lower().endswith(".gltf"):
         try:
             with open(scene, encoding="utf-8") as f:
                 gltf = json.load(f)
         except (OSError, ValueError):
-            return h.hexdigest()
+            return files
         uris = [b.get("uri") for key in ("buffers", "images") for b in gltf.get(key, []) if isinstance(b, dict)]
-        for uri in uris:
-            if isinstance(uri, str) and not uri.startswith("data:"):
-                h.update(b"\0" + file_digest(os.path.join(os.path.dirname(scene), urllib.parse.unquote(uri))).encode())
+        files += [os.path.join(os.path.dirname(scene), urllib.parse.unquote(uri))
+                  for uri in uris if isinstance(uri, str) and not uri.startswith("data:")]
+    return files
+
+
+def scene_digest(path):
+    """SHA-256 over the scene file and the buffers and images a .gltf names: the scene by content."""
+    files = scene_files(path)
+    if not files:
+        return f"unresolved: {path}"
+    h = hashlib.sha256(file_digest(files[0]).encode())
+    for f in files[1:]:
+        h.update(b"\0" + file_digest(f).encode())
     return h.hexdigest()
+
+
+def job_inputs(job):
+    """Every file (and the scene folder) the job reads, as given: scene, its buffers and images, setup file."""
+    inputs = ([job.scene] + scene_files(job.scene)) if job.scene else []
+    return inputs + ([job.setup] if job.setup else [])
+
+
+def _inside(path, folder):
+    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
+
+
+def check_paths(jobs, job_list, work_dir, more_inputs=None):
+    """Refuses (JobListError) any output that resolves, after symlinks, to an input of any job, the job list, a
+    folder, a path in the work folder, or another job's output; and a job folder that holds an input or the job
+    list. more_inputs: per job, further files it reads (rsmref's own list, from the pre-flight)."""
+    real = os.path.realpath
+    inputs = []  # (resolved path, what)
+    for k, job in enumerate(jobs):
+        for p in job_inputs(job) + list((more_inputs or {}).get(k, [])):
+            inputs.append((real(p), f"an input of job {k + 1} ('{job.name}'): {p}"))
+    inputs.append((real(job_list), "the job list"))
+    work = real(work_dir)
+    outputs = {}
+    for k, job in enumerate(jobs):
+        where = f"{job_list}: job {k + 1} ('{job.name}')"
+        out = real(job.output)
+        if os.path.isdir(out):
+            raise JobListError(f"{where}: the output {job.output} is a folder")
+        for path, what in inputs:
+            if out == path:
+                raise JobListError(f"{where}: the output {job.output} is {what}; refusing to overwrite it")
+        if _inside(out, work):
+            raise JobListError(f"{where}: the output {job.output} is in the work folder {work_dir}, where the "
+                               "driver keeps and removes its own files")
+        if out in outputs:
+            raise JobListError(f"{where}: the output {job.output} is the same file as job {outputs[out] + 1}'s "
+                               f"output {jobs[outputs[out]].output}")
+        outputs[out] = k
+        job_dir = real(os.path.join(work_dir, job.name))
+        for path, what in inputs:
+            if _inside(path, job_dir):
+                raise JobListError(f"{where}: its work folder {job_dir} holds {what}")

@@ -8,19 +8,31 @@ import os
 import shlex
 import stat
 
-from .driver import write_json_atomic
+from .driver import write_json_atomic, write_parts_file
 from .slice_task import slice_paths
 
 
+def directive(option, value):
+    """One #SBATCH line. sbatch reads these itself, not through a shell: it splits at white space outside double
+    quotes and drops the quotes, so every value is double-quoted (the driver refuses values holding a double quote
+    or a newline: cli._check_sbatch_values)."""
+    return f'#SBATCH {option}="{value}"'
+
+
+def _slurm_path(folder, name):
+    """A file name for #SBATCH --output: Slurm expands %-patterns there (%a, %j), so the folder's own % doubles."""
+    return os.path.join(folder.replace("%", "%%"), name)
+
+
 def _directives(args, name, cores, log):
-    lines = [f"#SBATCH --job-name={name}", f"#SBATCH --cpus-per-task={cores}",
-             f"#SBATCH --mem={args.slurm_memory}", f"#SBATCH --time={args.slurm_walltime}",
-             f"#SBATCH --output={log}"]
+    lines = [directive("--job-name", name), directive("--cpus-per-task", cores),
+             directive("--mem", args.slurm_memory), directive("--time", args.slurm_walltime),
+             directive("--output", log)]
     if args.slurm_queue:
-        lines.append(f"#SBATCH --partition={args.slurm_queue}")
+        lines.append(directive("--partition", args.slurm_queue))
     if args.slurm_account:
-        lines.append(f"#SBATCH --account={args.slurm_account}")
-    lines += [f"#SBATCH {d}" for d in args.slurm_directive]
+        lines.append(directive("--account", args.slurm_account))
+    lines += [f"#SBATCH {d}" for d in args.slurm_directive]  # given whole, as sbatch options
     return lines
 
 
@@ -37,23 +49,22 @@ def _slices_script(job, rsmref, job_dir, args):
     stem = slice_paths(job_dir, 0, job.slices)["exr"][:-len("00000-of-00000.exr") - 1]
     argv = " ".join(q(a) for a in [rsmref] + job.reference_argv())
     return (["#!/bin/bash"] + _directives(args, f"rsmref-{job.name}", args.slurm_cores,
-                                          os.path.join(job_dir, "slurm-slice-%a.out"))
-            + [f"#SBATCH --array=0-{job.slices - 1}", "#SBATCH --requeue", *args.slurm_prologue,
+                                          _slurm_path(job_dir, "slurm-slice-%a.out"))
+            + [directive("--array", f"0-{job.slices - 1}"), "#SBATCH --requeue", *args.slurm_prologue,
                "# One slice of the job per array task; a requeued or rerun task resumes from its checkpoint.",
                "set -euo pipefail",
                "i=${SLURM_ARRAY_TASK_ID:?run this script with sbatch (or set SLURM_ARRAY_TASK_ID)}",
-               f"part=$(printf '%s-%05d-of-%05d' {q(stem)} \"$i\" {job.slices})",
+               f"part=$(printf '%s-%05d-of-%05d' {q(stem)} \"$i\" {q(str(job.slices))})",
                '[ -f "$part.exr" ] && exit 0',
-               f'exec {argv} --tile "$i/{job.slices}" --checkpoint "$part.ck" '
+               f'exec {argv} --tile "$i/"{q(str(job.slices))} --checkpoint "$part.ck" '
                '--threads "${SLURM_CPUS_PER_TASK:-0}" --quiet -o "$part.exr"'])
 
 
-def _merge_script(job, rsmref, job_dir, args):
+def _merge_script(job, rsmref, job_dir, args, parts_file):
     q = shlex.quote
-    parts = " ".join(q(slice_paths(job_dir, i, job.slices)["exr"]) for i in range(job.slices))
-    return (["#!/bin/bash"] + _directives(args, f"rsmref-merge-{job.name}", 1, os.path.join(job_dir, "slurm-merge.out"))
+    return (["#!/bin/bash"] + _directives(args, f"rsmref-merge-{job.name}", 1, _slurm_path(job_dir, "slurm-merge.out"))
             + [*args.slurm_prologue, "set -euo pipefail", f"mkdir -p {q(os.path.dirname(job.output))}",
-               f"{q(rsmref)} merge {parts} -o {q(job.output)}"])
+               f"{q(rsmref)} merge --parts-from {q(parts_file)} -o {q(job.output)}"])
 
 
 def write_scripts(jobs, rsmref, work_dir, out_dir, args):
@@ -66,7 +77,10 @@ def write_scripts(jobs, rsmref, work_dir, out_dir, args):
         write_json_atomic(os.path.join(job_dir, "job.json"), {"identity": job.identity(),
                                                              "argv": job.reference_argv(), "output": job.output})
         _write(os.path.join(out_dir, f"{job.name}.slices.sbatch"), _slices_script(job, rsmref, job_dir, args))
-        _write(os.path.join(out_dir, f"{job.name}.merge.sbatch"), _merge_script(job, rsmref, job_dir, args))
-        submit += [f'jid=$(sbatch --parsable "$here/{job.name}.slices.sbatch")',
-                   f'sbatch --parsable --dependency=afterok:"${{jid%%;*}}" "$here/{job.name}.merge.sbatch"']
+        parts_file = os.path.join(job_dir, "parts.txt")
+        write_parts_file(parts_file, [slice_paths(job_dir, i, job.slices)["exr"] for i in range(job.slices)])
+        _write(os.path.join(out_dir, f"{job.name}.merge.sbatch"), _merge_script(job, rsmref, job_dir, args, parts_file))
+        q = shlex.quote
+        submit += [f'jid=$(sbatch --parsable "$here"/{q(job.name + ".slices.sbatch")})',
+                   f'sbatch --parsable --dependency=afterok:"${{jid%%;*}}" "$here"/{q(job.name + ".merge.sbatch")}']
     _write(os.path.join(out_dir, "submit.sh"), submit)

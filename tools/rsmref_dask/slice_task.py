@@ -1,7 +1,8 @@
 """What a Dask worker runs for one slice: `rsmref reference ... --tile i/N --checkpoint F -o PART.exr`.
 
-Standard library only, and pickled by value (cloudpickle.register_pickle_by_value), so workers need rsmref and
-the shared folder but not this package. Every attempt appends a `start` and an `end` line (JSON) to the slice's
+Standard library only (and distributed, to name the worker). Dask sends run_slice by reference (module and
+name), so a worker imports this module: the Slurm job script puts this checkout's tools/ on PYTHONPATH
+(cli.worker_python_path), and workers need that folder, rsmref and the work folder. Every attempt appends a `start` and an `end` line (JSON) to the slice's
 log, so retries and CPU seconds survive a lost worker and a restarted driver.
 """
 import ctypes
@@ -106,6 +107,7 @@ def run_slice(rsmref, argv, job_dir, index, count, threads, attempt, lock_wait_s
                                      "-o", paths["exr"]] + (["--threads", str(threads)] if threads else [])
         _log(paths["log"], {"event": "start", "attempt": attempt, "host": socket.gethostname(),
                             "worker": _worker_address(), "workerPid": os.getpid(), "time": time.time(),
+                            "slurmJob": os.environ.get("SLURM_JOB_ID"),
                             "checkpointTiles": resumed})
         start = time.monotonic()
         with open(paths["stderr"], "ab") as err:

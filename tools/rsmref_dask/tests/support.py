@@ -34,20 +34,20 @@ def driver_command(jobs_path, *extra):
     return [sys.executable, "-m", "rsmref_dask", jobs_path, "--rsmref", RSMREF, "--no-progress"] + list(extra)
 
 
-def driver_env():
-    env = dict(os.environ)
+def driver_env(extra=None):
+    env = dict(os.environ, **(extra or {}))
     env["PYTHONPATH"] = TOOLS + os.pathsep + env.get("PYTHONPATH", "")
     return env
 
 
-def run_driver(jobs_path, *extra, timeout=300):
-    return subprocess.run(driver_command(jobs_path, *extra), env=driver_env(), stdin=subprocess.DEVNULL,
+def run_driver(jobs_path, *extra, timeout=300, env=None):
+    return subprocess.run(driver_command(jobs_path, *extra), env=driver_env(env), stdin=subprocess.DEVNULL,
                           capture_output=True, text=True, timeout=timeout)
 
 
-def start_driver(jobs_path, *extra):
+def start_driver(jobs_path, *extra, env=None):
     """The driver in a session of its own, so that a test can kill it with its LocalCluster like a crash."""
-    return subprocess.Popen(driver_command(jobs_path, *extra), env=driver_env(), stdin=subprocess.DEVNULL,
+    return subprocess.Popen(driver_command(jobs_path, *extra), env=driver_env(env), stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
 

@@ -1,6 +1,7 @@
 """The driver on a LocalCluster of 2 workers (issue 18's tests): a job list of three references (two scenes, one at
-two RSM sizes) merges to the bits of unsliced renders and a broken job fails alone with its error; a worker
-SIGKILLed mid-slice is retried and resumes from its checkpoint; a driver killed and rerun redoes no finished slice."""
+two RSM sizes) merges to the bits of unsliced renders and a broken job fails alone in its pre-flight, running
+nothing; a worker SIGKILLed mid-slice is retried and resumes from its checkpoint; a driver killed and rerun redoes
+no finished slice."""
 import os
 import signal
 import unittest
@@ -68,18 +69,38 @@ class ThreeJobsAndABrokenOne(unittest.TestCase):
                 self.assertTrue(all(s["cpuSeconds"] > 0 and s["attempts"] == 1 for s in job["slices"]))
                 self.assertEqual(job["retries"], 0)
 
-    def test_the_broken_job_fails_alone_with_rsmrefs_error(self):
+    def test_the_broken_job_fails_alone_in_its_pre_flight_with_rsmrefs_error(self):
         broken = self.summary["broken"]
         self.assertEqual(broken["status"], "failed")
-        self.assertIn("failed 3 times", broken["error"]["message"])
-        self.assertIn("no-such-scene: no such file or folder", broken["error"]["stderr"])
-        self.assertEqual(broken["slices"][broken["error"]["slice"]]["attempts"], 3)
+        self.assertEqual(broken["error"]["stage"], "pre-flight")
+        self.assertIn("no-such-scene: no such file or folder", broken["error"]["message"])
+        self.assertEqual([s["attempts"] for s in broken["slices"]], [0, 0])  # no slice ran
+        self.assertFalse(os.path.exists(os.path.join(self.work, "broken")))
         self.assertFalse(os.path.exists(os.path.join(self.dir, "out", "broken.exr")))
+        self.assertIn("broken: pre-flight failed: ", self.result.stderr)
 
-    def test_merged_jobs_leave_no_slice_images(self):
+    def test_the_pre_flight_gives_each_jobs_pairs(self):
         for name in self.JOBS:
-            left = [n for n in os.listdir(os.path.join(self.work, name)) if n.endswith((".exr", ".ck"))]
-            self.assertEqual(left, [], name)
+            with self.subTest(job=name):
+                unsliced = exr.read_stats(self.unsliced[name])
+                pre = self.summary[name]["preflight"]
+                self.assertEqual(pre["pairs"], unsliced["pairs"])  # every (pixel, light) pair the gather met
+                self.assertEqual(pre["vpls"], unsliced["vpls"])
+
+    def test_merged_jobs_leave_only_their_identity_and_marker(self):
+        for name in self.JOBS:
+            self.assertEqual(sorted(os.listdir(os.path.join(self.work, name))), ["job.json", "merged.json"], name)
+
+    def test_the_summary_table_on_stdout_has_a_row_per_job(self):
+        lines = self.result.stdout.splitlines()
+        self.assertEqual(lines[0].split()[:4], ["job", "status", "slices", "retries"])
+        rows = {line.split()[0]: line.split() for line in lines[1:5]}
+        self.assertEqual({k: r[1] for k, r in rows.items()},
+                         {"cornell-rsm32": "merged", "cornell-rsm64": "merged", "leak-wall": "merged",
+                          "broken": "failed"})
+        self.assertEqual(rows["cornell-rsm32"][2], "3/3")
+        self.assertEqual(rows["cornell-rsm32"][5], f"{self.summary['cornell-rsm32']['raysCast']:,}")
+        self.assertTrue(any(line.startswith("broken: pre-flight: ") for line in lines[5:]), lines)
 
 
 @unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
@@ -145,7 +166,8 @@ class KilledDriver(unittest.TestCase):
 
         rerun = support.run_driver(jobs, "--local", "2", "--work-dir", work)
         self.assertEqual(rerun.returncode, 0, rerun.stderr)
-        after = {k: starts(work, k, 4) for k in flags}
+        attempts = lambda: {k: [s["attempts"] for s in job["slices"]] for k, job in support.read_summary(work).items()}
+        after = attempts()  # the slices' logs went with the merge; the summary counted them first
         for k in flags:
             self.assertTrue(exr.same_pixels(os.path.join(d, f"{k}.exr"), unsliced[k]), k)
             for i in range(4):
@@ -158,7 +180,7 @@ class KilledDriver(unittest.TestCase):
         mtime = {k: os.stat(os.path.join(d, f"{k}.exr")).st_mtime_ns for k in flags}
         third = support.run_driver(jobs, "--local", "2", "--work-dir", work)
         self.assertEqual(third.returncode, 0, third.stderr)
-        self.assertEqual({k: starts(work, k, 4) for k in flags}, after)
+        self.assertEqual(attempts(), after)
         self.assertEqual({k: s["status"] for k, s in support.read_summary(work).items()}, {"a": "skipped", "b": "skipped"})
         self.assertEqual({k: os.stat(os.path.join(d, f"{k}.exr")).st_mtime_ns for k in flags}, mtime)
 

@@ -1,0 +1,174 @@
+"""The driver on a real one-node Slurm (slurm_node.OneNodeSlurm: munged, slurmctld, slurmd from Debian's packages,
+started for this module and stopped after it, also when a test fails): the `--sbatch-array` scripts through the real
+sbatch and merged; `--slurm` through dask-jobqueue with 2 Slurm jobs as workers; a Slurm job cancelled (scancel)
+mid-slice and the slice resumed from its checkpoint on the other. Every result has the bits of an unsliced render.
+Skips, saying why, where Slurm is not installed or cannot start."""
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+import unittest
+
+from rsmref_dask import exr
+from rsmref_dask.slice_task import checkpoint_tiles, read_log, slice_paths
+import slurm_node
+import support
+from support import CORNELL
+
+SLURM = None
+WHY_NOT = None
+TIMINGS = {}  # printed at the end: the wall times docs/results.md quotes
+
+
+def setUpModule():
+    global SLURM, WHY_NOT
+    if not support.have_rsmref():
+        WHY_NOT = f"no rsmref binary at {support.RSMREF} (build it first)"
+        return
+    node = slurm_node.OneNodeSlurm()
+    try:
+        SLURM = node.__enter__()
+    except slurm_node.Unavailable as e:
+        WHY_NOT = f"no one-node Slurm here: {e}"
+
+
+def tearDownModule():
+    if SLURM is not None:
+        SLURM.stop()
+    if TIMINGS:
+        print("\nrsmref-dask on Slurm, wall seconds:", json.dumps(TIMINGS, sort_keys=True), flush=True)
+
+
+class OnSlurm(unittest.TestCase):
+    def setUp(self):
+        if SLURM is None:
+            self.skipTest(WHY_NOT)
+        self.assertTrue(SLURM.wait_idle(30), f"jobs of an earlier test still queued: {SLURM.jobs()}")
+
+    def unsliced(self, d, flags):
+        start = time.monotonic()
+        out = support.render_unsliced([CORNELL] + flags, os.path.join(d, "unsliced.exr"))
+        return out, time.monotonic() - start
+
+    def slurm_driver(self, jobs, work, jobs_count=2):
+        # The workers get no PYTHONPATH: they import distributed from the venv, never rsmref_dask (its slice code
+        # travels pickled by value), as on a cluster whose nodes see only the venv.
+        return ["--slurm", "--slurm-jobs", str(jobs_count), "--slurm-cores", "1", "--slurm-memory", "1GB",
+                "--slurm-walltime", "00:10:00", "--work-dir", work, "--slurm-prologue", "unset PYTHONPATH"]
+
+
+class SbatchArrayOnSlurm(OnSlurm):
+    def test_the_array_scripts_run_on_slurm_and_merge_to_the_unsliced_bits(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "24", "--resolution", "48x48", "--tile-size", "8"]
+        unsliced, alone = self.unsliced(d, flags)
+        jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "out/cb.exr",
+                                       "slices": 3}])
+        work = os.path.join(d, "work 50% $(x)")  # a space, a Slurm %-pattern and shell syntax in the path
+        scripts = os.path.join(d, "sbatch")
+        made = support.run_driver(jobs, "--sbatch-array", scripts, "--work-dir", work, "--slurm-cores", "1",
+                                  "--slurm-memory", "500M", "--slurm-walltime", "00:05:00", env=SLURM.env)
+        self.assertEqual(made.returncode, 0, made.stderr)
+        start = time.monotonic()
+        submitted = SLURM.run(["bash", os.path.join(scripts, "submit.sh")])
+        array_id = submitted.stdout.split()[0]
+        self.assertTrue(SLURM.wait_idle(120), f"still queued: {SLURM.jobs()}")
+        TIMINGS["sbatchArray"] = {"slurm": round(time.monotonic() - start, 2), "unsliced": round(alone, 2)}
+        merged = os.path.join(d, "out", "cb.exr")
+        self.assertTrue(os.path.exists(merged), self.slurm_logs(work))
+        self.assertTrue(exr.same_pixels(merged, unsliced))
+        self.assertEqual(exr.read_stats(merged)["raysCast"], exr.read_stats(unsliced)["raysCast"])
+        # Slurm wrote each task's log where the #SBATCH --output line said, % and all.
+        logs = sorted(n for n in os.listdir(os.path.join(work, "cb")) if n.startswith("slurm-"))
+        self.assertEqual(logs, ["slurm-merge.out", "slurm-slice-0.out", "slurm-slice-1.out", "slurm-slice-2.out"])
+        self.assertTrue(array_id.isdigit(), submitted.stdout)
+
+    def slurm_logs(self, work):
+        text = []
+        for root, _, names in os.walk(work):
+            for n in names:
+                if n.endswith(".out"):
+                    with open(os.path.join(root, n), encoding="utf-8", errors="replace") as f:
+                        text.append(f"{n}: {f.read()[-500:]}")
+        return "\n".join(text) or "(no Slurm logs)"
+
+
+class DaskJobqueueOnSlurm(OnSlurm):
+    def test_a_slurm_that_cannot_be_reached_is_exit_status_2(self):
+        d = support.temp_dir(self)
+        jobs = support.write_jobs(d, [{"scene": CORNELL, "args": ["--rsm-size", "16"], "output": "x.exr"}])
+        conf = os.path.join(d, "slurm.conf")  # a controller on a port nothing listens on
+        with open(SLURM.env["SLURM_CONF"], encoding="utf-8") as f:
+            text = f.read()
+        with open(conf, "w", encoding="utf-8") as f:
+            f.write(re.sub(r"SlurmctldPort=\d+", f"SlurmctldPort={slurm_node._free_port()}", text))
+        done = support.run_driver(jobs, *self.slurm_driver(jobs, os.path.join(d, "work")), timeout=120,
+                                  env=dict(SLURM.env, SLURM_CONF=conf))
+        self.assertEqual(done.returncode, 2, done.stderr)
+        self.assertIn("cannot reach Slurm", done.stderr)
+
+    def test_two_slurm_jobs_as_workers_merge_to_the_unsliced_bits(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "24", "--resolution", "64x64", "--tile-size", "8"]
+        unsliced, alone = self.unsliced(d, flags)
+        jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "cb.exr",
+                                       "slices": 6}])
+        work = os.path.join(d, "work")
+        start = time.monotonic()
+        done = support.run_driver(jobs, *self.slurm_driver(jobs, work), timeout=240, env=SLURM.env)
+        TIMINGS["daskJobqueue"] = {"slurm": round(time.monotonic() - start, 2), "unsliced": round(alone, 2)}
+        self.assertEqual(done.returncode, 0, done.stderr)
+        self.assertTrue(exr.same_pixels(os.path.join(d, "cb.exr"), unsliced))
+        job = support.read_summary(work)["cb"]
+        slurm_jobs = {s["slurmJobs"][0] for s in job["slices"]}
+        self.assertEqual(len(slurm_jobs), 2, job["slices"])  # both Slurm jobs rendered slices
+        self.assertTrue(all(j and j.isdigit() for j in slurm_jobs), slurm_jobs)
+        self.assertEqual(job["raysCast"], exr.read_stats(unsliced)["raysCast"])
+        self.assertTrue(SLURM.wait_idle(60), f"the driver left Slurm jobs behind: {SLURM.jobs()}")
+
+
+class CancelledSlurmJob(OnSlurm):
+    def test_a_slurm_job_cancelled_mid_slice_is_resumed_from_its_checkpoint_by_the_other(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "64", "--resolution", "128x128", "--tile-size", "8"]
+        unsliced, alone = self.unsliced(d, flags)
+        jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "cb.exr",
+                                       "slices": 2}])
+        work = os.path.join(d, "work")
+        start = time.monotonic()
+        driver = support.start_driver(jobs, *self.slurm_driver(jobs, work), env=SLURM.env)
+        self.addCleanup(lambda: driver.poll() is None and os.killpg(driver.pid, signal.SIGKILL))
+        job_dir = os.path.join(work, "cb")
+
+        def running_slice():
+            for i in range(2):
+                p = slice_paths(job_dir, i, 2)
+                events = read_log(p["log"])
+                starts = [e for e in events if e["event"] == "start"]
+                if starts and not any(e["event"] == "end" for e in events) and checkpoint_tiles(p["ck"]) >= 8:
+                    return i, starts[-1]["slurmJob"]
+            return None
+        index, slurm_job = support.wait_for(running_slice, 180, "a slice with 8 tiles in its checkpoint")
+        tiles_at_cancel = checkpoint_tiles(slice_paths(job_dir, index, 2)["ck"])
+        SLURM.run(["scancel", slurm_job])
+        out, _ = driver.communicate(timeout=240)
+        TIMINGS["cancelled"] = {"slurm": round(time.monotonic() - start, 2), "unsliced": round(alone, 2)}
+        self.assertEqual(driver.returncode, 0, out)
+        self.assertTrue(exr.same_pixels(os.path.join(d, "cb.exr"), unsliced))
+        job = support.read_summary(work)["cb"]
+        cancelled = job["slices"][index]
+        self.assertEqual((cancelled["attempts"], cancelled["retries"]), (2, 1), cancelled)
+        self.assertEqual(cancelled["slurmJobs"][0], slurm_job)
+        self.assertNotEqual(cancelled["slurmJobs"][1], slurm_job)  # the other Slurm job took it over
+        resumed = cancelled["resumedTiles"][0]
+        self.assertGreaterEqual(resumed, tiles_at_cancel)
+        self.assertLess(resumed, 128 * 128 // 64 // 2)  # not finished when cancelled: the retry rendered the rest
+        self.assertEqual(job["raysCast"], exr.read_stats(unsliced)["raysCast"])
+        TIMINGS["cancelled"].update(tilesAtCancel=tiles_at_cancel, resumedTiles=resumed,
+                                    sliceTiles=128 * 128 // 64 // 2)
+
+
+if __name__ == "__main__":
+    unittest.main()
