@@ -44,16 +44,17 @@ TEST(CliDriverInterface, HelpJsonSaysWhichOptionsTakeAValue) {
   EXPECT_EQ(helpJson("merge")["positionals"][0]["name"], "PARTS");
 }
 
-// The table against the parser itself: an option that takes a value swallows no `--flag` after it, so `OPT
-// --help-json` fails for those and prints the table for flags.
+// The table against the parser itself: an option given last without its value is a parse error; a flag there is
+// fine (a dry run of a tiny render). (CLI11 takes the next token as the value even when it starts with --, so a
+// value-taking option must not be tested with another option after it.)
 TEST(CliDriverInterface, HelpJsonAgreesWithTheParserForEveryOption) {
   const nlohmann::json table = helpJson("reference");
   int checked = 0;
   for (const auto& o : table["options"]) {
     const std::string name = o["names"].back().get<std::string>();
-    if (name == "--help" || name == "--help-json") continue;
-    const auto r = test::runCommand(rsmref() + " reference " + name + " --help-json");
-    EXPECT_EQ(r.exitCode == 0, !o["takesValue"].get<bool>()) << name << ": " << r.err;
+    if (name == "--help-json") continue;
+    const auto r = test::runTimed(rsmref() + " reference --dry-run --rsm-size 8 --resolution 8x8 " + name, 60);
+    EXPECT_EQ(r.r.exitCode == 0, !o["takesValue"].get<bool>()) << name << ": " << r.r.err;
     ++checked;
   }
   EXPECT_GT(checked, 30);
