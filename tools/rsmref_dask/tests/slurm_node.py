@@ -64,7 +64,7 @@ def slurm_conf(folder, host, cpus, memory_mib, ctld_port, slurmd_port, munge_soc
     """The minimal slurm.conf of a one-node cluster whose state, logs and pid files all live in folder."""
     j = lambda name: os.path.join(folder, name)
     return "\n".join([
-        "ClusterName=rsmreftest", f"SlurmctldHost={host}", "SlurmUser=root", "SlurmdUser=root",
+        "ClusterName=rsmreftest", f"SlurmctldHost={host}(127.0.0.1)", "SlurmUser=root", "SlurmdUser=root",
         f"SlurmctldPort={ctld_port}", f"SlurmdPort={slurmd_port}",
         f"AuthType=auth/munge", f"AuthInfo=socket={munge_socket}", "CredType=cred/munge",
         f"StateSaveLocation={j('state')}", f"SlurmdSpoolDir={j('spool')}",
