@@ -50,14 +50,15 @@ def _slices_script(job, rsmref, job_dir, args):
     argv = " ".join(q(a) for a in [rsmref] + job.reference_argv())
     return (["#!/bin/bash"] + _directives(args, f"rsmref-{job.name}", args.slurm_cores,
                                           _slurm_path(job_dir, "slurm-slice-%a.out"))
-            + [directive("--array", f"0-{job.slices - 1}"), "#SBATCH --requeue", *args.slurm_prologue,
+            + [directive("--array", f"0-{job.slices - 1}"), "#SBATCH --requeue", directive("--open-mode", "append"),
+               *args.slurm_prologue,
                "# One slice of the job per array task; a requeued or rerun task resumes from its checkpoint.",
                "set -euo pipefail",
                "i=${SLURM_ARRAY_TASK_ID:?run this script with sbatch (or set SLURM_ARRAY_TASK_ID)}",
                f"part=$(printf '%s-%05d-of-%05d' {q(stem)} \"$i\" {q(str(job.slices))})",
                '[ -f "$part.exr" ] && exit 0',
                f'exec {argv} --tile "$i/"{q(str(job.slices))} --checkpoint "$part.ck" '
-               '--threads "${SLURM_CPUS_PER_TASK:-0}" --quiet -o "$part.exr"'])
+               '--threads "${SLURM_CPUS_PER_TASK:-0}" -o "$part.exr"'])  # its log says what a retry resumed
 
 
 def _merge_script(job, rsmref, job_dir, args, parts_file):

@@ -73,7 +73,7 @@ class SbatchArrayOnSlurm(OnSlurm):
         self.assertEqual(made.returncode, 0, made.stderr)
         start = time.monotonic()
         submitted = SLURM.run(["bash", os.path.join(scripts, "submit.sh")])
-        array_id = submitted.stdout.split()[0]
+        merge_id = submitted.stdout.split()[0]
         self.assertTrue(SLURM.wait_idle(120), f"still queued: {SLURM.jobs()}")
         TIMINGS["sbatchArray"] = {"slurm": round(time.monotonic() - start, 2), "unsliced": round(alone, 2)}
         merged = os.path.join(d, "out", "cb.exr")
@@ -83,7 +83,37 @@ class SbatchArrayOnSlurm(OnSlurm):
         # Slurm wrote each task's log where the #SBATCH --output line said, % and all.
         logs = sorted(n for n in os.listdir(os.path.join(work, "cb")) if n.startswith("slurm-"))
         self.assertEqual(logs, ["slurm-merge.out", "slurm-slice-0.out", "slurm-slice-1.out", "slurm-slice-2.out"])
-        self.assertTrue(array_id.isdigit(), submitted.stdout)
+        self.assertTrue(merge_id.isdigit(), submitted.stdout)
+
+    def test_a_requeued_array_task_resumes_from_its_checkpoint(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "96", "--resolution", "160x160", "--tile-size", "8"]
+        unsliced, _ = self.unsliced(d, flags)
+        jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "cb.exr",
+                                       "slices": 2}])
+        work, scripts = os.path.join(d, "work"), os.path.join(d, "sbatch")
+        made = support.run_driver(jobs, "--sbatch-array", scripts, "--work-dir", work, "--slurm-cores", "1",
+                                  "--slurm-memory", "500M", env=SLURM.env)
+        self.assertEqual(made.returncode, 0, made.stderr)
+        SLURM.run(["bash", os.path.join(scripts, "submit.sh")])
+        checkpoint = slice_paths(os.path.join(work, "cb"), 0, 2)["ck"]
+        support.wait_for(lambda: checkpoint_tiles(checkpoint) >= 8, 120, "8 tiles in slice 0's checkpoint")
+        task = support.wait_for(lambda: [j for j, s in SLURM.jobs().items() if j.endswith("_0") and s == "RUNNING"],
+                                30, "array task 0 running")[0]
+        tiles_at_requeue = checkpoint_tiles(checkpoint)
+        SLURM.run(["scontrol", "requeue", task])
+        # Slurm holds a requeued job back for a while (its begin time); start it again at once.
+        support.wait_for(lambda: SLURM.jobs().get(task) == "PENDING", 30, "the requeued task pending")
+        SLURM.run(["scontrol", "update", f"JobId={task}", "StartTime=now"])
+        self.assertTrue(SLURM.wait_idle(180), f"still queued: {SLURM.jobs()}")
+        self.assertTrue(exr.same_pixels(os.path.join(d, "cb.exr"), unsliced))
+        with open(os.path.join(work, "cb", "slurm-slice-0.out"), encoding="utf-8", errors="replace") as f:
+            log = f.read()
+        resumed = re.findall(r"resuming from \S+ \((\d+) tiles done", log)
+        self.assertEqual(len(resumed), 1, log[-2000:])  # the second run of the task, in the appended log
+        self.assertGreaterEqual(int(resumed[0]), tiles_at_requeue)
+        self.assertLess(int(resumed[0]), 400 // 2)
+        TIMINGS["requeued"] = {"tilesAtRequeue": tiles_at_requeue, "resumedTiles": int(resumed[0]), "sliceTiles": 200}
 
     def slurm_logs(self, work):
         text = []
