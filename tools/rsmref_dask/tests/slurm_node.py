@@ -172,14 +172,23 @@ class OneNodeSlurm:
 
     def jobs(self):
         """{job id: state} of the jobs Slurm still lists (array tasks as ID_TASK)."""
-        out = self.run(["squeue", "-h", "-o", "%i %T"], check=False).stdout
-        return dict(line.split(None, 1) for line in out.splitlines() if line.strip())
+        return self._queue() or {}
+
+    def _queue(self):
+        """{job id: state}, or None when squeue failed (a busy slurmctld under load): not the same as empty."""
+        try:
+            done = self.run(["squeue", "-h", "-o", "%i %T"], check=False)
+        except subprocess.TimeoutExpired:
+            return None
+        if done.returncode != 0:
+            return None
+        return dict(line.split(None, 1) for line in done.stdout.splitlines() if line.strip())
 
     def wait_idle(self, timeout):
         """Waits until no job is pending or running; True when it came."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if not self.jobs():
+            if self._queue() == {}:
                 return True
             time.sleep(0.3)
         return False

@@ -110,6 +110,7 @@ class SbatchArrayOnSlurm(OnSlurm):
         self.assertTrue(SLURM.wait_idle(180), f"still queued: {SLURM.jobs()}")
         SLURM.run(["sbatch", os.path.join(scripts, "cb.merge.sbatch")])
         self.assertTrue(SLURM.wait_idle(60), f"still queued: {SLURM.jobs()}")
+        self.assertTrue(os.path.exists(os.path.join(d, "cb.exr")), self.slurm_logs(work))
         self.assertTrue(exr.same_pixels(os.path.join(d, "cb.exr"), unsliced))
         with open(os.path.join(work, "cb", "slurm-slice-0.out"), encoding="utf-8", errors="replace") as f:
             log = f.read()
