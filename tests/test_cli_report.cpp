@@ -14,6 +14,7 @@
 #include "common/analysis/colormap.h"
 #include "common/analysis/error_maps.h"
 #include "common/analysis/metrics.h"
+#include "common/core/color.h"
 #include "common/core/image.h"
 #include "tests/support.h"
 
@@ -341,5 +342,76 @@ TEST(CliReport, SweepSummaryIsOnePageWithAGridAtOneScale) {
   for (const auto& view : st["pan"]["after"]) EXPECT_EQ(view["samples"][0]["x"], 20) << view["view"];
   EXPECT_EQ(st["readout"]["x"], 20);
   EXPECT_EQ(st["readout"]["values"].size(), 4u);  // |error| and FLIP of each run
+  EXPECT_TRUE(st["overflow"]["elements"].empty()) << st["overflow"]["elements"];
+}
+
+// report.html's exposure slider and layer picker, in headless Chromium through the page's self-test: at EV +1 the
+// test view shows sRGB(clamp(v · scale · 2)) of the test's compared layer, where scale puts the reference's 99th
+// percentile luminance at white; on the picker's last layer (E_dir, a layer both files share but not compared) it
+// shows that layer's values (stored as half floats: within one byte); a channel only the test has is no layer.
+// The summary table has the metrics with their units and keeps every key of report.json in a folded table.
+TEST(CliReport, ExposureSliderAndLayerPickerInHeadlessChromium) {
+  const std::string dir = test::makeTempDir("cli-report");
+  const int W = 48, H = 32;
+  const std::vector<std::string> chans = {"E_ind.R", "E_ind.G", "E_ind.B", "E_dir.R", "E_dir.G", "E_dir.B"};
+  Image t(W, H, chans), ref(W, H, chans);
+  t.addChannel("only_test", 1.0f);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      for (int c = 0; c < 3; ++c) {
+        ref.at(x, y, c) = float(0.2 + 0.01 * x + 0.1 * c);
+        t.at(x, y, c) = ref.at(x, y, c) * 1.1f;
+        ref.at(x, y, 3 + c) = float(2.0 + 0.05 * y);
+        t.at(x, y, 3 + c) = float(1.0 + 0.07 * (x + y) + 0.2 * c);
+      }
+  writeExr(dir + "/test.exr", t);
+  writeExr(dir + "/ref.exr", ref);
+  auto r = test::runCommand(test::rsmrefBinary() + " compare " + q(dir + "/test.exr") + " " + q(dir + "/ref.exr") +
+                            " --channels E_ind -o " + q(dir + "/out"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string html = test::readFileBytes(dir + "/out/report.html");
+  const size_t summary = html.find("<table id=\"summary-metrics\">");
+  ASSERT_NE(summary, std::string::npos);
+  EXPECT_NE(html.find("<td>RMSE</td><td class=\"n\">", summary), std::string::npos);
+  EXPECT_NE(html.find("W/m²", summary), std::string::npos);  // the unit of E_ind
+  EXPECT_NE(html.find("<details id=\"all-metrics\">"), std::string::npos);
+  EXPECT_NE(html.find("<td>ssimDynamicRange</td>"), std::string::npos);  // the full list, folded
+  EXPECT_EQ(html.find("only_test</option>"), std::string::npos);
+
+  if (!fs::exists(kChromium)) GTEST_SKIP() << kChromium << " is absent: skipping the headless exposure checks";
+  std::string err;
+  const json st = runSelfTest(dir, dir + "/out/report.html", "#selftest=10,5", err);
+  ASSERT_TRUE(st.is_object());
+  EXPECT_TRUE(st["errors"].empty()) << st["errors"];
+  EXPECT_TRUE(consoleLines(err).empty()) << consoleLines(err)[0];
+  const json& d = st["display"];
+  ASSERT_TRUE(d.is_object()) << st.dump();
+  EXPECT_EQ(d["layers"], json::array({"E_ind", "E_dir"}));
+  EXPECT_EQ(d["ev"], 1);
+  // The scale: 1 / the 99th percentile of the reference's luminance (all pixels valid).
+  std::vector<double> lum;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      lum.push_back(0.2126 * ref.at(x, y, 0) + 0.7152 * ref.at(x, y, 1) + 0.0722 * ref.at(x, y, 2));
+  const double scale = 1.0 / analysis::percentile(lum, 99.0);
+  EXPECT_NEAR(d["scale"].get<double>(), scale, 1e-9 * scale);
+  const auto expectShows = [&](const json& shown, int firstChannel, int tolerance, const char* what) {
+    ASSERT_EQ(shown["samples"].size(), 3u) << what;
+    for (const json& s : shown["samples"]) {
+      const int x = s["x"].get<int>(), y = s["y"].get<int>();
+      for (int c = 0; c < 3; ++c) {
+        const double v = t.at(x, y, firstChannel + c) * scale * 2.0;
+        const int want = int(std::lround(255 * linearToSrgb(v)));
+        EXPECT_NEAR(s["rgb"][c].get<int>(), want, tolerance) << what << " pixel (" << x << ", " << y << ") " << c;
+      }
+    }
+  };
+  expectShows(d["evShown"], 0, 1, "EV +1, E_ind");
+  expectShows(d["layerShown"], 3, 1, "EV +1, E_dir");
+  EXPECT_NE(d["evText"].get<std::string>().find("EV +1"), std::string::npos) << d["evText"];
+  // The readout's layer row: the test's E_dir at the hovered pixel (10, 5), three values (half floats).
+  const std::string row = d["readoutLayer"].get<std::string>();
+  EXPECT_NE(row.find(", "), std::string::npos) << row;
+  EXPECT_NEAR(std::stod(row), t.at(10, 5, 3), 1e-3 * t.at(10, 5, 3)) << row;
   EXPECT_TRUE(st["overflow"]["elements"].empty()) << st["overflow"]["elements"];
 }

@@ -217,12 +217,24 @@ std::string svgHistogram(const Histogram& h, const std::string& title, const std
       << num(v) << "</text>";
   s << "<text x=\"" << num(left + plotW / 2) << "\" y=\"" << height - 6 << "\" fill=\"#ddd\" text-anchor=\"middle\">"
     << esc(xLabel) << "; count, log scale</text>";
+  // Markers often lie within a few pixels of each other (p50 and p99 of a mostly exact image both near 0), so
+  // their labels go into a legend box at the top right, one row each with the value, never beside the lines.
   for (size_t i = 0; i < markers.size(); ++i) {
     const double x = xOf(std::clamp(markers[i].value, h.lo, h.hi));
     s << "<line x1=\"" << num(x) << "\" x2=\"" << num(x) << "\" y1=\"" << top << "\" y2=\"" << num(top + plotH)
-      << "\" stroke=\"" << kColours[(i + 2) % 8] << "\" stroke-dasharray=\"3,2\"/><text x=\"" << num(x + 2) << "\" y=\""
-      << top + 10 + 11 * static_cast<int>(i) << "\" fill=\"" << kColours[(i + 2) % 8] << "\">" << esc(markers[i].label)
-      << "</text>";
+      << "\" stroke=\"" << kColours[(i + 2) % 8] << "\" stroke-dasharray=\"3,2\"/>";
+  }
+  if (!markers.empty()) {
+    const double boxW = 130, rowH = 12, boxX = left + plotW - boxW - 2;
+    s << "<rect class=\"marker-legend\" x=\"" << num(boxX) << "\" y=\"" << top + 2 << "\" width=\"" << num(boxW)
+      << "\" height=\"" << num(rowH * markers.size() + 4) << "\" fill=\"#222\" fill-opacity=\"0.85\" stroke=\"#555\"/>";
+    for (size_t i = 0; i < markers.size(); ++i) {
+      const double y = top + 2 + rowH * (i + 1);
+      s << "<line x1=\"" << num(boxX + 4) << "\" x2=\"" << num(boxX + 16) << "\" y1=\"" << num(y - 4) << "\" y2=\""
+        << num(y - 4) << "\" stroke=\"" << kColours[(i + 2) % 8] << "\" stroke-dasharray=\"3,2\"/><text x=\""
+        << num(boxX + 20) << "\" y=\"" << num(y) << "\" fill=\"" << kColours[(i + 2) % 8] << "\">"
+        << esc(markers[i].label) << " " << num(markers[i].value) << "</text>";
+    }
   }
   s << "</svg>";
   return s.str();

@@ -18,11 +18,31 @@ namespace rsmref::analysis {
 // Text for HTML (& < > " escaped).
 std::string htmlEscape(const std::string& s);
 
+// The unit of a channel's values by its name (a per-light prefix "light<i>." ignored), as docs/conventions.md gives
+// them: "W/m²" for irradiance, "W/(m²·sr)" for radiance, "m" for positions and depths, "" for a fraction or mask.
+std::string unitOfChannel(const std::string& channel);
+
 // One per-pixel quantity the viewer's readout shows: width × height values, row 0 on top.
 struct PixelPlane {
   std::string label;
   std::vector<float> values;
+  std::string unit;  // of the values ("W/m²"; "" for a ratio or a mask), shown beside the label
 };
+
+// The layers both files share (every <base>.R/G/B triplet, and every other channel as grey), for the page's
+// exposure slider (EV) and layer picker: the compared layer first. planes holds per layer three planes of the
+// test, then three of the reference (a single channel repeated), stored in the page as half floats.
+struct ReportLayers {
+  struct Layer {
+    std::string name, unit;
+  };
+  double displayScale = 1;  // the pictures' exposure (EV 0): the reference's 99th percentile to white
+  std::vector<Layer> layers;
+  std::vector<PixelPlane> planes;
+};
+// Empty when the result has no maps or the image has more than kMaxReadoutPixels pixels; at most kMaxReportLayers.
+inline constexpr int kMaxReportLayers = 16;
+ReportLayers reportLayers(const CompareResult& result, const Image& test, const Image& ref);
 
 // Images with more pixels than this carry no per-pixel values in report.html (about 44 bytes a pixel): the
 // viewer then shows the pictures without the readout.
@@ -36,7 +56,7 @@ std::vector<PixelPlane> reportPlanes(const CompareResult& result, const Image& t
 // A self-contained HTML page: pngFiles maps picture names to their PNG bytes (embedded as data: URIs), planes
 // are the readout's values (may be empty).
 std::string reportHtml(const nlohmann::json& report, const std::map<std::string, std::string>& pngFiles,
-                       const std::vector<PixelPlane>& planes = {});
+                       const std::vector<PixelPlane>& planes = {}, const ReportLayers& layers = {});
 
 // Writes DIR/<picture>.png for every picture, DIR/report.json (report, with keys added by the caller), and
 // DIR/report.html unless jsonOnly; each file atomically. The folder must exist.
@@ -60,8 +80,8 @@ struct SummaryColumn {
 };
 const std::vector<SummaryColumn>& summaryColumns();
 
-// The index of the best entry for a column (ties: the first), or −1 when no entry has a number there.
-int bestEntry(const std::vector<SummaryEntry>& entries, const SummaryColumn& column);
+// The indices of the best entries for a column (every one of a tie), none when no entry has a number there.
+std::vector<int> bestEntries(const std::vector<SummaryEntry>& entries, const SummaryColumn& column);
 
 // The summary page: title and intro (HTML) at the top, then the table (one row per entry, the best value of each
 // column marked), then a grid of maps, one row per entry with maps (the first kSummaryGridRows): the tone-mapped

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -5,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <OpenImageIO/half.h>
 #include <OpenImageIO/strutil.h>  // base64_encode (RFC 4648)
 
 #include "common/analysis/report.h"
@@ -72,6 +74,21 @@ std::string planeBytes(const std::vector<PixelPlane>& planes) {
   return bytes;
 }
 
+// The same as half floats (the layer picker's pictures need no more; half the page's bytes).
+std::string halfPlaneBytes(const std::vector<PixelPlane>& planes) {
+  std::string bytes;
+  for (const auto& p : planes)
+    for (float v : p.values) {
+      const uint16_t u = half(v).bits();
+      bytes += static_cast<char>(u & 0xff);
+      bytes += static_cast<char>(u >> 8);
+    }
+  return bytes;
+}
+
+// The views' box (CSS pixels): two views and the readout fill the page's 1248-pixel column.
+constexpr int kReportViewBox = 500;
+
 const char* kStyle =
     "body{font-family:sans-serif;background:#181818;color:#ddd;margin:16px;max-width:1248px}"
     "a{color:#8cf}table{border-collapse:collapse;margin:8px 0}"
@@ -86,6 +103,7 @@ const char* kStyle =
     "#readout{flex:0 0 220px;width:220px;font-size:12px;position:sticky;top:4px}"
     "#readout th{font-weight:normal;overflow-wrap:anywhere}"
     "#readout td{font-family:monospace;text-align:right;min-width:80px}code{overflow-wrap:anywhere}"
+    ".tablebox{max-height:70vh;overflow:auto}.tablebox tr:first-child th{position:sticky;top:0;background:#181818}"
     ".hists{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}.scroll{overflow-x:auto;max-width:100%}"
     "pre{background:#222;padding:8px;overflow:auto;font-size:12px;max-width:100%}"
     ".warnings{background:#402a10;border:1px solid #a60;padding:4px 10px;margin:8px 0;overflow-wrap:anywhere}"
@@ -108,17 +126,27 @@ struct ViewSpec {
 // readout table under the views instead of beside them.
 std::string viewerHtml(int width, int height, int base, int columns, const std::vector<ViewSpec>& views,
                        const std::map<std::string, std::string>& images, const std::vector<PixelPlane>& planes,
-                       int validPlane, const std::string& extraToolbar, int maxBox, int legendMax, bool readoutBelow) {
+                       int validPlane, const std::string& extraToolbar, int maxBox, int legendMax, bool readoutBelow,
+                       const json& display = json(), const std::vector<PixelPlane>& layerPlanes = {},
+                       bool fill = false) {
   std::ostringstream h;
-  const int boxW = std::min(width * base, maxBox), boxH = std::min(height * base, maxBox);
+  // fill: every view is maxBox on its long side and opens zoomed to fit it (the report page: views sized to the
+  // page); else a view is the picture's size up to maxBox and opens at 1:1.
+  const int longSide = std::max(width, height);
+  const int boxW = fill ? maxBox * width / longSide : std::min(width * base, maxBox),
+            boxH = fill ? maxBox * height / longSide : std::min(height * base, maxBox);
   h << kToolbar;
   if (!extraToolbar.empty()) h << "<div class=\"toolbar\">" << extraToolbar << "</div>\n";
   h << "<div class=\"viewer-row" << (readoutBelow ? " wrap" : "") << "\"><div id=\"viewer\"></div>\n";
   if (!planes.empty()) {
     h << "<table id=\"readout\"><tr><th colspan=\"2\" id=\"readout-pixel\">move the cursor over an image</th></tr>\n";
     for (size_t i = 0; i < planes.size(); ++i)
-      h << "<tr><th>" << htmlEscape(planes[i].label) << "</th><td data-plane=\"" << i << "\" data-label=\""
-        << htmlEscape(planes[i].label) << "\"></td></tr>\n";
+      h << "<tr><th>" << htmlEscape(planes[i].label)
+        << (planes[i].unit.empty() ? "" : " <small>" + htmlEscape(planes[i].unit) + "</small>")
+        << "</th><td data-plane=\"" << i << "\" data-label=\"" << htmlEscape(planes[i].label) << "\"></td></tr>\n";
+    if (!layerPlanes.empty())
+      h << "<tr><th id=\"readout-layer-test\">test (layer)</th><td data-layer=\"0\"></td></tr>\n"
+        << "<tr><th id=\"readout-layer-ref\">reference (layer)</th><td data-layer=\"3\"></td></tr>\n";
     h << "</table>\n";
   } else {
     h << "<p id=\"readout-none\">No pixel values embedded (the image has more than " << kMaxReadoutPixels
@@ -128,18 +156,32 @@ std::string viewerHtml(int width, int height, int base, int columns, const std::
   for (const auto& [id, bytes] : images)
     h << "<img id=\"" << htmlEscape(id) << "\" alt=\"\" src=\"" << pngUri(bytes) << "\">\n";
   h << "</div>\n";
-  json cfg = {{"width", width},         {"height", height},        {"base", base},
-              {"box", {boxW, boxH}},    {"columns", columns},      {"legendMax", legendMax},
-              {"views", json::array()}, {"planes", json::array()}, {"validPlane", validPlane}};
+  json cfg = {{"width", width},
+              {"height", height},
+              {"base", base},
+              {"box", {boxW, boxH}},
+              {"columns", columns},
+              {"legendMax", legendMax},
+              {"views", json::array()},
+              {"planes", json::array()},
+              {"validPlane", validPlane},
+              {"fill", fill}};
   for (const auto& v : views)
     cfg["views"].push_back(
         {{"id", v.id}, {"captionHtml", v.captionHtml}, {"image", v.image}, {"legend", v.legend}, {"alt", v.alt}});
   for (const auto& p : planes) cfg["planes"].push_back({{"label", p.label}});
   if (!planes.empty()) cfg["data"] = "pixel-data";
+  if (!display.is_null() && !layerPlanes.empty()) {
+    cfg["display"] = display;
+    cfg["display"]["data"] = "layer-data";
+  }
   h << "<script type=\"application/json\" id=\"viewer-config\">" << scriptJson(cfg) << "</script>\n";
   if (!planes.empty())
     h << "<script type=\"application/octet-stream\" id=\"pixel-data\">"
       << OIIO::Strutil::base64_encode(planeBytes(planes)) << "</script>\n";
+  if (!display.is_null() && !layerPlanes.empty())
+    h << "<script type=\"application/octet-stream\" id=\"layer-data\">"
+      << OIIO::Strutil::base64_encode(halfPlaneBytes(layerPlanes)) << "</script>\n";
   h << "<script>" << kReportViewerJs << "</script>\n";
   return h.str();
 }
@@ -239,6 +281,64 @@ std::string trustHtml(const json& j) {
   return h.str();
 }
 
+// The unit of the compared channels (report.json parameters.channels), "" when mixed or unknown.
+std::string comparedUnit(const json& j) {
+  const json ch = dig(j, {"parameters", "channels"});
+  if (!ch.is_array() || ch.empty() || !ch[0].is_string()) return "";
+  const std::string u = unitOfChannel(ch[0].get<std::string>());
+  for (const auto& c : ch)
+    if (!c.is_string() || unitOfChannel(c.get<std::string>()) != u) return "";
+  return u;
+}
+
+// The metrics that answer "how wrong, where, and of what kind", grouped, each with its unit and one line of
+// meaning; the full report.json list stays below, folded.
+std::string summaryMetricsHtml(const json& j) {
+  const std::string u = comparedUnit(j);
+  struct Row {
+    const char* group;
+    std::vector<std::string> path;
+    std::string label, unit, meaning;
+  };
+  const std::vector<Row> rows = {
+      {"error", {"metrics", "rmse"}, "RMSE", u, "root mean square of test − reference over the valid pixels"},
+      {"error", {"metrics", "mae"}, "mean |error|", u, "mean absolute difference (luminance-weighted)"},
+      {"error", {"metrics", "meanSignedError"}, "bias", u, "mean of test − reference: below 0, the test is darker"},
+      {"error", {"metrics", "relMse"}, "relative MSE", "", "mean of (t − r)² / (r² + ε): error relative to the signal"},
+      {"error", {"metrics", "errorPercentiles", "p99"}, "99th percentile |error|", u, "1 % of the pixels are worse"},
+      {"error", {"metrics", "maxAbsError", "value"}, "max |error|", u, "the worst channel of the worst pixel"},
+      {"energy", {"metrics", "energyRatio"}, "energy ratio", "", "Σ test / Σ reference: 1 is energy-conserving"},
+      {"perceptual", {"flip", "mean"}, "FLIP mean", "", "perceived difference per pixel, 0 (none) … 1"},
+      {"perceptual", {"metrics", "ssim"}, "SSIM", "", "structural similarity, 1 identical"},
+      {"perceptual", {"metrics", "psnr"}, "PSNR", "dB", "peak signal-to-noise ratio; higher is closer"},
+      {"visibility",
+       {"leak", "leakFractionOfDarkening"},
+       "light leak",
+       "",
+       "energy the test adds in the reference's indirect shadow, per unit of that shadow's darkening (1: fully lit)"},
+      {"visibility",
+       {"leak", "overOcclusionFraction"},
+       "over-occlusion",
+       "",
+       "energy the test removes where the reference is lit, as a share of the reference there"},
+      {"coverage", {"metrics", "validPixels"}, "valid pixels", "px", "pixels compared (mask and finite in both)"},
+  };
+  std::ostringstream h;
+  h << "<h2>Summary</h2>\n<table id=\"summary-metrics\"><tr><th>group</th><th>metric</th><th>value</th><th>unit</th>"
+       "<th>meaning</th></tr>\n";
+  std::string group;
+  for (const Row& r : rows) {
+    const json v = dig(j, r.path);
+    if (v.is_null()) continue;
+    h << "<tr><td>" << (r.group == group ? "" : htmlEscape(r.group)) << "</td><td>" << htmlEscape(r.label)
+      << "</td><td class=\"n\">" << htmlEscape(fmt(v)) << "</td><td>" << htmlEscape(r.unit) << "</td><td>"
+      << htmlEscape(r.meaning) << "</td></tr>\n";
+    group = r.group;
+  }
+  h << "</table>\n";
+  return h.str();
+}
+
 // The metric table, with the numbers before scaling when K ≠ 1.
 std::string metricTableHtml(const json& j) {
   std::ostringstream h;
@@ -265,8 +365,10 @@ std::string metricTableHtml(const json& j) {
                  : "")
       << "</p>\n";
   }
-  h << "<h2>Metrics</h2>\n<table><tr><th>metric</th><th>value</th>" << (scaled ? "<th>before scaling</th>" : "")
-    << "</tr>\n";
+  h << summaryMetricsHtml(j);
+  h << "<details id=\"all-metrics\"><summary>Every metric of report.json</summary>\n<table><tr><th>metric</th>"
+       "<th>value</th>"
+    << (scaled ? "<th>before scaling</th>" : "") << "</tr>\n";
   auto row = [&](const std::string& k, const json& v, const json* b = nullptr) {
     h << "<tr><td>" << htmlEscape(k) << "</td><td class=\"n\">" << htmlEscape(fmt(v)) << "</td>";
     if (scaled) h << "<td class=\"n\">" << (b ? htmlEscape(fmt(*b)) : "") << "</td>";
@@ -289,7 +391,7 @@ std::string metricTableHtml(const json& j) {
       }
     }
   }
-  h << "</table>\n";
+  h << "</table></details>\n";
   return h.str();
 }
 
@@ -352,7 +454,7 @@ std::vector<PixelPlane> reportPlanes(const CompareResult& r, const Image& test, 
   const size_t n = static_cast<size_t>(ref.width) * ref.height;
   if (r.fields.absError.size() != n || static_cast<int64_t>(n) > kMaxReadoutPixels) return planes;
   auto channelPlane = [&](const std::string& label, const Image& img, const std::string& name, double k) {
-    PixelPlane p{label, std::vector<float>(n)};
+    PixelPlane p{label, std::vector<float>(n), unitOfChannel(name)};
     const int c = img.requireChannel(name);
     const size_t nc = img.channels.size();
     for (size_t i = 0; i < n; ++i) p.values[i] = static_cast<float>(k * img.pixels[i * nc + c]);
@@ -362,22 +464,69 @@ std::vector<PixelPlane> reportPlanes(const CompareResult& r, const Image& test, 
   if (r.scale != 1.0)
     for (const auto& name : r.testSet.names) channelPlane("K test " + name, test, name, r.scale);
   for (const auto& name : r.set.names) channelPlane("reference " + name, ref, name, 1.0);
-  auto fieldPlane = [&](const std::string& label, const auto& values) {
-    PixelPlane p{label, std::vector<float>(n)};
+  auto fieldPlane = [&](const std::string& label, const auto& values, const std::string& unit) {
+    PixelPlane p{label, std::vector<float>(n), unit};
     for (size_t i = 0; i < n; ++i) p.values[i] = static_cast<float>(values[i]);
     planes.push_back(std::move(p));
   };
   const std::string w = r.set.rgbTriplet ? " (lum.)" : "";
-  fieldPlane("signed difference" + w, r.fields.signedDiff);
-  fieldPlane("|error|" + w, r.fields.absError);
-  fieldPlane("relative error", r.fields.relError);
-  if (r.hasFlip) fieldPlane("FLIP", r.flipMap);
-  fieldPlane("valid", r.valid);
+  const std::string unit = r.set.names.empty() ? "" : unitOfChannel(r.set.names[0]);
+  fieldPlane("signed difference" + w, r.fields.signedDiff, unit);
+  fieldPlane("|error|" + w, r.fields.absError, unit);
+  fieldPlane("relative error", r.fields.relError, "");
+  if (r.hasFlip) fieldPlane("FLIP", r.flipMap, "");
+  fieldPlane("valid", r.valid, "");
   return planes;
 }
 
+ReportLayers reportLayers(const CompareResult& r, const Image& test, const Image& ref) {
+  ReportLayers out;
+  const size_t n = static_cast<size_t>(ref.width) * ref.height;
+  if (r.fields.absError.size() != n || static_cast<int64_t>(n) > kMaxReadoutPixels || test.width != ref.width ||
+      test.height != ref.height)
+    return out;
+  out.displayScale = r.displayScale;
+  // Layers as name → its channels (three for a triplet), the compared one first, then in the reference's order.
+  std::vector<std::pair<std::string, std::vector<std::string>>> found;
+  auto add = [&](const std::string& name, const std::vector<std::string>& chans) {
+    for (const auto& f : found)
+      if (f.first == name) return;
+    for (const auto& c : chans)
+      if (!test.hasChannel(c) || !ref.hasChannel(c)) return;
+    found.push_back({name, chans});
+  };
+  const auto baseOf = [](const std::string& c) { return c.substr(0, c.rfind('.')); };
+  if (!r.set.names.empty()) add(r.set.rgbTriplet ? baseOf(r.set.names[0]) : r.set.names[0], r.set.names);
+  for (const std::string& c : ref.channels) {
+    const std::string base = baseOf(c);
+    const bool triplet = c.size() > 2 && c.compare(c.size() - 2, 2, ".R") == 0 && ref.hasChannel(base + ".G") &&
+                         ref.hasChannel(base + ".B") && test.hasChannel(base + ".G") && test.hasChannel(base + ".B");
+    if (triplet) add(base, {base + ".R", base + ".G", base + ".B"});
+  }
+  for (const std::string& c : ref.channels) {  // the rest, one channel each (not a part of a triplet)
+    const std::string base = baseOf(c);
+    bool inTriplet = false;
+    for (const auto& f : found)
+      if (f.second.size() == 3 && f.first == base && c != base) inTriplet = true;
+    if (!inTriplet) add(c, {c});
+  }
+  if (found.size() > static_cast<size_t>(kMaxReportLayers)) found.resize(kMaxReportLayers);
+  for (const auto& [name, chans] : found) {
+    out.layers.push_back({name, unitOfChannel(chans[0])});
+    for (const Image* img : {&test, &ref})
+      for (int k = 0; k < 3; ++k) {
+        PixelPlane p{name, std::vector<float>(n), unitOfChannel(chans[0])};
+        const int c = img->requireChannel(chans[std::min<size_t>(k, chans.size() - 1)]);
+        const size_t nc = img->channels.size();
+        for (size_t i = 0; i < n; ++i) p.values[i] = img->pixels[i * nc + c];
+        out.planes.push_back(std::move(p));
+      }
+  }
+  return out;
+}
+
 std::string reportHtml(const json& j, const std::map<std::string, std::string>& png,
-                       const std::vector<PixelPlane>& planes) {
+                       const std::vector<PixelPlane>& planes, const ReportLayers& layers) {
   std::ostringstream h;
   const std::string testPath = j["test"]["path"].get<std::string>(),
                     refPath = j["reference"]["path"].get<std::string>();
@@ -410,7 +559,27 @@ std::string reportHtml(const json& j, const std::map<std::string, std::string>& 
                                                         "between test and reference (or space, a, b)."
                                                       : "";
     const int validPlane = planes.empty() ? -1 : static_cast<int>(planes.size()) - 1;
-    h << viewerHtml(W, H, magnificationOf(j), 0, views, images, planes, validPlane, ab, 512, 0, false);
+    json display;
+    std::string tools = ab;
+    if (!layers.layers.empty()) {
+      display = {{"scale", layers.displayScale},
+                 {"views", {{"test.png", "test"}, {"reference.png", "reference"}}},
+                 {"layers", json::array()}};
+      tools +=
+          " &nbsp; <label>exposure <input type=\"range\" id=\"ev\" min=\"-10\" max=\"10\" step=\"0.25\" "
+          "value=\"0\"></label> <b id=\"ev-text\">EV +0</b> <button id=\"ev-reset\">EV 0</button> &nbsp; "
+          "<label>layer <select id=\"layer\">";
+      for (size_t i = 0; i < layers.layers.size(); ++i) {
+        const auto& l = layers.layers[i];
+        display["layers"].push_back({{"name", l.name}, {"unit", l.unit}});
+        tools += "<option value=\"" + std::to_string(i) + "\">" + htmlEscape(l.name) +
+                 (l.unit.empty() ? "" : " (" + htmlEscape(l.unit) + ")") + (i == 0 ? " - compared" : "") + "</option>";
+      }
+      tools +=
+          "</select></label> <small>(the first two views; EV 0 = the reference's 99th percentile as white)</small>";
+    }
+    h << viewerHtml(W, H, magnificationOf(j), 0, views, images, planes, validPlane, tools, kReportViewBox, 0, false,
+                    display, layers.planes, true);
   }
   h << histogramsHtml(j);
   h << metricTableHtml(j);
@@ -432,7 +601,7 @@ void writeReportFiles(const std::string& dir, const CompareResult& result, const
   writeTextFileAtomic((fs::path(dir) / "report.json").string(), dumpJson(report) + "\n");
   if (!jsonOnly)
     writeTextFileAtomic((fs::path(dir) / "report.html").string(),
-                        reportHtml(report, pngBytes, reportPlanes(result, test, ref)));
+                        reportHtml(report, pngBytes, reportPlanes(result, test, ref), reportLayers(result, test, ref)));
 }
 
 const std::vector<SummaryColumn>& summaryColumns() {
@@ -456,16 +625,18 @@ const std::vector<SummaryColumn>& summaryColumns() {
   return columns;
 }
 
-int bestEntry(const std::vector<SummaryEntry>& entries, const SummaryColumn& column) {
-  int best = -1;
+std::vector<int> bestEntries(const std::vector<SummaryEntry>& entries, const SummaryColumn& column) {
+  std::vector<int> best;
   double bestScore = 0;
   for (size_t i = 0; i < entries.size(); ++i) {
     const double v = numberAt(entries[i].report, column.path);
     if (!std::isfinite(v) || column.best == Best::None) continue;
     const double score = column.best == Best::Lowest ? v : column.best == Best::Highest ? -v : std::fabs(v - 1.0);
-    if (best < 0 || score < bestScore) {
-      best = static_cast<int>(i);
+    if (best.empty() || score < bestScore) {
+      best = {static_cast<int>(i)};
       bestScore = score;
+    } else if (score == bestScore) {
+      best.push_back(static_cast<int>(i));  // a tie: every one of them is the best
     }
   }
   return best;
@@ -485,24 +656,26 @@ std::string summaryTableHtml(const std::vector<SummaryEntry>& entries) {
         break;
       }
   std::ostringstream h;
-  h << "<div class=\"scroll\"><table id=\"summary\"><tr><th>run</th>";
+  // The table scrolls in its own box (both ways, the header row kept in view), never the page.
+  h << "<div class=\"scroll tablebox\"><table id=\"summary\"><tr><th>run</th>";
   for (const auto* c : shown) h << "<th>" << htmlEscape(c->label) << "</th>";
   h << "</tr>\n";
-  std::vector<int> best;
-  for (const auto* c : shown) best.push_back(bestEntry(entries, *c));
+  std::vector<std::vector<int>> best;
+  for (const auto* c : shown) best.push_back(bestEntries(entries, *c));
   for (size_t i = 0; i < entries.size(); ++i) {
     const auto& e = entries[i];
     h << "<tr><th>"
       << (e.link.empty() ? htmlEscape(e.name) : "<a href=\"" + htmlEscape(e.link) + "\">" + htmlEscape(e.name) + "</a>")
       << "</th>";
     for (size_t k = 0; k < shown.size(); ++k) {
-      const bool isBest = best[k] == static_cast<int>(i) && entries.size() > 1;
+      const bool isBest = entries.size() > 1 && std::count(best[k].begin(), best[k].end(), static_cast<int>(i)) > 0;
       h << "<td class=\"n" << (isBest ? " best" : "") << "\"" << (isBest ? " title=\"best\"" : "") << ">"
         << htmlEscape(fmt(dig(e.report, shown[k]->path))) << (isBest ? " &#9733;" : "") << "</td>";
     }
     h << "</tr>\n";
   }
-  h << "</table></div>\n<p><small>&#9733; best of the column (lowest; highest for PSNR and SSIM; closest to 1 for "
+  h << "</table></div>\n<p><small>&#9733; best of the column, every one of them when several tie (lowest; highest for "
+       "PSNR and SSIM; closest to 1 for "
        "the energy ratio and shadow recovery). Each run's name links to its full report.</small></p>\n";
   return h.str();
 }
@@ -585,9 +758,10 @@ std::string summaryHtml(const std::string& title, const std::string& introHtml,
         views.push_back({id + "-flip", link + ": FLIP", "png-" + id + "-flip", "", last});
       }
       if (readout) {
+        const std::string unit = r.set.names.empty() ? "" : unitOfChannel(r.set.names[0]);
         planes.push_back(
-            {grid[i]->name + " |error|", std::vector<float>(r.fields.absError.begin(), r.fields.absError.end())});
-        if (r.hasFlip) planes.push_back({grid[i]->name + " FLIP", r.flipMap});
+            {grid[i]->name + " |error|", std::vector<float>(r.fields.absError.begin(), r.fields.absError.end()), unit});
+        if (r.hasFlip) planes.push_back({grid[i]->name + " FLIP", r.flipMap, ""});
       }
     }
     const int columns = results[0]->hasFlip ? 4 : 3;
@@ -597,6 +771,16 @@ std::string summaryHtml(const std::string& title, const std::string& introHtml,
   }
   h << extraHtml << kLoadCheck << "</body></html>\n";
   return h.str();
+}
+
+std::string unitOfChannel(const std::string& channel) {
+  std::string base = channel;
+  if (base.rfind("light", 0) == 0 && base.find('.') != std::string::npos) base = base.substr(base.find('.') + 1);
+  base = base.substr(0, base.find('.'));
+  if (base == "E_ind" || base == "E_ind_novis" || base == "E_ind_raw" || base == "E_dir") return "W/m²";
+  if (base == "L_ind" || base == "L_dir" || base == "final") return "W/(m²·sr)";
+  if (base == "P" || base == "depth") return "m";
+  return "";
 }
 
 }  // namespace rsmref::analysis

@@ -11,7 +11,11 @@ namespace rsmref::analysis {
 //   whether its strip below the image part is shown under the view, alt a second picture that space, "a", "b" or the
 //   A/B button show instead (the A/B flip between test and reference); planes: [{label}] and data: the id of a <script
 //   type="application/octet-stream"> holding the planes as base64 little-endian float32, plane after plane, row 0 on
-//   top; validPlane: the index of the validity plane or -1.
+//   top; validPlane: the index of the validity plane or -1; fill: open zoomed to fit the box (else at 1:1);
+//   display (optional): {scale, views: {viewId: "test" | "reference"}, layers: [{name, unit}], data} for the
+//   exposure slider (#ev, EV stops on top of scale, as tev) and the layer picker (#layer): data the id of a script
+//   holding base64 little-endian half floats, per layer three planes of the test then three of the reference;
+//   the named views then show sRGB(clamp(v · scale · 2^EV)) of the chosen layer (their PNG at EV 0 on layer 0).
 // Every view shows the same pixels: one state (zoom z = CSS pixels per image pixel, centre cx, cy in image
 // pixels) drawn into every canvas with nearest-neighbour sampling, a pixel grid from z >= 8, and the pixel under
 // the cursor outlined in all views and read out in the table.
@@ -36,7 +40,8 @@ const char* const kReportViewerJs = R"JS(
   var fitZoom = Math.min(boxW / W, boxH / H);
   var minZoom = Math.min(base, Math.pow(2, Math.floor(Math.log(fitZoom) / Math.LN2)));
   var maxZoom = 128;
-  var state = { z: base, cx: W / 2, cy: H / 2, hover: null, showB: false, grid: true };
+  var state = { z: cfg.fill ? fitZoom : base, cx: W / 2, cy: H / 2, hover: null, showB: false, grid: true, ev: 0,
+                layer: 0 };
   var planes = [];
   (function decode() {
     var node = cfg.data ? document.getElementById(cfg.data) : null;
@@ -51,6 +56,64 @@ const char* const kReportViewerJs = R"JS(
       planes.push(a);
     }
   })();
+
+  // The exposure and layer pictures (cfg.display): half floats, decoded once.
+  var disp = cfg.display || null, layerPlanes = [];
+  function halfToFloat(u) {
+    var sign = u & 0x8000 ? -1 : 1, e = (u >> 10) & 0x1f, f = u & 0x3ff;
+    if (e === 0) return sign * f * Math.pow(2, -24);
+    if (e === 31) return f ? NaN : sign * Infinity;
+    return sign * (1 + f / 1024) * Math.pow(2, e - 15);
+  }
+  (function decodeLayers() {
+    var node = disp && disp.data ? document.getElementById(disp.data) : null;
+    if (!node) { disp = null; return; }
+    var bin = atob(node.textContent.replace(/\s+/g, '')), n = W * H, count = bin.length / (2 * n);
+    for (var p = 0; p < count; p++) {
+      var a = new Float32Array(n);
+      for (var k = 0; k < n; k++) {
+        var at = 2 * (p * n + k);
+        a[k] = halfToFloat(bin.charCodeAt(at) | (bin.charCodeAt(at + 1) << 8));
+      }
+      layerPlanes.push(a);
+    }
+  })();
+  // As toneMapForDisplay (error_maps.cpp): sRGB of the clamped scaled value, rounded to a byte.
+  function srgbByte(v) {
+    v = isNaN(v) ? 0 : Math.min(Math.max(v, 0), 1);
+    return Math.round(255 * (v <= 0.0031308 ? 12.92 * v : 1.055 * Math.pow(v, 1 / 2.4) - 0.055));
+  }
+  function layerPicture(side) {
+    var c = document.createElement('canvas');
+    c.width = W;
+    c.height = H;
+    var ctx = c.getContext('2d'), im = ctx.createImageData(W, H), k = disp.scale * Math.pow(2, state.ev);
+    var first = 6 * state.layer + (side === 'test' ? 0 : 3);
+    for (var i = 0; i < W * H; i++) {
+      for (var ch = 0; ch < 3; ch++) im.data[4 * i + ch] = srgbByte(layerPlanes[first + ch][i] * k);
+      im.data[4 * i + 3] = 255;
+    }
+    ctx.putImageData(im, 0, 0);
+    return c;
+  }
+  function updateDisplay() {
+    if (!disp) return;
+    var on = state.ev !== 0 || state.layer !== 0;
+    views.forEach(function (v) {
+      var side = disp.views[v.cfg.id];
+      v.exposed = on && side ? layerPicture(side) : null;
+      v.exposedAlt = on && side && v.alt ? layerPicture('reference') : null;
+    });
+    var t = document.getElementById('ev-text');
+    if (t) t.textContent = 'EV ' + (state.ev >= 0 ? '+' : '') + state.ev + ' (x' +
+                           Number((disp.scale * Math.pow(2, state.ev)).toPrecision(3)) + ')';
+    var l = disp.layers[state.layer], tl = document.getElementById('readout-layer-test'),
+        rl = document.getElementById('readout-layer-ref');
+    if (tl) tl.textContent = 'test ' + l.name + (l.unit ? ' ' + l.unit : '');
+    if (rl) rl.textContent = 'reference ' + l.name + (l.unit ? ' ' + l.unit : '');
+    renderAll();
+    updateReadout();
+  }
 
   var root = document.getElementById('viewer');
   var views = [];
@@ -109,9 +172,11 @@ const char* const kReportViewerJs = R"JS(
     ctx.imageSmoothingEnabled = false;
     ctx.fillStyle = '#101010';
     ctx.fillRect(0, 0, boxW, boxH);
+    var exposed = state.showB && v.alt ? v.exposedAlt : v.exposed;
     var img = state.showB && v.alt ? v.alt : v.img;
     var o = toView(0, 0);
-    if (img && img.naturalWidth > 0) ctx.drawImage(img, 0, 0, W * base, H * base, o.sx, o.sy, W * z, H * z);
+    if (exposed) ctx.drawImage(exposed, 0, 0, W, H, o.sx, o.sy, W * z, H * z);
+    else if (img && img.naturalWidth > 0) ctx.drawImage(img, 0, 0, W * base, H * base, o.sx, o.sy, W * z, H * z);
     if (state.grid && z >= 8) {
       ctx.strokeStyle = 'rgba(128,128,128,0.45)';
       ctx.lineWidth = 1 / dpr;
@@ -161,7 +226,7 @@ const char* const kReportViewerJs = R"JS(
     renderAll();
   }
   function reset() { state.z = base; state.cx = W / 2; state.cy = H / 2; renderAll(); }
-  function fit() { state.z = minZoom; state.cx = W / 2; state.cy = H / 2; renderAll(); }
+  function fit() { state.z = cfg.fill ? fitZoom : minZoom; state.cx = W / 2; state.cy = H / 2; renderAll(); }
 
   function fmt(v) {
     if (!isFinite(v)) return String(v);
@@ -185,6 +250,12 @@ const char* const kReportViewerJs = R"JS(
       rows[r].textContent = fmt(v);
       rows[r].setAttribute('data-exact', String(v));
       rows[r].title = String(v);
+    }
+    var lrows = table.querySelectorAll('td[data-layer]');
+    for (var q = 0; q < lrows.length && disp; q++) {
+      var f = 6 * state.layer + Number(lrows[q].getAttribute('data-layer')), vals = [];
+      for (var ch = 0; ch < 3; ch++) vals.push(fmt(layerPlanes[f + ch][i]));
+      lrows[q].textContent = vals[0] === vals[1] && vals[1] === vals[2] ? vals[0] : vals.join(', ');
     }
   }
   function setHover(v, sx, sy) {
@@ -245,6 +316,12 @@ const char* const kReportViewerJs = R"JS(
   button('zoom-reset', reset);
   button('zoom-fit', fit);
   button('ab-flip', function () { state.showB = !state.showB; renderAll(); });
+  var evInput = document.getElementById('ev'), layerInput = document.getElementById('layer');
+  function setEv(ev) { state.ev = ev; if (evInput) evInput.value = String(ev); updateDisplay(); }
+  function setLayer(i) { state.layer = i; if (layerInput) layerInput.value = String(i); updateDisplay(); }
+  if (evInput) evInput.addEventListener('input', function () { setEv(Number(evInput.value)); });
+  if (layerInput) layerInput.addEventListener('change', function () { setLayer(Number(layerInput.value)); });
+  button('ev-reset', function () { setEv(0); });
   var gridBox = document.getElementById('grid-toggle');
   if (gridBox) gridBox.addEventListener('change', function () { state.grid = gridBox.checked; renderAll(); });
   document.addEventListener('keydown', function (e) {
@@ -253,6 +330,7 @@ const char* const kReportViewerJs = R"JS(
     else if (e.key === '+' || e.key === '=') zoomAt(2, boxW / 2, boxH / 2);
     else if (e.key === '-') zoomAt(0.5, boxW / 2, boxH / 2);
     else if (e.key === '0') reset();
+    else if (disp && (e.key === 'e' || e.key === 'E')) setEv(state.ev + (e.key === 'e' ? 0.5 : -0.5));
   });
 
   // --- self-test -------------------------------------------------------------------------------------------
@@ -340,6 +418,30 @@ const char* const kReportViewerJs = R"JS(
     for (var i = 0; i < cells.length; i++)
       res.readout.values.push({ label: cells[i].getAttribute('data-label'), text: cells[i].textContent,
                                 exact: cells[i].getAttribute('data-exact') });
+    // 4. Exposure and layer (cfg.display): EV +1 through the slider's own event, then the last layer through the
+    // picker's; what the first view shows at three pixels, with the scale, so the test can recompute the colours.
+    if (disp && evInput && layerInput) {
+      var probe = [[Math.floor(W / 4), Math.floor(H / 4)], [rx, ry], [Math.floor(3 * W / 4), Math.floor(3 * H / 4)]];
+      var shows = function () {
+        state.z = fitZoom; state.cx = W / 2; state.cy = H / 2; renderAll();  // every probe in view
+        return snapshot(probe.map(function (p) { var t = toView(p[0] + 0.5, p[1] + 0.5); return [t.sx, t.sy]; }))[0];
+      };
+      evInput.value = '1';
+      evInput.dispatchEvent(new Event('input', { bubbles: true }));
+      var evShown = shows();
+      layerInput.value = String(disp.layers.length - 1);
+      layerInput.dispatchEvent(new Event('change', { bubbles: true }));
+      var layerShown = shows();
+      res.display = { scale: disp.scale, ev: state.ev, layer: disp.layers[state.layer].name,
+                      layers: disp.layers.map(function (l) { return l.name; }), evShown: evShown,
+                      layerShown: layerShown, evText: document.getElementById('ev-text').textContent };
+      var hv = toView(rx + 0.5, ry + 0.5);
+      fire(first, 'mousemove', hv.sx, hv.sy);
+      var lt = document.querySelector('#readout td[data-layer="0"]');
+      res.display.readoutLayer = lt ? lt.textContent : null;
+      setEv(0);
+      setLayer(0);
+    }
     res.overflow = overflow();
     res.errors = errors;
     var out = document.getElementById('selftest-result');

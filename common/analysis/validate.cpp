@@ -394,6 +394,9 @@ nlohmann::json stageJson(const StageResult& s) {
 std::string validateTable(const std::vector<StageResult>& stages) {
   std::ostringstream o;
   char buf[256];
+  // The legend: what "excused" means is §17's, and a row that fails pixels may still pass by its allowance.
+  o << "legend: warn/fail px over the warn/fail threshold; excused: of those, upstream (the port matches its "
+       "replay there) or on a raster edge, which count toward the allowance, never toward a warning (§17)\n";
   std::snprintf(buf, sizeof buf, "%-13s %-14s %-7s %12s %-5s %-12s %9s %9s %9s  %s\n", "stage", "metric", "vs", "worst",
                 "unit", "at pixel", "warn px", "fail px", "excused", "verdict");
   o << buf;

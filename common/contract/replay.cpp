@@ -31,4 +31,12 @@ std::map<StageId, Image> replayStages(const ReplaySources& s, const Light& light
   return out;
 }
 
+Image replayIndirectRawWith(const ReplaySources& s, const GoldenParams& params,
+                            const std::function<GoldenHooks(const Rsm&)>& hooksFor) {
+  if (!s.gbuffer || !s.rsm) return {};
+  const GBuffer g = imageToGBuffer(withMatricesOf(*s.gbuffer, s.cameraView), s.gbufferFile);
+  const Rsm rsm = imageToRsm(withMatricesOf(*s.rsm, s.lightView), s.rsmFile);
+  return indirectRawStage(rsm, g, params, hooksFor(rsm));
+}
+
 }  // namespace rsmref

@@ -16,6 +16,9 @@
 #include <map>
 #include <set>
 
+#include <functional>
+
+#include "common/contract/faults.h"
 #include "common/contract/params.h"
 #include "common/contract/stages.h"
 #include "common/scene/scene.h"
@@ -42,5 +45,11 @@ struct ReplaySources {
 std::map<StageId, Image> replayStages(const ReplaySources& sources, const Light& light, const GoldenParams& params,
                                       const std::set<StageId>& wanted = {StageId::IndirectRaw, StageId::Indirect,
                                                                          StageId::Final});
+
+// indirect_raw replayed as a port with a given bug would compute it (a hypothesis of contract/fault_suggest.h):
+// params and the hooks that hooksFor returns for the replay's RSM (its light matrices) replace the contract's.
+// Empty when the sources have no RSM or G-buffer.
+Image replayIndirectRawWith(const ReplaySources& sources, const GoldenParams& params,
+                            const std::function<GoldenHooks(const Rsm&)>& hooksFor);
 
 }  // namespace rsmref

@@ -164,8 +164,8 @@ int resolutionFromPort(const StageSet& port, int which) {
 
 // The replay (contract/replay.h) of the port's estimator stages: each from the port's earlier stages where it
 // dumped them, else the golden's, with the golden's light-view matrices.
-std::map<StageId, Image> replayed(const StageSet& port, const std::map<StageId, Image>& golden,
-                                  const std::string& goldenDir, const Light& light, const GoldenParams& params) {
+ReplaySources replaySources(const StageSet& port, const std::map<StageId, Image>& golden,
+                            const std::string& goldenDir) {
   auto source = [&](StageId id, std::string& file) -> const Image* {
     auto it = port.images.find(id);
     if (it != port.images.end()) {
@@ -187,6 +187,11 @@ std::map<StageId, Image> replayed(const StageSet& port, const std::map<StageId, 
   s.indirect = source(StageId::Indirect, s.indirectFile);
   s.lightView = goldenImage(StageId::Rsm);
   s.cameraView = goldenImage(StageId::GBuffer);
+  return s;
+}
+
+std::map<StageId, Image> replayed(const StageSet& port, const ReplaySources& s, const Light& light,
+                                  const GoldenParams& params) {
   std::set<StageId> wanted;  // only the stages the port dumped are compared with a replay
   for (const auto& [id, img] : port.images)
     if (!isRasterStage(id)) wanted.insert(id);
@@ -202,13 +207,17 @@ std::string mapName(const StageResult& s, const MetricResult& m) {
 }
 
 void writeMap(const std::string& dir, const StageResult& s, const MetricResult& m) {
-  const double hi =
-      std::isfinite(m.thresholds.fail) && m.thresholds.fail > 0 ? m.thresholds.fail : std::max(m.worst, 1e-30);
+  // A robust range (the compare maps' p99, error_maps.h): a failing metric is far over its threshold in most
+  // pixels, so a bar that ends at the threshold shows one saturated colour; the threshold is named in the note.
+  const MapRange range = mapRange(m.error, m.compared, MapRangeSpec{});
   MapLegend legend;
-  legend.title = s.name + " " + m.name + " error, " + m.unit;
+  legend.title = s.name + " " + m.name + " error, " + m.unit + " (" + range.how + ")";
   legend.lo = 0;
-  legend.hi = hi;
-  legend.note = "bright = at or over the fail threshold";
+  legend.hi = std::max(range.hi, 1e-30);
+  char note[160];
+  std::snprintf(note, sizeof note, "fail threshold %.3g; %lld px above the top clipped; max %.3g", m.thresholds.fail,
+                static_cast<long long>(range.clipped), range.max);
+  legend.note = note;
   const Rgb8Image img = renderErrorMap(m.error, s.width, s.height, m.compared, MapKind::Magma, legend);
   writeRgbPng((fs::path(dir) / mapName(s, m)).string(), img);
 }
@@ -329,6 +338,8 @@ struct Validation {
   StatisticalGolden statGolden;
   std::optional<GoldenParams> replayParams;
   std::optional<Light> replayLight;
+  ReplaySources sources;            // of the replay (pointers into port and golden)
+  std::map<StageId, Image> replay;  // empty with --statistical
   std::vector<std::string> ignore;  // parameters that may differ
   std::string portPrecision, goldenPrecision = enumName(kPrecisionNames, false);
 };
@@ -521,9 +532,10 @@ void compareStages(Validation& v, const ThresholdTable& table) {
   const bool halfStorage = v.portPrecision == fp16 || v.goldenPrecision == fp16;
   if (halfStorage)
     rep.notes.push_back("fp16 storage: each value's difference is reduced by one half ulp before it is judged (§17)");
-  std::map<StageId, Image> replay;
+  std::map<StageId, Image>& replay = v.replay;
   if (!r.statistical && v.replayParams && v.replayLight) {
-    replay = replayed(v.port, v.golden, r.golden, *v.replayLight, *v.replayParams);
+    v.sources = replaySources(v.port, v.golden, r.golden);
+    replay = replayed(v.port, v.sources, *v.replayLight, *v.replayParams);
     if (!replay.empty())
       rep.notes.push_back(
           "indirect_raw, indirect and final also compared with the replay (vs replay): rsmref's stage "
@@ -603,6 +615,16 @@ ValidateReport validatePort(ValidateRequest r) {
     regenerateGolden(v, outputs);
   compareStages(v, table);
   rep.firstFailingStage = assignBlame(rep.stages);
+  if (!r.statistical) {  // the tests of fault_suggest.h compare texels: there are none to compare in that mode
+    FaultEvidence e{&rep.stages,
+                    rep.firstFailingStage,
+                    &v.port.images,
+                    &v.golden,
+                    &v.replay,
+                    v.sources.rsm ? &v.sources : nullptr,
+                    v.replayParams ? &*v.replayParams : nullptr};
+    rep.suggestions = suggestFaults(e);
+  }
   writeMaps(r, rep);
   rep.exitCode = exitCodeFor(rep.stages);
   return rep;
@@ -623,6 +645,11 @@ json validateReportJson(const ValidateReport& rep) {
   j["stages"] = stages;
   if (rep.statisticalTest) j["statisticalTest"] = statisticalReportJson(*rep.statisticalTest);
   j["firstFailingStage"] = rep.firstFailingStage.empty() ? json(nullptr) : json(rep.firstFailingStage);
+  json looksLike = json::array();
+  for (const FaultSuggestion& f : rep.suggestions)
+    looksLike.push_back(
+        {{"fault", f.fault}, {"section", f.section}, {"what", f.what}, {"evidence", f.evidence}, {"match", f.match}});
+  j["looksLike"] = looksLike;
   j["errorMaps"] = rep.errorMaps;
   j["verdict"] = verdictWord(rep.exitCode);
   j["exitCode"] = rep.exitCode;

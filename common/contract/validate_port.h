@@ -16,6 +16,7 @@
 
 #include "common/analysis/statistical.h"
 #include "common/analysis/validate.h"
+#include "common/contract/fault_suggest.h"
 #include "common/contract/params.h"
 #include "common/core/error.h"
 #include "common/scene/scene.h"
@@ -71,9 +72,10 @@ struct ValidateReport {
   std::vector<std::string> notes;
   std::vector<analysis::StageResult> stages;
   std::optional<analysis::StatisticalReport> statisticalTest;
-  std::string firstFailingStage;       // "" when none fails
-  std::vector<std::string> errorMaps;  // file names in outDir
-  int exitCode = 0;                    // 0 pass, 1 warn, 2 fail
+  std::string firstFailingStage;             // "" when none fails
+  std::vector<FaultSuggestion> suggestions;  // the catalogued faults it looks like, best first (§20)
+  std::vector<std::string> errorMaps;        // file names in outDir
+  int exitCode = 0;                          // 0 pass, 1 warn, 2 fail
 };
 
 // Runs the validation and writes the error maps of failing metrics (unless noMaps). Throws ValidateError for a

@@ -339,7 +339,7 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
   const GridPoint point = gridPoint(a, g, index, r.file);
   r.values = point.values;
   r.command = point.command;
-  std::fprintf(stderr, "sweep %zu/%zu: %s\n", index + 1, g.total, point.label.c_str());
+  std::fprintf(stderr, "sweep %zu/%zu: %s: estimating\n", index + 1, g.total, point.label.c_str());
   const auto t0 = std::chrono::steady_clock::now();
   const int status = runEstimateInProcess(point.args, log);
   r.secondsWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -356,6 +356,10 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
     throw;
   }
   recordMetrics(c, test, r);
+  const std::string unit = c.set.names.empty() ? "" : analysis::unitOfChannel(c.set.names[0]);
+  std::fprintf(stderr, "sweep %zu/%zu: %s: %.2f s wall, %.1f ms sampling + post-processing; RMSE %.4g%s%s\n", index + 1,
+               g.total, point.label.c_str(), r.secondsWall, 1e3 * timeOf(r), r.rmse, unit.empty() ? "" : " ",
+               unit.c_str());
   for (const auto& w : c.warnings) std::fprintf(stderr, "sweep %zu/%zu: warning: %s\n", index + 1, g.total, w.c_str());
   writeRunReport(a, runs, name, point, std::move(c), test, ref, r, out);
   out.results.push_back(r);

@@ -68,6 +68,7 @@ void print(const ValidateReport& rep) {
   if (rep.statisticalTest) std::fputs(analysis::statisticalReportText(*rep.statisticalTest).c_str(), stdout);
   if (!rep.firstFailingStage.empty())
     std::printf("first failing stage: %s (later stages are downstream of it)\n", rep.firstFailingStage.c_str());
+  for (const FaultSuggestion& f : rep.suggestions) std::printf("%s\n", suggestionLine(f).c_str());
   std::printf("verdict: %s\n", verdictWord(rep.exitCode));
 }
 
