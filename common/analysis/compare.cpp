@@ -598,9 +598,8 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
     }
     r.displayScale = displayScale(ref, r.set, r.valid);
     char cap[96];
-    // Say what the scale is (the reference's 99th percentile shown as white) in the EV steps of the page's slider.
-    std::snprintf(cap, sizeof cap, "- exposure x%.3g (EV %+.2f: ref p99 = white), sRGB", r.displayScale,
-                  std::log2(r.displayScale));
+    // The scale (the reference's 99th percentile luminance shown as white) also in the EV steps of the page's slider.
+    std::snprintf(cap, sizeof cap, "x%.3g (EV %+.2f), sRGB", r.displayScale, std::log2(r.displayScale));
     char scaleCap[64] = "";
     if (r.scale != 1.0) std::snprintf(scaleCap, sizeof scaleCap, " (K = %.4g)", r.scale);
     r.pictures["test.png"] = toneMapForDisplay(*t, r.testSet, r.displayScale, testName + " " + cap + scaleCap);

@@ -87,7 +87,7 @@ std::string halfPlaneBytes(const std::vector<PixelPlane>& planes) {
 }
 
 // The views' box (CSS pixels): two views and the readout fill the page's 1248-pixel column.
-constexpr int kReportViewBox = 500;
+constexpr int kReportViewBox = 480;
 
 const char* kStyle =
     "body{font-family:sans-serif;background:#181818;color:#ddd;margin:16px;max-width:1248px}"
@@ -365,7 +365,6 @@ std::string metricTableHtml(const json& j) {
                  : "")
       << "</p>\n";
   }
-  h << summaryMetricsHtml(j);
   h << "<details id=\"all-metrics\"><summary>Every metric of report.json</summary>\n<table><tr><th>metric</th>"
        "<th>value</th>"
     << (scaled ? "<th>before scaling</th>" : "") << "</tr>\n";
@@ -534,6 +533,7 @@ std::string reportHtml(const json& j, const std::map<std::string, std::string>& 
   h << "<h1>rsmref compare</h1>\n<p>test <code>" << htmlEscape(testPath) << "</code> vs reference <code>"
     << htmlEscape(refPath) << "</code>; " << htmlEscape(j["tool"].get<std::string>()) << "</p>\n";
   h << trustHtml(j);
+  h << summaryMetricsHtml(j);  // the numbers that matter before the pictures; every key below, folded
   if (!png.empty() && j.contains("maps")) {
     const int W = j["reference"]["width"].get<int>(), H = j["reference"]["height"].get<int>();
     h << "<h2>Images and error maps</h2>\n";

@@ -127,6 +127,7 @@ const char* const kReportViewerJs = R"JS(
   cfg.views.forEach(function (v) {
     var fig = document.createElement('figure');
     fig.className = 'view';
+    fig.style.maxWidth = boxW + 'px';  // a long caption wraps instead of widening the view's column
     var canvas = document.createElement('canvas');
     canvas.width = Math.round(boxW * dpr);
     canvas.height = Math.round(boxH * dpr);
