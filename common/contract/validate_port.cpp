@@ -215,7 +215,7 @@ void writeMap(const std::string& dir, const StageResult& s, const MetricResult& 
   legend.lo = 0;
   legend.hi = std::max(range.hi, 1e-30);
   char note[160];
-  std::snprintf(note, sizeof note, "fail threshold %.3g; %lld px above the top clipped; max %.3g", m.thresholds.fail,
+  std::snprintf(note, sizeof note, "fail at %.3g; %lld px clipped; max %.3g", m.thresholds.fail,
                 static_cast<long long>(range.clipped), range.max);
   legend.note = note;
   const Rgb8Image img = renderErrorMap(m.error, s.width, s.height, m.compared, MapKind::Magma, legend);
