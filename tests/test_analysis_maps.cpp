@@ -188,5 +188,14 @@ TEST(Histogram, CountsValidValuesInEqualBins) {
   const std::string svg = svgHistogram(h, "t", "x", {{0.5, "median"}});
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
   EXPECT_EQ(std::count(svg.begin(), svg.end(), '\n'), 0);
-  EXPECT_NE(svg.find(">median<"), std::string::npos);
+  EXPECT_NE(svg.find(">median 0.5<"), std::string::npos);  // the marker's label with its value, in the legend box
+  // Two markers a pixel apart: their labels are legend rows one line apart, not piled on each other at the lines.
+  const std::string two = svgHistogram(h, "t", "x", {{0.001, "p50"}, {0.002, "p99"}});
+  auto labelY = [&](const std::string& label) {
+    const size_t at = two.find(">" + label + "<");
+    EXPECT_NE(at, std::string::npos) << label;
+    const size_t y = two.rfind(" y=\"", at);
+    return std::stod(two.substr(y + 4));
+  };
+  EXPECT_GE(std::fabs(labelY("p99 0.002") - labelY("p50 0.001")), 11.0);
 }
