@@ -127,7 +127,10 @@ inline Outcome readComparisonBytes(const uint8_t* data, size_t size) {
   holdToFuzzMemoryLimit();
   const std::string path = scratchFile("input.image", data, size);
   try {
+    // compare's header-only read first (issue 35): what it declares must be what the pixels read have.
+    const ImageSize declared = readAnyImageSize(path, kMaxDumpPixels);
     const Image image = analysis::readComparisonInput(path, analysis::InputTransfer::Auto, "mask", kMaxDumpPixels);
+    if (declared.width != image.width || declared.height != image.height) __builtin_trap();
     if (static_cast<int64_t>(image.width) * image.height <= 256) {
       analysis::CompareOptions options;
       options.fitScale = true;

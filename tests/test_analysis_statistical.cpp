@@ -7,6 +7,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "common/analysis/statistical.h"
 #include "common/core/error.h"
@@ -43,10 +44,28 @@ TEST(Statistics, StudentQuantileMatchesClosedForms) {
   }
 }
 
+// Issue 35: --alpha 1e-17 made 1 − α/(2m) round to 1, and studentQuantile refused it. The tail's own quantile keeps
+// its closed forms far out: ν = 1, t = cot(π q); ν = 2, t = (1 − 2q) / √(2 q (1 − q)).
+TEST(Statistics, UpperQuantilesHoldInTheFarTail) {
+  for (const double tail : {1e-5, 1e-17, 1e-30, 1e-60}) {
+    const double t1 = studentUpperQuantile(tail, 1), t2 = studentUpperQuantile(tail, 2);
+    EXPECT_NEAR(t1 / (1 / std::tan(M_PI * tail)), 1.0, 1e-9) << tail;
+    EXPECT_NEAR(t2 / ((1 - 2 * tail) / std::sqrt(2 * tail * (1 - tail))), 1.0, 1e-9) << tail;
+    EXPECT_NEAR(studentTwoSidedP(studentUpperQuantile(tail, 15), 15) / (2 * tail), 1.0, 1e-9) << tail;
+  }
+  EXPECT_NEAR(studentUpperQuantile(0.025, 10), studentQuantile(0.975, 10), 1e-12);
+  // The power statement at such levels is finite and above the one at 0.01; no shift is needed when power ≤ a.
+  const double far = detectableShift(1e-17 / 25, 0.9, 15);
+  EXPECT_TRUE(std::isfinite(far));
+  EXPECT_GT(far, detectableShift(0.01 / 25, 0.9, 15));
+  EXPECT_NEAR(tTestPower(far, 1e-17 / 25, 15), 0.9, 1e-6);
+  EXPECT_EQ(detectableShift(0.95, 0.9), 0.0);
+}
+
 TEST(Statistics, ZTestPowerIsTheNormalApproximation) {
   for (double a : {0.05, 0.01, 1e-4}) {
-    EXPECT_NEAR(zTestPower(0.0, a), a, 1e-14);  // under H0 the power is the level
-    const double z = normalQuantile(1 - a / 2);
+    EXPECT_NEAR(zTestPower(0.0, a), a, 1e-14);                      // under H0 the power is the level
+    const double z = -normalQuantile(a / 2);                        // z_{1-a/2}, from its tail (1 - a/2 loses digits)
     EXPECT_NEAR(zTestPower(z, a), 0.5 + normalCdf(-2 * z), 1e-14);  // a shift of z_{1−a/2} is found half the time
     EXPECT_NEAR(zTestPower(-1.7, a), zTestPower(1.7, a), 1e-15);    // two-sided
     const double x = detectableShift(a, 0.9);
@@ -173,15 +192,19 @@ TEST(Statistics, RegionTestUsesTheSeedsVariance) {
   const StatisticalReport r = statisticalValidate(port, port, &stats, {}, {});
   const RegionTest* all = r.find("image", "all valid pixels");
   ASSERT_NE(all, nullptr);
-  // SE = √(Σ_p (1 + 1/K) s²(p)) / n, independently summed here.
+  // SE = √(Σ_p (1 + 1/K) σ̂²(p)) / n with σ̂² the variance of the K seeds and the port's value under H0,
+  // ((K − 1) s² + K/(K + 1) d²)/K; the power statement's SE from the seeds alone, (1 + 1/K) s². Summed here.
   const std::vector<float> var = stats.plane(kSeedVarianceChannel), mean = stats.plane(kSeedMeanChannel);
-  double sv = 0, sd = 0;
+  double sv = 0, sg = 0, sd = 0;
   for (size_t p = 0; p < var.size(); ++p) {
-    sv += (1 + 1.0 / 8) * var[p];
-    sd += port.pixels[p * 5] - mean[p];
+    const double d = port.pixels[p * 5] - mean[p];
+    sv += (1 + 1.0 / 8) * (7 * var[p] + 8.0 / 9 * d * d) / 8;
+    sg += (1 + 1.0 / 8) * var[p];
+    sd += d;
   }
   const double n = kW * kH;
   EXPECT_NEAR(all->se, std::sqrt(sv) / n, 1e-9 * all->se);
+  EXPECT_NEAR(all->seGolden, std::sqrt(sg) / n, 1e-9 * all->seGolden);
   EXPECT_NEAR(all->meanDiff, sd / n, 1e-5);
   EXPECT_NEAR(all->p, studentTwoSidedP(all->meanDiff / all->se, all->dof), 1e-12);
   // σ² = 0.16 on the left and 0.64 on the right: SE ≈ √(1.125 · 0.4 · n) / n.
@@ -192,6 +215,77 @@ TEST(Statistics, RegionTestUsesTheSeedsVariance) {
   // The family: image, 2 materials? (none given), 4 depth bands, 16 tiles.
   EXPECT_EQ(r.tests.size(), 1u + 4u + 16u);
   EXPECT_NEAR(r.bonferroniLevel, 0.01 / 21, 1e-15);
+  EXPECT_TRUE(r.untested.empty());
+}
+
+// Issue 35: a region where every seed agrees (no variance: a rare contribution none of the K seeds drew) and the
+// port differs in one pixel gave SE = 0 and p = 0, a rejection at any α. Under H0 the port is one more draw: the
+// variance estimated from all K + 1 bounds one pixel's t by √K. Coherent differences over many pixels still reject.
+TEST(Statistics, ZeroVarianceRegionsAndOnePixelsRareValue) {
+  constexpr int kK = 16;
+  Image seeds(kW, kH, {kSeedMeanChannel, kSeedVarianceChannel, "mask"});
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      const bool dark = x < 8 && y < 8;  // the seeds agree on 0 there
+      seeds.at(x, y, 0) = dark ? 0.0f : 1.0f;
+      seeds.at(x, y, 1) = dark ? 0.0f : 0.04f;
+      seeds.at(x, y, 2) = 1.0f;
+    }
+  std::vector<uint32_t> ids(kK);
+  for (int k = 0; k < kK; ++k) ids[k] = 100 + k;
+  seeds.strings[kAttrSeeds] = nlohmann::json(ids).dump();
+  Image port(kW, kH, {"E_ind.R", "E_ind.G", "E_ind.B", "depth", "mask"});
+  auto set = [&](int x, int y, float v) {
+    for (int c = 0; c < 3; ++c) port.at(x, y, c) = v;
+  };
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      set(x, y, x < 8 && y < 8 ? 0.0f : 1.0f);
+      port.at(x, y, 3) = 1.0f;
+      port.at(x, y, 4) = 1.0f;
+    }
+  set(3, 2, 5.0f);  // one rare, large value in the dark tile
+  const StatisticalReport one = statisticalValidate(port, port, &seeds, {}, {});
+  const RegionTest* tile = one.find("tile", "tile (0,0)-(8,8)");
+  ASSERT_NE(tile, nullptr);
+  EXPECT_EQ(tile->seGolden, 0.0);
+  EXPECT_GT(tile->p, 0.0);
+  // t = d / √((1 + 1/K) d²/(K + 1)) = √(K (K + 1)/(K + 1)) = √K, whatever d; Satterthwaite's ν = K.
+  EXPECT_NEAR(tile->t, std::sqrt(double(kK)), 1e-9);
+  EXPECT_NEAR(tile->p, studentTwoSidedP(4.0, kK), 1e-12);
+  EXPECT_FALSE(tile->rejected);
+  EXPECT_EQ(one.rejected, 0);
+  // The whole dark tile at 0.5: a deterministic region that differs everywhere is a bias, and is found.
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) set(x, y, 0.5f);
+  const StatisticalReport all = statisticalValidate(port, port, &seeds, {}, {});
+  EXPECT_TRUE(all.find("tile", "tile (0,0)-(8,8)")->rejected);
+}
+
+// Tiles of fewer than minRegionPixels valid pixels, and tiles whose golden variance sits in fewer than
+// minEffectivePixels pixels, are not tested, and the report counts them by reason.
+TEST(Statistics, RegionsWithoutTheirAssumptionsAreNotTested) {
+  std::mt19937 rng(3);
+  const Image stats = seedStats(rng, 8);
+  const Image port = raw(rng, 0, 0);
+  StatisticalOptions o;
+  o.tileSize = 2;  // 4 pixels a tile
+  const StatisticalReport small = statisticalValidate(port, port, &stats, {}, o);
+  EXPECT_EQ(small.untested.at("tile: too few valid pixels"), (kW / 2) * (kH / 2));
+  for (const RegionTest& t : small.tests) EXPECT_NE(t.family, "tile");
+  EXPECT_NE(statisticalReportText(small).find("not tested"), std::string::npos);
+  // One pixel holding the variance of a 4x4 tile: its mean is that pixel's distribution, not a normal one.
+  Image lumpy = stats;
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x) lumpy.at(x, y, lumpy.requireChannel(kSeedVarianceChannel)) = x + y == 0 ? 1.0f : 1e-6f;
+  o.tileSize = 4;
+  const StatisticalReport r = statisticalValidate(port, port, &lumpy, {}, o);
+  ASSERT_TRUE(r.untested.count("tile: too few effective pixels"));
+  EXPECT_EQ(r.find("tile", "tile (0,0)-(4,4)"), nullptr);
+  int tiles = 0;
+  for (const RegionTest& t : r.tests) tiles += t.family == "tile";
+  EXPECT_GE(tiles + r.untested.at("tile: too few effective pixels"), (kW / 4) * (kH / 4));
+  EXPECT_GT(tiles, (kW / 4) * (kH / 4) / 2);  // tiles of 16 pixels of similar variance are tested
 }
 
 // A stage mean against K = 3 seed means {1, 2, 3}: sd = 1, SE = √(1 + 1/3); t = (m − 2)/SE with 2 degrees of

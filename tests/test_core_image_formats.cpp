@@ -127,11 +127,13 @@ TEST(ImageFormats, OtherContentIsRefusedInOneLine) {
             std::string::npos);
   EXPECT_NE(problemOf(dir + "png-no-iend.png").find("a truncated PNG (it ends before its IEND chunk)"),
             std::string::npos);
-  // libpng refuses sides over 10^6 itself; its own "libpng error:" line on stderr is silenced (one line, ours).
-  EXPECT_NE(problemOf(dir + "png-ihdr-2e30-square.png").find("Invalid IHDR data"), std::string::npos)
-      << problemOf(dir + "png-ihdr-2e30-square.png");
-  EXPECT_NE(problemOf(dir + "png-ihdr-1e5-square.png").find("image is 100000x100000, over the limit"),
+  // Pixels that the image data cannot hold (deflate expands at most 1032-fold) are refused before libpng reads
+  // the header (issue 35); libpng would refuse sides over 10^6 itself ("Invalid IHDR data"), and the pixel limit
+  // 10^5 squared, but only after the walk.
+  EXPECT_NE(problemOf(dir + "png-ihdr-2e30-square.png").find("it declares 1073741824x1073741824 pixels"),
             std::string::npos)
+      << problemOf(dir + "png-ihdr-2e30-square.png");
+  EXPECT_NE(problemOf(dir + "png-ihdr-1e5-square.png").find("it declares 100000x100000 pixels"), std::string::npos)
       << problemOf(dir + "png-ihdr-1e5-square.png");
   EXPECT_NE(problemOf(dir + "jpeg-truncated.jpg").find("a truncated JPEG"), std::string::npos);
   EXPECT_NE(problemOf(dir + "missing.png").find("no such file"), std::string::npos);

@@ -259,7 +259,10 @@ ErrorMetrics computeMetrics(const Image& test, const ChannelSet& testSet, const 
     m.rmse = std::sqrt(m.mse);
     m.relMse = sumRel / n;
     m.meanSignedError = sumSigned / n;
-    m.psnr = m.mse > 0 ? 10.0 * std::log10(m.peak * m.peak / m.mse) : std::numeric_limits<double>::infinity();
+    // Undefined (NaN) when a compared value is NaN, as every other metric then: not +inf (issue 35).
+    m.psnr = std::isnan(m.mse) ? m.mse
+             : m.mse > 0       ? 10.0 * std::log10(m.peak * m.peak / m.mse)
+                               : std::numeric_limits<double>::infinity();
   }
   for (size_t i = 0; i < kErrorPercentiles.size(); ++i)
     m.percentiles[i] = percentile(pixelErrors, kErrorPercentiles[i]);

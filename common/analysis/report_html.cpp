@@ -41,17 +41,12 @@ json dig(const json& j, const std::vector<std::string>& path) {
   return *at;
 }
 
-// JSON text safe inside <script>: "</" cannot end the element.
+// JSON text safe inside <script>: no '<' at all, so that neither "</script" ends the element nor "<!--" puts the
+// HTML tokenizer into its script-data-escaped states (issue 35: a layer named "<!--<script>" hid every canvas).
+// '<' occurs only inside JSON strings, where \u003c is the same character.
 std::string scriptJson(const json& j) {
   std::string s = dumpJson(j, -1), o;
-  for (size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '<' && i + 1 < s.size() && s[i + 1] == '/') {
-      o += "<\\/";
-      ++i;
-    } else {
-      o += s[i];
-    }
-  }
+  for (const char c : s) o += c == '<' ? std::string("\\u003c") : std::string(1, c);
   return o;
 }
 

@@ -94,20 +94,24 @@ double normalQuantile(double p) {
 double studentQuantile(double p, double nu) {
   if (!(p > 0 && p < 1) || !(nu > 0)) throw Error("studentQuantile: needs p in (0, 1) and nu > 0");
   if (p == 0.5) return 0;
-  const double upper = p > 0.5 ? p : 1 - p;
-  const double twoSided = 2 * (1 - upper);  // P(|T| > t) of the wanted t
+  const double t = studentUpperQuantile(p > 0.5 ? 1 - p : p, nu);
+  return p > 0.5 ? t : -t;
+}
+
+double studentUpperQuantile(double tail, double nu) {
+  if (!(tail > 0 && tail <= 0.5) || !(nu > 0)) throw Error("studentUpperQuantile: needs tail in (0, 0.5] and nu > 0");
+  const double twoSided = 2 * tail;  // P(|T| > t) of the wanted t
   double lo = 0, hi = 1;
   while (studentTwoSidedP(hi, nu) > twoSided && hi < 1e300) hi *= 2;
   for (int i = 0; i < 400 && hi - lo > 1e-15 * hi; ++i) {
     const double mid = 0.5 * (lo + hi);
     (studentTwoSidedP(mid, nu) > twoSided ? lo : hi) = mid;
   }
-  const double t = 0.5 * (lo + hi);
-  return p > 0.5 ? t : -t;
+  return 0.5 * (lo + hi);
 }
 
 double zTestPower(double shift, double a) {
-  const double z = normalQuantile(1 - a / 2);
+  const double z = -normalQuantile(a / 2);
   return normalCdf(shift - z) + normalCdf(-shift - z);
 }
 
@@ -119,8 +123,9 @@ double studentCdf(double t, double nu) {
   const double tail = 0.5 * studentTwoSidedP(std::fabs(t), nu);
   return t >= 0 ? 1 - tail : tail;
 }
+// t_{1−a/2,ν} from the upper tail a/2 itself: 1 − a/2 rounds to 1 for a below about 1e-16 (issue 35: --alpha 1e-17).
 double criticalValue(double a, double nu) {
-  return nu < kNormalDof ? studentQuantile(1 - a / 2, nu) : normalQuantile(1 - a / 2);
+  return nu < kNormalDof ? studentUpperQuantile(a / 2, nu) : -normalQuantile(a / 2);
 }
 double powerAt(double shift, double critical, double nu) {
   if (!(nu < kNormalDof)) return normalCdf(shift - critical) + normalCdf(-shift - critical);
@@ -131,7 +136,8 @@ double powerAt(double shift, double critical, double nu) {
 double tTestPower(double shift, double a, double nu) { return powerAt(shift, criticalValue(a, nu), nu); }
 
 double detectableShift(double a, double power, double nu) {
-  if (!(power > a && power < 1)) throw Error("detectableShift: needs alpha < power < 1");
+  if (!(a > 0 && a < 1 && power > 0 && power < 1)) throw Error("detectableShift: needs alpha and power in (0, 1)");
+  if (power <= a) return 0;  // the power at no shift at all is a
   const double critical = criticalValue(a, nu);
   const double upper = nu < kNormalDof ? studentQuantile(power, nu) : normalQuantile(power);
   double lo = 0, hi = critical + upper + 1;
@@ -269,29 +275,50 @@ void setTestStatistic(RegionTest& r) {
   }
 }
 
-// The mean test of d over the pixels where in(p) holds (RegionTest's definitions).
+// Satterthwaite's degrees of freedom of Σ v when each v has dofEach: (Σ v)² / Σ (v² / dofEach); fallback when
+// every v is 0.
+double satterthwaite(double sumV, double sumV2, double dofEach, double fallback) {
+  return sumV2 > 0 ? sumV * sumV / (sumV2 / dofEach) : fallback;
+}
+
+// The mean test of d over the pixels where in(p) holds (RegionTest's definitions). seedVar: the golden seeds'
+// per-pixel variance s²(p) (nullptr: paired differences).
 RegionTest regionTest(const std::vector<double>& yPort, const std::vector<double>& yGolden,
-                      const std::vector<double>* varD, int seeds, const std::function<bool(size_t)>& in) {
+                      const std::vector<double>* seedVar, int seeds, const std::function<bool(size_t)>& in) {
   RegionTest r;
-  double sp = 0, sg = 0, sv = 0, sv2 = 0;
+  const double k = seeds;
+  double sp = 0, sg = 0, sv = 0, sv2 = 0, sg2 = 0, sgv = 0;
   for (size_t p = 0; p < yPort.size(); ++p) {
     if (!in(p)) continue;
     ++r.n;
     sp += yPort[p];
     sg += yGolden[p];
-    if (varD) {
-      sv += (*varD)[p];
-      sv2 += (*varD)[p] * (*varD)[p];
-    }
+    if (!seedVar) continue;
+    // The golden seeds' variance alone (the power statement), and the variance of d estimated under H0 from the
+    // K + 1 draws, the port's among them: the sample variance of K values s² (K − 1 degrees of freedom) with one
+    // more at distance d from their mean is ((K − 1) s² + K/(K + 1) d²)/K, K degrees of freedom. Estimated under
+    // the null (a score test rather than a Wald test), it keeps the test's level where K seeds cannot estimate
+    // s²: a pixel whose K seeds agree (s² = 0, a rare contribution unseen) but whose port value differs no longer
+    // gives SE = 0 and p = 0, and one pixel moves t by at most √K (issue 35).
+    const double d = yPort[p] - yGolden[p];
+    const double vGolden = (1 + 1 / k) * (*seedVar)[p];
+    const double vNull = (1 + 1 / k) * ((k - 1) * (*seedVar)[p] + k / (k + 1) * d * d) / k;
+    sv += vNull;
+    sv2 += vNull * vNull;
+    sg2 += vGolden;
+    sgv += vGolden * vGolden;
   }
   if (r.n < 2) return r;
   const double n = static_cast<double>(r.n);
   r.meanPort = sp / n;
   r.meanGolden = sg / n;
   r.meanDiff = r.meanPort - r.meanGolden;
-  if (varD) {
+  if (seedVar) {
     r.se = std::sqrt(sv) / n;
-    r.dof = sv2 > 0 ? sv * sv / (sv2 / (seeds - 1)) : n;
+    r.dof = satterthwaite(sv, sv2, k, n);
+    r.seGolden = std::sqrt(sg2) / n;
+    r.dofGolden = satterthwaite(sg2, sgv, k - 1, n);
+    r.effectivePixels = sgv > 0 ? sg2 * sg2 / sgv : 0;
   } else {
     double ss = 0;
     for (size_t p = 0; p < yPort.size(); ++p)
@@ -299,8 +326,9 @@ RegionTest regionTest(const std::vector<double>& yPort, const std::vector<double
         const double d = (yPort[p] - yGolden[p]) - r.meanDiff;
         ss += d * d;
       }
-    r.se = std::sqrt(ss / (n - 1)) / std::sqrt(n);
-    r.dof = n - 1;
+    r.se = r.seGolden = std::sqrt(ss / (n - 1)) / std::sqrt(n);
+    r.dof = r.dofGolden = n - 1;
+    r.effectivePixels = n;
   }
   setTestStatistic(r);
   return r;
@@ -326,11 +354,13 @@ std::vector<int> depthBands(const std::vector<float>& depth, const std::vector<u
   return band;
 }
 
+// From the golden side's noise alone (seGolden, dofGolden): what the test can see does not depend on the port.
 void addPowerStatement(RegionTest& t, double level, double power) {
-  const double shift = detectableShift(level, power, t.dof);
-  t.detectable = shift * t.se;
+  const double shift = detectableShift(level, power, t.dofGolden);
+  t.detectable = shift * t.seGolden;
   t.detectableRelative = t.meanGolden > 0 ? t.detectable / t.meanGolden : kInf;
-  t.powerAtOnePercent = t.se > 0 ? tTestPower(0.01 * std::fabs(t.meanGolden) / t.se, level, t.dof) : 1.0;
+  t.powerAtOnePercent =
+      t.seGolden > 0 ? tTestPower(0.01 * std::fabs(t.meanGolden) / t.seGolden, level, t.dofGolden) : 1.0;
 }
 
 RegionTest stageMeanTest(const StageMean& s) {
@@ -345,8 +375,8 @@ RegionTest stageMeanTest(const StageMean& s) {
   for (double m : s.seeds) ss += (m - r.meanGolden) * (m - r.meanGolden);
   r.meanPort = s.port;
   r.meanDiff = r.meanPort - r.meanGolden;
-  r.se = std::sqrt(ss / (k - 1)) * std::sqrt(1 + 1 / k);
-  r.dof = k - 1;
+  r.se = r.seGolden = std::sqrt(ss / (k - 1)) * std::sqrt(1 + 1 / k);
+  r.dof = r.dofGolden = k - 1;
   setTestStatistic(r);
   return r;
 }
@@ -392,26 +422,40 @@ StatisticalReport statisticalValidate(const Image& portRaw, const Image& goldenR
   const std::vector<double> yPort = luminanceOf(portRaw);
   std::vector<double> yGolden;
   std::vector<uint8_t> valid = validityMask(portRaw, goldenRaw, channels::kMask);
-  std::vector<double> varD;
+  std::vector<double> seedVar;
   if (seedStats) {
     const std::vector<float> mean = seedStats->plane(kSeedMeanChannel), var = seedStats->plane(kSeedVarianceChannel),
                              mask = seedStats->plane(channels::kMask);
-    const double inflation = 1.0 + 1.0 / r.seeds;  // the port's noise plus that of the mean of K golden seeds
     for (size_t p = 0; p < mean.size(); ++p) {
       yGolden.push_back(mean[p]);
-      varD.push_back(inflation * var[p]);
+      seedVar.push_back(var[p]);
       if (!(mask[p] >= 0.5f)) valid[p] = 0;
     }
   } else {
     yGolden = luminanceOf(goldenRaw);
   }
-  const std::vector<double>* v = seedStats ? &varD : nullptr;
+  const std::vector<double>* v = seedStats ? &seedVar : nullptr;
+  // A region is tested only where the test's assumptions hold (issue 35): enough valid pixels for its mean to be
+  // near normal, and, with seeds, enough of them carrying its variance (effective pixels, (Σ v)² / Σ v² of the
+  // golden seeds' variances): a tile whose variance sits in one or two pixels is one or two pixels' skewed
+  // distribution, however many it has. Both depend on the golden side only, so that which tests run cannot depend
+  // on the port. A region whose golden seeds all agree everywhere (no variance) is tested when it has enough pixels:
+  // the port must then agree too, and the variance under H0 (regionTest) judges a difference.
   auto add = [&](const std::string& family, const std::string& name, const std::function<bool(size_t)>& in) {
     RegionTest t = regionTest(yPort, yGolden, v, r.seeds, [&](size_t p) { return valid[p] && in(p); });
     t.family = family;
     t.name = name;
-    if (t.n >= 2) r.tests.push_back(t);
-    return t.n >= 2;
+    const bool noVariance = t.seGolden == 0;
+    const char* why = t.n < o.minRegionPixels                                   ? "too few valid pixels"
+                      : !noVariance && t.effectivePixels < o.minEffectivePixels ? "too few effective pixels"
+                                                                                : nullptr;
+    if (t.n == 0) return false;
+    if (why) {
+      ++r.untested[family + ": " + why];
+      return false;
+    }
+    r.tests.push_back(t);
+    return true;
   };
   add("image", "all valid pixels", [](size_t) { return true; });
   for (size_t m = 0; m < materials.names.size(); ++m)
@@ -486,7 +530,8 @@ nlohmann::json statisticalReportJson(const StatisticalReport& r) {
                         {"rejected", t.rejected},
                         {"detectableBias", t.detectable},
                         {"detectableRelativeBias", num(t.detectableRelative)},
-                        {"powerAtOnePercentBias", t.powerAtOnePercent}};
+                        {"powerAtOnePercentBias", t.powerAtOnePercent},
+                        {"effectivePixels", t.effectivePixels}};
     if (t.family == "tile") j["rect"] = {t.x0, t.y0, t.x1, t.y1};
     tests.push_back(j);
   }
@@ -511,6 +556,9 @@ nlohmann::json statisticalReportJson(const StatisticalReport& r) {
           {"rejected", r.rejected},
           {"tilesTested", tiles},
           {"tilesRejected", tilesRejected},
+          {"untested", r.untested},
+          {"minRegionPixels", r.options.minRegionPixels},
+          {"minEffectivePixels", r.options.minEffectivePixels},
           {"minP", minP},
           {"verdict", verdictName(r.verdict)},
           {"detectable",
@@ -579,6 +627,13 @@ std::string statisticalReportText(const StatisticalReport& r) {
       tilesRejected > tilesShown ? (" (" + std::to_string(tilesShown) + " shown; all in validate.json)").c_str() : "",
       tileMinP);
   o += buf;
+  if (!r.untested.empty()) {
+    std::string list;
+    for (const auto& [why, count] : r.untested) list += (list.empty() ? "" : "; ") + why + " " + std::to_string(count);
+    std::snprintf(buf, sizeof buf, "under %d valid pixels, or under %g carrying the golden variance",
+                  r.options.minRegionPixels, r.options.minEffectivePixels);
+    o += "  not tested, their test's assumptions not holding (" + std::string(buf) + "): " + list + "\n";
+  }
   const RegionTest* global = r.find("image", "all valid pixels");
   std::snprintf(buf, sizeof buf,
                 "could have missed (%.0f %% power of a two-sided test at alpha/m = %.3g, normal approximation): a "

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ double normalQuantile(double p);
 // Quantile of Student's t with nu degrees of freedom: the t with P(T ≤ t) = p (inverts studentTwoSidedP by
 // bisection; p in (0, 1), nu > 0).
 double studentQuantile(double p, double nu);
+// The t with P(T > t) = tail, tail in (0, 0.5]: computed from the tail, so that tails below 1e-16 (where 1 − tail
+// rounds to 1) keep their quantile.
+double studentUpperQuantile(double tail, double nu);
 
 // Power of the two-sided level-a z test against a true mean shift of `shift` standard errors, the normal
 // approximation P = Φ(shift − z_{1−a/2}) + Φ(−shift − z_{1−a/2}) (Chow, Shao & Wang, "Sample Size
@@ -38,7 +42,8 @@ double zTestPower(double shift, double a);
 // t_{1−a/2,ν}); nu ≥ 1e5 is zTestPower.
 double tTestPower(double shift, double a, double nu);
 // The smallest shift, in standard errors, that the two-sided level-a test detects with probability `power`: the
-// root of tTestPower(x, a, nu) = power, ≈ t_{1−a/2,ν} + t_{power,ν} (the second term of the power is < 1e-3 there).
+// root of tTestPower(x, a, nu) = power, ≈ t_{1−a/2,ν} + t_{power,ν} (the second term of the power is < 1e-3 there);
+// 0 when power ≤ a (no shift is needed).
 double detectableShift(double a, double power, double nu = std::numeric_limits<double>::infinity());
 
 // Holm (1979) over a family of p-values: sort ascending, reject p_(k) while p_(k) ≤ α/(m − k) (k = 0-based rank);
@@ -63,17 +68,22 @@ Image seedStatisticsImage(const std::vector<Image>& indirectRawSeeds, const std:
 int seedCount(const Image& seedStatistics);
 
 // One test of the family: is the mean of d = Y(port) − Y(golden) over a region's pixels 0?
-//   with seeds (K ≥ 2): Y(golden) = Y_mean, and Var d(p) = σ²(p)(1 + 1/K), σ²(p) estimated by Y_var (the port's
-//     noise is taken to be the estimator's: the same distribution with other random numbers); the pixels' noise
-//     is independent (each pixel draws its own pattern, §1, §5), so SE = √(Σ Var d)/n, t = mean(d)/SE with
-//     Satterthwaite's ν = (Σ v)² / Σ (v²/(K − 1)) degrees of freedom;
+//   with seeds (K ≥ 2): Y(golden) = Y_mean, and Var d(p) = σ²(p)(1 + 1/K) (the port's noise is taken to be the
+//     estimator's: the same distribution with other random numbers), σ²(p) estimated under H0 from the K + 1
+//     draws, ((K − 1) Y_var + K/(K + 1) d²)/K; the pixels' noise is independent (each pixel draws its own
+//     pattern, §1, §5), so SE = √(Σ Var d)/n, t = mean(d)/SE with Satterthwaite's ν = (Σ v)² / Σ (v²/K)
+//     degrees of freedom;
 //   without seeds: the paired t-test, SE = sd(d)/√n, ν = n − 1.
-// Two-sided p from Student's t. SE = 0: p = 1 when mean(d) = 0, else 0.
+// Two-sided p from Student's t. SE = 0: p = 1 when mean(d) = 0, else 0 (with seeds SE = 0 means d = 0).
 struct RegionTest {
   std::string family;  // "image", "material", "depth", "tile"; "stage" for StageMean tests
   std::string name;
   int64_t n = 0;
   double meanPort = 0, meanGolden = 0, meanDiff = 0, se = 0, t = 0, dof = 0, p = 1;
+  // The standard error and degrees of freedom from the golden side's noise alone (with seeds: (1 + 1/K) s²; the
+  // test's se and dof also count the port's own deviation, estimated under H0), and the number of pixels that
+  // carry the region's golden variance, (Σ v)² / Σ v².
+  double seGolden = 0, dofGolden = 0, effectivePixels = 0;
   // The smallest |bias| of this region's mean (luminance units, and relative to meanGolden) that its test detects
   // with the report's power at the Bonferroni level α/m (Holm rejects at least what Bonferroni rejects, so this is
   // what the family is sure to find), and its power against a bias of 1 % of meanGolden at that level.
@@ -86,16 +96,18 @@ struct RegionTest {
 struct StatisticalOptions {
   double alpha = 0.01;  // family-wise, over every test below
   int tileSize = 8;
-  int depthBands = 4;        // equal-count bands of the golden's depth
-  int maxMaterials = 8;      // the most frequent albedos; the rest pooled as "other albedos"
-  int minRegionPixels = 16;  // smaller material or depth regions are not tested on their own
-  double power = 0.9;        // of the detectable-bias statement
+  int depthBands = 4;             // equal-count bands of the golden's depth
+  int maxMaterials = 8;           // the most frequent albedos; the rest pooled as "other albedos"
+  int minRegionPixels = 16;       // regions (tiles too) with fewer valid pixels are not tested
+  double minEffectivePixels = 8;  // with seeds: regions whose golden variance sits in fewer pixels are not tested
+  double power = 0.9;             // of the detectable-bias statement
 };
 
 struct StatisticalReport {
   StatisticalOptions options;
-  int seeds = 0;                  // K of the golden side (0: paired tests)
-  std::vector<RegionTest> tests;  // image, then materials, depth bands, tiles
+  int seeds = 0;                        // K of the golden side (0: paired tests)
+  std::vector<RegionTest> tests;        // image, then materials, depth bands, tiles
+  std::map<std::string, int> untested;  // "tile: too few valid pixels" → count (their assumptions do not hold)
   int rejected = 0;
   double bonferroniLevel = 0;  // α/m of the detectable-bias statement
   Verdict verdict = Verdict::Pass;

@@ -82,6 +82,14 @@ StageSet readStageSet(const std::string& dir, bool allRequired) {
   if (!fs::is_directory(dir, ec)) fail(kExitUnreadable, dir + ": is not a readable folder");
   const std::string manifestPath = (fs::path(dir) / kGoldenManifestName).string();
   if (fs::exists(manifestPath, ec)) s.manifest = readJsonFile(manifestPath, "manifest");
+  // Anything else would be read as "no parameters stated", every default (issue 35: a manifest of [] passed).
+  if (!s.manifest.is_null() && !s.manifest.is_object())
+    fail(kExitUnreadable, manifestPath + ": a manifest is a JSON object ({\"params\": {...}, ...}), not " +
+                              std::string(s.manifest.type_name() == std::string("array") ? "an " : "a ") +
+                              s.manifest.type_name());
+  if (s.manifest.is_object() && s.manifest.contains("params") && !s.manifest["params"].is_object())
+    fail(kExitUnreadable, manifestPath + ": 'params' is a JSON object of parameters, not a " +
+                              std::string(s.manifest["params"].type_name()));
   for (const ContractStage& stage : contractStages()) {
     const std::string path = s.file(stage.id);
     if (!fs::exists(path, ec)) {
@@ -290,7 +298,8 @@ ThresholdTable requestThresholds(ValidateRequest& r) {
     if (st.tileSize) r.tileSize = *st.tileSize;
   }
   for (const auto& [key, specs] : r.thresholdFlags) applyThresholdFlag(table, key, specs);
-  if (!(r.alpha > 0 && r.alpha < 1)) throw Error("--alpha must be in (0, 1)");
+  // Below 1e-100 the tail quantiles of α/m would leave the doubles' normal range (Φ⁻¹ of 1e-308).
+  if (!(r.alpha >= 1e-100 && r.alpha < 1)) throw Error("--alpha must be in [1e-100, 1)");
   if (r.tileSize < 2 || r.tileSize > 4096) throw Error("--tile-size must be in [2, 4096]");
   if (r.seeds != 0 && (r.seeds < 2 || r.seeds > 1024)) throw Error("--seeds must be 0 or in [2, 1024]");
   return table;

@@ -246,6 +246,48 @@ void writeFileAtomic(const std::string& path, const std::function<void(CheckedWr
   removeStaleTemporaries(path);
 }
 
+void writeFolderAtomic(const std::string& dir, const std::function<void(const std::string& stage)>& write) {
+  fs::path target = fs::absolute(dir).lexically_normal();
+  if (target.filename().empty()) target = target.parent_path();  // "out/"
+  std::error_code ec;
+  const bool existed = fs::is_directory(target, ec);
+  // Staged beside the folder when it is new (one rename makes it), else inside it (same file system: each file's
+  // rename is atomic, and the staging folder keeps the other files of the folder out of it).
+  const fs::path stage = temporarySibling((existed ? target / "rsmref-stage" : target).string());
+  auto discard = [&stage]() {
+    std::error_code e;
+    fs::remove_all(stage, e);
+  };
+  if (!fs::create_directory(stage, ec))
+    throw Error(stage.string() + ": cannot create a staging folder (" + (ec ? ec.message() : std::string("it exists")) +
+                ")");
+  try {
+    write(stage.string());
+    if (!existed) {
+      fs::rename(stage, target, ec);  // onto a folder made meanwhile only when it is empty
+      if (!ec) {
+        syncPath(target.parent_path().string(), O_RDONLY | O_DIRECTORY);
+        return;
+      }
+      fs::create_directories(target, ec);
+    }
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(stage)) files.push_back(e.path().filename());
+    for (const fs::path& f : files)  // all checked before any is moved
+      if (const std::string kind = existingNonRegularKind((target / f).string()); !kind.empty())
+        throw Error((target / f).string() + ": " + kind + "; rsmref writes regular files only (nothing written)");
+    for (const fs::path& f : files) {
+      fs::rename(stage / f, target / f, ec);
+      if (ec) throw Error((target / f).string() + ": cannot write (" + ec.message() + ")");
+    }
+    syncPath(target.string(), O_RDONLY | O_DIRECTORY);
+  } catch (...) {
+    discard();
+    throw;
+  }
+  discard();
+}
+
 void writeFileAtomic(const std::string& path, const std::string& bytes) {
   writeFileAtomic(path, [&](CheckedWriter& out) { out.append(bytes.data(), bytes.size()); });
 }

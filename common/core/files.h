@@ -75,6 +75,12 @@ class CheckedWriter {
 // way). Stale temporaries of path left by killed processes are removed afterwards (removeStaleTemporaries).
 void writeFileAtomic(const std::string& path, const std::function<void(CheckedWriter&)>& write);
 void writeFileAtomic(const std::string& path, const std::string& bytes);
+// Writes a folder's files all or nothing (compare's report: its pictures, report.json and report.html belong
+// together): write(stage) fills a fresh staging folder, and only when it returns are the files moved into dir
+// (the staging folder renamed to dir when dir did not exist, else each file renamed into it; every target is
+// checked to be a regular file or absent first). When write throws, the staging folder is removed and dir keeps
+// its old files; other files in dir are never touched.
+void writeFolderAtomic(const std::string& dir, const std::function<void(const std::string& stage)>& write);
 // Writes text to path atomically (writeFileAtomic: every write checked, renamed only whole).
 void writeTextFileAtomic(const std::string& path, const std::string& text);
 

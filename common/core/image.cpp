@@ -212,11 +212,26 @@ class QuietStderr {
   int saved_ = -1;
 };
 
+// A reader's message as one line: libpng's and OpenImageIO's errors can span several ("...\nPNG read error").
+std::string oneLine(std::string why) {
+  while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
+  std::string o;
+  for (size_t i = 0; i < why.size(); ++i) {
+    if (why[i] != '\n') {
+      o += why[i];
+    } else if (i + 1 < why.size() && why[i + 1] != '\n') {
+      o += "; ";
+    }
+  }
+  return o;
+}
+
 // OpenImageIO's name of a pixel type ("half", "uint8").
 std::string typeName(OIIO::TypeDesc t) { return t.c_str(); }
 
 // Reads the file with OpenImageIO: with its plugin for format, or the one it picks itself when format is "".
-Image readWithOpenImageIO(const std::string& path, const std::string& format, int64_t maxPixels) {
+Image readWithOpenImageIO(const std::string& path, const std::string& format, int64_t maxPixels,
+                          bool headerOnly = false) {
   using namespace OIIO;
   if (const std::string kind = notRegularFileProblem(path); !kind.empty()) throw InputError(path, kind);
   const QuietStderr quiet(format == "png");
@@ -238,7 +253,7 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
     if (!in->open(path, opened, config)) {
       std::string why = in->geterror();
       if (why.empty()) why = "not a readable " + format + " image";
-      throw InputError(path, why.substr(0, why.find('\n')));
+      throw InputError(path, oneLine(why));
     }
   }
   const ImageSpec spec0 = in->spec();
@@ -284,6 +299,7 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
                                std::to_string(spec0.full_x + spec0.full_width - 1) + "," +
                                std::to_string(spec0.full_y + spec0.full_height - 1) +
                                "); make them one first (oiiotool IN --croptofull -o OUT)");
+  if (headerOnly) return Image(spec0.width, spec0.height, {});
   std::vector<std::string> names;
   std::set<std::string> taken;  // up to 64 parts of 1024 channels: no linear search per name
   std::vector<std::string> types;
@@ -310,9 +326,14 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
   for (const auto& [index, sp] : parts) {
     const KeepDenormals keep;  // half → float of a half subnormal
     if (!in->read_image(index, 0, 0, sp.nchannels, TypeDesc::FLOAT, image.pixels.data() + first, xstride))
-      throw InputError(path, "cannot read pixels (" + in->geterror() + ")");
+      throw InputError(path, "cannot read pixels (" + oneLine(in->geterror()) + ")");
     first += sp.nchannels;
   }
+  // libjpeg's warnings (premature end of data, corrupt data, a marker inside a scan) leave grey or garbled blocks
+  // and a successful read; OpenImageIO keeps the warning as its error message (issue 35: a JPEG cut in half with
+  // FF D9 appended).
+  if (formatName == "jpeg" && in->has_error())
+    throw InputError(path, "a damaged JPEG (" + oneLine(in->geterror()) + ")");
   for (const ParamValue& p : spec0.extra_attribs) {
     if (p.type() == TypeString) {
       image.strings[p.name().string()] = p.get_string();
@@ -336,23 +357,46 @@ Image readWithOpenImageIO(const std::string& path, const std::string& format, in
   return image;
 }
 
+uint32_t be32(const unsigned char* b) {
+  return uint32_t(b[0]) << 24 | uint32_t(b[1]) << 16 | uint32_t(b[2]) << 8 | b[3];
+}
+
 // Walks a PNG's chunks through read(offset, 8 bytes), the file or buffer being size bytes long.
 template <typename Read8>
 std::string walkPngChunks(uint64_t size, Read8 read) {
   unsigned char b[8];
   if (size < 8 || !read(0, b) || std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) != 0) return "is not a PNG (no PNG signature)";
-  uint64_t at = 8;
+  uint64_t at = 8, idatBytes = 0;
+  double declaredBytes = 0;  // 2^31 squared, 4 samples of 16 bits would overflow 64 bits
+  std::string declared;
   for (;;) {
     if (size - at < 12) return "is a truncated PNG (it ends before its IEND chunk)";
     if (!read(at, b)) return "cannot be read";
-    const uint32_t length = uint32_t(b[0]) << 24 | uint32_t(b[1]) << 16 | uint32_t(b[2]) << 8 | b[3];
+    const uint32_t length = be32(b);
     std::string type(reinterpret_cast<const char*>(b + 4), 4);
     for (char& c : type)
       if (!std::isalpha(static_cast<unsigned char>(c))) c = '?';
     if (length > 0x7fffffffu || size - at - 12 < length)
       return "is a truncated or malformed PNG (its chunk '" + type + "' runs past the end of the data)";
+    if (type == "IHDR" && length == 13 && declared.empty()) {
+      unsigned char h[8], f[8];
+      if (!read(at + 8, h) || !read(at + 16, f)) return "cannot be read";
+      // Bits per pixel by colour type (PNG spec, 11.2.2): grey, -, RGB, palette index, grey + alpha, -, RGBA.
+      static constexpr int kSamples[7] = {1, 0, 3, 1, 2, 0, 4};
+      const int samples = f[1] < 7 ? kSamples[f[1]] : 0;
+      declaredBytes = double(be32(h)) * be32(h + 4) * samples * f[0] / 8;
+      declared = std::to_string(be32(h)) + "x" + std::to_string(be32(h + 4));
+    }
+    if (type == "IDAT") idatBytes += length;
     at += 12 + uint64_t(length);
-    if (type == "IEND") return "";
+    if (type != "IEND") continue;
+    // Deflate expands at most 1032-fold (zlib's FAQ): pixels that the image data cannot hold mean a cut or forged
+    // file, refused before libpng inflates gigabytes of it (issue 35: 842 bytes declaring 16384², 3.2 GB, 10 s).
+    if (declaredBytes > 1032.0 * double(idatBytes) + 65536)
+      return "is a truncated or malformed PNG (it declares " + declared + " pixels, " + formatBytes(declaredBytes) +
+             ", but its " + std::to_string(idatBytes) + " bytes of image data inflate to at most " +
+             formatBytes(1032.0 * double(idatBytes)) + ")";
+    return "";
   }
 }
 
@@ -366,6 +410,94 @@ std::ifstream openRegularFile(const std::string& path, uint64_t& fileSize) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path, "cannot be opened for reading");
   return f;
+}
+
+// What a JPEG's frame header declares (ITU T.81, B.2.2): size and each component's sampling factors.
+struct JpegFrame {
+  int marker = 0, width = 0, height = 0;
+  std::vector<std::pair<int, int>> sampling;  // (H, V) per component
+};
+
+// The frame header, walking the marker segments from SOI to the first start of scan (T.81, B.1.1.4); marker 0 when
+// there is none before it, -1 when the file ends (EOI) before any scan.
+JpegFrame readJpegFrame(std::ifstream& f, uint64_t fileSize) {
+  JpegFrame frame;
+  uint64_t at = 2;
+  unsigned char b[10];
+  auto readAt = [&](uint64_t offset, size_t n) {
+    f.clear();
+    f.seekg(static_cast<std::streamoff>(offset));
+    return offset + n <= fileSize &&
+           static_cast<bool>(f.read(reinterpret_cast<char*>(b), static_cast<std::streamsize>(n)));
+  };
+  while (readAt(at, 2) && b[0] == 0xff) {
+    const int m = b[1];
+    if (m == 0xff) {  // fill byte
+      ++at;
+      continue;
+    }
+    if (m == 0xda) return frame;
+    if (m == 0xd9) {
+      frame.marker = -1;
+      return frame;
+    }
+    if (m == 0x01 || (m >= 0xd0 && m <= 0xd8)) {  // no length
+      at += 2;
+      continue;
+    }
+    if (!readAt(at + 2, 2)) break;
+    const uint64_t length = uint64_t(b[0]) << 8 | b[1];
+    const bool sof = m >= 0xc0 && m <= 0xcf && m != 0xc4 && m != 0xc8 && m != 0xcc;
+    if (sof && frame.marker == 0 && readAt(at + 4, 6)) {
+      frame.marker = m;
+      frame.height = b[1] << 8 | b[2];
+      frame.width = b[3] << 8 | b[4];
+      for (int c = 0; c < b[5] && readAt(at + 10 + 3 * uint64_t(c), 3); ++c)
+        frame.sampling.emplace_back(b[1] >> 4, b[1] & 15);
+    }
+    at += 2 + length;
+  }
+  return frame;
+}
+
+// "" when a JPEG may hold its declared pixels, else why not. libjpeg pads a truncated file with grey and reads it
+// without an error; and it decodes a file of a kilobyte that declares 16000² pixels for 38 s into 3.2 GB before
+// the comparison finds the size wrong (issue 35). Checked from the headers, before any decoding:
+// - entropy-coded data never holds the bytes FF D9 (an FF there is followed by 00 or a restart marker), so the
+//   end-of-image marker after the last start-of-scan marker tells a whole file from a cut one;
+// - Huffman coding spends at least one bit on every 8x8 block of a component in its first scan (the DC
+//   coefficient's code, T.81 F.1.2.1), so the file must have a bit per block of the component with the fewest.
+//   (Arithmetic coding has no such floor.)
+std::string jpegContainerProblem(std::ifstream& f, uint64_t fileSize) {
+  const uint64_t tailSize = std::min<uint64_t>(fileSize, uint64_t(1) << 16);
+  std::vector<unsigned char> tail(static_cast<size_t>(tailSize));
+  f.seekg(static_cast<std::streamoff>(fileSize - tailSize));
+  if (!f.read(reinterpret_cast<char*>(tail.data()), static_cast<std::streamsize>(tail.size()))) return "read error";
+  size_t lastScan = 0, lastEnd = 0;
+  bool scan = false, end = false;
+  for (size_t i = 0; i + 1 < tail.size(); ++i) {
+    if (tail[i] != 0xff) continue;
+    if (tail[i + 1] == 0xda) lastScan = i, scan = true;
+    if (tail[i + 1] == 0xd9) lastEnd = i, end = true;
+  }
+  if (!end || (scan && lastEnd < lastScan))
+    return "a truncated JPEG (its image data ends without the end-of-image marker)";
+  const JpegFrame frame = readJpegFrame(f, fileSize);
+  if (frame.marker == -1) return "a JPEG without image data (it ends before its first scan)";
+  const bool huffman = frame.marker == 0xc0 || frame.marker == 0xc1 || frame.marker == 0xc2;
+  if (!huffman || frame.height == 0 || frame.sampling.empty()) return "";  // libjpeg's to refuse or read
+  int hMax = 1, vMax = 1;
+  for (const auto& [h, v] : frame.sampling) hMax = std::max(hMax, h), vMax = std::max(vMax, v);
+  double fewest = -1;
+  for (const auto& [h, v] : frame.sampling) {
+    const double across = std::ceil(std::ceil(double(frame.width) * h / hMax) / 8);
+    const double down = std::ceil(std::ceil(double(frame.height) * v / vMax) / 8);
+    if (fewest < 0 || across * down < fewest) fewest = across * down;
+  }
+  if (fewest / 8 <= double(fileSize)) return "";
+  return "a truncated or damaged JPEG (it declares " + std::to_string(frame.width) + "x" +
+         std::to_string(frame.height) + " pixels, which need at least " + formatBytes(fewest / 8) +
+         " of Huffman-coded data, a bit per 8x8 block; the file is " + formatBytes(double(fileSize)) + ")";
 }
 
 }  // namespace
@@ -389,7 +521,11 @@ std::string sniffImageFormat(const unsigned char* d, size_t n) {
   return "";
 }
 
-Image readAnyImage(const std::string& path, int64_t maxPixels) {
+namespace {
+void checkExrFile(const std::string& path, int64_t maxPixels);
+
+// readAnyImage's checks before OpenImageIO sees the file; returns the format.
+std::string checkedComparisonFormat(const std::string& path, int64_t maxPixels) {
   uint64_t fileSize = 0;
   std::ifstream f = openRegularFile(path, fileSize);
   unsigned char head[16] = {};
@@ -399,8 +535,9 @@ Image readAnyImage(const std::string& path, int64_t maxPixels) {
     throw InputError(path,
                      "not an image compare reads (OpenEXR, PNG, JPEG, TIFF or Radiance HDR, told by the "
                      "file's first bytes)");
-  if (format == "openexr") return readExr(path, maxPixels);
-  if (format == "png") {
+  if (format == "openexr") {
+    checkExrFile(path, maxPixels);
+  } else if (format == "png") {
     // OpenImageIO 2.4.7's PNG reader leaks when libpng reads past the end (docs/hardening.md, finding 1).
     f.clear();
     const std::string problem = walkPngChunks(fileSize, [&](uint64_t at, unsigned char* out) {
@@ -409,26 +546,21 @@ Image readAnyImage(const std::string& path, int64_t maxPixels) {
     });
     if (!problem.empty()) throw InputError(path, problem.substr(problem.rfind("is ", 0) == 0 ? 3 : 0));
   } else if (format == "jpeg") {
-    // libjpeg pads a truncated JPEG with grey and reads it without an error. Entropy-coded data never holds the
-    // bytes FF D9 (an FF there is followed by 00 or a restart marker), so the end-of-image marker after the last
-    // start-of-scan marker tells a whole file from a cut one.
     f.clear();
-    const uint64_t tailSize = std::min<uint64_t>(fileSize, uint64_t(1) << 16);
-    std::vector<unsigned char> tail(static_cast<size_t>(tailSize));
-    f.seekg(static_cast<std::streamoff>(fileSize - tailSize));
-    if (!f.read(reinterpret_cast<char*>(tail.data()), static_cast<std::streamsize>(tail.size())))
-      throw InputError(path, "read error");
-    size_t lastScan = 0, lastEnd = 0;
-    bool scan = false, end = false;
-    for (size_t i = 0; i + 1 < tail.size(); ++i) {
-      if (tail[i] != 0xff) continue;
-      if (tail[i + 1] == 0xda) lastScan = i, scan = true;
-      if (tail[i + 1] == 0xd9) lastEnd = i, end = true;
-    }
-    if (!end || (scan && lastEnd < lastScan))
-      throw InputError(path, "a truncated JPEG (its image data ends without the end-of-image marker)");
+    if (const std::string problem = jpegContainerProblem(f, fileSize); !problem.empty())
+      throw InputError(path, problem);
   }
-  return readWithOpenImageIO(path, format, maxPixels);
+  return format;
+}
+}  // namespace
+
+Image readAnyImage(const std::string& path, int64_t maxPixels) {
+  return readWithOpenImageIO(path, checkedComparisonFormat(path, maxPixels), maxPixels);
+}
+
+ImageSize readAnyImageSize(const std::string& path, int64_t maxPixels) {
+  const Image header = readWithOpenImageIO(path, checkedComparisonFormat(path, maxPixels), maxPixels, true);
+  return {header.width, header.height};
 }
 
 namespace {
@@ -610,7 +742,8 @@ void checkExrHeader(const std::string& file, const unsigned char* data, size_t s
   }
 }
 
-Image readExr(const std::string& path, int64_t maxPixels) {
+namespace {
+void checkExrFile(const std::string& path, int64_t maxPixels) {
   constexpr size_t kMaxHeaderBytes = size_t(16) << 20;
   uint64_t fileSize = 0;
   std::ifstream f = openRegularFile(path, fileSize);
@@ -624,6 +757,11 @@ Image readExr(const std::string& path, int64_t maxPixels) {
       throw InputError(path, "the OpenEXR header is larger than 16 MiB or malformed");
     throw;
   }
+}
+}  // namespace
+
+Image readExr(const std::string& path, int64_t maxPixels) {
+  checkExrFile(path, maxPixels);
   return readWithOpenImageIO(path, "openexr", maxPixels);
 }
 

@@ -86,6 +86,13 @@ Image readExr(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
 // alpha is read unassociated (not premultiplied into the colour). Integer files (8-/16-bit) come back as
 // OpenImageIO's [0, 1] floats with encoding.displayReferred set; no transfer function is applied here.
 Image readAnyImage(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
+// The size an image declares, with every check of readAnyImage that comes before decoding (the format, the
+// container checks, the pixel limit, the memory estimate): compare checks its two inputs against each other
+// before it decodes either (issue 35: a JPEG declaring 16000² took 38 s to decode before "differ in size").
+struct ImageSize {
+  int width = 0, height = 0;
+};
+ImageSize readAnyImageSize(const std::string& path, int64_t maxPixels = int64_t(1) << 28);
 // The format readAnyImage reads from a file's first bytes ("openexr", "png", "jpeg", "tiff", "hdr"), or "".
 std::string sniffImageFormat(const unsigned char* data, size_t size);
 // Walks a PNG's chunks (PNG spec, 5.3): the signature, then each chunk must fit in the data and the last must be

@@ -59,6 +59,27 @@ std::string describeVec(const glm::vec3& v) {
   return s.str();
 }
 
+// A key that the light's type has no use for is a mistake, not a no-op (issue 35: 'innerCone' on a point light was
+// taken without a word); the types each key applies to are docs/setup-file.md's.
+void rejectKeysOfOtherLightTypes(const std::string& file, const json& l, const std::string& where, LightType type) {
+  struct KeyTypes {
+    const char* key;
+    std::vector<LightType> types;
+    const char* which;
+  };
+  static const std::vector<KeyTypes> kKeys = {
+      {"position", {LightType::Spot, LightType::Point}, "spot and point lights"},
+      {"direction", {LightType::Spot, LightType::Directional}, "spot and directional lights"},
+      {"target", {LightType::Spot, LightType::Directional}, "spot and directional lights"},
+      {"innerCone", {LightType::Spot}, "spot lights"},
+      {"outerCone", {LightType::Spot}, "spot lights"},
+      {"orthoHalfExtent", {LightType::Directional}, "directional lights"}};
+  for (const KeyTypes& k : kKeys)
+    if (l.contains(k.key) && std::find(k.types.begin(), k.types.end(), type) == k.types.end())
+      throw InputError(file, "'" + where + "." + k.key + "' means nothing for a " + enumName(kLightTypeNames, type) +
+                                 " light (it applies to " + k.which + "); remove it");
+}
+
 // One light object of a setup file ('light' or an entry of 'lights'); where names it in messages.
 LightOverrides parseLightObject(const JsonReader& r, const std::string& file, const json& l, const std::string& where) {
   r.object(l, where);
@@ -89,7 +110,9 @@ LightOverrides parseLightObject(const JsonReader& r, const std::string& file, co
     else if (k == "orthoHalfExtent")
       lo.orthoHalfExtent = r.finiteFloat(*it, field);
   }
-  if (lo.direction && lo.target) throw InputError(file, "'" + where + "' gives both 'direction' and 'target': give one");
+  if (lo.direction && lo.target)
+    throw InputError(file, "'" + where + "' gives both 'direction' and 'target': give one");
+  if (lo.type) rejectKeysOfOtherLightTypes(file, l, where, *lo.type);
   return lo;
 }
 
@@ -308,8 +331,10 @@ namespace {
 
 std::string noLightMessage(const Scene& scene) {
   return "no light: " + (scene.sourcePath.empty() ? std::string("the scene") : scene.sourcePath) +
-         " has no KHR_lights_punctual light; give one in a setup file (--setup FILE, see docs/setup-file.md) or with "
-         "flags, e.g. --light-type spot --light-position X,Y,Z --light-target X,Y,Z --light-intensity I";
+         " has no KHR_lights_punctual light (rsmref's lights are spot, directional and point lights: an area light or "
+         "emissive surface is not one); give one in a setup file (--setup FILE, see docs/setup-file.md) or "
+         "with flags, e.g. a point light where the area light is: --light-type point --light-position X,Y,Z "
+         "--light-intensity I";
 }
 
 // Every candidate as --light names them.
@@ -360,8 +385,8 @@ std::vector<LightCandidate> resolveLights(const Scene& scene, const SetupOverrid
   const bool overridesMakeLight = c.empty() && overrides.light.any();
   if (overridesMakeLight) c.push_back({applyLightOverrides(nullptr, overrides.light), "setup" + from, true, ""});
   for (size_t i = 0; i < overrides.lights.size(); ++i)
-    c.push_back({applyLightOverrides(nullptr, overrides.lights[i]), "setup file lights[" + std::to_string(i) + "]",
-                 true, ""});
+    c.push_back(
+        {applyLightOverrides(nullptr, overrides.lights[i]), "setup file lights[" + std::to_string(i) + "]", true, ""});
   if (c.empty()) throw Error(noLightMessage(scene));
   applySelection(c, overrides.select);
   if (overrides.light.any() && !overridesMakeLight) {
@@ -398,8 +423,7 @@ std::string lightList(const std::vector<LightCandidate>& candidates, const std::
 }
 
 const Light& ResolvedSetup::onlyLight() const {
-  if (lights.size() != 1)
-    throw Error("this caller takes one light, the setup has " + std::to_string(lights.size()));
+  if (lights.size() != 1) throw Error("this caller takes one light, the setup has " + std::to_string(lights.size()));
   return lights[0];
 }
 

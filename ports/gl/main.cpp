@@ -38,6 +38,13 @@ double median(std::vector<double> v) {
   return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
+// The files --dump writes: manifest.json and the five stage files.
+std::vector<std::string> dumpFiles(const std::string& dumpDir) {
+  std::vector<std::string> files = {(fs::path(dumpDir) / kGoldenManifestName).string()};
+  for (const ContractStage& s : contractStages()) files.push_back((fs::path(dumpDir) / s.file()).string());
+  return files;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{
       "rsmref-gl: the thesis's RSM pipeline with the micro linear buffer in OpenGL 4.3/GLSL, headless\n"
@@ -106,12 +113,14 @@ int run(int argc, char** argv) {
     m.add("GL indirect buffer", std::ceil(ls.camera.width * s) * std::ceil(ls.camera.height * s), 2 * 16);
     m.require("rsmref-gl");
   }
-  if (!dumpDir.empty()) {
-    std::vector<std::string> outputs = {(fs::path(dumpDir) / kGoldenManifestName).string()};
-    for (const ContractStage& s : contractStages()) outputs.push_back((fs::path(dumpDir) / s.file()).string());
-    refuseOverwritingInputs("rsmref-gl", outputs, cli::sceneInputs(ls, sceneOptions));
-  }
+  if (!dumpDir.empty()) refuseOverwritingInputs("rsmref-gl", dumpFiles(dumpDir), cli::sceneInputs(ls, sceneOptions));
   if (!timesJson.empty()) refuseOverwritingInputs("rsmref-gl", {timesJson}, cli::sceneInputs(ls, sceneOptions));
+  // One file written twice would leave a dump that validate calls torn (issue 35: --times-json DUMP/rsm.exr).
+  if (!timesJson.empty() && !dumpDir.empty())
+    for (const std::string& f : dumpFiles(dumpDir))
+      if (sameFile(timesJson, f))
+        throw Error("rsmref-gl: --times-json '" + timesJson + "' is the dump's " + fs::path(f).filename().string() +
+                    " (--dump " + dumpDir + "); give the times another file");
 
   gl::EglContext context;
   std::fprintf(stderr, "rsmref-gl: %s, OpenGL %s (EGL %s)\n", context.renderer().c_str(), context.version().c_str(),

@@ -158,9 +158,23 @@ void printRsmLines(const std::vector<LightRsms>& lights, const std::vector<std::
   if (rsmFiles.size() > 1) std::printf("  %zu RSMs, %.1f ms\n", rsmFiles.size(), msRsm);
 }
 
+// A file per RSM: 1000 point lights were 6,000 EXRs and six minutes at 8x8 without a word (issue 35). Past this
+// many the lights are to be picked.
+constexpr size_t kMaxRsmFiles = 96;
+void requireBoundedRsmFiles(const LoadedScene& loaded) {
+  size_t files = 0;
+  for (const Light& l : loaded.lights) files += rsmCountOf(l);
+  if (files <= kMaxRsmFiles) return;
+  throw Error("buffers: the " + std::to_string(loaded.lights.size()) + " lights in use need " + std::to_string(files) +
+              " RSM files (a point light has 6), over the " + std::to_string(kMaxRsmFiles) +
+              " buffers writes; pick the lights to write with --light NAME|INDEX (repeatable; rsmref info lists "
+              "them)");
+}
+
 void runBuffers(const BuffersOptions& o) {
   requireWritableOutputFolder("buffers", o.outDir);
   LoadedScene loaded = loadScene(o.scene);
+  requireBoundedRsmFiles(loaded);
   requireBuffersMemory(loaded, o);
   std::error_code ec;
   fs::create_directories(o.outDir, ec);

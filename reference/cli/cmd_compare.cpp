@@ -12,6 +12,7 @@
 #include "common/analysis/compare.h"
 #include "common/analysis/report.h"
 #include "common/core/error.h"
+#include "common/core/files.h"
 #include "common/core/image.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
@@ -42,6 +43,29 @@ Image readInput(const std::string& path, const CompareArgs& a, int& exitCode) {
   }
 }
 
+// The inputs' sizes from their headers, before either is decoded (issue 35).
+void requireSameDeclaredSize(const CompareArgs& a, int& exitCode) {
+  std::vector<std::pair<std::string, ImageSize>> sizes;
+  for (const std::string& path : {a.test, a.ref, a.testNoVis}) {
+    if (path.empty()) continue;
+    try {
+      sizes.emplace_back(path, readAnyImageSize(path));
+    } catch (const InputError&) {
+      exitCode = kExitUnreadable;
+      throw;
+    }
+  }
+  auto text = [](const ImageSize& s) { return std::to_string(s.width) + "x" + std::to_string(s.height); };
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    const auto& [path, size] = sizes[i];
+    const auto& [refPath, refSize] = sizes[1];
+    if (i == 1 || (size.width == refSize.width && size.height == refSize.height)) continue;
+    exitCode = kExitMismatch;
+    throw analysis::MismatchError(path + " (" + text(size) + ") and " + refPath + " (" + text(refSize) +
+                                  ") differ in size");
+  }
+}
+
 void run(CompareArgs& a, int& exitCode) {
   setMemoryLimit(a.maxMemory);
   const auto t0 = std::chrono::steady_clock::now();
@@ -62,6 +86,7 @@ void run(CompareArgs& a, int& exitCode) {
   refuseOverwritingInputs("compare", outputs, inputs);
   requireWritableOutputFolder("compare", a.outDir);
 
+  requireSameDeclaredSize(a, exitCode);
   const Image test = readInput(a.test, a, exitCode);
   const Image ref = readInput(a.ref, a, exitCode);
   std::unique_ptr<Image> testNoVis;
@@ -79,14 +104,18 @@ void run(CompareArgs& a, int& exitCode) {
   }
 
   std::error_code ec;
-  fs::create_directories(a.outDir, ec);
-  if (ec || !fs::is_directory(a.outDir)) throw Error(a.outDir + ": cannot create the output folder");
+  const fs::path parent = fs::absolute(a.outDir).lexically_normal().parent_path();
+  fs::create_directories(parent, ec);
+  if (ec || !fs::is_directory(parent)) throw Error(a.outDir + ": cannot create the output folder");
 
   analysis::ReportInputs in{a.test, a.ref, a.testNoVis, &test, &ref, &a.options};
   nlohmann::json report = analysis::reportJson(result, in);
   report["timingMs"]["total"] =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  analysis::writeReportFiles(a.outDir, result, test, ref, report, a.jsonOnly);
+  // All or nothing: a failed report.html must not leave this run's pictures beside an older report (issue 35).
+  writeFolderAtomic(a.outDir, [&](const std::string& stage) {
+    analysis::writeReportFiles(stage, result, test, ref, report, a.jsonOnly);
+  });
 
   std::fputs(analysis::summaryText(result).c_str(), stdout);
   std::printf("wrote %s%s\n", jsonPath.c_str(), a.jsonOnly ? "" : (" and " + htmlPath).c_str());

@@ -79,11 +79,44 @@ std::string shellQuote(const std::string& s) {
   return o + "'";
 }
 
+// --estimate-args as a POSIX shell splits it, without expansions: words separated by blanks, '...' taken as it
+// is, "..." with \" and \\ inside, a backslash elsewhere quoting the next character; so a path with a space
+// can be passed ('my scenes/s.json'). An unclosed quote is an error.
 std::vector<std::string> splitWords(const std::string& s) {
   std::vector<std::string> out;
-  std::istringstream in(s);
   std::string w;
-  while (in >> w) out.push_back(w);
+  bool inWord = false;
+  auto unclosed = [](char quote, size_t at) {
+    return Error(std::string("--estimate-args: the quote ") + quote + " at character " + std::to_string(at + 1) +
+                 " is not closed");
+  };
+  for (size_t i = 0; i < s.size(); ++i) {
+    const char c = s[i];
+    if (c == ' ' || c == '\t' || c == '\n') {
+      if (inWord) out.push_back(w);
+      w.clear();
+      inWord = false;
+      continue;
+    }
+    inWord = true;
+    if (c == '\'') {
+      const size_t close = s.find('\'', i + 1);
+      if (close == std::string::npos) throw unclosed(c, i);
+      w += s.substr(i + 1, close - i - 1);
+      i = close;
+    } else if (c == '"') {
+      size_t j = i + 1;
+      for (; j < s.size() && s[j] != '"'; ++j) {
+        const bool escaped = s[j] == '\\' && j + 1 < s.size() && (s[j + 1] == '"' || s[j + 1] == '\\');
+        w += escaped ? s[++j] : s[j];
+      }
+      if (j >= s.size()) throw unclosed(c, i);
+      i = j;
+    } else {
+      w += c == '\\' && i + 1 < s.size() ? s[++i] : c;
+    }
+  }
+  if (inWord) out.push_back(w);
   return out;
 }
 
@@ -112,6 +145,13 @@ SweepParam parseParam(const std::string& spec) {
     if (!v.empty()) p.values.push_back(v);
   if (p.values.empty()) throw Error("--param '" + spec + "': no values");
   for (const auto& x : p.values) p.numeric = p.numeric && isNumber(x);
+  // A value twice is the same run twice (and "4" and "4.0" are one number): a typo, not a grid.
+  for (size_t i = 0; i < p.values.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (p.values[i] == p.values[j] ||
+          (p.numeric && std::strtod(p.values[i].c_str(), nullptr) == std::strtod(p.values[j].c_str(), nullptr)))
+        throw Error("--param '" + spec + "': the value '" + p.values[i] + "' is given twice" +
+                    (p.values[i] == p.values[j] ? "" : " (as '" + p.values[j] + "')"));
   return p;
 }
 
@@ -150,8 +190,16 @@ Grid parseGrid(const SweepArgs& a) {
   for (size_t i = 0; i < g.params.size(); ++i)
     for (size_t j = 0; j < i; ++j)
       if (g.params[i].name == g.params[j].name) throw Error("--param " + g.params[i].name + " is given twice");
-  for (const auto& p : g.params) g.total *= p.values.size();
-  if (g.total > 10000) throw Error("the grid has " + std::to_string(g.total) + " points (over 10000)");
+  // The product checked factor by factor: five lists of 2^64 points in all wrapped to "0 runs" (issue 35).
+  constexpr size_t kMaxPoints = 10000;
+  std::string sizes;
+  bool over = false;
+  for (const auto& p : g.params) {
+    sizes += (sizes.empty() ? "" : " x ") + std::to_string(p.values.size());
+    over = over || p.values.size() > kMaxPoints / g.total;
+    if (!over) g.total *= p.values.size();
+  }
+  if (over) throw Error("the grid has " + sizes + " points, over " + std::to_string(kMaxPoints));
   return g;
 }
 
@@ -552,8 +600,8 @@ void registerSweep(CLI::App& app, int& exitCode) {
       ->required();
   cmd->add_option("-o,--output", a->outDir, "output folder (runs/ holds each run's EXR and log)")->required();
   cmd->add_option("--estimate-args", a->estimateArgs,
-                  "further `rsmref estimate` arguments for every run, as one string (e.g. \"--resolution "
-                  "256x256 --setup s.json\")");
+                  "further `rsmref estimate` arguments for every run, as one string split as a shell splits "
+                  "words (e.g. \"--resolution 256x256 --setup 'my scenes/s.json'\")");
   cmd->add_option("--channels", a->options.channels, "channels compared (as `rsmref compare`)")->capture_default_str();
   CLI::Option* maskOption =
       cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();

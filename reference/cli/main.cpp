@@ -33,6 +33,24 @@ Failure describeFailure(std::exception_ptr error, int commandExitCode) {
     return {std::string("rsmref: internal error: ") + e.what(), 1};
   }
 }
+
+namespace {
+// CLI11 2.1.2 words unexpected arguments in reverse order ("x --setup" for "--setup x"): they are listed as given,
+// and sweep says where an option of `rsmref estimate` goes.
+std::string unexpectedArgumentsMessage(const CLI::App& app) {
+  std::string words;
+  for (const std::string& w : app.remaining(true)) words += (words.empty() ? "" : " ") + w;
+  const CLI::App* sub = app.get_subcommands().empty() ? nullptr : app.get_subcommands().front();
+  std::string m = "rsmref: " + (sub ? sub->get_name() + ": " : std::string()) + "unexpected argument" +
+                  (words.find(' ') != std::string::npos ? "s" : "") + " '" + words + "'";
+  if (sub && sub->get_name() == "sweep")
+    return m +
+           ": sweep passes options of `rsmref estimate` to every run through --estimate-args, e.g. "
+           "--estimate-args \"" +
+           words + "\"";
+  return m + " (rsmref " + (sub ? sub->get_name() : std::string("COMMAND")) + " --help lists its options)";
+}
+}  // namespace
 }  // namespace rsmref::cli
 
 int main(int argc, char** argv) {
@@ -54,6 +72,9 @@ int main(int argc, char** argv) {
   };
   try {
     app.parse(argc, argv);
+  } catch (const CLI::ExtrasError& e) {
+    std::fprintf(stderr, "%s\n", cli::unexpectedArgumentsMessage(app).c_str());
+    return e.get_exit_code();
   } catch (const CLI::ParseError& e) {
     // --help and --version print as CLI11 prints them; an argument error is one line, like every other error.
     return e.get_exit_code() == 0 ? app.exit(e) : fail();
