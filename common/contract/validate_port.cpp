@@ -81,9 +81,11 @@ StageSet readStageSet(const std::string& dir, bool allRequired) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) fail(kExitUnreadable, dir + ": is not a readable folder");
   const std::string manifestPath = (fs::path(dir) / kGoldenManifestName).string();
-  if (fs::exists(manifestPath, ec)) s.manifest = readJsonFile(manifestPath, "manifest");
-  // Anything else would be read as "no parameters stated", every default (issue 35: a manifest of [] passed).
-  if (!s.manifest.is_null() && !s.manifest.is_object())
+  const bool hasManifest = fs::exists(manifestPath, ec);
+  if (hasManifest) s.manifest = readJsonFile(manifestPath, "manifest");
+  // Anything else would be read as "no parameters stated", every default (issue 35: a manifest of [] passed;
+  // null, found by scripts/hardening-round3, passed as if there were no manifest).
+  if (hasManifest && !s.manifest.is_object())
     fail(kExitUnreadable, manifestPath + ": a manifest is a JSON object ({\"params\": {...}, ...}), not " +
                               std::string(s.manifest.type_name() == std::string("array") ? "an " : "a ") +
                               s.manifest.type_name());
