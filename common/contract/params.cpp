@@ -82,7 +82,10 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
   if (!j.is_object()) throw InputError(file, "parameters must be a JSON object");
   const JsonReader reader(file, JsonReader::Wording::Parameter);
   GoldenParams p;
-  for (const auto& [key, v] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Not a structured binding: C++17 lambdas cannot capture those (clang 14 of the fuzz build refuses).
+    const std::string& key = item.key();
+    const json& v = item.value();
     bool known = false;
     forEachParam(p, [&](const char* name, auto& field, const auto&... names) {
       if (key != name) return;

@@ -362,8 +362,10 @@ uint32_t be32(const unsigned char* b) {
 }
 
 // Walks a PNG's chunks through read(offset, 8 bytes), the file or buffer being size bytes long.
+// With inflateBound, also the pixels the image data can hold (compare's reader; the glTF loader's texture budget
+// refuses large declarations itself, in its own words).
 template <typename Read8>
-std::string walkPngChunks(uint64_t size, Read8 read) {
+std::string walkPngChunks(uint64_t size, Read8 read, bool inflateBound) {
   unsigned char b[8];
   if (size < 8 || !read(0, b) || std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) != 0) return "is not a PNG (no PNG signature)";
   uint64_t at = 8, idatBytes = 0;
@@ -392,7 +394,7 @@ std::string walkPngChunks(uint64_t size, Read8 read) {
     if (type != "IEND") continue;
     // Deflate expands at most 1032-fold (zlib's FAQ): pixels that the image data cannot hold mean a cut or forged
     // file, refused before libpng inflates gigabytes of it (issue 35: 842 bytes declaring 16384², 3.2 GB, 10 s).
-    if (declaredBytes > 1032.0 * double(idatBytes) + 65536)
+    if (inflateBound && declaredBytes > 1032.0 * double(idatBytes) + 65536)
       return "is a truncated or malformed PNG (it declares " + declared + " pixels, " + formatBytes(declaredBytes) +
              ", but its " + std::to_string(idatBytes) + " bytes of image data inflate to at most " +
              formatBytes(1032.0 * double(idatBytes)) + ")";
@@ -505,10 +507,13 @@ std::string jpegContainerProblem(std::ifstream& f, uint64_t fileSize) {
 Image readImage(const std::string& path, int64_t maxPixels) { return readWithOpenImageIO(path, "", maxPixels); }
 
 std::string pngContainerProblem(const unsigned char* data, size_t size) {
-  return walkPngChunks(size, [&](uint64_t at, unsigned char* out) {
-    std::memcpy(out, data + at, 8);
-    return true;
-  });
+  return walkPngChunks(
+      size,
+      [&](uint64_t at, unsigned char* out) {
+        std::memcpy(out, data + at, 8);
+        return true;
+      },
+      false);
 }
 
 std::string sniffImageFormat(const unsigned char* d, size_t n) {
@@ -540,10 +545,13 @@ std::string checkedComparisonFormat(const std::string& path, int64_t maxPixels) 
   } else if (format == "png") {
     // OpenImageIO 2.4.7's PNG reader leaks when libpng reads past the end (docs/hardening.md, finding 1).
     f.clear();
-    const std::string problem = walkPngChunks(fileSize, [&](uint64_t at, unsigned char* out) {
-      f.seekg(static_cast<std::streamoff>(at));
-      return static_cast<bool>(f.read(reinterpret_cast<char*>(out), 8));
-    });
+    const std::string problem = walkPngChunks(
+        fileSize,
+        [&](uint64_t at, unsigned char* out) {
+          f.seekg(static_cast<std::streamoff>(at));
+          return static_cast<bool>(f.read(reinterpret_cast<char*>(out), 8));
+        },
+        true);
     if (!problem.empty()) throw InputError(path, problem.substr(problem.rfind("is ", 0) == 0 ? 3 : 0));
   } else if (format == "jpeg") {
     f.clear();
