@@ -66,6 +66,8 @@ write('png-chunk-length-past-end.png', rgba[:33] + struct.pack('>I', 0x7ffffff0)
 write('png-ihdr-2e30-square.png', png(1 << 30, 1 << 30, 8, 2, b'\0\0\0\0'))
 write('png-ihdr-1e5-square.png', png(100000, 100000, 8, 2, b'\0\0\0\0'))  # within libpng's limits, over ours
 write('png-ihdr-zero-width.png', png(0, 3, 8, 2, b'\0'))
+# Issue 35: 16384² RGB (768 MiB) declared over 2000 bytes of zeros: deflate's 1032-fold bound says it cannot hold them.
+write('png-ihdr-16384-square-short-idat.png', png(16384, 16384, 8, 2, bytes(2000)))
 write('png-ihdr-bad-depth.png', png(4, 3, 7, 2, b'\0' * 40))
 
 # TIFF: ImageWidth/ImageLength patched to 2^31 - 1, and the file cut short.
@@ -94,6 +96,12 @@ write('tiff-dims-2e31.tif', patch_tiff_dims(tif, 0x7fffffff))
 jpg = made(['--create', '64x48', '3', '--fill:top=0,0,0:bottom=1,0.5,0.2', '64x48', '-d', 'uint8'], 'c.jpg')
 write('jpeg-soi-only.jpg', jpg[:3] + b'\xd9')
 write('jpeg-truncated.jpg', jpg[:len(jpg) // 2])
+# Issue 35: cut halfway through its scan with its end-of-image marker put back (libjpeg's "premature end" warning), no scan at all,
+# and a frame header declaring 16000² over the 64x48 data (a Huffman bit per 8x8 block would need 122 KiB).
+write('jpeg-cut-half-eoi-appended.jpg', jpg[:(jpg.index(b'\xff\xda') + len(jpg)) // 2] + b'\xff\xd9')
+write('jpeg-no-scan.jpg', jpg[:jpg.index(b'\xff\xda')] + b'\xff\xd9')
+sof = jpg.index(b'\xff\xc0')
+write('jpeg-sof-16000-square.jpg', jpg[:sof + 5] + struct.pack('>HH', 16000, 16000) + jpg[sof + 9:])
 
 # Radiance HDR: a resolution line of 10^9 x 10^9, and pixels cut short.
 head = hdr[:hdr.index(b'\n-Y ') + 1]
