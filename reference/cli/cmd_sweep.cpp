@@ -289,7 +289,7 @@ int runEstimateInProcess(const std::vector<std::string>& args, const std::string
   std::string log;
   int status = 0;
   auto failed = [&]() {  // inside a handler: the exception being handled
-    const Failure f = describeFailure(std::current_exception(), 0);
+    const Failure f = describeFailure(std::current_exception(), 0, &app);
     log = f.message + "\n";
     status = f.status;
   };

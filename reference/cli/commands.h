@@ -19,12 +19,13 @@ std::vector<std::pair<int, CommandFactory>>& commandRegistry();
 
 // The one line main prints for an exception from parsing or running a command ("rsmref: ..."), and the exit
 // status: a parse error's own, else the command's exitCode where it set one, else 1. `rsmref sweep` writes the same
-// line into a run's log. (A ParseError with exit code 0 is --help or --version: CLI11 prints those.)
+// line into a run's log. (A ParseError with exit code 0 is --help or --version: CLI11 prints those.) With the parsed
+// app, unexpected arguments are listed in the order given (CLI11 2.1.2 reverses them), with sweep's hint.
 struct Failure {
   std::string message;
   int status;
 };
-Failure describeFailure(std::exception_ptr error, int commandExitCode);
+Failure describeFailure(std::exception_ptr error, int commandExitCode, const CLI::App* app = nullptr);
 
 struct CommandRegistrar {
   CommandRegistrar(int order, CommandFactory factory) { commandRegistry().emplace_back(order, factory); }

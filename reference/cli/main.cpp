@@ -17,23 +17,6 @@ std::vector<std::pair<int, CommandFactory>>& commandRegistry() {
   return registry;
 }
 
-Failure describeFailure(std::exception_ptr error, int commandExitCode) {
-  const int status = commandExitCode != 0 ? commandExitCode : 1;
-  try {
-    std::rethrow_exception(error);
-  } catch (const CLI::ParseError& e) {
-    return {
-        std::string("rsmref: ") + e.what() + " (rsmref --help lists the commands, rsmref COMMAND --help their options)",
-        e.get_exit_code()};
-  } catch (const Error& e) {
-    return {std::string("rsmref: ") + e.what(), status};
-  } catch (const std::bad_alloc&) {
-    return {"rsmref: out of memory", 1};
-  } catch (const std::exception& e) {
-    return {std::string("rsmref: internal error: ") + e.what(), 1};
-  }
-}
-
 namespace {
 // CLI11 2.1.2 words unexpected arguments in reverse order ("x --setup" for "--setup x"): they are listed as given,
 // and sweep says where an option of `rsmref estimate` goes.
@@ -51,6 +34,27 @@ std::string unexpectedArgumentsMessage(const CLI::App& app) {
   return m + " (rsmref " + (sub ? sub->get_name() : std::string("COMMAND")) + " --help lists its options)";
 }
 }  // namespace
+
+Failure describeFailure(std::exception_ptr error, int commandExitCode, const CLI::App* app) {
+  const int status = commandExitCode != 0 ? commandExitCode : 1;
+  try {
+    std::rethrow_exception(error);
+  } catch (const CLI::ExtrasError& e) {
+    if (app) return {unexpectedArgumentsMessage(*app), e.get_exit_code()};
+    return {std::string("rsmref: ") + e.what(), e.get_exit_code()};
+  } catch (const CLI::ParseError& e) {
+    return {
+        std::string("rsmref: ") + e.what() + " (rsmref --help lists the commands, rsmref COMMAND --help their options)",
+        e.get_exit_code()};
+  } catch (const Error& e) {
+    return {std::string("rsmref: ") + e.what(), status};
+  } catch (const std::bad_alloc&) {
+    return {"rsmref: out of memory", 1};
+  } catch (const std::exception& e) {
+    return {std::string("rsmref: internal error: ") + e.what(), 1};
+  }
+}
+
 }  // namespace rsmref::cli
 
 int main(int argc, char** argv) {
@@ -65,16 +69,13 @@ int main(int argc, char** argv) {
   std::stable_sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& entry : registry) entry.second(app, exitCode);
   cli::hardenOptions(app);
-  auto fail = [&exitCode]() {  // inside a handler: the exception being handled
-    const cli::Failure f = cli::describeFailure(std::current_exception(), exitCode);
+  auto fail = [&exitCode, &app]() {  // inside a handler: the exception being handled
+    const cli::Failure f = cli::describeFailure(std::current_exception(), exitCode, &app);
     std::fprintf(stderr, "%s\n", f.message.c_str());
     return f.status;
   };
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ExtrasError& e) {
-    std::fprintf(stderr, "%s\n", cli::unexpectedArgumentsMessage(app).c_str());
-    return e.get_exit_code();
   } catch (const CLI::ParseError& e) {
     // --help and --version print as CLI11 prints them; an argument error is one line, like every other error.
     return e.get_exit_code() == 0 ? app.exit(e) : fail();
