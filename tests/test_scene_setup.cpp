@@ -51,7 +51,7 @@ TEST(SceneSetup, ParsesEveryField) {
     "camera": {"eye": [1, 2, 3], "target": [0, 0, 0], "up": [0, 0, 1], "yfov": 30, "resolution": [320, 200],
                "znear": 0.5, "zfar": 100},
     "light": {"name": "key", "type": "spot", "position": [0, 4, 0], "target": [0, 0, 0], "innerCone": 10,
-              "outerCone": 20, "intensity": 7.5, "color": [1, 0.9, 0.8], "orthoHalfExtent": 3}
+              "outerCone": 20, "intensity": 7.5, "color": [1, 0.9, 0.8]}
   })",
                                           "setup.json");
   EXPECT_EQ(*o.camera.eye, glm::vec3(1, 2, 3));
@@ -66,7 +66,10 @@ TEST(SceneSetup, ParsesEveryField) {
   EXPECT_FALSE(o.light.direction.has_value());
   EXPECT_FLOAT_EQ(*o.light.outerConeDegrees, 20.0f);
   EXPECT_FLOAT_EQ(*o.light.intensity, 7.5f);
-  EXPECT_FLOAT_EQ(*o.light.orthoHalfExtent, 3.0f);
+  // orthoHalfExtent belongs to a directional light (a spot light with it is refused since issue 35).
+  const SetupOverrides d = parseSetupJson(
+      R"({"light": {"type": "directional", "direction": [0, -1, 0], "intensity": 2, "orthoHalfExtent": 3}})", "s.json");
+  EXPECT_FLOAT_EQ(*d.light.orthoHalfExtent, 3.0f);
 }
 
 TEST(SceneSetup, UnknownKeysWrongTypesAndNonFiniteNumbersNameTheField) {
