@@ -18,10 +18,31 @@ std::vector<std::pair<int, CommandFactory>>& commandRegistry() {
   return registry;
 }
 
-Failure describeFailure(std::exception_ptr error, int commandExitCode) {
+namespace {
+// CLI11 2.1.2 words unexpected arguments in reverse order ("x --setup" for "--setup x"): they are listed as given,
+// and sweep says where an option of `rsmref estimate` goes.
+std::string unexpectedArgumentsMessage(const CLI::App& app) {
+  std::string words;
+  for (const std::string& w : app.remaining(true)) words += (words.empty() ? "" : " ") + w;
+  const CLI::App* sub = app.get_subcommands().empty() ? nullptr : app.get_subcommands().front();
+  std::string m = "rsmref: " + (sub ? sub->get_name() + ": " : std::string()) + "unexpected argument" +
+                  (words.find(' ') != std::string::npos ? "s" : "") + " '" + words + "'";
+  if (sub && sub->get_name() == "sweep")
+    return m +
+           ": sweep passes options of `rsmref estimate` to every run through --estimate-args, e.g. "
+           "--estimate-args \"" +
+           words + "\"";
+  return m + " (rsmref " + (sub ? sub->get_name() : std::string("COMMAND")) + " --help lists its options)";
+}
+}  // namespace
+
+Failure describeFailure(std::exception_ptr error, int commandExitCode, const CLI::App* app) {
   const int status = commandExitCode != 0 ? commandExitCode : 1;
   try {
     std::rethrow_exception(error);
+  } catch (const CLI::ExtrasError& e) {
+    if (app) return {unexpectedArgumentsMessage(*app), e.get_exit_code()};
+    return {std::string("rsmref: ") + e.what(), e.get_exit_code()};
   } catch (const CLI::ParseError& e) {
     return {
         std::string("rsmref: ") + e.what() + " (rsmref --help lists the commands, rsmref COMMAND --help their options)",
@@ -34,6 +55,7 @@ Failure describeFailure(std::exception_ptr error, int commandExitCode) {
     return {std::string("rsmref: internal error: ") + e.what(), 1};
   }
 }
+
 }  // namespace rsmref::cli
 
 int main(int argc, char** argv) {
@@ -49,8 +71,8 @@ int main(int argc, char** argv) {
   for (const auto& entry : registry) entry.second(app, exitCode);
   cli::hardenOptions(app);
   cli::addHelpJson(app);
-  auto fail = [&exitCode]() {  // inside a handler: the exception being handled
-    const cli::Failure f = cli::describeFailure(std::current_exception(), exitCode);
+  auto fail = [&exitCode, &app]() {  // inside a handler: the exception being handled
+    const cli::Failure f = cli::describeFailure(std::current_exception(), exitCode, &app);
     std::fprintf(stderr, "%s\n", f.message.c_str());
     return f.status;
   };
