@@ -74,6 +74,8 @@ foreach(entry ${dask_tests})
             ${CMAKE_SOURCE_DIR}/tools/rsmref_dask/tests/run ${module} ${needs})
   set_tests_properties(dask.${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endforeach()
+# A real Slurm's scheduling (requeue, when a second worker joins) depends on the machine's load: run it alone.
+set_tests_properties(dask.slurm PROPERTIES RUN_SERIAL TRUE)
 
 # The outside port (tools/outside_port/port.py, written from docs/port-contract.md without reading the source):
 # every shipped golden set must PASS. Skips (exit 77) and says why without the venv's numpy/OpenEXR.

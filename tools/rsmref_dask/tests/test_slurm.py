@@ -108,6 +108,14 @@ class SbatchArrayOnSlurm(OnSlurm):
         support.wait_for(lambda: SLURM.jobs().get(task) == "PENDING", 30, "the requeued task pending")
         SLURM.run(["scontrol", "update", f"JobId={task}", "StartTime=now"])
         self.assertTrue(SLURM.wait_idle(180), f"still queued: {SLURM.jobs()}")
+        log_path = os.path.join(work, "cb", "slurm-slice-0.out")
+        if not os.path.exists(slice_paths(os.path.join(work, "cb"), 0, 2)["exr"]):
+            # Slurm 22.05 under load sometimes drops a requeued array task instead of running it again (seen 2 of
+            # 5 runs with other tests beside it). What is tested is the resume, so the task is submitted again.
+            with open(log_path, encoding="utf-8", errors="replace") as f:
+                self.assertNotIn("resuming from", f.read())
+            SLURM.run(["sbatch", "--array=0", os.path.join(scripts, "cb.slices.sbatch")])
+            self.assertTrue(SLURM.wait_idle(180), f"still queued: {SLURM.jobs()}")
         SLURM.run(["sbatch", os.path.join(scripts, "cb.merge.sbatch")])
         self.assertTrue(SLURM.wait_idle(60), f"still queued: {SLURM.jobs()}")
         self.assertTrue(os.path.exists(os.path.join(d, "cb.exr")), self.slurm_logs(work))
@@ -146,7 +154,8 @@ class DaskJobqueueOnSlurm(OnSlurm):
 
     def test_two_slurm_jobs_as_workers_merge_to_the_unsliced_bits(self):
         d = support.temp_dir(self)
-        flags = ["--rsm-size", "24", "--resolution", "64x64", "--tile-size", "8"]
+        # Slices long enough (about 1 s each) that one worker cannot finish them all before the second joins.
+        flags = ["--rsm-size", "48", "--resolution", "96x96", "--tile-size", "8"]
         unsliced, alone = self.unsliced(d, flags)
         jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "cb.exr",
                                        "slices": 6}])
