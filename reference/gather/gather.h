@@ -114,16 +114,16 @@ struct GatherResult {
   std::vector<glm::vec3> eInd, eIndNoVis;  // per G-buffer pixel, row-major
   // Several lights: per light the same images (empty for one light).
   std::vector<std::vector<glm::vec3>> lightInd, lightIndNoVis;
-  std::vector<uint8_t> tileDone;  // per tile: 1 when its values are present
-  bool complete = false;                   // every requested tile is done
-  GatherCounters counters;                 // of every done tile (tiles loaded from a checkpoint included)
-  GatherCounters renderedCounters;         // of the tiles rendered in this run only (what seconds measured)
-  int tilesLoaded = 0;                     // tiles taken from GatherRun::completed
-  double seconds = 0.0;                    // wall time of this run
-  double cpuSeconds = 0.0;                 // process CPU time of this run (all threads): steadier on a shared machine
-  int threads = 0;                         // TBB concurrency of this run
-  size_t vplCount = 0;                     // valid RSM texels
-  float rayEpsilon = 0.0f;                 // the ε used
+  std::vector<uint8_t> tileDone;    // per tile: 1 when its values are present
+  bool complete = false;            // every requested tile is done
+  GatherCounters counters;          // of every done tile (tiles loaded from a checkpoint included)
+  GatherCounters renderedCounters;  // of the tiles rendered in this run only (what seconds measured)
+  int tilesLoaded = 0;              // tiles taken from GatherRun::completed
+  double seconds = 0.0;             // wall time of this run
+  double cpuSeconds = 0.0;          // process CPU time of this run (all threads): steadier on a shared machine
+  int threads = 0;                  // TBB concurrency of this run
+  size_t vplCount = 0;              // valid RSM texels
+  float rayEpsilon = 0.0f;          // the ε used
   int splitTexels = 0, subsampledTexels = 0;  // near field: texels on a discontinuity (texel_refinement.h)
 };
 
