@@ -39,11 +39,16 @@ const std::vector<CatalogedFault>& faultCatalogue() {
   return c;
 }
 
+const CatalogedFault* findCatalogedFault(const std::string& name) {
+  for (const CatalogedFault& f : faultCatalogue())
+    if (name == f.name) return &f;
+  return nullptr;
+}
+
 namespace {
 
 const CatalogedFault& cataloged(const std::string& name) {
-  for (const CatalogedFault& f : faultCatalogue())
-    if (name == f.name) return f;
+  if (const CatalogedFault* f = findCatalogedFault(name)) return *f;
   throw Error("fault_suggest: " + name + " is not in the catalogue");
 }
 

@@ -24,6 +24,8 @@ struct CatalogedFault {
 };
 // The catalogue of §20 (ports/gl/faults.h plants each; its test checks the two lists name the same faults).
 const std::vector<CatalogedFault>& faultCatalogue();
+// nullptr when the catalogue has no fault of this name.
+const CatalogedFault* findCatalogedFault(const std::string& name);
 
 struct FaultSuggestion {
   std::string fault, section, what;

@@ -16,6 +16,7 @@
 #include "common/core/resources.h"
 #include "common/core/image.h"
 #include "common/core/version.h"
+#include "common/contract/fault_suggest.h"
 #include "common/contract/golden_set.h"
 #include "common/contract/manifest.h"
 #include "ports/gl/egl_context.h"
@@ -30,6 +31,12 @@ namespace {
 
 using namespace rsmref;
 namespace fs = std::filesystem;
+
+// The bug a planted fault makes, as the contract's catalogue (docs/port-contract.md §20) words it.
+const char* faultWhat(const gl::PortFault& f) {
+  const CatalogedFault* c = findCatalogedFault(f.name);
+  return c ? c->what : "(not in the contract's fault catalogue)";
+}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -82,7 +89,7 @@ int run(int argc, char** argv) {
   }
 
   if (listFaults) {
-    for (const gl::PortFault& f : gl::portFaults()) std::printf("%-26s %s\n", f.name, f.what);
+    for (const gl::PortFault& f : gl::portFaults()) std::printf("%-26s %s\n", f.name, faultWhat(f));
     return 0;
   }
   const gl::PortFault* fault = nullptr;
@@ -125,7 +132,7 @@ int run(int argc, char** argv) {
   gl::EglContext context;
   std::fprintf(stderr, "rsmref-gl: %s, OpenGL %s (EGL %s)\n", context.renderer().c_str(), context.version().c_str(),
                context.platform().c_str());
-  if (fault) std::fprintf(stderr, "rsmref-gl: planted fault %s: %s\n", fault->name, fault->what);
+  if (fault) std::fprintf(stderr, "rsmref-gl: planted fault %s: %s\n", fault->name, faultWhat(*fault));
   gl::GlPipeline pipeline(ls.scene, ls.camera, ls.lights[0], p, faultDefines);
   std::vector<gl::PassTimes> times;
   for (int f = 0; f < frames; ++f) times.push_back(pipeline.renderFrame());
