@@ -18,7 +18,7 @@ import sys
 import tempfile
 
 
-def run_bench(exe, bench_filter):
+def run_bench(exe, bench_filter, clock="real_time"):
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
         out = f.name
     argv = [exe, f"--benchmark_out={out}", "--benchmark_out_format=json", "--benchmark_format=console"]
@@ -35,9 +35,9 @@ def run_bench(exe, bench_filter):
     times = {}
     for b in data["benchmarks"]:
         if b.get("run_type", "iteration") == "iteration":
-            times[b["run_name"] if "run_name" in b else b["name"]] = b["real_time"] * unit[b.get("time_unit", "ns")]
+            times[b["run_name"] if "run_name" in b else b["name"]] = b[clock] * unit[b.get("time_unit", "ns")]
         elif b.get("aggregate_name") == "median":
-            times[b["run_name"]] = b["real_time"] * unit[b.get("time_unit", "ns")]
+            times[b["run_name"]] = b[clock] * unit[b.get("time_unit", "ns")]
     return times
 
 
@@ -49,6 +49,9 @@ def main():
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--filter", default="", help="--benchmark_filter for every binary")
     ap.add_argument("--out", help="write the medians and ratios as JSON here")
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="compare the main thread's CPU time instead of wall time: on a loaded machine it leaves out "
+                         "the time spent waiting for a core (meaningful for threads:1 benchmarks only)")
     a = ap.parse_args()
     names = sorted(n for n in os.listdir(os.path.join(a.base, "bench"))
                    if n.startswith("bench_") and os.access(os.path.join(a.base, "bench", n), os.X_OK)
@@ -64,7 +67,8 @@ def main():
             order.reverse()
         for name in names:
             for side, build in order:
-                for bm, ms in run_bench(os.path.join(build, "bench", name), a.filter).items():
+                clock = "cpu_time" if a.cpu_time else "real_time"
+                for bm, ms in run_bench(os.path.join(build, "bench", name), a.filter, clock).items():
                     times.setdefault((name, bm), {"base": [], "new": []})[side].append(ms)
         print(f"round {r + 1}/{a.rounds} done", file=sys.stderr, flush=True)
     rows = []
