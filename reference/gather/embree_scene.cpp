@@ -98,6 +98,11 @@ EmbreeScene::~EmbreeScene() {
   if (device_) rtcReleaseDevice(device_);
 }
 
+const TriangleTree& EmbreeScene::triangleTree() const {
+  std::call_once(treeOnce_, [this] { tree_ = std::make_unique<TriangleTree>(scene_); });
+  return *tree_;
+}
+
 bool EmbreeScene::occluded(const glm::vec3& origin, const glm::vec3& direction, float tfar) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);

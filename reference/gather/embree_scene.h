@@ -8,11 +8,14 @@
 // and the same cutoff as the rasterizer's alpha test, so a texel the RSM sees through is one a ray passes.
 // BLEND materials are opaque here (as in the rasterizer: there is no order-independent transparency).
 #include <cstdint>
+#include <memory>
+#include <mutex>
 
 #include <embree3/rtcore.h>
 #include <glm/vec3.hpp>
 
 #include "common/scene/scene.h"
+#include "reference/gather/certain_visibility.h"
 
 namespace rsmref {
 
@@ -35,12 +38,17 @@ class EmbreeScene {
   // single queries; the gather casts packets.
   bool occluded(const glm::vec3& origin, const glm::vec3& direction, float tfar) const;
 
+  // The same triangles in a tree for proofs of certain visibility (certain_visibility.h); built on first use.
+  const TriangleTree& triangleTree() const;
+
  private:
   const Scene& scene_;
   RTCDevice device_ = nullptr;
   RTCScene rtcScene_ = nullptr;
   bool hasAlphaMask_ = false;
   float sceneScale_ = 1.0f;
+  mutable std::once_flag treeOnce_;
+  mutable std::unique_ptr<TriangleTree> tree_;
 };
 
 }  // namespace rsmref

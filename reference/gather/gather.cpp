@@ -117,6 +117,7 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
   liftRayEnds(scene, vplP_.data(), vplN_.data(), vplP_.size(), rayEpsilon_,
               ViewerSide::ofView(rsm.view.lightFromWorld, rsm.view.clipFromLight), vplRayOrigin_.data());
   cameraSide_ = ViewerSide::ofView(gbuffer.cameraFromWorld, gbuffer.clipFromCamera);
+  if (options_.visibility && options_.certainVisibility) groupVplBlocks();
   refinedOfVpl_.assign(vplP_.size(), -1);
   if (options_.kernel.kind == KernelKind::Physical)
     refinement_ = refineDiscontinuities(scene, rsm, vplOfTexel, options_.nearFieldTexels, rayEpsilon_);
@@ -127,6 +128,24 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
     else
       refinedWithoutVpl_.push_back(static_cast<int>(r));
   }
+}
+
+void Gather::groupVplBlocks() {
+  const int blocksX = (rsmWidth_ + kCertainBlockTexels - 1) / kCertainBlockTexels;
+  const int blocksY = (rsmHeight_ + kCertainBlockTexels - 1) / kCertainBlockTexels;
+  std::vector<std::vector<glm::vec3>> origins(static_cast<size_t>(blocksX) * blocksY);
+  std::vector<glm::vec3> normal(origins.size(), glm::vec3(0.0f));
+  vplBlock_.resize(vplP_.size());
+  for (size_t v = 0; v < vplP_.size(); ++v) {
+    const size_t b = static_cast<size_t>(vplTexel_[v].y / kCertainBlockTexels) * blocksX +
+                     static_cast<size_t>(vplTexel_[v].x / kCertainBlockTexels);
+    vplBlock_[v] = static_cast<uint32_t>(b);
+    if (origins[b].empty()) normal[b] = vplN_[v];  // a block on one plane gets a flat box in that plane's frame
+    origins[b].push_back(vplRayOrigin_[v]);
+  }
+  blockBox_.resize(origins.size());
+  for (size_t b = 0; b < origins.size(); ++b)
+    blockBox_[b] = orientedBoxOf(origins[b].data(), origins[b].size(), normal[b]);
 }
 
 void Gather::addNearField(const Rsm& rsm, size_t texel) {
@@ -191,20 +210,41 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     packet.rays.id[k] = static_cast<unsigned>(k);
     packet.rays.flags[k] = 0;
   }
-  uint64_t culled = 0, cast = 0, occluded = 0;
+  uint64_t culled = 0, cast = 0, occluded = 0, certain = 0;
+
+  // Terms of certain visibility (no ray) for a point that still has a term waiting in the packet: added after the
+  // packet's first afterLane lanes, so that each point's terms keep their order.
+  struct Deferred {
+    uint32_t slot;
+    int afterLane;
+    glm::vec3 contribution;
+  };
+  std::vector<Deferred> deferred;
+  std::vector<uint32_t> waiting(count, 0);  // per point: its terms in the packet or deferred
+  constexpr size_t kMaxDeferred = 4096;
 
   // Terms reach a point's accumulator in the order they were queued, which is VPL order; packets only
   // delay them, so the sum's order (and bits) do not depend on where packets start and end.
   auto flush = [&]() {
-    for (int k = packet.count; k < kPacket; ++k) packet.valid[k] = 0;
-    rtcOccluded16(packet.valid, rtcScene, &context, &packet.rays);
-    for (int k = 0; k < packet.count; ++k) {
+    if (packet.count > 0) {
+      for (int k = packet.count; k < kPacket; ++k) packet.valid[k] = 0;
+      rtcOccluded16(packet.valid, rtcScene, &context, &packet.rays);
+    }
+    size_t d = 0;
+    for (int k = 0;; ++k) {
+      for (; d < deferred.size() && deferred[d].afterLane == k; ++d) {
+        acc[deferred[d].slot] += glm::dvec3(deferred[d].contribution);
+        waiting[deferred[d].slot] = 0;
+      }
+      if (k == packet.count) break;
       if (packet.rays.tfar[k] < 0.0f) {  // Embree sets tfar = −inf on a hit
         ++occluded;
       } else {
         acc[packet.slot[k]] += glm::dvec3(packet.contribution[k]);
       }
+      waiting[packet.slot[k]] = 0;
     }
+    deferred.clear();
     cast += static_cast<uint64_t>(packet.count);
     packet.count = 0;
   };
@@ -229,13 +269,25 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   std::vector<uint32_t> survivorIndex(count);
 
   // A term c of point i from a pixel light whose ray leaves from origin: summed without visibility at once,
-  // with visibility when its ray passes.
-  auto addTerm = [&](size_t i, const glm::vec3& origin, const glm::vec3& c) {
+  // with visibility when its ray passes, or without a ray where its visibility is certain (in its turn).
+  auto addTerm = [&](size_t i, const glm::vec3& origin, const glm::vec3& c, bool visible = false) {
     accNoVis[i] += glm::dvec3(c);
     if (!visibility) {  // the original RSM's assumption: V = 1
       acc[i] += glm::dvec3(c);
       return;
     }
+    if (visible) {
+      ++certain;
+      if (waiting[i] == 0) {
+        acc[i] += glm::dvec3(c);
+      } else {
+        deferred.push_back({static_cast<uint32_t>(i), packet.count, c});
+        ++waiting[i];
+        if (deferred.size() >= kMaxDeferred) flush();
+      }
+      return;
+    }
+    ++waiting[i];
     const int k = packet.count;
     const glm::vec3 dir = rayEnd[i] - origin;
     packet.rays.org_x[k] = origin.x;
@@ -270,6 +322,17 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         if (g > 0.0f) addTerm(i, l.rayOrigin, l.flux * g);
       }
     }
+  };
+
+  // Certain visibility per block of VPLs against this set's ray ends: -1 not yet tested, 0 not shown, 1 certain.
+  const bool proveVisibility = visibility && !blockBox_.empty() && count > 0;
+  const OrientedBox endBox = proveVisibility ? orientedBoxOf(rayEnd, count, nShade[0]) : OrientedBox();
+  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1);
+  auto certainlyVisible = [&](size_t v) {
+    if (!proveVisibility) return false;
+    int8_t& state = blockVisible[vplBlock_[v]];
+    if (state < 0) state = scene_.triangleTree().hullClear(endBox, blockBox_[vplBlock_[v]]) ? 1 : 0;
+    return state == 1;
   };
 
   const size_t vpls = vplP_.size();
@@ -320,11 +383,14 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       survivors += geometry[i] > 0.0f;
     }
     culled += count - survivors;
+    if (survivors == 0) continue;
+    const bool visible = certainlyVisible(v);
     // The near field: only for sets whose box comes within the VPL's near-field distance.
     const float nearD2 = vplNearD2_[v];
     const bool nearSet = nearD2 > 0.0f && boxWithin(pVpl, nearD2);
     if (!rt && !nearSet) {  // the far field: the point form for every survivor (most VPLs of most sets)
-      for (size_t s = 0; s < survivors; ++s) addTerm(survivorIndex[s], origin, flux * geometry[survivorIndex[s]]);
+      for (size_t s = 0; s < survivors; ++s)
+        addTerm(survivorIndex[s], origin, flux * geometry[survivorIndex[s]], visible);
       continue;
     }
     for (size_t s = 0; s < survivors; ++s) {
@@ -335,7 +401,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       }
       float g = geometry[i];
       if (nearSet) g = nearFieldTerm(v, pShade[i], nShade[i], g);
-      addTerm(i, origin, flux * g);
+      addTerm(i, origin, flux * g, visible);
     }
   }
   // Refined texels whose centre missed every surface: pixel lights only in the near field.
@@ -343,7 +409,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     const RefinedTexel& t = refinement_.texels[static_cast<size_t>(r)];
     if (boxWithin(t.centre, t.nearD2)) gatherRefined(t);
   }
-  if (packet.count > 0) flush();
+  if (packet.count > 0 || !deferred.empty()) flush();
+  counters.raysCertain += certain;
   counters.pairs += static_cast<uint64_t>(count) * vpls;
   counters.culled += culled;
   counters.raysCast += cast;

@@ -36,6 +36,7 @@
 #include "common/core/vpl_kernel.h"
 #include "common/raster/gbuffer.h"
 #include "common/raster/rsm.h"
+#include "reference/gather/certain_visibility.h"
 #include "reference/gather/embree_scene.h"
 #include "reference/gather/ray_ends.h"
 #include "reference/gather/texel_refinement.h"
@@ -65,15 +66,25 @@ struct GatherOptions {
   // > 0: only the pixel lights inside the estimator's window of r_max = windowRmax RSM widths around each
   // shading point's projection (common/estimate/estimator_window.h; `rsmref reference --window-of`). 0: all.
   float windowRmax = 0.0f;
+  // Skip the rays of pairs whose visibility is certain (certain_visibility.h): the same sums, bit for bit, fewer
+  // rays. Off: every pair with G > 0 casts its ray (for tests and benchmarks of the rule itself).
+  bool certainVisibility = true;
 };
+
+// Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared.
+constexpr int kCertainBlockTexels = 8;
 
 // Integer counters, summed exactly (they do not depend on the thread count either).
 struct GatherCounters {
   uint64_t pairs = 0;         // (pixel, VPL) pairs considered
   uint64_t culled = 0;        // pairs with G = 0 (a cosine ≤ 0): no ray
-  uint64_t raysCast = 0;      // occlusion rays cast (= pairs − culled with visibility on, 0 with it off)
+  uint64_t raysCast = 0;      // occlusion rays cast (= pairs − culled − raysCertain with visibility on, else 0)
   uint64_t raysOccluded = 0;  // rays that hit something
+  // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h). Not in checkpoints:
+  // counts the tiles rendered in this run.
+  uint64_t raysCertain = 0;
   void add(const GatherCounters& o) {
+    raysCertain += o.raysCertain;
     pairs += o.pairs;
     culled += o.culled;
     raysCast += o.raysCast;
@@ -158,6 +169,8 @@ class Gather {
   // The RSM texel coordinates of each point for the window (estimator_window.h), NaN where it has none.
   std::vector<glm::vec2> windowCoordinates(const glm::vec3* pWorld, size_t count) const;
 
+  // Certain visibility: vplBlock_ and blockBox_ from the VPLs' texels and ray origins.
+  void groupVplBlocks();
   // Appends texel's near-field patch (or none) for the VPL just added.
   void addNearField(const Rsm& rsm, size_t texel);
   // The term of VPL v at a survivor: the patch's where it is within the near field, else pointTerm.
@@ -186,6 +199,9 @@ class Gather {
   int rsmWidth_ = 0, rsmHeight_ = 0;
   float windowTexels_ = 0.0f;
   std::vector<glm::ivec2> vplTexel_;
+  // Certain visibility: per VPL its block of kCertainBlockTexels² texels, per block the box of its ray origins.
+  std::vector<uint32_t> vplBlock_;
+  std::vector<OrientedBox> blockBox_;
 };
 
 // A 1×1 G-buffer without a surface: what a gather that only evaluates points (gatherPoints) is built over.

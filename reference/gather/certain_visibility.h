@@ -1,0 +1,62 @@
+#pragma once
+// Certain visibility: a proof, before any ray is cast, that every segment between two point sets is unoccluded.
+//
+// The gather's segments run from a pixel light's ray origin to a shading point's ray end (ray_ends.h). A segment
+// lies in the convex hull of its two ends, so when the convex hull of a set A of ray ends and a set B of ray
+// origins touches no triangle of the scene, every segment from B to A is unoccluded: V = 1 exactly, what the
+// rays would have returned. The gather then adds those terms without casting (gather.cpp), in the same order,
+// so that the sums keep their bits.
+//
+// The test is conservative: each set is bounded by an oriented box (its points' extents in a frame of its
+// normal; flat for points on one plane), the hull of the two boxes' 16 corners stands for the hull of the sets,
+// and a triangle (or a node of a bounding-volume tree over the triangles) counts as clear only when some axis
+// separates it from that hull by more than a margin (separating axis theorem: any separating axis found is a
+// proof; one not found only costs the rays). The margin, kCertainMarginScale × (scene diagonal + largest
+// coordinate), keeps a triangle whose distance to the hull is within Embree's float rounding of the segment from
+// passing for clear; it is below the default ray offset ε, so the surfaces the ends were lifted from stay clear.
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "common/scene/scene.h"
+
+namespace rsmref {
+
+constexpr double kCertainMarginScale = 1e-5;
+
+// The oriented bounding box of a point set: centre + Σ_k axis[k] · [−half[k], half[k]], axes orthonormal.
+struct OrientedBox {
+  glm::dvec3 centre{0.0}, axis[3]{glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0), glm::dvec3(0, 0, 1)};
+  glm::dvec3 half{0.0};
+  bool empty = true;
+};
+
+// The box of points in a frame whose first axis is normal (unit; any unit vector gives a valid, looser box).
+OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3& normal);
+
+// A bounding-volume tree over the scene's triangles (median splits, axis-aligned boxes, in double precision).
+class TriangleTree {
+ public:
+  explicit TriangleTree(const Scene& scene);
+  // True when the convex hull of the two boxes is farther than margin() from every triangle (a proof of V = 1
+  // for every segment between points of the two boxes); false when that cannot be shown.
+  bool hullClear(const OrientedBox& a, const OrientedBox& b) const;
+  double margin() const { return margin_; }
+  size_t triangleCount() const { return triangles_.size(); }
+
+ private:
+  struct Node {
+    glm::dvec3 lower, upper;
+    uint32_t first = 0, count = 0;  // leaf: triangles [first, first + count); inner: count = 0, children first, first+1
+  };
+  struct Triangle {
+    glm::dvec3 v[3];
+  };
+  void build();
+  std::vector<Node> nodes_;
+  std::vector<Triangle> triangles_;
+  double margin_ = 0.0;
+};
+
+}  // namespace rsmref
