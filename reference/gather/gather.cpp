@@ -324,14 +324,33 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     }
   };
 
-  // Certain visibility per block of VPLs against this set's ray ends: -1 not yet tested, 0 not shown, 1 certain.
+  // Certain visibility per block of VPLs against this set's ray ends, and where that fails against each run of
+  // kChunk consecutive points (an eighth of a tile's Morton order: a smaller, flatter box). -1: not yet tested,
+  // 0: not shown, 1: certain.
+  constexpr size_t kChunk = 32;
   const bool proveVisibility = visibility && !blockBox_.empty() && count > 0;
+  const size_t chunks = (count + kChunk - 1) / kChunk;
+  std::vector<OrientedBox> chunkBox;
   const OrientedBox endBox = proveVisibility ? orientedBoxOf(rayEnd, count, nShade[0]) : OrientedBox();
-  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1);
-  auto certainlyVisible = [&](size_t v) {
+  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible;
+  auto certainForSet = [&](size_t v) {
     if (!proveVisibility) return false;
     int8_t& state = blockVisible[vplBlock_[v]];
     if (state < 0) state = scene_.triangleTree().hullClear(endBox, blockBox_[vplBlock_[v]]) ? 1 : 0;
+    return state == 1;
+  };
+  auto certainForPoint = [&](size_t v, size_t i) {
+    if (chunks < 2) return false;
+    if (chunkBox.empty()) {
+      for (size_t c = 0; c < chunks; ++c) {
+        const size_t first = c * kChunk, n = std::min(kChunk, count - first);
+        chunkBox.push_back(orientedBoxOf(rayEnd + first, n, nShade[first]));
+      }
+      chunkVisible.assign(blockBox_.size() * chunks, -1);
+    }
+    const size_t c = i / kChunk;
+    int8_t& state = chunkVisible[vplBlock_[v] * chunks + c];
+    if (state < 0) state = scene_.triangleTree().hullClear(chunkBox[c], blockBox_[vplBlock_[v]]) ? 1 : 0;
     return state == 1;
   };
 
@@ -384,13 +403,15 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     }
     culled += count - survivors;
     if (survivors == 0) continue;
-    const bool visible = certainlyVisible(v);
+    const bool visibleAll = certainForSet(v);
+    const bool proveEach = proveVisibility && !visibleAll;
+    auto visible = [&](size_t i) { return visibleAll || (proveEach && certainForPoint(v, i)); };
     // The near field: only for sets whose box comes within the VPL's near-field distance.
     const float nearD2 = vplNearD2_[v];
     const bool nearSet = nearD2 > 0.0f && boxWithin(pVpl, nearD2);
     if (!rt && !nearSet) {  // the far field: the point form for every survivor (most VPLs of most sets)
       for (size_t s = 0; s < survivors; ++s)
-        addTerm(survivorIndex[s], origin, flux * geometry[survivorIndex[s]], visible);
+        addTerm(survivorIndex[s], origin, flux * geometry[survivorIndex[s]], visible(survivorIndex[s]));
       continue;
     }
     for (size_t s = 0; s < survivors; ++s) {
@@ -401,7 +422,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       }
       float g = geometry[i];
       if (nearSet) g = nearFieldTerm(v, pShade[i], nShade[i], g);
-      addTerm(i, origin, flux * g, visible);
+      addTerm(i, origin, flux * g, visible(i));
     }
   }
   // Refined texels whose centre missed every surface: pixel lights only in the near field.
