@@ -67,7 +67,13 @@ TEST(CliDriverInterface, DryRunCountsThePairsOfTheRenderWithoutRendering) {
   const auto j = nlohmann::json::parse(dry.out);
   EXPECT_EQ(j["tiles"], 25);  // 40x40 in 8x8 tiles
   EXPECT_EQ(j["renderedTiles"], 25);
-  ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/full.exr").exitCode, 0);
+  const std::string loud = kSmall.substr(0, kSmall.find(" --quiet"));
+  const auto render = test::runCommand(rsmref() + " reference" + loud + " -o " + dir + "/full.exr");
+  ASSERT_EQ(render.exitCode, 0);
+  // The cost up front, before the gather: its pixel lights and pairs, the numbers the dry run gives.
+  EXPECT_NE(render.err.find(std::to_string(j["vpls"].get<uint64_t>()) + " pixel lights x "), std::string::npos)
+      << render.err;
+  EXPECT_NE(render.err.find("pairs before culling"), std::string::npos) << render.err;
   const auto stats = nlohmann::json::parse(readImage(dir + "/full.exr").strings.at("rsmref:stats"));
   EXPECT_EQ(j["pairs"], stats["pairs"]);  // every (pixel, pixel light) pair the gather met
   EXPECT_EQ(j["vpls"], stats["vpls"]);
@@ -83,6 +89,13 @@ TEST(CliDriverInterface, DryRunCountsThePairsOfTheRenderWithoutRendering) {
     sum += nlohmann::json::parse(s.out)["pairs"].get<uint64_t>();
   }
   EXPECT_EQ(sum, j["pairs"].get<uint64_t>());
+  // --pixel-samples: every frame's pairs (each its own jittered G-buffer: about, not exactly, 4 x one frame's).
+  const auto four = test::runCommand(rsmref() + " reference" + kSmall + " --dry-run --pixel-samples 4");
+  ASSERT_EQ(four.exitCode, 0) << four.err;
+  const auto j4 = nlohmann::json::parse(four.out);
+  EXPECT_EQ(j4["frames"], 4);
+  EXPECT_NEAR(j4["pairs"].get<double>(), 4.0 * j["pairs"].get<double>(), 0.1 * j["pairs"].get<double>());
+  EXPECT_FALSE(j.contains("frames"));
   // Nothing written, even with -o; bad inputs are refused as a render would refuse them.
   ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " --dry-run -o " + dir + "/no.exr").exitCode, 0);
   EXPECT_FALSE(std::filesystem::exists(dir + "/no.exr"));

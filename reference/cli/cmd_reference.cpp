@@ -235,10 +235,10 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
 // are taken in double precision in stratum order, so the result has the same bits for any thread count. Every
 // channel is the mean of its frames' values (L and final: the mean of ρ/π · E, not ρ̄/π · Ē), but V_ind, which is
 // the ratio of the means, and mask, which is the pixel's covered fraction.
-Image averageFrames(int samples, const std::function<Image(const glm::vec2&)>& renderFrame) {
+// The G-buffer offsets of --pixel-samples' frames, in frame order (pixels from the centres).
+std::vector<glm::vec2> pixelSampleOffsets(int samples) {
   const int side = static_cast<int>(std::lround(std::sqrt(double(samples))));
-  Image mean;
-  std::vector<double> sum;
+  std::vector<glm::vec2> offsets;
   for (int j = 0; j < side; ++j)
     for (int i = 0; i < side; ++i) {
       // A fixed jitter per stratum (splitmix64 of its index): deterministic, and unrelated between strata.
@@ -251,14 +251,23 @@ Image averageFrames(int samples, const std::function<Image(const glm::vec2&)>& r
         return double((r ^ (r >> 31)) >> 11) * 0x1p-53;
       };
       const double ju = next(), jv = next();
-      const glm::vec2 offset(static_cast<float>((i + ju) / side - 0.5), static_cast<float>((j + jv) / side - 0.5));
-      Image frame = renderFrame(offset);
-      if (sum.empty()) {
-        mean = frame;
-        sum.assign(frame.pixels.size(), 0.0);
-      }
-      for (size_t k = 0; k < sum.size(); ++k) sum[k] += frame.pixels[k];
+      offsets.emplace_back(static_cast<float>((i + ju) / side - 0.5), static_cast<float>((j + jv) / side - 0.5));
     }
+  return offsets;
+}
+
+Image averageFrames(int samples, const std::function<Image(const glm::vec2&)>& renderFrame) {
+  const int side = static_cast<int>(std::lround(std::sqrt(double(samples))));
+  Image mean;
+  std::vector<double> sum;
+  for (const glm::vec2& offset : pixelSampleOffsets(samples)) {
+    Image frame = renderFrame(offset);
+    if (sum.empty()) {
+      mean = frame;
+      sum.assign(frame.pixels.size(), 0.0);
+    }
+    for (size_t k = 0; k < sum.size(); ++k) sum[k] += frame.pixels[k];
+  }
   const int nc = mean.channelCount();
   for (size_t k = 0; k < sum.size(); ++k) mean.pixels[k] = static_cast<float>(sum[k] / (double(side) * side));
   const std::string bases[2] = {channels::kIndirect, channels::kIndirectNoVis};
@@ -299,15 +308,23 @@ void requireFinite(const std::vector<glm::dvec3>& e, const std::vector<glm::dvec
 // --dry-run: what the render would gather, without gathering. pairs (G-buffer pixels on a surface x pixel lights,
 // before the cosine culling) is the gather's cost in kernel evaluations and an upper bound on its rays; inputs are
 // the files the render reads, so that a driver can check them before it submits anything.
-std::string dryRunJson(const GatherSet& gather, const std::vector<std::string>& inputs, int slice, int sliceCount) {
-  const std::vector<int> tiles = sliceTiles(gather.tileCount(), std::max(slice, 0), slice >= 0 ? sliceCount : 1);
+// With --pixel-samples, pairs counts every frame's (each frame's G-buffer is sampled at its own offset).
+uint64_t runPairs(const GatherSet& gather, int slice, int sliceCount) {
   uint64_t pairs = 0;
-  for (int t : tiles) pairs += gather.tilePairs(t);
+  for (int t : sliceTiles(gather.tileCount(), std::max(slice, 0), slice >= 0 ? sliceCount : 1))
+    pairs += gather.tilePairs(t);
+  return pairs;
+}
+
+std::string dryRunJson(const GatherSet& gather, uint64_t pairs, int frames, const std::vector<std::string>& inputs,
+                       int slice, int sliceCount) {
+  const std::vector<int> tiles = sliceTiles(gather.tileCount(), std::max(slice, 0), slice >= 0 ? sliceCount : 1);
   nlohmann::json j = {{"vpls", gather.vplCount()},
                       {"tiles", gather.tileCount()},
                       {"renderedTiles", tiles.size()},
                       {"pairs", pairs},
                       {"inputs", inputs}};
+  if (frames > 1) j["frames"] = frames;  // absent for one: the line stays as it was
   return j.dump() + "\n";
 }
 
@@ -426,14 +443,24 @@ void run(const ReferenceOptions& o) {
 
   if (o.pixelSamples > 1) params["pixelSamples"] = o.pixelSamples;  // absent for one: params stay as they were
   if (o.dryRun) {
+    const std::vector<glm::vec2> offsets =
+        o.pixelSamples > 1 ? pixelSampleOffsets(o.pixelSamples) : std::vector<glm::vec2>{glm::vec2(0.0f)};
+    uint64_t pairs = 0;
+    for (const glm::vec2& offset : offsets) {
+      GBufferOptions frameOptions = gbufferOptions;
+      frameOptions.pixelOffset = offset;
+      const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], frameOptions);
+      pairs += runPairs(GatherSet(embree, lights, gbuffer, gatherOptions), slice, sliceCount);
+    }
     const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], gbufferOptions);
-    std::cout << dryRunJson(GatherSet(embree, lights, gbuffer, gatherOptions), sceneInputs(loaded, o.scene), slice,
-                            sliceCount);
+    std::cout << dryRunJson(GatherSet(embree, lights, gbuffer, gatherOptions), pairs, static_cast<int>(offsets.size()),
+                            sceneInputs(loaded, o.scene), slice, sliceCount);
     return;
   }
   const std::string paramsJson = jsonText(params);
   std::unique_ptr<Checkpoint> checkpoint;
   GatherResult result;
+  int frameIndex = 0;
   // One frame: the G-buffer sampled at offset (pixels from the centres; --pixel-samples), its gather and image.
   auto renderFrame = [&](const glm::vec2& offset) {
     GBufferOptions frameOptions = gbufferOptions;
@@ -455,7 +482,18 @@ void run(const ReferenceOptions& o) {
         std::fprintf(stderr, "reference: resuming from %s (%zu tiles done%s)\n", o.checkpoint.c_str(),
                      checkpoint->completed().size(), droppedText(*checkpoint).c_str());
     }
+    if (!o.quiet && frameIndex == 0) {
+      const uint64_t pairs = runPairs(gather, slice, sliceCount);
+      std::fprintf(stderr,
+                   "reference: %zu pixel lights x %llu pixels%s = %.3g pairs before culling; the estimated time "
+                   "follows after a thirty-second of them\n",
+                   gather.vplCount(),
+                   static_cast<unsigned long long>(gather.vplCount() ? pairs / gather.vplCount() : 0),
+                   o.pixelSamples > 1 ? (" x " + std::to_string(o.pixelSamples) + " frames").c_str() : "",
+                   double(pairs) * o.pixelSamples);
+    }
     ProgressLine progress(o.quiet);
+    progress.setFrame(frameIndex++, o.pixelSamples);
     runSpec.onProgress = [&](const GatherProgress& p) { progress.update(p); };
     runSpec.cancel = &g_interrupted;
     struct sigaction action {

@@ -522,6 +522,19 @@ void Gather::gatherPoints(const std::vector<glm::vec3>& pShade, const std::vecto
   for (const auto& c : perChunk) counters.add(c);
 }
 
+std::vector<int> spreadOrder(const std::vector<int>& tiles) {
+  int bits = 0;
+  while ((size_t(1) << bits) < tiles.size()) ++bits;
+  std::vector<int> order;
+  order.reserve(tiles.size());
+  for (size_t k = 0; k < (size_t(1) << bits); ++k) {
+    size_t r = 0;
+    for (int b = 0; b < bits; ++b) r |= ((k >> b) & 1) << (bits - 1 - b);
+    if (r < tiles.size()) order.push_back(tiles[r]);
+  }
+  return order;
+}
+
 std::vector<int> sliceTiles(int tileCount, int slice, int sliceCount) {
   if (sliceCount < 1 || slice < 0 || slice >= sliceCount)
     throw Error("tile slice " + std::to_string(slice) + "/" + std::to_string(sliceCount) +

@@ -218,6 +218,11 @@ inline GBuffer pointsOnlyGBuffer() {
 // every region of the image.
 std::vector<int> sliceTiles(int tileCount, int slice, int sliceCount);
 
+// The tiles in an order each of whose prefixes is spread over the whole list (positions in bit-reversed order), so
+// that the time per pair of the tiles done so far estimates that of the rest (an honest ETA: in image order a
+// cheap top half made it read 10 s at 50 % when 25 s remained). The order changes no value: tiles are independent.
+std::vector<int> spreadOrder(const std::vector<int>& tiles);
+
 // Renders the tiles of run (all by default) and assembles the per-pixel images.
 GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
                              const GatherOptions& options, const GatherRun& run = {});

@@ -175,6 +175,7 @@ GatherResult gatherReference(const GatherSet& gather, const GatherRun& run) {
     todo.push_back(t);
   }
 
+  todo = spreadOrder(todo);
   GatherProgress progress;
   progress.tilesTotal = static_cast<int>(requested.size());
   progress.tilesDone = progress.tilesTotal - static_cast<int>(todo.size());

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <string>
 
 namespace rsmref {
@@ -23,6 +24,18 @@ std::string formatDuration(double s) {
 
 }  // namespace
 
+double etaSeconds(const GatherProgress& p) {
+  if (p.pairsTotal == 0 || p.pairsDone >= p.pairsTotal) return 0.0;
+  if (p.pairsDone == 0) return -1.0;
+  return p.seconds * double(p.pairsTotal - p.pairsDone) / double(p.pairsDone);
+}
+
+double etaSeconds(const GatherProgress& p, int frameIndex, int frameCount) {
+  const double thisFrame = etaSeconds(p);
+  if (thisFrame < 0.0) return -1.0;
+  return thisFrame + std::max(0, frameCount - 1 - frameIndex) * (p.seconds + thisFrame);
+}
+
 ProgressLine::ProgressLine(bool quiet, std::FILE* out, double plainIntervalSeconds)
     : quiet_(quiet), tty_(isatty(fileno(out)) != 0), out_(out), interval_(plainIntervalSeconds) {}
 
@@ -38,11 +51,21 @@ void ProgressLine::update(const GatherProgress& p) {
 void ProgressLine::print(const GatherProgress& p, bool final) {
   const double pct = p.tilesTotal > 0 ? 100.0 * p.tilesDone / p.tilesTotal : 100.0;
   const double raysPerSecond = p.seconds > 0.0 ? p.raysCast / p.seconds : 0.0;
-  const double pairFraction = p.pairsTotal > 0 ? double(p.pairsDone) / double(p.pairsTotal) : 1.0;
-  const double eta = pairFraction > 0.0 ? p.seconds * (1.0 - pairFraction) / pairFraction : -1.0;
-  std::fprintf(out_, "%sreference: %5.1f%%  tiles %d/%d  %.1f Mrays/s  elapsed %s  ETA %s%s", tty_ ? "\r" : "", pct,
-               p.tilesDone, p.tilesTotal, raysPerSecond * 1e-6, formatDuration(p.seconds).c_str(),
-               final && p.tilesDone == p.tilesTotal ? "0s" : formatDuration(eta).c_str(), tty_ ? "\033[K" : "\n");
+  const double eta = etaSeconds(p, frameIndex_, frameCount_);
+  const std::string frame =
+      frameCount_ > 1 ? "  frame " + std::to_string(frameIndex_ + 1) + "/" + std::to_string(frameCount_) : "";
+  // Once a thirty-second of the pairs is done (a spread sample of the image), the whole run's estimate, once.
+  if (!estimated_ && !final && p.pairsTotal > 0 && p.pairsDone * 32 >= p.pairsTotal && frameIndex_ == 0) {
+    estimated_ = true;
+    std::fprintf(out_, "%sreference: estimated total %s (from %d of %d tiles, spread over the image)%s\n",
+                 tty_ ? "\r" : "", formatDuration(p.seconds + eta).c_str(), p.tilesDone, p.tilesTotal,
+                 tty_ ? "\033[K" : "");
+  }
+  std::fprintf(
+      out_, "%sreference: %5.1f%%  tiles %d/%d%s  %.1f Mrays/s  elapsed %s  ETA %s%s", tty_ ? "\r" : "", pct,
+      p.tilesDone, p.tilesTotal, frame.c_str(), raysPerSecond * 1e-6, formatDuration(p.seconds).c_str(),
+      final && p.tilesDone == p.tilesTotal && frameIndex_ + 1 >= frameCount_ ? "0s" : formatDuration(eta).c_str(),
+      tty_ ? "\033[K" : "\n");
   std::fflush(out_);
   printed_ = true;
 }
