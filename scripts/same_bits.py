@@ -117,8 +117,9 @@ def mask(text, out):
         text = text.replace(SOURCE_ROOTS[out] + "/", "{root}/")
     text = text.replace(ROOT + "/", "{root}/")  # the cases' own inputs (setup files) are read from this tree
     text = re.sub(r"rsmref \S+ \([0-9a-f]+(-dirty)?\)", "rsmref VERSION", text)
+    # The reference's cost lines (issue 31: pairs before the gather, the estimated total) report progress too.
     lines = [NUMBER.sub("N", line) if re.search(r"Mrays/s|elapsed|ETA|seconds|\d ?m?s\b", line) else line
-             for line in text.splitlines()]
+             for line in text.splitlines() if not re.search(r"pairs before culling|estimated total", line)]
     return "\n".join(lines)
 
 
@@ -144,7 +145,8 @@ def image_signature(path, out):
 
 def strip_json(value):
     if isinstance(value, dict):
-        return {k: strip_json(v) for k, v in value.items() if not VOLATILE_KEY.search(k)}
+        # "stats" is a copy of an EXR's rsmref:stats (counts of rays and timings), volatile there too.
+        return {k: strip_json(v) for k, v in value.items() if not VOLATILE_KEY.search(k) and k != "stats"}
     if isinstance(value, list):
         return [strip_json(v) for v in value]
     return value
