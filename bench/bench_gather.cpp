@@ -3,7 +3,8 @@
 // pixels in Morton order).
 //   raw_occluded1:  one rtcOccluded1 per ray, parallel over tiles
 //   raw_occluded16: the same rays in packets of 16 consecutive rays (rtcOccluded16), parallel over tiles
-//   gather:         gatherReference (pair evaluation, culling, accumulation and the rays)
+//   gather:         gatherReference (pair evaluation, culling, accumulation and the rays), every ray cast
+//   gather_certain: the default gatherReference, which skips the rays of certain visibility
 // Sizes: BENCH_RSM (32), BENCH_CAM (192); another scene: BENCH_SCENE (path) and BENCH_SETUP (setup file). After the
 // runs it prints the medians and gather / max(raw) (the goal: ≥ 0.8).
 #include <algorithm>
@@ -176,6 +177,7 @@ void BM_RawOccluded16(benchmark::State& state) {
 void BM_Gather(benchmark::State& state) {
   Fixture& f = fixture();
   GatherOptions options = f.options;
+  options.certainVisibility = false;  // the ray rate on the raw loops' rays (BM_GatherCertain skips the certain ones)
   const bool nearField = state.range(0) != 0;
   if (!nearField) options.nearFieldTexels = 0.0f;
   uint64_t cast = 0, occluded = 0;
@@ -194,6 +196,24 @@ void BM_Gather(benchmark::State& state) {
   state.counters["occluded"] = static_cast<double>(occluded);
   state.counters["rays/s"] =
       benchmark::Counter(static_cast<double>(cast), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// The default gather, which casts no ray whose visibility is certain (certain_visibility.h): its time against
+// BM_Gather's (every ray cast) is what the proofs save on this scene.
+void BM_GatherCertain(benchmark::State& state) {
+  Fixture& f = fixture();
+  uint64_t certain = 0, cast = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, f.options);
+    certain = r.counters.raysCertain;
+    cast = r.counters.raysCast;
+    record(state, "gather_certain", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+           cast + certain);
+    benchmark::DoNotOptimize(r.eInd.data());
+  }
+  state.counters["rays"] = static_cast<double>(cast);
+  state.counters["certain"] = static_cast<double>(certain);
 }
 
 // The same gather without rays: what the pair evaluation, culling and accumulation cost alone.
@@ -247,6 +267,7 @@ BENCHMARK(BM_Gather)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1)
     ->Repetitions(5);
+BENCHMARK(BM_GatherCertain)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_GatherNoVisibility)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 
 double median(std::vector<double> v) {
@@ -281,5 +302,9 @@ int main(int argc, char** argv) {
   if (withNear > 0 && pointsOnly > 0)
     std::printf("gather time, near field on / off: %.1f / %.1f ms = %.3f\n", withNear * 1e3, pointsOnly * 1e3,
                 withNear / pointsOnly);
+  const double certain = rsmref::median(rsmref::g_seconds["gather_certain"]);
+  if (withNear > 0 && certain > 0)
+    std::printf("gather time, certain visibility on / off: %.1f / %.1f ms = %.3f\n", certain * 1e3, withNear * 1e3,
+                certain / withNear);
   return 0;
 }
