@@ -2,6 +2,8 @@
 // so far a fair estimate of the rest even where cost varies across the image; in image order it was not.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -81,6 +83,36 @@ TEST(GatherProgress, EtaCountsTheFramesLeft) {
   EXPECT_LT(etaSeconds(p), 0.0);  // unknown before any pair
   p.pairsDone = 1000;
   EXPECT_EQ(etaSeconds(p), 0.0);
+}
+
+// The line printed once a thirty-second of the pairs is done, even where plain lines are throttled (a log file):
+// the whole run's estimate, before the run ends.
+TEST(GatherProgress, PrintsTheEstimatedTotalOnceEarly) {
+  std::FILE* f = std::tmpfile();
+  ASSERT_NE(f, nullptr);
+  {
+    ProgressLine line(false, f, 1e9);  // not a terminal; no plain line until the end
+    GatherProgress p;
+    p.tilesTotal = 64;
+    p.pairsTotal = 64 * 100;
+    for (int t = 1; t <= 64; ++t) {
+      p.tilesDone = t;
+      p.pairsDone = static_cast<uint64_t>(t) * 100;
+      p.seconds = 2.0 * t;  // 2 s a tile: 128 s in all
+      line.update(p);
+    }
+    line.finish();
+  }
+  std::rewind(f);
+  std::string text;
+  char buf[256];
+  while (std::fgets(buf, sizeof buf, f)) text += buf;
+  std::fclose(f);
+  const size_t first = text.find("estimated total");
+  ASSERT_NE(first, std::string::npos) << text;
+  EXPECT_EQ(text.find("estimated total", first + 1), std::string::npos) << text;
+  EXPECT_NE(text.find("estimated total 2m08s (from 2 of 64 tiles"), std::string::npos) << text;
+  EXPECT_LT(first, text.find("100.0%")) << text;
 }
 
 }  // namespace

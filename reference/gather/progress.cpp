@@ -42,6 +42,15 @@ ProgressLine::ProgressLine(bool quiet, std::FILE* out, double plainIntervalSecon
 void ProgressLine::update(const GatherProgress& p) {
   last_ = p;
   if (quiet_) return;
+  // Once a thirty-second of the pairs is done (a spread sample of the image), the whole run's estimate, once.
+  if (!estimated_ && frameIndex_ == 0 && p.pairsTotal > 0 && p.pairsDone * 32 >= p.pairsTotal &&
+      p.tilesDone < p.tilesTotal) {
+    estimated_ = true;
+    std::fprintf(out_, "%sreference: estimated total %s (from %d of %d tiles, spread over the image)%s\n",
+                 tty_ ? "\r" : "", formatDuration(p.seconds + etaSeconds(p, frameIndex_, frameCount_)).c_str(),
+                 p.tilesDone, p.tilesTotal, tty_ ? "\033[K" : "");
+    std::fflush(out_);
+  }
   const double minGap = tty_ ? 0.2 : interval_;
   if (p.seconds - lastPrint_ < minGap && p.tilesDone < p.tilesTotal) return;
   lastPrint_ = p.seconds;
@@ -54,13 +63,6 @@ void ProgressLine::print(const GatherProgress& p, bool final) {
   const double eta = etaSeconds(p, frameIndex_, frameCount_);
   const std::string frame =
       frameCount_ > 1 ? "  frame " + std::to_string(frameIndex_ + 1) + "/" + std::to_string(frameCount_) : "";
-  // Once a thirty-second of the pairs is done (a spread sample of the image), the whole run's estimate, once.
-  if (!estimated_ && !final && p.pairsTotal > 0 && p.pairsDone * 32 >= p.pairsTotal && frameIndex_ == 0) {
-    estimated_ = true;
-    std::fprintf(out_, "%sreference: estimated total %s (from %d of %d tiles, spread over the image)%s\n",
-                 tty_ ? "\r" : "", formatDuration(p.seconds + eta).c_str(), p.tilesDone, p.tilesTotal,
-                 tty_ ? "\033[K" : "");
-  }
   std::fprintf(
       out_, "%sreference: %5.1f%%  tiles %d/%d%s  %.1f Mrays/s  elapsed %s  ETA %s%s", tty_ ? "\r" : "", pct,
       p.tilesDone, p.tilesTotal, frame.c_str(), raysPerSecond * 1e-6, formatDuration(p.seconds).c_str(),
