@@ -54,7 +54,8 @@ TEST(GatherAnalytic, PointSourceOverPlane) {
       EXPECT_EQ(r.eInd[i][c], r.eIndNoVis[i][c]) << "nothing occludes a point over a plane";
     }
   }
-  EXPECT_EQ(r.counters.raysCast, f.gbuffer.pixelCount());
+  // One ray per pixel, cast or (nothing in between) proven unoccluded without casting (certain_visibility.h).
+  EXPECT_EQ(r.counters.raysCast + r.counters.raysCertain, f.gbuffer.pixelCount());
   EXPECT_EQ(r.counters.raysOccluded, 0u);
   EXPECT_EQ(r.counters.culled, 0u);
 }
@@ -142,8 +143,8 @@ TEST(GatherAnalytic, VisibilityOffCastsNoRays) {
   off.visibility = false;
   const GatherResult a = gatherReference(embree, s.rsm, s.gbuffer, off);
   const GatherResult b = gatherReference(embree, s.rsm, s.gbuffer, GatherOptions{});
-  EXPECT_EQ(a.counters.raysCast, 0u);
-  EXPECT_GT(b.counters.raysCast, 0u);
+  EXPECT_EQ(a.counters.raysCast + a.counters.raysCertain, 0u);
+  EXPECT_GT(b.counters.raysCast + b.counters.raysCertain, 0u);  // cast or proven unoccluded
   for (size_t i = 0; i < a.eIndNoVis.size(); ++i) {
     ASSERT_EQ(a.eIndNoVis[i], b.eIndNoVis[i]);
     ASSERT_EQ(a.eInd[i], a.eIndNoVis[i]) << "with visibility off V = 1";

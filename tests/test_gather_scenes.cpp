@@ -97,7 +97,7 @@ TEST(GatherScenes, OpenPlaneVisibilityOnEqualsOff) {
   const GBuffer gbuffer = renderGBuffer(s.scene, cam, rsm, GBufferOptions{});
   EmbreeScene embree(s.scene);
   const GatherResult r = gatherReference(embree, rsm, gbuffer, GatherOptions{});
-  ASSERT_GT(r.counters.raysCast, 1000u);
+  ASSERT_GT(r.counters.raysCast + r.counters.raysCertain, 1000u);  // cast or proven unoccluded
   EXPECT_EQ(r.counters.raysOccluded, 0u);
   double sum = 0.0;
   for (size_t i = 0; i < r.eInd.size(); ++i) {
