@@ -333,20 +333,10 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   std::vector<OrientedBox> chunkBox;
   const OrientedBox endBox = proveVisibility ? orientedBoxOf(rayEnd, count, nShade[0]) : OrientedBox();
   std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible;
-  // Where proofs keep failing (a set among many small occluders: the columns of a hall) they stop being tried for
-  // this set: whether a proof is tried changes no value, only the time.
-  uint32_t proofsTried = 0, proofsFound = 0;
-  auto prove = [&](const OrientedBox& ends, const OrientedBox& origins) {
-    if (proofsTried >= 16 && proofsFound * 8 < proofsTried) return int8_t(0);
-    ++proofsTried;
-    const bool clear = scene_.triangleTree().hullClear(ends, origins);
-    proofsFound += clear;
-    return int8_t(clear ? 1 : 0);
-  };
   auto certainForSet = [&](size_t v) {
     if (!proveVisibility) return false;
     int8_t& state = blockVisible[vplBlock_[v]];
-    if (state < 0) state = prove(endBox, blockBox_[vplBlock_[v]]);
+    if (state < 0) state = scene_.triangleTree().hullClear(endBox, blockBox_[vplBlock_[v]]) ? 1 : 0;
     return state == 1;
   };
   auto certainForPoint = [&](size_t v, size_t i) {
@@ -360,7 +350,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     }
     const size_t c = i / kChunk;
     int8_t& state = chunkVisible[vplBlock_[v] * chunks + c];
-    if (state < 0) state = prove(chunkBox[c], blockBox_[vplBlock_[v]]);
+    if (state < 0) state = scene_.triangleTree().hullClear(chunkBox[c], blockBox_[vplBlock_[v]]) ? 1 : 0;
     return state == 1;
   };
 
