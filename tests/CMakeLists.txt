@@ -82,3 +82,8 @@ set_tests_properties(dask.slurm PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME outside_port.golden_sets
   COMMAND ${CMAKE_COMMAND} -E env RSMREF_BINARY=$<TARGET_FILE:rsmref> ${CMAKE_SOURCE_DIR}/tools/outside_port/check)
 set_tests_properties(outside_port.golden_sets PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+# --statistical replays indirect and final (issue 37): the outside port with its own seed passes, the same port
+# with its blur's depth tolerance in metres fails at indirect.
+add_test(NAME outside_port.statistical_replay
+  COMMAND ${CMAKE_COMMAND} -E env RSMREF_BINARY=$<TARGET_FILE:rsmref> ${CMAKE_SOURCE_DIR}/tools/outside_port/check-statistical)
+set_tests_properties(outside_port.statistical_replay PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

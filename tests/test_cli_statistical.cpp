@@ -106,6 +106,48 @@ TEST(CliStatistical, AnotherSeedPassesABiasedPortFails) {
   EXPECT_TRUE(imageRejected) << r.out;
 }
 
+// The stages after indirect_raw hold no random numbers: they are replayed from the port's own indirect_raw and
+// compared texel by texel (issue 37). A post-process bug that keeps the means (the blur with 9 taps where the
+// parameters say 17, like an outside port's blur with its depth tolerance in metres) passed the image-mean tests
+// of indirect and final alone; it fails at indirect, against the replay. The faithful port passes those rows.
+TEST(CliStatistical, PostProcessBugFailsAgainstTheReplay) {
+  const Fixture& f = fixture();
+  const auto replayRows = [](const json& stage) {
+    int rows = 0, failing = 0;
+    for (const json& m : stage.at("metrics"))
+      if (m.value("against", "golden") == "replay") {
+        ++rows;
+        failing += m.at("verdict") == "FAIL";
+      }
+    return std::make_pair(rows, failing);
+  };
+  CommandResult r = runCommand(rsmrefBinary() + " validate --statistical --no-maps --port " + f.port + " --golden " +
+                               f.goldenDir + " -o " + f.root + "/v-replay-pass");
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  for (const json& s : readJson(f.root + "/v-replay-pass/validate.json").at("stages"))
+    if (s.at("stage") == "indirect" || s.at("stage") == "final") {
+      const auto [rows, failing] = replayRows(s);
+      EXPECT_GT(rows, 0) << s.dump();
+      EXPECT_EQ(failing, 0) << s.dump();
+    }
+
+  // The same port with the blur of 9 taps: same seed, so the same indirect_raw; only indirect and final change.
+  const std::string narrow = golden(f.root + "/port-seed3-blur9", "--seed 3 --blur-size 9");
+  const std::string faulty = f.root + "/port-blur-fault";
+  runCommand("cp -r " + f.port + " " + faulty);
+  for (const char* stage : {"/indirect.exr", "/final.exr"}) runCommand("cp " + narrow + stage + " " + faulty + stage);
+  r = runCommand(rsmrefBinary() + " validate --statistical --no-maps --port " + faulty + " --golden " + f.goldenDir +
+                 " -o " + f.root + "/v-replay-fail");
+  EXPECT_EQ(r.exitCode, 2) << r.out << r.err;
+  const json report = readJson(f.root + "/v-replay-fail/validate.json");
+  EXPECT_EQ(report.at("firstFailingStage"), "indirect") << r.out;
+  EXPECT_EQ(report.at("statisticalTest").at("rejected"), 0) << r.out;  // the means alone do not see it
+  for (const json& s : report.at("stages"))
+    if (s.at("stage") == "indirect") {
+      EXPECT_GT(replayRows(s).second, 0) << s.dump();
+    }
+}
+
 TEST(CliStatistical, SceneModeRendersItsOwnSeeds) {
   const Fixture& f = fixture();
   const CommandResult r = runCommand(rsmrefBinary() + " validate --statistical --no-maps --seeds 4 --port " + f.port +

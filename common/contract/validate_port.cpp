@@ -200,11 +200,13 @@ ReplaySources replaySources(const StageSet& port, const std::map<StageId, Image>
   return s;
 }
 
+// statistical: indirect_raw, which depends on the random numbers, is not replayed (its own random numbers are
+// the port's to choose, §18); indirect and final are deterministic functions of the port's indirect_raw.
 std::map<StageId, Image> replayed(const StageSet& port, const ReplaySources& s, const Light& light,
-                                  const GoldenParams& params) {
+                                  const GoldenParams& params, bool statistical) {
   std::set<StageId> wanted;  // only the stages the port dumped are compared with a replay
   for (const auto& [id, img] : port.images)
-    if (!isRasterStage(id)) wanted.insert(id);
+    if (!isRasterStage(id) && !(statistical && id == StageId::IndirectRaw)) wanted.insert(id);
   try {
     return replayStages(s, light, params, wanted);
   } catch (const InputError& e) {
@@ -350,7 +352,7 @@ struct Validation {
   std::optional<GoldenParams> replayParams;
   std::optional<Light> replayLight;
   ReplaySources sources;            // of the replay (pointers into port and golden)
-  std::map<StageId, Image> replay;  // empty with --statistical
+  std::map<StageId, Image> replay;  // with --statistical, indirect and final only
   std::vector<std::string> ignore;  // parameters that may differ
   std::string portPrecision, goldenPrecision = enumName(kPrecisionNames, false);
 };
@@ -484,7 +486,24 @@ void requireComparable(const Image& port, const std::string& portFile, const Ima
   }
 }
 
-// --statistical: indirect_raw by the mean tests, indirect and final by their image means (§18).
+// indirect and final of --statistical against their replay from the port's own indirect_raw: the exact mode's
+// thresholds (these stages hold no random numbers of their own), each metric marked "vs replay".
+void addReplayRows(StageResult& s, const Image& portImage, const Image& replay, const ContractStage& spec,
+                   const ThresholdTable& table, bool halfStorage) {
+  StageResult vsReplay = compareStage(portImage, replay, spec, table, Judgement::Allowance, halfStorage);
+  for (MetricResult& m : vsReplay.metrics) {
+    m.against = "replay";
+    s.metrics.push_back(std::move(m));
+  }
+  s.verdict = s.verdict == Verdict::Absent ? vsReplay.verdict : std::max(s.verdict, vsReplay.verdict);
+  s.width = replay.width;
+  s.height = replay.height;
+  s.note += std::string(s.note.empty() ? "" : "; ") + "vs replay: recomputed from the port's own " +
+            (spec.id == StageId::Final ? "indirect" : "indirect_raw") + ", compared texel by texel";
+}
+
+// --statistical: indirect_raw by the mean tests, indirect and final by their image means (§18) and by their
+// replay (addReplayRows).
 StageResult statisticalStage(Validation& v, const ContractStage& spec, const Image& portImage) {
   ValidateReport& rep = v.report;
   const Image& goldenImage = v.golden.at(spec.id);
@@ -509,8 +528,6 @@ StageResult statisticalStage(Validation& v, const ContractStage& spec, const Ima
     std::snprintf(buf, sizeof buf, "image mean %+.2f %% vs %lld golden seeds, p %.3g",
                   100 * t->meanDiff / t->meanGolden, static_cast<long long>(t->n), t->p);
     s.note = buf;
-  } else {
-    s.note = "not compared texel by texel (--statistical; the golden has no seed means)";
   }
   return s;
 }
@@ -524,7 +541,8 @@ bool judgementNotes(Validation& v) {
   if (v.request.statistical)
     notes.push_back(
         "indirect_raw judged by mean tests over the image, materials, depth bands and tiles, indirect "
-        "and final by their image means against the golden seeds' (--statistical, Holm over the family)");
+        "and final by their image means against the golden seeds' (--statistical, Holm over the family) and "
+        "texel by texel against their replay from the port's own indirect_raw (vs replay; exact-mode thresholds)");
   else if (decisions)
     notes.push_back(
         "indirect_raw judged by decisions: its sums (samples = E_ind_novis, decisions = E_ind) must "
@@ -544,10 +562,10 @@ void compareStages(Validation& v, const ThresholdTable& table) {
   if (halfStorage)
     rep.notes.push_back("fp16 storage: each value's difference is reduced by one half ulp before it is judged (§17)");
   std::map<StageId, Image>& replay = v.replay;
-  if (!r.statistical && v.replayParams && v.replayLight) {
+  if (v.replayParams && v.replayLight) {
     v.sources = replaySources(v.port, v.golden, r.golden);
-    replay = replayed(v.port, v.sources, *v.replayLight, *v.replayParams);
-    if (!replay.empty())
+    replay = replayed(v.port, v.sources, *v.replayLight, *v.replayParams, r.statistical);
+    if (!replay.empty() && !r.statistical)
       rep.notes.push_back(
           "indirect_raw, indirect and final also compared with the replay (vs replay): rsmref's stage "
           "computed from the port's own earlier stages; a pixel that differs from the golden but "
@@ -564,12 +582,19 @@ void compareStages(Validation& v, const ThresholdTable& table) {
     const Image& goldenImage = v.golden.at(spec.id);
     const std::string goldenFile = r.golden.empty() ? rep.goldenSource : (fs::path(r.golden) / spec.file()).string();
     requireComparable(it->second, v.port.file(spec.id), goldenImage, goldenFile, spec);
+    auto rp = replay.find(spec.id);
     if (r.statistical && !isRasterStage(spec.id)) {
       rep.stages.push_back(statisticalStage(v, spec, it->second));
+      if (rp == replay.end()) {
+        if (rep.stages.back().verdict == Verdict::Absent)
+          rep.stages.back().note = "not compared (--statistical; no seed means and no replay)";
+        continue;
+      }
+      requireComparable(it->second, v.port.file(spec.id), rp->second, "the replay", spec);
+      addReplayRows(rep.stages.back(), it->second, rp->second, spec, table, halfStorage);
       continue;
     }
     const Judgement judgement = decisions && hasDecisionMetrics(spec) ? Judgement::Decisions : Judgement::Allowance;
-    auto rp = replay.find(spec.id);
     if (rp == replay.end()) {
       rep.stages.push_back(compareStage(it->second, goldenImage, spec, table, judgement, halfStorage));
       // The rasterization stages (§17): a differing pixel on a geometric edge of the golden may show the other
@@ -604,6 +629,21 @@ void writeMaps(const ValidateRequest& r, ValidateReport& rep) {
   }
 }
 
+// The tests of fault_suggest.h compare texels with the golden or the replay. --statistical has neither for
+// indirect_raw (other random numbers) nor for a later stage that fails only by its mean; the rasterization
+// stages and a later stage that differs from its replay are compared texel by texel in both modes.
+bool suggestionsApply(const ValidateReport& rep) {
+  if (!rep.statistical) return true;
+  for (const StageResult& s : rep.stages) {
+    if (s.name != rep.firstFailingStage) continue;
+    const ContractStage* spec = findStage(s.name);
+    if (spec && isRasterStage(spec->id)) return true;
+    for (const MetricResult& m : s.metrics)
+      if (m.against == "replay" && m.verdict == Verdict::Fail) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 ValidateReport validatePort(ValidateRequest r) {
@@ -626,7 +666,7 @@ ValidateReport validatePort(ValidateRequest r) {
     regenerateGolden(v, outputs);
   compareStages(v, table);
   rep.firstFailingStage = assignBlame(rep.stages);
-  if (!r.statistical) {  // the tests of fault_suggest.h compare texels: there are none to compare in that mode
+  if (suggestionsApply(rep)) {
     FaultEvidence e{&rep.stages,
                     rep.firstFailingStage,
                     &v.port.images,

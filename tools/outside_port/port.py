@@ -389,6 +389,8 @@ def blur(images, gb, size, tol, expo):
     d = gb["depth"].astype(f32); nrm = vec3(gb, "N")
     with np.errstate(divide="ignore"):
         rho = (F(1) / (F(tol) * d)).astype(f32)
+    if "blur_tol_metres" in ALT:   # experiment only (issue 37): the depth tolerance in metres, not relative
+        rho = np.full_like(d, F(1) / F(tol))
     ks = np.arange(-r, r + 1)
     gk = np.exp((-(ks.astype(f32) ** 2) / (F(2) * sig * sig)).astype(f32)).astype(f32)
     if "gk_double" in ALT:
