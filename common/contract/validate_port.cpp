@@ -615,17 +615,17 @@ void writeMaps(const ValidateRequest& r, ValidateReport& rep) {
   fs::create_directories(rep.outDir, ec);
   if (ec) throw Error(rep.outDir + ": cannot create the folder (" + ec.message() + ")");
   if (r.noMaps) return;
-  for (const StageResult& s : rep.stages)
+  const std::string& raw = contractStage(StageId::IndirectRaw).name;
+  for (const StageResult& s : rep.stages) {  // in pipeline order, indirect_raw's tile map at its stage
     for (const MetricResult& m : s.metrics)
       if (m.verdict == Verdict::Fail) {
         writeMap(rep.outDir, s, m);
         rep.errorMaps.push_back(mapName(s, m));
       }
-  if (rep.statisticalTest && rep.statisticalTest->rejected > 0) {
-    const std::string& raw = contractStage(StageId::IndirectRaw).name;
-    for (const StageResult& s : rep.stages)
-      if (s.name == raw) writeTileMap(rep.outDir, s, *rep.statisticalTest);
-    rep.errorMaps.push_back("indirect_raw_tiles.png");
+    if (s.name == raw && rep.statisticalTest && rep.statisticalTest->rejected > 0) {
+      writeTileMap(rep.outDir, s, *rep.statisticalTest);
+      rep.errorMaps.push_back("indirect_raw_tiles.png");
+    }
   }
 }
 
