@@ -63,6 +63,18 @@ std::string reportHtml(const nlohmann::json& report, const std::map<std::string,
 void writeReportFiles(const std::string& dir, const CompareResult& result, const Image& test, const Image& ref,
                       const nlohmann::json& report, bool jsonOnly);
 
+// A page with one viewer of its own (validate's stage pages, contract/validate_page.h): the pictures of one
+// width × height image (each made by renderErrorMap or toneMapForDisplay, so magnified alike) side by side with
+// synchronized zoom and pan, and the readout of planes under the cursor (validPlane: the mask's index or −1).
+// introHtml comes above the viewer, afterHtml below it.
+struct ViewerPicture {
+  std::string id, captionHtml;
+  Rgb8Image picture;
+};
+std::string viewerPageHtml(const std::string& title, const std::string& introHtml, int width, int height,
+                           const std::vector<ViewerPicture>& pictures, const std::vector<PixelPlane>& planes,
+                           int validPlane, const std::string& afterHtml);
+
 // One comparison on the summary page.
 struct SummaryEntry {
   std::string name;       // "method=mlb"

@@ -83,6 +83,8 @@ std::string halfPlaneBytes(const std::vector<PixelPlane>& planes) {
 
 // The views' box (CSS pixels): two views and the readout fill the page's 1248-pixel column.
 constexpr int kReportViewBox = 480;
+// viewerPageHtml's: three views and the readout fill the frame beside validate's verdict rows (~930 pixels).
+constexpr int kStageViewBox = 216;
 
 const char* kStyle =
     "body{font-family:sans-serif;background:#181818;color:#ddd;margin:16px;max-width:1248px}"
@@ -582,6 +584,23 @@ std::string reportHtml(const json& j, const std::map<std::string, std::string>& 
   h << "<h3>Test image</h3>\n<pre>" << htmlEscape(dumpJson(j["test"])) << "</pre>\n";
   h << "<h3>Reference image</h3>\n<pre>" << htmlEscape(dumpJson(j["reference"])) << "</pre>\n";
   h << kLoadCheck << "</body></html>\n";
+  return h.str();
+}
+
+std::string viewerPageHtml(const std::string& title, const std::string& introHtml, int width, int height,
+                           const std::vector<ViewerPicture>& pictures, const std::vector<PixelPlane>& planes,
+                           int validPlane, const std::string& afterHtml) {
+  std::vector<ViewSpec> views;
+  std::map<std::string, std::string> images;
+  for (const ViewerPicture& p : pictures) {
+    images["png-" + p.id] = encodePng(p.picture);
+    views.push_back({p.id, p.captionHtml, "png-" + p.id, "", true});
+  }
+  std::ostringstream h;
+  h << pageHead(title) << introHtml;
+  h << viewerHtml(width, height, mapMagnification(width, height), 0, views, images, planes, validPlane, "",
+                  kStageViewBox, 0, false, json(), {}, true);
+  h << afterHtml << kLoadCheck << "</body></html>\n";
   return h.str();
 }
 

@@ -14,6 +14,7 @@
 #include "common/contract/replay.h"
 #include "common/contract/seed_set.h"
 #include "common/contract/stages.h"
+#include "common/contract/validate_page.h"
 #include "common/contract/thresholds.h"
 #include "common/core/channels.h"
 #include "common/core/files.h"
@@ -319,9 +320,11 @@ ThresholdTable requestThresholds(ValidateRequest& r) {
 }
 
 // Every file validate may write, against every file it may read, before anything is read.
-std::vector<std::string> outputFiles(const std::string& outDir) {
+std::vector<std::string> outputFiles(const std::string& outDir, const std::string& reportDir) {
   std::vector<std::string> outputs = {(fs::path(outDir) / "validate.json").string(),
                                       (fs::path(outDir) / "indirect_raw_tiles.png").string()};
+  if (!reportDir.empty())
+    for (const std::string& f : validatePageFiles()) outputs.push_back((fs::path(reportDir) / f).string());
   for (const ContractStage& s : contractStages())
     for (const MetricSpec& m : s.metrics)
       for (const char* suffix : {"", "_replay"})
@@ -652,9 +655,10 @@ ValidateReport validatePort(ValidateRequest r) {
   rep.port = r.port;
   rep.statistical = r.statistical;
   rep.outDir = r.outDir.empty() ? (fs::path(r.port) / "validate").string() : r.outDir;
-  const std::vector<std::string> outputs = outputFiles(rep.outDir);
+  const std::vector<std::string> outputs = outputFiles(rep.outDir, r.reportDir);
   refuseOverwritingInputs("validate", outputs, inputFiles(r));
   requireWritableOutputFolder("validate", rep.outDir);
+  if (!r.reportDir.empty()) requireWritableOutputFolder("validate", r.reportDir);
 
   Validation v{r, rep, readStageSet(r.port, false)};
   if (v.port.images.empty())
@@ -678,6 +682,7 @@ ValidateReport validatePort(ValidateRequest r) {
   }
   writeMaps(r, rep);
   rep.exitCode = exitCodeFor(rep.stages);
+  if (!r.reportDir.empty()) writeValidatePage(r.reportDir, rep, {&v.port.images, &v.golden, &v.replay});
   return rep;
 }
 

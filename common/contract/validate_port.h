@@ -49,6 +49,7 @@ struct ValidateScene {
 struct ValidateRequest {
   std::string port, golden;  // golden "" : regenerated from the scene
   std::string outDir;        // "" : PORT/validate
+  std::string reportDir;     // "" : no page; else --report's folder (contract/validate_page.h)
   std::string thresholdsFile;
   // Threshold flags by key of thresholdKeys() ("warn" → --warn's specs), applied after the thresholds file.
   std::vector<std::pair<std::string, std::vector<std::string>>> thresholdFlags;

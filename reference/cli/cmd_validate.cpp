@@ -18,7 +18,7 @@ namespace rsmref::cli {
 namespace {
 
 struct ValidateArgs {
-  std::string port, golden, outDir, thresholdsFile;
+  std::string port, golden, outDir, thresholdsFile, reportDir;
   SceneOptions scene;
   bool statistical = false, noMaps = false;
   int tileSize = 8;
@@ -32,6 +32,7 @@ ValidateRequest requestFrom(const ValidateArgs& a, const std::shared_ptr<LoadedS
   r.port = a.port;
   r.golden = a.golden;
   r.outDir = a.outDir;
+  r.reportDir = a.reportDir;
   r.thresholdsFile = a.thresholdsFile;
   for (const ThresholdKey& k : thresholdKeys())
     if (auto it = a.thresholds.find(k.name); it != a.thresholds.end()) r.thresholdFlags.push_back(*it);
@@ -83,6 +84,7 @@ void run(const ValidateArgs& a, int& exitCode) {
   }
   print(rep);
   writeValidateReport(rep);
+  if (!a.reportDir.empty()) std::printf("page: %s/index.html\n", a.reportDir.c_str());
   exitCode = rep.exitCode;
 }
 
@@ -122,6 +124,9 @@ void registerValidate(CLI::App& app, int& exitCode) {
                   "(0: paired differences); with --golden the set's indirect_raw_seeds.exr is used")
       ->default_val(8);
   cmd->add_flag("--no-maps", a->noMaps, "Do not write error maps of failing stages");
+  cmd->add_option("--report", a->reportDir,
+                  "Also write an HTML page into this folder (index.html and one page per stage: the port, the golden, "
+                  "the replay and their differences with synchronized zoom, beside the verdict rows)");
   cmd->callback([a, &exitCode]() { run(*a, exitCode); });
 }
 
