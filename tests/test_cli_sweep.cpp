@@ -184,3 +184,43 @@ TEST(CliSweep, RunsWithSeveralLightsAsTheEstimateCommandDoes) {
   EXPECT_NE(log.find("'bulb'"), std::string::npos) << log;
   EXPECT_NE(log.find("--light"), std::string::npos) << log;
 }
+
+// --repeats N (issue 37): each run's estimate is timed N times; sweep.json keeps the N times and their median,
+// sweep.html plots error vs time with a bar from the fastest to the slowest repeat per run and says whether the
+// spread is smaller than the differences. Without repeats the page plots no time (one timing shows no spread).
+TEST(CliSweep, RepeatsGiveTimesWithTheirSpread) {
+  const std::string dir = test::makeTempDir("cli-sweep-repeats");
+  const std::string ref = makeReference(dir);
+  auto sweep = [&](const std::string& out, const std::string& extra) {
+    const auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                                    " --param method=rsm,mlb --estimate-args " + shellQuote(kSize) + extra + " -o " +
+                                    shellQuote(dir + "/" + out));
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return test::readFileBytes(dir + "/" + out + "/sweep.html");
+  };
+  const std::string plain = sweep("once", "");
+  EXPECT_NE(plain.find("No time plot"), std::string::npos);
+  EXPECT_EQ(plain.find("RMSE vs estimate time"), std::string::npos);
+
+  const std::string html = sweep("thrice", " --repeats 3");
+  const nlohmann::json js = nlohmann::json::parse(test::readFileBytes(dir + "/thrice/sweep.json"));
+  ASSERT_EQ(js.at("runs").size(), 2u);
+  for (const auto& run : js.at("runs")) {
+    std::vector<double> t = run.at("secondsRepeats").get<std::vector<double>>();
+    ASSERT_EQ(t.size(), 3u);
+    for (double s : t) EXPECT_GT(s, 0.0);
+    std::sort(t.begin(), t.end());
+    EXPECT_EQ(run.at("secondsMedian").get<double>(), t[1]);
+  }
+  EXPECT_NE(html.find("RMSE vs estimate time"), std::string::npos);
+  size_t bars = 0;
+  for (size_t at = 0; (at = html.find("class=\"errorbar\"", at)) != std::string::npos; ++at) ++bars;
+  EXPECT_EQ(bars, 2u);
+  EXPECT_NE(html.find("The largest spread of one run's 3 repeats"), std::string::npos);
+  for (const auto& e : fs::directory_iterator(dir + "/thrice/runs"))  // the repeats' scratch files are gone
+    EXPECT_EQ(e.path().string().find(".repeat."), std::string::npos) << e.path();
+  EXPECT_NE(test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                             " --param method=rsm --repeats 0 -o " + shellQuote(dir + "/zero"))
+                .exitCode,
+            0);
+}

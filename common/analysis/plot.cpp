@@ -69,6 +69,10 @@ std::string svgPlot(const PlotSpec& spec) {
       if (!usable(s.x[i], s.y[i])) continue;
       x0 = std::min(x0, tx(s.x[i]));
       x1 = std::max(x1, tx(s.x[i]));
+      if (i < s.xLo.size() && i < s.xHi.size() && usable(s.xLo[i], s.y[i]) && usable(s.xHi[i], s.y[i])) {
+        x0 = std::min(x0, tx(s.xLo[i]));  // the error bars inside the frame
+        x1 = std::max(x1, tx(s.xHi[i]));
+      }
       y0 = std::min(y0, ty(s.y[i]));
       y1 = std::max(y1, ty(s.y[i]));
     }
@@ -148,6 +152,11 @@ std::string svgPlot(const PlotSpec& spec) {
       for (size_t i : idx) o << px(tx(s.x[i])) << "," << py(ty(s.y[i])) << " ";
       o << "\"/>\n";
     }
+    for (size_t i : idx)
+      if (i < s.xLo.size() && i < s.xHi.size() && usable(s.xLo[i], s.y[i]) && usable(s.xHi[i], s.y[i]))
+        o << "<line class=\"errorbar\" x1=\"" << px(tx(s.xLo[i])) << "\" x2=\"" << px(tx(s.xHi[i])) << "\" y1=\""
+          << py(ty(s.y[i])) << "\" y2=\"" << py(ty(s.y[i])) << "\" stroke=\"" << colour
+          << "\" stroke-width=\"1.5\"/>\n";
     for (size_t i : idx) {
       o << "<circle cx=\"" << px(tx(s.x[i])) << "\" cy=\"" << py(ty(s.y[i])) << "\" r=\"3.5\" fill=\"" << colour
         << "\">";

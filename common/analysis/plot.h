@@ -11,6 +11,7 @@ struct PlotSeries {
   std::string label;
   std::vector<double> x, y;
   std::vector<std::string> pointLabels;  // optional, one per point (drawn as <title> tooltips)
+  std::vector<double> xLo, xHi;          // optional, one per point: a horizontal error bar from xLo to xHi
 };
 
 struct PlotSpec {

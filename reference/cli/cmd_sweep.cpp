@@ -70,6 +70,7 @@ struct SweepArgs {
   std::string scene, reference, outDir, estimateArgs;
   std::vector<std::string> params;
   std::string flip = "auto", mapRange = "p99";
+  int repeats = 1;  // estimates per grid point, for the spread of its time (the first one is compared)
   analysis::CompareOptions options;
 };
 
@@ -174,6 +175,7 @@ struct RunResult {
   std::vector<std::string> values;  // one per param
   std::string file, command;
   double secondsSampling = NAN, secondsPost = NAN, secondsWall = NAN;
+  std::vector<double> secondsRepeats;  // sampling + post-processing of each of --repeats estimates (the first's too)
   double rmse = NAN, mae = NAN, relMse = NAN, psnr = NAN, ssim = NAN, flipMean = NAN, flipMedian = NAN;
   double leak = NAN, overOcclusion = NAN, recovery = NAN, rmseSampling = NAN, rmseVisibility = NAN;
   std::vector<std::string> warnings;  // the comparison's (differences between the run and the reference, ...)
@@ -343,10 +345,21 @@ void recordMetrics(const analysis::CompareResult& c, const Image& test, RunResul
   }
 }
 
-// Sampling + post-processing time from the run's header, else its wall time.
+// Sampling + post-processing time of one estimate from its header, else its wall time.
+double estimateSeconds(double sampling, double post, double wall) {
+  return std::isfinite(sampling) ? (sampling + (std::isfinite(post) ? post : 0)) : wall;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? NAN : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The run's time: the median over its repeats (--repeats), else its one estimate's.
 double timeOf(const RunResult& r) {
-  return std::isfinite(r.secondsSampling) ? (r.secondsSampling + (std::isfinite(r.secondsPost) ? r.secondsPost : 0))
-                                          : r.secondsWall;
+  return r.secondsRepeats.size() > 1 ? median(r.secondsRepeats)
+                                     : estimateSeconds(r.secondsSampling, r.secondsPost, r.secondsWall);
 }
 
 // What the sweep keeps of its runs: the rows, and for the summary page each run's entry (the first
@@ -377,6 +390,29 @@ void writeRunReport(const SweepArgs& a, const fs::path& runs, const std::string&
   out.entries.push_back(std::move(e));
 }
 
+// --repeats: the point's estimate run again (repeats − 1 times, into a scratch file that is removed), for the
+// spread of its time; the output is the same bits, so only the first is compared.
+void timeRepeats(const SweepArgs& a, const GridPoint& point, RunResult& r) {
+  r.secondsRepeats = {estimateSeconds(r.secondsSampling, r.secondsPost, r.secondsWall)};
+  if (a.repeats < 2) return;
+  const std::string scratch = r.file + ".repeat.exr", log = r.file + ".repeat.log";
+  std::vector<std::string> args = point.args;
+  args.back() = scratch;  // -o FILE is the last pair
+  for (int k = 1; k < a.repeats; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (runEstimateInProcess(args, log) != 0)
+      throw Error("estimate failed for " + point.label + " (repeat " + std::to_string(k + 1) + "; its output: " + log +
+                  ")");
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const Image again = readExr(scratch);
+    r.secondsRepeats.push_back(
+        estimateSeconds(headerNumber(again, "secondsSampling"), headerNumber(again, "secondsPostProcess"), wall));
+  }
+  std::error_code ec;
+  fs::remove(scratch, ec);
+  fs::remove(log, ec);
+}
+
 // Grid point `index`: the estimate, in process, then its comparison with the reference and its report.
 void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& runs, const Image& ref, int& exitCode,
               SweepRuns& out) {
@@ -404,6 +440,7 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
     throw;
   }
   recordMetrics(c, test, r);
+  timeRepeats(a, point, r);
   const std::string unit = c.set.names.empty() ? "" : analysis::unitOfChannel(c.set.names[0]);
   std::fprintf(stderr, "sweep %zu/%zu: %s: %.2f s wall, %.1f ms sampling + post-processing; RMSE %.4g%s%s\n", index + 1,
                g.total, point.label.c_str(), r.secondsWall, 1e3 * timeOf(r), r.rmse, unit.empty() ? "" : " ",
@@ -465,6 +502,8 @@ void writeTables(const SweepArgs& a, const Grid& g, const std::vector<RunResult>
     const auto& r = results[i];
     csv << i;
     nlohmann::json jr = {{"run", i}, {"file", r.file}, {"command", r.command}, {"warnings", r.warnings}};
+    jr["secondsRepeats"] = r.secondsRepeats;  // sampling + post-processing of each estimate (--repeats)
+    jr["secondsMedian"] = timeOf(r);
     for (size_t k = 0; k < g.params.size(); ++k) {
       csv << "," << r.values[k];
       jr["params"][g.params[k].name] = r.values[k];
@@ -494,7 +533,28 @@ struct Metric {
   double RunResult::*field;
 };
 
+// Error vs time only with --repeats ≥ 2: each point the median of its repeats with a bar from the fastest to the
+// slowest; a single timing per run shows no spread, and on a shared machine that spread is often larger than the
+// differences between runs (issue 37: 37–58 ms of noise), so without repeats the page says so instead of plotting.
 std::string errorVsTimePlot(const SweepArgs& a, const Grid& g, const std::vector<RunResult>& results) {
+  if (a.repeats < 2)
+    return "<h2>Error vs time</h2>\n<p id=\"time-plot-note\">No time plot: one timing per run shows no spread "
+           "(run the sweep with <code>--repeats 3</code> or more: each point is then the median of its repeats with "
+           "a bar from the fastest to the slowest).</p>\n";
+  double spread = 0, medianLo = INFINITY, medianHi = -INFINITY;
+  for (const auto& r : results) {
+    const auto [lo, hi] = std::minmax_element(r.secondsRepeats.begin(), r.secondsRepeats.end());
+    spread = std::max(spread, *hi - *lo);
+    medianLo = std::min(medianLo, timeOf(r));
+    medianHi = std::max(medianHi, timeOf(r));
+  }
+  char verdict[320];
+  std::snprintf(verdict, sizeof verdict,
+                "The largest spread of one run's %d repeats is %.1f ms; the medians span %.1f ms: %s", a.repeats,
+                1e3 * spread, 1e3 * (medianHi - medianLo),
+                spread < medianHi - medianLo ? "the differences between runs are larger than the timing noise."
+                                             : "the differences between runs are within the timing noise; do not "
+                                               "rank the runs by time.");
   analysis::PlotSpec spec;
   spec.title = "RMSE vs estimate time";
   spec.xLabel = "sampling + post-processing time, s";
@@ -502,13 +562,17 @@ std::string errorVsTimePlot(const SweepArgs& a, const Grid& g, const std::vector
   spec.lines = false;
   analysis::PlotSeries s;
   s.label = "one point per run";
+  s.label = "median of the repeats, bar: fastest to slowest";
   for (const auto& r : results) {
     s.x.push_back(timeOf(r));
+    s.xLo.push_back(*std::min_element(r.secondsRepeats.begin(), r.secondsRepeats.end()));
+    s.xHi.push_back(*std::max_element(r.secondsRepeats.begin(), r.secondsRepeats.end()));
     s.y.push_back(r.rmse);
     s.pointLabels.push_back(labelOf(g, r, -1));
   }
   spec.series.push_back(s);
-  return "<h2>Error vs time</h2>\n" + analysis::svgPlot(spec);
+  return "<h2>Error vs time</h2>\n<p id=\"time-plot-note\">" + std::string(verdict) + "</p>\n" +
+         analysis::svgPlot(spec);
 }
 
 // Metric m vs parameter k, one series per combination of the other parameters.
@@ -627,6 +691,11 @@ void registerSweep(CLI::App& app, int& exitCode) {
                   "blur-size, seed, shadow-kernel); repeat for a grid")
       ->required();
   cmd->add_option("-o,--output", a->outDir, "output folder (runs/ holds each run's EXR and log)")->required();
+  cmd->add_option("--repeats", a->repeats,
+                  "estimates per grid point, for the spread of its time: sweep.html plots error vs time (each point "
+                  "the median, a bar from the fastest to the slowest) only with 2 or more")
+      ->check(CLI::Range(1, 100))
+      ->default_val(1);
   cmd->add_option("--estimate-args", a->estimateArgs,
                   "further `rsmref estimate` arguments for every run, as one string split as a shell splits "
                   "words (e.g. \"--resolution 256x256 --setup 'my scenes/s.json'\")");
