@@ -17,5 +17,7 @@ rsmref_stage_library(rsmref_scene scene rsmref_core TinyGLTF::TinyGLTF)
 rsmref_stage_library(rsmref_raster raster rsmref_scene)
 rsmref_stage_library(rsmref_estimate estimate rsmref_raster)
 rsmref_stage_library(rsmref_analysis analysis rsmref_core)
-# The port contract (stages, parameter schema, manifests, checksums, validatePort) over the estimator and analysis.
+# The port contract over the estimator and analysis: stages and their file layouts (buffers_io, golden), the
+# parameter schema, manifests, checksums, the validate specs and judgement (validate), the statistical test
+# (statistical), validatePort. Nothing below it includes it.
 rsmref_stage_library(rsmref_contract contract rsmref_estimate rsmref_analysis)

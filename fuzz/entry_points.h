@@ -14,9 +14,9 @@
 
 #include "common/analysis/compare.h"
 #include "common/analysis/report.h"
-#include "common/analysis/validate.h"
 #include "common/contract/stages.h"
 #include "common/contract/thresholds.h"
+#include "common/contract/validate.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/resources.h"

@@ -4,7 +4,7 @@ include(GoogleTest)
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 set(stage_core rsmref_core)
 set(stage_scene rsmref_scene)
-set(stage_raster rsmref_raster)
+set(stage_raster rsmref_contract)  # the buffers' file layouts (contract/buffers_io) are tested with them
 set(stage_gather rsmref_gather)
 set(stage_estimate rsmref_contract rsmref_gather)
 set(stage_analysis rsmref_contract)

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "common/analysis/validate.h"
+#include "common/contract/validate.h"
 #include "common/core/error.h"
 #include "tests/support.h"
 

@@ -1,4 +1,4 @@
-// The statistics of `rsmref validate --statistical` (common/analysis/statistical.h) against closed forms and
+// The statistics of `rsmref validate --statistical` (common/contract/statistical.h) against closed forms and
 // tables: normal and t quantiles, the power of a two-sided z test, Holm on known p-values; then the family of
 // mean tests on synthetic noise images whose per-pixel σ is known: its false-alarm rate stays at or below α, and
 // a bias of the size the detectable-bias statement names is found at least as often as the stated power.
@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "common/analysis/statistical.h"
+#include "common/contract/statistical.h"
 #include "common/core/error.h"
 
 namespace rsmref::analysis {

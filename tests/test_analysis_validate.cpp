@@ -7,10 +7,10 @@
 #include <gtest/gtest.h>
 
 #include "common/analysis/compare.h"
-#include "common/analysis/statistical.h"
-#include "common/analysis/validate.h"
 #include "common/contract/stages.h"
+#include "common/contract/statistical.h"
 #include "common/contract/thresholds.h"
+#include "common/contract/validate.h"
 #include "common/core/image.h"
 
 namespace rsmref::analysis {

@@ -11,10 +11,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "common/contract/golden.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
-#include "common/estimate/golden.h"
 #include "common/estimate/post_process.h"
 #include "tests/support.h"
 

@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "common/analysis/statistical.h"
+#include "common/contract/statistical.h"
 #include "common/core/image.h"
 #include "tests/support.h"
 

@@ -10,11 +10,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "common/core/channels.h"
-#include "common/core/image.h"
+#include "common/contract/golden.h"
 #include "common/contract/golden_set.h"
 #include "common/contract/manifest.h"
-#include "common/estimate/golden.h"
+#include "common/core/channels.h"
+#include "common/core/image.h"
 #include "common/estimate/micro_linear_buffer.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"

@@ -9,11 +9,11 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/trigonometric.hpp>
 
+#include "common/contract/buffers_io.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/parallel.h"
-#include "common/raster/buffers_io.h"
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"

@@ -1,4 +1,4 @@
-#include "common/raster/buffers_io.h"
+#include "common/contract/buffers_io.h"
 
 #include <cmath>
 

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "common/analysis/validate.h"
 #include "common/contract/params.h"
 #include "common/contract/replay.h"
 #include "common/contract/stages.h"
+#include "common/contract/validate.h"
 #include "common/core/image.h"
 
 namespace rsmref {

@@ -1,13 +1,13 @@
-#include "common/estimate/golden.h"
+#include "common/contract/golden.h"
 
 #include <algorithm>
 
 #include <glm/vec4.hpp>
 
+#include "common/contract/buffers_io.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/parallel.h"
-#include "common/raster/buffers_io.h"
 #include "common/raster/direct.h"
 
 namespace rsmref {

@@ -1,4 +1,4 @@
-#include "common/estimate/golden_seeds.h"
+#include "common/contract/golden_seeds.h"
 
 #include "common/core/channels.h"
 #include "common/estimate/estimator.h"

@@ -1,7 +1,7 @@
 #pragma once
 // Several seeds of rsmref's own indirect_raw (`rsmref golden --seeds K`, docs/port-contract.md §18): the golden
 // side's estimate of the estimator's per-pixel noise, which the statistical tests of `rsmref validate
-// --statistical` need (common/analysis/statistical.h reduces the images to a per-pixel mean and variance; the
+// --statistical` need (common/contract/statistical.h reduces the images to a per-pixel mean and variance; the
 // golden set stores only that reduction, as indirect_raw_seeds.exr).
 #include <array>
 #include <cstdint>
@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/contract/golden.h"
 #include "common/core/image.h"
-#include "common/estimate/golden.h"
 
 namespace rsmref {
 

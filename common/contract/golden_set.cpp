@@ -2,14 +2,14 @@
 
 #include <filesystem>
 
+#include "common/contract/buffers_io.h"
+#include "common/contract/golden.h"
 #include "common/contract/manifest.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/files.h"
 #include "common/core/json_text.h"
 #include "common/core/version.h"
-#include "common/estimate/golden.h"
-#include "common/raster/buffers_io.h"
 
 namespace rsmref {
 

@@ -3,7 +3,7 @@
 // parameter set, as the named-channel images a GPU port dumps for `rsmref validate`:
 //   rsm.exr           the RSM (thesis Fig. 4.2), rsmToImage's layout
 //   gbuffer.exr       the G-buffer (thesis Fig. 4.3), gbufferToImage's layout
-//   indirect_raw.exr, indirect.exr, final.exr   the estimator stages (estimate/golden.h)
+//   indirect_raw.exr, indirect.exr, final.exr   the estimator stages (common/contract/golden.h)
 //   manifest.json     scene hash, setup, every parameter, versions, per-file pixel checksums (contract/manifest.h)
 // Every image carries rsmref:params (the parameter JSON) and rsmref:command = "golden" in its header.
 // The pipeline is the library's: renderRsm → renderGBuffer → Estimator::estimate → postProcess →

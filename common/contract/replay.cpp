@@ -1,7 +1,7 @@
 #include "common/contract/replay.h"
 
-#include "common/estimate/golden.h"
-#include "common/raster/buffers_io.h"
+#include "common/contract/buffers_io.h"
+#include "common/contract/golden.h"
 
 namespace rsmref {
 

@@ -2,8 +2,8 @@
 
 #include "common/contract/golden_set.h"
 
+#include "common/contract/golden_seeds.h"
 #include "common/core/channels.h"
-#include "common/estimate/golden_seeds.h"
 
 namespace rsmref {
 

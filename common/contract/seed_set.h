@@ -8,9 +8,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/analysis/statistical.h"
 #include "common/contract/params.h"
 #include "common/contract/stages.h"
+#include "common/contract/statistical.h"
 #include "common/scene/scene.h"
 
 namespace rsmref {

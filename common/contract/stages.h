@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "common/analysis/validate.h"
+#include "common/contract/validate.h"
 
 namespace rsmref {
 

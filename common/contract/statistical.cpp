@@ -1,4 +1,4 @@
-#include "common/analysis/statistical.h"
+#include "common/contract/statistical.h"
 
 #include <algorithm>
 #include <cmath>

@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/analysis/validate.h"
+#include "common/contract/validate.h"
 #include "common/core/image.h"
 
 namespace rsmref::analysis {

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/analysis/validate.h"
+#include "common/contract/validate.h"
 
 namespace rsmref {
 

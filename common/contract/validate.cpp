@@ -1,4 +1,4 @@
-#include "common/analysis/validate.h"
+#include "common/contract/validate.h"
 
 #include <algorithm>
 #include <cmath>

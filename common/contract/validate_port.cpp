@@ -9,6 +9,7 @@
 
 #include "common/analysis/compare.h"
 #include "common/analysis/error_maps.h"
+#include "common/contract/golden_seeds.h"
 #include "common/contract/golden_set.h"
 #include "common/contract/manifest.h"
 #include "common/contract/replay.h"
@@ -19,7 +20,6 @@
 #include "common/core/files.h"
 #include "common/core/json_text.h"
 #include "common/core/version.h"
-#include "common/estimate/golden_seeds.h"
 
 namespace rsmref {
 

@@ -14,10 +14,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/analysis/statistical.h"
-#include "common/analysis/validate.h"
 #include "common/contract/fault_suggest.h"
 #include "common/contract/params.h"
+#include "common/contract/statistical.h"
+#include "common/contract/validate.h"
 #include "common/core/error.h"
 #include "common/scene/scene.h"
 

@@ -8,12 +8,12 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "common/contract/buffers_io.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/estimate/micro_linear_buffer.h"
 #include "common/estimate/post_process.h"
-#include "common/raster/buffers_io.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_geometry.h"
 #include "common/raster/rsm_render.h"

@@ -13,8 +13,8 @@
 #include <memory>
 #include <string>
 
+#include "common/contract/golden.h"
 #include "common/contract/golden_set.h"
-#include "common/estimate/golden.h"
 #include "common/scene/scene.h"
 
 namespace rsmref::gl {

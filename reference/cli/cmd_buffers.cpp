@@ -1,5 +1,5 @@
 // rsmref buffers [SCENE] -o DIR: the thesis's first two passes and the direct light (Figs. 4.2, 4.3) as
-// multi-channel OpenEXR files: DIR/rsm.exr, DIR/gbuffer.exr, DIR/direct.exr (layouts: common/raster/buffers_io.h,
+// multi-channel OpenEXR files: DIR/rsm.exr, DIR/gbuffer.exr, DIR/direct.exr (layouts: common/contract/buffers_io.h,
 // docs/conventions.md). Several lights, or a point light: one RSM file per light and cube face (rsmFileName),
 // direct.exr summed over the lights, gbuffer.exr's shadow density the first light's; --per-light-layers adds each
 // light's E_dir, L_dir and shadow density (docs/port-contract.md, "Lights").
@@ -11,18 +11,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/contract/buffers_io.h"
 #include "common/core/channels.h"
-#include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
-#include "common/scene/scene_json.h"
+#include "common/core/json_text.h"
 #include "common/estimate/post_process.h"
-#include "common/raster/buffers_io.h"
 #include "common/raster/cube_faces.h"
 #include "common/raster/direct.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_rsms.h"
 #include "common/raster/rsm_render.h"
+#include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/light_layers.h"
 #include "reference/cli/options.h"

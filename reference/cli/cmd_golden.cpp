@@ -7,15 +7,15 @@
 #include <filesystem>
 #include <string>
 
-#include "common/analysis/statistical.h"
-#include "common/core/error.h"
-#include "common/core/json_text.h"
 #include "common/contract/golden_set.h"
 #include "common/contract/manifest.h"
 #include "common/contract/seed_set.h"
-#include "reference/cli/kernel_options.h"
+#include "common/contract/statistical.h"
+#include "common/core/error.h"
+#include "common/core/json_text.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/estimator_options.h"
+#include "reference/cli/kernel_options.h"
 #include "reference/cli/options.h"
 #include "reference/cli/raster_options.h"
 

@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <memory>
 
-#include "common/analysis/statistical.h"
-#include "common/analysis/validate.h"
+#include "common/contract/statistical.h"
 #include "common/contract/thresholds.h"
+#include "common/contract/validate.h"
 #include "common/contract/validate_port.h"
 #include "common/core/error.h"
 #include "reference/cli/commands.h"
