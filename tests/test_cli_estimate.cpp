@@ -84,7 +84,7 @@ TEST(CliEstimate, BlurSwitchesAndOutputNamesAreTheSameInEstimateAndGolden) {
   EXPECT_TRUE(samePixels(off, no));
   EXPECT_TRUE(samePlane(off, "E_ind.R", off, "E_ind_raw.R"));   // not blurred: E_ind is the raw estimate
   EXPECT_FALSE(samePlane(blurred, "E_ind.R", off, "E_ind.R"));  // and the default blurs
-  EXPECT_EQ(nlohmann::json::parse(no.strings.at(channels::kAttrParams)).at("blur"), "off");
+  EXPECT_EQ(nlohmann::json::parse(no.strings.at(channels::kAttrParams)).at("blur"), false);
 
   const std::string golden = test::rsmrefBinary() + " golden" + kSmall;
   for (const std::string& args :
@@ -154,7 +154,9 @@ TEST(CliEstimate, BlurWeightsMustBeFiniteAndNonNegative) {
     for (const std::string v : {"-1", "inf", "nan", "1e400"}) {
       const auto r = test::runCommand(estimate(flag + " " + v + " -o " + dir + "/e.exr"));
       EXPECT_NE(r.exitCode, 0) << flag << " " << v;
-      EXPECT_NE(r.err.find("must be a finite number >= 0"), std::string::npos) << flag << " " << v << ": " << r.err;
+      // The schema's range: τ_d > 0 (the blur divides by it), e >= 0; 1e400 is refused before, as no float.
+      const std::string range = v == "1e400" ? "" : flag == "--blur-depth-tolerance" ? " > 0" : " >= 0";
+      EXPECT_NE(r.err.find("must be a finite number" + range), std::string::npos) << flag << " " << v << ": " << r.err;
       EXPECT_FALSE(std::filesystem::exists(dir + "/e.exr")) << flag << " " << v;
     }
 }
@@ -166,8 +168,8 @@ TEST(CliEstimate, BlurSizeHasOneLimitForEstimateAndGoldenParameters) {
   for (int size : {-1, 0, 2, 128, 131, 255}) EXPECT_EQ(blurSizeProblem(size), "must be odd and in [1, 129]") << size;
   const std::string dir = test::makeTempDir("cliest");
   const auto over = test::runCommand(estimate("--blur-size 131 -o " + dir + "/e.exr"));
-  EXPECT_EQ(over.exitCode, 1) << over.err;
-  EXPECT_NE(over.err.find("--blur-size must be odd and in [1, 129]"), std::string::npos) << over.err;
+  EXPECT_EQ(over.exitCode, 105) << over.err;  // refused by the flag's range check (CLI11's ValidationError)
+  EXPECT_NE(over.err.find("--blur-size: must be odd and in [1, 129]"), std::string::npos) << over.err;
   EXPECT_FALSE(std::filesystem::exists(dir + "/e.exr"));
   const auto largest = test::runCommand(estimate("--blur-size 129 -o " + dir + "/e.exr"));
   EXPECT_EQ(largest.exitCode, 0) << largest.err;

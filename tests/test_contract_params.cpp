@@ -2,6 +2,8 @@
 // kLightTypeNames): every value of every table round-trips through the JSON form, an unknown spelling is refused
 // naming the file and the key, and the schema's defaults are GoldenParams'.
 #include <algorithm>
+#include <cmath>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -129,7 +131,7 @@ TEST(ContractParams, EveryParameterRoundTripsWithItsValue) {
 
 TEST(ContractParams, RefusalsNameTheFileAndTheKey) {
   auto err = [](const json& j) { return test::errorOf([&] { goldenParamsFromJson(j, "p.json"); }); };
-  EXPECT_EQ(err(json{{"rsmSize", 0}}), "p.json: parameter 'rsmSize' must be in [1, 8192]");
+  EXPECT_EQ(err(json{{"rsmSize", 0}}), "p.json: parameter 'rsmSize' must be in [1, 16384]");
   EXPECT_EQ(err(json{{"blurSize", 4}}), "p.json: parameter 'blurSize' must be odd and in [1, 129]");
   EXPECT_EQ(err(json{{"seed", -1}}), "p.json: parameter 'seed' must be an integer in [0, 2^32)");
   EXPECT_EQ(err(json{{"paths", "15"}}), "p.json: parameter 'paths' must be a number");
@@ -147,6 +149,62 @@ TEST(ContractParams, CompletionListsTheDefaultedKeys) {
   EXPECT_FALSE(full.contains("shadowBias"));  // the scene's default, resolved by the pipeline only
   EXPECT_EQ(defaulted.size(), 22u);
   EXPECT_EQ(std::count(defaulted.begin(), defaulted.end(), "rsmSize"), 0);
+}
+
+// The schema names each parameter of GoldenParams once, in the JSON's order, with GoldenParams{}'s value as its
+// default, and every command-line flag once.
+TEST(ContractParams, TheSchemaDeclaresEveryParameterOnce) {
+  const json defaults = goldenParamsToJson(GoldenParams{});
+  ASSERT_EQ(pipelineParams().size(), defaults.size());
+  std::set<std::string> flags;
+  for (const ParamSpec& spec : pipelineParams()) {
+    ASSERT_TRUE(defaults.contains(spec.name)) << spec.name;
+    EXPECT_EQ(spec.defaultValue, defaults.at(spec.name)) << spec.name;
+    EXPECT_EQ(spec.problem(spec.defaultValue), "") << spec.name;  // every default is in its own range
+    EXPECT_FALSE(spec.doc.empty()) << spec.name;
+    if (!spec.flag.empty()) {
+      EXPECT_TRUE(flags.insert(spec.flag).second) << spec.flag;
+    }
+    EXPECT_EQ(findParam(spec.name), &spec);
+  }
+  EXPECT_EQ(findParam("weights"), nullptr);  // the flag's spelling is not a parameter name
+  EXPECT_EQ(findParam("rsmWeights")->flag, "weights");
+  EXPECT_EQ(findParam("precision")->choices, (std::vector<std::string>{"fp32", "fp16"}));
+}
+
+// Just outside each bounded range: refused by the JSON reader and by checkGoldenParams, in the parameter's name
+// and with the schema's range; the bound itself (a closed end) is accepted.
+TEST(ContractParams, OutOfRangeValuesAreRefusedByTheParametersName) {
+  int bounded = 0;
+  for (const ParamSpec& spec : pipelineParams()) {
+    if (spec.type != ParamType::Integer && spec.type != ParamType::Real) continue;
+    std::vector<double> outside;
+    if (std::isfinite(spec.lo)) outside.push_back(spec.loOpen ? spec.lo : spec.lo - 1);
+    if (std::isfinite(spec.hi)) outside.push_back(spec.hi + (spec.odd ? 2 : 1));
+    if (spec.odd) outside.push_back(spec.lo + 1);
+    for (double v : outside) {
+      ++bounded;
+      const json value = spec.type == ParamType::Integer ? json(static_cast<long long>(v)) : json(v);
+      const json j = {{spec.name, value}};
+      EXPECT_EQ(test::errorOf([&] { goldenParamsFromJson(j, "p.json"); }),
+                "p.json: parameter '" + spec.name + "' must be " + spec.rangeText())
+          << v;
+      EXPECT_EQ(test::errorOf([&] { checkParam(spec.name, value); }), spec.name + " must be " + spec.rangeText());
+    }
+    if (std::isfinite(spec.hi)) {
+      const json top = spec.type == ParamType::Integer ? json(static_cast<long long>(spec.hi)) : json(spec.hi);
+      EXPECT_NO_THROW(goldenParamsFromJson(json{{spec.name, top}}, "p.json")) << spec.name;
+    }
+  }
+  EXPECT_GE(bounded, 20);
+  EXPECT_EQ(findParam("rmax")->rangeText(), "in (0, 4]");
+  EXPECT_EQ(findParam("blurSize")->rangeText(), "odd and in [1, 129]");
+  EXPECT_EQ(findParam("method")->rangeText(), "one of rsm|radial|mlb");
+  EXPECT_EQ(findParam("blurDepthTolerance")->rangeText(), "a finite number > 0");
+  GoldenParams p;
+  p.estimate.paths = 0;
+  EXPECT_EQ(test::errorOf([&] { checkGoldenParams(p); }), "paths must be in [1, 4096]");
+  EXPECT_NO_THROW(checkGoldenParams(GoldenParams{}));
 }
 
 }  // namespace

@@ -1,11 +1,15 @@
 #include "common/contract/params.h"
 
 #include <cmath>
+#include <limits>
 #include <set>
+#include <sstream>
 
 #include "common/core/error.h"
 #include "common/core/json_reader.h"
 #include "common/core/json_text.h"
+#include "common/raster/rasterizer.h"
+#include "common/raster/shadow_density.h"
 #include "common/scene/scene_json.h"
 
 namespace rsmref {
@@ -69,7 +73,176 @@ void readField(const JsonReader& r, const json& v, const std::string& key, T& fi
   field = r.enumeration(v, key, names);
 }
 
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// What the schema adds to forEachParam's key and field: the flag, the range and the doc. One row per parameter,
+// in forEachParam's order (pipelineParams() refuses a table that does not match it).
+struct ParamRow {
+  const char* name;
+  const char* flag;
+  double lo, hi;
+  bool loOpen;
+  bool odd;
+  const char* doc;
+};
+const ParamRow kRows[] = {
+    {"rsmSize", "rsm-size", 1, kMaxRasterSize, false, false,
+     "RSM width = height, texels (the number of pixel lights is its square)"},
+    {"precision", "precision", 0, 0, false, false,
+     "fp32, or fp16 (every buffer channel quantized to half, the thesis's RGBA16F)"},
+    {"shadowKernel", "shadow-kernel", 1, kMaxShadowKernel, false, false,
+     "Algorithm 4 kernel size k (k × k RSM depth samples)"},
+    {"shadowBias", "shadow-bias", -kInf, kInf, false, false,
+     "Algorithm 4 z-bias, scene units: RSM depths count this much farther (< 0: 2% of the scene's bounding-box "
+     "diagonal)"},
+    {"method", "method", 0, 0, false, false,
+     "rsm (Dachsbacher & Stamminger), radial (Algorithm 1) or mlb (radial + micro linear buffer)"},
+    {"kernel", "kernel", 0, 0, false, false,
+     "VPL kernel (common/core/vpl_kernel.h): physical (Lambertian emitter with the disc term) or thesis (Eq. 3.2 "
+     "as printed)"},
+    {"kernelDiscTerm", "no-disc-term", 0, 0, false, false,
+     "physical kernel: the +A_p/pi term (the flag --no-disc-term drops it: a pure point-light sum)"},
+    {"kernelMinDistance", "thesis-min-distance", 0, kInf, false, false,
+     "thesis kernel: clamp the distance below at this (scene units; 0 = no clamp)"},
+    {"paths", "paths", 1, kMaxPaths, false, false, "Sampling paths P (thesis 4.4: 15)"},
+    {"samplesPerPath", "samples-per-path", 1, kMaxSamplesPerPath, false, false, "Samples per path S (thesis 4.4: 10)"},
+    {"slots", "slots", 1, kMaxSlots, false, false, "Micro linear buffer slots M (thesis 4.4: 5)"},
+    {"mlbVariant", "mlb-variant", 0, 0, false, false,
+     "basic (Algorithm 2), improved (Algorithm 3) or branchless (Algorithms 5+6; identical to improved)"},
+    {"angleJitter", "", -kInf, kInf, false, false,
+     "per-path angle jitter a, in units of the sector 2π/P (common/estimate/radial_pattern.h)"},
+    {"scaleJitter", "", -kInf, kInf, false, false, "per-path radius jitter (common/estimate/radial_pattern.h)"},
+    {"rsmSamples", "rsm-samples", 1, kMaxRsmSamples, false, false, "--method rsm: samples N (the paper's 400)"},
+    {"rsmWeights", "weights", 0, 0, false, false,
+     "--method rsm: paper (ξ1², normalised to the disc area) or unbiased (inverse pattern density)"},
+    {"rmax", "rmax", 0, kMaxRmax, true, false,
+     "Sampling radius r_max as a fraction of the RSM width (0.25 = 128 texels of 512; ≥ 1.42 covers the whole "
+     "RSM). Light from beyond it is lost: on the bundled Cornell box (128², RSM 128²) 0.25 gathers 37 % of the "
+     "reference's indirect energy, 60 points of the 63 missing being this truncation; 1.42 gathers 104 %. `rsmref "
+     "reference --window-of` and `compare --window` measure it (docs/compare.md)"},
+    {"seed", "seed", 0, 4294967295.0, false, false, "Seed of the per-pixel hash (docs/port-contract.md §1)"},
+    {"indirectScale", "indirect-scale", 0, 1, true, false,
+     "Indirect buffer size per axis relative to the G-buffer (thesis: 256² for 512²)"},
+    {"blur", "blur", 0, 0, false, false, "Edge-aware blur (thesis 4.5): on or off"},
+    {"blurSize", "blur-size", 1, kMaxBlurSize, false, true, "Blur taps per axis (thesis 4.5: 17)"},
+    {"blurDepthTolerance", "blur-depth-tolerance", 0, kInf, true, false,
+     "Blur depth tolerance τ_d, a fraction of the centre's depth"},
+    {"blurNormalExponent", "blur-normal-exponent", 0, kInf, false, false, "Blur normal weight exponent e"},
+    {"blurSeparable", "", 0, 0, false, false, "the blur as two 1-D passes (true) or one 2-D pass"},
+};
+
+template <class T>
+ParamType typeOf() {
+  if constexpr (std::is_same_v<T, bool>) return ParamType::Boolean;
+  if constexpr (std::is_same_v<T, int>) return ParamType::Integer;
+  if constexpr (std::is_same_v<T, uint32_t>) return ParamType::Seed;
+  return ParamType::Real;
+}
+
+std::string number(double v) {
+  if (std::isinf(v)) return v < 0 ? "-inf" : "inf";
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+std::vector<ParamSpec> makeSchema() {
+  std::vector<ParamSpec> specs;
+  GoldenParams defaults;
+  const json defaultJson = goldenParamsToJson(defaults);
+  forEachParam(defaults, [&](const char* key, auto& field, const auto&... names) {
+    using T = std::decay_t<decltype(field)>;
+    ParamSpec s;
+    s.name = key;
+    s.type = typeOf<T>();
+    if constexpr (sizeof...(names) > 0) {
+      s.type = ParamType::Choice;
+      s.choices = enumNames(names...);
+    }
+    s.defaultValue = defaultJson.at(key);
+    specs.push_back(s);
+  });
+  if (specs.size() != std::size(kRows)) throw std::logic_error("the parameter schema's rows do not match its fields");
+  for (size_t i = 0; i < specs.size(); ++i) {
+    const ParamRow& r = kRows[i];
+    if (specs[i].name != r.name)
+      throw std::logic_error("parameter schema row '" + std::string(r.name) + "' is out of order");
+    specs[i].flag = r.flag;
+    specs[i].lo = r.lo;
+    specs[i].hi = r.hi;
+    specs[i].loOpen = r.loOpen;
+    specs[i].odd = r.odd;
+    specs[i].doc = r.doc;
+  }
+  return specs;
+}
+
 }  // namespace
+
+std::string ParamSpec::rangeText() const {
+  switch (type) {
+    case ParamType::Boolean:
+      return "true or false";
+    case ParamType::Choice: {
+      std::string out = "one of ";
+      for (size_t i = 0; i < choices.size(); ++i) out += (i ? "|" : "") + choices[i];
+      return out;
+    }
+    case ParamType::Seed:
+      return "an integer in [0, 2^32)";
+    case ParamType::Integer:
+    case ParamType::Real:
+      break;
+  }
+  if (std::isinf(lo) && std::isinf(hi)) return "a finite number";
+  if (std::isinf(hi)) return std::string("a finite number ") + (loOpen ? "> " : ">= ") + number(lo);
+  const std::string range = (loOpen ? "(" : "[") + number(lo) + ", " + number(hi) + "]";
+  return (odd ? "odd and in " : "in ") + range;
+}
+
+std::string ParamSpec::problem(const json& v) const {
+  const std::string must = "must be " + rangeText();
+  switch (type) {
+    case ParamType::Boolean:
+      return v.is_boolean() ? "" : must;
+    case ParamType::Choice:
+      return v.is_string() && std::find(choices.begin(), choices.end(), v.get<std::string>()) != choices.end() ? ""
+                                                                                                               : must;
+    case ParamType::Seed:
+    case ParamType::Integer:
+    case ParamType::Real:
+      break;
+  }
+  if (!v.is_number()) return "must be a number";
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) return std::isinf(hi) ? must : "must be a finite number " + rangeText();
+  const bool integral = d == std::floor(d);
+  if (type != ParamType::Real && !integral) return must;
+  const bool inRange = (loOpen ? d > lo : d >= lo) && d <= hi && (!odd || std::fmod(d, 2.0) != 0.0);
+  return inRange ? "" : must;
+}
+
+const std::vector<ParamSpec>& pipelineParams() {
+  static const std::vector<ParamSpec> schema = makeSchema();
+  return schema;
+}
+
+const ParamSpec* findParam(const std::string& name) {
+  for (const ParamSpec& s : pipelineParams())
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+void checkParam(const std::string& name, const json& value) {
+  const ParamSpec* spec = findParam(name);
+  if (!spec) throw Error("unknown parameter '" + name + "'");
+  if (const std::string problem = spec->problem(value); !problem.empty()) throw Error(name + " " + problem);
+}
+
+void checkGoldenParams(const GoldenParams& p) {
+  const json values = goldenParamsToJson(p);
+  for (const auto& [key, value] : values.items()) checkParam(key, value);
+}
 
 json goldenParamsToJson(const GoldenParams& params) {
   GoldenParams p = params;
@@ -94,8 +267,10 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
     });
     if (!known) throw InputError(file, "unknown parameter '" + key + "'");
   }
-  if (p.rsmSize < 1 || p.rsmSize > 8192) reader.fail("rsmSize", "must be in [1, 8192]");
-  if (const std::string problem = blurSizeProblem(p.blur.size); !problem.empty()) reader.fail("blurSize", problem);
+  const json values = goldenParamsToJson(p);  // not a temporary: items() does not keep it alive
+  for (const auto& item : values.items())
+    if (const std::string problem = findParam(item.key())->problem(item.value()); !problem.empty())
+      reader.fail(item.key(), problem);
   p.estimate.fp16 = p.fp16;
   return p;
 }

@@ -24,6 +24,36 @@ struct GoldenParams {
   BlurOptions blur;
 };
 
+// The schema: one entry per pipeline parameter, in docs/port-contract.md §16's order. The name is the JSON key
+// (manifest "params", header rsmref:params, sweep --param NAME) and the name every range check speaks in; the
+// default is GoldenParams{}'s; the flag is only the command line's spelling (reference/cli maps names to flags),
+// empty for the parameters that only a parameter file sets.
+enum class ParamType { Integer, Real, Boolean, Choice, Seed };
+struct ParamSpec {
+  std::string name;
+  std::string flag;  // without "--"; "" = no command-line flag
+  ParamType type = ParamType::Real;
+  double lo = 0, hi = 0;  // the range (Integer, Real, Seed), inclusive unless loOpen; ±inf = unbounded
+  bool loOpen = false;
+  bool odd = false;                  // Integer: odd values only (the blur's taps)
+  std::vector<std::string> choices;  // Choice: the name table's spellings (Boolean "precision": fp32|fp16)
+  nlohmann::json defaultValue;       // GoldenParams{}'s value in the JSON form
+  std::string doc;
+  // "in [1, 16384]", "in (0, 1]", "odd and in [1, 129]", "one of rsm|radial|mlb", "true or false".
+  std::string rangeText() const;
+  // "" when the JSON value is of the parameter's type and in range, else "must be ..." (no name, no flag).
+  std::string problem(const nlohmann::json& value) const;
+};
+const std::vector<ParamSpec>& pipelineParams();
+// The entry of a name; nullptr when no parameter has that name.
+const ParamSpec* findParam(const std::string& name);
+// The range checks of every parameter of `p`, in parameter names: throws Error("paths must be in [1, 4096]")
+// for the first value out of range. Every reader of parameters (the JSON reader, the CLI after parsing, the
+// library's entry points) calls this one check.
+void checkGoldenParams(const GoldenParams& p);
+// The one check of a single value, for a library entry point that holds only part of the parameters.
+void checkParam(const std::string& name, const nlohmann::json& value);
+
 // JSON of the parameters (manifest "params", header rsmref:params). Keys are docs/port-contract.md's.
 nlohmann::json goldenParamsToJson(const GoldenParams& p);
 // The inverse; keys absent from the JSON keep their defaults; unknown keys and bad values throw

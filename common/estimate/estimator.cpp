@@ -21,14 +21,16 @@ int indirectDimension(int gbufferDimension, float scale) {
 Estimator::Estimator(const Rsm& rsm, const EstimateOptions& options)
     : options_(options), rsm_(prepareRsm(rsm, options.fp16)), slotMap_(options.slots) {
   if (rsm.width < 1 || rsm.height < 1) throw Error("the RSM is empty");
-  if (options.paths < 1 || options.paths > 4096) throw Error("--paths must be in [1, 4096]");
-  if (options.samplesPerPath < 1 || options.samplesPerPath > 4096)
-    throw Error("--samples-per-path must be in [1, 4096]");
-  if (options.slots < 1 || options.slots > (1 << 22)) throw Error("--slots must be in [1, 4194304]");
-  if (!(options.rmax > 0.0f) || !(options.rmax <= 4.0f))
-    throw Error("--rmax must be in (0, 4] (a fraction of the RSM width)");
+  // In the parameters' names (common/contract/params.h); the CLI has refused these under its flags already.
+  if (options.paths < 1 || options.paths > kMaxPaths)
+    throw Error("paths must be in [1, " + std::to_string(kMaxPaths) + "]");
+  if (options.samplesPerPath < 1 || options.samplesPerPath > kMaxSamplesPerPath)
+    throw Error("samplesPerPath must be in [1, " + std::to_string(kMaxSamplesPerPath) + "]");
+  if (options.slots < 1 || options.slots > kMaxSlots)
+    throw Error("slots must be in [1, " + std::to_string(kMaxSlots) + "]");
+  if (!(options.rmax > 0.0f) || !(options.rmax <= kMaxRmax)) throw Error("rmax must be in (0, 4]");
   if (!(options.indirectScale > 0.0f) || !(options.indirectScale <= 1.0f))
-    throw Error("--indirect-scale must be in (0, 1]");
+    throw Error("indirectScale must be in (0, 1]");
   rmaxTexels_ = rmaxTexelsOf(options, rsm.width);
   radial_.paths = options.paths;
   radial_.samplesPerPath = options.samplesPerPath;

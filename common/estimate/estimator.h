@@ -25,6 +25,12 @@
 
 namespace rsmref {
 
+// The sampling parameters' upper bounds (the parameter schema, common/contract/params.h, states them as ranges).
+inline constexpr int kMaxPaths = 4096;
+inline constexpr int kMaxSamplesPerPath = 4096;
+inline constexpr int kMaxSlots = 1 << 22;
+inline constexpr float kMaxRmax = 4.0f;  // a fraction of the RSM width
+
 struct EstimateOptions {
   EstimateMethod method = EstimateMethod::Mlb;
   VplKernel kernel;

@@ -167,8 +167,8 @@ std::string blurSizeProblem(int size) {
 
 void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vector<glm::vec3>*> signals) {
   if (!o.enabled) return;
-  if (const std::string problem = blurSizeProblem(o.size); !problem.empty()) throw Error("--blur-size " + problem);
-  if (!(o.depthTolerance > 0.0f)) throw Error("--blur-depth-tolerance must be > 0");
+  if (const std::string problem = blurSizeProblem(o.size); !problem.empty()) throw Error("blurSize " + problem);
+  if (!(o.depthTolerance > 0.0f)) throw Error("blurDepthTolerance must be a finite number > 0");
   const int radius = o.size / 2;
   const float sigma = std::max(0.5f, static_cast<float>(o.size - 1) / 4.0f);
   std::vector<float> spatial(2 * radius + 1);

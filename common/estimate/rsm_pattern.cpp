@@ -16,8 +16,9 @@ float radicalInverse2(uint32_t i) {
 }
 
 RsmPattern makeRsmPattern(int sampleCount, float rmaxTexels, RsmWeights weights) {
-  if (sampleCount < 1 || sampleCount > (1 << 20))
-    throw Error("--rsm-samples must be in [1, 1048576], got " + std::to_string(sampleCount));
+  if (sampleCount < 1 || sampleCount > kMaxRsmSamples)
+    throw Error("rsmSamples must be in [1, " + std::to_string(kMaxRsmSamples) + "], got " +
+                std::to_string(sampleCount));
   RsmPattern p;
   const int n = sampleCount;
   p.du.resize(n);

@@ -30,6 +30,8 @@ struct RsmPattern {
 };
 
 float radicalInverse2(uint32_t i);
+// The largest sample count (the parameter rsmSamples's range, common/contract/params.h).
+inline constexpr int kMaxRsmSamples = 1 << 20;
 RsmPattern makeRsmPattern(int sampleCount, float rmaxTexels, RsmWeights weights);
 
 }  // namespace rsmref

@@ -28,6 +28,7 @@
 #include "reference/cli/commands.h"
 #include "reference/cli/estimate_command.h"
 #include "reference/cli/options.h"
+#include "reference/cli/param_options.h"
 
 namespace rsmref::cli {
 
@@ -35,28 +36,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The parameters a sweep may vary: `rsmref estimate` option names (without "--"), and short aliases.
+// The parameters a sweep may vary, by their schema name (common/contract/params.h) or their `rsmref estimate`
+// flag (without "--"), and two short aliases; each maps to the flag the sweep passes on.
 const std::map<std::string, std::string>& sweepableParams() {
-  static const std::map<std::string, std::string> m = {
-      {"slots", "slots"},
-      {"paths", "paths"},
-      {"samples-per-path", "samples-per-path"},
-      {"samples", "samples-per-path"},
-      {"rmax", "rmax"},
-      {"r_max", "rmax"},
-      {"indirect-scale", "indirect-scale"},
-      {"precision", "precision"},
-      {"method", "method"},
-      {"mlb-variant", "mlb-variant"},
-      {"rsm-size", "rsm-size"},
-      {"rsm-samples", "rsm-samples"},
-      {"weights", "weights"},
-      {"kernel", "kernel"},
-      {"blur", "blur"},
-      {"blur-size", "blur-size"},
-      {"seed", "seed"},
-      {"shadow-kernel", "shadow-kernel"},
-  };
+  static const std::map<std::string, std::string> m = [] {
+    std::map<std::string, std::string> names = {{"samples", "samples-per-path"}, {"r_max", "rmax"}};
+    for (const char* name :
+         {"slots", "paths", "samplesPerPath", "rmax", "indirectScale", "precision", "method", "mlbVariant", "rsmSize",
+          "rsmSamples", "rsmWeights", "kernel", "blur", "blurSize", "seed", "shadowKernel"}) {
+      const std::string flag = paramSpec(name).flag;
+      names[name] = flag;
+      names[flag] = flag;
+    }
+    return names;
+  }();
   return m;
 }
 

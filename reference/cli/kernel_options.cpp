@@ -1,24 +1,15 @@
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/options.h"
+#include "reference/cli/param_options.h"
 
 #include "common/contract/names.h"
 
 namespace rsmref::cli {
 
 void addKernelOptions(CLI::App& cmd, KernelOptions& o, const std::string& group) {
-  cmd.add_option("--kernel", o.kind,
-                 "VPL kernel (common/core/vpl_kernel.h): physical (Lambertian emitter with the disc term) or "
-                 "thesis (Eq. 3.2 as printed)")
-      ->check(CLI::IsMember(enumNames(kKernelKindNames)))
-      ->default_val(o.kind)
-      ->group(group);
-  cmd.add_option("--thesis-min-distance", o.thesisMinDistance,
-                 "thesis kernel: clamp the distance below at this (scene units; 0 = no clamp)")
-      ->check(kFiniteNonNegative)
-      ->default_val(0.0f)
-      ->group(group);
-  cmd.add_flag("--no-disc-term", o.noDiscTerm, "physical kernel: drop the +A_p/pi term (a pure point-light sum)")
-      ->group(group);
+  addParamOption(cmd, "kernel", o.kind, group);
+  addParamOption(cmd, "kernelMinDistance", o.thesisMinDistance, group);
+  cmd.add_flag(paramFlag("kernelDiscTerm"), o.noDiscTerm, paramSpec("kernelDiscTerm").doc)->group(group);
 }
 
 VplKernel vplKernelFrom(const KernelOptions& o) {

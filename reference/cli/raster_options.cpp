@@ -3,29 +3,16 @@
 #include "common/contract/names.h"
 #include "common/raster/rasterizer.h"
 #include "common/raster/shadow_density.h"
+#include "reference/cli/param_options.h"
 
 namespace rsmref::cli {
 
 void addRasterOptions(CLI::App& cmd, RasterOptions& o) {
   const std::string group = "Rasterization";
-  cmd.add_option("--rsm-size", o.rsmSize, "RSM width = height, texels (the number of pixel lights is its square)")
-      ->check(CLI::Range(1, kMaxRasterSize))
-      ->capture_default_str()
-      ->group(group);
-  cmd.add_option("--precision", o.precision,
-                 "fp32, or fp16 (every buffer channel quantized to half, the thesis's RGBA16F)")
-      ->check(CLI::IsMember(enumNames(kPrecisionNames)))
-      ->capture_default_str()
-      ->group(group);
-  cmd.add_option("--shadow-kernel", o.shadowKernel, "Algorithm 4 kernel size k (k × k RSM depth samples)")
-      ->check(CLI::Range(1, kMaxShadowKernel))
-      ->capture_default_str()
-      ->group(group);
-  cmd.add_option("--shadow-bias", o.shadowBias,
-                 "Algorithm 4 z-bias, scene units: RSM depths count this much farther (< 0: 2% of the scene's "
-                 "bounding-box diagonal)")
-      ->capture_default_str()
-      ->group(group);
+  addParamOption(cmd, "rsmSize", o.rsmSize, group);
+  addParamOption(cmd, "precision", o.precision, group);
+  addParamOption(cmd, "shadowKernel", o.shadowKernel, group);
+  addParamOption(cmd, "shadowBias", o.shadowBias, group);
 }
 
 RsmOptions rsmOptionsFrom(const RasterOptions& o) {

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/contract/names.h"
+#include "common/contract/params.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
 #include "common/scene/scene.h"
@@ -17,8 +18,9 @@ struct RasterOptions {
   int rsmSize = 512;
   std::string precision = enumName(kPrecisionNames, false);  // kPrecisionNames
   bool fp16() const { return enumFromName(kPrecisionNames, precision).value_or(false); }
-  int shadowKernel = 4;
-  float shadowBias = -1.0f;  // < 0: kDefaultShadowBiasFraction × the scene's bounds diagonal
+  // The contract's defaults (GoldenParams); only the RSM size is larger than a golden set's.
+  int shadowKernel = GoldenParams{}.shadowKernel;
+  float shadowBias = GoldenParams{}.shadowBias;  // < 0: kDefaultShadowBiasFraction × the scene's bounds diagonal
 };
 
 void addRasterOptions(CLI::App& cmd, RasterOptions& o);
