@@ -47,6 +47,11 @@ foreach(src ${test_sources})
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 600)
 endforeach()
 
+# The tree's layout (.clang-format): every C++ file as clang-format --dry-run -Werror wants it; skips (77) and says
+# why without clang-format.
+add_test(NAME format COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format)
+set_tests_properties(format PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # The Dask driver (tools/rsmref_dask): Python unittest modules, run with the project venv's python by
 # tools/rsmref_dask/tests/run, which skips (exit 77) and says why when the venv or its packages are missing
 # (`./scripts/venv distributed`; scripts/test creates it). NAME:MODULE[:none when the venv is not needed].
