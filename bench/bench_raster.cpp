@@ -197,12 +197,7 @@ BENCHMARK(BM_RsmAndGBuffer_DiningRoom)
     ->UseRealTime();
 
 BENCHMARK(BM_LightSet_DiningRoom)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_LightSet_SeveralLights)
-    ->Arg(1)
-    ->Arg(2)
-    ->ArgName("threads")
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+BENCHMARK(BM_LightSet_SeveralLights)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK(BM_ShadowDensity_DiningRoom)
     ->Arg(0)

@@ -78,18 +78,18 @@ TEST(CliReferenceLights, SlicesOfALightSetMergeToTheWholeAndCheckpointsKnowTheir
   const std::string dir = test::makeTempDir("clireflights");
   const Image whole = render(dir, "whole", " --light key --light bulb --per-light-layers");
   for (int i = 0; i < 2; ++i)
-    render(dir, "part" + std::to_string(i), " --light key --light bulb --per-light-layers --tile " +
-                                                std::to_string(i) + "/2");
-  const auto merged = test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/part1.exr -o " + dir +
-                                       "/merged.exr");
+    render(dir, "part" + std::to_string(i),
+           " --light key --light bulb --per-light-layers --tile " + std::to_string(i) + "/2");
+  const auto merged =
+      test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/part1.exr -o " + dir + "/merged.exr");
   ASSERT_EQ(merged.exitCode, 0) << merged.err;
   const Image m = readExr(dir + "/merged.exr");
   ASSERT_EQ(m.channels.size(), whole.channels.size());
   for (const std::string& c : whole.channels) EXPECT_EQ(plane(m, c), plane(whole, c)) << c;
   // A part of another light set does not merge.
   render(dir, "other1", " --light key --light fill --per-light-layers --tile 1/2");
-  const auto mixed = test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/other1.exr -o " + dir +
-                                      "/mixed.exr");
+  const auto mixed =
+      test::runCommand(rsmref() + " merge " + dir + "/part0.exr " + dir + "/other1.exr -o " + dir + "/mixed.exr");
   EXPECT_NE(mixed.exitCode, 0);
   EXPECT_NE(mixed.err.find("other1.exr"), std::string::npos) << mixed.err;
 
@@ -100,8 +100,8 @@ TEST(CliReferenceLights, SlicesOfALightSetMergeToTheWholeAndCheckpointsKnowTheir
   const Image resumed = render(dir, "ck2", args);  // every tile from the checkpoint
   for (const std::string& c : whole.channels) EXPECT_EQ(plane(resumed, c), plane(whole, c)) << c;
   for (const std::string& c : whole.channels) EXPECT_EQ(plane(first, c), plane(whole, c)) << c;
-  const auto other = test::runCommand(rsmref() + " reference " + scene() + kSmall + " --light key --checkpoint " +
-                                      ck + " -o " + dir + "/x.exr");
+  const auto other = test::runCommand(rsmref() + " reference " + scene() + kSmall + " --light key --checkpoint " + ck +
+                                      " -o " + dir + "/x.exr");
   EXPECT_EQ(other.exitCode, 1);
   EXPECT_NE(other.err.find(ck), std::string::npos) << other.err;
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.exr"));

@@ -116,8 +116,7 @@ TEST(GatherLights, PointLightInAClosedWhiteRoomConservesFlux) {
     EXPECT_NEAR(solidAngle, 4.0 * kPiD, 4e-5);
     const double expected = 0.5 * 4.0 * kPiD * bulb.intensity;  // Σ Φ = ρ · 4π · I
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(flux[c], expected, 1e-5 * expected) << "size " << size;
-    std::printf("white room, point light, 6 x %d²: sum of flux %.7f W, rho 4 pi I = %.7f W\n", size, flux.x,
-                expected);
+    std::printf("white room, point light, 6 x %d²: sum of flux %.7f W, rho 4 pi I = %.7f W\n", size, flux.x, expected);
   }
 }
 
@@ -136,54 +135,54 @@ struct PointOverPlane {
 
 TEST(GatherLights, PointLightOverAPlaneCarriesRhoITimesItsSolidAngle) {
   for (auto [height, sharing] : {std::pair{1.0f, 1}, std::pair{0.5f, 5}}) {
-  PointOverPlane s(height);
-  ASSERT_EQ(s.light.type, LightType::Point);
-  const double h = s.light.position.y, a = 1.0;  // the lit plane is [−1, 1]² at y = 0 (data/README.md)
-  // The square seen from above its centre: 4·asin(a² / (a² + h²)) (light_geometry.h, squareFrustumSolidAngle).
-  const double omega = squareFrustumSolidAngle(a / h);
-  RsmOptions ro;
-  ro.size = 256;
-  const std::vector<Rsm> faces = renderLightRsms(s.scene, s.light, ro);
-  double flux = 0.0;
-  int facesSeeingThePlane = 0;
-  for (const Rsm& rsm : faces) {
-    bool sees = false;
-    for (size_t i = 0; i < rsm.texelCount(); ++i)
-      if (rsm.valid[i] && std::abs(rsm.pWorld[i].y) < 1e-4f) {
-        flux += rsm.flux[i].x;
-        sees = true;
-      }
-    facesSeeingThePlane += sees;
-  }
-  EXPECT_EQ(facesSeeingThePlane, sharing) << "height " << height;
-  const double expected = 0.5 * s.light.intensity * omega;
-  // Texels straddling the plane's edge count whole or not at all (measured: 1e-8 relative; a texel row along the
-  // four edges would be 4e-3).
-  EXPECT_NEAR(flux, expected, 1e-4 * expected);
-  std::printf("point at height %.1f over the plane (%d faces): flux on it %.7f W, rho I Omega = %.7f W\n", height,
-              sharing, flux, expected);
+    PointOverPlane s(height);
+    ASSERT_EQ(s.light.type, LightType::Point);
+    const double h = s.light.position.y, a = 1.0;  // the lit plane is [−1, 1]² at y = 0 (data/README.md)
+    // The square seen from above its centre: 4·asin(a² / (a² + h²)) (light_geometry.h, squareFrustumSolidAngle).
+    const double omega = squareFrustumSolidAngle(a / h);
+    RsmOptions ro;
+    ro.size = 256;
+    const std::vector<Rsm> faces = renderLightRsms(s.scene, s.light, ro);
+    double flux = 0.0;
+    int facesSeeingThePlane = 0;
+    for (const Rsm& rsm : faces) {
+      bool sees = false;
+      for (size_t i = 0; i < rsm.texelCount(); ++i)
+        if (rsm.valid[i] && std::abs(rsm.pWorld[i].y) < 1e-4f) {
+          flux += rsm.flux[i].x;
+          sees = true;
+        }
+      facesSeeingThePlane += sees;
+    }
+    EXPECT_EQ(facesSeeingThePlane, sharing) << "height " << height;
+    const double expected = 0.5 * s.light.intensity * omega;
+    // Texels straddling the plane's edge count whole or not at all (measured: 1e-8 relative; a texel row along the
+    // four edges would be 4e-3).
+    EXPECT_NEAR(flux, expected, 1e-4 * expected);
+    std::printf("point at height %.1f over the plane (%d faces): flux on it %.7f W, rho I Omega = %.7f W\n", height,
+                sharing, flux, expected);
 
-  // Direct light from the cube: Algorithm 4 finds nothing in shadow on the plane, seams included.
-  Camera camera = resolveSetup(s.scene, {}).camera;
-  camera.eye = glm::vec3(0.0f, 2.0f, 0.0f);  // straight down: most of the plane, every face's part of it
-  camera.target = glm::vec3(0.0f);
-  camera.up = glm::vec3(0.0f, 0.0f, -1.0f);
-  camera.yfov = 1.2f;
-  camera.width = camera.height = 96;
-  LightRsms cube{s.light, faces};
-  const GBuffer g = renderGBuffer(s.scene, camera, cube, GBufferOptions{});
-  const std::vector<glm::vec3> eDir = directIrradiance(g, s.light);
-  int onPlane = 0;
-  for (size_t i = 0; i < g.pixelCount(); ++i) {
-    if (!g.valid[i] || std::abs(g.pWorld[i].y) > 1e-4f) continue;
-    ++onPlane;
-    ASSERT_EQ(g.shadowDensity[i], 0.0f) << "pixel " << i << " at face " << cubeFaceName(cubeFaceOf(
-                                               g.pWorld[i] - s.light.position));
-    const glm::dvec3 d = glm::dvec3(s.light.position) - glm::dvec3(g.pWorld[i]);
-    const double r2 = glm::dot(d, d);
-    ASSERT_NEAR(eDir[i].x, s.light.intensity * d.y / (r2 * std::sqrt(r2)), 1e-5 * eDir[i].x);  // I cos θ / d²
-  }
-  EXPECT_GT(onPlane, 3000);
+    // Direct light from the cube: Algorithm 4 finds nothing in shadow on the plane, seams included.
+    Camera camera = resolveSetup(s.scene, {}).camera;
+    camera.eye = glm::vec3(0.0f, 2.0f, 0.0f);  // straight down: most of the plane, every face's part of it
+    camera.target = glm::vec3(0.0f);
+    camera.up = glm::vec3(0.0f, 0.0f, -1.0f);
+    camera.yfov = 1.2f;
+    camera.width = camera.height = 96;
+    LightRsms cube{s.light, faces};
+    const GBuffer g = renderGBuffer(s.scene, camera, cube, GBufferOptions{});
+    const std::vector<glm::vec3> eDir = directIrradiance(g, s.light);
+    int onPlane = 0;
+    for (size_t i = 0; i < g.pixelCount(); ++i) {
+      if (!g.valid[i] || std::abs(g.pWorld[i].y) > 1e-4f) continue;
+      ++onPlane;
+      ASSERT_EQ(g.shadowDensity[i], 0.0f)
+          << "pixel " << i << " at face " << cubeFaceName(cubeFaceOf(g.pWorld[i] - s.light.position));
+      const glm::dvec3 d = glm::dvec3(s.light.position) - glm::dvec3(g.pWorld[i]);
+      const double r2 = glm::dot(d, d);
+      ASSERT_NEAR(eDir[i].x, s.light.intensity * d.y / (r2 * std::sqrt(r2)), 1e-5 * eDir[i].x);  // I cos θ / d²
+    }
+    EXPECT_GT(onPlane, 3000);
   }
 }
 

@@ -20,9 +20,8 @@ glm::vec3 unshadowedDirectIrradiance(const Light& light, const glm::vec3& pWorld
   if (!(d2 > 0.0f)) return glm::vec3(0.0f);
   const glm::vec3 wLight = toLight / std::sqrt(d2);
   const float cosX = std::max(0.0f, glm::dot(nWorld, wLight));
-  const float f = light.type == LightType::Point
-                      ? 1.0f
-                      : spotFalloff(light, glm::dot(glm::normalize(light.direction), -wLight));
+  const float f =
+      light.type == LightType::Point ? 1.0f : spotFalloff(light, glm::dot(glm::normalize(light.direction), -wLight));
   return light.intensity * light.color * (f * cosX / d2);
 }
 
@@ -37,8 +36,7 @@ std::vector<glm::vec3> directIrradiance(const GBuffer& gbuffer, const Light& lig
   parallelForChunks(static_cast<int64_t>(e.size()), 4096, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       if (!gbuffer.valid[i]) continue;
-      e[i] =
-          unshadowedDirectIrradiance(light, gbuffer.pWorld[i], gbuffer.nWorld[i]) * (1.0f - shadowDensity[i]);
+      e[i] = unshadowedDirectIrradiance(light, gbuffer.pWorld[i], gbuffer.nWorld[i]) * (1.0f - shadowDensity[i]);
     }
   });
   return e;

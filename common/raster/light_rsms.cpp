@@ -45,8 +45,9 @@ std::vector<std::vector<glm::vec3>> directIrradiancePerLight(const GBuffer& g, c
   std::vector<std::vector<glm::vec3>> layers;
   layers.reserve(lights.size());
   for (size_t l = 0; l < lights.size(); ++l)
-    layers.push_back(l == 0 ? directIrradiance(g, lights[l].light)
-                            : directIrradiance(g, lights[l].light, shadowDensityOf(g, lights[l], kernelSize, zBias, fp16)));
+    layers.push_back(
+        l == 0 ? directIrradiance(g, lights[l].light)
+               : directIrradiance(g, lights[l].light, shadowDensityOf(g, lights[l], kernelSize, zBias, fp16)));
   return layers;
 }
 

@@ -17,7 +17,7 @@ namespace rsmref {
 // (cube_faces.h), an orthographic box for a directional one.
 struct LightView {
   LightType type = LightType::Spot;
-  int cubeFace = -1;  // point light: the face 0..5 (cubeFaceAxes); -1 otherwise
+  int cubeFace = -1;               // point light: the face 0..5 (cubeFaceAxes); -1 otherwise
   glm::mat4 lightFromWorld{1.0f};  // view matrix: world → light eye space
   glm::mat4 clipFromLight{1.0f};   // projection: light eye space → clip (OpenGL, z_ndc in [−1, 1])
   int width = 0, height = 0;

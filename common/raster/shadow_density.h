@@ -58,7 +58,7 @@ float shadowDensityFrom(const Rsm& rsm, const ShadowProjection& p, int kernelSiz
       const float sy = std::floor(p.v + static_cast<float>(j));
       float tx = sx, ty = sy;
       if (!(sx >= 0.0f && sx < static_cast<float>(rsm.width) && sy >= 0.0f && sy < static_cast<float>(rsm.height))) {
-        if (rsm.view.cubeFace < 0) continue;  // line 5
+        if (rsm.view.cubeFace < 0) continue;                           // line 5
         tx = std::clamp(sx, 0.0f, static_cast<float>(rsm.width - 1));  // a cube face: clamped to its edge
         ty = std::clamp(sy, 0.0f, static_cast<float>(rsm.height - 1));
       }

@@ -25,7 +25,7 @@ struct SceneOptions {
   std::string lightType, lightPosition, lightDirection, lightTarget, lightInner, lightOuter, lightIntensity, lightColor,
       lightOrthoExtent;
   std::vector<std::string> lightSelect;  // --light NAME|INDEX, repeatable
-  int threads = 0;  // 0 = all cores
+  int threads = 0;                       // 0 = all cores
   int64_t maxTriangles = LoadLimits{}.maxTriangles;
   int64_t maxTexturePixels = LoadLimits{}.maxTexturePixels;
   std::string maxMemory;  // --max-memory ("" = $RSMREF_MAX_MEMORY or the default, common/core/resources.h)
