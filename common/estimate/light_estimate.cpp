@@ -4,6 +4,7 @@
 
 #include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/core/timer.h"
 
 namespace rsmref {
 
@@ -29,10 +30,6 @@ void accumulateIndirect(IndirectBuffer& sum, const IndirectBuffer& add, bool fp1
 }
 
 namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // One RSM's indirect buffer, its preparation and sampling timed into times.
 IndirectBuffer estimateRsm(const Rsm& rsm, const GBuffer& gbuffer, const EstimateOptions& options,

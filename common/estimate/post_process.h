@@ -44,7 +44,8 @@ std::string blurSizeProblem(int size);
 std::vector<glm::vec3> upsampleIndirect(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,
                                         const GBuffer& g);
 
-// The edge-aware blur of signals at the G-buffer's resolution; every signal gets the same weights.
+// The edge-aware blur of signals at the G-buffer's resolution; every signal gets the same weights. Its formula,
+// one pixel and one tap at a time, is edgeAwareBlurPlain (blur_plain.h), which these rows reproduce bit for bit.
 void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vector<glm::vec3>*> signals);
 
 struct EstimateFrame {

@@ -18,6 +18,7 @@
 #include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/core/timer.h"
 #include "common/core/version.h"
 #include "common/estimate/estimator.h"
 #include "common/estimate/light_estimate.h"
@@ -37,10 +38,6 @@
 
 namespace rsmref::cli {
 namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // The buffers and timings of one run, for the EXR's header and the summary line.
 struct EstimateRun {
