@@ -4,7 +4,7 @@ include(GoogleTest)
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 set(stage_core rsmref_core)
 set(stage_scene rsmref_scene)
-set(stage_raster rsmref_raster)
+set(stage_raster rsmref_contract)  # the buffers' file layouts (contract/buffers_io) are tested with them
 set(stage_gather rsmref_gather)
 set(stage_estimate rsmref_contract rsmref_gather)
 set(stage_analysis rsmref_contract)
@@ -46,6 +46,11 @@ foreach(src ${test_sources})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The tree's layout (.clang-format): every C++ file as clang-format --dry-run -Werror wants it; skips (77) and says
+# why without clang-format.
+add_test(NAME format COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format)
+set_tests_properties(format PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # The Dask driver (tools/rsmref_dask): Python unittest modules, run with the project venv's python by
 # tools/rsmref_dask/tests/run, which skips (exit 77) and says why when the venv or its packages are missing

@@ -8,8 +8,8 @@
 
 #include "common/analysis/error_maps.h"
 #include "common/analysis/report.h"
-#include "common/analysis/statistical.h"
-#include "common/analysis/validate.h"
+#include "common/contract/statistical.h"
+#include "common/contract/validate.h"
 #include "common/core/error.h"
 #include "common/core/files.h"
 

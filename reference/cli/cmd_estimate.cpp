@@ -18,6 +18,7 @@
 #include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
+#include "common/core/timer.h"
 #include "common/core/version.h"
 #include "common/estimate/estimator.h"
 #include "common/estimate/light_estimate.h"
@@ -37,10 +38,6 @@
 
 namespace rsmref::cli {
 namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // The buffers and timings of one run, for the EXR's header and the summary line.
 struct EstimateRun {
@@ -63,7 +60,7 @@ nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const
       {"slots", o.slots},
       {"mlbVariant", a.methods.variant},
       {"rsmSamples", o.rsmSamples},
-      {"weights", a.methods.weights},
+      {"rsmWeights", a.methods.weights},
       {"rmax", o.rmax},
       {"rmaxTexels", r.rmaxTexels},
       {"angleJitter", o.angleJitter},
@@ -72,7 +69,7 @@ nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const
       {"indirectScale", o.indirectScale},
       {"indirectWidth", indirect.width},
       {"indirectHeight", indirect.height},
-      {"blur", blur.enabled ? "on" : "off"},
+      {"blur", blur.enabled},
       {"blurSize", blur.size},
       {"blurDepthTolerance", blur.depthTolerance},
       {"blurNormalExponent", blur.normalExponent},
