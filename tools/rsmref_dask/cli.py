@@ -22,6 +22,20 @@ def _positive(text):
     return value
 
 
+def _seconds(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0, got '{text}'") from None
+    if not (value >= 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0, got '{text}'")
+    return value
+
+
+NO_WORKER_TIMEOUT = 600         # seconds without a worker before the driver gives up
+NO_WORKER_TIMEOUT_SLURM = 3600  # --slurm: the first workers may wait in the queue
+
+
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="rsmref-dask", description=__doc__,
                                 epilog="Exit status: 0 every job merged (or was already), 1 a job failed (its "
@@ -47,6 +61,10 @@ def parse_args(argv):
                                                    "(default: $RSMREF_BINARY, else build/reference/rsmref)")
     p.add_argument("--summary", metavar="FILE", help="JSON summary (default: WORK/summary.json)")
     p.add_argument("--keep-slices", action="store_true", help="keep slice EXRs and checkpoints after a merge")
+    p.add_argument("--no-worker-timeout", type=_seconds, metavar="S",
+                   help=f"fail every unfinished job when the cluster has had no worker for S seconds while work "
+                        f"waits (every worker died, or none started); 0 waits for ever (default "
+                        f"{NO_WORKER_TIMEOUT}, with --slurm {NO_WORKER_TIMEOUT_SLURM})")
     bars = p.add_mutually_exclusive_group()
     bars.add_argument("--progress", dest="progress", action="store_true", default=None,
                       help="one progress bar per job on stderr (default: when stderr is a terminal)")
@@ -234,8 +252,12 @@ def main(argv=None):
     try:
         threads = args.slice_threads if args.slice_threads is not None else default_threads
         progress = sys.stderr.isatty() if args.progress is None else args.progress
+        no_worker_timeout = args.no_worker_timeout
+        if no_worker_timeout is None:
+            no_worker_timeout = NO_WORKER_TIMEOUT_SLURM if args.slurm else NO_WORKER_TIMEOUT
         d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices,
-                          lambda m: _log(m, progress), resources, [c.info or {"error": c.error} for c in checked])
+                          lambda m: _log(m, progress), resources, [c.info or {"error": c.error} for c in checked],
+                          no_worker_timeout)
         summaries = d.run()
     finally:
         client.close()

@@ -25,6 +25,7 @@ from . import exr, slice_task
 from .slice_task import slice_paths
 
 MAX_ATTEMPTS = 3
+POLL_SECONDS = 0.5  # how often the driver, with nothing finished, looks whether the cluster still has a worker
 
 
 def write_json_atomic(path, data):
@@ -158,14 +159,17 @@ class JobState:
 
 class Driver:
     def __init__(self, client, jobs, work_dir, rsmref, slice_threads, progress, keep_slices, log, resources=None,
-                 preflight=None):
+                 preflight=None, no_worker_timeout=None):
         """preflight: per job, what its dry run printed, or {"error": rsmref's message} (the job then fails at
-        once, running nothing)."""
+        once, running nothing). no_worker_timeout: seconds the cluster may have no worker while work waits before
+        every unfinished job fails (every worker died, or none ever started); None or 0 waits for ever."""
         self.client, self.work_dir, self.rsmref, self.resources = client, work_dir, rsmref, resources
         self.slice_threads, self.progress, self.keep_slices, self.log = slice_threads, progress, keep_slices, log
         preflight = preflight or [None] * len(jobs)
         self.states = [JobState(j, work_dir, p) for j, p in zip(jobs, preflight)]
         self.pending = {}   # future key -> (kind, state, slice index, attempt)
+        self.no_worker_timeout = no_worker_timeout
+        self.no_worker_since = None  # time.monotonic() when the cluster was first seen without a worker
 
     def _submit_slice(self, futures, state, index, attempt):
         key = f"rsmref-slice-{state.job.name}-{index}-{attempt}-{uuid.uuid4().hex[:8]}"
@@ -257,7 +261,7 @@ class Driver:
             for i in range(state.job.slices):
                 if i not in state.finished:
                     self._submit_slice(futures, state, i, 1)
-        for future in futures:
+        for future in self._completed(futures):
             entry = self.pending.pop(future.key, None)
             if entry is None:
                 continue  # cancelled with its failed job
@@ -275,6 +279,46 @@ class Driver:
             if state.bar:
                 state.bar.close()
         return self.summaries()
+
+    def _completed(self, futures):
+        """The futures as they complete, as iterating as_completed gives them, but ending (with every unfinished
+        job failed) once the cluster has had no worker for no_worker_timeout seconds: as_completed alone waits for
+        ever for tasks that no worker will run."""
+        if not self.no_worker_timeout:
+            yield from futures
+            return
+        while not futures.is_empty():
+            if futures.has_ready():
+                yield from futures.next_batch(block=False)
+                continue
+            if self._workers() > 0:
+                self.no_worker_since = None
+            elif self.no_worker_since is None:
+                self.no_worker_since = time.monotonic()
+            elif time.monotonic() - self.no_worker_since > self.no_worker_timeout:
+                self._give_up(futures)
+                return
+            time.sleep(POLL_SECONDS)
+
+    def _workers(self):
+        try:
+            return len(self.client.scheduler_info().get("workers", {}))
+        except Exception:  # a scheduler that no longer answers has no worker to offer either
+            return 0
+
+    def _give_up(self, futures):
+        waiting = len(self.pending)
+        message = (f"no worker in the cluster for {self.no_worker_timeout:g} s with {waiting} "
+                   f"task{'' if waiting == 1 else 's'} waiting (every worker died, or none started: see the "
+                   f"workers' logs); gave up (--no-worker-timeout S waits longer, 0 for ever)")
+        for state in self.states:
+            if state.status not in ("merged", "skipped", "failed"):
+                state.status, state.error = "failed", {"message": message}
+        for key in list(self.pending):
+            self.client.cancel(key)
+        self.pending.clear()
+        futures.clear()
+        self.log(message)
 
     def summaries(self):
         out = []

@@ -44,9 +44,14 @@ def _write(path, lines):
     os.replace(tmp, path)
 
 
+def _slice_stem(job, job_dir):
+    """WORK/JOB/slice: each slice is STEM-%05d-of-%05d.exr (the driver's names, slice_paths)."""
+    return slice_paths(job_dir, 0, job.slices)["exr"][:-len("00000-of-00000.exr") - 1]
+
+
 def _slices_script(job, rsmref, job_dir, args):
     q = shlex.quote
-    stem = slice_paths(job_dir, 0, job.slices)["exr"][:-len("00000-of-00000.exr") - 1]
+    stem = _slice_stem(job, job_dir)
     argv = " ".join(q(a) for a in [rsmref] + job.reference_argv())
     return (["#!/bin/bash"] + _directives(args, f"rsmref-{job.name}", args.slurm_cores,
                                           _slurm_path(job_dir, "slurm-slice-%a.out"))
@@ -63,8 +68,18 @@ def _slices_script(job, rsmref, job_dir, args):
 
 def _merge_script(job, rsmref, job_dir, args, parts_file):
     q = shlex.quote
+    n = q(str(job.slices))
+    # A slice whose array task failed: one line naming every missing slice and what to do, before rsmref merge.
+    missing = [f"missing=''",
+               f"for ((i = 0; i < {n}; i++)); do",
+               f"  part=$(printf '%s-%05d-of-%05d.exr' {q(_slice_stem(job, job_dir))} \"$i\" {n})",
+               '  [ -f "$part" ] || missing+="${missing:+, }$i ($part)"',
+               "done",
+               f'[ -z "$missing" ] || {{ echo "rsmref-merge {job.name}: slices missing of {job.slices}: $missing; '
+               f'their array tasks did not finish (slurm-slice-I.out beside them says why): run submit.sh again '
+               f'(finished slices exit at once), then this merge" >&2; exit 1; }}']
     return (["#!/bin/bash"] + _directives(args, f"rsmref-merge-{job.name}", 1, _slurm_path(job_dir, "slurm-merge.out"))
-            + [*args.slurm_prologue, "set -euo pipefail", f"mkdir -p {q(os.path.dirname(job.output))}",
+            + [*args.slurm_prologue, "set -euo pipefail", *missing, f"mkdir -p {q(os.path.dirname(job.output))}",
                f"{q(rsmref)} merge --parts-from {q(parts_file)} -o {q(job.output)}"])
 
 

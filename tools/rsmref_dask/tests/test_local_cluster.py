@@ -1,9 +1,13 @@
 """The driver on a LocalCluster of 2 workers (issue 18's tests): a job list of three references (two scenes, one at
 two RSM sizes) merges to the bits of unsliced renders and a broken job fails alone in its pre-flight, running
 nothing; a worker SIGKILLed mid-slice is retried and resumes from its checkpoint; a driver killed and rerun redoes
-no finished slice."""
+no finished slice; a driver whose cluster lost every worker gives up after --no-worker-timeout in one line."""
+import json
 import os
 import signal
+import subprocess
+import sys
+import time
 import unittest
 
 from rsmref_dask import exr
@@ -183,6 +187,58 @@ class KilledDriver(unittest.TestCase):
         self.assertEqual(attempts(), after)
         self.assertEqual({k: s["status"] for k, s in support.read_summary(work).items()}, {"a": "skipped", "b": "skipped"})
         self.assertEqual({k: os.stat(os.path.join(d, f"{k}.exr")).st_mtime_ns for k in flags}, mtime)
+
+
+@unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
+class NoWorkerLeft(unittest.TestCase):
+    """An outside scheduler whose one worker (no nanny to restart it) is SIGKILLed mid-slice: the scheduler keeps
+    the slice waiting for a worker that never comes. The driver waited for ever; now it fails the job after
+    --no-worker-timeout seconds without a worker, in one line, and exits 1."""
+
+    def _start(self, argv, env=None):
+        p = subprocess.Popen([sys.executable, "-m"] + argv, env=env, stdin=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        self.addCleanup(lambda: p.poll() is None and (os.killpg(p.pid, signal.SIGKILL), p.wait()))
+        return p
+
+    def test_a_cluster_that_lost_every_worker_fails_its_jobs_in_one_line(self):
+        d = support.temp_dir(self)
+        scheduler_file = os.path.join(d, "scheduler.json")
+        self._start(["distributed.cli.dask_scheduler", "--scheduler-file", scheduler_file, "--host", "127.0.0.1",
+                     "--port", "0", "--dashboard-address", ":0"])
+        def address_of():
+            try:
+                with open(scheduler_file, encoding="utf-8") as f:
+                    return json.load(f).get("address")
+            except (OSError, ValueError):  # not written yet, or half written
+                return None
+        address = support.wait_for(address_of, 60, "the scheduler's address")
+        self._start(["distributed.cli.dask_worker", address, "--no-nanny", "--nthreads", "1",
+                     "--memory-limit", "0"], env=support.driver_env())
+        flags = ["--rsm-size", "128", "--resolution", "192x192", "--tile-size", "8"]
+        work = os.path.join(d, "work")
+        driver = support.start_driver(support.write_jobs(d, [{"name": "c", "scene": CORNELL, "args": flags,
+                                                             "output": "c.exr", "slices": 1}]),
+                                      "--scheduler", address, "--work-dir", work, "--no-worker-timeout", "3")
+        self.addCleanup(lambda: driver.poll() is None and os.killpg(driver.pid, signal.SIGKILL))
+
+        def running():
+            events = read_log(slice_paths(os.path.join(work, "c"), 0, 1)["log"])
+            start = [e for e in events if e["event"] == "start"]
+            return start and [e for e in events if e["event"] == "spawn"] and start[-1]["workerPid"]
+        worker_pid = support.wait_for(running, 120, "the slice to start")
+        os.kill(worker_pid, signal.SIGKILL)
+        killed = time.monotonic()
+        out, _ = driver.communicate(timeout=120)
+        self.assertEqual(driver.returncode, 1, out)
+        self.assertLess(time.monotonic() - killed, 60, out)
+        lines = [line for line in out.splitlines() if line.startswith("rsmref-dask: no worker in the cluster")]
+        self.assertEqual(len(lines), 1, out)
+        self.assertIn("for 3 s with 1 task waiting", lines[0])
+        job = support.read_summary(work)["c"]
+        self.assertEqual(job["status"], "failed")
+        self.assertIn("no worker in the cluster", job["error"]["message"])
+        self.assertFalse(os.path.exists(os.path.join(d, "c.exr")))
 
 
 if __name__ == "__main__":

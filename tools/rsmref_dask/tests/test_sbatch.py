@@ -44,6 +44,27 @@ class SbatchArray(unittest.TestCase):
         self.assertNotEqual(without_task.returncode, 0)
         self.assertIn("SLURM_ARRAY_TASK_ID", without_task.stderr)
 
+    def test_a_merge_with_a_slice_missing_names_it_in_one_line_and_writes_nothing(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "16", "--resolution", "32x32", "--tile-size", "8"]
+        jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "out/cb.exr",
+                                       "slices": 3}])
+        scripts, work = os.path.join(d, "sbatch"), os.path.join(d, "work")
+        made = support.run_driver(jobs, "--sbatch-array", scripts, "--work-dir", work)
+        self.assertEqual(made.returncode, 0, made.stderr)
+        for task in (0, 2):  # task 1 failed (or never ran)
+            done = subprocess.run(["bash", os.path.join(scripts, "cb.slices.sbatch")], capture_output=True, text=True,
+                                  env=dict(os.environ, SLURM_ARRAY_TASK_ID=str(task), SLURM_CPUS_PER_TASK="1"))
+            self.assertEqual(done.returncode, 0, done.stderr)
+        merge = subprocess.run(["bash", os.path.join(scripts, "cb.merge.sbatch")], capture_output=True, text=True)
+        self.assertEqual(merge.returncode, 1, merge.stderr)
+        self.assertEqual(len(merge.stderr.splitlines()), 1, merge.stderr)
+        missing = os.path.join(work, "cb", "slice-00001-of-00003.exr")
+        self.assertIn(f"rsmref-merge cb: slices missing of 3: 1 ({missing}); their array tasks did not finish",
+                      merge.stderr)
+        self.assertIn("run submit.sh again", merge.stderr)
+        self.assertFalse(os.path.exists(os.path.join(d, "out")))
+
     def test_every_value_is_quoted_and_values_sbatch_cannot_hold_are_refused(self):
         d = support.temp_dir(self)
         flags = ["--rsm-size", "16", "--resolution", "32x32", "--tile-size", "8"]
