@@ -199,6 +199,55 @@ TEST(CoreFiles, StaleTemporariesOfGoneWritersAreRemovedAndNothingElse) {
   EXPECT_FALSE(fs::exists(stale2));
 }
 
+// A compare killed while it wrote its report left its staging folder (pictures, report.json) behind for good. The
+// next folder write removes the staging folders of gone writers, inside the folder and beside it, and nothing
+// else: not a live writer's, not a recent one, not a file or a link of that name, not another folder's.
+TEST(CoreFiles, StaleStagingFoldersOfGoneWritersAreRemovedByTheNextFolderWrite) {
+  const std::string dir = test::makeTempDir("files-stage");
+  const std::string out = dir + "/rep";
+  fs::create_directories(out);
+  const std::string dead = std::to_string(deadPid()), alive = std::to_string(::getppid());
+  auto stagingFolder = [](const std::string& path) {
+    fs::create_directories(path);
+    writeBytes(path + "/report.json", "{");
+    fs::last_write_time(path, fs::last_write_time(path) - std::chrono::seconds(600));
+  };
+  const std::vector<std::string> stale = {out + "/.rsmref-stage.tmp" + dead + "_0", dir + "/.rep.tmp" + dead + "_7"};
+  for (const auto& s : stale) stagingFolder(s);
+  const std::vector<std::string> kept = {
+      out + "/.rsmref-stage.tmp" + alive + "_0",  // its writer is running
+      dir + "/.rep.tmp" + alive + "_1",           // its writer is running
+      out + "/.rsmref-stage.tmp" + dead + "_1",   // too recent (not aged)
+      dir + "/.other.tmp" + dead + "_0",          // another folder's
+      out + "/.rsmref-stage.tmp" + dead + "x_0",  // not our pattern
+  };
+  for (size_t i = 0; i < kept.size(); ++i) {
+    if (i == 2) {
+      fs::create_directories(kept[i]);
+    } else {
+      stagingFolder(kept[i]);
+    }
+  }
+  const std::string file = out + "/.rsmref-stage.tmp" + dead + "_2";  // a file of that name is not a folder
+  writeBytes(file, "keep");
+  ageFile(file, 600);
+  const std::string link = out + "/.rsmref-stage.tmp" + dead + "_3";  // nor a link to one (never followed)
+  fs::create_directory_symlink(dir + "/.other.tmp" + dead + "_0", link);
+  writeFolderAtomic(out, [](const std::string& stage) { writeBytes(stage + "/report.json", "{}"); });
+  for (const auto& s : stale) EXPECT_FALSE(fs::exists(s)) << s;
+  for (const auto& k : kept) EXPECT_TRUE(fs::exists(k)) << k;
+  EXPECT_TRUE(fs::exists(file));
+  EXPECT_TRUE(fs::is_symlink(link));
+  EXPECT_TRUE(fs::exists(dir + "/.other.tmp" + dead + "_0/report.json"));
+  EXPECT_EQ(test::readFileBytes(out + "/report.json"), "{}");
+  // A folder not written yet: its stale sibling goes when the new folder is made.
+  const std::string staleNew = dir + "/.fresh.tmp" + dead + "_0";
+  stagingFolder(staleNew);
+  writeFolderAtomic(dir + "/fresh", [](const std::string& stage) { writeBytes(stage + "/a.txt", "a"); });
+  EXPECT_FALSE(fs::exists(staleNew));
+  EXPECT_EQ(test::readFileBytes(dir + "/fresh/a.txt"), "a");
+}
+
 // A read-only folder that holds for root too: a read-only tmpfs when this process may mount one, else chmod 0555
 // when it is not root. Returns "" when neither is possible here.
 std::string readOnlyFolder(const std::string& base, bool& mounted) {

@@ -249,6 +249,7 @@ void writeFileAtomic(const std::string& path, const std::function<void(CheckedWr
 void writeFolderAtomic(const std::string& dir, const std::function<void(const std::string& stage)>& write) {
   fs::path target = fs::absolute(dir).lexically_normal();
   if (target.filename().empty()) target = target.parent_path();  // "out/"
+  removeStaleStagingFolders(target.string());  // of killed runs: their partial files belong to no report
   std::error_code ec;
   const bool existed = fs::is_directory(target, ec);
   // Staged beside the folder when it is new (one rename makes it), else inside it (same file system: each file's
@@ -294,7 +295,11 @@ void writeFileAtomic(const std::string& path, const std::string& bytes) {
 
 void writeTextFileAtomic(const std::string& path, const std::string& text) { writeFileAtomic(path, text); }
 
-int removeStaleTemporaries(const std::string& path, double minAgeSeconds) {
+namespace {
+
+// Removes what temporarySibling(path) named for writers that are gone (see removeStaleTemporaries): regular files,
+// or with folders, the staging folders of writeFolderAtomic (real folders, never a link to one).
+int removeStale(const std::string& path, double minAgeSeconds, bool folders) {
   const fs::path p(path);
   const std::string prefix = "." + p.stem().string() + ".tmp", ext = p.extension().string();
   const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
@@ -317,12 +322,28 @@ int removeStaleTemporaries(const std::string& path, double minAgeSeconds) {
     if (pid <= 0 || pid == ::getpid()) continue;
     if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive, or not ours to judge
     struct stat st {};
-    if (::lstat(it->path().c_str(), &st) != 0 || !S_ISREG(st.st_mode)) continue;
+    if (::lstat(it->path().c_str(), &st) != 0 || !(folders ? S_ISDIR(st.st_mode) : S_ISREG(st.st_mode))) continue;
     const double age = std::difftime(std::time(nullptr), st.st_mtime);
     if (!(age > minAgeSeconds)) continue;
-    if (::unlink(it->path().c_str()) == 0) ++removed;
+    std::error_code rec;
+    if (folders ? fs::remove_all(it->path(), rec) > 0 && !rec : ::unlink(it->path().c_str()) == 0) ++removed;
   }
   return removed;
+}
+
+}  // namespace
+
+int removeStaleTemporaries(const std::string& path, double minAgeSeconds) {
+  return removeStale(path, minAgeSeconds, false);
+}
+
+int removeStaleStagingFolders(const std::string& dir, double minAgeSeconds) {
+  std::error_code ec;
+  fs::path target = fs::absolute(dir, ec).lexically_normal();
+  if (ec) return 0;
+  if (target.filename().empty()) target = target.parent_path();
+  return removeStale((target / "rsmref-stage").string(), minAgeSeconds, true) +
+         removeStale(target.string(), minAgeSeconds, true);
 }
 
 // ---------------------------------------------------------------------------------------------------------------

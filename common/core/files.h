@@ -79,7 +79,8 @@ void writeFileAtomic(const std::string& path, const std::string& bytes);
 // together): write(stage) fills a fresh staging folder, and only when it returns are the files moved into dir
 // (the staging folder renamed to dir when dir did not exist, else each file renamed into it; every target is
 // checked to be a regular file or absent first). When write throws, the staging folder is removed and dir keeps
-// its old files; other files in dir are never touched.
+// its old files; other files in dir are never touched. Staging folders of killed runs are removed first
+// (removeStaleStagingFolders).
 void writeFolderAtomic(const std::string& dir, const std::function<void(const std::string& stage)>& write);
 // Writes text to path atomically (writeFileAtomic: every write checked, renamed only whole).
 void writeTextFileAtomic(const std::string& path, const std::string& text);
@@ -89,6 +90,10 @@ void writeTextFileAtomic(const std::string& path, const std::string& text);
 // ESRCH), and the file was last modified more than minAgeSeconds ago (a guard for a writer on another machine or
 // in another pid namespace sharing the folder). Returns how many it removed; never throws.
 int removeStaleTemporaries(const std::string& path, double minAgeSeconds = 60);
+// The same for writeFolderAtomic(dir)'s staging folders ("dir/.rsmref-stage.tmp<pid>_<n>/" and, for a new dir,
+// "parent/.name.tmp<pid>_<n>/"; real folders only, never a link), removed with their contents when their writer is
+// gone on the same terms. Returns how many it removed; never throws.
+int removeStaleStagingFolders(const std::string& dir, double minAgeSeconds = 60);
 
 // ---------------------------------------------------------------------------------------------------------------
 // Output locations, checked before a command starts its work (so that an hour's render does not end on a write
