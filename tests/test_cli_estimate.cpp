@@ -123,6 +123,26 @@ TEST(CliEstimate, SameBitsForOneAndTwoThreads) {
   EXPECT_TRUE(samePixels(readImage(dir + "/t1.exr"), readImage(dir + "/t2.exr")));
 }
 
+// -q, as reference's and buffers': nothing on success, the same file; a failure still says why.
+TEST(CliEstimate, QuietPrintsNothingOnSuccessAndWritesTheSameFile) {
+  const std::string dir = test::makeTempDir("cliest");
+  const auto loud = test::runCommand(estimate("-o " + dir + "/loud.exr"));
+  ASSERT_EQ(loud.exitCode, 0) << loud.err;
+  EXPECT_EQ(loud.out.rfind(dir + "/loud.exr: ", 0), 0u) << loud.out;
+  EXPECT_NE(loud.out.find(" estimate of "), std::string::npos) << loud.out;
+  for (const char* flag : {"-q", "--quiet"}) {
+    const std::string out = dir + "/quiet" + flag + ".exr";
+    const auto quiet = test::runCommand(estimate(std::string(flag) + " -o " + out));
+    ASSERT_EQ(quiet.exitCode, 0) << quiet.err;
+    EXPECT_EQ(quiet.out, "") << flag;
+    EXPECT_EQ(quiet.err, "") << flag;
+    EXPECT_TRUE(samePixels(readImage(out), readImage(dir + "/loud.exr"))) << flag;
+  }
+  const auto failed = test::runCommand(estimate("-q --method nope -o " + dir + "/x.exr"));
+  EXPECT_NE(failed.exitCode, 0);
+  EXPECT_NE(failed.err.find("nope"), std::string::npos) << failed.err;
+}
+
 // With visibility off, a radius covering the whole RSM, no blur, full indirect resolution and many samples, the
 // radial estimate converges to the reference's all-texel sum — for either kernel, given the same flags. The
 // reference's near field (texels as patches, split at creases) is what an estimator's point sum leaves out:

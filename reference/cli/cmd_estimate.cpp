@@ -245,7 +245,7 @@ std::string runEstimate(const EstimateArgs& a) {
   if (const std::string problem = nonFiniteProblem(img); !problem.empty())
     throw Error("estimate: the estimate's " + problem + "; nothing written");
   writeExr(a.output, img);
-  return summaryLine(a, r, loaded, gbuffer, indirect);
+  return a.quiet ? std::string() : summaryLine(a, r, loaded, gbuffer, indirect);
 }
 
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
@@ -263,6 +263,7 @@ CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
   addSamplingOptions(*cmd, e, g);
   addBlurOptions(*cmd, a.blurOptions, a.blurSwitch, "Post processing", true);
   addPerLightLayersOption(*cmd, a.perLightLayers, "Post processing");
+  cmd->add_flag("-q,--quiet", a.quiet, "Print nothing on success (no summary line; warnings and errors still)");
   return cmd;
 }
 
@@ -270,7 +271,9 @@ namespace {
 
 void registerEstimate(CLI::App& app, int& /*exitCode*/) {
   auto a = std::make_shared<EstimateArgs>();
-  addEstimateCommand(app, *a)->callback([a]() { std::printf("%s\n", runEstimate(*a).c_str()); });
+  addEstimateCommand(app, *a)->callback([a]() {
+    if (const std::string summary = runEstimate(*a); !summary.empty()) std::printf("%s\n", summary.c_str());
+  });
 }
 
 CommandRegistrar reg(40, &registerEstimate);

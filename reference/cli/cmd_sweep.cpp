@@ -297,7 +297,8 @@ int runEstimateInProcess(const std::vector<std::string>& args, const std::string
   try {
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them last first
     app.parse(reversed);
-    log = runEstimate(e) + "\n";
+    log = runEstimate(e);
+    if (!log.empty()) log += "\n";  // -q prints nothing
   } catch (const CLI::ParseError& pe) {
     if (pe.get_exit_code() != 0) {
       failed();

@@ -24,13 +24,14 @@ struct EstimateArgs {
   BlurOptions blurOptions;
   BlurSwitch blurSwitch;
   bool perLightLayers = false;  // --per-light-layers
+  bool quiet = false;           // -q: no summary line
 };
 
 // Adds the `estimate` subcommand with every option into a (no callback: the caller runs runEstimate).
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a);
 
 // The thesis's pipeline on the CPU for the parsed options; writes a.output and returns the one-line summary the
-// command prints. Throws Error/InputError as the command reports them.
+// command prints ("" with -q, as reference's -q). Throws Error/InputError as the command reports them.
 std::string runEstimate(const EstimateArgs& a);
 
 }  // namespace rsmref::cli
