@@ -87,7 +87,7 @@ const CLI::Validator kFinitePositive =
 
 void hardenOptions(CLI::App& app) {
   for (CLI::Option* option : app.get_options()) {
-    if (option->get_type_size() == 0) continue;  // a flag
+    if (option->get_expected_max() == 0) continue;  // a flag (CLI11 gives flags expected 0, type size 1)
     const std::string name = option->get_name();
     if (name != "--mask-channel" && name != "--estimate-args") option->check(kNonEmptyValue);
     if (option->get_type_name().find("FLOAT") != std::string::npos) option->check(kFiniteNumber);
@@ -155,9 +155,9 @@ MemoryEstimate pipelineMemory(const LoadedScene& loaded, int rsmSize, double byt
   m.add("scene " + std::to_string(loaded.scene.triangleCount()) + " triangles",
         static_cast<double>(loaded.scene.triangleCount()), kBytesPerTriangle);
   const size_t rsms = rsmCountOf(loaded.lights);  // every light's, a point light's six faces each
-  m.add((rsms == 1 ? "RSM " : std::to_string(rsms) + " RSMs ") + std::to_string(rsmSize) + "x" +
-            std::to_string(rsmSize),
-        double(rsms) * rsmSize * rsmSize, kBytesPerRsmTexel);
+  m.add(
+      (rsms == 1 ? "RSM " : std::to_string(rsms) + " RSMs ") + std::to_string(rsmSize) + "x" + std::to_string(rsmSize),
+      double(rsms) * rsmSize * rsmSize, kBytesPerRsmTexel);
   m.add("camera " + std::to_string(loaded.camera.width) + "x" + std::to_string(loaded.camera.height),
         double(loaded.camera.width) * loaded.camera.height, bytesPerCameraPixel);
   return m;
