@@ -6,6 +6,7 @@
 // rasterization are upstream, §17's replay). The contract's table is this test's measurement: each row is compared
 // with the line of docs/port-contract.md for that fault (on llvmpipe, where the counts are reproducible), and
 // scripts/fault-table rewrites the table from a run (RSMREF_FAULT_ROWS=DIR makes each test write its row).
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <ostream>
@@ -16,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "common/contract/fault_suggest.h"
 #include "tests/gl_port_support.h"
 #include "tests/support.h"
 
@@ -43,32 +45,12 @@ std::vector<GoldenSet> goldenSets() {
   return sets;
 }
 
-// The catalogue with the stage each bug lives in: the assertion of this test (the port only knows the names).
-struct Expected {
-  const char* fault;
-  const char* stage;
-};
-// gtest prints a parameter in the test's listing: the fault's name, not its bytes.
-void PrintTo(const Expected& e, std::ostream* os) { *os << e.fault << " -> " << e.stage; }
-const std::vector<Expected>& catalogue() {
-  static const std::vector<Expected> c = {
-      {"rsm-rows-flipped", "rsm"},
-      {"shadow-bias-ignored", "gbuffer"},
-      {"normalized-gbuffer-lookup", "indirect_raw"},
-      {"half-texel-offset", "indirect_raw"},
-      {"hash-swapped", "indirect_raw"},
-      {"missing-inv-pi", "indirect_raw"},
-      {"world-elevation", "indirect_raw"},
-      {"light-eye-skipped", "indirect_raw"},
-      {"slot-off-by-one", "indirect_raw"},
-      {"algorithm-2", "indirect_raw"},
-      {"buffer-per-pixel", "indirect_raw"},
-      {"upsample-weights-swapped", "indirect"},
-      {"blur-unnormalized", "indirect"},
-      {"direct-twice", "final"},
-      {"fp16-truncation", "indirect_raw"},
-  };
-  return c;
+// The contract's catalogue (common/contract/fault_suggest.cpp: the names rsmref-gl plants, and the stage each bug
+// lives in, this test's assertion), by name: gtest prints a parameter in the test's listing.
+std::vector<std::string> faultNames() {
+  std::vector<std::string> names;
+  for (const CatalogedFault& f : faultCatalogue()) names.push_back(f.name);
+  return names;
 }
 
 struct Outcome {
@@ -160,8 +142,7 @@ TEST(PortFaults, TheCatalogueIsThePortsList) {
   std::vector<std::string> listed;
   std::string line;
   while (std::getline(in, line)) listed.push_back(line.substr(0, line.find(' ')));
-  ASSERT_EQ(listed.size(), catalogue().size()) << r.out;
-  for (size_t i = 0; i < listed.size(); ++i) EXPECT_EQ(listed[i], catalogue()[i].fault);
+  ASSERT_EQ(listed, faultNames()) << r.out;
   EXPECT_GE(listed.size(), 12u);
 }
 
@@ -176,36 +157,32 @@ TEST(PortFaults, FaithfulPortPassesEveryGolden) {
   recordRow("00-none", rowFor("", "", outcomes), outcomes);
 }
 
-class PortFault : public ::testing::TestWithParam<Expected> {};
+class PortFault : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(PortFault, FailsAtItsStageOnTheShippedGoldens) {
   RSMREF_REQUIRE_GL_PORT();
-  const Expected e = GetParam();
+  const CatalogedFault e = *findCatalogedFault(GetParam());
   std::vector<Outcome> outcomes;
   int caught = 0;
   for (const GoldenSet& set : goldenSets()) {
-    const Outcome o = runOne(set, e.fault);
+    const Outcome o = runOne(set, e.name);
     outcomes.push_back(o);
     EXPECT_NE(o.exitCode, 3) << set.name << ": the faulty port's dump must still be comparable";
     if (o.exitCode == 2) {
       // Wherever it fails, the blame is on the stage where the bug is.
-      EXPECT_EQ(o.blamed, e.stage) << e.fault << " on " << set.name;
+      EXPECT_EQ(o.blamed, e.stage) << e.name << " on " << set.name;
       if (o.blamed == e.stage) ++caught;
     }
   }
-  EXPECT_GE(caught, 1) << e.fault << " passes every shipped golden: " << rowFor(e.fault, e.stage, outcomes);
+  EXPECT_GE(caught, 1) << e.name << " passes every shipped golden: " << rowFor(e.name, e.stage, outcomes);
+  const std::vector<std::string> names = faultNames();
   char key[16];  // "%02d-" of any int
-  int index = 1;
-  for (const Expected& c : catalogue()) {
-    if (std::string(c.fault) == e.fault) break;
-    ++index;
-  }
-  std::snprintf(key, sizeof key, "%02d-", index);
-  recordRow(key + std::string(e.fault), rowFor(e.fault, e.stage, outcomes), outcomes);
+  std::snprintf(key, sizeof key, "%02d-", int(std::find(names.begin(), names.end(), e.name) - names.begin()) + 1);
+  recordRow(key + std::string(e.name), rowFor(e.name, e.stage, outcomes), outcomes);
 }
 
-INSTANTIATE_TEST_SUITE_P(Catalogue, PortFault, ::testing::ValuesIn(catalogue()), [](const auto& info) {
-  std::string n = info.param.fault;
+INSTANTIATE_TEST_SUITE_P(Catalogue, PortFault, ::testing::ValuesIn(faultNames()), [](const auto& info) {
+  std::string n = info.param;
   for (char& c : n)
     if (c == '-') c = '_';
   return n;

@@ -16,9 +16,11 @@
 
 namespace rsmref {
 
-// One catalogued fault: its name (rsmref-gl --fault NAME), the contract section to read, the bug.
+// One catalogued fault: its name (rsmref-gl --fault NAME), the stage the bug lives in (the first failing stage
+// validate must report; tests/test_port_gl_faults.cpp asserts it), the contract section to read, the bug.
 struct CatalogedFault {
   const char* name;
+  const char* stage;
   const char* section;
   const char* what;
 };
