@@ -294,6 +294,10 @@ StatisticalReport statisticalJudgement(const Image& portRaw, const Image& golden
   }
 }
 
+// --statistical's tile sizes: powers of two from 2 to 64, the ones scripts/statistical-faults tile-false-alarms
+// measured (2 to 32 at 16x16 indirect pixels, 32 and 64 at 128x128).
+bool isMeasuredTileSize(int t) { return t >= 2 && t <= 64 && (t & (t - 1)) == 0; }
+
 // Thresholds first: a bad flag or file is reported before anything heavy runs.
 ThresholdTable requestThresholds(ValidateRequest& r) {
   ThresholdTable table = thresholdTable();
@@ -311,7 +315,11 @@ ThresholdTable requestThresholds(ValidateRequest& r) {
   for (const auto& [key, specs] : r.thresholdFlags) applyThresholdFlag(table, key, specs);
   // Below 1e-100 the tail quantiles of α/m would leave the doubles' normal range (Φ⁻¹ of 1e-308).
   if (!(r.alpha >= 1e-100 && r.alpha < 1)) throw Error("--alpha must be in [1e-100, 1)");
-  if (r.tileSize < 2 || r.tileSize > 4096) throw Error("--tile-size must be in [2, 4096]");
+  // The sizes whose false-alarm rate was measured (docs/results.md, issue 35): a tile's test leans on its pixel
+  // count, and a rate is only promised where it was shown.
+  if (!isMeasuredTileSize(r.tileSize))
+    throw Error("--tile-size must be 2, 4, 8, 16, 32 or 64 (the sizes whose false-alarm rate was measured), got " +
+                std::to_string(r.tileSize));
   if (r.seeds != 0 && (r.seeds < 2 || r.seeds > 1024)) throw Error("--seeds must be 0 or in [2, 1024]");
   return table;
 }
