@@ -9,8 +9,8 @@ set(stage_gather rsmref_gather)
 set(stage_estimate rsmref_contract rsmref_gather)
 set(stage_analysis rsmref_contract)
 set(stage_contract rsmref_contract)
-set(stage_cli rsmref_gather rsmref_contract)
-set(stage_port rsmref_core nlohmann_json::nlohmann_json)
+set(stage_cli rsmref_gather rsmref_contract rsmref_cli_options)
+set(stage_port rsmref_contract nlohmann_json::nlohmann_json)
 set(stage_fuzz rsmref_scene rsmref_contract)
 # The helpers every test links (compiled once, not once per test executable).
 add_library(rsmref_test_support STATIC support.cpp)
@@ -57,6 +57,7 @@ set(dask_tests
   three_jobs:test_local_cluster.ThreeJobsAndABrokenOne
   killed_worker:test_local_cluster.KilledWorker
   killed_driver:test_local_cluster.KilledDriver
+  no_worker:test_local_cluster.NoWorkerLeft
   sbatch:test_sbatch
   paths:test_paths
   slurm:test_slurm)

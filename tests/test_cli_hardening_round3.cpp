@@ -113,6 +113,26 @@ TEST(CliHardeningRound3, TinyAlphasAreTestedAndTooTinyOnesRefused) {
                       {"--alpha must be in [1e-100, 1)"});
 }
 
+// Item 2's rate was promised at every tile size the option accepts, and it accepted 2 to 4096 while 2 to 32 were
+// measured. Now it accepts the measured sizes only (2 to 32 at 16x16 indirect pixels, 32 and 64 at 128x128),
+// from the flag and from a thresholds file alike.
+TEST(CliHardeningRound3, StatisticalTileSizesAreTheMeasuredOnes) {
+  const std::string dir = test::makeTempDir("cli-hard3-tiles");
+  const std::string g = golden(dir + "/gold", "--seeds 4"), port = golden(dir + "/port", "--seed 3");
+  for (const int tile : {2, 64}) {
+    int code = -1;
+    const json st = validateStatistical(port, g, "--tile-size " + std::to_string(tile), code);
+    ASSERT_TRUE(st.is_object()) << tile;
+    EXPECT_EQ(st["tileSize"], tile);
+  }
+  const std::string validate = rsmref() + " validate --statistical --port " + q(port) + " --golden " + q(g);
+  for (const char* tile : {"3", "12", "33", "128", "4096"})
+    test::expectRefusal(validate + " --tile-size " + tile,
+                        {"--tile-size must be 2, 4, 8, 16, 32 or 64", std::string("got ") + tile});
+  std::ofstream(dir + "/th.json") << R"({"statistical": {"tileSize": 5}})";
+  test::expectRefusal(validate + " --thresholds " + q(dir + "/th.json"), {"--tile-size must be", "got 5"});
+}
+
 // Item 5: the page's JSON escaped "</" only; "<!--" then hid every canvas (the HTML tokenizer's double-escaped
 // state). No '<' at all may stand in the script data, and the name must come back from it whole.
 TEST(CliHardeningRound3, LayerNamesCannotOpenAnHtmlCommentInTheReportsScript) {
@@ -412,6 +432,46 @@ TEST(CliHardeningRound3, CompareWritesItsFolderAllOrNothing) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_EQ(test::readFileBytes(out + "/notes.txt"), "mine");
   EXPECT_NE(test::readFileBytes(out + "/report.json"), before["report.json"]);
+}
+
+// A compare killed while writing (here by SIGXFSZ at report.html, the largest file) left its staging folder, with
+// that run's pictures and report.json, in the output folder for good. The next compare into the folder removes
+// it (its writer is gone and it is over a minute old; aged here) and leaves the folder as a whole run makes it.
+TEST(CliHardeningRound3, AKilledComparesStagingFolderIsRemovedByTheNextRun) {
+  const std::string dir = test::makeTempDir("cli-hard3-killed");
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (const char* name : {"a", "b"}) {
+    Image img(48, 40, {"R", "G", "B"});
+    for (float& v : img.pixels) v = u(rng);
+    writeExr(dir + "/" + name + ".exr", img);
+  }
+  const std::string out = dir + "/out", cmd = rsmref() + " compare " + q(dir + "/a.exr") + " " + q(dir + "/b.exr");
+  auto r = test::runCommand(cmd + " -o " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::map<std::string, uintmax_t> whole;
+  uintmax_t largestOther = 0;
+  for (const auto& e : fs::directory_iterator(out)) {
+    whole[e.path().filename().string()] = fs::file_size(e.path());
+    if (e.path().filename() != "report.html") largestOther = std::max(largestOther, fs::file_size(e.path()));
+  }
+  const uintmax_t limitKiB = (2 * largestOther + 4096) / 1024 + 1;
+  ASSERT_GT(whole.at("report.html"), limitKiB * 1024 + 4096) << "report.html must be the largest file for this test";
+  r = test::runCommand("ulimit -c 0 -f " + std::to_string(limitKiB) + "; exec " + cmd + " -o " + q(out));
+  ASSERT_NE(r.exitCode, 0) << "the run was to be killed by SIGXFSZ";
+  std::vector<fs::path> stages;
+  for (const auto& e : fs::directory_iterator(out))
+    if (e.path().filename().string().rfind(".rsmref-stage.tmp", 0) == 0) stages.push_back(e.path());
+  ASSERT_EQ(stages.size(), 1u) << "the killed run leaves its staging folder";
+  fs::last_write_time(stages[0], fs::last_write_time(stages[0]) - std::chrono::seconds(600));
+  r = test::runCommand(cmd + " -o " + q(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_FALSE(fs::exists(stages[0]));
+  std::vector<std::string> names, wholeNames;
+  for (const auto& e : fs::directory_iterator(out)) names.push_back(e.path().filename().string());
+  for (const auto& [name, size] : whole) wholeNames.push_back(name);
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, wholeNames);
 }
 
 }  // namespace
