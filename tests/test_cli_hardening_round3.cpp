@@ -457,7 +457,7 @@ TEST(CliHardeningRound3, AKilledComparesStagingFolderIsRemovedByTheNextRun) {
   }
   const uintmax_t limitKiB = (2 * largestOther + 4096) / 1024 + 1;
   ASSERT_GT(whole.at("report.html"), limitKiB * 1024 + 4096) << "report.html must be the largest file for this test";
-  r = test::runCommand("ulimit -c 0 -f " + std::to_string(limitKiB) + "; exec " + cmd + " -o " + q(out));
+  r = test::runCommand("ulimit -c 0; ulimit -f " + std::to_string(limitKiB) + "; exec " + cmd + " -o " + q(out));
   ASSERT_NE(r.exitCode, 0) << "the run was to be killed by SIGXFSZ";
   std::vector<fs::path> stages;
   for (const auto& e : fs::directory_iterator(out))
