@@ -233,8 +233,11 @@ Checkpoint::Checkpoint(const std::string& path, uint64_t inputsHash, const Gathe
     const size_t layerValues = layersOf(gather) * count;
     tile.lightInd.resize(layerValues);
     tile.lightIndNoVis.resize(layerValues);
-    std::memcpy(tile.lightInd.data(), r + kRecordFixed + size_t(count) * 24, layerValues * 12);
-    std::memcpy(tile.lightIndNoVis.data(), r + kRecordFixed + size_t(count) * 24 + layerValues * 12, layerValues * 12);
+    if (layerValues > 0) {  // no per-light layers: data() is null, and memcpy to null is undefined even for 0 bytes
+      std::memcpy(tile.lightInd.data(), r + kRecordFixed + size_t(count) * 24, layerValues * 12);
+      std::memcpy(tile.lightIndNoVis.data(), r + kRecordFixed + size_t(count) * 24 + layerValues * 12,
+                  layerValues * 12);
+    }
     // A record with a valid checksum that our writer cannot have produced: refuse the file, never its values.
     if (!allFinite(tile.eInd) || !allFinite(tile.eIndNoVis) || !allFinite(tile.lightInd) ||
         !allFinite(tile.lightIndNoVis))
