@@ -87,7 +87,7 @@ const CLI::Validator kFinitePositive =
 
 void hardenOptions(CLI::App& app) {
   for (CLI::Option* option : app.get_options()) {
-    if (option->get_type_size() == 0) continue;  // a flag
+    if (option->get_expected_max() == 0) continue;  // a flag (CLI11 gives flags expected 0, type size 1)
     const std::string name = option->get_name();
     if (name != "--mask-channel" && name != "--estimate-args") option->check(kNonEmptyValue);
     if (option->get_type_name().find("FLOAT") != std::string::npos) option->check(kFiniteNumber);
