@@ -124,7 +124,9 @@ TEST(CliStatistical, PostProcessBugFailsAgainstTheReplay) {
   CommandResult r = runCommand(rsmrefBinary() + " validate --statistical --no-maps --port " + f.port + " --golden " +
                                f.goldenDir + " -o " + f.root + "/v-replay-pass");
   EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
-  for (const json& s : readJson(f.root + "/v-replay-pass/validate.json").at("stages"))
+  // The document outlives the loop: a range-for over a member of a temporary reads freed memory (ASan).
+  const json passed = readJson(f.root + "/v-replay-pass/validate.json");
+  for (const json& s : passed.at("stages"))
     if (s.at("stage") == "indirect" || s.at("stage") == "final") {
       const auto [rows, failing] = replayRows(s);
       EXPECT_GT(rows, 0) << s.dump();
