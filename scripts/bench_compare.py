@@ -24,12 +24,17 @@ def run_bench(exe, bench_filter, clock="real_time"):
     argv = [exe, f"--benchmark_out={out}", "--benchmark_out_format=json", "--benchmark_format=console"]
     if bench_filter:
         argv.append(f"--benchmark_filter={bench_filter}")
-    p = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if p.returncode != 0:
-        sys.exit(f"bench-compare: {exe} failed (exit {p.returncode}): {p.stderr.strip()[-500:]}")
-    with open(out) as f:
-        data = json.load(f)
-    os.unlink(out)
+    try:
+        p = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if p.returncode != 0:
+            sys.exit(f"{os.path.basename(sys.argv[0])}: {exe} failed (exit {p.returncode}): {p.stderr.strip()[-500:]}")
+        with open(out) as f:
+            text = f.read()
+    finally:
+        os.unlink(out)
+    if not text.strip():  # the filter matched nothing: Google Benchmark writes no JSON at all
+        sys.exit(f"{os.path.basename(sys.argv[0])}: {exe} ran no benchmark matching {bench_filter!r}")
+    data = json.loads(text)
     # A benchmark with its own repetitions reports aggregates only: its median is its time.
     unit = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
     times = {}

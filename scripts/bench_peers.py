@@ -21,6 +21,9 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_compare  # noqa: E402  (its run_bench: one reader of Google Benchmark's JSON)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DINING = os.path.join(ROOT, "..", "shared", "scenes", "bitterli-dining-room", "gltf", "dining-room.gltf")
 # bench_raster.cpp's dining-room light (the scene has none): directional, 10 W/m².
@@ -34,25 +37,10 @@ def fail(msg):
 
 
 def run_bench(exe, name):
-    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
-        out = f.name
-    try:
-        p = subprocess.run([exe, f"--benchmark_filter=^{name}(/|$)", f"--benchmark_out={out}",
-                            "--benchmark_out_format=json"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                           text=True)
-        if p.returncode != 0:
-            fail(f"{exe} failed (exit {p.returncode}): {p.stderr.strip()[-300:]}")
-        with open(out) as f:
-            text = f.read()
-        if not text.strip():
-            fail(f"{exe} ran no benchmark named {name} (is ../shared/scenes/bitterli-dining-room there?)")
-        data = json.loads(text)
-    finally:
-        os.unlink(out)
-    unit = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
-    for b in data["benchmarks"]:
-        if b.get("run_type", "iteration") == "iteration" and b["name"].startswith(name):
-            return b["real_time"] * unit[b.get("time_unit", "ns")]
+    times = bench_compare.run_bench(exe, f"^{name}(/|$)")
+    for run, ms in times.items():
+        if run.startswith(name):
+            return ms
     fail(f"{exe} reported no {name} (is ../shared/scenes/bitterli-dining-room there?)")
 
 
