@@ -38,7 +38,9 @@ void checkShadowKernel(int kernelSize);
 constexpr float kDefaultShadowBiasFraction = 0.02f;
 
 // Algorithm 4's projection of a shading point: its RSM position (u, v) in continuous texel coordinates and its
-// linear light depth. False where the point has none (behind a spot light, or not finite): density 1.
+// linear light depth. False where the point has none (behind a spot light, or not finite): density 1. The sampling
+// pass's projection (estimator_window.h) associates the matrices differently: how far apart the two are is measured
+// and bounded by RsmProjection.TheTwoFormsAgreeToFloatRounding (docs/algorithms.md).
 struct ShadowProjection {
   float u, v, pointDepth;
 };
