@@ -57,7 +57,7 @@ set_tests_properties(format PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 # (`./scripts/venv distributed`; scripts/test creates it). NAME:MODULE[:none when the venv is not needed].
 set(dask_tests
   joblist:test_joblist:none
-  exr:test_exr:none
+  exr:test_exr
   cli:test_cli:none
   three_jobs:test_local_cluster.ThreeJobsAndABrokenOne
   killed_worker:test_local_cluster.KilledWorker

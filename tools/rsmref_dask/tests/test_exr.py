@@ -1,5 +1,5 @@
-"""The EXR header and pixel-chunk reader that the driver and its tests use: it tells different pixels apart, reads
-rsmref's headers, and names the file when the input is not a scanline EXR."""
+"""The EXR reader that the driver and its tests use (the OpenEXR module): it tells different pixels apart, reads
+rsmref's headers, and names the file when the input is not an EXR or is cut short."""
 import os
 import unittest
 
@@ -32,24 +32,37 @@ class ExrChunks(unittest.TestCase):
         stats = exr.read_stats(self.a)
         self.assertGreater(stats["raysCast"], 0)
         self.assertIn("rsmref:params", exr.read_string_attributes(self.a))
-        channels, window, chunks = exr.pixel_chunks(self.a)
+        window, channels = exr.pixels(self.a)
         self.assertEqual(window, (0, 0, 31, 31))
-        self.assertIn(b"E_ind.R\0", channels)
-        self.assertEqual(sum(1 for _ in chunks), len({y for y, _ in chunks}))
+        self.assertIn("E_ind.R", channels)
+        self.assertEqual(len(channels["E_ind.R"]), 32 * 32 * 4)
+
+    def test_one_flipped_bit_is_other_pixels(self):
+        import shutil
+        import OpenEXR
+        import numpy as np
+        flipped = os.path.join(self.tmp.name, "flipped.exr")
+        f = OpenEXR.File(self.a, separate_channels=True)
+        e = f.channels()["E_ind.R"].pixels
+        e.view(np.uint32)[7, 5] ^= 1
+        f.write(flipped)
+        self.assertFalse(exr.same_pixels(self.a, flipped))
+        shutil.copyfile(self.a, flipped)
+        self.assertTrue(exr.same_pixels(self.a, flipped))
 
     def test_not_an_exr_and_truncated_files_are_named(self):
         bad = os.path.join(self.tmp.name, "bad.exr")
         with open(bad, "wb") as f:
             f.write(b"P6\n1 1\n255\n\0\0\0")
         with self.assertRaisesRegex(exr.ExrError, "bad.exr: not an OpenEXR file"):
-            exr.pixel_chunks(bad)
+            exr.pixels(bad)
         with open(self.a, "rb") as f:
             data = f.read()
         for cut in (12, len(data) // 3, len(data) - 5):
             with open(bad, "wb") as f:
                 f.write(data[:cut])
             with self.assertRaisesRegex(exr.ExrError, "bad.exr: "):
-                exr.pixel_chunks(bad)
+                exr.pixels(bad)
 
 
 if __name__ == "__main__":
