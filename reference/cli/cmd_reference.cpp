@@ -408,8 +408,7 @@ void run(const ReferenceOptions& o) {
   addLightParams(params, loaded.lightCandidates);
   if (o.perLightLayers) params["perLightLayers"] = true;  // absent unless asked: one-light params stay as they were
   params["raster"] = rasterParamsJson(o.raster, loaded.scene);
-  const float epsilon =
-      gatherOptions.rayEpsilon >= 0.0f ? gatherOptions.rayEpsilon : kAutoRayEpsilonScale * embree.sceneScale();
+  const float epsilon = resolvedRayEpsilon(gatherOptions.rayEpsilon, embree.sceneScale());
   params["gather"] = gatherParamsJson(gatherOptions, epsilon);
   if (o.windowRmax > 0.0f)  // absent otherwise: a full reference's params stay as they were
     params["window"] = {{"rmax", o.windowRmax},

@@ -82,7 +82,7 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
   if (options_.tileSize < 1 || options_.tileSize > 4096) throw Error("gather: tile size must be in [1, 4096]");
   if (std::isnan(options_.rayEpsilon) || std::isinf(options_.rayEpsilon))
     throw Error("gather: the ray epsilon " + shortNumber(options_.rayEpsilon) + " is not a finite number");
-  rayEpsilon_ = options_.rayEpsilon >= 0.0f ? options_.rayEpsilon : kAutoRayEpsilonScale * scene.sceneScale();
+  rayEpsilon_ = resolvedRayEpsilon(options_.rayEpsilon, scene.sceneScale());
   if (!std::isfinite(rayEpsilon_)) throw Error("gather: the ray epsilon is not finite");
   // An offset of more than a hundredth of the scene lifts ray ends off what they should see, and would make every
   // triangle an adjacent surface of every point (ray_ends.h).

@@ -49,6 +49,10 @@ namespace rsmref {
 constexpr float kAutoRayEpsilonScale = 1e-4f;
 // The largest ε accepted, as a fraction of the same diagonal.
 constexpr float kMaxRayEpsilonScale = 1e-2f;
+// The ε a gather uses: the requested one where given (≥ 0), else kAutoRayEpsilonScale × the scene's diagonal.
+inline float resolvedRayEpsilon(float requested, float sceneScale) {
+  return requested >= 0.0f ? requested : kAutoRayEpsilonScale * sceneScale;
+}
 
 // At 4 texel sizes the point form (with its disc term) and the patch differ by 2.8 % of that pair's term on
 // average (10 % at worst, grazing); the few pairs on that ring make a seam of about 0.1 % of E, and against
