@@ -11,6 +11,8 @@
 #include "common/core/channels.h"
 #include "common/core/color.h"
 #include "common/core/version.h"
+#include <glm/gtc/constants.hpp>
+#include <OpenImageIO/strutil.h>
 
 namespace rsmref::analysis {
 
@@ -24,12 +26,6 @@ double msSince(Clock::time_point t0) { return std::chrono::duration<double, std:
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 std::string sizeText(const Image& img) { return std::to_string(img.width) + "x" + std::to_string(img.height); }
-
-std::string joinNames(const std::vector<std::string>& names) {
-  std::string s;
-  for (const auto& n : names) s += (s.empty() ? "" : ",") + n;
-  return s;
-}
 
 bool hasRgb(const Image& img, const std::string& base) {
   for (const auto& n : channels::rgb(base))
@@ -156,7 +152,7 @@ Image readComparisonInput(const std::string& path, InputTransfer transfer, const
 
 const std::vector<CommonFactor>& commonFactors() {
   static const std::vector<CommonFactor> factors = [] {
-    const double pi = 3.14159265358979323846;
+    const double pi = glm::pi<double>();
     const std::string piCause =
         "radiance against irradiance (L = rho/pi E), or a kernel with or without the "
         "Lambertian 1/pi (thesis Eq. 3.2 drops it)";
@@ -339,8 +335,8 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
       throw MismatchError(testPath + " " + e.what());
     }
     if (sets.test.rgbTriplet != sets.ref.rgbTriplet || sets.test.names.size() != sets.ref.names.size())
-      throw MismatchError(testPath + "'s channels " + joinNames(sets.test.names) + " and " + refPath + "'s channels " +
-                          joinNames(sets.ref.names) +
+      throw MismatchError(testPath + "'s channels " + OIIO::Strutil::join(sets.test.names, ",") + " and " + refPath + "'s channels " +
+                          OIIO::Strutil::join(sets.ref.names, ",") +
                           " are not the same kind of set (name them "
                           "with --channels)");
     return sets;
@@ -391,7 +387,7 @@ NoVisSource findTestNoVis(const Image& test, const ChannelSet& testSet, const Im
     for (const auto& n : testSet.names) all = all && testNoVis->hasChannel(n);
     if (all) return {testNoVis, namesOf(testSet)};
     throw MismatchError("the without-visibility test image has neither " + refNoVisBase + " nor " +
-                        joinNames(testSet.names));
+                        OIIO::Strutil::join(testSet.names, ","));
   }
   if (isIndirectLayer(base) && hasRgb(test, noVisLayer(base))) return {&test, rgbNames(noVisLayer(base))};
   return {};
@@ -542,8 +538,8 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
                           sizeText(ref) + ") differ in size");
     const LeakChannels names{namesOf(r.testSet), namesOf(r.set), rgbNames(noVisLayer(refBase)), noVis.names};
     r.leak = computeLeakMeasures(*t, ref, noVis.image, names, r.valid, options.shadowThreshold);
-    r.leakChannels = refBase + ", " + noVisLayer(refBase) + " (test: " + joinNames(r.testSet.names) +
-                     (noVis.image ? ", " + joinNames(std::vector<std::string>(noVis.names.begin(), noVis.names.end()))
+    r.leakChannels = refBase + ", " + noVisLayer(refBase) + " (test: " + OIIO::Strutil::join(r.testSet.names, ",") +
+                     (noVis.image ? ", " + OIIO::Strutil::join(noVis.names, ",")
                                   : std::string()) +
                      ")";
   }
@@ -805,8 +801,8 @@ std::string summaryText(const CompareResult& r) {
     std::snprintf(buf, sizeof buf, "  %-26s %14.6g\n", k, v);
     s << buf;
   };
-  s << "channels " << joinNames(r.set.names);
-  if (r.testSet.names != r.set.names) s << " (test: " << joinNames(r.testSet.names) << ")";
+  s << "channels " << OIIO::Strutil::join(r.set.names, ",");
+  if (r.testSet.names != r.set.names) s << " (test: " << OIIO::Strutil::join(r.testSet.names, ",") << ")";
   s << ", " << m.validPixels << " valid pixels of " << r.valid.size() << "\n";
   if (r.scale != 1.0 || r.scaleFitted) {
     std::snprintf(buf, sizeof buf, "  %-26s %14.6g  (%s; numbers below are of K * test)\n", "scale K", r.scale,

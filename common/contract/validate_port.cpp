@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <set>
 #include <utility>
+#include <OpenImageIO/strutil.h>
 
 #include "common/analysis/compare.h"
 #include "common/analysis/error_maps.h"
@@ -150,12 +151,6 @@ json comparableParams(json p) {
 std::string precisionOf(const json& params) {
   const std::string& fp32 = enumName(kPrecisionNames, false);
   return params.is_object() ? params.value("precision", fp32) : fp32;
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string out;
-  for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
-  return out;
 }
 
 int resolutionFromPort(const StageSet& port, int which) {
@@ -392,7 +387,7 @@ void readPortParams(Validation& v) {
   if (v.request.statistical) v.ignore.push_back("seed");
   if (!portDefaulted.empty())
     rep.notes.push_back("the port's parameters leave out " + std::to_string(portDefaulted.size()) +
-                        " keys, which take the contract's defaults: " + joined(portDefaulted));
+                        " keys, which take the contract's defaults: " + OIIO::Strutil::join(portDefaulted, ", "));
   v.portPrecision = precisionOf(rep.portParams);
 }
 

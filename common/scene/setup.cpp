@@ -8,7 +8,9 @@
 #include <sstream>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
 #include <nlohmann/json.hpp>
+#include <OpenImageIO/strutil.h>
 
 #include "common/core/error.h"
 #include "common/core/files.h"
@@ -22,14 +24,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegrees = kPi / 180.0;
-
-std::string joinKeys(const std::vector<std::string>& keys) {
-  std::string s;
-  for (const auto& k : keys) s += (s.empty() ? "" : ", ") + k;
-  return s;
-}
+constexpr double kDegrees = glm::pi<double>() / 180.0;
 
 void rejectUnknownKeys(const std::string& file, const json& obj, const std::string& prefix,
                        const std::vector<std::string>& known) {
@@ -37,7 +32,7 @@ void rejectUnknownKeys(const std::string& file, const json& obj, const std::stri
     if (std::find(known.begin(), known.end(), it.key()) == known.end())
       throw InputError(file, "unknown key '" + prefix + it.key() + "' (known keys" +
                                  (prefix.empty() ? "" : " in '" + prefix.substr(0, prefix.size() - 1) + "'") + ": " +
-                                 joinKeys(known) + ")");
+                                 OIIO::Strutil::join(known, ", ") + ")");
 }
 
 // 'camera.resolution' entries: integers in [1, 16384].
@@ -314,7 +309,7 @@ Light applyLightOverrides(const Light* base, const LightOverrides& o) {
   if (o.outerConeDegrees) l.outerConeAngle = static_cast<float>(*o.outerConeDegrees * kDegrees);
   if (l.type == LightType::Spot) {
     if (!(l.innerConeAngle >= 0 && l.outerConeAngle > 0 && l.innerConeAngle <= l.outerConeAngle &&
-          l.outerConeAngle <= kPi / 2 + 1e-6))
+          l.outerConeAngle <= glm::pi<double>() / 2 + 1e-6))
       throw Error("light: cone angles must satisfy 0 <= innerCone <= outerCone <= 90 degrees (got " +
                   fmt(l.innerConeAngle / kDegrees) + ", " + fmt(l.outerConeAngle / kDegrees) + ")");
   }
