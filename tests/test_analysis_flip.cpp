@@ -6,6 +6,7 @@
 
 #include "common/analysis/flip.h"
 #include "common/core/parallel.h"
+#include <glm/gtc/constants.hpp>
 
 using namespace rsmref::analysis;
 
@@ -51,7 +52,7 @@ std::vector<float> uniform(int w, int h, std::array<double, 3> c) {
 }  // namespace
 
 TEST(Flip, DefaultPixelsPerDegreeIsTheReferenceImplementations) {
-  EXPECT_NEAR(defaultPixelsPerDegree(), 3840.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(defaultPixelsPerDegree(), 3840.0 * glm::pi<double>() / 180.0, 1e-12);
   EXPECT_NEAR(defaultPixelsPerDegree(), 67.0206, 1e-4);
 }
 

@@ -8,6 +8,7 @@
 #include "common/analysis/compare.h"
 #include "common/core/color.h"
 #include "common/core/error.h"
+#include <glm/gtc/constants.hpp>
 
 using namespace rsmref;
 using namespace rsmref::analysis;
@@ -175,7 +176,7 @@ TEST(InputScale, RatioOfSumsAndLeastSquaresScale) {
   Image black(W, H, {"R", "G", "B"});
   EXPECT_THROW(fitTestScale(black, set, ref, set, valid), Error);
   // The common factors: the nearest in log scale, named within 2 % only.
-  const double pi = 3.14159265358979323846;
+  const double pi = glm::pi<double>();
   EXPECT_EQ(nearestCommonFactor(1.0 / pi * 1.01).factor->name, "1/pi");
   EXPECT_TRUE(nearestCommonFactor(1.0 / pi * 1.01).within());
   EXPECT_NEAR(nearestCommonFactor(1.0 / pi * 1.01).off, 0.01, 1e-12);

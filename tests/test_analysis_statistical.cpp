@@ -11,6 +11,7 @@
 
 #include "common/contract/statistical.h"
 #include "common/core/error.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 namespace {
@@ -33,7 +34,9 @@ TEST(Statistics, StudentQuantileMatchesClosedForms) {
   EXPECT_NEAR(studentQuantile(0.025, 10), -2.228138851986, 1e-9);
   for (double p : {0.6, 0.9, 0.99, 0.999}) {
     // ν = 1 is Cauchy: t = tan(π (p − ½)); ν = 2: t = (2p − 1) / √(2 p (1 − p)).
-    EXPECT_NEAR(studentQuantile(p, 1), std::tan(M_PI * (p - 0.5)), 1e-9 * std::tan(M_PI * (p - 0.5))) << p;
+    EXPECT_NEAR(studentQuantile(p, 1), std::tan(glm::pi<double>() * (p - 0.5)),
+                1e-9 * std::tan(glm::pi<double>() * (p - 0.5)))
+        << p;
     EXPECT_NEAR(studentQuantile(p, 2), (2 * p - 1) / std::sqrt(2 * p * (1 - p)), 1e-10) << p;
     // ν → ∞ is the normal; at large ν the Cornish-Fisher expansion t ≈ z + (z³ + z)/(4ν) (Abramowitz & Stegun
     // 26.7.5), whose next term is below 1e-9 at ν = 1e4 (the order of the pooled tests' degrees of freedom). The
@@ -49,7 +52,7 @@ TEST(Statistics, StudentQuantileMatchesClosedForms) {
 TEST(Statistics, UpperQuantilesHoldInTheFarTail) {
   for (const double tail : {1e-5, 1e-17, 1e-30, 1e-60}) {
     const double t1 = studentUpperQuantile(tail, 1), t2 = studentUpperQuantile(tail, 2);
-    EXPECT_NEAR(t1 / (1 / std::tan(M_PI * tail)), 1.0, 1e-9) << tail;
+    EXPECT_NEAR(t1 / (1 / std::tan(glm::pi<double>() * tail)), 1.0, 1e-9) << tail;
     EXPECT_NEAR(t2 / ((1 - 2 * tail) / std::sqrt(2 * tail * (1 - tail))), 1.0, 1e-9) << tail;
     EXPECT_NEAR(studentTwoSidedP(studentUpperQuantile(tail, 15), 15) / (2 * tail), 1.0, 1e-9) << tail;
   }

@@ -13,6 +13,7 @@
 
 #include <glm/mat4x4.hpp>
 #include <glm/vec4.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -30,7 +31,6 @@ using nlohmann::json;
 
 constexpr auto quote = &test::shellQuote;
 
-constexpr double kPiD = 3.14159265358979323846;
 constexpr int kSize = 64;
 
 std::string cornellDir() { return test::dataDir() + "/cornell-box"; }
@@ -179,7 +179,8 @@ TEST_F(CliBuffers, FluxOverAlbedoSumsToTheSpotPower) {
   // The box is closed around the light: every texel sees a surface.
   EXPECT_EQ(valid, kSize * kSize);
   for (int c = 0; c < 3; ++c) {
-    const double power = light.intensity * light.color[c] * 2.0 * kPiD * (1.0 - std::cos(light.outerConeAngle));
+    const double power =
+        light.intensity * light.color[c] * 2.0 * glm::pi<double>() * (1.0 - std::cos(light.outerConeAngle));
     EXPECT_NEAR(sum[c], power, 0.005 * power) << "channel " << c;
   }
 }

@@ -16,6 +16,7 @@
 #include "common/core/channels.h"
 #include "common/core/image.h"
 #include "tests/support.h"
+#include <glm/gtc/constants.hpp>
 
 using namespace rsmref;
 using test::shellQuote;
@@ -166,7 +167,7 @@ TEST(CliCompareTrust, ScaleAutoFindsTheFactorAndNamesOnlyCommonOnes) {
   if (!haveOiiotool()) GTEST_SKIP() << "oiiotool (Debian openimageio-tools) is absent: it writes the captures";
   const std::string d = test::makeTempDir("cmp-trust");
   run("reference" + kSize + " -q -o " + d + "/ref.exr");
-  const double pi = 3.14159265358979323846;
+  const double pi = glm::pi<double>();
   struct Case {
     std::string mul;
     double k;

@@ -17,6 +17,7 @@
 #include "common/core/channels.h"
 #include "common/core/image.h"
 #include "tests/support.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {
@@ -24,7 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 constexpr auto quote = &test::shellQuote;
-constexpr double kPiD = 3.14159265358979323846;
 
 const std::string kSmall = " --rsm-size 32 --resolution 32x32";
 
@@ -186,7 +186,7 @@ TEST(CliLightsEstimate, PointLightEstimateHasTheAnalyticDirectLight) {
         if (albedo[i] > 0.0f) incident += flux[i] / albedo[i];
       }
     }
-    const double expected = 4.0 * kPiD * intensity * double(light["color"][c]);
+    const double expected = 4.0 * glm::pi<double>() * intensity * double(light["color"][c]);
     EXPECT_NEAR(incident, expected, 1e-4 * expected) << "channel " << c;
   }
 }
@@ -288,7 +288,7 @@ TEST(CliLightsEstimate, BuffersWriteOneRsmPerLightAndFace) {
     EXPECT_TRUE(rsm.matrices.count(channels::kAttrLightFromWorld)) << f;
     solidAngle += channelSum(rsm, channels::kSolidAngle);
   }
-  EXPECT_NEAR(solidAngle, 4.0 * kPiD, 4.0 * kPiD * 1e-5);
+  EXPECT_NEAR(solidAngle, 4.0 * glm::pi<double>(), 4.0 * glm::pi<double>() * 1e-5);
   const Image direct = readImage(dir + "/direct.exr"), gbuffer = readImage(dir + "/gbuffer.exr");
   EXPECT_FALSE(direct.matrices.count(channels::kAttrLightFromWorld));
   for (const std::string& c : channels::rgb(channels::kDirect)) {

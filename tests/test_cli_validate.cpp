@@ -19,6 +19,7 @@
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 #include "tests/support.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {
@@ -184,7 +185,7 @@ TEST(Validate, WrongElevationAngleMappingIsBlamedOnTheIndirectBuffer) {
   // (idx = ⌊(φ + π/2)/π · M⌋): every downward pixel light lands in slot 0.
   h.slotMapping = [M](float dx, float dy, float dz) {
     const double phi = std::atan2(static_cast<double>(dz), std::sqrt(double(dx) * dx + double(dy) * dy));
-    return static_cast<int>(std::floor(phi / 3.14159265358979323846 * M));
+    return static_cast<int>(std::floor(phi / glm::pi<double>() * M));
   };
   const Outcome o = validateAgainstGolden(writePort("port-elev", faulty(fixture().params, h), fixture().params));
   EXPECT_EQ(o.exitCode, 2) << o.out;

@@ -17,6 +17,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/parallel.h"
 #include "common/core/vpl_kernel.h"
@@ -268,8 +269,9 @@ TEST(EstimateSlotMap, BoundaryAnglesAndAtan2Agreement) {
     for (int i = 0; i < 20000; ++i) {
       const float dx = u(rng), dy = u(rng), dz = u(rng) * (i % 3 == 0 ? 20.0f : 1.0f);
       const double phi = std::atan2(double(dz), std::sqrt(double(dx) * dx + double(dy) * dy));
-      const double f = (phi + M_PI / 2) / M_PI * M;
-      if (std::fabs(f - std::round(f)) < 1e-4 + 1e-6 * M / M_PI) continue;  // within float rounding of a boundary
+      const double f = (phi + glm::pi<double>() / 2) / glm::pi<double>() * M;
+      if (std::fabs(f - std::round(f)) < 1e-4 + 1e-6 * M / glm::pi<double>())
+        continue;  // within float rounding of a boundary
       const int expected = std::min(M - 1, int(std::floor(f)));
       ASSERT_EQ(map.slot(dx, dy, dz), expected) << "M=" << M << " Δ=" << dx << "," << dy << "," << dz;
       ++checked;

@@ -9,6 +9,7 @@
 
 #include "reference/gather/gather.h"
 #include "tests/test_gather_fixtures.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {
@@ -48,7 +49,7 @@ TEST(GatherAnalytic, PointSourceOverPlane) {
     const glm::vec3 x = f.gbuffer.pWorld[i];
     const double d2 = glm::dot(glm::dvec3(x - pVpl), glm::dvec3(x - pVpl));
     // A Lambertian point emitter: I(θ) = Φ/π cos θ, E = I cos θ_x / d², cos θ = cos θ_x = h/d.
-    const double expected = 1.0 / M_PI * (h * h / d2) / d2;
+    const double expected = 1.0 / glm::pi<double>() * (h * h / d2) / d2;
     for (int c = 0; c < 3; ++c) {
       EXPECT_NEAR(r.eIndNoVis[i][c], flux[c] * expected, 1e-6 * flux[c] * expected) << i;
       EXPECT_EQ(r.eInd[i][c], r.eIndNoVis[i][c]) << "nothing occludes a point over a plane";
@@ -69,7 +70,7 @@ TEST(GatherAnalytic, DiscTermIsOnAxisDiscIrradiance) {
   const GatherResult r = gatherReference(embree, rsm, f.gbuffer, GatherOptions{});
   const size_t centre = f.gbuffer.index(4, 4);
   ASSERT_FLOAT_EQ(f.gbuffer.pWorld[centre].x, 0.0f);
-  const double r2 = area / M_PI;
+  const double r2 = area / glm::pi<double>();
   EXPECT_NEAR(r.eInd[centre].x, 2.0 / area * r2 / (h * h + r2), 1e-6);
 }
 
@@ -91,7 +92,7 @@ double parallelRectanglesFormFactor(double a, double b, double c) {
   const double s = std::log(std::sqrt((1 + X * X) * (1 + Y * Y) / (1 + X * X + Y * Y))) +
                    X * std::sqrt(1 + Y * Y) * std::atan(X / std::sqrt(1 + Y * Y)) +
                    Y * std::sqrt(1 + X * X) * std::atan(Y / std::sqrt(1 + X * X)) - X * std::atan(X) - Y * std::atan(Y);
-  return 2.0 / (M_PI * X * Y) * s;
+  return 2.0 / (glm::pi<double>() * X * Y) * s;
 }
 
 // Square emitter of side a at height c facing down onto a square receiver at y = 0; both in the Embree scene.
@@ -161,7 +162,7 @@ TEST(GatherAnalytic, ThesisKernelIsPiTimesPhysicalWithoutDiscTerm) {
   const GatherResult t = gatherReference(embree, s.rsm, s.gbuffer, thesis);
   for (size_t i = 0; i < p.eInd.size(); ++i) {
     ASSERT_GT(p.eInd[i].x, 0.0f);
-    EXPECT_NEAR(t.eInd[i].x / p.eInd[i].x, M_PI, 2e-5 * M_PI) << i;
+    EXPECT_NEAR(t.eInd[i].x / p.eInd[i].x, glm::pi<double>(), 2e-5 * glm::pi<double>()) << i;
   }
   // With the disc term on, the physical kernel is strictly smaller.
   const GatherResult pd = gatherReference(embree, s.rsm, s.gbuffer, GatherOptions{});

@@ -14,6 +14,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 
 #include "common/raster/gbuffer_render.h"
@@ -46,7 +47,7 @@ double oneBounceQuadrature(const EmbreeScene& embree, const std::vector<Light>& 
   for (int i = 0; i < strata; ++i)
     for (int j = 0; j < strata; ++j) {
       const double u = (i + jitter(rng)) / strata, v = (j + jitter(rng)) / strata;
-      const double r = std::sqrt(u), phi = 2.0 * M_PI * v;
+      const double r = std::sqrt(u), phi = 2.0 * glm::pi<double>() * v;
       const glm::vec3 dir = glm::normalize(float(r * std::cos(phi)) * t + float(r * std::sin(phi)) * b +
                                            float(std::sqrt(std::max(0.0, 1.0 - u))) * n);
       RTCIntersectContext context;
@@ -69,9 +70,9 @@ double oneBounceQuadrature(const EmbreeScene& embree, const std::vector<Light>& 
       const glm::vec3 rho = glm::vec3(scene.baseColor(tri, y.uv));
       const glm::vec3 end = liftedRayEnd(embree, y.pWorld, ny, rayEpsilon, ViewerSide::atPoint(x));
       for (const Light& light : lights)
-        sum += double(rho.x) / M_PI * tracedDirectIrradiance(embree, light, y.pWorld, ny, end).x;
+        sum += double(rho.x) / glm::pi<double>() * tracedDirectIrradiance(embree, light, y.pWorld, ny, end).x;
     }
-  return M_PI * sum / (double(strata) * strata);
+  return glm::pi<double>() * sum / (double(strata) * strata);
 }
 
 struct Bundled {

@@ -9,6 +9,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 
 #include "common/raster/gbuffer_render.h"
@@ -66,7 +67,7 @@ struct ConcaveEdge {
     rsm = test::makeRsm(test::squareEmitter(corner, u, v, side, 64, m, glm::vec3(1.0f)));
     emitter = {glm::dvec3(corner), glm::dvec3(corner + side * u), glm::dvec3(corner + side * u + side * v),
                glm::dvec3(corner + side * v)};
-    radiance = 1.0 / (M_PI * double(side) * side);
+    radiance = 1.0 / (glm::pi<double>() * double(side) * side);
   }
 };
 
@@ -220,7 +221,7 @@ TEST(GatherEdges, BoxOnAFloorLetsThroughOnlyWhatItDoesNotBlock) {
   const Rsm rsm = test::makeRsm(test::squareEmitter(corner, u, v, side, 64, m, glm::vec3(1.0f)));
   const std::vector<glm::dvec3> emitter = {glm::dvec3(corner), glm::dvec3(corner + side * u),
                                            glm::dvec3(corner + side * u + side * v), glm::dvec3(corner + side * v)};
-  const double radiance = 1.0 / (M_PI * double(side) * side);
+  const double radiance = 1.0 / (glm::pi<double>() * double(side) * side);
   std::vector<glm::vec3> p, n;
   for (float z : {0.2f, 0.75f, 1.3f})
     for (float off : {0.0f, -1e-6f, 1e-6f}) {
@@ -303,13 +304,13 @@ TEST(GatherNearField, PatchTermIsThePolygonsIrradianceAndTendsToThePointForm) {
                {{0.0, 0.01, -s / 2}, {0, 0, 1}}};
   for (const Case& c : cases) {
     const double g = texelPatchGeometryTerm(c.x, c.n, np, corners, 4, s * s);
-    EXPECT_NEAR(g * M_PI * s * s / projectedSolidAngle(c.x, c.n, polygon), 1.0, 1e-6)  // kPi is a float
+    EXPECT_NEAR(g * glm::pi<double>() * s * s / projectedSolidAngle(c.x, c.n, polygon), 1.0, 1e-6)  // kPi is a float
         << "receiver at (" << c.x.x << ", " << c.x.y << ", " << c.x.z << ")";
   }
   // Half of a wall receiver's view is clipped away when the patch straddles its horizon.
   const glm::dvec3 onWall(0.0, 0.01, 0.0), wallN(0, 0, 1);
   const std::vector<glm::dvec3> frontHalf = {{-s / 2, 0, 0}, {s / 2, 0, 0}, {s / 2, 0, s / 2}, {-s / 2, 0, s / 2}};
-  EXPECT_NEAR(texelPatchGeometryTerm(onWall, wallN, np, corners, 4, s * s) * M_PI * s * s /
+  EXPECT_NEAR(texelPatchGeometryTerm(onWall, wallN, np, corners, 4, s * s) * glm::pi<double>() * s * s /
                   projectedSolidAngle(onWall, wallN, frontHalf),
               1.0, 1e-6);
   // Far away it is the point form without the disc term (relative error O(A/d²)).
@@ -364,7 +365,7 @@ double litFloorIrradiance(glm::dvec3 x, glm::dvec3 n, double intensity, double r
   const int nr = 600, nphi = 720;
   double sum = 0.0;
   for (int j = 0; j < nphi; ++j) {
-    const double phi = (j + 0.5) * 2.0 * M_PI / nphi;
+    const double phi = (j + 0.5) * 2.0 * glm::pi<double>() / nphi;
     const glm::dvec3 dir(std::cos(phi), 0.0, std::sin(phi));
     // Distance to the floor's boundary along dir.
     double rMax = 1e9;
@@ -378,8 +379,8 @@ double litFloorIrradiance(glm::dvec3 x, glm::dvec3 n, double intensity, double r
       const double cosP = v.y / d, cosX = -glm::dot(n, v) / d;
       if (cosP <= 0.0 || cosX <= 0.0) continue;
       const double dl2 = glm::dot(p - glm::dvec3(0, 1, 0), p - glm::dvec3(0, 1, 0));
-      const double radiance = rho / M_PI * intensity / (dl2 * std::sqrt(dl2));
-      sum += radiance * cosP * cosX / d2 * r * dr * (2.0 * M_PI / nphi);
+      const double radiance = rho / glm::pi<double>() * intensity / (dl2 * std::sqrt(dl2));
+      sum += radiance * cosP * cosX / d2 * r * dr * (2.0 * glm::pi<double>() / nphi);
     }
   }
   return sum;

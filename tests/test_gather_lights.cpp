@@ -17,11 +17,10 @@
 #include "common/scene/setup.h"
 #include "reference/gather/gather_set.h"
 #include "tests/support.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {
-
-constexpr double kPiD = 3.14159265358979323846;
 
 Scene loadBundled(const std::string& name) { return loadGltf(resolveScenePath(test::dataDir() + "/" + name)); }
 
@@ -108,13 +107,13 @@ TEST(GatherLights, PointLightInAClosedWhiteRoomConservesFlux) {
         // Φ_p = ρ · I · Δω_p (f = 1 for a point light).
         ASSERT_NEAR(rsm.flux[i].x, 0.5f * bulb.intensity * rsm.solidAngle[i], 1e-6f * rsm.flux[i].x + 1e-12f);
       }
-      EXPECT_NEAR(faceOmega, 2.0 * kPiD / 3.0, 1e-5) << "face " << cubeFaceName(f) << ": 4·F(1, 1) = 2π/3";
+      EXPECT_NEAR(faceOmega, 2.0 * glm::pi<double>() / 3.0, 1e-5) << "face " << cubeFaceName(f) << ": 4·F(1, 1) = 2π/3";
       solidAngle += faceOmega;
       texels += rsm.texelCount();
     }
     EXPECT_EQ(valid, texels) << "a closed room fills every texel of every face";
-    EXPECT_NEAR(solidAngle, 4.0 * kPiD, 4e-5);
-    const double expected = 0.5 * 4.0 * kPiD * bulb.intensity;  // Σ Φ = ρ · 4π · I
+    EXPECT_NEAR(solidAngle, 4.0 * glm::pi<double>(), 4e-5);
+    const double expected = 0.5 * 4.0 * glm::pi<double>() * bulb.intensity;  // Σ Φ = ρ · 4π · I
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(flux[c], expected, 1e-5 * expected) << "size " << size;
     std::printf("white room, point light, 6 x %d²: sum of flux %.7f W, rho 4 pi I = %.7f W\n", size, flux.x, expected);
   }
@@ -199,7 +198,7 @@ double pointOverSquareQuadrature(glm::dvec3 x, double I, double h, double rho, i
       const glm::dvec3 v = x - p;
       const double d2 = glm::dot(v, v), d = std::sqrt(d2);
       const double cosP = v.y / d, cosX = v.x / d;
-      if (cosP > 0 && cosX > 0) sum += rho / kPiD * eDir * cosP * cosX / d2 * cell * cell;
+      if (cosP > 0 && cosX > 0) sum += rho / glm::pi<double>() * eDir * cosP * cosX / d2 * cell * cell;
     }
   return sum;
 }

@@ -12,6 +12,7 @@
 #include "common/scene/setup.h"
 #include "reference/gather/gather.h"
 #include "tests/support.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {
@@ -30,7 +31,7 @@ struct Loaded {
 // E_dir(r) = I h / (h² + r²)^{3/2}; midpoint rule in polar coordinates (independent of the gather).
 double openPlaneQuadrature(glm::dvec3 x, double I, double h, double R, double rho, int n) {
   double sum = 0.0;
-  const double dr = R / n, dphi = 2.0 * M_PI / (4 * n);
+  const double dr = R / n, dphi = 2.0 * glm::pi<double>() / (4 * n);
   for (int i = 0; i < n; ++i) {
     const double r = (i + 0.5) * dr;
     const double eDir = I * h / std::pow(h * h + r * r, 1.5);
@@ -41,7 +42,7 @@ double openPlaneQuadrature(glm::dvec3 x, double I, double h, double R, double rh
       const double d2 = glm::dot(v, v);
       const double cosP = v.y / std::sqrt(d2), cosX = v.x / std::sqrt(d2);
       if (cosP <= 0 || cosX <= 0) continue;
-      sum += rho / M_PI * eDir * cosP * cosX / d2 * r * dr * dphi;
+      sum += rho / glm::pi<double>() * eDir * cosP * cosX / d2 * r * dr * dphi;
     }
   }
   return sum;

@@ -8,6 +8,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/parallel.h"
 #include "common/raster/gbuffer_render.h"
@@ -198,7 +199,7 @@ TEST(RasterWatertight, FansAndSliversCoverEveryPixelOnce) {
     const glm::vec2 centre = ndcOf(20.5, 33.5, w, h);
     const int k = 1024;
     for (int i = 0; i < k; ++i) {
-      const double a0 = 2.0 * M_PI * i / k, a1 = 2.0 * M_PI * (i + 1) / k;
+      const double a0 = 2.0 * glm::pi<double>() * i / k, a1 = 2.0 * glm::pi<double>() * (i + 1) / k;
       addTriangle(s, glm::vec3(centre, 0), glm::vec3(centre + 4.0f * glm::vec2(std::cos(a0), std::sin(a0)), 0),
                   glm::vec3(centre + 4.0f * glm::vec2(std::cos(a1), std::sin(a1)), 0));
     }

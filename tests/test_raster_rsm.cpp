@@ -8,6 +8,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/image.h"
 #include "common/core/parallel.h"
@@ -20,8 +21,6 @@
 using namespace rsmref;
 
 namespace {
-
-constexpr double kPiD = 3.14159265358979323846;
 
 Light hardSpot(glm::vec3 position, glm::vec3 direction, float outerDegrees, float intensity = 10.0f) {
   Light l;
@@ -69,9 +68,9 @@ TEST(RsmSolidAngle, RectangleFormulaMatchesNumericalIntegration) {
   // The square pyramid: 4·F(t, t) = 4·asin(t²/(1 + t²)); the half-space limit is 2π.
   for (double t : {0.1, 0.7, 1.0, 1.7320508})
     EXPECT_NEAR(4.0 * rectangleSolidAngleCorner(t, t), squareFrustumSolidAngle(t), 1e-14);
-  EXPECT_NEAR(squareFrustumSolidAngle(1e6), 2.0 * kPiD, 1e-5);             // 2π − Ω ≈ 4·sqrt(2)/t
-  EXPECT_NEAR(squareFrustumSolidAngle(1.0), 4.0 * std::asin(0.5), 1e-15);  // the 90° frustum: 2π/3
-  EXPECT_NEAR(squareFrustumSolidAngle(1.0), 2.0 * kPiD / 3.0, 1e-14);
+  EXPECT_NEAR(squareFrustumSolidAngle(1e6), 2.0 * glm::pi<double>(), 1e-5);  // 2π − Ω ≈ 4·sqrt(2)/t
+  EXPECT_NEAR(squareFrustumSolidAngle(1.0), 4.0 * std::asin(0.5), 1e-15);    // the 90° frustum: 2π/3
+  EXPECT_NEAR(squareFrustumSolidAngle(1.0), 2.0 * glm::pi<double>() / 3.0, 1e-14);
 }
 
 TEST(RsmSolidAngle, TexelsSumToTheFrustumSolidAngle) {
@@ -103,7 +102,7 @@ TEST(RsmFlux, ClosedBoxHardSpotConservesPower) {
     size_t valid = 0;
     for (uint8_t v : rsm.valid) valid += v;
     EXPECT_EQ(valid, rsm.texelCount()) << "a closed box fills every texel";
-    const double power = light.intensity * 2.0 * kPiD * (1.0 - std::cos(light.outerConeAngle));
+    const double power = light.intensity * 2.0 * glm::pi<double>() * (1.0 - std::cos(light.outerConeAngle));
     const glm::dvec3 sum = fluxOverAlbedo(rsm);
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(sum[k], power, 0.005 * power) << "outer " << outer << " channel " << k;
     // Each texel: Φ_p = ρ · I · f · Δω_p.
@@ -123,7 +122,7 @@ TEST(RsmFlux, BundledCornellBoxConservesPower) {
   ASSERT_EQ(light.innerConeAngle, light.outerConeAngle) << "the bundled box has a hard cone";
   RsmOptions o;
   const Rsm rsm = renderRsm(s, light, o);
-  const double power = light.intensity * 2.0 * kPiD * (1.0 - std::cos(light.outerConeAngle));
+  const double power = light.intensity * 2.0 * glm::pi<double>() * (1.0 - std::cos(light.outerConeAngle));
   const glm::dvec3 sum = fluxOverAlbedo(rsm);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(sum[k], power, 0.005 * power) << "channel " << k;
   std::printf("cornell-box: sum(flux/albedo) = %.5f %.5f %.5f W, I*2pi(1-cos) = %.5f W\n", sum.x, sum.y, sum.z, power);

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <OpenImageIO/imageio.h>
@@ -417,7 +418,7 @@ TEST(SceneGltf, SpotAndDirectionalLightsFromNodes) {
   EXPECT_FLOAT_EQ(dir.intensity, 3.0f);  // W/m²
   const Light& def = scene.lights[2];
   EXPECT_FLOAT_EQ(def.innerConeAngle, 0.0f);  // KHR_lights_punctual defaults
-  EXPECT_NEAR(def.outerConeAngle, M_PI / 4, 1e-6);
+  EXPECT_NEAR(def.outerConeAngle, glm::pi<double>() / 4, 1e-6);
   EXPECT_FLOAT_EQ(def.intensity, 1.0f);
   expectVec(def.direction, {0, 0, -1});
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 
 #include "common/core/error.h"
@@ -16,7 +17,7 @@ namespace rsmref {
 namespace {
 
 using test::errorOf;
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = glm::pi<double>() / 180.0;
 
 Light spotLight(const std::string& name, glm::vec3 position, float intensity) {
   Light l;

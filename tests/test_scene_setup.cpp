@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 
 #include "common/core/error.h"
@@ -14,7 +15,7 @@ namespace rsmref {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = glm::pi<double>() / 180.0;
 
 Scene sceneWithLightAndCamera() {
   Scene s;
@@ -159,7 +160,7 @@ TEST(SceneSetup, ALightFromTheSetupAloneAndItsRequiredFields) {
   r = resolveSetup(scene, spot);
   EXPECT_EQ(r.onlyLight().direction, glm::vec3(0, 0, -1));
   EXPECT_FLOAT_EQ(r.onlyLight().innerConeAngle, 0.0f);  // glTF defaults
-  EXPECT_NEAR(r.onlyLight().outerConeAngle, M_PI / 4, 1e-6);
+  EXPECT_NEAR(r.onlyLight().outerConeAngle, glm::pi<double>() / 4, 1e-6);
   spot.light.innerConeDegrees = 50.0f;
   spot.light.outerConeDegrees = 40.0f;
   EXPECT_NE(errorOf([&] { resolveSetup(scene, spot); }).find("cone"), std::string::npos);

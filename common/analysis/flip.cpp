@@ -8,12 +8,12 @@
 
 #include "common/core/color.h"
 #include "common/core/parallel.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;  // std::numbers::pi, which is C++20
 // flip_api.py compute_ldrflip: colour and feature exponents.
 constexpr double kQc = 0.7, kQf = 0.5;
 // flip_api.py redistribute_errors.
@@ -106,9 +106,10 @@ std::vector<double> filterSeparable(const std::vector<double>& in, int width, in
 std::vector<double> csfFilter(const std::vector<double>& in, int width, int height, const CsfParams& p, double ppd) {
   const double bMax = std::max(
       {kCsfAchromatic.b1, kCsfAchromatic.b2, kCsfRedGreen.b1, kCsfRedGreen.b2, kCsfBlueYellow.b1, kCsfBlueYellow.b2});
-  const int r = static_cast<int>(std::ceil(3.0 * std::sqrt(bMax / (2.0 * kPi * kPi)) * ppd));
+  const int r =
+      static_cast<int>(std::ceil(3.0 * std::sqrt(bMax / (2.0 * glm::pi<double>() * glm::pi<double>())) * ppd));
   const double dx = 1.0 / ppd;
-  const double amp[2] = {p.a1 * std::sqrt(kPi / p.b1), p.a2 * std::sqrt(kPi / p.b2)};
+  const double amp[2] = {p.a1 * std::sqrt(glm::pi<double>() / p.b1), p.a2 * std::sqrt(glm::pi<double>() / p.b2)};
   const double b[2] = {p.b1, p.b2};
   std::vector<double> e[2];
   double total = 0;
@@ -116,7 +117,7 @@ std::vector<double> csfFilter(const std::vector<double>& in, int width, int heig
     e[k].resize(2 * r + 1);
     double s = 0;
     for (int i = -r; i <= r; ++i) {
-      e[k][i + r] = std::exp(-kPi * kPi * (i * dx) * (i * dx) / b[k]);
+      e[k][i + r] = std::exp(-glm::pi<double>() * glm::pi<double>() * (i * dx) * (i * dx) / b[k]);
       s += e[k][i + r];
     }
     total += amp[k] * s * s;
@@ -170,7 +171,7 @@ double cmaxValue() {
 
 }  // namespace
 
-double defaultPixelsPerDegree() { return 0.7 * 3840.0 / 0.7 * kPi / 180.0; }
+double defaultPixelsPerDegree() { return 0.7 * 3840.0 / 0.7 * glm::pi<double>() / 180.0; }
 
 double acesToneMap(double value, double exposure) {
   // flip_api.py tone_map, "aces": Narkowicz's ACES fit with the 0.6 pre-exposure cancellation included.

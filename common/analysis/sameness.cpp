@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "common/core/channels.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 
@@ -102,7 +103,7 @@ std::string lightsText(const json& list) {
 std::string cameraText(const json& c) {
   std::string s = "eye " + vecText(c.value("eye", json())) + ", target " + vecText(c.value("target", json()));
   if (c.contains("yfov") && c["yfov"].is_number())
-    s += ", yfov " + numberText(c["yfov"].get<double>() * 180.0 / 3.14159265358979323846) + " deg";
+    s += ", yfov " + numberText(c["yfov"].get<double>() * 180.0 / glm::pi<double>()) + " deg";
   if (c.contains("width") && c.contains("height")) s += ", " + numberText(c["width"]) + "x" + numberText(c["height"]);
   return s;
 }

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include <glm/glm.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/channels.h"
 #include "common/core/error.h"
@@ -273,7 +274,7 @@ void indirectRawFaults(const FaultEvidence& e, const Image& port, const Image& r
       port, ref, [&](int x, int y) { return samples.lit(x, y); },
       [&](int x, int y) {
         const double a = sum3(port, x, y, pn), b = sum3(ref, x, y, rn);
-        return b > 0 && std::fabs(a / b / 3.14159265358979323846 - 1) < 0.01;
+        return b > 0 && std::fabs(a / b / glm::pi<double>() - 1) < 0.01;
       });
   if (timesPi > 0.5)
     out.push_back(

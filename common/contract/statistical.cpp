@@ -10,6 +10,7 @@
 #include "common/analysis/metrics.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 
@@ -87,7 +88,7 @@ double normalQuantile(double p) {
   }
   // One Halley step on Φ(x) − p (Acklam's refinement) brings it to full double precision.
   const double e = normalCdf(x) - p;
-  const double u = e * std::sqrt(2 * M_PI) * std::exp(x * x / 2);
+  const double u = e * std::sqrt(2 * glm::pi<double>()) * std::exp(x * x / 2);
   return x - u / (1 + x * u / 2);
 }
 

@@ -8,6 +8,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/analysis/compare.h"
 #include "common/analysis/flip.h"
@@ -196,7 +197,7 @@ MetricResult evaluateMetric(const Image& port, const Image& golden, const Metric
         } else if (spec.kind == MetricKind::Angle) {
           const double cx = a[1] * b[2] - a[2] * b[1], cy = a[2] * b[0] - a[0] * b[2], cz = a[0] * b[1] - a[1] * b[0];
           const double dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-          e = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), dot) * (180.0 / 3.14159265358979323846);
+          e = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), dot) * (180.0 / glm::pi<double>());
         } else if (spec.kind == MetricKind::Length) {
           e = std::fabs(std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) -
                         std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]));
@@ -235,7 +236,7 @@ std::vector<uint8_t> rasterEdgePixels(const Image& g) {
   const auto n = channels::xyz(channels::kNormal);
   const int nx = g.channelIndex(n[0]), ny = g.channelIndex(n[1]), nz = g.channelIndex(n[2]);
   const bool normals = nx >= 0 && ny >= 0 && nz >= 0;
-  const double cosLimit = std::cos(kEdgeNormalDegrees * 3.14159265358979323846 / 180.0);
+  const double cosLimit = std::cos(kEdgeNormalDegrees * glm::pi<double>() / 180.0);
   auto covered = [&](int x, int y) { return mask < 0 || g.at(x, y, mask) >= 0.5f; };
   auto differ = [&](int x, int y, int qx, int qy) {
     if (covered(x, y) != covered(qx, qy)) return true;

@@ -18,6 +18,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 
@@ -29,8 +30,8 @@ struct VplKernel {
   float minDistance = 0.0f;  // thesis only: d is clamped to at least this (world units); 0 = no clamp
 };
 
-constexpr float kInvPi = 0.318309886183790671538f;
-constexpr float kPi = 3.14159265358979323846f;
+constexpr float kInvPi = glm::one_over_pi<float>();
+constexpr float kPi = glm::pi<float>();
 
 // Geometry factor G (units 1/(sr·m²) · sr, i.e. E = Φ·G is in W/m²). Zero when either cosine is not positive.
 inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, const glm::vec3& nShade,

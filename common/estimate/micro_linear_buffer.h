@@ -24,6 +24,7 @@
 #include <cmath>
 #include <cstdint>
 #include <vector>
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 
@@ -38,7 +39,7 @@ class MlbSlotMap {
   explicit MlbSlotMap(int slots) : slots_(std::max(1, slots)) {
     thresholds_.reserve(slots_ - 1);
     for (int k = 1; k < slots_; ++k) {
-      const double t = std::tan(3.14159265358979323846 * (static_cast<double>(k) / slots_ - 0.5));
+      const double t = std::tan(glm::pi<double>() * (static_cast<double>(k) / slots_ - 0.5));
       thresholds_.push_back(static_cast<float>(t * std::fabs(t)));
     }
   }

@@ -24,6 +24,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include <glm/gtc/constants.hpp>
+
 #include "common/estimate/hash.h"
 
 namespace rsmref {
@@ -43,7 +45,7 @@ struct RadialPath {
   float rScaled = 0.0f;  // R_s
 };
 
-constexpr float kTwoPi = 6.28318530717958647692f;
+constexpr float kTwoPi = glm::two_pi<float>();
 
 // The pattern's formulas over float or a GCC vector of floats (the eight-lane sampler, radial_lanes.cpp): one
 // definition, the same IEEE operations lane by lane.
@@ -86,7 +88,7 @@ inline float radialPixelScale(const RadialPatternParams& p, uint32_t x, uint32_t
 //   quadrant int(q) & 3: 0 → (cos r, sin r), 1 → (−sin r, cos r), 2 → (−cos r, −sin r), 3 → (sin r, −cos r)
 // Valid for |θ| < 2^12 (θ_j stays within [−π, 4π] for any angle jitter ≤ 1).
 namespace path_direction {
-constexpr float kTwoOverPi = 0.636619772367581343076f;
+constexpr float kTwoOverPi = glm::two_over_pi<float>();
 constexpr float kA = 1.5703125f;  // π/2 = A + B + C, A and B with short mantissas
 constexpr float kB = 4.837512969970703125e-4f;
 constexpr float kC = 7.54978995489188216e-8f;

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/core/error.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 
@@ -37,7 +38,7 @@ RsmPattern makeRsmPattern(int sampleCount, float rmaxTexels, RsmWeights weights)
     p.dv[i] = rmaxTexels * xi1 * std::cos(phi);
     sumSq += static_cast<double>(xi1) * xi1;
   }
-  const double discArea = 3.14159265358979323846 * static_cast<double>(rmaxTexels) * rmaxTexels;
+  const double discArea = glm::pi<double>() * static_cast<double>(rmaxTexels) * rmaxTexels;
   for (int i = 0; i < n; ++i) {
     const double xi1 = p.xi1[i];
     const double w = (weights == RsmWeights::Paper) ? xi1 * xi1 * discArea / sumSq : 2.0 * discArea * xi1 / n;

@@ -8,6 +8,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/error.h"
 #include "common/core/image.h"
@@ -31,7 +32,7 @@ CameraView makeCameraView(const Scene& scene, const Camera& camera) {
   if (camera.width < 1 || camera.height < 1 || camera.width > kMaxRasterSize || camera.height > kMaxRasterSize)
     throw Error("camera resolution " + std::to_string(camera.width) + "x" + std::to_string(camera.height) +
                 " is outside 1.." + std::to_string(kMaxRasterSize));
-  const double yfovDegrees = camera.yfov * (180.0 / 3.14159265358979323846);
+  const double yfovDegrees = camera.yfov * (180.0 / glm::pi<double>());
   if (!(yfovDegrees > 0.0 && yfovDegrees <= kMaxCameraYfovDegrees + 1e-4))
     throw Error("camera vertical field of view " + std::to_string(yfovDegrees) + " degrees is not in (0, " +
                 std::to_string(static_cast<int>(kMaxCameraYfovDegrees)) + "] degrees");

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <glm/vec3.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/scene/scene.h"
 
@@ -22,9 +23,9 @@ inline glm::dvec3 lightPowerBound(const Light& light, const Bounds3& sceneBounds
   const glm::dvec3 radiometric = double(light.intensity) * glm::dvec3(light.color);
   switch (light.type) {
     case LightType::Spot:
-      return radiometric * (2.0 * M_PI * (1.0 - std::cos(double(light.outerConeAngle))));
+      return radiometric * (2.0 * glm::pi<double>() * (1.0 - std::cos(double(light.outerConeAngle))));
     case LightType::Point:
-      return radiometric * (4.0 * M_PI);
+      return radiometric * (4.0 * glm::pi<double>());
     case LightType::Directional:
     default: {
       const glm::dvec3 d(sceneBounds.diagonal());

@@ -8,6 +8,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/scene/gltf_checks.h"
 #include "common/scene/scene_json.h"
@@ -143,7 +144,7 @@ namespace {
 
 void checkPerspective(const Loader& L, int index, const tinygltf::PerspectiveCamera& pc) {
   const std::string what = "camera " + std::to_string(index);
-  if (!std::isfinite(pc.yfov) || pc.yfov <= 0 || pc.yfov >= M_PI)
+  if (!std::isfinite(pc.yfov) || pc.yfov <= 0 || pc.yfov >= glm::pi<double>())
     L.fail(what + ": yfov " + std::to_string(pc.yfov) + " is not in (0, pi)");
   if (!std::isfinite(pc.aspectRatio) || pc.aspectRatio < 0) L.fail(what + ": aspectRatio is not a positive number");
   if (!std::isfinite(pc.znear) || pc.znear < 0 || !std::isfinite(pc.zfar) || pc.zfar < 0 ||
@@ -212,7 +213,7 @@ void readLightValues(const Loader& L, const tinygltf::Light& gl, const std::stri
 void readSpotCone(const Loader& L, const tinygltf::Light& gl, const std::string& what, Light& l) {
   const double inner = gl.spot.innerConeAngle, outer = gl.spot.outerConeAngle;
   if (!std::isfinite(inner) || !std::isfinite(outer) || inner < 0 || outer <= 0 || inner > outer ||
-      outer > M_PI / 2 + 1e-9)
+      outer > glm::pi<double>() / 2 + 1e-9)
     L.fail(what + ": cone angles must satisfy 0 <= innerConeAngle <= outerConeAngle <= pi/2 (got " +
            std::to_string(inner) + ", " + std::to_string(outer) + ")");
   l.innerConeAngle = static_cast<float>(inner);

@@ -13,6 +13,7 @@
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
+#include <glm/gtc/constants.hpp>
 
 namespace rsmref::cli {
 namespace {
@@ -22,7 +23,7 @@ struct InfoOptions {
   bool json = false;
 };
 
-constexpr double kDeg = 180.0 / 3.14159265358979323846;
+constexpr double kDeg = 180.0 / glm::pi<double>();
 
 std::string vec(const glm::vec3& v) {
   char buf[128];
