@@ -335,8 +335,8 @@ ComparedChannels checkComparable(const Image& test, const std::string& testPath,
       throw MismatchError(testPath + " " + e.what());
     }
     if (sets.test.rgbTriplet != sets.ref.rgbTriplet || sets.test.names.size() != sets.ref.names.size())
-      throw MismatchError(testPath + "'s channels " + OIIO::Strutil::join(sets.test.names, ",") + " and " + refPath + "'s channels " +
-                          OIIO::Strutil::join(sets.ref.names, ",") +
+      throw MismatchError(testPath + "'s channels " + OIIO::Strutil::join(sets.test.names, ",") + " and " + refPath +
+                          "'s channels " + OIIO::Strutil::join(sets.ref.names, ",") +
                           " are not the same kind of set (name them "
                           "with --channels)");
     return sets;
@@ -539,9 +539,7 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
     const LeakChannels names{namesOf(r.testSet), namesOf(r.set), rgbNames(noVisLayer(refBase)), noVis.names};
     r.leak = computeLeakMeasures(*t, ref, noVis.image, names, r.valid, options.shadowThreshold);
     r.leakChannels = refBase + ", " + noVisLayer(refBase) + " (test: " + OIIO::Strutil::join(r.testSet.names, ",") +
-                     (noVis.image ? ", " + OIIO::Strutil::join(noVis.names, ",")
-                                  : std::string()) +
-                     ")";
+                     (noVis.image ? ", " + OIIO::Strutil::join(noVis.names, ",") : std::string()) + ")";
   }
   if (!r.leak) {
     r.truncationSplitUnavailable = "no leak measures: " + r.leakUnavailable;
