@@ -3,10 +3,10 @@
 #include <array>
 #include <cmath>
 #include <random>
+#include <glm/gtc/constants.hpp>
 
 #include "common/analysis/flip.h"
 #include "common/core/parallel.h"
-#include <glm/gtc/constants.hpp>
 
 using namespace rsmref::analysis;
 

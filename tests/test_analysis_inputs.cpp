@@ -4,11 +4,11 @@
 
 #include <cmath>
 #include <tuple>
+#include <glm/gtc/constants.hpp>
 
 #include "common/analysis/compare.h"
 #include "common/core/color.h"
 #include "common/core/error.h"
-#include <glm/gtc/constants.hpp>
 
 using namespace rsmref;
 using namespace rsmref::analysis;

@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/contract/statistical.h"
 #include "common/core/error.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 namespace {

@@ -12,11 +12,11 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/channels.h"
 #include "common/core/image.h"
 #include "tests/support.h"
-#include <glm/gtc/constants.hpp>
 
 using namespace rsmref;
 using test::shellQuote;

@@ -13,11 +13,11 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/channels.h"
 #include "common/core/image.h"
 #include "tests/support.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/contract/golden.h"
 #include "common/contract/golden_set.h"
@@ -19,7 +20,6 @@
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 #include "tests/support.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {

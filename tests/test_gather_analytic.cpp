@@ -6,10 +6,10 @@
 #include <cstdio>
 
 #include <gtest/gtest.h>
+#include <glm/gtc/constants.hpp>
 
 #include "reference/gather/gather.h"
 #include "tests/test_gather_fixtures.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {

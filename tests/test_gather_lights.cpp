@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include <gtest/gtest.h>
+#include <glm/gtc/constants.hpp>
 
 #include "common/raster/cube_faces.h"
 #include "common/raster/direct.h"
@@ -17,7 +18,6 @@
 #include "common/scene/setup.h"
 #include "reference/gather/gather_set.h"
 #include "tests/support.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {

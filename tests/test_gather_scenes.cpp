@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include <gtest/gtest.h>
+#include <glm/gtc/constants.hpp>
 
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
@@ -12,7 +13,6 @@
 #include "common/scene/setup.h"
 #include "reference/gather/gather.h"
 #include "tests/support.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 namespace {

@@ -1,3 +1,6 @@
+#include <glm/gtc/constants.hpp>
+#include <OpenImageIO/strutil.h>
+
 #include "common/core/json_text.h"
 #include "common/analysis/compare.h"
 
@@ -11,8 +14,6 @@
 #include "common/core/channels.h"
 #include "common/core/color.h"
 #include "common/core/version.h"
-#include <glm/gtc/constants.hpp>
-#include <OpenImageIO/strutil.h>
 
 namespace rsmref::analysis {
 

@@ -1,3 +1,5 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/analysis/flip.h"
 
 #include "common/core/error.h"
@@ -8,7 +10,6 @@
 
 #include "common/core/color.h"
 #include "common/core/parallel.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 

@@ -1,10 +1,11 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/analysis/sameness.h"
 
 #include <cmath>
 #include <cstdio>
 
 #include "common/core/channels.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 

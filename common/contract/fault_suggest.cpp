@@ -1,3 +1,5 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/contract/fault_suggest.h"
 
 #include <algorithm>
@@ -5,7 +7,6 @@
 #include <functional>
 
 #include <glm/glm.hpp>
-#include <glm/gtc/constants.hpp>
 
 #include "common/core/channels.h"
 #include "common/core/error.h"

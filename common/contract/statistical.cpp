@@ -1,3 +1,5 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/contract/statistical.h"
 
 #include <algorithm>
@@ -10,7 +12,6 @@
 #include "common/analysis/metrics.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref::analysis {
 

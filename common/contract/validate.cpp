@@ -1,3 +1,5 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/contract/validate.h"
 
 #include <algorithm>
@@ -8,7 +10,6 @@
 
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
-#include <glm/gtc/constants.hpp>
 
 #include "common/analysis/compare.h"
 #include "common/analysis/flip.h"

@@ -1,3 +1,5 @@
+#include <OpenImageIO/strutil.h>
+
 #include "common/contract/validate_port.h"
 
 #include <algorithm>
@@ -6,7 +8,6 @@
 #include <filesystem>
 #include <set>
 #include <utility>
-#include <OpenImageIO/strutil.h>
 
 #include "common/analysis/compare.h"
 #include "common/analysis/error_maps.h"

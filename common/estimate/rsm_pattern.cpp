@@ -1,9 +1,10 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/estimate/rsm_pattern.h"
 
 #include <cmath>
 
 #include "common/core/error.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref {
 

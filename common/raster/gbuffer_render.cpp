@@ -1,3 +1,5 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/raster/gbuffer_render.h"
 
 #include <optional>
@@ -8,7 +10,6 @@
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
-#include <glm/gtc/constants.hpp>
 
 #include "common/core/error.h"
 #include "common/core/image.h"

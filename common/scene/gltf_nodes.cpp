@@ -1,3 +1,5 @@
+#include <glm/gtc/constants.hpp>
+
 #include "common/scene/gltf_nodes.h"
 
 #include <algorithm>
@@ -8,7 +10,6 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
-#include <glm/gtc/constants.hpp>
 
 #include "common/scene/gltf_checks.h"
 #include "common/scene/scene_json.h"

@@ -1,3 +1,6 @@
+#include <glm/gtc/constants.hpp>
+#include <OpenImageIO/strutil.h>
+
 #include "common/scene/setup.h"
 #include "common/core/json_text.h"
 
@@ -8,9 +11,7 @@
 #include <sstream>
 
 #include <glm/geometric.hpp>
-#include <glm/gtc/constants.hpp>
 #include <nlohmann/json.hpp>
-#include <OpenImageIO/strutil.h>
 
 #include "common/core/error.h"
 #include "common/core/files.h"

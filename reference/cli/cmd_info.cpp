@@ -7,13 +7,13 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include <glm/gtc/constants.hpp>
 
 #include "common/core/error.h"
 #include "common/core/json_text.h"
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
-#include <glm/gtc/constants.hpp>
 
 namespace rsmref::cli {
 namespace {
