@@ -7,17 +7,20 @@
 // perspective and orthographic projection, at sizes that are not multiples of four or of the tile.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "common/raster/raster_setup.h"
 #include "common/raster/raster_setup_lanes.h"
+#include "common/raster/raster_tile_lanes.h"
 #include "common/raster/rasterizer.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
@@ -129,6 +132,10 @@ bool sameVertex(const ClipVertex& a, const ClipVertex& b) {
   return a.outcode != 0 || sameBytes(&a.snapped, &b.snapped, sizeof(Snapped));
 }
 
+bool sameBox(const PixelBox& a, const PixelBox& b) {
+  return a.x0 == b.x0 && a.x1 == b.x1 && a.y0 == b.y0 && a.y1 == b.y1;
+}
+
 struct Tally {
   int drop = 0, setup = 0, slow = 0, mismatches = 0;
   void add(Prefilter p) { (p == Prefilter::Drop ? drop : p == Prefilter::Setup ? setup : slow)++; }
@@ -143,11 +150,16 @@ Prefilter laneAnswer(const Batch4& b, int lane) {
 void compareBatch(const Batch4& b, const ClipVertex* const v[4][3], const Context& ctx, Tally& t) {
   for (int lane = 0; lane < 4; ++lane) {
     Snapped s[3];
-    const Prefilter scalar = prefilterTriangle(v[lane], ctx, s);
+    PixelBox box{};
+    const Prefilter scalar = prefilterTriangle(v[lane], ctx, s, box);
     t.add(scalar);
     if (laneAnswer(b, lane) != scalar)
       ++t.mismatches;
     else if (scalar == Prefilter::Setup && !sameBytes(s, b.s[lane], sizeof s))
+      ++t.mismatches;
+    else if (scalar == Prefilter::Setup && !sameBox(box, b.boxOf(lane)))
+      ++t.mismatches;
+    else if (scalar == Prefilter::Setup && !sameBox(box, pixelBox(s, ctx)))
       ++t.mismatches;
   }
 }
@@ -208,7 +220,142 @@ Tally compareShared(const Scene& s, const RasterView& view) {
   return ::testing::AssertionSuccess();
 }
 
+// Triangles given in pixel coordinates of a W × H orthographic view (screenView): world x, y = pixel x, H − y,
+// so that vertices can be put exactly on pixel centres and tile edges. Slivers across many tiles, triangles
+// with vertices and edges on tile boundaries (multiples of 32) and on pixel centres, one covering the whole
+// view, tiny ones (inside one pixel, or covering one centre), degenerate ones (repeated and collinear
+// vertices), and each of them also wound the other way (back-facing: culled on the single-sided material,
+// drawn on the double-sided one), at depths that interleave.
+Scene screenScene(int w, int h, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> ux(-20.0f, w + 20.0f), uy(-20.0f, h + 20.0f), unit(0.0f, 1.0f);
+  std::uniform_int_distribution<int> tileX(0, w / 32 + 1), tileY(0, h / 32 + 1);
+  Scene s = test::emptyScene();
+  Material twoSided = s.materials[0];
+  twoSided.doubleSided = true;
+  s.materials.push_back(twoSided);
+  auto at = [&](float x, float y) { return glm::vec3(x, static_cast<float>(h) - y, unit(rng) * 2.0f - 1.0f); };
+  auto add = [&](glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+    addRaw(s, a, b, c);
+    addRaw(s, a, c, b);
+  };
+  add(at(-5, -5), at(3.0f * w, -5), at(-5, 3.0f * h));  // the whole view
+  for (int i = 0; i < 400; ++i) {
+    const float x = ux(rng), y = uy(rng);
+    const float tx = 32.0f * tileX(rng), ty = 32.0f * tileY(rng);
+    switch (i % 8) {
+      case 0:  // a sliver across the view
+        add(at(x, y), at(ux(rng), uy(rng)), at(x + 0.7f * unit(rng), y + 0.7f * unit(rng)));
+        break;
+      case 1:  // corners on tile corners, edges along tile edges
+        add(at(tx, ty), at(tx + 32.0f * (1 + i % 3), ty), at(tx, ty + 32.0f * (1 + i % 2)));
+        break;
+      case 2:  // vertices on pixel centres next to tile edges
+        add(at(tx + 0.5f, ty - 0.5f), at(tx + 40.5f, ty + 0.5f), at(tx - 0.5f, ty + 33.5f));
+        break;
+      case 3:  // tiny: inside one pixel, or around one centre
+        add(at(x, y), at(x + 0.3f, y), at(x, y + 0.3f));
+        add(at(std::floor(x) + 0.4f, std::floor(y) + 0.4f), at(std::floor(x) + 0.7f, std::floor(y) + 0.45f),
+            at(std::floor(x) + 0.45f, std::floor(y) + 0.7f));
+        break;
+      case 4:  // degenerate: a repeated vertex, collinear vertices
+        add(at(x, y), at(x, y), at(x + 30.0f, y + 7.0f));
+        add(at(x, y), at(x + 10.0f, y + 20.0f), at(x + 20.0f, y + 40.0f));
+        break;
+      case 5:  // wide and flat, nearly horizontal edges
+        add(at(x, y), at(x + 90.0f, y + 0.9f), at(x + 45.0f, y + 3.0f));
+        break;
+      default:  // medium
+        add(at(x, y), at(x + 70.0f * unit(rng), y + 5.0f), at(x + 10.0f, y + 60.0f * unit(rng)));
+        break;
+    }
+  }
+  test::finishScene(s);
+  return s;
+}
+
+RasterView screenView(int w, int h) {
+  RasterView v;
+  v.clipFromWorld = glm::ortho(0.0f, static_cast<float>(w), 0.0f, static_cast<float>(h), -2.0f, 2.0f);
+  v.width = w;
+  v.height = h;
+  v.projection = Projection::Orthographic;
+  return v;
+}
+
 }  // namespace
+
+TEST(RasterLanes, RowSpansHoldEveryCoveredPixel) {
+  // rowSpan against the exact 64-bit edge functions of set-up triangles over boxes inside one tile: every
+  // covered offset lies in the span, and the span reaches at most two pixels past the covered run (so the
+  // span loop skips what a whole-box loop would test).
+  const int w = 200, h = 150;
+  const Scene s = screenScene(w, h, 7);
+  RasterView view = screenView(w, h);
+  view.cullBackFaces = false;
+  const Context ctx = makeContext(view);
+  std::vector<ClipVertex> vertices(s.positions.size());
+  for (size_t i = 0; i < vertices.size(); ++i) transformVertex(s.positions[i], view.clipFromWorld, ctx, vertices[i]);
+  Chunk chunk;
+  setupChunk(SetupInputs{s, view, ctx, vertices.data()}, 0, static_cast<int64_t>(s.triangleCount()), chunk);
+  int rows = 0, coveredRows = 0, emptyRows = 0, skipped = 0;
+  for (const SetupTri& t : chunk.tris)
+    for (int ty = t.py0 / kTileSize; ty <= t.py1 / kTileSize; ++ty)
+      for (int tx = t.px0 / kTileSize; tx <= t.px1 / kTileSize; ++tx) {
+        const int xs = std::max<int>(t.px0, tx * kTileSize), xe = std::min<int>(t.px1, tx * kTileSize + kTileSize - 1);
+        const int ys = std::max<int>(t.py0, ty * kTileSize), ye = std::min<int>(t.py1, ty * kTileSize + kTileSize - 1);
+        const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+        int64_t e[3], stepX[3], stepY[3];
+        for (int i = 0; i < 3; ++i) {
+          e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
+          stepX[i] = int64_t(t.a[i]) * kSubPixel;
+          stepY[i] = int64_t(t.b[i]) * kSubPixel;
+        }
+        const SpanBounds bounds = makeSpanBounds(e, stepX, stepY);
+        for (int dy = 0; dy <= ye - ys; ++dy) {
+          int first = -1, last = -1;
+          for (int k = 0; k <= xe - xs; ++k) {
+            bool in = true;
+            for (int i = 0; i < 3; ++i) in = in && e[i] + stepX[i] * k + stepY[i] * dy >= 0;
+            if (in) {
+              if (first < 0) first = k;
+              last = k;
+            }
+          }
+          int k0 = -1, k1 = -1;
+          const bool some = rowSpan(bounds, dy, xe - xs, k0, k1);
+          ++rows;
+          if (first < 0) {
+            emptyRows += some ? 0 : 1;
+            continue;
+          }
+          ++coveredRows;
+          ASSERT_TRUE(some) << "triangle " << t.triangle << " row " << ys + dy;
+          EXPECT_LE(0, k0);
+          EXPECT_LE(k1, xe - xs);
+          EXPECT_LE(k0, first) << "triangle " << t.triangle << " row " << ys + dy;
+          EXPECT_GE(k1, last) << "triangle " << t.triangle << " row " << ys + dy;
+          if (k0 < first - 2 || k1 > last + 2) ++skipped;
+        }
+      }
+  EXPECT_EQ(skipped, 0) << "spans wider than the covered run by more than two pixels";
+  EXPECT_GT(coveredRows, 2000);
+  EXPECT_GT(emptyRows, 500) << "rows whose box holds no covered pixel are mostly recognised";
+  EXPECT_GT(rows, coveredRows + emptyRows / 2);
+}
+
+TEST(RasterLanes, ScreenSpaceEdgeCasesAreTheSameBitsWithAndWithoutLanes) {
+  // Sizes that are not multiples of the tile (or of four), one smaller than a tile, and one of exact tiles.
+  for (const auto& [w, h] : std::vector<std::pair<int, int>>{{200, 150}, {97, 61}, {21, 13}, {128, 64}})
+    for (uint32_t seed : {11u, 12u}) {
+      const Scene s = screenScene(w, h, seed);
+      for (bool cull : {true, false}) {
+        RasterView view = screenView(w, h);
+        view.cullBackFaces = cull;
+        EXPECT_TRUE(sameRender(s, view)) << w << "x" << h << " seed " << seed << (cull ? " culled" : " unculled");
+      }
+    }
+}
 
 TEST(RasterLanes, PrefilterLanesDecideAsTheScalarPrefilter) {
   for (uint32_t seed : {1u, 2u}) {

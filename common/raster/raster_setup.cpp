@@ -37,11 +37,12 @@ PixelBox pixelBox(const Snapped v[3], const Context& ctx) {
           std::min<int64_t>(ctx.height - 1, floorDiv(maxY - kHalfPixel, kSubPixel))};
 }
 
-Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3]) {
+Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3], PixelBox& box) {
   if ((v[0]->outcode | v[1]->outcode | v[2]->outcode) != 0) return Prefilter::Slow;
   if ((v[0]->viewCode & v[1]->viewCode & v[2]->viewCode) != 0) return Prefilter::Drop;
   for (int k = 0; k < 3; ++k) s[k] = v[k]->snapped;
-  return pixelBox(s, ctx).empty() ? Prefilter::Drop : Prefilter::Setup;
+  box = pixelBox(s, ctx);
+  return box.empty() ? Prefilter::Drop : Prefilter::Setup;
 }
 
 namespace {
@@ -68,8 +69,12 @@ void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
 
 void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
                    const Context& ctx, Chunk& chunk) {
+  setupTriangle(v, pixelBox(v, ctx), bary, triangle, doubleSided, alphaMask, ctx, chunk);
+}
+
+void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
+                   bool alphaMask, const Context& ctx, Chunk& chunk) {
   // Most triangles of a large scene cover no pixel centre: reject on the bounding box before anything else.
-  const PixelBox box = pixelBox(v, ctx);
   if (box.empty()) return;
   const int64_t area = (int64_t(v[1].fx) - v[0].fx) * (int64_t(v[2].fy) - v[0].fy) -
                        (int64_t(v[1].fy) - v[0].fy) * (int64_t(v[2].fx) - v[0].fx);
@@ -166,9 +171,9 @@ struct ChunkSetup {
   }
   bool doubleSidedOf(int64_t tri) const { return in.scene.materials[in.scene.triangleMaterial[tri]].doubleSided; }
 
-  // A triangle inside every clip plane.
-  void setupUnclipped(const Snapped s[3], int64_t tri) const {
-    setupTriangle(s, nullptr, static_cast<uint32_t>(tri), doubleSidedOf(tri), alphaMaskOf(tri), in.ctx, chunk);
+  // A triangle inside every clip plane, with its pixel box.
+  void setupUnclipped(const Snapped s[3], const PixelBox& box, int64_t tri) const {
+    setupTriangle(s, box, nullptr, static_cast<uint32_t>(tri), doubleSidedOf(tri), alphaMaskOf(tri), in.ctx, chunk);
   }
 
   // A triangle with a vertex outside a clip plane: rejected where all are outside one plane or one is invalid,
@@ -205,11 +210,12 @@ struct ChunkSetup {
       }
     }
     Snapped s[3];
-    switch (prefilterTriangle(v, in.ctx, s)) {
+    PixelBox box;
+    switch (prefilterTriangle(v, in.ctx, s, box)) {
       case Prefilter::Drop:
         return;
       case Prefilter::Setup:
-        setupUnclipped(s, tri);
+        setupUnclipped(s, box, tri);
         return;
       case Prefilter::Slow:
         clipAndSetup(v, tri);
@@ -231,7 +237,7 @@ struct ChunkSetup {
         if (batch.slow & (1 << lane))
           processTriangle(tri + lane);
         else if (batch.setup & (1 << lane))
-          setupUnclipped(batch.s[lane], tri + lane);
+          setupUnclipped(batch.s[lane], batch.boxOf(lane), tri + lane);
       }
     }
     return tri;

@@ -140,8 +140,9 @@ PixelBox pixelBox(const Snapped v[3], const Context& ctx);
 enum class Prefilter : uint8_t { Drop, Setup, Slow };
 
 // The plain definition of the pre-filter (raster_setup_lanes.h: four triangles at a time). v: the triangle's
-// vertices through transformVertex; s receives their snapped positions where the answer is Setup.
-Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3]);
+// vertices through transformVertex; s receives their snapped positions and box their pixelBox where the answer
+// is Setup.
+Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3], PixelBox& box);
 
 // A triangle ready to rasterize: edge functions E_i(p) = A_i·p.x + B_i·p.y + C_i in fixed point (E_i is the
 // edge opposite vertex i, positive inside), with the top-left bias folded into C_i.
@@ -179,6 +180,9 @@ struct Chunk {
 // vertices' barycentrics in the scene triangle when clipped (appended to chunk.clipBary), or null.
 void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
                    const Context& ctx, Chunk& chunk);
+// The same for a triangle whose pixelBox(v, ctx) the caller has (the pre-filter computed it): box must equal it.
+void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
+                   bool alphaMask, const Context& ctx, Chunk& chunk);
 
 // What a chunk's set-up reads: the scene, the view, and the transformed vertices (null where the scene's
 // vertices are transformed per triangle corner instead: meshes that share none).

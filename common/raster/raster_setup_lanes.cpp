@@ -85,9 +85,10 @@ inline void snappedLane(const VertexLanes& v, int lane, Snapped& s) {
   s.key = v.key[lane];
 }
 
-// pixelBox(...).empty() for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l], each fx[k] and fy[k]
-// 16-byte aligned): all ones in the lanes whose box holds no pixel centre.
-inline __m128i emptyBoxes4(const int32_t* const fx[3], const int32_t* const fy[3], const Context& ctx) {
+// pixelBox(...) for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l], each fx[k] and fy[k]
+// 16-byte aligned) into box (Batch4::box); returns all ones in the lanes whose box holds no pixel centre.
+inline __m128i boxes4(const int32_t* const fx[3], const int32_t* const fy[3], const Context& ctx,
+                      int32_t (&box)[4][4]) {
   const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
   const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
   const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
@@ -102,6 +103,10 @@ inline __m128i emptyBoxes4(const int32_t* const fx[3], const int32_t* const fy[3
   const __m128i bx1 = min32(_mm_set1_epi32(ctx.width - 1), _mm_srai_epi32(_mm_sub_epi32(maxX, half), kSubPixelBits));
   const __m128i by0 = max32(zeroI, _mm_sub_epi32(zeroI, _mm_srai_epi32(_mm_sub_epi32(half, minY), kSubPixelBits)));
   const __m128i by1 = min32(_mm_set1_epi32(ctx.height - 1), _mm_srai_epi32(_mm_sub_epi32(maxY, half), kSubPixelBits));
+  _mm_store_si128(reinterpret_cast<__m128i*>(box[0]), bx0);
+  _mm_store_si128(reinterpret_cast<__m128i*>(box[1]), bx1);
+  _mm_store_si128(reinterpret_cast<__m128i*>(box[2]), by0);
+  _mm_store_si128(reinterpret_cast<__m128i*>(box[3]), by1);
   return _mm_or_si128(_mm_cmpgt_epi32(bx0, bx1), _mm_cmpgt_epi32(by0, by1));
 }
 
@@ -127,7 +132,7 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
   const __m128 viewSide = _mm_or_ps(_mm_or_ps(left, right), _mm_or_ps(bottom, top));
   const int32_t* fx[3] = {v[0].fx, v[1].fx, v[2].fx};
   const int32_t* fy[3] = {v[0].fy, v[1].fy, v[2].fy};
-  const __m128 empty = _mm_castsi128_ps(emptyBoxes4(fx, fy, ctx));
+  const __m128 empty = _mm_castsi128_ps(boxes4(fx, fy, ctx, out.box));
   out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
   out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
   for (int lane = 0; lane < 4; ++lane)
@@ -155,7 +160,7 @@ void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertice
   const int32_t* fxs[3] = {fx[0], fx[1], fx[2]};
   const int32_t* fys[3] = {fy[0], fy[1], fy[2]};
   out.slow = slow;
-  out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(emptyBoxes4(fxs, fys, ctx)));
+  out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(boxes4(fxs, fys, ctx, out.box)));
   for (int l = 0; l < 4; ++l)
     if (out.setup & (1 << l))
       for (int k = 0; k < 3; ++k) out.s[l][k] = v[l][k]->snapped;

@@ -15,9 +15,11 @@
 namespace rsmref::raster {
 
 // prefilterTriangle for four consecutive triangles: bit l of slow / setup is lane l's answer Slow / Setup (the
-// others are Drop); s[l] holds lane l's snapped vertices where it is Setup.
+// others are Drop); s[l] and boxOf(l) are lane l's snapped vertices and pixel box where it is Setup.
 struct Batch4 {
   Snapped s[4][3];
+  alignas(16) int32_t box[4][4];  // pixelBox's x0, x1, y0, y1, each for the four lanes
+  PixelBox boxOf(int lane) const { return PixelBox{box[0][lane], box[1][lane], box[2][lane], box[3][lane]}; }
   int slow = 0;
   int setup = 0;
 };

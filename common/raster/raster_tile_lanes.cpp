@@ -1,5 +1,6 @@
 #include "common/raster/raster_tile_lanes.h"
 
+#include <algorithm>
 #include <cstddef>
 #include <limits>
 
@@ -36,6 +37,74 @@ inline void depthTest4(__m128i inside, __m128 key, float* d, const SetupTri** wn
 
 }  // namespace
 
+SpanBounds makeSpanBounds(const int64_t e[3], const int64_t stepX[3], const int64_t stepY[3]) {
+  // Edge i is ≥ 0 at box offset (k, dy) where e_i + stepX_i·k + stepY_i·dy ≥ 0, i.e. on the side of
+  // k = q0_i + slope_i·dy (q0_i = −e_i / stepX_i, slope_i = −stepY_i / stepX_i) that stepX_i's sign gives: a
+  // lower bound where stepX_i > 0, an upper one where it is < 0, none where it is 0 (a horizontal edge: the
+  // loop's own test rejects its rows outside).
+  SpanBounds s;
+  for (int i = 0; i < 3; ++i) {
+    s.loQ0[i] = -kNoBound;
+    s.hiQ0[i] = kNoBound;
+    s.loSlope[i] = s.hiSlope[i] = 0.0;
+    if (stepX[i] == 0) continue;
+    const double inv = 1.0 / static_cast<double>(stepX[i]);
+    const double q0 = -static_cast<double>(e[i]) * inv, slope = -static_cast<double>(stepY[i]) * inv;
+    (stepX[i] > 0 ? s.loQ0[i] : s.hiQ0[i]) = q0;
+    (stepX[i] > 0 ? s.loSlope[i] : s.hiSlope[i]) = slope;
+  }
+  return s;
+}
+
+bool rowSpan(const SpanBounds& s, int dy, int last, int& k0, int& k1) {
+  // |e_i| < 2^31 and |stepX_i| ≥ 256 (the box passed fitsInt32), so |q0_i|, |slope_i·dy| < 2^29 and the double
+  // bounds are within 2^-20 of the exact ones: widening each by one pixel makes the span a superset of the row's
+  // covered offsets.
+  const double d = dy;
+  const double lo =
+      std::max({s.loQ0[0] + s.loSlope[0] * d, s.loQ0[1] + s.loSlope[1] * d, s.loQ0[2] + s.loSlope[2] * d, 1.0}) - 1.0;
+  const double hi = std::min({s.hiQ0[0] + s.hiSlope[0] * d, s.hiQ0[1] + s.hiSlope[1] * d, s.hiQ0[2] + s.hiSlope[2] * d,
+                              static_cast<double>(last) - 1.0}) +
+                    1.0;
+  if (!(lo <= hi)) return false;
+  // 0 ≤ lo ≤ hi ≤ last: truncation is floor there; floor(lo) ≤ lo, and every integer ≤ hi is ≤ floor(hi).
+  k0 = static_cast<int>(lo);
+  k1 = static_cast<int>(hi);
+  return true;
+}
+
+namespace {
+
+// The edge-function lanes of one box (rasterizeBoxFourWide), and its loop over offsets [k0, k1] of row y (d, wn:
+// the row's depth and winner entries at offset 0).
+struct BoxLanes {
+  __m128i R0, R1, R2;  // the three edge functions at (xs + lane, ys)
+  __m128i S0, S1, S2;  // their steps per four pixels
+  __m128i B0, B1, B2;  // and per row
+  __m128i dx0;         // x − px0 per lane at xs
+  __m128 kDx;
+  __m128i self;
+};
+
+inline void boxRow(const SetupTri& t, const BoxLanes& L, __m128i E0, __m128i E1, __m128i E2, int y, int k0, int k1,
+                   float* d, const SetupTri** wn) {
+  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3), four = _mm_set1_epi32(4);
+  const __m128 kRow = _mm_set1_ps(t.key0 + t.keyDy * static_cast<float>(y - t.py0));
+  __m128i dx = _mm_add_epi32(L.dx0, _mm_set1_epi32(k0));
+  for (int k = k0; k <= k1; k += 4) {
+    const __m128i inside = _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(E0, E1), E2), 31),
+                                            _mm_cmpgt_epi32(_mm_set1_epi32(k1 - k + 1), laneIndex));
+    const __m128 key = _mm_add_ps(kRow, _mm_mul_ps(L.kDx, _mm_cvtepi32_ps(dx)));
+    depthTest4(inside, key, d + k, wn + k, L.self);
+    E0 = _mm_add_epi32(E0, L.S0);
+    E1 = _mm_add_epi32(E1, L.S1);
+    E2 = _mm_add_epi32(E2, L.S2);
+    dx = _mm_add_epi32(dx, four);
+  }
+}
+
+}  // namespace
+
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0) {
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
@@ -49,31 +118,45 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
     if (!fitsInt32(e[i]) || !fitsInt32(right) || !fitsInt32(e[i] + stepY[i] * ny) || !fitsInt32(right + stepY[i] * ny))
       return false;
   }
-  __m128i R0 = lanesOf(e[0], stepX[0]), R1 = lanesOf(e[1], stepX[1]), R2 = lanesOf(e[2], stepX[2]);
-  const __m128i S0 = splat(stepX[0] * 4), S1 = splat(stepX[1] * 4), S2 = splat(stepX[2] * 4);
-  const __m128i B0 = splat(stepY[0]), B1 = splat(stepY[1]), B2 = splat(stepY[2]);
-  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3), four = _mm_set1_epi32(4);
-  const __m128i dx0 = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), laneIndex);
-  const __m128 kDx = _mm_set1_ps(t.keyDx);
-  const __m128i self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
-  for (int y = ys; y <= ye; ++y) {
-    const __m128 kRow = _mm_set1_ps(t.key0 + t.keyDy * static_cast<float>(y - t.py0));
-    float* d = depth + static_cast<ptrdiff_t>(y - y0) * rowStride;
-    const SetupTri** wn = winner + static_cast<ptrdiff_t>(y - y0) * rowStride;
-    __m128i E0 = R0, E1 = R1, E2 = R2, dx = dx0;
-    for (int x = xs; x <= xe; x += 4) {
-      const __m128i inside = _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(E0, E1), E2), 31),
-                                              _mm_cmpgt_epi32(_mm_set1_epi32(xe - x + 1), laneIndex));
-      const __m128 key = _mm_add_ps(kRow, _mm_mul_ps(kDx, _mm_cvtepi32_ps(dx)));
-      depthTest4(inside, key, d + (x - x0), wn + (x - x0), self);
-      E0 = _mm_add_epi32(E0, S0);
-      E1 = _mm_add_epi32(E1, S1);
-      E2 = _mm_add_epi32(E2, S2);
-      dx = _mm_add_epi32(dx, four);
+  BoxLanes L;
+  L.R0 = lanesOf(e[0], stepX[0]);
+  L.R1 = lanesOf(e[1], stepX[1]);
+  L.R2 = lanesOf(e[2], stepX[2]);
+  L.S0 = splat(stepX[0] * 4);
+  L.S1 = splat(stepX[1] * 4);
+  L.S2 = splat(stepX[2] * 4);
+  L.B0 = splat(stepY[0]);
+  L.B1 = splat(stepY[1]);
+  L.B2 = splat(stepY[2]);
+  L.dx0 = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), _mm_setr_epi32(0, 1, 2, 3));
+  L.kDx = _mm_set1_ps(t.keyDx);
+  L.self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
+  float* d = depth + static_cast<ptrdiff_t>(ys - y0) * rowStride + (xs - x0);
+  const SetupTri** wn = winner + static_cast<ptrdiff_t>(ys - y0) * rowStride + (xs - x0);
+  if (nx + 1 < kMinSpanBoxWidth) {
+    for (int y = ys; y <= ye; ++y, d += rowStride, wn += rowStride) {
+      boxRow(t, L, L.R0, L.R1, L.R2, y, 0, static_cast<int>(nx), d, wn);
+      L.R0 = _mm_add_epi32(L.R0, L.B0);
+      L.R1 = _mm_add_epi32(L.R1, L.B1);
+      L.R2 = _mm_add_epi32(L.R2, L.B2);
     }
-    R0 = _mm_add_epi32(R0, B0);
-    R1 = _mm_add_epi32(R1, B1);
-    R2 = _mm_add_epi32(R2, B2);
+    return true;
+  }
+  // A wide box: each row over its span, the lanes moved to the span's start (modulo 2^32, as the steps are).
+  const SpanBounds bounds = makeSpanBounds(e, stepX, stepY);
+  const uint32_t px0 = static_cast<uint32_t>(stepX[0]), px1 = static_cast<uint32_t>(stepX[1]),
+                 px2 = static_cast<uint32_t>(stepX[2]);
+  for (int y = ys; y <= ye; ++y, d += rowStride, wn += rowStride) {
+    int k0, k1;
+    if (rowSpan(bounds, y - ys, static_cast<int>(nx), k0, k1)) {
+      const uint32_t k = static_cast<uint32_t>(k0);
+      boxRow(t, L, _mm_add_epi32(L.R0, _mm_set1_epi32(static_cast<int32_t>(px0 * k))),
+             _mm_add_epi32(L.R1, _mm_set1_epi32(static_cast<int32_t>(px1 * k))),
+             _mm_add_epi32(L.R2, _mm_set1_epi32(static_cast<int32_t>(px2 * k))), y, k0, k1, d, wn);
+    }
+    L.R0 = _mm_add_epi32(L.R0, L.B0);
+    L.R1 = _mm_add_epi32(L.R1, L.B1);
+    L.R2 = _mm_add_epi32(L.R2, L.B2);
   }
   return true;
 }

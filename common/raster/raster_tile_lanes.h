@@ -2,9 +2,29 @@
 // The four-wide accelerator of the tile raster (raster_tile.cpp): a set-up triangle's edge loop over its box
 // inside one tile, four pixels per SSE2 step, with the same coverage, depth keys and '<' test as the scalar loop.
 // Optional: Context::lanes = false takes the scalar loop instead (tests/test_raster_lanes.cpp).
+#include <cstdint>
+
 #include "common/raster/raster_setup.h"
 
 namespace rsmref::raster {
+
+// Boxes at least this wide run each row over its span (rowSpan) rather than the box's full width: most of a
+// wide box lies outside a thin or slanted triangle.
+constexpr int kMinSpanBoxWidth = 24;
+
+// The bounds of one box's row spans: the edge functions e_i + stepX_i·k + stepY_i·dy at box offset (k, dy)
+// (e_i at the box's first pixel, all within ±2^31 over the box) give each edge's boundary k = q0_i + slope_i·dy,
+// a lower bound (lo*) where stepX_i > 0, an upper one (hi*) where stepX_i < 0.
+constexpr double kNoBound = 1e30;
+struct SpanBounds {
+  double loQ0[3], loSlope[3], hiQ0[3], hiSlope[3];
+};
+SpanBounds makeSpanBounds(const int64_t e[3], const int64_t stepX[3], const int64_t stepY[3]);
+
+// A conservative span of row dy: offsets k ∈ [k0, k1] ⊆ [0, last] outside which some edge function is
+// negative; false where the row holds no covered offset. Every offset with all three ≥ 0 lies inside it (the
+// loop's own coverage test decides within it).
+bool rowSpan(const SpanBounds& s, int dy, int last, int& k0, int& k1);
 
 // The loop over [xs, xe] × [ys, ye] (inside one tile). The edge functions are affine, so if they fit in 32 bits
 // at the box's corners they do at every pixel of it, and 32-bit lanes (stepped modulo 2^32) give the same signs;
