@@ -110,14 +110,20 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
   const int64_t nx = xe - xs, ny = ye - ys;
   int64_t e[3], stepX[3], stepY[3];
+  bool fits = true, allInside = true;
   for (int i = 0; i < 3; ++i) {
     e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
     stepX[i] = int64_t(t.a[i]) * kSubPixel;
     stepY[i] = int64_t(t.b[i]) * kSubPixel;
-    const int64_t right = e[i] + stepX[i] * nx;
-    if (!fitsInt32(e[i]) || !fitsInt32(right) || !fitsInt32(e[i] + stepY[i] * ny) || !fitsInt32(right + stepY[i] * ny))
-      return false;
+    const int64_t corner[4] = {e[i], e[i] + stepX[i] * nx, e[i] + stepY[i] * ny, e[i] + stepX[i] * nx + stepY[i] * ny};
+    // An affine function is ≥ 0 over the box where it is at the four corners, and < 0 where it is at all four.
+    if (corner[0] < 0 && corner[1] < 0 && corner[2] < 0 && corner[3] < 0) return true;  // no pixel covered
+    allInside = allInside && corner[0] >= 0 && corner[1] >= 0 && corner[2] >= 0 && corner[3] >= 0;
+    for (int64_t c : corner) fits = fits && fitsInt32(c);
   }
+  if (!fits && !allInside) return false;
+  if (allInside)  // every pixel covered: zero edge lanes, whose signs pass the coverage test
+    for (int i = 0; i < 3; ++i) e[i] = stepX[i] = stepY[i] = 0;
   BoxLanes L;
   L.R0 = lanesOf(e[0], stepX[0]);
   L.R1 = lanesOf(e[1], stepX[1]);
@@ -133,7 +139,7 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
   L.self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
   float* d = depth + static_cast<ptrdiff_t>(ys - y0) * rowStride + (xs - x0);
   const SetupTri** wn = winner + static_cast<ptrdiff_t>(ys - y0) * rowStride + (xs - x0);
-  if (nx + 1 < kMinSpanBoxWidth) {
+  if (nx + 1 < kMinSpanBoxWidth || allInside) {
     for (int y = ys; y <= ye; ++y, d += rowStride, wn += rowStride) {
       boxRow(t, L, L.R0, L.R1, L.R2, y, 0, static_cast<int>(nx), d, wn);
       L.R0 = _mm_add_epi32(L.R0, L.B0);

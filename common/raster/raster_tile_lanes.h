@@ -29,7 +29,10 @@ bool rowSpan(const SpanBounds& s, int dy, int last, int& k0, int& k1);
 // The loop over [xs, xe] × [ys, ye] (inside one tile). The edge functions are affine, so if they fit in 32 bits
 // at the box's corners they do at every pixel of it, and 32-bit lanes (stepped modulo 2^32) give the same signs;
 // lanes past a row's end are masked and their depth and winner entries rewritten with their own values (the
-// tile's arrays are padded by three entries). Returns false, doing nothing, where the corners do not fit.
+// tile's arrays are padded by three entries). Where the corners do not fit (large triangles) a box that one edge
+// leaves entirely, or that all three cover entirely, is still decided here from the corners' exact values (an
+// affine function's extremes over a box are at its corners): nothing to do, or the depth test at every pixel.
+// Returns false, doing nothing, for the other boxes whose corners do not fit.
 // depth and winner are the tile's, indexed by (y − y0) · rowStride + (x − x0).
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0);
