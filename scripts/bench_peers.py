@@ -7,11 +7,14 @@ Issue 32's yardsticks, held in one run so that every later change can be checked
   raster  bench_raster BM_RsmAndGBuffer_DiningRoom/threads:2/reuse:0 (RSM + G-buffer, 270k triangles, 512²)
           against rsmref-gl's rsm + gbuffer passes on the same scene, camera, light and sizes;
   frame   bench_estimate BM_Frame/mlb:1 (Algorithms 5 + 6 and the post-process, 512² G-buffer, 256² indirect)
-          against rsmref-gl's sampling + post passes (the same configuration, on the dining room).
+          against rsmref-gl's sampling + post passes (the same configuration, on the dining room);
+  visibility  BM_Frame/mlb:1 over BM_Frame/mlb:0 (the radial frame without visibility) − 1.
 Rounds alternate CPU and GL runs; each time is the median over the rounds (the GL port's own time per round is
 its median over F frames, the first frame, which compiles shaders, dropped). The goals: raster ≥ 10× llvmpipe and
-< 30 ms, frame < 36 ms (the thesis's GTX 260 frame, Table 5.3). The machine is shared: read the ratios, and the
-absolute times only from a quiet run (the load average is printed beside them).
+< 30 ms, frame < 36 ms (the thesis's GTX 260 frame, Table 5.3), visibility overhead ≤ 14 % (the thesis's
++13–14 %); each is printed with the factor by which rsmref is still short of it (or its margin where met). The
+machine is shared: read the ratios, and the absolute times only from a quiet run (the load average is printed
+beside them).
 """
 import argparse
 import json
@@ -30,6 +33,9 @@ DINING = os.path.join(ROOT, "..", "shared", "scenes", "bitterli-dining-room", "g
 LIGHT = ["--light-type", "directional", "--light-direction", "-0.88698,-0.288862,-0.360313", "--light-intensity", "10"]
 RASTER = "BM_RsmAndGBuffer_DiningRoom/threads:2/reuse:0"
 FRAME = "BM_Frame/mlb:1"
+RADIAL_FRAME = "BM_Frame/mlb:0"
+# Issue 32's goals: raster ratio to llvmpipe and time, frame time, the visibility overhead of the mlb frame.
+GOAL_RASTER_RATIO, GOAL_RASTER_MS, GOAL_FRAME_MS, GOAL_VISIBILITY = 10.0, 30.0, 36.0, 0.14
 
 
 def fail(msg):
@@ -75,7 +81,7 @@ def main():
     for n, e in exes.items():
         if not os.access(e, os.X_OK):
             fail(f"{e} is missing: build it first (./scripts/build bench_raster bench_estimate rsmref-gl)")
-    cpu_raster, cpu_frame, gl_raster, gl_frame, loads = [], [], [], [], []
+    cpu_raster, cpu_frame, cpu_radial, gl_raster, gl_frame, loads = [], [], [], [], [], []
     renderer = "?"
     for r in range(a.rounds):
         loads.append(os.getloadavg()[0])
@@ -84,6 +90,7 @@ def main():
             if s == "cpu":
                 cpu_raster.append(run_bench(exes["raster"], RASTER))
                 cpu_frame.append(run_bench(exes["estimate"], FRAME))
+                cpu_radial.append(run_bench(exes["estimate"], RADIAL_FRAME))
             else:
                 t, renderer = run_gl(exes["gl"], a.frames)
                 gl_raster.append(t["rsm"] + t["gbuffer"])
@@ -92,16 +99,32 @@ def main():
         print(f"round {r + 1}/{a.rounds} done", file=sys.stderr, flush=True)
     m = statistics.median
     row = {"cpu_raster_ms": m(cpu_raster), "gl_raster_ms": m(gl_raster), "cpu_frame_ms": m(cpu_frame),
-           "gl_frame_ms": m(gl_frame), "rounds": a.rounds, "gl_frames": a.frames, "renderer": renderer,
-           "load_average": m(loads)}
+           "cpu_radial_frame_ms": m(cpu_radial), "gl_frame_ms": m(gl_frame), "rounds": a.rounds,
+           "gl_frames": a.frames, "renderer": renderer, "load_average": m(loads)}
     row["raster_ratio"] = row["gl_raster_ms"] / row["cpu_raster_ms"]
     row["frame_ratio"] = row["gl_frame_ms"] / row["cpu_frame_ms"]
-    verdict = lambda ok: "met" if ok else "NOT met"
-    print(f"{'stage':8s} {'rsmref ms':>10s} {'llvmpipe ms':>12s} {'llvmpipe/rsmref':>16s}   goal")
-    print(f"{'raster':8s} {row['cpu_raster_ms']:10.1f} {row['gl_raster_ms']:12.1f} {row['raster_ratio']:16.2f}"
-          f"   ≥ 10× {verdict(row['raster_ratio'] >= 10)}, < 30 ms {verdict(row['cpu_raster_ms'] < 30)}")
-    print(f"{'frame':8s} {row['cpu_frame_ms']:10.1f} {row['gl_frame_ms']:12.1f} {row['frame_ratio']:16.2f}"
-          f"   < 36 ms {verdict(row['cpu_frame_ms'] < 36)}")
+    # per round, as the other figures: the overhead of the round's own pair, then the median
+    row["visibility_overhead"] = m(f / r - 1.0 for f, r in zip(cpu_frame, cpu_radial))
+    # How far each goal is: the factor by which rsmref must still get faster (> 1), or its margin (≤ 1).
+    row["short_of_goal"] = {
+        "raster_ratio": GOAL_RASTER_RATIO / row["raster_ratio"],
+        "raster_ms": row["cpu_raster_ms"] / GOAL_RASTER_MS,
+        "frame_ms": row["cpu_frame_ms"] / GOAL_FRAME_MS,
+        "visibility_overhead": (1.0 + row["visibility_overhead"]) / (1.0 + GOAL_VISIBILITY),
+    }
+    short = row["short_of_goal"]
+
+    def goal(text, factor):
+        state = f"met (margin {1 / factor:.2f}×)" if factor <= 1.0 else f"NOT met: {factor:.2f}× short"
+        return f"{text} {state}"
+
+    print(f"{'stage':10s} {'rsmref ms':>10s} {'llvmpipe ms':>12s} {'llvmpipe/rsmref':>16s}   goals")
+    print(f"{'raster':10s} {row['cpu_raster_ms']:10.1f} {row['gl_raster_ms']:12.1f} {row['raster_ratio']:16.2f}"
+          f"   {goal('≥ 10×', short['raster_ratio'])}; {goal('< 30 ms', short['raster_ms'])}")
+    print(f"{'frame':10s} {row['cpu_frame_ms']:10.1f} {row['gl_frame_ms']:12.1f} {row['frame_ratio']:16.2f}"
+          f"   {goal('< 36 ms', short['frame_ms'])}")
+    print(f"{'visibility':10s} {row['visibility_overhead'] * 100:+9.1f}% (mlb:1 {row['cpu_frame_ms']:.1f} ms over "
+          f"radial {row['cpu_radial_frame_ms']:.1f} ms)   {goal('≤ 14 %', short['visibility_overhead'])}")
     print(f"renderer {renderer}; load average {row['load_average']:.1f} on {os.cpu_count()} cores"
           + ("  (loaded: the absolute times are not the machine's)" if row["load_average"] > 1.0 else ""))
     if a.out:
