@@ -127,6 +127,13 @@ void BM_Frame(benchmark::State& state) {
   }
 }
 
+// BM_Frame on one thread: its CPU time (scripts/bench-compare --cpu-time counts the main thread only) compares
+// builds on a loaded machine, where the two-thread wall time of BM_Frame does not.
+void BM_FrameOneThread(benchmark::State& state) {
+  ThreadLimit limit(1);
+  BM_Frame(state);
+}
+
 // The sampling benchmarks' arguments, the same for every method.
 void samplingArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"rmaxPercent", "threads", "schedule"})
@@ -146,6 +153,7 @@ BENCHMARK(BM_PostProcess)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_Frame)->ArgName("mlb")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_FrameOneThread)->ArgName("mlb")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
