@@ -15,6 +15,7 @@
 // Benchmarks whose scene is absent report an error and are skipped.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -25,6 +26,9 @@
 #include "common/core/parallel.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_rsms.h"
+#include "common/raster/raster_setup.h"
+#include "common/raster/raster_setup_lanes.h"
+#include "common/raster/raster_tile.h"
 #include "common/raster/rsm_render.h"
 #include "common/raster/shadow_density_fast.h"
 #include "common/scene/gltf_loader.h"
@@ -156,6 +160,66 @@ void BM_LightSet(benchmark::State& state, const std::string& name) {
 void BM_LightSet_DiningRoom(benchmark::State& s) { BM_LightSet(s, "dining-room"); }
 void BM_LightSet_SeveralLights(benchmark::State& s) { BM_LightSet(s, "several-lights"); }
 
+// The rasterizer's stages alone, one thread, for the dining room's RSM (pass 1) or G-buffer (pass 2) view:
+// stage 0 every vertex to clip space and fixed point (four-wide), 1 triangle set-up and binning of every chunk,
+// 2 the tiles' edge loops, depth tests and barycentrics into a sink that does nothing. What BM_Rsm and BM_GBuffer
+// add to stages 0 + 1 + 2 is the passes' attribute resolve (interpolation, textures, Algorithm 4, stores).
+void BM_RasterStage_DiningRoom(benchmark::State& state) {
+  const BenchScene* b = loadBenchScene("dining-room");
+  if (!b) {
+    state.SkipWithError("dining-room is absent");
+    return;
+  }
+  ThreadLimit limit(1);
+  const Scene& scene = b->scene;
+  RasterView view;
+  view.width = view.height = 512;
+  if (state.range(1) == 1) {
+    const LightView lv = makeLightView(scene, b->light, 512);
+    view.clipFromWorld = lv.clipFromLight * lv.lightFromWorld;
+    view.projection = lv.perspective() ? Projection::Perspective : Projection::Orthographic;
+  } else {
+    const CameraView cv = makeCameraView(scene, b->camera);
+    view.clipFromWorld = cv.clipFromCamera * cv.cameraFromWorld;
+  }
+  const raster::Context ctx = raster::makeContext(view);
+  std::vector<raster::ClipVertex> vertices(scene.positions.size());
+  auto transform = [&] {
+    size_t i = 0;
+    for (; i + 4 <= vertices.size(); i += 4)
+      raster::transformVertices4(&scene.positions[i], view.clipFromWorld, ctx, &vertices[i]);
+    for (; i < vertices.size(); ++i) raster::transformVertex(scene.positions[i], view.clipFromWorld, ctx, vertices[i]);
+  };
+  const int64_t triangles = static_cast<int64_t>(scene.triangleCount());
+  std::vector<raster::Chunk> chunks(
+      static_cast<size_t>((triangles + raster::kTriangleGrain - 1) / raster::kTriangleGrain));
+  auto setup = [&] {
+    const raster::SetupInputs in{scene, view, ctx, vertices.data()};
+    for (size_t c = 0; c < chunks.size(); ++c) {
+      const int64_t begin = static_cast<int64_t>(c) * raster::kTriangleGrain;
+      raster::setupChunk(in, begin, std::min(triangles, begin + raster::kTriangleGrain), chunks[c]);
+    }
+  };
+  struct NullSink final : PixelSink {
+    uint64_t sum = 0;
+    void pixel(int, int, uint32_t triangle, const glm::vec3&, bool) override { sum += triangle; }
+    void row(const PixelRow& r) override { sum += r.triangle[0]; }
+  } sink;
+  auto tiles = [&] {
+    parallelForTiles(view.width, view.height, raster::kTileSize,
+                     [&](const Tile& tile) { raster::rasterizeTile(scene, ctx, chunks, tile, sink, nullptr); });
+  };
+  transform();
+  setup();
+  const int stage = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    if (stage == 0) transform();
+    if (stage == 1) setup();
+    if (stage == 2) tiles();
+    benchmark::DoNotOptimize(sink.sum);
+  }
+}
+
 void BM_Rsm_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 1); }
 void BM_GBuffer_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 2); }
 void BM_RsmAndGBuffer_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 3); }
@@ -193,6 +257,12 @@ BENCHMARK(BM_GBuffer_DiningRoom)
 BENCHMARK(BM_RsmAndGBuffer_DiningRoom)
     ->ArgsProduct({{1, 2}, {0, 1}})
     ->ArgNames({"threads", "reuse"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+BENCHMARK(BM_RasterStage_DiningRoom)
+    ->ArgsProduct({{0, 1, 2}, {1, 2}})
+    ->ArgNames({"stage", "pass"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
