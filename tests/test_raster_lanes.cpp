@@ -226,20 +226,24 @@ Tally compareShared(const Scene& s, const RasterView& view) {
 // view, tiny ones (inside one pixel, or covering one centre), degenerate ones (repeated and collinear
 // vertices), and each of them also wound the other way (back-facing: culled on the single-sided material,
 // drawn on the double-sided one), at depths that interleave.
-Scene screenScene(int w, int h, uint32_t seed) {
+// With leftOnly, no whole-view triangle and every vertex left of x = w / 3: the right tiles have nothing binned.
+Scene screenScene(int w, int h, uint32_t seed, bool leftOnly = false) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> ux(-20.0f, w + 20.0f), uy(-20.0f, h + 20.0f), unit(0.0f, 1.0f);
-  std::uniform_int_distribution<int> tileX(0, w / 32 + 1), tileY(0, h / 32 + 1);
+  const float xMax = leftOnly ? w / 3.0f : w + 20.0f;
+  std::uniform_real_distribution<float> ux(-20.0f, xMax), uy(-20.0f, h + 20.0f), unit(0.0f, 1.0f);
+  std::uniform_int_distribution<int> tileX(0, leftOnly ? 0 : w / 32 + 1), tileY(0, h / 32 + 1);
   Scene s = test::emptyScene();
   Material twoSided = s.materials[0];
   twoSided.doubleSided = true;
   s.materials.push_back(twoSided);
-  auto at = [&](float x, float y) { return glm::vec3(x, static_cast<float>(h) - y, unit(rng) * 2.0f - 1.0f); };
+  auto at = [&](float x, float y) {
+    return glm::vec3(leftOnly ? std::min(x, xMax) : x, static_cast<float>(h) - y, unit(rng) * 2.0f - 1.0f);
+  };
   auto add = [&](glm::vec3 a, glm::vec3 b, glm::vec3 c) {
     addRaw(s, a, b, c);
     addRaw(s, a, c, b);
   };
-  add(at(-5, -5), at(3.0f * w, -5), at(-5, 3.0f * h));  // the whole view
+  if (!leftOnly) add(at(-5, -5), at(3.0f * w, -5), at(-5, 3.0f * h));  // the whole view
   for (int i = 0; i < 400; ++i) {
     const float x = ux(rng), y = uy(rng);
     const float tx = 32.0f * tileX(rng), ty = 32.0f * tileY(rng);
@@ -355,6 +359,16 @@ TEST(RasterLanes, ScreenSpaceEdgeCasesAreTheSameBitsWithAndWithoutLanes) {
         EXPECT_TRUE(sameRender(s, view)) << w << "x" << h << " seed " << seed << (cull ? " culled" : " unculled");
       }
     }
+  // Tiles with nothing binned: every triangle in the left third of the view (sameRender asks ≥ 5 % covered).
+  const Scene left = screenScene(300, 100, 13, true);
+  RasterView view = screenView(300, 100);
+  view.cullBackFaces = false;
+  const VisibilityBuffer vb = rasterize(left, view);
+  bool rightEmpty = true;
+  for (int y = 0; y < vb.height; ++y)
+    for (int x = 128; x < vb.width; ++x) rightEmpty = rightEmpty && vb.triangle[vb.index(x, y)] == kNoTriangle;
+  EXPECT_TRUE(rightEmpty);
+  EXPECT_TRUE(sameRender(left, view)) << "left third only";
 }
 
 TEST(RasterLanes, PrefilterLanesDecideAsTheScalarPrefilter) {
