@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -87,10 +88,21 @@ std::string shellQuote(const std::string& s) {
   return q + "'";
 }
 
+namespace {
+double childrenCpuMs() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  const auto ms = [](const timeval& t) { return t.tv_sec * 1e3 + t.tv_usec * 1e-3; };
+  return ms(u.ru_utime) + ms(u.ru_stime);
+}
+}  // namespace
+
 TimedResult runTimed(const std::string& commandLine, int timeoutSeconds) {
   const auto t0 = std::chrono::steady_clock::now();
-  TimedResult t{runCommand("timeout " + std::to_string(timeoutSeconds) + " " + commandLine), 0};
+  const double cpu0 = childrenCpuMs();
+  TimedResult t{runCommand("timeout " + std::to_string(timeoutSeconds) + " " + commandLine), 0, 0};
   t.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  t.cpuMs = childrenCpuMs() - cpu0;
   return t;
 }
 
@@ -101,8 +113,8 @@ void expectQuickRefusal(const std::string& commandLine, const std::string& needl
   EXPECT_LT(t.r.exitCode, 124) << "crashed, hung or killed: " << t.r.err;
   EXPECT_NE(t.r.err.find(needle), std::string::npos) << t.r.err;
   EXPECT_EQ(t.r.err.find('\n'), t.r.err.size() - 1) << "one line: " << t.r.err;
-  EXPECT_LT(t.ms, maxMs) << t.r.err;
-  std::printf("  refused in %.0f ms: %s", t.ms, t.r.err.c_str());
+  EXPECT_LT(t.cpuMs, maxMs) << t.r.err;
+  std::printf("  refused in %.0f ms CPU (%.0f ms wall): %s", t.cpuMs, t.ms, t.r.err.c_str());
 }
 
 void expectRefusal(const std::string& commandLine, const std::vector<std::string>& needles) {

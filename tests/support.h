@@ -27,11 +27,13 @@ std::string readFileBytes(const std::string& path);
 // A command line run under `timeout timeoutSeconds`, with its wall time.
 struct TimedResult {
   CommandResult r;
-  double ms = 0;
+  double ms = 0;     // wall time
+  double cpuMs = 0;  // user + system CPU time of the command and its descendants (getrusage RUSAGE_CHILDREN)
 };
 TimedResult runTimed(const std::string& commandLine, int timeoutSeconds);
-// A refusal: non-zero exit (not a crash, hang or kill), one line on stderr holding needle, within maxMs (the time
-// of starting the process and reading the scene; doing what was asked would take minutes). Prints the time.
+// A refusal: non-zero exit (not a crash, hang or kill), one line on stderr holding needle, within maxMs of CPU time
+// (starting the process and reading the scene; doing what was asked would take minutes of CPU). CPU time, not wall
+// time: on a loaded machine the wall time of a start grows several-fold, the work done does not. Prints both.
 void expectQuickRefusal(const std::string& commandLine, const std::string& needle, double maxMs, int timeoutSeconds);
 // A refusal without a time bound: non-zero exit below 128 (no crash), exactly one line on stderr holding every
 // needle, nothing on stdout.

@@ -217,8 +217,8 @@ TEST(CliHardeningRound3, DeclaredSizesAreCheckedBeforeDecoding) {
     EXPECT_NE(t.r.err.find(std::string(f == std::string("huge.png") ? "16384x16384" : "16000x16000")),
               std::string::npos)
         << t.r.err;
-    EXPECT_LT(t.ms, 5000) << f;  // 7-38 s before
-    std::printf("%s refused in %.0f ms: %s", f, t.ms, t.r.err.c_str());
+    EXPECT_LT(t.cpuMs, 5000) << f;  // 7-38 s before; CPU time, which load does not inflate (support.h)
+    std::printf("%s refused in %.0f ms CPU (%.0f ms wall): %s", f, t.cpuMs, t.ms, t.r.err.c_str());
   }
   // A whole 64x64 JPEG still reads; one that only looks whole (its SOF says 64x48 of the 64x64 data) too.
   writeBytes(dir + "/ok.jpg", jpegBytes(dir, 64, 64));
