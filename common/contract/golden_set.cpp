@@ -5,6 +5,7 @@
 #include "common/contract/buffers_io.h"
 #include "common/contract/golden.h"
 #include "common/contract/manifest.h"
+#include "common/contract/pipeline.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/files.h"
@@ -15,14 +16,6 @@ namespace rsmref {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-namespace {
-void stamp(Image& image, const std::string& paramsText) {
-  image.strings[channels::kAttrVersion] = versionString();
-  image.strings[channels::kAttrCommand] = "golden";
-  image.strings[channels::kAttrParams] = paramsText;
-}
-}  // namespace
 
 Image& GoldenStages::stage(StageId id) {
   switch (id) {
@@ -42,34 +35,7 @@ const Image& GoldenStages::stage(StageId id) const { return const_cast<GoldenSta
 
 GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light,
                                 const GoldenParams& params, const GoldenHooks& hooks) {
-  GoldenStages out;
-  RsmOptions ro;
-  ro.size = params.rsmSize;
-  ro.fp16 = params.fp16;
-  Rsm rsm = renderRsm(scene, light, ro);
-  if (hooks.editRsm) hooks.editRsm(rsm);
-
-  GBufferOptions go;
-  go.shadowKernel = params.shadowKernel;
-  go.shadowBias = params.shadowBias;
-  go.fp16 = params.fp16;
-  out.shadowBias = resolveShadowBias(scene, go);
-  go.shadowBias = out.shadowBias;
-  GBuffer g = renderGBuffer(scene, camera, rsm, go);
-  if (hooks.editGBuffer) hooks.editGBuffer(g);
-
-  IndirectBuffer ind;
-  EstimateFrame frame;
-  out.rsm = rsmToImage(rsm);
-  out.gbuffer = gbufferToImage(g);
-  out.indirectRaw = indirectRawStage(rsm, g, params, hooks, &ind);
-  out.indirect = indirectStage(ind, g, params, &frame);
-  out.final = finalStage(frame, g, light);
-  json pj = goldenParamsToJson(params);
-  pj["shadowBias"] = out.shadowBias;
-  const std::string paramsText = jsonText(pj);
-  for (const ContractStage& s : contractStages()) stamp(out.stage(s.id), paramsText);
-  return out;
+  return goldenStagesOf(runPipeline(scene, camera, {light}, params, hooks), params);
 }
 
 json writeGoldenSet(const std::string& dir, const GoldenStages& stages, const GoldenParams& params,

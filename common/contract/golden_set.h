@@ -6,8 +6,7 @@
 //   indirect_raw.exr, indirect.exr, final.exr   the estimator stages (common/contract/golden.h)
 //   manifest.json     scene hash, setup, every parameter, versions, per-file pixel checksums (contract/manifest.h)
 // Every image carries rsmref:params (the parameter JSON) and rsmref:command = "golden" in its header.
-// The pipeline is the library's: renderRsm → renderGBuffer → Estimator::estimate → postProcess →
-// directIrradiance → composeEstimateImage; nothing here recomputes a formula.
+// The pipeline is the library's one (contract/pipeline.h: runPipeline); nothing here recomputes a formula.
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -27,7 +26,8 @@ struct GoldenStages {
   const Image& stage(StageId id) const;
 };
 
-// Runs the pipeline. camera.width/height give the G-buffer size.
+// runPipeline for one light, as the contract's stage images (goldenStagesOf). camera.width/height give the
+// G-buffer size.
 GoldenStages renderGoldenStages(const Scene& scene, const Camera& camera, const Light& light,
                                 const GoldenParams& params, const GoldenHooks& hooks = {});
 
