@@ -15,8 +15,7 @@ target_compile_options(rsmref_gather PRIVATE -fno-trapping-math)
 # The options every command shares (scene, setup, raster, kernel, estimator), a library so that ports (ports/gl) parse
 # exactly the same flags as rsmref.
 set(cli_option_sources ${CMAKE_CURRENT_SOURCE_DIR}/cli/options.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli/raster_options.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/cli/kernel_options.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli/estimator_options.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/cli/param_options.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli/kernel_options.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli/param_options.cpp)
 add_library(rsmref_cli_options STATIC ${cli_option_sources})
 target_link_libraries(rsmref_cli_options PUBLIC rsmref_contract CLI11::CLI11)
 target_compile_definitions(rsmref_cli_options PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

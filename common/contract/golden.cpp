@@ -5,6 +5,7 @@
 #include <glm/vec4.hpp>
 
 #include "common/contract/buffers_io.h"
+#include "common/contract/pipeline.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/parallel.h"
@@ -109,14 +110,15 @@ EstimateFrame imageToEstimateFrame(const Image& image, const GBuffer& g, const s
   return f;
 }
 
+IndirectBuffer estimateRsm(const Rsm& rsm, const GBuffer& g, const EstimateOptions& eo, const GoldenHooks& hooks) {
+  const Estimator estimator(rsm, eo);
+  return (hooks.slotMapping && eo.method == EstimateMethod::Mlb) ? estimator.estimate(g, hooks.slotMapping)
+                                                                 : estimator.estimate(g);
+}
+
 Image indirectRawStage(const Rsm& rsm, const GBuffer& g, const GoldenParams& params, const GoldenHooks& hooks,
                        IndirectBuffer* buffer) {
-  EstimateOptions eo = params.estimate;
-  eo.fp16 = params.fp16;
-  const Estimator estimator(rsm, eo);
-  IndirectBuffer ind = (hooks.slotMapping && eo.method == EstimateMethod::Mlb)
-                           ? estimator.estimate(g, hooks.slotMapping)
-                           : estimator.estimate(g);
+  IndirectBuffer ind = estimateRsm(rsm, g, estimateOptionsOf(params), hooks);
   Image image = indirectRawImage(ind);
   if (buffer) *buffer = std::move(ind);
   return image;

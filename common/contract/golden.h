@@ -4,9 +4,9 @@
 //                     (thesis Fig. 4.4: RGB irradiance + linear depth): E_ind.RGB E_ind_novis.RGB depth mask
 //   indirect.exr      after upsampling and the edge-aware blur, G-buffer resolution: E_ind.RGB E_ind_novis.RGB mask
 //   final.exr         final.RGB L_dir.RGB L_ind.RGB E_dir.RGB mask (from composeEstimateImage)
-// The pipeline is the library's: Estimator::estimate → postProcess → directIrradiance → composeEstimateImage;
-// nothing here recomputes a formula. The whole golden set (RSM and G-buffer first, the manifest) is
-// contract/golden_set.h's; the parameters contract/params.h's, the fault hooks contract/faults.h's.
+// The pipeline's order is contract/pipeline.h's (runPipeline); nothing here recomputes a formula. The whole golden set
+// (RSM and G-buffer first, the manifest) is contract/golden_set.h's; the parameters contract/params.h's, the fault
+// hooks contract/faults.h's.
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -37,6 +37,10 @@ Image finalImage(const Image& composed);
 // throw InputError(file, ...).
 IndirectBuffer imageToIndirectBuffer(const Image& image, const GBuffer& g, const std::string& file);
 EstimateFrame imageToEstimateFrame(const Image& image, const GBuffer& g, const std::string& file);
+
+// One RSM's indirect buffer: Estimator(rsm, eo).estimate(g), or with hooks.slotMapping (method mlb) the plain
+// gather with that mapping (contract/faults.h).
+IndirectBuffer estimateRsm(const Rsm& rsm, const GBuffer& g, const EstimateOptions& eo, const GoldenHooks& hooks);
 
 // The three estimator stages, one definition each (renderGoldenStages and the replay of a port's stages,
 // contract/replay.h, both run them). buffer/frame, when given, receive the stage's buffers for the next stage.

@@ -18,37 +18,6 @@ using nlohmann::json;
 
 namespace {
 
-// The schema: every key of docs/port-contract.md §16 with the field it names, once. f(key, field) or, for an
-// enum, f(key, field, its name table).
-template <class F>
-void forEachParam(GoldenParams& p, F&& f) {
-  EstimateOptions& e = p.estimate;
-  f("rsmSize", p.rsmSize);
-  f("precision", p.fp16, kPrecisionNames);
-  f("shadowKernel", p.shadowKernel);
-  f("shadowBias", p.shadowBias);
-  f("method", e.method, kEstimateMethodNames);
-  f("kernel", e.kernel.kind, kKernelKindNames);
-  f("kernelDiscTerm", e.kernel.discTerm);
-  f("kernelMinDistance", e.kernel.minDistance);
-  f("paths", e.paths);
-  f("samplesPerPath", e.samplesPerPath);
-  f("slots", e.slots);
-  f("mlbVariant", e.variant, kMlbVariantNames);
-  f("angleJitter", e.angleJitter);
-  f("scaleJitter", e.scaleJitter);
-  f("rsmSamples", e.rsmSamples);
-  f("rsmWeights", e.weights, kRsmWeightsNames);
-  f("rmax", e.rmax);
-  f("seed", e.seed);
-  f("indirectScale", e.indirectScale);
-  f("blur", p.blur.enabled);
-  f("blurSize", p.blur.size);
-  f("blurDepthTolerance", p.blur.depthTolerance);
-  f("blurNormalExponent", p.blur.normalExponent);
-  f("blurSeparable", p.blur.separable);
-}
-
 template <class T>
 json fieldJson(const T& field) {
   return field;
@@ -150,7 +119,7 @@ std::vector<ParamSpec> makeSchema() {
   std::vector<ParamSpec> specs;
   GoldenParams defaults;
   const json defaultJson = goldenParamsToJson(defaults);
-  forEachParam(defaults, [&](const char* key, auto& field, const auto&... names) {
+  visitParams(defaults, [&](const char* key, auto& field, const auto&... names) {
     using T = std::decay_t<decltype(field)>;
     ParamSpec s;
     s.name = key;
@@ -247,7 +216,7 @@ void checkGoldenParams(const GoldenParams& p) {
 json goldenParamsToJson(const GoldenParams& params) {
   GoldenParams p = params;
   json j;
-  forEachParam(p, [&](const char* key, auto& field, const auto&... names) { j[key] = fieldJson(field, names...); });
+  visitParams(p, [&](const char* key, auto& field, const auto&... names) { j[key] = fieldJson(field, names...); });
   return j;
 }
 
@@ -260,7 +229,7 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
     const std::string& key = item.key();
     const json& v = item.value();
     bool known = false;
-    forEachParam(p, [&](const char* name, auto& field, const auto&... names) {
+    visitParams(p, [&](const char* name, auto& field, const auto&... names) {
       if (key != name) return;
       known = true;
       readField(reader, v, key, field, names...);
@@ -271,7 +240,6 @@ GoldenParams goldenParamsFromJson(const json& j, const std::string& file) {
   for (const auto& item : values.items())
     if (const std::string problem = findParam(item.key())->problem(item.value()); !problem.empty())
       reader.fail(item.key(), problem);
-  p.estimate.fp16 = p.fp16;
   return p;
 }
 

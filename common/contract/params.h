@@ -24,6 +24,38 @@ struct GoldenParams {
   BlurOptions blur;
 };
 
+// The schema's fields: every key of docs/port-contract.md §16 with the field it names, once, in §16's order.
+// f(key, field) or, for an enum, f(key, field, its name table). The JSON reader and writer, the schema table and
+// the command-line generator (reference/cli/param_options.h) all walk this one list.
+template <class F>
+void visitParams(GoldenParams& p, F&& f) {
+  EstimateOptions& e = p.estimate;
+  f("rsmSize", p.rsmSize);
+  f("precision", p.fp16, kPrecisionNames);
+  f("shadowKernel", p.shadowKernel);
+  f("shadowBias", p.shadowBias);
+  f("method", e.method, kEstimateMethodNames);
+  f("kernel", e.kernel.kind, kKernelKindNames);
+  f("kernelDiscTerm", e.kernel.discTerm);
+  f("kernelMinDistance", e.kernel.minDistance);
+  f("paths", e.paths);
+  f("samplesPerPath", e.samplesPerPath);
+  f("slots", e.slots);
+  f("mlbVariant", e.variant, kMlbVariantNames);
+  f("angleJitter", e.angleJitter);
+  f("scaleJitter", e.scaleJitter);
+  f("rsmSamples", e.rsmSamples);
+  f("rsmWeights", e.weights, kRsmWeightsNames);
+  f("rmax", e.rmax);
+  f("seed", e.seed);
+  f("indirectScale", e.indirectScale);
+  f("blur", p.blur.enabled);
+  f("blurSize", p.blur.size);
+  f("blurDepthTolerance", p.blur.depthTolerance);
+  f("blurNormalExponent", p.blur.normalExponent);
+  f("blurSeparable", p.blur.separable);
+}
+
 // The schema: one entry per pipeline parameter, in docs/port-contract.md §16's order. The name is the JSON key
 // (manifest "params", header rsmref:params, sweep --param NAME) and the name every range check speaks in; the
 // default is GoldenParams{}'s; the flag is only the command line's spelling (reference/cli maps names to flags),

@@ -48,13 +48,12 @@ void stage(const PipelineHooks& hooks, const char* name, double& seconds, F&& bo
   if (hooks.progress) hooks.progress(name, seconds);
 }
 
-// One light's indirect buffer: estimateLight, or with a planted slot mapping the plain gather of the one RSM.
+// One light's indirect buffer: estimateLight, or with a planted slot mapping the hooked gather of its one RSM.
 IndirectBuffer estimateWithHooks(const LightRsms& light, const GBuffer& g, const EstimateOptions& eo,
                                  const PipelineHooks& hooks, LightEstimateTimes& t) {
   if (!(hooks.slotMapping && eo.method == EstimateMethod::Mlb)) return estimateLight(light, g, eo, &t);
   if (const std::string problem = lightEstimateProblem(light, eo.method); !problem.empty()) throw Error(problem);
-  const Estimator estimator(light.rsms.at(0), eo);
-  return estimator.estimate(g, hooks.slotMapping);
+  return estimateRsm(light.rsms.at(0), g, eo, hooks);
 }
 
 }  // namespace

@@ -22,10 +22,8 @@
 #include "ports/gl/egl_context.h"
 #include "ports/gl/faults.h"
 #include "ports/gl/gl_pipeline.h"
-#include "reference/cli/estimator_options.h"
-#include "reference/cli/kernel_options.h"
 #include "reference/cli/options.h"
-#include "reference/cli/raster_options.h"
+#include "reference/cli/param_options.h"
 
 namespace {
 
@@ -58,16 +56,16 @@ int run(int argc, char** argv) {
       "(EGL). Dumps every stage for `rsmref validate` and times the passes (thesis Table 5.3)."};
   app.set_version_flag("--version", versionString());
   cli::SceneOptions sceneOptions;
-  cli::RasterOptions raster;
-  cli::KernelOptions kernel;
   cli::addSceneOptions(app, sceneOptions);
-  cli::addRasterOptions(app, raster);
-  cli::addKernelOptions(app, kernel);
-  GoldenParams p;
+  GoldenParams p;  // the schema's parameters the port implements, bound to rsmref golden's flags
+  p.estimate.method = EstimateMethod::Mlb;
+  p.estimate.variant = MlbVariant::Branchless;
+  p.rsmSize = 512;  // as rsmref estimate's (a frame's RSM, not a golden set's)
+  cli::addParamOptions(app, p, cli::kRasterParams, "Rasterization");
+  cli::addParamOptions(app, p, cli::kKernelParams, "Kernel");
   const std::string g = "Estimator (rsmref estimate's flags; --method mlb, Algorithms 5 + 6)";
-  cli::addSamplingOptions(app, p.estimate, g);
-  cli::BlurSwitch blurSwitch;
-  cli::addBlurOptions(app, p.blur, blurSwitch, g, false);
+  cli::addParamOptions(app, p, cli::kSamplingParams, g);
+  cli::addParamOptions(app, p, cli::kBlurParams, g);
   std::string dumpDir;
   int frames = 1;
   std::string timesJson;
@@ -98,15 +96,7 @@ int run(int argc, char** argv) {
   const std::string faultDefines = fault ? std::string("#define ") + fault->define + " 1" : "";
   const cli::LoadedScene ls = cli::loadScene(sceneOptions);
   cli::requireGoldenLights(ls, "rsmref-gl");  // the port is one light's pipeline
-  p.rsmSize = raster.rsmSize;
-  p.fp16 = raster.fp16();
-  p.shadowKernel = raster.shadowKernel;
-  p.shadowBias = raster.shadowBias;
-  p.estimate.method = EstimateMethod::Mlb;
-  p.estimate.variant = MlbVariant::Branchless;
-  p.estimate.kernel = cli::vplKernelFrom(kernel);
-  p.estimate.fp16 = p.fp16;
-  p.blur.enabled = blurSwitch.enabled();
+  checkGoldenParams(p);
   {
     // Host memory as `rsmref golden` (the read-back stages) plus the GL textures (RSM: 4 RGBA32F targets, depth,
     // the Δω table; G-buffer: 3 targets and depth; indirect: 2; post: 10 RGBA32F images), refused before any

@@ -1,88 +1,44 @@
-// rsmref estimate [SCENE] --method rsm|radial|mlb -o FILE.exr: the thesis's pipeline on the CPU (chapter 4):
-// RSM and G-buffer (the raster stage), RSM sampling at the indirect resolution (common/estimate/estimator.h),
-// upsampling + edge-aware blur (post_process.h), composition with the direct light. Writes the reference's
-// channels plus E_ind_raw (docs/port-contract.md §11). Several lights: every RSM sampled, the indirect buffers
-// summed before the post-processing (light_estimate.h), E_dir summed, per-light layers on request
-// (docs/port-contract.md, "Lights").
+// rsmref estimate [SCENE] --method rsm|radial|mlb -o FILE.exr: the thesis's pipeline on the CPU (chapter 4),
+// runPipeline (common/contract/pipeline.h): RSM and G-buffer, RSM sampling at the indirect resolution, upsampling
+// + edge-aware blur, composition with the direct light. Writes the reference's channels plus E_ind_raw
+// (docs/port-contract.md §11). Several lights: every RSM sampled, the indirect buffers summed before the
+// post-processing, E_dir summed, per-light layers on request (docs/port-contract.md, "Lights"). This file parses,
+// calls and writes.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "common/contract/pipeline.h"
 #include "common/core/channels.h"
-#include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
-#include "common/core/timer.h"
+#include "common/core/json_text.h"
 #include "common/core/version.h"
-#include "common/estimate/estimator.h"
-#include "common/estimate/light_estimate.h"
-#include "common/estimate/post_process.h"
-#include "common/raster/direct.h"
-#include "common/raster/gbuffer_render.h"
-#include "common/raster/light_rsms.h"
-#include "common/raster/rsm_render.h"
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/estimate_command.h"
-#include "reference/cli/estimator_options.h"
-#include "reference/cli/options.h"
-#include "reference/cli/kernel_options.h"
 #include "reference/cli/light_layers.h"
-#include "reference/cli/raster_options.h"
+#include "reference/cli/options.h"
+#include "reference/cli/param_options.h"
 
 namespace rsmref::cli {
 namespace {
 
-// The buffers and timings of one run, for the EXR's header and the summary line.
-struct EstimateRun {
-  EstimateOptions options;
-  BlurOptions blur;
-  double tRsm = 0, tGBuffer = 0, tSampling = 0, tPost = 0;
-  double tPrepare = 0;                    // the Estimators' RSM preparation (not in tSampling, as before)
-  std::vector<double> tSamplingPerLight;  // several lights: each light's sampling, in light order
-  float rmaxTexels = 0.0f;
-};
-
-nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const LoadedScene& loaded,
-                              const IndirectBuffer& indirect, const GBuffer& gbuffer) {
-  const EstimateOptions& o = r.options;
-  const BlurOptions& blur = r.blur;
-  nlohmann::json params = {
-      {"method", a.methods.method},
-      {"paths", o.paths},
-      {"samplesPerPath", o.samplesPerPath},
-      {"slots", o.slots},
-      {"mlbVariant", a.methods.variant},
-      {"rsmSamples", o.rsmSamples},
-      {"rsmWeights", a.methods.weights},
-      {"rmax", o.rmax},
-      {"rmaxTexels", r.rmaxTexels},
-      {"angleJitter", o.angleJitter},
-      {"scaleJitter", o.scaleJitter},
-      {"seed", o.seed},
-      {"indirectScale", o.indirectScale},
-      {"indirectWidth", indirect.width},
-      {"indirectHeight", indirect.height},
-      {"blur", blur.enabled},
-      {"blurSize", blur.size},
-      {"blurDepthTolerance", blur.depthTolerance},
-      {"blurNormalExponent", blur.normalExponent},
-      {"blurSeparable", blur.separable},
-      {"precision", a.raster.precision},
-      {"width", gbuffer.width},
-      {"height", gbuffer.height},
-      {"cameraSource", loaded.cameraSource},
-      {"lightSource", loaded.lightSource()},
-  };
-  const nlohmann::json rasterParams = rasterParamsJson(a.raster, loaded.scene);
-  for (const auto& [key, value] : rasterParams.items()) params[key] = value;
-  recordKernel(params, o.kernel);
+// rsmref:params: every pipeline parameter (goldenParamsToJson, the bias as resolved) and what the run adds.
+nlohmann::json estimateParams(const EstimateArgs& a, const LoadedScene& loaded, const PipelineStages& s) {
+  nlohmann::json params = goldenParamsToJson(a.params);
+  params["shadowBias"] = s.shadowBias;
+  params["rmaxTexels"] = rmaxTexelsOf(a.params.estimate, s.lights[0].rsms[0].width);  // every RSM is rsmSize²
+  params["indirectWidth"] = s.indirectRaw.width;
+  params["indirectHeight"] = s.indirectRaw.height;
+  params["width"] = s.gbuffer.width;
+  params["height"] = s.gbuffer.height;
+  params["cameraSource"] = loaded.cameraSource;
+  params["lightSource"] = loaded.lightSource();
   // What compare's sameness check reads (common/analysis/sameness.h), under the reference's keys: the scene by
   // content, the camera and the light set.
   params["scene"] = {{"hash", loaded.scene.contentHash}};
@@ -92,7 +48,7 @@ nlohmann::json estimateParams(const EstimateArgs& a, const EstimateRun& r, const
   return params;
 }
 
-nlohmann::json estimateStats(const EstimatorStats& st, const EstimateRun& r) {
+nlohmann::json estimateStats(const EstimatorStats& st, const PipelineTimes& t) {
   nlohmann::json stats = {
       {"pixels", st.pixels},
       {"pixelsBehindLight", st.pixelsBehindLight},
@@ -101,36 +57,25 @@ nlohmann::json estimateStats(const EstimatorStats& st, const EstimateRun& r) {
       {"samplesInvalid", st.samplesInvalid},
       {"samplesBeyondRmax", st.samplesBeyondRmax},
       {"samplesOccluded", st.samplesOccluded},
-      {"secondsRsm", r.tRsm},
-      {"secondsGBuffer", r.tGBuffer},
-      {"secondsSampling", r.tSampling},
-      {"secondsPostProcess", r.tPost},
+      {"secondsRsm", t.rsm},
+      {"secondsGBuffer", t.gbuffer},
+      {"secondsSampling", t.sampling},
+      {"secondsPostProcess", t.post},
   };
-  if (r.tSamplingPerLight.size() > 1) {
-    stats["secondsSamplingPerLight"] = r.tSamplingPerLight;
-    stats["secondsPrepareRsms"] = r.tPrepare;
+  if (t.samplingPerLight.size() > 1) {
+    stats["secondsSamplingPerLight"] = t.samplingPerLight;
+    stats["secondsPrepareRsms"] = t.prepare;
   }
   return stats;
-}
-
-EstimateRun optionsOf(const EstimateArgs& a) {
-  EstimateRun r;
-  r.options = a.est;
-  applyMethodOptions(a.methods, r.options);
-  r.options.kernel = vplKernelFrom(a.kernel);
-  r.options.fp16 = a.raster.fp16();
-  r.blur = a.blurOptions;
-  r.blur.enabled = a.blurSwitch.enabled();
-  return r;
 }
 
 // --per-light-layers, per light and camera pixel: its post-processed frame (3 RGB), E_dir, and seven RGB layers
 // in the image, which appendLayers copies once more.
 constexpr double kBytesPerCameraPixelLightLayers = 3 * 12 + 12 + 2 * 7 * 12;
 
-void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
-  MemoryEstimate m = pipelineMemory(loaded, a.raster.rsmSize, kBytesPerCameraPixelEstimate);
-  const double s = std::max(0.0f, o.indirectScale);
+void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a) {
+  MemoryEstimate m = pipelineMemory(loaded, a.params.rsmSize, kBytesPerCameraPixelEstimate);
+  const double s = std::max(0.0f, a.params.estimate.indirectScale);
   const double indirectPixels = std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s);
   const double lights = static_cast<double>(loaded.lights.size());
   m.add("indirect buffer", indirectPixels, kBytesPerIndirectPixel);
@@ -143,23 +88,25 @@ void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a, con
 }
 
 // radial and mlb sample one RSM's texel grid: a point light (a cube of six) is refused, naming it and --light.
-void requireEstimateLights(const LoadedScene& loaded, const EstimateArgs& a, const EstimateOptions& o) {
-  if (o.method == EstimateMethod::Rsm) return;
+void requireEstimateLights(const LoadedScene& loaded, const EstimateArgs& a) {
+  const EstimateMethod method = a.params.estimate.method;
+  if (method == EstimateMethod::Rsm) return;
   requireLightTypes(loaded, "estimate", {LightType::Spot, LightType::Directional},
-                    "the radial pattern of --method " + a.methods.method +
+                    "the radial pattern of --method " + enumName(kEstimateMethodNames, method) +
                         " has no cube version of (--method rsm samples cube faces)");
 }
 
 // "OUT: mlb estimate of SCENE, 64x64 (indirect 32x32), sampling 1.2 ms, ...": what the command prints.
-std::string summaryLine(const EstimateArgs& a, const EstimateRun& r, const LoadedScene& loaded, const GBuffer& gbuffer,
-                        const IndirectBuffer& indirect) {
+std::string summaryLine(const EstimateArgs& a, const LoadedScene& loaded, const PipelineStages& s) {
   const char* format =
       "%s: %s estimate of %s, %dx%d (indirect %dx%d), sampling %.1f ms, post-processing %.1f ms, "
       "%llu samples retrieved, %llu occluded";
+  const IndirectBuffer& indirect = s.indirectRaw;
+  const std::string& method = enumName(kEstimateMethodNames, a.params.estimate.method);
   auto print = [&](char* out, size_t size) {
-    return std::snprintf(out, size, format, a.output.c_str(), a.methods.method.c_str(), loaded.scenePath.c_str(),
-                         gbuffer.width, gbuffer.height, indirect.width, indirect.height, r.tSampling * 1e3,
-                         r.tPost * 1e3, static_cast<unsigned long long>(indirect.stats.samplesRetrieved),
+    return std::snprintf(out, size, format, a.output.c_str(), method.c_str(), loaded.scenePath.c_str(), s.gbuffer.width,
+                         s.gbuffer.height, indirect.width, indirect.height, s.times.sampling * 1e3, s.times.post * 1e3,
+                         static_cast<unsigned long long>(indirect.stats.samplesRetrieved),
                          static_cast<unsigned long long>(indirect.stats.samplesOccluded));
   };
   std::string line(static_cast<size_t>(std::max(0, print(nullptr, 0))), '\0');
@@ -170,79 +117,38 @@ std::string summaryLine(const EstimateArgs& a, const EstimateRun& r, const Loade
   return line;
 }
 
-// Every light's indirect buffer (light_estimate.h), in light order; the sampling time (each light's and the sum's)
-// in r.tSampling, as one light's always was, the RSM preparation in r.tPrepare.
-std::vector<IndirectBuffer> estimateEveryLight(const std::vector<LightRsms>& lights, const GBuffer& gbuffer,
-                                               EstimateRun& r) {
-  std::vector<IndirectBuffer> perLight;
-  perLight.reserve(lights.size());
-  for (const LightRsms& light : lights) {
-    LightEstimateTimes t;
-    perLight.push_back(estimateLight(light, gbuffer, r.options, &t));
-    r.tSamplingPerLight.push_back(t.secondsSampling);
-    r.tSampling += t.secondsSampling;
-    r.tPrepare += t.secondsPrepare;
-  }
-  return perLight;
-}
-
-// --per-light-layers: each light's own indirect buffer post-processed and composed with its own E_dir.
-void appendEveryLightsLayers(Image& img, const LoadedScene& loaded, const GBuffer& gbuffer, const EstimateRun& r,
-                             const std::vector<IndirectBuffer>& perLight,
-                             const std::vector<std::vector<glm::vec3>>& directPerLight) {
-  const std::vector<size_t> indices = usedLightIndices(loaded.lightCandidates);
-  for (size_t l = 0; l < perLight.size(); ++l)
-    appendLightLayers(img, gbuffer, indices.at(l), postProcess(perLight[l], gbuffer, r.blur), directPerLight[l]);
-}
-
 }  // namespace
 
-std::string runEstimate(const EstimateArgs& a) {
-  EstimateRun r = optionsOf(a);
+std::string runEstimate(const EstimateArgs& a, const LoadedScene* preloaded) {
   requireWritableOutputFile("estimate", a.output);
-  LoadedScene loaded = loadScene(a.scene);
-  requireEstimateLights(loaded, a, r.options);
-  requireEstimateMemory(loaded, a, r.options);
+  std::unique_ptr<LoadedScene> own;
+  if (!preloaded) own = std::make_unique<LoadedScene>(loadScene(a.scene));
+  const LoadedScene& loaded = preloaded ? *preloaded : *own;
+  requireEstimateLights(loaded, a);
+  requireEstimateMemory(loaded, a);
   refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
 
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<LightRsms> lights = renderLightRsms(loaded.scene, loaded.lights, rsmOptionsFrom(a.raster));
-  r.tRsm = secondsSince(t0);
-  const auto t1 = std::chrono::steady_clock::now();
-  const GBufferOptions go = gbufferOptionsFrom(a.raster);
-  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], go);
-  r.tGBuffer = secondsSince(t1);
-
-  r.rmaxTexels = rmaxTexelsOf(r.options, lights[0].rsms[0].width);  // every RSM has --rsm-size texels a side
-  const std::vector<IndirectBuffer> perLight = estimateEveryLight(lights, gbuffer, r);
-  const auto t2 = std::chrono::steady_clock::now();
-  const IndirectBuffer indirect = sumIndirect(perLight, r.options.fp16);
-  if (perLight.size() > 1) r.tSampling += secondsSince(t2);
-  const auto t3 = std::chrono::steady_clock::now();
-  const EstimateFrame frame = postProcess(indirect, gbuffer, r.blur);
-  r.tPost = secondsSince(t3);
-  const std::vector<std::vector<glm::vec3>> directPerLight =
-      directIrradiancePerLight(gbuffer, lights, go.shadowKernel, resolveShadowBias(loaded.scene, go), go.fp16);
-  Image img = composeEstimateImage(gbuffer, frame, sumLayers(directPerLight));
-  if (a.perLightLayers) appendEveryLightsLayers(img, loaded, gbuffer, r, perLight, directPerLight);
+  const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, a.params);
+  Image img = s.final;
+  if (a.perLightLayers) appendPerLightLayers(img, s, a.params, usedLightIndices(loaded.lightCandidates));
 
   img.strings[channels::kAttrVersion] = versionString();
   img.strings[channels::kAttrCommand] = "estimate";
   img.strings[channels::kAttrScene] = loaded.scenePath;
-  img.strings[channels::kAttrParams] = jsonText(estimateParams(a, r, loaded, indirect, gbuffer));
-  img.strings[channels::kAttrStats] = jsonText(estimateStats(indirect.stats, r));
+  img.strings[channels::kAttrParams] = jsonText(estimateParams(a, loaded, s));
+  img.strings[channels::kAttrStats] = jsonText(estimateStats(s.indirectRaw.stats, s.times));
   // The light's matrices where there is one RSM; several RSMs have theirs in `rsmref buffers`' rsm-*.exr.
   if (oneSingleRsmLight(loaded)) {
-    img.matrices[channels::kAttrLightFromWorld] = lights[0].rsms[0].view.lightFromWorld;
-    img.matrices[channels::kAttrClipFromLight] = lights[0].rsms[0].view.clipFromLight;
+    img.matrices[channels::kAttrLightFromWorld] = s.lights[0].rsms[0].view.lightFromWorld;
+    img.matrices[channels::kAttrClipFromLight] = s.lights[0].rsms[0].view.clipFromLight;
   }
-  img.matrices[channels::kAttrCameraFromWorld] = gbuffer.cameraFromWorld;
-  img.matrices[channels::kAttrClipFromCamera] = gbuffer.clipFromCamera;
+  img.matrices[channels::kAttrCameraFromWorld] = s.gbuffer.cameraFromWorld;
+  img.matrices[channels::kAttrClipFromCamera] = s.gbuffer.clipFromCamera;
   // A non-finite estimate is a bug or an option out of range, never an output (issue 17).
   if (const std::string problem = nonFiniteProblem(img); !problem.empty())
     throw Error("estimate: the estimate's " + problem + "; nothing written");
   writeExr(a.output, img);
-  return a.quiet ? std::string() : summaryLine(a, r, loaded, gbuffer, indirect);
+  return a.quiet ? std::string() : summaryLine(a, loaded, s);
 }
 
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
@@ -252,13 +158,12 @@ CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {
       "micro linear buffer (Algorithms 2, 3, 5+6), with upsampling, edge-aware blur and composition");
   addSceneOptions(*cmd, a.scene);
   cmd->add_option("-o,--output", a.output, "Output OpenEXR file")->required();
-  addRasterOptions(*cmd, a.raster);
-  const std::string g = "Estimator";
-  EstimateOptions& e = a.est;
-  addMethodOptions(*cmd, a.methods, e, g);
-  addKernelOptions(*cmd, a.kernel, g);
-  addSamplingOptions(*cmd, e, g);
-  addBlurOptions(*cmd, a.blurOptions, a.blurSwitch, "Post processing", true);
+  addParamOptions(*cmd, a.params, kRasterParams, "Rasterization");
+  addParamOptions(*cmd, a.params, kMethodParams, "Estimator");
+  addParamOptions(*cmd, a.params, kKernelParams, "Estimator");
+  addParamOptions(*cmd, a.params, kSamplingParams, "Estimator");
+  addParamOptions(*cmd, a.params, kBlurParams, "Post processing");
+  addParamOptions(*cmd, a.params, kBlurEdgeParams, "Post processing");
   addPerLightLayersOption(*cmd, a.perLightLayers, "Post processing");
   cmd->add_flag("-q,--quiet", a.quiet, "Print nothing on success (no summary line; warnings and errors still)");
   return cmd;

@@ -14,10 +14,8 @@
 #include "common/core/error.h"
 #include "common/core/json_text.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/estimator_options.h"
-#include "reference/cli/kernel_options.h"
 #include "reference/cli/options.h"
-#include "reference/cli/raster_options.h"
+#include "reference/cli/param_options.h"
 
 namespace rsmref::cli {
 namespace {
@@ -27,12 +25,8 @@ namespace fs = std::filesystem;
 struct GoldenArgs {
   SceneOptions scene;
   std::string outDir;
-  RasterOptions raster;  // --rsm-size (default 64 here), --precision, --shadow-kernel, --shadow-bias
-  MethodOptions methods;
-  KernelOptions kernel;
-  BlurSwitch blurSwitch;
-  GoldenParams params;
-  int seeds = 0;  // --seeds K: also indirect_raw_seeds.exr (docs/port-contract.md §18)
+  GoldenParams params;  // every pipeline parameter, bound to its flag; the contract's defaults
+  int seeds = 0;        // --seeds K: also indirect_raw_seeds.exr (docs/port-contract.md §18)
 };
 
 // indirect_raw_seeds.exr: per-pixel mean and variance of K seeds of the pipeline's indirect_raw, listed in the
@@ -49,17 +43,8 @@ void writeSeeds(const std::string& dir, const LoadedScene& loaded, const GoldenP
 }
 
 void run(GoldenArgs& a) {
-  nlohmann::json pj = goldenParamsToJson(a.params);
-  pj["rsmSize"] = a.raster.rsmSize;
-  pj["precision"] = a.raster.precision;
-  pj["shadowKernel"] = a.raster.shadowKernel;
-  pj["shadowBias"] = a.raster.shadowBias;
-  pj["method"] = a.methods.method;
-  recordKernel(pj, vplKernelFrom(a.kernel));
-  pj["mlbVariant"] = a.methods.variant;
-  pj["rsmWeights"] = a.methods.weights;
-  pj["blur"] = a.blurSwitch.enabled();
-  const GoldenParams params = goldenParamsFromJson(pj, "command line");
+  const GoldenParams& params = a.params;
+  checkGoldenParams(params);
   if (a.seeds == 1) throw Error("--seeds 1: a variance needs at least 2 seeds (or 0 for none)");
   requireWritableOutputFolder("golden", a.outDir);
   LoadedScene loaded = loadScene(a.scene);
@@ -95,14 +80,12 @@ void registerGolden(CLI::App& app, int& /*exitCode*/) {
                                      "(docs/port-contract.md); G-buffer size = --resolution, default 64x64");
   addSceneOptions(*cmd, a->scene);
   cmd->add_option("-o,--output,--out", a->outDir, "Output folder (created)")->required();
-  GoldenParams& p = a->params;
   const std::string g = "Pipeline";
-  a->raster.rsmSize = 64;  // golden sets are small
-  addRasterOptions(*cmd, a->raster);
-  addMethodOptions(*cmd, a->methods, p.estimate, g);
-  addKernelOptions(*cmd, a->kernel, g);
-  addSamplingOptions(*cmd, p.estimate, g);
-  addBlurOptions(*cmd, p.blur, a->blurSwitch, g, false);  // the golden manifest records the blur's size only
+  addParamOptions(*cmd, a->params, kRasterParams, "Rasterization");
+  addParamOptions(*cmd, a->params, kMethodParams, g);
+  addParamOptions(*cmd, a->params, kKernelParams, g);
+  addParamOptions(*cmd, a->params, kSamplingParams, g);
+  addParamOptions(*cmd, a->params, kBlurParams, g);  // the blur's edge weights keep the contract's values
   cmd->add_option("--seeds", a->seeds,
                   "Also write indirect_raw_seeds.exr: per-pixel mean and variance of K more seeds of indirect_raw, "
                   "for validate --statistical (docs/port-contract.md §18); 0 = none")

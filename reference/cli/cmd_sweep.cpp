@@ -2,9 +2,11 @@
 // of parameter values (the Cartesian product, first --param slowest), compares every result with the one
 // reference (common/analysis/compare.h, the same code as `rsmref compare`), and writes DIR/sweep.csv,
 // DIR/sweep.json and DIR/sweep.html (SVG plots of error vs time and error vs each parameter, embedded).
-// Each run is `rsmref estimate` in process (estimate_command.h: the command's own parser and pipeline, no child
-// process), so a sweep point is exactly the command a user would type (its command line is in the CSV, and what
-// the command prints is in the log next to its EXR). docs/compare.md describes the outputs.
+// Each run is `rsmref estimate` in process (estimate_command.h, no child process): --estimate-args is parsed once by
+// the command's own parser and the scene loaded once; each grid point then sets its values by parameter name
+// (common/contract/params.h) and calls the command's run (runPipeline), so a sweep point is exactly the command a
+// user would type (its command line is in the CSV, and what the command prints is in the log next to its EXR).
+// docs/compare.md describes the outputs.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,7 +39,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // The parameters a sweep may vary, by their schema name (common/contract/params.h) or their `rsmref estimate`
-// flag (without "--"), and two short aliases; each maps to the flag the sweep passes on.
+// flag (without "--"), and two short aliases; each maps to its flag (the name the CSV and the labels use).
 const std::map<std::string, std::string>& sweepableParams() {
   static const std::map<std::string, std::string> m = [] {
     std::map<std::string, std::string> names = {{"samples", "samples-per-path"}, {"r_max", "rmax"}};
@@ -54,7 +56,8 @@ const std::map<std::string, std::string>& sweepableParams() {
 }
 
 struct SweepParam {
-  std::string name;  // the estimate option name
+  std::string name;   // the estimate option name (the flag without "--")
+  std::string param;  // the schema's name
   std::vector<std::string> values;
   bool numeric = true;
 };
@@ -133,6 +136,8 @@ SweepParam parseParam(const std::string& spec) {
   }
   SweepParam p;
   p.name = it->second;
+  for (const ParamSpec& spec : pipelineParams())
+    if (spec.flag == p.name) p.param = spec.name;
   std::stringstream ss(spec.substr(eq + 1));
   std::string v;
   while (std::getline(ss, v, ','))
@@ -237,9 +242,9 @@ std::string selfPath() {
   return ec ? std::string("rsmref") : self;
 }
 
-// One grid point: its values, label, the `rsmref estimate` arguments and the command line a user would type.
+// One grid point: its values, label and the `rsmref estimate` command line a user would type (recorded only).
 struct GridPoint {
-  std::vector<std::string> values, args;
+  std::vector<std::string> values;
   std::string label, command;
 };
 
@@ -251,14 +256,8 @@ GridPoint gridPoint(const SweepArgs& a, const Grid& g, size_t index, const std::
     rest /= g.params[k].values.size();
   }
   p.command = shellQuote(selfPath());
-  auto plain = [&p](const std::string& w) {
-    p.args.push_back(w);
-    p.command += " " + w;
-  };
-  auto quoted = [&p](const std::string& w) {
-    p.args.push_back(w);
-    p.command += " " + shellQuote(w);
-  };
+  auto plain = [&p](const std::string& w) { p.command += " " + w; };
+  auto quoted = [&p](const std::string& w) { p.command += " " + shellQuote(w); };
   plain("estimate");
   if (!a.scene.empty()) quoted(a.scene);
   for (const auto& w : splitWords(a.estimateArgs)) quoted(w);
@@ -273,41 +272,82 @@ GridPoint gridPoint(const SweepArgs& a, const Grid& g, size_t index, const std::
   return p;
 }
 
-// `rsmref estimate ARGS` in process: the estimate command's own parser (the same options, checks and messages)
-// and pipeline (runEstimate). Its output, the summary line or the one-line failure, is written to logPath as the
-// command would print it. Returns its exit status. The run's --max-memory is its own, as in a separate process.
-int runEstimateInProcess(const std::vector<std::string>& args, const std::string& logPath) {
+// The sweep's estimate: --estimate-args parsed once by the estimate command's own parser (the same options, checks
+// and messages) and its scene loaded once. failure: the one line the command prints where either fails, "" else.
+struct SweepEstimate {
+  EstimateArgs base;
+  std::unique_ptr<LoadedScene> loaded;
+  Failure failure{"", 0};
+};
+
+std::unique_ptr<SweepEstimate> prepareEstimate(const SweepArgs& a) {
+  auto s = std::make_unique<SweepEstimate>();
   CLI::App app{"rsmref"};
   app.require_subcommand(1);
-  EstimateArgs e;
-  addEstimateCommand(app, e);
+  addEstimateCommand(app, s->base);
   hardenOptions(app);
-  std::string log;
-  int status = 0;
-  auto failed = [&]() {  // inside a handler: the exception being handled
-    const Failure f = describeFailure(std::current_exception(), 0, &app);
-    log = f.message + "\n";
-    status = f.status;
-  };
+  std::vector<std::string> args = {"estimate"};
+  if (!a.scene.empty()) args.push_back(a.scene);
+  for (const std::string& w : splitWords(a.estimateArgs)) args.push_back(w);
+  args.insert(args.end(), {"-o", "(each run's)"});
   try {
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them last first
     app.parse(reversed);
-    log = runEstimate(e);
-    if (!log.empty()) log += "\n";  // -q prints nothing
+    s->loaded = std::make_unique<LoadedScene>(loadScene(s->base.scene));
   } catch (const CLI::ParseError& pe) {
-    if (pe.get_exit_code() != 0) {
-      failed();
-    } else {  // --help: printed, exit 0, as the command does
-      std::ostringstream help;
-      app.exit(pe, help, help);
-      log = help.str();
+    if (pe.get_exit_code() == 0) {  // --help: no estimate
+      s->failure = {"--estimate-args: --help runs no estimate", 1};
+    } else {
+      s->failure = describeFailure(std::current_exception(), 0, &app);
     }
   } catch (const std::exception&) {
-    failed();
+    s->failure = describeFailure(std::current_exception(), 0, &app);
   }
-  setMemoryLimit("");
+  return s;
+}
+
+// A grid point's value of one parameter, typed by its schema entry, into params (the schema's own check: the
+// message names the parameter and its range).
+void setParamFromText(GoldenParams& params, const SweepParam& p, const std::string& text) {
+  const ParamSpec& spec = *findParam(p.param);
+  nlohmann::json value = text;
+  if (spec.type == ParamType::Boolean) {
+    if (text != "on" && text != "off") throw Error("--" + p.name + " must be on or off, not " + text);
+    value = text == "on";
+  } else if (spec.type != ParamType::Choice) {
+    if (!isNumber(text)) throw Error("--" + p.name + " must be a number, not " + text);
+    const double d = std::strtod(text.c_str(), nullptr);
+    const bool integral = spec.type != ParamType::Real && d == std::floor(d) && std::fabs(d) < 1e15;
+    value = integral ? nlohmann::json(static_cast<int64_t>(d)) : nlohmann::json(d);
+  }
+  if (const std::string problem = spec.problem(value); !problem.empty())
+    throw Error("--" + p.name + ": " + problem + ", not " + text);
+  nlohmann::json all = goldenParamsToJson(params);
+  all[spec.name] = value;
+  params = goldenParamsFromJson(all, "--" + p.name);
+}
+
+// The point's `rsmref estimate` in process into exr: the prepared arguments with the point's values, then the
+// command's run (runEstimate). Its output, the summary line or the one-line failure, is written to logPath as the
+// command would print it. Returns its exit status.
+int runEstimateInProcess(const SweepEstimate& s, const Grid& g, const std::vector<std::string>& values,
+                         const std::string& exr, const std::string& logPath) {
+  Failure f = s.failure;
+  std::string log;
+  if (f.message.empty()) {
+    try {
+      EstimateArgs e = s.base;
+      e.output = exr;
+      for (size_t k = 0; k < g.params.size(); ++k) setParamFromText(e.params, g.params[k], values[k]);
+      log = runEstimate(e, s.loaded.get());
+      if (!log.empty()) log += "\n";  // -q prints nothing
+    } catch (const std::exception&) {
+      f = describeFailure(std::current_exception(), 0);
+    }
+  }
+  if (!f.message.empty()) log = f.message + "\n";
   writeTextFileAtomic(logPath, log);
-  return status;
+  return f.message.empty() ? 0 : f.status;
 }
 
 // The comparison's numbers into the run's row.
@@ -386,15 +426,14 @@ void writeRunReport(const SweepArgs& a, const fs::path& runs, const std::string&
 
 // --repeats: the point's estimate run again (repeats − 1 times, into a scratch file that is removed), for the
 // spread of its time; the output is the same bits, so only the first is compared.
-void timeRepeats(const SweepArgs& a, const GridPoint& point, RunResult& r) {
+void timeRepeats(const SweepArgs& a, const SweepEstimate& estimate, const Grid& g, const GridPoint& point,
+                 RunResult& r) {
   r.secondsRepeats = {estimateSeconds(r.secondsSampling, r.secondsPost, r.secondsWall)};
   if (a.repeats < 2) return;
   const std::string scratch = r.file + ".repeat.exr", log = r.file + ".repeat.log";
-  std::vector<std::string> args = point.args;
-  args.back() = scratch;  // -o FILE is the last pair
   for (int k = 1; k < a.repeats; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    if (runEstimateInProcess(args, log) != 0)
+    if (runEstimateInProcess(estimate, g, point.values, scratch, log) != 0)
       throw Error("estimate failed for " + point.label + " (repeat " + std::to_string(k + 1) + "; its output: " + log +
                   ")");
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -408,8 +447,8 @@ void timeRepeats(const SweepArgs& a, const GridPoint& point, RunResult& r) {
 }
 
 // Grid point `index`: the estimate, in process, then its comparison with the reference and its report.
-void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& runs, const Image& ref, int& exitCode,
-              SweepRuns& out) {
+void runPoint(const SweepArgs& a, const SweepEstimate& estimate, const Grid& g, size_t index, const fs::path& runs,
+              const Image& ref, int& exitCode, SweepRuns& out) {
   const std::string name = runName(index);
   RunResult r;
   r.file = (runs / (name + ".exr")).string();
@@ -419,7 +458,7 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
   r.command = point.command;
   std::fprintf(stderr, "sweep %zu/%zu: %s: estimating\n", index + 1, g.total, point.label.c_str());
   const auto t0 = std::chrono::steady_clock::now();
-  const int status = runEstimateInProcess(point.args, log);
+  const int status = runEstimateInProcess(estimate, g, point.values, r.file, log);
   r.secondsWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (status != 0) throw Error("estimate failed for " + point.label + " (its output: " + log + ")");
   const Image test = analysis::readComparisonInput(r.file, analysis::InputTransfer::Auto, a.options.maskChannel);
@@ -434,7 +473,7 @@ void runPoint(const SweepArgs& a, const Grid& g, size_t index, const fs::path& r
     throw;
   }
   recordMetrics(c, test, r);
-  timeRepeats(a, point, r);
+  timeRepeats(a, estimate, g, point, r);
   const std::string unit = c.set.names.empty() ? "" : analysis::unitOfChannel(c.set.names[0]);
   std::fprintf(stderr, "sweep %zu/%zu: %s: %.2f s wall, %.1f ms sampling + post-processing; RMSE %.4g%s%s\n", index + 1,
                g.total, point.label.c_str(), r.secondsWall, 1e3 * timeOf(r), r.rmse, unit.empty() ? "" : " ",
@@ -662,7 +701,13 @@ void run(SweepArgs& a, int& exitCode) {
   if (ec) throw Error(a.outDir + ": cannot create the output folder");
 
   SweepRuns done;
-  for (size_t index = 0; index < grid.total; ++index) runPoint(a, grid, index, runs, ref, exitCode, done);
+  {
+    const std::unique_ptr<SweepEstimate> estimate = prepareEstimate(a);
+    struct ResetMemoryLimit {  // the estimates' --max-memory is theirs, as in a separate process
+      ~ResetMemoryLimit() { setMemoryLimit(""); }
+    } reset;
+    for (size_t index = 0; index < grid.total; ++index) runPoint(a, *estimate, grid, index, runs, ref, exitCode, done);
+  }
   writeTables(a, grid, done.results);
   writeSummaryPage(a, grid, done);
   std::printf("%zu runs; wrote %s, %s and %s\n", grid.total, (fs::path(a.outDir) / "sweep.csv").c_str(),

@@ -1,37 +1,38 @@
 #pragma once
-// `rsmref estimate`'s options and pipeline, callable in process: the command itself (cmd_estimate.cpp) and
-// `rsmref sweep`, which runs one estimate per grid point through the same parser and the same code.
+// `rsmref estimate`'s options and run, callable in process: the command itself (cmd_estimate.cpp) and
+// `rsmref sweep`, which parses its --estimate-args once with the same parser and then runs one estimate per grid
+// point with that point's parameter values (no argument lists). The pipeline is runPipeline's
+// (common/contract/pipeline.h); this file parses, calls and writes.
 #include <string>
 
 #include <CLI/CLI.hpp>
 
-#include "common/estimate/estimator.h"
-#include "common/estimate/post_process.h"
-#include "reference/cli/estimator_options.h"
-#include "reference/cli/kernel_options.h"
+#include "common/contract/params.h"
 #include "reference/cli/options.h"
-#include "reference/cli/raster_options.h"
 
 namespace rsmref::cli {
+
+// The contract's defaults (GoldenParams{}) but for the RSM size: an estimate's RSM is 512² (a golden set's 64²).
+inline GoldenParams estimateDefaults() {
+  GoldenParams p;
+  p.rsmSize = 512;
+  return p;
+}
 
 struct EstimateArgs {
   SceneOptions scene;
   std::string output;
-  RasterOptions raster;
-  MethodOptions methods;
-  KernelOptions kernel;
-  EstimateOptions est;
-  BlurOptions blurOptions;
-  BlurSwitch blurSwitch;
-  bool perLightLayers = false;  // --per-light-layers
-  bool quiet = false;           // -q: no summary line
+  GoldenParams params = estimateDefaults();  // every pipeline parameter, bound to its flag
+  bool perLightLayers = false;               // --per-light-layers
+  bool quiet = false;                        // -q: no summary line
 };
 
 // Adds the `estimate` subcommand with every option into a (no callback: the caller runs runEstimate).
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a);
 
-// The thesis's pipeline on the CPU for the parsed options; writes a.output and returns the one-line summary the
-// command prints ("" with -q, as reference's -q). Throws Error/InputError as the command reports them.
-std::string runEstimate(const EstimateArgs& a);
+// The thesis's pipeline on the CPU (runPipeline) for the parsed options; writes a.output and returns the
+// one-line summary the command prints ("" with -q, as reference's -q). Throws Error/InputError as the command
+// reports them. loaded: the scene already loaded for a (sweep loads it once for every point), else loaded here.
+std::string runEstimate(const EstimateArgs& a, const LoadedScene* loaded = nullptr);
 
 }  // namespace rsmref::cli

@@ -1,27 +1,22 @@
 #pragma once
-// The VPL-kernel options (common/core/vpl_kernel.h), registered once and shared by every command that
-// evaluates the kernel (reference, estimate, golden), so that an estimate and its reference can always be
-// asked for the same kernel with the same flags.
+// The VPL-kernel parameters (common/core/vpl_kernel.h) for `rsmref reference`, bound from the schema
+// (param_options.h) as estimate and golden bind them, so that an estimate and its reference can always be asked
+// for the same kernel with the same flags.
 #include <string>
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 
-#include "common/contract/names.h"
+#include "common/contract/params.h"
 #include "common/core/vpl_kernel.h"
 
 namespace rsmref::cli {
 
 struct KernelOptions {
-  std::string kind = enumName(kKernelKindNames, KernelKind::Physical);  // kKernelKindNames
-  float thesisMinDistance = 0.0f;
-  bool noDiscTerm = false;
+  GoldenParams params;  // only kernel, kernelMinDistance and kernelDiscTerm are bound
 };
 
 // --kernel physical|thesis, --thesis-min-distance D, --no-disc-term.
 void addKernelOptions(CLI::App& cmd, KernelOptions& options, const std::string& group = "Kernel");
-VplKernel vplKernelFrom(const KernelOptions& options);
-// Records the kernel in a params object: kernel, kernelDiscTerm, kernelMinDistance.
-void recordKernel(nlohmann::json& params, const VplKernel& kernel);
+inline VplKernel vplKernelFrom(const KernelOptions& options) { return options.params.estimate.kernel; }
 
 }  // namespace rsmref::cli

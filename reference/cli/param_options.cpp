@@ -1,6 +1,7 @@
 #include "reference/cli/param_options.h"
 
 #include <stdexcept>
+#include <type_traits>
 
 namespace rsmref::cli {
 
@@ -63,6 +64,58 @@ CLI::Option* addParamOption(CLI::App& cmd, const std::string& name, std::string&
       ->check(CLI::IsMember(spec.choices))
       ->capture_default_str()
       ->group(group);
+}
+
+namespace {
+
+template <class T>
+CLI::Option* addChoice(CLI::App& cmd, const ParamSpec& spec, T& field, const EnumTable<T>& names,
+                       const std::string& group) {
+  return cmd
+      .add_option_function<std::string>(
+          "--" + spec.flag, [&field, &names](const std::string& v) { field = *enumFromName(names, v); },
+          paramHelp(spec.name))
+      ->check(CLI::IsMember(spec.choices))
+      ->default_str(enumName(names, field))
+      ->group(group);
+}
+
+void addBoolean(CLI::App& cmd, const ParamSpec& spec, bool& field, const std::string& group) {
+  if (spec.flag.rfind("no-", 0) == 0) {
+    cmd.add_flag_callback(
+           "--" + spec.flag, [&field]() { field = false; }, spec.doc)
+        ->group(group);
+    return;
+  }
+  cmd.add_option_function<std::string>(
+         "--" + spec.flag, [&field](const std::string& v) { field = v == "on"; }, spec.doc)
+      ->check(CLI::IsMember({"on", "off"}))
+      ->default_str(field ? "on" : "off")
+      ->group(group);
+  cmd.add_flag_callback(
+         "--no-" + spec.flag, [&field]() { field = false; }, "The same as --" + spec.flag + " off")
+      ->group(group);
+}
+
+}  // namespace
+
+void addParamOptions(CLI::App& cmd, GoldenParams& p, const std::vector<std::string>& names, const std::string& group) {
+  for (const std::string& name : names) {
+    const ParamSpec& spec = paramSpec(name);
+    bool bound = false;
+    visitParams(p, [&](const char* key, auto& field, const auto&... table) {
+      if (name != key) return;
+      bound = true;
+      using T = std::decay_t<decltype(field)>;
+      if constexpr (sizeof...(table) > 0)
+        addChoice(cmd, spec, field, table..., group);
+      else if constexpr (std::is_same_v<T, bool>)
+        addBoolean(cmd, spec, field, group);
+      else
+        addParamOption(cmd, name, field, group);
+    });
+    if (!bound) throw std::logic_error("parameter '" + name + "' has no field");
+  }
 }
 
 }  // namespace rsmref::cli

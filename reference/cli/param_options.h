@@ -4,6 +4,7 @@
 // --help). Only here do parameter names meet flags.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -23,5 +24,21 @@ CLI::Option* addParamOption(CLI::App& cmd, const std::string& name, int& field, 
 CLI::Option* addParamOption(CLI::App& cmd, const std::string& name, float& field, const std::string& group);
 CLI::Option* addParamOption(CLI::App& cmd, const std::string& name, uint32_t& field, const std::string& group);
 CLI::Option* addParamOption(CLI::App& cmd, const std::string& name, std::string& field, const std::string& group);
+
+// The parameter groups the commands register (each command's --help groups them the same way).
+inline const std::vector<std::string> kRasterParams = {"rsmSize", "precision", "shadowKernel", "shadowBias"};
+inline const std::vector<std::string> kMethodParams = {"method", "mlbVariant", "rsmSamples", "rsmWeights"};
+inline const std::vector<std::string> kKernelParams = {"kernel", "kernelMinDistance", "kernelDiscTerm"};
+inline const std::vector<std::string> kSamplingParams = {"paths", "samplesPerPath", "slots",
+                                                         "rmax",  "seed",           "indirectScale"};
+inline const std::vector<std::string> kBlurParams = {"blur", "blurSize"};
+inline const std::vector<std::string> kBlurEdgeParams = {"blurDepthTolerance", "blurNormalExponent"};
+
+// The flags of the named parameters (in that order), bound to p's fields, every one from its schema entry: a
+// number as above; a choice (an enum, or precision's bool) by its name table's spellings, checked against them
+// and stored as the enum (CLI11 converts nothing else); a boolean as "--flag on|off" with "--no-flag" after it
+// (the later wins: --blur on --no-blur is off), except a flag spelled "no-..." (--no-disc-term), a switch that
+// sets false. The defaults shown by --help are p's values at the call.
+void addParamOptions(CLI::App& cmd, GoldenParams& p, const std::vector<std::string>& names, const std::string& group);
 
 }  // namespace rsmref::cli

@@ -1,12 +1,10 @@
 #pragma once
-// The rasterization options every command that renders the RSM and G-buffer shares (--rsm-size, --precision,
-// --shadow-kernel, --shadow-bias), registered once here so that --help is the same everywhere.
-#include <string>
-
+// The rasterization parameters of the commands that render the RSM and G-buffer but run no estimate (buffers,
+// reference): rsmSize, precision, shadowKernel, shadowBias, bound from the schema (param_options.h) as estimate
+// and golden bind them, so that --help is the same everywhere.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "common/contract/names.h"
 #include "common/contract/params.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
@@ -14,13 +12,10 @@
 
 namespace rsmref::cli {
 
-struct RasterOptions {
-  int rsmSize = 512;
-  std::string precision = enumName(kPrecisionNames, false);  // kPrecisionNames
-  bool fp16() const { return enumFromName(kPrecisionNames, precision).value_or(false); }
-  // The contract's defaults (GoldenParams); only the RSM size is larger than a golden set's.
-  int shadowKernel = GoldenParams{}.shadowKernel;
-  float shadowBias = GoldenParams{}.shadowBias;  // < 0: kDefaultShadowBiasFraction × the scene's bounds diagonal
+// The schema's values (only the four rasterization parameters are bound); the RSM is a frame's 512², not a
+// golden set's 64².
+struct RasterOptions : GoldenParams {
+  RasterOptions() { rsmSize = 512; }
 };
 
 void addRasterOptions(CLI::App& cmd, RasterOptions& o);
