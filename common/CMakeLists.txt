@@ -21,3 +21,8 @@ rsmref_stage_library(rsmref_analysis analysis rsmref_core)
 # parameter schema, manifests, checksums, the validate specs and judgement (validate), the statistical test
 # (statistical), validatePort. Nothing below it includes it.
 rsmref_stage_library(rsmref_contract contract rsmref_estimate rsmref_analysis)
+# The command-line layer every executable shares (rsmref, rsmref-gl, a port's own tool): the scene, setup,
+# camera, light and thread options, and every pipeline parameter's flag generated from the schema
+# (cli/param_options.h), so that a port parses exactly rsmref's flags without linking the reference.
+rsmref_stage_library(rsmref_cli_options cli rsmref_contract CLI11::CLI11)
+target_compile_definitions(rsmref_cli_options PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -12,16 +12,7 @@ target_link_libraries(rsmref_gather PUBLIC rsmref_raster embree)
 # (reference/gather/gather.cpp); unlike -ffast-math this changes no value and no rounding.
 target_compile_options(rsmref_gather PRIVATE -fno-trapping-math)
 
-# The options every command shares (scene, setup, raster, kernel, estimator), a library so that ports (ports/gl) parse
-# exactly the same flags as rsmref.
-set(cli_option_sources ${CMAKE_CURRENT_SOURCE_DIR}/cli/options.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli/raster_options.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/cli/kernel_options.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli/param_options.cpp)
-add_library(rsmref_cli_options STATIC ${cli_option_sources})
-target_link_libraries(rsmref_cli_options PUBLIC rsmref_contract CLI11::CLI11)
-target_compile_definitions(rsmref_cli_options PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
-list(REMOVE_ITEM cli_sources ${cli_option_sources})
 add_executable(rsmref ${cli_sources})
 target_link_libraries(rsmref PRIVATE rsmref_cli_options rsmref_gather rsmref_contract CLI11::CLI11)
 target_compile_definitions(rsmref PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,4 +1,4 @@
-// The checks every command's options get (hardenOptions, reference/cli/options.cpp): a value option refuses an
+// The checks every command's options get (hardenOptions, common/cli/options.cpp): a value option refuses an
 // empty value, a number option a non-finite one, and a flag, which takes no value, gets neither. The flag test
 // once read get_type_size() == 0, which CLI11 never gives a flag (its expected count is 0, its type size 1), so
 // every flag carried the value checks.
@@ -8,7 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 namespace {

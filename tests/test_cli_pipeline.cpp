@@ -15,7 +15,7 @@
 #include "common/core/channels.h"
 #include "common/core/image.h"
 #include "reference/cli/estimate_command.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 #include "tests/support.h"
 
 namespace rsmref {

@@ -26,7 +26,7 @@ struct GoldenParams {
 
 // The schema's fields: every key of docs/port-contract.md §16 with the field it names, once, in §16's order.
 // f(key, field) or, for an enum, f(key, field, its name table). The JSON reader and writer, the schema table and
-// the command-line generator (reference/cli/param_options.h) all walk this one list.
+// the command-line generator (common/cli/param_options.h) all walk this one list.
 template <class F>
 void visitParams(GoldenParams& p, F&& f) {
   EstimateOptions& e = p.estimate;

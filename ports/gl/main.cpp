@@ -22,8 +22,8 @@
 #include "ports/gl/egl_context.h"
 #include "ports/gl/faults.h"
 #include "ports/gl/gl_pipeline.h"
-#include "reference/cli/options.h"
-#include "reference/cli/param_options.h"
+#include "common/cli/options.h"
+#include "common/cli/param_options.h"
 
 namespace {
 

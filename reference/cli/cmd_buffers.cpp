@@ -25,7 +25,7 @@
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/light_layers.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 #include "reference/cli/raster_options.h"
 
 namespace rsmref::cli {

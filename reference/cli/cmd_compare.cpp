@@ -15,7 +15,8 @@
 #include "common/core/files.h"
 #include "common/core/image.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
+#include "reference/cli/compare_options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 
@@ -28,7 +29,8 @@ constexpr int kExitUnreadable = 4;
 
 struct CompareArgs {
   std::string test, ref, outDir, testNoVis, window;
-  std::string flip = "auto", inputTransfer = "auto", scale = "1", mapRange = "p99";
+  std::string inputTransfer = "auto", scale = "1";
+  ComparisonFlags flags;  // --flip, --map-range
   bool jsonOnly = false;
   analysis::CompareOptions options;
   std::string maxMemory;
@@ -69,12 +71,10 @@ void requireSameDeclaredSize(const CompareArgs& a, int& exitCode) {
 void run(CompareArgs& a, int& exitCode) {
   setMemoryLimit(a.maxMemory);
   const auto t0 = std::chrono::steady_clock::now();
-  a.options.flip = analysis::parseFlipMode(a.flip);
+  applyComparisonFlags(a.flags, a.options);
   analysis::parseInputTransfer(a.inputTransfer);  // refused before anything is read
   analysis::parseScale(a.scale, a.options);
   a.options.maps = !a.jsonOnly;
-  a.options.mapRange = analysis::parseMapRange(a.mapRange);
-  analysis::requireValidPixelsPerDegree(a.options.pixelsPerDegree);
 
   // Every file this command may write, checked against the inputs before anything is read.
   const std::string jsonPath = (fs::path(a.outDir) / "report.json").string();
@@ -148,28 +148,10 @@ void registerCompare(CLI::App& app, int& exitCode) {
   cmd->add_option("REF", args->ref, "reference image (the same formats)")->required();
   cmd->add_option("-o,--output", args->outDir, "output folder (created)")->required();
   addMemoryOption(*cmd, args->maxMemory);
-  cmd->add_option("--channels", args->options.channels,
-                  "channels compared: auto (E_ind, else the image's R,G,B or first RGB layer, else its one grey "
-                  "channel; each image its own), a base name (E_ind, L_ind, final: its .R/.G/.B) or a "
-                  "comma-separated list of channel names (R,G,B or X.R,X.G,X.B is a colour triplet)")
-      ->capture_default_str();
-  CLI::Option* maskOption =
-      cmd->add_option("--mask-channel", args->options.maskChannel,
-                      "validity mask channel (a pixel counts where both images' masks are 1 or a mask is absent; "
-                      "\"\" = all pixels)")
-          ->capture_default_str();
-  cmd->add_option("--threshold", args->options.shadowThreshold,
-                  "indirect-shadow threshold on the reference's V_ind = E_ind / E_ind_novis (luminance)")
-      ->capture_default_str();
+  CLI::Option* maskOption = addComparisonOptions(*cmd, args->options, args->flags);
   cmd->add_option("--test-novis", args->testNoVis,
                   "the test's estimate without visibility (its E_ind_novis, else its E_ind), for shadow recovery "
                   "and the sampling/visibility split");
-  cmd->add_option("--ppd", args->options.pixelsPerDegree, "FLIP pixels per degree of visual angle")
-      ->capture_default_str();
-  cmd->add_option("--flip", args->flip,
-                  "FLIP variant: auto (ldr when both inputs are 8/16-bit integer images, else hdr), hdr (linear "
-                  "inputs), ldr (values in [0,1]) or off")
-      ->capture_default_str();
   cmd->add_option("--input-transfer", args->inputTransfer,
                   "transfer function of the inputs' values: auto (sRGB-decode 8/16-bit integer images, float "
                   "images are linear), srgb (decode every input), linear (decode none)")
@@ -178,11 +160,6 @@ void registerCompare(CLI::App& app, int& exitCode) {
                   "compare K * test: auto (K = sum(ref) / sum(test) over valid pixels, printed with 1/K, the "
                   "least-squares K and the nearest common factor such as pi or 1/pi; the metrics before scaling "
                   "are kept) or a positive number")
-      ->capture_default_str();
-  cmd->add_option("--map-range", args->mapRange,
-                  "top of the signed, absolute and relative error maps' colour bars: pNN (the NN-th percentile "
-                  "of the valid pixels' magnitudes; larger values are drawn in the clip colour), max, or a "
-                  "number in the image's units (the relative map then keeps p99)")
       ->capture_default_str();
   cmd->add_option("--window", args->window,
                   "the reference over the estimator's window (`rsmref reference --window-of TEST.exr`: "

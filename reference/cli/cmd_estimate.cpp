@@ -22,8 +22,8 @@
 #include "reference/cli/commands.h"
 #include "reference/cli/estimate_command.h"
 #include "reference/cli/light_layers.h"
-#include "reference/cli/options.h"
-#include "reference/cli/param_options.h"
+#include "common/cli/options.h"
+#include "common/cli/param_options.h"
 
 namespace rsmref::cli {
 namespace {

@@ -14,8 +14,8 @@
 #include "common/core/error.h"
 #include "common/core/json_text.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
-#include "reference/cli/param_options.h"
+#include "common/cli/options.h"
+#include "common/cli/param_options.h"
 
 namespace rsmref::cli {
 namespace {

@@ -7,7 +7,7 @@
 
 #include "common/contract/import_dump.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 namespace {

@@ -12,7 +12,7 @@
 #include "common/core/json_text.h"
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 namespace {

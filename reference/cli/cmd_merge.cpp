@@ -13,7 +13,7 @@
 #include "common/core/files.h"
 #include "common/core/image.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 #include "reference/gather/reference_image.h"
 
 namespace rsmref::cli {

@@ -29,7 +29,7 @@
 #include "common/raster/light_rsms.h"
 #include "common/raster/rsm_render.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 #include "common/scene/scene_json.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/raster_options.h"

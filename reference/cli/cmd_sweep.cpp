@@ -28,9 +28,10 @@
 #include "common/core/image.h"
 #include "common/core/version.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/compare_options.h"
 #include "reference/cli/estimate_command.h"
-#include "reference/cli/options.h"
-#include "reference/cli/param_options.h"
+#include "common/cli/options.h"
+#include "common/cli/param_options.h"
 
 namespace rsmref::cli {
 
@@ -65,8 +66,8 @@ struct SweepParam {
 struct SweepArgs {
   std::string scene, reference, outDir, estimateArgs;
   std::vector<std::string> params;
-  std::string flip = "auto", mapRange = "p99";
-  int repeats = 1;  // estimates per grid point, for the spread of its time (the first one is compared)
+  ComparisonFlags flags;  // --flip, --map-range, as compare's
+  int repeats = 1;        // estimates per grid point, for the spread of its time (the first one is compared)
   analysis::CompareOptions options;
 };
 
@@ -682,9 +683,7 @@ void writeSummaryPage(const SweepArgs& a, const Grid& g, const SweepRuns& runs) 
 }
 
 void run(SweepArgs& a, int& exitCode) {
-  a.options.flip = analysis::parseFlipMode(a.flip);
-  a.options.mapRange = analysis::parseMapRange(a.mapRange);
-  analysis::requireValidPixelsPerDegree(a.options.pixelsPerDegree);
+  applyComparisonFlags(a.flags, a.options);
   const Grid grid = parseGrid(a);
   refuseOverwritingSweepInputs(a, grid.total);
   requireWritableOutputFolder("sweep", a.outDir);
@@ -738,21 +737,10 @@ void registerSweep(CLI::App& app, int& exitCode) {
   cmd->add_option("--estimate-args", a->estimateArgs,
                   "further `rsmref estimate` arguments for every run, as one string split as a shell splits "
                   "words (e.g. \"--resolution 256x256 --setup 'my scenes/s.json'\")");
-  cmd->add_option("--channels", a->options.channels, "channels compared (as `rsmref compare`)")->capture_default_str();
   cmd->add_flag("--strict", a->options.strict,
                 "a difference between a run's and the reference's headers (scene, lights, camera, kernel, quantity) "
                 "stops the sweep (exit 3), as `rsmref compare --strict`");
-  CLI::Option* maskOption =
-      cmd->add_option("--mask-channel", a->options.maskChannel, "validity mask channel")->capture_default_str();
-  cmd->add_option("--threshold", a->options.shadowThreshold, "indirect-shadow threshold on V_ind")
-      ->capture_default_str();
-  cmd->add_option("--flip", a->flip, "FLIP variant: auto, hdr, ldr or off (as `rsmref compare`)")
-      ->capture_default_str();
-  cmd->add_option("--ppd", a->options.pixelsPerDegree, "FLIP pixels per degree")->capture_default_str();
-  cmd->add_option("--map-range", a->mapRange,
-                  "top of the error maps' colour bars (each run's report, and the summary's shared scale over "
-                  "every run): pNN, max or a number (as `rsmref compare`)")
-      ->capture_default_str();
+  CLI::Option* maskOption = addComparisonOptions(*cmd, a->options, a->flags);
   cmd->callback([a, maskOption, &exitCode]() {
     a->options.maskChannelRequired = maskOption->count() > 0;
     run(*a, exitCode);

@@ -12,7 +12,7 @@
 #include "common/contract/validate_port.h"
 #include "common/core/error.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 namespace {

@@ -8,7 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/contract/params.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 

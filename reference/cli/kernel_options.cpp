@@ -1,6 +1,6 @@
 #include "reference/cli/kernel_options.h"
 
-#include "reference/cli/param_options.h"
+#include "common/cli/param_options.h"
 
 namespace rsmref::cli {
 

@@ -8,7 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/raster/rsm_render.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 

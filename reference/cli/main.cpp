@@ -10,7 +10,7 @@
 #include "common/core/version.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/help_json.h"
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 namespace rsmref::cli {
 std::vector<std::pair<int, CommandFactory>>& commandRegistry() {

@@ -2,7 +2,7 @@
 
 #include "common/contract/names.h"
 #include "common/contract/pipeline.h"
-#include "reference/cli/param_options.h"
+#include "common/cli/param_options.h"
 
 namespace rsmref::cli {
 

@@ -24,7 +24,7 @@ namespace ch = channels;
 
 nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayEpsilon) {
   nlohmann::json j;
-  // Same keys as every other command's params (reference/cli/param_options.h, common/contract/params.h).
+  // Same keys as every other command's params (common/cli/param_options.h, common/contract/params.h).
   j["kernel"] = enumName(kKernelKindNames, options.kernel.kind);
   j["kernelDiscTerm"] = options.kernel.discTerm;
   j["kernelMinDistance"] = options.kernel.minDistance;

@@ -1,4 +1,4 @@
-#include "reference/cli/param_options.h"
+#include "common/cli/param_options.h"
 
 #include <stdexcept>
 #include <type_traits>

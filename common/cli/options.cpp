@@ -1,4 +1,4 @@
-#include "reference/cli/options.h"
+#include "common/cli/options.h"
 
 #include <unistd.h>
 
