@@ -9,6 +9,7 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include "common/contract/buffers_io.h"
+#include "common/contract/pipeline.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
@@ -171,24 +172,12 @@ GlPipeline::GlPipeline(const Scene& scene, const Camera& camera, const Light& li
   const EstimateOptions& eo = params.estimate;
   if (eo.method != EstimateMethod::Mlb || eo.variant != MlbVariant::Branchless)
     throw Error("rsmref-gl implements --method mlb with Algorithms 5 + 6 (branchless) only");
-  if (eo.slots < 1 || eo.slots > kMaxSlots)
-    throw Error("rsmref-gl: --slots must be in [1, " + std::to_string(kMaxSlots) + "]");
-  if (eo.paths < 1 || eo.paths > 4096 || eo.samplesPerPath < 1 || eo.samplesPerPath > 4096)
-    throw Error("rsmref-gl: --paths and --samples-per-path must be in [1, 4096]");
-  if (!(eo.rmax > 0.0f && eo.rmax <= 4.0f)) throw Error("rsmref-gl: --rmax must be in (0, 4]");
-  if (!(eo.indirectScale > 0.0f && eo.indirectScale <= 1.0f))
-    throw Error("rsmref-gl: --indirect-scale must be in (0, 1]");
-  if (const std::string problem = blurSizeProblem(params.blur.size); !problem.empty())
-    throw Error("rsmref-gl: --blur-size " + problem);
-  if (params.shadowKernel < 1 || params.shadowKernel > kMaxShadowKernel)
-    throw Error("rsmref-gl: --shadow-kernel must be in [1, " + std::to_string(kMaxShadowKernel) + "]");
+  checkGoldenParams(params);  // the schema's ranges, in parameter names (common/contract/params.h)
   if (!params.blur.separable) throw Error("rsmref-gl implements the separable blur only");
 
   s.lightView = makeLightView(scene, light, params.rsmSize);
   s.cameraView = makeCameraView(scene, camera);
-  GBufferOptions go;
-  go.shadowBias = params.shadowBias;
-  s.shadowBias = resolveShadowBias(scene, go);
+  s.shadowBias = resolveShadowBias(scene, gbufferOptionsOf(params));
   s.indirectWidth = indirectDimension(camera.width, eo.indirectScale);
   s.indirectHeight = indirectDimension(camera.height, eo.indirectScale);
 

@@ -96,7 +96,6 @@ int run(int argc, char** argv) {
   const std::string faultDefines = fault ? std::string("#define ") + fault->define + " 1" : "";
   const cli::LoadedScene ls = cli::loadScene(sceneOptions);
   cli::requireGoldenLights(ls, "rsmref-gl");  // the port is one light's pipeline
-  checkGoldenParams(p);
   {
     // Host memory as `rsmref golden` (the read-back stages) plus the GL textures (RSM: 4 RGBA32F targets, depth,
     // the Δω table; G-buffer: 3 targets and depth; indirect: 2; post: 10 RGBA32F images), refused before any
