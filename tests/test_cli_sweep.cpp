@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/contract/params.h"
 #include "common/core/image.h"
 #include "tests/support.h"
 
@@ -183,6 +184,43 @@ TEST(CliSweep, RunsWithSeveralLightsAsTheEstimateCommandDoes) {
   const std::string log = test::readFileBytes(dir + "/sweep-mlb/runs/run_0000.log");
   EXPECT_NE(log.find("'bulb'"), std::string::npos) << log;
   EXPECT_NE(log.find("--light"), std::string::npos) << log;
+}
+
+// The sweepable parameters are the schema's (issue 33): a grid point sets its value by the parameter's name, typed
+// and checked by the schema, and each run is still the estimate command it records, bit for bit. The schema's
+// blur depth tolerance (no sweep listed it by hand) is varied by its schema name.
+TEST(CliSweep, SchemaParametersAreSweepableByName) {
+  const auto help = test::runCommand(test::rsmrefBinary() + " sweep --help");
+  ASSERT_EQ(help.exitCode, 0);
+  for (const ParamSpec& spec : pipelineParams())
+    if (!spec.flag.empty() && spec.flag.rfind("no-", 0) != 0)
+      EXPECT_NE(help.out.find(spec.flag), std::string::npos) << spec.flag;
+  const std::string dir = test::makeTempDir("cli-sweep-schema");
+  const std::string ref = makeReference(dir);
+  auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                            " --param blurDepthTolerance=0.01,0.5 --estimate-args " + shellQuote(kSize) + " -o " +
+                            shellQuote(dir + "/sweep"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(test::readFileBytes(dir + "/sweep/sweep.json"));
+  ASSERT_EQ(j["runs"].size(), 2u);
+  std::vector<std::string> planes;
+  for (size_t i = 0; i < 2; ++i) {
+    const Image a = expectRunIsItsCommand(j["runs"][i], dir, i);
+    if (::testing::Test::HasFailure()) return;
+    const auto params = nlohmann::json::parse(a.strings.at("rsmref:params"));
+    EXPECT_FLOAT_EQ(params.at("blurDepthTolerance").get<float>(), i == 0 ? 0.01f : 0.5f);
+    const std::vector<float> e = a.plane("E_ind.R");
+    planes.emplace_back(reinterpret_cast<const char*>(e.data()), e.size() * sizeof(float));
+  }
+  EXPECT_NE(planes[0], planes[1]) << "the tolerance reaches the blur";
+  // A value out of the schema's range fails the run with the parameter's flag and range in its log.
+  r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
+                       " --param blur-depth-tolerance=-1 --estimate-args " + shellQuote(kSize) + " -o " +
+                       shellQuote(dir + "/bad"));
+  EXPECT_EQ(r.exitCode, 1);
+  const std::string log = test::readFileBytes(dir + "/bad/runs/run_0000.log");
+  EXPECT_NE(log.find("--blur-depth-tolerance"), std::string::npos) << log;
+  EXPECT_NE(log.find("must be a finite number > 0"), std::string::npos) << log;
 }
 
 // --repeats N (issue 37): each run's estimate is timed N times; sweep.json keeps the N times and their median,

@@ -39,21 +39,28 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The parameters a sweep may vary, by their schema name (common/contract/params.h) or their `rsmref estimate`
-// flag (without "--"), and two short aliases; each maps to its flag (the name the CSV and the labels use).
+// The parameters a sweep may vary: every schema parameter (common/contract/params.h) that `rsmref estimate` takes as
+// "--flag VALUE" (a switch such as --no-disc-term takes none), by its name or its flag (without "--"), and two
+// short aliases; each maps to its flag (the name the CSV and the labels use).
 const std::map<std::string, std::string>& sweepableParams() {
   static const std::map<std::string, std::string> m = [] {
     std::map<std::string, std::string> names = {{"samples", "samples-per-path"}, {"r_max", "rmax"}};
-    for (const char* name :
-         {"slots", "paths", "samplesPerPath", "rmax", "indirectScale", "precision", "method", "mlbVariant", "rsmSize",
-          "rsmSamples", "rsmWeights", "kernel", "blur", "blurSize", "seed", "shadowKernel"}) {
-      const std::string flag = paramSpec(name).flag;
-      names[name] = flag;
-      names[flag] = flag;
+    for (const ParamSpec& spec : pipelineParams()) {
+      if (spec.flag.empty() || spec.flag.rfind("no-", 0) == 0) continue;
+      names[spec.name] = spec.flag;
+      names[spec.flag] = spec.flag;
     }
     return names;
   }();
   return m;
+}
+
+// "slots, paths, samples-per-path, ...": the flags a sweep may vary, for --help.
+std::string sweepableFlags() {
+  std::string list;
+  for (const ParamSpec& spec : pipelineParams())
+    if (!spec.flag.empty() && spec.flag.rfind("no-", 0) != 0) list += (list.empty() ? "" : ", ") + spec.flag;
+  return list;
 }
 
 struct SweepParam {
@@ -724,9 +731,8 @@ void registerSweep(CLI::App& app, int& exitCode) {
                   "reference EXR (`rsmref reference` of the same scene, camera and resolution)")
       ->required();
   cmd->add_option("--param", a->params,
-                  "NAME=v1,v2,...: an estimate option to vary (slots, paths, samples-per-path, rmax, "
-                  "indirect-scale, precision, method, mlb-variant, rsm-size, rsm-samples, weights, kernel, blur, "
-                  "blur-size, seed, shadow-kernel); repeat for a grid")
+                  "NAME=v1,v2,...: an estimate parameter to vary, by its flag or its schema name (" + sweepableFlags() +
+                      "); repeat for a grid")
       ->required();
   cmd->add_option("-o,--output", a->outDir, "output folder (runs/ holds each run's EXR and log)")->required();
   cmd->add_option("--repeats", a->repeats,
