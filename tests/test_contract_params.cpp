@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/contract/params.h"
+#include "common/contract/pipeline.h"
 #include "common/scene/scene_json.h"
 #include "common/scene/setup.h"
 #include "tests/support.h"
@@ -46,8 +47,13 @@ TEST(ContractParams, EveryEnumTableRoundTripsAndRefusesUnknownSpellings) {
   expectRoundTrips("rsmWeights", kRsmWeightsNames, [](const GoldenParams& p) { return p.estimate.weights; });
   expectRoundTrips("kernel", kKernelKindNames, [](const GoldenParams& p) { return p.estimate.kernel.kind; });
   expectRoundTrips("precision", kPrecisionNames, [](const GoldenParams& p) { return p.fp16; });
-  // The estimator reads its precision from the same parameter.
-  EXPECT_TRUE(goldenParamsFromJson(json{{"precision", "fp16"}}, "p.json").estimate.fp16);
+  // Every stage reads its precision from the same parameter, through the pipeline's one mapping
+  // (common/contract/pipeline.h): fp16 is kept in GoldenParams::fp16 only.
+  const GoldenParams half = goldenParamsFromJson(json{{"precision", "fp16"}}, "p.json");
+  EXPECT_TRUE(estimateOptionsOf(half).fp16);
+  EXPECT_TRUE(rsmOptionsOf(half).fp16);
+  EXPECT_TRUE(gbufferOptionsOf(half).fp16);
+  EXPECT_FALSE(estimateOptionsOf(GoldenParams{}).fp16);
 }
 
 TEST(ContractParams, TablesListEachValueOnce) {
