@@ -21,8 +21,18 @@ add_library(rsmref_cli_options STATIC ${cli_option_sources})
 target_link_libraries(rsmref_cli_options PUBLIC rsmref_contract CLI11::CLI11)
 target_compile_definitions(rsmref_cli_options PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
+# The commands (cmd_*.cpp, each registering itself) as an object library, so that every registrar is linked: into
+# the rsmref executable (main.cpp) and into the Python module (python/), which runs the same commands in process.
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
-list(REMOVE_ITEM cli_sources ${cli_option_sources})
-add_executable(rsmref ${cli_sources})
-target_link_libraries(rsmref PRIVATE rsmref_cli_options rsmref_gather rsmref_contract CLI11::CLI11)
-target_compile_definitions(rsmref PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+list(REMOVE_ITEM cli_sources ${cli_option_sources} ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cpp)
+add_library(rsmref_commands OBJECT ${cli_sources})
+target_link_libraries(rsmref_commands PUBLIC rsmref_cli_options rsmref_gather rsmref_contract CLI11::CLI11)
+target_compile_definitions(rsmref_commands PRIVATE RSMREF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(rsmref ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cpp)
+target_link_libraries(rsmref PRIVATE rsmref_commands)
+# Position-independent, so that the Python module (a shared object) can link the same objects; no value changes
+# (scripts/same-bits), and without semantic interposition the calls inside a library stay as cheap as before.
+foreach(t rsmref_gather rsmref_cli_options rsmref_commands)
+  set_target_properties(${t} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(${t} PRIVATE -fno-semantic-interposition)
+endforeach()

@@ -23,4 +23,12 @@ class InputError : public Error {
   std::string problem_;
 };
 
+// A run stopped on request (Ctrl-C, SIGTERM, a caller's progress hook) before it finished; what() says what was
+// kept (a reference's checkpoint) and how to resume. The CLI prints it as any Error; the Python module raises
+// rsmref.Interrupted (a KeyboardInterrupt).
+class Interrupted : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace rsmref

@@ -33,6 +33,7 @@
 #include "common/scene/scene_json.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/raster_options.h"
+#include "reference/cli/reference_hooks.h"
 #include "reference/gather/checkpoint.h"
 #include "reference/gather/embree_scene.h"
 #include "reference/gather/gather.h"
@@ -48,6 +49,7 @@ namespace {
 // Set by SIGINT/SIGTERM during a render: the tiles in flight finish (and reach the checkpoint), then it stops.
 std::atomic<bool> g_interrupted{false};
 extern "C" void onInterrupt(int) { g_interrupted.store(true); }
+const ReferenceHooks* g_hooks = nullptr;
 
 struct ReferenceOptions {
   SceneOptions scene;
@@ -329,6 +331,7 @@ std::string dryRunJson(const GatherSet& gather, uint64_t pairs, int frames, cons
 }
 
 void run(const ReferenceOptions& o) {
+  g_interrupted.store(false);  // in process (the Python module) an earlier run's interrupt must not stop this one
   if (o.dryRun && !o.points.empty()) throw Error("reference: --dry-run estimates an image render, not --points");
   if (o.output.empty() && o.points.empty() && !o.dryRun)
     throw Error("reference: -o FILE.exr is required (or --points FILE)");
@@ -494,7 +497,10 @@ void run(const ReferenceOptions& o) {
     }
     ProgressLine progress(o.quiet);
     progress.setFrame(frameIndex++, o.pixelSamples);
-    runSpec.onProgress = [&](const GatherProgress& p) { progress.update(p); };
+    runSpec.onProgress = [&](const GatherProgress& p) {
+      progress.update(p);
+      if (g_hooks && g_hooks->onProgress && g_hooks->onProgress(p)) g_interrupted.store(true);
+    };
     runSpec.cancel = &g_interrupted;
     struct sigaction action {
     }, oldInt{}, oldTerm{};
@@ -509,10 +515,10 @@ void run(const ReferenceOptions& o) {
     if (!result.complete) {
       size_t done = 0;
       for (uint8_t d : result.tileDone) done += d;
-      throw Error("reference: interrupted with " + std::to_string(done) + " of " +
-                  std::to_string(result.tileDone.size()) + " tiles done" +
-                  (checkpoint ? "; they are saved in " + o.checkpoint + ": rerun the same command to resume"
-                              : " (nothing saved: use --checkpoint FILE to make a render resumable)"));
+      throw Interrupted("reference: interrupted with " + std::to_string(done) + " of " +
+                        std::to_string(result.tileDone.size()) + " tiles done" +
+                        (checkpoint ? "; they are saved in " + o.checkpoint + ": rerun the same command to resume"
+                                    : " (nothing saved: use --checkpoint FILE to make a render resumable)"));
     }
 
     ReferenceHeader header;
@@ -616,4 +622,6 @@ void registerReference(CLI::App& app, int& exitCode) {
 CommandRegistrar reg(30, &registerReference);
 
 }  // namespace
+
+void setReferenceHooks(const ReferenceHooks* hooks) { g_hooks = hooks; }
 }  // namespace rsmref::cli

@@ -27,6 +27,11 @@ struct Failure {
 };
 Failure describeFailure(std::exception_ptr error, int commandExitCode, const CLI::App* app = nullptr);
 
+// Every registered command as a subcommand of app, in order, with the rules every option follows (hardenOptions)
+// and --help-json: the rsmref executable's command line, and the Python module's (python/), which runs commands in
+// process. exitCode is the one the commands set.
+void addCommands(CLI::App& app, int& exitCode);
+
 struct CommandRegistrar {
   CommandRegistrar(int order, CommandFactory factory) { commandRegistry().emplace_back(order, factory); }
 };
