@@ -93,3 +93,16 @@ set_tests_properties(outside_port.golden_sets PROPERTIES SKIP_RETURN_CODE 77 TIM
 add_test(NAME outside_port.statistical_replay
   COMMAND ${CMAKE_COMMAND} -E env RSMREF_BINARY=$<TARGET_FILE:rsmref> ${CMAKE_SOURCE_DIR}/tools/outside_port/check-statistical)
 set_tests_properties(outside_port.statistical_replay PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# The Python module (python/, docs/python.md): its pytest suite (tests/python) against the CLI, with the package
+# of the build tree (build/python). Skips (exit 77) and says why when the module is off (no nanobind: `./scripts/venv
+# python`; ./scripts/test does it) or the venv lacks its packages.
+if(RSMREF_HAVE_PYTHON)
+  set(python_test_python ${RSMREF_PYTHON_EXECUTABLE})
+else()
+  set(python_test_python "none")
+endif()
+add_test(NAME python.module
+  COMMAND ${CMAKE_COMMAND} -E env RSMREF_BINARY=$<TARGET_FILE:rsmref>
+          ${CMAKE_SOURCE_DIR}/tests/python/run ${python_test_python} ${CMAKE_BINARY_DIR}/python)
+set_tests_properties(python.module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)

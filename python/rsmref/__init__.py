@@ -7,6 +7,7 @@ parameter schema (common/contract/params.h, docs/port-contract.md §16): ``rsmSi
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -20,7 +21,7 @@ import numpy as np
 from . import _rsmref
 
 __all__ = [
-    "Error", "InputError", "UsageError", "Interrupted", "Image", "Scene", "PARAMS", "load_scene", "buffers",
+    "Error", "InputError", "UsageError", "Interrupted", "Image", "Scene", "Params", "PARAMS", "load_scene", "buffers",
     "reference", "estimate", "compare", "validate", "read_image", "write_exr", "version",
 ]
 
@@ -114,8 +115,6 @@ def _params_with_flags(*names: str) -> list[str]:
 
 RASTER_PARAMS = _params_with_flags("rsmSize", "precision", "shadowKernel", "shadowBias")
 KERNEL_PARAMS = _params_with_flags("kernel", "kernelDiscTerm", "kernelMinDistance")
-# Every schema parameter with a command-line flag goes to estimate.
-ESTIMATE_PARAMS = [n for n, p in PARAMS.items() if p["flag"]]
 
 
 def _run(args: list[str], progress: Callable | None = None) -> int:
@@ -365,21 +364,61 @@ def reference(scene=None, output=None, *, progress: Callable[[dict], Any] | None
         return read_image(out.path)
 
 
-def estimate(scene=None, output=None, *, method: str | None = None, per_light_layers: bool = False,
-             **params) -> Image:
-    """An estimate of `rsmref estimate` (final, L_ind, E_ind, ... as the CLI writes them). Every schema parameter
-    with a command-line flag by its name: method ("rsm", "radial", "mlb"), paths, samplesPerPath, slots, mlbVariant,
-    rsmSamples, rsmWeights, rmax, seed, indirectScale, blur, blurSize, blurDepthTolerance, blurNormalExponent,
-    rsmSize, precision, shadowKernel, shadowBias, kernel, kernelDiscTerm, kernelMinDistance."""
+_PY_TYPES = {"integer": int, "seed": int, "real": float, "boolean": bool, "choice": str}
+
+
+def _params_class():
+    """Params: one field per schema parameter (name, default and doc from common/contract/params.h), checked by
+    the schema's own range check when made."""
+    fields = []
+    for name, spec in PARAMS.items():
+        kind = str if spec["choices"] else _PY_TYPES[spec["type"]]
+        fields.append((name, kind, dataclasses.field(default=spec["default"], metadata={"doc": spec["doc"]})))
+
+    def check(self):
+        for name in PARAMS:
+            value = getattr(self, name)
+            problem = _rsmref.param_problem(name, json.dumps(value))
+            if problem:
+                raise UsageError(f"rsmref: {name} {problem}, got {value!r}")
+
+    def as_json(self) -> dict:
+        return {name: getattr(self, name) for name in PARAMS}
+
+    doc = "The pipeline's parameters by the schema's names (docs/port-contract.md §16):\n" + "\n".join(
+        f"  {n}: {p['doc']} ({p['range']}; default {p['default']!r})" for n, p in PARAMS.items())
+    cls = dataclasses.make_dataclass("Params", fields, namespace={"__post_init__": check, "as_json": as_json,
+                                                                  "__doc__": doc}, frozen=True)
+    cls.__module__ = __name__
+    return cls
+
+
+Params = _params_class()
+
+
+def estimate(scene=None, output=None, *, params: "Params | None" = None, stages: bool = False,
+             progress: Callable[[str, float], Any] | None = None, **overrides) -> "Image | dict[str, Image]":
+    """The estimator through the library's one pipeline (runPipeline, what `rsmref estimate` runs), every
+    parameter by the schema's name: method ("rsm", "radial", "mlb"), paths, samplesPerPath, slots, mlbVariant,
+    angleJitter, scaleJitter, rsmSamples, rsmWeights, rmax, seed, indirectScale, blur, blurSize,
+    blurDepthTolerance, blurNormalExponent, blurSeparable, rsmSize, precision, shadowKernel, shadowBias, kernel,
+    kernelDiscTerm, kernelMinDistance (rsmref.Params lists them with their defaults: the contract's, so rsmSize is
+    64 where the CLI's default is 512). Returns the image `rsmref estimate` writes (final, L_ind, E_ind, E_ind_raw,
+    ...); with stages=True a dict of it ("estimate") and the contract's stage images (rsm, gbuffer, indirect_raw,
+    indirect, final; one light). progress(stage, seconds) after each stage; Ctrl-C stops it between stages (KeyboardInterrupt).
+    output: also write the image there (float EXR, atomically)."""
     scene = _scene(scene)
-    if method is not None:
-        params["method"] = method
-    with _Output(output, "estimate.exr") as out:
-        args = ["estimate", *scene.args(), *_param_args(params, ESTIMATE_PARAMS), "-o", out.path, "-q"]
-        if per_light_layers:
-            args.append("--per-light-layers")
-        _run(args)
-        return read_image(out.path)
+    unknown = sorted(set(overrides) - set(PARAMS))
+    if unknown:
+        raise UsageError(f"rsmref: {', '.join(unknown)}: no such pipeline parameter (rsmref.PARAMS lists them)")
+    p = dataclasses.replace(params or Params(), **overrides)
+    result = _rsmref.run_pipeline(scene.args(), json.dumps(p.as_json()), stages, progress)
+    if isinstance(result, tuple):
+        _raise(*result)
+    images = {name: Image(pixels, channels, header) for name, pixels, channels, header in result}
+    if output is not None:
+        write_exr(output, images["estimate"])
+    return images if stages else images["estimate"]
 
 
 class _Input:

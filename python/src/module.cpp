@@ -25,6 +25,10 @@
 #include <nlohmann/json.hpp>
 
 #include "common/contract/params.h"
+#include "common/contract/pipeline.h"
+#include "common/contract/stages.h"
+#include "common/core/channels.h"
+#include "common/core/json_text.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
 #include "common/core/version.h"
@@ -114,9 +118,8 @@ Outcome runCommand(const std::vector<std::string>& args, nb::object progress) {
   }
   cli::setReferenceHooks(nullptr);
   if (raised) {
-    nb::python_error e = std::move(*raised);
+    raised->restore();
     raised.reset();
-    e.restore();
     throw nb::python_error();
   }
   return outcome;
@@ -163,6 +166,17 @@ void writeImageFile(const std::string& path, nb::ndarray<const float, nb::ndim<3
   writeExr(path, image);
 }
 
+// The scene options (SCENE, --setup, --eye, ...) parsed and the scene loaded as every command does.
+cli::LoadedScene loadSceneFrom(const std::vector<std::string>& args) {
+  CLI::App app{"scene"};
+  cli::SceneOptions o;
+  cli::addSceneOptions(app, o);
+  cli::hardenOptions(app);
+  std::vector<std::string> reversed(args.rbegin(), args.rend());
+  app.parse(reversed);
+  return cli::loadScene(o);
+}
+
 // The scene, camera and lights as the CLI resolves them from these scene options (args as for any command: SCENE,
 // --setup, --eye, --light, ...): {scenePath, triangles, camera, cameraSource, lights: [{index, used, source,
 // whyNot, light}]}. Errors are the CLI's.
@@ -171,14 +185,8 @@ nb::object loadSceneInfo(const std::vector<std::string>& args) {
   Outcome failure;
   {
     nb::gil_scoped_release released;
-    CLI::App app{"scene"};
-    cli::SceneOptions o;
-    cli::addSceneOptions(app, o);
-    cli::hardenOptions(app);
-    std::vector<std::string> reversed(args.rbegin(), args.rend());
     try {
-      app.parse(reversed);
-      const cli::LoadedScene loaded = cli::loadScene(o);
+      const cli::LoadedScene loaded = loadSceneFrom(args);
       info["scenePath"] = loaded.scenePath;
       info["triangles"] = loaded.scene.triangleCount();
       info["camera"] = cameraToJson(loaded.camera);
@@ -200,6 +208,83 @@ nb::object loadSceneInfo(const std::vector<std::string>& args) {
   }
   if (!std::get<1>(failure).empty()) return nb::cast(failure);
   return toPython(info);
+}
+
+nb::tuple imageTuple(const std::string& name, Image&& image) {
+  std::vector<std::string> channels = image.channels;
+  nb::dict header = headerOf(image);
+  return nb::make_tuple(name, pixelsOf(std::move(image)), channels, header);
+}
+
+// The pipeline (common/contract/pipeline.h: runPipeline, the one `rsmref estimate` runs) on a scene loaded from
+// scene options, with the schema's parameters as JSON (goldenParamsFromJson: every parameter by name, the
+// schema's defaults for the rest, the schema's range checks). Returns [(name, pixels, channels, header)]:
+// "estimate" (composeEstimateImage, the channels `rsmref estimate` writes, header rsmref:params with the resolved
+// shadowBias and the scene, camera and lights under the keys compare's sameness check reads), and with stages the
+// contract's five stage images (one light: rsm, gbuffer, indirect_raw, indirect, final). progress(stage, seconds) after
+// each stage. The GIL is released while it runs and taken before each stage to poll Python's signal handlers
+// (PyErr_CheckSignals), so Ctrl-C stops it between stages with KeyboardInterrupt. A failure: (status, kind, message) as
+// run_command's.
+nb::object runPipelineOn(const std::vector<std::string>& sceneArgs, const std::string& paramsJson, bool stages,
+                         nb::object progress) {
+  std::optional<nb::python_error> raised;
+  PipelineHooks hooks;
+  hooks.progress = [&](const std::string& stage, double seconds) {
+    if (progress.is_none()) return;
+    nb::gil_scoped_acquire gil;
+    if (raised) return;
+    try {
+      progress(stage, seconds);
+    } catch (nb::python_error& e) {
+      raised.emplace(std::move(e));
+    }
+  };
+  hooks.cancelled = [&]() {
+    nb::gil_scoped_acquire gil;
+    if (!raised && PyErr_CheckSignals() != 0) raised.emplace();
+    return raised.has_value();
+  };
+  std::vector<std::pair<std::string, Image>> images;
+  Outcome failure;
+  {
+    nb::gil_scoped_release released;
+    try {
+      const cli::LoadedScene loaded = loadSceneFrom(sceneArgs);
+      const GoldenParams params = goldenParamsFromJson(nlohmann::json::parse(paramsJson), "rsmref.estimate");
+      const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, params, hooks);
+      nlohmann::json pj = goldenParamsToJson(params);
+      pj["shadowBias"] = s.shadowBias;
+      pj["scene"] = {{"hash", loaded.scene.contentHash}};
+      pj["camera"] = cameraToJson(loaded.camera);
+      addLightParams(pj, loaded.lightCandidates);
+      Image final = s.final;
+      final.strings[channels::kAttrVersion] = versionString();
+      final.strings[channels::kAttrCommand] = "estimate";
+      final.strings[channels::kAttrScene] = loaded.scenePath;
+      final.strings[channels::kAttrParams] = jsonText(pj);
+      if (const std::string problem = nonFiniteProblem(final); !problem.empty())
+        throw Error("estimate: the estimate's " + problem);
+      images.emplace_back("estimate", std::move(final));
+      if (stages) {
+        GoldenStages g = goldenStagesOf(s, params);
+        for (const ContractStage& c : contractStages()) images.emplace_back(c.name, std::move(g.stage(c.id)));
+      }
+    } catch (const PipelineCancelled&) {
+      failure = {1, "cancelled", ""};
+    } catch (const std::exception&) {
+      const cli::Failure f = cli::describeFailure(std::current_exception(), 0, nullptr);
+      failure = {f.status, failureKind(std::current_exception()), f.message};
+    }
+  }
+  if (raised) {
+    raised->restore();  // the callback's exception, or the KeyboardInterrupt PyErr_CheckSignals raised
+    raised.reset();
+    throw nb::python_error();
+  }
+  if (!std::get<1>(failure).empty()) return nb::cast(failure);
+  nb::list out;
+  for (auto& [name, image] : images) out.append(imageTuple(name, std::move(image)));
+  return out;
 }
 
 // The parameter schema (common/contract/params.h) as a list of dicts, for the Python side's keyword arguments.
@@ -243,6 +328,8 @@ NB_MODULE(_rsmref, m) {
         "Writes a float EXR atomically (temp + rename)");
   m.def("load_scene_info", &loadSceneInfo, "args"_a,
         "The scene as the CLI resolves it from scene options; a (status, kind, message) tuple on failure");
+  m.def("run_pipeline", &runPipelineOn, "scene_args"_a, "params_json"_a, "stages"_a = false, "progress"_a = nb::none(),
+        "runPipeline on a scene with the schema's parameters: [(name, pixels, channels, header)]");
   m.def("schema", &schema, "The pipeline parameter schema (common/contract/params.h)");
   m.def("param_problem", &paramProblem, "name"_a, "value_json"_a);
   m.def("version", &rsmref::versionString);
