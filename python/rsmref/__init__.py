@@ -439,8 +439,8 @@ def compare(test, ref, report=None, *, channels: str | None = None, mask_channel
             maps: bool = True) -> dict:
     """`rsmref compare TEST REF`: test and ref are paths, Images or numpy arrays ((h, w, 3) is R, G, B, compared
     with the reference's E_ind, or name channels="final" to compare with its final). Returns report.json as a dict
-    (metrics, flip, leak, errorSplit, warnings, ...) with "maps": {picture name: (h, w, 3) array in [0, 1]} when
-    maps. report: a folder to keep report.json, report.html and the maps in (written all or nothing)."""
+    (metrics, flip, leak, errorSplit, warnings, maps: the pictures' ranges, ...) with "pictures": {name: (h, w, 3)
+    array in [0, 1], the report's PNGs (error maps, FLIP, test, reference; magnified)} when maps. report: a folder to keep report.json, report.html and the maps in (written all or nothing)."""
     tmp = tempfile.mkdtemp(prefix="rsmref-py-")
     try:
         inputs = [_Input(test, "test", tmp), _Input(ref, "ref", tmp)]
@@ -463,7 +463,7 @@ def compare(test, ref, report=None, *, channels: str | None = None, mask_channel
         _run(args)
         result = json.loads(Path(out, "report.json").read_text())
         if maps:
-            result["maps"] = {p.stem: read_image(p).pixels for p in sorted(Path(out).glob("*.png"))}
+            result["pictures"] = {p.stem: read_image(p).pixels for p in sorted(Path(out).glob("*.png"))}
         return result
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

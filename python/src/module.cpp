@@ -100,9 +100,16 @@ Outcome runCommand(const std::vector<std::string>& args, nb::object progress) {
     nb::gil_scoped_acquire gil;
     if (raised) return true;
     try {
-      if (!progress.is_none())
-        progress(nb::dict("tiles_done"_a = p.tilesDone, "tiles_total"_a = p.tilesTotal, "pairs_done"_a = p.pairsDone,
-                          "pairs_total"_a = p.pairsTotal, "rays_cast"_a = p.raysCast, "seconds"_a = p.seconds));
+      if (!progress.is_none()) {
+        nb::dict d;
+        d["tiles_done"] = p.tilesDone;
+        d["tiles_total"] = p.tilesTotal;
+        d["pairs_done"] = p.pairsDone;
+        d["pairs_total"] = p.pairsTotal;
+        d["rays_cast"] = p.raysCast;
+        d["seconds"] = p.seconds;
+        progress(d);
+      }
       if (PyErr_CheckSignals() != 0) throw nb::python_error();
     } catch (nb::python_error& e) {
       raised.emplace(std::move(e));

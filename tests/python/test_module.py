@@ -49,8 +49,9 @@ def scene():
 
 def test_scene_resolves_like_the_cli(scene, tmp_path):
     info = json.loads(cli("info", ROOT / "data/cornell-box", *SMALL, "--json").stdout)
-    assert scene.triangles == info["triangles"] if "triangles" in info else scene.triangles > 0
-    assert (scene.camera["width"], scene.camera["height"]) == (32, 32)
+    assert scene.triangles == info["triangles"]
+    assert (scene.camera["width"], scene.camera["height"]) == tuple(info["camera"]["resolution"]) == (32, 32)
+    assert scene.camera["eye"] == info["camera"]["eye"] and scene.camera["target"] == info["camera"]["target"]
     assert scene.path.endswith("cornell-box.gltf")
     lit = scene.override(light_intensity=3.5, eye=(0.1, 1.0, 3.0))
     assert lit.camera["eye"] == pytest.approx([0.1, 1.0, 3.0])
@@ -208,7 +209,7 @@ def pair(tmp_path_factory):
 
 def comparable(report: dict) -> dict:
     """report.json without what names the run (paths, times) rather than measures it."""
-    drop = {"timingMs", "test", "reference", "maps", "tool", "commit"}
+    drop = {"timingMs", "test", "reference", "pictures", "tool", "commit"}
     return {k: v for k, v in report.items() if k not in drop}
 
 
@@ -217,13 +218,15 @@ def test_compare_is_the_clis_report(pair, tmp_path):
     theirs = json.loads((tmp_path / "cli/report.json").read_text())
     on_files = rsmref.compare(pair / "est.exr", pair / "ref.exr", report=tmp_path / "py")
     on_images = rsmref.compare(rsmref.read_image(pair / "est.exr"), rsmref.read_image(pair / "ref.exr"))
-    assert comparable(on_files) == comparable(theirs)
+    assert comparable(on_files) == comparable(theirs)  # the same files: every measure, warning and map range
     assert comparable(on_images)["metrics"] == theirs["metrics"]
     assert comparable(on_images)["flip"] == theirs["flip"]
     assert (tmp_path / "py/report.html").is_file()
-    maps = on_files["maps"]
-    assert maps and all(m.shape[:2] == (32, 32) for m in maps.values())
-    for name, m in maps.items():  # the report's pictures, read back
+    pictures = on_files["pictures"]
+    assert set(pictures) >= {"flip", "error_abs", "diff_signed"}
+    for name, m in pictures.items():  # the report's pictures, read back
+        assert m.shape == (theirs["maps"][name + ".png"]["height"], theirs["maps"][name + ".png"]["width"], 3) \
+            if name + ".png" in theirs["maps"] else m.ndim == 3
         assert np.array_equal(m, rsmref.read_image(tmp_path / f"cli/{name}.png").pixels)
 
 
