@@ -92,7 +92,7 @@ def test_reference_is_the_clis_bits_and_reports_progress(scene, tmp_path):
     cli("reference", ROOT / "data/cornell-box", *SMALL, "--rsm-size", 16, "--tile-size", 8, "-o",
         tmp_path / "ref.exr", "-q")
     same_pixels(mine, tmp_path / "ref.exr")
-    assert [p["tiles_done"] for p in seen] == list(range(1, 17))  # 32² / 8² tiles, one call each
+    assert [p["tiles_done"] for p in seen] == list(range(17))  # at the start, then after each of the 32² / 8² tiles
     assert all(p["tiles_total"] == 16 for p in seen)
     assert seen[-1]["pairs_done"] == seen[-1]["pairs_total"] > 0
 
