@@ -9,6 +9,7 @@ import argparse
 import os
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,7 +35,18 @@ def main():
                     ["buffers", "--rsm-size", n, "-o", f"{tmp}/b", "-q"]),
         "reference": (lambda: rsmref.reference(scene, rsmSize=a.size // 2),
                       ["reference", "--rsm-size", str(a.size // 2), "-o", f"{tmp}/r.exr", "-q"]),
+        "reference big": (lambda: rsmref.reference(scene, rsmSize=a.size * 2),
+                          ["reference", "--rsm-size", str(a.size * 2), "-o", f"{tmp}/r.exr", "-q"]),
     }
+    # What neither side avoids once: a process start (the CLI's every call; 260 shared libraries) and the import.
+    imp, ver = [], []
+    for _ in range(a.rounds):
+        t = time.perf_counter(); subprocess.run([sys.executable, "-c", "import rsmref"], check=True)
+        imp.append(time.perf_counter() - t)
+        t = time.perf_counter(); subprocess.run([a.binary, "--version"], check=True, capture_output=True)
+        ver.append(time.perf_counter() - t)
+    print(f"start          python -c 'import rsmref' {statistics.median(imp):.4f} s  rsmref --version "
+          f"{statistics.median(ver):.4f} s")
     print(f"# {a.rounds} rounds, camera {n}x{n}, median seconds (module / CLI process)")
     for name, (call, args) in cases.items():
         argv = [a.binary, args[0], "--resolution", f"{n}x{n}", *args[1:]]

@@ -10,7 +10,7 @@ import re
 import signal
 import subprocess
 import sys
-import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -179,6 +179,32 @@ def test_estimate_is_the_clis_bits(scene, tmp_path, params, flags):
     same_pixels(mine, tmp_path / "est.exr")
     assert stages_seen == ["rsm", "gbuffer", "indirect_raw", "indirect", "final"]
     assert mine.params()["method"] == params["method"]
+
+
+@pytest.mark.parametrize("with_progress", [False, True], ids=["poll", "callback"])
+def test_a_signal_stops_an_estimate_between_stages(with_progress):
+    # SIGALRM while the pipeline runs without the GIL: its Python handler runs at the next stage boundary, from the
+    # cancellation poll (PyErr_CheckSignals) or in the progress callback, and the pipeline stops there.
+    class Alarm(Exception):
+        pass
+
+    def on_alarm(*_):
+        raise Alarm()
+
+    scene = rsmref.load_scene(ROOT / "data/cornell-box", resolution=(256, 256))
+    seen, finished = [], []
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.002)  # the whole pipeline takes about 0.3 s here, its RSM 0.1 s
+        with pytest.raises(Alarm):
+            rsmref.estimate(scene, method="mlb", rsmSize=256,
+                            progress=(lambda stage, s: seen.append(stage)) if with_progress else None)
+            finished.append(True)
+            time.sleep(1)  # the alarm lands here only when the pipeline finished first: a failure below
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert not finished and len(seen) < 5, seen
 
 
 def test_estimate_stages_are_the_goldens(tmp_path):
