@@ -76,45 +76,27 @@ def _number(v: float) -> str:
 
 
 def _param_args(params: Mapping[str, Any], allowed: Iterable[str]) -> list[str]:
-    """Command-line arguments of schema parameters, by the schema's flags; names outside `allowed` are refused."""
+    """Command-line arguments of schema parameters (the CLI's own mapping, cli::paramArguments); names outside
+    `allowed` are refused."""
     allowed = list(allowed)
     args: list[str] = []
     for name, value in params.items():
-        spec = PARAMS.get(name)
-        if spec is None:
+        if name not in PARAMS:
             raise UsageError(f"rsmref: '{name}' is no pipeline parameter (rsmref.PARAMS lists them)")
         if name not in allowed:
             raise UsageError(f"rsmref: this call does not take the parameter '{name}' (it takes: {', '.join(allowed)})")
-        flag = "--" + spec["flag"]
-        if spec["type"] == "boolean" and spec["choices"]:  # precision: fp32|fp16 (True = the second)
-            text = value if isinstance(value, str) else spec["choices"][1 if value else 0]
-            args += [flag, text]
-        elif spec["type"] == "boolean" and spec["flag"].startswith("no-"):  # kernelDiscTerm: --no-disc-term drops it
-            if not isinstance(value, bool):
-                raise UsageError(f"rsmref: {name} must be true or false, got {value!r}")
-            if not value:
-                args.append(flag)
-        elif spec["type"] == "boolean":  # blur: on|off
-            if not isinstance(value, bool):
-                raise UsageError(f"rsmref: {name} must be true or false, got {value!r}")
-            args += [flag, "on" if value else "off"]
-        elif spec["type"] == "choice":
-            args += [flag, str(value)]
-        elif spec["type"] in ("integer", "seed"):
-            if isinstance(value, bool) or not float(value).is_integer():
-                raise UsageError(f"rsmref: {name} must be an integer, got {value!r}")
-            args += [flag, str(int(value))]
-        else:
-            args += [flag, _number(value)]
+        if isinstance(value, (np.generic,)):
+            value = value.item()
+        words = _rsmref.param_arguments(name, json.dumps(value))
+        if isinstance(words, tuple):
+            _raise(*words)
+        args += words
     return args
 
 
-def _params_with_flags(*names: str) -> list[str]:
-    return [n for n in names if PARAMS[n]["flag"]]
-
-
-RASTER_PARAMS = _params_with_flags("rsmSize", "precision", "shadowKernel", "shadowBias")
-KERNEL_PARAMS = _params_with_flags("kernel", "kernelDiscTerm", "kernelMinDistance")
+_GROUPS = _rsmref.param_groups()
+RASTER_PARAMS = list(_GROUPS["raster"])
+KERNEL_PARAMS = list(_GROUPS["kernel"])
 
 
 def _run(args: list[str], progress: Callable | None = None) -> int:

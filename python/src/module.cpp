@@ -35,6 +35,7 @@
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
 #include "reference/cli/options.h"
+#include "reference/cli/param_options.h"
 #include "reference/cli/reference_hooks.h"
 
 namespace nb = nanobind;
@@ -315,6 +316,24 @@ nb::object schema() {
   return toPython(list);
 }
 
+// The command-line words of one parameter value (cli::paramArguments); a (status, kind, message) tuple when the
+// schema refuses it.
+nb::object paramArguments(const std::string& name, const std::string& valueJson) {
+  try {
+    return nb::cast(cli::paramArguments(name, nlohmann::json::parse(valueJson)));
+  } catch (const Error& e) {
+    return nb::cast(Outcome{1, "usage", std::string("rsmref: ") + e.what()});
+  }
+}
+
+// Which parameters buffers and reference take (the groups their commands register).
+nb::dict paramGroups() {
+  nb::dict d;
+  d["raster"] = cli::kRasterParams;
+  d["kernel"] = cli::kKernelParams;
+  return d;
+}
+
 // "" when value (JSON text) is a valid value of the parameter, else the schema's "must be ..." line.
 std::string paramProblem(const std::string& name, const std::string& valueJson) {
   const ParamSpec* spec = findParam(name);
@@ -339,5 +358,8 @@ NB_MODULE(_rsmref, m) {
         "runPipeline on a scene with the schema's parameters: [(name, pixels, channels, header)]");
   m.def("schema", &schema, "The pipeline parameter schema (common/contract/params.h)");
   m.def("param_problem", &paramProblem, "name"_a, "value_json"_a);
+  m.def("param_arguments", &paramArguments, "name"_a, "value_json"_a,
+        "The command-line words that set a parameter to a value, or a failure tuple");
+  m.def("param_groups", &paramGroups);
   m.def("version", &rsmref::versionString);
 }

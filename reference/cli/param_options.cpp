@@ -1,7 +1,10 @@
 #include "reference/cli/param_options.h"
 
+#include <cstdio>
 #include <stdexcept>
 #include <type_traits>
+
+#include "common/core/error.h"
 
 namespace rsmref::cli {
 
@@ -116,6 +119,23 @@ void addParamOptions(CLI::App& cmd, GoldenParams& p, const std::vector<std::stri
     });
     if (!bound) throw std::logic_error("parameter '" + name + "' has no field");
   }
+}
+
+std::vector<std::string> paramArguments(const std::string& name, const nlohmann::json& value) {
+  const ParamSpec* spec = findParam(name);
+  if (!spec) throw Error("'" + name + "' is no pipeline parameter");
+  if (spec->flag.empty()) throw Error(name + " has no command-line flag (only a parameter file sets it)");
+  if (const std::string problem = spec->problem(value); !problem.empty())
+    throw Error(name + " " + problem + ", got " + value.dump());
+  const std::string flag = "--" + spec->flag;
+  if (value.is_boolean() && spec->flag.rfind("no-", 0) == 0)
+    return value.get<bool>() ? std::vector<std::string>{} : std::vector<std::string>{flag};
+  if (value.is_boolean()) return {flag, value.get<bool>() ? "on" : "off"};
+  if (value.is_string()) return {flag, value.get<std::string>()};
+  if (value.is_number_integer()) return {flag, std::to_string(value.get<int64_t>())};
+  char text[32];  // the shortest-round-trip spelling is not needed: 17 digits read back as the same double
+  std::snprintf(text, sizeof text, "%.17g", value.get<double>());
+  return {flag, text};
 }
 
 }  // namespace rsmref::cli

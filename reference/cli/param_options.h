@@ -41,4 +41,11 @@ inline const std::vector<std::string> kBlurEdgeParams = {"blurDepthTolerance", "
 // sets false. The defaults shown by --help are p's values at the call.
 void addParamOptions(CLI::App& cmd, GoldenParams& p, const std::vector<std::string>& names, const std::string& group);
 
+// The inverse for one value: the command-line words that set parameter `name` to `value` (its JSON form, as
+// goldenParamsToJson writes it) in a command that registered it with addParamOptions: {"--rsm-size", "64"},
+// {"--precision", "fp16"}, {"--blur", "off"}, {"--no-disc-term"} for kernelDiscTerm false, {} for true. For a
+// caller that runs a command in process (the Python module). Throws Error("paths must be in [1, 4096], got 0")
+// for a value the schema refuses, and for a parameter without a flag.
+std::vector<std::string> paramArguments(const std::string& name, const nlohmann::json& value);
+
 }  // namespace rsmref::cli

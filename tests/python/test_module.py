@@ -67,6 +67,11 @@ def test_schema_is_the_params(scene):
         rsmref.Params(paths=0)
     with pytest.raises(rsmref.UsageError, match="no such pipeline parameter"):
         rsmref.estimate(scene, pathz=3)
+    # The commands' parameters go through the CLI's own name-to-flag mapping and its schema check.
+    with pytest.raises(rsmref.UsageError, match=r"^rsmref: rsmSize must be in \[1, \d+\], got 0$"):
+        rsmref.reference(scene, rsmSize=0)
+    with pytest.raises(rsmref.UsageError, match="does not take the parameter 'paths'"):
+        rsmref.buffers(scene, paths=3)
 
 
 # --- buffers --------------------------------------------------------------------------------------------------
