@@ -34,8 +34,8 @@
 #include "common/core/version.h"
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
-#include "reference/cli/options.h"
-#include "reference/cli/param_options.h"
+#include "common/cli/options.h"
+#include "common/cli/param_options.h"
 #include "reference/cli/reference_hooks.h"
 
 namespace nb = nanobind;
