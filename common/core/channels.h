@@ -13,6 +13,8 @@ inline std::array<std::string, 3> xyz(const std::string& base) { return {base + 
 // Lighting images (camera resolution), W/m² for E, W/(m²·sr) for L.
 inline const std::string kIndirect = "E_ind";             // indirect irradiance, with visibility (or its estimate)
 inline const std::string kIndirectNoVis = "E_ind_novis";  // indirect irradiance without visibility
+// reference --tolerance: per pixel a proven bound of |E_ind − the exact sum| (and of E_ind_novis's error)
+inline const std::string kIndirectBound = "E_ind_bound";
 inline const std::string kIndirectRaw = "E_ind_raw";      // estimator: indirect irradiance before the blur
 inline const std::string kVisibility = "V_ind";           // E_ind / E_ind_novis (1 where E_ind_novis = 0)
 inline const std::string kDirect = "E_dir";               // direct irradiance

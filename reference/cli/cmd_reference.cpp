@@ -67,6 +67,7 @@ struct ReferenceOptions {
   std::string windowOf;
   int pixelSamples = 1;
   bool dryRun = false;
+  float tolerance = -1.0f;  // --tolerance ε: the certified mode (certified_gather.h); < 0: the exact sum alone
 };
 
 GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
@@ -77,6 +78,7 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   g.nearFieldTexels = o.nearField;
   g.tileSize = o.tileSize;
   g.windowRmax = o.windowRmax;
+  g.tolerance = o.tolerance;
   return g;
 }
 
@@ -346,6 +348,9 @@ void run(const ReferenceOptions& o) {
           "reference: --pixel-samples averages whole frames: it does not combine with --points, "
           "--checkpoint or --tile");
   }
+  if (o.tolerance > 0.0f && (!o.points.empty() || !o.checkpoint.empty()))
+    throw Error(
+        "reference: --tolerance renders an image in one run: it does not combine with --points or --checkpoint");
   requireWritableOutputFile("reference", o.output);
   requireWritableOutputFile("reference --checkpoint", o.checkpoint);
   if (o.windowRmax > 0.0f && slice >= 0)
@@ -544,6 +549,13 @@ void run(const ReferenceOptions& o) {
                  static_cast<unsigned long long>(result.counters.raysCast),
                  static_cast<unsigned long long>(result.counters.culled), result.seconds, result.cpuSeconds,
                  result.seconds > 0 ? result.renderedCounters.raysCast / result.seconds * 1e-6 : 0.0, result.threads);
+  if (!o.quiet && o.tolerance > 0.0f)
+    std::fprintf(stderr,
+                 "reference: certified within %g of each pixel's value (E_ind_bound): %llu pixel-light terms summed "
+                 "exactly of %llu pairs, %llu clusters bounded\n",
+                 double(o.tolerance), static_cast<unsigned long long>(result.renderedCounters.termsEvaluated),
+                 static_cast<unsigned long long>(result.renderedCounters.pairs),
+                 static_cast<unsigned long long>(result.renderedCounters.clustersBounded));
 }
 
 void registerReference(CLI::App& app, int& exitCode) {
@@ -600,6 +612,12 @@ void registerReference(CLI::App& app, int& exitCode) {
                   "Average N = s*s stratified, jittered sub-pixel samples per pixel (1, 4, 9, ...; default 1: the "
                   "pixel centre), so that pixels are area averages as a path tracer's are; costs N frames")
       ->check(CLI::Range(1, 1024))
+      ->group(g);
+  cmd->add_option("--tolerance", o->tolerance,
+                  "Certified fast mode: a light tree per RSM, refined per pixel until its proven error bound is at "
+                  "most EPS x the pixel's value; writes that bound as E_ind_bound (0: the exact sum with a bound of "
+                  "0; default: the exact sum alone). EPS is 0 or in [1e-4, 0.5]")
+      ->check(CLI::Range(0.0, double(kMaxTolerance)))
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->add_flag("--dry-run", o->dryRun,

@@ -93,6 +93,12 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
     throw Error("gather: the near field must be 0 to 1000 texel sizes");
   if (!(options_.windowRmax >= 0.0f && std::isfinite(options_.windowRmax)))
     throw Error("gather: the window's r_max must be a finite number >= 0");
+  if (!(options_.tolerance < 0.0f || options_.tolerance == 0.0f ||
+        (options_.tolerance >= kMinTolerance && options_.tolerance <= kMaxTolerance)))
+    throw Error("gather: the tolerance " + shortNumber(options_.tolerance) + " is not 0 or in [" +
+                shortNumber(kMinTolerance) + ", " + shortNumber(kMaxTolerance) + "]");
+  if (options_.tolerance > 0.0f && options_.windowRmax > 0.0f)
+    throw Error("gather: a tolerance and the estimator's window do not combine (the window's sum is exact)");
   lightClipFromWorld_ = rsm.view.clipFromLight * rsm.view.lightFromWorld;  // as the estimator's (prepareRsm)
   rsmWidth_ = rsm.width;
   rsmHeight_ = rsm.height;
@@ -128,6 +134,7 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
     else
       refinedWithoutVpl_.push_back(static_cast<int>(r));
   }
+  if (options_.tolerance > 0.0f) buildLightTree();
 }
 
 void Gather::groupVplBlocks() {
@@ -444,10 +451,11 @@ float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& 
   return patchTerm(pShade, nShade, vplN_[v], vplPatch_[v].data(), 4, vplPatchArea_[v]);
 }
 
-TileResult Gather::renderTile(int index) const {
+void Gather::tilePoints(int index, std::vector<uint32_t>& local, std::vector<glm::vec3>& p, std::vector<glm::vec3>& nrm,
+                        std::vector<glm::vec3>& end) const {
   if (index < 0 || index >= tileCount()) throw Error("gather: tile index " + std::to_string(index) + " out of range");
   const Tile t = tile(index);
-  const int tw = t.x1 - t.x0, th = t.y1 - t.y0;
+  const int tw = t.x1 - t.x0;
   // Valid pixels of the tile in Morton order, so that consecutive rays of a packet end close together.
   std::vector<std::pair<uint32_t, uint32_t>> order;  // (morton, local index)
   for (int y = t.y0; y < t.y1; ++y)
@@ -457,15 +465,27 @@ TileResult Gather::renderTile(int index) const {
                            static_cast<uint32_t>((y - t.y0) * tw + (x - t.x0)));
   std::sort(order.begin(), order.end());
   const size_t n = order.size();
-  std::vector<glm::vec3> p(n), nrm(n), end(n);
+  local.resize(n);
+  p.resize(n);
+  nrm.resize(n);
+  end.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    const uint32_t local = order[i].second;
-    const size_t pix = gbuffer_.index(t.x0 + static_cast<int>(local % tw), t.y0 + static_cast<int>(local / tw));
+    local[i] = order[i].second;
+    const size_t pix = gbuffer_.index(t.x0 + static_cast<int>(local[i] % tw), t.y0 + static_cast<int>(local[i] / tw));
     nrm[i] = gbuffer_.nWorld[pix];
     const RayEnd e = liftedRayEndAndShadingPoint(scene_, gbuffer_.pWorld[pix], nrm[i], rayEpsilon_, cameraSide_);
     p[i] = e.shading;
     end[i] = e.end;
   }
+}
+
+TileResult Gather::renderTile(int index) const {
+  std::vector<uint32_t> local;
+  std::vector<glm::vec3> p, nrm, end;
+  tilePoints(index, local, p, nrm, end);
+  const Tile t = tile(index);
+  const int tw = t.x1 - t.x0, th = t.y1 - t.y0;
+  const size_t n = local.size();
   std::vector<glm::dvec3> acc(n, glm::dvec3(0.0)), accNoVis(n, glm::dvec3(0.0));
   TileResult result;
   result.index = index;
@@ -473,11 +493,10 @@ TileResult Gather::renderTile(int index) const {
   std::vector<glm::vec2> uv;
   if (options_.windowRmax > 0.0f) {
     std::vector<glm::vec3> surface(n);
-    for (size_t i = 0; i < n; ++i) {
-      const uint32_t local = order[i].second;
+    for (size_t i = 0; i < n; ++i)
       surface[i] =
-          gbuffer_.pWorld[gbuffer_.index(t.x0 + static_cast<int>(local % tw), t.y0 + static_cast<int>(local / tw))];
-    }
+          gbuffer_
+              .pWorld[gbuffer_.index(t.x0 + static_cast<int>(local[i] % tw), t.y0 + static_cast<int>(local[i] / tw))];
     uv = windowCoordinates(surface.data(), n);
   }
   gatherSet(p.data(), nrm.data(), end.data(), n, acc.data(), accNoVis.data(), result.counters,
@@ -485,10 +504,103 @@ TileResult Gather::renderTile(int index) const {
   result.eInd.assign(static_cast<size_t>(tw) * th, glm::vec3(0.0f));
   result.eIndNoVis.assign(static_cast<size_t>(tw) * th, glm::vec3(0.0f));
   for (size_t i = 0; i < n; ++i) {
-    result.eInd[order[i].second] = glm::vec3(acc[i]);
-    result.eIndNoVis[order[i].second] = glm::vec3(accNoVis[i]);
+    result.eInd[local[i]] = glm::vec3(acc[i]);
+    result.eIndNoVis[local[i]] = glm::vec3(accNoVis[i]);
   }
   return result;
+}
+
+void Gather::buildLightTree() {
+  const size_t n = vplP_.size();
+  const glm::vec3 none(std::numeric_limits<float>::max()), noneUpper(-std::numeric_limits<float>::max());
+  std::vector<glm::vec3> nearLower(n, none), nearUpper(n, noneUpper);
+  // Boxes a little wider than the radii the gather tests (d² < r² in float): outside them a light is a point.
+  auto include = [&](size_t v, const glm::vec3& centre, float r2) {
+    if (!(r2 > 0.0f)) return;
+    const glm::vec3 r(std::sqrt(r2) * 1.001f + 1e-6f * glm::length(centre));
+    nearLower[v] = glm::min(nearLower[v], centre - r);
+    nearUpper[v] = glm::max(nearUpper[v], centre + r);
+  };
+  for (size_t v = 0; v < n; ++v) {
+    include(v, vplP_[v], vplNearD2_[v]);
+    if (refinedOfVpl_[v] >= 0) {
+      const RefinedTexel& rt = refinement_.texels[static_cast<size_t>(refinedOfVpl_[v])];
+      include(v, rt.centre, rt.nearD2);
+    }
+  }
+  LightTreeInput in;
+  in.position = vplP_.data();
+  in.normal = vplN_.data();
+  in.flux = vplFlux_.data();
+  in.area = vplArea_.data();
+  in.nearLower = nearLower.data();
+  in.nearUpper = nearUpper.data();
+  in.count = n;
+  lightTree_ = rsmref::buildLightTree(in);
+}
+
+void Gather::addSingleTerm(const glm::vec3& origin, const glm::vec3& rayEnd, const glm::vec3& c, glm::dvec3& acc,
+                           glm::dvec3& accNoVis, GatherCounters& counters) const {
+  accNoVis += glm::dvec3(c);
+  if (!options_.visibility) {
+    acc += glm::dvec3(c);
+    return;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay ray{};
+  const glm::vec3 dir = rayEnd - origin;  // the segment of gatherSet's packets
+  ray.org_x = origin.x;
+  ray.org_y = origin.y;
+  ray.org_z = origin.z;
+  ray.dir_x = dir.x;
+  ray.dir_y = dir.y;
+  ray.dir_z = dir.z;
+  ray.tnear = 0.0f;
+  ray.tfar = 1.0f;
+  ray.mask = 0xFFFFFFFFu;
+  rtcOccluded1(scene_.handle(), &context, &ray);
+  ++counters.raysCast;
+  if (ray.tfar < 0.0f)
+    ++counters.raysOccluded;
+  else
+    acc += glm::dvec3(c);
+}
+
+void Gather::addRefinedTerms(const RefinedTexel& rt, const glm::vec3& pShade, const glm::vec3& nShade,
+                             const glm::vec3& rayEnd, glm::dvec3& acc, glm::dvec3& accNoVis,
+                             GatherCounters& counters) const {
+  for (uint32_t s = rt.first; s < rt.first + rt.count; ++s) {
+    const SubTexelLight& l = refinement_.lights[s];
+    const float g = l.patchArea > 0.0f ? patchTerm(pShade, nShade, l.n, l.patch.data(), l.patchVertices, l.patchArea)
+                                       : vplGeometryTerm(options_.kernel, pShade, nShade, l.p, l.n, l.pointArea);
+    if (g > 0.0f) addSingleTerm(l.rayOrigin, rayEnd, l.flux * g, acc, accNoVis, counters);
+  }
+}
+
+void Gather::addLightTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& rayEnd,
+                          glm::dvec3& acc, glm::dvec3& accNoVis, GatherCounters& counters) const {
+  ++counters.termsEvaluated;
+  const int refined = refinedOfVpl_[v];
+  if (refined >= 0) {
+    const RefinedTexel& rt = refinement_.texels[static_cast<size_t>(refined)];
+    const glm::vec3 toCentre = pShade - rt.centre;
+    if (glm::dot(toCentre, toCentre) < rt.nearD2)
+      return addRefinedTerms(rt, pShade, nShade, rayEnd, acc, accNoVis, counters);
+  }
+  float g = vplGeometryTerm(options_.kernel, pShade, nShade, vplP_[v], vplN_[v], vplArea_[v]);
+  if (!(g > 0.0f)) return;
+  if (vplNearD2_[v] > 0.0f) g = nearFieldTerm(v, pShade, nShade, g);
+  if (g > 0.0f) addSingleTerm(vplRayOrigin_[v], rayEnd, vplFlux_[v] * g, acc, accNoVis, counters);
+}
+
+void Gather::addUnclusteredTerms(const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& rayEnd,
+                                 glm::dvec3& acc, glm::dvec3& accNoVis, GatherCounters& counters) const {
+  for (int r : refinedWithoutVpl_) {
+    const RefinedTexel& rt = refinement_.texels[static_cast<size_t>(r)];
+    const glm::vec3 toCentre = pShade - rt.centre;
+    if (glm::dot(toCentre, toCentre) < rt.nearD2) addRefinedTerms(rt, pShade, nShade, rayEnd, acc, accNoVis, counters);
+  }
 }
 
 void Gather::gatherPoints(const std::vector<glm::vec3>& pShade, const std::vector<glm::vec3>& nShade,
@@ -557,6 +669,14 @@ void storeTile(const Tile& tile, const TileResult& result, int imageWidth, std::
       eInd[pix] = srcInd[offset + local];
       eIndNoVis[pix] = srcNoVis[offset + local];
     }
+}
+
+void storeTileBound(const Tile& tile, const std::vector<glm::vec3>& bound, int imageWidth,
+                    std::vector<glm::vec3>& image) {
+  const int tw = tile.x1 - tile.x0;
+  for (int y = tile.y0; y < tile.y1; ++y)
+    for (int x = tile.x0; x < tile.x1; ++x)
+      image[static_cast<size_t>(y) * imageWidth + x] = bound[static_cast<size_t>(y - tile.y0) * tw + (x - tile.x0)];
 }
 
 GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,

@@ -38,6 +38,7 @@
 #include "common/raster/rsm.h"
 #include "reference/gather/certain_visibility.h"
 #include "reference/gather/embree_scene.h"
+#include "reference/gather/light_tree.h"
 #include "reference/gather/ray_ends.h"
 #include "reference/gather/texel_refinement.h"
 
@@ -55,6 +56,11 @@ constexpr float kMaxRayEpsilonScale = 1e-2f;
 // Mitsuba 3 the image is as close as with 8 (docs/results.md) at a quarter of the patches' cost.
 constexpr float kDefaultNearFieldTexels = 4.0f;
 
+// The certified mode's tolerance ε: 0, or in [kMinTolerance, kMaxTolerance]. Below 1e-4 the float rounding of the
+// outputs (which the bound also covers) would be a tenth of ε; above 1/2 a value within ε of itself is no reference.
+constexpr float kMinTolerance = 1e-4f;
+constexpr float kMaxTolerance = 0.5f;
+
 struct GatherOptions {
   VplKernel kernel;
   bool visibility = true;    // false: V = 1 (the original RSM's assumption), E_ind = E_ind_novis, no rays
@@ -69,6 +75,9 @@ struct GatherOptions {
   // Skip the rays of pairs whose visibility is certain (certain_visibility.h): the same sums, bit for bit, fewer
   // rays. Off: every pair with G > 0 casts its ray (for tests and benchmarks of the rule itself).
   bool certainVisibility = true;
+  // The certified mode (certified_gather.h): > 0: each pixel's E_ind within tolerance × its value, proven, and the
+  // bound written per pixel (E_ind_bound); 0: the exact sum with a bound of 0; < 0 (default): the exact sum alone.
+  float tolerance = -1.0f;
 };
 
 // Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared.
@@ -83,7 +92,11 @@ struct GatherCounters {
   // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h). Not in checkpoints:
   // counts the tiles rendered in this run.
   uint64_t raysCertain = 0;
+  // The certified mode: pixel-light terms summed exactly, and clusters whose bound was taken. Not in checkpoints.
+  uint64_t termsEvaluated = 0, clustersBounded = 0;
   void add(const GatherCounters& o) {
+    termsEvaluated += o.termsEvaluated;
+    clustersBounded += o.clustersBounded;
     raysCertain += o.raysCertain;
     pairs += o.pairs;
     culled += o.culled;
@@ -101,6 +114,8 @@ struct TileResult {
   // Several lights (gather_set.h): each light's values, light-major (light l, local pixel i at l · pixels + i);
   // empty for one light.
   std::vector<glm::vec3> lightInd, lightIndNoVis;
+  // The certified mode: per pixel the bound of |E_ind − exact| (and of E_ind_novis's error); empty otherwise.
+  std::vector<glm::vec3> eIndBound;
 };
 
 struct GatherProgress {
@@ -125,16 +140,17 @@ struct GatherResult {
   std::vector<glm::vec3> eInd, eIndNoVis;  // per G-buffer pixel, row-major
   // Several lights: per light the same images (empty for one light).
   std::vector<std::vector<glm::vec3>> lightInd, lightIndNoVis;
-  std::vector<uint8_t> tileDone;    // per tile: 1 when its values are present
-  bool complete = false;            // every requested tile is done
-  GatherCounters counters;          // of every done tile (tiles loaded from a checkpoint included)
-  GatherCounters renderedCounters;  // of the tiles rendered in this run only (what seconds measured)
-  int tilesLoaded = 0;              // tiles taken from GatherRun::completed
-  double seconds = 0.0;             // wall time of this run
-  double cpuSeconds = 0.0;          // process CPU time of this run (all threads): steadier on a shared machine
-  int threads = 0;                  // TBB concurrency of this run
-  size_t vplCount = 0;              // valid RSM texels
-  float rayEpsilon = 0.0f;          // the ε used
+  std::vector<glm::vec3> eIndBound;  // options.tolerance >= 0: per pixel the bound of E_ind's error; else empty
+  std::vector<uint8_t> tileDone;     // per tile: 1 when its values are present
+  bool complete = false;             // every requested tile is done
+  GatherCounters counters;           // of every done tile (tiles loaded from a checkpoint included)
+  GatherCounters renderedCounters;   // of the tiles rendered in this run only (what seconds measured)
+  int tilesLoaded = 0;               // tiles taken from GatherRun::completed
+  double seconds = 0.0;              // wall time of this run
+  double cpuSeconds = 0.0;           // process CPU time of this run (all threads): steadier on a shared machine
+  int threads = 0;                   // TBB concurrency of this run
+  size_t vplCount = 0;               // valid RSM texels
+  float rayEpsilon = 0.0f;           // the ε used
   int splitTexels = 0, subsampledTexels = 0;  // near field: texels on a discontinuity (texel_refinement.h)
 };
 
@@ -154,6 +170,21 @@ class Gather {
   uint64_t tilePairs(int index) const;
 
   TileResult renderTile(int index) const;
+
+  // A tile's valid pixels in the order renderTile sums them (Morton): their local indices (row-major in the tile),
+  // shading points, normals and ray ends.
+  void tilePoints(int index, std::vector<uint32_t>& local, std::vector<glm::vec3>& pShade,
+                  std::vector<glm::vec3>& nShade, std::vector<glm::vec3>& rayEnd) const;
+
+  // The certified mode (certified_gather.h). The light tree over this gather's pixel lights (built when
+  // options().tolerance > 0), and the exact term of one pixel light v at one point as gatherSet sums it: its
+  // refined texel's sub-texels, its near-field patch or the point form, each ray cast on its own.
+  const LightTree& lightTree() const { return lightTree_; }
+  void addLightTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& rayEnd,
+                    glm::dvec3& acc, glm::dvec3& accNoVis, GatherCounters& counters) const;
+  // The same for the refined texels that have no pixel light of their own (near field only).
+  void addUnclusteredTerms(const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& rayEnd, glm::dvec3& acc,
+                           glm::dvec3& accNoVis, GatherCounters& counters) const;
 
   // The same sums at arbitrary points (an irradiance meter): pShade[i] with unit normal nShade[i]. Points
   // are evaluated in parallel chunks; each point's sum has the same fixed order as a pixel's.
@@ -175,6 +206,14 @@ class Gather {
   void addNearField(const Rsm& rsm, size_t texel);
   // The term of VPL v at a survivor: the patch's where it is within the near field, else pointTerm.
   float nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const;
+  // The certified mode: the light tree, each VPL's near field a box outside which it is a point.
+  void buildLightTree();
+  // One term c from a light whose ray leaves from origin: with visibility when its ray passes.
+  void addSingleTerm(const glm::vec3& origin, const glm::vec3& rayEnd, const glm::vec3& c, glm::dvec3& acc,
+                     glm::dvec3& accNoVis, GatherCounters& counters) const;
+  // A refined texel's sub-texel lights at one point within its near field.
+  void addRefinedTerms(const RefinedTexel& rt, const glm::vec3& pShade, const glm::vec3& nShade,
+                       const glm::vec3& rayEnd, glm::dvec3& acc, glm::dvec3& accNoVis, GatherCounters& counters) const;
 
   const EmbreeScene& scene_;
   const GBuffer& gbuffer_;
@@ -202,6 +241,7 @@ class Gather {
   // Certain visibility: per VPL its block of kCertainBlockTexels² texels, per block the box of its ray origins.
   std::vector<uint32_t> vplBlock_;
   std::vector<OrientedBox> blockBox_;
+  LightTree lightTree_;
 };
 
 // A 1×1 G-buffer without a surface: what a gather that only evaluates points (gatherPoints) is built over.
@@ -231,5 +271,8 @@ GatherResult gatherReference(const EmbreeScene& scene, const Rsm& rsm, const GBu
 // light >= 0).
 void storeTile(const Tile& tile, const TileResult& result, int imageWidth, std::vector<glm::vec3>& eInd,
                std::vector<glm::vec3>& eIndNoVis, int light = -1);
+// The same for a tile's E_ind_bound (TileResult::eIndBound).
+void storeTileBound(const Tile& tile, const std::vector<glm::vec3>& bound, int imageWidth,
+                    std::vector<glm::vec3>& image);
 
 }  // namespace rsmref

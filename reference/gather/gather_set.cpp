@@ -13,6 +13,7 @@
 
 #include "common/core/error.h"
 #include "common/core/parallel.h"
+#include "reference/gather/certified_gather.h"
 
 namespace rsmref {
 namespace {
@@ -76,6 +77,7 @@ uint64_t GatherSet::tilePairs(int index) const {
 }
 
 TileResult GatherSet::renderTile(int index) const {
+  if (options().tolerance > 0.0f) return renderCertifiedTile(*this, index);
   if (gathers_.size() == 1 && gathers_[0].size() == 1) return gathers_[0][0]->renderTile(index);
   TileResult total;
   for (size_t l = 0; l < gathers_.size(); ++l) {
@@ -146,8 +148,11 @@ GatherResult gatherReference(const GatherSet& gather, const GatherRun& run) {
   const size_t layers = gather.lightCount() > 1 ? gather.lightCount() : 0;
   result.lightInd.assign(layers, std::vector<glm::vec3>(gbuffer.pixelCount(), glm::vec3(0.0f)));
   result.lightIndNoVis = result.lightInd;
+  // A tolerance of 0 is the exact sum, whose bound is 0; above 0 each tile brings its bound.
+  if (gather.options().tolerance >= 0.0f) result.eIndBound.assign(gbuffer.pixelCount(), glm::vec3(0.0f));
   auto store = [&](const Tile& tt, const TileResult& tr) {
     storeTile(tt, tr, gbuffer.width, result.eInd, result.eIndNoVis);
+    if (!tr.eIndBound.empty()) storeTileBound(tt, tr.eIndBound, gbuffer.width, result.eIndBound);
     for (size_t l = 0; l < layers; ++l)
       storeTile(tt, tr, gbuffer.width, result.lightInd[l], result.lightIndNoVis[l], static_cast<int>(l));
   };

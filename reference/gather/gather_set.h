@@ -33,6 +33,8 @@ class GatherSet {
   int splitTexels() const;
   int subsampledTexels() const;
   uint64_t tilePairs(int index) const;
+  // Per light, per RSM (face) its gather.
+  const std::vector<std::vector<std::unique_ptr<Gather>>>& gathers() const { return gathers_; }
 
   // The tile's sums; with several lights also each light's (TileResult::lightInd, lightIndNoVis).
   TileResult renderTile(int index) const;

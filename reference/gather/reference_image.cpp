@@ -36,6 +36,8 @@ nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayE
   // How segment ends leave their surfaces (reference/gather/ray_ends.h): "viewer-side-concave" since issue 30 (ends
   // no longer cross convex edges), "viewer-side" before, older renders lifted along n only.
   j["rayEnds"] = "viewer-side-concave";
+  // The certified mode (certified_gather.h): absent for the exact sum alone, so that its params stay as they were.
+  if (options.tolerance >= 0.0f) j["tolerance"] = options.tolerance;
   return j;
 }
 
@@ -55,6 +57,10 @@ nlohmann::json gatherStatsJson(const GatherResult& r) {
   j["raysPerSecond"] = r.seconds > 0.0 ? double(r.renderedCounters.raysCast) / r.seconds : 0.0;
   j["tilesResumed"] = r.tilesLoaded;
   j["threads"] = r.threads;
+  if (r.renderedCounters.clustersBounded > 0) {  // the certified mode's work
+    j["termsEvaluated"] = r.renderedCounters.termsEvaluated;
+    j["clustersBounded"] = r.renderedCounters.clustersBounded;
+  }
   return j;
 }
 
@@ -162,6 +168,11 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
       for (const auto& base : kLayerRgbBases)
         for (const auto& c : ch::rgb(ch::perLight(index, base))) channelNames.push_back(c);
   }
+  if (!result.eIndBound.empty()) {
+    if (result.eIndBound.size() != gbuffer.pixelCount())
+      throw Error("reference image: the error bound does not match the G-buffer");
+    for (const auto& c : ch::rgb(ch::kIndirectBound)) channelNames.push_back(c);
+  }
   Image image(gbuffer.width, gbuffer.height, channelNames);
   const int nc = image.channelCount();
   for (int y = 0; y < gbuffer.height; ++y)
@@ -187,6 +198,14 @@ Image makeReferenceImage(const GatherResult& result, const GBuffer& gbuffer, con
       for (int k = 0; k < 3; ++k)
         for (int c = 0; c < 3; ++c) px[25 + 3 * k + c] = traced[k][c];
     }
+  if (!result.eIndBound.empty()) {
+    const auto names = ch::rgb(ch::kIndirectBound);
+    for (int c = 0; c < 3; ++c) {
+      const int bound = image.requireChannel(names[c]);
+      for (size_t i = 0; i < gbuffer.pixelCount(); ++i)
+        image.pixels[i * nc + bound] = gbuffer.valid[i] ? result.eIndBound[i][c] : 0.0f;
+    }
+  }
   if (layers)
     for (size_t l = 0; l < layers->lightIndex.size(); ++l)
       fillLightLayer(image, gbuffer, layers->lightIndex[l], result.lightInd[l], result.lightIndNoVis[l],

@@ -1,0 +1,213 @@
+// The certified reference (reference/gather/certified_gather.h, `reference --tolerance ε`): against the exact sum on
+// every bundled and every shared scene, the true per-pixel error never exceeds the written bound E_ind_bound, and the
+// bound is within ε of the value; at ε = 0 the bits are the exact sum's and the bound is 0; and it sums fewer terms.
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "common/raster/gbuffer_render.h"
+#include "common/raster/light_rsms.h"
+#include "common/scene/gltf_loader.h"
+#include "common/scene/setup.h"
+#include "reference/gather/gather.h"
+#include "reference/gather/gather_set.h"
+#include "reference/gather/light_tree.h"
+#include "tests/support.h"
+#include "tests/test_gather_fixtures.h"
+
+namespace rsmref {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SceneCase {
+  std::string name, gltfDir, setupFile;  // setupFile empty: the glTF's own camera and lights
+};
+
+std::vector<SceneCase> bundledScenes() {
+  std::vector<SceneCase> cases;
+  for (const char* name : {"cornell-box", "leak-wall", "open-plane", "several-lights", "white-room"})
+    cases.push_back({name, test::dataDir() + "/" + name, ""});
+  return cases;
+}
+
+std::vector<SceneCase> sharedScenes() {
+  std::vector<SceneCase> cases;
+  const std::string shared = test::sharedDir();
+  if (shared.empty()) return cases;
+  for (const auto& entry : fs::directory_iterator(test::dataDir() + "/setups")) {
+    const std::string name = entry.path().stem().string();
+    if (fs::is_directory(shared + "/scenes/" + name))
+      cases.push_back({name, shared + "/scenes/" + name, entry.path().string()});
+  }
+  std::sort(cases.begin(), cases.end(), [](const SceneCase& a, const SceneCase& b) { return a.name < b.name; });
+  return cases;
+}
+
+// One scene's inputs at a small size: its lights' RSMs and a G-buffer.
+struct Inputs {
+  Scene scene;
+  std::vector<LightRsms> lights;
+  GBuffer gbuffer;
+  Inputs(const SceneCase& c, int rsmSize, int pixels) {
+    scene = loadGltf(resolveScenePath(c.gltfDir));
+    const ResolvedSetup setup =
+        resolveSetup(scene, c.setupFile.empty() ? SetupOverrides{} : parseSetupFile(c.setupFile));
+    RsmOptions ro;
+    ro.size = rsmSize;
+    lights = renderLightRsms(scene, setup.lights, ro);
+    Camera cam = setup.camera;
+    cam.width = cam.height = pixels;
+    gbuffer = renderGBuffer(scene, cam, lights[0], GBufferOptions{});
+  }
+};
+
+// Every pixel and channel: |certified − exact| ≤ bound, bound ≤ ε · exact (+ the outputs' float rounding, which the
+// bound also covers), and E_ind_novis's error within the bound and its own float rounding. Returns the largest error /
+// (ε · value) seen, for the log.
+double expectWithinBound(const GatherResult& exact, const GatherResult& certified, float tolerance,
+                         const std::string& what) {
+  EXPECT_TRUE(exact.complete && certified.complete) << what;
+  EXPECT_TRUE(exact.eIndBound.empty()) << what;
+  EXPECT_EQ(certified.eIndBound.size(), exact.eInd.size()) << what;
+  double worst = 0.0;
+  int failures = 0;
+  for (size_t i = 0; i < exact.eInd.size() && i < certified.eIndBound.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const double e = exact.eInd[i][c], b = certified.eIndBound[i][c];
+      const double err = std::abs(double(certified.eInd[i][c]) - e);
+      const double errNoVis = std::abs(double(certified.eIndNoVis[i][c]) - double(exact.eIndNoVis[i][c]));
+      const double noVis = exact.eIndNoVis[i][c];
+      const bool ok = err <= b && errNoVis <= b + 1e-6 * noVis && b <= (double(tolerance) + 1e-5) * e && b >= 0.0;
+      if (!ok && ++failures <= 5)
+        ADD_FAILURE() << what << ": pixel " << i << " channel " << c << ": exact " << e << ", certified "
+                      << certified.eInd[i][c] << " (error " << err << ", no-visibility error " << errNoVis
+                      << "), bound " << b << ", ε·exact " << tolerance * e;
+      if (e > 0.0) worst = std::max(worst, err / (double(tolerance) * e));
+    }
+  return worst;
+}
+
+void checkScene(const SceneCase& c) {
+  const Inputs in(c, 16, 24);
+  const EmbreeScene embree(in.scene);
+  GatherOptions options;
+  const GatherResult exact = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+  for (float tolerance : {0.005f, 0.1f}) {
+    options.tolerance = tolerance;
+    const GatherResult certified = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+    const std::string what = c.name + " at tolerance " + std::to_string(tolerance);
+    const double worst = expectWithinBound(exact, certified, tolerance, what);
+    std::printf(
+        "%s: %llu pixel-light terms evaluated (the exact sum: %llu pairs with G > 0); largest error %.3f of ε · "
+        "value\n",
+        what.c_str(), static_cast<unsigned long long>(certified.counters.termsEvaluated),
+        static_cast<unsigned long long>(exact.counters.pairs - exact.counters.culled), worst);
+    EXPECT_GT(certified.counters.termsEvaluated, 0u) << what;
+  }
+}
+
+TEST(CertifiedGather, TheErrorIsWithinTheBoundOnEveryBundledScene) {
+  for (const SceneCase& c : bundledScenes()) checkScene(c);
+}
+
+TEST(CertifiedGather, TheErrorIsWithinTheBoundOnEverySharedScene) {
+  RSMREF_REQUIRE_SHARED();
+  const std::vector<SceneCase> cases = sharedScenes();
+  if (cases.empty()) GTEST_SKIP() << "no shared scene of data/setups is in ../shared/scenes: nothing to check";
+  for (const SceneCase& c : cases) checkScene(c);
+}
+
+TEST(CertifiedGather, ToleranceZeroIsTheExactSumWithABoundOfZero) {
+  const Inputs in(bundledScenes()[3], 16, 24);  // several-lights: two spots and a point light's six faces
+  const EmbreeScene embree(in.scene);
+  GatherOptions options;
+  const GatherResult exact = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+  options.tolerance = 0.0f;
+  const GatherResult zero = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+  ASSERT_EQ(zero.eInd.size(), exact.eInd.size());
+  EXPECT_EQ(std::memcmp(zero.eInd.data(), exact.eInd.data(), exact.eInd.size() * sizeof(glm::vec3)), 0);
+  EXPECT_EQ(std::memcmp(zero.eIndNoVis.data(), exact.eIndNoVis.data(), exact.eInd.size() * sizeof(glm::vec3)), 0);
+  ASSERT_EQ(zero.eIndBound.size(), exact.eInd.size());
+  for (const glm::vec3& b : zero.eIndBound) EXPECT_EQ(b, glm::vec3(0.0f));
+  EXPECT_EQ(zero.counters.raysCast, exact.counters.raysCast);
+}
+
+// A small receiver square under one corner of a wide emitter half a metre above it, nothing between: most of the
+// emitter is far and adds little (the kernel falls as 1/d⁴), so the tree bounds it in a few clusters and the certified
+// mode sums far fewer terms and casts far fewer rays than the exact sum, each of whose pairs has G > 0.
+TEST(CertifiedGather, ItSumsFewerTermsAndCastsFewerRays) {
+  Scene scene;
+  test::addQuad(scene, {0, 0, 0.25f}, {0.25f, 0, 0}, {0, 0, -0.25f});
+  test::addQuad(scene, {-0.5f, 0.5f, -0.5f}, {6, 0, 0}, {0, 0, 6});
+  const Rsm rsm = test::makeRsm(
+      test::squareEmitter({-0.5f, 0.5f, -0.5f}, {1, 0, 0}, {0, 0, 1}, 6.0f, 64, {0, -1, 0}, {4.0f, 2.0f, 1.0f}));
+  const GBuffer gbuffer = test::squareReceiver({0, 0, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 16, {0, 1, 0});
+  const EmbreeScene embree(scene);
+  GatherOptions options;
+  options.certainVisibility = false;  // every pair with G > 0 casts its ray: the count to beat
+  const GatherResult exact = gatherReference(embree, rsm, gbuffer, options);
+  options.tolerance = 0.05f;
+  const GatherResult certified = gatherReference(embree, rsm, gbuffer, options);
+  expectWithinBound(exact, certified, options.tolerance, "wide emitter");
+  const uint64_t terms = exact.counters.pairs - exact.counters.culled;
+  std::printf("wide emitter at 5 %%: %llu terms and %llu rays against %llu and %llu\n",
+              static_cast<unsigned long long>(certified.counters.termsEvaluated),
+              static_cast<unsigned long long>(certified.counters.raysCast), static_cast<unsigned long long>(terms),
+              static_cast<unsigned long long>(exact.counters.raysCast));
+  EXPECT_EQ(terms, exact.counters.pairs);
+  EXPECT_LT(certified.counters.termsEvaluated * 4, terms);
+  EXPECT_LT(certified.counters.raysCast * 4, exact.counters.raysCast);
+}
+
+// The bound of a cluster holds for every light in it, at points all around it (the kernel as the gather evaluates it).
+TEST(CertifiedGather, AClusterBoundHoldsForEachOfItsLights) {
+  std::vector<glm::vec3> p, n, flux;
+  std::vector<float> area;
+  uint32_t seed = 1;
+  auto uniform = [&]() {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) / float(1 << 24);
+  };
+  for (int i = 0; i < 200; ++i) {
+    p.push_back(glm::vec3(uniform(), uniform(), uniform()) * 0.3f);
+    n.push_back(glm::normalize(glm::vec3(uniform() - 0.5f, 1.0f, uniform() - 0.5f)));
+    flux.push_back(glm::vec3(uniform(), uniform(), uniform()));
+    area.push_back(1e-3f * (0.5f + uniform()));
+  }
+  const std::vector<glm::vec3> none(p.size(), glm::vec3(1e30f)), noneUpper(p.size(), glm::vec3(-1e30f));
+  LightTreeInput in{p.data(), n.data(), flux.data(), area.data(), none.data(), noneUpper.data(), p.size()};
+  const LightTree tree = buildLightTree(in);
+  ASSERT_EQ(tree.clusters.size(), 2 * p.size() - 1);
+  for (const VplKernel kernel : {VplKernel{}, VplKernel{KernelKind::Thesis, false, 0.05f}}) {
+    int bounded = 0;
+    for (int k = 0; k < 300; ++k) {
+      const glm::vec3 x = glm::vec3(uniform() - 0.3f, uniform() * 2.0f - 0.5f, uniform() - 0.3f) * 2.0f;
+      const glm::vec3 nx = glm::normalize(glm::vec3(uniform() - 0.5f, uniform() - 0.5f, uniform() - 0.5f));
+      // Each cluster's lights: the sum of their terms against the cluster's bound.
+      std::vector<glm::dvec3> sum(tree.clusters.size(), glm::dvec3(0.0));
+      for (size_t c = tree.clusters.size(); c-- > 0;) {
+        const LightCluster& cl = tree.clusters[c];
+        if (cl.leaf()) {
+          const uint32_t l = cl.light;
+          sum[c] = glm::dvec3(flux[l] * vplGeometryTerm(kernel, x, nx, p[l], n[l], area[l]));
+        } else {
+          sum[c] = sum[static_cast<size_t>(cl.left)] + sum[static_cast<size_t>(cl.right)];
+        }
+      }
+      for (size_t c = 0; c < tree.clusters.size(); ++c) {
+        glm::dvec3 b;
+        if (!clusterBound(kernel, tree.clusters[c], x, nx, b)) continue;
+        ++bounded;
+        for (int ch = 0; ch < 3; ++ch) ASSERT_LE(sum[c][ch], b[ch]) << "cluster " << c << " at point " << k;
+      }
+    }
+    EXPECT_GT(bounded, 1000);
+  }
+}
+
+}  // namespace
+}  // namespace rsmref
