@@ -429,6 +429,44 @@ std::string energyWarning(double ratio, const Image& test) {
 
 }  // namespace
 
+std::optional<CertifiedBound> certifiedBoundOf(const Image& img, const std::vector<uint8_t>& valid) {
+  const auto boundNames = rgbNames(channels::kIndirectBound), valueNames = rgbNames(channels::kIndirect);
+  int b[3], e[3];
+  for (int c = 0; c < 3; ++c) {
+    b[c] = img.channelIndex(boundNames[c]);
+    e[c] = img.channelIndex(valueNames[c]);
+    if (b[c] < 0 || e[c] < 0) return std::nullopt;
+  }
+  CertifiedBound out;
+  auto it = img.strings.find(channels::kAttrParams);
+  if (it != img.strings.end()) {
+    const nlohmann::json p = nlohmann::json::parse(it->second, nullptr, false);
+    const nlohmann::json tol = p.is_object()
+                                   ? p.value("gather", nlohmann::json::object()).value("tolerance", nlohmann::json())
+                                   : nlohmann::json();
+    if (tol.is_number()) out.tolerance = tol.get<double>();
+  }
+  std::vector<double> relative;
+  const int nc = img.channelCount();
+  for (size_t i = 0; i < valid.size(); ++i) {
+    if (!valid[i]) continue;
+    double worst = 0.0;
+    for (int c = 0; c < 3; ++c) {
+      const double bound = img.pixels[i * nc + b[c]], value = img.pixels[i * nc + e[c]];
+      out.maxBound = std::max(out.maxBound, bound);
+      if (bound > 0.0) worst = std::max(worst, value > 0.0 ? bound / value : INFINITY);
+    }
+    relative.push_back(worst);
+  }
+  out.pixels = relative.size();
+  if (!relative.empty()) {
+    out.maxRelative = *std::max_element(relative.begin(), relative.end());
+    out.p50Relative = percentile(relative, 50.0);
+    out.p90Relative = percentile(relative, 90.0);
+  }
+  return out;
+}
+
 CompareResult runComparison(const Image& test, const std::string& testPath, const Image& ref,
                             const std::string& refPath, const Image* testNoVis, const CompareOptions& options,
                             const Image* window, const std::string& windowPath) {
@@ -505,6 +543,8 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
                   r.orientation.better.c_str());
     r.warnings.push_back(buf);
   }
+  r.refBound = certifiedBoundOf(ref, r.valid);
+  r.testBound = certifiedBoundOf(test, r.valid);
   r.timingsMs["metrics"] = msSince(t0);
 
   r.flipMode = resolveFlipMode(options.flip, test, ref);
@@ -793,6 +833,22 @@ nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
     j["histograms"] = {{"absError", histogramJson(r.errorHistogram)}};
     if (r.hasFlip) j["histograms"]["flip"] = histogramJson(r.flipHistogram);
   }
+  auto boundJson = [&](const CertifiedBound& b) {
+    return json{{"tolerance", num(b.tolerance)},
+                {"maxBound", num(b.maxBound)},
+                {"maxRelative", num(b.maxRelative)},
+                {"p50Relative", num(b.p50Relative)},
+                {"p90Relative", num(b.p90Relative)},
+                {"pixels", b.pixels},
+                {"definition",
+                 "E_ind_bound / E_ind per pixel (its worst channel): a proven bound of that input's own error against "
+                 "the exact sum (rsmref reference --tolerance)"}};
+  };
+  if (r.refBound || r.testBound) {
+    j["certifiedBound"] = json::object();
+    if (r.refBound) j["certifiedBound"]["reference"] = boundJson(*r.refBound);
+    if (r.testBound) j["certifiedBound"]["test"] = boundJson(*r.testBound);
+  }
   j["timingMs"] = r.timingsMs;
   return j;
 }
@@ -863,6 +919,16 @@ std::string summaryText(const CompareResult& r) {
   } else {
     s << "  error split: unavailable: " << r.truncationSplitUnavailable << "\n";
   }
+  for (const auto& [who, b] :
+       {std::pair<const char*, const std::optional<CertifiedBound>*>{"reference", &r.refBound}, {"test", &r.testBound}})
+    if (*b) {
+      char text[320];
+      std::snprintf(text, sizeof text,
+                    "  %s is certified (tolerance %g): its own error <= E_ind_bound, bound / value max %.4g, p50 "
+                    "%.4g, p90 %.4g\n",
+                    who, (*b)->tolerance, (*b)->maxRelative, (*b)->p50Relative, (*b)->p90Relative);
+      s << text;
+    }
   return s.str();
 }
 

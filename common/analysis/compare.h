@@ -143,6 +143,16 @@ OrientationCheck checkOrientation(const Image& test, const ChannelSet& testSet, 
 // A copy of image with every channel multiplied by k except maskChannel and alpha.
 Image scaledImage(const Image& image, double k, const std::string& maskChannel);
 
+// A certified reference's per-pixel error bound (`rsmref reference --tolerance ε` writes it as E_ind_bound): over the
+// compared pixels, the bound relative to E_ind (per pixel its worst channel).
+struct CertifiedBound {
+  double tolerance = NAN;  // the ε of its rsmref:params (gather.tolerance), NaN where absent
+  double maxBound = 0.0, maxRelative = 0.0, p50Relative = 0.0, p90Relative = 0.0;
+  size_t pixels = 0;
+};
+// The bound of img's E_ind_bound channels over the valid pixels; none when it has no such channels.
+std::optional<CertifiedBound> certifiedBoundOf(const Image& img, const std::vector<uint8_t>& valid);
+
 struct CompareResult {
   ChannelSet set;      // the reference's compared channels
   ChannelSet testSet;  // the test's (the same names unless options.channels is auto)
@@ -166,8 +176,9 @@ struct CompareResult {
   std::string leakUnavailable;  // why leak is absent
   std::string leakChannels;     // the reference's channels the measures read ("E_ind, E_ind_novis")
   std::optional<TruncationSplit> truncationSplit;
-  std::string truncationSplitUnavailable;  // why it is absent
-  double windowRmax = NAN;                 // the window's r_max (its header), when known
+  std::string truncationSplitUnavailable;             // why it is absent
+  double windowRmax = NAN;                            // the window's r_max (its header), when known
+  std::optional<CertifiedBound> refBound, testBound;  // where an input is a certified reference
   // The pictures, by file name ("diff_signed.png"), when options.maps, with the range of each error map, the
   // per-pixel fields they show, and the histograms of |error| (0 .. its max) and of FLIP (0 .. 1).
   std::map<std::string, Rgb8Image> pictures;

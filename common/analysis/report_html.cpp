@@ -261,6 +261,15 @@ std::string trustHtml(const json& j) {
     for (const auto& n : notes) h << "<li>" << htmlEscape(fmt(n)) << "</li>\n";
     h << "</ul></div>\n";
   }
+  const json bound = dig(j, {"certifiedBound"});
+  if (bound.is_object())
+    for (const char* who : {"reference", "test"})
+      if (bound.contains(who))
+        h << "<p id=\"certified-bound-" << who << "\">The " << who << " is certified (tolerance "
+          << htmlEscape(fmt(dig(bound, {who, "tolerance"}))) << "): its own error against the exact sum is at most its "
+          << "E_ind_bound, which is at most " << htmlEscape(fmt(dig(bound, {who, "maxRelative"})))
+          << " of its value (p50 " << htmlEscape(fmt(dig(bound, {who, "p50Relative"}))) << ", p90 "
+          << htmlEscape(fmt(dig(bound, {who, "p90Relative"}))) << ").</p>\n";
   const json split = dig(j, {"errorSplit"});
   h << "<h2>Error split</h2>\n";
   if (!split.is_object() || split.contains("unavailable")) {
