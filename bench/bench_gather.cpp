@@ -172,22 +172,24 @@ void BM_RawOccluded16(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-// state.range(0): the near field on (the default: texels as patches, crease texels split, whose sub-texel
-// lights cast rays of their own) or off (the point sum, which casts exactly the raw loops' rays).
+// state.range(0): the near field on (1, the default: texels as patches, crease texels split, whose sub-texel
+// lights cast rays of their own; 2: the same with the polygon term in float, --near-field-precision float) or off
+// (0: the point sum, which casts exactly the raw loops' rays).
 void BM_Gather(benchmark::State& state) {
   Fixture& f = fixture();
   GatherOptions options = f.options;
   options.certainVisibility = false;  // the ray rate on the raw loops' rays (BM_GatherCertain skips the certain ones)
   const bool nearField = state.range(0) != 0;
   if (!nearField) options.nearFieldTexels = 0.0f;
+  options.nearFieldFloat = state.range(0) == 2;
+  const char* name = state.range(0) == 2 ? "gather_near_float" : nearField ? "gather" : "gather_points_only";
   uint64_t cast = 0, occluded = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, options);
     cast = r.counters.raysCast;
     occluded = r.counters.raysOccluded;
-    record(state, nearField ? "gather" : "gather_points_only",
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cast);
+    record(state, name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cast);
     benchmark::DoNotOptimize(r.eInd.data());
   }
   if (nearField ? cast < f.rayCount : cast != f.rayCount)
@@ -262,6 +264,7 @@ BENCHMARK(BM_RawOccluded16)->UseManualTime()->Unit(benchmark::kMillisecond)->Ite
 BENCHMARK(BM_Gather)
     ->ArgName("nearField")
     ->Arg(1)
+    ->Arg(2)
     ->Arg(0)
     ->UseManualTime()
     ->Unit(benchmark::kMillisecond)
@@ -297,6 +300,12 @@ int main(int argc, char** argv) {
     std::printf("gather / best raw = %.3f (goal >= 0.8); gather / raw rtcOccluded1 = %.3f\n",
                 gather / std::max(raw1, raw16), gather / raw1);
   }
+  const double nearFloat = rsmref::median(g_rates["gather_near_float"]);
+  if (nearFloat > 0 && (raw1 > 0 || raw16 > 0))
+    std::printf(
+        "gather, near field in float: %.2f Mrays/s; / best raw = %.3f (goal >= 0.95); / near field in double "
+        "= %.3f\n",
+        nearFloat * 1e-6, nearFloat / std::max(raw1, raw16), gather > 0 ? nearFloat / gather : 0.0);
   const double withNear = rsmref::median(rsmref::g_seconds["gather"]),
                pointsOnly = rsmref::median(rsmref::g_seconds["gather_points_only"]);
   if (withNear > 0 && pointsOnly > 0)

@@ -15,6 +15,7 @@
 // (no 1/π, no disc term). Optionally ||x − x_p|| is clamped below by minDistance, a common guard.
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
@@ -52,6 +53,24 @@ inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, c
   return (d2 > 0.0f) & (cosVplTimesD > 0.0f) & (cosShadeTimesD > 0.0f) ? g : 0.0f;
 }
 
+// The contour's angle γ = atan2(y, x) for y > 0, in [0, π]: std::atan2 in double; in float a polynomial
+// (Abramowitz & Stegun 4.4.49, |error| ≤ 2e-8 rad on [0, 1], ≈ 1e-7 in float arithmetic) after folding the angle
+// into [0, π/4], several times cheaper than atan2f and accurate to float's precision.
+inline double contourAngle(double y, double x) { return std::atan2(y, x); }
+inline float contourAngle(float y, float x) {
+  const float ax = std::abs(x);
+  const bool steep = y > ax;  // fold: atan2(y, |x|) = π/2 − atan(|x|/y) when y > |x|
+  const float t = steep ? ax / y : y / ax;
+  const float t2 = t * t;
+  float poly = -0.0040540580f;
+  for (const float c :
+       {0.0218612288f, -0.0559098861f, 0.0964200441f, -0.1390853351f, 0.1994653599f, -0.3332985605f, 0.9999993329f})
+    poly = poly * t2 + c;
+  float a = poly * t;
+  if (steep) a = 0.5f * kPi - a;
+  return x < 0.0f ? kPi - a : a;
+}
+
 // The near field of the physical kernel (the reference gather only; estimators use the point form above): a
 // pixel light p is the surface patch its texel covers (common/raster/texel_footprint.h), a uniform Lambertian
 // emitter of radiance Φ_p / (π A). Its irradiance at x is L · Ω⊥, Ω⊥ the patch's projected solid angle after
@@ -62,34 +81,50 @@ inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, c
 // relative error is O(A/d²): it misses most of a patch that is closer than its own size, which is what
 // happens along every edge where two lit surfaces meet). Zero when x is not in front of the patch.
 // corners: a convex polygon of 3 to 8 vertices (either orientation) in the plane with normal nVpl.
-inline double texelPatchGeometryTerm(const glm::dvec3& pShade, const glm::dvec3& nShade, const glm::dvec3& nVpl,
-                                     const glm::dvec3* corners, int count, double area) {
-  if (!(glm::dot(nVpl, pShade - corners[0]) > 0.0) || !(area > 0.0)) return 0.0;
+// Real = double is the reference's default; Real = float (`reference --near-field-precision float`) is the same
+// formula in float with the polynomial contourAngle (tests/test_core_patch_term.cpp states and asserts its error).
+template <typename Real>
+Real texelPatchGeometryTermOf(const glm::vec<3, Real>& pShade, const glm::vec<3, Real>& nShade,
+                              const glm::vec<3, Real>& nVpl, const glm::vec<3, Real>* corners, int count, Real area) {
+  using Vec = glm::vec<3, Real>;
+  // In float the polygon is taken about x first: v − x of two nearby floats is exact, and the clipping below then
+  // rounds at the patch's scale, not the scene's (at 3 m from the origin a 1 mm patch lost 1 % otherwise). In double
+  // the origin is 0, and subtracting it changes no bit.
+  const Vec origin = std::is_same<Real, float>::value ? pShade : Vec(Real(0));
+  const Vec x = pShade - origin;
+  Vec local[8];
+  for (int i = 0; i < count && i < 8; ++i) local[i] = corners[i] - origin;
+  if (!(glm::dot(nVpl, x - local[0]) > Real(0)) || !(area > Real(0))) return Real(0);
   // A patch parallel to x's surface and facing the same way lies below x's horizon: its term is 0 but for
   // the sliver a rounding tilt lifts above it, where the contour (x then in the patch's plane) is
   // ill-conditioned; 0 is exact to within that sliver (cos θ < 0.014).
-  if (glm::dot(nShade, nVpl) > 0.9999) return 0.0;
+  if (glm::dot(nShade, nVpl) > Real(0.9999)) return Real(0);
   // Sutherland–Hodgman against the plane n·(v − x) ≥ 0: a convex polygon gains at most one vertex.
-  if (count < 3 || count > 8) return 0.0;
-  glm::dvec3 clipped[9];
+  if (count < 3 || count > 8) return Real(0);
+  Vec clipped[9];
   int kept = 0;
   for (int i = 0; i < count; ++i) {
-    const glm::dvec3 &a = corners[i], &b = corners[(i + 1) % count];
-    const double ha = glm::dot(nShade, a - pShade), hb = glm::dot(nShade, b - pShade);
-    if (ha >= 0.0) clipped[kept++] = a;
-    if ((ha >= 0.0) != (hb >= 0.0)) clipped[kept++] = a + (ha / (ha - hb)) * (b - a);
+    const Vec &a = local[i], &b = local[(i + 1) % count];
+    const Real ha = glm::dot(nShade, a - x), hb = glm::dot(nShade, b - x);
+    if (ha >= Real(0)) clipped[kept++] = a;
+    if ((ha >= Real(0)) != (hb >= Real(0))) clipped[kept++] = a + (ha / (ha - hb)) * (b - a);
   }
-  if (kept < 3) return 0.0;
-  double sum = 0.0;
+  if (kept < 3) return Real(0);
+  Real sum = Real(0);
   for (int i = 0; i < kept; ++i) {
-    const glm::dvec3 ua = glm::normalize(clipped[i] - pShade), ub = glm::normalize(clipped[(i + 1) % kept] - pShade);
-    const glm::dvec3 c = glm::cross(ua, ub);
-    const double len = glm::length(c);
-    if (!(len > 0.0)) continue;  // an edge through x's direction adds nothing
-    sum += std::atan2(len, glm::dot(ua, ub)) * glm::dot(nShade, c) / len;
+    const Vec ua = glm::normalize(clipped[i] - x), ub = glm::normalize(clipped[(i + 1) % kept] - x);
+    const Vec c = glm::cross(ua, ub);
+    const Real len = glm::length(c);
+    if (!(len > Real(0))) continue;  // an edge through x's direction adds nothing
+    sum += contourAngle(len, glm::dot(ua, ub)) * glm::dot(nShade, c) / len;
   }
   // x is in front of the (convex) patch, so every term has the sign of the contour's orientation.
-  return std::abs(0.5 * sum) / (kPi * area);
+  return std::abs(Real(0.5) * sum) / (Real(kPi) * area);
+}
+
+inline double texelPatchGeometryTerm(const glm::dvec3& pShade, const glm::dvec3& nShade, const glm::dvec3& nVpl,
+                                     const glm::dvec3* corners, int count, double area) {
+  return texelPatchGeometryTermOf<double>(pShade, nShade, nVpl, corners, count, area);
 }
 
 // True when the pair can contribute at all (both cosines positive): the gather culls on this before casting.

@@ -57,6 +57,7 @@ struct ReferenceOptions {
   std::string visibility = "on";
   float rayEpsilon = -1.0f;
   float nearField = kDefaultNearFieldTexels;
+  std::string nearFieldPrecision = "double";
   int tileSize = 16;
   std::string checkpoint;
   std::string tile;
@@ -76,6 +77,7 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   g.visibility = o.visibility == "on";
   g.rayEpsilon = o.rayEpsilon;
   g.nearFieldTexels = o.nearField;
+  g.nearFieldFloat = o.nearFieldPrecision == "float";
   g.tileSize = o.tileSize;
   g.windowRmax = o.windowRmax;
   g.tolerance = o.tolerance;
@@ -581,6 +583,11 @@ void registerReference(CLI::App& app, int& exitCode) {
                   "Physical kernel: pixel lights closer than K texel sizes are the patches their texels cover, "
                   "with exact polygon irradiance (default 4; 0 = point lights everywhere)")
       ->check(CLI::Range(0.0, 1000.0))
+      ->group(g);
+  cmd->add_option("--near-field-precision", o->nearFieldPrecision,
+                  "double: the near field's polygon term in double precision (default); float: in float with a "
+                  "polynomial atan, faster and within 3.1e-4 of each term (docs/reference.md), but not the default's bits")
+      ->check(CLI::IsMember({"double", "float"}))
       ->group(g);
   cmd->add_option("--tile-size", o->tileSize,
                   "Tile edge in pixels: the unit of scheduling, checkpoints and --tile slices")

@@ -50,9 +50,11 @@ struct alignas(64) RayPacket {
   int count = 0;
 };
 
-// texelPatchGeometryTerm for a patch stored in floats (the VPLs' and the refined texels' lights).
-float patchTerm(const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& nLight, const glm::vec3* corners,
-                int count, float area) {
+// texelPatchGeometryTerm for a patch stored in floats (the VPLs' and the refined texels' lights): in double (the
+// default), or in float where options.nearFieldFloat.
+float patchTerm(bool inFloat, const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& nLight,
+                const glm::vec3* corners, int count, float area) {
+  if (inFloat) return texelPatchGeometryTermOf<float>(pShade, nShade, nLight, corners, count, area);
   glm::dvec3 c[kMaxPatchVertices];
   for (int k = 0; k < count; ++k) c[k] = glm::dvec3(corners[k]);
   return static_cast<float>(
@@ -322,7 +324,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         const SubTexelLight& l = refinement_.lights[s];
         float g;
         if (l.patchArea > 0.0f) {
-          g = patchTerm(pShade[i], nShade[i], l.n, l.patch.data(), l.patchVertices, l.patchArea);
+          g = patchTerm(options_.nearFieldFloat, pShade[i], nShade[i], l.n, l.patch.data(), l.patchVertices,
+                        l.patchArea);
         } else {
           g = vplGeometryTerm(kernel, pShade[i], nShade[i], l.p, l.n, l.pointArea);
         }
@@ -448,7 +451,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
 float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {
   const glm::vec3 toShade = pShade - vplP_[v];
   if (!(glm::dot(toShade, toShade) < vplNearD2_[v])) return pointTerm;
-  return patchTerm(pShade, nShade, vplN_[v], vplPatch_[v].data(), 4, vplPatchArea_[v]);
+  return patchTerm(options_.nearFieldFloat, pShade, nShade, vplN_[v], vplPatch_[v].data(), 4, vplPatchArea_[v]);
 }
 
 void Gather::tilePoints(int index, std::vector<uint32_t>& local, std::vector<glm::vec3>& p, std::vector<glm::vec3>& nrm,
@@ -572,7 +575,8 @@ void Gather::addRefinedTerms(const RefinedTexel& rt, const glm::vec3& pShade, co
                              GatherCounters& counters) const {
   for (uint32_t s = rt.first; s < rt.first + rt.count; ++s) {
     const SubTexelLight& l = refinement_.lights[s];
-    const float g = l.patchArea > 0.0f ? patchTerm(pShade, nShade, l.n, l.patch.data(), l.patchVertices, l.patchArea)
+    const float g = l.patchArea > 0.0f ? patchTerm(options_.nearFieldFloat, pShade, nShade, l.n, l.patch.data(),
+                                                   l.patchVertices, l.patchArea)
                                        : vplGeometryTerm(options_.kernel, pShade, nShade, l.p, l.n, l.pointArea);
     if (g > 0.0f) addSingleTerm(l.rayOrigin, rayEnd, l.flux * g, acc, accNoVis, counters);
   }

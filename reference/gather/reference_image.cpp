@@ -38,6 +38,7 @@ nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayE
   j["rayEnds"] = "viewer-side-concave";
   // The certified mode (certified_gather.h): absent for the exact sum alone, so that its params stay as they were.
   if (options.tolerance >= 0.0f) j["tolerance"] = options.tolerance;
+  if (options.nearFieldFloat) j["nearFieldPrecision"] = "float";  // absent for the default, double
   return j;
 }
 
