@@ -110,9 +110,12 @@ Real texelPatchGeometryTermOf(const glm::vec<3, Real>& pShade, const glm::vec<3,
     if ((ha >= Real(0)) != (hb >= Real(0))) clipped[kept++] = a + (ha / (ha - hb)) * (b - a);
   }
   if (kept < 3) return Real(0);
+  // Each vertex's direction once (an edge's two ends are its neighbours' too): the same values, half the roots.
+  Vec dir[9];
+  for (int i = 0; i < kept; ++i) dir[i] = glm::normalize(clipped[i] - x);
   Real sum = Real(0);
   for (int i = 0; i < kept; ++i) {
-    const Vec ua = glm::normalize(clipped[i] - x), ub = glm::normalize(clipped[(i + 1) % kept] - x);
+    const Vec &ua = dir[i], &ub = dir[(i + 1) % kept];
     const Vec c = glm::cross(ua, ub);
     const Real len = glm::length(c);
     if (!(len > Real(0))) continue;  // an edge through x's direction adds nothing
