@@ -15,13 +15,13 @@ inline const std::string kIndirect = "E_ind";             // indirect irradiance
 inline const std::string kIndirectNoVis = "E_ind_novis";  // indirect irradiance without visibility
 // reference --tolerance: per pixel a proven bound of |E_ind − the exact sum| (and of E_ind_novis's error)
 inline const std::string kIndirectBound = "E_ind_bound";
-inline const std::string kIndirectRaw = "E_ind_raw";      // estimator: indirect irradiance before the blur
-inline const std::string kVisibility = "V_ind";           // E_ind / E_ind_novis (1 where E_ind_novis = 0)
-inline const std::string kDirect = "E_dir";               // direct irradiance
-inline const std::string kRadianceIndirect = "L_ind";     // ρ/π · E_ind
-inline const std::string kRadianceDirect = "L_dir";       // ρ/π · E_dir
-inline const std::string kFinal = "final";                // L_dir + L_ind
-inline const std::string kMask = "mask";                  // 1 where the pixel shows a surface, else 0
+inline const std::string kIndirectRaw = "E_ind_raw";   // estimator: indirect irradiance before the blur
+inline const std::string kVisibility = "V_ind";        // E_ind / E_ind_novis (1 where E_ind_novis = 0)
+inline const std::string kDirect = "E_dir";            // direct irradiance
+inline const std::string kRadianceIndirect = "L_ind";  // ρ/π · E_ind
+inline const std::string kRadianceDirect = "L_dir";    // ρ/π · E_dir
+inline const std::string kFinal = "final";             // L_dir + L_ind
+inline const std::string kMask = "mask";               // 1 where the pixel shows a surface, else 0
 // The reference's exact frame (issue 30): the direct light with ray-traced visibility, what a path tracer shows.
 inline const std::string kDirectTraced = "E_dir_traced";          // direct irradiance, one shadow ray per light
 inline const std::string kRadianceDirectTraced = "L_dir_traced";  // ρ/π · E_dir_traced
