@@ -584,9 +584,10 @@ void registerReference(CLI::App& app, int& exitCode) {
                   "with exact polygon irradiance (default 4; 0 = point lights everywhere)")
       ->check(CLI::Range(0.0, 1000.0))
       ->group(g);
-  cmd->add_option("--near-field-precision", o->nearFieldPrecision,
-                  "double: the near field's polygon term in double precision (default); float: in float with a "
-                  "polynomial atan, faster and within 3.1e-4 of each term (docs/reference.md), but not the default's bits")
+  cmd->add_option(
+         "--near-field-precision", o->nearFieldPrecision,
+         "double: the near field's polygon term in double precision (default); float: in float with a "
+         "polynomial atan, faster and within 3.1e-4 of each term (docs/reference.md), but not the default's bits")
       ->check(CLI::IsMember({"double", "float"}))
       ->group(g);
   cmd->add_option("--tile-size", o->tileSize,
