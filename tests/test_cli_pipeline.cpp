@@ -1,6 +1,7 @@
 // runPipeline (common/contract/pipeline.h) is the pipeline of the commands: its stages, called as a library with
 // the schema's values, are bit for bit what `rsmref estimate` and `rsmref golden` write for the same scene and
-// flags (every channel, every pixel, the parameters in the header); its hooks report the contract's stages in
+// flags (every channel, every pixel, the parameters in the header), and, ended at the direct light, what
+// `rsmref buffers` writes; its hooks report the contract's stages in
 // order and cancel before a stage.
 #include <algorithm>
 #include <cstring>
@@ -10,10 +11,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "common/contract/buffers_io.h"
 #include "common/contract/pipeline.h"
 #include "common/contract/stages.h"
 #include "common/core/channels.h"
 #include "common/core/image.h"
+#include "common/raster/direct.h"
 #include "reference/cli/estimate_command.h"
 #include "common/cli/options.h"
 #include "tests/support.h"
@@ -95,6 +98,36 @@ TEST(CliPipeline, GoldenStagesOfRunPipelineAreWhatGoldenWrites) {
     expectSameBits(stages.stage(c.id), written, c.name);
     EXPECT_EQ(stages.stage(c.id).strings.at(channels::kAttrParams), written.strings.at(channels::kAttrParams))
         << c.name;
+  }
+}
+
+TEST(CliPipeline, RunPipelineEndedAtTheDirectLightIsWhatBuffersWrites) {
+  const std::string dir = test::makeTempDir("cli-pipeline-buffers");
+  // One spot light (rsm.exr), and three lights with a point light's cube (rsm-<i>[-<face>].exr).
+  for (const std::string scene : {"cornell-box", "several-lights"}) {
+    const std::string out = dir + "/" + scene;
+    const auto r = test::runCommand(test::rsmrefBinary() + " buffers " + test::dataDir() + "/" + scene +
+                                    " --rsm-size 32 --resolution 32x24 -q -o " + out);
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const cli::LoadedScene loaded = loadSmall(scene, "32x24");
+    GoldenParams p;
+    p.rsmSize = 32;
+    std::vector<std::string> reported;
+    PipelineHooks hooks;
+    hooks.progress = [&](const std::string& stage, double) { reported.push_back(stage); };
+    const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, p, hooks, PipelineEnd::Direct);
+    EXPECT_EQ(reported, (std::vector<std::string>{"rsm", "gbuffer", "direct"})) << scene;
+    EXPECT_TRUE(s.indirectPerLight.empty()) << scene;  // no sampling ran
+    EXPECT_TRUE(s.final.pixels.empty()) << scene;
+    ASSERT_EQ(s.directPerLight.size(), loaded.lights.size()) << scene;
+
+    const bool single = loaded.lights.size() == 1 && s.lights[0].rsms.size() == 1;
+    const Image rsmWritten = readImage(out + (single ? "/rsm.exr" : "/rsm-0.exr"));
+    expectSameBits(rsmToImage(s.lights[0].rsms[0]), rsmWritten, scene + " rsm");
+    expectSameBits(gbufferToImage(s.gbuffer), readImage(out + "/gbuffer.exr"), scene + " gbuffer");
+    const std::vector<glm::vec3> eDir = sumLayers(s.directPerLight);
+    expectSameBits(directToImage(s.gbuffer, eDir, directRadiance(s.gbuffer, eDir)), readImage(out + "/direct.exr"),
+                   scene + " direct");
   }
 }
 

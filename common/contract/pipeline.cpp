@@ -59,7 +59,7 @@ IndirectBuffer estimateWithHooks(const LightRsms& light, const GBuffer& g, const
 }  // namespace
 
 PipelineStages runPipeline(const Scene& scene, const Camera& camera, const std::vector<Light>& lights,
-                           const GoldenParams& params, const PipelineHooks& hooks) {
+                           const GoldenParams& params, const PipelineHooks& hooks, PipelineEnd end) {
   if (lights.empty()) throw Error("the pipeline needs at least one light");
   checkGoldenParams(params);
   const EstimateOptions eo = estimateOptionsOf(params);
@@ -77,6 +77,13 @@ PipelineStages runPipeline(const Scene& scene, const Camera& camera, const std::
     s.gbuffer = renderGBuffer(scene, camera, s.lights[0], go);
     if (hooks.editGBuffer) hooks.editGBuffer(s.gbuffer);
   });
+  const auto direct = [&] {
+    s.directPerLight = directIrradiancePerLight(s.gbuffer, s.lights, go.shadowKernel, s.shadowBias, go.fp16);
+  };
+  if (end == PipelineEnd::Direct) {
+    stage(hooks, "direct", t.final, direct);
+    return s;
+  }
   // Sampling: every light in order, then the sum (docs/port-contract.md, "Lights"); the times as the estimate
   // command always reported them (sampling without the RSM preparation, the sum counted for several lights).
   double samplingStage = 0;
@@ -97,7 +104,7 @@ PipelineStages runPipeline(const Scene& scene, const Camera& camera, const std::
   });
   stage(hooks, "indirect", t.post, [&] { s.indirect = postProcess(s.indirectRaw, s.gbuffer, params.blur); });
   stage(hooks, "final", t.final, [&] {
-    s.directPerLight = directIrradiancePerLight(s.gbuffer, s.lights, go.shadowKernel, s.shadowBias, go.fp16);
+    direct();
     s.final = composeEstimateImage(s.gbuffer, s.indirect, sumLayers(s.directPerLight));
   });
   return s;

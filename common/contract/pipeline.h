@@ -5,8 +5,8 @@
 // `rsmref estimate`, `rsmref golden`, `rsmref sweep` (in process), `rsmref validate SCENE` (regenerating the
 // golden), the GL port's host side and the Python module all call runPipeline; nothing else writes the order.
 //
-// This is the API (issue 33): runPipeline, PipelineStages, PipelineTimes, PipelineHooks (contract/faults.h),
-// PipelineCancelled, the three stage-option mappings, goldenStagesOf and appendPerLightLayers.
+// This is the API (issue 33): runPipeline, PipelineEnd, PipelineStages, PipelineTimes, PipelineHooks
+// (contract/faults.h), PipelineCancelled, the three stage-option mappings, goldenStagesOf and appendPerLightLayers.
 #include <string>
 #include <vector>
 
@@ -60,11 +60,18 @@ RsmOptions rsmOptionsOf(const GoldenParams& params);
 GBufferOptions gbufferOptionsOf(const GoldenParams& params);
 EstimateOptions estimateOptionsOf(const GoldenParams& params);
 
+// Where the pipeline stops. Direct: after the RSMs, the G-buffer and E_dir per light, with no sampling (rsmref
+// buffers: indirectPerLight, indirectRaw, indirect and final stay empty; times.final is the direct light's time
+// and the progress hook reports it as "direct").
+enum class PipelineEnd { Final, Direct };
+
 // Runs the pipeline for the lights (at least one; in their order) seen by the camera (camera.width × height
 // is the G-buffer's size). params are checked first (checkGoldenParams: an Error in parameter names), and a
-// light the method cannot sample (a point light with radial or mlb) is an Error naming it.
+// light the method cannot sample (a point light with radial or mlb) is an Error naming it (unless it ends at
+// Direct, before the sampling).
 PipelineStages runPipeline(const Scene& scene, const Camera& camera, const std::vector<Light>& lights,
-                           const GoldenParams& params, const PipelineHooks& hooks = {});
+                           const GoldenParams& params, const PipelineHooks& hooks = {},
+                           PipelineEnd end = PipelineEnd::Final);
 
 // The contract's five stage images (docs/port-contract.md §15) of a one-light, one-RSM run, each stamped with
 // rsmref:params (params with the resolved shadowBias) and rsmref:command = "golden". Throws Error for

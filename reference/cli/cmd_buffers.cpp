@@ -3,7 +3,6 @@
 // docs/conventions.md). Several lights, or a point light: one RSM file per light and cube face (rsmFileName),
 // direct.exr summed over the lights, gbuffer.exr's shadow density the first light's; --per-light-layers adds each
 // light's E_dir, L_dir and shadow density (docs/port-contract.md, "Lights").
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -12,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/contract/buffers_io.h"
+#include "common/contract/pipeline.h"
 #include "common/core/channels.h"
 #include "common/core/error.h"
 #include "common/core/image.h"
@@ -63,10 +63,6 @@ nlohmann::json cameraParams(const Camera& c) {
           {"width", c.width},   {"height", c.height},       {"znear", c.znear}, {"zfar", c.zfar}};
 }
 
-double msSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
-
 nlohmann::json rsmViewParams(const LightView& v) {
   return {{"znear", v.znear}, {"zfar", v.zfar}, {"tanHalfFov", v.tanHalfFov}, {"orthoHalfExtent", v.orthoHalfExtent}};
 }
@@ -113,17 +109,18 @@ void addBuffersLightParams(nlohmann::json& params, const LoadedScene& loaded, co
 // --per-light-layers: light<i>.E_dir and light<i>.L_dir in direct.exr, light<i>.shadow (Algorithm 4 of that light
 // alone) in gbuffer.exr.
 void appendBuffersLightLayers(Image& gbufferImage, Image& directImage, const LoadedScene& loaded,
-                              const GBuffer& gbuffer, const std::vector<LightRsms>& lights,
-                              const std::vector<std::vector<glm::vec3>>& eDirPerLight, const GBufferOptions& go) {
+                              const PipelineStages& stages, const GBufferOptions& go) {
+  const GBuffer& gbuffer = stages.gbuffer;
+  const std::vector<LightRsms>& lights = stages.lights;
+  const std::vector<std::vector<glm::vec3>>& eDirPerLight = stages.directPerLight;
   const std::vector<size_t> indices = usedLightIndices(loaded.lightCandidates);
   std::vector<std::vector<glm::vec3>> lDir(lights.size());
   std::vector<std::vector<float>> shadow(lights.size());
   std::vector<ImageLayer> directLayers, shadowLayers;
   for (size_t l = 0; l < lights.size(); ++l) {
     lDir[l] = directRadiance(gbuffer, eDirPerLight[l]);
-    shadow[l] =
-        l == 0 ? gbuffer.shadowDensity
-               : shadowDensityOf(gbuffer, lights[l], go.shadowKernel, resolveShadowBias(loaded.scene, go), go.fp16);
+    shadow[l] = l == 0 ? gbuffer.shadowDensity
+                       : shadowDensityOf(gbuffer, lights[l], go.shadowKernel, stages.shadowBias, go.fp16);
     directLayers.push_back({channels::perLight(indices[l], channels::kDirect), &eDirPerLight[l], nullptr});
     directLayers.push_back({channels::perLight(indices[l], channels::kRadianceDirect), &lDir[l], nullptr});
     shadowLayers.push_back({channels::perLight(indices[l], channels::kShadowDensity), nullptr, &shadow[l]});
@@ -185,17 +182,12 @@ void runBuffers(const BuffersOptions& o) {
   outputs.insert(outputs.end(), {gbufferPath, directPath});
   refuseOverwritingInputs("buffers", outputs, sceneInputs(loaded, o.scene));
 
-  const RsmOptions ro = rsmOptionsFrom(o.raster);
-  const GBufferOptions go = gbufferOptionsFrom(o.raster);
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<LightRsms> lights = renderLightRsms(loaded.scene, loaded.lights, ro);
-  const double msRsm = msSince(t0);
-  const auto t1 = std::chrono::steady_clock::now();
-  const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], go);
-  const double msGBuffer = msSince(t1);
-  const std::vector<std::vector<glm::vec3>> eDirPerLight =
-      directIrradiancePerLight(gbuffer, lights, go.shadowKernel, resolveShadowBias(loaded.scene, go), go.fp16);
-  const std::vector<glm::vec3> eDir = sumLayers(eDirPerLight);
+  const PipelineStages stages =
+      runPipeline(loaded.scene, loaded.camera, loaded.lights, o.raster, {}, PipelineEnd::Direct);
+  const std::vector<LightRsms>& lights = stages.lights;
+  const GBuffer& gbuffer = stages.gbuffer;
+  const double msRsm = 1000.0 * stages.times.rsm, msGBuffer = 1000.0 * stages.times.gbuffer;
+  const std::vector<glm::vec3> eDir = sumLayers(stages.directPerLight);
   const std::vector<glm::vec3> lDir = directRadiance(gbuffer, eDir);
 
   nlohmann::json params;
@@ -205,7 +197,7 @@ void runBuffers(const BuffersOptions& o) {
   addBuffersLightParams(params, loaded, lights);
   if (o.perLightLayers) params["perLightLayers"] = true;
   const std::string paramsText = jsonText(params);
-  const PixelType type = ro.fp16 ? PixelType::Half : PixelType::Float;
+  const PixelType type = o.raster.fp16 ? PixelType::Half : PixelType::Float;
   auto stamp = [&](Image& image) {
     image.strings[channels::kAttrCommand] = "buffers";
     image.strings[channels::kAttrScene] = loaded.scenePath;
@@ -219,7 +211,8 @@ void runBuffers(const BuffersOptions& o) {
       image->matrices[channels::kAttrLightFromWorld] = lights[0].rsms[0].view.lightFromWorld;
       image->matrices[channels::kAttrClipFromLight] = lights[0].rsms[0].view.clipFromLight;
     }
-  if (o.perLightLayers) appendBuffersLightLayers(gbufferImage, directImage, loaded, gbuffer, lights, eDirPerLight, go);
+  if (o.perLightLayers)
+    appendBuffersLightLayers(gbufferImage, directImage, loaded, stages, gbufferOptionsFrom(o.raster));
   for (Image* image : {&gbufferImage, &directImage}) stamp(*image);
   for (size_t file = 0, l = 0; l < lights.size(); ++l)
     for (const Rsm& rsm : lights[l].rsms) {
@@ -237,7 +230,7 @@ void runBuffers(const BuffersOptions& o) {
     printRsmLines(lights, rsmFiles, msRsm);
     std::printf("  %s  %dx%d, %zu pixels not fully shadowed, %.1f ms\n", gbufferPath.c_str(), gbuffer.width,
                 gbuffer.height, lit, msGBuffer);
-    std::printf("  %s  (%s)\n", directPath.c_str(), ro.fp16 ? "half" : "float");
+    std::printf("  %s  (%s)\n", directPath.c_str(), o.raster.fp16 ? "half" : "float");
   }
 }
 
