@@ -132,7 +132,8 @@ Image indirectStage(const IndirectBuffer& ind, const GBuffer& g, const GoldenPar
 }
 
 Image finalStage(const EstimateFrame& frame, const GBuffer& g, const Light& light) {
-  return finalImage(composeEstimateImage(g, frame, directIrradiance(g, light)));
+  // One light: its E_dir with the G-buffer's own shadow density, as runPipeline's first light.
+  return finalImage(composeFinal(g, frame, {directIrradiance(g, light)}));
 }
 
 }  // namespace rsmref

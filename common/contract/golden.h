@@ -42,8 +42,8 @@ EstimateFrame imageToEstimateFrame(const Image& image, const GBuffer& g, const s
 // gather with that mapping (contract/faults.h).
 IndirectBuffer estimateRsm(const Rsm& rsm, const GBuffer& g, const EstimateOptions& eo, const GoldenHooks& hooks);
 
-// The three estimator stages, one definition each (renderGoldenStages and the replay of a port's stages,
-// contract/replay.h, both run them). buffer/frame, when given, receive the stage's buffers for the next stage.
+// The three estimator stages of the replay of a port's stages (contract/replay.h); finalStage composes with
+// runPipeline's composeFinal. buffer/frame, when given, receive the stage's buffers for the next stage.
 Image indirectRawStage(const Rsm& rsm, const GBuffer& g, const GoldenParams& params, const GoldenHooks& hooks = {},
                        IndirectBuffer* buffer = nullptr);
 Image indirectStage(const IndirectBuffer& ind, const GBuffer& g, const GoldenParams& params,

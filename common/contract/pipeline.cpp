@@ -34,6 +34,11 @@ EstimateOptions estimateOptionsOf(const GoldenParams& p) {
   return o;
 }
 
+Image composeFinal(const GBuffer& gbuffer, const EstimateFrame& indirect,
+                   const std::vector<std::vector<glm::vec3>>& directPerLight) {
+  return composeEstimateImage(gbuffer, indirect, sumLayers(directPerLight));
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -105,7 +110,7 @@ PipelineStages runPipeline(const Scene& scene, const Camera& camera, const std::
   stage(hooks, "indirect", t.post, [&] { s.indirect = postProcess(s.indirectRaw, s.gbuffer, params.blur); });
   stage(hooks, "final", t.final, [&] {
     direct();
-    s.final = composeEstimateImage(s.gbuffer, s.indirect, sumLayers(s.directPerLight));
+    s.final = composeFinal(s.gbuffer, s.indirect, s.directPerLight);
   });
   return s;
 }

@@ -5,7 +5,7 @@
 // `rsmref estimate`, `rsmref golden`, `rsmref sweep` (in process), `rsmref validate SCENE` (regenerating the
 // golden), the GL port's host side and the Python module all call runPipeline; nothing else writes the order.
 //
-// This is the API (issue 33): runPipeline, PipelineEnd, PipelineStages, PipelineTimes, PipelineHooks
+// This is the API (issue 33): runPipeline, PipelineEnd, PipelineStages, composeFinal, PipelineTimes, PipelineHooks
 // (contract/faults.h), PipelineCancelled, the three stage-option mappings, goldenStagesOf and appendPerLightLayers.
 #include <string>
 #include <vector>
@@ -59,6 +59,12 @@ struct PipelineCancelled : Error {
 RsmOptions rsmOptionsOf(const GoldenParams& params);
 GBufferOptions gbufferOptionsOf(const GoldenParams& params);
 EstimateOptions estimateOptionsOf(const GoldenParams& params);
+
+// The final stage's composition (thesis 4.5): the lights' E_dir (W/m², one layer per light in light order, as
+// directIrradiancePerLight gives them) summed and composed with the post-processed indirect light
+// (composeEstimateImage). runPipeline and the replay of a port's final stage (contract/replay.h) both call it.
+Image composeFinal(const GBuffer& gbuffer, const EstimateFrame& indirect,
+                   const std::vector<std::vector<glm::vec3>>& directPerLight);
 
 // Where the pipeline stops. Direct: after the RSMs, the G-buffer and E_dir per light, with no sampling (rsmref
 // buffers: indirectPerLight, indirectRaw, indirect and final stay empty; times.final is the direct light's time
