@@ -10,6 +10,17 @@
 
 namespace rsmref::test {
 
+// xorshift32, in [0, 1): the raster tests' reproducible points.
+struct UnitRandom {
+  uint32_t state;
+  float operator()() {
+    state ^= state << 13;
+    state ^= state >> 17;
+    state ^= state << 5;
+    return static_cast<float>(state >> 8) / 16777216.0f;
+  }
+};
+
 inline Scene emptyScene() {
   Scene s;
   Material m;

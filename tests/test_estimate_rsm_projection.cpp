@@ -26,16 +26,6 @@ using namespace rsmref;
 
 namespace {
 
-struct UnitRandom {
-  uint32_t state;
-  float operator()() {
-    state ^= state << 13;
-    state ^= state >> 17;
-    state ^= state << 5;
-    return static_cast<float>(state >> 8) * (1.0f / 16777216.0f);
-  }
-};
-
 Scene roomScene() {
   Scene s = test::emptyScene();
   test::addRoom(s, {-2.0f, 0.0f, -3.0f}, {4.0f, 2.5f, 1.0f}, 2);
@@ -73,7 +63,7 @@ Difference measure(const LightView& view, int size, int count, uint32_t seed) {
   rsm.view = view;
   rsm.width = rsm.height = size;
   const glm::mat4 lightClipFromWorld = view.clipFromLight * view.lightFromWorld;
-  UnitRandom next{seed};
+  test::UnitRandom next{seed};
   Difference d;
   for (int i = 0; i < count; ++i) {
     const glm::vec3 pWorld(-2.0f + 6.0f * next(), 2.5f * next(), -3.0f + 4.0f * next());

@@ -227,16 +227,7 @@ Light obliqueSun() {
   sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
   return sun;
 }
-// xorshift32, in [0, 1).
-struct UnitRandom {
-  uint32_t state;
-  float operator()() {
-    state ^= state << 13;
-    state ^= state >> 17;
-    state ^= state << 5;
-    return static_cast<float>(state >> 8) / 16777216.0f;
-  }
-};
+using test::UnitRandom;
 
 TEST(ShadowDensity, Kernel4LanesEqualAlgorithm4) {
   const Scene s = blockOverFloor();
