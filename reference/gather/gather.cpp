@@ -549,22 +549,8 @@ void Gather::addSingleTerm(const glm::vec3& origin, const glm::vec3& rayEnd, con
     acc += glm::dvec3(c);
     return;
   }
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  RTCRay ray{};
-  const glm::vec3 dir = rayEnd - origin;  // the segment of gatherSet's packets
-  ray.org_x = origin.x;
-  ray.org_y = origin.y;
-  ray.org_z = origin.z;
-  ray.dir_x = dir.x;
-  ray.dir_y = dir.y;
-  ray.dir_z = dir.z;
-  ray.tnear = 0.0f;
-  ray.tfar = 1.0f;
-  ray.mask = 0xFFFFFFFFu;
-  rtcOccluded1(scene_.handle(), &context, &ray);
   ++counters.raysCast;
-  if (ray.tfar < 0.0f)
+  if (scene_.occluded(origin, rayEnd - origin, 1.0f))  // the segment of gatherSet's packets
     ++counters.raysOccluded;
   else
     acc += glm::dvec3(c);
