@@ -103,6 +103,52 @@ TEST(CliCompare, JsonOnlyWritesNoPictures) {
   EXPECT_FALSE(fs::exists(dir + "/out/flip.png"));
 }
 
+// --error-exr: the maps' fields in float, unclipped (a PNG's bar stops at p99), with the valid mask.
+TEST(CliCompare, ErrorExrHoldsTheFieldsUnclipped) {
+  const std::string dir = test::makeTempDir("cli-compare");
+  const int W = 16, H = 12;
+  Pair p = makePair(W, H);
+  const int maskC = p.ref.requireChannel("mask");
+  p.ref.at(W - 1, H - 1, maskC) = 0.0f;                           // one pixel not compared
+  for (int c = 0; c < 3; ++c) p.test.at(W - 1, 0, c) += 1000.0f;  // an outlier far above any bar's top
+  writeExr(dir + "/test.exr", p.test);
+  writeExr(dir + "/ref.exr", p.ref);
+  const std::string args = test::rsmrefBinary() + " compare " + q(dir + "/test.exr") + " " + q(dir + "/ref.exr") +
+                           " -o " + q(dir + "/out") + " --error-exr";
+  const auto r = test::runCommand(args);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Image e = readExr(dir + "/out/errors.exr");
+  ASSERT_EQ(e.width, W);
+  ASSERT_EQ(e.height, H);
+  const int s = e.requireChannel("error.signed"), a = e.requireChannel("error.abs"),
+            rel = e.requireChannel("error.rel"), v = e.requireChannel("valid"), f = e.requireChannel("flip");
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      // The same difference d in R, G and B: luminance weights sum to 1, so signed = abs = d; the relative
+      // error is sqrt(mean_c d² / (r² + 0.01)) (docs/compare.md's table).
+      const double d = (x == W - 1 && y == 0) ? 1000.0 : x < W / 2 ? 0.1 : 0.0;
+      const double refValue = p.ref.at(x, y, 0);
+      EXPECT_NEAR(e.at(x, y, s), d, 1e-5 * (1 + d)) << x << "," << y;
+      EXPECT_NEAR(e.at(x, y, a), d, 1e-5 * (1 + d)) << x << "," << y;
+      EXPECT_NEAR(e.at(x, y, rel), std::sqrt(d * d / (refValue * refValue + 0.01)), 1e-5 * (1 + d));
+      EXPECT_EQ(e.at(x, y, v), (x == W - 1 && y == H - 1) ? 0.0f : 1.0f);
+      EXPECT_GE(e.at(x, y, f), 0.0f);
+      EXPECT_LE(e.at(x, y, f), 1.0f);
+    }
+  EXPECT_GT(e.at(0, 0, f), 0.0f);  // FLIP sees the leak
+  const auto about = nlohmann::json::parse(e.strings.at("rsmref:errorFields"));
+  EXPECT_EQ(about["weights"], "luminance");
+  EXPECT_EQ(about["reference"][0], "E_ind.R");
+  EXPECT_EQ(about["scale"].get<double>(), 1.0);
+
+  // Without maps there are no fields: the two flags are refused together, before anything is written.
+  const auto both = test::runCommand(test::rsmrefBinary() + " compare " + q(dir + "/test.exr") + " " +
+                                     q(dir + "/ref.exr") + " -o " + q(dir + "/out2") + " --error-exr --json-only");
+  EXPECT_NE(both.exitCode, 0);
+  EXPECT_NE(both.err.find("--json-only excludes --error-exr"), std::string::npos) << both.err;
+  EXPECT_FALSE(fs::exists(dir + "/out2"));
+}
+
 // A test image with nothing valid in it (mask 0 everywhere, or NaN masks) once scored MAE 0, SSIM 1, FLIP 0 and
 // exit 0: now it is an error naming both files, and no report is written.
 TEST(CliCompare, NoValidPixelsIsAnErrorNotAPerfectScore) {

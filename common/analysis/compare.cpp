@@ -644,6 +644,33 @@ CompareResult runComparison(const Image& test, const std::string& testPath, cons
   return r;
 }
 
+Image errorFieldsImage(const CompareResult& r, int width, int height) {
+  const size_t n = static_cast<size_t>(width) * height;
+  if (r.fields.absError.size() != n || r.valid.size() != n)
+    throw Error("errorFieldsImage: the comparison has no error fields of " + std::to_string(width) + "x" +
+                std::to_string(height) + " pixels (it ran without maps)");
+  std::vector<std::string> names = {"error.signed", "error.abs", "error.rel", "valid"};
+  if (r.hasFlip) names.push_back("flip");
+  Image out(width, height, names);
+  const size_t nc = names.size();
+  for (size_t p = 0; p < n; ++p) {
+    float* px = &out.pixels[p * nc];
+    px[0] = static_cast<float>(r.fields.signedDiff[p]);
+    px[1] = static_cast<float>(r.fields.absError[p]);
+    px[2] = static_cast<float>(r.fields.relError[p]);
+    px[3] = r.valid[p] ? 1.0f : 0.0f;
+    if (r.hasFlip) px[4] = r.flipMap[p];
+  }
+  // What the fields are of, so that a script reading the file alone knows (docs/compare.md, "The error maps").
+  const nlohmann::json about = {{"test", r.testSet.names},
+                                {"reference", r.set.names},
+                                {"scale", r.scale},
+                                {"weights", r.set.rgbTriplet ? "luminance" : "mean"},
+                                {"flip", flipModeName(r.flipMode)}};
+  out.strings["rsmref:errorFields"] = about.dump();
+  return out;
+}
+
 nlohmann::json reportJson(const CompareResult& r, const ReportInputs& in) {
   using nlohmann::json;
   json j;

@@ -189,6 +189,12 @@ struct CompareResult {
   std::map<std::string, double> timingsMs;
 };
 
+// --error-exr: the maps' per-pixel fields in float, for a viewer or a script (the PNGs are colour-mapped and
+// clipped at their bar's top): the signed, absolute and relative error of docs/compare.md's table, FLIP where it
+// ran, and the valid mask (1 = compared). Needs result.fields (options.maps).
+inline constexpr const char* kErrorExrName = "errors.exr";
+Image errorFieldsImage(const CompareResult& result, int width, int height);
+
 // Checks that the images can be compared over options.channels: the same size, and every channel of the set
 // present in both (for auto: each image's set found, of the same kind and size). Throws MismatchError naming
 // both files and the mismatch.

@@ -59,9 +59,9 @@ std::string reportHtml(const nlohmann::json& report, const std::map<std::string,
                        const std::vector<PixelPlane>& planes = {}, const ReportLayers& layers = {});
 
 // Writes DIR/<picture>.png for every picture, DIR/report.json (report, with keys added by the caller), and
-// DIR/report.html unless jsonOnly; each file atomically. The folder must exist.
+// DIR/report.html unless jsonOnly, DIR/errors.exr where errorExr; each file atomically. The folder must exist.
 void writeReportFiles(const std::string& dir, const CompareResult& result, const Image& test, const Image& ref,
-                      const nlohmann::json& report, bool jsonOnly);
+                      const nlohmann::json& report, bool jsonOnly, bool errorExr = false);
 
 // A page with one viewer of its own (validate's stage pages, contract/validate_page.h): the pictures of one
 // width × height image (each made by renderErrorMap or toneMapForDisplay, so magnified alike) side by side with

@@ -614,7 +614,8 @@ std::string viewerPageHtml(const std::string& title, const std::string& introHtm
 }
 
 void writeReportFiles(const std::string& dir, const CompareResult& result, const Image& test, const Image& ref,
-                      const json& report, bool jsonOnly) {
+                      const json& report, bool jsonOnly, bool errorExr) {
+  if (errorExr) writeExr((fs::path(dir) / kErrorExrName).string(), errorFieldsImage(result, ref.width, ref.height));
   std::map<std::string, std::string> pngBytes;
   for (const auto& [name, img] : result.pictures) {
     const std::string path = (fs::path(dir) / name).string();

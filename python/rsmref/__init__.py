@@ -422,7 +422,9 @@ def compare(test, ref, report=None, *, channels: str | None = None, mask_channel
     """`rsmref compare TEST REF`: test and ref are paths, Images or numpy arrays ((h, w, 3) is R, G, B, compared
     with the reference's E_ind, or name channels="final" to compare with its final). Returns report.json as a dict
     (metrics, flip, leak, errorSplit, warnings, maps: the pictures' ranges, ...) with "pictures": {name: (h, w, 3)
-    array in [0, 1], the report's PNGs (error maps, FLIP, test, reference; magnified)} when maps. report: a folder to keep report.json, report.html and the maps in (written all or nothing)."""
+    array in [0, 1], the report's PNGs (error maps, FLIP, test, reference; magnified)} and "fields": {"signed",
+    "abs", "rel", "valid", "flip": (h, w) float32 arrays, the maps' values unclipped (`--error-exr`)} when maps.
+    report: a folder to keep report.json, report.html, the maps and errors.exr in (written all or nothing)."""
     tmp = tempfile.mkdtemp(prefix="rsmref-py-")
     try:
         inputs = [_Input(test, "test", tmp), _Input(ref, "ref", tmp)]
@@ -440,12 +442,16 @@ def compare(test, ref, report=None, *, channels: str | None = None, mask_channel
         for flag, on in (("--strict", strict), ("--flip-rows", flip_rows), ("--flip-cols", flip_cols)):
             if on:
                 args.append(flag)
-        if not maps and report is None:
+        if maps:
+            args.append("--error-exr")
+        elif report is None:
             args.append("--json-only")
         _run(args)
         result = json.loads(Path(out, "report.json").read_text())
         if maps:
             result["pictures"] = {p.stem: read_image(p).pixels for p in sorted(Path(out).glob("*.png"))}
+            errors = read_image(Path(out, "errors.exr"))
+            result["fields"] = {name.removeprefix("error."): errors[name].copy() for name in errors.channels}
         return result
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

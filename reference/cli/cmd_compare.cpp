@@ -31,7 +31,7 @@ struct CompareArgs {
   std::string test, ref, outDir, testNoVis, window;
   std::string inputTransfer = "auto", scale = "1";
   ComparisonFlags flags;  // --flip, --map-range
-  bool jsonOnly = false;
+  bool jsonOnly = false, errorExr = false;
   analysis::CompareOptions options;
   std::string maxMemory;
 };
@@ -84,6 +84,7 @@ void run(CompareArgs& a, int& exitCode) {
   if (!a.window.empty()) inputs.push_back(a.window);
   std::vector<std::string> outputs = {jsonPath, htmlPath};
   for (const char* name : analysis::kPictureNames) outputs.push_back((fs::path(a.outDir) / name).string());
+  if (a.errorExr) outputs.push_back((fs::path(a.outDir) / analysis::kErrorExrName).string());
   refuseOverwritingInputs("compare", outputs, inputs);
   requireWritableOutputFolder("compare", a.outDir);
 
@@ -130,7 +131,7 @@ void run(CompareArgs& a, int& exitCode) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   // All or nothing: a failed report.html must not leave this run's pictures beside an older report (issue 35).
   writeFolderAtomic(a.outDir, [&](const std::string& stage) {
-    analysis::writeReportFiles(stage, result, test, ref, report, a.jsonOnly);
+    analysis::writeReportFiles(stage, result, test, ref, report, a.jsonOnly, a.errorExr);
   });
 
   std::fputs(analysis::summaryText(result).c_str(), stdout);
@@ -170,7 +171,11 @@ void registerCompare(CLI::App& app, int& exitCode) {
   cmd->add_flag("--flip-rows", args->options.flipRows,
                 "compare the test mirrored top-bottom (a capture stored bottom-up, as glReadPixels reads it)");
   cmd->add_flag("--flip-cols", args->options.flipCols, "compare the test mirrored left-right");
-  cmd->add_flag("--json-only", args->jsonOnly, "write report.json only (no maps, no HTML)");
+  CLI::Option* jsonOnly = cmd->add_flag("--json-only", args->jsonOnly, "write report.json only (no maps, no HTML)");
+  cmd->add_flag("--error-exr", args->errorExr,
+                "also write DIR/errors.exr: the error maps' fields in float (error.signed, error.abs, error.rel, "
+                "valid, flip), unclipped, for a viewer or a script")
+      ->excludes(jsonOnly);
   cmd->callback([args, maskOption, &exitCode]() {
     args->options.maskChannelRequired = maskOption->count() > 0;
     run(*args, exitCode);

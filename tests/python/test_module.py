@@ -240,7 +240,7 @@ def pair(tmp_path_factory):
 
 def comparable(report: dict) -> dict:
     """report.json without what names the run (paths, times) rather than measures it."""
-    drop = {"timingMs", "test", "reference", "pictures", "tool", "commit"}
+    drop = {"timingMs", "test", "reference", "pictures", "fields", "tool", "commit"}
     return {k: v for k, v in report.items() if k not in drop}
 
 
@@ -259,6 +259,20 @@ def test_compare_is_the_clis_report(pair, tmp_path):
         assert m.shape == (theirs["maps"][name + ".png"]["height"], theirs["maps"][name + ".png"]["width"], 3) \
             if name + ".png" in theirs["maps"] else m.ndim == 3
         assert np.array_equal(m, rsmref.read_image(tmp_path / f"cli/{name}.png").pixels)
+
+
+def test_compare_fields_are_the_errors_unclipped(pair):
+    est, ref = rsmref.read_image(pair / "est.exr"), rsmref.read_image(pair / "ref.exr")
+    f = rsmref.compare(est, ref)["fields"]
+    # Recomputed here from the two images (docs/compare.md's table: Rec. 709 luminance weights for an RGB set).
+    d = est["E_ind"].astype(np.float64) - ref["E_ind"].astype(np.float64)
+    r = ref["E_ind"].astype(np.float64)
+    w = np.array([0.2126, 0.7152, 0.0722])
+    np.testing.assert_allclose(f["signed"], d @ w, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(f["abs"], np.abs(d) @ w, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(f["rel"], np.sqrt((d * d / (r * r + 0.01)).mean(axis=2)), rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(f["valid"], (ref["mask"] == 1) & (est["mask"] == 1))
+    assert 0 <= f["flip"].min() and f["flip"].max() <= 1 and f["flip"].max() > 0
 
 
 def test_compare_a_foreign_numpy_image(pair):
