@@ -34,6 +34,7 @@
 #include "common/core/version.h"
 #include "common/scene/scene_json.h"
 #include "reference/cli/commands.h"
+#include "reference/cli/estimate_command.h"
 #include "common/cli/options.h"
 #include "common/cli/param_options.h"
 #include "reference/cli/reference_hooks.h"
@@ -259,6 +260,7 @@ nb::object runPipelineOn(const std::vector<std::string>& sceneArgs, const std::s
     try {
       const cli::LoadedScene loaded = loadSceneFrom(sceneArgs);
       const GoldenParams params = goldenParamsFromJson(nlohmann::json::parse(paramsJson), "rsmref.estimate");
+      cli::requireEstimateRuns(loaded, params);
       const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, params, hooks);
       nlohmann::json pj = goldenParamsToJson(params);
       pj["shadowBias"] = s.shadowBias;

@@ -73,23 +73,23 @@ nlohmann::json estimateStats(const EstimatorStats& st, const PipelineTimes& t) {
 // in the image, which appendLayers copies once more.
 constexpr double kBytesPerCameraPixelLightLayers = 3 * 12 + 12 + 2 * 7 * 12;
 
-void requireEstimateMemory(const LoadedScene& loaded, const EstimateArgs& a) {
-  MemoryEstimate m = pipelineMemory(loaded, a.params.rsmSize, kBytesPerCameraPixelEstimate);
-  const double s = std::max(0.0f, a.params.estimate.indirectScale);
+void requireEstimateMemory(const LoadedScene& loaded, const GoldenParams& params, bool perLightLayers) {
+  MemoryEstimate m = pipelineMemory(loaded, params.rsmSize, kBytesPerCameraPixelEstimate);
+  const double s = std::max(0.0f, params.estimate.indirectScale);
   const double indirectPixels = std::ceil(loaded.camera.width * s) * std::ceil(loaded.camera.height * s);
   const double lights = static_cast<double>(loaded.lights.size());
   m.add("indirect buffer", indirectPixels, kBytesPerIndirectPixel);
   // Several lights: each light's own buffer besides the sum, and E_dir per light.
   if (lights > 1) m.add("indirect buffer per light", lights * indirectPixels, kBytesPerIndirectPixel);
   if (lights > 1) m.add("direct light per light", lights * loaded.camera.width * loaded.camera.height, 12);
-  if (a.perLightLayers)
+  if (perLightLayers)
     m.add("per-light layers", lights * loaded.camera.width * loaded.camera.height, kBytesPerCameraPixelLightLayers);
   m.require("estimate");
 }
 
 // radial and mlb sample one RSM's texel grid: a point light (a cube of six) is refused, naming it and --light.
-void requireEstimateLights(const LoadedScene& loaded, const EstimateArgs& a) {
-  const EstimateMethod method = a.params.estimate.method;
+void requireEstimateLights(const LoadedScene& loaded, const GoldenParams& params) {
+  const EstimateMethod method = params.estimate.method;
   if (method == EstimateMethod::Rsm) return;
   requireLightTypes(loaded, "estimate", {LightType::Spot, LightType::Directional},
                     "the radial pattern of --method " + enumName(kEstimateMethodNames, method) +
@@ -119,13 +119,17 @@ std::string summaryLine(const EstimateArgs& a, const LoadedScene& loaded, const 
 
 }  // namespace
 
+void requireEstimateRuns(const LoadedScene& loaded, const GoldenParams& params, bool perLightLayers) {
+  requireEstimateLights(loaded, params);
+  requireEstimateMemory(loaded, params, perLightLayers);
+}
+
 std::string runEstimate(const EstimateArgs& a, const LoadedScene* preloaded) {
   requireWritableOutputFile("estimate", a.output);
   std::unique_ptr<LoadedScene> own;
   if (!preloaded) own = std::make_unique<LoadedScene>(loadScene(a.scene));
   const LoadedScene& loaded = preloaded ? *preloaded : *own;
-  requireEstimateLights(loaded, a);
-  requireEstimateMemory(loaded, a);
+  requireEstimateRuns(loaded, a.params, a.perLightLayers);
   refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
 
   const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, a.params);

@@ -30,6 +30,11 @@ struct EstimateArgs {
 // Adds the `estimate` subcommand with every option into a (no callback: the caller runs runEstimate).
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a);
 
+// What the estimate refuses before it allocates anything: radial and mlb on a point light (no cube version of
+// their pattern), and a peak memory over the limit in force (--max-memory, $RSMREF_MAX_MEMORY, 3/4 of the RAM).
+// Throws Error with the command's message; runEstimate and the Python module's estimate call it.
+void requireEstimateRuns(const LoadedScene& loaded, const GoldenParams& params, bool perLightLayers = false);
+
 // The thesis's pipeline on the CPU (runPipeline) for the parsed options; writes a.output and returns the
 // one-line summary the command prints ("" with -q, as reference's -q). Throws Error/InputError as the command
 // reports them. loaded: the scene already loaded for a (sweep loads it once for every point), else loaded here.

@@ -344,6 +344,24 @@ def test_bad_options_raise_the_clis_message(scene):
         rsmref.compare(ROOT / "nope.exr", ROOT / "nope.exr")
 
 
+def test_estimate_refuses_what_the_cli_refuses(tmp_path):
+    """Refused before anything is allocated, with the CLI's message: a peak memory over --max-memory (an RSM of
+    8192² is 4 GiB of records) and the radial pattern on a point light (several-lights has one)."""
+    big = cli("estimate", ROOT / "data/cornell-box", *SMALL, "--rsm-size", 8192, "--max-memory", "64M",
+              "-o", tmp_path / "big.exr", check=False)
+    with pytest.raises(rsmref.Error) as e:
+        rsmref.estimate(rsmref.load_scene(ROOT / "data/cornell-box", resolution=(32, 32), max_memory="64M"),
+                        rsmSize=8192)
+    assert big.returncode != 0 and str(e.value) == big.stderr.strip().splitlines()[-1]
+    assert "64M" in str(e.value)
+    point = cli("estimate", ROOT / "data/several-lights", *SMALL, "--method", "mlb", "-o", tmp_path / "p.exr",
+                check=False)
+    with pytest.raises(rsmref.Error) as e:
+        rsmref.estimate(rsmref.load_scene(ROOT / "data/several-lights", resolution=(32, 32)), method="mlb")
+    assert point.returncode != 0 and str(e.value) == point.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "big.exr").exists() and not (tmp_path / "p.exr").exists()
+
+
 # --- the docs example -----------------------------------------------------------------------------------------
 
 def test_the_docs_example_runs(tmp_path):
