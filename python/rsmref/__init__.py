@@ -379,7 +379,8 @@ Params = _params_class()
 
 
 def estimate(scene=None, output=None, *, params: "Params | None" = None, stages: bool = False,
-             progress: Callable[[str, float], Any] | None = None, **overrides) -> "Image | dict[str, Image]":
+             per_light_layers: bool = False, progress: Callable[[str, float], Any] | None = None,
+             **overrides) -> "Image | dict[str, Image]":
     """The estimator through the library's one pipeline (runPipeline, what `rsmref estimate` runs), every
     parameter by the schema's name: method ("rsm", "radial", "mlb"), paths, samplesPerPath, slots, mlbVariant,
     angleJitter, scaleJitter, rsmSamples, rsmWeights, rmax, seed, indirectScale, blur, blurSize,
@@ -387,14 +388,15 @@ def estimate(scene=None, output=None, *, params: "Params | None" = None, stages:
     kernelDiscTerm, kernelMinDistance (rsmref.Params lists them with their defaults: the contract's, so rsmSize is
     64 where the CLI's default is 512). Returns the image `rsmref estimate` writes (final, L_ind, E_ind, E_ind_raw,
     ...); with stages=True a dict of it ("estimate") and the contract's stage images (rsm, gbuffer, indirect_raw,
-    indirect, final; one light). progress(stage, seconds) after each stage; Ctrl-C stops it between stages (KeyboardInterrupt).
+    indirect, final; one light). per_light_layers: also each light's own channels as layers light<i>.<channel>
+    (`--per-light-layers`). progress(stage, seconds) after each stage; Ctrl-C stops it between stages (KeyboardInterrupt).
     output: also write the image there (float EXR, atomically)."""
     scene = _scene(scene)
     unknown = sorted(set(overrides) - set(PARAMS))
     if unknown:
         raise UsageError(f"rsmref: {', '.join(unknown)}: no such pipeline parameter (rsmref.PARAMS lists them)")
     p = dataclasses.replace(params or Params(), **overrides)
-    result = _rsmref.run_pipeline(scene.args(), json.dumps(p.as_json()), stages, progress)
+    result = _rsmref.run_pipeline(scene.args(), json.dumps(p.as_json()), stages, per_light_layers, progress)
     if isinstance(result, tuple):
         _raise(*result)
     images = {name: Image(pixels, channels, header) for name, pixels, channels, header in result}

@@ -228,14 +228,14 @@ nb::tuple imageTuple(const std::string& name, Image&& image) {
 // The pipeline (common/contract/pipeline.h: runPipeline, the one `rsmref estimate` runs) on a scene loaded from
 // scene options, with the schema's parameters as JSON (goldenParamsFromJson: every parameter by name, the
 // schema's defaults for the rest, the schema's range checks). Returns [(name, pixels, channels, header)]:
-// "estimate" (composeEstimateImage, the channels `rsmref estimate` writes, header rsmref:params with the resolved
-// shadowBias and the scene, camera and lights under the keys compare's sameness check reads), and with stages the
+// "estimate" (cli::estimateImage: the image `rsmref estimate` writes, its header and, with perLightLayers, each
+// light's layers), and with stages the
 // contract's five stage images (one light: rsm, gbuffer, indirect_raw, indirect, final). progress(stage, seconds) after
 // each stage. The GIL is released while it runs and taken before each stage to poll Python's signal handlers
 // (PyErr_CheckSignals), so Ctrl-C stops it between stages with KeyboardInterrupt. A failure: (status, kind, message) as
 // run_command's.
 nb::object runPipelineOn(const std::vector<std::string>& sceneArgs, const std::string& paramsJson, bool stages,
-                         nb::object progress) {
+                         bool perLightLayers, nb::object progress) {
   std::optional<nb::python_error> raised;
   PipelineHooks hooks;
   hooks.progress = [&](const std::string& stage, double seconds) {
@@ -260,21 +260,9 @@ nb::object runPipelineOn(const std::vector<std::string>& sceneArgs, const std::s
     try {
       const cli::LoadedScene loaded = loadSceneFrom(sceneArgs);
       const GoldenParams params = goldenParamsFromJson(nlohmann::json::parse(paramsJson), "rsmref.estimate");
-      cli::requireEstimateRuns(loaded, params);
+      cli::requireEstimateRuns(loaded, params, perLightLayers);
       const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, params, hooks);
-      nlohmann::json pj = goldenParamsToJson(params);
-      pj["shadowBias"] = s.shadowBias;
-      pj["scene"] = {{"hash", loaded.scene.contentHash}};
-      pj["camera"] = cameraToJson(loaded.camera);
-      addLightParams(pj, loaded.lightCandidates);
-      Image final = s.final;
-      final.strings[channels::kAttrVersion] = versionString();
-      final.strings[channels::kAttrCommand] = "estimate";
-      final.strings[channels::kAttrScene] = loaded.scenePath;
-      final.strings[channels::kAttrParams] = jsonText(pj);
-      if (const std::string problem = nonFiniteProblem(final); !problem.empty())
-        throw Error("estimate: the estimate's " + problem);
-      images.emplace_back("estimate", std::move(final));
+      images.emplace_back("estimate", cli::estimateImage(loaded, params, s, perLightLayers));
       if (stages) {
         GoldenStages g = goldenStagesOf(s, params);
         for (const ContractStage& c : contractStages()) images.emplace_back(c.name, std::move(g.stage(c.id)));
@@ -356,7 +344,8 @@ NB_MODULE(_rsmref, m) {
         "Writes a float EXR atomically (temp + rename)");
   m.def("load_scene_info", &loadSceneInfo, "args"_a,
         "The scene as the CLI resolves it from scene options; a (status, kind, message) tuple on failure");
-  m.def("run_pipeline", &runPipelineOn, "scene_args"_a, "params_json"_a, "stages"_a = false, "progress"_a = nb::none(),
+  m.def("run_pipeline", &runPipelineOn, "scene_args"_a, "params_json"_a, "stages"_a = false,
+        "per_light_layers"_a = false, "progress"_a = nb::none(),
         "runPipeline on a scene with the schema's parameters: [(name, pixels, channels, header)]");
   m.def("schema", &schema, "The pipeline parameter schema (common/contract/params.h)");
   m.def("param_problem", &paramProblem, "name"_a, "value_json"_a);

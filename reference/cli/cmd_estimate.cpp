@@ -29,10 +29,11 @@ namespace rsmref::cli {
 namespace {
 
 // rsmref:params: every pipeline parameter (goldenParamsToJson, the bias as resolved) and what the run adds.
-nlohmann::json estimateParams(const EstimateArgs& a, const LoadedScene& loaded, const PipelineStages& s) {
-  nlohmann::json params = goldenParamsToJson(a.params);
+nlohmann::json estimateParams(const GoldenParams& p, bool perLightLayers, const LoadedScene& loaded,
+                              const PipelineStages& s) {
+  nlohmann::json params = goldenParamsToJson(p);
   params["shadowBias"] = s.shadowBias;
-  params["rmaxTexels"] = rmaxTexelsOf(a.params.estimate, s.lights[0].rsms[0].width);  // every RSM is rsmSize²
+  params["rmaxTexels"] = rmaxTexelsOf(p.estimate, s.lights[0].rsms[0].width);  // every RSM is rsmSize²
   params["indirectWidth"] = s.indirectRaw.width;
   params["indirectHeight"] = s.indirectRaw.height;
   params["width"] = s.gbuffer.width;
@@ -44,7 +45,7 @@ nlohmann::json estimateParams(const EstimateArgs& a, const LoadedScene& loaded, 
   params["scene"] = {{"hash", loaded.scene.contentHash}};
   params["camera"] = cameraToJson(loaded.camera);
   addLightParams(params, loaded.lightCandidates);
-  if (a.perLightLayers) params["perLightLayers"] = true;
+  if (perLightLayers) params["perLightLayers"] = true;
   return params;
 }
 
@@ -133,13 +134,19 @@ std::string runEstimate(const EstimateArgs& a, const LoadedScene* preloaded) {
   refuseOverwritingInputs("estimate", {a.output}, sceneInputs(loaded, a.scene));
 
   const PipelineStages s = runPipeline(loaded.scene, loaded.camera, loaded.lights, a.params);
+  writeExr(a.output, estimateImage(loaded, a.params, s, a.perLightLayers));
+  return a.quiet ? std::string() : summaryLine(a, loaded, s);
+}
+
+Image estimateImage(const LoadedScene& loaded, const GoldenParams& params, const PipelineStages& s,
+                    bool perLightLayers) {
   Image img = s.final;
-  if (a.perLightLayers) appendPerLightLayers(img, s, a.params, usedLightIndices(loaded.lightCandidates));
+  if (perLightLayers) appendPerLightLayers(img, s, params, usedLightIndices(loaded.lightCandidates));
 
   img.strings[channels::kAttrVersion] = versionString();
   img.strings[channels::kAttrCommand] = "estimate";
   img.strings[channels::kAttrScene] = loaded.scenePath;
-  img.strings[channels::kAttrParams] = jsonText(estimateParams(a, loaded, s));
+  img.strings[channels::kAttrParams] = jsonText(estimateParams(params, perLightLayers, loaded, s));
   img.strings[channels::kAttrStats] = jsonText(estimateStats(s.indirectRaw.stats, s.times));
   // The light's matrices where there is one RSM; several RSMs have theirs in `rsmref buffers`' rsm-*.exr.
   if (oneSingleRsmLight(loaded)) {
@@ -151,8 +158,7 @@ std::string runEstimate(const EstimateArgs& a, const LoadedScene* preloaded) {
   // A non-finite estimate is a bug or an option out of range, never an output (issue 17).
   if (const std::string problem = nonFiniteProblem(img); !problem.empty())
     throw Error("estimate: the estimate's " + problem + "; nothing written");
-  writeExr(a.output, img);
-  return a.quiet ? std::string() : summaryLine(a, loaded, s);
+  return img;
 }
 
 CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a) {

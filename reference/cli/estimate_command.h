@@ -8,6 +8,8 @@
 #include <CLI/CLI.hpp>
 
 #include "common/contract/params.h"
+#include "common/contract/pipeline.h"
+#include "common/core/image.h"
 #include "common/cli/options.h"
 
 namespace rsmref::cli {
@@ -34,6 +36,12 @@ CLI::App* addEstimateCommand(CLI::App& app, EstimateArgs& a);
 // their pattern), and a peak memory over the limit in force (--max-memory, $RSMREF_MAX_MEMORY, 3/4 of the RAM).
 // Throws Error with the command's message; runEstimate and the Python module's estimate call it.
 void requireEstimateRuns(const LoadedScene& loaded, const GoldenParams& params, bool perLightLayers = false);
+
+// The image `rsmref estimate` writes from the pipeline's stages: s.final, each light's layers where perLightLayers,
+// and the header (rsmref:params with what the run resolved, rsmref:stats, the matrices). Throws Error where a value
+// is not finite (never an output). runEstimate and the Python module's estimate call it.
+Image estimateImage(const LoadedScene& loaded, const GoldenParams& params, const PipelineStages& s,
+                    bool perLightLayers);
 
 // The thesis's pipeline on the CPU (runPipeline) for the parsed options; writes a.output and returns the
 // one-line summary the command prints ("" with -q, as reference's -q). Throws Error/InputError as the command

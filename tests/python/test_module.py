@@ -186,6 +186,16 @@ def test_estimate_is_the_clis_bits(scene, tmp_path, params, flags):
     assert mine.params()["method"] == params["method"]
 
 
+def test_estimate_per_light_layers_and_header_are_the_clis(tmp_path):
+    several = rsmref.load_scene(ROOT / "data/several-lights", resolution=(24, 24))
+    mine = rsmref.estimate(several, method="rsm", rsmSize=16, rsmSamples=40, per_light_layers=True)
+    cli("estimate", ROOT / "data/several-lights", "--resolution", "24x24", "--method", "rsm", "--rsm-size", 16,
+        "--rsm-samples", 40, "--per-light-layers", "-o", tmp_path / "est.exr", "-q")
+    same_pixels(mine, tmp_path / "est.exr")  # every light's layers too (light<i>.<channel>)
+    assert any(c.startswith("light") for c in mine.channels)
+    assert mine.params() == rsmref.read_image(tmp_path / "est.exr").params()  # one header, the CLI's
+
+
 @pytest.mark.parametrize("with_progress", [False, True], ids=["poll", "callback"])
 def test_a_signal_stops_an_estimate_between_stages(with_progress):
     # SIGALRM while the pipeline runs without the GIL: its Python handler runs at the next stage boundary, from the
