@@ -12,6 +12,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "common/core/error.h"
+#include "common/core/huge_pages.h"
 #include "common/core/image.h"
 #include "common/core/parallel.h"
 
@@ -92,11 +93,12 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
   if (!cube) shadowMap.emplace(rsm, options.shadowKernel, bias);
   // Every pixel is written below, so existing storage of the right size is reused as is.
   const size_t n = g.pixelCount();
-  tbb::parallel_invoke([&] { g.pWorld.resize(n); }, [&] { g.albedo.resize(n); }, [&] { g.nWorld.resize(n); },
+  tbb::parallel_invoke([&] { resizeAdvisingHugePages(g.pWorld, n); }, [&] { resizeAdvisingHugePages(g.albedo, n); },
+                       [&] { resizeAdvisingHugePages(g.nWorld, n); },
                        [&] {
-                         g.depth.resize(n);
-                         g.shadowDensity.resize(n);
-                         g.valid.resize(n);
+                         resizeAdvisingHugePages(g.depth, n);
+                         resizeAdvisingHugePages(g.shadowDensity, n);
+                         resizeAdvisingHugePages(g.valid, n);
                        });
   const bool fp16 = options.fp16;
 

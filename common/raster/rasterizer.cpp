@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "common/core/huge_pages.h"
 #include "common/core/parallel.h"
 #include "common/raster/raster_setup.h"
 #include "common/raster/raster_setup_lanes.h"
@@ -45,7 +46,7 @@ void releaseScratch(std::unique_ptr<Scratch> s) {
 void transformSceneVertices(const Scene& scene, const RasterView& view, const raster::Context& ctx,
                             std::vector<ClipVertex>& vertices) {
   const int64_t vertexCount = static_cast<int64_t>(scene.positions.size());
-  vertices.resize(static_cast<size_t>(vertexCount));
+  resizeAdvisingHugePages(vertices, static_cast<size_t>(vertexCount));  // read at random through the indices
   parallelForChunks(vertexCount, kVertexGrain, [&](int64_t begin, int64_t end) {
     int64_t i = begin;
     if (ctx.lanes)

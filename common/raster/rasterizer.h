@@ -98,6 +98,9 @@ class LambdaSink final : public PixelSink {
   void pixel(int x, int y, uint32_t triangle, const glm::vec3& b, bool backFacing) override {
     f_(x, y, triangle, b, backFacing);
   }
+  void row(const PixelRow& r) override {  // pixel()'s calls in the same order, without an indirect call each
+    for (int k = 0; k < r.count; ++k) f_(r.x0 + k, r.y, r.triangle[k], r.barycentric[k], r.backFacing[k] != 0);
+  }
 
  private:
   F& f_;

@@ -8,6 +8,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "common/core/error.h"
+#include "common/core/huge_pages.h"
 #include "common/core/image.h"
 #include "common/core/parallel.h"
 
@@ -126,13 +127,13 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
 
   // Every texel is written below, so existing storage of the right size is reused as is (no fill, no faults).
   const size_t n = rsm.texelCount();
-  tbb::parallel_invoke([&] { rsm.pWorld.resize(n); }, [&] { rsm.nWorld.resize(n); }, [&] { rsm.flux.resize(n); },
-                       [&] { rsm.albedo.resize(n); },
+  tbb::parallel_invoke([&] { resizeAdvisingHugePages(rsm.pWorld, n); }, [&] { resizeAdvisingHugePages(rsm.nWorld, n); },
+                       [&] { resizeAdvisingHugePages(rsm.flux, n); }, [&] { resizeAdvisingHugePages(rsm.albedo, n); },
                        [&] {
-                         rsm.depth.resize(n);
-                         rsm.area.resize(n);
-                         rsm.solidAngle.resize(n);
-                         rsm.valid.resize(n);
+                         resizeAdvisingHugePages(rsm.depth, n);
+                         resizeAdvisingHugePages(rsm.area, n);
+                         resizeAdvisingHugePages(rsm.solidAngle, n);
+                         resizeAdvisingHugePages(rsm.valid, n);
                        });
 
   // F at every texel corner (texelSolidAngle's terms, bit-identical to them), from one octant: F is odd in

@@ -13,6 +13,7 @@
 
 #include "common/core/error.h"
 #include "common/core/files.h"
+#include "common/core/huge_pages.h"
 #include "common/scene/gltf_accessors.h"
 #include "common/scene/gltf_checks.h"
 #include "common/scene/gltf_meshes.h"
@@ -121,6 +122,11 @@ Scene buildScene(const std::string& file, const tinygltf::Model& model, const Lo
     scene.materials.push_back(m);
   }
   for (const glm::vec3& p : scene.positions) scene.bounds.extend(p);
+  moveToHugePages(scene.positions);  // read at random through the indices by every render
+  moveToHugePages(scene.normals);
+  moveToHugePages(scene.texcoords);
+  moveToHugePages(scene.indices);
+  moveToHugePages(scene.triangleMaterial);
   if (scene.indices.empty()) warnings.push_back("the scene has no triangles");
   scene.warnings = std::move(warnings);
   return scene;

@@ -12,6 +12,7 @@
 
 #include "common/core/color.h"
 #include "common/core/error.h"
+#include "common/core/huge_pages.h"
 #include "common/core/image.h"
 #include "common/core/resources.h"
 #include "common/scene/gltf_checks.h"
@@ -68,7 +69,7 @@ int codeValueOf(float v) { return std::clamp(static_cast<int>(std::lround(v * 25
 void packCodes(Texture& t, const std::vector<float>& raw, int nc, const std::array<float, 256>& colourFromCode) {
   const size_t pixels = t.texels.size();
   std::array<bool, 256> alphaSeen{};
-  t.codes.resize(pixels);
+  resizeAdvisingHugePages(t.codes, pixels);  // looked up at random: huge pages spare the TLB misses
   auto code = [](float v) { return static_cast<uint32_t>(codeValueOf(v)); };
   for (int c = 0; c < 3; ++c) t.fromCode[c] = colourFromCode;
   t.fromCode[3][255] = 1.0f;  // images without alpha
