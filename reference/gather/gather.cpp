@@ -19,14 +19,13 @@
 #include "common/estimate/estimator_window.h"
 #include "common/raster/texel_footprint.h"
 #include "reference/gather/ray_ends.h"
+#include "reference/gather/term_rows.h"
 
 #include <glm/common.hpp>
 
 namespace rsmref {
 
 namespace {
-
-constexpr int kPacket = 16;
 
 // Interleaves the bits of x and y (x in the even bits): the Morton index of a pixel within a tile.
 uint32_t mortonIndex(uint32_t x, uint32_t y) {
@@ -41,14 +40,10 @@ uint32_t mortonIndex(uint32_t x, uint32_t y) {
   return spread(x) | (spread(y) << 1);
 }
 
-// A packet of up to 16 segments from one or more VPLs to tile pixels, with what each adds when unoccluded.
-struct alignas(64) RayPacket {
-  RTCRay16 rays;
-  int valid[kPacket];
-  uint32_t slot[kPacket];  // index of the receiving point in the set
-  glm::vec3 contribution[kPacket];
-  int count = 0;
-};
+// The most sub-texel lights of one refined texel (texel_refinement.h): every sub-texel a light of its own.
+constexpr int kMaxRefinedLights = kRefinementSubdivisions * kRefinementSubdivisions;
+// The most points gathered as one set.
+constexpr size_t kMaxSetPoints = 1024;
 
 // texelPatchGeometryTerm for a patch stored in floats (the VPLs' and the refined texels' lights): in double (the
 // default), or in float where options.nearFieldFloat.
@@ -201,62 +196,16 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   };
   const VplKernel kernel = options_.kernel;
   const bool visibility = options_.visibility;
-  RTCScene rtcScene = scene_.handle();
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-
-  RayPacket packet;
-  // Lanes a packet never fills are invalid but must still hold numbers: Debian's Embree asserts on garbage there
-  // (seen when a tile's only packet is partly filled, which the estimator's window makes common).
-  for (int k = 0; k < kPacket; ++k) {
-    packet.rays.org_x[k] = packet.rays.org_y[k] = packet.rays.org_z[k] = 0.0f;
-    packet.rays.dir_x[k] = packet.rays.dir_y[k] = packet.rays.dir_z[k] = 0.0f;
-    packet.rays.tfar[k] = 0.0f;
-    packet.rays.tnear[k] = 0.0f;
-    packet.rays.time[k] = 0.0f;
-    packet.rays.mask[k] = 0xFFFFFFFFu;
-    packet.rays.id[k] = static_cast<unsigned>(k);
-    packet.rays.flags[k] = 0;
+  // Each pixel light's terms are a row over the set's points (term_rows.h): the sum without visibility takes a
+  // row at once, the one with visibility once its rays are answered, both in pixel-light order.
+  TermRows rows(scene_.handle(), rayEnd, count, kMaxRefinedLights + 1);
+  SetSums& sums = rows.sums();
+  SetSums noVis(count);
+  for (size_t i = 0; i < count; ++i) {
+    sums.x[i] = acc[i].x, sums.y[i] = acc[i].y, sums.z[i] = acc[i].z;
+    noVis.x[i] = accNoVis[i].x, noVis.y[i] = accNoVis[i].y, noVis.z[i] = accNoVis[i].z;
   }
-  uint64_t culled = 0, cast = 0, occluded = 0, certain = 0;
-
-  // Terms of certain visibility (no ray) for a point that still has a term waiting in the packet: added after the
-  // packet's first afterLane lanes, so that each point's terms keep their order.
-  struct Deferred {
-    uint32_t slot;
-    int afterLane;
-    glm::vec3 contribution;
-  };
-  std::vector<Deferred> deferred;
-  std::vector<uint32_t> waiting(count, 0);  // per point: its terms in the packet or deferred
-  constexpr size_t kMaxDeferred = 4096;
-
-  // Terms reach a point's accumulator in the order they were queued, which is VPL order; packets only
-  // delay them, so the sum's order (and bits) do not depend on where packets start and end.
-  auto flush = [&]() {
-    if (packet.count > 0) {
-      for (int k = packet.count; k < kPacket; ++k) packet.valid[k] = 0;
-      rtcOccluded16(packet.valid, rtcScene, &context, &packet.rays);
-    }
-    size_t d = 0;
-    for (int k = 0;; ++k) {
-      for (; d < deferred.size() && deferred[d].afterLane == k; ++d) {
-        acc[deferred[d].slot] += glm::dvec3(deferred[d].contribution);
-        waiting[deferred[d].slot] = 0;
-      }
-      if (k == packet.count) break;
-      if (packet.rays.tfar[k] < 0.0f) {  // Embree sets tfar = −inf on a hit
-        ++occluded;
-      } else {
-        acc[packet.slot[k]] += glm::dvec3(packet.contribution[k]);
-      }
-      waiting[packet.slot[k]] = 0;
-    }
-    deferred.clear();
-    cast += static_cast<uint64_t>(packet.count);
-    packet.count = 0;
-  };
+  uint64_t culled = 0, certain = 0;
 
   // The set's bounding box, for culling whole sets behind a VPL's plane at once.
   glm::vec3 lower(std::numeric_limits<float>::max()), upper(-std::numeric_limits<float>::max());
@@ -265,73 +214,44 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     upper = glm::max(upper, pShade[i]);
   }
   const glm::vec3 centre = 0.5f * (lower + upper), halfExtent = 0.5f * (upper - lower);
-  std::vector<float> soa(6 * count);
-  for (size_t i = 0; i < count; ++i) {
-    soa[i] = pShade[i].x;
-    soa[count + i] = pShade[i].y;
-    soa[2 * count + i] = pShade[i].z;
-    soa[3 * count + i] = nShade[i].x;
-    soa[4 * count + i] = nShade[i].y;
-    soa[5 * count + i] = nShade[i].z;
-  }
-  std::vector<float> geometry(count);
+  const SetPointsSoa soa(pShade, nShade, count);
   std::vector<uint32_t> survivorIndex(count);
 
-  // A term c of point i from a pixel light whose ray leaves from origin: summed without visibility at once,
-  // with visibility when its ray passes, or without a ray where its visibility is certain (in its turn).
-  auto addTerm = [&](size_t i, const glm::vec3& origin, const glm::vec3& c, bool visible = false) {
-    accNoVis[i] += glm::dvec3(c);
-    if (!visibility) {  // the original RSM's assumption: V = 1
-      acc[i] += glm::dvec3(c);
-      return;
-    }
-    if (visible) {
-      ++certain;
-      if (waiting[i] == 0) {
-        acc[i] += glm::dvec3(c);
-      } else {
-        deferred.push_back({static_cast<uint32_t>(i), packet.count, c});
-        ++waiting[i];
-        if (deferred.size() >= kMaxDeferred) flush();
-      }
-      return;
-    }
-    ++waiting[i];
-    const int k = packet.count;
-    const glm::vec3 dir = rayEnd[i] - origin;
-    packet.rays.org_x[k] = origin.x;
-    packet.rays.org_y[k] = origin.y;
-    packet.rays.org_z[k] = origin.z;
-    packet.rays.dir_x[k] = dir.x;
-    packet.rays.dir_y[k] = dir.y;
-    packet.rays.dir_z[k] = dir.z;
-    packet.rays.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
-    packet.valid[k] = -1;
-    packet.slot[k] = static_cast<uint32_t>(i);
-    packet.contribution[k] = c;
-    if (++packet.count == kPacket) flush();
-  };
   auto boxWithin = [&](const glm::vec3& p, float d2) {
     const glm::vec3 gap = glm::max(glm::abs(p - centre) - halfExtent, glm::vec3(0.0f));
     return glm::dot(gap, gap) < d2;
   };
-  // The near field of a refined texel: its sub-texel pixel lights, for the points within its radius.
+  // The near field of a refined texel: its sub-texel pixel lights, a row each, for the points within its radius;
+  // every term casts its ray (in the order point by point, light by light).
   auto gatherRefined = [&](const RefinedTexel& rt) {
+    if (rt.count == 0) return;
+    const int n = static_cast<int>(rt.count);
+    const size_t first = rows.reserve(n);
+    for (int s = 0; s < n; ++s) std::fill_n(rows.row(first + s), count, 0.0f);
+    size_t lo = count, hi = 0;
     for (size_t i = 0; i < count; ++i) {
       const glm::vec3 toCentre = pShade[i] - rt.centre;
       if (!(glm::dot(toCentre, toCentre) < rt.nearD2) || outsideWindow(i, rt.texelX, rt.texelY)) continue;
-      for (uint32_t s = rt.first; s < rt.first + rt.count; ++s) {
-        const SubTexelLight& l = refinement_.lights[s];
-        float g;
-        if (l.patchArea > 0.0f) {
-          g = patchTerm(options_.nearFieldFloat, pShade[i], nShade[i], l.n, l.patch.data(), l.patchVertices,
-                        l.patchArea);
-        } else {
-          g = vplGeometryTerm(kernel, pShade[i], nShade[i], l.p, l.n, l.pointArea);
-        }
-        if (g > 0.0f) addTerm(i, l.rayOrigin, l.flux * g);
+      lo = std::min(lo, i);
+      hi = i + 1;
+      for (int s = 0; s < n; ++s) {
+        const SubTexelLight& l = refinement_.lights[rt.first + s];
+        const float g = l.patchArea > 0.0f ? patchTerm(options_.nearFieldFloat, pShade[i], nShade[i], l.n,
+                                                       l.patch.data(), l.patchVertices, l.patchArea)
+                                           : vplGeometryTerm(kernel, pShade[i], nShade[i], l.p, l.n, l.pointArea);
+        if (g > 0.0f) rows.row(first + s)[i] = g;
       }
     }
+    if (lo >= hi) {
+      rows.unreserve(n);
+      return;
+    }
+    for (int s = 0; s < n; ++s) addRow(refinement_.lights[rt.first + s].flux, rows.row(first + s), lo, hi, noVis);
+    if (visibility)
+      for (size_t i = lo; i < hi; ++i)
+        for (int s = 0; s < n; ++s)
+          if (rows.row(first + s)[i] > 0.0f) rows.ray(first + s, i, refinement_.lights[rt.first + s].rayOrigin);
+    for (int s = 0; s < n; ++s) rows.commit(first + s, refinement_.lights[rt.first + s].flux, lo, hi);
   };
 
   // Certain visibility per block of VPLs against this set's ray ends, and where that fails against each run of
@@ -349,7 +269,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     if (state < 0) state = scene_.triangleTree().hullClear(endBox, blockBox_[vplBlock_[v]]) ? 1 : 0;
     return state == 1;
   };
-  auto certainForPoint = [&](size_t v, size_t i) {
+  auto certainForChunk = [&](size_t v, size_t c) {
     if (chunks < 2) return false;
     if (chunkBox.empty()) {
       for (size_t c = 0; c < chunks; ++c) {
@@ -358,7 +278,6 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       }
       chunkVisible.assign(blockBox_.size() * chunks, -1);
     }
-    const size_t c = i / kChunk;
     int8_t& state = chunkVisible[vplBlock_[v] * chunks + c];
     if (state < 0) state = scene_.triangleTree().hullClear(chunkBox[c], blockBox_[vplBlock_[v]]) ? 1 : 0;
     return state == 1;
@@ -367,7 +286,6 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {
     const glm::vec3 pVpl = vplP_[v], nVpl = vplN_[v], flux = vplFlux_[v], origin = vplRayOrigin_[v];
-    const float area = vplArea_[v];
     // A refined texel's near field is its sub-texels (before any culling by the texel's own plane).
     const int refined = refinedOfVpl_[v];
     const RefinedTexel* rt = refined >= 0 ? &refinement_.texels[static_cast<size_t>(refined)] : nullptr;
@@ -386,66 +304,80 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         continue;
       }
     }
-    // The kernel for the whole set, branch-free over SoA copies so that the compiler vectorizes it (the one
-    // vplGeometryTerm, written as a select for this); then only the pairs with G > 0 are queued. Culled
-    // pairs cost a few vector lanes, not a mispredicted branch.
-    const float* px = soa.data();
-    const float *py = px + count, *pz = py + count, *nx = pz + count, *ny = nx + count, *nz = ny + count;
-    // One loop per kernel kind with the kind a constant, so that the kernel's own branch folds away.
-    auto evaluate = [&](const VplKernel& k) {
-      for (size_t i = 0; i < count; ++i)
-        geometry[i] =
-            vplGeometryTerm(k, glm::vec3(px[i], py[i], pz[i]), glm::vec3(nx[i], ny[i], nz[i]), pVpl, nVpl, area);
-    };
-    if (kernel.kind == KernelKind::Thesis)
-      evaluate(VplKernel{KernelKind::Thesis, kernel.discTerm, kernel.minDistance});
-    else if (kernel.discTerm)
-      evaluate(VplKernel{KernelKind::Physical, true, kernel.minDistance});
-    else
-      evaluate(VplKernel{KernelKind::Physical, false, kernel.minDistance});
+    // The kernel for the whole set (vectorized, term_rows.h); then only the pairs with G > 0 are terms.
+    const size_t r = rows.reserve(1);
+    float* g = rows.row(r);
+    kernelRow(kernel, soa, count, pVpl, nVpl, vplArea_[v], g);
     if (windowUv)
       for (size_t i = 0; i < count; ++i)
-        if (outsideWindow(i, vplTexel_[v].x, vplTexel_[v].y)) geometry[i] = 0.0f;
-    size_t survivors = 0;
-    for (size_t i = 0; i < count; ++i) {
-      survivorIndex[survivors] = static_cast<uint32_t>(i);
-      survivors += geometry[i] > 0.0f;
-    }
+        if (outsideWindow(i, vplTexel_[v].x, vplTexel_[v].y)) g[i] = 0.0f;
+    size_t survivors = positiveEntries(g, count, survivorIndex.data());
     culled += count - survivors;
-    if (survivors == 0) continue;
+    if (survivors == 0) {
+      rows.unreserve(1);
+      continue;
+    }
     const bool visibleAll = certainForSet(v);
     const bool proveEach = proveVisibility && !visibleAll;
-    auto visible = [&](size_t i) { return visibleAll || (proveEach && certainForPoint(v, i)); };
     // The near field: only for sets whose box comes within the VPL's near-field distance.
     const float nearD2 = vplNearD2_[v];
     const bool nearSet = nearD2 > 0.0f && boxWithin(pVpl, nearD2);
-    if (!rt && !nearSet) {  // the far field: the point form for every survivor (most VPLs of most sets)
-      for (size_t s = 0; s < survivors; ++s)
-        addTerm(survivorIndex[s], origin, flux * geometry[survivorIndex[s]], visible(survivorIndex[s]));
-      continue;
-    }
-    for (size_t s = 0; s < survivors; ++s) {
-      const size_t i = survivorIndex[s];
-      if (rt) {
-        const glm::vec3 toCentre = pShade[i] - rt->centre;
-        if (glm::dot(toCentre, toCentre) < rt->nearD2) continue;  // gathered from the sub-texels
+    if (rt || nearSet) {
+      size_t kept = 0;
+      for (size_t s = 0; s < survivors; ++s) {
+        const size_t i = survivorIndex[s];
+        if (rt) {
+          const glm::vec3 toCentre = pShade[i] - rt->centre;
+          if (glm::dot(toCentre, toCentre) < rt->nearD2) {  // gathered from the sub-texels
+            g[i] = 0.0f;
+            continue;
+          }
+        }
+        if (nearSet) g[i] = nearFieldTerm(v, pShade[i], nShade[i], g[i]);
+        survivorIndex[kept++] = static_cast<uint32_t>(i);
       }
-      float g = geometry[i];
-      if (nearSet) g = nearFieldTerm(v, pShade[i], nShade[i], g);
-      addTerm(i, origin, flux * g, visible(i));
+      survivors = kept;
+      if (survivors == 0) {
+        rows.unreserve(1);
+        continue;
+      }
     }
+    const size_t lo = survivorIndex[0], hi = survivorIndex[survivors - 1] + size_t(1);
+    addRow(flux, g, lo, hi, noVis);
+    if (visibility) {
+      if (visibleAll) {
+        certain += survivors;
+      } else {
+        // Run by run of kChunk points (the survivors are in order): a run proven certain casts no ray.
+        for (size_t s = 0; s < survivors;) {
+          const size_t c = survivorIndex[s] / kChunk;
+          size_t e = s + 1;
+          while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
+          if (proveEach && certainForChunk(v, c))
+            certain += e - s;
+          else
+            for (; s < e; ++s) rows.ray(r, survivorIndex[s], origin);
+          s = e;
+        }
+      }
+    }
+    rows.commit(r, flux, lo, hi);
   }
   // Refined texels whose centre missed every surface: pixel lights only in the near field.
-  for (int r : refinedWithoutVpl_) {
-    const RefinedTexel& t = refinement_.texels[static_cast<size_t>(r)];
+  for (int rIndex : refinedWithoutVpl_) {
+    const RefinedTexel& t = refinement_.texels[static_cast<size_t>(rIndex)];
     if (boxWithin(t.centre, t.nearD2)) gatherRefined(t);
   }
-  if (packet.count > 0 || !deferred.empty()) flush();
+  rows.finish();
+  for (size_t i = 0; i < count; ++i) {
+    acc[i] = glm::dvec3(sums.x[i], sums.y[i], sums.z[i]);
+    accNoVis[i] = glm::dvec3(noVis.x[i], noVis.y[i], noVis.z[i]);
+  }
   counters.raysCertain += certain;
   counters.pairs += static_cast<uint64_t>(count) * vpls;
   counters.culled += culled;
-  counters.raysCast += cast;
-  counters.raysOccluded += occluded;
+  counters.raysCast += rows.raysCast();
+  counters.raysOccluded += rows.raysOccluded();
 }
 
 float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {
@@ -502,8 +434,11 @@ TileResult Gather::renderTile(int index) const {
               .pWorld[gbuffer_.index(t.x0 + static_cast<int>(local[i] % tw), t.y0 + static_cast<int>(local[i] / tw))];
     uv = windowCoordinates(surface.data(), n);
   }
-  gatherSet(p.data(), nrm.data(), end.data(), n, acc.data(), accNoVis.data(), result.counters,
-            uv.empty() ? nullptr : uv.data());
+  // Sets of at most kMaxSetPoints consecutive points (32 × 32 blocks of a larger tile's Morton order), so that a
+  // set's term rows stay small; a point's sum is the same whatever set it is in.
+  for (size_t first = 0; first < n; first += kMaxSetPoints)
+    gatherSet(p.data() + first, nrm.data() + first, end.data() + first, std::min(kMaxSetPoints, n - first),
+              acc.data() + first, accNoVis.data() + first, result.counters, uv.empty() ? nullptr : uv.data() + first);
   result.eInd.assign(static_cast<size_t>(tw) * th, glm::vec3(0.0f));
   result.eIndNoVis.assign(static_cast<size_t>(tw) * th, glm::vec3(0.0f));
   for (size_t i = 0; i < n; ++i) {

@@ -1,0 +1,99 @@
+#pragma once
+// The gather's terms for one set of shading points, queued as rows: a row is one pixel light's term at every point
+// of the set (0 where it adds nothing), and rows reach the double-precision sums in the order they were queued,
+// which is pixel-light order. A row's entries whose visibility needs a ray wait for its answer (rays go in coherent
+// packets of 16, rtcOccluded16, packets spanning rows); an occluded entry is set to 0. Rows reach the sums only
+// when every earlier row has and their own rays are answered, so each point's sum keeps the order, and the bits,
+// of adding its terms one by one; a row's add is one loop over the points, which the compiler vectorizes (and
+// cpuHasAvx2() runs an AVX2 build of: the same operations lane by lane, so the same bits).
+//
+// Adding a row is, for each point i with a term: sum[i] += double(flux · row[i]) per channel, the float product
+// rounded first, as glm::dvec3(flux * g). Adding 0 where a point has no term changes no sum (a sum that starts at
+// +0 is never −0); for a finite flux an entry of 0 gives the same 0 whether or not it was a term.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <embree3/rtcore.h>
+#include <glm/vec3.hpp>
+
+#include "common/core/vpl_kernel.h"
+
+namespace rsmref {
+
+// Double-precision sums of a set's points, one array per channel.
+struct SetSums {
+  std::vector<double> x, y, z;
+  explicit SetSums(size_t count) : x(count, 0.0), y(count, 0.0), z(count, 0.0) {}
+};
+
+// The shading points of a set as separate arrays (for the vectorized kernel).
+struct SetPointsSoa {
+  std::vector<float> px, py, pz, nx, ny, nz;
+  SetPointsSoa(const glm::vec3* p, const glm::vec3* n, size_t count);
+};
+
+// out[i] = vplGeometryTerm(kernel, p_i, n_i, pVpl, nVpl, area) for every point of the set. allowAvx2 = false: the
+// baseline build even where the CPU has AVX2 (for the tests: both give the same bits).
+void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+               const glm::vec3& nVpl, float area, float* out, bool allowAvx2 = true);
+
+// sums[i] += double(flux · row[i]) for i in [lo, hi) where row[i] ≠ 0 (see above).
+void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& sums, bool allowAvx2 = true);
+
+// Positions i in [0, count) with row[i] > 0, in order, into index; returns how many.
+size_t positiveEntries(const float* row, size_t count, uint32_t* index);
+
+class TermRows {
+ public:
+  // count points whose ray ends are rayEnd; capacity rows at least (more where they are few).
+  TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity);
+  TermRows(const TermRows&) = delete;
+  TermRows& operator=(const TermRows&) = delete;
+
+  // Reserves n consecutive rows (their entries are not cleared) and returns the first's number; rows are then
+  // filled, given rays and committed in order. May add every committed row to the sums first (to make room).
+  size_t reserve(int n);
+  // Gives back the last n reserved rows (that turned out to have no term).
+  void unreserve(int n) { tail_ -= static_cast<size_t>(n); }
+  float* row(size_t r) { return &entries_[(r & (capacity_ - 1)) * count_]; }
+  // Entry i of row r waits for the segment from origin to point i's ray end; 0 if it is occluded.
+  void ray(size_t r, size_t i, const glm::vec3& origin);
+  // Row r is complete: it adds flux · entries over [lo, hi) (entries outside are taken as 0).
+  void commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi);
+  // Casts what is queued and adds every row.
+  void finish();
+
+  SetSums& sums() { return sums_; }
+  uint64_t raysCast() const { return cast_; }
+  uint64_t raysOccluded() const { return occluded_; }
+
+ private:
+  struct alignas(64) Packet {
+    RTCRay16 rays;
+    int valid[16];
+    float* entry[16];
+    int count = 0;
+  };
+  struct RowInfo {
+    glm::vec3 flux{0.0f};
+    size_t lo = 0, hi = 0;
+    uint64_t lastRay = 0;  // the rays queued when it was committed: it is ready when they are answered
+  };
+  void castPacket();
+  void addReadyRows();
+
+  RTCScene scene_;
+  RTCIntersectContext context_;
+  const glm::vec3* rayEnd_;
+  size_t count_, capacity_;  // capacity_: a power of two
+  std::vector<float> entries_;
+  std::vector<RowInfo> info_;
+  size_t head_ = 0, committed_ = 0, tail_ = 0;  // rows [head, committed) wait for their sum, [committed, tail) fill
+  uint64_t queued_ = 0, answered_ = 0;          // rays queued and rays answered so far
+  uint64_t cast_ = 0, occluded_ = 0;
+  Packet packet_;
+  SetSums sums_;
+};
+
+}  // namespace rsmref

@@ -1,0 +1,183 @@
+// The gather's term rows (reference/gather/term_rows.h): each point's sum is its terms added one by one in the order
+// they were queued, with visibility from their own rays, bit for bit, however rows and packets interleave; the
+// vectorized kernel and row add are the scalar definitions' bits in either build; and a whole gather equals, pixel by
+// pixel, its terms summed pair by pair with a ray each (Gather::addLightTerm, independent of the rows and packets).
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "common/raster/gbuffer_render.h"
+#include "common/raster/light_rsms.h"
+#include "common/scene/gltf_loader.h"
+#include "common/scene/setup.h"
+#include "reference/gather/gather.h"
+#include "reference/gather/term_rows.h"
+#include "tests/support.h"
+#include "tests/test_gather_fixtures.h"
+
+namespace rsmref {
+namespace {
+
+// A floor of points under a ceiling of ray origins, a quad between them that shadows some segments.
+struct RowsScene {
+  Scene scene;
+  std::vector<glm::vec3> ends, origins;
+  RowsScene(size_t points, size_t lights, std::mt19937& rng) {
+    test::addQuad(scene, {0.3f, 0.5f, 0.3f}, {0.4f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.4f});
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (size_t i = 0; i < points; ++i) ends.push_back({u(rng), 0.01f, u(rng)});
+    for (size_t v = 0; v < lights; ++v) origins.push_back({u(rng), 0.99f, u(rng)});
+  }
+};
+
+// A float whose exponent spans 2^±20, so that the double sums' rounding depends on the order of the terms.
+float wideValue(std::mt19937& rng) {
+  std::uniform_real_distribution<float> m(1.0f, 2.0f);
+  std::uniform_int_distribution<int> e(-20, 20);
+  return std::ldexp(m(rng), e(rng));
+}
+
+TEST(TermRows, EachPointsSumIsItsTermsAddedInQueueOrder) {
+  std::mt19937 rng(31);
+  const size_t points = 200, lights = 700;
+  const RowsScene s(points, lights, rng);
+  const EmbreeScene embree(s.scene);
+  // A small queue (the rows of at least 17 lights, 81 at this size) so that rows wrap around and a full queue casts
+  // a partial packet; rows without rays follow rows whose rays wait.
+  TermRows rows(embree.handle(), s.ends.data(), points, 17);
+  std::vector<glm::dvec3> expected(points, glm::dvec3(0.0));
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  uint64_t rays = 0, occluded = 0;
+  for (size_t v = 0; v < lights; ++v) {
+    // Every third light is a group of 1 to 16 rows (a refined texel's sub-texel lights).
+    const int n = v % 3 == 0 ? 1 + static_cast<int>(rng() % 16) : 1;
+    const size_t first = rows.reserve(n);
+    const bool withRays = u(rng) < 0.6f;  // else: every term certain
+    for (int k = 0; k < n; ++k) {
+      float* row = rows.row(first + k);
+      const glm::vec3 flux(wideValue(rng), wideValue(rng), wideValue(rng));
+      const glm::vec3 origin = s.origins[(v + static_cast<size_t>(k)) % lights];
+      const size_t lo = rng() % points, hi = lo + rng() % (points - lo + 1);
+      for (size_t i = 0; i < points; ++i) row[i] = (i >= lo && i < hi && u(rng) < 0.7f) ? wideValue(rng) : 0.0f;
+      for (size_t i = lo; i < hi; ++i) {
+        if (row[i] == 0.0f) continue;
+        bool visible = true;
+        if (withRays) {
+          ++rays;
+          visible = !embree.occluded(origin, s.ends[i] - origin, 1.0f);
+          occluded += visible ? 0 : 1;
+        }
+        if (visible) expected[i] += glm::dvec3(flux * row[i]);
+      }
+      if (withRays)
+        for (size_t i = lo; i < hi; ++i)
+          if (row[i] != 0.0f) rows.ray(first + k, i, origin);
+      rows.commit(first + k, flux, lo, hi);
+    }
+  }
+  rows.finish();
+  EXPECT_EQ(rows.raysCast(), rays);
+  EXPECT_EQ(rows.raysOccluded(), occluded);
+  EXPECT_GT(occluded, rays / 20) << "the quad shadows some segments";
+  for (size_t i = 0; i < points; ++i) {
+    ASSERT_EQ(rows.sums().x[i], expected[i].x) << "point " << i;
+    ASSERT_EQ(rows.sums().y[i], expected[i].y) << "point " << i;
+    ASSERT_EQ(rows.sums().z[i], expected[i].z) << "point " << i;
+  }
+}
+
+TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const size_t count = 203;  // not a multiple of any vector width
+  std::vector<glm::vec3> p(count), n(count);
+  for (size_t i = 0; i < count; ++i) {
+    p[i] = {u(rng), u(rng), u(rng)};
+    n[i] = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)) + glm::vec3(0.0f, 0.3f, 0.0f));
+  }
+  p[5] = glm::vec3(0.25f, 0.5f, -0.125f);  // on the light: d² = 0
+  const SetPointsSoa soa(p.data(), n.data(), count);
+  const glm::vec3 pVpl(0.25f, 0.5f, -0.125f), nVpl = glm::normalize(glm::vec3(0.2f, -1.0f, 0.1f));
+  for (const VplKernel& kernel : {VplKernel{}, VplKernel{KernelKind::Physical, false, 0.0f},
+                                  VplKernel{KernelKind::Thesis, true, 0.0f}, VplKernel{KernelKind::Thesis, true, 0.3f}})
+    for (bool avx2 : {false, true}) {
+      std::vector<float> row(count);
+      kernelRow(kernel, soa, count, pVpl, nVpl, 0.01f, row.data(), avx2);
+      size_t positive = 0;
+      for (size_t i = 0; i < count; ++i) {
+        const float g = vplGeometryTerm(kernel, p[i], n[i], pVpl, nVpl, 0.01f);
+        ASSERT_EQ(std::memcmp(&row[i], &g, sizeof g), 0) << "point " << i << ", AVX2 allowed: " << avx2;
+        positive += g > 0.0f;
+      }
+      EXPECT_GT(positive, count / 5);
+      EXPECT_LT(positive, count);
+      std::vector<uint32_t> index(count);
+      ASSERT_EQ(positiveEntries(row.data(), count, index.data()), positive);
+      SetSums sums(count);
+      std::vector<glm::dvec3> expected(count, glm::dvec3(0.0));
+      for (int r = 0; r < 3; ++r) {
+        const glm::vec3 flux(wideValue(rng), wideValue(rng), wideValue(rng));
+        addRow(flux, row.data(), 3, count - 2, sums, avx2);
+        for (size_t i = 3; i < count - 2; ++i)
+          if (row[i] > 0.0f) expected[i] += glm::dvec3(flux * row[i]);
+      }
+      for (size_t i = 0; i < count; ++i) {
+        ASSERT_EQ(sums.x[i], expected[i].x) << "point " << i;
+        ASSERT_EQ(sums.y[i], expected[i].y) << "point " << i;
+        ASSERT_EQ(sums.z[i], expected[i].z) << "point " << i;
+      }
+    }
+}
+
+// The several-lights scene (two spots, a point light's six faces: near fields, refined texels, certain visibility):
+// every tile of every face's gather, at the default tile size and at one whose tiles are split into several sets,
+// against each pixel's terms added pair by pair with one ray each.
+TEST(GatherRows, EveryPixelIsItsTermsAddedPairByPair) {
+  const Scene scene = loadGltf(resolveScenePath(test::dataDir() + "/several-lights"));
+  const ResolvedSetup setup = resolveSetup(scene, SetupOverrides{});
+  RsmOptions ro;
+  ro.size = 16;
+  const std::vector<LightRsms> lights = renderLightRsms(scene, setup.lights, ro);
+  Camera cam = setup.camera;
+  cam.width = cam.height = 40;
+  const GBuffer gbuffer = renderGBuffer(scene, cam, lights[0], GBufferOptions{});
+  const EmbreeScene embree(scene);
+  uint64_t certain = 0, refined = 0, faces = 0;
+  for (int tileSize : {16, 40}) {  // 40 × 40: 1600 points, sets of 1024 and 576
+    GatherOptions options;
+    options.tileSize = tileSize;
+    for (const LightRsms& light : lights)
+      for (const Rsm& rsm : light.rsms) {
+        const Gather gather(embree, rsm, gbuffer, options);
+        ++faces;
+        refined += gather.refinement().texels.size();
+        for (int t = 0; t < gather.tileCount(); ++t) {
+          const TileResult tile = gather.renderTile(t);
+          certain += tile.counters.raysCertain;
+          std::vector<uint32_t> local;
+          std::vector<glm::vec3> p, n, end;
+          gather.tilePoints(t, local, p, n, end);
+          for (size_t i = 0; i < local.size(); ++i) {
+            glm::dvec3 acc(0.0), accNoVis(0.0);
+            GatherCounters counters;
+            for (size_t v = 0; v < gather.vplCount(); ++v)
+              gather.addLightTerm(v, p[i], n[i], end[i], acc, accNoVis, counters);
+            gather.addUnclusteredTerms(p[i], n[i], end[i], acc, accNoVis, counters);
+            const glm::vec3 e(acc), eNoVis(accNoVis);
+            ASSERT_EQ(std::memcmp(&tile.eInd[local[i]], &e, sizeof e), 0)
+                << "tile size " << tileSize << ", tile " << t << ", point " << i;
+            ASSERT_EQ(std::memcmp(&tile.eIndNoVis[local[i]], &eNoVis, sizeof e), 0)
+                << "tile size " << tileSize << ", tile " << t << ", point " << i;
+          }
+        }
+      }
+  }
+  EXPECT_EQ(faces, 2u * 8u);
+  EXPECT_GT(certain, 0u) << "some rays proven certain";
+  EXPECT_GT(refined, 0u) << "some texels refined (the near field's sub-texel lights)";
+}
+
+}  // namespace
+}  // namespace rsmref
