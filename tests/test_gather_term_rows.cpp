@@ -47,7 +47,7 @@ TEST(TermRows, EachPointsSumIsItsTermsAddedInQueueOrder) {
   // A small queue (the rows of at least 17 lights, 81 at this size) so that rows wrap around and a full queue casts
   // a partial packet; rows without rays follow rows whose rays wait.
   TermRows rows(embree.handle(), s.ends.data(), points, 17);
-  std::vector<glm::dvec3> expected(points, glm::dvec3(0.0));
+  std::vector<glm::dvec3> expected(points, glm::dvec3(0.0)), expectedAll(points, glm::dvec3(0.0));
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   uint64_t rays = 0, occluded = 0;
   for (size_t v = 0; v < lights; ++v) {
@@ -70,6 +70,7 @@ TEST(TermRows, EachPointsSumIsItsTermsAddedInQueueOrder) {
           occluded += visible ? 0 : 1;
         }
         if (visible) expected[i] += glm::dvec3(flux * row[i]);
+        expectedAll[i] += glm::dvec3(flux * row[i]);
       }
       if (withRays)
         for (size_t i = lo; i < hi; ++i)
@@ -82,9 +83,9 @@ TEST(TermRows, EachPointsSumIsItsTermsAddedInQueueOrder) {
   EXPECT_EQ(rows.raysOccluded(), occluded);
   EXPECT_GT(occluded, rays / 20) << "the quad shadows some segments";
   for (size_t i = 0; i < points; ++i) {
-    ASSERT_EQ(rows.sums().x[i], expected[i].x) << "point " << i;
-    ASSERT_EQ(rows.sums().y[i], expected[i].y) << "point " << i;
-    ASSERT_EQ(rows.sums().z[i], expected[i].z) << "point " << i;
+    const SetSums &sums = rows.withVisibility(), &all = rows.withoutVisibility();
+    ASSERT_EQ(glm::dvec3(sums.x[i], sums.y[i], sums.z[i]), expected[i]) << "point " << i;
+    ASSERT_EQ(glm::dvec3(all.x[i], all.y[i], all.z[i]), expectedAll[i]) << "point " << i;
   }
 }
 
@@ -113,20 +114,26 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
       }
       EXPECT_GT(positive, count / 5);
       EXPECT_LT(positive, count);
-      std::vector<uint32_t> index(count);
-      ASSERT_EQ(positiveEntries(row.data(), count, index.data()), positive);
-      SetSums sums(count);
-      std::vector<glm::dvec3> expected(count, glm::dvec3(0.0));
+      std::vector<uint32_t> index(count + 8);
+      ASSERT_EQ(positiveEntries(row.data(), count, index.data(), avx2), positive);
+      for (size_t k = 0, i = 0; i < count; ++i)
+        if (row[i] > 0.0f) ASSERT_EQ(index[k++], i);
+      // Every third term occluded (its sign bit set): in the sum without visibility only.
+      for (size_t i = 0; i < count; i += 3) row[i] = -row[i];
+      SetSums visible(count), all(count);
+      std::vector<glm::dvec3> expectVisible(count, glm::dvec3(0.0)), expectAll(count, glm::dvec3(0.0));
       for (int r = 0; r < 3; ++r) {
         const glm::vec3 flux(wideValue(rng), wideValue(rng), wideValue(rng));
-        addRow(flux, row.data(), 3, count - 2, sums, avx2);
-        for (size_t i = 3; i < count - 2; ++i)
-          if (row[i] > 0.0f) expected[i] += glm::dvec3(flux * row[i]);
+        addRow(flux, row.data(), 3, count - 2, visible, all, avx2);
+        for (size_t i = 3; i < count - 2; ++i) {
+          if (row[i] > 0.0f) expectVisible[i] += glm::dvec3(flux * row[i]);
+          if (row[i] != 0.0f) expectAll[i] += glm::dvec3(flux * std::abs(row[i]));
+        }
       }
       for (size_t i = 0; i < count; ++i) {
-        ASSERT_EQ(sums.x[i], expected[i].x) << "point " << i;
-        ASSERT_EQ(sums.y[i], expected[i].y) << "point " << i;
-        ASSERT_EQ(sums.z[i], expected[i].z) << "point " << i;
+        const glm::dvec3 sums(visible.x[i], visible.y[i], visible.z[i]), noVis(all.x[i], all.y[i], all.z[i]);
+        ASSERT_EQ(sums, expectVisible[i]) << "point " << i;
+        ASSERT_EQ(noVis, expectAll[i]) << "point " << i;
       }
     }
 }
@@ -167,7 +174,8 @@ TEST(GatherRows, EveryPixelIsItsTermsAddedPairByPair) {
             gather.addUnclusteredTerms(p[i], n[i], end[i], acc, accNoVis, counters);
             const glm::vec3 e(acc), eNoVis(accNoVis);
             ASSERT_EQ(std::memcmp(&tile.eInd[local[i]], &e, sizeof e), 0)
-                << "tile size " << tileSize << ", tile " << t << ", point " << i;
+                << "tile size " << tileSize << ", tile " << t << ", point " << i << ": " << tile.eInd[local[i]].x << " "
+                << e.x << " novis " << tile.eIndNoVis[local[i]].x << " " << eNoVis.x;
             ASSERT_EQ(std::memcmp(&tile.eIndNoVis[local[i]], &eNoVis, sizeof e), 0)
                 << "tile size " << tileSize << ", tile " << t << ", point " << i;
           }

@@ -196,11 +196,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   };
   const VplKernel kernel = options_.kernel;
   const bool visibility = options_.visibility;
-  // Each pixel light's terms are a row over the set's points (term_rows.h): the sum without visibility takes a
-  // row at once, the one with visibility once its rays are answered, both in pixel-light order.
+  // Each pixel light's terms are a row over the set's points (term_rows.h), added to both sums in pixel-light order
+  // once its rays are answered.
   TermRows rows(scene_.handle(), rayEnd, count, kMaxRefinedLights + 1);
-  SetSums& sums = rows.sums();
-  SetSums noVis(count);
+  SetSums& sums = rows.withVisibility();
+  SetSums& noVis = rows.withoutVisibility();
   for (size_t i = 0; i < count; ++i) {
     sums.x[i] = acc[i].x, sums.y[i] = acc[i].y, sums.z[i] = acc[i].z;
     noVis.x[i] = accNoVis[i].x, noVis.y[i] = accNoVis[i].y, noVis.z[i] = accNoVis[i].z;
@@ -215,7 +215,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   }
   const glm::vec3 centre = 0.5f * (lower + upper), halfExtent = 0.5f * (upper - lower);
   const SetPointsSoa soa(pShade, nShade, count);
-  std::vector<uint32_t> survivorIndex(count);
+  std::vector<uint32_t> survivorIndex(count + 8);  // positiveEntries' room
 
   auto boxWithin = [&](const glm::vec3& p, float d2) {
     const glm::vec3 gap = glm::max(glm::abs(p - centre) - halfExtent, glm::vec3(0.0f));
@@ -246,7 +246,6 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       rows.unreserve(n);
       return;
     }
-    for (int s = 0; s < n; ++s) addRow(refinement_.lights[rt.first + s].flux, rows.row(first + s), lo, hi, noVis);
     if (visibility)
       for (size_t i = lo; i < hi; ++i)
         for (int s = 0; s < n; ++s)
@@ -343,7 +342,6 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       }
     }
     const size_t lo = survivorIndex[0], hi = survivorIndex[survivors - 1] + size_t(1);
-    addRow(flux, g, lo, hi, noVis);
     if (visibility) {
       if (visibleAll) {
         certain += survivors;

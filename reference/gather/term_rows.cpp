@@ -1,6 +1,9 @@
 #include "reference/gather/term_rows.h"
 
 #include <algorithm>
+#include <cmath>
+
+#include <immintrin.h>
 
 #include "common/core/cpu.h"
 #include "common/core/error.h"
@@ -9,7 +12,6 @@ namespace rsmref {
 
 namespace {
 
-constexpr int kPacket = 16;
 constexpr size_t kRowEntriesBudget = 16384;  // floats: rows of a 16 × 16 tile in 64 KB
 constexpr size_t kMaxRows = 64;
 
@@ -48,24 +50,93 @@ void kernelRowBaseline(const VplKernel& kernel, const SetPointsSoa& s, size_t co
   kernelRowAny(kernel, s, count, pVpl, nVpl, area, out);
 }
 
-__attribute__((always_inline)) inline void addChannel(float flux, const float* row, size_t lo, size_t hi, double* sum) {
+// The row's terms over [lo, hi) into both sums, all three channels in one pass over the entries.
+__attribute__((always_inline)) inline void addRowOf(const glm::vec3& flux, const float* row, size_t lo, size_t hi,
+                                                    SetSums& visible, SetSums& all) {
+  double *vx = visible.x.data(), *vy = visible.y.data(), *vz = visible.z.data();
+  double *ax = all.x.data(), *ay = all.y.data(), *az = all.z.data();
+  const float fx = flux.x, fy = flux.y, fz = flux.z;
   for (size_t i = lo; i < hi; ++i) {
     const float e = row[i];
-    const double c = static_cast<double>(flux * e);
-    sum[i] += e != 0.0f ? c : 0.0;
+    const float g = std::fabs(e);
+    const bool term = g != 0.0f, seen = term && !std::signbit(e);
+    const double cx = static_cast<double>(fx * g), cy = static_cast<double>(fy * g), cz = static_cast<double>(fz * g);
+    ax[i] += term ? cx : 0.0;
+    ay[i] += term ? cy : 0.0;
+    az[i] += term ? cz : 0.0;
+    vx[i] += seen ? cx : 0.0;
+    vy[i] += seen ? cy : 0.0;
+    vz[i] += seen ? cz : 0.0;
   }
 }
 
+// addRowOf four entries at a time: the same products, conversions and adds, the selects as masks (a false lane adds
+// +0.0, as the ternary does).
 __attribute__((target("avx2"))) void addRowAvx2(const glm::vec3& flux, const float* row, size_t lo, size_t hi,
-                                                SetSums& sums) {
-  addChannel(flux.x, row, lo, hi, sums.x.data());
-  addChannel(flux.y, row, lo, hi, sums.y.data());
-  addChannel(flux.z, row, lo, hi, sums.z.data());
+                                                SetSums& visible, SetSums& all) {
+  double* const vs[3] = {visible.x.data(), visible.y.data(), visible.z.data()};
+  double* const as[3] = {all.x.data(), all.y.data(), all.z.data()};
+  const __m128 f[3] = {_mm_set1_ps(flux.x), _mm_set1_ps(flux.y), _mm_set1_ps(flux.z)};
+  const __m128 zero = _mm_setzero_ps();
+  const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
+  size_t i = lo;
+  for (; i + 4 <= hi; i += 4) {
+    const __m128 e = _mm_loadu_ps(row + i);
+    const __m128 g = _mm_andnot_ps(_mm_castsi128_ps(signBit), e);
+    const __m128 term = _mm_cmp_ps(g, zero, _CMP_NEQ_UQ);  // g != 0.0f, true for NaN
+    const __m128 signSet = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(e), signBit), signBit));
+    const __m128 seen = _mm_andnot_ps(signSet, term);
+    const __m256d termWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(term)));
+    const __m256d seenWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(seen)));
+    for (int c = 0; c < 3; ++c) {
+      const __m256d value = _mm256_cvtps_pd(_mm_mul_ps(f[c], g));
+      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(termWide, value)));
+      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(seenWide, value)));
+    }
+  }
+  if (i < hi) addRowOf(flux, row, i, hi, visible, all);
 }
-void addRowBaseline(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& sums) {
-  addChannel(flux.x, row, lo, hi, sums.x.data());
-  addChannel(flux.y, row, lo, hi, sums.y.data());
-  addChannel(flux.z, row, lo, hi, sums.z.data());
+void addRowBaseline(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& visible, SetSums& all) {
+  addRowOf(flux, row, lo, hi, visible, all);
+}
+
+size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) {
+  size_t n = 0;
+  for (size_t i = 0; i < count; ++i) {
+    index[n] = static_cast<uint32_t>(i);
+    n += row[i] > 0.0f;
+  }
+  return n;
+}
+
+// For each 8-bit mask, the positions of its set bits, in order (then zeros).
+struct CompactionTable {
+  alignas(32) uint32_t lane[256][8] = {};
+  CompactionTable() {
+    for (int m = 0; m < 256; ++m) {
+      int n = 0;
+      for (int b = 0; b < 8; ++b)
+        if (m & (1 << b)) lane[m][n++] = static_cast<uint32_t>(b);
+    }
+  }
+};
+const CompactionTable kCompaction;
+
+__attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index) {
+  size_t n = 0, i = 0;
+  const __m256 zero = _mm256_setzero_ps();
+  for (; i + 8 <= count; i += 8) {
+    const int mask = _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + i), zero, _CMP_GT_OQ));
+    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompaction.lane[mask]));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + n),
+                        _mm256_add_epi32(lanes, _mm256_set1_epi32(static_cast<int>(i))));
+    n += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
+  }
+  for (; i < count; ++i) {
+    index[n] = static_cast<uint32_t>(i);
+    n += row[i] > 0.0f;
+  }
+  return n;
 }
 
 size_t roundUpToPowerOfTwo(size_t n) {
@@ -96,20 +167,17 @@ void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count
     kernelRowBaseline(kernel, points, count, pVpl, nVpl, area, out);
 }
 
-void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& sums, bool allowAvx2) {
+void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,
+            SetSums& withoutVisibility, bool allowAvx2) {
   if (allowAvx2 && cpuHasAvx2())
-    addRowAvx2(flux, row, lo, hi, sums);
+    addRowAvx2(flux, row, lo, hi, withVisibility, withoutVisibility);
   else
-    addRowBaseline(flux, row, lo, hi, sums);
+    addRowBaseline(flux, row, lo, hi, withVisibility, withoutVisibility);
 }
 
-size_t positiveEntries(const float* row, size_t count, uint32_t* index) {
-  size_t n = 0;
-  for (size_t i = 0; i < count; ++i) {
-    index[n] = static_cast<uint32_t>(i);
-    n += row[i] > 0.0f;
-  }
-  return n;
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2) {
+  return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index)
+                                   : positiveEntriesBaseline(row, count, index);
 }
 
 TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity)
@@ -120,16 +188,18 @@ TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int ca
                                              std::min(kMaxRows, kRowEntriesBudget / std::max<size_t>(count, 1))))),
       entries_(capacity_ * count),
       info_(capacity_),
-      sums_(count) {
+      visible_(count),
+      all_(count) {
   rtcInitIntersectContext(&context_);
   context_.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   // Lanes a packet never fills are invalid but must still hold numbers: Debian's Embree asserts on garbage there
   // (seen when a tile's only packet is partly filled, which the estimator's window makes common).
   RTCRay16& r = packet_.rays;
-  for (int k = 0; k < kPacket; ++k) {
+  for (int k = 0; k < kPacketRays; ++k) {
     r.org_x[k] = r.org_y[k] = r.org_z[k] = 0.0f;
     r.dir_x[k] = r.dir_y[k] = r.dir_z[k] = 0.0f;
-    r.tfar[k] = r.tnear[k] = r.time[k] = 0.0f;
+    r.tnear[k] = r.time[k] = 0.0f;
+    r.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
     r.mask[k] = 0xFFFFFFFFu;
     r.id[k] = static_cast<unsigned>(k);
     r.flags[k] = 0;
@@ -150,30 +220,14 @@ size_t TermRows::reserve(int n) {
   return first;
 }
 
-void TermRows::ray(size_t r, size_t i, const glm::vec3& origin) {
-  const int k = packet_.count;
-  const glm::vec3 dir = rayEnd_[i] - origin;
-  RTCRay16& rays = packet_.rays;
-  rays.org_x[k] = origin.x;
-  rays.org_y[k] = origin.y;
-  rays.org_z[k] = origin.z;
-  rays.dir_x[k] = dir.x;
-  rays.dir_y[k] = dir.y;
-  rays.dir_z[k] = dir.z;
-  rays.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
-  packet_.valid[k] = -1;
-  packet_.entry[k] = row(r) + i;
-  ++queued_;
-  if (++packet_.count == kPacket) castPacket();
-}
-
 void TermRows::castPacket() {
   if (packet_.count == 0) return;
-  for (int k = packet_.count; k < kPacket; ++k) packet_.valid[k] = 0;
+  for (int k = 0; k < kPacketRays; ++k) packet_.valid[k] = k < packet_.count ? -1 : 0;
   rtcOccluded16(packet_.valid, scene_, &context_, &packet_.rays);
   for (int k = 0; k < packet_.count; ++k)
     if (packet_.rays.tfar[k] < 0.0f) {  // Embree sets tfar = −inf on a hit
-      *packet_.entry[k] = 0.0f;
+      *packet_.entry[k] = -*packet_.entry[k];
+      packet_.rays.tfar[k] = 1.0f;
       ++occluded_;
     }
   cast_ += static_cast<uint64_t>(packet_.count);
@@ -196,7 +250,7 @@ void TermRows::addReadyRows() {
   for (; head_ < committed_; ++head_) {
     const RowInfo& info = info_[head_ & (capacity_ - 1)];
     if (info.lastRay > answered_) break;
-    addRow(info.flux, row(head_), info.lo, info.hi, sums_);
+    addRow(info.flux, row(head_), info.lo, info.hi, visible_, all_);
   }
 }
 

@@ -2,14 +2,16 @@
 // The gather's terms for one set of shading points, queued as rows: a row is one pixel light's term at every point
 // of the set (0 where it adds nothing), and rows reach the double-precision sums in the order they were queued,
 // which is pixel-light order. A row's entries whose visibility needs a ray wait for its answer (rays go in coherent
-// packets of 16, rtcOccluded16, packets spanning rows); an occluded entry is set to 0. Rows reach the sums only
-// when every earlier row has and their own rays are answered, so each point's sum keeps the order, and the bits,
-// of adding its terms one by one; a row's add is one loop over the points, which the compiler vectorizes (and
-// cpuHasAvx2() runs an AVX2 build of: the same operations lane by lane, so the same bits).
+// packets of 16, rtcOccluded16, packets spanning rows); an occluded entry gets its sign bit set (−g: a term of the
+// sum without visibility only). Rows reach the sums only when every earlier row has and their own rays are
+// answered, so each point's sums keep the order, and the bits, of adding its terms one by one; a row's add is one
+// loop over the points, which the compiler vectorizes (and cpuHasAvx2() runs an AVX2 build of: the same operations
+// lane by lane, so the same bits).
 //
-// Adding a row is, for each point i with a term: sum[i] += double(flux · row[i]) per channel, the float product
-// rounded first, as glm::dvec3(flux * g). Adding 0 where a point has no term changes no sum (a sum that starts at
-// +0 is never −0); for a finite flux an entry of 0 gives the same 0 whether or not it was a term.
+// Adding a row: for each point i with a term g = |row[i]| ≠ 0, per channel sum[i] += double(flux · g), the float
+// product rounded first, as glm::dvec3(flux * g); the sum with visibility only where the sign bit is clear. Adding 0
+// where a point has no term changes no sum (a sum that starts at +0 is never −0); for a finite flux an entry of 0
+// gives the same 0 whether or not it was a term.
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -38,11 +40,13 @@ struct SetPointsSoa {
 void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
                const glm::vec3& nVpl, float area, float* out, bool allowAvx2 = true);
 
-// sums[i] += double(flux · row[i]) for i in [lo, hi) where row[i] ≠ 0 (see above).
-void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& sums, bool allowAvx2 = true);
+// Adds the row's terms over [lo, hi) (see above) to withVisibility (entries whose sign bit is clear) and to
+// withoutVisibility (all).
+void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,
+            SetSums& withoutVisibility, bool allowAvx2 = true);
 
-// Positions i in [0, count) with row[i] > 0, in order, into index; returns how many.
-size_t positiveEntries(const float* row, size_t count, uint32_t* index);
+// Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many.
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true);
 
 class TermRows {
  public:
@@ -57,22 +61,37 @@ class TermRows {
   // Gives back the last n reserved rows (that turned out to have no term).
   void unreserve(int n) { tail_ -= static_cast<size_t>(n); }
   float* row(size_t r) { return &entries_[(r & (capacity_ - 1)) * count_]; }
-  // Entry i of row r waits for the segment from origin to point i's ray end; 0 if it is occluded.
-  void ray(size_t r, size_t i, const glm::vec3& origin);
+  // Entry i of row r waits for the segment from origin to point i's ray end; −entry if it is occluded.
+  void ray(size_t r, size_t i, const glm::vec3& origin) {
+    const int k = packet_.count;
+    RTCRay16& rays = packet_.rays;
+    rays.org_x[k] = origin.x;
+    rays.org_y[k] = origin.y;
+    rays.org_z[k] = origin.z;
+    rays.dir_x[k] = rayEnd_[i].x - origin.x;
+    rays.dir_y[k] = rayEnd_[i].y - origin.y;
+    rays.dir_z[k] = rayEnd_[i].z - origin.z;
+    rays.tfar[k] = 1.0f;
+    packet_.entry[k] = row(r) + i;
+    ++queued_;
+    if (++packet_.count == kPacketRays) castPacket();
+  }
   // Row r is complete: it adds flux · entries over [lo, hi) (entries outside are taken as 0).
   void commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi);
   // Casts what is queued and adds every row.
   void finish();
 
-  SetSums& sums() { return sums_; }
+  SetSums& withVisibility() { return visible_; }
+  SetSums& withoutVisibility() { return all_; }
   uint64_t raysCast() const { return cast_; }
   uint64_t raysOccluded() const { return occluded_; }
 
  private:
+  static constexpr int kPacketRays = 16;
   struct alignas(64) Packet {
     RTCRay16 rays;
-    int valid[16];
-    float* entry[16];
+    int valid[kPacketRays];
+    float* entry[kPacketRays];
     int count = 0;
   };
   struct RowInfo {
@@ -93,7 +112,7 @@ class TermRows {
   uint64_t queued_ = 0, answered_ = 0;          // rays queued and rays answered so far
   uint64_t cast_ = 0, occluded_ = 0;
   Packet packet_;
-  SetSums sums_;
+  SetSums visible_, all_;
 };
 
 }  // namespace rsmref
