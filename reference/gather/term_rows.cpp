@@ -1,0 +1,262 @@
+#include "reference/gather/term_rows.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <immintrin.h>
+
+#include "common/core/cpu.h"
+#include "common/core/error.h"
+
+namespace rsmref {
+
+namespace {
+
+constexpr size_t kRowEntriesBudget = 16384;  // floats: rows of a 16 × 16 tile in 64 KB
+constexpr size_t kMaxRows = 64;
+
+// The bodies below are compiled twice (baseline and AVX2): the same IEEE operations in the same order, so the same
+// bits; -ffp-contract=off keeps a * b + c from becoming an FMA.
+template <KernelKind kind, bool disc>
+__attribute__((always_inline)) inline void kernelRowOf(float minDistance, const SetPointsSoa& s, size_t count,
+                                                       const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
+                                                       float* out) {
+  const VplKernel k{kind, disc, minDistance};
+  const float *px = s.px.data(), *py = s.py.data(), *pz = s.pz.data();
+  const float *nx = s.nx.data(), *ny = s.ny.data(), *nz = s.nz.data();
+  for (size_t i = 0; i < count; ++i)
+    out[i] = vplGeometryTerm(k, glm::vec3(px[i], py[i], pz[i]), glm::vec3(nx[i], ny[i], nz[i]), pVpl, nVpl, area);
+}
+
+__attribute__((always_inline)) inline void kernelRowAny(const VplKernel& kernel, const SetPointsSoa& s, size_t count,
+                                                        const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
+                                                        float* out) {
+  // One loop per kernel kind with the kind a constant, so that the kernel's own branch folds away.
+  if (kernel.kind == KernelKind::Thesis)
+    kernelRowOf<KernelKind::Thesis, true>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+  else if (kernel.discTerm)
+    kernelRowOf<KernelKind::Physical, true>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+  else
+    kernelRowOf<KernelKind::Physical, false>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+}
+
+__attribute__((target("avx2"))) void kernelRowAvx2(const VplKernel& kernel, const SetPointsSoa& s, size_t count,
+                                                   const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
+                                                   float* out) {
+  kernelRowAny(kernel, s, count, pVpl, nVpl, area, out);
+}
+void kernelRowBaseline(const VplKernel& kernel, const SetPointsSoa& s, size_t count, const glm::vec3& pVpl,
+                       const glm::vec3& nVpl, float area, float* out) {
+  kernelRowAny(kernel, s, count, pVpl, nVpl, area, out);
+}
+
+// The row's terms over [lo, hi) into both sums, all three channels in one pass over the entries.
+__attribute__((always_inline)) inline void addRowOf(const glm::vec3& flux, const float* row, size_t lo, size_t hi,
+                                                    SetSums& visible, SetSums& all) {
+  double *vx = visible.x.data(), *vy = visible.y.data(), *vz = visible.z.data();
+  double *ax = all.x.data(), *ay = all.y.data(), *az = all.z.data();
+  const float fx = flux.x, fy = flux.y, fz = flux.z;
+  for (size_t i = lo; i < hi; ++i) {
+    const float e = row[i];
+    const float g = std::fabs(e);
+    const bool term = g != 0.0f, seen = term && !std::signbit(e);
+    const double cx = static_cast<double>(fx * g), cy = static_cast<double>(fy * g), cz = static_cast<double>(fz * g);
+    ax[i] += term ? cx : 0.0;
+    ay[i] += term ? cy : 0.0;
+    az[i] += term ? cz : 0.0;
+    vx[i] += seen ? cx : 0.0;
+    vy[i] += seen ? cy : 0.0;
+    vz[i] += seen ? cz : 0.0;
+  }
+}
+
+// addRowOf four entries at a time: the same products, conversions and adds, the selects as masks (a false lane adds
+// +0.0, as the ternary does).
+__attribute__((target("avx2"))) void addRowAvx2(const glm::vec3& flux, const float* row, size_t lo, size_t hi,
+                                                SetSums& visible, SetSums& all) {
+  double* const vs[3] = {visible.x.data(), visible.y.data(), visible.z.data()};
+  double* const as[3] = {all.x.data(), all.y.data(), all.z.data()};
+  const __m128 f[3] = {_mm_set1_ps(flux.x), _mm_set1_ps(flux.y), _mm_set1_ps(flux.z)};
+  const __m128 zero = _mm_setzero_ps();
+  const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
+  size_t i = lo;
+  for (; i + 4 <= hi; i += 4) {
+    const __m128 e = _mm_loadu_ps(row + i);
+    const __m128 g = _mm_andnot_ps(_mm_castsi128_ps(signBit), e);
+    const __m128 term = _mm_cmp_ps(g, zero, _CMP_NEQ_UQ);  // g != 0.0f, true for NaN
+    const __m128 signSet = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(e), signBit), signBit));
+    const __m128 seen = _mm_andnot_ps(signSet, term);
+    const __m256d termWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(term)));
+    const __m256d seenWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(seen)));
+    for (int c = 0; c < 3; ++c) {
+      const __m256d value = _mm256_cvtps_pd(_mm_mul_ps(f[c], g));
+      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(termWide, value)));
+      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(seenWide, value)));
+    }
+  }
+  if (i < hi) addRowOf(flux, row, i, hi, visible, all);
+}
+void addRowBaseline(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& visible, SetSums& all) {
+  addRowOf(flux, row, lo, hi, visible, all);
+}
+
+size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) {
+  size_t n = 0;
+  for (size_t i = 0; i < count; ++i) {
+    index[n] = static_cast<uint32_t>(i);
+    n += row[i] > 0.0f;
+  }
+  return n;
+}
+
+// For each 8-bit mask, the positions of its set bits, in order (then zeros).
+struct CompactionTable {
+  alignas(32) uint32_t lane[256][8] = {};
+  CompactionTable() {
+    for (int m = 0; m < 256; ++m) {
+      int n = 0;
+      for (int b = 0; b < 8; ++b)
+        if (m & (1 << b)) lane[m][n++] = static_cast<uint32_t>(b);
+    }
+  }
+};
+const CompactionTable kCompaction;
+
+__attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index) {
+  size_t n = 0, i = 0;
+  const __m256 zero = _mm256_setzero_ps();
+  for (; i + 8 <= count; i += 8) {
+    const int mask = _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + i), zero, _CMP_GT_OQ));
+    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompaction.lane[mask]));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + n),
+                        _mm256_add_epi32(lanes, _mm256_set1_epi32(static_cast<int>(i))));
+    n += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
+  }
+  for (; i < count; ++i) {
+    index[n] = static_cast<uint32_t>(i);
+    n += row[i] > 0.0f;
+  }
+  return n;
+}
+
+size_t roundUpToPowerOfTwo(size_t n) {
+  size_t p = 1;
+  while (p < n) p *= 2;
+  return p;
+}
+
+}  // namespace
+
+SetPointsSoa::SetPointsSoa(const glm::vec3* p, const glm::vec3* n, size_t count)
+    : px(count), py(count), pz(count), nx(count), ny(count), nz(count) {
+  for (size_t i = 0; i < count; ++i) {
+    px[i] = p[i].x;
+    py[i] = p[i].y;
+    pz[i] = p[i].z;
+    nx[i] = n[i].x;
+    ny[i] = n[i].y;
+    nz[i] = n[i].z;
+  }
+}
+
+void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+               const glm::vec3& nVpl, float area, float* out, bool allowAvx2) {
+  if (allowAvx2 && cpuHasAvx2())
+    kernelRowAvx2(kernel, points, count, pVpl, nVpl, area, out);
+  else
+    kernelRowBaseline(kernel, points, count, pVpl, nVpl, area, out);
+}
+
+void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,
+            SetSums& withoutVisibility, bool allowAvx2) {
+  if (allowAvx2 && cpuHasAvx2())
+    addRowAvx2(flux, row, lo, hi, withVisibility, withoutVisibility);
+  else
+    addRowBaseline(flux, row, lo, hi, withVisibility, withoutVisibility);
+}
+
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2) {
+  return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index)
+                                   : positiveEntriesBaseline(row, count, index);
+}
+
+TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity)
+    : scene_(scene),
+      rayEnd_(rayEnd),
+      count_(count),
+      capacity_(roundUpToPowerOfTwo(std::max(static_cast<size_t>(std::max(capacity, 1)),
+                                             std::min(kMaxRows, kRowEntriesBudget / std::max<size_t>(count, 1))))),
+      entries_(capacity_ * count),
+      info_(capacity_),
+      visible_(count),
+      all_(count) {
+  rtcInitIntersectContext(&context_);
+  context_.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  // Lanes a packet never fills are invalid but must still hold numbers: Debian's Embree asserts on garbage there
+  // (seen when a tile's only packet is partly filled, which the estimator's window makes common).
+  RTCRay16& r = packet_.rays;
+  for (int k = 0; k < kPacketRays; ++k) {
+    r.org_x[k] = r.org_y[k] = r.org_z[k] = 0.0f;
+    r.dir_x[k] = r.dir_y[k] = r.dir_z[k] = 0.0f;
+    r.tnear[k] = r.time[k] = 0.0f;
+    r.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
+    r.mask[k] = 0xFFFFFFFFu;
+    r.id[k] = static_cast<unsigned>(k);
+    r.flags[k] = 0;
+    packet_.valid[k] = 0;
+    packet_.entry[k] = nullptr;
+  }
+}
+
+size_t TermRows::reserve(int n) {
+  if (n < 1 || static_cast<size_t>(n) > capacity_) throw Error("gather: a term group larger than the row queue");
+  if (tail_ != committed_) throw Error("gather: rows reserved before the last ones were committed");
+  if (tail_ - head_ + static_cast<size_t>(n) > capacity_) {
+    castPacket();
+    addReadyRows();
+  }
+  const size_t first = tail_;
+  tail_ += static_cast<size_t>(n);
+  return first;
+}
+
+void TermRows::castPacket() {
+  if (packet_.count == 0) return;
+  for (int k = 0; k < kPacketRays; ++k) packet_.valid[k] = k < packet_.count ? -1 : 0;
+  rtcOccluded16(packet_.valid, scene_, &context_, &packet_.rays);
+  for (int k = 0; k < packet_.count; ++k)
+    if (packet_.rays.tfar[k] < 0.0f) {  // Embree sets tfar = −inf on a hit
+      *packet_.entry[k] = -*packet_.entry[k];
+      packet_.rays.tfar[k] = 1.0f;
+      ++occluded_;
+    }
+  cast_ += static_cast<uint64_t>(packet_.count);
+  answered_ = queued_;
+  packet_.count = 0;
+}
+
+void TermRows::commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi) {
+  if (r != committed_) throw Error("gather: rows committed out of order");
+  RowInfo& info = info_[r & (capacity_ - 1)];
+  info.lastRay = queued_;  // its own rays and every earlier row's
+  info.flux = flux;
+  info.lo = lo;
+  info.hi = hi;
+  ++committed_;
+  addReadyRows();
+}
+
+void TermRows::addReadyRows() {
+  for (; head_ < committed_; ++head_) {
+    const RowInfo& info = info_[head_ & (capacity_ - 1)];
+    if (info.lastRay > answered_) break;
+    addRow(info.flux, row(head_), info.lo, info.hi, visible_, all_);
+  }
+}
+
+void TermRows::finish() {
+  castPacket();
+  addReadyRows();
+}
+
+}  // namespace rsmref

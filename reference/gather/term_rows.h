@@ -1,0 +1,118 @@
+#pragma once
+// The gather's terms for one set of shading points, queued as rows: a row is one pixel light's term at every point
+// of the set (0 where it adds nothing), and rows reach the double-precision sums in the order they were queued,
+// which is pixel-light order. A row's entries whose visibility needs a ray wait for its answer (rays go in coherent
+// packets of 16, rtcOccluded16, packets spanning rows); an occluded entry gets its sign bit set (−g: a term of the
+// sum without visibility only). Rows reach the sums only when every earlier row has and their own rays are
+// answered, so each point's sums keep the order, and the bits, of adding its terms one by one; a row's add is one
+// loop over the points, which the compiler vectorizes (and cpuHasAvx2() runs an AVX2 build of: the same operations
+// lane by lane, so the same bits).
+//
+// Adding a row: for each point i with a term g = |row[i]| ≠ 0, per channel sum[i] += double(flux · g), the float
+// product rounded first, as glm::dvec3(flux * g); the sum with visibility only where the sign bit is clear. Adding 0
+// where a point has no term changes no sum (a sum that starts at +0 is never −0); for a finite flux an entry of 0
+// gives the same 0 whether or not it was a term.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <embree3/rtcore.h>
+#include <glm/vec3.hpp>
+
+#include "common/core/vpl_kernel.h"
+
+namespace rsmref {
+
+// Double-precision sums of a set's points, one array per channel.
+struct SetSums {
+  std::vector<double> x, y, z;
+  explicit SetSums(size_t count) : x(count, 0.0), y(count, 0.0), z(count, 0.0) {}
+};
+
+// The shading points of a set as separate arrays (for the vectorized kernel).
+struct SetPointsSoa {
+  std::vector<float> px, py, pz, nx, ny, nz;
+  SetPointsSoa(const glm::vec3* p, const glm::vec3* n, size_t count);
+};
+
+// out[i] = vplGeometryTerm(kernel, p_i, n_i, pVpl, nVpl, area) for every point of the set. allowAvx2 = false: the
+// baseline build even where the CPU has AVX2 (for the tests: both give the same bits).
+void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+               const glm::vec3& nVpl, float area, float* out, bool allowAvx2 = true);
+
+// Adds the row's terms over [lo, hi) (see above) to withVisibility (entries whose sign bit is clear) and to
+// withoutVisibility (all).
+void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,
+            SetSums& withoutVisibility, bool allowAvx2 = true);
+
+// Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many.
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true);
+
+class TermRows {
+ public:
+  // count points whose ray ends are rayEnd; capacity rows at least (more where they are few).
+  TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity);
+  TermRows(const TermRows&) = delete;
+  TermRows& operator=(const TermRows&) = delete;
+
+  // Reserves n consecutive rows (their entries are not cleared) and returns the first's number; rows are then
+  // filled, given rays and committed in order. May add every committed row to the sums first (to make room).
+  size_t reserve(int n);
+  // Gives back the last n reserved rows (that turned out to have no term).
+  void unreserve(int n) { tail_ -= static_cast<size_t>(n); }
+  float* row(size_t r) { return &entries_[(r & (capacity_ - 1)) * count_]; }
+  // Entry i of row r waits for the segment from origin to point i's ray end; −entry if it is occluded.
+  void ray(size_t r, size_t i, const glm::vec3& origin) {
+    const int k = packet_.count;
+    RTCRay16& rays = packet_.rays;
+    rays.org_x[k] = origin.x;
+    rays.org_y[k] = origin.y;
+    rays.org_z[k] = origin.z;
+    rays.dir_x[k] = rayEnd_[i].x - origin.x;
+    rays.dir_y[k] = rayEnd_[i].y - origin.y;
+    rays.dir_z[k] = rayEnd_[i].z - origin.z;
+    rays.tfar[k] = 1.0f;
+    packet_.entry[k] = row(r) + i;
+    ++queued_;
+    if (++packet_.count == kPacketRays) castPacket();
+  }
+  // Row r is complete: it adds flux · entries over [lo, hi) (entries outside are taken as 0).
+  void commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi);
+  // Casts what is queued and adds every row.
+  void finish();
+
+  SetSums& withVisibility() { return visible_; }
+  SetSums& withoutVisibility() { return all_; }
+  uint64_t raysCast() const { return cast_; }
+  uint64_t raysOccluded() const { return occluded_; }
+
+ private:
+  static constexpr int kPacketRays = 16;
+  struct alignas(64) Packet {
+    RTCRay16 rays;
+    int valid[kPacketRays];
+    float* entry[kPacketRays];
+    int count = 0;
+  };
+  struct RowInfo {
+    glm::vec3 flux{0.0f};
+    size_t lo = 0, hi = 0;
+    uint64_t lastRay = 0;  // the rays queued when it was committed: it is ready when they are answered
+  };
+  void castPacket();
+  void addReadyRows();
+
+  RTCScene scene_;
+  RTCIntersectContext context_;
+  const glm::vec3* rayEnd_;
+  size_t count_, capacity_;  // capacity_: a power of two
+  std::vector<float> entries_;
+  std::vector<RowInfo> info_;
+  size_t head_ = 0, committed_ = 0, tail_ = 0;  // rows [head, committed) wait for their sum, [committed, tail) fill
+  uint64_t queued_ = 0, answered_ = 0;          // rays queued and rays answered so far
+  uint64_t cast_ = 0, occluded_ = 0;
+  Packet packet_;
+  SetSums visible_, all_;
+};
+
+}  // namespace rsmref
