@@ -7,7 +7,7 @@ if(NOT gather_sources)
 endif()
 add_library(rsmref_gather STATIC ${gather_sources})
 target_include_directories(rsmref_gather PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(rsmref_gather PUBLIC rsmref_raster embree)
+target_link_libraries(rsmref_gather PUBLIC rsmref_contract embree)
 # No FP traps are ever enabled, so GCC may if-convert the kernel's selects and vectorize the per-VPL pair loop
 # (reference/gather/gather.cpp); unlike -ffast-math this changes no value and no rounding.
 target_compile_options(rsmref_gather PRIVATE -fno-trapping-math)

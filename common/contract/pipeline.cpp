@@ -4,6 +4,7 @@
 
 #include "common/contract/buffers_io.h"
 #include "common/contract/golden.h"
+#include "common/contract/names.h"
 #include "common/core/channels.h"
 #include "common/core/json_text.h"
 #include "common/core/timer.h"
@@ -32,6 +33,13 @@ EstimateOptions estimateOptionsOf(const GoldenParams& p) {
   EstimateOptions o = p.estimate;
   o.fp16 = p.fp16;
   return o;
+}
+
+nlohmann::json rasterParamsJson(const GoldenParams& p, const Scene& scene) {
+  return {{"rsmSize", p.rsmSize},
+          {"precision", enumName(kPrecisionNames, p.fp16)},
+          {"shadowKernel", p.shadowKernel},
+          {"shadowBias", resolveShadowBias(scene, gbufferOptionsOf(p))}};
 }
 
 Image composeFinal(const GBuffer& gbuffer, const EstimateFrame& indirect,

@@ -59,6 +59,9 @@ struct PipelineCancelled : Error {
 RsmOptions rsmOptionsOf(const GoldenParams& params);
 GBufferOptions gbufferOptionsOf(const GoldenParams& params);
 EstimateOptions estimateOptionsOf(const GoldenParams& params);
+// The four rasterization parameters as rsmref:params records them for `rsmref buffers` and `rsmref reference`
+// (the bias resolved for the scene, in scene units).
+nlohmann::json rasterParamsJson(const GoldenParams& params, const Scene& scene);
 
 // The final stage's composition (thesis 4.5): the lights' E_dir (W/m², one layer per light in light order, as
 // directIrradiancePerLight gives them) summed and composed with the post-processed indirect light

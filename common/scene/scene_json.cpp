@@ -24,19 +24,22 @@ nlohmann::json lightToJson(const Light& l) {
           {"orthoHalfExtent", l.orthoHalfExtent}};
 }
 
-void addLightParams(nlohmann::json& params, const std::vector<LightCandidate>& candidates) {
-  const std::vector<size_t> used = usedLightIndices(candidates);
-  if (used.size() == 1) {
-    params["light"] = lightToJson(candidates[used[0]].light);
+void addLightParams(nlohmann::json& params, const std::vector<Light>& lights, const std::vector<size_t>& lightIndex) {
+  if (lights.size() == 1) {
+    params["light"] = lightToJson(lights[0]);
     return;
   }
   nlohmann::json list = nlohmann::json::array();
-  for (size_t i : used) {
-    nlohmann::json l = {{"index", i}, {"name", candidates[i].light.name}};
-    l.update(lightToJson(candidates[i].light));
-    list.push_back(l);
+  for (size_t l = 0; l < lights.size(); ++l) {
+    nlohmann::json j = {{"index", lightIndex.at(l)}, {"name", lights[l].name}};
+    j.update(lightToJson(lights[l]));
+    list.push_back(j);
   }
   params["lights"] = list;
+}
+
+void addLightParams(nlohmann::json& params, const std::vector<LightCandidate>& candidates) {
+  addLightParams(params, usedLights(candidates), usedLightIndices(candidates));
 }
 
 }  // namespace rsmref

@@ -26,5 +26,7 @@ nlohmann::json lightToJson(const Light& light);
 // + lightToJson}, ...]} with i the light's index as --light takes it. Sets the key in params.
 struct LightCandidate;
 void addLightParams(nlohmann::json& params, const std::vector<LightCandidate>& candidates);
+// The same for the lights in use, lightIndex[i] the index of lights[i] as --light takes it.
+void addLightParams(nlohmann::json& params, const std::vector<Light>& lights, const std::vector<size_t>& lightIndex);
 
 }  // namespace rsmref

@@ -96,8 +96,8 @@ Outcome runArgs(const std::vector<std::string>& args) {
 // ends with kind "interrupted".
 Outcome runCommand(const std::vector<std::string>& args, nb::object progress) {
   std::optional<nb::python_error> raised;
-  cli::ReferenceHooks hooks;
-  hooks.onProgress = [&](const GatherProgress& p) -> bool {
+  ReferenceHooks hooks;
+  hooks.progress = [&](const GatherProgress& p) -> bool {
     nb::gil_scoped_acquire gil;
     if (raised) return true;
     try {

@@ -1,17 +1,16 @@
 // rsmref reference [SCENE] -o FILE.exr: the ground truth (thesis 5.2): every G-buffer pixel gathers every RSM
 // pixel light, with Embree visibility (reference/gather/gather.h). Also --points FILE, the same sum at given
-// (position, normal) pairs, printed as JSON (an irradiance meter). docs/reference.md describes it all.
+// (position, normal) pairs, printed as JSON (an irradiance meter). docs/reference.md describes it all. The order
+// of the stages is runReference's (reference/gather/run_reference.h); this file parses, checks, calls and writes.
 #include <signal.h>
 
 #include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <limits>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <iostream>
-#include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -22,26 +21,18 @@
 #include "common/core/files.h"
 #include "common/core/json_text.h"
 #include "common/core/image.h"
-#include "common/core/version.h"
-#include "common/raster/direct.h"
-#include "common/raster/gbuffer_render.h"
 #include "common/raster/light_power.h"
-#include "common/raster/light_rsms.h"
-#include "common/raster/rsm_render.h"
 #include "reference/cli/commands.h"
 #include "common/cli/options.h"
-#include "common/scene/scene_json.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/raster_options.h"
 #include "reference/cli/reference_hooks.h"
 #include "reference/gather/checkpoint.h"
-#include "reference/gather/embree_scene.h"
 #include "reference/gather/gather.h"
-#include "reference/gather/gather_set.h"
 #include "reference/gather/progress.h"
 #include "reference/gather/points_json.h"
 #include "reference/gather/reference_image.h"
-#include "reference/gather/traced_direct.h"
+#include "reference/gather/run_reference.h"
 
 namespace rsmref::cli {
 namespace {
@@ -106,38 +97,6 @@ void resolveWindow(ReferenceOptions& o) {
   if (o.windowOf.empty()) return;
   if (o.windowRmax > 0.0f) throw Error("reference: give --window-of or --window-rmax, not both");
   o.windowRmax = rmaxOfEstimate(o.windowOf);
-}
-
-// The reference over the estimator's window under the window's names (E_ind → E_ind_window, E_ind_novis →
-// E_ind_window_novis, a light's layers likewise) with the mask: nothing in it may pass for the full reference.
-Image windowImage(const Image& full) {
-  std::vector<std::string> names;
-  std::vector<int> from;
-  for (size_t c = 0; c < full.channels.size(); ++c) {
-    const std::string& n = full.channels[c];
-    const size_t dot = n.rfind('.');
-    const std::string base = dot == std::string::npos ? n : n.substr(0, dot);
-    const std::string leaf = base.substr(base.rfind('.') == std::string::npos ? 0 : base.rfind('.') + 1);
-    std::string renamed;
-    if (n == channels::kMask)
-      renamed = n;
-    else if (leaf == channels::kIndirect)
-      renamed = base + "_window" + n.substr(dot);
-    else if (leaf == channels::kIndirectNoVis)
-      renamed = base.substr(0, base.size() - channels::kIndirectNoVis.size()) + channels::kIndirect + "_window_novis" +
-                n.substr(dot);
-    if (renamed.empty()) continue;
-    names.push_back(renamed);
-    from.push_back(static_cast<int>(c));
-  }
-  Image out(full.width, full.height, names);
-  out.strings = full.strings;
-  out.matrices = full.matrices;
-  const size_t pixels = static_cast<size_t>(full.width) * full.height;
-  for (size_t p = 0; p < pixels; ++p)
-    for (size_t c = 0; c < from.size(); ++c)
-      out.pixels[p * names.size() + c] = full.pixels[p * full.channels.size() + from[c]];
-  return out;
 }
 
 void parseSlice(const std::string& s, int& slice, int& count) {
@@ -235,59 +194,6 @@ void readPoints(const std::string& path, std::vector<glm::vec3>& p, std::vector<
   if (p.empty()) throw InputError(path, "holds no points");
 }
 
-// --pixel-samples N (N = s², issue 30): the frame averaged over s × s strata of the pixel, one jittered sample in
-// each, so that a pixel is an area average as a path tracer's (box filter) is. Each stratum is one whole frame whose
-// G-buffer is sampled at the same offset in every pixel; the jitter is a fixed hash of the stratum, and the means
-// are taken in double precision in stratum order, so the result has the same bits for any thread count. Every
-// channel is the mean of its frames' values (L and final: the mean of ρ/π · E, not ρ̄/π · Ē), but V_ind, which is
-// the ratio of the means, and mask, which is the pixel's covered fraction.
-// The G-buffer offsets of --pixel-samples' frames, in frame order (pixels from the centres).
-std::vector<glm::vec2> pixelSampleOffsets(int samples) {
-  const int side = static_cast<int>(std::lround(std::sqrt(double(samples))));
-  std::vector<glm::vec2> offsets;
-  for (int j = 0; j < side; ++j)
-    for (int i = 0; i < side; ++i) {
-      // A fixed jitter per stratum (splitmix64 of its index): deterministic, and unrelated between strata.
-      uint64_t z = static_cast<uint64_t>(j * side + i) * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
-      auto next = [&z] {
-        z += 0x9E3779B97F4A7C15ull;
-        uint64_t r = z;
-        r = (r ^ (r >> 30)) * 0xBF58476D1CE4E5B9ull;
-        r = (r ^ (r >> 27)) * 0x94D049BB133111EBull;
-        return double((r ^ (r >> 31)) >> 11) * 0x1p-53;
-      };
-      const double ju = next(), jv = next();
-      offsets.emplace_back(static_cast<float>((i + ju) / side - 0.5), static_cast<float>((j + jv) / side - 0.5));
-    }
-  return offsets;
-}
-
-Image averageFrames(int samples, const std::function<Image(const glm::vec2&)>& renderFrame) {
-  const int side = static_cast<int>(std::lround(std::sqrt(double(samples))));
-  Image mean;
-  std::vector<double> sum;
-  for (const glm::vec2& offset : pixelSampleOffsets(samples)) {
-    Image frame = renderFrame(offset);
-    if (sum.empty()) {
-      mean = frame;
-      sum.assign(frame.pixels.size(), 0.0);
-    }
-    for (size_t k = 0; k < sum.size(); ++k) sum[k] += frame.pixels[k];
-  }
-  const int nc = mean.channelCount();
-  for (size_t k = 0; k < sum.size(); ++k) mean.pixels[k] = static_cast<float>(sum[k] / (double(side) * side));
-  const std::string bases[2] = {channels::kIndirect, channels::kIndirectNoVis};
-  for (int c = 0; c < 3; ++c) {
-    const int e = mean.requireChannel(channels::rgb(bases[0])[c]), en = mean.requireChannel(channels::rgb(bases[1])[c]);
-    const int v = mean.requireChannel(channels::rgb(channels::kVisibility)[c]);
-    for (size_t px = 0; px < mean.pixels.size() / nc; ++px) {
-      const double ind = sum[px * nc + e], noVis = sum[px * nc + en];
-      mean.pixels[px * nc + v] = noVis > 0.0 ? static_cast<float>(ind / noVis) : 1.0f;
-    }
-  }
-  return mean;
-}
-
 // The lights' power within a float's range before any work (issue 30: 3e38 W/sr, or 1e38 x 1e38, wrote inf).
 void requireFiniteLightPower(const LoadedScene& loaded) {
   const std::vector<size_t> index = usedLightIndices(loaded.lightCandidates);
@@ -299,39 +205,71 @@ void requireFiniteLightPower(const LoadedScene& loaded) {
     throw Error("reference: " + problem);
 }
 
-// A non-finite value is a bug or an input out of range, never an output: nothing is written (as estimate).
-void requireFinite(const Image& image) {
-  if (const std::string problem = nonFiniteProblem(image); !problem.empty())
-    throw Error("reference: the reference's " + problem + "; nothing written");
-}
-void requireFinite(const std::vector<glm::dvec3>& e, const std::vector<glm::dvec3>& eNoVis) {
-  for (size_t i = 0; i < e.size(); ++i)
-    for (int c = 0; c < 3; ++c)
-      if (!std::isfinite(float(e[i][c])) || !std::isfinite(float(eNoVis[i][c])))
-        throw Error("reference: point " + std::to_string(i) + "'s irradiance is not finite; nothing written");
-}
-
-// --dry-run: what the render would gather, without gathering. pairs (G-buffer pixels on a surface x pixel lights,
-// before the cosine culling) is the gather's cost in kernel evaluations and an upper bound on its rays; inputs are
-// the files the render reads, so that a driver can check them before it submits anything.
-// With --pixel-samples, pairs counts every frame's (each frame's G-buffer is sampled at its own offset).
-uint64_t runPairs(const GatherSet& gather, int slice, int sliceCount) {
-  uint64_t pairs = 0;
-  for (int t : sliceTiles(gather.tileCount(), std::max(slice, 0), slice >= 0 ? sliceCount : 1))
-    pairs += gather.tilePairs(t);
-  return pairs;
+// The parsed options as the library's parameters (run_reference.h); the scene's light indices name the layers.
+ReferenceParams referenceParamsFrom(const ReferenceOptions& o, const LoadedScene& loaded, int slice, int sliceCount) {
+  ReferenceParams p;
+  p.raster = o.raster;
+  p.gather = gatherOptionsFrom(o);
+  p.pixelSamples = o.pixelSamples;
+  p.slice = slice;
+  p.sliceCount = sliceCount;
+  p.checkpoint = o.checkpoint;
+  p.perLightLayers = o.perLightLayers;
+  p.lightIndices = usedLightIndices(loaded.lightCandidates);
+  p.windowOf = o.windowOf;
+  p.scenePath = loaded.scenePath;
+  return p;
 }
 
-std::string dryRunJson(const GatherSet& gather, uint64_t pairs, int frames, const std::vector<std::string>& inputs,
-                       int slice, int sliceCount) {
-  const std::vector<int> tiles = sliceTiles(gather.tileCount(), std::max(slice, 0), slice >= 0 ? sliceCount : 1);
-  nlohmann::json j = {{"vpls", gather.vplCount()},
-                      {"tiles", gather.tileCount()},
-                      {"renderedTiles", tiles.size()},
-                      {"pairs", pairs},
-                      {"inputs", inputs}};
-  if (frames > 1) j["frames"] = frames;  // absent for one: the line stays as it was
-  return j.dump() + "\n";
+// runReference with the command's reports (the resume and cost lines, the progress line, the in-process caller's
+// hook: setReferenceHooks) and Ctrl-C / SIGTERM, which stop it with the finished tiles in the checkpoint.
+ReferenceResult renderReference(const ReferenceOptions& o, const LoadedScene& loaded, const ReferenceParams& params) {
+  std::optional<ProgressLine> progress;
+  ReferenceHooks hooks;
+  hooks.cancel = &g_interrupted;
+  hooks.frameStarted = [&](const ReferenceFrame& f) {
+    if (!o.quiet && f.checkpoint && (!f.checkpoint->completed().empty() || f.checkpoint->droppedBytes() > 0))
+      std::fprintf(stderr, "reference: resuming from %s (%zu tiles done%s)\n", o.checkpoint.c_str(),
+                   f.checkpoint->completed().size(), droppedText(*f.checkpoint).c_str());
+    if (!o.quiet && f.index == 0) {
+      const size_t vpls = f.gather->vplCount();
+      std::fprintf(stderr,
+                   "reference: %zu pixel lights x %llu pixels%s = %.3g pairs before culling; the estimated time "
+                   "follows after a thirty-second of them\n",
+                   vpls, static_cast<unsigned long long>(vpls ? f.pairs / vpls : 0),
+                   f.count > 1 ? (" x " + std::to_string(f.count) + " frames").c_str() : "", double(f.pairs) * f.count);
+    }
+    progress.emplace(o.quiet);
+    progress->setFrame(f.index, f.count);
+  };
+  hooks.progress = [&](const GatherProgress& p) {
+    progress->update(p);
+    return g_hooks && g_hooks->progress && g_hooks->progress(p);
+  };
+  hooks.frameEnded = [&] { progress->finish(); };
+  struct sigaction action {
+  }, oldInt{}, oldTerm{};
+  action.sa_handler = onInterrupt;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, &oldInt);
+  sigaction(SIGTERM, &action, &oldTerm);
+  struct RestoreSignals {
+    struct sigaction *oldInt, *oldTerm;
+    ~RestoreSignals() {
+      sigaction(SIGINT, oldInt, nullptr);
+      sigaction(SIGTERM, oldTerm, nullptr);
+    }
+  } restore{&oldInt, &oldTerm};
+  try {
+    return runReference(loaded.scene, loaded.camera, loaded.lights, params, hooks);
+  } catch (const ReferenceInterrupted& e) {
+    if (e.tilesTotal == 0) throw Interrupted("reference: interrupted before any tile was rendered (nothing saved)");
+    throw Interrupted("reference: interrupted with " + std::to_string(e.tilesDone) + " of " +
+                      std::to_string(e.tilesTotal) + " tiles done" +
+                      (e.checkpoint.empty()
+                           ? " (nothing saved: use --checkpoint FILE to make a render resumable)"
+                           : "; they are saved in " + e.checkpoint + ": rerun the same command to resume"));
+  }
 }
 
 void run(const ReferenceOptions& o) {
@@ -403,166 +341,39 @@ void run(const ReferenceOptions& o) {
     m.add(std::to_string(p.size()) + " points", double(p.size()), 2 * 12 + 2 * 24 + kPointsJsonBytesPerPoint);
     m.require("reference");
   }
-  const GatherOptions gatherOptions = gatherOptionsFrom(o);
-  const RsmOptions rsmOptions = rsmOptionsFrom(o.raster);
-  const GBufferOptions gbufferOptions = gbufferOptionsFrom(o.raster);
-  const std::vector<LightRsms> lights = renderLightRsms(loaded.scene, loaded.lights, rsmOptions);
-  std::vector<const Rsm*> rsms;
-  for (const LightRsms& l : lights)
-    for (const Rsm& r : l.rsms) rsms.push_back(&r);
-  const EmbreeScene embree(loaded.scene);
-
-  nlohmann::json params;
-  params["scene"] = {{"hash", loaded.scene.contentHash}};  // identity by content, not by the path's spelling
-  params["camera"] = cameraToJson(loaded.camera);
-  addLightParams(params, loaded.lightCandidates);
-  if (o.perLightLayers) params["perLightLayers"] = true;  // absent unless asked: one-light params stay as they were
-  params["raster"] = rasterParamsJson(o.raster, loaded.scene);
-  const float epsilon = resolvedRayEpsilon(gatherOptions.rayEpsilon, embree.sceneScale());
-  params["gather"] = gatherParamsJson(gatherOptions, epsilon);
-  if (o.windowRmax > 0.0f)  // absent otherwise: a full reference's params stay as they were
-    params["window"] = {{"rmax", o.windowRmax},
-                        {"rule",
-                         "texels whose centre is within rmax * RSM width of the shading point's RSM "
-                         "projection (common/estimate/estimator_window.h)"},
-                        {"of", o.windowOf}};
-
+  const ReferenceParams params = referenceParamsFrom(o, loaded, slice, sliceCount);
   if (!o.points.empty()) {
-    const GBuffer none = pointsOnlyGBuffer();
-    const GatherSet gather(embree, lights, none, gatherOptions);
-    std::vector<glm::dvec3> e, eNoVis;
-    GatherCounters counters;
-    gather.gatherPoints(p, n, e, eNoVis, counters);
-    requireFinite(e, eNoVis);
-    nlohmann::json head;
-    head["version"] = versionString();
-    head["params"] = params;
-    head["stats"] = {{"vpls", gather.vplCount()},
-                     {"pairs", counters.pairs},
-                     {"culled", counters.culled},
-                     {"raysCast", counters.raysCast},
-                     {"raysOccluded", counters.raysOccluded}};
-    const std::string text = pointsJsonText(head, p, n, e, eNoVis);
+    const std::string text = runReferencePoints(loaded.scene, loaded.camera, loaded.lights, params, p, n);
     if (o.output.empty())
       std::cout << text;
     else
       writeTextFileAtomic(o.output, text);
     return;
   }
-
-  if (o.pixelSamples > 1) params["pixelSamples"] = o.pixelSamples;  // absent for one: params stay as they were
   if (o.dryRun) {
-    const std::vector<glm::vec2> offsets =
-        o.pixelSamples > 1 ? pixelSampleOffsets(o.pixelSamples) : std::vector<glm::vec2>{glm::vec2(0.0f)};
-    uint64_t pairs = 0;
-    for (const glm::vec2& offset : offsets) {
-      GBufferOptions frameOptions = gbufferOptions;
-      frameOptions.pixelOffset = offset;
-      const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], frameOptions);
-      pairs += runPairs(GatherSet(embree, lights, gbuffer, gatherOptions), slice, sliceCount);
-    }
-    const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], gbufferOptions);
-    std::cout << dryRunJson(GatherSet(embree, lights, gbuffer, gatherOptions), pairs, static_cast<int>(offsets.size()),
-                            sceneInputs(loaded, o.scene), slice, sliceCount);
+    nlohmann::json plan = planReference(loaded.scene, loaded.camera, loaded.lights, params);
+    plan["inputs"] = sceneInputs(loaded, o.scene);
+    std::cout << plan.dump() + "\n";
     return;
   }
-  const std::string paramsJson = jsonText(params);
-  std::unique_ptr<Checkpoint> checkpoint;
-  GatherResult result;
-  int frameIndex = 0;
-  // One frame: the G-buffer sampled at offset (pixels from the centres; --pixel-samples), its gather and image.
-  auto renderFrame = [&](const glm::vec2& offset) {
-    GBufferOptions frameOptions = gbufferOptions;
-    frameOptions.pixelOffset = offset;
-    const GBuffer gbuffer = renderGBuffer(loaded.scene, loaded.camera, lights[0], frameOptions);
-    const std::vector<std::vector<glm::vec3>> eDirPerLight =
-        directIrradiancePerLight(gbuffer, lights, gbufferOptions.shadowKernel,
-                                 resolveShadowBias(loaded.scene, gbufferOptions), gbufferOptions.fp16);
-    const uint64_t inputsHash = hashGatherInputs(paramsJson, loaded.scene, rsms, gbuffer);
-
-    const GatherSet gather(embree, lights, gbuffer, gatherOptions);
-    GatherRun runSpec;
-    if (slice >= 0) runSpec.tiles = sliceTiles(gather.tileCount(), slice, sliceCount);
-    if (!o.checkpoint.empty()) {
-      checkpoint = std::make_unique<Checkpoint>(o.checkpoint, inputsHash, gather);
-      runSpec.completed = &checkpoint->completed();
-      runSpec.onTileDone = [&](const TileResult& t) { checkpoint->append(t); };
-      if (!o.quiet && (!checkpoint->completed().empty() || checkpoint->droppedBytes() > 0))
-        std::fprintf(stderr, "reference: resuming from %s (%zu tiles done%s)\n", o.checkpoint.c_str(),
-                     checkpoint->completed().size(), droppedText(*checkpoint).c_str());
-    }
-    if (!o.quiet && frameIndex == 0) {
-      const uint64_t pairs = runPairs(gather, slice, sliceCount);
-      std::fprintf(stderr,
-                   "reference: %zu pixel lights x %llu pixels%s = %.3g pairs before culling; the estimated time "
-                   "follows after a thirty-second of them\n",
-                   gather.vplCount(),
-                   static_cast<unsigned long long>(gather.vplCount() ? pairs / gather.vplCount() : 0),
-                   o.pixelSamples > 1 ? (" x " + std::to_string(o.pixelSamples) + " frames").c_str() : "",
-                   double(pairs) * o.pixelSamples);
-    }
-    ProgressLine progress(o.quiet);
-    progress.setFrame(frameIndex++, o.pixelSamples);
-    runSpec.onProgress = [&](const GatherProgress& p) {
-      progress.update(p);
-      if (g_hooks && g_hooks->onProgress && g_hooks->onProgress(p)) g_interrupted.store(true);
-    };
-    runSpec.cancel = &g_interrupted;
-    struct sigaction action {
-    }, oldInt{}, oldTerm{};
-    action.sa_handler = onInterrupt;
-    sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, &oldInt);
-    sigaction(SIGTERM, &action, &oldTerm);
-    result = gatherReference(gather, runSpec);
-    sigaction(SIGINT, &oldInt, nullptr);
-    sigaction(SIGTERM, &oldTerm, nullptr);
-    progress.finish();
-    if (!result.complete) {
-      size_t done = 0;
-      for (uint8_t d : result.tileDone) done += d;
-      throw Interrupted("reference: interrupted with " + std::to_string(done) + " of " +
-                        std::to_string(result.tileDone.size()) + " tiles done" +
-                        (checkpoint ? "; they are saved in " + o.checkpoint + ": rerun the same command to resume"
-                                    : " (nothing saved: use --checkpoint FILE to make a render resumable)"));
-    }
-
-    ReferenceHeader header;
-    header.paramsJson = paramsJson;
-    header.scenePath = loaded.scenePath;
-    header.inputsHash = inputsHash;
-    header.slice = slice;
-    header.sliceCount = sliceCount;
-    header.tileSize = gatherOptions.tileSize;
-    ReferenceLightLayers layers;
-    if (o.perLightLayers && lights.size() > 1) {
-      layers.lightIndex = usedLightIndices(loaded.lightCandidates);
-      layers.eDir = eDirPerLight;
-    }
-    std::vector<std::vector<glm::vec3>> eDirTracedPerLight;
-    for (const LightRsms& l : lights)
-      eDirTracedPerLight.push_back(tracedDirectIrradiance(embree, gbuffer, l.light, epsilon));
-    return makeReferenceImage(result, gbuffer, rsms.size() == 1 ? rsms[0] : nullptr, sumLayers(eDirPerLight), header,
-                              layers.lightIndex.empty() ? nullptr : &layers, sumLayers(eDirTracedPerLight));
-  };
-  const Image image = o.pixelSamples > 1 ? averageFrames(o.pixelSamples, renderFrame) : renderFrame(glm::vec2(0.0f));
-  requireFinite(image);
-  writeExr(o.output, o.windowRmax > 0.0f ? windowImage(image) : image);
-  if (!o.quiet)
-    std::fprintf(stderr,
-                 "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f "
-                 "Mrays/s, %d threads\n",
-                 o.output.c_str(), result.vplCount, loaded.camera.width, loaded.camera.height,
-                 static_cast<unsigned long long>(result.counters.raysCast),
-                 static_cast<unsigned long long>(result.counters.culled), result.seconds, result.cpuSeconds,
-                 result.seconds > 0 ? result.renderedCounters.raysCast / result.seconds * 1e-6 : 0.0, result.threads);
-  if (!o.quiet && o.tolerance > 0.0f)
+  const ReferenceResult result = renderReference(o, loaded, params);
+  writeExr(o.output, result.image);
+  if (o.quiet) return;
+  const GatherResult& g = result.gather;
+  std::fprintf(stderr,
+               "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f "
+               "Mrays/s, %d threads\n",
+               o.output.c_str(), g.vplCount, loaded.camera.width, loaded.camera.height,
+               static_cast<unsigned long long>(g.counters.raysCast), static_cast<unsigned long long>(g.counters.culled),
+               g.seconds, g.cpuSeconds, g.seconds > 0 ? g.renderedCounters.raysCast / g.seconds * 1e-6 : 0.0,
+               g.threads);
+  if (o.tolerance > 0.0f)
     std::fprintf(stderr,
                  "reference: certified within %g of each pixel's value (E_ind_bound): %llu pixel-light terms summed "
                  "exactly of %llu pairs, %llu clusters bounded\n",
-                 double(o.tolerance), static_cast<unsigned long long>(result.renderedCounters.termsEvaluated),
-                 static_cast<unsigned long long>(result.renderedCounters.pairs),
-                 static_cast<unsigned long long>(result.renderedCounters.clustersBounded));
+                 double(o.tolerance), static_cast<unsigned long long>(g.renderedCounters.termsEvaluated),
+                 static_cast<unsigned long long>(g.renderedCounters.pairs),
+                 static_cast<unsigned long long>(g.renderedCounters.clustersBounded));
 }
 
 void registerReference(CLI::App& app, int& exitCode) {

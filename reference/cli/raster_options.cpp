@@ -12,11 +12,4 @@ RsmOptions rsmOptionsFrom(const RasterOptions& o) { return rsmOptionsOf(o); }
 
 GBufferOptions gbufferOptionsFrom(const RasterOptions& o) { return gbufferOptionsOf(o); }
 
-nlohmann::json rasterParamsJson(const RasterOptions& o, const Scene& scene) {
-  return {{"rsmSize", o.rsmSize},
-          {"precision", enumName(kPrecisionNames, o.fp16)},
-          {"shadowKernel", o.shadowKernel},
-          {"shadowBias", resolveShadowBias(scene, gbufferOptionsFrom(o))}};
-}
-
 }  // namespace rsmref::cli

@@ -22,7 +22,6 @@ void addRasterOptions(CLI::App& cmd, RasterOptions& o);
 
 RsmOptions rsmOptionsFrom(const RasterOptions& o);
 GBufferOptions gbufferOptionsFrom(const RasterOptions& o);
-// The options as resolved for this scene (the bias in scene units), for rsmref:params.
-nlohmann::json rasterParamsJson(const RasterOptions& o, const Scene& scene);
+// rsmref:params' raster key: rasterParamsJson (common/contract/pipeline.h).
 
 }  // namespace rsmref::cli
