@@ -47,11 +47,11 @@ void expectSameBits(const Image& a, const Image& b, const std::string& what) {
   }
 }
 
-// Every header string the same but those a second run may change: the version (both are this build's anyway)
-// and rsmref:stats (times, rates).
+// Every rsmref header string the same but rsmref:stats (times, rates), which a second run changes (the file's
+// other strings, such as DateTime, are the EXR writer's).
 void expectSameHeader(const Image& a, const Image& b, const std::string& what) {
   for (const auto& [key, value] : b.strings) {
-    if (key == channels::kAttrStats) continue;
+    if (key.rfind("rsmref:", 0) != 0 || key == channels::kAttrStats) continue;
     ASSERT_TRUE(a.strings.count(key)) << what << ": " << key;
     EXPECT_EQ(a.strings.at(key), value) << what << ": " << key;
   }

@@ -1,7 +1,8 @@
 """rsmref from Python: scenes, buffers, the reference, the estimators, compare and validate on numpy arrays.
 
 Every call runs the rsmref commands in process (the same code, flags, checks, messages, output writers and bits as
-the `rsmref` executable), with the GIL released while it renders. Pipeline parameters take the names of the
+the `rsmref` executable), with the GIL released while it renders; `estimate` and `reference` return the library's
+images (runPipeline's, runReference's) without a file. Pipeline parameters take the names of the
 parameter schema (common/contract/params.h, docs/port-contract.md §16): ``rsmSize``, ``paths``, ``blur``, ...;
 ``rsmref.PARAMS`` lists them. docs/python.md has a worked example.
 """
@@ -99,8 +100,8 @@ RASTER_PARAMS = list(_GROUPS["raster"])
 KERNEL_PARAMS = list(_GROUPS["kernel"])
 
 
-def _run(args: list[str], progress: Callable | None = None) -> int:
-    status, kind, message = _rsmref.run_command([str(a) for a in args], progress)
+def _run(args: list[str]) -> int:
+    status, kind, message = _rsmref.run_command([str(a) for a in args])
     if kind:
         _raise(status, kind, message)
     return status
@@ -324,26 +325,29 @@ def reference(scene=None, output=None, *, progress: Callable[[dict], Any] | None
     every tile (tiles_done, tiles_total, pairs_done, pairs_total, rays_cast, seconds); Ctrl-C (or an exception in
     progress) stops the render, keeps the finished tiles in the checkpoint and raises rsmref.Interrupted; calling
     again with the same checkpoint resumes. tile="i/N" renders one slice (join with `rsmref merge`). quiet=False
-    prints the CLI's progress line and summary on stderr."""
+    prints the CLI's progress line and summary on stderr. output: also write the EXR there (atomically). The image
+    comes from the library's runReference (what `rsmref reference` calls), not through a file."""
     scene = _scene(scene)
-    with _Output(output, "reference.exr") as out:
-        args = ["reference", *scene.args(), *_param_args(params, RASTER_PARAMS + KERNEL_PARAMS), "-o", out.path]
-        options = {"--checkpoint": checkpoint, "--tile": tile, "--tile-size": tile_size,
-                   "--ray-epsilon": None if ray_epsilon is None else _number(ray_epsilon),
-                   "--near-field": None if near_field is None else _number(near_field),
-                   "--pixel-samples": pixel_samples,
-                   "--window-rmax": None if window_rmax is None else _number(window_rmax), "--window-of": window_of}
-        for flag, value in options.items():
-            if value is not None:
-                args += [flag, str(value)]
-        if not visibility:
-            args += ["--visibility", "off"]
-        if per_light_layers:
-            args.append("--per-light-layers")
-        if quiet:
-            args.append("-q")
-        _run(args, progress)
-        return read_image(out.path)
+    args = ["reference", *scene.args(), *_param_args(params, RASTER_PARAMS + KERNEL_PARAMS)]
+    options = {"-o": output, "--checkpoint": checkpoint, "--tile": tile, "--tile-size": tile_size,
+               "--ray-epsilon": None if ray_epsilon is None else _number(ray_epsilon),
+               "--near-field": None if near_field is None else _number(near_field),
+               "--pixel-samples": pixel_samples,
+               "--window-rmax": None if window_rmax is None else _number(window_rmax), "--window-of": window_of}
+    for flag, value in options.items():
+        if value is not None:
+            args += [flag, str(value)]
+    if not visibility:
+        args += ["--visibility", "off"]
+    if per_light_layers:
+        args.append("--per-light-layers")
+    if quiet:
+        args.append("-q")
+    result = _rsmref.run_reference([str(a) for a in args], progress)
+    if isinstance(result, tuple):
+        _raise(*result)
+    _, pixels, channels, header = result[0]
+    return Image(pixels, channels, header)
 
 
 _PY_TYPES = {"integer": int, "seed": int, "real": float, "boolean": bool, "choice": str}

@@ -1,7 +1,9 @@
 // The extension behind `import rsmref` (python/rsmref/__init__.py is its interface; docs/python.md). It holds
-// no pipeline of its own: a call runs the rsmref commands in process (the registry the executable's main uses, so
-// every flag, check, message, output writer and bit is the CLI's), loads scenes with the CLI's loadScene, and hands
-// images between numpy and the library's Image without copying where the layout allows.
+// no pipeline of its own: estimate calls runPipeline and reference runReference (each the function its command
+// calls, reference through the command's own parser and checks), the other calls run the rsmref commands in
+// process (the registry the executable's main uses, so every flag, check, message, output writer and bit is the
+// CLI's); scenes load with the CLI's loadScene, and images pass between numpy and the library's Image without
+// copying where the layout allows.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/map.h>
@@ -36,7 +38,7 @@
 #include "reference/cli/commands.h"
 #include "common/cli/options.h"
 #include "common/cli/param_options.h"
-#include "reference/cli/reference_hooks.h"
+#include "reference/cli/reference_command.h"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -89,48 +91,10 @@ Outcome runArgs(const std::vector<std::string>& args) {
   return {exitCode, "", ""};
 }
 
-// Runs a command with the GIL released. progress (or None) is called with a dict after every finished tile of a
-// reference render; when it raises, or a signal handler of Python's does (PyErr_CheckSignals), the render stops as
-// on Ctrl-C (the tiles in flight finish and reach the checkpoint) and that exception is raised here. During the
-// gather the command's own SIGINT handler stands in for Python's, so Ctrl-C stops it the same way and the command
-// ends with kind "interrupted".
-Outcome runCommand(const std::vector<std::string>& args, nb::object progress) {
-  std::optional<nb::python_error> raised;
-  ReferenceHooks hooks;
-  hooks.progress = [&](const GatherProgress& p) -> bool {
-    nb::gil_scoped_acquire gil;
-    if (raised) return true;
-    try {
-      if (!progress.is_none()) {
-        nb::dict d;
-        d["tiles_done"] = p.tilesDone;
-        d["tiles_total"] = p.tilesTotal;
-        d["pairs_done"] = p.pairsDone;
-        d["pairs_total"] = p.pairsTotal;
-        d["rays_cast"] = p.raysCast;
-        d["seconds"] = p.seconds;
-        progress(d);
-      }
-      if (PyErr_CheckSignals() != 0) throw nb::python_error();
-    } catch (nb::python_error& e) {
-      raised.emplace(std::move(e));
-      return true;
-    }
-    return false;
-  };
-  cli::setReferenceHooks(&hooks);
-  Outcome outcome;
-  {
-    nb::gil_scoped_release released;
-    outcome = runArgs(args);
-  }
-  cli::setReferenceHooks(nullptr);
-  if (raised) {
-    raised->restore();
-    raised.reset();
-    throw nb::python_error();
-  }
-  return outcome;
+// Runs a command with the GIL released.
+Outcome runCommand(const std::vector<std::string>& args) {
+  nb::gil_scoped_release released;
+  return runArgs(args);
 }
 
 using FloatArray = nb::ndarray<nb::numpy, float, nb::ndim<3>>;
@@ -222,6 +186,70 @@ nb::tuple imageTuple(const std::string& name, Image&& image) {
   std::vector<std::string> channels = image.channels;
   nb::dict header = headerOf(image);
   return nb::make_tuple(name, pixelsOf(std::move(image)), channels, header);
+}
+
+// `rsmref reference ARGS...` (args as after `rsmref`: "reference", SCENE, flags) parsed by the command's own parser
+// and checked by its own checks (cli::renderReferenceImage: the same messages), rendered by runReference
+// (reference/gather/run_reference.h) with the GIL released, and returned as [("reference", pixels, channels,
+// header)] without a file (written to -o only where given). progress (or None) is called with a dict after every
+// finished tile; when it raises, or a signal handler of Python's does (PyErr_CheckSignals), the render stops as on
+// Ctrl-C (the tiles in flight finish and reach the checkpoint) and that exception is raised here. During the render
+// the command's own SIGINT handler stands in for Python's, so Ctrl-C stops it the same way and the call ends with
+// kind "interrupted". A failure: (status, kind, message) as run_command's.
+nb::object runReferenceOn(const std::vector<std::string>& args, nb::object progress) {
+  std::optional<nb::python_error> raised;
+  ReferenceHooks hooks;
+  hooks.progress = [&](const GatherProgress& p) -> bool {
+    nb::gil_scoped_acquire gil;
+    if (raised) return true;
+    try {
+      if (!progress.is_none()) {
+        nb::dict d;
+        d["tiles_done"] = p.tilesDone;
+        d["tiles_total"] = p.tilesTotal;
+        d["pairs_done"] = p.pairsDone;
+        d["pairs_total"] = p.pairsTotal;
+        d["rays_cast"] = p.raysCast;
+        d["seconds"] = p.seconds;
+        progress(d);
+      }
+      if (PyErr_CheckSignals() != 0) throw nb::python_error();
+    } catch (nb::python_error& e) {
+      raised.emplace(std::move(e));
+      return true;
+    }
+    return false;
+  };
+  Image image;
+  Outcome failure;
+  {
+    nb::gil_scoped_release released;
+    CLI::App app{"rsmref"};
+    app.require_subcommand(1);
+    cli::ReferenceOptions o;
+    cli::addReferenceCommand(app, o);
+    cli::hardenOptions(app);
+    std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes a vector last argument first
+    try {
+      app.parse(reversed);
+      image = cli::renderReferenceImage(o, &hooks).image;
+    } catch (const CLI::ParseError&) {
+      const cli::Failure f = cli::describeFailure(std::current_exception(), 0, &app);
+      failure = {f.status, "usage", f.message};
+    } catch (const std::exception&) {
+      const cli::Failure f = cli::describeFailure(std::current_exception(), 0, &app);
+      failure = {f.status, failureKind(std::current_exception()), f.message};
+    }
+  }
+  if (raised) {
+    raised->restore();
+    raised.reset();
+    throw nb::python_error();
+  }
+  if (!std::get<1>(failure).empty()) return nb::cast(failure);
+  nb::list out;
+  out.append(imageTuple("reference", std::move(image)));
+  return out;
 }
 
 // The pipeline (common/contract/pipeline.h: runPipeline, the one `rsmref estimate` runs) on a scene loaded from
@@ -347,8 +375,10 @@ std::string paramProblem(const std::string& name, const std::string& valueJson) 
 NB_MODULE(_rsmref, m) {
   using namespace rsmref::python;
   m.doc() = "rsmref's extension: commands in process, scenes, images (use the rsmref package)";
-  m.def("run_command", &runCommand, "args"_a, "progress"_a = nb::none(),
+  m.def("run_command", &runCommand, "args"_a,
         "Runs `rsmref ARGS...` in process with the GIL released: (status, kind, message)");
+  m.def("run_reference", &runReferenceOn, "args"_a, "progress"_a = nb::none(),
+        "`rsmref reference ARGS...` in process through runReference: [(name, pixels, channels, header)]");
   m.def("read_image", &readImageFile, "path"_a, "(pixels (h, w, c) float32, channel names, header strings)");
   m.def("write_exr", &writeImageFile, "path"_a, "pixels"_a, "channels"_a, "strings"_a,
         "Writes a float EXR atomically (temp + rename)");

@@ -26,7 +26,7 @@
 #include "common/cli/options.h"
 #include "reference/cli/kernel_options.h"
 #include "reference/cli/raster_options.h"
-#include "reference/cli/reference_hooks.h"
+#include "reference/cli/reference_command.h"
 #include "reference/gather/checkpoint.h"
 #include "reference/gather/gather.h"
 #include "reference/gather/progress.h"
@@ -40,29 +40,6 @@ namespace {
 // Set by SIGINT/SIGTERM during a render: the tiles in flight finish (and reach the checkpoint), then it stops.
 std::atomic<bool> g_interrupted{false};
 extern "C" void onInterrupt(int) { g_interrupted.store(true); }
-const ReferenceHooks* g_hooks = nullptr;
-
-struct ReferenceOptions {
-  SceneOptions scene;
-  RasterOptions raster;
-  std::string output;
-  KernelOptions kernel;
-  std::string visibility = "on";
-  float rayEpsilon = -1.0f;
-  float nearField = kDefaultNearFieldTexels;
-  std::string nearFieldPrecision = "double";
-  int tileSize = 16;
-  std::string checkpoint;
-  std::string tile;
-  std::string points;
-  bool perLightLayers = false;
-  bool quiet = false;
-  float windowRmax = 0.0f;  // --window-rmax, or the rmax of --window-of's estimate
-  std::string windowOf;
-  int pixelSamples = 1;
-  bool dryRun = false;
-  float tolerance = -1.0f;  // --tolerance ε: the certified mode (certified_gather.h); < 0: the exact sum alone
-};
 
 GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   GatherOptions g;
@@ -222,8 +199,9 @@ ReferenceParams referenceParamsFrom(const ReferenceOptions& o, const LoadedScene
 }
 
 // runReference with the command's reports (the resume and cost lines, the progress line, the in-process caller's
-// hook: setReferenceHooks) and Ctrl-C / SIGTERM, which stop it with the finished tiles in the checkpoint.
-ReferenceResult renderReference(const ReferenceOptions& o, const LoadedScene& loaded, const ReferenceParams& params) {
+// progress hook) and Ctrl-C / SIGTERM, which stop it with the finished tiles in the checkpoint.
+ReferenceResult renderReference(const ReferenceOptions& o, const LoadedScene& loaded, const ReferenceParams& params,
+                                const ReferenceHooks* caller) {
   std::optional<ProgressLine> progress;
   ReferenceHooks hooks;
   hooks.cancel = &g_interrupted;
@@ -244,7 +222,7 @@ ReferenceResult renderReference(const ReferenceOptions& o, const LoadedScene& lo
   };
   hooks.progress = [&](const GatherProgress& p) {
     progress->update(p);
-    return g_hooks && g_hooks->progress && g_hooks->progress(p);
+    return caller && caller->progress && caller->progress(p);
   };
   hooks.frameEnded = [&] { progress->finish(); };
   struct sigaction action {
@@ -272,11 +250,16 @@ ReferenceResult renderReference(const ReferenceOptions& o, const LoadedScene& lo
   }
 }
 
-void run(const ReferenceOptions& o) {
+// What every mode does before its stages: the flags checked, the scene loaded and checked, the points read.
+struct Prepared {
+  LoadedScene loaded;
+  ReferenceParams params;
+  std::vector<glm::vec3> p, n;  // --points
+};
+
+Prepared prepare(const ReferenceOptions& o) {
   g_interrupted.store(false);  // in process (the Python module) an earlier run's interrupt must not stop this one
   if (o.dryRun && !o.points.empty()) throw Error("reference: --dry-run estimates an image render, not --points");
-  if (o.output.empty() && o.points.empty() && !o.dryRun)
-    throw Error("reference: -o FILE.exr is required (or --points FILE)");
   int slice = -1, sliceCount = 0;
   if (!o.tile.empty()) parseSlice(o.tile, slice, sliceCount);
   if (!o.checkpoint.empty() && !o.output.empty() && sameFile(o.checkpoint, o.output))
@@ -341,24 +324,18 @@ void run(const ReferenceOptions& o) {
     m.add(std::to_string(p.size()) + " points", double(p.size()), 2 * 12 + 2 * 24 + kPointsJsonBytesPerPoint);
     m.require("reference");
   }
-  const ReferenceParams params = referenceParamsFrom(o, loaded, slice, sliceCount);
-  if (!o.points.empty()) {
-    const std::string text = runReferencePoints(loaded.scene, loaded.camera, loaded.lights, params, p, n);
-    if (o.output.empty())
-      std::cout << text;
-    else
-      writeTextFileAtomic(o.output, text);
-    return;
-  }
-  if (o.dryRun) {
-    nlohmann::json plan = planReference(loaded.scene, loaded.camera, loaded.lights, params);
-    plan["inputs"] = sceneInputs(loaded, o.scene);
-    std::cout << plan.dump() + "\n";
-    return;
-  }
-  const ReferenceResult result = renderReference(o, loaded, params);
-  writeExr(o.output, result.image);
-  if (o.quiet) return;
+  ReferenceParams params = referenceParamsFrom(o, loaded, slice, sliceCount);
+  return {std::move(loaded), std::move(params), std::move(p), std::move(n)};
+}
+
+// The image: prepared, rendered, written where -o is given, summed up on stderr (unless -q).
+ReferenceResult renderImage(const ReferenceOptions& o, const ReferenceHooks* caller) {
+  if (!o.points.empty() || o.dryRun) throw Error("reference: --points and --dry-run give no image");
+  const Prepared s = prepare(o);
+  const LoadedScene& loaded = s.loaded;
+  ReferenceResult result = renderReference(o, loaded, s.params, caller);
+  if (!o.output.empty()) writeExr(o.output, result.image);
+  if (o.quiet) return result;
   const GatherResult& g = result.gather;
   std::fprintf(stderr,
                "reference: %s: %zu VPLs x %dx%d pixels, %llu rays (%llu culled pairs) in %.2f s (%.2f CPU s), %.1f "
@@ -374,10 +351,42 @@ void run(const ReferenceOptions& o) {
                  double(o.tolerance), static_cast<unsigned long long>(g.renderedCounters.termsEvaluated),
                  static_cast<unsigned long long>(g.renderedCounters.pairs),
                  static_cast<unsigned long long>(g.renderedCounters.clustersBounded));
+  return result;
 }
 
-void registerReference(CLI::App& app, int& exitCode) {
-  auto o = std::make_shared<ReferenceOptions>();
+// --points or --dry-run (no image), else the image.
+void run(const ReferenceOptions& o) {
+  if (o.points.empty() && !o.dryRun) {
+    if (o.output.empty()) throw Error("reference: -o FILE.exr is required (or --points FILE)");
+    renderImage(o, nullptr);
+    return;
+  }
+  const Prepared s = prepare(o);
+  const LoadedScene& loaded = s.loaded;
+  if (!o.points.empty()) {
+    const std::string text = runReferencePoints(loaded.scene, loaded.camera, loaded.lights, s.params, s.p, s.n);
+    if (o.output.empty())
+      std::cout << text;
+    else
+      writeTextFileAtomic(o.output, text);
+    return;
+  }
+  if (o.dryRun) {
+    nlohmann::json plan = planReference(loaded.scene, loaded.camera, loaded.lights, s.params);
+    plan["inputs"] = sceneInputs(loaded, o.scene);
+    std::cout << plan.dump() + "\n";
+  }
+}
+
+}  // namespace
+
+ReferenceResult renderReferenceImage(ReferenceOptions& o, const ReferenceHooks* caller) {
+  resolveWindow(o);
+  return renderImage(o, caller);
+}
+
+CLI::App* addReferenceCommand(CLI::App& app, ReferenceOptions& options) {
+  ReferenceOptions* o = &options;
   CLI::App* cmd = app.add_subcommand(
       "reference",
       "Ground truth: every G-buffer pixel gathers every RSM pixel light with Embree visibility (docs/reference.md)");
@@ -448,7 +457,14 @@ void registerReference(CLI::App& app, int& exitCode) {
                 "Check the inputs and print, as one JSON line, the pixel lights, tiles and (pixel, light) pairs the "
                 "render (or its --tile slice) would gather, and the files it reads; renders nothing")
       ->group(g);
-  cmd->callback([o, &exitCode]() {
+  return cmd;
+}
+
+namespace {
+
+void registerReference(CLI::App& app, int& exitCode) {
+  auto o = std::make_shared<ReferenceOptions>();
+  addReferenceCommand(app, *o)->callback([o, &exitCode]() {
     resolveWindow(*o);
     run(*o);
     exitCode = 0;
@@ -458,6 +474,4 @@ void registerReference(CLI::App& app, int& exitCode) {
 CommandRegistrar reg(30, &registerReference);
 
 }  // namespace
-
-void setReferenceHooks(const ReferenceHooks* hooks) { g_hooks = hooks; }
 }  // namespace rsmref::cli
