@@ -1,6 +1,6 @@
 // runReference (reference/gather/run_reference.h) is the reference's pipeline: called as a library it gives, bit
-// for bit, what `rsmref reference` writes (every channel, every pixel, every header string but the version and
-// the stats' times) for one light, for three lights with their layers, and for --pixel-samples' frames; and
+// for bit, what `rsmref reference` writes (every channel, every pixel, every rsmref header string but the
+// version and the stats' times) for one light, for three lights with their layers, and for --pixel-samples' frames; and
 // what the stages give when they are called one by one in the order issue 31 left in the command (an independent
 // assembly, so that a change of order in the library fails here). Its hooks: frames reported in order, a stop
 // from the progress hook or the cancel flag ends it cleanly (ReferenceInterrupted; the finished tiles in the
@@ -47,11 +47,12 @@ void expectSameBits(const Image& a, const Image& b, const std::string& what) {
   }
 }
 
-// Every rsmref header string the same but rsmref:stats (times, rates), which a second run changes (the file's
-// other strings, such as DateTime, are the EXR writer's).
+// Every rsmref header string the same but rsmref:stats (times, rates), which a second run changes, and
+// rsmref:version (the test and the rsmref executable may be linked at different commits while one is rebuilt);
+// the file's other strings, such as DateTime, are the EXR writer's.
 void expectSameHeader(const Image& a, const Image& b, const std::string& what) {
   for (const auto& [key, value] : b.strings) {
-    if (key.rfind("rsmref:", 0) != 0 || key == channels::kAttrStats) continue;
+    if (key.rfind("rsmref:", 0) != 0 || key == channels::kAttrStats || key == channels::kAttrVersion) continue;
     ASSERT_TRUE(a.strings.count(key)) << what << ": " << key;
     EXPECT_EQ(a.strings.at(key), value) << what << ": " << key;
   }
