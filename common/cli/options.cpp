@@ -11,6 +11,7 @@
 
 #include "common/core/error.h"
 #include "common/raster/light_rsms.h"
+#include "common/scene/camera_size.h"
 #include "common/scene/scene_json.h"
 
 namespace rsmref::cli {
@@ -211,12 +212,14 @@ SetupOverrides overridesFrom(const SceneOptions& o) {
       const bool okW = !ws.empty() && *end == '\0';
       const long lh = std::strtol(hs.c_str(), &end, 10);
       const bool okH = !hs.empty() && *end == '\0';
-      if (okW && okH && lw >= 1 && lw <= 16384 && lh >= 1 && lh <= 16384) {
+      if (okW && okH && lw >= 1 && lw <= kMaxCameraSize && lh >= 1 && lh <= kMaxCameraSize) {
         w = static_cast<int>(lw);
         h = static_cast<int>(lh);
       }
     }
-    if (w == 0) throw Error("--resolution: expected WxH with each in [1, 16384], got '" + o.resolution + "'");
+    if (w == 0)
+      throw Error("--resolution: expected WxH with each in [1, " + std::to_string(kMaxCameraSize) + "], got '" +
+                  o.resolution + "'");
     flags.camera.width = w;
     flags.camera.height = h;
   }

@@ -10,6 +10,7 @@
 #include "common/core/json_text.h"
 #include "common/raster/rasterizer.h"
 #include "common/raster/shadow_density.h"
+#include "common/scene/camera_size.h"
 #include "common/scene/scene_json.h"
 
 namespace rsmref {
@@ -336,8 +337,8 @@ void setupFromJson(const json& setup, const std::string& file, Camera& c, Light&
   c.height = r.integer(cj, "height", "camera.");
   for (const auto& [key, field] : {std::pair{"znear", &Camera::znear}, {"zfar", &Camera::zfar}})
     c.*field = r.number(cj, key, "camera.");
-  if (c.width < 1 || c.height < 1 || c.width > 16384 || c.height > 16384)
-    throw InputError(file, "setup camera size must be in [1, 16384]");
+  if (c.width < 1 || c.height < 1 || c.width > kMaxCameraSize || c.height > kMaxCameraSize)
+    throw InputError(file, "setup camera size must be in [1, " + std::to_string(kMaxCameraSize) + "]");
   const json& lj = r.member(setup, "light", "");
   l.type = r.reader.enumeration(r.member(lj, "type", "light."), "light.type", kLightTypeNames);
   for (const auto& [key, field] :

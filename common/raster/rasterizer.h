@@ -34,6 +34,7 @@
 #include <glm/vec3.hpp>
 
 #include "common/scene/scene.h"
+#include "common/scene/camera_size.h"
 
 namespace rsmref {
 
@@ -52,7 +53,7 @@ struct RasterView {
 };
 
 constexpr uint32_t kNoTriangle = 0xffffffffu;
-constexpr int kMaxRasterSize = 16384;
+constexpr int kMaxRasterSize = kMaxCameraSize;  // a G-buffer is the camera's size; an RSM's side the same limit
 
 struct VisibilityBuffer {
   int width = 0, height = 0;

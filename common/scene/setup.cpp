@@ -16,6 +16,7 @@
 #include "common/core/error.h"
 #include "common/core/files.h"
 #include "common/core/json_reader.h"
+#include "common/scene/camera_size.h"
 #include "common/scene/scene_json.h"
 
 namespace rsmref {
@@ -36,10 +37,10 @@ void rejectUnknownKeys(const std::string& file, const json& obj, const std::stri
                                  OIIO::Strutil::join(known, ", ") + ")");
 }
 
-// 'camera.resolution' entries: integers in [1, 16384].
+// 'camera.resolution' entries: integers in [1, kMaxCameraSize].
 int positiveInt(const JsonReader& r, const json& v, const std::string& field) {
-  if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > 16384)
-    r.fail(field, "must be an integer in [1, 16384]", v);
+  if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > kMaxCameraSize)
+    r.fail(field, "must be an integer in [1, " + std::to_string(kMaxCameraSize) + "]", v);
   return static_cast<int>(v.get<int64_t>());
 }
 
