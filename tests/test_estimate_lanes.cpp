@@ -308,7 +308,7 @@ namespace {}  // namespace
 
 // The blur's vectorized rows (eight pixels per step, AVX2 where available) and its 2-D form give every pixel the
 // bits of the formula evaluated pixel by pixel, on a G-buffer with random depths, normals and holes, a width that
-// is not a multiple of eight, two signals, and integral and non-integral normal exponents.
+// is not a multiple of eight, one, two and three signals, and integral and non-integral normal exponents.
 TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
   std::mt19937 rng(77);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
@@ -333,14 +333,20 @@ TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
   for (const BlurOptions& o :
        {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true},
         BlurOptions{true, 9, 0.05f, 8.0f, false}, BlurOptions{true, 5, 0.05f, 1.5f, false}}) {
-    std::vector<glm::vec3> fa = a, fb = b;
+    // Two signals (six channels), one (three: the frame's case) and three (a group of six, then three).
+    std::vector<glm::vec3> fa = a, fb = b, alone = a, ta = a, tb = b, tc = a;
     edgeAwareBlur(g, o, {&fa, &fb});
+    edgeAwareBlur(g, o, {&alone});
+    edgeAwareBlur(g, o, {&ta, &tb, &tc});
     const std::vector<glm::vec3> ra = edgeAwareBlurPlain(g, o, a), rb = edgeAwareBlurPlain(g, o, b);
     int differing = 0, smoothed = 0;
     for (size_t i = 0; i < n; ++i)
       for (int c = 0; c < 3; ++c) {
         differing += bitsOf(fa[i][c]) != bitsOf(ra[i][c]);
         differing += bitsOf(fb[i][c]) != bitsOf(rb[i][c]);
+        differing += bitsOf(alone[i][c]) != bitsOf(ra[i][c]);
+        differing += bitsOf(ta[i][c]) != bitsOf(ra[i][c]) || bitsOf(tb[i][c]) != bitsOf(rb[i][c]) ||
+                     bitsOf(tc[i][c]) != bitsOf(ra[i][c]);
         smoothed += g.valid[i] && fa[i][c] != a[i][c];
       }
     EXPECT_EQ(differing, 0) << "blur size " << o.size << ", exponent " << o.normalExponent

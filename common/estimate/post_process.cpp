@@ -111,22 +111,31 @@ RSMREF_BLUR_INLINE BlurF blurLoad(const float* p) {
   return v;
 }
 
-RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* src, float* const* dst, int nch,
+// kChannels and kExponent fixed at compile time (0 and −1: read from the arguments) keep the accumulators in
+// registers and unroll the normal factor's squarings; the operations are the same either way.
+template <int kChannels, int kExponent>
+RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* src, float* const* dst, int nchArg,
                                      bool vertical, int y0, int y1) {
+  const int nch = kChannels > 0 ? kChannels : nchArg;
+  const bool integral = kExponent >= 0 ? true : b.integral;
+  const int iexp = kExponent >= 0 ? kExponent : b.iexp;
   for (int y = y0; y < y1; ++y) {
     const size_t row = static_cast<size_t>(y) * b.stride + b.radius;
+    // The vertical taps that lie inside the image (the others count as nothing, as in the formula).
+    const int kLo = vertical ? std::max(-b.radius, -y) : -b.radius;
+    const int kHi = vertical ? std::min(b.radius, b.H - 1 - y) : b.radius;
+    const ptrdiff_t step = vertical ? static_cast<ptrdiff_t>(b.stride) : 1;
     for (int x = 0; x < b.W; x += kBlurLanes) {
       const size_t p = row + x;
       const BlurF dP = blurLoad(b.depth + p), rP = blurLoad(b.invTol + p);
       const BlurF nxP = blurLoad(b.nx + p), nyP = blurLoad(b.ny + p), nzP = blurLoad(b.nz + p);
       BlurF ws{};
       BlurF acc[kMaxBlurChannels] = {};
-      for (int k = -b.radius; k <= b.radius; ++k) {
-        if (vertical && (y + k < 0 || y + k >= b.H)) continue;
-        const size_t q = p + (vertical ? static_cast<ptrdiff_t>(k) * b.stride : k);
+      for (int k = kLo; k <= kHi; ++k) {
+        const size_t q = p + static_cast<ptrdiff_t>(k) * step;
         const BlurF wk = blurTapWeight<BlurF>(BlurF{} + b.spatial[k + b.radius], dP, blurLoad(b.depth + q), rP, nxP,
                                               nyP, nzP, blurLoad(b.nx + q), blurLoad(b.ny + q), blurLoad(b.nz + q),
-                                              blurLoad(b.valid + q), b.integral, b.iexp, b.exponent);
+                                              blurLoad(b.valid + q), integral, iexp, b.exponent);
         ws = ws + wk;
         for (int ch = 0; ch < nch; ++ch) acc[ch] = acc[ch] + wk * blurLoad(src[ch] + q);
       }
@@ -143,13 +152,32 @@ RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* sr
   }
 }
 
+// nch is 3 or 6 (one or two signals of three channels) and e = 8 the default; other cases take the general body.
+template <int kExponent>
+RSMREF_BLUR_INLINE void blurRowsOfChannels(const BlurPlanes& b, const float* const* src, float* const* dst, int nch,
+                                           bool vertical, int y0, int y1) {
+  if (nch == 3)
+    blurRowsBody<3, kExponent>(b, src, dst, nch, vertical, y0, y1);
+  else if (nch == 6)
+    blurRowsBody<6, kExponent>(b, src, dst, nch, vertical, y0, y1);
+  else
+    blurRowsBody<0, kExponent>(b, src, dst, nch, vertical, y0, y1);
+}
+RSMREF_BLUR_INLINE void blurRowsAnyCase(const BlurPlanes& b, const float* const* src, float* const* dst, int nch,
+                                        bool vertical, int y0, int y1) {
+  if (b.integral && b.iexp == 8)
+    blurRowsOfChannels<8>(b, src, dst, nch, vertical, y0, y1);
+  else
+    blurRowsOfChannels<-1>(b, src, dst, nch, vertical, y0, y1);
+}
+
 __attribute__((target("avx2"))) void blurRowsAvx2(const BlurPlanes& b, const float* const* src, float* const* dst,
                                                   int nch, bool vertical, int y0, int y1) {
-  blurRowsBody(b, src, dst, nch, vertical, y0, y1);
+  blurRowsAnyCase(b, src, dst, nch, vertical, y0, y1);
 }
 void blurRowsBaseline(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0,
                       int y1) {
-  blurRowsBody(b, src, dst, nch, vertical, y0, y1);
+  blurRowsAnyCase(b, src, dst, nch, vertical, y0, y1);
 }
 void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, int nch, bool vertical, int y0, int y1) {
   if (cpuHasAvx2())
