@@ -177,7 +177,8 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
   // Without AVX2 the lanes (then two SSE2 registers per value, variable shifts and selects emulated) are slower
   // than pixel by pixel (246 vs 177 ms for mlb in bench_estimate): Lanes samples pixel by pixel there.
   const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && cpuHasAvx2())) &&
-                     (options_.method == EstimateMethod::Rsm || radialLanesSupported(radial_, options_.slots));
+                     (options_.method == EstimateMethod::Rsm || radialLanesSupported(radial_, options_.slots)) &&
+                     radialLanesAddressable(rsm_.texels.size());
   const PixelGather plain = [this](const ShadingPoint& x, EstimatorStats& st, MicroLinearBuffer& mlb) {
     return gatherPlain(x, st, &mlb, nullptr, nullptr);
   };

@@ -15,14 +15,18 @@ namespace rsmref {
 constexpr int kMaxFourWideSlots = 17;
 
 // VF: a GCC vector of floats (__m128, or the estimators' 8-lane vectors); the result has one slot per lane.
-template <class VF, class VI = decltype(VF{} < VF{})>
-inline __attribute__((always_inline)) VI mlbSlotLanes(const MlbSlotMap& map, VF dx, VF dy, VF dz) {
+// c: the boundaries c_1 … c_n (n = M − 1) as floats, or already splatted into VF lanes (the same products).
+template <class VF, class C, class VI = decltype(VF{} < VF{})>
+inline __attribute__((always_inline)) VI mlbSlotLanesOf(const C* c, int n, VF dx, VF dy, VF dz) {
   const VF h2 = dx * dx + dy * dy;
   const VF s = dz * (VF)((VI)dz & 0x7fffffff);  // dz·|dz|
-  const float* c = map.signedSquaredTangents().data();
   VI idx = VI{};
-  for (int k = 0; k < map.slots() - 1; ++k) idx -= (VI)(s >= h2 * c[k]);  // a true comparison is −1
+  for (int k = 0; k < n; ++k) idx -= (VI)(s >= h2 * c[k]);  // a true comparison is −1
   return idx;
+}
+template <class VF, class VI = decltype(VF{} < VF{})>
+inline __attribute__((always_inline)) VI mlbSlotLanes(const MlbSlotMap& map, VF dx, VF dy, VF dz) {
+  return mlbSlotLanesOf<VF>(map.signedSquaredTangents().data(), map.slots() - 1, dx, dy, dz);
 }
 inline __m128i mlbSlot4(const MlbSlotMap& map, __m128 dx, __m128 dy, __m128 dz) {
   return (__m128i)mlbSlotLanes<__m128>(map, dx, dy, dz);

@@ -52,10 +52,9 @@ RSMREF_LANES_INLINE LaneF unitFloatLanes(LaneU h) {
 }
 
 // Four consecutive floats at `offset` of eight records, transposed: a = lane l's float 0, b = float 1, …
-RSMREF_LANES_INLINE void loadTransposed(const PackedTexel* const* T, int offset, LaneF& a, LaneF& b, LaneF& c,
-                                        LaneF& d) {
+RSMREF_LANES_INLINE void loadTransposed(const char* const* T, int offset, LaneF& a, LaneF& b, LaneF& c, LaneF& d) {
   Quad q[kRadialLanes];
-  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&q[l], reinterpret_cast<const float*>(T[l]) + offset, 16);
+  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&q[l], T[l] + offset * sizeof(float), 16);
   const LaneF A0 = __builtin_shufflevector(q[0], q[4], 0, 1, 2, 3, 4, 5, 6, 7);
   const LaneF A1 = __builtin_shufflevector(q[1], q[5], 0, 1, 2, 3, 4, 5, 6, 7);
   const LaneF A2 = __builtin_shufflevector(q[2], q[6], 0, 1, 2, 3, 4, 5, 6, 7);
@@ -100,8 +99,13 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const float invS = radialInvS(pattern);
   const float R = su.rmaxTexels;
   const int W = su.width;
+  constexpr int kRecordShift = 6;
+  static_assert(sizeof(PackedTexel) == 1 << kRecordShift, "records are addressed as texel << kRecordShift");
   const LaneF widthF = splat(static_cast<float>(su.width)), heightF = splat(static_cast<float>(su.height));
-  const PackedTexel* __restrict texels = su.texels;
+  // Records by byte offset (texel · 64, in 32 bits: radialLanesAddressable), so that a lane's address is the base
+  // plus a zero-extended load.
+  const char* __restrict records = reinterpret_cast<const char*>(su.texels);
+  const VplKernel kernel = su.kernel;  // a local copy: its tests leave the loop
 
   LaneI active;
   for (int l = 0; l < kRadialLanes; ++l) active[l] = in.active[l] ? -1 : 0;
@@ -115,13 +119,17 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const LaneF rScaled = radialPixelScaleOf(pattern, unitFloatLanes(pcgHashOf(1u + base)));
   const LaneF weightScale = radialWeightScaleOf(pattern, rScaled);
 
-  alignas(32) LaneI texelOf[kGroup];
+  alignas(32) LaneU offsetOf[kGroup];
   alignas(32) LaneI retrievable[kGroup];
   alignas(32) LaneF weightOf[kGroup];
   alignas(32) LaneF pathCos[kGroupPaths], pathSin[kGroupPaths], pathU[kGroupPaths];
   LaneI nBeyond{}, nOutside{}, nInvalid{}, nRetrieved{}, nOccluded{};
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
+  // The slot boundaries c_k splatted once (mlbSlotLanes multiplies by each in turn, as the scalar slot does).
+  LaneF thresholds[kMaxRadialLaneSlots - 1];
+  const int slotBoundaries = kVisibility ? su.slotMap->slots() - 1 : 0;
+  for (int k = 0; k < slotBoundaries; ++k) thresholds[k] = splat(su.slotMap->signedSquaredTangents()[k]);
 
   const int rsmSamples = kRsmPattern ? static_cast<int>(su.rsmPattern->du.size()) : 0;
   // Groups of whole paths (radial, mlb) or of kGroup pattern samples (rsm).
@@ -159,12 +167,12 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       const LaneU texel = (LaneU) __builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
                           (LaneU) __builtin_convertvector(sampleS, LaneI);
       const LaneI ok = active & within & inside;
-      texelOf[c] = (LaneI)texel & ok;  // texel 0 where not retrievable: a harmless read, masked out below
+      offsetOf[c] = (texel << kRecordShift) & (LaneU)ok;  // texel 0 where not retrievable: a harmless read, masked out
       retrievable[c] = ok;
       nBeyond -= active & ~within;
       nOutside -= active & within & ~inside;
-      const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
-      for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(&texels[ti[l]]);
+      const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
+      for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(records + off[l]);
       if (++placeK == S && !kRsmPattern) {  // rsm: one run of the group's samples
         placeK = 0;
         ++placePath;
@@ -184,9 +192,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       for (int k = 0; k < pathLength; ++k) {
         const int c = j * pathLength + k;
         if (c + kLead < groupSamples) placeNext();
-        const int32_t* ti = reinterpret_cast<const int32_t*>(&texelOf[c]);
-        const PackedTexel* T[kRadialLanes];
-        for (int l = 0; l < kRadialLanes; ++l) T[l] = &texels[ti[l]];
+        const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
+        const char* T[kRadialLanes];
+        for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
         LaneF px, py, pz, area, nx, ny, nz, valid, fr, fg, fb, pad;
         loadTransposed(T, 0, px, py, pz, area);
         loadTransposed(T, 4, nx, ny, nz, valid);
@@ -195,7 +203,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         const LaneI act = retrievable[c] & hasSurface;
         nInvalid -= retrievable[c] & ~hasSurface;
         nRetrieved -= act;
-        const LaneF g = vplGeometryTermLanes<LaneF>(su.kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
+        const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
         const LaneF wg = weightOf[c] * g;
         const LaneF c0 = masked(wg * fr, act), c1 = masked(wg * fg, act), c2 = masked(wg * fb, act);
         N0 += c0;
@@ -204,7 +212,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         if constexpr (kVisibility) {
           LaneF lx, ly, lz, pad1;
           loadTransposed(T, 12, lx, ly, lz, pad1);
-          const LaneI slot = mlbSlotLanes<LaneF>(*su.slotMap, lx - lvx, ly - lvy, lz - lvz);
+          const LaneI slot = mlbSlotLanesOf<LaneF>(thresholds, slotBoundaries, lx - lvx, ly - lvy, lz - lvz);
           // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
           // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after it
           // (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.

@@ -10,6 +10,7 @@
 // as a bit mask of used slots, which is what its values encode: every variant's ν is 1 exactly while the slot's
 // value is still the initial 1. The RSM reads are issued for a
 // whole group of paths before any is used, so the cache misses of the eight pixels overlap.
+#include <cstddef>
 #include <cstdint>
 
 #include "common/core/vpl_kernel.h"
@@ -54,6 +55,10 @@ struct RadialLanesOutput {
 // the rsm pattern always);
 // otherwise the caller samples pixel by pixel.
 bool radialLanesSupported(const RadialPatternParams& pattern, int slots);
+
+// Whether the lanes can address every record of an RSM of this many texels (byte offsets in 32 bits: up to 2^26
+// texels, 8192²); larger RSMs are sampled pixel by pixel.
+constexpr bool radialLanesAddressable(size_t texels) { return texels <= (size_t{1} << 26); }
 
 // Best: the AVX2 build where the CPU has AVX2 (cpuHasAvx2), else the baseline (SSE2) build of the same code.
 enum class LanesIsa { Best, Baseline };
