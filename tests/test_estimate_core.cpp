@@ -481,6 +481,27 @@ TEST(EstimateDeterminism, SameBitsForAnyThreadCount) {
   }
 }
 
+// The prepared RSM's records sit in huge-page-aligned memory (common/core/huge_pages.h) from one huge page on,
+// hold the RSM's values, and keep them through a copy; small buffers keep their type's alignment.
+TEST(EstimatePreparedRsm, LargeRecordBuffersAreHugePageAlignedAndHoldTheRsm) {
+  const Heightfield hf = valleyWithRidge(0.5f, 0.1f, 0.8f);
+  const Rsm rsm = makeRsm(hf, 256);  // 256² records of 64 bytes: 4 MiB
+  const PreparedRsm p = prepareRsm(rsm, false);
+  ASSERT_EQ(p.texels.size(), rsm.texelCount());
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(p.texels.data()) % kHugePageBytes, 0u);
+  const PreparedRsm copy = p;
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(copy.texels.data()) % kHugePageBytes, 0u);
+  for (size_t i = 0; i < rsm.texelCount(); i += 997) {
+    EXPECT_EQ(p.texels[i].px, rsm.pWorld[i].x) << i;
+    EXPECT_EQ(copy.texels[i].nz, rsm.nWorld[i].z) << i;
+    EXPECT_EQ(copy.texels[i].fg, rsm.flux[i].y) << i;
+    EXPECT_EQ(copy.texels[i].valid, rsm.valid[i] ? 1.0f : 0.0f) << i;
+  }
+  const PreparedRsm small = prepareRsm(makeRsm(hf, 8), false);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(small.texels.data()) % alignof(PackedTexel), 0u);
+  EXPECT_EQ(small.texels[9].py, makeRsm(hf, 8).pWorld[9].y);
+}
+
 TEST(EstimatePostProcess, UpsampleKeepsShadedPixelsAndBlurKeepsConstantsAndEdges) {
   const Heightfield hf = floorWithWall(-0.3f, 0.0f, 0.8f);
   const Rsm rsm = makeRsm(hf, 64);

@@ -8,6 +8,7 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
+#include "common/core/huge_pages.h"
 #include "common/raster/rsm.h"
 
 namespace rsmref {
@@ -25,7 +26,7 @@ struct PreparedRsm {
   int width = 0, height = 0;
   glm::mat4 lightFromWorld{1.0f};
   glm::mat4 lightClipFromWorld{1.0f};
-  std::vector<PackedTexel> texels;
+  std::vector<PackedTexel, HugePageAllocator<PackedTexel>> texels;  // read at random: huge pages
 };
 PreparedRsm prepareRsm(const Rsm& rsm, bool fp16);
 
