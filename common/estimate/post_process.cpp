@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <type_traits>
 
 #include <glm/geometric.hpp>
@@ -214,14 +215,36 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
   const int stride = W + 2 * radius;
   // kBlurLanes floats of slack after the last row: the last vector of a row may read past it (never written).
   const size_t padded = static_cast<size_t>(stride) * H + kBlurLanes;
-  std::vector<float> depth(padded, 1.0f), nx(padded, 0.0f), ny(padded, 0.0f), nz(padded, 0.0f), valid(padded, 0.0f),
-      invTol(padded, 0.0f);
-  std::vector<std::vector<float>> planeA(nch, std::vector<float>(padded, 0.0f)), planeB = planeA;
+  // The planes are allocated uninitialised and every element is written once by the parallel fill below (the
+  // image, the padding and the slack), so neither a serial zero-fill nor the first touch of the pages holds up
+  // the other threads. Pixels without a surface and the padding: depth 1, normal 0, valid 0, signals 0.
+  auto plane = [padded] { return std::unique_ptr<float[]>(new float[padded]); };
+  const std::unique_ptr<float[]> depth = plane(), nx = plane(), ny = plane(), nz = plane(), valid = plane(),
+                                 invTol = plane();
+  std::vector<std::unique_ptr<float[]>> planeA(nch), planeB(nch);
+  for (size_t ch = 0; ch < nch; ++ch) {
+    planeA[ch] = plane();
+    planeB[ch] = plane();
+  }
+  auto setEmpty = [&](size_t pi) {
+    depth[pi] = 1.0f;
+    invTol[pi] = nx[pi] = ny[pi] = nz[pi] = valid[pi] = 0.0f;
+    for (size_t ch = 0; ch < nch; ++ch) planeA[ch][pi] = planeB[ch][pi] = 0.0f;
+  };
+  for (size_t pi = static_cast<size_t>(stride) * H; pi < padded; ++pi) setEmpty(pi);
   parallelForChunks(H, 16, [&](int64_t y0, int64_t y1) {
-    for (int y = static_cast<int>(y0); y < y1; ++y)
+    for (int y = static_cast<int>(y0); y < y1; ++y) {
+      const size_t row = static_cast<size_t>(y) * stride;
+      for (int i = 0; i < radius; ++i) {
+        setEmpty(row + i);
+        setEmpty(row + radius + W + i);
+      }
       for (int x = 0; x < W; ++x) {
-        const size_t gi = g.index(x, y), pi = static_cast<size_t>(y) * stride + x + radius;
-        if (!g.valid[gi]) continue;
+        const size_t gi = g.index(x, y), pi = row + x + radius;
+        if (!g.valid[gi]) {
+          setEmpty(pi);
+          continue;
+        }
         valid[pi] = 1.0f;
         depth[pi] = g.depth[gi];
         invTol[pi] = 1.0f / (o.depthTolerance * g.depth[gi]);
@@ -229,19 +252,24 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
         ny[pi] = g.nWorld[gi].y;
         nz[pi] = g.nWorld[gi].z;
         for (size_t s = 0; s < nsig; ++s)
-          for (int c = 0; c < 3; ++c) planeA[s * 3 + c][pi] = (*signals[s])[gi][c];
+          for (int c = 0; c < 3; ++c) {
+            planeA[s * 3 + c][pi] = (*signals[s])[gi][c];
+            planeB[s * 3 + c][pi] = 0.0f;
+          }
       }
+    }
   });
 
   // One separable pass: dst(p) = Σ_k w(p, p + k·step) src(p + k·step) / Σ_k w, taps k = −r … r in order.
-  BlurPlanes planes{depth.data(), invTol.data(), nx.data(),      ny.data(), nz.data(), valid.data(),    W, H,
-                    stride,       radius,        spatial.data(), integral,  iexp,      o.normalExponent};
-  auto pass = [&](const std::vector<std::vector<float>>& src, std::vector<std::vector<float>>& dst, bool vertical) {
+  BlurPlanes planes{depth.get(), invTol.get(), nx.get(), ny.get(),       nz.get(), valid.get(), W,
+                    H,           stride,       radius,   spatial.data(), integral, iexp,        o.normalExponent};
+  auto pass = [&](const std::vector<std::unique_ptr<float[]>>& src, std::vector<std::unique_ptr<float[]>>& dst,
+                  bool vertical) {
     std::vector<const float*> srcPlanes(nch);
     std::vector<float*> dstPlanes(nch);
     for (size_t ch = 0; ch < nch; ++ch) {
-      srcPlanes[ch] = src[ch].data();
-      dstPlanes[ch] = dst[ch].data();
+      srcPlanes[ch] = src[ch].get();
+      dstPlanes[ch] = dst[ch].get();
     }
     parallelForChunks(H, 4, [&](int64_t y0, int64_t y1) {
       for (size_t ch0 = 0; ch0 < nch; ch0 += kMaxBlurChannels)  // more signals: the same weights again per group
