@@ -2,10 +2,12 @@
 // Deterministic parallel loops. Work is split into fixed tiles whose boundaries do not depend on the thread
 // count, and each tile writes only its own outputs, so results are bit-identical for any number of threads.
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 namespace rsmref {
 
@@ -43,6 +45,27 @@ void parallelForTiles(int width, int height, int tileSize, const Body& body) {
       [&](const tbb::blocked_range<int>& r) {
         enableFlushDenormals();
         for (int i = r.begin(); i != r.end(); ++i) body(tileAt(width, height, tileSize, i));
+      },
+      tbb::simple_partitioner());
+}
+
+// The same with the tiles handed out in row-major order to whichever thread is free, so that the threads work on
+// neighbouring tiles at any time: for gathers whose reads around a tile reach far beyond it (the RSM sampling's
+// r_max), the threads then share one working set in the caches instead of each filling them with its own half
+// of the image. Each tile still writes only its own outputs: the same bits for any thread count and order.
+template <class Body>
+void parallelForTilesInOrder(int width, int height, int tileSize, const Body& body) {
+  const int n = tileCount(width, height, tileSize);
+  const int workers = std::max(1, std::min(n, tbb::this_task_arena::max_concurrency()));
+  std::atomic<int> next{0};
+  tbb::parallel_for(
+      tbb::blocked_range<int>(0, workers, 1),
+      [&](const tbb::blocked_range<int>& r) {
+        enableFlushDenormals();
+        for (int w = r.begin(); w != r.end(); ++w)
+          for (int i = next.fetch_add(1, std::memory_order_relaxed); i < n;
+               i = next.fetch_add(1, std::memory_order_relaxed))
+            body(tileAt(width, height, tileSize, i));
       },
       tbb::simple_partitioner());
 }

@@ -166,8 +166,8 @@ IndirectBuffer Estimator::estimateTiles(const GBuffer& g, const TileGather& gath
                                           indirectDimension(g.height, options_.indirectScale));
   constexpr int kTile = 16;
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
-  parallelForTiles(out.width, out.height, kTile,
-                   [&](const Tile& tile) { gatherTile(tile, out, tileStats[tile.index]); });
+  parallelForTilesInOrder(out.width, out.height, kTile,
+                          [&](const Tile& tile) { gatherTile(tile, out, tileStats[tile.index]); });
   for (const EstimatorStats& s : tileStats) out.stats += s;
   storeIndirectBufferAs(options_.fp16, out);
   return out;
