@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
 #include <gtest/gtest.h>
 
 #include "common/core/vpl_kernel.h"
@@ -16,7 +17,7 @@ namespace {
 TEST(PatchTerm, ContourAngleIsAtan2ToFloatPrecision) {
   double worst = 0.0;
   for (int i = 0; i <= 20000; ++i) {
-    const double phi = M_PI * i / 20000.0;  // every angle of [0, π]
+    const double phi = glm::pi<double>() * i / 20000.0;  // every angle of [0, π]
     for (const double r : {1e-3, 1.0, 1e3}) {
       const float y = static_cast<float>(r * std::sin(phi)), x = static_cast<float>(r * std::cos(phi));
       if (!(y > 0.0f)) continue;
@@ -68,7 +69,7 @@ TEST(PatchTerm, FloatIsWithinFiveTenThousandthsOfDouble) {
     const double err = std::abs(gf - gd);
     worstAbs = std::max(worstAbs, err * area);  // in the units of the term times the patch's area (Ω⊥/π)
     // Relative to the term, or to the term of a patch seen face on at x's distance where it is a grazing sliver.
-    const double scale = std::max(gd, 0.01 / (M_PI * glm::dot(x - centre, x - centre) + double(area)));
+    const double scale = std::max(gd, 0.01 / (glm::pi<double>() * glm::dot(x - centre, x - centre) + double(area)));
     if (err / scale > worstRel && std::getenv("PATCH_DEBUG"))
       std::printf("k %d: rel %.3g, h/s %.3g, |x - c|/s %.3g, n.nx %.3f, gd %.4g\n", k, err / scale,
                   glm::dot(x - centre, n) / s, glm::length(x - centre) / s, glm::dot(n, nx), gd);

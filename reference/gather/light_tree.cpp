@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include <glm/common.hpp>
+#include <glm/gtc/constants.hpp>
 #include <glm/geometric.hpp>
 
 namespace rsmref {
@@ -143,9 +144,9 @@ bool clusterBound(const VplKernel& kernel, const LightCluster& c, const glm::vec
     if (!(denom > 0.0)) return false;
     g = cosP * cosX / denom;
   } else {
-    const double denom = dMin2 + (kernel.discTerm ? double(c.minArea) / M_PI : 0.0);
+    const double denom = dMin2 + (kernel.discTerm ? double(c.minArea) / glm::pi<double>() : 0.0);
     if (!(denom > 0.0)) return false;
-    g = cosP * cosX / (M_PI * denom);
+    g = cosP * cosX / (glm::pi<double>() * denom);
   }
   if (!std::isfinite(g)) return false;
   bound = c.flux * (g * (1.0 + kRelativeSlack));
