@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "common/core/error.h"
+#include "common/core/image.h"
 
 namespace rsmref::test {
 
@@ -134,6 +136,19 @@ std::string errorOf(const std::function<void()>& f) {
     return e.what();
   }
   return "";
+}
+
+void expectSameBits(const Image& a, const Image& b, const std::string& what) {
+  ASSERT_EQ(a.width, b.width) << what;
+  ASSERT_EQ(a.height, b.height) << what;
+  std::vector<std::string> ca = a.channels, cb = b.channels;
+  std::sort(ca.begin(), ca.end());
+  std::sort(cb.begin(), cb.end());
+  ASSERT_EQ(ca, cb) << what;
+  for (const std::string& c : ca) {
+    const std::vector<float> pa = a.plane(c), pb = b.plane(c);
+    EXPECT_EQ(0, std::memcmp(pa.data(), pb.data(), pa.size() * sizeof(float))) << what << ": " << c;
+  }
 }
 
 }  // namespace rsmref::test

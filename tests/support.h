@@ -4,7 +4,14 @@
 #include <string>
 #include <vector>
 
+namespace rsmref {
+struct Image;
+}
+
 namespace rsmref::test {
+
+// The same channels (a file lists them sorted) and every channel's pixels the same bits (gtest assertions).
+void expectSameBits(const Image& a, const Image& b, const std::string& what);
 
 // <repo>/data
 std::string dataDir();

@@ -24,20 +24,6 @@
 namespace rsmref {
 namespace {
 
-// The same channels (a file lists them sorted) and every channel's pixels the same bits.
-void expectSameBits(const Image& a, const Image& b, const std::string& what) {
-  ASSERT_EQ(a.width, b.width) << what;
-  ASSERT_EQ(a.height, b.height) << what;
-  std::vector<std::string> ca = a.channels, cb = b.channels;
-  std::sort(ca.begin(), ca.end());
-  std::sort(cb.begin(), cb.end());
-  ASSERT_EQ(ca, cb) << what;
-  for (const std::string& c : ca) {
-    const std::vector<float> pa = a.plane(c), pb = b.plane(c);
-    EXPECT_EQ(0, std::memcmp(pa.data(), pb.data(), pa.size() * sizeof(float))) << what << ": " << c;
-  }
-}
-
 cli::LoadedScene loadSmall(const std::string& scene, const std::string& resolution) {
   cli::SceneOptions o;
   o.scene = test::dataDir() + "/" + scene;
@@ -72,7 +58,7 @@ TEST(CliPipeline, RunPipelineIsWhatEstimateWritesBitForBit) {
     if (c.perLightLayers) appendPerLightLayers(library, s, p, usedLightIndices(loaded.lightCandidates));
 
     const Image written = readImage(out);
-    expectSameBits(library, written, c.scene);
+    test::expectSameBits(library, written, c.scene);
     // The header's parameters are the schema's values, the bias as the pipeline resolved it.
     const auto header = nlohmann::json::parse(written.strings.at(channels::kAttrParams));
     nlohmann::json expected = goldenParamsToJson(p);
@@ -95,7 +81,7 @@ TEST(CliPipeline, GoldenStagesOfRunPipelineAreWhatGoldenWrites) {
   const GoldenStages stages = goldenStagesOf(runPipeline(loaded.scene, loaded.camera, {loaded.lights.at(0)}, p), p);
   for (const ContractStage& c : contractStages()) {
     const Image written = readImage(dir + "/" + c.file());
-    expectSameBits(stages.stage(c.id), written, c.name);
+    test::expectSameBits(stages.stage(c.id), written, c.name);
     EXPECT_EQ(stages.stage(c.id).strings.at(channels::kAttrParams), written.strings.at(channels::kAttrParams))
         << c.name;
   }
@@ -123,11 +109,11 @@ TEST(CliPipeline, RunPipelineEndedAtTheDirectLightIsWhatBuffersWrites) {
 
     const bool single = loaded.lights.size() == 1 && s.lights[0].rsms.size() == 1;
     const Image rsmWritten = readImage(out + (single ? "/rsm.exr" : "/rsm-0.exr"));
-    expectSameBits(rsmToImage(s.lights[0].rsms[0]), rsmWritten, scene + " rsm");
-    expectSameBits(gbufferToImage(s.gbuffer), readImage(out + "/gbuffer.exr"), scene + " gbuffer");
+    test::expectSameBits(rsmToImage(s.lights[0].rsms[0]), rsmWritten, scene + " rsm");
+    test::expectSameBits(gbufferToImage(s.gbuffer), readImage(out + "/gbuffer.exr"), scene + " gbuffer");
     const std::vector<glm::vec3> eDir = sumLayers(s.directPerLight);
-    expectSameBits(directToImage(s.gbuffer, eDir, directRadiance(s.gbuffer, eDir)), readImage(out + "/direct.exr"),
-                   scene + " direct");
+    test::expectSameBits(directToImage(s.gbuffer, eDir, directRadiance(s.gbuffer, eDir)),
+                         readImage(out + "/direct.exr"), scene + " direct");
   }
 }
 

@@ -33,20 +33,6 @@
 namespace rsmref {
 namespace {
 
-// The same channels (a file lists them sorted) and every channel's pixels the same bits.
-void expectSameBits(const Image& a, const Image& b, const std::string& what) {
-  ASSERT_EQ(a.width, b.width) << what;
-  ASSERT_EQ(a.height, b.height) << what;
-  std::vector<std::string> ca = a.channels, cb = b.channels;
-  std::sort(ca.begin(), ca.end());
-  std::sort(cb.begin(), cb.end());
-  ASSERT_EQ(ca, cb) << what;
-  for (const std::string& c : ca) {
-    const std::vector<float> pa = a.plane(c), pb = b.plane(c);
-    EXPECT_EQ(0, std::memcmp(pa.data(), pb.data(), pa.size() * sizeof(float))) << what << ": " << c;
-  }
-}
-
 // Every rsmref header string the same but rsmref:stats (times, rates), which a second run changes, and
 // rsmref:version (the test and the rsmref executable may be linked at different commits while one is rebuilt);
 // the file's other strings, such as DateTime, are the EXR writer's.
@@ -96,7 +82,7 @@ TEST(CliRunReference, RunReferenceIsWhatTheCommandWritesBitForBit) {
     p.pixelSamples = c.pixelSamples;
     const ReferenceResult mine = runReference(loaded.scene, loaded.camera, loaded.lights, p);
     const Image written = readImage(out);
-    expectSameBits(mine.image, written, what);
+    test::expectSameBits(mine.image, written, what);
     expectSameHeader(mine.image, written, what);
     EXPECT_TRUE(mine.gather.complete) << what;
   }
@@ -128,7 +114,7 @@ TEST(CliRunReference, RunReferenceIsTheStagesInTheirOrder) {
                                           tracedDirectIrradiance(embree, gbuffer, lights[0].light, epsilon));
 
   const ReferenceResult mine = runReference(loaded.scene, loaded.camera, loaded.lights, p);
-  expectSameBits(mine.image, byHand, "by hand");
+  test::expectSameBits(mine.image, byHand, "by hand");
   expectSameHeader(mine.image, byHand, "by hand");
   EXPECT_EQ(mine.inputsHash, header.inputsHash);
   // The sums are real: light reaches the box's walls, with and without visibility, and occlusion removes some.
@@ -199,7 +185,7 @@ TEST(CliRunReference, AStopFromTheProgressHookEndsCleanlyAndTheCheckpointResumes
   const ReferenceResult resumed = runReference(loaded.scene, loaded.camera, loaded.lights, p, report);
   EXPECT_EQ(resumedFrom, done);
   EXPECT_EQ(resumed.gather.tilesLoaded, static_cast<int>(done));
-  expectSameBits(resumed.image, whole.image, "resumed");
+  test::expectSameBits(resumed.image, whole.image, "resumed");
   EXPECT_EQ(resumed.image.strings.at(kAttrInputsHash), whole.image.strings.at(kAttrInputsHash));
 }
 
