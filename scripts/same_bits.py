@@ -3,6 +3,10 @@
 
   scripts/same-bits BASE_RSMREF NEW_RSMREF [--work DIR] [--only SUBSTRING]
 
+`--only reference-mode` runs the exact reference's modes alone (kernels, visibility off, the near field's forms,
+split tile sets, the certified mode, several lights, shared scenes); a case whose ray counters (rsmref:stats)
+changed prints them, base -> new, beside its verdict: a saving of rays with the same pixels.
+
 For a refactoring that must change no output (issue 19): each case runs with both binaries into its own
 folder; then every file the base run wrote must exist in the new run with
   - EXR / PNG: the same pixels (oiiotool's SHA-1 of the pixel data) and the same header attributes, except
@@ -71,6 +75,32 @@ CASES += [
                  ["estimate", "--rsm-size", "32", "--resolution", "32x32", "-o", "{out}/e.exr"],
                  ["compare", "{out}/e.exr", "{out}/ref.exr", "-o", "{out}/cmp"]]),
 ]
+# The exact reference's other modes (issue 31: every change to the gather's proofs and term rows must keep them):
+# `--only reference-mode` runs just these. Small sizes: the whole set takes about a minute per build.
+REF_SMALL = ["--rsm-size", "24", "--resolution", "48x40"]
+REFERENCE_MODES = [
+    ("several-lights", ["data/several-lights"]),
+    ("thesis-kernel", ["data/several-lights", "--kernel", "thesis", "--thesis-min-distance", "0.05"]),
+    ("visibility-off", ["data/several-lights", "--visibility", "off"]),
+    ("no-disc-term", ["data/several-lights", "--no-disc-term"]),
+    ("window", ["data/several-lights", "--window-rmax", "0.2"]),
+    ("near-field-float", ["data/several-lights", "--near-field-precision", "float"]),
+    ("near-field-off", ["data/several-lights", "--near-field", "0"]),
+    ("tile-size-40", ["data/several-lights", "--tile-size", "40"]),
+    ("per-light-layers", ["data/several-lights", "--per-light-layers"]),
+    ("tolerance", ["data/several-lights", "--tolerance", "0.05"]),
+    ("pixel-samples", ["data/cornell-box", "--pixel-samples", "4"]),
+    ("directional", ["data/cornell-box", "--light-type", "directional", "--light-direction", "0.3,-1,0.2"]),
+    ("point-off-axis", ["data/cornell-box", "--light-type", "point", "--light-position", "0.3,1.6,-0.2"]),
+]
+for name, args in REFERENCE_MODES:
+    CASES.append((f"reference-mode-{name}", ["reference", *args, *REF_SMALL, "-o", "{out}/ref.exr"]))
+if os.path.isdir(SHARED):
+    for scene in ["cornell-box-measured", "dabrovic-sponza"]:
+        setup = os.path.join(ROOT, "data", "setups", scene + ".json")
+        CASES.append((f"reference-mode-{scene}", ["reference", os.path.join(SHARED, scene), "--setup", setup,
+                                                  "--rsm-size", "32", "--resolution", "40x40",
+                                                  "-o", "{out}/ref.exr"]))
 for golden in sorted(os.listdir(os.path.join(ROOT, "data", "golden"))):
     if os.path.isdir(os.path.join(ROOT, "data", "golden", golden)):
         CASES.append((f"validate-{golden}", ["validate", "--golden", f"data/golden/{golden}", "--port",
@@ -141,6 +171,18 @@ def image_signature(path, out):
             continue
         lines.append(line.replace(path, "FILE").strip())
     return mask("\n".join(lines), out)
+
+
+RAY_COUNTERS = ("raysCast", "raysCertain", "raysOccluded")
+
+
+def ray_counts(path):
+    """The reference's ray counters from an EXR's rsmref:stats ({} when it has none). Not compared (an exact
+    saving changes them on purpose, issue 31) but shown, so that a saving is seen next to its same bits."""
+    if not path.endswith(".exr"):
+        return {}
+    p = subprocess.run(["oiiotool", "--info", "-v", path], capture_output=True, text=True)
+    return {k: int(v) for k, v in re.findall(r'"(%s)":(\d+)' % "|".join(RAY_COUNTERS), p.stdout)}
 
 
 def strip_json(value):
@@ -218,15 +260,20 @@ def main():
         if base_files != new_files:
             problems.append(f"files differ: only base {sorted(set(base_files) - set(new_files))}, "
                             f"only new {sorted(set(new_files) - set(base_files))}")
+        rays = []
         for rel in base_files:
             if rel not in new_files:
                 continue
             compared += 1
+            counts = [ray_counts(os.path.join(outs[side], rel)) for side in ("base", "new")]
+            rays += [f"{k} {counts[0][k]} -> {counts[1][k]} ({counts[1][k] / max(counts[0][k], 1):.3f}x)"
+                     for k in RAY_COUNTERS if k in counts[0] and k in counts[1] and counts[0][k] != counts[1][k]]
             if signature(os.path.join(outs["base"], rel), outs["base"]) != \
                     signature(os.path.join(outs["new"], rel), outs["new"]):
                 problems.append(f"{rel} differs")
         status = "same" if not problems else "DIFFERENT: " + "; ".join(problems)
-        print(f"{name:32s} {len(base_files):3d} files, exit {results['base'][0]}: {status}", flush=True)
+        print(f"{name:32s} {len(base_files):3d} files, exit {results['base'][0]}: {status}"
+              + (f" ({', '.join(rays)})" if rays else ""), flush=True)
         failures += bool(problems)
     print(f"same-bits: {compared} files compared, {failures} case(s) differ")
     if not a.work:
