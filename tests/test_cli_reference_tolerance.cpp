@@ -22,13 +22,15 @@ TEST(CliReferenceTolerance, WritesTheBoundAndCompareShowsIt) {
   const std::string dir = test::makeTempDir("clitol");
   const auto exact = test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/exact.exr");
   ASSERT_EQ(exact.exitCode, 0) << exact.err;
-  const auto tol = test::runCommand(rsmref() + " reference" + kSmall + " --tolerance 0.02 -o " + dir + "/tol.exr");
+  const auto tol =
+      test::runCommand(rsmref() + " reference" + kSmall + " --tolerance 0.02 --cut-every-tile -o " + dir + "/tol.exr");
   ASSERT_EQ(tol.exitCode, 0) << tol.err;
   const Image e = readImage(dir + "/exact.exr"), t = readImage(dir + "/tol.exr");
   EXPECT_FALSE(e.hasChannel("E_ind_bound.R"));
   ASSERT_TRUE(t.hasChannel("E_ind_bound.R") && t.hasChannel("E_ind_bound.G") && t.hasChannel("E_ind_bound.B"));
   const auto params = nlohmann::json::parse(t.strings.at("rsmref:params"));
   EXPECT_FLOAT_EQ(params["gather"]["tolerance"].get<float>(), 0.02f);
+  EXPECT_TRUE(params["gather"]["cutEveryTile"].get<bool>());
   EXPECT_FALSE(nlohmann::json::parse(e.strings.at("rsmref:params"))["gather"].contains("tolerance"));
   int bounded = 0;
   for (const char* c : {"R", "G", "B"}) {
@@ -54,6 +56,29 @@ TEST(CliReferenceTolerance, WritesTheBoundAndCompareShowsIt) {
   EXPECT_NE(test::readFileBytes(dir + "/cmp/report.html").find("certified-bound-reference"), std::string::npos);
 }
 
+// By default a tile whose cut would cost more than its exact sum is summed exactly: on several-lights every tile,
+// so the image is the exact render's, bit for bit, with a bound of 0, and the summary and stats say so.
+TEST(CliReferenceTolerance, TilesWhoseCutCostsMoreAreSummedExactly) {
+  const std::string dir = test::makeTempDir("clitolx");
+  const auto exact = test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/exact.exr");
+  ASSERT_EQ(exact.exitCode, 0) << exact.err;
+  const std::string loud = " " + test::dataDir() + "/several-lights --rsm-size 16 --resolution 32x32 --tile-size 8";
+  const auto tol = test::runCommand(rsmref() + " reference" + loud + " --tolerance 0.02 -o " + dir + "/tol.exr");
+  ASSERT_EQ(tol.exitCode, 0) << tol.err;
+  EXPECT_NE(tol.err.find("16 of 16 tiles summed exactly"), std::string::npos) << tol.err;
+  const Image e = readImage(dir + "/exact.exr"), t = readImage(dir + "/tol.exr");
+  for (const char* c : {"E_ind.R", "E_ind.G", "E_ind.B", "E_ind_novis.R"}) {
+    const auto pe = e.plane(c), pt = t.plane(c);
+    ASSERT_EQ(pe.size(), pt.size()) << c;
+    EXPECT_EQ(std::memcmp(pe.data(), pt.data(), pe.size() * sizeof(float)), 0) << c;
+  }
+  for (const char* c : {"E_ind_bound.R", "E_ind_bound.G", "E_ind_bound.B"})
+    for (float b : t.plane(c)) EXPECT_EQ(b, 0.0f) << c;
+  const auto stats = nlohmann::json::parse(t.strings.at("rsmref:stats"));
+  EXPECT_EQ(stats["tilesSummedExactly"].get<int>(), 16);
+  EXPECT_FALSE(nlohmann::json::parse(t.strings.at("rsmref:params"))["gather"].contains("cutEveryTile"));
+}
+
 TEST(CliReferenceTolerance, ZeroIsTheExactRenderWithAZeroBound) {
   const std::string dir = test::makeTempDir("clitol0");
   ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/exact.exr").exitCode, 0);
@@ -72,7 +97,7 @@ TEST(CliReferenceTolerance, WhatItDoesNotCombineWithIsRefused) {
   const std::string dir = test::makeTempDir("clitolbad");
   for (const std::string& extra : {std::string(" --tolerance 0.01 --checkpoint ") + dir + "/c.ckpt",
                                    std::string(" --tolerance 0.01 --window-rmax 0.2"), std::string(" --tolerance 1e-6"),
-                                   std::string(" --tolerance 0.7")}) {
+                                   std::string(" --tolerance 0.7"), std::string(" --cut-every-tile")}) {
     const auto r = test::runCommand(rsmref() + " reference" + kSmall + extra + " -o " + dir + "/x.exr");
     EXPECT_NE(r.exitCode, 0) << extra;
     EXPECT_NE(r.err.find("tolerance"), std::string::npos) << extra << ": " << r.err;

@@ -1,6 +1,7 @@
 // The certified reference (reference/gather/certified_gather.h, `reference --tolerance ε`): against the exact sum on
 // every bundled and every shared scene, the true per-pixel error never exceeds the written bound E_ind_bound, and the
-// bound is within ε of the value; at ε = 0 the bits are the exact sum's and the bound is 0; and it sums fewer terms.
+// bound is within ε of the value; at ε = 0 the bits are the exact sum's and the bound is 0; it sums fewer terms; and a
+// tile whose cut would cost more than its exact sum is summed exactly.
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -96,6 +97,7 @@ void checkScene(const SceneCase& c) {
   const EmbreeScene embree(in.scene);
   GatherOptions options;
   const GatherResult exact = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+  options.exactWhenCheaper = false;  // the cut's own bound is under test, in every tile
   for (float tolerance : {0.005f, 0.1f}) {
     options.tolerance = tolerance;
     const GatherResult certified = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
@@ -151,6 +153,7 @@ TEST(CertifiedGather, ItSumsFewerTermsAndCastsFewerRays) {
   options.certainVisibility = false;  // every pair with G > 0 casts its ray: the count to beat
   const GatherResult exact = gatherReference(embree, rsm, gbuffer, options);
   options.tolerance = 0.05f;
+  options.exactWhenCheaper = false;  // the cut's counts are under test
   const GatherResult certified = gatherReference(embree, rsm, gbuffer, options);
   expectWithinBound(exact, certified, options.tolerance, "wide emitter");
   const uint64_t terms = exact.counters.pairs - exact.counters.culled;
@@ -161,6 +164,61 @@ TEST(CertifiedGather, ItSumsFewerTermsAndCastsFewerRays) {
   EXPECT_EQ(terms, exact.counters.pairs);
   EXPECT_LT(certified.counters.termsEvaluated * 4, terms);
   EXPECT_LT(certified.counters.raysCast * 4, exact.counters.raysCast);
+}
+
+// Where a tile's cut is on course to cost more than its exact sum, the tile is summed exactly: the exact render's
+// bits, a bound of 0, and the tile counted. On several-lights at 0.5 % the cut would sum most terms on their own, at
+// ten pairs' cost or more each (certified_gather.cpp), so every tile is. Where a few bright lights carry most of
+// the light and many dim ones the rest, the cut sums the few and bounds the many in a few clusters: no tile is
+// summed exactly, and the cut's bound holds.
+void expectSameValues(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(glm::vec3)), 0) << what << ": not the same bits";
+}
+
+TEST(CertifiedGather, ATileWhoseCutWouldCostMoreIsSummedExactly) {
+  const Inputs in(bundledScenes()[3], 16, 24);  // several-lights
+  const EmbreeScene embree(in.scene);
+  GatherOptions options;
+  const GatherResult exact = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+  options.tolerance = 0.005f;
+  const GatherResult certified = gatherReference(GatherSet(embree, in.lights, in.gbuffer, options));
+  EXPECT_EQ(certified.counters.tilesSummedExactly, static_cast<uint64_t>(certified.tileDone.size()));
+  expectSameValues(certified.eInd, exact.eInd, "E_ind");
+  expectSameValues(certified.eIndNoVis, exact.eIndNoVis, "E_ind_novis");
+  for (size_t l = 0; l < exact.lightInd.size(); ++l)
+    expectSameValues(certified.lightInd[l], exact.lightInd[l], "light");
+  for (const glm::vec3& b : certified.eIndBound) EXPECT_EQ(b, glm::vec3(0.0f));
+  // The abandoned cuts' work is counted on top of the exact sum's.
+  EXPECT_GT(certified.counters.termsEvaluated, 0u);
+  EXPECT_GE(certified.counters.raysCast, exact.counters.raysCast);
+  EXPECT_EQ(certified.counters.pairs, exact.counters.pairs);
+}
+
+TEST(CertifiedGather, ATileWhoseCutCostsLessIsCut) {
+  Scene scene;
+  test::addQuad(scene, {0, 0, 0.25f}, {0.25f, 0, 0}, {0, 0, -0.25f});
+  // A small bright emitter just over the receiver and a wide dim one far above: the cut sums the bright one's 16
+  // lights and bounds the 65,536 others in a few clusters.
+  std::vector<test::Vpl> vpls =
+      test::squareEmitter({0, 0.3f, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 4, {0, -1, 0}, {8, 4, 2});
+  const std::vector<test::Vpl> far =
+      test::squareEmitter({-3, 3, -3}, {1, 0, 0}, {0, 0, 1}, 6.0f, 256, {0, -1, 0}, {0.4f, 0.2f, 0.1f});
+  vpls.insert(vpls.end(), far.begin(), far.end());
+  const Rsm rsm = test::makeRsm(vpls);
+  const GBuffer gbuffer = test::squareReceiver({0, 0, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 8, {0, 1, 0});
+  const EmbreeScene embree(scene);
+  GatherOptions options;
+  const GatherResult exact = gatherReference(embree, rsm, gbuffer, options);
+  options.tolerance = 0.05f;
+  const GatherResult certified = gatherReference(embree, rsm, gbuffer, options);
+  std::printf("bright and dim emitters at 5 %%: %llu terms, %llu clusters bounded for %llu pairs\n",
+              static_cast<unsigned long long>(certified.counters.termsEvaluated),
+              static_cast<unsigned long long>(certified.counters.clustersBounded),
+              static_cast<unsigned long long>(certified.counters.pairs));
+  EXPECT_EQ(certified.counters.tilesSummedExactly, 0u);
+  EXPECT_LT((certified.counters.termsEvaluated + certified.counters.clustersBounded) * 10, certified.counters.pairs);
+  expectWithinBound(exact, certified, options.tolerance, "bright and dim emitters at 5 %");
 }
 
 // The bound of a cluster holds for every light in it, at points all around it (the kernel as the gather evaluates it).

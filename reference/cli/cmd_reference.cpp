@@ -51,6 +51,7 @@ GatherOptions gatherOptionsFrom(const ReferenceOptions& o) {
   g.tileSize = o.tileSize;
   g.windowRmax = o.windowRmax;
   g.tolerance = o.tolerance;
+  g.exactWhenCheaper = !o.cutEveryTile;
   return g;
 }
 
@@ -277,6 +278,8 @@ Prepared prepare(const ReferenceOptions& o) {
   if (o.tolerance > 0.0f && (!o.points.empty() || !o.checkpoint.empty()))
     throw Error(
         "reference: --tolerance renders an image in one run: it does not combine with --points or --checkpoint");
+  if (o.cutEveryTile && !(o.tolerance > 0.0f))
+    throw Error("reference: --cut-every-tile is the certified mode's: give --tolerance EPS > 0 with it");
   requireWritableOutputFile("reference", o.output);
   requireWritableOutputFile("reference --checkpoint", o.checkpoint);
   if (o.windowRmax > 0.0f && slice >= 0)
@@ -347,10 +350,12 @@ ReferenceResult renderImage(const ReferenceOptions& o, const ReferenceHooks* cal
   if (o.tolerance > 0.0f)
     std::fprintf(stderr,
                  "reference: certified within %g of each pixel's value (E_ind_bound): %llu pixel-light terms summed "
-                 "exactly of %llu pairs, %llu clusters bounded\n",
+                 "exactly of %llu pairs, %llu clusters bounded; %llu of %zu tiles summed exactly (their cut would "
+                 "have cost more)\n",
                  double(o.tolerance), static_cast<unsigned long long>(g.renderedCounters.termsEvaluated),
                  static_cast<unsigned long long>(g.renderedCounters.pairs),
-                 static_cast<unsigned long long>(g.renderedCounters.clustersBounded));
+                 static_cast<unsigned long long>(g.renderedCounters.clustersBounded),
+                 static_cast<unsigned long long>(g.renderedCounters.tilesSummedExactly), g.tileDone.size());
   return result;
 }
 
@@ -451,6 +456,10 @@ CLI::App* addReferenceCommand(CLI::App& app, ReferenceOptions& options) {
                   "most EPS x the pixel's value; writes that bound as E_ind_bound (0: the exact sum with a bound of "
                   "0; default: the exact sum alone). EPS is 0 or in [1e-4, 0.5]")
       ->check(CLI::Range(0.0, double(kMaxTolerance)))
+      ->group(g);
+  cmd->add_flag("--cut-every-tile", o->cutEveryTile,
+                "Certified mode: cut every tile, also those whose cut would cost more than their exact sum (the "
+                "default sums those exactly, with a bound of 0); for studying the cut, slower")
       ->group(g);
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line or summary on stderr")->group(g);
   cmd->add_flag("--dry-run", o->dryRun,

@@ -33,7 +33,8 @@ struct ReferenceOptions {
   std::string windowOf;
   int pixelSamples = 1;
   bool dryRun = false;
-  float tolerance = -1.0f;  // --tolerance ε: the certified mode (certified_gather.h); < 0: the exact sum alone
+  float tolerance = -1.0f;    // --tolerance ε: the certified mode (certified_gather.h); < 0: the exact sum alone
+  bool cutEveryTile = false;  // --cut-every-tile: the certified mode cuts even tiles whose exact sum costs less
 };
 
 // Adds the `reference` subcommand with every option into o (no callback: the caller renders).

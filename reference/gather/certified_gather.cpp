@@ -13,6 +13,14 @@ namespace {
 // plus that rounding.)
 constexpr double kRoundingSlack = 1e-6;
 
+// What one step of a cut costs, in (pixel, light) pairs of the exact tile: a term summed on its own (its own ray,
+// no packet, no certain-visibility proof) or a cluster bounded. Measured: several-lights, RSM 32², 64×64 pixels, one
+// thread (docs/results.md, "Issue 31, the certified mode never slower than the exact sum"): the exact sum took
+// 20 ns a pair; at ε = 5 % and 0.5 % the cut 216 ns a term and 184 ns a bound. A tile whose cut is on course to
+// cost more than its pairs is summed exactly instead (a bound of 0 is within any ε): the mode is then never much
+// slower than the exact sum. The choice depends on the tile's counts only, so it is the same for any thread count.
+constexpr double kPairsPerCutStep = 10.0;
+
 struct CutEntry {
   double priority;  // the bound's channel sum; +inf for a cluster without a bound (refined first)
   glm::dvec3 bound;
@@ -133,6 +141,16 @@ class PixelCut {
   int unbounded_ = 0;
 };
 
+// The tile's exact sum, its bound 0; the counters add the abandoned cut's work (its rays were cast).
+TileResult exactTileAfterCut(const GatherSet& set, int index, size_t pixels, GatherCounters cut) {
+  TileResult exact = set.renderExactTile(index);
+  exact.eIndBound.assign(pixels, glm::vec3(0.0f));
+  cut.pairs = 0;  // the exact tile's pairs are these
+  exact.counters.add(cut);
+  exact.counters.tilesSummedExactly += 1;
+  return exact;
+}
+
 }  // namespace
 
 TileResult renderCertifiedTile(const GatherSet& set, int index) {
@@ -160,8 +178,13 @@ TileResult renderCertifiedTile(const GatherSet& set, int index) {
   }
   result.counters.pairs = set.tilePairs(index);
   PixelCut cut(gathers, lightOf, lights, double(set.options().tolerance));
+  const double exactCost = double(result.counters.pairs);
   for (size_t i = 0; i < local.size(); ++i) {
     cut.run(p[i], n[i], end[i], result.counters);
+    const double cutSteps = double(result.counters.termsEvaluated + result.counters.clustersBounded);
+    if (set.options().exactWhenCheaper &&
+        cutSteps * kPairsPerCutStep * double(local.size()) > exactCost * double(i + 1))
+      return exactTileAfterCut(set, index, pixels, result.counters);
     result.eInd[local[i]] = cut.value();
     result.eIndNoVis[local[i]] = cut.valueNoVis();
     result.eIndBound[local[i]] = cut.bound();

@@ -85,6 +85,9 @@ struct GatherOptions {
   // The certified mode (certified_gather.h): > 0: each pixel's E_ind within tolerance × its value, proven, and the
   // bound written per pixel (E_ind_bound); 0: the exact sum with a bound of 0; < 0 (default): the exact sum alone.
   float tolerance = -1.0f;
+  // The certified mode: a tile whose cut is on course to cost more than the exact sum is summed exactly
+  // (certified_gather.h). false (tests only): every tile is cut.
+  bool exactWhenCheaper = true;
 };
 
 // Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared.
@@ -101,7 +104,10 @@ struct GatherCounters {
   uint64_t raysCertain = 0;
   // The certified mode: pixel-light terms summed exactly, and clusters whose bound was taken. Not in checkpoints.
   uint64_t termsEvaluated = 0, clustersBounded = 0;
+  // The certified mode: tiles summed exactly because their cut would have cost more (certified_gather.h).
+  uint64_t tilesSummedExactly = 0;
   void add(const GatherCounters& o) {
+    tilesSummedExactly += o.tilesSummedExactly;
     termsEvaluated += o.termsEvaluated;
     clustersBounded += o.clustersBounded;
     raysCertain += o.raysCertain;

@@ -77,7 +77,10 @@ uint64_t GatherSet::tilePairs(int index) const {
 }
 
 TileResult GatherSet::renderTile(int index) const {
-  if (options().tolerance > 0.0f) return renderCertifiedTile(*this, index);
+  return options().tolerance > 0.0f ? renderCertifiedTile(*this, index) : renderExactTile(index);
+}
+
+TileResult GatherSet::renderExactTile(int index) const {
   if (gathers_.size() == 1 && gathers_[0].size() == 1) return gathers_[0][0]->renderTile(index);
   TileResult total;
   for (size_t l = 0; l < gathers_.size(); ++l) {

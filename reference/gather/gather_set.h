@@ -36,8 +36,11 @@ class GatherSet {
   // Per light, per RSM (face) its gather.
   const std::vector<std::vector<std::unique_ptr<Gather>>>& gathers() const { return gathers_; }
 
-  // The tile's sums; with several lights also each light's (TileResult::lightInd, lightIndNoVis).
+  // The tile's sums; with several lights also each light's (TileResult::lightInd, lightIndNoVis). With a
+  // tolerance the certified mode's (certified_gather.h), else renderExactTile's.
   TileResult renderTile(int index) const;
+  // The exact sum over every light, whatever the tolerance.
+  TileResult renderExactTile(int index) const;
   // Gather::gatherPoints over every RSM: per point the sum in double precision over lights and faces in order.
   void gatherPoints(const std::vector<glm::vec3>& pShade, const std::vector<glm::vec3>& nShade,
                     std::vector<glm::dvec3>& eInd, std::vector<glm::dvec3>& eIndNoVis, GatherCounters& counters) const;

@@ -38,6 +38,7 @@ nlohmann::json gatherParamsJson(const GatherOptions& options, float resolvedRayE
   j["rayEnds"] = "viewer-side-concave";
   // The certified mode (certified_gather.h): absent for the exact sum alone, so that its params stay as they were.
   if (options.tolerance >= 0.0f) j["tolerance"] = options.tolerance;
+  if (options.tolerance > 0.0f && !options.exactWhenCheaper) j["cutEveryTile"] = true;  // other bits than the default
   if (options.nearFieldFloat) j["nearFieldPrecision"] = "float";  // absent for the default, double
   return j;
 }
@@ -61,6 +62,7 @@ nlohmann::json gatherStatsJson(const GatherResult& r) {
   if (r.renderedCounters.clustersBounded > 0) {  // the certified mode's work
     j["termsEvaluated"] = r.renderedCounters.termsEvaluated;
     j["clustersBounded"] = r.renderedCounters.clustersBounded;
+    j["tilesSummedExactly"] = r.renderedCounters.tilesSummedExactly;
   }
   return j;
 }
