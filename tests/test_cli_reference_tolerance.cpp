@@ -79,6 +79,16 @@ TEST(CliReferenceTolerance, TilesWhoseCutCostsMoreAreSummedExactly) {
   EXPECT_FALSE(nlohmann::json::parse(t.strings.at("rsmref:params"))["gather"].contains("cutEveryTile"));
 }
 
+// --cut-every-tile without a tolerance renders the exact sum, and says that the flag did nothing.
+TEST(CliReferenceTolerance, CutEveryTileWithoutAToleranceIsSaidToDoNothing) {
+  const std::string dir = test::makeTempDir("clitolc");
+  const std::string loud = " " + test::dataDir() + "/several-lights --rsm-size 8 --resolution 8x8";
+  const auto r = test::runCommand(rsmref() + " reference" + loud + " --cut-every-tile -o " + dir + "/x.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("--cut-every-tile does nothing without the certified mode"), std::string::npos) << r.err;
+  EXPECT_FALSE(readImage(dir + "/x.exr").hasChannel("E_ind_bound.R"));
+}
+
 TEST(CliReferenceTolerance, ZeroIsTheExactRenderWithAZeroBound) {
   const std::string dir = test::makeTempDir("clitol0");
   ASSERT_EQ(test::runCommand(rsmref() + " reference" + kSmall + " -o " + dir + "/exact.exr").exitCode, 0);
@@ -97,7 +107,7 @@ TEST(CliReferenceTolerance, WhatItDoesNotCombineWithIsRefused) {
   const std::string dir = test::makeTempDir("clitolbad");
   for (const std::string& extra : {std::string(" --tolerance 0.01 --checkpoint ") + dir + "/c.ckpt",
                                    std::string(" --tolerance 0.01 --window-rmax 0.2"), std::string(" --tolerance 1e-6"),
-                                   std::string(" --tolerance 0.7"), std::string(" --cut-every-tile")}) {
+                                   std::string(" --tolerance 0.7")}) {
     const auto r = test::runCommand(rsmref() + " reference" + kSmall + extra + " -o " + dir + "/x.exr");
     EXPECT_NE(r.exitCode, 0) << extra;
     EXPECT_NE(r.err.find("tolerance"), std::string::npos) << extra << ": " << r.err;

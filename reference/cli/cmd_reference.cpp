@@ -279,7 +279,9 @@ Prepared prepare(const ReferenceOptions& o) {
     throw Error(
         "reference: --tolerance renders an image in one run: it does not combine with --points or --checkpoint");
   if (o.cutEveryTile && !(o.tolerance > 0.0f))
-    throw Error("reference: --cut-every-tile is the certified mode's: give --tolerance EPS > 0 with it");
+    std::fprintf(stderr,
+                 "reference: warning: --cut-every-tile does nothing without the certified mode (--tolerance EPS > "
+                 "0): the exact sum is rendered\n");
   requireWritableOutputFile("reference", o.output);
   requireWritableOutputFile("reference --checkpoint", o.checkpoint);
   if (o.windowRmax > 0.0f && slice >= 0)
