@@ -17,6 +17,8 @@ configure_file(core/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY
 rsmref_stage_library(rsmref_core core glm::glm TBB::tbb OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json)
 target_sources(rsmref_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 rsmref_stage_library(rsmref_scene scene rsmref_core TinyGLTF::TinyGLTF)
+# From the scene stage on every program reads images (glTF textures, EXR); the core's own tests need not.
+rsmref_fast_start(rsmref_scene)
 rsmref_stage_library(rsmref_raster raster rsmref_scene)
 rsmref_stage_library(rsmref_estimate estimate rsmref_raster)
 rsmref_stage_library(rsmref_analysis analysis rsmref_core)

@@ -51,6 +51,13 @@ endforeach()
 # why without clang-format.
 add_test(NAME format COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format)
 set_tests_properties(format PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The link order of cmake/FastStart.cmake reached the program: its first DT_NEEDED is the first library picked.
+if(RSMREF_FAST_START_LIBS)
+  list(GET RSMREF_FAST_START_LIBS 0 fast_start_first)
+  add_test(NAME fast_start.link_order
+           COMMAND sh -c [=[want=$(readelf -d "$2" | sed -n 's/.*(SONAME).*\[\(.*\)\]/\1/p') && test -n "$want" && readelf -d "$1" | grep -m1 NEEDED | grep -qF "[$want]"]=]
+                   sh $<TARGET_FILE:rsmref> ${fast_start_first})
+endif()
 
 # The Dask driver (tools/rsmref_dask): Python unittest modules, run with the project venv's python by
 # tools/rsmref_dask/tests/run, which skips (exit 77) and says why when the venv or its packages are missing
