@@ -94,7 +94,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const int P = pattern.paths, S = pattern.samplesPerPath;
   constexpr int kGroup = 256;  // samples per lane and group of paths
   constexpr int kGroupPaths = 32;
-  constexpr int kLead = 16;  // samples placed (and their records requested) ahead of the retrieval
+  constexpr int kLead = 8;  // samples placed (and their records requested) ahead of the retrieval
   const int pathsPerGroup = std::max(1, std::min(kGroupPaths, kGroup / S));
   const float invS = radialInvS(pattern);
   const float R = su.rmaxTexels;
@@ -195,20 +195,15 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
         const char* T[kRadialLanes];
         for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
-        LaneF px, py, pz, area, nx, ny, nz, valid, fr, fg, fb, pad;
-        loadTransposed(T, 0, px, py, pz, area);
+        // The surface test and the micro linear buffer first, so that the records' addresses need not outlive
+        // the kernel (fewer registers spilled); the sums below are the same operations in the same order.
+        LaneF nx, ny, nz, valid;
         loadTransposed(T, 4, nx, ny, nz, valid);
-        loadTransposed(T, 8, fr, fg, fb, pad);
         const LaneI hasSurface = valid != 0.0f;
         const LaneI act = retrievable[c] & hasSurface;
         nInvalid -= retrievable[c] & ~hasSurface;
         nRetrieved -= act;
-        const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
-        const LaneF wg = weightOf[c] * g;
-        const LaneF c0 = masked(wg * fr, act), c1 = masked(wg * fg, act), c2 = masked(wg * fb, act);
-        N0 += c0;
-        N1 += c1;
-        N2 += c2;
+        LaneI visible = act;
         if constexpr (kVisibility) {
           LaneF lx, ly, lz, pad1;
           loadTransposed(T, 12, lx, ly, lz, pad1);
@@ -218,7 +213,6 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           // (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
           const LaneI bit = (LaneI{} + 1) << slot;
           const LaneI fresh = (used & bit) == 0;
-          LaneI visible;
           if constexpr (V == MlbVariant::Basic) {
             visible = fresh;
             used |= bit & act;
@@ -230,6 +224,17 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
             visiblePrev = act ? visible : visiblePrev;
           }
           nOccluded -= act & ~visible;
+        }
+        LaneF px, py, pz, area, fr, fg, fb, pad;
+        loadTransposed(T, 0, px, py, pz, area);
+        loadTransposed(T, 8, fr, fg, fb, pad);
+        const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
+        const LaneF wg = weightOf[c] * g;
+        const LaneF c0 = masked(wg * fr, act), c1 = masked(wg * fg, act), c2 = masked(wg * fb, act);
+        N0 += c0;
+        N1 += c1;
+        N2 += c2;
+        if constexpr (kVisibility) {
           if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
             const LaneF clamped = masked(splat(1.0f), visible);
             E0 += clamped * c0;
