@@ -354,3 +354,99 @@ TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
     EXPECT_GT(smoothed, static_cast<int>(n));  // the blur changed the image: the comparison is not vacuous
   }
 }
+
+namespace {
+
+// A G-buffer of random depths and normals with holes, and an indirect buffer of random signals with holes.
+GBuffer randomGBuffer(int width, int height, std::mt19937& rng) {
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
+  GBuffer g;
+  g.width = width;
+  g.height = height;
+  const size_t n = g.pixelCount();
+  g.pWorld.assign(n, glm::vec3(0.0f));
+  g.albedo.assign(n, glm::vec3(0.5f));
+  g.shadowDensity.assign(n, 0.0f);
+  g.depth.resize(n);
+  g.nWorld.resize(n);
+  g.valid.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    g.depth[i] = 2.0f + (pos(rng) < 0.2f ? 1.0f : 0.0f) + 0.05f * pos(rng);
+    g.nWorld[i] = glm::normalize(glm::vec3(0.6f * u(rng), 1.0f, 0.6f * u(rng)));
+    g.valid[i] = pos(rng) < 0.9f ? 1 : 0;
+  }
+  return g;
+}
+IndirectBuffer randomIndirectBuffer(int width, int height, std::mt19937& rng) {
+  std::uniform_real_distribution<float> pos(0.0f, 1.0f);
+  IndirectBuffer b = makeIndirectBuffer(width, height);
+  for (size_t i = 0; i < b.valid.size(); ++i) {
+    b.valid[i] = pos(rng) < 0.8f ? 1 : 0;
+    b.irradiance[i] = glm::vec3(pos(rng), pos(rng) < 0.1f ? 0.0f : pos(rng), 10.0f * pos(rng));
+    b.irradianceNoVis[i] = b.irradiance[i] + glm::vec3(pos(rng));
+  }
+  return b;
+}
+
+}  // namespace
+
+// The upsampling's eight-pixel rows (AVX2 where available) give every G-buffer pixel the bits of the formula
+// evaluated pixel by pixel: the thesis's 1/2 scale, scale 1, ratios that are not integral either way, widths that
+// are not multiples of eight, holes in both buffers (a G-buffer pixel whose four taps have no surface gets 0).
+TEST(EstimatePostProcess, VectorizedUpsamplingEqualsThePixelByPixelFormula) {
+  std::mt19937 rng(91);
+  const int sizes[][4] = {{32, 32, 64, 64}, {13, 7, 45, 23}, {45, 23, 45, 23}, {20, 9, 37, 31}, {50, 40, 17, 13}};
+  for (const auto& s : sizes) {
+    const IndirectBuffer ind = randomIndirectBuffer(s[0], s[1], rng);
+    const GBuffer g = randomGBuffer(s[2], s[3], rng);
+    for (const std::vector<glm::vec3>* signal : {&ind.irradiance, &ind.irradianceNoVis}) {
+      const std::vector<glm::vec3> fast = upsampleIndirect(ind, *signal, g),
+                                   plain = upsampleIndirectPlain(ind, *signal, g);
+      ASSERT_EQ(fast.size(), plain.size());
+      int differing = 0, blended = 0;
+      for (size_t i = 0; i < fast.size(); ++i)
+        for (int c = 0; c < 3; ++c) {
+          differing += bitsOf(fast[i][c]) != bitsOf(plain[i][c]);
+          blended += plain[i][c] != 0.0f;
+        }
+      EXPECT_EQ(differing, 0) << s[0] << "x" << s[1] << " -> " << s[2] << "x" << s[3];
+      EXPECT_GT(blended, static_cast<int>(fast.size()));  // most pixels got a value: the comparison is not vacuous
+    }
+  }
+}
+
+// The frame's post-process (upsampling, the blur written straight from the upsampled buffer into its outputs) is the
+// plain upsampling followed by the plain blur, bit for bit, with and without the no-visibility signal and with the
+// blur off; indirectRaw keeps the unblurred values.
+TEST(EstimatePostProcess, FrameIsThePlainUpsamplingThenThePlainBlur) {
+  std::mt19937 rng(93);
+  const IndirectBuffer ind = randomIndirectBuffer(23, 12, rng);
+  const GBuffer g = randomGBuffer(45, 23, rng);
+  const std::vector<glm::vec3> raw = upsampleIndirectPlain(ind, ind.irradiance, g);
+  const std::vector<glm::vec3> rawNoVis = upsampleIndirectPlain(ind, ind.irradianceNoVis, g);
+  BlurOptions off;
+  off.enabled = false;
+  for (const BlurOptions& o : {BlurOptions{}, off})
+    for (bool withNoVis : {true, false}) {
+      const EstimateFrame f = postProcess(ind, g, o, withNoVis);
+      const std::vector<glm::vec3> blurred = o.enabled ? edgeAwareBlurPlain(g, o, raw) : raw;
+      const std::vector<glm::vec3> blurredNoVis =
+          withNoVis ? (o.enabled ? edgeAwareBlurPlain(g, o, rawNoVis) : rawNoVis) : blurred;
+      ASSERT_EQ(f.indirectRaw.size(), raw.size());
+      ASSERT_EQ(f.indirect.size(), raw.size());
+      ASSERT_EQ(f.indirectNoVis.size(), raw.size());
+      int differing = 0, smoothed = 0;
+      for (size_t i = 0; i < raw.size(); ++i)
+        for (int c = 0; c < 3; ++c) {
+          differing += bitsOf(f.indirectRaw[i][c]) != bitsOf(raw[i][c]);
+          differing += bitsOf(f.indirect[i][c]) != bitsOf(blurred[i][c]);
+          differing += bitsOf(f.indirectNoVis[i][c]) != bitsOf(blurredNoVis[i][c]);
+          smoothed += f.indirect[i][c] != raw[i][c];
+        }
+      EXPECT_EQ(differing, 0) << (o.enabled ? "blur" : "no blur") << (withNoVis ? ", with" : ", without")
+                              << " the no-visibility signal";
+      if (o.enabled) {
+        EXPECT_GT(smoothed, static_cast<int>(raw.size()));
+      }
+    }
+}

@@ -62,4 +62,37 @@ std::vector<glm::vec3> edgeAwareBlurPlain(const GBuffer& g, const BlurOptions& o
   return o.separable ? filter(filter(in, horizontal), vertical) : filter(in, square);
 }
 
+glm::vec3 upsampledPixelPlain(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal, const GBuffer& g, int x,
+                              int y) {
+  if (!g.valid[g.index(x, y)]) return glm::vec3(0.0f);
+  const int w = ind.width, h = ind.height;
+  const float sx = static_cast<float>(w) / static_cast<float>(g.width);
+  const float sy = static_cast<float>(h) / static_cast<float>(g.height);
+  const float fx = static_cast<float>(x) * sx, fy = static_cast<float>(y) * sy;
+  const int ix0 = std::min(static_cast<int>(fx), w - 1), iy0 = std::min(static_cast<int>(fy), h - 1);
+  const int ix1 = std::min(ix0 + 1, w - 1), iy1 = std::min(iy0 + 1, h - 1);
+  const float tx = fx - static_cast<float>(ix0), ty = fy - static_cast<float>(iy0);
+  const int xs[2] = {ix0, ix1}, ys[2] = {iy0, iy1};
+  const float wx[2] = {1.0f - tx, tx}, wy[2] = {1.0f - ty, ty};
+  glm::vec3 sum(0.0f);
+  float wsum = 0.0f;
+  for (int b = 0; b < 2; ++b)
+    for (int a = 0; a < 2; ++a) {
+      const size_t ii = static_cast<size_t>(ys[b]) * w + xs[a];
+      if (!ind.valid[ii]) continue;
+      const float wt = wx[a] * wy[b];
+      sum += wt * signal[ii];
+      wsum += wt;
+    }
+  return wsum > 0.0f ? sum / wsum : glm::vec3(0.0f);
+}
+
+std::vector<glm::vec3> upsampleIndirectPlain(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,
+                                             const GBuffer& g) {
+  std::vector<glm::vec3> out(g.pixelCount());
+  for (int y = 0; y < g.height; ++y)
+    for (int x = 0; x < g.width; ++x) out[g.index(x, y)] = upsampledPixelPlain(ind, signal, g, x, y);
+  return out;
+}
+
 }  // namespace rsmref

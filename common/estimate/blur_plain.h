@@ -18,4 +18,14 @@ namespace rsmref {
 
 std::vector<glm::vec3> edgeAwareBlurPlain(const GBuffer& g, const BlurOptions& o, const std::vector<glm::vec3>& in);
 
+// The upsampling (post_process.h, docs/port-contract.md "Upsampling") of G-buffer pixel (x, y), as the formula
+// reads: f = (x·w/W, y·h/H), the four indirect pixels (⌊f⌋, ⌊f⌋ + 1, clamped to the buffer) with the bilinear
+// weights (1 − t, t) per axis, taps in the order (x0, y0), (x1, y0), (x0, y1), (x1, y1) and those without a surface
+// skipped; Σ w E / Σ w, or 0 where the weights sum to 0 or the G-buffer pixel has no surface. upsampleIndirect's
+// eight-pixel rows reproduce it bit for bit (EstimatePostProcess.VectorizedUpsamplingEqualsThePixelByPixelFormula).
+glm::vec3 upsampledPixelPlain(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal, const GBuffer& g, int x,
+                              int y);
+std::vector<glm::vec3> upsampleIndirectPlain(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,
+                                             const GBuffer& g);
+
 }  // namespace rsmref

@@ -11,6 +11,8 @@
 #include <memory>
 #include <type_traits>
 
+#include <immintrin.h>
+
 #include <glm/geometric.hpp>
 
 #include "common/core/channels.h"
@@ -18,42 +20,136 @@
 #include "common/core/error.h"
 #include "common/core/parallel.h"
 #include "common/core/vpl_kernel.h"
+#include "common/estimate/blur_plain.h"
 
 namespace rsmref {
 
+namespace {
+
+// The indirect buffer as planes (r, g, b and valid as a −1 / 0 mask), eight floats of slack after each so that a
+// row's last eight-float load stays inside.
+struct IndirectPlanes {
+  std::vector<float> r, g, b;
+  std::vector<int32_t> valid;
+};
+IndirectPlanes indirectPlanes(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal) {
+  const size_t n = static_cast<size_t>(ind.width) * ind.height;
+  IndirectPlanes p;
+  p.r.resize(n + 8);
+  p.g.resize(n + 8);
+  p.b.resize(n + 8);
+  p.valid.resize(n + 8);
+  parallelForChunks(static_cast<int64_t>(n), 1 << 14, [&](int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i) {
+      p.r[i] = signal[i].x;
+      p.g[i] = signal[i].y;
+      p.b[i] = signal[i].z;
+      p.valid[i] = ind.valid[i] ? -1 : 0;
+    }
+  });
+  return p;
+}
+
+// The columns of eight G-buffer pixels x0 … x0 + 7 (upsampledPixelPlain's x-half): the indirect columns ix0, ix1
+// as offsets from the block's first (each within eight: else `lanes` is false and the block goes pixel by pixel)
+// and the weights (1 − tx, tx).
+struct UpsampleBlock {
+  bool lanes = false;
+  int base = 0;
+  int32_t tap[2][8];
+  float wx[2][8];
+};
+
+std::vector<UpsampleBlock> upsampleBlocks(int indirectWidth, int gbufferWidth) {
+  const float sx = static_cast<float>(indirectWidth) / static_cast<float>(gbufferWidth);
+  std::vector<UpsampleBlock> blocks((gbufferWidth + 7) / 8);
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    UpsampleBlock& b = blocks[k];
+    for (int l = 0; l < 8; ++l) {  // lanes beyond the row repeat its last column's taps (computed, not stored)
+      const int x = std::min(static_cast<int>(k) * 8 + l, gbufferWidth - 1);
+      const float fx = static_cast<float>(x) * sx;
+      b.tap[0][l] = std::min(static_cast<int>(fx), indirectWidth - 1);
+      b.tap[1][l] = std::min(b.tap[0][l] + 1, indirectWidth - 1);
+      const float tx = fx - static_cast<float>(b.tap[0][l]);
+      b.wx[0][l] = 1.0f - tx;
+      b.wx[1][l] = tx;
+    }
+    b.base = b.tap[0][0];
+    b.lanes = true;
+    for (int a = 0; a < 2; ++a)
+      for (int l = 0; l < 8; ++l) {
+        b.tap[a][l] -= b.base;
+        b.lanes = b.lanes && b.tap[a][l] >= 0 && b.tap[a][l] < 8;
+      }
+  }
+  return blocks;
+}
+
+// upsampledPixelPlain (blur_plain.h) for row y, eight pixels at a time: per lane the same IEEE operations in the
+// same order, a skipped tap as a select that keeps the sums, so each lane has the plain bits. A block's taps are
+// one eight-float load per plane and indirect row, permuted to the lanes.
+__attribute__((target("avx2"))) void upsampleRowAvx2(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,
+                                                     const IndirectPlanes& planes,
+                                                     const std::vector<UpsampleBlock>& blocks, const GBuffer& g, int y,
+                                                     std::vector<glm::vec3>& out) {
+  const int w = ind.width, h = ind.height;
+  const float sy = static_cast<float>(h) / static_cast<float>(g.height);
+  const float fy = static_cast<float>(y) * sy;
+  const int iy0 = std::min(static_cast<int>(fy), h - 1);
+  const int iy1 = std::min(iy0 + 1, h - 1);
+  const float ty = fy - static_cast<float>(iy0);
+  const float wy[2] = {1.0f - ty, ty};
+  const size_t rows[2] = {static_cast<size_t>(iy0) * w, static_cast<size_t>(iy1) * w};
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    const UpsampleBlock& blk = blocks[k];
+    const int x0 = static_cast<int>(k) * 8, lanes = std::min(8, g.width - x0);
+    if (!blk.lanes) {
+      for (int l = 0; l < lanes; ++l) out[g.index(x0 + l, y)] = upsampledPixelPlain(ind, signal, g, x0 + l, y);
+      continue;
+    }
+    __m256 sum0 = _mm256_setzero_ps(), sum1 = sum0, sum2 = sum0, wsum = sum0;
+    for (int b = 0; b < 2; ++b) {
+      const size_t at = rows[b] + blk.base;
+      const __m256 r = _mm256_loadu_ps(&planes.r[at]), gg = _mm256_loadu_ps(&planes.g[at]);
+      const __m256 bb = _mm256_loadu_ps(&planes.b[at]);
+      const __m256 v = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(&planes.valid[at])));
+      for (int a = 0; a < 2; ++a) {
+        const __m256i t = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(blk.tap[a]));
+        const __m256 valid = _mm256_permutevar8x32_ps(v, t);
+        const __m256 wt = _mm256_mul_ps(_mm256_loadu_ps(blk.wx[a]), _mm256_set1_ps(wy[b]));
+        sum0 = _mm256_blendv_ps(sum0, _mm256_add_ps(sum0, _mm256_mul_ps(wt, _mm256_permutevar8x32_ps(r, t))), valid);
+        sum1 = _mm256_blendv_ps(sum1, _mm256_add_ps(sum1, _mm256_mul_ps(wt, _mm256_permutevar8x32_ps(gg, t))), valid);
+        sum2 = _mm256_blendv_ps(sum2, _mm256_add_ps(sum2, _mm256_mul_ps(wt, _mm256_permutevar8x32_ps(bb, t))), valid);
+        wsum = _mm256_blendv_ps(wsum, _mm256_add_ps(wsum, wt), valid);
+      }
+    }
+    const __m256 kept = _mm256_cmp_ps(wsum, _mm256_setzero_ps(), _CMP_GT_OQ);
+    alignas(32) float e[3][8];
+    _mm256_store_ps(e[0], _mm256_and_ps(_mm256_div_ps(sum0, wsum), kept));
+    _mm256_store_ps(e[1], _mm256_and_ps(_mm256_div_ps(sum1, wsum), kept));
+    _mm256_store_ps(e[2], _mm256_and_ps(_mm256_div_ps(sum2, wsum), kept));
+    for (int l = 0; l < lanes; ++l) {
+      const size_t gi = g.index(x0 + l, y);
+      out[gi] = g.valid[gi] ? glm::vec3(e[0][l], e[1][l], e[2][l]) : glm::vec3(0.0f);
+    }
+  }
+}
+
+}  // namespace
+
 std::vector<glm::vec3> upsampleIndirect(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,
                                         const GBuffer& g) {
-  std::vector<glm::vec3> out(g.pixelCount(), glm::vec3(0.0f));
-  const int w = ind.width, h = ind.height;
-  const float sx = static_cast<float>(w) / static_cast<float>(g.width);
-  const float sy = static_cast<float>(h) / static_cast<float>(g.height);
+  std::vector<glm::vec3> out(g.pixelCount());
+  const bool lanes = cpuHasAvx2();
+  const IndirectPlanes planes = lanes ? indirectPlanes(ind, signal) : IndirectPlanes{};
+  const std::vector<UpsampleBlock> blocks = lanes ? upsampleBlocks(ind.width, g.width) : std::vector<UpsampleBlock>{};
   parallelForChunks(g.height, 8, [&](int64_t y0, int64_t y1) {
     for (int y = static_cast<int>(y0); y < y1; ++y) {
-      const float fy = static_cast<float>(y) * sy;
-      const int iy0 = std::min(static_cast<int>(fy), h - 1);
-      const int iy1 = std::min(iy0 + 1, h - 1);
-      const float ty = fy - static_cast<float>(iy0);
-      for (int x = 0; x < g.width; ++x) {
-        const size_t gi = g.index(x, y);
-        if (!g.valid[gi]) continue;
-        const float fx = static_cast<float>(x) * sx;
-        const int ix0 = std::min(static_cast<int>(fx), w - 1);
-        const int ix1 = std::min(ix0 + 1, w - 1);
-        const float tx = fx - static_cast<float>(ix0);
-        const int xs[2] = {ix0, ix1}, ys[2] = {iy0, iy1};
-        const float wx[2] = {1.0f - tx, tx}, wy[2] = {1.0f - ty, ty};
-        glm::vec3 sum(0.0f);
-        float wsum = 0.0f;
-        for (int b = 0; b < 2; ++b)
-          for (int a = 0; a < 2; ++a) {
-            const size_t ii = static_cast<size_t>(ys[b]) * w + xs[a];
-            if (!ind.valid[ii]) continue;
-            const float wt = wx[a] * wy[b];
-            sum += wt * signal[ii];
-            wsum += wt;
-          }
-        if (wsum > 0.0f) out[gi] = sum / wsum;
+      if (lanes) {
+        upsampleRowAvx2(ind, signal, planes, blocks, g, y, out);
+        continue;
       }
+      for (int x = 0; x < g.width; ++x) out[g.index(x, y)] = upsampledPixelPlain(ind, signal, g, x, y);
     }
   });
   return out;
@@ -194,8 +290,18 @@ std::string blurSizeProblem(int size) {
   return "must be odd and in [1, " + std::to_string(kMaxBlurSize) + "]";
 }
 
-void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vector<glm::vec3>*> signals) {
-  if (!o.enabled) return;
+namespace {
+
+// The blur of sources[s] written to destinations[s] (resized to the G-buffer; it may be the source itself): the
+// source is read once into the planes, so blurring into another vector needs no copy of it first.
+void blurInto(const GBuffer& g, const BlurOptions& o, const std::vector<const std::vector<glm::vec3>*>& sources,
+              const std::vector<std::vector<glm::vec3>*>& destinations) {
+  const size_t n = g.pixelCount();
+  if (!o.enabled) {
+    for (size_t s = 0; s < sources.size(); ++s)
+      if (destinations[s] != sources[s]) *destinations[s] = *sources[s];
+    return;
+  }
   if (const std::string problem = blurSizeProblem(o.size); !problem.empty()) throw Error("blurSize " + problem);
   if (!(o.depthTolerance > 0.0f)) throw Error("blurDepthTolerance must be a finite number > 0");
   const int radius = o.size / 2;
@@ -207,7 +313,7 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
       std::floor(o.normalExponent) == o.normalExponent && o.normalExponent >= 0.0f && o.normalExponent <= 64.0f;
   const int iexp = integral ? static_cast<int>(o.normalExponent) : 0;
   const int W = g.width, H = g.height;
-  const size_t nsig = signals.size();
+  const size_t nsig = sources.size();
   const size_t nch = nsig * 3;
 
   // Structure of arrays with `radius` invalid pixels of padding on each side of every row, so the tap loops
@@ -226,9 +332,14 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
     planeA[ch] = plane();
     planeB[ch] = plane();
   }
-  auto setEmpty = [&](size_t pi) {
+  // The image pixels of planeB are all written by the first pass (or the 2-D filter) before they are read, so
+  // only its padding and slack are filled here.
+  auto setEmptyGeometry = [&](size_t pi) {
     depth[pi] = 1.0f;
     invTol[pi] = nx[pi] = ny[pi] = nz[pi] = valid[pi] = 0.0f;
+  };
+  auto setEmpty = [&](size_t pi) {
+    setEmptyGeometry(pi);
     for (size_t ch = 0; ch < nch; ++ch) planeA[ch][pi] = planeB[ch][pi] = 0.0f;
   };
   for (size_t pi = static_cast<size_t>(stride) * H; pi < padded; ++pi) setEmpty(pi);
@@ -242,7 +353,8 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
       for (int x = 0; x < W; ++x) {
         const size_t gi = g.index(x, y), pi = row + x + radius;
         if (!g.valid[gi]) {
-          setEmpty(pi);
+          setEmptyGeometry(pi);
+          for (size_t ch = 0; ch < nch; ++ch) planeA[ch][pi] = 0.0f;
           continue;
         }
         valid[pi] = 1.0f;
@@ -252,10 +364,7 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
         ny[pi] = g.nWorld[gi].y;
         nz[pi] = g.nWorld[gi].z;
         for (size_t s = 0; s < nsig; ++s)
-          for (int c = 0; c < 3; ++c) {
-            planeA[s * 3 + c][pi] = (*signals[s])[gi][c];
-            planeB[s * 3 + c][pi] = 0.0f;
-          }
+          for (int c = 0; c < 3; ++c) planeA[s * 3 + c][pi] = (*sources[s])[gi][c];
       }
     }
   });
@@ -309,26 +418,32 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
     });
     std::swap(planeA, planeB);
   }
+  for (std::vector<glm::vec3>* d : destinations) d->resize(n);
   parallelForChunks(H, 16, [&](int64_t y0, int64_t y1) {
     for (int y = static_cast<int>(y0); y < y1; ++y)
       for (int x = 0; x < W; ++x) {
         const size_t gi = g.index(x, y), pi = static_cast<size_t>(y) * stride + x + radius;
         for (size_t s = 0; s < nsig; ++s)
-          for (int c = 0; c < 3; ++c) (*signals[s])[gi][c] = planeA[s * 3 + c][pi];
+          (*destinations[s])[gi] = glm::vec3(planeA[s * 3][pi], planeA[s * 3 + 1][pi], planeA[s * 3 + 2][pi]);
       }
   });
+}
+
+}  // namespace
+
+void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vector<glm::vec3>*> signals) {
+  blurInto(g, o, std::vector<const std::vector<glm::vec3>*>(signals.begin(), signals.end()), signals);
 }
 
 EstimateFrame postProcess(const IndirectBuffer& ind, const GBuffer& g, const BlurOptions& o, bool withNoVis) {
   EstimateFrame f;
   f.indirectRaw = upsampleIndirect(ind, ind.irradiance, g);
-  f.indirect = f.indirectRaw;
   if (withNoVis) {
-    f.indirectNoVis = upsampleIndirect(ind, ind.irradianceNoVis, g);
-    edgeAwareBlur(g, o, {&f.indirect, &f.indirectNoVis});
+    f.indirectNoVis = upsampleIndirect(ind, ind.irradianceNoVis, g);  // blurred in place
+    blurInto(g, o, {&f.indirectRaw, &f.indirectNoVis}, {&f.indirect, &f.indirectNoVis});
   } else {
-    edgeAwareBlur(g, o, {&f.indirect});
-    f.indirectNoVis = f.indirect;
+    blurInto(g, o, {&f.indirectRaw}, {&f.indirect});
+    f.indirectNoVis = f.indirect;  // a copy (one memmove) costs less than a second strided write of the planes
   }
   return f;
 }
