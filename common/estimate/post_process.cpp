@@ -283,6 +283,71 @@ void blurRows(const BlurPlanes& b, const float* const* src, float* const* dst, i
     blurRowsBaseline(b, src, dst, nch, vertical, y0, y1);
 }
 
+// Eight glm::vec3 (24 floats at p) as three planes and back: three loads, two blends and a permute per plane.
+__attribute__((target("avx2"))) inline void deinterleave3(const float* p, __m256& x, __m256& y, __m256& z) {
+  const __m256 a = _mm256_loadu_ps(p), b = _mm256_loadu_ps(p + 8), c = _mm256_loadu_ps(p + 16);
+  x = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x92), c, 0x24),
+                               _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+  y = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x24), c, 0x49),
+                               _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6));
+  z = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x49), c, 0x92),
+                               _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+}
+__attribute__((target("avx2"))) inline void interleave3(__m256 x, __m256 y, __m256 z, float* p) {
+  const __m256 tx = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+  const __m256 ty = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
+  const __m256 tz = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+  _mm256_storeu_ps(p, _mm256_blend_ps(_mm256_blend_ps(tx, ty, 0x92), tz, 0x24));
+  _mm256_storeu_ps(p + 8, _mm256_blend_ps(_mm256_blend_ps(tx, ty, 0x24), tz, 0x49));
+  _mm256_storeu_ps(p + 16, _mm256_blend_ps(_mm256_blend_ps(tx, ty, 0x49), tz, 0x92));
+}
+
+// The blur's planes at their pixels (x, y) → p = y·stride + radius + x, and the G-buffer's row.
+struct BlurFill {
+  const GBuffer* g;
+  float tolerance;
+  float *depth, *invTol, *nx, *ny, *nz, *valid;
+  float* const* signalPlanes;  // 3 per signal
+  const std::vector<glm::vec3>* const* sources;
+  size_t signals;
+};
+
+// The planes of pixels x0 … x0 + 7 of row y, as the fill's scalar loop writes them (a pixel without a surface: depth 1,
+// the rest 0; else the G-buffer's values, invTol = 1 / (τ·d) with the same two operations): selects, no branch.
+__attribute__((target("avx2"))) void fillEightAvx2(const BlurFill& f, int x0, int y, size_t p) {
+  const GBuffer& g = *f.g;
+  const size_t gi = g.index(x0, y);
+  uint64_t bytes;
+  std::memcpy(&bytes, &g.valid[gi], 8);
+  const __m256 m = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+      _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(static_cast<long long>(bytes))), _mm256_setzero_si256()));
+  const __m256 one = _mm256_set1_ps(1.0f);
+  const __m256 d = _mm256_loadu_ps(&g.depth[gi]);
+  _mm256_storeu_ps(f.valid + p, _mm256_and_ps(one, m));
+  _mm256_storeu_ps(f.depth + p, _mm256_blendv_ps(one, d, m));
+  _mm256_storeu_ps(f.invTol + p, _mm256_and_ps(_mm256_div_ps(one, _mm256_mul_ps(_mm256_set1_ps(f.tolerance), d)), m));
+  __m256 x, yy, z;
+  deinterleave3(&g.nWorld[gi].x, x, yy, z);
+  _mm256_storeu_ps(f.nx + p, _mm256_and_ps(x, m));
+  _mm256_storeu_ps(f.ny + p, _mm256_and_ps(yy, m));
+  _mm256_storeu_ps(f.nz + p, _mm256_and_ps(z, m));
+  for (size_t s = 0; s < f.signals; ++s) {
+    deinterleave3(&(*f.sources[s])[gi].x, x, yy, z);
+    _mm256_storeu_ps(f.signalPlanes[s * 3] + p, _mm256_and_ps(x, m));
+    _mm256_storeu_ps(f.signalPlanes[s * 3 + 1] + p, _mm256_and_ps(yy, m));
+    _mm256_storeu_ps(f.signalPlanes[s * 3 + 2] + p, _mm256_and_ps(z, m));
+  }
+}
+
+// The blurred planes of pixels x0 … x0 + 7 of row y into the destinations (glm::vec3 each).
+__attribute__((target("avx2"))) void writeEightAvx2(const float* const* planes, size_t signals,
+                                                    const std::vector<std::vector<glm::vec3>*>& destinations, size_t gi,
+                                                    size_t p) {
+  for (size_t s = 0; s < signals; ++s)
+    interleave3(_mm256_loadu_ps(planes[s * 3] + p), _mm256_loadu_ps(planes[s * 3 + 1] + p),
+                _mm256_loadu_ps(planes[s * 3 + 2] + p), &(*destinations[s])[gi].x);
+}
+
 }  // namespace
 
 std::string blurSizeProblem(int size) {
@@ -343,6 +408,11 @@ void blurInto(const GBuffer& g, const BlurOptions& o, const std::vector<const st
     for (size_t ch = 0; ch < nch; ++ch) planeA[ch][pi] = planeB[ch][pi] = 0.0f;
   };
   for (size_t pi = static_cast<size_t>(stride) * H; pi < padded; ++pi) setEmpty(pi);
+  const bool avx2 = cpuHasAvx2();
+  std::vector<float*> planeAPointers(nch);
+  for (size_t ch = 0; ch < nch; ++ch) planeAPointers[ch] = planeA[ch].get();
+  const BlurFill fill{&g,       o.depthTolerance, depth.get(),           invTol.get(),   nx.get(), ny.get(),
+                      nz.get(), valid.get(),      planeAPointers.data(), sources.data(), nsig};
   parallelForChunks(H, 16, [&](int64_t y0, int64_t y1) {
     for (int y = static_cast<int>(y0); y < y1; ++y) {
       const size_t row = static_cast<size_t>(y) * stride;
@@ -350,7 +420,10 @@ void blurInto(const GBuffer& g, const BlurOptions& o, const std::vector<const st
         setEmpty(row + i);
         setEmpty(row + radius + W + i);
       }
-      for (int x = 0; x < W; ++x) {
+      int x = 0;
+      if (avx2)  // eight pixels at a time where the row has them, the rest one by one
+        for (; x + 8 <= W; x += 8) fillEightAvx2(fill, x, y, row + x + radius);
+      for (; x < W; ++x) {
         const size_t gi = g.index(x, y), pi = row + x + radius;
         if (!g.valid[gi]) {
           setEmptyGeometry(pi);
@@ -419,13 +492,21 @@ void blurInto(const GBuffer& g, const BlurOptions& o, const std::vector<const st
     std::swap(planeA, planeB);
   }
   for (std::vector<glm::vec3>* d : destinations) d->resize(n);
+  std::vector<const float*> result(nch);
+  for (size_t ch = 0; ch < nch; ++ch) result[ch] = planeA[ch].get();
   parallelForChunks(H, 16, [&](int64_t y0, int64_t y1) {
-    for (int y = static_cast<int>(y0); y < y1; ++y)
-      for (int x = 0; x < W; ++x) {
+    for (int y = static_cast<int>(y0); y < y1; ++y) {
+      int x = 0;
+      if (avx2)
+        for (; x + 8 <= W; x += 8)
+          writeEightAvx2(result.data(), nsig, destinations, g.index(x, y),
+                         static_cast<size_t>(y) * stride + x + radius);
+      for (; x < W; ++x) {
         const size_t gi = g.index(x, y), pi = static_cast<size_t>(y) * stride + x + radius;
         for (size_t s = 0; s < nsig; ++s)
           (*destinations[s])[gi] = glm::vec3(planeA[s * 3][pi], planeA[s * 3 + 1][pi], planeA[s * 3 + 2][pi]);
       }
+    }
   });
 }
 
