@@ -123,6 +123,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   alignas(32) LaneI retrievable[kGroup];
   alignas(32) LaneF weightOf[kGroup];
   alignas(32) LaneF pathCos[kGroupPaths], pathSin[kGroupPaths], pathU[kGroupPaths];
+  constexpr int kChunk = 16;  // samples whose contributions are computed before they are summed
+  alignas(32) LaneF chunkC0[kChunk], chunkC1[kChunk], chunkC2[kChunk];
+  alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
   LaneI nBeyond{}, nOutside{}, nInvalid{}, nRetrieved{}, nOccluded{};
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
@@ -182,68 +185,78 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     const int groupSamples = kRsmPattern ? std::min(kGroup, rsmSamples - i0) : (j1 - j0) * S;
     const int pathLength = kRsmPattern ? groupSamples : S, groupPaths = kRsmPattern ? 1 : j1 - j0;
     for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
-    // The retrievals, path by path, near to far (Algorithm 1 / 5).
+    // The retrievals, path by path, near to far (Algorithm 1 / 5), in chunks of up to kChunk samples: first each
+    // sample's contribution and slot (no state carried from sample to sample), then the sums and the micro linear
+    // buffer in sample order (all of their state fits the registers). The same operations in the same order as one
+    // loop doing both, so the same bits.
     for (int j = 0; j < groupPaths; ++j) {
       if constexpr (kVisibility) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
         used = LaneI{};
         idxPrev = LaneI{} - 1;
         visiblePrev = LaneI{} - 1;
       }
-      for (int k = 0; k < pathLength; ++k) {
-        const int c = j * pathLength + k;
-        if (c + kLead < groupSamples) placeNext();
-        const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
-        const char* T[kRadialLanes];
-        for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
-        // The surface test and the micro linear buffer first, so that the records' addresses need not outlive
-        // the kernel (fewer registers spilled); the sums below are the same operations in the same order.
-        LaneF nx, ny, nz, valid;
-        loadTransposed(T, 4, nx, ny, nz, valid);
-        const LaneI hasSurface = valid != 0.0f;
-        const LaneI act = retrievable[c] & hasSurface;
-        nInvalid -= retrievable[c] & ~hasSurface;
-        nRetrieved -= act;
-        LaneI visible = act;
-        if constexpr (kVisibility) {
-          LaneF lx, ly, lz, pad1;
-          loadTransposed(T, 12, lx, ly, lz, pad1);
-          const LaneI slot = mlbSlotLanesOf<LaneF>(thresholds, slotBoundaries, lx - lvx, ly - lvy, lz - lvz);
-          // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
-          // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after it
-          // (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
-          const LaneI bit = (LaneI{} + 1) << slot;
-          const LaneI fresh = (used & bit) == 0;
-          if constexpr (V == MlbVariant::Basic) {
-            visible = fresh;
-            used |= bit & act;
-          } else {
-            const LaneI same = slot == idxPrev;
-            visible = same ? visiblePrev : fresh;
-            used |= bit & act & ~same;  // a propagated sample leaves its slot as it is
-            idxPrev = act ? slot : idxPrev;
-            visiblePrev = act ? visible : visiblePrev;
+      for (int k0 = 0; k0 < pathLength; k0 += kChunk) {
+        const int chunk = std::min(kChunk, pathLength - k0);
+        for (int i = 0; i < chunk; ++i) {
+          const int c = j * pathLength + k0 + i;
+          if (c + kLead < groupSamples) placeNext();
+          const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
+          const char* T[kRadialLanes];
+          for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
+          LaneF px, py, pz, area, nx, ny, nz, valid, fr, fg, fb, pad;
+          loadTransposed(T, 0, px, py, pz, area);
+          loadTransposed(T, 4, nx, ny, nz, valid);
+          loadTransposed(T, 8, fr, fg, fb, pad);
+          const LaneI hasSurface = valid != 0.0f;
+          const LaneI act = retrievable[c] & hasSurface;
+          nInvalid -= retrievable[c] & ~hasSurface;
+          nRetrieved -= act;
+          chunkAct[i] = act;
+          if constexpr (kVisibility) {
+            LaneF lx, ly, lz, pad1;
+            loadTransposed(T, 12, lx, ly, lz, pad1);
+            chunkSlot[i] = mlbSlotLanesOf<LaneF>(thresholds, slotBoundaries, lx - lvx, ly - lvy, lz - lvz);
           }
-          nOccluded -= act & ~visible;
+          const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
+          const LaneF wg = weightOf[c] * g;
+          chunkC0[i] = masked(wg * fr, act);
+          chunkC1[i] = masked(wg * fg, act);
+          chunkC2[i] = masked(wg * fb, act);
         }
-        LaneF px, py, pz, area, fr, fg, fb, pad;
-        loadTransposed(T, 0, px, py, pz, area);
-        loadTransposed(T, 8, fr, fg, fb, pad);
-        const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
-        const LaneF wg = weightOf[c] * g;
-        const LaneF c0 = masked(wg * fr, act), c1 = masked(wg * fg, act), c2 = masked(wg * fb, act);
-        N0 += c0;
-        N1 += c1;
-        N2 += c2;
-        if constexpr (kVisibility) {
-          if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
-            const LaneF clamped = masked(splat(1.0f), visible);
-            E0 += clamped * c0;
-            E1 += clamped * c1;
-            E2 += clamped * c2;
-          } else {
-            E0 += masked(c0, visible);
-            E1 += masked(c1, visible);
-            E2 += masked(c2, visible);
+        for (int i = 0; i < chunk; ++i) {
+          const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
+          N0 += c0;
+          N1 += c1;
+          N2 += c2;
+          if constexpr (kVisibility) {
+            const LaneI act = chunkAct[i], slot = chunkSlot[i];
+            // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
+            // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
+            // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
+            const LaneI bit = (LaneI{} + 1) << slot;
+            const LaneI fresh = (used & bit) == 0;
+            LaneI visible;
+            if constexpr (V == MlbVariant::Basic) {
+              visible = fresh;
+              used |= bit & act;
+            } else {
+              const LaneI same = slot == idxPrev;
+              visible = same ? visiblePrev : fresh;
+              used |= bit & act & ~same;  // a propagated sample leaves its slot as it is
+              idxPrev = act ? slot : idxPrev;
+              visiblePrev = act ? visible : visiblePrev;
+            }
+            nOccluded -= act & ~visible;
+            if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
+              const LaneF clamped = masked(splat(1.0f), visible);
+              E0 += clamped * c0;
+              E1 += clamped * c1;
+              E2 += clamped * c2;
+            } else {
+              E0 += masked(c0, visible);
+              E1 += masked(c1, visible);
+              E2 += masked(c2, visible);
+            }
           }
         }
       }
