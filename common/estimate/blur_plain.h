@@ -6,7 +6,8 @@
 //   w(p, q) = exp(−k²/(2σ²)) · max(0, 1 − |d_q − d_p| / (τ d_p)) · max(0, n_p·n_q)^e · valid_q
 // with σ = max(1/2, (size − 1)/4), taps −r … r in order (2-D: the product of the two Gaussians, rows then
 // columns); e an integer power by squaring when integral. Pixels without a surface, or whose weights sum to 0,
-// get 0. Slow: for tests and ports that want the formula, not for rendering.
+// get 0. Slow: for tests and ports that want the formula, not for rendering. The upsampling's per-pixel definition
+// (below) is here for the same reason.
 #include <vector>
 
 #include <glm/vec3.hpp>

@@ -40,7 +40,8 @@ inline constexpr int kMaxBlurSize = 129;
 // golden parameters, the GL port): "must be odd and in [1, 129]".
 std::string blurSizeProblem(int size);
 
-// Bilinear upsampling of an indirect-resolution signal to the G-buffer (pixels without a surface get 0).
+// Bilinear upsampling of an indirect-resolution signal to the G-buffer (pixels without a surface get 0): eight
+// pixels at a time with AVX2, bit for bit upsampledPixelPlain (blur_plain.h), which is the formula.
 std::vector<glm::vec3> upsampleIndirect(const IndirectBuffer& ind, const std::vector<glm::vec3>& signal,
                                         const GBuffer& g);
 
