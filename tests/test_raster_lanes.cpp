@@ -407,3 +407,127 @@ TEST(RasterLanes, RendersWithAndWithoutLanesAreTheSameBits) {
                        glm::lookAt(light.position, light.position + light.direction, glm::vec3(0, 0, 1));
   EXPECT_TRUE(sameRender(box, view)) << "the Cornell box from its light";
 }
+
+namespace {
+
+// Triangles of at most a couple of pixels in a W × H screenView, their vertices on a lattice of 1/8 pixel (so
+// that vertices sit on pixel centres and edges run through them: top-left ties): inside one pixel, around one
+// centre, with axis-parallel edges through centres, slivers, and degenerate ones (a repeated vertex, collinear
+// vertices), each also wound the other way, at random depths.
+Scene tinyScene(int w, int h, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> pixelX(-1, w), pixelY(-1, h), eighth(0, 7), size(1, 14);
+  std::uniform_real_distribution<float> depth(-1.0f, 1.0f);
+  Scene s = test::emptyScene();
+  auto at = [&](int px, int py, int ex, int ey) {  // pixel (px, py) plus (ex, ey) eighths, y down
+    return glm::vec3(px + ex / 8.0f, static_cast<float>(h) - (py + ey / 8.0f), depth(rng));
+  };
+  for (int i = 0; i < 6000; ++i) {
+    const int px = pixelX(rng), py = pixelY(rng), ex = eighth(rng), ey = eighth(rng);
+    const int dx = size(rng), dy = size(rng);
+    glm::vec3 a = at(px, py, ex, ey), b, c;
+    switch (i % 6) {
+      case 0:  // right angle at a, legs along the axes
+        b = at(px, py, ex + dx, ey);
+        c = at(px, py, ex, ey + dy);
+        break;
+      case 1:  // right angle at a pixel centre
+        a = at(px, py, 4, 4);
+        b = at(px, py, 4 - dx, 4);
+        c = at(px, py, 4, 4 + dy);
+        break;
+      case 2:  // a sliver
+        b = at(px, py, ex + 2 * dx, ey + 1);
+        c = at(px, py, ex + dx, ey + 1);
+        break;
+      case 3:  // degenerate: repeated, then collinear
+        b = i % 12 == 3 ? a : at(px, py, ex + dx, ey + dy);
+        c = at(px, py, ex + 2 * dx, ey + 2 * dy);
+        break;
+      default:
+        b = at(px, py, ex + dx, ey + eighth(rng) - 3);
+        c = at(px, py, ex + eighth(rng) - 3, ey + dy);
+        break;
+    }
+    addRaw(s, a, b, c);
+    addRaw(s, a, c, b);
+  }
+  while (s.triangleCount() % 4 != 2) addRaw(s, at(1, 1, 0, 0), at(1, 1, 9, 0), at(1, 1, 0, 9));
+  test::finishScene(s);
+  return s;
+}
+
+bool coversSomeCentre(const SetupTri& t) {  // the edge loop's test (rasterizeBox) at every centre of the box
+  for (int64_t y = t.py0; y <= t.py1; ++y)
+    for (int64_t x = t.px0; x <= t.px1; ++x) {
+      bool in = true;
+      for (int i = 0; i < 3; ++i)
+        in = in &&
+             int64_t(t.a[i]) * (x * kSubPixel + kHalfPixel) + int64_t(t.b[i]) * (y * kSubPixel + kHalfPixel) + t.c[i] >=
+                 0;
+      if (in) return true;
+    }
+  return false;
+}
+
+bool sameRecord(const SetupTri& p, const SetupTri& q) {
+  return sameBytes(p.a, q.a, sizeof p.a) && sameBytes(p.b, q.b, sizeof p.b) && sameBytes(p.c, q.c, sizeof p.c) &&
+         p.px0 == q.px0 && p.py0 == q.py0 && p.px1 == q.px1 && p.py1 == q.py1 &&
+         sameBytes(p.invW, q.invW, sizeof p.invW) && sameBytes(p.ux, q.ux, sizeof p.ux) &&
+         sameBytes(p.uy, q.uy, sizeof p.uy) && sameBytes(&p.key0, &q.key0, 4) && sameBytes(&p.keyDx, &q.keyDx, 4) &&
+         sameBytes(&p.keyDy, &q.keyDy, 4) && p.triangle == q.triangle && sameBytes(p.order, q.order, 3) &&
+         p.backFacing == q.backFacing && p.alphaMask == q.alphaMask;
+}
+
+}  // namespace
+
+TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
+  const int w = 70, h = 45;
+  const Scene s = tinyScene(w, h, 21);
+  for (bool cull : {true, false}) {
+    RasterView view = screenView(w, h);
+    view.cullBackFaces = cull;
+    EXPECT_TRUE(sameRender(s, view)) << (cull ? "culled" : "unculled");
+    // Fragments per pixel before the depth test: a dropped triangle that covered a centre would be missing.
+    view.countCoverage = true;
+    view.lanes = true;
+    const VisibilityBuffer fast = rasterize(s, view);
+    view.lanes = false;
+    const VisibilityBuffer plain = rasterize(s, view);
+    EXPECT_EQ(fast.coverage, plain.coverage) << (cull ? "culled" : "unculled");
+    EXPECT_EQ(fast.triangle, plain.triangle) << (cull ? "culled" : "unculled");
+  }
+  // The records: the plain set-up's, less exactly those of boxes up to 2 × 2 pixels that cover no centre.
+  RasterView view = screenView(w, h);
+  view.cullBackFaces = false;
+  view.lanes = false;
+  const Context plainCtx = makeContext(view);
+  view.lanes = true;
+  const Context lanesCtx = makeContext(view);
+  std::vector<ClipVertex> vertices(s.positions.size());
+  for (size_t i = 0; i < vertices.size(); ++i)
+    transformVertex(s.positions[i], view.clipFromWorld, plainCtx, vertices[i]);
+  Chunk plain, lanes;
+  const int64_t n = static_cast<int64_t>(s.triangleCount());
+  setupChunk(SetupInputs{s, view, plainCtx, vertices.data()}, 0, n, plain);
+  setupChunk(SetupInputs{s, view, lanesCtx, vertices.data()}, 0, n, lanes);
+  size_t k = 0, dropped = 0, droppedBins = 0, keptSmall = 0, mismatches = 0;
+  for (const SetupTri& t : plain.tris) {
+    const bool small = t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1;
+    if (small && !coversSomeCentre(t)) {
+      ++dropped;
+      droppedBins +=
+          size_t(t.px1 / kTileSize - t.px0 / kTileSize + 1) * size_t(t.py1 / kTileSize - t.py0 / kTileSize + 1);
+      continue;
+    }
+    keptSmall += small ? 1 : 0;
+    if (k >= lanes.tris.size() || !sameRecord(t, lanes.tris[k])) ++mismatches;
+    ++k;
+  }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_EQ(k, lanes.tris.size());
+  EXPECT_GT(dropped, 1000u) << "the scene has many triangles that cover no centre";
+  EXPECT_GT(keptSmall, 1000u) << "and many small ones that cover one";
+  EXPECT_GT(droppedBins, dropped) << "some dropped boxes straddle a tile edge";
+  EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
+}

@@ -65,6 +65,27 @@ void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
   t.keyDy = static_cast<float>(kdy * inv * kSubPixel);
 }
 
+// True where the box is at most 2 × 2 pixels and none of its pixel centres (its corners) passes the edge loop's
+// coverage test: such a triangle can write no fragment (most triangles of a large scene are smaller than a pixel
+// at 512², and half of those cover no centre), so it needs no set-up record, bin or edge loop. The edge
+// functions are the loop's own (rasterizeBox: E_i with the top-left bias, all three ≥ 0), exact in 64 bits;
+// branch-free, as whether a centre is covered is a coin toss for these triangles.
+bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
+  if (box.x1 - box.x0 > 1 || box.y1 - box.y0 > 1) return false;
+  const int64_t sx0 = box.x0 * kSubPixel + kHalfPixel, sy0 = box.y0 * kSubPixel + kHalfPixel;
+  const int64_t dx = (box.x1 - box.x0) * kSubPixel, dy = (box.y1 - box.y0) * kSubPixel;
+  int64_t out00 = 0, out10 = 0, out01 = 0, out11 = 0;  // sign bit set where some edge is negative there
+  for (int i = 0; i < 3; ++i) {
+    const int64_t e = int64_t(t.a[i]) * sx0 + int64_t(t.b[i]) * sy0 + t.c[i];
+    const int64_t ex = int64_t(t.a[i]) * dx, ey = int64_t(t.b[i]) * dy;
+    out00 |= e;
+    out10 |= e + ex;
+    out01 |= e + ey;
+    out11 |= e + ex + ey;
+  }
+  return (out00 & out10 & out01 & out11) < 0;
+}
+
 }  // namespace
 
 void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
@@ -98,6 +119,7 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
     t.uy[i] = s[i]->uy;
     t.order[i] = static_cast<uint8_t>(order[i]);
   }
+  if (ctx.lanes && coversNoCentre(t, box)) return;
   t.clipBary = nullptr;
   t.clipBaryIndex = kNotClipped;
   if (bary) {
