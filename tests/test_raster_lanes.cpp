@@ -412,8 +412,8 @@ namespace {
 
 // Triangles of at most a couple of pixels in a W × H screenView, their vertices on a lattice of 1/8 pixel (so
 // that vertices sit on pixel centres and edges run through them: top-left ties): inside one pixel, around one
-// centre, with axis-parallel edges through centres, slivers, and degenerate ones (a repeated vertex, collinear
-// vertices), each also wound the other way, at random depths.
+// centre, with axis-parallel edges through centres, slivers, degenerate ones (a repeated vertex, collinear
+// vertices), and some tall narrow ones (up to 64 pixels tall), each also wound the other way, at random depths.
 Scene tinyScene(int w, int h, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> pixelX(-1, w), pixelY(-1, h), eighth(0, 7), size(1, 14);
@@ -443,6 +443,10 @@ Scene tinyScene(int w, int h, uint32_t seed) {
       case 3:  // degenerate: repeated, then collinear
         b = i % 12 == 3 ? a : at(px, py, ex + dx, ey + dy);
         c = at(px, py, ex + 2 * dx, ey + 2 * dy);
+        break;
+      case 4:  // tall and narrow: up to 4 pixels wide, up to 64 (narrow boxes of the four-wide loop)
+        b = at(px, py, ex + 2 * dx, ey + 37 * dy);
+        c = at(px, py, ex + dx / 2, ey + 10 * dy);
         break;
       default:
         b = at(px, py, ex + dx, ey + eighth(rng) - 3);
@@ -476,7 +480,7 @@ bool sameRecord(const SetupTri& p, const SetupTri& q) {
          sameBytes(p.invW, q.invW, sizeof p.invW) && sameBytes(p.ux, q.ux, sizeof p.ux) &&
          sameBytes(p.uy, q.uy, sizeof p.uy) && sameBytes(&p.key0, &q.key0, 4) && sameBytes(&p.keyDx, &q.keyDx, 4) &&
          sameBytes(&p.keyDy, &q.keyDy, 4) && p.triangle == q.triangle && sameBytes(p.order, q.order, 3) &&
-         p.backFacing == q.backFacing && p.alphaMask == q.alphaMask;
+         p.backFacing == q.backFacing && p.alphaMask == q.alphaMask && p.compact == q.compact;
 }
 
 }  // namespace

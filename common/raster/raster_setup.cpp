@@ -134,6 +134,9 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
   t.triangle = triangle;
   t.backFacing = back ? 1 : 0;
   t.alphaMask = alphaMask ? 1 : 0;
+  const int64_t spanX = std::max({v[0].fx, v[1].fx, v[2].fx}) - int64_t(std::min({v[0].fx, v[1].fx, v[2].fx}));
+  const int64_t spanY = std::max({v[0].fy, v[1].fy, v[2].fy}) - int64_t(std::min({v[0].fy, v[1].fy, v[2].fy}));
+  t.compact = spanX < kCompactSpan * kSubPixel && spanY < kCompactSpan * kSubPixel ? 1 : 0;
   chunk.tris.push_back(t);
 }
 

@@ -161,8 +161,11 @@ struct SetupTri {
   uint8_t order[3];
   uint8_t backFacing;
   uint8_t alphaMask;
+  uint8_t compact;  // 1 where the vertices span under kCompactSpan pixels (raster_tile_lanes.cpp: 32-bit edges)
 };
 constexpr uint32_t kNotClipped = 0xffffffffu;
+// SetupTri::compact: the snapped vertices span under this many pixels in x and in y.
+constexpr int kCompactSpan = 64;
 
 // Top-left rule: an edge with A > 0 (dy < 0 in y-down pixels: a left edge) or A == 0 and B > 0 (horizontal,
 // interior below: a top edge) owns the pixel centres on it; the others do not (bias −1 on integer E).

@@ -103,10 +103,41 @@ inline void boxRow(const SetupTri& t, const BoxLanes& L, __m128i E0, __m128i E1,
   }
 }
 
+// A box at most four pixels wide of a compact triangle (SetupTri::compact): one step per row, with no corner
+// tests. Its edge functions fit in 32 bits without a check: with n = kCompactSpan, an edge's |A|, |B| < n·256,
+// and every lane's pixel (the three past a row's end included) lies within (n + 3)·256 of the edge's vertices in
+// x and y (the box holds only centres inside the vertices' span), so |E| < 2·n·(n + 3)·256² < 2^31.
+void rasterizeNarrowBox(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
+                        int rowStride, int x0, int y0) {
+  const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+  BoxLanes L;
+  L.R0 = lanesOf(int64_t(t.a[0]) * sx + int64_t(t.b[0]) * sy + t.c[0], int64_t(t.a[0]) * kSubPixel);
+  L.R1 = lanesOf(int64_t(t.a[1]) * sx + int64_t(t.b[1]) * sy + t.c[1], int64_t(t.a[1]) * kSubPixel);
+  L.R2 = lanesOf(int64_t(t.a[2]) * sx + int64_t(t.b[2]) * sy + t.c[2], int64_t(t.a[2]) * kSubPixel);
+  L.B0 = splat(int64_t(t.b[0]) * kSubPixel);
+  L.B1 = splat(int64_t(t.b[1]) * kSubPixel);
+  L.B2 = splat(int64_t(t.b[2]) * kSubPixel);
+  L.dx0 = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), _mm_setr_epi32(0, 1, 2, 3));
+  L.kDx = _mm_set1_ps(t.keyDx);
+  L.self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
+  float* d = depth + static_cast<ptrdiff_t>(ys - y0) * rowStride + (xs - x0);
+  const SetupTri** wn = winner + static_cast<ptrdiff_t>(ys - y0) * rowStride + (xs - x0);
+  for (int y = ys; y <= ye; ++y, d += rowStride, wn += rowStride) {
+    boxRow(t, L, L.R0, L.R1, L.R2, y, 0, xe - xs, d, wn);
+    L.R0 = _mm_add_epi32(L.R0, L.B0);
+    L.R1 = _mm_add_epi32(L.R1, L.B1);
+    L.R2 = _mm_add_epi32(L.R2, L.B2);
+  }
+}
+
 }  // namespace
 
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0) {
+  if (xe - xs < 4 && t.compact) {
+    rasterizeNarrowBox(t, xs, xe, ys, ye, depth, winner, rowStride, x0, y0);
+    return true;
+  }
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
   const int64_t nx = xe - xs, ny = ye - ys;
   int64_t e[3], stepX[3], stepY[3];
