@@ -138,16 +138,25 @@ bool sameBox(const PixelBox& a, const PixelBox& b) {
 
 struct Tally {
   int drop = 0, setup = 0, slow = 0, mismatches = 0;
+  int keptAtSetup = 0, droppedAtSetup = 0;  // of the Setup answers: a record appended by setupTriangle, or none
   void add(Prefilter p) { (p == Prefilter::Drop ? drop : p == Prefilter::Setup ? setup : slow)++; }
 };
+
+int doubleSidedBits(const Scene& s, size_t tri) {
+  int bits = 0;
+  for (int l = 0; l < 4; ++l) bits |= s.materials[s.triangleMaterial[tri + l]].doubleSided ? 1 << l : 0;
+  return bits;
+}
 
 Prefilter laneAnswer(const Batch4& b, int lane) {
   if (b.slow & (1 << lane)) return Prefilter::Slow;
   return b.setup & (1 << lane) ? Prefilter::Setup : Prefilter::Drop;
 }
 
-// One batch's four lanes against prefilterTriangle on the vertices v (three per triangle).
-void compareBatch(const Batch4& b, const ClipVertex* const v[4][3], const Context& ctx, Tally& t) {
+// One batch's four lanes (triangles tri .. tri + 3 of scene) against prefilterTriangle on the vertices v (three
+// per triangle), and Batch4::dropped against whether setupTriangle appends a record.
+void compareBatch(const Batch4& b, const Scene& scene, size_t tri, const ClipVertex* const v[4][3], const Context& ctx,
+                  Tally& t) {
   for (int lane = 0; lane < 4; ++lane) {
     Snapped s[3];
     PixelBox box{};
@@ -161,6 +170,16 @@ void compareBatch(const Batch4& b, const ClipVertex* const v[4][3], const Contex
       ++t.mismatches;
     else if (scalar == Prefilter::Setup && !sameBox(box, pixelBox(s, ctx)))
       ++t.mismatches;
+    if (scalar != Prefilter::Setup) {
+      if (b.dropped & (1 << lane)) ++t.mismatches;  // only Setup lanes are dropped
+      continue;
+    }
+    Chunk scratch;
+    const bool doubleSided = scene.materials[scene.triangleMaterial[tri + lane]].doubleSided;
+    setupTriangle(s, box, nullptr, static_cast<uint32_t>(tri + lane), doubleSided, false, ctx, scratch);
+    const bool kept = !scratch.tris.empty();
+    (kept ? t.keptAtSetup : t.droppedAtSetup)++;
+    if (kept == ((b.dropped & (1 << lane)) != 0)) ++t.mismatches;
   }
 }
 
@@ -169,7 +188,7 @@ Tally comparePerCorner(const Scene& s, const RasterView& view) {
   Tally t;
   for (size_t tri = 0; tri + 4 <= s.triangleCount(); tri += 4) {
     Batch4 batch;
-    prefilter4(s, static_cast<int64_t>(tri), view.clipFromWorld, ctx, batch);
+    prefilter4(s, static_cast<int64_t>(tri), view.clipFromWorld, ctx, doubleSidedBits(s, tri), batch);
     ClipVertex local[4][3];
     const ClipVertex* v[4][3];
     for (int l = 0; l < 4; ++l)
@@ -177,7 +196,7 @@ Tally comparePerCorner(const Scene& s, const RasterView& view) {
         transformVertex(s.positions[s.indices[3 * (tri + l) + k]], view.clipFromWorld, ctx, local[l][k]);
         v[l][k] = &local[l][k];
       }
-    compareBatch(batch, v, ctx, t);
+    compareBatch(batch, s, tri, v, ctx, t);
   }
   return t;
 }
@@ -195,11 +214,11 @@ Tally compareShared(const Scene& s, const RasterView& view) {
   }
   for (size_t tri = 0; tri + 4 <= s.triangleCount(); tri += 4) {
     Batch4 batch;
-    prefilterShared4(s, static_cast<int64_t>(tri), scalar.data(), ctx, batch);
+    prefilterShared4(s, static_cast<int64_t>(tri), scalar.data(), ctx, doubleSidedBits(s, tri), batch);
     const ClipVertex* v[4][3];
     for (int l = 0; l < 4; ++l)
       for (int k = 0; k < 3; ++k) v[l][k] = &scalar[s.indices[3 * (tri + l) + k]];
-    compareBatch(batch, v, ctx, t);
+    compareBatch(batch, s, tri, v, ctx, t);
   }
   return t;
 }
@@ -383,6 +402,8 @@ TEST(RasterLanes, PrefilterLanesDecideAsTheScalarPrefilter) {
         EXPECT_GT(t.drop, 50) << nv.name;
         EXPECT_GT(t.setup, 50) << nv.name;
         EXPECT_GT(t.slow, 50) << nv.name;
+        EXPECT_GT(t.keptAtSetup, 50) << nv.name;
+        EXPECT_GT(t.droppedAtSetup, 10) << nv.name;
       }
     }
   }
@@ -419,6 +440,9 @@ Scene tinyScene(int w, int h, uint32_t seed) {
   std::uniform_int_distribution<int> pixelX(-1, w), pixelY(-1, h), eighth(0, 7), size(1, 14);
   std::uniform_real_distribution<float> depth(-1.0f, 1.0f);
   Scene s = test::emptyScene();
+  Material twoSided = s.materials[0];  // addRaw alternates the two materials
+  twoSided.doubleSided = true;
+  s.materials.push_back(twoSided);
   auto at = [&](int px, int py, int ex, int ey) {  // pixel (px, py) plus (ex, ey) eighths, y down
     return glm::vec3(px + ex / 8.0f, static_cast<float>(h) - (py + ey / 8.0f), depth(rng));
   };
@@ -500,6 +524,18 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
     const VisibilityBuffer plain = rasterize(s, view);
     EXPECT_EQ(fast.coverage, plain.coverage) << (cull ? "culled" : "unculled");
     EXPECT_EQ(fast.triangle, plain.triangle) << (cull ? "culled" : "unculled");
+  }
+  // The lanes' pre-filter marks exactly the triangles setupTriangle drops (Batch4::dropped), tiny ones above all.
+  for (bool cull : {true, false}) {
+    RasterView view = screenView(w, h);
+    view.cullBackFaces = cull;
+    const Tally a = comparePerCorner(s, view), b = compareShared(sharedVersion(s), view);
+    EXPECT_EQ(a.mismatches, 0) << (cull ? "culled" : "unculled") << ", a vertex per corner";
+    EXPECT_EQ(b.mismatches, 0) << (cull ? "culled" : "unculled") << ", shared vertices";
+    for (const Tally& t : {a, b}) {
+      EXPECT_GT(t.keptAtSetup, 1000);
+      EXPECT_GT(t.droppedAtSetup, 1000);
+    }
   }
   // The records: the plain set-up's, less exactly those of boxes up to 2 × 2 pixels that cover no centre.
   RasterView view = screenView(w, h);

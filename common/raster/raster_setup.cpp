@@ -71,9 +71,10 @@ void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
 // functions are the loop's own (rasterizeBox: E_i with the top-left bias, all three ≥ 0), exact in 64 bits;
 // branch-free, as whether a centre is covered is a coin toss for these triangles.
 bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
-  if (box.x1 - box.x0 > 1 || box.y1 - box.y0 > 1) return false;
+  const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
   const int64_t sx0 = box.x0 * kSubPixel + kHalfPixel, sy0 = box.y0 * kSubPixel + kHalfPixel;
-  const int64_t dx = (box.x1 - box.x0) * kSubPixel, dy = (box.y1 - box.y0) * kSubPixel;
+  const int64_t dx = std::min<int64_t>(box.x1 - box.x0, 1) * kSubPixel,
+                dy = std::min<int64_t>(box.y1 - box.y0, 1) * kSubPixel;
   int64_t out00 = 0, out10 = 0, out01 = 0, out11 = 0;  // sign bit set where some edge is negative there
   for (int i = 0; i < 3; ++i) {
     const int64_t e = int64_t(t.a[i]) * sx0 + int64_t(t.b[i]) * sy0 + t.c[i];
@@ -83,7 +84,7 @@ bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
     out01 |= e + ey;
     out11 |= e + ex + ey;
   }
-  return (out00 & out10 & out01 & out11) < 0;
+  return small & ((out00 & out10 & out01 & out11) < 0);
 }
 
 }  // namespace
@@ -134,9 +135,12 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
   t.triangle = triangle;
   t.backFacing = back ? 1 : 0;
   t.alphaMask = alphaMask ? 1 : 0;
-  const int64_t spanX = std::max({v[0].fx, v[1].fx, v[2].fx}) - int64_t(std::min({v[0].fx, v[1].fx, v[2].fx}));
-  const int64_t spanY = std::max({v[0].fy, v[1].fy, v[2].fy}) - int64_t(std::min({v[0].fy, v[1].fy, v[2].fy}));
-  t.compact = spanX < kCompactSpan * kSubPixel && spanY < kCompactSpan * kSubPixel ? 1 : 0;
+  // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
+  uint32_t extents = 0;
+  for (int i = 0; i < 3; ++i)
+    extents |= static_cast<uint32_t>(std::abs(t.a[i])) | static_cast<uint32_t>(std::abs(t.b[i]));
+  static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
+  t.compact = extents < uint32_t(kCompactSpan * kSubPixel) ? 1 : 0;
   chunk.tris.push_back(t);
 }
 
@@ -254,14 +258,18 @@ struct ChunkSetup {
   int64_t processBatches(int64_t tri, int64_t end) const {
     Batch4 batch;  // once per chunk: its Snapped members are value-initialized
     for (; tri + 4 <= end; tri += 4) {
+      int doubleSided = 0;
+      for (int lane = 0; lane < 4; ++lane) doubleSided |= doubleSidedOf(tri + lane) ? 1 << lane : 0;
       if (in.vertices)
-        prefilterShared4(in.scene, tri, in.vertices, in.ctx, batch);
+        prefilterShared4(in.scene, tri, in.vertices, in.ctx, doubleSided, batch);
       else
-        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, batch);
-      for (int lane = 0; lane < 4; ++lane) {
+        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, doubleSided, batch);
+      // The lanes to visit, in triangle order: one loop exit per batch instead of a branch per lane.
+      for (int todo = batch.slow | (batch.setup & ~batch.dropped); todo != 0; todo &= todo - 1) {
+        const int lane = __builtin_ctz(static_cast<unsigned>(todo));
         if (batch.slow & (1 << lane))
           processTriangle(tri + lane);
-        else if (batch.setup & (1 << lane))
+        else
           setupUnclipped(batch.s[lane], batch.boxOf(lane), tri + lane);
       }
     }

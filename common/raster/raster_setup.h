@@ -169,7 +169,8 @@ constexpr int kCompactSpan = 64;
 
 // Top-left rule: an edge with A > 0 (dy < 0 in y-down pixels: a left edge) or A == 0 and B > 0 (horizontal,
 // interior below: a top edge) owns the pixel centres on it; the others do not (bias −1 on integer E).
-inline int64_t topLeftBias(int32_t a, int32_t b) { return (a > 0 || (a == 0 && b > 0)) ? 0 : -1; }
+// Bitwise, not short-circuit: which edges are top-left is a coin toss, and a branch per edge mispredicts.
+inline int64_t topLeftBias(int32_t a, int32_t b) { return int64_t((a > 0) | ((a == 0) & (b > 0))) - 1; }
 
 // The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order.
 struct Chunk {

@@ -110,9 +110,80 @@ inline __m128i boxes4(const int32_t* const fx[3], const int32_t* const fy[3], co
   return _mm_or_si128(_mm_cmpgt_epi32(bx0, bx1), _mm_cmpgt_epi32(by0, by1));
 }
 
+inline __m128 toFloat(__m128i v) { return _mm_cvtepi32_ps(v); }
+
+// Lanes where the snapped area (v1 − v0) × (v2 − v0) is > 0 and == 0, exactly: in double (the coordinates are
+// within ±2^24, so each product within ±2^49 and the difference within 53 bits).
+inline void areaSigns(const __m128i fx[3], const __m128i fy[3], __m128& positive, __m128& zero) {
+  __m128d pos[2], nil[2];
+  for (int h = 0; h < 2; ++h) {
+    auto half = [h](__m128i v) { return _mm_cvtepi32_pd(h ? _mm_shuffle_epi32(v, _MM_SHUFFLE(1, 0, 3, 2)) : v); };
+    const __m128d x0 = half(fx[0]), x1 = half(fx[1]), x2 = half(fx[2]);
+    const __m128d y0 = half(fy[0]), y1 = half(fy[1]), y2 = half(fy[2]);
+    const __m128d area = _mm_sub_pd(_mm_mul_pd(_mm_sub_pd(x1, x0), _mm_sub_pd(y2, y0)),
+                                    _mm_mul_pd(_mm_sub_pd(y1, y0), _mm_sub_pd(x2, x0)));
+    pos[h] = _mm_cmpgt_pd(area, _mm_setzero_pd());
+    nil[h] = _mm_cmpeq_pd(area, _mm_setzero_pd());
+  }
+  // Each double lane's all-ones or zero mask: its low 32 bits are the float lane's mask.
+  positive = _mm_shuffle_ps(_mm_castpd_ps(pos[0]), _mm_castpd_ps(pos[1]), _MM_SHUFFLE(2, 0, 2, 0));
+  zero = _mm_shuffle_ps(_mm_castpd_ps(nil[0]), _mm_castpd_ps(nil[1]), _MM_SHUFFLE(2, 0, 2, 0));
+}
+
+// Batch4::dropped for four lanes (snapped vertex k at fx[k], fy[k]; box as in Batch4). The coverage test is
+// setupTriangle's (coversNoCentre): edge i of the triangle wound positive inside is ±(a'·(x − p_x) + b'·(y − p_y))
+// for the edge p → q of the vertices in their given order (a' = p_y − q_y, b' = q_x − p_x), the sign that of the
+// area (setupTriangle swaps two vertices where the area is negative, which reverses every edge); the centre is
+// covered where each such E > 0, or E = 0 on a top-left edge (A > 0, or A = 0 and B > 0: topLeftBias). In a box of
+// at most 2 × 2 pixels every vertex lies within 3 pixels of each centre (pixelBox), so each term is an integer
+// under 2^20 in magnitude and the float arithmetic is exact; the lanes of larger boxes are masked out.
+inline int dropsAtSetup4(const __m128i fx[3], const __m128i fy[3], const int32_t (&box)[4][4], int doubleSided,
+                         const Context& ctx) {
+  __m128 positive, zeroArea;
+  areaSigns(fx, fy, positive, zeroArea);
+  const __m128 signMask = _mm_andnot_ps(positive, _mm_set1_ps(-0.0f));  // −0 where the edges are reversed
+  const __m128 zero = _mm_setzero_ps();
+  const __m128i bx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(box[0]));
+  const __m128i bx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(box[1]));
+  const __m128i by0 = _mm_load_si128(reinterpret_cast<const __m128i*>(box[2]));
+  const __m128i by1 = _mm_load_si128(reinterpret_cast<const __m128i*>(box[3]));
+  const __m128i one = _mm_set1_epi32(1);
+  const __m128i small = _mm_andnot_si128(
+      _mm_or_si128(_mm_cmpgt_epi32(_mm_sub_epi32(bx1, bx0), one), _mm_cmpgt_epi32(_mm_sub_epi32(by1, by0), one)),
+      _mm_set1_epi32(-1));
+  auto centre = [](__m128i k) {  // k·256 + 128
+    return _mm_add_epi32(_mm_slli_epi32(k, kSubPixelBits), _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)));
+  };
+  const __m128i cx[2] = {centre(bx0), centre(bx1)}, cy[2] = {centre(by0), centre(by1)};
+  __m128 covered[4];  // per corner (x index + 2·y index): every edge passes
+  for (__m128& c : covered) c = _mm_castsi128_ps(_mm_set1_epi32(-1));
+  for (int i = 0; i < 3; ++i) {
+    const int p = (i + 1) % 3, q = (i + 2) % 3;
+    const __m128 a = _mm_xor_ps(toFloat(_mm_sub_epi32(fy[p], fy[q])), signMask);
+    const __m128 b = _mm_xor_ps(toFloat(_mm_sub_epi32(fx[q], fx[p])), signMask);
+    const __m128 topLeft = _mm_or_ps(_mm_cmpgt_ps(a, zero), _mm_and_ps(_mm_cmpeq_ps(a, zero), _mm_cmpgt_ps(b, zero)));
+    for (int cyi = 0; cyi < 2; ++cyi) {
+      const __m128 dy = toFloat(_mm_sub_epi32(cy[cyi], fy[p]));
+      for (int cxi = 0; cxi < 2; ++cxi) {
+        const __m128 dx = toFloat(_mm_sub_epi32(cx[cxi], fx[p]));
+        const __m128 e = _mm_add_ps(_mm_mul_ps(a, dx), _mm_mul_ps(b, dy));
+        const __m128 pass = _mm_or_ps(_mm_cmpgt_ps(e, zero), _mm_and_ps(_mm_cmpeq_ps(e, zero), topLeft));
+        covered[cxi + 2 * cyi] = _mm_and_ps(covered[cxi + 2 * cyi], pass);
+      }
+    }
+  }
+  const __m128 anyCovered = _mm_or_ps(_mm_or_ps(covered[0], covered[1]), _mm_or_ps(covered[2], covered[3]));
+  const int uncovered = _mm_movemask_ps(_mm_andnot_ps(anyCovered, _mm_castsi128_ps(small)));
+  const int back = _mm_movemask_ps(positive);
+  return _mm_movemask_ps(zeroArea) | (ctx.cull ? back & ~doubleSided : 0) |
+         (ctx.lanes ? uncovered & ~_mm_movemask_ps(zeroArea) : 0);
+}
+
+inline __m128i load4(const int32_t* p) { return _mm_load_si128(reinterpret_cast<const __m128i*>(p)); }
+
 }  // namespace
 
-void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Context& ctx, Batch4& out) {
+void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Context& ctx, int doubleSided, Batch4& out) {
   const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
   const __m128 zero = _mm_setzero_ps(), allOnes = _mm_castsi128_ps(_mm_set1_epi32(-1));
   __m128 inside = allOnes, left = allOnes, right = allOnes, bottom = allOnes, top = allOnes;
@@ -135,12 +206,16 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
   const __m128 empty = _mm_castsi128_ps(boxes4(fx, fy, ctx, out.box));
   out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
   out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
+  const __m128i fxs[3] = {load4(v[0].fx), load4(v[1].fx), load4(v[2].fx)};
+  const __m128i fys[3] = {load4(v[0].fy), load4(v[1].fy), load4(v[2].fy)};
+  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxs, fys, out.box, doubleSided, ctx) : 0;
   for (int lane = 0; lane < 4; ++lane)
     if (out.setup & (1 << lane))
       for (int k = 0; k < 3; ++k) snappedLane(v[k], lane, out.s[lane][k]);
 }
 
-void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, Batch4& out) {
+void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, int doubleSided,
+                      Batch4& out) {
   const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
   const ClipVertex* v[4][3];
   alignas(16) int32_t fx[3][4], fy[3][4];
@@ -161,6 +236,9 @@ void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertice
   const int32_t* fys[3] = {fy[0], fy[1], fy[2]};
   out.slow = slow;
   out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(boxes4(fxs, fys, ctx, out.box)));
+  const __m128i fxv[3] = {load4(fx[0]), load4(fx[1]), load4(fx[2])};
+  const __m128i fyv[3] = {load4(fy[0]), load4(fy[1]), load4(fy[2])};
+  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxv, fyv, out.box, doubleSided, ctx) : 0;
   for (int l = 0; l < 4; ++l)
     if (out.setup & (1 << l))
       for (int k = 0; k < 3; ++k) out.s[l][k] = v[l][k]->snapped;

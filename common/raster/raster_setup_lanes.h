@@ -15,20 +15,28 @@
 namespace rsmref::raster {
 
 // prefilterTriangle for four consecutive triangles: bit l of slow / setup is lane l's answer Slow / Setup (the
-// others are Drop); s[l] and boxOf(l) are lane l's snapped vertices and pixel box where it is Setup.
+// others are Drop); s[l] and boxOf(l) are lane l's snapped vertices and pixel box where it is Setup. Bit l of
+// dropped is set where lane l is Setup and setupTriangle would append no record for it because its snapped area
+// is 0, it is a culled back face, or (its box at most 2 × 2 pixels) it covers no pixel centre: processBatches
+// skips those, so that whether a triangle is kept is decided once, in the lanes, rather than by branches per
+// triangle that go either way at random for the many tiny triangles of a large scene.
 struct Batch4 {
   Snapped s[4][3];
   alignas(16) int32_t box[4][4];  // pixelBox's x0, x1, y0, y1, each for the four lanes
   PixelBox boxOf(int lane) const { return PixelBox{box[0][lane], box[1][lane], box[2][lane], box[3][lane]}; }
   int slow = 0;
   int setup = 0;
+  int dropped = 0;
 };
 
 // Triangles tri .. tri + 3 with their vertices transformed here, per triangle corner (meshes that share none).
-void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& clipFromWorld, const Context& ctx, Batch4& out);
+// doubleSided: bit l set where triangle tri + l's material is double-sided (Batch4::dropped's back faces).
+void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& clipFromWorld, const Context& ctx, int doubleSided,
+                Batch4& out);
 
 // Triangles tri .. tri + 3 whose vertices are already transformed (vertices, indexed by the scene's indices).
-void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, Batch4& out);
+void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, int doubleSided,
+                      Batch4& out);
 
 // transformVertex for the four vertices p[0..3]: the same clip coordinates, outcodes, view codes and snapped
 // positions.
