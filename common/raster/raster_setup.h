@@ -105,11 +105,14 @@ inline uint8_t viewCodeOf(const glm::vec4& c) {
                               (c.y < -c.w ? kViewBottom : 0) | (c.y > c.w ? kViewTop : 0));
 }
 
+// The pre-filter reads every triangle's outcodes and snapped fx, fy, most of them to drop the triangle: those
+// come first, so that they share a cache line (56-byte records: the first 16 bytes straddle a line for one
+// vertex in eight).
 struct ClipVertex {
-  glm::vec4 clip;
-  Snapped snapped;  // meaningful where outcode == 0
   uint8_t outcode;
   uint8_t viewCode;
+  Snapped snapped;  // meaningful where outcode == 0
+  glm::vec4 clip;
 };
 
 // Vertex processing: a pure function of the world position, so a vertex shared by index and a duplicate at the
