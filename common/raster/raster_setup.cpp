@@ -87,15 +87,10 @@ bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
   return small & ((out00 & out10 & out01 & out11) < 0);
 }
 
-}  // namespace
-
-void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
-                   const Context& ctx, Chunk& chunk) {
-  setupTriangle(v, pixelBox(v, ctx), bary, triangle, doubleSided, alphaMask, ctx, chunk);
-}
-
-void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
-                   bool alphaMask, const Context& ctx, Chunk& chunk) {
+// setupTriangle; centresTested where the four-wide pre-filter has already dropped the triangles that
+// coversNoCentre would (Batch4::dropped), so that the test is not repeated.
+void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
+                 bool alphaMask, const Context& ctx, Chunk& chunk, bool centresTested) {
   // Most triangles of a large scene cover no pixel centre: reject on the bounding box before anything else.
   if (box.empty()) return;
   const int64_t area = (int64_t(v[1].fx) - v[0].fx) * (int64_t(v[2].fy) - v[0].fy) -
@@ -120,7 +115,7 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
     t.uy[i] = s[i]->uy;
     t.order[i] = static_cast<uint8_t>(order[i]);
   }
-  if (ctx.lanes && coversNoCentre(t, box)) return;
+  if (ctx.lanes && !centresTested && coversNoCentre(t, box)) return;
   t.clipBary = nullptr;
   t.clipBaryIndex = kNotClipped;
   if (bary) {
@@ -142,6 +137,18 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
   static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
   t.compact = extents < uint32_t(kCompactSpan * kSubPixel) ? 1 : 0;
   chunk.tris.push_back(t);
+}
+
+}  // namespace
+
+void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
+                   const Context& ctx, Chunk& chunk) {
+  appendSetup(v, pixelBox(v, ctx), bary, triangle, doubleSided, alphaMask, ctx, chunk, false);
+}
+
+void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
+                   bool alphaMask, const Context& ctx, Chunk& chunk) {
+  appendSetup(v, box, bary, triangle, doubleSided, alphaMask, ctx, chunk, false);
 }
 
 namespace {
@@ -270,7 +277,8 @@ struct ChunkSetup {
         if (batch.slow & (1 << lane))
           processTriangle(tri + lane);
         else
-          setupUnclipped(batch.s[lane], batch.boxOf(lane), tri + lane);
+          appendSetup(batch.s[lane], batch.boxOf(lane), nullptr, static_cast<uint32_t>(tri + lane),
+                      (doubleSided >> lane) & 1, alphaMaskOf(tri + lane), in.ctx, chunk, true);
       }
     }
     return tri;
