@@ -139,6 +139,7 @@ bool sameBox(const PixelBox& a, const PixelBox& b) {
 struct Tally {
   int drop = 0, setup = 0, slow = 0, mismatches = 0;
   int keptAtSetup = 0, droppedAtSetup = 0;  // of the Setup answers: a record appended by setupTriangle, or none
+  int leftToSetup = 0;  // Setup answers with a box of at most 2 × 2 pixels whose centre test the lanes left
   void add(Prefilter p) { (p == Prefilter::Drop ? drop : p == Prefilter::Setup ? setup : slow)++; }
 };
 
@@ -179,7 +180,10 @@ void compareBatch(const Batch4& b, const Scene& scene, size_t tri, const ClipVer
     setupTriangle(s, box, nullptr, static_cast<uint32_t>(tri + lane), doubleSided, false, ctx, scratch);
     const bool kept = !scratch.tris.empty();
     (kept ? t.keptAtSetup : t.droppedAtSetup)++;
-    if (kept == ((b.dropped & (1 << lane)) != 0)) ++t.mismatches;
+    // A lane the lanes dropped has no record; one whose centres they tested and kept has one.
+    const bool dropped = (b.dropped & (1 << lane)) != 0, tested = (b.centresTested & (1 << lane)) != 0;
+    if ((dropped && kept) || (!dropped && !kept && tested)) ++t.mismatches;
+    if (!tested && box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1) ++t.leftToSetup;
   }
 }
 
@@ -471,6 +475,11 @@ Scene tinyScene(int w, int h, uint32_t seed) {
       case 4:  // tall and narrow: up to 4 pixels wide, up to 64 (narrow boxes of the four-wide loop)
         b = at(px, py, ex + 2 * dx, ey + 37 * dy);
         c = at(px, py, ex + dx / 2, ey + 10 * dy);
+        if (i % 12 == 10) {  // a long sliver from far outside the view into its corner: a small clamped box
+          a = at(-300, -200 - dy, ex, ey);
+          b = at(0, 0, ex + dx, ey + 2);
+          c = at(-300, -200 - dy, ex + 5, ey + 4);
+        }
         break;
       default:
         b = at(px, py, ex + dx, ey + eighth(rng) - 3);
@@ -535,6 +544,7 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
     for (const Tally& t : {a, b}) {
       EXPECT_GT(t.keptAtSetup, 1000);
       EXPECT_GT(t.droppedAtSetup, 1000);
+      EXPECT_GT(t.leftToSetup, 20) << "long slivers with a small clamped box";
     }
   }
   // The records: the plain set-up's, less exactly those of boxes up to 2 × 2 pixels that cover no centre.

@@ -278,7 +278,8 @@ struct ChunkSetup {
           processTriangle(tri + lane);
         else
           appendSetup(batch.s[lane], batch.boxOf(lane), nullptr, static_cast<uint32_t>(tri + lane),
-                      (doubleSided >> lane) & 1, alphaMaskOf(tri + lane), in.ctx, chunk, true);
+                      (doubleSided >> lane) & 1, alphaMaskOf(tri + lane), in.ctx, chunk,
+                      (batch.centresTested >> lane) & 1);
       }
     }
     return tri;

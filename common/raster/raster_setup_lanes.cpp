@@ -135,10 +135,12 @@ inline void areaSigns(const __m128i fx[3], const __m128i fy[3], __m128& positive
 // for the edge p → q of the vertices in their given order (a' = p_y − q_y, b' = q_x − p_x), the sign that of the
 // area (setupTriangle swaps two vertices where the area is negative, which reverses every edge); the centre is
 // covered where each such E > 0, or E = 0 on a top-left edge (A > 0, or A = 0 and B > 0: topLeftBias). In a box of
-// at most 2 × 2 pixels every vertex lies within 3 pixels of each centre (pixelBox), so each term is an integer
-// under 2^20 in magnitude and the float arithmetic is exact; the lanes of larger boxes are masked out.
+// at most 2 × 2 pixels whose vertices span under 4 pixels each way (the box, clamped to the viewport, lies inside
+// the vertices' span) every term is an integer under 2^20 in magnitude and the float arithmetic is exact. Lanes
+// with larger boxes or spans (a long sliver whose clamped box is small) are not decided here: tested gets the
+// lanes that were, and setupTriangle's own 64-bit test decides the others.
 inline int dropsAtSetup4(const __m128i fx[3], const __m128i fy[3], const int32_t (&box)[4][4], int doubleSided,
-                         const Context& ctx) {
+                         const Context& ctx, int& tested) {
   __m128 positive, zeroArea;
   areaSigns(fx, fy, positive, zeroArea);
   const __m128 signMask = _mm_andnot_ps(positive, _mm_set1_ps(-0.0f));  // −0 where the edges are reversed
@@ -151,6 +153,11 @@ inline int dropsAtSetup4(const __m128i fx[3], const __m128i fy[3], const int32_t
   const __m128i small = _mm_andnot_si128(
       _mm_or_si128(_mm_cmpgt_epi32(_mm_sub_epi32(bx1, bx0), one), _mm_cmpgt_epi32(_mm_sub_epi32(by1, by0), one)),
       _mm_set1_epi32(-1));
+  const __m128i spanLimit = _mm_set1_epi32(4 * kSubPixel);
+  const __m128i spanX = _mm_sub_epi32(max32(max32(fx[0], fx[1]), fx[2]), min32(min32(fx[0], fx[1]), fx[2]));
+  const __m128i spanY = _mm_sub_epi32(max32(max32(fy[0], fy[1]), fy[2]), min32(min32(fy[0], fy[1]), fy[2]));
+  const __m128i decided =
+      _mm_and_si128(small, _mm_and_si128(_mm_cmplt_epi32(spanX, spanLimit), _mm_cmplt_epi32(spanY, spanLimit)));
   auto centre = [](__m128i k) {  // k·256 + 128
     return _mm_add_epi32(_mm_slli_epi32(k, kSubPixelBits), _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)));
   };
@@ -173,7 +180,8 @@ inline int dropsAtSetup4(const __m128i fx[3], const __m128i fy[3], const int32_t
     }
   }
   const __m128 anyCovered = _mm_or_ps(_mm_or_ps(covered[0], covered[1]), _mm_or_ps(covered[2], covered[3]));
-  const int uncovered = _mm_movemask_ps(_mm_andnot_ps(anyCovered, _mm_castsi128_ps(small)));
+  const int uncovered = _mm_movemask_ps(_mm_andnot_ps(anyCovered, _mm_castsi128_ps(decided)));
+  tested = _mm_movemask_ps(_mm_castsi128_ps(decided));
   const int back = _mm_movemask_ps(positive);
   return _mm_movemask_ps(zeroArea) | (ctx.cull ? back & ~doubleSided : 0) |
          (ctx.lanes ? uncovered & ~_mm_movemask_ps(zeroArea) : 0);
@@ -208,7 +216,8 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
   out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
   const __m128i fxs[3] = {load4(v[0].fx), load4(v[1].fx), load4(v[2].fx)};
   const __m128i fys[3] = {load4(v[0].fy), load4(v[1].fy), load4(v[2].fy)};
-  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxs, fys, out.box, doubleSided, ctx) : 0;
+  out.centresTested = 0;
+  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxs, fys, out.box, doubleSided, ctx, out.centresTested) : 0;
   for (int lane = 0; lane < 4; ++lane)
     if (out.setup & (1 << lane))
       for (int k = 0; k < 3; ++k) snappedLane(v[k], lane, out.s[lane][k]);
@@ -238,7 +247,8 @@ void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertice
   out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(boxes4(fxs, fys, ctx, out.box)));
   const __m128i fxv[3] = {load4(fx[0]), load4(fx[1]), load4(fx[2])};
   const __m128i fyv[3] = {load4(fy[0]), load4(fy[1]), load4(fy[2])};
-  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxv, fyv, out.box, doubleSided, ctx) : 0;
+  out.centresTested = 0;
+  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxv, fyv, out.box, doubleSided, ctx, out.centresTested) : 0;
   for (int l = 0; l < 4; ++l)
     if (out.setup & (1 << l))
       for (int k = 0; k < 3; ++k) out.s[l][k] = v[l][k]->snapped;

@@ -17,7 +17,8 @@ namespace rsmref::raster {
 // prefilterTriangle for four consecutive triangles: bit l of slow / setup is lane l's answer Slow / Setup (the
 // others are Drop); s[l] and boxOf(l) are lane l's snapped vertices and pixel box where it is Setup. Bit l of
 // dropped is set where lane l is Setup and setupTriangle would append no record for it because its snapped area
-// is 0, it is a culled back face, or (its box at most 2 × 2 pixels) it covers no pixel centre: processBatches
+// is 0, it is a culled back face, or (its box at most 2 × 2 pixels, its vertices within 4 pixels of each other:
+// bit l of centresTested) it covers no pixel centre: processBatches
 // skips those, so that whether a triangle is kept is decided once, in the lanes, rather than by branches per
 // triangle that go either way at random for the many tiny triangles of a large scene.
 struct Batch4 {
@@ -27,6 +28,7 @@ struct Batch4 {
   int slow = 0;
   int setup = 0;
   int dropped = 0;
+  int centresTested = 0;  // lanes whose ≤ 2 × 2 centre test the lanes made (exact only for short spans)
 };
 
 // Triangles tri .. tri + 3 with their vertices transformed here, per triangle corner (meshes that share none).
