@@ -138,16 +138,26 @@ bool sameBox(const PixelBox& a, const PixelBox& b) {
 
 struct Tally {
   int drop = 0, setup = 0, slow = 0, mismatches = 0;
+  int keptAtSetup = 0, droppedAtSetup = 0;  // of the Setup answers: a record appended by setupTriangle, or none
+  int leftToSetup = 0;  // Setup answers with a box of at most 2 × 2 pixels whose centre test the lanes left
   void add(Prefilter p) { (p == Prefilter::Drop ? drop : p == Prefilter::Setup ? setup : slow)++; }
 };
+
+int doubleSidedBits(const Scene& s, size_t tri) {
+  int bits = 0;
+  for (int l = 0; l < 4; ++l) bits |= s.materials[s.triangleMaterial[tri + l]].doubleSided ? 1 << l : 0;
+  return bits;
+}
 
 Prefilter laneAnswer(const Batch4& b, int lane) {
   if (b.slow & (1 << lane)) return Prefilter::Slow;
   return b.setup & (1 << lane) ? Prefilter::Setup : Prefilter::Drop;
 }
 
-// One batch's four lanes against prefilterTriangle on the vertices v (three per triangle).
-void compareBatch(const Batch4& b, const ClipVertex* const v[4][3], const Context& ctx, Tally& t) {
+// One batch's four lanes (triangles tri .. tri + 3 of scene) against prefilterTriangle on the vertices v (three
+// per triangle), and Batch4::dropped against whether setupTriangle appends a record.
+void compareBatch(const Batch4& b, const Scene& scene, size_t tri, const ClipVertex* const v[4][3], const Context& ctx,
+                  Tally& t) {
   for (int lane = 0; lane < 4; ++lane) {
     Snapped s[3];
     PixelBox box{};
@@ -161,6 +171,19 @@ void compareBatch(const Batch4& b, const ClipVertex* const v[4][3], const Contex
       ++t.mismatches;
     else if (scalar == Prefilter::Setup && !sameBox(box, pixelBox(s, ctx)))
       ++t.mismatches;
+    if (scalar != Prefilter::Setup) {
+      if (b.dropped & (1 << lane)) ++t.mismatches;  // only Setup lanes are dropped
+      continue;
+    }
+    Chunk scratch;
+    const bool doubleSided = scene.materials[scene.triangleMaterial[tri + lane]].doubleSided;
+    setupTriangle(s, box, nullptr, static_cast<uint32_t>(tri + lane), doubleSided, false, ctx, scratch);
+    const bool kept = !scratch.tris.empty();
+    (kept ? t.keptAtSetup : t.droppedAtSetup)++;
+    // A lane the lanes dropped has no record; one whose centres they tested and kept has one.
+    const bool dropped = (b.dropped & (1 << lane)) != 0, tested = (b.centresTested & (1 << lane)) != 0;
+    if ((dropped && kept) || (!dropped && !kept && tested)) ++t.mismatches;
+    if (!tested && box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1) ++t.leftToSetup;
   }
 }
 
@@ -169,7 +192,7 @@ Tally comparePerCorner(const Scene& s, const RasterView& view) {
   Tally t;
   for (size_t tri = 0; tri + 4 <= s.triangleCount(); tri += 4) {
     Batch4 batch;
-    prefilter4(s, static_cast<int64_t>(tri), view.clipFromWorld, ctx, batch);
+    prefilter4(s, static_cast<int64_t>(tri), view.clipFromWorld, ctx, doubleSidedBits(s, tri), batch);
     ClipVertex local[4][3];
     const ClipVertex* v[4][3];
     for (int l = 0; l < 4; ++l)
@@ -177,7 +200,7 @@ Tally comparePerCorner(const Scene& s, const RasterView& view) {
         transformVertex(s.positions[s.indices[3 * (tri + l) + k]], view.clipFromWorld, ctx, local[l][k]);
         v[l][k] = &local[l][k];
       }
-    compareBatch(batch, v, ctx, t);
+    compareBatch(batch, s, tri, v, ctx, t);
   }
   return t;
 }
@@ -195,11 +218,11 @@ Tally compareShared(const Scene& s, const RasterView& view) {
   }
   for (size_t tri = 0; tri + 4 <= s.triangleCount(); tri += 4) {
     Batch4 batch;
-    prefilterShared4(s, static_cast<int64_t>(tri), scalar.data(), ctx, batch);
+    prefilterShared4(s, static_cast<int64_t>(tri), scalar.data(), ctx, doubleSidedBits(s, tri), batch);
     const ClipVertex* v[4][3];
     for (int l = 0; l < 4; ++l)
       for (int k = 0; k < 3; ++k) v[l][k] = &scalar[s.indices[3 * (tri + l) + k]];
-    compareBatch(batch, v, ctx, t);
+    compareBatch(batch, s, tri, v, ctx, t);
   }
   return t;
 }
@@ -383,6 +406,8 @@ TEST(RasterLanes, PrefilterLanesDecideAsTheScalarPrefilter) {
         EXPECT_GT(t.drop, 50) << nv.name;
         EXPECT_GT(t.setup, 50) << nv.name;
         EXPECT_GT(t.slow, 50) << nv.name;
+        EXPECT_GT(t.keptAtSetup, 50) << nv.name;
+        EXPECT_GT(t.droppedAtSetup, 10) << nv.name;
       }
     }
   }
@@ -406,4 +431,153 @@ TEST(RasterLanes, RendersWithAndWithoutLanesAreTheSameBits) {
   view.clipFromWorld = glm::perspective(2.0f * light.outerConeAngle, 1.0f, 0.05f, 50.0f) *
                        glm::lookAt(light.position, light.position + light.direction, glm::vec3(0, 0, 1));
   EXPECT_TRUE(sameRender(box, view)) << "the Cornell box from its light";
+}
+
+namespace {
+
+// Triangles of at most a couple of pixels in a W × H screenView, their vertices on a lattice of 1/8 pixel (so
+// that vertices sit on pixel centres and edges run through them: top-left ties): inside one pixel, around one
+// centre, with axis-parallel edges through centres, slivers, degenerate ones (a repeated vertex, collinear
+// vertices), and some tall narrow ones (up to 64 pixels tall), each also wound the other way, at random depths.
+Scene tinyScene(int w, int h, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> pixelX(-1, w), pixelY(-1, h), eighth(0, 7), size(1, 14);
+  std::uniform_real_distribution<float> depth(-1.0f, 1.0f);
+  Scene s = test::emptyScene();
+  Material twoSided = s.materials[0];  // addRaw alternates the two materials
+  twoSided.doubleSided = true;
+  s.materials.push_back(twoSided);
+  auto at = [&](int px, int py, int ex, int ey) {  // pixel (px, py) plus (ex, ey) eighths, y down
+    return glm::vec3(px + ex / 8.0f, static_cast<float>(h) - (py + ey / 8.0f), depth(rng));
+  };
+  for (int i = 0; i < 6000; ++i) {
+    const int px = pixelX(rng), py = pixelY(rng), ex = eighth(rng), ey = eighth(rng);
+    const int dx = size(rng), dy = size(rng);
+    glm::vec3 a = at(px, py, ex, ey), b, c;
+    switch (i % 6) {
+      case 0:  // right angle at a, legs along the axes
+        b = at(px, py, ex + dx, ey);
+        c = at(px, py, ex, ey + dy);
+        break;
+      case 1:  // right angle at a pixel centre
+        a = at(px, py, 4, 4);
+        b = at(px, py, 4 - dx, 4);
+        c = at(px, py, 4, 4 + dy);
+        break;
+      case 2:  // a sliver
+        b = at(px, py, ex + 2 * dx, ey + 1);
+        c = at(px, py, ex + dx, ey + 1);
+        break;
+      case 3:  // degenerate: repeated, then collinear
+        b = i % 12 == 3 ? a : at(px, py, ex + dx, ey + dy);
+        c = at(px, py, ex + 2 * dx, ey + 2 * dy);
+        break;
+      case 4:  // tall and narrow: up to 4 pixels wide, up to 64 (narrow boxes of the four-wide loop)
+        b = at(px, py, ex + 2 * dx, ey + 37 * dy);
+        c = at(px, py, ex + dx / 2, ey + 10 * dy);
+        if (i % 12 == 10) {  // a long sliver from far outside the view into its corner: a small clamped box
+          a = at(-300, -200 - dy, ex, ey);
+          b = at(0, 0, ex + dx, ey + 2);
+          c = at(-300, -200 - dy, ex + 5, ey + 4);
+        }
+        break;
+      default:
+        b = at(px, py, ex + dx, ey + eighth(rng) - 3);
+        c = at(px, py, ex + eighth(rng) - 3, ey + dy);
+        break;
+    }
+    addRaw(s, a, b, c);
+    addRaw(s, a, c, b);
+  }
+  while (s.triangleCount() % 4 != 2) addRaw(s, at(1, 1, 0, 0), at(1, 1, 9, 0), at(1, 1, 0, 9));
+  test::finishScene(s);
+  return s;
+}
+
+bool coversSomeCentre(const SetupTri& t) {  // the edge loop's test (rasterizeBox) at every centre of the box
+  for (int64_t y = t.py0; y <= t.py1; ++y)
+    for (int64_t x = t.px0; x <= t.px1; ++x) {
+      bool in = true;
+      for (int i = 0; i < 3; ++i)
+        in = in &&
+             int64_t(t.a[i]) * (x * kSubPixel + kHalfPixel) + int64_t(t.b[i]) * (y * kSubPixel + kHalfPixel) + t.c[i] >=
+                 0;
+      if (in) return true;
+    }
+  return false;
+}
+
+bool sameRecord(const SetupTri& p, const SetupTri& q) {
+  return sameBytes(p.a, q.a, sizeof p.a) && sameBytes(p.b, q.b, sizeof p.b) && sameBytes(p.c, q.c, sizeof p.c) &&
+         p.px0 == q.px0 && p.py0 == q.py0 && p.px1 == q.px1 && p.py1 == q.py1 &&
+         sameBytes(p.invW, q.invW, sizeof p.invW) && sameBytes(p.ux, q.ux, sizeof p.ux) &&
+         sameBytes(p.uy, q.uy, sizeof p.uy) && sameBytes(&p.key0, &q.key0, 4) && sameBytes(&p.keyDx, &q.keyDx, 4) &&
+         sameBytes(&p.keyDy, &q.keyDy, 4) && p.triangle == q.triangle && sameBytes(p.order, q.order, 3) &&
+         p.backFacing == q.backFacing && p.alphaMask == q.alphaMask && p.compact == q.compact;
+}
+
+}  // namespace
+
+TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
+  const int w = 70, h = 45;
+  const Scene s = tinyScene(w, h, 21);
+  for (bool cull : {true, false}) {
+    RasterView view = screenView(w, h);
+    view.cullBackFaces = cull;
+    EXPECT_TRUE(sameRender(s, view)) << (cull ? "culled" : "unculled");
+    // Fragments per pixel before the depth test: a dropped triangle that covered a centre would be missing.
+    view.countCoverage = true;
+    view.lanes = true;
+    const VisibilityBuffer fast = rasterize(s, view);
+    view.lanes = false;
+    const VisibilityBuffer plain = rasterize(s, view);
+    EXPECT_EQ(fast.coverage, plain.coverage) << (cull ? "culled" : "unculled");
+    EXPECT_EQ(fast.triangle, plain.triangle) << (cull ? "culled" : "unculled");
+  }
+  // The lanes' pre-filter marks exactly the triangles setupTriangle drops (Batch4::dropped), tiny ones above all.
+  for (bool cull : {true, false}) {
+    RasterView view = screenView(w, h);
+    view.cullBackFaces = cull;
+    const Tally a = comparePerCorner(s, view), b = compareShared(sharedVersion(s), view);
+    EXPECT_EQ(a.mismatches, 0) << (cull ? "culled" : "unculled") << ", a vertex per corner";
+    EXPECT_EQ(b.mismatches, 0) << (cull ? "culled" : "unculled") << ", shared vertices";
+    for (const Tally& t : {a, b}) {
+      EXPECT_GT(t.keptAtSetup, 1000);
+      EXPECT_GT(t.droppedAtSetup, 1000);
+      EXPECT_GT(t.leftToSetup, 20) << "long slivers with a small clamped box";
+    }
+  }
+  // The records: the plain set-up's, less exactly those of boxes up to 2 × 2 pixels that cover no centre.
+  RasterView view = screenView(w, h);
+  view.cullBackFaces = false;
+  view.lanes = false;
+  const Context plainCtx = makeContext(view);
+  view.lanes = true;
+  const Context lanesCtx = makeContext(view);
+  std::vector<ClipVertex> vertices(s.positions.size());
+  for (size_t i = 0; i < vertices.size(); ++i)
+    transformVertex(s.positions[i], view.clipFromWorld, plainCtx, vertices[i]);
+  Chunk plain, lanes;
+  const int64_t n = static_cast<int64_t>(s.triangleCount());
+  setupChunk(SetupInputs{s, view, plainCtx, vertices.data()}, 0, n, plain);
+  setupChunk(SetupInputs{s, view, lanesCtx, vertices.data()}, 0, n, lanes);
+  size_t k = 0, dropped = 0, droppedBins = 0, keptSmall = 0, mismatches = 0;
+  for (const SetupTri& t : plain.tris) {
+    const bool small = t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1;
+    if (small && !coversSomeCentre(t)) {
+      ++dropped;
+      droppedBins +=
+          size_t(t.px1 / kTileSize - t.px0 / kTileSize + 1) * size_t(t.py1 / kTileSize - t.py0 / kTileSize + 1);
+      continue;
+    }
+    keptSmall += small ? 1 : 0;
+    if (k >= lanes.tris.size() || !sameRecord(t, lanes.tris[k])) ++mismatches;
+    ++k;
+  }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_EQ(k, lanes.tris.size());
+  EXPECT_GT(dropped, 1000u) << "the scene has many triangles that cover no centre";
+  EXPECT_GT(keptSmall, 1000u) << "and many small ones that cover one";
+  EXPECT_GT(droppedBins, dropped) << "some dropped boxes straddle a tile edge";
+  EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
 }

@@ -65,15 +65,32 @@ void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
   t.keyDy = static_cast<float>(kdy * inv * kSubPixel);
 }
 
-}  // namespace
-
-void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
-                   const Context& ctx, Chunk& chunk) {
-  setupTriangle(v, pixelBox(v, ctx), bary, triangle, doubleSided, alphaMask, ctx, chunk);
+// True where the box is at most 2 × 2 pixels and none of its pixel centres (its corners) passes the edge loop's
+// coverage test: such a triangle can write no fragment (most triangles of a large scene are smaller than a pixel
+// at 512², and half of those cover no centre), so it needs no set-up record, bin or edge loop. The edge
+// functions are the loop's own (rasterizeBox: E_i with the top-left bias, all three ≥ 0), exact in 64 bits;
+// branch-free, as whether a centre is covered is a coin toss for these triangles.
+bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
+  const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
+  const int64_t sx0 = box.x0 * kSubPixel + kHalfPixel, sy0 = box.y0 * kSubPixel + kHalfPixel;
+  const int64_t dx = std::min<int64_t>(box.x1 - box.x0, 1) * kSubPixel,
+                dy = std::min<int64_t>(box.y1 - box.y0, 1) * kSubPixel;
+  int64_t out00 = 0, out10 = 0, out01 = 0, out11 = 0;  // sign bit set where some edge is negative there
+  for (int i = 0; i < 3; ++i) {
+    const int64_t e = int64_t(t.a[i]) * sx0 + int64_t(t.b[i]) * sy0 + t.c[i];
+    const int64_t ex = int64_t(t.a[i]) * dx, ey = int64_t(t.b[i]) * dy;
+    out00 |= e;
+    out10 |= e + ex;
+    out01 |= e + ey;
+    out11 |= e + ex + ey;
+  }
+  return small & ((out00 & out10 & out01 & out11) < 0);
 }
 
-void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
-                   bool alphaMask, const Context& ctx, Chunk& chunk) {
+// setupTriangle; centresTested where the four-wide pre-filter has already dropped the triangles that
+// coversNoCentre would (Batch4::dropped), so that the test is not repeated.
+void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
+                 bool alphaMask, const Context& ctx, Chunk& chunk, bool centresTested) {
   // Most triangles of a large scene cover no pixel centre: reject on the bounding box before anything else.
   if (box.empty()) return;
   const int64_t area = (int64_t(v[1].fx) - v[0].fx) * (int64_t(v[2].fy) - v[0].fy) -
@@ -98,6 +115,7 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
     t.uy[i] = s[i]->uy;
     t.order[i] = static_cast<uint8_t>(order[i]);
   }
+  if (ctx.lanes && !centresTested && coversNoCentre(t, box)) return;
   t.clipBary = nullptr;
   t.clipBaryIndex = kNotClipped;
   if (bary) {
@@ -112,7 +130,25 @@ void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bar
   t.triangle = triangle;
   t.backFacing = back ? 1 : 0;
   t.alphaMask = alphaMask ? 1 : 0;
+  // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
+  uint32_t extents = 0;
+  for (int i = 0; i < 3; ++i)
+    extents |= static_cast<uint32_t>(std::abs(t.a[i])) | static_cast<uint32_t>(std::abs(t.b[i]));
+  static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
+  t.compact = extents < uint32_t(kCompactSpan * kSubPixel) ? 1 : 0;
   chunk.tris.push_back(t);
+}
+
+}  // namespace
+
+void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
+                   const Context& ctx, Chunk& chunk) {
+  appendSetup(v, pixelBox(v, ctx), bary, triangle, doubleSided, alphaMask, ctx, chunk, false);
+}
+
+void setupTriangle(const Snapped v[3], const PixelBox& box, const glm::vec3* bary, uint32_t triangle, bool doubleSided,
+                   bool alphaMask, const Context& ctx, Chunk& chunk) {
+  appendSetup(v, box, bary, triangle, doubleSided, alphaMask, ctx, chunk, false);
 }
 
 namespace {
@@ -229,15 +265,21 @@ struct ChunkSetup {
   int64_t processBatches(int64_t tri, int64_t end) const {
     Batch4 batch;  // once per chunk: its Snapped members are value-initialized
     for (; tri + 4 <= end; tri += 4) {
+      int doubleSided = 0;
+      for (int lane = 0; lane < 4; ++lane) doubleSided |= doubleSidedOf(tri + lane) ? 1 << lane : 0;
       if (in.vertices)
-        prefilterShared4(in.scene, tri, in.vertices, in.ctx, batch);
+        prefilterShared4(in.scene, tri, in.vertices, in.ctx, doubleSided, batch);
       else
-        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, batch);
-      for (int lane = 0; lane < 4; ++lane) {
+        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, doubleSided, batch);
+      // The lanes to visit, in triangle order: one loop exit per batch instead of a branch per lane.
+      for (int todo = batch.slow | (batch.setup & ~batch.dropped); todo != 0; todo &= todo - 1) {
+        const int lane = __builtin_ctz(static_cast<unsigned>(todo));
         if (batch.slow & (1 << lane))
           processTriangle(tri + lane);
-        else if (batch.setup & (1 << lane))
-          setupUnclipped(batch.s[lane], batch.boxOf(lane), tri + lane);
+        else
+          appendSetup(batch.s[lane], batch.boxOf(lane), nullptr, static_cast<uint32_t>(tri + lane),
+                      (doubleSided >> lane) & 1, alphaMaskOf(tri + lane), in.ctx, chunk,
+                      (batch.centresTested >> lane) & 1);
       }
     }
     return tri;

@@ -105,11 +105,14 @@ inline uint8_t viewCodeOf(const glm::vec4& c) {
                               (c.y < -c.w ? kViewBottom : 0) | (c.y > c.w ? kViewTop : 0));
 }
 
+// The pre-filter reads every triangle's outcodes and snapped fx, fy, most of them to drop the triangle: those
+// come first, so that they share a cache line (56-byte records: the first 16 bytes straddle a line for one
+// vertex in eight).
 struct ClipVertex {
-  glm::vec4 clip;
-  Snapped snapped;  // meaningful where outcode == 0
   uint8_t outcode;
   uint8_t viewCode;
+  Snapped snapped;  // meaningful where outcode == 0
+  glm::vec4 clip;
 };
 
 // Vertex processing: a pure function of the world position, so a vertex shared by index and a duplicate at the
@@ -161,12 +164,16 @@ struct SetupTri {
   uint8_t order[3];
   uint8_t backFacing;
   uint8_t alphaMask;
+  uint8_t compact;  // 1 where the vertices span under kCompactSpan pixels (raster_tile_lanes.cpp: 32-bit edges)
 };
 constexpr uint32_t kNotClipped = 0xffffffffu;
+// SetupTri::compact: the snapped vertices span under this many pixels in x and in y.
+constexpr int kCompactSpan = 64;
 
 // Top-left rule: an edge with A > 0 (dy < 0 in y-down pixels: a left edge) or A == 0 and B > 0 (horizontal,
 // interior below: a top edge) owns the pixel centres on it; the others do not (bias −1 on integer E).
-inline int64_t topLeftBias(int32_t a, int32_t b) { return (a > 0 || (a == 0 && b > 0)) ? 0 : -1; }
+// Bitwise, not short-circuit: which edges are top-left is a coin toss, and a branch per edge mispredicts.
+inline int64_t topLeftBias(int32_t a, int32_t b) { return int64_t((a > 0) | ((a == 0) & (b > 0))) - 1; }
 
 // The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order.
 struct Chunk {
@@ -176,7 +183,9 @@ struct Chunk {
   std::vector<uint32_t> binEntries;
 };
 
-// One triangle, set up (appended to chunk.tris) unless it covers no pixel centre or is culled. bary: the three
+// One triangle, set up (appended to chunk.tris) unless it covers no pixel centre or is culled. Where ctx.lanes,
+// a triangle whose box is at most 2 × 2 pixels and none of whose centres it covers is dropped too (it could
+// write no fragment: the same bits, with fewer records). bary: the three
 // vertices' barycentrics in the scene triangle when clipped (appended to chunk.clipBary), or null.
 void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
                    const Context& ctx, Chunk& chunk);
