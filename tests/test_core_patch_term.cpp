@@ -29,7 +29,7 @@ TEST(PatchTerm, ContourAngleIsAtan2ToFloatPrecision) {
 }
 
 // Worst where the edges' terms cancel (x grazing the patch's plane at several texel sizes, or its normal nearly the
-// patch's): 3.1e-4 of the term there, measured over these 200k pairs; everywhere else float's few ulps.
+// patch's): 3.6e-4 of the term there (3.52e-4 measured) over these 200k pairs; everywhere else float's few ulps.
 TEST(PatchTerm, FloatIsWithinFiveTenThousandthsOfDouble) {
   uint32_t seed = 7;
   auto uniform = [&]() {

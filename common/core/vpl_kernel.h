@@ -111,16 +111,30 @@ Real texelPatchGeometryTermOf(const glm::vec<3, Real>& pShade, const glm::vec<3,
     if ((ha >= Real(0)) != (hb >= Real(0))) clipped[kept++] = a + (ha / (ha - hb)) * (b - a);
   }
   if (kept < 3) return Real(0);
-  // Each vertex's direction once (an edge's two ends are its neighbours' too): the same values, half the roots.
-  Vec dir[9];
-  for (int i = 0; i < kept; ++i) dir[i] = glm::normalize(clipped[i] - x);
   Real sum = Real(0);
-  for (int i = 0; i < kept; ++i) {
-    const Vec &ua = dir[i], &ub = dir[(i + 1) % kept];
-    const Vec c = glm::cross(ua, ub);
-    const Real len = glm::length(c);
-    if (!(len > Real(0))) continue;  // an edge through x's direction adds nothing
-    sum += contourAngle(len, glm::dot(ua, ub)) * glm::dot(nShade, c) / len;
+  if (std::is_same<Real, float>::value) {
+    // γ_i and n·(u_i × u_{i+1}) / |u_i × u_{i+1}| do not change when u_i, u_{i+1} are scaled: in float the edges'
+    // vectors are used as they are, one root per edge (the cost of the term was its roots and divisions).
+    Vec rel[9];
+    for (int i = 0; i < kept; ++i) rel[i] = clipped[i] - x;
+    for (int i = 0; i < kept; ++i) {
+      const Vec &a = rel[i], &b = rel[(i + 1) % kept];
+      const Vec c = glm::cross(a, b);
+      const Real len = std::sqrt(glm::dot(c, c));
+      if (!(len > Real(0))) continue;  // an edge through x's direction adds nothing
+      sum += contourAngle(len, glm::dot(a, b)) * (glm::dot(nShade, c) / len);
+    }
+  } else {
+    // Each vertex's direction once (an edge's two ends are its neighbours' too): the same values, half the roots.
+    Vec dir[9];
+    for (int i = 0; i < kept; ++i) dir[i] = glm::normalize(clipped[i] - x);
+    for (int i = 0; i < kept; ++i) {
+      const Vec &ua = dir[i], &ub = dir[(i + 1) % kept];
+      const Vec c = glm::cross(ua, ub);
+      const Real len = glm::length(c);
+      if (!(len > Real(0))) continue;  // an edge through x's direction adds nothing
+      sum += contourAngle(len, glm::dot(ua, ub)) * glm::dot(nShade, c) / len;
+    }
   }
   // x is in front of the (convex) patch, so every term has the sign of the contour's orientation.
   return std::abs(Real(0.5) * sum) / (Real(kPi) * area);

@@ -412,7 +412,7 @@ CLI::App* addReferenceCommand(CLI::App& app, ReferenceOptions& options) {
   cmd->add_option(
          "--near-field-precision", o->nearFieldPrecision,
          "double: the near field's polygon term in double precision (default); float: in float with a "
-         "polynomial atan, faster and within 3.1e-4 of each term (docs/reference.md), but not the default's bits")
+         "polynomial atan, faster and within 3.6e-4 of each term (docs/reference.md), but not the default's bits")
       ->check(CLI::IsMember({"double", "float"}))
       ->group(g);
   cmd->add_option("--tile-size", o->tileSize,

@@ -74,7 +74,7 @@ struct GatherOptions {
   // texel covers (texelPatchGeometryTerm), not a point; 0 = the point form everywhere. Not for the thesis kernel.
   float nearFieldTexels = kDefaultNearFieldTexels;
   // The near field's polygon term in float with a polynomial atan (texelPatchGeometryTermOf<float>) instead of
-  // double: faster, within 3.1e-4 of the double term (tests/test_core_patch_term.cpp), not the default's bits.
+  // double: faster, within 3.6e-4 of the double term (tests/test_core_patch_term.cpp), not the default's bits.
   bool nearFieldFloat = false;
   // > 0: only the pixel lights inside the estimator's window of r_max = windowRmax RSM widths around each
   // shading point's projection (common/estimate/estimator_window.h; `rsmref reference --window-of`). 0: all.
