@@ -54,6 +54,11 @@ inline float vplGeometryTerm(const VplKernel& kernel, const glm::vec3& pShade, c
   return (d2 > 0.0f) & (cosVplTimesD > 0.0f) & (cosShadeTimesD > 0.0f) ? g : 0.0f;
 }
 
+// The polynomial's coefficients in t², highest power first (shared with the eight-lane term, patch_terms.h).
+constexpr int kContourAngleTerms = 8;
+constexpr float kContourAngleCoefficients[kContourAngleTerms] = {-0.0040540580f, 0.0218612288f,  -0.0559098861f,
+                                                                 0.0964200441f,  -0.1390853351f, 0.1994653599f,
+                                                                 -0.3332985605f, 0.9999993329f};
 // The contour's angle γ = atan2(y, x) for y > 0, in [0, π]: std::atan2 in double; in float a polynomial
 // (Abramowitz & Stegun 4.4.49, |error| ≤ 2e-8 rad on [0, 1], ≈ 1e-7 in float arithmetic) after folding the angle
 // into [0, π/4], several times cheaper than atan2f and accurate to float's precision.
@@ -63,14 +68,15 @@ inline float contourAngle(float y, float x) {
   const bool steep = y > ax;  // fold: atan2(y, |x|) = π/2 − atan(|x|/y) when y > |x|
   const float t = steep ? ax / y : y / ax;
   const float t2 = t * t;
-  float poly = -0.0040540580f;
-  for (const float c :
-       {0.0218612288f, -0.0559098861f, 0.0964200441f, -0.1390853351f, 0.1994653599f, -0.3332985605f, 0.9999993329f})
-    poly = poly * t2 + c;
+  float poly = kContourAngleCoefficients[0];
+  for (int c = 1; c < kContourAngleTerms; ++c) poly = poly * t2 + kContourAngleCoefficients[c];
   float a = poly * t;
   if (steep) a = 0.5f * kPi - a;
   return x < 0.0f ? kPi - a : a;
 }
+
+// Above this n·n_p a patch is taken as parallel to x's surface (texelPatchGeometryTermOf).
+constexpr double kPatchParallelCos = 0.9999;
 
 // The near field of the physical kernel (the reference gather only; estimators use the point form above): a
 // pixel light p is the surface patch its texel covers (common/raster/texel_footprint.h), a uniform Lambertian
@@ -99,7 +105,7 @@ Real texelPatchGeometryTermOf(const glm::vec<3, Real>& pShade, const glm::vec<3,
   // A patch parallel to x's surface and facing the same way lies below x's horizon: its term is 0 but for
   // the sliver a rounding tilt lifts above it, where the contour (x then in the patch's plane) is
   // ill-conditioned; 0 is exact to within that sliver (cos θ < 0.014).
-  if (glm::dot(nShade, nVpl) > Real(0.9999)) return Real(0);
+  if (glm::dot(nShade, nVpl) > Real(kPatchParallelCos)) return Real(0);
   // Sutherland–Hodgman against the plane n·(v − x) ≥ 0: a convex polygon gains at most one vertex.
   if (count < 3 || count > 8) return Real(0);
   Vec clipped[9];

@@ -18,6 +18,7 @@
 #include "common/core/error.h"
 #include "common/estimate/estimator_window.h"
 #include "common/raster/texel_footprint.h"
+#include "reference/gather/patch_terms.h"
 #include "reference/gather/ray_ends.h"
 #include "reference/gather/term_rows.h"
 
@@ -216,6 +217,22 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   const glm::vec3 centre = 0.5f * (lower + upper), halfExtent = 0.5f * (upper - lower);
   const SetPointsSoa soa(pShade, nShade, count);
   std::vector<uint32_t> survivorIndex(count + 8);  // positiveEntries' room
+  std::vector<uint32_t> nearIndex(count);
+  std::vector<float> value(count);
+  // The near-field term of a patch light (its corners, or a point where it has none) at the points index[0, n) into
+  // out: the same values as patchTerm (vplGeometryTerm) point by point.
+  auto nearTerms = [&](const glm::vec3* corners, int vertices, float patchArea, const glm::vec3& pLight,
+                       const glm::vec3& nLight, float pointArea, const uint32_t* index, size_t n, float* out) {
+    if (!corners) {
+      for (size_t k = 0; k < n; ++k)
+        out[k] = vplGeometryTerm(kernel, pShade[index[k]], nShade[index[k]], pLight, nLight, pointArea);
+    } else if (options_.nearFieldFloat) {
+      patchTermsFloat(soa, index, n, PatchLight{corners, vertices, nLight, patchArea}, out);
+    } else {
+      for (size_t k = 0; k < n; ++k)
+        out[k] = patchTerm(false, pShade[index[k]], nShade[index[k]], nLight, corners, vertices, patchArea);
+    }
+  };
 
   auto boxWithin = [&](const glm::vec3& p, float d2) {
     const glm::vec3 gap = glm::max(glm::abs(p - centre) - halfExtent, glm::vec3(0.0f));
@@ -226,25 +243,27 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   auto gatherRefined = [&](const RefinedTexel& rt) {
     if (rt.count == 0) return;
     const int n = static_cast<int>(rt.count);
+    // Reserved before anything else, as the pair-by-pair order had it (a full queue casts its packet here).
     const size_t first = rows.reserve(n);
-    for (int s = 0; s < n; ++s) std::fill_n(rows.row(first + s), count, 0.0f);
-    size_t lo = count, hi = 0;
+    size_t near = 0;
     for (size_t i = 0; i < count; ++i) {
       const glm::vec3 toCentre = pShade[i] - rt.centre;
-      if (!(glm::dot(toCentre, toCentre) < rt.nearD2) || outsideWindow(i, rt.texelX, rt.texelY)) continue;
-      lo = std::min(lo, i);
-      hi = i + 1;
-      for (int s = 0; s < n; ++s) {
-        const SubTexelLight& l = refinement_.lights[rt.first + s];
-        const float g = l.patchArea > 0.0f ? patchTerm(options_.nearFieldFloat, pShade[i], nShade[i], l.n,
-                                                       l.patch.data(), l.patchVertices, l.patchArea)
-                                           : vplGeometryTerm(kernel, pShade[i], nShade[i], l.p, l.n, l.pointArea);
-        if (g > 0.0f) rows.row(first + s)[i] = g;
-      }
+      if (glm::dot(toCentre, toCentre) < rt.nearD2 && !outsideWindow(i, rt.texelX, rt.texelY))
+        nearIndex[near++] = static_cast<uint32_t>(i);
     }
-    if (lo >= hi) {
+    if (near == 0) {
       rows.unreserve(n);
       return;
+    }
+    const size_t lo = nearIndex[0], hi = nearIndex[near - 1] + size_t(1);
+    for (int s = 0; s < n; ++s) {
+      const SubTexelLight& l = refinement_.lights[rt.first + s];
+      float* row = rows.row(first + s);
+      std::fill(row + lo, row + hi, 0.0f);
+      nearTerms(l.patchArea > 0.0f ? l.patch.data() : nullptr, l.patchVertices, l.patchArea, l.p, l.n, l.pointArea,
+                nearIndex.data(), near, value.data());
+      for (size_t k = 0; k < near; ++k)
+        if (value[k] > 0.0f) row[nearIndex[k]] = value[k];
     }
     if (visibility)
       for (size_t i = lo; i < hi; ++i)
@@ -322,7 +341,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     const float nearD2 = vplNearD2_[v];
     const bool nearSet = nearD2 > 0.0f && boxWithin(pVpl, nearD2);
     if (rt || nearSet) {
-      size_t kept = 0;
+      size_t kept = 0, near = 0;
       for (size_t s = 0; s < survivors; ++s) {
         const size_t i = survivorIndex[s];
         if (rt) {
@@ -332,9 +351,15 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             continue;
           }
         }
-        if (nearSet) g[i] = nearFieldTerm(v, pShade[i], nShade[i], g[i]);
+        if (nearSet) {
+          const glm::vec3 toShade = pShade[i] - pVpl;
+          if (glm::dot(toShade, toShade) < nearD2) nearIndex[near++] = static_cast<uint32_t>(i);
+        }
         survivorIndex[kept++] = static_cast<uint32_t>(i);
       }
+      // Within the near field the texel is its patch (the point term's survivors keep their rays).
+      nearTerms(vplPatch_[v].data(), 4, vplPatchArea_[v], pVpl, nVpl, 0.0f, nearIndex.data(), near, value.data());
+      for (size_t k = 0; k < near; ++k) g[nearIndex[k]] = value[k];
       survivors = kept;
       if (survivors == 0) {
         rows.unreserve(1);
