@@ -3,6 +3,8 @@
 // pixels in Morton order).
 //   raw_occluded1:  one rtcOccluded1 per ray, parallel over tiles
 //   raw_occluded16: the same rays in packets of 16 consecutive rays (rtcOccluded16), parallel over tiles
+//   raw_occluded16_near: rtcOccluded16 on the rays the gather with the near field casts (its sub-texel lights'
+//                   rays instead of their texels' within their near fields), from its own ray ends
 //   gather:         gatherReference (pair evaluation, culling, accumulation and the rays), every ray cast
 //   gather_certain: the default gatherReference, which skips the rays of certain visibility
 // Sizes: BENCH_RSM (32), BENCH_CAM (192); another scene: BENCH_SCENE (path) and BENCH_SETUP (setup file). After the
@@ -21,6 +23,8 @@
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
 #include "reference/gather/gather.h"
+#include "reference/gather/ray_ends.h"
+#include "reference/gather/texel_refinement.h"
 
 namespace rsmref {
 namespace {
@@ -36,6 +40,12 @@ struct Fixture {
   std::vector<std::vector<std::pair<uint32_t, uint32_t>>> tileRays;
   std::vector<glm::vec3> vplOrigin;
   uint64_t rayCount = 0;
+  // The rays the gather with the near field in float casts (every one: no certain visibility), by gatherSet's rules
+  // from its own shading points, ray ends, pixel lights and sub-texel lights, per tile in its order: (origin, end)
+  // indices into nearOrigin (the pixel lights' lifted origins, then the sub-texel lights') and nearEnd.
+  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> nearTileRays;
+  std::vector<glm::vec3> nearOrigin, nearEnd;
+  uint64_t nearRayCount = 0;
 
   Fixture() {
     const int rsmSize = std::getenv("BENCH_RSM") ? std::atoi(std::getenv("BENCH_RSM")) : 32;
@@ -82,6 +92,63 @@ struct Fixture {
                               vplA[v]) > 0.0f)
             tileRays[t].emplace_back(v, px.second);
       rayCount += tileRays[t].size();
+    }
+    collectNearFieldRays(vplP, vplN, vplA);
+  }
+
+  void collectNearFieldRays(const std::vector<glm::vec3>& vplP, const std::vector<glm::vec3>& vplN,
+                            const std::vector<float>& vplA) {
+    GatherOptions near = options;
+    near.nearFieldFloat = true;
+    near.certainVisibility = false;
+    const Gather gather(*embree, rsm, gbuffer, near);
+    const TexelRefinement& refinement = gather.refinement();
+    nearOrigin.resize(vplP.size());
+    liftRayEnds(*embree, vplP.data(), vplN.data(), vplP.size(), gather.rayEpsilon(),
+                ViewerSide::ofView(rsm.view.lightFromWorld, rsm.view.clipFromLight), nearOrigin.data());
+    std::vector<int> refinedOfVpl(vplP.size(), -1), withoutVpl;
+    for (size_t r = 0; r < refinement.texels.size(); ++r)
+      if (refinement.texels[r].vpl >= 0)
+        refinedOfVpl[static_cast<size_t>(refinement.texels[r].vpl)] = static_cast<int>(r);
+      else
+        withoutVpl.push_back(static_cast<int>(r));
+    const uint32_t firstSubTexel = static_cast<uint32_t>(nearOrigin.size());
+    for (const SubTexelLight& l : refinement.lights) nearOrigin.push_back(l.rayOrigin);
+    nearTileRays.resize(static_cast<size_t>(gather.tileCount()));
+    for (int t = 0; t < gather.tileCount(); ++t) {
+      std::vector<uint32_t> local;
+      std::vector<glm::vec3> p, n, end;
+      gather.tilePoints(t, local, p, n, end);
+      const uint32_t firstEnd = static_cast<uint32_t>(nearEnd.size());
+      nearEnd.insert(nearEnd.end(), end.begin(), end.end());
+      auto& rays = nearTileRays[static_cast<size_t>(t)];
+      auto within = [&](const RefinedTexel& rt, size_t i) {
+        const glm::vec3 d = p[i] - rt.centre;
+        return glm::dot(d, d) < rt.nearD2;
+      };
+      // A refined texel's sub-texel lights at the points within its near field: point by point, light by light.
+      auto subTexelRays = [&](const RefinedTexel& rt) {
+        for (size_t i = 0; i < p.size(); ++i) {
+          if (!within(rt, i)) continue;
+          for (uint32_t s = 0; s < rt.count; ++s) {
+            const SubTexelLight& l = refinement.lights[rt.first + s];
+            const float g = l.patchArea > 0.0f ? texelPatchGeometryTermOf<float>(p[i], n[i], l.n, l.patch.data(),
+                                                                                 l.patchVertices, l.patchArea)
+                                               : vplGeometryTerm(near.kernel, p[i], n[i], l.p, l.n, l.pointArea);
+            if (g > 0.0f) rays.emplace_back(firstSubTexel + rt.first + s, firstEnd + static_cast<uint32_t>(i));
+          }
+        }
+      };
+      for (size_t v = 0; v < vplP.size(); ++v) {
+        const RefinedTexel* rt =
+            refinedOfVpl[v] >= 0 ? &refinement.texels[static_cast<size_t>(refinedOfVpl[v])] : nullptr;
+        if (rt) subTexelRays(*rt);
+        for (size_t i = 0; i < p.size(); ++i)
+          if (vplGeometryTerm(near.kernel, p[i], n[i], vplP[v], vplN[v], vplA[v]) > 0.0f && !(rt && within(*rt, i)))
+            rays.emplace_back(static_cast<uint32_t>(v), firstEnd + static_cast<uint32_t>(i));
+      }
+      for (int r : withoutVpl) subTexelRays(refinement.texels[static_cast<size_t>(r)]);
+      nearRayCount += rays.size();
     }
   }
 
@@ -172,6 +239,43 @@ void BM_RawOccluded16(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// raw_occluded16 on the rays the gather with the near field casts (Fixture::nearTileRays): the sub-texel lights'
+// rays are short and graze the two surfaces of a crease, so they need not cost what the point sum's rays do.
+void BM_RawOccluded16NearRays(benchmark::State& state) {
+  Fixture& f = fixture();
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    parallelForChunks(static_cast<int64_t>(f.nearTileRays.size()), 1, [&](int64_t b, int64_t e) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      alignas(64) RTCRay16 packet;
+      alignas(64) int valid[16];
+      for (int64_t t = b; t < e; ++t) {
+        const auto& rays = f.nearTileRays[t];
+        for (size_t i = 0; i < rays.size(); i += 16) {
+          const size_t n = std::min<size_t>(16, rays.size() - i);
+          for (size_t k = 0; k < 16; ++k) {
+            valid[k] = k < n ? -1 : 0;
+            if (k >= n) continue;
+            const glm::vec3 o = f.nearOrigin[rays[i + k].first], d = f.nearEnd[rays[i + k].second] - o;
+            packet.org_x[k] = o.x, packet.org_y[k] = o.y, packet.org_z[k] = o.z;
+            packet.dir_x[k] = d.x, packet.dir_y[k] = d.y, packet.dir_z[k] = d.z;
+            packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
+            packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
+          }
+          rtcOccluded16(valid, f.embree->handle(), &ctx, &packet);
+        }
+      }
+    });
+    record(state, "raw_occluded16_near", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+           f.nearRayCount);
+  }
+  state.counters["rays"] = static_cast<double>(f.nearRayCount);
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(f.nearRayCount), benchmark::Counter::kIsIterationInvariantRate);
+}
+
 // state.range(0): the near field on (1, the default: texels as patches, crease texels split, whose sub-texel
 // lights cast rays of their own; 2: the same with the polygon term in float, --near-field-precision float) or off
 // (0: the point sum, which casts exactly the raw loops' rays).
@@ -194,6 +298,8 @@ void BM_Gather(benchmark::State& state) {
   }
   if (nearField ? cast < f.rayCount : cast != f.rayCount)
     state.SkipWithError("the gather cast other rays than the raw loops");
+  if (state.range(0) == 2 && cast != f.nearRayCount)
+    state.SkipWithError("the gather cast other rays than raw_occluded16 on the near field's rays");
   state.counters["rays"] = static_cast<double>(cast);
   state.counters["occluded"] = static_cast<double>(occluded);
   state.counters["rays/s"] =
@@ -261,6 +367,7 @@ void BM_RayEnds(benchmark::State& state) {
 BENCHMARK(BM_RayEnds)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded1)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded16)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
+BENCHMARK(BM_RawOccluded16NearRays)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_Gather)
     ->ArgName("nearField")
     ->Arg(1)
@@ -306,6 +413,12 @@ int main(int argc, char** argv) {
         "gather, near field in float: %.2f Mrays/s; / best raw = %.3f (goal >= 0.95); / near field in double "
         "= %.3f\n",
         nearFloat * 1e-6, nearFloat / std::max(raw1, raw16), gather > 0 ? nearFloat / gather : 0.0);
+  const double rawNear = rsmref::median(g_rates["raw_occluded16_near"]);
+  if (nearFloat > 0 && rawNear > 0)
+    std::printf(
+        "the same rays: raw rtcOccluded16 on the near field's own %llu rays %.2f Mrays/s; near field in float / that "
+        "= %.3f\n",
+        static_cast<unsigned long long>(rsmref::fixture().nearRayCount), rawNear * 1e-6, nearFloat / rawNear);
   const double withNear = rsmref::median(rsmref::g_seconds["gather"]),
                pointsOnly = rsmref::median(rsmref::g_seconds["gather_points_only"]);
   if (withNear > 0 && pointsOnly > 0)

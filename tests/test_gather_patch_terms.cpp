@@ -1,7 +1,7 @@
 // The near field's polygon term eight points at a time (reference/gather/patch_terms.h) against the scalar
 // texelPatchGeometryTermOf<float>, bit for bit: convex patches of 3 to 8 corners and shading points in front of,
 // behind, across and on the horizon of them (the clipped cases, corners exactly on x's horizon, normals parallel to
-// the patch's), at any index order and count.
+// the patch's), at any order and count of points.
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -14,8 +14,13 @@
 
 #include "common/core/cpu.h"
 #include "common/core/vpl_kernel.h"
+#include "common/raster/gbuffer_render.h"
+#include "common/raster/rsm_render.h"
+#include "common/scene/gltf_loader.h"
+#include "common/scene/setup.h"
+#include "reference/gather/gather.h"
 #include "reference/gather/patch_terms.h"
-#include "reference/gather/term_rows.h"
+#include "tests/support.h"
 
 namespace rsmref {
 namespace {
@@ -79,15 +84,16 @@ TEST(PatchTerms, EightAtATimeIsTheScalarTermBitForBit) {
       if (kind == 3) p[i] += (0.02f * size) * nLight;  // just above the plane: the horizon cuts the patch
       if (glm::dot(n[i], centre - p[i]) < 0.0f && kind != 1 && kind != 2) n[i] = -n[i];
     }
-    const SetPointsSoa soa(p.data(), n.data(), p.size());
     // Every point, in a shuffled order, some twice.
     std::vector<uint32_t> index;
     for (int i = 0; i < points; ++i) index.push_back(static_cast<uint32_t>((i * 7 + trial) % points));
     if (points > 2) index.push_back(index[1]);
+    NearPoints near;
+    near.assign(p.data(), n.data(), index.data(), index.size());
     const PatchLight light{corners.data(), count, nLight, area};
-    std::vector<float> wide(index.size()), scalar(index.size());
-    patchTermsFloat(soa, index.data(), index.size(), light, wide.data(), true);
-    patchTermsFloat(soa, index.data(), index.size(), light, scalar.data(), false);
+    std::vector<float> wide(index.size(), -1.0f), scalar(index.size(), -1.0f);
+    patchTermsFloat(near, light, wide.data(), true);
+    patchTermsFloat(near, light, scalar.data(), false);
     for (size_t k = 0; k < index.size(); ++k) {
       const uint32_t i = index[k];
       const float direct = texelPatchGeometryTermOf<float>(p[i], n[i], nLight, corners.data(), count, area);
@@ -118,18 +124,61 @@ TEST(PatchTerms, DegenerateLightsAreTheScalarTerm) {
   const glm::vec3 corners[9] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 0},
                                 {0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
   const glm::vec3 p(0.5f, 0.5f, 0.5f), n(0.3f, 0.0f, -0.95393920f);
-  const SetPointsSoa soa(&p, &n, 1);
   const uint32_t index = 0;
+  NearPoints near;
+  near.assign(&p, &n, &index, 1);
   for (const PatchLight light : {PatchLight{corners, 4, {0, 0, 1}, 0.0f}, PatchLight{corners, 2, {0, 0, 1}, 1.0f},
                                  PatchLight{corners, 9, {0, 0, 1}, 1.0f}}) {
     float out = -1.0f;
-    patchTermsFloat(soa, &index, 1, light, &out);
+    patchTermsFloat(near, light, &out);
     EXPECT_EQ(out, 0.0f);
   }
   // And a proper one is positive (the sanity of the fixture).
   float out = 0.0f;
-  patchTermsFloat(soa, &index, 1, PatchLight{corners, 4, {0, 0, 1}, 1.0f}, &out);
+  patchTermsFloat(near, PatchLight{corners, 4, {0, 0, 1}, 1.0f}, &out);
   EXPECT_GT(out, 0.0f);
+}
+
+// Whole images: the bundled Cornell box's gather (its near field: crease texels split into sub-texel lights, and
+// every texel a patch within four texel sizes) with the term in float against double, per pixel and channel, with
+// and without visibility. A term's float error reaches 3.6e-4 only where it is a grazing sliver (tiny against the
+// pixel's other terms), and the far terms are the same point form: measured 1.7e-7 of the pixel (a float output's
+// last bits), asserted < 1e-5, against the near field's own effect (patch against point) of tens of per cent.
+TEST(PatchTerms, FloatGatherIsDoublesToATenThousandthOfAPerCent) {
+  const Scene scene = loadGltf(resolveScenePath(test::dataDir() + "/cornell-box"));
+  ResolvedSetup setup = resolveSetup(scene, SetupOverrides{});
+  RsmOptions ro;
+  ro.size = 32;
+  const Rsm rsm = renderRsm(scene, setup.onlyLight(), ro);
+  setup.camera.width = setup.camera.height = 48;
+  const GBuffer gbuffer = renderGBuffer(scene, setup.camera, rsm, GBufferOptions{});
+  const EmbreeScene embree(scene);
+  GatherOptions inDouble, inFloat, pointsOnly;
+  inFloat.nearFieldFloat = true;
+  pointsOnly.nearFieldTexels = 0.0f;
+  const GatherResult d = gatherReference(embree, rsm, gbuffer, inDouble);
+  const GatherResult f = gatherReference(embree, rsm, gbuffer, inFloat);
+  const GatherResult p = gatherReference(embree, rsm, gbuffer, pointsOnly);
+  EXPECT_EQ(f.counters.raysCast, d.counters.raysCast);
+  double worstFloat = 0.0, worstPoints = 0.0;
+  size_t lit = 0;
+  for (size_t i = 0; i < d.eInd.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      for (const auto* images : {&d.eInd, &d.eIndNoVis}) {
+        const bool vis = images == &d.eInd;
+        const double ref = (*images)[i][c];
+        if (!(ref > 0.0)) continue;
+        ++lit;
+        worstFloat = std::max(worstFloat, std::abs((vis ? f.eInd : f.eIndNoVis)[i][c] - ref) / ref);
+        worstPoints = std::max(worstPoints, std::abs((vis ? p.eInd : p.eIndNoVis)[i][c] - ref) / ref);
+      }
+  std::printf(
+      "float against double over %zu pixel channels: largest relative difference %.3g (the near field's own "
+      "effect, points against patches: %.3g)\n",
+      lit, worstFloat, worstPoints);
+  EXPECT_GT(lit, 1000u);
+  EXPECT_LT(worstFloat, 1e-5);
+  EXPECT_GT(worstPoints, 0.1);
 }
 
 }  // namespace

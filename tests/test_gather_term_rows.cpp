@@ -139,8 +139,8 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
 }
 
 // The several-lights scene (two spots, a point light's six faces: near fields, refined texels, certain visibility):
-// every tile of every face's gather, at the default tile size and at one whose tiles are split into several sets,
-// against each pixel's terms added pair by pair with one ray each.
+// every tile of every face's gather, at the default tile size and at one whose tiles are split into several sets
+// (and there with the near field in float), against each pixel's terms added pair by pair with one ray each.
 TEST(GatherRows, EveryPixelIsItsTermsAddedPairByPair) {
   const Scene scene = loadGltf(resolveScenePath(test::dataDir() + "/several-lights"));
   const ResolvedSetup setup = resolveSetup(scene, SetupOverrides{});
@@ -152,9 +152,12 @@ TEST(GatherRows, EveryPixelIsItsTermsAddedPairByPair) {
   const GBuffer gbuffer = renderGBuffer(scene, cam, lights[0], GBufferOptions{});
   const EmbreeScene embree(scene);
   uint64_t certain = 0, refined = 0, faces = 0;
-  for (int tileSize : {16, 40}) {  // 40 × 40: 1600 points, sets of 1024 and 576
+  // In float the set's near-field terms are evaluated eight points at a time (patch_terms.h), pair by pair one by one.
+  for (const auto& [tileSize, inFloat] :
+       {std::pair{16, false}, {40, false}, {40, true}}) {  // 40 × 40: sets of 1024, 576
     GatherOptions options;
     options.tileSize = tileSize;
+    options.nearFieldFloat = inFloat;
     for (const LightRsms& light : lights)
       for (const Rsm& rsm : light.rsms) {
         const Gather gather(embree, rsm, gbuffer, options);
@@ -182,7 +185,7 @@ TEST(GatherRows, EveryPixelIsItsTermsAddedPairByPair) {
         }
       }
   }
-  EXPECT_EQ(faces, 2u * 8u);
+  EXPECT_EQ(faces, 3u * 8u);
   EXPECT_GT(certain, 0u) << "some rays proven certain";
   EXPECT_GT(refined, 0u) << "some texels refined (the near field's sub-texel lights)";
 }

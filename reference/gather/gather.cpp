@@ -219,15 +219,19 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   std::vector<uint32_t> survivorIndex(count + 8);  // positiveEntries' room
   std::vector<uint32_t> nearIndex(count);
   std::vector<float> value(count);
-  // The near-field term of a patch light (its corners, or a point where it has none) at the points index[0, n) into
-  // out: the same values as patchTerm (vplGeometryTerm) point by point.
+  std::vector<uint32_t> lightsWithTerm(count);
+  static_assert(kMaxRefinedLights <= 32, "a sub-texel light per bit of lightsWithTerm");
+  // The near-field term of a patch light (its corners, or a point where it has none) at the points nearIndex[0, n)
+  // (in nearPoints too where in float) into out: the same values as patchTerm (vplGeometryTerm) point by point.
+  NearPoints nearPoints;
   auto nearTerms = [&](const glm::vec3* corners, int vertices, float patchArea, const glm::vec3& pLight,
-                       const glm::vec3& nLight, float pointArea, const uint32_t* index, size_t n, float* out) {
+                       const glm::vec3& nLight, float pointArea, size_t n, float* out) {
+    const uint32_t* index = nearIndex.data();
     if (!corners) {
       for (size_t k = 0; k < n; ++k)
         out[k] = vplGeometryTerm(kernel, pShade[index[k]], nShade[index[k]], pLight, nLight, pointArea);
     } else if (options_.nearFieldFloat) {
-      patchTermsFloat(soa, index, n, PatchLight{corners, vertices, nLight, patchArea}, out);
+      patchTermsFloat(nearPoints, PatchLight{corners, vertices, nLight, patchArea}, out);
     } else {
       for (size_t k = 0; k < n; ++k)
         out[k] = patchTerm(false, pShade[index[k]], nShade[index[k]], nLight, corners, vertices, patchArea);
@@ -256,19 +260,27 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       return;
     }
     const size_t lo = nearIndex[0], hi = nearIndex[near - 1] + size_t(1);
+    if (options_.nearFieldFloat) nearPoints.assign(pShade, nShade, nearIndex.data(), near);
+    std::fill_n(lightsWithTerm.begin(), near, 0u);  // per near point, bit s: sub-texel light s has a term there
     for (int s = 0; s < n; ++s) {
       const SubTexelLight& l = refinement_.lights[rt.first + s];
       float* row = rows.row(first + s);
       std::fill(row + lo, row + hi, 0.0f);
       nearTerms(l.patchArea > 0.0f ? l.patch.data() : nullptr, l.patchVertices, l.patchArea, l.p, l.n, l.pointArea,
-                nearIndex.data(), near, value.data());
-      for (size_t k = 0; k < near; ++k)
-        if (value[k] > 0.0f) row[nearIndex[k]] = value[k];
+                near, value.data());
+      for (size_t k = 0; k < near; ++k) {
+        const bool term = value[k] > 0.0f;
+        row[nearIndex[k]] = term ? value[k] : 0.0f;
+        lightsWithTerm[k] |= uint32_t(term) << s;
+      }
     }
+    // Point by point, light by light (only the near points have terms).
     if (visibility)
-      for (size_t i = lo; i < hi; ++i)
-        for (int s = 0; s < n; ++s)
-          if (rows.row(first + s)[i] > 0.0f) rows.ray(first + s, i, refinement_.lights[rt.first + s].rayOrigin);
+      for (size_t k = 0; k < near; ++k)
+        for (uint32_t m = lightsWithTerm[k]; m != 0; m &= m - 1) {
+          const int s = __builtin_ctz(m);
+          rows.ray(first + s, nearIndex[k], refinement_.lights[rt.first + s].rayOrigin);
+        }
     for (int s = 0; s < n; ++s) rows.commit(first + s, refinement_.lights[rt.first + s].flux, lo, hi);
   };
 
@@ -358,7 +370,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         survivorIndex[kept++] = static_cast<uint32_t>(i);
       }
       // Within the near field the texel is its patch (the point term's survivors keep their rays).
-      nearTerms(vplPatch_[v].data(), 4, vplPatchArea_[v], pVpl, nVpl, 0.0f, nearIndex.data(), near, value.data());
+      if (options_.nearFieldFloat) nearPoints.assign(pShade, nShade, nearIndex.data(), near);
+      nearTerms(vplPatch_[v].data(), 4, vplPatchArea_[v], pVpl, nVpl, 0.0f, near, value.data());
       for (size_t k = 0; k < near; ++k) g[nearIndex[k]] = value[k];
       survivors = kept;
       if (survivors == 0) {

@@ -2,20 +2,30 @@
 
 #include <immintrin.h>
 
+#include <algorithm>
+
 #include "common/core/cpu.h"
 #include "common/core/vpl_kernel.h"
-#include "reference/gather/term_rows.h"
 
 namespace rsmref {
 
+void NearPoints::assign(const glm::vec3* p, const glm::vec3* nrm, const uint32_t* index, size_t n) {
+  count = n;
+  const size_t padded = (n + 7) / 8 * 8;
+  for (std::vector<float>* a : {&px, &py, &pz, &nx, &ny, &nz}) a->resize(padded);
+  for (size_t k = 0; k < padded; ++k) {
+    const uint32_t i = index[k < n ? k : n - 1];
+    px[k] = p[i].x, py[k] = p[i].y, pz[k] = p[i].z;
+    nx[k] = nrm[i].x, ny[k] = nrm[i].y, nz[k] = nrm[i].z;
+  }
+}
+
 namespace {
 
-void patchTermsScalar(const SetPointsSoa& s, const uint32_t* index, size_t n, const PatchLight& light, float* out) {
-  for (size_t k = 0; k < n; ++k) {
-    const uint32_t i = index[k];
-    out[k] = texelPatchGeometryTermOf<float>(glm::vec3(s.px[i], s.py[i], s.pz[i]), glm::vec3(s.nx[i], s.ny[i], s.nz[i]),
+void patchTermsScalar(const NearPoints& s, const PatchLight& light, float* out) {
+  for (size_t k = 0; k < s.count; ++k)
+    out[k] = texelPatchGeometryTermOf<float>(glm::vec3(s.px[k], s.py[k], s.pz[k]), glm::vec3(s.nx[k], s.ny[k], s.nz[k]),
                                              light.n, light.corners, light.count, light.area);
-  }
 }
 
 // Eight lanes of a vec3, and glm's operations on them in glm's order (dot: (x·x' + y·y') + z·z'; cross as
@@ -74,97 +84,149 @@ RSMREF_AVX2 __m256 contourSum8(const Vec8* rel, int m, const Vec8& nShade) {
   return sum;
 }
 
-// texelPatchGeometryTermOf<float> at eight points (count in [3, 8], area > 0).
-RSMREF_AVX2 __m256 patchTerm8(const Vec8& pShade, const Vec8& nShade, const PatchLight& light) {
-  const int count = light.count;
-  const Vec8 origin = pShade, x = sub(pShade, origin), nLight = broadcast(light.n);
-  Vec8 local[8];
-  for (int i = 0; i < count; ++i) local[i] = sub(broadcast(light.corners[i]), origin);
-  const __m256 zero = _mm256_setzero_ps();
-  __m256 active = _mm256_cmp_ps(dot(nLight, sub(x, local[0])), zero, _CMP_GT_OQ);
-  active = _mm256_and_ps(
-      active, _mm256_cmp_ps(dot(nShade, nLight), _mm256_set1_ps(static_cast<float>(kPatchParallelCos)), _CMP_NGT_UQ));
-  if (_mm256_movemask_ps(active) == 0) return zero;
+// texelPatchGeometryTermOf<float> at eight points up to its clipping (count in [3, 8], area > 0): the polygon
+// about x, the lanes whose term is not 0 before it (active), and each corner's height over x's horizon.
+struct Lanes {
+  Vec8 x, nShade, local[8];
   __m256 h[8], above[8];
-  __m256 clipped = zero;  // lanes with a corner below x's horizon
+  __m256 active, allAbove, anyAbove;
+};
+
+RSMREF_AVX2 void setUp(const Vec8& pShade, const Vec8& nShade, const PatchLight& light, Lanes& l) {
+  const int count = light.count;
+  const Vec8 origin = pShade, nLight = broadcast(light.n);
+  l.x = sub(pShade, origin);
+  l.nShade = nShade;
+  for (int i = 0; i < count; ++i) l.local[i] = sub(broadcast(light.corners[i]), origin);
+  const __m256 zero = _mm256_setzero_ps();
+  l.active = _mm256_and_ps(
+      _mm256_cmp_ps(dot(nLight, sub(l.x, l.local[0])), zero, _CMP_GT_OQ),
+      _mm256_cmp_ps(dot(nShade, nLight), _mm256_set1_ps(static_cast<float>(kPatchParallelCos)), _CMP_NGT_UQ));
+  l.allAbove = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+  l.anyAbove = zero;
   for (int i = 0; i < count; ++i) {
-    h[i] = dot(nShade, sub(local[i], x));
-    above[i] = _mm256_cmp_ps(h[i], zero, _CMP_GE_OQ);
-    clipped = _mm256_or_ps(clipped, _mm256_andnot_ps(above[i], active));
+    l.h[i] = dot(nShade, sub(l.local[i], l.x));
+    l.above[i] = _mm256_cmp_ps(l.h[i], zero, _CMP_GE_OQ);
+    l.allAbove = _mm256_and_ps(l.allAbove, l.above[i]);
+    l.anyAbove = _mm256_or_ps(l.anyAbove, l.above[i]);
   }
-  __m256 sum;
-  if (_mm256_movemask_ps(clipped) == 0) {
-    // No active lane is clipped: the polygon is the corners (the slots' crossings all repeat the next corner).
-    Vec8 rel[8];
-    for (int i = 0; i < count; ++i) rel[i] = sub(local[i], x);
-    sum = contourSum8(rel, count, nShade);
-  } else {
-    // Slot 2i: corner i where it is above; slot 2i + 1: the crossing of edge (i, i + 1) where it has one.
-    Vec8 slot[16];
-    __m256 kept[16];
-    __m256i keptCount = _mm256_setzero_si256();
-    for (int i = 0; i < count; ++i) {
-      const int j = i + 1 == count ? 0 : i + 1;
-      slot[2 * i] = local[i];
-      kept[2 * i] = above[i];
-      const __m256 t = _mm256_div_ps(h[i], _mm256_sub_ps(h[i], h[j]));
-      const Vec8 edge = sub(local[j], local[i]);
-      slot[2 * i + 1] = {_mm256_add_ps(local[i].x, _mm256_mul_ps(t, edge.x)),
-                         _mm256_add_ps(local[i].y, _mm256_mul_ps(t, edge.y)),
-                         _mm256_add_ps(local[i].z, _mm256_mul_ps(t, edge.z))};
-      kept[2 * i + 1] = _mm256_xor_ps(above[i], above[j]);
-      keptCount = _mm256_sub_epi32(keptCount, _mm256_castps_si256(kept[2 * i]));
-      keptCount = _mm256_sub_epi32(keptCount, _mm256_castps_si256(kept[2 * i + 1]));
-    }
-    active = _mm256_and_ps(active, _mm256_castsi256_ps(_mm256_cmpgt_epi32(keptCount, _mm256_set1_epi32(2))));
-    if (_mm256_movemask_ps(active) == 0) return zero;
-    // A dropped slot takes the next kept slot's vertex (cyclically: the last ones the first kept one).
-    const int slots = 2 * count;
-    Vec8 next = slot[0];
-    for (int k = slots - 1; k >= 0; --k) next = select(next, slot[k], kept[k]);
-    Vec8 rel[16];
-    for (int k = slots - 1; k >= 0; --k) {
-      next = select(next, slot[k], kept[k]);
-      rel[k] = sub(next, x);
-    }
-    sum = contourSum8(rel, slots, nShade);
-  }
+}
+
+RSMREF_AVX2 __m256 finish(__m256 sum, __m256 active, const PatchLight& light) {
   const __m256 value = _mm256_div_ps(_mm256_andnot_ps(_mm256_set1_ps(-0.0f), _mm256_mul_ps(_mm256_set1_ps(0.5f), sum)),
                                      _mm256_set1_ps(kPi * light.area));
   return _mm256_and_ps(active, value);
 }
 
-__attribute__((target("avx2"))) void patchTermsAvx2(const SetPointsSoa& s, const uint32_t* index, size_t n,
-                                                    const PatchLight& light, float* out) {
-  size_t k = 0;
-  for (; k + 8 <= n; k += 8) {
-    const __m256i i = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index + k));
-    const Vec8 p{_mm256_i32gather_ps(s.px.data(), i, 4), _mm256_i32gather_ps(s.py.data(), i, 4),
-                 _mm256_i32gather_ps(s.pz.data(), i, 4)};
-    const Vec8 nrm{_mm256_i32gather_ps(s.nx.data(), i, 4), _mm256_i32gather_ps(s.ny.data(), i, 4),
-                   _mm256_i32gather_ps(s.nz.data(), i, 4)};
-    _mm256_storeu_ps(out + k, patchTerm8(p, nrm, light));
+// The term where every corner is above x's horizon: the polygon is the corners.
+RSMREF_AVX2 __m256 unclippedTerm(const Lanes& l, const PatchLight& light) {
+  Vec8 rel[8];
+  for (int i = 0; i < light.count; ++i) rel[i] = sub(l.local[i], l.x);
+  return finish(contourSum8(rel, light.count, l.nShade), l.active, light);
+}
+
+// The term where the horizon may cut the polygon. Slot 2i: corner i where it is above; slot 2i + 1: the crossing of
+// edge (i, i + 1) where it has one; a dropped slot takes the next kept slot's vertex (cyclically).
+RSMREF_AVX2 __m256 clippedTerm(const Lanes& l, const PatchLight& light) {
+  const int count = light.count;
+  Vec8 slot[16];
+  __m256 kept[16];
+  __m256i keptCount = _mm256_setzero_si256();
+  for (int i = 0; i < count; ++i) {
+    const int j = i + 1 == count ? 0 : i + 1;
+    slot[2 * i] = l.local[i];
+    kept[2 * i] = l.above[i];
+    const __m256 t = _mm256_div_ps(l.h[i], _mm256_sub_ps(l.h[i], l.h[j]));
+    const Vec8 edge = sub(l.local[j], l.local[i]);
+    slot[2 * i + 1] = {_mm256_add_ps(l.local[i].x, _mm256_mul_ps(t, edge.x)),
+                       _mm256_add_ps(l.local[i].y, _mm256_mul_ps(t, edge.y)),
+                       _mm256_add_ps(l.local[i].z, _mm256_mul_ps(t, edge.z))};
+    kept[2 * i + 1] = _mm256_xor_ps(l.above[i], l.above[j]);
+    keptCount = _mm256_sub_epi32(keptCount, _mm256_castps_si256(kept[2 * i]));
+    keptCount = _mm256_sub_epi32(keptCount, _mm256_castps_si256(kept[2 * i + 1]));
   }
-  if (k < n) {
-    // The last few points as a full group, the missing lanes repeating the last point.
-    alignas(32) uint32_t last[8];
-    for (size_t l = 0; l < 8; ++l) last[l] = index[k + l < n ? k + l : n - 1];
-    alignas(32) float value[8];
-    patchTermsAvx2(s, last, 8, light, value);
-    for (size_t l = 0; k + l < n; ++l) out[k + l] = value[l];
+  const __m256 active =
+      _mm256_and_ps(l.active, _mm256_castsi256_ps(_mm256_cmpgt_epi32(keptCount, _mm256_set1_epi32(2))));
+  // A slot that no lane keeps repeats its successor in every lane: its zero edge is left out, which changes no sum.
+  __m256 anyKept[16];
+  int slots = 0;
+  for (int k = 0; k < 2 * count; ++k)
+    if (_mm256_movemask_ps(_mm256_and_ps(kept[k], active)) != 0) {
+      slot[slots] = slot[k];
+      anyKept[slots++] = kept[k];
+    }
+  if (slots == 0) return _mm256_setzero_ps();
+  Vec8 next = slot[0];
+  for (int k = slots - 1; k >= 0; --k) next = select(next, slot[k], anyKept[k]);
+  Vec8 rel[16];
+  for (int k = slots - 1; k >= 0; --k) {
+    next = select(next, slot[k], anyKept[k]);
+    rel[k] = sub(next, l.x);
   }
+  return finish(contourSum8(rel, slots, l.nShade), active, light);
+}
+
+RSMREF_AVX2 Vec8 load(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& z, size_t k) {
+  return {_mm256_loadu_ps(x.data() + k), _mm256_loadu_ps(y.data() + k), _mm256_loadu_ps(z.data() + k)};
+}
+RSMREF_AVX2 Vec8 gather(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& z,
+                        __m256i i) {
+  return {_mm256_i32gather_ps(x.data(), i, 4), _mm256_i32gather_ps(y.data(), i, 4),
+          _mm256_i32gather_ps(z.data(), i, 4)};
+}
+
+// Appends k + l for the lanes l set in mask.
+inline void appendLanes(int mask, size_t k, std::vector<uint32_t>& list, size_t& n) {
+  for (; mask != 0; mask &= mask - 1) list[n++] = static_cast<uint32_t>(k + static_cast<size_t>(__builtin_ctz(mask)));
+}
+
+template <bool clipped>
+__attribute__((target("avx2"))) void termsOfKind(const NearPoints& s, const PatchLight& light,
+                                                 std::vector<uint32_t>& list, size_t n, float* out) {
+  if (n == 0) return;
+  for (size_t k = n; k < n + 8; ++k) list[k] = list[n - 1];  // a last partial group repeats its last point
+  alignas(32) float value[8];
+  for (size_t j = 0; j < n; j += 8) {
+    const __m256i i = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(list.data() + j));
+    Lanes l;
+    setUp(gather(s.px, s.py, s.pz, i), gather(s.nx, s.ny, s.nz, i), light, l);
+    _mm256_store_ps(value, clipped ? clippedTerm(l, light) : unclippedTerm(l, light));
+    for (size_t k = 0; k < 8 && j + k < n; ++k) out[list[j + k]] = value[k];
+  }
+}
+
+__attribute__((target("avx2"))) void patchTermsAvx2(const NearPoints& s, const PatchLight& light, float* out) {
+  const size_t n = s.count;
+  thread_local std::vector<uint32_t> unclipped, clipped;
+  unclipped.resize(n + 8);
+  clipped.resize(n + 8);
+  size_t unclippedCount = 0, clippedCount = 0;
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (size_t k = 0; k < n; k += 8) {
+    Lanes l;
+    setUp(load(s.px, s.py, s.pz, k), load(s.nx, s.ny, s.nz, k), light, l);
+    const __m256 inRange = _mm256_castsi256_ps(
+        _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(n - k)), lane));  // the padding's lanes are not points
+    const __m256 live = _mm256_and_ps(l.active, inRange);
+    appendLanes(_mm256_movemask_ps(_mm256_and_ps(live, l.allAbove)), k, unclipped, unclippedCount);
+    appendLanes(_mm256_movemask_ps(_mm256_andnot_ps(l.allAbove, _mm256_and_ps(live, l.anyAbove))), k, clipped,
+                clippedCount);
+  }
+  // The rest is 0: inactive, or every corner below x's horizon (nothing kept).
+  std::fill(out, out + n, 0.0f);
+  termsOfKind<false>(s, light, unclipped, unclippedCount, out);
+  termsOfKind<true>(s, light, clipped, clippedCount, out);
 }
 
 }  // namespace
 
-void patchTermsFloat(const SetPointsSoa& points, const uint32_t* index, size_t n, const PatchLight& light, float* out,
-                     bool allowAvx2) {
+void patchTermsFloat(const NearPoints& points, const PatchLight& light, float* out, bool allowAvx2) {
   // What the scalar term returns 0 for before its clipping, for every point, and any polygon it does not take.
   const bool simple = light.area > 0.0f && light.count >= 3 && light.count <= 8;
   if (allowAvx2 && simple && cpuHasAvx2())
-    patchTermsAvx2(points, index, n, light, out);
+    patchTermsAvx2(points, light, out);
   else
-    patchTermsScalar(points, index, n, light, out);
+    patchTermsScalar(points, light, out);
 }
 
 }  // namespace rsmref
