@@ -11,6 +11,7 @@
 // runs it prints the medians and gather / max(raw) (the goal: ≥ 0.8).
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -169,20 +170,31 @@ Fixture& fixture() {
   return f;
 }
 
-std::map<std::string, std::vector<double>> g_rates;    // rays/s per iteration
-std::map<std::string, std::vector<double>> g_seconds;  // wall seconds per iteration
+std::map<std::string, std::vector<double>> g_rates;     // rays/s per iteration
+std::map<std::string, std::vector<double>> g_seconds;   // wall seconds per iteration
+std::map<std::string, std::vector<double>> g_cpuRates;  // rays per CPU second (the process's) per iteration
 
-void record(benchmark::State& state, const std::string& name, double seconds, uint64_t rays) {
+// Wall and process CPU time since construction: with BENCH_THREADS=1 on a loaded machine the CPU time is the
+// steadier of the two.
+struct Stopwatch {
+  std::chrono::steady_clock::time_point wall0 = std::chrono::steady_clock::now();
+  std::clock_t cpu0 = std::clock();
+};
+
+void record(benchmark::State& state, const std::string& name, const Stopwatch& watch, uint64_t rays) {
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - watch.wall0).count();
+  const double cpu = double(std::clock() - watch.cpu0) / CLOCKS_PER_SEC;
   state.SetIterationTime(seconds);
   g_rates[name].push_back(rays / seconds);
   g_seconds[name].push_back(seconds);
+  g_cpuRates[name].push_back(rays / cpu);
 }
 
 void BM_RawOccluded1(benchmark::State& state) {
   Fixture& f = fixture();
   uint64_t occluded = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     std::vector<uint64_t> occ(f.tileRays.size());
     parallelForChunks(static_cast<int64_t>(f.tileRays.size()), 1, [&](int64_t b, int64_t e) {
       RTCIntersectContext ctx;
@@ -196,8 +208,7 @@ void BM_RawOccluded1(benchmark::State& state) {
     });
     occluded = 0;
     for (auto o : occ) occluded += o;
-    record(state, "raw_occluded1", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-           f.rayCount);
+    record(state, "raw_occluded1", t0, f.rayCount);
   }
   state.counters["rays"] = static_cast<double>(f.rayCount);
   state.counters["occluded"] = static_cast<double>(occluded);
@@ -208,7 +219,7 @@ void BM_RawOccluded1(benchmark::State& state) {
 void BM_RawOccluded16(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     parallelForChunks(static_cast<int64_t>(f.tileRays.size()), 1, [&](int64_t b, int64_t e) {
       RTCIntersectContext ctx;
       rtcInitIntersectContext(&ctx);
@@ -232,8 +243,7 @@ void BM_RawOccluded16(benchmark::State& state) {
         }
       }
     });
-    record(state, "raw_occluded16", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-           f.rayCount);
+    record(state, "raw_occluded16", t0, f.rayCount);
   }
   state.counters["rays/s"] =
       benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
@@ -244,7 +254,7 @@ void BM_RawOccluded16(benchmark::State& state) {
 void BM_RawOccluded16NearRays(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     parallelForChunks(static_cast<int64_t>(f.nearTileRays.size()), 1, [&](int64_t b, int64_t e) {
       RTCIntersectContext ctx;
       rtcInitIntersectContext(&ctx);
@@ -268,8 +278,7 @@ void BM_RawOccluded16NearRays(benchmark::State& state) {
         }
       }
     });
-    record(state, "raw_occluded16_near", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-           f.nearRayCount);
+    record(state, "raw_occluded16_near", t0, f.nearRayCount);
   }
   state.counters["rays"] = static_cast<double>(f.nearRayCount);
   state.counters["rays/s"] =
@@ -289,11 +298,11 @@ void BM_Gather(benchmark::State& state) {
   const char* name = state.range(0) == 2 ? "gather_near_float" : nearField ? "gather" : "gather_points_only";
   uint64_t cast = 0, occluded = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, options);
     cast = r.counters.raysCast;
     occluded = r.counters.raysOccluded;
-    record(state, name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cast);
+    record(state, name, t0, cast);
     benchmark::DoNotOptimize(r.eInd.data());
   }
   if (nearField ? cast < f.rayCount : cast != f.rayCount)
@@ -312,12 +321,11 @@ void BM_GatherCertain(benchmark::State& state) {
   Fixture& f = fixture();
   uint64_t certain = 0, cast = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, f.options);
     certain = r.counters.raysCertain;
     cast = r.counters.raysCast;
-    record(state, "gather_certain", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-           cast + certain);
+    record(state, "gather_certain", t0, cast + certain);
     benchmark::DoNotOptimize(r.eInd.data());
   }
   state.counters["rays"] = static_cast<double>(cast);
@@ -331,11 +339,10 @@ void BM_GatherNoVisibility(benchmark::State& state) {
   off.visibility = false;
   uint64_t pairs = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     const GatherResult r = gatherReference(*f.embree, f.rsm, f.gbuffer, off);
     pairs = r.counters.pairs;
-    record(state, "gather_novis_pairs", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-           pairs);
+    record(state, "gather_novis_pairs", t0, pairs);
     benchmark::DoNotOptimize(r.eInd.data());
   }
   state.counters["pairs/s"] =
@@ -355,9 +362,9 @@ void BM_RayEnds(benchmark::State& state) {
   std::vector<glm::vec3> ends(p.size());
   const ViewerSide camera = ViewerSide::ofView(f.gbuffer.cameraFromWorld, f.gbuffer.clipFromCamera);
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const Stopwatch t0;
     liftRayEnds(*f.embree, p.data(), n.data(), p.size(), f.epsilon, camera, ends.data());
-    record(state, "ray_ends", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), p.size());
+    record(state, "ray_ends", t0, p.size());
     benchmark::DoNotOptimize(ends.data());
   }
   state.counters["points/s"] =
@@ -419,6 +426,18 @@ int main(int argc, char** argv) {
         "the same rays: raw rtcOccluded16 on the near field's own %llu rays %.2f Mrays/s; near field in float / that "
         "= %.3f\n",
         static_cast<unsigned long long>(rsmref::fixture().nearRayCount), rawNear * 1e-6, nearFloat / rawNear);
+  // The same ratios in rays per CPU second (each iteration's process CPU time), steadier under load.
+  using rsmref::g_cpuRates;
+  const double cpuRaw16 = rsmref::median(g_cpuRates["raw_occluded16"]),
+               cpuRawNear = rsmref::median(g_cpuRates["raw_occluded16_near"]);
+  for (const char* name : {"gather_points_only", "gather", "gather_near_float"}) {
+    const double cpu = rsmref::median(g_cpuRates[name]);
+    if (!(cpu > 0 && cpuRaw16 > 0)) continue;
+    std::printf("per CPU second: %s %.2f Mrays/s, / raw rtcOccluded16 = %.3f", name, cpu * 1e-6, cpu / cpuRaw16);
+    if (cpuRawNear > 0 && std::string(name) != "gather_points_only")
+      std::printf(", / raw rtcOccluded16 on the near field's rays = %.3f", cpu / cpuRawNear);
+    std::printf("\n");
+  }
   const double withNear = rsmref::median(rsmref::g_seconds["gather"]),
                pointsOnly = rsmref::median(rsmref::g_seconds["gather_points_only"]);
   if (withNear > 0 && pointsOnly > 0)
