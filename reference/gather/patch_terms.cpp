@@ -221,7 +221,7 @@ __attribute__((target("avx2"))) void patchTermsAvx2(const NearPoints& s, const P
 }  // namespace
 
 void patchTermsFloat(const NearPoints& points, const PatchLight& light, float* out, bool allowAvx2) {
-  // What the scalar term returns 0 for before its clipping, for every point, and any polygon it does not take.
+  // A light without area, or with a polygon the term does not take, is 0 at every point: the scalar term says so.
   const bool simple = light.area > 0.0f && light.count >= 3 && light.count <= 8;
   if (allowAvx2 && simple && cpuHasAvx2())
     patchTermsAvx2(points, light, out);
