@@ -12,6 +12,9 @@ namespace rsmref {
 namespace {
 
 constexpr uint32_t kLeafTriangles = 4;
+// The hull's axes: the boxes' own six, the direction between them crossed with those six, and the nine crosses of
+// one box's axes with the other's.
+constexpr int kHullAxes = 21;
 
 struct Interval {
   double lo = std::numeric_limits<double>::max(), hi = -std::numeric_limits<double>::max();
@@ -21,40 +24,49 @@ struct Interval {
   }
 };
 
-// The hull of two boxes: its 16 corners and the axes that tend to separate it from scene geometry (the boxes' own
-// axes, those crossed with the direction between them and with each other), each with the hull's interval.
+// The extent of a box along a (any length): its centre's ± its support radius.
+Interval boxExtent(const OrientedBox& box, const glm::dvec3& a) {
+  const double c = glm::dot(box.centre, a);
+  const double r = box.half[0] * std::abs(glm::dot(box.axis[0], a)) + box.half[1] * std::abs(glm::dot(box.axis[1], a)) +
+                   box.half[2] * std::abs(glm::dot(box.axis[2], a));
+  return {c - r, c + r};
+}
+
+// The convex hull of two boxes: its extent along any axis is the union of theirs (the hull's support is the larger
+// of the boxes' supports); the axes that tend to separate it from scene geometry come with their extents.
 struct Hull {
-  std::array<glm::dvec3, 16> corner;
-  glm::dvec3 lower{std::numeric_limits<double>::max()}, upper{-std::numeric_limits<double>::max()};
+  const OrientedBox* box[2];
+  glm::dvec3 lower, upper;  // its axis-aligned bounds
   glm::dvec3 between{0.0};  // from one box's centre to the other's
-  std::vector<glm::dvec3> axis;
-  std::vector<Interval> interval;
   std::array<glm::dvec3, 6> boxAxis;
+  int axes = 0;
+  std::array<glm::dvec3, kHullAxes> axis;
+  std::array<Interval, kHullAxes> interval;
 
   Interval project(const glm::dvec3& a) const {
-    Interval r;
-    for (const glm::dvec3& c : corner) r.add(glm::dot(c, a));
-    return r;
+    const Interval x = boxExtent(*box[0], a), y = boxExtent(*box[1], a);
+    return {std::min(x.lo, y.lo), std::max(x.hi, y.hi)};
   }
   void addAxis(const glm::dvec3& a) {
     const double len = glm::length(a);
     if (!(len > 1e-9)) return;
-    axis.push_back(a / len);
-    interval.push_back(project(axis.back()));
+    axis[static_cast<size_t>(axes)] = a / len;
+    interval[static_cast<size_t>(axes)] = project(axis[static_cast<size_t>(axes)]);
+    ++axes;
   }
 };
 
 Hull hullOf(const OrientedBox& a, const OrientedBox& b) {
   Hull h;
-  int k = 0;
-  for (const OrientedBox* box : {&a, &b})
-    for (int c = 0; c < 8; ++c) {
-      glm::dvec3 p = box->centre;
-      for (int i = 0; i < 3; ++i) p += box->axis[i] * (((c >> i) & 1) ? box->half[i] : -box->half[i]);
-      h.corner[static_cast<size_t>(k++)] = p;
-      h.lower = glm::min(h.lower, p);
-      h.upper = glm::max(h.upper, p);
-    }
+  h.box[0] = &a;
+  h.box[1] = &b;
+  for (int i = 0; i < 3; ++i) {
+    glm::dvec3 e(0.0);
+    e[i] = 1.0;
+    const Interval x = h.project(e);
+    h.lower[i] = x.lo;
+    h.upper[i] = x.hi;
+  }
   h.between = b.centre - a.centre;
   for (int i = 0; i < 3; ++i) {
     h.boxAxis[static_cast<size_t>(i)] = a.axis[i];
@@ -69,55 +81,80 @@ Hull hullOf(const OrientedBox& a, const OrientedBox& b) {
 
 bool apart(const Interval& x, const Interval& y, double margin) { return x.lo > y.hi + margin || x.hi < y.lo - margin; }
 
-// An axis (any length) separating the hull from the points by more than margin.
-template <size_t N>
-bool separatedOn(const Hull& h, const glm::dvec3& axis, const std::array<glm::dvec3, N>& points, double margin) {
-  const double len = glm::length(axis);
-  if (!(len > 1e-9)) return false;
-  const glm::dvec3 a = axis / len;
-  Interval p;
-  for (const glm::dvec3& q : points) p.add(glm::dot(q, a));
-  return apart(p, h.project(a), margin);
+bool outsideBounds(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, double margin) {
+  for (int i = 0; i < 3; ++i)
+    if (lower[i] > h.upper[i] + margin || upper[i] < h.lower[i] - margin) return true;
+  return false;
 }
 
 bool boxClear(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, double margin) {
-  for (int i = 0; i < 3; ++i)
-    if (lower[i] > h.upper[i] + margin || upper[i] < h.lower[i] - margin) return true;
+  if (outsideBounds(h, lower, upper, margin)) return true;
   const glm::dvec3 centre = 0.5 * (lower + upper), half = 0.5 * (upper - lower);
-  for (size_t k = 0; k < h.axis.size(); ++k) {
-    const double c = glm::dot(centre, h.axis[k]), r = glm::dot(half, glm::abs(h.axis[k]));
-    if (apart({c - r, c + r}, h.interval[k], margin)) return true;
-  }
-  const std::array<glm::dvec3, 8> corners = {
-      glm::dvec3(lower.x, lower.y, lower.z), glm::dvec3(upper.x, lower.y, lower.z),
-      glm::dvec3(lower.x, upper.y, lower.z), glm::dvec3(upper.x, upper.y, lower.z),
-      glm::dvec3(lower.x, lower.y, upper.z), glm::dvec3(upper.x, lower.y, upper.z),
-      glm::dvec3(lower.x, upper.y, upper.z), glm::dvec3(upper.x, upper.y, upper.z)};
+  auto extent = [&](const glm::dvec3& a) {
+    const double c = glm::dot(centre, a), r = glm::dot(half, glm::abs(a));
+    return Interval{c - r, c + r};
+  };
+  for (int k = 0; k < h.axes; ++k)
+    if (apart(extent(h.axis[static_cast<size_t>(k)]), h.interval[static_cast<size_t>(k)], margin)) return true;
   for (int i = 0; i < 3; ++i) {
     glm::dvec3 e(0.0);
     e[i] = 1.0;
-    if (separatedOn(h, glm::cross(e, h.between), corners, margin)) return true;
+    const glm::dvec3 a = glm::cross(e, h.between);
+    const double len = glm::length(a);
+    if (!(len > 1e-9)) continue;
+    if (apart(extent(a / len), h.project(a / len), margin)) return true;
   }
   return false;
 }
 
-bool triangleClear(const Hull& h, const std::array<glm::dvec3, 3>& v, double margin) {
+// An axis (any length) separating the hull from the triangle by more than margin.
+bool separatedOn(const Hull& h, const glm::dvec3& axis, const glm::dvec3* v, double margin) {
+  const double len = glm::length(axis);
+  if (!(len > 1e-9)) return false;
+  const glm::dvec3 a = axis / len;
+  Interval p;
+  for (int k = 0; k < 3; ++k) p.add(glm::dot(v[k], a));
+  return apart(p, h.project(a), margin);
+}
+
+// The triangle v with unit normal (0: degenerate) whose vertices span [planeLo, planeHi] along it.
+bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
+                   double margin) {
   const glm::dvec3 lower = glm::min(v[0], glm::min(v[1], v[2])), upper = glm::max(v[0], glm::max(v[1], v[2]));
-  for (int i = 0; i < 3; ++i)
-    if (lower[i] > h.upper[i] + margin || upper[i] < h.lower[i] - margin) return true;
-  for (size_t k = 0; k < h.axis.size(); ++k) {
-    Interval t;
-    for (const glm::dvec3& q : v) t.add(glm::dot(q, h.axis[k]));
-    if (apart(t, h.interval[k], margin)) return true;
+  if (outsideBounds(h, lower, upper, margin)) return true;
+  if (normal != glm::dvec3(0.0) && apart({planeLo, planeHi}, h.project(normal), margin)) return true;
+  for (int k = 0; k < h.axes; ++k) {
+    const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
+    Interval p;
+    for (int j = 0; j < 3; ++j) p.add(glm::dot(v[j], a));
+    if (apart(p, h.interval[static_cast<size_t>(k)], margin)) return true;
   }
   const glm::dvec3 edge[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
-  if (separatedOn(h, glm::cross(edge[0], edge[1]), v, margin)) return true;
   for (const glm::dvec3& e : edge) {
     if (separatedOn(h, glm::cross(e, h.between), v, margin)) return true;
     for (const glm::dvec3& b : h.boxAxis)
       if (separatedOn(h, glm::cross(e, b), v, margin)) return true;
   }
   return false;
+}
+
+// Bounds the points in box's frame, widened by a relative hair (the frame's dot products round by a few ulps of the
+// coordinates: far below the margin, but the box must hold its points) and clamped to [lo, hi] in that frame.
+void boundIn(OrientedBox& box, const glm::vec3* points, size_t count, const glm::dvec3& lo, const glm::dvec3& hi) {
+  glm::dvec3 qlo(std::numeric_limits<double>::max()), qhi(-std::numeric_limits<double>::max());
+  for (size_t i = 0; i < count; ++i) {
+    const glm::dvec3 p(points[i]);
+    const glm::dvec3 q(glm::dot(p, box.axis[0]), glm::dot(p, box.axis[1]), glm::dot(p, box.axis[2]));
+    qlo = glm::min(qlo, q);
+    qhi = glm::max(qhi, q);
+  }
+  const glm::dvec3 mid = 0.5 * (qlo + qhi);
+  const double hair = 1e-12 * (glm::length(mid) + glm::length(qhi - qlo));
+  qlo = glm::max(qlo - glm::dvec3(hair), lo);
+  qhi = glm::min(qhi + glm::dvec3(hair), hi);
+  const glm::dvec3 c = 0.5 * (qlo + qhi);
+  box.centre = c.x * box.axis[0] + c.y * box.axis[1] + c.z * box.axis[2];
+  box.half = glm::max(0.5 * (qhi - qlo), glm::dvec3(0.0));  // 0, not negative, for points outside [lo, hi]
 }
 
 }  // namespace
@@ -134,19 +171,24 @@ OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3
   box.axis[0] = n;
   box.axis[1] = t;
   box.axis[2] = b;
-  glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
-  for (size_t i = 0; i < count; ++i) {
-    const glm::dvec3 p(points[i]);
-    const glm::dvec3 q(glm::dot(p, n), glm::dot(p, t), glm::dot(p, b));
-    lo = glm::min(lo, q);
-    hi = glm::max(hi, q);
-  }
-  const glm::dvec3 mid = 0.5 * (lo + hi);
-  box.centre = mid.x * n + mid.y * t + mid.z * b;
-  // Rounding of the frame's dot products (a few ulps of the coordinates) is far below the margin, but the box must
-  // hold its points: widen it by a relative hair.
-  box.half = 0.5 * (hi - lo) + glm::dvec3(1e-12 * (glm::length(box.centre) + glm::length(hi - lo)));
   box.empty = false;
+  const glm::dvec3 none(std::numeric_limits<double>::max());
+  boundIn(box, points, count, -none, none);
+  return box;
+}
+
+OrientedBox orientedBoxWithin(const OrientedBox& parent, const glm::vec3* points, size_t count) {
+  OrientedBox box;
+  if (count == 0 || parent.empty) return box;
+  for (int k = 0; k < 3; ++k) box.axis[k] = parent.axis[k];
+  box.empty = false;
+  glm::dvec3 lo, hi;
+  for (int k = 0; k < 3; ++k) {
+    const double c = glm::dot(parent.centre, parent.axis[k]);
+    lo[k] = c - parent.half[k];
+    hi[k] = c + parent.half[k];
+  }
+  boundIn(box, points, count, lo, hi);
   return box;
 }
 
@@ -160,6 +202,16 @@ TriangleTree::TriangleTree(const Scene& scene) {
       triangles_[t].v[k] = p;
       largest = std::max(largest, std::max(std::abs(p.x), std::max(std::abs(p.y), std::abs(p.z))));
     }
+  for (Triangle& t : triangles_) {
+    const glm::dvec3 n = glm::cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
+    const double len = glm::length(n);
+    if (!(len > 0.0) || !std::isfinite(len)) continue;
+    t.normal = n / len;
+    Interval plane;
+    for (const glm::dvec3& v : t.v) plane.add(glm::dot(v, t.normal));
+    t.planeLo = plane.lo;
+    t.planeHi = plane.hi;
+  }
   margin_ = kCertainMarginScale * (double(glm::length(scene.bounds.diagonal())) + largest);
   if (!std::isfinite(margin_)) margin_ = std::numeric_limits<double>::max();
   if (n == 0) return;
@@ -214,23 +266,45 @@ void TriangleTree::build() {
 }
 
 bool TriangleTree::hullClear(const OrientedBox& a, const OrientedBox& b) const {
-  if (a.empty || b.empty) return false;
-  if (nodes_.empty()) return true;
+  std::vector<uint32_t> none;
+  return hullBlockers(a, b, 0, none) == 0;
+}
+
+int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int cap,
+                               std::vector<uint32_t>& blockers) const {
+  if (a.empty || b.empty) return -1;
+  if (nodes_.empty()) return 0;
   const Hull h = hullOf(a, b);
   uint32_t stack[128];
-  int top = 0;
+  int top = 0, found = 0;
   stack[top++] = 0;
   while (top > 0) {
     const Node& node = nodes_[stack[--top]];
     if (boxClear(h, node.lower, node.upper, margin_)) continue;
     if (node.count > 0) {
-      for (uint32_t t = node.first; t < node.first + node.count; ++t)
-        if (!triangleClear(h, {triangles_[t].v[0], triangles_[t].v[1], triangles_[t].v[2]}, margin_)) return false;
+      for (uint32_t t = node.first; t < node.first + node.count; ++t) {
+        const Triangle& tri = triangles_[t];
+        if (triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) continue;
+        blockers.push_back(t);
+        if (++found > cap) return -1;
+      }
       continue;
     }
-    if (top + 2 > 128) return false;  // deeper than any median-split tree of < 2^60 triangles: give up, cast rays
+    if (top + 2 > 128) return -1;  // deeper than any median-split tree of < 2^60 triangles: give up, cast rays
     stack[top++] = node.first + 1;
     stack[top++] = node.first;
+  }
+  return found;
+}
+
+bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, const uint32_t* triangles,
+                               size_t count) const {
+  if (a.empty || b.empty) return false;
+  if (count == 0) return true;
+  const Hull h = hullOf(a, b);
+  for (size_t k = 0; k < count; ++k) {
+    const Triangle& tri = triangles_[triangles[k]];
+    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) return false;
   }
   return true;
 }

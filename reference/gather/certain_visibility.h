@@ -8,12 +8,19 @@
 // so that the sums keep their bits.
 //
 // The test is conservative: each set is bounded by an oriented box (its points' extents in a frame of its
-// normal; flat for points on one plane), the hull of the two boxes' 16 corners stands for the hull of the sets,
-// and a triangle (or a node of a bounding-volume tree over the triangles) counts as clear only when some axis
+// normal; flat for points on one plane), the hull of the two boxes stands for the hull of the sets, and a
+// triangle (or a node of a bounding-volume tree over the triangles) counts as clear only when some axis
 // separates it from that hull by more than a margin (separating axis theorem: any separating axis found is a
-// proof; one not found only costs the rays). The margin, kCertainMarginScale × (scene diagonal + largest
-// coordinate), keeps a triangle whose distance to the hull is within Embree's float rounding of the segment from
-// passing for clear; it is below the default ray offset ε, so the surfaces the ends were lifted from stay clear.
+// proof; one not found only costs the rays). The hull's extent along an axis is the larger of the two boxes'
+// supports (centre · a ± Σ half_k |axis_k · a|), exactly the extent of its 16 corners; the triangle's own plane
+// is tried first (it separates most walls from a hull inside the room).
+//
+// Proofs refine: a hull that fails names the triangles it may touch (its blockers), and a box within each of
+// its boxes (orientedBoxWithin: the parent's frame, clamped to its extents) spans a hull within it, which only
+// those blockers can touch; so smaller sets are proven against a handful of triangles, not the whole tree. The margin,
+// kCertainMarginScale × (scene diagonal + largest coordinate), keeps a triangle whose distance to the hull is within
+// Embree's float rounding of the segment from passing for clear; it is below the default ray offset ε, so the surfaces
+// the ends were lifted from stay clear.
 #include <cstdint>
 #include <vector>
 
@@ -34,6 +41,8 @@ struct OrientedBox {
 
 // The box of points in a frame whose first axis is normal (unit; any unit vector gives a valid, looser box).
 OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3& normal);
+// The box of points (a subset of parent's points) in parent's frame, clamped to parent: it lies within parent.
+OrientedBox orientedBoxWithin(const OrientedBox& parent, const glm::vec3* points, size_t count);
 
 // A bounding-volume tree over the scene's triangles (median splits, axis-aligned boxes, in double precision).
 class TriangleTree {
@@ -42,6 +51,12 @@ class TriangleTree {
   // True when the convex hull of the two boxes is farther than margin() from every triangle (a proof of V = 1
   // for every segment between points of the two boxes); false when that cannot be shown.
   bool hullClear(const OrientedBox& a, const OrientedBox& b) const;
+  // The triangles not shown clear of the hull of a and b (its blockers), appended to blockers: their number, or
+  // −1 when there are more than cap (then blockers holds cap + 1 of them, a partial list).
+  int hullBlockers(const OrientedBox& a, const OrientedBox& b, int cap, std::vector<uint32_t>& blockers) const;
+  // True when the hull of a and b is clear of the count triangles listed: a proof of V = 1 where the hull lies
+  // within one whose blockers they are (orientedBoxWithin of both boxes).
+  bool hullClearOf(const OrientedBox& a, const OrientedBox& b, const uint32_t* triangles, size_t count) const;
   double margin() const { return margin_; }
   size_t triangleCount() const { return triangles_.size(); }
 
@@ -52,6 +67,8 @@ class TriangleTree {
   };
   struct Triangle {
     glm::dvec3 v[3];
+    glm::dvec3 normal{0.0};               // unit (0 for a degenerate triangle)
+    double planeLo = 0.0, planeHi = 0.0;  // the extent of normal · v over the three vertices (a few ulps wide)
   };
   void build();
   std::vector<Node> nodes_;
