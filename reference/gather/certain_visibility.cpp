@@ -12,9 +12,11 @@ namespace rsmref {
 namespace {
 
 constexpr uint32_t kLeafTriangles = 4;
-// The hull's axes: the boxes' own six, the direction between them crossed with those six, and the nine crosses of
-// one box's axes with the other's.
-constexpr int kHullAxes = 21;
+// The hull's axes: the boxes' own six and the direction between them crossed with those six (the crosses of one
+// box's axes with the other's, and of a triangle's edges with the boxes' axes, proved nothing more on the bundled
+// and shared scenes and cost a third of the proofs' time). A triangle adds its plane and its edges crossed with the
+// direction between the boxes.
+constexpr int kHullAxes = 12;
 
 struct Interval {
   double lo = std::numeric_limits<double>::max(), hi = -std::numeric_limits<double>::max();
@@ -38,7 +40,6 @@ struct Hull {
   const OrientedBox* box[2];
   glm::dvec3 lower, upper;  // its axis-aligned bounds
   glm::dvec3 between{0.0};  // from one box's centre to the other's
-  std::array<glm::dvec3, 6> boxAxis;
   int axes = 0;
   std::array<glm::dvec3, kHullAxes> axis;
   std::array<Interval, kHullAxes> interval;
@@ -68,14 +69,9 @@ Hull hullOf(const OrientedBox& a, const OrientedBox& b) {
     h.upper[i] = x.hi;
   }
   h.between = b.centre - a.centre;
-  for (int i = 0; i < 3; ++i) {
-    h.boxAxis[static_cast<size_t>(i)] = a.axis[i];
-    h.boxAxis[static_cast<size_t>(3 + i)] = b.axis[i];
-  }
-  for (const glm::dvec3& e : h.boxAxis) h.addAxis(e);
-  for (const glm::dvec3& e : h.boxAxis) h.addAxis(glm::cross(h.between, e));
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) h.addAxis(glm::cross(a.axis[i], b.axis[j]));
+  const glm::dvec3 boxAxis[6] = {a.axis[0], a.axis[1], a.axis[2], b.axis[0], b.axis[1], b.axis[2]};
+  for (const glm::dvec3& e : boxAxis) h.addAxis(e);
+  for (const glm::dvec3& e : boxAxis) h.addAxis(glm::cross(h.between, e));
   return h;
 }
 
@@ -130,11 +126,8 @@ bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal,
     if (apart(p, h.interval[static_cast<size_t>(k)], margin)) return true;
   }
   const glm::dvec3 edge[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
-  for (const glm::dvec3& e : edge) {
+  for (const glm::dvec3& e : edge)
     if (separatedOn(h, glm::cross(e, h.between), v, margin)) return true;
-    for (const glm::dvec3& b : h.boxAxis)
-      if (separatedOn(h, glm::cross(e, b), v, margin)) return true;
-  }
   return false;
 }
 
@@ -155,6 +148,24 @@ void boundIn(OrientedBox& box, const glm::vec3* points, size_t count, const glm:
   const glm::dvec3 c = 0.5 * (qlo + qhi);
   box.centre = c.x * box.axis[0] + c.y * box.axis[1] + c.z * box.axis[2];
   box.half = glm::max(0.5 * (qhi - qlo), glm::dvec3(0.0));  // 0, not negative, for points outside [lo, hi]
+}
+
+// Whether the segment from p to q crosses the triangle v (Möller and Trumbore 1997; rounding may answer either way
+// at its edges: it only decides which proofs are not tried).
+bool segmentCrosses(const glm::dvec3& p, const glm::dvec3& q, const glm::dvec3* v) {
+  const glm::dvec3 d = q - p, e1 = v[1] - v[0], e2 = v[2] - v[0];
+  const glm::dvec3 s = glm::cross(d, e2);
+  const double det = glm::dot(e1, s);
+  if (!(std::abs(det) > 0.0)) return false;
+  const double inv = 1.0 / det;
+  const glm::dvec3 o = p - v[0];
+  const double u = glm::dot(o, s) * inv;
+  if (u < 0.0 || u > 1.0) return false;
+  const glm::dvec3 r = glm::cross(o, e1);
+  const double w = glm::dot(d, r) * inv;
+  if (w < 0.0 || u + w > 1.0) return false;
+  const double t = glm::dot(e2, r) * inv;
+  return t > 0.0 && t < 1.0;
 }
 
 }  // namespace
@@ -297,14 +308,25 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
   return found;
 }
 
-bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, const uint32_t* triangles,
-                               size_t count) const {
+bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const {
   if (a.empty || b.empty) return false;
   if (count == 0) return true;
+  // A blocker that the segment between the boxes' centres crosses is in the hull: no proof (found without the
+  // hull's axes, the common case in a shadow).
+  for (size_t k = 0; k < count; ++k) {
+    const Triangle& tri = triangles_[triangles[k]];
+    if (segmentCrosses(a.centre, b.centre, tri.v)) {
+      std::swap(triangles[0], triangles[k]);
+      return false;
+    }
+  }
   const Hull h = hullOf(a, b);
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[triangles[k]];
-    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) return false;
+    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
+      std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
+      return false;
+    }
   }
   return true;
 }

@@ -55,8 +55,9 @@ class TriangleTree {
   // −1 when there are more than cap (then blockers holds cap + 1 of them, a partial list).
   int hullBlockers(const OrientedBox& a, const OrientedBox& b, int cap, std::vector<uint32_t>& blockers) const;
   // True when the hull of a and b is clear of the count triangles listed: a proof of V = 1 where the hull lies
-  // within one whose blockers they are (orientedBoxWithin of both boxes).
-  bool hullClearOf(const OrientedBox& a, const OrientedBox& b, const uint32_t* triangles, size_t count) const;
+  // within one whose blockers they are (orientedBoxWithin of both boxes). On failure the triangle that failed it is
+  // moved to the front of the list (the answer does not depend on the list's order).
+  bool hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const;
   double margin() const { return margin_; }
   size_t triangleCount() const { return triangles_.size(); }
 

@@ -137,19 +137,32 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
 void Gather::groupVplBlocks() {
   const int blocksX = (rsmWidth_ + kCertainBlockTexels - 1) / kCertainBlockTexels;
   const int blocksY = (rsmHeight_ + kCertainBlockTexels - 1) / kCertainBlockTexels;
-  std::vector<std::vector<glm::vec3>> origins(static_cast<size_t>(blocksX) * blocksY);
+  constexpr int kSubs = kCertainBlockTexels / kCertainSubBlockTexels;
+  const int subsX = blocksX * kSubs;
+  std::vector<std::vector<glm::vec3>> origins(static_cast<size_t>(blocksX) * blocksY),
+      subOrigins(origins.size() * kSubs * kSubs);
   std::vector<glm::vec3> normal(origins.size(), glm::vec3(0.0f));
   vplBlock_.resize(vplP_.size());
+  vplSubBlock_.resize(vplP_.size());
   for (size_t v = 0; v < vplP_.size(); ++v) {
     const size_t b = static_cast<size_t>(vplTexel_[v].y / kCertainBlockTexels) * blocksX +
                      static_cast<size_t>(vplTexel_[v].x / kCertainBlockTexels);
+    const size_t sb = static_cast<size_t>(vplTexel_[v].y / kCertainSubBlockTexels) * subsX +
+                      static_cast<size_t>(vplTexel_[v].x / kCertainSubBlockTexels);
     vplBlock_[v] = static_cast<uint32_t>(b);
+    vplSubBlock_[v] = static_cast<uint32_t>(sb);
     if (origins[b].empty()) normal[b] = vplN_[v];  // a block on one plane gets a flat box in that plane's frame
     origins[b].push_back(vplRayOrigin_[v]);
+    subOrigins[sb].push_back(vplRayOrigin_[v]);
   }
   blockBox_.resize(origins.size());
   for (size_t b = 0; b < origins.size(); ++b)
     blockBox_[b] = orientedBoxOf(origins[b].data(), origins[b].size(), normal[b]);
+  subBlockBox_.resize(subOrigins.size());
+  for (size_t sb = 0; sb < subOrigins.size(); ++sb) {
+    const size_t b = (sb / subsX / kSubs) * blocksX + (sb % subsX) / kSubs;
+    subBlockBox_[sb] = orientedBoxWithin(blockBox_[b], subOrigins[sb].data(), subOrigins[sb].size());
+  }
 }
 
 void Gather::addNearField(const Rsm& rsm, size_t texel) {
@@ -253,15 +266,21 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     for (int s = 0; s < n; ++s) rows.commit(first + s, refinement_.lights[rt.first + s].flux, lo, hi);
   };
 
-  // Certain visibility per block of VPLs against this set's ray ends, and where that fails against each run of
-  // kChunk consecutive points (an eighth of a tile's Morton order: a smaller, flatter box). -1: not yet tested,
-  // 0: not shown, 1: certain.
-  constexpr size_t kChunk = 32;
+  // Certain visibility per block of VPLs against this set's ray ends; where that fails, against each run of kChunk
+  // consecutive points (an eighth of a tile's Morton order: a smaller, flatter box); where that fails with few
+  // blockers, per sub-block against each run of kSubChunk points within the run, against those blockers alone
+  // (certain_visibility.h: both boxes within the failed ones). -1: not yet tested, 0: not shown, 1: certain.
+  constexpr size_t kChunk = 32, kSubChunk = 8;
+  constexpr int kMaxBlockers = 24;
   const bool proveVisibility = visibility && !blockBox_.empty() && count > 0;
-  const size_t chunks = (count + kChunk - 1) / kChunk;
-  std::vector<OrientedBox> chunkBox;
+  const size_t chunks = (count + kChunk - 1) / kChunk, subChunks = (count + kSubChunk - 1) / kSubChunk;
+  std::vector<OrientedBox> chunkBox, subChunkBox;
   const OrientedBox endBox = proveVisibility ? orientedBoxOf(rayEnd, count, nShade[0]) : OrientedBox();
-  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible;
+  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible, subVisible;
+  // Per (block, chunk) whose proof failed: its blockers, [first, first + count) of blockerPool (count < 0: too many
+  // to list).
+  std::vector<std::pair<uint32_t, int32_t>> chunkBlockers;
+  std::vector<uint32_t> blockerPool;
   auto certainForSet = [&](size_t v) {
     if (!proveVisibility) return false;
     int8_t& state = blockVisible[vplBlock_[v]];
@@ -276,9 +295,36 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         chunkBox.push_back(orientedBoxOf(rayEnd + first, n, nShade[first]));
       }
       chunkVisible.assign(blockBox_.size() * chunks, -1);
+      chunkBlockers.assign(blockBox_.size() * chunks, {0u, -1});
     }
-    int8_t& state = chunkVisible[vplBlock_[v] * chunks + c];
-    if (state < 0) state = scene_.triangleTree().hullClear(chunkBox[c], blockBox_[vplBlock_[v]]) ? 1 : 0;
+    const size_t key = vplBlock_[v] * chunks + c;
+    int8_t& state = chunkVisible[key];
+    if (state < 0) {
+      const uint32_t first = static_cast<uint32_t>(blockerPool.size());
+      const int found =
+          scene_.triangleTree().hullBlockers(chunkBox[c], blockBox_[vplBlock_[v]], kMaxBlockers, blockerPool);
+      state = found == 0 ? 1 : 0;
+      if (found < 0) blockerPool.resize(first);
+      chunkBlockers[key] = {first, found};
+    }
+    return state == 1;
+  };
+  auto certainForSubChunk = [&](size_t v, size_t c, size_t sc) {
+    const std::pair<uint32_t, int32_t> blockers = chunkBlockers[vplBlock_[v] * chunks + c];
+    if (blockers.second < 0) return false;
+    if (subChunkBox.empty()) {
+      for (size_t s = 0; s < subChunks; ++s) {
+        const size_t first = s * kSubChunk, n = std::min(kSubChunk, count - first);
+        subChunkBox.push_back(orientedBoxWithin(chunkBox[first / kChunk], rayEnd + first, n));
+      }
+      subVisible.assign(subBlockBox_.size() * subChunks, -1);
+    }
+    int8_t& state = subVisible[vplSubBlock_[v] * subChunks + sc];
+    if (state < 0)
+      state = scene_.triangleTree().hullClearOf(subChunkBox[sc], subBlockBox_[vplSubBlock_[v]],
+                                                blockerPool.data() + blockers.first, size_t(blockers.second))
+                  ? 1
+                  : 0;
     return state == 1;
   };
 
@@ -346,16 +392,27 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       if (visibleAll) {
         certain += survivors;
       } else {
-        // Run by run of kChunk points (the survivors are in order): a run proven certain casts no ray.
+        // Run by run of kChunk points (the survivors are in order), then of kSubChunk: a run proven certain casts
+        // no ray.
         for (size_t s = 0; s < survivors;) {
           const size_t c = survivorIndex[s] / kChunk;
           size_t e = s + 1;
           while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
-          if (proveEach && certainForChunk(v, c))
+          if (proveEach && certainForChunk(v, c)) {
             certain += e - s;
-          else
-            for (; s < e; ++s) rows.ray(r, survivorIndex[s], origin);
-          s = e;
+            s = e;
+            continue;
+          }
+          while (s < e) {
+            const size_t sc = survivorIndex[s] / kSubChunk;
+            size_t f = s + 1;
+            while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
+            if (proveEach && chunks > 1 && certainForSubChunk(v, c, sc))
+              certain += f - s;
+            else
+              for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
+            s = f;
+          }
         }
       }
     }

@@ -87,8 +87,10 @@ struct GatherOptions {
   float tolerance = -1.0f;
 };
 
-// Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared.
+// Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared, and where
+// a block's proof fails, in its sub-blocks of kCertainSubBlockTexels squared (within it).
 constexpr int kCertainBlockTexels = 8;
+constexpr int kCertainSubBlockTexels = 4;
 
 // Integer counters, summed exactly (they do not depend on the thread count either).
 struct GatherCounters {
@@ -207,7 +209,7 @@ class Gather {
   // The RSM texel coordinates of each point for the window (estimator_window.h), NaN where it has none.
   std::vector<glm::vec2> windowCoordinates(const glm::vec3* pWorld, size_t count) const;
 
-  // Certain visibility: vplBlock_ and blockBox_ from the VPLs' texels and ray origins.
+  // Certain visibility: the VPLs' blocks and sub-blocks and their boxes, from their texels and ray origins.
   void groupVplBlocks();
   // Appends texel's near-field patch (or none) for the VPL just added.
   void addNearField(const Rsm& rsm, size_t texel);
@@ -245,9 +247,10 @@ class Gather {
   int rsmWidth_ = 0, rsmHeight_ = 0;
   float windowTexels_ = 0.0f;
   std::vector<glm::ivec2> vplTexel_;
-  // Certain visibility: per VPL its block of kCertainBlockTexels² texels, per block the box of its ray origins.
-  std::vector<uint32_t> vplBlock_;
-  std::vector<OrientedBox> blockBox_;
+  // Certain visibility: per VPL its block of kCertainBlockTexels² texels and its sub-block, per block and per
+  // sub-block the box of its ray origins (a sub-block's within its block's).
+  std::vector<uint32_t> vplBlock_, vplSubBlock_;
+  std::vector<OrientedBox> blockBox_, subBlockBox_;
   LightTree lightTree_;
 };
 
