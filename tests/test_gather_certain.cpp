@@ -2,8 +2,11 @@
 // hull is never passed as clear), and a gather that skips the proven rays gives the bits of one that casts them
 // all, with exactly the same rays occluded.
 #include <cstring>
+#include <random>
 
 #include <gtest/gtest.h>
+
+#include <glm/gtc/constants.hpp>
 
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_rsms.h"
@@ -84,6 +87,195 @@ TEST(CertainVisibility, ATiltedBoxHoldsItsPoints) {
   for (const glm::vec3& q : p)
     for (int k = 0; k < 3; ++k) EXPECT_LE(std::abs(glm::dot(glm::dvec3(q) - box.centre, box.axis[k])), box.half[k]);
   EXPECT_NEAR(glm::dot(box.axis[0], glm::normalize(glm::dvec3(n))), 1.0, 1e-12);
+}
+
+// A scene of the given triangles, its bounds fixed at [-2, 3]^3 (so the margin is the same in every trial).
+Scene triangles(const std::vector<std::array<glm::vec3, 3>>& tris) {
+  Scene s;
+  for (const auto& t : tris)
+    for (const glm::vec3& p : t) {
+      s.indices.push_back(static_cast<uint32_t>(s.positions.size()));
+      s.positions.push_back(p);
+    }
+  for (size_t t = 0; t < tris.size(); ++t) s.triangleMaterial.push_back(0);
+  s.materials.push_back(Material{});
+  s.bounds.extend(glm::vec3(-2.0f));
+  s.bounds.extend(glm::vec3(3.0f));
+  return s;
+}
+
+// Whether the closed segment p–q meets the closed triangle t, in double, boundaries counted as meeting (an
+// independent check of a proof: a proven pair must not meet any triangle even at an edge).
+bool segmentMeets(const glm::dvec3& p, const glm::dvec3& q, const std::array<glm::vec3, 3>& t) {
+  const glm::dvec3 a(t[0]), b(t[1]), c(t[2]);
+  const glm::dvec3 n = glm::cross(b - a, c - a);
+  const double dp = glm::dot(p - a, n), dq = glm::dot(q - a, n);
+  const double scale = 1e-12 * glm::length(n) * (1.0 + glm::length(p) + glm::length(q));
+  if ((dp > scale && dq > scale) || (dp < -scale && dq < -scale)) return false;
+  auto inside = [&](const glm::dvec3& x) {  // x on the plane within the triangle (edges included, a hair wide)
+    const double e = -1e-9 * glm::dot(n, n);
+    return glm::dot(glm::cross(b - a, x - a), n) >= e && glm::dot(glm::cross(c - b, x - b), n) >= e &&
+           glm::dot(glm::cross(a - c, x - c), n) >= e;
+  };
+  if (std::abs(dp - dq) > scale) return inside(p + (q - p) * (dp / (dp - dq)));
+  // In the plane (or nearly): meets if an end is inside or the segment crosses an edge; sample it densely.
+  for (int k = 0; k <= 64; ++k)
+    if (inside(p + (q - p) * (k / 64.0))) return true;
+  return false;
+}
+
+// Points on a square patch of side size around centre, in the plane of normal n (corners, edge midpoints, centre
+// and random points: the extremes of the set are among them).
+std::vector<glm::vec3> patchPoints(const glm::vec3& centre, const glm::vec3& n, float size, std::mt19937& rng) {
+  const glm::vec3 helper = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+  const glm::vec3 t = glm::normalize(glm::cross(n, helper)), b = glm::cross(n, t);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<glm::vec3> p;
+  for (float s : {-0.5f, 0.0f, 0.5f})
+    for (float r : {-0.5f, 0.0f, 0.5f}) p.push_back(centre + size * (s * t + r * b));
+  for (int k = 0; k < 7; ++k) p.push_back(centre + size * (u(rng) * t + u(rng) * b));
+  return p;
+}
+
+// Random sets on planes off every axis, with triangles put on, beside and grazing the segments between them: no
+// hull declared clear (whole sets, or subsets against their parent's blockers) has a segment that meets a
+// triangle; and enough are declared clear, and enough not, that the check means something.
+TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), unit(0.0f, 1.0f);
+  auto randomUnit = [&] {
+    glm::vec3 v;
+    do v = glm::vec3(u(rng), u(rng), u(rng));
+    while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
+    return glm::normalize(v);
+  };
+  int proven = 0, refused = 0, subProven = 0, subRefused = 0;
+  for (int trial = 0; trial < 6000; ++trial) {
+    const glm::vec3 ca(u(rng), u(rng), u(rng)), cb(u(rng), u(rng), u(rng));
+    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
+    const std::vector<glm::vec3> b = patchPoints(cb, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
+    // Triangles: small ones centred near a point of a segment between the sets (within about a triangle's size of
+    // it, so that some touch it, some graze the hull and some miss), and one with a vertex on a segment.
+    std::vector<std::array<glm::vec3, 3>> tris;
+    const int n = 1 + static_cast<int>(rng() % 3);
+    for (int k = 0; k < n; ++k) {
+      const glm::vec3 on = glm::mix(a[rng() % a.size()], b[rng() % b.size()], 0.1f + 0.8f * unit(rng));
+      const float size = 0.02f + 0.1f * unit(rng);
+      const glm::vec3 c = k % 2 == 0 ? on + randomUnit() * (size * 3.0f * unit(rng))
+                                     : glm::vec3(u(rng), u(rng), u(rng));  // anywhere
+      tris.push_back({c + size * randomUnit(), c + size * randomUnit(), c + size * randomUnit()});
+    }
+    if (trial % 5 == 0) {
+      const glm::vec3 on = glm::mix(a[0], b[0], 0.5f), side = randomUnit();
+      tris.push_back({on, on + 0.1f * side, on + 0.1f * randomUnit()});
+    }
+    const Scene scene = triangles(tris);
+    const TriangleTree tree(scene);
+    auto anyMeets = [&](const std::vector<glm::vec3>& pa, const std::vector<glm::vec3>& pb) {
+      for (const glm::vec3& p : pa)
+        for (const glm::vec3& q : pb)
+          for (const auto& t : tris)
+            if (segmentMeets(glm::dvec3(p), glm::dvec3(q), t)) return true;
+      return false;
+    };
+    const glm::vec3 na = randomUnit(), nb = randomUnit();  // frames off every axis (any frame gives a valid box)
+    const OrientedBox boxA = orientedBoxOf(a.data(), a.size(), na), boxB = orientedBoxOf(b.data(), b.size(), nb);
+    std::vector<uint32_t> blockers;
+    const int found = tree.hullBlockers(boxA, boxB, 24, blockers);
+    EXPECT_EQ(found == 0, tree.hullClear(boxA, boxB));
+    if (found == 0) {
+      ++proven;
+      EXPECT_FALSE(anyMeets(a, b)) << "trial " << trial;
+      continue;
+    }
+    ++refused;
+    if (found < 0) continue;
+    // Subsets (the first four and the last four points of each) in their parent's frames, against its blockers.
+    for (size_t fa : {size_t(0), a.size() - 4})
+      for (size_t fb : {size_t(0), b.size() - 4}) {
+        const std::vector<glm::vec3> sa(a.begin() + fa, a.begin() + fa + 4), sb(b.begin() + fb, b.begin() + fb + 4);
+        const OrientedBox subA = orientedBoxWithin(boxA, sa.data(), sa.size());
+        const OrientedBox subB = orientedBoxWithin(boxB, sb.data(), sb.size());
+        std::vector<uint32_t> list = blockers;
+        if (tree.hullClearOf(subA, subB, list.data(), list.size())) {
+          ++subProven;
+          EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
+        } else {
+          ++subRefused;
+        }
+      }
+  }
+  std::printf("whole sets: %d proven, %d not; subsets: %d proven, %d not\n", proven, refused, subProven, subRefused);
+  EXPECT_GT(proven, 200);  // 471, 5529, 4113, 18003 with this seed
+  EXPECT_GT(refused, 2000);
+  EXPECT_GT(subProven, 2000);
+  EXPECT_GT(subRefused, 5000);
+}
+
+// A box within a parent holds its points, lies within the parent and keeps the parent's frame; points outside the
+// parent are clamped to it (a box of zero extent there, never a negative one).
+TEST(CertainVisibility, ABoxWithinItsParentHoldsItsPointsInsideTheParent) {
+  const glm::vec3 n = glm::normalize(glm::vec3(0.4f, -1.0f, 0.7f));
+  std::mt19937 rng(7);
+  const std::vector<glm::vec3> p = patchPoints({0.3f, 0.2f, -0.1f}, n, 0.5f, rng);
+  const OrientedBox parent = orientedBoxOf(p.data(), p.size(), n);
+  const std::vector<glm::vec3> sub(p.begin() + 9, p.end());  // the random points
+  const OrientedBox child = orientedBoxWithin(parent, sub.data(), sub.size());
+  ASSERT_FALSE(child.empty);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(child.axis[k], parent.axis[k]);
+    const double c = glm::dot(child.centre, parent.axis[k]), pc = glm::dot(parent.centre, parent.axis[k]);
+    EXPECT_GE(c - child.half[k], pc - parent.half[k] - 1e-12);
+    EXPECT_LE(c + child.half[k], pc + parent.half[k] + 1e-12);
+    EXPECT_LE(child.half[k], parent.half[k]);
+    for (const glm::vec3& q : sub)
+      EXPECT_LE(std::abs(glm::dot(glm::dvec3(q) - child.centre, child.axis[k])), child.half[k]);
+  }
+  const std::vector<glm::vec3> outside = {glm::vec3(5.0f)};
+  const OrientedBox clamped = orientedBoxWithin(parent, outside.data(), outside.size());
+  for (int k = 0; k < 3; ++k) EXPECT_GE(clamped.half[k], 0.0);
+  EXPECT_TRUE(orientedBoxWithin(parent, nullptr, 0).empty);
+  EXPECT_TRUE(orientedBoxWithin(OrientedBox{}, p.data(), p.size()).empty);
+}
+
+// The blockers of a hull are the triangles in or near it (not those beside it), at most cap of them; a sub-hull
+// beside the one blocker is proven against the list, one behind it is not.
+TEST(CertainVisibility, BlockersAreTheTrianglesInTheHull) {
+  const OrientedBox floor = flatBox(0.1f, 0.01f, 0.1f, {0, 1, 0}), ceiling = flatBox(0.1f, 0.99f, 0.1f, {0, -1, 0});
+  // The hull is the prism x, z in [0.1, 0.3], y in [0.01, 0.99].
+  const std::array<glm::vec3, 3> inside = {glm::vec3(0.12f, 0.5f, 0.12f), glm::vec3(0.16f, 0.5f, 0.12f),
+                                           glm::vec3(0.12f, 0.5f, 0.16f)};
+  const std::array<glm::vec3, 3> beside = {glm::vec3(0.5f, 0.5f, 0.1f), glm::vec3(0.6f, 0.5f, 0.1f),
+                                           glm::vec3(0.5f, 0.6f, 0.1f)};
+  // Its edge on the hull's face x = 0.3 (touching, not crossing): within the margin, so a blocker.
+  const std::array<glm::vec3, 3> grazing = {glm::vec3(0.3f, 0.4f, 0.15f), glm::vec3(0.3f, 0.6f, 0.15f),
+                                            glm::vec3(0.4f, 0.5f, 0.15f)};
+  const Scene s = triangles({beside, inside, grazing});
+  const TriangleTree tree(s);
+  std::vector<uint32_t> blockers;
+  EXPECT_EQ(tree.hullBlockers(floor, ceiling, 24, blockers), 2);
+  ASSERT_EQ(blockers.size(), 2u);
+  std::vector<uint32_t> none;
+  EXPECT_EQ(tree.hullBlockers(floor, ceiling, 1, none), -1);
+  EXPECT_FALSE(tree.hullClear(floor, ceiling));
+  // Sub-hulls: the corner x, z in [0.25, 0.3] is beside the small blocker at x, z ≤ 0.16 but touches the grazing
+  // one; the corner x, z in [0.1, 0.12] is under the small blocker.
+  auto corner = [](float x0, float x1, float y) {
+    return std::vector<glm::vec3>{{x0, y, x0}, {x1, y, x0}, {x0, y, x1}, {x1, y, x1}};
+  };
+  const std::vector<glm::vec3> far0 = corner(0.22f, 0.26f, 0.01f), far1 = corner(0.22f, 0.26f, 0.99f);
+  const std::vector<glm::vec3> under0 = corner(0.1f, 0.13f, 0.01f), under1 = corner(0.1f, 0.13f, 0.99f);
+  std::vector<uint32_t> list = blockers;
+  EXPECT_TRUE(tree.hullClearOf(orientedBoxWithin(floor, far0.data(), 4), orientedBoxWithin(ceiling, far1.data(), 4),
+                               list.data(), list.size()));
+  EXPECT_FALSE(tree.hullClearOf(orientedBoxWithin(floor, under0.data(), 4),
+                                orientedBoxWithin(ceiling, under1.data(), 4), list.data(), list.size()));
+  // The same list in another order gives the same answers (the failing blocker is moved to the front).
+  std::swap(list[0], list[1]);
+  EXPECT_FALSE(tree.hullClearOf(orientedBoxWithin(floor, under0.data(), 4),
+                                orientedBoxWithin(ceiling, under1.data(), 4), list.data(), list.size()));
+  EXPECT_TRUE(tree.hullClearOf(orientedBoxWithin(floor, far0.data(), 4), orientedBoxWithin(ceiling, far1.data(), 4),
+                               list.data(), list.size()));
 }
 
 void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResult& cast) {
