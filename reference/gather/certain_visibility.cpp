@@ -17,6 +17,9 @@ constexpr uint32_t kLeafTriangles = 4;
 // and shared scenes and cost a third of the proofs' time). A triangle adds its plane and its edges crossed with the
 // direction between the boxes.
 constexpr int kHullAxes = 12;
+// A node of the tree (an axis-aligned box) is also tried on the world axes crossed with the direction between the
+// boxes: precomputed with the hull, after its own axes.
+constexpr int kNodeAxes = kHullAxes + 3;
 
 struct Interval {
   double lo = std::numeric_limits<double>::max(), hi = -std::numeric_limits<double>::max();
@@ -38,11 +41,11 @@ Interval boxExtent(const OrientedBox& box, const glm::dvec3& a) {
 // of the boxes' supports); the axes that tend to separate it from scene geometry come with their extents.
 struct Hull {
   const OrientedBox* box[2];
-  glm::dvec3 lower, upper;  // its axis-aligned bounds
-  glm::dvec3 between{0.0};  // from one box's centre to the other's
-  int axes = 0;
-  std::array<glm::dvec3, kHullAxes> axis;
-  std::array<Interval, kHullAxes> interval;
+  glm::dvec3 lower, upper;     // its axis-aligned bounds
+  glm::dvec3 between{0.0};     // from one box's centre to the other's
+  int axes = 0, nodeAxes = 0;  // axis[0, axes): the hull's; [axes, nodeAxes): the nodes' extra ones
+  std::array<glm::dvec3, kNodeAxes> axis;
+  std::array<Interval, kNodeAxes> interval;
 
   Interval project(const glm::dvec3& a) const {
     const Interval x = boxExtent(*box[0], a), y = boxExtent(*box[1], a);
@@ -57,7 +60,8 @@ struct Hull {
   }
 };
 
-Hull hullOf(const OrientedBox& a, const OrientedBox& b) {
+// forNodes: with the nodes' extra axes (for a walk of the tree).
+Hull hullOf(const OrientedBox& a, const OrientedBox& b, bool forNodes) {
   Hull h;
   h.box[0] = &a;
   h.box[1] = &b;
@@ -72,6 +76,14 @@ Hull hullOf(const OrientedBox& a, const OrientedBox& b) {
   const glm::dvec3 boxAxis[6] = {a.axis[0], a.axis[1], a.axis[2], b.axis[0], b.axis[1], b.axis[2]};
   for (const glm::dvec3& e : boxAxis) h.addAxis(e);
   for (const glm::dvec3& e : boxAxis) h.addAxis(glm::cross(h.between, e));
+  const int hullAxes = h.axes;
+  for (int i = 0; i < (forNodes ? 3 : 0); ++i) {
+    glm::dvec3 e(0.0);
+    e[i] = 1.0;
+    h.addAxis(glm::cross(e, h.between));
+  }
+  h.nodeAxes = h.axes;
+  h.axes = hullAxes;
   return h;
 }
 
@@ -86,19 +98,10 @@ bool outsideBounds(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upp
 bool boxClear(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, double margin) {
   if (outsideBounds(h, lower, upper, margin)) return true;
   const glm::dvec3 centre = 0.5 * (lower + upper), half = 0.5 * (upper - lower);
-  auto extent = [&](const glm::dvec3& a) {
+  for (int k = 0; k < h.nodeAxes; ++k) {
+    const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
     const double c = glm::dot(centre, a), r = glm::dot(half, glm::abs(a));
-    return Interval{c - r, c + r};
-  };
-  for (int k = 0; k < h.axes; ++k)
-    if (apart(extent(h.axis[static_cast<size_t>(k)]), h.interval[static_cast<size_t>(k)], margin)) return true;
-  for (int i = 0; i < 3; ++i) {
-    glm::dvec3 e(0.0);
-    e[i] = 1.0;
-    const glm::dvec3 a = glm::cross(e, h.between);
-    const double len = glm::length(a);
-    if (!(len > 1e-9)) continue;
-    if (apart(extent(a / len), h.project(a / len), margin)) return true;
+    if (apart({c - r, c + r}, h.interval[static_cast<size_t>(k)], margin)) return true;
   }
   return false;
 }
@@ -285,7 +288,7 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
                                std::vector<uint32_t>& blockers) const {
   if (a.empty || b.empty) return -1;
   if (nodes_.empty()) return 0;
-  const Hull h = hullOf(a, b);
+  const Hull h = hullOf(a, b, true);
   uint32_t stack[128];
   int top = 0, found = 0;
   stack[top++] = 0;
@@ -320,7 +323,7 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
       return false;
     }
   }
-  const Hull h = hullOf(a, b);
+  const Hull h = hullOf(a, b, false);
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[triangles[k]];
     if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
