@@ -281,6 +281,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   // to list).
   std::vector<std::pair<uint32_t, int32_t>> chunkBlockers;
   std::vector<uint32_t> blockerPool;
+  // A set whose runs' hulls meet more than kMaxBlockers triangles kMaxOverflows times before any run is proven is
+  // in a scene too cluttered for the proofs to pay (dabrovic-sponza: columns and arches everywhere): its remaining
+  // runs cast their rays untried.
+  constexpr size_t kMaxOverflows = 16;
+  size_t overflows = 0, chunkProofs = 0;
   auto certainForSet = [&](size_t v) {
     if (!proveVisibility) return false;
     int8_t& state = blockVisible[vplBlock_[v]];
@@ -299,12 +304,15 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     }
     const size_t key = vplBlock_[v] * chunks + c;
     int8_t& state = chunkVisible[key];
+    if (state < 0 && chunkProofs == 0 && overflows >= kMaxOverflows) return false;
     if (state < 0) {
       const uint32_t first = static_cast<uint32_t>(blockerPool.size());
       const int found =
           scene_.triangleTree().hullBlockers(chunkBox[c], blockBox_[vplBlock_[v]], kMaxBlockers, blockerPool);
       state = found == 0 ? 1 : 0;
+      chunkProofs += state;
       if (found < 0) blockerPool.resize(first);
+      overflows += found < 0 ? 1 : 0;
       chunkBlockers[key] = {first, found};
     }
     return state == 1;
