@@ -161,8 +161,8 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
     for (int k = 0; k < n; ++k) {
       const glm::vec3 on = glm::mix(a[rng() % a.size()], b[rng() % b.size()], 0.1f + 0.8f * unit(rng));
       const float size = 0.02f + 0.1f * unit(rng);
-      const glm::vec3 c = k % 2 == 0 ? on + randomUnit() * (size * 3.0f * unit(rng))
-                                     : glm::vec3(u(rng), u(rng), u(rng));  // anywhere
+      const glm::vec3 c =
+          k % 2 == 0 ? on + randomUnit() * (size * 3.0f * unit(rng)) : glm::vec3(u(rng), u(rng), u(rng));  // anywhere
       tris.push_back({c + size * randomUnit(), c + size * randomUnit(), c + size * randomUnit()});
     }
     if (trial % 5 == 0) {
@@ -306,6 +306,34 @@ TEST(CertainVisibility, ASkippedRayChangesNoBitUnderABlocker) {
   const GatherResult cast = gatherReference(embree, rsm, gbuffer, options);
   expectSameAnswerWithFewerRays(proven, cast);
   EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 10);  // the corners far from the blocker's shadow
+  EXPECT_GT(proven.counters.raysOccluded, 0u);
+}
+
+// Tilted squares (no normal along an axis) with two small blockers between them, one of them grazing the segment
+// from the emitter's corner to the receiver's: the refined proofs (sub-blocks, runs of 8) change no bit and miss no
+// occluded ray.
+TEST(CertainVisibility, TiltedSquaresWithSmallBlockersKeepTheirBits) {
+  const glm::vec3 u = glm::normalize(glm::vec3(1.0f, 0.2f, 0.1f));
+  const glm::vec3 v = glm::normalize(glm::cross(glm::vec3(0.3f, 1.0f, -0.2f), u));
+  const glm::vec3 n = glm::normalize(glm::cross(u, v));  // the receiver's normal, off every axis
+  const glm::vec3 lift = 1.0f * n + glm::vec3(0.1f, 0.0f, 0.15f);
+  Scene scene;
+  test::addQuad(scene, {0, 0, 0}, u, v);                                          // receiver, facing n
+  test::addQuad(scene, lift, v, u);                                               // emitter above it, facing back
+  test::addQuad(scene, 0.5f * lift + 0.3f * u + 0.3f * v, 0.08f * u, 0.08f * v);  // small blocker
+  const glm::vec3 corner = lift, target = u + v;                                  // a segment the other one grazes
+  const glm::vec3 graze = glm::mix(corner, target, 0.4f);
+  test::addQuad(scene, graze, 0.1f * glm::normalize(glm::cross(target - corner, n)), 0.05f * n);
+  const Rsm rsm = test::makeRsm(test::squareEmitter(lift, u, v, 1.0f, 16, -n, {1.0f, 0.5f, 0.25f}));
+  const GBuffer gbuffer = test::squareReceiver({0, 0, 0}, u, v, 1.0f, 32, n);
+  EmbreeScene embree(scene);
+  GatherOptions options;
+  options.tileSize = 16;
+  const GatherResult proven = gatherReference(embree, rsm, gbuffer, options);
+  options.certainVisibility = false;
+  const GatherResult cast = gatherReference(embree, rsm, gbuffer, options);
+  expectSameAnswerWithFewerRays(proven, cast);
+  EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 4);
   EXPECT_GT(proven.counters.raysOccluded, 0u);
 }
 
