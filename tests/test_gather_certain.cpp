@@ -149,7 +149,7 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
     while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
     return glm::normalize(v);
   };
-  int proven = 0, refused = 0, subProven = 0, subRefused = 0;
+  int proven = 0, refused = 0, subProven = 0, subRefused = 0, occluded = 0;
   for (int trial = 0; trial < 6000; ++trial) {
     const glm::vec3 ca(u(rng), u(rng), u(rng)), cb(u(rng), u(rng), u(rng));
     const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
@@ -169,8 +169,23 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
       const glm::vec3 on = glm::mix(a[0], b[0], 0.5f), side = randomUnit();
       tris.push_back({on, on + 0.1f * side, on + 0.1f * randomUnit()});
     }
+    if (trial % 3 == 0) {  // a large triangle across the middle, for the proofs of occlusion
+      const glm::vec3 mid = glm::mix(ca, cb, 0.3f + 0.4f * unit(rng)), axis = randomUnit();
+      const float size = 0.3f + 1.2f * unit(rng);
+      const glm::vec3 t = glm::normalize(glm::cross(axis, randomUnit())), w = glm::cross(axis, t);
+      tris.push_back({mid + size * t, mid + size * (-0.5f * t + 0.87f * w), mid + size * (-0.5f * t - 0.87f * w)});
+    }
     const Scene scene = triangles(tris);
     const TriangleTree tree(scene);
+    auto allMeet = [&](const std::vector<glm::vec3>& pa, const std::vector<glm::vec3>& pb) {
+      for (const glm::vec3& p : pa)
+        for (const glm::vec3& q : pb) {
+          bool meets = false;
+          for (const auto& t : tris) meets = meets || segmentMeets(glm::dvec3(p), glm::dvec3(q), t);
+          if (!meets) return false;
+        }
+      return true;
+    };
     auto anyMeets = [&](const std::vector<glm::vec3>& pa, const std::vector<glm::vec3>& pb) {
       for (const glm::vec3& p : pa)
         for (const glm::vec3& q : pb)
@@ -183,6 +198,12 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
     std::vector<uint32_t> blockers;
     const int found = tree.hullBlockers(boxA, boxB, 24, blockers);
     EXPECT_EQ(found == 0, tree.hullClear(boxA, boxB));
+    // A blocker proven to cover every segment: each one meets a triangle (it can only be that one, as a proof).
+    for (size_t k = 0; found > 0 && k < blockers.size(); ++k)
+      if (tree.segmentsCross(boxA, boxB, blockers[k])) {
+        ++occluded;
+        EXPECT_TRUE(allMeet(a, b)) << "trial " << trial;
+      }
     if (found == 0) {
       ++proven;
       EXPECT_FALSE(anyMeets(a, b)) << "trial " << trial;
@@ -202,14 +223,20 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
           EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
         } else {
           ++subRefused;
+          if (tree.segmentsCross(subA, subB, list[0])) {
+            ++occluded;
+            EXPECT_TRUE(allMeet(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
+          }
         }
       }
   }
-  std::printf("whole sets: %d proven, %d not; subsets: %d proven, %d not\n", proven, refused, subProven, subRefused);
-  EXPECT_GT(proven, 200);  // 471, 5529, 4113, 18003 with this seed
+  std::printf("whole sets: %d proven, %d not; subsets: %d proven, %d not; %d proven occluded\n", proven, refused,
+              subProven, subRefused, occluded);
+  EXPECT_GT(proven, 200);  // 355, 5645, 2705, 19875 with this seed
   EXPECT_GT(refused, 2000);
   EXPECT_GT(subProven, 2000);
   EXPECT_GT(subRefused, 5000);
+  EXPECT_GT(occluded, 2000);  // 6231
 }
 
 // A box within a parent holds its points, lies within the parent and keeps the parent's frame; points outside the
@@ -278,6 +305,31 @@ TEST(CertainVisibility, BlockersAreTheTrianglesInTheHull) {
                                list.data(), list.size()));
 }
 
+// Certain occlusion: a large opaque triangle between the boxes covers every segment; not one that is alpha-masked,
+// covers part of the section, has both boxes on one side or ends on the section's edge.
+TEST(CertainVisibility, ALargeTriangleBetweenTheBoxesCoversEverySegment) {
+  const OrientedBox floor = flatBox(0.1f, 0.01f, 0.1f, {0, 1, 0}), ceiling = flatBox(0.1f, 0.99f, 0.1f, {0, -1, 0});
+  auto at = [](float y, float x1) {  // the triangle x, z >= -1, x + z <= x1 - 1 at height y
+    return std::array<glm::vec3, 3>{glm::vec3(-1, y, -1), glm::vec3(x1, y, -1), glm::vec3(-1, y, x1)};
+  };
+  auto covers = [&](const Scene& s) {
+    const TriangleTree tree(s);
+    std::vector<uint32_t> blockers;
+    if (tree.hullBlockers(floor, ceiling, 24, blockers) != 1) return false;
+    return tree.segmentsCross(floor, ceiling, blockers[0]) && tree.segmentsCross(ceiling, floor, blockers[0]);
+  };
+  EXPECT_TRUE(covers(triangles({at(0.5f, 3.0f)})));
+  Scene masked = triangles({at(0.5f, 3.0f)});
+  masked.materials[0].alphaMode = AlphaMode::Mask;
+  EXPECT_FALSE(covers(masked));
+  // The section is x, z in [0.1, 0.3]: the hypotenuse x + z = x1 − 1 must pass beyond 0.6 by more than the margin.
+  EXPECT_FALSE(covers(triangles({at(0.5f, 1.5f)})));  // x + z <= 0.5: covers part of the section
+  EXPECT_FALSE(covers(triangles({at(0.5f, 1.6f)})));  // its edge through the section's corner (0.3, 0.3)
+  EXPECT_TRUE(covers(triangles({at(0.5f, 1.61f)})));
+  EXPECT_FALSE(covers(triangles({at(0.005f, 3.0f)})));  // below both boxes: no segment crosses it
+  EXPECT_FALSE(TriangleTree(triangles({at(0.5f, 3.0f)})).segmentsCross(floor, OrientedBox{}, 0));
+}
+
 void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResult& cast) {
   ASSERT_TRUE(proven.complete && cast.complete);
   EXPECT_TRUE(sameBits(proven.eInd, cast.eInd));
@@ -286,6 +338,8 @@ void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResul
   EXPECT_EQ(proven.counters.raysCast + proven.counters.raysCertain, cast.counters.raysCast);
   // Every proven ray was unoccluded: the occluded ones are all still cast, and found.
   EXPECT_EQ(proven.counters.raysOccluded, cast.counters.raysOccluded);
+  EXPECT_EQ(cast.counters.raysCertainOccluded, 0u);
+  EXPECT_LE(proven.counters.raysCertainOccluded, proven.counters.raysCertain);
   EXPECT_EQ(proven.counters.culled, cast.counters.culled);
 }
 
@@ -374,6 +428,7 @@ TEST(CertainVisibility, SeveralLightsSceneKeepsItsBits) {
   ASSERT_EQ(proven.lightInd.size(), cast.lightInd.size());
   for (size_t l = 0; l < proven.lightInd.size(); ++l) EXPECT_TRUE(sameBits(proven.lightInd[l], cast.lightInd[l]));
   EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 5);
+  EXPECT_GT(proven.counters.raysCertainOccluded, cast.counters.raysOccluded / 10);  // some occlusions proven
 }
 
 }  // namespace

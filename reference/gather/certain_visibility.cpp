@@ -226,6 +226,10 @@ TriangleTree::TriangleTree(const Scene& scene) {
     t.planeLo = plane.lo;
     t.planeHi = plane.hi;
   }
+  for (size_t t = 0; t < n; ++t) {
+    const uint32_t m = t < scene.triangleMaterial.size() ? scene.triangleMaterial[t] : 0;
+    triangles_[t].opaque = m < scene.materials.size() && scene.materials[m].alphaMode != AlphaMode::Mask;
+  }
   margin_ = kCertainMarginScale * (double(glm::length(scene.bounds.diagonal())) + largest);
   if (!std::isfinite(margin_)) margin_ = std::numeric_limits<double>::max();
   if (n == 0) return;
@@ -329,6 +333,48 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
     if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
       std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
       return false;
+    }
+  }
+  return true;
+}
+
+bool TriangleTree::segmentsCross(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const {
+  if (a.empty || b.empty || triangle >= triangles_.size()) return false;
+  const Triangle& t = triangles_[triangle];
+  if (!t.opaque || t.normal == glm::dvec3(0.0)) return false;
+  const Interval ea = boxExtent(a, t.normal), eb = boxExtent(b, t.normal);
+  const bool aAbove = ea.lo > t.planeHi + margin_ && eb.hi < t.planeLo - margin_;
+  const bool bAbove = eb.lo > t.planeHi + margin_ && ea.hi < t.planeLo - margin_;
+  if (!aAbove && !bAbove) return false;
+  // The edges' inward normals in the plane (normal = (v1 − v0) × (v2 − v0), so n × edge points inside).
+  glm::dvec3 inward[3];
+  double offset[3];
+  for (int k = 0; k < 3; ++k) {
+    const glm::dvec3 m = glm::cross(t.normal, t.v[(k + 1) % 3] - t.v[k]);
+    const double len = glm::length(m);
+    if (!(len > 0.0)) return false;
+    inward[k] = m / len;
+    offset[k] = glm::dot(inward[k], t.v[k]);
+  }
+  auto cornersOf = [](const OrientedBox& box, std::array<glm::dvec3, 8>& c) {
+    for (int i = 0; i < 8; ++i) {
+      glm::dvec3 p = box.centre;
+      for (int k = 0; k < 3; ++k) p += box.axis[k] * (((i >> k) & 1) ? box.half[k] : -box.half[k]);
+      c[static_cast<size_t>(i)] = p;
+    }
+  };
+  std::array<glm::dvec3, 8> ca, cb;
+  cornersOf(a, ca);
+  cornersOf(b, cb);
+  const double plane = 0.5 * (t.planeLo + t.planeHi);
+  for (const glm::dvec3& p : ca) {
+    const double dp = glm::dot(p, t.normal) - plane;
+    for (const glm::dvec3& q : cb) {
+      const double dq = glm::dot(q, t.normal) - plane;
+      // dp and dq have opposite signs, each beyond the margin: the division is well conditioned.
+      const glm::dvec3 x = p + (q - p) * (dp / (dp - dq));
+      for (int k = 0; k < 3; ++k)
+        if (!(glm::dot(inward[k], x) - offset[k] > margin_)) return false;
     }
   }
   return true;

@@ -58,6 +58,14 @@ class TriangleTree {
   // within one whose blockers they are (orientedBoxWithin of both boxes). On failure the triangle that failed it is
   // moved to the front of the list (the answer does not depend on the list's order).
   bool hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const;
+  // Certain occlusion: true when every segment from a point of box a to a point of box b crosses the triangle
+  // (a number from hullBlockers' lists): the triangle is opaque (not alpha-masked), its plane separates the boxes
+  // by more than margin(), and the segments between the boxes' corners cross it more than margin() inside its
+  // edges. The crossings of all segments between the boxes fill the hull's section by the plane, which is the convex
+  // hull of those corner segments' crossings (the hull's edges that cross the plane join a corner of a to one of
+  // b), so inside the triangle when they are. Embree then reports a hit for every such ray (back faces included:
+  // EmbreeScene::hitsBackFaces), at a parameter strictly inside (0, 1).
+  bool segmentsCross(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const;
   double margin() const { return margin_; }
   size_t triangleCount() const { return triangles_.size(); }
 
@@ -70,6 +78,7 @@ class TriangleTree {
     glm::dvec3 v[3];
     glm::dvec3 normal{0.0};               // unit (0 for a degenerate triangle)
     double planeLo = 0.0, planeHi = 0.0;  // the extent of normal · v over the three vertices (a few ulps wide)
+    bool opaque = true;                   // not alpha-masked: every crossing is a hit
   };
   void build();
   std::vector<Node> nodes_;

@@ -62,6 +62,7 @@ EmbreeScene::EmbreeScene(const Scene& scene, RTCBuildQuality quality) : scene_(s
     rtcReleaseDevice(device_);
     throw Error("Embree was built without filter functions: cannot honour alpha-masked materials");
   }
+  hitsBackFaces_ = rtcGetDeviceProperty(device_, RTC_DEVICE_PROPERTY_BACKFACE_CULLING_ENABLED) == 0;
   rtcScene_ = rtcNewScene(device_);
   rtcSetSceneBuildQuality(rtcScene_, quality);
   rtcSetSceneFlags(rtcScene_, RTC_SCENE_FLAG_NONE);

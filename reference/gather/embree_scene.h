@@ -31,6 +31,9 @@ class EmbreeScene {
   RTCScene handle() const { return rtcScene_; }
   const Scene& scene() const { return scene_; }
   bool hasAlphaMask() const { return hasAlphaMask_; }
+  // Whether Embree reports every crossing of a triangle (no back-face culling): what a proof of occlusion
+  // (certain_visibility.h) takes for granted.
+  bool hitsBackFaces() const { return hitsBackFaces_; }
   // Length of the scene bounds' diagonal (world units): the scale for the ray offset epsilon.
   float sceneScale() const { return sceneScale_; }
 
@@ -46,6 +49,7 @@ class EmbreeScene {
   RTCDevice device_ = nullptr;
   RTCScene rtcScene_ = nullptr;
   bool hasAlphaMask_ = false;
+  bool hitsBackFaces_ = false;
   float sceneScale_ = 1.0f;
   mutable std::once_flag treeOnce_;
   mutable std::unique_ptr<TriangleTree> tree_;

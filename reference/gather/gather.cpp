@@ -218,7 +218,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     sums.x[i] = acc[i].x, sums.y[i] = acc[i].y, sums.z[i] = acc[i].z;
     noVis.x[i] = accNoVis[i].x, noVis.y[i] = accNoVis[i].y, noVis.z[i] = accNoVis[i].z;
   }
-  uint64_t culled = 0, certain = 0;
+  uint64_t culled = 0, certain = 0, certainOccluded = 0;
 
   // The set's bounding box, for culling whole sets behind a VPL's plane at once.
   glm::vec3 lower(std::numeric_limits<float>::max()), upper(-std::numeric_limits<float>::max());
@@ -317,9 +317,12 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     }
     return state == 1;
   };
-  auto certainForSubChunk = [&](size_t v, size_t c, size_t sc) {
+  // A run of kSubChunk points against a sub-block: 1 certain visibility, 2 certain occlusion (every segment crosses
+  // the blocker that failed the hull, TriangleTree::segmentsCross), 0 neither.
+  const bool proveOcclusion = scene_.hitsBackFaces();
+  auto subRunCertainty = [&](size_t v, size_t c, size_t sc) -> int8_t {
     const std::pair<uint32_t, int32_t> blockers = chunkBlockers[vplBlock_[v] * chunks + c];
-    if (blockers.second < 0) return false;
+    if (blockers.second < 0) return 0;
     if (subChunkBox.empty()) {
       for (size_t s = 0; s < subChunks; ++s) {
         const size_t first = s * kSubChunk, n = std::min(kSubChunk, count - first);
@@ -328,12 +331,17 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       subVisible.assign(subBlockBox_.size() * subChunks, -1);
     }
     int8_t& state = subVisible[vplSubBlock_[v] * subChunks + sc];
-    if (state < 0)
-      state = scene_.triangleTree().hullClearOf(subChunkBox[sc], subBlockBox_[vplSubBlock_[v]],
-                                                blockerPool.data() + blockers.first, size_t(blockers.second))
-                  ? 1
-                  : 0;
-    return state == 1;
+    if (state < 0) {
+      const TriangleTree& tree = scene_.triangleTree();
+      const OrientedBox &a = subChunkBox[sc], &b = subBlockBox_[vplSubBlock_[v]];
+      uint32_t* list = blockerPool.data() + blockers.first;
+      // list[0] after a failed hull is the blocker that failed it: the likeliest to cover the whole run (trying
+      // every blocker proved 5 % more occlusions on several-lights at a cost higher than their rays').
+      state = tree.hullClearOf(a, b, list, size_t(blockers.second)) ? 1
+              : proveOcclusion && tree.segmentsCross(a, b, list[0]) ? 2
+                                                                    : 0;
+    }
+    return state;
   };
 
   const size_t vpls = vplP_.size();
@@ -415,10 +423,14 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             const size_t sc = survivorIndex[s] / kSubChunk;
             size_t f = s + 1;
             while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
-            if (proveEach && chunks > 1 && certainForSubChunk(v, c, sc))
-              certain += f - s;
-            else
+            const int8_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
+            if (known == 0)
               for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
+            certain += known != 0 ? f - s : 0;
+            if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
+              for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];
+              certainOccluded += f - s;
+            }
             s = f;
           }
         }
@@ -437,10 +449,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     accNoVis[i] = glm::dvec3(noVis.x[i], noVis.y[i], noVis.z[i]);
   }
   counters.raysCertain += certain;
+  counters.raysCertainOccluded += certainOccluded;
   counters.pairs += static_cast<uint64_t>(count) * vpls;
   counters.culled += culled;
   counters.raysCast += rows.raysCast();
-  counters.raysOccluded += rows.raysOccluded();
+  counters.raysOccluded += rows.raysOccluded() + certainOccluded;
 }
 
 float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {

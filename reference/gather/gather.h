@@ -97,16 +97,17 @@ struct GatherCounters {
   uint64_t pairs = 0;         // (pixel, VPL) pairs considered
   uint64_t culled = 0;        // pairs with G = 0 (a cosine ≤ 0): no ray
   uint64_t raysCast = 0;      // occlusion rays cast (= pairs − culled − raysCertain with visibility on, else 0)
-  uint64_t raysOccluded = 0;  // rays that hit something
-  // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h). Not in checkpoints:
-  // counts the tiles rendered in this run.
-  uint64_t raysCertain = 0;
+  uint64_t raysOccluded = 0;  // pairs whose segment is occluded: rays that hit something, and proven occlusions
+  // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h), of them
+  // raysCertainOccluded proven occluded. Not in checkpoints: they count the tiles rendered in this run.
+  uint64_t raysCertain = 0, raysCertainOccluded = 0;
   // The certified mode: pixel-light terms summed exactly, and clusters whose bound was taken. Not in checkpoints.
   uint64_t termsEvaluated = 0, clustersBounded = 0;
   void add(const GatherCounters& o) {
     termsEvaluated += o.termsEvaluated;
     clustersBounded += o.clustersBounded;
     raysCertain += o.raysCertain;
+    raysCertainOccluded += o.raysCertainOccluded;
     pairs += o.pairs;
     culled += o.culled;
     raysCast += o.raysCast;
