@@ -13,14 +13,15 @@
 // separates it from that hull by more than a margin (separating axis theorem: any separating axis found is a
 // proof; one not found only costs the rays). The hull's extent along an axis is the larger of the two boxes'
 // supports (centre · a ± Σ half_k |axis_k · a|), exactly the extent of its 16 corners; the triangle's own plane
-// is tried first (it separates most walls from a hull inside the room).
+// is tried first (it separates most walls from a hull inside the room). The margin, kCertainMarginScale ×
+// (scene diagonal + largest coordinate), keeps a triangle whose distance to the hull is within Embree's float
+// rounding of the segment from passing for clear; it is below the default ray offset ε, so the surfaces the ends
+// were lifted from stay clear.
 //
-// Proofs refine: a hull that fails names the triangles it may touch (its blockers), and a box within each of
-// its boxes (orientedBoxWithin: the parent's frame, clamped to its extents) spans a hull within it, which only
-// those blockers can touch; so smaller sets are proven against a handful of triangles, not the whole tree. The margin,
-// kCertainMarginScale × (scene diagonal + largest coordinate), keeps a triangle whose distance to the hull is within
-// Embree's float rounding of the segment from passing for clear; it is below the default ray offset ε, so the surfaces
-// the ends were lifted from stay clear.
+// Proofs refine: a hull that fails names the triangles it may touch (its blockers), and a box within each of its
+// boxes (orientedBoxWithin: the parent's frame, clamped to its extents) spans a hull within it, which only those
+// blockers can touch; so smaller sets are proven against a handful of triangles, not the whole tree. A blocker
+// may also be proven to cross every segment (segmentsCross): V = 0 exactly, what the rays would have returned.
 #include <cstdint>
 #include <vector>
 
