@@ -2,8 +2,11 @@
 // hull is never passed as clear), and a gather that skips the proven rays gives the bits of one that casts them
 // all, with exactly the same rays occluded.
 #include <cstring>
+#include <random>
 
 #include <gtest/gtest.h>
+
+#include <glm/gtc/constants.hpp>
 
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_rsms.h"
@@ -86,6 +89,247 @@ TEST(CertainVisibility, ATiltedBoxHoldsItsPoints) {
   EXPECT_NEAR(glm::dot(box.axis[0], glm::normalize(glm::dvec3(n))), 1.0, 1e-12);
 }
 
+// A scene of the given triangles, its bounds fixed at [-2, 3]^3 (so the margin is the same in every trial).
+Scene triangles(const std::vector<std::array<glm::vec3, 3>>& tris) {
+  Scene s;
+  for (const auto& t : tris)
+    for (const glm::vec3& p : t) {
+      s.indices.push_back(static_cast<uint32_t>(s.positions.size()));
+      s.positions.push_back(p);
+    }
+  for (size_t t = 0; t < tris.size(); ++t) s.triangleMaterial.push_back(0);
+  s.materials.push_back(Material{});
+  s.bounds.extend(glm::vec3(-2.0f));
+  s.bounds.extend(glm::vec3(3.0f));
+  return s;
+}
+
+// Whether the closed segment p–q meets the closed triangle t, in double, boundaries counted as meeting (an
+// independent check of a proof: a proven pair must not meet any triangle even at an edge).
+bool segmentMeets(const glm::dvec3& p, const glm::dvec3& q, const std::array<glm::vec3, 3>& t) {
+  const glm::dvec3 a(t[0]), b(t[1]), c(t[2]);
+  const glm::dvec3 n = glm::cross(b - a, c - a);
+  const double dp = glm::dot(p - a, n), dq = glm::dot(q - a, n);
+  const double scale = 1e-12 * glm::length(n) * (1.0 + glm::length(p) + glm::length(q));
+  if ((dp > scale && dq > scale) || (dp < -scale && dq < -scale)) return false;
+  auto inside = [&](const glm::dvec3& x) {  // x on the plane within the triangle (edges included, a hair wide)
+    const double e = -1e-9 * glm::dot(n, n);
+    return glm::dot(glm::cross(b - a, x - a), n) >= e && glm::dot(glm::cross(c - b, x - b), n) >= e &&
+           glm::dot(glm::cross(a - c, x - c), n) >= e;
+  };
+  if (std::abs(dp - dq) > scale) return inside(p + (q - p) * (dp / (dp - dq)));
+  // In the plane (or nearly): meets if an end is inside or the segment crosses an edge; sample it densely.
+  for (int k = 0; k <= 64; ++k)
+    if (inside(p + (q - p) * (k / 64.0))) return true;
+  return false;
+}
+
+// Points on a square patch of side size around centre, in the plane of normal n (corners, edge midpoints, centre
+// and random points: the extremes of the set are among them).
+std::vector<glm::vec3> patchPoints(const glm::vec3& centre, const glm::vec3& n, float size, std::mt19937& rng) {
+  const glm::vec3 helper = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+  const glm::vec3 t = glm::normalize(glm::cross(n, helper)), b = glm::cross(n, t);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  std::vector<glm::vec3> p;
+  for (float s : {-0.5f, 0.0f, 0.5f})
+    for (float r : {-0.5f, 0.0f, 0.5f}) p.push_back(centre + size * (s * t + r * b));
+  for (int k = 0; k < 7; ++k) p.push_back(centre + size * (u(rng) * t + u(rng) * b));
+  return p;
+}
+
+// Random sets on planes off every axis, with triangles put on, beside and grazing the segments between them: no
+// hull declared clear (whole sets, or subsets against their parent's blockers) has a segment that meets a
+// triangle; and enough are declared clear, and enough not, that the check means something.
+TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), unit(0.0f, 1.0f);
+  auto randomUnit = [&] {
+    glm::vec3 v;
+    do v = glm::vec3(u(rng), u(rng), u(rng));
+    while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
+    return glm::normalize(v);
+  };
+  int proven = 0, refused = 0, subProven = 0, subRefused = 0, occluded = 0;
+  for (int trial = 0; trial < 6000; ++trial) {
+    const glm::vec3 ca(u(rng), u(rng), u(rng)), cb(u(rng), u(rng), u(rng));
+    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
+    const std::vector<glm::vec3> b = patchPoints(cb, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
+    // Triangles: small ones centred near a point of a segment between the sets (within about a triangle's size of
+    // it, so that some touch it, some graze the hull and some miss), and one with a vertex on a segment.
+    std::vector<std::array<glm::vec3, 3>> tris;
+    const int n = 1 + static_cast<int>(rng() % 3);
+    for (int k = 0; k < n; ++k) {
+      const glm::vec3 on = glm::mix(a[rng() % a.size()], b[rng() % b.size()], 0.1f + 0.8f * unit(rng));
+      const float size = 0.02f + 0.1f * unit(rng);
+      const glm::vec3 c =
+          k % 2 == 0 ? on + randomUnit() * (size * 3.0f * unit(rng)) : glm::vec3(u(rng), u(rng), u(rng));  // anywhere
+      tris.push_back({c + size * randomUnit(), c + size * randomUnit(), c + size * randomUnit()});
+    }
+    if (trial % 5 == 0) {
+      const glm::vec3 on = glm::mix(a[0], b[0], 0.5f), side = randomUnit();
+      tris.push_back({on, on + 0.1f * side, on + 0.1f * randomUnit()});
+    }
+    if (trial % 3 == 0) {  // a large triangle across the middle, for the proofs of occlusion
+      const glm::vec3 mid = glm::mix(ca, cb, 0.3f + 0.4f * unit(rng)), axis = randomUnit();
+      const float size = 0.3f + 1.2f * unit(rng);
+      const glm::vec3 t = glm::normalize(glm::cross(axis, randomUnit())), w = glm::cross(axis, t);
+      tris.push_back({mid + size * t, mid + size * (-0.5f * t + 0.87f * w), mid + size * (-0.5f * t - 0.87f * w)});
+    }
+    const Scene scene = triangles(tris);
+    const TriangleTree tree(scene);
+    auto allMeet = [&](const std::vector<glm::vec3>& pa, const std::vector<glm::vec3>& pb) {
+      for (const glm::vec3& p : pa)
+        for (const glm::vec3& q : pb) {
+          bool meets = false;
+          for (const auto& t : tris) meets = meets || segmentMeets(glm::dvec3(p), glm::dvec3(q), t);
+          if (!meets) return false;
+        }
+      return true;
+    };
+    auto anyMeets = [&](const std::vector<glm::vec3>& pa, const std::vector<glm::vec3>& pb) {
+      for (const glm::vec3& p : pa)
+        for (const glm::vec3& q : pb)
+          for (const auto& t : tris)
+            if (segmentMeets(glm::dvec3(p), glm::dvec3(q), t)) return true;
+      return false;
+    };
+    const glm::vec3 na = randomUnit(), nb = randomUnit();  // frames off every axis (any frame gives a valid box)
+    const OrientedBox boxA = orientedBoxOf(a.data(), a.size(), na), boxB = orientedBoxOf(b.data(), b.size(), nb);
+    std::vector<uint32_t> blockers;
+    const int found = tree.hullBlockers(boxA, boxB, 24, blockers);
+    EXPECT_EQ(found == 0, tree.hullClear(boxA, boxB));
+    // A blocker proven to cover every segment: each one meets a triangle (it can only be that one, as a proof).
+    for (size_t k = 0; found > 0 && k < blockers.size(); ++k)
+      if (tree.segmentsCross(boxA, boxB, blockers[k])) {
+        ++occluded;
+        EXPECT_TRUE(allMeet(a, b)) << "trial " << trial;
+      }
+    if (found == 0) {
+      ++proven;
+      EXPECT_FALSE(anyMeets(a, b)) << "trial " << trial;
+      continue;
+    }
+    ++refused;
+    if (found < 0) continue;
+    // Subsets (the first four and the last four points of each) in their parent's frames, against its blockers.
+    for (size_t fa : {size_t(0), a.size() - 4})
+      for (size_t fb : {size_t(0), b.size() - 4}) {
+        const std::vector<glm::vec3> sa(a.begin() + fa, a.begin() + fa + 4), sb(b.begin() + fb, b.begin() + fb + 4);
+        const OrientedBox subA = orientedBoxWithin(boxA, sa.data(), sa.size());
+        const OrientedBox subB = orientedBoxWithin(boxB, sb.data(), sb.size());
+        std::vector<uint32_t> list = blockers;
+        if (tree.hullClearOf(subA, subB, list.data(), list.size())) {
+          ++subProven;
+          EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
+        } else {
+          ++subRefused;
+          if (tree.segmentsCross(subA, subB, list[0])) {
+            ++occluded;
+            EXPECT_TRUE(allMeet(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
+          }
+        }
+      }
+  }
+  std::printf("whole sets: %d proven, %d not; subsets: %d proven, %d not; %d proven occluded\n", proven, refused,
+              subProven, subRefused, occluded);
+  EXPECT_GT(proven, 200);  // 355, 5645, 2705, 19875 with this seed
+  EXPECT_GT(refused, 2000);
+  EXPECT_GT(subProven, 2000);
+  EXPECT_GT(subRefused, 5000);
+  EXPECT_GT(occluded, 2000);  // 6231
+}
+
+// A box within a parent holds its points, lies within the parent and keeps the parent's frame; points outside the
+// parent are clamped to it (a box of zero extent there, never a negative one).
+TEST(CertainVisibility, ABoxWithinItsParentHoldsItsPointsInsideTheParent) {
+  const glm::vec3 n = glm::normalize(glm::vec3(0.4f, -1.0f, 0.7f));
+  std::mt19937 rng(7);
+  const std::vector<glm::vec3> p = patchPoints({0.3f, 0.2f, -0.1f}, n, 0.5f, rng);
+  const OrientedBox parent = orientedBoxOf(p.data(), p.size(), n);
+  const std::vector<glm::vec3> sub(p.begin() + 9, p.end());  // the random points
+  const OrientedBox child = orientedBoxWithin(parent, sub.data(), sub.size());
+  ASSERT_FALSE(child.empty);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(child.axis[k], parent.axis[k]);
+    const double c = glm::dot(child.centre, parent.axis[k]), pc = glm::dot(parent.centre, parent.axis[k]);
+    EXPECT_GE(c - child.half[k], pc - parent.half[k] - 1e-12);
+    EXPECT_LE(c + child.half[k], pc + parent.half[k] + 1e-12);
+    EXPECT_LE(child.half[k], parent.half[k]);
+    for (const glm::vec3& q : sub)
+      EXPECT_LE(std::abs(glm::dot(glm::dvec3(q) - child.centre, child.axis[k])), child.half[k]);
+  }
+  const std::vector<glm::vec3> outside = {glm::vec3(5.0f)};
+  const OrientedBox clamped = orientedBoxWithin(parent, outside.data(), outside.size());
+  for (int k = 0; k < 3; ++k) EXPECT_GE(clamped.half[k], 0.0);
+  EXPECT_TRUE(orientedBoxWithin(parent, nullptr, 0).empty);
+  EXPECT_TRUE(orientedBoxWithin(OrientedBox{}, p.data(), p.size()).empty);
+}
+
+// The blockers of a hull are the triangles in or near it (not those beside it), at most cap of them; a sub-hull
+// beside the one blocker is proven against the list, one behind it is not.
+TEST(CertainVisibility, BlockersAreTheTrianglesInTheHull) {
+  const OrientedBox floor = flatBox(0.1f, 0.01f, 0.1f, {0, 1, 0}), ceiling = flatBox(0.1f, 0.99f, 0.1f, {0, -1, 0});
+  // The hull is the prism x, z in [0.1, 0.3], y in [0.01, 0.99].
+  const std::array<glm::vec3, 3> inside = {glm::vec3(0.12f, 0.5f, 0.12f), glm::vec3(0.16f, 0.5f, 0.12f),
+                                           glm::vec3(0.12f, 0.5f, 0.16f)};
+  const std::array<glm::vec3, 3> beside = {glm::vec3(0.5f, 0.5f, 0.1f), glm::vec3(0.6f, 0.5f, 0.1f),
+                                           glm::vec3(0.5f, 0.6f, 0.1f)};
+  // Its edge on the hull's face x = 0.3 (touching, not crossing): within the margin, so a blocker.
+  const std::array<glm::vec3, 3> grazing = {glm::vec3(0.3f, 0.4f, 0.15f), glm::vec3(0.3f, 0.6f, 0.15f),
+                                            glm::vec3(0.4f, 0.5f, 0.15f)};
+  const Scene s = triangles({beside, inside, grazing});
+  const TriangleTree tree(s);
+  std::vector<uint32_t> blockers;
+  EXPECT_EQ(tree.hullBlockers(floor, ceiling, 24, blockers), 2);
+  ASSERT_EQ(blockers.size(), 2u);
+  std::vector<uint32_t> none;
+  EXPECT_EQ(tree.hullBlockers(floor, ceiling, 1, none), -1);
+  EXPECT_FALSE(tree.hullClear(floor, ceiling));
+  // Sub-hulls: the corner x, z in [0.25, 0.3] is beside the small blocker at x, z ≤ 0.16 but touches the grazing
+  // one; the corner x, z in [0.1, 0.12] is under the small blocker.
+  auto corner = [](float x0, float x1, float y) {
+    return std::vector<glm::vec3>{{x0, y, x0}, {x1, y, x0}, {x0, y, x1}, {x1, y, x1}};
+  };
+  const std::vector<glm::vec3> far0 = corner(0.22f, 0.26f, 0.01f), far1 = corner(0.22f, 0.26f, 0.99f);
+  const std::vector<glm::vec3> under0 = corner(0.1f, 0.13f, 0.01f), under1 = corner(0.1f, 0.13f, 0.99f);
+  std::vector<uint32_t> list = blockers;
+  EXPECT_TRUE(tree.hullClearOf(orientedBoxWithin(floor, far0.data(), 4), orientedBoxWithin(ceiling, far1.data(), 4),
+                               list.data(), list.size()));
+  EXPECT_FALSE(tree.hullClearOf(orientedBoxWithin(floor, under0.data(), 4),
+                                orientedBoxWithin(ceiling, under1.data(), 4), list.data(), list.size()));
+  // The same list in another order gives the same answers (the failing blocker is moved to the front).
+  std::swap(list[0], list[1]);
+  EXPECT_FALSE(tree.hullClearOf(orientedBoxWithin(floor, under0.data(), 4),
+                                orientedBoxWithin(ceiling, under1.data(), 4), list.data(), list.size()));
+  EXPECT_TRUE(tree.hullClearOf(orientedBoxWithin(floor, far0.data(), 4), orientedBoxWithin(ceiling, far1.data(), 4),
+                               list.data(), list.size()));
+}
+
+// Certain occlusion: a large opaque triangle between the boxes covers every segment; not one that is alpha-masked,
+// covers part of the section, has both boxes on one side or ends on the section's edge.
+TEST(CertainVisibility, ALargeTriangleBetweenTheBoxesCoversEverySegment) {
+  const OrientedBox floor = flatBox(0.1f, 0.01f, 0.1f, {0, 1, 0}), ceiling = flatBox(0.1f, 0.99f, 0.1f, {0, -1, 0});
+  auto at = [](float y, float x1) {  // the triangle x, z >= -1, x + z <= x1 - 1 at height y
+    return std::array<glm::vec3, 3>{glm::vec3(-1, y, -1), glm::vec3(x1, y, -1), glm::vec3(-1, y, x1)};
+  };
+  auto covers = [&](const Scene& s) {
+    const TriangleTree tree(s);
+    std::vector<uint32_t> blockers;
+    if (tree.hullBlockers(floor, ceiling, 24, blockers) != 1) return false;
+    return tree.segmentsCross(floor, ceiling, blockers[0]) && tree.segmentsCross(ceiling, floor, blockers[0]);
+  };
+  EXPECT_TRUE(covers(triangles({at(0.5f, 3.0f)})));
+  Scene masked = triangles({at(0.5f, 3.0f)});
+  masked.materials[0].alphaMode = AlphaMode::Mask;
+  EXPECT_FALSE(covers(masked));
+  // The section is x, z in [0.1, 0.3]: the hypotenuse x + z = x1 − 1 must pass beyond 0.6 by more than the margin.
+  EXPECT_FALSE(covers(triangles({at(0.5f, 1.5f)})));  // x + z <= 0.5: covers part of the section
+  EXPECT_FALSE(covers(triangles({at(0.5f, 1.6f)})));  // its edge through the section's corner (0.3, 0.3)
+  EXPECT_TRUE(covers(triangles({at(0.5f, 1.61f)})));
+  EXPECT_FALSE(covers(triangles({at(0.005f, 3.0f)})));  // below both boxes: no segment crosses it
+  EXPECT_FALSE(TriangleTree(triangles({at(0.5f, 3.0f)})).segmentsCross(floor, OrientedBox{}, 0));
+}
+
 void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResult& cast) {
   ASSERT_TRUE(proven.complete && cast.complete);
   EXPECT_TRUE(sameBits(proven.eInd, cast.eInd));
@@ -94,6 +338,8 @@ void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResul
   EXPECT_EQ(proven.counters.raysCast + proven.counters.raysCertain, cast.counters.raysCast);
   // Every proven ray was unoccluded: the occluded ones are all still cast, and found.
   EXPECT_EQ(proven.counters.raysOccluded, cast.counters.raysOccluded);
+  EXPECT_EQ(cast.counters.raysCertainOccluded, 0u);
+  EXPECT_LE(proven.counters.raysCertainOccluded, proven.counters.raysCertain);
   EXPECT_EQ(proven.counters.culled, cast.counters.culled);
 }
 
@@ -114,6 +360,34 @@ TEST(CertainVisibility, ASkippedRayChangesNoBitUnderABlocker) {
   const GatherResult cast = gatherReference(embree, rsm, gbuffer, options);
   expectSameAnswerWithFewerRays(proven, cast);
   EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 10);  // the corners far from the blocker's shadow
+  EXPECT_GT(proven.counters.raysOccluded, 0u);
+}
+
+// Tilted squares (no normal along an axis) with two small blockers between them, one of them grazing the segment
+// from the emitter's corner to the receiver's: the refined proofs (sub-blocks, runs of 8) change no bit and miss no
+// occluded ray.
+TEST(CertainVisibility, TiltedSquaresWithSmallBlockersKeepTheirBits) {
+  const glm::vec3 u = glm::normalize(glm::vec3(1.0f, 0.2f, 0.1f));
+  const glm::vec3 v = glm::normalize(glm::cross(glm::vec3(0.3f, 1.0f, -0.2f), u));
+  const glm::vec3 n = glm::normalize(glm::cross(u, v));  // the receiver's normal, off every axis
+  const glm::vec3 lift = 1.0f * n + glm::vec3(0.1f, 0.0f, 0.15f);
+  Scene scene;
+  test::addQuad(scene, {0, 0, 0}, u, v);                                          // receiver, facing n
+  test::addQuad(scene, lift, v, u);                                               // emitter above it, facing back
+  test::addQuad(scene, 0.5f * lift + 0.3f * u + 0.3f * v, 0.08f * u, 0.08f * v);  // small blocker
+  const glm::vec3 corner = lift, target = u + v;                                  // a segment the other one grazes
+  const glm::vec3 graze = glm::mix(corner, target, 0.4f);
+  test::addQuad(scene, graze, 0.1f * glm::normalize(glm::cross(target - corner, n)), 0.05f * n);
+  const Rsm rsm = test::makeRsm(test::squareEmitter(lift, u, v, 1.0f, 16, -n, {1.0f, 0.5f, 0.25f}));
+  const GBuffer gbuffer = test::squareReceiver({0, 0, 0}, u, v, 1.0f, 32, n);
+  EmbreeScene embree(scene);
+  GatherOptions options;
+  options.tileSize = 16;
+  const GatherResult proven = gatherReference(embree, rsm, gbuffer, options);
+  options.certainVisibility = false;
+  const GatherResult cast = gatherReference(embree, rsm, gbuffer, options);
+  expectSameAnswerWithFewerRays(proven, cast);
+  EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 4);
   EXPECT_GT(proven.counters.raysOccluded, 0u);
 }
 
@@ -154,6 +428,7 @@ TEST(CertainVisibility, SeveralLightsSceneKeepsItsBits) {
   ASSERT_EQ(proven.lightInd.size(), cast.lightInd.size());
   for (size_t l = 0; l < proven.lightInd.size(); ++l) EXPECT_TRUE(sameBits(proven.lightInd[l], cast.lightInd[l]));
   EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 5);
+  EXPECT_GT(proven.counters.raysCertainOccluded, cast.counters.raysOccluded / 10);  // some occlusions proven
 }
 
 }  // namespace

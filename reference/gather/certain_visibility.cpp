@@ -12,6 +12,14 @@ namespace rsmref {
 namespace {
 
 constexpr uint32_t kLeafTriangles = 4;
+// The hull's axes: the boxes' own six and the direction between them crossed with those six (the crosses of one
+// box's axes with the other's, and of a triangle's edges with the boxes' axes, proved nothing more on the bundled
+// and shared scenes and cost a third of the proofs' time). A triangle adds its plane and its edges crossed with the
+// direction between the boxes.
+constexpr int kHullAxes = 12;
+// A node of the tree (an axis-aligned box) is also tried on the world axes crossed with the direction between the
+// boxes: precomputed with the hull, after its own axes.
+constexpr int kNodeAxes = kHullAxes + 3;
 
 struct Interval {
   double lo = std::numeric_limits<double>::max(), hi = -std::numeric_limits<double>::max();
@@ -21,103 +29,146 @@ struct Interval {
   }
 };
 
-// The hull of two boxes: its 16 corners and the axes that tend to separate it from scene geometry (the boxes' own
-// axes, those crossed with the direction between them and with each other), each with the hull's interval.
+// The extent of a box along a (any length): its centre's ± its support radius.
+Interval boxExtent(const OrientedBox& box, const glm::dvec3& a) {
+  const double c = glm::dot(box.centre, a);
+  const double r = box.half[0] * std::abs(glm::dot(box.axis[0], a)) + box.half[1] * std::abs(glm::dot(box.axis[1], a)) +
+                   box.half[2] * std::abs(glm::dot(box.axis[2], a));
+  return {c - r, c + r};
+}
+
+// The convex hull of two boxes: its extent along any axis is the union of theirs (the hull's support is the larger
+// of the boxes' supports); the axes that tend to separate it from scene geometry come with their extents.
 struct Hull {
-  std::array<glm::dvec3, 16> corner;
-  glm::dvec3 lower{std::numeric_limits<double>::max()}, upper{-std::numeric_limits<double>::max()};
-  glm::dvec3 between{0.0};  // from one box's centre to the other's
-  std::vector<glm::dvec3> axis;
-  std::vector<Interval> interval;
-  std::array<glm::dvec3, 6> boxAxis;
+  const OrientedBox* box[2];
+  glm::dvec3 lower, upper;     // its axis-aligned bounds
+  glm::dvec3 between{0.0};     // from one box's centre to the other's
+  int axes = 0, nodeAxes = 0;  // axis[0, axes): the hull's; [axes, nodeAxes): the nodes' extra ones
+  std::array<glm::dvec3, kNodeAxes> axis;
+  std::array<Interval, kNodeAxes> interval;
 
   Interval project(const glm::dvec3& a) const {
-    Interval r;
-    for (const glm::dvec3& c : corner) r.add(glm::dot(c, a));
-    return r;
+    const Interval x = boxExtent(*box[0], a), y = boxExtent(*box[1], a);
+    return {std::min(x.lo, y.lo), std::max(x.hi, y.hi)};
   }
   void addAxis(const glm::dvec3& a) {
     const double len = glm::length(a);
     if (!(len > 1e-9)) return;
-    axis.push_back(a / len);
-    interval.push_back(project(axis.back()));
+    axis[static_cast<size_t>(axes)] = a / len;
+    interval[static_cast<size_t>(axes)] = project(axis[static_cast<size_t>(axes)]);
+    ++axes;
   }
 };
 
-Hull hullOf(const OrientedBox& a, const OrientedBox& b) {
+// forNodes: with the nodes' extra axes (for a walk of the tree).
+Hull hullOf(const OrientedBox& a, const OrientedBox& b, bool forNodes) {
   Hull h;
-  int k = 0;
-  for (const OrientedBox* box : {&a, &b})
-    for (int c = 0; c < 8; ++c) {
-      glm::dvec3 p = box->centre;
-      for (int i = 0; i < 3; ++i) p += box->axis[i] * (((c >> i) & 1) ? box->half[i] : -box->half[i]);
-      h.corner[static_cast<size_t>(k++)] = p;
-      h.lower = glm::min(h.lower, p);
-      h.upper = glm::max(h.upper, p);
-    }
-  h.between = b.centre - a.centre;
+  h.box[0] = &a;
+  h.box[1] = &b;
   for (int i = 0; i < 3; ++i) {
-    h.boxAxis[static_cast<size_t>(i)] = a.axis[i];
-    h.boxAxis[static_cast<size_t>(3 + i)] = b.axis[i];
+    glm::dvec3 e(0.0);
+    e[i] = 1.0;
+    const Interval x = h.project(e);
+    h.lower[i] = x.lo;
+    h.upper[i] = x.hi;
   }
-  for (const glm::dvec3& e : h.boxAxis) h.addAxis(e);
-  for (const glm::dvec3& e : h.boxAxis) h.addAxis(glm::cross(h.between, e));
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) h.addAxis(glm::cross(a.axis[i], b.axis[j]));
+  h.between = b.centre - a.centre;
+  const glm::dvec3 boxAxis[6] = {a.axis[0], a.axis[1], a.axis[2], b.axis[0], b.axis[1], b.axis[2]};
+  for (const glm::dvec3& e : boxAxis) h.addAxis(e);
+  for (const glm::dvec3& e : boxAxis) h.addAxis(glm::cross(h.between, e));
+  const int hullAxes = h.axes;
+  for (int i = 0; i < (forNodes ? 3 : 0); ++i) {
+    glm::dvec3 e(0.0);
+    e[i] = 1.0;
+    h.addAxis(glm::cross(e, h.between));
+  }
+  h.nodeAxes = h.axes;
+  h.axes = hullAxes;
   return h;
 }
 
 bool apart(const Interval& x, const Interval& y, double margin) { return x.lo > y.hi + margin || x.hi < y.lo - margin; }
 
-// An axis (any length) separating the hull from the points by more than margin.
-template <size_t N>
-bool separatedOn(const Hull& h, const glm::dvec3& axis, const std::array<glm::dvec3, N>& points, double margin) {
+bool outsideBounds(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, double margin) {
+  for (int i = 0; i < 3; ++i)
+    if (lower[i] > h.upper[i] + margin || upper[i] < h.lower[i] - margin) return true;
+  return false;
+}
+
+bool boxClear(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, double margin) {
+  if (outsideBounds(h, lower, upper, margin)) return true;
+  const glm::dvec3 centre = 0.5 * (lower + upper), half = 0.5 * (upper - lower);
+  for (int k = 0; k < h.nodeAxes; ++k) {
+    const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
+    const double c = glm::dot(centre, a), r = glm::dot(half, glm::abs(a));
+    if (apart({c - r, c + r}, h.interval[static_cast<size_t>(k)], margin)) return true;
+  }
+  return false;
+}
+
+// An axis (any length) separating the hull from the triangle by more than margin.
+bool separatedOn(const Hull& h, const glm::dvec3& axis, const glm::dvec3* v, double margin) {
   const double len = glm::length(axis);
   if (!(len > 1e-9)) return false;
   const glm::dvec3 a = axis / len;
   Interval p;
-  for (const glm::dvec3& q : points) p.add(glm::dot(q, a));
+  for (int k = 0; k < 3; ++k) p.add(glm::dot(v[k], a));
   return apart(p, h.project(a), margin);
 }
 
-bool boxClear(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, double margin) {
-  for (int i = 0; i < 3; ++i)
-    if (lower[i] > h.upper[i] + margin || upper[i] < h.lower[i] - margin) return true;
-  const glm::dvec3 centre = 0.5 * (lower + upper), half = 0.5 * (upper - lower);
-  for (size_t k = 0; k < h.axis.size(); ++k) {
-    const double c = glm::dot(centre, h.axis[k]), r = glm::dot(half, glm::abs(h.axis[k]));
-    if (apart({c - r, c + r}, h.interval[k], margin)) return true;
+// The triangle v with unit normal (0: degenerate) whose vertices span [planeLo, planeHi] along it.
+bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
+                   double margin) {
+  const glm::dvec3 lower = glm::min(v[0], glm::min(v[1], v[2])), upper = glm::max(v[0], glm::max(v[1], v[2]));
+  if (outsideBounds(h, lower, upper, margin)) return true;
+  if (normal != glm::dvec3(0.0) && apart({planeLo, planeHi}, h.project(normal), margin)) return true;
+  for (int k = 0; k < h.axes; ++k) {
+    const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
+    Interval p;
+    for (int j = 0; j < 3; ++j) p.add(glm::dot(v[j], a));
+    if (apart(p, h.interval[static_cast<size_t>(k)], margin)) return true;
   }
-  const std::array<glm::dvec3, 8> corners = {
-      glm::dvec3(lower.x, lower.y, lower.z), glm::dvec3(upper.x, lower.y, lower.z),
-      glm::dvec3(lower.x, upper.y, lower.z), glm::dvec3(upper.x, upper.y, lower.z),
-      glm::dvec3(lower.x, lower.y, upper.z), glm::dvec3(upper.x, lower.y, upper.z),
-      glm::dvec3(lower.x, upper.y, upper.z), glm::dvec3(upper.x, upper.y, upper.z)};
-  for (int i = 0; i < 3; ++i) {
-    glm::dvec3 e(0.0);
-    e[i] = 1.0;
-    if (separatedOn(h, glm::cross(e, h.between), corners, margin)) return true;
-  }
+  const glm::dvec3 edge[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
+  for (const glm::dvec3& e : edge)
+    if (separatedOn(h, glm::cross(e, h.between), v, margin)) return true;
   return false;
 }
 
-bool triangleClear(const Hull& h, const std::array<glm::dvec3, 3>& v, double margin) {
-  const glm::dvec3 lower = glm::min(v[0], glm::min(v[1], v[2])), upper = glm::max(v[0], glm::max(v[1], v[2]));
-  for (int i = 0; i < 3; ++i)
-    if (lower[i] > h.upper[i] + margin || upper[i] < h.lower[i] - margin) return true;
-  for (size_t k = 0; k < h.axis.size(); ++k) {
-    Interval t;
-    for (const glm::dvec3& q : v) t.add(glm::dot(q, h.axis[k]));
-    if (apart(t, h.interval[k], margin)) return true;
+// Bounds the points in box's frame, widened by a relative hair (the frame's dot products round by a few ulps of the
+// coordinates: far below the margin, but the box must hold its points) and clamped to [lo, hi] in that frame.
+void boundIn(OrientedBox& box, const glm::vec3* points, size_t count, const glm::dvec3& lo, const glm::dvec3& hi) {
+  glm::dvec3 qlo(std::numeric_limits<double>::max()), qhi(-std::numeric_limits<double>::max());
+  for (size_t i = 0; i < count; ++i) {
+    const glm::dvec3 p(points[i]);
+    const glm::dvec3 q(glm::dot(p, box.axis[0]), glm::dot(p, box.axis[1]), glm::dot(p, box.axis[2]));
+    qlo = glm::min(qlo, q);
+    qhi = glm::max(qhi, q);
   }
-  const glm::dvec3 edge[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
-  if (separatedOn(h, glm::cross(edge[0], edge[1]), v, margin)) return true;
-  for (const glm::dvec3& e : edge) {
-    if (separatedOn(h, glm::cross(e, h.between), v, margin)) return true;
-    for (const glm::dvec3& b : h.boxAxis)
-      if (separatedOn(h, glm::cross(e, b), v, margin)) return true;
-  }
-  return false;
+  const glm::dvec3 mid = 0.5 * (qlo + qhi);
+  const double hair = 1e-12 * (glm::length(mid) + glm::length(qhi - qlo));
+  qlo = glm::max(qlo - glm::dvec3(hair), lo);
+  qhi = glm::min(qhi + glm::dvec3(hair), hi);
+  const glm::dvec3 c = 0.5 * (qlo + qhi);
+  box.centre = c.x * box.axis[0] + c.y * box.axis[1] + c.z * box.axis[2];
+  box.half = glm::max(0.5 * (qhi - qlo), glm::dvec3(0.0));  // 0, not negative, for points outside [lo, hi]
+}
+
+// Whether the segment from p to q crosses the triangle v (Möller and Trumbore 1997; rounding may answer either way
+// at its edges: it only decides which proofs are not tried).
+bool segmentCrosses(const glm::dvec3& p, const glm::dvec3& q, const glm::dvec3* v) {
+  const glm::dvec3 d = q - p, e1 = v[1] - v[0], e2 = v[2] - v[0];
+  const glm::dvec3 s = glm::cross(d, e2);
+  const double det = glm::dot(e1, s);
+  if (!(std::abs(det) > 0.0)) return false;
+  const double inv = 1.0 / det;
+  const glm::dvec3 o = p - v[0];
+  const double u = glm::dot(o, s) * inv;
+  if (u < 0.0 || u > 1.0) return false;
+  const glm::dvec3 r = glm::cross(o, e1);
+  const double w = glm::dot(d, r) * inv;
+  if (w < 0.0 || u + w > 1.0) return false;
+  const double t = glm::dot(e2, r) * inv;
+  return t > 0.0 && t < 1.0;
 }
 
 }  // namespace
@@ -134,19 +185,24 @@ OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3
   box.axis[0] = n;
   box.axis[1] = t;
   box.axis[2] = b;
-  glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
-  for (size_t i = 0; i < count; ++i) {
-    const glm::dvec3 p(points[i]);
-    const glm::dvec3 q(glm::dot(p, n), glm::dot(p, t), glm::dot(p, b));
-    lo = glm::min(lo, q);
-    hi = glm::max(hi, q);
-  }
-  const glm::dvec3 mid = 0.5 * (lo + hi);
-  box.centre = mid.x * n + mid.y * t + mid.z * b;
-  // Rounding of the frame's dot products (a few ulps of the coordinates) is far below the margin, but the box must
-  // hold its points: widen it by a relative hair.
-  box.half = 0.5 * (hi - lo) + glm::dvec3(1e-12 * (glm::length(box.centre) + glm::length(hi - lo)));
   box.empty = false;
+  const glm::dvec3 none(std::numeric_limits<double>::max());
+  boundIn(box, points, count, -none, none);
+  return box;
+}
+
+OrientedBox orientedBoxWithin(const OrientedBox& parent, const glm::vec3* points, size_t count) {
+  OrientedBox box;
+  if (count == 0 || parent.empty) return box;
+  for (int k = 0; k < 3; ++k) box.axis[k] = parent.axis[k];
+  box.empty = false;
+  glm::dvec3 lo, hi;
+  for (int k = 0; k < 3; ++k) {
+    const double c = glm::dot(parent.centre, parent.axis[k]);
+    lo[k] = c - parent.half[k];
+    hi[k] = c + parent.half[k];
+  }
+  boundIn(box, points, count, lo, hi);
   return box;
 }
 
@@ -160,6 +216,20 @@ TriangleTree::TriangleTree(const Scene& scene) {
       triangles_[t].v[k] = p;
       largest = std::max(largest, std::max(std::abs(p.x), std::max(std::abs(p.y), std::abs(p.z))));
     }
+  for (Triangle& t : triangles_) {
+    const glm::dvec3 n = glm::cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
+    const double len = glm::length(n);
+    if (!(len > 0.0) || !std::isfinite(len)) continue;
+    t.normal = n / len;
+    Interval plane;
+    for (const glm::dvec3& v : t.v) plane.add(glm::dot(v, t.normal));
+    t.planeLo = plane.lo;
+    t.planeHi = plane.hi;
+  }
+  for (size_t t = 0; t < n; ++t) {
+    const uint32_t m = t < scene.triangleMaterial.size() ? scene.triangleMaterial[t] : 0;
+    triangles_[t].opaque = m < scene.materials.size() && scene.materials[m].alphaMode != AlphaMode::Mask;
+  }
   margin_ = kCertainMarginScale * (double(glm::length(scene.bounds.diagonal())) + largest);
   if (!std::isfinite(margin_)) margin_ = std::numeric_limits<double>::max();
   if (n == 0) return;
@@ -214,23 +284,98 @@ void TriangleTree::build() {
 }
 
 bool TriangleTree::hullClear(const OrientedBox& a, const OrientedBox& b) const {
-  if (a.empty || b.empty) return false;
-  if (nodes_.empty()) return true;
-  const Hull h = hullOf(a, b);
+  std::vector<uint32_t> none;
+  return hullBlockers(a, b, 0, none) == 0;
+}
+
+int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int cap,
+                               std::vector<uint32_t>& blockers) const {
+  if (a.empty || b.empty) return -1;
+  if (nodes_.empty()) return 0;
+  const Hull h = hullOf(a, b, true);
   uint32_t stack[128];
-  int top = 0;
+  int top = 0, found = 0;
   stack[top++] = 0;
   while (top > 0) {
     const Node& node = nodes_[stack[--top]];
     if (boxClear(h, node.lower, node.upper, margin_)) continue;
     if (node.count > 0) {
-      for (uint32_t t = node.first; t < node.first + node.count; ++t)
-        if (!triangleClear(h, {triangles_[t].v[0], triangles_[t].v[1], triangles_[t].v[2]}, margin_)) return false;
+      for (uint32_t t = node.first; t < node.first + node.count; ++t) {
+        const Triangle& tri = triangles_[t];
+        if (triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) continue;
+        blockers.push_back(t);
+        if (++found > cap) return -1;
+      }
       continue;
     }
-    if (top + 2 > 128) return false;  // deeper than any median-split tree of < 2^60 triangles: give up, cast rays
+    if (top + 2 > 128) return -1;  // deeper than any median-split tree of < 2^60 triangles: give up, cast rays
     stack[top++] = node.first + 1;
     stack[top++] = node.first;
+  }
+  return found;
+}
+
+bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const {
+  if (a.empty || b.empty) return false;
+  if (count == 0) return true;
+  // A blocker that the segment between the boxes' centres crosses is in the hull: no proof (found without the
+  // hull's axes, the common case in a shadow).
+  for (size_t k = 0; k < count; ++k) {
+    const Triangle& tri = triangles_[triangles[k]];
+    if (segmentCrosses(a.centre, b.centre, tri.v)) {
+      std::swap(triangles[0], triangles[k]);
+      return false;
+    }
+  }
+  const Hull h = hullOf(a, b, false);
+  for (size_t k = 0; k < count; ++k) {
+    const Triangle& tri = triangles_[triangles[k]];
+    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
+      std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
+      return false;
+    }
+  }
+  return true;
+}
+
+bool TriangleTree::segmentsCross(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const {
+  if (a.empty || b.empty || triangle >= triangles_.size()) return false;
+  const Triangle& t = triangles_[triangle];
+  if (!t.opaque || t.normal == glm::dvec3(0.0)) return false;
+  const Interval ea = boxExtent(a, t.normal), eb = boxExtent(b, t.normal);
+  const bool aAbove = ea.lo > t.planeHi + margin_ && eb.hi < t.planeLo - margin_;
+  const bool bAbove = eb.lo > t.planeHi + margin_ && ea.hi < t.planeLo - margin_;
+  if (!aAbove && !bAbove) return false;
+  // The edges' inward normals in the plane (normal = (v1 − v0) × (v2 − v0), so n × edge points inside).
+  glm::dvec3 inward[3];
+  double offset[3];
+  for (int k = 0; k < 3; ++k) {
+    const glm::dvec3 m = glm::cross(t.normal, t.v[(k + 1) % 3] - t.v[k]);
+    const double len = glm::length(m);
+    if (!(len > 0.0)) return false;
+    inward[k] = m / len;
+    offset[k] = glm::dot(inward[k], t.v[k]);
+  }
+  auto cornersOf = [](const OrientedBox& box, std::array<glm::dvec3, 8>& c) {
+    for (int i = 0; i < 8; ++i) {
+      glm::dvec3 p = box.centre;
+      for (int k = 0; k < 3; ++k) p += box.axis[k] * (((i >> k) & 1) ? box.half[k] : -box.half[k]);
+      c[static_cast<size_t>(i)] = p;
+    }
+  };
+  std::array<glm::dvec3, 8> ca, cb;
+  cornersOf(a, ca);
+  cornersOf(b, cb);
+  const double plane = 0.5 * (t.planeLo + t.planeHi);
+  for (const glm::dvec3& p : ca) {
+    const double dp = glm::dot(p, t.normal) - plane;
+    for (const glm::dvec3& q : cb) {
+      const double dq = glm::dot(q, t.normal) - plane;
+      // dp and dq have opposite signs, each beyond the margin: the division is well conditioned.
+      const glm::dvec3 x = p + (q - p) * (dp / (dp - dq));
+      for (int k = 0; k < 3; ++k)
+        if (!(glm::dot(inward[k], x) - offset[k] > margin_)) return false;
+    }
   }
   return true;
 }

@@ -138,19 +138,32 @@ Gather::Gather(const EmbreeScene& scene, const Rsm& rsm, const GBuffer& gbuffer,
 void Gather::groupVplBlocks() {
   const int blocksX = (rsmWidth_ + kCertainBlockTexels - 1) / kCertainBlockTexels;
   const int blocksY = (rsmHeight_ + kCertainBlockTexels - 1) / kCertainBlockTexels;
-  std::vector<std::vector<glm::vec3>> origins(static_cast<size_t>(blocksX) * blocksY);
+  constexpr int kSubs = kCertainBlockTexels / kCertainSubBlockTexels;
+  const int subsX = blocksX * kSubs;
+  std::vector<std::vector<glm::vec3>> origins(static_cast<size_t>(blocksX) * blocksY),
+      subOrigins(origins.size() * kSubs * kSubs);
   std::vector<glm::vec3> normal(origins.size(), glm::vec3(0.0f));
   vplBlock_.resize(vplP_.size());
+  vplSubBlock_.resize(vplP_.size());
   for (size_t v = 0; v < vplP_.size(); ++v) {
     const size_t b = static_cast<size_t>(vplTexel_[v].y / kCertainBlockTexels) * blocksX +
                      static_cast<size_t>(vplTexel_[v].x / kCertainBlockTexels);
+    const size_t sb = static_cast<size_t>(vplTexel_[v].y / kCertainSubBlockTexels) * subsX +
+                      static_cast<size_t>(vplTexel_[v].x / kCertainSubBlockTexels);
     vplBlock_[v] = static_cast<uint32_t>(b);
+    vplSubBlock_[v] = static_cast<uint32_t>(sb);
     if (origins[b].empty()) normal[b] = vplN_[v];  // a block on one plane gets a flat box in that plane's frame
     origins[b].push_back(vplRayOrigin_[v]);
+    subOrigins[sb].push_back(vplRayOrigin_[v]);
   }
   blockBox_.resize(origins.size());
   for (size_t b = 0; b < origins.size(); ++b)
     blockBox_[b] = orientedBoxOf(origins[b].data(), origins[b].size(), normal[b]);
+  subBlockBox_.resize(subOrigins.size());
+  for (size_t sb = 0; sb < subOrigins.size(); ++sb) {
+    const size_t b = (sb / subsX / kSubs) * blocksX + (sb % subsX) / kSubs;
+    subBlockBox_[sb] = orientedBoxWithin(blockBox_[b], subOrigins[sb].data(), subOrigins[sb].size());
+  }
 }
 
 void Gather::addNearField(const Rsm& rsm, size_t texel) {
@@ -206,7 +219,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     sums.x[i] = acc[i].x, sums.y[i] = acc[i].y, sums.z[i] = acc[i].z;
     noVis.x[i] = accNoVis[i].x, noVis.y[i] = accNoVis[i].y, noVis.z[i] = accNoVis[i].z;
   }
-  uint64_t culled = 0, certain = 0;
+  uint64_t culled = 0, certain = 0, certainOccluded = 0;
 
   // The set's bounding box, for culling whole sets behind a VPL's plane at once.
   glm::vec3 lower(std::numeric_limits<float>::max()), upper(-std::numeric_limits<float>::max());
@@ -284,15 +297,26 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     for (int s = 0; s < n; ++s) rows.commit(first + s, refinement_.lights[rt.first + s].flux, lo, hi);
   };
 
-  // Certain visibility per block of VPLs against this set's ray ends, and where that fails against each run of
-  // kChunk consecutive points (an eighth of a tile's Morton order: a smaller, flatter box). -1: not yet tested,
-  // 0: not shown, 1: certain.
-  constexpr size_t kChunk = 32;
+  // Certain visibility per block of VPLs against this set's ray ends; where that fails, against each run of kChunk
+  // consecutive points (an eighth of a tile's Morton order: a smaller, flatter box); where that fails with few
+  // blockers, per sub-block against each run of kSubChunk points within the run, against those blockers alone
+  // (certain_visibility.h: both boxes within the failed ones). -1: not yet tested, 0: not shown, 1: certain.
+  constexpr size_t kChunk = 32, kSubChunk = 8;
+  constexpr int kMaxBlockers = 24;
   const bool proveVisibility = visibility && !blockBox_.empty() && count > 0;
-  const size_t chunks = (count + kChunk - 1) / kChunk;
-  std::vector<OrientedBox> chunkBox;
+  const size_t chunks = (count + kChunk - 1) / kChunk, subChunks = (count + kSubChunk - 1) / kSubChunk;
+  std::vector<OrientedBox> chunkBox, subChunkBox;
   const OrientedBox endBox = proveVisibility ? orientedBoxOf(rayEnd, count, nShade[0]) : OrientedBox();
-  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible;
+  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible, subVisible;
+  // Per (block, chunk) whose proof failed: its blockers, [first, first + count) of blockerPool (count < 0: too many
+  // to list).
+  std::vector<std::pair<uint32_t, int32_t>> chunkBlockers;
+  std::vector<uint32_t> blockerPool;
+  // A set whose runs' hulls meet more than kMaxBlockers triangles kMaxOverflows times before any run is proven is
+  // in a scene too cluttered for the proofs to pay (dabrovic-sponza: columns and arches everywhere): its remaining
+  // runs cast their rays untried.
+  constexpr size_t kMaxOverflows = 16;
+  size_t overflows = 0, chunkProofs = 0;
   auto certainForSet = [&](size_t v) {
     if (!proveVisibility) return false;
     int8_t& state = blockVisible[vplBlock_[v]];
@@ -307,10 +331,48 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         chunkBox.push_back(orientedBoxOf(rayEnd + first, n, nShade[first]));
       }
       chunkVisible.assign(blockBox_.size() * chunks, -1);
+      chunkBlockers.assign(blockBox_.size() * chunks, {0u, -1});
     }
-    int8_t& state = chunkVisible[vplBlock_[v] * chunks + c];
-    if (state < 0) state = scene_.triangleTree().hullClear(chunkBox[c], blockBox_[vplBlock_[v]]) ? 1 : 0;
+    const size_t key = vplBlock_[v] * chunks + c;
+    int8_t& state = chunkVisible[key];
+    if (state < 0 && chunkProofs == 0 && overflows >= kMaxOverflows) return false;
+    if (state < 0) {
+      const uint32_t first = static_cast<uint32_t>(blockerPool.size());
+      const int found =
+          scene_.triangleTree().hullBlockers(chunkBox[c], blockBox_[vplBlock_[v]], kMaxBlockers, blockerPool);
+      state = found == 0 ? 1 : 0;
+      chunkProofs += state;
+      if (found < 0) blockerPool.resize(first);
+      overflows += found < 0 ? 1 : 0;
+      chunkBlockers[key] = {first, found};
+    }
     return state == 1;
+  };
+  // A run of kSubChunk points against a sub-block: 1 certain visibility, 2 certain occlusion (every segment crosses
+  // the blocker that failed the hull, TriangleTree::segmentsCross), 0 neither.
+  const bool proveOcclusion = scene_.hitsBackFaces();
+  auto subRunCertainty = [&](size_t v, size_t c, size_t sc) -> int8_t {
+    const std::pair<uint32_t, int32_t> blockers = chunkBlockers[vplBlock_[v] * chunks + c];
+    if (blockers.second < 0) return 0;
+    if (subChunkBox.empty()) {
+      for (size_t s = 0; s < subChunks; ++s) {
+        const size_t first = s * kSubChunk, n = std::min(kSubChunk, count - first);
+        subChunkBox.push_back(orientedBoxWithin(chunkBox[first / kChunk], rayEnd + first, n));
+      }
+      subVisible.assign(subBlockBox_.size() * subChunks, -1);
+    }
+    int8_t& state = subVisible[vplSubBlock_[v] * subChunks + sc];
+    if (state < 0) {
+      const TriangleTree& tree = scene_.triangleTree();
+      const OrientedBox &a = subChunkBox[sc], &b = subBlockBox_[vplSubBlock_[v]];
+      uint32_t* list = blockerPool.data() + blockers.first;
+      // list[0] after a failed hull is the blocker that failed it: the likeliest to cover the whole run (trying
+      // every blocker proved 5 % more occlusions on several-lights at a cost higher than their rays').
+      state = tree.hullClearOf(a, b, list, size_t(blockers.second)) ? 1
+              : proveOcclusion && tree.segmentsCross(a, b, list[0]) ? 2
+                                                                    : 0;
+    }
+    return state;
   };
 
   const size_t vpls = vplP_.size();
@@ -384,16 +446,31 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       if (visibleAll) {
         certain += survivors;
       } else {
-        // Run by run of kChunk points (the survivors are in order): a run proven certain casts no ray.
+        // Run by run of kChunk points (the survivors are in order), then of kSubChunk: a run proven certain casts
+        // no ray.
         for (size_t s = 0; s < survivors;) {
           const size_t c = survivorIndex[s] / kChunk;
           size_t e = s + 1;
           while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
-          if (proveEach && certainForChunk(v, c))
+          if (proveEach && certainForChunk(v, c)) {
             certain += e - s;
-          else
-            for (; s < e; ++s) rows.ray(r, survivorIndex[s], origin);
-          s = e;
+            s = e;
+            continue;
+          }
+          while (s < e) {
+            const size_t sc = survivorIndex[s] / kSubChunk;
+            size_t f = s + 1;
+            while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
+            const int8_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
+            if (known == 0)
+              for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
+            certain += known != 0 ? f - s : 0;
+            if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
+              for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];
+              certainOccluded += f - s;
+            }
+            s = f;
+          }
         }
       }
     }
@@ -410,10 +487,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     accNoVis[i] = glm::dvec3(noVis.x[i], noVis.y[i], noVis.z[i]);
   }
   counters.raysCertain += certain;
+  counters.raysCertainOccluded += certainOccluded;
   counters.pairs += static_cast<uint64_t>(count) * vpls;
   counters.culled += culled;
   counters.raysCast += rows.raysCast();
-  counters.raysOccluded += rows.raysOccluded();
+  counters.raysOccluded += rows.raysOccluded() + certainOccluded;
 }
 
 float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {

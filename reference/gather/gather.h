@@ -90,18 +90,20 @@ struct GatherOptions {
   bool exactWhenCheaper = true;
 };
 
-// Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared.
+// Pixel lights are grouped for the proofs of certain visibility in blocks of this many RSM texels squared, and where
+// a block's proof fails, in its sub-blocks of kCertainSubBlockTexels squared (within it).
 constexpr int kCertainBlockTexels = 8;
+constexpr int kCertainSubBlockTexels = 4;
 
 // Integer counters, summed exactly (they do not depend on the thread count either).
 struct GatherCounters {
   uint64_t pairs = 0;         // (pixel, VPL) pairs considered
   uint64_t culled = 0;        // pairs with G = 0 (a cosine ≤ 0): no ray
   uint64_t raysCast = 0;      // occlusion rays cast (= pairs − culled − raysCertain with visibility on, else 0)
-  uint64_t raysOccluded = 0;  // rays that hit something
-  // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h). Not in checkpoints:
-  // counts the tiles rendered in this run.
-  uint64_t raysCertain = 0;
+  uint64_t raysOccluded = 0;  // pairs whose segment is occluded: rays that hit something, and proven occlusions
+  // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h), of them
+  // raysCertainOccluded proven occluded. Not in checkpoints: they count the tiles rendered in this run.
+  uint64_t raysCertain = 0, raysCertainOccluded = 0;
   // The certified mode: pixel-light terms summed exactly, and clusters whose bound was taken. Not in checkpoints.
   uint64_t termsEvaluated = 0, clustersBounded = 0;
   // The certified mode: tiles summed exactly because their cut would have cost more (certified_gather.h).
@@ -111,6 +113,7 @@ struct GatherCounters {
     termsEvaluated += o.termsEvaluated;
     clustersBounded += o.clustersBounded;
     raysCertain += o.raysCertain;
+    raysCertainOccluded += o.raysCertainOccluded;
     pairs += o.pairs;
     culled += o.culled;
     raysCast += o.raysCast;
@@ -213,7 +216,7 @@ class Gather {
   // The RSM texel coordinates of each point for the window (estimator_window.h), NaN where it has none.
   std::vector<glm::vec2> windowCoordinates(const glm::vec3* pWorld, size_t count) const;
 
-  // Certain visibility: vplBlock_ and blockBox_ from the VPLs' texels and ray origins.
+  // Certain visibility: the VPLs' blocks and sub-blocks and their boxes, from their texels and ray origins.
   void groupVplBlocks();
   // Appends texel's near-field patch (or none) for the VPL just added.
   void addNearField(const Rsm& rsm, size_t texel);
@@ -251,9 +254,10 @@ class Gather {
   int rsmWidth_ = 0, rsmHeight_ = 0;
   float windowTexels_ = 0.0f;
   std::vector<glm::ivec2> vplTexel_;
-  // Certain visibility: per VPL its block of kCertainBlockTexels² texels, per block the box of its ray origins.
-  std::vector<uint32_t> vplBlock_;
-  std::vector<OrientedBox> blockBox_;
+  // Certain visibility: per VPL its block of kCertainBlockTexels² texels and its sub-block, per block and per
+  // sub-block the box of its ray origins (a sub-block's within its block's).
+  std::vector<uint32_t> vplBlock_, vplSubBlock_;
+  std::vector<OrientedBox> blockBox_, subBlockBox_;
   LightTree lightTree_;
 };
 
