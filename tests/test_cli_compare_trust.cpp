@@ -192,7 +192,9 @@ TEST(CliCompareTrust, ScaleAutoFindsTheFactorAndNamesOnlyCommonOnes) {
     EXPECT_NEAR(j["scale"]["leastSquares"].get<double>() / c.k, 1.0, 0.01);  // no noise: both agree
     const auto& f = j["scale"]["nearestCommonFactor"];
     EXPECT_EQ(f["within"].get<bool>(), !c.factor.empty()) << c.mul << " " << f.dump();
-    if (!c.factor.empty()) EXPECT_EQ(f["name"], c.factor);
+    if (!c.factor.empty()) {
+      EXPECT_EQ(f["name"], c.factor);
+    }
     if (c.factor.empty()) {  // ×3 is not ×π: the nearest, 1/π, is 4.5 % off and not suggested
       EXPECT_EQ(f["name"], "1/pi");
       EXPECT_GT(f["off"].get<double>(), 0.04);

@@ -116,8 +116,11 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
       EXPECT_LT(positive, count);
       std::vector<uint32_t> index(count + 8);
       ASSERT_EQ(positiveEntries(row.data(), count, index.data(), avx2), positive);
-      for (size_t k = 0, i = 0; i < count; ++i)
-        if (row[i] > 0.0f) ASSERT_EQ(index[k++], i);
+      for (size_t k = 0, i = 0; i < count; ++i) {
+        if (row[i] > 0.0f) {
+          ASSERT_EQ(index[k++], i);
+        }
+      }
       // Every third term occluded (its sign bit set): in the sum without visibility only.
       for (size_t i = 0; i < count; i += 3) row[i] = -row[i];
       SetSums visible(count), all(count);
