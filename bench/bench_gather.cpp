@@ -216,32 +216,42 @@ void BM_RawOccluded1(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// rtcOccluded16 over every tile's rays, 16 at a time, as the gather's packets are; segment(ray) gives its origin and
+// its direction to the end (tfar 1).
+template <typename Ray, typename Segment>
+void castRawPackets(const Fixture& f, const std::vector<std::vector<Ray>>& tileRays, Segment segment) {
+  parallelForChunks(static_cast<int64_t>(tileRays.size()), 1, [&](int64_t b, int64_t e) {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) RTCRay16 packet;
+    alignas(64) int valid[16];
+    for (int64_t t = b; t < e; ++t) {
+      const auto& rays = tileRays[t];
+      for (size_t i = 0; i < rays.size(); i += 16) {
+        const size_t n = std::min<size_t>(16, rays.size() - i);
+        for (size_t k = 0; k < 16; ++k) {
+          valid[k] = k < n ? -1 : 0;
+          if (k >= n) continue;
+          const auto [o, d] = segment(rays[i + k]);
+          packet.org_x[k] = o.x, packet.org_y[k] = o.y, packet.org_z[k] = o.z;
+          packet.dir_x[k] = d.x, packet.dir_y[k] = d.y, packet.dir_z[k] = d.z;
+          packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
+          packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
+        }
+        rtcOccluded16(valid, f.embree->handle(), &ctx, &packet);
+      }
+    }
+  });
+}
+
 void BM_RawOccluded16(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
     const Stopwatch t0;
-    parallelForChunks(static_cast<int64_t>(f.tileRays.size()), 1, [&](int64_t b, int64_t e) {
-      RTCIntersectContext ctx;
-      rtcInitIntersectContext(&ctx);
-      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-      alignas(64) RTCRay16 packet;
-      alignas(64) int valid[16];
-      for (int64_t t = b; t < e; ++t) {
-        const auto& rays = f.tileRays[t];
-        for (size_t i = 0; i < rays.size(); i += 16) {
-          const size_t n = std::min<size_t>(16, rays.size() - i);
-          for (size_t k = 0; k < 16; ++k) {
-            valid[k] = k < n ? -1 : 0;
-            if (k >= n) continue;
-            const RTCRay r = f.ray(rays[i + k]);
-            packet.org_x[k] = r.org_x, packet.org_y[k] = r.org_y, packet.org_z[k] = r.org_z;
-            packet.dir_x[k] = r.dir_x, packet.dir_y[k] = r.dir_y, packet.dir_z[k] = r.dir_z;
-            packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
-            packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
-          }
-          rtcOccluded16(valid, f.embree->handle(), &ctx, &packet);
-        }
-      }
+    castRawPackets(f, f.tileRays, [&](const auto& ray) {
+      const RTCRay r = f.ray(ray);
+      return std::pair{glm::vec3(r.org_x, r.org_y, r.org_z), glm::vec3(r.dir_x, r.dir_y, r.dir_z)};
     });
     record(state, "raw_occluded16", t0, f.rayCount);
   }
@@ -255,28 +265,9 @@ void BM_RawOccluded16NearRays(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
     const Stopwatch t0;
-    parallelForChunks(static_cast<int64_t>(f.nearTileRays.size()), 1, [&](int64_t b, int64_t e) {
-      RTCIntersectContext ctx;
-      rtcInitIntersectContext(&ctx);
-      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-      alignas(64) RTCRay16 packet;
-      alignas(64) int valid[16];
-      for (int64_t t = b; t < e; ++t) {
-        const auto& rays = f.nearTileRays[t];
-        for (size_t i = 0; i < rays.size(); i += 16) {
-          const size_t n = std::min<size_t>(16, rays.size() - i);
-          for (size_t k = 0; k < 16; ++k) {
-            valid[k] = k < n ? -1 : 0;
-            if (k >= n) continue;
-            const glm::vec3 o = f.nearOrigin[rays[i + k].first], d = f.nearEnd[rays[i + k].second] - o;
-            packet.org_x[k] = o.x, packet.org_y[k] = o.y, packet.org_z[k] = o.z;
-            packet.dir_x[k] = d.x, packet.dir_y[k] = d.y, packet.dir_z[k] = d.z;
-            packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
-            packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
-          }
-          rtcOccluded16(valid, f.embree->handle(), &ctx, &packet);
-        }
-      }
+    castRawPackets(f, f.nearTileRays, [&](const auto& ray) {
+      const glm::vec3 o = f.nearOrigin[ray.first];
+      return std::pair{o, f.nearEnd[ray.second] - o};
     });
     record(state, "raw_occluded16_near", t0, f.nearRayCount);
   }
