@@ -304,57 +304,6 @@ TEST(EstimateSlotMap, EightWideEqualsScalar) {
   }
 }
 
-namespace {}  // namespace
-
-// The blur's vectorized rows (eight pixels per step, AVX2 where available) and its 2-D form give every pixel the
-// bits of the formula evaluated pixel by pixel, on a G-buffer with random depths, normals and holes, a width that
-// is not a multiple of eight, one, two and three signals, and integral and non-integral normal exponents.
-TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
-  std::mt19937 rng(77);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
-  GBuffer g;
-  g.width = 45;
-  g.height = 23;
-  const size_t n = g.pixelCount();
-  g.pWorld.assign(n, glm::vec3(0.0f));
-  g.albedo.assign(n, glm::vec3(0.5f));
-  g.shadowDensity.assign(n, 0.0f);
-  g.depth.resize(n);
-  g.nWorld.resize(n);
-  g.valid.resize(n);
-  std::vector<glm::vec3> a(n), b(n);
-  for (size_t i = 0; i < n; ++i) {
-    g.depth[i] = 2.0f + (pos(rng) < 0.2f ? 1.0f : 0.0f) + 0.05f * pos(rng);
-    g.nWorld[i] = glm::normalize(glm::vec3(0.6f * u(rng), 1.0f, 0.6f * u(rng)));
-    g.valid[i] = pos(rng) < 0.9f ? 1 : 0;
-    a[i] = glm::vec3(pos(rng), pos(rng), pos(rng));
-    b[i] = glm::vec3(pos(rng), 0.0f, 10.0f * pos(rng));
-  }
-  for (const BlurOptions& o :
-       {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true},
-        BlurOptions{true, 9, 0.05f, 8.0f, false}, BlurOptions{true, 5, 0.05f, 1.5f, false}}) {
-    // Two signals (six channels), one (three: the frame's case) and three (a group of six, then three).
-    std::vector<glm::vec3> fa = a, fb = b, alone = a, ta = a, tb = b, tc = a;
-    edgeAwareBlur(g, o, {&fa, &fb});
-    edgeAwareBlur(g, o, {&alone});
-    edgeAwareBlur(g, o, {&ta, &tb, &tc});
-    const std::vector<glm::vec3> ra = edgeAwareBlurPlain(g, o, a), rb = edgeAwareBlurPlain(g, o, b);
-    int differing = 0, smoothed = 0;
-    for (size_t i = 0; i < n; ++i)
-      for (int c = 0; c < 3; ++c) {
-        differing += bitsOf(fa[i][c]) != bitsOf(ra[i][c]);
-        differing += bitsOf(fb[i][c]) != bitsOf(rb[i][c]);
-        differing += bitsOf(alone[i][c]) != bitsOf(ra[i][c]);
-        differing += bitsOf(ta[i][c]) != bitsOf(ra[i][c]) || bitsOf(tb[i][c]) != bitsOf(rb[i][c]) ||
-                     bitsOf(tc[i][c]) != bitsOf(ra[i][c]);
-        smoothed += g.valid[i] && fa[i][c] != a[i][c];
-      }
-    EXPECT_EQ(differing, 0) << "blur size " << o.size << ", exponent " << o.normalExponent
-                            << (o.separable ? ", separable" : ", 2-D");
-    EXPECT_GT(smoothed, static_cast<int>(n));  // the blur changed the image: the comparison is not vacuous
-  }
-}
-
 namespace {
 
 // A G-buffer of random depths and normals with holes, and an indirect buffer of random signals with holes.
@@ -389,6 +338,44 @@ IndirectBuffer randomIndirectBuffer(int width, int height, std::mt19937& rng) {
 }
 
 }  // namespace
+
+// The blur's vectorized rows (eight pixels per step, AVX2 where available) and its 2-D form give every pixel the
+// bits of the formula evaluated pixel by pixel, on a G-buffer with random depths, normals and holes, a width that
+// is not a multiple of eight, one, two and three signals, and integral and non-integral normal exponents.
+TEST(EstimatePostProcess, VectorizedBlurEqualsThePixelByPixelFormula) {
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<float> pos(0.0f, 1.0f);
+  const GBuffer g = randomGBuffer(45, 23, rng);
+  const size_t n = g.pixelCount();
+  std::vector<glm::vec3> a(n), b(n);
+  for (size_t i = 0; i < n; ++i) {
+    a[i] = glm::vec3(pos(rng), pos(rng), pos(rng));
+    b[i] = glm::vec3(pos(rng), 0.0f, 10.0f * pos(rng));
+  }
+  for (const BlurOptions& o :
+       {BlurOptions{}, BlurOptions{true, 5, 0.02f, 2.5f, true}, BlurOptions{true, 31, 0.1f, 3.0f, true},
+        BlurOptions{true, 9, 0.05f, 8.0f, false}, BlurOptions{true, 5, 0.05f, 1.5f, false}}) {
+    // Two signals (six channels), one (three: the frame's case) and three (a group of six, then three).
+    std::vector<glm::vec3> fa = a, fb = b, alone = a, ta = a, tb = b, tc = a;
+    edgeAwareBlur(g, o, {&fa, &fb});
+    edgeAwareBlur(g, o, {&alone});
+    edgeAwareBlur(g, o, {&ta, &tb, &tc});
+    const std::vector<glm::vec3> ra = edgeAwareBlurPlain(g, o, a), rb = edgeAwareBlurPlain(g, o, b);
+    int differing = 0, smoothed = 0;
+    for (size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) {
+        differing += bitsOf(fa[i][c]) != bitsOf(ra[i][c]);
+        differing += bitsOf(fb[i][c]) != bitsOf(rb[i][c]);
+        differing += bitsOf(alone[i][c]) != bitsOf(ra[i][c]);
+        differing += bitsOf(ta[i][c]) != bitsOf(ra[i][c]) || bitsOf(tb[i][c]) != bitsOf(rb[i][c]) ||
+                     bitsOf(tc[i][c]) != bitsOf(ra[i][c]);
+        smoothed += g.valid[i] && fa[i][c] != a[i][c];
+      }
+    EXPECT_EQ(differing, 0) << "blur size " << o.size << ", exponent " << o.normalExponent
+                            << (o.separable ? ", separable" : ", 2-D");
+    EXPECT_GT(smoothed, static_cast<int>(n));  // the blur changed the image: the comparison is not vacuous
+  }
+}
 
 // The upsampling's eight-pixel rows (AVX2 where available) give every G-buffer pixel the bits of the formula
 // evaluated pixel by pixel: the thesis's 1/2 scale, scale 1, ratios that are not integral either way, widths that
