@@ -65,6 +65,10 @@ def parse_args(argv):
                    help=f"fail every unfinished job when the cluster has had no worker for S seconds while work "
                         f"waits (every worker died, or none started); 0 waits for ever (default "
                         f"{NO_WORKER_TIMEOUT}, with --slurm {NO_WORKER_TIMEOUT_SLURM})")
+    p.add_argument("--min-workers", type=_positive, default=1, metavar="K",
+                   help="submit no slice before K workers have joined (at most --no-worker-timeout S; then go on "
+                        "with those there, and say so), so that a short job is spread over K workers instead of "
+                        "the first to join (default 1)")
     bars = p.add_mutually_exclusive_group()
     bars.add_argument("--progress", dest="progress", action="store_true", default=None,
                       help="one progress bar per job on stderr (default: when stderr is a terminal)")
@@ -166,6 +170,22 @@ def _cluster(args, work_dir):
     return Client(cluster), cluster, f"LocalCluster, {n} workers", max(1, (os.cpu_count() or 1) // n), None
 
 
+def _wait_for_workers(client, wanted, timeout):
+    """Block until `wanted` workers have joined, for at most `timeout` seconds (0: for ever); the workers there
+    then. Fewer is said in one line and the run goes on with them (none at all is then the driver's no-worker
+    timeout to report, counted from the start of this wait)."""
+    if wanted <= 1:
+        return wanted
+    try:
+        client.wait_for_workers(n_workers=wanted, timeout=timeout or None)
+        return wanted
+    except TimeoutError:
+        have = len(client.scheduler_info().get("workers", {}))
+        _log(f"warning: {have} of --min-workers {wanted} workers joined in {timeout:g} s; going on with "
+             f"{have} (--no-worker-timeout S waits longer)")
+        return have
+
+
 def _log(message, bars=False):
     if bars:  # above the progress bars, not through them
         from tqdm import tqdm
@@ -255,9 +275,13 @@ def main(argv=None):
         no_worker_timeout = args.no_worker_timeout
         if no_worker_timeout is None:
             no_worker_timeout = NO_WORKER_TIMEOUT_SLURM if args.slurm else NO_WORKER_TIMEOUT
+        waited_since = time.monotonic()
+        joined = _wait_for_workers(client, args.min_workers, no_worker_timeout)
         d = driver.Driver(client, jobs, work_dir, rsmref, threads, progress, args.keep_slices,
                           lambda m: _log(m, progress), resources, [c.info or {"error": c.error} for c in checked],
                           no_worker_timeout)
+        if joined == 0:
+            d.no_worker_since = waited_since
         summaries = d.run()
     finally:
         client.close()

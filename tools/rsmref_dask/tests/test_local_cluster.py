@@ -241,5 +241,25 @@ class NoWorkerLeft(unittest.TestCase):
         self.assertFalse(os.path.exists(os.path.join(d, "c.exr")))
 
 
+
+@unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
+class FewerWorkersThanAskedFor(unittest.TestCase):
+    def test_min_workers_not_reached_warns_once_and_goes_on_with_those_there(self):
+        d = support.temp_dir(self)
+        flags = ["--rsm-size", "16", "--resolution", "32x32", "--tile-size", "8"]
+        unsliced = support.render_unsliced([CORNELL] + flags, os.path.join(d, "unsliced.exr"))
+        jobs = support.write_jobs(d, [{"name": "c", "scene": CORNELL, "args": flags, "output": "c.exr",
+                                       "slices": 2}])
+        start = time.monotonic()
+        done = support.run_driver(jobs, "--local", "1", "--min-workers", "3", "--no-worker-timeout", "2",
+                                  "--work-dir", os.path.join(d, "work"), timeout=120)
+        self.assertEqual(done.returncode, 0, done.stderr)
+        self.assertGreaterEqual(time.monotonic() - start, 2.0)
+        lines = [line for line in done.stderr.splitlines() if "--min-workers" in line]
+        self.assertEqual(lines, ["rsmref-dask: warning: 1 of --min-workers 3 workers joined in 2 s; going on with 1 "
+                                 "(--no-worker-timeout S waits longer)"], done.stderr)
+        self.assertTrue(exr.same_pixels(os.path.join(d, "c.exr"), unsliced))
+
+
 if __name__ == "__main__":
     unittest.main()

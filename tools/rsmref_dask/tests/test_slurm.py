@@ -154,14 +154,16 @@ class DaskJobqueueOnSlurm(OnSlurm):
 
     def test_two_slurm_jobs_as_workers_merge_to_the_unsliced_bits(self):
         d = support.temp_dir(self)
-        # Slices long enough (about 1 s each) that one worker cannot finish them all before the second joins.
         flags = ["--rsm-size", "48", "--resolution", "96x96", "--tile-size", "8"]
         unsliced, alone = self.unsliced(d, flags)
         jobs = support.write_jobs(d, [{"name": "cb", "scene": CORNELL, "args": flags, "output": "cb.exr",
                                        "slices": 6}])
         work = os.path.join(d, "work")
         start = time.monotonic()
-        done = support.run_driver(jobs, *self.slurm_driver(jobs, work), timeout=240, env=SLURM.env)
+        # --min-workers 2: no slice starts before both Slurm jobs have joined, so each runs one of the first two
+        # (a slice lasts 0.3 s, less than the second job takes to start).
+        done = support.run_driver(jobs, *self.slurm_driver(jobs, work), "--min-workers", "2", timeout=240,
+                                  env=SLURM.env)
         TIMINGS["daskJobqueue"] = {"slurm": round(time.monotonic() - start, 2), "unsliced": round(alone, 2)}
         self.assertEqual(done.returncode, 0, done.stderr)
         self.assertTrue(exr.same_pixels(os.path.join(d, "cb.exr"), unsliced))
