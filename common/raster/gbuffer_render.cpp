@@ -130,7 +130,7 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
         g.valid[i] = 0;
         continue;
       }
-      const SurfacePoint sp = interpolateSurface(scene, tri, r.barycentric[k]);
+      const SurfacePoint sp = interpolateSurfaceInline(scene, tri, r.barycentric[k]);
       g.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
       g.nWorld[i] = quantizeHalfIf(fp16, r.backFacing[k] ? -sp.nWorld : sp.nWorld);
       g.albedo[i] = quantizeHalfIf(fp16, glm::vec3(scene.baseColor(tri, sp.uv)));

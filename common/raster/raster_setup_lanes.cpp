@@ -1,5 +1,7 @@
 #include "common/raster/raster_setup_lanes.h"
 
+#include <cstddef>
+
 #include <emmintrin.h>
 #include <xmmintrin.h>
 
@@ -85,16 +87,10 @@ inline void snappedLane(const VertexLanes& v, int lane, Snapped& s) {
   s.key = v.key[lane];
 }
 
-// pixelBox(...) for four triangles (snapped vertex k of lane l at fx[k][l], fy[k][l], each fx[k] and fy[k]
-// 16-byte aligned) into box (Batch4::box); returns all ones in the lanes whose box holds no pixel centre.
-inline __m128i boxes4(const int32_t* const fx[3], const int32_t* const fy[3], const Context& ctx,
-                      int32_t (&box)[4][4]) {
-  const __m128i fx0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[0]));
-  const __m128i fx1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[1]));
-  const __m128i fx2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fx[2]));
-  const __m128i fy0 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[0]));
-  const __m128i fy1 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[1]));
-  const __m128i fy2 = _mm_load_si128(reinterpret_cast<const __m128i*>(fy[2]));
+// pixelBox(...) for four triangles (snapped vertex k of lane l in lane l of fx[k], fy[k]) into box (Batch4::box);
+// returns all ones in the lanes whose box holds no pixel centre.
+inline __m128i boxes4(const __m128i fx[3], const __m128i fy[3], const Context& ctx, int32_t (&box)[4][4]) {
+  const __m128i fx0 = fx[0], fx1 = fx[1], fx2 = fx[2], fy0 = fy[0], fy1 = fy[1], fy2 = fy[2];
   const __m128i half = _mm_set1_epi32(static_cast<int32_t>(kHalfPixel)), zeroI = _mm_setzero_si128();
   const __m128i minX = min32(min32(fx0, fx1), fx2), maxX = max32(max32(fx0, fx1), fx2);
   const __m128i minY = min32(min32(fy0, fy1), fy2), maxY = max32(max32(fy0, fy1), fy2);
@@ -209,13 +205,11 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
     top = _mm_and_ps(top, v[k].side[3]);
   }
   const __m128 viewSide = _mm_or_ps(_mm_or_ps(left, right), _mm_or_ps(bottom, top));
-  const int32_t* fx[3] = {v[0].fx, v[1].fx, v[2].fx};
-  const int32_t* fy[3] = {v[0].fy, v[1].fy, v[2].fy};
-  const __m128 empty = _mm_castsi128_ps(boxes4(fx, fy, ctx, out.box));
-  out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
-  out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
   const __m128i fxs[3] = {load4(v[0].fx), load4(v[1].fx), load4(v[2].fx)};
   const __m128i fys[3] = {load4(v[0].fy), load4(v[1].fy), load4(v[2].fy)};
+  const __m128 empty = _mm_castsi128_ps(boxes4(fxs, fys, ctx, out.box));
+  out.slow = _mm_movemask_ps(_mm_xor_ps(inside, allOnes));
+  out.setup = _mm_movemask_ps(_mm_andnot_ps(_mm_or_ps(viewSide, empty), inside));
   out.centresTested = 0;
   out.dropped = out.setup ? out.setup & dropsAtSetup4(fxs, fys, out.box, doubleSided, ctx, out.centresTested) : 0;
   for (int lane = 0; lane < 4; ++lane)
@@ -223,32 +217,45 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& m, const Conte
       for (int k = 0; k < 3; ++k) snappedLane(v[k], lane, out.s[lane][k]);
 }
 
+// A ClipVertex's first 16 bytes as four 32-bit lanes: outcode | viewCode << 8 (and padding), padding, fx, fy.
+static_assert(offsetof(ClipVertex, outcode) == 0 && offsetof(ClipVertex, viewCode) == 1);
+static_assert(offsetof(ClipVertex, snapped) + offsetof(Snapped, fx) == 8 &&
+              offsetof(ClipVertex, snapped) + offsetof(Snapped, fy) == 12);
+inline __m128 clipVertexHead(const ClipVertex* v) { return _mm_loadu_ps(reinterpret_cast<const float*>(v)); }
+
 void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, int doubleSided,
                       Batch4& out) {
   const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
   const ClipVertex* v[4][3];
-  alignas(16) int32_t fx[3][4], fy[3][4];
-  int inside = 0, slow = 0;
-  for (int l = 0; l < 4; ++l) {
+  for (int l = 0; l < 4; ++l)
     for (int k = 0; k < 3; ++k) v[l][k] = &vertices[idx[3 * l + k]];
-    const uint8_t any = v[l][0]->outcode | v[l][1]->outcode | v[l][2]->outcode;
-    for (int k = 0; k < 3; ++k) {  // snapped only where the outcode is 0; the box test ignores other lanes
-      fx[k][l] = any == 0 ? v[l][k]->snapped.fx : 0;
-      fy[k][l] = any == 0 ? v[l][k]->snapped.fy : 0;
-    }
-    if (any != 0)
-      slow |= 1 << l;
-    else if ((v[l][0]->viewCode & v[l][1]->viewCode & v[l][2]->viewCode) == 0)
-      inside |= 1 << l;
+  // Vertex k of the four triangles, transposed from their records' heads into lanes: codes, fx, fy per lane,
+  // built in registers (scalar stores re-read as vectors would stall on store forwarding).
+  __m128i codes[3], fx[3], fy[3];
+  for (int k = 0; k < 3; ++k) {
+    __m128 r0 = clipVertexHead(v[0][k]), r1 = clipVertexHead(v[1][k]), r2 = clipVertexHead(v[2][k]),
+           r3 = clipVertexHead(v[3][k]);
+    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+    codes[k] = _mm_castps_si128(r0);
+    fx[k] = _mm_castps_si128(r2);
+    fy[k] = _mm_castps_si128(r3);
   }
-  const int32_t* fxs[3] = {fx[0], fx[1], fx[2]};
-  const int32_t* fys[3] = {fy[0], fy[1], fy[2]};
+  const __m128i zeroI = _mm_setzero_si128();
+  const __m128i anyOut = _mm_and_si128(_mm_or_si128(_mm_or_si128(codes[0], codes[1]), codes[2]), _mm_set1_epi32(0xff));
+  const __m128i allSide =
+      _mm_and_si128(_mm_and_si128(_mm_and_si128(codes[0], codes[1]), codes[2]), _mm_set1_epi32(0xff00));
+  const __m128i slowLanes = _mm_xor_si128(_mm_cmpeq_epi32(anyOut, zeroI), _mm_set1_epi32(-1));
+  const int slow = _mm_movemask_ps(_mm_castsi128_ps(slowLanes));
+  // fx, fy are meaningful only where every outcode is 0; the box test ignores the other lanes.
+  for (int k = 0; k < 3; ++k) {
+    fx[k] = _mm_andnot_si128(slowLanes, fx[k]);
+    fy[k] = _mm_andnot_si128(slowLanes, fy[k]);
+  }
+  const int inside = ~slow & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(allSide, zeroI))) & 15;
   out.slow = slow;
-  out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(boxes4(fxs, fys, ctx, out.box)));
-  const __m128i fxv[3] = {load4(fx[0]), load4(fx[1]), load4(fx[2])};
-  const __m128i fyv[3] = {load4(fy[0]), load4(fy[1]), load4(fy[2])};
+  out.setup = inside & ~_mm_movemask_ps(_mm_castsi128_ps(boxes4(fx, fy, ctx, out.box)));
   out.centresTested = 0;
-  out.dropped = out.setup ? out.setup & dropsAtSetup4(fxv, fyv, out.box, doubleSided, ctx, out.centresTested) : 0;
+  out.dropped = out.setup ? out.setup & dropsAtSetup4(fx, fy, out.box, doubleSided, ctx, out.centresTested) : 0;
   for (int l = 0; l < 4; ++l)
     if (out.setup & (1 << l))
       for (int k = 0; k < 3; ++k) out.s[l][k] = v[l][k]->snapped;

@@ -33,6 +33,7 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <glm/geometric.hpp>
 
 #include "common/scene/scene.h"
 #include "common/scene/camera_size.h"
@@ -130,5 +131,27 @@ struct SurfacePoint {
   glm::vec2 uv{0.0f};
 };
 SurfacePoint interpolateSurface(const Scene& scene, uint32_t triangle, const glm::vec3& b);
+// interpolateSurface itself, inline, for the RSM and G-buffer resolves, which call it once per pixel: a call that
+// returns the struct through memory costs about as much as its arithmetic.
+inline SurfacePoint interpolateSurfaceInline(const Scene& scene, uint32_t triangle, const glm::vec3& b) {
+  const uint32_t* idx = &scene.indices[static_cast<size_t>(triangle) * 3];
+  SurfacePoint sp;
+  sp.pWorld = b.x * scene.positions[idx[0]] + b.y * scene.positions[idx[1]] + b.z * scene.positions[idx[2]];
+  float len = 0.0f;
+  if (!scene.normals.empty()) {
+    const glm::vec3 n = b.x * scene.normals[idx[0]] + b.y * scene.normals[idx[1]] + b.z * scene.normals[idx[2]];
+    len = glm::length(n);
+    if (len > 0.0f) sp.nWorld = n / len;
+  }
+  if (!(len > 0.0f)) {  // no usable shading normal: the geometric one (CCW front)
+    const glm::vec3 g = glm::cross(scene.positions[idx[1]] - scene.positions[idx[0]],
+                                   scene.positions[idx[2]] - scene.positions[idx[0]]);
+    const float glen = glm::length(g);
+    if (glen > 0.0f) sp.nWorld = g / glen;
+  }
+  if (!scene.texcoords.empty())
+    sp.uv = b.x * scene.texcoords[idx[0]] + b.y * scene.texcoords[idx[1]] + b.z * scene.texcoords[idx[2]];
+  return sp;
+}
 
 }  // namespace rsmref

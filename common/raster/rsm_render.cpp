@@ -183,41 +183,47 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   const SpotCone cone(light);
   const bool fp16 = options.fp16;
 
-  // The texel's attributes, resolved in the tile task that rasterized it.
-  auto resolve = [&](int x, int y, uint32_t tri, const glm::vec3& bary, bool backFacing) {
-    const size_t i = rsm.index(x, y);
-    double dOmega = 0.0;
-    if (spot) dOmega = cornerF(x + 1, y + 1) - cornerF(x, y + 1) - cornerF(x + 1, y) + cornerF(x, y);
-    rsm.solidAngle[i] = quantizeHalfIf(fp16, static_cast<float>(dOmega));
-    if (tri == kNoTriangle) {
-      rsm.pWorld[i] = rsm.nWorld[i] = rsm.flux[i] = rsm.albedo[i] = glm::vec3(0.0f);
-      rsm.depth[i] = rsm.area[i] = 0.0f;
-      rsm.valid[i] = 0;
-      return;
+  // The texels' attributes, resolved a tile row at a time in the task that rasterized it.
+  auto resolve = [&](const PixelRow& r) {
+    const int y = r.y;
+    const size_t rowStart = rsm.index(r.x0, y);
+    for (int k = 0; k < r.count; ++k) {
+      const int x = r.x0 + k;
+      const size_t i = rowStart + k;
+      const uint32_t tri = r.triangle[k];
+      double dOmega = 0.0;
+      if (spot) dOmega = cornerF(x + 1, y + 1) - cornerF(x, y + 1) - cornerF(x + 1, y) + cornerF(x, y);
+      rsm.solidAngle[i] = quantizeHalfIf(fp16, static_cast<float>(dOmega));
+      if (tri == kNoTriangle) {
+        rsm.pWorld[i] = rsm.nWorld[i] = rsm.flux[i] = rsm.albedo[i] = glm::vec3(0.0f);
+        rsm.depth[i] = rsm.area[i] = 0.0f;
+        rsm.valid[i] = 0;
+        continue;
+      }
+      const SurfacePoint sp = interpolateSurfaceInline(scene, tri, r.barycentric[k]);
+      const glm::vec3 nrm = r.backFacing[k] ? -sp.nWorld : sp.nWorld;
+      const glm::vec3 rho = glm::vec3(scene.baseColor(tri, sp.uv));
+      glm::vec3 flux;
+      float area;
+      if (spot) {
+        const float f = cone.falloff(static_cast<float>(1.0 / std::sqrt(cosAxisColumn[x] + cosAxisRow[y])));
+        flux = rho * radiant * (f * static_cast<float>(dOmega));
+        const glm::vec3 toLight = light.position - sp.pWorld;
+        const float d2 = glm::dot(toLight, toLight);
+        const float cosP = d2 > 0.0f ? glm::dot(nrm, toLight) / std::sqrt(d2) : 1.0f;
+        area = spotTexelArea(dOmega, d2, cosP);
+      } else {
+        flux = rho * radiant * texelCrossSection;
+        area = directionalTexelArea(texelCrossSection, glm::dot(nrm, -lightDir));
+      }
+      rsm.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
+      rsm.nWorld[i] = quantizeHalfIf(fp16, nrm);
+      rsm.albedo[i] = quantizeHalfIf(fp16, rho);
+      rsm.flux[i] = quantizeHalfIf(fp16, flux);
+      rsm.depth[i] = quantizeHalfIf(fp16, -(rsm.view.lightFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
+      rsm.area[i] = quantizeHalfIf(fp16, area);
+      rsm.valid[i] = 1;
     }
-    const SurfacePoint sp = interpolateSurface(scene, tri, bary);
-    const glm::vec3 nrm = backFacing ? -sp.nWorld : sp.nWorld;
-    const glm::vec3 rho = glm::vec3(scene.baseColor(tri, sp.uv));
-    glm::vec3 flux;
-    float area;
-    if (spot) {
-      const float f = cone.falloff(static_cast<float>(1.0 / std::sqrt(cosAxisColumn[x] + cosAxisRow[y])));
-      flux = rho * radiant * (f * static_cast<float>(dOmega));
-      const glm::vec3 toLight = light.position - sp.pWorld;
-      const float d2 = glm::dot(toLight, toLight);
-      const float cosP = d2 > 0.0f ? glm::dot(nrm, toLight) / std::sqrt(d2) : 1.0f;
-      area = spotTexelArea(dOmega, d2, cosP);
-    } else {
-      flux = rho * radiant * texelCrossSection;
-      area = directionalTexelArea(texelCrossSection, glm::dot(nrm, -lightDir));
-    }
-    rsm.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
-    rsm.nWorld[i] = quantizeHalfIf(fp16, nrm);
-    rsm.albedo[i] = quantizeHalfIf(fp16, rho);
-    rsm.flux[i] = quantizeHalfIf(fp16, flux);
-    rsm.depth[i] = quantizeHalfIf(fp16, -(rsm.view.lightFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
-    rsm.area[i] = quantizeHalfIf(fp16, area);
-    rsm.valid[i] = 1;
   };
 
   RasterView rv;
@@ -226,7 +232,7 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   rv.height = h;
   rv.projection = spot ? Projection::Perspective : Projection::Orthographic;
   rv.cullBackFaces = options.cullBackFaces;
-  LambdaSink<decltype(resolve)> sink(resolve);
+  RowLambdaSink<decltype(resolve)> sink(resolve);
   rasterize(scene, rv, sink);
 }
 
