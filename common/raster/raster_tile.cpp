@@ -11,7 +11,11 @@
 
 namespace rsmref::raster {
 
-glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y) {
+namespace {
+
+// perspectiveBarycentric's value into out (inline for resolveTile's per-pixel loop: a call that returns a vec3
+// builds it on the stack and reloads it, and the reload stalls on store forwarding).
+inline void perspectiveBarycentricInto(const SetupTri& t, int x, int y, glm::vec3& out) {
   // Coverage is decided on the snapped vertices (watertight, top-left rule); the attributes are interpolated at
   // the pixel centre from the unsnapped ones, as a GPU does, so that a texel's position lies on the ray through
   // its centre (snapping moves a vertex by up to 1/512 pixel, which at grazing incidence is millimetres of
@@ -41,11 +45,23 @@ glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y) {
     // store (which a following vec3 load could not forward from).
     const float f0 = static_cast<float>(w[0] / sum), f1 = static_cast<float>(w[1] / sum),
                 f2 = static_cast<float>(w[2] / sum);
-    return t.order[1] == 1 ? glm::vec3(f0, f1, f2) : glm::vec3(f0, f2, f1);
+    const bool inOrder = t.order[1] == 1;
+    out.x = f0;
+    out.y = inOrder ? f1 : f2;
+    out.z = inOrder ? f2 : f1;
+    return;
   }
   glm::dvec3 b(0.0);
   for (int i = 0; i < 3; ++i) b += (w[i] / sum) * glm::dvec3(t.clipBary[i]);
-  return glm::vec3(b);
+  out = glm::vec3(b);
+}
+
+}  // namespace
+
+glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y) {
+  glm::vec3 b;
+  perspectiveBarycentricInto(t, x, y, b);
+  return b;
 }
 
 namespace {
@@ -164,9 +180,15 @@ void resolveTile(const Tile& tile, const SetupTri* const* winner, PixelSink& sin
     for (int x = tile.x0; x < tile.x1; ++x) {
       const SetupTri* t = winner[(y - tile.y0) * tw + (x - tile.x0)];
       const int k = x - tile.x0;
-      rowTriangle[k] = t ? t->triangle : kNoTriangle;
-      rowBarycentric[k] = t ? perspectiveBarycentric(*t, x, y) : glm::vec3(0.0f);
-      rowBackFacing[k] = t ? t->backFacing : 0;
+      if (t) {
+        rowTriangle[k] = t->triangle;
+        perspectiveBarycentricInto(*t, x, y, rowBarycentric[k]);
+        rowBackFacing[k] = t->backFacing;
+      } else {
+        rowTriangle[k] = kNoTriangle;
+        rowBarycentric[k] = glm::vec3(0.0f);
+        rowBackFacing[k] = 0;
+      }
     }
     sink.row(PixelRow{y, tile.x0, tw, rowTriangle, rowBarycentric, rowBackFacing});
   }
