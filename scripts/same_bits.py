@@ -215,8 +215,7 @@ def signature(path, out):
             # The best-of marks: the time columns' go to whichever run was faster.
             text = text.replace(' best" title="best"', '"').replace(" &#9733;", "")
             # The reference's stats as the page shows them (volatile in the EXR: issue 31 added raysCertain).
-            text = re.sub(r"\s*&quot;raysCertain&quot;: \d+,?", "", text)
-            text = re.sub(r"\s*&quot;raysCertainOccluded&quot;: \d+,?", "", text)
+            text = re.sub(r"\s*&quot;raysCertain\w*&quot;: \d+,?", "", text)
             return NUMBER.sub("N", mask(text, out))
         return mask(text, out)
     except UnicodeDecodeError:

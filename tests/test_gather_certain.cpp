@@ -330,6 +330,115 @@ TEST(CertainVisibility, ALargeTriangleBetweenTheBoxesCoversEverySegment) {
   EXPECT_FALSE(TriangleTree(triangles({at(0.5f, 3.0f)})).segmentsCross(floor, OrientedBox{}, 0));
 }
 
+// Split quads: two triangles sharing a diagonal, between two random point sets. Whatever TriangleTree::occlusion
+// proves is checked against an independent double-precision test of each segment between the sets' points: a Whole
+// proof has every segment meeting a triangle, and every segment a Split proof's covers() accepts meets one. Quads
+// are convex, folded along the diagonal (halves off one plane), or darts (not convex: the section may leave them),
+// with random windings; the sections straddle the diagonal often enough that most proofs are splits.
+TEST(CertainVisibility, ASplitQuadCoversEverySegmentItProves) {
+  std::mt19937 rng(3131);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), unit(0.0f, 1.0f);
+  auto randomUnit = [&] {
+    glm::vec3 v;
+    do v = glm::vec3(u(rng), u(rng), u(rng));
+    while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
+    return glm::normalize(v);
+  };
+  int whole = 0, split = 0, none = 0, dartProofs = 0;
+  uint64_t covered = 0, uncovered = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const glm::vec3 n = randomUnit(), centre(0.3f * u(rng), 0.3f * u(rng), 0.3f * u(rng));
+    const glm::vec3 t = glm::normalize(glm::cross(n, randomUnit())), b = glm::cross(n, t);
+    const float sx = 0.2f + 0.6f * unit(rng), sy = 0.2f + 0.6f * unit(rng);
+    glm::vec3 q[4] = {centre - sx * t - sy * b, centre + sx * t - sy * b, centre + sx * t + sy * b,
+                      centre - sx * t + sy * b};
+    for (glm::vec3& c : q) c += 0.1f * glm::min(sx, sy) * (u(rng) * t + u(rng) * b);  // still convex
+    const int kind = trial % 4;  // 0, 1: convex; 2: folded along the diagonal q0–q2; 3: a dart
+    if (kind == 2) q[3] += (0.3f * u(rng)) * n;
+    if (kind == 3) q[3] = glm::mix(q[3], q[1], 0.55f + 0.3f * unit(rng));  // past the diagonal: not convex
+    std::vector<std::array<glm::vec3, 3>> tris = {{q[0], q[1], q[2]}, {q[0], q[2], q[3]}};
+    if (rng() % 2) std::swap(tris[1][0], tris[1][1]);  // the other winding
+    // Sets on either side, within about the quad's extent of its centre, on planes off every axis.
+    const float reach = 0.8f * std::max(sx, sy);
+    const glm::vec3 ca = centre + (0.1f + 0.8f * unit(rng)) * n + reach * (u(rng) * t + u(rng) * b);
+    const glm::vec3 cb = centre - (0.1f + 0.8f * unit(rng)) * n + reach * (u(rng) * t + u(rng) * b);
+    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(), 0.05f + 0.4f * unit(rng), rng);
+    const std::vector<glm::vec3> pb = patchPoints(cb, randomUnit(), 0.05f + 0.4f * unit(rng), rng);
+    const Scene scene = triangles(tris);
+    const TriangleTree tree(scene);
+    const OrientedBox boxA = orientedBoxOf(a.data(), a.size(), randomUnit());
+    const OrientedBox boxB = orientedBoxOf(pb.data(), pb.size(), randomUnit());
+    auto meets = [&](const glm::vec3& p, const glm::vec3& x) {
+      return segmentMeets(glm::dvec3(p), glm::dvec3(x), tris[0]) || segmentMeets(glm::dvec3(p), glm::dvec3(x), tris[1]);
+    };
+    for (uint32_t first : {0u, 1u}) {
+      SplitOccluder occluder;
+      const Occlusion o = tree.occlusion(boxA, boxB, first, &occluder);
+      if (tree.segmentsCross(boxA, boxB, first)) EXPECT_EQ(o, Occlusion::Whole);
+      dartProofs += kind == 3 && o != Occlusion::None ? 1 : 0;
+      if (o == Occlusion::None) {
+        ++none;
+        continue;
+      }
+      (o == Occlusion::Whole ? whole : split)++;
+      for (const glm::vec3& p : a)
+        for (const glm::vec3& x : pb) {
+          const bool proven = o == Occlusion::Whole || occluder.covers(p, x);
+          if (o == Occlusion::Split) (proven ? covered : uncovered)++;
+          if (proven) EXPECT_TRUE(meets(p, x)) << "trial " << trial << ", first " << first;
+          if (o == Occlusion::Split) EXPECT_EQ(occluder.covers(p, x), occluder.covers(x, p));
+        }
+    }
+  }
+  std::printf("%d whole, %d split, %d none (%d on darts); split segments: %llu covered, %llu cast\n", whole, split,
+              none, dartProofs, static_cast<unsigned long long>(covered), static_cast<unsigned long long>(uncovered));
+  EXPECT_GT(whole, 100);
+  EXPECT_GT(split, 300);
+  EXPECT_GT(none, 1000);
+  EXPECT_GT(dartProofs, 20);  // a section inside one of a dart's halves
+  // A segment is left to its ray only where it crosses within the margin of the diagonal: almost never.
+  EXPECT_LT(uncovered * 1000, covered);
+}
+
+// A quad's two halves, and what each is proven for: the boxes' section straddles the diagonal, so neither triangle
+// covers it alone, the two do; not when the quad is alpha-masked, not when the section leaves the quad, not for a
+// neighbour across a different edge.
+TEST(CertainVisibility, TheTwoHalvesOfAQuadCoverASectionAcrossItsDiagonal) {
+  const OrientedBox floor = flatBox(0.4f, 0.01f, 0.4f, {0, 1, 0}), ceiling = flatBox(0.4f, 0.99f, 0.4f, {0, -1, 0});
+  // The section: x, z in [0.4, 0.6], across the diagonal x = z of the square [0, side]^2 at height 0.5.
+  auto quad = [](float side) {
+    const glm::vec3 p0(0, 0.5f, 0), p1(side, 0.5f, 0), p2(side, 0.5f, side), p3(0, 0.5f, side);
+    return std::vector<std::array<glm::vec3, 3>>{{p0, p1, p2}, {p0, p2, p3}};
+  };
+  auto proof = [&](const Scene& s, uint32_t first, SplitOccluder* occluder = nullptr) {
+    SplitOccluder local;
+    return TriangleTree(s).occlusion(floor, ceiling, first, occluder ? occluder : &local);
+  };
+  const Scene square = triangles(quad(1.0f));
+  EXPECT_FALSE(TriangleTree(square).segmentsCross(floor, ceiling, 0));
+  EXPECT_FALSE(TriangleTree(square).segmentsCross(floor, ceiling, 1));
+  SplitOccluder occluder;
+  ASSERT_EQ(proof(square, 0, &occluder), Occlusion::Split);
+  EXPECT_EQ(proof(square, 1), Occlusion::Split);
+  // Every segment off the diagonal by more than the margin is covered; one crossing on it is left to its ray.
+  EXPECT_TRUE(occluder.covers({0.41f, 0.01f, 0.59f}, {0.41f, 0.99f, 0.59f}));
+  EXPECT_TRUE(occluder.covers({0.5f, 0.01f, 0.49f}, {0.5f, 0.99f, 0.49f}));
+  EXPECT_FALSE(occluder.covers({0.5f, 0.01f, 0.5f}, {0.5f, 0.99f, 0.5f}));
+  EXPECT_FALSE(occluder.covers({0.45f, 0.01f, 0.55f}, {0.55f, 0.99f, 0.45f}));  // crosses at (0.5, 0.5)
+  Scene masked = square;
+  masked.materials[0].alphaMode = AlphaMode::Mask;
+  EXPECT_EQ(proof(masked, 0), Occlusion::None);
+  EXPECT_EQ(proof(triangles(quad(0.55f)), 0), Occlusion::None);  // the section passes beyond x, z = 0.55
+  // A neighbour across an outer edge only (the square's half and a triangle beside it): no proof.
+  std::vector<std::array<glm::vec3, 3>> beside = {
+      quad(1.0f)[0], {glm::vec3(0, 0.5f, 0), glm::vec3(1, 0.5f, 0), glm::vec3(0.5f, 0.5f, -1)}};
+  EXPECT_EQ(proof(triangles(beside), 0), Occlusion::None);
+  // A section inside one half is a Whole proof, whichever half is asked first.
+  const OrientedBox low = flatBox(0.6f, 0.01f, 0.1f, {0, 1, 0}), high = flatBox(0.6f, 0.99f, 0.1f, {0, -1, 0});
+  EXPECT_EQ(TriangleTree(square).occlusion(low, high, 0, &occluder), Occlusion::Whole);
+  EXPECT_EQ(TriangleTree(square).occlusion(low, high, 1, &occluder), Occlusion::Whole);
+}
+
 void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResult& cast) {
   ASSERT_TRUE(proven.complete && cast.complete);
   EXPECT_TRUE(sameBits(proven.eInd, cast.eInd));
@@ -340,6 +449,8 @@ void expectSameAnswerWithFewerRays(const GatherResult& proven, const GatherResul
   EXPECT_EQ(proven.counters.raysOccluded, cast.counters.raysOccluded);
   EXPECT_EQ(cast.counters.raysCertainOccluded, 0u);
   EXPECT_LE(proven.counters.raysCertainOccluded, proven.counters.raysCertain);
+  EXPECT_LE(proven.counters.raysCertainSplit, proven.counters.raysCertainOccluded);
+  EXPECT_EQ(cast.counters.raysCertainSplit, 0u);
   EXPECT_EQ(proven.counters.culled, cast.counters.culled);
 }
 
@@ -429,6 +540,7 @@ TEST(CertainVisibility, SeveralLightsSceneKeepsItsBits) {
   for (size_t l = 0; l < proven.lightInd.size(); ++l) EXPECT_TRUE(sameBits(proven.lightInd[l], cast.lightInd[l]));
   EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 5);
   EXPECT_GT(proven.counters.raysCertainOccluded, cast.counters.raysOccluded / 10);  // some occlusions proven
+  EXPECT_GT(proven.counters.raysCertainSplit, 0u);  // the panel's quads, split on their diagonals
 }
 
 }  // namespace

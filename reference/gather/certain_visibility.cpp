@@ -236,6 +236,67 @@ TriangleTree::TriangleTree(const Scene& scene) {
   nodes_.reserve(2 * (n / kLeafTriangles + 1));
   nodes_.push_back({});
   build();
+  findEdges();
+}
+
+// After build (which reorders the triangles): each edge's inward normal, and the triangle across it; where several
+// share an edge (not a manifold), the one whose plane is closest to this one's.
+void TriangleTree::findEdges() {
+  edges_.assign(triangles_.size(), Edges{});
+  struct EdgeKey {
+    glm::dvec3 lo, hi;  // the edge's two vertices, lexicographically ordered
+    uint32_t triangle;
+    uint8_t edge;
+  };
+  auto less = [](const glm::dvec3& x, const glm::dvec3& y) {
+    return x.x != y.x ? x.x < y.x : x.y != y.y ? x.y < y.y : x.z < y.z;
+  };
+  std::vector<EdgeKey> keys;
+  keys.reserve(3 * triangles_.size());
+  for (uint32_t t = 0; t < triangles_.size(); ++t) {
+    const Triangle& tri = triangles_[t];
+    Edges& e = edges_[t];
+    if (tri.normal == glm::dvec3(0.0)) continue;
+    e.valid = true;
+    for (int k = 0; k < 3; ++k) {
+      const glm::dvec3 &p = tri.v[k], &q = tri.v[(k + 1) % 3];
+      // normal = (v1 − v0) × (v2 − v0), so normal × edge points inside.
+      const glm::dvec3 m = glm::cross(tri.normal, q - p);
+      const double len = glm::length(m);
+      e.valid = e.valid && len > 0.0;
+      e.inward[k] = len > 0.0 ? m / len : glm::dvec3(0.0);
+      e.offset[k] = glm::dot(e.inward[k], p);
+      keys.push_back({less(p, q) ? p : q, less(p, q) ? q : p, t, static_cast<uint8_t>(k)});
+    }
+  }
+  auto keyLess = [&](const EdgeKey& x, const EdgeKey& y) {
+    return less(x.lo, y.lo) || (x.lo == y.lo && less(x.hi, y.hi));
+  };
+  std::sort(keys.begin(), keys.end(), keyLess);
+  // The neighbour's far vertex outside this triangle's edge: the two lie on either side of it (folded over, as a
+  // dart's halves are, they would prove nothing together).
+  auto across = [&](const EdgeKey& x, const EdgeKey& y) {
+    const glm::dvec3& far = triangles_[y.triangle].v[(y.edge + 2) % 3];
+    const Edges& e = edges_[x.triangle];
+    return glm::dot(e.inward[x.edge], far) - e.offset[x.edge] < 0.0;
+  };
+  for (size_t first = 0; first < keys.size();) {
+    size_t end = first + 1;
+    while (end < keys.size() && keys[end].lo == keys[first].lo && keys[end].hi == keys[first].hi) ++end;
+    for (size_t i = first; i < end; ++i) {
+      double best = -1.0;
+      for (size_t j = first; j < end; ++j) {
+        if (keys[j].triangle == keys[i].triangle || !across(keys[i], keys[j])) continue;
+        const double along =
+            std::abs(glm::dot(triangles_[keys[i].triangle].normal, triangles_[keys[j].triangle].normal));
+        if (along <= best) continue;
+        best = along;
+        edges_[keys[i].triangle].neighbour[keys[i].edge] = keys[j].triangle;
+        edges_[keys[i].triangle].neighbourEdge[keys[i].edge] = keys[j].edge;
+      }
+    }
+    first = end;
+  }
 }
 
 // Median splits on the widest axis of the centroids, depth first; each inner node's two children are adjacent.
@@ -339,45 +400,84 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
 }
 
 bool TriangleTree::segmentsCross(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const {
-  if (a.empty || b.empty || triangle >= triangles_.size()) return false;
+  return edgesMissed(a, b, triangle) == 0;
+}
+
+int TriangleTree::edgesMissed(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const {
+  if (a.empty || b.empty || triangle >= triangles_.size()) return -1;
   const Triangle& t = triangles_[triangle];
-  if (!t.opaque || t.normal == glm::dvec3(0.0)) return false;
+  const Edges& e = edges_[triangle];
+  if (!t.opaque || !e.valid) return -1;
   const Interval ea = boxExtent(a, t.normal), eb = boxExtent(b, t.normal);
   const bool aAbove = ea.lo > t.planeHi + margin_ && eb.hi < t.planeLo - margin_;
   const bool bAbove = eb.lo > t.planeHi + margin_ && ea.hi < t.planeLo - margin_;
-  if (!aAbove && !bAbove) return false;
-  // The edges' inward normals in the plane (normal = (v1 − v0) × (v2 − v0), so n × edge points inside).
-  glm::dvec3 inward[3];
-  double offset[3];
-  for (int k = 0; k < 3; ++k) {
-    const glm::dvec3 m = glm::cross(t.normal, t.v[(k + 1) % 3] - t.v[k]);
-    const double len = glm::length(m);
-    if (!(len > 0.0)) return false;
-    inward[k] = m / len;
-    offset[k] = glm::dot(inward[k], t.v[k]);
-  }
-  auto cornersOf = [](const OrientedBox& box, std::array<glm::dvec3, 8>& c) {
+  if (!aAbove && !bAbove) return -1;
+  // Per corner: its height over the plane and its offsets along the edges' inward normals; a segment's crossing is
+  // then the interpolation of its ends' (linear along the segment).
+  const double plane = 0.5 * (t.planeLo + t.planeHi);
+  struct Corner {
+    double height, along[3];
+  };
+  auto cornersOf = [&](const OrientedBox& box, std::array<Corner, 8>& c) {
     for (int i = 0; i < 8; ++i) {
       glm::dvec3 p = box.centre;
       for (int k = 0; k < 3; ++k) p += box.axis[k] * (((i >> k) & 1) ? box.half[k] : -box.half[k]);
-      c[static_cast<size_t>(i)] = p;
+      Corner& corner = c[static_cast<size_t>(i)];
+      corner.height = glm::dot(p, t.normal) - plane;
+      for (int k = 0; k < 3; ++k) corner.along[k] = glm::dot(e.inward[k], p) - e.offset[k];
     }
   };
-  std::array<glm::dvec3, 8> ca, cb;
+  std::array<Corner, 8> ca, cb;
   cornersOf(a, ca);
   cornersOf(b, cb);
-  const double plane = 0.5 * (t.planeLo + t.planeHi);
-  for (const glm::dvec3& p : ca) {
-    const double dp = glm::dot(p, t.normal) - plane;
-    for (const glm::dvec3& q : cb) {
-      const double dq = glm::dot(q, t.normal) - plane;
-      // dp and dq have opposite signs, each beyond the margin: the division is well conditioned.
-      const glm::dvec3 x = p + (q - p) * (dp / (dp - dq));
+  int missed = 0;
+  for (const Corner& p : ca)
+    for (const Corner& q : cb) {
+      // The heights have opposite signs, each beyond the margin: the division is well conditioned.
+      const double f = p.height / (p.height - q.height);
       for (int k = 0; k < 3; ++k)
-        if (!(glm::dot(inward[k], x) - offset[k] > margin_)) return false;
+        if (!(p.along[k] + (q.along[k] - p.along[k]) * f > margin_)) missed |= 1 << k;
+      if ((missed & (missed - 1)) != 0) return missed;  // two edges missed: no proof (occlusion)
     }
+  return missed;
+}
+
+Occlusion TriangleTree::occlusion(const OrientedBox& a, const OrientedBox& b, uint32_t triangle,
+                                  SplitOccluder* split) const {
+  const int missed = edgesMissed(a, b, triangle);
+  if (missed == 0) return Occlusion::Whole;
+  // Beyond two edges the section leaves any convex quad the triangle is half of.
+  if (missed < 0 || (missed & (missed - 1)) != 0) return Occlusion::None;
+  const int k = __builtin_ctz(static_cast<unsigned>(missed));
+  const Edges& e = edges_[triangle];
+  const uint32_t other = e.neighbour[k];
+  if (other == Edges::kNone) return Occlusion::None;
+  const int kOther = e.neighbourEdge[k];
+  const int missedThere = edgesMissed(a, b, other);
+  if (missedThere == 0) return Occlusion::Whole;
+  if (missedThere != (1 << kOther) || split == nullptr) return Occlusion::None;
+  const uint32_t tri[2] = {triangle, other};
+  const int edge[2] = {k, kOther};
+  for (int s = 0; s < 2; ++s) {
+    const Triangle& t = triangles_[tri[s]];
+    split->normal[s] = t.normal;
+    split->plane[s] = 0.5 * (t.planeLo + t.planeHi);
+    split->inward[s] = edges_[tri[s]].inward[edge[s]];
+    split->offset[s] = edges_[tri[s]].offset[edge[s]];
   }
-  return true;
+  split->margin = margin_;
+  return Occlusion::Split;
+}
+
+bool SplitOccluder::covers(const glm::vec3& from, const glm::vec3& to) const {
+  const glm::dvec3 p(from), q(to);
+  for (int s = 0; s < 2; ++s) {
+    // The boxes holding from and to lie beyond the margin on either side of the plane (edgesMissed).
+    const double dp = glm::dot(p, normal[s]) - plane[s], dq = glm::dot(q, normal[s]) - plane[s];
+    const glm::dvec3 x = p + (q - p) * (dp / (dp - dq));
+    if (glm::dot(inward[s], x) - offset[s] > margin) return true;
+  }
+  return false;
 }
 
 }  // namespace rsmref

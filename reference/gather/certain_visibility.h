@@ -22,6 +22,9 @@
 // boxes (orientedBoxWithin: the parent's frame, clamped to its extents) spans a hull within it, which only those
 // blockers can touch; so smaller sets are proven against a handful of triangles, not the whole tree. A blocker
 // may also be proven to cross every segment (segmentsCross): V = 0 exactly, what the rays would have returned.
+// Most blockers are quads split on a diagonal, and a shadow's section straddles it: then the two triangles of the
+// quad cross every segment together (TriangleTree::occlusion, SplitOccluder), and each segment is proven against
+// the side of the diagonal it crosses, or cast where it crosses within the margin of the diagonal.
 #include <cstdint>
 #include <vector>
 
@@ -45,6 +48,25 @@ OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3
 // The box of points (a subset of parent's points) in parent's frame, clamped to parent: it lies within parent.
 OrientedBox orientedBoxWithin(const OrientedBox& parent, const glm::vec3* points, size_t count);
 
+// Two triangles sharing an edge (a quad split on its diagonal) whose other edges hold every segment between two boxes
+// more than the margin inside, each triangle's plane separating the boxes: a segment that crosses a triangle's plane
+// more than the margin inside the shared edge crosses that triangle as segmentsCross's do, so its ray is answered.
+struct SplitOccluder {
+  glm::dvec3 normal[2]{};  // the triangles' unit normals and planes (normal · x = plane)
+  double plane[2]{};
+  glm::dvec3 inward[2]{};  // the shared edge's inward normal in each triangle's plane, at offset (inward · x = offset)
+  double offset[2]{};
+  double margin = 0.0;
+  // Whether the segment from `from` to `to` (points of the two boxes) is proven to cross one of the triangles.
+  bool covers(const glm::vec3& from, const glm::vec3& to) const;
+};
+
+enum class Occlusion {
+  None,   // not shown
+  Whole,  // every segment crosses one triangle
+  Split,  // every segment crosses one of two triangles sharing an edge (SplitOccluder)
+};
+
 // A bounding-volume tree over the scene's triangles (median splits, axis-aligned boxes, in double precision).
 class TriangleTree {
  public:
@@ -67,6 +89,10 @@ class TriangleTree {
   // b), so inside the triangle when they are. Embree then reports a hit for every such ray (back faces included:
   // EmbreeScene::hitsBackFaces), at a parameter strictly inside (0, 1).
   bool segmentsCross(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const;
+  // segmentsCross for the triangle or, across the one edge its crossings fail, its neighbour there (the other half
+  // of a split quad); else the two together (split filled in): every segment crosses one of them, and
+  // SplitOccluder::covers tells which segments that proves.
+  Occlusion occlusion(const OrientedBox& a, const OrientedBox& b, uint32_t triangle, SplitOccluder* split) const;
   double margin() const { return margin_; }
   size_t triangleCount() const { return triangles_.size(); }
 
@@ -81,9 +107,26 @@ class TriangleTree {
     double planeLo = 0.0, planeHi = 0.0;  // the extent of normal · v over the three vertices (a few ulps wide)
     bool opaque = true;                   // not alpha-masked: every crossing is a hit
   };
+  // A triangle's edges (k: from v[k] to v[k + 1]) as inward normals in its plane (inward · x = offset inside), and the
+  // triangle across each edge (the same two vertices, its third vertex outside the edge; kNone: none), with that
+  // edge's number there.
+  struct Edges {
+    static constexpr uint32_t kNone = ~0u;
+    glm::dvec3 inward[3]{};
+    double offset[3]{};
+    uint32_t neighbour[3] = {kNone, kNone, kNone};
+    uint8_t neighbourEdge[3] = {0, 0, 0};
+    bool valid = false;  // a triangle of positive area
+  };
   void build();
+  void findEdges();
+  // The edges (bit k) some segment between the boxes crosses the triangle's plane within margin() inside of, or
+  // outside (it stops at two: then two of them); −1 when the triangle is not opaque or its plane does not separate
+  // the boxes by more than margin().
+  int edgesMissed(const OrientedBox& a, const OrientedBox& b, uint32_t triangle) const;
   std::vector<Node> nodes_;
   std::vector<Triangle> triangles_;
+  std::vector<Edges> edges_;
   double margin_ = 0.0;
 };
 

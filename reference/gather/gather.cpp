@@ -219,7 +219,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     sums.x[i] = acc[i].x, sums.y[i] = acc[i].y, sums.z[i] = acc[i].z;
     noVis.x[i] = accNoVis[i].x, noVis.y[i] = accNoVis[i].y, noVis.z[i] = accNoVis[i].z;
   }
-  uint64_t culled = 0, certain = 0, certainOccluded = 0;
+  uint64_t culled = 0, certain = 0, certainOccluded = 0, certainSplit = 0;
 
   // The set's bounding box, for culling whole sets behind a VPL's plane at once.
   glm::vec3 lower(std::numeric_limits<float>::max()), upper(-std::numeric_limits<float>::max());
@@ -307,7 +307,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   const size_t chunks = (count + kChunk - 1) / kChunk, subChunks = (count + kSubChunk - 1) / kSubChunk;
   std::vector<OrientedBox> chunkBox, subChunkBox;
   const OrientedBox endBox = proveVisibility ? orientedBoxOf(rayEnd, count, nShade[0]) : OrientedBox();
-  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible, subVisible;
+  std::vector<int8_t> blockVisible(proveVisibility ? blockBox_.size() : 0, -1), chunkVisible;
+  std::vector<int32_t> subVisible;
   // Per (block, chunk) whose proof failed: its blockers, [first, first + count) of blockerPool (count < 0: too many
   // to list).
   std::vector<std::pair<uint32_t, int32_t>> chunkBlockers;
@@ -349,9 +350,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     return state == 1;
   };
   // A run of kSubChunk points against a sub-block: 1 certain visibility, 2 certain occlusion (every segment crosses
-  // the blocker that failed the hull, TriangleTree::segmentsCross), 0 neither.
+  // the blocker that failed the hull or its other half, TriangleTree::occlusion), 3 + i: every segment crosses one
+  // half of the quad splitOccluders[i] (each segment is then proven or cast), 0 none.
   const bool proveOcclusion = scene_.hitsBackFaces();
-  auto subRunCertainty = [&](size_t v, size_t c, size_t sc) -> int8_t {
+  std::vector<SplitOccluder> splitOccluders;
+  auto subRunCertainty = [&](size_t v, size_t c, size_t sc) -> int32_t {
     const std::pair<uint32_t, int32_t> blockers = chunkBlockers[vplBlock_[v] * chunks + c];
     if (blockers.second < 0) return 0;
     if (subChunkBox.empty()) {
@@ -361,16 +364,29 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       }
       subVisible.assign(subBlockBox_.size() * subChunks, -1);
     }
-    int8_t& state = subVisible[vplSubBlock_[v] * subChunks + sc];
+    int32_t& state = subVisible[vplSubBlock_[v] * subChunks + sc];
     if (state < 0) {
       const TriangleTree& tree = scene_.triangleTree();
       const OrientedBox &a = subChunkBox[sc], &b = subBlockBox_[vplSubBlock_[v]];
       uint32_t* list = blockerPool.data() + blockers.first;
+      state = 0;
       // list[0] after a failed hull is the blocker that failed it: the likeliest to cover the whole run (trying
       // every blocker proved 5 % more occlusions on several-lights at a cost higher than their rays').
-      state = tree.hullClearOf(a, b, list, size_t(blockers.second)) ? 1
-              : proveOcclusion && tree.segmentsCross(a, b, list[0]) ? 2
-                                                                    : 0;
+      SplitOccluder split;
+      if (tree.hullClearOf(a, b, list, size_t(blockers.second)))
+        state = 1;
+      else if (proveOcclusion)
+        switch (tree.occlusion(a, b, list[0], &split)) {
+          case Occlusion::Whole:
+            state = 2;
+            break;
+          case Occlusion::Split:
+            state = 3 + static_cast<int32_t>(splitOccluders.size());
+            splitOccluders.push_back(split);
+            break;
+          case Occlusion::None:
+            break;
+        }
     }
     return state;
   };
@@ -461,13 +477,26 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             const size_t sc = survivorIndex[s] / kSubChunk;
             size_t f = s + 1;
             while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
-            const int8_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
-            if (known == 0)
-              for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
-            certain += known != 0 ? f - s : 0;
-            if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
-              for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];
-              certainOccluded += f - s;
+            const int32_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
+            if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
+              const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
+              for (size_t k = s; k < f; ++k) {
+                const size_t i = survivorIndex[k];
+                if (split.covers(origin, rayEnd[i])) {
+                  g[i] = -g[i];  // the sign bit, as an answered ray sets it
+                  ++certainSplit;
+                } else {
+                  rows.ray(r, i, origin);
+                }
+              }
+            } else {
+              if (known == 0)
+                for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
+              certain += known != 0 ? f - s : 0;
+              if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
+                for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];
+                certainOccluded += f - s;
+              }
             }
             s = f;
           }
@@ -486,12 +515,13 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     acc[i] = glm::dvec3(sums.x[i], sums.y[i], sums.z[i]);
     accNoVis[i] = glm::dvec3(noVis.x[i], noVis.y[i], noVis.z[i]);
   }
-  counters.raysCertain += certain;
-  counters.raysCertainOccluded += certainOccluded;
+  counters.raysCertain += certain + certainSplit;
+  counters.raysCertainOccluded += certainOccluded + certainSplit;
+  counters.raysCertainSplit += certainSplit;
   counters.pairs += static_cast<uint64_t>(count) * vpls;
   counters.culled += culled;
   counters.raysCast += rows.raysCast();
-  counters.raysOccluded += rows.raysOccluded() + certainOccluded;
+  counters.raysOccluded += rows.raysOccluded() + certainOccluded + certainSplit;
 }
 
 float Gather::nearFieldTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, float pointTerm) const {

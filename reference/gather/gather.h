@@ -102,8 +102,9 @@ struct GatherCounters {
   uint64_t raysCast = 0;      // occlusion rays cast (= pairs − culled − raysCertain with visibility on, else 0)
   uint64_t raysOccluded = 0;  // pairs whose segment is occluded: rays that hit something, and proven occlusions
   // Pairs with G > 0 whose ray was not cast: visibility was certain (certain_visibility.h), of them
-  // raysCertainOccluded proven occluded. Not in checkpoints: they count the tiles rendered in this run.
-  uint64_t raysCertain = 0, raysCertainOccluded = 0;
+  // raysCertainOccluded proven occluded, and of those raysCertainSplit by the two halves of a split quad. Not in
+  // checkpoints: they count the tiles rendered in this run.
+  uint64_t raysCertain = 0, raysCertainOccluded = 0, raysCertainSplit = 0;
   // The certified mode: pixel-light terms summed exactly, and clusters whose bound was taken. Not in checkpoints.
   uint64_t termsEvaluated = 0, clustersBounded = 0;
   // The certified mode: tiles summed exactly because their cut would have cost more (certified_gather.h).
@@ -114,6 +115,7 @@ struct GatherCounters {
     clustersBounded += o.clustersBounded;
     raysCertain += o.raysCertain;
     raysCertainOccluded += o.raysCertainOccluded;
+    raysCertainSplit += o.raysCertainSplit;
     pairs += o.pairs;
     culled += o.culled;
     raysCast += o.raysCast;

@@ -54,6 +54,7 @@ nlohmann::json gatherStatsJson(const GatherResult& r) {
   j["raysOccluded"] = r.counters.raysOccluded;
   j["raysCertain"] = r.renderedCounters.raysCertain;  // not in checkpoints: this run's tiles only
   j["raysCertainOccluded"] = r.renderedCounters.raysCertainOccluded;
+  j["raysCertainSplit"] = r.renderedCounters.raysCertainSplit;
   j["seconds"] = r.seconds;
   j["cpuSeconds"] = r.cpuSeconds;
   // The rate of this run's own work (a resumed run's loaded tiles took no time here).
@@ -327,7 +328,8 @@ void ReferenceMerger::first(const Image& p, const std::string& name, int sliceCo
 void ReferenceMerger::addStats(const Image& p) {
   nlohmann::json s = nlohmann::json::parse(stringAttribute(p, ch::kAttrStats), nullptr, false);
   if (!s.is_object()) return;
-  for (const char* key : {"pairs", "culled", "raysCast", "raysOccluded", "raysCertain", "raysCertainOccluded"})
+  for (const char* key :
+       {"pairs", "culled", "raysCast", "raysOccluded", "raysCertain", "raysCertainOccluded", "raysCertainSplit"})
     if (s.contains(key) && s[key].is_number()) stats_[key] = stats_.value(key, uint64_t(0)) + s[key].get<uint64_t>();
   if (s.contains("seconds") && s["seconds"].is_number())
     stats_["secondsSum"] = stats_.value("secondsSum", 0.0) + s["seconds"].get<double>();
