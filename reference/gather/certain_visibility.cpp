@@ -469,13 +469,23 @@ Occlusion TriangleTree::occlusion(const OrientedBox& a, const OrientedBox& b, ui
   return Occlusion::Split;
 }
 
-bool SplitOccluder::covers(const glm::vec3& from, const glm::vec3& to) const {
-  const glm::dvec3 p(from), q(to);
+SplitOccluder::End SplitOccluder::endOf(const glm::vec3& p) const {
+  const glm::dvec3 x(p);
+  End e;
   for (int s = 0; s < 2; ++s) {
-    // The boxes holding from and to lie beyond the margin on either side of the plane (edgesMissed).
-    const double dp = glm::dot(p, normal[s]) - plane[s], dq = glm::dot(q, normal[s]) - plane[s];
-    const glm::dvec3 x = p + (q - p) * (dp / (dp - dq));
-    if (glm::dot(inward[s], x) - offset[s] > margin) return true;
+    e.height[s] = glm::dot(x, normal[s]) - plane[s];
+    e.along[s] = glm::dot(x, inward[s]) - offset[s];
+  }
+  return e;
+}
+
+bool SplitOccluder::coversEnds(const End& from, const End& to) const {
+  for (int s = 0; s < 2; ++s) {
+    // The crossing's offset is (along_to · h_from − along_from · h_to) / (h_from − h_to), the heights of opposite
+    // signs beyond the margin (the boxes holding the ends are, edgesMissed): compared without the division.
+    const double hp = from.height[s], hq = to.height[s], d = hp - hq;
+    const double crossing = to.along[s] * hp - from.along[s] * hq, bound = margin * d;
+    if (d > 0.0 ? crossing > bound : crossing < bound) return true;
   }
   return false;
 }

@@ -57,8 +57,14 @@ struct SplitOccluder {
   glm::dvec3 inward[2]{};  // the shared edge's inward normal in each triangle's plane, at offset (inward · x = offset)
   double offset[2]{};
   double margin = 0.0;
+  // A segment's end: its heights over the two planes and offsets inside the shared edge in each.
+  struct End {
+    double height[2], along[2];
+  };
+  End endOf(const glm::vec3& p) const;
   // Whether the segment from `from` to `to` (points of the two boxes) is proven to cross one of the triangles.
-  bool covers(const glm::vec3& from, const glm::vec3& to) const;
+  bool coversEnds(const End& from, const End& to) const;
+  bool covers(const glm::vec3& from, const glm::vec3& to) const { return coversEnds(endOf(from), endOf(to)); }
 };
 
 enum class Occlusion {

@@ -480,9 +480,10 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             const int32_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
+              const SplitOccluder::End from = split.endOf(origin);
               for (size_t k = s; k < f; ++k) {
                 const size_t i = survivorIndex[k];
-                if (split.covers(origin, rayEnd[i])) {
+                if (split.coversEnds(from, split.endOf(rayEnd[i]))) {
                   g[i] = -g[i];  // the sign bit, as an answered ray sets it
                   ++certainSplit;
                 } else {
