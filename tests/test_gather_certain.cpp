@@ -217,7 +217,11 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
         const std::vector<glm::vec3> sa(a.begin() + fa, a.begin() + fa + 4), sb(b.begin() + fb, b.begin() + fb + 4);
         const OrientedBox subA = orientedBoxWithin(boxA, sa.data(), sa.size());
         const OrientedBox subB = orientedBoxWithin(boxB, sb.data(), sb.size());
-        std::vector<uint32_t> list = blockers;
+        std::vector<uint32_t> list = blockers, among;
+        // The parent's blockers filtered for the subsets' hull: none of them, no segment meets a triangle.
+        const int left = tree.blockersAmong(subA, subB, blockers.data(), blockers.size(), 24, among);
+        EXPECT_EQ(left == 0, tree.hullClearOf(subA, subB, list.data(), list.size()));
+        if (left == 0) EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
         if (tree.hullClearOf(subA, subB, list.data(), list.size())) {
           ++subProven;
           EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;

@@ -376,6 +376,20 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
   return found;
 }
 
+int TriangleTree::blockersAmong(const OrientedBox& a, const OrientedBox& b, const uint32_t* listed, size_t count,
+                                int cap, std::vector<uint32_t>& blockers) const {
+  if (a.empty || b.empty) return -1;
+  const Hull h = hullOf(a, b, false);
+  int found = 0;
+  for (size_t k = 0; k < count; ++k) {
+    const Triangle& tri = triangles_[listed[k]];
+    if (triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) continue;
+    blockers.push_back(listed[k]);
+    if (++found > cap) return -1;
+  }
+  return found;
+}
+
 bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const {
   if (a.empty || b.empty) return false;
   if (count == 0) return true;

@@ -83,6 +83,10 @@ class TriangleTree {
   // The triangles not shown clear of the hull of a and b (its blockers), appended to blockers: their number, or
   // −1 when there are more than cap (then blockers holds cap + 1 of them, a partial list).
   int hullBlockers(const OrientedBox& a, const OrientedBox& b, int cap, std::vector<uint32_t>& blockers) const;
+  // hullBlockers for a hull within one whose blockers are listed (both boxes within those of that hull, as
+  // orientedBoxWithin makes them): only the listed triangles can touch it.
+  int blockersAmong(const OrientedBox& a, const OrientedBox& b, const uint32_t* listed, size_t count, int cap,
+                    std::vector<uint32_t>& blockers) const;
   // True when the hull of a and b is clear of the count triangles listed: a proof of V = 1 where the hull lies
   // within one whose blockers they are (orientedBoxWithin of both boxes). On failure the triangle that failed it is
   // moved to the front of the list (the answer does not depend on the list's order).

@@ -318,18 +318,34 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   // runs cast their rays untried.
   constexpr size_t kMaxOverflows = 16;
   size_t overflows = 0, chunkProofs = 0;
+  // Per block whose set-level proof failed: its blockers, [first, first + count) of setPool (count < 0: more than
+  // kMaxSetBlockers). A run whose box is within the set's (the same frame) is tested against them alone.
+  constexpr int kMaxSetBlockers = 64;
+  std::vector<std::pair<uint32_t, int32_t>> setBlockers;
+  std::vector<uint32_t> setPool;
   auto certainForSet = [&](size_t v) {
     if (!proveVisibility) return false;
     int8_t& state = blockVisible[vplBlock_[v]];
-    if (state < 0) state = scene_.triangleTree().hullClear(endBox, blockBox_[vplBlock_[v]]) ? 1 : 0;
+    if (state < 0) {
+      if (setBlockers.empty()) setBlockers.assign(blockBox_.size(), {0u, -1});
+      const uint32_t first = static_cast<uint32_t>(setPool.size());
+      const int found = scene_.triangleTree().hullBlockers(endBox, blockBox_[vplBlock_[v]], kMaxSetBlockers, setPool);
+      state = found == 0 ? 1 : 0;
+      if (found < 0) setPool.resize(first);
+      setBlockers[vplBlock_[v]] = {first, found};
+    }
     return state == 1;
   };
+  std::vector<bool> chunkInSet;
   auto certainForChunk = [&](size_t v, size_t c) {
     if (chunks < 2) return false;
     if (chunkBox.empty()) {
       for (size_t c = 0; c < chunks; ++c) {
         const size_t first = c * kChunk, n = std::min(kChunk, count - first);
-        chunkBox.push_back(orientedBoxOf(rayEnd + first, n, nShade[first]));
+        // On the set's first plane (the same frame): within the set's box, so within its hull.
+        chunkInSet.push_back(nShade[first] == nShade[0]);
+        chunkBox.push_back(chunkInSet.back() ? orientedBoxWithin(endBox, rayEnd + first, n)
+                                             : orientedBoxOf(rayEnd + first, n, nShade[first]));
       }
       chunkVisible.assign(blockBox_.size() * chunks, -1);
       chunkBlockers.assign(blockBox_.size() * chunks, {0u, -1});
@@ -339,8 +355,12 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     if (state < 0 && chunkProofs == 0 && overflows >= kMaxOverflows) return false;
     if (state < 0) {
       const uint32_t first = static_cast<uint32_t>(blockerPool.size());
-      const int found =
-          scene_.triangleTree().hullBlockers(chunkBox[c], blockBox_[vplBlock_[v]], kMaxBlockers, blockerPool);
+      const TriangleTree& tree = scene_.triangleTree();
+      const std::pair<uint32_t, int32_t> listed = setBlockers[vplBlock_[v]];
+      const int found = chunkInSet[c] && listed.second >= 0
+                            ? tree.blockersAmong(chunkBox[c], blockBox_[vplBlock_[v]], setPool.data() + listed.first,
+                                                 size_t(listed.second), kMaxBlockers, blockerPool)
+                            : tree.hullBlockers(chunkBox[c], blockBox_[vplBlock_[v]], kMaxBlockers, blockerPool);
       state = found == 0 ? 1 : 0;
       chunkProofs += state;
       if (found < 0) blockerPool.resize(first);
