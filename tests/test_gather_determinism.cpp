@@ -58,9 +58,10 @@ TEST(GatherDeterminism, OneAndTwoThreadsGiveTheSameBits) {
   EXPECT_TRUE(sameBits(one.eIndNoVis, two.eIndNoVis));
   EXPECT_EQ(one.counters.raysCast, two.counters.raysCast);
   EXPECT_EQ(one.counters.raysOccluded, two.counters.raysOccluded);
-  // The blocker does shadow: some but not all rays are occluded.
+  // The blocker does shadow: some but not all rays are occluded (cast, or proven: certain_visibility.h).
   EXPECT_GT(one.counters.raysOccluded, 0u);
-  EXPECT_LT(one.counters.raysOccluded, one.counters.raysCast);
+  EXPECT_LT(one.counters.raysOccluded, one.counters.raysCast + one.counters.raysCertain);
+  EXPECT_EQ(one.counters.raysCertain, two.counters.raysCertain);
   // The tile size only schedules: per-pixel sums have the same order with any tile size.
   ShadowSetup other;
   other.options.tileSize = 5;
