@@ -476,6 +476,9 @@ TEST(CertainVisibility, ASkippedRayChangesNoBitUnderABlocker) {
   expectSameAnswerWithFewerRays(proven, cast);
   EXPECT_GT(proven.counters.raysCertain, cast.counters.raysCast / 10);  // the corners far from the blocker's shadow
   EXPECT_GT(proven.counters.raysOccluded, 0u);
+  // The blocker is a quad split on its diagonal: much of its shadow is proven by its two halves together (45 k of
+  // 102 k proven occlusions).
+  EXPECT_GT(proven.counters.raysCertainSplit, proven.counters.raysCertainOccluded / 3);
 }
 
 // Tilted squares (no normal along an axis) with two small blockers between them, one of them grazing the segment
