@@ -59,14 +59,9 @@ const GBuffer& benchGBuffer() {
   static const GBuffer gb = [] {
     GBuffer g;
     const int size = 512;
-    g.width = g.height = size;
-    const size_t n = g.pixelCount();
-    g.pWorld.resize(n);
-    g.depth.resize(n);
-    g.albedo.assign(n, glm::vec3(0.5f));
-    g.nWorld.resize(n);
-    g.shadowDensity.assign(n, 0.0f);
-    g.valid.assign(n, 1);
+    g.resize(size, size);
+    std::fill(g.albedo.begin(), g.albedo.end(), glm::vec3(0.5f));
+    std::fill(g.valid.begin(), g.valid.end(), 1);
     for (int y = 0; y < size; ++y)
       for (int x = 0; x < size; ++x) {
         const size_t i = g.index(x, y);

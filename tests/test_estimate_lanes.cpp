@@ -85,15 +85,9 @@ GBuffer randomGBuffer(int width, int height, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
   GBuffer g;
-  g.width = width;
-  g.height = height;
+  g.resize(width, height);
   const size_t n = g.pixelCount();
-  g.pWorld.resize(n);
-  g.depth.resize(n);
-  g.albedo.assign(n, glm::vec3(0.5f));
-  g.nWorld.resize(n);
-  g.shadowDensity.assign(n, 0.0f);
-  g.valid.resize(n);
+  std::fill(g.albedo.begin(), g.albedo.end(), glm::vec3(0.5f));
   for (size_t i = 0; i < n; ++i) {
     g.pWorld[i] = glm::vec3(3.5f * u(rng), pos(rng) < 0.05f ? 4.0f : 0.6f * u(rng), 3.5f * u(rng));
     g.nWorld[i] = glm::normalize(glm::vec3(0.5f * u(rng), pos(rng) < 0.8f ? 1.0f : -1.0f, 0.5f * u(rng)));
@@ -310,15 +304,9 @@ namespace {
 GBuffer randomGBuffer(int width, int height, std::mt19937& rng) {
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), pos(0.0f, 1.0f);
   GBuffer g;
-  g.width = width;
-  g.height = height;
+  g.resize(width, height);
   const size_t n = g.pixelCount();
-  g.pWorld.assign(n, glm::vec3(0.0f));
-  g.albedo.assign(n, glm::vec3(0.5f));
-  g.shadowDensity.assign(n, 0.0f);
-  g.depth.resize(n);
-  g.nWorld.resize(n);
-  g.valid.resize(n);
+  std::fill(g.albedo.begin(), g.albedo.end(), glm::vec3(0.5f));
   for (size_t i = 0; i < n; ++i) {
     g.depth[i] = 2.0f + (pos(rng) < 0.2f ? 1.0f : 0.0f) + 0.05f * pos(rng);
     g.nWorld[i] = glm::normalize(glm::vec3(0.6f * u(rng), 1.0f, 0.6f * u(rng)));

@@ -23,6 +23,19 @@ struct GBuffer {
 
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width + x; }
   size_t pixelCount() const { return static_cast<size_t>(width) * height; }
+  // Sets the size and sizes every per-pixel array to it; pixels it adds are zero (no surface), as Rsm::resize.
+  // (renderGBuffer sizes its arrays itself, in parallel, and overwrites every pixel.)
+  void resize(int w, int h) {
+    width = w;
+    height = h;
+    const size_t n = pixelCount();
+    pWorld.resize(n);
+    depth.resize(n);
+    albedo.resize(n);
+    nWorld.resize(n);
+    shadowDensity.resize(n);
+    valid.resize(n);
+  }
 };
 
 }  // namespace rsmref
