@@ -118,16 +118,20 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
   setup.width = rsm_.width;
   setup.height = rsm_.height;
   setup.rmaxTexels = rmaxTexels_;
+  // One input and output for the tile (value-initialised once, not per eight pixels): a lane that is not active
+  // keeps the finite values of an earlier pixel or zeros, which the sampler masks out.
+  RadialLanesInput in;
+  RadialLanesOutput res;
   for (int y = tile.y0; y < tile.y1; ++y) {
     const int gy = gbufferCoordinate(y, g.height, out.height);
     for (int x0 = tile.x0; x0 < tile.x1; x0 += kRadialLanes) {
-      RadialLanesInput in;
       size_t outIndex[kRadialLanes];
       bool any = false;
       for (int l = 0; l < kRadialLanes; ++l) {
         const int x = x0 + l;
         in.px[l] = static_cast<uint32_t>(x);
         in.py[l] = static_cast<uint32_t>(y);
+        in.active[l] = false;
         if (x >= tile.x1) continue;
         outIndex[l] = static_cast<size_t>(y) * out.width + x;
         const int64_t shaded = shadedGBufferPixel(g, x, gy, outIndex[l], out, st);
@@ -149,7 +153,6 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
         any = true;
       }
       if (!any) continue;
-      RadialLanesOutput res;
       radialPixelsLanes(setup, in, res, st, avx2 ? LanesIsa::Best : LanesIsa::Baseline);
       for (int l = 0; l < kRadialLanes; ++l) {
         if (!in.active[l]) continue;
