@@ -126,7 +126,10 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   constexpr int kChunk = 16;  // samples whose contributions are computed before they are summed
   alignas(32) LaneF chunkC0[kChunk], chunkC1[kChunk], chunkC2[kChunk];
   alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
-  LaneI nBeyond{}, nOutside{}, nInvalid{}, nRetrieved{}, nOccluded{};
+  // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: three counts
+  // are kept per sample and the fourth (without a surface) is what is left of the samples placed.
+  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nOccluded{};
+  int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
   // The slot boundaries c_k splatted once (mlbSlotLanes multiplies by each in turn, as the scalar slot does).
@@ -184,6 +187,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     // rsm: the group is one "path" of its pattern samples (placeK counts them; no visibility, no resets)
     const int groupSamples = kRsmPattern ? std::min(kGroup, rsmSamples - i0) : (j1 - j0) * S;
     const int pathLength = kRsmPattern ? groupSamples : S, groupPaths = kRsmPattern ? 1 : j1 - j0;
+    placed += groupSamples;
     for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
     // The retrievals, path by path, near to far (Algorithm 1 / 5), in chunks of up to kChunk samples: first each
     // sample's contribution and slot (no state carried from sample to sample), then the sums and the micro linear
@@ -209,7 +213,6 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           loadTransposed(T, 8, fr, fg, fb, pad);
           const LaneI hasSurface = valid != 0.0f;
           const LaneI act = retrievable[c] & hasSurface;
-          nInvalid -= retrievable[c] & ~hasSurface;
           nRetrieved -= act;
           chunkAct[i] = act;
           if constexpr (kVisibility) {
@@ -242,9 +245,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
             } else {
               const LaneI same = slot == idxPrev;
               visible = same ? visiblePrev : fresh;
-              used |= bit & act & ~same;  // a propagated sample leaves its slot as it is
-              idxPrev = act ? slot : idxPrev;
-              visiblePrev = act ? visible : visiblePrev;
+              used |= bit & act & ~same;           // a propagated sample leaves its slot as it is
+              idxPrev = act < 0 ? slot : idxPrev;  // act is −1 or 0: `< 0` selects on its sign bit alone
+              visiblePrev = act < 0 ? visible : visiblePrev;
             }
             nOccluded -= act & ~visible;
             if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
@@ -275,6 +278,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   store(out.Enovis[2], N2);
   stats.samplesRetrieved += laneSum(nRetrieved);
   stats.samplesOutside += laneSum(nOutside);
+  const LaneI nInvalid = (active & placed) - nBeyond - nOutside - nRetrieved;
   stats.samplesInvalid += laneSum(nInvalid);
   stats.samplesBeyondRmax += laneSum(nBeyond);
   stats.samplesOccluded += laneSum(nOccluded);

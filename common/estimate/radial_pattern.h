@@ -48,26 +48,28 @@ struct RadialPath {
 constexpr float kTwoPi = glm::two_pi<float>();
 
 // The pattern's formulas over float or a GCC vector of floats (the eight-lane sampler, radial_lanes.cpp): one
-// definition, the same IEEE operations lane by lane.
+// definition, the same IEEE operations lane by lane. Always inlined: an out-of-line copy over eight-lane vectors in
+// the sampler's SSE2 build would pass them in an ABI GCC warns about (-Wpsabi), and costs a call per sample.
 //   R_s = R · (1 + σ · ξ_scale)
 template <class F>
-inline F radialPixelScaleOf(const RadialPatternParams& p, F xiScale) {
+inline __attribute__((always_inline)) F radialPixelScaleOf(const RadialPatternParams& p, F xiScale) {
   return p.rmaxTexels * (1.0f + p.scaleJitter * xiScale);
 }
 //   θ_j = (2π/P) · ((j + ξ_rot) + a · (ξ_θ − 1/2))
 template <class F>
-inline F radialPathAngle(const RadialPatternParams& p, int j, F rotation, F xiTheta) {
+inline __attribute__((always_inline)) F radialPathAngle(const RadialPatternParams& p, int j, F rotation, F xiTheta) {
   return (kTwoPi / static_cast<float>(p.paths)) *
          ((static_cast<float>(j) + rotation) + p.angleJitter * (xiTheta - 0.5f));
 }
 //   wScale = (2 · (2π/P)) · R_s²
 template <class F>
-inline F radialWeightScaleOf(const RadialPatternParams& p, F rScaled) {
+inline __attribute__((always_inline)) F radialWeightScaleOf(const RadialPatternParams& p, F rScaled) {
   return (2.0f * (kTwoPi / static_cast<float>(p.paths))) * (rScaled * rScaled);
 }
 //   τ = (k + u_j) · invS,  r = R_s · τ²,  w = (wScale · (τ² · τ)) · invS
 template <class F>
-inline void radialSampleOf(F u, F rScaled, F weightScale, int k, float invS, F& r, F& w) {
+inline __attribute__((always_inline)) void radialSampleOf(F u, F rScaled, F weightScale, int k, float invS, F& r,
+                                                          F& w) {
   const F tn = (static_cast<float>(k) + u) * invS;
   const F tn2 = tn * tn;
   r = rScaled * tn2;
@@ -98,7 +100,7 @@ constexpr float kC1 = 4.166664568298827e-2f, kC2 = -1.388731625493765e-3f, kC3 =
 
 // The recipe after the quadrant q = floor(θ · K + 0.5): cos r and sin r, over float or a GCC vector of floats.
 template <class F>
-inline void pathCosSinReduced(F theta, F q, F& cosR, F& sinR) {
+inline __attribute__((always_inline)) void pathCosSinReduced(F theta, F q, F& cosR, F& sinR) {
   using namespace path_direction;
   const F r = ((theta - q * kA) - q * kB) - q * kC;
   const F z = r * r;
