@@ -166,7 +166,14 @@ inline __attribute__((always_inline)) F blurTapWeight(F spatial, F dP, F dQ, F i
                                                       F nyQ, F nzQ, F validQ, bool integral, int iexp, float exponent) {
   const F zero{};
   const F dd = dQ - dP;
-  const F depthFactor = 1.0f - (dd < 0.0f ? -dd : dd) * invTolP;
+  // |dd| by clearing the sign bit (one operation where the select took three); it differs from the select only
+  // for −0 and NaN, whose products with invTol_p give the same factor either way (1 − ±0 = 1; NaN → 0 below).
+  F absDd;
+  if constexpr (std::is_same_v<F, float>)
+    absDd = std::fabs(dd);
+  else
+    absDd = (F)((decltype(dd < dd))dd & 0x7fffffff);
+  const F depthFactor = 1.0f - absDd * invTolP;
   const F wd = spatial * (depthFactor > 0.0f ? depthFactor : zero);
   const F dot = nxP * nxQ + nyP * nyQ + nzP * nzQ;
   F cosine = dot > 0.0f ? dot : zero;
@@ -216,6 +223,8 @@ RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* sr
   const int nch = kChannels > 0 ? kChannels : nchArg;
   const bool integral = kExponent >= 0 ? true : b.integral;
   const int iexp = kExponent >= 0 ? kExponent : b.iexp;
+  BlurF spatial[kMaxBlurSize];  // the Gaussian weights splatted once (0 + w is w: the weights are > 0)
+  for (int k = 0; k <= 2 * b.radius; ++k) spatial[k] = BlurF{} + b.spatial[k];
   for (int y = y0; y < y1; ++y) {
     const size_t row = static_cast<size_t>(y) * b.stride + b.radius;
     // The vertical taps that lie inside the image (the others count as nothing, as in the formula).
@@ -230,8 +239,8 @@ RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* sr
       BlurF acc[kMaxBlurChannels] = {};
       for (int k = kLo; k <= kHi; ++k) {
         const size_t q = p + static_cast<ptrdiff_t>(k) * step;
-        const BlurF wk = blurTapWeight<BlurF>(BlurF{} + b.spatial[k + b.radius], dP, blurLoad(b.depth + q), rP, nxP,
-                                              nyP, nzP, blurLoad(b.nx + q), blurLoad(b.ny + q), blurLoad(b.nz + q),
+        const BlurF wk = blurTapWeight<BlurF>(spatial[k + b.radius], dP, blurLoad(b.depth + q), rP, nxP, nyP, nzP,
+                                              blurLoad(b.nx + q), blurLoad(b.ny + q), blurLoad(b.nz + q),
                                               blurLoad(b.valid + q), integral, iexp, b.exponent);
         ws = ws + wk;
         for (int ch = 0; ch < nch; ++ch) acc[ch] = acc[ch] + wk * blurLoad(src[ch] + q);
