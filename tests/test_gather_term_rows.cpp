@@ -72,9 +72,20 @@ TEST(TermRows, EachPointsSumIsItsTermsAddedInQueueOrder) {
         if (visible) expected[i] += glm::dvec3(flux * row[i]);
         expectedAll[i] += glm::dvec3(flux * row[i]);
       }
-      if (withRays)
+      // One by one, or as batches of random lengths (TermRows::rays), so that batches straddle packets.
+      if (withRays && v % 2 == 0) {
         for (size_t i = lo; i < hi; ++i)
           if (row[i] != 0.0f) rows.ray(first + k, i, origin);
+      } else if (withRays) {
+        std::vector<uint32_t> terms;
+        for (size_t i = lo; i < hi; ++i)
+          if (row[i] != 0.0f) terms.push_back(static_cast<uint32_t>(i));
+        for (size_t j = 0; j < terms.size();) {
+          const size_t n = std::min(terms.size() - j, size_t(1) + rng() % 40);
+          rows.rays(first + k, terms.data() + j, n, origin);
+          j += n;
+        }
+      }
       rows.commit(first + k, flux, lo, hi);
     }
   }

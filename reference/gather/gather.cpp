@@ -445,6 +445,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     if (visibility) {
       if (visibleAll) {
         certain += survivors;
+      } else if (!proveEach) {
+        rows.rays(r, survivorIndex.data(), survivors, origin);
       } else {
         // Run by run of kChunk points (the survivors are in order), then of kSubChunk: a run proven certain casts
         // no ray.
@@ -452,7 +454,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           const size_t c = survivorIndex[s] / kChunk;
           size_t e = s + 1;
           while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
-          if (proveEach && certainForChunk(v, c)) {
+          if (certainForChunk(v, c)) {
             certain += e - s;
             s = e;
             continue;
@@ -461,9 +463,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             const size_t sc = survivorIndex[s] / kSubChunk;
             size_t f = s + 1;
             while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
-            const int8_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
-            if (known == 0)
-              for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
+            const int8_t known = chunks > 1 ? subRunCertainty(v, c, sc) : 0;
+            if (known == 0) rows.rays(r, survivorIndex.data() + s, f - s, origin);
             certain += known != 0 ? f - s : 0;
             if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
               for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];

@@ -182,7 +182,9 @@ size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool all
 
 TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity)
     : scene_(scene),
-      rayEnd_(rayEnd),
+      endX_(count),
+      endY_(count),
+      endZ_(count),
       count_(count),
       capacity_(roundUpToPowerOfTwo(std::max(static_cast<size_t>(std::max(capacity, 1)),
                                              std::min(kMaxRows, kRowEntriesBudget / std::max<size_t>(count, 1))))),
@@ -190,6 +192,7 @@ TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int ca
       info_(capacity_),
       visible_(count),
       all_(count) {
+  for (size_t i = 0; i < count; ++i) endX_[i] = rayEnd[i].x, endY_[i] = rayEnd[i].y, endZ_[i] = rayEnd[i].z;
   rtcInitIntersectContext(&context_);
   context_.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   // Lanes a packet never fills are invalid but must still hold numbers: Debian's Embree asserts on garbage there
@@ -204,7 +207,7 @@ TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int ca
     r.id[k] = static_cast<unsigned>(k);
     r.flags[k] = 0;
     packet_.valid[k] = 0;
-    packet_.entry[k] = nullptr;
+    packet_.entry[k] = 0;
   }
 }
 
@@ -221,16 +224,23 @@ size_t TermRows::reserve(int n) {
 }
 
 void TermRows::castPacket() {
-  if (packet_.count == 0) return;
-  for (int k = 0; k < kPacketRays; ++k) packet_.valid[k] = k < packet_.count ? -1 : 0;
-  rtcOccluded16(packet_.valid, scene_, &context_, &packet_.rays);
-  for (int k = 0; k < packet_.count; ++k)
-    if (packet_.rays.tfar[k] < 0.0f) {  // Embree sets tfar = −inf on a hit
-      *packet_.entry[k] = -*packet_.entry[k];
-      packet_.rays.tfar[k] = 1.0f;
-      ++occluded_;
-    }
-  cast_ += static_cast<uint64_t>(packet_.count);
+  const int n = packet_.count;
+  if (n == 0) return;
+  RTCRay16& r = packet_.rays;
+  for (int k = 0; k < kPacketRays; ++k) packet_.valid[k] = k < n ? -1 : 0;
+  rtcOccluded16(packet_.valid, scene_, &context_, &r);
+  uint32_t hit = 0;  // Embree sets tfar = −inf on a hit
+  for (int k = 0; k < kPacketRays; ++k) {
+    hit |= uint32_t(r.tfar[k] < 0.0f) << k;
+    r.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
+  }
+  hit &= (1u << n) - 1u;
+  for (uint32_t m = hit; m != 0; m &= m - 1) {
+    float& e = entries_[packet_.entry[__builtin_ctz(m)]];
+    e = -e;
+  }
+  occluded_ += static_cast<uint64_t>(__builtin_popcount(hit));
+  cast_ += static_cast<uint64_t>(n);
   answered_ = queued_;
   packet_.count = 0;
 }

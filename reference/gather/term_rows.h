@@ -13,6 +13,7 @@
 // where a point has no term changes no sum (a sum that starts at +0 is never −0); for a finite flux an entry of 0
 // gives the same 0 whether or not it was a term.
 #include <cstddef>
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -64,18 +65,17 @@ class TermRows {
   // Entry i of row r waits for the segment from origin to point i's ray end; −entry if it is occluded.
   void ray(size_t r, size_t i, const glm::vec3& origin) {
     const int k = packet_.count;
-    RTCRay16& rays = packet_.rays;
-    rays.org_x[k] = origin.x;
-    rays.org_y[k] = origin.y;
-    rays.org_z[k] = origin.z;
-    rays.dir_x[k] = rayEnd_[i].x - origin.x;
-    rays.dir_y[k] = rayEnd_[i].y - origin.y;
-    rays.dir_z[k] = rayEnd_[i].z - origin.z;
-    rays.tfar[k] = 1.0f;
-    packet_.entry[k] = row(r) + i;
+    RTCRay16& p = packet_.rays;
+    p.org_x[k] = origin.x, p.org_y[k] = origin.y, p.org_z[k] = origin.z;
+    p.dir_x[k] = endX_[i] - origin.x, p.dir_y[k] = endY_[i] - origin.y, p.dir_z[k] = endZ_[i] - origin.z;
+    packet_.entry[k] = entryOffset(r, i);
     ++queued_;
     if (++packet_.count == kPacketRays) castPacket();
   }
+  // ray(r, index[k], origin) for k < n, in that order: the same rays and packets, written lane by lane with no
+  // per-ray bookkeeping.
+  template <typename Index>
+  void rays(size_t r, const Index* index, size_t n, const glm::vec3& origin);
   // Row r is complete: it adds flux · entries over [lo, hi) (entries outside are taken as 0).
   void commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi);
   // Casts what is queued and adds every row.
@@ -91,7 +91,7 @@ class TermRows {
   struct alignas(64) Packet {
     RTCRay16 rays;
     int valid[kPacketRays];
-    float* entry[kPacketRays];
+    uint32_t entry[kPacketRays];  // the waiting entries, offsets into entries_
     int count = 0;
   };
   struct RowInfo {
@@ -99,13 +99,14 @@ class TermRows {
     size_t lo = 0, hi = 0;
     uint64_t lastRay = 0;  // the rays queued when it was committed: it is ready when they are answered
   };
+  uint32_t entryOffset(size_t r, size_t i) const { return static_cast<uint32_t>((r & (capacity_ - 1)) * count_ + i); }
   void castPacket();
   void addReadyRows();
 
   RTCScene scene_;
   RTCIntersectContext context_;
-  const glm::vec3* rayEnd_;
-  size_t count_, capacity_;  // capacity_: a power of two
+  std::vector<float> endX_, endY_, endZ_;  // the points' ray ends
+  size_t count_, capacity_;                // capacity_: a power of two
   std::vector<float> entries_;
   std::vector<RowInfo> info_;
   size_t head_ = 0, committed_ = 0, tail_ = 0;  // rows [head, committed) wait for their sum, [committed, tail) fill
@@ -114,5 +115,37 @@ class TermRows {
   Packet packet_;
   SetSums visible_, all_;
 };
+
+template <typename Index>
+void TermRows::rays(size_t r, const Index* index, size_t n, const glm::vec3& origin) {
+  RTCRay16& p = packet_.rays;
+  const float *ex = endX_.data(), *ey = endY_.data(), *ez = endZ_.data();
+  const uint32_t base = entryOffset(r, 0);
+  int k = packet_.count;
+  for (size_t j = 0; j < n;) {
+    // The origin in every lane left (a later row rewrites its own): one store per lane, not per ray.
+    if (k == 0)
+      for (int l = 0; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
+    else
+      for (int l = k; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
+    const size_t m = std::min(static_cast<size_t>(kPacketRays - k), n - j);
+    for (size_t q = 0; q < m; ++q) {
+      const size_t i = static_cast<size_t>(index[j + q]);
+      p.dir_x[k + q] = ex[i] - origin.x;
+      p.dir_y[k + q] = ey[i] - origin.y;
+      p.dir_z[k + q] = ez[i] - origin.z;
+      packet_.entry[k + q] = base + static_cast<uint32_t>(i);
+    }
+    k += static_cast<int>(m);
+    j += m;
+    queued_ += m;
+    if (k == kPacketRays) {
+      packet_.count = k;
+      castPacket();
+      k = 0;
+    }
+  }
+  packet_.count = k;
+}
 
 }  // namespace rsmref
