@@ -85,6 +85,7 @@ __attribute__((target("avx2"))) void addRowAvx2(const glm::vec3& flux, const flo
     const __m128 g = _mm_andnot_ps(_mm_castsi128_ps(signBit), e);
     const __m128 term = _mm_cmp_ps(g, zero, _CMP_NEQ_UQ);  // g != 0.0f, true for NaN
     const __m128 signSet = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(e), signBit), signBit));
+    if (_mm_movemask_ps(term) == 0) continue;  // adding +0.0 changes no sum (none is −0.0)
     const __m128 seen = _mm_andnot_ps(signSet, term);
     const __m256d termWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(term)));
     const __m256d seenWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(seen)));
@@ -230,19 +231,68 @@ void TermRows::castPacket() {
   for (int k = 0; k < kPacketRays; ++k) packet_.valid[k] = k < n ? -1 : 0;
   rtcOccluded16(packet_.valid, scene_, &context_, &r);
   uint32_t hit = 0;  // Embree sets tfar = −inf on a hit
-  for (int k = 0; k < kPacketRays; ++k) {
-    hit |= uint32_t(r.tfar[k] < 0.0f) << k;
-    r.tfar[k] = 1.0f;  // the segment ends at the lifted receiver point
+  for (int k = 0; k < kPacketRays; k += 4) {
+    const __m128 tfar = _mm_load_ps(r.tfar + k);
+    hit |= static_cast<uint32_t>(_mm_movemask_ps(_mm_cmplt_ps(tfar, _mm_setzero_ps()))) << k;
+    _mm_store_ps(r.tfar + k, _mm_set1_ps(1.0f));  // the segment ends at the lifted receiver point
   }
   hit &= (1u << n) - 1u;
   for (uint32_t m = hit; m != 0; m &= m - 1) {
     float& e = entries_[packet_.entry[__builtin_ctz(m)]];
     e = -e;
+    ++occluded_;
   }
-  occluded_ += static_cast<uint64_t>(__builtin_popcount(hit));
   cast_ += static_cast<uint64_t>(n);
   answered_ = queued_;
   packet_.count = 0;
+}
+
+void TermRows::rays(size_t r, const uint32_t* index, size_t n, const glm::vec3& origin) {
+  RTCRay16& p = packet_.rays;
+  const float* __restrict ex = endX_.data(), * __restrict ey = endY_.data(), * __restrict ez = endZ_.data();
+  float* __restrict dx = p.dir_x, * __restrict dy = p.dir_y, * __restrict dz = p.dir_z;
+  uint32_t* __restrict entry = packet_.entry;
+  const uint32_t base = entryOffset(r, 0);
+  int k = packet_.count;
+  for (size_t j = 0; j < n;) {
+    // The origin in every lane left (a later row rewrites its own): one store per lane, not per ray.
+    if (k == 0)
+      for (int l = 0; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
+    else
+      for (int l = k; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
+    const size_t m = std::min(static_cast<size_t>(kPacketRays - k), n - j);
+    const uint32_t* in = index + j;
+    float *x = dx + k, *y = dy + k, *z = dz + k;
+    uint32_t* e = entry + k;
+    size_t q = 0;
+    // Four consecutive points (most runs of survivors; the index increases, so its ends tell): consecutive ray ends,
+    // the same subtractions four at a time (SSE, the baseline's).
+    const __m128 ox = _mm_set1_ps(origin.x), oy = _mm_set1_ps(origin.y), oz = _mm_set1_ps(origin.z);
+    for (; q + 4 <= m && in[q + 3] - in[q] == 3; q += 4) {
+      const uint32_t i0 = in[q];
+      _mm_storeu_ps(x + q, _mm_sub_ps(_mm_loadu_ps(ex + i0), ox));
+      _mm_storeu_ps(y + q, _mm_sub_ps(_mm_loadu_ps(ey + i0), oy));
+      _mm_storeu_ps(z + q, _mm_sub_ps(_mm_loadu_ps(ez + i0), oz));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(e + q),
+                       _mm_add_epi32(_mm_set1_epi32(static_cast<int>(base + i0)), _mm_setr_epi32(0, 1, 2, 3)));
+    }
+    for (; q < m; ++q) {
+      const uint32_t i = in[q];
+      x[q] = ex[i] - origin.x;
+      y[q] = ey[i] - origin.y;
+      z[q] = ez[i] - origin.z;
+      e[q] = base + i;
+    }
+    k += static_cast<int>(m);
+    j += m;
+    queued_ += m;
+    if (k == kPacketRays) {
+      packet_.count = k;
+      castPacket();
+      k = 0;
+    }
+  }
+  packet_.count = k;
 }
 
 void TermRows::commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi) {

@@ -13,7 +13,6 @@
 // where a point has no term changes no sum (a sum that starts at +0 is never −0); for a finite flux an entry of 0
 // gives the same 0 whether or not it was a term.
 #include <cstddef>
-#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -72,10 +71,9 @@ class TermRows {
     ++queued_;
     if (++packet_.count == kPacketRays) castPacket();
   }
-  // ray(r, index[k], origin) for k < n, in that order: the same rays and packets, written lane by lane with no
-  // per-ray bookkeeping.
-  template <typename Index>
-  void rays(size_t r, const Index* index, size_t n, const glm::vec3& origin);
+  // ray(r, index[k], origin) for k < n (index increasing), in that order: the same rays and packets, with no per-ray
+  // bookkeeping.
+  void rays(size_t r, const uint32_t* index, size_t n, const glm::vec3& origin);
   // Row r is complete: it adds flux · entries over [lo, hi) (entries outside are taken as 0).
   void commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi);
   // Casts what is queued and adds every row.
@@ -115,37 +113,5 @@ class TermRows {
   Packet packet_;
   SetSums visible_, all_;
 };
-
-template <typename Index>
-void TermRows::rays(size_t r, const Index* index, size_t n, const glm::vec3& origin) {
-  RTCRay16& p = packet_.rays;
-  const float *ex = endX_.data(), *ey = endY_.data(), *ez = endZ_.data();
-  const uint32_t base = entryOffset(r, 0);
-  int k = packet_.count;
-  for (size_t j = 0; j < n;) {
-    // The origin in every lane left (a later row rewrites its own): one store per lane, not per ray.
-    if (k == 0)
-      for (int l = 0; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
-    else
-      for (int l = k; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
-    const size_t m = std::min(static_cast<size_t>(kPacketRays - k), n - j);
-    for (size_t q = 0; q < m; ++q) {
-      const size_t i = static_cast<size_t>(index[j + q]);
-      p.dir_x[k + q] = ex[i] - origin.x;
-      p.dir_y[k + q] = ey[i] - origin.y;
-      p.dir_z[k + q] = ez[i] - origin.z;
-      packet_.entry[k + q] = base + static_cast<uint32_t>(i);
-    }
-    k += static_cast<int>(m);
-    j += m;
-    queued_ += m;
-    if (k == kPacketRays) {
-      packet_.count = k;
-      castPacket();
-      k = 0;
-    }
-  }
-  packet_.count = k;
-}
 
 }  // namespace rsmref
