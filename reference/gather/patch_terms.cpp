@@ -92,7 +92,7 @@ struct Lanes {
   __m256 active, allAbove, anyAbove;
 };
 
-RSMREF_AVX2 void setUp(const Vec8& pShade, const Vec8& nShade, const PatchLight& light, Lanes& l) {
+RSMREF_AVX2 void setUpActive(const Vec8& pShade, const Vec8& nShade, const PatchLight& light, Lanes& l) {
   const int count = light.count;
   const Vec8 origin = pShade, nLight = broadcast(light.n);
   l.x = sub(pShade, origin);
@@ -102,6 +102,13 @@ RSMREF_AVX2 void setUp(const Vec8& pShade, const Vec8& nShade, const PatchLight&
   l.active = _mm256_and_ps(
       _mm256_cmp_ps(dot(nLight, sub(l.x, l.local[0])), zero, _CMP_GT_OQ),
       _mm256_cmp_ps(dot(nShade, nLight), _mm256_set1_ps(static_cast<float>(kPatchParallelCos)), _CMP_NGT_UQ));
+}
+
+// Each corner's height over x's horizon (after setUpActive).
+RSMREF_AVX2 void setUpHeights(const PatchLight& light, Lanes& l) {
+  const int count = light.count;
+  const __m256 zero = _mm256_setzero_ps();
+  const Vec8& nShade = l.nShade;
   l.allAbove = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
   l.anyAbove = zero;
   for (int i = 0; i < count; ++i) {
@@ -110,6 +117,11 @@ RSMREF_AVX2 void setUp(const Vec8& pShade, const Vec8& nShade, const PatchLight&
     l.allAbove = _mm256_and_ps(l.allAbove, l.above[i]);
     l.anyAbove = _mm256_or_ps(l.anyAbove, l.above[i]);
   }
+}
+
+RSMREF_AVX2 void setUp(const Vec8& pShade, const Vec8& nShade, const PatchLight& light, Lanes& l) {
+  setUpActive(pShade, nShade, light, l);
+  setUpHeights(light, l);
 }
 
 RSMREF_AVX2 __m256 finish(__m256 sum, __m256 active, const PatchLight& light) {
@@ -204,10 +216,12 @@ __attribute__((target("avx2"))) void patchTermsAvx2(const NearPoints& s, const P
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   for (size_t k = 0; k < n; k += 8) {
     Lanes l;
-    setUp(load(s.px, s.py, s.pz, k), load(s.nx, s.ny, s.nz, k), light, l);
+    setUpActive(load(s.px, s.py, s.pz, k), load(s.nx, s.ny, s.nz, k), light, l);
     const __m256 inRange = _mm256_castsi256_ps(
         _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(n - k)), lane));  // the padding's lanes are not points
     const __m256 live = _mm256_and_ps(l.active, inRange);
+    if (_mm256_movemask_ps(live) == 0) continue;  // 0 at all eight (most often: points on the light's own plane)
+    setUpHeights(light, l);
     appendLanes(_mm256_movemask_ps(_mm256_and_ps(live, l.allAbove)), k, unclipped, unclippedCount);
     appendLanes(_mm256_movemask_ps(_mm256_andnot_ps(l.allAbove, _mm256_and_ps(live, l.anyAbove))), k, clipped,
                 clippedCount);
