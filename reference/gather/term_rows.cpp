@@ -193,6 +193,8 @@ TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int ca
       info_(capacity_),
       visible_(count),
       all_(count) {
+  // A waiting ray names its entry by a 32-bit offset (sets are at most 1024 points, 64 rows).
+  if (entries_.size() > UINT32_MAX) throw Error("gather: a set too large for its term rows");
   for (size_t i = 0; i < count; ++i) endX_[i] = rayEnd[i].x, endY_[i] = rayEnd[i].y, endZ_[i] = rayEnd[i].z;
   rtcInitIntersectContext(&context_);
   context_.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
