@@ -281,11 +281,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       std::fill(row + lo, row + hi, 0.0f);
       nearTerms(l.patchArea > 0.0f ? l.patch.data() : nullptr, l.patchVertices, l.patchArea, l.p, l.n, l.pointArea,
                 near, value.data());
-      for (size_t k = 0; k < near; ++k) {
-        const bool term = value[k] > 0.0f;
-        row[nearIndex[k]] = term ? value[k] : 0.0f;
-        lightsWithTerm[k] |= uint32_t(term) << s;
-      }
+      // The row's near entries (the others stay 0), then each point's bit in a loop of its own, which vectorizes.
+      for (size_t k = 0; k < near; ++k) row[nearIndex[k]] = value[k] > 0.0f ? value[k] : 0.0f;
+      for (size_t k = 0; k < near; ++k) lightsWithTerm[k] |= uint32_t(value[k] > 0.0f) << s;
     }
     // Point by point, light by light (only the near points have terms).
     if (visibility)
