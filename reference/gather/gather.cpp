@@ -281,11 +281,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       std::fill(row + lo, row + hi, 0.0f);
       nearTerms(l.patchArea > 0.0f ? l.patch.data() : nullptr, l.patchVertices, l.patchArea, l.p, l.n, l.pointArea,
                 near, value.data());
-      for (size_t k = 0; k < near; ++k) {
-        const bool term = value[k] > 0.0f;
-        row[nearIndex[k]] = term ? value[k] : 0.0f;
-        lightsWithTerm[k] |= uint32_t(term) << s;
-      }
+      // The row's near entries (the others stay 0), then each point's bit in a loop of its own, which vectorizes.
+      for (size_t k = 0; k < near; ++k) row[nearIndex[k]] = value[k] > 0.0f ? value[k] : 0.0f;
+      for (size_t k = 0; k < near; ++k) lightsWithTerm[k] |= uint32_t(value[k] > 0.0f) << s;
     }
     // Point by point, light by light (only the near points have terms).
     if (visibility)
@@ -481,6 +479,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     if (visibility) {
       if (visibleAll) {
         certain += survivors;
+      } else if (!proveEach) {
+        rows.rays(r, survivorIndex.data(), survivors, origin);
       } else {
         // Run by run of kChunk points (the survivors are in order), then of kSubChunk: a run proven certain casts
         // no ray.
@@ -488,7 +488,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           const size_t c = survivorIndex[s] / kChunk;
           size_t e = s + 1;
           while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
-          if (proveEach && certainForChunk(v, c)) {
+          if (certainForChunk(v, c)) {
             certain += e - s;
             s = e;
             continue;
@@ -497,7 +497,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             const size_t sc = survivorIndex[s] / kSubChunk;
             size_t f = s + 1;
             while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
-            const int32_t known = proveEach && chunks > 1 ? subRunCertainty(v, c, sc) : 0;
+            const int32_t known = chunks > 1 ? subRunCertainty(v, c, sc) : 0;
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
               const SplitOccluder::End from = split.endOf(origin);
@@ -511,8 +511,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
                 }
               }
             } else {
-              if (known == 0)
-                for (size_t k = s; k < f; ++k) rows.ray(r, survivorIndex[k], origin);
+              if (known == 0) rows.rays(r, survivorIndex.data() + s, f - s, origin);
               certain += known != 0 ? f - s : 0;
               if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
                 for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];
