@@ -135,16 +135,19 @@ SOURCE_ROOTS = {}  # run folder -> the source tree of the binary that wrote it (
 
 
 def source_root(binary):
-    """A build's source tree: rsmref resolves its default scene there (BUILD/reference/rsmref)."""
-    return os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(binary))))
+    """A build's source tree: rsmref resolves its default scene there (BUILD/reference/rsmref). None for a binary
+    copied elsewhere (no data/ three folders up): masking a guessed folder such as / would mask every '//'."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(binary))))
+    return root if os.path.isdir(os.path.join(root, "data")) else None
 
 
 def mask(text, out):
     """The run folder, the source tree, the version and, in lines that report speed or progress, every number
     masked."""
     text = text.replace(out, "{out}")
-    if out in SOURCE_ROOTS:
-        text = text.replace(SOURCE_ROOTS[out] + "/", "{root}/")
+    # Either build's tree (a copied binary still names the tree it was built in, whose root is the other's).
+    for root in sorted({r for r in SOURCE_ROOTS.values() if r}, key=len, reverse=True):
+        text = text.replace(root + "/", "{root}/")
     text = text.replace(ROOT + "/", "{root}/")  # the cases' own inputs (setup files) are read from this tree
     text = re.sub(r"rsmref \S+ \([0-9a-f]+(-dirty)?\)", "rsmref VERSION", text)
     # The reference's cost lines (issue 31: pairs before the gather, the estimated total) report progress too.
@@ -248,9 +251,10 @@ def main():
             out = os.path.join(work, side, name)
             os.makedirs(out, exist_ok=True)
             SOURCE_ROOTS[out] = source_root(binary)
-            rc, stdout = run(os.path.abspath(binary), args, out)
             outs[side] = out
-            results[side] = (rc, mask(stdout, out))
+            results[side] = run(os.path.abspath(binary), args, out)
+        # Masked once both have run: mask() masks either build's source tree.
+        results = {side: (rc, mask(stdout, outs[side])) for side, (rc, stdout) in results.items()}
         problems = []
         if results["base"][0] != results["new"][0]:
             problems.append(f"exit code {results['base'][0]} vs {results['new'][0]}")
