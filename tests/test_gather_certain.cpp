@@ -124,6 +124,15 @@ bool segmentMeets(const glm::dvec3& p, const glm::dvec3& q, const std::array<glm
   return false;
 }
 
+// A direction uniform on the sphere (rejection from the unit ball, short vectors refused).
+glm::vec3 randomUnit(std::mt19937& rng) {
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  glm::vec3 v;
+  do v = glm::vec3(u(rng), u(rng), u(rng));
+  while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
+  return glm::normalize(v);
+}
+
 // Points on a square patch of side size around centre, in the plane of normal n (corners, edge midpoints, centre
 // and random points: the extremes of the set are among them).
 std::vector<glm::vec3> patchPoints(const glm::vec3& centre, const glm::vec3& n, float size, std::mt19937& rng) {
@@ -143,17 +152,11 @@ std::vector<glm::vec3> patchPoints(const glm::vec3& centre, const glm::vec3& n, 
 TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
   std::mt19937 rng(31);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), unit(0.0f, 1.0f);
-  auto randomUnit = [&] {
-    glm::vec3 v;
-    do v = glm::vec3(u(rng), u(rng), u(rng));
-    while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
-    return glm::normalize(v);
-  };
   int proven = 0, refused = 0, subProven = 0, subRefused = 0, occluded = 0;
   for (int trial = 0; trial < 6000; ++trial) {
     const glm::vec3 ca(u(rng), u(rng), u(rng)), cb(u(rng), u(rng), u(rng));
-    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
-    const std::vector<glm::vec3> b = patchPoints(cb, randomUnit(), 0.05f + 0.3f * unit(rng), rng);
+    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(rng), 0.05f + 0.3f * unit(rng), rng);
+    const std::vector<glm::vec3> b = patchPoints(cb, randomUnit(rng), 0.05f + 0.3f * unit(rng), rng);
     // Triangles: small ones centred near a point of a segment between the sets (within about a triangle's size of
     // it, so that some touch it, some graze the hull and some miss), and one with a vertex on a segment.
     std::vector<std::array<glm::vec3, 3>> tris;
@@ -161,18 +164,18 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
     for (int k = 0; k < n; ++k) {
       const glm::vec3 on = glm::mix(a[rng() % a.size()], b[rng() % b.size()], 0.1f + 0.8f * unit(rng));
       const float size = 0.02f + 0.1f * unit(rng);
-      const glm::vec3 c =
-          k % 2 == 0 ? on + randomUnit() * (size * 3.0f * unit(rng)) : glm::vec3(u(rng), u(rng), u(rng));  // anywhere
-      tris.push_back({c + size * randomUnit(), c + size * randomUnit(), c + size * randomUnit()});
+      const glm::vec3 c = k % 2 == 0 ? on + randomUnit(rng) * (size * 3.0f * unit(rng))
+                                     : glm::vec3(u(rng), u(rng), u(rng));  // anywhere
+      tris.push_back({c + size * randomUnit(rng), c + size * randomUnit(rng), c + size * randomUnit(rng)});
     }
     if (trial % 5 == 0) {
-      const glm::vec3 on = glm::mix(a[0], b[0], 0.5f), side = randomUnit();
-      tris.push_back({on, on + 0.1f * side, on + 0.1f * randomUnit()});
+      const glm::vec3 on = glm::mix(a[0], b[0], 0.5f), side = randomUnit(rng);
+      tris.push_back({on, on + 0.1f * side, on + 0.1f * randomUnit(rng)});
     }
     if (trial % 3 == 0) {  // a large triangle across the middle, for the proofs of occlusion
-      const glm::vec3 mid = glm::mix(ca, cb, 0.3f + 0.4f * unit(rng)), axis = randomUnit();
+      const glm::vec3 mid = glm::mix(ca, cb, 0.3f + 0.4f * unit(rng)), axis = randomUnit(rng);
       const float size = 0.3f + 1.2f * unit(rng);
-      const glm::vec3 t = glm::normalize(glm::cross(axis, randomUnit())), w = glm::cross(axis, t);
+      const glm::vec3 t = glm::normalize(glm::cross(axis, randomUnit(rng))), w = glm::cross(axis, t);
       tris.push_back({mid + size * t, mid + size * (-0.5f * t + 0.87f * w), mid + size * (-0.5f * t - 0.87f * w)});
     }
     const Scene scene = triangles(tris);
@@ -193,7 +196,7 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
             if (segmentMeets(glm::dvec3(p), glm::dvec3(q), t)) return true;
       return false;
     };
-    const glm::vec3 na = randomUnit(), nb = randomUnit();  // frames off every axis (any frame gives a valid box)
+    const glm::vec3 na = randomUnit(rng), nb = randomUnit(rng);  // frames off every axis (any frame gives a valid box)
     const OrientedBox boxA = orientedBoxOf(a.data(), a.size(), na), boxB = orientedBoxOf(b.data(), b.size(), nb);
     std::vector<uint32_t> blockers;
     const int found = tree.hullBlockers(boxA, boxB, 24, blockers);
@@ -221,7 +224,9 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
         // The parent's blockers filtered for the subsets' hull: none of them, no segment meets a triangle.
         const int left = tree.blockersAmong(subA, subB, blockers.data(), blockers.size(), 24, among);
         EXPECT_EQ(left == 0, tree.hullClearOf(subA, subB, list.data(), list.size()));
-        if (left == 0) EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
+        if (left == 0) {
+          EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
+        }
         if (tree.hullClearOf(subA, subB, list.data(), list.size())) {
           ++subProven;
           EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
@@ -342,17 +347,11 @@ TEST(CertainVisibility, ALargeTriangleBetweenTheBoxesCoversEverySegment) {
 TEST(CertainVisibility, ASplitQuadCoversEverySegmentItProves) {
   std::mt19937 rng(3131);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), unit(0.0f, 1.0f);
-  auto randomUnit = [&] {
-    glm::vec3 v;
-    do v = glm::vec3(u(rng), u(rng), u(rng));
-    while (glm::dot(v, v) < 0.01f || glm::dot(v, v) > 1.0f);
-    return glm::normalize(v);
-  };
   int whole = 0, split = 0, none = 0, dartProofs = 0;
   uint64_t covered = 0, uncovered = 0;
   for (int trial = 0; trial < 3000; ++trial) {
-    const glm::vec3 n = randomUnit(), centre(0.3f * u(rng), 0.3f * u(rng), 0.3f * u(rng));
-    const glm::vec3 t = glm::normalize(glm::cross(n, randomUnit())), b = glm::cross(n, t);
+    const glm::vec3 n = randomUnit(rng), centre(0.3f * u(rng), 0.3f * u(rng), 0.3f * u(rng));
+    const glm::vec3 t = glm::normalize(glm::cross(n, randomUnit(rng))), b = glm::cross(n, t);
     const float sx = 0.2f + 0.6f * unit(rng), sy = 0.2f + 0.6f * unit(rng);
     glm::vec3 q[4] = {centre - sx * t - sy * b, centre + sx * t - sy * b, centre + sx * t + sy * b,
                       centre - sx * t + sy * b};
@@ -366,19 +365,21 @@ TEST(CertainVisibility, ASplitQuadCoversEverySegmentItProves) {
     const float reach = 0.8f * std::max(sx, sy);
     const glm::vec3 ca = centre + (0.1f + 0.8f * unit(rng)) * n + reach * (u(rng) * t + u(rng) * b);
     const glm::vec3 cb = centre - (0.1f + 0.8f * unit(rng)) * n + reach * (u(rng) * t + u(rng) * b);
-    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(), 0.05f + 0.4f * unit(rng), rng);
-    const std::vector<glm::vec3> pb = patchPoints(cb, randomUnit(), 0.05f + 0.4f * unit(rng), rng);
+    const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(rng), 0.05f + 0.4f * unit(rng), rng);
+    const std::vector<glm::vec3> pb = patchPoints(cb, randomUnit(rng), 0.05f + 0.4f * unit(rng), rng);
     const Scene scene = triangles(tris);
     const TriangleTree tree(scene);
-    const OrientedBox boxA = orientedBoxOf(a.data(), a.size(), randomUnit());
-    const OrientedBox boxB = orientedBoxOf(pb.data(), pb.size(), randomUnit());
+    const OrientedBox boxA = orientedBoxOf(a.data(), a.size(), randomUnit(rng));
+    const OrientedBox boxB = orientedBoxOf(pb.data(), pb.size(), randomUnit(rng));
     auto meets = [&](const glm::vec3& p, const glm::vec3& x) {
       return segmentMeets(glm::dvec3(p), glm::dvec3(x), tris[0]) || segmentMeets(glm::dvec3(p), glm::dvec3(x), tris[1]);
     };
     for (uint32_t first : {0u, 1u}) {
       SplitOccluder occluder;
       const Occlusion o = tree.occlusion(boxA, boxB, first, &occluder);
-      if (tree.segmentsCross(boxA, boxB, first)) EXPECT_EQ(o, Occlusion::Whole);
+      if (tree.segmentsCross(boxA, boxB, first)) {
+        EXPECT_EQ(o, Occlusion::Whole);
+      }
       dartProofs += kind == 3 && o != Occlusion::None ? 1 : 0;
       if (o == Occlusion::None) {
         ++none;
@@ -389,8 +390,12 @@ TEST(CertainVisibility, ASplitQuadCoversEverySegmentItProves) {
         for (const glm::vec3& x : pb) {
           const bool proven = o == Occlusion::Whole || occluder.covers(p, x);
           if (o == Occlusion::Split) (proven ? covered : uncovered)++;
-          if (proven) EXPECT_TRUE(meets(p, x)) << "trial " << trial << ", first " << first;
-          if (o == Occlusion::Split) EXPECT_EQ(occluder.covers(p, x), occluder.covers(x, p));
+          if (proven) {
+            EXPECT_TRUE(meets(p, x)) << "trial " << trial << ", first " << first;
+          }
+          if (o == Occlusion::Split) {
+            EXPECT_EQ(occluder.covers(p, x), occluder.covers(x, p));
+          }
         }
     }
   }
