@@ -131,7 +131,7 @@ def run(binary, args, out):
     return ",".join(codes), stdout
 
 
-SOURCE_ROOTS = {}  # run folder -> the source tree of the binary that wrote it (its default scene lives there)
+SOURCE_ROOTS = set()  # the source trees of the two binaries (their default scenes live there)
 
 
 def source_root(binary):
@@ -145,8 +145,9 @@ def mask(text, out):
     """The run folder, the source tree, the version and, in lines that report speed or progress, every number
     masked."""
     text = text.replace(out, "{out}")
-    # Either build's tree (a copied binary still names the tree it was built in, whose root is the other's).
-    for root in sorted({r for r in SOURCE_ROOTS.values() if r}, key=len, reverse=True):
+    # Either build's tree (a copied binary still names the tree it was built in, whose root is the other's):
+    # both are known before the first case runs.
+    for root in sorted(SOURCE_ROOTS, key=len, reverse=True):
         text = text.replace(root + "/", "{root}/")
     text = text.replace(ROOT + "/", "{root}/")  # the cases' own inputs (setup files) are read from this tree
     text = re.sub(r"rsmref \S+ \([0-9a-f]+(-dirty)?\)", "rsmref VERSION", text)
@@ -239,6 +240,7 @@ def main():
     ap.add_argument("--work", help="folder for the outputs (default: a temporary one, removed)")
     ap.add_argument("--only", default="", help="run only the cases whose name contains this")
     a = ap.parse_args()
+    SOURCE_ROOTS.update(root for root in map(source_root, (a.base, a.new)) if root)
     work = a.work or tempfile.mkdtemp(prefix="same-bits-")
     failures = 0
     compared = 0
@@ -250,11 +252,9 @@ def main():
         for side, binary in (("base", a.base), ("new", a.new)):
             out = os.path.join(work, side, name)
             os.makedirs(out, exist_ok=True)
-            SOURCE_ROOTS[out] = source_root(binary)
+            rc, stdout = run(os.path.abspath(binary), args, out)
             outs[side] = out
-            results[side] = run(os.path.abspath(binary), args, out)
-        # Masked once both have run: mask() masks either build's source tree.
-        results = {side: (rc, mask(stdout, outs[side])) for side, (rc, stdout) in results.items()}
+            results[side] = (rc, mask(stdout, out))
         problems = []
         if results["base"][0] != results["new"][0]:
             problems.append(f"exit code {results['base'][0]} vs {results['new'][0]}")

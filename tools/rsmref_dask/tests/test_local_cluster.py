@@ -241,7 +241,6 @@ class NoWorkerLeft(unittest.TestCase):
         self.assertFalse(os.path.exists(os.path.join(d, "c.exr")))
 
 
-
 @unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
 class FewerWorkersThanAskedFor(unittest.TestCase):
     def test_min_workers_not_reached_warns_once_and_goes_on_with_those_there(self):
