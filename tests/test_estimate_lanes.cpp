@@ -298,6 +298,59 @@ TEST(EstimateSlotMap, EightWideEqualsScalar) {
   }
 }
 
+// The sampler's form of the slot mapping (boundaries padded by NaN to a multiple of four, four per step) against
+// the scalar definition, for every lane slot count, with displacements on the boundaries themselves (dz² = h2·c_k
+// up to rounding), zeros of both signs, infinities and NaN.
+TEST(EstimateSlotMap, PaddedEightWideEqualsScalar) {
+  std::mt19937 rng(977);
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  const float specials[] = {0.0f, -0.0f, INFINITY, -INFINITY, NAN, 1e-30f, -1e30f};
+  for (int M = 1; M <= kMaxRadialLaneSlots; ++M) {
+    const MlbSlotMap map(M);
+    const int n = M - 1, padded = paddedSlotBoundaries(n);
+    ASSERT_EQ(padded % kSlotBoundaryStep, 0);
+    ASSERT_GE(padded, n);
+    ASSERT_LT(padded, n + kSlotBoundaryStep);
+    Lanes8 c[paddedSlotBoundaries(kMaxRadialLaneSlots - 1)];
+    for (int k = 0; k < padded; ++k) {
+      const float v = k < n ? map.signedSquaredTangents()[k] : std::nanf("");
+      for (int l = 0; l < 8; ++l) c[k][l] = v;
+    }
+    int onBoundary = 0;
+    for (int trial = 0; trial < 2000; ++trial) {
+      Lanes8 dx, dy, dz;
+      for (int l = 0; l < 8; ++l) {
+        dx[l] = u(rng);
+        dy[l] = u(rng);
+        dz[l] = u(rng);
+      }
+      if (n > 0 && trial % 3 == 0) {  // dz on boundary k: dz·|dz| = h2·c_k, rounded, and its neighbours
+        const float ck = map.signedSquaredTangents()[trial % n];
+        const float h2 = dx[3] * dx[3] + dy[3] * dy[3];
+        const float z = std::copysign(std::sqrt(std::fabs(h2 * ck)), ck);
+        dz[3] = z;
+        dz[4] = std::nextafter(z, INFINITY);
+        dz[5] = std::nextafter(z, -INFINITY);
+        dx[4] = dx[5] = dx[3];
+        dy[4] = dy[5] = dy[3];
+        ++onBoundary;
+      }
+      if (trial % 5 == 0) dz[0] = specials[trial % 7];
+      if (trial % 7 == 0) dx[1] = dy[1] = specials[(trial / 7) % 7];
+      if (trial % 11 == 0) dx[2] = dy[2] = dz[2] = 0.0f;
+      if (trial % 13 == 0) dx[6] = specials[(trial / 13) % 7];
+      const Lanes8i idx = mlbSlotLanesPadded<Lanes8>(c, padded, dx, dy, dz);
+      for (int l = 0; l < 8; ++l) {
+        ASSERT_EQ(idx[l], map.slot(dx[l], dy[l], dz[l]))
+            << "M " << M << " lane " << l << " d " << exact(dx[l]) << " " << exact(dy[l]) << " " << exact(dz[l]);
+      }
+    }
+    if (n > 0) {
+      EXPECT_GT(onBoundary, 600) << M;
+    }
+  }
+}
+
 namespace {
 
 // A G-buffer of random depths and normals with holes, and an indirect buffer of random signals with holes.

@@ -132,10 +132,13 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
-  // The slot boundaries c_k splatted once (mlbSlotLanes multiplies by each in turn, as the scalar slot does).
-  LaneF thresholds[kMaxRadialLaneSlots - 1];
+  // The slot boundaries c_k splatted once and padded by NaN to a multiple of four (mlbSlotLanesPadded: the same
+  // products and comparisons as the scalar slot, four per step).
+  LaneF thresholds[paddedSlotBoundaries(kMaxRadialLaneSlots - 1)];
   const int slotBoundaries = kVisibility ? su.slotMap->slots() - 1 : 0;
-  for (int k = 0; k < slotBoundaries; ++k) thresholds[k] = splat(su.slotMap->signedSquaredTangents()[k]);
+  const int paddedBoundaries = paddedSlotBoundaries(slotBoundaries);
+  for (int k = 0; k < paddedBoundaries; ++k)
+    thresholds[k] = splat(k < slotBoundaries ? su.slotMap->signedSquaredTangents()[k] : std::nanf(""));
 
   const int rsmSamples = kRsmPattern ? static_cast<int>(su.rsmPattern->du.size()) : 0;
   // Groups of whole paths (radial, mlb) or of kGroup pattern samples (rsm).
@@ -218,7 +221,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           if constexpr (kVisibility) {
             LaneF lx, ly, lz, pad1;
             loadTransposed(T, 12, lx, ly, lz, pad1);
-            chunkSlot[i] = mlbSlotLanesOf<LaneF>(thresholds, slotBoundaries, lx - lvx, ly - lvy, lz - lvz);
+            chunkSlot[i] = mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, lx - lvx, ly - lvy, lz - lvz);
           }
           const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
           const LaneF wg = weightOf[c] * g;
@@ -236,18 +239,22 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
             // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
             // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
             // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
-            const LaneI bit = (LaneI{} + 1) << slot;
+            const LaneI bit = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
             const LaneI fresh = (used & bit) == 0;
             LaneI visible;
             if constexpr (V == MlbVariant::Basic) {
               visible = fresh;
               used |= bit & act;
             } else {
-              const LaneI same = slot == idxPrev;
+              // A sample not retrieved (no lookup) takes the predecessor's slot, so that it counts as propagated:
+              // its visibility is the predecessor's (its contribution is +0 and act masks its count), it leaves
+              // the buffer as it is, and the predecessor's slot and visibility stay those of the last lookup.
+              const LaneI lookedUp = act < 0 ? slot : idxPrev;  // act is −1 or 0: `< 0` selects on its sign bit
+              const LaneI same = lookedUp == idxPrev;
               visible = same ? visiblePrev : fresh;
-              used |= bit & act & ~same;           // a propagated sample leaves its slot as it is
-              idxPrev = act < 0 ? slot : idxPrev;  // act is −1 or 0: `< 0` selects on its sign bit alone
-              visiblePrev = act < 0 ? visible : visiblePrev;
+              used |= bit & ~same;  // a propagated sample leaves its slot as it is
+              idxPrev = lookedUp;
+              visiblePrev = visible;
             }
             nOccluded -= act & ~visible;
             if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
