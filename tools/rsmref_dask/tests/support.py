@@ -1,10 +1,13 @@
 """Shared by the driver's tests: the rsmref binary, bundled scenes, unsliced renders and driver runs."""
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 import time
+
+from rsmref_dask.slice_task import checkpoint_tiles
 
 TOOLS = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ROOT = os.path.dirname(TOOLS)
@@ -79,3 +82,38 @@ def process_gone(pid):
             return f.read().rsplit(")", 1)[1].split()[0] == "Z"
     except OSError:
         return True
+
+
+def rsmref_pids_with(argument):
+    """The running rsmref processes with `argument` among their arguments (e.g. a slice's checkpoint path)."""
+    pids = []
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/cmdline", "rb") as f:
+                argv = [os.fsdecode(a) for a in f.read().split(b"\0")]
+            cwd = os.readlink(f"/proc/{name}/cwd")
+        except OSError:
+            continue
+        if os.path.basename(argv[0]) != "rsmref":
+            continue
+        # A path argument as the process spelled it: relative to its working folder, maybe through a link.
+        if any(os.path.realpath(os.path.join(cwd, a)) == os.path.realpath(argument) for a in argv[1:] if a):
+            pids.append(int(name))
+    return pids
+
+
+def freeze_at(pid, checkpoint, at_least):
+    """Stops pid (SIGSTOP), then counts its checkpoint's tiles: at `at_least` or more it stays stopped and the count
+    is returned; else it runs on and None is returned. Frozen, a slice cannot finish between the count and the kill
+    that follows it, however fast its tiles are rendered: the kill tests hold on any machine."""
+    try:
+        os.kill(pid, signal.SIGSTOP)
+    except ProcessLookupError:
+        return None
+    tiles = checkpoint_tiles(checkpoint)
+    if tiles >= at_least:
+        return tiles
+    os.kill(pid, signal.SIGCONT)
+    return None

@@ -11,7 +11,7 @@ import time
 import unittest
 
 from rsmref_dask import exr
-from rsmref_dask.slice_task import checkpoint_tiles, read_log, slice_paths
+from rsmref_dask.slice_task import read_log, slice_paths
 import support
 from support import CORNELL, LEAK_WALL
 
@@ -127,12 +127,16 @@ class KilledWorker(unittest.TestCase):
                 if any(e["event"] == "end" for e in events):
                     continue
                 spawned = [e for e in events if e["event"] == "spawn"]
-                if spawned and checkpoint_tiles(p["ck"]) >= 8:
+                if not spawned or support.process_gone(spawned[-1]["pid"]):
+                    continue
+                # Frozen at 8 tiles or more, the slice is still unfinished when its worker is killed.
+                tiles = support.freeze_at(spawned[-1]["pid"], p["ck"], 8)
+                if tiles is not None:
                     start = [e for e in events if e["event"] == "start"][-1]
-                    return i, start["workerPid"], spawned[-1]["pid"]
+                    return i, start["workerPid"], spawned[-1]["pid"], tiles
             return None
-        index, worker_pid, rsmref_pid = support.wait_for(running_slice, 120, "a slice with 8 tiles done")
-        tiles_at_kill = checkpoint_tiles(slice_paths(job_dir, index, 2)["ck"])
+        index, worker_pid, rsmref_pid, tiles_at_kill = support.wait_for(running_slice, 120,
+                                                                        "a slice with 8 tiles done")
         os.kill(worker_pid, signal.SIGKILL)
         support.wait_for(lambda: support.process_gone(rsmref_pid), 10, "the killed worker's rsmref to exit with it")
         out, _ = driver.communicate(timeout=300)

@@ -12,7 +12,7 @@ import time
 import unittest
 
 from rsmref_dask import exr
-from rsmref_dask.slice_task import checkpoint_tiles, read_log, slice_paths
+from rsmref_dask.slice_task import read_log, slice_paths
 import slurm_node
 import support
 from support import CORNELL
@@ -99,10 +99,18 @@ class SbatchArrayOnSlurm(OnSlurm):
         # (2 runs of 4 here), so the merge job is submitted once the array is done (docs/distributed.md).
         SLURM.run(["sbatch", os.path.join(scripts, "cb.slices.sbatch")])
         checkpoint = slice_paths(os.path.join(work, "cb"), 0, 2)["ck"]
-        support.wait_for(lambda: checkpoint_tiles(checkpoint) >= 8, 120, "8 tiles in slice 0's checkpoint")
+        def frozen_task():
+            # Frozen at 8 tiles or more, the task is still unfinished when Slurm requeues (kills) it.
+            for pid in support.rsmref_pids_with(checkpoint):
+                tiles = support.freeze_at(pid, checkpoint, 8)
+                if tiles is not None:
+                    return pid, tiles
+            return None
+        frozen = support.wait_for(frozen_task, 120, "8 tiles in slice 0's checkpoint")
+        self.addCleanup(lambda: support.process_gone(frozen[0]) or os.kill(frozen[0], signal.SIGKILL))
+        tiles_at_requeue = frozen[1]
         task = support.wait_for(lambda: [j for j, s in SLURM.jobs().items() if j.endswith("_0") and s == "RUNNING"],
                                 30, "array task 0 running")[0]
-        tiles_at_requeue = checkpoint_tiles(checkpoint)
         SLURM.run(["scontrol", "requeue", task])
         # Slurm holds a requeued job back for a while (its begin time); start it again at once.
         support.wait_for(lambda: SLURM.jobs().get(task) == "PENDING", 30, "the requeued task pending")
@@ -193,11 +201,17 @@ class CancelledSlurmJob(OnSlurm):
                 p = slice_paths(job_dir, i, 2)
                 events = read_log(p["log"])
                 starts = [e for e in events if e["event"] == "start"]
-                if starts and not any(e["event"] == "end" for e in events) and checkpoint_tiles(p["ck"]) >= 8:
-                    return i, starts[-1]["slurmJob"]
+                spawned = [e for e in events if e["event"] == "spawn"]
+                if not starts or not spawned or any(e["event"] == "end" for e in events):
+                    continue
+                # Frozen at 8 tiles or more, the slice is still unfinished when its Slurm job is cancelled.
+                tiles = support.freeze_at(spawned[-1]["pid"], p["ck"], 8)
+                if tiles is not None:
+                    return i, starts[-1]["slurmJob"], spawned[-1]["pid"], tiles
             return None
-        index, slurm_job = support.wait_for(running_slice, 180, "a slice with 8 tiles in its checkpoint")
-        tiles_at_cancel = checkpoint_tiles(slice_paths(job_dir, index, 2)["ck"])
+        index, slurm_job, rsmref_pid, tiles_at_cancel = support.wait_for(running_slice, 180,
+                                                                         "a slice with 8 tiles in its checkpoint")
+        self.addCleanup(lambda: support.process_gone(rsmref_pid) or os.kill(rsmref_pid, signal.SIGKILL))
         SLURM.run(["scancel", slurm_job])
         out, _ = driver.communicate(timeout=240)
         TIMINGS["cancelled"] = {"slurm": round(time.monotonic() - start, 2), "unsliced": round(alone, 2)}
