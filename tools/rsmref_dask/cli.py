@@ -212,6 +212,20 @@ def summary_table(summaries):
     return "\n".join(lines + failed) + "\n"
 
 
+def _check_min_workers(args):
+    """--min-workers K above the workers the driver itself starts could only wait out --no-worker-timeout."""
+    if args.sbatch_array or args.scheduler:
+        return  # an existing scheduler's workers are not the driver's to count
+    if args.slurm:
+        most, what = args.slurm_jobs, f"--slurm-jobs {args.slurm_jobs}"
+    else:
+        most = args.local or os.cpu_count() or 1
+        what = f"--local {most}" if args.local else f"the default --local {most} (one per core)"
+    if args.min_workers > most:
+        raise Refused(f"--min-workers {args.min_workers} exceeds {what}: no more than {most} workers can join; "
+                      f"ask for at most {most}, or for more workers")
+
+
 def _prepare(args):
     """(rsmref, jobs, work dir, pre-flight per job) or Refused."""
     rsmref = _rsmref_binary(args)
@@ -222,6 +236,7 @@ def _prepare(args):
     work_dir = os.path.abspath(args.work_dir or os.path.splitext(os.path.abspath(args.jobs))[0] + ".work")
     if args.sbatch_array:
         _check_sbatch_values(args, work_dir)
+    _check_min_workers(args)
     if args.slurm and args.print_job_script:
         return rsmref, jobs, work_dir, None
     if args.slurm:

@@ -193,32 +193,42 @@ class KilledDriver(unittest.TestCase):
         self.assertEqual({k: os.stat(os.path.join(d, f"{k}.exr")).st_mtime_ns for k in flags}, mtime)
 
 
+def outside_cluster(test, folder, workers):
+    """A scheduler and `workers` workers (no nanny: a killed one stays dead) started as their own processes, as a
+    user's cluster is; stopped when the test ends. Returns the scheduler's address."""
+    def start(argv, env=None):
+        p = subprocess.Popen([sys.executable, "-m"] + argv, env=env, stdin=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        test.addCleanup(lambda: p.poll() is None and (os.killpg(p.pid, signal.SIGKILL), p.wait()))
+    scheduler_file = os.path.join(folder, "scheduler.json")
+    start(["distributed.cli.dask_scheduler", "--scheduler-file", scheduler_file, "--host", "127.0.0.1",
+           "--port", "0", "--dashboard-address", ":0"])
+
+    def address_of():
+        try:
+            with open(scheduler_file, encoding="utf-8") as f:
+                return json.load(f).get("address")
+        except (OSError, ValueError):  # not written yet, or half written
+            return None
+    address = support.wait_for(address_of, 60, "the scheduler's address")
+    for _ in range(workers):
+        start(["distributed.cli.dask_worker", address, "--no-nanny", "--nthreads", "1", "--memory-limit", "0"],
+              env=support.driver_env())
+    from distributed import Client
+    with Client(address, timeout=60) as client:  # joined before the driver counts them
+        client.wait_for_workers(n_workers=workers, timeout=60)
+    return address
+
+
 @unittest.skipUnless(support.have_rsmref(), f"no rsmref binary at {support.RSMREF} (build it first)")
 class NoWorkerLeft(unittest.TestCase):
     """An outside scheduler whose one worker (no nanny to restart it) is SIGKILLed mid-slice: the scheduler keeps
     the slice waiting for a worker that never comes. The driver waited for ever; now it fails the job after
     --no-worker-timeout seconds without a worker, in one line, and exits 1."""
 
-    def _start(self, argv, env=None):
-        p = subprocess.Popen([sys.executable, "-m"] + argv, env=env, stdin=subprocess.DEVNULL,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        self.addCleanup(lambda: p.poll() is None and (os.killpg(p.pid, signal.SIGKILL), p.wait()))
-        return p
-
     def test_a_cluster_that_lost_every_worker_fails_its_jobs_in_one_line(self):
         d = support.temp_dir(self)
-        scheduler_file = os.path.join(d, "scheduler.json")
-        self._start(["distributed.cli.dask_scheduler", "--scheduler-file", scheduler_file, "--host", "127.0.0.1",
-                     "--port", "0", "--dashboard-address", ":0"])
-        def address_of():
-            try:
-                with open(scheduler_file, encoding="utf-8") as f:
-                    return json.load(f).get("address")
-            except (OSError, ValueError):  # not written yet, or half written
-                return None
-        address = support.wait_for(address_of, 60, "the scheduler's address")
-        self._start(["distributed.cli.dask_worker", address, "--no-nanny", "--nthreads", "1",
-                     "--memory-limit", "0"], env=support.driver_env())
+        address = outside_cluster(self, d, workers=1)
         flags = ["--rsm-size", "128", "--resolution", "192x192", "--tile-size", "8"]
         work = os.path.join(d, "work")
         driver = support.start_driver(support.write_jobs(d, [{"name": "c", "scene": CORNELL, "args": flags,
@@ -253,8 +263,9 @@ class FewerWorkersThanAskedFor(unittest.TestCase):
         unsliced = support.render_unsliced([CORNELL] + flags, os.path.join(d, "unsliced.exr"))
         jobs = support.write_jobs(d, [{"name": "c", "scene": CORNELL, "args": flags, "output": "c.exr",
                                        "slices": 2}])
+        address = outside_cluster(self, d, workers=1)
         start = time.monotonic()
-        done = support.run_driver(jobs, "--local", "1", "--min-workers", "3", "--no-worker-timeout", "2",
+        done = support.run_driver(jobs, "--scheduler", address, "--min-workers", "3", "--no-worker-timeout", "2",
                                   "--work-dir", os.path.join(d, "work"), timeout=120)
         self.assertEqual(done.returncode, 0, done.stderr)
         self.assertGreaterEqual(time.monotonic() - start, 2.0)
@@ -262,6 +273,19 @@ class FewerWorkersThanAskedFor(unittest.TestCase):
         self.assertEqual(lines, ["rsmref-dask: warning: 1 of --min-workers 3 workers joined in 2 s; going on with 1 "
                                  "(--no-worker-timeout S waits longer)"], done.stderr)
         self.assertTrue(exr.same_pixels(os.path.join(d, "c.exr"), unsliced))
+
+    def test_min_workers_above_the_local_cluster_is_refused_before_it_starts(self):
+        d = support.temp_dir(self)
+        jobs = support.write_jobs(d, [{"name": "c", "scene": CORNELL, "args": ["--rsm-size", "16"],
+                                       "output": "c.exr", "slices": 2}])
+        start = time.monotonic()
+        done = support.run_driver(jobs, "--local", "2", "--min-workers", "3", "--work-dir", os.path.join(d, "w"))
+        self.assertEqual(done.returncode, 2, done.stderr)
+        self.assertLess(time.monotonic() - start, 30)  # not the no-worker timeout's 60 s wait
+        self.assertEqual(done.stderr.strip().splitlines(),
+                         ["rsmref-dask: --min-workers 3 exceeds --local 2: no more than 2 workers can join; ask "
+                          "for at most 2, or for more workers"])
+        self.assertFalse(os.path.exists(os.path.join(d, "w")))
 
 
 if __name__ == "__main__":
