@@ -2,11 +2,14 @@
 // NEAREST sampler gives every texel and pixel exactly its cell's albedo, 0 or 1, where bilinear filtering blends
 // the neighbour in along every cell edge.
 #include <cmath>
+#include <cstring>
+#include <random>
 
 #include <gtest/gtest.h>
 
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/rsm_render.h"
+#include "common/scene/texture_lookup.h"
 #include "tests/test_gather_fixtures.h"
 
 namespace rsmref {
@@ -75,6 +78,53 @@ TEST(RasterTextureFilter, NearestCheckerGivesExactTexelValuesInTheRsmAndGBuffer)
       EXPECT_GT(gWrong, gChecked / 2);
     }
   }
+}
+
+// The resolves' three-channel lookup (texture::baseColor<3>) is Scene::baseColor's red, green and blue, bit for
+// bit: 8-bit code and float textures, both filters, every wrap mode, uvs inside, across and far outside [0, 1],
+// a factor that is not 1, and a material without a texture.
+TEST(RasterTextureFilter, ThreeChannelBaseColourIsTheFourChannelOnesRgb) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f), wide(-3.0f, 4.0f);
+  Scene scene;
+  for (bool codes : {true, false})
+    for (WrapMode wrap : {WrapMode::Repeat, WrapMode::ClampToEdge, WrapMode::MirroredRepeat})
+      for (TextureFilter filter : {TextureFilter::Linear, TextureFilter::Nearest}) {
+        Texture t;
+        t.width = 7;
+        t.height = 5;
+        t.wrapS = wrap;
+        t.wrapT = wrap == WrapMode::Repeat ? WrapMode::MirroredRepeat : WrapMode::Repeat;
+        t.filter = filter;
+        for (int c = 0; c < 4; ++c)
+          for (int k = 0; k < 256; ++k) t.fromCode[c][k] = std::pow(k / 255.0f, 1.0f + 0.3f * c);
+        for (int i = 0; i < t.width * t.height; ++i) {
+          const uint32_t code = static_cast<uint32_t>(rng());
+          t.codes.push_back(code);
+          glm::vec4 v;
+          for (int c = 0; c < 4; ++c) v[c] = t.fromCode[c][(code >> (8 * c)) & 255u];
+          t.texels.push_back(v);
+        }
+        if (!codes) t.codes.clear();
+        Material m;
+        m.baseColorFactor = glm::vec4(0.7f, 0.9f, 0.35f, 0.5f);
+        m.baseColorTexture = static_cast<int>(scene.textures.size());
+        scene.textures.push_back(t);
+        scene.materials.push_back(m);
+      }
+  scene.materials.push_back(Material{});  // no texture: the factor alone
+  for (uint32_t tri = 0; tri < scene.materials.size(); ++tri) scene.triangleMaterial.push_back(tri);
+  int compared = 0, differ = 0;
+  for (uint32_t tri = 0; tri < scene.materials.size(); ++tri)
+    for (int k = 0; k < 2000; ++k) {
+      const glm::vec2 uv = k % 2 ? glm::vec2(unit(rng), unit(rng)) : glm::vec2(wide(rng), wide(rng));
+      const glm::vec3 rgba = glm::vec3(scene.baseColor(tri, uv)), rgb = texture::baseColor<3>(scene, tri, uv);
+      differ += std::memcmp(&rgba, &rgb, sizeof rgb) != 0;
+      ++compared;
+    }
+  EXPECT_EQ(differ, 0) << "of " << compared << " lookups";
+  // The lookups are not trivial: a texel's blend differs from the texel beside it.
+  EXPECT_NE(texture::baseColor<3>(scene, 0, {0.3f, 0.3f}), texture::baseColor<3>(scene, 0, {0.37f, 0.3f}));
 }
 
 }  // namespace

@@ -18,6 +18,7 @@
 
 #include <tbb/parallel_invoke.h>
 #include "common/raster/rasterizer.h"
+#include "common/scene/texture_lookup.h"
 #include "common/raster/light_rsms.h"
 #include "common/raster/shadow_density.h"
 #include "common/raster/shadow_density_fast.h"
@@ -133,7 +134,7 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
       const SurfacePoint sp = interpolateSurfaceInline(scene, tri, r.barycentric[k]);
       g.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
       g.nWorld[i] = quantizeHalfIf(fp16, r.backFacing[k] ? -sp.nWorld : sp.nWorld);
-      g.albedo[i] = quantizeHalfIf(fp16, glm::vec3(scene.baseColor(tri, sp.uv)));
+      g.albedo[i] = quantizeHalfIf(fp16, texture::baseColor<3>(scene, tri, sp.uv));
       g.depth[i] = quantizeHalfIf(fp16, -(cv.cameraFromWorld * glm::vec4(sp.pWorld, 1.0f)).z);
       g.valid[i] = 1;
       points[surfaces] = sp.pWorld;

@@ -16,6 +16,7 @@
 #include "common/raster/cube_faces.h"
 #include "common/raster/light_geometry.h"
 #include "common/raster/rasterizer.h"
+#include "common/scene/texture_lookup.h"
 
 namespace rsmref {
 namespace {
@@ -202,7 +203,7 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
       }
       const SurfacePoint sp = interpolateSurfaceInline(scene, tri, r.barycentric[k]);
       const glm::vec3 nrm = r.backFacing[k] ? -sp.nWorld : sp.nWorld;
-      const glm::vec3 rho = glm::vec3(scene.baseColor(tri, sp.uv));
+      const glm::vec3 rho = texture::baseColor<3>(scene, tri, sp.uv);
       glm::vec3 flux;
       float area;
       if (spot) {
