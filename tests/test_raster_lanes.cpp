@@ -1,7 +1,8 @@
 // The rasterizer's four-wide accelerators against its plain scalar path (issue 19): prefilter4 and
 // prefilterShared4 decide as prefilterTriangle does and give the same snapped vertices (so the same set-up
-// values), transformVertices4 gives transformVertex's bits, and whole renders with RasterView::lanes on and
-// off are the same bits. Scenes: random triangles around the view (many crossing the near plane or behind the
+// values), transformVertices4 gives transformVertex's bits, perspectiveBarycentric4Avx2 gives
+// perspectiveBarycentric's, and whole renders with RasterView::lanes on (with and without AVX2) and off are the same
+// bits. Scenes: random triangles around the view (many crossing the near plane or behind the
 // camera), degenerate ones (repeated and collinear vertices), edge-on ones (in planes through the eye), huge
 // ones beyond the guard band, and non-finite vertices; views along and against every axis and oblique, in
 // perspective and orthographic projection, at sizes that are not multiples of four or of the tile.
@@ -18,8 +19,10 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "common/core/cpu.h"
 #include "common/raster/raster_setup.h"
 #include "common/raster/raster_setup_lanes.h"
+#include "common/raster/raster_tile.h"
 #include "common/raster/raster_tile_lanes.h"
 #include "common/raster/rasterizer.h"
 #include "common/scene/gltf_loader.h"
@@ -227,17 +230,22 @@ Tally compareShared(const Scene& s, const RasterView& view) {
   return t;
 }
 
+// The plain render against the lanes' with the four-wide (SSE2) and, where the CPU has AVX2, the eight-wide loops.
 ::testing::AssertionResult sameRender(const Scene& s, RasterView view) {
-  view.lanes = true;
-  const VisibilityBuffer fast = rasterize(s, view);
   view.lanes = false;
   const VisibilityBuffer plain = rasterize(s, view);
+  for (bool avx2 : {false, true}) {
+    view.lanes = true;
+    view.avx2 = avx2;
+    const VisibilityBuffer fast = rasterize(s, view);
+    const char* isa = avx2 ? " (AVX2)" : " (SSE2)";
+    if (fast.triangle != plain.triangle) return ::testing::AssertionFailure() << "triangle ids differ" << isa;
+    if (!sameBytes(fast.barycentric.data(), plain.barycentric.data(), plain.barycentric.size() * sizeof(glm::vec3)))
+      return ::testing::AssertionFailure() << "barycentrics differ" << isa;
+    if (fast.backFacing != plain.backFacing) return ::testing::AssertionFailure() << "back-facing flags differ" << isa;
+  }
   size_t covered = 0;
   for (uint32_t t : plain.triangle) covered += t != kNoTriangle;
-  if (fast.triangle != plain.triangle) return ::testing::AssertionFailure() << "triangle ids differ";
-  if (!sameBytes(fast.barycentric.data(), plain.barycentric.data(), plain.barycentric.size() * sizeof(glm::vec3)))
-    return ::testing::AssertionFailure() << "barycentrics differ";
-  if (fast.backFacing != plain.backFacing) return ::testing::AssertionFailure() << "back-facing flags differ";
   if (covered < plain.pixelCount() / 20)
     return ::testing::AssertionFailure() << "only " << covered << " pixels covered";
   return ::testing::AssertionSuccess();
@@ -580,4 +588,71 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   EXPECT_GT(keptSmall, 1000u) << "and many small ones that cover one";
   EXPECT_GT(droppedBins, dropped) << "some dropped boxes straddle a tile edge";
   EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
+}
+
+TEST(RasterLanes, EightWideLoopsRunWhereTheCpuHasAvx2) {
+  // sameRender's AVX2 renders are the eight-wide loops only where Context::avx2 says so.
+  RasterView view = screenView(64, 64);
+  view.lanes = false;
+  EXPECT_FALSE(makeContext(view).avx2) << "the plain path takes no lanes";
+  view.lanes = true;
+  view.avx2 = false;
+  EXPECT_FALSE(makeContext(view).avx2);
+  view.avx2 = true;
+  EXPECT_EQ(makeContext(view).avx2, cpuHasAvx2());
+  if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: the eight-wide loops were not compared";
+}
+
+TEST(RasterLanes, FourPixelBarycentricsAreThePlainOnesBitForBit) {
+  if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: perspectiveBarycentric4Avx2 cannot run";
+  RasterView view = screenView(512, 512);
+  view.lanes = false;
+  const Context ctx = makeContext(view);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> coord(-2000, 140000), pixel(0, 511);
+  std::uniform_real_distribution<double> jitter(-0.5, 0.5);
+  std::uniform_real_distribution<float> invW(0.01f, 4.0f);
+  Chunk chunk;
+  for (uint32_t tri = 0; chunk.tris.size() < 3000; ++tri) {
+    Snapped v[3];
+    const double x0 = coord(rng), y0 = coord(rng);
+    for (int k = 0; k < 3; ++k) {
+      v[k].fx = coord(rng);
+      v[k].fy = coord(rng);
+      v[k].ux = v[k].fx + jitter(rng);
+      v[k].uy = v[k].fy + jitter(rng);
+      v[k].invW = invW(rng);
+      if (tri % 5 == 0) {  // unsnapped vertices on one line: the weights' sum is 0, the plain path's fallback
+        v[k].ux = x0 + 1024.0 * k;
+        v[k].uy = y0 + 512.0 * k;
+        v[k].invW = 1.0f;  // the edge functions are exact integers summing to 0
+      }
+    }
+    const glm::vec3 bary[3] = {{0.7f, 0.2f, 0.1f}, {0.1f, 0.8f, 0.1f}, {0.3f, 0.3f, 0.4f}};
+    setupTriangle(v, tri % 7 == 0 ? bary : nullptr, tri, true, false, ctx, chunk);
+  }
+  for (SetupTri& t : chunk.tris)
+    if (t.clipBaryIndex != kNotClipped) t.clipBary = &chunk.clipBary[t.clipBaryIndex];
+  std::uniform_int_distribution<size_t> pick(0, chunk.tris.size() - 1);
+  int decided = 0, undecided = 0, differ = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const SetupTri* t[4];
+    const size_t first = pick(rng);
+    for (int l = 0; l < 4; ++l) t[l] = &chunk.tris[trial % 3 ? pick(rng) : first];  // some groups share a winner
+    const int x = pixel(rng), y = pixel(rng);
+    glm::vec3 out[4];
+    const int left = perspectiveBarycentric4Avx2(t, x, y, out);
+    for (int l = 0; l < 4; ++l) {
+      if (left & (1 << l)) {
+        ++undecided;
+        continue;
+      }
+      ++decided;
+      const glm::vec3 plain = perspectiveBarycentric(*t[l], x + l, y);
+      differ += !sameBytes(&plain, &out[l], sizeof plain);
+    }
+  }
+  EXPECT_EQ(differ, 0) << "of " << decided << " lanes";
+  EXPECT_GT(decided, 40000);
+  EXPECT_GT(undecided, 10000) << "clipped and degenerate records are left to the plain path";
 }

@@ -4,6 +4,7 @@
 #include <string>
 #include <utility>
 
+#include "common/core/cpu.h"
 #include "common/core/error.h"
 #include "common/core/parallel.h"
 #include "common/raster/raster_setup_lanes.h"
@@ -20,6 +21,7 @@ Context makeContext(const RasterView& view) {
   ctx.perspective = view.projection == Projection::Perspective;
   ctx.cull = view.cullBackFaces;
   ctx.lanes = view.lanes;
+  ctx.avx2 = view.lanes && view.avx2 && cpuHasAvx2();
   ctx.guardX = 1.0f + 2.0f * kGuardPixels / view.width;
   ctx.guardY = 1.0f + 2.0f * kGuardPixels / view.height;
   ctx.halfWidthFixed = 0.5 * view.width * kSubPixel;

@@ -36,6 +36,7 @@ struct Context {
   bool perspective;
   bool cull;
   bool lanes;                              // RasterView::lanes: use the four-wide accelerators
+  bool avx2;                               // lanes, RasterView::avx2 and a CPU with AVX2: the AVX2 ones too
   float guardX, guardY;                    // guard-band half-extent in NDC units
   double halfWidthFixed, halfHeightFixed;  // W/2 and H/2 in fixed-point units
 };

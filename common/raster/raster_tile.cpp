@@ -170,24 +170,33 @@ void prefetchWinners(const Scene& scene, const SetupTri* const* winner, int tile
   }
 }
 
-// Each pixel's winner to (triangle, barycentrics, back-facing), handed to the sink a row at a time.
-void resolveTile(const Tile& tile, const SetupTri* const* winner, PixelSink& sink) {
+// Each pixel's winner to (triangle, barycentrics, back-facing), handed to the sink a row at a time. avx2
+// (Context::avx2): the barycentrics of four covered pixels at a time where they are (perspectiveBarycentric4Avx2).
+void resolveTile(const Tile& tile, const SetupTri* const* winner, bool avx2, PixelSink& sink) {
   const int tw = tile.x1 - tile.x0;
   uint32_t rowTriangle[kTileSize];
   glm::vec3 rowBarycentric[kTileSize];
   uint8_t rowBackFacing[kTileSize];
   for (int y = tile.y0; y < tile.y1; ++y) {
-    for (int x = tile.x0; x < tile.x1; ++x) {
-      const SetupTri* t = winner[(y - tile.y0) * tw + (x - tile.x0)];
-      const int k = x - tile.x0;
+    const SetupTri* const* row = winner + (y - tile.y0) * tw;
+    uint32_t decided = 0;  // pixels whose barycentrics the lanes gave
+    if (avx2)
+      for (int k = 0; k + 4 <= tw; k += 4) {
+        if (!row[k] || !row[k + 1] || !row[k + 2] || !row[k + 3]) continue;
+        const int undecided = perspectiveBarycentric4Avx2(row + k, tile.x0 + k, y, rowBarycentric + k);
+        decided |= static_cast<uint32_t>(~undecided & 15) << k;
+      }
+    for (int j = 0; j < tw; ++j) {
+      const SetupTri* t = row[j];
+      const bool done = (decided >> j) & 1;
       if (t) {
-        rowTriangle[k] = t->triangle;
-        perspectiveBarycentricInto(*t, x, y, rowBarycentric[k]);
-        rowBackFacing[k] = t->backFacing;
+        rowTriangle[j] = t->triangle;
+        if (!done) perspectiveBarycentricInto(*t, tile.x0 + j, y, rowBarycentric[j]);
+        rowBackFacing[j] = t->backFacing;
       } else {
-        rowTriangle[k] = kNoTriangle;
-        rowBarycentric[k] = glm::vec3(0.0f);
-        rowBackFacing[k] = 0;
+        rowTriangle[j] = kNoTriangle;
+        rowBarycentric[j] = glm::vec3(0.0f);
+        rowBackFacing[j] = 0;
       }
     }
     sink.row(PixelRow{y, tile.x0, tw, rowTriangle, rowBarycentric, rowBackFacing});
@@ -204,7 +213,7 @@ void rasterizeTile(const Scene& scene, const Context& ctx, const std::vector<Chu
   rasterizeBins(chunks, ctx.lanes, TileTarget{scene, tile, ctx.width, coverage, buffers});
   const int tilePixels = (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
   prefetchWinners(scene, buffers.winner.data(), tilePixels);
-  resolveTile(tile, buffers.winner.data(), sink);
+  resolveTile(tile, buffers.winner.data(), ctx.avx2, sink);
 }
 
 }  // namespace rsmref::raster

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <xmmintrin.h>
 
 namespace rsmref::raster {
@@ -196,6 +197,59 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
     L.R2 = _mm_add_epi32(L.R2, L.B2);
   }
   return true;
+}
+
+namespace {
+
+// The four records' field at byte offset off (a double, or a float widened exactly), one per lane.
+__attribute__((target("avx2"))) inline __m256d gatherDouble(const SetupTri* const t[4], size_t off) {
+  auto at = [&](int l) { return *reinterpret_cast<const double*>(reinterpret_cast<const char*>(t[l]) + off); };
+  return _mm256_setr_pd(at(0), at(1), at(2), at(3));
+}
+__attribute__((target("avx2"))) inline __m256d gatherFloat(const SetupTri* const t[4], size_t off) {
+  auto at = [&](int l) { return *reinterpret_cast<const float*>(reinterpret_cast<const char*>(t[l]) + off); };
+  return _mm256_cvtps_pd(_mm_setr_ps(at(0), at(1), at(2), at(3)));
+}
+
+}  // namespace
+
+__attribute__((target("avx2"))) int perspectiveBarycentric4Avx2(const SetupTri* const t[4], int x, int y,
+                                                                glm::vec3 out[4]) {
+  // perspectiveBarycentric's operations: sx = x·256 + 128 (exact), e_i = (−(uy_q − uy_p))·(sx − ux_p) +
+  // (ux_q − ux_p)·(sy − uy_p), w_i = e_i·invW_i, sum = ((0 + w_0) + w_1) + w_2, b_i = float(w_i / sum).
+  const __m256d sub = _mm256_set1_pd(static_cast<double>(kSubPixel)), half = _mm256_set1_pd(kHalfPixel);
+  const __m256d sx = _mm256_add_pd(
+      _mm256_mul_pd(_mm256_cvtepi32_pd(_mm_add_epi32(_mm_set1_epi32(x), _mm_setr_epi32(0, 1, 2, 3))), sub), half);
+  const __m256d sy = _mm256_set1_pd(double(y) * kSubPixel + kHalfPixel), sign = _mm256_set1_pd(-0.0);
+  __m256d ux[3], uy[3], w[3];
+  for (int i = 0; i < 3; ++i) {
+    ux[i] = gatherDouble(t, offsetof(SetupTri, ux) + i * sizeof(double));
+    uy[i] = gatherDouble(t, offsetof(SetupTri, uy) + i * sizeof(double));
+  }
+  __m256d sum = _mm256_setzero_pd();
+  for (int i = 0; i < 3; ++i) {
+    const int p = (i + 1) % 3, q = (i + 2) % 3;
+    const __m256d e =
+        _mm256_add_pd(_mm256_mul_pd(_mm256_xor_pd(_mm256_sub_pd(uy[q], uy[p]), sign), _mm256_sub_pd(sx, ux[p])),
+                      _mm256_mul_pd(_mm256_sub_pd(ux[q], ux[p]), _mm256_sub_pd(sy, uy[p])));
+    w[i] = _mm256_mul_pd(e, gatherFloat(t, offsetof(SetupTri, invW) + i * sizeof(float)));
+    sum = _mm256_add_pd(sum, w[i]);
+  }
+  // fabs(sum) > 0 and finite; NaN fails both.
+  const __m256d magnitude = _mm256_andnot_pd(sign, sum);
+  const __m256d usable =
+      _mm256_and_pd(_mm256_cmp_pd(magnitude, _mm256_setzero_pd(), _CMP_GT_OQ),
+                    _mm256_cmp_pd(magnitude, _mm256_set1_pd(std::numeric_limits<double>::infinity()), _CMP_LT_OQ));
+  int undecided = ~_mm256_movemask_pd(usable) & 15;
+  alignas(16) float b[3][4];
+  for (int i = 0; i < 3; ++i) _mm_store_ps(b[i], _mm256_cvtpd_ps(_mm256_div_pd(w[i], sum)));
+  for (int l = 0; l < 4; ++l) {
+    if (t[l]->clipBary) undecided |= 1 << l;
+    // order is {0, 1, 2} or {0, 2, 1} (setupTriangle): b[order[i]] = w_i / sum.
+    const bool inOrder = t[l]->order[1] == 1;
+    out[l] = glm::vec3(b[0][l], inOrder ? b[1][l] : b[2][l], inOrder ? b[2][l] : b[1][l]);
+  }
+  return undecided;
 }
 
 }  // namespace rsmref::raster

@@ -4,6 +4,8 @@
 // Optional: Context::lanes = false takes the scalar loop instead (tests/test_raster_lanes.cpp).
 #include <cstdint>
 
+#include <glm/vec3.hpp>
+
 #include "common/raster/raster_setup.h"
 
 namespace rsmref::raster {
@@ -36,5 +38,11 @@ bool rowSpan(const SpanBounds& s, int dy, int last, int& k0, int& k1);
 // depth and winner are the tile's, indexed by (y − y0) · rowStride + (x − x0).
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0);
+
+// perspectiveBarycentric (raster_tile.h) at the four pixels (x + l, y), l = 0..3, whose winners t[l] are not
+// null, in AVX2 double lanes with the same operations per lane; the results into out[l]. Returns the lanes left
+// undecided, whose out[l] the caller computes with perspectiveBarycentric: a clipped triangle's, or where the
+// weights' sum is zero or not finite (its fallback to the snapped edge functions). Only where cpuHasAvx2().
+int perspectiveBarycentric4Avx2(const SetupTri* const t[4], int x, int y, glm::vec3 out[4]);
 
 }  // namespace rsmref::raster

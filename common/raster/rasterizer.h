@@ -52,6 +52,9 @@ struct RasterView {
   // The SSE accelerators (raster_setup_lanes.h, raster_tile_lanes.h); false runs the plain scalar path, which
   // gives the same bits (tests/test_raster_lanes.cpp), only slower.
   bool lanes = true;
+  // With lanes, the AVX2 accelerators where the CPU has AVX2 (the tile resolve's barycentrics, four pixels per
+  // step); false keeps the SSE2 ones alone. The same bits either way (tests/test_raster_lanes.cpp runs all three).
+  bool avx2 = true;
 };
 
 constexpr uint32_t kNoTriangle = 0xffffffffu;
