@@ -590,8 +590,8 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
 }
 
-TEST(RasterLanes, EightWideLoopsRunWhereTheCpuHasAvx2) {
-  // sameRender's AVX2 renders are the eight-wide loops only where Context::avx2 says so.
+TEST(RasterLanes, Avx2LanesRunWhereTheCpuHasAvx2) {
+  // sameRender's AVX2 renders take the AVX2 lanes only where Context::avx2 says so.
   RasterView view = screenView(64, 64);
   view.lanes = false;
   EXPECT_FALSE(makeContext(view).avx2) << "the plain path takes no lanes";
@@ -600,7 +600,7 @@ TEST(RasterLanes, EightWideLoopsRunWhereTheCpuHasAvx2) {
   EXPECT_FALSE(makeContext(view).avx2);
   view.avx2 = true;
   EXPECT_EQ(makeContext(view).avx2, cpuHasAvx2());
-  if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: the eight-wide loops were not compared";
+  if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: the AVX2 lanes were not compared";
 }
 
 TEST(RasterLanes, FourPixelBarycentricsAreThePlainOnesBitForBit) {
