@@ -1,11 +1,11 @@
 // The rasterizer's four-wide accelerators against its plain scalar path (issue 19): prefilter4 and
-// prefilterShared4 decide as prefilterTriangle does and give the same snapped vertices (so the same set-up
-// values), transformVertices4 gives transformVertex's bits, perspectiveBarycentric4Avx2 gives
-// perspectiveBarycentric's, and whole renders with RasterView::lanes on (with and without AVX2) and off are the same
-// bits. Scenes: random triangles around the view (many crossing the near plane or behind the
-// camera), degenerate ones (repeated and collinear vertices), edge-on ones (in planes through the eye), huge
-// ones beyond the guard band, and non-finite vertices; views along and against every axis and oblique, in
-// perspective and orthographic projection, at sizes that are not multiples of four or of the tile.
+// prefilterShared4 (and prefilterShared8Avx2, their batches) decide as prefilterTriangle does and give the same snapped
+// vertices (so the same set-up values), transformVertices4 gives transformVertex's bits, perspectiveBarycentric4Avx2
+// gives perspectiveBarycentric's, and whole renders with RasterView::lanes on (with and without AVX2) and off are the
+// same bits. Scenes: random triangles around the view (many crossing the near plane or behind the camera), degenerate
+// ones (repeated and collinear vertices), edge-on ones (in planes through the eye), huge ones beyond the guard band,
+// and non-finite vertices; views along and against every axis and oblique, in perspective and orthographic projection,
+// at sizes that are not multiples of four or of the tile.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -226,6 +226,22 @@ Tally compareShared(const Scene& s, const RasterView& view) {
     for (int l = 0; l < 4; ++l)
       for (int k = 0; k < 3; ++k) v[l][k] = &scalar[s.indices[3 * (tri + l) + k]];
     compareBatch(batch, s, tri, v, ctx, t);
+  }
+  // prefilterShared8Avx2's two batches against prefilterShared4's, field for field where they are meaningful.
+  for (size_t tri = 0; cpuHasAvx2() && tri + 8 <= s.triangleCount(); tri += 8) {
+    Batch4 eight[2], four[2];
+    prefilterShared8Avx2(s, static_cast<int64_t>(tri), scalar.data(), ctx,
+                         doubleSidedBits(s, tri) | doubleSidedBits(s, tri + 4) << 4, eight);
+    for (int h = 0; h < 2; ++h) {
+      prefilterShared4(s, static_cast<int64_t>(tri + 4 * h), scalar.data(), ctx, doubleSidedBits(s, tri + 4 * h),
+                       four[h]);
+      const Batch4 &a = eight[h], &b = four[h];
+      if (a.slow != b.slow || a.setup != b.setup || a.dropped != b.dropped || a.centresTested != b.centresTested)
+        ++t.mismatches;
+      for (int l = 0; l < 4; ++l)
+        if ((b.setup & (1 << l)) && (!sameBytes(a.s[l], b.s[l], sizeof a.s[l]) || !sameBox(a.boxOf(l), b.boxOf(l))))
+          ++t.mismatches;
+    }
   }
   return t;
 }

@@ -263,28 +263,45 @@ struct ChunkSetup {
 
   // Four triangles at a time through the common case (all vertices inside the clip planes): transform, view-side
   // and bounding-box rejection in SSE, per lane the same as processTriangle; lanes for the slow path take
-  // processTriangle itself, in triangle order. Returns the first triangle it left.
+  // processTriangle itself, in triangle order. With shared vertices and ctx.avx2, eight at a time
+  // (prefilterShared8Avx2, the same batches). Returns the first triangle it left.
   int64_t processBatches(int64_t tri, int64_t end) const {
-    Batch4 batch;  // once per chunk: its Snapped members are value-initialized
-    for (; tri + 4 <= end; tri += 4) {
-      int doubleSided = 0;
-      for (int lane = 0; lane < 4; ++lane) doubleSided |= doubleSidedOf(tri + lane) ? 1 << lane : 0;
-      if (in.vertices)
-        prefilterShared4(in.scene, tri, in.vertices, in.ctx, doubleSided, batch);
-      else
-        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, doubleSided, batch);
-      // The lanes to visit, in triangle order: one loop exit per batch instead of a branch per lane.
-      for (int todo = batch.slow | (batch.setup & ~batch.dropped); todo != 0; todo &= todo - 1) {
-        const int lane = __builtin_ctz(static_cast<unsigned>(todo));
-        if (batch.slow & (1 << lane))
-          processTriangle(tri + lane);
-        else
-          appendSetup(batch.s[lane], batch.boxOf(lane), nullptr, static_cast<uint32_t>(tri + lane),
-                      (doubleSided >> lane) & 1, alphaMaskOf(tri + lane), in.ctx, chunk,
-                      (batch.centresTested >> lane) & 1);
+    Batch4 batch[2];  // once per chunk: its Snapped members are value-initialized
+    if (in.vertices && in.ctx.avx2)
+      for (; tri + 8 <= end; tri += 8) {
+        const int doubleSided = doubleSidedBits(tri, 8);
+        prefilterShared8Avx2(in.scene, tri, in.vertices, in.ctx, doubleSided, batch);
+        visitBatch(batch[0], tri, doubleSided & 15);
+        visitBatch(batch[1], tri + 4, doubleSided >> 4);
       }
+    for (; tri + 4 <= end; tri += 4) {
+      const int doubleSided = doubleSidedBits(tri, 4);
+      if (in.vertices)
+        prefilterShared4(in.scene, tri, in.vertices, in.ctx, doubleSided, batch[0]);
+      else
+        prefilter4(in.scene, tri, in.view.clipFromWorld, in.ctx, doubleSided, batch[0]);
+      visitBatch(batch[0], tri, doubleSided);
     }
     return tri;
+  }
+
+  int doubleSidedBits(int64_t tri, int n) const {  // bit l: triangle tri + l's material is double-sided
+    int bits = 0;
+    for (int lane = 0; lane < n; ++lane) bits |= doubleSidedOf(tri + lane) ? 1 << lane : 0;
+    return bits;
+  }
+
+  // The batch's lanes to visit, in triangle order: one loop exit per batch instead of a branch per lane.
+  void visitBatch(const Batch4& batch, int64_t tri, int doubleSided) const {
+    for (int todo = batch.slow | (batch.setup & ~batch.dropped); todo != 0; todo &= todo - 1) {
+      const int lane = __builtin_ctz(static_cast<unsigned>(todo));
+      if (batch.slow & (1 << lane))
+        processTriangle(tri + lane);
+      else
+        appendSetup(batch.s[lane], batch.boxOf(lane), nullptr, static_cast<uint32_t>(tri + lane),
+                    (doubleSided >> lane) & 1, alphaMaskOf(tri + lane), in.ctx, chunk,
+                    (batch.centresTested >> lane) & 1);
+    }
   }
 };
 

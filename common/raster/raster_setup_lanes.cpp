@@ -3,6 +3,7 @@
 #include <cstddef>
 
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <xmmintrin.h>
 
 namespace rsmref::raster {
@@ -259,6 +260,165 @@ void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertice
   for (int l = 0; l < 4; ++l)
     if (out.setup & (1 << l))
       for (int k = 0; k < 3; ++k) out.s[l][k] = v[l][k]->snapped;
+}
+
+// prefilterShared4's operations for eight triangles in AVX2 lanes (prefilterShared8Avx2): the same integer and
+// float operations per lane (AVX2's min/max of 32-bit integers are the SSE2 code's compare-and-select).
+#define RSMREF_AVX2 __attribute__((target("avx2")))
+
+namespace {
+
+struct Boxes8 {
+  __m256i x0, x1, y0, y1;
+};
+
+RSMREF_AVX2 inline Boxes8 boxes8(const __m256i fx[3], const __m256i fy[3], const Context& ctx, __m256i& empty) {
+  const __m256i half = _mm256_set1_epi32(static_cast<int32_t>(kHalfPixel)), zeroI = _mm256_setzero_si256();
+  const __m256i minX = _mm256_min_epi32(_mm256_min_epi32(fx[0], fx[1]), fx[2]);
+  const __m256i maxX = _mm256_max_epi32(_mm256_max_epi32(fx[0], fx[1]), fx[2]);
+  const __m256i minY = _mm256_min_epi32(_mm256_min_epi32(fy[0], fy[1]), fy[2]);
+  const __m256i maxY = _mm256_max_epi32(_mm256_max_epi32(fy[0], fy[1]), fy[2]);
+  Boxes8 b;
+  b.x0 =
+      _mm256_max_epi32(zeroI, _mm256_sub_epi32(zeroI, _mm256_srai_epi32(_mm256_sub_epi32(half, minX), kSubPixelBits)));
+  b.x1 = _mm256_min_epi32(_mm256_set1_epi32(ctx.width - 1),
+                          _mm256_srai_epi32(_mm256_sub_epi32(maxX, half), kSubPixelBits));
+  b.y0 =
+      _mm256_max_epi32(zeroI, _mm256_sub_epi32(zeroI, _mm256_srai_epi32(_mm256_sub_epi32(half, minY), kSubPixelBits)));
+  b.y1 = _mm256_min_epi32(_mm256_set1_epi32(ctx.height - 1),
+                          _mm256_srai_epi32(_mm256_sub_epi32(maxY, half), kSubPixelBits));
+  empty = _mm256_or_si256(_mm256_cmpgt_epi32(b.x0, b.x1), _mm256_cmpgt_epi32(b.y0, b.y1));
+  return b;
+}
+
+// areaSigns for eight lanes: the snapped area in double, four lanes per register.
+RSMREF_AVX2 inline void areaSigns8(const __m256i fx[3], const __m256i fy[3], __m256& positive, __m256& zero) {
+  __m256i pos[2], nil[2];
+  const __m256i lowDwords = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
+  for (int h = 0; h < 2; ++h) {
+    __m256d x[3], y[3];
+    for (int k = 0; k < 3; ++k) {
+      x[k] = _mm256_cvtepi32_pd(h ? _mm256_extracti128_si256(fx[k], 1) : _mm256_castsi256_si128(fx[k]));
+      y[k] = _mm256_cvtepi32_pd(h ? _mm256_extracti128_si256(fy[k], 1) : _mm256_castsi256_si128(fy[k]));
+    }
+    const __m256d x0 = x[0], x1 = x[1], x2 = x[2], y0 = y[0], y1 = y[1], y2 = y[2];
+    const __m256d area = _mm256_sub_pd(_mm256_mul_pd(_mm256_sub_pd(x1, x0), _mm256_sub_pd(y2, y0)),
+                                       _mm256_mul_pd(_mm256_sub_pd(y1, y0), _mm256_sub_pd(x2, x0)));
+    // Each double lane's mask, its low 32 bits gathered into the low half.
+    pos[h] = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(_mm256_cmp_pd(area, _mm256_setzero_pd(), _CMP_GT_OS)),
+                                         lowDwords);
+    nil[h] = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(_mm256_cmp_pd(area, _mm256_setzero_pd(), _CMP_EQ_OQ)),
+                                         lowDwords);
+  }
+  positive = _mm256_castsi256_ps(_mm256_permute2x128_si256(pos[0], pos[1], 0x20));
+  zero = _mm256_castsi256_ps(_mm256_permute2x128_si256(nil[0], nil[1], 0x20));
+}
+
+// dropsAtSetup4 for eight lanes.
+RSMREF_AVX2 inline int dropsAtSetup8(const __m256i fx[3], const __m256i fy[3], const Boxes8& box, int doubleSided,
+                                     const Context& ctx, int& tested) {
+  __m256 positive, zeroArea;
+  areaSigns8(fx, fy, positive, zeroArea);
+  const __m256 signMask = _mm256_andnot_ps(positive, _mm256_set1_ps(-0.0f));
+  const __m256 zero = _mm256_setzero_ps();
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i small = _mm256_andnot_si256(_mm256_or_si256(_mm256_cmpgt_epi32(_mm256_sub_epi32(box.x1, box.x0), one),
+                                                            _mm256_cmpgt_epi32(_mm256_sub_epi32(box.y1, box.y0), one)),
+                                            _mm256_set1_epi32(-1));
+  const __m256i spanLimit = _mm256_set1_epi32(4 * kSubPixel);
+  const __m256i spanX = _mm256_sub_epi32(_mm256_max_epi32(_mm256_max_epi32(fx[0], fx[1]), fx[2]),
+                                         _mm256_min_epi32(_mm256_min_epi32(fx[0], fx[1]), fx[2]));
+  const __m256i spanY = _mm256_sub_epi32(_mm256_max_epi32(_mm256_max_epi32(fy[0], fy[1]), fy[2]),
+                                         _mm256_min_epi32(_mm256_min_epi32(fy[0], fy[1]), fy[2]));
+  const __m256i decided = _mm256_and_si256(
+      small, _mm256_and_si256(_mm256_cmpgt_epi32(spanLimit, spanX), _mm256_cmpgt_epi32(spanLimit, spanY)));
+  const __m256i halfPixel = _mm256_set1_epi32(static_cast<int32_t>(kHalfPixel));  // centres k·256 + 128
+  const __m256i cx[2] = {_mm256_add_epi32(_mm256_slli_epi32(box.x0, kSubPixelBits), halfPixel),
+                         _mm256_add_epi32(_mm256_slli_epi32(box.x1, kSubPixelBits), halfPixel)};
+  const __m256i cy[2] = {_mm256_add_epi32(_mm256_slli_epi32(box.y0, kSubPixelBits), halfPixel),
+                         _mm256_add_epi32(_mm256_slli_epi32(box.y1, kSubPixelBits), halfPixel)};
+  __m256 covered[4];
+  for (__m256& c : covered) c = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+  for (int i = 0; i < 3; ++i) {
+    const int p = (i + 1) % 3, q = (i + 2) % 3;
+    const __m256 a = _mm256_xor_ps(_mm256_cvtepi32_ps(_mm256_sub_epi32(fy[p], fy[q])), signMask);
+    const __m256 b = _mm256_xor_ps(_mm256_cvtepi32_ps(_mm256_sub_epi32(fx[q], fx[p])), signMask);
+    const __m256 topLeft =
+        _mm256_or_ps(_mm256_cmp_ps(a, zero, _CMP_GT_OS),
+                     _mm256_and_ps(_mm256_cmp_ps(a, zero, _CMP_EQ_OQ), _mm256_cmp_ps(b, zero, _CMP_GT_OS)));
+    for (int cyi = 0; cyi < 2; ++cyi) {
+      const __m256 dy = _mm256_cvtepi32_ps(_mm256_sub_epi32(cy[cyi], fy[p]));
+      for (int cxi = 0; cxi < 2; ++cxi) {
+        const __m256 dx = _mm256_cvtepi32_ps(_mm256_sub_epi32(cx[cxi], fx[p]));
+        const __m256 e = _mm256_add_ps(_mm256_mul_ps(a, dx), _mm256_mul_ps(b, dy));
+        const __m256 pass = _mm256_or_ps(_mm256_cmp_ps(e, zero, _CMP_GT_OS),
+                                         _mm256_and_ps(_mm256_cmp_ps(e, zero, _CMP_EQ_OQ), topLeft));
+        covered[cxi + 2 * cyi] = _mm256_and_ps(covered[cxi + 2 * cyi], pass);
+      }
+    }
+  }
+  const __m256 anyCovered = _mm256_or_ps(_mm256_or_ps(covered[0], covered[1]), _mm256_or_ps(covered[2], covered[3]));
+  const int uncovered = _mm256_movemask_ps(_mm256_andnot_ps(anyCovered, _mm256_castsi256_ps(decided)));
+  tested = _mm256_movemask_ps(_mm256_castsi256_ps(decided));
+  const int back = _mm256_movemask_ps(positive);
+  const int zeroLanes = _mm256_movemask_ps(zeroArea);
+  return zeroLanes | (ctx.cull ? back & ~doubleSided : 0) | (ctx.lanes ? uncovered & ~zeroLanes : 0);
+}
+
+}  // namespace
+
+RSMREF_AVX2 void prefilterShared8Avx2(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx,
+                                      int doubleSided, Batch4 out[2]) {
+  const uint32_t* idx = &scene.indices[static_cast<size_t>(tri) * 3];
+  const ClipVertex* v[8][3];
+  for (int l = 0; l < 8; ++l)
+    for (int k = 0; k < 3; ++k) v[l][k] = &vertices[idx[3 * l + k]];
+  __m256i codes[3], fx[3], fy[3];
+  for (int k = 0; k < 3; ++k) {
+    __m128i c[2], x[2], y[2];
+    for (int h = 0; h < 2; ++h) {
+      __m128 r0 = clipVertexHead(v[4 * h][k]), r1 = clipVertexHead(v[4 * h + 1][k]),
+             r2 = clipVertexHead(v[4 * h + 2][k]), r3 = clipVertexHead(v[4 * h + 3][k]);
+      _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+      c[h] = _mm_castps_si128(r0);
+      x[h] = _mm_castps_si128(r2);
+      y[h] = _mm_castps_si128(r3);
+    }
+    codes[k] = _mm256_set_m128i(c[1], c[0]);
+    fx[k] = _mm256_set_m128i(x[1], x[0]);
+    fy[k] = _mm256_set_m128i(y[1], y[0]);
+  }
+  const __m256i zeroI = _mm256_setzero_si256();
+  const __m256i anyOut =
+      _mm256_and_si256(_mm256_or_si256(_mm256_or_si256(codes[0], codes[1]), codes[2]), _mm256_set1_epi32(0xff));
+  const __m256i allSide =
+      _mm256_and_si256(_mm256_and_si256(_mm256_and_si256(codes[0], codes[1]), codes[2]), _mm256_set1_epi32(0xff00));
+  const __m256i slowLanes = _mm256_xor_si256(_mm256_cmpeq_epi32(anyOut, zeroI), _mm256_set1_epi32(-1));
+  const int slow = _mm256_movemask_ps(_mm256_castsi256_ps(slowLanes));
+  for (int k = 0; k < 3; ++k) {
+    fx[k] = _mm256_andnot_si256(slowLanes, fx[k]);
+    fy[k] = _mm256_andnot_si256(slowLanes, fy[k]);
+  }
+  const int inside = ~slow & _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(allSide, zeroI))) & 255;
+  __m256i empty;
+  const Boxes8 box = boxes8(fx, fy, ctx, empty);
+  const int setup = inside & ~_mm256_movemask_ps(_mm256_castsi256_ps(empty));
+  int tested = 0;
+  const int dropped = setup ? setup & dropsAtSetup8(fx, fy, box, doubleSided, ctx, tested) : 0;
+  const __m256i rows[4] = {box.x0, box.x1, box.y0, box.y1};
+  for (int h = 0; h < 2; ++h) {
+    Batch4& b = out[h];
+    for (int r = 0; r < 4; ++r)
+      _mm_store_si128(reinterpret_cast<__m128i*>(b.box[r]),
+                      h ? _mm256_extracti128_si256(rows[r], 1) : _mm256_castsi256_si128(rows[r]));
+    b.slow = (slow >> (4 * h)) & 15;
+    b.setup = (setup >> (4 * h)) & 15;
+    b.dropped = (dropped >> (4 * h)) & 15;
+    b.centresTested = b.setup ? (tested >> (4 * h)) & 15 : 0;  // as prefilterShared4 leaves it
+    for (int l = 0; l < 4; ++l)
+      if (b.setup & (1 << l))
+        for (int k = 0; k < 3; ++k) b.s[l][k] = v[4 * h + l][k]->snapped;
+  }
 }
 
 void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& ctx, ClipVertex* out) {

@@ -40,6 +40,12 @@ void prefilter4(const Scene& scene, int64_t tri, const glm::mat4& clipFromWorld,
 void prefilterShared4(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx, int doubleSided,
                       Batch4& out);
 
+// prefilterShared4 for the eight triangles tri .. tri + 7 in AVX2 lanes: out[0] and out[1] are prefilterShared4's
+// batches for tri and tri + 4, bit for bit where they are meaningful (the masks; s and boxOf for the Setup lanes).
+// doubleSided: bit l for triangle tri + l. Only where cpuHasAvx2().
+void prefilterShared8Avx2(const Scene& scene, int64_t tri, const ClipVertex* vertices, const Context& ctx,
+                          int doubleSided, Batch4 out[2]);
+
 // transformVertex for the four vertices p[0..3]: the same clip coordinates, outcodes, view codes and snapped
 // positions.
 void transformVertices4(const glm::vec3* p, const glm::mat4& clipFromWorld, const Context& ctx, ClipVertex* out);
