@@ -185,7 +185,10 @@ void BM_RasterStage_DiningRoom(benchmark::State& state) {
   const raster::Context ctx = raster::makeContext(view);
   std::vector<raster::ClipVertex> vertices(scene.positions.size());
   auto transform = [&] {
-    size_t i = 0;
+    size_t i = 0;  // as rasterize() does it (transformSceneVertices)
+    if (ctx.avx2)
+      for (; i + 8 <= vertices.size(); i += 8)
+        raster::transformVertices8Avx2(&scene.positions[i], view.clipFromWorld, ctx, &vertices[i]);
     for (; i + 4 <= vertices.size(); i += 4)
       raster::transformVertices4(&scene.positions[i], view.clipFromWorld, ctx, &vertices[i]);
     for (; i < vertices.size(); ++i) raster::transformVertex(scene.positions[i], view.clipFromWorld, ctx, vertices[i]);

@@ -1,11 +1,11 @@
 // The rasterizer's four-wide accelerators against its plain scalar path (issue 19): prefilter4 and
 // prefilterShared4 (and prefilterShared8Avx2, their batches) decide as prefilterTriangle does and give the same snapped
-// vertices (so the same set-up values), transformVertices4 gives transformVertex's bits, perspectiveBarycentric4Avx2
-// gives perspectiveBarycentric's, and whole renders with RasterView::lanes on (with and without AVX2) and off are the
-// same bits. Scenes: random triangles around the view (many crossing the near plane or behind the camera), degenerate
-// ones (repeated and collinear vertices), edge-on ones (in planes through the eye), huge ones beyond the guard band,
-// and non-finite vertices; views along and against every axis and oblique, in perspective and orthographic projection,
-// at sizes that are not multiples of four or of the tile.
+// vertices (so the same set-up values), transformVertices4 (and transformVertices8Avx2) give transformVertex's bits,
+// perspectiveBarycentric4Avx2 gives perspectiveBarycentric's, and whole renders with RasterView::lanes on (with and
+// without AVX2) and off are the same bits. Scenes: random triangles around the view (many crossing the near plane or
+// behind the camera), degenerate ones (repeated and collinear vertices), edge-on ones (in planes through the eye), huge
+// ones beyond the guard band, and non-finite vertices; views along and against every axis and oblique, in perspective
+// and orthographic projection, at sizes that are not multiples of four or of the tile.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -218,6 +218,13 @@ Tally compareShared(const Scene& s, const RasterView& view) {
   for (size_t k = 0; k < s.positions.size(); ++k) {
     transformVertex(s.positions[k], view.clipFromWorld, ctx, scalar[k]);
     if (!sameVertex(lanes[k], scalar[k])) ++t.mismatches;
+  }
+  if (cpuHasAvx2()) {  // transformVertices8Avx2 likewise
+    std::vector<ClipVertex> eight(s.positions.size());
+    for (size_t k = 0; k + 8 <= s.positions.size(); k += 8) {
+      transformVertices8Avx2(&s.positions[k], view.clipFromWorld, ctx, &eight[k]);
+      for (size_t l = k; l < k + 8; ++l) t.mismatches += sameVertex(eight[l], scalar[l]) ? 0 : 1;
+    }
   }
   for (size_t tri = 0; tri + 4 <= s.triangleCount(); tri += 4) {
     Batch4 batch;

@@ -455,4 +455,75 @@ void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& c
   }
 }
 
+// transformVertices4 for eight vertices in AVX2 lanes (the same float products and sums, snapVertex's doubles four
+// per register, cvtpd2dq rounding as cvtsd2si does), the records written per lane as transformVertices4 writes
+// them.
+RSMREF_AVX2 void transformVertices8Avx2(const glm::vec3* p, const glm::mat4& m, const Context& ctx, ClipVertex* out) {
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f), sign = _mm256_set1_ps(-0.0f);
+  const __m256 px = _mm256_setr_ps(p[0].x, p[1].x, p[2].x, p[3].x, p[4].x, p[5].x, p[6].x, p[7].x);
+  const __m256 py = _mm256_setr_ps(p[0].y, p[1].y, p[2].y, p[3].y, p[4].y, p[5].y, p[6].y, p[7].y);
+  const __m256 pz = _mm256_setr_ps(p[0].z, p[1].z, p[2].z, p[3].z, p[4].z, p[5].z, p[6].z, p[7].z);
+  __m256 c[4];
+  for (int r = 0; r < 4; ++r)
+    c[r] = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(m[0][r]), px), _mm256_mul_ps(_mm256_set1_ps(m[1][r]), py)),
+        _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(m[2][r]), pz), _mm256_mul_ps(_mm256_set1_ps(m[3][r]), one)));
+  const __m256 x = c[0], y = c[1], z = c[2], w = c[3];
+  const __m256 sum = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(x, y), z), w);
+  const int finite = _mm256_movemask_ps(_mm256_cmp_ps(_mm256_sub_ps(sum, sum), zero, _CMP_EQ_OQ));
+  const int positiveW = _mm256_movemask_ps(_mm256_cmp_ps(w, zero, _CMP_GT_OS));
+  const __m256 gxw = _mm256_mul_ps(_mm256_set1_ps(ctx.guardX), w), gyw = _mm256_mul_ps(_mm256_set1_ps(ctx.guardY), w);
+  const __m256 negW = _mm256_xor_ps(w, sign);
+  // outcodeOf's six plane bits and viewCodeOf's four side bits, per lane as integers.
+  const __m256 outside[kPlaneCount] = {
+      _mm256_cmp_ps(_mm256_add_ps(z, w), zero, _CMP_LT_OS),   _mm256_cmp_ps(_mm256_sub_ps(w, z), zero, _CMP_LT_OS),
+      _mm256_cmp_ps(_mm256_add_ps(x, gxw), zero, _CMP_LT_OS), _mm256_cmp_ps(_mm256_sub_ps(gxw, x), zero, _CMP_LT_OS),
+      _mm256_cmp_ps(_mm256_add_ps(y, gyw), zero, _CMP_LT_OS), _mm256_cmp_ps(_mm256_sub_ps(gyw, y), zero, _CMP_LT_OS)};
+  const __m256 side[4] = {_mm256_cmp_ps(x, negW, _CMP_LT_OS), _mm256_cmp_ps(x, w, _CMP_GT_OS),
+                          _mm256_cmp_ps(y, negW, _CMP_LT_OS), _mm256_cmp_ps(y, w, _CMP_GT_OS)};
+  __m256i codeLanes = _mm256_setzero_si256(), viewLanes = _mm256_setzero_si256();
+  for (int q = 0; q < kPlaneCount; ++q)
+    codeLanes =
+        _mm256_or_si256(codeLanes, _mm256_and_si256(_mm256_castps_si256(outside[q]), _mm256_set1_epi32(1 << q)));
+  for (int q = 0; q < 4; ++q)
+    viewLanes = _mm256_or_si256(viewLanes, _mm256_and_si256(_mm256_castps_si256(side[q]), _mm256_set1_epi32(1 << q)));
+  // snapVertex, four lanes per double register.
+  alignas(32) int32_t fx[8], fy[8], codes[8], views[8];
+  alignas(32) double ux[8], uy[8];
+  alignas(32) float invW[8], key[8], clip[4][8];
+  const __m256d oneD = _mm256_set1_pd(1.0), signD = _mm256_set1_pd(-0.0);
+  const __m256d hw = _mm256_set1_pd(ctx.halfWidthFixed), hh = _mm256_set1_pd(ctx.halfHeightFixed);
+  for (int h = 0; h < 2; ++h) {
+    const __m256d xd = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(x, 1) : _mm256_castps256_ps128(x));
+    const __m256d yd = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(y, 1) : _mm256_castps256_ps128(y));
+    const __m256d zd = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(z, 1) : _mm256_castps256_ps128(z));
+    const __m256d wd = _mm256_cvtps_pd(h ? _mm256_extractf128_ps(w, 1) : _mm256_castps256_ps128(w));
+    const __m256d iw = _mm256_div_pd(oneD, wd);
+    const __m256d u = _mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(xd, iw), oneD), hw);
+    const __m256d vv = _mm256_mul_pd(_mm256_sub_pd(oneD, _mm256_mul_pd(yd, iw)), hh);
+    _mm256_store_pd(&ux[4 * h], u);
+    _mm256_store_pd(&uy[4 * h], vv);
+    _mm_store_si128(reinterpret_cast<__m128i*>(&fx[4 * h]), _mm256_cvtpd_epi32(u));
+    _mm_store_si128(reinterpret_cast<__m128i*>(&fy[4 * h]), _mm256_cvtpd_epi32(vv));
+    _mm_store_ps(&invW[4 * h], _mm256_cvtpd_ps(iw));
+    _mm_store_ps(&key[4 * h], _mm256_cvtpd_ps(ctx.perspective ? _mm256_xor_pd(iw, signD) : _mm256_mul_pd(zd, iw)));
+  }
+  _mm256_store_si256(reinterpret_cast<__m256i*>(codes), codeLanes);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(views), viewLanes);
+  for (int r = 0; r < 4; ++r) _mm256_store_ps(clip[r], c[r]);
+  for (int l = 0; l < 8; ++l) {
+    ClipVertex& cv = out[l];
+    cv.clip = glm::vec4(clip[0][l], clip[1][l], clip[2][l], clip[3][l]);
+    uint8_t code = (finite & (1 << l)) ? static_cast<uint8_t>(codes[l]) : static_cast<uint8_t>(kInvalidBit);
+    cv.viewCode = static_cast<uint8_t>(views[l]);
+    if (code == 0) {
+      if (!(positiveW & (1 << l)))
+        code = kInvalidBit;  // snapVertex refuses w ≤ 0
+      else
+        cv.snapped = Snapped{fx[l], fy[l], ux[l], uy[l], invW[l], key[l]};
+    }
+    cv.outcode = code;
+  }
+}
+
 }  // namespace rsmref::raster

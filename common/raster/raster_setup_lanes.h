@@ -50,4 +50,7 @@ void prefilterShared8Avx2(const Scene& scene, int64_t tri, const ClipVertex* ver
 // positions.
 void transformVertices4(const glm::vec3* p, const glm::mat4& clipFromWorld, const Context& ctx, ClipVertex* out);
 
+// transformVertices4 for the eight vertices p[0..7] in AVX2 lanes, the same records. Only where cpuHasAvx2().
+void transformVertices8Avx2(const glm::vec3* p, const glm::mat4& clipFromWorld, const Context& ctx, ClipVertex* out);
+
 }  // namespace rsmref::raster

@@ -42,13 +42,16 @@ void releaseScratch(std::unique_ptr<Scratch> s) {
   if (scratchPool.size() < 4) scratchPool.push_back(std::move(s));
 }
 
-// 1. Every scene vertex to clip space and fixed point (four at a time where ctx.lanes).
+// 1. Every scene vertex to clip space and fixed point (four at a time where ctx.lanes, eight where ctx.avx2).
 void transformSceneVertices(const Scene& scene, const RasterView& view, const raster::Context& ctx,
                             std::vector<ClipVertex>& vertices) {
   const int64_t vertexCount = static_cast<int64_t>(scene.positions.size());
   resizeAdvisingHugePages(vertices, static_cast<size_t>(vertexCount));  // read at random through the indices
   parallelForChunks(vertexCount, kVertexGrain, [&](int64_t begin, int64_t end) {
     int64_t i = begin;
+    if (ctx.avx2)
+      for (; i + 8 <= end; i += 8)
+        raster::transformVertices8Avx2(&scene.positions[i], view.clipFromWorld, ctx, &vertices[i]);
     if (ctx.lanes)
       for (; i + 4 <= end; i += 4)
         raster::transformVertices4(&scene.positions[i], view.clipFromWorld, ctx, &vertices[i]);
