@@ -52,8 +52,9 @@ struct RasterView {
   // The SSE accelerators (raster_setup_lanes.h, raster_tile_lanes.h); false runs the plain scalar path, which
   // gives the same bits (tests/test_raster_lanes.cpp), only slower.
   bool lanes = true;
-  // With lanes, the AVX2 accelerators where the CPU has AVX2 (the tile resolve's barycentrics, four pixels per
-  // step); false keeps the SSE2 ones alone. The same bits either way (tests/test_raster_lanes.cpp runs all three).
+  // With lanes, the AVX2 accelerators where the CPU has AVX2 (shared vertices eight at a time, the pre-filter over
+  // eight triangles, the tile resolve's barycentrics four pixels at a time); false keeps the SSE2 ones alone. The
+  // same bits either way (tests/test_raster_lanes.cpp compares all three paths).
   bool avx2 = true;
 };
 
