@@ -192,9 +192,11 @@ TEST(CliSweep, RunsWithSeveralLightsAsTheEstimateCommandDoes) {
 TEST(CliSweep, SchemaParametersAreSweepableByName) {
   const auto help = test::runCommand(test::rsmrefBinary() + " sweep --help");
   ASSERT_EQ(help.exitCode, 0);
-  for (const ParamSpec& spec : pipelineParams())
-    if (!spec.flag.empty() && spec.flag.rfind("no-", 0) != 0)
+  for (const ParamSpec& spec : pipelineParams()) {
+    if (!spec.flag.empty() && spec.flag.rfind("no-", 0) != 0) {
       EXPECT_NE(help.out.find(spec.flag), std::string::npos) << spec.flag;
+    }
+  }
   const std::string dir = test::makeTempDir("cli-sweep-schema");
   const std::string ref = makeReference(dir);
   auto r = test::runCommand(test::rsmrefBinary() + " sweep --reference " + shellQuote(ref) +
