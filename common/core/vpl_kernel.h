@@ -63,14 +63,17 @@ constexpr float kContourAngleCoefficients[kContourAngleTerms] = {-0.0040540580f,
 // (Abramowitz & Stegun 4.4.49, |error| ≤ 2e-8 rad on [0, 1], ≈ 1e-7 in float arithmetic) after folding the angle
 // into [0, π/4], several times cheaper than atan2f and accurate to float's precision.
 inline double contourAngle(double y, double x) { return std::atan2(y, x); }
+// atan(t) / t for t² = t2 in [0, 1], the polynomial above.
+inline float atanOverT(float t2) {
+  float poly = kContourAngleCoefficients[0];
+  for (int c = 1; c < kContourAngleTerms; ++c) poly = poly * t2 + kContourAngleCoefficients[c];
+  return poly;
+}
 inline float contourAngle(float y, float x) {
   const float ax = std::abs(x);
   const bool steep = y > ax;  // fold: atan2(y, |x|) = π/2 − atan(|x|/y) when y > |x|
   const float t = steep ? ax / y : y / ax;
-  const float t2 = t * t;
-  float poly = kContourAngleCoefficients[0];
-  for (int c = 1; c < kContourAngleTerms; ++c) poly = poly * t2 + kContourAngleCoefficients[c];
-  float a = poly * t;
+  float a = atanOverT(t * t) * t;
   if (steep) a = 0.5f * kPi - a;
   return x < 0.0f ? kPi - a : a;
 }
@@ -120,15 +123,24 @@ Real texelPatchGeometryTermOf(const glm::vec<3, Real>& pShade, const glm::vec<3,
   Real sum = Real(0);
   if (std::is_same<Real, float>::value) {
     // γ_i and n·(u_i × u_{i+1}) / |u_i × u_{i+1}| do not change when u_i, u_{i+1} are scaled: in float the edges'
-    // vectors are used as they are, one root per edge (the cost of the term was its roots and divisions).
+    // vectors are used as they are (the cost of the term was its roots and divisions). An edge that subtends less
+    // than π/4 (a·b > 0 and |c|² ≤ (a·b)², c = a × b: most edges of a patch a texel or more away) has
+    // γ = atan(t) = t·P(t²), t = |c| / (a·b), so its γ · n·c / |c| is P(t²) · n·c / (a·b): one division, no root.
     Vec rel[9];
     for (int i = 0; i < kept; ++i) rel[i] = clipped[i] - x;
     for (int i = 0; i < kept; ++i) {
       const Vec &a = rel[i], &b = rel[(i + 1) % kept];
       const Vec c = glm::cross(a, b);
-      const Real len = std::sqrt(glm::dot(c, c));
-      if (!(len > Real(0))) continue;  // an edge through x's direction adds nothing
-      sum += contourAngle(len, glm::dot(a, b)) * (glm::dot(nShade, c) / len);
+      const Real cc = glm::dot(c, c);
+      if (!(cc > Real(0))) continue;  // an edge through x's direction adds nothing
+      const Real along = glm::dot(a, b), across = glm::dot(nShade, c);
+      if (along > Real(0) && cc <= along * along) {
+        const Real r = Real(1) / along;
+        sum += atanOverT(cc * (r * r)) * (across * r);
+      } else {
+        const Real len = std::sqrt(cc);
+        sum += contourAngle(len, along) * (across / len);
+      }
     }
   } else {
     // Each vertex's direction once (an edge's two ends are its neighbours' too): the same values, half the roots.

@@ -6,6 +6,7 @@
 
 #include "common/core/cpu.h"
 #include "common/core/vpl_kernel.h"
+#include "reference/gather/lane_compaction.h"
 
 namespace rsmref {
 
@@ -57,29 +58,48 @@ RSMREF_AVX2 Vec8 select(const Vec8& a, const Vec8& b, __m256 where) {
 
 // contourAngle(float y, float x), lane by lane: t = min/max is the scalar's steep ? |x|/y : y/|x| (the same
 // operands), one division instead of a branch.
+// atanOverT, lane by lane.
+RSMREF_AVX2 __m256 atanOverT8(__m256 t2) {
+  __m256 poly = _mm256_set1_ps(kContourAngleCoefficients[0]);
+  for (int c = 1; c < kContourAngleTerms; ++c)
+    poly = _mm256_add_ps(_mm256_mul_ps(poly, t2), _mm256_set1_ps(kContourAngleCoefficients[c]));
+  return poly;
+}
+
 RSMREF_AVX2 __m256 contourAngle8(__m256 y, __m256 x) {
   const __m256 ax = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), x);
   const __m256 steep = _mm256_cmp_ps(y, ax, _CMP_GT_OQ);
   const __m256 t = _mm256_div_ps(_mm256_min_ps(ax, y), _mm256_max_ps(ax, y));
-  const __m256 t2 = _mm256_mul_ps(t, t);
-  __m256 poly = _mm256_set1_ps(kContourAngleCoefficients[0]);
-  for (int c = 1; c < kContourAngleTerms; ++c)
-    poly = _mm256_add_ps(_mm256_mul_ps(poly, t2), _mm256_set1_ps(kContourAngleCoefficients[c]));
-  __m256 a = _mm256_mul_ps(poly, t);
+  __m256 a = _mm256_mul_ps(atanOverT8(_mm256_mul_ps(t, t)), t);
   a = _mm256_blendv_ps(a, _mm256_sub_ps(_mm256_set1_ps(0.5f * kPi), a), steep);
   return _mm256_blendv_ps(a, _mm256_sub_ps(_mm256_set1_ps(kPi), a), _mm256_cmp_ps(x, _mm256_setzero_ps(), _CMP_LT_OQ));
 }
 
-// The contour sum Σ γ · n·(a × b) / |a × b| over the edges (rel[k], rel[k + 1 mod m]); edges with |a × b| = 0 add
-// nothing (the scalar skips them; here they add +0).
+// The contour sum Σ γ · n·(a × b) / |a × b| over the edges (rel[k], rel[k + 1 mod m]) as the scalar's: an edge below
+// π/4 by its one-division form, any other by contourAngle (a group whose lanes differ computes both); edges with
+// |a × b| = 0 add nothing (the scalar skips them; here they add +0).
 RSMREF_AVX2 __m256 contourSum8(const Vec8* rel, int m, const Vec8& nShade) {
-  __m256 sum = _mm256_setzero_ps();
+  const __m256 zero = _mm256_setzero_ps();
+  __m256 sum = zero;
   for (int k = 0; k < m; ++k) {
     const Vec8 &a = rel[k], &b = rel[k + 1 == m ? 0 : k + 1];
     const Vec8 c = cross(a, b);
-    const __m256 len = _mm256_sqrt_ps(dot(c, c));
-    const __m256 term = _mm256_mul_ps(contourAngle8(len, dot(a, b)), _mm256_div_ps(dot(nShade, c), len));
-    sum = _mm256_add_ps(sum, _mm256_and_ps(_mm256_cmp_ps(len, _mm256_setzero_ps(), _CMP_GT_OQ), term));
+    const __m256 cc = dot(c, c), along = dot(a, b), across = dot(nShade, c);
+    const __m256 edge = _mm256_cmp_ps(cc, zero, _CMP_GT_OQ);
+    const __m256 narrow = _mm256_and_ps(_mm256_cmp_ps(along, zero, _CMP_GT_OQ),
+                                        _mm256_cmp_ps(cc, _mm256_mul_ps(along, along), _CMP_LE_OQ));
+    const int narrowLanes = _mm256_movemask_ps(_mm256_and_ps(edge, narrow)), edgeLanes = _mm256_movemask_ps(edge);
+    __m256 term = zero;
+    if (narrowLanes != 0) {
+      const __m256 r = _mm256_div_ps(_mm256_set1_ps(1.0f), along);
+      term = _mm256_mul_ps(atanOverT8(_mm256_mul_ps(cc, _mm256_mul_ps(r, r))), _mm256_mul_ps(across, r));
+    }
+    if (narrowLanes != edgeLanes) {
+      const __m256 len = _mm256_sqrt_ps(cc);
+      const __m256 wide = _mm256_mul_ps(contourAngle8(len, along), _mm256_div_ps(across, len));
+      term = _mm256_blendv_ps(wide, term, narrow);
+    }
+    sum = _mm256_add_ps(sum, _mm256_and_ps(edge, term));
   }
   return sum;
 }
@@ -178,58 +198,80 @@ RSMREF_AVX2 __m256 clippedTerm(const Lanes& l, const PatchLight& light) {
   return finish(contourSum8(rel, slots, l.nShade), active, light);
 }
 
-RSMREF_AVX2 Vec8 load(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& z, size_t k) {
-  return {_mm256_loadu_ps(x.data() + k), _mm256_loadu_ps(y.data() + k), _mm256_loadu_ps(z.data() + k)};
-}
-RSMREF_AVX2 Vec8 gather(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& z,
-                        __m256i i) {
-  return {_mm256_i32gather_ps(x.data(), i, 4), _mm256_i32gather_ps(y.data(), i, 4),
-          _mm256_i32gather_ps(z.data(), i, 4)};
+RSMREF_AVX2 Vec8 load(const float* x, const float* y, const float* z, size_t k) {
+  return {_mm256_loadu_ps(x + k), _mm256_loadu_ps(y + k), _mm256_loadu_ps(z + k)};
 }
 
-// Appends k + l for the lanes l set in mask.
-inline void appendLanes(int mask, size_t k, std::vector<uint32_t>& list, size_t& n) {
-  for (; mask != 0; mask &= mask - 1) list[n++] = static_cast<uint32_t>(k + static_cast<size_t>(__builtin_ctz(mask)));
-}
+// The points of one kind (patchTermsAvx2), packed in order: their positions in NearPoints and their coordinates,
+// with room for a last group of eight.
+struct PackedPoints {
+  std::vector<uint32_t> index;
+  std::vector<float> px, py, pz, nx, ny, nz;
+  size_t count = 0;
+  void clear(size_t room) {
+    for (std::vector<float>* a : {&px, &py, &pz, &nx, &ny, &nz}) a->resize(room + 8);
+    index.resize(room + 8);
+    count = 0;
+  }
+  // Appends the lanes of mask of the group of eight points from k (the lanes packed to the front, vpermps).
+  RSMREF_AVX2 void append(int mask, size_t k, const Vec8& p, const Vec8& n) {
+    if (mask == 0) return;
+    const __m256i pack = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneCompaction.lane[mask]));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(index.data() + count),
+                        _mm256_add_epi32(pack, _mm256_set1_epi32(static_cast<int>(k))));
+    _mm256_storeu_ps(px.data() + count, _mm256_permutevar8x32_ps(p.x, pack));
+    _mm256_storeu_ps(py.data() + count, _mm256_permutevar8x32_ps(p.y, pack));
+    _mm256_storeu_ps(pz.data() + count, _mm256_permutevar8x32_ps(p.z, pack));
+    _mm256_storeu_ps(nx.data() + count, _mm256_permutevar8x32_ps(n.x, pack));
+    _mm256_storeu_ps(ny.data() + count, _mm256_permutevar8x32_ps(n.y, pack));
+    _mm256_storeu_ps(nz.data() + count, _mm256_permutevar8x32_ps(n.z, pack));
+    count += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
+  }
+  // A last partial group repeats its last point (its lanes are computed, not stored).
+  void padLastGroup() {
+    if (count == 0) return;
+    for (std::vector<float>* a : {&px, &py, &pz, &nx, &ny, &nz})
+      std::fill(a->begin() + static_cast<std::ptrdiff_t>(count), a->begin() + static_cast<std::ptrdiff_t>(count + 8),
+                (*a)[count - 1]);
+  }
+};
 
 template <bool clipped>
-__attribute__((target("avx2"))) void termsOfKind(const NearPoints& s, const PatchLight& light,
-                                                 std::vector<uint32_t>& list, size_t n, float* out) {
-  if (n == 0) return;
-  for (size_t k = n; k < n + 8; ++k) list[k] = list[n - 1];  // a last partial group repeats its last point
+__attribute__((target("avx2"))) void termsOfKind(PackedPoints& s, const PatchLight& light, float* out) {
+  const size_t n = s.count;
+  s.padLastGroup();
   alignas(32) float value[8];
   for (size_t j = 0; j < n; j += 8) {
-    const __m256i i = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(list.data() + j));
     Lanes l;
-    setUp(gather(s.px, s.py, s.pz, i), gather(s.nx, s.ny, s.nz, i), light, l);
+    setUp(load(s.px.data(), s.py.data(), s.pz.data(), j), load(s.nx.data(), s.ny.data(), s.nz.data(), j), light, l);
     _mm256_store_ps(value, clipped ? clippedTerm(l, light) : unclippedTerm(l, light));
-    for (size_t k = 0; k < 8 && j + k < n; ++k) out[list[j + k]] = value[k];
+    for (size_t k = 0; k < 8 && j + k < n; ++k) out[s.index[j + k]] = value[k];
   }
 }
 
 __attribute__((target("avx2"))) void patchTermsAvx2(const NearPoints& s, const PatchLight& light, float* out) {
   const size_t n = s.count;
-  thread_local std::vector<uint32_t> unclipped, clipped;
-  unclipped.resize(n + 8);
-  clipped.resize(n + 8);
-  size_t unclippedCount = 0, clippedCount = 0;
+  thread_local PackedPoints unclipped, clipped;
+  unclipped.clear(n);
+  clipped.clear(n);
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   for (size_t k = 0; k < n; k += 8) {
     Lanes l;
-    setUpActive(load(s.px, s.py, s.pz, k), load(s.nx, s.ny, s.nz, k), light, l);
+    const Vec8 p = load(s.px.data(), s.py.data(), s.pz.data(), k),
+               nShade = load(s.nx.data(), s.ny.data(), s.nz.data(), k);
+    setUpActive(p, nShade, light, l);
     const __m256 inRange = _mm256_castsi256_ps(
         _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(n - k)), lane));  // the padding's lanes are not points
     const __m256 live = _mm256_and_ps(l.active, inRange);
     if (_mm256_movemask_ps(live) == 0) continue;  // 0 at all eight (most often: points on the light's own plane)
     setUpHeights(light, l);
-    appendLanes(_mm256_movemask_ps(_mm256_and_ps(live, l.allAbove)), k, unclipped, unclippedCount);
-    appendLanes(_mm256_movemask_ps(_mm256_andnot_ps(l.allAbove, _mm256_and_ps(live, l.anyAbove))), k, clipped,
-                clippedCount);
+    unclipped.append(_mm256_movemask_ps(_mm256_and_ps(live, l.allAbove)), k, p, nShade);
+    clipped.append(_mm256_movemask_ps(_mm256_andnot_ps(l.allAbove, _mm256_and_ps(live, l.anyAbove))), k, p, nShade);
   }
   // The rest is 0: inactive, or every corner below x's horizon (nothing kept).
   std::fill(out, out + n, 0.0f);
-  termsOfKind<false>(s, light, unclipped, unclippedCount, out);
-  termsOfKind<true>(s, light, clipped, clippedCount, out);
+  termsOfKind<false>(unclipped, light, out);
+  termsOfKind<true>(clipped, light, out);
 }
 
 }  // namespace

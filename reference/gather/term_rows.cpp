@@ -7,6 +7,7 @@
 
 #include "common/core/cpu.h"
 #include "common/core/error.h"
+#include "reference/gather/lane_compaction.h"
 
 namespace rsmref {
 
@@ -110,25 +111,12 @@ size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) 
   return n;
 }
 
-// For each 8-bit mask, the positions of its set bits, in order (then zeros).
-struct CompactionTable {
-  alignas(32) uint32_t lane[256][8] = {};
-  CompactionTable() {
-    for (int m = 0; m < 256; ++m) {
-      int n = 0;
-      for (int b = 0; b < 8; ++b)
-        if (m & (1 << b)) lane[m][n++] = static_cast<uint32_t>(b);
-    }
-  }
-};
-const CompactionTable kCompaction;
-
 __attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index) {
   size_t n = 0, i = 0;
   const __m256 zero = _mm256_setzero_ps();
   for (; i + 8 <= count; i += 8) {
     const int mask = _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + i), zero, _CMP_GT_OQ));
-    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompaction.lane[mask]));
+    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneCompaction.lane[mask]));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + n),
                         _mm256_add_epi32(lanes, _mm256_set1_epi32(static_cast<int>(i))));
     n += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
