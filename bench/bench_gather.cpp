@@ -127,12 +127,12 @@ struct Fixture {
         const glm::vec3 d = p[i] - rt.centre;
         return glm::dot(d, d) < rt.nearD2;
       };
-      // A refined texel's sub-texel lights at the points within its near field: point by point, light by light.
+      // A refined texel's sub-texel lights at the points within its near field: light by light, point by point.
       auto subTexelRays = [&](const RefinedTexel& rt) {
-        for (size_t i = 0; i < p.size(); ++i) {
-          if (!within(rt, i)) continue;
-          for (uint32_t s = 0; s < rt.count; ++s) {
-            const SubTexelLight& l = refinement.lights[rt.first + s];
+        for (uint32_t s = 0; s < rt.count; ++s) {
+          const SubTexelLight& l = refinement.lights[rt.first + s];
+          for (size_t i = 0; i < p.size(); ++i) {
+            if (!within(rt, i)) continue;
             const float g = l.patchArea > 0.0f ? texelPatchGeometryTermOf<float>(p[i], n[i], l.n, l.patch.data(),
                                                                                  l.patchVertices, l.patchArea)
                                                : vplGeometryTerm(near.kernel, p[i], n[i], l.p, l.n, l.pointArea);

@@ -232,8 +232,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   std::vector<uint32_t> survivorIndex(count + 8);  // positiveEntries' room
   std::vector<uint32_t> nearIndex(count);
   std::vector<float> value(count);
-  std::vector<uint32_t> lightsWithTerm(count);
-  static_assert(kMaxRefinedLights <= 32, "a sub-texel light per bit of lightsWithTerm");
+  std::vector<uint32_t> termIndex(count + 8);
   // The near-field term of a patch light (its corners, or a point where it has none) at the points nearIndex[0, n)
   // (in nearPoints too where in float) into out: the same values as patchTerm (vplGeometryTerm) point by point.
   NearPoints nearPoints;
@@ -256,7 +255,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     return glm::dot(gap, gap) < d2;
   };
   // The near field of a refined texel: its sub-texel pixel lights, a row each, for the points within its radius;
-  // every term casts its ray (in the order point by point, light by light).
+  // every term casts its ray (light by light, point by point: each light's rays share their origin, as a VPL's do).
   auto gatherRefined = [&](const RefinedTexel& rt) {
     if (rt.count == 0) return;
     const int n = static_cast<int>(rt.count);
@@ -274,24 +273,22 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     }
     const size_t lo = nearIndex[0], hi = nearIndex[near - 1] + size_t(1);
     if (options_.nearFieldFloat) nearPoints.assign(pShade, nShade, nearIndex.data(), near);
-    std::fill_n(lightsWithTerm.begin(), near, 0u);  // per near point, bit s: sub-texel light s has a term there
     for (int s = 0; s < n; ++s) {
       const SubTexelLight& l = refinement_.lights[rt.first + s];
       float* row = rows.row(first + s);
       std::fill(row + lo, row + hi, 0.0f);
       nearTerms(l.patchArea > 0.0f ? l.patch.data() : nullptr, l.patchVertices, l.patchArea, l.p, l.n, l.pointArea,
                 near, value.data());
-      // The row's near entries (the others stay 0), then each point's bit in a loop of its own, which vectorizes.
-      for (size_t k = 0; k < near; ++k) row[nearIndex[k]] = value[k] > 0.0f ? value[k] : 0.0f;
-      for (size_t k = 0; k < near; ++k) lightsWithTerm[k] |= uint32_t(value[k] > 0.0f) << s;
+      // The row's near entries (the others stay 0) and the points of its terms, in order, whose rays it queues.
+      size_t terms = 0;
+      for (size_t k = 0; k < near; ++k) {
+        const float g = value[k];
+        row[nearIndex[k]] = g > 0.0f ? g : 0.0f;
+        termIndex[terms] = nearIndex[k];
+        terms += g > 0.0f ? 1 : 0;
+      }
+      if (visibility) rows.rays(first + s, termIndex.data(), terms, l.rayOrigin);
     }
-    // Point by point, light by light (only the near points have terms).
-    if (visibility)
-      for (size_t k = 0; k < near; ++k)
-        for (uint32_t m = lightsWithTerm[k]; m != 0; m &= m - 1) {
-          const int s = __builtin_ctz(m);
-          rows.ray(first + s, nearIndex[k], refinement_.lights[rt.first + s].rayOrigin);
-        }
     for (int s = 0; s < n; ++s) rows.commit(first + s, refinement_.lights[rt.first + s].flux, lo, hi);
   };
 
