@@ -152,6 +152,44 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
     }
 }
 
+// Two rows added in one pass (addTwoRows) are the two added one after the other, bit for bit, whatever their ranges.
+TEST(TermRows, TwoRowsInOnePassAreTheRowsOneAfterTheOther) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  const size_t count = 203;
+  std::vector<float> a(count), b(count);
+  for (size_t i = 0; i < count; ++i) {
+    // Zeros, occluded terms (the sign bit) and visible ones, in blocks of four with none of either row's terms too.
+    auto entry = [&]() { return u(rng) < 0.3f ? 0.0f : (u(rng) < 0.3f ? -1.0f : 1.0f) * wideValue(rng); };
+    a[i] = (i / 4) % 5 == 2 ? 0.0f : entry();
+    b[i] = (i / 4) % 5 == 2 ? 0.0f : entry();
+  }
+  const std::pair<size_t, size_t> ranges[][2] = {{{3, 201}, {10, 150}}, {{50, 61}, {0, 203}}, {{0, 40}, {100, 203}},
+                                                 {{7, 190}, {7, 190}},  {{20, 20}, {5, 9}},   {{100, 203}, {0, 101}}};
+  for (const auto& r : ranges)
+    for (bool avx2 : {false, true}) {
+      const glm::vec3 fa(wideValue(rng), wideValue(rng), wideValue(rng)),
+          fb(wideValue(rng), wideValue(rng), wideValue(rng));
+      SetSums visible(count), all(count), expectVisible(count), expectAll(count);
+      for (size_t i = 0; i < count; ++i) {  // sums that already hold something, as after earlier rows
+        visible.x[i] = visible.y[i] = visible.z[i] = expectVisible.x[i] = expectVisible.y[i] = expectVisible.z[i] =
+            wideValue(rng);
+        all.x[i] = all.y[i] = all.z[i] = expectAll.x[i] = expectAll.y[i] = expectAll.z[i] = wideValue(rng);
+      }
+      addTwoRows(fa, a.data(), r[0].first, r[0].second, fb, b.data(), r[1].first, r[1].second, visible, all, avx2);
+      addRow(fa, a.data(), r[0].first, r[0].second, expectVisible, expectAll, false);
+      addRow(fb, b.data(), r[1].first, r[1].second, expectVisible, expectAll, false);
+      for (size_t i = 0; i < count; ++i) {
+        ASSERT_EQ(glm::dvec3(visible.x[i], visible.y[i], visible.z[i]),
+                  glm::dvec3(expectVisible.x[i], expectVisible.y[i], expectVisible.z[i]))
+            << "point " << i << ", ranges " << r[0].first << ".." << r[0].second << " and " << r[1].first << ".."
+            << r[1].second << ", AVX2 allowed: " << avx2;
+        ASSERT_EQ(glm::dvec3(all.x[i], all.y[i], all.z[i]), glm::dvec3(expectAll.x[i], expectAll.y[i], expectAll.z[i]))
+            << "point " << i;
+      }
+    }
+}
+
 // The several-lights scene (two spots, a point light's six faces: near fields, refined texels, certain visibility):
 // every tile of every face's gather, at the default tile size and at one whose tiles are split into several sets
 // (and there with the near field in float), against each pixel's terms added pair by pair with one ray each.

@@ -102,6 +102,48 @@ void addRowBaseline(const glm::vec3& flux, const float* row, size_t lo, size_t h
   addRowOf(flux, row, lo, hi, visible, all);
 }
 
+// Four float lanes' masks as four double lanes' masks.
+__attribute__((target("avx2"), always_inline)) inline __m256d wideMask(__m128 mask) {
+  return _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(mask)));
+}
+
+// addRowAvx2 of row a then of row b over [lo, hi), in one pass: per point the same two adds in the same order (a row
+// without a term in a block of four adds +0.0 there, which changes no sum), half the sums' loads and stores.
+__attribute__((target("avx2"))) void addTwoRowsAvx2(const glm::vec3& fluxA, const float* rowA, const glm::vec3& fluxB,
+                                                    const float* rowB, size_t lo, size_t hi, SetSums& visible,
+                                                    SetSums& all) {
+  double* const vs[3] = {visible.x.data(), visible.y.data(), visible.z.data()};
+  double* const as[3] = {all.x.data(), all.y.data(), all.z.data()};
+  const __m128 fa[3] = {_mm_set1_ps(fluxA.x), _mm_set1_ps(fluxA.y), _mm_set1_ps(fluxA.z)};
+  const __m128 fb[3] = {_mm_set1_ps(fluxB.x), _mm_set1_ps(fluxB.y), _mm_set1_ps(fluxB.z)};
+  const __m128 zero = _mm_setzero_ps();
+  const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
+  size_t i = lo;
+  for (; i + 4 <= hi; i += 4) {
+    const __m128 ea = _mm_loadu_ps(rowA + i), eb = _mm_loadu_ps(rowB + i);
+    const __m128 ga = _mm_andnot_ps(_mm_castsi128_ps(signBit), ea), gb = _mm_andnot_ps(_mm_castsi128_ps(signBit), eb);
+    const __m128 termA = _mm_cmp_ps(ga, zero, _CMP_NEQ_UQ), termB = _mm_cmp_ps(gb, zero, _CMP_NEQ_UQ);
+    if (_mm_movemask_ps(_mm_or_ps(termA, termB)) == 0) continue;
+    const __m128 seenA =
+        _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(ea), signBit), signBit)), termA);
+    const __m128 seenB =
+        _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(eb), signBit), signBit)), termB);
+    const __m256d termAWide = wideMask(termA), termBWide = wideMask(termB), seenAWide = wideMask(seenA),
+                  seenBWide = wideMask(seenB);
+    for (int c = 0; c < 3; ++c) {
+      const __m256d va = _mm256_cvtps_pd(_mm_mul_ps(fa[c], ga)), vb = _mm256_cvtps_pd(_mm_mul_ps(fb[c], gb));
+      const __m256d sumAll = _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(termAWide, va));
+      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(sumAll, _mm256_and_pd(termBWide, vb)));
+      const __m256d sumSeen = _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(seenAWide, va));
+      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(sumSeen, _mm256_and_pd(seenBWide, vb)));
+    }
+  }
+  for (; i < hi; ++i) {
+    addRowOf(fluxA, rowA, i, i + 1, visible, all);
+    addRowOf(fluxB, rowB, i, i + 1, visible, all);
+  }
+}
+
 size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) {
   size_t n = 0;
   for (size_t i = 0; i < count; ++i) {
@@ -164,6 +206,23 @@ void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSu
     addRowBaseline(flux, row, lo, hi, withVisibility, withoutVisibility);
 }
 
+void addTwoRows(const glm::vec3& fluxA, const float* rowA, size_t loA, size_t hiA, const glm::vec3& fluxB,
+                const float* rowB, size_t loB, size_t hiB, SetSums& withVisibility, SetSums& withoutVisibility,
+                bool allowAvx2) {
+  const size_t lo = std::max(loA, loB), hi = std::min(hiA, hiB);
+  if (!(allowAvx2 && cpuHasAvx2()) || lo >= hi) {
+    addRow(fluxA, rowA, loA, hiA, withVisibility, withoutVisibility, allowAvx2);
+    addRow(fluxB, rowB, loB, hiB, withVisibility, withoutVisibility, allowAvx2);
+    return;
+  }
+  // Where only one row has entries it is added alone (each point still gets a's term before b's).
+  if (loA < lo) addRow(fluxA, rowA, loA, lo, withVisibility, withoutVisibility, allowAvx2);
+  if (loB < lo) addRow(fluxB, rowB, loB, lo, withVisibility, withoutVisibility, allowAvx2);
+  addTwoRowsAvx2(fluxA, rowA, fluxB, rowB, lo, hi, withVisibility, withoutVisibility);
+  if (hiA > hi) addRow(fluxA, rowA, hi, hiA, withVisibility, withoutVisibility, allowAvx2);
+  if (hiB > hi) addRow(fluxB, rowB, hi, hiB, withVisibility, withoutVisibility, allowAvx2);
+}
+
 size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2) {
   return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index)
                                    : positiveEntriesBaseline(row, count, index);
@@ -207,7 +266,7 @@ size_t TermRows::reserve(int n) {
   if (tail_ != committed_) throw Error("gather: rows reserved before the last ones were committed");
   if (tail_ - head_ + static_cast<size_t>(n) > capacity_) {
     castPacket();
-    addReadyRows();
+    addReadyRows(false);
   }
   const size_t first = tail_;
   tail_ += static_cast<size_t>(n);
@@ -245,12 +304,13 @@ void TermRows::rays(size_t r, const uint32_t* index, size_t n, const glm::vec3& 
   const uint32_t base = entryOffset(r, 0);
   int k = packet_.count;
   for (size_t j = 0; j < n;) {
-    // The origin in every lane left (a later row rewrites its own): one store per lane, not per ray.
-    if (k == 0)
+    const size_t m = std::min(static_cast<size_t>(kPacketRays - k), n - j);
+    // The origin in the lanes this run fills: a whole packet's in one loop that vectorizes.
+    if (m == kPacketRays)
       for (int l = 0; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
     else
-      for (int l = k; l < kPacketRays; ++l) p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
-    const size_t m = std::min(static_cast<size_t>(kPacketRays - k), n - j);
+      for (int l = k; l < k + static_cast<int>(m); ++l)
+        p.org_x[l] = origin.x, p.org_y[l] = origin.y, p.org_z[l] = origin.z;
     const uint32_t* in = index + j;
     float *x = dx + k, *y = dy + k, *z = dz + k;
     uint32_t* e = entry + k;
@@ -293,20 +353,29 @@ void TermRows::commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi) {
   info.lo = lo;
   info.hi = hi;
   ++committed_;
-  addReadyRows();
+  addReadyRows(true);
 }
 
-void TermRows::addReadyRows() {
-  for (; head_ < committed_; ++head_) {
-    const RowInfo& info = info_[head_ & (capacity_ - 1)];
-    if (info.lastRay > answered_) break;
-    addRow(info.flux, row(head_), info.lo, info.hi, visible_, all_);
+void TermRows::addReadyRows(bool pairsOnly) {
+  while (head_ < committed_) {
+    const RowInfo& a = info_[head_ & (capacity_ - 1)];
+    if (a.lastRay > answered_) break;
+    const RowInfo* b = head_ + 1 < committed_ ? &info_[(head_ + 1) & (capacity_ - 1)] : nullptr;
+    if (b && b->lastRay <= answered_) {
+      addTwoRows(a.flux, row(head_), a.lo, a.hi, b->flux, row(head_ + 1), b->lo, b->hi, visible_, all_);
+      head_ += 2;
+    } else if (!pairsOnly) {
+      addRow(a.flux, row(head_), a.lo, a.hi, visible_, all_);
+      ++head_;
+    } else {
+      break;  // a ready row waits for the next, to be added with it
+    }
   }
 }
 
 void TermRows::finish() {
   castPacket();
-  addReadyRows();
+  addReadyRows(false);
 }
 
 }  // namespace rsmref
