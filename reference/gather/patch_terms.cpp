@@ -112,21 +112,22 @@ struct Lanes {
   __m256 active, allAbove, anyAbove;
 };
 
+// (Only the first corner: most groups of eight end here, at 0.)
 RSMREF_AVX2 void setUpActive(const Vec8& pShade, const Vec8& nShade, const PatchLight& light, Lanes& l) {
-  const int count = light.count;
   const Vec8 origin = pShade, nLight = broadcast(light.n);
   l.x = sub(pShade, origin);
   l.nShade = nShade;
-  for (int i = 0; i < count; ++i) l.local[i] = sub(broadcast(light.corners[i]), origin);
+  l.local[0] = sub(broadcast(light.corners[0]), origin);
   const __m256 zero = _mm256_setzero_ps();
   l.active = _mm256_and_ps(
       _mm256_cmp_ps(dot(nLight, sub(l.x, l.local[0])), zero, _CMP_GT_OQ),
       _mm256_cmp_ps(dot(nShade, nLight), _mm256_set1_ps(static_cast<float>(kPatchParallelCos)), _CMP_NGT_UQ));
 }
 
-// Each corner's height over x's horizon (after setUpActive).
-RSMREF_AVX2 void setUpHeights(const PatchLight& light, Lanes& l) {
+// The other corners about x, and each corner's height over x's horizon (after setUpActive at pShade).
+RSMREF_AVX2 void setUpHeights(const Vec8& pShade, const PatchLight& light, Lanes& l) {
   const int count = light.count;
+  for (int i = 1; i < count; ++i) l.local[i] = sub(broadcast(light.corners[i]), pShade);
   const __m256 zero = _mm256_setzero_ps();
   const Vec8& nShade = l.nShade;
   l.allAbove = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
@@ -141,7 +142,7 @@ RSMREF_AVX2 void setUpHeights(const PatchLight& light, Lanes& l) {
 
 RSMREF_AVX2 void setUp(const Vec8& pShade, const Vec8& nShade, const PatchLight& light, Lanes& l) {
   setUpActive(pShade, nShade, light, l);
-  setUpHeights(light, l);
+  setUpHeights(pShade, light, l);
 }
 
 RSMREF_AVX2 __m256 finish(__m256 sum, __m256 active, const PatchLight& light) {
@@ -264,7 +265,7 @@ __attribute__((target("avx2"))) void patchTermsAvx2(const NearPoints& s, const P
         _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(n - k)), lane));  // the padding's lanes are not points
     const __m256 live = _mm256_and_ps(l.active, inRange);
     if (_mm256_movemask_ps(live) == 0) continue;  // 0 at all eight (most often: points on the light's own plane)
-    setUpHeights(light, l);
+    setUpHeights(p, light, l);
     unclipped.append(_mm256_movemask_ps(_mm256_and_ps(live, l.allAbove)), k, p, nShade);
     clipped.append(_mm256_movemask_ps(_mm256_andnot_ps(l.allAbove, _mm256_and_ps(live, l.anyAbove))), k, p, nShade);
   }
