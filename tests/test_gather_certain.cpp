@@ -152,7 +152,7 @@ std::vector<glm::vec3> patchPoints(const glm::vec3& centre, const glm::vec3& n, 
 TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
   std::mt19937 rng(31);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), unit(0.0f, 1.0f);
-  int proven = 0, refused = 0, subProven = 0, subRefused = 0, occluded = 0;
+  int proven = 0, refused = 0, subProven = 0, subRefused = 0, occluded = 0, subProvenWithPoints = 0;
   for (int trial = 0; trial < 6000; ++trial) {
     const glm::vec3 ca(u(rng), u(rng), u(rng)), cb(u(rng), u(rng), u(rng));
     const std::vector<glm::vec3> a = patchPoints(ca, randomUnit(rng), 0.05f + 0.3f * unit(rng), rng);
@@ -227,7 +227,17 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
         if (left == 0) {
           EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
         }
+        // With the subsets' points: a proof wherever the boxes alone give one, and never one with a segment that
+        // meets a triangle.
+        std::vector<uint32_t> listWithPoints = blockers;
+        const bool clearOfPoints = tree.hullClearOf(subA, subB, listWithPoints.data(), listWithPoints.size(),
+                                                    PointSpan{sa.data(), sa.size()}, PointSpan{sb.data(), sb.size()});
+        if (clearOfPoints) {
+          ++subProvenWithPoints;
+          EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb << " (points)";
+        }
         if (tree.hullClearOf(subA, subB, list.data(), list.size())) {
+          EXPECT_TRUE(clearOfPoints) << "trial " << trial << " subsets " << fa << ", " << fb;
           ++subProven;
           EXPECT_FALSE(anyMeets(sa, sb)) << "trial " << trial << " subsets " << fa << ", " << fb;
         } else {
@@ -239,13 +249,40 @@ TEST(CertainVisibility, NoProofHasAnOccluderOnASegment) {
         }
       }
   }
-  std::printf("whole sets: %d proven, %d not; subsets: %d proven, %d not; %d proven occluded\n", proven, refused,
-              subProven, subRefused, occluded);
+  std::printf(
+      "whole sets: %d proven, %d not; subsets: %d proven, %d not (%d proven with their points); %d proven "
+      "occluded\n",
+      proven, refused, subProven, subRefused, subProvenWithPoints, occluded);
   EXPECT_GT(proven, 200);  // 355, 5645, 2705, 19875 with this seed
   EXPECT_GT(refused, 2000);
   EXPECT_GT(subProven, 2000);
   EXPECT_GT(subRefused, 5000);
-  EXPECT_GT(occluded, 2000);  // 6231
+  EXPECT_GT(occluded, 2000);                        // 6231
+  EXPECT_GT(subProvenWithPoints, subProven + 100);  // the boxes' random frames are not the points' planes
+}
+
+// A wall a little off the axes, its points lifted off it by 0.01, boxed in the world's frame (the frame of a parent
+// on another plane): the box pokes through the wall, the points do not. The points' own hull is proven clear of the
+// wall where the boxes' is not; a triangle that a segment between the points meets is still no proof.
+TEST(CertainVisibility, APointsPlaneClearsTheWallTheirTiltedBoxMeets) {
+  const double tilt = 0.02;  // the wall x = 1 + tilt·y, its normal toward −x
+  const Scene wall = oneTriangle({1.0f - float(tilt), -1.0f, -1.0f}, {1.0f + float(3 * tilt), 3.0f, -1.0f},
+                                 {1.0f - float(tilt), -1.0f, 7.0f});
+  const TriangleTree tree(wall);
+  std::vector<glm::vec3> onWall;
+  for (float y : {0.0f, 0.5f})
+    for (float z : {0.0f, 0.5f}) onWall.push_back({1.0f + float(tilt) * y - 0.01f, y, z});
+  const std::vector<glm::vec3> floor = {{0.2f, 0.01f, 0.1f}, {0.4f, 0.01f, 0.1f}, {0.2f, 0.01f, 0.3f}};
+  const OrientedBox a = orientedBoxOf(onWall.data(), onWall.size(), {0, 1, 0});  // x ∈ [0.99, 1.0]: into the wall
+  const OrientedBox b = orientedBoxOf(floor.data(), floor.size(), {0, 1, 0});
+  uint32_t list[1] = {0};
+  EXPECT_FALSE(tree.hullClearOf(a, b, list, 1));
+  EXPECT_TRUE(tree.hullClearOf(a, b, list, 1, {onWall.data(), onWall.size()}, {floor.data(), floor.size()}));
+  // A floor point behind the wall's plane: its segments cross the wall, no proof.
+  std::vector<glm::vec3> across = floor;
+  across.push_back({1.2f, 0.01f, 0.2f});
+  const OrientedBox c = orientedBoxOf(across.data(), across.size(), {0, 1, 0});
+  EXPECT_FALSE(tree.hullClearOf(a, c, list, 1, {onWall.data(), onWall.size()}, {across.data(), across.size()}));
 }
 
 // A box within a parent holds its points, lies within the parent and keeps the parent's frame; points outside the

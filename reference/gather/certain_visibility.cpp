@@ -134,6 +134,18 @@ bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal,
   return false;
 }
 
+// Whether the plane of a triangle (unit normal, 0 for a degenerate one, its vertices spanning [planeLo, planeHi]
+// along it) has every point of both sets on one side, farther than margin: a separating axis of their hull (at least
+// one point given).
+bool pointsApartFromPlane(const PointSpan& a, const PointSpan& b, const glm::dvec3& normal, double planeLo,
+                          double planeHi, double margin) {
+  if (normal == glm::dvec3(0.0) || a.count + b.count == 0) return false;
+  Interval p;
+  for (const PointSpan* set : {&a, &b})
+    for (size_t i = 0; i < set->count; ++i) p.add(glm::dot(glm::dvec3(set->points[i]), normal));
+  return apart(p, {planeLo, planeHi}, margin);
+}
+
 // Bounds the points in box's frame, widened by a relative hair (the frame's dot products round by a few ulps of the
 // coordinates: far below the margin, but the box must hold its points) and clamped to [lo, hi] in that frame.
 void boundIn(OrientedBox& box, const glm::vec3* points, size_t count, const glm::dvec3& lo, const glm::dvec3& hi) {
@@ -391,6 +403,11 @@ int TriangleTree::blockersAmong(const OrientedBox& a, const OrientedBox& b, cons
 }
 
 bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const {
+  return hullClearOf(a, b, triangles, count, PointSpan{}, PointSpan{});
+}
+
+bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count,
+                               const PointSpan& pointsA, const PointSpan& pointsB) const {
   if (a.empty || b.empty) return false;
   if (count == 0) return true;
   // A blocker that the segment between the boxes' centres crosses is in the hull: no proof (found without the
@@ -405,7 +422,8 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
   const Hull h = hullOf(a, b, false);
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[triangles[k]];
-    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
+    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_) &&
+        !pointsApartFromPlane(pointsA, pointsB, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
       std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
       return false;
     }

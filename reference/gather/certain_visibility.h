@@ -73,6 +73,12 @@ enum class Occlusion {
   Split,  // every segment crosses one of two triangles sharing an edge (SplitOccluder)
 };
 
+// Points given as an array (count of them).
+struct PointSpan {
+  const glm::vec3* points = nullptr;
+  size_t count = 0;
+};
+
 // A bounding-volume tree over the scene's triangles (median splits, axis-aligned boxes, in double precision).
 class TriangleTree {
  public:
@@ -91,6 +97,13 @@ class TriangleTree {
   // within one whose blockers they are (orientedBoxWithin of both boxes). On failure the triangle that failed it is
   // moved to the front of the list (the answer does not depend on the list's order).
   bool hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count) const;
+  // hullClearOf where the boxes' points are given too (a's within a, b's within b): a triangle the boxes' hull
+  // meets is still clear when its plane separates the points themselves by more than margin() (the segments lie
+  // in the points' hull, within the boxes'). A box in its parent's frame is not flat where its points' plane is
+  // tilted against that frame (a block across a crease, a wall a little off the axes), and then pokes through the
+  // very surface its points were lifted off.
+  bool hullClearOf(const OrientedBox& a, const OrientedBox& b, uint32_t* triangles, size_t count,
+                   const PointSpan& pointsA, const PointSpan& pointsB) const;
   // Certain occlusion: true when every segment from a point of box a to a point of box b crosses the triangle
   // (a number from hullBlockers' lists): the triangle is opaque (not alpha-masked), its plane separates the boxes
   // by more than margin(), and the segments between the boxes' corners cross it more than margin() inside its

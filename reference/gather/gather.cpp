@@ -160,7 +160,10 @@ void Gather::groupVplBlocks() {
   for (size_t b = 0; b < origins.size(); ++b)
     blockBox_[b] = orientedBoxOf(origins[b].data(), origins[b].size(), normal[b]);
   subBlockBox_.resize(subOrigins.size());
+  subBlockFirst_.assign(1, 0u);
   for (size_t sb = 0; sb < subOrigins.size(); ++sb) {
+    subBlockOrigins_.insert(subBlockOrigins_.end(), subOrigins[sb].begin(), subOrigins[sb].end());
+    subBlockFirst_.push_back(static_cast<uint32_t>(subBlockOrigins_.size()));
     const size_t b = (sb / subsX / kSubs) * blocksX + (sb % subsX) / kSubs;
     subBlockBox_[sb] = orientedBoxWithin(blockBox_[b], subOrigins[sb].data(), subOrigins[sb].size());
   }
@@ -391,7 +394,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       // list[0] after a failed hull is the blocker that failed it: the likeliest to cover the whole run (trying
       // every blocker proved 5 % more occlusions on several-lights at a cost higher than their rays').
       SplitOccluder split;
-      if (tree.hullClearOf(a, b, list, size_t(blockers.second)))
+      const size_t sb = vplSubBlock_[v], firstEnd = sc * kSubChunk;
+      const PointSpan ends{rayEnd + firstEnd, std::min(kSubChunk, count - firstEnd)};
+      const PointSpan origins{subBlockOrigins_.data() + subBlockFirst_[sb],
+                              subBlockFirst_[sb + 1] - subBlockFirst_[sb]};
+      if (tree.hullClearOf(a, b, list, size_t(blockers.second), ends, origins))
         state = 1;
       else if (proveOcclusion)
         switch (tree.occlusion(a, b, list[0], &split)) {

@@ -260,6 +260,9 @@ class Gather {
   // sub-block the box of its ray origins (a sub-block's within its block's).
   std::vector<uint32_t> vplBlock_, vplSubBlock_;
   std::vector<OrientedBox> blockBox_, subBlockBox_;
+  // Each sub-block's ray origins, [subBlockFirst_[sb], subBlockFirst_[sb + 1]) of subBlockOrigins_.
+  std::vector<glm::vec3> subBlockOrigins_;
+  std::vector<uint32_t> subBlockFirst_;
   LightTree lightTree_;
 };
 
