@@ -60,8 +60,8 @@ struct Hull {
   }
 };
 
-// forNodes: with the nodes' extra axes (for a walk of the tree).
-Hull hullOf(const OrientedBox& a, const OrientedBox& b, bool forNodes) {
+// The hull's bounds and the direction between the boxes, no axes yet (addHullAxes).
+Hull hullBoundsOf(const OrientedBox& a, const OrientedBox& b) {
   Hull h;
   h.box[0] = &a;
   h.box[1] = &b;
@@ -73,6 +73,12 @@ Hull hullOf(const OrientedBox& a, const OrientedBox& b, bool forNodes) {
     h.upper[i] = x.hi;
   }
   h.between = b.centre - a.centre;
+  return h;
+}
+
+// forNodes: with the nodes' extra axes (for a walk of the tree).
+void addHullAxes(Hull& h, bool forNodes) {
+  const OrientedBox &a = *h.box[0], &b = *h.box[1];
   const glm::dvec3 boxAxis[6] = {a.axis[0], a.axis[1], a.axis[2], b.axis[0], b.axis[1], b.axis[2]};
   for (const glm::dvec3& e : boxAxis) h.addAxis(e);
   for (const glm::dvec3& e : boxAxis) h.addAxis(glm::cross(h.between, e));
@@ -84,6 +90,11 @@ Hull hullOf(const OrientedBox& a, const OrientedBox& b, bool forNodes) {
   }
   h.nodeAxes = h.axes;
   h.axes = hullAxes;
+}
+
+Hull hullOf(const OrientedBox& a, const OrientedBox& b, bool forNodes) {
+  Hull h = hullBoundsOf(a, b);
+  addHullAxes(h, forNodes);
   return h;
 }
 
@@ -116,12 +127,18 @@ bool separatedOn(const Hull& h, const glm::dvec3& axis, const glm::dvec3* v, dou
   return apart(p, h.project(a), margin);
 }
 
-// The triangle v with unit normal (0: degenerate) whose vertices span [planeLo, planeHi] along it.
-bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
-                   double margin) {
+// The triangle v with unit normal (0: degenerate) whose vertices span [planeLo, planeHi] along it, cleared by the
+// hull's bounds or the triangle's plane.
+bool triangleClearOfBounds(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
+                           double margin) {
   const glm::dvec3 lower = glm::min(v[0], glm::min(v[1], v[2])), upper = glm::max(v[0], glm::max(v[1], v[2]));
   if (outsideBounds(h, lower, upper, margin)) return true;
-  if (normal != glm::dvec3(0.0) && apart({planeLo, planeHi}, h.project(normal), margin)) return true;
+  return normal != glm::dvec3(0.0) && apart({planeLo, planeHi}, h.project(normal), margin);
+}
+
+// The rest of triangleClear: the hull's axes (addHullAxes) and the triangle's edges crossed with the direction
+// between the boxes.
+bool triangleClearOfAxes(const Hull& h, const glm::dvec3* v, double margin) {
   for (int k = 0; k < h.axes; ++k) {
     const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
     Interval p;
@@ -132,6 +149,11 @@ bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal,
   for (const glm::dvec3& e : edge)
     if (separatedOn(h, glm::cross(e, h.between), v, margin)) return true;
   return false;
+}
+
+bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
+                   double margin) {
+  return triangleClearOfBounds(h, v, normal, planeLo, planeHi, margin) || triangleClearOfAxes(h, v, margin);
 }
 
 // Whether the plane of a triangle (unit normal, 0 for a degenerate one, its vertices spanning [planeLo, planeHi]
@@ -419,11 +441,17 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
       return false;
     }
   }
-  const Hull h = hullOf(a, b, false);
+  // The hull's axes only once a triangle needs them (most are cleared by the bounds or a plane).
+  Hull h = hullBoundsOf(a, b);
+  bool withAxes = false;
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[triangles[k]];
-    if (!triangleClear(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_) &&
-        !pointsApartFromPlane(pointsA, pointsB, tri.normal, tri.planeLo, tri.planeHi, margin_)) {
+    if (triangleClearOfBounds(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_) ||
+        pointsApartFromPlane(pointsA, pointsB, tri.normal, tri.planeLo, tri.planeHi, margin_))
+      continue;
+    if (!withAxes) addHullAxes(h, false);
+    withAxes = true;
+    if (!triangleClearOfAxes(h, tri.v, margin_)) {
       std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
       return false;
     }
