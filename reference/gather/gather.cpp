@@ -416,6 +416,13 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     return state;
   };
 
+  // The end of the run of survivors from s below the point `bound`: the indices increase, so a run of points below
+  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`.
+  auto runEnd = [&](size_t s, size_t last, size_t bound) {
+    return static_cast<size_t>(
+        std::lower_bound(survivorIndex.begin() + s + 1, survivorIndex.begin() + last, static_cast<uint32_t>(bound)) -
+        survivorIndex.begin());
+  };
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {
     const glm::vec3 pVpl = vplP_[v], nVpl = vplN_[v], flux = vplFlux_[v], origin = vplRayOrigin_[v];
@@ -493,8 +500,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         // no ray.
         for (size_t s = 0; s < survivors;) {
           const size_t c = survivorIndex[s] / kChunk;
-          size_t e = s + 1;
-          while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
+          const size_t e = runEnd(s, std::min(survivors, s + kChunk), (c + 1) * kChunk);
           if (certainForChunk(v, c)) {
             certain += e - s;
             s = e;
@@ -502,8 +508,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           }
           while (s < e) {
             const size_t sc = survivorIndex[s] / kSubChunk;
-            size_t f = s + 1;
-            while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
+            const size_t f = runEnd(s, std::min(e, s + kSubChunk), (sc + 1) * kSubChunk);
             const int32_t known = chunks > 1 ? subRunCertainty(v, c, sc) : 0;
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
