@@ -160,7 +160,10 @@ void Gather::groupVplBlocks() {
   for (size_t b = 0; b < origins.size(); ++b)
     blockBox_[b] = orientedBoxOf(origins[b].data(), origins[b].size(), normal[b]);
   subBlockBox_.resize(subOrigins.size());
+  subBlockFirst_.assign(1, 0u);
   for (size_t sb = 0; sb < subOrigins.size(); ++sb) {
+    subBlockOrigins_.insert(subBlockOrigins_.end(), subOrigins[sb].begin(), subOrigins[sb].end());
+    subBlockFirst_.push_back(static_cast<uint32_t>(subBlockOrigins_.size()));
     const size_t b = (sb / subsX / kSubs) * blocksX + (sb % subsX) / kSubs;
     subBlockBox_[sb] = orientedBoxWithin(blockBox_[b], subOrigins[sb].data(), subOrigins[sb].size());
   }
@@ -388,7 +391,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       // list[0] after a failed hull is the blocker that failed it: the likeliest to cover the whole run (trying
       // every blocker proved 5 % more occlusions on several-lights at a cost higher than their rays').
       SplitOccluder split;
-      if (tree.hullClearOf(a, b, list, size_t(blockers.second)))
+      const size_t sb = vplSubBlock_[v], firstEnd = sc * kSubChunk;
+      const PointSpan ends{rayEnd + firstEnd, std::min(kSubChunk, count - firstEnd)};
+      const PointSpan origins{subBlockOrigins_.data() + subBlockFirst_[sb],
+                              subBlockFirst_[sb + 1] - subBlockFirst_[sb]};
+      if (tree.hullClearOf(a, b, list, size_t(blockers.second), ends, origins))
         state = 1;
       else if (proveOcclusion)
         switch (tree.occlusion(a, b, list[0], &split)) {
@@ -406,6 +413,13 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     return state;
   };
 
+  // The end of the run of survivors from s below the point `bound`: the indices increase, so a run of points below
+  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`.
+  auto runEnd = [&](size_t s, size_t last, size_t bound) {
+    return static_cast<size_t>(
+        std::lower_bound(survivorIndex.begin() + s + 1, survivorIndex.begin() + last, static_cast<uint32_t>(bound)) -
+        survivorIndex.begin());
+  };
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {
     const glm::vec3 pVpl = vplP_[v], nVpl = vplN_[v], flux = vplFlux_[v], origin = vplRayOrigin_[v];
@@ -483,8 +497,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         // no ray.
         for (size_t s = 0; s < survivors;) {
           const size_t c = survivorIndex[s] / kChunk;
-          size_t e = s + 1;
-          while (e < survivors && survivorIndex[e] / kChunk == c) ++e;
+          const size_t e = runEnd(s, std::min(survivors, s + kChunk), (c + 1) * kChunk);
           if (certainForChunk(v, c)) {
             certain += e - s;
             s = e;
@@ -492,8 +505,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           }
           while (s < e) {
             const size_t sc = survivorIndex[s] / kSubChunk;
-            size_t f = s + 1;
-            while (f < e && survivorIndex[f] / kSubChunk == sc) ++f;
+            const size_t f = runEnd(s, std::min(e, s + kSubChunk), (sc + 1) * kSubChunk);
             const int32_t known = chunks > 1 ? subRunCertainty(v, c, sc) : 0;
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
