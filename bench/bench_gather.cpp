@@ -8,7 +8,7 @@
 //   gather:         gatherReference (pair evaluation, culling, accumulation and the rays), every ray cast
 //   gather_certain: the default gatherReference, which skips the rays of certain visibility
 // Sizes: BENCH_RSM (32), BENCH_CAM (192); another scene: BENCH_SCENE (path) and BENCH_SETUP (setup file). After the
-// runs it prints the medians and gather / max(raw) (the goal: ≥ 0.8).
+// runs it prints the medians and gather / max(raw) (issue 31's goal: ≥ 0.95 with the near field on).
 #include <algorithm>
 #include <chrono>
 #include <ctime>
