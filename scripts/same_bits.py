@@ -135,8 +135,17 @@ SOURCE_ROOTS = set()  # the source trees of the two binaries (their default scen
 
 
 def source_root(binary):
-    """A build's source tree: rsmref resolves its default scene there (BUILD/reference/rsmref). None for a binary
-    copied elsewhere (no data/ three folders up): masking a guessed folder such as / would mask every '//'."""
+    """A build's source tree: where rsmref resolves its default scene, as `rsmref info` names it (a binary copied
+    out of its build folder still reads the tree it was built in). Else BUILD/reference/rsmref's three folders up,
+    if data/ is there; else None: masking a guessed folder such as / would mask every '//'."""
+    try:
+        info = subprocess.run([binary, "info"], capture_output=True, text=True, timeout=60,
+                              stdin=subprocess.DEVNULL).stdout
+    except (OSError, subprocess.TimeoutExpired):
+        info = ""
+    scene = re.search(r"^scene\s+(/\S*?)/data/", info, re.M)
+    if scene:
+        return scene.group(1)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(binary))))
     return root if os.path.isdir(os.path.join(root, "data")) else None
 
