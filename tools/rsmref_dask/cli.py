@@ -165,7 +165,7 @@ def _cluster(args, work_dir):
         cluster.scale(jobs=args.slurm_jobs)
         return (Client(cluster), cluster, f"Slurm, {args.slurm_jobs} jobs of {args.slurm_cores} cores",
                 args.slurm_cores, {SLICE_RESOURCE: 1})
-    n = args.local or os.cpu_count() or 1
+    n = _local_workers(args)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, memory_limit=0, dashboard_address=None)
     return Client(cluster), cluster, f"LocalCluster, {n} workers", max(1, (os.cpu_count() or 1) // n), None
 
@@ -212,6 +212,11 @@ def summary_table(summaries):
     return "\n".join(lines + failed) + "\n"
 
 
+def _local_workers(args):
+    """The LocalCluster's worker processes: --local N, else one per core."""
+    return args.local or os.cpu_count() or 1
+
+
 def _check_min_workers(args):
     """--min-workers K above the workers the driver itself starts could only wait out --no-worker-timeout."""
     if args.sbatch_array or args.scheduler:
@@ -219,7 +224,7 @@ def _check_min_workers(args):
     if args.slurm:
         most, what = args.slurm_jobs, f"--slurm-jobs {args.slurm_jobs}"
     else:
-        most = args.local or os.cpu_count() or 1
+        most = _local_workers(args)
         what = f"--local {most}" if args.local else f"the default --local {most} (one per core)"
     if args.min_workers > most:
         raise Refused(f"--min-workers {args.min_workers} exceeds {what}: no more than {most} workers can join; "

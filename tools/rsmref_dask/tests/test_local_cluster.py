@@ -281,7 +281,7 @@ class FewerWorkersThanAskedFor(unittest.TestCase):
         start = time.monotonic()
         done = support.run_driver(jobs, "--local", "2", "--min-workers", "3", "--work-dir", os.path.join(d, "w"))
         self.assertEqual(done.returncode, 2, done.stderr)
-        self.assertLess(time.monotonic() - start, 30)  # not the no-worker timeout's 60 s wait
+        self.assertLess(time.monotonic() - start, 30)  # not the no-worker timeout's 600 s wait
         self.assertEqual(done.stderr.strip().splitlines(),
                          ["rsmref-dask: --min-workers 3 exceeds --local 2: no more than 2 workers can join; ask "
                           "for at most 2, or for more workers"])
