@@ -277,18 +277,25 @@ TEST(CoreKernel, EightWideIsBitIdenticalToTheScalarKernel) {
   EXPECT_GT(nonzero, 4 * 5000 * 8 / 8);
 }
 
+namespace {
+// Eight displacements (dx, dy, dz) uniform in [−3, 3]³, as the slot-map tests draw them.
+void randomDisplacements(std::mt19937& rng, Lanes8& dx, Lanes8& dy, Lanes8& dz) {
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  for (int l = 0; l < 8; ++l) {
+    dx[l] = u(rng);
+    dy[l] = u(rng);
+    dz[l] = u(rng);
+  }
+}
+}  // namespace
+
 TEST(EstimateSlotMap, EightWideEqualsScalar) {
   std::mt19937 rng(4242);
-  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
   for (int M = 1; M <= kMaxRadialLaneSlots; ++M) {
     const MlbSlotMap map(M);
     for (int trial = 0; trial < 2000; ++trial) {
       Lanes8 dx, dy, dz;
-      for (int l = 0; l < 8; ++l) {
-        dx[l] = u(rng);
-        dy[l] = u(rng);
-        dz[l] = u(rng);
-      }
+      randomDisplacements(rng, dx, dy, dz);
       if (trial % 5 == 0) dz[0] = 0.0f;
       if (trial % 7 == 0) dx[1] = dy[1] = 0.0f;
       if (trial % 9 == 0) dx[2] = dy[2] = dz[2] = 0.0f;
@@ -303,7 +310,6 @@ TEST(EstimateSlotMap, EightWideEqualsScalar) {
 // up to rounding), zeros of both signs, infinities and NaN.
 TEST(EstimateSlotMap, PaddedEightWideEqualsScalar) {
   std::mt19937 rng(977);
-  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
   const float specials[] = {0.0f, -0.0f, INFINITY, -INFINITY, NAN, 1e-30f, -1e30f};
   for (int M = 1; M <= kMaxRadialLaneSlots; ++M) {
     const MlbSlotMap map(M);
@@ -319,11 +325,7 @@ TEST(EstimateSlotMap, PaddedEightWideEqualsScalar) {
     int onBoundary = 0;
     for (int trial = 0; trial < 2000; ++trial) {
       Lanes8 dx, dy, dz;
-      for (int l = 0; l < 8; ++l) {
-        dx[l] = u(rng);
-        dy[l] = u(rng);
-        dz[l] = u(rng);
-      }
+      randomDisplacements(rng, dx, dy, dz);
       if (n > 0 && trial % 3 == 0) {  // dz on boundary k: dz·|dz| = h2·c_k, rounded, and its neighbours
         const float ck = map.signedSquaredTangents()[trial % n];
         const float h2 = dx[3] * dx[3] + dy[3] * dy[3];
