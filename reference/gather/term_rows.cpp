@@ -71,6 +71,26 @@ __attribute__((always_inline)) inline void addRowOf(const glm::vec3& flux, const
   }
 }
 
+// Four entries of a row as addRowOf reads them: the term's magnitude g, and as double-lane masks whether it is a
+// term (g != 0, true for NaN) and whether it was seen (a term whose sign bit is clear: not occluded).
+struct RowBlock {
+  __m128 g;
+  __m256d term, seen;
+};
+
+__attribute__((target("avx2"), always_inline)) inline __m256d wideMask(__m128 mask) {
+  return _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(mask)));
+}
+
+__attribute__((target("avx2"), always_inline)) inline RowBlock rowBlock(const float* entries) {
+  const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
+  const __m128 e = _mm_loadu_ps(entries);
+  const __m128 g = _mm_andnot_ps(_mm_castsi128_ps(signBit), e);
+  const __m128 term = _mm_cmp_ps(g, _mm_setzero_ps(), _CMP_NEQ_UQ);
+  const __m128 signSet = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(e), signBit), signBit));
+  return {g, wideMask(term), wideMask(_mm_andnot_ps(signSet, term))};
+}
+
 // addRowOf four entries at a time: the same products, conversions and adds, the selects as masks (a false lane adds
 // +0.0, as the ternary does).
 __attribute__((target("avx2"))) void addRowAvx2(const glm::vec3& flux, const float* row, size_t lo, size_t hi,
@@ -78,33 +98,20 @@ __attribute__((target("avx2"))) void addRowAvx2(const glm::vec3& flux, const flo
   double* const vs[3] = {visible.x.data(), visible.y.data(), visible.z.data()};
   double* const as[3] = {all.x.data(), all.y.data(), all.z.data()};
   const __m128 f[3] = {_mm_set1_ps(flux.x), _mm_set1_ps(flux.y), _mm_set1_ps(flux.z)};
-  const __m128 zero = _mm_setzero_ps();
-  const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
   size_t i = lo;
   for (; i + 4 <= hi; i += 4) {
-    const __m128 e = _mm_loadu_ps(row + i);
-    const __m128 g = _mm_andnot_ps(_mm_castsi128_ps(signBit), e);
-    const __m128 term = _mm_cmp_ps(g, zero, _CMP_NEQ_UQ);  // g != 0.0f, true for NaN
-    const __m128 signSet = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(e), signBit), signBit));
-    if (_mm_movemask_ps(term) == 0) continue;  // adding +0.0 changes no sum (none is −0.0)
-    const __m128 seen = _mm_andnot_ps(signSet, term);
-    const __m256d termWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(term)));
-    const __m256d seenWide = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(seen)));
+    const RowBlock b = rowBlock(row + i);
+    if (_mm256_movemask_pd(b.term) == 0) continue;  // adding +0.0 changes no sum (none is −0.0)
     for (int c = 0; c < 3; ++c) {
-      const __m256d value = _mm256_cvtps_pd(_mm_mul_ps(f[c], g));
-      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(termWide, value)));
-      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(seenWide, value)));
+      const __m256d value = _mm256_cvtps_pd(_mm_mul_ps(f[c], b.g));
+      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(b.term, value)));
+      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(b.seen, value)));
     }
   }
   if (i < hi) addRowOf(flux, row, i, hi, visible, all);
 }
 void addRowBaseline(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& visible, SetSums& all) {
   addRowOf(flux, row, lo, hi, visible, all);
-}
-
-// Four float lanes' masks as four double lanes' masks.
-__attribute__((target("avx2"), always_inline)) inline __m256d wideMask(__m128 mask) {
-  return _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(mask)));
 }
 
 // addRowAvx2 of row a then of row b over [lo, hi), in one pass: per point the same two adds in the same order (a row
@@ -116,26 +123,16 @@ __attribute__((target("avx2"))) void addTwoRowsAvx2(const glm::vec3& fluxA, cons
   double* const as[3] = {all.x.data(), all.y.data(), all.z.data()};
   const __m128 fa[3] = {_mm_set1_ps(fluxA.x), _mm_set1_ps(fluxA.y), _mm_set1_ps(fluxA.z)};
   const __m128 fb[3] = {_mm_set1_ps(fluxB.x), _mm_set1_ps(fluxB.y), _mm_set1_ps(fluxB.z)};
-  const __m128 zero = _mm_setzero_ps();
-  const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
   size_t i = lo;
   for (; i + 4 <= hi; i += 4) {
-    const __m128 ea = _mm_loadu_ps(rowA + i), eb = _mm_loadu_ps(rowB + i);
-    const __m128 ga = _mm_andnot_ps(_mm_castsi128_ps(signBit), ea), gb = _mm_andnot_ps(_mm_castsi128_ps(signBit), eb);
-    const __m128 termA = _mm_cmp_ps(ga, zero, _CMP_NEQ_UQ), termB = _mm_cmp_ps(gb, zero, _CMP_NEQ_UQ);
-    if (_mm_movemask_ps(_mm_or_ps(termA, termB)) == 0) continue;
-    const __m128 seenA =
-        _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(ea), signBit), signBit)), termA);
-    const __m128 seenB =
-        _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(eb), signBit), signBit)), termB);
-    const __m256d termAWide = wideMask(termA), termBWide = wideMask(termB), seenAWide = wideMask(seenA),
-                  seenBWide = wideMask(seenB);
+    const RowBlock a = rowBlock(rowA + i), b = rowBlock(rowB + i);
+    if (_mm256_movemask_pd(_mm256_or_pd(a.term, b.term)) == 0) continue;
     for (int c = 0; c < 3; ++c) {
-      const __m256d va = _mm256_cvtps_pd(_mm_mul_ps(fa[c], ga)), vb = _mm256_cvtps_pd(_mm_mul_ps(fb[c], gb));
-      const __m256d sumAll = _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(termAWide, va));
-      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(sumAll, _mm256_and_pd(termBWide, vb)));
-      const __m256d sumSeen = _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(seenAWide, va));
-      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(sumSeen, _mm256_and_pd(seenBWide, vb)));
+      const __m256d va = _mm256_cvtps_pd(_mm_mul_ps(fa[c], a.g)), vb = _mm256_cvtps_pd(_mm_mul_ps(fb[c], b.g));
+      const __m256d sumAll = _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(a.term, va));
+      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(sumAll, _mm256_and_pd(b.term, vb)));
+      const __m256d sumSeen = _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(a.seen, va));
+      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(sumSeen, _mm256_and_pd(b.seen, vb)));
     }
   }
   for (; i < hi; ++i) {
