@@ -152,42 +152,49 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
     }
 }
 
-// Two rows added in one pass (addTwoRows) are the two added one after the other, bit for bit, whatever their ranges.
-TEST(TermRows, TwoRowsInOnePassAreTheRowsOneAfterTheOther) {
+// Rows added in one pass (addRows: up to four at once, more in several passes) are the rows added one after the
+// other, bit for bit, whatever their ranges (nested, disjoint, empty, shorter than a block of four).
+TEST(TermRows, RowsInOnePassAreTheRowsOneAfterTheOther) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  const size_t count = 203;
-  std::vector<float> a(count), b(count);
-  for (size_t i = 0; i < count; ++i) {
-    // Zeros, occluded terms (the sign bit) and visible ones, in blocks of four with none of either row's terms too.
-    auto entry = [&]() { return u(rng) < 0.3f ? 0.0f : (u(rng) < 0.3f ? -1.0f : 1.0f) * wideValue(rng); };
-    a[i] = (i / 4) % 5 == 2 ? 0.0f : entry();
-    b[i] = (i / 4) % 5 == 2 ? 0.0f : entry();
-  }
-  const std::pair<size_t, size_t> ranges[][2] = {{{3, 201}, {10, 150}}, {{50, 61}, {0, 203}}, {{0, 40}, {100, 203}},
-                                                 {{7, 190}, {7, 190}},  {{20, 20}, {5, 9}},   {{100, 203}, {0, 101}}};
-  for (const auto& r : ranges)
+  const size_t count = 203, most = 6;
+  std::vector<std::vector<float>> entries(most, std::vector<float>(count));
+  for (auto& row : entries)
+    for (size_t i = 0; i < count; ++i) {
+      // Zeros, occluded terms (the sign bit) and visible ones, in blocks of four with none of any row's terms too.
+      auto entry = [&]() { return u(rng) < 0.3f ? 0.0f : (u(rng) < 0.3f ? -1.0f : 1.0f) * wideValue(rng); };
+      row[i] = (i / 4) % 5 == 2 ? 0.0f : entry();
+    }
+  const std::pair<size_t, size_t> fixed[][2] = {{{3, 201}, {10, 150}}, {{50, 61}, {0, 203}}, {{0, 40}, {100, 203}},
+                                                {{7, 190}, {7, 190}},  {{20, 20}, {5, 9}},   {{100, 203}, {0, 101}}};
+  std::uniform_int_distribution<size_t> at(0, count);
+  for (int trial = 0; trial < 60; ++trial) {
+    const size_t n = 1 + static_cast<size_t>(trial) % most;
+    std::vector<RowTerms> rows(n);
+    for (size_t r = 0; r < n; ++r) {
+      size_t lo = at(rng), hi = at(rng);
+      if (trial < 6 && r < 2) lo = fixed[trial][r].first, hi = fixed[trial][r].second;
+      if (lo > hi) std::swap(lo, hi);
+      rows[r] = {glm::vec3(wideValue(rng), wideValue(rng), wideValue(rng)), entries[r].data(), lo, hi};
+    }
     for (bool avx2 : {false, true}) {
-      const glm::vec3 fa(wideValue(rng), wideValue(rng), wideValue(rng)),
-          fb(wideValue(rng), wideValue(rng), wideValue(rng));
       SetSums visible(count), all(count), expectVisible(count), expectAll(count);
       for (size_t i = 0; i < count; ++i) {  // sums that already hold something, as after earlier rows
         visible.x[i] = visible.y[i] = visible.z[i] = expectVisible.x[i] = expectVisible.y[i] = expectVisible.z[i] =
             wideValue(rng);
         all.x[i] = all.y[i] = all.z[i] = expectAll.x[i] = expectAll.y[i] = expectAll.z[i] = wideValue(rng);
       }
-      addTwoRows(fa, a.data(), r[0].first, r[0].second, fb, b.data(), r[1].first, r[1].second, visible, all, avx2);
-      addRow(fa, a.data(), r[0].first, r[0].second, expectVisible, expectAll, false);
-      addRow(fb, b.data(), r[1].first, r[1].second, expectVisible, expectAll, false);
+      addRows(rows.data(), n, visible, all, avx2);
+      for (const RowTerms& r : rows) addRow(r.flux, r.entries, r.lo, r.hi, expectVisible, expectAll, false);
       for (size_t i = 0; i < count; ++i) {
         ASSERT_EQ(glm::dvec3(visible.x[i], visible.y[i], visible.z[i]),
                   glm::dvec3(expectVisible.x[i], expectVisible.y[i], expectVisible.z[i]))
-            << "point " << i << ", ranges " << r[0].first << ".." << r[0].second << " and " << r[1].first << ".."
-            << r[1].second << ", AVX2 allowed: " << avx2;
+            << "point " << i << ", trial " << trial << " (" << n << " rows), AVX2 allowed: " << avx2;
         ASSERT_EQ(glm::dvec3(all.x[i], all.y[i], all.z[i]), glm::dvec3(expectAll.x[i], expectAll.y[i], expectAll.z[i]))
-            << "point " << i;
+            << "point " << i << ", trial " << trial;
       }
     }
+  }
 }
 
 // The several-lights scene (two spots, a point light's six faces: near fields, refined texels, certain visibility):

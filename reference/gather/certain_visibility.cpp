@@ -51,11 +51,24 @@ struct Hull {
     const Interval x = boxExtent(*box[0], a), y = boxExtent(*box[1], a);
     return {std::min(x.lo, y.lo), std::max(x.hi, y.hi)};
   }
+  // Whether unit axis u tells nothing new: a world axis (the bounds test those) or, up to its sign, one of axis[0,
+  // axes). Boxes of axis-aligned walls have the world axes for their own, and their crosses with the direction
+  // between the boxes repeat the nodes' and the edges' (an axis and its negation separate the same sets).
+  bool repeats(const glm::dvec3& u) const {
+    if ((u.x == 0.0 ? 1 : 0) + (u.y == 0.0 ? 1 : 0) + (u.z == 0.0 ? 1 : 0) >= 2) return true;
+    for (int k = 0; k < axes; ++k) {
+      const glm::dvec3& e = axis[static_cast<size_t>(k)];
+      if (u == e || u == -e) return true;
+    }
+    return false;
+  }
   void addAxis(const glm::dvec3& a) {
     const double len = glm::length(a);
     if (!(len > 1e-9)) return;
-    axis[static_cast<size_t>(axes)] = a / len;
-    interval[static_cast<size_t>(axes)] = project(axis[static_cast<size_t>(axes)]);
+    const glm::dvec3 u = a / len;
+    if (repeats(u)) return;
+    axis[static_cast<size_t>(axes)] = u;
+    interval[static_cast<size_t>(axes)] = project(u);
     ++axes;
   }
 };
@@ -117,11 +130,13 @@ bool boxClear(const Hull& h, const glm::dvec3& lower, const glm::dvec3& upper, d
   return false;
 }
 
-// An axis (any length) separating the hull from the triangle by more than margin.
+// An axis (any length) separating the hull from the triangle by more than margin; not tried where it repeats a
+// world axis or one of the hull's (triangleClearOfAxes has tried those).
 bool separatedOn(const Hull& h, const glm::dvec3& axis, const glm::dvec3* v, double margin) {
   const double len = glm::length(axis);
   if (!(len > 1e-9)) return false;
   const glm::dvec3 a = axis / len;
+  if (h.repeats(a)) return false;
   Interval p;
   for (int k = 0; k < 3; ++k) p.add(glm::dot(v[k], a));
   return apart(p, h.project(a), margin);

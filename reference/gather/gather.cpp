@@ -414,11 +414,14 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   };
 
   // The end of the run of survivors from s below the point `bound`: the indices increase, so a run of points below
-  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`.
+  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`. Counted without branches (a
+  // binary search's mispredicted branches cost more over at most 32 entries).
   auto runEnd = [&](size_t s, size_t last, size_t bound) {
-    return static_cast<size_t>(
-        std::lower_bound(survivorIndex.begin() + s + 1, survivorIndex.begin() + last, static_cast<uint32_t>(bound)) -
-        survivorIndex.begin());
+    const uint32_t* index = survivorIndex.data();
+    const uint32_t below = static_cast<uint32_t>(bound);
+    size_t e = s + 1;
+    for (size_t k = s + 1; k < last; ++k) e += index[k] < below ? 1 : 0;
+    return e;
   };
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {

@@ -82,9 +82,10 @@ __attribute__((target("avx2"), always_inline)) inline __m256d wideMask(__m128 ma
   return _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_castps_si128(mask)));
 }
 
-__attribute__((target("avx2"), always_inline)) inline RowBlock rowBlock(const float* entries) {
+// inRange: the lanes read (the others as 0).
+__attribute__((target("avx2"), always_inline)) inline RowBlock rowBlock(const float* entries, __m128 inRange) {
   const __m128i signBit = _mm_set1_epi32(static_cast<int>(0x80000000u));
-  const __m128 e = _mm_loadu_ps(entries);
+  const __m128 e = _mm_and_ps(_mm_loadu_ps(entries), inRange);
   const __m128 g = _mm_andnot_ps(_mm_castsi128_ps(signBit), e);
   const __m128 term = _mm_cmp_ps(g, _mm_setzero_ps(), _CMP_NEQ_UQ);
   const __m128 signSet = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(e), signBit), signBit));
@@ -100,7 +101,7 @@ __attribute__((target("avx2"))) void addRowAvx2(const glm::vec3& flux, const flo
   const __m128 f[3] = {_mm_set1_ps(flux.x), _mm_set1_ps(flux.y), _mm_set1_ps(flux.z)};
   size_t i = lo;
   for (; i + 4 <= hi; i += 4) {
-    const RowBlock b = rowBlock(row + i);
+    const RowBlock b = rowBlock(row + i, _mm_castsi128_ps(_mm_set1_epi32(-1)));
     if (_mm256_movemask_pd(b.term) == 0) continue;  // adding +0.0 changes no sum (none is −0.0)
     for (int c = 0; c < 3; ++c) {
       const __m256d value = _mm256_cvtps_pd(_mm_mul_ps(f[c], b.g));
@@ -114,31 +115,51 @@ void addRowBaseline(const glm::vec3& flux, const float* row, size_t lo, size_t h
   addRowOf(flux, row, lo, hi, visible, all);
 }
 
-// addRowAvx2 of row a then of row b over [lo, hi), in one pass: per point the same two adds in the same order (a row
-// without a term in a block of four adds +0.0 there, which changes no sum), half the sums' loads and stores.
-__attribute__((target("avx2"))) void addTwoRowsAvx2(const glm::vec3& fluxA, const float* rowA, const glm::vec3& fluxB,
-                                                    const float* rowB, size_t lo, size_t hi, SetSums& visible,
-                                                    SetSums& all) {
+// addRowAvx2 of rows[0, n) (n ≤ kRowsPerPass) over the union of their ranges, in one pass: per point the same adds in
+// the same order (a row's lanes outside its range, or without a term, add +0.0, which changes no sum), the sums
+// loaded and stored once per block of four for all n rows.
+// sameRange: every row's range is the union (no lane needs its range tested).
+template <size_t n, bool sameRange>
+__attribute__((target("avx2"))) void addRowsAvx2(const RowTerms* rows, SetSums& visible, SetSums& all) {
   double* const vs[3] = {visible.x.data(), visible.y.data(), visible.z.data()};
   double* const as[3] = {all.x.data(), all.y.data(), all.z.data()};
-  const __m128 fa[3] = {_mm_set1_ps(fluxA.x), _mm_set1_ps(fluxA.y), _mm_set1_ps(fluxA.z)};
-  const __m128 fb[3] = {_mm_set1_ps(fluxB.x), _mm_set1_ps(fluxB.y), _mm_set1_ps(fluxB.z)};
-  size_t i = lo;
-  for (; i + 4 <= hi; i += 4) {
-    const RowBlock a = rowBlock(rowA + i), b = rowBlock(rowB + i);
-    if (_mm256_movemask_pd(_mm256_or_pd(a.term, b.term)) == 0) continue;
+  __m128 f[n][3];
+  __m128i lo[n], hi[n];
+  size_t first = rows[0].lo, last = rows[0].hi;
+  for (size_t r = 0; r < n; ++r) {
+    f[r][0] = _mm_set1_ps(rows[r].flux.x), f[r][1] = _mm_set1_ps(rows[r].flux.y), f[r][2] = _mm_set1_ps(rows[r].flux.z);
+    lo[r] = _mm_set1_epi32(static_cast<int>(rows[r].lo) - 1);
+    hi[r] = _mm_set1_epi32(static_cast<int>(rows[r].hi));
+    first = std::min(first, rows[r].lo);
+    last = std::max(last, rows[r].hi);
+  }
+  size_t i = first;
+  for (; i + 4 <= last; i += 4) {
+    const __m128i lane = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(i)), _mm_setr_epi32(0, 1, 2, 3));
+    RowBlock b[n];
+    int any = 0;
+    for (size_t r = 0; r < n; ++r) {
+      const __m128 inRange =
+          sameRange ? _mm_castsi128_ps(_mm_set1_epi32(-1))
+                    : _mm_castsi128_ps(_mm_and_si128(_mm_cmpgt_epi32(lane, lo[r]), _mm_cmpgt_epi32(hi[r], lane)));
+      b[r] = rowBlock(rows[r].entries + i, inRange);
+      any |= _mm256_movemask_pd(b[r].term);
+    }
+    if (any == 0) continue;  // adding +0.0 changes no sum (none is −0.0)
     for (int c = 0; c < 3; ++c) {
-      const __m256d va = _mm256_cvtps_pd(_mm_mul_ps(fa[c], a.g)), vb = _mm256_cvtps_pd(_mm_mul_ps(fb[c], b.g));
-      const __m256d sumAll = _mm256_add_pd(_mm256_loadu_pd(as[c] + i), _mm256_and_pd(a.term, va));
-      _mm256_storeu_pd(as[c] + i, _mm256_add_pd(sumAll, _mm256_and_pd(b.term, vb)));
-      const __m256d sumSeen = _mm256_add_pd(_mm256_loadu_pd(vs[c] + i), _mm256_and_pd(a.seen, va));
-      _mm256_storeu_pd(vs[c] + i, _mm256_add_pd(sumSeen, _mm256_and_pd(b.seen, vb)));
+      __m256d sumAll = _mm256_loadu_pd(as[c] + i), sumSeen = _mm256_loadu_pd(vs[c] + i);
+      for (size_t r = 0; r < n; ++r) {
+        const __m256d value = _mm256_cvtps_pd(_mm_mul_ps(f[r][c], b[r].g));
+        sumAll = _mm256_add_pd(sumAll, _mm256_and_pd(b[r].term, value));
+        sumSeen = _mm256_add_pd(sumSeen, _mm256_and_pd(b[r].seen, value));
+      }
+      _mm256_storeu_pd(as[c] + i, sumAll);
+      _mm256_storeu_pd(vs[c] + i, sumSeen);
     }
   }
-  for (; i < hi; ++i) {
-    addRowOf(fluxA, rowA, i, i + 1, visible, all);
-    addRowOf(fluxB, rowB, i, i + 1, visible, all);
-  }
+  for (; i < last; ++i)
+    for (size_t r = 0; r < n; ++r)
+      if (i >= rows[r].lo && i < rows[r].hi) addRowOf(rows[r].flux, rows[r].entries, i, i + 1, visible, all);
 }
 
 size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) {
@@ -203,21 +224,42 @@ void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSu
     addRowBaseline(flux, row, lo, hi, withVisibility, withoutVisibility);
 }
 
-void addTwoRows(const glm::vec3& fluxA, const float* rowA, size_t loA, size_t hiA, const glm::vec3& fluxB,
-                const float* rowB, size_t loB, size_t hiB, SetSums& withVisibility, SetSums& withoutVisibility,
-                bool allowAvx2) {
-  const size_t lo = std::max(loA, loB), hi = std::min(hiA, hiB);
-  if (!(allowAvx2 && cpuHasAvx2()) || lo >= hi) {
-    addRow(fluxA, rowA, loA, hiA, withVisibility, withoutVisibility, allowAvx2);
-    addRow(fluxB, rowB, loB, hiB, withVisibility, withoutVisibility, allowAvx2);
+void addRows(const RowTerms* rows, size_t n, SetSums& withVisibility, SetSums& withoutVisibility, bool allowAvx2) {
+  if (!(allowAvx2 && cpuHasAvx2())) {
+    for (size_t r = 0; r < n; ++r)
+      addRow(rows[r].flux, rows[r].entries, rows[r].lo, rows[r].hi, withVisibility, withoutVisibility, false);
     return;
   }
-  // Where only one row has entries it is added alone (each point still gets a's term before b's).
-  if (loA < lo) addRow(fluxA, rowA, loA, lo, withVisibility, withoutVisibility, allowAvx2);
-  if (loB < lo) addRow(fluxB, rowB, loB, lo, withVisibility, withoutVisibility, allowAvx2);
-  addTwoRowsAvx2(fluxA, rowA, fluxB, rowB, lo, hi, withVisibility, withoutVisibility);
-  if (hiA > hi) addRow(fluxA, rowA, hi, hiA, withVisibility, withoutVisibility, allowAvx2);
-  if (hiB > hi) addRow(fluxB, rowB, hi, hiB, withVisibility, withoutVisibility, allowAvx2);
+  for (size_t r = 0; r < n; r += kRowsPerPass) {
+    static_assert(kRowsPerPass == 4, "one pass per count below");
+    const size_t m = std::min(kRowsPerPass, n - r);
+    bool same = true;
+    for (size_t k = 1; k < m; ++k) same = same && rows[r + k].lo == rows[r].lo && rows[r + k].hi == rows[r].hi;
+    switch (m * 2 + (same ? 1 : 0)) {
+      case 2:
+      case 3:
+        addRowAvx2(rows[r].flux, rows[r].entries, rows[r].lo, rows[r].hi, withVisibility, withoutVisibility);
+        break;
+      case 4:
+        addRowsAvx2<2, false>(rows + r, withVisibility, withoutVisibility);
+        break;
+      case 5:
+        addRowsAvx2<2, true>(rows + r, withVisibility, withoutVisibility);
+        break;
+      case 6:
+        addRowsAvx2<3, false>(rows + r, withVisibility, withoutVisibility);
+        break;
+      case 7:
+        addRowsAvx2<3, true>(rows + r, withVisibility, withoutVisibility);
+        break;
+      case 8:
+        addRowsAvx2<4, false>(rows + r, withVisibility, withoutVisibility);
+        break;
+      default:
+        addRowsAvx2<4, true>(rows + r, withVisibility, withoutVisibility);
+        break;
+    }
+  }
 }
 
 size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2) {
@@ -353,20 +395,19 @@ void TermRows::commit(size_t r, const glm::vec3& flux, size_t lo, size_t hi) {
   addReadyRows(true);
 }
 
-void TermRows::addReadyRows(bool pairsOnly) {
+void TermRows::addReadyRows(bool wholePasses) {
+  RowTerms ready[kRowsPerPass];
   while (head_ < committed_) {
-    const RowInfo& a = info_[head_ & (capacity_ - 1)];
-    if (a.lastRay > answered_) break;
-    const RowInfo* b = head_ + 1 < committed_ ? &info_[(head_ + 1) & (capacity_ - 1)] : nullptr;
-    if (b && b->lastRay <= answered_) {
-      addTwoRows(a.flux, row(head_), a.lo, a.hi, b->flux, row(head_ + 1), b->lo, b->hi, visible_, all_);
-      head_ += 2;
-    } else if (!pairsOnly) {
-      addRow(a.flux, row(head_), a.lo, a.hi, visible_, all_);
-      ++head_;
-    } else {
-      break;  // a ready row waits for the next, to be added with it
+    size_t n = 0;
+    while (n < kRowsPerPass && head_ + n < committed_) {
+      const RowInfo& info = info_[(head_ + n) & (capacity_ - 1)];
+      if (info.lastRay > answered_) break;  // the rows after it were committed later: not ready either
+      ready[n] = {info.flux, row(head_ + n), info.lo, info.hi};
+      ++n;
     }
+    if (n == 0 || (wholePasses && n < kRowsPerPass)) break;  // ready rows wait for the next, to be added with them
+    addRows(ready, n, visible_, all_);
+    head_ += n;
   }
 }
 

@@ -45,11 +45,19 @@ void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count
 void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,
             SetSums& withoutVisibility, bool allowAvx2 = true);
 
-// addRow of row a over [loA, hiA), then of row b over [loB, hiB): the same sums, with AVX2 in one pass where both
-// have entries.
-void addTwoRows(const glm::vec3& fluxA, const float* rowA, size_t loA, size_t hiA, const glm::vec3& fluxB,
-                const float* rowB, size_t loB, size_t hiB, SetSums& withVisibility, SetSums& withoutVisibility,
-                bool allowAvx2 = true);
+// A row's terms as addRow takes them: its entries are read over [lo, hi).
+struct RowTerms {
+  glm::vec3 flux{0.0f};
+  const float* entries = nullptr;
+  size_t lo = 0, hi = 0;
+};
+
+// addRow of rows[0], then rows[1], ... rows[n − 1]: the same sums, with AVX2 in one pass over up to kRowsPerPass rows
+// (each sum loaded and stored once for them all). Every row's entries must be readable over the union of the ranges
+// (entries outside a row's own range are read and taken as 0).
+constexpr size_t kRowsPerPass = 4;
+void addRows(const RowTerms* rows, size_t n, SetSums& withVisibility, SetSums& withoutVisibility,
+             bool allowAvx2 = true);
 
 // Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many.
 size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true);
@@ -105,9 +113,9 @@ class TermRows {
   };
   uint32_t entryOffset(size_t r, size_t i) const { return static_cast<uint32_t>((r & (capacity_ - 1)) * count_ + i); }
   void castPacket();
-  // Adds the committed rows whose rays are answered, in order, two at a time (addTwoRows); pairsOnly: a last one
-  // without a ready successor waits.
-  void addReadyRows(bool pairsOnly);
+  // Adds the committed rows whose rays are answered, in order, kRowsPerPass at a time (addRows); wholePasses: the
+  // last ones short of a whole pass wait.
+  void addReadyRows(bool wholePasses);
 
   RTCScene scene_;
   RTCIntersectContext context_;
