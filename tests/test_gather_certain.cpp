@@ -592,5 +592,42 @@ TEST(CertainVisibility, SeveralLightsSceneKeepsItsBits) {
   EXPECT_GT(proven.counters.raysCertainSplit, 0u);  // the panel's quads, split on their diagonals
 }
 
+// The corners' missed edges four pairs at a time (AVX2) are the pair-by-pair definition's, and the definition is
+// each segment's crossing tested on its own: random corners above and below a plane, offsets around the margin.
+TEST(CertainVisibility, CornerPairsInFoursMissTheEdgesThatPairByPairDo) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), height(0.01, 2.0);
+  const double margin = 1e-3;
+  int seen[3] = {0, 0, 0};  // none missed, one, two or more
+  for (int trial = 0; trial < 4000; ++trial) {
+    BoxCorners a, b;
+    // Offsets well inside (0.5) but on the edges near the margin: all three edges (trial % 3 == 0), one of them
+    // (1) or none (2, but one in four of those spread widely), so that every answer occurs.
+    const int kind = trial % 3, nearEdge = (trial / 3) % 3;
+    const double spread = kind == 2 && trial % 4 == 0 ? 1.0 : 0.02;
+    for (int i = 0; i < 8; ++i) {
+      a.height[i] = height(rng);
+      b.height[i] = -height(rng);
+      for (int k = 0; k < 3; ++k) {
+        const bool near = kind == 0 || (kind == 1 && k == nearEdge) || spread == 1.0;
+        a.along[k][i] = near ? 0.01 + spread * u(rng) : 0.5;
+        b.along[k][i] = near ? 0.01 + spread * u(rng) : 0.5;
+      }
+    }
+    int expect = 0;
+    for (int p = 0; p < 8; ++p)
+      for (int q = 0; q < 8; ++q) {
+        const double f = a.height[p] / (a.height[p] - b.height[q]);
+        for (int k = 0; k < 3; ++k)
+          if (!(a.along[k][p] + (b.along[k][q] - a.along[k][p]) * f > margin)) expect |= 1 << k;
+      }
+    if ((expect & (expect - 1)) != 0) expect = 7;
+    ++seen[expect == 0 ? 0 : expect == 7 ? 2 : 1];
+    ASSERT_EQ(cornerEdgesMissed(a, b, margin, false), expect) << "trial " << trial;
+    ASSERT_EQ(cornerEdgesMissed(a, b, margin, true), expect) << "trial " << trial;
+  }
+  for (int c = 0; c < 3; ++c) EXPECT_GT(seen[c], 0) << "answer class " << c << " never occurred";
+}
+
 }  // namespace
 }  // namespace rsmref

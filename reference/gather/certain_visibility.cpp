@@ -5,7 +5,11 @@
 #include <cmath>
 #include <limits>
 
+#include <immintrin.h>
+
 #include <glm/geometric.hpp>
+
+#include "common/core/cpu.h"
 
 namespace rsmref {
 
@@ -221,6 +225,48 @@ bool segmentCrosses(const glm::dvec3& p, const glm::dvec3& q, const glm::dvec3* 
 }
 
 }  // namespace
+
+namespace {
+
+// cornerEdgesMissed pair by pair (the definition).
+int cornerEdgesMissedScalar(const BoxCorners& a, const BoxCorners& b, double margin) {
+  int missed = 0;
+  for (int p = 0; p < 8; ++p)
+    for (int q = 0; q < 8; ++q) {
+      // The heights have opposite signs, each beyond the margin: the division is well conditioned.
+      const double f = a.height[p] / (a.height[p] - b.height[q]);
+      for (int k = 0; k < 3; ++k)
+        if (!(a.along[k][p] + (b.along[k][q] - a.along[k][p]) * f > margin)) missed |= 1 << k;
+      if ((missed & (missed - 1)) != 0) return 7;  // two edges missed: no proof (occlusion)
+    }
+  return missed;
+}
+
+// cornerEdgesMissedScalar four pairs at a time (a's corner against four of b's): the same operations lane by lane.
+__attribute__((target("avx2"))) int cornerEdgesMissedAvx2(const BoxCorners& a, const BoxCorners& b, double margin) {
+  const __m256d bound = _mm256_set1_pd(margin);
+  int missed = 0;
+  for (int p = 0; p < 8; ++p) {
+    const __m256d hp = _mm256_set1_pd(a.height[p]);
+    for (int q = 0; q < 8; q += 4) {
+      const __m256d f = _mm256_div_pd(hp, _mm256_sub_pd(hp, _mm256_loadu_pd(b.height + q)));
+      for (int k = 0; k < 3; ++k) {
+        const __m256d ap = _mm256_set1_pd(a.along[k][p]);
+        const __m256d x = _mm256_add_pd(ap, _mm256_mul_pd(_mm256_sub_pd(_mm256_loadu_pd(b.along[k] + q), ap), f));
+        // Not (x > margin), NaN included: as the scalar test's negation.
+        if (_mm256_movemask_pd(_mm256_cmp_pd(x, bound, _CMP_NGT_UQ)) != 0) missed |= 1 << k;
+      }
+    }
+    if ((missed & (missed - 1)) != 0) return 7;
+  }
+  return missed;
+}
+
+}  // namespace
+
+int cornerEdgesMissed(const BoxCorners& a, const BoxCorners& b, double margin, bool allowAvx2) {
+  return allowAvx2 && cpuHasAvx2() ? cornerEdgesMissedAvx2(a, b, margin) : cornerEdgesMissedScalar(a, b, margin);
+}
 
 OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3& normal) {
   OrientedBox box;
@@ -490,31 +536,18 @@ int TriangleTree::edgesMissed(const OrientedBox& a, const OrientedBox& b, uint32
   // Per corner: its height over the plane and its offsets along the edges' inward normals; a segment's crossing is
   // then the interpolation of its ends' (linear along the segment).
   const double plane = 0.5 * (t.planeLo + t.planeHi);
-  struct Corner {
-    double height, along[3];
-  };
-  auto cornersOf = [&](const OrientedBox& box, std::array<Corner, 8>& c) {
+  auto cornersOf = [&](const OrientedBox& box, BoxCorners& c) {
     for (int i = 0; i < 8; ++i) {
       glm::dvec3 p = box.centre;
       for (int k = 0; k < 3; ++k) p += box.axis[k] * (((i >> k) & 1) ? box.half[k] : -box.half[k]);
-      Corner& corner = c[static_cast<size_t>(i)];
-      corner.height = glm::dot(p, t.normal) - plane;
-      for (int k = 0; k < 3; ++k) corner.along[k] = glm::dot(e.inward[k], p) - e.offset[k];
+      c.height[i] = glm::dot(p, t.normal) - plane;
+      for (int k = 0; k < 3; ++k) c.along[k][i] = glm::dot(e.inward[k], p) - e.offset[k];
     }
   };
-  std::array<Corner, 8> ca, cb;
+  BoxCorners ca, cb;
   cornersOf(a, ca);
   cornersOf(b, cb);
-  int missed = 0;
-  for (const Corner& p : ca)
-    for (const Corner& q : cb) {
-      // The heights have opposite signs, each beyond the margin: the division is well conditioned.
-      const double f = p.height / (p.height - q.height);
-      for (int k = 0; k < 3; ++k)
-        if (!(p.along[k] + (q.along[k] - p.along[k]) * f > margin_)) missed |= 1 << k;
-      if ((missed & (missed - 1)) != 0) return missed;  // two edges missed: no proof (occlusion)
-    }
-  return missed;
+  return cornerEdgesMissed(ca, cb, margin_);
 }
 
 Occlusion TriangleTree::occlusion(const OrientedBox& a, const OrientedBox& b, uint32_t triangle,

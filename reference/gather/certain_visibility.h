@@ -67,6 +67,16 @@ struct SplitOccluder {
   bool covers(const glm::vec3& from, const glm::vec3& to) const { return coversEnds(endOf(from), endOf(to)); }
 };
 
+// The eight corners of a box against a triangle: their heights over its plane and their offsets inside its three
+// edges (along the edges' inward normals).
+struct BoxCorners {
+  double height[8], along[3][8];
+};
+// The edges (bit k) that some segment between a corner of a and one of b crosses the plane not more than margin
+// inside of, the crossing interpolated from the ends' offsets (the heights of opposite signs); 7 where two or more
+// are. allowAvx2 = false: the scalar build even where the CPU has AVX2 (for the tests: both give the same answer).
+int cornerEdgesMissed(const BoxCorners& a, const BoxCorners& b, double margin, bool allowAvx2 = true);
+
 enum class Occlusion {
   None,   // not shown
   Whole,  // every segment crosses one triangle
