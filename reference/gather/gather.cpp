@@ -372,6 +372,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   // half of the quad splitOccluders[i] (each segment is then proven or cast), 0 none.
   const bool proveOcclusion = scene_.hitsBackFaces();
   std::vector<SplitOccluder> splitOccluders;
+  // Per split occluder, the ends (SplitOccluder::endOf) of its run's kSubChunk points: every pixel light of the
+  // sub-block reads them.
+  std::vector<SplitOccluder::End> splitEnds;
   auto subRunCertainty = [&](size_t v, size_t c, size_t sc) -> int32_t {
     const std::pair<uint32_t, int32_t> blockers = chunkBlockers[vplBlock_[v] * chunks + c];
     if (blockers.second < 0) return 0;
@@ -405,6 +408,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           case Occlusion::Split:
             state = 3 + static_cast<int32_t>(splitOccluders.size());
             splitOccluders.push_back(split);
+            for (size_t k = 0; k < kSubChunk; ++k)
+              splitEnds.push_back(k < ends.count ? split.endOf(ends.points[k]) : SplitOccluder::End{});
             break;
           case Occlusion::None:
             break;
@@ -513,9 +518,10 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
               const SplitOccluder::End from = split.endOf(origin);
+              const SplitOccluder::End* to = &splitEnds[static_cast<size_t>(known - 3) * kSubChunk];
               for (size_t k = s; k < f; ++k) {
                 const size_t i = survivorIndex[k];
-                if (split.coversEnds(from, split.endOf(rayEnd[i]))) {
+                if (split.coversEnds(from, to[i - sc * kSubChunk])) {
                   g[i] = -g[i];  // the sign bit, as an answered ray sets it
                   ++certainSplit;
                 } else {
