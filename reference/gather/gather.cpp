@@ -372,6 +372,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   // half of the quad splitOccluders[i] (each segment is then proven or cast), 0 none.
   const bool proveOcclusion = scene_.hitsBackFaces();
   std::vector<SplitOccluder> splitOccluders;
+  // Per split occluder, the ends (SplitOccluder::endOf) of its run's kSubChunk points: every pixel light of the
+  // sub-block reads them.
+  std::vector<SplitOccluder::End> splitEnds;
   auto subRunCertainty = [&](size_t v, size_t c, size_t sc) -> int32_t {
     const std::pair<uint32_t, int32_t> blockers = chunkBlockers[vplBlock_[v] * chunks + c];
     if (blockers.second < 0) return 0;
@@ -405,6 +408,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           case Occlusion::Split:
             state = 3 + static_cast<int32_t>(splitOccluders.size());
             splitOccluders.push_back(split);
+            for (size_t k = 0; k < kSubChunk; ++k)
+              splitEnds.push_back(k < ends.count ? split.endOf(ends.points[k]) : SplitOccluder::End{});
             break;
           case Occlusion::None:
             break;
@@ -414,11 +419,14 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   };
 
   // The end of the run of survivors from s below the point `bound`: the indices increase, so a run of points below
-  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`.
+  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`. Counted without branches (a
+  // binary search's mispredicted branches cost more over at most 32 entries).
   auto runEnd = [&](size_t s, size_t last, size_t bound) {
-    return static_cast<size_t>(
-        std::lower_bound(survivorIndex.begin() + s + 1, survivorIndex.begin() + last, static_cast<uint32_t>(bound)) -
-        survivorIndex.begin());
+    const uint32_t* index = survivorIndex.data();
+    const uint32_t below = static_cast<uint32_t>(bound);
+    size_t e = s + 1;
+    for (size_t k = s + 1; k < last; ++k) e += index[k] < below ? 1 : 0;
+    return e;
   };
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {
@@ -510,9 +518,10 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
               const SplitOccluder::End from = split.endOf(origin);
+              const SplitOccluder::End* to = &splitEnds[static_cast<size_t>(known - 3) * kSubChunk];
               for (size_t k = s; k < f; ++k) {
                 const size_t i = survivorIndex[k];
-                if (split.coversEnds(from, split.endOf(rayEnd[i]))) {
+                if (split.coversEnds(from, to[i - sc * kSubChunk])) {
                   g[i] = -g[i];  // the sign bit, as an answered ray sets it
                   ++certainSplit;
                 } else {
