@@ -221,7 +221,8 @@ TEST(CertifiedGather, ATileWhoseCutCostsLessIsCut) {
   expectWithinBound(exact, certified, options.tolerance, "bright and dim emitters at 5 %");
 }
 
-// The bound of a cluster holds for every light in it, at points all around it (the kernel as the gather evaluates it).
+// The bounds of a cluster hold for every light in it, at points all around it (the kernel as the gather evaluates it):
+// the sum of its lights' terms lies between clusterLowerBound and clusterBound.
 TEST(CertifiedGather, AClusterBoundHoldsForEachOfItsLights) {
   std::vector<glm::vec3> p, n, flux;
   std::vector<float> area;
@@ -241,7 +242,7 @@ TEST(CertifiedGather, AClusterBoundHoldsForEachOfItsLights) {
   const LightTree tree = buildLightTree(in);
   ASSERT_EQ(tree.clusters.size(), 2 * p.size() - 1);
   for (const VplKernel kernel : {VplKernel{}, VplKernel{KernelKind::Thesis, false, 0.05f}}) {
-    int bounded = 0;
+    int bounded = 0, lowerPositive = 0;
     for (int k = 0; k < 300; ++k) {
       const glm::vec3 x = glm::vec3(uniform() - 0.3f, uniform() * 2.0f - 0.5f, uniform() - 0.3f) * 2.0f;
       const glm::vec3 nx = glm::normalize(glm::vec3(uniform() - 0.5f, uniform() - 0.5f, uniform() - 0.5f));
@@ -257,13 +258,17 @@ TEST(CertifiedGather, AClusterBoundHoldsForEachOfItsLights) {
         }
       }
       for (size_t c = 0; c < tree.clusters.size(); ++c) {
-        glm::dvec3 b;
+        glm::dvec3 b, lower;
         if (!clusterBound(kernel, tree.clusters[c], x, nx, b)) continue;
         ++bounded;
         for (int ch = 0; ch < 3; ++ch) ASSERT_LE(sum[c][ch], b[ch]) << "cluster " << c << " at point " << k;
+        ASSERT_TRUE(clusterLowerBound(kernel, tree.clusters[c], x, nx, lower));
+        if (lower.x > 0.0) ++lowerPositive;
+        for (int ch = 0; ch < 3; ++ch) ASSERT_LE(lower[ch], sum[c][ch]) << "cluster " << c << " at point " << k;
       }
     }
     EXPECT_GT(bounded, 1000);
+    EXPECT_GT(lowerPositive, 100);  // the lower bound is not just 0
   }
 }
 

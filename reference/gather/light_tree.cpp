@@ -65,6 +65,7 @@ struct Builder {
     c.lower = c.nearLower = glm::vec3(std::numeric_limits<float>::max());
     c.upper = c.nearUpper = glm::vec3(-std::numeric_limits<float>::max());
     c.minArea = std::numeric_limits<float>::max();
+    c.maxArea = 0.0f;
     glm::dvec3 axis(0.0);
     for (size_t i = begin; i < end; ++i) {
       const uint32_t l = order[i];
@@ -76,6 +77,7 @@ struct Builder {
       }
       c.flux += glm::dvec3(in.flux[l]);
       c.minArea = std::min(c.minArea, in.area[l]);
+      c.maxArea = std::max(c.maxArea, in.area[l]);
       const glm::dvec3 n(in.normal[l]);
       const double len = glm::length(n);
       c.maxNormal = std::max(c.maxNormal, len);
@@ -150,6 +152,41 @@ bool clusterBound(const VplKernel& kernel, const LightCluster& c, const glm::vec
   }
   if (!std::isfinite(g)) return false;
   bound = c.flux * (g * (1.0 + kRelativeSlack));
+  return true;
+}
+
+bool clusterLowerBound(const VplKernel& kernel, const LightCluster& c, const glm::vec3& xf, const glm::vec3& nf,
+                       glm::dvec3& lower) {
+  const glm::dvec3 x(xf), n(nf);
+  lower = glm::dvec3(0.0);
+  if (glm::all(glm::lessThanEqual(c.nearLower, xf)) && glm::all(glm::lessThanEqual(xf, c.nearUpper))) return false;
+  const glm::dvec3 centre = 0.5 * (glm::dvec3(c.lower) + glm::dvec3(c.upper));
+  const glm::dvec3 half = 0.5 * (glm::dvec3(c.upper) - glm::dvec3(c.lower));
+  const glm::dvec3 offset = glm::abs(x - centre);
+  const glm::dvec3 gap = glm::max(offset - half, glm::dvec3(0.0));
+  const double dMin2 = glm::dot(gap, gap);
+  const double dMax2 = glm::dot(offset + half, offset + half), dMax = std::sqrt(dMax2);
+  if (!(dMin2 > 0.0)) return true;  // x may be on a light: 0 is the bound
+  // d·cos θ_x = n·(y − x) ≥ its least value over the box; d·cos θ_p ≥ axis·(x − y) − coneSlack · d.
+  const double nLength = glm::length(n);
+  const double numX = glm::dot(n, centre - x) - glm::dot(glm::abs(n), half);
+  const double numP = glm::dot(c.axis, x - centre) - glm::dot(glm::abs(c.axis), half);
+  const double cosX = numX / dMax - kCosineSlack * nLength;
+  const double cosP = numP / dMax - c.coneSlack - kCosineSlack * c.maxNormal;
+  if (!(cosX > 0.0) || !(cosP > 0.0)) return true;
+  double g;
+  if (kernel.kind == KernelKind::Thesis) {
+    // d²/max(d², m²)² rises to d = m and falls after: its least value on [d̂, d̂max] is at an end.
+    const double m2 = double(kernel.minDistance) * double(kernel.minDistance);
+    auto f = [&](double d2) { return d2 / (std::max(d2, m2) * std::max(d2, m2)); };
+    g = cosP * cosX * std::min(f(dMin2), f(dMax2));
+  } else {
+    const double denom = dMax2 + (kernel.discTerm ? double(c.maxArea) / glm::pi<double>() : 0.0);
+    g = cosP * cosX / (glm::pi<double>() * denom);
+  }
+  if (!std::isfinite(g)) return true;
+  // The flux was rounded up by 1e-12 (summarize): the sum of the lights' own fluxes is above this.
+  lower = c.flux * (g * (1.0 - kRelativeSlack) * (1.0 - 1e-11));
   return true;
 }
 

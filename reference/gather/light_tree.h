@@ -29,6 +29,7 @@ struct LightCluster {
   double coneSlack = 0.0;                      // ≥ |n_p − axis| for every light p of the cluster
   double maxNormal = 0.0;                      // ≥ |n_p|
   float minArea = 0.0f;                        // the least A_p
+  float maxArea = 0.0f;                        // the largest A_p
   glm::dvec3 flux{0.0};                        // ≥ Σ Φ_p
   int32_t left = -1, right = -1;               // children; -1: a leaf, one light
   uint32_t light = 0;                          // a leaf's light (its index in the input)
@@ -58,5 +59,13 @@ LightTree buildLightTree(const LightTreeInput& input);
 // field, or d̂ = 0 without a disc term): the cluster must be refined.
 bool clusterBound(const VplKernel& kernel, const LightCluster& cluster, const glm::vec3& x, const glm::vec3& n,
                   glm::dvec3& bound);
+
+// Per channel a lower bound of Σ_{p ∈ C} Φ_p · G at (x, n) with V = 1 (the lights' kernel, no visibility): each
+// light's G is at least Ĝmin = cosθ̌_p · cosθ̌_x / (d̂max² + Âmax/π) · 1/π, d̂max the distance to the box's farthest
+// corner, cosθ̌_x = min over the box of n·(y − x) / d̂max when positive (else 0), cosθ̌_p likewise for the cone's axis
+// less its width. So a cluster proven visible from x adds between this and clusterBound's bound. False where
+// clusterBound has none (the near field).
+bool clusterLowerBound(const VplKernel& kernel, const LightCluster& cluster, const glm::vec3& x, const glm::vec3& n,
+                       glm::dvec3& lower);
 
 }  // namespace rsmref
