@@ -240,9 +240,11 @@ TEST(CertifiedGather, AClusterBoundHoldsForEachOfItsLights) {
   const std::vector<glm::vec3> none(p.size(), glm::vec3(1e30f)), noneUpper(p.size(), glm::vec3(-1e30f));
   LightTreeInput in{p.data(), n.data(), flux.data(), area.data(), none.data(), noneUpper.data(), p.size()};
   const LightTree tree = buildLightTree(in);
+  const std::vector<ClusterMoments> moments = clusterMoments(tree, in);
   ASSERT_EQ(tree.clusters.size(), 2 * p.size() - 1);
   for (const VplKernel kernel : {VplKernel{}, VplKernel{KernelKind::Thesis, false, 0.05f}}) {
-    int bounded = 0, lowerPositive = 0;
+    int bounded = 0, lowerPositive = 0, estimated = 0;
+    double tightest = 0.0;  // the largest error / half-width seen
     for (int k = 0; k < 300; ++k) {
       const glm::vec3 x = glm::vec3(uniform() - 0.3f, uniform() * 2.0f - 0.5f, uniform() - 0.3f) * 2.0f;
       const glm::vec3 nx = glm::normalize(glm::vec3(uniform() - 0.5f, uniform() - 0.5f, uniform() - 0.5f));
@@ -263,13 +265,66 @@ TEST(CertifiedGather, AClusterBoundHoldsForEachOfItsLights) {
         ++bounded;
         for (int ch = 0; ch < 3; ++ch) ASSERT_LE(sum[c][ch], b[ch]) << "cluster " << c << " at point " << k;
         ASSERT_TRUE(clusterLowerBound(kernel, tree.clusters[c], x, nx, lower));
+        glm::dvec3 estimate, halfWidth;
+        if (clusterEstimate(kernel, tree.clusters[c], moments[c], x, nx, estimate, halfWidth)) {
+          ++estimated;
+          for (int ch = 0; ch < 3; ++ch)
+            if (halfWidth[ch] > 0.0) tightest = std::max(tightest, std::abs(sum[c][ch] - estimate[ch]) / halfWidth[ch]);
+          for (int ch = 0; ch < 3; ++ch)
+            ASSERT_LE(std::abs(sum[c][ch] - estimate[ch]), halfWidth[ch])
+                << "cluster " << c << " at point " << k << " sum " << sum[c][ch] << " estimate " << estimate[ch]
+                << " leaf " << tree.clusters[c].leaf() << " lower " << lower[ch] << " upper " << b[ch] << " kernel "
+                << int(kernel.kind);
+        }
         if (lower.x > 0.0) ++lowerPositive;
         for (int ch = 0; ch < 3; ++ch) ASSERT_LE(lower[ch], sum[c][ch]) << "cluster " << c << " at point " << k;
       }
     }
     EXPECT_GT(bounded, 1000);
     EXPECT_GT(lowerPositive, 100);  // the lower bound is not just 0
+    EXPECT_GT(estimated, 100);
+    std::printf("kernel %d: %d clusters estimated, the largest error %.3g of the half-width\n", int(kernel.kind),
+                estimated, tightest);
+    EXPECT_GT(tightest, 0.1);  // somewhere the bound is within ten times the error: not loose for nothing
   }
+}
+
+// A flat square of 8×8 lights facing a point off its axis: the second-order estimate's half-width relative to the value
+// falls as (size / distance)², four times at twice the distance, where the first-order interval [lower, upper] only
+// narrows about twice (on the axis it narrows as the square too: the cosines and the distance are stationary there).
+TEST(CertifiedGather, TheSecondOrderEstimateNarrowsAsTheSquareOfSizeOverDistance) {
+  std::vector<glm::vec3> p, n, flux;
+  std::vector<float> area;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) {
+      p.push_back(glm::vec3((float(i) + 0.5f) / 8.0f - 0.5f, 0.0f, (float(j) + 0.5f) / 8.0f - 0.5f) * 0.2f);
+      n.push_back(glm::vec3(0, 1, 0));
+      flux.push_back(glm::vec3(1.0f, 0.5f + 0.01f * float(i), 0.25f));
+      area.push_back(0.025f * 0.025f);
+    }
+  const std::vector<glm::vec3> none(p.size(), glm::vec3(1e30f)), noneUpper(p.size(), glm::vec3(-1e30f));
+  const LightTreeInput in{p.data(), n.data(), flux.data(), area.data(), none.data(), noneUpper.data(), p.size()};
+  const LightTree tree = buildLightTree(in);
+  const std::vector<ClusterMoments> moments = clusterMoments(tree, in);
+  struct Widths {
+    double second, first;
+  };
+  auto widthsAt = [&](float distance) {
+    const glm::vec3 x(0.7f * distance, distance, 0.2f * distance), nx(0, -1, 0);
+    glm::dvec3 estimate, halfWidth, lower, upper;
+    EXPECT_TRUE(clusterEstimate(VplKernel{}, tree.clusters[0], moments[0], x, nx, estimate, halfWidth));
+    EXPECT_TRUE(clusterBound(VplKernel{}, tree.clusters[0], x, nx, upper));
+    EXPECT_TRUE(clusterLowerBound(VplKernel{}, tree.clusters[0], x, nx, lower));
+    double sum = 0.0;
+    for (size_t l = 0; l < p.size(); ++l) sum += flux[l].y * vplGeometryTerm(VplKernel{}, x, nx, p[l], n[l], area[l]);
+    EXPECT_LE(std::abs(sum - estimate.y), halfWidth.y);
+    return Widths{halfWidth.y / estimate.y, (upper.y - lower.y) / (upper.y + lower.y)};
+  };
+  const Widths near = widthsAt(1.0f), far = widthsAt(2.0f);
+  std::printf("relative half-widths at 1 and 2 m: second order %.3g, %.3g; first order %.3g, %.3g\n", near.second,
+              far.second, near.first, far.first);
+  EXPECT_GT(near.second / far.second, 3.5);
+  EXPECT_LT(near.first / far.first, 2.5);
 }
 
 }  // namespace

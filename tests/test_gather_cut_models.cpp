@@ -6,6 +6,7 @@
 //                    less
 //   (c) second order: (b), and where every light is visible the estimate Φ_C·G(centroid) with a half-width of its
 //                    actual error: an oracle for any rigorous second-order bound, which can only be wider
+//   (d) bounded 2nd: (b), and where every light is visible clusterEstimate's estimate and half-width (light_tree.h)
 // A cut refines the cluster of widest interval until Σ half-widths ≤ ε · (R + Σ lower ends) (a lower bound of the
 // exact value). Its steps are the clusters bounded and the lights summed on their own. The test asserts that every
 // model's interval holds each cluster's true sum (and so Ĝmin and Ĝmax bound each light's kernel), and prints the
@@ -58,11 +59,13 @@ struct Interval {
   bool bounded = true;
 };
 
-enum class Model { Today, Visibility, SecondOrder };
+enum class Model { Today, Visibility, SecondOrder, Rigorous };
 
 class PixelStudy {
  public:
-  PixelStudy(const Gather& g, const glm::vec3& x, const glm::vec3& n, const glm::vec3& end) : g_(g), x_(x), n_(n) {
+  PixelStudy(const Gather& g, const std::vector<ClusterMoments>& moments, const glm::vec3& x, const glm::vec3& n,
+             const glm::vec3& end)
+      : g_(g), moments_(moments), x_(x), n_(n) {
     const auto& cl = g.lightTree().clusters;
     facts_.resize(cl.size());
     GatherCounters counters;
@@ -117,6 +120,15 @@ class PixelStudy {
     EXPECT_TRUE(clusterLowerBound(g_.options().kernel, cl, x_, n_, lo));
     out.lo = channelSum(lo);
     EXPECT_LE(out.lo, f.sum * (1.0 + 1e-9)) << "lower bound of cluster " << c;
+    if (m == Model::Rigorous) {
+      glm::dvec3 estimate, halfWidth;
+      if (clusterEstimate(g_.options().kernel, cl, moments_[static_cast<size_t>(c)], x_, n_, estimate, halfWidth)) {
+        EXPECT_LE(std::abs(channelSum(estimate) - f.sum), channelSum(halfWidth) * (1.0 + 1e-9))
+            << "second-order estimate of cluster " << c;
+        out.lo = std::max(out.lo, channelSum(estimate - halfWidth));
+        out.hi = std::min(out.hi, channelSum(estimate + halfWidth));
+      }
+    }
     if (m == Model::SecondOrder && f.flux > 0.0) {
       const glm::vec3 y(f.centroid / f.flux), ny(f.normal / f.flux);
       const double estimate =
@@ -130,6 +142,7 @@ class PixelStudy {
 
  private:
   const Gather& g_;
+  const std::vector<ClusterMoments>& moments_;
   glm::vec3 x_, n_;
   std::vector<ClusterFacts> facts_;
   glm::dvec3 unclustered_{0.0};
@@ -206,16 +219,18 @@ void studyScene(const std::string& name, const std::string& gltfDir, const std::
   options.tolerance = 0.005f;  // builds the light trees
   const GatherSet set(embree, lights, gbuffer, options);
   std::vector<const Gather*> gathers;
+  std::vector<std::vector<ClusterMoments>> moments;
   size_t pairsPerPixel = 0;
   for (const auto& perLight : set.gathers())
     for (const auto& g : perLight) {
       gathers.push_back(g.get());
+      moments.push_back(clusterMoments(g->lightTree(), g->lightTreeInput()));
       pairsPerPixel += g->vplCount();
     }
-  const Model models[] = {Model::Today, Model::Visibility, Model::SecondOrder};
-  const char* modelNames[] = {"(a) today", "(b) + visibility", "(c) + 2nd order"};
+  const Model models[] = {Model::Today, Model::Visibility, Model::SecondOrder, Model::Rigorous};
+  const char* modelNames[] = {"(a) today", "(b) + visibility", "(c) + 2nd order", "(d) + bounded 2nd"};
   for (double tolerance : {0.005, 0.05}) {
-    std::vector<double> steps[3];
+    std::vector<double> steps[4], terms[4];
     size_t sampled = 0;
     for (int t = 0; t < set.tileCount(); ++t) {
       std::vector<uint32_t> local;
@@ -225,19 +240,22 @@ void studyScene(const std::string& name, const std::string& gltfDir, const std::
         if ((sampled++ % static_cast<size_t>(s.stride)) != 0) continue;
         std::vector<PixelStudy> studies;
         double exact = 0.0;
-        for (const Gather* g : gathers) {
-          studies.emplace_back(*g, p[i], n[i], end[i]);
+        for (size_t g = 0; g < gathers.size(); ++g) {
+          studies.emplace_back(*gathers[g], moments[g], p[i], n[i], end[i]);
           exact += studies.back().exact();
         }
         if (!(exact > 0.0)) continue;
-        for (int m = 0; m < 3; ++m) {
+        for (int m = 0; m < 4; ++m) {
           const CutSize c = cutOf(studies, gathers, models[m], tolerance);
           steps[m].push_back(double(c.terms + c.bounds));
+          terms[m].push_back(double(c.terms));
         }
       }
     }
-    for (int m = 0; m < 3; ++m) {
+    for (int m = 0; m < 4; ++m) {
       std::vector<double>& v = steps[m];
+      double meanTerms = 0.0;
+      for (double x : terms[m]) meanTerms += x / double(terms[m].size());
       ASSERT_FALSE(v.empty()) << name;
       std::sort(v.begin(), v.end());
       double mean = 0.0;
@@ -245,9 +263,9 @@ void studyScene(const std::string& name, const std::string& gltfDir, const std::
       mean /= double(v.size());
       std::printf(
           "%s RSM %d², ε %.3g %%, %-18s: %zu pixels, %zu pairs a pixel; steps a pixel p50 %.0f, p90 %.0f, mean "
-          "%.0f; mean steps / pairs %.4f\n",
+          "%.0f (terms %.0f); mean steps / pairs %.4f\n",
           name.c_str(), s.rsm, 100 * tolerance, modelNames[m], v.size(), pairsPerPixel, v[v.size() / 2],
-          v[v.size() * 9 / 10], mean, mean / double(pairsPerPixel));
+          v[v.size() * 9 / 10], mean, meanTerms, mean / double(pairsPerPixel));
     }
   }
 }

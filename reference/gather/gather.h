@@ -198,6 +198,10 @@ class Gather {
   // options().tolerance > 0), and the exact term of one pixel light v at one point as gatherSet sums it: its
   // refined texel's sub-texels, its near-field patch or the point form, each ray cast on its own.
   const LightTree& lightTree() const { return lightTree_; }
+  // The lights the tree is over (positions, normals, fluxes, areas; no near-field boxes), for clusterMoments.
+  LightTreeInput lightTreeInput() const {
+    return {vplP_.data(), vplN_.data(), vplFlux_.data(), vplArea_.data(), nullptr, nullptr, vplP_.size()};
+  }
   void addLightTerm(size_t v, const glm::vec3& pShade, const glm::vec3& nShade, const glm::vec3& rayEnd,
                     glm::dvec3& acc, glm::dvec3& accNoVis, GatherCounters& counters) const;
   // The same for the refined texels that have no pixel light of their own (near field only).

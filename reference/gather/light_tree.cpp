@@ -115,6 +115,52 @@ LightTree buildLightTree(const LightTreeInput& input) {
   return std::move(b.tree);
 }
 
+namespace {
+
+// The parallel-axis rule: a spread about the merged centroid is each child's plus its weight × its offset².
+ClusterMoments mergedMoments(const ClusterMoments& a, const glm::dvec3& wa, const ClusterMoments& b,
+                             const glm::dvec3& wb) {
+  ClusterMoments m;
+  auto offset2 = [](const glm::dvec3& p, const glm::dvec3& q) { return glm::dot(p - q, p - q); };
+  for (int k = 0; k < 3; ++k) {
+    const double w = wa[k] + wb[k];
+    const double fa = w > 0.0 ? wa[k] / w : 0.5, fb = 1.0 - fa;
+    m.centroid[k] = fa * a.centroid[k] + fb * b.centroid[k];
+    m.normal[k] = fa * a.normal[k] + fb * b.normal[k];
+    m.area[k] = fa * a.area[k] + fb * b.area[k];
+    m.spread[k] = a.spread[k] + b.spread[k] + wa[k] * offset2(a.centroid[k], m.centroid[k]) +
+                  wb[k] * offset2(b.centroid[k], m.centroid[k]);
+    m.normalSpread[k] = a.normalSpread[k] + b.normalSpread[k] + wa[k] * offset2(a.normal[k], m.normal[k]) +
+                        wb[k] * offset2(b.normal[k], m.normal[k]);
+    // Rounded up well beyond the doubles' rounding of these sums.
+    m.spread[k] = m.spread[k] * (1.0 + 1e-9) + 1e-300;
+    m.normalSpread[k] = m.normalSpread[k] * (1.0 + 1e-9) + 1e-300;
+  }
+  return m;
+}
+
+}  // namespace
+
+std::vector<ClusterMoments> clusterMoments(const LightTree& tree, const LightTreeInput& in) {
+  std::vector<ClusterMoments> moments(tree.clusters.size());
+  // Children follow their parent (build's order): from the last cluster back, each one's children are done.
+  for (size_t c = tree.clusters.size(); c-- > 0;) {
+    const LightCluster& cl = tree.clusters[c];
+    ClusterMoments& m = moments[c];
+    if (cl.leaf()) {
+      for (int k = 0; k < 3; ++k) {
+        m.centroid[k] = glm::dvec3(in.position[cl.light]);
+        m.normal[k] = glm::dvec3(in.normal[cl.light]);
+      }
+      m.area = glm::dvec3(double(in.area[cl.light]));
+    } else {
+      const size_t l = static_cast<size_t>(cl.left), r = static_cast<size_t>(cl.right);
+      m = mergedMoments(moments[l], tree.clusters[l].flux, moments[r], tree.clusters[r].flux);
+    }
+  }
+  return moments;
+}
+
 bool clusterBound(const VplKernel& kernel, const LightCluster& c, const glm::vec3& xf, const glm::vec3& nf,
                   glm::dvec3& bound) {
   const glm::dvec3 x(xf), n(nf);
@@ -152,6 +198,68 @@ bool clusterBound(const VplKernel& kernel, const LightCluster& c, const glm::vec
   }
   if (!std::isfinite(g)) return false;
   bound = c.flux * (g * (1.0 + kRelativeSlack));
+  return true;
+}
+
+namespace {
+
+// |Q|, |Q'|, |Q''| of Q(s) = c / (s (s + a)) at their worst for s ≥ s0 and a in [aMin, aMax] (each falls with s):
+// with h = s (s + a), Q' = −c h'/h², Q'' = c (2h'² − h h'')/h³, h' = 2s + a, h'' = 2 > 0.
+struct RadialBounds {
+  double q, dq, ddq;
+};
+RadialBounds radialBounds(double c, double s0, double aMin, double aMax) {
+  const double h = s0 * (s0 + aMin), dh = 2.0 * s0 + aMax;
+  return {c / h, c * dh / (h * h), 2.0 * c * dh * dh / (h * h * h)};
+}
+
+}  // namespace
+
+bool clusterEstimate(const VplKernel& kernel, const LightCluster& cl, const ClusterMoments& mo, const glm::vec3& xf,
+                     const glm::vec3& nf, glm::dvec3& estimate, glm::dvec3& halfWidth) {
+  estimate = halfWidth = glm::dvec3(0.0);
+  glm::dvec3 upper, lower;
+  if (!clusterBound(kernel, cl, xf, nf, upper) || !clusterLowerBound(kernel, cl, xf, nf, lower)) return false;
+  if (!(lower.x + lower.y + lower.z > 0.0)) return false;  // a cosine may reach 0: G is not smooth over the cluster
+  const glm::dvec3 x(xf), n(nf);
+  const glm::dvec3 centre = 0.5 * (glm::dvec3(cl.lower) + glm::dvec3(cl.upper));
+  const glm::dvec3 half = 0.5 * (glm::dvec3(cl.upper) - glm::dvec3(cl.lower));
+  const glm::dvec3 offset = glm::abs(x - centre);
+  const glm::dvec3 gap = glm::max(offset - half, glm::dvec3(0.0));
+  const double s0 = glm::dot(gap, gap), uMax2 = glm::dot(offset + half, offset + half), uMax = std::sqrt(uMax2);
+  double c, aMin, aMax;
+  if (kernel.kind == KernelKind::Thesis) {
+    if (!(s0 >= double(kernel.minDistance) * double(kernel.minDistance))) return false;  // the clamp is within reach
+    c = 1.0;
+    aMin = aMax = 0.0;
+  } else {
+    c = 1.0 / glm::pi<double>();
+    aMin = kernel.discTerm ? double(cl.minArea) / glm::pi<double>() : 0.0;
+    aMax = kernel.discTerm ? double(cl.maxArea) / glm::pi<double>() : 0.0;
+  }
+  if (!(s0 > 0.0)) return false;
+  const RadialBounds q = radialBounds(c, s0, aMin, aMax);
+  const double nLength = glm::length(n);
+  // ‖∇F‖ ≤ 2|n||u| Q + 2|n||u|³|Q'|, and per unit |m̄| the Hessian bound of m̄·F.
+  const double lipschitz = 2.0 * nLength * uMax * (q.q + uMax2 * q.dq);
+  const double hessianPerNormal =
+      nLength * (2.0 * q.q + 8.0 * uMax2 * q.dq + uMax2 * (2.0 * q.dq + 4.0 * q.ddq * uMax2));
+  const double areaShare = (aMax - aMin) / (s0 + aMin);
+  for (int k = 0; k < 3; ++k) {
+    const double w = cl.flux[k] / (1.0 + 1e-12);
+    if (!(w > 0.0)) continue;
+    const glm::dvec3 u = mo.centroid[k] - x, m = mo.normal[k];
+    const double s = glm::dot(u, u);
+    const double a = kernel.kind == KernelKind::Thesis ? 0.0 : (kernel.discTerm ? mo.area[k] / glm::pi<double>() : 0.0);
+    estimate[k] = w * (-glm::dot(m, u) * glm::dot(n, u)) * c / (s * (s + a));
+    const double remainder = 0.5 * hessianPerNormal * glm::length(m) * mo.spread[k] +
+                             lipschitz * std::sqrt(mo.normalSpread[k] * mo.spread[k]) + upper[k] * areaShare;
+    // The gather's float kernel: its cosines (d·cos as float dot products) within kCosineSlack · |n| · d each, the
+    // rest within kRelativeSlack of the value, which is within the upper bound.
+    const double cosines = w * uMax2 * q.q * kCosineSlack * (nLength + cl.maxNormal + kCosineSlack);
+    halfWidth[k] = (remainder + cosines) * (1.0 + 1e-9) + kRelativeSlack * upper[k];
+  }
+  if (!std::isfinite(estimate.x + estimate.y + estimate.z + halfWidth.x + halfWidth.y + halfWidth.z)) return false;
   return true;
 }
 
