@@ -10,7 +10,8 @@
 // A cut refines the cluster of widest interval until Σ half-widths ≤ ε · (R + Σ lower ends) (a lower bound of the
 // exact value). Its steps are the clusters bounded and the lights summed on their own. The test asserts that every
 // model's interval holds each cluster's true sum (and so Ĝmin and Ĝmax bound each light's kernel), and prints the
-// cut sizes. RSMREF_CUT_MODELS="RSM PIXELS STRIDE" sets the sizes (default "16 24 7": small, for the suite).
+// cut sizes. RSMREF_CUT_MODELS="RSM PIXELS STRIDE [TILESTRIDE]" sets the sizes (default "16 24 7": small, for the
+// suite); with TILESTRIDE every TILESTRIDE-th tile is also studied whole, for the cut its pixels would share.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -35,11 +36,13 @@ namespace {
 
 struct Sizes {
   int rsm = 16, pixels = 24, stride = 7;
+  int tileStride = 0;  // > 0: also every tileStride-th tile whole, for the cut its pixels would share
 };
 
 Sizes sizesFromEnvironment() {
   Sizes s;
-  if (const char* e = std::getenv("RSMREF_CUT_MODELS")) std::sscanf(e, "%d %d %d", &s.rsm, &s.pixels, &s.stride);
+  if (const char* e = std::getenv("RSMREF_CUT_MODELS"))
+    std::sscanf(e, "%d %d %d %d", &s.rsm, &s.pixels, &s.stride, &s.tileStride);
   return s;
 }
 
@@ -152,9 +155,10 @@ struct CutSize {
   uint64_t terms = 0, bounds = 0;
 };
 
-// The greedy cut of one model over every gather's tree at one pixel.
+// The greedy cut of one model over every gather's tree at one pixel; expanded (when given) gets the clusters it
+// refined into their children, as (gather, cluster).
 CutSize cutOf(const std::vector<PixelStudy>& studies, const std::vector<const Gather*>& gathers, Model m,
-              double tolerance) {
+              double tolerance, std::vector<std::pair<size_t, int32_t>>* expanded = nullptr) {
   struct Entry {
     double width;
     Interval iv;
@@ -198,11 +202,65 @@ CutSize cutOf(const std::vector<PixelStudy>& studies, const std::vector<const Ga
       ++size.terms;
       r += studies[e.gather].facts(e.cluster).sum;
     } else {
+      if (expanded) expanded->push_back({e.gather, e.cluster});
       push(e.gather, cl.left);
       push(e.gather, cl.right);
     }
   }
   return size;
+}
+
+// The cut a tile's pixels would share: the coarsest one that refines every pixel's own (its nodes: the children of
+// every cluster some pixel refined that no pixel refined, and the roots none refined). Each pixel would evaluate each
+// of its nodes (a bound, an estimate or, for a leaf, its term), in the tile's packets like the exact sum's pairs.
+void studyTiles(const std::string& name, const GatherSet& set, const std::vector<const Gather*>& gathers,
+                const std::vector<std::vector<ClusterMoments>>& moments, size_t pairsPerPixel, const Sizes& s) {
+  const double tolerance = 0.005;
+  const Model models[] = {Model::SecondOrder, Model::Rigorous};
+  const char* modelNames[] = {"(c) + 2nd order", "(d) + bounded 2nd"};
+  for (int m = 0; m < 2; ++m) {
+    double nodes = 0.0, leaves = 0.0, perPixel = 0.0;
+    int tiles = 0;
+    size_t pixels = 0;
+    for (int t = 0; t < set.tileCount(); t += s.tileStride) {
+      std::vector<uint32_t> local;
+      std::vector<glm::vec3> p, n, end;
+      set.first().tilePoints(t, local, p, n, end);
+      if (local.empty()) continue;
+      std::vector<std::vector<uint8_t>> refined(gathers.size());
+      for (size_t g = 0; g < gathers.size(); ++g) refined[g].assign(gathers[g]->lightTree().clusters.size(), 0);
+      for (size_t i = 0; i < local.size(); ++i) {
+        std::vector<PixelStudy> studies;
+        for (size_t g = 0; g < gathers.size(); ++g) studies.emplace_back(*gathers[g], moments[g], p[i], n[i], end[i]);
+        std::vector<std::pair<size_t, int32_t>> expanded;
+        const CutSize c = cutOf(studies, gathers, models[m], tolerance, &expanded);
+        perPixel += double(c.terms + c.bounds);
+        for (const auto& e : expanded) refined[e.first][static_cast<size_t>(e.second)] = 1;
+      }
+      pixels += local.size();
+      ++tiles;
+      for (size_t g = 0; g < gathers.size(); ++g) {
+        const auto& cl = gathers[g]->lightTree().clusters;
+        auto count = [&](int32_t c) {
+          if (refined[g][static_cast<size_t>(c)]) return;
+          nodes += 1.0;
+          if (cl[static_cast<size_t>(c)].leaf()) leaves += 1.0;
+        };
+        if (!cl.empty()) count(0);
+        for (size_t c = 0; c < cl.size(); ++c)
+          if (refined[g][c]) {
+            count(cl[c].left);
+            count(cl[c].right);
+          }
+      }
+    }
+    ASSERT_GT(tiles, 0) << name;
+    std::printf(
+        "%s RSM %d², ε 0.5 %%, %-18s: %d tiles, %zu pixels; a pixel's own cut %.0f steps; the shared cut %.0f "
+        "nodes (%.0f leaves), %.4f of the %zu pairs a pixel\n",
+        name.c_str(), s.rsm, modelNames[m], tiles, pixels, perPixel / double(pixels), nodes / tiles, leaves / tiles,
+        nodes / tiles / double(pairsPerPixel), pairsPerPixel);
+  }
 }
 
 void studyScene(const std::string& name, const std::string& gltfDir, const std::string& setupFile, const Sizes& s) {
@@ -227,6 +285,7 @@ void studyScene(const std::string& name, const std::string& gltfDir, const std::
       moments.push_back(clusterMoments(g->lightTree(), g->lightTreeInput()));
       pairsPerPixel += g->vplCount();
     }
+  if (s.tileStride > 0) studyTiles(name, set, gathers, moments, pairsPerPixel, s);
   const Model models[] = {Model::Today, Model::Visibility, Model::SecondOrder, Model::Rigorous};
   const char* modelNames[] = {"(a) today", "(b) + visibility", "(c) + 2nd order", "(d) + bounded 2nd"};
   for (double tolerance : {0.005, 0.05}) {
