@@ -56,8 +56,7 @@ struct ClusterMoments {
 };
 
 struct LightTree {
-  std::vector<LightCluster> clusters;   // clusters[0] is the root (none when there are no lights)
-  std::vector<ClusterMoments> moments;  // per cluster
+  std::vector<LightCluster> clusters;  // clusters[0] is the root (none when there are no lights)
 };
 
 // Median splits along the widest of the positions' and the (scaled) normals' extents.
@@ -77,6 +76,9 @@ bool clusterBound(const VplKernel& kernel, const LightCluster& cluster, const gl
 // corner, cosθ̌_x = min over the box of n·(y − x) / d̂max when positive (else 0), cosθ̌_p likewise for the cone's axis
 // less its width. So a cluster proven visible from x adds between this and clusterBound's bound. False where
 // clusterBound has none (the near field).
+bool clusterLowerBound(const VplKernel& kernel, const LightCluster& cluster, const glm::vec3& x, const glm::vec3& n,
+                       glm::dvec3& lower);
+
 // A second-order estimate of Σ_{p ∈ C} Φ_p · G at (x, n) with V = 1, per channel k: Φ_k · G(x, n; ȳ_k, m̄_k, Ā_k),
 // within halfWidth. With u = y − x and s = |u|², G = P(u, m) · Q(s), P = −(m·u)(n·u) and Q = 1/(π s (s + A/π))
 // (thesis: 1/s²), smooth where every light's two cosines are positive (clusterLowerBound's conditions). About the
@@ -84,12 +86,10 @@ bool clusterBound(const VplKernel& kernel, const LightCluster& cluster, const gl
 //   ½ Ĥ Σ Φ_p |y_p − ȳ|²  +  L̂ (Σ Φ_p |n_p − m̄|²)^½ (Σ Φ_p |y_p − ȳ|²)^½  +  B · (Â_max − Â_min) / (π d̂² + Â_min),
 // Ĥ a bound of m̄·∇²F over the box (F = −u (n·u) Q: ‖∇²P‖ Q + 2 ‖∇P‖ ‖∇Q‖ + |P| ‖∇²Q‖, each factor at its
 // worst over d ∈ [d̂, d̂max]), L̂ of ‖∇F‖ (the normals' term, by Cauchy–Schwarz), B clusterBound's bound (the areas'
-// term). It falls as (size / distance)². False where it does not hold (near field, a cosine that may reach 0, the
-// thesis kernel's clamp within the box): the cluster is then only known within [clusterLowerBound, clusterBound].
+// term), plus the gather's float rounding of the cosines and the rest of the kernel. It falls as (size / distance)².
+// False where it does not hold (near field, a cosine that may reach 0, the thesis kernel's clamp within the box): the
+// cluster is then only known within [clusterLowerBound, clusterBound].
 bool clusterEstimate(const VplKernel& kernel, const LightCluster& cluster, const ClusterMoments& moments,
                      const glm::vec3& x, const glm::vec3& n, glm::dvec3& estimate, glm::dvec3& halfWidth);
-
-bool clusterLowerBound(const VplKernel& kernel, const LightCluster& cluster, const glm::vec3& x, const glm::vec3& n,
-                       glm::dvec3& lower);
 
 }  // namespace rsmref
