@@ -131,7 +131,10 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   LaneI nBeyond{}, nOutside{}, nRetrieved{}, nOccluded{};
   int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
-  LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
+  // The micro linear buffer. Basic: bit k of `used` set once slot k has been looked up. Improved and Branchless:
+  // `earlier` holds the bits of the slots of the runs before the current one (a run: consecutive lookups of one
+  // slot), `prevBit` the current run's slot bit (0 before the first lookup of a path).
+  LaneI used{}, earlier{}, prevBit{};
   // The slot boundaries c_k splatted once and padded by NaN to a multiple of four (mlbSlotLanesPadded: the same
   // products and comparisons as the scalar slot, four per step).
   LaneF thresholds[paddedSlotBoundaries(kMaxRadialLaneSlots - 1)];
@@ -199,8 +202,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     for (int j = 0; j < groupPaths; ++j) {
       if constexpr (kVisibility) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
         used = LaneI{};
-        idxPrev = LaneI{} - 1;
-        visiblePrev = LaneI{} - 1;
+        earlier = LaneI{};
+        prevBit = LaneI{};
       }
       for (int k0 = 0; k0 < pathLength; k0 += kChunk) {
         const int chunk = std::min(kChunk, pathLength - k0);
@@ -239,22 +242,23 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
             // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
             // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
             // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
-            const LaneI bit = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
-            const LaneI fresh = (used & bit) == 0;
+            const LaneI bitOfSlot = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
             LaneI visible;
             if constexpr (V == MlbVariant::Basic) {
-              visible = fresh;
-              used |= bit & act;
+              visible = (used & bitOfSlot) == 0;
+              used |= bitOfSlot & act;
             } else {
-              // A sample not retrieved (no lookup) takes the predecessor's slot, so that it counts as propagated:
-              // its visibility is the predecessor's (its contribution is +0 and act masks its count), it leaves
-              // the buffer as it is, and the predecessor's slot and visibility stay those of the last lookup.
-              const LaneI lookedUp = act < 0 ? slot : idxPrev;  // act is −1 or 0: `< 0` selects on its sign bit
-              const LaneI same = lookedUp == idxPrev;
-              visible = same ? visiblePrev : fresh;
-              used |= bit & ~same;  // a propagated sample leaves its slot as it is
-              idxPrev = lookedUp;
-              visiblePrev = visible;
+              // Algorithm 3 by runs: a lookup of the current run's slot propagates the run's first visibility, and
+              // a run's first lookup is visible iff its slot is in no earlier run. So ν = 1 iff the slot's bit is
+              // clear in `earlier` (the slots of the runs before the current one, which no lookup of the current
+              // run changes): one test for both cases, where mlbLookup selects between the predecessor's ν and the
+              // slot's value. A lookup of another slot ends the run: its slot joins `earlier` (prevBit & ~bit is
+              // prevBit then, 0 for the same slot). A sample not retrieved (no lookup) takes the run's bit, so it
+              // changes nothing; its contribution is +0 and act masks its count.
+              const LaneI bit = act < 0 ? bitOfSlot : prevBit;  // act is −1 or 0: `< 0` selects on its sign bit
+              earlier |= prevBit & ~bit;
+              visible = (earlier & bit) == 0;
+              prevBit = bit;
             }
             nOccluded -= act & ~visible;
             if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
