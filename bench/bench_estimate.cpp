@@ -116,7 +116,8 @@ void BM_PostProcess(benchmark::State& state) {
 void BM_Frame(benchmark::State& state) {
   const Estimator est(benchRsm(), thesisOptions(state.range(0) ? EstimateMethod::Mlb : EstimateMethod::Radial));
   for (auto _ : state) {
-    IndirectBuffer b = est.estimate(benchGBuffer());
+    // E_ind only, as the thesis's frame: its post-process (withNoVis = false) reads no other signal.
+    IndirectBuffer b = est.estimate(benchGBuffer(), Estimator::Schedule::Lanes, false);
     EstimateFrame f = postProcess(b, benchGBuffer(), BlurOptions{}, false);
     benchmark::DoNotOptimize(f.indirect.data());
   }

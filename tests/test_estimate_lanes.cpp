@@ -23,6 +23,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "common/core/error.h"
 #include "common/core/vpl_kernel.h"
 #include "common/core/vpl_kernel_lanes.h"
 #include "common/estimate/blur_plain.h"
@@ -130,16 +131,30 @@ void expectSameEstimate(const IndirectBuffer& lanes, const IndirectBuffer& pixel
   EXPECT_EQ(a.samplesOccluded, b.samplesOccluded) << what;
 }
 
+// An estimate of E_ind only (withNoVis = false): no irradianceNoVis, and E_ind, the pixels and the counts of
+// the full estimate bit for bit.
+void expectSameVisibleEstimate(const IndirectBuffer& visibleOnly, const IndirectBuffer& full, const std::string& what) {
+  EXPECT_TRUE(visibleOnly.irradianceNoVis.empty()) << what;
+  IndirectBuffer withFullNoVis = visibleOnly;
+  withFullNoVis.irradianceNoVis = full.irradianceNoVis;
+  expectSameEstimate(withFullNoVis, full, what + " (E_ind only)");
+}
+
 // Every accelerated schedule (the eight lanes with AVX2 where available and their baseline build, the per-pixel
-// accelerator) against the plain definitions (Schedule::Plain: radial_sampling.h, rsm_gather.h). Returns the
-// number of retrieved samples (to show the comparison is not vacuous).
+// accelerator) against the plain definitions (Schedule::Plain: radial_sampling.h, rsm_gather.h), with and without
+// the irradiance without visibility. Returns the number of retrieved samples (to show the comparison is not
+// vacuous).
 uint64_t expectSchedulesAgree(const Estimator& est, const GBuffer& g, const std::string& what) {
   const IndirectBuffer plain = est.estimate(g, Estimator::Schedule::Plain);
   const std::pair<Estimator::Schedule, const char*> schedules[] = {
       {Estimator::Schedule::Lanes, " (lanes)"},
       {Estimator::Schedule::LanesBaseline, " (baseline lanes)"},
-      {Estimator::Schedule::PerPixel, " (per pixel)"}};
-  for (const auto& [schedule, name] : schedules) expectSameEstimate(est.estimate(g, schedule), plain, what + name);
+      {Estimator::Schedule::PerPixel, " (per pixel)"},
+      {Estimator::Schedule::Plain, " (plain)"}};
+  for (const auto& [schedule, name] : schedules) {
+    if (schedule != Estimator::Schedule::Plain) expectSameEstimate(est.estimate(g, schedule), plain, what + name);
+    expectSameVisibleEstimate(est.estimate(g, schedule, false), plain, what + name);
+  }
   return plain.stats.samplesRetrieved;
 }
 
@@ -479,4 +494,29 @@ TEST(EstimatePostProcess, FrameIsThePlainUpsamplingThenThePlainBlur) {
         EXPECT_GT(smoothed, static_cast<int>(raw.size()));
       }
     }
+}
+
+// An indirect buffer estimated without the no-visibility signal: post-processing E_ind alone gives the full
+// buffer's frame bit for bit, and asking for the no-visibility signal it lacks is refused in one line.
+TEST(EstimatePostProcess, VisibleOnlyEstimateGivesTheSameFrameAndRefusesTheNoVisSignal) {
+  const Rsm rsm = randomRsm(64, 5);
+  const GBuffer g = randomGBuffer(48, 40, 6);
+  EstimateOptions o;  // mlb, the thesis's Improved buffer
+  const Estimator est(rsm, o);
+  const IndirectBuffer full = est.estimate(g), visibleOnly = est.estimate(g, Estimator::Schedule::Lanes, false);
+  ASSERT_TRUE(visibleOnly.irradianceNoVis.empty());
+  ASSERT_GT(full.stats.samplesOccluded, 0u);
+  const EstimateFrame a = postProcess(full, g, BlurOptions{}, false),
+                      b = postProcess(visibleOnly, g, BlurOptions{}, false);
+  ASSERT_EQ(a.indirect.size(), b.indirect.size());
+  int differing = 0;
+  for (size_t i = 0; i < a.indirect.size(); ++i)
+    for (int c = 0; c < 3; ++c) differing += bitsOf(a.indirect[i][c]) != bitsOf(b.indirect[i][c]);
+  EXPECT_EQ(differing, 0);
+  try {
+    postProcess(visibleOnly, g, BlurOptions{}, true);
+    ADD_FAILURE() << "the missing no-visibility signal was not refused";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("without visibility"), std::string::npos) << e.what();
+  }
 }

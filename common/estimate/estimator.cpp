@@ -99,7 +99,7 @@ void Estimator::estimateTilePixels(const GBuffer& g, const Tile& tile, const Pix
       }
       const Result r = gather(point, st, mlb);
       out.irradiance[oi] = r.irradiance;
-      out.irradianceNoVis[oi] = r.irradianceNoVis;
+      if (!out.irradianceNoVis.empty()) out.irradianceNoVis[oi] = r.irradianceNoVis;
     }
   }
 }
@@ -118,6 +118,7 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
   setup.width = rsm_.width;
   setup.height = rsm_.height;
   setup.rmaxTexels = rmaxTexels_;
+  setup.withNoVis = !out.irradianceNoVis.empty();
   // One input and output for the tile (value-initialised once, not per eight pixels): a lane that is not active
   // keeps the finite values of an earlier pixel or zeros, which the sampler masks out.
   RadialLanesInput in;
@@ -157,16 +158,17 @@ void Estimator::estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2,
       for (int l = 0; l < kRadialLanes; ++l) {
         if (!in.active[l]) continue;
         out.irradiance[outIndex[l]] = glm::vec3(res.E[0][l], res.E[1][l], res.E[2][l]);
-        out.irradianceNoVis[outIndex[l]] = glm::vec3(res.Enovis[0][l], res.Enovis[1][l], res.Enovis[2][l]);
+        if (setup.withNoVis)
+          out.irradianceNoVis[outIndex[l]] = glm::vec3(res.Enovis[0][l], res.Enovis[1][l], res.Enovis[2][l]);
       }
     }
   }
 }
 
-IndirectBuffer Estimator::estimateTiles(const GBuffer& g, const TileGather& gatherTile) const {
+IndirectBuffer Estimator::estimateTiles(const GBuffer& g, bool withNoVis, const TileGather& gatherTile) const {
   if (g.width < 1 || g.height < 1) throw Error("the G-buffer is empty");
   IndirectBuffer out = makeIndirectBuffer(indirectDimension(g.width, options_.indirectScale),
-                                          indirectDimension(g.height, options_.indirectScale));
+                                          indirectDimension(g.height, options_.indirectScale), withNoVis);
   constexpr int kTile = 16;
   std::vector<EstimatorStats> tileStats(tileCount(out.width, out.height, kTile));
   parallelForTilesInOrder(out.width, out.height, kTile,
@@ -176,7 +178,7 @@ IndirectBuffer Estimator::estimateTiles(const GBuffer& g, const TileGather& gath
   return out;
 }
 
-IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
+IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule, bool withNoVis) const {
   // Without AVX2 the lanes (then two SSE2 registers per value, variable shifts and selects emulated) are slower
   // than pixel by pixel (246 vs 177 ms for mlb in bench_estimate): Lanes samples pixel by pixel there.
   const bool lanes = (schedule == Schedule::LanesBaseline || (schedule == Schedule::Lanes && cpuHasAvx2())) &&
@@ -189,7 +191,7 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, Schedule schedule) const {
     if (options_.method == EstimateMethod::Rsm) return gatherPlain(x, st, &mlb, nullptr, nullptr);
     return radialSamplingFast(radialSetup(), x, options_.method, slotMap_, options_.variant, mlb, st);
   };
-  return estimateTiles(g, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
+  return estimateTiles(g, withNoVis, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
     if (lanes)
       estimateTileLanes(g, tile, schedule == Schedule::Lanes, out, st);
     else
@@ -202,7 +204,7 @@ IndirectBuffer Estimator::estimate(const GBuffer& g, const SlotMapping& slotMapp
   const PixelGather plain = [&](const ShadingPoint& x, EstimatorStats& st, MicroLinearBuffer& mlb) {
     return gatherPlain(x, st, &mlb, &slotMapping, nullptr);
   };
-  return estimateTiles(g, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
+  return estimateTiles(g, true, [&](const Tile& tile, IndirectBuffer& out, EstimatorStats& st) {
     estimateTilePixels(g, tile, plain, out, st);
   });
 }

@@ -92,8 +92,10 @@ class Estimator {
   // - Lanes: eight pixels of a row at once (radial_lanes.h; up to 256 samples per path and 32 slots, else
   //   PerPixel) where the CPU has AVX2, else PerPixel (faster there).
   // - LanesBaseline: the lanes' SSE2 build (for tests).
+  // withNoVis = false: E_ind only (irradianceNoVis left empty, the mlb lanes skip its sums), for a frame that
+  // post-processes E_ind alone (postProcess with withNoVis = false, the thesis's pass); the same bits of E_ind.
   enum class Schedule { Lanes, LanesBaseline, PerPixel, Plain };
-  IndirectBuffer estimate(const GBuffer& gbuffer, Schedule schedule = Schedule::Lanes) const;
+  IndirectBuffer estimate(const GBuffer& gbuffer, Schedule schedule = Schedule::Lanes, bool withNoVis = true) const;
   // Schedule::Plain with another slot mapping than the contract's (GoldenHooks::slotMapping: a planted fault);
   // the same as estimate(gbuffer) for rsm and radial.
   IndirectBuffer estimate(const GBuffer& gbuffer, const SlotMapping& slotMapping) const;
@@ -102,7 +104,7 @@ class Estimator {
   // The gather of one shading point that projects into the RSM.
   using PixelGather = std::function<Result(const ShadingPoint& x, EstimatorStats& stats, MicroLinearBuffer& mlb)>;
   using TileGather = std::function<void(const Tile& tile, IndirectBuffer& out, EstimatorStats& stats)>;
-  IndirectBuffer estimateTiles(const GBuffer& g, const TileGather& gatherTile) const;
+  IndirectBuffer estimateTiles(const GBuffer& g, bool withNoVis, const TileGather& gatherTile) const;
   void estimateTilePixels(const GBuffer& g, const Tile& tile, const PixelGather& gather, IndirectBuffer& out,
                           EstimatorStats& stats) const;
   void estimateTileLanes(const GBuffer& g, const Tile& tile, bool avx2, IndirectBuffer& out,

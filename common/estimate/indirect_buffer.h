@@ -31,18 +31,19 @@ struct EstimatorStats {
 
 struct IndirectBuffer {
   int width = 0, height = 0;
-  std::vector<glm::vec3> irradiance;       // E_ind estimate (with the micro linear buffer for mlb), W/m²
-  std::vector<glm::vec3> irradianceNoVis;  // the same samples without visibility
-  std::vector<float> depth;                // the G-buffer's linear depth (thesis Fig. 4.4 packs it here)
+  std::vector<glm::vec3> irradiance;  // E_ind estimate (with the micro linear buffer for mlb), W/m²
+  // The same samples without visibility; empty where the estimate was asked for E_ind only (withNoVis = false).
+  std::vector<glm::vec3> irradianceNoVis;
+  std::vector<float> depth;  // the G-buffer's linear depth (thesis Fig. 4.4 packs it here)
   std::vector<uint8_t> valid;
   std::vector<int32_t> gbufferIndex;  // the G-buffer pixel each indirect pixel shades
   EstimatorStats stats;
 };
 
-// A buffer of width × height pixels, all zero (no surface).
-IndirectBuffer makeIndirectBuffer(int width, int height);
-// Rounds the stored channels (irradiance with and without visibility, depth) to half floats where fp16 is set,
-// as an RGBA16F indirect buffer stores them (quantizeHalfIf).
+// A buffer of width × height pixels, all zero (no surface); withNoVis = false: without irradianceNoVis.
+IndirectBuffer makeIndirectBuffer(int width, int height, bool withNoVis = true);
+// Rounds the stored channels (irradiance with and, where held, without visibility, depth) to half floats where fp16 is
+// set, as an RGBA16F indirect buffer stores them (quantizeHalfIf).
 void storeIndirectBufferAs(bool fp16, IndirectBuffer& buffer);
 
 }  // namespace rsmref

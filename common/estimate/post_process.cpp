@@ -526,6 +526,10 @@ void edgeAwareBlur(const GBuffer& g, const BlurOptions& o, std::vector<std::vect
 }
 
 EstimateFrame postProcess(const IndirectBuffer& ind, const GBuffer& g, const BlurOptions& o, bool withNoVis) {
+  if (withNoVis && ind.irradianceNoVis.size() != ind.irradiance.size())
+    throw Error(
+        "postProcess: the indirect buffer holds no irradiance without visibility (it was estimated with "
+        "withNoVis = false); post-process it with withNoVis = false");
   EstimateFrame f;
   f.indirectRaw = upsampleIndirect(ind, ind.irradiance, g);
   if (withNoVis) {

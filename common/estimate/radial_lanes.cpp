@@ -85,11 +85,17 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
 }
 
 // M = Rsm: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels, no
-// paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V.
-template <EstimateMethod M, MlbVariant V>
+// paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V, and
+// with kNoVis also the sums without visibility (out.Enovis; rsm and radial always: they are E).
+template <EstimateMethod M, MlbVariant V, bool kNoVis>
 RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
                                      EstimatorStats& stats) {
   constexpr bool kRsmPattern = M == EstimateMethod::Rsm, kVisibility = M == EstimateMethod::Mlb;
+  static_assert(kNoVis || kVisibility, "without visibility the sums are E's");
+  // Basic and Improved without the sums N: a contribution is masked once, by act & visible, when it is added to E
+  // (the same bits: masking by act, then by visible, is one AND by both). Branchless multiplies by clamp(ν, 0, 1),
+  // so its contributions are masked by act first, as the plain definition's are +0 there.
+  constexpr bool kMaskByAct = kNoVis || V == MlbVariant::Branchless;
   const RadialPatternParams& pattern = *su.pattern;
   const int P = pattern.paths, S = pattern.samplesPerPath;
   constexpr int kGroup = 256;  // samples per lane and group of paths
@@ -128,7 +134,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
   // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: three counts
   // are kept per sample and the fourth (without a surface) is what is left of the samples placed.
-  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nOccluded{};
+  // Of the retrieved ones, those seen (visible) are counted and the occluded ones are the rest.
+  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nSeen{};
   int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   // The micro linear buffer. Basic: bit k of `used` set once slot k has been looked up. Improved and Branchless:
@@ -228,15 +235,23 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           }
           const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
           const LaneF wg = weightOf[c] * g;
-          chunkC0[i] = masked(wg * fr, act);
-          chunkC1[i] = masked(wg * fg, act);
-          chunkC2[i] = masked(wg * fb, act);
+          if constexpr (kMaskByAct) {
+            chunkC0[i] = masked(wg * fr, act);
+            chunkC1[i] = masked(wg * fg, act);
+            chunkC2[i] = masked(wg * fb, act);
+          } else {
+            chunkC0[i] = wg * fr;
+            chunkC1[i] = wg * fg;
+            chunkC2[i] = wg * fb;
+          }
         }
         for (int i = 0; i < chunk; ++i) {
           const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
-          N0 += c0;
-          N1 += c1;
-          N2 += c2;
+          if constexpr (kNoVis) {
+            N0 += c0;
+            N1 += c1;
+            N2 += c2;
+          }
           if constexpr (kVisibility) {
             const LaneI act = chunkAct[i], slot = chunkSlot[i];
             // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
@@ -260,16 +275,18 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
               visible = (earlier & bit) == 0;
               prevBit = bit;
             }
-            nOccluded -= act & ~visible;
+            const LaneI seen = act & visible;
+            nSeen -= seen;
             if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
               const LaneF clamped = masked(splat(1.0f), visible);
               E0 += clamped * c0;
               E1 += clamped * c1;
               E2 += clamped * c2;
             } else {
-              E0 += masked(c0, visible);
-              E1 += masked(c1, visible);
-              E2 += masked(c2, visible);
+              const LaneI keep = kMaskByAct ? visible : seen;
+              E0 += masked(c0, keep);
+              E1 += masked(c1, keep);
+              E2 += masked(c2, keep);
             }
           }
         }
@@ -284,15 +301,17 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   store(out.E[0], E0);
   store(out.E[1], E1);
   store(out.E[2], E2);
-  store(out.Enovis[0], N0);
-  store(out.Enovis[1], N1);
-  store(out.Enovis[2], N2);
+  if constexpr (kNoVis) {
+    store(out.Enovis[0], N0);
+    store(out.Enovis[1], N1);
+    store(out.Enovis[2], N2);
+  }
   stats.samplesRetrieved += laneSum(nRetrieved);
   stats.samplesOutside += laneSum(nOutside);
   const LaneI nInvalid = (active & placed) - nBeyond - nOutside - nRetrieved;
   stats.samplesInvalid += laneSum(nInvalid);
   stats.samplesBeyondRmax += laneSum(nBeyond);
-  stats.samplesOccluded += laneSum(nOccluded);
+  if constexpr (kVisibility) stats.samplesOccluded += laneSum(nRetrieved - nSeen);
 }
 
 }  // namespace
@@ -307,7 +326,12 @@ RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, co
                                                RadialLanesOutput& out, EstimatorStats& stats) {
   withEstimator(
       setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
-        sampleLanes<decltype(m)::value, decltype(v)::value>(setup, in, out, stats);
+        constexpr EstimateMethod kMethod = decltype(m)::value;
+        constexpr MlbVariant kVariant = decltype(v)::value;
+        if constexpr (kMethod == EstimateMethod::Mlb) {
+          if (!setup.withNoVis) return sampleLanes<kMethod, kVariant, false>(setup, in, out, stats);
+        }
+        sampleLanes<kMethod, kVariant, true>(setup, in, out, stats);
       });
 }
 

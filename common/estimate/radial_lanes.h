@@ -36,6 +36,7 @@ struct RadialLanesSetup {
   const PackedTexel* texels = nullptr;
   int width = 0, height = 0;  // RSM texels
   float rmaxTexels = 0.0f;    // R
+  bool withNoVis = true;      // mlb: also the sums without visibility (out.Enovis); false leaves Enovis as it is
 };
 
 // Eight shading points; a lane with active = false (no surface, behind the light, past the row's end) gives 0.
