@@ -331,7 +331,8 @@ TEST(EstimateSlotMap, PaddedEightWideEqualsScalar) {
     const int n = M - 1, padded = paddedSlotBoundaries(n);
     ASSERT_EQ(padded % kSlotBoundaryStep, 0);
     ASSERT_GE(padded, n);
-    ASSERT_LT(padded, n + kSlotBoundaryStep);
+    ASSERT_GE(padded, kSlotBoundaryStep);  // M = 1 too: one step of NaN boundaries
+    ASSERT_LT(padded, std::max(n, 1) + kSlotBoundaryStep);
     Lanes8 c[paddedSlotBoundaries(kMaxRadialLaneSlots - 1)];
     for (int k = 0; k < padded; ++k) {
       const float v = k < n ? map.signedSquaredTangents()[k] : std::nanf("");

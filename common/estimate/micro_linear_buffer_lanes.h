@@ -24,21 +24,25 @@ inline __attribute__((always_inline)) VI mlbSlotLanesOf(const C* c, int n, VF dx
   for (int k = 0; k < n; ++k) idx -= (VI)(s >= h2 * c[k]);  // a true comparison is −1
   return idx;
 }
-// The same count with the boundaries padded by NaN to a multiple of four, four per step (the eight-lane sampler:
-// for the thesis's M = 5 one step, no loop). A padded boundary adds 0 (s ≥ h2·NaN is false whatever s and h2), so
-// the count is mlbSlotLanesOf's; the four comparisons are summed in pairs, which integers do exactly.
+// The same count with the boundaries padded by NaN to a multiple of four, at least four, four per step (the
+// eight-lane sampler: for the thesis's M = 5 one step, taken without a test). A padded boundary adds 0 (s ≥ h2·NaN
+// is false whatever s and h2), so the count is mlbSlotLanesOf's; the four comparisons are summed in pairs, which
+// integers do exactly.
 constexpr int kSlotBoundaryStep = 4;
 constexpr int paddedSlotBoundaries(int n) {
-  return (n + kSlotBoundaryStep - 1) / kSlotBoundaryStep * kSlotBoundaryStep;
+  return ((n > 0 ? n : 1) + kSlotBoundaryStep - 1) / kSlotBoundaryStep * kSlotBoundaryStep;
 }
+// nPadded: paddedSlotBoundaries(n) (≥ kSlotBoundaryStep).
 template <class VF, class C, class VI = decltype(VF{} < VF{})>
 inline __attribute__((always_inline)) VI mlbSlotLanesPadded(const C* c, int nPadded, VF dx, VF dy, VF dz) {
   const VF h2 = dx * dx + dy * dy;
   const VF s = dz * (VF)((VI)dz & 0x7fffffff);  // dz·|dz|
   VI negatedIdx = VI{};
-  for (int k = 0; k < nPadded; k += kSlotBoundaryStep)
+  int k = 0;
+  do {
     negatedIdx +=
         ((VI)(s >= h2 * c[k]) + (VI)(s >= h2 * c[k + 1])) + ((VI)(s >= h2 * c[k + 2]) + (VI)(s >= h2 * c[k + 3]));
+  } while ((k += kSlotBoundaryStep) < nPadded);
   return VI{} - negatedIdx;
 }
 template <class VF, class VI = decltype(VF{} < VF{})>

@@ -142,11 +142,11 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   // `earlier` holds the bits of the slots of the runs before the current one (a run: consecutive lookups of one
   // slot), `prevBit` the current run's slot bit (0 before the first lookup of a path).
   LaneI used{}, earlier{}, prevBit{};
-  // The slot boundaries c_k splatted once and padded by NaN to a multiple of four (mlbSlotLanesPadded: the same
-  // products and comparisons as the scalar slot, four per step).
+  // The slot boundaries c_k splatted once and padded by NaN to a multiple of four, at least four
+  // (mlbSlotLanesPadded: the same products and comparisons as the scalar slot, four per step).
   LaneF thresholds[paddedSlotBoundaries(kMaxRadialLaneSlots - 1)];
   const int slotBoundaries = kVisibility ? su.slotMap->slots() - 1 : 0;
-  const int paddedBoundaries = paddedSlotBoundaries(slotBoundaries);
+  const int paddedBoundaries = kVisibility ? paddedSlotBoundaries(slotBoundaries) : 0;
   for (int k = 0; k < paddedBoundaries; ++k)
     thresholds[k] = splat(k < slotBoundaries ? su.slotMap->signedSquaredTangents()[k] : std::nanf(""));
 
