@@ -226,7 +226,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           loadTransposed(T, 8, fr, fg, fb, pad);
           const LaneI hasSurface = valid != 0.0f;
           const LaneI act = retrievable[c] & hasSurface;
-          nRetrieved -= act;
+          if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
           chunkAct[i] = act;
           if constexpr (kVisibility) {
             LaneF lx, ly, lz, pad1;
@@ -275,6 +275,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
               visible = (earlier & bit) == 0;
               prevBit = bit;
             }
+            nRetrieved -= act;
             const LaneI seen = act & visible;
             nSeen -= seen;
             if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
