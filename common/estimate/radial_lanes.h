@@ -8,7 +8,8 @@
 // vplGeometryTermLanes and mlbSlotLanes), and a masked sample adds +0 to sums that are never −0, so each
 // lane's sums are bit-identical to the scalar sampler's (test EstimateLanes.*). The micro linear buffer is held
 // as a bit mask of used slots, which is what its values encode: every variant's ν is 1 exactly while the slot's
-// value is still the initial 1. The RSM reads are issued for a
+// value is still the initial 1 (Improved, Branchless: the slots of the earlier runs of one slot, since a
+// propagated lookup keeps the run's first ν). The RSM reads are issued for a
 // whole group of paths before any is used, so the cache misses of the eight pixels overlap.
 #include <cstddef>
 #include <cstdint>
