@@ -85,11 +85,17 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
 }
 
 // M = Rsm: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels, no
-// paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V.
-template <EstimateMethod M, MlbVariant V>
+// paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V, and
+// with kNoVis also the sums without visibility (out.Enovis; rsm and radial always: they are E).
+template <EstimateMethod M, MlbVariant V, bool kNoVis>
 RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
                                      EstimatorStats& stats) {
   constexpr bool kRsmPattern = M == EstimateMethod::Rsm, kVisibility = M == EstimateMethod::Mlb;
+  static_assert(kNoVis || kVisibility, "without visibility the sums are E's");
+  // Basic and Improved without the sums N: a contribution is masked once, by act & visible, when it is added to E
+  // (the same bits: masking by act, then by visible, is one AND by both). Branchless multiplies by clamp(ν, 0, 1),
+  // so its contributions are masked by act first, as the plain definition's are +0 there.
+  constexpr bool kMaskByAct = kNoVis || V == MlbVariant::Branchless;
   const RadialPatternParams& pattern = *su.pattern;
   const int P = pattern.paths, S = pattern.samplesPerPath;
   constexpr int kGroup = 256;  // samples per lane and group of paths
@@ -128,15 +134,19 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
   // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: three counts
   // are kept per sample and the fourth (without a surface) is what is left of the samples placed.
-  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nOccluded{};
+  // Of the retrieved ones, those seen (visible) are counted and the occluded ones are the rest.
+  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nSeen{};
   int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
-  LaneI used{}, idxPrev{}, visiblePrev{};  // the micro linear buffer: bit k set once slot k has been used
-  // The slot boundaries c_k splatted once and padded by NaN to a multiple of four (mlbSlotLanesPadded: the same
-  // products and comparisons as the scalar slot, four per step).
+  // The micro linear buffer. Basic: bit k of `used` set once slot k has been looked up. Improved and Branchless:
+  // `earlier` holds the bits of the slots of the runs before the current one (a run: consecutive lookups of one
+  // slot), `prevBit` the current run's slot bit (0 before the first lookup of a path).
+  LaneI used{}, earlier{}, prevBit{};
+  // The slot boundaries c_k splatted once and padded by NaN to a multiple of four, at least four
+  // (mlbSlotLanesPadded: the same products and comparisons as the scalar slot, four per step).
   LaneF thresholds[paddedSlotBoundaries(kMaxRadialLaneSlots - 1)];
   const int slotBoundaries = kVisibility ? su.slotMap->slots() - 1 : 0;
-  const int paddedBoundaries = paddedSlotBoundaries(slotBoundaries);
+  const int paddedBoundaries = kVisibility ? paddedSlotBoundaries(slotBoundaries) : 0;
   for (int k = 0; k < paddedBoundaries; ++k)
     thresholds[k] = splat(k < slotBoundaries ? su.slotMap->signedSquaredTangents()[k] : std::nanf(""));
 
@@ -199,8 +209,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     for (int j = 0; j < groupPaths; ++j) {
       if constexpr (kVisibility) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
         used = LaneI{};
-        idxPrev = LaneI{} - 1;
-        visiblePrev = LaneI{} - 1;
+        earlier = LaneI{};
+        prevBit = LaneI{};
       }
       for (int k0 = 0; k0 < pathLength; k0 += kChunk) {
         const int chunk = std::min(kChunk, pathLength - k0);
@@ -216,7 +226,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           loadTransposed(T, 8, fr, fg, fb, pad);
           const LaneI hasSurface = valid != 0.0f;
           const LaneI act = retrievable[c] & hasSurface;
-          nRetrieved -= act;
+          if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
           chunkAct[i] = act;
           if constexpr (kVisibility) {
             LaneF lx, ly, lz, pad1;
@@ -225,47 +235,59 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           }
           const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
           const LaneF wg = weightOf[c] * g;
-          chunkC0[i] = masked(wg * fr, act);
-          chunkC1[i] = masked(wg * fg, act);
-          chunkC2[i] = masked(wg * fb, act);
+          if constexpr (kMaskByAct) {
+            chunkC0[i] = masked(wg * fr, act);
+            chunkC1[i] = masked(wg * fg, act);
+            chunkC2[i] = masked(wg * fb, act);
+          } else {
+            chunkC0[i] = wg * fr;
+            chunkC1[i] = wg * fg;
+            chunkC2[i] = wg * fb;
+          }
         }
         for (int i = 0; i < chunk; ++i) {
           const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
-          N0 += c0;
-          N1 += c1;
-          N2 += c2;
+          if constexpr (kNoVis) {
+            N0 += c0;
+            N1 += c1;
+            N2 += c2;
+          }
           if constexpr (kVisibility) {
             const LaneI act = chunkAct[i], slot = chunkSlot[i];
             // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
             // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
             // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
-            const LaneI bit = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
-            const LaneI fresh = (used & bit) == 0;
+            const LaneI bitOfSlot = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
             LaneI visible;
             if constexpr (V == MlbVariant::Basic) {
-              visible = fresh;
-              used |= bit & act;
+              visible = (used & bitOfSlot) == 0;
+              used |= bitOfSlot & act;
             } else {
-              // A sample not retrieved (no lookup) takes the predecessor's slot, so that it counts as propagated:
-              // its visibility is the predecessor's (its contribution is +0 and act masks its count), it leaves
-              // the buffer as it is, and the predecessor's slot and visibility stay those of the last lookup.
-              const LaneI lookedUp = act < 0 ? slot : idxPrev;  // act is −1 or 0: `< 0` selects on its sign bit
-              const LaneI same = lookedUp == idxPrev;
-              visible = same ? visiblePrev : fresh;
-              used |= bit & ~same;  // a propagated sample leaves its slot as it is
-              idxPrev = lookedUp;
-              visiblePrev = visible;
+              // Algorithm 3 by runs: a lookup of the current run's slot propagates the run's first visibility, and
+              // a run's first lookup is visible iff its slot is in no earlier run. So ν = 1 iff the slot's bit is
+              // clear in `earlier` (the slots of the runs before the current one, which no lookup of the current
+              // run changes): one test for both cases, where mlbLookup selects between the predecessor's ν and the
+              // slot's value. A lookup of another slot ends the run: its slot joins `earlier` (prevBit & ~bit is
+              // prevBit then, 0 for the same slot). A sample not retrieved (no lookup) takes the run's bit, so it
+              // changes nothing; its contribution is +0 and act masks its count.
+              const LaneI bit = act < 0 ? bitOfSlot : prevBit;  // act is −1 or 0: `< 0` selects on its sign bit
+              earlier |= prevBit & ~bit;
+              visible = (earlier & bit) == 0;
+              prevBit = bit;
             }
-            nOccluded -= act & ~visible;
+            nRetrieved -= act;
+            const LaneI seen = act & visible;
+            nSeen -= seen;
             if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
               const LaneF clamped = masked(splat(1.0f), visible);
               E0 += clamped * c0;
               E1 += clamped * c1;
               E2 += clamped * c2;
             } else {
-              E0 += masked(c0, visible);
-              E1 += masked(c1, visible);
-              E2 += masked(c2, visible);
+              const LaneI keep = kMaskByAct ? visible : seen;
+              E0 += masked(c0, keep);
+              E1 += masked(c1, keep);
+              E2 += masked(c2, keep);
             }
           }
         }
@@ -280,15 +302,17 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   store(out.E[0], E0);
   store(out.E[1], E1);
   store(out.E[2], E2);
-  store(out.Enovis[0], N0);
-  store(out.Enovis[1], N1);
-  store(out.Enovis[2], N2);
+  if constexpr (kNoVis) {
+    store(out.Enovis[0], N0);
+    store(out.Enovis[1], N1);
+    store(out.Enovis[2], N2);
+  }
   stats.samplesRetrieved += laneSum(nRetrieved);
   stats.samplesOutside += laneSum(nOutside);
   const LaneI nInvalid = (active & placed) - nBeyond - nOutside - nRetrieved;
   stats.samplesInvalid += laneSum(nInvalid);
   stats.samplesBeyondRmax += laneSum(nBeyond);
-  stats.samplesOccluded += laneSum(nOccluded);
+  if constexpr (kVisibility) stats.samplesOccluded += laneSum(nRetrieved - nSeen);
 }
 
 }  // namespace
@@ -303,7 +327,12 @@ RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, co
                                                RadialLanesOutput& out, EstimatorStats& stats) {
   withEstimator(
       setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
-        sampleLanes<decltype(m)::value, decltype(v)::value>(setup, in, out, stats);
+        constexpr EstimateMethod kMethod = decltype(m)::value;
+        constexpr MlbVariant kVariant = decltype(v)::value;
+        if constexpr (kMethod == EstimateMethod::Mlb) {
+          if (!setup.withNoVis) return sampleLanes<kMethod, kVariant, false>(setup, in, out, stats);
+        }
+        sampleLanes<kMethod, kVariant, true>(setup, in, out, stats);
       });
 }
 
