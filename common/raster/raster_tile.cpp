@@ -141,35 +141,6 @@ void rasterizeBins(const std::vector<Chunk>& chunks, bool lanes, const TileTarge
   }
 }
 
-// The resolve reads each winner's cold fields (unsnapped positions, 1/w, order) and its scene vertices, which
-// the edge loop did not touch: fetch them for all of the tile's winners first, so that the misses overlap
-// instead of stalling one pixel at a time (prefetches only: the results are the same).
-void prefetchWinners(const Scene& scene, const SetupTri* const* winner, int tilePixels) {
-  const SetupTri* last = nullptr;
-  for (int k = 0; k < tilePixels; ++k) {
-    const SetupTri* t = winner[k];
-    if (t == last || !t) continue;
-    last = t;
-    const char* line = reinterpret_cast<const char*>(t);
-    _mm_prefetch(line + 64, _MM_HINT_T0);
-    _mm_prefetch(line + sizeof(SetupTri) - 1, _MM_HINT_T0);
-    _mm_prefetch(reinterpret_cast<const char*>(&scene.indices[static_cast<size_t>(t->triangle) * 3]), _MM_HINT_T0);
-    _mm_prefetch(reinterpret_cast<const char*>(&scene.triangleMaterial[t->triangle]), _MM_HINT_T0);
-  }
-  last = nullptr;
-  for (int k = 0; k < tilePixels; ++k) {
-    const SetupTri* t = winner[k];
-    if (t == last || !t) continue;
-    last = t;
-    const uint32_t* idx = &scene.indices[static_cast<size_t>(t->triangle) * 3];
-    for (int i = 0; i < 3; ++i) {
-      _mm_prefetch(reinterpret_cast<const char*>(&scene.positions[idx[i]]), _MM_HINT_T0);
-      if (!scene.normals.empty()) _mm_prefetch(reinterpret_cast<const char*>(&scene.normals[idx[i]]), _MM_HINT_T0);
-      if (!scene.texcoords.empty()) _mm_prefetch(reinterpret_cast<const char*>(&scene.texcoords[idx[i]]), _MM_HINT_T0);
-    }
-  }
-}
-
 // Each pixel's winner to (triangle, barycentrics, back-facing), handed to the sink a row at a time. avx2
 // (Context::avx2): the barycentrics of four covered pixels at a time where they are (perspectiveBarycentric4Avx2).
 void resolveTile(const Tile& tile, const SetupTri* const* winner, bool avx2, PixelSink& sink) {
@@ -211,8 +182,6 @@ void rasterizeTile(const Scene& scene, const Context& ctx, const std::vector<Chu
   buffers.depth.fill(std::numeric_limits<float>::infinity());
   buffers.winner.fill(nullptr);
   rasterizeBins(chunks, ctx.lanes, TileTarget{scene, tile, ctx.width, coverage, buffers});
-  const int tilePixels = (tile.x1 - tile.x0) * (tile.y1 - tile.y0);
-  prefetchWinners(scene, buffers.winner.data(), tilePixels);
   resolveTile(tile, buffers.winner.data(), ctx.avx2, sink);
 }
 
