@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <iomanip>
 #include <random>
 #include <sstream>
@@ -23,11 +24,13 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "common/contract/golden.h"
 #include "common/core/error.h"
 #include "common/core/vpl_kernel.h"
 #include "common/core/vpl_kernel_lanes.h"
 #include "common/estimate/blur_plain.h"
 #include "common/estimate/estimator.h"
+#include "common/estimate/light_estimate.h"
 #include "common/estimate/micro_linear_buffer.h"
 #include "common/estimate/micro_linear_buffer_lanes.h"
 #include "common/estimate/post_process.h"
@@ -520,4 +523,28 @@ TEST(EstimatePostProcess, VisibleOnlyEstimateGivesTheSameFrameAndRefusesTheNoVis
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("without visibility"), std::string::npos) << e.what();
   }
+}
+
+// The other readers of the no-visibility signal refuse a buffer estimated without it, instead of reading past its
+// end: the sum of several lights' buffers and the golden's indirect_raw stage.
+TEST(EstimatePostProcess, VisibleOnlyEstimateIsRefusedBySumsAndTheRawStage) {
+  const Rsm rsm = randomRsm(64, 5);
+  const GBuffer g = randomGBuffer(48, 40, 6);
+  const Estimator est(rsm, EstimateOptions{});
+  IndirectBuffer full = est.estimate(g);
+  const IndirectBuffer visibleOnly = est.estimate(g, Estimator::Schedule::Lanes, false);
+  const auto expectRefused = [](const std::function<void()>& f, const char* what) {
+    try {
+      f();
+      ADD_FAILURE() << what << ": the missing no-visibility signal was not refused";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("without visibility"), std::string::npos) << e.what();
+    }
+  };
+  expectRefused([&] { accumulateIndirect(full, visibleOnly, false); }, "accumulateIndirect");
+  expectRefused([&] { indirectRawImage(visibleOnly); }, "indirectRawImage");
+  IndirectBuffer sum = visibleOnly;
+  accumulateIndirect(sum, visibleOnly, false);  // two E_ind-only buffers sum
+  EXPECT_TRUE(sum.irradianceNoVis.empty());
+  EXPECT_EQ(sum.irradiance[0], visibleOnly.irradiance[0] + visibleOnly.irradiance[0]);
 }

@@ -14,6 +14,10 @@
 namespace rsmref {
 
 Image indirectRawImage(const IndirectBuffer& ind) {
+  if (ind.irradianceNoVis.size() != ind.irradiance.size())
+    throw Error(
+        "indirect_raw: the indirect buffer holds no irradiance without visibility (it was estimated with "
+        "withNoVis = false); the stage stores both signals");
   const auto e = channels::rgb(channels::kIndirect), en = channels::rgb(channels::kIndirectNoVis);
   Image img(ind.width, ind.height, {e[0], e[1], e[2], en[0], en[1], en[2], channels::kDepth, channels::kMask});
   for (int y = 0; y < ind.height; ++y)

@@ -20,9 +20,13 @@ std::string lightEstimateProblem(const LightRsms& light, EstimateMethod method) 
 void accumulateIndirect(IndirectBuffer& sum, const IndirectBuffer& add, bool fp16) {
   if (sum.width != add.width || sum.height != add.height || sum.valid != add.valid)
     throw Error("indirect buffers of different G-buffers cannot be summed");
+  // An estimate of E_ind only (withNoVis = false) leaves irradianceNoVis empty.
+  const bool noVis = !sum.irradianceNoVis.empty();
+  if (noVis != !add.irradianceNoVis.empty())
+    throw Error("an indirect buffer with irradiance without visibility and one without it cannot be summed");
   for (size_t i = 0; i < sum.irradiance.size(); ++i) {
     sum.irradiance[i] = quantizeHalfIf(fp16, sum.irradiance[i] + add.irradiance[i]);
-    sum.irradianceNoVis[i] = quantizeHalfIf(fp16, sum.irradianceNoVis[i] + add.irradianceNoVis[i]);
+    if (noVis) sum.irradianceNoVis[i] = quantizeHalfIf(fp16, sum.irradianceNoVis[i] + add.irradianceNoVis[i]);
   }
   const uint64_t pixels = sum.stats.pixels;  // the same pixels: every other count is per (pixel, RSM)
   sum.stats += add.stats;
