@@ -221,6 +221,13 @@ void BM_RasterStage_DiningRoom(benchmark::State& state) {
     if (stage == 2) tiles();
     benchmark::DoNotOptimize(sink.sum);
   }
+  size_t records = 0, binEntries = 0;
+  for (const raster::Chunk& c : chunks) {
+    records += c.tris.size();
+    binEntries += c.binEntries.size();
+  }
+  state.counters["records"] = static_cast<double>(records);  // set-up triangles the tiles rasterize
+  state.counters["bin_entries"] = static_cast<double>(binEntries);
 }
 
 void BM_Rsm_CornellBox(benchmark::State& s) { runPass(s, "cornell-box", 1); }

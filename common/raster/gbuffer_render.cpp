@@ -122,6 +122,14 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
       for (int j = 0; j < surfaces; ++j) g.shadowDensity[pixels[j]] = quantizeHalfIf(fp16, density[j]);
       surfaces = 0;
     };
+    // The row's surface points first, with their texels prefetched, then the texture lookups and stores: the
+    // lookups' cache misses overlap instead of stalling one pixel at a time.
+    RowSurfaces surface;
+    for (int k = 0; k < r.count; ++k) {
+      const uint32_t tri = r.triangle[k];
+      if (tri == kNoTriangle) continue;
+      texture::prefetchBaseColor(scene, tri, surface.set(k, interpolateSurfaceInline(scene, tri, r.barycentric[k])).uv);
+    }
     for (int k = 0; k < r.count; ++k) {
       const size_t i = g.index(r.x0 + k, r.y);
       const uint32_t tri = r.triangle[k];
@@ -131,7 +139,7 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
         g.valid[i] = 0;
         continue;
       }
-      const SurfacePoint sp = interpolateSurfaceInline(scene, tri, r.barycentric[k]);
+      const SurfacePoint& sp = surface[k];
       g.pWorld[i] = quantizeHalfIf(fp16, sp.pWorld);
       g.nWorld[i] = quantizeHalfIf(fp16, r.backFacing[k] ? -sp.nWorld : sp.nWorld);
       g.albedo[i] = quantizeHalfIf(fp16, texture::baseColor<3>(scene, tri, sp.uv));

@@ -23,6 +23,7 @@ constexpr int kSubPixelBits = 8;
 constexpr int64_t kSubPixel = int64_t(1) << kSubPixelBits;
 constexpr int64_t kHalfPixel = kSubPixel / 2;
 constexpr int kTileSize = 32;
+static_assert(kTileSize <= kMaxRowPixels, "a tile row is one PixelRow");
 // Pixels beyond each viewport edge that a triangle may reach before it is clipped: with kMaxRasterSize this
 // keeps fixed-point coordinates within ±2^23 and edge-function products within ±2^48.
 constexpr int kGuardPixels = 8192;

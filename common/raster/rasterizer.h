@@ -28,6 +28,7 @@
 // precision at every distance), z_ndc for orthographic views; smaller is nearer. Results are bit-identical
 // for any thread count.
 #include <cstdint>
+#include <new>
 #include <vector>
 
 #include <glm/mat4x4.hpp>
@@ -74,7 +75,8 @@ struct VisibilityBuffer {
 
 VisibilityBuffer rasterize(const Scene& scene, const RasterView& view);
 
-// One row of a tile: pixels (x0 + k, y) for k < count (count ≤ the tile size, 32).
+// One row of a tile: pixels (x0 + k, y) for k < count (count ≤ the tile size, kMaxRowPixels).
+constexpr int kMaxRowPixels = 32;
 struct PixelRow {
   int y, x0, count;
   const uint32_t* triangle;
@@ -157,5 +159,20 @@ inline SurfacePoint interpolateSurfaceInline(const Scene& scene, uint32_t triang
     sp.uv = b.x * scene.texcoords[idx[0]] + b.y * scene.texcoords[idx[1]] + b.z * scene.texcoords[idx[2]];
   return sp;
 }
+
+// The surface points of one PixelRow, for resolves that interpolate a row before they read its
+// textures: storage left uninitialised (SurfacePoint's member defaults would clear 1 KiB per row), each entry
+// constructed by set() before it is read.
+class RowSurfaces {
+ public:
+  RowSurfaces() {}
+  const SurfacePoint& set(int k, const SurfacePoint& sp) { return *new (&points_[k]) SurfacePoint(sp); }
+  const SurfacePoint& operator[](int k) const { return points_[k]; }
+
+ private:
+  union {
+    SurfacePoint points_[kMaxRowPixels];
+  };
+};
 
 }  // namespace rsmref
