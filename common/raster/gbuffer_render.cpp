@@ -22,6 +22,7 @@
 #include "common/raster/light_rsms.h"
 #include "common/raster/shadow_density.h"
 #include "common/raster/shadow_density_fast.h"
+#include "common/raster/surface_lanes.h"
 
 namespace rsmref {
 
@@ -125,17 +126,20 @@ void renderGBufferWith(const Scene& scene, const Camera& camera, const Rsm& rsm,
     // The row's surface points first, with their texels prefetched, then the texture lookups and stores: the
     // lookups' cache misses overlap instead of stalling one pixel at a time.
     RowSurfaces surface;
-    for (int k = 0; k < r.count; ++k) {
-      const uint32_t tri = r.triangle[k];
-      if (tri == kNoTriangle) continue;
-      texture::prefetchBaseColor(scene, tri, surface.set(k, interpolateSurfaceInline(scene, tri, r.barycentric[k])).uv);
-    }
+    interpolateSurfaceRow(scene, r.triangle, r.barycentric, r.count, surface);
+    for (int k = 0; k < r.count; ++k)
+      if (r.triangle[k] != kNoTriangle) texture::prefetchBaseColor(scene, r.triangle[k], surface[k].uv);
     for (int k = 0; k < r.count; ++k) {
       const size_t i = g.index(r.x0 + k, r.y);
       const uint32_t tri = r.triangle[k];
       if (tri == kNoTriangle) {
-        g.pWorld[i] = g.albedo[i] = g.nWorld[i] = glm::vec3(0.0f);
-        g.depth[i] = g.shadowDensity[i] = 0.0f;
+        // One store each (a chained assignment would reload every channel from the one it just wrote).
+        const glm::vec3 none(0.0f);
+        g.pWorld[i] = none;
+        g.albedo[i] = none;
+        g.nWorld[i] = none;
+        g.depth[i] = 0.0f;
+        g.shadowDensity[i] = 0.0f;
         g.valid[i] = 0;
         continue;
       }

@@ -16,6 +16,7 @@
 #include "common/raster/cube_faces.h"
 #include "common/raster/light_geometry.h"
 #include "common/raster/rasterizer.h"
+#include "common/raster/surface_lanes.h"
 #include "common/scene/texture_lookup.h"
 
 namespace rsmref {
@@ -188,6 +189,8 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
   auto resolve = [&](const PixelRow& r) {
     const int y = r.y;
     const size_t rowStart = rsm.index(r.x0, y);
+    RowSurfaces surface;
+    interpolateSurfaceRow(scene, r.triangle, r.barycentric, r.count, surface);
     for (int k = 0; k < r.count; ++k) {
       const int x = r.x0 + k;
       const size_t i = rowStart + k;
@@ -196,12 +199,18 @@ void renderRsm(const Scene& scene, const Light& light, const RsmOptions& options
       if (spot) dOmega = cornerF(x + 1, y + 1) - cornerF(x, y + 1) - cornerF(x + 1, y) + cornerF(x, y);
       rsm.solidAngle[i] = quantizeHalfIf(fp16, static_cast<float>(dOmega));
       if (tri == kNoTriangle) {
-        rsm.pWorld[i] = rsm.nWorld[i] = rsm.flux[i] = rsm.albedo[i] = glm::vec3(0.0f);
-        rsm.depth[i] = rsm.area[i] = 0.0f;
+        // One store each (a chained assignment would reload every channel from the one it just wrote).
+        const glm::vec3 none(0.0f);
+        rsm.pWorld[i] = none;
+        rsm.nWorld[i] = none;
+        rsm.flux[i] = none;
+        rsm.albedo[i] = none;
+        rsm.depth[i] = 0.0f;
+        rsm.area[i] = 0.0f;
         rsm.valid[i] = 0;
         continue;
       }
-      const SurfacePoint sp = interpolateSurfaceInline(scene, tri, r.barycentric[k]);
+      const SurfacePoint& sp = surface[k];
       const glm::vec3 nrm = r.backFacing[k] ? -sp.nWorld : sp.nWorld;
       const glm::vec3 rho = texture::baseColor<3>(scene, tri, sp.uv);
       glm::vec3 flux;

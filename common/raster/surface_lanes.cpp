@@ -1,0 +1,88 @@
+#include "common/raster/surface_lanes.h"
+
+#include <xmmintrin.h>
+
+namespace rsmref {
+namespace {
+
+// b.x·a0 + b.y·a1 + b.z·a2 in the order glm evaluates it: (b.x·a0 + b.y·a1) + b.z·a2, per lane.
+inline __m128 blend3(const __m128 b[3], const __m128 a[3]) {
+  return _mm_add_ps(_mm_add_ps(_mm_mul_ps(b[0], a[0]), _mm_mul_ps(b[1], a[1])), _mm_mul_ps(b[2], a[2]));
+}
+
+// Component c of an attribute at the three vertices (out[0..2]) of each lane's triangle.
+template <class V>
+inline void corners(const V* values, const uint32_t (*idx)[3], int c, __m128 out[3]) {
+  for (int v = 0; v < 3; ++v)
+    out[v] = _mm_setr_ps(values[idx[0][v]][c], values[idx[1][v]][c], values[idx[2][v]][c], values[idx[3][v]][c]);
+}
+
+// Four surface points (pixels ks[0..3]), all with shading normals; lanes whose normal has no usable length take the
+// plain definition (its geometric-normal fallback).
+void interpolateFour(const Scene& scene, const uint32_t* triangle, const glm::vec3* barycentric, const int ks[4],
+                     RowSurfaces& out) {
+  uint32_t idx[4][3];
+  __m128 b[3];
+  for (int l = 0; l < 4; ++l) {
+    const uint32_t* t = &scene.indices[static_cast<size_t>(triangle[ks[l]]) * 3];
+    idx[l][0] = t[0];
+    idx[l][1] = t[1];
+    idx[l][2] = t[2];
+  }
+  for (int i = 0; i < 3; ++i)
+    b[i] = _mm_setr_ps(barycentric[ks[0]][i], barycentric[ks[1]][i], barycentric[ks[2]][i], barycentric[ks[3]][i]);
+  __m128 p[3], n[3], uv[2];
+  __m128 a[3];
+  for (int c = 0; c < 3; ++c) {
+    corners(scene.positions.data(), idx, c, a);
+    p[c] = blend3(b, a);
+    corners(scene.normals.data(), idx, c, a);
+    n[c] = blend3(b, a);
+  }
+  const bool textured = !scene.texcoords.empty();
+  for (int c = 0; c < 2; ++c) {
+    if (textured) {
+      corners(scene.texcoords.data(), idx, c, a);
+      uv[c] = blend3(b, a);
+    } else {
+      uv[c] = _mm_setzero_ps();
+    }
+  }
+  // glm::length: sqrt((x·x + y·y) + z·z); the normal n / len where len > 0 (false for NaN).
+  const __m128 len =
+      _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(n[0], n[0]), _mm_mul_ps(n[1], n[1])), _mm_mul_ps(n[2], n[2])));
+  const int usable = _mm_movemask_ps(_mm_cmpgt_ps(len, _mm_setzero_ps()));
+  alignas(16) float P[3][4], Nn[3][4], UV[2][4];
+  for (int c = 0; c < 3; ++c) {
+    _mm_store_ps(P[c], p[c]);
+    _mm_store_ps(Nn[c], _mm_div_ps(n[c], len));
+  }
+  for (int c = 0; c < 2; ++c) _mm_store_ps(UV[c], uv[c]);
+  for (int l = 0; l < 4; ++l) {
+    const int k = ks[l];
+    if (!(usable & (1 << l))) {
+      out.set(k, interpolateSurfaceInline(scene, triangle[k], barycentric[k]));
+      continue;
+    }
+    SurfacePoint sp;
+    sp.pWorld = glm::vec3(P[0][l], P[1][l], P[2][l]);
+    sp.nWorld = glm::vec3(Nn[0][l], Nn[1][l], Nn[2][l]);
+    sp.uv = glm::vec2(UV[0][l], UV[1][l]);
+    out.set(k, sp);
+  }
+}
+
+}  // namespace
+
+void interpolateSurfaceRow(const Scene& scene, const uint32_t* triangle, const glm::vec3* barycentric, int count,
+                           RowSurfaces& out) {
+  int ks[kMaxRowPixels], surfaces = 0;
+  for (int k = 0; k < count; ++k)
+    if (triangle[k] != kNoTriangle) ks[surfaces++] = k;
+  int j = 0;
+  if (!scene.normals.empty())  // without shading normals every point takes the geometric one: the plain path
+    for (; j + 4 <= surfaces; j += 4) interpolateFour(scene, triangle, barycentric, ks + j, out);
+  for (; j < surfaces; ++j) out.set(ks[j], interpolateSurfaceInline(scene, triangle[ks[j]], barycentric[ks[j]]));
+}
+
+}  // namespace rsmref
