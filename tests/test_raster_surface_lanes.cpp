@@ -1,7 +1,8 @@
 // interpolateSurfaceRow (surface_lanes.h), the resolves' four-wide interpolation, against the plain definition
 // interpolateSurfaceInline, bit for bit: random meshes with and without normals and texture coordinates, normals
 // that cancel to zero (the geometric fallback) or are not finite, barycentrics inside and slightly outside the
-// triangle (pixels covered only by snapping), and rows with empty pixels at random places.
+// triangle (pixels covered only by snapping), rows with empty pixels at random places and rows whose pixels lie in
+// runs of one triangle.
 #include <cstring>
 #include <limits>
 #include <random>
@@ -44,7 +45,7 @@ bool sameBits(const SurfacePoint& a, const SurfacePoint& b) {
 TEST(RasterSurfaceLanes, RowInterpolationGivesThePlainDefinitionsBits) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> weight(-0.05f, 1.05f), unit(0.0f, 1.0f);
-  int checked = 0, fallbacks = 0;
+  int checked = 0, fallbacks = 0, sharedGroups = 0;
   for (int mesh = 0; mesh < 12; ++mesh) {
     const Scene s = randomMesh(rng, mesh % 3 != 2, mesh % 2 == 0);
     const uint32_t triangles = static_cast<uint32_t>(s.indices.size() / 3);
@@ -52,10 +53,16 @@ TEST(RasterSurfaceLanes, RowInterpolationGivesThePlainDefinitionsBits) {
       const int count = 1 + static_cast<int>(rng() % kMaxRowPixels);
       uint32_t tri[kMaxRowPixels];
       glm::vec3 bary[kMaxRowPixels];
+      const bool runs = row % 2 == 0;  // runs of pixels in one triangle (the lanes' shared loads) or none
       for (int k = 0; k < count; ++k) {
         tri[k] = unit(rng) < 0.2f ? kNoTriangle : static_cast<uint32_t>(rng() % triangles);
+        if (runs && k > 0 && unit(rng) < 0.85f) tri[k] = tri[k - 1];
         const float b1 = weight(rng), b2 = weight(rng);
         bary[k] = unit(rng) < 0.1f ? glm::vec3(0.5f, 0.5f, 0.0f) : glm::vec3(1.0f - b1 - b2, b1, b2);
+      }
+      for (int k = 0; k < count; ++k) {  // four consecutive pixels of one triangle (a lower bound of the lanes')
+        if (k >= 3 && tri[k] != kNoTriangle && tri[k] == tri[k - 1] && tri[k] == tri[k - 2] && tri[k] == tri[k - 3])
+          ++sharedGroups;
       }
       RowSurfaces got;
       interpolateSurfaceRow(s, tri, bary, count, got);
@@ -71,7 +78,8 @@ TEST(RasterSurfaceLanes, RowInterpolationGivesThePlainDefinitionsBits) {
     }
   }
   EXPECT_GT(checked, 30000);
-  EXPECT_GT(fallbacks, 50);  // the lanes' fallback to the geometric normal was exercised
+  EXPECT_GT(fallbacks, 50);       // the lanes' fallback to the geometric normal was exercised
+  EXPECT_GT(sharedGroups, 1000);  // and their loads for four pixels of one triangle
 }
 
 }  // namespace

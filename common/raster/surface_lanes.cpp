@@ -10,11 +10,14 @@ inline __m128 blend3(const __m128 b[3], const __m128 a[3]) {
   return _mm_add_ps(_mm_add_ps(_mm_mul_ps(b[0], a[0]), _mm_mul_ps(b[1], a[1])), _mm_mul_ps(b[2], a[2]));
 }
 
-// Component c of an attribute at the three vertices (out[0..2]) of each lane's triangle.
+// Component c of an attribute at the three vertices (out[0..2]) of each lane's triangle; shared: the four lanes'
+// triangle is one (most pixels lie in triangles larger than four pixels), whose values are loaded once.
 template <class V>
-inline void corners(const V* values, const uint32_t (*idx)[3], int c, __m128 out[3]) {
+inline void corners(const V* values, const uint32_t (*idx)[3], int c, bool shared, __m128 out[3]) {
   for (int v = 0; v < 3; ++v)
-    out[v] = _mm_setr_ps(values[idx[0][v]][c], values[idx[1][v]][c], values[idx[2][v]][c], values[idx[3][v]][c]);
+    out[v] = shared
+                 ? _mm_set1_ps(values[idx[0][v]][c])
+                 : _mm_setr_ps(values[idx[0][v]][c], values[idx[1][v]][c], values[idx[2][v]][c], values[idx[3][v]][c]);
 }
 
 // Four surface points (pixels ks[0..3]), all with shading normals; lanes whose normal has no usable length take the
@@ -29,20 +32,22 @@ void interpolateFour(const Scene& scene, const uint32_t* triangle, const glm::ve
     idx[l][1] = t[1];
     idx[l][2] = t[2];
   }
+  const uint32_t t0 = triangle[ks[0]];
+  const bool shared = triangle[ks[1]] == t0 && triangle[ks[2]] == t0 && triangle[ks[3]] == t0;
   for (int i = 0; i < 3; ++i)
     b[i] = _mm_setr_ps(barycentric[ks[0]][i], barycentric[ks[1]][i], barycentric[ks[2]][i], barycentric[ks[3]][i]);
   __m128 p[3], n[3], uv[2];
   __m128 a[3];
   for (int c = 0; c < 3; ++c) {
-    corners(scene.positions.data(), idx, c, a);
+    corners(scene.positions.data(), idx, c, shared, a);
     p[c] = blend3(b, a);
-    corners(scene.normals.data(), idx, c, a);
+    corners(scene.normals.data(), idx, c, shared, a);
     n[c] = blend3(b, a);
   }
   const bool textured = !scene.texcoords.empty();
   for (int c = 0; c < 2; ++c) {
     if (textured) {
-      corners(scene.texcoords.data(), idx, c, a);
+      corners(scene.texcoords.data(), idx, c, shared, a);
       uv[c] = blend3(b, a);
     } else {
       uv[c] = _mm_setzero_ps();
