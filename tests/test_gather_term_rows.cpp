@@ -3,6 +3,7 @@
 // vectorized kernel and row add are the scalar definitions' bits in either build; and a whole gather equals, pixel by
 // pixel, its terms summed pair by pair with a ray each (Gather::addLightTerm, independent of the rows and packets).
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 #include <random>
 
@@ -131,6 +132,28 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
         if (row[i] > 0.0f) {
           ASSERT_EQ(index[k++], i);
         }
+      }
+      // The block starts: per block of kEntryBlock positions, the positive entries below it, counted one by one.
+      const size_t blocks = (count + kEntryBlock - 1) / kEntryBlock;
+      std::vector<uint32_t> blockStart(count / kEntryBlock + 2, 999u), fromIndex(blockStart.size(), 999u);
+      std::vector<uint32_t> again(count + 8);
+      ASSERT_EQ(positiveEntries(row.data(), count, again.data(), avx2, blockStart.data()), positive);
+      ASSERT_EQ(again, index);
+      entryBlockStarts(index.data(), positive, count, fromIndex.data());
+      for (size_t b = 0; b <= blocks; ++b) {
+        size_t below = 0;
+        for (size_t i = 0; i < std::min(count, b * kEntryBlock); ++i) below += row[i] > 0.0f;
+        ASSERT_EQ(blockStart[b], below) << "block " << b << ", AVX2 allowed: " << avx2;
+        ASSERT_EQ(fromIndex[b], below) << "block " << b;
+      }
+      // A subset of the positions (every other survivor), as the near field's compaction leaves them.
+      std::vector<uint32_t> subset;
+      for (size_t k = 0; k < positive; k += 2) subset.push_back(index[k]);
+      entryBlockStarts(subset.data(), subset.size(), count, fromIndex.data());
+      for (size_t b = 0; b <= blocks; ++b) {
+        size_t below = 0;
+        for (uint32_t i : subset) below += i < b * kEntryBlock ? 1 : 0;
+        ASSERT_EQ(fromIndex[b], below) << "subset, block " << b;
       }
       // Every third term occluded (its sign bit set): in the sum without visibility only.
       for (size_t i = 0; i < count; i += 3) row[i] = -row[i];

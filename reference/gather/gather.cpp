@@ -233,6 +233,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   const glm::vec3 centre = 0.5f * (lower + upper), halfExtent = 0.5f * (upper - lower);
   const SetPointsSoa soa(pShade, nShade, count);
   std::vector<uint32_t> survivorIndex(count + 8);  // positiveEntries' room
+  // Per block of kEntryBlock points, the survivors before it (positiveEntries): the runs of kChunk and kSubChunk
+  // points below are whole blocks, so a run's end is a look-up.
+  std::vector<uint32_t> survivorBlock(count / kEntryBlock + 2);
   std::vector<uint32_t> nearIndex(count);
   std::vector<float> value(count);
   std::vector<uint32_t> termIndex(count + 8);
@@ -300,6 +303,9 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   // blockers, per sub-block against each run of kSubChunk points within the run, against those blockers alone
   // (certain_visibility.h: both boxes within the failed ones). -1: not yet tested, 0: not shown, 1: certain.
   constexpr size_t kChunk = 32, kSubChunk = 8;
+  static_assert(kChunk % kEntryBlock == 0 && kSubChunk % kEntryBlock == 0, "runs of whole blocks");
+  constexpr size_t kChunkBlocks = kChunk / kEntryBlock, kSubChunkBlocks = kSubChunk / kEntryBlock;
+  const size_t blocks = (count + kEntryBlock - 1) / kEntryBlock;
   constexpr int kMaxBlockers = 24;
   const bool proveVisibility = visibility && !blockBox_.empty() && count > 0;
   const size_t chunks = (count + kChunk - 1) / kChunk, subChunks = (count + kSubChunk - 1) / kSubChunk;
@@ -418,16 +424,6 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     return state;
   };
 
-  // The end of the run of survivors from s below the point `bound`: the indices increase, so a run of points below
-  // a multiple of kChunk (kSubChunk) ends within that many survivors, at most `last`. Counted without branches (a
-  // binary search's mispredicted branches cost more over at most 32 entries).
-  auto runEnd = [&](size_t s, size_t last, size_t bound) {
-    const uint32_t* index = survivorIndex.data();
-    const uint32_t below = static_cast<uint32_t>(bound);
-    size_t e = s + 1;
-    for (size_t k = s + 1; k < last; ++k) e += index[k] < below ? 1 : 0;
-    return e;
-  };
   const size_t vpls = vplP_.size();
   for (size_t v = 0; v < vpls; ++v) {
     const glm::vec3 pVpl = vplP_[v], nVpl = vplN_[v], flux = vplFlux_[v], origin = vplRayOrigin_[v];
@@ -456,7 +452,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     if (windowUv)
       for (size_t i = 0; i < count; ++i)
         if (outsideWindow(i, vplTexel_[v].x, vplTexel_[v].y)) g[i] = 0.0f;
-    size_t survivors = positiveEntries(g, count, survivorIndex.data());
+    size_t survivors = positiveEntries(g, count, survivorIndex.data(), true, survivorBlock.data());
     culled += count - survivors;
     if (survivors == 0) {
       rows.unreserve(1);
@@ -488,11 +484,12 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
       if (options_.nearFieldFloat) nearPoints.assign(pShade, nShade, nearIndex.data(), near);
       nearTerms(vplPatch_[v].data(), 4, vplPatchArea_[v], pVpl, nVpl, 0.0f, near, value.data());
       for (size_t k = 0; k < near; ++k) g[nearIndex[k]] = value[k];
-      survivors = kept;
-      if (survivors == 0) {
+      if (kept == 0) {
         rows.unreserve(1);
         continue;
       }
+      if (kept != survivors) entryBlockStarts(survivorIndex.data(), kept, count, survivorBlock.data());
+      survivors = kept;
     }
     const size_t lo = survivorIndex[0], hi = survivorIndex[survivors - 1] + size_t(1);
     if (visibility) {
@@ -505,7 +502,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         // no ray.
         for (size_t s = 0; s < survivors;) {
           const size_t c = survivorIndex[s] / kChunk;
-          const size_t e = runEnd(s, std::min(survivors, s + kChunk), (c + 1) * kChunk);
+          const size_t e = survivorBlock[std::min((c + 1) * kChunkBlocks, blocks)];
           if (certainForChunk(v, c)) {
             certain += e - s;
             s = e;
@@ -513,7 +510,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           }
           while (s < e) {
             const size_t sc = survivorIndex[s] / kSubChunk;
-            const size_t f = runEnd(s, std::min(e, s + kSubChunk), (sc + 1) * kSubChunk);
+            const size_t f = survivorBlock[std::min((sc + 1) * kSubChunkBlocks, blocks)];
             const int32_t known = chunks > 1 ? subRunCertainty(v, c, sc) : 0;
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];

@@ -162,29 +162,36 @@ __attribute__((target("avx2"))) void addRowsAvx2(const RowTerms* rows, SetSums& 
       if (i >= rows[r].lo && i < rows[r].hi) addRowOf(rows[r].flux, rows[r].entries, i, i + 1, visible, all);
 }
 
-size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) {
+size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index, uint32_t* blockStart) {
   size_t n = 0;
   for (size_t i = 0; i < count; ++i) {
+    if (blockStart && i % kEntryBlock == 0) blockStart[i / kEntryBlock] = static_cast<uint32_t>(n);
     index[n] = static_cast<uint32_t>(i);
     n += row[i] > 0.0f;
   }
+  if (blockStart) blockStart[(count + kEntryBlock - 1) / kEntryBlock] = static_cast<uint32_t>(n);
   return n;
 }
 
-__attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index) {
+__attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index,
+                                                           uint32_t* blockStart) {
+  static_assert(kEntryBlock == 8, "one block per eight-lane compaction");
   size_t n = 0, i = 0;
   const __m256 zero = _mm256_setzero_ps();
   for (; i + 8 <= count; i += 8) {
+    if (blockStart) blockStart[i / kEntryBlock] = static_cast<uint32_t>(n);
     const int mask = _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + i), zero, _CMP_GT_OQ));
     const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneCompaction.lane[mask]));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + n),
                         _mm256_add_epi32(lanes, _mm256_set1_epi32(static_cast<int>(i))));
     n += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
   }
+  if (blockStart && i < count) blockStart[i / kEntryBlock] = static_cast<uint32_t>(n);
   for (; i < count; ++i) {
     index[n] = static_cast<uint32_t>(i);
     n += row[i] > 0.0f;
   }
+  if (blockStart) blockStart[(count + kEntryBlock - 1) / kEntryBlock] = static_cast<uint32_t>(n);
   return n;
 }
 
@@ -262,9 +269,19 @@ void addRows(const RowTerms* rows, size_t n, SetSums& withVisibility, SetSums& w
   }
 }
 
-size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2) {
-  return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index)
-                                   : positiveEntriesBaseline(row, count, index);
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2, uint32_t* blockStart) {
+  return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index, blockStart)
+                                   : positiveEntriesBaseline(row, count, index, blockStart);
+}
+
+void entryBlockStarts(const uint32_t* index, size_t n, size_t limit, uint32_t* blockStart) {
+  const size_t blocks = (limit + kEntryBlock - 1) / kEntryBlock;
+  size_t k = 0;
+  for (size_t b = 0; b <= blocks; ++b) {
+    const size_t below = std::min(b * kEntryBlock, limit);
+    while (k < n && index[k] < below) ++k;
+    blockStart[b] = static_cast<uint32_t>(b == blocks ? n : k);
+  }
 }
 
 TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity)

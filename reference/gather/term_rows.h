@@ -59,8 +59,14 @@ constexpr size_t kRowsPerPass = 4;
 void addRows(const RowTerms* rows, size_t n, SetSums& withVisibility, SetSums& withoutVisibility,
              bool allowAvx2 = true);
 
-// Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many.
-size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true);
+// Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many. Where
+// blockStart is given (room for count / kEntryBlock + 2), blockStart[b] is how many of them lie below b · kEntryBlock,
+// for b in [0, ⌈count / kEntryBlock⌉] (the last: all of them): the runs of index within each block, without a search.
+constexpr size_t kEntryBlock = 8;
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true,
+                       uint32_t* blockStart = nullptr);
+// blockStart as positiveEntries writes it, for the count increasing positions index[0, n) below `limit`.
+void entryBlockStarts(const uint32_t* index, size_t n, size_t limit, uint32_t* blockStart);
 
 class TermRows {
  public:
