@@ -1,6 +1,8 @@
 // Certain visibility (reference/gather/certain_visibility.h): the hull test is a proof (a triangle in or near the
 // hull is never passed as clear), and a gather that skips the proven rays gives the bits of one that casts them
 // all, with exactly the same rays occluded.
+#include <algorithm>
+#include <array>
 #include <cstring>
 #include <random>
 
@@ -349,6 +351,49 @@ TEST(CertainVisibility, BlockersAreTheTrianglesInTheHull) {
                                 orientedBoxWithin(ceiling, under1.data(), 4), list.data(), list.size()));
   EXPECT_TRUE(tree.hullClearOf(orientedBoxWithin(floor, far0.data(), 4), orientedBoxWithin(ceiling, far1.data(), 4),
                                list.data(), list.size()));
+}
+
+// hullClearOf makes the hull's axes as its triangles need them: over random boxes and triangles it proves exactly
+// what the whole hull does (blockersAmong's, every axis made first), whatever the order of the list.
+TEST(CertainVisibility, HullAxesMadeAsNeededProveWhatAllOfThemDo) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<std::array<glm::vec3, 3>> tris;
+  for (int t = 0; t < 60; ++t) {
+    const glm::vec3 c(u(rng), u(rng), u(rng));
+    const float r = 0.1f + 0.3f * u(rng);
+    tris.push_back({c + r * glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f),
+                    c + r * glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f),
+                    c + r * glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f)});
+  }
+  const Scene s = triangles(tris);
+  const TriangleTree tree(s);
+  std::vector<uint32_t> all(tree.triangleCount());
+  for (uint32_t t = 0; t < all.size(); ++t) all[t] = t;
+  int clear = 0, blocked = 0;
+  for (int trial = 0; trial < 1000; ++trial) {
+    auto box = [&]() {
+      const glm::vec3 n = glm::normalize(glm::vec3(u(rng) - 0.5f, u(rng) - 0.5f, u(rng) - 0.5f));
+      const glm::vec3 c(u(rng), u(rng), u(rng));
+      std::vector<glm::vec3> p;
+      for (int k = 0; k < 4; ++k) p.push_back(c + 0.05f * glm::vec3(u(rng), u(rng), u(rng)));
+      return orientedBoxOf(p.data(), p.size(), n);
+    };
+    const OrientedBox a = box(), b = box();
+    // A few triangles near the pair, as a failed parent hull lists them.
+    std::vector<uint32_t> list;
+    for (int k = 0; k < 8; ++k) list.push_back(all[rng() % all.size()]);
+    std::vector<uint32_t> found;
+    const bool expected = tree.blockersAmong(a, b, list.data(), list.size(), 64, found) == 0;
+    std::vector<uint32_t> shuffled = list;
+    std::shuffle(shuffled.begin(), shuffled.end(), rng);
+    ASSERT_EQ(tree.hullClearOf(a, b, list.data(), list.size()), expected) << "trial " << trial;
+    ASSERT_EQ(tree.hullClearOf(a, b, shuffled.data(), shuffled.size()), expected) << "trial " << trial;
+    (expected ? clear : blocked) += 1;
+  }
+  // Both answers are exercised.
+  EXPECT_GT(clear, 100);
+  EXPECT_GT(blocked, 40);
 }
 
 // Certain occlusion: a large opaque triangle between the boxes covers every segment; not one that is alpha-masked,

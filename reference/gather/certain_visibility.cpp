@@ -48,6 +48,7 @@ struct Hull {
   glm::dvec3 lower, upper;     // its axis-aligned bounds
   glm::dvec3 between{0.0};     // from one box's centre to the other's
   int axes = 0, nodeAxes = 0;  // axis[0, axes): the hull's; [axes, nodeAxes): the nodes' extra ones
+  int next = 0;                // the next of the kHullAxes candidates (candidate) that more() tries
   std::array<glm::dvec3, kNodeAxes> axis;
   std::array<Interval, kNodeAxes> interval;
 
@@ -75,6 +76,22 @@ struct Hull {
     interval[static_cast<size_t>(axes)] = project(u);
     ++axes;
   }
+  // The hull's candidate axes in order: the boxes' own six, then the direction between them crossed with those six.
+  glm::dvec3 candidate(int c) const {
+    const glm::dvec3& e = box[(c % 6) / 3]->axis[c % 3];
+    return c < 6 ? e : glm::cross(between, e);
+  }
+  // Adds the next candidate that is not a repeat (one axis more); false when none is left. The hull's axes are made
+  // as a separation needs them (hullClearOf: a triangle is mostly cleared by its first few): the same axes in the same
+  // order as all at once (addHullAxes), so the same answers.
+  bool more() {
+    while (next < kHullAxes) {
+      const int before = axes;
+      addAxis(candidate(next++));
+      if (axes > before) return true;
+    }
+    return false;
+  }
 };
 
 // The hull's bounds and the direction between the boxes, no axes yet (addHullAxes).
@@ -95,10 +112,8 @@ Hull hullBoundsOf(const OrientedBox& a, const OrientedBox& b) {
 
 // forNodes: with the nodes' extra axes (for a walk of the tree).
 void addHullAxes(Hull& h, bool forNodes) {
-  const OrientedBox &a = *h.box[0], &b = *h.box[1];
-  const glm::dvec3 boxAxis[6] = {a.axis[0], a.axis[1], a.axis[2], b.axis[0], b.axis[1], b.axis[2]};
-  for (const glm::dvec3& e : boxAxis) h.addAxis(e);
-  for (const glm::dvec3& e : boxAxis) h.addAxis(glm::cross(h.between, e));
+  while (h.more()) {
+  }
   const int hullAxes = h.axes;
   for (int i = 0; i < (forNodes ? 3 : 0); ++i) {
     glm::dvec3 e(0.0);
@@ -155,10 +170,11 @@ bool triangleClearOfBounds(const Hull& h, const glm::dvec3* v, const glm::dvec3&
   return normal != glm::dvec3(0.0) && apart({planeLo, planeHi}, h.project(normal), margin);
 }
 
-// The rest of triangleClear: the hull's axes (addHullAxes) and the triangle's edges crossed with the direction
-// between the boxes.
-bool triangleClearOfAxes(const Hull& h, const glm::dvec3* v, double margin) {
-  for (int k = 0; k < h.axes; ++k) {
+// The rest of triangleClear: the hull's axes (addHullAxes, or made here as needed: Hull::more) and the triangle's
+// edges crossed with the direction between the boxes (by then every hull axis is made, which separatedOn's repeats
+// rely on).
+bool triangleClearOfAxes(Hull& h, const glm::dvec3* v, double margin) {
+  for (int k = 0; k < h.axes || h.more(); ++k) {
     const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
     Interval p;
     for (int j = 0; j < 3; ++j) p.add(glm::dot(v[j], a));
@@ -170,7 +186,7 @@ bool triangleClearOfAxes(const Hull& h, const glm::dvec3* v, double margin) {
   return false;
 }
 
-bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
+bool triangleClear(Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
                    double margin) {
   return triangleClearOfBounds(h, v, normal, planeLo, planeHi, margin) || triangleClearOfAxes(h, v, margin);
 }
@@ -448,7 +464,7 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
                                std::vector<uint32_t>& blockers) const {
   if (a.empty || b.empty) return -1;
   if (nodes_.empty()) return 0;
-  const Hull h = hullOf(a, b, true);
+  Hull h = hullOf(a, b, true);
   uint32_t stack[128];
   int top = 0, found = 0;
   stack[top++] = 0;
@@ -474,7 +490,7 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
 int TriangleTree::blockersAmong(const OrientedBox& a, const OrientedBox& b, const uint32_t* listed, size_t count,
                                 int cap, std::vector<uint32_t>& blockers) const {
   if (a.empty || b.empty) return -1;
-  const Hull h = hullOf(a, b, false);
+  Hull h = hullOf(a, b, false);
   int found = 0;
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[listed[k]];
@@ -502,16 +518,14 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
       return false;
     }
   }
-  // The hull's axes only once a triangle needs them (most are cleared by the bounds or a plane).
+  // The hull's axes only as a triangle needs them (most are cleared by the bounds or a plane, most others by the
+  // first few axes).
   Hull h = hullBoundsOf(a, b);
-  bool withAxes = false;
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[triangles[k]];
     if (triangleClearOfBounds(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_) ||
         pointsApartFromPlane(pointsA, pointsB, tri.normal, tri.planeLo, tri.planeHi, margin_))
       continue;
-    if (!withAxes) addHullAxes(h, false);
-    withAxes = true;
     if (!triangleClearOfAxes(h, tri.v, margin_)) {
       std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
       return false;
