@@ -499,7 +499,13 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
         rows.rays(r, survivorIndex.data(), survivors, origin);
       } else {
         // Run by run of kChunk points (the survivors are in order), then of kSubChunk: a run proven certain casts
-        // no ray.
+        // no ray. Adjacent runs that cast all their rays are queued as one (rays: the same rays in the same order
+        // and packets, with one call's overhead): survivors [castFrom, castTo) wait for castRuns.
+        size_t castFrom = 0, castTo = 0;
+        auto castRuns = [&]() {
+          if (castTo > castFrom) rows.rays(r, survivorIndex.data() + castFrom, castTo - castFrom, origin);
+          castFrom = castTo;
+        };
         for (size_t s = 0; s < survivors;) {
           const size_t c = survivorIndex[s] / kChunk;
           const size_t e = survivorBlock[std::min((c + 1) * kChunkBlocks, blocks)];
@@ -516,6 +522,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
               const SplitOccluder::End from = split.endOf(origin);
               const SplitOccluder::End* to = &splitEnds[static_cast<size_t>(known - 3) * kSubChunk];
+              castRuns();
               for (size_t k = s; k < f; ++k) {
                 const size_t i = survivorIndex[k];
                 if (split.coversEnds(from, to[i - sc * kSubChunk])) {
@@ -526,7 +533,10 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
                 }
               }
             } else {
-              if (known == 0) rows.rays(r, survivorIndex.data() + s, f - s, origin);
+              if (known == 0) {
+                if (castTo != s) castRuns(), castFrom = s;
+                castTo = f;
+              }
               certain += known != 0 ? f - s : 0;
               if (known == 2) {  // occluded: the sign bit, as an answered ray sets it
                 for (size_t k = s; k < f; ++k) g[survivorIndex[k]] = -g[survivorIndex[k]];
@@ -536,6 +546,7 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
             s = f;
           }
         }
+        castRuns();
       }
     }
     rows.commit(r, flux, lo, hi);
