@@ -2,13 +2,14 @@
 // they were queued, with visibility from their own rays, bit for bit, however rows and packets interleave; the
 // vectorized kernel and row add are the scalar definitions' bits in either build; and a whole gather equals, pixel by
 // pixel, its terms summed pair by pair with a ray each (Gather::addLightTerm, independent of the rows and packets).
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "common/core/cpu.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_rsms.h"
 #include "common/scene/gltf_loader.h"
@@ -177,6 +178,46 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
 
 // Rows added in one pass (addRows: up to four at once, more in several passes) are the rows added one after the
 // other, bit for bit, whatever their ranges (nested, disjoint, empty, shorter than a block of four).
+// The AVX2 kernel row stores +0 for a block of eight points that all fail the cosines' or the distance's test,
+// without computing it: blocks wholly behind the light, in its plane, or mixed give the scalar definition's bits, and
+// a row with no term at all says so (kernelRow's false), one with a single term does not.
+TEST(TermRows, TheKernelRowsSkippedBlocksAreTheScalarDefinitionsZeros) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  const size_t count = 61;  // seven blocks of eight and a tail
+  std::vector<glm::vec3> p(count), n(count, glm::vec3(0.0f, 1.0f, 0.0f));
+  for (size_t i = 0; i < count; ++i) {
+    const size_t block = i / 8;
+    // Blocks 0, 3: on the floor y = 0 (the light's plane); 1, 5: below it; 2, 4, 6 and the tail: above it, facing down.
+    const float y = block == 0 || block == 3 ? 0.0f : block == 1 || block == 5 ? -0.5f - u(rng) : 0.2f + u(rng);
+    p[i] = {u(rng), y, u(rng)};
+    if (y > 0.0f) n[i] = glm::vec3(0.0f, -1.0f, 0.0f);
+  }
+  n[20] = glm::vec3(0.0f, 1.0f, 0.0f);  // a point above the light that faces away: a zero lane in a live block
+  const glm::vec3 nVpl(0.0f, 1.0f, 0.0f);
+  for (const VplKernel& kernel : {VplKernel{}, VplKernel{KernelKind::Physical, false, 0.0f},
+                                  VplKernel{KernelKind::Thesis, true, 0.0f}, VplKernel{KernelKind::Thesis, true, 0.3f}})
+    for (bool avx2 : {false, true}) {
+      const glm::vec3 pVpl(0.5f, 0.0f, 0.5f);
+      const SetPointsSoa soa(p.data(), n.data(), count);
+      std::vector<float> row(count, 7.0f);
+      EXPECT_TRUE(kernelRow(kernel, soa, count, pVpl, nVpl, 0.01f, row.data(), avx2));
+      size_t zeros = 0;
+      for (size_t i = 0; i < count; ++i) {
+        const float g = vplGeometryTerm(kernel, p[i], n[i], pVpl, nVpl, 0.01f);
+        ASSERT_EQ(std::memcmp(&row[i], &g, sizeof g), 0) << "point " << i << ", AVX2 allowed: " << avx2;
+        zeros += g == 0.0f ? 1 : 0;
+      }
+      EXPECT_GE(zeros, 4 * 8u + 1);
+      // Only the points in the light's plane and below it: no term anywhere.
+      const size_t flat = 2 * 8;
+      const SetPointsSoa below(p.data(), n.data(), flat);
+      std::vector<float> none(flat, 7.0f);
+      EXPECT_EQ(kernelRow(kernel, below, flat, pVpl, nVpl, 0.01f, none.data(), avx2), !(avx2 && cpuHasAvx2()));
+      for (size_t i = 0; i < flat; ++i) ASSERT_EQ(std::memcmp(&none[i], "\0\0\0\0", 4), 0) << "point " << i;
+    }
+}
+
 TEST(TermRows, RowsInOnePassAreTheRowsOneAfterTheOther) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);

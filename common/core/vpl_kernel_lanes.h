@@ -14,25 +14,40 @@ namespace rsmref {
 // operations in the same order as the scalar vplGeometryTerm (glm::dot is ((x·x + y·y) + z·z); the negation is
 // exact; std::max(d2, m) is (d2 < m ? m : d2), NaN and signed zeros included; the final select gives +0), so every
 // lane is bit-identical to it (tests CoreKernel.FourWideIsBitIdenticalToTheScalarKernel, …EightWide…).
+// In two halves: first per lane d² and the two cosines times d,
+template <class VF>
+struct VplPairLanes {
+  VF d2, cosVplTimesD, cosShadeTimesD;
+};
+template <class VF>
+inline __attribute__((always_inline)) VplPairLanes<VF> vplPairLanes(VF sx, VF sy, VF sz, VF snx, VF sny, VF snz, VF px,
+                                                                    VF py, VF pz, VF nx, VF ny, VF nz) {
+  const VF tx = sx - px, ty = sy - py, tz = sz - pz;
+  return {(tx * tx + ty * ty) + tz * tz, (nx * tx + ny * ty) + nz * tz, -((snx * tx + sny * ty) + snz * tz)};
+}
+// then G from them, +0 in the lanes where d² or a cosine is not positive (so a caller that finds no lane positive
+// may take +0 for all without dividing: the reference's kernel rows).
+template <class VF>
+inline __attribute__((always_inline)) VF vplGeometryTermOfPair(const VplKernel& kernel, const VplPairLanes<VF>& q,
+                                                               VF areaVpl) {
+  const VF zero = VF{};
+  VF g;
+  if (kernel.kind == KernelKind::Thesis) {
+    const VF m = zero + kernel.minDistance * kernel.minDistance;
+    const VF dd = q.d2 < m ? m : q.d2;
+    g = (q.cosVplTimesD * q.cosShadeTimesD) / (dd * dd);
+  } else {
+    const VF denom = q.d2 + (kernel.discTerm ? areaVpl * kInvPi : zero);
+    g = (kInvPi * ((q.cosVplTimesD * q.cosShadeTimesD) / q.d2)) / denom;
+  }
+  return (q.d2 > zero) & (q.cosVplTimesD > zero) & (q.cosShadeTimesD > zero) ? g : zero;
+}
+
 template <class VF>
 inline __attribute__((always_inline)) VF vplGeometryTermLanes(const VplKernel& kernel, VF sx, VF sy, VF sz, VF snx,
                                                               VF sny, VF snz, VF px, VF py, VF pz, VF nx, VF ny, VF nz,
                                                               VF areaVpl) {
-  const VF zero = VF{};
-  const VF tx = sx - px, ty = sy - py, tz = sz - pz;
-  const VF d2 = (tx * tx + ty * ty) + tz * tz;
-  const VF cosVplTimesD = (nx * tx + ny * ty) + nz * tz;
-  const VF cosShadeTimesD = -((snx * tx + sny * ty) + snz * tz);
-  VF g;
-  if (kernel.kind == KernelKind::Thesis) {
-    const VF m = zero + kernel.minDistance * kernel.minDistance;
-    const VF dd = d2 < m ? m : d2;
-    g = (cosVplTimesD * cosShadeTimesD) / (dd * dd);
-  } else {
-    const VF denom = d2 + (kernel.discTerm ? areaVpl * kInvPi : zero);
-    g = (kInvPi * ((cosVplTimesD * cosShadeTimesD) / d2)) / denom;
-  }
-  return (d2 > zero) & (cosVplTimesD > zero) & (cosShadeTimesD > zero) ? g : zero;
+  return vplGeometryTermOfPair(kernel, vplPairLanes(sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz), areaVpl);
 }
 
 // Four pixel lights for one shading point (SSE).

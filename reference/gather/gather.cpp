@@ -448,11 +448,11 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     // The kernel for the whole set (vectorized, term_rows.h); then only the pairs with G > 0 are terms.
     const size_t r = rows.reserve(1);
     float* g = rows.row(r);
-    kernelRow(kernel, soa, count, pVpl, nVpl, vplArea_[v], g);
+    const bool anyTerm = kernelRow(kernel, soa, count, pVpl, nVpl, vplArea_[v], g);
     if (windowUv)
       for (size_t i = 0; i < count; ++i)
         if (outsideWindow(i, vplTexel_[v].x, vplTexel_[v].y)) g[i] = 0.0f;
-    size_t survivors = positiveEntries(g, count, survivorIndex.data(), true, survivorBlock.data());
+    size_t survivors = anyTerm ? positiveEntries(g, count, survivorIndex.data(), true, survivorBlock.data()) : 0;
     culled += count - survivors;
     if (survivors == 0) {
       rows.unreserve(1);

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <immintrin.h>
 
 #include "common/core/cpu.h"
 #include "common/core/error.h"
+#include "common/core/vpl_kernel_lanes.h"
 #include "reference/gather/lane_compaction.h"
 
 namespace rsmref {
@@ -18,13 +20,14 @@ constexpr size_t kMaxRows = 64;
 
 // The bodies below are compiled twice (baseline and AVX2): the same IEEE operations in the same order, so the same
 // bits; -ffp-contract=off keeps a * b + c from becoming an FMA.
+// Points [first, first + count) into out[0, count).
 template <KernelKind kind, bool disc>
 __attribute__((always_inline)) inline void kernelRowOf(float minDistance, const SetPointsSoa& s, size_t count,
                                                        const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
-                                                       float* out) {
+                                                       float* out, size_t first = 0) {
   const VplKernel k{kind, disc, minDistance};
-  const float *px = s.px.data(), *py = s.py.data(), *pz = s.pz.data();
-  const float *nx = s.nx.data(), *ny = s.ny.data(), *nz = s.nz.data();
+  const float *px = s.px.data() + first, *py = s.py.data() + first, *pz = s.pz.data() + first;
+  const float *nx = s.nx.data() + first, *ny = s.ny.data() + first, *nz = s.nz.data() + first;
   for (size_t i = 0; i < count; ++i)
     out[i] = vplGeometryTerm(k, glm::vec3(px[i], py[i], pz[i]), glm::vec3(nx[i], ny[i], nz[i]), pVpl, nVpl, area);
 }
@@ -41,10 +44,52 @@ __attribute__((always_inline)) inline void kernelRowAny(const VplKernel& kernel,
     kernelRowOf<KernelKind::Physical, false>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
 }
 
-__attribute__((target("avx2"))) void kernelRowAvx2(const VplKernel& kernel, const SetPointsSoa& s, size_t count,
+// kernelRowOf eight points at a time (vplGeometryTermLanes: the same operations lane by lane), a block whose lanes
+// all fail the cosines' or the distance's test stored as +0 without its two divisions (the divisions bound the row's
+// time, and a pixel light in the plane of a tile's points has every block so). Returns whether any lane passed.
+using Lanes8 = float __attribute__((vector_size(32)));
+
+template <KernelKind kind, bool disc>
+__attribute__((target("avx2"), always_inline)) inline bool kernelRowLanes(float minDistance, const SetPointsSoa& s,
+                                                                          size_t count, const glm::vec3& pVpl,
+                                                                          const glm::vec3& nVpl, float area,
+                                                                          float* out) {
+  const VplKernel k{kind, disc, minDistance};
+  auto load = [](const float* p) {
+    Lanes8 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  };
+  const Lanes8 zero{}, px = zero + pVpl.x, py = zero + pVpl.y, pz = zero + pVpl.z;
+  const Lanes8 nx = zero + nVpl.x, ny = zero + nVpl.y, nz = zero + nVpl.z, a = zero + area;
+  int any = 0;
+  size_t i = 0;
+  for (; i + 8 <= count; i += 8) {
+    const VplPairLanes<Lanes8> q = vplPairLanes(load(&s.px[i]), load(&s.py[i]), load(&s.pz[i]), load(&s.nx[i]),
+                                                load(&s.ny[i]), load(&s.nz[i]), px, py, pz, nx, ny, nz);
+    const Lanes8 pass = reinterpret_cast<Lanes8>((q.d2 > zero) & (q.cosVplTimesD > zero) & (q.cosShadeTimesD > zero));
+    const int lanes = _mm256_movemask_ps(reinterpret_cast<__m256>(pass));
+    any |= lanes;
+    if (lanes == 0) {
+      std::memcpy(out + i, &zero, sizeof zero);
+    } else {
+      const Lanes8 g = vplGeometryTermOfPair(k, q, a);
+      std::memcpy(out + i, &g, sizeof g);
+    }
+  }
+  kernelRowOf<kind, disc>(minDistance, s, count - i, pVpl, nVpl, area, out + i, i);
+  for (; i < count; ++i) any |= out[i] != 0.0f ? 1 : 0;
+  return any != 0;
+}
+
+__attribute__((target("avx2"))) bool kernelRowAvx2(const VplKernel& kernel, const SetPointsSoa& s, size_t count,
                                                    const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
                                                    float* out) {
-  kernelRowAny(kernel, s, count, pVpl, nVpl, area, out);
+  if (kernel.kind == KernelKind::Thesis)
+    return kernelRowLanes<KernelKind::Thesis, true>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+  if (kernel.discTerm)
+    return kernelRowLanes<KernelKind::Physical, true>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+  return kernelRowLanes<KernelKind::Physical, false>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
 }
 void kernelRowBaseline(const VplKernel& kernel, const SetPointsSoa& s, size_t count, const glm::vec3& pVpl,
                        const glm::vec3& nVpl, float area, float* out) {
@@ -215,12 +260,11 @@ SetPointsSoa::SetPointsSoa(const glm::vec3* p, const glm::vec3* n, size_t count)
   }
 }
 
-void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+bool kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
                const glm::vec3& nVpl, float area, float* out, bool allowAvx2) {
-  if (allowAvx2 && cpuHasAvx2())
-    kernelRowAvx2(kernel, points, count, pVpl, nVpl, area, out);
-  else
-    kernelRowBaseline(kernel, points, count, pVpl, nVpl, area, out);
+  if (allowAvx2 && cpuHasAvx2()) return kernelRowAvx2(kernel, points, count, pVpl, nVpl, area, out);
+  kernelRowBaseline(kernel, points, count, pVpl, nVpl, area, out);
+  return true;
 }
 
 void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,

@@ -36,8 +36,9 @@ struct SetPointsSoa {
 };
 
 // out[i] = vplGeometryTerm(kernel, p_i, n_i, pVpl, nVpl, area) for every point of the set. allowAvx2 = false: the
-// baseline build even where the CPU has AVX2 (for the tests: both give the same bits).
-void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+// baseline build even where the CPU has AVX2 (for the tests: both give the same bits). False only when every entry
+// is +0 (true may still have none positive).
+bool kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
                const glm::vec3& nVpl, float area, float* out, bool allowAvx2 = true);
 
 // Adds the row's terms over [lo, hi) (see above) to withVisibility (entries whose sign bit is clear) and to
