@@ -63,6 +63,8 @@ struct Hull {
     if ((u.x == 0.0 ? 1 : 0) + (u.y == 0.0 ? 1 : 0) + (u.z == 0.0 ? 1 : 0) >= 2) return true;
     for (int k = 0; k < axes; ++k) {
       const glm::dvec3& e = axis[static_cast<size_t>(k)];
+      // u = ±e needs |u.x| = |e.x| (one test rejects most axes; negation is exact, so the same answer).
+      if (std::abs(u.x) != std::abs(e.x)) continue;
       if (u == e || u == -e) return true;
     }
     return false;

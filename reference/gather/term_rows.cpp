@@ -1,3 +1,6 @@
+// The kernel row's 8-lane vectors are passed between always_inline helpers of this file only: no ABI is involved.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 #include "reference/gather/term_rows.h"
 
 #include <algorithm>
