@@ -506,17 +506,21 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
           if (castTo > castFrom) rows.rays(r, survivorIndex.data() + castFrom, castTo - castFrom, origin);
           castFrom = castTo;
         };
-        for (size_t s = 0; s < survivors;) {
-          const size_t c = survivorIndex[s] / kChunk;
+        // The runs, in order, from the block counts: chunk c's survivors are [survivorBlock[c · kChunkBlocks], that of
+        // c + 1), empty runs skipped.
+        const size_t lastChunk = survivorIndex[survivors - 1] / kChunk;
+        for (size_t c = survivorIndex[0] / kChunk; c <= lastChunk; ++c) {
           const size_t e = survivorBlock[std::min((c + 1) * kChunkBlocks, blocks)];
+          if (survivorBlock[c * kChunkBlocks] == e) continue;
           if (certainForChunk(v, c)) {
-            certain += e - s;
-            s = e;
+            certain += e - survivorBlock[c * kChunkBlocks];
             continue;
           }
-          while (s < e) {
-            const size_t sc = survivorIndex[s] / kSubChunk;
+          const size_t lastSub = std::min((c + 1) * kChunk / kSubChunk, subChunks);
+          for (size_t sc = c * kChunk / kSubChunk; sc < lastSub; ++sc) {
+            const size_t s = survivorBlock[sc * kSubChunkBlocks];
             const size_t f = survivorBlock[std::min((sc + 1) * kSubChunkBlocks, blocks)];
+            if (s == f) continue;
             const int32_t known = chunks > 1 ? subRunCertainty(v, c, sc) : 0;
             if (known >= 3) {  // each segment proven occluded by a half of the quad, or its ray cast
               const SplitOccluder& split = splitOccluders[static_cast<size_t>(known - 3)];
@@ -543,7 +547,6 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
                 certainOccluded += f - s;
               }
             }
-            s = f;
           }
         }
         castRuns();
