@@ -82,6 +82,30 @@ TEST(CertainVisibility, AnEmptySceneIsClearAndAnEmptyBoxIsNot) {
   EXPECT_FALSE(TriangleTree(empty).hullClear(OrientedBox{}, ceiling));
 }
 
+// The hull's bounds take a box's extent along a world axis from its coordinates: the interval of the dot products
+// with the unit axis, for tilted, flat and axis-aligned boxes.
+TEST(CertainVisibility, AWorldAxisExtentIsTheDotProductsExtent) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  for (int trial = 0; trial < 500; ++trial) {
+    std::vector<glm::vec3> p;
+    for (int k = 0; k < 1 + trial % 9; ++k) p.push_back({u(rng), u(rng), u(rng)});
+    const glm::vec3 n = trial % 3 == 0 ? glm::vec3(0.0f, 1.0f, 0.0f) : glm::vec3(u(rng), u(rng), u(rng)) + 0.01f;
+    const OrientedBox box = orientedBoxOf(p.data(), p.size(), n);
+    for (int i = 0; i < 3; ++i) {
+      glm::dvec3 e(0.0);
+      e[i] = 1.0;
+      const BoxExtent want = boxExtentAlong(box, e), got = boxExtentAlongWorldAxis(box, i);
+      ASSERT_EQ(got.lo, want.lo) << "trial " << trial << ", axis " << i;
+      ASSERT_EQ(got.hi, want.hi) << "trial " << trial << ", axis " << i;
+      for (const glm::vec3& q : p) {
+        EXPECT_LE(got.lo, double(q[i]) + 1e-9);
+        EXPECT_GE(got.hi, double(q[i]) - 1e-9);
+      }
+    }
+  }
+}
+
 TEST(CertainVisibility, ATiltedBoxHoldsItsPoints) {
   const glm::vec3 n = glm::normalize(glm::vec3(0.3f, 1.0f, -0.2f));
   const std::vector<glm::vec3> p = {{0, 0, 0}, {1, 0.2f, 0.3f}, {-0.5f, 2, 1}, {0.1f, -0.4f, 0.7f}};

@@ -96,15 +96,23 @@ struct Hull {
   }
 };
 
+// boxExtent along world axis i: its dot products with the unit axis are the coordinates themselves (x · 1 + y · 0 +
+// z · 0 = x for finite x), so the same interval without the products.
+Interval boxExtentOnWorldAxis(const OrientedBox& box, int i) {
+  const double c = box.centre[i];
+  const double r = box.half[0] * std::abs(box.axis[0][i]) + box.half[1] * std::abs(box.axis[1][i]) +
+                   box.half[2] * std::abs(box.axis[2][i]);
+  return {c - r, c + r};
+}
+
 // The hull's bounds and the direction between the boxes, no axes yet (addHullAxes).
 Hull hullBoundsOf(const OrientedBox& a, const OrientedBox& b) {
   Hull h;
   h.box[0] = &a;
   h.box[1] = &b;
   for (int i = 0; i < 3; ++i) {
-    glm::dvec3 e(0.0);
-    e[i] = 1.0;
-    const Interval x = h.project(e);
+    const Interval p = boxExtentOnWorldAxis(a, i), q = boxExtentOnWorldAxis(b, i);
+    const Interval x{std::min(p.lo, q.lo), std::max(p.hi, q.hi)};
     h.lower[i] = x.lo;
     h.upper[i] = x.hi;
   }
@@ -281,6 +289,16 @@ __attribute__((target("avx2"))) int cornerEdgesMissedAvx2(const BoxCorners& a, c
 }
 
 }  // namespace
+
+BoxExtent boxExtentAlong(const OrientedBox& box, const glm::dvec3& axis) {
+  const Interval x = boxExtent(box, axis);
+  return {x.lo, x.hi};
+}
+
+BoxExtent boxExtentAlongWorldAxis(const OrientedBox& box, int i) {
+  const Interval x = boxExtentOnWorldAxis(box, i);
+  return {x.lo, x.hi};
+}
 
 int cornerEdgesMissed(const BoxCorners& a, const BoxCorners& b, double margin, bool allowAvx2) {
   return allowAvx2 && cpuHasAvx2() ? cornerEdgesMissedAvx2(a, b, margin) : cornerEdgesMissedScalar(a, b, margin);

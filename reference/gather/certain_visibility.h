@@ -48,6 +48,14 @@ OrientedBox orientedBoxOf(const glm::vec3* points, size_t count, const glm::vec3
 // The box of points (a subset of parent's points) in parent's frame, clamped to parent: it lies within parent.
 OrientedBox orientedBoxWithin(const OrientedBox& parent, const glm::vec3* points, size_t count);
 
+// A box's extent along an axis (any length): the centre's projection ± the support radius, as the proofs compute it;
+// along world axis i (0, 1, 2) without the products by 0 and 1, the same interval for a finite box.
+struct BoxExtent {
+  double lo = 0.0, hi = 0.0;
+};
+BoxExtent boxExtentAlong(const OrientedBox& box, const glm::dvec3& axis);
+BoxExtent boxExtentAlongWorldAxis(const OrientedBox& box, int i);
+
 // Two triangles sharing an edge (a quad split on its diagonal) whose other edges hold every segment between two boxes
 // more than the margin inside, each triangle's plane separating the boxes: a segment that crosses a triangle's plane
 // more than the margin inside the shared edge crosses that triangle as segmentsCross's do, so its ray is answered.
