@@ -218,6 +218,59 @@ TEST(TermRows, TheKernelRowsSkippedBlocksAreTheScalarDefinitionsZeros) {
     }
 }
 
+// A set on an axis-aligned plane and a light behind it, or a light on an axis-aligned plane with the set behind it:
+// every term of the pair is +0, as the gather then takes without a kernel row; over random sets and lights (lights
+// on the set's plane and just off it among them) each claim holds, and both are made.
+TEST(TermRows, LightsBehindAnAxisPlaneGiveNoTerm) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const std::vector<VplKernel> kernels = {VplKernel{}, VplKernel{KernelKind::Physical, false, 0.0f},
+                                          VplKernel{KernelKind::Thesis, true, 0.3f}};
+  int setClaims = 0, lightClaims = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int k = trial % 3;
+    const float sign = trial % 2 ? 1.0f : -1.0f, plane = 0.25f * u(rng);
+    glm::vec3 n(0.0f);
+    n[k] = sign;
+    std::vector<glm::vec3> p(16), nn(16, n);
+    for (glm::vec3& q : p) {
+      q = {u(rng), u(rng), u(rng)};
+      q[k] = plane + sign * (trial % 4 == 0 ? 0.0f : 1e-4f * (u(rng) + 1.0f));  // on the plane or lifted off it
+    }
+    glm::vec3 lower = p[0], upper = p[0];
+    for (const glm::vec3& q : p) lower = glm::min(lower, q), upper = glm::max(upper, q);
+    const AxisPlane set = axisPlaneOf(p.data(), nn.data(), p.size());
+    ASSERT_EQ(set.axis, k);
+    // A light on the plane, just off it either side, or anywhere; facing along an axis or not.
+    glm::vec3 pLight(u(rng), u(rng), u(rng));
+    const int place = trial % 5;
+    if (place < 3) pLight[k] = plane + (place == 0 ? 0.0f : place == 1 ? 2e-4f : -2e-4f);
+    glm::vec3 nLight(0.0f);
+    nLight[(trial / 3) % 3] = (trial / 7) % 2 ? 1.0f : -1.0f;
+    if (trial % 11 == 0) nLight = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)));
+    const bool bySet = behindAxisPlane(set, pLight), byLight = boxBehindAxisLight(pLight, nLight, lower, upper);
+    setClaims += bySet ? 1 : 0;
+    lightClaims += byLight ? 1 : 0;
+    if (!bySet && !byLight) continue;
+    for (const VplKernel& kernel : kernels)
+      for (size_t i = 0; i < p.size(); ++i) {
+        const float g = vplGeometryTerm(kernel, p[i], nn[i], pLight, nLight, 0.01f);
+        ASSERT_EQ(std::memcmp(&g, "\0\0\0\0", 4), 0) << "trial " << trial << ", point " << i;
+      }
+  }
+  EXPECT_GT(setClaims, 300);
+  EXPECT_GT(lightClaims, 300);
+  // Not one normal, or not along an axis: no claim.
+  std::vector<glm::vec3> p = {{0, 0, 0}, {1, 0, 0}}, n = {{0, 1, 0}, {0, 1, 0}};
+  EXPECT_EQ(axisPlaneOf(p.data(), n.data(), 2).axis, 1);
+  n[1] = glm::vec3(0.0f, -1.0f, 0.0f);
+  EXPECT_EQ(axisPlaneOf(p.data(), n.data(), 2).axis, -1);
+  n[0] = n[1] = glm::normalize(glm::vec3(0.0f, 1.0f, 1e-3f));
+  EXPECT_EQ(axisPlaneOf(p.data(), n.data(), 2).axis, -1);
+  EXPECT_FALSE(behindAxisPlane(axisPlaneOf(p.data(), n.data(), 2), glm::vec3(0.0f, 5.0f, 0.0f)));
+  EXPECT_FALSE(boxBehindAxisLight(glm::vec3(0.0f), n[0], glm::vec3(-1.0f), glm::vec3(-0.5f)));
+}
+
 TEST(TermRows, RowsInOnePassAreTheRowsOneAfterTheOther) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);

@@ -232,6 +232,8 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
   }
   const glm::vec3 centre = 0.5f * (lower + upper), halfExtent = 0.5f * (upper - lower);
   const SetPointsSoa soa(pShade, nShade, count);
+  // A set on one axis-aligned plane: pixel lights at or behind it add nothing (term_rows.h).
+  const AxisPlane setPlane = axisPlaneOf(pShade, nShade, count);
   std::vector<uint32_t> survivorIndex(count + 8);  // positiveEntries' room
   // Per block of kEntryBlock points, the survivors before it (positiveEntries): the runs of kChunk and kSubChunk
   // points below are whole blocks, so a run's end is a look-up.
@@ -448,6 +450,13 @@ void Gather::gatherSet(const glm::vec3* pShade, const glm::vec3* nShade, const g
     // The kernel for the whole set (vectorized, term_rows.h); then only the pairs with G > 0 are terms.
     const size_t r = rows.reserve(1);
     float* g = rows.row(r);
+    // Every term +0 (a light behind the set's axis-aligned plane, or the set behind the light's): reserved and given
+    // back, as a row without terms is.
+    if (behindAxisPlane(setPlane, pVpl) || boxBehindAxisLight(pVpl, nVpl, lower, upper)) {
+      culled += count;
+      rows.unreserve(1);
+      continue;
+    }
     const bool anyTerm = kernelRow(kernel, soa, count, pVpl, nVpl, vplArea_[v], g);
     if (windowUv)
       for (size_t i = 0; i < count; ++i)

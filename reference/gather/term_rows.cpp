@@ -263,6 +263,47 @@ SetPointsSoa::SetPointsSoa(const glm::vec3* p, const glm::vec3* n, size_t count)
   }
 }
 
+// The world axis n lies along (two components exactly 0, the third ±1), else −1.
+int worldAxisOf(const glm::vec3& n) {
+  for (int k = 0; k < 3; ++k)
+    if (n[(k + 1) % 3] == 0.0f && n[(k + 2) % 3] == 0.0f && (n[k] == 1.0f || n[k] == -1.0f)) return k;
+  return -1;
+}
+
+AxisPlane axisPlaneOf(const glm::vec3* p, const glm::vec3* n, size_t count) {
+  AxisPlane plane;
+  if (count == 0) return plane;
+  const glm::vec3 n0 = n[0];
+  for (size_t i = 1; i < count; ++i)
+    if (!(n[i] == n0)) return plane;
+  plane.axis = worldAxisOf(n0);
+  if (plane.axis < 0) return plane;
+  plane.sign = n0[plane.axis];
+  plane.lower = plane.upper = p[0][plane.axis];
+  for (size_t i = 1; i < count; ++i) {
+    plane.lower = std::min(plane.lower, p[i][plane.axis]);
+    plane.upper = std::max(plane.upper, p[i][plane.axis]);
+  }
+  // A NaN coordinate: no claim.
+  if (!(plane.lower <= plane.upper)) plane.axis = -1;
+  return plane;
+}
+
+bool behindAxisPlane(const AxisPlane& plane, const glm::vec3& pLight) {
+  if (plane.axis < 0) return false;
+  // −n·(x − x_p) > 0 needs x[axis] < x_p[axis] where n[axis] = +1 (> where −1).
+  const float c = pLight[plane.axis];
+  return plane.sign > 0.0f ? plane.lower >= c : plane.upper <= c;
+}
+
+bool boxBehindAxisLight(const glm::vec3& pLight, const glm::vec3& nLight, const glm::vec3& lower,
+                        const glm::vec3& upper) {
+  const int k = worldAxisOf(nLight);
+  if (k < 0) return false;
+  // n_p·(x − x_p) > 0 needs x[k] > x_p[k] where n_p[k] = +1 (< where −1).
+  return nLight[k] > 0.0f ? upper[k] <= pLight[k] : lower[k] >= pLight[k];
+}
+
 bool kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
                const glm::vec3& nVpl, float area, float* out, bool allowAvx2) {
   if (allowAvx2 && cpuHasAvx2()) return kernelRowAvx2(kernel, points, count, pVpl, nVpl, area, out);

@@ -69,6 +69,21 @@ size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool all
 // blockStart as positiveEntries writes it, for the count increasing positions index[0, n) below `limit`.
 void entryBlockStarts(const uint32_t* index, size_t n, size_t limit, uint32_t* blockStart);
 
+// Points that share one normal n along a world axis (two components exactly 0, the third ±1), their coordinates along
+// it in [lower, upper]. For such points vplGeometryTerm's n·(x_p − x) is exactly ±(x_p[axis] − x[axis]) (the products
+// by 0 add ±0, the subtraction's sign is exact), so a pixel light at or behind their plane (behindAxisPlane) gives +0
+// at every point: its row needs no kernel. axis −1: not such a set.
+struct AxisPlane {
+  int axis = -1;
+  float sign = 0.0f, lower = 0.0f, upper = 0.0f;
+};
+AxisPlane axisPlaneOf(const glm::vec3* p, const glm::vec3* n, size_t count);
+bool behindAxisPlane(const AxisPlane& plane, const glm::vec3& pLight);
+// The same from the light's side: a pixel light whose normal is along a world axis gives +0 at every point of a box
+// [lower, upper] that lies at or behind its plane (n_p·(x − x_p) is exactly ±(x[axis] − x_p[axis])).
+bool boxBehindAxisLight(const glm::vec3& pLight, const glm::vec3& nLight, const glm::vec3& lower,
+                        const glm::vec3& upper);
+
 class TermRows {
  public:
   // count points whose ray ends are rayEnd; capacity rows at least (more where they are few).
