@@ -2,12 +2,14 @@
 // they were queued, with visibility from their own rays, bit for bit, however rows and packets interleave; the
 // vectorized kernel and row add are the scalar definitions' bits in either build; and a whole gather equals, pixel by
 // pixel, its terms summed pair by pair with a ray each (Gather::addLightTerm, independent of the rows and packets).
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "common/core/cpu.h"
 #include "common/raster/gbuffer_render.h"
 #include "common/raster/light_rsms.h"
 #include "common/scene/gltf_loader.h"
@@ -132,6 +134,28 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
           ASSERT_EQ(index[k++], i);
         }
       }
+      // The block starts: per block of kEntryBlock positions, the positive entries below it, counted one by one.
+      const size_t blocks = (count + kEntryBlock - 1) / kEntryBlock;
+      std::vector<uint32_t> blockStart(count / kEntryBlock + 2, 999u), fromIndex(blockStart.size(), 999u);
+      std::vector<uint32_t> again(count + 8);
+      ASSERT_EQ(positiveEntries(row.data(), count, again.data(), avx2, blockStart.data()), positive);
+      ASSERT_EQ(again, index);
+      entryBlockStarts(index.data(), positive, count, fromIndex.data());
+      for (size_t b = 0; b <= blocks; ++b) {
+        size_t below = 0;
+        for (size_t i = 0; i < std::min(count, b * kEntryBlock); ++i) below += row[i] > 0.0f;
+        ASSERT_EQ(blockStart[b], below) << "block " << b << ", AVX2 allowed: " << avx2;
+        ASSERT_EQ(fromIndex[b], below) << "block " << b;
+      }
+      // A subset of the positions (every other survivor), as the near field's compaction leaves them.
+      std::vector<uint32_t> subset;
+      for (size_t k = 0; k < positive; k += 2) subset.push_back(index[k]);
+      entryBlockStarts(subset.data(), subset.size(), count, fromIndex.data());
+      for (size_t b = 0; b <= blocks; ++b) {
+        size_t below = 0;
+        for (uint32_t i : subset) below += i < b * kEntryBlock ? 1 : 0;
+        ASSERT_EQ(fromIndex[b], below) << "subset, block " << b;
+      }
       // Every third term occluded (its sign bit set): in the sum without visibility only.
       for (size_t i = 0; i < count; i += 3) row[i] = -row[i];
       SetSums visible(count), all(count);
@@ -154,6 +178,99 @@ TEST(TermRows, TheKernelRowAndTheRowAddAreTheScalarDefinitionsBits) {
 
 // Rows added in one pass (addRows: up to four at once, more in several passes) are the rows added one after the
 // other, bit for bit, whatever their ranges (nested, disjoint, empty, shorter than a block of four).
+// The AVX2 kernel row stores +0 for a block of eight points that all fail the cosines' or the distance's test,
+// without computing it: blocks wholly behind the light, in its plane, or mixed give the scalar definition's bits, and
+// a row with no term at all says so (kernelRow's false), one with a single term does not.
+TEST(TermRows, TheKernelRowsSkippedBlocksAreTheScalarDefinitionsZeros) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  const size_t count = 61;  // seven blocks of eight and a tail
+  std::vector<glm::vec3> p(count), n(count, glm::vec3(0.0f, 1.0f, 0.0f));
+  for (size_t i = 0; i < count; ++i) {
+    const size_t block = i / 8;
+    // Blocks 0, 3: on the floor y = 0 (the light's plane); 1, 5: below it; 2, 4, 6 and the tail: above it, facing down.
+    const float y = block == 0 || block == 3 ? 0.0f : block == 1 || block == 5 ? -0.5f - u(rng) : 0.2f + u(rng);
+    p[i] = {u(rng), y, u(rng)};
+    if (y > 0.0f) n[i] = glm::vec3(0.0f, -1.0f, 0.0f);
+  }
+  n[20] = glm::vec3(0.0f, 1.0f, 0.0f);  // a point above the light that faces away: a zero lane in a live block
+  const glm::vec3 nVpl(0.0f, 1.0f, 0.0f);
+  for (const VplKernel& kernel : {VplKernel{}, VplKernel{KernelKind::Physical, false, 0.0f},
+                                  VplKernel{KernelKind::Thesis, true, 0.0f}, VplKernel{KernelKind::Thesis, true, 0.3f}})
+    for (bool avx2 : {false, true}) {
+      const glm::vec3 pVpl(0.5f, 0.0f, 0.5f);
+      const SetPointsSoa soa(p.data(), n.data(), count);
+      std::vector<float> row(count, 7.0f);
+      EXPECT_TRUE(kernelRow(kernel, soa, count, pVpl, nVpl, 0.01f, row.data(), avx2));
+      size_t zeros = 0;
+      for (size_t i = 0; i < count; ++i) {
+        const float g = vplGeometryTerm(kernel, p[i], n[i], pVpl, nVpl, 0.01f);
+        ASSERT_EQ(std::memcmp(&row[i], &g, sizeof g), 0) << "point " << i << ", AVX2 allowed: " << avx2;
+        zeros += g == 0.0f ? 1 : 0;
+      }
+      EXPECT_GE(zeros, 4 * 8u + 1);
+      // Only the points in the light's plane and below it: no term anywhere.
+      const size_t flat = 2 * 8;
+      const SetPointsSoa below(p.data(), n.data(), flat);
+      std::vector<float> none(flat, 7.0f);
+      EXPECT_EQ(kernelRow(kernel, below, flat, pVpl, nVpl, 0.01f, none.data(), avx2), !(avx2 && cpuHasAvx2()));
+      for (size_t i = 0; i < flat; ++i) ASSERT_EQ(std::memcmp(&none[i], "\0\0\0\0", 4), 0) << "point " << i;
+    }
+}
+
+// A set on an axis-aligned plane and a light behind it, or a light on an axis-aligned plane with the set behind it:
+// every term of the pair is +0, as the gather then takes without a kernel row; over random sets and lights (lights
+// on the set's plane and just off it among them) each claim holds, and both are made.
+TEST(TermRows, LightsBehindAnAxisPlaneGiveNoTerm) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  const std::vector<VplKernel> kernels = {VplKernel{}, VplKernel{KernelKind::Physical, false, 0.0f},
+                                          VplKernel{KernelKind::Thesis, true, 0.3f}};
+  int setClaims = 0, lightClaims = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int k = trial % 3;
+    const float sign = trial % 2 ? 1.0f : -1.0f, plane = 0.25f * u(rng);
+    glm::vec3 n(0.0f);
+    n[k] = sign;
+    std::vector<glm::vec3> p(16), nn(16, n);
+    for (glm::vec3& q : p) {
+      q = {u(rng), u(rng), u(rng)};
+      q[k] = plane + sign * (trial % 4 == 0 ? 0.0f : 1e-4f * (u(rng) + 1.0f));  // on the plane or lifted off it
+    }
+    glm::vec3 lower = p[0], upper = p[0];
+    for (const glm::vec3& q : p) lower = glm::min(lower, q), upper = glm::max(upper, q);
+    const AxisPlane set = axisPlaneOf(p.data(), nn.data(), p.size());
+    ASSERT_EQ(set.axis, k);
+    // A light on the plane, just off it either side, or anywhere; facing along an axis or not.
+    glm::vec3 pLight(u(rng), u(rng), u(rng));
+    const int place = trial % 5;
+    if (place < 3) pLight[k] = plane + (place == 0 ? 0.0f : place == 1 ? 2e-4f : -2e-4f);
+    glm::vec3 nLight(0.0f);
+    nLight[(trial / 3) % 3] = (trial / 7) % 2 ? 1.0f : -1.0f;
+    if (trial % 11 == 0) nLight = glm::normalize(glm::vec3(u(rng), u(rng), u(rng)));
+    const bool bySet = behindAxisPlane(set, pLight), byLight = boxBehindAxisLight(pLight, nLight, lower, upper);
+    setClaims += bySet ? 1 : 0;
+    lightClaims += byLight ? 1 : 0;
+    if (!bySet && !byLight) continue;
+    for (const VplKernel& kernel : kernels)
+      for (size_t i = 0; i < p.size(); ++i) {
+        const float g = vplGeometryTerm(kernel, p[i], nn[i], pLight, nLight, 0.01f);
+        ASSERT_EQ(std::memcmp(&g, "\0\0\0\0", 4), 0) << "trial " << trial << ", point " << i;
+      }
+  }
+  EXPECT_GT(setClaims, 300);
+  EXPECT_GT(lightClaims, 300);
+  // Not one normal, or not along an axis: no claim.
+  std::vector<glm::vec3> p = {{0, 0, 0}, {1, 0, 0}}, n = {{0, 1, 0}, {0, 1, 0}};
+  EXPECT_EQ(axisPlaneOf(p.data(), n.data(), 2).axis, 1);
+  n[1] = glm::vec3(0.0f, -1.0f, 0.0f);
+  EXPECT_EQ(axisPlaneOf(p.data(), n.data(), 2).axis, -1);
+  n[0] = n[1] = glm::normalize(glm::vec3(0.0f, 1.0f, 1e-3f));
+  EXPECT_EQ(axisPlaneOf(p.data(), n.data(), 2).axis, -1);
+  EXPECT_FALSE(behindAxisPlane(axisPlaneOf(p.data(), n.data(), 2), glm::vec3(0.0f, 5.0f, 0.0f)));
+  EXPECT_FALSE(boxBehindAxisLight(glm::vec3(0.0f), n[0], glm::vec3(-1.0f), glm::vec3(-0.5f)));
+}
+
 TEST(TermRows, RowsInOnePassAreTheRowsOneAfterTheOther) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);

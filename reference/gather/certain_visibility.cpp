@@ -48,6 +48,7 @@ struct Hull {
   glm::dvec3 lower, upper;     // its axis-aligned bounds
   glm::dvec3 between{0.0};     // from one box's centre to the other's
   int axes = 0, nodeAxes = 0;  // axis[0, axes): the hull's; [axes, nodeAxes): the nodes' extra ones
+  int next = 0;                // the next of the kHullAxes candidates (candidate) that more() tries
   std::array<glm::dvec3, kNodeAxes> axis;
   std::array<Interval, kNodeAxes> interval;
 
@@ -62,6 +63,8 @@ struct Hull {
     if ((u.x == 0.0 ? 1 : 0) + (u.y == 0.0 ? 1 : 0) + (u.z == 0.0 ? 1 : 0) >= 2) return true;
     for (int k = 0; k < axes; ++k) {
       const glm::dvec3& e = axis[static_cast<size_t>(k)];
+      // u = ±e needs |u.x| = |e.x| (one test rejects most axes; negation is exact, so the same answer).
+      if (std::abs(u.x) != std::abs(e.x)) continue;
       if (u == e || u == -e) return true;
     }
     return false;
@@ -75,7 +78,32 @@ struct Hull {
     interval[static_cast<size_t>(axes)] = project(u);
     ++axes;
   }
+  // The hull's candidate axes in order: the boxes' own six, then the direction between them crossed with those six.
+  glm::dvec3 candidate(int c) const {
+    const glm::dvec3& e = box[(c % 6) / 3]->axis[c % 3];
+    return c < 6 ? e : glm::cross(between, e);
+  }
+  // Adds the next candidate that is not a repeat (one axis more); false when none is left. The hull's axes are made
+  // as a separation needs them (hullClearOf: a triangle is mostly cleared by its first few): the same axes in the same
+  // order as all at once (addHullAxes), so the same answers.
+  bool more() {
+    while (next < kHullAxes) {
+      const int before = axes;
+      addAxis(candidate(next++));
+      if (axes > before) return true;
+    }
+    return false;
+  }
 };
+
+// boxExtent along world axis i: its dot products with the unit axis are the coordinates themselves (x · 1 + y · 0 +
+// z · 0 = x for finite x), so the same interval without the products.
+Interval boxExtentOnWorldAxis(const OrientedBox& box, int i) {
+  const double c = box.centre[i];
+  const double r = box.half[0] * std::abs(box.axis[0][i]) + box.half[1] * std::abs(box.axis[1][i]) +
+                   box.half[2] * std::abs(box.axis[2][i]);
+  return {c - r, c + r};
+}
 
 // The hull's bounds and the direction between the boxes, no axes yet (addHullAxes).
 Hull hullBoundsOf(const OrientedBox& a, const OrientedBox& b) {
@@ -83,9 +111,8 @@ Hull hullBoundsOf(const OrientedBox& a, const OrientedBox& b) {
   h.box[0] = &a;
   h.box[1] = &b;
   for (int i = 0; i < 3; ++i) {
-    glm::dvec3 e(0.0);
-    e[i] = 1.0;
-    const Interval x = h.project(e);
+    const Interval p = boxExtentOnWorldAxis(a, i), q = boxExtentOnWorldAxis(b, i);
+    const Interval x{std::min(p.lo, q.lo), std::max(p.hi, q.hi)};
     h.lower[i] = x.lo;
     h.upper[i] = x.hi;
   }
@@ -95,10 +122,8 @@ Hull hullBoundsOf(const OrientedBox& a, const OrientedBox& b) {
 
 // forNodes: with the nodes' extra axes (for a walk of the tree).
 void addHullAxes(Hull& h, bool forNodes) {
-  const OrientedBox &a = *h.box[0], &b = *h.box[1];
-  const glm::dvec3 boxAxis[6] = {a.axis[0], a.axis[1], a.axis[2], b.axis[0], b.axis[1], b.axis[2]};
-  for (const glm::dvec3& e : boxAxis) h.addAxis(e);
-  for (const glm::dvec3& e : boxAxis) h.addAxis(glm::cross(h.between, e));
+  while (h.more()) {
+  }
   const int hullAxes = h.axes;
   for (int i = 0; i < (forNodes ? 3 : 0); ++i) {
     glm::dvec3 e(0.0);
@@ -155,10 +180,11 @@ bool triangleClearOfBounds(const Hull& h, const glm::dvec3* v, const glm::dvec3&
   return normal != glm::dvec3(0.0) && apart({planeLo, planeHi}, h.project(normal), margin);
 }
 
-// The rest of triangleClear: the hull's axes (addHullAxes) and the triangle's edges crossed with the direction
-// between the boxes.
-bool triangleClearOfAxes(const Hull& h, const glm::dvec3* v, double margin) {
-  for (int k = 0; k < h.axes; ++k) {
+// The rest of triangleClear: the hull's axes (addHullAxes, or made here as needed: Hull::more) and the triangle's
+// edges crossed with the direction between the boxes (by then every hull axis is made, which separatedOn's repeats
+// rely on).
+bool triangleClearOfAxes(Hull& h, const glm::dvec3* v, double margin) {
+  for (int k = 0; k < h.axes || h.more(); ++k) {
     const glm::dvec3& a = h.axis[static_cast<size_t>(k)];
     Interval p;
     for (int j = 0; j < 3; ++j) p.add(glm::dot(v[j], a));
@@ -170,7 +196,7 @@ bool triangleClearOfAxes(const Hull& h, const glm::dvec3* v, double margin) {
   return false;
 }
 
-bool triangleClear(const Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
+bool triangleClear(Hull& h, const glm::dvec3* v, const glm::dvec3& normal, double planeLo, double planeHi,
                    double margin) {
   return triangleClearOfBounds(h, v, normal, planeLo, planeHi, margin) || triangleClearOfAxes(h, v, margin);
 }
@@ -263,6 +289,16 @@ __attribute__((target("avx2"))) int cornerEdgesMissedAvx2(const BoxCorners& a, c
 }
 
 }  // namespace
+
+BoxExtent boxExtentAlong(const OrientedBox& box, const glm::dvec3& axis) {
+  const Interval x = boxExtent(box, axis);
+  return {x.lo, x.hi};
+}
+
+BoxExtent boxExtentAlongWorldAxis(const OrientedBox& box, int i) {
+  const Interval x = boxExtentOnWorldAxis(box, i);
+  return {x.lo, x.hi};
+}
 
 int cornerEdgesMissed(const BoxCorners& a, const BoxCorners& b, double margin, bool allowAvx2) {
   return allowAvx2 && cpuHasAvx2() ? cornerEdgesMissedAvx2(a, b, margin) : cornerEdgesMissedScalar(a, b, margin);
@@ -448,7 +484,7 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
                                std::vector<uint32_t>& blockers) const {
   if (a.empty || b.empty) return -1;
   if (nodes_.empty()) return 0;
-  const Hull h = hullOf(a, b, true);
+  Hull h = hullOf(a, b, true);
   uint32_t stack[128];
   int top = 0, found = 0;
   stack[top++] = 0;
@@ -474,7 +510,7 @@ int TriangleTree::hullBlockers(const OrientedBox& a, const OrientedBox& b, int c
 int TriangleTree::blockersAmong(const OrientedBox& a, const OrientedBox& b, const uint32_t* listed, size_t count,
                                 int cap, std::vector<uint32_t>& blockers) const {
   if (a.empty || b.empty) return -1;
-  const Hull h = hullOf(a, b, false);
+  Hull h = hullOf(a, b, false);
   int found = 0;
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[listed[k]];
@@ -502,16 +538,14 @@ bool TriangleTree::hullClearOf(const OrientedBox& a, const OrientedBox& b, uint3
       return false;
     }
   }
-  // The hull's axes only once a triangle needs them (most are cleared by the bounds or a plane).
+  // The hull's axes only as a triangle needs them (most are cleared by the bounds or a plane, most others by the
+  // first few axes).
   Hull h = hullBoundsOf(a, b);
-  bool withAxes = false;
   for (size_t k = 0; k < count; ++k) {
     const Triangle& tri = triangles_[triangles[k]];
     if (triangleClearOfBounds(h, tri.v, tri.normal, tri.planeLo, tri.planeHi, margin_) ||
         pointsApartFromPlane(pointsA, pointsB, tri.normal, tri.planeLo, tri.planeHi, margin_))
       continue;
-    if (!withAxes) addHullAxes(h, false);
-    withAxes = true;
     if (!triangleClearOfAxes(h, tri.v, margin_)) {
       std::swap(triangles[0], triangles[k]);  // a neighbouring hull likely meets it too: it is tried first there
       return false;

@@ -1,12 +1,17 @@
+// The kernel row's 8-lane vectors are passed between always_inline helpers of this file only: no ABI is involved.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 #include "reference/gather/term_rows.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <immintrin.h>
 
 #include "common/core/cpu.h"
 #include "common/core/error.h"
+#include "common/core/vpl_kernel_lanes.h"
 #include "reference/gather/lane_compaction.h"
 
 namespace rsmref {
@@ -18,13 +23,14 @@ constexpr size_t kMaxRows = 64;
 
 // The bodies below are compiled twice (baseline and AVX2): the same IEEE operations in the same order, so the same
 // bits; -ffp-contract=off keeps a * b + c from becoming an FMA.
+// Points [first, first + count) into out[0, count).
 template <KernelKind kind, bool disc>
 __attribute__((always_inline)) inline void kernelRowOf(float minDistance, const SetPointsSoa& s, size_t count,
                                                        const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
-                                                       float* out) {
+                                                       float* out, size_t first = 0) {
   const VplKernel k{kind, disc, minDistance};
-  const float *px = s.px.data(), *py = s.py.data(), *pz = s.pz.data();
-  const float *nx = s.nx.data(), *ny = s.ny.data(), *nz = s.nz.data();
+  const float *px = s.px.data() + first, *py = s.py.data() + first, *pz = s.pz.data() + first;
+  const float *nx = s.nx.data() + first, *ny = s.ny.data() + first, *nz = s.nz.data() + first;
   for (size_t i = 0; i < count; ++i)
     out[i] = vplGeometryTerm(k, glm::vec3(px[i], py[i], pz[i]), glm::vec3(nx[i], ny[i], nz[i]), pVpl, nVpl, area);
 }
@@ -41,10 +47,52 @@ __attribute__((always_inline)) inline void kernelRowAny(const VplKernel& kernel,
     kernelRowOf<KernelKind::Physical, false>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
 }
 
-__attribute__((target("avx2"))) void kernelRowAvx2(const VplKernel& kernel, const SetPointsSoa& s, size_t count,
+// kernelRowOf eight points at a time (vplGeometryTermLanes: the same operations lane by lane), a block whose lanes
+// all fail the cosines' or the distance's test stored as +0 without its two divisions (the divisions bound the row's
+// time, and a pixel light in the plane of a tile's points has every block so). Returns whether any lane passed.
+using Lanes8 = float __attribute__((vector_size(32)));
+
+template <KernelKind kind, bool disc>
+__attribute__((target("avx2"), always_inline)) inline bool kernelRowLanes(float minDistance, const SetPointsSoa& s,
+                                                                          size_t count, const glm::vec3& pVpl,
+                                                                          const glm::vec3& nVpl, float area,
+                                                                          float* out) {
+  const VplKernel k{kind, disc, minDistance};
+  auto load = [](const float* p) {
+    Lanes8 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  };
+  const Lanes8 zero{}, px = zero + pVpl.x, py = zero + pVpl.y, pz = zero + pVpl.z;
+  const Lanes8 nx = zero + nVpl.x, ny = zero + nVpl.y, nz = zero + nVpl.z, a = zero + area;
+  int any = 0;
+  size_t i = 0;
+  for (; i + 8 <= count; i += 8) {
+    const VplPairLanes<Lanes8> q = vplPairLanes(load(&s.px[i]), load(&s.py[i]), load(&s.pz[i]), load(&s.nx[i]),
+                                                load(&s.ny[i]), load(&s.nz[i]), px, py, pz, nx, ny, nz);
+    const Lanes8 pass = reinterpret_cast<Lanes8>((q.d2 > zero) & (q.cosVplTimesD > zero) & (q.cosShadeTimesD > zero));
+    const int lanes = _mm256_movemask_ps(reinterpret_cast<__m256>(pass));
+    any |= lanes;
+    if (lanes == 0) {
+      std::memcpy(out + i, &zero, sizeof zero);
+    } else {
+      const Lanes8 g = vplGeometryTermOfPair(k, q, a);
+      std::memcpy(out + i, &g, sizeof g);
+    }
+  }
+  kernelRowOf<kind, disc>(minDistance, s, count - i, pVpl, nVpl, area, out + i, i);
+  for (; i < count; ++i) any |= out[i] != 0.0f ? 1 : 0;
+  return any != 0;
+}
+
+__attribute__((target("avx2"))) bool kernelRowAvx2(const VplKernel& kernel, const SetPointsSoa& s, size_t count,
                                                    const glm::vec3& pVpl, const glm::vec3& nVpl, float area,
                                                    float* out) {
-  kernelRowAny(kernel, s, count, pVpl, nVpl, area, out);
+  if (kernel.kind == KernelKind::Thesis)
+    return kernelRowLanes<KernelKind::Thesis, true>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+  if (kernel.discTerm)
+    return kernelRowLanes<KernelKind::Physical, true>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
+  return kernelRowLanes<KernelKind::Physical, false>(kernel.minDistance, s, count, pVpl, nVpl, area, out);
 }
 void kernelRowBaseline(const VplKernel& kernel, const SetPointsSoa& s, size_t count, const glm::vec3& pVpl,
                        const glm::vec3& nVpl, float area, float* out) {
@@ -162,29 +210,36 @@ __attribute__((target("avx2"))) void addRowsAvx2(const RowTerms* rows, SetSums& 
       if (i >= rows[r].lo && i < rows[r].hi) addRowOf(rows[r].flux, rows[r].entries, i, i + 1, visible, all);
 }
 
-size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index) {
+size_t positiveEntriesBaseline(const float* row, size_t count, uint32_t* index, uint32_t* blockStart) {
   size_t n = 0;
   for (size_t i = 0; i < count; ++i) {
+    if (blockStart && i % kEntryBlock == 0) blockStart[i / kEntryBlock] = static_cast<uint32_t>(n);
     index[n] = static_cast<uint32_t>(i);
     n += row[i] > 0.0f;
   }
+  if (blockStart) blockStart[(count + kEntryBlock - 1) / kEntryBlock] = static_cast<uint32_t>(n);
   return n;
 }
 
-__attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index) {
+__attribute__((target("avx2"))) size_t positiveEntriesAvx2(const float* row, size_t count, uint32_t* index,
+                                                           uint32_t* blockStart) {
+  static_assert(kEntryBlock == 8, "one block per eight-lane compaction");
   size_t n = 0, i = 0;
   const __m256 zero = _mm256_setzero_ps();
   for (; i + 8 <= count; i += 8) {
+    if (blockStart) blockStart[i / kEntryBlock] = static_cast<uint32_t>(n);
     const int mask = _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(row + i), zero, _CMP_GT_OQ));
     const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneCompaction.lane[mask]));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + n),
                         _mm256_add_epi32(lanes, _mm256_set1_epi32(static_cast<int>(i))));
     n += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
   }
+  if (blockStart && i < count) blockStart[i / kEntryBlock] = static_cast<uint32_t>(n);
   for (; i < count; ++i) {
     index[n] = static_cast<uint32_t>(i);
     n += row[i] > 0.0f;
   }
+  if (blockStart) blockStart[(count + kEntryBlock - 1) / kEntryBlock] = static_cast<uint32_t>(n);
   return n;
 }
 
@@ -208,12 +263,52 @@ SetPointsSoa::SetPointsSoa(const glm::vec3* p, const glm::vec3* n, size_t count)
   }
 }
 
-void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+// The world axis n lies along (two components exactly 0, the third ±1), else −1.
+int worldAxisOf(const glm::vec3& n) {
+  for (int k = 0; k < 3; ++k)
+    if (n[(k + 1) % 3] == 0.0f && n[(k + 2) % 3] == 0.0f && (n[k] == 1.0f || n[k] == -1.0f)) return k;
+  return -1;
+}
+
+AxisPlane axisPlaneOf(const glm::vec3* p, const glm::vec3* n, size_t count) {
+  AxisPlane plane;
+  if (count == 0) return plane;
+  const glm::vec3 n0 = n[0];
+  for (size_t i = 1; i < count; ++i)
+    if (!(n[i] == n0)) return plane;
+  plane.axis = worldAxisOf(n0);
+  if (plane.axis < 0) return plane;
+  plane.sign = n0[plane.axis];
+  plane.lower = plane.upper = p[0][plane.axis];
+  for (size_t i = 1; i < count; ++i) {
+    plane.lower = std::min(plane.lower, p[i][plane.axis]);
+    plane.upper = std::max(plane.upper, p[i][plane.axis]);
+  }
+  // A NaN coordinate: no claim.
+  if (!(plane.lower <= plane.upper)) plane.axis = -1;
+  return plane;
+}
+
+bool behindAxisPlane(const AxisPlane& plane, const glm::vec3& pLight) {
+  if (plane.axis < 0) return false;
+  // −n·(x − x_p) > 0 needs x[axis] < x_p[axis] where n[axis] = +1 (> where −1).
+  const float c = pLight[plane.axis];
+  return plane.sign > 0.0f ? plane.lower >= c : plane.upper <= c;
+}
+
+bool boxBehindAxisLight(const glm::vec3& pLight, const glm::vec3& nLight, const glm::vec3& lower,
+                        const glm::vec3& upper) {
+  const int k = worldAxisOf(nLight);
+  if (k < 0) return false;
+  // n_p·(x − x_p) > 0 needs x[k] > x_p[k] where n_p[k] = +1 (< where −1).
+  return nLight[k] > 0.0f ? upper[k] <= pLight[k] : lower[k] >= pLight[k];
+}
+
+bool kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
                const glm::vec3& nVpl, float area, float* out, bool allowAvx2) {
-  if (allowAvx2 && cpuHasAvx2())
-    kernelRowAvx2(kernel, points, count, pVpl, nVpl, area, out);
-  else
-    kernelRowBaseline(kernel, points, count, pVpl, nVpl, area, out);
+  if (allowAvx2 && cpuHasAvx2()) return kernelRowAvx2(kernel, points, count, pVpl, nVpl, area, out);
+  kernelRowBaseline(kernel, points, count, pVpl, nVpl, area, out);
+  return true;
 }
 
 void addRow(const glm::vec3& flux, const float* row, size_t lo, size_t hi, SetSums& withVisibility,
@@ -262,9 +357,19 @@ void addRows(const RowTerms* rows, size_t n, SetSums& withVisibility, SetSums& w
   }
 }
 
-size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2) {
-  return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index)
-                                   : positiveEntriesBaseline(row, count, index);
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2, uint32_t* blockStart) {
+  return allowAvx2 && cpuHasAvx2() ? positiveEntriesAvx2(row, count, index, blockStart)
+                                   : positiveEntriesBaseline(row, count, index, blockStart);
+}
+
+void entryBlockStarts(const uint32_t* index, size_t n, size_t limit, uint32_t* blockStart) {
+  const size_t blocks = (limit + kEntryBlock - 1) / kEntryBlock;
+  size_t k = 0;
+  for (size_t b = 0; b <= blocks; ++b) {
+    const size_t below = std::min(b * kEntryBlock, limit);
+    while (k < n && index[k] < below) ++k;
+    blockStart[b] = static_cast<uint32_t>(b == blocks ? n : k);
+  }
 }
 
 TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int capacity)

@@ -36,8 +36,9 @@ struct SetPointsSoa {
 };
 
 // out[i] = vplGeometryTerm(kernel, p_i, n_i, pVpl, nVpl, area) for every point of the set. allowAvx2 = false: the
-// baseline build even where the CPU has AVX2 (for the tests: both give the same bits).
-void kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
+// baseline build even where the CPU has AVX2 (for the tests: both give the same bits). False only when every entry
+// is +0 (true may still have none positive).
+bool kernelRow(const VplKernel& kernel, const SetPointsSoa& points, size_t count, const glm::vec3& pVpl,
                const glm::vec3& nVpl, float area, float* out, bool allowAvx2 = true);
 
 // Adds the row's terms over [lo, hi) (see above) to withVisibility (entries whose sign bit is clear) and to
@@ -59,8 +60,29 @@ constexpr size_t kRowsPerPass = 4;
 void addRows(const RowTerms* rows, size_t n, SetSums& withVisibility, SetSums& withoutVisibility,
              bool allowAvx2 = true);
 
-// Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many.
-size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true);
+// Positions i in [0, count) with row[i] > 0, in order, into index (room for count + 8); returns how many. Where
+// blockStart is given (room for count / kEntryBlock + 2), blockStart[b] is how many of them lie below b · kEntryBlock,
+// for b in [0, ⌈count / kEntryBlock⌉] (the last: all of them): the runs of index within each block, without a search.
+constexpr size_t kEntryBlock = 8;
+size_t positiveEntries(const float* row, size_t count, uint32_t* index, bool allowAvx2 = true,
+                       uint32_t* blockStart = nullptr);
+// blockStart as positiveEntries writes it, for the count increasing positions index[0, n) below `limit`.
+void entryBlockStarts(const uint32_t* index, size_t n, size_t limit, uint32_t* blockStart);
+
+// Points that share one normal n along a world axis (two components exactly 0, the third ±1), their coordinates along
+// it in [lower, upper]. For such points vplGeometryTerm's n·(x_p − x) is exactly ±(x_p[axis] − x[axis]) (the products
+// by 0 add ±0, the subtraction's sign is exact), so a pixel light at or behind their plane (behindAxisPlane) gives +0
+// at every point: its row needs no kernel. axis −1: not such a set.
+struct AxisPlane {
+  int axis = -1;
+  float sign = 0.0f, lower = 0.0f, upper = 0.0f;
+};
+AxisPlane axisPlaneOf(const glm::vec3* p, const glm::vec3* n, size_t count);
+bool behindAxisPlane(const AxisPlane& plane, const glm::vec3& pLight);
+// The same from the light's side: a pixel light whose normal is along a world axis gives +0 at every point of a box
+// [lower, upper] that lies at or behind its plane (n_p·(x − x_p) is exactly ±(x[axis] − x_p[axis])).
+bool boxBehindAxisLight(const glm::vec3& pLight, const glm::vec3& nLight, const glm::vec3& lower,
+                        const glm::vec3& upper);
 
 class TermRows {
  public:
