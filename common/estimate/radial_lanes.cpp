@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 #include "common/core/cpu.h"
@@ -22,7 +23,6 @@ namespace {
 typedef float LaneF __attribute__((vector_size(4 * kRadialLanes)));
 typedef int32_t LaneI __attribute__((vector_size(4 * kRadialLanes)));
 typedef uint32_t LaneU __attribute__((vector_size(4 * kRadialLanes)));
-typedef float Quad __attribute__((vector_size(16)));
 static_assert(kRadialLanes == 8, "the record transpose below is written for eight lanes");
 
 #define RSMREF_LANES_INLINE inline __attribute__((always_inline))
@@ -51,22 +51,31 @@ RSMREF_LANES_INLINE LaneF unitFloatLanes(LaneU h) {
   return __builtin_convertvector((LaneI)(h >> 8u), LaneF) * (1.0f / 16777216.0f);  // exact, as unitFloat
 }
 
-// Four consecutive floats at `offset` of eight records, transposed: a = lane l's float 0, b = float 1, …
-RSMREF_LANES_INLINE void loadTransposed(const char* const* T, int offset, LaneF& a, LaneF& b, LaneF& c, LaneF& d) {
-  Quad q[kRadialLanes];
-  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&q[l], T[l] + offset * sizeof(float), 16);
-  const LaneF A0 = __builtin_shufflevector(q[0], q[4], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF A1 = __builtin_shufflevector(q[1], q[5], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF A2 = __builtin_shufflevector(q[2], q[6], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF A3 = __builtin_shufflevector(q[3], q[7], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF t0 = __builtin_shufflevector(A0, A1, 0, 8, 1, 9, 4, 12, 5, 13);
-  const LaneF t1 = __builtin_shufflevector(A0, A1, 2, 10, 3, 11, 6, 14, 7, 15);
-  const LaneF t2 = __builtin_shufflevector(A2, A3, 0, 8, 1, 9, 4, 12, 5, 13);
-  const LaneF t3 = __builtin_shufflevector(A2, A3, 2, 10, 3, 11, 6, 14, 7, 15);
-  a = __builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13);
-  b = __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15);
-  c = __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13);
-  d = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
+// Eight consecutive floats at `offset` (0 or 8: a 32-byte half of the 64-byte record) of eight records,
+// transposed: f[i] = lane l's float offset + i. One 32-byte load per record and an 8 × 8 transpose (unpack,
+// shuffle, 128-bit halves), half the loads of four 16-byte ones; an output that is not used is not computed.
+RSMREF_LANES_INLINE void loadTransposed8(const char* const* T, int offset, LaneF (&f)[8]) {
+  LaneF r[kRadialLanes];
+#pragma GCC unroll 8
+  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&r[l], T[l] + offset * sizeof(float), sizeof(LaneF));
+  LaneF t[8], u[8];
+#pragma GCC unroll 4
+  for (int p = 0; p < 4; ++p) {  // records 2p, 2p + 1 interleaved: floats 0, 1 | 4, 5 and 2, 3 | 6, 7
+    t[2 * p] = __builtin_shufflevector(r[2 * p], r[2 * p + 1], 0, 8, 1, 9, 4, 12, 5, 13);
+    t[2 * p + 1] = __builtin_shufflevector(r[2 * p], r[2 * p + 1], 2, 10, 3, 11, 6, 14, 7, 15);
+  }
+#pragma GCC unroll 2
+  for (int q = 0; q < 2; ++q) {  // records 4q … 4q + 3: u[4q + i] holds float i in its low half, i + 4 in its high
+    u[4 * q] = __builtin_shufflevector(t[4 * q], t[4 * q + 2], 0, 1, 8, 9, 4, 5, 12, 13);
+    u[4 * q + 1] = __builtin_shufflevector(t[4 * q], t[4 * q + 2], 2, 3, 10, 11, 6, 7, 14, 15);
+    u[4 * q + 2] = __builtin_shufflevector(t[4 * q + 1], t[4 * q + 3], 0, 1, 8, 9, 4, 5, 12, 13);
+    u[4 * q + 3] = __builtin_shufflevector(t[4 * q + 1], t[4 * q + 3], 2, 3, 10, 11, 6, 7, 14, 15);
+  }
+#pragma GCC unroll 4
+  for (int i = 0; i < 4; ++i) {
+    f[i] = __builtin_shufflevector(u[i], u[4 + i], 0, 1, 2, 3, 8, 9, 10, 11);
+    f[i + 4] = __builtin_shufflevector(u[i], u[4 + i], 4, 5, 6, 7, 12, 13, 14, 15);
+  }
 }
 
 // pathCosSin of radial_pattern.h, lane by lane (floor as truncation corrected by one where it rounded up).
@@ -86,8 +95,9 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
 
 // M = Rsm: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels, no
 // paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V, and
-// with kNoVis also the sums without visibility (out.Enovis; rsm and radial always: they are E).
-template <EstimateMethod M, MlbVariant V, bool kNoVis>
+// with kNoVis also the sums without visibility (out.Enovis; rsm and radial always: they are E). kPhysicalDisc: the
+// kernel is known to be the default one (physical, with the disc term), so its tests leave the loop at compile time.
+template <EstimateMethod M, MlbVariant V, bool kNoVis, bool kPhysicalDisc>
 RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
                                      EstimatorStats& stats) {
   constexpr bool kRsmPattern = M == EstimateMethod::Rsm, kVisibility = M == EstimateMethod::Mlb;
@@ -107,11 +117,15 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const int W = su.width;
   constexpr int kRecordShift = 6;
   static_assert(sizeof(PackedTexel) == 1 << kRecordShift, "records are addressed as texel << kRecordShift");
+  static_assert(offsetof(PackedTexel, nx) == 4 * sizeof(float) && offsetof(PackedTexel, fr) == 8 * sizeof(float) &&
+                    offsetof(PackedTexel, lx) == 12 * sizeof(float),
+                "loadTransposed8 reads the record as its two halves in this order");
   const LaneF widthF = splat(static_cast<float>(su.width)), heightF = splat(static_cast<float>(su.height));
   // Records by byte offset (texel · 64, in 32 bits: radialLanesAddressable), so that a lane's address is the base
   // plus a zero-extended load.
   const char* __restrict records = reinterpret_cast<const char*>(su.texels);
-  const VplKernel kernel = su.kernel;  // a local copy: its tests leave the loop
+  // A local copy: its tests leave the loop (at compile time for the default kernel, whose minDistance is unused).
+  const VplKernel kernel = kPhysicalDisc ? VplKernel{KernelKind::Physical, true, 0.0f} : su.kernel;
 
   LaneI active;
   for (int l = 0; l < kRadialLanes; ++l) active[l] = in.active[l] ? -1 : 0;
@@ -220,20 +234,22 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
           const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
           const char* T[kRadialLanes];
           for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
-          LaneF px, py, pz, area, nx, ny, nz, valid, fr, fg, fb, pad;
-          loadTransposed(T, 0, px, py, pz, area);
-          loadTransposed(T, 4, nx, ny, nz, valid);
-          loadTransposed(T, 8, fr, fg, fb, pad);
-          const LaneI hasSurface = valid != 0.0f;
+          // The record's first half (px, py, pz, area, nx, ny, nz, valid) and its kernel, then the second half (fr,
+          // fg, fb, pad0, lx, ly, lz, pad1) and the slot: fewer values live at once.
+          LaneF geometry[8], light[8];
+          loadTransposed8(T, 0, geometry);
+          const LaneI hasSurface = geometry[7] != 0.0f;
           const LaneI act = retrievable[c] & hasSurface;
           if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
           chunkAct[i] = act;
+          const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, geometry[0], geometry[1],
+                                                      geometry[2], geometry[4], geometry[5], geometry[6], geometry[3]);
+          loadTransposed8(T, 8, light);
           if constexpr (kVisibility) {
-            LaneF lx, ly, lz, pad1;
-            loadTransposed(T, 12, lx, ly, lz, pad1);
-            chunkSlot[i] = mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, lx - lvx, ly - lvy, lz - lvz);
+            chunkSlot[i] =
+                mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, light[4] - lvx, light[5] - lvy, light[6] - lvz);
           }
-          const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
+          const LaneF fr = light[0], fg = light[1], fb = light[2];
           const LaneF wg = weightOf[c] * g;
           if constexpr (kMaskByAct) {
             chunkC0[i] = masked(wg * fr, act);
@@ -329,10 +345,15 @@ RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, co
       setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
         constexpr EstimateMethod kMethod = decltype(m)::value;
         constexpr MlbVariant kVariant = decltype(v)::value;
+        const bool physicalDisc = setup.kernel.kind == KernelKind::Physical && setup.kernel.discTerm;
         if constexpr (kMethod == EstimateMethod::Mlb) {
-          if (!setup.withNoVis) return sampleLanes<kMethod, kVariant, false>(setup, in, out, stats);
+          if (!setup.withNoVis) {
+            if (physicalDisc) return sampleLanes<kMethod, kVariant, false, true>(setup, in, out, stats);
+            return sampleLanes<kMethod, kVariant, false, false>(setup, in, out, stats);
+          }
         }
-        sampleLanes<kMethod, kVariant, true>(setup, in, out, stats);
+        if (physicalDisc) return sampleLanes<kMethod, kVariant, true, true>(setup, in, out, stats);
+        sampleLanes<kMethod, kVariant, true, false>(setup, in, out, stats);
       });
 }
 
