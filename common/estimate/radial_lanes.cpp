@@ -143,7 +143,7 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   alignas(32) LaneI retrievable[kGroup];
   alignas(32) LaneF weightOf[kGroup];
   alignas(32) LaneF pathCos[kGroupPaths], pathSin[kGroupPaths], pathU[kGroupPaths];
-  constexpr int kChunk = 16;  // samples whose contributions are computed before they are summed
+  constexpr int kChunk = 32;  // samples whose contributions are computed before they are summed
   alignas(32) LaneF chunkC0[kChunk], chunkC1[kChunk], chunkC2[kChunk];
   alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
   // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: three counts
@@ -213,98 +213,104 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     };
     // rsm: the group is one "path" of its pattern samples (placeK counts them; no visibility, no resets)
     const int groupSamples = kRsmPattern ? std::min(kGroup, rsmSamples - i0) : (j1 - j0) * S;
-    const int pathLength = kRsmPattern ? groupSamples : S, groupPaths = kRsmPattern ? 1 : j1 - j0;
+    const int pathLength = kRsmPattern ? groupSamples : S;
     placed += groupSamples;
     for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
-    // The retrievals, path by path, near to far (Algorithm 1 / 5), in chunks of up to kChunk samples: first each
-    // sample's contribution and slot (no state carried from sample to sample), then the sums and the micro linear
-    // buffer in sample order (all of their state fits the registers). The same operations in the same order as one
-    // loop doing both, so the same bits.
-    for (int j = 0; j < groupPaths; ++j) {
-      if constexpr (kVisibility) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
-        used = LaneI{};
-        earlier = LaneI{};
-        prevBit = LaneI{};
+    // The retrievals in sample order, path by path, near to far (Algorithm 1 / 5), in chunks of up to kChunk
+    // samples (as many whole paths as fit, else parts of one): first each sample's contribution and slot (no state
+    // carried from sample to sample), then the sums and the micro linear buffer in sample order (all of their state
+    // fits the registers), a new buffer where a path begins. The same operations in the same order as one loop doing
+    // both, so the same bits; whole paths per chunk leave the loops a third as often in the thesis's 10 per path.
+    const int chunkSamples = pathLength <= kChunk ? kChunk / pathLength * pathLength : kChunk;
+    for (int chunkStart = 0; chunkStart < groupSamples; chunkStart += chunkSamples) {
+      const int chunk = std::min(chunkSamples, groupSamples - chunkStart);
+      for (int i = 0; i < chunk; ++i) {
+        const int c = chunkStart + i;
+        if (c + kLead < groupSamples) placeNext();
+        const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
+        const char* T[kRadialLanes];
+        for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
+        // The record's first half (px, py, pz, area, nx, ny, nz, valid) and its kernel, then the second half (fr,
+        // fg, fb, pad0, lx, ly, lz, pad1) and the slot: fewer values live at once.
+        LaneF geometry[8], light[8];
+        loadTransposed8(T, 0, geometry);
+        const LaneI hasSurface = geometry[7] != 0.0f;
+        const LaneI act = retrievable[c] & hasSurface;
+        if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
+        chunkAct[i] = act;
+        const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, geometry[0], geometry[1],
+                                                    geometry[2], geometry[4], geometry[5], geometry[6], geometry[3]);
+        loadTransposed8(T, 8, light);
+        if constexpr (kVisibility) {
+          chunkSlot[i] =
+              mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, light[4] - lvx, light[5] - lvy, light[6] - lvz);
+        }
+        const LaneF fr = light[0], fg = light[1], fb = light[2];
+        const LaneF wg = weightOf[c] * g;
+        if constexpr (kMaskByAct) {
+          chunkC0[i] = masked(wg * fr, act);
+          chunkC1[i] = masked(wg * fg, act);
+          chunkC2[i] = masked(wg * fb, act);
+        } else {
+          chunkC0[i] = wg * fr;
+          chunkC1[i] = wg * fg;
+          chunkC2[i] = wg * fb;
+        }
       }
-      for (int k0 = 0; k0 < pathLength; k0 += kChunk) {
-        const int chunk = std::min(kChunk, pathLength - k0);
-        for (int i = 0; i < chunk; ++i) {
-          const int c = j * pathLength + k0 + i;
-          if (c + kLead < groupSamples) placeNext();
-          const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
-          const char* T[kRadialLanes];
-          for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
-          // The record's first half (px, py, pz, area, nx, ny, nz, valid) and its kernel, then the second half (fr,
-          // fg, fb, pad0, lx, ly, lz, pad1) and the slot: fewer values live at once.
-          LaneF geometry[8], light[8];
-          loadTransposed8(T, 0, geometry);
-          const LaneI hasSurface = geometry[7] != 0.0f;
-          const LaneI act = retrievable[c] & hasSurface;
-          if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
-          chunkAct[i] = act;
-          const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, geometry[0], geometry[1],
-                                                      geometry[2], geometry[4], geometry[5], geometry[6], geometry[3]);
-          loadTransposed8(T, 8, light);
+      for (int i = 0, runEnd = 0; i < chunk; ++i) {
+        if (i == runEnd) {  // where the chunk or a path begins: the samples up to the path's end
+          const int k = (chunkStart + i) % pathLength;
+          runEnd = i + std::min(chunk - i, pathLength - k);
           if constexpr (kVisibility) {
-            chunkSlot[i] =
-                mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, light[4] - lvx, light[5] - lvy, light[6] - lvz);
-          }
-          const LaneF fr = light[0], fg = light[1], fb = light[2];
-          const LaneF wg = weightOf[c] * g;
-          if constexpr (kMaskByAct) {
-            chunkC0[i] = masked(wg * fr, act);
-            chunkC1[i] = masked(wg * fg, act);
-            chunkC2[i] = masked(wg * fb, act);
-          } else {
-            chunkC0[i] = wg * fr;
-            chunkC1[i] = wg * fg;
-            chunkC2[i] = wg * fb;
+            if (k == 0) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
+              used = LaneI{};
+              earlier = LaneI{};
+              prevBit = LaneI{};
+            }
           }
         }
-        for (int i = 0; i < chunk; ++i) {
-          const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
-          if constexpr (kNoVis) {
-            N0 += c0;
-            N1 += c1;
-            N2 += c2;
+        const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
+        if constexpr (kNoVis) {
+          N0 += c0;
+          N1 += c1;
+          N2 += c2;
+        }
+        if constexpr (kVisibility) {
+          const LaneI act = chunkAct[i], slot = chunkSlot[i];
+          // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
+          // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
+          // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
+          const LaneI bitOfSlot = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
+          LaneI visible;
+          if constexpr (V == MlbVariant::Basic) {
+            visible = (used & bitOfSlot) == 0;
+            used |= bitOfSlot & act;
+          } else {
+            // Algorithm 3 by runs: a lookup of the current run's slot propagates the run's first visibility, and
+            // a run's first lookup is visible iff its slot is in no earlier run. So ν = 1 iff the slot's bit is
+            // clear in `earlier` (the slots of the runs before the current one, which no lookup of the current
+            // run changes): one test for both cases, where mlbLookup selects between the predecessor's ν and the
+            // slot's value. A lookup of another slot ends the run: its slot joins `earlier` (prevBit & ~bit is
+            // prevBit then, 0 for the same slot). A sample not retrieved (no lookup) takes the run's bit, so it
+            // changes nothing; its contribution is +0 and act masks its count.
+            const LaneI bit = act < 0 ? bitOfSlot : prevBit;  // act is −1 or 0: `< 0` selects on its sign bit
+            earlier |= prevBit & ~bit;
+            visible = (earlier & bit) == 0;
+            prevBit = bit;
           }
-          if constexpr (kVisibility) {
-            const LaneI act = chunkAct[i], slot = chunkSlot[i];
-            // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
-            // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
-            // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
-            const LaneI bitOfSlot = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
-            LaneI visible;
-            if constexpr (V == MlbVariant::Basic) {
-              visible = (used & bitOfSlot) == 0;
-              used |= bitOfSlot & act;
-            } else {
-              // Algorithm 3 by runs: a lookup of the current run's slot propagates the run's first visibility, and
-              // a run's first lookup is visible iff its slot is in no earlier run. So ν = 1 iff the slot's bit is
-              // clear in `earlier` (the slots of the runs before the current one, which no lookup of the current
-              // run changes): one test for both cases, where mlbLookup selects between the predecessor's ν and the
-              // slot's value. A lookup of another slot ends the run: its slot joins `earlier` (prevBit & ~bit is
-              // prevBit then, 0 for the same slot). A sample not retrieved (no lookup) takes the run's bit, so it
-              // changes nothing; its contribution is +0 and act masks its count.
-              const LaneI bit = act < 0 ? bitOfSlot : prevBit;  // act is −1 or 0: `< 0` selects on its sign bit
-              earlier |= prevBit & ~bit;
-              visible = (earlier & bit) == 0;
-              prevBit = bit;
-            }
-            nRetrieved -= act;
-            const LaneI seen = act & visible;
-            nSeen -= seen;
-            if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
-              const LaneF clamped = masked(splat(1.0f), visible);
-              E0 += clamped * c0;
-              E1 += clamped * c1;
-              E2 += clamped * c2;
-            } else {
-              const LaneI keep = kMaskByAct ? visible : seen;
-              E0 += masked(c0, keep);
-              E1 += masked(c1, keep);
-              E2 += masked(c2, keep);
-            }
+          nRetrieved -= act;
+          const LaneI seen = act & visible;
+          nSeen -= seen;
+          if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
+            const LaneF clamped = masked(splat(1.0f), visible);
+            E0 += clamped * c0;
+            E1 += clamped * c1;
+            E2 += clamped * c2;
+          } else {
+            const LaneI keep = kMaskByAct ? visible : seen;
+            E0 += masked(c0, keep);
+            E1 += masked(c1, keep);
+            E2 += masked(c2, keep);
           }
         }
       }
