@@ -146,10 +146,11 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   constexpr int kChunk = 32;  // samples whose contributions are computed before they are summed
   alignas(32) LaneF chunkC0[kChunk], chunkC1[kChunk], chunkC2[kChunk];
   alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
-  // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: three counts
-  // are kept per sample and the fourth (without a surface) is what is left of the samples placed.
-  // Of the retrieved ones, those seen (visible) are counted and the occluded ones are the rest.
-  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nSeen{};
+  // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: per sample
+  // the active ones within r_max and, of those, the ones inside the RSM are counted (nWithin, nInside), the rest
+  // follows from the samples placed. Of the retrieved ones, those seen (visible) are counted and the occluded
+  // ones are the rest.
+  LaneI nWithin{}, nInside{}, nRetrieved{}, nSeen{};
   int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   // The micro linear buffer. Basic: bit k of `used` set once slot k has been looked up. Improved and Branchless:
@@ -178,9 +179,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     }
     // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of prepared_rsm.h) and a prefetch of
     // its record. Samples are placed kLead ahead of their retrieval, so the reads overlap the arithmetic.
-    int placePath = 0, placeK = 0;
+    int placePath = 0, placeK = 0, placeC = 0;  // placeC = placePath · S + placeK (rsm: placeK)
     auto placeNext = [&]() __attribute__((always_inline)) {
-      const int c = placePath * S + placeK;
+      const int c = placeC++;
       LaneI within;
       LaneF sampleS, sampleT;
       if constexpr (kRsmPattern) {  // rsmGather: (s + du_i, t + dv_i), weight w_i
@@ -199,11 +200,11 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       const LaneI inside = (sampleS >= 0.0f) & (sampleT >= 0.0f) & (sampleS < widthF) & (sampleT < heightF);
       const LaneU texel = (LaneU) __builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
                           (LaneU) __builtin_convertvector(sampleS, LaneI);
-      const LaneI ok = active & within & inside;
+      const LaneI activeWithin = active & within, ok = activeWithin & inside;
       offsetOf[c] = (texel << kRecordShift) & (LaneU)ok;  // texel 0 where not retrievable: a harmless read, masked out
       retrievable[c] = ok;
-      nBeyond -= active & ~within;
-      nOutside -= active & within & ~inside;
+      nWithin -= activeWithin;
+      nInside -= ok;
       const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
       for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(records + off[l]);
       if (++placeK == S && !kRsmPattern) {  // rsm: one run of the group's samples
@@ -330,8 +331,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     store(out.Enovis[2], N2);
   }
   stats.samplesRetrieved += laneSum(nRetrieved);
+  const LaneI nBeyond = (active & placed) - nWithin, nOutside = nWithin - nInside, nInvalid = nInside - nRetrieved;
   stats.samplesOutside += laneSum(nOutside);
-  const LaneI nInvalid = (active & placed) - nBeyond - nOutside - nRetrieved;
   stats.samplesInvalid += laneSum(nInvalid);
   stats.samplesBeyondRmax += laneSum(nBeyond);
   if constexpr (kVisibility) stats.samplesOccluded += laneSum(nRetrieved - nSeen);
