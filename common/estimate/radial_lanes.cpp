@@ -51,13 +51,13 @@ RSMREF_LANES_INLINE LaneF unitFloatLanes(LaneU h) {
   return __builtin_convertvector((LaneI)(h >> 8u), LaneF) * (1.0f / 16777216.0f);  // exact, as unitFloat
 }
 
-// Eight consecutive floats at `offset` (0 or 8: a 32-byte half of the 64-byte record) of eight records,
-// transposed: f[i] = lane l's float offset + i. One 32-byte load per record and an 8 × 8 transpose (unpack,
-// shuffle, 128-bit halves), half the loads of four 16-byte ones; an output that is not used is not computed.
-RSMREF_LANES_INLINE void loadTransposed8(const char* const* T, int offset, LaneF (&f)[8]) {
+// The eight floats at half + off[l] (a 32-byte half of lane l's 64-byte record) of eight records, transposed:
+// f[i] = lane l's float i. One 32-byte load per record and an 8 × 8 transpose (unpack, shuffle, 128-bit halves),
+// half the loads of four 16-byte ones; an output that is not used is not computed.
+RSMREF_LANES_INLINE void loadTransposed8(const char* half, const uint32_t* off, LaneF (&f)[8]) {
   LaneF r[kRadialLanes];
 #pragma GCC unroll 8
-  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&r[l], T[l] + offset * sizeof(float), sizeof(LaneF));
+  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&r[l], half + off[l], sizeof(LaneF));
   LaneF t[8], u[8];
 #pragma GCC unroll 4
   for (int p = 0; p < 4; ++p) {  // records 2p, 2p + 1 interleaved: floats 0, 1 | 4, 5 and 2, 3 | 6, 7
@@ -124,6 +124,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   // Records by byte offset (texel · 64, in 32 bits: radialLanesAddressable), so that a lane's address is the base
   // plus a zero-extended load.
   const char* __restrict records = reinterpret_cast<const char*>(su.texels);
+  // The records' second halves as a base of their own: a lane's two loads then address base + offset each, with
+  // no pointer formed per lane.
+  const char* __restrict secondHalves = records + 8 * sizeof(float);
   // A local copy: its tests leave the loop (at compile time for the default kernel, whose minDistance is unused).
   const VplKernel kernel = kPhysicalDisc ? VplKernel{KernelKind::Physical, true, 0.0f} : su.kernel;
 
@@ -229,19 +232,17 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
         const int c = chunkStart + i;
         if (c + kLead < groupSamples) placeNext();
         const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
-        const char* T[kRadialLanes];
-        for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
         // The record's first half (px, py, pz, area, nx, ny, nz, valid) and its kernel, then the second half (fr,
         // fg, fb, pad0, lx, ly, lz, pad1) and the slot: fewer values live at once.
         LaneF geometry[8], light[8];
-        loadTransposed8(T, 0, geometry);
+        loadTransposed8(records, off, geometry);
         const LaneI hasSurface = geometry[7] != 0.0f;
         const LaneI act = retrievable[c] & hasSurface;
         if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
         chunkAct[i] = act;
         const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, geometry[0], geometry[1],
                                                     geometry[2], geometry[4], geometry[5], geometry[6], geometry[3]);
-        loadTransposed8(T, 8, light);
+        loadTransposed8(secondHalves, off, light);
         if constexpr (kVisibility) {
           chunkSlot[i] =
               mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, light[4] - lvx, light[5] - lvy, light[6] - lvz);
