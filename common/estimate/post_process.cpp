@@ -236,7 +236,10 @@ RSMREF_BLUR_INLINE void blurRowsBody(const BlurPlanes& b, const float* const* sr
       const BlurF dP = blurLoad(b.depth + p), rP = blurLoad(b.invTol + p);
       const BlurF nxP = blurLoad(b.nx + p), nyP = blurLoad(b.ny + p), nzP = blurLoad(b.nz + p);
       BlurF ws{};
-      BlurF acc[kMaxBlurChannels] = {};
+      // Sized by the channels when they are known and zeroed one by one: `= {}` of the 6-vector array compiled to a
+      // `rep stos` per pixel block.
+      BlurF acc[kChannels > 0 ? kChannels : kMaxBlurChannels];
+      for (int ch = 0; ch < nch; ++ch) acc[ch] = BlurF{};
       for (int k = kLo; k <= kHi; ++k) {
         const size_t q = p + static_cast<ptrdiff_t>(k) * step;
         const BlurF wk = blurTapWeight<BlurF>(spatial[k + b.radius], dP, blurLoad(b.depth + q), rP, nxP, nyP, nzP,
