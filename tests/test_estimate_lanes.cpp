@@ -169,7 +169,10 @@ TEST(EstimateLanes, EqualsPixelByPixelOverAGridOfConfigurations) {
   struct Shape {
     int paths, samples;
   };
-  const Shape shapes[] = {{15, 10}, {1, 1}, {7, 37}, {2, 256}, {40, 3}};
+  // The lanes' chunks of 32 samples hold whole paths (10, 3, 11 per path: 3, 10, 2 of them) or parts of one (33, 37,
+  // 256): a new micro linear buffer mid-chunk, and chunks that start or end mid-path.
+  const Shape shapes[] = {{15, 10}, {1, 1}, {7, 37}, {2, 256}, {40, 3}, {5, 11}, {9, 33}};
+  constexpr int kShapes = sizeof(shapes) / sizeof(shapes[0]);
   const int slotCounts[] = {1, 2, 5, 17, kMaxRadialLaneSlots};
   const MlbVariant variants[] = {MlbVariant::Basic, MlbVariant::Improved, MlbVariant::Branchless};
   VplKernel kernels[4];
@@ -187,8 +190,8 @@ TEST(EstimateLanes, EqualsPixelByPixelOverAGridOfConfigurations) {
     o.weights = (i / 8) % 2 ? RsmWeights::Unbiased : RsmWeights::Paper;
     o.variant = variants[i % 3];
     o.slots = slotCounts[(i / 3) % 5];
-    o.paths = shapes[i % 5].paths;
-    o.samplesPerPath = shapes[i % 5].samples;
+    o.paths = shapes[i % kShapes].paths;
+    o.samplesPerPath = shapes[i % kShapes].samples;
     o.kernel = kernels[(i / 2) % 4];
     o.rmax = rmaxes[(i / 7) % 3];
     o.fp16 = i % 6 == 5;
