@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 #include "common/core/cpu.h"
@@ -22,7 +23,6 @@ namespace {
 typedef float LaneF __attribute__((vector_size(4 * kRadialLanes)));
 typedef int32_t LaneI __attribute__((vector_size(4 * kRadialLanes)));
 typedef uint32_t LaneU __attribute__((vector_size(4 * kRadialLanes)));
-typedef float Quad __attribute__((vector_size(16)));
 static_assert(kRadialLanes == 8, "the record transpose below is written for eight lanes");
 
 #define RSMREF_LANES_INLINE inline __attribute__((always_inline))
@@ -51,22 +51,31 @@ RSMREF_LANES_INLINE LaneF unitFloatLanes(LaneU h) {
   return __builtin_convertvector((LaneI)(h >> 8u), LaneF) * (1.0f / 16777216.0f);  // exact, as unitFloat
 }
 
-// Four consecutive floats at `offset` of eight records, transposed: a = lane l's float 0, b = float 1, …
-RSMREF_LANES_INLINE void loadTransposed(const char* const* T, int offset, LaneF& a, LaneF& b, LaneF& c, LaneF& d) {
-  Quad q[kRadialLanes];
-  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&q[l], T[l] + offset * sizeof(float), 16);
-  const LaneF A0 = __builtin_shufflevector(q[0], q[4], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF A1 = __builtin_shufflevector(q[1], q[5], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF A2 = __builtin_shufflevector(q[2], q[6], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF A3 = __builtin_shufflevector(q[3], q[7], 0, 1, 2, 3, 4, 5, 6, 7);
-  const LaneF t0 = __builtin_shufflevector(A0, A1, 0, 8, 1, 9, 4, 12, 5, 13);
-  const LaneF t1 = __builtin_shufflevector(A0, A1, 2, 10, 3, 11, 6, 14, 7, 15);
-  const LaneF t2 = __builtin_shufflevector(A2, A3, 0, 8, 1, 9, 4, 12, 5, 13);
-  const LaneF t3 = __builtin_shufflevector(A2, A3, 2, 10, 3, 11, 6, 14, 7, 15);
-  a = __builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13);
-  b = __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15);
-  c = __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13);
-  d = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
+// The eight floats at half + off[l] (a 32-byte half of lane l's 64-byte record) of eight records, transposed:
+// f[i] = lane l's float i. One 32-byte load per record and an 8 × 8 transpose (unpack, shuffle, 128-bit halves),
+// half the loads of four 16-byte ones; an output that is not used is not computed.
+RSMREF_LANES_INLINE void loadTransposed8(const char* half, const uint32_t* off, LaneF (&f)[8]) {
+  LaneF r[kRadialLanes];
+#pragma GCC unroll 8
+  for (int l = 0; l < kRadialLanes; ++l) std::memcpy(&r[l], half + off[l], sizeof(LaneF));
+  LaneF t[8], u[8];
+#pragma GCC unroll 4
+  for (int p = 0; p < 4; ++p) {  // records 2p, 2p + 1 interleaved: floats 0, 1 | 4, 5 and 2, 3 | 6, 7
+    t[2 * p] = __builtin_shufflevector(r[2 * p], r[2 * p + 1], 0, 8, 1, 9, 4, 12, 5, 13);
+    t[2 * p + 1] = __builtin_shufflevector(r[2 * p], r[2 * p + 1], 2, 10, 3, 11, 6, 14, 7, 15);
+  }
+#pragma GCC unroll 2
+  for (int q = 0; q < 2; ++q) {  // records 4q … 4q + 3: u[4q + i] holds float i in its low half, i + 4 in its high
+    u[4 * q] = __builtin_shufflevector(t[4 * q], t[4 * q + 2], 0, 1, 8, 9, 4, 5, 12, 13);
+    u[4 * q + 1] = __builtin_shufflevector(t[4 * q], t[4 * q + 2], 2, 3, 10, 11, 6, 7, 14, 15);
+    u[4 * q + 2] = __builtin_shufflevector(t[4 * q + 1], t[4 * q + 3], 0, 1, 8, 9, 4, 5, 12, 13);
+    u[4 * q + 3] = __builtin_shufflevector(t[4 * q + 1], t[4 * q + 3], 2, 3, 10, 11, 6, 7, 14, 15);
+  }
+#pragma GCC unroll 4
+  for (int i = 0; i < 4; ++i) {
+    f[i] = __builtin_shufflevector(u[i], u[4 + i], 0, 1, 2, 3, 8, 9, 10, 11);
+    f[i + 4] = __builtin_shufflevector(u[i], u[4 + i], 4, 5, 6, 7, 12, 13, 14, 15);
+  }
 }
 
 // pathCosSin of radial_pattern.h, lane by lane (floor as truncation corrected by one where it rounded up).
@@ -86,8 +95,9 @@ RSMREF_LANES_INLINE void pathCosSinLanes(LaneF theta, LaneF& cosTheta, LaneF& si
 
 // M = Rsm: the original RSM's pattern (rsm_pattern.h: one offset and weight per sample, shared by all pixels, no
 // paths and no visibility) in place of the radial pattern; M = Mlb: with the micro linear buffer of variant V, and
-// with kNoVis also the sums without visibility (out.Enovis; rsm and radial always: they are E).
-template <EstimateMethod M, MlbVariant V, bool kNoVis>
+// with kNoVis also the sums without visibility (out.Enovis; rsm and radial always: they are E). kPhysicalDisc: the
+// kernel is known to be the default one (physical, with the disc term), so its tests leave the loop at compile time.
+template <EstimateMethod M, MlbVariant V, bool kNoVis, bool kPhysicalDisc>
 RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLanesInput& in, RadialLanesOutput& out,
                                      EstimatorStats& stats) {
   constexpr bool kRsmPattern = M == EstimateMethod::Rsm, kVisibility = M == EstimateMethod::Mlb;
@@ -107,11 +117,18 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   const int W = su.width;
   constexpr int kRecordShift = 6;
   static_assert(sizeof(PackedTexel) == 1 << kRecordShift, "records are addressed as texel << kRecordShift");
+  static_assert(offsetof(PackedTexel, nx) == 4 * sizeof(float) && offsetof(PackedTexel, fr) == 8 * sizeof(float) &&
+                    offsetof(PackedTexel, lx) == 12 * sizeof(float),
+                "loadTransposed8 reads the record as its two halves in this order");
   const LaneF widthF = splat(static_cast<float>(su.width)), heightF = splat(static_cast<float>(su.height));
   // Records by byte offset (texel · 64, in 32 bits: radialLanesAddressable), so that a lane's address is the base
   // plus a zero-extended load.
   const char* __restrict records = reinterpret_cast<const char*>(su.texels);
-  const VplKernel kernel = su.kernel;  // a local copy: its tests leave the loop
+  // The records' second halves as a base of their own: a lane's two loads then address base + offset each, with
+  // no pointer formed per lane.
+  const char* __restrict secondHalves = records + 8 * sizeof(float);
+  // A local copy: its tests leave the loop (at compile time for the default kernel, whose minDistance is unused).
+  const VplKernel kernel = kPhysicalDisc ? VplKernel{KernelKind::Physical, true, 0.0f} : su.kernel;
 
   LaneI active;
   for (int l = 0; l < kRadialLanes; ++l) active[l] = in.active[l] ? -1 : 0;
@@ -129,13 +146,14 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
   alignas(32) LaneI retrievable[kGroup];
   alignas(32) LaneF weightOf[kGroup];
   alignas(32) LaneF pathCos[kGroupPaths], pathSin[kGroupPaths], pathU[kGroupPaths];
-  constexpr int kChunk = 16;  // samples whose contributions are computed before they are summed
+  constexpr int kChunk = 32;  // samples whose contributions are computed before they are summed
   alignas(32) LaneF chunkC0[kChunk], chunkC1[kChunk], chunkC2[kChunk];
   alignas(32) LaneI chunkAct[kChunk], chunkSlot[kChunk];
-  // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: three counts
-  // are kept per sample and the fourth (without a surface) is what is left of the samples placed.
-  // Of the retrieved ones, those seen (visible) are counted and the occluded ones are the rest.
-  LaneI nBeyond{}, nOutside{}, nRetrieved{}, nSeen{};
+  // Every active sample is beyond r_max, outside the RSM, on a texel without a surface or retrieved: per sample
+  // the active ones within r_max and, of those, the ones inside the RSM are counted (nWithin, nInside), the rest
+  // follows from the samples placed. Of the retrieved ones, those seen (visible) are counted and the occluded
+  // ones are the rest.
+  LaneI nWithin{}, nInside{}, nRetrieved{}, nSeen{};
   int placed = 0;  // samples placed per lane: P · S ≤ 4096 · 256 (radialLanesSupported), or the rsm pattern's count
   LaneF E0{}, E1{}, E2{}, N0{}, N1{}, N2{};
   // The micro linear buffer. Basic: bit k of `used` set once slot k has been looked up. Improved and Branchless:
@@ -164,9 +182,9 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     }
     // Placing a sample: its texel (radialSample of radial_pattern.h, texelOf of prepared_rsm.h) and a prefetch of
     // its record. Samples are placed kLead ahead of their retrieval, so the reads overlap the arithmetic.
-    int placePath = 0, placeK = 0;
+    int placePath = 0, placeK = 0, placeC = 0;  // placeC = placePath · S + placeK (rsm: placeK)
     auto placeNext = [&]() __attribute__((always_inline)) {
-      const int c = placePath * S + placeK;
+      const int c = placeC++;
       LaneI within;
       LaneF sampleS, sampleT;
       if constexpr (kRsmPattern) {  // rsmGather: (s + du_i, t + dv_i), weight w_i
@@ -185,11 +203,11 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
       const LaneI inside = (sampleS >= 0.0f) & (sampleT >= 0.0f) & (sampleS < widthF) & (sampleT < heightF);
       const LaneU texel = (LaneU) __builtin_convertvector(sampleT, LaneI) * static_cast<uint32_t>(W) +
                           (LaneU) __builtin_convertvector(sampleS, LaneI);
-      const LaneI ok = active & within & inside;
+      const LaneI activeWithin = active & within, ok = activeWithin & inside;
       offsetOf[c] = (texel << kRecordShift) & (LaneU)ok;  // texel 0 where not retrievable: a harmless read, masked out
       retrievable[c] = ok;
-      nBeyond -= active & ~within;
-      nOutside -= active & within & ~inside;
+      nWithin -= activeWithin;
+      nInside -= ok;
       const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
       for (int l = 0; l < kRadialLanes; ++l) __builtin_prefetch(records + off[l]);
       if (++placeK == S && !kRsmPattern) {  // rsm: one run of the group's samples
@@ -199,96 +217,102 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     };
     // rsm: the group is one "path" of its pattern samples (placeK counts them; no visibility, no resets)
     const int groupSamples = kRsmPattern ? std::min(kGroup, rsmSamples - i0) : (j1 - j0) * S;
-    const int pathLength = kRsmPattern ? groupSamples : S, groupPaths = kRsmPattern ? 1 : j1 - j0;
+    const int pathLength = kRsmPattern ? groupSamples : S;
     placed += groupSamples;
     for (int c = 0; c < std::min(kLead, groupSamples); ++c) placeNext();
-    // The retrievals, path by path, near to far (Algorithm 1 / 5), in chunks of up to kChunk samples: first each
-    // sample's contribution and slot (no state carried from sample to sample), then the sums and the micro linear
-    // buffer in sample order (all of their state fits the registers). The same operations in the same order as one
-    // loop doing both, so the same bits.
-    for (int j = 0; j < groupPaths; ++j) {
-      if constexpr (kVisibility) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
-        used = LaneI{};
-        earlier = LaneI{};
-        prevBit = LaneI{};
+    // The retrievals in sample order, path by path, near to far (Algorithm 1 / 5), in chunks of up to kChunk
+    // samples (as many whole paths as fit, else parts of one): first each sample's contribution and slot (no state
+    // carried from sample to sample), then the sums and the micro linear buffer in sample order (all of their state
+    // fits the registers), a new buffer where a path begins. The same operations in the same order as one loop doing
+    // both, so the same bits; whole paths per chunk leave the loops a third as often in the thesis's 10 per path.
+    const int chunkSamples = pathLength <= kChunk ? kChunk / pathLength * pathLength : kChunk;
+    for (int chunkStart = 0; chunkStart < groupSamples; chunkStart += chunkSamples) {
+      const int chunk = std::min(chunkSamples, groupSamples - chunkStart);
+      for (int i = 0; i < chunk; ++i) {
+        const int c = chunkStart + i;
+        if (c + kLead < groupSamples) placeNext();
+        const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
+        // The record's first half (px, py, pz, area, nx, ny, nz, valid) and its kernel, then the second half (fr,
+        // fg, fb, pad0, lx, ly, lz, pad1) and the slot: fewer values live at once.
+        LaneF geometry[8], light[8];
+        loadTransposed8(records, off, geometry);
+        const LaneI hasSurface = geometry[7] != 0.0f;
+        const LaneI act = retrievable[c] & hasSurface;
+        if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
+        chunkAct[i] = act;
+        const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, geometry[0], geometry[1],
+                                                    geometry[2], geometry[4], geometry[5], geometry[6], geometry[3]);
+        loadTransposed8(secondHalves, off, light);
+        if constexpr (kVisibility) {
+          chunkSlot[i] =
+              mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, light[4] - lvx, light[5] - lvy, light[6] - lvz);
+        }
+        const LaneF fr = light[0], fg = light[1], fb = light[2];
+        const LaneF wg = weightOf[c] * g;
+        if constexpr (kMaskByAct) {
+          chunkC0[i] = masked(wg * fr, act);
+          chunkC1[i] = masked(wg * fg, act);
+          chunkC2[i] = masked(wg * fb, act);
+        } else {
+          chunkC0[i] = wg * fr;
+          chunkC1[i] = wg * fg;
+          chunkC2[i] = wg * fb;
+        }
       }
-      for (int k0 = 0; k0 < pathLength; k0 += kChunk) {
-        const int chunk = std::min(kChunk, pathLength - k0);
-        for (int i = 0; i < chunk; ++i) {
-          const int c = j * pathLength + k0 + i;
-          if (c + kLead < groupSamples) placeNext();
-          const uint32_t* off = reinterpret_cast<const uint32_t*>(&offsetOf[c]);
-          const char* T[kRadialLanes];
-          for (int l = 0; l < kRadialLanes; ++l) T[l] = records + off[l];
-          LaneF px, py, pz, area, nx, ny, nz, valid, fr, fg, fb, pad;
-          loadTransposed(T, 0, px, py, pz, area);
-          loadTransposed(T, 4, nx, ny, nz, valid);
-          loadTransposed(T, 8, fr, fg, fb, pad);
-          const LaneI hasSurface = valid != 0.0f;
-          const LaneI act = retrievable[c] & hasSurface;
-          if constexpr (!kVisibility) nRetrieved -= act;  // mlb: in the buffer's loop, whose registers are free
-          chunkAct[i] = act;
+      for (int i = 0, runEnd = 0; i < chunk; ++i) {
+        if (i == runEnd) {  // where the chunk or a path begins: the samples up to the path's end
+          const int k = (chunkStart + i) % pathLength;
+          runEnd = i + std::min(chunk - i, pathLength - k);
           if constexpr (kVisibility) {
-            LaneF lx, ly, lz, pad1;
-            loadTransposed(T, 12, lx, ly, lz, pad1);
-            chunkSlot[i] = mlbSlotLanesPadded<LaneF>(thresholds, paddedBoundaries, lx - lvx, ly - lvy, lz - lvz);
-          }
-          const LaneF g = vplGeometryTermLanes<LaneF>(kernel, sx, sy, sz, snx, sny, snz, px, py, pz, nx, ny, nz, area);
-          const LaneF wg = weightOf[c] * g;
-          if constexpr (kMaskByAct) {
-            chunkC0[i] = masked(wg * fr, act);
-            chunkC1[i] = masked(wg * fg, act);
-            chunkC2[i] = masked(wg * fb, act);
-          } else {
-            chunkC0[i] = wg * fr;
-            chunkC1[i] = wg * fg;
-            chunkC2[i] = wg * fb;
+            if (k == 0) {  // a new path: a new micro linear buffer (Algorithm 5 line 3)
+              used = LaneI{};
+              earlier = LaneI{};
+              prevBit = LaneI{};
+            }
           }
         }
-        for (int i = 0; i < chunk; ++i) {
-          const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
-          if constexpr (kNoVis) {
-            N0 += c0;
-            N1 += c1;
-            N2 += c2;
+        const LaneF c0 = chunkC0[i], c1 = chunkC1[i], c2 = chunkC2[i];
+        if constexpr (kNoVis) {
+          N0 += c0;
+          N1 += c1;
+          N2 += c2;
+        }
+        if constexpr (kVisibility) {
+          const LaneI act = chunkAct[i], slot = chunkSlot[i];
+          // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
+          // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
+          // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
+          const LaneI bitOfSlot = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
+          LaneI visible;
+          if constexpr (V == MlbVariant::Basic) {
+            visible = (used & bitOfSlot) == 0;
+            used |= bitOfSlot & act;
+          } else {
+            // Algorithm 3 by runs: a lookup of the current run's slot propagates the run's first visibility, and
+            // a run's first lookup is visible iff its slot is in no earlier run. So ν = 1 iff the slot's bit is
+            // clear in `earlier` (the slots of the runs before the current one, which no lookup of the current
+            // run changes): one test for both cases, where mlbLookup selects between the predecessor's ν and the
+            // slot's value. A lookup of another slot ends the run: its slot joins `earlier` (prevBit & ~bit is
+            // prevBit then, 0 for the same slot). A sample not retrieved (no lookup) takes the run's bit, so it
+            // changes nothing; its contribution is +0 and act masks its count.
+            const LaneI bit = act < 0 ? bitOfSlot : prevBit;  // act is −1 or 0: `< 0` selects on its sign bit
+            earlier |= prevBit & ~bit;
+            visible = (earlier & bit) == 0;
+            prevBit = bit;
           }
-          if constexpr (kVisibility) {
-            const LaneI act = chunkAct[i], slot = chunkSlot[i];
-            // mlbLookup<V> of micro_linear_buffer.h, lane by lane, with the buffer as a bit mask of used slots: a
-            // slot's value is 1 until its first lookup that is not propagated from the predecessor, and ≤ 0 after
-            // it (Algorithm 2 sets 0, Algorithm 6 decrements from 1), so ν = 1 exactly while its bit is clear.
-            const LaneI bitOfSlot = (LaneI{} + 1) << slot;  // slot ∈ [0, M − 1] in every lane, retrieved or not
-            LaneI visible;
-            if constexpr (V == MlbVariant::Basic) {
-              visible = (used & bitOfSlot) == 0;
-              used |= bitOfSlot & act;
-            } else {
-              // Algorithm 3 by runs: a lookup of the current run's slot propagates the run's first visibility, and
-              // a run's first lookup is visible iff its slot is in no earlier run. So ν = 1 iff the slot's bit is
-              // clear in `earlier` (the slots of the runs before the current one, which no lookup of the current
-              // run changes): one test for both cases, where mlbLookup selects between the predecessor's ν and the
-              // slot's value. A lookup of another slot ends the run: its slot joins `earlier` (prevBit & ~bit is
-              // prevBit then, 0 for the same slot). A sample not retrieved (no lookup) takes the run's bit, so it
-              // changes nothing; its contribution is +0 and act masks its count.
-              const LaneI bit = act < 0 ? bitOfSlot : prevBit;  // act is −1 or 0: `< 0` selects on its sign bit
-              earlier |= prevBit & ~bit;
-              visible = (earlier & bit) == 0;
-              prevBit = bit;
-            }
-            nRetrieved -= act;
-            const LaneI seen = act & visible;
-            nSeen -= seen;
-            if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
-              const LaneF clamped = masked(splat(1.0f), visible);
-              E0 += clamped * c0;
-              E1 += clamped * c1;
-              E2 += clamped * c2;
-            } else {
-              const LaneI keep = kMaskByAct ? visible : seen;
-              E0 += masked(c0, keep);
-              E1 += masked(c1, keep);
-              E2 += masked(c2, keep);
-            }
+          nRetrieved -= act;
+          const LaneI seen = act & visible;
+          nSeen -= seen;
+          if constexpr (V == MlbVariant::Branchless) {  // clamp(ν, 0, 1) is exactly 1.0f or +0.0f
+            const LaneF clamped = masked(splat(1.0f), visible);
+            E0 += clamped * c0;
+            E1 += clamped * c1;
+            E2 += clamped * c2;
+          } else {
+            const LaneI keep = kMaskByAct ? visible : seen;
+            E0 += masked(c0, keep);
+            E1 += masked(c1, keep);
+            E2 += masked(c2, keep);
           }
         }
       }
@@ -308,8 +332,8 @@ RSMREF_LANES_INLINE void sampleLanes(const RadialLanesSetup& su, const RadialLan
     store(out.Enovis[2], N2);
   }
   stats.samplesRetrieved += laneSum(nRetrieved);
+  const LaneI nBeyond = (active & placed) - nWithin, nOutside = nWithin - nInside, nInvalid = nInside - nRetrieved;
   stats.samplesOutside += laneSum(nOutside);
-  const LaneI nInvalid = (active & placed) - nBeyond - nOutside - nRetrieved;
   stats.samplesInvalid += laneSum(nInvalid);
   stats.samplesBeyondRmax += laneSum(nBeyond);
   if constexpr (kVisibility) stats.samplesOccluded += laneSum(nRetrieved - nSeen);
@@ -329,10 +353,15 @@ RSMREF_LANES_INLINE void sampleLanesAnyVariant(const RadialLanesSetup& setup, co
       setup.method, setup.variant, [&](auto m, auto v) __attribute__((always_inline)) {
         constexpr EstimateMethod kMethod = decltype(m)::value;
         constexpr MlbVariant kVariant = decltype(v)::value;
+        const bool physicalDisc = setup.kernel.kind == KernelKind::Physical && setup.kernel.discTerm;
         if constexpr (kMethod == EstimateMethod::Mlb) {
-          if (!setup.withNoVis) return sampleLanes<kMethod, kVariant, false>(setup, in, out, stats);
+          if (!setup.withNoVis) {
+            if (physicalDisc) return sampleLanes<kMethod, kVariant, false, true>(setup, in, out, stats);
+            return sampleLanes<kMethod, kVariant, false, false>(setup, in, out, stats);
+          }
         }
-        sampleLanes<kMethod, kVariant, true>(setup, in, out, stats);
+        if (physicalDisc) return sampleLanes<kMethod, kVariant, true, true>(setup, in, out, stats);
+        sampleLanes<kMethod, kVariant, true, false>(setup, in, out, stats);
       });
 }
 
