@@ -99,12 +99,17 @@ inline glm::vec<N, float> bilinear(const Texture& texture, glm::vec2 uv) {
   return top * (1.0f - f.ty) + bottom * f.ty;
 }
 
+// The texel a nearest lookup at uv reads (wrapped); the texture is not empty.
+inline size_t nearestTexelIndex(const Texture& texture, glm::vec2 uv) {
+  const int x = wrapCoordinate(static_cast<int>(std::floor(uv.x * texture.width)), texture.width, texture.wrapS);
+  const int y = wrapCoordinate(static_cast<int>(std::floor(uv.y * texture.height)), texture.height, texture.wrapT);
+  return static_cast<size_t>(y) * texture.width + x;
+}
+
 template <int N>
 inline glm::vec<N, float> nearest(const Texture& texture, glm::vec2 uv) {
   if (texture.width <= 0 || texture.height <= 0) return glm::vec<N, float>(1.0f);
-  const int x = wrapCoordinate(static_cast<int>(std::floor(uv.x * texture.width)), texture.width, texture.wrapS);
-  const int y = wrapCoordinate(static_cast<int>(std::floor(uv.y * texture.height)), texture.height, texture.wrapT);
-  return texel<N>(texture, static_cast<size_t>(y) * texture.width + x);
+  return texel<N>(texture, nearestTexelIndex(texture, uv));
 }
 
 template <int N>
@@ -132,9 +137,7 @@ inline void prefetchBaseColor(const Scene& scene, uint32_t triangle, glm::vec2 u
   if (t.width <= 0 || t.height <= 0) return;
   size_t first, second;
   if (t.filter == TextureFilter::Nearest) {
-    first = second =
-        static_cast<size_t>(wrapCoordinate(static_cast<int>(std::floor(uv.y * t.height)), t.height, t.wrapT) * t.width +
-                            wrapCoordinate(static_cast<int>(std::floor(uv.x * t.width)), t.width, t.wrapS));
+    first = second = nearestTexelIndex(t, uv);
   } else {
     const BilinearFootprint f = bilinearFootprint(t, uv);
     first = static_cast<size_t>(f.ys[0]) * t.width + f.xs[0];
