@@ -79,7 +79,9 @@ def node_matrix(node):
     return t @ r @ s
 
 
-def load_gltf(path, names=None):
+def load_gltf(path, names=None, soft_cones=False, need_light=True):
+    """Meshes, lights and camera. soft_cones keeps soft spot cones (for a caller that evaluates glTF's falloff
+    itself); need_light=False accepts a glTF with no light (its light comes from a setup file)."""
     doc = json.load(open(path))
     folder = os.path.dirname(os.path.abspath(path))
     buffers = [open(os.path.join(folder, b["uri"]), "rb").read() for b in doc["buffers"]]
@@ -118,7 +120,7 @@ def load_gltf(path, names=None):
                     light["outer"] = spec["spot"].get("outerConeAngle", math.pi / 4)
                     # Mitsuba's spot fades linearly in angle from beam_width to cutoff_angle, glTF's as the square
                     # of a ramp in cosine: only a hard cone is the same light in both.
-                    if light["inner"] < light["outer"]:
+                    if light["inner"] < light["outer"] and not soft_cones:
                         sys.exit("crosscheck: spot '%s' has a soft cone (inner < outer), whose falloff Mitsuba "
                                  "models differently; leave it out with --light" % name)
                 used.append(light)
@@ -133,7 +135,7 @@ def load_gltf(path, names=None):
         visit(root, np.eye(4))
     if names and sorted(set(names)) != sorted(l["name"] for l in used):
         sys.exit("crosscheck: --light names lights %s has not" % sorted(set(names) - {l["name"] for l in used}))
-    if not used or camera is None:
+    if (need_light and not used) or camera is None:
         sys.exit("crosscheck: %s needs a spot or point light and a camera" % path)
     return meshes, used, camera
 

@@ -90,6 +90,12 @@ endforeach()
 # A real Slurm's scheduling (requeue, when a second worker joins) depends on the machine's load: run it alone.
 set_tests_properties(dask.slurm PROPERTIES RUN_SERIAL TRUE)
 
+# The scripts' statistics (tests/scripts): scripts/crosscheck_mitsuba_cost.py's noise from two seeds, its
+# extrapolation and cost fit on synthetic images whose answer is known. Numpy only; skips (77) without it.
+add_test(NAME scripts.crosscheck_mitsuba_cost
+  COMMAND ${CMAKE_SOURCE_DIR}/tests/scripts/run test_crosscheck_mitsuba_cost)
+set_tests_properties(scripts.crosscheck_mitsuba_cost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # The outside port (tools/outside_port/port.py, written from docs/port-contract.md without reading the source):
 # every shipped golden set must PASS. Skips (exit 77) and says why without the venv's numpy/OpenEXR.
 add_test(NAME outside_port.golden_sets
