@@ -12,19 +12,24 @@ per-pixel error is measured against its **own** converged answer:
   two independent estimates has variance 2σ², so |A − B| / √2 is distributed as one render's error |A − μ| when the
   estimates are Gaussian; the p90 over pixels of |A − B| / (√2 μ̂) (μ̂: the mean of every Mitsuba render made) is
   the p90 relative error at that N. Its decay exponent is measured between N0 and N1 (1/2 for independent
-  samples), and the spp where the p90 equals rsmref's is extrapolated with it. The CPU seconds of a render (the
-  process's user + system time, every drjit thread: not wall time, the host is shared) are fitted as
-  a + b·N from the renders at N0 and N1; the cost at the extrapolated N is b·N (the start-up a is left out, as
-  rsmref's gather seconds leave out its scene load and rasterization). --verify-spp renders once more, with two
-  seeds, at a larger N and reports the p90 measured there against the extrapolated one, and its cost against a + b·N.
+  samples), and the spp where the p90 equals rsmref's is extrapolated with it. CPU seconds are the process's
+  user + system time (every drjit thread; not wall time: the host is shared). The start-up a is a 16-spp render's
+  (kernel compilation, set-up); the per-spp cost b is the median over --timing-rounds renders at N1, each
+  alternated with a run of the paired rsmref setting (whose median is rsmref's cost), of (CPU s − a) / N1; the
+  cost at the extrapolated N is b·N (a left out, as rsmref's gather seconds leave out its scene load and
+  rasterization). (CPU s − a) / N at every N rendered is printed: the check that the cost is linear in N.
+  --verify-spp renders once more, with two seeds, at a larger N and reports the p90 measured there against the
+  extrapolated one.
 
 Mitsuba's configuration (the best for this quantity that we know): its ray tracer and samplers, with our own
-integrand over its API — the first hit at the pixel centre is traced once per pixel (like rsmref's G-buffer), each
-sample draws a cosine-weighted direction (the exact importance of the cosine, estimate π·L_1 = ρ·E_dir at the
-second hit) and adds the direct light of every punctual light there (one shadow ray each, glTF's spot falloff
-exactly, no light-selection noise; --light-sampling one picks one light per sample instead). Mitsuba's own spot
-emitter has a linear falloff in angle (not glTF's), so the lights are evaluated here; the first hit's and second
-hit's normals are two-sided as in rsmref.
+integrand over its API, --sampler multijitter by default (correlated multi-jittered samples, a pixel's whole set
+stratified together: 3× less p90 noise than independent samples at 256 spp on several-lights). The first hit at
+the pixel centre is traced once per pixel (like rsmref's G-buffer); each sample draws a cosine-weighted direction
+(the exact importance of the cosine, estimate π·L_1 = ρ·E_dir at the second hit) and adds the direct light of
+every punctual light there (one shadow ray each, glTF's spot falloff exactly, no light-selection noise;
+--light-sampling one picks one light per sample instead: half the efficiency on several-lights). Mitsuba's own
+spot emitter has a linear falloff in angle (not glTF's), so the lights are evaluated here; the first hit's and
+second hit's normals are two-sided as in rsmref.
 
 Pairing: the rsmref setting is the cheapest RSM size whose p90 ≤ --target (the ε = 0.5 % of the goal); Mitsuba is
 extrapolated to that setting's measured p90 (equal error), and the ratio Mitsuba CPU s / rsmref CPU s is printed.
@@ -171,7 +176,8 @@ def check_against_rsmref(args, lights, camera):
     for ours, t in zip(lights, theirs):
         if t["type"] != ours["type"]:
             die("light %s: rsmref's type %s" % (ours["name"], t["type"]))
-        pairs = [(ours["position"], t["position"]), ([ours["intensity"]], [t["intensity"]]), (ours["color"], t["color"])]
+        pairs = [(ours["position"], t["position"]), ([ours["intensity"]], [t["intensity"]]),
+                 (ours["color"], t["color"])]
         if ours["type"] == "spot":
             pairs += [(ours["direction"], t["direction"]), ([math.degrees(ours["inner"])], [t["innerConeDegrees"]]),
                       ([math.degrees(ours["outer"])], [t["outerConeDegrees"]])]
@@ -319,7 +325,8 @@ def exr_stats(path):
         line = line.strip()
         if line.startswith("rsmref:stats:"):
             text = line.split(":", 2)[2].strip()
-            return json.loads(json.loads(text) if text.startswith('"') else text)
+            # oiiotool prints the string attribute between quotes, its own quotes unescaped.
+            return json.loads(text[1:-1] if text.startswith('"') and text.endswith('"') else text)
     die("%s has no rsmref:stats" % path)
 
 
@@ -340,6 +347,20 @@ def rsmref_render(args, rsm, tolerance):
     e = cm.luminance(ch["E_ind"])
     mask = ch["mask"].reshape(e.shape) > 0.5
     return e, mask, exr_stats(exr), " ".join(shlex.quote(c) for c in cmd + ["-o", exr])
+
+
+def rsmref_cpu_seconds(args, rsm, tolerance):
+    """The gather's CPU seconds of one more, uncached render (a timing round)."""
+    exr = os.path.join(args.out, "rsmref-%s-timing.tmp.exr" % args.tag)
+    cmd = [args.rsmref, "reference", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
+           "--rsm-size", str(rsm), "-q", "-o", exr] + args.setup_args + \
+        ([] if tolerance is None else ["--tolerance", "%g" % tolerance]) + shlex.split(args.reference_args)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        die("rsmref reference failed (%d): %s" % (r.returncode, (r.stderr.strip().splitlines() or ["?"])[-1]))
+    seconds = exr_stats(exr)["cpuSeconds"]
+    os.remove(exr)
+    return seconds
 
 
 def mitsuba_render(args, renderer, spp, seed):
@@ -373,6 +394,8 @@ def main():
     ap.add_argument("--sampler", default="multijitter", help="Mitsuba sampler plugin (independent, stratified, "
                     "ldsampler, multijitter)")
     ap.add_argument("--light-sampling", choices=("all", "one"), default="all")
+    ap.add_argument("--timing-rounds", type=int, default=3,
+                    help="rounds of the paired rsmref setting and Mitsuba at N1, alternated (0: the cached runs)")
     ap.add_argument("--floor", type=float, default=1e-3)
     ap.add_argument("--reference-args", default="", help="extra arguments for every rsmref reference")
     ap.add_argument("--rsmref", default=os.path.join(root, "build/reference/rsmref"))
@@ -408,9 +431,10 @@ def main():
     # The exact render at half the converged size against the converged: its own error is about 1/(2^p − 1) of
     # this for an error ∝ N^−p (p = 1 at visibility edges and the near field, 2 in smooth regions).
     conv_residual = relative_error_percentile(half, conv, counted)
-    rows = []
+    rows, images = [], []
     for n in sizes:
         e, _, stats, cmd = rsmref_render(args, n, args.tolerance)
+        images.append(e)
         rows.append({"rsmSize": n, "p50": relative_error_percentile(e, conv, counted, 50),
                      "p90": relative_error_percentile(e, conv, counted), "cpuSeconds": stats["cpuSeconds"],
                      "seconds": stats.get("seconds"), "command": cmd})
@@ -426,40 +450,74 @@ def main():
     if not (mean[counted] > 0).all():
         die("Mitsuba's mean is 0 at %d counted pixels" % int((mean[counted] <= 0).sum()))
     noise = {n: noise_percentile(a[0], b[0], mean, counted) for n, (a, b) in runs.items()}
-    cpu = {n: (a[1] + b[1]) / 2 for n, (a, b) in runs.items()}
+    # The lesser CPU time of the two seeds: the host is shared, and a render disturbed by the others' load (or by
+    # drjit's idle threads spinning) is not Mitsuba's cost.
+    cpu = {n: min(a[1], b[1]) for n, (a, b) in runs.items()}
+    cpu_both = {str(n): [a[1], b[1]] for n, (a, b) in runs.items()}
     alpha = decay_exponent(n0, noise[n0], n1, noise[n1])
-    a_s, b_s = linear_cost(n0, cpu[n0], n1, cpu[n1])
+    a_fit, b_fit = linear_cost(n0, cpu[n0], n1, cpu[n1])
+    # Start-up: a render of 16 spp (the lesser of two seeds), nearly all kernel compilation and set-up; a render's
+    # per-spp cost is then (CPU s − start-up) / N, printed for every N as the check that it is linear.
+    small = [mitsuba_render(args, renderer, 16, seed) for seed in (1, 2)]
+    a_s = min(small[0][1], small[1][1])
+    per_spp = {n: (cpu[n] - a_s) / n for n in runs}
+    # Timing rounds: the paired rsmref setting and Mitsuba at N1, alternated so that both see the same load;
+    # the medians are the costs compared.
+    rounds = []
+    for k in range(args.timing_rounds):
+        print("%s: timing round %d of %d" % (PROG, k + 1, args.timing_rounds), file=sys.stderr, flush=True)
+        r_cpu = rsmref_cpu_seconds(args, pair["rsmSize"], args.tolerance)
+        _, m_cpu = renderer.render(n1, 100 + k, args.max_lanes)
+        rounds.append({"rsmrefCpuSeconds": r_cpu, "mitsubaCpuSeconds": m_cpu, "mitsubaSpp": n1})
+    if rounds:
+        rsm_cpu = float(np.median([r["rsmrefCpuSeconds"] for r in rounds]))
+        b_s = float(np.median([(r["mitsubaCpuSeconds"] - a_s) / n1 for r in rounds]))
+    else:
+        rsm_cpu, b_s = pair["cpuSeconds"], per_spp[n1]
     # Extrapolate from N1 with the measured exponent and with the independent-sample 1/2.
     spp_equal = spp_for(n1, noise[n1], pair["p90"], alpha)
     spp_equal_half = spp_for(n1, noise[n1], pair["p90"], 0.5)
     spp_target = spp_for(n1, noise[n1], args.target, alpha)
     mts_cpu = b_s * spp_equal
-    ratio = mts_cpu / pair["cpuSeconds"]
+    for r in rows:  # every setting at its own p90 (the timing rounds' costs are the paired setting's only)
+        r["mitsubaSppAtThisP90"] = spp_for(n1, noise[n1], r["p90"], alpha)
+        r["ratio"] = b_s * r["mitsubaSppAtThisP90"] / r["cpuSeconds"]
+    ratio = mts_cpu / rsm_cpu
     # Both converge to the same quantity: the mean Mitsuba image against rsmref's converged one.
     agree = np.abs(mean[counted] / conv[counted] - 1.0)
+    # rsmref's error against Mitsuba's mean as well: where the converged RSM is itself off by more than the mean's
+    # noise (about the p90 of the two largest renders / √2), this is the truer figure.
+    mean_noise = noise[max(runs)] / math.sqrt(2.0)
+    for r, e in zip(rows, images):
+        r["p90AgainstMitsubaMean"] = relative_error_percentile(e, mean, counted)
     verify = None
     if args.verify_spp:
         nv = args.verify_spp
         verify = {"spp": nv, "p90Measured": noise[nv], "p90Predicted": noise[n1] * (n1 / nv) ** alpha,
                   "p90PredictedHalf": noise[n1] * (n1 / nv) ** 0.5,
-                  "cpuSecondsMeasured": cpu[nv], "cpuSecondsPredicted": a_s + b_s * nv}
+                  "cpuSecondsMeasured": cpu[nv], "cpuSecondsPredicted": a_s + per_spp[n1] * nv}
     result = {
         "scene": os.path.relpath(gltf, root), "setup": args.setup, "resolution": args.resolution,
         "lights": [l["name"] for l in lights], "sceneMismatchAgainstRsmrefInfo": mismatch,
         "countedPixels": int(counted.sum()), "validPixels": int(valid.sum()), "floor": args.floor,
         "rsmref": {"tolerance": args.tolerance, "convergedRsm": args.converged_rsm, "convergedCommand": conv_cmd,
                    "convergedCpuSeconds": conv_stats["cpuSeconds"], "halfCommand": half_cmd,
-                   "convergedResidualP90": conv_residual, "settings": rows,
+                   "convergedResidualP90": conv_residual,
+                   "convergedP90AgainstMitsubaMean": relative_error_percentile(conv, mean, counted),
+                   "settings": rows,
                    "chosen": None if chosen is None else chosen["rsmSize"], "target": args.target},
         "mitsuba": {"version": __import__("mitsuba").__version__, "sampler": args.sampler,
                     "lightSampling": args.light_sampling, "maxLanes": args.max_lanes,
                     "p90": {str(n): v for n, v in noise.items()}, "cpuSeconds": {str(n): v for n, v in cpu.items()},
+                    "cpuSecondsBothSeeds": cpu_both,
                     "decayExponent": alpha, "startupCpuSeconds": a_s, "cpuSecondsPerSpp": b_s,
+                    "cpuSecondsPerSppAtEachN": {str(n): v for n, v in per_spp.items()},
+                    "linearFitN0N1": [a_fit, b_fit], "timingRounds": rounds,
                     "meanAgainstRsmrefConverged": {"p50": float(np.median(agree)),
                                                    "p90": float(np.percentile(agree, 90)),
                                                    "energyRatio": float(mean[counted].sum() / conv[counted].sum())},
-                    "verify": verify},
-        "equalP90": {"p90": pair["p90"], "rsmrefRsm": pair["rsmSize"], "rsmrefCpuSeconds": pair["cpuSeconds"],
+                    "meanNoiseP90": mean_noise, "verify": verify},
+        "equalP90": {"p90": pair["p90"], "rsmrefRsm": pair["rsmSize"], "rsmrefCpuSeconds": rsm_cpu,
                      "mitsubaSpp": spp_equal, "mitsubaSppWithExponentHalf": spp_equal_half,
                      "mitsubaCpuSeconds": mts_cpu, "ratio": ratio, "atLeast50x": ratio >= 50.0},
         "atTarget": {"p90": args.target, "mitsubaSpp": spp_target, "mitsubaCpuSeconds": b_s * spp_target},
@@ -470,20 +528,35 @@ def main():
         json.dump(result, f, indent=2)
     os.replace(out_json + ".tmp", out_json)
 
-    print("%s: %s, %d×%d, %d counted pixels of %d valid; rsmref converged: exact RSM %d (RSM %d against it: p90 %.3f %%)"
+    print("%s: %s, %d×%d, %d counted pixels of %d valid; rsmref converged: exact RSM %d (RSM %d against it: "
+          "p90 %.3f %%)"
           % (PROG, result["scene"], args.resolution, args.resolution, counted.sum(), valid.sum(), args.converged_rsm,
              args.converged_rsm // 2, 100 * conv_residual))
-    print("| renderer | setting | p90 rel. error | CPU s |")
-    print("|---|---|---|---|")
+    print("| renderer | setting | p90 rel. error (own converged) | p90 against Mitsuba's mean | CPU s |")
+    print("|---|---|---|---|---|")
+    print("| rsmref | exact --rsm-size %d (converged) | %.3f %% (RSM %d against it) | %.3f %% | %.2f |"
+          % (args.converged_rsm, 100 * conv_residual, args.converged_rsm // 2,
+             100 * result["rsmref"]["convergedP90AgainstMitsubaMean"], conv_stats["cpuSeconds"]))
     for r in rows:
-        print("| rsmref | --tolerance %g --rsm-size %d | %.3f %% (p50 %.3f %%) | %.2f |"
-              % (args.tolerance, r["rsmSize"], 100 * r["p90"], 100 * r["p50"], r["cpuSeconds"]))
+        print("| rsmref | --tolerance %g --rsm-size %d | %.3f %% (p50 %.3f %%) | %.3f %% | %.2f (Mitsuba at this "
+              "p90: %.0f spp, ratio %.1f) |" % (args.tolerance, r["rsmSize"], 100 * r["p90"], 100 * r["p50"],
+                                             100 * r["p90AgainstMitsubaMean"], r["cpuSeconds"],
+                                             r["mitsubaSppAtThisP90"], r["ratio"]))
     for n in sorted(runs):
-        print("| Mitsuba | %d spp (measured, 2 seeds) | %.3f %% | %.2f |" % (n, 100 * noise[n], cpu[n]))
-    print("| Mitsuba | %.0f spp (extrapolated, α = %.3f) | %.3f %% | %.1f |" % (spp_equal, alpha, 100 * pair["p90"],
-                                                                            mts_cpu))
-    print("Mitsuba cost fit: %.3f s + %.4g s/spp; mean image against rsmref's converged: p50 %.3f %%, p90 %.3f %%"
-          % (a_s, b_s, 100 * np.median(agree), 100 * np.percentile(agree, 90)))
+        print("| Mitsuba | %d spp (measured, 2 seeds) | %.3f %% | | %.2f |" % (n, 100 * noise[n], cpu[n]))
+    print("| rsmref | --tolerance %g --rsm-size %d, median of the timing rounds | | | %.2f |"
+          % (args.tolerance, pair["rsmSize"], rsm_cpu))
+    print("| Mitsuba | %.0f spp (extrapolated, α = %.3f) | %.3f %% | | %.1f |" % (spp_equal, alpha, 100 * pair["p90"],
+                                                                              mts_cpu))
+    print("| Mitsuba | %.0f spp (extrapolated) | %.3f %% | | %.1f |" % (spp_target, 100 * args.target,
+                                                                     b_s * spp_target))
+    print("Mitsuba: start-up %.2f CPU s (16 spp); per spp %s; %d timing rounds alternated with rsmref RSM %d: "
+          "median %.4g s/spp, rsmref %.2f CPU s (rounds: %s)"
+          % (a_s, ", ".join("%.4g s at %d" % (per_spp[n], n) for n in sorted(per_spp)), len(rounds), pair["rsmSize"],
+             b_s, rsm_cpu, "; ".join("%.2f, %.2f" % (r["rsmrefCpuSeconds"], r["mitsubaCpuSeconds"]) for r in rounds)))
+    print("Mitsuba: mean image image (noise p90 ≈ %.3f %%) against rsmref's converged: "
+          "p50 %.3f %%, p90 %.3f %%" % (100 * mean_noise, 100 * np.median(agree),
+                                      100 * np.percentile(agree, 90)))
     if verify:
         print("verify at %d spp: p90 %.3f %% measured, %.3f %% predicted; CPU %.1f s measured, %.1f s predicted"
               % (verify["spp"], 100 * verify["p90Measured"], 100 * verify["p90Predicted"],
