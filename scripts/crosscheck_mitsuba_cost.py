@@ -168,7 +168,10 @@ def check_against_rsmref(args, lights, camera):
     """The lights and camera this script built against `rsmref info --json`'s (same position, direction,
     intensity, colour, cones, eye and field of view), so that both renderers light and see the same pixels."""
     cmd = [args.rsmref, "info", args.scene, "--json"] + args.setup_args
-    info = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        die("rsmref info failed (%d): %s" % (r.returncode, (r.stderr.strip().splitlines() or ["?"])[-1]))
+    info = json.loads(r.stdout)
     theirs = [info["lights"][i] for i in info["usedLights"]] if "usedLights" in info else info["lights"]
     if len(theirs) != len(lights):
         die("rsmref uses %d lights, this script %d" % (len(theirs), len(lights)))
@@ -320,7 +323,10 @@ class MitsubaCentres:
 # ---------------------------------------------------------------------------------------------------------
 def exr_stats(path):
     """rsmref:stats of an EXR (oiiotool --info -v), as a dict."""
-    out = subprocess.run(["oiiotool", "--info", "-v", path], check=True, capture_output=True, text=True).stdout
+    try:
+        out = subprocess.run(["oiiotool", "--info", "-v", path], check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        die("oiiotool --info -v %s: %s (openimageio-tools)" % (path, e))
     for line in out.splitlines():
         line = line.strip()
         if line.startswith("rsmref:stats:"):
@@ -411,6 +417,8 @@ def main():
         die("--spp N0,N1 needs N0 < N1")
     if not os.path.exists(args.scene):
         die("no scene at %s" % args.scene)
+    if args.setup and not os.path.isfile(args.setup):
+        die("no setup file at %s" % args.setup)
     if not os.access(args.rsmref, os.X_OK):
         die("no rsmref at %s (./scripts/build)" % args.rsmref)
     os.makedirs(args.out, exist_ok=True)
@@ -554,7 +562,7 @@ def main():
           "median %.4g s/spp, rsmref %.2f CPU s (rounds: %s)"
           % (a_s, ", ".join("%.4g s at %d" % (per_spp[n], n) for n in sorted(per_spp)), len(rounds), pair["rsmSize"],
              b_s, rsm_cpu, "; ".join("%.2f, %.2f" % (r["rsmrefCpuSeconds"], r["mitsubaCpuSeconds"]) for r in rounds)))
-    print("Mitsuba: mean image image (noise p90 ≈ %.3f %%) against rsmref's converged: "
+    print("Mitsuba: its mean image (noise p90 ≈ %.3f %%) against rsmref's converged: "
           "p50 %.3f %%, p90 %.3f %%" % (100 * mean_noise, 100 * np.median(agree),
                                       100 * np.percentile(agree, 90)))
     if verify:
