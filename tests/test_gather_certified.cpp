@@ -13,6 +13,7 @@
 #include "common/raster/light_rsms.h"
 #include "common/scene/gltf_loader.h"
 #include "common/scene/setup.h"
+#include "reference/gather/certified_gather.h"
 #include "reference/gather/gather.h"
 #include "reference/gather/gather_set.h"
 #include "reference/gather/light_tree.h"
@@ -195,18 +196,29 @@ TEST(CertifiedGather, ATileWhoseCutWouldCostMoreIsSummedExactly) {
   EXPECT_EQ(certified.counters.pairs, exact.counters.pairs);
 }
 
-TEST(CertifiedGather, ATileWhoseCutCostsLessIsCut) {
+// A small bright emitter just over a receiver and a wide dim one far above: the cut sums the bright one's 16 lights
+// and bounds the 65,536 others in a few clusters.
+struct BrightAndDimEmitters {
   Scene scene;
-  test::addQuad(scene, {0, 0, 0.25f}, {0.25f, 0, 0}, {0, 0, -0.25f});
-  // A small bright emitter just over the receiver and a wide dim one far above: the cut sums the bright one's 16
-  // lights and bounds the 65,536 others in a few clusters.
-  std::vector<test::Vpl> vpls =
-      test::squareEmitter({0, 0.3f, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 4, {0, -1, 0}, {8, 4, 2});
-  const std::vector<test::Vpl> far =
-      test::squareEmitter({-3, 3, -3}, {1, 0, 0}, {0, 0, 1}, 6.0f, 256, {0, -1, 0}, {0.4f, 0.2f, 0.1f});
-  vpls.insert(vpls.end(), far.begin(), far.end());
-  const Rsm rsm = test::makeRsm(vpls);
-  const GBuffer gbuffer = test::squareReceiver({0, 0, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 8, {0, 1, 0});
+  Rsm rsm;
+  GBuffer gbuffer;
+  BrightAndDimEmitters() {
+    test::addQuad(scene, {0, 0, 0.25f}, {0.25f, 0, 0}, {0, 0, -0.25f});
+    std::vector<test::Vpl> vpls =
+        test::squareEmitter({0, 0.3f, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 4, {0, -1, 0}, {8, 4, 2});
+    const std::vector<test::Vpl> far =
+        test::squareEmitter({-3, 3, -3}, {1, 0, 0}, {0, 0, 1}, 6.0f, 256, {0, -1, 0}, {0.4f, 0.2f, 0.1f});
+    vpls.insert(vpls.end(), far.begin(), far.end());
+    rsm = test::makeRsm(vpls);
+    gbuffer = test::squareReceiver({0, 0, 0}, {1, 0, 0}, {0, 0, 1}, 0.25f, 8, {0, 1, 0});
+  }
+};
+
+TEST(CertifiedGather, ATileWhoseCutCostsLessIsCut) {
+  const BrightAndDimEmitters e;
+  const Scene& scene = e.scene;
+  const Rsm& rsm = e.rsm;
+  const GBuffer& gbuffer = e.gbuffer;
   const EmbreeScene embree(scene);
   GatherOptions options;
   const GatherResult exact = gatherReference(embree, rsm, gbuffer, options);
@@ -219,6 +231,83 @@ TEST(CertifiedGather, ATileWhoseCutCostsLessIsCut) {
   EXPECT_EQ(certified.counters.tilesSummedExactly, 0u);
   EXPECT_LT((certified.counters.termsEvaluated + certified.counters.clustersBounded) * 10, certified.counters.pairs);
   expectWithinBound(exact, certified, options.tolerance, "bright and dim emitters at 5 %");
+}
+
+// The cut's budget tested after every step (the mode's) against after each pixel's whole cut (the plain
+// definition): every tile the same bits and the same counts where it is cut; where it is summed exactly the same bits
+// and fewer steps: the abandoned cut stopped within a step of its budget (pixel i's: (i + 1) · lights / 10 steps,
+// certified_gather.cpp), where after the pixel it ran on to the pixel's end. Returns the tiles abandoned and cut, and
+// both checks' steps in the abandoned tiles.
+struct BudgetCounts {
+  uint64_t abandoned = 0, cut = 0, stepsEach = 0, stepsPlain = 0, budget = 0;
+};
+
+BudgetCounts expectSameTilesEitherCheck(const GatherSet& set, const std::string& what) {
+  BudgetCounts counts;
+  for (int t = 0; t < set.tileCount(); ++t) {
+    const TileResult each = renderCertifiedTile(set, t, CutBudgetCheck::EveryStep);
+    const TileResult plain = renderCertifiedTile(set, t, CutBudgetCheck::AfterEachPixel);
+    const std::string tile = what + ", tile " + std::to_string(t);
+    expectSameValues(each.eInd, plain.eInd, tile.c_str());
+    expectSameValues(each.eIndNoVis, plain.eIndNoVis, tile.c_str());
+    expectSameValues(each.eIndBound, plain.eIndBound, tile.c_str());
+    expectSameValues(each.lightInd, plain.lightInd, tile.c_str());
+    expectSameValues(each.lightIndNoVis, plain.lightIndNoVis, tile.c_str());
+    EXPECT_EQ(each.counters.tilesSummedExactly, plain.counters.tilesSummedExactly) << tile;
+    EXPECT_EQ(each.counters.pairs, plain.counters.pairs) << tile;
+    const uint64_t eachSteps = each.counters.termsEvaluated + each.counters.clustersBounded;
+    const uint64_t plainSteps = plain.counters.termsEvaluated + plain.counters.clustersBounded;
+    if (plain.counters.tilesSummedExactly == 0) {
+      ++counts.cut;
+      EXPECT_EQ(eachSteps, plainSteps) << tile;
+      EXPECT_EQ(each.counters.raysCast, plain.counters.raysCast) << tile;
+      continue;
+    }
+    ++counts.abandoned;
+    counts.stepsEach += eachSteps;
+    counts.stepsPlain += plainSteps;
+    counts.budget += set.vplCount() / 10;  // the first pixel's
+    EXPECT_LE(eachSteps, plainSteps) << tile;
+  }
+  return counts;
+}
+
+TEST(CertifiedGather, TheBudgetTestedAfterEveryStepAbandonsTheSameTiles) {
+  const Inputs in(bundledScenes()[3], 16, 40);  // several-lights, 40×40: whole and partial tiles
+  const EmbreeScene embree(in.scene);
+  for (float tolerance : {0.005f, 0.05f, 0.5f}) {
+    GatherOptions options;
+    options.tolerance = tolerance;
+    const GatherSet set(embree, in.lights, in.gbuffer, options);
+    const std::string what = "several-lights at " + std::to_string(tolerance);
+    const BudgetCounts c = expectSameTilesEitherCheck(set, what);
+    std::printf("%s: %llu tiles abandoned (%llu steps, after each pixel %llu; first pixels' budgets %llu), %llu cut\n",
+                what.c_str(), static_cast<unsigned long long>(c.abandoned),
+                static_cast<unsigned long long>(c.stepsEach), static_cast<unsigned long long>(c.stepsPlain),
+                static_cast<unsigned long long>(c.budget), static_cast<unsigned long long>(c.cut));
+    // Every tile abandoned at its first pixel, within a step (two bounds) of its budget.
+    EXPECT_EQ(c.abandoned, static_cast<uint64_t>(set.tileCount())) << what;
+    EXPECT_LE(c.stepsEach, c.budget + 2 * c.abandoned) << what;
+    EXPECT_GT(c.stepsPlain, 5 * c.stepsEach) << what;
+  }
+  // Cut at 5 %; at 0.01 % the dim many must be refined too, and the tile is abandoned.
+  const BrightAndDimEmitters e;
+  const EmbreeScene emitters(e.scene);
+  uint64_t cut = 0, abandoned = 0;
+  for (float tolerance : {0.05f, 0.0001f}) {
+    GatherOptions options;
+    options.tolerance = tolerance;
+    const GatherSet set(emitters, e.rsm, e.gbuffer, options);
+    const std::string what = "bright and dim emitters at " + std::to_string(tolerance);
+    const BudgetCounts c = expectSameTilesEitherCheck(set, what);
+    std::printf("%s: %llu tiles abandoned (%llu steps, after each pixel %llu), %llu cut\n", what.c_str(),
+                static_cast<unsigned long long>(c.abandoned), static_cast<unsigned long long>(c.stepsEach),
+                static_cast<unsigned long long>(c.stepsPlain), static_cast<unsigned long long>(c.cut));
+    cut += c.cut;
+    abandoned += c.abandoned;
+  }
+  EXPECT_GT(cut, 0u);
+  EXPECT_GT(abandoned, 0u);
 }
 
 // The bounds of a cluster hold for every light in it, at points all around it (the kernel as the gather evaluates it):

@@ -50,7 +50,13 @@ class PixelCut {
         lightRNoVis_(lights),
         lightB_(lights) {}
 
-  void run(const glm::vec3& p, const glm::vec3& n, const glm::vec3& end, GatherCounters& counters) {
+  // Runs the cut at one pixel. overBudget(counters): whether the tile's cut so far costs too much (a test monotone in
+  // the counters' steps, which only grow); checked after every step, the cut stops as soon as it holds and run
+  // returns false: the same answer as the test after the whole pixel, which would hold too, at a fraction of the
+  // cost (the pixel's cut would have gone on to its end first).
+  template <class OverBudget>
+  bool run(const glm::vec3& p, const glm::vec3& n, const glm::vec3& end, GatherCounters& counters,
+           const OverBudget& overBudget) {
     r_ = rNoVis_ = b_ = glm::dvec3(0.0);
     std::fill(lightR_.begin(), lightR_.end(), glm::dvec3(0.0));
     std::fill(lightRNoVis_.begin(), lightRNoVis_.end(), glm::dvec3(0.0));
@@ -62,6 +68,7 @@ class PixelCut {
       gathers_[g]->addUnclusteredTerms(p, n, end, a, aNoVis, counters);
       addExact(g, a, aNoVis);
       if (!gathers_[g]->lightTree().clusters.empty()) push(g, 0, p, n, counters);
+      if (overBudget(counters)) return false;
     }
     while (!heap_.empty()) {
       if (unbounded_ == 0 && satisfied()) {
@@ -84,9 +91,11 @@ class PixelCut {
         push(e.gather, c.left, p, n, counters);
         push(e.gather, c.right, p, n, counters);
       }
+      if (overBudget(counters)) return false;
     }
     b_ = heapSum();
     for (const CutEntry& e : heap_) lightB_[lightOf_[e.gather]] += e.bound;
+    return true;
   }
 
   glm::vec3 value() const { return glm::vec3(r_ + 0.5 * b_); }
@@ -153,7 +162,7 @@ TileResult exactTileAfterCut(const GatherSet& set, int index, size_t pixels, Gat
 
 }  // namespace
 
-TileResult renderCertifiedTile(const GatherSet& set, int index) {
+TileResult renderCertifiedTile(const GatherSet& set, int index, CutBudgetCheck check) {
   std::vector<const Gather*> gathers;
   std::vector<size_t> lightOf;
   for (size_t l = 0; l < set.gathers().size(); ++l)
@@ -179,12 +188,19 @@ TileResult renderCertifiedTile(const GatherSet& set, int index) {
   result.counters.pairs = set.tilePairs(index);
   PixelCut cut(gathers, lightOf, lights, double(set.options().tolerance));
   const double exactCost = double(result.counters.pairs);
+  const bool exactWhenCheaper = set.options().exactWhenCheaper;
   for (size_t i = 0; i < local.size(); ++i) {
-    cut.run(p[i], n[i], end[i], result.counters);
-    const double cutSteps = double(result.counters.termsEvaluated + result.counters.clustersBounded);
-    if (set.options().exactWhenCheaper &&
-        cutSteps * kPairsPerCutStep * double(local.size()) > exactCost * double(i + 1))
-      return exactTileAfterCut(set, index, pixels, result.counters);
+    // After pixel i, the cut's steps so far extrapolated to the tile's pixels against its pairs. Checked after every
+    // step of pixel i (the steps only grow): a tile is abandoned where the check after the whole pixel would abandon
+    // it, no sooner and no later, so the same tiles are cut and the bits do not change.
+    const auto overBudget = [&](const GatherCounters& c) {
+      const double cutSteps = double(c.termsEvaluated + c.clustersBounded);
+      return exactWhenCheaper && cutSteps * kPairsPerCutStep * double(local.size()) > exactCost * double(i + 1);
+    };
+    const bool done = check == CutBudgetCheck::EveryStep
+                          ? cut.run(p[i], n[i], end[i], result.counters, overBudget)
+                          : cut.run(p[i], n[i], end[i], result.counters, [](const GatherCounters&) { return false; });
+    if (!done || overBudget(result.counters)) return exactTileAfterCut(set, index, pixels, result.counters);
     result.eInd[local[i]] = cut.value();
     result.eIndNoVis[local[i]] = cut.valueNoVis();
     result.eIndBound[local[i]] = cut.bound();

@@ -17,8 +17,14 @@
 
 namespace rsmref {
 
+// When a tile's cut is tested against its budget (options().exactWhenCheaper: the tile is summed exactly once the cut's
+// steps so far, extrapolated to the tile's pixels, cost more than its pairs). EveryStep (the mode's): after each step,
+// so that an abandoned cut stops within a step of its budget; AfterEachPixel (the plain definition, for the tests):
+// after each pixel's whole cut. The steps only grow, so both abandon the same tiles, and give the same bits.
+enum class CutBudgetCheck { EveryStep, AfterEachPixel };
+
 // One tile of the certified mode (options().tolerance > 0), with TileResult::eIndBound and, for several lights,
 // each light's values (R_l + ½ΣB_C over its clusters).
-TileResult renderCertifiedTile(const GatherSet& set, int index);
+TileResult renderCertifiedTile(const GatherSet& set, int index, CutBudgetCheck check = CutBudgetCheck::EveryStep);
 
 }  // namespace rsmref
