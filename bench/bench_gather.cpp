@@ -3,6 +3,9 @@
 // pixels in Morton order).
 //   raw_occluded1:  one rtcOccluded1 per ray, parallel over tiles
 //   raw_occluded16: the same rays in packets of 16 consecutive rays (rtcOccluded16), parallel over tiles
+//   raw_occluded8:  the same rays in packets of 8 consecutive rays (rtcOccluded8): where the CPU has no AVX-512,
+//                   Embree has no 16-wide kernel and runs rtcOccluded16 as two 8-wide packets through its stream
+//                   filter, copying each
 //   raw_occluded16_near: rtcOccluded16 on the rays the gather with the near field casts (its sub-texel lights'
 //                   rays instead of their texels' within their near fields), from its own ray ends
 //   gather:         gatherReference (pair evaluation, culling, accumulation and the rays), every ray cast
@@ -245,6 +248,44 @@ void castRawPackets(const Fixture& f, const std::vector<std::vector<Ray>>& tileR
   });
 }
 
+// The same rays, eight at a time (rtcOccluded8).
+void castRawPackets8(const Fixture& f) {
+  parallelForChunks(static_cast<int64_t>(f.tileRays.size()), 1, [&](int64_t b, int64_t e) {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) RTCRay8 packet;
+    alignas(64) int valid[8];
+    for (int64_t t = b; t < e; ++t) {
+      const auto& rays = f.tileRays[t];
+      for (size_t i = 0; i < rays.size(); i += 8) {
+        const size_t n = std::min<size_t>(8, rays.size() - i);
+        for (size_t k = 0; k < 8; ++k) {
+          valid[k] = k < n ? -1 : 0;
+          if (k >= n) continue;
+          const RTCRay r = f.ray(rays[i + k]);
+          packet.org_x[k] = r.org_x, packet.org_y[k] = r.org_y, packet.org_z[k] = r.org_z;
+          packet.dir_x[k] = r.dir_x, packet.dir_y[k] = r.dir_y, packet.dir_z[k] = r.dir_z;
+          packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
+          packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
+        }
+        rtcOccluded8(valid, f.embree->handle(), &ctx, &packet);
+      }
+    }
+  });
+}
+
+void BM_RawOccluded8(benchmark::State& state) {
+  Fixture& f = fixture();
+  for (auto _ : state) {
+    const Stopwatch t0;
+    castRawPackets8(f);
+    record(state, "raw_occluded8", t0, f.rayCount);
+  }
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_RawOccluded16(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
@@ -364,6 +405,7 @@ void BM_RayEnds(benchmark::State& state) {
 
 BENCHMARK(BM_RayEnds)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded1)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
+BENCHMARK(BM_RawOccluded8)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded16)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_RawOccluded16NearRays)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5);
 BENCHMARK(BM_Gather)

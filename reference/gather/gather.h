@@ -11,7 +11,7 @@
 // Rays. A pair whose cosine terms are not both positive (G = 0) is culled before any ray is cast. The segment
 // runs between the ray ends of ray_ends.h: each end lifted by ε along its normal and moved off any other
 // surface it lies on (a crease, a contact) to the side its viewer sees it from; ε = rayEpsilon, by default
-// kAutoRayEpsilonScale × the scene bounds' diagonal. Rays are cast in coherent packets of 16 (rtcOccluded16):
+// kAutoRayEpsilonScale × the scene bounds' diagonal. Rays are cast in coherent packets of 8 (rtcOccluded8):
 // for each VPL in turn, every pixel of a tile, pixels in Morton order (../shared/NOTES.md: per-VPL grouping
 // of Morton-ordered pixels is Embree's fastest case).
 //

@@ -391,7 +391,7 @@ TermRows::TermRows(RTCScene scene, const glm::vec3* rayEnd, size_t count, int ca
   context_.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   // Lanes a packet never fills are invalid but must still hold numbers: Debian's Embree asserts on garbage there
   // (seen when a tile's only packet is partly filled, which the estimator's window makes common).
-  RTCRay16& r = packet_.rays;
+  RTCRay8& r = packet_.rays;
   for (int k = 0; k < kPacketRays; ++k) {
     r.org_x[k] = r.org_y[k] = r.org_z[k] = 0.0f;
     r.dir_x[k] = r.dir_y[k] = r.dir_z[k] = 0.0f;
@@ -420,9 +420,9 @@ size_t TermRows::reserve(int n) {
 void TermRows::castPacket() {
   const int n = packet_.count;
   if (n == 0) return;
-  RTCRay16& r = packet_.rays;
+  RTCRay8& r = packet_.rays;
   for (int k = 0; k < kPacketRays; ++k) packet_.valid[k] = k < n ? -1 : 0;
-  rtcOccluded16(packet_.valid, scene_, &context_, &r);
+  rtcOccluded8(packet_.valid, scene_, &context_, &r);
   uint32_t hit = 0;  // Embree sets tfar = −inf on a hit
   for (int k = 0; k < kPacketRays; k += 4) {
     const __m128 tfar = _mm_load_ps(r.tfar + k);
@@ -441,7 +441,7 @@ void TermRows::castPacket() {
 }
 
 void TermRows::rays(size_t r, const uint32_t* index, size_t n, const glm::vec3& origin) {
-  RTCRay16& p = packet_.rays;
+  RTCRay8& p = packet_.rays;
   const float* __restrict ex = endX_.data(), * __restrict ey = endY_.data(), * __restrict ez = endZ_.data();
   float* __restrict dx = p.dir_x, * __restrict dy = p.dir_y, * __restrict dz = p.dir_z;
   uint32_t* __restrict entry = packet_.entry;

@@ -2,7 +2,7 @@
 // The gather's terms for one set of shading points, queued as rows: a row is one pixel light's term at every point
 // of the set (0 where it adds nothing), and rows reach the double-precision sums in the order they were queued,
 // which is pixel-light order. A row's entries whose visibility needs a ray wait for its answer (rays go in coherent
-// packets of 16, rtcOccluded16, packets spanning rows); an occluded entry gets its sign bit set (−g: a term of the
+// packets of 8, rtcOccluded8, packets spanning rows); an occluded entry gets its sign bit set (−g: a term of the
 // sum without visibility only). Rows reach the sums only when every earlier row has and their own rays are
 // answered, so each point's sums keep the order, and the bits, of adding its terms one by one; a row's add is one
 // loop over the points, which the compiler vectorizes (and cpuHasAvx2() runs an AVX2 build of: the same operations
@@ -100,7 +100,7 @@ class TermRows {
   // Entry i of row r waits for the segment from origin to point i's ray end; −entry if it is occluded.
   void ray(size_t r, size_t i, const glm::vec3& origin) {
     const int k = packet_.count;
-    RTCRay16& p = packet_.rays;
+    RTCRay8& p = packet_.rays;
     p.org_x[k] = origin.x, p.org_y[k] = origin.y, p.org_z[k] = origin.z;
     p.dir_x[k] = endX_[i] - origin.x, p.dir_y[k] = endY_[i] - origin.y, p.dir_z[k] = endZ_[i] - origin.z;
     packet_.entry[k] = entryOffset(r, i);
@@ -121,9 +121,12 @@ class TermRows {
   uint64_t raysOccluded() const { return occluded_; }
 
  private:
-  static constexpr int kPacketRays = 16;
+  // Eight rays a packet: without AVX-512 Embree has no 16-wide kernel, and runs rtcOccluded16 as two 8-wide packets
+  // through its ray-stream filter, copying each (bench_gather: raw rtcOccluded8 on the same rays took 0.82 of the CPU
+  // time of rtcOccluded16). Each ray's answer is its own, whatever packet it is in: the same answers.
+  static constexpr int kPacketRays = 8;
   struct alignas(64) Packet {
-    RTCRay16 rays;
+    RTCRay8 rays;
     int valid[kPacketRays];
     uint32_t entry[kPacketRays];  // the waiting entries, offsets into entries_
     int count = 0;
