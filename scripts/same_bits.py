@@ -163,7 +163,9 @@ def mask(text, out):
     # The reference's cost lines (issue 31: pairs before the gather, the estimated total) report progress too.
     lines = [NUMBER.sub("N", line) if re.search(r"Mrays/s|elapsed|ETA|seconds|\d ?m?s\b", line) else line
              for line in text.splitlines() if not re.search(r"pairs before culling|estimated total", line)]
-    return "\n".join(lines)
+    # The certified mode's work (terms summed and clusters bounded, those of abandoned cuts included) counts effort,
+    # as the rays do: a cheaper fallback changes it with the same pixels. The tiles summed exactly stay compared.
+    return re.sub(r"\d+ (pixel-light terms summed exactly|clusters bounded)", r"N \1", "\n".join(lines))
 
 
 def csv_signature(text, out):
