@@ -92,6 +92,37 @@ TEST(RsmSolidAngle, TexelsSumToTheFrustumSolidAngle) {
   }
 }
 
+// The resolve takes Δω_p from its row's shared corners and the falloff's axis cosine two texels per SSE2 step:
+// every texel's the plain definitions' bits (texelSolidAngle; Φ_p = ρ · I·color · (f(texelCentreCosAxis) · Δω_p)),
+// for odd and even sizes (odd tile rows leave the pairs' scalar tail) and a soft cone (f between 0 and 1).
+TEST(RsmSolidAngle, EveryTexelTakesThePlainDefinitionsBits) {
+  const Scene s = closedRoom();
+  for (int size : {255, 256}) {
+    Light light = hardSpot({0.1f, 1.8f, 0.0f}, {0.05f, -1, 0.1f}, 50.0f);
+    light.innerConeAngle = glm::radians(20.0f);
+    light.color = glm::vec3(0.9f, 0.7f, 0.4f);
+    RsmOptions o;
+    o.size = size;
+    const Rsm rsm = renderRsm(s, light, o);
+    const glm::vec3 radiant = light.intensity * light.color;
+    int checked = 0, ramp = 0;
+    for (int y = 0; y < rsm.height; ++y)
+      for (int x = 0; x < rsm.width; ++x) {
+        const size_t i = rsm.index(x, y);
+        const double dOmega = texelSolidAngle(x, y, rsm.width, rsm.height, rsm.view.tanHalfFov);
+        ASSERT_EQ(rsm.solidAngle[i], static_cast<float>(dOmega)) << "size " << size << " texel " << x << ", " << y;
+        ASSERT_TRUE(rsm.valid[i]) << "a closed box fills every texel";
+        const float f = spotFalloff(light, texelCentreCosAxis(x, y, rsm.width, rsm.height, rsm.view.tanHalfFov));
+        const glm::vec3 flux = rsm.albedo[i] * radiant * (f * static_cast<float>(dOmega));
+        ASSERT_EQ(std::memcmp(&rsm.flux[i], &flux, sizeof flux), 0) << "size " << size << " texel " << x << ", " << y;
+        ramp += f > 0.0f && f < 1.0f;
+        ++checked;
+      }
+    EXPECT_EQ(checked, size * size);
+    EXPECT_GT(ramp, size * size / 20) << "the soft cone's ramp is exercised";
+  }
+}
+
 TEST(RsmFlux, ClosedBoxHardSpotConservesPower) {
   const Scene s = closedRoom();
   for (float outer : {35.0f, 60.0f}) {

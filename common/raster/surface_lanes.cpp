@@ -1,6 +1,6 @@
 #include "common/raster/surface_lanes.h"
 
-#include <xmmintrin.h>
+#include <emmintrin.h>
 
 namespace rsmref {
 namespace {
@@ -18,6 +18,35 @@ inline void corners(const V* values, const uint32_t (*idx)[3], int c, bool share
     out[v] = shared
                  ? _mm_set1_ps(values[idx[0][v]][c])
                  : _mm_setr_ps(values[idx[0][v]][c], values[idx[1][v]][c], values[idx[2][v]][c], values[idx[3][v]][c]);
+}
+
+// corners() for all three components of a vec3 attribute (out[c][v]) of four different triangles: each lane's
+// vertex loaded whole (8 + 4 bytes, never past the element) and the four transposed, instead of twelve scalar
+// loads and inserts per vertex. The same floats in the same lanes.
+inline void corners3(const glm::vec3* values, const uint32_t (*idx)[3], __m128 out[3][3]) {
+  for (int v = 0; v < 3; ++v) {
+    __m128 l[4];
+    for (int k = 0; k < 4; ++k) {
+      const float* e = &values[idx[k][v]].x;
+      l[k] = _mm_movelh_ps(_mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(e))), _mm_load_ss(e + 2));
+    }
+    _MM_TRANSPOSE4_PS(l[0], l[1], l[2], l[3]);
+    out[0][v] = l[0];
+    out[1][v] = l[1];
+    out[2][v] = l[2];
+  }
+}
+
+// The same for a vec2 attribute (out[c][v]): each lane's vertex one 8-byte load.
+inline void corners2(const glm::vec2* values, const uint32_t (*idx)[3], __m128 out[2][3]) {
+  for (int v = 0; v < 3; ++v) {
+    __m128 l[4];
+    for (int k = 0; k < 4; ++k)
+      l[k] = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(&values[idx[k][v]].x)));
+    const __m128 lo = _mm_unpacklo_ps(l[0], l[1]), hi = _mm_unpacklo_ps(l[2], l[3]);  // (u0 u1 v0 v1), (u2 u3 v2 v3)
+    out[0][v] = _mm_movelh_ps(lo, hi);
+    out[1][v] = _mm_movehl_ps(hi, lo);
+  }
 }
 
 // Four surface points (pixels ks[0..3]), all with shading normals; lanes whose normal has no usable length take the
@@ -38,20 +67,32 @@ void interpolateFour(const Scene& scene, const uint32_t* triangle, const glm::ve
     b[i] = _mm_setr_ps(barycentric[ks[0]][i], barycentric[ks[1]][i], barycentric[ks[2]][i], barycentric[ks[3]][i]);
   __m128 p[3], n[3], uv[2];
   __m128 a[3];
-  for (int c = 0; c < 3; ++c) {
-    corners(scene.positions.data(), idx, c, shared, a);
-    p[c] = blend3(b, a);
-    corners(scene.normals.data(), idx, c, shared, a);
-    n[c] = blend3(b, a);
+  if (shared) {
+    for (int c = 0; c < 3; ++c) {
+      corners(scene.positions.data(), idx, c, true, a);
+      p[c] = blend3(b, a);
+      corners(scene.normals.data(), idx, c, true, a);
+      n[c] = blend3(b, a);
+    }
+  } else {
+    __m128 v3[3][3];
+    corners3(scene.positions.data(), idx, v3);
+    for (int c = 0; c < 3; ++c) p[c] = blend3(b, v3[c]);
+    corners3(scene.normals.data(), idx, v3);
+    for (int c = 0; c < 3; ++c) n[c] = blend3(b, v3[c]);
   }
   const bool textured = !scene.texcoords.empty();
-  for (int c = 0; c < 2; ++c) {
-    if (textured) {
-      corners(scene.texcoords.data(), idx, c, shared, a);
+  if (!textured) {
+    uv[0] = uv[1] = _mm_setzero_ps();
+  } else if (shared) {
+    for (int c = 0; c < 2; ++c) {
+      corners(scene.texcoords.data(), idx, c, true, a);
       uv[c] = blend3(b, a);
-    } else {
-      uv[c] = _mm_setzero_ps();
     }
+  } else {
+    __m128 v2[2][3];
+    corners2(scene.texcoords.data(), idx, v2);
+    for (int c = 0; c < 2; ++c) uv[c] = blend3(b, v2[c]);
   }
   // glm::length: sqrt((x·x + y·y) + z·z); the normal n / len where len > 0 (false for NaN).
   const __m128 len =
