@@ -63,8 +63,19 @@ void interpolateFour(const Scene& scene, const uint32_t* triangle, const glm::ve
   }
   const uint32_t t0 = triangle[ks[0]];
   const bool shared = triangle[ks[1]] == t0 && triangle[ks[2]] == t0 && triangle[ks[3]] == t0;
-  for (int i = 0; i < 3; ++i)
-    b[i] = _mm_setr_ps(barycentric[ks[0]][i], barycentric[ks[1]][i], barycentric[ks[2]][i], barycentric[ks[3]][i]);
+  if (ks[3] == ks[0] + 3) {  // four consecutive pixels (no empty one between): their 48 bytes, transposed
+    const float* f = &barycentric[ks[0]].x;
+    const __m128 m0 = _mm_loadu_ps(f), m1 = _mm_loadu_ps(f + 4),
+                 m2 = _mm_loadu_ps(f + 8);                              // x0y0z0x1 y1z1x2y2 z2x3y3z3
+    const __m128 t1 = _mm_shuffle_ps(m1, m2, _MM_SHUFFLE(2, 1, 3, 2));  // x2 y2 x3 y3
+    const __m128 t2 = _mm_shuffle_ps(m0, m1, _MM_SHUFFLE(1, 0, 2, 1));  // y0 z0 y1 z1
+    b[0] = _mm_shuffle_ps(m0, t1, _MM_SHUFFLE(2, 0, 3, 0));
+    b[1] = _mm_shuffle_ps(t2, t1, _MM_SHUFFLE(3, 1, 2, 0));
+    b[2] = _mm_shuffle_ps(t2, m2, _MM_SHUFFLE(3, 0, 3, 1));
+  } else {
+    for (int i = 0; i < 3; ++i)
+      b[i] = _mm_setr_ps(barycentric[ks[0]][i], barycentric[ks[1]][i], barycentric[ks[2]][i], barycentric[ks[3]][i]);
+  }
   __m128 p[3], n[3], uv[2];
   __m128 a[3];
   if (shared) {
