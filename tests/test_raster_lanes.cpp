@@ -363,11 +363,12 @@ TEST(RasterLanes, RowSpansHoldEveryCoveredPixel) {
         const int xs = std::max<int>(t.px0, tx * kTileSize), xe = std::min<int>(t.px1, tx * kTileSize + kTileSize - 1);
         const int ys = std::max<int>(t.py0, ty * kTileSize), ye = std::min<int>(t.py1, ty * kTileSize + kTileSize - 1);
         const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+        const EdgeFunctions f = t.edges();
         int64_t e[3], stepX[3], stepY[3];
         for (int i = 0; i < 3; ++i) {
-          e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
-          stepX[i] = int64_t(t.a[i]) * kSubPixel;
-          stepY[i] = int64_t(t.b[i]) * kSubPixel;
+          e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+          stepX[i] = int64_t(f.a[i]) * kSubPixel;
+          stepY[i] = int64_t(f.b[i]) * kSubPixel;
         }
         const SpanBounds bounds = makeSpanBounds(e, stepX, stepY);
         for (int dy = 0; dy <= ye - ys; ++dy) {
@@ -526,25 +527,21 @@ Scene tinyScene(int w, int h, uint32_t seed) {
 }
 
 bool coversSomeCentre(const SetupTri& t) {  // the edge loop's test (rasterizeBox) at every centre of the box
+  const EdgeFunctions f = t.edges();
   for (int64_t y = t.py0; y <= t.py1; ++y)
     for (int64_t x = t.px0; x <= t.px1; ++x) {
       bool in = true;
       for (int i = 0; i < 3; ++i)
         in = in &&
-             int64_t(t.a[i]) * (x * kSubPixel + kHalfPixel) + int64_t(t.b[i]) * (y * kSubPixel + kHalfPixel) + t.c[i] >=
+             int64_t(f.a[i]) * (x * kSubPixel + kHalfPixel) + int64_t(f.b[i]) * (y * kSubPixel + kHalfPixel) + f.c[i] >=
                  0;
       if (in) return true;
     }
   return false;
 }
 
-bool sameRecord(const SetupTri& p, const SetupTri& q) {
-  return sameBytes(p.a, q.a, sizeof p.a) && sameBytes(p.b, q.b, sizeof p.b) && sameBytes(p.c, q.c, sizeof p.c) &&
-         p.px0 == q.px0 && p.py0 == q.py0 && p.px1 == q.px1 && p.py1 == q.py1 &&
-         sameBytes(p.invW, q.invW, sizeof p.invW) && sameBytes(p.ux, q.ux, sizeof p.ux) &&
-         sameBytes(p.uy, q.uy, sizeof p.uy) && sameBytes(&p.key0, &q.key0, 4) && sameBytes(&p.keyDx, &q.keyDx, 4) &&
-         sameBytes(&p.keyDy, &q.keyDy, 4) && p.triangle == q.triangle && sameBytes(p.order, q.order, 3) &&
-         p.backFacing == q.backFacing && p.alphaMask == q.alphaMask && p.compact == q.compact;
+bool sameRecord(const SetupTri& p, const SetupTri& q) {  // every byte: the record has no padding
+  return sameBytes(&p, &q, sizeof p);
 }
 
 }  // namespace
@@ -654,8 +651,6 @@ TEST(RasterLanes, FourPixelBarycentricsAreThePlainOnesBitForBit) {
     const glm::vec3 bary[3] = {{0.7f, 0.2f, 0.1f}, {0.1f, 0.8f, 0.1f}, {0.3f, 0.3f, 0.4f}};
     setupTriangle(v, tri % 7 == 0 ? bary : nullptr, tri, true, false, ctx, chunk);
   }
-  for (SetupTri& t : chunk.tris)
-    if (t.clipBaryIndex != kNotClipped) t.clipBary = &chunk.clipBary[t.clipBaryIndex];
   std::uniform_int_distribution<size_t> pick(0, chunk.tris.size() - 1);
   int decided = 0, undecided = 0, differ = 0;
   for (int trial = 0; trial < 20000; ++trial) {
@@ -671,11 +666,63 @@ TEST(RasterLanes, FourPixelBarycentricsAreThePlainOnesBitForBit) {
         continue;
       }
       ++decided;
-      const glm::vec3 plain = perspectiveBarycentric(*t[l], x + l, y);
+      const glm::vec3* clipBary = t[l]->clipped() ? &chunk.clipBary[t[l]->clipBaryIndex()] : nullptr;
+      const glm::vec3 plain = perspectiveBarycentric(*t[l], clipBary, x + l, y);
       differ += !sameBytes(&plain, &out[l], sizeof plain);
     }
   }
   EXPECT_EQ(differ, 0) << "of " << decided << " lanes";
   EXPECT_GT(decided, 40000);
   EXPECT_GT(undecided, 10000) << "clipped and degenerate records are left to the plain path";
+}
+
+TEST(RasterLanes, SetUpRecordsHoldThePlainEdgeFunctionsAndVertices) {
+  // The two-line record (SetupTri) stores A_0, A_1, B_0, B_1 and derives A_2, B_2: edges() against the plain
+  // definition from the snapped vertices in set-up order (E_i opposite vertex i: A_i = p_y − q_y, B_i = q_x − p_x,
+  // C_i = −(A_i·p_x + B_i·p_y) + topLeftBias for p, q the next two), with the resolve's fields (unsnapped
+  // positions, 1/w, scene vertex order, winding) beside them. Unclipped records of a screen scene whose
+  // triangles reach beyond the view (long edges: A_i, B_i of 2^14 and more).
+  const int w = 200, h = 150;
+  const Scene s = screenScene(w, h, 11);
+  RasterView view = screenView(w, h);
+  view.cullBackFaces = false;
+  for (bool lanes : {false, true}) {
+    view.lanes = lanes;
+    const Context ctx = makeContext(view);
+    std::vector<ClipVertex> vertices(s.positions.size());
+    for (size_t i = 0; i < vertices.size(); ++i) transformVertex(s.positions[i], view.clipFromWorld, ctx, vertices[i]);
+    Chunk chunk;
+    setupChunk(SetupInputs{s, view, ctx, vertices.data()}, 0, static_cast<int64_t>(s.triangleCount()), chunk);
+    int checked = 0, mismatches = 0, swapped = 0, back = 0, large = 0;
+    for (const SetupTri& t : chunk.tris) {
+      ASSERT_FALSE(t.clipped()) << "the screen scene lies inside the guard band";
+      const Snapped* v[3];
+      for (int i = 0; i < 3; ++i) v[i] = &vertices[s.indices[3 * size_t(t.triangle) + size_t(t.order(i))]].snapped;
+      const EdgeFunctions f = t.edges();
+      for (int i = 0; i < 3; ++i) {
+        const Snapped& p = *v[(i + 1) % 3];
+        const Snapped& q = *v[(i + 2) % 3];
+        const int32_t a = p.fy - q.fy, b = q.fx - p.fx;
+        const int64_t c = -(int64_t(a) * p.fx + int64_t(b) * p.fy) + topLeftBias(a, b);
+        mismatches += (f.a[i] != a || f.b[i] != b || f.c[i] != c) ? 1 : 0;
+        mismatches += sameBytes(&t.ux[i], &v[i]->ux, 8) && sameBytes(&t.uy[i], &v[i]->uy, 8) &&
+                              sameBytes(&t.invW[i], &v[i]->invW, 4)
+                          ? 0
+                          : 1;
+        large += std::abs(a) >= (1 << 14) || std::abs(b) >= (1 << 14) ? 1 : 0;
+      }
+      // Set-up order winds positive inside; the scene order's area sign says whether the back face is seen.
+      const int64_t area = (int64_t(f.b[2]) * f.a[1] - int64_t(f.a[2]) * f.b[1]);
+      mismatches += area <= 0 ? 1 : 0;
+      swapped += t.swapped() ? 1 : 0;
+      back += t.backFacing() ? 1 : 0;
+      mismatches += t.backFacing() != t.swapped() ? 0 : 1;  // y-down positive area is the back face (setupTriangle)
+      ++checked;
+    }
+    EXPECT_EQ(mismatches, 0) << (lanes ? "lanes" : "plain");
+    EXPECT_GT(checked, 500);
+    EXPECT_GT(swapped, 100);
+    EXPECT_GT(back, 100);
+    EXPECT_GT(large, 10);
+  }
 }

@@ -51,15 +51,15 @@ namespace {
 
 // The depth key is affine in screen space: key(p) = Σ key_i · E_i(p) / area; its value at the centre of the
 // box's first pixel and its steps per pixel.
-void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
+void setupDepthPlane(SetupTri& t, const EdgeFunctions& f, const Snapped* const s[3], int64_t areaAbs) {
   const int64_t sx = int64_t(t.px0) * kSubPixel + kHalfPixel, sy = int64_t(t.py0) * kSubPixel + kHalfPixel;
   double k0 = 0.0, kdx = 0.0, kdy = 0.0;
   for (int i = 0; i < 3; ++i) {
     const double key = s[i]->key;
-    const int64_t e = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i] - topLeftBias(t.a[i], t.b[i]);
+    const int64_t e = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i] - topLeftBias(f.a[i], f.b[i]);
     k0 += key * static_cast<double>(e);
-    kdx += key * static_cast<double>(t.a[i]);
-    kdy += key * static_cast<double>(t.b[i]);
+    kdx += key * static_cast<double>(f.a[i]);
+    kdy += key * static_cast<double>(f.b[i]);
   }
   const double inv = 1.0 / static_cast<double>(areaAbs);
   t.key0 = static_cast<float>(k0 * inv);
@@ -72,7 +72,7 @@ void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
 // at 512², and half of those cover no centre), so it needs no set-up record, bin or edge loop. The edge
 // functions are the loop's own (rasterizeBox: E_i with the top-left bias, all three ≥ 0), exact in 64 bits;
 // branch-free, as whether a centre is covered is a coin toss for these triangles.
-bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
+bool coversNoCentre(const EdgeFunctions& t, const PixelBox& box) {
   const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
   const int64_t sx0 = box.x0 * kSubPixel + kHalfPixel, sy0 = box.y0 * kSubPixel + kHalfPixel;
   const int64_t dx = std::min<int64_t>(box.x1 - box.x0, 1) * kSubPixel,
@@ -104,40 +104,47 @@ void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary,
   int order[3] = {0, 1, 2};
   if (area < 0) std::swap(order[1], order[2]);
 
-  SetupTri t;
+  EdgeFunctions f;
   const Snapped* s[3] = {&v[order[0]], &v[order[1]], &v[order[2]]};
   for (int i = 0; i < 3; ++i) {
     const Snapped& p = *s[(i + 1) % 3];
     const Snapped& q = *s[(i + 2) % 3];
-    t.a[i] = -(q.fy - p.fy);
-    t.b[i] = q.fx - p.fx;
-    t.c[i] = -(int64_t(t.a[i]) * p.fx + int64_t(t.b[i]) * p.fy) + topLeftBias(t.a[i], t.b[i]);
+    f.a[i] = -(q.fy - p.fy);
+    f.b[i] = q.fx - p.fx;
+    f.c[i] = -(int64_t(f.a[i]) * p.fx + int64_t(f.b[i]) * p.fy) + topLeftBias(f.a[i], f.b[i]);
+  }
+  if (ctx.lanes && !centresTested && coversNoCentre(f, box)) return;
+  SetupTri t;
+  for (int i = 0; i < 3; ++i) {
+    t.c[i] = f.c[i];
     t.invW[i] = s[i]->invW;
     t.ux[i] = s[i]->ux;
     t.uy[i] = s[i]->uy;
-    t.order[i] = static_cast<uint8_t>(order[i]);
   }
-  if (ctx.lanes && !centresTested && coversNoCentre(t, box)) return;
-  t.clipBary = nullptr;
-  t.clipBaryIndex = kNotClipped;
+  for (int i = 0; i < 2; ++i) {
+    t.a01[i] = f.a[i];
+    t.b01[i] = f.b[i];
+  }
+  uint32_t bits = (back ? SetupTri::kBackFacing : 0) | (alphaMask ? SetupTri::kAlphaMask : 0) |
+                  (order[1] == 2 ? SetupTri::kSwapped : 0);
   if (bary) {
-    t.clipBaryIndex = static_cast<uint32_t>(chunk.clipBary.size());
+    const size_t index = chunk.clipBary.size();
+    if (index > SetupTri::kMaxClipIndex) throw Error("too many clipped triangles in one raster chunk");
+    bits |= SetupTri::kClipped | static_cast<uint32_t>(index) << SetupTri::kClipIndexShift;
     for (int i = 0; i < 3; ++i) chunk.clipBary.push_back(bary[order[i]]);
   }
   t.px0 = static_cast<int16_t>(box.x0);
   t.py0 = static_cast<int16_t>(box.y0);
   t.px1 = static_cast<int16_t>(box.x1);
   t.py1 = static_cast<int16_t>(box.y1);
-  setupDepthPlane(t, s, area < 0 ? -area : area);
+  setupDepthPlane(t, f, s, area < 0 ? -area : area);
   t.triangle = triangle;
-  t.backFacing = back ? 1 : 0;
-  t.alphaMask = alphaMask ? 1 : 0;
   // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
   uint32_t extents = 0;
   for (int i = 0; i < 3; ++i)
-    extents |= static_cast<uint32_t>(std::abs(t.a[i])) | static_cast<uint32_t>(std::abs(t.b[i]));
+    extents |= static_cast<uint32_t>(std::abs(f.a[i])) | static_cast<uint32_t>(std::abs(f.b[i]));
   static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
-  t.compact = extents < uint32_t(kCompactSpan * kSubPixel) ? 1 : 0;
+  t.bits = bits | (extents < uint32_t(kCompactSpan * kSubPixel) ? SetupTri::kCompact : 0);
   chunk.tris.push_back(t);
 }
 
@@ -331,8 +338,6 @@ void setupChunk(const SetupInputs& in, int64_t begin, int64_t end, Chunk& chunk)
   const ChunkSetup setup{in, chunk};
   int64_t tri = in.ctx.lanes ? setup.processBatches(begin, end) : begin;
   for (; tri < end; ++tri) setup.processTriangle(tri);
-  for (SetupTri& t : chunk.tris)
-    if (t.clipBaryIndex != kNotClipped) t.clipBary = &chunk.clipBary[t.clipBaryIndex];
   binChunk(chunk, in.ctx.width, in.ctx.height);
 }
 

@@ -5,6 +5,7 @@
 // RasterView::lanes = false turns that accelerator off (tests/test_raster_lanes.cpp checks both give the same
 // bits). Internal to common/raster: the tests include it to compare the two.
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -149,26 +150,51 @@ enum class Prefilter : uint8_t { Drop, Setup, Slow };
 // is Setup.
 Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3], PixelBox& box);
 
-// A triangle ready to rasterize: edge functions E_i(p) = A_i·p.x + B_i·p.y + C_i in fixed point (E_i is the
-// edge opposite vertex i, positive inside), with the top-left bias folded into C_i.
-struct SetupTri {
+// A triangle's edge functions E_i(p) = A_i·p.x + B_i·p.y + C_i in fixed point (E_i is the edge opposite vertex
+// i, positive inside), with the top-left bias folded into C_i.
+struct EdgeFunctions {
   int32_t a[3], b[3];
   int64_t c[3];
-  int16_t px0, py0, px1, py1;  // pixel bounding box, inclusive, clipped to the viewport
-  float invW[3];
-  double ux[3], uy[3];       // unsnapped vertex positions, fixed-point units (Snapped::ux, uy)
-  float key0, keyDx, keyDy;  // depth key at the centre of pixel (px0, py0) and per-pixel steps
-  // Setup vertex i is scene vertex order[i]; a clipped triangle's vertices are instead points of the scene
-  // triangle with barycentrics clipBary[0..2] (in Chunk::clipBary; index during setup, pointer after it).
-  const glm::vec3* clipBary;
-  uint32_t clipBaryIndex;
-  uint32_t triangle;
-  uint8_t order[3];
-  uint8_t backFacing;
-  uint8_t alphaMask;
-  uint8_t compact;  // 1 where the vertices span under kCompactSpan pixels (raster_tile_lanes.cpp: 32-bit edges)
 };
-constexpr uint32_t kNotClipped = 0xffffffffu;
+
+// A triangle ready to rasterize, in two cache lines: the first holds what the tile loop reads for every triangle
+// binned to a tile (rasterizeBins, rasterizeBox, rasterizeBoxFourWide), the second what only the resolve reads,
+// for the triangles that win a pixel (perspectiveBarycentric), so that the loop reads one line per triangle and
+// set-up writes two (a large scene's records do not fit in the cache: every line is a miss). To fit the first
+// line, A_2 and B_2 are not stored: the A_i are differences of the vertices' y (A_0 = y_1 − y_2, A_1 = y_2 − y_0,
+// A_2 = y_0 − y_1) and sum to 0, and so do the B_i; edges() gives all three, exactly.
+struct alignas(64) SetupTri {
+  // The tile loop's line.
+  int32_t a01[2], b01[2];  // A_0, A_1 and B_0, B_1
+  int64_t c[3];
+  float key0, keyDx, keyDy;    // depth key at the centre of pixel (px0, py0) and per-pixel steps
+  int16_t px0, py0, px1, py1;  // pixel bounding box, inclusive, clipped to the viewport
+  uint32_t bits;               // the flags below, and above kClipIndexShift the index of the clip barycentrics
+  // The resolve's line.
+  double ux[3], uy[3];  // unsnapped vertex positions, fixed-point units (Snapped::ux, uy)
+  float invW[3];
+  uint32_t triangle;
+
+  // Flags. kSwapped: setup vertices 1 and 2 are scene vertices 2 and 1 (order {0, 2, 1}, else {0, 1, 2});
+  // kClipped: the vertices are instead points of the scene triangle with barycentrics clipBary(…)[0..2], the
+  // chunk's clipBary from index clipBaryIndex(); kCompact: the vertices span under kCompactSpan pixels
+  // (raster_tile_lanes.cpp: 32-bit edges).
+  static constexpr uint32_t kBackFacing = 1, kAlphaMask = 2, kCompact = 4, kSwapped = 8, kClipped = 16;
+  static constexpr int kClipIndexShift = 8;
+  static constexpr uint32_t kMaxClipIndex = (1u << (32 - kClipIndexShift)) - 1;
+
+  EdgeFunctions edges() const {
+    return {{a01[0], a01[1], -(a01[0] + a01[1])}, {b01[0], b01[1], -(b01[0] + b01[1])}, {c[0], c[1], c[2]}};
+  }
+  bool backFacing() const { return bits & kBackFacing; }
+  bool alphaMask() const { return bits & kAlphaMask; }
+  bool compact() const { return bits & kCompact; }
+  bool swapped() const { return bits & kSwapped; }
+  bool clipped() const { return bits & kClipped; }
+  uint32_t clipBaryIndex() const { return bits >> kClipIndexShift; }
+  int order(int i) const { return swapped() && i ? 3 - i : i; }  // setup vertex i is scene vertex order(i)
+};
+static_assert(sizeof(SetupTri) == 128 && offsetof(SetupTri, ux) == 64, "two cache lines, split as above");
 // SetupTri::compact: the snapped vertices span under this many pixels in x and in y.
 constexpr int kCompactSpan = 64;
 
@@ -177,7 +203,8 @@ constexpr int kCompactSpan = 64;
 // Bitwise, not short-circuit: which edges are top-left is a coin toss, and a branch per edge mispredicts.
 inline int64_t topLeftBias(int32_t a, int32_t b) { return int64_t((a > 0) | ((a == 0) & (b > 0))) - 1; }
 
-// The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order.
+// The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order. A clipped
+// record's barycentrics are clipBary[t.clipBaryIndex() .. + 2].
 struct Chunk {
   std::vector<SetupTri> tris;
   std::vector<glm::vec3> clipBary;

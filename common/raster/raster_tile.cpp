@@ -15,7 +15,7 @@ namespace {
 
 // perspectiveBarycentric's value into out (inline for resolveTile's per-pixel loop: a call that returns a vec3
 // builds it on the stack and reloads it, and the reload stalls on store forwarding).
-inline void perspectiveBarycentricInto(const SetupTri& t, int x, int y, glm::vec3& out) {
+inline void perspectiveBarycentricInto(const SetupTri& t, const glm::vec3* clipBary, int x, int y, glm::vec3& out) {
   // Coverage is decided on the snapped vertices (watertight, top-left rule); the attributes are interpolated at
   // the pixel centre from the unsnapped ones, as a GPU does, so that a texel's position lies on the ray through
   // its centre (snapping moves a vertex by up to 1/512 pixel, which at grazing incidence is millimetres of
@@ -33,35 +33,40 @@ inline void perspectiveBarycentricInto(const SetupTri& t, int x, int y, glm::vec
     // A sliver whose unsnapped vertices are collinear (its snapped ones are not, or it would not be set up):
     // the snapped edge functions, which are positive inside, give its barycentrics.
     const int64_t fx = int64_t(x) * kSubPixel + kHalfPixel, fy = int64_t(y) * kSubPixel + kHalfPixel;
+    const EdgeFunctions f = t.edges();
     sum = 0.0;
     for (int i = 0; i < 3; ++i) {
-      const int64_t e = int64_t(t.a[i]) * fx + int64_t(t.b[i]) * fy + t.c[i] - topLeftBias(t.a[i], t.b[i]);
+      const int64_t e = int64_t(f.a[i]) * fx + int64_t(f.b[i]) * fy + f.c[i] - topLeftBias(f.a[i], f.b[i]);
       w[i] = static_cast<double>(e) * static_cast<double>(t.invW[i]);
       sum += w[i];
     }
   }
-  if (!t.clipBary) {
+  if (!clipBary) {
     // order is {0, 1, 2} or {0, 2, 1} (setupTriangle), so b[order[i]] = w_i / sum is a select, not an indexed
     // store (which a following vec3 load could not forward from).
     const float f0 = static_cast<float>(w[0] / sum), f1 = static_cast<float>(w[1] / sum),
                 f2 = static_cast<float>(w[2] / sum);
-    const bool inOrder = t.order[1] == 1;
+    const bool inOrder = !t.swapped();
     out.x = f0;
     out.y = inOrder ? f1 : f2;
     out.z = inOrder ? f2 : f1;
     return;
   }
   glm::dvec3 b(0.0);
-  for (int i = 0; i < 3; ++i) b += (w[i] / sum) * glm::dvec3(t.clipBary[i]);
+  for (int i = 0; i < 3; ++i) b += (w[i] / sum) * glm::dvec3(clipBary[i]);
   out = glm::vec3(b);
 }
 
 }  // namespace
 
-glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y) {
+glm::vec3 perspectiveBarycentric(const SetupTri& t, const glm::vec3* clipBary, int x, int y) {
   glm::vec3 b;
-  perspectiveBarycentricInto(t, x, y, b);
+  perspectiveBarycentricInto(t, clipBary, x, y, b);
   return b;
+}
+
+const glm::vec3* clipBaryOf(const SetupTri& t, const std::vector<Chunk>& chunks) {
+  return t.clipped() ? &chunks[t.triangle / kTriangleGrain].clipBary[t.clipBaryIndex()] : nullptr;
 }
 
 namespace {
@@ -76,6 +81,7 @@ struct TileDepth {
 // What the scalar edge loop needs beside the triangle and its box.
 struct TileTarget {
   const Scene& scene;
+  const std::vector<Chunk>& chunks;
   const Tile& tile;
   int viewWidth;
   std::vector<uint32_t>* coverage;
@@ -83,8 +89,8 @@ struct TileTarget {
 };
 
 // True where an alpha-masked triangle's base-colour alpha at pixel (x, y) is below its material's cutoff.
-bool alphaDiscards(const Scene& scene, const SetupTri& t, int x, int y) {
-  const glm::vec3 b = perspectiveBarycentric(t, x, y);
+bool alphaDiscards(const Scene& scene, const std::vector<Chunk>& chunks, const SetupTri& t, int x, int y) {
+  const glm::vec3 b = perspectiveBarycentric(t, clipBaryOf(t, chunks), x, y);
   const SurfacePoint sp = interpolateSurface(scene, t.triangle, b);
   const Material& m = scene.materials[scene.triangleMaterial[t.triangle]];
   return scene.baseColor(t.triangle, sp.uv).a < m.alphaCutoff;
@@ -93,20 +99,21 @@ bool alphaDiscards(const Scene& scene, const SetupTri& t, int x, int y) {
 // The plain edge loop over [xs, xe] × [ys, ye]: coverage (E_i ≥ 0 for all three edges), alpha mask, the depth key
 // key0 + keyDx·(x − px0) + keyDy·(y − py0) in float and the strict '<' test, so ties keep the earlier triangle.
 void rasterizeBox(const SetupTri& t, int xs, int xe, int ys, int ye, const TileTarget& out) {
+  const EdgeFunctions f = t.edges();
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel;
-  const int64_t step0 = int64_t(t.a[0]) * kSubPixel, step1 = int64_t(t.a[1]) * kSubPixel,
-                step2 = int64_t(t.a[2]) * kSubPixel;
+  const int64_t step0 = int64_t(f.a[0]) * kSubPixel, step1 = int64_t(f.a[1]) * kSubPixel,
+                step2 = int64_t(f.a[2]) * kSubPixel;
   const int tw = out.tile.x1 - out.tile.x0;
   for (int y = ys; y <= ye; ++y) {
     const int64_t sy = int64_t(y) * kSubPixel + kHalfPixel;
-    int64_t e0 = int64_t(t.a[0]) * sx + int64_t(t.b[0]) * sy + t.c[0];
-    int64_t e1 = int64_t(t.a[1]) * sx + int64_t(t.b[1]) * sy + t.c[1];
-    int64_t e2 = int64_t(t.a[2]) * sx + int64_t(t.b[2]) * sy + t.c[2];
+    int64_t e0 = int64_t(f.a[0]) * sx + int64_t(f.b[0]) * sy + f.c[0];
+    int64_t e1 = int64_t(f.a[1]) * sx + int64_t(f.b[1]) * sy + f.c[1];
+    int64_t e2 = int64_t(f.a[2]) * sx + int64_t(f.b[2]) * sy + f.c[2];
     const float keyRow = t.key0 + t.keyDy * static_cast<float>(y - t.py0);
     const int row = (y - out.tile.y0) * tw - out.tile.x0;
     for (int x = xs; x <= xe; ++x, e0 += step0, e1 += step1, e2 += step2) {
       if ((e0 | e1 | e2) < 0) continue;
-      if (t.alphaMask && alphaDiscards(out.scene, t, x, y)) continue;
+      if (t.alphaMask() && alphaDiscards(out.scene, out.chunks, t, x, y)) continue;
       if (out.coverage) ++(*out.coverage)[static_cast<size_t>(y) * out.viewWidth + x];
       const float key = keyRow + t.keyDx * static_cast<float>(x - t.px0);
       if (key < out.buffers.depth[row + x]) {
@@ -125,14 +132,11 @@ void rasterizeBins(const std::vector<Chunk>& chunks, bool lanes, const TileTarge
     const uint32_t binEnd = chunk.binStart[tile.index + 1];
     for (uint32_t e = chunk.binStart[tile.index]; e < binEnd; ++e) {
       const SetupTri& t = chunk.tris[chunk.binEntries[e]];
-      if (e + 4 < binEnd) {  // the edge loop's fields of a triangle a few entries ahead
-        const char* ahead = reinterpret_cast<const char*>(&chunk.tris[chunk.binEntries[e + 4]]);
-        _mm_prefetch(ahead, _MM_HINT_T0);
-        _mm_prefetch(ahead + 64, _MM_HINT_T0);
-      }
+      if (e + 4 < binEnd)  // the edge loop's line of a triangle a few entries ahead
+        _mm_prefetch(reinterpret_cast<const char*>(&chunk.tris[chunk.binEntries[e + 4]]), _MM_HINT_T0);
       const int xs = std::max<int>(t.px0, tile.x0), xe = std::min<int>(t.px1, tile.x1 - 1);
       const int ys = std::max<int>(t.py0, tile.y0), ye = std::min<int>(t.py1, tile.y1 - 1);
-      if (lanes && !t.alphaMask && !out.coverage &&
+      if (lanes && !t.alphaMask() && !out.coverage &&
           rasterizeBoxFourWide(t, xs, xe, ys, ye, out.buffers.depth.data(), out.buffers.winner.data(), tw, tile.x0,
                                tile.y0))
         continue;
@@ -143,7 +147,8 @@ void rasterizeBins(const std::vector<Chunk>& chunks, bool lanes, const TileTarge
 
 // Each pixel's winner to (triangle, barycentrics, back-facing), handed to the sink a row at a time. avx2
 // (Context::avx2): the barycentrics of four covered pixels at a time where they are (perspectiveBarycentric4Avx2).
-void resolveTile(const Tile& tile, const SetupTri* const* winner, bool avx2, PixelSink& sink) {
+void resolveTile(const Tile& tile, const std::vector<Chunk>& chunks, const SetupTri* const* winner, bool avx2,
+                 PixelSink& sink) {
   const int tw = tile.x1 - tile.x0;
   uint32_t rowTriangle[kTileSize];
   glm::vec3 rowBarycentric[kTileSize];
@@ -162,8 +167,8 @@ void resolveTile(const Tile& tile, const SetupTri* const* winner, bool avx2, Pix
       const bool done = (decided >> j) & 1;
       if (t) {
         rowTriangle[j] = t->triangle;
-        if (!done) perspectiveBarycentricInto(*t, tile.x0 + j, y, rowBarycentric[j]);
-        rowBackFacing[j] = t->backFacing;
+        if (!done) perspectiveBarycentricInto(*t, clipBaryOf(*t, chunks), tile.x0 + j, y, rowBarycentric[j]);
+        rowBackFacing[j] = t->backFacing() ? 1 : 0;
       } else {
         rowTriangle[j] = kNoTriangle;
         rowBarycentric[j] = glm::vec3(0.0f);
@@ -181,8 +186,8 @@ void rasterizeTile(const Scene& scene, const Context& ctx, const std::vector<Chu
   TileDepth buffers;
   buffers.depth.fill(std::numeric_limits<float>::infinity());
   buffers.winner.fill(nullptr);
-  rasterizeBins(chunks, ctx.lanes, TileTarget{scene, tile, ctx.width, coverage, buffers});
-  resolveTile(tile, buffers.winner.data(), ctx.avx2, sink);
+  rasterizeBins(chunks, ctx.lanes, TileTarget{scene, chunks, tile, ctx.width, coverage, buffers});
+  resolveTile(tile, chunks, buffers.winner.data(), ctx.avx2, sink);
 }
 
 }  // namespace rsmref::raster

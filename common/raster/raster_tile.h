@@ -13,10 +13,15 @@
 namespace rsmref::raster {
 
 // Perspective-correct barycentrics for the scene triangle at the centre of pixel (x, y): λ_i/w_i normalised.
-glm::vec3 perspectiveBarycentric(const SetupTri& t, int x, int y);
+// clipBary: a clipped record's three barycentrics in the scene triangle (clipBaryOf), else null.
+glm::vec3 perspectiveBarycentric(const SetupTri& t, const glm::vec3* clipBary, int x, int y);
 
-// Rasterizes and resolves one tile from the binned chunks. coverage (tests, RasterView::countCoverage): the
-// fragments per pixel of the whole view, or null.
+// A record's clip barycentrics where it is clipped (else null), from the chunk of its scene triangle: chunks[k]
+// holds scene triangles [k·kTriangleGrain, (k + 1)·kTriangleGrain) (rasterize()).
+const glm::vec3* clipBaryOf(const SetupTri& t, const std::vector<Chunk>& chunks);
+
+// Rasterizes and resolves one tile from the binned chunks (chunks[k] of scene triangles from k·kTriangleGrain).
+// coverage (tests, RasterView::countCoverage): the fragments per pixel of the whole view, or null.
 void rasterizeTile(const Scene& scene, const Context& ctx, const std::vector<Chunk>& chunks, const Tile& tile,
                    PixelSink& sink, std::vector<uint32_t>* coverage);
 

@@ -111,13 +111,14 @@ inline void boxRow(const SetupTri& t, const BoxLanes& L, __m128i E0, __m128i E1,
 void rasterizeNarrowBox(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                         int rowStride, int x0, int y0) {
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+  const EdgeFunctions f = t.edges();
   BoxLanes L;
-  L.R0 = lanesOf(int64_t(t.a[0]) * sx + int64_t(t.b[0]) * sy + t.c[0], int64_t(t.a[0]) * kSubPixel);
-  L.R1 = lanesOf(int64_t(t.a[1]) * sx + int64_t(t.b[1]) * sy + t.c[1], int64_t(t.a[1]) * kSubPixel);
-  L.R2 = lanesOf(int64_t(t.a[2]) * sx + int64_t(t.b[2]) * sy + t.c[2], int64_t(t.a[2]) * kSubPixel);
-  L.B0 = splat(int64_t(t.b[0]) * kSubPixel);
-  L.B1 = splat(int64_t(t.b[1]) * kSubPixel);
-  L.B2 = splat(int64_t(t.b[2]) * kSubPixel);
+  L.R0 = lanesOf(int64_t(f.a[0]) * sx + int64_t(f.b[0]) * sy + f.c[0], int64_t(f.a[0]) * kSubPixel);
+  L.R1 = lanesOf(int64_t(f.a[1]) * sx + int64_t(f.b[1]) * sy + f.c[1], int64_t(f.a[1]) * kSubPixel);
+  L.R2 = lanesOf(int64_t(f.a[2]) * sx + int64_t(f.b[2]) * sy + f.c[2], int64_t(f.a[2]) * kSubPixel);
+  L.B0 = splat(int64_t(f.b[0]) * kSubPixel);
+  L.B1 = splat(int64_t(f.b[1]) * kSubPixel);
+  L.B2 = splat(int64_t(f.b[2]) * kSubPixel);
   L.dx0 = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), _mm_setr_epi32(0, 1, 2, 3));
   L.kDx = _mm_set1_ps(t.keyDx);
   L.self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
@@ -135,18 +136,19 @@ void rasterizeNarrowBox(const SetupTri& t, int xs, int xe, int ys, int ye, float
 
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0) {
-  if (xe - xs < 4 && t.compact) {
+  if (xe - xs < 4 && t.compact()) {
     rasterizeNarrowBox(t, xs, xe, ys, ye, depth, winner, rowStride, x0, y0);
     return true;
   }
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
   const int64_t nx = xe - xs, ny = ye - ys;
+  const EdgeFunctions f = t.edges();
   int64_t e[3], stepX[3], stepY[3];
   bool fits = true, allInside = true;
   for (int i = 0; i < 3; ++i) {
-    e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
-    stepX[i] = int64_t(t.a[i]) * kSubPixel;
-    stepY[i] = int64_t(t.b[i]) * kSubPixel;
+    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    stepY[i] = int64_t(f.b[i]) * kSubPixel;
     const int64_t corner[4] = {e[i], e[i] + stepX[i] * nx, e[i] + stepY[i] * ny, e[i] + stepX[i] * nx + stepY[i] * ny};
     // An affine function is ≥ 0 over the box where it is at the four corners, and < 0 where it is at all four.
     if (corner[0] < 0 && corner[1] < 0 && corner[2] < 0 && corner[3] < 0) return true;  // no pixel covered
@@ -244,9 +246,9 @@ __attribute__((target("avx2"))) int perspectiveBarycentric4Avx2(const SetupTri* 
   alignas(16) float b[3][4];
   for (int i = 0; i < 3; ++i) _mm_store_ps(b[i], _mm256_cvtpd_ps(_mm256_div_pd(w[i], sum)));
   for (int l = 0; l < 4; ++l) {
-    if (t[l]->clipBary) undecided |= 1 << l;
+    if (t[l]->clipped()) undecided |= 1 << l;
     // order is {0, 1, 2} or {0, 2, 1} (setupTriangle): b[order[i]] = w_i / sum.
-    const bool inOrder = t[l]->order[1] == 1;
+    const bool inOrder = !t[l]->swapped();
     out[l] = glm::vec3(b[0][l], inOrder ? b[1][l] : b[2][l], inOrder ? b[2][l] : b[1][l]);
   }
   return undecided;
