@@ -131,7 +131,7 @@ std::vector<NamedView> variedViews() {
 bool sameBytes(const void* a, const void* b, size_t n) { return std::memcmp(a, b, n) == 0; }
 
 bool sameVertex(const ClipVertex& a, const ClipVertex& b) {
-  if (!sameBytes(&a.clip, &b.clip, sizeof a.clip) || a.outcode != b.outcode || a.viewCode != b.viewCode) return false;
+  if (a.outcode != b.outcode || a.viewCode != b.viewCode) return false;
   return a.outcode != 0 || sameBytes(&a.snapped, &b.snapped, sizeof(Snapped));
 }
 

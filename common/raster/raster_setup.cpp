@@ -169,13 +169,13 @@ struct PolyVertex {
 
 // Sutherland–Hodgman in homogeneous clip space against the planes the triangle's vertices violate. An edge is
 // always cut from its inside end, so the two triangles sharing an edge compute the same new vertex.
-int clipPolygon(const ClipVertex* const v[3], uint8_t planes, const Context& ctx, PolyVertex* result) {
+int clipPolygon(const glm::vec4 clip[3], uint8_t planes, const Context& ctx, PolyVertex* result) {
   PolyVertex buffers[2][16];
   PolyVertex* in = buffers[0];
   PolyVertex* outp = buffers[1];
   int n = 3;
   for (int i = 0; i < 3; ++i) {
-    in[i].clip = v[i]->clip;
+    in[i].clip = clip[i];
     in[i].bary = glm::vec3(0.0f);
     in[i].bary[i] = 1.0f;
   }
@@ -222,13 +222,17 @@ struct ChunkSetup {
   }
 
   // A triangle with a vertex outside a clip plane: rejected where all are outside one plane or one is invalid,
-  // else clipped and set up as a fan.
+  // else clipped (its clip coordinates computed again, as transformVertex computed them) and set up as a fan.
   void clipAndSetup(const ClipVertex* const v[3], int64_t tri) const {
     const uint8_t all = v[0]->outcode & v[1]->outcode & v[2]->outcode;
     const uint8_t any = v[0]->outcode | v[1]->outcode | v[2]->outcode;
     if (all != 0 || (any & kInvalidBit)) return;
+    const uint32_t* idx = &in.scene.indices[static_cast<size_t>(tri) * 3];
+    const glm::vec4 clip[3] = {clipPosition(in.scene.positions[idx[0]], in.view.clipFromWorld),
+                               clipPosition(in.scene.positions[idx[1]], in.view.clipFromWorld),
+                               clipPosition(in.scene.positions[idx[2]], in.view.clipFromWorld)};
     PolyVertex poly[16];
-    const int n = clipPolygon(v, any, in.ctx, poly);
+    const int n = clipPolygon(clip, any, in.ctx, poly);
     if (n < 3) return;
     Snapped snapped[16];
     for (int i = 0; i < n; ++i)

@@ -109,24 +109,32 @@ inline uint8_t viewCodeOf(const glm::vec4& c) {
 }
 
 // The pre-filter reads every triangle's outcodes and snapped fx, fy, most of them to drop the triangle: those
-// come first, so that they share a cache line (56-byte records: the first 16 bytes straddle a line for one
-// vertex in eight).
+// come first, so that they share a cache line (40-byte records: the first 16 bytes straddle a line for one
+// vertex in eight). The clip coordinates are not kept: only the rare triangles that need clipping read them, and
+// clipPosition gives them again, the same bits (a large scene's vertex records do not fit in the cache, and
+// 16 bytes of 56 were the clip coordinates).
 struct ClipVertex {
   uint8_t outcode;
   uint8_t viewCode;
   Snapped snapped;  // meaningful where outcode == 0
-  glm::vec4 clip;
 };
+
+// A world position in clip space (glm's mat4 × vec4: (m0·x + m1·y) + (m2·z + m3·1)).
+inline glm::vec4 clipPosition(const glm::vec3& pWorld, const glm::mat4& clipFromWorld) {
+  return clipFromWorld * glm::vec4(pWorld, 1.0f);
+}
 
 // Vertex processing: a pure function of the world position, so a vertex shared by index and a duplicate at the
 // same position give the same bits (watertightness does not depend on how the mesh is indexed). A vertex inside
-// every clip plane is snapped; one with w ≤ 0 there gets kInvalidBit.
+// every clip plane is snapped; one with w ≤ 0 there gets kInvalidBit. clip: clipPosition's value.
+inline void transformVertex(const glm::vec4& clip, const Context& ctx, ClipVertex& cv) {
+  cv.outcode = outcodeOf(clip, ctx);
+  cv.viewCode = viewCodeOf(clip);
+  if (cv.outcode == 0 && !snapVertex(clip, ctx, cv.snapped)) cv.outcode = kInvalidBit;
+}
 inline void transformVertex(const glm::vec3& pWorld, const glm::mat4& clipFromWorld, const Context& ctx,
                             ClipVertex& cv) {
-  cv.clip = clipFromWorld * glm::vec4(pWorld, 1.0f);
-  cv.outcode = outcodeOf(cv.clip, ctx);
-  cv.viewCode = viewCodeOf(cv.clip);
-  if (cv.outcode == 0 && !snapVertex(cv.clip, ctx, cv.snapped)) cv.outcode = kInvalidBit;
+  transformVertex(clipPosition(pWorld, clipFromWorld), ctx, cv);
 }
 
 inline int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }

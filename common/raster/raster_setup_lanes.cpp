@@ -429,14 +429,8 @@ void transformVertices4(const glm::vec3* p, const glm::mat4& m, const Context& c
   int outside[kPlaneCount], side[4];
   for (int q = 0; q < kPlaneCount; ++q) outside[q] = _mm_movemask_ps(v.outside[q]);
   for (int q = 0; q < 4; ++q) side[q] = _mm_movemask_ps(v.side[q]);
-  alignas(16) float clip[4][4];
-  _mm_store_ps(clip[0], v.x);
-  _mm_store_ps(clip[1], v.y);
-  _mm_store_ps(clip[2], v.z);
-  _mm_store_ps(clip[3], v.w);
   for (int l = 0; l < 4; ++l) {
     ClipVertex& cv = out[l];
-    cv.clip = glm::vec4(clip[0][l], clip[1][l], clip[2][l], clip[3][l]);
     uint8_t code = kInvalidBit;
     if (finite & (1 << l)) {
       code = 0;
@@ -490,7 +484,7 @@ RSMREF_AVX2 void transformVertices8Avx2(const glm::vec3* p, const glm::mat4& m, 
   // snapVertex, four lanes per double register.
   alignas(32) int32_t fx[8], fy[8], codes[8], views[8];
   alignas(32) double ux[8], uy[8];
-  alignas(32) float invW[8], key[8], clip[4][8];
+  alignas(32) float invW[8], key[8];
   const __m256d oneD = _mm256_set1_pd(1.0), signD = _mm256_set1_pd(-0.0);
   const __m256d hw = _mm256_set1_pd(ctx.halfWidthFixed), hh = _mm256_set1_pd(ctx.halfHeightFixed);
   for (int h = 0; h < 2; ++h) {
@@ -510,10 +504,8 @@ RSMREF_AVX2 void transformVertices8Avx2(const glm::vec3* p, const glm::mat4& m, 
   }
   _mm256_store_si256(reinterpret_cast<__m256i*>(codes), codeLanes);
   _mm256_store_si256(reinterpret_cast<__m256i*>(views), viewLanes);
-  for (int r = 0; r < 4; ++r) _mm256_store_ps(clip[r], c[r]);
   for (int l = 0; l < 8; ++l) {
     ClipVertex& cv = out[l];
-    cv.clip = glm::vec4(clip[0][l], clip[1][l], clip[2][l], clip[3][l]);
     uint8_t code = (finite & (1 << l)) ? static_cast<uint8_t>(codes[l]) : static_cast<uint8_t>(kInvalidBit);
     cv.viewCode = static_cast<uint8_t>(views[l]);
     if (code == 0) {
