@@ -575,7 +575,8 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
       EXPECT_GT(t.leftToSetup, 20) << "long slivers with a small clamped box";
     }
   }
-  // The records: the plain set-up's, less exactly those of boxes up to 2 × 2 pixels that cover no centre.
+  // The records: the plain set-up's, less exactly those that cover no centre with boxes up to 2 × 2 pixels or
+  // compact vertices (coversNoCentreCompact).
   RasterView view = screenView(w, h);
   view.cullBackFaces = false;
   view.lanes = false;
@@ -589,16 +590,18 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   const int64_t n = static_cast<int64_t>(s.triangleCount());
   setupChunk(SetupInputs{s, view, plainCtx, vertices.data()}, 0, n, plain);
   setupChunk(SetupInputs{s, view, lanesCtx, vertices.data()}, 0, n, lanes);
-  size_t k = 0, dropped = 0, droppedBins = 0, keptSmall = 0, mismatches = 0;
+  size_t k = 0, dropped = 0, droppedWide = 0, droppedBins = 0, keptSmall = 0, keptWide = 0, mismatches = 0;
   for (const SetupTri& t : plain.tris) {
     const bool small = t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1;
-    if (small && !coversSomeCentre(t)) {
+    if ((small || t.compact()) && !coversSomeCentre(t)) {
       ++dropped;
+      droppedWide += small ? 0 : 1;
       droppedBins +=
           size_t(t.px1 / kTileSize - t.px0 / kTileSize + 1) * size_t(t.py1 / kTileSize - t.py0 / kTileSize + 1);
       continue;
     }
     keptSmall += small ? 1 : 0;
+    keptWide += !small && t.compact() ? 1 : 0;
     if (k >= lanes.tris.size() || !sameRecord(t, lanes.tris[k])) ++mismatches;
     ++k;
   }
@@ -606,6 +609,8 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   EXPECT_EQ(k, lanes.tris.size());
   EXPECT_GT(dropped, 1000u) << "the scene has many triangles that cover no centre";
   EXPECT_GT(keptSmall, 1000u) << "and many small ones that cover one";
+  EXPECT_GT(droppedWide, 500u) << "slivers in boxes over 2 x 2 pixels that cover no centre";
+  EXPECT_GT(keptWide, 200u) << "and compact triangles over 2 x 2 pixels that cover one";
   EXPECT_GT(droppedBins, dropped) << "some dropped boxes straddle a tile edge";
   EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
 }
@@ -725,4 +730,48 @@ TEST(RasterLanes, SetUpRecordsHoldThePlainEdgeFunctionsAndVertices) {
     EXPECT_GT(back, 100);
     EXPECT_GT(large, 10);
   }
+}
+
+TEST(RasterLanes, CompactCoverageTestIsTheEdgeLoopsOverTheWholeBox) {
+  // coversNoCentreCompact against every centre of the box through the 64-bit edge functions, for compact
+  // records (vertices within 64 pixels) of random triangles: slivers, small and medium ones, some reaching past
+  // the view's edges (clamped boxes), some with vertices on pixel centres (E = 0: the top-left rule decides).
+  const int w = 300, h = 200;
+  RasterView view = screenView(w, h);
+  view.lanes = false;  // keep every record
+  const Context ctx = makeContext(view);
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> pos(-40 * 256, (w + 40) * 256), off(-60 * 256, 60 * 256), thin(-300, 300);
+  Chunk chunk;
+  for (uint32_t tri = 0; tri < 40000; ++tri) {
+    Snapped v[3];
+    v[0].fx = pos(rng);
+    v[0].fy = pos(rng) % (h * 256 + 40 * 256);
+    if (tri % 5 == 0) v[0].fx = v[0].fx / 256 * 256 + 128;  // on a pixel centre
+    v[1].fx = v[0].fx + off(rng);
+    v[1].fy = v[0].fy + off(rng);
+    if (tri % 2 == 0) {  // a sliver: the third vertex near the edge v0 → v1
+      v[2].fx = (v[0].fx + v[1].fx) / 2 + thin(rng);
+      v[2].fy = (v[0].fy + v[1].fy) / 2 + thin(rng);
+    } else {
+      v[2].fx = v[0].fx + off(rng) / (1 + static_cast<int>(tri % 7));
+      v[2].fy = v[0].fy + off(rng) / (1 + static_cast<int>(tri % 5));
+    }
+    for (Snapped& p : v) {
+      p.ux = p.fx;
+      p.uy = p.fy;
+    }
+    setupTriangle(v, nullptr, tri, true, false, ctx, chunk);
+  }
+  int compared = 0, empty = 0, covered = 0, mismatches = 0;
+  for (const SetupTri& t : chunk.tris) {
+    if (!t.compact() || (t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1)) continue;
+    const bool none = coversNoCentreCompact(t.edges(), t.px0, t.px1, t.py0, t.py1);
+    mismatches += none == !coversSomeCentre(t) ? 0 : 1;
+    (none ? empty : covered)++;
+    ++compared;
+  }
+  EXPECT_EQ(mismatches, 0) << "of " << compared;
+  EXPECT_GT(empty, 1000);
+  EXPECT_GT(covered, 5000);
 }

@@ -8,6 +8,7 @@
 #include "common/core/error.h"
 #include "common/core/parallel.h"
 #include "common/raster/raster_setup_lanes.h"
+#include "common/raster/raster_tile_lanes.h"
 
 namespace rsmref::raster {
 
@@ -113,7 +114,23 @@ void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary,
     f.b[i] = q.fx - p.fx;
     f.c[i] = -(int64_t(f.a[i]) * p.fx + int64_t(f.b[i]) * p.fy) + topLeftBias(f.a[i], f.b[i]);
   }
-  if (ctx.lanes && !centresTested && coversNoCentre(f, box)) return;
+  // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
+  uint32_t extents = 0;
+  for (int i = 0; i < 3; ++i)
+    extents |= static_cast<uint32_t>(std::abs(f.a[i])) | static_cast<uint32_t>(std::abs(f.b[i]));
+  static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
+  const bool compact = extents < uint32_t(kCompactSpan * kSubPixel);
+  // With the accelerators, a triangle that covers no pixel centre of its box gets no record: boxes of at most
+  // 2 × 2 pixels (coversNoCentre), and larger ones of compact triangles (the slivers of edge-on surfaces: a
+  // third of the light view's records, a sixth of the camera's, covered no centre), whose test runs the tile
+  // loop's own four-wide coverage test over the box and stops at the first covered centre.
+  if (ctx.lanes && !centresTested) {
+    const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
+    if (small ? coversNoCentre(f, box)
+              : compact && coversNoCentreCompact(f, static_cast<int>(box.x0), static_cast<int>(box.x1),
+                                                 static_cast<int>(box.y0), static_cast<int>(box.y1)))
+      return;
+  }
   SetupTri t;
   for (int i = 0; i < 3; ++i) {
     t.c[i] = f.c[i];
@@ -139,12 +156,7 @@ void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary,
   t.py1 = static_cast<int16_t>(box.y1);
   setupDepthPlane(t, f, s, area < 0 ? -area : area);
   t.triangle = triangle;
-  // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
-  uint32_t extents = 0;
-  for (int i = 0; i < 3; ++i)
-    extents |= static_cast<uint32_t>(std::abs(f.a[i])) | static_cast<uint32_t>(std::abs(f.b[i]));
-  static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
-  t.bits = bits | (extents < uint32_t(kCompactSpan * kSubPixel) ? SetupTri::kCompact : 0);
+  t.bits = bits | (compact ? SetupTri::kCompact : 0);
   chunk.tris.push_back(t);
 }
 

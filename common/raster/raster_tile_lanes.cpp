@@ -201,6 +201,47 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
   return true;
 }
 
+bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
+  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
+  int64_t e[3], stepX[3], stepY[3];
+  for (int i = 0; i < 3; ++i) {
+    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    stepY[i] = int64_t(f.b[i]) * kSubPixel;
+  }
+  const int last = x1 - x0;
+  const bool spans = last >= 4;
+  SpanBounds bounds;
+  if (spans) bounds = makeSpanBounds(e, stepX, stepY);
+  const uint32_t px[3] = {static_cast<uint32_t>(stepX[0]), static_cast<uint32_t>(stepX[1]),
+                          static_cast<uint32_t>(stepX[2])};
+  __m128i R0 = lanesOf(e[0], stepX[0]), R1 = lanesOf(e[1], stepX[1]), R2 = lanesOf(e[2], stepX[2]);
+  const __m128i S0 = splat(stepX[0] * 4), S1 = splat(stepX[1] * 4), S2 = splat(stepX[2] * 4);
+  const __m128i B0 = splat(stepY[0]), B1 = splat(stepY[1]), B2 = splat(stepY[2]);
+  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3);
+  for (int dy = 0; dy <= y1 - y0; ++dy) {
+    int k0 = 0, k1 = last;
+    if (!spans || rowSpan(bounds, dy, last, k0, k1)) {
+      const uint32_t k = static_cast<uint32_t>(k0);
+      __m128i E0 = _mm_add_epi32(R0, _mm_set1_epi32(static_cast<int32_t>(px[0] * k)));
+      __m128i E1 = _mm_add_epi32(R1, _mm_set1_epi32(static_cast<int32_t>(px[1] * k)));
+      __m128i E2 = _mm_add_epi32(R2, _mm_set1_epi32(static_cast<int32_t>(px[2] * k)));
+      for (int kk = k0; kk <= k1; kk += 4) {
+        const __m128i inside = _mm_andnot_si128(_mm_or_si128(_mm_or_si128(E0, E1), E2),
+                                                _mm_cmpgt_epi32(_mm_set1_epi32(k1 - kk + 1), laneIndex));
+        if (_mm_movemask_ps(_mm_castsi128_ps(inside))) return false;
+        E0 = _mm_add_epi32(E0, S0);
+        E1 = _mm_add_epi32(E1, S1);
+        E2 = _mm_add_epi32(E2, S2);
+      }
+    }
+    R0 = _mm_add_epi32(R0, B0);
+    R1 = _mm_add_epi32(R1, B1);
+    R2 = _mm_add_epi32(R2, B2);
+  }
+  return true;
+}
+
 namespace {
 
 // The four records' field at byte offset off (a double, or a float widened exactly), one per lane.

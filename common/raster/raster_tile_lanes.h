@@ -39,6 +39,13 @@ bool rowSpan(const SpanBounds& s, int dy, int last, int& k0, int& k1);
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0);
 
+// True where no pixel centre of the box [x0, x1] × [y0, y1] passes the edge loop's coverage test (E_i ≥ 0 for all
+// three edges) for a compact triangle (SetupTri::compact) whose snapped vertices' bounding box holds the box:
+// four centres per step in 32-bit lanes (exact: rasterizeNarrowBox's bound, each centre and the three lanes past a
+// row's end within (kCompactSpan + 3) pixels of every vertex), each row over its span (rowSpan) where the box is
+// wider than four pixels. Returns at the first covered centre.
+bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1);
+
 // perspectiveBarycentric (raster_tile.h) at the four pixels (x + l, y), l = 0..3, whose winners t[l] are not
 // null, in AVX2 double lanes with the same operations per lane; the results into out[l]. Returns the lanes left
 // undecided, whose out[l] the caller computes with perspectiveBarycentric: a clipped triangle's, or where the
