@@ -576,7 +576,7 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
     }
   }
   // The records: the plain set-up's, less exactly those that cover no centre with boxes up to 2 × 2 pixels or
-  // compact vertices (coversNoCentreCompact).
+  // thin compact ones (kThinArea, coversNoCentreCompact).
   RasterView view = screenView(w, h);
   view.cullBackFaces = false;
   view.lanes = false;
@@ -593,7 +593,9 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   size_t k = 0, dropped = 0, droppedWide = 0, droppedBins = 0, keptSmall = 0, keptWide = 0, mismatches = 0;
   for (const SetupTri& t : plain.tris) {
     const bool small = t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1;
-    if ((small || t.compact()) && !coversSomeCentre(t)) {
+    const EdgeFunctions f = t.edges();
+    const bool thin = t.compact() && int64_t(f.b[2]) * f.a[1] - int64_t(f.a[2]) * f.b[1] < kThinArea;  // |area|
+    if ((small || thin) && !coversSomeCentre(t)) {
       ++dropped;
       droppedWide += small ? 0 : 1;
       droppedBins +=
@@ -601,7 +603,7 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
       continue;
     }
     keptSmall += small ? 1 : 0;
-    keptWide += !small && t.compact() ? 1 : 0;
+    keptWide += !small && thin ? 1 : 0;
     if (k >= lanes.tris.size() || !sameRecord(t, lanes.tris[k])) ++mismatches;
     ++k;
   }
@@ -609,8 +611,8 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   EXPECT_EQ(k, lanes.tris.size());
   EXPECT_GT(dropped, 1000u) << "the scene has many triangles that cover no centre";
   EXPECT_GT(keptSmall, 1000u) << "and many small ones that cover one";
-  EXPECT_GT(droppedWide, 500u) << "slivers in boxes over 2 x 2 pixels that cover no centre";
-  EXPECT_GT(keptWide, 200u) << "and compact triangles over 2 x 2 pixels that cover one";
+  EXPECT_GT(droppedWide, 200u) << "slivers in boxes over 2 x 2 pixels that cover no centre";
+  EXPECT_GT(keptWide, 60u) << "and thin compact triangles over 2 x 2 pixels that cover one";
   EXPECT_GT(droppedBins, dropped) << "some dropped boxes straddle a tile edge";
   EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
 }

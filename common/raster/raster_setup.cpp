@@ -120,15 +120,17 @@ void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary,
     extents |= static_cast<uint32_t>(std::abs(f.a[i])) | static_cast<uint32_t>(std::abs(f.b[i]));
   static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
   const bool compact = extents < uint32_t(kCompactSpan * kSubPixel);
-  // With the accelerators, a triangle that covers no pixel centre of its box gets no record: boxes of at most
-  // 2 × 2 pixels (coversNoCentre), and larger ones of compact triangles (the slivers of edge-on surfaces: a
-  // third of the light view's records, a sixth of the camera's, covered no centre), whose test runs the tile
-  // loop's own four-wide coverage test over the box and stops at the first covered centre.
+  // With the accelerators, a triangle that covers no pixel centre of its box gets no record (it could write no
+  // fragment): boxes of at most 2 × 2 pixels (coversNoCentre), and larger ones of thin compact triangles
+  // (kThinArea: the slivers of edge-on surfaces, of which a third of the dining room's light-view records and a
+  // sixth of its camera-view records were), whose test is the tile loop's own four-wide coverage test over the
+  // box, stopping at the first covered centre.
   if (ctx.lanes && !centresTested) {
     const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
     if (small ? coversNoCentre(f, box)
-              : compact && coversNoCentreCompact(f, static_cast<int>(box.x0), static_cast<int>(box.x1),
-                                                 static_cast<int>(box.y0), static_cast<int>(box.y1)))
+              : compact && (area < 0 ? -area : area) < kThinArea &&
+                    coversNoCentreCompact(f, static_cast<int>(box.x0), static_cast<int>(box.x1),
+                                          static_cast<int>(box.y0), static_cast<int>(box.y1)))
       return;
   }
   SetupTri t;

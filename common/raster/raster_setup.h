@@ -205,6 +205,11 @@ struct alignas(64) SetupTri {
 static_assert(sizeof(SetupTri) == 128 && offsetof(SetupTri, ux) == 64, "two cache lines, split as above");
 // SetupTri::compact: the snapped vertices span under this many pixels in x and in y.
 constexpr int kCompactSpan = 64;
+// The snapped area's magnitude (twice the triangle's area, in fixed-point units²) under which setupTriangle, with
+// the accelerators, tests a compact triangle's box for a covered centre: one pixel. The records that cover no
+// centre are thin (edge-on slivers: a third of the dining room's light-view records); a larger triangle nearly
+// always covers one, and the test would cost more than it saves.
+constexpr int64_t kThinArea = 2 * kSubPixel * kSubPixel;
 
 // Top-left rule: an edge with A > 0 (dy < 0 in y-down pixels: a left edge) or A == 0 and B > 0 (horizontal,
 // interior below: a top edge) owns the pixel centres on it; the others do not (bias −1 on integer E).

@@ -210,7 +210,7 @@ bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y
     stepY[i] = int64_t(f.b[i]) * kSubPixel;
   }
   const int last = x1 - x0;
-  const bool spans = last >= 4;
+  const bool spans = last + 1 >= kMinSpanBoxWidth;  // narrower rows cost fewer steps than their span
   SpanBounds bounds;
   if (spans) bounds = makeSpanBounds(e, stepX, stepY);
   const uint32_t px[3] = {static_cast<uint32_t>(stepX[0]), static_cast<uint32_t>(stepX[1]),

@@ -43,7 +43,7 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
 // three edges) for a compact triangle (SetupTri::compact) whose snapped vertices' bounding box holds the box:
 // four centres per step in 32-bit lanes (exact: rasterizeNarrowBox's bound, each centre and the three lanes past a
 // row's end within (kCompactSpan + 3) pixels of every vertex), each row over its span (rowSpan) where the box is
-// wider than four pixels. Returns at the first covered centre.
+// at least kMinSpanBoxWidth pixels wide. Returns at the first covered centre.
 bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1);
 
 // perspectiveBarycentric (raster_tile.h) at the four pixels (x + l, y), l = 0..3, whose winners t[l] are not
