@@ -735,8 +735,8 @@ TEST(RasterLanes, SetUpRecordsHoldThePlainEdgeFunctionsAndVertices) {
 }
 
 TEST(RasterLanes, CompactCoverageTestIsTheEdgeLoopsOverTheWholeBox) {
-  // coversNoCentreCompact against every centre of the box through the 64-bit edge functions, for compact
-  // records (vertices within 64 pixels) of random triangles: slivers, small and medium ones, some reaching past
+  // coversNoCentreCompact (and its AVX2 lanes) against every centre of the box through the 64-bit edge functions, for
+  // compact records (vertices within 64 pixels) of random triangles: slivers, small and medium ones, some reaching past
   // the view's edges (clamped boxes), some with vertices on pixel centres (E = 0: the top-left rule decides).
   const int w = 300, h = 200;
   RasterView view = screenView(w, h);
@@ -770,6 +770,7 @@ TEST(RasterLanes, CompactCoverageTestIsTheEdgeLoopsOverTheWholeBox) {
     if (!t.compact() || (t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1)) continue;
     const bool none = coversNoCentreCompact(t.edges(), t.px0, t.px1, t.py0, t.py1);
     mismatches += none == !coversSomeCentre(t) ? 0 : 1;
+    if (cpuHasAvx2()) mismatches += coversNoCentreCompactAvx2(t.edges(), t.px0, t.px1, t.py0, t.py1) == none ? 0 : 1;
     (none ? empty : covered)++;
     ++compared;
   }

@@ -129,8 +129,9 @@ void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary,
     const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
     if (small ? coversNoCentre(f, box)
               : compact && (area < 0 ? -area : area) < kThinArea &&
-                    coversNoCentreCompact(f, static_cast<int>(box.x0), static_cast<int>(box.x1),
-                                          static_cast<int>(box.y0), static_cast<int>(box.y1)))
+                    (ctx.avx2 ? coversNoCentreCompactAvx2 : coversNoCentreCompact)(
+                        f, static_cast<int>(box.x0), static_cast<int>(box.x1), static_cast<int>(box.y0),
+                        static_cast<int>(box.y1)))
       return;
   }
   SetupTri t;

@@ -242,6 +242,49 @@ bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y
   return true;
 }
 
+__attribute__((target("avx2"))) bool coversNoCentreCompactAvx2(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
+  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
+  int64_t e[3], stepX[3], stepY[3];
+  for (int i = 0; i < 3; ++i) {
+    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    stepY[i] = int64_t(f.b[i]) * kSubPixel;
+  }
+  const int last = x1 - x0;
+  const bool spans = last + 1 >= kMinSpanBoxWidth;
+  SpanBounds bounds;
+  if (spans) bounds = makeSpanBounds(e, stepX, stepY);
+  const __m256i laneIndex = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i R[3], S[3], B[3];
+  uint32_t px[3];
+  for (int i = 0; i < 3; ++i) {  // v + k·step modulo 2^32 in lane k, as lanesOf
+    px[i] = static_cast<uint32_t>(stepX[i]);
+    R[i] = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(e[i]))),
+                            _mm256_mullo_epi32(laneIndex, _mm256_set1_epi32(static_cast<int32_t>(px[i]))));
+    S[i] = _mm256_set1_epi32(static_cast<int32_t>(px[i] * 8u));
+    B[i] = _mm256_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(stepY[i])));
+  }
+  for (int dy = 0; dy <= y1 - y0; ++dy) {
+    int k0 = 0, k1 = last;
+    if (!spans || rowSpan(bounds, dy, last, k0, k1)) {
+      const uint32_t k = static_cast<uint32_t>(k0);
+      __m256i E0 = _mm256_add_epi32(R[0], _mm256_set1_epi32(static_cast<int32_t>(px[0] * k)));
+      __m256i E1 = _mm256_add_epi32(R[1], _mm256_set1_epi32(static_cast<int32_t>(px[1] * k)));
+      __m256i E2 = _mm256_add_epi32(R[2], _mm256_set1_epi32(static_cast<int32_t>(px[2] * k)));
+      for (int kk = k0; kk <= k1; kk += 8) {
+        const __m256i inside = _mm256_andnot_si256(_mm256_or_si256(_mm256_or_si256(E0, E1), E2),
+                                                   _mm256_cmpgt_epi32(_mm256_set1_epi32(k1 - kk + 1), laneIndex));
+        if (_mm256_movemask_ps(_mm256_castsi256_ps(inside))) return false;
+        E0 = _mm256_add_epi32(E0, S[0]);
+        E1 = _mm256_add_epi32(E1, S[1]);
+        E2 = _mm256_add_epi32(E2, S[2]);
+      }
+    }
+    for (int i = 0; i < 3; ++i) R[i] = _mm256_add_epi32(R[i], B[i]);
+  }
+  return true;
+}
+
 namespace {
 
 // The four records' field at byte offset off (a double, or a float widened exactly), one per lane.

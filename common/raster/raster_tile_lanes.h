@@ -45,6 +45,8 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
 // row's end within (kCompactSpan + 3) pixels of every vertex), each row over its span (rowSpan) where the box is
 // at least kMinSpanBoxWidth pixels wide. Returns at the first covered centre.
 bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1);
+// The same, eight centres per step in AVX2 lanes (the same 32-bit sums per lane). Only where cpuHasAvx2().
+bool coversNoCentreCompactAvx2(const EdgeFunctions& f, int x0, int x1, int y0, int y1);
 
 // perspectiveBarycentric (raster_tile.h) at the four pixels (x + l, y), l = 0..3, whose winners t[l] are not
 // null, in AVX2 double lanes with the same operations per lane; the results into out[l]. Returns the lanes left
