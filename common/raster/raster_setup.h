@@ -226,8 +226,8 @@ struct Chunk {
 };
 
 // One triangle, set up (appended to chunk.tris) unless it covers no pixel centre or is culled. Where ctx.lanes,
-// a triangle whose box is at most 2 × 2 pixels and none of whose centres it covers is dropped too (it could
-// write no fragment: the same bits, with fewer records). bary: the three
+// a triangle whose box is at most 2 × 2 pixels, or a thin compact one (kThinArea, kCompactSpan), none of whose
+// centres it covers is dropped too (it could write no fragment: the same bits, with fewer records). bary: the three
 // vertices' barycentrics in the scene triangle when clipped (appended to chunk.clipBary), or null.
 void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
                    const Context& ctx, Chunk& chunk);

@@ -12,8 +12,9 @@
 //     against: pixels are scissored by the bounding box, and the guard band keeps fixed-point coordinates
 //     inside ±2^23); snapping to fixed point with 8 sub-pixel bits; back-face culling honouring
 //     Material::doubleSided; edge functions with the top-left fill rule; binning into 32×32 tiles in triangle
-//     order. With the accelerators (RasterView::lanes), triangles whose box is at most 2×2 pixels and that cover
-//     none of its centres are dropped before their set-up record (they could write no fragment).
+//     order. With the accelerators (RasterView::lanes), triangles whose box is at most 2×2 pixels, or thin
+//     compact ones (under one pixel of area, vertices within 64 pixels), that cover none of its centres are
+//     dropped before their set-up record (they could write no fragment).
 //  3. Per tile (parallel): for every binned triangle in triangle order, an incremental 64-bit edge-function
 //     loop over its bounding box (four pixels per SSE2 step in 32-bit lanes where the edge functions fit in
 //     32 bits over the box, which gives the same signs); the depth key is tested with '<' so ties keep the
