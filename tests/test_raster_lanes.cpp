@@ -131,7 +131,7 @@ std::vector<NamedView> variedViews() {
 bool sameBytes(const void* a, const void* b, size_t n) { return std::memcmp(a, b, n) == 0; }
 
 bool sameVertex(const ClipVertex& a, const ClipVertex& b) {
-  if (!sameBytes(&a.clip, &b.clip, sizeof a.clip) || a.outcode != b.outcode || a.viewCode != b.viewCode) return false;
+  if (a.outcode != b.outcode || a.viewCode != b.viewCode) return false;
   return a.outcode != 0 || sameBytes(&a.snapped, &b.snapped, sizeof(Snapped));
 }
 
@@ -363,11 +363,12 @@ TEST(RasterLanes, RowSpansHoldEveryCoveredPixel) {
         const int xs = std::max<int>(t.px0, tx * kTileSize), xe = std::min<int>(t.px1, tx * kTileSize + kTileSize - 1);
         const int ys = std::max<int>(t.py0, ty * kTileSize), ye = std::min<int>(t.py1, ty * kTileSize + kTileSize - 1);
         const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+        const EdgeFunctions f = t.edges();
         int64_t e[3], stepX[3], stepY[3];
         for (int i = 0; i < 3; ++i) {
-          e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
-          stepX[i] = int64_t(t.a[i]) * kSubPixel;
-          stepY[i] = int64_t(t.b[i]) * kSubPixel;
+          e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+          stepX[i] = int64_t(f.a[i]) * kSubPixel;
+          stepY[i] = int64_t(f.b[i]) * kSubPixel;
         }
         const SpanBounds bounds = makeSpanBounds(e, stepX, stepY);
         for (int dy = 0; dy <= ye - ys; ++dy) {
@@ -526,25 +527,21 @@ Scene tinyScene(int w, int h, uint32_t seed) {
 }
 
 bool coversSomeCentre(const SetupTri& t) {  // the edge loop's test (rasterizeBox) at every centre of the box
+  const EdgeFunctions f = t.edges();
   for (int64_t y = t.py0; y <= t.py1; ++y)
     for (int64_t x = t.px0; x <= t.px1; ++x) {
       bool in = true;
       for (int i = 0; i < 3; ++i)
         in = in &&
-             int64_t(t.a[i]) * (x * kSubPixel + kHalfPixel) + int64_t(t.b[i]) * (y * kSubPixel + kHalfPixel) + t.c[i] >=
+             int64_t(f.a[i]) * (x * kSubPixel + kHalfPixel) + int64_t(f.b[i]) * (y * kSubPixel + kHalfPixel) + f.c[i] >=
                  0;
       if (in) return true;
     }
   return false;
 }
 
-bool sameRecord(const SetupTri& p, const SetupTri& q) {
-  return sameBytes(p.a, q.a, sizeof p.a) && sameBytes(p.b, q.b, sizeof p.b) && sameBytes(p.c, q.c, sizeof p.c) &&
-         p.px0 == q.px0 && p.py0 == q.py0 && p.px1 == q.px1 && p.py1 == q.py1 &&
-         sameBytes(p.invW, q.invW, sizeof p.invW) && sameBytes(p.ux, q.ux, sizeof p.ux) &&
-         sameBytes(p.uy, q.uy, sizeof p.uy) && sameBytes(&p.key0, &q.key0, 4) && sameBytes(&p.keyDx, &q.keyDx, 4) &&
-         sameBytes(&p.keyDy, &q.keyDy, 4) && p.triangle == q.triangle && sameBytes(p.order, q.order, 3) &&
-         p.backFacing == q.backFacing && p.alphaMask == q.alphaMask && p.compact == q.compact;
+bool sameRecord(const SetupTri& p, const SetupTri& q) {  // every byte: the record has no padding
+  return sameBytes(&p, &q, sizeof p);
 }
 
 }  // namespace
@@ -578,7 +575,8 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
       EXPECT_GT(t.leftToSetup, 20) << "long slivers with a small clamped box";
     }
   }
-  // The records: the plain set-up's, less exactly those of boxes up to 2 × 2 pixels that cover no centre.
+  // The records: the plain set-up's, less exactly those that cover no centre with boxes up to 2 × 2 pixels or
+  // thin compact ones (kThinArea, coversNoCentreCompact).
   RasterView view = screenView(w, h);
   view.cullBackFaces = false;
   view.lanes = false;
@@ -592,16 +590,20 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   const int64_t n = static_cast<int64_t>(s.triangleCount());
   setupChunk(SetupInputs{s, view, plainCtx, vertices.data()}, 0, n, plain);
   setupChunk(SetupInputs{s, view, lanesCtx, vertices.data()}, 0, n, lanes);
-  size_t k = 0, dropped = 0, droppedBins = 0, keptSmall = 0, mismatches = 0;
+  size_t k = 0, dropped = 0, droppedWide = 0, droppedBins = 0, keptSmall = 0, keptWide = 0, mismatches = 0;
   for (const SetupTri& t : plain.tris) {
     const bool small = t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1;
-    if (small && !coversSomeCentre(t)) {
+    const EdgeFunctions f = t.edges();
+    const bool thin = t.compact() && int64_t(f.b[2]) * f.a[1] - int64_t(f.a[2]) * f.b[1] < kThinArea;  // |area|
+    if ((small || thin) && !coversSomeCentre(t)) {
       ++dropped;
+      droppedWide += small ? 0 : 1;
       droppedBins +=
           size_t(t.px1 / kTileSize - t.px0 / kTileSize + 1) * size_t(t.py1 / kTileSize - t.py0 / kTileSize + 1);
       continue;
     }
     keptSmall += small ? 1 : 0;
+    keptWide += !small && thin ? 1 : 0;
     if (k >= lanes.tris.size() || !sameRecord(t, lanes.tris[k])) ++mismatches;
     ++k;
   }
@@ -609,6 +611,8 @@ TEST(RasterLanes, TrianglesCoveringNoCentreAreDroppedAtSetUpWithTheSameBits) {
   EXPECT_EQ(k, lanes.tris.size());
   EXPECT_GT(dropped, 1000u) << "the scene has many triangles that cover no centre";
   EXPECT_GT(keptSmall, 1000u) << "and many small ones that cover one";
+  EXPECT_GT(droppedWide, 200u) << "slivers in boxes over 2 x 2 pixels that cover no centre";
+  EXPECT_GT(keptWide, 60u) << "and thin compact triangles over 2 x 2 pixels that cover one";
   EXPECT_GT(droppedBins, dropped) << "some dropped boxes straddle a tile edge";
   EXPECT_EQ(lanes.binEntries.size() + droppedBins, plain.binEntries.size());
 }
@@ -654,8 +658,6 @@ TEST(RasterLanes, FourPixelBarycentricsAreThePlainOnesBitForBit) {
     const glm::vec3 bary[3] = {{0.7f, 0.2f, 0.1f}, {0.1f, 0.8f, 0.1f}, {0.3f, 0.3f, 0.4f}};
     setupTriangle(v, tri % 7 == 0 ? bary : nullptr, tri, true, false, ctx, chunk);
   }
-  for (SetupTri& t : chunk.tris)
-    if (t.clipBaryIndex != kNotClipped) t.clipBary = &chunk.clipBary[t.clipBaryIndex];
   std::uniform_int_distribution<size_t> pick(0, chunk.tris.size() - 1);
   int decided = 0, undecided = 0, differ = 0;
   for (int trial = 0; trial < 20000; ++trial) {
@@ -671,11 +673,108 @@ TEST(RasterLanes, FourPixelBarycentricsAreThePlainOnesBitForBit) {
         continue;
       }
       ++decided;
-      const glm::vec3 plain = perspectiveBarycentric(*t[l], x + l, y);
+      const glm::vec3* clipBary = t[l]->clipped() ? &chunk.clipBary[t[l]->clipBaryIndex()] : nullptr;
+      const glm::vec3 plain = perspectiveBarycentric(*t[l], clipBary, x + l, y);
       differ += !sameBytes(&plain, &out[l], sizeof plain);
     }
   }
   EXPECT_EQ(differ, 0) << "of " << decided << " lanes";
   EXPECT_GT(decided, 40000);
   EXPECT_GT(undecided, 10000) << "clipped and degenerate records are left to the plain path";
+}
+
+TEST(RasterLanes, SetUpRecordsHoldThePlainEdgeFunctionsAndVertices) {
+  // The two-line record (SetupTri) stores A_0, A_1, B_0, B_1 and derives A_2, B_2: edges() against the plain
+  // definition from the snapped vertices in set-up order (E_i opposite vertex i: A_i = p_y − q_y, B_i = q_x − p_x,
+  // C_i = −(A_i·p_x + B_i·p_y) + topLeftBias for p, q the next two), with the resolve's fields (unsnapped
+  // positions, 1/w, scene vertex order, winding) beside them. Unclipped records of a screen scene whose
+  // triangles reach beyond the view (long edges: A_i, B_i of 2^14 and more).
+  const int w = 200, h = 150;
+  const Scene s = screenScene(w, h, 11);
+  RasterView view = screenView(w, h);
+  view.cullBackFaces = false;
+  for (bool lanes : {false, true}) {
+    view.lanes = lanes;
+    const Context ctx = makeContext(view);
+    std::vector<ClipVertex> vertices(s.positions.size());
+    for (size_t i = 0; i < vertices.size(); ++i) transformVertex(s.positions[i], view.clipFromWorld, ctx, vertices[i]);
+    Chunk chunk;
+    setupChunk(SetupInputs{s, view, ctx, vertices.data()}, 0, static_cast<int64_t>(s.triangleCount()), chunk);
+    int checked = 0, mismatches = 0, swapped = 0, back = 0, large = 0;
+    for (const SetupTri& t : chunk.tris) {
+      ASSERT_FALSE(t.clipped()) << "the screen scene lies inside the guard band";
+      const Snapped* v[3];
+      for (int i = 0; i < 3; ++i) v[i] = &vertices[s.indices[3 * size_t(t.triangle) + size_t(t.order(i))]].snapped;
+      const EdgeFunctions f = t.edges();
+      for (int i = 0; i < 3; ++i) {
+        const Snapped& p = *v[(i + 1) % 3];
+        const Snapped& q = *v[(i + 2) % 3];
+        const int32_t a = p.fy - q.fy, b = q.fx - p.fx;
+        const int64_t c = -(int64_t(a) * p.fx + int64_t(b) * p.fy) + topLeftBias(a, b);
+        mismatches += (f.a[i] != a || f.b[i] != b || f.c[i] != c) ? 1 : 0;
+        mismatches += sameBytes(&t.ux[i], &v[i]->ux, 8) && sameBytes(&t.uy[i], &v[i]->uy, 8) &&
+                              sameBytes(&t.invW[i], &v[i]->invW, 4)
+                          ? 0
+                          : 1;
+        large += std::abs(a) >= (1 << 14) || std::abs(b) >= (1 << 14) ? 1 : 0;
+      }
+      // Set-up order winds positive inside; the scene order's area sign says whether the back face is seen.
+      const int64_t area = (int64_t(f.b[2]) * f.a[1] - int64_t(f.a[2]) * f.b[1]);
+      mismatches += area <= 0 ? 1 : 0;
+      swapped += t.swapped() ? 1 : 0;
+      back += t.backFacing() ? 1 : 0;
+      mismatches += t.backFacing() != t.swapped() ? 0 : 1;  // y-down positive area is the back face (setupTriangle)
+      ++checked;
+    }
+    EXPECT_EQ(mismatches, 0) << (lanes ? "lanes" : "plain");
+    EXPECT_GT(checked, 500);
+    EXPECT_GT(swapped, 100);
+    EXPECT_GT(back, 100);
+    EXPECT_GT(large, 10);
+  }
+}
+
+TEST(RasterLanes, CompactCoverageTestIsTheEdgeLoopsOverTheWholeBox) {
+  // coversNoCentreCompact (and its AVX2 lanes) against every centre of the box through the 64-bit edge functions, for
+  // compact records (vertices within 64 pixels) of random triangles: slivers, small and medium ones, some reaching past
+  // the view's edges (clamped boxes), some with vertices on pixel centres (E = 0: the top-left rule decides).
+  const int w = 300, h = 200;
+  RasterView view = screenView(w, h);
+  view.lanes = false;  // keep every record
+  const Context ctx = makeContext(view);
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> pos(-40 * 256, (w + 40) * 256), off(-60 * 256, 60 * 256), thin(-300, 300);
+  Chunk chunk;
+  for (uint32_t tri = 0; tri < 40000; ++tri) {
+    Snapped v[3];
+    v[0].fx = pos(rng);
+    v[0].fy = pos(rng) % (h * 256 + 40 * 256);
+    if (tri % 5 == 0) v[0].fx = v[0].fx / 256 * 256 + 128;  // on a pixel centre
+    v[1].fx = v[0].fx + off(rng);
+    v[1].fy = v[0].fy + off(rng);
+    if (tri % 2 == 0) {  // a sliver: the third vertex near the edge v0 → v1
+      v[2].fx = (v[0].fx + v[1].fx) / 2 + thin(rng);
+      v[2].fy = (v[0].fy + v[1].fy) / 2 + thin(rng);
+    } else {
+      v[2].fx = v[0].fx + off(rng) / (1 + static_cast<int>(tri % 7));
+      v[2].fy = v[0].fy + off(rng) / (1 + static_cast<int>(tri % 5));
+    }
+    for (Snapped& p : v) {
+      p.ux = p.fx;
+      p.uy = p.fy;
+    }
+    setupTriangle(v, nullptr, tri, true, false, ctx, chunk);
+  }
+  int compared = 0, empty = 0, covered = 0, mismatches = 0;
+  for (const SetupTri& t : chunk.tris) {
+    if (!t.compact() || (t.px1 - t.px0 <= 1 && t.py1 - t.py0 <= 1)) continue;
+    const bool none = coversNoCentreCompact(t.edges(), t.px0, t.px1, t.py0, t.py1);
+    mismatches += none == !coversSomeCentre(t) ? 0 : 1;
+    if (cpuHasAvx2()) mismatches += coversNoCentreCompactAvx2(t.edges(), t.px0, t.px1, t.py0, t.py1) == none ? 0 : 1;
+    (none ? empty : covered)++;
+    ++compared;
+  }
+  EXPECT_EQ(mismatches, 0) << "of " << compared;
+  EXPECT_GT(empty, 1000);
+  EXPECT_GT(covered, 5000);
 }

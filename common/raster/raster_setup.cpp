@@ -8,6 +8,7 @@
 #include "common/core/error.h"
 #include "common/core/parallel.h"
 #include "common/raster/raster_setup_lanes.h"
+#include "common/raster/raster_tile_lanes.h"
 
 namespace rsmref::raster {
 
@@ -51,15 +52,15 @@ namespace {
 
 // The depth key is affine in screen space: key(p) = Σ key_i · E_i(p) / area; its value at the centre of the
 // box's first pixel and its steps per pixel.
-void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
+void setupDepthPlane(SetupTri& t, const EdgeFunctions& f, const Snapped* const s[3], int64_t areaAbs) {
   const int64_t sx = int64_t(t.px0) * kSubPixel + kHalfPixel, sy = int64_t(t.py0) * kSubPixel + kHalfPixel;
   double k0 = 0.0, kdx = 0.0, kdy = 0.0;
   for (int i = 0; i < 3; ++i) {
     const double key = s[i]->key;
-    const int64_t e = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i] - topLeftBias(t.a[i], t.b[i]);
+    const int64_t e = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i] - topLeftBias(f.a[i], f.b[i]);
     k0 += key * static_cast<double>(e);
-    kdx += key * static_cast<double>(t.a[i]);
-    kdy += key * static_cast<double>(t.b[i]);
+    kdx += key * static_cast<double>(f.a[i]);
+    kdy += key * static_cast<double>(f.b[i]);
   }
   const double inv = 1.0 / static_cast<double>(areaAbs);
   t.key0 = static_cast<float>(k0 * inv);
@@ -72,7 +73,7 @@ void setupDepthPlane(SetupTri& t, const Snapped* const s[3], int64_t areaAbs) {
 // at 512², and half of those cover no centre), so it needs no set-up record, bin or edge loop. The edge
 // functions are the loop's own (rasterizeBox: E_i with the top-left bias, all three ≥ 0), exact in 64 bits;
 // branch-free, as whether a centre is covered is a coin toss for these triangles.
-bool coversNoCentre(const SetupTri& t, const PixelBox& box) {
+bool coversNoCentre(const EdgeFunctions& t, const PixelBox& box) {
   const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
   const int64_t sx0 = box.x0 * kSubPixel + kHalfPixel, sy0 = box.y0 * kSubPixel + kHalfPixel;
   const int64_t dx = std::min<int64_t>(box.x1 - box.x0, 1) * kSubPixel,
@@ -104,40 +105,61 @@ void appendSetup(const Snapped v[3], const PixelBox& box, const glm::vec3* bary,
   int order[3] = {0, 1, 2};
   if (area < 0) std::swap(order[1], order[2]);
 
-  SetupTri t;
+  EdgeFunctions f;
   const Snapped* s[3] = {&v[order[0]], &v[order[1]], &v[order[2]]};
   for (int i = 0; i < 3; ++i) {
     const Snapped& p = *s[(i + 1) % 3];
     const Snapped& q = *s[(i + 2) % 3];
-    t.a[i] = -(q.fy - p.fy);
-    t.b[i] = q.fx - p.fx;
-    t.c[i] = -(int64_t(t.a[i]) * p.fx + int64_t(t.b[i]) * p.fy) + topLeftBias(t.a[i], t.b[i]);
+    f.a[i] = -(q.fy - p.fy);
+    f.b[i] = q.fx - p.fx;
+    f.c[i] = -(int64_t(f.a[i]) * p.fx + int64_t(f.b[i]) * p.fy) + topLeftBias(f.a[i], f.b[i]);
+  }
+  // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
+  uint32_t extents = 0;
+  for (int i = 0; i < 3; ++i)
+    extents |= static_cast<uint32_t>(std::abs(f.a[i])) | static_cast<uint32_t>(std::abs(f.b[i]));
+  static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
+  const bool compact = extents < uint32_t(kCompactSpan * kSubPixel);
+  // With the accelerators, a triangle that covers no pixel centre of its box gets no record (it could write no
+  // fragment): boxes of at most 2 × 2 pixels (coversNoCentre), and larger ones of thin compact triangles
+  // (kThinArea: the slivers of edge-on surfaces, of which a third of the dining room's light-view records and a
+  // sixth of its camera-view records were), whose test is the tile loop's own four-wide coverage test over the
+  // box, stopping at the first covered centre.
+  if (ctx.lanes && !centresTested) {
+    const bool small = box.x1 - box.x0 <= 1 && box.y1 - box.y0 <= 1;
+    if (small ? coversNoCentre(f, box)
+              : compact && (area < 0 ? -area : area) < kThinArea &&
+                    (ctx.avx2 ? coversNoCentreCompactAvx2 : coversNoCentreCompact)(
+                        f, static_cast<int>(box.x0), static_cast<int>(box.x1), static_cast<int>(box.y0),
+                        static_cast<int>(box.y1)))
+      return;
+  }
+  SetupTri t;
+  for (int i = 0; i < 3; ++i) {
+    t.c[i] = f.c[i];
     t.invW[i] = s[i]->invW;
     t.ux[i] = s[i]->ux;
     t.uy[i] = s[i]->uy;
-    t.order[i] = static_cast<uint8_t>(order[i]);
   }
-  if (ctx.lanes && !centresTested && coversNoCentre(t, box)) return;
-  t.clipBary = nullptr;
-  t.clipBaryIndex = kNotClipped;
+  for (int i = 0; i < 2; ++i) {
+    t.a01[i] = f.a[i];
+    t.b01[i] = f.b[i];
+  }
+  uint32_t bits = (back ? SetupTri::kBackFacing : 0) | (alphaMask ? SetupTri::kAlphaMask : 0) |
+                  (order[1] == 2 ? SetupTri::kSwapped : 0);
   if (bary) {
-    t.clipBaryIndex = static_cast<uint32_t>(chunk.clipBary.size());
+    const size_t index = chunk.clipBary.size();
+    if (index > SetupTri::kMaxClipIndex) throw Error("too many clipped triangles in one raster chunk");
+    bits |= SetupTri::kClipped | static_cast<uint32_t>(index) << SetupTri::kClipIndexShift;
     for (int i = 0; i < 3; ++i) chunk.clipBary.push_back(bary[order[i]]);
   }
   t.px0 = static_cast<int16_t>(box.x0);
   t.py0 = static_cast<int16_t>(box.y0);
   t.px1 = static_cast<int16_t>(box.x1);
   t.py1 = static_cast<int16_t>(box.y1);
-  setupDepthPlane(t, s, area < 0 ? -area : area);
+  setupDepthPlane(t, f, s, area < 0 ? -area : area);
   t.triangle = triangle;
-  t.backFacing = back ? 1 : 0;
-  t.alphaMask = alphaMask ? 1 : 0;
-  // The vertices' span in x is the largest |B_i| (an edge's x extent), in y the largest |A_i|.
-  uint32_t extents = 0;
-  for (int i = 0; i < 3; ++i)
-    extents |= static_cast<uint32_t>(std::abs(t.a[i])) | static_cast<uint32_t>(std::abs(t.b[i]));
-  static_assert((kCompactSpan * kSubPixel & (kCompactSpan * kSubPixel - 1)) == 0, "a power of two");
-  t.compact = extents < uint32_t(kCompactSpan * kSubPixel) ? 1 : 0;
+  t.bits = bits | (compact ? SetupTri::kCompact : 0);
   chunk.tris.push_back(t);
 }
 
@@ -162,13 +184,13 @@ struct PolyVertex {
 
 // Sutherland–Hodgman in homogeneous clip space against the planes the triangle's vertices violate. An edge is
 // always cut from its inside end, so the two triangles sharing an edge compute the same new vertex.
-int clipPolygon(const ClipVertex* const v[3], uint8_t planes, const Context& ctx, PolyVertex* result) {
+int clipPolygon(const glm::vec4 clip[3], uint8_t planes, const Context& ctx, PolyVertex* result) {
   PolyVertex buffers[2][16];
   PolyVertex* in = buffers[0];
   PolyVertex* outp = buffers[1];
   int n = 3;
   for (int i = 0; i < 3; ++i) {
-    in[i].clip = v[i]->clip;
+    in[i].clip = clip[i];
     in[i].bary = glm::vec3(0.0f);
     in[i].bary[i] = 1.0f;
   }
@@ -215,13 +237,17 @@ struct ChunkSetup {
   }
 
   // A triangle with a vertex outside a clip plane: rejected where all are outside one plane or one is invalid,
-  // else clipped and set up as a fan.
+  // else clipped (its clip coordinates computed again, as transformVertex computed them) and set up as a fan.
   void clipAndSetup(const ClipVertex* const v[3], int64_t tri) const {
     const uint8_t all = v[0]->outcode & v[1]->outcode & v[2]->outcode;
     const uint8_t any = v[0]->outcode | v[1]->outcode | v[2]->outcode;
     if (all != 0 || (any & kInvalidBit)) return;
+    const uint32_t* idx = &in.scene.indices[static_cast<size_t>(tri) * 3];
+    const glm::vec4 clip[3] = {clipPosition(in.scene.positions[idx[0]], in.view.clipFromWorld),
+                               clipPosition(in.scene.positions[idx[1]], in.view.clipFromWorld),
+                               clipPosition(in.scene.positions[idx[2]], in.view.clipFromWorld)};
     PolyVertex poly[16];
-    const int n = clipPolygon(v, any, in.ctx, poly);
+    const int n = clipPolygon(clip, any, in.ctx, poly);
     if (n < 3) return;
     Snapped snapped[16];
     for (int i = 0; i < n; ++i)
@@ -331,8 +357,6 @@ void setupChunk(const SetupInputs& in, int64_t begin, int64_t end, Chunk& chunk)
   const ChunkSetup setup{in, chunk};
   int64_t tri = in.ctx.lanes ? setup.processBatches(begin, end) : begin;
   for (; tri < end; ++tri) setup.processTriangle(tri);
-  for (SetupTri& t : chunk.tris)
-    if (t.clipBaryIndex != kNotClipped) t.clipBary = &chunk.clipBary[t.clipBaryIndex];
   binChunk(chunk, in.ctx.width, in.ctx.height);
 }
 

@@ -5,6 +5,7 @@
 // RasterView::lanes = false turns that accelerator off (tests/test_raster_lanes.cpp checks both give the same
 // bits). Internal to common/raster: the tests include it to compare the two.
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -108,24 +109,32 @@ inline uint8_t viewCodeOf(const glm::vec4& c) {
 }
 
 // The pre-filter reads every triangle's outcodes and snapped fx, fy, most of them to drop the triangle: those
-// come first, so that they share a cache line (56-byte records: the first 16 bytes straddle a line for one
-// vertex in eight).
+// come first, so that they share a cache line (40-byte records: the first 16 bytes straddle a line for one
+// vertex in eight). The clip coordinates are not kept: only the rare triangles that need clipping read them, and
+// clipPosition gives them again, the same bits (a large scene's vertex records do not fit in the cache, and
+// 16 bytes of 56 were the clip coordinates).
 struct ClipVertex {
   uint8_t outcode;
   uint8_t viewCode;
   Snapped snapped;  // meaningful where outcode == 0
-  glm::vec4 clip;
 };
+
+// A world position in clip space (glm's mat4 × vec4: (m0·x + m1·y) + (m2·z + m3·1)).
+inline glm::vec4 clipPosition(const glm::vec3& pWorld, const glm::mat4& clipFromWorld) {
+  return clipFromWorld * glm::vec4(pWorld, 1.0f);
+}
 
 // Vertex processing: a pure function of the world position, so a vertex shared by index and a duplicate at the
 // same position give the same bits (watertightness does not depend on how the mesh is indexed). A vertex inside
-// every clip plane is snapped; one with w ≤ 0 there gets kInvalidBit.
+// every clip plane is snapped; one with w ≤ 0 there gets kInvalidBit. clip: clipPosition's value.
+inline void transformVertex(const glm::vec4& clip, const Context& ctx, ClipVertex& cv) {
+  cv.outcode = outcodeOf(clip, ctx);
+  cv.viewCode = viewCodeOf(clip);
+  if (cv.outcode == 0 && !snapVertex(clip, ctx, cv.snapped)) cv.outcode = kInvalidBit;
+}
 inline void transformVertex(const glm::vec3& pWorld, const glm::mat4& clipFromWorld, const Context& ctx,
                             ClipVertex& cv) {
-  cv.clip = clipFromWorld * glm::vec4(pWorld, 1.0f);
-  cv.outcode = outcodeOf(cv.clip, ctx);
-  cv.viewCode = viewCodeOf(cv.clip);
-  if (cv.outcode == 0 && !snapVertex(cv.clip, ctx, cv.snapped)) cv.outcode = kInvalidBit;
+  transformVertex(clipPosition(pWorld, clipFromWorld), ctx, cv);
 }
 
 inline int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
@@ -149,35 +158,66 @@ enum class Prefilter : uint8_t { Drop, Setup, Slow };
 // is Setup.
 Prefilter prefilterTriangle(const ClipVertex* const v[3], const Context& ctx, Snapped s[3], PixelBox& box);
 
-// A triangle ready to rasterize: edge functions E_i(p) = A_i·p.x + B_i·p.y + C_i in fixed point (E_i is the
-// edge opposite vertex i, positive inside), with the top-left bias folded into C_i.
-struct SetupTri {
+// A triangle's edge functions E_i(p) = A_i·p.x + B_i·p.y + C_i in fixed point (E_i is the edge opposite vertex
+// i, positive inside), with the top-left bias folded into C_i.
+struct EdgeFunctions {
   int32_t a[3], b[3];
   int64_t c[3];
-  int16_t px0, py0, px1, py1;  // pixel bounding box, inclusive, clipped to the viewport
-  float invW[3];
-  double ux[3], uy[3];       // unsnapped vertex positions, fixed-point units (Snapped::ux, uy)
-  float key0, keyDx, keyDy;  // depth key at the centre of pixel (px0, py0) and per-pixel steps
-  // Setup vertex i is scene vertex order[i]; a clipped triangle's vertices are instead points of the scene
-  // triangle with barycentrics clipBary[0..2] (in Chunk::clipBary; index during setup, pointer after it).
-  const glm::vec3* clipBary;
-  uint32_t clipBaryIndex;
-  uint32_t triangle;
-  uint8_t order[3];
-  uint8_t backFacing;
-  uint8_t alphaMask;
-  uint8_t compact;  // 1 where the vertices span under kCompactSpan pixels (raster_tile_lanes.cpp: 32-bit edges)
 };
-constexpr uint32_t kNotClipped = 0xffffffffu;
+
+// A triangle ready to rasterize, in two cache lines: the first holds what the tile loop reads for every triangle
+// binned to a tile (rasterizeBins, rasterizeBox, rasterizeBoxFourWide), the second what only the resolve reads,
+// for the triangles that win a pixel (perspectiveBarycentric), so that the loop reads one line per triangle and
+// set-up writes two (a large scene's records do not fit in the cache: every line is a miss). To fit the first
+// line, A_2 and B_2 are not stored: the A_i are differences of the vertices' y (A_0 = y_1 − y_2, A_1 = y_2 − y_0,
+// A_2 = y_0 − y_1) and sum to 0, and so do the B_i; edges() gives all three, exactly.
+struct alignas(64) SetupTri {
+  // The tile loop's line.
+  int32_t a01[2], b01[2];  // A_0, A_1 and B_0, B_1
+  int64_t c[3];
+  float key0, keyDx, keyDy;    // depth key at the centre of pixel (px0, py0) and per-pixel steps
+  int16_t px0, py0, px1, py1;  // pixel bounding box, inclusive, clipped to the viewport
+  uint32_t bits;               // the flags below, and above kClipIndexShift the index of the clip barycentrics
+  // The resolve's line.
+  double ux[3], uy[3];  // unsnapped vertex positions, fixed-point units (Snapped::ux, uy)
+  float invW[3];
+  uint32_t triangle;
+
+  // Flags. kSwapped: setup vertices 1 and 2 are scene vertices 2 and 1 (order {0, 2, 1}, else {0, 1, 2});
+  // kClipped: the vertices are instead points of the scene triangle with barycentrics clipBary(…)[0..2], the
+  // chunk's clipBary from index clipBaryIndex(); kCompact: the vertices span under kCompactSpan pixels
+  // (raster_tile_lanes.cpp: 32-bit edges).
+  static constexpr uint32_t kBackFacing = 1, kAlphaMask = 2, kCompact = 4, kSwapped = 8, kClipped = 16;
+  static constexpr int kClipIndexShift = 8;
+  static constexpr uint32_t kMaxClipIndex = (1u << (32 - kClipIndexShift)) - 1;
+
+  EdgeFunctions edges() const {
+    return {{a01[0], a01[1], -(a01[0] + a01[1])}, {b01[0], b01[1], -(b01[0] + b01[1])}, {c[0], c[1], c[2]}};
+  }
+  bool backFacing() const { return bits & kBackFacing; }
+  bool alphaMask() const { return bits & kAlphaMask; }
+  bool compact() const { return bits & kCompact; }
+  bool swapped() const { return bits & kSwapped; }
+  bool clipped() const { return bits & kClipped; }
+  uint32_t clipBaryIndex() const { return bits >> kClipIndexShift; }
+  int order(int i) const { return swapped() && i ? 3 - i : i; }  // setup vertex i is scene vertex order(i)
+};
+static_assert(sizeof(SetupTri) == 128 && offsetof(SetupTri, ux) == 64, "two cache lines, split as above");
 // SetupTri::compact: the snapped vertices span under this many pixels in x and in y.
 constexpr int kCompactSpan = 64;
+// The snapped area's magnitude (twice the triangle's area, in fixed-point units²) under which setupTriangle, with
+// the accelerators, tests a compact triangle's box for a covered centre: one pixel. The records that cover no
+// centre are thin (edge-on slivers: a third of the dining room's light-view records); a larger triangle nearly
+// always covers one, and the test would cost more than it saves.
+constexpr int64_t kThinArea = 2 * kSubPixel * kSubPixel;
 
 // Top-left rule: an edge with A > 0 (dy < 0 in y-down pixels: a left edge) or A == 0 and B > 0 (horizontal,
 // interior below: a top edge) owns the pixel centres on it; the others do not (bias −1 on integer E).
 // Bitwise, not short-circuit: which edges are top-left is a coin toss, and a branch per edge mispredicts.
 inline int64_t topLeftBias(int32_t a, int32_t b) { return int64_t((a > 0) | ((a == 0) & (b > 0))) - 1; }
 
-// The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order.
+// The triangles of one chunk of kTriangleGrain scene triangles, set up and binned in triangle order. A clipped
+// record's barycentrics are clipBary[t.clipBaryIndex() .. + 2].
 struct Chunk {
   std::vector<SetupTri> tris;
   std::vector<glm::vec3> clipBary;
@@ -186,8 +226,8 @@ struct Chunk {
 };
 
 // One triangle, set up (appended to chunk.tris) unless it covers no pixel centre or is culled. Where ctx.lanes,
-// a triangle whose box is at most 2 × 2 pixels and none of whose centres it covers is dropped too (it could
-// write no fragment: the same bits, with fewer records). bary: the three
+// a triangle whose box is at most 2 × 2 pixels, or a thin compact one (kThinArea, kCompactSpan), none of whose
+// centres it covers is dropped too (it could write no fragment: the same bits, with fewer records). bary: the three
 // vertices' barycentrics in the scene triangle when clipped (appended to chunk.clipBary), or null.
 void setupTriangle(const Snapped v[3], const glm::vec3* bary, uint32_t triangle, bool doubleSided, bool alphaMask,
                    const Context& ctx, Chunk& chunk);

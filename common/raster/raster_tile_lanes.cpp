@@ -111,13 +111,14 @@ inline void boxRow(const SetupTri& t, const BoxLanes& L, __m128i E0, __m128i E1,
 void rasterizeNarrowBox(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                         int rowStride, int x0, int y0) {
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
+  const EdgeFunctions f = t.edges();
   BoxLanes L;
-  L.R0 = lanesOf(int64_t(t.a[0]) * sx + int64_t(t.b[0]) * sy + t.c[0], int64_t(t.a[0]) * kSubPixel);
-  L.R1 = lanesOf(int64_t(t.a[1]) * sx + int64_t(t.b[1]) * sy + t.c[1], int64_t(t.a[1]) * kSubPixel);
-  L.R2 = lanesOf(int64_t(t.a[2]) * sx + int64_t(t.b[2]) * sy + t.c[2], int64_t(t.a[2]) * kSubPixel);
-  L.B0 = splat(int64_t(t.b[0]) * kSubPixel);
-  L.B1 = splat(int64_t(t.b[1]) * kSubPixel);
-  L.B2 = splat(int64_t(t.b[2]) * kSubPixel);
+  L.R0 = lanesOf(int64_t(f.a[0]) * sx + int64_t(f.b[0]) * sy + f.c[0], int64_t(f.a[0]) * kSubPixel);
+  L.R1 = lanesOf(int64_t(f.a[1]) * sx + int64_t(f.b[1]) * sy + f.c[1], int64_t(f.a[1]) * kSubPixel);
+  L.R2 = lanesOf(int64_t(f.a[2]) * sx + int64_t(f.b[2]) * sy + f.c[2], int64_t(f.a[2]) * kSubPixel);
+  L.B0 = splat(int64_t(f.b[0]) * kSubPixel);
+  L.B1 = splat(int64_t(f.b[1]) * kSubPixel);
+  L.B2 = splat(int64_t(f.b[2]) * kSubPixel);
   L.dx0 = _mm_add_epi32(_mm_set1_epi32(xs - t.px0), _mm_setr_epi32(0, 1, 2, 3));
   L.kDx = _mm_set1_ps(t.keyDx);
   L.self = _mm_set1_epi64x(static_cast<long long>(reinterpret_cast<intptr_t>(&t)));
@@ -135,18 +136,19 @@ void rasterizeNarrowBox(const SetupTri& t, int xs, int xe, int ys, int ye, float
 
 bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, float* depth, const SetupTri** winner,
                           int rowStride, int x0, int y0) {
-  if (xe - xs < 4 && t.compact) {
+  if (xe - xs < 4 && t.compact()) {
     rasterizeNarrowBox(t, xs, xe, ys, ye, depth, winner, rowStride, x0, y0);
     return true;
   }
   const int64_t sx = int64_t(xs) * kSubPixel + kHalfPixel, sy = int64_t(ys) * kSubPixel + kHalfPixel;
   const int64_t nx = xe - xs, ny = ye - ys;
+  const EdgeFunctions f = t.edges();
   int64_t e[3], stepX[3], stepY[3];
   bool fits = true, allInside = true;
   for (int i = 0; i < 3; ++i) {
-    e[i] = int64_t(t.a[i]) * sx + int64_t(t.b[i]) * sy + t.c[i];
-    stepX[i] = int64_t(t.a[i]) * kSubPixel;
-    stepY[i] = int64_t(t.b[i]) * kSubPixel;
+    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    stepY[i] = int64_t(f.b[i]) * kSubPixel;
     const int64_t corner[4] = {e[i], e[i] + stepX[i] * nx, e[i] + stepY[i] * ny, e[i] + stepX[i] * nx + stepY[i] * ny};
     // An affine function is ≥ 0 over the box where it is at the four corners, and < 0 where it is at all four.
     if (corner[0] < 0 && corner[1] < 0 && corner[2] < 0 && corner[3] < 0) return true;  // no pixel covered
@@ -199,6 +201,90 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
   return true;
 }
 
+bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
+  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
+  int64_t e[3], stepX[3], stepY[3];
+  for (int i = 0; i < 3; ++i) {
+    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    stepY[i] = int64_t(f.b[i]) * kSubPixel;
+  }
+  const int last = x1 - x0;
+  const bool spans = last + 1 >= kMinSpanBoxWidth;  // narrower rows cost fewer steps than their span
+  SpanBounds bounds;
+  if (spans) bounds = makeSpanBounds(e, stepX, stepY);
+  const uint32_t px[3] = {static_cast<uint32_t>(stepX[0]), static_cast<uint32_t>(stepX[1]),
+                          static_cast<uint32_t>(stepX[2])};
+  __m128i R0 = lanesOf(e[0], stepX[0]), R1 = lanesOf(e[1], stepX[1]), R2 = lanesOf(e[2], stepX[2]);
+  const __m128i S0 = splat(stepX[0] * 4), S1 = splat(stepX[1] * 4), S2 = splat(stepX[2] * 4);
+  const __m128i B0 = splat(stepY[0]), B1 = splat(stepY[1]), B2 = splat(stepY[2]);
+  const __m128i laneIndex = _mm_setr_epi32(0, 1, 2, 3);
+  for (int dy = 0; dy <= y1 - y0; ++dy) {
+    int k0 = 0, k1 = last;
+    if (!spans || rowSpan(bounds, dy, last, k0, k1)) {
+      const uint32_t k = static_cast<uint32_t>(k0);
+      __m128i E0 = _mm_add_epi32(R0, _mm_set1_epi32(static_cast<int32_t>(px[0] * k)));
+      __m128i E1 = _mm_add_epi32(R1, _mm_set1_epi32(static_cast<int32_t>(px[1] * k)));
+      __m128i E2 = _mm_add_epi32(R2, _mm_set1_epi32(static_cast<int32_t>(px[2] * k)));
+      for (int kk = k0; kk <= k1; kk += 4) {
+        const __m128i inside = _mm_andnot_si128(_mm_or_si128(_mm_or_si128(E0, E1), E2),
+                                                _mm_cmpgt_epi32(_mm_set1_epi32(k1 - kk + 1), laneIndex));
+        if (_mm_movemask_ps(_mm_castsi128_ps(inside))) return false;
+        E0 = _mm_add_epi32(E0, S0);
+        E1 = _mm_add_epi32(E1, S1);
+        E2 = _mm_add_epi32(E2, S2);
+      }
+    }
+    R0 = _mm_add_epi32(R0, B0);
+    R1 = _mm_add_epi32(R1, B1);
+    R2 = _mm_add_epi32(R2, B2);
+  }
+  return true;
+}
+
+__attribute__((target("avx2"))) bool coversNoCentreCompactAvx2(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
+  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
+  int64_t e[3], stepX[3], stepY[3];
+  for (int i = 0; i < 3; ++i) {
+    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    stepY[i] = int64_t(f.b[i]) * kSubPixel;
+  }
+  const int last = x1 - x0;
+  const bool spans = last + 1 >= kMinSpanBoxWidth;
+  SpanBounds bounds;
+  if (spans) bounds = makeSpanBounds(e, stepX, stepY);
+  const __m256i laneIndex = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256i R[3], S[3], B[3];
+  uint32_t px[3];
+  for (int i = 0; i < 3; ++i) {  // v + k·step modulo 2^32 in lane k, as lanesOf
+    px[i] = static_cast<uint32_t>(stepX[i]);
+    R[i] = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(e[i]))),
+                            _mm256_mullo_epi32(laneIndex, _mm256_set1_epi32(static_cast<int32_t>(px[i]))));
+    S[i] = _mm256_set1_epi32(static_cast<int32_t>(px[i] * 8u));
+    B[i] = _mm256_set1_epi32(static_cast<int32_t>(static_cast<uint32_t>(stepY[i])));
+  }
+  for (int dy = 0; dy <= y1 - y0; ++dy) {
+    int k0 = 0, k1 = last;
+    if (!spans || rowSpan(bounds, dy, last, k0, k1)) {
+      const uint32_t k = static_cast<uint32_t>(k0);
+      __m256i E0 = _mm256_add_epi32(R[0], _mm256_set1_epi32(static_cast<int32_t>(px[0] * k)));
+      __m256i E1 = _mm256_add_epi32(R[1], _mm256_set1_epi32(static_cast<int32_t>(px[1] * k)));
+      __m256i E2 = _mm256_add_epi32(R[2], _mm256_set1_epi32(static_cast<int32_t>(px[2] * k)));
+      for (int kk = k0; kk <= k1; kk += 8) {
+        const __m256i inside = _mm256_andnot_si256(_mm256_or_si256(_mm256_or_si256(E0, E1), E2),
+                                                   _mm256_cmpgt_epi32(_mm256_set1_epi32(k1 - kk + 1), laneIndex));
+        if (_mm256_movemask_ps(_mm256_castsi256_ps(inside))) return false;
+        E0 = _mm256_add_epi32(E0, S[0]);
+        E1 = _mm256_add_epi32(E1, S[1]);
+        E2 = _mm256_add_epi32(E2, S[2]);
+      }
+    }
+    for (int i = 0; i < 3; ++i) R[i] = _mm256_add_epi32(R[i], B[i]);
+  }
+  return true;
+}
+
 namespace {
 
 // The four records' field at byte offset off (a double, or a float widened exactly), one per lane.
@@ -244,9 +330,9 @@ __attribute__((target("avx2"))) int perspectiveBarycentric4Avx2(const SetupTri* 
   alignas(16) float b[3][4];
   for (int i = 0; i < 3; ++i) _mm_store_ps(b[i], _mm256_cvtpd_ps(_mm256_div_pd(w[i], sum)));
   for (int l = 0; l < 4; ++l) {
-    if (t[l]->clipBary) undecided |= 1 << l;
+    if (t[l]->clipped()) undecided |= 1 << l;
     // order is {0, 1, 2} or {0, 2, 1} (setupTriangle): b[order[i]] = w_i / sum.
-    const bool inOrder = t[l]->order[1] == 1;
+    const bool inOrder = !t[l]->swapped();
     out[l] = glm::vec3(b[0][l], inOrder ? b[1][l] : b[2][l], inOrder ? b[2][l] : b[1][l]);
   }
   return undecided;
