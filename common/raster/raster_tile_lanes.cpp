@@ -201,14 +201,28 @@ bool rasterizeBoxFourWide(const SetupTri& t, int xs, int xe, int ys, int ye, flo
   return true;
 }
 
-bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
-  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
+namespace {
+
+// The edge functions at the centre of pixel (x0, y0) and their steps per pixel in x and y (exact in 64 bits).
+struct EdgesAtCentre {
   int64_t e[3], stepX[3], stepY[3];
+};
+EdgesAtCentre edgesAtCentre(const EdgeFunctions& f, int x0, int y0) {
+  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
+  EdgesAtCentre c;
   for (int i = 0; i < 3; ++i) {
-    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
-    stepX[i] = int64_t(f.a[i]) * kSubPixel;
-    stepY[i] = int64_t(f.b[i]) * kSubPixel;
+    c.e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
+    c.stepX[i] = int64_t(f.a[i]) * kSubPixel;
+    c.stepY[i] = int64_t(f.b[i]) * kSubPixel;
   }
+  return c;
+}
+
+}  // namespace
+
+bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
+  const EdgesAtCentre c = edgesAtCentre(f, x0, y0);
+  const int64_t *e = c.e, *stepX = c.stepX, *stepY = c.stepY;
   const int last = x1 - x0;
   const bool spans = last + 1 >= kMinSpanBoxWidth;  // narrower rows cost fewer steps than their span
   SpanBounds bounds;
@@ -243,13 +257,8 @@ bool coversNoCentreCompact(const EdgeFunctions& f, int x0, int x1, int y0, int y
 }
 
 __attribute__((target("avx2"))) bool coversNoCentreCompactAvx2(const EdgeFunctions& f, int x0, int x1, int y0, int y1) {
-  const int64_t sx = int64_t(x0) * kSubPixel + kHalfPixel, sy = int64_t(y0) * kSubPixel + kHalfPixel;
-  int64_t e[3], stepX[3], stepY[3];
-  for (int i = 0; i < 3; ++i) {
-    e[i] = int64_t(f.a[i]) * sx + int64_t(f.b[i]) * sy + f.c[i];
-    stepX[i] = int64_t(f.a[i]) * kSubPixel;
-    stepY[i] = int64_t(f.b[i]) * kSubPixel;
-  }
+  const EdgesAtCentre c = edgesAtCentre(f, x0, y0);
+  const int64_t *e = c.e, *stepX = c.stepX, *stepY = c.stepY;
   const int last = x1 - x0;
   const bool spans = last + 1 >= kMinSpanBoxWidth;
   SpanBounds bounds;
