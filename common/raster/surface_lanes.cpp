@@ -10,17 +10,14 @@ inline __m128 blend3(const __m128 b[3], const __m128 a[3]) {
   return _mm_add_ps(_mm_add_ps(_mm_mul_ps(b[0], a[0]), _mm_mul_ps(b[1], a[1])), _mm_mul_ps(b[2], a[2]));
 }
 
-// Component c of an attribute at the three vertices (out[0..2]) of each lane's triangle; shared: the four lanes'
-// triangle is one (most pixels lie in triangles larger than four pixels), whose values are loaded once.
+// Component c of an attribute at the three vertices (out[0..2]) of the one triangle the four lanes share (most
+// pixels lie in triangles larger than four pixels), each value loaded once and broadcast.
 template <class V>
-inline void corners(const V* values, const uint32_t (*idx)[3], int c, bool shared, __m128 out[3]) {
-  for (int v = 0; v < 3; ++v)
-    out[v] = shared
-                 ? _mm_set1_ps(values[idx[0][v]][c])
-                 : _mm_setr_ps(values[idx[0][v]][c], values[idx[1][v]][c], values[idx[2][v]][c], values[idx[3][v]][c]);
+inline void sharedCorners(const V* values, const uint32_t (*idx)[3], int c, __m128 out[3]) {
+  for (int v = 0; v < 3; ++v) out[v] = _mm_set1_ps(values[idx[0][v]][c]);
 }
 
-// corners() for all three components of a vec3 attribute (out[c][v]) of four different triangles: each lane's
+// The corners of all three components of a vec3 attribute (out[c][v]) of four different triangles: each lane's
 // vertex loaded whole (8 + 4 bytes, never past the element) and the four transposed, instead of twelve scalar
 // loads and inserts per vertex. The same floats in the same lanes.
 inline void corners3(const glm::vec3* values, const uint32_t (*idx)[3], __m128 out[3][3]) {
@@ -80,9 +77,9 @@ void interpolateFour(const Scene& scene, const uint32_t* triangle, const glm::ve
   __m128 a[3];
   if (shared) {
     for (int c = 0; c < 3; ++c) {
-      corners(scene.positions.data(), idx, c, true, a);
+      sharedCorners(scene.positions.data(), idx, c, a);
       p[c] = blend3(b, a);
-      corners(scene.normals.data(), idx, c, true, a);
+      sharedCorners(scene.normals.data(), idx, c, a);
       n[c] = blend3(b, a);
     }
   } else {
@@ -97,7 +94,7 @@ void interpolateFour(const Scene& scene, const uint32_t* triangle, const glm::ve
     uv[0] = uv[1] = _mm_setzero_ps();
   } else if (shared) {
     for (int c = 0; c < 2; ++c) {
-      corners(scene.texcoords.data(), idx, c, true, a);
+      sharedCorners(scene.texcoords.data(), idx, c, a);
       uv[c] = blend3(b, a);
     }
   } else {
