@@ -219,21 +219,35 @@ void BM_RawOccluded1(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(f.rayCount), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-// rtcOccluded16 over every tile's rays, 16 at a time, as the gather's packets are; segment(ray) gives its origin and
-// its direction to the end (tfar 1).
-template <typename Ray, typename Segment>
+// Embree's packet of N rays and its occlusion query.
+template <int N>
+struct RayPacket;
+template <>
+struct RayPacket<8> {
+  using Rays = RTCRay8;
+  static void occluded(const int* valid, RTCScene s, RTCIntersectContext* c, Rays* r) { rtcOccluded8(valid, s, c, r); }
+};
+template <>
+struct RayPacket<16> {
+  using Rays = RTCRay16;
+  static void occluded(const int* valid, RTCScene s, RTCIntersectContext* c, Rays* r) { rtcOccluded16(valid, s, c, r); }
+};
+
+// Every tile's rays, N at a time (rtcOccluded8 or rtcOccluded16), as the gather's packets are; segment(ray) gives its
+// origin and its direction to the end (tfar 1).
+template <int N, typename Ray, typename Segment>
 void castRawPackets(const Fixture& f, const std::vector<std::vector<Ray>>& tileRays, Segment segment) {
   parallelForChunks(static_cast<int64_t>(tileRays.size()), 1, [&](int64_t b, int64_t e) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) RTCRay16 packet;
-    alignas(64) int valid[16];
+    alignas(64) typename RayPacket<N>::Rays packet;
+    alignas(64) int valid[N];
     for (int64_t t = b; t < e; ++t) {
       const auto& rays = tileRays[t];
-      for (size_t i = 0; i < rays.size(); i += 16) {
-        const size_t n = std::min<size_t>(16, rays.size() - i);
-        for (size_t k = 0; k < 16; ++k) {
+      for (size_t i = 0; i < rays.size(); i += N) {
+        const size_t n = std::min<size_t>(N, rays.size() - i);
+        for (size_t k = 0; k < N; ++k) {
           valid[k] = k < n ? -1 : 0;
           if (k >= n) continue;
           const auto [o, d] = segment(rays[i + k]);
@@ -242,36 +256,18 @@ void castRawPackets(const Fixture& f, const std::vector<std::vector<Ray>>& tileR
           packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
           packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
         }
-        rtcOccluded16(valid, f.embree->handle(), &ctx, &packet);
+        RayPacket<N>::occluded(valid, f.embree->handle(), &ctx, &packet);
       }
     }
   });
 }
 
-// The same rays, eight at a time (rtcOccluded8).
-void castRawPackets8(const Fixture& f) {
-  parallelForChunks(static_cast<int64_t>(f.tileRays.size()), 1, [&](int64_t b, int64_t e) {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) RTCRay8 packet;
-    alignas(64) int valid[8];
-    for (int64_t t = b; t < e; ++t) {
-      const auto& rays = f.tileRays[t];
-      for (size_t i = 0; i < rays.size(); i += 8) {
-        const size_t n = std::min<size_t>(8, rays.size() - i);
-        for (size_t k = 0; k < 8; ++k) {
-          valid[k] = k < n ? -1 : 0;
-          if (k >= n) continue;
-          const RTCRay r = f.ray(rays[i + k]);
-          packet.org_x[k] = r.org_x, packet.org_y[k] = r.org_y, packet.org_z[k] = r.org_z;
-          packet.dir_x[k] = r.dir_x, packet.dir_y[k] = r.dir_y, packet.dir_z[k] = r.dir_z;
-          packet.tnear[k] = 0.0f, packet.tfar[k] = 1.0f, packet.time[k] = 0.0f;
-          packet.mask[k] = 0xFFFFFFFFu, packet.id[k] = 0, packet.flags[k] = 0;
-        }
-        rtcOccluded8(valid, f.embree->handle(), &ctx, &packet);
-      }
-    }
+// The raw loops' rays (Fixture::tileRays) as castRawPackets' segments.
+template <int N>
+void castRawPointPackets(const Fixture& f) {
+  castRawPackets<N>(f, f.tileRays, [&](const auto& ray) {
+    const RTCRay r = f.ray(ray);
+    return std::pair{glm::vec3(r.org_x, r.org_y, r.org_z), glm::vec3(r.dir_x, r.dir_y, r.dir_z)};
   });
 }
 
@@ -279,7 +275,7 @@ void BM_RawOccluded8(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
     const Stopwatch t0;
-    castRawPackets8(f);
+    castRawPointPackets<8>(f);
     record(state, "raw_occluded8", t0, f.rayCount);
   }
   state.counters["rays/s"] =
@@ -290,10 +286,7 @@ void BM_RawOccluded16(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
     const Stopwatch t0;
-    castRawPackets(f, f.tileRays, [&](const auto& ray) {
-      const RTCRay r = f.ray(ray);
-      return std::pair{glm::vec3(r.org_x, r.org_y, r.org_z), glm::vec3(r.dir_x, r.dir_y, r.dir_z)};
-    });
+    castRawPointPackets<16>(f);
     record(state, "raw_occluded16", t0, f.rayCount);
   }
   state.counters["rays/s"] =
@@ -306,7 +299,7 @@ void BM_RawOccluded16NearRays(benchmark::State& state) {
   Fixture& f = fixture();
   for (auto _ : state) {
     const Stopwatch t0;
-    castRawPackets(f, f.nearTileRays, [&](const auto& ray) {
+    castRawPackets<16>(f, f.nearTileRays, [&](const auto& ray) {
       const glm::vec3 o = f.nearOrigin[ray.first];
       return std::pair{o, f.nearEnd[ray.second] - o};
     });
