@@ -41,8 +41,11 @@ converged value is above --floor × its median (pixels with no indirect light ha
         [--spp 256,1024] [--verify-spp 4096] [--out out/crosscheck-mitsuba-cost] [--json FILE]
 
 Renders are cached in --out (rsmref's EXRs, Mitsuba's .npz with their CPU seconds): a second run only compares.
+A cached render's name carries a key of what made it (rsmref's: the binary and its whole command; both: the
+setup file), so a rebuilt rsmref, other --reference-args or another setup render again instead of reusing it.
 """
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -336,12 +339,22 @@ def exr_stats(path):
     die("%s has no rsmref:stats" % path)
 
 
+def cache_key(*parts):
+    """A short hash of what made a cached render (bytes or strings)."""
+    h = hashlib.sha1()
+    for part in parts:
+        h.update(part if isinstance(part, bytes) else part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:10]
+
+
 def rsmref_render(args, rsm, tolerance):
     tag = "exact" if tolerance is None else "tol%g" % tolerance
-    exr = os.path.join(args.out, "rsmref-%s-%d-%d-%s.exr" % (args.tag, args.resolution, rsm, tag))
     cmd = [args.rsmref, "reference", args.scene, "--resolution", "%dx%d" % (args.resolution, args.resolution),
            "--rsm-size", str(rsm), "-q"] + args.setup_args + \
         ([] if tolerance is None else ["--tolerance", "%g" % tolerance]) + shlex.split(args.reference_args)
+    key = cache_key(args.rsmref_bytes_key, args.setup_key, *cmd[1:])
+    exr = os.path.join(args.out, "rsmref-%s-%d-%d-%s-%s.exr" % (args.tag, args.resolution, rsm, tag, key))
     if not os.path.exists(exr):
         tmp = exr[:-4] + ".tmp.exr"
         print("%s: %s" % (PROG, " ".join(shlex.quote(c) for c in cmd + ["-o", exr])), file=sys.stderr, flush=True)
@@ -370,8 +383,9 @@ def rsmref_cpu_seconds(args, rsm, tolerance):
 
 
 def mitsuba_render(args, renderer, spp, seed):
-    path = os.path.join(args.out, "mitsuba-%s-%d-%d-%d-%s-%s.npz" % (args.tag, args.resolution, spp, seed,
-                                                                       args.sampler, args.light_sampling))
+    path = os.path.join(args.out, "mitsuba-%s-%d-%d-%d-%s-%s-%s.npz" % (args.tag, args.resolution, spp, seed,
+                                                                          args.sampler, args.light_sampling,
+                                                                          cache_key(args.scene, args.setup_key)))
     if os.path.exists(path):
         z = np.load(path)
         return z["e"], float(z["cpu"])
@@ -424,6 +438,12 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     args.setup_args = ["--setup", args.setup] if args.setup else []
     args.tag = os.path.basename(os.path.normpath(args.scene)).split(".")[0]
+    with open(args.rsmref, "rb") as f:
+        args.rsmref_bytes_key = cache_key(f.read())
+    args.setup_key = ""
+    if args.setup:
+        with open(args.setup, "rb") as f:
+            args.setup_key = cache_key(f.read())
 
     gltf, meshes, lights, camera = load_scene(args.scene, args.setup)
     mismatch = check_against_rsmref(args, lights, camera)
